@@ -1,0 +1,51 @@
+"""Repair parameters: one frozen model, a documented default per field.
+
+Length defaults are the paper's millimetre values (Barequet & Sharir §8, for parts
+2–200 mm). For parts far outside that range the pipeline scales them with the
+bounding box and records it in the report; ``epsilon=None`` means "estimate from
+the data" (see ``match.estimate_epsilon``).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+OutputFormat = Literal["stl", "3mf", "obj", "ply"]
+
+
+class RepairParams(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    epsilon: float | None = Field(
+        None, gt=0, description="Voting threshold ε in mm (§5.2); None = estimate from the border gaps."
+    )
+    discretization: float | None = Field(
+        None, gt=0, description="Border arc-length step s in mm (§5.1); None = 0.1 mm, scaled for tiny/huge parts."
+    )
+    max_mismatches: int = Field(2, ge=0, description="Successive point mismatches allowed inside a match (§8).")
+    min_votes: int = Field(10, ge=1, description="A candidate match needs more than this many votes (§8).")
+    min_score: float = Field(25.0, ge=0, description="A candidate match needs a score above this (§8).")
+    score_offset_mm: float = Field(0.1, gt=0, description="Point score 1/(d + offset) (§8), in mm.")
+    fill_holes: bool = Field(True, description="Triangulate the holes left after stitching (§6.2).")
+    hole_weights: tuple[float, float, float] = Field(
+        (0.85, 0.05, 0.10), description="Hole triangle weight F = a·Area + b·Perimeter + c·EdgeRatio (§8)."
+    )
+    max_dp_hole_vertices: int = Field(
+        400, ge=3, description="Holes with more vertices are split before the O(n³) DP (§6.2, §7)."
+    )
+    fair_hole_min_vertices: int = Field(
+        24, ge=3, description="Holes with at least this many vertices get a refined, faired patch (Liepa 2003)."
+    )
+    remove_intersections: bool = Field(
+        False, description="Remove intersections and merge overlapping shells (Segal & Sequin); later issue."
+    )
+    min_enclosed_volume_ratio: float = Field(
+        1e-6, ge=0, description="Refuse results whose |volume| / bbox volume is below this (no solid)."
+    )
+
+
+DEFAULT_DISCRETIZATION_MM = 0.1
+DEFAULT_EPSILON_MM = 0.5
+PAPER_SIZE_RANGE_MM = (2.0, 200.0)

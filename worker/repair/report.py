@@ -1,0 +1,178 @@
+"""The repair report: one pydantic model, written by the worker, served and documented by the app.
+
+Imports only pydantic and the stdlib so that ``app`` can import it cheaply.
+Stages each fill one fragment; ``pipeline.repair_mesh`` assembles them.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, Field
+
+Vec3 = tuple[float, float, float]
+
+
+class InputReport(BaseModel):
+    format: str = Field(description="stl-binary, stl-ascii, obj, ply, off, 3mf")
+    bytes: int = 0
+    triangles_declared: int | None = Field(None, description="Binary STL header count, when there is one.")
+    triangles_read: int = 0
+    vertices_read: int = 0
+    bbox_min: Vec3 = (0.0, 0.0, 0.0)
+    bbox_max: Vec3 = (0.0, 0.0, 0.0)
+    bbox_diagonal: float = 0.0
+    units_assumed: str = "mm"
+    warnings: list[str] = Field(default_factory=list)
+
+
+class CleanupReport(BaseModel):
+    vertices_in: int = 0
+    vertices_welded: int = Field(0, description="Vertices merged into a bit-identical twin.")
+    unreferenced_vertices: int = 0
+    degenerate_repeated_index: int = Field(0, description="Faces dropped: a vertex repeated.")
+    degenerate_zero_area: int = Field(0, description="Faces dropped: zero area, non-repeated vertices.")
+    duplicate_faces: int = Field(0, description="Faces dropped: same vertex set as an earlier face.")
+    faces_out: int = 0
+    vertices_out: int = 0
+
+
+class TopologyReport(BaseModel):
+    components: int = 0
+    nonmanifold_edges: int = Field(0, description="Edges with 3+ faces in the input, split apart.")
+    nonmanifold_vertices: int = Field(0, description="Pinch vertices split into one copy per fan.")
+    faces_flipped_for_consistency: int = Field(
+        0, description="Faces reversed to orient each component consistently."
+    )
+    non_orientable_components: int = 0
+    borders: int = 0
+    border_points: int = Field(0, description="Vertices on border loops (Table 1).")
+    border_loops_split: int = Field(0, description="Non-simple border cycles broken into simple ones (§4).")
+
+
+class ParameterValue(BaseModel):
+    value: float | int | bool | str | list[float] | None
+    source: Literal["default", "user", "estimated", "scaled"]
+    note: str | None = None
+
+
+class EpsilonEstimate(BaseModel):
+    value: float
+    method: str
+    samples: int = 0
+    detail: dict[str, float] = Field(default_factory=dict)
+
+
+class MatchReport(BaseModel):
+    id: int
+    border_a: int
+    border_b: int
+    component_a: int
+    component_b: int
+    kind: Literal["direct", "inverted", "artificial"]
+    points: int = Field(description="Discretized point pairs (votes) along the match.")
+    length: float = Field(description="Arc length of the match, mm.")
+    mean_gap: float
+    max_gap: float
+    score: float
+    accepted: bool
+    reason: str | None = Field(None, description="Why it was rejected, when it was.")
+    vertices_a: int = Field(0, description="Original border vertices covered on border a.")
+    vertices_b: int = Field(0, description="Original border vertices covered on border b.")
+    triangles_added: int = 0
+
+
+class SelectionReport(BaseModel):
+    consistent: bool = True
+    method: Literal["dfs", "union_find"] = "dfs"
+    artificial_matches: int = 0
+    rejected_inconsistent: int = 0
+    components_flipped: list[int] = Field(default_factory=list)
+    faces_flipped: int = 0
+
+
+class HoleReport(BaseModel):
+    id: int
+    vertices: int
+    perimeter: float
+    fill_area: float
+    triangles_added: int
+    vertices_added: int = 0
+    method: Literal["dp", "dp_split", "dp_refined_faired", "degenerate"] = "dp"
+    centroid: Vec3
+    bbox_min: Vec3
+    bbox_max: Vec3
+    note: str | None = None
+
+
+class RemovedItem(BaseModel):
+    kind: str = Field(description="What was removed: degenerate_faces, duplicate_faces, sliver, component, ...")
+    count: int
+    reason: str
+
+
+class IntersectionReport(BaseModel):
+    status: Literal["not_run", "done"] = "not_run"
+    note: str = "Intersection removal and CSG (Segal & Sequin) are not implemented yet."
+
+
+class VerifyReport(BaseModel):
+    manifold3d_status: str = "NotRun"
+    manifold3d_ok: bool = False
+    watertight: bool = False
+    winding_consistent: bool = False
+    outward: bool = False
+    volume: float = 0.0
+    surface_area: float = 0.0
+    genus: int | None = None
+    shells: int = 0
+    boundary_edges: int = 0
+    nonmanifold_edges: int = 0
+    float32_roundtrip: bool = Field(True, description="Checked after rounding to float32 as STL stores it.")
+    reasons: list[str] = Field(default_factory=list, description="Why verification failed, when it did.")
+
+
+class Table1(BaseModel):
+    """The columns of Barequet & Sharir's Table 1."""
+
+    vertices: int = 0
+    edges: int = 0
+    facets: int = 0
+    borders: int = 0
+    border_points: int = 0
+    matches: int = 0
+    holes: int = 0
+    hole_points: int = 0
+    stitching_time: float = 0.0
+    triangulation_time: float = 0.0
+    total_time: float = 0.0
+
+
+RepairStatus = Literal["repaired", "already_solid", "refused", "unverified", "analyzed"]
+
+
+class RepairReport(BaseModel):
+    version: int = 1
+    status: RepairStatus = Field(
+        description="repaired / already_solid: output verified; refused: input bounds no volume; "
+        "unverified: output written but verification failed; analyzed: detection only."
+    )
+    reason: str | None = Field(None, description="Why, when the status is refused or unverified.")
+    input: InputReport
+    cleanup: CleanupReport = Field(default_factory=CleanupReport)
+    topology: TopologyReport = Field(default_factory=TopologyReport)
+    parameters: dict[str, ParameterValue] = Field(default_factory=dict)
+    epsilon: EpsilonEstimate | None = None
+    matches: list[MatchReport] = Field(default_factory=list)
+    selection: SelectionReport = Field(default_factory=SelectionReport)
+    holes: list[HoleReport] = Field(default_factory=list)
+    removed: list[RemovedItem] = Field(default_factory=list)
+    intersections: IntersectionReport = Field(default_factory=IntersectionReport)
+    input_verification: VerifyReport | None = Field(None, description="manifold3d status of the input.")
+    verification: VerifyReport = Field(default_factory=VerifyReport)
+    table1: Table1 = Field(default_factory=Table1)
+    timings: dict[str, float] = Field(default_factory=dict, description="Seconds per stage.")
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("repaired", "already_solid")

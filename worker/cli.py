@@ -1,0 +1,122 @@
+"""The ``printprep`` command: ``repair`` and ``analyze`` run the pipeline on a file;
+``serve``, ``api`` and ``worker`` run the service (see ``worker.service_cli``).
+
+Heavy imports happen inside each command so ``printprep --help`` stays instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+
+def _add_repair_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", help="mesh file: STL (binary or ASCII), OBJ, PLY, OFF, 3MF")
+    p.add_argument("--report", metavar="R.json", help="write the JSON report here")
+    p.add_argument("--epsilon", type=float, metavar="MM", help="voting threshold ε in mm (default: estimate)")
+    p.add_argument("--discretization", type=float, metavar="MM", help="border step s in mm (default 0.1)")
+    p.add_argument("--max-mismatches", type=int, help="successive mismatches allowed in a match (default 2)")
+    p.add_argument("--min-votes", type=int, help="votes a match needs (default: more than 10)")
+    p.add_argument("--min-score", type=float, help="score a match needs (default: above 25)")
+    p.add_argument("--no-fill-holes", action="store_true", help="do not triangulate remaining holes")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+
+
+def _params_from_args(args: argparse.Namespace):  # -> RepairParams
+    from worker.repair.params import RepairParams
+
+    given = {
+        "epsilon": args.epsilon,
+        "discretization": args.discretization,
+        "max_mismatches": args.max_mismatches,
+        "min_votes": args.min_votes,
+        "min_score": args.min_score,
+    }
+    values = {k: v for k, v in given.items() if v is not None}
+    if args.no_fill_holes:
+        values["fill_holes"] = False
+    return RepairParams(**values)
+
+
+def _stderr_progress(quiet: bool):
+    if quiet:
+        return None
+
+    def progress(stage: str, fraction: float) -> None:
+        print(f"[{fraction * 100:5.1f}%] {stage}", file=sys.stderr, flush=True)
+
+    return progress
+
+
+def _cmd_repair(args: argparse.Namespace) -> int:
+    from worker.repair.errors import RepairError
+    from worker.repair.formats import format_from_extension
+    from worker.repair.pipeline import repair_file
+
+    try:
+        params = _params_from_args(args)
+        fmt = format_from_extension(args.output)
+        report = repair_file(args.input, {fmt: args.output}, params=params,
+                             progress=_stderr_progress(args.quiet))
+    except RepairError as exc:
+        print(f"printprep: {args.input}: {exc} ({exc.code})", file=sys.stderr)
+        return exc.exit_code
+    except (OSError, ValueError) as exc:
+        print(f"printprep: {args.input}: {exc}", file=sys.stderr)
+        return 2
+    if args.report:
+        with open(args.report, "w") as fh:
+            fh.write(report.model_dump_json(indent=1))
+    v = report.verification
+    summary = (f"{report.status}: {len(report.matches)} matches "
+               f"({sum(m.accepted for m in report.matches)} accepted), {len(report.holes)} holes, "
+               f"manifold3d {v.manifold3d_status}, volume {v.volume:.6g}")
+    print(summary if not report.reason else f"{summary} — {report.reason}", file=sys.stderr)
+    return 0 if report.ok else 1
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from worker.repair.errors import RepairError
+    from worker.repair.pipeline import analyze_file
+
+    try:
+        report = analyze_file(args.input, params=_params_from_args(args))
+    except RepairError as exc:
+        print(f"printprep: {args.input}: {exc} ({exc.code})", file=sys.stderr)
+        return exc.exit_code
+    text = report.model_dump_json(indent=1)
+    if args.report:
+        with open(args.report, "w") as fh:
+            fh.write(text)
+    else:
+        print(text)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="printprep", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    rp = sub.add_parser("repair", help="repair a mesh file: close cracks and holes, verify, write")
+    _add_repair_options(rp)
+    rp.add_argument("-o", "--output", required=True, help="output file; format by extension (.stl .3mf .obj .ply)")
+    rp.set_defaults(func=_cmd_repair)
+
+    an = sub.add_parser("analyze", help="detect borders, matches, holes, flips; change nothing")
+    _add_repair_options(an)
+    an.set_defaults(func=_cmd_analyze)
+
+    from worker import service_cli
+
+    service_cli.add_commands(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

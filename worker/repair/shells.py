@@ -1,0 +1,133 @@
+"""Orient every closed shell outward, with cavities inward, and measure each shell.
+
+After gap filling each shell is closed and consistently oriented, but its global sign is
+arbitrary: the selection (§5.3) decides only relative orientations. A shell nested inside
+an odd number of other shells bounds a cavity and must face inward; every other shell
+faces outward. Nesting is decided by the generalized winding number of a shell's
+vertices with respect to each other shell; shells that interpenetrate (some vertices in,
+some out) are not nested: both face outward, their union is the solid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+_SAMPLES_PER_SHELL = 16
+_NESTED_FRACTION = 0.9
+
+
+@dataclass(frozen=True)
+class ShellOrientation:
+    """faces : (m, 3) int64, shells reversed where needed; shell : (m,) int64 shell id per face."""
+
+    faces: np.ndarray
+    shell: np.ndarray
+    n_shells: int
+    shell_volume: np.ndarray  # (s,) signed volume after orienting
+    shell_area: np.ndarray  # (s,)
+    nesting_depth: np.ndarray  # (s,) number of shells containing each shell
+    reversed_shells: tuple[int, ...]
+
+
+def face_shells(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
+    """Shells = face components joined through shared vertices (as the scorer counts them)."""
+    m = len(faces)
+    if m == 0:
+        return 0, np.zeros(0, dtype=np.int64)
+    rows = np.repeat(np.arange(m), 3)
+    # faces and vertices in one bipartite graph: its components label both
+    n = m + n_vertices
+    bip = coo_matrix((np.ones(3 * m, dtype=np.int8), (rows, m + faces.ravel())), shape=(n, n))
+    _, labels = connected_components(bip, directed=False)
+    face_labels = labels[:m]
+    _, shell = np.unique(face_labels, return_inverse=True)
+    return int(shell.max()) + 1, shell.astype(np.int64)
+
+
+def _signed_volumes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    six_v = np.einsum("ij,ij->i", a, np.cross(b, c))
+    return np.bincount(shell, weights=six_v, minlength=n) / 6.0
+
+
+def _areas(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    return np.bincount(shell, weights=area, minlength=n)
+
+
+def winding_numbers(points: np.ndarray, tri: np.ndarray, chunk: int = 8192) -> np.ndarray:
+    """Generalized winding number of each point (k,3) w.r.t. triangles (t,3,3) (van Oosterom–Strackee)."""
+    total = np.zeros(len(points))
+    for start in range(0, len(tri), chunk):
+        total += _solid_angles(points, tri[start : start + chunk])
+    return total / (4.0 * np.pi)
+
+
+def _solid_angles(points: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    a = tri[None, :, 0, :] - points[:, None, :]
+    b = tri[None, :, 1, :] - points[:, None, :]
+    c = tri[None, :, 2, :] - points[:, None, :]
+    la, lb, lc = (np.linalg.norm(x, axis=2) for x in (a, b, c))
+    det = np.einsum("kti,kti->kt", a, np.cross(b, c))
+    den = (
+        la * lb * lc
+        + np.einsum("kti,kti->kt", a, b) * lc
+        + np.einsum("kti,kti->kt", b, c) * la
+        + np.einsum("kti,kti->kt", c, a) * lb
+    )
+    return 2.0 * np.arctan2(det, den).sum(axis=1)
+
+
+def _sample_vertices(faces: np.ndarray, shell: np.ndarray, s: int) -> np.ndarray:
+    verts = np.unique(faces[shell == s])
+    if len(verts) <= _SAMPLES_PER_SHELL:
+        return verts
+    pick = np.linspace(0, len(verts) - 1, _SAMPLES_PER_SHELL).astype(np.int64)
+    return verts[pick]
+
+
+def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrientation:
+    """Reverse shells so that outer shells have positive and cavities negative volume.
+
+    vertices : (n, 3) float64; faces : (m, 3) int64, each shell closed and consistently oriented.
+    """
+    n_shells, shell = face_shells(faces, len(vertices))
+    volume = _signed_volumes(vertices, faces, shell, n_shells)
+    area = _areas(vertices, faces, shell, n_shells)
+    lo = np.full((n_shells, 3), np.inf)
+    hi = np.full((n_shells, 3), -np.inf)
+    fv = vertices[faces]
+    np.minimum.at(lo, shell, fv.min(axis=1))
+    np.maximum.at(hi, shell, fv.max(axis=1))
+
+    depth = np.zeros(n_shells, dtype=np.int64)
+    size = np.abs(volume)
+    for i in range(n_shells):
+        # only a larger shell whose box holds this one's can contain it
+        holders = (size > size[i]) & np.all(lo <= lo[i], axis=1) & np.all(hi >= hi[i], axis=1)
+        for j in np.flatnonzero(holders):
+            pts = vertices[_sample_vertices(faces, shell, i)]
+            w = winding_numbers(pts, fv[shell == j]) * np.sign(volume[j] or 1.0)
+            if np.mean(np.abs(w) > 0.5) >= _NESTED_FRACTION:
+                depth[i] += 1
+
+    want_positive = depth % 2 == 0
+    flip = (volume < 0) == want_positive
+    out = faces.copy()
+    flip_faces = flip[shell]
+    out[flip_faces] = out[flip_faces][:, ::-1]
+    volume = np.where(flip, -volume, volume)
+    return ShellOrientation(
+        faces=out,
+        shell=shell,
+        n_shells=n_shells,
+        shell_volume=volume,
+        shell_area=area,
+        nesting_depth=depth,
+        reversed_shells=tuple(int(s) for s in np.flatnonzero(flip)),
+    )

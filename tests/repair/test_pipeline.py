@@ -1,0 +1,103 @@
+"""Whole-pipeline tests on hand-made broken solids: the result is checked as geometry."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from tests.repair import meshes
+from worker.repair.params import RepairParams
+from worker.repair.pipeline import repair_arrays
+from worker.repair.report import InputReport
+from worker.repair.verify import verify_solid
+
+
+def _repair(vertices, faces, **params):
+    return repair_arrays(vertices, faces, InputReport(format="test"), params=RepairParams(**params))
+
+
+def _max_input_to_output_vertex_distance(v_in, v_out):
+    return float(cKDTree(v_out).query(v_in)[0].max())
+
+
+def _assert_solid(outcome, volume, rel=0.01):
+    report = outcome.report
+    assert report.status == "repaired", report.reason
+    check = verify_solid(outcome.vertices, outcome.faces)
+    assert check.manifold3d_ok and check.watertight and check.winding_consistent and check.outward, check.reasons
+    assert check.volume == pytest.approx(volume, rel=rel)
+    assert report.verification.manifold3d_ok
+
+
+def test_repair_cracked_cube_closes_every_crack_by_matching():
+    v, f = meshes.cracked_cube(size=20.0, gap=0.05)
+    out = _repair(v, f)
+    _assert_solid(out, 8000.0)
+    accepted = [m for m in out.report.matches if m.accepted]
+    assert len(accepted) >= 12  # every cube edge is a matched crack
+    assert all(m.kind == "inverted" for m in accepted)
+    assert sum(m.triangles_added for m in accepted) > 0
+    # only small holes at the corners are left for the hole filler
+    assert all(h.vertices <= 12 for h in out.report.holes)
+    assert _max_input_to_output_vertex_distance(v, out.vertices) < 1e-5
+
+
+def test_repair_cracked_cube_with_reversed_patch_flips_that_component():
+    v, f = meshes.cracked_cube(size=20.0, gap=0.05, flip=(2,))
+    out = _repair(v, f)
+    _assert_solid(out, 8000.0)
+    assert len(out.report.selection.components_flipped) in (1, 5)  # the odd one, or the other five
+    assert any(m.kind == "direct" for m in out.report.matches if m.accepted)
+
+
+def test_repair_octant_cube_eight_nonplanar_components():
+    v, f = meshes.octant_cube(size=20.0)
+    out = _repair(v, f)
+    _assert_solid(out, 8000.0, rel=0.01)
+    assert out.report.topology.components == 8
+
+
+def test_repair_perforated_sphere_fills_the_poles():
+    v, f = meshes.perforated_sphere(radius=10.0)
+    out = _repair(v, f)
+    closed_v, closed_f = meshes.uv_sphere(radius=10.0)
+    _assert_solid(out, verify_solid(closed_v, closed_f).volume, rel=0.01)
+    assert len(out.report.holes) == 2
+    assert all(h.triangles_added >= h.vertices - 2 for h in out.report.holes)
+
+
+def test_repair_open_cup_is_closed_not_refused():
+    v, f = meshes.open_cylinder_cup(radius=10.0, height=20.0)
+    out = _repair(v, f)
+    n = 48
+    prism_volume = 0.5 * n * 10.0**2 * np.sin(2 * np.pi / n) * 20.0
+    _assert_solid(out, prism_volume, rel=0.01)
+
+
+@pytest.mark.parametrize("make", [meshes.flat_sheet, meshes.triangle_soup], ids=["sheet", "soup"])
+def test_repair_refuses_input_that_bounds_no_volume(make):
+    v, f = make()
+    out = _repair(v, f)
+    assert out.report.status == "refused"
+    assert "no volume" in (out.report.reason or "") or "none encloses a solid" in (out.report.reason or "")
+
+
+def test_repair_clean_sphere_is_untouched():
+    v, f = meshes.uv_sphere()
+    out = _repair(v, f)
+    assert out.report.status == "already_solid"
+    assert len(out.faces) == len(f)
+    assert out.report.matches == [] and out.report.holes == []
+
+
+def test_repair_is_invariant_under_rigid_motion():
+    v, f = meshes.cracked_cube(size=20.0, gap=0.05, seed=3)
+    rng = np.random.default_rng(7)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.linalg.det(q))
+    moved = (v @ q.T + np.array([100.0, -40.0, 7.0])).astype(np.float32).astype(np.float64)
+    a, b = _repair(v, f), _repair(moved, f)
+    _assert_solid(b, 8000.0)
+    assert b.report.verification.volume == pytest.approx(a.report.verification.volume, rel=1e-3)
+    n_a = sum(m.accepted for m in a.report.matches)
+    n_b = sum(m.accepted for m in b.report.matches)
+    assert abs(n_a - n_b) <= 2

@@ -1,0 +1,194 @@
+"""Speed and memory at scale: the issue's two targets, side by side with the peers.
+
+    python bench/speed.py [--quick] [--repeat N] [--profile]
+
+1. A clean 1,000,000-triangle torus end to end through ``printprep repair`` (read, every
+   check, verify, write): wall time and peak RSS, beside admesh, pymeshfix and trimesh on
+   the same file in the same run. Targets: < 3 s, < 2 GB, <= 3x admesh now (1.5x goal).
+2. A cracked torus with ~100,000 border points: matching + selection + stitching < 2 s,
+   read from the report's per-stage timings.
+
+``--profile`` runs the pipeline in this process under pyinstrument on the clean mesh and
+prints the hot spots per stage (also saved as text and HTML in the cache directory).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import harness  # noqa: E402
+import meshes  # noqa: E402
+
+CLEAN_TARGET_S, CLEAN_TARGET_MB = 3.0, 2048.0
+ADMESH_RATIO_NOW, ADMESH_RATIO_GOAL = 3.0, 1.5
+CRACK_TARGET_S = 2.0
+CRACK_STAGES = ("matching", "selection", "stitching")
+
+
+def verdict(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def clean_table(runner: harness.Runner, mesh: meshes.MeshFile, tools: list[str]) -> str:
+    pp = runner.run("printprep", mesh.path)
+    ad = runner.run("admesh", mesh.path) if "admesh" in tools else harness.Run("admesh")
+    rows = []
+    for tool in tools:
+        run = runner.run(tool, mesh.path)
+        note = "" if run.ok else (run.error or f"exit {run.returncode}")
+        if run.ok and tool == "printprep":
+            note = str(run.report.get("status", "?"))
+        rows.append([tool, harness.fmt(run.wall), harness.fmt(run.cpu), harness.fmt(run.peak_rss_mb, 0),
+                     harness.ratio(run.wall, ad.wall) if ad.ok and run.ok else "-",
+                     harness.ratio(run.cpu, ad.cpu) if ad.ok and run.ok else "-",
+                     harness.ratio(run.wall, pp.wall) if pp.ok and run.ok else "-", note])
+    title = (f"Speed: clean torus, {mesh.triangles:,} triangles ({mesh.path.stat().st_size / 1e6:.0f} MB binary STL), "
+             "end to end in its own process, best of "
+             f"{runner.repeat} for printprep/admesh")
+    lines = [harness.table(["tool", "wall s", "CPU s", "peak RSS MB", "wall/admesh", "CPU/admesh",
+                            "wall/printprep", "note"], rows, title=title)]
+    if pp.ok:
+        checks = [f"wall {pp.wall:.2f} s < {CLEAN_TARGET_S:g} s: {verdict(pp.wall < CLEAN_TARGET_S)}",
+                  f"peak RSS {pp.peak_rss_mb:.0f} MB < {CLEAN_TARGET_MB:.0f} MB: "
+                  f"{verdict(pp.peak_rss_mb < CLEAN_TARGET_MB)}"]
+        if ad.ok:
+            r = pp.wall / ad.wall
+            checks.append(f"{r:.2f}x admesh <= {ADMESH_RATIO_NOW:g}x: {verdict(r <= ADMESH_RATIO_NOW)} "
+                          f"(goal {ADMESH_RATIO_GOAL:g}x: {verdict(r <= ADMESH_RATIO_GOAL)})")
+        lines.append("targets: " + "; ".join(checks))
+        lines.append(stage_line(pp))
+    else:
+        lines.append(f"printprep did not run: {pp.error}")
+    return "\n".join(lines)
+
+
+def stage_line(run: harness.Run) -> str:
+    timings = run.report.get("timings", {})
+    parts = [f"{k} {v:.3f}" for k, v in timings.items() if k != "total"]
+    total = timings.get("total", float("nan"))
+    return (f"printprep stages (s, in-process): {', '.join(parts) or '(none reported)'}; "
+            f"total {total:.3f}; process start + imports + exit {run.wall - total:.2f}")
+
+
+def crack_row(run: harness.Run, mesh: meshes.MeshFile) -> tuple[dict[str, str], float]:
+    """Columns shared by the speed and the scaling tables for one cracked-mesh run, and m+s+s seconds."""
+    rep = run.report
+    timings = rep.get("timings", {})
+    stage = [timings.get(k, float("nan")) for k in CRACK_STAGES]
+    msum = sum(stage) if all(t == t for t in stage) else float("nan")
+    top = rep.get("topology", {})
+    matches = rep.get("matches", [])
+    discretized = mesh.border_length_mm / 0.1
+    return {
+        "border verts (gen)": f"{mesh.border_vertices:,}",
+        "border pts (report)": f"{top.get('border_points', 0):,}" if rep else "-",
+        "arc/0.1mm": f"{discretized:,.0f}",
+        "borders": f"{top.get('borders', 0):,}" if rep else "-",
+        "matches acc/all": f"{sum(m.get('accepted', False) for m in matches)}/{len(matches)}" if rep else "-",
+        "holes": f"{len(rep.get('holes', []))}" if rep else "-",
+        **{f"{k} s": harness.fmt(t, 3) for k, t in zip(CRACK_STAGES, stage, strict=True)},
+        "m+s+s s": harness.fmt(msum, 3),
+        "us/pt": harness.fmt(msum / max(mesh.border_vertices, 1) * 1e6, 1),
+        "total s": harness.fmt(timings.get("total", float("nan"))),
+        "wall s": harness.fmt(run.wall),
+        "RSS MB": harness.fmt(run.peak_rss_mb, 0),
+        "status": (str(rep.get("status", "?")) if run.ok else (run.error or f"exit {run.returncode}")),
+    }, msum
+
+
+def crack_table(runner: harness.Runner, mesh: meshes.MeshFile) -> str:
+    run = runner.run("printprep", mesh.path)
+    row, msum = crack_row(run, mesh)
+    title = (f"Speed: cracked torus, {mesh.triangles:,} triangles, {mesh.border_vertices:,} border vertices "
+             f"({mesh.note})")
+    lines = [harness.table(list(row), [list(row.values())], title=title)]
+    if msum == msum:
+        lines.append(f"target: matching + selection + stitching {msum:.3f} s < {CRACK_TARGET_S:g} s: "
+                     f"{verdict(msum < CRACK_TARGET_S)}")
+    else:
+        lines.append("target: not measurable, the report has no matching/selection/stitching timings "
+                     f"(timings: {sorted(run.report.get('timings', {}))})")
+    return "\n".join(lines)
+
+
+def profile_pipeline(mesh: meshes.MeshFile, *, top: int = 4) -> str:
+    """pyinstrument over ``repair_file`` in this process: time per stage and its hottest functions."""
+    sys.path.insert(0, str(harness.ROOT))
+    from pyinstrument import Profiler
+
+    from worker.repair.pipeline import repair_file
+
+    out = meshes.cache_dir() / "runs" / "profile.stl"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    profiler = Profiler(interval=0.001)
+    profiler.start()
+    repair_file(mesh.path, {"stl": out})
+    profiler.stop()
+    text_path = meshes.cache_dir() / "profile.txt"
+    text_path.write_text(profiler.output_text(unicode=False, color=False, show_all=False))
+    (meshes.cache_dir() / "profile.html").write_text(profiler.output_html())
+    root = profiler.last_session.root_frame()
+    pipeline = _find(root, "repair_file")
+    if pipeline is None:
+        return f"profile: repair_file not found in the profile; see {text_path}"
+    rows = []
+    for stage in sorted(pipeline.children, key=lambda f: -f.time):
+        if stage.time < 0.01 * pipeline.time:
+            continue
+        hot: dict[str, float] = defaultdict(float)
+        _self_times(stage, hot)
+        spots = sorted(hot.items(), key=lambda kv: -kv[1])[:top]
+        rows.append([_name(stage), f"{stage.time:.3f}", "; ".join(f"{k} {v:.3f}" for k, v in spots)])
+    title = (f"Profile (pyinstrument, in-process repair_file, {mesh.triangles:,}-triangle clean torus, "
+             f"{pipeline.time:.2f} s): per stage call, its hottest functions by self time (s)")
+    return harness.table(["stage call", "s", "hot spots (self time)"], rows, title=title) + \
+        f"\nfull call tree: {text_path} (and profile.html)"
+
+
+def _find(frame, function: str):
+    if frame.function == function:
+        return frame
+    for child in frame.children:
+        found = _find(child, function)
+        if found is not None:
+            return found
+    return None
+
+
+def _name(frame) -> str:
+    where = (frame.file_path or "").split("/site-packages/")[-1].replace(str(harness.ROOT) + "/", "")
+    return f"{frame.function} ({where}:{frame.line_no})" if where else frame.function
+
+
+def _self_times(frame, acc: dict[str, float]) -> None:
+    if frame.is_synthetic:
+        return
+    self_time = frame.total_self_time
+    if self_time > 0:
+        acc[_name(frame)] += self_time
+    for child in frame.children:
+        _self_times(child, acc)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="125k triangles / 12.5k border points (smoke run)")
+    ap.add_argument("--repeat", type=int, default=3, help="best of N runs for printprep and admesh")
+    ap.add_argument("--tools", default=",".join(harness.TOOLS))
+    ap.add_argument("--profile", action="store_true", help="also profile the pipeline with pyinstrument")
+    args = ap.parse_args(argv)
+    runner = harness.Runner(meshes.cache_dir() / "runs", repeat=args.repeat)
+    print(clean_table(runner, meshes.clean_mesh(args.quick), args.tools.split(",")), end="\n\n")
+    print(crack_table(runner, meshes.cracked_mesh(args.quick)), end="\n\n")
+    if args.profile:
+        print(profile_pipeline(meshes.clean_mesh(args.quick)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,9 +1,126 @@
-"""``printprep serve | api | worker``: the service commands (owned by the service work)."""
+"""``printprep serve | api | worker``: the service commands.
+
+``serve`` runs the API in this process and a worker as a child process (restarted if it
+dies), the command behind ``make run``; ``api`` and ``worker`` run each alone, for scale-out.
+Options override the matching ``PRINTPREP_*`` environment variables.
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
+import signal
+import subprocess
+import sys
+import threading
+from typing import Any
+
+log = logging.getLogger("printprep")
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Register the service subcommands on the ``printprep`` parser."""
+    serve = sub.add_parser("serve", help="run the API and a worker (embedded default: SQLite + SqliteHuey)")
+    _http_options(serve)
+    serve.add_argument("--workers", type=int, help="jobs run at a time (PRINTPREP_WORKERS, default 1)")
+    serve.set_defaults(func=_cmd_serve)
+
+    api = sub.add_parser("api", help="run the HTTP API only")
+    _http_options(api)
+    api.set_defaults(func=_cmd_api)
+
+    worker = sub.add_parser("worker", help="run a queue worker only")
+    worker.add_argument("--data-dir", help="blob (and embedded database/queue) directory (PRINTPREP_DATA_DIR)")
+    worker.add_argument("--workers", type=int, help="jobs run at a time (PRINTPREP_WORKERS, default 1)")
+    worker.set_defaults(func=_cmd_worker)
+
+
+def _http_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", help="listen address (PRINTPREP_HOST, default 127.0.0.1)")
+    p.add_argument("--port", type=int, help="listen port (PRINTPREP_PORT, default 8000)")
+    p.add_argument("--data-dir", help="blob (and embedded database/queue) directory (PRINTPREP_DATA_DIR)")
+
+
+def _settings(args: argparse.Namespace) -> Any:
+    from app.settings import Settings
+
+    given = {k: getattr(args, k, None) for k in ("host", "port", "data_dir", "workers")}
+    return Settings(**{k: v for k, v in given.items() if v is not None})
+
+
+def _logging(level: str) -> None:
+    logging.basicConfig(level=level.upper(), format="%(asctime)s %(levelname)s %(name)s[%(process)d]: %(message)s")
+
+
+def _serve_api(settings: Any) -> None:
+    import uvicorn
+
+    from app.main import create_app
+
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=settings.log_level,
+                timeout_graceful_shutdown=5)
+
+
+def _cmd_api(args: argparse.Namespace) -> int:
+    settings = _settings(args)
+    _logging(settings.log_level)
+    _serve_api(settings)
+    return 0
+
+
+def _cmd_worker(args: argparse.Namespace) -> int:
+    settings = _settings(args)
+    _logging(settings.log_level)
+    from worker.main import run_worker
+
+    run_worker(settings)
+    return 0
+
+
+class _WorkerChild:
+    """The worker of ``serve``: a child process, restarted (with backoff) if it dies."""
+
+    def __init__(self, settings: Any):
+        self.cmd = [sys.executable, "-m", "worker.cli", "worker", "--data-dir", str(settings.data_dir),
+                    "--workers", str(settings.workers)]
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.stopping = threading.Event()
+        self.thread = threading.Thread(target=self._watch, name="worker-watch", daemon=True)
+
+    def start(self) -> None:
+        self.proc = subprocess.Popen(self.cmd)
+        self.thread.start()
+
+    def _watch(self) -> None:
+        delay = 1.0
+        while not self.stopping.is_set():
+            assert self.proc is not None
+            code = self.proc.wait()
+            if self.stopping.is_set():
+                return
+            log.error("worker exited with status %s; restarting in %.0f s", code, delay)
+            if self.stopping.wait(delay):
+                return
+            delay = min(delay * 2, 30.0)
+            self.proc = subprocess.Popen(self.cmd)
+
+    def stop(self) -> None:
+        self.stopping.set()
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    settings = _settings(args)
+    _logging(settings.log_level)
+    worker = _WorkerChild(settings)
+    worker.start()
+    try:
+        _serve_api(settings)
+    finally:
+        worker.stop()
+    return 0

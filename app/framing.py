@@ -1,0 +1,120 @@
+"""Upload framing checks: is this plausibly a mesh file of a format we read?
+
+The API checks framing only — never geometry (that is the worker's, which fails the job
+with ``invalid_mesh`` when a well-framed file holds no usable mesh):
+
+- binary STL: 80-byte header, uint32 triangle count n, size == 84 + 50·n, n > 0;
+- ASCII STL: starts with ``solid`` and has a ``facet``;
+- 3MF: a zip archive with a ``.model`` part (normally ``3D/3dmodel.model``);
+- OBJ: text with at least one ``v`` and one ``f`` line.
+"""
+
+from __future__ import annotations
+
+import re
+import struct
+import zipfile
+from pathlib import Path
+
+from .errors import EmptyUpload, NotAMesh
+
+MeshFormat = str  # "stl" | "3mf" | "obj"
+
+# Declared media types and what they claim; application/octet-stream (or none) is sniffed.
+MEDIA_TYPES: dict[str, MeshFormat | None] = {
+    "model/stl": "stl",
+    "model/x.stl-binary": "stl",
+    "model/x.stl-ascii": "stl",
+    "application/sla": "stl",
+    "application/vnd.ms-pki.stl": "stl",
+    "model/3mf": "3mf",
+    "application/vnd.ms-package.3dmanufacturing-3dmodel+xml": "3mf",
+    "model/obj": "obj",
+    "application/octet-stream": None,
+}
+
+_OBJ_SCAN_BYTES = 64 * 1024 * 1024
+_ASCII_STL_SCAN_BYTES = 1024 * 1024
+_OBJ_LINE = re.compile(rb"^[ \t]*(v|f)[ \t]", re.MULTILINE)
+
+
+def _binary_stl_count(head: bytes) -> int | None:
+    return struct.unpack_from("<I", head, 80)[0] if len(head) >= 84 else None
+
+
+def _looks_ascii_stl(path: Path, head: bytes) -> bool:
+    if not head.lstrip()[:5].lower() == b"solid":
+        return False
+    with open(path, "rb") as fh:
+        return b"facet" in fh.read(_ASCII_STL_SCAN_BYTES)
+
+
+def _is_3mf(path: Path, head: bytes) -> tuple[bool, str]:
+    if not head.startswith(b"PK\x03\x04"):
+        return False, "not a zip archive"
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = zf.namelist()
+    except zipfile.BadZipFile as exc:
+        return False, f"a broken zip archive ({exc})"
+    if not any(n.lower().endswith(".model") for n in names):
+        return False, "a zip archive without a 3D model part (3D/3dmodel.model)"
+    return True, ""
+
+
+def _obj_has_vertices_and_faces(path: Path) -> bool:
+    seen: set[bytes] = set()
+    with open(path, "rb") as fh:
+        tail = b""
+        read = 0
+        while read < _OBJ_SCAN_BYTES:
+            chunk = fh.read(1024 * 1024)
+            if not chunk:
+                break
+            read += len(chunk)
+            block = tail + chunk
+            cut = block.rfind(b"\n") + 1
+            seen.update(m.group(1) for m in _OBJ_LINE.finditer(block[:cut] if cut else block))
+            if seen == {b"v", b"f"}:
+                return True
+            tail = block[cut:] if cut else b""
+        seen.update(m.group(1) for m in _OBJ_LINE.finditer(tail))
+    return seen == {b"v", b"f"}
+
+
+def check_framing(path: Path, size: int, head: bytes, declared: MeshFormat | None) -> MeshFormat:
+    """The format the upload at ``path`` is framed as; raise 422 errors saying what is wrong.
+
+    ``head`` holds the first bytes of the file; ``declared`` is the format its media type
+    claims (None: sniff). A file framed as another supported format than declared is
+    accepted as what it is.
+    """
+    if size == 0:
+        raise EmptyUpload("the upload is empty")
+    count = _binary_stl_count(head)
+    if count is not None and size == 84 + 50 * count:
+        if count == 0:
+            raise NotAMesh("binary STL with 0 triangles", code="empty_mesh")
+        return "stl"
+    if _looks_ascii_stl(path, head):
+        return "stl"
+    ok_3mf, why_3mf = _is_3mf(path, head)
+    if ok_3mf:
+        return "3mf"
+    if head.startswith(b"PK\x03\x04"):
+        raise NotAMesh(f"3MF upload is {why_3mf}", code="invalid_3mf")
+    if b"\x00" not in head and _obj_has_vertices_and_faces(path):
+        return "obj"
+
+    if declared == "stl":
+        if head.lstrip()[:5].lower() == b"solid":
+            raise NotAMesh("ASCII STL without any facet", code="invalid_stl")
+        expected = "less than 84 bytes" if count is None else f"84 + 50·{count} = {84 + 50 * count} bytes"
+        raise NotAMesh(f"not an STL: as binary STL it would be {expected}, it is {size} bytes; "
+                       "and it does not start with 'solid'", code="invalid_stl")
+    if declared == "3mf":
+        raise NotAMesh(f"3MF upload is {why_3mf}", code="invalid_3mf")
+    if declared == "obj":
+        raise NotAMesh("OBJ upload has no 'v' and 'f' lines", code="invalid_obj")
+    raise NotAMesh("not a mesh file: neither binary STL (size equation), ASCII STL (solid/facet), "
+                   "3MF (zip with a model part) nor OBJ (v/f lines)")

@@ -1,0 +1,252 @@
+"""/v1/jobs: submit, poll, list, download, cancel/delete. Thin: validate, store, record, enqueue, answer."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from typing import Annotated, Any
+
+from anyio import to_thread
+from fastapi import APIRouter, Header, Query, Request, Response
+from fastapi.responses import FileResponse
+from pydantic import ValidationError
+
+from worker.repair.params import OutputFormat
+from worker.repair.report import RepairReport
+
+from .. import metrics
+from ..deps import OwnerDep, Services, ServicesDep, load_job
+from ..errors import (
+    AnalyzeHasNoResult,
+    ErrorBody,
+    FormatNotRequested,
+    IdempotencyKeyReused,
+    InvalidOption,
+    JobCanceled,
+    JobFailed,
+    QueueFull,
+    ReportUnavailable,
+    ResultNotReady,
+    Unavailable,
+)
+from ..framing import MEDIA_TYPES
+from ..schemas import JobList, JobOptions, JobView
+from ..store import InvalidCursor, JobMode, JobRecord, JobStatus, NewJob
+from ..uploads import receive_upload
+
+log = logging.getLogger(__name__)
+router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
+
+RESULT_MEDIA_TYPES: dict[str, str] = {
+    "stl": "model/stl", "3mf": "model/3mf", "obj": "model/obj", "ply": "application/x-ply",
+}
+
+
+def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    return {s: {"model": ErrorBody} for s in statuses}
+
+
+def _poll_headers(rec: JobRecord, retry_after: int) -> dict[str, str]:
+    return {"Retry-After": str(retry_after)} if rec.status in ("queued", "running") else {}
+
+
+def _view(rec: JobRecord, response: Response, retry_after: int) -> JobView:
+    response.headers.update(_poll_headers(rec, retry_after))
+    return JobView.from_record(rec)
+
+
+_UPLOAD_BODY = {
+    "requestBody": {
+        "required": True,
+        "description": "The mesh: a multipart form with a `file` part (options may be form fields too), "
+                       "or the raw file as the body.",
+        "content": {
+            "multipart/form-data": {"schema": {
+                "type": "object", "required": ["file"],
+                "properties": {"file": {"type": "string", "format": "binary"}},
+                "additionalProperties": {"type": "string"},
+            }},
+            **{media: {"schema": {"type": "string", "format": "binary"}} for media in sorted(MEDIA_TYPES)},
+        },
+    }
+}
+
+
+@router.post(
+    "", status_code=202, response_model=JobView, openapi_extra=_UPLOAD_BODY,
+    summary="Submit a mesh for repair (or analysis)",
+    responses={202: {"headers": {"Location": {"schema": {"type": "string"}},
+                                 "Retry-After": {"schema": {"type": "integer"}}}},
+               **_errors(401, 409, 413, 415, 422, 429, 503)},
+)
+async def submit_job(
+    request: Request,
+    response: Response,
+    services: ServicesDep,
+    owner: OwnerDep,
+    mode: Annotated[JobMode, Query(description="repair, or analyze: detection only, changes nothing")] = "repair",
+    format: Annotated[list[OutputFormat] | None, Query(
+        description="Output format(s), repeatable; the first is the default download")] = None,
+    epsilon: Annotated[float | None, Query(gt=0, description="Voting threshold ε, mm (default: estimated)")] = None,
+    discretization: Annotated[float | None, Query(gt=0, description="Border step, mm (default 0.1)")] = None,
+    fill_holes: Annotated[bool | None, Query(description="Triangulate remaining holes (default true)")] = None,
+    max_mismatches: Annotated[int | None, Query(ge=0)] = None,
+    min_votes: Annotated[int | None, Query(ge=1)] = None,
+    min_score: Annotated[float | None, Query(ge=0)] = None,
+    callback_url: Annotated[str | None, Query(description="POSTed the job when it finishes")] = None,
+    idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", max_length=255)] = None,
+) -> JobView:
+    settings, store = services.settings, services.store
+    queued = (await to_thread.run_sync(store.count_by_status))["queued"]
+    if queued >= settings.max_queue_depth:
+        raise QueueFull(f"{queued} jobs are waiting (limit {settings.max_queue_depth}); retry later",
+                        headers={"Retry-After": str(settings.queue_full_retry_after_s)})
+    given: dict[str, Any] = {k: v for k, v in {
+        "mode": mode, "formats": format, "epsilon": epsilon, "discretization": discretization,
+        "fill_holes": fill_holes, "max_mismatches": max_mismatches, "min_votes": min_votes,
+        "min_score": min_score, "callback_url": callback_url}.items() if v is not None}
+
+    upload = await receive_upload(request, services.blobs, settings.max_upload_bytes)
+    try:
+        options = _options(given, upload.fields)
+        job = _new_job(services, owner, options, upload, idempotency_key)
+        rec, created = await to_thread.run_sync(store.create, job)
+        if not created:
+            upload.staged.discard()
+            if rec.fingerprint != job.fingerprint:
+                raise IdempotencyKeyReused("this Idempotency-Key was used for a different submission")
+            response.headers["Idempotent-Replayed"] = "true"
+        else:
+            await to_thread.run_sync(_accept, services, rec, upload.staged.path)
+    except BaseException:
+        upload.staged.discard()
+        raise
+    response.headers["Location"] = f"/v1/jobs/{rec.id}"
+    return _view(rec, response, settings.retry_after_s)
+
+
+def _options(query: dict[str, Any], fields: dict[str, list[str]]) -> JobOptions:
+    merged = dict(query)
+    for name, values in fields.items():  # multipart fields override query parameters
+        key = "formats" if name == "format" else name
+        merged[key] = [v for value in values for v in value.split(",")] if key == "formats" else values[-1]
+    try:
+        return JobOptions.model_validate(merged)
+    except ValidationError as exc:
+        raise InvalidOption("; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())) from None
+
+
+def _new_job(services: Services, owner: str, options: JobOptions, upload: Any, key: str | None) -> NewJob:
+    settings = services.settings
+    client = options.model_dump(mode="json", exclude_defaults=True)
+    fingerprint = hashlib.sha256(
+        f"{upload.staged.sha256}|{json.dumps(client, sort_keys=True)}".encode()).hexdigest()
+    formats = () if options.mode == "analyze" else tuple(dict.fromkeys(options.formats or (settings.default_format,)))
+    return NewJob(
+        owner=owner, mode=options.mode, formats=formats,
+        options={"params": options.params(settings.repair).model_dump(mode="json")},
+        upload_size=upload.staged.size, upload_sha256=upload.staged.sha256, upload_format=upload.format,
+        upload_content_type=upload.content_type, upload_filename=upload.filename,
+        idempotency_key=key, fingerprint=fingerprint,
+        callback_url=str(options.callback_url) if options.callback_url else None,
+    )
+
+
+def _accept(services: Services, rec: JobRecord, staged_path: Any) -> None:
+    """Move the upload into the job's directory, count it, enqueue the id (undo all on queue failure)."""
+    services.blobs.adopt_upload(staged_path, rec.id, rec.upload_format)
+    services.store.add_counters({(metrics.UPLOAD_BYTES, ""): rec.upload_size, (metrics.UPLOADS, ""): 1})
+    try:
+        services.queue.enqueue(rec.id)
+    except Exception as exc:
+        log.exception("enqueue of job %s failed", rec.id)
+        services.store.cancel(rec.id)
+        services.store.delete(rec.id)
+        services.blobs.delete_job(rec.id)
+        raise Unavailable(f"the queue is unreachable ({type(exc).__name__}); retry later",
+                          headers={"Retry-After": str(services.settings.queue_full_retry_after_s)}) from None
+
+
+@router.get("", response_model=JobList, summary="List jobs, newest first", responses=_errors(401, 422))
+def list_jobs(
+    services: ServicesDep,
+    owner: OwnerDep,
+    status: Annotated[JobStatus | None, Query(description="Only jobs in this status")] = None,
+    limit: Annotated[int, Query(ge=1, le=200)] = 50,
+    cursor: Annotated[str | None, Query(description="next_cursor of the previous page")] = None,
+) -> JobList:
+    try:
+        page = services.store.list(owner=owner, status=status, limit=limit, cursor=cursor)
+    except InvalidCursor as exc:
+        raise InvalidOption(str(exc)) from None
+    return JobList(items=[JobView.from_record(r) for r in page.items], next_cursor=page.next_cursor)
+
+
+@router.get("/{job_id}", response_model=JobView, summary="A job's status, progress, summary and links",
+            responses={200: {"headers": {"Retry-After": {"schema": {"type": "integer"}}}}, **_errors(401, 404)})
+def get_job(job_id: str, response: Response, services: ServicesDep, owner: OwnerDep) -> JobView:
+    return _view(load_job(services, owner, job_id), response, services.settings.retry_after_s)
+
+
+def _no_result(rec: JobRecord, retry_after: int, what: str) -> Exception:
+    if rec.status in ("queued", "running"):
+        return ResultNotReady(f"the job is {rec.status}; poll /v1/jobs/{rec.id}",
+                              headers={"Retry-After": str(retry_after)})
+    if rec.status == "failed":
+        return JobFailed(f"the job failed ({rec.error_code}: {rec.error_message}); it has no {what}")
+    return JobCanceled(f"the job was canceled; it has no {what}")
+
+
+@router.get(
+    "/{job_id}/result", summary="Download the repaired mesh",
+    response_class=FileResponse,
+    responses={200: {"content": {m: {"schema": {"type": "string", "format": "binary"}}
+                                 for m in RESULT_MEDIA_TYPES.values()},
+                     "description": "The repaired mesh, as an attachment"},
+               **_errors(401, 404, 409)},
+)
+def get_result(
+    job_id: str, services: ServicesDep, owner: OwnerDep,
+    format: Annotated[OutputFormat | None, Query(description="One of the job's formats (default: its first)")] = None,
+) -> FileResponse:
+    rec = load_job(services, owner, job_id)
+    if rec.mode == "analyze":
+        raise AnalyzeHasNoResult("an analyze job changes nothing and has no result; fetch its report")
+    if rec.status != "succeeded":
+        raise _no_result(rec, services.settings.retry_after_s, "result")
+    fmt = format or rec.formats[0]
+    if fmt not in rec.formats:
+        raise FormatNotRequested(f"the job was asked for {', '.join(rec.formats)}, not {fmt}")
+    stem = (rec.upload_filename or "mesh").rsplit(".", 1)[0] or "mesh"
+    return FileResponse(services.blobs.result_path(rec.id, fmt), media_type=RESULT_MEDIA_TYPES[fmt],
+                        filename=f"{stem}.repaired.{fmt}")
+
+
+@router.get(
+    "/{job_id}/report", summary="The pipeline's JSON report (matches, holes, flips, verification)",
+    response_class=FileResponse,
+    responses={200: {"model": RepairReport, "content": {"application/json": {}}}, **_errors(401, 404, 409)},
+)
+def get_report(job_id: str, services: ServicesDep, owner: OwnerDep) -> FileResponse:
+    rec = load_job(services, owner, job_id)
+    if not rec.has_report:
+        if rec.status in ("queued", "running"):
+            raise _no_result(rec, services.settings.retry_after_s, "report")
+        raise ReportUnavailable(f"the job ended {rec.status} ({rec.error_code}) without a report")
+    return FileResponse(services.blobs.report_path(rec.id), media_type="application/json")
+
+
+@router.delete(
+    "/{job_id}", summary="Cancel a queued or running job (202), or delete a finished one (204)",
+    status_code=202, response_model=JobView,
+    responses={204: {"description": "Deleted with its files"}, **_errors(401, 404)},
+)
+def delete_job(job_id: str, response: Response, services: ServicesDep, owner: OwnerDep) -> Response | JobView:
+    rec = load_job(services, owner, job_id)
+    if rec.finished:
+        services.store.delete(rec.id)
+        services.blobs.delete_job(rec.id)
+        return Response(status_code=204)
+    canceled = services.store.cancel(rec.id) or rec
+    return _view(canceled, response, services.settings.retry_after_s)

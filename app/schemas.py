@@ -1,0 +1,163 @@
+"""Request and response models of the /v1 API (and the job summary the worker writes).
+
+The repair report itself is ``worker.repair.report.RepairReport``, defined once there.
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any, Literal
+
+from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field
+
+from worker.repair.params import OutputFormat, RepairParams
+from worker.repair.report import RepairReport, RepairStatus
+
+from .store import JobMode, JobRecord, JobStatus
+
+# Options a client may set per job, beside mode, formats and callback.
+PARAM_FIELDS = ("epsilon", "discretization", "fill_holes", "max_mismatches", "min_votes", "min_score")
+
+
+class JobOptions(BaseModel):
+    """What a client asks for: query parameters, or multipart fields beside ``file``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    mode: JobMode = "repair"
+    formats: tuple[OutputFormat, ...] = Field(default=(), description="Output formats; the first is the default.")
+    callback_url: AnyHttpUrl | None = None
+    epsilon: float | None = Field(None, gt=0)
+    discretization: float | None = Field(None, gt=0)
+    fill_holes: bool | None = None
+    max_mismatches: int | None = Field(None, ge=0)
+    min_votes: int | None = Field(None, ge=1)
+    min_score: float | None = Field(None, ge=0)
+
+    def params(self, defaults: RepairParams) -> RepairParams:
+        """The effective repair parameters: the server's defaults, overridden by what the client set."""
+        given = {name: getattr(self, name) for name in PARAM_FIELDS if getattr(self, name) is not None}
+        return defaults.model_copy(update=given) if given else defaults
+
+
+class UploadView(BaseModel):
+    filename: str | None = Field(description="As the client named it (informational only).")
+    size: int = Field(description="Bytes.")
+    sha256: str
+    content_type: str
+    format: str = Field(description="Detected input format: stl, 3mf or obj.")
+
+
+class JobSummary(BaseModel):
+    """The headline of the report (for repair jobs, of the result; for analyze jobs, of the input)."""
+
+    repair_status: RepairStatus
+    reason: str | None = None
+    watertight: bool
+    manifold3d_ok: bool
+    manifold3d_status: str
+    volume: float
+    borders: int
+    matches: int = Field(description="Accepted matches (analyze: candidate matches found).")
+    matches_considered: int = Field(description="Candidate matches scored.")
+    holes: int
+    flips: int = Field(description="Faces flipped (for consistency and by match selection).")
+    components_flipped: int
+    nonmanifold_edges: int
+
+    @classmethod
+    def from_report(cls, report: RepairReport, mode: JobMode) -> JobSummary:
+        verify = (report.input_verification or report.verification) if mode == "analyze" else report.verification
+        accepted = sum(m.accepted for m in report.matches)
+        return cls(
+            repair_status=report.status,
+            reason=report.reason,
+            watertight=verify.watertight,
+            manifold3d_ok=verify.manifold3d_ok,
+            manifold3d_status=verify.manifold3d_status,
+            volume=verify.volume,
+            borders=report.topology.borders,
+            matches=len(report.matches) if mode == "analyze" else accepted,
+            matches_considered=len(report.matches),
+            holes=len(report.holes),
+            flips=report.topology.faces_flipped_for_consistency + report.selection.faces_flipped,
+            components_flipped=len(report.selection.components_flipped),
+            nonmanifold_edges=report.topology.nonmanifold_edges,
+        )
+
+
+class JobError(BaseModel):
+    code: str = Field(description="timeout, memory_limit, worker_crash, worker_lost, invalid_mesh (and its "
+                      "refinements empty_mesh, truncated_mesh, non_finite, unsupported_format), refused, "
+                      "unverified, limit_exceeded, canceled, internal_error")
+    message: str
+
+
+class CallbackView(BaseModel):
+    url: str
+    status: Literal["pending", "delivered", "failed"]
+    attempts: int
+    error: str | None = None
+
+
+class JobLinks(BaseModel):
+    self: str
+    result: str | None = Field(None, description="Present once the job succeeded (repair jobs).")
+    report: str | None = Field(None, description="Present once a report exists.")
+
+
+class JobView(BaseModel):
+    id: str
+    status: JobStatus
+    mode: JobMode
+    stage: str | None = Field(description="Pipeline stage being run (running jobs) or the last one.")
+    progress: float = Field(ge=0, le=1)
+    formats: list[OutputFormat]
+    options: dict[str, Any] = Field(description="The effective options, server defaults filled in.")
+    upload: UploadView
+    attempts: int = Field(description="Runs started (a job whose worker died is run again).")
+    cancel_requested: bool
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    timings: dict[str, float] = Field(description="queue_wait, run, and seconds per pipeline stage.")
+    summary: JobSummary | None
+    error: JobError | None
+    callback: CallbackView | None
+    links: JobLinks
+
+    @classmethod
+    def from_record(cls, rec: JobRecord) -> JobView:
+        base = f"/v1/jobs/{rec.id}"
+        return cls(
+            id=rec.id, status=rec.status, mode=rec.mode, stage=rec.stage, progress=rec.progress,
+            formats=list(rec.formats), options=rec.options, attempts=rec.attempts,
+            cancel_requested=rec.cancel_requested,
+            upload=UploadView(filename=rec.upload_filename, size=rec.upload_size, sha256=rec.upload_sha256,
+                              content_type=rec.upload_content_type, format=rec.upload_format),
+            created_at=_ts(rec.created_at), started_at=_ts(rec.started_at), finished_at=_ts(rec.finished_at),
+            timings=rec.timings,
+            summary=JobSummary.model_validate(rec.summary) if rec.summary else None,
+            error=JobError(code=rec.error_code, message=rec.error_message or rec.error_code)
+            if rec.status in ("failed", "canceled") and rec.error_code else None,
+            callback=CallbackView(url=rec.callback_url, status=rec.callback_status or "pending",  # type: ignore[arg-type]
+                                  attempts=rec.callback_attempts, error=rec.callback_error)
+            if rec.callback_url else None,
+            links=JobLinks(self=base,
+                           result=f"{base}/result" if rec.status == "succeeded" and rec.mode == "repair" else None,
+                           report=f"{base}/report" if rec.has_report else None),
+        )
+
+
+def _ts(value: float | None) -> datetime | None:
+    return datetime.fromtimestamp(value, UTC) if value is not None else None
+
+
+class JobList(BaseModel):
+    items: list[JobView]
+    next_cursor: str | None = Field(description="Pass as ?cursor= for the next (older) page; null at the end.")
+
+
+class Health(BaseModel):
+    status: Literal["ok", "unavailable"]
+    checks: dict[str, str] = Field(default_factory=dict)

@@ -1,0 +1,84 @@
+"""One Settings object for the API, the worker and the CLI (env prefix ``PRINTPREP_``).
+
+Built lazily by :func:`get_settings` (FastAPI's own pattern); tests pass a ``Settings``
+to ``create_app`` or override the dependency instead of mutating the environment.
+
+Every field is also an environment variable: ``PRINTPREP_DATA_DIR``, ``PRINTPREP_DATABASE_URL``,
+``PRINTPREP_API_KEYS=key1,key2``, ``PRINTPREP_REPAIR__EPSILON=0.3`` (nested repair defaults) ...
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+from worker.repair.params import OutputFormat, RepairParams
+
+MiB = 1024 * 1024
+GiB = 1024 * MiB
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="PRINTPREP_", env_nested_delimiter="__", extra="ignore")
+
+    data_dir: Path = Field(Path("data"), description="Blobs (uploads, results, reports), and the embedded "
+                           "SQLite job records and queue unless URLs are given.")
+    database_url: str | None = Field(None, description="Job records: sqlite:///… or postgresql://…; "
+                                     "default sqlite in the data dir.")
+    database_schema: str | None = Field(None, description="PostgreSQL schema of the job tables (created if missing).")
+    queue_url: str | None = Field(None, description="Queue: redis://… (RedisHuey); default SqliteHuey in the data dir.")
+    queue_name: str = Field("printprep", description="Huey name; also the Redis key prefix.")
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+    workers: int = Field(1, ge=1, description="Jobs one worker process runs at a time.")
+    log_level: str = "info"
+
+    max_upload_bytes: int = Field(512 * MiB, ge=1)
+    max_queue_depth: int = Field(1000, ge=0, description="Queued jobs before POST answers 429.")
+    job_timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one repair.")
+    job_memory_limit_bytes: int = Field(4 * GiB, ge=16 * MiB, description="Address-space limit of one repair.")
+    lease_s: float = Field(30.0, gt=0, description="A running job whose lease is this old is presumed lost.")
+    heartbeat_s: float = Field(5.0, gt=0, description="How often a worker renews the lease of its jobs.")
+    max_attempts: int = Field(3, ge=1, description="Runs of a job whose worker died before it is failed.")
+    retry_after_s: int = Field(2, ge=0, description="Retry-After on queued and running jobs.")
+    queue_full_retry_after_s: int = Field(30, ge=0, description="Retry-After on 429.")
+
+    api_keys: Annotated[list[str], NoDecode] = Field(default_factory=list, description="Comma-separated; "
+                                                     "when set, every /v1 request needs one.")
+    cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list, description="Comma-separated.")
+
+    callback_timeout_s: float = Field(10.0, gt=0)
+    callback_attempts: int = Field(5, ge=1)
+    callback_backoff_s: float = Field(1.0, ge=0, description="First retry delay; doubles each attempt.")
+
+    default_format: OutputFormat = "stl"
+    repair: RepairParams = Field(default_factory=RepairParams, description="Defaults of the repair parameters.")
+
+    child_delay_s: float = Field(0.0, ge=0, description="Test and benchmark aid: each repair process sleeps "
+                                 "this long before it starts (makes jobs slow deterministically).")
+
+    @field_validator("api_keys", "cors_origins", mode="before")
+    @classmethod
+    def _split_commas(cls, value: object) -> object:
+        if isinstance(value, str):
+            return [part.strip() for part in value.split(",") if part.strip()]
+        return value
+
+    @property
+    def sqlalchemy_url(self) -> str:
+        """The job-store URL in SQLAlchemy's spelling (``postgresql://`` → psycopg 3 driver)."""
+        url = self.database_url or f"sqlite:///{(self.data_dir / 'jobs.sqlite3').resolve()}"
+        for prefix in ("postgresql://", "postgres://"):
+            if url.startswith(prefix):
+                return "postgresql+psycopg://" + url[len(prefix):]
+        return url
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

@@ -1,0 +1,209 @@
+"""Receive an upload: stream the request body to a staging file, never holding it in memory.
+
+Two request shapes:
+
+- a raw body whose Content-Type is a mesh media type (``model/stl``, ``application/sla``,
+  ``model/3mf``, ``model/obj``) or ``application/octet-stream`` (sniffed);
+- ``multipart/form-data`` with a ``file`` part and optional option fields, parsed as it
+  streams (python-multipart's push parser), the file part going straight to disk.
+
+Bytes are hashed (SHA-256) and counted on the way; passing the size limit stops the
+transfer, removes the partial file and answers 413. Disk writes and hashing run in worker
+threads, in blocks of about 1 MiB, so the event loop keeps serving other requests.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from anyio import to_thread
+from fastapi import Request
+from python_multipart.multipart import MultipartParser, parse_options_header
+
+from .blobs import BlobStore, StagedFile
+from .errors import EmptyUpload, MissingFile, Unprocessable, UnsupportedMediaType, UploadTooLarge
+from .framing import MEDIA_TYPES, MeshFormat, check_framing
+
+_FLUSH_BYTES = 1024 * 1024
+_MAX_FIELD_BYTES = 64 * 1024
+_MAX_FIELDS = 64
+_UNSAFE_FILENAME = re.compile(r"[\x00-\x1f\x7f]")
+
+
+@dataclass
+class ReceivedUpload:
+    staged: StagedFile
+    format: MeshFormat
+    content_type: str
+    filename: str | None
+    fields: dict[str, list[str]] = field(default_factory=dict)
+
+
+def _media_type(header: str) -> str:
+    return header.split(";", 1)[0].strip().lower()
+
+
+def clean_filename(raw: str | None) -> str | None:
+    """A client filename reduced to a display name: last path component, no control characters."""
+    if not raw:
+        return None
+    name = _UNSAFE_FILENAME.sub("", re.split(r"[\\/]", raw)[-1]).strip()
+    return name[:255] or None
+
+
+def too_large(limit: int) -> UploadTooLarge:
+    return UploadTooLarge(f"the upload is larger than the limit of {limit} bytes")
+
+
+def check_request_shape(request: Request, limit: int) -> str:
+    """415 / 413 before a byte of the body is read; returns the media type."""
+    media = _media_type(request.headers.get("content-type", ""))
+    if media != "multipart/form-data" and media not in MEDIA_TYPES:
+        raise UnsupportedMediaType(
+            f"unsupported content type {media or '(none)'!r}; send multipart/form-data with a 'file' part, "
+            "or a raw body as " + ", ".join(sorted(MEDIA_TYPES)))
+    length = request.headers.get("content-length")
+    if length is not None and length.isdigit() and int(length) > limit + (64 * 1024 if media.startswith(
+            "multipart/") else 0):
+        raise too_large(limit)
+    return media
+
+
+class _Flusher:
+    """Batches body bytes and writes them to the staging file in a worker thread."""
+
+    def __init__(self, staged: StagedFile):
+        self.staged = staged
+        self.pending: list[bytes] = []
+        self.pending_size = 0
+
+    def add(self, data: bytes) -> None:
+        if data:
+            self.pending.append(data)
+            self.pending_size += len(data)
+
+    async def flush(self, force: bool = False) -> None:
+        if self.pending and (force or self.pending_size >= _FLUSH_BYTES):
+            block = b"".join(self.pending)
+            self.pending.clear()
+            self.pending_size = 0
+            if not await to_thread.run_sync(self.staged.write, block):
+                raise too_large(self.staged.limit)
+
+
+async def _receive_raw(request: Request, staged: StagedFile) -> None:
+    flusher = _Flusher(staged)
+    async for chunk in request.stream():
+        flusher.add(chunk)
+        await flusher.flush()
+    await flusher.flush(force=True)
+
+
+class _MultipartSink:
+    """python-multipart callbacks: the ``file`` part to the flusher, other parts to ``fields``."""
+
+    def __init__(self, flusher: _Flusher):
+        self.flusher = flusher
+        self.fields: dict[str, list[str]] = {}
+        self.filename: str | None = None
+        self.file_content_type: str | None = None
+        self.seen_file = False
+        self._header_field = b""
+        self._header_value = b""
+        self._headers: dict[bytes, bytes] = {}
+        self._name: str | None = None
+        self._is_file = False
+        self._value = bytearray()
+
+    def callbacks(self) -> dict:
+        return {name: getattr(self, name) for name in (
+            "on_part_begin", "on_part_data", "on_part_end", "on_header_field", "on_header_value",
+            "on_header_end", "on_headers_finished")}
+
+    def on_part_begin(self) -> None:
+        self._headers = {}
+        self._value = bytearray()
+        self._is_file = False
+        self._name = None
+
+    def on_header_field(self, data: bytes, start: int, end: int) -> None:
+        self._header_field += data[start:end]
+
+    def on_header_value(self, data: bytes, start: int, end: int) -> None:
+        self._header_value += data[start:end]
+
+    def on_header_end(self) -> None:
+        self._headers[self._header_field.strip().lower()] = self._header_value.strip()
+        self._header_field = self._header_value = b""
+
+    def on_headers_finished(self) -> None:
+        _, params = parse_options_header(self._headers.get(b"content-disposition", b""))
+        name = params.get(b"name", b"").decode("utf-8", "replace")
+        self._name = name
+        if name == "file":
+            if self.seen_file:
+                raise Unprocessable("more than one 'file' part", code="invalid_request")
+            self.seen_file = self._is_file = True
+            raw_name = params.get(b"filename")
+            self.filename = clean_filename(raw_name.decode("utf-8", "replace")) if raw_name else None
+            ctype = self._headers.get(b"content-type")
+            self.file_content_type = _media_type(ctype.decode("latin-1")) if ctype else None
+        elif sum(map(len, self.fields.values())) >= _MAX_FIELDS:
+            raise Unprocessable("too many form fields", code="invalid_request")
+
+    def on_part_data(self, data: bytes, start: int, end: int) -> None:
+        if self._is_file:
+            self.flusher.add(data[start:end])
+        else:
+            self._value += data[start:end]
+            if len(self._value) > _MAX_FIELD_BYTES:
+                raise Unprocessable(f"form field {self._name!r} is too long", code="invalid_request")
+
+    def on_part_end(self) -> None:
+        if not self._is_file and self._name:
+            self.fields.setdefault(self._name, []).append(self._value.decode("utf-8", "replace"))
+
+
+async def _receive_multipart(request: Request, staged: StagedFile) -> _MultipartSink:
+    _, params = parse_options_header(request.headers.get("content-type", ""))
+    boundary = params.get(b"boundary")
+    if not boundary:
+        raise Unprocessable("multipart/form-data without a boundary", code="invalid_request")
+    flusher = _Flusher(staged)
+    sink = _MultipartSink(flusher)
+    parser = MultipartParser(boundary, sink.callbacks())  # type: ignore[arg-type]
+    async for chunk in request.stream():
+        try:
+            parser.write(chunk)
+        except ValueError as exc:  # python-multipart's MultipartParseError is a ValueError
+            raise Unprocessable(f"malformed multipart body: {exc}", code="invalid_request") from exc
+        await flusher.flush()
+    parser.finalize()
+    await flusher.flush(force=True)
+    if not sink.seen_file:
+        raise MissingFile("multipart upload without a 'file' part")
+    return sink
+
+
+async def receive_upload(request: Request, blobs: BlobStore, limit: int) -> ReceivedUpload:
+    """Stream the body to staging and check its framing. The caller owns ``staged`` afterwards."""
+    media = check_request_shape(request, limit)
+    staged = StagedFile(blobs.new_staging_file(), limit)
+    try:
+        if media == "multipart/form-data":
+            sink = await _receive_multipart(request, staged)
+            content_type = sink.file_content_type or "application/octet-stream"
+            filename, fields = sink.filename, sink.fields
+        else:
+            await _receive_raw(request, staged)
+            content_type, filename, fields = media, None, {}
+        staged.close()
+        if staged.size == 0:
+            raise EmptyUpload("the upload is empty")
+        fmt = await to_thread.run_sync(check_framing, staged.path, staged.size, staged.head,
+                                       MEDIA_TYPES.get(content_type))
+    except BaseException:
+        staged.discard()
+        raise
+    return ReceivedUpload(staged, fmt, content_type, filename, fields)

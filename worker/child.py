@@ -1,0 +1,104 @@
+"""The repair process: one per job run, forked from a forkserver that has the pipeline imported.
+
+It limits its own address space (``RLIMIT_AS``) first, dies with its parent
+(``PR_SET_PDEATHSIG``), runs the pipeline and tells the supervisor over a pipe::
+
+    ("progress", stage, fraction)      as the pipeline reports stages
+    ("done", report_status)            report written to spec.report_path
+    ("error", code, message)           InvalidMeshError and friends (their .code), memory_limit,
+                                       internal_error
+
+The supervisor (``worker.executor``) turns a silent death into ``worker_crash`` and a
+run past the wall clock into ``timeout``. This module imports nothing heavy at top level:
+the supervisor pickles a reference to :func:`run_child`, and the forkserver preloads
+``worker.repair.pipeline``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import resource
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from typing import Any
+
+MEMORY_EXIT = 86  # exit status after a MemoryError the child could not report
+
+PRELOAD = ["worker.repair.pipeline"]
+
+
+@dataclass(frozen=True)
+class ChildSpec:
+    mode: str  # "repair" | "analyze"
+    input_path: str
+    outputs: dict[str, str]  # format -> path
+    report_path: str
+    params: dict[str, Any]
+    memory_limit_bytes: int
+    delay_s: float = 0.0
+
+
+def _die_with_parent() -> None:
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL("libc.so.6", use_errno=True)
+            libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except OSError:
+            pass
+    if os.getppid() == 1:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def run_child(spec: ChildSpec, conn: Connection) -> None:
+    _die_with_parent()
+    resource.setrlimit(resource.RLIMIT_AS, (spec.memory_limit_bytes, spec.memory_limit_bytes))
+    try:
+        _run(spec, conn)
+    except MemoryError:
+        try:
+            conn.send(("error", "memory_limit", f"the repair exceeded its memory limit of "
+                                                f"{spec.memory_limit_bytes / 2**20:.0f} MiB"))
+        except BaseException:
+            os._exit(MEMORY_EXIT)
+    finally:
+        conn.close()
+
+
+def _run(spec: ChildSpec, conn: Connection) -> None:
+    if spec.delay_s:
+        time.sleep(spec.delay_s)
+    from worker.repair.errors import RepairError
+    from worker.repair.params import RepairParams
+    from worker.repair.pipeline import analyze_file, repair_file
+
+    def progress(stage: str, fraction: float) -> None:
+        conn.send(("progress", str(stage), float(fraction)))
+
+    try:
+        params = RepairParams.model_validate(spec.params)
+        if spec.mode == "analyze":
+            report = analyze_file(spec.input_path, params=params, progress=progress)
+        else:
+            report = repair_file(spec.input_path, spec.outputs, params=params, progress=progress)  # type: ignore[arg-type]
+        with open(spec.report_path, "w") as fh:
+            fh.write(report.model_dump_json(indent=1))
+    except MemoryError:
+        raise
+    except RepairError as exc:
+        conn.send(("error", exc.code, str(exc) or type(exc).__name__))
+        return
+    except Exception as exc:  # a bug or an unforeseen input: fail this job, say what happened
+        if _looks_like_address_space_exhaustion(exc):
+            raise MemoryError(str(exc)) from exc
+        conn.send(("error", "internal_error", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("done", report.status))
+
+
+def _looks_like_address_space_exhaustion(exc: Exception) -> bool:
+    text = str(exc).lower()
+    return isinstance(exc, OSError) and exc.errno == 12 or "cannot allocate memory" in text or "bad_alloc" in text

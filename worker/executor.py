@@ -1,0 +1,266 @@
+"""Run one job: claim it, supervise its repair process, record how it ended.
+
+The repair runs in a child process (``worker.child``), forked from a forkserver that has
+the pipeline imported, so a run starts in milliseconds and a crash in native code, a
+runaway allocation or an endless loop ends that run only:
+
+    wall clock past job_timeout_s        → failed, timeout       (child killed)
+    MemoryError under RLIMIT_AS          → failed, memory_limit
+    death by a signal / silent exit      → failed, worker_crash
+    InvalidMeshError and subclasses      → failed, their code    (invalid_mesh, empty_mesh, …)
+    report status refused / unverified   → failed, refused / unverified (the report is kept)
+    cancel requested                     → canceled              (child killed)
+
+While it runs, the supervisor renews the job's lease every ``heartbeat_s`` and writes the
+stage and progress the child reports. Huey does not redeliver the message of a worker that
+died, so :meth:`JobExecutor.reap` (run periodically by every worker) re-queues jobs whose
+lease expired, or fails them with ``worker_lost`` after ``max_attempts`` runs.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import shutil
+import signal
+import socket
+import threading
+import time
+from multiprocessing import forkserver
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+from app import metrics
+from app.blobs import BlobStore
+from app.queue import JobQueue
+from app.schemas import JobSummary
+from app.settings import Settings
+from app.store import JobRecord, JobStore, Outcome, Reaped
+from worker.repair.report import RepairReport
+
+from .callbacks import deliver_callback
+from .child import MEMORY_EXIT, PRELOAD, ChildSpec, run_child
+
+log = logging.getLogger(__name__)
+
+_POLL_S = 0.1
+_PROGRESS_WRITE_S = 0.5
+_CANCEL_CHECK_S = 1.0
+_STATUS_BY_REPORT = {"repaired": "succeeded", "already_solid": "succeeded", "analyzed": "succeeded",
+                     "refused": "failed", "unverified": "failed"}
+
+
+class JobExecutor:
+    """Runs jobs by id (the queue task calls :meth:`run`) and reaps jobs of dead workers."""
+
+    def __init__(self, settings: Settings, store: JobStore, blobs: BlobStore, queue: JobQueue):
+        self.settings = settings
+        self.store = store
+        self.blobs = blobs
+        self.queue = queue
+        self.worker_id = f"{socket.gethostname()}:{os.getpid()}"
+        self._ctx = multiprocessing.get_context("forkserver")
+        self._stopping = threading.Event()
+        self._children: dict[str, multiprocessing.process.BaseProcess] = {}
+        self._lock = threading.Lock()
+        self._reaper: threading.Thread | None = None
+
+    # --- lifecycle ----------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Start the forkserver (it imports the pipeline once) and the reaper thread."""
+        self._ctx.set_forkserver_preload(PRELOAD)
+        forkserver.ensure_running()
+        self._reaper = threading.Thread(target=self._reap_loop, name="printprep-reaper", daemon=True)
+        self._reaper.start()
+
+    def shutdown(self) -> None:
+        """Stop: running jobs are killed and put back on the queue (their attempt not counted)."""
+        self._stopping.set()
+
+    def child_pids(self) -> dict[str, int]:
+        """Pids of the repair processes running now, by job id (for operators and tests)."""
+        with self._lock:
+            return {job_id: p.pid for job_id, p in self._children.items() if p.pid is not None}
+
+    # --- reaping ------------------------------------------------------------------------------
+
+    def _reap_loop(self) -> None:
+        interval = min(self.settings.heartbeat_s, self.settings.lease_s / 2)
+        while not self._stopping.wait(interval):
+            try:
+                self.reap()
+            except Exception:  # a database hiccup must not end the reaper
+                log.exception("reaping failed")
+
+    def reap(self) -> list[Reaped]:
+        reaped = self.store.reap(max_attempts=self.settings.max_attempts)
+        for item in reaped:
+            log.warning("job %s: lease expired, now %s", item.job_id, item.status)
+            if item.status == "queued":
+                self.queue.enqueue(item.job_id)
+            else:
+                self.store.add_counters(metrics.finished_increment(item.status, _error_code(self.store, item)))
+                self._callback(item.job_id)
+        return reaped
+
+    # --- running ------------------------------------------------------------------------------
+
+    def run(self, job_id: str) -> None:
+        rec = self.store.claim(job_id, worker=self.worker_id, lease_s=self.settings.lease_s)
+        if rec is None:
+            log.info("job %s: not queued any more (canceled, deleted or taken); skipped", job_id)
+            return
+        assert rec.lease_token is not None
+        log.info("job %s: attempt %d on %s", job_id, rec.attempts, self.worker_id)
+        run_dir = self.blobs.run_dir(job_id, rec.lease_token)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            outcome = self._run_child(rec, run_dir)
+        except Exception as exc:  # our own failure (disk, database): fail the job, keep the worker
+            log.exception("job %s: supervisor error", job_id)
+            outcome = Outcome("failed", "internal_error", f"{type(exc).__name__}: {exc}")
+        if outcome is None:  # shutting down: give the job back
+            if self.store.release(job_id, rec.lease_token):
+                self.queue.enqueue(job_id)
+            shutil.rmtree(run_dir, ignore_errors=True)
+            return
+        if not self.store.finish(job_id, rec.lease_token, outcome):
+            log.warning("job %s: lease lost before the result was recorded; result dropped", job_id)
+            shutil.rmtree(run_dir, ignore_errors=True)
+            return
+        self._clean_run_dirs(job_id)
+        self.store.add_counters({**metrics.stage_increments(outcome.timings),
+                                 **metrics.finished_increment(outcome.status, outcome.error_code)})
+        log.info("job %s: %s%s", job_id, outcome.status, f" ({outcome.error_code})" if outcome.error_code else "")
+        if rec.callback_url:
+            self._callback(job_id)
+
+    def _run_child(self, rec: JobRecord, run_dir: Path) -> Outcome | None:
+        s = self.settings
+        spec = ChildSpec(
+            mode=rec.mode,
+            input_path=str(self.blobs.input_path(rec.id, rec.upload_format)),
+            outputs={fmt: str(run_dir / f"result.{fmt}") for fmt in rec.formats},
+            report_path=str(run_dir / "report.json"),
+            params=rec.options.get("params", {}),
+            memory_limit_bytes=s.job_memory_limit_bytes,
+            delay_s=s.child_delay_s,
+        )
+        receiver, sender = self._ctx.Pipe(duplex=False)
+        proc = self._ctx.Process(target=run_child, args=(spec, sender), name=f"repair-{rec.id[:8]}")
+        started = time.monotonic()
+        proc.start()
+        sender.close()
+        with self._lock:
+            self._children[rec.id] = proc
+        try:
+            verdict = self._supervise(rec, proc, receiver, started)
+        finally:
+            with self._lock:
+                self._children.pop(rec.id, None)
+            if proc.is_alive():
+                proc.kill()
+            proc.join()
+            receiver.close()
+        wall = time.monotonic() - started
+        if verdict is None:
+            return None
+        timings = {"queue_wait": max(0.0, (rec.started_at or rec.created_at) - rec.created_at), "run": wall}
+        if isinstance(verdict, Outcome):
+            return Outcome(verdict.status, verdict.error_code, verdict.error_message, timings=timings)
+        kind, *payload = verdict
+        if kind == "done":
+            return self._adopt_results(rec, run_dir, timings)
+        if kind == "error":
+            code, message = payload
+            return Outcome("failed", code, message, timings=timings)
+        return Outcome("failed", *self._death(proc.exitcode), timings=timings)
+
+    def _supervise(self, rec: JobRecord, proc: Any, receiver: Connection, started: float) -> Any:
+        """Wait for the child's verdict; ``("done",)``, ``("error", code, msg)``, ``("died",)``,
+        an Outcome (timeout, canceled), or None (shutting down)."""
+        s = self.settings
+        token = rec.lease_token or ""
+        deadline = started + s.job_timeout_s
+        last_beat = last_cancel_check = last_write = started
+        stage, progress, dirty = "starting", 0.0, False
+        while True:
+            try:
+                if receiver.poll(_POLL_S):
+                    msg = receiver.recv()
+                    if msg[0] == "progress":
+                        stage, progress, dirty = msg[1], msg[2], True
+                    else:
+                        return tuple(msg)
+            except (EOFError, OSError):  # the child closed its end: it is exiting without a verdict
+                proc.join(timeout=5)
+                return ("died",)
+            now = time.monotonic()
+            if now >= deadline:
+                proc.kill()
+                return Outcome("failed", "timeout", f"the repair exceeded its wall-clock limit of {s.job_timeout_s:g} s")
+            if self._stopping.is_set():
+                proc.kill()
+                return None
+            if now - last_beat >= s.heartbeat_s or (dirty and now - last_write >= _PROGRESS_WRITE_S):
+                beat = self.store.heartbeat(rec.id, token, lease_s=s.lease_s,
+                                            stage=stage if dirty else None, progress=progress if dirty else None)
+                last_beat = last_write = last_cancel_check = now
+                dirty = False
+                if not beat.owned:
+                    proc.kill()
+                    return Outcome("failed", "worker_lost", "the lease was lost while running")
+                if beat.cancel_requested:
+                    proc.kill()
+                    return Outcome("canceled", "canceled", "canceled by the client while running")
+            elif now - last_cancel_check >= _CANCEL_CHECK_S:
+                last_cancel_check = now
+                current = self.store.get(rec.id)
+                if current is None or current.cancel_requested:
+                    proc.kill()
+                    return Outcome("canceled", "canceled", "canceled by the client while running")
+
+    @staticmethod
+    def _death(exitcode: int | None) -> tuple[str, str]:
+        if exitcode == MEMORY_EXIT:
+            return "memory_limit", "the repair ran out of memory under its limit"
+        if exitcode is not None and exitcode < 0:
+            name = signal.Signals(-exitcode).name
+            hint = " (perhaps the kernel's out-of-memory killer)" if -exitcode == signal.SIGKILL else ""
+            return "worker_crash", f"the repair process died from {name}{hint}"
+        return "worker_crash", f"the repair process exited with status {exitcode} without a result"
+
+    def _adopt_results(self, rec: JobRecord, run_dir: Path, timings: dict[str, float]) -> Outcome:
+        report = RepairReport.model_validate_json((run_dir / "report.json").read_text())
+        summary = JobSummary.from_report(report, rec.mode).model_dump(mode="json")
+        timings = {**timings, **{k: float(v) for k, v in report.timings.items()}}
+        status = _STATUS_BY_REPORT.get(report.status, "failed")
+        os.replace(run_dir / "report.json", self.blobs.report_path(rec.id))
+        if status == "succeeded":
+            for fmt in rec.formats:
+                os.replace(run_dir / f"result.{fmt}", self.blobs.result_path(rec.id, fmt))
+            return Outcome("succeeded", summary=summary, timings=timings, has_report=True)
+        why = report.reason or "; ".join(report.verification.reasons)
+        message = {"refused": "the input bounds no volume; nothing to repair into a solid",
+                   "unverified": "the repaired mesh failed verification"}.get(report.status, report.status)
+        return Outcome("failed", report.status, f"{message}: {why}" if why else message,
+                       summary=summary, timings=timings, has_report=True)
+
+    def _clean_run_dirs(self, job_id: str) -> None:
+        for path in self.blobs.job_dir(job_id).glob("run-*"):
+            shutil.rmtree(path, ignore_errors=True)
+
+    def _callback(self, job_id: str) -> None:
+        rec = self.store.get(job_id)
+        if rec is not None and rec.callback_url:
+            threading.Thread(target=deliver_callback, args=(self.store, self.settings, job_id),
+                             name=f"callback-{job_id[:8]}", daemon=True).start()
+
+
+def _error_code(store: JobStore, item: Reaped) -> str | None:
+    rec = store.get(item.job_id)
+    return rec.error_code if rec else None
+

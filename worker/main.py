@@ -1,0 +1,85 @@
+"""The worker process: the queue instance, the task and the executor wired together.
+
+``printprep worker`` runs :func:`run_worker`; tests start a :class:`Worker` in-process
+(``start()`` / ``stop()``), which runs the same threads without touching signals.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+
+from huey.consumer import Consumer
+
+from app.blobs import BlobStore
+from app.queue import HueyJobQueue, open_queue
+from app.settings import Settings
+from app.store import SqlJobStore, open_store
+
+from .executor import JobExecutor
+
+log = logging.getLogger(__name__)
+
+# Parallelism comes from concurrent jobs; keep each repair's numeric libraries single-threaded.
+_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+class _Consumer(Consumer):
+    """Huey's consumer, stopping our executor first (so running jobs are handed back) and
+    installing signal handlers only when it runs in the main thread."""
+
+    def __init__(self, huey, executor: JobExecutor, **options):
+        super().__init__(huey, **options)
+        self.executor = executor
+
+    def stop(self, graceful: bool = False) -> None:
+        self.executor.shutdown()
+        super().stop(graceful=True)
+
+    def _set_signal_handlers(self) -> None:
+        if threading.current_thread() is threading.main_thread():
+            super()._set_signal_handlers()
+
+
+class Worker:
+    def __init__(self, settings: Settings):
+        for name in _THREAD_ENV:
+            os.environ.setdefault(name, "1")
+        self.settings = settings
+        self.blobs = BlobStore(settings.data_dir)
+        self.blobs.ensure()
+        self.store: SqlJobStore = open_store(settings)
+        self.store.create_schema()
+        self.queue: HueyJobQueue = open_queue(settings, handler=lambda job_id: self.executor.run(job_id))
+        self.executor = JobExecutor(settings, self.store, self.blobs, self.queue)
+        self.consumer = _Consumer(
+            self.queue.huey, self.executor, workers=settings.workers, worker_type="thread", periodic=False,
+            initial_delay=0.05, backoff=1.5, max_delay=0.5, check_worker_health=True, health_check_interval=5,
+        )
+
+    def start(self) -> None:
+        self.executor.start()
+        self.executor.reap()  # jobs a previous, dead worker left running
+        self.consumer.start()
+        log.info("worker %s: %d slot(s), queue %s, store %s", self.executor.worker_id, self.settings.workers,
+                 self.settings.queue_url or "sqlite", self.store.engine.url.render_as_string(hide_password=True))
+
+    def stop(self) -> None:
+        self.consumer.stop(graceful=True)
+        self.queue.close()
+        self.store.dispose()
+
+    def run(self) -> None:
+        """Run until SIGINT/SIGTERM (huey's consumer loop), then hand running jobs back."""
+        self.executor.start()
+        self.executor.reap()
+        try:
+            self.consumer.run()
+        finally:
+            self.queue.close()
+            self.store.dispose()
+
+
+def run_worker(settings: Settings) -> None:
+    Worker(settings).run()

@@ -44,26 +44,26 @@ class SplitResult:
 def _corner_neighbors(faces: np.ndarray) -> tuple[np.ndarray, int]:
     """The corners joined to each corner through the manifold edges of its face at its vertex.
 
-    returns : ((3m, 2) int64, number of edges with 3+ faces) — corner c = 3f + j is face f
-    at vertex faces[f, j]; a corner with no neighbour across an edge lists itself
+    returns : ((3m, d) int64, number of edges with 3+ faces) — corner c = 3f + j is face f
+    at vertex faces[f, j]; a corner with no neighbour across an edge lists itself. d = 1
+    when every manifold edge is consistent (joins across the edge leaving each corner
+    cover those across the edge entering it), else 2.
     """
     adj = edge_face_adjacency(faces)
     src = faces.reshape(-1)
-    twin = adj.twin
     corners = np.arange(len(src), dtype=np.int64)
-    has = twin >= 0
-    t = np.where(has, twin, 0)
-    # half-edge c leaves the corner c; its twin t either enters that vertex (consistent,
-    # corner next(t)) or leaves it too (inconsistent, corner t)
-    across_out = np.where(src[t] == src, t, next_halfedge(t))
-    # half-edge p = prev(c) enters corner c; its twin leaves (consistent) or enters it
-    p = next_halfedge(next_halfedge(corners))
-    tp = np.where(twin[p] >= 0, twin[p], 0)
-    across_in = np.where(src[tp] == src, tp, next_halfedge(tp))
-    out = np.empty((len(src), 2), dtype=np.int64)
-    out[:, 0] = np.where(has, across_out, corners)
-    out[:, 1] = np.where(twin[p] >= 0, across_in, corners)
-    return out, int(np.count_nonzero(adj.count >= 3))
+
+    def across(h: np.ndarray) -> np.ndarray:
+        # the corner at src[c] of the face on the other side of half-edge h of corner c;
+        # a twin running the same way starts there, one running the other way ends there
+        t = np.where(adj.twin[h] >= 0, adj.twin[h], h)
+        return np.where(src[t] == src, t, next_halfedge(t))
+
+    nonmanifold_edges = int(np.count_nonzero(adj.count >= 3))
+    if adj.consistent.all():
+        return across(corners)[:, None], nonmanifold_edges
+    out = np.stack([across(corners), across(next_halfedge(next_halfedge(corners)))], axis=1)
+    return out, nonmanifold_edges
 
 
 def split_nonmanifold(vertices: np.ndarray, faces: np.ndarray) -> SplitResult:

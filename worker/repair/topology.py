@@ -33,9 +33,12 @@ def face_edges(faces: np.ndarray) -> np.ndarray:
     return out.reshape(-1, 2)
 
 
+_NEXT_STEP = np.array([1, 1, -2], dtype=np.int64)
+
+
 def next_halfedge(h: np.ndarray) -> np.ndarray:
     """The half-edge after ``h`` in its face (it starts where ``h`` ends): (k,) int64 → (k,) int64."""
-    return h - h % 3 + (h % 3 + 1) % 3
+    return h + _NEXT_STEP[h % 3]
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,20 @@ class EdgeAdjacency:
         return self.count[self.edge_index]
 
 
+def _sorted_keys(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stable sort of int64 keys ≥ 0: (sorted keys, order)."""
+    ib = max(int(len(key)).bit_length(), 1)
+    kb = int(key.max()).bit_length() if len(key) else 0
+    if kb + ib <= 63:
+        # sorting values is far faster than argsort; the index in the low bits keeps it stable
+        packed = key << ib
+        packed |= np.arange(len(key), dtype=np.int64)
+        packed.sort()
+        return packed >> ib, packed & ((1 << ib) - 1)
+    order = np.argsort(key, kind="stable")
+    return key[order], order
+
+
 def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
     """Sort the undirected edges by endpoint ids and group equal ones (§4).
 
@@ -76,30 +93,29 @@ def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
     """
     f = np.asarray(faces, dtype=np.int64)
     src = f.reshape(-1)
-    dst = face_edges(f)[:, 1]
+    dst = np.column_stack([f[:, 1], f[:, 2], f[:, 0]]).reshape(-1)
     lo = np.minimum(src, dst)
     hi = np.maximum(src, dst)
     n = int(f.max()) + 1 if f.size else 1
     key = lo * n + hi
-    # stable: the two half-edges of a manifold edge come out in increasing order
-    order = np.argsort(key, kind="stable")
-    skey = key[order]
+    # the two half-edges of a manifold edge come out in increasing order
+    skey, order = _sorted_keys(key)
     is_start = np.empty(len(skey), dtype=bool)
     is_start[:1] = True
     np.not_equal(skey[1:], skey[:-1], out=is_start[1:])
     starts = np.flatnonzero(is_start)
-    count = np.diff(np.append(starts, len(skey))).astype(np.int64)
+    count = np.diff(np.append(starts, len(skey)))
     edge_index = np.empty(len(skey), dtype=np.int64)
     edge_index[order] = np.cumsum(is_start) - 1
-    first = order[starts]
-    edges = np.stack([lo[first], hi[first]], axis=1)
+    first_key = skey[starts]
+    edges = np.stack([first_key // n, first_key % n], axis=1)
 
     two = starts[count == 2]
     pairs = np.stack([order[two], order[two + 1]], axis=1)
     twin = np.full(len(skey), -1, dtype=np.int64)
     twin[pairs[:, 0]] = pairs[:, 1]
     twin[pairs[:, 1]] = pairs[:, 0]
-    consistent = src[pairs[:, 0]] == dst[pairs[:, 1]]
+    consistent = src[pairs[:, 0]] != src[pairs[:, 1]]
     return EdgeAdjacency(edges, edge_index, count, twin, pairs, consistent)
 
 
@@ -121,10 +137,14 @@ def fixed_degree_graph(neighbors: np.ndarray) -> csr_matrix:
 
 def canonical_labels(n_labels: int, labels: np.ndarray) -> np.ndarray:
     """Relabel so that labels are numbered by their smallest member: (N,) → (N,) int64."""
+    labels = labels.astype(np.int64, copy=False)
+    if len(labels) == 0:
+        return labels
+    seen = np.maximum.accumulate(labels)
+    if labels[0] == 0 and np.all(labels[1:] <= seen[:-1] + 1):
+        return labels  # scipy's labels already come in this order
     first = np.full(n_labels, len(labels), dtype=np.int64)
     np.minimum.at(first, labels, np.arange(len(labels), dtype=np.int64))
-    if np.all(first[1:] > first[:-1]):
-        return labels.astype(np.int64, copy=False)
     rank = np.empty(n_labels, dtype=np.int64)
     rank[np.argsort(first, kind="stable")] = np.arange(n_labels, dtype=np.int64)
     return rank[labels]

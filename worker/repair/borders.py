@@ -214,14 +214,17 @@ def find_border_loops(faces: np.ndarray, component: np.ndarray) -> BorderLoops:
     order = np.lexsort((position, loop_rank[lab]))
     seq_v = src[order]
     seq_f = bh[order] // 3
-    bounds = np.cumsum(length[loop_order])[:-1]
-    loops_v = np.split(seq_v, bounds)
-    loops_f = np.split(seq_f, bounds)
+    ends = np.cumsum(length[loop_order])
+    begins = ends - length[loop_order]
+    spans = list(zip(begins.tolist(), ends.tolist(), strict=True))
+    loops_v = [seq_v[a:b] for a, b in spans]
+    loops_f = [seq_f[a:b] for a, b in spans]
+    loop_component = comp[seq_f[begins]]
 
     # a cycle is non-simple when one of its vertices starts two of its edges
-    vk = lab * (int(f.max()) + 1) + src
-    svk = np.sort(vk)
-    repeated = np.unique(svk[1:][svk[1:] == svk[:-1]] // (int(f.max()) + 1))
+    nv = int(f.max()) + 1
+    svk = np.sort(lab * nv + src)
+    repeated = np.unique(svk[1:][svk[1:] == svk[:-1]] // nv)
     n_split = len(repeated)
     if n_split:
         nonsimple = set(loop_rank[repeated].tolist())
@@ -239,7 +242,7 @@ def find_border_loops(faces: np.ndarray, component: np.ndarray) -> BorderLoops:
         resort = sorted(range(len(out_v)), key=lambda i: (int(out_v[i][0]), int(out_v[i][1])))
         loops_v = [out_v[i] for i in resort]
         loops_f = [out_f[i] for i in resort]
+        loop_component = comp[np.array([lf[0] for lf in loops_f], dtype=np.int64)]
         log.debug("broke %d non-simple border cycles into simple ones", n_split)
 
-    loop_component = comp[np.array([lf[0] for lf in loops_f], dtype=np.int64)]
     return BorderLoops(tuple(loops_v), loop_component, tuple(loops_f), n_split, n_open)

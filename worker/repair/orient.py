@@ -54,9 +54,11 @@ def _relative_flips(faces: np.ndarray, adj: EdgeAdjacency, seeds: np.ndarray) ->
     nbr_face = np.where(twin >= 0, twin // 3, -1)
     # node m is a virtual root whose children are the seeds; the graph is symmetric
     # except for the root row, so a directed search needs no transpose
-    nbr = np.where(nbr_face >= 0, nbr_face, np.arange(m)[:, None])
-    indptr = np.concatenate([np.arange(0, 3 * m + 1, 3), [3 * m + len(seeds)]]).astype(np.int64)
-    indices = np.concatenate([nbr.reshape(-1), seeds])
+    it = np.int32 if 3 * m + len(seeds) < 2**31 - 1 else np.int64
+    nbr = np.where(nbr_face >= 0, nbr_face, np.arange(m)[:, None]).astype(it)
+    indptr = np.arange(0, 3 * m + 4, 3, dtype=it)
+    indptr[-1] = 3 * m + len(seeds)
+    indices = np.concatenate([nbr.reshape(-1), seeds.astype(it)])
     graph = csr_matrix((np.ones(len(indices)), indices, indptr), shape=(m + 1, m + 1))
     _, pred = breadth_first_order(graph, m, directed=True, return_predecessors=True)
 

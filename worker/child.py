@@ -57,18 +57,21 @@ def run_child(spec: ChildSpec, conn: Connection) -> None:
     _die_with_parent()
     resource.setrlimit(resource.RLIMIT_AS, (spec.memory_limit_bytes, spec.memory_limit_bytes))
     try:
-        _run(spec, conn)
-    except MemoryError:
-        try:
-            conn.send(("error", "memory_limit", f"the repair exceeded its memory limit of "
-                                                f"{spec.memory_limit_bytes / 2**20:.0f} MiB"))
-        except BaseException:
-            os._exit(MEMORY_EXIT)
-    finally:
+        verdict = _run(spec, conn)
+    except BaseException as exc:  # a verdict for everything, so nothing dies silently
+        if isinstance(exc, MemoryError) or _looks_like_address_space_exhaustion(exc):
+            verdict = ("error", "memory_limit",
+                       f"the repair exceeded its memory limit of {spec.memory_limit_bytes / 2**20:.0f} MiB")
+        else:
+            verdict = ("error", "internal_error", f"{type(exc).__name__}: {exc}")
+    try:
+        conn.send(verdict)
         conn.close()
+    except BaseException:
+        os._exit(MEMORY_EXIT if verdict[1] == "memory_limit" else 1)
 
 
-def _run(spec: ChildSpec, conn: Connection) -> None:
+def _run(spec: ChildSpec, conn: Connection) -> tuple[str, ...]:
     if spec.delay_s:
         time.sleep(spec.delay_s)
     from worker.repair.errors import RepairError
@@ -86,19 +89,12 @@ def _run(spec: ChildSpec, conn: Connection) -> None:
             report = repair_file(spec.input_path, spec.outputs, params=params, progress=progress)  # type: ignore[arg-type]
         with open(spec.report_path, "w") as fh:
             fh.write(report.model_dump_json(indent=1))
-    except MemoryError:
-        raise
     except RepairError as exc:
-        conn.send(("error", exc.code, str(exc) or type(exc).__name__))
-        return
-    except Exception as exc:  # a bug or an unforeseen input: fail this job, say what happened
-        if _looks_like_address_space_exhaustion(exc):
-            raise MemoryError(str(exc)) from exc
-        conn.send(("error", "internal_error", f"{type(exc).__name__}: {exc}"))
-        return
-    conn.send(("done", report.status))
+        return ("error", exc.code, str(exc) or type(exc).__name__)
+    return ("done", report.status)
 
 
-def _looks_like_address_space_exhaustion(exc: Exception) -> bool:
+def _looks_like_address_space_exhaustion(exc: BaseException) -> bool:
     text = str(exc).lower()
-    return isinstance(exc, OSError) and exc.errno == 12 or "cannot allocate memory" in text or "bad_alloc" in text
+    return (isinstance(exc, OSError) and exc.errno == 12) or any(
+        marker in text for marker in ("cannot allocate memory", "bad_alloc", "failed to map segment"))

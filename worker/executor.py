@@ -62,6 +62,7 @@ class JobExecutor:
         self.queue = queue
         self.worker_id = f"{socket.gethostname()}:{os.getpid()}"
         self._ctx = multiprocessing.get_context("forkserver")
+        self._ctx.set_forkserver_preload(PRELOAD)
         self._stopping = threading.Event()
         self._children: dict[str, multiprocessing.process.BaseProcess] = {}
         self._lock = threading.Lock()
@@ -71,7 +72,6 @@ class JobExecutor:
 
     def start(self) -> None:
         """Start the forkserver (it imports the pipeline once) and the reaper thread."""
-        self._ctx.set_forkserver_preload(PRELOAD)
         forkserver.ensure_running()
         self._reaper = threading.Thread(target=self._reap_loop, name="printprep-reaper", daemon=True)
         self._reaper.start()

@@ -118,6 +118,14 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     settings = _settings(args)
     _logging(settings.log_level)
     worker = _WorkerChild(settings)
+
+    def _exit(signum: int, frame: object) -> None:
+        raise SystemExit(0)
+
+    # uvicorn restores these handlers when it stops and re-raises the signal it caught:
+    # turn that into SystemExit so the worker is stopped below.
+    signal.signal(signal.SIGTERM, _exit)
+    signal.signal(signal.SIGINT, _exit)
     worker.start()
     try:
         _serve_api(settings)

@@ -1,0 +1,232 @@
+"""The job executor with real repair processes (forkserver children), real store, queue, blobs.
+
+Jobs are put in place the way the API does it (record + upload file + queue message), then
+run by ``JobExecutor.run`` in this process, as a queue worker thread would.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import threading
+import time
+from collections.abc import Iterator
+from http.server import BaseHTTPRequestHandler, HTTPServer
+
+import pytest
+
+from app.main import create_services
+from app.settings import Settings
+from app.store import NewJob
+from worker.executor import JobExecutor
+
+from .conftest import wait_until
+from .meshes import cube_missing_face_stl, cube_stl, sphere_stl_of_size, stl_bytes
+
+MiB = 1024 * 1024
+
+
+def put_job(services, body: bytes, *, mode: str = "repair", formats: tuple[str, ...] = ("stl",),
+            callback_url: str | None = None) -> str:
+    job = NewJob(owner="", mode=mode, options={"params": services.settings.repair.model_dump(mode="json")},  # type: ignore[arg-type]
+                 formats=formats if mode == "repair" else (), upload_size=len(body),
+                 upload_sha256=hashlib.sha256(body).hexdigest(), upload_format="stl",
+                 upload_content_type="model/stl", callback_url=callback_url)
+    rec, _ = services.store.create(job)
+    path = services.blobs.input_path(rec.id, "stl")
+    path.parent.mkdir(parents=True)
+    path.write_bytes(body)
+    return rec.id
+
+
+@pytest.fixture
+def executor_for(tmp_path):
+    made: list[JobExecutor] = []
+
+    def make(**overrides) -> tuple[JobExecutor, object]:
+        settings = Settings(data_dir=tmp_path / "data", heartbeat_s=0.2, lease_s=2.0, **overrides)
+        services = create_services(settings)
+        executor = JobExecutor(settings, services.store, services.blobs, services.queue)
+        made.append(executor)
+        return executor, services
+
+    yield make
+    for executor in made:
+        executor.shutdown()
+
+
+def test_run_job_analyze_succeeds_with_report(executor_for):
+    executor, services = executor_for()
+    job_id = put_job(services, cube_stl(), mode="analyze")
+    executor.run(job_id)
+    rec = services.store.get(job_id)
+    assert rec.status == "succeeded", rec
+    assert rec.attempts == 1 and rec.progress == 1.0 and rec.lease_token is None
+    assert rec.has_report and rec.summary["repair_status"] == "analyzed"
+    report = json.loads(services.blobs.report_path(job_id).read_text())
+    assert report["status"] == "analyzed" and report["input"]["triangles_read"] == 12
+    assert rec.timings["run"] > 0 and rec.timings["queue_wait"] >= 0
+    assert not list(services.blobs.job_dir(job_id).glob("run-*"))
+
+
+def test_run_job_repair_writes_every_requested_format(executor_for):
+    import trimesh
+
+    executor, services = executor_for()
+    formats = ("stl", "obj", "ply", "3mf")
+    job_id = put_job(services, cube_missing_face_stl(), formats=formats)
+    executor.run(job_id)
+    rec = services.store.get(job_id)
+    assert rec.status == "succeeded", (rec.error_code, rec.error_message)
+    assert rec.summary["watertight"] and rec.summary["holes"] == 1
+    for fmt in ("stl", "obj", "ply"):
+        mesh = trimesh.load(services.blobs.result_path(job_id, fmt), process=True, force="mesh")
+        assert mesh.is_watertight and mesh.volume == pytest.approx(1000.0, rel=1e-6), fmt
+    assert services.blobs.result_path(job_id, "3mf").read_bytes()[:2] == b"PK"
+
+
+def test_run_job_over_wall_clock_fails_with_timeout(executor_for):
+    executor, services = executor_for(child_delay_s=30.0, job_timeout_s=0.5)
+    job_id = put_job(services, cube_stl())
+    t0 = time.monotonic()
+    executor.run(job_id)
+    rec = services.store.get(job_id)
+    assert time.monotonic() - t0 < 10
+    assert (rec.status, rec.error_code) == ("failed", "timeout")
+    assert "0.5 s" in rec.error_message and not rec.has_report
+
+
+def test_run_job_over_memory_limit_fails_with_memory_limit(executor_for):
+    # 64 MiB of address space is less than the preloaded interpreter already maps, so the
+    # first sizeable allocation (loading a 5 MB mesh) fails.
+    executor, services = executor_for(job_memory_limit_bytes=64 * MiB)
+    job_id = put_job(services, sphere_stl_of_size(5 * MiB))
+    executor.run(job_id)
+    rec = services.store.get(job_id)
+    assert (rec.status, rec.error_code) == ("failed", "memory_limit"), rec.error_message
+
+
+def _run_in_thread(executor, job_id) -> threading.Thread:
+    t = threading.Thread(target=executor.run, args=(job_id,), daemon=True)
+    t.start()
+    return t
+
+
+def test_run_job_child_killed_by_signal_fails_with_worker_crash(executor_for):
+    executor, services = executor_for(child_delay_s=30.0)
+    job_id = put_job(services, cube_stl())
+    t = _run_in_thread(executor, job_id)
+    pid = wait_until(lambda: executor.child_pids().get(job_id), 20, "repair process")
+    os.kill(pid, signal.SIGSEGV)
+    t.join(20)
+    rec = services.store.get(job_id)
+    assert (rec.status, rec.error_code) == ("failed", "worker_crash")
+    assert "SIGSEGV" in rec.error_message
+
+
+def test_run_job_unusable_mesh_fails_with_its_invalid_mesh_code(executor_for):
+    import numpy as np
+
+    executor, services = executor_for()
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [np.nan, 0, 1]], dtype=np.float64)
+    job_id = put_job(services, stl_bytes(v, np.array([[0, 1, 2], [0, 1, 3], [1, 2, 3], [0, 2, 3]])))
+    executor.run(job_id)
+    rec = services.store.get(job_id)
+    assert rec.status == "failed"
+    assert rec.error_code in {"invalid_mesh", "non_finite"}, (rec.error_code, rec.error_message)
+
+
+def test_run_job_canceled_while_running_ends_canceled(executor_for):
+    executor, services = executor_for(child_delay_s=30.0)
+    job_id = put_job(services, cube_stl())
+    t = _run_in_thread(executor, job_id)
+    wait_until(lambda: executor.child_pids().get(job_id), 20, "repair process")
+    assert services.store.cancel(job_id).cancel_requested
+    t.join(10)
+    assert not t.is_alive()
+    rec = services.store.get(job_id)
+    assert (rec.status, rec.error_code) == ("canceled", "canceled")
+
+
+def test_run_job_canceled_before_it_ran_is_skipped(executor_for):
+    executor, services = executor_for()
+    job_id = put_job(services, cube_stl())
+    services.store.cancel(job_id)
+    executor.run(job_id)
+    rec = services.store.get(job_id)
+    assert rec.status == "canceled" and rec.attempts == 0
+
+
+def test_shutdown_hands_running_job_back_to_the_queue(executor_for):
+    executor, services = executor_for(child_delay_s=30.0)
+    job_id = put_job(services, cube_stl())
+    t = _run_in_thread(executor, job_id)
+    wait_until(lambda: executor.child_pids().get(job_id), 20, "repair process")
+    executor.shutdown()
+    t.join(10)
+    rec = services.store.get(job_id)
+    assert (rec.status, rec.attempts, rec.lease_token) == ("queued", 0, None)
+    assert services.queue.pending() == 1
+
+
+def test_reap_requeues_a_dead_workers_job_then_fails_it(executor_for):
+    executor, services = executor_for(max_attempts=2)
+    job_id = put_job(services, cube_stl())
+    for attempt in (1, 2):
+        rec = services.store.claim(job_id, worker="dead-worker", lease_s=0.05)  # never renewed
+        assert rec.attempts == attempt
+        time.sleep(0.1)
+        [reaped] = executor.reap()
+        assert reaped.job_id == job_id
+    rec = services.store.get(job_id)
+    assert (rec.status, rec.error_code) == ("failed", "worker_lost")
+    assert services.queue.pending() == 1  # re-enqueued once, after the first death
+
+
+class _Receiver(BaseHTTPRequestHandler):
+    received: list[dict] = []
+    fail_first = 0
+
+    def do_POST(self):  # noqa: N802
+        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        type(self).received.append(body)
+        status = 503 if len(type(self).received) <= type(self).fail_first else 204
+        self.send_response(status)
+        self.end_headers()
+
+    def log_message(self, *args):
+        pass
+
+
+@pytest.fixture
+def callback_server() -> Iterator[tuple[str, type[_Receiver]]]:
+    handler = type("Receiver", (_Receiver,), {"received": [], "fail_first": 1})
+    server = HTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield f"http://127.0.0.1:{server.server_port}/hook", handler
+    server.shutdown()
+    server.server_close()
+
+
+def test_callback_is_retried_and_recorded(executor_for, callback_server):
+    url, handler = callback_server
+    executor, services = executor_for(callback_backoff_s=0.05)
+    job_id = put_job(services, cube_stl(), mode="analyze", callback_url=url)
+    executor.run(job_id)
+    rec = wait_until(lambda: (r := services.store.get(job_id)) and r.callback_status == "delivered" and r, 20,
+                     "callback delivery")
+    assert rec.callback_attempts == 2 and rec.callback_error is None
+    assert [b["id"] for b in handler.received] == [job_id, job_id]
+    assert handler.received[-1]["status"] == "succeeded"
+
+
+def test_callback_failure_is_recorded_never_fatal(executor_for):
+    executor, services = executor_for(callback_backoff_s=0.01, callback_attempts=2)
+    job_id = put_job(services, cube_stl(), mode="analyze", callback_url="http://127.0.0.1:9/unreachable")
+    executor.run(job_id)
+    rec = wait_until(lambda: (r := services.store.get(job_id)) and r.callback_status == "failed" and r, 20,
+                     "callback failure")
+    assert rec.status == "succeeded" and rec.callback_attempts == 2 and "ConnectError" in rec.callback_error

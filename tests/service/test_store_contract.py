@@ -1,0 +1,173 @@
+"""The JobStore contract, written once, run against SQLite and PostgreSQL (own schema per test)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+
+import pytest
+
+from app.settings import Settings
+from app.store import STATUSES, InvalidCursor, NewJob, Outcome, SqlJobStore, open_store
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def store(request, tmp_path) -> Iterator[SqlJobStore]:
+    if request.param == "sqlite":
+        s = open_store(Settings(data_dir=tmp_path))
+    else:
+        url, schema = request.getfixturevalue("pg_schema")
+        s = open_store(Settings(data_dir=tmp_path, database_url=url, database_schema=schema))
+    s.create_schema()
+    s.create_schema()  # idempotent
+    yield s
+    s.dispose()
+
+
+def new_job(owner: str = "", key: str | None = None, fingerprint: str = "f1", **kw) -> NewJob:
+    values = dict(owner=owner, mode="repair", options={"params": {"epsilon": None}}, formats=("stl", "obj"),
+                  upload_size=684, upload_sha256="ab" * 32, upload_format="stl", upload_content_type="model/stl",
+                  upload_filename="part.stl", idempotency_key=key, fingerprint=fingerprint)
+    values.update(kw)
+    return NewJob(**values)  # type: ignore[arg-type]
+
+
+def test_create_then_get_roundtrips_every_field(store):
+    rec, created = store.create(new_job(callback_url="http://example.test/hook"))
+    assert created
+    got = store.get(rec.id)
+    assert got == rec
+    assert (got.status, got.attempts, got.progress, got.formats) == ("queued", 0, 0.0, ("stl", "obj"))
+    assert got.options == {"params": {"epsilon": None}} and got.callback_status == "pending"
+    assert store.get("00000000-0000-0000-0000-000000000000") is None
+
+
+def test_create_with_same_idempotency_key_returns_existing(store):
+    first, created = store.create(new_job(key="k1"))
+    again, created_again = store.create(new_job(key="k1", fingerprint="other"))
+    assert created and not created_again and again.id == first.id and again.fingerprint == "f1"
+    other_owner, created_other = store.create(new_job(owner="o2", key="k1"))
+    assert created_other and other_owner.id != first.id
+    assert store.create(new_job())[1] and store.create(new_job())[1]  # no key: always new
+
+
+def test_list_is_newest_first_with_cursor_pages(store):
+    ids = [store.create(new_job())[0].id for _ in range(7)]
+    store.create(new_job(owner="someone-else"))
+    seen, cursor = [], None
+    while True:
+        page = store.list(owner="", status=None, limit=3, cursor=cursor)
+        seen += [r.id for r in page.items]
+        cursor = page.next_cursor
+        if cursor is None:
+            break
+    assert seen == ids[::-1]
+    with pytest.raises(InvalidCursor):
+        store.list(owner="", status=None, limit=3, cursor="!!not-a-cursor")
+
+
+def test_list_filters_by_status(store):
+    a = store.create(new_job())[0]
+    store.create(new_job())
+    store.cancel(a.id)
+    assert [r.id for r in store.list(owner="", status="canceled", limit=10, cursor=None).items] == [a.id]
+    assert store.count_by_status() == {**dict.fromkeys(STATUSES, 0), "queued": 1, "canceled": 1}
+
+
+def test_claim_is_exclusive_under_concurrency(store):
+    rec = store.create(new_job())[0]
+    wins: list[object] = []
+    barrier = threading.Barrier(8)
+
+    def claim():
+        barrier.wait()
+        if (got := store.claim(rec.id, worker="w", lease_s=30)) is not None:
+            wins.append(got)
+
+    threads = [threading.Thread(target=claim) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(wins) == 1
+    got = store.get(rec.id)
+    assert (got.status, got.attempts, got.lease_owner) == ("running", 1, "w")
+
+
+def test_heartbeat_and_finish_need_the_current_token(store):
+    rec = store.claim(store.create(new_job())[0].id, worker="w", lease_s=30)
+    beat = store.heartbeat(rec.id, rec.lease_token, lease_s=30, stage="match", progress=0.4)
+    assert beat.owned and not beat.cancel_requested
+    assert (store.get(rec.id).stage, store.get(rec.id).progress) == ("match", 0.4)
+    assert not store.heartbeat(rec.id, "wrong-token", lease_s=30).owned
+    assert not store.finish(rec.id, "wrong-token", Outcome("succeeded"))
+    summary = {"watertight": True}
+    assert store.finish(rec.id, rec.lease_token, Outcome("succeeded", summary=summary, timings={"run": 1.5},
+                                                         has_report=True))
+    done = store.get(rec.id)
+    assert (done.status, done.summary, done.timings, done.has_report, done.lease_token) == (
+        "succeeded", summary, {"run": 1.5}, True, None)
+    assert done.finished_at is not None and done.progress == 1.0
+    assert not store.finish(rec.id, rec.lease_token, Outcome("failed", "x", "y"))  # once only
+
+
+def test_cancel_queued_now_running_on_request(store):
+    queued = store.create(new_job())[0]
+    assert store.cancel(queued.id).status == "canceled"
+    running = store.claim(store.create(new_job())[0].id, worker="w", lease_s=30)
+    after = store.cancel(running.id)
+    assert after.status == "running" and after.cancel_requested
+    assert store.heartbeat(running.id, running.lease_token, lease_s=30).cancel_requested
+
+
+def test_delete_only_finished_jobs(store):
+    rec = store.create(new_job())[0]
+    assert not store.delete(rec.id)
+    store.cancel(rec.id)
+    assert store.delete(rec.id) and store.get(rec.id) is None
+
+
+def test_reap_requeues_expired_leases_then_fails_after_max_attempts(store):
+    rec = store.create(new_job())[0]
+    fresh = store.claim(store.create(new_job())[0].id, worker="alive", lease_s=60)
+    for attempt in (1, 2):
+        claimed = store.claim(rec.id, worker="dead", lease_s=0.01)
+        assert claimed.attempts == attempt
+        time.sleep(0.03)
+        reaped = store.reap(max_attempts=2)
+        assert [(r.job_id, r.status) for r in reaped] == [(rec.id, "queued" if attempt == 1 else "failed")]
+    dead = store.get(rec.id)
+    assert (dead.status, dead.error_code, dead.attempts) == ("failed", "worker_lost", 2)
+    assert store.get(fresh.id).status == "running"  # an unexpired lease is left alone
+
+
+def test_reap_of_cancel_requested_job_cancels(store):
+    rec = store.claim(store.create(new_job())[0].id, worker="dead", lease_s=0.01)
+    store.cancel(rec.id)
+    time.sleep(0.03)
+    assert [r.status for r in store.reap(max_attempts=3)] == ["canceled"]
+
+
+def test_release_gives_job_back_without_counting_the_attempt(store):
+    rec = store.claim(store.create(new_job())[0].id, worker="w", lease_s=30)
+    assert store.release(rec.id, rec.lease_token)
+    back = store.get(rec.id)
+    assert (back.status, back.attempts, back.lease_token) == ("queued", 0, None)
+
+
+def test_counters_add_up(store):
+    store.add_counters({("a_total", ""): 2, ("b", 'stage="x"'): 0.5})
+    store.add_counters({("a_total", ""): 3})
+    assert store.counters() == {("a_total", ""): 5.0, ("b", 'stage="x"'): 0.5}
+
+
+def test_callback_state_is_recorded(store):
+    rec = store.create(new_job(callback_url="http://h/")) [0]
+    store.set_callback(rec.id, status="failed", attempts=3, error="HTTP 500")
+    got = store.get(rec.id)
+    assert (got.callback_status, got.callback_attempts, got.callback_error) == ("failed", 3, "HTTP 500")
+
+
+def test_ping_answers(store):
+    store.ping()

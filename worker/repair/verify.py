@@ -1,0 +1,193 @@
+"""Verify that a mesh is a closed, consistently oriented solid -- the one manifold3d adapter.
+
+The mesh is judged as it will be stored: vertices rounded to float32 (what STL
+holds), then bit-identical vertices welded. The measures match the benchmark
+scorer's definitions (``shared/bench/score.py``: ``topology`` and
+``manifold3d_check``): an undirected edge must be used by exactly two faces, no
+directed edge may appear twice, the signed volume (divergence theorem) must be
+positive, and manifold3d must accept the mesh with status ``NoError``.
+Bad geometry is data: ``verify_solid`` never raises on it.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from worker.repair.report import VerifyReport
+from worker.repair.weld import weld_vertices
+
+log = logging.getLogger(__name__)
+
+
+def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
+    """Measure closedness, orientation, volume and manifold3d's verdict.
+
+    vertices : (n, 3) float64; faces : (m, 3) int64.
+    returns : VerifyReport; ``reasons`` holds one line per failed condition, empty
+        exactly when the mesh is a valid solid for printing.
+    """
+    vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if len(faces) == 0:
+        return VerifyReport(reasons=["mesh has no faces"])
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        return VerifyReport(reasons=[f"face index out of range (max {faces.max()}, {len(vertices)} vertices)"])
+    v, f = to_float32_welded(vertices, faces)
+    report: dict[str, object] = {"float32_roundtrip": True}
+    reasons: list[str] = []
+
+    status, ok = _manifold3d_status(v, f)
+    report.update(manifold3d_status=status, manifold3d_ok=ok)
+    if not ok:
+        reasons.append(f"manifold3d rejects: {status}")
+
+    edges = _edge_counts(f, len(v))
+    report.update(
+        watertight=edges.boundary == 0 and edges.nonmanifold == 0,
+        boundary_edges=edges.boundary,
+        nonmanifold_edges=edges.nonmanifold,
+        winding_consistent=edges.repeated_directed == 0,
+    )
+    if not report["watertight"]:
+        reasons.append(f"not watertight: {edges.boundary} boundary, {edges.nonmanifold} non-manifold edges")
+    if edges.repeated_directed:
+        reasons.append(f"inconsistent winding: {edges.repeated_directed} directed edges repeated")
+
+    volume, area = _volume_area(v, f)
+    report.update(volume=volume, surface_area=area, outward=bool(volume > 0))
+    if not volume > 0:
+        reasons.append("signed volume <= 0 (inward or inside-out)")
+
+    n_shells, labels = _shells(edges.lo, edges.hi, len(v))
+    report["shells"] = n_shells
+    if report["watertight"]:
+        # Euler characteristic per shell: V - E + F (score.py's genus definition).
+        vs = np.bincount(labels, minlength=n_shells)
+        es = np.bincount(labels[edges.lo], minlength=n_shells)
+        fs = np.bincount(labels[f[:, 0]], minlength=n_shells)
+        chi = vs - es + fs
+        report["genus"] = int(round(float((2 - chi).sum()) / 2.0))
+    report["reasons"] = reasons
+    return VerifyReport(**report)
+
+
+def to_float32_welded(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh as an STL file will hold it, re-indexed.
+
+    vertices : (n, 3) float64 -> (k, 3) float64 holding float32 values, welded
+    bit-identical after rounding, unreferenced dropped; faces : (m, 3) int64, same
+    order and orientation (faces may become degenerate when rounding merges corners).
+    """
+    v32 = np.asarray(vertices, dtype=np.float64).astype(np.float32).astype(np.float64)
+    welded = weld_vertices(v32, faces)
+    return welded.vertices, welded.faces
+
+
+def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Signed enclosed volume by the divergence theorem, float64: sum a·(b×c) / 6."""
+    return _volume_area(np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64))[0]
+
+
+def _volume_area(v: np.ndarray, f: np.ndarray) -> tuple[float, float]:
+    """(signed volume, surface area) in float64, column by column.
+
+    Same operations in the same order as ``np.cross`` / ``einsum`` / ``norm`` on rows
+    (score.py), so the numbers agree bit for bit, at a fraction of the cost.
+    """
+    f = f.reshape(-1, 3)
+    cols = np.ascontiguousarray(v.reshape(-1, 3).T)
+    a = [np.take(cols[j], f[:, 0]) for j in range(3)]
+    b = [np.take(cols[j], f[:, 1]) for j in range(3)]
+    c = [np.take(cols[j], f[:, 2]) for j in range(3)]
+    bxc = np.empty((len(f), 3))
+    for j, col in enumerate(_cross(b, c)):
+        bxc[:, j] = col
+    volume = float(np.einsum("ij,ij->i", np.take(v, f[:, 0], axis=0), bxc).sum() / 6.0)
+    ab = [b[j] - a[j] for j in range(3)]
+    ac = [c[j] - a[j] for j in range(3)]
+    n = _cross(ab, ac)
+    area = float((0.5 * np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])).sum())
+    return volume, area
+
+
+def _cross(p: list[np.ndarray], q: list[np.ndarray]) -> list[np.ndarray]:
+    return [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]]
+
+
+class _EdgeCounts:
+    """Edge statistics; ``lo``, ``hi`` : (E,) int64 endpoints of the distinct undirected
+    edges, sorted by (lo, hi), lo <= hi."""
+
+    __slots__ = ("boundary", "nonmanifold", "repeated_directed", "lo", "hi")
+
+    def __init__(self, boundary: int, nonmanifold: int, repeated_directed: int, lo: np.ndarray, hi: np.ndarray):
+        self.boundary = boundary
+        self.nonmanifold = nonmanifold
+        self.repeated_directed = repeated_directed
+        self.lo = lo
+        self.hi = hi
+
+
+def _edge_counts(f: np.ndarray, nv: int) -> _EdgeCounts:
+    """Undirected edge use counts and repeated directed edges with one sort.
+
+    Each directed edge (u, w) becomes ``2·(min·nv + max) + [u < w]``: sorted, runs of
+    equal ``key >> 1`` are the undirected edges, runs of equal keys the directed ones.
+    """
+    u = f.reshape(-1)
+    w = f[:, [1, 2, 0]].reshape(-1)
+    lo, hi = np.minimum(u, w), np.maximum(u, w)
+    key = (lo * nv + hi) * 2 + (u < w)
+    key.sort()
+    und = key >> 1
+    und_start = np.empty(len(key), bool)
+    und_start[0] = True
+    np.not_equal(und[1:], und[:-1], out=und_start[1:])
+    starts = np.flatnonzero(und_start)
+    counts = np.diff(np.append(starts, len(key)))
+    dir_start = np.empty(len(key), bool)
+    dir_start[0] = True
+    np.not_equal(key[1:], key[:-1], out=dir_start[1:])
+    dstarts = np.flatnonzero(dir_start)
+    dcounts = np.diff(np.append(dstarts, len(key)))
+    return _EdgeCounts(
+        boundary=int((counts == 1).sum()),
+        nonmanifold=int((counts > 2).sum()),
+        repeated_directed=int((dcounts > 1).sum()),
+        lo=und[starts] // nv,
+        hi=und[starts] % nv,
+    )
+
+
+def _shells(lo: np.ndarray, hi: np.ndarray, nv: int) -> tuple[int, np.ndarray]:
+    """Face components through shared vertices -> (count, (nv,) vertex labels).
+
+    Every vertex is referenced (welding dropped the rest), so the components of the
+    edge graph label each face by any of its corners. The edges arrive sorted by
+    (lo, hi), so the CSR matrix is assembled without a sort.
+    """
+    indptr = np.zeros(nv + 1, np.int64)
+    np.cumsum(np.bincount(lo, minlength=nv), out=indptr[1:])
+    graph = csr_matrix((np.ones(len(hi), np.int8), hi, indptr), shape=(nv, nv))
+    n, labels = connected_components(graph, directed=False)
+    return int(n), labels
+
+
+def _manifold3d_status(v: np.ndarray, f: np.ndarray) -> tuple[str, bool]:
+    """manifold3d's verdict on the mesh: (status name, status is NoError)."""
+    import manifold3d as m3d
+
+    try:
+        mesh = m3d.Mesh(
+            vert_properties=np.ascontiguousarray(v, dtype=np.float32),
+            tri_verts=np.ascontiguousarray(f, dtype=np.uint32),
+        )
+        status = m3d.Manifold(mesh).status()
+    except Exception as err:  # native code: report, never raise
+        log.warning("manifold3d failed: %s", err)
+        return f"exception: {type(err).__name__}: {err}", False
+    return str(status).split(".")[-1], bool(status == m3d.Error.NoError)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
-from .topology import edge_face_adjacency, fixed_degree_graph, next_halfedge
+from .topology import edge_face_adjacency, fixed_degree_graph, next_halfedge_table
 
 log = logging.getLogger(__name__)
 
@@ -52,17 +52,18 @@ def _corner_neighbors(faces: np.ndarray) -> tuple[np.ndarray, int]:
     adj = edge_face_adjacency(faces)
     src = faces.reshape(-1)
     corners = np.arange(len(src), dtype=np.int64)
+    nxt = next_halfedge_table(len(faces))  # gathering from a table beats h % 3 on big arrays
 
     def across(h: np.ndarray) -> np.ndarray:
         # the corner at src[c] of the face on the other side of half-edge h of corner c;
         # a twin running the same way starts there, one running the other way ends there
         t = np.where(adj.twin[h] >= 0, adj.twin[h], h)
-        return np.where(src[t] == src, t, next_halfedge(t))
+        return np.where(src[t] == src, t, nxt[t])
 
     nonmanifold_edges = int(np.count_nonzero(adj.count >= 3))
     if adj.consistent.all():
         return across(corners)[:, None], nonmanifold_edges
-    out = np.stack([across(corners), across(next_halfedge(next_halfedge(corners)))], axis=1)
+    out = np.stack([across(corners), across(nxt[nxt])], axis=1)
     return out, nonmanifold_edges
 
 

@@ -41,6 +41,11 @@ def next_halfedge(h: np.ndarray) -> np.ndarray:
     return h + _NEXT_STEP[h % 3]
 
 
+def next_halfedge_table(m: int) -> np.ndarray:
+    """next_halfedge(arange(3m)), without the costly ``% 3``: (3m,) int64."""
+    return np.arange(3 * m, dtype=np.int64) + np.tile(_NEXT_STEP, m)
+
+
 @dataclass(frozen=True)
 class EdgeAdjacency:
     """Undirected edges of a triangle mesh and the faces on them.

@@ -136,6 +136,18 @@ def test_find_border_loops_bowtie_before_and_after_split():
     assert_loops_follow_faces(sp.faces, bl)
 
 
+def test_find_border_loops_pinch_pairs_edges_within_each_fan():
+    # two fans of two faces at vertex 0, listed so that pairing by face order would cross them
+    a1, a2, a3, b1, b2, b3 = 1, 2, 3, 4, 5, 6
+    f = np.array([[0, a1, a2], [0, b1, b2], [0, b2, b3], [0, a2, a3]])
+    bl = find_border_loops(f, np.array([0, 1, 1, 0]))
+    assert [loop.tolist() for loop in bl.loops] == [[0, a1, a2, a3], [0, b1, b2, b3]]
+    assert bl.n_split == 0  # each fan's incoming edge continued by its own outgoing edge
+    np.testing.assert_array_equal(bl.loop_edges[0], [0, 0, 3, 3])
+    np.testing.assert_array_equal(bl.loop_component, [0, 1])
+    assert_loops_follow_faces(f, bl)
+
+
 def pinched_disk() -> tuple[np.ndarray, np.ndarray, int]:
     """A 4×4 grid whose left-middle and right-middle border vertices are one vertex."""
     uv, f = grid(4, 4)

@@ -225,11 +225,18 @@ def _fan_polygons(coords: np.ndarray, per_facet: np.ndarray) -> np.ndarray:
 
 
 def soup_result(
-    vertices: np.ndarray, fmt: str, size: int, declared: int | None, warnings: list[str]
+    vertices: np.ndarray,
+    fmt: str,
+    size: int,
+    declared: int | None,
+    warnings: list[str],
+    *,
+    vertices_read: int | None = None,
 ) -> ReadResult:
     """Validate a soup and build the result with its report (shared with ``formats``).
 
-    vertices : (3m, 3) float64. Raises EmptyMeshError / NonFiniteMeshError.
+    vertices : (3m, 3) float64; vertices_read : vertices in the file, for indexed
+    formats (default 3m). Raises EmptyMeshError / NonFiniteMeshError.
     """
     m = len(vertices) // 3
     if m == 0:
@@ -249,7 +256,7 @@ def soup_result(
         bytes=size,
         triangles_declared=declared,
         triangles_read=m,
-        vertices_read=len(vertices),
+        vertices_read=len(vertices) if vertices_read is None else vertices_read,
         bbox_min=tuple(float(x) for x in bmin),
         bbox_max=tuple(float(x) for x in bmax),
         bbox_diagonal=float(np.linalg.norm(bmax - bmin)),

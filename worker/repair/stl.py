@@ -168,10 +168,8 @@ def _read_ascii(data: bytes) -> ReadResult:
     n_loops = len(_ASCII_LOOP_END.findall(data))
     triangles = _ASCII_TRIANGLE.findall(data)
     warnings: list[str] = []
-    if triangles and len(triangles) == n_loops:
+    if triangles and len(triangles) == n_loops and len(_ASCII_VERTEX.findall(data)) == 3 * n_loops:
         vertices = _parse_floats(triangles).reshape(-1, 3)
-        if len(_ASCII_VERTEX.findall(data)) != len(vertices):
-            raise InvalidMeshError("ASCII STL: 'vertex' lines outside 'outer loop ... endloop'")
     else:
         vertices, warnings = _read_ascii_polygons(data)
     return soup_result(vertices, "stl-ascii", len(data), None, warnings)

@@ -1,0 +1,208 @@
+"""read_stl / write_stl: binary and ASCII, and every way a file can be unusable."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import trimesh
+
+from worker.repair.errors import (
+    EmptyMeshError,
+    InvalidMeshError,
+    NonFiniteMeshError,
+    TruncatedMeshError,
+    UnsupportedFormatError,
+)
+from worker.repair.stl import read_stl, write_stl
+
+RECORD = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attr", "<u2")])
+
+
+def cube_soup(size: float = 10.0) -> np.ndarray:
+    """(36, 3) float64: the 12 triangles of a cube, three corners each."""
+    box = trimesh.creation.box(extents=(size, size, size))
+    return np.asarray(box.vertices)[np.asarray(box.faces)].reshape(-1, 3)
+
+
+def binary_stl(corners: np.ndarray, *, header: bytes = b"test", count: int | None = None) -> bytes:
+    """Binary STL bytes for a soup (3m, 3); ``count`` overrides the header count."""
+    m = len(corners) // 3
+    records = np.zeros(m, RECORD)
+    records["vertices"] = corners.reshape(m, 3, 3)
+    n = m if count is None else count
+    return header.ljust(80, b" ") + np.uint32(n).tobytes() + records.tobytes()
+
+
+def ascii_stl(corners: np.ndarray, *, per_facet: int = 3, upper: bool = False) -> bytes:
+    lines = ["solid cube"]
+    for tri in corners.reshape(-1, per_facet, 3):
+        lines += ["  facet normal 0 0 0", "    outer loop"]
+        lines += [f"      vertex {x!r} {y!r} {z!r}" for x, y, z in tri.tolist()]
+        lines += ["    endloop", "  endfacet"]
+    lines.append("endsolid cube")
+    text = "\n".join(lines) + "\n"
+    return (text.upper() if upper else text).encode()
+
+
+def test_write_read_stl_binary_roundtrip(tmp_path):
+    soup = cube_soup()
+    faces = np.arange(len(soup)).reshape(-1, 3)
+    path = tmp_path / "cube.stl"
+    write_stl(path, soup, faces)
+    data = path.read_bytes()
+    assert len(data) == 84 + 50 * 12
+    assert not data.startswith(b"solid")
+
+    result = read_stl(data)
+    assert np.array_equal(result.vertices, soup.astype(np.float32).astype(np.float64))
+    assert np.array_equal(result.faces, np.arange(36).reshape(12, 3))
+    report = result.report
+    assert (report.format, report.bytes, report.triangles_declared) == ("stl-binary", len(data), 12)
+    assert (report.triangles_read, report.vertices_read) == (12, 36)
+    assert report.bbox_min == (-5.0, -5.0, -5.0) and report.bbox_max == (5.0, 5.0, 5.0)
+    assert report.bbox_diagonal == pytest.approx(10 * np.sqrt(3))
+    assert report.warnings == []
+
+    # stored normals are the outward unit normals of the (float32) corners
+    records = np.frombuffer(data, RECORD, 12, 84)
+    centroids = records["vertices"].mean(axis=1)
+    normals = records["normal"].astype(np.float64)
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+    assert (np.einsum("ij,ij->i", normals, centroids) > 0).all()
+
+
+def test_write_stl_degenerate_face_gets_zero_normal(tmp_path):
+    vertices = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]])
+    write_stl(tmp_path / "d.stl", vertices, np.array([[0, 1, 2]]))
+    records = np.frombuffer((tmp_path / "d.stl").read_bytes(), RECORD, 1, 84)
+    assert np.array_equal(records["normal"][0], [0, 0, 0])
+
+
+def test_read_stl_binary_with_solid_header_is_binary():
+    soup = cube_soup()
+    data = binary_stl(soup, header=b"solid exported by a CAD tool")
+    result = read_stl(data)
+    assert result.report.format == "stl-binary"
+    assert np.array_equal(result.vertices, soup)
+
+
+@pytest.mark.parametrize("declared", [20, 5, 0])
+def test_read_stl_header_count_disagrees_whole_records(declared):
+    data = binary_stl(cube_soup(), count=declared)
+    result = read_stl(data)
+    assert result.report.triangles_declared == declared
+    assert result.report.triangles_read == 12
+    assert len(result.report.warnings) == 1
+    assert f"declares {declared}" in result.report.warnings[0]
+
+
+def test_read_stl_trailing_bytes_after_declared_triangles():
+    data = binary_stl(cube_soup()) + b"\x00" * 7
+    result = read_stl(data)
+    assert result.report.triangles_read == 12
+    assert "7 bytes" in result.report.warnings[0]
+
+
+def test_read_stl_truncated_mid_record():
+    data = binary_stl(cube_soup())[:-20]
+    with pytest.raises(TruncatedMeshError, match="declares 12 triangles"):
+        read_stl(data)
+
+
+def test_read_stl_header_only_with_count_is_truncated():
+    with pytest.raises(TruncatedMeshError):
+        read_stl(b"x" * 80 + np.uint32(3).tobytes())
+
+
+def test_read_stl_shorter_than_header():
+    with pytest.raises(TruncatedMeshError, match="shorter than the 84-byte"):
+        read_stl(b"\x01\x02\x03" * 10)
+
+
+@pytest.mark.parametrize(
+    "data", [b"", b"x" * 80 + np.uint32(0).tobytes(), b"solid empty\nendsolid empty\n"], ids=["zero-bytes", "zero-count", "ascii"]
+)
+def test_read_stl_empty(data):
+    with pytest.raises(EmptyMeshError):
+        read_stl(data)
+
+
+def test_read_stl_nan_coordinates_counted():
+    soup = cube_soup()
+    soup[4, 1] = np.nan
+    soup[5, 2] = np.inf
+    with pytest.raises(NonFiniteMeshError, match="2 vertices in 1 of 12 triangles"):
+        read_stl(binary_stl(soup))
+
+
+def test_read_stl_random_garbage_is_not_a_mesh():
+    data = np.random.default_rng(7).bytes(1000)
+    with pytest.raises(UnsupportedFormatError) as err:
+        read_stl(data)
+    assert "\n" not in str(err.value)
+
+
+def test_read_stl_text_that_is_not_stl():
+    with pytest.raises(InvalidMeshError):
+        read_stl(b"hello, this is a text file that is certainly not a mesh\n" * 5)
+
+
+@pytest.mark.parametrize("upper", [False, True])
+def test_read_stl_ascii_matches_binary(upper):
+    soup = cube_soup()
+    result = read_stl(ascii_stl(soup, upper=upper))
+    assert result.report.format == "stl-ascii"
+    assert result.report.triangles_declared is None
+    assert result.report.triangles_read == 12
+    assert np.array_equal(result.vertices, soup)
+    assert np.array_equal(result.faces, np.arange(36).reshape(12, 3))
+
+
+def test_read_stl_ascii_quad_facets_fan_triangulated():
+    quads = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
+    result = read_stl(ascii_stl(quads, per_facet=4))
+    assert result.report.triangles_read == 4
+    assert np.array_equal(result.vertices[:6], quads[[0, 1, 2, 0, 2, 3]])
+    assert "2 facets with more than 3 vertices" in result.report.warnings[0]
+
+
+def test_read_stl_ascii_facet_with_two_vertices():
+    text = b"solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nendloop\nendfacet\nendsolid s\n"
+    with pytest.raises(InvalidMeshError, match="fewer than 3 vertices"):
+        read_stl(text)
+
+
+def test_read_stl_ascii_bad_number():
+    text = ascii_stl(cube_soup()).replace(b"vertex 5.0", b"vertex 5.0x", 1)
+    with pytest.raises(InvalidMeshError, match="not a number"):
+        read_stl(text)
+
+
+def test_read_stl_ascii_truncated_inside_facet():
+    text = ascii_stl(cube_soup())
+    cut = text[: text.rfind(b"endloop")]
+    with pytest.raises(TruncatedMeshError):
+        read_stl(cut)
+
+
+def test_read_stl_ascii_nan():
+    text = ascii_stl(cube_soup()).replace(b"vertex 5.0", b"vertex nan", 1)
+    with pytest.raises(NonFiniteMeshError, match="1 vertices in 1 of 12"):
+        read_stl(text)
+
+
+@pytest.mark.slow
+def test_read_stl_million_triangles_fast():
+    rng = np.random.default_rng(0)
+    records = np.zeros(1_000_000, RECORD)
+    records["vertices"] = rng.random((1_000_000, 3, 3), dtype=np.float32)
+    data = b"solid big".ljust(80) + np.uint32(1_000_000).tobytes() + records.tobytes()
+    best = np.inf
+    for _ in range(3):
+        start = time.process_time()
+        result = read_stl(data)
+        best = min(best, time.process_time() - start)
+    assert result.report.triangles_read == 1_000_000
+    assert best < 0.5

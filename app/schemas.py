@@ -116,6 +116,7 @@ class JobView(BaseModel):
     options: dict[str, Any] = Field(description="The effective options, server defaults filled in.")
     upload: UploadView
     attempts: int = Field(description="Runs started (a job whose worker died is run again).")
+    worker: str | None = Field(description="host:pid of the worker that ran it last.")
     cancel_requested: bool
     created_at: datetime
     started_at: datetime | None
@@ -131,7 +132,7 @@ class JobView(BaseModel):
         base = f"/v1/jobs/{rec.id}"
         return cls(
             id=rec.id, status=rec.status, mode=rec.mode, stage=rec.stage, progress=rec.progress,
-            formats=list(rec.formats), options=rec.options, attempts=rec.attempts,
+            formats=list(rec.formats), options=rec.options, attempts=rec.attempts, worker=rec.lease_owner,
             cancel_requested=rec.cancel_requested,
             upload=UploadView(filename=rec.upload_filename, size=rec.upload_size, sha256=rec.upload_sha256,
                               content_type=rec.upload_content_type, format=rec.upload_format),

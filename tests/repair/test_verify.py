@@ -1,0 +1,184 @@
+"""verify_solid: one-defect solids with exact measures, judged at float32 as STL stores them."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from worker.repair.verify import signed_volume, to_float32_welded, verify_solid
+
+SCORER = Path(__file__).resolve().parents[3] / "shared" / "bench" / "score.py"
+
+
+def unit_cube(offset: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    box = trimesh.creation.box(bounds=[(0, 0, 0), (1, 1, 1)])
+    return np.asarray(box.vertices) + offset, np.asarray(box.faces, dtype=np.int64)
+
+
+def two_cubes(dx: float) -> tuple[np.ndarray, np.ndarray]:
+    """[0,1]^3 and [1 + dx, 2]x[0,1]x[0,1] (the second cube's left side at x = 1 + dx)."""
+    v, f = unit_cube()
+    right = v.copy()
+    right[:, 0] = np.where(v[:, 0] == 0, 1.0 + dx, 2.0)
+    return np.concatenate([v, right]), np.concatenate([f, f + len(v)])
+
+
+def test_verify_closed_cube():
+    report = verify_solid(*unit_cube())
+    assert report.reasons == []
+    assert report.manifold3d_ok and report.manifold3d_status == "NoError"
+    assert report.watertight and report.winding_consistent and report.outward
+    assert report.volume == pytest.approx(1.0, abs=1e-9)
+    assert report.surface_area == pytest.approx(6.0, abs=1e-9)
+    assert (report.genus, report.shells, report.boundary_edges, report.nonmanifold_edges) == (0, 1, 0, 0)
+    assert report.float32_roundtrip
+
+
+def test_verify_soup_is_welded_first():
+    v, f = unit_cube()
+    report = verify_solid(v[f].reshape(-1, 3), np.arange(36).reshape(12, 3))
+    assert report.reasons == [] and report.genus == 0
+
+
+def test_verify_cube_missing_face():
+    v, f = unit_cube()
+    report = verify_solid(v, f[1:])
+    assert not report.watertight and not report.manifold3d_ok
+    assert report.boundary_edges == 3 and report.genus is None
+    assert "not watertight: 3 boundary, 0 non-manifold edges" in report.reasons
+    assert "manifold3d rejects: NotManifold" in report.reasons
+
+
+def test_verify_inside_out_cube():
+    v, f = unit_cube()
+    report = verify_solid(v, f[:, ::-1])
+    assert report.watertight and report.winding_consistent
+    assert not report.outward
+    assert report.volume == pytest.approx(-1.0, abs=1e-9)
+    assert "signed volume <= 0 (inward or inside-out)" in report.reasons
+
+
+def test_verify_one_flipped_face():
+    v, f = unit_cube()
+    f = f.copy()
+    f[4] = f[4, ::-1]
+    report = verify_solid(v, f)
+    assert report.watertight and not report.winding_consistent
+    assert any(r.startswith("inconsistent winding: 3 directed edges") for r in report.reasons)
+
+
+def test_verify_nonmanifold_fin():
+    v, f = unit_cube()
+    v2 = np.concatenate([v, [[0.5, 0.5, 3.0]]])
+    # a fin on the cube's edge between corners 0 and 1
+    report = verify_solid(v2, np.concatenate([f, [[0, 1, 8]]]))
+    assert report.nonmanifold_edges == 1 and report.boundary_edges == 2
+    assert not report.watertight and not report.manifold3d_ok
+
+
+def test_verify_torus_genus_one():
+    torus = trimesh.creation.torus(major_radius=10.0, minor_radius=3.0)
+    report = verify_solid(np.asarray(torus.vertices), np.asarray(torus.faces))
+    assert report.reasons == []
+    assert (report.genus, report.shells) == (1, 1)
+    assert report.volume == pytest.approx(2 * np.pi**2 * 10 * 9, rel=0.02)
+
+
+def test_verify_two_disjoint_cubes():
+    report = verify_solid(*two_cubes(dx=0.5))
+    assert report.reasons == []
+    assert (report.shells, report.genus) == (2, 0)
+    assert report.volume == pytest.approx(1.5, abs=1e-9)
+
+
+def test_verify_gap_below_float32_glues_cubes():
+    """A 1e-10 gap is two clean shells in float64; STL's float32 closes it, so the shared
+    side's edges get four faces each -- verify judges the stored mesh. (manifold3d
+    pairs the four half-edges and accepts it; the edge count does not.)"""
+    v, f = two_cubes(dx=1e-10)
+    assert len(np.unique(v, axis=0)) == 16  # distinct in float64
+    report = verify_solid(v, f)
+    assert (report.nonmanifold_edges, report.boundary_edges) == (4, 0)
+    assert not report.watertight and not report.winding_consistent
+    assert "not watertight: 0 boundary, 4 non-manifold edges" in report.reasons
+    assert report.shells == 1
+    assert len(to_float32_welded(v, f)[0]) == 12
+
+
+def test_verify_crack_below_float32_closes():
+    """The other way round: a corner copy 1e-12 off is a crack in float64, none in STL."""
+    v, f = unit_cube((1.0, 2.0, 3.0))  # away from 0, where float32 steps are ~1e-7
+    v2 = np.concatenate([v, v[[0]] + 1e-12])
+    f2 = f.copy()
+    f2[f2 == 0] = np.where(np.arange((f2 == 0).sum()) % 2 == 0, 0, 8)
+    assert len(np.unique(v2, axis=0)) == 9
+    assert trimesh.Trimesh(v2, f2, process=False).is_watertight is False
+    assert verify_solid(v2, f2).reasons == []
+
+
+@pytest.mark.parametrize(
+    ("vertices", "faces", "reason"),
+    [
+        (np.zeros((0, 3)), np.zeros((0, 3), np.int64), "mesh has no faces"),
+        (np.zeros((3, 3)), np.array([[0, 1, 5]]), "face index out of range"),
+    ],
+    ids=["empty", "out-of-range"],
+)
+def test_verify_unusable_input_is_a_report(vertices, faces, reason):
+    report = verify_solid(vertices, faces)
+    assert not report.manifold3d_ok and report.manifold3d_status == "NotRun"
+    assert report.reasons[0].startswith(reason)
+
+
+def test_verify_nan_vertex_is_a_report():
+    v, f = unit_cube()
+    v[3, 1] = np.nan
+    report = verify_solid(v, f)
+    assert report.manifold3d_status == "NonFiniteVertex"
+    assert "manifold3d rejects: NonFiniteVertex" in report.reasons
+
+
+def test_signed_volume_and_float32_weld():
+    v, f = unit_cube((0.1, 0.2, 0.3))
+    assert signed_volume(v, f) == pytest.approx(1.0, abs=1e-12)
+    assert signed_volume(v, f[:, ::-1]) == pytest.approx(-1.0, abs=1e-12)
+    v32, f32 = to_float32_welded(v[f].reshape(-1, 3), np.arange(36).reshape(12, 3))
+    assert len(v32) == 8 and np.array_equal(v32, v32.astype(np.float32))
+    assert np.array_equal(v32[f32], v.astype(np.float32)[f])
+
+
+@pytest.mark.skipif(not SCORER.exists(), reason="shared/bench/score.py not present")
+def test_verify_agrees_with_benchmark_scorer():
+    """Same definitions as the scorer's topology() and manifold3d_check()."""
+    sys.path.insert(0, str(SCORER.parent))
+    try:
+        import score
+    finally:
+        sys.path.remove(str(SCORER.parent))
+    v, f = unit_cube()
+    cases = [
+        two_cubes(0.5),
+        two_cubes(1e-10),
+        (v, f[1:]),
+        (v, f[:, ::-1]),
+        (np.asarray(trimesh.creation.torus(5.0, 1.0).vertices), np.asarray(trimesh.creation.torus(5.0, 1.0).faces)),
+    ]
+    for vertices, faces in cases:
+        ours = verify_solid(vertices, faces)
+        v32, f32 = score._dedupe_vertices(vertices.astype(np.float32).astype(np.float64), faces)
+        theirs = score.topology(v32, f32)
+        ok, status, _, _ = score.manifold3d_check(v32, f32)
+        assert (ours.manifold3d_ok, ours.manifold3d_status) == (ok, status)
+        assert ours.watertight == theirs["watertight"]
+        assert ours.boundary_edges == theirs["boundary_edges"]
+        assert ours.nonmanifold_edges == theirs["nonmanifold_edges"]
+        assert ours.winding_consistent == theirs["winding_consistent"]
+        assert ours.outward == theirs["outward"]
+        assert ours.volume == theirs["signed_volume"]
+        assert ours.surface_area == theirs["area"]
+        assert ours.shells == theirs["n_shells"]
+        assert ours.genus == theirs["genus"]

@@ -92,8 +92,10 @@ def write_mesh(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.nda
         import trimesh
 
         mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False, validate=False)
+        exported = mesh.export(file_type="ply", encoding="binary")
+        assert isinstance(exported, bytes)
         with open(path, "wb") as fh:
-            fh.write(mesh.export(file_type="ply", encoding="binary"))
+            fh.write(exported)
     else:
         raise ValueError(f"unknown output format {fmt!r}; expected one of {sorted(FORMAT_CONTENT_TYPES)}")
 

@@ -255,8 +255,8 @@ def soup_result(
         triangles_declared=declared,
         triangles_read=m,
         vertices_read=len(vertices) if vertices_read is None else vertices_read,
-        bbox_min=tuple(float(x) for x in bmin),
-        bbox_max=tuple(float(x) for x in bmax),
+        bbox_min=(float(bmin[0]), float(bmin[1]), float(bmin[2])),
+        bbox_max=(float(bmax[0]), float(bmax[1]), float(bmax[2])),
         bbox_diagonal=float(np.linalg.norm(bmax - bmin)),
         warnings=warnings,
     )

@@ -33,46 +33,51 @@ def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     if len(faces) == 0:
-        return VerifyReport(reasons=["mesh has no faces"])
+        return VerifyReport(float32_roundtrip=True, reasons=["mesh has no faces"])
     if faces.min() < 0 or faces.max() >= len(vertices):
-        return VerifyReport(reasons=[f"face index out of range (max {faces.max()}, {len(vertices)} vertices)"])
+        reason = f"face index out of range (max {faces.max()}, {len(vertices)} vertices)"
+        return VerifyReport(float32_roundtrip=True, reasons=[reason])
     v, f = to_float32_welded(vertices, faces)
-    report: dict[str, object] = {"float32_roundtrip": True}
     reasons: list[str] = []
 
-    status, ok = _manifold3d_status(v, f)
-    report.update(manifold3d_status=status, manifold3d_ok=ok)
-    if not ok:
+    status, manifold_ok = _manifold3d_status(v, f)
+    if not manifold_ok:
         reasons.append(f"manifold3d rejects: {status}")
 
     edges = _edge_counts(f, len(v))
-    report.update(
-        watertight=edges.boundary == 0 and edges.nonmanifold == 0,
-        boundary_edges=edges.boundary,
-        nonmanifold_edges=edges.nonmanifold,
-        winding_consistent=edges.repeated_directed == 0,
-    )
-    if not report["watertight"]:
+    watertight = edges.boundary == 0 and edges.nonmanifold == 0
+    if not watertight:
         reasons.append(f"not watertight: {edges.boundary} boundary, {edges.nonmanifold} non-manifold edges")
     if edges.repeated_directed:
         reasons.append(f"inconsistent winding: {edges.repeated_directed} directed edges repeated")
 
     volume, area = _volume_area(v, f)
-    report.update(volume=volume, surface_area=area, outward=bool(volume > 0))
     if not volume > 0:
         reasons.append("signed volume <= 0 (inward or inside-out)")
 
     n_shells, labels = _shells(edges.lo, edges.hi, len(v))
-    report["shells"] = n_shells
-    if report["watertight"]:
-        # Euler characteristic per shell: V - E + F (score.py's genus definition).
+    genus = None
+    if watertight:
+        # Euler characteristic per shell, V - E + F; genus = sum (2 - chi) / 2 (score.py's).
         vs = np.bincount(labels, minlength=n_shells)
         es = np.bincount(labels[edges.lo], minlength=n_shells)
         fs = np.bincount(labels[f[:, 0]], minlength=n_shells)
-        chi = vs - es + fs
-        report["genus"] = int(round(float((2 - chi).sum()) / 2.0))
-    report["reasons"] = reasons
-    return VerifyReport(**report)
+        genus = int(round(float((2 - (vs - es + fs)).sum()) / 2.0))
+    return VerifyReport(
+        manifold3d_status=status,
+        manifold3d_ok=manifold_ok,
+        watertight=watertight,
+        winding_consistent=edges.repeated_directed == 0,
+        outward=bool(volume > 0),
+        volume=volume,
+        surface_area=area,
+        genus=genus,
+        shells=n_shells,
+        boundary_edges=edges.boundary,
+        nonmanifold_edges=edges.nonmanifold,
+        float32_roundtrip=True,
+        reasons=reasons,
+    )
 
 
 def to_float32_welded(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,631 @@
+"""Matching border portions (Barequet & Sharir §5.1–5.2).
+
+Every border loop is discretized into equally spaced footprints (§5.1). Footprint pairs
+closer than ε vote for a (border pair, kind, shift) alignment (§5.2); vote peaks — runs of
+adjacent shifts — are extended into matches that tolerate up to ``max_mismatches``
+successive unmatched footprints, scored Σ 1/(d + offset) (§8), thresholded, and the
+portions claimed by several significant candidates are removed (§5.2, last paragraph).
+Each surviving candidate is mapped back to the ORIGINAL border vertices it covers, which
+is what the stitcher joins (no vertex is moved or added).
+
+Beyond the paper:
+
+* range search is a ``scipy.spatial.cKDTree`` (not the projection heuristic);
+* each pair votes for ONE kind, chosen by the footprint tangents: anti-parallel tangents
+  vote inverted, parallel ones direct, near-perpendicular ones (crack junctions) do not
+  vote. The paper lets every pair vote for both kinds and relies on the peaks;
+* side test (when ``faces`` is given): a pair does not vote when one footprint lies on the
+  face side of the other's border edge — two sides of a crack face away from each other,
+  whereas the two edges of an acute face corner or of a face strip thinner than ε face
+  each other and must not be sewn. Without faces, footprints of one loop closer than 2ε
+  in arc length never vote (hairpins of one border are then ambiguous);
+* a match that runs across the point where loop a's numbering wraps is found as two
+  vote peaks (§5.2 breaks every cycle at an arbitrary vertex) and joined again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .report import MatchReport
+
+# |cos| of the tangent angle above which a pair votes (60°): below it the two footprints
+# do not run along each other (typically a crack junction) and the pair does not vote.
+_TANGENT_COS = 0.5
+# side test: a pair is refused when the partner lies within 60° of the in-face direction
+_SIDE_COS = 0.5
+# without the side test, same-loop footprints closer than this many ε along the loop
+# are neighbours around a hairpin, not two sides of a crack
+_SAME_LOOP_ARC_EPS = 2.0
+# empty shift bins tolerated inside one vote peak (arc-length drift between the two sides)
+_PEAK_BIN_GAP = 1
+
+
+@dataclass(frozen=True)
+class Footprints:
+    """Discretized borders (§5.1): n points over all loops, loop by loop.
+
+    points : (n, 3) float64; loop : (n,) int64 loop id; index : (n,) int64 position k
+    along its loop; segment : (n,) int64 position of the loop edge holding the point;
+    tangent : (n, 3) float64 unit chord direction (next − previous footprint).
+    Per loop (b,): offset (first footprint id), count, step, perimeter, arc0 (global arc
+    of the loop start). vertex_arc : (Σ l_i,) float64 arc of each loop vertex from its
+    loop start, loops concatenated; vertex_start : (b,) int64 where each loop begins there.
+    """
+
+    points: np.ndarray
+    loop: np.ndarray
+    index: np.ndarray
+    segment: np.ndarray
+    tangent: np.ndarray
+    offset: np.ndarray
+    count: np.ndarray
+    step: np.ndarray
+    perimeter: np.ndarray
+    arc0: np.ndarray
+    vertex_arc: np.ndarray
+    vertex_start: np.ndarray
+
+
+@dataclass(frozen=True)
+class Match:
+    """One candidate match, mapped back to original border vertices.
+
+    chain_a : (ka,) int64 vertex ids along loop a, in loop-a order.
+    chain_b : (kb,) int64 vertex ids of loop b running alongside chain_a (reversed loop-b
+    order when ``inverted``). ``cyclic``: both whole loops matched end to end; the chains
+    close on themselves (chain[-1] is followed by chain[0]). points : matched footprint
+    pairs (votes); length : arc length on loop a; gaps : footprint pair distances.
+    """
+
+    id: int
+    loop_a: int
+    loop_b: int
+    component_a: int
+    component_b: int
+    inverted: bool
+    chain_a: np.ndarray
+    chain_b: np.ndarray
+    cyclic: bool
+    score: float
+    points: int
+    length: float
+    mean_gap: float
+    max_gap: float
+
+
+@dataclass(frozen=True)
+class MatchResult:
+    """candidates : matches that passed the thresholds and the overlap removal (ids 0..k-1).
+
+    reports : one MatchReport per candidate (same order and id, accepted=True), then one
+    per significant run rejected here (reason filled, ids k, k+1, ...).
+    n_points : footprints over all loops; n_pairs : voting footprint pairs within ε;
+    n_peaks : vote peaks; n_small : runs dropped for too few votes.
+    """
+
+    candidates: tuple[Match, ...]
+    reports: tuple[MatchReport, ...]
+    n_points: int
+    n_pairs: int
+    n_peaks: int
+    n_small: int
+    epsilon: float
+    discretization: float
+
+
+def discretize_loops(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray],
+                     discretization: float) -> Footprints:
+    """Equally spaced footprints along every loop (§5.1).
+
+    A loop of perimeter P gets n = max(1, round(P / s)) points at arc k·P/n, so the spacing
+    is s up to rounding and the sequence closes evenly. Loops of < 2 vertices get none.
+    """
+    b = len(loops)
+    lengths = np.array([len(lp) for lp in loops], dtype=np.int64)
+    lv = np.concatenate([np.asarray(lp, dtype=np.int64) for lp in loops]) if b else np.zeros(0, np.int64)
+    vstart = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64) if b else np.zeros(0, np.int64)
+    lid = np.repeat(np.arange(b), lengths)
+    pos = np.arange(len(lv)) - vstart[lid]
+    nxt = vstart[lid] + (pos + 1) % np.maximum(lengths[lid], 1)
+    seg = np.linalg.norm(vertices[lv[nxt]] - vertices[lv], axis=1) if len(lv) else np.zeros(0)
+    gcum = np.concatenate([[0.0], np.cumsum(seg)])  # global arc at each segment start
+    arc0 = gcum[vstart]
+    perimeter = gcum[vstart + lengths] - arc0
+    vertex_arc = gcum[:-1] - arc0[lid]
+
+    count = np.maximum(1, np.rint(perimeter / discretization)).astype(np.int64)
+    count[(lengths < 2) | (perimeter <= 0)] = 0
+    step = np.where(count > 0, perimeter / np.maximum(count, 1), 0.0)
+    offset = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
+    n = int(count.sum())
+    ploop = np.repeat(np.arange(b), count)
+    pidx = np.arange(n) - offset[ploop]
+    garc = pidx * step[ploop] + arc0[ploop]
+    # edge holding each footprint, never past the loop's last edge
+    sidx = np.searchsorted(gcum, garc, side="right") - 1
+    sidx = np.clip(sidx, vstart[ploop], vstart[ploop] + lengths[ploop] - 1)
+    sl = seg[sidx]
+    frac = np.clip(np.where(sl > 0, (garc - gcum[sidx]) / np.where(sl > 0, sl, 1.0), 0.0), 0.0, 1.0)
+    p0 = vertices[lv[sidx]]
+    pts = p0 + frac[:, None] * (vertices[lv[nxt[sidx]]] - p0)
+
+    cnt = count[ploop]
+    tan = pts[offset[ploop] + (pidx + 1) % cnt] - pts[offset[ploop] + (pidx - 1) % cnt]
+    tn = np.linalg.norm(tan, axis=1)
+    tan /= np.where(tn > 0, tn, 1.0)[:, None]
+    return Footprints(pts, ploop, pidx, sidx - vstart[ploop], tan, offset, count, step, perimeter,
+                      arc0, vertex_arc, vstart)
+
+
+def _inface_directions(vertices: np.ndarray, faces: np.ndarray, loops: list[np.ndarray],
+                       fp: Footprints) -> np.ndarray:
+    """(n, 3) unit direction from each footprint into the face owning its border edge,
+    in that face's plane and perpendicular to the edge; zero where no face owns it."""
+    faces = np.asarray(faces, dtype=np.int64)
+    nv = len(vertices)
+    lv = np.concatenate(loops)
+    src = lv[fp.vertex_start[fp.loop] + fp.segment]
+    nl = np.array([len(lp) for lp in loops], dtype=np.int64)
+    dst = lv[fp.vertex_start[fp.loop] + (fp.segment + 1) % nl[fp.loop]]
+    codes = np.concatenate([faces[:, 0] * nv + faces[:, 1], faces[:, 1] * nv + faces[:, 2],
+                            faces[:, 2] * nv + faces[:, 0]])
+    third = np.concatenate([faces[:, 2], faces[:, 0], faces[:, 1]])
+    order = np.argsort(codes)
+    sc = codes[order]
+    q = src * nv + dst
+    k = np.minimum(np.searchsorted(sc, q), len(sc) - 1)
+    found = sc[k] == q
+    c = third[order[k]]
+    e = vertices[dst] - vertices[src]
+    w = vertices[c] - vertices[src]
+    el = np.einsum("ij,ij->i", e, e)
+    w = w - (np.einsum("ij,ij->i", w, e) / np.where(el > 0, el, 1.0))[:, None] * e
+    wn = np.linalg.norm(w, axis=1)
+    ok = found & (wn > 0)
+    return np.where(ok[:, None], w / np.where(wn > 0, wn, 1.0)[:, None], 0.0)
+
+
+def match_border_portions(
+    vertices: np.ndarray,
+    loops: tuple[np.ndarray, ...] | list[np.ndarray],
+    loop_component: np.ndarray,
+    *,
+    epsilon: float,
+    discretization: float,
+    max_mismatches: int = 2,
+    min_votes: int = 10,
+    min_score: float = 25.0,
+    score_offset: float = 0.1,
+    faces: np.ndarray | None = None,
+) -> MatchResult:
+    """Find candidate matches between border portions (§5.1–5.2).
+
+    vertices : (n, 3) float64. loops : b int64 arrays of vertex ids, each a directed simple
+    cycle following the border edge direction in its face. loop_component : (b,) int64.
+    faces : optional (m, 3) int64 faces the loops were found in; enables the side test.
+    Lengths (epsilon, discretization, score_offset) are in the units of ``vertices``.
+
+    Inverted matches are allowed anywhere; direct matches only between different
+    components (accepting one means flipping one component, decided by ``select``).
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    loop_component = np.asarray(loop_component, dtype=np.int64)
+    loops = [np.asarray(lp, dtype=np.int64) for lp in loops]
+    fp = discretize_loops(vertices, loops, discretization)
+    n = len(fp.points)
+    K1 = max_mismatches + 1
+
+    def result(cands: tuple[Match, ...] = (), reports: tuple[MatchReport, ...] = (), n_pairs: int = 0,
+               n_peaks: int = 0, n_small: int = 0) -> MatchResult:
+        return MatchResult(cands, reports, n, n_pairs, n_peaks, n_small, epsilon, discretization)
+
+    if n < 2:
+        return result()
+
+    # ---- range search and votes (§5.2)
+    pairs = cKDTree(fp.points).query_pairs(epsilon, output_type="ndarray").astype(np.int64)
+    if len(pairs) == 0:
+        return result()
+    p, q = pairs[:, 0], pairs[:, 1]
+    la, lb = fp.loop[p], fp.loop[q]
+    cos = np.einsum("ij,ij->i", fp.tangent[p], fp.tangent[q])
+    inverted = cos < -_TANGENT_COS
+    keep = inverted | ((cos > _TANGENT_COS) & (loop_component[la] != loop_component[lb]))
+    if faces is not None and len(faces):
+        inward = _inface_directions(vertices, faces, loops, fp)
+        d = fp.points[q] - fp.points[p]
+        dn = np.linalg.norm(d, axis=1) * _SIDE_COS
+        keep &= (np.einsum("ij,ij->i", d, inward[p]) <= dn) & (-np.einsum("ij,ij->i", d, inward[q]) <= dn)
+        min_arc = 1.5 * discretization
+    else:
+        min_arc = _SAME_LOOP_ARC_EPS * epsilon
+    nq = fp.count[la]
+    dk = (fp.index[q] - fp.index[p]) % nq
+    keep &= (la != lb) | (np.minimum(dk, nq - dk) * fp.step[la] > min_arc)
+    p, q, inverted = p[keep], q[keep], inverted[keep]
+    n_pairs = len(p)
+    if n_pairs == 0:
+        return result()
+    # canonical order: loop a < loop b; within one loop, (j − i) mod n in (0, n/2] so that a
+    # self-match is seen once, from the half of the loop on one side of its fold points
+    la, lb = fp.loop[p], fp.loop[q]
+    dk = (fp.index[q] - fp.index[p]) % fp.count[la]
+    swap = (la > lb) | ((la == lb) & (2 * dk > fp.count[la]))
+    p, q = np.where(swap, q, p), np.where(swap, p, q)
+    la, lb = fp.loop[p], fp.loop[q]
+    i, j = fp.index[p], fp.index[q]
+    nb = fp.count[lb]
+    shift = np.where(inverted, (i + j) % nb, (j - i) % nb)
+    dist = np.linalg.norm(fp.points[p] - fp.points[q], axis=1)
+
+    nloops = len(loops)
+    group = (la * nloops + lb) * 2 + inverted
+    maxn = int(fp.count.max()) + 1
+    ukey, kinv, kcnt = np.unique(group * maxn + shift, return_inverse=True, return_counts=True)
+    kinv = kinv.reshape(-1)
+    ugroup, ushift = ukey // maxn, ukey % maxn
+    # vote peaks: runs of (nearly) adjacent shift bins of one group, cyclic in the shift
+    newg = np.r_[True, ugroup[1:] != ugroup[:-1]]
+    peak = np.cumsum(newg | np.r_[True, ushift[1:] - ushift[:-1] > 1 + _PEAK_BIN_GAP]) - 1
+    gs = np.flatnonzero(newg)
+    ge = np.r_[gs[1:], len(ukey)] - 1
+    g_nb = fp.count[(ugroup[gs] // 2) % nloops]
+    wrap = (peak[gs] != peak[ge]) & (ushift[gs] + g_nb - ushift[ge] <= 1 + _PEAK_BIN_GAP)
+    relabel = np.arange(peak[-1] + 1)
+    relabel[peak[ge[wrap]]] = peak[gs[wrap]]
+    peak = relabel[peak]
+    peak_votes = np.bincount(peak, weights=kcnt)
+    n_peaks = int((peak_votes > 0).sum())
+    pair_peak = peak[kinv]
+    good = peak_votes[pair_peak] > min_votes
+    if not good.any():
+        return result(n_pairs=n_pairs, n_peaks=n_peaks)
+
+    # ---- best partner per (peak, i); runs along i with ≤ max_mismatches gaps (§5.2)
+    e = _Entries.best_per_i(pair_peak[good], la[good], lb[good], inverted[good], i[good], j[good],
+                            dist[good])
+    runs = _Runs.in_peaks(e, K1, fp)
+    runs = runs.join_across_break(K1, fp)
+    st = runs.stats(score_offset, fp)
+    n_small = int((st.points <= min_votes).sum())
+    sig = (st.points > min_votes) & (st.score > min_score)
+
+    # ---- remove the portions claimed by several significant candidates (§5.2)
+    claims = runs.claims(sig, fp, K1)
+    ee = runs.e
+    ok = sig[runs.run] & (claims[fp.offset[ee.la] + ee.i] == 1) & (claims[fp.offset[ee.lb] + ee.j] == 1)
+    trimmed = runs.resplit(ok, K1, fp)
+    st2 = trimmed.stats(score_offset, fp)
+    sig2 = (st2.points > min_votes) & (st2.score > min_score)
+    survived = np.zeros(len(st.points), dtype=bool)
+    survived[trimmed.source[sig2]] = True
+
+    # ---- map back to original border vertices
+    chains = trimmed.chains(np.flatnonzero(sig2), fp, loops, vertices, K1)
+    candidates: list[Match] = []
+    reports: list[MatchReport] = []
+    lost: list[int] = []
+    for r, (chain_a, chain_b, cyclic) in zip(np.flatnonzero(sig2).tolist(), chains, strict=True):
+        if not cyclic and len(chain_a) + len(chain_b) < 3:
+            lost.append(r)
+            continue
+        a, b = trimmed.loop_a[r], trimmed.loop_b[r]
+        m = Match(
+            id=len(candidates), loop_a=int(a), loop_b=int(b), component_a=int(loop_component[a]),
+            component_b=int(loop_component[b]), inverted=bool(trimmed.inverted[r]), chain_a=chain_a,
+            chain_b=chain_b, cyclic=cyclic, score=float(st2.score[r]), points=int(st2.points[r]),
+            length=float(st2.length[r]), mean_gap=float(st2.mean_gap[r]), max_gap=float(st2.max_gap[r]),
+        )
+        candidates.append(m)
+        reports.append(_report(m.id, trimmed, st2, r, loop_component, True, None, m))
+    for r in np.flatnonzero(sig & ~survived).tolist():
+        reports.append(_report(len(reports), runs, st, r, loop_component, False, "overlaps other candidates"))
+    for r in lost:
+        reports.append(_report(len(reports), trimmed, st2, r, loop_component, False,
+                               "covers fewer than two border edges"))
+    return result(tuple(candidates), tuple(reports), n_pairs, n_peaks, n_small)
+
+
+def _report(rid: int, runs: _Runs, st: _Stats, r: int, loop_component: np.ndarray, accepted: bool,
+            reason: str | None, m: Match | None = None) -> MatchReport:
+    a, b = int(runs.loop_a[r]), int(runs.loop_b[r])
+    return MatchReport(
+        id=rid, border_a=a, border_b=b, component_a=int(loop_component[a]), component_b=int(loop_component[b]),
+        kind="inverted" if runs.inverted[r] else "direct", points=int(st.points[r]), length=float(st.length[r]),
+        mean_gap=float(st.mean_gap[r]), max_gap=float(st.max_gap[r]), score=float(st.score[r]),
+        accepted=accepted, reason=reason,
+        vertices_a=len(m.chain_a) if m is not None else 0, vertices_b=len(m.chain_b) if m is not None else 0,
+    )
+
+
+@dataclass(frozen=True)
+class _Entries:
+    """Footprint pairs, at most one per (peak, i): all arrays (e,)."""
+
+    peak: np.ndarray
+    la: np.ndarray
+    lb: np.ndarray
+    inv: np.ndarray
+    i: np.ndarray
+    j: np.ndarray
+    d: np.ndarray
+
+    @staticmethod
+    def best_per_i(peak: np.ndarray, la: np.ndarray, lb: np.ndarray, inv: np.ndarray, i: np.ndarray,
+                   j: np.ndarray, d: np.ndarray) -> _Entries:
+        """Keep the closest pair for every (peak, i); sorted by (peak, i)."""
+        order = np.lexsort((d, i, peak))
+        pk, ii = peak[order], i[order]
+        first = np.r_[True, (pk[1:] != pk[:-1]) | (ii[1:] != ii[:-1])]
+        sel = order[first]
+        return _Entries(peak[sel], la[sel], lb[sel], inv[sel], i[sel], j[sel], d[sel])
+
+    def take(self, idx: np.ndarray) -> _Entries:
+        return _Entries(*(x[idx] for x in (self.peak, self.la, self.lb, self.inv, self.i, self.j, self.d)))
+
+
+@dataclass(frozen=True)
+class _Stats:
+    """Per run (r,): matched footprints, score Σ 1/(d + offset), arc length on loop a, gaps."""
+
+    points: np.ndarray
+    score: np.ndarray
+    length: np.ndarray
+    mean_gap: np.ndarray
+    max_gap: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Runs:
+    """Runs of entries: entries sorted so every run is contiguous, in cyclic order along
+    loop a. run : (e,) int64 label 0..r-1; start, end : (r,) first/last entry; whole : (r,)
+    bool, the run covers all of loop a; source : (r,) int64 label of the run it came from."""
+
+    e: _Entries
+    run: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    whole: np.ndarray
+    source: np.ndarray
+
+    @property
+    def loop_a(self) -> np.ndarray:
+        return self.e.la[self.start]
+
+    @property
+    def loop_b(self) -> np.ndarray:
+        return self.e.lb[self.start]
+
+    @property
+    def inverted(self) -> np.ndarray:
+        return self.e.inv[self.start]
+
+    @staticmethod
+    def build(e: _Entries, run: np.ndarray, key: np.ndarray, whole_e: np.ndarray,
+              source_e: np.ndarray | None = None) -> _Runs:
+        """Sort entries by (run, key) and number the runs 0..r-1 in that order. source_e :
+        per entry, the label of the parent run (None: each run is its own source)."""
+        order = np.lexsort((key, run))
+        e = e.take(order)
+        run, whole_e = run[order], whole_e[order]
+        new = np.r_[True, run[1:] != run[:-1]] if len(run) else np.zeros(0, bool)
+        lab = np.cumsum(new) - 1
+        start = np.flatnonzero(new)
+        end = np.r_[start[1:], len(run)] - 1
+        source = np.arange(len(start)) if source_e is None else source_e[order][start]
+        return _Runs(e, lab, start, end, whole_e[start], source)
+
+    @staticmethod
+    def in_peaks(e: _Entries, K1: int, fp: Footprints) -> _Runs:
+        """Split each peak where i jumps by more than K1; the last and first run of a peak
+        join when they meet across i = 0; a peak covering all of loop a is one whole run,
+        started after its widest gap."""
+        pk, i = e.peak, e.i
+        na = fp.count[e.la]
+        newp = np.r_[True, pk[1:] != pk[:-1]]
+        run = np.cumsum(newp | np.r_[True, np.diff(i) > K1]) - 1
+        ps = np.flatnonzero(newp)
+        pe = np.r_[ps[1:], len(pk)] - 1
+        closes = i[ps] + na[ps] - i[pe] <= K1
+        multi = run[ps] != run[pe]
+        merge = closes & multi
+        is_tail = np.zeros(run[-1] + 1, dtype=bool)
+        is_tail[run[pe[merge]]] = True
+        relabel = np.arange(run[-1] + 1)
+        relabel[run[pe[merge]]] = run[ps[merge]]
+        key = i - np.where(is_tail[run], na, 0)
+        whole_p = closes & ~multi & (pe > ps)
+        whole_e = np.repeat(whole_p, pe - ps + 1)
+        for s0, e0 in zip(ps[whole_p].tolist(), pe[whole_p].tolist(), strict=True):
+            seg = i[s0:e0 + 1]
+            gaps = np.diff(np.r_[seg, seg[0] + na[s0]])
+            k0 = int(seg[(int(np.argmax(gaps)) + 1) % len(seg)])
+            key[s0:e0 + 1] = (seg - k0) % na[s0]
+        return _Runs.build(e, relabel[run], key, whole_e)
+
+    def join_across_break(self, K1: int, fp: Footprints) -> _Runs:
+        """Join the two halves of a match between two different loops that runs across
+        i = 0 of loop a: the shift jumps there, so the halves came from different peaks."""
+        e, rs, re_ = self.e, self.start, self.end
+        la, lb, inv = e.la[rs], e.lb[rs], e.inv[rs]
+        na, nb = fp.count[la], fp.count[lb]
+        first_i, last_i = e.i[rs], e.i[re_]
+        first_j, last_j = e.j[rs], e.j[re_]
+        free = (la != lb) & ~self.whole
+        at_end = np.flatnonzero(free & (na - 1 - last_i < K1) & (first_i <= last_i))
+        at_start = np.flatnonzero(free & (first_i < K1) & (first_i <= last_i))
+        if len(at_end) == 0 or len(at_start) == 0:
+            return self
+        starts: dict[tuple[int, int, bool], list[int]] = {}
+        for r in at_start.tolist():
+            starts.setdefault((int(la[r]), int(lb[r]), bool(inv[r])), []).append(r)
+        relabel = np.arange(len(rs))
+        used: set[int] = set()
+        for r1 in at_end.tolist():
+            for r2 in starts.get((int(la[r1]), int(lb[r1]), bool(inv[r1])), []):
+                if r2 == r1 or r2 in used or r1 in used:
+                    continue
+                di = (first_i[r2] - last_i[r1]) % na[r1]
+                dj = (last_j[r1] - first_j[r2]) % nb[r1] if inv[r1] else (first_j[r2] - last_j[r1]) % nb[r1]
+                if 0 < di <= K1 and dj <= 2 * K1 + 2:
+                    relabel[r2] = r1
+                    used.add(r2)
+                    break
+        if not used:
+            return self
+        moved = np.isin(self.run, np.array(sorted(used)))
+        key = np.arange(len(self.run)) + np.where(moved, len(self.run), 0)
+        return _Runs.build(e, relabel[self.run], key, self.whole[self.run])
+
+    def stats(self, offset: float, fp: Footprints) -> _Stats:
+        e, rs = self.e, self.start
+        if len(rs) == 0:
+            z = np.zeros(0)
+            return _Stats(np.zeros(0, np.int64), z, z, z, z)
+        points = self.end - rs + 1
+        score = np.add.reduceat(1.0 / (e.d + offset), rs)
+        mean_gap = np.add.reduceat(e.d, rs) / points
+        max_gap = np.maximum.reduceat(e.d, rs)
+        length = self.a_span(fp)[1] * fp.step[self.loop_a]
+        return _Stats(points, score, length, mean_gap, max_gap)
+
+    def a_span(self, fp: Footprints) -> tuple[np.ndarray, np.ndarray]:
+        """(first i, footprints covered on loop a incl. mismatches) per run."""
+        na = fp.count[self.loop_a]
+        s0 = self.e.i[self.start]
+        span = np.where(self.whole, na, (self.e.i[self.end] - s0) % na + 1)
+        return s0, span
+
+    def b_span(self, fp: Footprints, K1: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(first j in loop-b order, footprints covered on loop b, whole-b flag) per run."""
+        nb = fp.count[self.loop_b]
+        j_first, j_last = self.e.j[self.start], self.e.j[self.end]
+        lo = np.where(self.inverted, j_last, j_first)
+        hi = np.where(self.inverted, j_first, j_last)
+        span = (hi - lo) % nb + 1
+        whole_b = np.zeros(len(self.start), dtype=bool)
+        for r in np.flatnonzero(self.whole).tolist():
+            whole_b[r] = _covers(self.e.j[self.start[r]:self.end[r] + 1], int(nb[r]), 2 * K1)
+        span = np.where(whole_b, nb, span)
+        return lo, span, whole_b
+
+    def claims(self, sig: np.ndarray, fp: Footprints, K1: int) -> np.ndarray:
+        """(n,) int64 number of significant runs claiming each footprint (either side)."""
+        n = len(fp.points)
+        a0, aspan = self.a_span(fp)
+        b0, bspan, _ = self.b_span(fp, K1)
+        loops = np.r_[self.loop_a[sig], self.loop_b[sig]]
+        first = np.r_[a0[sig], b0[sig]]
+        span = np.r_[aspan[sig], bspan[sig]]
+        return _interval_cover(n, fp.offset[loops], fp.count[loops], first, span)
+
+    def resplit(self, keep: np.ndarray, K1: int, fp: Footprints) -> _Runs:
+        """Drop entries not in ``keep`` (e,) and split runs where i now jumps by more than K1;
+        a whole run that lost entries first restarts after its widest gap."""
+        idx = np.flatnonzero(keep)
+        e = self.e.take(idx)
+        run = self.run[idx]
+        whole_e = self.whole[run]
+        key = np.arange(len(idx))
+        lost = np.bincount(self.run[~keep], minlength=len(self.start)) > 0
+        for r in np.flatnonzero(self.whole & lost).tolist():
+            lo, hi = np.searchsorted(run, [r, r + 1])
+            if hi - lo == 0:
+                continue
+            sel = np.arange(lo, hi)
+            seg = e.i[sel]
+            na = int(fp.count[e.la[lo]])
+            gaps = (np.roll(seg, -1) - seg) % na
+            gaps[gaps == 0] = na
+            k0 = (int(np.argmax(gaps)) + 1) % len(sel)
+            whole_e[sel] = gaps.max() <= K1
+            key[np.roll(sel, -k0)] = lo + np.arange(len(sel))
+        order = np.lexsort((key, run))
+        e, run, whole_e = e.take(order), run[order], whole_e[order]
+        if len(run) == 0:
+            return _Runs.build(e, run, key, whole_e, run)
+        step = np.r_[0, np.diff(e.i)] % fp.count[e.la]
+        piece = np.cumsum(np.r_[True, run[1:] != run[:-1]] | (step > K1)) - 1
+        return _Runs.build(e, piece, np.arange(len(piece)), whole_e, run)
+
+    def chains(self, runs: np.ndarray, fp: Footprints, loops: list[np.ndarray], vertices: np.ndarray,
+               K1: int) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+        """Original border vertices covered by each run: the loop vertex nearest to each end of
+        the covered arc, widened by half a footprint step. Returns (chain_a, chain_b, cyclic)."""
+        a0, aspan = self.a_span(fp)
+        b0, bspan, whole_b = self.b_span(fp, K1)
+        la, lb = self.loop_a, self.loop_b
+        sa, sb = fp.step[la], fp.step[lb]
+        ta0 = a0 * sa - sa / 2
+        tb0 = b0 * sb - sb / 2
+        va0 = _nearest_vertex(fp, la, ta0)
+        va1 = _nearest_vertex(fp, la, ta0 + aspan * sa)
+        vb0 = _nearest_vertex(fp, lb, tb0)
+        vb1 = _nearest_vertex(fp, lb, tb0 + bspan * sb)
+        out = []
+        for r in runs.tolist():
+            A, B = loops[la[r]], loops[lb[r]]
+            inv = bool(self.inverted[r])
+            if self.whole[r] and whole_b[r] and la[r] != lb[r]:
+                order_b = B[::-1] if inv else B
+                k0 = int(np.argmin(np.linalg.norm(vertices[order_b] - vertices[A[0]], axis=1)))
+                out.append((A.copy(), np.roll(order_b, -k0), True))
+                continue
+            ca = _forward_chain(A, int(va0[r]), int(va1[r]), bool(self.whole[r]))
+            cb = _forward_chain(B, int(vb0[r]), int(vb1[r]), bool(whole_b[r]))
+            out.append((ca, cb[::-1].copy() if inv else cb, False))
+        return out
+
+
+def _covers(j: np.ndarray, modulus: int, max_gap: int) -> bool:
+    """Do the ints j cover the cycle [0, modulus) with no gap wider than max_gap?"""
+    u = np.unique(j)
+    if len(u) < 2:
+        return False
+    return bool(np.diff(np.r_[u, u[0] + modulus]).max() <= max_gap)
+
+
+def _interval_cover(n: int, offset: np.ndarray, count: np.ndarray, first: np.ndarray,
+                    span: np.ndarray) -> np.ndarray:
+    """(n,) how many of the cyclic intervals [first, first + span) of loops (offset, count)
+    contain each footprint."""
+    span = np.minimum(span, count)
+    end = first + span
+    wraps = end > count
+    s = np.r_[offset + first, offset[wraps]]
+    t = np.r_[offset + np.minimum(end, count), offset[wraps] + end[wraps] - count[wraps]]
+    diff = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(diff, s, 1)
+    np.add.at(diff, t, -1)
+    return np.cumsum(diff)[:n]
+
+
+def _nearest_vertex(fp: Footprints, loop: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(r,) position, within its loop, of the vertex nearest in arc to arc t (cyclic)."""
+    if len(loop) == 0:
+        return np.zeros(0, np.int64)
+    per = fp.perimeter[loop]
+    tl = np.mod(t, np.where(per > 0, per, 1.0))
+    vs = fp.vertex_start[loop]
+    nl = np.r_[fp.vertex_start[1:], len(fp.vertex_arc)][loop] - vs
+    g = fp.vertex_arc + np.repeat(fp.arc0, np.diff(np.r_[fp.vertex_start, len(fp.vertex_arc)]))
+    k = np.searchsorted(g, fp.arc0[loop] + tl, side="right") - 1
+    k = np.clip(k - vs, 0, nl - 1)
+    before = tl - fp.vertex_arc[vs + k]
+    nxt_arc = np.where(k + 1 < nl, fp.vertex_arc[vs + np.minimum(k + 1, nl - 1)], per)
+    after = nxt_arc - tl
+    return np.where(after < before, (k + 1) % nl, k)
+
+
+def _forward_chain(loop: np.ndarray, start: int, end: int, whole: bool) -> np.ndarray:
+    """Loop vertices from position start to end inclusive, forward (cyclic); the whole loop
+    plus its first vertex again when a whole-loop run starts and ends at one vertex."""
+    n = len(loop)
+    m = (end - start) % n
+    if m == 0 and whole:
+        m = n
+    return loop[(start + np.arange(m + 1)) % n].astype(np.int64)

@@ -1,0 +1,164 @@
+"""Stitching matched border portions (Barequet & Sharir §6.1).
+
+The two chains of a match are merged like sorted lists: at (u = a_i, v = b_j) the chain
+whose advance makes the smaller-perimeter triangle advances, i.e. a advances when
+|a_i a_{i+1}| + |b_j a_{i+1}| < |a_i b_{j+1}| + |b_j b_{j+1}|. Triangles join ORIGINAL
+border vertices (none moved or added); zero-area triangles are kept, which is what closes
+a T-junction (gap 0: a vertex lying on the other side's edge).
+
+Orientation comes from the faces: each border edge x→y of a chain receives a new triangle
+containing y→x. A triangle is skipped (and counted) when two of its vertex ids are equal
+or when it would repeat a directed edge already in the mesh or in an earlier new triangle
+(that would make an edge non-manifold or the surface inconsistently oriented).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class _Stitchable:
+    """What stitching needs of a match (``match.Match`` satisfies it)."""
+
+    id: int
+    chain_a: np.ndarray
+    chain_b: np.ndarray
+    cyclic: bool
+
+
+@dataclass(frozen=True)
+class StitchResult:
+    """faces : (m + t, 3) int64, the input faces unchanged then the t new triangles.
+
+    match_face : (t,) int64 match id of each new triangle. triangles_per_match : id -> count.
+    skipped_degenerate / skipped_duplicate_edge : triangles not added, by reason.
+    skipped_matches : ids of matches not stitched at all because their chains do not run
+    in opposite border directions in ``faces`` (an unapplied flip, or no border edge).
+    """
+
+    faces: np.ndarray
+    match_face: np.ndarray
+    triangles_per_match: dict[int, int]
+    skipped_degenerate: int
+    skipped_duplicate_edge: int
+    skipped_matches: tuple[int, ...]
+
+
+def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_Stitchable]) -> StitchResult:
+    """Close each accepted match with a strip of triangles between its two chains (§6.1).
+
+    vertices : (n, 3) float64. faces : (m, 3) int64, already flipped per the selection so
+    the two chains of every match have opposite border directions. matches : accepted
+    matches; chain_a (ka,), chain_b (kb,) int64 vertex ids running alongside each other.
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    nv = max(len(vertices), int(faces.max()) + 1 if len(faces) else 0)
+    existing = np.unique(_edge_codes(faces, nv))
+
+    tris: list[np.ndarray] = []
+    owner: list[np.ndarray] = []
+    skipped_matches: list[int] = []
+    for m in matches:
+        a = np.asarray(m.chain_a, dtype=np.int64)
+        b = np.asarray(m.chain_b, dtype=np.int64)
+        if m.cyclic:
+            a = np.r_[a, a[:1]]
+            b = np.r_[b, b[:1]]
+        sign = _direction(a, b, existing, nv)
+        if sign == 0 or len(a) + len(b) < 3:
+            skipped_matches.append(int(m.id))
+            continue
+        t = _merge(vertices, a, b)
+        if sign < 0:
+            t = t[:, ::-1]
+        tris.append(t)
+        owner.append(np.full(len(t), int(m.id), dtype=np.int64))
+
+    if not tris:
+        return StitchResult(faces.copy(), np.zeros(0, np.int64), {}, 0, 0, tuple(skipped_matches))
+    new = np.concatenate(tris)
+    own = np.concatenate(owner)
+    degenerate = (new[:, 0] == new[:, 1]) | (new[:, 1] == new[:, 2]) | (new[:, 0] == new[:, 2])
+    new, own = new[~degenerate], own[~degenerate]
+    codes = _edge_codes(new, nv).reshape(3, -1).T  # (t, 3) directed edge codes per triangle
+    clash = _contains(existing, codes).any(axis=1)
+    keep = ~clash
+    # a directed edge may be used once among the kept new triangles: first one wins
+    kc = codes[keep].ravel()
+    _, first = np.unique(kc, return_index=True)
+    dup = np.ones(len(kc), dtype=bool)
+    dup[first] = False
+    kidx = np.nonzero(keep)[0]
+    keep[kidx[dup.reshape(-1, 3).any(axis=1)]] = False
+    new, own = new[keep], own[keep]
+    ids, counts = np.unique(own, return_counts=True)
+    return StitchResult(
+        faces=np.concatenate([faces, new]),
+        match_face=own,
+        triangles_per_match={int(i): int(c) for i, c in zip(ids, counts, strict=True)},
+        skipped_degenerate=int(degenerate.sum()),
+        skipped_duplicate_edge=int((~keep).sum()),
+        skipped_matches=tuple(skipped_matches),
+    )
+
+
+def _edge_codes(faces: np.ndarray, nv: int) -> np.ndarray:
+    """(3m,) int64 directed edge codes u·nv + v, edge by edge (all first edges, then ...)."""
+    u = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
+    v = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
+    return u * nv + v
+
+
+def _contains(sorted_codes: np.ndarray, codes: np.ndarray) -> np.ndarray:
+    """Membership of ``codes`` (any shape) in the sorted unique array ``sorted_codes``."""
+    if len(sorted_codes) == 0:
+        return np.zeros(codes.shape, dtype=bool)
+    k = np.searchsorted(sorted_codes, codes)
+    return sorted_codes[np.minimum(k, len(sorted_codes) - 1)] == codes
+
+
+def _direction(a: np.ndarray, b: np.ndarray, existing: np.ndarray, nv: int) -> int:
+    """+1 when chain a runs along its border edges (and b against), −1 the other way round,
+    0 when the faces do not say so consistently."""
+    def votes(c: np.ndarray) -> tuple[int, int]:
+        if len(c) < 2:
+            return 0, 0
+        fwd = _contains(existing, c[:-1] * nv + c[1:])
+        bwd = _contains(existing, c[1:] * nv + c[:-1])
+        return int((fwd & ~bwd).sum()), int((bwd & ~fwd).sum())
+
+    fa, ba = votes(a)
+    fb, bb = votes(b)
+    plus, minus = fa + bb, ba + fb
+    if plus > 0 and minus == 0 or plus > 3 * minus:
+        return 1
+    if minus > 0 and plus == 0 or minus > 3 * plus:
+        return -1
+    return 0
+
+
+def _merge(vertices: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Merge-rule triangles (t, 3) for chains a, b in the "a runs along its border" sense:
+    advancing a adds (a_{i+1}, a_i, b_j), advancing b adds (a_i, b_j, b_{j+1})."""
+    pa = vertices[a].tolist()
+    pb = vertices[b].tolist()
+    la = [math.dist(pa[k], pa[k + 1]) for k in range(len(pa) - 1)]
+    lb = [math.dist(pb[k], pb[k + 1]) for k in range(len(pb) - 1)]
+    ia, ib = a.tolist(), b.tolist()
+    na, nb = len(ia) - 1, len(ib) - 1
+    out: list[tuple[int, int, int]] = []
+    i = j = 0
+    dist = math.dist
+    while i < na or j < nb:
+        if j >= nb or (i < na and la[i] + dist(pb[j], pa[i + 1]) < dist(pa[i], pb[j + 1]) + lb[j]):
+            out.append((ia[i + 1], ia[i], ib[j]))
+            i += 1
+        else:
+            out.append((ia[i], ib[j], ib[j + 1]))
+            j += 1
+    return np.array(out, dtype=np.int64).reshape(-1, 3)

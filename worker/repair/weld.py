@@ -52,9 +52,9 @@ def group_identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ``rows[first][inverse] == rows`` and ``first[inverse[i]] <= i``
         (``first[inverse[i]] == i`` exactly for the first row of each group).
 
-    Rows are hashed to one uint64 and grouped by a sort of the hash; adjacent sorted
-    rows are then compared exactly, and the rare hash collisions are resolved with
-    ``np.unique`` on just the rows involved.
+    Rows are hashed to one uint64 and grouped by a sort of the hash; every row is then
+    compared exactly with its group's first row, and the rare hash collisions are
+    resolved with ``np.unique`` on just the rows involved.
     """
     rows = np.asarray(rows)
     n = len(rows)
@@ -84,21 +84,32 @@ def group_identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     starts[0] = True
     np.not_equal(hs[1:], hs[:-1], out=starts[1:])
     del hs, h
-    # Within a hash group the sort keeps ascending row index, so its first member is
-    # the group's first occurrence. Equal hashes of unequal rows show up as a
-    # difference between sorted neighbours inside one group.
-    same_hash = ~starts[1:]
-    mismatch = np.zeros(n - 1, bool)
-    for j in range(bits.shape[1]):
-        col = np.take(bits[:, j], order)
-        mismatch |= (col[1:] != col[:-1]) & same_hash
     group = np.cumsum(starts) - 1
     leaders = order[starts]
+    inverse, first, by_leader = _rank_groups(order, group, leaders)
+    # Within a hash group the sort keeps ascending row index, so its first member is
+    # the group's first occurrence. A row unequal to its group's first row is a hash
+    # collision; the check runs in row order against the small table of first rows.
+    mismatch = np.zeros(n, bool)
+    for j in range(bits.shape[1]):
+        mismatch |= np.take(bits[first, j], inverse) != bits[:, j]
     if mismatch.any():
-        group, leaders = _split_collisions(bits, order, group, leaders, np.flatnonzero(mismatch) + 1)
+        bad = np.zeros(len(leaders), bool)
+        bad[by_leader[inverse[mismatch]]] = True
+        group, leaders = _split_collisions(bits, order, group, leaders, bad)
+        inverse, first, _ = _rank_groups(order, group, leaders)
+    return inverse, first
 
-    k = len(leaders)
-    rank = np.empty(k, np.int64)
+
+def _rank_groups(
+    order: np.ndarray, group: np.ndarray, leaders: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Number groups by first occurrence -> (inverse (n,), first (k,), by_leader (k,)).
+
+    ``group`` (n,) is the group of each sorted position, ``leaders`` (k,) the first
+    row of each group (``n`` for a group emptied by collision splitting).
+    """
+    n, k = len(order), len(leaders)
     rank_bits = max(k - 1, n).bit_length()
     if 2 * rank_bits <= 64:
         gbits = np.uint64(rank_bits)
@@ -107,25 +118,24 @@ def group_identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         by_leader = (key & np.uint64((1 << rank_bits) - 1)).astype(np.int64)
     else:
         by_leader = np.argsort(leaders)
+    rank = np.empty(k, np.int64)
     rank[by_leader] = np.arange(k)
     inverse = np.empty(n, np.int64)
     inverse[order] = rank[group]
     first = leaders[by_leader]
-    if first[-1] >= n:  # groups emptied by collision splitting sort last
+    if first[-1] >= n:  # emptied groups sort last
         first = first[: np.searchsorted(first, n)]
-    return inverse, first
+    return inverse, first, by_leader
 
 
 def _split_collisions(
-    bits: np.ndarray, order: np.ndarray, group: np.ndarray, leaders: np.ndarray, bad_pos: np.ndarray
+    bits: np.ndarray, order: np.ndarray, group: np.ndarray, leaders: np.ndarray, bad_group: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Regroup hash groups that hold unequal rows, exactly.
+    """Regroup the hash groups marked in ``bad_group`` (k,) exactly with ``np.unique``.
 
     The emptied groups keep the sentinel leader ``n`` so that they sort last.
     """
     n = len(order)
-    bad_group = np.zeros(len(leaders), bool)
-    bad_group[group[bad_pos]] = True
     pos = np.flatnonzero(bad_group[group])
     _, sub = np.unique(bits[order[pos]], axis=0, return_inverse=True)
     sub = sub.reshape(-1)

@@ -11,6 +11,7 @@ import trimesh
 
 import worker.repair.weld as weld_module
 from worker.repair.cleanup import clean_soup
+from worker.repair.errors import NonFiniteMeshError
 from worker.repair.weld import group_identical_rows, weld_vertices
 
 
@@ -175,3 +176,10 @@ def test_clean_soup_clean_input_unchanged():
     assert result.removed == []
     assert (result.report.faces_out, result.report.vertices_out) == (len(f), len(v))
     assert np.array_equal(result.vertices[result.faces], v[f])
+
+
+def test_clean_soup_non_finite_raises():
+    v, f = cube()
+    v[2, 0] = np.inf
+    with pytest.raises(NonFiniteMeshError, match="1 distinct vertices"):
+        clean_soup(v, f)

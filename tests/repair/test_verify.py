@@ -134,9 +134,10 @@ def test_verify_unusable_input_is_a_report(vertices, faces, reason):
     assert report.reasons[0].startswith(reason)
 
 
-def test_verify_nan_vertex_is_a_report():
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 1e300], ids=["nan", "inf", "beyond-float32"])
+def test_verify_non_finite_vertex_is_a_report(bad):
     v, f = unit_cube()
-    v[3, 1] = np.nan
+    v[3, 1] = bad
     report = verify_solid(v, f)
     assert report.manifold3d_status == "NonFiniteVertex"
     assert "manifold3d rejects: NonFiniteVertex" in report.reasons

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.errors import NonFiniteMeshError
 from worker.repair.report import CleanupReport, RemovedItem
 from worker.repair.weld import group_identical_rows, weld_vertices
 
@@ -42,12 +43,15 @@ class CleanResult:
 def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
     """Weld bit-identical vertices; drop repeated-index, zero-area and duplicate faces.
 
-    vertices : (n, 3) float64; faces : (m, 3) int64.
+    vertices : (n, 3) float64, finite (NonFiniteMeshError otherwise); faces : (m, 3) int64.
     Duplicates are faces on the same vertex set as an earlier face, in either
     orientation (an opposite pair is a double-sided sheet); the first is kept.
     """
     weld = weld_vertices(vertices, faces)
     v, f = weld.vertices, weld.faces
+    if not np.isfinite(v).all():
+        bad = int((~np.isfinite(v).all(axis=1)).sum())
+        raise NonFiniteMeshError(f"{bad} distinct vertices have NaN or inf coordinates")
 
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
     zero_area = np.zeros(len(f), bool)

@@ -92,7 +92,8 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     records = np.zeros(len(faces), _RECORD)
-    corners = vertices.astype(np.float32)[faces]
+    with np.errstate(over="ignore"):
+        corners = vertices.astype(np.float32)[faces]
     records["vertices"] = corners
     c64 = corners.astype(np.float64)
     normal = np.cross(c64[:, 1] - c64[:, 0], c64[:, 2] - c64[:, 0])

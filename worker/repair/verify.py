@@ -37,7 +37,11 @@ def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
     if faces.min() < 0 or faces.max() >= len(vertices):
         reason = f"face index out of range (max {faces.max()}, {len(vertices)} vertices)"
         return VerifyReport(float32_roundtrip=True, reasons=[reason])
-    v, f = to_float32_welded(vertices, faces)
+    with np.errstate(over="ignore", invalid="ignore"):  # non-finite input is a status, not a warning
+        return _verify(*to_float32_welded(vertices, faces))
+
+
+def _verify(v: np.ndarray, f: np.ndarray) -> VerifyReport:
     reasons: list[str] = []
 
     status, manifold_ok = _manifold3d_status(v, f)
@@ -87,7 +91,8 @@ def to_float32_welded(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarr
     bit-identical after rounding, unreferenced dropped; faces : (m, 3) int64, same
     order and orientation (faces may become degenerate when rounding merges corners).
     """
-    v32 = np.asarray(vertices, dtype=np.float64).astype(np.float32).astype(np.float64)
+    with np.errstate(over="ignore"):  # beyond float32 range becomes inf, as in the file
+        v32 = np.asarray(vertices, dtype=np.float64).astype(np.float32).astype(np.float64)
     welded = weld_vertices(v32, faces)
     return welded.vertices, welded.faces
 

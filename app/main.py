@@ -21,14 +21,13 @@ from .settings import Settings, get_settings
 from .store import open_store
 
 API_VERSION = "1.0.0"
-DESCRIPTION = """\
-Mesh repair for 3D printing. Upload a mesh (STL, 3MF, OBJ); a worker closes its cracks and
-holes (Barequet & Sharir), verifies the result with manifold3d and stores the repaired mesh
-and a JSON report. Poll the job, then download the result and the report.
-
-Every error is `{"code": …, "message": …}` with a stable code. With API keys configured,
-send `Authorization: Bearer KEY` or `X-API-Key: KEY`; a key sees only its own jobs.
-"""
+DESCRIPTION = (
+    "Mesh repair for 3D printing. Upload a mesh (STL, 3MF, OBJ); a worker closes its cracks and holes "
+    "(Barequet & Sharir), verifies the result with manifold3d and stores the repaired mesh and a JSON report. "
+    "Poll the job, then download the result and the report.\n\n"
+    "Every error is `{\"code\": …, \"message\": …}` with a stable code. With API keys configured, send "
+    "`Authorization: Bearer KEY` or `X-API-Key: KEY`; a key sees only its own jobs."
+)
 
 
 def create_services(settings: Settings) -> Services:

@@ -16,7 +16,7 @@ def openapi_document() -> dict:
 
 
 def main() -> None:
-    sys.stdout.write(yaml.safe_dump(openapi_document(), sort_keys=False, allow_unicode=True))
+    sys.stdout.write(yaml.safe_dump(openapi_document(), sort_keys=False, allow_unicode=True, width=100))
 
 
 if __name__ == "__main__":

@@ -132,11 +132,12 @@ class JobView(BaseModel):
         base = f"/v1/jobs/{rec.id}"
         return cls(
             id=rec.id, status=rec.status, mode=rec.mode, stage=rec.stage, progress=rec.progress,
-            formats=list(rec.formats), options=rec.options, attempts=rec.attempts, worker=rec.lease_owner,
+            formats=list(rec.formats),  # type: ignore[arg-type]  # written from OutputFormat values
+            options=rec.options, attempts=rec.attempts, worker=rec.lease_owner,
             cancel_requested=rec.cancel_requested,
             upload=UploadView(filename=rec.upload_filename, size=rec.upload_size, sha256=rec.upload_sha256,
                               content_type=rec.upload_content_type, format=rec.upload_format),
-            created_at=_ts(rec.created_at), started_at=_ts(rec.started_at), finished_at=_ts(rec.finished_at),
+            created_at=datetime.fromtimestamp(rec.created_at, UTC), started_at=_ts(rec.started_at), finished_at=_ts(rec.finished_at),
             timings=rec.timings,
             summary=JobSummary.model_validate(rec.summary) if rec.summary else None,
             error=JobError(code=rec.error_code, message=rec.error_message or rec.error_code)

@@ -144,7 +144,7 @@ class JobStore(Protocol):
 
     def get(self, job_id: str) -> JobRecord | None: ...
 
-    def list(self, *, owner: str, status: str | None, limit: int, cursor: str | None) -> JobPage:
+    def list_jobs(self, *, owner: str, status: str | None, limit: int, cursor: str | None) -> JobPage:
         """Newest first; ``cursor`` is the opaque ``next_cursor`` of the previous page."""
 
     def count_by_status(self) -> dict[str, int]: ...
@@ -343,7 +343,7 @@ class SqlJobStore:
         with self._tx() as conn:
             return self._select_one(conn, job_id)
 
-    def list(self, *, owner: str, status: str | None, limit: int, cursor: str | None) -> JobPage:
+    def list_jobs(self, *, owner: str, status: str | None, limit: int, cursor: str | None) -> JobPage:
         j = self.jobs
         q = sa.select(j).where(j.c.owner == owner)
         if status is not None:
@@ -362,7 +362,7 @@ class SqlJobStore:
         j = self.jobs
         with self._tx() as conn:
             rows = conn.execute(sa.select(j.c.status, sa.func.count()).group_by(j.c.status)).all()
-        counts = dict.fromkeys(STATUSES, 0)
+        counts: dict[str, int] = dict.fromkeys(STATUSES, 0)
         counts.update({status: int(n) for status, n in rows})
         return counts
 
@@ -442,6 +442,7 @@ class SqlJobStore:
         reaped: list[Reaped] = []
         for job_id, token, attempts, cancel_requested in stale:
             status: JobStatus
+            values: dict[str, Any]
             if cancel_requested:
                 status, values = "canceled", {"error_code": "canceled",
                                               "error_message": "canceled; its worker stopped answering"}

@@ -177,7 +177,7 @@ def list_jobs(
     cursor: Annotated[str | None, Query(description="next_cursor of the previous page")] = None,
 ) -> JobList:
     try:
-        page = services.store.list(owner=owner, status=status, limit=limit, cursor=cursor)
+        page = services.store.list_jobs(owner=owner, status=status, limit=limit, cursor=cursor)
     except InvalidCursor as exc:
         raise InvalidOption(str(exc)) from None
     return JobList(items=[JobView.from_record(r) for r in page.items], next_cursor=page.next_cursor)

@@ -57,21 +57,21 @@ def test_list_is_newest_first_with_cursor_pages(store):
     store.create(new_job(owner="someone-else"))
     seen, cursor = [], None
     while True:
-        page = store.list(owner="", status=None, limit=3, cursor=cursor)
+        page = store.list_jobs(owner="", status=None, limit=3, cursor=cursor)
         seen += [r.id for r in page.items]
         cursor = page.next_cursor
         if cursor is None:
             break
     assert seen == ids[::-1]
     with pytest.raises(InvalidCursor):
-        store.list(owner="", status=None, limit=3, cursor="!!not-a-cursor")
+        store.list_jobs(owner="", status=None, limit=3, cursor="!!not-a-cursor")
 
 
 def test_list_filters_by_status(store):
     a = store.create(new_job())[0]
     store.create(new_job())
     store.cancel(a.id)
-    assert [r.id for r in store.list(owner="", status="canceled", limit=10, cursor=None).items] == [a.id]
+    assert [r.id for r in store.list_jobs(owner="", status="canceled", limit=10, cursor=None).items] == [a.id]
     assert store.count_by_status() == {**dict.fromkeys(STATUSES, 0), "queued": 1, "canceled": 1}
 
 

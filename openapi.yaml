@@ -1,0 +1,1508 @@
+openapi: 3.1.0
+info:
+  title: printprep
+  description: 'Mesh repair for 3D printing. Upload a mesh (STL, 3MF, OBJ); a worker closes its cracks
+    and holes (Barequet & Sharir), verifies the result with manifold3d and stores the repaired mesh and
+    a JSON report. Poll the job, then download the result and the report.
+
+
+    Every error is `{"code": …, "message": …}` with a stable code. With API keys configured, send `Authorization:
+    Bearer KEY` or `X-API-Key: KEY`; a key sees only its own jobs.'
+  version: 1.0.0
+paths:
+  /v1/jobs:
+    post:
+      tags:
+      - jobs
+      summary: Submit a mesh for repair (or analysis)
+      operationId: submit_job_v1_jobs_post
+      parameters:
+      - name: mode
+        in: query
+        required: false
+        schema:
+          enum:
+          - repair
+          - analyze
+          type: string
+          description: 'repair, or analyze: detection only, changes nothing'
+          default: repair
+          title: Mode
+        description: 'repair, or analyze: detection only, changes nothing'
+      - name: format
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: array
+            items:
+              enum:
+              - stl
+              - 3mf
+              - obj
+              - ply
+              type: string
+          - type: 'null'
+          description: Output format(s), repeatable; the first is the default download
+          title: Format
+        description: Output format(s), repeatable; the first is the default download
+      - name: epsilon
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: number
+            exclusiveMinimum: 0
+          - type: 'null'
+          description: 'Voting threshold ε, mm (default: estimated)'
+          title: Epsilon
+        description: 'Voting threshold ε, mm (default: estimated)'
+      - name: discretization
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: number
+            exclusiveMinimum: 0
+          - type: 'null'
+          description: Border step, mm (default 0.1)
+          title: Discretization
+        description: Border step, mm (default 0.1)
+      - name: fill_holes
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: boolean
+          - type: 'null'
+          description: Triangulate remaining holes (default true)
+          title: Fill Holes
+        description: Triangulate remaining holes (default true)
+      - name: max_mismatches
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: integer
+            minimum: 0
+          - type: 'null'
+          title: Max Mismatches
+      - name: min_votes
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: integer
+            minimum: 1
+          - type: 'null'
+          title: Min Votes
+      - name: min_score
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: number
+            minimum: 0
+          - type: 'null'
+          title: Min Score
+      - name: callback_url
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+          - type: 'null'
+          description: POSTed the job when it finishes
+          title: Callback Url
+        description: POSTed the job when it finishes
+      - name: Idempotency-Key
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            maxLength: 255
+          - type: 'null'
+          title: Idempotency-Key
+      responses:
+        '202':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobView'
+          headers:
+            Location:
+              schema:
+                type: string
+            Retry-After:
+              schema:
+                type: integer
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '409':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Conflict
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Request Entity Too Large
+        '415':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unsupported Media Type
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unprocessable Entity
+        '429':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Too Many Requests
+        '503':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Service Unavailable
+      requestBody:
+        required: true
+        description: 'The mesh: a multipart form with a `file` part (options may be form fields too),
+          or the raw file as the body.'
+        content:
+          multipart/form-data:
+            schema:
+              type: object
+              required:
+              - file
+              properties:
+                file:
+                  type: string
+                  format: binary
+              additionalProperties:
+                type: string
+          application/octet-stream:
+            schema:
+              type: string
+              format: binary
+          application/sla:
+            schema:
+              type: string
+              format: binary
+          application/vnd.ms-package.3dmanufacturing-3dmodel+xml:
+            schema:
+              type: string
+              format: binary
+          application/vnd.ms-pki.stl:
+            schema:
+              type: string
+              format: binary
+          model/3mf:
+            schema:
+              type: string
+              format: binary
+          model/obj:
+            schema:
+              type: string
+              format: binary
+          model/stl:
+            schema:
+              type: string
+              format: binary
+          model/x.stl-ascii:
+            schema:
+              type: string
+              format: binary
+          model/x.stl-binary:
+            schema:
+              type: string
+              format: binary
+    get:
+      tags:
+      - jobs
+      summary: List jobs, newest first
+      operationId: list_jobs_v1_jobs_get
+      parameters:
+      - name: status
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - enum:
+            - queued
+            - running
+            - succeeded
+            - failed
+            - canceled
+            type: string
+          - type: 'null'
+          description: Only jobs in this status
+          title: Status
+        description: Only jobs in this status
+      - name: limit
+        in: query
+        required: false
+        schema:
+          type: integer
+          maximum: 200
+          minimum: 1
+          default: 50
+          title: Limit
+      - name: cursor
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+          - type: 'null'
+          description: next_cursor of the previous page
+          title: Cursor
+        description: next_cursor of the previous page
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobList'
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unprocessable Entity
+  /v1/jobs/{job_id}:
+    get:
+      tags:
+      - jobs
+      summary: A job's status, progress, summary and links
+      operationId: get_job_v1_jobs__job_id__get
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobView'
+          headers:
+            Retry-After:
+              schema:
+                type: integer
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Not Found
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+    delete:
+      tags:
+      - jobs
+      summary: Cancel a queued or running job (202), or delete a finished one (204)
+      operationId: delete_job_v1_jobs__job_id__delete
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      responses:
+        '202':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobView'
+        '204':
+          description: Deleted with its files
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Not Found
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /v1/jobs/{job_id}/result:
+    get:
+      tags:
+      - jobs
+      summary: Download the repaired mesh
+      operationId: get_result_v1_jobs__job_id__result_get
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      - name: format
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - enum:
+            - stl
+            - 3mf
+            - obj
+            - ply
+            type: string
+          - type: 'null'
+          description: 'One of the job''s formats (default: its first)'
+          title: Format
+        description: 'One of the job''s formats (default: its first)'
+      responses:
+        '200':
+          description: The repaired mesh, as an attachment
+          content:
+            model/stl:
+              schema:
+                type: string
+                format: binary
+            model/3mf:
+              schema:
+                type: string
+                format: binary
+            model/obj:
+              schema:
+                type: string
+                format: binary
+            application/x-ply:
+              schema:
+                type: string
+                format: binary
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Not Found
+        '409':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Conflict
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /v1/jobs/{job_id}/report:
+    get:
+      tags:
+      - jobs
+      summary: The pipeline's JSON report (matches, holes, flips, verification)
+      operationId: get_report_v1_jobs__job_id__report_get
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RepairReport'
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Not Found
+        '409':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Conflict
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /healthz:
+    get:
+      tags:
+      - system
+      summary: The process answers
+      operationId: healthz_healthz_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+  /readyz:
+    get:
+      tags:
+      - system
+      summary: Database, queue and storage are reachable
+      operationId: readyz_readyz_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+        '503':
+          description: Service Unavailable
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+  /metrics:
+    get:
+      tags:
+      - system
+      summary: Prometheus metrics
+      operationId: prometheus_metrics_metrics_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            text/plain:
+              schema:
+                type: string
+components:
+  schemas:
+    CallbackView:
+      properties:
+        url:
+          type: string
+          title: Url
+        status:
+          type: string
+          enum:
+          - pending
+          - delivered
+          - failed
+          title: Status
+        attempts:
+          type: integer
+          title: Attempts
+        error:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Error
+      type: object
+      required:
+      - url
+      - status
+      - attempts
+      title: CallbackView
+    CleanupReport:
+      properties:
+        vertices_in:
+          type: integer
+          title: Vertices In
+          default: 0
+        vertices_welded:
+          type: integer
+          title: Vertices Welded
+          description: Vertices merged into a bit-identical twin.
+          default: 0
+        unreferenced_vertices:
+          type: integer
+          title: Unreferenced Vertices
+          default: 0
+        degenerate_repeated_index:
+          type: integer
+          title: Degenerate Repeated Index
+          description: 'Faces dropped: a vertex repeated.'
+          default: 0
+        degenerate_zero_area:
+          type: integer
+          title: Degenerate Zero Area
+          description: 'Faces dropped: zero area, non-repeated vertices.'
+          default: 0
+        duplicate_faces:
+          type: integer
+          title: Duplicate Faces
+          description: 'Faces dropped: same vertex set as an earlier face.'
+          default: 0
+        faces_out:
+          type: integer
+          title: Faces Out
+          default: 0
+        vertices_out:
+          type: integer
+          title: Vertices Out
+          default: 0
+      type: object
+      title: CleanupReport
+    EpsilonEstimate:
+      properties:
+        value:
+          type: number
+          title: Value
+        method:
+          type: string
+          title: Method
+        samples:
+          type: integer
+          title: Samples
+          default: 0
+        detail:
+          additionalProperties:
+            type: number
+          type: object
+          title: Detail
+      type: object
+      required:
+      - value
+      - method
+      title: EpsilonEstimate
+    ErrorBody:
+      properties:
+        code:
+          type: string
+          title: Code
+          description: Stable, machine-readable error code.
+        message:
+          type: string
+          title: Message
+          description: What is wrong, for a human.
+      type: object
+      required:
+      - code
+      - message
+      title: ErrorBody
+    HTTPValidationError:
+      properties:
+        detail:
+          items:
+            $ref: '#/components/schemas/ValidationError'
+          type: array
+          title: Detail
+      type: object
+      title: HTTPValidationError
+    Health:
+      properties:
+        status:
+          type: string
+          enum:
+          - ok
+          - unavailable
+          title: Status
+        checks:
+          additionalProperties:
+            type: string
+          type: object
+          title: Checks
+      type: object
+      required:
+      - status
+      title: Health
+    HoleReport:
+      properties:
+        id:
+          type: integer
+          title: Id
+        vertices:
+          type: integer
+          title: Vertices
+        perimeter:
+          type: number
+          title: Perimeter
+        fill_area:
+          type: number
+          title: Fill Area
+        triangles_added:
+          type: integer
+          title: Triangles Added
+        vertices_added:
+          type: integer
+          title: Vertices Added
+          default: 0
+        method:
+          type: string
+          enum:
+          - dp
+          - dp_split
+          - dp_refined_faired
+          - degenerate
+          title: Method
+          default: dp
+        centroid:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Centroid
+        bbox_min:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Bbox Min
+        bbox_max:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Bbox Max
+        note:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Note
+      type: object
+      required:
+      - id
+      - vertices
+      - perimeter
+      - fill_area
+      - triangles_added
+      - centroid
+      - bbox_min
+      - bbox_max
+      title: HoleReport
+    InputReport:
+      properties:
+        format:
+          type: string
+          title: Format
+          description: stl-binary, stl-ascii, obj, ply, off, 3mf
+        bytes:
+          type: integer
+          title: Bytes
+          default: 0
+        triangles_declared:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Triangles Declared
+          description: Binary STL header count, when there is one.
+        triangles_read:
+          type: integer
+          title: Triangles Read
+          default: 0
+        vertices_read:
+          type: integer
+          title: Vertices Read
+          default: 0
+        bbox_min:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Bbox Min
+          default:
+          - 0.0
+          - 0.0
+          - 0.0
+        bbox_max:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Bbox Max
+          default:
+          - 0.0
+          - 0.0
+          - 0.0
+        bbox_diagonal:
+          type: number
+          title: Bbox Diagonal
+          default: 0.0
+        units_assumed:
+          type: string
+          title: Units Assumed
+          default: mm
+        warnings:
+          items:
+            type: string
+          type: array
+          title: Warnings
+      type: object
+      required:
+      - format
+      title: InputReport
+    IntersectionReport:
+      properties:
+        status:
+          type: string
+          enum:
+          - not_run
+          - done
+          title: Status
+          default: not_run
+        note:
+          type: string
+          title: Note
+          default: Intersection removal and CSG (Segal & Sequin) are not implemented yet.
+      type: object
+      title: IntersectionReport
+    JobError:
+      properties:
+        code:
+          type: string
+          title: Code
+          description: timeout, memory_limit, worker_crash, worker_lost, invalid_mesh (and its refinements
+            empty_mesh, truncated_mesh, non_finite, unsupported_format), refused, unverified, limit_exceeded,
+            canceled, internal_error
+        message:
+          type: string
+          title: Message
+      type: object
+      required:
+      - code
+      - message
+      title: JobError
+    JobLinks:
+      properties:
+        self:
+          type: string
+          title: Self
+        result:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Result
+          description: Present once the job succeeded (repair jobs).
+        report:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Report
+          description: Present once a report exists.
+      type: object
+      required:
+      - self
+      title: JobLinks
+    JobList:
+      properties:
+        items:
+          items:
+            $ref: '#/components/schemas/JobView'
+          type: array
+          title: Items
+        next_cursor:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Next Cursor
+          description: Pass as ?cursor= for the next (older) page; null at the end.
+      type: object
+      required:
+      - items
+      - next_cursor
+      title: JobList
+    JobSummary:
+      properties:
+        repair_status:
+          type: string
+          enum:
+          - repaired
+          - already_solid
+          - refused
+          - unverified
+          - analyzed
+          title: Repair Status
+        reason:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Reason
+        watertight:
+          type: boolean
+          title: Watertight
+        manifold3d_ok:
+          type: boolean
+          title: Manifold3D Ok
+        manifold3d_status:
+          type: string
+          title: Manifold3D Status
+        volume:
+          type: number
+          title: Volume
+        borders:
+          type: integer
+          title: Borders
+        matches:
+          type: integer
+          title: Matches
+          description: 'Accepted matches (analyze: candidate matches found).'
+        matches_considered:
+          type: integer
+          title: Matches Considered
+          description: Candidate matches scored.
+        holes:
+          type: integer
+          title: Holes
+        flips:
+          type: integer
+          title: Flips
+          description: Faces flipped (for consistency and by match selection).
+        components_flipped:
+          type: integer
+          title: Components Flipped
+        nonmanifold_edges:
+          type: integer
+          title: Nonmanifold Edges
+      type: object
+      required:
+      - repair_status
+      - watertight
+      - manifold3d_ok
+      - manifold3d_status
+      - volume
+      - borders
+      - matches
+      - matches_considered
+      - holes
+      - flips
+      - components_flipped
+      - nonmanifold_edges
+      title: JobSummary
+      description: The headline of the report (for repair jobs, of the result; for analyze jobs, of the
+        input).
+    JobView:
+      properties:
+        id:
+          type: string
+          title: Id
+        status:
+          type: string
+          enum:
+          - queued
+          - running
+          - succeeded
+          - failed
+          - canceled
+          title: Status
+        mode:
+          type: string
+          enum:
+          - repair
+          - analyze
+          title: Mode
+        stage:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Stage
+          description: Pipeline stage being run (running jobs) or the last one.
+        progress:
+          type: number
+          maximum: 1.0
+          minimum: 0.0
+          title: Progress
+        formats:
+          items:
+            type: string
+            enum:
+            - stl
+            - 3mf
+            - obj
+            - ply
+          type: array
+          title: Formats
+        options:
+          additionalProperties: true
+          type: object
+          title: Options
+          description: The effective options, server defaults filled in.
+        upload:
+          $ref: '#/components/schemas/UploadView'
+        attempts:
+          type: integer
+          title: Attempts
+          description: Runs started (a job whose worker died is run again).
+        worker:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Worker
+          description: host:pid of the worker that ran it last.
+        cancel_requested:
+          type: boolean
+          title: Cancel Requested
+        created_at:
+          type: string
+          format: date-time
+          title: Created At
+        started_at:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Started At
+        finished_at:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Finished At
+        timings:
+          additionalProperties:
+            type: number
+          type: object
+          title: Timings
+          description: queue_wait, run, and seconds per pipeline stage.
+        summary:
+          anyOf:
+          - $ref: '#/components/schemas/JobSummary'
+          - type: 'null'
+        error:
+          anyOf:
+          - $ref: '#/components/schemas/JobError'
+          - type: 'null'
+        callback:
+          anyOf:
+          - $ref: '#/components/schemas/CallbackView'
+          - type: 'null'
+        links:
+          $ref: '#/components/schemas/JobLinks'
+      type: object
+      required:
+      - id
+      - status
+      - mode
+      - stage
+      - progress
+      - formats
+      - options
+      - upload
+      - attempts
+      - worker
+      - cancel_requested
+      - created_at
+      - started_at
+      - finished_at
+      - timings
+      - summary
+      - error
+      - callback
+      - links
+      title: JobView
+    MatchReport:
+      properties:
+        id:
+          type: integer
+          title: Id
+        border_a:
+          type: integer
+          title: Border A
+        border_b:
+          type: integer
+          title: Border B
+        component_a:
+          type: integer
+          title: Component A
+        component_b:
+          type: integer
+          title: Component B
+        kind:
+          type: string
+          enum:
+          - direct
+          - inverted
+          - artificial
+          title: Kind
+        points:
+          type: integer
+          title: Points
+          description: Discretized point pairs (votes) along the match.
+        length:
+          type: number
+          title: Length
+          description: Arc length of the match, mm.
+        mean_gap:
+          type: number
+          title: Mean Gap
+        max_gap:
+          type: number
+          title: Max Gap
+        score:
+          type: number
+          title: Score
+        accepted:
+          type: boolean
+          title: Accepted
+        reason:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Reason
+          description: Why it was rejected, when it was.
+        vertices_a:
+          type: integer
+          title: Vertices A
+          description: Original border vertices covered on border a.
+          default: 0
+        vertices_b:
+          type: integer
+          title: Vertices B
+          description: Original border vertices covered on border b.
+          default: 0
+        triangles_added:
+          type: integer
+          title: Triangles Added
+          default: 0
+      type: object
+      required:
+      - id
+      - border_a
+      - border_b
+      - component_a
+      - component_b
+      - kind
+      - points
+      - length
+      - mean_gap
+      - max_gap
+      - score
+      - accepted
+      title: MatchReport
+    ParameterValue:
+      properties:
+        value:
+          anyOf:
+          - type: number
+          - type: integer
+          - type: boolean
+          - type: string
+          - items:
+              type: number
+            type: array
+          - type: 'null'
+          title: Value
+        source:
+          type: string
+          enum:
+          - default
+          - user
+          - estimated
+          - scaled
+          title: Source
+        note:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Note
+      type: object
+      required:
+      - value
+      - source
+      title: ParameterValue
+    RemovedItem:
+      properties:
+        kind:
+          type: string
+          title: Kind
+          description: 'What was removed: degenerate_faces, duplicate_faces, sliver, component, ...'
+        count:
+          type: integer
+          title: Count
+        reason:
+          type: string
+          title: Reason
+      type: object
+      required:
+      - kind
+      - count
+      - reason
+      title: RemovedItem
+    RepairReport:
+      properties:
+        version:
+          type: integer
+          title: Version
+          default: 1
+        status:
+          type: string
+          enum:
+          - repaired
+          - already_solid
+          - refused
+          - unverified
+          - analyzed
+          title: Status
+          description: 'repaired / already_solid: output verified; refused: input bounds no volume; unverified:
+            output written but verification failed; analyzed: detection only.'
+        reason:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Reason
+          description: Why, when the status is refused or unverified.
+        input:
+          $ref: '#/components/schemas/InputReport'
+        cleanup:
+          $ref: '#/components/schemas/CleanupReport'
+        topology:
+          $ref: '#/components/schemas/TopologyReport'
+        parameters:
+          additionalProperties:
+            $ref: '#/components/schemas/ParameterValue'
+          type: object
+          title: Parameters
+        epsilon:
+          anyOf:
+          - $ref: '#/components/schemas/EpsilonEstimate'
+          - type: 'null'
+        matches:
+          items:
+            $ref: '#/components/schemas/MatchReport'
+          type: array
+          title: Matches
+        selection:
+          $ref: '#/components/schemas/SelectionReport'
+        holes:
+          items:
+            $ref: '#/components/schemas/HoleReport'
+          type: array
+          title: Holes
+        removed:
+          items:
+            $ref: '#/components/schemas/RemovedItem'
+          type: array
+          title: Removed
+        intersections:
+          $ref: '#/components/schemas/IntersectionReport'
+        input_verification:
+          anyOf:
+          - $ref: '#/components/schemas/VerifyReport'
+          - type: 'null'
+          description: manifold3d status of the input.
+        verification:
+          $ref: '#/components/schemas/VerifyReport'
+        table1:
+          $ref: '#/components/schemas/Table1'
+        timings:
+          additionalProperties:
+            type: number
+          type: object
+          title: Timings
+          description: Seconds per stage.
+      type: object
+      required:
+      - status
+      - input
+      title: RepairReport
+    SelectionReport:
+      properties:
+        consistent:
+          type: boolean
+          title: Consistent
+          default: true
+        method:
+          type: string
+          enum:
+          - dfs
+          - union_find
+          title: Method
+          default: dfs
+        artificial_matches:
+          type: integer
+          title: Artificial Matches
+          default: 0
+        rejected_inconsistent:
+          type: integer
+          title: Rejected Inconsistent
+          default: 0
+        components_flipped:
+          items:
+            type: integer
+          type: array
+          title: Components Flipped
+        faces_flipped:
+          type: integer
+          title: Faces Flipped
+          default: 0
+      type: object
+      title: SelectionReport
+    Table1:
+      properties:
+        vertices:
+          type: integer
+          title: Vertices
+          default: 0
+        edges:
+          type: integer
+          title: Edges
+          default: 0
+        facets:
+          type: integer
+          title: Facets
+          default: 0
+        borders:
+          type: integer
+          title: Borders
+          default: 0
+        border_points:
+          type: integer
+          title: Border Points
+          default: 0
+        matches:
+          type: integer
+          title: Matches
+          default: 0
+        holes:
+          type: integer
+          title: Holes
+          default: 0
+        hole_points:
+          type: integer
+          title: Hole Points
+          default: 0
+        stitching_time:
+          type: number
+          title: Stitching Time
+          default: 0.0
+        triangulation_time:
+          type: number
+          title: Triangulation Time
+          default: 0.0
+        total_time:
+          type: number
+          title: Total Time
+          default: 0.0
+      type: object
+      title: Table1
+      description: The columns of Barequet & Sharir's Table 1.
+    TopologyReport:
+      properties:
+        components:
+          type: integer
+          title: Components
+          default: 0
+        nonmanifold_edges:
+          type: integer
+          title: Nonmanifold Edges
+          description: Edges with 3+ faces in the input, split apart.
+          default: 0
+        nonmanifold_vertices:
+          type: integer
+          title: Nonmanifold Vertices
+          description: Pinch vertices split into one copy per fan.
+          default: 0
+        faces_flipped_for_consistency:
+          type: integer
+          title: Faces Flipped For Consistency
+          description: Faces reversed to orient each component consistently.
+          default: 0
+        non_orientable_components:
+          type: integer
+          title: Non Orientable Components
+          default: 0
+        borders:
+          type: integer
+          title: Borders
+          default: 0
+        border_points:
+          type: integer
+          title: Border Points
+          description: Vertices on border loops (Table 1).
+          default: 0
+        border_loops_split:
+          type: integer
+          title: Border Loops Split
+          description: Non-simple border cycles broken into simple ones (§4).
+          default: 0
+      type: object
+      title: TopologyReport
+    UploadView:
+      properties:
+        filename:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Filename
+          description: As the client named it (informational only).
+        size:
+          type: integer
+          title: Size
+          description: Bytes.
+        sha256:
+          type: string
+          title: Sha256
+        content_type:
+          type: string
+          title: Content Type
+        format:
+          type: string
+          title: Format
+          description: 'Detected input format: stl, 3mf or obj.'
+      type: object
+      required:
+      - filename
+      - size
+      - sha256
+      - content_type
+      - format
+      title: UploadView
+    ValidationError:
+      properties:
+        loc:
+          items:
+            anyOf:
+            - type: string
+            - type: integer
+          type: array
+          title: Location
+        msg:
+          type: string
+          title: Message
+        type:
+          type: string
+          title: Error Type
+        input:
+          title: Input
+        ctx:
+          type: object
+          title: Context
+      type: object
+      required:
+      - loc
+      - msg
+      - type
+      title: ValidationError
+    VerifyReport:
+      properties:
+        manifold3d_status:
+          type: string
+          title: Manifold3D Status
+          default: NotRun
+        manifold3d_ok:
+          type: boolean
+          title: Manifold3D Ok
+          default: false
+        watertight:
+          type: boolean
+          title: Watertight
+          default: false
+        winding_consistent:
+          type: boolean
+          title: Winding Consistent
+          default: false
+        outward:
+          type: boolean
+          title: Outward
+          default: false
+        volume:
+          type: number
+          title: Volume
+          default: 0.0
+        surface_area:
+          type: number
+          title: Surface Area
+          default: 0.0
+        genus:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Genus
+        shells:
+          type: integer
+          title: Shells
+          default: 0
+        boundary_edges:
+          type: integer
+          title: Boundary Edges
+          default: 0
+        nonmanifold_edges:
+          type: integer
+          title: Nonmanifold Edges
+          default: 0
+        float32_roundtrip:
+          type: boolean
+          title: Float32 Roundtrip
+          description: Checked after rounding to float32 as STL stores it.
+          default: true
+        reasons:
+          items:
+            type: string
+          type: array
+          title: Reasons
+          description: Why verification failed, when it did.
+      type: object
+      title: VerifyReport

@@ -8,6 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import worker.repair.weld as weld_module
 from worker.repair.cleanup import clean_soup
@@ -183,3 +185,25 @@ def test_clean_soup_non_finite_raises():
     v[2, 0] = np.inf
     with pytest.raises(NonFiniteMeshError, match="1 distinct vertices"):
         clean_soup(v, f)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_clean_soup_invariant_under_face_order_and_rotation(seed):
+    """Metamorphic: permuting faces and rotating each face's corners changes no count,
+    and the kept faces are the same triangles (as corner sets: which face of a
+    double-sided pair comes first, and so is kept, depends on the order)."""
+    v_in, f_in = defective_cube()
+    rng = np.random.default_rng(seed)
+    perm = rng.permutation(len(f_in))
+    shifts = rng.integers(0, 3, len(f_in))
+    rotated = np.stack([np.roll(face, s) for face, s in zip(f_in[perm], shifts, strict=True)])
+    a, b = clean_soup(v_in, f_in), clean_soup(v_in, rotated)
+    count_fields = set(type(a.report).model_fields) - {"faces_out"}
+    assert {k: getattr(a.report, k) for k in count_fields} == {k: getattr(b.report, k) for k in count_fields}
+    assert a.report.faces_out == b.report.faces_out
+    assert corner_sets(a.vertices[a.faces]) == corner_sets(b.vertices[b.faces])
+
+
+def corner_sets(tris: np.ndarray) -> set[frozenset]:
+    return {frozenset(map(tuple, tri)) for tri in tris.tolist()}

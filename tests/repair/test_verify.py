@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from worker.repair.verify import signed_volume, to_float32_welded, verify_solid
 
@@ -183,3 +185,30 @@ def test_verify_agrees_with_benchmark_scorer():
         assert ours.surface_area == theirs["area"]
         assert ours.shells == theirs["n_shells"]
         assert ours.genus == theirs["genus"]
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_verify_invariant_under_exact_motions_and_permutations(seed):
+    """Metamorphic: integer translations, axis permutations (with a reflection fix-up),
+    vertex and face permutations and corner rotations leave every measure unchanged."""
+    torus = trimesh.creation.torus(major_radius=8.0, minor_radius=2.0, major_sections=16, minor_sections=8)
+    v = np.round(np.asarray(torus.vertices) * 64) / 64  # exact in float32 before and after moving
+    f = np.asarray(torus.faces, dtype=np.int64)
+    base = verify_solid(v, f)
+    rng = np.random.default_rng(seed)
+    axes = rng.permutation(3)
+    moved = v[:, axes] + rng.integers(-100, 100, 3)
+    odd = int(np.sign(np.linalg.det(np.eye(3)[axes]))) < 0
+    vperm = rng.permutation(len(v))
+    inv = np.empty_like(vperm)
+    inv[vperm] = np.arange(len(v))
+    faces = inv[f][rng.permutation(len(f))]
+    faces = np.stack([np.roll(face, s) for face, s in zip(faces, rng.integers(0, 3, len(faces)), strict=True)])
+    if odd:
+        faces = faces[:, ::-1]
+    other = verify_solid(moved[vperm], faces)
+    assert other.reasons == base.reasons == []
+    assert (other.genus, other.shells, other.watertight) == (base.genus, base.shells, base.watertight)
+    assert other.volume == pytest.approx(base.volume, rel=1e-9)
+    assert other.surface_area == pytest.approx(base.surface_area, rel=1e-9)

@@ -1,0 +1,360 @@
+"""Hole filling (Barequet & Sharir §6.2): the DP against brute force, orientation, watertightness,
+volumes of filled solids, the refined + faired patch (Liepa 2003) and large-hole splitting."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from worker.repair.holes import fill_holes, triangulate_polygon_min_weight
+
+PAPER_WEIGHTS = (0.85, 0.05, 0.10)
+RATIO_CAP = 1e6
+
+
+# ---------------------------------------------------------------- meshes built in code
+
+
+def cube() -> tuple[np.ndarray, np.ndarray]:
+    v = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
+    idx = {tuple(p): i for i, p in enumerate(v.astype(int).tolist())}
+    faces = []
+    for axis in range(3):
+        for side in (0, 1):
+            u, w = (axis + 1) % 3, (axis + 2) % 3
+            quad = []
+            for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                p = [0, 0, 0]
+                p[axis], p[u], p[w] = side, a, b
+                quad.append(idx[tuple(p)])
+            if side == 0:
+                quad = quad[::-1]  # (u, w, axis) is right-handed: outward is +axis at side 1
+            faces += [[quad[0], quad[1], quad[2]], [quad[0], quad[2], quad[3]]]
+    return v, np.array(faces, dtype=np.int64)
+
+
+def uv_sphere(n_lon: int, n_lat: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unit UV sphere, outward: poles 0 and last, n_lat - 1 rings of n_lon vertices."""
+    theta = np.linspace(0, np.pi, n_lat + 1)[1:-1]
+    phi = np.linspace(0, 2 * np.pi, n_lon, endpoint=False)
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    ring = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
+    v = np.concatenate([[[0.0, 0.0, 1.0]], ring, [[0.0, 0.0, -1.0]]])
+    j = np.arange(n_lon)
+
+    def at(r, k):
+        return 1 + r * n_lon + k % n_lon
+
+    faces = [np.stack([np.zeros(n_lon, np.int64), at(0, j), at(0, j + 1)], 1)]
+    for r in range(n_lat - 2):
+        faces.append(np.stack([at(r, j), at(r + 1, j), at(r + 1, j + 1)], 1))
+        faces.append(np.stack([at(r, j), at(r + 1, j + 1), at(r, j + 1)], 1))
+    south = len(v) - 1
+    faces.append(np.stack([np.full(n_lon, south), at(n_lat - 2, j + 1), at(n_lat - 2, j)], 1))
+    return v, np.concatenate(faces).astype(np.int64)
+
+
+def sphere_without_cap(n_lon: int, n_lat: int, z_cut: float = np.cos(np.pi / 4)):
+    v, f = uv_sphere(n_lon, n_lat)
+    keep = v[f][:, :, 2].max(axis=1) <= z_cut + 1e-9
+    return v, f[keep]
+
+
+def border_loops(faces: np.ndarray) -> list[np.ndarray]:
+    """Follow the border half-edges (those without a twin): each loop runs as its edges do."""
+    half = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    present = set(map(tuple, half.tolist()))
+    nxt = {a: b for a, b in present if (b, a) not in present}
+    loops = []
+    while nxt:
+        start, b = nxt.popitem()
+        loop = [start]
+        while b != start:
+            loop.append(b)
+            b = nxt.pop(b)
+        loops.append(np.array(loop, dtype=np.int64))
+    return loops
+
+
+def assert_closed_consistent(faces: np.ndarray) -> None:
+    """Every directed edge exactly once and its reverse exactly once: watertight, one winding."""
+    half = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    uniq, counts = np.unique(half, axis=0, return_counts=True)
+    assert counts.max() == 1, "a directed edge is used twice (inconsistent winding or non-manifold)"
+    present = set(map(tuple, uniq.tolist()))
+    missing = [e for e in present if (e[1], e[0]) not in present]
+    assert not missing, f"{len(missing)} border edges left"
+
+
+def volume(v: np.ndarray, f: np.ndarray) -> float:
+    t = v[f]
+    return float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0)
+
+
+def weight(p: np.ndarray, tri, w=PAPER_WEIGHTS) -> float:
+    a, b, c = (p[i] for i in tri)
+    edges = [np.linalg.norm(b - a), np.linalg.norm(c - b), np.linalg.norm(a - c)]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a))
+    longest, shortest = max(edges), min(edges)
+    ratio = longest / shortest if shortest > longest / RATIO_CAP else RATIO_CAP
+    return w[0] * area + w[1] * sum(edges) + w[2] * ratio
+
+
+def all_triangulations(i: int, k: int):
+    if k - i < 2:
+        yield []
+        return
+    for m in range(i + 1, k):
+        for left in all_triangulations(i, m):
+            for right in all_triangulations(m, k):
+                yield [*left, (i, m, k), *right]
+
+
+def assert_is_triangulation(tris: np.ndarray, n: int) -> None:
+    assert tris.shape == (n - 2, 3)
+    e = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    uniq, counts = np.unique(e, axis=0, return_counts=True)
+    side = (uniq[:, 1] - uniq[:, 0] == 1) | ((uniq[:, 0] == 0) & (uniq[:, 1] == n - 1))
+    assert side.sum() == n and (counts[side] == 1).all()
+    assert (counts[~side] == 2).all()
+
+
+# ---------------------------------------------------------------- the DP
+
+
+coords = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(3, 8).flatmap(lambda n: st.lists(st.tuples(coords, coords, coords), min_size=n, max_size=n))
+)
+def test_triangulate_polygon_min_weight_matches_brute_force(points):
+    p = np.array(points, dtype=np.float64)
+    n = len(p)
+    tris = triangulate_polygon_min_weight(p, PAPER_WEIGHTS)
+    assert_is_triangulation(tris, n)
+    assert (tris[:, 0] < tris[:, 1]).all() and (tris[:, 1] < tris[:, 2]).all()
+    got = sum(weight(p, t) for t in tris)
+    best = min(sum(weight(p, t) for t in tr) for tr in all_triangulations(0, n - 1))
+    assert abs(got - best) <= 1e-9 * max(1.0, best)
+
+
+def test_triangulate_polygon_min_weight_random_nonplanar_brute_force():
+    rng = np.random.default_rng(7)
+    for n in range(4, 9):
+        for _ in range(5):
+            p = rng.normal(size=(n, 3))
+            got = sum(weight(p, t) for t in triangulate_polygon_min_weight(p, PAPER_WEIGHTS))
+            best = min(sum(weight(p, t) for t in tr) for tr in all_triangulations(0, n - 1))
+            assert abs(got - best) <= 1e-9 * best
+
+
+@pytest.mark.parametrize("weights", [(1.0, 0.0, 0.0), PAPER_WEIGHTS])
+def test_triangulate_polygon_min_weight_planar_convex_area(weights):
+    rng = np.random.default_rng(3)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, 30))
+    flat = np.c_[3 * np.cos(ang), 1.5 * np.sin(ang)]
+    shoelace = 0.5 * abs(
+        np.dot(flat[:, 0], np.roll(flat[:, 1], -1)) - np.dot(flat[:, 1], np.roll(flat[:, 0], -1))
+    )
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))  # the plane, rotated into space
+    p = np.c_[flat, np.zeros(len(flat))] @ q.T + [5.0, -2.0, 1.0]
+    tris = triangulate_polygon_min_weight(p, weights)
+    assert_is_triangulation(tris, len(p))
+    t = p[tris]
+    area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
+    assert area == pytest.approx(shoelace, rel=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(4, 9), st.integers(0, 8), st.integers(0, 2**31))
+def test_triangulate_polygon_min_weight_invariant_under_rotation_and_rigid_motion(n, shift, seed):
+    rng = np.random.default_rng(seed)
+    p = rng.normal(size=(n, 3))
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    moved = np.roll(p, shift % n, axis=0) @ q.T + rng.normal(size=3)
+    w0 = sum(weight(p, t) for t in triangulate_polygon_min_weight(p))
+    w1 = sum(weight(moved, t) for t in triangulate_polygon_min_weight(moved))
+    assert w1 == pytest.approx(w0, rel=1e-9)
+
+
+def test_triangulate_polygon_min_weight_small_and_degenerate():
+    assert triangulate_polygon_min_weight(np.zeros((2, 3))).shape == (0, 3)
+    assert triangulate_polygon_min_weight(np.eye(3)).tolist() == [[0, 1, 2]]
+    # coincident points: zero-length edges, the ratio is capped, the result is still a triangulation
+    p = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    assert_is_triangulation(triangulate_polygon_min_weight(p), 5)
+
+
+def test_triangulate_polygon_min_weight_400_is_fast():
+    ang = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    p = np.c_[np.cos(ang), np.sin(ang), 0.2 * np.sin(3 * ang)]
+    t0 = time.process_time()
+    tris = triangulate_polygon_min_weight(p)
+    assert time.process_time() - t0 < 3.0  # ~0.4 s on one core; generous for loaded CI
+    assert_is_triangulation(tris, 400)
+
+
+# ---------------------------------------------------------------- fill_holes
+
+
+def test_fill_holes_cube_missing_face():
+    v, f = cube()
+    assert volume(v, f) == pytest.approx(1.0)
+    top = (v[f][:, :, 2] == 1.0).all(axis=1)
+    open_f = f[~top]
+    loops = border_loops(open_f)
+    assert [len(lp) for lp in loops] == [4]
+    v_in, f_in = v.copy(), open_f.copy()
+
+    r = fill_holes(v, open_f, loops)
+
+    assert np.array_equal(v, v_in) and np.array_equal(open_f, f_in)  # inputs not mutated
+    assert np.array_equal(r.vertices[: len(v)], v) and np.array_equal(r.faces[: len(open_f)], open_f)
+    assert r.faces.dtype == np.int64 and r.vertices.dtype == np.float64
+    assert len(r.faces) == 12 and r.hole_face.tolist() == [0, 0]
+    assert_closed_consistent(r.faces)
+    assert abs(volume(r.vertices, r.faces) - 1.0) < 1e-9
+    (rep,) = r.reports
+    assert (rep.id, rep.vertices, rep.triangles_added, rep.vertices_added, rep.method) == (0, 4, 2, 0, "dp")
+    assert rep.perimeter == pytest.approx(4.0) and rep.fill_area == pytest.approx(1.0)
+    assert rep.centroid == pytest.approx((0.5, 0.5, 1.0))
+    assert rep.bbox_min == pytest.approx((0.0, 0.0, 1.0)) and rep.bbox_max == pytest.approx((1.0, 1.0, 1.0))
+
+
+@pytest.mark.parametrize("fair_min_vertices", [24, 10**6])
+def test_fill_holes_sphere_perforated_poles(fair_min_vertices):
+    v, f = uv_sphere(32, 16)
+    intact = volume(v, f)
+    poles = (f == 0).any(axis=1) | (f == len(v) - 1).any(axis=1)
+    loops = border_loops(f[~poles])
+    assert sorted(len(lp) for lp in loops) == [32, 32]
+
+    r = fill_holes(v, f[~poles], loops, fair_min_vertices=fair_min_vertices)
+
+    assert_closed_consistent(r.faces)
+    assert volume(r.vertices, r.faces) == pytest.approx(intact, rel=0.01)
+    assert sorted(np.bincount(r.hole_face).tolist()) == sorted(rep.triangles_added for rep in r.reports)
+    faired = fair_min_vertices <= 32
+    for rep in r.reports:
+        assert rep.method == ("dp_refined_faired" if faired else "dp")
+        assert rep.vertices == 32 and (rep.vertices_added > 0) == faired
+        assert rep.triangles_added == 30 + 2 * rep.vertices_added  # Euler: disc with 32 border vertices
+    assert len(r.vertices) == len(v) + sum(rep.vertices_added for rep in r.reports)
+    if faired:  # the patch bulges like the sphere: less volume lost than the flat cone-less fill
+        flat = fill_holes(v, f[~poles], loops, fair_min_vertices=10**6)
+        assert abs(volume(r.vertices, r.faces) - intact) < abs(volume(flat.vertices, flat.faces) - intact)
+
+
+def _patch_distance(r, n_faces_in: int) -> float:
+    """Area-weighted mean distance of the fill triangles' centroids to the unit sphere."""
+    t = r.vertices[r.faces[n_faces_in:]]
+    area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+    dist = np.abs(np.linalg.norm(t.mean(axis=1), axis=1) - 1.0)
+    return float((dist * area).sum() / area.sum())
+
+
+@pytest.mark.parametrize("n_lon, n_lat, max_dp", [(240, 60, 400), (2000, 12, 200)])
+def test_fill_holes_large_cap_refined_faired_follows_sphere(n_lon, n_lat, max_dp):
+    v, f = sphere_without_cap(n_lon, n_lat)
+    loops = border_loops(f)
+    assert [len(lp) for lp in loops] == [n_lon]
+    z_loop = float(v[loops[0], 2].max())
+    r_loop = float(np.linalg.norm(v[loops[0], :2], axis=1).max())
+
+    faired = fill_holes(v, f, loops, max_dp_vertices=max_dp)
+    flat = fill_holes(v, f, loops, max_dp_vertices=max_dp, fair_min_vertices=10**9)
+
+    (rep,) = faired.reports
+    assert rep.method == "dp_refined_faired" and rep.vertices_added > n_lon
+    assert len(faired.vertices) == len(v) + rep.vertices_added
+    assert rep.triangles_added == n_lon - 2 + 2 * rep.vertices_added
+    assert flat.reports[0].method == ("dp_split" if n_lon > max_dp else "dp")
+    for res in (faired, flat):
+        assert_closed_consistent(res.faces)
+        assert np.array_equal(res.vertices[: len(v)], v) and np.array_equal(res.faces[: len(f)], f)
+    new = faired.vertices[len(v) :]
+    # stays in the hole's region: inside the sphere's box, above the cut, inside the loop's cylinder
+    assert (np.abs(new) <= 1.0).all()
+    assert (new[:, 2] >= z_loop - 1e-9).all()
+    assert (np.linalg.norm(new[:, :2], axis=1) <= r_loop + 1e-9).all()
+    d_faired, d_flat = _patch_distance(faired, len(f)), _patch_distance(flat, len(f))
+    assert d_faired < 0.5 * d_flat
+    mean_new = float(np.abs(np.linalg.norm(new, axis=1) - 1.0).mean())
+    assert mean_new < d_flat
+    assert abs(volume(faired.vertices, faired.faces) - 4 / 3 * np.pi) < abs(
+        volume(flat.vertices, flat.faces) - 4 / 3 * np.pi
+    )
+
+
+def test_fill_holes_split_large_hole_without_fairing():
+    v, f = sphere_without_cap(1000, 8)
+    loops = border_loops(f)
+    r = fill_holes(v, f, loops, max_dp_vertices=100, fair_min_vertices=10**9)
+    (rep,) = r.reports
+    assert rep.method == "dp_split" and rep.triangles_added == 998 and rep.vertices_added == 0
+    assert "16 pieces" in rep.note
+    assert_closed_consistent(r.faces)
+    # the fill is flat (the loop is planar): its area is the loop polygon's
+    n = 1000
+    polygon_area = 0.5 * n * np.sin(2 * np.pi / n) * float(np.linalg.norm(v[loops[0][0], :2])) ** 2
+    assert rep.fill_area == pytest.approx(polygon_area, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_fill_holes_5000_vertex_hole_completes():
+    v, f = sphere_without_cap(5000, 6)
+    loops = border_loops(f)
+    assert len(loops[0]) == 5000
+    t0 = time.process_time()
+    r = fill_holes(v, f, loops)
+    elapsed = time.process_time() - t0
+    (rep,) = r.reports
+    assert_closed_consistent(r.faces)
+    assert rep.method == "dp_refined_faired" and "split into 16 pieces" in rep.note
+    assert elapsed < 60
+
+
+def test_fill_holes_avoids_existing_chord():
+    # Two faces bent along the diagonal 0-2; their border is the rhombus 0-1-2-3. The rhombus'
+    # short diagonal 0-2 is the cheaper chord but is already an edge: the fill must use 1-3.
+    v = np.array([[0, 0, 0], [1, -2, 0.5], [2, 0, 0], [1, 2, 0.5]], dtype=float)
+    f = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
+    loops = border_loops(f)
+    assert triangulate_polygon_min_weight(v[loops[0]]).shape == (2, 3)
+    unconstrained = loops[0][triangulate_polygon_min_weight(v[loops[0]])]
+    assert {0, 2} <= set(np.intersect1d(unconstrained[0], unconstrained[1]).tolist())  # would reuse 0-2
+    r = fill_holes(v, f, loops)
+    assert_closed_consistent(r.faces)  # a tetrahedron
+    tet = abs(np.linalg.det(v[1:] - v[0])) / 6
+    assert abs(volume(r.vertices, r.faces)) == pytest.approx(tet)
+    assert r.reports[0].note is None
+
+
+def test_fill_holes_degenerate_loops():
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], dtype=float)
+    no_faces = np.empty((0, 3), dtype=np.int64)
+    loops = [np.array([0, 1]), np.array([0, 1, 2, 0, 3, 4]), np.array([1, 1, 2, 3]), np.array([2, 1, 3])]
+    r = fill_holes(v, no_faces, loops)
+    doubled, figure_eight, repeated, triangle = r.reports
+    assert doubled.method == "degenerate" and doubled.triangles_added == 0
+    assert figure_eight.method == "degenerate" and figure_eight.triangles_added == 2
+    assert "2 simple cycles" in figure_eight.note
+    assert repeated.method == "dp" and repeated.vertices == 3 and repeated.triangles_added == 1
+    assert triangle.method == "dp" and r.faces[r.hole_face == 3].tolist() == [[3, 1, 2]]
+    # every fill runs against its loop: loop edge a→b appears as b→a in that hole's triangles
+    for hole, loop in ((1, [0, 1, 2, 0, 3, 4]), (3, [2, 1, 3])):
+        half = set(map(tuple, r.faces[r.hole_face == hole][:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2).tolist()))
+        assert all((b, a) in half for a, b in zip(loop, loop[1:] + loop[:1], strict=True))
+
+
+def test_fill_holes_rejects_bad_loop_index():
+    from worker.repair.errors import InvalidMeshError
+
+    with pytest.raises(InvalidMeshError):
+        fill_holes(np.zeros((3, 3)), np.empty((0, 3), dtype=np.int64), [np.array([0, 1, 5])])

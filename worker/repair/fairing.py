@@ -1,0 +1,223 @@
+"""Patch refinement and fairing for large holes (Liepa 2003, "Filling holes in meshes", §4–5).
+
+Helpers of ``holes.fill_holes``; local vertex numbering: the hole's loop vertices come first
+(0 … nb-1, never moved, loop edges never split), patch vertices follow.
+
+``refine_patch`` — Liepa's refinement: every vertex carries a length scale σ (on the loop,
+the mean of its two loop edges); a triangle whose centroid is farther than σ/α (α = √2) from
+each corner — measured against the centroid's σ and the corner's — is split at its centroid,
+then interior edges are relaxed by Delaunay-style swaps; repeat until nothing splits.
+
+``fair_vertices`` — moves the free vertices to solve the bi-Laplacian system Δ²x = 0
+(umbrella operator) with every other vertex fixed. Given the loop *and* its outer ring of
+neighbours as fixed vertices, the patch meets the surrounding surface with matching slope.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+_KEY = np.int64(1) << np.int64(31)  # undirected edge key a·_KEY + b (a < b)
+_ALPHA = np.sqrt(2.0)  # Liepa's density factor
+# Expected new vertices per (area / σ²) of a flat patch refined with α = √2 (measured on discs).
+_VERTICES_PER_SIGMA2 = 1.15
+# A triangle is split only if its area exceeds this·σ² (an equilateral one at Liepa's threshold has 0.65).
+_MIN_SPLIT_AREA = 0.3
+# Swap passes after each split round (the last round relaxes up to max_relax_passes).
+_ROUND_RELAX_PASSES = 8
+# Aim σ-scaling at this share of the vertex cap: the transition at the loop adds some.
+_BUDGET_FILL = 0.7
+
+
+def refine_patch(
+    boundary_points: np.ndarray,
+    faces: np.ndarray,
+    sigma: np.ndarray,
+    boundary_edges: np.ndarray,
+    *,
+    max_new_vertices: int,
+    max_rounds: int = 60,
+    max_relax_passes: int = 60,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Refine a triangulated hole patch to its boundary's edge length (Liepa §4).
+
+    boundary_points : (nb, 3) float64 — the loop vertices
+    faces : (t, 3) int64 — the patch, local indices < nb
+    sigma : (nb,) float64 — length scale at each loop vertex
+    boundary_edges : (e, 2) int64 — edges between loop vertices that exist outside the patch;
+        a swap never creates one of them again
+    max_new_vertices : hard cap on added vertices; σ is scaled up front so a flat patch of the
+        DP's area would need about this many
+    returns : points (nb + p, 3) with ``points[:nb] == boundary_points``, faces (t', 3) int64;
+        every loop edge of ``faces`` is still an edge of the result (no T-junction)
+    """
+    nb = len(boundary_points)
+    pts = np.asarray(boundary_points, dtype=np.float64).copy()
+    tris = np.asarray(faces, dtype=np.int64).copy()
+    sig = np.asarray(sigma, dtype=np.float64).copy()
+    fixed = np.sort(np.asarray(boundary_edges, dtype=np.int64).reshape(-1, 2), axis=1)
+    fixed_keys = np.unique(fixed[:, 0] * _KEY + fixed[:, 1])
+
+    area = _areas(pts, tris).sum()
+    scale = float(np.mean(sig)) if len(sig) else 0.0
+    if scale <= 0 or area <= 0 or max_new_vertices <= 0:
+        return pts, tris
+    wanted = _VERTICES_PER_SIGMA2 * area / scale**2
+    target = _BUDGET_FILL * max_new_vertices
+    if wanted > target:
+        sig *= np.sqrt(wanted / target)
+
+    tris = _relax(pts, tris, fixed_keys, max_relax_passes)
+    for _ in range(max_rounds):
+        room = max_new_vertices - (len(pts) - nb)
+        if room <= 0:
+            break
+        corner = pts[tris]  # (t, 3, 3)
+        centroid = corner.mean(axis=1)
+        sig_c = sig[tris].mean(axis=1)
+        dist = np.linalg.norm(centroid[:, None, :] - corner, axis=2)
+        area_t = _areas(pts, tris)
+        # Liepa's test, plus: slivers along the loop are left to the swaps, not split
+        split = (_ALPHA * dist > np.maximum(sig_c[:, None], sig[tris])).all(axis=1)
+        split = np.nonzero(split & (area_t > _MIN_SPLIT_AREA * sig_c**2))[0]
+        if len(split) == 0:
+            break
+        if len(split) > room:
+            split = split[np.argsort(-area_t[split], kind="stable")[:room]]
+        new = len(pts) + np.arange(len(split))
+        a, b, c = tris[split].T
+        keep = np.ones(len(tris), dtype=bool)
+        keep[split] = False
+        tris = np.concatenate(
+            [tris[keep], np.stack([a, b, new], 1), np.stack([b, c, new], 1), np.stack([c, a, new], 1)]
+        )
+        pts = np.concatenate([pts, centroid[split]])
+        sig = np.concatenate([sig, sig_c[split]])
+        tris = _relax(pts, tris, fixed_keys, _ROUND_RELAX_PASSES)
+    return pts, _relax(pts, tris, fixed_keys, max_relax_passes)
+
+
+def _areas(pts: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    t = pts[tris]
+    return 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.stack(
+        [
+            u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
+            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0],
+        ],
+        axis=1,
+    )
+
+
+def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", u, v)
+
+
+def _angle(at: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    u, v = p - at, q - at
+    return np.arctan2(np.linalg.norm(_cross(u, v), axis=1), _dot(u, v))
+
+
+def _relax(pts: np.ndarray, tris: np.ndarray, fixed_keys: np.ndarray, max_passes: int) -> np.ndarray:
+    """Swap interior edges whose opposite angles sum to more than π (Delaunay criterion).
+
+    Each pass swaps a set of edges with pairwise disjoint faces at once. An edge is swapped
+    only if the new edge does not exist yet and neither new triangle folds over.
+    """
+    tris = tris.copy()
+    nt = len(tris)
+    for _ in range(max_passes):
+        a = tris.ravel()
+        b = np.roll(tris, -1, axis=1).ravel()
+        opp = np.roll(tris, -2, axis=1).ravel()
+        key = np.minimum(a, b) * _KEY + np.maximum(a, b)
+        order = np.argsort(key)
+        sorted_key = key[order]
+        pair = np.nonzero(sorted_key[1:] == sorted_key[:-1])[0]  # interior edge: its two half-edges
+        h1, h2 = order[pair], order[pair + 1]
+        A, B, C, D = a[h1], b[h1], opp[h1], opp[h2]
+        pa, pb, pc, pd = pts[A], pts[B], pts[C], pts[D]
+        excess = _angle(pc, pa, pb) + _angle(pd, pb, pa) - np.pi
+        cand = np.nonzero((excess > 1e-9) & (C != D))[0]
+        if len(cand) == 0:
+            break
+        A, B, C, D, excess = A[cand], B[cand], C[cand], D[cand], excess[cand]
+        pa, pb, pc, pd = pa[cand], pb[cand], pc[cand], pd[cand]
+        f1, f2 = h1[cand] // 3, h2[cand] // 3
+        n_old = _cross(pb - pa, pc - pa) + _cross(pa - pb, pd - pb)
+        new_key = np.minimum(C, D) * _KEY + np.maximum(C, D)
+        j = np.minimum(np.searchsorted(sorted_key, new_key), len(sorted_key) - 1)
+        ok = (
+            (_dot(_cross(pb - pd, pc - pd), n_old) > 0)
+            & (_dot(_cross(pa - pc, pd - pc), n_old) > 0)
+            & (sorted_key[j] != new_key)
+            & ~np.isin(new_key, fixed_keys)
+        )
+        if not ok.any():
+            break
+        sel = np.nonzero(ok)[0]
+        sel = sel[np.argsort(-excess[sel], kind="stable")]
+        rank = np.arange(len(sel))
+        first = np.full(nt, len(sel))
+        np.minimum.at(first, f1[sel], rank)
+        np.minimum.at(first, f2[sel], rank)
+        sel = sel[(first[f1[sel]] == rank) & (first[f2[sel]] == rank)]
+        sel = sel[np.unique(new_key[sel], return_index=True)[1]]
+        tris[f1[sel]] = np.stack([D[sel], B[sel], C[sel]], axis=1)
+        tris[f2[sel]] = np.stack([C[sel], A[sel], D[sel]], axis=1)
+    return tris
+
+
+def fair_vertices(points: np.ndarray, faces: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """Solve Δ²x = 0 for the free vertices, all others fixed (Liepa §5).
+
+    Δ is the cotangent Laplacian M⁻¹C (C: cotangent weights, clamped at 0 so that slivers
+    cannot flip a weight's sign; M: barycentric vertex areas) of the given positions; unlike
+    the uniform umbrella it does not depend on how densely each side is sampled, so the
+    slope the outer ring imposes carries over to a patch of a different edge length.
+
+    points : (N, 3) float64
+    faces : (t, 3) int64 — must contain every face around the free vertices and around
+        their neighbours (so those Laplacians are complete)
+    free : (N,) bool
+    returns : (N, 3) float64 — ``points`` with the free rows replaced
+    """
+    n = len(points)
+    free = np.asarray(free, dtype=bool)
+    out = np.array(points, dtype=np.float64)
+    if not free.any():
+        return out
+    tris = np.asarray(faces, dtype=np.int64)
+    corner = out[tris]  # (t, 3, 3)
+    rows, cols, vals = [], [], []
+    for k in range(3):
+        i, j = tris[:, (k + 1) % 3], tris[:, (k + 2) % 3]
+        u = corner[:, (k + 1) % 3] - corner[:, k]
+        v = corner[:, (k + 2) % 3] - corner[:, k]
+        sin = np.linalg.norm(_cross(u, v), axis=1)
+        cot = _dot(u, v) / np.maximum(sin, 1e-300)
+        w = 0.5 * np.clip(cot, 0.0, 1e6)  # the angle at o faces edge (i, j)
+        rows += [i, j]
+        cols += [j, i]
+        vals += [w, w]
+    rows_a, cols_a, vals_a = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+    weight = sp.csr_matrix((vals_a, (rows_a, cols_a)), shape=(n, n))
+    area = np.zeros(n)
+    tri_area = 0.5 * np.linalg.norm(_cross(corner[:, 1] - corner[:, 0], corner[:, 2] - corner[:, 0]), axis=1)
+    np.add.at(area, tris.ravel(), np.repeat(tri_area / 3.0, 3))
+    inv_area = np.divide(1.0, area, out=np.zeros(n), where=area > 0)
+    total = np.asarray(weight.sum(axis=1)).ravel()
+    lap = sp.diags(inv_area) @ (weight - sp.diags(total))
+    unknown = np.nonzero(free)[0]
+    known = np.nonzero(~free)[0]
+    m = (lap[unknown] @ lap).tocsc()
+    rhs = -(m[:, known] @ out[known])
+    sol = spsolve(m[:, unknown].tocsc(), rhs)
+    out[unknown] = np.asarray(sol).reshape(len(unknown), 3)
+    return out

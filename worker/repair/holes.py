@@ -1,0 +1,546 @@
+"""Hole filling: minimum-weight triangulation of each remaining border loop (Barequet & Sharir §6.2).
+
+``fill_holes`` closes every loop handed to it:
+
+1. Each loop is triangulated by Klincsek's dynamic programme (§6.2) with the paper's weight
+   F = 0.85·Area + 0.05·Perimeter + 0.10·R, R the largest/smallest edge ratio (§8).
+   Chords that already are mesh edges are avoided (lexicographically: fewest such chords
+   first, then least weight), so the fill creates no edge with three faces.
+2. A loop with more than ``max_dp_vertices`` vertices is first cut by chords between roughly
+   opposite loop vertices until every piece is small enough (§7: the DP is O(n³) time,
+   O(n²) memory); each piece is triangulated on its own.
+3. A loop with at least ``fair_min_vertices`` vertices gets a patch that follows the
+   surrounding surface (Liepa 2003, see ``fairing.py``): the DP triangles are refined to the
+   boundary edge length and the new interior vertices are moved to solve Δ²x = 0 with the
+   loop and its outer ring of neighbours fixed. Loop edges are never split, so the patch
+   boundary is exactly the loop and the mesh stays watertight.
+
+Degenerate loops: consecutive repeated indices (a zero-length border edge) are dropped, with
+a note. A loop of fewer than three distinct vertices (a doubled edge a→b→a, whose two border
+edges already pair up) gets no triangle; a loop that passes a vertex twice is cut at the
+repeated vertex into simple cycles, each triangulated by the plain DP (no refinement). Both are
+reported with method ``"degenerate"`` and a note.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from worker.repair.errors import InvalidMeshError
+from worker.repair.fairing import fair_vertices, refine_patch
+from worker.repair.report import HoleReport
+
+logger = logging.getLogger(__name__)
+
+# Edge ratio R of a triangle with a (near) zero-length edge; keeps F finite (§8's R).
+_MAX_EDGE_RATIO = 1e6
+
+
+@dataclass(frozen=True)
+class HoleFillResult:
+    """Filled mesh: ``vertices[:n] == vertices_in``, ``faces[:m] == faces_in``.
+
+    vertices : (n', 3) float64 — input vertices, then the patch vertices added by refinement
+    faces : (m', 3) int64 — input faces, then the fill triangles
+    hole_face : (m' - m,) int64 — hole id (index into ``loops``) of each added face
+    reports : one HoleReport per loop, in the order of ``loops``
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    hole_face: np.ndarray
+    reports: tuple[HoleReport, ...]
+
+
+def triangle_weights(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, weights: tuple[float, float, float]
+) -> np.ndarray:
+    """F = wA·Area + wP·Perimeter + wR·(longest / shortest edge) of triangles (…, 3) → (…,)."""
+    ab = np.linalg.norm(b - a, axis=-1)
+    bc = np.linalg.norm(c - b, axis=-1)
+    ca = np.linalg.norm(a - c, axis=-1)
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=-1)
+    return _weight(area, ab, bc, ca, weights)
+
+
+def _weight(area, ab, bc, ca, weights):
+    longest = np.maximum(np.maximum(ab, bc), ca)
+    shortest = np.minimum(np.minimum(ab, bc), ca)
+    ok = shortest > longest / _MAX_EDGE_RATIO
+    ratio = np.where(ok, longest / np.where(ok, shortest, 1.0), _MAX_EDGE_RATIO)
+    w_area, w_perimeter, w_ratio = weights
+    return w_area * area + w_perimeter * (ab + bc + ca) + w_ratio * ratio
+
+
+def triangulate_polygon_min_weight(
+    points: np.ndarray,
+    weights: tuple[float, float, float] = (0.85, 0.05, 0.10),
+    *,
+    forbidden: np.ndarray | None = None,
+) -> np.ndarray:
+    """Minimum-weight triangulation of a closed 3-D polygon (Klincsek DP, §6.2).
+
+    points : (n, 3) float64 — the polygon v_0 … v_{n-1} (closing edge v_{n-1} v_0)
+    forbidden : (e, 2) int64 — optional chords (local index pairs) to avoid: the result has the
+        fewest forbidden chords possible and, among those, the least total weight
+    returns : (n - 2, 3) int64 — triangles (i, m, k) with i < m < k, i.e. oriented like the
+        polygon; empty for n < 3
+
+    W[i,k] = min_{i<m<k} W[i,m] + W[m,k] + F(v_i, v_m, v_k); the min over m is taken for all i
+    of one span k - i at once, so the Python loop runs n times over (n - d, d - 1) arrays.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    n = len(pts)
+    if n < 3:
+        return np.empty((0, 3), dtype=np.int64)
+    if n == 3:
+        return np.array([[0, 1, 2]], dtype=np.int64)
+
+    bad = None
+    if forbidden is not None and len(forbidden):
+        f = np.asarray(forbidden, dtype=np.int64).reshape(-1, 2)
+        bad = np.zeros((n, n), dtype=np.int32)
+        bad[f[:, 0], f[:, 1]] = 1
+        bad[f[:, 1], f[:, 0]] = 1
+        idx = np.arange(n)
+        bad[idx, (idx + 1) % n] = 0  # loop edges are not chords
+        bad[(idx + 1) % n, idx] = 0
+        if not bad.any():
+            bad = None
+
+    # Span-major layout so that every per-span slice below is contiguous:
+    # by_start[s, i] = X(i, i+s) and by_end[s, k] = X(k-s, k) for a pair quantity X.
+    w_area, w_perimeter, w_ratio = weights
+    span = np.arange(n)[:, None]
+    start = np.arange(n)[None, :]
+    other = (start + span) % n  # wraps for i + s >= n; those entries are never read
+    delta = pts[other] - pts[start]  # (s, i, 3): v_{i+s} - v_i
+    len_start = np.linalg.norm(delta, axis=2)
+    len_end = len_start[span, (start - span) % n]
+    # (v_m - v_i) × (v_k - v_i) = c(i,m) + c(m,k) - c(i,k) with c(p,q) = v_p × v_q, taken about
+    # the centroid and pre-scaled so that |sum| is w_A·Area.
+    centred = (pts - pts.mean(axis=0)) * np.sqrt(0.5 * w_area)
+    cx, cy, cz = np.moveaxis(np.cross(centred[start], centred[other]), 2, 0)  # (s, i)
+    cx_end, cy_end, cz_end = (c[span, (start - span) % n] for c in (cx, cy, cz))
+    ratio_start = w_ratio * len_start
+    ratio_end = w_ratio * len_end
+    # The perimeter term is a sum over edges, so it is carried with the sub-polygon weights:
+    # acc_*[s, ·] = W(i, i+s) + w_P·|v_i v_{i+s}|.
+    acc_start = w_perimeter * len_start
+    acc_end = w_perimeter * len_end
+    arg = np.zeros((n, n), dtype=np.int64)  # arg[s, i]: m - i of the best apex for (i, i+s)
+    if bad is not None:
+        bad_start = bad[start, other]
+        c_start = np.zeros((n, n), dtype=np.int64)
+        c_end = np.zeros((n, n), dtype=np.int64)
+    buf = np.empty(n * n)
+    tmp = np.empty(n * n)
+    # 0/0 edge ratios (coincident points) become the cap through fmin
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for d in range(2, n):
+            cols = n - d
+            rows, rev = slice(1, d), slice(d - 1, 0, -1)
+            area = buf[: (d - 1) * cols].reshape(d - 1, cols)
+            t = tmp[: (d - 1) * cols].reshape(d - 1, cols)
+            np.add(cx[rows, :cols], cx_end[rev, d:], out=area)
+            area -= cx[d, :cols]
+            np.square(area, out=area)
+            for c, c_end in ((cy, cy_end), (cz, cz_end)):
+                np.add(c[rows, :cols], c_end[rev, d:], out=t)
+                t -= c[d, :cols]
+                np.square(t, out=t)
+                area += t
+            np.sqrt(area, out=area)
+            longest = np.maximum(ratio_start[rows, :cols], ratio_end[rev, d:], out=t)
+            np.maximum(longest, ratio_start[d, :cols], out=longest)
+            shortest = np.minimum(len_start[rows, :cols], len_end[rev, d:])
+            np.minimum(shortest, len_start[d, :cols], out=shortest)
+            np.divide(longest, shortest, out=longest)
+            cand = np.fmin(longest, w_ratio * _MAX_EDGE_RATIO, out=longest)
+            cand += area
+            cand += acc_start[rows, :cols]
+            cand += acc_end[rev, d:]
+            if bad is not None:
+                count = c_start[1:d, :cols] + c_end[d - 1 : 0 : -1, d:]
+                cmin = count.min(axis=0)
+                cand[count != cmin] = np.inf
+                c_start[d, :cols] = c_end[d, d:] = cmin + bad_start[d, :cols]
+            j = np.argmin(cand, axis=0)
+            best = cand[j, np.arange(cols)] + w_perimeter * len_start[d, :cols]
+            acc_start[d, :cols] += best
+            acc_end[d, d:] += best
+            arg[d, :cols] = j + 1
+
+    # Trace(0, n-1), level by level instead of recursively (§6.2).
+    tris = []
+    lo = np.array([0])
+    hi = np.array([n - 1])
+    while len(lo):
+        o = lo + arg[hi - lo, lo]
+        tris.append(np.stack([lo, o, hi], axis=1))
+        lo, hi = np.concatenate([lo, o]), np.concatenate([o, hi])
+        keep = hi - lo >= 2
+        lo, hi = lo[keep], hi[keep]
+    return np.concatenate(tris).astype(np.int64)
+
+
+def fill_holes(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    loops: Sequence[np.ndarray],
+    *,
+    weights: tuple[float, float, float] = (0.85, 0.05, 0.10),
+    max_dp_vertices: int = 400,
+    fair_min_vertices: int = 24,
+    max_patch_vertices_per_loop_vertex: float = 8.0,
+) -> HoleFillResult:
+    """Close every border loop with a triangulated patch (§6.2).
+
+    vertices : (n, 3) float64
+    faces : (m, 3) int64
+    loops : sequence of (l_i,) int64 — directed simple border cycles, running the way their
+        border edges run in their faces (face (a, b, c) with border edge a→b ⇒ loop a→b)
+    max_patch_vertices_per_loop_vertex : the refined patch of a loop of l vertices gets at most
+        this many·l new vertices (its target edge length grows when the loop is large)
+
+    Fill triangles use each border edge a→b as b→a, so a consistently oriented input stays
+    consistently oriented and each closed loop becomes watertight. Hole ids are loop indices.
+    """
+    verts = np.asarray(vertices, dtype=np.float64)
+    tris = np.asarray(faces, dtype=np.int64)
+    if verts.ndim != 2 or verts.shape[1] != 3 or tris.ndim != 2 or tris.shape[1] != 3:
+        raise InvalidMeshError("vertices must be (n, 3) and faces (m, 3)")
+    nv = len(verts)
+    if max_dp_vertices < 4:
+        raise ValueError("max_dp_vertices must be at least 4")
+    clean = []
+    for loop in loops:
+        arr = np.asarray(loop, dtype=np.int64).ravel()
+        if len(arr) and (arr.min() < 0 or arr.max() >= nv):
+            raise InvalidMeshError("a hole loop refers to a vertex that does not exist")
+        clean.append(arr)
+
+    mesh = _MeshEdges(tris, nv, clean)
+    added_points: list[np.ndarray] = []
+    n_points = nv
+    new_faces: list[np.ndarray] = []
+    new_ids: list[np.ndarray] = []
+    reports = []
+    for hole_id, loop in enumerate(clean):
+        fill = _fill_one(
+            verts,
+            mesh,
+            loop,
+            n_points,
+            weights,
+            max_dp_vertices,
+            fair_min_vertices,
+            max_patch_vertices_per_loop_vertex,
+        )
+        if len(fill.points):
+            added_points.append(fill.points)
+            n_points += len(fill.points)
+        area = _area(verts, fill, n_points - len(fill.points))
+        new_faces.append(fill.faces)
+        new_ids.append(np.full(len(fill.faces), hole_id, dtype=np.int64))
+        mesh.add(fill.faces)
+        reports.append(_report(hole_id, verts, fill, area))
+
+    out_v = np.concatenate([verts, *added_points]) if added_points else verts.copy()
+    out_f = np.concatenate([tris, *new_faces]) if new_faces else tris.copy()
+    hole_face = np.concatenate(new_ids) if new_ids else np.empty(0, dtype=np.int64)
+    return HoleFillResult(out_v, out_f.astype(np.int64), hole_face, tuple(reports))
+
+
+@dataclass(frozen=True)
+class _Fill:
+    loop: np.ndarray  # the loop as filled (repeated consecutive indices dropped)
+    faces: np.ndarray  # (t, 3) global indices
+    points: np.ndarray  # (p, 3) new vertices, numbered from the n_points given to _fill_one
+    method: str
+    note: str | None
+
+
+class _MeshEdges:
+    """Edges and faces of the mesh around the loops (input plus the fills made so far).
+
+    Only faces with a corner on some loop are kept: they hold every edge between two loop
+    vertices and every face around a loop vertex, which is all the fill needs.
+    """
+
+    def __init__(self, faces: np.ndarray, nv: int, loops: Sequence[np.ndarray]) -> None:
+        self.nv = nv
+        on_loop = np.zeros(nv, dtype=bool)
+        for loop in loops:
+            on_loop[loop] = True
+        self.faces = faces[on_loop[faces].any(axis=1)]  # (f, 3)
+        e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        key = np.unique(e[:, 0] * nv + e[:, 1])
+        e = np.stack([key // nv, key % nv], axis=1)
+        both = np.concatenate([e, e[:, ::-1]])
+        order = np.argsort(both[:, 0], kind="stable")
+        self.nbr = both[order, 1]
+        self.nbr_ptr = np.searchsorted(both[order, 0], np.arange(nv + 1))
+        corner_v = self.faces.ravel()
+        order = np.argsort(corner_v, kind="stable")
+        self.vface = order // 3
+        self.vface_ptr = np.searchsorted(corner_v[order], np.arange(nv + 1))
+        self.extra: list[np.ndarray] = []  # fill edges between input vertices, (e, 2)
+        self._pos = np.full(nv, -1, dtype=np.int64)  # scratch: vertex → loop position, reset after use
+
+    def add(self, fill_faces: np.ndarray) -> None:
+        e = fill_faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        e = e[(e < self.nv).all(axis=1)]
+        if len(e):
+            self.extra.append(e)
+
+    def edges_among(self, loop: np.ndarray) -> np.ndarray:
+        """Existing edges (e, 2) between vertices of ``loop``, as positions in ``loop``."""
+        pos = self._pos
+        pos[loop] = np.arange(len(loop))
+        starts, stops = self.nbr_ptr[loop], self.nbr_ptr[loop + 1]
+        src = np.repeat(np.arange(len(loop)), stops - starts)
+        dst = pos[self.nbr[_ranges(starts, stops)]]
+        pairs = np.stack([src, dst], axis=1)[dst >= 0]
+        for e in self.extra:
+            pe = pos[e]
+            pairs = np.concatenate([pairs, pe[(pe >= 0).all(axis=1)]])
+        pos[loop] = -1
+        return pairs
+
+    def faces_around(self, loop: np.ndarray) -> np.ndarray:
+        """Input faces (f, 3) with a corner on ``loop``."""
+        starts, stops = self.vface_ptr[loop], self.vface_ptr[loop + 1]
+        return self.faces[np.unique(self.vface[_ranges(starts, stops)])]
+
+
+def _ranges(starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """Concatenation of arange(s, t) for each pair (vectorized)."""
+    counts = stops - starts
+    total = int(counts.sum())
+    if total == 0:
+        return np.empty(0, dtype=np.int64)
+    offsets = np.repeat(starts - np.cumsum(counts) + counts, counts)
+    return np.arange(total) + offsets
+
+
+def _fill_one(verts, mesh, loop, n_points, weights, max_dp, fair_min, budget_per_vertex):
+    given = len(loop)
+    loop = _drop_repeats(loop)
+    notes = []
+    if len(loop) < given:
+        notes.append(f"dropped {given - len(loop)} repeated consecutive index(es)")
+    if len(loop) < 3:
+        notes.append(f"{len(loop)} distinct vertices: the border edges pair up already; no triangle added")
+        return _Fill(loop, np.empty((0, 3), np.int64), np.empty((0, 3)), "degenerate", "; ".join(notes))
+    if len(np.unique(loop)) < len(loop):
+        cycles = _simple_cycles(loop)
+        faces = []
+        for cyc in cycles:
+            if len(cyc) >= 3:
+                faces.append(_dp_loop(verts, mesh, cyc, weights, max_dp)[0])
+        faces_arr = np.concatenate(faces) if faces else np.empty((0, 3), np.int64)
+        notes.append(
+            f"loop passes a vertex twice: cut into {len(cycles)} simple cycles "
+            f"({sum(len(c) >= 3 for c in cycles)} triangulated)"
+        )
+        return _Fill(loop, faces_arr, np.empty((0, 3)), "degenerate", "; ".join(notes))
+
+    faces, pieces, clashes = _dp_loop(verts, mesh, loop, weights, max_dp)
+    method = "dp"
+    if pieces > 1:
+        method = "dp_split"
+        notes.append(f"split into {pieces} pieces of at most {max_dp} vertices before the DP")
+    if clashes:
+        notes.append(f"{clashes} fill chord(s) duplicate an existing edge (no triangulation avoids it)")
+    points = np.empty((0, 3))
+    if len(loop) >= fair_min:
+        faces_r, points, fair_note = _refine_and_fair(verts, mesh, loop, faces, n_points, budget_per_vertex)
+        if len(points):
+            faces = faces_r
+            method = "dp_refined_faired"
+        if fair_note:
+            notes.append(fair_note)
+    return _Fill(loop, faces, points, method, "; ".join(notes) or None)
+
+
+def _drop_repeats(loop: np.ndarray) -> np.ndarray:
+    if len(loop) < 2:
+        return loop
+    keep = loop != np.roll(loop, 1)
+    if not keep.any():
+        return loop[:1]
+    return loop[keep]
+
+
+def _simple_cycles(loop: np.ndarray) -> list[np.ndarray]:
+    """Cut a closed walk that repeats vertices into simple cycles (each keeps the walk's direction)."""
+    stack: list[int] = []
+    where: dict[int, int] = {}
+    cycles = []
+    for v in loop.tolist():
+        if v in where:
+            p = where[v]
+            cycles.append(np.array(stack[p:], dtype=np.int64))
+            for u in stack[p + 1 :]:
+                del where[u]
+            del stack[p + 1 :]
+        else:
+            where[v] = len(stack)
+            stack.append(v)
+    if stack:
+        cycles.append(np.array(stack, dtype=np.int64))
+    return cycles
+
+
+def _dp_loop(verts, mesh, loop, weights, max_dp):
+    """Triangulate one simple loop → (faces (l-2, 3) global, oriented against the loop; pieces; clashes)."""
+    pts = verts[loop]
+    existing = mesh.edges_among(loop)
+    pieces = _split_loop(pts, existing, max_dp)
+    local = []
+    for piece in pieces:
+        pos = np.full(len(loop), -1, dtype=np.int64)
+        pos[piece] = np.arange(len(piece))
+        fp = pos[existing]
+        fp = fp[(fp >= 0).all(axis=1)]
+        t = triangulate_polygon_min_weight(pts[piece], weights, forbidden=fp)
+        local.append(piece[t])
+    tri_local = np.concatenate(local)
+    # count chords that still duplicate an existing edge
+    clashes = 0
+    if len(existing):
+        n = len(loop)
+        key = np.sort(existing, axis=1)
+        key = np.unique(key[:, 0] * n + key[:, 1])
+        e = np.sort(tri_local[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        e = np.unique(e[:, 0] * n + e[:, 1])
+        d = np.abs(e // n - e % n)
+        chord = (d != 1) & (d != n - 1)
+        clashes = int(np.isin(e[chord], key).sum())
+    # (i, m, k) runs with the loop; the fill must run against it
+    return loop[tri_local[:, ::-1]], len(pieces), clashes
+
+
+def _split_loop(pts: np.ndarray, existing: np.ndarray, max_dp: int) -> list[np.ndarray]:
+    """Cut a polygon (positions 0..l-1) by chords until every piece has ≤ max_dp vertices (§7).
+
+    Each cut joins two vertices about half the piece apart; among all starts and the offsets
+    p/2, p/2 ± p/8 it takes the chord shortest relative to the shorter arc it cuts off, skipping
+    chords that are already mesh edges.
+    """
+    n = len(pts)
+    existing_keys = np.unique(np.sort(existing, axis=1) @ np.array([n, 1])) if len(existing) else None
+    done = []
+    todo = [np.arange(n)]
+    while todo:
+        piece = todo.pop()
+        p = len(piece)
+        if p <= max_dp:
+            done.append(piece)
+            continue
+        q = pts[piece]
+        seg = np.linalg.norm(np.roll(q, -1, axis=0) - q, axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        total = cum[-1]
+        starts = np.arange(p)
+        best = None
+        for h in sorted({p // 2, p // 2 - p // 8, p // 2 + p // 8}):
+            ends = (starts + h) % p
+            chord = np.linalg.norm(q[ends] - q, axis=1)
+            arc = (cum[ends] - cum[starts]) % total if total > 0 else np.zeros(p)
+            score = chord / np.maximum(np.minimum(arc, total - arc), 1e-300)
+            if existing_keys is not None:
+                a, b = piece[starts], piece[ends]
+                key = np.minimum(a, b) * n + np.maximum(a, b)
+                score = np.where(np.isin(key, existing_keys), np.inf, score)
+            j = int(np.argmin(score))
+            if best is None or score[j] < best[0]:
+                best = (score[j], j, (j + h) % p)
+        _, i, k = best
+        i, k = min(i, k), max(i, k)
+        todo.append(piece[i : k + 1])
+        todo.append(np.concatenate([piece[k:], piece[: i + 1]]))
+    # keep the pieces in loop order for reproducible output
+    done.sort(key=lambda a: int(a.min()))
+    return done
+
+
+def _refine_and_fair(verts, mesh, loop, faces, n_points, budget_per_vertex):
+    """Liepa-style patch: refine the DP triangles, then fair the new vertices (Δ²x = 0).
+
+    Returns (faces (t, 3) global, new points (p, 3) numbered from n_points, note).
+    """
+    nb = len(loop)
+    local_faces = _positions(loop, faces)
+    pts = verts[loop]
+    seg = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)
+    sigma = 0.5 * (seg + np.roll(seg, 1))  # mean of the two loop edges at each vertex
+    existing = mesh.edges_among(loop)
+    budget = int(budget_per_vertex * nb)
+    r_pts, r_faces = refine_patch(pts, local_faces, sigma, existing, max_new_vertices=budget)
+    n_new = len(r_pts) - nb
+    if n_new == 0:
+        return faces, np.empty((0, 3)), "refinement added no vertex"
+
+    # Outer ring: input faces around the loop give the loop vertices their full neighbourhoods.
+    ring_faces = mesh.faces_around(loop)
+    ring_local = _positions(loop, ring_faces)
+    outer, outer_inv = np.unique(ring_faces[ring_local < 0], return_inverse=True)
+    ring_local[ring_local < 0] = len(r_pts) + outer_inv
+    all_pts = np.concatenate([r_pts, verts[outer]])
+    free = np.zeros(len(all_pts), dtype=bool)
+    free[nb : len(r_pts)] = True
+    faired = fair_vertices(all_pts, np.concatenate([r_faces, ring_local]), free)[nb : len(r_pts)]
+
+    note = None
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    reach = 0.5 * np.linalg.norm(hi - lo)
+    outside = np.maximum(np.maximum(lo - faired, faired - hi), 0.0)
+    if not np.isfinite(faired).all() or (np.linalg.norm(outside, axis=1) > reach).any():
+        faired = r_pts[nb:]
+        note = "fairing left the hole's neighbourhood; kept the refined flat patch"
+    glob = np.concatenate([loop, n_points + np.arange(n_new)])
+    return glob[r_faces], faired, note
+
+
+def _positions(loop: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Position in ``loop`` of each entry of ``values`` (same shape), -1 where absent."""
+    order = np.argsort(loop)
+    sorted_loop = loop[order]
+    j = np.minimum(np.searchsorted(sorted_loop, values), len(loop) - 1)
+    return np.where(sorted_loop[j] == values, order[j], -1)
+
+
+def _area(verts: np.ndarray, fill: _Fill, first_new: int) -> float:
+    """Total area of a fill's triangles; indices >= first_new are the fill's own new points."""
+    if len(fill.faces) == 0:
+        return 0.0
+    old = fill.faces < first_new
+    t = np.empty(fill.faces.shape + (3,))
+    t[old] = verts[fill.faces[old]]
+    t[~old] = fill.points[fill.faces[~old] - first_new]
+    return float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
+
+
+def _report(hole_id: int, verts: np.ndarray, fill: _Fill, area: float) -> HoleReport:
+    loop = fill.loop
+    pts = verts[loop] if len(loop) else np.zeros((1, 3))
+    perimeter = float(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum()) if len(loop) > 1 else 0.0
+    return HoleReport(
+        id=hole_id,
+        vertices=len(loop),
+        perimeter=perimeter,
+        fill_area=area,
+        triangles_added=len(fill.faces),
+        vertices_added=len(fill.points),
+        method=fill.method,
+        centroid=tuple(float(x) for x in pts.mean(axis=0)),
+        bbox_min=tuple(float(x) for x in pts.min(axis=0)),
+        bbox_max=tuple(float(x) for x in pts.max(axis=0)),
+        note=fill.note,
+    )

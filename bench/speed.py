@@ -136,16 +136,21 @@ def profile_pipeline(mesh: meshes.MeshFile, *, top: int = 4) -> str:
     pipeline = _find(root, "repair_file")
     if pipeline is None:
         return f"profile: repair_file not found in the profile; see {text_path}"
+    stages: dict[str, list] = defaultdict(list)
+    _stage_calls(pipeline, stages)
     rows = []
-    for stage in sorted(pipeline.children, key=lambda f: -f.time):
-        if stage.time < 0.01 * pipeline.time:
+    for name, frames in sorted(stages.items(), key=lambda kv: -sum(f.time for f in kv[1])):
+        seconds = sum(f.time for f in frames)
+        if seconds < 0.01 * pipeline.time:
             continue
         hot: dict[str, float] = defaultdict(float)
-        _self_times(stage, hot)
+        for frame in frames:
+            _self_times(frame, hot, _name(frame))
         spots = sorted(hot.items(), key=lambda kv: -kv[1])[:top]
-        rows.append([_name(stage), f"{stage.time:.3f}", "; ".join(f"{k} {v:.3f}" for k, v in spots)])
+        rows.append([name, f"{seconds:.3f}", "; ".join(f"{k} {v:.3f}" for k, v in spots)])
     title = (f"Profile (pyinstrument, in-process repair_file, {mesh.triangles:,}-triangle clean torus, "
-             f"{pipeline.time:.2f} s): per stage call, its hottest functions by self time (s)")
+             f"{pipeline.time:.2f} s wall): per stage call, its hottest functions by self time (s), "
+             "library calls attributed to the repair function that made them")
     return harness.table(["stage call", "s", "hot spots (self time)"], rows, title=title) + \
         f"\nfull call tree: {text_path} (and profile.html)"
 
@@ -160,19 +165,46 @@ def _find(frame, function: str):
     return None
 
 
+def _in_pipeline(frame) -> bool:
+    return Path(frame.file_path or "").name.startswith("pipeline")
+
+
+def _stage_calls(frame, acc: dict[str, list]) -> None:
+    """The calls the pipeline module makes: descend through pipeline*.py frames, stop at the rest."""
+    for child in frame.children:
+        if child.is_synthetic:
+            continue
+        if _in_pipeline(child):
+            _stage_calls(child, acc)
+        elif _is_repair_code(child):
+            acc[_name(child)].append(child)
+        else:  # a library call made by the pipeline module itself
+            acc[f"{child.function} (called in pipeline {frame.function})"].append(child)
+
+
 def _name(frame) -> str:
-    where = (frame.file_path or "").split("/site-packages/")[-1].replace(str(harness.ROOT) + "/", "")
-    return f"{frame.function} ({where}:{frame.line_no})" if where else frame.function
+    path = frame.file_path or ""
+    where = path.split("/site-packages/")[-1].replace(str(harness.ROOT) + "/", "")
+    if where.startswith("<") or not where:
+        return frame.function
+    return f"{frame.function} ({where}:{frame.line_no})"
 
 
-def _self_times(frame, acc: dict[str, float]) -> None:
+def _is_repair_code(frame) -> bool:
+    return "/worker/" in (frame.file_path or "")
+
+
+def _self_times(frame, acc: dict[str, float], caller: str) -> None:
     if frame.is_synthetic:
         return
+    name = _name(frame)
+    if _is_repair_code(frame):
+        caller = name
     self_time = frame.total_self_time
     if self_time > 0:
-        acc[_name(frame)] += self_time
+        acc[name if name == caller else f"{frame.function} in {caller}"] += self_time
     for child in frame.children:
-        _self_times(child, acc)
+        _self_times(child, acc, caller)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,4 +1,8 @@
-"""FastAPI dependencies (the full-stack template's ``api/deps.py``): settings, services, caller."""
+"""FastAPI dependencies (the full-stack template's ``api/deps.py``): settings, services, caller.
+
+They are ``async`` because they never block: FastAPI would run plain functions in its
+thread pool, a thread hop per dependency per request.
+"""
 
 from __future__ import annotations
 
@@ -24,15 +28,15 @@ class Services:
     queue: HueyJobQueue
 
 
-def get_app_settings(request: Request) -> Settings:
+async def get_app_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_services(request: Request) -> Services:
+async def get_services(request: Request) -> Services:
     return request.app.state.services
 
 
-def get_owner(request: Request, settings: Annotated[Settings, Depends(get_app_settings)]) -> str:
+async def get_owner(request: Request, settings: Annotated[Settings, Depends(get_app_settings)]) -> str:
     """The caller's identity: "" without API keys configured, else a digest of a valid key (401 otherwise)."""
     if not settings.api_keys:
         return ""

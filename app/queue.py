@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Protocol
 
 from huey import Huey, RedisHuey, SqliteHuey
+from huey.storage import SqliteStorage
 
 TASK_NAME = "printprep.run_job"
 
@@ -59,11 +60,21 @@ class HueyJobQueue:
         self.huey.storage.close()
 
 
+class _SqliteStorage(SqliteStorage):
+    """SqliteHuey's storage with ``synchronous=NORMAL``: in WAL mode a commit survives any
+    process crash without an fsync per message (huey offers only FULL or OFF)."""
+
+    def _create_connection(self):  # type: ignore[no-untyped-def]
+        conn = super()._create_connection()
+        conn.execute("pragma synchronous=1")
+        return conn
+
+
 def build_huey(queue_url: str | None, name: str, data_dir: Path) -> Huey:
     if queue_url is None or queue_url.startswith("sqlite"):
         path = (queue_url or "").removeprefix("sqlite:///") or str(Path(data_dir) / "queue.sqlite3")
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        return SqliteHuey(name=name, filename=path, results=False, timeout=30)
+        return SqliteHuey(name=name, filename=path, results=False, timeout=30, storage_class=_SqliteStorage)
     if queue_url.startswith(("redis://", "rediss://", "unix://")):
         return RedisHuey(name=name, url=queue_url, results=False, blocking=True, read_timeout=1)
     raise ValueError(f"unsupported queue URL {queue_url!r} (expected redis://… or sqlite:///…)")

@@ -14,6 +14,7 @@ threads, in blocks of about 1 MiB, so the event loop keeps serving other request
 
 from __future__ import annotations
 
+import asyncio
 import re
 from dataclasses import dataclass, field
 
@@ -71,29 +72,47 @@ def check_request_shape(request: Request, limit: int) -> str:
 
 
 class _Flusher:
-    """Batches body bytes and writes them to the staging file in a worker thread."""
+    """Batches body bytes and writes them to the staging file in a worker thread, one block in
+    flight: hashing and writing block n overlaps receiving block n + 1."""
 
     def __init__(self, staged: StagedFile):
         self.staged = staged
         self.pending: list[bytes] = []
         self.pending_size = 0
+        self._in_flight: asyncio.Task[bool] | None = None
 
     def add(self, data: bytes) -> None:
         if data:
             self.pending.append(data)
             self.pending_size += len(data)
 
+    async def _settle(self) -> None:
+        if self._in_flight is not None:
+            ok = await self._in_flight
+            self._in_flight = None
+            if not ok:
+                raise too_large(self.staged.limit)
+
     async def flush(self, force: bool = False) -> None:
         if self.pending and (force or self.pending_size >= _FLUSH_BYTES):
+            await self._settle()
+            if self.staged.size + self.pending_size > self.staged.limit:
+                raise too_large(self.staged.limit)
             block = b"".join(self.pending)
             self.pending.clear()
             self.pending_size = 0
-            if not await to_thread.run_sync(self.staged.write, block):
-                raise too_large(self.staged.limit)
+            self._in_flight = asyncio.ensure_future(to_thread.run_sync(self.staged.write, block))
+        if force:
+            await self._settle()
+
+    async def abandon(self) -> None:
+        """Wait for the write in flight (so the file can be removed safely)."""
+        if self._in_flight is not None:
+            await asyncio.gather(self._in_flight, return_exceptions=True)
+            self._in_flight = None
 
 
-async def _receive_raw(request: Request, staged: StagedFile) -> None:
-    flusher = _Flusher(staged)
+async def _receive_raw(request: Request, flusher: _Flusher) -> None:
     async for chunk in request.stream():
         flusher.add(chunk)
         await flusher.flush()
@@ -165,12 +184,11 @@ class _MultipartSink:
             self.fields.setdefault(self._name, []).append(self._value.decode("utf-8", "replace"))
 
 
-async def _receive_multipart(request: Request, staged: StagedFile) -> _MultipartSink:
+async def _receive_multipart(request: Request, flusher: _Flusher) -> _MultipartSink:
     _, params = parse_options_header(request.headers.get("content-type", ""))
     boundary = params.get(b"boundary")
     if not boundary:
         raise Unprocessable("multipart/form-data without a boundary", code="invalid_request")
-    flusher = _Flusher(staged)
     sink = _MultipartSink(flusher)
     parser = MultipartParser(boundary, sink.callbacks())  # type: ignore[arg-type]
     async for chunk in request.stream():
@@ -190,13 +208,14 @@ async def receive_upload(request: Request, blobs: BlobStore, limit: int) -> Rece
     """Stream the body to staging and check its framing. The caller owns ``staged`` afterwards."""
     media = check_request_shape(request, limit)
     staged = StagedFile(blobs.new_staging_file(), limit)
+    flusher = _Flusher(staged)
     try:
         if media == "multipart/form-data":
-            sink = await _receive_multipart(request, staged)
+            sink = await _receive_multipart(request, flusher)
             content_type = sink.file_content_type or "application/octet-stream"
             filename, fields = sink.filename, sink.fields
         else:
-            await _receive_raw(request, staged)
+            await _receive_raw(request, flusher)
             content_type, filename, fields = media, None, {}
         staged.close()
         if staged.size == 0:
@@ -204,6 +223,7 @@ async def receive_upload(request: Request, blobs: BlobStore, limit: int) -> Rece
         fmt = await to_thread.run_sync(check_framing, staged.path, staged.size, staged.head,
                                        MEDIA_TYPES.get(content_type))
     except BaseException:
+        await flusher.abandon()
         staged.discard()
         raise
     return ReceivedUpload(staged, fmt, content_type, filename, fields)

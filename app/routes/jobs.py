@@ -33,7 +33,7 @@ from ..errors import (
 from ..framing import MEDIA_TYPES
 from ..schemas import JobList, JobOptions, JobView
 from ..store import InvalidCursor, JobMode, JobRecord, JobStatus, NewJob
-from ..uploads import receive_upload
+from ..uploads import ReceivedUpload, receive_upload
 
 log = logging.getLogger(__name__)
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
@@ -110,18 +110,12 @@ async def submit_job(
     upload = await receive_upload(request, services.blobs, settings.max_upload_bytes)
     try:
         options = _options(given, upload.fields)
-        job = _new_job(services, owner, options, upload, idempotency_key)
-        rec, created = await to_thread.run_sync(store.create, job)
-        if not created:
-            upload.staged.discard()
-            if rec.fingerprint != job.fingerprint:
-                raise IdempotencyKeyReused("this Idempotency-Key was used for a different submission")
-            response.headers["Idempotent-Replayed"] = "true"
-        else:
-            await to_thread.run_sync(_accept, services, rec, upload.staged.path)
-    except BaseException:
-        upload.staged.discard()
-        raise
+        rec, replayed = await to_thread.run_sync(_register, services, _new_job(services, owner, options, upload,
+                                                                               idempotency_key), upload)
+    finally:
+        upload.staged.discard()  # adopted (moved) when accepted; otherwise not wanted
+    if replayed:
+        response.headers["Idempotent-Replayed"] = "true"
     response.headers["Location"] = f"/v1/jobs/{rec.id}"
     return _view(rec, response, settings.retry_after_s)
 
@@ -137,7 +131,7 @@ def _options(query: dict[str, Any], fields: dict[str, list[str]]) -> JobOptions:
         raise InvalidOption("; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())) from None
 
 
-def _new_job(services: Services, owner: str, options: JobOptions, upload: Any, key: str | None) -> NewJob:
+def _new_job(services: Services, owner: str, options: JobOptions, upload: ReceivedUpload, key: str | None) -> NewJob:
     settings = services.settings
     client = options.model_dump(mode="json", exclude_defaults=True)
     fingerprint = hashlib.sha256(
@@ -153,9 +147,18 @@ def _new_job(services: Services, owner: str, options: JobOptions, upload: Any, k
     )
 
 
-def _accept(services: Services, rec: JobRecord, staged_path: Any) -> None:
-    """Move the upload into the job's directory, count it, enqueue the id (undo all on queue failure)."""
-    services.blobs.adopt_upload(staged_path, rec.id, rec.upload_format)
+def _register(services: Services, job: NewJob, upload: ReceivedUpload) -> tuple[JobRecord, bool]:
+    """Create the record, move the upload into place, count it and enqueue the id (one thread hop).
+
+    Returns (record, replayed): an Idempotency-Key seen before with the same upload and options
+    returns the earlier job; with another, 409.
+    """
+    rec, created = services.store.create(job)
+    if not created:
+        if rec.fingerprint != job.fingerprint:
+            raise IdempotencyKeyReused("this Idempotency-Key was used for a different submission")
+        return rec, True
+    services.blobs.adopt_upload(upload.staged.path, rec.id, rec.upload_format)
     services.store.add_counters({(metrics.UPLOAD_BYTES, ""): rec.upload_size, (metrics.UPLOADS, ""): 1})
     try:
         services.queue.enqueue(rec.id)
@@ -166,6 +169,7 @@ def _accept(services: Services, rec: JobRecord, staged_path: Any) -> None:
         services.blobs.delete_job(rec.id)
         raise Unavailable(f"the queue is unreachable ({type(exc).__name__}); retry later",
                           headers={"Retry-After": str(services.settings.queue_full_retry_after_s)}) from None
+    return rec, False
 
 
 @router.get("", response_model=JobList, summary="List jobs, newest first", responses=_errors(401, 422))

@@ -1,0 +1,300 @@
+"""Service benchmark: drive a running printprep over loopback with concurrent uploads.
+
+    python bench/service_bench.py --spawn                 # start `printprep serve` in a temp dir
+    python bench/service_bench.py --url http://127.0.0.1:8000
+
+Two loads at once, as a print farm would put them on the service:
+
+1. **throughput** — ``--clients`` clients each submit corpus files (``../shared/corpus``
+   when present, else generated cracked cubes) and poll each job to its end before the
+   next: jobs per minute, p50/p99 end-to-end time (submit → finished);
+2. **submit latency** — once a worker is busy with those, ``--submitters`` clients upload a
+   ``--size-mb`` file ``--uploads`` times each: p50/p99 of the time to the 202. These jobs
+   are canceled right away, so they never take the worker from the throughput load.
+
+The issue's target: submit p99 < 100 ms for a 10 MB upload with 4 concurrent clients
+while a worker is busy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import statistics
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_CORPUS = REPO.parent / "shared" / "corpus"
+STL = {"Content-Type": "model/stl"}
+
+
+def percentile(values: list[float], q: float) -> float:
+    """Nearest-rank percentile (q in 0–100) of a non-empty sample."""
+    ordered = sorted(values)
+    rank = max(1, int(np.ceil(q / 100 * len(ordered))))
+    return ordered[rank - 1]
+
+
+def stl_bytes(vertices: np.ndarray, faces: np.ndarray) -> bytes:
+    tri = vertices[faces].astype("<f4")
+    records = np.zeros(len(tri), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
+    records["v"] = tri
+    return b"printprep bench".ljust(80) + struct.pack("<I", len(tri)) + records.tobytes()
+
+
+def uv_sphere_stl(target_bytes: int, radius: float = 30.0) -> bytes:
+    """A closed UV sphere of about ``target_bytes`` as binary STL."""
+    triangles = (target_bytes - 84) // 50
+    n_around = max(int((triangles / 2) ** 0.5 * 1.4), 8)
+    n_rings = max(int(round(triangles / (2 * n_around))) + 1, 3)
+    theta = np.linspace(0, np.pi, n_rings + 1)[1:-1]
+    phi = np.linspace(0, 2 * np.pi, n_around, endpoint=False)
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    ring = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1).reshape(-1, 3)
+    v = np.concatenate([[[0, 0, 1]], ring, [[0, 0, -1]]]) * radius
+    k = np.arange(n_around)
+    k1 = (k + 1) % n_around
+    faces = [np.stack([np.zeros_like(k), 1 + k, 1 + k1], 1)]
+    for r in range(n_rings - 2):
+        a, b = 1 + r * n_around + k, 1 + r * n_around + k1
+        faces += [np.stack([a, a + n_around, b + n_around], 1), np.stack([a, b + n_around, b], 1)]
+    last = 1 + (n_rings - 2) * n_around
+    faces.append(np.stack([last + k, np.full_like(k, len(v) - 1), last + k1], 1))
+    return stl_bytes(v, np.concatenate(faces))
+
+
+def cracked_cube_stl(seed: int, size: float = 20.0, n: int = 6, jitter: float = 0.02) -> bytes:
+    """Six separately tessellated sides with jittered shared edges (as CAD exporters write them)."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, size, n + 1)
+    uu, vv = np.meshgrid(t, t, indexing="ij")
+    grid = np.stack([uu.ravel(), vv.ravel()], axis=1)
+    on_edge = ((grid == 0) | (grid == size)).any(axis=1)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    quads = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    vs, fs = [], []
+    for axis, value, ua, va in [(2, 0, 1, 0), (2, size, 0, 1), (1, 0, 0, 2), (1, size, 2, 0), (0, 0, 2, 1),
+                                (0, size, 1, 2)]:
+        pts = np.zeros((len(grid), 3))
+        pts[:, ua], pts[:, va], pts[:, axis] = grid[:, 0], grid[:, 1], value
+        pts[on_edge] += rng.uniform(-jitter, jitter, size=(int(on_edge.sum()), 3))
+        fs.append(quads + sum(len(x) for x in vs))
+        vs.append(pts)
+    return stl_bytes(np.concatenate(vs), np.concatenate(fs))
+
+
+def load_corpus(root: Path, limit: int) -> list[tuple[str, bytes]]:
+    files = sorted(root.glob("synthetic/*/case.stl")) + sorted(root.glob("cad/*/case.stl")) + sorted(
+        root.glob("real/*.stl"))
+    if files:
+        return [(f"{p.parent.name if p.name == 'case.stl' else p.stem}", p.read_bytes()) for p in files[:limit]]
+    return [(f"cracked_cube_{i}", cracked_cube_stl(i)) for i in range(limit)]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextmanager
+def spawned_service(workers: int, extra_env: dict[str, str]) -> Iterator[str]:
+    port = free_port()
+    with tempfile.TemporaryDirectory(prefix="printprep-bench-") as tmp:
+        env = {**os.environ, **extra_env, "PYTHONPATH": str(REPO), "PRINTPREP_LOG_LEVEL": "warning"}
+        log = open(Path(tmp) / "serve.log", "wb")  # noqa: SIM115
+        proc = subprocess.Popen([sys.executable, "-m", "worker.cli", "serve", "--port", str(port), "--data-dir",
+                                 str(Path(tmp) / "data"), "--workers", str(workers)], env=env, cwd=REPO,
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        url = f"http://127.0.0.1:{port}"
+        try:
+            deadline = time.monotonic() + 120
+            while True:
+                try:
+                    if httpx.get(url + "/readyz", timeout=2).status_code == 200:
+                        break
+                except httpx.HTTPError:
+                    pass
+                if proc.poll() is not None or time.monotonic() > deadline:
+                    raise SystemExit(f"printprep serve did not start:\n{(Path(tmp) / 'serve.log').read_text()}")
+                time.sleep(0.1)
+            yield url
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, 9)
+            log.close()
+
+
+class Throughput:
+    """Clients that submit corpus files one after another, each polled to its end."""
+
+    def __init__(self, url: str, corpus: list[tuple[str, bytes]], clients: int, mode: str):
+        self.url, self.corpus, self.clients, self.mode = url, corpus, clients, mode
+        self.e2e: list[float] = []
+        self.outcomes: dict[str, int] = {}
+        self.failures: list[str] = []
+        self._next = 0
+        self._lock = threading.Lock()
+        self.started = self.finished = 0.0
+
+    def _take(self) -> tuple[str, bytes] | None:
+        with self._lock:
+            if self._next >= len(self.corpus):
+                return None
+            self._next += 1
+            return self.corpus[self._next - 1]
+
+    def _client(self) -> None:
+        with httpx.Client(base_url=self.url, timeout=120) as c:
+            while (item := self._take()) is not None:
+                name, body = item
+                t0 = time.perf_counter()
+                r = c.post("/v1/jobs", params={"mode": self.mode}, content=body, headers=STL)
+                if r.status_code != 202:
+                    with self._lock:
+                        self.outcomes[f"http_{r.status_code}"] = self.outcomes.get(f"http_{r.status_code}", 0) + 1
+                    continue
+                job_id = r.json()["id"]
+                while (view := c.get(f"/v1/jobs/{job_id}").json())["status"] in ("queued", "running"):
+                    time.sleep(0.05)
+                with self._lock:
+                    self.e2e.append(time.perf_counter() - t0)
+                    key = view["status"] if not view["error"] else f"{view['status']}:{view['error']['code']}"
+                    self.outcomes[key] = self.outcomes.get(key, 0) + 1
+                    if view["status"] != "succeeded":
+                        self.failures.append(f"{name}: {key}")
+                c.delete(f"/v1/jobs/{job_id}")
+
+    def run(self) -> threading.Thread:
+        threads = [threading.Thread(target=self._client, daemon=True) for _ in range(self.clients)]
+
+        def all_of_them() -> None:
+            self.started = time.perf_counter()
+            for t in threads:
+                t.start()
+            for t in threads:
+                t.join()
+            self.finished = time.perf_counter()
+
+        runner = threading.Thread(target=all_of_them, daemon=True)
+        runner.start()
+        return runner
+
+
+def submit_latency(url: str, body: bytes, submitters: int, uploads: int) -> tuple[list[float], list[str]]:
+    latencies: list[float] = []
+    errors: list[str] = []
+    lock = threading.Lock()
+    barrier = threading.Barrier(submitters)
+
+    def client() -> None:
+        with httpx.Client(base_url=url, timeout=60) as c:
+            c.get("/healthz")  # connection up before timing
+            barrier.wait()
+            for _ in range(uploads):
+                t0 = time.perf_counter()
+                r = c.post("/v1/jobs", params={"mode": "analyze"}, content=body, headers=STL)
+                elapsed = time.perf_counter() - t0
+                with lock:
+                    if r.status_code == 202:
+                        latencies.append(elapsed)
+                    else:
+                        errors.append(f"HTTP {r.status_code}: {r.text[:100]}")
+                if r.status_code == 202:  # never let these take the worker: cancel, then delete
+                    job = r.json()["id"]
+                    c.delete(f"/v1/jobs/{job}")
+                    c.delete(f"/v1/jobs/{job}")
+
+    threads = [threading.Thread(target=client) for _ in range(submitters)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return latencies, errors
+
+
+def wait_busy(url: str, timeout: float = 120) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if httpx.get(url + "/v1/jobs", params={"status": "running", "limit": 1}).json()["items"]:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def ms(seconds: float) -> str:
+    return f"{seconds * 1000:.0f} ms"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--url", default="http://127.0.0.1:8000", help="a running service (default %(default)s)")
+    where.add_argument("--spawn", action="store_true", help="start `printprep serve` in a temp dir for the run")
+    p.add_argument("--workers", type=int, default=1, help="with --spawn: jobs run at a time (default 1)")
+    p.add_argument("--corpus", type=Path, default=DEFAULT_CORPUS, help="corpus dir (default ../shared/corpus)")
+    p.add_argument("--jobs", type=int, default=40, help="corpus jobs of the throughput load (default 40)")
+    p.add_argument("--clients", type=int, default=2, help="throughput clients (default 2)")
+    p.add_argument("--mode", choices=["repair", "analyze"], default="repair")
+    p.add_argument("--submitters", type=int, default=4, help="concurrent large-upload clients (default 4)")
+    p.add_argument("--uploads", type=int, default=25, help="large uploads per submitter (default 25)")
+    p.add_argument("--size-mb", type=float, default=10.0, help="large upload size, MB (default 10)")
+    args = p.parse_args(argv)
+
+    corpus = load_corpus(args.corpus, args.jobs)
+    big = uv_sphere_stl(int(args.size_mb * 1e6))
+    context = spawned_service(args.workers, {}) if args.spawn else _existing(args.url)
+    with context as url:
+        print(f"printprep service benchmark: {url}, {os.cpu_count()} CPUs"
+              + (f", spawned with {args.workers} worker slot(s)" if args.spawn else ""))
+        print(f"corpus: {len(corpus)} files, {sum(len(b) for _, b in corpus) / 1e6:.1f} MB "
+              f"({'from ' + str(args.corpus) if args.corpus.exists() else 'generated cracked cubes'}), "
+              f"mode={args.mode}, {args.clients} clients")
+        load = Throughput(url, corpus, args.clients, args.mode)
+        runner = load.run()
+        busy = wait_busy(url)
+        latencies, errors = submit_latency(url, big, args.submitters, args.uploads)
+        still_busy = runner.is_alive()
+        runner.join()
+
+    elapsed = load.finished - load.started
+    done = len(load.e2e)
+    print(f"throughput: {done / elapsed * 60:.1f} jobs/min ({done} jobs in {elapsed:.1f} s; "
+          + ", ".join(f"{k} {v}" for k, v in sorted(load.outcomes.items())) + ")")
+    if load.e2e:
+        print(f"end-to-end: p50 {statistics.median(load.e2e):.2f} s, p99 {percentile(load.e2e, 99):.2f} s, "
+              f"max {max(load.e2e):.2f} s")
+    if latencies:
+        p99 = percentile(latencies, 99)
+        print(f"submit {len(big) / 1e6:.1f} MB x {len(latencies)} ({args.submitters} concurrent clients, worker "
+              f"{'busy' if busy and still_busy else 'NOT busy throughout'}): p50 {ms(statistics.median(latencies))}, "
+              f"p99 {ms(p99)}, max {ms(max(latencies))}  [target p99 < 100 ms: {'met' if p99 < 0.1 else 'MISSED'}]")
+    for line in errors[:5] + load.failures[:10]:
+        print("  " + line)
+    return 0 if latencies and not errors else 1
+
+
+@contextmanager
+def _existing(url: str) -> Iterator[str]:
+    httpx.get(url + "/readyz", timeout=5).raise_for_status()
+    yield url
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -9,6 +9,7 @@ is (three vertices per triangle, nothing merged); welding is a later stage.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import os
 import re
@@ -36,13 +37,12 @@ _IMPLAUSIBLE_COORDINATE = 1e9
 _WRITE_HEADER = b"printprep binary STL (float32, little endian)".ljust(HEADER_BYTES, b" ")
 
 _NUM = rb"\s+(\S+)\s+(\S+)\s+(\S+)"
-_ASCII_VERTEX = re.compile(rb"\bvertex" + _NUM, re.IGNORECASE)
+# Matched against the lower-cased text (keywords are case-insensitive in practice).
+_ASCII_VERTEX = re.compile(rb"\bvertex" + _NUM)
 _ASCII_TRIANGLE = re.compile(
-    rb"\bouter\s+loop\s+vertex" + _NUM + rb"\s+vertex" + _NUM + rb"\s+vertex" + _NUM + rb"\s+endloop\b",
-    re.IGNORECASE,
+    rb"outer\s+loop\s+vertex" + _NUM + rb"\s+vertex" + _NUM + rb"\s+vertex" + _NUM + rb"\s+endloop"
 )
-_ASCII_LOOP_END = re.compile(rb"\bendloop\b", re.IGNORECASE)
-_ASCII_KEYWORD = re.compile(rb"\b(vertex|endloop)\b", re.IGNORECASE)
+_ASCII_KEYWORD = re.compile(rb"\b(vertex|endloop)\b")
 
 
 @dataclass(frozen=True)
@@ -166,22 +166,23 @@ def _looks_ascii(data: bytes) -> bool:
 
 
 def _read_ascii(data: bytes) -> ReadResult:
-    n_loops = len(_ASCII_LOOP_END.findall(data))
-    triangles = _ASCII_TRIANGLE.findall(data)
+    text = data.lower()
+    n_loops = text.count(b"endloop")
     warnings: list[str] = []
-    if triangles and len(triangles) == n_loops and len(_ASCII_VERTEX.findall(data)) == 3 * n_loops:
+    triangles = _ASCII_TRIANGLE.findall(text) if n_loops and text.count(b"vertex") == 3 * n_loops else []
+    if triangles and len(triangles) == n_loops:
         vertices = _parse_floats(triangles).reshape(-1, 3)
     else:
-        vertices, warnings = _read_ascii_polygons(data)
+        vertices, warnings = _read_ascii_polygons(text)
     return soup_result(vertices, "stl-ascii", len(data), None, warnings)
 
 
 def _read_ascii_polygons(data: bytes) -> tuple[np.ndarray, list[str]]:
-    """The slow path: loops with other than 3 vertices, or a malformed file."""
+    """The careful path, on lower-cased text: loops of other than 3 vertices, or a malformed file."""
     coords = _parse_floats(_ASCII_VERTEX.findall(data))
     if len(coords) == 0:
         raise EmptyMeshError("ASCII STL with no vertices")
-    keywords = np.char.lower(np.array(_ASCII_KEYWORD.findall(data), dtype=np.bytes_))
+    keywords = np.array(_ASCII_KEYWORD.findall(data), dtype=np.bytes_)
     is_vertex = keywords == b"vertex"
     if int(is_vertex.sum()) != len(coords):
         raise InvalidMeshError("ASCII STL: a 'vertex' keyword is not followed by three numbers")
@@ -205,9 +206,12 @@ def _read_ascii_polygons(data: bytes) -> tuple[np.ndarray, list[str]]:
 
 
 def _parse_floats(groups: list[tuple[bytes, ...]]) -> np.ndarray:
-    """Regex groups of number tokens -> (len, k) float64."""
+    """Regex groups of number tokens -> (len, k) float64 (Python's float parser is the
+    fastest one numpy can reach here)."""
+    width = len(groups[0]) if groups else 3
     try:
-        return np.array(groups, dtype=np.bytes_).astype(np.float64)
+        flat = np.fromiter(map(float, itertools.chain.from_iterable(groups)), np.float64, len(groups) * width)
+        return flat.reshape(-1, width)
     except ValueError as err:
         raise InvalidMeshError(f"ASCII STL: a vertex coordinate is not a number ({err})") from None
 

@@ -1,7 +1,7 @@
 """The repair process: one per job run, forked from a forkserver that has the pipeline imported.
 
 It limits its own address space (``RLIMIT_AS``) first, dies with its parent
-(``PR_SET_PDEATHSIG``), runs the pipeline and tells the supervisor over a pipe::
+(``PR_SET_PDEATHSIG``), lowers its CPU priority (the API stays responsive while repairs run), runs the pipeline and tells the supervisor over a pipe::
 
     ("progress", stage, fraction)      as the pipeline reports stages
     ("done", report_status)            report written to spec.report_path
@@ -40,6 +40,7 @@ class ChildSpec:
     params: dict[str, Any]
     memory_limit_bytes: int
     delay_s: float = 0.0
+    nice: int = 0
 
 
 def _die_with_parent() -> None:
@@ -55,6 +56,8 @@ def _die_with_parent() -> None:
 
 def run_child(spec: ChildSpec, conn: Connection) -> None:
     _die_with_parent()
+    if spec.nice:
+        os.nice(spec.nice)
     resource.setrlimit(resource.RLIMIT_AS, (spec.memory_limit_bytes, spec.memory_limit_bytes))
     try:
         verdict = _run(spec, conn)

@@ -148,6 +148,7 @@ class JobExecutor:
             params=rec.options.get("params", {}),
             memory_limit_bytes=s.job_memory_limit_bytes,
             delay_s=s.child_delay_s,
+            nice=s.job_nice,
         )
         receiver, sender = self._ctx.Pipe(duplex=False)
         proc = self._ctx.Process(target=run_child, args=(spec, sender), name=f"repair-{rec.id[:8]}")

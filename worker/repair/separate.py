@@ -3,8 +3,10 @@
 Splitting non-manifold edges and pinch vertices (two cubes touching along an edge, a
 bow-tie) gives each side its own copy of the shared vertices. Written to STL, copies
 with bit-identical coordinates become one vertex again for any reader, and the edge is
-non-manifold once more. So each copy is pushed a tiny distance into its own solid, along
-its inward vertex normal: far below any print tolerance, far above float32 resolution.
+non-manifold once more. So each copy is pushed a tiny distance into its own fan of faces
+(towards the centroid of the faces that use it), which separates copies on two touching
+solids and copies at a pinch of one surface alike: far below any print tolerance, far
+above float32 resolution.
 """
 
 from __future__ import annotations
@@ -46,14 +48,13 @@ def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> Sep
     ulp = float(np.spacing(np.float32(max(magnitude, 1e-30))))
     distance = max(PUSH_DIAGONAL_FRACTION * diag, PUSH_MIN_ULPS * ulp)
 
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    face_normal = np.cross(b - a, c - a)  # area-weighted, outward
-    normal = np.zeros_like(vertices)
+    centroid = vertices[faces].mean(axis=1)
+    pull = np.zeros_like(vertices)
     for k in range(3):
-        np.add.at(normal, faces[:, k], face_normal)
-    n = normal[twins]
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    inward = -np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+        np.add.at(pull, faces[:, k], centroid - vertices[faces[:, k]])
+    d = pull[twins]
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    into_fan = np.divide(d, length, out=np.zeros_like(d), where=length > 0)
     out = vertices.copy()
-    out[twins] += distance * inward
+    out[twins] += distance * into_fan
     return SeparateResult(out, int(len(twins)), distance)

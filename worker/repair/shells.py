@@ -107,14 +107,17 @@ def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrien
 
     depth = np.zeros(n_shells, dtype=np.int64)
     size = np.abs(volume)
-    for i in range(n_shells):
-        # only a larger shell whose box holds this one's can contain it
-        holders = (size > size[i]) & np.all(lo <= lo[i], axis=1) & np.all(hi >= hi[i], axis=1)
-        for j in np.flatnonzero(holders):
-            pts = vertices[_sample_vertices(faces, shell, i)]
-            w = winding_numbers(pts, fv[shell == j]) * np.sign(volume[j] or 1.0)
-            if np.mean(np.abs(w) > 0.5) >= _NESTED_FRACTION:
-                depth[i] += 1
+    for j in np.flatnonzero(size > 0):
+        # shells that shell j could hold: smaller, with their box inside j's
+        held = (size < size[j]) & np.all(lo >= lo[j], axis=1) & np.all(hi <= hi[j], axis=1)
+        candidates = np.flatnonzero(held)
+        if len(candidates) == 0:
+            continue
+        samples = [_sample_vertices(faces, shell, i) for i in candidates]
+        owner = np.repeat(np.arange(len(candidates)), [len(x) for x in samples])
+        w = winding_numbers(vertices[np.concatenate(samples)], fv[shell == j]) * np.sign(volume[j])
+        inside = np.bincount(owner, weights=np.abs(w) > 0.5) / np.bincount(owner)
+        depth[candidates[inside >= _NESTED_FRACTION]] += 1
 
     want_positive = depth % 2 == 0
     flip = (volume < 0) == want_positive

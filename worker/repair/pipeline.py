@@ -1,26 +1,100 @@
-"""The repair pipeline: a flat list of stage calls.
+"""The repair pipeline: a flat list of stage calls (Barequet & Sharir, then verification).
 
-TEMPORARY: this first version only reads, welds and writes, so that the service can be
-built against the final signatures while the stages land. Replaced stage by stage.
+    read → clean soup → split non-manifold → orient components → border loops (§4)
+    → ε and lengths → match border portions (§5.1–5.2) → select consistent matches (§5.3)
+    → flip components → stitch (§6.1) → [remove intersections: later issue]
+    → fill holes (§6.2) → orient shells outward → refuse what bounds no volume
+    → separate touching copies of split vertices
+    → verify after the float32 round trip → write
+
+Each stage is a function over arrays returning its result and its report fragment;
+this module only composes them, times them and assembles the report.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
+from .borders import find_border_loops
+from .cleanup import clean_soup
+from .formats import read_mesh, write_mesh
+from .holes import fill_holes
+from .match import match_border_portions
+
+try:  # interim: the estimator lands with the matching work
+    from .match import estimate_epsilon  # type: ignore[attr-defined]
+except ImportError:
+    def estimate_epsilon(v, loops, *, discretization):  # type: ignore[no-redef]
+        return EpsilonEstimate(value=3 * discretization, method="interim: 3 × discretization (no estimator yet)")
+from .nonmanifold import split_nonmanifold
+from .orient import orient_faces
 from .params import OutputFormat, RepairParams
-from .report import InputReport, RepairReport
+from .report import (
+    EpsilonEstimate,
+    HoleReport,
+    InputReport,
+    MatchReport,
+    ParameterValue,
+    RemovedItem,
+    RepairReport,
+    Table1,
+    TopologyReport,
+    VerifyReport,
+)
+from .scale import resolve_lengths
+from .select import select_consistent_matches
+from .separate import separate_coincident_vertices
+from .shells import orient_shells_outward
+from .stitch import stitch_matches
+from .verify import to_float32_welded, verify_solid
 
 Progress = Callable[[str, float], None]
 
+# A shell whose filled patches are larger than this share of its input surface was made up
+# by the hole filler (a sheet closed by its own outline), not repaired.
+MAX_FILL_AREA_RATIO = 0.5
+# A shell with |volume| below this × area^1.5 encloses nothing (a sphere has 0.094).
+MIN_SHELL_COMPACTNESS = 1e-5
 
-def _noop(stage: str, fraction: float) -> None:
-    pass
+STAGE_WEIGHTS = {
+    "read": 0.10, "cleanup": 0.10, "topology": 0.15, "matching": 0.20, "selection": 0.02,
+    "stitching": 0.08, "holes": 0.15, "shells": 0.05, "verify": 0.10, "write": 0.05,
+}
+
+
+@dataclass(frozen=True)
+class RepairOutcome:
+    """vertices : (n, 3) float64 and faces : (m, 3) int64 of the repaired mesh, and its report."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    report: RepairReport
+
+
+class _Stages:
+    """Times stages and reports progress as a fraction of the expected total."""
+
+    def __init__(self, progress: Progress | None) -> None:
+        self.progress = progress
+        self.timings: dict[str, float] = {}
+        self.done = 0.0
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        if self.progress:
+            self.progress(name, round(self.done, 4))
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.timings[name] = self.timings.get(name, 0.0) + time.perf_counter() - t0
+            self.done = min(1.0, self.done + STAGE_WEIGHTS.get(name, 0.0))
 
 
 def repair_file(
@@ -32,25 +106,26 @@ def repair_file(
 ) -> RepairReport:
     """Repair the mesh at ``input_path``; write it in every format of ``outputs``; return the report.
 
-    ``progress(stage, fraction)`` is called as stages start and end (fraction 0–1 overall).
+    ``progress(stage, fraction)`` is called as each stage starts (fraction 0–1 overall).
     Raises ``errors.InvalidMeshError`` (and subclasses) for input that cannot be read at all.
+    Output is written even when verification fails (the report says so); never for a refusal.
     """
-    progress = progress or _noop
+    stages = _Stages(progress)
     t0 = time.perf_counter()
-    progress("read", 0.0)
-    mesh = trimesh.load(str(input_path), process=False, force="mesh")
-    vertices = np.asarray(mesh.vertices, dtype=np.float64)
-    faces = np.asarray(mesh.faces, dtype=np.int64)
-    progress("write", 0.9)
-    for fmt, path in outputs.items():
-        trimesh.Trimesh(vertices, faces, process=False).export(str(path), file_type=fmt)
-    report = RepairReport(
-        status="unverified",
-        reason="pipeline not implemented yet",
-        input=InputReport(format="stl", triangles_read=len(faces), vertices_read=len(vertices)),
-    )
+    with stages.stage("read"):
+        read = read_mesh(Path(input_path))
+    outcome = repair_arrays(read.vertices, read.faces, read.report, params=params or RepairParams(),
+                            stages=stages)
+    report = outcome.report
+    if report.status != "refused":
+        with stages.stage("write"):
+            for fmt, path in outputs.items():
+                write_mesh(Path(path), outcome.vertices, outcome.faces, fmt)
+    report.timings.update(stages.timings)
     report.timings["total"] = time.perf_counter() - t0
-    progress("done", 1.0)
+    report.table1.total_time = report.timings["total"]
+    if progress:
+        progress("done", 1.0)
     return report
 
 
@@ -58,10 +133,289 @@ def analyze_file(
     input_path: str | Path, *, params: RepairParams | None = None, progress: Progress | None = None
 ) -> RepairReport:
     """Detection only: borders, candidate matches, holes, flips, manifold3d status. Changes nothing."""
-    progress = progress or _noop
-    mesh = trimesh.load(str(input_path), process=False, force="mesh")
-    progress("done", 1.0)
-    return RepairReport(
-        status="analyzed",
-        input=InputReport(format="stl", triangles_read=len(mesh.faces), vertices_read=len(mesh.vertices)),
+    stages = _Stages(progress)
+    t0 = time.perf_counter()
+    with stages.stage("read"):
+        read = read_mesh(Path(input_path))
+    report = analyze_arrays(read.vertices, read.faces, read.report, params=params or RepairParams(),
+                            stages=stages)
+    report.timings.update(stages.timings)
+    report.timings["total"] = time.perf_counter() - t0
+    if progress:
+        progress("done", 1.0)
+    return report
+
+
+@dataclass(frozen=True)
+class _Detection:
+    """What the detection stages found: the oriented, split mesh and its candidate matches."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    component: np.ndarray
+    n_components: int
+    loops: tuple[np.ndarray, ...]
+    loop_component: np.ndarray
+    candidates: tuple
+    accepted: np.ndarray
+    flip_component: np.ndarray
+    report: RepairReport
+
+
+def _detect(
+    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: _Stages
+) -> _Detection:
+    report = RepairReport(status="analyzed", input=input_report)
+    with stages.stage("cleanup"):
+        clean = clean_soup(vertices, faces)
+        report.cleanup = clean.report
+        report.removed.extend(clean.removed)
+    with stages.stage("topology"):
+        split = split_nonmanifold(clean.vertices, clean.faces)
+        oriented = orient_faces(split.faces)
+        borders = find_border_loops(oriented.faces, oriented.component)
+    v, f = split.vertices, oriented.faces
+    loops = tuple(borders.loops)
+    report.topology = TopologyReport(
+        components=int(oriented.n_components),
+        nonmanifold_edges=int(split.nonmanifold_edges),
+        nonmanifold_vertices=int(split.nonmanifold_vertices),
+        faces_flipped_for_consistency=int(np.count_nonzero(oriented.flipped)),
+        non_orientable_components=int(np.count_nonzero(oriented.non_orientable)),
+        borders=len(loops),
+        border_points=int(sum(len(loop) for loop in loops)),
+        border_loops_split=int(borders.n_split),
     )
+    report.table1 = Table1(
+        vertices=len(v), edges=_count_edges(f), facets=len(f), borders=len(loops),
+        border_points=report.topology.border_points,
+    )
+    candidates: tuple = ()
+    accepted = np.zeros(0, dtype=bool)
+    flip = np.zeros(oriented.n_components, dtype=bool)
+    border_length = float(sum(_loop_length(v, loop) for loop in loops))
+    extent = (v.max(axis=0) - v.min(axis=0)) if len(v) else np.zeros(3)
+    lengths = resolve_lengths(params, extent, border_length)
+    report.parameters.update(lengths.parameters)
+    if loops:
+        with stages.stage("matching"):
+            eps = _epsilon(v, loops, params, lengths.discretization, lengths.scale)
+            report.epsilon = eps
+            report.parameters["epsilon"] = ParameterValue(
+                value=eps.value, source="user" if params.epsilon is not None else "estimated", note=eps.method
+            )
+            matched = match_border_portions(
+                v, loops, borders.loop_component, epsilon=eps.value, discretization=lengths.discretization,
+                max_mismatches=params.max_mismatches, min_votes=params.min_votes, min_score=params.min_score,
+                score_offset=lengths.score_offset,
+            )
+            candidates = tuple(matched.candidates)
+        with stages.stage("selection"):
+            selection = select_consistent_matches(candidates, borders.loop_component, oriented.n_components)
+            accepted = np.asarray(selection.accepted, dtype=bool)
+            flip = np.asarray(selection.flip_component, dtype=bool)
+            report.selection = selection.report
+        report.matches = _match_reports(matched, candidates, accepted, selection, borders.loop_component)
+    return _Detection(v, f, oriented.component, int(oriented.n_components), loops, borders.loop_component,
+                      candidates, accepted, flip, report)
+
+
+def _epsilon(v: np.ndarray, loops: tuple, params: RepairParams, s: float, scale: float) -> EpsilonEstimate:
+    if params.epsilon is not None:
+        return EpsilonEstimate(value=params.epsilon, method="given by the caller")
+    return estimate_epsilon(v, loops, discretization=s)
+
+
+def analyze_arrays(
+    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, *, params: RepairParams,
+    stages: _Stages | None = None,
+) -> RepairReport:
+    stages = stages or _Stages(None)
+    det = _detect(vertices, faces, input_report, params, stages)
+    report = det.report
+    with stages.stage("verify"):
+        report.input_verification = verify_solid(vertices, faces)
+    matched_loops = {c.loop_a for c, ok in zip(det.candidates, det.accepted, strict=True) if ok}
+    matched_loops |= {c.loop_b for c, ok in zip(det.candidates, det.accepted, strict=True) if ok}
+    report.holes = [
+        _loop_hole_report(i, det.vertices, loop)
+        for i, loop in enumerate(det.loops) if i not in matched_loops
+    ]
+    report.selection.components_flipped = [int(c) for c in np.flatnonzero(det.flip_component)]
+    report.status = "analyzed"
+    return report
+
+
+def repair_arrays(
+    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, *, params: RepairParams,
+    stages: _Stages | None = None,
+) -> RepairOutcome:
+    """The whole repair on arrays: vertices (n, 3) float64, faces (m, 3) int64."""
+    stages = stages or _Stages(None)
+    det = _detect(vertices, faces, input_report, params, stages)
+    report = det.report
+    v, f = det.vertices, det.faces
+    accepted = [c for c, ok in zip(det.candidates, det.accepted, strict=True) if ok]
+
+    flip_faces = det.flip_component[det.component] if len(det.flip_component) else np.zeros(len(f), bool)
+    if np.any(flip_faces):
+        f = f.copy()
+        f[flip_faces] = f[flip_faces][:, ::-1]
+    report.selection.components_flipped = [int(c) for c in np.flatnonzero(det.flip_component)]
+    report.selection.faces_flipped = int(np.count_nonzero(flip_faces))
+
+    n_input_faces = len(f)
+    with stages.stage("stitching"):
+        if accepted:
+            stitched = stitch_matches(v, f, accepted)
+            f = stitched.faces
+            per_match = stitched.triangles_per_match
+            for m in report.matches:
+                m.triangles_added = int(per_match.get(m.id, 0))
+    report.table1.matches = len(accepted)
+    report.table1.stitching_time = stages.timings.get("stitching", 0.0)
+
+    if params.remove_intersections:
+        report.intersections.note = "requested, but intersection removal is not implemented yet; skipped"
+
+    with stages.stage("holes"):
+        f, dropped = _drop_conflicting_faces(f, n_input_faces)
+        if dropped:
+            report.removed.append(RemovedItem(
+                kind="stitch_triangles", count=dropped,
+                reason="stitch triangles that would have made an edge non-manifold; their gap is filled as a hole",
+            ))
+        hole_faces_from = len(f)
+        if params.fill_holes:
+            loops = find_border_loops(f, np.zeros(len(f), dtype=np.int64)).loops
+            filled = fill_holes(
+                v, f, tuple(loops), weights=params.hole_weights, max_dp_vertices=params.max_dp_hole_vertices,
+                fair_min_vertices=params.fair_hole_min_vertices,
+            )
+            v, f = filled.vertices, filled.faces
+            report.holes = list(filled.reports)
+    report.table1.holes = len(report.holes)
+    report.table1.hole_points = int(sum(h.vertices for h in report.holes))
+    report.table1.triangulation_time = stages.timings.get("holes", 0.0)
+
+    with stages.stage("shells"):
+        shells = orient_shells_outward(v, f)
+        f = shells.faces
+        v, f, refusal = _refuse_shells_without_volume(v, f, shells, hole_faces_from, report)
+        separated = separate_coincident_vertices(v, f)
+        v = separated.vertices
+        if separated.moved:
+            report.removed.append(RemovedItem(
+                kind="touching_vertices_separated", count=separated.moved,
+                reason=f"copies of split non-manifold vertices pushed {separated.distance:.3g} into their own fan "
+                       "of faces so they stay distinct after the float32 round trip (no geometry removed)",
+            ))
+
+    with stages.stage("verify"):
+        v, f = to_float32_welded(v, f)
+        report.verification = verify_solid(v, f)
+    report.status, report.reason = _status(report, refusal, det)
+    return RepairOutcome(v, f, report)
+
+
+def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple:
+    if refusal:
+        return "refused", refusal
+    v = report.verification
+    if not v.reasons and v.manifold3d_ok:
+        untouched = (not det.loops and report.topology.faces_flipped_for_consistency == 0
+                     and not report.selection.components_flipped and not report.removed)
+        return ("already_solid" if untouched else "repaired"), None
+    return "unverified", "; ".join(v.reasons) or f"manifold3d: {v.manifold3d_status}"
+
+
+def _refuse_shells_without_volume(
+    v: np.ndarray, f: np.ndarray, shells, hole_faces_from: int, report: RepairReport
+) -> tuple[np.ndarray, np.ndarray, str | None]:
+    """Drop shells that enclose nothing or were invented by the hole filler; refuse if nothing is left."""
+    if shells.n_shells == 0:
+        return v, f, "the input has no faces left after cleanup"
+    is_fill = np.arange(len(f)) >= hole_faces_from
+    a, b, c = (v[f[:, k]] for k in range(3))
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    fill_area = np.bincount(shells.shell[is_fill], weights=area[is_fill], minlength=shells.n_shells)
+    input_area = shells.shell_area - fill_area
+    made_up = fill_area > MAX_FILL_AREA_RATIO * np.maximum(input_area, 1e-300)
+    flat = np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5
+    bad = made_up | flat
+    if not np.any(bad):
+        return v, f, None
+    if np.all(bad):
+        what = "bounds no volume" if np.all(flat) else "is an open surface whose holes are larger than itself"
+        return v, f, (f"the input {what}: {shells.n_shells} shell(s), none encloses a solid "
+                      "(a sheet or a loose soup of triangles); refusing to invent one")
+    keep = ~bad[shells.shell]
+    report.removed.append(RemovedItem(
+        kind="shell_without_volume", count=int(np.count_nonzero(bad)),
+        reason=f"{int(np.count_nonzero(bad))} of {shells.n_shells} shells enclose no volume "
+               f"({int(np.count_nonzero(bad & ~made_up))} flat, {int(np.count_nonzero(made_up))} mostly hole fill; "
+               f"{int(np.count_nonzero(~keep))} faces)",
+    ))
+    return v, f[keep], None
+
+
+def _drop_conflicting_faces(faces: np.ndarray, n_fixed: int) -> tuple[np.ndarray, int]:
+    """Remove added faces (index >= n_fixed) that share a directed edge or sit on a 3+-face edge."""
+    dropped_total = 0
+    while True:
+        m = len(faces)
+        directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
+        undirected = np.sort(directed, axis=1)
+        _, inv_d, cnt_d = np.unique(directed, axis=0, return_inverse=True, return_counts=True)
+        _, inv_u, cnt_u = np.unique(undirected, axis=0, return_inverse=True, return_counts=True)
+        bad_edge = (cnt_d[inv_d.ravel()] > 1) | (cnt_u[inv_u.ravel()] > 2)
+        bad_face = bad_edge.reshape(m, 3).any(axis=1) & (np.arange(m) >= n_fixed)
+        if not np.any(bad_face):
+            return faces, dropped_total
+        dropped_total += int(np.count_nonzero(bad_face))
+        faces = faces[~bad_face]
+
+
+def _match_reports(matched, candidates, accepted, selection, loop_component) -> list[MatchReport]:
+    reports = [r.model_copy() for r in getattr(matched, "reports", ())]
+    by_id = {r.id: r for r in reports}
+    reasons = list(getattr(selection, "reasons", None) or [None] * len(candidates))
+    for c, ok, why in zip(candidates, accepted, reasons, strict=True):
+        r = by_id.get(c.id)
+        if r is None:
+            r = MatchReport(
+                id=int(c.id), border_a=int(c.loop_a), border_b=int(c.loop_b),
+                component_a=int(loop_component[c.loop_a]), component_b=int(loop_component[c.loop_b]),
+                kind="inverted" if c.inverted else "direct", points=int(c.points), length=float(c.length),
+                mean_gap=float(c.mean_gap), max_gap=float(c.max_gap), score=float(c.score), accepted=bool(ok),
+                vertices_a=len(c.chain_a), vertices_b=len(c.chain_b),
+            )
+            reports.append(r)
+        r.accepted = bool(ok)
+        if not ok and r.reason is None:
+            r.reason = why or "inconsistent with higher-scoring matches"
+    return sorted(reports, key=lambda r: r.id)
+
+
+def _loop_length(v: np.ndarray, loop: np.ndarray) -> float:
+    p = v[loop]
+    return float(np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1).sum())
+
+
+def _loop_hole_report(i: int, v: np.ndarray, loop: np.ndarray) -> HoleReport:
+    p = v[loop]
+    return HoleReport(
+        id=i, vertices=len(loop), perimeter=_loop_length(v, loop), fill_area=0.0, triangles_added=0,
+        centroid=tuple(p.mean(axis=0)), bbox_min=tuple(p.min(axis=0)), bbox_max=tuple(p.max(axis=0)),
+        note="detected only (analyze)",
+    )
+
+
+def _count_edges(faces: np.ndarray) -> int:
+    if len(faces) == 0:
+        return 0
+    e = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    return len(np.unique(e, axis=0))
+
+
+__all__ = ["RepairOutcome", "analyze_arrays", "analyze_file", "repair_arrays", "repair_file", "VerifyReport"]

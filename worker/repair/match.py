@@ -3,8 +3,9 @@
 Every border loop is discretized into equally spaced footprints (§5.1). Footprint pairs
 closer than ε vote for a (border pair, kind, shift) alignment (§5.2); vote peaks — runs of
 adjacent shifts — are extended into matches that tolerate up to ``max_mismatches``
-successive unmatched footprints, scored Σ 1/(d + offset) (§8), thresholded, and the
-portions claimed by several significant candidates are removed (§5.2, last paragraph).
+successive unmatched footprints, scored Σ 1/(d + offset) (§8), thresholded (more than
+``min_votes`` matched footprints, score above ``min_score``), and portions claimed by
+several significant candidates are resolved (§5.2, last paragraph; see below).
 Each surviving candidate is mapped back to the ORIGINAL border vertices it covers, which
 is what the stitcher joins (no vertex is moved or added).
 
@@ -20,12 +21,19 @@ Beyond the paper:
   each other and must not be sewn. Without faces, footprints of one loop closer than 2ε
   in arc length never vote (hairpins of one border are then ambiguous);
 * a match that runs across the point where loop a's numbering wraps is found as two
-  vote peaks (§5.2 breaks every cycle at an arbitrary vertex) and joined again.
+  vote peaks (§5.2 breaks every cycle at an arbitrary vertex) and joined again;
+* a footprint claimed by several significant candidates stays with the highest-scoring
+  one instead of being removed from all of them (§5.2, last paragraph). On the corpus
+  this leaves fewer and smaller holes, most of all where near-duplicate vertices make
+  many short candidates around the long true ones;
+* a match lying within one edge of each side (a coarse chord against the vertices of a
+  finer tessellation of the same curve) takes the whole enclosing edges, so it still
+  bridges the crack and splits it into small holes.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -294,10 +302,8 @@ def match_border_portions(
     n_small = int((st.points <= min_votes).sum())
     sig = (st.points > min_votes) & (st.score > min_score)
 
-    # ---- remove the portions claimed by several significant candidates (§5.2)
-    claims = runs.claims(sig, fp, K1)
-    ee = runs.e
-    ok = sig[runs.run] & (claims[fp.offset[ee.la] + ee.i] == 1) & (claims[fp.offset[ee.lb] + ee.j] == 1)
+    # ---- portions claimed by several significant candidates (§5.2): the higher score keeps them
+    ok = runs.claim_greedy(sig, st.score, fp, K1)
     trimmed = runs.resplit(ok, K1, fp)
     st2 = trimmed.stats(score_offset, fp)
     sig2 = (st2.points > min_votes) & (st2.score > min_score)
@@ -358,9 +364,10 @@ class _Entries:
     def best_per_i(peak: np.ndarray, la: np.ndarray, lb: np.ndarray, inv: np.ndarray, i: np.ndarray,
                    j: np.ndarray, d: np.ndarray) -> _Entries:
         """Keep the closest pair for every (peak, i); sorted by (peak, i)."""
-        order = np.lexsort((d, i, peak))
-        pk, ii = peak[order], i[order]
-        first = np.r_[True, (pk[1:] != pk[:-1]) | (ii[1:] != ii[:-1])]
+        key = peak * (int(i.max()) + 1) + i
+        order = np.lexsort((d, key))
+        k = key[order]
+        first = np.r_[True, k[1:] != k[:-1]]
         sel = order[first]
         return _Entries(peak[sel], la[sel], lb[sel], inv[sel], i[sel], j[sel], d[sel])
 
@@ -391,18 +398,15 @@ class _Runs:
     end: np.ndarray
     whole: np.ndarray
     source: np.ndarray
+    loop_a: np.ndarray = field(init=False)
+    loop_b: np.ndarray = field(init=False)
+    inverted: np.ndarray = field(init=False)
 
-    @property
-    def loop_a(self) -> np.ndarray:
-        return self.e.la[self.start]
-
-    @property
-    def loop_b(self) -> np.ndarray:
-        return self.e.lb[self.start]
-
-    @property
-    def inverted(self) -> np.ndarray:
-        return self.e.inv[self.start]
+    def __post_init__(self) -> None:
+        # per-run loop pair and kind, read once (frozen: set through object.__setattr__)
+        object.__setattr__(self, "loop_a", self.e.la[self.start])
+        object.__setattr__(self, "loop_b", self.e.lb[self.start])
+        object.__setattr__(self, "inverted", self.e.inv[self.start])
 
     @staticmethod
     def build(e: _Entries, run: np.ndarray, key: np.ndarray, whole_e: np.ndarray,
@@ -513,15 +517,36 @@ class _Runs:
         span = np.where(whole_b, nb, span)
         return lo, span, whole_b
 
-    def claims(self, sig: np.ndarray, fp: Footprints, K1: int) -> np.ndarray:
-        """(n,) int64 number of significant runs claiming each footprint (either side)."""
-        n = len(fp.points)
-        a0, aspan = self.a_span(fp)
-        b0, bspan, _ = self.b_span(fp, K1)
-        loops = np.r_[self.loop_a[sig], self.loop_b[sig]]
-        first = np.r_[a0[sig], b0[sig]]
-        span = np.r_[aspan[sig], bspan[sig]]
-        return _interval_cover(n, fp.offset[loops], fp.count[loops], first, span)
+    def claim_greedy(self, sig: np.ndarray, score: np.ndarray, fp: Footprints, K1: int) -> np.ndarray:
+        """(e,) bool: entries kept when significant runs claim footprints in decreasing score
+        order and an entry is dropped where a higher-scoring run claimed either footprint."""
+        e = self.e
+        ok = np.zeros(len(e.i), dtype=bool)
+        claimed = np.zeros(len(fp.points), dtype=bool)
+        for r in np.flatnonzero(sig)[np.argsort(-score[sig], kind="stable")].tolist():
+            s0, e0 = int(self.start[r]), int(self.end[r]) + 1
+            a, b = int(e.la[s0]), int(e.lb[s0])
+            oa, ob = int(fp.offset[a]), int(fp.offset[b])
+            na, nb = int(fp.count[a]), int(fp.count[b])
+            ii, jj = e.i[s0:e0], e.j[s0:e0]
+            free = ~claimed[oa + ii] & ~claimed[ob + jj]
+            ok[s0:e0] = free
+            fi, fj = ii[free], jj[free]
+            if len(fi) == 0:
+                continue
+            claimed[oa + fi] = True
+            claimed[ob + fj] = True
+            si = (fi[1:] - fi[:-1]) % na
+            sj = (fj[:-1] - fj[1:]) % nb if e.inv[s0] else (fj[1:] - fj[:-1]) % nb
+            lo_j = fj[1:] if e.inv[s0] else fj[:-1]
+            inner = (si <= K1) & (si > 0)
+            for lo, st_, o, c in ((fi[:-1][inner], si[inner], oa, na), (lo_j[inner], sj[inner], ob, nb)):
+                small = st_ <= 2 * K1
+                lo, st_ = lo[small], st_[small]
+                if len(lo):
+                    idx = (np.repeat(lo, st_ + 1) + _ranges(st_ + 1)) % c
+                    claimed[o + idx] = True
+        return ok
 
     def resplit(self, keep: np.ndarray, K1: int, fp: Footprints) -> _Runs:
         """Drop entries not in ``keep`` (e,) and split runs where i now jumps by more than K1;
@@ -562,10 +587,8 @@ class _Runs:
         sa, sb = fp.step[la], fp.step[lb]
         ta0 = a0 * sa - sa / 2
         tb0 = b0 * sb - sb / 2
-        va0 = _nearest_vertex(fp, la, ta0)
-        va1 = _nearest_vertex(fp, la, ta0 + aspan * sa)
-        vb0 = _nearest_vertex(fp, lb, tb0)
-        vb1 = _nearest_vertex(fp, lb, tb0 + bspan * sb)
+        va0, va1 = _nearest_vertex(fp, la, ta0), _nearest_vertex(fp, la, ta0 + aspan * sa)
+        vb0, vb1 = _nearest_vertex(fp, lb, tb0), _nearest_vertex(fp, lb, tb0 + bspan * sb)
         out = []
         for r in runs.tolist():
             A, B = loops[la[r]], loops[lb[r]]
@@ -577,8 +600,25 @@ class _Runs:
                 continue
             ca = _forward_chain(A, int(va0[r]), int(va1[r]), bool(self.whole[r]))
             cb = _forward_chain(B, int(vb0[r]), int(vb1[r]), bool(whole_b[r]))
+            if len(ca) + len(cb) < 3:
+                # the match lies within one edge of each side (a coarse chord against a
+                # vertex): take the whole enclosing edges, so that it bridges the crack
+                rr = np.array([r])
+                ca = _forward_chain(A, int(_nearest_vertex(fp, la[rr], ta0[rr], "floor")[0]),
+                                    int(_nearest_vertex(fp, la[rr], ta0[rr] + aspan[rr] * sa[rr], "ceil")[0]),
+                                    bool(self.whole[r]))
+                cb = _forward_chain(B, int(_nearest_vertex(fp, lb[rr], tb0[rr], "floor")[0]),
+                                    int(_nearest_vertex(fp, lb[rr], tb0[rr] + bspan[rr] * sb[rr], "ceil")[0]),
+                                    bool(whole_b[r]))
             out.append((ca, cb[::-1].copy() if inv else cb, False))
         return out
+
+
+def _ranges(lengths: np.ndarray) -> np.ndarray:
+    """Concatenated aranges: [0..l0-1, 0..l1-1, ...] for lengths (k,) int64."""
+    total = int(lengths.sum())
+    starts = np.repeat(np.cumsum(lengths) - lengths, lengths)
+    return np.arange(total) - starts
 
 
 def _covers(j: np.ndarray, modulus: int, max_gap: int) -> bool:
@@ -589,23 +629,9 @@ def _covers(j: np.ndarray, modulus: int, max_gap: int) -> bool:
     return bool(np.diff(np.r_[u, u[0] + modulus]).max() <= max_gap)
 
 
-def _interval_cover(n: int, offset: np.ndarray, count: np.ndarray, first: np.ndarray,
-                    span: np.ndarray) -> np.ndarray:
-    """(n,) how many of the cyclic intervals [first, first + span) of loops (offset, count)
-    contain each footprint."""
-    span = np.minimum(span, count)
-    end = first + span
-    wraps = end > count
-    s = np.r_[offset + first, offset[wraps]]
-    t = np.r_[offset + np.minimum(end, count), offset[wraps] + end[wraps] - count[wraps]]
-    diff = np.zeros(n + 1, dtype=np.int64)
-    np.add.at(diff, s, 1)
-    np.add.at(diff, t, -1)
-    return np.cumsum(diff)[:n]
-
-
-def _nearest_vertex(fp: Footprints, loop: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(r,) position, within its loop, of the vertex nearest in arc to arc t (cyclic)."""
+def _nearest_vertex(fp: Footprints, loop: np.ndarray, t: np.ndarray, mode: str = "nearest") -> np.ndarray:
+    """(r,) position, within its loop, of the vertex nearest in arc to arc t (cyclic), or the
+    last one at or before t (``floor``), or the first one at or after t (``ceil``)."""
     if len(loop) == 0:
         return np.zeros(0, np.int64)
     per = fp.perimeter[loop]
@@ -618,6 +644,10 @@ def _nearest_vertex(fp: Footprints, loop: np.ndarray, t: np.ndarray) -> np.ndarr
     before = tl - fp.vertex_arc[vs + k]
     nxt_arc = np.where(k + 1 < nl, fp.vertex_arc[vs + np.minimum(k + 1, nl - 1)], per)
     after = nxt_arc - tl
+    if mode == "floor":
+        return k
+    if mode == "ceil":
+        return np.where(before > 0, (k + 1) % nl, k)
     return np.where(after < before, (k + 1) % nl, k)
 
 

@@ -50,15 +50,12 @@ from .report import (
 from .scale import resolve_lengths
 from .select import select_consistent_matches
 from .separate import separate_coincident_vertices
-from .shells import orient_shells_outward
+from .shells import ShellOrientation, orient_shells_outward
 from .stitch import stitch_matches
 from .verify import to_float32_welded, verify_solid
 
 Progress = Callable[[str, float], None]
 
-# A shell whose filled patches are larger than this share of its input surface was made up
-# by the hole filler (a sheet closed by its own outline), not repaired.
-MAX_FILL_AREA_RATIO = 0.5
 # A shell with |volume| below this × area^1.5 encloses nothing (a sphere has 0.094).
 MIN_SHELL_COMPACTNESS = 1e-5
 
@@ -285,7 +282,6 @@ def repair_arrays(
                 kind="stitch_triangles", count=dropped,
                 reason="stitch triangles that would have made an edge non-manifold; their gap is filled as a hole",
             ))
-        hole_faces_from = len(f)
         if params.fill_holes:
             loops = find_border_loops(f, np.zeros(len(f), dtype=np.int64)).loops
             filled = fill_holes(
@@ -301,7 +297,7 @@ def repair_arrays(
     with stages.stage("shells"):
         shells = orient_shells_outward(v, f)
         f = shells.faces
-        v, f, refusal = _refuse_shells_without_volume(v, f, shells, hole_faces_from, report)
+        v, f, refusal = _refuse_shells_without_volume(v, f, shells, report)
         separated = separate_coincident_vertices(v, f)
         v = separated.vertices
         if separated.moved:
@@ -330,31 +326,27 @@ def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple
 
 
 def _refuse_shells_without_volume(
-    v: np.ndarray, f: np.ndarray, shells, hole_faces_from: int, report: RepairReport
+    v: np.ndarray, f: np.ndarray, shells: ShellOrientation, report: RepairReport
 ) -> tuple[np.ndarray, np.ndarray, str | None]:
-    """Drop shells that enclose nothing or were invented by the hole filler; refuse if nothing is left."""
+    """Drop closed shells that enclose no volume (a flat sheet closed by its own outline, a
+    loose triangle and its fill); refuse the input when no shell is left.
+
+    An open surface that bounds a region once filled (a bowl, a scan with an open bottom)
+    keeps its volume and is repaired.
+    """
     if shells.n_shells == 0:
         return v, f, "the input has no faces left after cleanup"
-    is_fill = np.arange(len(f)) >= hole_faces_from
-    a, b, c = (v[f[:, k]] for k in range(3))
-    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    fill_area = np.bincount(shells.shell[is_fill], weights=area[is_fill], minlength=shells.n_shells)
-    input_area = shells.shell_area - fill_area
-    made_up = fill_area > MAX_FILL_AREA_RATIO * np.maximum(input_area, 1e-300)
     flat = np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5
-    bad = made_up | flat
-    if not np.any(bad):
+    if not np.any(flat):
         return v, f, None
-    if np.all(bad):
-        what = "bounds no volume" if np.all(flat) else "is an open surface whose holes are larger than itself"
-        return v, f, (f"the input {what}: {shells.n_shells} shell(s), none encloses a solid "
-                      "(a sheet or a loose soup of triangles); refusing to invent one")
-    keep = ~bad[shells.shell]
+    if np.all(flat):
+        return v, f, (f"the input bounds no volume: {shells.n_shells} shell(s), none encloses a solid "
+                      "once closed (a flat sheet or a loose soup of triangles); refusing to invent one")
+    keep = ~flat[shells.shell]
     report.removed.append(RemovedItem(
-        kind="shell_without_volume", count=int(np.count_nonzero(bad)),
-        reason=f"{int(np.count_nonzero(bad))} of {shells.n_shells} shells enclose no volume "
-               f"({int(np.count_nonzero(bad & ~made_up))} flat, {int(np.count_nonzero(made_up))} mostly hole fill; "
-               f"{int(np.count_nonzero(~keep))} faces)",
+        kind="shell_without_volume", count=int(np.count_nonzero(flat)),
+        reason=f"{int(np.count_nonzero(flat))} of {shells.n_shells} shells enclose no volume once closed "
+               f"(flat pieces; {int(np.count_nonzero(~keep))} faces)",
     ))
     return v, f[keep], None
 

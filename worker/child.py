@@ -43,6 +43,10 @@ class ChildSpec:
     nice: int = 0
 
 
+def warm_up() -> None:
+    """A repair process that does nothing: once it has run, the forkserver has preloaded."""
+
+
 def _die_with_parent() -> None:
     if sys.platform.startswith("linux"):
         try:

@@ -41,7 +41,7 @@ from app.store import JobRecord, JobStore, Outcome, Reaped
 from worker.repair.report import RepairReport
 
 from .callbacks import deliver_callback
-from .child import MEMORY_EXIT, PRELOAD, ChildSpec, run_child
+from .child import MEMORY_EXIT, PRELOAD, ChildSpec, run_child, warm_up
 
 log = logging.getLogger(__name__)
 
@@ -71,8 +71,12 @@ class JobExecutor:
     # --- lifecycle ----------------------------------------------------------------------------
 
     def start(self) -> None:
-        """Start the forkserver (it imports the pipeline once) and the reaper thread."""
+        """Start the forkserver and wait until it has imported the pipeline (a first repair
+        process must not spend its job's lease on that), then the reaper thread."""
         forkserver.ensure_running()
+        warm = self._ctx.Process(target=warm_up, name="printprep-warm-up")
+        warm.start()
+        warm.join()
         self._reaper = threading.Thread(target=self._reap_loop, name="printprep-reaper", daemon=True)
         self._reaper.start()
 

@@ -56,6 +56,9 @@ from .verify import to_float32_welded, verify_solid
 
 Progress = Callable[[str, float], None]
 
+# A closed shell whose added triangles (stitches and hole fills) outweigh its input surface
+# was invented around loose pieces, not repaired (an open bowl adds 0.5, a shallow dish ~1).
+MAX_ADDED_AREA_RATIO = 1.0
 # A shell with |volume| below this × area^1.5 encloses nothing (a sphere has 0.094).
 MIN_SHELL_COMPACTNESS = 1e-5
 
@@ -297,7 +300,7 @@ def repair_arrays(
     with stages.stage("shells"):
         shells = orient_shells_outward(v, f)
         f = shells.faces
-        v, f, refusal = _refuse_shells_without_volume(v, f, shells, report)
+        v, f, refusal = _refuse_shells_without_volume(v, f, shells, n_input_faces, report)
         separated = separate_coincident_vertices(v, f)
         v = separated.vertices
         if separated.moved:
@@ -326,17 +329,23 @@ def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple
 
 
 def _refuse_shells_without_volume(
-    v: np.ndarray, f: np.ndarray, shells: ShellOrientation, report: RepairReport
+    v: np.ndarray, f: np.ndarray, shells: ShellOrientation, n_input_faces: int, report: RepairReport
 ) -> tuple[np.ndarray, np.ndarray, str | None]:
     """Drop closed shells that enclose no volume (a flat sheet closed by its own outline, a
-    loose triangle and its fill); refuse the input when no shell is left.
+    loose triangle and its fill) or that are mostly added triangles; refuse the input when
+    no shell is left. Faces from ``n_input_faces`` on were added by stitching or filling.
 
     An open surface that bounds a region once filled (a bowl, a scan with an open bottom)
     keeps its volume and is repaired.
     """
     if shells.n_shells == 0:
         return v, f, "the input has no faces left after cleanup"
-    flat = np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5
+    added = np.arange(len(f)) >= n_input_faces
+    a, b, c = (v[f[:, k]] for k in range(3))
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    added_area = np.bincount(shells.shell[added], weights=area[added], minlength=shells.n_shells)
+    invented = added_area > MAX_ADDED_AREA_RATIO * (shells.shell_area - added_area)
+    flat = invented | (np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5)
     if not np.any(flat):
         return v, f, None
     if np.all(flat):
@@ -346,7 +355,8 @@ def _refuse_shells_without_volume(
     report.removed.append(RemovedItem(
         kind="shell_without_volume", count=int(np.count_nonzero(flat)),
         reason=f"{int(np.count_nonzero(flat))} of {shells.n_shells} shells enclose no volume once closed "
-               f"(flat pieces; {int(np.count_nonzero(~keep))} faces)",
+               f"({int(np.count_nonzero(invented))} of them mostly added triangles; "
+               f"{int(np.count_nonzero(~keep))} faces)",
     ))
     return v, f[keep], None
 

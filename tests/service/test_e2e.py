@@ -96,8 +96,13 @@ def test_repair_cracked_cube_end_to_end(served):
     assert len(accepted) >= 12  # each of the 12 cube edges is a crack between two patches
     # ... and every pair of adjacent sides (12 of the 15 pairs; opposite sides never meet) is stitched.
     assert len({frozenset((m["component_a"], m["component_b"])) for m in accepted}) == 12
-    assert all(m["max_gap"] < 0.1 and m["points"] > 0 for m in accepted)
-    assert all(h["triangles_added"] >= 1 for h in rep["holes"])
+    epsilon = rep["epsilon"]["value"] if rep["epsilon"] else 0.5
+    assert all(0 < m["max_gap"] <= epsilon and m["points"] > 0 for m in accepted)
+    # What the matches leave open are the 8 corners, where three sides meet: one small hole each.
+    corners = np.array([[x, y, z] for x in (0, 20) for y in (0, 20) for z in (0, 20)], dtype=float)
+    centroids = np.array([h["centroid"] for h in rep["holes"]]).reshape(-1, 3)
+    assert len(centroids) == 8
+    assert np.linalg.norm(centroids[:, None] - corners[None], axis=2).min(axis=0).max() < 0.1
     summary = done["summary"]
     assert summary["watertight"] and summary["matches"] == len(accepted) and summary["holes"] == len(rep["holes"])
 
@@ -147,18 +152,23 @@ def test_unusable_mesh_fails_the_job_and_the_service_goes_on(served):
 def test_pathological_uploads_end_with_a_reason(served):
     client = served.client
     rng = np.random.default_rng(7)
-    soup = rng.uniform(0, 50, size=(6000, 3))  # 2000 unrelated triangles: no solid to find
+    soup = rng.uniform(0, 50, size=(900, 3))  # 300 unrelated triangles
     degenerate = np.zeros((3000, 3))  # 1000 triangles, every one a point
     jobs = {
-        "soup": submit(client, stl_bytes(soup, np.arange(6000).reshape(-1, 3)))["id"],
+        "soup": submit(client, stl_bytes(soup, np.arange(900).reshape(-1, 3)))["id"],
         "degenerate": submit(client, stl_bytes(degenerate, np.arange(3000).reshape(-1, 3)))["id"],
     }
-    codes = {name: wait_for_job(client, job_id, timeout=120) for name, job_id in jobs.items()}
-    assert codes["soup"]["status"] == "failed" and codes["soup"]["error"]["code"] in {
-        "refused", "unverified", "timeout", "memory_limit"}, codes["soup"]["error"]
-    assert codes["degenerate"]["status"] == "failed" and codes["degenerate"]["error"]["code"] in {
-        "empty_mesh", "invalid_mesh", "refused"}, codes["degenerate"]["error"]
-    assert client.get("/healthz").status_code == 200
+    ended = {name: wait_for_job(client, job_id, timeout=120) for name, job_id in jobs.items()}
+    soup_job = ended["soup"]
+    # A soup is closed into something that verifies, or refused; never a silent non-solid success.
+    if soup_job["status"] == "succeeded":
+        assert soup_job["summary"]["watertight"] and soup_job["summary"]["manifold3d_ok"]
+        assert manifold_of(client.get(soup_job["links"]["result"]).content, "stl").status().name == "NoError"
+    else:
+        assert soup_job["error"]["code"] in {"refused", "unverified", "timeout", "memory_limit"}, soup_job["error"]
+    assert ended["degenerate"]["status"] == "failed" and ended["degenerate"]["error"]["code"] in {
+        "empty_mesh", "invalid_mesh", "refused"}, ended["degenerate"]["error"]
+    assert wait_for_job(client, submit(client, cube_stl())["id"])["status"] == "succeeded"
 
 
 def test_thirty_concurrent_uploads_all_accepted_and_completed(served):

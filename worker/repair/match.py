@@ -42,9 +42,9 @@ from .report import MatchReport
 
 # |cos| of the tangent angle above which a pair votes (60°): below it the two footprints
 # do not run along each other (typically a crack junction) and the pair does not vote.
-_TANGENT_COS = 0.5
+TANGENT_COS = 0.5
 # side test: a pair is refused when the partner lies within 60° of the in-face direction
-_SIDE_COS = 0.5
+SIDE_COS = 0.5
 # without the side test, same-loop footprints closer than this many ε along the loop
 # are neighbours around a hairpin, not two sides of a crack
 _SAME_LOOP_ARC_EPS = 2.0
@@ -169,7 +169,7 @@ def discretize_loops(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[
                       arc0, vertex_arc, vstart)
 
 
-def _inface_directions(vertices: np.ndarray, faces: np.ndarray, loops: list[np.ndarray],
+def inface_directions(vertices: np.ndarray, faces: np.ndarray, loops: list[np.ndarray],
                        fp: Footprints) -> np.ndarray:
     """(n, 3) unit direction from each footprint into the face owning its border edge,
     in that face's plane and perpendicular to the edge; zero where no face owns it."""
@@ -241,12 +241,12 @@ def match_border_portions(
     p, q = pairs[:, 0], pairs[:, 1]
     la, lb = fp.loop[p], fp.loop[q]
     cos = np.einsum("ij,ij->i", fp.tangent[p], fp.tangent[q])
-    inverted = cos < -_TANGENT_COS
-    keep = inverted | ((cos > _TANGENT_COS) & (loop_component[la] != loop_component[lb]))
+    inverted = cos < -TANGENT_COS
+    keep = inverted | ((cos > TANGENT_COS) & (loop_component[la] != loop_component[lb]))
     if faces is not None and len(faces):
-        inward = _inface_directions(vertices, faces, loops, fp)
+        inward = inface_directions(vertices, faces, loops, fp)
         d = fp.points[q] - fp.points[p]
-        dn = np.linalg.norm(d, axis=1) * _SIDE_COS
+        dn = np.linalg.norm(d, axis=1) * SIDE_COS
         keep &= (np.einsum("ij,ij->i", d, inward[p]) <= dn) & (-np.einsum("ij,ij->i", d, inward[q]) <= dn)
         min_arc = 1.5 * discretization
     else:
@@ -419,7 +419,7 @@ class _Runs:
         new = np.r_[True, run[1:] != run[:-1]] if len(run) else np.zeros(0, bool)
         lab = np.cumsum(new) - 1
         start = np.flatnonzero(new)
-        end = np.r_[start[1:], len(run)] - 1
+        end = np.r_[start[1:], len(run)][: len(start)] - 1
         source = np.arange(len(start)) if source_e is None else source_e[order][start]
         return _Runs(e, lab, start, end, whole_e[start], source)
 

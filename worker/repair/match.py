@@ -258,11 +258,9 @@ def match_border_portions(
     n_pairs = len(p)
     if n_pairs == 0:
         return result()
-    # canonical order: loop a < loop b; within one loop, (j − i) mod n in (0, n/2] so that a
-    # self-match is seen once, from the half of the loop on one side of its fold points
-    la, lb = fp.loop[p], fp.loop[q]
-    dk = (fp.index[q] - fp.index[p]) % fp.count[la]
-    swap = (la > lb) | ((la == lb) & (2 * dk > fp.count[la]))
+    # loop a < loop b (pairs within one loop are only inverted: their shift i + j is
+    # symmetric, and they are oriented per peak below)
+    swap = fp.loop[p] > fp.loop[q]
     p, q = np.where(swap, q, p), np.where(swap, p, q)
     la, lb = fp.loop[p], fp.loop[q]
     i, j = fp.index[p], fp.index[q]
@@ -292,6 +290,18 @@ def match_border_portions(
     good = peak_votes[pair_peak] > min_votes
     if not good.any():
         return result(n_pairs=n_pairs, n_peaks=n_peaks)
+    # a self-match i + j ≡ c folds the loop onto itself about the points i = c/2 and
+    # c/2 + n/2: see each pair once, from the half (c/2, c/2 + n/2), with c the peak's
+    # strongest shift (one fold reference per peak, whatever the drift of its bins)
+    sl = good & (la == lb)
+    if sl.any():
+        top = np.lexsort((kcnt, peak))
+        last = np.r_[peak[top][1:] != peak[top][:-1], True]
+        c_peak = np.zeros(peak.max() + 1, dtype=np.int64)
+        c_peak[peak[top][last]] = ushift[top][last]
+        n_l = fp.count[la]
+        flip = sl & ((2 * i - c_peak[pair_peak]) % (2 * n_l) >= n_l)
+        i, j = np.where(flip, j, i), np.where(flip, i, j)
 
     # ---- best partner per (peak, i); runs along i with ≤ max_mismatches gaps (§5.2)
     e = _Entries.best_per_i(pair_peak[good], la[good], lb[good], inverted[good], i[good], j[good],

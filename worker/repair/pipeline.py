@@ -23,15 +23,10 @@ import numpy as np
 
 from .borders import find_border_loops
 from .cleanup import clean_soup
+from .epsilon import estimate_epsilon
 from .formats import read_mesh, write_mesh
 from .holes import fill_holes
 from .match import match_border_portions
-
-try:  # interim: the estimator lands with the matching work
-    from .match import estimate_epsilon  # type: ignore[attr-defined]
-except ImportError:
-    def estimate_epsilon(v, loops, *, discretization):  # type: ignore[no-redef]
-        return EpsilonEstimate(value=3 * discretization, method="interim: 3 × discretization (no estimator yet)")
 from .nonmanifold import split_nonmanifold
 from .orient import orient_faces
 from .params import OutputFormat, RepairParams
@@ -199,7 +194,7 @@ def _detect(
     report.parameters.update(lengths.parameters)
     if loops:
         with stages.stage("matching"):
-            eps = _epsilon(v, loops, params, lengths.discretization, lengths.scale)
+            eps = _epsilon(v, f, loops, borders.loop_component, params, lengths.discretization)
             report.epsilon = eps
             report.parameters["epsilon"] = ParameterValue(
                 value=eps.value, source="user" if params.epsilon is not None else "estimated", note=eps.method
@@ -207,7 +202,7 @@ def _detect(
             matched = match_border_portions(
                 v, loops, borders.loop_component, epsilon=eps.value, discretization=lengths.discretization,
                 max_mismatches=params.max_mismatches, min_votes=params.min_votes, min_score=params.min_score,
-                score_offset=lengths.score_offset,
+                score_offset=lengths.score_offset, faces=f,
             )
             candidates = tuple(matched.candidates)
         with stages.stage("selection"):
@@ -220,10 +215,12 @@ def _detect(
                       candidates, accepted, flip, report)
 
 
-def _epsilon(v: np.ndarray, loops: tuple, params: RepairParams, s: float, scale: float) -> EpsilonEstimate:
+def _epsilon(
+    v: np.ndarray, f: np.ndarray, loops: tuple, loop_component: np.ndarray, params: RepairParams, s: float
+) -> EpsilonEstimate:
     if params.epsilon is not None:
         return EpsilonEstimate(value=params.epsilon, method="given by the caller")
-    return estimate_epsilon(v, loops, discretization=s)
+    return estimate_epsilon(v, loops, discretization=s, loop_component=loop_component, faces=f)
 
 
 def analyze_arrays(

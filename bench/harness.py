@@ -25,6 +25,7 @@ from pathlib import Path
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 VENV_BIN = ROOT / ".venv" / "bin"
+REPEAT_BUDGET_S = 30.0
 TOOLS = ("printprep", "admesh", "pymeshfix", "trimesh")
 #: Exit codes: printprep exits 1 when it wrote a file it could not verify (report says why).
 
@@ -136,6 +137,7 @@ def run_tool(tool: str, path: Path, workdir: Path, *, timeout: float = 600.0) ->
 class Runner:
     """Runs tools on mesh files, best of ``repeat`` runs each, and remembers the results.
 
+    Repeats stop once a tool has spent ``REPEAT_BUDGET_S`` on a file.
     The best (shortest wall time) run is kept: the machine is shared, and the minimum is the
     least disturbed measurement. Slow peers (pymeshfix, trimesh) run once.
     """
@@ -148,11 +150,11 @@ class Runner:
         key = (tool, path)
         if key not in self._done:
             n = repeat or (self.repeat if tool in ("printprep", "admesh") else 1)
-            runs = []
-            for _ in range(max(1, n)):
+            runs = [run_tool(tool, path, self.workdir, timeout=self.timeout)]
+            # repeat only runs that are cheap to repeat: the repeats are there to shave noise
+            # off second-scale timings, not to triple a slow benchmark
+            while len(runs) < n and runs[-1].ok and sum(r.wall for r in runs) < REPEAT_BUDGET_S:
                 runs.append(run_tool(tool, path, self.workdir, timeout=self.timeout))
-                if not runs[-1].ok:
-                    break
             self._done[key] = min(runs, key=lambda r: (not r.ok, r.wall))
         return self._done[key]
 

@@ -55,7 +55,8 @@ def header(args: argparse.Namespace) -> str:
         f"machine: {harness.machine()}; load average before: {load}",
         f"commit: {commit} (pipeline.py at {pipeline or '?'})",
         f"tools: {versions()}",
-        f"cache: {meshes.cache_dir()}; best of {args.repeat} for printprep/admesh, peers once",
+        f"cache: {meshes.cache_dir()}; printprep/admesh best of up to {args.repeat} runs (repeats while "
+        f"< {harness.REPEAT_BUDGET_S:.0f} s spent), pymeshfix/trimesh once",
     ])
 
 

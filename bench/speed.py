@@ -48,8 +48,8 @@ def clean_table(runner: harness.Runner, mesh: meshes.MeshFile, tools: list[str])
                      harness.ratio(run.cpu, ad.cpu) if ad.ok and run.ok else "-",
                      harness.ratio(run.wall, pp.wall) if pp.ok and run.ok else "-", note])
     title = (f"Speed: clean torus, {mesh.triangles:,} triangles ({mesh.path.stat().st_size / 1e6:.0f} MB binary STL), "
-             "end to end in its own process, best of "
-             f"{runner.repeat} for printprep/admesh")
+             f"end to end, one process per run, printprep/admesh best of up to {runner.repeat} "
+             f"(repeats while < {harness.REPEAT_BUDGET_S:.0f} s spent)")
     lines = [harness.table(["tool", "wall s", "CPU s", "peak RSS MB", "wall/admesh", "CPU/admesh",
                             "wall/printprep", "note"], rows, title=title)]
     if pp.ok:

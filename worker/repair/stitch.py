@@ -58,7 +58,13 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     nv = max(len(vertices), int(faces.max()) + 1 if len(faces) else 0)
-    existing = np.unique(_edge_codes(faces, nv))
+    # a new triangle joins chain vertices only, so only faces touching them can clash
+    on_chain = np.zeros(nv, dtype=bool)
+    for m in matches:
+        on_chain[np.asarray(m.chain_a, dtype=np.int64)] = True
+        on_chain[np.asarray(m.chain_b, dtype=np.int64)] = True
+    near = on_chain[faces].any(axis=1) if len(faces) else np.zeros(0, dtype=bool)
+    existing = np.unique(_edge_codes(faces[near], nv))
 
     tris: list[np.ndarray] = []
     owner: list[np.ndarray] = []

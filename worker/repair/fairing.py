@@ -15,9 +15,11 @@ neighbours as fixed vertices, the patch meets the surrounding surface with match
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import MatrixRankWarning, spsolve
 
 _KEY = np.int64(1) << np.int64(31)  # undirected edge key a·_KEY + b (a < b)
 _ALPHA = np.sqrt(2.0)  # Liepa's density factor
@@ -26,7 +28,7 @@ _VERTICES_PER_SIGMA2 = 1.15
 # A triangle is split only if its area exceeds this·σ² (an equilateral one at Liepa's threshold has 0.65).
 _MIN_SPLIT_AREA = 0.3
 # Swap passes after each split round (the last round relaxes up to max_relax_passes).
-_ROUND_RELAX_PASSES = 8
+_ROUND_RELAX_PASSES = 30
 # Aim σ-scaling at this share of the vertex cap: the transition at the loop adds some.
 _BUDGET_FILL = 0.7
 
@@ -124,53 +126,90 @@ def _angle(at: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.arctan2(np.linalg.norm(_cross(u, v), axis=1), _dot(u, v))
 
 
-def _relax(pts: np.ndarray, tris: np.ndarray, fixed_keys: np.ndarray, max_passes: int) -> np.ndarray:
-    """Swap interior edges whose opposite angles sum to more than π (Delaunay criterion).
+def _twins(tris: np.ndarray) -> np.ndarray:
+    """Half-edge h = 3·face + slot runs tris[f, s] → tris[f, s+1]; twin[h] is the reverse, or -1.
 
-    Each pass swaps a set of edges with pairwise disjoint faces at once. An edge is swapped
-    only if the new edge does not exist yet and neither new triangle folds over.
+    Also returns the sorted undirected edge keys (each interior edge twice).
+    """
+    a = tris.ravel()
+    b = np.roll(tris, -1, axis=1).ravel()
+    key = np.minimum(a, b) * _KEY + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    pair = np.nonzero(sorted_key[1:] == sorted_key[:-1])[0]
+    twin = np.full(len(a), -1, dtype=np.int64)
+    twin[order[pair]] = order[pair + 1]
+    twin[order[pair + 1]] = order[pair]
+    return twin, sorted_key
+
+
+def _relax(pts: np.ndarray, tris: np.ndarray, fixed_keys: np.ndarray, max_passes: int) -> np.ndarray:
+    """Swap interior edges whose opposite angles sum to more than π (Lawson's Delaunay flips).
+
+    The first pass looks at every interior edge, later ones only at the four edges around
+    each swap just made. A pass swaps edges whose quads (and the faces around them) are
+    pairwise disjoint, so the twin table can be patched in place. An edge is swapped only if
+    the new edge does not exist yet and neither new triangle folds over.
     """
     tris = tris.copy()
     nt = len(tris)
+    twin, edge_keys = _twins(tris)
+    known = np.sort(np.concatenate([edge_keys, fixed_keys])) if len(fixed_keys) else edge_keys
+    created: list[np.ndarray] = []
+    h1 = np.nonzero(twin > np.arange(len(twin)))[0]
     for _ in range(max_passes):
-        a = tris.ravel()
-        b = np.roll(tris, -1, axis=1).ravel()
-        opp = np.roll(tris, -2, axis=1).ravel()
-        key = np.minimum(a, b) * _KEY + np.maximum(a, b)
-        order = np.argsort(key)
-        sorted_key = key[order]
-        pair = np.nonzero(sorted_key[1:] == sorted_key[:-1])[0]  # interior edge: its two half-edges
-        h1, h2 = order[pair], order[pair + 1]
-        A, B, C, D = a[h1], b[h1], opp[h1], opp[h2]
+        if len(h1) == 0:
+            break
+        h2 = twin[h1]
+        f1, s1 = np.divmod(h1, 3)
+        f2, s2 = np.divmod(h2, 3)
+        A, B, C = tris[f1, s1], tris[f1, (s1 + 1) % 3], tris[f1, (s1 + 2) % 3]
+        D = tris[f2, (s2 + 2) % 3]
         pa, pb, pc, pd = pts[A], pts[B], pts[C], pts[D]
         excess = _angle(pc, pa, pb) + _angle(pd, pb, pa) - np.pi
-        cand = np.nonzero((excess > 1e-9) & (C != D))[0]
-        if len(cand) == 0:
-            break
-        A, B, C, D, excess = A[cand], B[cand], C[cand], D[cand], excess[cand]
-        pa, pb, pc, pd = pa[cand], pb[cand], pc[cand], pd[cand]
-        f1, f2 = h1[cand] // 3, h2[cand] // 3
         n_old = _cross(pb - pa, pc - pa) + _cross(pa - pb, pd - pb)
         new_key = np.minimum(C, D) * _KEY + np.maximum(C, D)
-        j = np.minimum(np.searchsorted(sorted_key, new_key), len(sorted_key) - 1)
         ok = (
-            (_dot(_cross(pb - pd, pc - pd), n_old) > 0)
+            (excess > 1e-9)
+            & (C != D)
+            & (_dot(_cross(pb - pd, pc - pd), n_old) > 0)
             & (_dot(_cross(pa - pc, pd - pc), n_old) > 0)
-            & (sorted_key[j] != new_key)
-            & ~np.isin(new_key, fixed_keys)
         )
-        if not ok.any():
-            break
         sel = np.nonzero(ok)[0]
+        j = np.minimum(np.searchsorted(known, new_key[sel]), len(known) - 1)
+        sel = sel[known[j] != new_key[sel]]
+        if created and len(sel):
+            sel = sel[~np.isin(new_key[sel], np.concatenate(created))]
+        if len(sel) == 0:
+            break
+        # outer half-edges of each quad: B→C, C→A (face 1), A→D, D→B (face 2), and their twins
+        hbc, hca = 3 * f1 + (s1 + 1) % 3, 3 * f1 + (s1 + 2) % 3
+        had, hdb = 3 * f2 + (s2 + 1) % 3, 3 * f2 + (s2 + 2) % 3
+        around = np.stack(
+            [f1, f2, *(np.where(twin[h] >= 0, twin[h] // 3, f1) for h in (hbc, hca, had, hdb))], 1
+        )
         sel = sel[np.argsort(-excess[sel], kind="stable")]
         rank = np.arange(len(sel))
         first = np.full(nt, len(sel))
-        np.minimum.at(first, f1[sel], rank)
-        np.minimum.at(first, f2[sel], rank)
-        sel = sel[(first[f1[sel]] == rank) & (first[f2[sel]] == rank)]
+        np.minimum.at(first, around[sel].ravel(), np.repeat(rank, 6))
+        sel = sel[(first[around[sel]] == rank[:, None]).all(axis=1)]
         sel = sel[np.unique(new_key[sel], return_index=True)[1]]
-        tris[f1[sel]] = np.stack([D[sel], B[sel], C[sel]], axis=1)
-        tris[f2[sel]] = np.stack([C[sel], A[sel], D[sel]], axis=1)
+
+        F1, F2 = f1[sel], f2[sel]
+        outer = [twin[h[sel]] for h in (hdb, hbc, hca, had)]
+        tris[F1] = np.stack([D[sel], B[sel], C[sel]], axis=1)  # D→B, B→C, C→D
+        tris[F2] = np.stack([C[sel], A[sel], D[sel]], axis=1)  # C→A, A→D, D→C
+        new_pos = [3 * F1, 3 * F1 + 1, 3 * F2, 3 * F2 + 1]
+        for pos, t in zip(new_pos, outer, strict=True):
+            twin[pos] = t
+            has = t >= 0
+            twin[t[has]] = pos[has]
+        twin[3 * F1 + 2] = 3 * F2 + 2
+        twin[3 * F2 + 2] = 3 * F1 + 2
+        created.append(new_key[sel])
+        nxt = np.concatenate(new_pos)
+        nxt = nxt[twin[nxt] >= 0]
+        h1 = np.unique(np.minimum(nxt, twin[nxt]))
     return tris
 
 
@@ -186,7 +225,7 @@ def fair_vertices(points: np.ndarray, faces: np.ndarray, free: np.ndarray) -> np
     faces : (t, 3) int64 — must contain every face around the free vertices and around
         their neighbours (so those Laplacians are complete)
     free : (N,) bool
-    returns : (N, 3) float64 — ``points`` with the free rows replaced
+    returns : (N, 3) float64 — ``points`` with the free rows replaced (NaN if the system is singular)
     """
     n = len(points)
     free = np.asarray(free, dtype=bool)
@@ -218,6 +257,11 @@ def fair_vertices(points: np.ndarray, faces: np.ndarray, free: np.ndarray) -> np
     known = np.nonzero(~free)[0]
     m = (lap[unknown] @ lap).tocsc()
     rhs = -(m[:, known] @ out[known])
-    sol = spsolve(m[:, unknown].tocsc(), rhs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MatrixRankWarning)
+        try:
+            sol = spsolve(m[:, unknown].tocsc(), rhs)
+        except (MatrixRankWarning, RuntimeError):
+            sol = np.full((len(unknown), 3), np.nan)
     out[unknown] = np.asarray(sol).reshape(len(unknown), 3)
     return out

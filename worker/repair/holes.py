@@ -56,26 +56,6 @@ class HoleFillResult:
     reports: tuple[HoleReport, ...]
 
 
-def triangle_weights(
-    a: np.ndarray, b: np.ndarray, c: np.ndarray, weights: tuple[float, float, float]
-) -> np.ndarray:
-    """F = wA·Area + wP·Perimeter + wR·(longest / shortest edge) of triangles (…, 3) → (…,)."""
-    ab = np.linalg.norm(b - a, axis=-1)
-    bc = np.linalg.norm(c - b, axis=-1)
-    ca = np.linalg.norm(a - c, axis=-1)
-    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=-1)
-    return _weight(area, ab, bc, ca, weights)
-
-
-def _weight(area, ab, bc, ca, weights):
-    longest = np.maximum(np.maximum(ab, bc), ca)
-    shortest = np.minimum(np.minimum(ab, bc), ca)
-    ok = shortest > longest / _MAX_EDGE_RATIO
-    ratio = np.where(ok, longest / np.where(ok, shortest, 1.0), _MAX_EDGE_RATIO)
-    w_area, w_perimeter, w_ratio = weights
-    return w_area * area + w_perimeter * (ab + bc + ca) + w_ratio * ratio
-
-
 def triangulate_polygon_min_weight(
     points: np.ndarray,
     weights: tuple[float, float, float] = (0.85, 0.05, 0.10),
@@ -85,107 +65,122 @@ def triangulate_polygon_min_weight(
     """Minimum-weight triangulation of a closed 3-D polygon (Klincsek DP, §6.2).
 
     points : (n, 3) float64 — the polygon v_0 … v_{n-1} (closing edge v_{n-1} v_0)
+    weights : (w_A, w_P, w_R) of F = w_A·Area + w_P·Perimeter + w_R·(longest / shortest edge)
     forbidden : (e, 2) int64 — optional chords (local index pairs) to avoid: the result has the
         fewest forbidden chords possible and, among those, the least total weight
     returns : (n - 2, 3) int64 — triangles (i, m, k) with i < m < k, i.e. oriented like the
         polygon; empty for n < 3
-
-    W[i,k] = min_{i<m<k} W[i,m] + W[m,k] + F(v_i, v_m, v_k); the min over m is taken for all i
-    of one span k - i at once, so the Python loop runs n times over (n - d, d - 1) arrays.
     """
     pts = np.asarray(points, dtype=np.float64)
     n = len(pts)
     if n < 3:
         return np.empty((0, 3), dtype=np.int64)
-    if n == 3:
-        return np.array([[0, 1, 2]], dtype=np.int64)
-
     bad = None
     if forbidden is not None and len(forbidden):
         f = np.asarray(forbidden, dtype=np.int64).reshape(-1, 2)
-        bad = np.zeros((n, n), dtype=np.int32)
-        bad[f[:, 0], f[:, 1]] = 1
-        bad[f[:, 1], f[:, 0]] = 1
+        bad = np.zeros((1, n, n), dtype=np.int64)
+        bad[0, f[:, 0], f[:, 1]] = 1
+        bad[0, f[:, 1], f[:, 0]] = 1
         idx = np.arange(n)
-        bad[idx, (idx + 1) % n] = 0  # loop edges are not chords
-        bad[(idx + 1) % n, idx] = 0
+        bad[0, idx, (idx + 1) % n] = 0  # loop edges are not chords
+        bad[0, (idx + 1) % n, idx] = 0
         if not bad.any():
             bad = None
+    return _min_weight_batch(pts[None], weights, bad)[0]
 
-    # Span-major layout so that every per-span slice below is contiguous:
-    # by_start[s, i] = X(i, i+s) and by_end[s, k] = X(k-s, k) for a pair quantity X.
+
+def _min_weight_batch(
+    pts: np.ndarray, weights: tuple[float, float, float], bad: np.ndarray | None
+) -> np.ndarray:
+    """Klincsek's DP for h polygons of n vertices at once: pts (h, n, 3) → (h, n-2, 3) int64.
+
+    W[i,k] = min_{i<m<k} W[i,m] + W[m,k] + F(v_i, v_m, v_k) (§6.2, steps 1-3). The min over m is
+    taken for all polygons and all i of one span d = k - i at once, on (h, d-1, n-d) arrays,
+    so the Python loop runs n times. bad (h, n, n) marks chords to avoid (counted first).
+    """
+    h, n, _ = pts.shape
+    if n == 3:
+        return np.tile(np.array([[0, 1, 2]], dtype=np.int64), (h, 1, 1))
     w_area, w_perimeter, w_ratio = weights
+    # Span-major layout so that every per-span slice below is contiguous: for a pair quantity
+    # X, X_start[:, s, i] = X(i, i+s) and X_end[:, s, k] = X(k-s, k).
     span = np.arange(n)[:, None]
     start = np.arange(n)[None, :]
     other = (start + span) % n  # wraps for i + s >= n; those entries are never read
-    delta = pts[other] - pts[start]  # (s, i, 3): v_{i+s} - v_i
-    len_start = np.linalg.norm(delta, axis=2)
-    len_end = len_start[span, (start - span) % n]
+    back = (start - span) % n
+    delta = pts[:, other] - pts[:, start]  # (h, s, i, 3): v_{i+s} - v_i
+    len_start = np.sqrt(np.einsum("...j,...j->...", delta, delta))
+    len_end = len_start[:, span, back]
     # (v_m - v_i) × (v_k - v_i) = c(i,m) + c(m,k) - c(i,k) with c(p,q) = v_p × v_q, taken about
-    # the centroid and pre-scaled so that |sum| is w_A·Area.
-    centred = (pts - pts.mean(axis=0)) * np.sqrt(0.5 * w_area)
-    cx, cy, cz = np.moveaxis(np.cross(centred[start], centred[other]), 2, 0)  # (s, i)
-    cx_end, cy_end, cz_end = (c[span, (start - span) % n] for c in (cx, cy, cz))
+    # the centroid and pre-scaled so that the norm of the sum is w_A·Area.
+    centred = (pts - pts.mean(axis=1, keepdims=True)) * np.sqrt(0.5 * w_area)
+    cross = np.cross(centred[:, start], centred[:, other])  # (h, s, i, 3)
+    comps = [np.ascontiguousarray(cross[..., a]) for a in range(3)]
+    comps_end = [c[:, span, back] for c in comps]
     ratio_start = w_ratio * len_start
     ratio_end = w_ratio * len_end
     # The perimeter term is a sum over edges, so it is carried with the sub-polygon weights:
-    # acc_*[s, ·] = W(i, i+s) + w_P·|v_i v_{i+s}|.
+    # acc_*[:, s, ·] = W(i, i+s) + w_P·|v_i v_{i+s}|.
     acc_start = w_perimeter * len_start
     acc_end = w_perimeter * len_end
-    arg = np.zeros((n, n), dtype=np.int64)  # arg[s, i]: m - i of the best apex for (i, i+s)
+    arg = np.zeros((h, n, n), dtype=np.int64)  # arg[:, s, i]: m - i of the best apex for (i, i+s)
     if bad is not None:
-        bad_start = bad[start, other]
-        c_start = np.zeros((n, n), dtype=np.int64)
-        c_end = np.zeros((n, n), dtype=np.int64)
-    buf = np.empty(n * n)
-    tmp = np.empty(n * n)
+        bad_start = bad[:, start, other]
+        c_start = np.zeros((h, n, n), dtype=np.int64)
+        c_end = np.zeros((h, n, n), dtype=np.int64)
+    buf = np.empty(h * n * n)
+    tmp = np.empty(h * n * n)
     # 0/0 edge ratios (coincident points) become the cap through fmin
     with np.errstate(divide="ignore", invalid="ignore"):
         for d in range(2, n):
             cols = n - d
             rows, rev = slice(1, d), slice(d - 1, 0, -1)
-            area = buf[: (d - 1) * cols].reshape(d - 1, cols)
-            t = tmp[: (d - 1) * cols].reshape(d - 1, cols)
-            np.add(cx[rows, :cols], cx_end[rev, d:], out=area)
-            area -= cx[d, :cols]
-            np.square(area, out=area)
-            for c, c_end in ((cy, cy_end), (cz, cz_end)):
-                np.add(c[rows, :cols], c_end[rev, d:], out=t)
-                t -= c[d, :cols]
-                np.square(t, out=t)
-                area += t
+            shape = (h, d - 1, cols)
+            area = buf[: h * (d - 1) * cols].reshape(shape)
+            t = tmp[: h * (d - 1) * cols].reshape(shape)
+            for a, (c, c_end) in enumerate(zip(comps, comps_end, strict=True)):
+                out = area if a == 0 else t
+                np.add(c[:, rows, :cols], c_end[:, rev, d:], out=out)
+                out -= c[:, d, None, :cols]
+                np.square(out, out=out)
+                if a:
+                    area += t
             np.sqrt(area, out=area)
-            longest = np.maximum(ratio_start[rows, :cols], ratio_end[rev, d:], out=t)
-            np.maximum(longest, ratio_start[d, :cols], out=longest)
-            shortest = np.minimum(len_start[rows, :cols], len_end[rev, d:])
-            np.minimum(shortest, len_start[d, :cols], out=shortest)
+            longest = np.maximum(ratio_start[:, rows, :cols], ratio_end[:, rev, d:], out=t)
+            np.maximum(longest, ratio_start[:, d, None, :cols], out=longest)
+            shortest = np.minimum(len_start[:, rows, :cols], len_end[:, rev, d:])
+            np.minimum(shortest, len_start[:, d, None, :cols], out=shortest)
             np.divide(longest, shortest, out=longest)
             cand = np.fmin(longest, w_ratio * _MAX_EDGE_RATIO, out=longest)
             cand += area
-            cand += acc_start[rows, :cols]
-            cand += acc_end[rev, d:]
+            cand += acc_start[:, rows, :cols]
+            cand += acc_end[:, rev, d:]
             if bad is not None:
-                count = c_start[1:d, :cols] + c_end[d - 1 : 0 : -1, d:]
-                cmin = count.min(axis=0)
-                cand[count != cmin] = np.inf
-                c_start[d, :cols] = c_end[d, d:] = cmin + bad_start[d, :cols]
-            j = np.argmin(cand, axis=0)
-            best = cand[j, np.arange(cols)] + w_perimeter * len_start[d, :cols]
-            acc_start[d, :cols] += best
-            acc_end[d, d:] += best
-            arg[d, :cols] = j + 1
+                count = c_start[:, rows, :cols] + c_end[:, rev, d:]
+                cmin = count.min(axis=1)
+                cand[count != cmin[:, None, :]] = np.inf
+                c_start[:, d, :cols] = c_end[:, d, d:] = cmin + bad_start[:, d, :cols]
+            j = np.argmin(cand, axis=1)  # (h, cols)
+            best = np.take_along_axis(cand, j[:, None, :], axis=1)[:, 0, :]
+            best += w_perimeter * len_start[:, d, :cols]
+            acc_start[:, d, :cols] += best
+            acc_end[:, d, d:] += best
+            arg[:, d, :cols] = j + 1
 
-    # Trace(0, n-1), level by level instead of recursively (§6.2).
-    tris = []
-    lo = np.array([0])
-    hi = np.array([n - 1])
+    # Trace(0, n-1) (§6.2, step 4), level by level for all polygons instead of recursively.
+    b = np.arange(h)
+    lo = np.zeros(h, dtype=np.int64)
+    hi = np.full(h, n - 1, dtype=np.int64)
+    found = []
     while len(lo):
-        o = lo + arg[hi - lo, lo]
-        tris.append(np.stack([lo, o, hi], axis=1))
-        lo, hi = np.concatenate([lo, o]), np.concatenate([o, hi])
+        o = lo + arg[b, hi - lo, lo]
+        found.append(np.stack([b, lo, o, hi], axis=1))
+        b, lo, hi = np.concatenate([b, b]), np.concatenate([lo, o]), np.concatenate([o, hi])
         keep = hi - lo >= 2
-        lo, hi = lo[keep], hi[keep]
-    return np.concatenate(tris).astype(np.int64)
+        b, lo, hi = b[keep], lo[keep], hi[keep]
+    tris = np.concatenate(found)
+    tris = tris[np.argsort(tris[:, 0], kind="stable")]
+    return tris[:, 1:].reshape(h, n - 2, 3)
 
 
 def fill_holes(
@@ -196,7 +191,7 @@ def fill_holes(
     weights: tuple[float, float, float] = (0.85, 0.05, 0.10),
     max_dp_vertices: int = 400,
     fair_min_vertices: int = 24,
-    max_patch_vertices_per_loop_vertex: float = 8.0,
+    max_patch_vertices_per_loop_vertex: float = 4.0,
 ) -> HoleFillResult:
     """Close every border loop with a triangulated patch (§6.2).
 
@@ -217,20 +212,32 @@ def fill_holes(
     nv = len(verts)
     if max_dp_vertices < 4:
         raise ValueError("max_dp_vertices must be at least 4")
-    clean = []
-    for loop in loops:
-        arr = np.asarray(loop, dtype=np.int64).ravel()
-        if len(arr) and (arr.min() < 0 or arr.max() >= nv):
-            raise InvalidMeshError("a hole loop refers to a vertex that does not exist")
-        clean.append(arr)
+    clean = [np.asarray(loop, dtype=np.int64).ravel() for loop in loops]
+    every = np.concatenate(clean) if clean else np.empty(0, dtype=np.int64)
+    if len(every) and (every.min() < 0 or every.max() >= nv):
+        raise InvalidMeshError("a hole loop refers to a vertex that does not exist")
 
     mesh = _MeshEdges(tris, nv, clean)
+    reports: list[HoleReport | None] = [None] * len(clean)
+    face_parts: list[np.ndarray] = []
+    id_parts: list[np.ndarray] = []
+
+    batched = _fill_small_batched(
+        verts,
+        mesh,
+        clean,
+        weights,
+        min(fair_min_vertices - 1, max_dp_vertices),
+        face_parts,
+        id_parts,
+        reports,
+    )
+
     added_points: list[np.ndarray] = []
     n_points = nv
-    new_faces: list[np.ndarray] = []
-    new_ids: list[np.ndarray] = []
-    reports = []
     for hole_id, loop in enumerate(clean):
+        if batched[hole_id]:
+            continue
         fill = _fill_one(
             verts,
             mesh,
@@ -244,16 +251,75 @@ def fill_holes(
         if len(fill.points):
             added_points.append(fill.points)
             n_points += len(fill.points)
-        area = _area(verts, fill, n_points - len(fill.points))
-        new_faces.append(fill.faces)
-        new_ids.append(np.full(len(fill.faces), hole_id, dtype=np.int64))
+        face_parts.append(fill.faces)
+        id_parts.append(np.full(len(fill.faces), hole_id, dtype=np.int64))
         mesh.add(fill.faces)
-        reports.append(_report(hole_id, verts, fill, area))
+        reports[hole_id] = _report(hole_id, verts, fill, _area(verts, fill, n_points - len(fill.points)))
 
-    out_v = np.concatenate([verts, *added_points]) if added_points else verts.copy()
-    out_f = np.concatenate([tris, *new_faces]) if new_faces else tris.copy()
-    hole_face = np.concatenate(new_ids) if new_ids else np.empty(0, dtype=np.int64)
-    return HoleFillResult(out_v, out_f.astype(np.int64), hole_face, tuple(reports))
+    new_faces = np.concatenate(face_parts) if face_parts else np.empty((0, 3), dtype=np.int64)
+    hole_face = np.concatenate(id_parts) if id_parts else np.empty(0, dtype=np.int64)
+    order = np.argsort(hole_face, kind="stable")
+    out_v = np.concatenate([verts, *added_points])
+    out_f = np.concatenate([tris, new_faces[order]]).astype(np.int64)
+    return HoleFillResult(out_v, out_f, hole_face[order], tuple(r for r in reports if r is not None))
+
+
+def _fill_small_batched(verts, mesh, loops, weights, max_n, face_parts, id_parts, reports) -> np.ndarray:
+    """Plain-DP fill of the small loops that are independent, one batched DP per loop size.
+
+    A loop qualifies if it has 3…max_n vertices, none shared with any loop (itself included:
+    no repeated vertex) and no chord that already is a mesh edge; the rest (those that need
+    splitting, refinement, chord avoidance or a cut at a repeated vertex) go one by one.
+    Appends to face_parts / id_parts, fills reports; returns the (h,) bool "done" mask.
+    """
+    done = np.zeros(len(loops), dtype=bool)
+    if not loops:
+        return done
+    sizes = np.array([len(lp) for lp in loops])
+    owners = np.bincount(np.concatenate(loops), minlength=mesh.nv)  # loops on each vertex
+    for n in np.unique(sizes[(sizes >= 3) & (sizes <= max_n)]).tolist():
+        ids = np.nonzero(sizes == n)[0]
+        stack = np.stack([loops[i] for i in ids])  # (h, n)
+        ok = (owners[stack] == 1).all(axis=1)
+        if n >= 4:
+            p, q = np.triu_indices(n, 2)
+            chord = ~((p == 0) & (q == n - 1))
+            a, b = stack[:, p[chord]], stack[:, q[chord]]
+            ok &= ~mesh.has_edge(np.minimum(a, b) * mesh.nv + np.maximum(a, b)).any(axis=1)
+        ids, stack = ids[ok], stack[ok]
+        if len(ids) == 0:
+            continue
+        chunk = max(1, 2_000_000 // (n * n))
+        local = np.concatenate(
+            [_min_weight_batch(verts[stack[s : s + chunk]], weights, None) for s in range(0, len(ids), chunk)]
+        )
+        # (i, m, k) runs with the loop; the fill runs against it
+        glob = np.take_along_axis(stack[:, None, :], local[:, :, ::-1].reshape(len(ids), 1, -1), axis=2)
+        glob = glob.reshape(len(ids), n - 2, 3)
+        pts = verts[stack]
+        perimeter = np.linalg.norm(np.roll(pts, -1, axis=1) - pts, axis=2).sum(axis=1)
+        t = verts[glob]
+        area = 0.5 * np.linalg.norm(
+            np.cross(t[..., 1, :] - t[..., 0, :], t[..., 2, :] - t[..., 0, :]), axis=-1
+        )
+        area = area.sum(axis=1)
+        centroid, lo, hi = pts.mean(axis=1), pts.min(axis=1), pts.max(axis=1)
+        face_parts.append(glob.reshape(-1, 3))
+        id_parts.append(np.repeat(ids, n - 2))
+        for r, hole_id in enumerate(ids.tolist()):
+            reports[hole_id] = HoleReport(
+                id=hole_id,
+                vertices=n,
+                perimeter=float(perimeter[r]),
+                fill_area=float(area[r]),
+                triangles_added=n - 2,
+                method="dp",
+                centroid=tuple(centroid[r].tolist()),
+                bbox_min=tuple(lo[r].tolist()),
+                bbox_max=tuple(hi[r].tolist()),
+            )
+        done[ids] = True
+    return done
 
 
 @dataclass(frozen=True)
@@ -279,7 +345,9 @@ class _MeshEdges:
             on_loop[loop] = True
         self.faces = faces[on_loop[faces].any(axis=1)]  # (f, 3)
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        key = np.unique(e[:, 0] * nv + e[:, 1])
+        key = np.sort(e[:, 0] * nv + e[:, 1])
+        key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
+        self.edge_keys = key  # sorted undirected keys a·nv + b, a < b
         e = np.stack([key // nv, key % nv], axis=1)
         both = np.concatenate([e, e[:, ::-1]])
         order = np.argsort(both[:, 0], kind="stable")
@@ -289,14 +357,24 @@ class _MeshEdges:
         order = np.argsort(corner_v, kind="stable")
         self.vface = order // 3
         self.vface_ptr = np.searchsorted(corner_v[order], np.arange(nv + 1))
-        self.extra: list[np.ndarray] = []  # fill edges between input vertices, (e, 2)
+        self._extra: list[np.ndarray] = []  # fill edges between input vertices, (e, 2)
+        self._extra_cat = np.empty((0, 2), dtype=np.int64)
+        self._filled = np.zeros(nv, dtype=bool)  # vertex is on an earlier fill
         self._pos = np.full(nv, -1, dtype=np.int64)  # scratch: vertex → loop position, reset after use
+
+    def has_edge(self, keys: np.ndarray) -> np.ndarray:
+        """Whether each undirected key a·nv + b (a < b) is an input edge around the loops."""
+        if len(self.edge_keys) == 0:
+            return np.zeros(keys.shape, dtype=bool)
+        j = np.minimum(np.searchsorted(self.edge_keys, keys), len(self.edge_keys) - 1)
+        return self.edge_keys[j] == keys
 
     def add(self, fill_faces: np.ndarray) -> None:
         e = fill_faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
         e = e[(e < self.nv).all(axis=1)]
         if len(e):
-            self.extra.append(e)
+            self._extra.append(e)
+            self._filled[e.ravel()] = True
 
     def edges_among(self, loop: np.ndarray) -> np.ndarray:
         """Existing edges (e, 2) between vertices of ``loop``, as positions in ``loop``."""
@@ -306,8 +384,11 @@ class _MeshEdges:
         src = np.repeat(np.arange(len(loop)), stops - starts)
         dst = pos[self.nbr[_ranges(starts, stops)]]
         pairs = np.stack([src, dst], axis=1)[dst >= 0]
-        for e in self.extra:
-            pe = pos[e]
+        if self._filled[loop].any():  # loops sharing vertices: earlier fills count too
+            if self._extra:
+                self._extra_cat = np.concatenate([self._extra_cat, *self._extra])
+                self._extra = []
+            pe = pos[self._extra_cat]
             pairs = np.concatenate([pairs, pe[(pe >= 0).all(axis=1)]])
         pos[loop] = -1
         return pairs
@@ -503,7 +584,7 @@ def _refine_and_fair(verts, mesh, loop, faces, n_points, budget_per_vertex):
     outside = np.maximum(np.maximum(lo - faired, faired - hi), 0.0)
     if not np.isfinite(faired).all() or (np.linalg.norm(outside, axis=1) > reach).any():
         faired = r_pts[nb:]
-        note = "fairing left the hole's neighbourhood; kept the refined flat patch"
+        note = "fairing failed or left the hole's neighbourhood; kept the refined unfaired patch"
     glob = np.concatenate([loop, n_points + np.arange(n_new)])
     return glob[r_faces], faired, note
 

@@ -36,7 +36,7 @@ class RepairParams(BaseModel):
         400, ge=3, description="Holes with more vertices are split before the O(n³) DP (§6.2, §7)."
     )
     fair_hole_min_vertices: int = Field(
-        24, ge=3, description="Holes with at least this many vertices get a refined, faired patch (Liepa 2003)."
+        12, ge=3, description="Holes with at least this many vertices get a refined, faired patch (Liepa 2003)."
     )
     remove_intersections: bool = Field(
         False, description="Remove intersections and merge overlapping shells (Segal & Sequin); later issue."

@@ -25,7 +25,7 @@ from .borders import find_border_loops
 from .cleanup import clean_soup
 from .epsilon import estimate_epsilon
 from .formats import read_mesh, write_mesh
-from .holes import fill_holes
+from .holes import HoleFillResult, fill_holes
 from .match import match_border_portions
 from .nonmanifold import split_nonmanifold
 from .orient import orient_faces
@@ -284,12 +284,13 @@ def repair_arrays(
             ))
         if params.fill_holes:
             loops = find_border_loops(f, np.zeros(len(f), dtype=np.int64)).loops
+            n_before_fill = len(f)
             filled = fill_holes(
                 v, f, tuple(loops), weights=params.hole_weights, max_dp_vertices=params.max_dp_hole_vertices,
                 fair_min_vertices=params.fair_hole_min_vertices,
             )
-            v, f = filled.vertices, filled.faces
-            report.holes = list(filled.reports)
+            v, f, reports = _fan_conflicting_fills(v, filled, n_before_fill, tuple(loops))
+            report.holes = reports
     report.table1.holes = len(report.holes)
     report.table1.hole_points = int(sum(h.vertices for h in report.holes))
     report.table1.triangulation_time = stages.timings.get("holes", 0.0)
@@ -342,33 +343,74 @@ def _refuse_shells_without_volume(
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
     added_area = np.bincount(shells.shell[added], weights=area[added], minlength=shells.n_shells)
     invented = added_area > MAX_ADDED_AREA_RATIO * (shells.shell_area - added_area)
-    flat = invented | (np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5)
+    flat = np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5
+    if np.all(flat | invented):
+        what = "bounds no volume" if np.all(flat) else "is a loose soup: every shell is mostly added triangles"
+        return v, f, (f"the input {what} ({shells.n_shells} shell(s), none encloses a solid once closed: "
+                      "a flat sheet or unrelated triangles); refusing to invent one")
     if not np.any(flat):
         return v, f, None
-    if np.all(flat):
-        return v, f, (f"the input bounds no volume: {shells.n_shells} shell(s), none encloses a solid "
-                      "once closed (a flat sheet or a loose soup of triangles); refusing to invent one")
     keep = ~flat[shells.shell]
     report.removed.append(RemovedItem(
         kind="shell_without_volume", count=int(np.count_nonzero(flat)),
         reason=f"{int(np.count_nonzero(flat))} of {shells.n_shells} shells enclose no volume once closed "
-               f"({int(np.count_nonzero(invented))} of them mostly added triangles; "
-               f"{int(np.count_nonzero(~keep))} faces)",
+               f"(flat pieces, {int(np.count_nonzero(~keep))} faces)",
     ))
     return v, f[keep], None
+
+
+def _bad_edge_faces(faces: np.ndarray) -> np.ndarray:
+    """(m,) bool: faces on an edge with 3+ faces or sharing a directed edge with another face."""
+    m = len(faces)
+    directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
+    _, inv_d, cnt_d = np.unique(directed, axis=0, return_inverse=True, return_counts=True)
+    _, inv_u, cnt_u = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True, return_counts=True)
+    bad_edge = (cnt_d[inv_d.ravel()] > 1) | (cnt_u[inv_u.ravel()] > 2)
+    return bad_edge.reshape(m, 3).any(axis=1)
+
+
+def _fan_conflicting_fills(
+    v: np.ndarray, filled: HoleFillResult, n_before: int, loops: tuple[np.ndarray, ...]
+) -> tuple[np.ndarray, np.ndarray, list[HoleReport]]:
+    """Re-close, by a fan around a new centre vertex, every hole whose fill reuses an edge.
+
+    A hole loop that winds around an existing edge (two of its vertices already joined
+    outside the hole) has no triangulation free of that chord; a fan adds only spokes to a
+    new vertex, so each loop edge gets exactly one new face and no edge is reused.
+    """
+    faces, vertices = filled.faces, filled.vertices
+    bad = _bad_edge_faces(faces)[n_before:]
+    reports = {r.id: r for r in filled.reports}
+    redo = np.unique(filled.hole_face[bad])
+    if len(redo) == 0:
+        return vertices, faces, list(filled.reports)
+    keep = np.ones(len(faces), dtype=bool)
+    keep[n_before:] = ~np.isin(filled.hole_face, redo)
+    new_vertices, new_faces = [vertices], [faces[keep]]
+    n = len(vertices)
+    for hole in redo:
+        loop = loops[hole]
+        centre = vertices[loop].mean(axis=0)
+        fan = np.column_stack([np.roll(loop, -1), loop, np.full(len(loop), n)])
+        new_vertices.append(centre[None, :])
+        new_faces.append(fan)
+        n += 1
+        old = reports[int(hole)]
+        a, b, c = (np.vstack(new_vertices)[fan[:, k]] for k in range(3))
+        reports[int(hole)] = old.model_copy(update={
+            "method": "centre_fan", "triangles_added": len(fan), "vertices_added": 1,
+            "fill_area": float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum()),
+            "note": "every triangulation of this loop reuses an existing edge; closed by a fan "
+                    "around a new centre vertex instead",
+        })
+    return np.vstack(new_vertices), np.vstack(new_faces), [reports[k] for k in sorted(reports)]
 
 
 def _drop_conflicting_faces(faces: np.ndarray, n_fixed: int) -> tuple[np.ndarray, int]:
     """Remove added faces (index >= n_fixed) that share a directed edge or sit on a 3+-face edge."""
     dropped_total = 0
     while True:
-        m = len(faces)
-        directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
-        undirected = np.sort(directed, axis=1)
-        _, inv_d, cnt_d = np.unique(directed, axis=0, return_inverse=True, return_counts=True)
-        _, inv_u, cnt_u = np.unique(undirected, axis=0, return_inverse=True, return_counts=True)
-        bad_edge = (cnt_d[inv_d.ravel()] > 1) | (cnt_u[inv_u.ravel()] > 2)
-        bad_face = bad_edge.reshape(m, 3).any(axis=1) & (np.arange(m) >= n_fixed)
+        bad_face = _bad_edge_faces(faces) & (np.arange(len(faces)) >= n_fixed)
         if not np.any(bad_face):
             return faces, dropped_total
         dropped_total += int(np.count_nonzero(bad_face))

@@ -366,7 +366,7 @@ def _bad_edge_faces(faces: np.ndarray) -> np.ndarray:
     _, inv_d, cnt_d = np.unique(directed, axis=0, return_inverse=True, return_counts=True)
     _, inv_u, cnt_u = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True, return_counts=True)
     bad_edge = (cnt_d[inv_d.ravel()] > 1) | (cnt_u[inv_u.ravel()] > 2)
-    return bad_edge.reshape(m, 3).any(axis=1)
+    return np.asarray(bad_edge.reshape(m, 3).any(axis=1))
 
 
 def _fan_conflicting_fills(

@@ -113,7 +113,7 @@ def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrien
         candidates = np.flatnonzero(held)
         if len(candidates) == 0:
             continue
-        samples = [_sample_vertices(faces, shell, i) for i in candidates]
+        samples = [_sample_vertices(faces, shell, int(i)) for i in candidates]
         owner = np.repeat(np.arange(len(candidates)), [len(x) for x in samples])
         w = winding_numbers(vertices[np.concatenate(samples)], fv[shell == j]) * np.sign(volume[j])
         inside = np.bincount(owner, weights=np.abs(w) > 0.5) / np.bincount(owner)

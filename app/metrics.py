@@ -13,24 +13,45 @@ UPLOADS = "printprep_uploads_total"
 FINISHED = "printprep_jobs_finished_total"
 
 
+def _num(value: float) -> str:
+    return str(int(value)) if float(value).is_integer() else repr(float(value))
+
+
 def _label(value: str) -> str:
     return value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
 
 
 def stage_increments(timings: Mapping[str, float]) -> dict[tuple[str, str], float]:
-    """Histogram counter increments for one run's seconds per stage."""
+    """Counter increments for one run's seconds per stage: one (non-cumulative) bucket and the
+    sum per stage; :func:`render` accumulates the buckets as Prometheus wants them."""
     out: dict[tuple[str, str], float] = {}
     for stage, seconds in timings.items():
         if not math.isfinite(seconds) or seconds < 0:
             continue
-        s = _label(stage)
-        for le in STAGE_BUCKETS:
-            if seconds <= le:
-                out[(f"{STAGE}_bucket", f'stage="{s}",le="{le}"')] = 1.0
-        out[(f"{STAGE}_bucket", f'stage="{s}",le="+Inf"')] = 1.0
-        out[(f"{STAGE}_sum", f'stage="{s}"')] = seconds
-        out[(f"{STAGE}_count", f'stage="{s}"')] = 1.0
+        le = next((f"{b}" for b in STAGE_BUCKETS if seconds <= b), "+Inf")
+        out[(f"{STAGE}_bucket", f'stage="{_label(stage)}",le="{le}"')] = 1.0
+        out[(f"{STAGE}_sum", f'stage="{_label(stage)}"')] = seconds
     return out
+
+
+def _stage_histogram(counters: Mapping[tuple[str, str], float]) -> list[str]:
+    buckets: dict[str, dict[str, float]] = {}
+    sums: dict[str, float] = {}
+    for (name, labels), value in counters.items():
+        if name == f"{STAGE}_bucket":
+            stage, _, le = labels.partition(',le="')
+            buckets.setdefault(stage, {})[le.rstrip('"')] = value
+        elif name == f"{STAGE}_sum":
+            sums[labels] = value
+    lines = []
+    for stage in sorted(buckets):
+        running = 0.0
+        for le in [*(f"{b}" for b in STAGE_BUCKETS), "+Inf"]:
+            running += buckets[stage].get(le, 0.0)
+            lines.append(f'{STAGE}_bucket{{{stage},le="{le}"}} {_num(running)}')
+        lines.append(f"{STAGE}_sum{{{stage}}} {_num(sums.get(stage, 0.0))}")
+        lines.append(f"{STAGE}_count{{{stage}}} {_num(running)}")
+    return lines
 
 
 def finished_increment(status: str, code: str | None) -> dict[tuple[str, str], float]:
@@ -52,18 +73,12 @@ def render(jobs_by_status: Mapping[str, int], queue_depth: int, counters: Mappin
     }
     for family, (kind, help_text) in families.items():
         lines += [f"# HELP {family} {help_text}", f"# TYPE {family} {kind}"]
-        if kind == "counter" and not any(name == family for name, _ in counters):
+        if kind == "histogram":
+            lines += _stage_histogram(counters)
+            continue
+        samples = sorted((labels, value) for (name, labels), value in counters.items() if name == family)
+        lines += [f"{family}{{{labels}}} {_num(value)}" if labels else f"{family} {_num(value)}"
+                  for labels, value in samples]
+        if not samples:
             lines.append(f"{family} 0")
-        for (name, labels), value in sorted(counters.items(), key=_sample_order):
-            if name == family or (kind == "histogram" and name.startswith(family + "_")):
-                lines.append(f"{name}{{{labels}}} {value:g}" if labels else f"{name} {value:g}")
     return "\n".join(lines) + "\n"
-
-
-def _sample_order(item: tuple[tuple[str, str], float]) -> tuple:
-    (name, labels), _ = item
-    # Buckets in increasing le within a stage, then _sum and _count (as Prometheus lists them).
-    stage, _, le = labels.partition(',le="')
-    le_value = math.inf if le.startswith("+Inf") else float(le.rstrip('"')) if le else math.inf
-    kind = {"_bucket": 0, "_sum": 1, "_count": 2}.get(name[name.rfind("_"):], 0)
-    return (stage, kind, le_value, name)

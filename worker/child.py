@@ -11,7 +11,7 @@ It limits its own address space (``RLIMIT_AS``) first, dies with its parent
 The supervisor (``worker.executor``) turns a silent death into ``worker_crash`` and a
 run past the wall clock into ``timeout``. This module imports nothing heavy at top level:
 the supervisor pickles a reference to :func:`run_child`, and the forkserver preloads
-``worker.repair.pipeline``.
+the pipeline (``worker.preload``).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from typing import Any
 
 MEMORY_EXIT = 86  # exit status after a MemoryError the child could not report
 
-PRELOAD = ["worker.repair.pipeline"]
+PRELOAD = ["worker.preload"]  # the pipeline, warmed up once (see worker.preload)
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,25 @@ class ChildSpec:
     memory_limit_bytes: int
     delay_s: float = 0.0
     nice: int = 0
+
+
+# Parallelism comes from concurrent jobs; keep each repair's numeric libraries single-threaded.
+_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def start_forkserver() -> None:
+    """Start the forkserver that forks repair processes, preloading the pipeline (idempotent).
+
+    Called as early as a worker starts, so that the pipeline's imports in the forkserver
+    overlap the worker's own.
+    """
+    import multiprocessing
+    from multiprocessing import forkserver
+
+    for name in _THREAD_ENV:
+        os.environ.setdefault(name, "1")
+    multiprocessing.get_context("forkserver").set_forkserver_preload(PRELOAD)
+    forkserver.ensure_running()
 
 
 def warm_up() -> None:

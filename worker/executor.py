@@ -27,7 +27,6 @@ import signal
 import socket
 import threading
 import time
-from multiprocessing import forkserver
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
@@ -41,7 +40,7 @@ from app.store import JobRecord, JobStore, Outcome, Reaped
 from worker.repair.report import RepairReport
 
 from .callbacks import deliver_callback
-from .child import MEMORY_EXIT, PRELOAD, ChildSpec, run_child, warm_up
+from .child import MEMORY_EXIT, ChildSpec, run_child, start_forkserver, warm_up
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +61,6 @@ class JobExecutor:
         self.queue = queue
         self.worker_id = f"{socket.gethostname()}:{os.getpid()}"
         self._ctx = multiprocessing.get_context("forkserver")
-        self._ctx.set_forkserver_preload(PRELOAD)
         self._stopping = threading.Event()
         self._children: dict[str, multiprocessing.process.BaseProcess] = {}
         self._lock = threading.Lock()
@@ -73,7 +71,7 @@ class JobExecutor:
     def start(self) -> None:
         """Start the forkserver and wait until it has imported the pipeline (a first repair
         process must not spend its job's lease on that), then the reaper thread."""
-        forkserver.ensure_running()
+        start_forkserver()
         warm = self._ctx.Process(target=warm_up, name="printprep-warm-up")
         warm.start()
         warm.join()
@@ -154,6 +152,7 @@ class JobExecutor:
             delay_s=s.child_delay_s,
             nice=s.job_nice,
         )
+        start_forkserver()  # no-op once running (tests may run jobs without start())
         receiver, sender = self._ctx.Pipe(duplex=False)
         proc = self._ctx.Process(target=run_child, args=(spec, sender), name=f"repair-{rec.id[:8]}")
         started = time.monotonic()

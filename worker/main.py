@@ -7,7 +7,6 @@
 from __future__ import annotations
 
 import logging
-import os
 import threading
 
 from huey.consumer import Consumer
@@ -20,10 +19,6 @@ from app.store import SqlJobStore, open_store
 from .executor import JobExecutor
 
 log = logging.getLogger(__name__)
-
-# Parallelism comes from concurrent jobs; keep each repair's numeric libraries single-threaded.
-_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
 
 class _Consumer(Consumer):
     """Huey's consumer, stopping our executor first (so running jobs are handed back) and
@@ -44,8 +39,6 @@ class _Consumer(Consumer):
 
 class Worker:
     def __init__(self, settings: Settings):
-        for name in _THREAD_ENV:
-            os.environ.setdefault(name, "1")
         self.settings = settings
         self.blobs = BlobStore(settings.data_dir)
         self.blobs.ensure()
@@ -58,12 +51,16 @@ class Worker:
             initial_delay=0.05, backoff=1.5, max_delay=0.5, check_worker_health=True, health_check_interval=5,
         )
 
-    def start(self) -> None:
+    def _prepare(self) -> None:
         self.executor.start()
         self.executor.reap()  # jobs a previous, dead worker left running
-        self.consumer.start()
         log.info("worker %s: %d slot(s), queue %s, store %s", self.executor.worker_id, self.settings.workers,
                  self.settings.queue_url or "sqlite", self.store.engine.url.render_as_string(hide_password=True))
+
+    def start(self) -> None:
+        """Run in background threads (tests); :meth:`stop` ends them."""
+        self._prepare()
+        self.consumer.start()
 
     def stop(self) -> None:
         self.consumer.stop(graceful=True)
@@ -72,8 +69,7 @@ class Worker:
 
     def run(self) -> None:
         """Run until SIGINT/SIGTERM (huey's consumer loop), then hand running jobs back."""
-        self.executor.start()
-        self.executor.reap()
+        self._prepare()
         try:
             self.consumer.run()
         finally:

@@ -69,6 +69,9 @@ def _cmd_api(args: argparse.Namespace) -> int:
 
 
 def _cmd_worker(args: argparse.Namespace) -> int:
+    from worker.child import start_forkserver
+
+    start_forkserver()  # its pipeline imports overlap ours
     settings = _settings(args)
     _logging(settings.log_level)
     from worker.main import run_worker

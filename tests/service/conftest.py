@@ -143,19 +143,24 @@ def settings_env(settings: Settings) -> dict[str, str]:
 
 
 class Service:
-    """API and workers as real processes, started and stopped by the test."""
+    """An API (uvicorn in a thread of the test process: real HTTP, no interpreter start) and
+    workers as real processes, started, killed and stopped by the test."""
 
     def __init__(self, settings: Settings, tmp_path: Path):
         self.settings = settings
         self.tmp_path = tmp_path
         self.url = f"http://127.0.0.1:{settings.port}"
+        self.api: ApiThread | None = None
         self.procs: list[Proc] = []
 
-    def start_api(self) -> Proc:
-        proc = Proc(["api"], self.settings, self.tmp_path / f"api-{len(self.procs)}.log")
-        self.procs.append(proc)
-        wait_until(lambda: _answers(self.url + "/readyz"), 60, f"API at {self.url}", proc)
-        return proc
+    def start_api(self) -> ApiThread:
+        self.api = ApiThread(self.settings).__enter__()
+        return self.api
+
+    def stop_api(self) -> None:
+        if self.api is not None:
+            self.api.__exit__()
+            self.api = None
 
     def start_worker(self, **overrides: object) -> Proc:
         settings = self.settings.model_copy(update=overrides)
@@ -163,19 +168,18 @@ class Service:
         self.procs.append(proc)
         return proc
 
+    @staticmethod
+    def wait_worker_ready(proc: Proc, timeout: float = 120) -> None:
+        """Until the worker has preloaded the pipeline and consumes the queue (its log says so)."""
+        wait_until(lambda: "slot(s), queue" in proc.log(), timeout, "worker ready", proc)
+
     def stop(self) -> None:
         for proc in reversed(self.procs):
             proc.stop()
+        self.stop_api()
 
     def logs(self) -> str:
         return "\n".join(f"--- {p.log_path.name}\n{p.log()[-4000:]}" for p in self.procs)
-
-
-def _answers(url: str) -> bool:
-    try:
-        return httpx.get(url, timeout=2).status_code == 200
-    except httpx.HTTPError:
-        return False
 
 
 def wait_until(predicate: Callable[[], object], timeout: float, what: str, proc: Proc | None = None) -> object:

@@ -70,9 +70,9 @@ def test_job_over_its_time_limit_fails_with_timeout_and_the_worker_goes_on(servi
 
 
 def test_restarts_lose_no_queued_or_running_job(service: Service, http):
-    api = service.start_api()
+    service.start_api()
     queued = [submit(http) for _ in range(3)]
-    api.stop()
+    service.stop_api()
     service.start_api()  # the API restarted; its jobs are still queued
     assert [status_of(http, j)["status"] for j in queued] == ["queued"] * 3
     slow = service.start_worker(child_delay_s=60.0)

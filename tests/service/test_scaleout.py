@@ -19,12 +19,14 @@ pytestmark = pytest.mark.scaleout
 def test_two_workers_on_postgres_and_redis_do_every_job_exactly_once(make_settings, tmp_path, pg_schema,
                                                                       redis_queue):
     (pg_url, schema), (redis_url, name) = pg_schema, redis_queue
-    settings = make_settings(database_url=pg_url, database_schema=schema, queue_url=redis_url, queue_name=name,
-                             child_delay_s=0.2)
+    settings = make_settings(database_url=pg_url, database_schema=schema, queue_url=redis_url,
+                             queue_name=name)
     service = Service(settings, tmp_path)
     try:
         service.start_api()
         workers = [service.start_worker(), service.start_worker()]
+        for w in workers:
+            service.wait_worker_ready(w)
         bodies = [cube_stl(4.0 + i) if i % 2 else cracked_cube_stl(seed=i, n=2) for i in range(20)]
         with httpx.Client(base_url=service.url, timeout=60) as client:
             with ThreadPoolExecutor(max_workers=8) as pool:

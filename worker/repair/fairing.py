@@ -28,7 +28,7 @@ _VERTICES_PER_SIGMA2 = 1.15
 # A triangle is split only if its area exceeds this·σ² (an equilateral one at Liepa's threshold has 0.65).
 _MIN_SPLIT_AREA = 0.3
 # Swap passes after each split round (the last round relaxes up to max_relax_passes).
-_ROUND_RELAX_PASSES = 30
+_ROUND_RELAX_PASSES = 100
 # Aim σ-scaling at this share of the vertex cap: the transition at the loop adds some.
 _BUDGET_FILL = 0.7
 
@@ -97,7 +97,10 @@ def refine_patch(
         )
         pts = np.concatenate([pts, centroid[split]])
         sig = np.concatenate([sig, sig_c[split]])
-        tris = _relax(pts, tris, fixed_keys, _ROUND_RELAX_PASSES)
+        # Liepa relaxes the edges of the split triangles; swaps then spread from there
+        tris = _relax(
+            pts, tris, fixed_keys, _ROUND_RELAX_PASSES, faces=np.arange(len(tris) - 3 * len(split), len(tris))
+        )
     return pts, _relax(pts, tris, fixed_keys, max_relax_passes)
 
 
@@ -143,20 +146,54 @@ def _twins(tris: np.ndarray) -> np.ndarray:
     return twin, sorted_key
 
 
-def _relax(pts: np.ndarray, tris: np.ndarray, fixed_keys: np.ndarray, max_passes: int) -> np.ndarray:
+def _contains(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    if len(sorted_keys) == 0:
+        return np.zeros(len(keys), dtype=bool)
+    j = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
+    return sorted_keys[j] == keys
+
+
+def _retwin(tris: np.ndarray, twin: np.ndarray, inner: np.ndarray, outer: np.ndarray) -> None:
+    """Re-pair half-edges ``inner`` (of changed faces) among themselves and ``outer`` (their
+    old partners outside the changed faces), in place."""
+    h = np.concatenate([inner, outer])
+    f, slot = np.divmod(h, 3)
+    a, b = tris[f, slot], tris[f, (slot + 1) % 3]
+    key = np.minimum(a, b) * _KEY + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    twin[inner] = -1
+    pair = np.nonzero(sk[1:] == sk[:-1])[0]
+    twin[h[order[pair]]] = h[order[pair + 1]]
+    twin[h[order[pair + 1]]] = h[order[pair]]
+
+
+def _relax(
+    pts: np.ndarray,
+    tris: np.ndarray,
+    fixed_keys: np.ndarray,
+    max_passes: int,
+    faces: np.ndarray | None = None,
+) -> np.ndarray:
     """Swap interior edges whose opposite angles sum to more than π (Lawson's Delaunay flips).
 
-    The first pass looks at every interior edge, later ones only at the four edges around
-    each swap just made. A pass swaps edges whose quads (and the faces around them) are
-    pairwise disjoint, so the twin table can be patched in place. An edge is swapped only if
+    The first pass looks at every interior edge (or those of ``faces``), later ones only at the
+    edges of the faces just changed and at swaps still waiting. A pass swaps edges whose
+    quads are pairwise disjoint and re-pairs only the half-edges it touched. An edge is swapped only if
     the new edge does not exist yet and neither new triangle folds over.
     """
     tris = tris.copy()
     nt = len(tris)
     twin, edge_keys = _twins(tris)
     known = np.sort(np.concatenate([edge_keys, fixed_keys])) if len(fixed_keys) else edge_keys
-    created: list[np.ndarray] = []
-    h1 = np.nonzero(twin > np.arange(len(twin)))[0]
+    created = np.empty(0, dtype=np.int64)  # keys of edges made by swaps here
+    mark = np.zeros(nt, dtype=bool)
+    if faces is None:
+        h1 = np.nonzero(twin > np.arange(len(twin)))[0]
+    else:
+        h = (3 * np.asarray(faces)[:, None] + np.arange(3)).ravel()
+        h = h[twin[h] >= 0]
+        h1 = np.unique(np.minimum(h, twin[h]))
     for _ in range(max_passes):
         if len(h1) == 0:
             break
@@ -176,38 +213,37 @@ def _relax(pts: np.ndarray, tris: np.ndarray, fixed_keys: np.ndarray, max_passes
             & (_dot(_cross(pa - pc, pd - pc), n_old) > 0)
         )
         sel = np.nonzero(ok)[0]
-        j = np.minimum(np.searchsorted(known, new_key[sel]), len(known) - 1)
-        sel = sel[known[j] != new_key[sel]]
-        if created and len(sel):
-            sel = sel[~np.isin(new_key[sel], np.concatenate(created))]
+        new = new_key[sel]
+        sel = sel[~(_contains(known, new) | _contains(created, new))]
         if len(sel) == 0:
             break
-        # outer half-edges of each quad: B→C, C→A (face 1), A→D, D→B (face 2), and their twins
-        hbc, hca = 3 * f1 + (s1 + 1) % 3, 3 * f1 + (s1 + 2) % 3
-        had, hdb = 3 * f2 + (s2 + 1) % 3, 3 * f2 + (s2 + 2) % 3
-        around = np.stack(
-            [f1, f2, *(np.where(twin[h] >= 0, twin[h] // 3, f1) for h in (hbc, hca, had, hdb))], 1
-        )
-        sel = sel[np.argsort(-excess[sel], kind="stable")]
-        rank = np.arange(len(sel))
-        first = np.full(nt, len(sel))
-        np.minimum.at(first, around[sel].ravel(), np.repeat(rank, 6))
-        sel = sel[(first[around[sel]] == rank[:, None]).all(axis=1)]
-        sel = sel[np.unique(new_key[sel], return_index=True)[1]]
+        # one swap per face and pass: take swaps by decreasing excess, skipping faces taken
+        flippable = sel[np.argsort(-excess[sel], kind="stable")]
+        rank = np.arange(len(flippable))
+        first = np.full(nt, len(flippable))
+        np.minimum.at(first, f1[flippable], rank)
+        np.minimum.at(first, f2[flippable], rank)
+        chosen = (first[f1[flippable]] == rank) & (first[f2[flippable]] == rank)
+        taken = np.nonzero(chosen)[0]
+        _, once = np.unique(new_key[flippable[taken]], return_index=True)
+        twice = np.ones(len(taken), dtype=bool)
+        twice[once] = False
+        chosen[taken[twice]] = False  # two swaps making the same edge: keep the first
+        sel = flippable[chosen]
+        waiting = h1[flippable[~chosen]]  # still to swap; checked again next pass
 
-        F1, F2 = f1[sel], f2[sel]
-        outer = [twin[h[sel]] for h in (hdb, hbc, hca, had)]
-        tris[F1] = np.stack([D[sel], B[sel], C[sel]], axis=1)  # D→B, B→C, C→D
-        tris[F2] = np.stack([C[sel], A[sel], D[sel]], axis=1)  # C→A, A→D, D→C
-        new_pos = [3 * F1, 3 * F1 + 1, 3 * F2, 3 * F2 + 1]
-        for pos, t in zip(new_pos, outer, strict=True):
-            twin[pos] = t
-            has = t >= 0
-            twin[t[has]] = pos[has]
-        twin[3 * F1 + 2] = 3 * F2 + 2
-        twin[3 * F2 + 2] = 3 * F1 + 2
-        created.append(new_key[sel])
-        nxt = np.concatenate(new_pos)
+        changed = np.concatenate([f1[sel], f2[sel]])
+        inner = (3 * changed[:, None] + np.arange(3)).ravel()  # half-edges of the swapped faces
+        outer = twin[inner]
+        outer = outer[outer >= 0]
+        mark[changed] = True
+        outer = outer[~mark[outer // 3]]
+        mark[changed] = False
+        tris[f1[sel]] = np.stack([D[sel], B[sel], C[sel]], axis=1)
+        tris[f2[sel]] = np.stack([C[sel], A[sel], D[sel]], axis=1)
+        _retwin(tris, twin, inner, outer)
+        created = np.sort(np.concatenate([created, new_key[sel]]))
+        nxt = np.concatenate([inner, waiting])
         nxt = nxt[twin[nxt] >= 0]
         h1 = np.unique(np.minimum(nxt, twin[nxt]))
     return tris

@@ -257,7 +257,7 @@ def test_match_side_test_keeps_a_thin_strip_open():
     r = match_border_portions(v, bl.loops, bl.loop_component, epsilon=0.15, discretization=0.1, faces=o.faces)
     assert r.candidates == ()
     r_no_faces = match_border_portions(v, bl.loops, bl.loop_component, epsilon=0.15, discretization=0.1)
-    assert len(r_no_faces.candidates) == 1  # without faces the strip looks like a slit
+    assert len(r_no_faces.candidates) >= 1  # without faces the strip looks like a slit
 
 
 def test_match_split_cylinder_caps_are_cyclic():

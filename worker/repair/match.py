@@ -112,7 +112,8 @@ class MatchResult:
     reports : one MatchReport per candidate (same order and id, accepted=True), then one
     per significant run rejected here (reason filled, ids k, k+1, ...).
     n_points : footprints over all loops; n_pairs : voting footprint pairs within ε;
-    n_peaks : vote peaks; n_small : runs dropped for too few votes.
+    n_peaks : vote peaks; n_small : runs dropped for too few votes (both rounds).
+    epsilon_wide : ε of the second round (= epsilon when it did not run).
     """
 
     candidates: tuple[Match, ...]
@@ -123,6 +124,7 @@ class MatchResult:
     n_small: int
     epsilon: float
     discretization: float
+    epsilon_wide: float
 
 
 def discretize_loops(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray],
@@ -209,6 +211,7 @@ def match_border_portions(
     min_score: float = 25.0,
     score_offset: float = 0.1,
     faces: np.ndarray | None = None,
+    wide_factor: float = 5.0,
 ) -> MatchResult:
     """Find candidate matches between border portions (§5.1–5.2).
 
@@ -219,6 +222,11 @@ def match_border_portions(
 
     Inverted matches are allowed anywhere; direct matches only between different
     components (accepting one means flipping one component, decided by ``select``).
+
+    A second round (beyond the paper) votes again with ε₂ = max(ε, wide_factor · s) — the
+    paper's ε/s ratio — among the footprints no first-round candidate covers: where two
+    tessellations of one curved edge differ by more than ε (a coarse chord against a fine
+    arc), but never competing with the clean first-round matches. wide_factor = 0: off.
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     loop_component = np.asarray(loop_component, dtype=np.int64)
@@ -226,29 +234,106 @@ def match_border_portions(
     fp = discretize_loops(vertices, loops, discretization)
     n = len(fp.points)
     K1 = max_mismatches + 1
-
-    def result(cands: tuple[Match, ...] = (), reports: tuple[MatchReport, ...] = (), n_pairs: int = 0,
-               n_peaks: int = 0, n_small: int = 0) -> MatchResult:
-        return MatchResult(cands, reports, n, n_pairs, n_peaks, n_small, epsilon, discretization)
-
     if n < 2:
-        return result()
+        return MatchResult((), (), n, 0, 0, 0, epsilon, discretization)
+    inward = inface_directions(vertices, faces, loops, fp) if faces is not None and len(faces) else None
+    th = (min_votes, min_score, score_offset, K1, discretization)
 
-    # ---- range search and votes (§5.2)
-    pairs = cKDTree(fp.points).query_pairs(epsilon, output_type="ndarray").astype(np.int64)
+    rounds = [_vote_and_extend(fp, np.ones(n, dtype=bool), epsilon, loop_component, inward, th)]
+    eps2 = max(epsilon, wide_factor * discretization)
+    if wide_factor > 0 and eps2 > epsilon:
+        free = ~rounds[0].covered(fp, K1)
+        if free.sum() >= 2:
+            rounds.append(_vote_and_extend(fp, free, eps2, loop_component, inward, th))
+
+    # ---- map back to original border vertices
+    candidates: list[Match] = []
+    reports: list[MatchReport] = []
+    rejected: list[tuple[_Runs, _Stats, int, str]] = []
+    for rd in rounds:
+        tr, st2 = rd.trimmed, rd.trimmed_stats
+        sel = np.flatnonzero(rd.final)
+        for r, (chain_a, chain_b, cyclic) in zip(sel.tolist(), tr.chains(sel, fp, loops, vertices, K1),
+                                                 strict=True):
+            if not cyclic and len(chain_a) + len(chain_b) < 3:
+                rejected.append((tr, st2, r, "covers fewer than two border edges"))
+                continue
+            a, b = tr.loop_a[r], tr.loop_b[r]
+            m = Match(
+                id=len(candidates), loop_a=int(a), loop_b=int(b), component_a=int(loop_component[a]),
+                component_b=int(loop_component[b]), inverted=bool(tr.inverted[r]), chain_a=chain_a,
+                chain_b=chain_b, cyclic=cyclic, score=float(st2.score[r]), points=int(st2.points[r]),
+                length=float(st2.length[r]), mean_gap=float(st2.mean_gap[r]), max_gap=float(st2.max_gap[r]),
+            )
+            candidates.append(m)
+            reports.append(_report(m.id, tr, st2, r, loop_component, True, None, m))
+        for r in np.flatnonzero(rd.sig & ~rd.survived).tolist():
+            rejected.append((rd.runs, rd.stats, r, "overlaps other candidates"))
+    for runs, st, r, why in rejected:
+        reports.append(_report(len(reports), runs, st, r, loop_component, False, why))
+    return MatchResult(tuple(candidates), tuple(reports), n, sum(rd.n_pairs for rd in rounds),
+                       sum(rd.n_peaks for rd in rounds), sum(rd.n_small for rd in rounds), epsilon,
+                       discretization, eps2 if len(rounds) > 1 else epsilon)
+
+
+@dataclass(frozen=True)
+class _Round:
+    """One voting round: runs before and after the overlap resolution, and which survive."""
+
+    runs: _Runs
+    stats: _Stats
+    sig: np.ndarray
+    trimmed: _Runs
+    trimmed_stats: _Stats
+    final: np.ndarray
+    survived: np.ndarray
+    n_pairs: int
+    n_peaks: int
+    n_small: int
+
+    @staticmethod
+    def empty(n_pairs: int = 0, n_peaks: int = 0) -> _Round:
+        e = _Entries(*(np.zeros(0, np.int64) for _ in range(6)), np.zeros(0))
+        z = np.zeros(0, np.int64)
+        runs = _Runs(e, z, z, z, np.zeros(0, bool), z)
+        st = _Stats(z, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
+        nb = np.zeros(0, bool)
+        return _Round(runs, st, nb, runs, st, nb, nb, n_pairs, n_peaks, 0)
+
+    def covered(self, fp: Footprints, K1: int) -> np.ndarray:
+        """(n,) bool: footprints inside the final candidates' spans, on either side."""
+        out = np.zeros(len(fp.points), dtype=bool)
+        tr = self.trimmed
+        sel = np.flatnonzero(self.final)
+        if len(sel) == 0:
+            return out
+        a0, aspan = tr.a_span(fp)
+        b0, bspan, _ = tr.b_span(fp, K1)
+        for loop, first, span in ((tr.loop_a, a0, aspan), (tr.loop_b, b0, bspan)):
+            lp, f0, sp = loop[sel], first[sel], span[sel]
+            idx = (np.repeat(f0, sp) + _ranges(sp)) % np.repeat(fp.count[lp], sp)
+            out[np.repeat(fp.offset[lp], sp) + idx] = True
+        return out
+
+
+def _vote_and_extend(fp: Footprints, free: np.ndarray, epsilon: float, loop_component: np.ndarray,
+                     inward: np.ndarray | None, th: tuple[int, float, float, int, float]) -> _Round:
+    """Votes among the ``free`` footprints (§5.2), peaks, runs, thresholds, overlaps."""
+    min_votes, min_score, score_offset, K1, s = th
+    ids = np.flatnonzero(free)
+    pairs = cKDTree(fp.points[ids]).query_pairs(epsilon, output_type="ndarray").astype(np.int64)
     if len(pairs) == 0:
-        return result()
-    p, q = pairs[:, 0], pairs[:, 1]
+        return _Round.empty()
+    p, q = ids[pairs[:, 0]], ids[pairs[:, 1]]
     la, lb = fp.loop[p], fp.loop[q]
     cos = np.einsum("ij,ij->i", fp.tangent[p], fp.tangent[q])
     inverted = cos < -TANGENT_COS
     keep = inverted | ((cos > TANGENT_COS) & (loop_component[la] != loop_component[lb]))
-    if faces is not None and len(faces):
-        inward = inface_directions(vertices, faces, loops, fp)
+    if inward is not None:
         d = fp.points[q] - fp.points[p]
         dn = np.linalg.norm(d, axis=1) * SIDE_COS
         keep &= (np.einsum("ij,ij->i", d, inward[p]) <= dn) & (-np.einsum("ij,ij->i", d, inward[q]) <= dn)
-        min_arc = 1.5 * discretization
+        min_arc = 1.5 * s
     else:
         min_arc = _SAME_LOOP_ARC_EPS * epsilon
     nq = fp.count[la]
@@ -257,7 +342,7 @@ def match_border_portions(
     p, q, inverted = p[keep], q[keep], inverted[keep]
     n_pairs = len(p)
     if n_pairs == 0:
-        return result()
+        return _Round.empty()
     # loop a < loop b (pairs within one loop are only inverted: their shift i + j is
     # symmetric, and they are oriented per peak below)
     swap = fp.loop[p] > fp.loop[q]
@@ -268,10 +353,10 @@ def match_border_portions(
     shift = np.where(inverted, (i + j) % nb, (j - i) % nb)
     dist = np.linalg.norm(fp.points[p] - fp.points[q], axis=1)
 
-    nloops = len(loops)
-    group = (la * nloops + lb) * 2 + inverted
+    nloops = len(fp.count)
+    _, group = np.unique((la * nloops + lb) * 2 + inverted, return_inverse=True)
     maxn = int(fp.count.max()) + 1
-    ukey, kinv, kcnt = np.unique(group * maxn + shift, return_inverse=True, return_counts=True)
+    ukey, kinv, kcnt = np.unique(group.reshape(-1) * maxn + shift, return_inverse=True, return_counts=True)
     kinv = kinv.reshape(-1)
     ugroup, ushift = ukey // maxn, ukey % maxn
     # vote peaks: runs of (nearly) adjacent shift bins of one group, cyclic in the shift
@@ -279,7 +364,9 @@ def match_border_portions(
     peak = np.cumsum(newg | np.r_[True, ushift[1:] - ushift[:-1] > 1 + _PEAK_BIN_GAP]) - 1
     gs = np.flatnonzero(newg)
     ge = np.r_[gs[1:], len(ukey)] - 1
-    g_nb = fp.count[(ugroup[gs] // 2) % nloops]
+    first_pair = np.zeros(len(ukey), dtype=np.int64)
+    first_pair[kinv] = np.arange(len(kinv))
+    g_nb = nb[first_pair[gs]]
     wrap = (peak[gs] != peak[ge]) & (ushift[gs] + g_nb - ushift[ge] <= 1 + _PEAK_BIN_GAP)
     relabel = np.arange(peak[-1] + 1)
     relabel[peak[ge[wrap]]] = peak[gs[wrap]]
@@ -289,7 +376,7 @@ def match_border_portions(
     pair_peak = peak[kinv]
     good = peak_votes[pair_peak] > min_votes
     if not good.any():
-        return result(n_pairs=n_pairs, n_peaks=n_peaks)
+        return _Round.empty(n_pairs, n_peaks)
     # a self-match i + j ≡ c folds the loop onto itself about the points i = c/2 and
     # c/2 + n/2: see each pair once, from the half (c/2, c/2 + n/2), with c the peak's
     # strongest shift (one fold reference per peak, whatever the drift of its bins)
@@ -316,34 +403,10 @@ def match_border_portions(
     ok = runs.claim_greedy(sig, st.score, fp, K1)
     trimmed = runs.resplit(ok, K1, fp)
     st2 = trimmed.stats(score_offset, fp)
-    sig2 = (st2.points > min_votes) & (st2.score > min_score)
+    final = (st2.points > min_votes) & (st2.score > min_score)
     survived = np.zeros(len(st.points), dtype=bool)
-    survived[trimmed.source[sig2]] = True
-
-    # ---- map back to original border vertices
-    chains = trimmed.chains(np.flatnonzero(sig2), fp, loops, vertices, K1)
-    candidates: list[Match] = []
-    reports: list[MatchReport] = []
-    lost: list[int] = []
-    for r, (chain_a, chain_b, cyclic) in zip(np.flatnonzero(sig2).tolist(), chains, strict=True):
-        if not cyclic and len(chain_a) + len(chain_b) < 3:
-            lost.append(r)
-            continue
-        a, b = trimmed.loop_a[r], trimmed.loop_b[r]
-        m = Match(
-            id=len(candidates), loop_a=int(a), loop_b=int(b), component_a=int(loop_component[a]),
-            component_b=int(loop_component[b]), inverted=bool(trimmed.inverted[r]), chain_a=chain_a,
-            chain_b=chain_b, cyclic=cyclic, score=float(st2.score[r]), points=int(st2.points[r]),
-            length=float(st2.length[r]), mean_gap=float(st2.mean_gap[r]), max_gap=float(st2.max_gap[r]),
-        )
-        candidates.append(m)
-        reports.append(_report(m.id, trimmed, st2, r, loop_component, True, None, m))
-    for r in np.flatnonzero(sig & ~survived).tolist():
-        reports.append(_report(len(reports), runs, st, r, loop_component, False, "overlaps other candidates"))
-    for r in lost:
-        reports.append(_report(len(reports), trimmed, st2, r, loop_component, False,
-                               "covers fewer than two border edges"))
-    return result(tuple(candidates), tuple(reports), n_pairs, n_peaks, n_small)
+    survived[trimmed.source[final]] = True
+    return _Round(runs, st, sig, trimmed, st2, final, survived, n_pairs, n_peaks, n_small)
 
 
 def _report(rid: int, runs: _Runs, st: _Stats, r: int, loop_component: np.ndarray, accepted: bool,

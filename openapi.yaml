@@ -692,6 +692,7 @@ components:
           - dp
           - dp_split
           - dp_refined_faired
+          - centre_fan
           - degenerate
           title: Method
           default: dp

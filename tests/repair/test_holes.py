@@ -82,12 +82,14 @@ def border_loops(faces: np.ndarray) -> list[np.ndarray]:
 
 def assert_closed_consistent(faces: np.ndarray) -> None:
     """Every directed edge exactly once and its reverse exactly once: watertight, one winding."""
+    n = int(faces.max()) + 1
     half = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    uniq, counts = np.unique(half, axis=0, return_counts=True)
-    assert counts.max() == 1, "a directed edge is used twice (inconsistent winding or non-manifold)"
-    present = set(map(tuple, uniq.tolist()))
-    missing = [e for e in present if (e[1], e[0]) not in present]
-    assert not missing, f"{len(missing)} border edges left"
+    key = np.sort(half[:, 0] * n + half[:, 1])
+    assert (key[1:] != key[:-1]).all(), "a directed edge is used twice (inconsistent winding or non-manifold)"
+    rev = half[:, 1] * n + half[:, 0]
+    j = np.minimum(np.searchsorted(key, rev), len(key) - 1)
+    missing = int((key[j] != rev).sum())
+    assert missing == 0, f"{missing} border edges left"
 
 
 def volume(v: np.ndarray, f: np.ndarray) -> float:

@@ -130,6 +130,7 @@ def _min_weight_batch(
         c_end = np.zeros((h, n, n), dtype=np.int64)
     buf = np.empty(h * n * n)
     tmp = np.empty(h * n * n)
+    rows_h, cols_n = np.arange(h)[:, None], np.arange(n)[None, :]
     # 0/0 edge ratios (coincident points) become the cap through fmin
     with np.errstate(divide="ignore", invalid="ignore"):
         for d in range(2, n):
@@ -161,7 +162,7 @@ def _min_weight_batch(
                 cand[count != cmin[:, None, :]] = np.inf
                 c_start[:, d, :cols] = c_end[:, d, d:] = cmin + bad_start[:, d, :cols]
             j = np.argmin(cand, axis=1)  # (h, cols)
-            best = np.take_along_axis(cand, j[:, None, :], axis=1)[:, 0, :]
+            best = cand[rows_h, j, cols_n[:, :cols]]
             best += w_perimeter * len_start[:, d, :cols]
             acc_start[:, d, :cols] += best
             acc_end[:, d, d:] += best

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .match import SIDE_COS, TANGENT_COS, discretize_loops, inface_directions
+from .match import TANGENT_COS, discretize_loops, inface_directions, side_ok
 from .report import EpsilonEstimate
 
 _FLOOR_STEPS = 1.5  # floor = 1.5 s
@@ -66,9 +66,7 @@ def estimate_epsilon(
     ok = (cos < -TANGENT_COS) | ((cos > TANGENT_COS) & cross)
     if faces is not None and len(faces):
         inward = inface_directions(np.asarray(vertices, dtype=np.float64), faces, loops, fp)
-        v = fp.points[qj] - fp.points[qi]
-        lim = d * SIDE_COS
-        ok &= (np.einsum("ij,ij->i", v, inward[qi]) <= lim) & (-np.einsum("ij,ij->i", v, inward[qj]) <= lim)
+        ok &= side_ok(fp, inward, qi, qj, s)
         min_arc = 1.5 * s
     else:
         min_arc = 2.0 * cap

@@ -43,8 +43,10 @@ from .report import MatchReport
 # |cos| of the tangent angle above which a pair votes (60°): below it the two footprints
 # do not run along each other (typically a crack junction) and the pair does not vote.
 TANGENT_COS = 0.5
-# side test: a pair is refused when the partner lies within 60° of the in-face direction
+# side test: a pair is refused when, across the border (tangent removed), the partner lies
+# within 60° of the in-face direction and more than a quarter step into the face
 SIDE_COS = 0.5
+_SIDE_TOL_STEPS = 0.25
 # without the side test, same-loop footprints closer than this many ε along the loop
 # are neighbours around a hairpin, not two sides of a crack
 _SAME_LOOP_ARC_EPS = 2.0
@@ -199,6 +201,23 @@ def inface_directions(vertices: np.ndarray, faces: np.ndarray, loops: list[np.nd
     return np.where(ok[:, None], w / np.where(wn > 0, wn, 1.0)[:, None], 0.0)
 
 
+def side_ok(fp: Footprints, inward: np.ndarray, p: np.ndarray, q: np.ndarray, s: float) -> np.ndarray:
+    """(k,) bool for footprint pairs (p, q): each lies outside the other's face, across
+    the border. The offset to the partner, less its component along the border tangent,
+    must not point into the face (within 60° of the in-face direction, by more than s/4):
+    the two sides of a crack face away from each other (or are collinear, T-junctions);
+    the two edges of an acute face corner, or of a face strip thinner than ε, face each
+    other and must not be sewn."""
+    d = fp.points[q] - fp.points[p]
+    tol = _SIDE_TOL_STEPS * s
+
+    def away(x: np.ndarray, t: np.ndarray, w: np.ndarray) -> np.ndarray:
+        x = x - np.einsum("ij,ij->i", x, t)[:, None] * t
+        return np.einsum("ij,ij->i", x, w) <= np.maximum(tol, SIDE_COS * np.linalg.norm(x, axis=1))
+
+    return away(d, fp.tangent[p], inward[p]) & away(-d, fp.tangent[q], inward[q])
+
+
 def match_border_portions(
     vertices: np.ndarray,
     loops: tuple[np.ndarray, ...] | list[np.ndarray],
@@ -330,9 +349,7 @@ def _vote_and_extend(fp: Footprints, free: np.ndarray, epsilon: float, loop_comp
     inverted = cos < -TANGENT_COS
     keep = inverted | ((cos > TANGENT_COS) & (loop_component[la] != loop_component[lb]))
     if inward is not None:
-        d = fp.points[q] - fp.points[p]
-        dn = np.linalg.norm(d, axis=1) * SIDE_COS
-        keep &= (np.einsum("ij,ij->i", d, inward[p]) <= dn) & (-np.einsum("ij,ij->i", d, inward[q]) <= dn)
+        keep &= side_ok(fp, inward, p, q, s)
         min_arc = 1.5 * s
     else:
         min_arc = _SAME_LOOP_ARC_EPS * epsilon

@@ -43,23 +43,25 @@ def clean_scaling(runner: harness.Runner, quick: bool) -> str:
     stages: list[str] = []
     for run in runs:
         stages += [k for k in run.report.get("timings", {}) if k != "total" and k not in stages]
-    rows, totals, walls = [], [], []
+    rows, totals, walls, cpus = [], [], [], []
     for mesh, run in zip(cases, runs, strict=True):
         timings = run.report.get("timings", {})
         total = timings.get("total", float("nan"))
         totals.append(total)
         walls.append(run.wall if run.ok else float("nan"))
+        cpus.append(run.cpu if run.ok else float("nan"))
         rows.append([f"{mesh.triangles:,}", *[harness.fmt(timings.get(k, float("nan")), 3) for k in stages],
                      harness.fmt(total, 3), harness.fmt(total / mesh.triangles * 1e6, 2),
-                     harness.fmt(run.wall), harness.fmt(run.peak_rss_mb, 0),
+                     harness.fmt(run.wall), harness.fmt(run.cpu), harness.fmt(run.peak_rss_mb, 0),
                      harness.fmt(run.peak_rss_mb * 1024 / mesh.triangles, 2),
                      str(run.report.get("status", "?")) if run.ok else (run.error or f"exit {run.returncode}")])
-    headers = ["triangles", *[f"{k} s" for k in stages], "total s", "us/tri", "wall s", "RSS MB", "KB/tri",
+    headers = ["triangles", *[f"{k} s" for k in stages], "total s", "us/tri", "wall s", "CPU s", "RSS MB", "KB/tri",
                "status"]
     tris = [float(m.triangles) for m in cases]
     fits = [f"{k} {exponent(tris, [r.report.get('timings', {}).get(k, float('nan')) for r in runs])}"
             for k in stages]
-    note = (f"exponent b (time ~ triangles^b): total {exponent(tris, totals)}, wall {exponent(tris, walls)}"
+    note = (f"exponent b (time ~ triangles^b): total {exponent(tris, totals)}, wall {exponent(tris, walls)}, "
+            f"process CPU {exponent(tris, cpus)}"
             + (f"; per stage: {', '.join(fits)}" if fits else ""))
     title = "Scaling, clean tori (printprep repair, one process per size; stage times from the report)"
     return harness.table(headers, rows, title=title) + "\n" + note

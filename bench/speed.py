@@ -96,6 +96,7 @@ def crack_row(run: harness.Run, mesh: meshes.MeshFile) -> tuple[dict[str, str], 
         "us/pt": harness.fmt(msum / max(mesh.border_vertices, 1) * 1e6, 1),
         "total s": harness.fmt(timings.get("total", float("nan"))),
         "wall s": harness.fmt(run.wall),
+        "CPU s": harness.fmt(run.cpu),
         "RSS MB": harness.fmt(run.peak_rss_mb, 0),
         "status": (str(rep.get("status", "?")) if run.ok else (run.error or f"exit {run.returncode}")),
     }, msum

@@ -178,7 +178,7 @@ class Throughput:
                     key = view["status"] if not view["error"] else f"{view['status']}:{view['error']['code']}"
                     self.outcomes[key] = self.outcomes.get(key, 0) + 1
                     if view["status"] != "succeeded":
-                        self.failures.append(f"{name}: {key}")
+                        self.failures.append(f"{name}: {key}: {(view['error'] or {}).get('message', '')[:200]}")
                 c.delete(f"/v1/jobs/{job_id}")
 
     def run(self) -> threading.Thread:
@@ -255,7 +255,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--submitters", type=int, default=4, help="concurrent large-upload clients (default 4)")
     p.add_argument("--uploads", type=int, default=25, help="large uploads per submitter (default 25)")
     p.add_argument("--size-mb", type=float, default=10.0, help="large upload size, MB (default 10)")
+    p.add_argument("--wait-quiet", type=float, default=0, metavar="S",
+                   help="first wait up to S seconds for the 1-minute load average to fall below 1")
     args = p.parse_args(argv)
+    if args.wait_quiet:
+        deadline = time.monotonic() + args.wait_quiet
+        while os.getloadavg()[0] >= 1.0 and time.monotonic() < deadline:
+            time.sleep(5)
+    load_before = os.getloadavg()[0]
 
     corpus = load_corpus(args.corpus, args.jobs)
     big = uv_sphere_stl(int(args.size_mb * 1e6))
@@ -273,6 +280,7 @@ def main(argv: list[str] | None = None) -> int:
         still_busy = runner.is_alive()
         runner.join()
 
+    print(f"machine load average (1 min): {load_before:.2f} at start, {os.getloadavg()[0]:.2f} at end")
     elapsed = load.finished - load.started
     done = len(load.e2e)
     print(f"throughput: {done / elapsed * 60:.1f} jobs/min ({done} jobs in {elapsed:.1f} s; "

@@ -43,8 +43,8 @@ from .report import MatchReport
 # |cos| of the tangent angle above which a pair votes (60°): below it the two footprints
 # do not run along each other (typically a crack junction) and the pair does not vote.
 TANGENT_COS = 0.5
-# side test: a pair is refused when, across the border (tangent removed), the partner lies
-# within 60° of the in-face direction and more than a quarter step into the face
+# side test: a pair is refused when, across the border (tangent removed), each footprint
+# lies within 60° of the other's in-face direction and more than a quarter step into it
 SIDE_COS = 0.5
 _SIDE_TOL_STEPS = 0.25
 # without the side test, same-loop footprints closer than this many ε along the loop
@@ -202,20 +202,22 @@ def inface_directions(vertices: np.ndarray, faces: np.ndarray, loops: list[np.nd
 
 
 def side_ok(fp: Footprints, inward: np.ndarray, p: np.ndarray, q: np.ndarray, s: float) -> np.ndarray:
-    """(k,) bool for footprint pairs (p, q): each lies outside the other's face, across
-    the border. The offset to the partner, less its component along the border tangent,
-    must not point into the face (within 60° of the in-face direction, by more than s/4):
-    the two sides of a crack face away from each other (or are collinear, T-junctions);
-    the two edges of an acute face corner, or of a face strip thinner than ε, face each
-    other and must not be sewn."""
+    """(k,) bool for footprint pairs (p, q): False when each lies in front of the other's
+    face. Across the border (tangent component removed), the offset to the partner points
+    into the face — within 60° of the in-face direction and by more than s/4 — from BOTH
+    sides: the two edges of an acute face corner, or of a face strip thinner than ε, face
+    each other and must not be sewn. Two sides of a crack face away from each other (or
+    are collinear, T-junctions); one side may see the other in front of it where two
+    tessellations of a curved edge differ (a coarse chord against a fine arc) or jitter
+    makes them overlap, and that pair still votes."""
     d = fp.points[q] - fp.points[p]
     tol = _SIDE_TOL_STEPS * s
 
-    def away(x: np.ndarray, t: np.ndarray, w: np.ndarray) -> np.ndarray:
+    def facing(x: np.ndarray, t: np.ndarray, w: np.ndarray) -> np.ndarray:
         x = x - np.einsum("ij,ij->i", x, t)[:, None] * t
-        return np.einsum("ij,ij->i", x, w) <= np.maximum(tol, SIDE_COS * np.linalg.norm(x, axis=1))
+        return np.einsum("ij,ij->i", x, w) > np.maximum(tol, SIDE_COS * np.linalg.norm(x, axis=1))
 
-    return away(d, fp.tangent[p], inward[p]) & away(-d, fp.tangent[q], inward[q])
+    return ~(facing(d, fp.tangent[p], inward[p]) & facing(-d, fp.tangent[q], inward[q]))
 
 
 def match_border_portions(

@@ -156,6 +156,26 @@ def test_triangulate_polygon_min_weight_random_nonplanar_brute_force():
             assert abs(got - best) <= 1e-9 * best
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(4, 8), st.integers(0, 2**31), st.floats(0.1, 0.9))
+def test_triangulate_polygon_min_weight_forbidden_chords_match_brute_force(n, seed, density):
+    rng = np.random.default_rng(seed)
+    p = rng.normal(size=(n, 3))
+    pairs = [(i, k) for i in range(n) for k in range(i + 2, n) if (i, k) != (0, n - 1)]
+    forbidden = np.array([pq for pq in pairs if rng.random() < density], dtype=np.int64).reshape(-1, 2)
+    bad = set(map(tuple, forbidden.tolist()))
+
+    def clashes(tris):
+        return sum((i, k) in bad for t in tris for i, k in ((t[0], t[1]), (t[1], t[2]), (t[0], t[2])))
+
+    tris = triangulate_polygon_min_weight(p, PAPER_WEIGHTS, forbidden=forbidden)
+    assert_is_triangulation(tris, n)
+    got = (clashes(tris.tolist()), sum(weight(p, t) for t in tris))
+    best = min((clashes(tr), sum(weight(p, t) for t in tr)) for tr in all_triangulations(0, n - 1))
+    assert got[0] == best[0]
+    assert abs(got[1] - best[1]) <= 1e-9 * best[1]
+
+
 @pytest.mark.parametrize("weights", [(1.0, 0.0, 0.0), PAPER_WEIGHTS])
 def test_triangulate_polygon_min_weight_planar_convex_area(weights):
     rng = np.random.default_rng(3)
@@ -336,6 +356,28 @@ def test_fill_holes_avoids_existing_chord():
     tet = abs(np.linalg.det(v[1:] - v[0])) / 6
     assert abs(volume(r.vertices, r.faces)) == pytest.approx(tet)
     assert r.reports[0].note is None
+
+
+@pytest.mark.parametrize("seed", [0, 1, 3, 4, 9, 11])
+def test_fill_holes_jagged_caps_closed(seed):
+    """Caps cut by face centroids leave ragged borders: faces poking into the hole make many
+    loop chords existing edges, which the fill must not reuse."""
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=4)
+    v, f = np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces, dtype=np.int64)
+    rng = np.random.default_rng(seed)
+    centres = rng.normal(size=(4, 3))
+    centres /= np.linalg.norm(centres, axis=1)[:, None]
+    radii = rng.uniform(0.05, 0.5, 4)
+    centroid = v[f].mean(axis=1)
+    drop = (np.linalg.norm(centroid[:, None, :] - centres[None], axis=2) < radii).any(axis=1)
+    loops = border_loops(f[~drop])
+    r = fill_holes(v, f[~drop], loops)
+    assert_closed_consistent(r.faces)
+    assert all(rep.note is None or "duplicate" not in rep.note for rep in r.reports)
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=0.005)
+    assert (np.linalg.norm(r.vertices[len(v) :], axis=1) <= 1.002).all()  # no excursion past the surface
 
 
 def test_fill_holes_degenerate_loops():

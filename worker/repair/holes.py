@@ -3,17 +3,24 @@
 ``fill_holes`` closes every loop handed to it:
 
 1. Each loop is triangulated by Klincsek's dynamic programme (§6.2) with the paper's weight
-   F = 0.85·Area + 0.05·Perimeter + 0.10·R, R the largest/smallest edge ratio (§8).
-   Chords that already are mesh edges are avoided (lexicographically: fewest such chords
-   first, then least weight), so the fill creates no edge with three faces.
+   F = 0.85·Area + 0.05·Perimeter + 0.10·R, R the largest/smallest edge ratio (§8), traced
+   back without recursion. Chords that already are mesh edges are avoided (lexicographically:
+   fewest such chords first, then least weight) so the fill makes no edge with three faces;
+   when no triangulation avoids one, the note says so.
 2. A loop with more than ``max_dp_vertices`` vertices is first cut by chords between roughly
    opposite loop vertices until every piece is small enough (§7: the DP is O(n³) time,
-   O(n²) memory); each piece is triangulated on its own.
+   O(n²) memory); each piece is triangulated on its own (method ``"dp_split"``).
 3. A loop with at least ``fair_min_vertices`` vertices gets a patch that follows the
    surrounding surface (Liepa 2003, see ``fairing.py``): the DP triangles are refined to the
-   boundary edge length and the new interior vertices are moved to solve Δ²x = 0 with the
-   loop and its outer ring of neighbours fixed. Loop edges are never split, so the patch
-   boundary is exactly the loop and the mesh stays watertight.
+   loop's edge length (at most ``max_patch_vertices_per_loop_vertex``·l new vertices; beyond
+   that the target length grows) and the new vertices solve Δ²x = 0 with the loop and its
+   outer ring of neighbours fixed. Loop edges are never split, so the patch boundary is
+   exactly the loop and the mesh stays watertight (method ``"dp_refined_faired"``; the note
+   tells whether the loop was also split). A faired patch that leaves the loop's box by more
+   than half its diagonal, or a singular system, falls back to the refined unfaired patch.
+
+Small loops that share no vertex with another loop and have no existing chord are
+independent; they are triangulated together, one batched DP per loop size.
 
 Degenerate loops: consecutive repeated indices (a zero-length border edge) are dropped, with
 a note. A loop of fewer than three distinct vertices (a doubled edge a→b→a, whose two border
@@ -139,10 +146,10 @@ def _min_weight_batch(
             shape = (h, d - 1, cols)
             area = buf[: h * (d - 1) * cols].reshape(shape)
             t = tmp[: h * (d - 1) * cols].reshape(shape)
-            for a, (c, c_end) in enumerate(zip(comps, comps_end, strict=True)):
+            for a, (comp, comp_end) in enumerate(zip(comps, comps_end, strict=True)):
                 out = area if a == 0 else t
-                np.add(c[:, rows, :cols], c_end[:, rev, d:], out=out)
-                out -= c[:, d, None, :cols]
+                np.add(comp[:, rows, :cols], comp_end[:, rev, d:], out=out)
+                out -= comp[:, d, None, :cols]
                 np.square(out, out=out)
                 if a:
                     area += t
@@ -211,8 +218,8 @@ def fill_holes(
     if verts.ndim != 2 or verts.shape[1] != 3 or tris.ndim != 2 or tris.shape[1] != 3:
         raise InvalidMeshError("vertices must be (n, 3) and faces (m, 3)")
     nv = len(verts)
-    if max_dp_vertices < 4:
-        raise ValueError("max_dp_vertices must be at least 4")
+    if max_dp_vertices < 3:
+        raise ValueError("max_dp_vertices must be at least 3")
     clean = [np.asarray(loop, dtype=np.int64).ravel() for loop in loops]
     every = np.concatenate(clean) if clean else np.empty(0, dtype=np.int64)
     if len(every) and (every.min() < 0 or every.max() >= nv):
@@ -530,7 +537,7 @@ def _split_loop(pts: np.ndarray, existing: np.ndarray, max_dp: int) -> list[np.n
         cum = np.concatenate([[0.0], np.cumsum(seg)])
         total = cum[-1]
         starts = np.arange(p)
-        best = None
+        best = (np.inf, 0, p // 2)
         for h in sorted({p // 2, p // 2 - p // 8, p // 2 + p // 8}):
             ends = (starts + h) % p
             chord = np.linalg.norm(q[ends] - q, axis=1)
@@ -541,8 +548,8 @@ def _split_loop(pts: np.ndarray, existing: np.ndarray, max_dp: int) -> list[np.n
                 key = np.minimum(a, b) * n + np.maximum(a, b)
                 score = np.where(np.isin(key, existing_keys), np.inf, score)
             j = int(np.argmin(score))
-            if best is None or score[j] < best[0]:
-                best = (score[j], j, (j + h) % p)
+            if score[j] < best[0]:
+                best = (float(score[j]), j, (j + h) % p)
         _, i, k = best
         i, k = min(i, k), max(i, k)
         todo.append(piece[i : k + 1])

@@ -180,6 +180,12 @@ paths:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Service Unavailable
+        '507':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Insufficient Storage
       requestBody:
         required: true
         description: 'The mesh: a multipart form with a `file` part (options may be form fields too),

@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import time
 import uuid
 from pathlib import Path
 
@@ -58,6 +59,20 @@ class BlobStore:
 
     def delete_job(self, job_id: str) -> None:
         shutil.rmtree(self.job_dir(job_id), ignore_errors=True)
+
+    def clean_staging(self, older_than_s: float = 3600.0) -> int:
+        """Remove uploads left half-written by a process that died (other live APIs sharing the
+        volume are never that slow); returns how many."""
+        cutoff = time.time() - older_than_s
+        removed = 0
+        for path in self.staging.glob("*.part"):
+            try:
+                if path.stat().st_mtime < cutoff:
+                    path.unlink()
+                    removed += 1
+            except FileNotFoundError:
+                pass
+        return removed
 
     def probe(self) -> None:
         """Raise OSError unless the data dir takes a write (for /readyz)."""

@@ -25,7 +25,8 @@ responses themselves.
     │   └── NotAMesh             422 not_a_mesh  (and per-format codes: invalid_stl, invalid_3mf, invalid_obj,
     │                                            empty_mesh)
     ├── QueueFull                429 queue_full
-    └── Unavailable              503 unavailable
+    ├── Unavailable              503 unavailable
+    └── InsufficientStorage      507 insufficient_storage  (the data dir is full)
 """
 
 from __future__ import annotations
@@ -141,6 +142,10 @@ class QueueFull(ApiError):
 
 class Unavailable(ApiError):
     status, code = 503, "unavailable"
+
+
+class InsufficientStorage(ApiError):
+    status, code = 507, "insufficient_storage"
 
 
 def error_response(status: int, code: str, message: str, headers: dict[str, str] | None = None) -> JSONResponse:

@@ -33,6 +33,7 @@ DESCRIPTION = (
 def create_services(settings: Settings) -> Services:
     blobs = BlobStore(settings.data_dir)
     blobs.ensure()
+    blobs.clean_staging()
     store = open_store(settings)
     store.create_schema()
     return Services(settings=settings, store=store, blobs=blobs, queue=open_queue(settings))

@@ -15,6 +15,7 @@ threads, in blocks of about 1 MiB, so the event loop keeps serving other request
 from __future__ import annotations
 
 import asyncio
+import errno
 import re
 from dataclasses import dataclass, field
 
@@ -23,7 +24,14 @@ from fastapi import Request
 from python_multipart.multipart import MultipartParser, parse_options_header
 
 from .blobs import BlobStore, StagedFile
-from .errors import EmptyUpload, MissingFile, Unprocessable, UnsupportedMediaType, UploadTooLarge
+from .errors import (
+    EmptyUpload,
+    InsufficientStorage,
+    MissingFile,
+    Unprocessable,
+    UnsupportedMediaType,
+    UploadTooLarge,
+)
 from .framing import MEDIA_TYPES, MeshFormat, check_framing
 
 _FLUSH_BYTES = 1024 * 1024
@@ -88,8 +96,14 @@ class _Flusher:
 
     async def _settle(self) -> None:
         if self._in_flight is not None:
-            ok = await self._in_flight
-            self._in_flight = None
+            try:
+                ok = await self._in_flight
+            except OSError as exc:
+                if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+                    raise InsufficientStorage("no space left for uploads; retry later") from None
+                raise
+            finally:
+                self._in_flight = None
             if not ok:
                 raise too_large(self.staged.limit)
 

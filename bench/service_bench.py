@@ -6,7 +6,7 @@
 Two loads at once, as a print farm would put them on the service:
 
 1. **throughput** — ``--clients`` clients each submit corpus files (``../shared/corpus``
-   when present, else generated cracked cubes) and poll each job to its end before the
+   when present, else generated cracked tori) and poll each job to its end before the
    next: jobs per minute, p50/p99 end-to-end time (submit → finished);
 2. **submit latency** — once a worker is busy with those, ``--submitters`` clients upload a
    ``--size-mb`` file ``--uploads`` times each: p50/p99 of the time to the 202. These jobs
@@ -22,7 +22,6 @@ import argparse
 import os
 import socket
 import statistics
-import struct
 import subprocess
 import sys
 import tempfile
@@ -34,6 +33,9 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import meshes  # noqa: E402  (bench/meshes.py: generated tori)
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_CORPUS = REPO.parent / "shared" / "corpus"
@@ -47,61 +49,19 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[rank - 1]
 
 
-def stl_bytes(vertices: np.ndarray, faces: np.ndarray) -> bytes:
-    tri = vertices[faces].astype("<f4")
-    records = np.zeros(len(tri), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
-    records["v"] = tri
-    return b"printprep bench".ljust(80) + struct.pack("<I", len(tri)) + records.tobytes()
-
-
-def uv_sphere_stl(target_bytes: int, radius: float = 30.0) -> bytes:
-    """A closed UV sphere of about ``target_bytes`` as binary STL."""
-    triangles = (target_bytes - 84) // 50
-    n_around = max(int((triangles / 2) ** 0.5 * 1.4), 8)
-    n_rings = max(int(round(triangles / (2 * n_around))) + 1, 3)
-    theta = np.linspace(0, np.pi, n_rings + 1)[1:-1]
-    phi = np.linspace(0, 2 * np.pi, n_around, endpoint=False)
-    t, p = np.meshgrid(theta, phi, indexing="ij")
-    ring = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1).reshape(-1, 3)
-    v = np.concatenate([[[0, 0, 1]], ring, [[0, 0, -1]]]) * radius
-    k = np.arange(n_around)
-    k1 = (k + 1) % n_around
-    faces = [np.stack([np.zeros_like(k), 1 + k, 1 + k1], 1)]
-    for r in range(n_rings - 2):
-        a, b = 1 + r * n_around + k, 1 + r * n_around + k1
-        faces += [np.stack([a, a + n_around, b + n_around], 1), np.stack([a, b + n_around, b], 1)]
-    last = 1 + (n_rings - 2) * n_around
-    faces.append(np.stack([last + k, np.full_like(k, len(v) - 1), last + k1], 1))
-    return stl_bytes(v, np.concatenate(faces))
-
-
-def cracked_cube_stl(seed: int, size: float = 20.0, n: int = 6, jitter: float = 0.02) -> bytes:
-    """Six separately tessellated sides with jittered shared edges (as CAD exporters write them)."""
-    rng = np.random.default_rng(seed)
-    t = np.linspace(0.0, size, n + 1)
-    uu, vv = np.meshgrid(t, t, indexing="ij")
-    grid = np.stack([uu.ravel(), vv.ravel()], axis=1)
-    on_edge = ((grid == 0) | (grid == size)).any(axis=1)
-    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    quads = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-    vs, fs = [], []
-    for axis, value, ua, va in [(2, 0, 1, 0), (2, size, 0, 1), (1, 0, 0, 2), (1, size, 2, 0), (0, 0, 2, 1),
-                                (0, size, 1, 2)]:
-        pts = np.zeros((len(grid), 3))
-        pts[:, ua], pts[:, va], pts[:, axis] = grid[:, 0], grid[:, 1], value
-        pts[on_edge] += rng.uniform(-jitter, jitter, size=(int(on_edge.sum()), 3))
-        fs.append(quads + sum(len(x) for x in vs))
-        vs.append(pts)
-    return stl_bytes(np.concatenate(vs), np.concatenate(fs))
-
-
 def load_corpus(root: Path, limit: int) -> list[tuple[str, bytes]]:
+    """Corpus STLs (synthetic, cad, real), else generated cracked tori (bench/meshes.py)."""
     files = sorted(root.glob("synthetic/*/case.stl")) + sorted(root.glob("cad/*/case.stl")) + sorted(
         root.glob("real/*.stl"))
-    if files:
-        return [(f"{p.parent.name if p.name == 'case.stl' else p.stem}", p.read_bytes()) for p in files[:limit]]
-    return [(f"cracked_cube_{i}", cracked_cube_stl(i)) for i in range(limit)]
+    if not files:
+        cuts = [(cu, cv) for cu in range(2, 12) for cv in (1, 2, 3)][:limit]
+        files = [meshes.cracked_torus(cu, cv, nu=120, nv=48).path for cu, cv in cuts]
+    return [(p.parent.name if p.name == "case.stl" else p.stem, p.read_bytes()) for p in files[:limit]]
+
+
+def big_upload(size_mb: float) -> bytes:
+    """A clean torus of about ``size_mb`` MB as binary STL (50 bytes a triangle)."""
+    return meshes.clean_torus_triangles(int(size_mb * 1e6 / 50)).path.read_bytes()
 
 
 def free_port() -> int:
@@ -265,13 +225,13 @@ def main(argv: list[str] | None = None) -> int:
     load_before = os.getloadavg()[0]
 
     corpus = load_corpus(args.corpus, args.jobs)
-    big = uv_sphere_stl(int(args.size_mb * 1e6))
+    big = big_upload(args.size_mb)
     context = spawned_service(args.workers, {}) if args.spawn else _existing(args.url)
     with context as url:
         print(f"printprep service benchmark: {url}, {os.cpu_count()} CPUs"
               + (f", spawned with {args.workers} worker slot(s)" if args.spawn else ""))
         print(f"corpus: {len(corpus)} files, {sum(len(b) for _, b in corpus) / 1e6:.1f} MB "
-              f"({'from ' + str(args.corpus) if args.corpus.exists() else 'generated cracked cubes'}), "
+              f"({'from ' + str(args.corpus) if args.corpus.exists() else 'generated cracked tori'}), "
               f"mode={args.mode}, {args.clients} clients")
         load = Throughput(url, corpus, args.clients, args.mode)
         runner = load.run()

@@ -78,7 +78,7 @@ _UPLOAD_BODY = {
     summary="Submit a mesh for repair (or analysis)",
     responses={202: {"headers": {"Location": {"schema": {"type": "string"}},
                                  "Retry-After": {"schema": {"type": "integer"}}}},
-               **_errors(401, 409, 413, 415, 422, 429, 503)},
+               **_errors(401, 409, 413, 415, 422, 429, 503, 507)},
 )
 async def submit_job(
     request: Request,

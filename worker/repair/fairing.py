@@ -4,12 +4,15 @@ Helpers of ``holes.fill_holes``; local vertex numbering: the hole's loop vertice
 (0 … nb-1, never moved, loop edges never split), patch vertices follow.
 
 ``refine_patch`` — Liepa's refinement: every vertex carries a length scale σ (on the loop,
-the mean of its two loop edges); a triangle whose centroid is farther than σ/α (α = √2) from
-each corner — measured against the centroid's σ and the corner's — is split at its centroid,
-then interior edges are relaxed by Delaunay-style swaps; repeat until nothing splits.
+the mean of its two loop edges; new vertices average their triangle's); a triangle whose
+centroid is farther than σ/α (α = √2) from each corner — against both the centroid's σ and
+the corner's — is split at its centroid, then the edges around the splits are relaxed by
+Lawson's Delaunay swaps; repeat until nothing splits. Two changes: slivers (area < 0.3·σ²)
+are never split — the DP's long thin triangles along the loop would otherwise seed rows of
+vertices next to it — and a vertex cap scales σ up front for very large holes.
 
 ``fair_vertices`` — moves the free vertices to solve the bi-Laplacian system Δ²x = 0
-(umbrella operator) with every other vertex fixed. Given the loop *and* its outer ring of
+(cotangent Laplacian) with every other vertex fixed. Given the loop *and* its outer ring of
 neighbours as fixed vertices, the patch meets the surrounding surface with matching slope.
 """
 
@@ -27,7 +30,7 @@ _ALPHA = np.sqrt(2.0)  # Liepa's density factor
 _VERTICES_PER_SIGMA2 = 1.15
 # A triangle is split only if its area exceeds this·σ² (an equilateral one at Liepa's threshold has 0.65).
 _MIN_SPLIT_AREA = 0.3
-# Swap passes after each split round (the last round relaxes up to max_relax_passes).
+# Swap passes after each split round (each pass only looks at edges next to the last swaps).
 _ROUND_RELAX_PASSES = 100
 # Aim σ-scaling at this share of the vertex cap: the transition at the loop adds some.
 _BUDGET_FILL = 0.7
@@ -129,7 +132,7 @@ def _angle(at: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.arctan2(np.linalg.norm(_cross(u, v), axis=1), _dot(u, v))
 
 
-def _twins(tris: np.ndarray) -> np.ndarray:
+def _twins(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Half-edge h = 3·face + slot runs tris[f, s] → tris[f, s+1]; twin[h] is the reverse, or -1.
 
     Also returns the sorted undirected edge keys (each interior edge twice).

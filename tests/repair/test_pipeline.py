@@ -81,7 +81,17 @@ def test_repair_refuses_input_that_bounds_no_volume(make):
     v, f = make()
     out = _repair(v, f)
     assert out.report.status == "refused"
-    assert "no volume" in (out.report.reason or "") or "none encloses a solid" in (out.report.reason or "")
+    assert "enclose no solid once closed" in (out.report.reason or "")
+
+
+def test_repair_keeps_stray_flat_facet_beside_a_solid_and_warns():
+    v, f = meshes.uv_sphere()
+    stray = np.array([[40.0, 0, 0], [41.0, 0, 0], [40.0, 1.0, 0]])
+    out = _repair(np.vstack([v, stray]), np.vstack([f, [[len(v), len(v) + 1, len(v) + 2]]]))
+    assert out.report.ok, out.report.reason
+    assert _max_input_to_output_vertex_distance(stray, out.vertices) < 1e-6
+    assert any("enclose no volume" in w for w in out.report.warnings)
+    assert verify_solid(out.vertices, out.faces).shells == 2
 
 
 def test_repair_clean_sphere_is_untouched():

@@ -54,6 +54,8 @@ Progress = Callable[[str, float], None]
 # A closed shell whose added triangles (stitches and hole fills) outweigh its input surface
 # was invented around loose pieces, not repaired (an open bowl adds 0.5, a shallow dish ~1).
 MAX_ADDED_AREA_RATIO = 1.0
+# Refuse when the shells that do enclose a solid hold less than this share of the input surface.
+MIN_SOLID_INPUT_FRACTION = 0.5
 # A shell with |volume| below this × area^1.5 encloses nothing (a sphere has 0.094).
 MIN_SHELL_COMPACTNESS = 1e-5
 
@@ -298,7 +300,7 @@ def repair_arrays(
     with stages.stage("shells"):
         shells = orient_shells_outward(v, f)
         f = shells.faces
-        v, f, refusal = _refuse_shells_without_volume(v, f, shells, n_input_faces, report)
+        refusal = _refuse_shells_without_volume(v, f, shells, n_input_faces, report)
         separated = separate_coincident_vertices(v, f)
         v = separated.vertices
         if separated.moved:
@@ -328,35 +330,38 @@ def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple
 
 def _refuse_shells_without_volume(
     v: np.ndarray, f: np.ndarray, shells: ShellOrientation, n_input_faces: int, report: RepairReport
-) -> tuple[np.ndarray, np.ndarray, str | None]:
-    """Drop closed shells that enclose no volume (a flat sheet closed by its own outline, a
-    loose triangle and its fill) or that are mostly added triangles; refuse the input when
-    no shell is left. Faces from ``n_input_faces`` on were added by stitching or filling.
+) -> str | None:
+    """Refuse an input whose surface mostly bounds nothing: flat shells (a sheet closed by its
+    own outline, a loose triangle and its back face) and shells that are mostly added
+    triangles (unrelated pieces glued into a blob). Faces from ``n_input_faces`` on were
+    added by stitching or filling.
 
     An open surface that bounds a region once filled (a bowl, a scan with an open bottom)
-    keeps its volume and is repaired.
+    keeps its volume and is repaired. Flat shells beside a real solid are kept — no input
+    surface is deleted — and named in the report's warnings.
     """
     if shells.n_shells == 0:
-        return v, f, "the input has no faces left after cleanup"
+        return "the input has no faces left after cleanup"
     added = np.arange(len(f)) >= n_input_faces
     a, b, c = (v[f[:, k]] for k in range(3))
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
     added_area = np.bincount(shells.shell[added], weights=area[added], minlength=shells.n_shells)
-    invented = added_area > MAX_ADDED_AREA_RATIO * (shells.shell_area - added_area)
+    input_area = shells.shell_area - added_area
+    invented = added_area > MAX_ADDED_AREA_RATIO * input_area
     flat = np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5
-    if np.all(flat | invented):
-        what = "bounds no volume" if np.all(flat) else "is a loose soup: every shell is mostly added triangles"
-        return v, f, (f"the input {what} ({shells.n_shells} shell(s), none encloses a solid once closed: "
-                      "a flat sheet or unrelated triangles); refusing to invent one")
-    if not np.any(flat):
-        return v, f, None
-    keep = ~flat[shells.shell]
-    report.removed.append(RemovedItem(
-        kind="shell_without_volume", count=int(np.count_nonzero(flat)),
-        reason=f"{int(np.count_nonzero(flat))} of {shells.n_shells} shells enclose no volume once closed "
-               f"(flat pieces, {int(np.count_nonzero(~keep))} faces)",
-    ))
-    return v, f[keep], None
+    hollow = flat | invented
+    if input_area[~hollow].sum() < MIN_SOLID_INPUT_FRACTION * input_area.sum():
+        what = "bounds no volume" if np.all(flat) else "is mostly a loose soup or an open sheet"
+        return (f"the input {what}: {int(np.count_nonzero(hollow))} of {shells.n_shells} shell(s), holding "
+                f"{input_area[hollow].sum() / max(input_area.sum(), 1e-300):.0%} of its surface, enclose no "
+                "solid once closed (flat sheets or unrelated triangles); refusing to invent one")
+    if np.any(flat):
+        report.warnings.append(
+            f"{int(np.count_nonzero(flat))} of {shells.n_shells} shells enclose no volume (stray flat pieces, "
+            f"{int(np.count_nonzero(flat[shells.shell]))} faces): kept, closed by their own back faces, so no "
+            "input surface is lost; a slicer prints nothing for them"
+        )
+    return None
 
 
 def _bad_edge_faces(faces: np.ndarray) -> np.ndarray:

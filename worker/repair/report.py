@@ -172,6 +172,7 @@ class RepairReport(BaseModel):
     verification: VerifyReport = Field(default_factory=VerifyReport)
     table1: Table1 = Field(default_factory=Table1)
     timings: dict[str, float] = Field(default_factory=dict, description="Seconds per stage.")
+    warnings: list[str] = Field(default_factory=list, description="Things a user should know about the result.")
 
     @property
     def ok(self) -> bool:

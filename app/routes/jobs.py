@@ -47,12 +47,10 @@ def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
     return {s: {"model": ErrorBody} for s in statuses}
 
 
-def _poll_headers(rec: JobRecord, retry_after: int) -> dict[str, str]:
-    return {"Retry-After": str(retry_after)} if rec.status in ("queued", "running") else {}
-
-
 def _view(rec: JobRecord, response: Response, retry_after: int) -> JobView:
-    response.headers.update(_poll_headers(rec, retry_after))
+    """The job, with Retry-After while it is queued or running (when to poll again)."""
+    if not rec.finished:
+        response.headers["Retry-After"] = str(retry_after)
     return JobView.from_record(rec)
 
 
@@ -194,7 +192,7 @@ def get_job(job_id: str, response: Response, services: ServicesDep, owner: Owner
 
 
 def _no_result(rec: JobRecord, retry_after: int, what: str) -> Exception:
-    if rec.status in ("queued", "running"):
+    if not rec.finished:
         return ResultNotReady(f"the job is {rec.status}; poll /v1/jobs/{rec.id}",
                               headers={"Retry-After": str(retry_after)})
     if rec.status == "failed":
@@ -235,7 +233,7 @@ def get_result(
 def get_report(job_id: str, services: ServicesDep, owner: OwnerDep) -> FileResponse:
     rec = load_job(services, owner, job_id)
     if not rec.has_report:
-        if rec.status in ("queued", "running"):
+        if not rec.finished:
             raise _no_result(rec, services.settings.retry_after_s, "report")
         raise ReportUnavailable(f"the job ended {rec.status} ({rec.error_code}) without a report")
     return FileResponse(services.blobs.report_path(rec.id), media_type="application/json")

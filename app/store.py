@@ -174,14 +174,7 @@ class JobStore(Protocol):
     def set_callback(self, job_id: str, *, status: str, attempts: int, error: str | None) -> None: ...
 
     def add_counters(self, increments: Mapping[tuple[str, str], float]) -> None:
-        if not increments:
-            return
-        c = self._counters
-        rows = [{"name": name, "labels": labels, "value": value} for (name, labels), value in sorted(increments.items())]
-        stmt = self._insert(c).values(rows)
-        with self._tx() as conn:
-            conn.execute(stmt.on_conflict_do_update(
-                index_elements=[c.c.name, c.c.labels], set_={"value": c.c.value + stmt.excluded.value}))
+        """Add to the shared metric counters, keyed by (name, labels)."""
 
     def counters(self) -> dict[tuple[str, str], float]: ...
 
@@ -481,11 +474,11 @@ class SqlJobStore:
         if not increments:
             return
         c = self._counters
+        rows = [{"name": name, "labels": labels, "value": value} for (name, labels), value in sorted(increments.items())]
+        stmt = self._insert(c).values(rows)
         with self._tx() as conn:
-            for (name, labels), value in sorted(increments.items()):
-                stmt = self._insert(c).values(name=name, labels=labels, value=value)
-                conn.execute(stmt.on_conflict_do_update(
-                    index_elements=[c.c.name, c.c.labels], set_={"value": c.c.value + stmt.excluded.value}))
+            conn.execute(stmt.on_conflict_do_update(
+                index_elements=[c.c.name, c.c.labels], set_={"value": c.c.value + stmt.excluded.value}))
 
     def counters(self) -> dict[tuple[str, str], float]:
         c = self._counters

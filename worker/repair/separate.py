@@ -29,17 +29,30 @@ class SeparateResult:
     distance: float
 
 
+def _coincident(vertices: np.ndarray, used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Referenced vertices sharing a float32 point, and each one's rank within its group."""
+    _, inverse, counts = np.unique(vertices[used].astype(np.float32), axis=0, return_inverse=True,
+                                   return_counts=True)
+    inverse = inverse.ravel()
+    twin = counts[inverse] > 1
+    order = np.argsort(inverse, kind="stable")
+    first = np.searchsorted(inverse[order], inverse[order])
+    rank = np.empty(len(used), dtype=np.int64)
+    rank[order] = np.arange(len(used)) - first
+    return used[twin], rank[twin]
+
+
 def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> SeparateResult:
     """Push apart referenced vertices whose float32 coordinates coincide.
 
     vertices : (n, 3) float64; faces : (m, 3) int64 (closed, outward-oriented shells).
+    Copies whose fans point the same way (two shells sharing a face region) are staggered:
+    the k-th copy of a point moves k + 1 steps.
     """
     used = np.unique(faces)
     if len(used) == 0:
         return SeparateResult(vertices, 0, 0.0)
-    rounded = vertices[used].astype(np.float32)
-    _, inverse, counts = np.unique(rounded, axis=0, return_inverse=True, return_counts=True)
-    twins = used[counts[inverse.ravel()] > 1]
+    twins, _ = _coincident(vertices, used)
     if len(twins) == 0:
         return SeparateResult(vertices, 0, 0.0)
 
@@ -52,9 +65,15 @@ def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> Sep
     pull = np.zeros_like(vertices)
     for k in range(3):
         np.add.at(pull, faces[:, k], centroid - vertices[faces[:, k]])
-    d = pull[twins]
-    length = np.linalg.norm(d, axis=1, keepdims=True)
-    into_fan = np.divide(d, length, out=np.zeros_like(d), where=length > 0)
+    length = np.linalg.norm(pull, axis=1, keepdims=True)
+    into_fan = np.divide(pull, length, out=np.zeros_like(pull), where=length > 0)
     out = vertices.copy()
-    out[twins] += distance * into_fan
-    return SeparateResult(out, int(len(twins)), distance)
+    out[twins] += distance * into_fan[twins]
+    moved = set(twins.tolist())
+    for _ in range(3):
+        still, rank = _coincident(out, used)
+        if len(still) == 0:
+            break
+        moved.update(still.tolist())
+        out[still] += (distance * rank)[:, None] * into_fan[still]
+    return SeparateResult(out, len(moved), distance)

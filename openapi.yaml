@@ -1270,6 +1270,12 @@ components:
           type: object
           title: Timings
           description: Seconds per stage.
+        warnings:
+          items:
+            type: string
+          type: array
+          title: Warnings
+          description: Things a user should know about the result.
       type: object
       required:
       - status

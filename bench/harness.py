@@ -171,14 +171,14 @@ def ratio(a: float, b: float) -> str:
     return f"{a / b:.2f}x"
 
 
-def table(headers: list[str], rows: list[list[str]], title: str = "") -> str:
-    """A plain fixed-width text table (first column left-aligned, the rest right-aligned)."""
+def table(headers: list[str], rows: list[list[str]], title: str = "", left: tuple[int, ...] = (0,)) -> str:
+    """A plain fixed-width text table; columns in ``left`` left-aligned, the rest right-aligned."""
     cells = [headers, *rows]
     widths = [max(len(str(r[i])) for r in cells) for i in range(len(headers))]
 
     def line(row: list[str]) -> str:
-        return "  ".join(str(c).ljust(w) if i == 0 else str(c).rjust(w)
-                         for i, (c, w) in enumerate(zip(row, widths, strict=True)))
+        return "  ".join(str(c).ljust(w) if i in left else str(c).rjust(w)
+                         for i, (c, w) in enumerate(zip(row, widths, strict=True))).rstrip()
 
     out = [title] if title else []
     out += [line(headers), "  ".join("-" * w for w in widths), *map(line, rows)]

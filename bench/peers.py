@@ -105,7 +105,8 @@ def peers_table(runner: harness.Runner, cases: list[tuple[str, meshes.MeshFile]]
                          outcome(run)])
     headers = ["input", "tool", "wall s", "CPU s", "peak RSS MB", "wall/pp", "CPU/pp", "RSS/pp",
                "faces out", "open edges", "status"]
-    return harness.table(headers, rows, title="Peers on the same inputs (ratios to printprep = pp)")
+    return harness.table(headers, rows, title="Peers on the same inputs (ratios to printprep = pp)",
+                         left=(0, 1, len(headers) - 1))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -64,7 +64,7 @@ def clean_scaling(runner: harness.Runner, quick: bool) -> str:
             f"process CPU {exponent(tris, cpus)}"
             + (f"; per stage: {', '.join(fits)}" if fits else ""))
     title = "Scaling, clean tori (printprep repair, one process per size; stage times from the report)"
-    return harness.table(headers, rows, title=title) + "\n" + note
+    return harness.table(headers, rows, title=title, left=(len(headers) - 1,)) + "\n" + note
 
 
 def crack_scaling(runner: harness.Runner, quick: bool) -> str:
@@ -86,7 +86,8 @@ def crack_scaling(runner: harness.Runner, quick: bool) -> str:
             + ", ".join(f"{k} {exponent(pts, v)}" for k, v in per_stage.items()))
     title = (f"Scaling, cracked tori ({cases[0].triangles:,} triangles each, more patches = more border points; "
              "stage times from the report)")
-    return harness.table(list(rows[0]), [list(r.values()) for r in rows], title=title) + "\n" + note
+    return harness.table(list(rows[0]), [list(r.values()) for r in rows], title=title,
+                         left=(len(rows[0]) - 1,)) + "\n" + note
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -51,7 +51,7 @@ def clean_table(runner: harness.Runner, mesh: meshes.MeshFile, tools: list[str])
              f"end to end, one process per run, printprep/admesh best of up to {runner.repeat} "
              f"(repeats while < {harness.REPEAT_BUDGET_S:.0f} s spent)")
     lines = [harness.table(["tool", "wall s", "CPU s", "peak RSS MB", "wall/admesh", "CPU/admesh",
-                            "wall/printprep", "note"], rows, title=title)]
+                            "wall/printprep", "note"], rows, title=title, left=(0, 7))]
     if pp.ok:
         checks = [f"wall {pp.wall:.2f} s < {CLEAN_TARGET_S:g} s: {verdict(pp.wall < CLEAN_TARGET_S)}",
                   f"peak RSS {pp.peak_rss_mb:.0f} MB < {CLEAN_TARGET_MB:.0f} MB: "
@@ -107,7 +107,7 @@ def crack_table(runner: harness.Runner, mesh: meshes.MeshFile) -> str:
     row, msum = crack_row(run, mesh)
     title = (f"Speed: cracked torus, {mesh.triangles:,} triangles, {mesh.border_vertices:,} border vertices "
              f"({mesh.note})")
-    lines = [harness.table(list(row), [list(row.values())], title=title)]
+    lines = [harness.table(list(row), [list(row.values())], title=title, left=(len(row) - 1,))]
     if msum == msum:
         lines.append(f"target: matching + selection + stitching {msum:.3f} s < {CRACK_TARGET_S:g} s: "
                      f"{verdict(msum < CRACK_TARGET_S)}")
@@ -142,7 +142,7 @@ def profile_pipeline(mesh: meshes.MeshFile, *, top: int = 4) -> str:
     rows = []
     for name, frames in sorted(stages.items(), key=lambda kv: -sum(f.time for f in kv[1])):
         seconds = sum(f.time for f in frames)
-        if seconds < 0.01 * pipeline.time:
+        if seconds < 0.002 * pipeline.time:
             continue
         hot: dict[str, float] = defaultdict(float)
         for frame in frames:
@@ -152,7 +152,7 @@ def profile_pipeline(mesh: meshes.MeshFile, *, top: int = 4) -> str:
     title = (f"Profile (pyinstrument, in-process repair_file, {mesh.triangles:,}-triangle clean torus, "
              f"{pipeline.time:.2f} s wall): per stage call, its hottest functions by self time (s), "
              "library calls attributed to the repair function that made them")
-    return harness.table(["stage call", "s", "hot spots (self time)"], rows, title=title) + \
+    return harness.table(["stage call", "s", "hot spots (self time)"], rows, title=title, left=(0, 2)) + \
         f"\nfull call tree: {text_path} (and profile.html)"
 
 
@@ -184,10 +184,10 @@ def _stage_calls(frame, acc: dict[str, list]) -> None:
 
 
 def _name(frame) -> str:
-    path = frame.file_path or ""
-    where = path.split("/site-packages/")[-1].replace(str(harness.ROOT) + "/", "")
-    if where.startswith("<") or not where:
+    """``function (worker/repair/file.py:line)`` for repair code, the bare function name otherwise."""
+    if not _is_repair_code(frame):
         return frame.function
+    where = (frame.file_path or "").replace(str(harness.ROOT) + "/", "")
     return f"{frame.function} ({where}:{frame.line_no})"
 
 

@@ -45,7 +45,7 @@ from .report import (
 from .scale import resolve_lengths
 from .select import select_consistent_matches
 from .separate import separate_coincident_vertices
-from .shells import ShellOrientation, orient_shells_outward
+from .shells import ShellOrientation, face_shells, orient_shells_outward
 from .stitch import stitch_matches
 from .verify import to_float32_welded, verify_solid
 
@@ -312,6 +312,7 @@ def repair_arrays(
 
     with stages.stage("verify"):
         v, f = to_float32_welded(v, f)
+        f = _flat_shells_facing_out(v, f)
         report.verification = verify_solid(v, f)
     report.status, report.reason = _status(report, refusal, det)
     return RepairOutcome(v, f, report)
@@ -362,6 +363,45 @@ def _refuse_shells_without_volume(
             "input surface is lost; a slicer prints nothing for them"
         )
     return None
+
+
+def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Give flat shells a volume that is not negative when summed as written in float32.
+
+    A flat shell (a stray facet and its back face) has volume 0 up to rounding, and a
+    negative sign would read as an inside-out solid. Reversing it does not help (a facet
+    and its twin swap roles); the rounding depends on each face's first vertex, so faces
+    are rotated to start at their smallest vertex id (a facet and its twin then cancel
+    exactly), or else by one or two places, whichever first gives a volume ≥ 0.
+    """
+    n, shell = face_shells(f, len(v))
+    if n <= 1:
+        return f
+    area = np.bincount(shell, weights=_face_areas(v, f), minlength=n)
+    start = np.argmin(f, axis=1)
+    rows = np.arange(len(f))[:, None]
+    canonical = f[rows, (start[:, None] + np.arange(3)) % 3]
+    out = f.copy()
+    volume = _shell_volumes(v, f, shell, n)
+    pending = (volume < 0) & (np.abs(volume) < MIN_SHELL_COMPACTNESS * area**1.5)
+    for shift in range(3):
+        if not np.any(pending):
+            break
+        trial = np.roll(canonical, -shift, axis=1)
+        ok = pending & (_shell_volumes(v, trial, shell, n) >= 0)
+        out[ok[shell]] = trial[ok[shell]]
+        pending &= ~ok
+    return out
+
+
+def _shell_volumes(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
+    a, b, c = (v[f[:, k]] for k in range(3))
+    return np.bincount(shell, weights=np.einsum("ij,ij->i", a, np.cross(b, c)), minlength=n) / 6.0
+
+
+def _face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    a, b, c = (v[f[:, k]] for k in range(3))
+    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
 def _bad_edge_faces(faces: np.ndarray) -> np.ndarray:

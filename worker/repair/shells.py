@@ -16,8 +16,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-_SAMPLES_PER_SHELL = 16
-_NESTED_FRACTION = 0.9
+_SAMPLES_PER_SHELL = 32
+_NESTED_FRACTION = 1.0
 
 
 @dataclass(frozen=True)

@@ -26,9 +26,9 @@ Beyond the paper:
   one instead of being removed from all of them (§5.2, last paragraph). On the corpus
   this leaves fewer and smaller holes, most of all where near-duplicate vertices make
   many short candidates around the long true ones;
-* a match lying within one edge of each side (a coarse chord against the vertices of a
-  finer tessellation of the same curve) takes the whole enclosing edges, so it still
-  bridges the crack and splits it into small holes.
+* a match side that maps to a single vertex (a match lying within one edge of a coarse
+  chord) takes the whole enclosing edge, so the stitch strip shares an edge with both
+  sides: it bridges the crack without a pinch vertex and splits it into small holes.
 """
 
 from __future__ import annotations
@@ -267,27 +267,35 @@ def match_border_portions(
         if free.sum() >= 2:
             rounds.append(_vote_and_extend(fp, free, eps2, loop_component, inward, th))
 
-    # ---- map back to original border vertices
+    # ---- map back to original border vertices; border edges go to the better candidate
+    todo: list[tuple[int, _Span]] = []
+    for k, rd in enumerate(rounds):
+        sel = np.flatnonzero(rd.final)
+        sel = sel[np.argsort(-rd.trimmed_stats.score[sel], kind="stable")]
+        todo += [(k, sp) for sp in rd.trimmed.spans(sel, fp, loops, vertices, K1)]
+    _claim_loop_edges([sp for _, sp in todo], [int(rounds[k].trimmed.loop_a[sp.run]) for k, sp in todo],
+                      [int(rounds[k].trimmed.loop_b[sp.run]) for k, sp in todo], loops)
+    todo.sort(key=lambda x: (x[0], x[1].run))
     candidates: list[Match] = []
     reports: list[MatchReport] = []
     rejected: list[tuple[_Runs, _Stats, int, str]] = []
+    for k, sp in todo:
+        rd = rounds[k]
+        tr, st2, r = rd.trimmed, rd.trimmed_stats, sp.run
+        if sp.dropped:
+            rejected.append((tr, st2, r, sp.dropped))
+            continue
+        a, b = int(tr.loop_a[r]), int(tr.loop_b[r])
+        chain_a, chain_b = sp.chains(loops[a], loops[b], bool(tr.inverted[r]))
+        m = Match(
+            id=len(candidates), loop_a=a, loop_b=b, component_a=int(loop_component[a]),
+            component_b=int(loop_component[b]), inverted=bool(tr.inverted[r]), chain_a=chain_a,
+            chain_b=chain_b, cyclic=sp.cyclic, score=float(st2.score[r]), points=int(st2.points[r]),
+            length=float(st2.length[r]), mean_gap=float(st2.mean_gap[r]), max_gap=float(st2.max_gap[r]),
+        )
+        candidates.append(m)
+        reports.append(_report(m.id, tr, st2, r, loop_component, True, None, m))
     for rd in rounds:
-        tr, st2 = rd.trimmed, rd.trimmed_stats
-        sel = np.flatnonzero(rd.final)
-        for r, (chain_a, chain_b, cyclic) in zip(sel.tolist(), tr.chains(sel, fp, loops, vertices, K1),
-                                                 strict=True):
-            if not cyclic and len(chain_a) + len(chain_b) < 3:
-                rejected.append((tr, st2, r, "covers fewer than two border edges"))
-                continue
-            a, b = tr.loop_a[r], tr.loop_b[r]
-            m = Match(
-                id=len(candidates), loop_a=int(a), loop_b=int(b), component_a=int(loop_component[a]),
-                component_b=int(loop_component[b]), inverted=bool(tr.inverted[r]), chain_a=chain_a,
-                chain_b=chain_b, cyclic=cyclic, score=float(st2.score[r]), points=int(st2.points[r]),
-                length=float(st2.length[r]), mean_gap=float(st2.mean_gap[r]), max_gap=float(st2.max_gap[r]),
-            )
-            candidates.append(m)
-            reports.append(_report(m.id, tr, st2, r, loop_component, True, None, m))
         for r in np.flatnonzero(rd.sig & ~rd.survived).tolist():
             rejected.append((rd.runs, rd.stats, r, "overlaps other candidates"))
     for runs, st, r, why in rejected:
@@ -669,41 +677,114 @@ class _Runs:
         piece = np.cumsum(np.r_[True, run[1:] != run[:-1]] | (step > K1)) - 1
         return _Runs.build(e, piece, np.arange(len(piece)), whole_e, run)
 
-    def chains(self, runs: np.ndarray, fp: Footprints, loops: list[np.ndarray], vertices: np.ndarray,
-               K1: int) -> list[tuple[np.ndarray, np.ndarray, bool]]:
-        """Original border vertices covered by each run: the loop vertex nearest to each end of
-        the covered arc, widened by half a footprint step. Returns (chain_a, chain_b, cyclic)."""
+    def spans(self, runs: np.ndarray, fp: Footprints, loops: list[np.ndarray], vertices: np.ndarray,
+              K1: int) -> list[_Span]:
+        """Original border vertices covered by each run, as loop positions: the vertex nearest
+        to each end of the covered arc (widened by half a footprint step). A side reduced to
+        one vertex takes its enclosing edge(s): the stitch strip then shares an edge with
+        both sides instead of touching one at a point (a pinch, which later stages cannot
+        tell from a handle)."""
         a0, aspan = self.a_span(fp)
         b0, bspan, whole_b = self.b_span(fp, K1)
         la, lb = self.loop_a, self.loop_b
         sa, sb = fp.step[la], fp.step[lb]
         ta0 = a0 * sa - sa / 2
         tb0 = b0 * sb - sb / 2
-        va0, va1 = _nearest_vertex(fp, la, ta0), _nearest_vertex(fp, la, ta0 + aspan * sa)
-        vb0, vb1 = _nearest_vertex(fp, lb, tb0), _nearest_vertex(fp, lb, tb0 + bspan * sb)
+        ta1, tb1 = ta0 + aspan * sa, tb0 + bspan * sb
+        va0, va1 = _nearest_vertex(fp, la, ta0), _nearest_vertex(fp, la, ta1)
+        vb0, vb1 = _nearest_vertex(fp, lb, tb0), _nearest_vertex(fp, lb, tb1)
         out = []
         for r in runs.tolist():
             A, B = loops[la[r]], loops[lb[r]]
-            inv = bool(self.inverted[r])
+            nA, nB = len(A), len(B)
             if self.whole[r] and whole_b[r] and la[r] != lb[r]:
-                order_b = B[::-1] if inv else B
+                order_b = B[::-1] if self.inverted[r] else B
                 k0 = int(np.argmin(np.linalg.norm(vertices[order_b] - vertices[A[0]], axis=1)))
-                out.append((A.copy(), np.roll(order_b, -k0), True))
+                kb = (nB - 1 - k0) if self.inverted[r] else k0  # loop-b position of chain_b[0]
+                out.append(_Span(r, 0, nA, kb, nB, True))
                 continue
-            ca = _forward_chain(A, int(va0[r]), int(va1[r]), bool(self.whole[r]))
-            cb = _forward_chain(B, int(vb0[r]), int(vb1[r]), bool(whole_b[r]))
-            if len(ca) + len(cb) < 3:
-                # the match lies within one edge of each side (a coarse chord against a
-                # vertex): take the whole enclosing edges, so that it bridges the crack
-                rr = np.array([r])
-                ca = _forward_chain(A, int(_nearest_vertex(fp, la[rr], ta0[rr], "floor")[0]),
-                                    int(_nearest_vertex(fp, la[rr], ta0[rr] + aspan[rr] * sa[rr], "ceil")[0]),
-                                    bool(self.whole[r]))
-                cb = _forward_chain(B, int(_nearest_vertex(fp, lb[rr], tb0[rr], "floor")[0]),
-                                    int(_nearest_vertex(fp, lb[rr], tb0[rr] + bspan[rr] * sb[rr], "ceil")[0]),
-                                    bool(whole_b[r]))
-            out.append((ca, cb[::-1].copy() if inv else cb, False))
+            sides = []
+            for loop, lid, v0, v1, t0, t1, whole in ((A, la[r], va0[r], va1[r], ta0[r], ta1[r], self.whole[r]),
+                                                     (B, lb[r], vb0[r], vb1[r], tb0[r], tb1[r], whole_b[r])):
+                n_l = len(loop)
+                m = (int(v1) - int(v0)) % n_l
+                if m == 0 and whole:
+                    m = n_l
+                start, count = int(v0), m + 1
+                if count == 1:
+                    start, count = _enclosing_edges(fp, int(lid), n_l, float(t0), float(t1))
+                sides.append((start, count))
+            out.append(_Span(r, sides[0][0], sides[0][1], sides[1][0], sides[1][1], False))
         return out
+
+
+@dataclass
+class _Span:
+    """Loop positions covered by one run: side a from ``a_start``, ``a_count`` vertices
+    forward along loop a; side b likewise in loop-b order (b_start is chain_b[0] of a
+    cyclic match). ``dropped`` : why it will not be stitched, if so."""
+
+    run: int
+    a_start: int
+    a_count: int
+    b_start: int
+    b_count: int
+    cyclic: bool
+    dropped: str | None = None
+
+    def chains(self, A: np.ndarray, B: np.ndarray, inverted: bool) -> tuple[np.ndarray, np.ndarray]:
+        ca = A[(self.a_start + np.arange(self.a_count)) % len(A)]
+        if self.cyclic:
+            order_b = B[::-1] if inverted else B
+            k0 = (len(B) - 1 - self.b_start) if inverted else self.b_start
+            return ca.astype(np.int64), np.roll(order_b, -k0).astype(np.int64)
+        cb = B[(self.b_start + np.arange(self.b_count)) % len(B)]
+        return ca.astype(np.int64), (cb[::-1] if inverted else cb).astype(np.int64)
+
+
+def _claim_loop_edges(spans: list[_Span], loop_a: list[int], loop_b: list[int], loops: list[np.ndarray]) -> None:
+    """Give every border edge to at most one span, in the given (priority) order: a span
+    whose ends run onto edges already taken is shortened, one that would lose an inner
+    edge or fall below one edge on a side is dropped. Two stitch strips never share a
+    border edge, so none loses triangles there (which would leave it hanging by a vertex)."""
+    taken: dict[int, np.ndarray] = {}
+    for sp, a, b in zip(spans, loop_a, loop_b, strict=True):
+        if sp.dropped:
+            continue
+        new = []
+        for lid, start, count in ((a, sp.a_start, sp.a_count), (b, sp.b_start, sp.b_count)):
+            n_l = len(loops[lid])
+            t = taken.setdefault(lid, np.zeros(n_l, dtype=bool))
+            n_e = n_l if (sp.cyclic or count > n_l) else count - 1
+            edges = (start + np.arange(n_e)) % n_l
+            used = t[edges]
+            if used.any():
+                free = np.flatnonzero(~used)
+                if sp.cyclic or len(free) == 0 or used[free[0]:free[-1] + 1].any():
+                    sp.dropped = "shares border edges with a better candidate"
+                    break
+                start, n_e = (start + int(free[0])) % n_l, int(free[-1] - free[0] + 1)
+                edges = (start + np.arange(n_e)) % n_l
+            new.append((lid, start, n_e, edges))
+        if sp.dropped:
+            continue
+        if new[0][0] == new[1][0] and np.intersect1d(new[0][3], new[1][3]).size:
+            sp.dropped = "its two sides overlap"
+            continue
+        for lid, _, _, edges in new:
+            taken[lid][edges] = True
+        if not sp.cyclic:
+            sp.a_start, sp.a_count = new[0][1], new[0][2] + 1
+            sp.b_start, sp.b_count = new[1][1], new[1][2] + 1
+
+
+def _enclosing_edges(fp: Footprints, lid: int, n_l: int, t0: float, t1: float) -> tuple[int, int]:
+    """(start, vertex count) of the loop edges enclosing the arc [t0, t1]: from the last
+    vertex at or before t0 to the first at or after t1, at least one edge."""
+    ll = np.array([lid])
+    k0 = int(_nearest_vertex(fp, ll, np.array([t0]), "floor")[0])
+    k1 = int(_nearest_vertex(fp, ll, np.array([t1]), "ceil")[0])
+    return k0, max(1, (k1 - k0) % n_l) + 1
 
 
 def _ranges(lengths: np.ndarray) -> np.ndarray:
@@ -743,11 +824,3 @@ def _nearest_vertex(fp: Footprints, loop: np.ndarray, t: np.ndarray, mode: str =
     return np.where(after < before, (k + 1) % nl, k)
 
 
-def _forward_chain(loop: np.ndarray, start: int, end: int, whole: bool) -> np.ndarray:
-    """Loop vertices from position start to end inclusive, forward (cyclic); the whole loop
-    plus its first vertex again when a whole-loop run starts and ends at one vertex."""
-    n = len(loop)
-    m = (end - start) % n
-    if m == 0 and whole:
-        m = n
-    return loop[(start + np.arange(m + 1)) % n].astype(np.int64)

@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint typecheck bench clean openapi
+.PHONY: run test test-slow lint typecheck bench clean openapi
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,7 +22,10 @@ typecheck: $(STAMP)
 	$(BIN)/mypy
 
 test: $(STAMP) lint typecheck
-	$(BIN)/pytest -q -x --durations=10
+	$(BIN)/pytest -q -x -m "not slow" --durations=10
+
+test-slow: $(STAMP)
+	$(BIN)/pytest -q -m slow
 
 openapi: $(STAMP)
 	$(BIN)/python -m app.openapi_dump > openapi.yaml

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import trimesh
@@ -194,15 +192,12 @@ def test_read_stl_ascii_nan():
 
 
 @pytest.mark.slow
-def test_read_stl_million_triangles_fast():
+def test_read_stl_million_triangles():
+    # the speed is the benchmark's (bench/speed.py); this checks the count at scale
     rng = np.random.default_rng(0)
     records = np.zeros(1_000_000, RECORD)
     records["vertices"] = rng.random((1_000_000, 3, 3), dtype=np.float32)
     data = b"solid big".ljust(80) + np.uint32(1_000_000).tobytes() + records.tobytes()
-    best = np.inf
-    for _ in range(3):
-        start = time.process_time()
-        result = read_stl(data)
-        best = min(best, time.process_time() - start)
+    result = read_stl(data)
     assert result.report.triangles_read == 1_000_000
-    assert best < 0.5
+    assert np.array_equal(result.vertices.reshape(-1, 3, 3), records["vertices"])

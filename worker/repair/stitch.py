@@ -9,7 +9,10 @@ a T-junction (gap 0: a vertex lying on the other side's edge).
 Orientation comes from the faces: each border edge x→y of a chain receives a new triangle
 containing y→x. A triangle is skipped (and counted) when two of its vertex ids are equal
 or when it would repeat a directed edge already in the mesh or in an earlier new triangle
-(that would make an edge non-manifold or the surface inconsistently oriented).
+(that would make an edge non-manifold or the surface inconsistently oriented), or when,
+after those skips, it would hang at a vertex by a fan of new triangles apart from the
+vertex's own faces (a pinch: later stages cannot tell it from a handle); its gap is left
+to hole filling.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 
 class _Stitchable:
@@ -35,7 +40,8 @@ class StitchResult:
     """faces : (m + t, 3) int64, the input faces unchanged then the t new triangles.
 
     match_face : (t,) int64 match id of each new triangle. triangles_per_match : id -> count.
-    skipped_degenerate / skipped_duplicate_edge : triangles not added, by reason.
+    skipped_degenerate / skipped_duplicate_edge / skipped_pinch : triangles not added, by
+    reason (pinch: they would hang at a vertex by a fan of their own, apart from its faces).
     skipped_matches : ids of matches not stitched at all because their chains do not run
     in opposite border directions in ``faces`` (an unapplied flip, or no border edge).
     """
@@ -46,6 +52,7 @@ class StitchResult:
     skipped_degenerate: int
     skipped_duplicate_edge: int
     skipped_matches: tuple[int, ...]
+    skipped_pinch: int = 0
 
 
 def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_Stitchable]) -> StitchResult:
@@ -102,6 +109,10 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
     kidx = np.nonzero(keep)[0]
     keep[kidx[dup.reshape(-1, 3).any(axis=1)]] = False
     new, own = new[keep], own[keep]
+    # without skips every strip shares edges with both sides: no pinch can arise
+    skipped = int(degenerate.sum()) + int((~keep).sum())
+    hang = _hanging(faces[near], new) if skipped else np.zeros(len(new), dtype=bool)
+    new, own = new[~hang], own[~hang]
     ids, counts = np.unique(own, return_counts=True)
     return StitchResult(
         faces=np.concatenate([faces, new]),
@@ -110,7 +121,49 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
         skipped_degenerate=int(degenerate.sum()),
         skipped_duplicate_edge=int((~keep).sum()),
         skipped_matches=tuple(skipped_matches),
+        skipped_pinch=int(hang.sum()),
     )
+
+
+def _hanging(old: np.ndarray, new: np.ndarray, rounds: int = 4) -> np.ndarray:
+    """(t,) bool: new triangles to drop because at one of their corners they belong to a fan
+    (faces around the vertex joined through shared edges) with no old face, while the
+    vertex has a fan of old faces. Repeated, as dropping can leave new pinches."""
+    drop = np.zeros(len(new), dtype=bool)
+    for _ in range(rounds):
+        live = np.flatnonzero(~drop)
+        f = np.concatenate([old, new[live]])
+        if len(live) == 0:
+            break
+        fan = _corner_fans(f)
+        corner_new = np.arange(3 * len(f)) >= 3 * len(old)
+        has_old = np.bincount(fan[~corner_new], minlength=fan.max() + 1) > 0
+        vert = f.reshape(-1)
+        vertex_has_old = np.zeros(int(f.max()) + 1, dtype=bool)
+        vertex_has_old[vert[~corner_new]] = True
+        bad = corner_new & ~has_old[fan] & vertex_has_old[vert]
+        if not bad.any():
+            break
+        faces_bad = np.unique(np.flatnonzero(bad) // 3) - len(old)
+        drop[live[faces_bad]] = True
+    return drop
+
+
+def _corner_fans(f: np.ndarray) -> np.ndarray:
+    """(3m,) fan label of every corner (face-major): corners of one vertex whose faces share
+    an edge at that vertex get the same label."""
+    m = len(f)
+    n = int(f.max()) + 1
+    cv = f.reshape(-1)
+    nxt = f[:, [1, 2, 0]].reshape(-1)
+    prv = f[:, [2, 0, 1]].reshape(-1)
+    key = np.r_[cv * n + nxt, cv * n + prv]  # the two edges at each corner, from its vertex
+    corner = np.r_[np.arange(3 * m), np.arange(3 * m)]
+    order = np.argsort(key, kind="stable")
+    k, c = key[order], corner[order]
+    same = k[1:] == k[:-1]
+    g = coo_matrix((np.ones(int(same.sum())), (c[:-1][same], c[1:][same])), shape=(3 * m, 3 * m))
+    return connected_components(g, directed=False)[1]
 
 
 def _edge_codes(faces: np.ndarray, nv: int) -> np.ndarray:

@@ -82,6 +82,9 @@ class BlobStore:
         probe.unlink()
 
 
+_IOV_MAX = 1024  # buffers per writev(2) call (Linux's IOV_MAX)
+
+
 class StagedFile:
     """An upload being written: counts bytes, hashes them, stops at ``limit``."""
 
@@ -91,17 +94,26 @@ class StagedFile:
         self.size = 0
         self.head = b""  # the first bytes, for sniffing
         self._sha = hashlib.sha256()
-        self._fh = open(path, "wb")  # noqa: SIM115  (closed in close())
+        self._fh = open(path, "wb", buffering=0)  # noqa: SIM115  (closed in close())
 
-    def write(self, data: bytes) -> bool:
-        """Append ``data``; False (nothing written) when it would pass the limit."""
-        if self.size + len(data) > self.limit:
+    def write(self, *chunks: bytes) -> bool:
+        """Append the chunks (one gathered write, no copy); False, nothing written, past the limit."""
+        size = sum(map(len, chunks))
+        if self.size + size > self.limit:
             return False
-        if len(self.head) < 4096:
-            self.head += data[: 4096 - len(self.head)]
-        self._sha.update(data)
-        self._fh.write(data)
-        self.size += len(data)
+        for chunk in chunks:
+            if len(self.head) < 4096:
+                self.head += chunk[: 4096 - len(self.head)]
+            self._sha.update(chunk)
+        fd = self._fh.fileno()
+        for i in range(0, len(chunks), _IOV_MAX):
+            group = chunks[i:i + _IOV_MAX]
+            done, want = os.writev(fd, group), sum(map(len, group))
+            if done < want:  # a short write: finish the group the plain way
+                rest = memoryview(b"".join(group))[done:]
+                while rest:
+                    rest = rest[os.write(fd, rest):]
+        self.size += size
         return True
 
     @property

@@ -112,10 +112,8 @@ class _Flusher:
             await self._settle()
             if self.staged.size + self.pending_size > self.staged.limit:
                 raise too_large(self.staged.limit)
-            block = b"".join(self.pending)
-            self.pending.clear()
-            self.pending_size = 0
-            self._in_flight = asyncio.ensure_future(to_thread.run_sync(self.staged.write, block))
+            block, self.pending, self.pending_size = self.pending, [], 0
+            self._in_flight = asyncio.ensure_future(to_thread.run_sync(self.staged.write, *block))
         if force:
             await self._settle()
 

@@ -43,3 +43,11 @@ def test_clean_staging_removes_only_stale_parts(tmp_path):
     os.utime(old, (an_hour_ago, an_hour_ago))
     assert blobs.clean_staging(older_than_s=3600) == 1
     assert not old.exists() and fresh.exists()
+
+
+def test_staged_file_takes_more_chunks_than_one_writev_can(tmp_path):
+    chunks = [bytes([i % 251]) * 7 for i in range(5000)]
+    staged = StagedFile(tmp_path / "b.part", limit=10**6)
+    assert staged.write(*chunks)
+    staged.close()
+    assert (tmp_path / "b.part").read_bytes() == b"".join(chunks) and staged.size == 35000

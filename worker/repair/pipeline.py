@@ -369,10 +369,11 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """Give flat shells a volume that is not negative when summed as written in float32.
 
     A flat shell (a stray facet and its back face) has volume 0 up to rounding, and a
-    negative sign would read as an inside-out solid. Reversing it does not help (a facet
-    and its twin swap roles); the rounding depends on each face's first vertex, so faces
-    are rotated to start at their smallest vertex id (a facet and its twin then cancel
-    exactly), or else by one or two places, whichever first gives a volume ≥ 0.
+    negative sign would read as an inside-out solid. Reversing the shell fixes a thin
+    sliver, not a facet and its twin (they swap roles): there the rounding depends on each
+    face's first vertex, so faces are rotated to start at their smallest vertex id (a facet
+    and its twin then cancel exactly), or else by one or two places, whichever first
+    gives a volume ≥ 0.
     """
     n, shell = face_shells(f, len(v))
     if n <= 1:
@@ -384,10 +385,10 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     out = f.copy()
     volume = _shell_volumes(v, f, shell, n)
     pending = (volume < 0) & (np.abs(volume) < MIN_SHELL_COMPACTNESS * area**1.5)
-    for shift in range(3):
+    trials = [f[:, ::-1]] + [np.roll(canonical, -shift, axis=1) for shift in range(3)]
+    for trial in trials:
         if not np.any(pending):
             break
-        trial = np.roll(canonical, -shift, axis=1)
         ok = pending & (_shell_volumes(v, trial, shell, n) >= 0)
         out[ok[shell]] = trial[ok[shell]]
         pending &= ~ok

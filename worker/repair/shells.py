@@ -18,6 +18,8 @@ from scipy.sparse.csgraph import connected_components
 
 _SAMPLES_PER_SHELL = 32
 _NESTED_FRACTION = 1.0
+# a point on the holder's own surface has winding number 1/2: only clearly inside counts
+_INSIDE_WINDING = 0.75
 
 
 @dataclass(frozen=True)
@@ -116,7 +118,7 @@ def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrien
         samples = [_sample_vertices(faces, shell, int(i)) for i in candidates]
         owner = np.repeat(np.arange(len(candidates)), [len(x) for x in samples])
         w = winding_numbers(vertices[np.concatenate(samples)], fv[shell == j]) * np.sign(volume[j])
-        inside = np.bincount(owner, weights=np.abs(w) > 0.5) / np.bincount(owner)
+        inside = np.bincount(owner, weights=np.abs(w) > _INSIDE_WINDING) / np.bincount(owner)
         depth[candidates[inside >= _NESTED_FRACTION]] += 1
 
     want_positive = depth % 2 == 0

@@ -70,8 +70,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 @contextmanager
-def spawned_service(workers: int, extra_env: dict[str, str]) -> Iterator[str]:
+def spawned_service(workers: int, extra_env: dict[str, str]) -> Iterator[tuple[str, int | None]]:
     port = free_port()
     with tempfile.TemporaryDirectory(prefix="printprep-bench-") as tmp:
         env = {**os.environ, **extra_env, "PYTHONPATH": str(REPO), "PRINTPREP_LOG_LEVEL": "warning"}
@@ -91,7 +97,7 @@ def spawned_service(workers: int, extra_env: dict[str, str]) -> Iterator[str]:
                 if proc.poll() is not None or time.monotonic() > deadline:
                     raise SystemExit(f"printprep serve did not start:\n{(Path(tmp) / 'serve.log').read_text()}")
                 time.sleep(0.1)
-            yield url
+            yield url, proc.pid  # `serve` runs the API in this process (the worker is its child)
         finally:
             proc.terminate()
             try:
@@ -227,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     corpus = load_corpus(args.corpus, args.jobs)
     big = big_upload(args.size_mb)
     context = spawned_service(args.workers, {}) if args.spawn else _existing(args.url)
-    with context as url:
+    with context as (url, api_pid):
         print(f"printprep service benchmark: {url}, {os.cpu_count()} CPUs"
               + (f", spawned with {args.workers} worker slot(s)" if args.spawn else ""))
         print(f"corpus: {len(corpus)} files, {sum(len(b) for _, b in corpus) / 1e6:.1f} MB "
@@ -236,7 +242,10 @@ def main(argv: list[str] | None = None) -> int:
         load = Throughput(url, corpus, args.clients, args.mode)
         runner = load.run()
         busy = wait_busy(url)
+        api_cpu = cpu_seconds(api_pid) if api_pid else None
         latencies, errors = submit_latency(url, big, args.submitters, args.uploads)
+        if api_pid and api_cpu is not None:
+            api_cpu = (cpu_seconds(api_pid) - api_cpu) / max(len(latencies), 1)
         still_busy = runner.is_alive()
         runner.join()
 
@@ -253,15 +262,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"submit {len(big) / 1e6:.1f} MB x {len(latencies)} ({args.submitters} concurrent clients, worker "
               f"{'busy' if busy and still_busy else 'NOT busy throughout'}): p50 {ms(statistics.median(latencies))}, "
               f"p99 {ms(p99)}, max {ms(max(latencies))}  [target p99 < 100 ms: {'met' if p99 < 0.1 else 'MISSED'}]")
+        if api_cpu is not None:
+            print(f"API CPU per large upload (incl. its cancel and delete): {ms(api_cpu)}")
     for line in errors[:5] + load.failures[:10]:
         print("  " + line)
     return 0 if latencies and not errors else 1
 
 
 @contextmanager
-def _existing(url: str) -> Iterator[str]:
+def _existing(url: str) -> Iterator[tuple[str, int | None]]:
     httpx.get(url + "/readyz", timeout=5).raise_for_status()
-    yield url
+    yield url, None
 
 
 if __name__ == "__main__":

@@ -69,26 +69,6 @@ def cracked_cube_stl(**kw) -> bytes:
     return stl_bytes(*cracked_cube(**kw))
 
 
-def sphere(subdivisions: int = 3, radius: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
-    """An icosphere: 20·4^subdivisions triangles, watertight, outward."""
-    p = (1 + 5 ** 0.5) / 2
-    v = np.array([[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p], [0, -1, -p], [0, 1, -p],
-                  [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]], dtype=np.float64)
-    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
-                  [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
-                  [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]], dtype=np.int64)
-    for _ in range(subdivisions):
-        edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
-        mids = len(v) + inverse.reshape(3, -1).T  # (m, 3): midpoint of edges 01, 12, 20
-        v = np.concatenate([v, v[unique].mean(axis=1)])
-        a, b, c = f.T
-        ab, bc, ca = mids.T
-        f = np.concatenate([np.stack(x, 1) for x in ((a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca))])
-    v = v / np.linalg.norm(v, axis=1, keepdims=True) * radius
-    return v, f
-
-
 def uv_sphere(n_around: int, n_rings: int, radius: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
     """A watertight, outward UV sphere: 2·n_around·(n_rings − 1) triangles (pole fans included)."""
     theta = np.linspace(0, np.pi, n_rings + 1)[1:-1]  # ring latitudes, poles excluded

@@ -64,15 +64,15 @@ def estimate_epsilon(
     comp = np.asarray(loop_component, dtype=np.int64) if loop_component is not None else np.arange(len(loops))
     cross = comp[la] != comp[lb]
     ok = (cos < -TANGENT_COS) | ((cos > TANGENT_COS) & cross)
-    if faces is not None and len(faces):
-        inward = inface_directions(np.asarray(vertices, dtype=np.float64), faces, loops, fp)
-        ok &= side_ok(fp, inward, qi, qj, s)
-        min_arc = 1.5 * s
-    else:
-        min_arc = 2.0 * cap
+    with_faces = faces is not None and len(faces) > 0
+    min_arc = 1.5 * s if with_faces else 2.0 * cap
     cnt = fp.count[la]
     dk = (fp.index[qj] - fp.index[qi]) % cnt
     ok &= (la != lb) | (np.minimum(dk, cnt - dk) * fp.step[la] > min_arc)
+    if with_faces:
+        inward = inface_directions(np.asarray(vertices, dtype=np.float64), faces, loops, fp)
+        idx = np.flatnonzero(ok)
+        ok[idx] = side_ok(fp, inward, qi[idx], qj[idx], s)
 
     long_loop = fp.perimeter >= _LONG_LOOP_STEPS * s
     crack = ok & cross & long_loop[la] & long_loop[lb]

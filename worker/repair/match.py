@@ -355,18 +355,18 @@ def _vote_and_extend(fp: Footprints, free: np.ndarray, epsilon: float, loop_comp
         return _Round.empty()
     p, q = ids[pairs[:, 0]], ids[pairs[:, 1]]
     la, lb = fp.loop[p], fp.loop[q]
+    # cheap tests first (most pairs are neighbours along one loop: parallel, one component)
     cos = np.einsum("ij,ij->i", fp.tangent[p], fp.tangent[q])
     inverted = cos < -TANGENT_COS
     keep = inverted | ((cos > TANGENT_COS) & (loop_component[la] != loop_component[lb]))
-    if inward is not None:
-        keep &= side_ok(fp, inward, p, q, s)
-        min_arc = 1.5 * s
-    else:
-        min_arc = _SAME_LOOP_ARC_EPS * epsilon
+    min_arc = 1.5 * s if inward is not None else _SAME_LOOP_ARC_EPS * epsilon
     nq = fp.count[la]
     dk = (fp.index[q] - fp.index[p]) % nq
     keep &= (la != lb) | (np.minimum(dk, nq - dk) * fp.step[la] > min_arc)
     p, q, inverted = p[keep], q[keep], inverted[keep]
+    if inward is not None:
+        keep = side_ok(fp, inward, p, q, s)
+        p, q, inverted = p[keep], q[keep], inverted[keep]
     n_pairs = len(p)
     if n_pairs == 0:
         return _Round.empty()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import uuid
 from dataclasses import dataclass
 from typing import Annotated
 
@@ -48,7 +49,6 @@ async def get_owner(request: Request, settings: Annotated[Settings, Depends(get_
     return hashlib.sha256(key.encode()).hexdigest()[:32]
 
 
-SettingsDep = Annotated[Settings, Depends(get_app_settings)]
 ServicesDep = Annotated[Services, Depends(get_services)]
 OwnerDep = Annotated[str, Depends(get_owner)]
 
@@ -56,7 +56,7 @@ OwnerDep = Annotated[str, Depends(get_owner)]
 def load_job(services: Services, owner: str, job_id: str) -> JobRecord:
     """The caller's job, or 404 (also for another key's job, and for ids that are no UUID)."""
     try:
-        services.blobs.job_dir(job_id)
+        uuid.UUID(job_id)
     except ValueError:
         raise JobNotFound(f"no job {job_id!r}") from None
     rec = services.store.get(job_id)

@@ -19,6 +19,8 @@ from typing import Protocol
 from huey import Huey, RedisHuey, SqliteHuey
 from huey.storage import SqliteStorage
 
+from .settings import Settings
+
 TASK_NAME = "printprep.run_job"
 
 JobHandler = Callable[[str], None]
@@ -80,5 +82,5 @@ def build_huey(queue_url: str | None, name: str, data_dir: Path) -> Huey:
     raise ValueError(f"unsupported queue URL {queue_url!r} (expected redis://… or sqlite:///…)")
 
 
-def open_queue(settings, handler: JobHandler | None = None) -> HueyJobQueue:  # settings: app.settings.Settings
+def open_queue(settings: Settings, handler: JobHandler | None = None) -> HueyJobQueue:
     return HueyJobQueue(build_huey(settings.queue_url, settings.queue_name, settings.data_dir), handler)

@@ -33,6 +33,8 @@ from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.engine import Connection, Engine, RowMapping
 from sqlalchemy.exc import IntegrityError
 
+from .settings import Settings
+
 JobStatus = Literal["queued", "running", "succeeded", "failed", "canceled"]
 JobMode = Literal["repair", "analyze"]
 STATUSES: tuple[JobStatus, ...] = ("queued", "running", "succeeded", "failed", "canceled")
@@ -506,6 +508,6 @@ def _sqlite_on_begin(conn: Connection) -> None:
     conn.exec_driver_sql("BEGIN IMMEDIATE")
 
 
-def open_store(settings: Any) -> SqlJobStore:
+def open_store(settings: Settings) -> SqlJobStore:
     """The job store the settings name (``settings.sqlalchemy_url``, ``settings.database_schema``)."""
     return SqlJobStore(settings.sqlalchemy_url, schema=settings.database_schema)

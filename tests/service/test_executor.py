@@ -90,11 +90,10 @@ def test_run_job_repair_writes_every_requested_format(executor_for):
 def test_run_job_over_wall_clock_fails_with_timeout(executor_for):
     executor, services = executor_for(child_delay_s=30.0, job_timeout_s=0.5)
     job_id = put_job(services, cube_stl())
-    t0 = time.monotonic()
     executor.run(job_id)
     rec = services.store.get(job_id)
-    assert time.monotonic() - t0 < 10
     assert (rec.status, rec.error_code) == ("failed", "timeout")
+    assert rec.timings["run"] < 5  # killed at 0.5 s, not after the 30 s sleep
     assert "0.5 s" in rec.error_message and not rec.has_report
 
 

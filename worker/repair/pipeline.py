@@ -278,13 +278,13 @@ def repair_arrays(
         report.intersections.note = "requested, but intersection removal is not implemented yet; skipped"
 
     with stages.stage("holes"):
-        f, dropped = _drop_conflicting_faces(f, n_input_faces)
+        f, dropped = _drop_conflicting_faces(f, n_input_faces) if len(f) > n_input_faces else (f, 0)
         if dropped:
             report.removed.append(RemovedItem(
                 kind="stitch_triangles", count=dropped,
                 reason="stitch triangles that would have made an edge non-manifold; their gap is filled as a hole",
             ))
-        if params.fill_holes:
+        if params.fill_holes and det.loops:  # no border before stitching: none after it
             loops = find_border_loops(f, np.zeros(len(f), dtype=np.int64)).loops
             n_before_fill = len(f)
             filled = fill_holes(
@@ -408,10 +408,11 @@ def _face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
 def _bad_edge_faces(faces: np.ndarray) -> np.ndarray:
     """(m,) bool: faces on an edge with 3+ faces or sharing a directed edge with another face."""
     m = len(faces)
-    directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
-    _, inv_d, cnt_d = np.unique(directed, axis=0, return_inverse=True, return_counts=True)
-    _, inv_u, cnt_u = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True, return_counts=True)
-    bad_edge = (cnt_d[inv_d.ravel()] > 1) | (cnt_u[inv_u.ravel()] > 2)
+    n = np.int64(faces.max()) + 1 if m else np.int64(1)
+    a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
+    _, inv_d, cnt_d = np.unique(a * n + b, return_inverse=True, return_counts=True)
+    _, inv_u, cnt_u = np.unique(np.minimum(a, b) * n + np.maximum(a, b), return_inverse=True, return_counts=True)
+    bad_edge = (cnt_d[inv_d] > 1) | (cnt_u[inv_u] > 2)
     return np.asarray(bad_edge.reshape(m, 3).any(axis=1))
 
 
@@ -501,8 +502,9 @@ def _loop_hole_report(i: int, v: np.ndarray, loop: np.ndarray) -> HoleReport:
 def _count_edges(faces: np.ndarray) -> int:
     if len(faces) == 0:
         return 0
-    e = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
-    return len(np.unique(e, axis=0))
+    a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
+    n = np.int64(faces.max()) + 1
+    return len(np.unique(np.minimum(a, b) * n + np.maximum(a, b)))
 
 
 __all__ = ["RepairOutcome", "analyze_arrays", "analyze_file", "repair_arrays", "repair_file", "VerifyReport"]

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .weld import group_identical_rows
+
 # the push: this fraction of the bounding-box diagonal, and at least this many float32 ulps
 PUSH_DIAGONAL_FRACTION = 1e-6
 PUSH_MIN_ULPS = 32
@@ -31,9 +33,8 @@ class SeparateResult:
 
 def _coincident(vertices: np.ndarray, used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Referenced vertices sharing a float32 point, and each one's rank within its group."""
-    _, inverse, counts = np.unique(vertices[used].astype(np.float32), axis=0, return_inverse=True,
-                                   return_counts=True)
-    inverse = inverse.ravel()
+    inverse, first = group_identical_rows(vertices[used].astype(np.float32).astype(np.float64))
+    counts = np.bincount(inverse, minlength=len(first))
     twin = counts[inverse] > 1
     order = np.argsort(inverse, kind="stable")
     first = np.searchsorted(inverse[order], inverse[order])

@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes: a smoke run of every table")
     ap.add_argument("--repeat", type=int, default=3, help="best of N runs for printprep and admesh")
-    ap.add_argument("--profile", action="store_true", help="also profile the pipeline with pyinstrument")
+    ap.add_argument("--profile", action="store_true", help="also profile the pipeline with pyinstrument (clean and cracked)")
     ap.add_argument("--wait-quiet", type=float, default=0, metavar="MIN",
                     help="first wait up to MIN minutes for the 1-minute load average to drop below 1")
     ap.add_argument("--skip", default="", help="comma list of tables to skip: speed, crack, scaling, peers")
@@ -92,6 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         print(peers.peers_table(runner, peers.inputs(args.quick), list(harness.TOOLS)), end="\n\n", flush=True)
     if args.profile:
         print(speed.profile_pipeline(clean), end="\n\n", flush=True)
+        print(speed.profile_pipeline(cracked), end="\n\n", flush=True)
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     print(f"benchmarks took {time.perf_counter() - t0:.0f} s; load average after: {load} "
           "(on 2 cores, a load above 2 means other work slowed the wall times; CPU s is less affected)")

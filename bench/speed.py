@@ -8,7 +8,7 @@
 2. A cracked torus with ~100,000 border points: matching + selection + stitching < 2 s,
    read from the report's per-stage timings.
 
-``--profile`` runs the pipeline in this process under pyinstrument on the clean mesh and
+``--profile`` runs the pipeline in this process under pyinstrument on both meshes and
 prints the hot spots per stage (also saved as text and HTML in the cache directory).
 """
 
@@ -124,15 +124,16 @@ def profile_pipeline(mesh: meshes.MeshFile, *, top: int = 4) -> str:
 
     from worker.repair.pipeline import repair_file
 
-    out = meshes.cache_dir() / "runs" / "profile.stl"
+    tag = "clean" if mesh.border_vertices == 0 else "cracked"
+    out = meshes.cache_dir() / "runs" / f"profile-{tag}.stl"
     out.parent.mkdir(parents=True, exist_ok=True)
     profiler = Profiler(interval=0.001)
     profiler.start()
     repair_file(mesh.path, {"stl": out})
     profiler.stop()
-    text_path = meshes.cache_dir() / "profile.txt"
+    text_path = meshes.cache_dir() / f"profile-{tag}.txt"
     text_path.write_text(profiler.output_text(unicode=False, color=False, show_all=False))
-    (meshes.cache_dir() / "profile.html").write_text(profiler.output_html())
+    text_path.with_suffix(".html").write_text(profiler.output_html())
     root = profiler.last_session.root_frame()
     pipeline = _find(root, "repair_file")
     if pipeline is None:
@@ -149,11 +150,11 @@ def profile_pipeline(mesh: meshes.MeshFile, *, top: int = 4) -> str:
             _self_times(frame, hot, _name(frame))
         spots = sorted(hot.items(), key=lambda kv: -kv[1])[:top]
         rows.append([name, f"{seconds:.3f}", "; ".join(f"{k} {v:.3f}" for k, v in spots)])
-    title = (f"Profile (pyinstrument, in-process repair_file, {mesh.triangles:,}-triangle clean torus, "
+    title = (f"Profile (pyinstrument, in-process repair_file, {mesh.triangles:,}-triangle {tag} torus, "
              f"{pipeline.time:.2f} s wall): per stage call, its hottest functions by self time (s), "
              "library calls attributed to the repair function that made them")
     return harness.table(["stage call", "s", "hot spots (self time)"], rows, title=title, left=(0, 2)) + \
-        f"\nfull call tree: {text_path} (and profile.html)"
+        f"\nfull call tree: {text_path} (and .html)"
 
 
 def _find(frame, function: str):
@@ -219,7 +220,8 @@ def main(argv: list[str] | None = None) -> int:
     print(clean_table(runner, meshes.clean_mesh(args.quick), args.tools.split(",")), end="\n\n")
     print(crack_table(runner, meshes.cracked_mesh(args.quick)), end="\n\n")
     if args.profile:
-        print(profile_pipeline(meshes.clean_mesh(args.quick)))
+        print(profile_pipeline(meshes.clean_mesh(args.quick)), end="\n\n")
+        print(profile_pipeline(meshes.cracked_mesh(args.quick)))
     return 0
 
 

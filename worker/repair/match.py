@@ -245,9 +245,10 @@ def match_border_portions(
     components (accepting one means flipping one component, decided by ``select``).
 
     A second round (beyond the paper) votes again with ε₂ = max(ε, wide_factor · s) — the
-    paper's ε/s ratio — among the footprints no first-round candidate covers: where two
-    tessellations of one curved edge differ by more than ε (a coarse chord against a fine
-    arc), but never competing with the clean first-round matches. wide_factor = 0: off.
+    paper's ε/s ratio — among the footprints no first-round candidate covers, between
+    different components only: where two patches' tessellations of one curved edge differ
+    by more than ε (a coarse chord against a fine arc), never competing with the clean
+    first-round matches. wide_factor = 0: off.
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     loop_component = np.asarray(loop_component, dtype=np.int64)
@@ -265,7 +266,7 @@ def match_border_portions(
     if wide_factor > 0 and eps2 > epsilon:
         free = ~rounds[0].covered(fp, K1)
         if free.sum() >= 2:
-            rounds.append(_vote_and_extend(fp, free, eps2, loop_component, inward, th))
+            rounds.append(_vote_and_extend(fp, free, eps2, loop_component, inward, th, cross_only=True))
 
     # ---- map back to original border vertices; border edges go to the better candidate
     todo: list[tuple[int, _Span]] = []
@@ -346,8 +347,10 @@ class _Round:
 
 
 def _vote_and_extend(fp: Footprints, free: np.ndarray, epsilon: float, loop_component: np.ndarray,
-                     inward: np.ndarray | None, th: tuple[int, float, float, int, float]) -> _Round:
-    """Votes among the ``free`` footprints (§5.2), peaks, runs, thresholds, overlaps."""
+                     inward: np.ndarray | None, th: tuple[int, float, float, int, float],
+                     cross_only: bool = False) -> _Round:
+    """Votes among the ``free`` footprints (§5.2), peaks, runs, thresholds, overlaps.
+    cross_only: only pairs between different components vote."""
     min_votes, min_score, score_offset, K1, s = th
     ids = np.flatnonzero(free)
     pairs = cKDTree(fp.points[ids]).query_pairs(epsilon, output_type="ndarray").astype(np.int64)
@@ -358,7 +361,8 @@ def _vote_and_extend(fp: Footprints, free: np.ndarray, epsilon: float, loop_comp
     # cheap tests first (most pairs are neighbours along one loop: parallel, one component)
     cos = np.einsum("ij,ij->i", fp.tangent[p], fp.tangent[q])
     inverted = cos < -TANGENT_COS
-    keep = inverted | ((cos > TANGENT_COS) & (loop_component[la] != loop_component[lb]))
+    cross = loop_component[la] != loop_component[lb]
+    keep = (inverted | ((cos > TANGENT_COS) & cross)) & (cross | (not cross_only))
     min_arc = 1.5 * s if inward is not None else _SAME_LOOP_ARC_EPS * epsilon
     nq = fp.count[la]
     dk = (fp.index[q] - fp.index[p]) % nq

@@ -69,7 +69,7 @@ def estimate_epsilon(
     cnt = fp.count[la]
     dk = (fp.index[qj] - fp.index[qi]) % cnt
     ok &= (la != lb) | (np.minimum(dk, cnt - dk) * fp.step[la] > min_arc)
-    if with_faces:
+    if faces is not None and with_faces:
         inward = inface_directions(np.asarray(vertices, dtype=np.float64), faces, loops, fp)
         idx = np.flatnonzero(ok)
         ok[idx] = side_ok(fp, inward, qi[idx], qj[idx], s)

@@ -257,7 +257,7 @@ def match_border_portions(
     n = len(fp.points)
     K1 = max_mismatches + 1
     if n < 2:
-        return MatchResult((), (), n, 0, 0, 0, epsilon, discretization)
+        return MatchResult((), (), n, 0, 0, 0, epsilon, discretization, epsilon)
     inward = inface_directions(vertices, faces, loops, fp) if faces is not None and len(faces) else None
     th = (min_votes, min_score, score_offset, K1, discretization)
 
@@ -323,7 +323,8 @@ class _Round:
 
     @staticmethod
     def empty(n_pairs: int = 0, n_peaks: int = 0) -> _Round:
-        e = _Entries(*(np.zeros(0, np.int64) for _ in range(6)), np.zeros(0))
+        z6 = [np.zeros(0, np.int64) for _ in range(6)]
+        e = _Entries(z6[0], z6[1], z6[2], z6[3], z6[4], z6[5], np.zeros(0))
         z = np.zeros(0, np.int64)
         runs = _Runs(e, z, z, z, np.zeros(0, bool), z)
         st = _Stats(z, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))

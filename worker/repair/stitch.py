@@ -100,7 +100,7 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
     new, own = new[~degenerate], own[~degenerate]
     codes = _edge_codes(new, nv).reshape(3, -1).T  # (t, 3) directed edge codes per triangle
     clash = _contains(existing, codes).any(axis=1)
-    keep = ~clash
+    keep = np.logical_not(clash)
     # a directed edge may be used once among the kept new triangles: first one wins
     kc = codes[keep].ravel()
     _, first = np.unique(kc, return_index=True)

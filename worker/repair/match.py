@@ -15,11 +15,12 @@ Beyond the paper:
 * each pair votes for ONE kind, chosen by the footprint tangents: anti-parallel tangents
   vote inverted, parallel ones direct, near-perpendicular ones (crack junctions) do not
   vote. The paper lets every pair vote for both kinds and relies on the peaks;
-* side test (when ``faces`` is given): a pair does not vote when one footprint lies on the
-  face side of the other's border edge — two sides of a crack face away from each other,
-  whereas the two edges of an acute face corner or of a face strip thinner than ε face
-  each other and must not be sewn. Without faces, footprints of one loop closer than 2ε
-  in arc length never vote (hairpins of one border are then ambiguous);
+* side test (when ``faces`` is given, see ``side_ok``): a pair does not vote when each
+  footprint lies in front of the other's face — two sides of a crack face away from each
+  other, whereas the two edges of an acute face corner or of a face strip thinner than ε
+  face each other and must not be sewn. Same-loop footprints then vote from 1.5 s of arc
+  apart (slits and near-duplicate spikes are zipped to their tip); without faces, only
+  from 2ε apart (hairpins of one border are ambiguous);
 * a match that runs across the point where loop a's numbering wraps is found as two
   vote peaks (§5.2 breaks every cycle at an arbitrary vertex) and joined again;
 * a footprint claimed by several significant candidates stays with the highest-scoring
@@ -27,8 +28,12 @@ Beyond the paper:
   this leaves fewer and smaller holes, most of all where near-duplicate vertices make
   many short candidates around the long true ones;
 * a match side that maps to a single vertex (a match lying within one edge of a coarse
-  chord) takes the whole enclosing edge, so the stitch strip shares an edge with both
-  sides: it bridges the crack without a pinch vertex and splits it into small holes.
+  chord) takes the whole enclosing edge, and every border edge goes to one candidate
+  only (better first; ends shortened, else dropped): each stitch strip shares an edge
+  with both sides and none hangs by a vertex (a pinch, which hole filling can turn into
+  a handle);
+* a second voting round at the paper's ε/s ratio among the footprints the first round
+  left uncovered, between different components only (see ``match_border_portions``).
 """
 
 from __future__ import annotations

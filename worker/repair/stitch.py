@@ -203,21 +203,28 @@ def _direction(a: np.ndarray, b: np.ndarray, existing: np.ndarray, nv: int) -> i
 
 def _merge(vertices: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Merge-rule triangles (t, 3) for chains a, b in the "a runs along its border" sense:
-    advancing a adds (a_{i+1}, a_i, b_j), advancing b adds (a_i, b_j, b_{j+1})."""
-    pa = vertices[a].tolist()
-    pb = vertices[b].tolist()
-    la = [math.dist(pa[k], pa[k + 1]) for k in range(len(pa) - 1)]
-    lb = [math.dist(pb[k], pb[k + 1]) for k in range(len(pb) - 1)]
-    ia, ib = a.tolist(), b.tolist()
-    na, nb = len(ia) - 1, len(ib) - 1
-    out: list[tuple[int, int, int]] = []
-    i = j = 0
+    advancing a adds (a_{i+1}, a_i, b_j), advancing b adds (a_i, b_j, b_{j+1}). Only the
+    walk itself is sequential; the triangles are built from its steps."""
+    pa = vertices[a]
+    pb = vertices[b]
+    na, nb = len(a) - 1, len(b) - 1
+    la = np.linalg.norm(np.diff(pa, axis=0), axis=1).tolist()
+    lb = np.linalg.norm(np.diff(pb, axis=0), axis=1).tolist()
+    qa, qb = pa.tolist(), pb.tolist()
     dist = math.dist
-    while i < na or j < nb:
-        if j >= nb or (i < na and la[i] + dist(pb[j], pa[i + 1]) < dist(pa[i], pb[j + 1]) + lb[j]):
-            out.append((ia[i + 1], ia[i], ib[j]))
+    steps: list[bool] = []  # True: advance a
+    push = steps.append
+    i = j = 0
+    while i < na and j < nb:
+        if la[i] + dist(qb[j], qa[i + 1]) < dist(qa[i], qb[j + 1]) + lb[j]:
+            push(True)
             i += 1
         else:
-            out.append((ia[i], ib[j], ib[j + 1]))
+            push(False)
             j += 1
-    return np.array(out, dtype=np.int64).reshape(-1, 3)
+    adv = np.r_[np.array(steps, dtype=bool), np.ones(na - i, dtype=bool), np.zeros(nb - j, dtype=bool)]
+    ii = np.cumsum(adv) - adv  # position on a before each step
+    jj = np.cumsum(~adv) - ~adv
+    a_next = a[np.minimum(ii + 1, na)]
+    b_next = b[np.minimum(jj + 1, nb)]
+    return np.where(adv[:, None], np.c_[a_next, a[ii], b[jj]], np.c_[a[ii], b[jj], b_next]).astype(np.int64)

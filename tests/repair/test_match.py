@@ -319,3 +319,15 @@ def test_estimate_epsilon_follows_the_crack_width(shrink, jitter, lo, hi):
     assert lo - 1e-9 <= est.value <= hi + 1e-9
     assert est.samples > 0 and "p95" in est.method
     assert est.detail["floor"] == pytest.approx(0.15) and est.detail["cap"] == pytest.approx(0.5)
+
+
+def test_match_tiny_or_no_border_returns_nothing():
+    v = np.array([[0, 0, 0], [0.01, 0, 0], [0, 0.01, 0]], float)
+    f = np.array([[0, 1, 2]])
+    o, bl = borders(v, f)
+    r = match_border_portions(v, bl.loops, bl.loop_component, epsilon=0.15, discretization=0.1, faces=o.faces)
+    assert r.candidates == () and r.n_points == 1 and r.epsilon_wide == 0.15
+    r = match_border_portions(v, [], np.zeros(0, np.int64), epsilon=0.15, discretization=0.1)
+    assert r.candidates == () and r.n_points == 0
+    est = estimate_epsilon(v, [], discretization=0.1)
+    assert est.value == pytest.approx(0.15) and est.samples == 0

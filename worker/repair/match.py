@@ -59,7 +59,7 @@ _SAME_LOOP_ARC_EPS = 2.0
 _PEAK_BIN_GAP = 1
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
 class Footprints:
     """Discretized borders (§5.1): n points over all loops, loop by loop.
 
@@ -85,7 +85,7 @@ class Footprints:
     vertex_start: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
 class Match:
     """One candidate match, mapped back to original border vertices.
 
@@ -112,7 +112,7 @@ class Match:
     max_gap: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
 class MatchResult:
     """candidates : matches that passed the thresholds and the overlap removal (ids 0..k-1).
 
@@ -311,7 +311,7 @@ def match_border_portions(
                        discretization, eps2 if len(rounds) > 1 else epsilon)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
 class _Round:
     """One voting round: runs before and after the overlap resolution, and which survive."""
 
@@ -458,7 +458,7 @@ def _report(rid: int, runs: _Runs, st: _Stats, r: int, loop_component: np.ndarra
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
 class _Entries:
     """Footprint pairs, at most one per (peak, i): all arrays (e,)."""
 
@@ -485,7 +485,7 @@ class _Entries:
         return _Entries(*(x[idx] for x in (self.peak, self.la, self.lb, self.inv, self.i, self.j, self.d)))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
 class _Stats:
     """Per run (r,): matched footprints, score Σ 1/(d + offset), arc length on loop a, gaps."""
 
@@ -496,7 +496,7 @@ class _Stats:
     max_gap: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
 class _Runs:
     """Runs of entries: entries sorted so every run is contiguous, in cyclic order along
     loop a. run : (e,) int64 label 0..r-1; start, end : (r,) first/last entry; whole : (r,)
@@ -728,7 +728,7 @@ class _Runs:
         return out
 
 
-@dataclass
+@dataclass(eq=False)
 class _Span:
     """Loop positions covered by one run: side a from ``a_start``, ``a_count`` vertices
     forward along loop a; side b likewise in loop-b order (b_start is chain_b[0] of a

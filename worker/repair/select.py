@@ -38,7 +38,7 @@ class _Candidate:
     score: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
 class Selection:
     """accepted : (k,) bool per candidate. flip_component : (c,) bool, components whose faces
     must be reversed. parity : (c,) int64 orientation bit relative to the group root before

@@ -35,7 +35,7 @@ class _Stitchable:
     cyclic: bool
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
 class StitchResult:
     """faces : (m + t, 3) int64, the input faces unchanged then the t new triangles.
 
@@ -227,4 +227,6 @@ def _merge(vertices: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     jj = np.cumsum(~adv) - ~adv
     a_next = a[np.minimum(ii + 1, na)]
     b_next = b[np.minimum(jj + 1, nb)]
-    return np.where(adv[:, None], np.c_[a_next, a[ii], b[jj]], np.c_[a[ii], b[jj], b_next]).astype(np.int64)
+    by_a = np.stack([a_next, a[ii], b[jj]], axis=1)
+    by_b = np.stack([a[ii], b[jj], b_next], axis=1)
+    return np.asarray(np.where(adv[:, None], by_a, by_b), dtype=np.int64)

@@ -405,14 +405,24 @@ def _face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
+def _key_counts(keys: np.ndarray) -> np.ndarray:
+    """(k,) int64: how often each key occurs, per element (a sort; numpy 2's hashed
+    ``np.unique`` of int64 is the slower path here)."""
+    order = np.argsort(keys, kind="stable")
+    sorted_keys = keys[order]
+    starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
+    run = np.diff(np.r_[starts, len(keys)])
+    counts = np.empty(len(keys), dtype=np.int64)
+    counts[order] = np.repeat(run, run)
+    return counts
+
+
 def _bad_edge_faces(faces: np.ndarray) -> np.ndarray:
     """(m,) bool: faces on an edge with 3+ faces or sharing a directed edge with another face."""
     m = len(faces)
     n = np.int64(faces.max()) + 1 if m else np.int64(1)
     a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
-    _, inv_d, cnt_d = np.unique(a * n + b, return_inverse=True, return_counts=True)
-    _, inv_u, cnt_u = np.unique(np.minimum(a, b) * n + np.maximum(a, b), return_inverse=True, return_counts=True)
-    bad_edge = (cnt_d[inv_d] > 1) | (cnt_u[inv_u] > 2)
+    bad_edge = (_key_counts(a * n + b) > 1) | (_key_counts(np.minimum(a, b) * n + np.maximum(a, b)) > 2)
     return np.asarray(bad_edge.reshape(m, 3).any(axis=1))
 
 
@@ -504,7 +514,8 @@ def _count_edges(faces: np.ndarray) -> int:
         return 0
     a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
     n = np.int64(faces.max()) + 1
-    return len(np.unique(np.minimum(a, b) * n + np.maximum(a, b)))
+    keys = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
+    return int(1 + np.count_nonzero(keys[1:] != keys[:-1]))
 
 
 __all__ = ["RepairOutcome", "analyze_arrays", "analyze_file", "repair_arrays", "repair_file", "VerifyReport"]

@@ -8,9 +8,10 @@ Two loads at once, as a print farm would put them on the service:
 1. **throughput** — ``--clients`` clients each submit corpus files (``../shared/corpus``
    when present, else generated cracked tori) and poll each job to its end before the
    next: jobs per minute, p50/p99 end-to-end time (submit → finished);
-2. **submit latency** — once a worker is busy with those, ``--submitters`` clients upload a
-   ``--size-mb`` file ``--uploads`` times each: p50/p99 of the time to the 202. These jobs
-   are canceled right away, so they never take the worker from the throughput load.
+2. **submit latency** — once a worker is busy with those, ``--submitters`` clients (each its
+   own process) upload a ``--size-mb`` file ``--uploads`` times each: p50/p99 of the time to
+   the 202. These jobs are canceled right away, so they never take the worker from the
+   throughput load, and deleted after the timing.
 
 The issue's target: submit p99 < 100 ms for a 10 MB upload with 4 concurrent clients
 while a worker is busy.
@@ -19,6 +20,7 @@ while a worker is busy.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import socket
 import statistics
@@ -110,8 +112,8 @@ def spawned_service(workers: int, extra_env: dict[str, str]) -> Iterator[tuple[s
 class Throughput:
     """Clients that submit corpus files one after another, each polled to its end."""
 
-    def __init__(self, url: str, corpus: list[tuple[str, bytes]], clients: int, mode: str):
-        self.url, self.corpus, self.clients, self.mode = url, corpus, clients, mode
+    def __init__(self, url: str, corpus: list[tuple[str, bytes]], clients: int, mode: str, poll_s: float):
+        self.url, self.corpus, self.clients, self.mode, self.poll_s = url, corpus, clients, mode, poll_s
         self.e2e: list[float] = []
         self.outcomes: dict[str, int] = {}
         self.failures: list[str] = []
@@ -138,7 +140,7 @@ class Throughput:
                     continue
                 job_id = r.json()["id"]
                 while (view := c.get(f"/v1/jobs/{job_id}").json())["status"] in ("queued", "running"):
-                    time.sleep(0.05)
+                    time.sleep(self.poll_s)
                 with self._lock:
                     self.e2e.append(time.perf_counter() - t0)
                     key = view["status"] if not view["error"] else f"{view['status']}:{view['error']['code']}"
@@ -163,35 +165,44 @@ class Throughput:
         return runner
 
 
+def _submitter(url: str, body_path: str, uploads: int, start_at: float, out) -> None:  # type: ignore[no-untyped-def]
+    """One large-upload client (its own process, as real clients are): time each POST to its 202."""
+    body = Path(body_path).read_bytes()
+    latencies, errors, jobs = [], [], []
+    with httpx.Client(base_url=url, timeout=60) as c:
+        c.get("/healthz")  # connection up before timing
+        time.sleep(max(0.0, start_at - time.time()))
+        for _ in range(uploads):
+            t0 = time.perf_counter()
+            r = c.post("/v1/jobs", params={"mode": "analyze"}, content=body, headers=STL)
+            elapsed = time.perf_counter() - t0
+            if r.status_code == 202:
+                latencies.append(elapsed)
+                jobs.append(r.json()["id"])
+                c.delete(f"/v1/jobs/{jobs[-1]}")  # canceled at once: these never take the worker
+            else:
+                errors.append(f"HTTP {r.status_code}: {r.text[:100]}")
+        for job in jobs:  # deleted (with their files) once the timing is over
+            c.delete(f"/v1/jobs/{job}")
+    out.put((latencies, errors))
+
+
 def submit_latency(url: str, body: bytes, submitters: int, uploads: int) -> tuple[list[float], list[str]]:
-    latencies: list[float] = []
-    errors: list[str] = []
-    lock = threading.Lock()
-    barrier = threading.Barrier(submitters)
-
-    def client() -> None:
-        with httpx.Client(base_url=url, timeout=60) as c:
-            c.get("/healthz")  # connection up before timing
-            barrier.wait()
-            for _ in range(uploads):
-                t0 = time.perf_counter()
-                r = c.post("/v1/jobs", params={"mode": "analyze"}, content=body, headers=STL)
-                elapsed = time.perf_counter() - t0
-                with lock:
-                    if r.status_code == 202:
-                        latencies.append(elapsed)
-                    else:
-                        errors.append(f"HTTP {r.status_code}: {r.text[:100]}")
-                if r.status_code == 202:  # never let these take the worker: cancel, then delete
-                    job = r.json()["id"]
-                    c.delete(f"/v1/jobs/{job}")
-                    c.delete(f"/v1/jobs/{job}")
-
-    threads = [threading.Thread(target=client) for _ in range(submitters)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    ctx = multiprocessing.get_context("spawn")
+    out = ctx.Queue()
+    with tempfile.NamedTemporaryFile(suffix=".stl") as fh:
+        fh.write(body)
+        fh.flush()
+        start_at = time.time() + 3.0  # every submitter process started and connected by then
+        procs = [ctx.Process(target=_submitter, args=(url, fh.name, uploads, start_at, out))
+                 for _ in range(submitters)]
+        for p in procs:
+            p.start()
+        results = [out.get() for _ in procs]
+        for p in procs:
+            p.join()
+    latencies = [x for lat, _ in results for x in lat]
+    errors = [e for _, err in results for e in err]
     return latencies, errors
 
 
@@ -218,6 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=40, help="corpus jobs of the throughput load (default 40)")
     p.add_argument("--clients", type=int, default=2, help="throughput clients (default 2)")
     p.add_argument("--mode", choices=["repair", "analyze"], default="repair")
+    p.add_argument("--poll", type=float, default=0.25, help="throughput clients' polling interval, s (default 0.25)")
     p.add_argument("--submitters", type=int, default=4, help="concurrent large-upload clients (default 4)")
     p.add_argument("--uploads", type=int, default=25, help="large uploads per submitter (default 25)")
     p.add_argument("--size-mb", type=float, default=10.0, help="large upload size, MB (default 10)")
@@ -239,13 +251,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"corpus: {len(corpus)} files, {sum(len(b) for _, b in corpus) / 1e6:.1f} MB "
               f"({'from ' + str(args.corpus) if args.corpus.exists() else 'generated cracked tori'}), "
               f"mode={args.mode}, {args.clients} clients")
-        load = Throughput(url, corpus, args.clients, args.mode)
+        load = Throughput(url, corpus, args.clients, args.mode, args.poll)
         runner = load.run()
         busy = wait_busy(url)
         api_cpu = cpu_seconds(api_pid) if api_pid else None
         latencies, errors = submit_latency(url, big, args.submitters, args.uploads)
         if api_pid and api_cpu is not None:
-            api_cpu = (cpu_seconds(api_pid) - api_cpu) / max(len(latencies), 1)
+            api_cpu = (cpu_seconds(api_pid) - api_cpu) / max(len(latencies), 1)  # incl. polls meanwhile
         still_busy = runner.is_alive()
         runner.join()
 
@@ -263,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{'busy' if busy and still_busy else 'NOT busy throughout'}): p50 {ms(statistics.median(latencies))}, "
               f"p99 {ms(p99)}, max {ms(max(latencies))}  [target p99 < 100 ms: {'met' if p99 < 0.1 else 'MISSED'}]")
         if api_cpu is not None:
-            print(f"API CPU per large upload (incl. its cancel and delete): {ms(api_cpu)}")
+            print(f"API CPU per large upload (with its cancel and delete, and the polls meanwhile): {ms(api_cpu)}")
     for line in errors[:5] + load.failures[:10]:
         print("  " + line)
     return 0 if latencies and not errors else 1

@@ -45,7 +45,7 @@ from .report import (
 from .scale import resolve_lengths
 from .select import select_consistent_matches
 from .separate import separate_coincident_vertices
-from .shells import ShellOrientation, face_shells, orient_shells_outward
+from .shells import ShellOrientation, face_shells, orient_shells_outward, shell_areas, shell_volumes
 from .stitch import stitch_matches
 from .verify import to_float32_welded, verify_solid
 
@@ -344,8 +344,7 @@ def _refuse_shells_without_volume(
     if shells.n_shells == 0:
         return "the input has no faces left after cleanup"
     added = np.arange(len(f)) >= n_input_faces
-    a, b, c = (v[f[:, k]] for k in range(3))
-    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    area = _face_areas(v, f)
     added_area = np.bincount(shells.shell[added], weights=area[added], minlength=shells.n_shells)
     input_area = shells.shell_area - added_area
     invented = added_area > MAX_ADDED_AREA_RATIO * input_area
@@ -378,26 +377,21 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     n, shell = face_shells(f, len(v))
     if n <= 1:
         return f
-    area = np.bincount(shell, weights=_face_areas(v, f), minlength=n)
+    area = shell_areas(v, f, shell, n)
     start = np.argmin(f, axis=1)
     rows = np.arange(len(f))[:, None]
     canonical = f[rows, (start[:, None] + np.arange(3)) % 3]
     out = f.copy()
-    volume = _shell_volumes(v, f, shell, n)
+    volume = shell_volumes(v, f, shell, n)
     pending = (volume < 0) & (np.abs(volume) < MIN_SHELL_COMPACTNESS * area**1.5)
     trials = [f[:, ::-1]] + [np.roll(canonical, -shift, axis=1) for shift in range(3)]
     for trial in trials:
         if not np.any(pending):
             break
-        ok = pending & (_shell_volumes(v, trial, shell, n) >= 0)
+        ok = pending & (shell_volumes(v, trial, shell, n) >= 0)
         out[ok[shell]] = trial[ok[shell]]
         pending &= ~ok
     return out
-
-
-def _shell_volumes(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
-    a, b, c = (v[f[:, k]] for k in range(3))
-    return np.bincount(shell, weights=np.einsum("ij,ij->i", a, np.cross(b, c)), minlength=n) / 6.0
 
 
 def _face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -453,10 +447,9 @@ def _fan_conflicting_fills(
         new_faces.append(fan)
         n += 1
         old = reports[int(hole)]
-        a, b, c = (np.vstack(new_vertices)[fan[:, k]] for k in range(3))
         reports[int(hole)] = old.model_copy(update={
             "method": "centre_fan", "triangles_added": len(fan), "vertices_added": 1,
-            "fill_area": float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum()),
+            "fill_area": float(_face_areas(np.vstack(new_vertices), fan).sum()),
             "note": "every triangulation of this loop reuses an existing edge; closed by a fan "
                     "around a new centre vertex instead",
         })

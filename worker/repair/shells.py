@@ -50,13 +50,13 @@ def face_shells(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
     return int(shell.max()) + 1, shell.astype(np.int64)
 
 
-def _signed_volumes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
+def shell_volumes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
     a, b, c = (vertices[faces[:, k]] for k in range(3))
     six_v = np.einsum("ij,ij->i", a, np.cross(b, c))
     return np.bincount(shell, weights=six_v, minlength=n) / 6.0
 
 
-def _areas(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
+def shell_areas(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
     a, b, c = (vertices[faces[:, k]] for k in range(3))
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
     return np.bincount(shell, weights=area, minlength=n)
@@ -99,8 +99,8 @@ def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrien
     vertices : (n, 3) float64; faces : (m, 3) int64, each shell closed and consistently oriented.
     """
     n_shells, shell = face_shells(faces, len(vertices))
-    volume = _signed_volumes(vertices, faces, shell, n_shells)
-    area = _areas(vertices, faces, shell, n_shells)
+    volume = shell_volumes(vertices, faces, shell, n_shells)
+    area = shell_areas(vertices, faces, shell, n_shells)
     lo = np.full((n_shells, 3), np.inf)
     hi = np.full((n_shells, 3), -np.inf)
     fv = vertices[faces]

@@ -162,18 +162,21 @@ def _rotate_to_min(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return np.roll(v, -k), np.roll(f, -k)
 
 
-def find_border_loops(faces: np.ndarray, component: np.ndarray) -> BorderLoops:
+def find_border_loops(
+    faces: np.ndarray, component: np.ndarray, adjacency: EdgeAdjacency | None = None
+) -> BorderLoops:
     """Border edges (single-face edges) chained into directed simple cycles (§4).
 
     faces : (m, 3) int64 — consistently oriented where possible
     component : (m,) int64 — component id of each face (orient_faces(...).component)
+    adjacency : ``edge_face_adjacency(faces)``, if the caller has it already
     """
     f = np.asarray(faces, dtype=np.int64)
     comp = np.asarray(component, dtype=np.int64)
     empty = BorderLoops((), np.zeros(0, np.int64), (), 0, 0)
     if len(f) == 0:
         return empty
-    adj = edge_face_adjacency(f)
+    adj = adjacency or edge_face_adjacency(f)
     bh = np.flatnonzero(adj.halfedge_count == 1)
     if len(bh) == 0:
         return empty

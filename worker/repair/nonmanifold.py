@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
-from .topology import edge_face_adjacency, fixed_degree_graph, next_halfedge_table
+from .topology import EdgeAdjacency, edge_face_adjacency, fixed_degree_graph, next_halfedge_table
 
 log = logging.getLogger(__name__)
 
@@ -41,7 +41,7 @@ class SplitResult:
     nonmanifold_vertices: int
 
 
-def _corner_neighbors(faces: np.ndarray) -> tuple[np.ndarray, int]:
+def _corner_neighbors(faces: np.ndarray, adj: EdgeAdjacency) -> tuple[np.ndarray, int]:
     """The corners joined to each corner through the manifold edges of its face at its vertex.
 
     returns : ((3m, d) int64, number of edges with 3+ faces) — corner c = 3f + j is face f
@@ -49,7 +49,6 @@ def _corner_neighbors(faces: np.ndarray) -> tuple[np.ndarray, int]:
     when every manifold edge is consistent (joins across the edge leaving each corner
     cover those across the edge entering it), else 2.
     """
-    adj = edge_face_adjacency(faces)
     src = faces.reshape(-1)
     corners = np.arange(len(src), dtype=np.int64)
     nxt = next_halfedge_table(len(faces))  # gathering from a table beats h % 3 on big arrays
@@ -67,11 +66,14 @@ def _corner_neighbors(faces: np.ndarray) -> tuple[np.ndarray, int]:
     return out, nonmanifold_edges
 
 
-def split_nonmanifold(vertices: np.ndarray, faces: np.ndarray) -> SplitResult:
+def split_nonmanifold(
+    vertices: np.ndarray, faces: np.ndarray, adjacency: EdgeAdjacency | None = None
+) -> SplitResult:
     """Give every fan of every vertex its own vertex; faces keep their order and orientation.
 
     vertices : (n, 3) float64
     faces : (m, 3) int64 — welded, no degenerate or duplicate faces
+    adjacency : ``edge_face_adjacency(faces)``, if the caller has it already
     A mesh where every vertex has a single fan is returned as is (the same arrays).
     """
     v = np.asarray(vertices, dtype=np.float64)
@@ -79,7 +81,7 @@ def split_nonmanifold(vertices: np.ndarray, faces: np.ndarray) -> SplitResult:
     n = len(v)
     if len(f) == 0:
         return SplitResult(v, f, np.arange(n, dtype=np.int64), 0, 0)
-    nbr, nonmanifold_edges = _corner_neighbors(f)
+    nbr, nonmanifold_edges = _corner_neighbors(f, adjacency or edge_face_adjacency(f))
     n_fans, fan = connected_components(fixed_degree_graph(nbr), directed=False)
     corner_vertex = f.reshape(-1)
     fan_vertex = np.empty(n_fans, dtype=np.int64)

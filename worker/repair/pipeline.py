@@ -45,9 +45,17 @@ from .report import (
 from .scale import resolve_lengths
 from .select import select_consistent_matches
 from .separate import separate_coincident_vertices
-from .shells import ShellOrientation, face_shells, orient_shells_outward, shell_areas, shell_volumes
+from .shells import (
+    ShellOrientation,
+    face_areas,
+    face_shells,
+    orient_shells_outward,
+    shell_areas,
+    shell_volumes,
+)
 from .stitch import stitch_matches
-from .verify import to_float32_welded, verify_solid
+from .topology import edge_face_adjacency
+from .verify import to_float32_welded, verify_solid, verify_welded
 
 Progress = Callable[[str, float], None]
 
@@ -168,9 +176,16 @@ def _detect(
         report.cleanup = clean.report
         report.removed.extend(clean.removed)
     with stages.stage("topology"):
-        split = split_nonmanifold(clean.vertices, clean.faces)
-        oriented = orient_faces(split.faces)
-        borders = find_border_loops(oriented.faces, oriented.component)
+        # one edge sort serves every stage that leaves the faces as they are
+        adjacency = edge_face_adjacency(clean.faces)
+        split = split_nonmanifold(clean.vertices, clean.faces, adjacency)
+        if split.nonmanifold_vertices:
+            adjacency = edge_face_adjacency(split.faces)
+        oriented = orient_faces(split.faces, adjacency)
+        n_edges = len(adjacency.edges)  # reversing faces changes no undirected edge
+        if oriented.flipped.any():
+            adjacency = edge_face_adjacency(oriented.faces)
+        borders = find_border_loops(oriented.faces, oriented.component, adjacency)
     v, f = split.vertices, oriented.faces
     loops = tuple(borders.loops)
     report.topology = TopologyReport(
@@ -184,7 +199,7 @@ def _detect(
         border_loops_split=int(borders.n_split),
     )
     report.table1 = Table1(
-        vertices=len(v), edges=_count_edges(f), facets=len(f), borders=len(loops),
+        vertices=len(v), edges=n_edges, facets=len(f), borders=len(loops),
         border_points=report.topology.border_points,
     )
     candidates: tuple = ()
@@ -312,8 +327,9 @@ def repair_arrays(
 
     with stages.stage("verify"):
         v, f = to_float32_welded(v, f)
-        f = _flat_shells_facing_out(v, f)
-        report.verification = verify_solid(v, f)
+        if shells.n_shells > 1:  # rounding can only join shells, never split one
+            f = _flat_shells_facing_out(v, f)
+        report.verification = verify_welded(v, f)
     report.status, report.reason = _status(report, refusal, det)
     return RepairOutcome(v, f, report)
 
@@ -344,7 +360,7 @@ def _refuse_shells_without_volume(
     if shells.n_shells == 0:
         return "the input has no faces left after cleanup"
     added = np.arange(len(f)) >= n_input_faces
-    area = _face_areas(v, f)
+    area = shells.face_area
     added_area = np.bincount(shells.shell[added], weights=area[added], minlength=shells.n_shells)
     input_area = shells.shell_area - added_area
     invented = added_area > MAX_ADDED_AREA_RATIO * input_area
@@ -392,11 +408,6 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
         out[ok[shell]] = trial[ok[shell]]
         pending &= ~ok
     return out
-
-
-def _face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    a, b, c = (v[f[:, k]] for k in range(3))
-    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
 def _key_counts(keys: np.ndarray) -> np.ndarray:
@@ -449,7 +460,7 @@ def _fan_conflicting_fills(
         old = reports[int(hole)]
         reports[int(hole)] = old.model_copy(update={
             "method": "centre_fan", "triangles_added": len(fan), "vertices_added": 1,
-            "fill_area": float(_face_areas(np.vstack(new_vertices), fan).sum()),
+            "fill_area": float(face_areas(np.vstack(new_vertices), fan).sum()),
             "note": "every triangulation of this loop reuses an existing edge; closed by a fan "
                     "around a new centre vertex instead",
         })
@@ -500,15 +511,6 @@ def _loop_hole_report(i: int, v: np.ndarray, loop: np.ndarray) -> HoleReport:
         centroid=tuple(p.mean(axis=0)), bbox_min=tuple(p.min(axis=0)), bbox_max=tuple(p.max(axis=0)),
         note="detected only (analyze)",
     )
-
-
-def _count_edges(faces: np.ndarray) -> int:
-    if len(faces) == 0:
-        return 0
-    a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
-    n = np.int64(faces.max()) + 1
-    keys = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
-    return int(1 + np.count_nonzero(keys[1:] != keys[:-1]))
 
 
 __all__ = ["RepairOutcome", "analyze_arrays", "analyze_file", "repair_arrays", "repair_file", "VerifyReport"]

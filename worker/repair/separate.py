@@ -50,7 +50,7 @@ def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> Sep
     Copies whose fans point the same way (two shells sharing a face region) are staggered:
     the k-th copy of a point moves k + 1 steps.
     """
-    used = np.unique(faces)
+    used = np.flatnonzero(np.bincount(faces.ravel(), minlength=len(vertices)))
     if len(used) == 0:
         return SeparateResult(vertices, 0, 0.0)
     twins, _ = _coincident(vertices, used)

@@ -16,6 +16,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .topology import canonical_labels
+
 _SAMPLES_PER_SHELL = 32
 _NESTED_FRACTION = 1.0
 # a point on the holder's own surface has winding number 1/2: only clearly inside counts
@@ -31,23 +33,31 @@ class ShellOrientation:
     n_shells: int
     shell_volume: np.ndarray  # (s,) signed volume after orienting
     shell_area: np.ndarray  # (s,)
+    face_area: np.ndarray  # (m,)
     nesting_depth: np.ndarray  # (s,) number of shells containing each shell
     reversed_shells: tuple[int, ...]
 
 
 def face_shells(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
-    """Shells = face components joined through shared vertices (as the scorer counts them)."""
+    """Shells = face components joined through shared vertices (as the scorer counts them).
+
+    returns : (s, (m,) int64 shell of each face), shells numbered by their smallest face
+    """
     m = len(faces)
     if m == 0:
         return 0, np.zeros(0, dtype=np.int64)
-    rows = np.repeat(np.arange(m), 3)
-    # faces and vertices in one bipartite graph: its components label both
-    n = m + n_vertices
-    bip = coo_matrix((np.ones(3 * m, dtype=np.int8), (rows, m + faces.ravel())), shape=(n, n))
-    _, labels = connected_components(bip, directed=False)
-    face_labels = labels[:m]
-    _, shell = np.unique(face_labels, return_inverse=True)
-    return int(shell.max()) + 1, shell.astype(np.int64)
+    # each face joins its first vertex to the other two: components on the vertices label the faces
+    rows = np.repeat(faces[:, 0], 2)
+    graph = coo_matrix((np.ones(2 * m, dtype=np.int8), (rows, faces[:, 1:].ravel())), shape=(n_vertices, n_vertices))
+    n, labels = connected_components(graph.tocsr(), directed=False)
+    face_labels = labels[faces[:, 0]].astype(np.int64)
+    return int(n), canonical_labels(int(n), face_labels)
+
+
+def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m,) float64 area of each face."""
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
 def shell_volumes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
@@ -57,9 +67,17 @@ def shell_volumes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n:
 
 
 def shell_areas(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    return np.bincount(shell, weights=area, minlength=n)
+    return np.bincount(shell, weights=face_areas(vertices, faces), minlength=n)
+
+
+def shell_boxes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box of each shell: (lo (n, 3), hi (n, 3)), from its vertices."""
+    vertex_shell = np.full(len(vertices), -1, dtype=np.int64)
+    vertex_shell[faces.ravel()] = np.repeat(shell, 3)
+    used = np.flatnonzero(vertex_shell >= 0)
+    order = used[np.argsort(vertex_shell[used], kind="stable")]
+    starts = np.searchsorted(vertex_shell[order], np.arange(n))
+    return np.minimum.reduceat(vertices[order], starts), np.maximum.reduceat(vertices[order], starts)
 
 
 def winding_numbers(points: np.ndarray, tri: np.ndarray, chunk: int = 8192) -> np.ndarray:
@@ -100,13 +118,33 @@ def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrien
     """
     n_shells, shell = face_shells(faces, len(vertices))
     volume = shell_volumes(vertices, faces, shell, n_shells)
-    area = shell_areas(vertices, faces, shell, n_shells)
-    lo = np.full((n_shells, 3), np.inf)
-    hi = np.full((n_shells, 3), -np.inf)
-    fv = vertices[faces]
-    np.minimum.at(lo, shell, fv.min(axis=1))
-    np.maximum.at(hi, shell, fv.max(axis=1))
+    area_f = face_areas(vertices, faces)
+    area = np.bincount(shell, weights=area_f, minlength=n_shells)
+    depth = _nesting_depths(vertices, faces, shell, volume) if n_shells > 1 else np.zeros(n_shells, np.int64)
+    want_positive = depth % 2 == 0
+    flip = (volume < 0) == want_positive
+    out = faces
+    if flip.any():
+        flip_faces = flip[shell]
+        out = faces.copy()
+        out[flip_faces] = out[flip_faces][:, ::-1]
+    volume = np.where(flip, -volume, volume)
+    return ShellOrientation(
+        faces=out,
+        shell=shell,
+        n_shells=n_shells,
+        shell_volume=volume,
+        shell_area=area,
+        face_area=area_f,
+        nesting_depth=depth,
+        reversed_shells=tuple(int(s) for s in np.flatnonzero(flip)),
+    )
 
+
+def _nesting_depths(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, volume: np.ndarray) -> np.ndarray:
+    """Number of shells holding each shell: (s,) int64 (winding numbers of sampled vertices)."""
+    n_shells = len(volume)
+    lo, hi = shell_boxes(vertices, faces, shell, n_shells)
     depth = np.zeros(n_shells, dtype=np.int64)
     size = np.abs(volume)
     for j in np.flatnonzero(size > 0):
@@ -117,22 +155,7 @@ def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrien
             continue
         samples = [_sample_vertices(faces, shell, int(i)) for i in candidates]
         owner = np.repeat(np.arange(len(candidates)), [len(x) for x in samples])
-        w = winding_numbers(vertices[np.concatenate(samples)], fv[shell == j]) * np.sign(volume[j])
+        w = winding_numbers(vertices[np.concatenate(samples)], vertices[faces[shell == j]]) * np.sign(volume[j])
         inside = np.bincount(owner, weights=np.abs(w) > _INSIDE_WINDING) / np.bincount(owner)
         depth[candidates[inside >= _NESTED_FRACTION]] += 1
-
-    want_positive = depth % 2 == 0
-    flip = (volume < 0) == want_positive
-    out = faces.copy()
-    flip_faces = flip[shell]
-    out[flip_faces] = out[flip_faces][:, ::-1]
-    volume = np.where(flip, -volume, volume)
-    return ShellOrientation(
-        faces=out,
-        shell=shell,
-        n_shells=n_shells,
-        shell_volume=volume,
-        shell_area=area,
-        nesting_depth=depth,
-        reversed_shells=tuple(int(s) for s in np.flatnonzero(flip)),
-    )
+    return depth

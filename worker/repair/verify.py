@@ -30,6 +30,15 @@ def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
     returns : VerifyReport; ``reasons`` holds one line per failed condition, empty
         exactly when the mesh is a valid solid for printing.
     """
+    return _checked(vertices, faces, welded=False)
+
+
+def verify_welded(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
+    """``verify_solid`` of a mesh that is already as stored: ``to_float32_welded``'s output."""
+    return _checked(vertices, faces, welded=True)
+
+
+def _checked(vertices: np.ndarray, faces: np.ndarray, *, welded: bool) -> VerifyReport:
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     if len(faces) == 0:
@@ -38,7 +47,7 @@ def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
         reason = f"face index out of range (max {faces.max()}, {len(vertices)} vertices)"
         return VerifyReport(float32_roundtrip=True, reasons=[reason])
     with np.errstate(over="ignore", invalid="ignore"):  # non-finite input is a status, not a warning
-        return _verify(*to_float32_welded(vertices, faces))
+        return _verify(vertices, faces) if welded else _verify(*to_float32_welded(vertices, faces))
 
 
 def _verify(v: np.ndarray, f: np.ndarray) -> VerifyReport:

@@ -17,7 +17,6 @@ up to s/2 apart) and a cap (the paper's ε/s = 0.5 mm / 0.1 mm).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .match import TANGENT_COS, discretize_loops, inface_directions, side_ok
 from .report import EpsilonEstimate
@@ -57,6 +56,8 @@ def estimate_epsilon(
         return EpsilonEstimate(value=floor, method=method + "; no border: floor", samples=0, detail=detail)
 
     sample = np.arange(0, n, max(1, n // max_samples))
+    from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
+
     m = cKDTree(fp.points[sample]).sparse_distance_matrix(cKDTree(fp.points), cap, output_type="ndarray")
     qi, qj, d = sample[m["i"]].astype(np.int64), m["j"].astype(np.int64), m["v"]
     la, lb = fp.loop[qi], fp.loop[qj]

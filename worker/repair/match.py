@@ -41,7 +41,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .report import MatchReport
 
@@ -359,6 +358,8 @@ def _vote_and_extend(fp: Footprints, free: np.ndarray, epsilon: float, loop_comp
     cross_only: only pairs between different components vote."""
     min_votes, min_score, score_offset, K1, s = th
     ids = np.flatnonzero(free)
+    from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
+
     pairs = cKDTree(fp.points[ids]).query_pairs(epsilon, output_type="ndarray").astype(np.int64)
     if len(pairs) == 0:
         return _Round.empty()

@@ -11,7 +11,8 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from worker.repair.verify import signed_volume, to_float32_welded, verify_solid
+from worker.repair.topology import edge_face_adjacency
+from worker.repair.verify import signed_volume, to_float32_welded, verify_solid, verify_welded
 
 SCORER = Path(__file__).resolve().parents[3] / "shared" / "bench" / "score.py"
 
@@ -212,3 +213,32 @@ def test_verify_invariant_under_exact_motions_and_permutations(seed):
     assert (other.genus, other.shells, other.watertight) == (base.genus, base.shells, base.watertight)
     assert other.volume == pytest.approx(base.volume, rel=1e-9)
     assert other.surface_area == pytest.approx(base.surface_area, rel=1e-9)
+
+
+def _with_flipped_face(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    f = f.copy()
+    f[4] = f[4, ::-1]
+    return v, f
+
+
+def _with_fin(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return np.concatenate([v, [[0.5, 0.5, 3.0]]]), np.concatenate([f, [[0, 1, 8]]])
+
+
+@pytest.mark.parametrize(
+    "mesh",
+    [
+        unit_cube(),
+        two_cubes(dx=0.5),
+        (unit_cube()[0], unit_cube()[1][1:]),  # open
+        (unit_cube()[0], unit_cube()[1][:, ::-1]),  # inside out
+        _with_flipped_face(*unit_cube()),  # inconsistent
+        _with_fin(*unit_cube()),  # an edge of 3 faces: counted again, not taken from the sort
+        (np.asarray(trimesh.creation.torus(10.0, 3.0).vertices), np.asarray(trimesh.creation.torus(10.0, 3.0).faces)),
+    ],
+)
+def test_verify_welded_with_the_topology_edge_sort_reports_the_same(mesh):
+    v, f = to_float32_welded(*mesh)
+    plain = verify_welded(v, f)
+    assert verify_welded(v, f, edge_face_adjacency(f)) == plain
+    assert verify_solid(*mesh) == plain

@@ -54,7 +54,7 @@ from .shells import (
     shell_volumes,
 )
 from .stitch import stitch_matches
-from .topology import edge_face_adjacency
+from .topology import EdgeAdjacency, edge_face_adjacency
 from .verify import to_float32_welded, verify_solid, verify_welded
 
 Progress = Callable[[str, float], None]
@@ -165,6 +165,7 @@ class _Detection:
     accepted: np.ndarray
     flip_component: np.ndarray
     report: RepairReport
+    adjacency: EdgeAdjacency  # edge_face_adjacency(faces)
 
 
 def _detect(
@@ -229,7 +230,7 @@ def _detect(
             report.selection = selection.report
         report.matches = _match_reports(matched, candidates, accepted, selection, borders.loop_component)
     return _Detection(v, f, oriented.component, int(oriented.n_components), loops, borders.loop_component,
-                      candidates, accepted, flip, report)
+                      candidates, accepted, flip, report, adjacency)
 
 
 def _epsilon(
@@ -329,7 +330,8 @@ def repair_arrays(
         v, f = to_float32_welded(v, f)
         if shells.n_shells > 1:  # rounding can only join shells, never split one
             f = _flat_shells_facing_out(v, f)
-        report.verification = verify_welded(v, f)
+        unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
+        report.verification = verify_welded(v, f, det.adjacency if unchanged else None)
     report.status, report.reason = _status(report, refusal, det)
     return RepairOutcome(v, f, report)
 

@@ -18,6 +18,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from worker.repair.report import VerifyReport
+from worker.repair.topology import EdgeAdjacency
 from worker.repair.weld import weld_vertices
 
 log = logging.getLogger(__name__)
@@ -33,12 +34,20 @@ def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
     return _checked(vertices, faces, welded=False)
 
 
-def verify_welded(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
-    """``verify_solid`` of a mesh that is already as stored: ``to_float32_welded``'s output."""
-    return _checked(vertices, faces, welded=True)
+def verify_welded(
+    vertices: np.ndarray, faces: np.ndarray, adjacency: EdgeAdjacency | None = None
+) -> VerifyReport:
+    """``verify_solid`` of a mesh that is already as stored: ``to_float32_welded``'s output.
+
+    adjacency : ``edge_face_adjacency(faces)`` if the caller has it (the same faces, as when
+        the repair changed nothing): its edge sort then serves the edge counts.
+    """
+    return _checked(vertices, faces, welded=True, adjacency=adjacency)
 
 
-def _checked(vertices: np.ndarray, faces: np.ndarray, *, welded: bool) -> VerifyReport:
+def _checked(
+    vertices: np.ndarray, faces: np.ndarray, *, welded: bool, adjacency: EdgeAdjacency | None = None
+) -> VerifyReport:
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     if len(faces) == 0:
@@ -47,17 +56,22 @@ def _checked(vertices: np.ndarray, faces: np.ndarray, *, welded: bool) -> Verify
         reason = f"face index out of range (max {faces.max()}, {len(vertices)} vertices)"
         return VerifyReport(float32_roundtrip=True, reasons=[reason])
     with np.errstate(over="ignore", invalid="ignore"):  # non-finite input is a status, not a warning
-        return _verify(vertices, faces) if welded else _verify(*to_float32_welded(vertices, faces))
+        if not welded:
+            return _verify(*to_float32_welded(vertices, faces))
+        return _verify(vertices, faces, adjacency)
 
 
-def _verify(v: np.ndarray, f: np.ndarray) -> VerifyReport:
+def _verify(v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None) -> VerifyReport:
     reasons: list[str] = []
 
     status, manifold_ok = _manifold3d_status(v, f)
     if not manifold_ok:
         reasons.append(f"manifold3d rejects: {status}")
 
-    edges = _edge_counts(f, len(v))
+    if adjacency is not None and adjacency.count.max(initial=0) <= 2:
+        edges = _edge_counts_from(adjacency)
+    else:
+        edges = _edge_counts(f, len(v))
     watertight = edges.boundary == 0 and edges.nonmanifold == 0
     if not watertight:
         reasons.append(f"not watertight: {edges.boundary} boundary, {edges.nonmanifold} non-manifold edges")
@@ -179,6 +193,19 @@ def _edge_counts(f: np.ndarray, nv: int) -> _EdgeCounts:
         repeated_directed=int((dcounts > 1).sum()),
         lo=und[starts] // nv,
         hi=und[starts] % nv,
+    )
+
+
+def _edge_counts_from(adjacency: EdgeAdjacency) -> _EdgeCounts:
+    """``_edge_counts`` from the edge sort of the same faces, where no edge has 3+ faces
+    (a manifold edge is then a repeated directed edge exactly when it is inconsistent)."""
+    count = adjacency.count
+    return _EdgeCounts(
+        boundary=int(np.count_nonzero(count == 1)),
+        nonmanifold=0,
+        repeated_directed=int(np.count_nonzero(~adjacency.consistent)),
+        lo=adjacency.edges[:, 0],
+        hi=adjacency.edges[:, 1],
     )
 
 

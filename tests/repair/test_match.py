@@ -331,3 +331,18 @@ def test_match_tiny_or_no_border_returns_nothing():
     assert r.candidates == () and r.n_points == 0
     est = estimate_epsilon(v, [], discretization=0.1)
     assert est.value == pytest.approx(0.15) and est.samples == 0
+
+
+def test_inface_directions_from_loop_edges_equal_the_searched_ones():
+    from tests.repair.meshes import cracked_cube
+    from worker.repair.match import inface_directions
+
+    v, f = cracked_cube(flip=(2,))
+    oriented = orient_faces(f)
+    borders = find_border_loops(oriented.faces, oriented.component)
+    loops = list(borders.loops)
+    fp = discretize_loops(v, loops, 0.5)
+    searched = inface_directions(v, oriented.faces, loops, fp)
+    given = inface_directions(v, oriented.faces, loops, fp, borders.loop_edges)
+    assert np.abs(np.linalg.norm(given, axis=1) - 1.0).max() < 1e-9  # every footprint got its face
+    np.testing.assert_array_equal(given, searched)

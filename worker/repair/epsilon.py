@@ -36,13 +36,15 @@ def estimate_epsilon(
     discretization: float,
     loop_component: np.ndarray | None = None,
     faces: np.ndarray | None = None,
+    loop_edges: tuple[np.ndarray, ...] | None = None,
     max_samples: int = 10000,
 ) -> EpsilonEstimate:
     """Estimate ε (in the units of ``vertices``) from the border geometry.
 
     vertices : (n, 3) float64; loops : border loops as for ``match_border_portions``;
     loop_component : optional (b,) int64 (enables the component rules); faces : optional
-    (m, 3) int64 (enables the side test). Deterministic: samples are evenly strided.
+    (m, 3) int64 (enables the side test); loop_edges : optional, the face owning each loop
+    edge (``BorderLoops.loop_edges``). Deterministic: samples are evenly strided.
     """
     s = float(discretization)
     floor, cap = _FLOOR_STEPS * s, _CAP_STEPS * s
@@ -71,7 +73,7 @@ def estimate_epsilon(
     dk = (fp.index[qj] - fp.index[qi]) % cnt
     ok &= (la != lb) | (np.minimum(dk, cnt - dk) * fp.step[la] > min_arc)
     if faces is not None and with_faces:
-        inward = inface_directions(np.asarray(vertices, dtype=np.float64), faces, loops, fp)
+        inward = inface_directions(np.asarray(vertices, dtype=np.float64), faces, loops, fp, loop_edges)
         idx = np.flatnonzero(ok)
         ok[idx] = side_ok(fp, inward, qi[idx], qj[idx], s)
 

@@ -178,24 +178,23 @@ def discretize_loops(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[
 
 
 def inface_directions(vertices: np.ndarray, faces: np.ndarray, loops: list[np.ndarray],
-                       fp: Footprints) -> np.ndarray:
+                       fp: Footprints, loop_edges: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
     """(n, 3) unit direction from each footprint into the face owning its border edge,
-    in that face's plane and perpendicular to the edge; zero where no face owns it."""
+    in that face's plane and perpendicular to the edge; zero where no face owns it.
+
+    loop_edges : the face owning each loop edge (``BorderLoops.loop_edges``), if known;
+        otherwise the faces are searched for the edges.
+    """
     faces = np.asarray(faces, dtype=np.int64)
-    nv = len(vertices)
     lv = np.concatenate(loops)
-    src = lv[fp.vertex_start[fp.loop] + fp.segment]
+    at = fp.vertex_start[fp.loop] + fp.segment
+    src = lv[at]
     nl = np.array([len(lp) for lp in loops], dtype=np.int64)
     dst = lv[fp.vertex_start[fp.loop] + (fp.segment + 1) % nl[fp.loop]]
-    codes = np.concatenate([faces[:, 0] * nv + faces[:, 1], faces[:, 1] * nv + faces[:, 2],
-                            faces[:, 2] * nv + faces[:, 0]])
-    third = np.concatenate([faces[:, 2], faces[:, 0], faces[:, 1]])
-    order = np.argsort(codes)
-    sc = codes[order]
-    q = src * nv + dst
-    k = np.minimum(np.searchsorted(sc, q), len(sc) - 1)
-    found = sc[k] == q
-    c = third[order[k]]
+    if loop_edges is not None:
+        c, found = _third_corner(faces[np.concatenate(loop_edges)[at]], src, dst)
+    else:
+        c, found = _find_third_corner(faces, len(vertices), src, dst)
     e = vertices[dst] - vertices[src]
     w = vertices[c] - vertices[src]
     el = np.einsum("ij,ij->i", e, e)
@@ -203,6 +202,24 @@ def inface_directions(vertices: np.ndarray, faces: np.ndarray, loops: list[np.nd
     wn = np.linalg.norm(w, axis=1)
     ok = found & (wn > 0)
     return np.where(ok[:, None], w / np.where(wn > 0, wn, 1.0)[:, None], 0.0)
+
+
+def _third_corner(owner: np.ndarray, src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The corner of each owner face (k, 3) that is neither src nor dst: (third (k,), owns the edge (k,))."""
+    has = (owner == src[:, None]).any(axis=1) & (owner == dst[:, None]).any(axis=1)
+    return owner.sum(axis=1) - src - dst, has
+
+
+def _find_third_corner(faces: np.ndarray, nv: int, src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The third corner of the face holding the directed edge src → dst: (third, found)."""
+    codes = np.concatenate([faces[:, 0] * nv + faces[:, 1], faces[:, 1] * nv + faces[:, 2],
+                            faces[:, 2] * nv + faces[:, 0]])
+    third = np.concatenate([faces[:, 2], faces[:, 0], faces[:, 1]])
+    order = np.argsort(codes)
+    sc = codes[order]
+    q = src * nv + dst
+    k = np.minimum(np.searchsorted(sc, q), len(sc) - 1)
+    return third[order[k]], sc[k] == q
 
 
 def side_ok(fp: Footprints, inward: np.ndarray, p: np.ndarray, q: np.ndarray, s: float) -> np.ndarray:
@@ -236,6 +253,7 @@ def match_border_portions(
     min_score: float = 25.0,
     score_offset: float = 0.1,
     faces: np.ndarray | None = None,
+    loop_edges: tuple[np.ndarray, ...] | None = None,
     wide_factor: float = 5.0,
 ) -> MatchResult:
     """Find candidate matches between border portions (§5.1–5.2).
@@ -243,6 +261,7 @@ def match_border_portions(
     vertices : (n, 3) float64. loops : b int64 arrays of vertex ids, each a directed simple
     cycle following the border edge direction in its face. loop_component : (b,) int64.
     faces : optional (m, 3) int64 faces the loops were found in; enables the side test.
+    loop_edges : optional, the face owning each loop edge (``BorderLoops.loop_edges``).
     Lengths (epsilon, discretization, score_offset) are in the units of ``vertices``.
 
     Inverted matches are allowed anywhere; direct matches only between different
@@ -262,7 +281,7 @@ def match_border_portions(
     K1 = max_mismatches + 1
     if n < 2:
         return MatchResult((), (), n, 0, 0, 0, epsilon, discretization, epsilon)
-    inward = inface_directions(vertices, faces, loops, fp) if faces is not None and len(faces) else None
+    inward = inface_directions(vertices, faces, loops, fp, loop_edges) if faces is not None and len(faces) else None
     th = (min_votes, min_score, score_offset, K1, discretization)
 
     rounds = [_vote_and_extend(fp, np.ones(n, dtype=bool), epsilon, loop_component, inward, th)]

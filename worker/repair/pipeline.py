@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .borders import find_border_loops
+from .borders import BorderLoops, find_border_loops
 from .cleanup import clean_soup
 from .epsilon import estimate_epsilon
 from .formats import read_mesh, write_mesh
@@ -212,7 +212,7 @@ def _detect(
     report.parameters.update(lengths.parameters)
     if loops:
         with stages.stage("matching"):
-            eps = _epsilon(v, f, loops, borders.loop_component, params, lengths.discretization)
+            eps = _epsilon(v, f, borders, params, lengths.discretization)
             report.epsilon = eps
             report.parameters["epsilon"] = ParameterValue(
                 value=eps.value, source="user" if params.epsilon is not None else "estimated", note=eps.method
@@ -220,7 +220,7 @@ def _detect(
             matched = match_border_portions(
                 v, loops, borders.loop_component, epsilon=eps.value, discretization=lengths.discretization,
                 max_mismatches=params.max_mismatches, min_votes=params.min_votes, min_score=params.min_score,
-                score_offset=lengths.score_offset, faces=f,
+                score_offset=lengths.score_offset, faces=f, loop_edges=borders.loop_edges,
             )
             candidates = tuple(matched.candidates)
         with stages.stage("selection"):
@@ -233,12 +233,11 @@ def _detect(
                       candidates, accepted, flip, report, adjacency)
 
 
-def _epsilon(
-    v: np.ndarray, f: np.ndarray, loops: tuple, loop_component: np.ndarray, params: RepairParams, s: float
-) -> EpsilonEstimate:
+def _epsilon(v: np.ndarray, f: np.ndarray, borders: BorderLoops, params: RepairParams, s: float) -> EpsilonEstimate:
     if params.epsilon is not None:
         return EpsilonEstimate(value=params.epsilon, method="given by the caller")
-    return estimate_epsilon(v, loops, discretization=s, loop_component=loop_component, faces=f)
+    return estimate_epsilon(v, borders.loops, discretization=s, loop_component=borders.loop_component, faces=f,
+                            loop_edges=borders.loop_edges)
 
 
 def analyze_arrays(

@@ -53,12 +53,19 @@ def _logging(level: str) -> None:
 
 
 def _serve_api(settings: Any) -> None:
+    import importlib.util
+
     import uvicorn
 
+    from app.allocator import keep_freed_memory
     from app.main import create_app
 
+    keep_freed_memory()  # upload chunks reuse freed heap instead of fresh pages (app/allocator.py)
+    # Named rather than "auto", so that a missing extension fails loudly instead of falling back to
+    # h11 / the pure-Python loop (several times the CPU per upload). uvloop has no Windows build.
+    loop = "uvloop" if importlib.util.find_spec("uvloop") else "asyncio"
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=settings.log_level,
-                timeout_graceful_shutdown=5)
+                http="httptools", loop=loop, timeout_graceful_shutdown=5)
 
 
 def _cmd_api(args: argparse.Namespace) -> int:

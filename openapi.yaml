@@ -698,6 +698,10 @@ components:
           - dp
           - dp_split
           - dp_refined_faired
+          - dp_refined_plane
+          - dp_refined_sphere
+          - dp_refined_cylinder
+          - dp_refined_cone
           - centre_fan
           - degenerate
           title: Method

@@ -260,7 +260,8 @@ def test_fill_holes_sphere_perforated_poles(fair_min_vertices):
     assert sorted(np.bincount(r.hole_face).tolist()) == sorted(rep.triangles_added for rep in r.reports)
     faired = fair_min_vertices <= 32
     for rep in r.reports:
-        assert rep.method == ("dp_refined_faired" if faired else "dp")
+        # the loop and its outer ring lie on the unit sphere, the faces around it tessellate it
+        assert rep.method == ("dp_refined_sphere" if faired else "dp")
         assert rep.vertices == 32 and (rep.vertices_added > 0) == faired
         assert rep.triangles_added == 30 + 2 * rep.vertices_added  # Euler: disc with 32 border vertices
     assert len(r.vertices) == len(v) + sum(rep.vertices_added for rep in r.reports)
@@ -277,8 +278,11 @@ def _patch_distance(r, n_faces_in: int) -> float:
     return float((dist * area).sum() / area.sum())
 
 
-@pytest.mark.parametrize("n_lon, n_lat, max_dp", [(240, 60, 400), (2000, 12, 200)])
-def test_fill_holes_large_cap_refined_faired_follows_sphere(n_lon, n_lat, max_dp):
+@pytest.mark.parametrize(
+    "n_lon, n_lat, max_dp, method",
+    [(240, 60, 400, "dp_refined_sphere"), (2000, 12, 200, "dp_refined_faired")],  # surface fits skip split loops
+)
+def test_fill_holes_large_cap_refined_follows_sphere(n_lon, n_lat, max_dp, method):
     v, f = sphere_without_cap(n_lon, n_lat)
     loops = border_loops(f)
     assert [len(lp) for lp in loops] == [n_lon]
@@ -289,7 +293,7 @@ def test_fill_holes_large_cap_refined_faired_follows_sphere(n_lon, n_lat, max_dp
     flat = fill_holes(v, f, loops, max_dp_vertices=max_dp, fair_min_vertices=10**9)
 
     (rep,) = faired.reports
-    assert rep.method == "dp_refined_faired" and rep.vertices_added > n_lon
+    assert rep.method == method and rep.vertices_added > n_lon
     assert len(faired.vertices) == len(v) + rep.vertices_added
     assert rep.triangles_added == n_lon - 2 + 2 * rep.vertices_added
     assert flat.reports[0].method == ("dp_split" if n_lon > max_dp else "dp")
@@ -305,6 +309,8 @@ def test_fill_holes_large_cap_refined_faired_follows_sphere(n_lon, n_lat, max_dp
     assert d_faired < 0.5 * d_flat
     mean_new = float(np.abs(np.linalg.norm(new, axis=1) - 1.0).mean())
     assert mean_new < d_flat
+    if method == "dp_refined_sphere":
+        assert np.abs(np.linalg.norm(new, axis=1) - 1.0).max() < 1e-9
     assert abs(volume(faired.vertices, faired.faces) - 4 / 3 * np.pi) < abs(
         volume(flat.vertices, flat.faces) - 4 / 3 * np.pi
     )

@@ -70,10 +70,11 @@ def test_repair_open_cup_is_closed_not_refused():
     out = _repair(v, f)
     n = 48
     prism_volume = 0.5 * n * 10.0**2 * np.sin(2 * np.pi / n) * 20.0
-    # the 48-vertex opening gets a faired patch: it may dome a little above the rim, never far
-    _assert_solid(out, prism_volume, rel=0.05)
-    assert out.vertices[:, 2].max() <= 20.0 + 0.5 * 10.0
-    assert out.report.holes[0].method == "dp_refined_faired"
+    # the 48-vertex opening is planar: it gets a flat lid (the wall below it is a cylinder that
+    # goes all around the opening, so it is not a surface the lid can lie on)
+    _assert_solid(out, prism_volume, rel=1e-6)  # float32 output
+    assert out.vertices[:, 2].max() == pytest.approx(20.0)
+    assert out.report.holes[0].method == "dp_refined_plane"
 
 
 @pytest.mark.parametrize("make", [meshes.flat_sheet, meshes.triangle_soup], ids=["sheet", "soup"])

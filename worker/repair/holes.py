@@ -40,11 +40,18 @@ import numpy as np
 from worker.repair.errors import InvalidMeshError
 from worker.repair.fairing import fair_vertices, refine_patch
 from worker.repair.report import HoleReport
+from worker.repair.surface_fit import SurfaceFit, axial_cut, fit_surface
 
 logger = logging.getLogger(__name__)
 
 # Edge ratio R of a triangle with a (near) zero-length edge; keeps F finite (§8's R).
 _MAX_EDGE_RATIO = 1e6
+# A surface fits a loop when every loop vertex is within this share of the loop's box diagonal.
+_FIT_TOLERANCE = 1e-3
+# A face tessellates a surface when its normal is within this of the surface normal at its corners.
+_MAX_FACET_ANGLE = np.radians(30.0)
+# Chord count that rules a chord out of the DP (one crossing the developed polygon's outside).
+_OUTSIDE_CHORD = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -439,6 +446,10 @@ def _fill_one(verts, mesh, loop, n_points, weights, max_dp, fair_min, budget_per
         )
         return _Fill(loop, faces_arr, np.empty((0, 3)), "degenerate", "; ".join(notes))
 
+    if fair_min <= len(loop) <= max_dp:
+        on_surface = _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex)
+        if on_surface is not None:
+            return on_surface
     faces, pieces, clashes = _dp_loop(verts, mesh, loop, weights, max_dp)
     method = "dp"
     if pieces > 1:
@@ -455,6 +466,181 @@ def _fill_one(verts, mesh, loop, n_points, weights, max_dp, fair_min, budget_per
         if fair_note:
             notes.append(fair_note)
     return _Fill(loop, faces, points, method, "; ".join(notes) or None)
+
+
+def _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex) -> _Fill | None:
+    """Patch on the analytic surface through the loop, or None when none fits (CAD holes).
+
+    Tries the surface through the loop and its outer ring first (the hole continues its
+    surroundings, e.g. a planar loop on a sphere), then the one through the loop alone (the
+    dropped face of a CAD part, whose neighbours meet it at sharp edges). The loop is mapped to
+    the plane by the surface's development, triangulated there by the DP with every chord that
+    leaves the polygon ruled out, refined as in ``_refine_and_fair`` and lifted back onto the
+    surface; the loop vertices stay where they are.
+    """
+    pts = verts[loop]
+    tol = _FIT_TOLERANCE * float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    if tol == 0:
+        return None
+    ring_faces = mesh.faces_around(loop)
+    ring = np.setdiff1d(np.unique(ring_faces), loop)
+    for source, fit_points in (("loop and outer ring", np.concatenate([pts, verts[ring]])), ("loop", pts)):
+        fit = fit_surface(fit_points, tol)
+        if fit is None or (source != "loop" and not _faces_lie_on(fit, verts, ring_faces)):
+            continue
+        fill = _patch_on(fit, verts, mesh, loop, n_points, weights, budget_per_vertex)
+        if fill is not None:
+            note = (
+                f"{fit.kind} through the {source} (max distance {fit.residual:.2g}"
+                + (f", radius {fit.radius:.4g}" if fit.radius else "")
+                + (f", half-angle {np.degrees(fit.angle):.3g}°" if fit.angle else "")
+                + ")"
+            )
+            if fill.note:
+                note += "; " + fill.note
+            return _Fill(fill.loop, fill.faces, fill.points, fill.method, note)
+    return None
+
+
+def _faces_lie_on(fit: SurfaceFit, verts: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether the faces tessellate ``fit``: each face's normal within ``_MAX_FACET_ANGLE`` of
+    the surface normal at its corners, all on the same side. Two rows of vertices lie on many
+    surfaces (two equal circles on a sphere as well as on their cylinder); the faces between
+    them tell which one they were cut from."""
+    if len(faces) == 0:
+        return False
+    t = verts[faces]
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    length = np.linalg.norm(n, axis=1)
+    keep = length > 0
+    n = n[keep] / length[keep, None]
+    if len(n) == 0:
+        return False
+    cos = np.einsum("fj,fkj->fk", n, fit.normals(t[keep].reshape(-1, 3)).reshape(-1, 3, 3))
+    limit = np.cos(_MAX_FACET_ANGLE)
+    return bool((cos >= limit).all() or (cos <= -limit).all())
+
+
+def _patch_on(fit: SurfaceFit, verts, mesh, loop, n_points, weights, budget_per_vertex) -> _Fill | None:
+    """DP + refinement in ``fit``'s developed plane, lifted onto the surface; None if invalid."""
+    pts = verts[loop]
+    developed = axial_cut(fit, pts)
+    if developed is None:
+        return None
+    uv = developed.to_plane(pts)
+    nb = len(loop)
+    outside = _chords_leaving(uv)
+    if outside is None:
+        return None
+    existing = mesh.edges_among(loop)
+    bad = outside.astype(np.int64) * _OUTSIDE_CHORD
+    bad[existing[:, 0], existing[:, 1]] += 1
+    bad[existing[:, 1], existing[:, 0]] += 1
+    idx = np.arange(nb)
+    bad[idx, (idx + 1) % nb] = bad[(idx + 1) % nb, idx] = 0
+    flat = np.concatenate([uv, np.zeros((nb, 1))], axis=1)
+    tris = _min_weight_batch(flat[None], weights, bad[None])[0]  # runs with the loop
+    edges = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    if bad[edges[:, 0], edges[:, 1]].max(initial=0) >= _OUTSIDE_CHORD:
+        return None
+    clashes = int(np.unique(edges[bad[edges[:, 0], edges[:, 1]] > 0], axis=0).shape[0])
+
+    seg = np.linalg.norm(np.roll(uv, -1, axis=0) - uv, axis=1)
+    sigma = 0.5 * (seg + np.roll(seg, 1))
+    r_pts, r_tris = refine_patch(flat, tris, sigma, existing, max_new_vertices=int(budget_per_vertex * nb))
+    lifted = np.concatenate([pts, developed.from_plane(r_pts[nb:, :2])])
+    if not _same_side(developed, r_pts, lifted, r_tris):
+        return None
+    notes = []
+    if len(r_pts) == nb:
+        notes.append("refinement added no vertex")
+    if clashes:
+        notes.append(f"{clashes} fill chord(s) duplicate an existing edge (no triangulation avoids it)")
+    glob = np.concatenate([loop, n_points + np.arange(len(r_pts) - nb)])
+    return _Fill(loop, glob[r_tris[:, ::-1]], lifted[nb:], f"dp_refined_{fit.kind}", "; ".join(notes) or None)
+
+
+def _chords_leaving(uv: np.ndarray) -> np.ndarray | None:
+    """(n, n) bool: chord (i, k) of the closed polygon uv (n, 2) leaves it or runs along its
+    boundary (crosses an edge, passes through a vertex, or its midpoint is outside); None if
+    the polygon is not simple (an edge crosses another, or a vertex lies on a non-adjacent edge).
+
+    Coincident vertices (a zero-length loop edge) are allowed; chords between them are not.
+    """
+    n = len(uv)
+    scale = float(np.abs(uv - uv.mean(axis=0)).max())
+    if scale == 0:
+        return None
+    eps = 1e-9 * scale
+    a_idx, b_idx = np.triu_indices(n, 1)
+    same = np.linalg.norm(uv[a_idx] - uv[b_idx], axis=1) <= eps
+    is_edge = (b_idx - a_idx == 1) | ((a_idx == 0) & (b_idx == n - 1))
+    if (same & ~is_edge).any():  # the polygon touches itself
+        return None
+    c, d = uv, np.roll(uv, -1, axis=0)  # edge j runs c[j] → d[j]
+    leaving = np.zeros(len(a_idx), dtype=bool)
+    step = max(1, 2_000_000 // max(n, 1))
+    for s in range(0, len(a_idx), step):
+        ia, ib = a_idx[s : s + step], b_idx[s : s + step]
+        pa, pb = uv[ia][:, None, :], uv[ib][:, None, :]
+        o1, o2 = _orient(pa, pb, c[None]), _orient(pa, pb, d[None])
+        o3, o4 = _orient(c[None], d[None], pa), _orient(c[None], d[None], pb)
+        length = np.linalg.norm(pb - pa, axis=2)
+        area_eps = eps * np.maximum(length, eps)
+        cross = (o1 * o2 < 0) & (o3 * o4 < 0) & (np.abs(o1) > area_eps) & (np.abs(o2) > area_eps)
+        j = np.arange(n)[None, :]
+        nxt = (j + 1) % n
+        cross &= ~((j == ia[:, None]) | (j == ib[:, None]) | (nxt == ia[:, None]) | (nxt == ib[:, None]))
+        # a vertex on the chord (other than the chord's own ends)
+        t = np.einsum("kjx,kjx->kj", c[None] - pa, pb - pa) / np.maximum(length**2, eps**2)
+        on = (np.abs(o1) <= area_eps) & (t > 1e-9) & (t < 1 - 1e-9)
+        on &= (j != ia[:, None]) & (j != ib[:, None])
+        leaving[s : s + step] = (cross | on).any(axis=1)
+    mid = 0.5 * (uv[a_idx] + uv[b_idx])
+    leaving |= ~_inside(uv, mid)
+    leaving &= ~is_edge
+    # the polygon itself: no edge crosses another
+    edge_a, edge_b = np.arange(n), (np.arange(n) + 1) % n
+    ea, eb = uv[edge_a][:, None, :], uv[edge_b][:, None, :]
+    o1, o2 = _orient(ea, eb, c[None]), _orient(ea, eb, d[None])
+    o3, o4 = _orient(c[None], d[None], ea), _orient(c[None], d[None], eb)
+    crossing = (o1 * o2 < 0) & (o3 * o4 < 0)
+    if crossing.any():
+        return None
+    out = np.zeros((n, n), dtype=bool)
+    out[a_idx, b_idx] = out[b_idx, a_idx] = leaving
+    return out
+
+
+def _orient(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Twice the signed area of (p, q, r) over the last axis (2-D points, broadcast)."""
+    u, w = q - p, r - p
+    return u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0]
+
+
+def _inside(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Even-odd test of points (k, 2) against the closed polygon (n, 2)."""
+    (ax, ay), (bx, by) = poly.T[:, None, :], np.roll(poly, -1, axis=0).T[:, None, :]
+    x, y = points[:, None, 0], points[:, None, 1]
+    straddle = (ay > y) != (by > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = ax + (y - ay) * (bx - ax) / (by - ay)
+    return (straddle & (x < x_cross)).sum(axis=1) % 2 == 1
+
+
+def _same_side(fit: SurfaceFit, flat: np.ndarray, lifted: np.ndarray, tris: np.ndarray) -> bool:
+    """Whether the lifted patch has no fold: every triangle that has area in the developed plane
+    faces the same way as there, relative to the surface normal (flat : (N, 3) with z = 0)."""
+    t2 = flat[tris][:, :, :2]
+    area2 = _orient(t2[:, 0], t2[:, 1], t2[:, 2])
+    t3 = lifted[tris]
+    n3 = np.cross(t3[:, 1] - t3[:, 0], t3[:, 2] - t3[:, 0])
+    facing = np.einsum("ij,ij->i", n3, fit.normals(t3.mean(axis=1)))
+    real = np.abs(area2) > 1e-9 * max(float(np.abs(area2).max(initial=0.0)), 1e-300)
+    if not real.any():
+        return False
+    s2, s3 = np.sign(area2[real]), np.sign(facing[real])
+    return bool((s2 == s2[0]).all() and (s3 == s3[0]).all())
 
 
 def _drop_repeats(loop: np.ndarray) -> np.ndarray:

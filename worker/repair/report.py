@@ -98,7 +98,10 @@ class HoleReport(BaseModel):
     fill_area: float
     triangles_added: int
     vertices_added: int = 0
-    method: Literal["dp", "dp_split", "dp_refined_faired", "centre_fan", "degenerate"] = "dp"
+    method: Literal[
+        "dp", "dp_split", "dp_refined_faired", "dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder",
+        "dp_refined_cone", "centre_fan", "degenerate",
+    ] = "dp"
     centroid: Vec3
     bbox_min: Vec3
     bbox_max: Vec3

@@ -1,0 +1,381 @@
+"""Analytic surfaces through a hole's loop: plane, sphere, cylinder, cone (for CAD tessellations).
+
+Helpers of ``holes.fill_holes``. A CAD part is tessellated face by face and every vertex lies
+on its face's analytic surface (to float32 rounding), so when one face is dropped the loop of
+the hole lies on that surface too. ``fit_surface`` finds the simplest such surface that passes
+through all the points within a tolerance and is determined by them (a planar loop fits a
+whole family of spheres; only the plane is accepted for it), and returns it with a developable
+(or nearly isometric) map to the plane, so that the hole can be triangulated and refined in
+two dimensions and lifted back onto the surface.
+
+Fitting: planes and spheres by linear least squares refined geometrically; cylinders and cones
+by trying axis directions on a hemisphere (a linear circle fit of the points projected along
+each, Kåsa's), then a geometric ``scipy.optimize.least_squares`` from the best few. A fit is
+accepted when its largest point distance is within ``tolerance`` and the Jacobian of the
+geometric residuals is well conditioned (the points determine the surface).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+SurfaceKind = str  # "plane" | "sphere" | "cylinder" | "cone"
+
+# Axis directions tried for cylinders and cones (Fibonacci points on a hemisphere, ~9° apart).
+_N_DIRECTIONS = 300
+# Geometric refinements started from the best directions of the linear search.
+_N_STARTS = 4
+# A fit is determined by the points when its Jacobian's singular values (parameters in units of
+# the point spread) have smallest/largest above this.
+_MIN_CONDITION = 1e-5
+# The loop must leave at least this angle about a cylinder's or cone's axis free (the cut of the
+# developed map goes there; a loop all around the axis does not bound a disc on it).
+_MIN_AXIAL_GAP = np.pi / 6
+
+
+@dataclass(frozen=True)
+class SurfaceFit:
+    """A surface and a map of (part of) it to the plane.
+
+    kind : "plane", "sphere", "cylinder" or "cone"
+    origin : (3,) — plane point, sphere centre, a point on the cylinder axis, cone apex
+    axis : (3,) unit — plane normal, sphere pole of the map, cylinder / cone axis
+    basis : (2, 3) unit — completes ``axis`` to a right-handed frame (the map's 0 angle is basis[0])
+    radius : sphere / cylinder radius; 0 otherwise
+    angle : cone half-angle (radians); 0 otherwise
+    residual : largest distance of the fitted points to the surface
+    """
+
+    kind: SurfaceKind
+    origin: np.ndarray
+    axis: np.ndarray
+    basis: np.ndarray
+    radius: float
+    angle: float
+    residual: float
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Unsigned distance of each point (k, 3) to the surface → (k,)."""
+        return np.abs(_signed_distance(self, points))
+
+    def to_plane(self, points: np.ndarray) -> np.ndarray:
+        """Map points (k, 3) on or near the surface to (k, 2); length-preserving but for a sphere."""
+        d = np.asarray(points, dtype=np.float64) - self.origin
+        x, y, h = d @ self.basis[0], d @ self.basis[1], d @ self.axis
+        if self.kind == "plane":
+            return np.stack([x, y], axis=1)
+        if self.kind == "cylinder":
+            return np.stack([self.radius * np.arctan2(y, x), h], axis=1)
+        if self.kind == "cone":
+            slant = np.linalg.norm(d, axis=1)
+            phi = np.arctan2(y, x) * np.sin(self.angle)
+            return slant[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=1)
+        # sphere: azimuthal equidistant about the pole
+        polar = np.arctan2(np.hypot(x, y), h)
+        azimuth = np.arctan2(y, x)
+        return self.radius * polar[:, None] * np.stack([np.cos(azimuth), np.sin(azimuth)], axis=1)
+
+    def from_plane(self, uv: np.ndarray) -> np.ndarray:
+        """Inverse of ``to_plane``: (k, 2) → points (k, 3) on the surface."""
+        uv = np.asarray(uv, dtype=np.float64)
+        e0, e1, a = self.basis[0], self.basis[1], self.axis
+        if self.kind == "plane":
+            return self.origin + uv[:, :1] * e0 + uv[:, 1:] * e1
+        if self.kind == "cylinder":
+            t = uv[:, :1] / self.radius
+            return self.origin + self.radius * (np.cos(t) * e0 + np.sin(t) * e1) + uv[:, 1:] * a
+        if self.kind == "cone":
+            slant = np.linalg.norm(uv, axis=1)[:, None]
+            t = np.arctan2(uv[:, 1], uv[:, 0])[:, None] / np.sin(self.angle)
+            around = np.cos(t) * e0 + np.sin(t) * e1
+            return self.origin + slant * (np.cos(self.angle) * a + np.sin(self.angle) * around)
+        polar = np.linalg.norm(uv, axis=1)[:, None] / self.radius
+        azimuth = np.arctan2(uv[:, 1], uv[:, 0])[:, None]
+        around = np.cos(azimuth) * e0 + np.sin(azimuth) * e1
+        return self.origin + self.radius * (np.cos(polar) * a + np.sin(polar) * around)
+
+    def normals(self, points: np.ndarray) -> np.ndarray:
+        """Unit normals (k, 3) at the points' closest surface points (away from axis / centre)."""
+        d = np.asarray(points, dtype=np.float64) - self.origin
+        if self.kind == "plane":
+            return np.tile(self.axis, (len(d), 1))
+        if self.kind == "sphere":
+            return _unit(d)
+        radial = _unit(d - np.outer(d @ self.axis, self.axis))
+        if self.kind == "cylinder":
+            return radial
+        return np.cos(self.angle) * radial - np.sin(self.angle) * self.axis
+
+
+def fit_surface(points: np.ndarray, tolerance: float, *, planar_only: bool = False) -> SurfaceFit | None:
+    """The simplest surface through ``points`` (k, 3) within ``tolerance``, or None.
+
+    Tried in order of their number of parameters — plane, sphere, cylinder, cone — so a loop on
+    a plane is never given a curved surface (it would not be determined by it) and a cylinder is
+    preferred to the cone it is the limit of. ``planar_only`` stops after the plane.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    pts = np.unique(pts, axis=0)
+    if len(pts) < 4 or not np.isfinite(pts).all():
+        return None
+    centre = pts.mean(axis=0)
+    spread = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    if spread == 0:
+        return None
+    local = (pts - centre) / spread  # fits run in units of the points' extent
+    tol = tolerance / spread
+    plane = _fit_plane(local)
+    if plane.residual <= tol:
+        return _to_world(plane, centre, spread)
+    if planar_only:
+        return None
+    for fitter in (_fit_sphere, _fit_cylinder, _fit_cone):
+        fit = fitter(local)
+        if fit is not None and fit.residual <= tol:
+            return _to_world(fit, centre, spread)
+    return None
+
+
+def axial_cut(fit: SurfaceFit, points: np.ndarray) -> SurfaceFit | None:
+    """Turn ``fit``'s frame about its axis so that the map's seam (angle ±π) falls in the widest
+    angular gap of ``points``; None if that gap is narrower than ``_MIN_AXIAL_GAP``.
+
+    For a sphere the pole is moved to the points' mean direction instead (the map is best near
+    its pole); planes are returned as they are.
+    """
+    if fit.kind == "plane":
+        return fit
+    d = np.asarray(points, dtype=np.float64) - fit.origin
+    if fit.kind == "sphere":
+        pole = d.mean(axis=0)
+        if np.linalg.norm(pole) < 1e-9 * fit.radius:
+            return None
+        pole = _unit(pole[None])[0]
+        return _replace_frame(fit, pole, _frame(pole))
+    theta = np.sort(np.arctan2(d @ fit.basis[1], d @ fit.basis[0]))
+    gaps = np.diff(np.concatenate([theta, theta[:1] + 2 * np.pi]))
+    widest = int(np.argmax(gaps))
+    if gaps[widest] < _MIN_AXIAL_GAP:
+        return None
+    seam = theta[widest] + 0.5 * gaps[widest]
+    zero = seam + np.pi  # the map's zero angle, opposite the seam
+    e0 = np.cos(zero) * fit.basis[0] + np.sin(zero) * fit.basis[1]
+    return _replace_frame(fit, fit.axis, np.stack([e0, np.cross(fit.axis, e0)]))
+
+
+# ---------------------------------------------------------------- fits (in local units)
+
+
+def _fit_plane(p: np.ndarray) -> SurfaceFit:
+    _, _, vt = np.linalg.svd(p - p.mean(axis=0), full_matrices=False)
+    normal = vt[2]
+    origin = p.mean(axis=0)
+    return _surface("plane", origin, normal, 0.0, 0.0, p)
+
+
+def _fit_sphere(p: np.ndarray) -> SurfaceFit | None:
+    # |p|² = 2c·p + k, linear in (c, k); then the geometric distance |p - c| - r
+    design = np.concatenate([2 * p, np.ones((len(p), 1))], axis=1)
+    sol, *_ = np.linalg.lstsq(design, (p * p).sum(axis=1), rcond=None)
+    c = sol[:3]
+    r2 = sol[3] + c @ c
+    if r2 <= 0:
+        return None
+
+    def res(x):
+        return np.linalg.norm(p - x[:3], axis=1) - x[3]
+
+    out = least_squares(res, np.concatenate([c, [np.sqrt(r2)]]), method="lm")
+    if not out.success or not _determined(out.jac):
+        return None
+    c, r = out.x[:3], abs(out.x[3])
+    return _surface("sphere", c, np.array([0.0, 0.0, 1.0]), r, 0.0, p)
+
+
+def _fit_cylinder(p: np.ndarray) -> SurfaceFit | None:
+    best: SurfaceFit | None = None
+    for axis, centre, radius in _circle_starts(p):
+        e = _frame(axis)
+
+        def res(x, axis=axis, e=e):
+            a = _unit((axis + x[0] * e[0] + x[1] * e[1])[None])[0]
+            c = x[2] * e[0] + x[3] * e[1]
+            d = p - c
+            return np.linalg.norm(d - np.outer(d @ a, a), axis=1) - x[4]
+
+        c0 = centre - (centre @ axis) * axis
+        out = least_squares(res, np.array([0.0, 0.0, c0 @ e[0], c0 @ e[1], radius]), method="lm")
+        if not out.success or not _determined(out.jac):
+            continue
+        x = out.x
+        a = _unit((axis + x[0] * e[0] + x[1] * e[1])[None])[0]
+        fit = _surface("cylinder", x[2] * e[0] + x[3] * e[1], a, abs(x[4]), 0.0, p)
+        if best is None or fit.residual < best.residual:
+            best = fit
+    return best
+
+
+def _fit_cone(p: np.ndarray) -> SurfaceFit | None:
+    best: SurfaceFit | None = None
+    for axis, apex, half_angle in _cone_starts(p):
+        e = _frame(axis)
+
+        def res(x, axis=axis, e=e):
+            a = _unit((axis + x[0] * e[0] + x[1] * e[1])[None])[0]
+            d = p - x[2:5]
+            h = d @ a
+            rho = np.linalg.norm(d - np.outer(h, a), axis=1)
+            return rho * np.cos(x[5]) - h * np.sin(x[5])
+
+        out = least_squares(res, np.concatenate([[0.0, 0.0], apex, [half_angle]]), method="lm")
+        if not out.success or not _determined(out.jac):
+            continue
+        x = out.x
+        a = _unit((axis + x[0] * e[0] + x[1] * e[1])[None])[0]
+        angle = float(x[5])
+        if angle < 0:
+            a, angle = -a, -angle
+        angle = angle % np.pi
+        if angle > np.pi / 2:  # the other nappe's description of the same cone
+            a, angle = -a, np.pi - angle
+        if not 1e-3 < angle < np.pi / 2 - 1e-3:
+            continue
+        fit = _surface("cone", x[2:5], a, 0.0, angle, p)
+        if best is None or fit.residual < best.residual:
+            best = fit
+    return best
+
+
+def _directions() -> np.ndarray:
+    """(_N_DIRECTIONS, 3) unit vectors spread over the upper hemisphere (Fibonacci lattice)."""
+    i = np.arange(_N_DIRECTIONS) + 0.5
+    z = 1.0 - i / _N_DIRECTIONS
+    phi = i * np.pi * (3.0 - np.sqrt(5.0))
+    s = np.sqrt(1.0 - z * z)
+    return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
+
+
+def _candidate_axes(p: np.ndarray) -> np.ndarray:
+    _, _, vt = np.linalg.svd(p - p.mean(axis=0), full_matrices=False)
+    return np.concatenate([_directions(), vt])
+
+
+def _circle_starts(p: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """Best axis directions for a cylinder: a Kåsa circle fit of the points projected along each."""
+    axes = _candidate_axes(p)
+    frames = np.stack([_frame(a) for a in axes])  # (d, 2, 3)
+    q = np.einsum("nk,djk->dnj", p, frames)  # (d, n, 2)
+    design = np.concatenate([2 * q, np.ones(q.shape[:2] + (1,))], axis=2)
+    rhs = (q * q).sum(axis=2)
+    sol = _batched_lstsq(design, rhs)  # (d, 3)
+    r2 = sol[:, 2] + (sol[:, :2] ** 2).sum(axis=1)
+    radius = np.sqrt(np.maximum(r2, 0.0))
+    err = np.abs(np.linalg.norm(q - sol[:, None, :2], axis=2) - radius[:, None]).max(axis=1)
+    err[r2 <= 0] = np.inf
+    starts = []
+    for k in np.argsort(err, kind="stable")[:_N_STARTS]:
+        if np.isfinite(err[k]):
+            centre = sol[k, 0] * frames[k, 0] + sol[k, 1] * frames[k, 1]
+            starts.append((axes[k], centre, float(radius[k])))
+    return starts
+
+
+def _cone_starts(p: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """Best axis directions for a cone: per direction, the linear fit of a surface of revolution
+    |q - c|² = (k·h + b)² written as |q|² = 2c·q + K₁h² + K₂h + K₃; its apex and angle start."""
+    axes = _candidate_axes(p)
+    frames = np.stack([_frame(a) for a in axes])
+    q = np.einsum("nk,djk->dnj", p, frames)
+    h = p @ axes.T  # (n, d)
+    h = h.T[:, :, None]
+    design = np.concatenate([2 * q, h * h, h, np.ones_like(h)], axis=2)
+    rhs = (q * q).sum(axis=2)
+    sol = _batched_lstsq(design, rhs)  # (d, 5)
+    resid = np.abs((design * sol[:, None, :]).sum(axis=2) - rhs).max(axis=1)
+    k2 = sol[:, 2]
+    resid[k2 <= 1e-8] = np.inf
+    starts = []
+    for k in np.argsort(resid, kind="stable")[:_N_STARTS]:
+        if not np.isfinite(resid[k]):
+            continue
+        slope = np.sqrt(k2[k])
+        apex_h = -sol[k, 3] / (2 * k2[k])
+        c2 = sol[k, :2]
+        apex = c2[0] * frames[k, 0] + c2[1] * frames[k, 1] + apex_h * axes[k]
+        axis = axes[k]
+        if (p @ axis - apex_h).mean() < 0:  # point the axis into the nappe holding the points
+            axis = -axis
+        starts.append((axis, apex, float(np.arctan(slope))))
+    return starts
+
+
+def _batched_lstsq(design: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Least squares for a stack of systems: design (d, n, k), rhs (d, n) → (d, k)."""
+    ata = np.einsum("dni,dnj->dij", design, design)
+    atb = np.einsum("dni,dn->di", design, rhs)
+    ata += 1e-12 * np.eye(ata.shape[1])
+    return np.linalg.solve(ata, atb[..., None])[..., 0]
+
+
+# ---------------------------------------------------------------- helpers
+
+
+def _determined(jac: np.ndarray) -> bool:
+    s = np.linalg.svd(jac, compute_uv=False)
+    return bool(s[0] > 0 and s[-1] / s[0] > _MIN_CONDITION)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def _frame(axis: np.ndarray) -> np.ndarray:
+    """(2, 3) unit vectors e0, e1 with (e0, e1, axis) right-handed and orthonormal."""
+    helper = np.eye(3)[int(np.argmin(np.abs(axis)))]
+    e0 = _unit(np.cross(helper, axis)[None])[0]
+    return np.stack([e0, np.cross(axis, e0)])
+
+
+def _surface(kind: SurfaceKind, origin, axis, radius: float, angle: float, p: np.ndarray) -> SurfaceFit:
+    axis = _unit(np.asarray(axis, dtype=np.float64)[None])[0]
+    fit = SurfaceFit(
+        kind, np.asarray(origin, dtype=np.float64), axis, _frame(axis), float(radius), angle, 0.0
+    )
+    return _replace_residual(fit, float(np.abs(_signed_distance(fit, p)).max()))
+
+
+def _signed_distance(fit: SurfaceFit, points: np.ndarray) -> np.ndarray:
+    d = np.asarray(points, dtype=np.float64) - fit.origin
+    if fit.kind == "plane":
+        return d @ fit.axis
+    if fit.kind == "sphere":
+        return np.linalg.norm(d, axis=1) - fit.radius
+    h = d @ fit.axis
+    rho = np.linalg.norm(d - np.outer(h, fit.axis), axis=1)
+    if fit.kind == "cylinder":
+        return rho - fit.radius
+    return rho * np.cos(fit.angle) - h * np.sin(fit.angle)
+
+
+def _replace_residual(fit: SurfaceFit, residual: float) -> SurfaceFit:
+    return SurfaceFit(fit.kind, fit.origin, fit.axis, fit.basis, fit.radius, fit.angle, residual)
+
+
+def _replace_frame(fit: SurfaceFit, axis: np.ndarray, basis: np.ndarray) -> SurfaceFit:
+    return SurfaceFit(fit.kind, fit.origin, axis, basis, fit.radius, fit.angle, fit.residual)
+
+
+def _to_world(fit: SurfaceFit, centre: np.ndarray, spread: float) -> SurfaceFit:
+    return SurfaceFit(
+        fit.kind,
+        centre + spread * fit.origin,
+        fit.axis,
+        fit.basis,
+        spread * fit.radius,
+        fit.angle,
+        spread * fit.residual,
+    )

@@ -42,8 +42,8 @@ class Settings(BaseSettings):
     max_queue_depth: int = Field(1000, ge=0, description="Queued jobs before POST answers 429.")
     job_timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one repair.")
     job_memory_limit_bytes: int = Field(4 * GiB, ge=16 * MiB, description="Address-space limit of one repair.")
-    job_nice: int = Field(10, ge=0, le=19, description="Niceness of repair processes, so that the API answers "
-                          "promptly while workers are busy.")
+    job_nice: int = Field(10, ge=0, le=19, description="Niceness of repair processes (a worker that runs nicer "
+                          "already keeps its own), so that the API answers promptly while workers are busy.")
     lease_s: float = Field(30.0, gt=0, description="A running job whose lease is this old is presumed lost.")
     heartbeat_s: float = Field(5.0, gt=0, description="How often a worker renews the lease of its jobs.")
     max_attempts: int = Field(3, ge=1, description="Runs of a job whose worker died before it is failed.")

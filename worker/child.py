@@ -1,7 +1,8 @@
 """The repair process: one per job run, forked from a forkserver that has the pipeline imported.
 
 It limits its own address space (``RLIMIT_AS``) first, dies with its parent
-(``PR_SET_PDEATHSIG``), lowers its CPU priority (the API stays responsive while repairs run), runs the pipeline and tells the supervisor over a pipe::
+(``PR_SET_PDEATHSIG``), lowers its CPU priority to ``spec.nice`` (``PRINTPREP_JOB_NICE``: the API
+stays responsive while repairs run), runs the pipeline and tells the supervisor over a pipe::
 
     ("progress", stage, fraction)      as the pipeline reports stages
     ("done", report_status)            report written to spec.report_path
@@ -77,10 +78,17 @@ def _die_with_parent() -> None:
         os._exit(1)
 
 
+def _lower_priority(nice: int) -> None:
+    """Run at niceness ``nice`` (never raised back if the worker itself runs nicer): a repair
+    gives the CPU to the API and its clients first, and takes whatever they leave."""
+    current = os.getpriority(os.PRIO_PROCESS, 0)
+    if nice > current:
+        os.setpriority(os.PRIO_PROCESS, 0, min(nice, 19))
+
+
 def run_child(spec: ChildSpec, conn: Connection) -> None:
     _die_with_parent()
-    if spec.nice:
-        os.nice(spec.nice)
+    _lower_priority(spec.nice)
     resource.setrlimit(resource.RLIMIT_AS, (spec.memory_limit_bytes, spec.memory_limit_bytes))
     try:
         verdict = _run(spec, conn)

@@ -149,6 +149,28 @@ def test_run_job_canceled_while_running_ends_canceled(executor_for):
     assert (rec.status, rec.error_code) == ("canceled", "canceled")
 
 
+def _nice_of(pid: int) -> int:
+    """Niceness of a running process, as the kernel reports it (/proc/<pid>/stat, field 19)."""
+    with open(f"/proc/{pid}/stat") as fh:
+        return int(fh.read().rsplit(")", 1)[1].split()[16])
+
+
+@pytest.mark.parametrize("job_nice", [None, 3, 0])
+def test_repair_process_runs_at_the_configured_niceness(executor_for, job_nice):
+    overrides = {} if job_nice is None else {"job_nice": job_nice}
+    executor, services = executor_for(child_delay_s=30.0, **overrides)
+    own = os.getpriority(os.PRIO_PROCESS, 0)
+    expected = max(own, 10 if job_nice is None else job_nice)  # default PRINTPREP_JOB_NICE = 10
+    job_id = put_job(services, cube_stl())
+    t = _run_in_thread(executor, job_id)
+    pid = wait_until(lambda: executor.child_pids().get(job_id), 20, "repair process")
+    wait_until(lambda: _nice_of(pid) == expected, 10, f"repair process at nice {expected}")
+    assert os.getpriority(os.PRIO_PROCESS, pid) == expected
+    assert os.getpriority(os.PRIO_PROCESS, 0) == own  # only the repair process is niced, not its supervisor
+    executor.shutdown()
+    t.join(10)
+
+
 def test_run_job_canceled_before_it_ran_is_skipped(executor_for):
     executor, services = executor_for()
     job_id = put_job(services, cube_stl())

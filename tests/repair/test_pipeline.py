@@ -115,3 +115,21 @@ def test_repair_is_invariant_under_rigid_motion():
     n_a = sum(m.accepted for m in a.report.matches)
     n_b = sum(m.accepted for m in b.report.matches)
     assert abs(n_a - n_b) <= 2
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_bad_added_faces_counted_locally_equal_the_whole_mesh_count(seed):
+    from worker.repair.pipeline import _bad_added_faces, _bad_edge_faces
+
+    rng = np.random.default_rng(seed)
+    _, f = meshes.uv_sphere(n_lat=8, n_lon=12)
+    # added faces: copies of existing faces both ways round (a repeated directed edge, a
+    # third face on an edge) and random triangles among a few vertices
+    picks = f[rng.choice(len(f), 6, replace=False)]
+    few = rng.choice(int(f.max()) + 1, 8, replace=False)
+    random = np.array([rng.choice(few, 3, replace=False) for _ in range(10)])
+    added = np.concatenate([picks[:3], picks[3:, ::-1], random])
+    faces = np.concatenate([f, added])
+    expected = _bad_edge_faces(faces)[len(f):]
+    assert expected.any() and not expected.all()
+    np.testing.assert_array_equal(_bad_added_faces(faces, len(f)), expected)

@@ -432,6 +432,21 @@ def _bad_edge_faces(faces: np.ndarray) -> np.ndarray:
     return np.asarray(bad_edge.reshape(m, 3).any(axis=1))
 
 
+def _bad_added_faces(faces: np.ndarray, n_fixed: int) -> np.ndarray:
+    """(m - n_fixed,) bool: ``_bad_edge_faces`` of the added faces (index >= n_fixed).
+
+    Every face on an edge of an added face touches that face's vertices, so the edges are
+    counted among those faces only, not over the whole mesh.
+    """
+    added = faces[n_fixed:]
+    if len(added) == 0:
+        return np.zeros(0, dtype=bool)
+    touched = np.zeros(int(faces.max()) + 1, dtype=bool)
+    touched[added.ravel()] = True
+    near = np.flatnonzero(touched[faces[:n_fixed]].any(axis=1))
+    return _bad_edge_faces(np.concatenate([faces[near], added]))[len(near):]
+
+
 def _fan_conflicting_fills(
     v: np.ndarray, filled: HoleFillResult, n_before: int, loops: tuple[np.ndarray, ...]
 ) -> tuple[np.ndarray, np.ndarray, list[HoleReport]]:
@@ -442,7 +457,7 @@ def _fan_conflicting_fills(
     new vertex, so each loop edge gets exactly one new face and no edge is reused.
     """
     faces, vertices = filled.faces, filled.vertices
-    bad = _bad_edge_faces(faces)[n_before:]
+    bad = _bad_added_faces(faces, n_before)
     reports = {r.id: r for r in filled.reports}
     redo = np.unique(filled.hole_face[bad])
     if len(redo) == 0:
@@ -472,11 +487,11 @@ def _drop_conflicting_faces(faces: np.ndarray, n_fixed: int) -> tuple[np.ndarray
     """Remove added faces (index >= n_fixed) that share a directed edge or sit on a 3+-face edge."""
     dropped_total = 0
     while True:
-        bad_face = _bad_edge_faces(faces) & (np.arange(len(faces)) >= n_fixed)
-        if not np.any(bad_face):
+        bad_added = _bad_added_faces(faces, n_fixed)
+        if not np.any(bad_added):
             return faces, dropped_total
-        dropped_total += int(np.count_nonzero(bad_face))
-        faces = faces[~bad_face]
+        dropped_total += int(np.count_nonzero(bad_added))
+        faces = np.concatenate([faces[:n_fixed], faces[n_fixed:][~bad_added]])
 
 
 def _match_reports(matched, candidates, accepted, selection, loop_component) -> list[MatchReport]:

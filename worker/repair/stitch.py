@@ -71,7 +71,7 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
         on_chain[np.asarray(m.chain_a, dtype=np.int64)] = True
         on_chain[np.asarray(m.chain_b, dtype=np.int64)] = True
     near = on_chain[faces].any(axis=1) if len(faces) else np.zeros(0, dtype=bool)
-    existing = np.unique(_edge_codes(faces[near], nv))
+    existing = np.sort(_edge_codes(faces[near], nv))  # sorted is enough for _contains
 
     tris: list[np.ndarray] = []
     owner: list[np.ndarray] = []
@@ -174,7 +174,7 @@ def _edge_codes(faces: np.ndarray, nv: int) -> np.ndarray:
 
 
 def _contains(sorted_codes: np.ndarray, codes: np.ndarray) -> np.ndarray:
-    """Membership of ``codes`` (any shape) in the sorted unique array ``sorted_codes``."""
+    """Membership of ``codes`` (any shape) in the sorted array ``sorted_codes``."""
     if len(sorted_codes) == 0:
         return np.zeros(codes.shape, dtype=bool)
     k = np.searchsorted(sorted_codes, codes)

@@ -63,6 +63,19 @@ def test_weld_vertices_drops_unreferenced():
     assert result.faces.tolist() == [[0, 1, 2]]
 
 
+def test_weld_vertices_float32_groups_as_float64_does():
+    rng = np.random.default_rng(3)
+    v32 = rng.integers(-3, 4, (3000, 3)).astype(np.float32) * np.float32(0.1)
+    v32[rng.random(v32.shape) < 0.05] = -0.0
+    v32[7] = np.nextafter(v32[7], np.float32(9))  # one ulp apart from its twins: stays apart
+    faces = np.arange(3000).reshape(-1, 3)
+    wide, narrow = weld_vertices(v32.astype(np.float64), faces), weld_vertices(v32, faces)
+    assert narrow.vertices.dtype == np.float64
+    assert np.array_equal(narrow.inverse, wide.inverse) and np.array_equal(narrow.faces, wide.faces)
+    assert np.array_equal(narrow.vertices, wide.vertices)
+    assert narrow.n_welded == wide.n_welded > 2000
+
+
 def test_weld_vertices_does_not_mutate():
     v_in, f_in = soup(*cube())
     v_in[0, 0] = -0.0

@@ -55,7 +55,7 @@ _3MF_MODEL_TYPE = "http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel"
 def read_mesh(path_or_bytes: str | os.PathLike[str] | bytes, *, filename_hint: str | None = None) -> ReadResult:
     """Read STL (binary/ASCII), OBJ, PLY, OFF or 3MF into a triangle soup.
 
-    returns : ReadResult, vertices (3m, 3) float64 unwelded, faces arange(3m).reshape(m, 3).
+    returns : ReadResult, vertices (3m, 3) float64 unwelded (float32 from binary STL), faces arange(3m).reshape(m, 3).
     Raises the InvalidMeshError family with a one-line message on unusable input.
     """
     if isinstance(path_or_bytes, bytes | bytearray | memoryview):

@@ -49,7 +49,8 @@ _ASCII_KEYWORD = re.compile(rb"\b(vertex|endloop)\b")
 class ReadResult:
     """A mesh as read, before any cleanup.
 
-    vertices : (3m, 3) float64, three per triangle, nothing welded
+    vertices : (3m, 3) float64, three per triangle, nothing welded (binary STL: float32,
+        as stored; welding widens the distinct ones)
     faces : (m, 3) int64, ``arange(3m).reshape(m, 3)``
     report : what was read (format, counts, bounding box, warnings)
     """
@@ -109,7 +110,7 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
 
 def _read_binary(data: bytes, declared: int, count: int, warnings: list[str]) -> ReadResult:
     records = np.frombuffer(data, _RECORD, count, HEADER_BYTES + 4)
-    vertices = records["vertices"].astype(np.float64).reshape(-1, 3)
+    vertices = np.ascontiguousarray(records["vertices"]).reshape(-1, 3)
     return soup_result(vertices, "stl-binary", len(data), declared, warnings)
 
 
@@ -245,8 +246,8 @@ def soup_result(
     if m == 0:
         raise EmptyMeshError(f"{fmt}: no triangles")
     # min/max propagate NaN and inf, so the bounding box doubles as the finiteness test.
-    bmin = np.array([vertices[:, j].min() for j in range(3)])
-    bmax = np.array([vertices[:, j].max() for j in range(3)])
+    bmin = np.array([vertices[:, j].min() for j in range(3)], dtype=np.float64)
+    bmax = np.array([vertices[:, j].max() for j in range(3)], dtype=np.float64)
     if not (np.isfinite(bmin).all() and np.isfinite(bmax).all()):
         finite = np.isfinite(vertices)
         bad_vertices = int((~finite.all(axis=1)).sum())

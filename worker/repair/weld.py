@@ -46,8 +46,9 @@ class WeldResult:
 def group_identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Group equal rows, numbering the groups in order of first occurrence.
 
-    rows : (n, c) of an 8-byte dtype (float64 or int64). Floats compare by value
-        (``-0.0 == 0.0``); other dtypes bit for bit.
+    rows : (n, c) of an 8-byte dtype (float64 or int64), or (n, 3) float32 (binary STL
+        coordinates, grouped as stored). Floats compare by value (``-0.0 == 0.0``); other
+        dtypes bit for bit.
     returns : ``inverse`` (n,) int64 and ``first`` (k,) int64 ascending, with
         ``rows[first][inverse] == rows`` and ``first[inverse[i]] <= i``
         (``first[inverse[i]] == i`` exactly for the first row of each group).
@@ -60,9 +61,12 @@ def group_identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = len(rows)
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    if rows.dtype.kind == "f":
-        rows = rows.astype(np.float64, copy=False) + 0.0  # -0.0 + 0.0 == +0.0
-    bits = np.ascontiguousarray(rows).view(np.uint64).reshape(n, -1)
+    if rows.dtype == np.float32 and rows.shape[1:] == (3,):
+        bits = _float32_row_bits(rows)
+    else:
+        if rows.dtype.kind == "f":
+            rows = rows.astype(np.float64, copy=False) + 0.0  # -0.0 + 0.0 == +0.0
+        bits = np.ascontiguousarray(rows).view(np.uint64).reshape(n, -1)
     h = _hash_rows(bits)
 
     idx_bits = max(1, (n - 1).bit_length())
@@ -99,6 +103,17 @@ def group_identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         group, leaders = _split_collisions(bits, order, group, leaders, bad)
         inverse, first, _ = _rank_groups(order, group, leaders)
     return inverse, first
+
+
+def _float32_row_bits(rows: np.ndarray) -> np.ndarray:
+    """(n, 3) float32 -> (n, 2) uint64 holding the bits of (x, y) and of z, -0.0 as +0.0."""
+    u = np.ascontiguousarray(rows + np.float32(0.0)).view(np.uint32)
+    bits = np.empty((len(rows), 2), np.uint64)
+    bits[:, 0] = u[:, 1]
+    bits[:, 0] <<= np.uint64(32)
+    bits[:, 0] |= u[:, 0]
+    bits[:, 1] = u[:, 2]
+    return bits
 
 
 def _rank_groups(
@@ -150,12 +165,15 @@ def _split_collisions(
 def weld_vertices(vertices: np.ndarray, faces: np.ndarray) -> WeldResult:
     """Merge bit-identical vertices and drop vertices no face references.
 
-    vertices : (n, 3) float64
+    vertices : (n, 3) float64, or float32 (a binary STL as stored: grouped in float32,
+        only the distinct vertices widened)
     faces : (m, 3) int64 into ``vertices``
-    returns : WeldResult, faces keep their order and orientation;
+    returns : WeldResult, vertices float64; faces keep their order and orientation;
         ``result.vertices[result.faces] == vertices[faces]``.
     """
-    vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    vertices = np.asarray(vertices).reshape(-1, 3)
+    if vertices.dtype != np.float32:
+        vertices = vertices.astype(np.float64, copy=False)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     n = len(vertices)
     if len(faces) and (faces.min() < 0 or faces.max() >= n):
@@ -173,6 +191,7 @@ def weld_vertices(vertices: np.ndarray, faces: np.ndarray) -> WeldResult:
         faces_out = remap[faces_out]
         inverse = np.where(used[inverse], remap[inverse], -1)
         vertices_out = np.take(vertices, first[used], axis=0)
+    vertices_out = vertices_out.astype(np.float64, copy=False)
     n_unreferenced = int((inverse < 0).sum())
     return WeldResult(
         vertices=vertices_out,

@@ -133,3 +133,28 @@ def test_bad_added_faces_counted_locally_equal_the_whole_mesh_count(seed):
     expected = _bad_edge_faces(faces)[len(f):]
     assert expected.any() and not expected.all()
     np.testing.assert_array_equal(_bad_added_faces(faces, len(f)), expected)
+
+
+def test_repair_stray_flat_pieces_never_read_as_inside_out():
+    """Flat shells have volume 0 up to rounding; summed as Σ(a·(b×c))/6 or as Σ(a·(b×c)/6)
+    (readers do both) no shell may come out negative."""
+    rng = np.random.default_rng(7)
+    v, f = meshes.uv_sphere()
+    parts_v, parts_f, n = [v], [f], len(v)
+    for _ in range(40):
+        corner = rng.uniform(30.0, 90.0, 3)
+        u, w = rng.normal(size=(2, 3))
+        quad = corner + np.array([[0, 0, 0], u, u + w, w]) * rng.uniform(0.3, 2.0)
+        parts_v.append(quad)
+        parts_f.append(np.array([[0, 1, 2], [0, 2, 3]]) + n)
+        n += 4
+    out = _repair(np.vstack(parts_v), np.vstack(parts_f))
+    assert out.report.ok, out.report.reason
+    from worker.repair.shells import face_shells
+
+    n_shells, shell = face_shells(out.faces, len(out.vertices))
+    a, b, c = (out.vertices[out.faces[:, k]] for k in range(3))
+    six = np.einsum("ij,ij->i", a, np.cross(b, c))
+    assert n_shells == 41
+    assert (np.bincount(shell, weights=six, minlength=n_shells) / 6.0 >= 0).all()
+    assert (np.bincount(shell, weights=six / 6.0, minlength=n_shells) >= 0).all()

@@ -388,8 +388,9 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     negative sign would read as an inside-out solid. Reversing the shell fixes a thin
     sliver, not a facet and its twin (they swap roles): there the rounding depends on each
     face's first vertex, so faces are rotated to start at their smallest vertex id (a facet
-    and its twin then cancel exactly), or else by one or two places, whichever first
-    gives a volume ≥ 0.
+    and its twin then cancel exactly), or else by one or two places, reversed or not,
+    whichever first gives a volume ≥ 0 — summed both ways a reader may sum it: Σ(a·(b×c))/6
+    and Σ(a·(b×c)/6), which round differently.
     """
     n, shell = face_shells(f, len(v))
     if n <= 1:
@@ -399,16 +400,26 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     rows = np.arange(len(f))[:, None]
     canonical = f[rows, (start[:, None] + np.arange(3)) % 3]
     out = f.copy()
-    volume = shell_volumes(v, f, shell, n)
-    pending = (volume < 0) & (np.abs(volume) < MIN_SHELL_COMPACTNESS * area**1.5)
-    trials = [f[:, ::-1]] + [np.roll(canonical, -shift, axis=1) for shift in range(3)]
+    flat = np.abs(shell_volumes(v, f, shell, n)) < MIN_SHELL_COMPACTNESS * area**1.5
+    pending = flat & ~_volume_sign_ok(v, f, shell, n)
+    rotations = [np.roll(canonical, -shift, axis=1) for shift in range(3)]
+    trials = [f[:, ::-1], *rotations, *(r[:, ::-1] for r in rotations)]
     for trial in trials:
         if not np.any(pending):
             break
-        ok = pending & (shell_volumes(v, trial, shell, n) >= 0)
+        ok = pending & _volume_sign_ok(v, trial, shell, n)
         out[ok[shell]] = trial[ok[shell]]
         pending &= ~ok
     return out
+
+
+def _volume_sign_ok(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
+    """(n,) bool: each shell's signed volume is ≥ 0 summed either way (see above)."""
+    a, b, c = (v[f[:, k]] for k in range(3))
+    six = np.einsum("ij,ij->i", a, np.cross(b, c))
+    whole = np.bincount(shell, weights=six, minlength=n) / 6.0
+    per_face = np.bincount(shell, weights=six / 6.0, minlength=n)
+    return (whole >= 0) & (per_face >= 0)
 
 
 def _key_counts(keys: np.ndarray) -> np.ndarray:

@@ -141,8 +141,9 @@ class JobStore(Protocol):
     def create_schema(self) -> None:
         """Create the tables if they are missing (idempotent, safe from several processes)."""
 
-    def create(self, job: NewJob) -> tuple[JobRecord, bool]:
-        """Insert a queued job; on an (owner, idempotency_key) clash return the existing one and False."""
+    def create(self, job: NewJob, counters: Mapping[tuple[str, str], float] | None = None) -> tuple[JobRecord, bool]:
+        """Insert a queued job (and add ``counters``, in the same transaction); on an (owner,
+        idempotency_key) clash return the existing one and False, counting nothing."""
 
     def get(self, job_id: str) -> JobRecord | None: ...
 
@@ -311,7 +312,7 @@ class SqlJobStore:
         row = conn.execute(sa.select(self.jobs).where(self.jobs.c.id == job_id)).mappings().first()
         return self._record(row) if row is not None else None
 
-    def create(self, job: NewJob) -> tuple[JobRecord, bool]:
+    def create(self, job: NewJob, counters: Mapping[tuple[str, str], float] | None = None) -> tuple[JobRecord, bool]:
         now = time.time()
         values = {
             "id": job.id, "owner": job.owner, "status": "queued", "mode": job.mode,
@@ -328,6 +329,8 @@ class SqlJobStore:
             with self._tx() as conn:
                 conn.execute(self.jobs.insert().values(**values))
                 rec = self._select_one(conn, job.id)
+                if counters:
+                    self._add_counters(conn, counters)
         except IntegrityError:
             if job.idempotency_key is None:
                 raise
@@ -336,7 +339,7 @@ class SqlJobStore:
                     self.jobs.c.owner == job.owner, self.jobs.c.idempotency_key == job.idempotency_key,
                 )).mappings().first()
             if row is None:  # the clashing job was deleted in between
-                return self.create(job)
+                return self.create(job, counters)
             return self._record(row), False
         assert rec is not None
         return rec, True
@@ -475,12 +478,15 @@ class SqlJobStore:
     def add_counters(self, increments: Mapping[tuple[str, str], float]) -> None:
         if not increments:
             return
+        with self._tx() as conn:
+            self._add_counters(conn, increments)
+
+    def _add_counters(self, conn: Connection, increments: Mapping[tuple[str, str], float]) -> None:
         c = self._counters
         rows = [{"name": name, "labels": labels, "value": value} for (name, labels), value in sorted(increments.items())]
         stmt = self._insert(c).values(rows)
-        with self._tx() as conn:
-            conn.execute(stmt.on_conflict_do_update(
-                index_elements=[c.c.name, c.c.labels], set_={"value": c.c.value + stmt.excluded.value}))
+        conn.execute(stmt.on_conflict_do_update(
+            index_elements=[c.c.name, c.c.labels], set_={"value": c.c.value + stmt.excluded.value}))
 
     def counters(self) -> dict[tuple[str, str], float]:
         c = self._counters

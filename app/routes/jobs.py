@@ -146,18 +146,19 @@ def _new_job(services: Services, owner: str, options: JobOptions, upload: Receiv
 
 
 def _register(services: Services, job: NewJob, upload: ReceivedUpload) -> tuple[JobRecord, bool]:
-    """Create the record, move the upload into place, count it and enqueue the id (one thread hop).
+    """Create the record and count the upload (one transaction), move the upload into place and
+    enqueue the id (one thread hop).
 
     Returns (record, replayed): an Idempotency-Key seen before with the same upload and options
     returns the earlier job; with another, 409.
     """
-    rec, created = services.store.create(job)
+    rec, created = services.store.create(job, counters={(metrics.UPLOAD_BYTES, ""): job.upload_size,
+                                                        (metrics.UPLOADS, ""): 1})
     if not created:
         if rec.fingerprint != job.fingerprint:
             raise IdempotencyKeyReused("this Idempotency-Key was used for a different submission")
         return rec, True
     services.blobs.adopt_upload(upload.staged.path, rec.id, rec.upload_format)
-    services.store.add_counters({(metrics.UPLOAD_BYTES, ""): rec.upload_size, (metrics.UPLOADS, ""): 1})
     try:
         services.queue.enqueue(rec.id)
     except Exception as exc:

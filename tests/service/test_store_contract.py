@@ -52,6 +52,16 @@ def test_create_with_same_idempotency_key_returns_existing(store):
     assert store.create(new_job())[1] and store.create(new_job())[1]  # no key: always new
 
 
+def test_create_counts_in_the_same_transaction_only_when_it_creates(store):
+    counts = {("uploads_total", ""): 1, ("upload_bytes_total", ""): 684}
+    _, created = store.create(new_job(key="k1"), counters=counts)
+    _, created_again = store.create(new_job(key="k1"), counters=counts)  # a replay counts nothing
+    assert created and not created_again
+    assert store.counters() == {("uploads_total", ""): 1.0, ("upload_bytes_total", ""): 684.0}
+    store.create(new_job(), counters=counts)
+    assert store.counters()[("uploads_total", "")] == 2.0
+
+
 def test_list_is_newest_first_with_cursor_pages(store):
     ids = [store.create(new_job())[0].id for _ in range(7)]
     store.create(new_job(owner="someone-else"))

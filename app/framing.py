@@ -42,6 +42,12 @@ def _binary_stl_count(head: bytes) -> int | None:
     return struct.unpack_from("<I", head, 80)[0] if len(head) >= 84 else None
 
 
+def is_framed_binary_stl(size: int, head: bytes) -> bool:
+    """The size equation holds with n > 0: a binary STL, known without reading the file."""
+    count = _binary_stl_count(head)
+    return count is not None and count > 0 and size == 84 + 50 * count
+
+
 def _looks_ascii_stl(path: Path, head: bytes) -> bool:
     if not head.lstrip()[:5].lower() == b"solid":
         return False

@@ -32,7 +32,7 @@ from .errors import (
     UnsupportedMediaType,
     UploadTooLarge,
 )
-from .framing import MEDIA_TYPES, MeshFormat, check_framing
+from .framing import MEDIA_TYPES, MeshFormat, check_framing, is_framed_binary_stl
 
 _FLUSH_BYTES = 1024 * 1024
 _MAX_FIELD_BYTES = 64 * 1024
@@ -232,8 +232,11 @@ async def receive_upload(request: Request, blobs: BlobStore, limit: int) -> Rece
         staged.close()
         if staged.size == 0:
             raise EmptyUpload("the upload is empty")
-        fmt = await to_thread.run_sync(check_framing, staged.path, staged.size, staged.head,
-                                       MEDIA_TYPES.get(content_type))
+        if is_framed_binary_stl(staged.size, staged.head):
+            fmt = "stl"  # the common case needs no read of the file: no thread hop
+        else:
+            fmt = await to_thread.run_sync(check_framing, staged.path, staged.size, staged.head,
+                                           MEDIA_TYPES.get(content_type))
     except BaseException:
         await flusher.abandon()
         staged.discard()

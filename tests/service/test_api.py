@@ -9,6 +9,8 @@ import uuid
 import httpx
 import pytest
 
+from app.framing import check_framing, is_framed_binary_stl
+
 from .conftest import ApiThread
 from .meshes import ascii_stl, cube, cube_stl, obj_bytes, threemf_bytes
 
@@ -124,6 +126,18 @@ def test_submit_bad_upload_answers_its_code(client, settings, what, content_type
     assert_error(r, status, code)
     assert staging_files(settings) == [] and client.get("/v1/jobs").json()["items"] == []
     assert client.get("/healthz").status_code == 200
+
+
+@pytest.mark.parametrize("body", [cube_stl(), _binary_stl_with_wrong_count(), cube_stl()[:-7],
+                                  b"\0" * 80 + struct.pack("<I", 0), b"solid x\nfacet\n", b"\0" * 50])
+def test_binary_stl_fast_path_agrees_with_the_full_framing_check(tmp_path, body):
+    """Uploads framed as binary STL skip the (threaded) file check; it would have said the same."""
+    path = tmp_path / "upload.part"
+    path.write_bytes(body)
+    if is_framed_binary_stl(len(body), body[:4096]):
+        assert check_framing(path, len(body), body[:4096], "stl") == "stl"
+    else:
+        assert body != cube_stl()
 
 
 @pytest.mark.parametrize("query, what", [

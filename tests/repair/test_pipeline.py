@@ -158,3 +158,22 @@ def test_repair_stray_flat_pieces_never_read_as_inside_out():
     assert n_shells == 41
     assert (np.bincount(shell, weights=six, minlength=n_shells) / 6.0 >= 0).all()
     assert (np.bincount(shell, weights=six / 6.0, minlength=n_shells) >= 0).all()
+
+
+def test_sliver_shell_a_few_float32_steps_thick_is_not_left_inside_out():
+    from worker.repair.pipeline import _flat_shells_facing_out
+    from worker.repair.shells import face_shells, shell_volumes
+    from worker.repair.verify import to_float32_welded
+
+    v, f = meshes.uv_sphere()
+    # a tetrahedron 1.5e-4 mm high at 80 mm (16 float32 steps), wound inside out: compact
+    # enough to pass for a solid (volume / area^1.5 = 2e-5), thinner than rounding can tell
+    tet = np.array([[80.0, 0, 0], [81.4, 0, 0], [80.0, 1.4, 0], [80.4, 0.4, 1.5e-4]])
+    inside_out = np.array([[0, 1, 2], [0, 3, 1], [1, 3, 2], [2, 3, 0]])  # base normal +z, towards the apex
+    v, f = to_float32_welded(np.vstack([v, tet]), np.vstack([f, inside_out + len(v)]))
+    n, shell = face_shells(f, len(v))
+    assert shell_volumes(v, f, shell, n)[1] < 0
+    out = _flat_shells_facing_out(v, f)
+    volumes = shell_volumes(v, out, shell, n)
+    assert volumes[1] >= 0
+    np.testing.assert_array_equal(out[shell == 0], f[shell == 0])

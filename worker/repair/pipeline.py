@@ -66,6 +66,8 @@ MAX_ADDED_AREA_RATIO = 1.0
 MIN_SOLID_INPUT_FRACTION = 0.5
 # A shell with |volume| below this × area^1.5 encloses nothing (a sphere has 0.094).
 MIN_SHELL_COMPACTNESS = 1e-5
+# A shell whose volume is below this many float32 rounding steps × its area is flat too.
+FLOAT32_NOISE_STEPS = 4
 
 STAGE_WEIGHTS = {
     "read": 0.10, "cleanup": 0.10, "topology": 0.15, "matching": 0.20, "selection": 0.02,
@@ -384,7 +386,8 @@ def _refuse_shells_without_volume(
 def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """Give flat shells a volume that is not negative when summed as written in float32.
 
-    A flat shell (a stray facet and its back face) has volume 0 up to rounding, and a
+    A flat shell (a stray facet and its back face, or a sliver a few float32 steps thick)
+    has volume 0 up to rounding, and a
     negative sign would read as an inside-out solid. Reversing the shell fixes a thin
     sliver, not a facet and its twin (they swap roles): there the rounding depends on each
     face's first vertex, so faces are rotated to start at their smallest vertex id (a facet
@@ -400,7 +403,11 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     rows = np.arange(len(f))[:, None]
     canonical = f[rows, (start[:, None] + np.arange(3)) % 3]
     out = f.copy()
-    flat = np.abs(shell_volumes(v, f, shell, n)) < MIN_SHELL_COMPACTNESS * area**1.5
+    volume = np.abs(shell_volumes(v, f, shell, n))
+    # rounding each corner to float32 moves it up to |x|·eps/2: a shell thinner than a few
+    # such steps has a volume whose sign is rounding noise, whatever its shape
+    noise = FLOAT32_NOISE_STEPS * area * float(np.abs(v).max()) * float(np.finfo(np.float32).eps)
+    flat = (volume < MIN_SHELL_COMPACTNESS * area**1.5) | (volume < noise)
     pending = flat & ~_volume_sign_ok(v, f, shell, n)
     rotations = [np.roll(canonical, -shift, axis=1) for shift in range(3)]
     trials = [f[:, ::-1], *rotations, *(r[:, ::-1] for r in rotations)]

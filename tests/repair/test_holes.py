@@ -278,9 +278,10 @@ def _patch_distance(r, n_faces_in: int) -> float:
     return float((dist * area).sum() / area.sum())
 
 
+# surface fits skip loops that must be split for the DP
 @pytest.mark.parametrize(
     "n_lon, n_lat, max_dp, method",
-    [(240, 60, 400, "dp_refined_sphere"), (2000, 12, 200, "dp_refined_faired")],  # surface fits skip split loops
+    [(240, 60, 400, "dp_refined_sphere"), (2000, 12, 200, "dp_refined_faired")],
 )
 def test_fill_holes_large_cap_refined_follows_sphere(n_lon, n_lat, max_dp, method):
     v, f = sphere_without_cap(n_lon, n_lat)
@@ -401,3 +402,124 @@ def test_fill_holes_rejects_bad_loop_index():
 
     with pytest.raises(InvalidMeshError):
         fill_holes(np.zeros((3, 3)), np.empty((0, 3), dtype=np.int64), [np.array([0, 1, 5])])
+
+
+# ---------------------------------------------------------------- holes on analytic surfaces (CAD)
+
+
+def revolved_solid(radii, heights, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Closed outward solid of revolution about z: rows of n vertices at (radii[i], heights[i]),
+    the ends closed by fans to their centres (vertices -2: bottom, -1: top)."""
+    radii, heights = np.asarray(radii, float), np.asarray(heights, float)
+    phi = 2 * np.pi * np.arange(n) / n
+    rows = len(radii)
+    ring = np.stack([radii[:, None] * np.cos(phi), radii[:, None] * np.sin(phi)], -1)  # (rows, n, 2)
+    side = np.concatenate([ring, np.broadcast_to(heights[:, None, None], (rows, n, 1))], -1).reshape(-1, 3)
+    v = np.concatenate([side, [[0, 0, heights[0]], [0, 0, heights[-1]]]])
+    i, j = np.meshgrid(np.arange(rows - 1), np.arange(n), indexing="ij")
+    a, b, c, d = i * n + j, i * n + (j + 1) % n, (i + 1) * n + (j + 1) % n, (i + 1) * n + j
+    lateral = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    k = np.arange(n)
+    bottom = np.stack([np.full(n, len(side)), (k + 1) % n, k], 1)
+    top = np.stack([np.full(n, len(side) + 1), (rows - 1) * n + k, (rows - 1) * n + (k + 1) % n], 1)
+    return v, np.concatenate([lateral, bottom, top]).astype(np.int64)
+
+
+def lateral_window(v: np.ndarray, f: np.ndarray, angles: tuple[float, float], rows: tuple[float, float]):
+    """The faces of ``f`` left after dropping the lateral faces whose centroid lies within the
+    angle range (degrees) and the height range."""
+    c = v[f].mean(axis=1)
+    angle = np.degrees(np.arctan2(c[:, 1], c[:, 0])) % 360
+    lateral = ~(f >= len(v) - 2).any(axis=1)
+    drop = lateral & (angle > angles[0]) & (angle < angles[1]) & (c[:, 2] > rows[0]) & (c[:, 2] < rows[1])
+    return f[~drop]
+
+
+def _without_surface_fits(monkeypatch):
+    import worker.repair.holes as holes
+
+    monkeypatch.setattr(holes, "_fill_on_surface", lambda *args, **kwargs: None)
+
+
+def test_fill_holes_cylinder_window_lies_on_the_cylinder(monkeypatch):
+    # A capped cylinder (r = 7.5) whose curved face is cut away over 150° and the whole height:
+    # the loop runs along both cap circles (sharp 90° edges) and down two rulings, as the slot
+    # end of a CAD part whose Cylinder face was dropped.
+    heights = np.linspace(0.0, 15.0, 5)
+    v, f = revolved_solid(np.full(5, 7.5), heights, 24)
+    intact = volume(v, f)
+    kept = lateral_window(v, f, (20.0, 170.0), (-1.0, 16.0))
+    loops = border_loops(kept)
+    assert len(loops) == 1
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_cylinder" and "radius 7.5" in rep.note
+    assert rep.vertices_added > 0 and rep.triangles_added == len(loops[0]) - 2 + 2 * rep.vertices_added
+    assert_closed_consistent(r.faces)
+    new = r.vertices[len(v) :]
+    assert np.abs(np.hypot(new[:, 0], new[:, 1]) - 7.5).max() < 1e-9
+    assert (new[:, 2] > -1e-9).all() and (new[:, 2] < 15 + 1e-9).all()
+    # between the intact 24-gon prism and the true cylinder over the window's share (150°)
+    cylinder = np.pi * 7.5**2 * 15.0
+    filled = volume(r.vertices, r.faces)
+    assert intact - 1e-9 < filled < intact + 150 / 360 * (cylinder - intact)
+    err = filled - intact
+    flat = fill_holes(v, kept, loops, fair_min_vertices=10**9)
+    _without_surface_fits(monkeypatch)
+    faired = fill_holes(v, kept, loops, fair_min_vertices=12)
+    assert faired.reports[0].method == "dp_refined_faired"
+    for other in (flat, faired):
+        assert 10 * err < abs(volume(other.vertices, other.faces) - intact)
+
+
+def test_fill_holes_cone_window_lies_on_the_cone():
+    heights = np.linspace(0.0, 10.0, 6)
+    radii = 8.0 - 0.4 * heights  # apex at z = 20, half-angle atan(0.4)
+    v, f = revolved_solid(radii, heights, 32)
+    kept = lateral_window(v, f, (-1.0, 100.0), (1.0, 9.0))
+    loops = border_loops(kept)
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_cone" and "half-angle 21.8°" in rep.note
+    assert_closed_consistent(r.faces)
+    new = r.vertices[len(v) :]
+    assert len(new) > 0
+    assert np.abs(np.hypot(new[:, 0], new[:, 1]) - (8.0 - 0.4 * new[:, 2])).max() < 1e-9
+
+
+def test_fill_holes_planar_hole_gets_flat_patch(monkeypatch):
+    # The top of a 20-gon prism dropped: a planar loop whose neighbours meet it at 90°. Fairing
+    # takes the walls' slope and domes; the surface through the loop is its plane.
+    v, f = revolved_solid(np.full(3, 5.0), [0.0, 2.0, 4.0], 20)
+    kept = f[~(f == len(v) - 1).any(axis=1)]
+    loops = border_loops(kept)
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_plane" and rep.vertices_added > 0
+    assert_closed_consistent(r.faces)
+    assert np.abs(r.vertices[len(v) :, 2] - 4.0).max() < 1e-12
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-12)
+    _without_surface_fits(monkeypatch)
+    faired = fill_holes(v, kept, loops, fair_min_vertices=12)
+    assert faired.vertices[len(v) :, 2].max() > 4.0 + 0.1  # what the plane fit avoids
+
+
+def test_fill_holes_loop_on_no_simple_surface_is_faired():
+    # a sphere with bumps: the loop and its surroundings fit no plane, sphere, cylinder or cone
+    v, f = uv_sphere(48, 24)
+    lat = np.arccos(np.clip(v[:, 2], -1, 1))
+    lon = np.arctan2(v[:, 1], v[:, 0])
+    v = v * (1.0 + 0.05 * np.cos(3 * lon) * np.sin(2 * lat))[:, None]
+    loops = border_loops(f[v[f][:, :, 2].max(axis=1) < 0.8])
+
+    r = fill_holes(v, f[v[f][:, :, 2].max(axis=1) < 0.8], loops, fair_min_vertices=12)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_faired" and rep.vertices_added > 0
+    assert_closed_consistent(r.faces)

@@ -359,6 +359,8 @@ class _MeshEdges:
         for loop in loops:
             on_loop[loop] = True
         self.faces = faces[on_loop[faces].any(axis=1)]  # (f, 3)
+        self._all_faces = faces
+        self._near: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # see faces_near
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
         key = np.sort(e[:, 0] * nv + e[:, 1])
         key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
@@ -412,6 +414,19 @@ class _MeshEdges:
         """Input faces (f, 3) with a corner on ``loop``."""
         starts, stops = self.vface_ptr[loop], self.vface_ptr[loop + 1]
         return self.faces[np.unique(self.vface[_ranges(starts, stops)])]
+
+    def faces_near(self, loop: np.ndarray) -> np.ndarray:
+        """Input faces (f, 3) with a corner on ``loop`` or on its outer ring (two rings deep)."""
+        if self._near is None:
+            ring = np.zeros(self.nv, dtype=bool)
+            ring[self.faces.ravel()] = True
+            near = self._all_faces[ring[self._all_faces].any(axis=1)]
+            corner_v = near.ravel()
+            order = np.argsort(corner_v, kind="stable")
+            self._near = (near, order // 3, np.searchsorted(corner_v[order], np.arange(self.nv + 1)))
+        near, vface, ptr = self._near
+        ring_v = np.unique(self.faces_around(loop))
+        return near[np.unique(vface[_ranges(ptr[ring_v], ptr[ring_v + 1])])]
 
 
 def _ranges(starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
@@ -471,22 +486,29 @@ def _fill_one(verts, mesh, loop, n_points, weights, max_dp, fair_min, budget_per
 def _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex) -> _Fill | None:
     """Patch on the analytic surface through the loop, or None when none fits (CAD holes).
 
-    Tries the surface through the loop and its outer ring first (the hole continues its
-    surroundings, e.g. a planar loop on a sphere), then the one through the loop alone (the
-    dropped face of a CAD part, whose neighbours meet it at sharp edges). The loop is mapped to
+    The surface through the loop alone is the dropped face of a CAD part, whose neighbours meet
+    it at sharp edges. A planar loop, though, may also be a cut across a curved surface that the
+    hole continues (a planar loop on a sphere): then the surface through the loop and the two
+    rings of vertices around it is tried first (one ring would not do: a circle and one more
+    row fit a sphere as well as a cylinder), if the faces there tessellate it. The loop is mapped to
     the plane by the surface's development, triangulated there by the DP with every chord that
     leaves the polygon ruled out, refined as in ``_refine_and_fair`` and lifted back onto the
     surface; the loop vertices stay where they are.
     """
     pts = verts[loop]
     tol = _FIT_TOLERANCE * float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
-    if tol == 0:
+    if tol == 0 or _pinched(pts):
         return None
-    ring_faces = mesh.faces_around(loop)
-    ring = np.setdiff1d(np.unique(ring_faces), loop)
-    for source, fit_points in (("loop and outer ring", np.concatenate([pts, verts[ring]])), ("loop", pts)):
-        fit = fit_surface(fit_points, tol)
-        if fit is None or (source != "loop" and not _faces_lie_on(fit, verts, ring_faces)):
+    plane = fit_surface(pts, tol, planar_only=True)
+    candidates = [("loop", plane if plane is not None else fit_surface(pts, tol))]
+    if plane is not None:  # a plane, or a curved surface that the loop's neighbours continue?
+        near_faces = mesh.faces_near(loop)
+        near = np.setdiff1d(np.unique(near_faces), loop)
+        around = fit_surface(np.concatenate([pts, verts[near]]), tol)
+        if around is not None and around.kind != "plane" and _faces_lie_on(around, verts, near_faces):
+            candidates.insert(0, ("loop and two rings around it", around))
+    for source, fit in candidates:
+        if fit is None:
             continue
         fill = _patch_on(fit, verts, mesh, loop, n_points, weights, budget_per_vertex)
         if fill is not None:
@@ -500,6 +522,15 @@ def _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex) ->
                 note += "; " + fill.note
             return _Fill(fill.loop, fill.faces, fill.points, fill.method, note)
     return None
+
+
+def _pinched(pts: np.ndarray) -> bool:
+    """Whether the loop passes one position twice, other than at consecutive vertices (it is
+    no disc's boundary then: no development of it is a simple polygon)."""
+    _, first, inverse = np.unique(pts, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    step = np.diff(np.concatenate([inverse, inverse[:1]]))
+    return int((step != 0).sum()) > len(first)
 
 
 def _faces_lie_on(fit: SurfaceFit, verts: np.ndarray, faces: np.ndarray) -> bool:
@@ -547,6 +578,11 @@ def _patch_on(fit: SurfaceFit, verts, mesh, loop, n_points, weights, budget_per_
 
     seg = np.linalg.norm(np.roll(uv, -1, axis=0) - uv, axis=1)
     sigma = 0.5 * (seg + np.roll(seg, 1))
+    # no patch edge longer than one with the loop's largest chordal error (sag = L² / 8R)
+    sag = float(developed.distance(0.5 * (pts + np.roll(pts, -1, axis=0))).max())
+    radius = developed.curvature_radius(pts)
+    if sag > 0 and np.isfinite(radius):
+        sigma = np.minimum(sigma, np.sqrt(8.0 * radius * sag))
     r_pts, r_tris = refine_patch(flat, tris, sigma, existing, max_new_vertices=int(budget_per_vertex * nb))
     lifted = np.concatenate([pts, developed.from_plane(r_pts[nb:, :2])])
     if not _same_side(developed, r_pts, lifted, r_tris):

@@ -27,7 +27,17 @@ SurfaceKind = str  # "plane" | "sphere" | "cylinder" | "cone"
 # Axis directions tried for cylinders and cones (Fibonacci points on a hemisphere, ~9° apart).
 _N_DIRECTIONS = 300
 # Geometric refinements started from the best directions of the linear search.
-_N_STARTS = 4
+_N_STARTS = 2
+# A linear start is refined only if its largest distance is below this (in units of the points'
+# extent; its axis, from a grid ~1° apart, costs up to ~0.01 on a patch as high as it is wide).
+_MAX_START_ERROR = 0.03
+# Points used for the search and the refinement (evenly strided); the residual uses all of them.
+_MAX_FIT_POINTS = 240
+# Residual evaluations (each with a Jacobian) allowed to one refinement; a true fit needs a few.
+_MAX_EVALUATIONS = 25
+# Curved fits are tried only if the points are within this many tolerances of some quadric
+# (the algebraic fit's distance estimate is not the geometric optimum, hence the slack).
+_QUADRIC_SLACK = 3.0
 # A fit is determined by the points when its Jacobian's singular values (parameters in units of
 # the point spread) have smallest/largest above this.
 _MIN_CONDITION = 1e-5
@@ -97,6 +107,16 @@ class SurfaceFit:
         around = np.cos(azimuth) * e0 + np.sin(azimuth) * e1
         return self.origin + self.radius * (np.cos(polar) * a + np.sin(polar) * around)
 
+    def curvature_radius(self, points: np.ndarray) -> float:
+        """Smallest radius of curvature of the surface at the points (inf for a plane)."""
+        if self.kind == "plane":
+            return float("inf")
+        if self.kind != "cone":
+            return self.radius
+        d = np.asarray(points, dtype=np.float64) - self.origin
+        rho = np.linalg.norm(d - np.outer(d @ self.axis, self.axis), axis=1)
+        return float(rho.min() / np.cos(self.angle))
+
     def normals(self, points: np.ndarray) -> np.ndarray:
         """Unit normals (k, 3) at the points' closest surface points (away from axis / centre)."""
         d = np.asarray(points, dtype=np.float64) - self.origin
@@ -130,12 +150,15 @@ def fit_surface(points: np.ndarray, tolerance: float, *, planar_only: bool = Fal
     plane = _fit_plane(local)
     if plane.residual <= tol:
         return _to_world(plane, centre, spread)
-    if planar_only:
+    if planar_only or _quadric_distance(local) > _QUADRIC_SLACK * tol:
         return None
+    sample = local[:: -(-len(local) // _MAX_FIT_POINTS)]
     for fitter in (_fit_sphere, _fit_cylinder, _fit_cone):
-        fit = fitter(local)
+        fit = fitter(sample)
         if fit is not None and fit.residual <= tol:
-            return _to_world(fit, centre, spread)
+            fit = _replace_residual(fit, float(np.abs(_signed_distance(fit, local)).max()))
+            if fit.residual <= tol:
+                return _to_world(fit, centre, spread)
     return None
 
 
@@ -169,6 +192,26 @@ def axial_cut(fit: SurfaceFit, points: np.ndarray) -> SurfaceFit | None:
 # ---------------------------------------------------------------- fits (in local units)
 
 
+def _quadric_distance(p: np.ndarray) -> float:
+    """Largest first-order distance (|Q| / |∇Q|) of the points to the quadric Q that fits them
+    best algebraically (smallest singular vector; Taubin's distance estimate). Spheres, cylinders
+    and cones are quadrics, so points far from every quadric need not be fitted with them."""
+    x, y, z = p.T
+    design = np.stack([x * x, y * y, z * z, x * y, y * z, z * x, x, y, z, np.ones(len(p))], axis=1)
+    if len(p) < design.shape[1]:
+        return 0.0
+    a = np.linalg.svd(design, full_matrices=False)[2][-1]
+    grad = np.stack(
+        [
+            2 * a[0] * x + a[3] * y + a[5] * z + a[6],
+            2 * a[1] * y + a[3] * x + a[4] * z + a[7],
+            2 * a[2] * z + a[4] * y + a[5] * x + a[8],
+        ],
+        axis=1,
+    )
+    return float((np.abs(design @ a) / np.maximum(np.linalg.norm(grad, axis=1), 1e-300)).max())
+
+
 def _fit_plane(p: np.ndarray) -> SurfaceFit:
     _, _, vt = np.linalg.svd(p - p.mean(axis=0), full_matrices=False)
     normal = vt[2]
@@ -188,7 +231,7 @@ def _fit_sphere(p: np.ndarray) -> SurfaceFit | None:
     def res(x):
         return np.linalg.norm(p - x[:3], axis=1) - x[3]
 
-    out = least_squares(res, np.concatenate([c, [np.sqrt(r2)]]), method="lm")
+    out = least_squares(res, np.concatenate([c, [np.sqrt(r2)]]), method="lm", max_nfev=_MAX_EVALUATIONS)
     if not out.success or not _determined(out.jac):
         return None
     c, r = out.x[:3], abs(out.x[3])
@@ -200,19 +243,29 @@ def _fit_cylinder(p: np.ndarray) -> SurfaceFit | None:
     for axis, centre, radius in _circle_starts(p):
         e = _frame(axis)
 
-        def res(x, axis=axis, e=e):
-            a = _unit((axis + x[0] * e[0] + x[1] * e[1])[None])[0]
-            c = x[2] * e[0] + x[3] * e[1]
-            d = p - c
-            return np.linalg.norm(d - np.outer(d @ a, a), axis=1) - x[4]
+        def parts(x, axis=axis, e=e):
+            a, da = _tilted(axis, e, x[:2])
+            d = p - (x[2] * e[0] + x[3] * e[1])
+            h = d @ a
+            radial = d - np.outer(h, a)
+            rho = np.linalg.norm(radial, axis=1)
+            return a, da, d, h, radial / np.maximum(rho, 1e-300)[:, None], rho
+
+        def res(x):
+            return parts(x)[5] - x[4]
+
+        def jac(x, e=e):
+            a, da, d, h, u, rho = parts(x)
+            dr_da = -h[:, None] * d / np.maximum(rho, 1e-300)[:, None]  # ∂ρ/∂a for ρ² = |d|² - (d·a)²
+            return np.column_stack([dr_da @ da[0], dr_da @ da[1], -u @ e[0], -u @ e[1], -np.ones(len(p))])
 
         c0 = centre - (centre @ axis) * axis
-        out = least_squares(res, np.array([0.0, 0.0, c0 @ e[0], c0 @ e[1], radius]), method="lm")
+        x0 = np.array([0.0, 0.0, c0 @ e[0], c0 @ e[1], radius])
+        out = least_squares(res, x0, jac=jac, method="lm", max_nfev=_MAX_EVALUATIONS)
         if not out.success or not _determined(out.jac):
             continue
         x = out.x
-        a = _unit((axis + x[0] * e[0] + x[1] * e[1])[None])[0]
-        fit = _surface("cylinder", x[2] * e[0] + x[3] * e[1], a, abs(x[4]), 0.0, p)
+        fit = _surface("cylinder", x[2] * e[0] + x[3] * e[1], _tilted(axis, e, x[:2])[0], abs(x[4]), 0.0, p)
         if best is None or fit.residual < best.residual:
             best = fit
     return best
@@ -223,18 +276,31 @@ def _fit_cone(p: np.ndarray) -> SurfaceFit | None:
     for axis, apex, half_angle in _cone_starts(p):
         e = _frame(axis)
 
-        def res(x, axis=axis, e=e):
-            a = _unit((axis + x[0] * e[0] + x[1] * e[1])[None])[0]
+        def parts(x, axis=axis, e=e):
+            a, da = _tilted(axis, e, x[:2])
             d = p - x[2:5]
             h = d @ a
-            rho = np.linalg.norm(d - np.outer(h, a), axis=1)
+            radial = d - np.outer(h, a)
+            rho = np.linalg.norm(radial, axis=1)
+            return a, da, d, h, radial / np.maximum(rho, 1e-300)[:, None], rho
+
+        def res(x):
+            _, _, _, h, _, rho = parts(x)
             return rho * np.cos(x[5]) - h * np.sin(x[5])
 
-        out = least_squares(res, np.concatenate([[0.0, 0.0], apex, [half_angle]]), method="lm")
+        def jac(x):
+            a, da, d, h, u, rho = parts(x)
+            cos, sin = np.cos(x[5]), np.sin(x[5])
+            dr_da = -d * (h * cos / np.maximum(rho, 1e-300) + sin)[:, None]
+            dr_do = -(cos * u - sin * a)
+            return np.column_stack([dr_da @ da[0], dr_da @ da[1], dr_do, -rho * sin - h * cos])
+
+        x0 = np.concatenate([[0.0, 0.0], apex, [half_angle]])
+        out = least_squares(res, x0, jac=jac, method="lm", max_nfev=_MAX_EVALUATIONS)
         if not out.success or not _determined(out.jac):
             continue
         x = out.x
-        a = _unit((axis + x[0] * e[0] + x[1] * e[1])[None])[0]
+        a = _tilted(axis, e, x[:2])[0]
         angle = float(x[5])
         if angle < 0:
             a, angle = -a, -angle
@@ -247,6 +313,14 @@ def _fit_cone(p: np.ndarray) -> SurfaceFit | None:
         if best is None or fit.residual < best.residual:
             best = fit
     return best
+
+
+def _tilted(axis: np.ndarray, e: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit axis a = (axis + t₀e₀ + t₁e₁) / |…| and its derivatives ∂a/∂t (2, 3)."""
+    w = axis + t[0] * e[0] + t[1] * e[1]
+    n = float(np.linalg.norm(w))
+    a = w / n
+    return a, (e - np.outer(e @ a, a)) / n
 
 
 def _directions() -> np.ndarray:
@@ -265,51 +339,77 @@ def _candidate_axes(p: np.ndarray) -> np.ndarray:
 
 def _circle_starts(p: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """Best axis directions for a cylinder: a Kåsa circle fit of the points projected along each."""
-    axes = _candidate_axes(p)
-    frames = np.stack([_frame(a) for a in axes])  # (d, 2, 3)
-    q = np.einsum("nk,djk->dnj", p, frames)  # (d, n, 2)
-    design = np.concatenate([2 * q, np.ones(q.shape[:2] + (1,))], axis=2)
-    rhs = (q * q).sum(axis=2)
-    sol = _batched_lstsq(design, rhs)  # (d, 3)
-    r2 = sol[:, 2] + (sol[:, :2] ** 2).sum(axis=1)
-    radius = np.sqrt(np.maximum(r2, 0.0))
-    err = np.abs(np.linalg.norm(q - sol[:, None, :2], axis=2) - radius[:, None]).max(axis=1)
-    err[r2 <= 0] = np.inf
     starts = []
-    for k in np.argsort(err, kind="stable")[:_N_STARTS]:
-        if np.isfinite(err[k]):
-            centre = sol[k, 0] * frames[k, 0] + sol[k, 1] * frames[k, 1]
-            starts.append((axes[k], centre, float(radius[k])))
+    for axis, err, sol in _best_axes(p, _kasa):
+        if err < _MAX_START_ERROR:
+            e = _frame(axis)
+            radius = np.sqrt(max(sol[2] + sol[0] ** 2 + sol[1] ** 2, 0.0))
+            starts.append((axis, sol[0] * e[0] + sol[1] * e[1], float(radius)))
     return starts
 
 
 def _cone_starts(p: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """Best axis directions for a cone: per direction, the linear fit of a surface of revolution
-    |q - c|² = (k·h + b)² written as |q|² = 2c·q + K₁h² + K₂h + K₃; its apex and angle start."""
-    axes = _candidate_axes(p)
-    frames = np.stack([_frame(a) for a in axes])
-    q = np.einsum("nk,djk->dnj", p, frames)
-    h = p @ axes.T  # (n, d)
-    h = h.T[:, :, None]
-    design = np.concatenate([2 * q, h * h, h, np.ones_like(h)], axis=2)
-    rhs = (q * q).sum(axis=2)
-    sol = _batched_lstsq(design, rhs)  # (d, 5)
-    resid = np.abs((design * sol[:, None, :]).sum(axis=2) - rhs).max(axis=1)
-    k2 = sol[:, 2]
-    resid[k2 <= 1e-8] = np.inf
+    """Best axis directions for a cone (``_revolution`` fits); their apex and half-angle."""
     starts = []
-    for k in np.argsort(resid, kind="stable")[:_N_STARTS]:
-        if not np.isfinite(resid[k]):
+    for axis, err, sol in _best_axes(p, _revolution):
+        if not err < _MAX_START_ERROR:
             continue
-        slope = np.sqrt(k2[k])
-        apex_h = -sol[k, 3] / (2 * k2[k])
-        c2 = sol[k, :2]
-        apex = c2[0] * frames[k, 0] + c2[1] * frames[k, 1] + apex_h * axes[k]
-        axis = axes[k]
+        e = _frame(axis)
+        apex_h = -sol[3] / (2 * sol[2])
+        apex = sol[0] * e[0] + sol[1] * e[1] + apex_h * axis
         if (p @ axis - apex_h).mean() < 0:  # point the axis into the nappe holding the points
             axis = -axis
-        starts.append((axis, apex, float(np.arctan(slope))))
+        starts.append((axis, apex, float(np.arctan(np.sqrt(sol[2])))))
     return starts
+
+
+def _best_axes(p: np.ndarray, fit) -> list[tuple[np.ndarray, float, np.ndarray]]:
+    """The ``_N_STARTS`` best axes by ``fit(p, axes) → (err (d,), sol (d, k))``: over the
+    hemisphere and the points' principal axes, then twice on finer local grids around each."""
+    axes = _candidate_axes(p)
+    err, _ = fit(p, axes)
+    best = []
+    offsets = np.stack(np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 5)), -1).reshape(-1, 2)
+    for k in np.argsort(err, kind="stable")[:_N_STARTS]:
+        axis = axes[k]
+        for step in (0.08, 0.02):  # radians: the coarse grid is ~0.15 apart
+            e = _frame(axis)
+            local = _unit(axis + step * (offsets[:, :1] * e[0] + offsets[:, 1:] * e[1]))
+            local_err, _ = fit(p, local)
+            axis = local[int(np.argmin(local_err))]
+        e_best, sol = fit(p, axis[None])
+        best.append((axis, float(e_best[0]), sol[0]))
+    best.sort(key=lambda b: b[1])
+    return best
+
+
+def _kasa(p: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Circle fit |q|² = 2c·q + k of the points projected along each axis: largest distance to
+    the circle (d,), and (c₀, c₁, k) per axis (d, 3)."""
+    q = np.einsum("nk,djk->dnj", p, _frames(axes))  # (d, n, 2)
+    design = np.concatenate([2 * q, np.ones(q.shape[:2] + (1,))], axis=2)
+    sol = _batched_lstsq(design, (q * q).sum(axis=2))
+    r2 = sol[:, 2] + (sol[:, :2] ** 2).sum(axis=1)
+    radius = np.sqrt(np.maximum(r2, 0.0))
+    err = np.abs(np.linalg.norm(q - sol[:, None, :2], axis=2) - radius[:, None]).max(axis=1)
+    err[r2 <= 0] = np.inf
+    return err, sol
+
+
+def _revolution(p: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Surface of revolution ρ² = K₁h² + K₂h + K₃' about each axis (a cone when it is a square),
+    fitted linearly as |q|² = 2c·q + K₁h² + K₂h + K₃: largest |ρ - ρ_fit| (d,) and (c₀, c₁, K₁,
+    K₂, K₃) per axis (d, 5); axes with K₁ ≤ 0 (no cone) get an infinite error."""
+    q = np.einsum("nk,djk->dnj", p, _frames(axes))
+    h = (p @ axes.T).T[:, :, None]  # (d, n, 1)
+    design = np.concatenate([2 * q, h * h, h, np.ones_like(h)], axis=2)
+    rhs = (q * q).sum(axis=2)
+    sol = _batched_lstsq(design, rhs)
+    rho = np.linalg.norm(q - sol[:, None, :2], axis=2)
+    fitted = (design * sol[:, None, :]).sum(axis=2) - rhs + rho**2  # ρ² of the fit at each point
+    err = np.abs(rho - np.sqrt(np.maximum(fitted, 0.0))).max(axis=1)
+    err[sol[:, 2] <= 1e-8] = np.inf
+    return err, sol
 
 
 def _batched_lstsq(design: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -335,9 +435,14 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def _frame(axis: np.ndarray) -> np.ndarray:
     """(2, 3) unit vectors e0, e1 with (e0, e1, axis) right-handed and orthonormal."""
-    helper = np.eye(3)[int(np.argmin(np.abs(axis)))]
-    e0 = _unit(np.cross(helper, axis)[None])[0]
-    return np.stack([e0, np.cross(axis, e0)])
+    return _frames(axis[None])[0]
+
+
+def _frames(axes: np.ndarray) -> np.ndarray:
+    """``_frame`` of each unit axis (d, 3) → (d, 2, 3)."""
+    helper = np.eye(3)[np.argmin(np.abs(axes), axis=1)]
+    e0 = _unit(np.cross(helper, axes))
+    return np.stack([e0, np.cross(axes, e0)], axis=1)
 
 
 def _surface(kind: SurfaceKind, origin, axis, radius: float, angle: float, p: np.ndarray) -> SurfaceFit:

@@ -32,3 +32,16 @@ def test_separate_coincident_vertices_leaves_clean_mesh_alone():
     r = separate_coincident_vertices(np.asarray(m.vertices), np.asarray(m.faces, dtype=np.int64))
     assert r.moved == 0
     assert np.array_equal(r.vertices, m.vertices)
+
+
+def test_float32_distinct_means_the_float32_weld_merges_nothing():
+    from worker.repair.verify import to_float32, to_float32_welded
+
+    v, f = _two_cubes_sharing_an_edge()
+    for mesh in [(v, f), (np.vstack([v, [[5.0, 5, 5]]]), f)]:  # the second has an unused vertex
+        r = separate_coincident_vertices(*mesh)
+        welded_v, welded_f = to_float32_welded(r.vertices, mesh[1])
+        same = len(welded_v) == len(r.vertices) and np.array_equal(welded_v, to_float32(r.vertices))
+        assert r.float32_distinct == (same and np.array_equal(welded_f, mesh[1]))
+    assert separate_coincident_vertices(v, f).float32_distinct
+    assert not separate_coincident_vertices(np.vstack([v, [[5.0, 5, 5]]]), f).float32_distinct

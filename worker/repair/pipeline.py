@@ -55,7 +55,7 @@ from .shells import (
 )
 from .stitch import stitch_matches
 from .topology import EdgeAdjacency, edge_face_adjacency
-from .verify import to_float32_welded, verify_solid, verify_welded
+from .verify import to_float32, to_float32_welded, verify_solid, verify_welded
 
 Progress = Callable[[str, float], None]
 
@@ -328,7 +328,8 @@ def repair_arrays(
             ))
 
     with stages.stage("verify"):
-        v, f = to_float32_welded(v, f)
+        # nothing for the weld to merge when every vertex keeps its own float32 point
+        v, f = (to_float32(v), f) if separated.float32_distinct else to_float32_welded(v, f)
         if shells.n_shells > 1:  # rounding can only join shells, never split one
             f = _flat_shells_facing_out(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)

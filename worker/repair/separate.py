@@ -24,11 +24,16 @@ PUSH_MIN_ULPS = 32
 
 @dataclass(frozen=True)
 class SeparateResult:
-    """vertices : (n, 3) float64 with coincident copies pushed apart; faces unchanged."""
+    """vertices : (n, 3) float64 with coincident copies pushed apart; faces unchanged.
+
+    float32_distinct : every vertex is referenced and has a float32 point of its own, so
+        the float32 round trip welds nothing
+    """
 
     vertices: np.ndarray
     moved: int
     distance: float
+    float32_distinct: bool = False
 
 
 def _coincident(vertices: np.ndarray, used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -53,9 +58,10 @@ def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> Sep
     used = np.flatnonzero(np.bincount(faces.ravel(), minlength=len(vertices)))
     if len(used) == 0:
         return SeparateResult(vertices, 0, 0.0)
+    all_used = len(used) == len(vertices)
     twins, _ = _coincident(vertices, used)
     if len(twins) == 0:
-        return SeparateResult(vertices, 0, 0.0)
+        return SeparateResult(vertices, 0, 0.0, float32_distinct=all_used)
 
     diag = float(np.linalg.norm(vertices[used].max(axis=0) - vertices[used].min(axis=0)))
     magnitude = float(np.abs(vertices[used]).max())
@@ -71,10 +77,12 @@ def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> Sep
     out = vertices.copy()
     out[twins] += distance * into_fan[twins]
     moved = set(twins.tolist())
+    distinct = False
     for _ in range(3):
         still, rank = _coincident(out, used)
-        if len(still) == 0:
+        distinct = len(still) == 0
+        if distinct:
             break
         moved.update(still.tolist())
         out[still] += (distance * rank)[:, None] * into_fan[still]
-    return SeparateResult(out, len(moved), distance)
+    return SeparateResult(out, len(moved), distance, float32_distinct=distinct and all_used)

@@ -114,10 +114,14 @@ def to_float32_welded(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarr
     bit-identical after rounding, unreferenced dropped; faces : (m, 3) int64, same
     order and orientation (faces may become degenerate when rounding merges corners).
     """
-    with np.errstate(over="ignore"):  # beyond float32 range becomes inf, as in the file
-        v32 = np.asarray(vertices, dtype=np.float64).astype(np.float32).astype(np.float64)
-    welded = weld_vertices(v32, faces)
+    welded = weld_vertices(to_float32(vertices), faces)
     return welded.vertices, welded.faces
+
+
+def to_float32(vertices: np.ndarray) -> np.ndarray:
+    """(n, 3) float64 holding each vertex rounded to float32, as an STL file stores it."""
+    with np.errstate(over="ignore"):  # beyond float32 range becomes inf, as in the file
+        return np.asarray(vertices, dtype=np.float64).astype(np.float32).astype(np.float64)
 
 
 def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:

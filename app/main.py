@@ -6,6 +6,7 @@ store, write job records and enqueue job ids; the worker does the rest.
 
 from __future__ import annotations
 
+import gc
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
@@ -39,12 +40,26 @@ def create_services(settings: Settings) -> Services:
     return Services(settings=settings, store=store, blobs=blobs, queue=open_queue(settings))
 
 
+def freeze_startup_objects() -> None:
+    """Move everything alive after startup (modules, FastAPI's routes and models, SQLAlchemy's
+    tables, ~110,000 objects) out of the garbage collector's reach.
+
+    Requests create few long-lived objects, but each full collection walked all of them: one
+    took 124 ms in the middle of the service benchmark's uploads, every request in flight
+    stalled behind it. Frozen objects are never collected (they live as long as the process
+    anyway); the collector keeps handling what requests create.
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or get_settings()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         app.state.services = create_services(settings)
+        freeze_startup_objects()
         try:
             yield
         finally:

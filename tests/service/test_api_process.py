@@ -1,4 +1,5 @@
-"""How the API process is tuned: glibc keeps freed upload buffers (app.allocator)."""
+"""How the API process is tuned: glibc keeps freed upload buffers (app.allocator), the startup
+objects are frozen out of the garbage collector (app.main)."""
 
 from __future__ import annotations
 
@@ -54,3 +55,26 @@ def test_api_allocator_reuses_freed_body_buffers():
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc mallopt")
 def test_api_allocator_leaves_explicit_malloc_environment_alone():
     assert _churn("tune", MALLOC_TRIM_THRESHOLD_="131072")["tuned"] is False
+
+
+_STARTUP = """
+import asyncio, gc, json, sys
+from pathlib import Path
+from app.main import create_app
+from app.settings import Settings
+app = create_app(Settings(data_dir=Path(sys.argv[1])))
+async def main():
+    before = gc.get_freeze_count()
+    async with app.router.lifespan_context(app):
+        print(json.dumps({"before": before, "frozen": gc.get_freeze_count()}))
+asyncio.run(main())
+"""
+
+
+def test_api_startup_freezes_its_objects_out_of_the_collector(tmp_path):
+    """After startup a full collection walks only what requests created, not the ~10^5 objects
+    of the app itself (one such walk took 124 ms mid-benchmark)."""
+    out = subprocess.run([sys.executable, "-c", _STARTUP, str(tmp_path / "data")], cwd=REPO,
+                         capture_output=True, text=True, check=True)
+    counts = json.loads(out.stdout)
+    assert counts["before"] == 0 and counts["frozen"] > 50_000, counts

@@ -523,3 +523,40 @@ def test_fill_holes_loop_on_no_simple_surface_is_faired():
     (rep,) = r.reports
     assert rep.method == "dp_refined_faired" and rep.vertices_added > 0
     assert_closed_consistent(r.faces)
+
+
+@pytest.mark.parametrize(
+    "radii, kind", [(np.full(4, 6.0), "dp_refined_cylinder"), (np.linspace(8.0, 4.0, 4), "dp_refined_cone")]
+)
+def test_fill_holes_whole_curved_face_dropped_becomes_a_band(radii, kind):
+    # the whole curved face of a capped cylinder (or cone frustum) dropped: two loops, the caps'
+    # rims, that only a band between them closes into the solid (caps over each would not)
+    v, f = revolved_solid(radii, np.linspace(0.0, 12.0, 4), 24)
+    lateral = ~(f >= len(v) - 2).any(axis=1)
+    loops = border_loops(f[~lateral])
+    assert sorted(len(lp) for lp in loops) == [24, 24]
+
+    r = fill_holes(v, f[~lateral], loops, fair_min_vertices=12)
+
+    first, second = r.reports
+    assert first.method == second.method == kind
+    assert "band of a" in first.note and "filled with its partner" in second.note
+    assert second.triangles_added == 0 and set(np.unique(r.hole_face).tolist()) == {first.id}
+    assert first.triangles_added == 2 * 24 + 2 * first.vertices_added  # an annulus: χ = 0
+    assert_closed_consistent(r.faces)
+    new = r.vertices[len(v) :]
+    assert np.abs(np.hypot(new[:, 0], new[:, 1]) - np.interp(new[:, 2], [0, 12], radii[[0, -1]])).max() < 1e-9
+    assert volume(r.vertices, r.faces) >= volume(v, f) - 1e-9
+
+
+def test_fill_holes_opposite_holes_in_a_sphere_are_capped_not_tunnelled():
+    # the polar caps of a UV sphere: two equal coaxial circles that lie on one cylinder, but the
+    # faces around each continue the sphere: each gets its own cap
+    v, f = uv_sphere(32, 16)
+    poles = (f == 0).any(axis=1) | (f == len(v) - 1).any(axis=1) | (v[f][:, :, 2].max(axis=1) > 0.9)
+    poles |= v[f][:, :, 2].min(axis=1) < -0.9
+    loops = border_loops(f[~poles])
+    r = fill_holes(v, f[~poles], loops, fair_min_vertices=12)
+    assert [rep.method for rep in r.reports] == ["dp_refined_sphere"] * 2
+    assert all(rep.triangles_added > 0 for rep in r.reports)
+    assert_closed_consistent(r.faces)

@@ -50,6 +50,14 @@ _MAX_EDGE_RATIO = 1e6
 _FIT_TOLERANCE = 1e-3
 # A face tessellates a surface when its normal is within this of the surface normal at its corners.
 _MAX_FACET_ANGLE = np.radians(30.0)
+# Tubes (two loops around one cylinder or cone): loops of at least this many vertices, at most
+# this many candidate loops, centroid line within this angle of each loop's normal, sizes within
+# this ratio, length at most this many sizes.
+_TUBE_MIN_VERTICES = 6
+_TUBE_MAX_LOOPS = 2000
+_TUBE_MAX_TILT = np.radians(20.0)
+_TUBE_MAX_SIZE_RATIO = 5.0
+_TUBE_MAX_LENGTH = 10.0
 # Chord count that rules a chord out of the DP (one crossing the developed polygon's outside).
 _OUTSIDE_CHORD = 1 << 20
 
@@ -237,6 +245,27 @@ def fill_holes(
     face_parts: list[np.ndarray] = []
     id_parts: list[np.ndarray] = []
 
+    added_points: list[np.ndarray] = []
+    n_points = nv
+    in_tube = np.zeros(len(clean), dtype=bool)
+    for i, j in _tube_candidates(verts, clean, max_dp_vertices):
+        if in_tube[i] or in_tube[j]:
+            continue
+        tube = _fill_tube(
+            verts, mesh, clean[i], clean[j], n_points, weights, max_patch_vertices_per_loop_vertex
+        )
+        if tube is None:
+            continue
+        in_tube[[i, j]] = True
+        fill, partner = tube
+        added_points.append(fill.points)
+        n_points += len(fill.points)
+        face_parts.append(fill.faces)
+        id_parts.append(np.full(len(fill.faces), i, dtype=np.int64))
+        mesh.add(fill.faces)
+        reports[i] = _report(i, verts, fill, _area(verts, fill, n_points - len(fill.points)))
+        reports[j] = _report(j, verts, partner, 0.0)
+
     batched = _fill_small_batched(
         verts,
         mesh,
@@ -246,10 +275,9 @@ def fill_holes(
         face_parts,
         id_parts,
         reports,
+        skip=in_tube,
     )
 
-    added_points: list[np.ndarray] = []
-    n_points = nv
     for hole_id, loop in enumerate(clean):
         if batched[hole_id]:
             continue
@@ -279,18 +307,22 @@ def fill_holes(
     return HoleFillResult(out_v, out_f, hole_face[order], tuple(r for r in reports if r is not None))
 
 
-def _fill_small_batched(verts, mesh, loops, weights, max_n, face_parts, id_parts, reports) -> np.ndarray:
+def _fill_small_batched(
+    verts, mesh, loops, weights, max_n, face_parts, id_parts, reports, *, skip
+) -> np.ndarray:
     """Plain-DP fill of the small loops that are independent, one batched DP per loop size.
 
     A loop qualifies if it has 3…max_n vertices, none shared with any loop (itself included:
     no repeated vertex) and no chord that already is a mesh edge; the rest (those that need
     splitting, refinement, chord avoidance or a cut at a repeated vertex) go one by one.
-    Appends to face_parts / id_parts, fills reports; returns the (h,) bool "done" mask.
+    Appends to face_parts / id_parts, fills reports; returns the (h,) bool "done" mask, which
+    includes the loops of ``skip`` (h,) bool (filled already).
     """
-    done = np.zeros(len(loops), dtype=bool)
+    done = np.array(skip, dtype=bool)
     if not loops:
         return done
     sizes = np.array([len(lp) for lp in loops])
+    sizes[done] = 0
     owners = np.bincount(np.concatenate(loops), minlength=mesh.nv)  # loops on each vertex
     for n in np.unique(sizes[(sizes >= 3) & (sizes <= max_n)]).tolist():
         ids = np.nonzero(sizes == n)[0]
@@ -439,6 +471,112 @@ def _ranges(starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
     return np.arange(total) + offsets
 
 
+def _tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int) -> list[tuple[int, int]]:
+    """Pairs (i, j) of loops that may bound one band all around a cylinder or cone (a CAD
+    part's hole or boss whose whole curved face was dropped), nearest first: each loop's best
+    plane is roughly perpendicular to the line between their centroids, their sizes compare.
+    """
+    ids = [k for k, lp in enumerate(loops) if _TUBE_MIN_VERTICES <= len(lp) and 2 * len(lp) + 2 <= max_dp]
+    if len(ids) < 2 or len(ids) > _TUBE_MAX_LOOPS:
+        return []
+    centre = np.stack([verts[loops[k]].mean(axis=0) for k in ids])
+    size = np.array([np.linalg.norm(np.ptp(verts[loops[k]], axis=0)) for k in ids])
+    normal = np.stack(
+        [
+            np.linalg.svd(verts[loops[k]] - c, full_matrices=False)[2][2]
+            for k, c in zip(ids, centre, strict=True)
+        ]
+    )
+    gap = centre[None, :, :] - centre[:, None, :]
+    dist = np.linalg.norm(gap, axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        along = np.abs(np.einsum("ijk,ik->ij", gap, normal)) / dist
+    limit = np.cos(_TUBE_MAX_TILT)
+    ok = (
+        (np.abs(normal @ normal.T) > limit)
+        & (along > limit)
+        & (along.T > limit)
+        & (
+            np.maximum(size[:, None], size[None])
+            < _TUBE_MAX_SIZE_RATIO * np.minimum(size[:, None], size[None])
+        )
+        & (dist < _TUBE_MAX_LENGTH * np.maximum(size[:, None], size[None]))
+    )
+    a, b = np.nonzero(np.triu(ok, 1))
+    order = np.argsort(dist[a, b], kind="stable")
+    return [(ids[x], ids[y]) for x, y in zip(a[order].tolist(), b[order].tolist(), strict=True)]
+
+
+def _fill_tube(
+    verts, mesh, first, second, n_points, weights, budget_per_vertex
+) -> tuple[_Fill, _Fill] | None:
+    """One patch on the cylinder or cone through both loops, when each goes once around its axis
+    the opposite way (the two boundaries of a band) and neither is a cut across a curved surface
+    that its surroundings continue; None otherwise. The band is cut open along
+    a seam from a vertex of one loop to the vertex of the other nearest in angle, developed
+    (a strip for a cylinder, an annulus sector for a cone) and filled as ``_patch_developed``.
+    Returns the fill (faces of both loops) for ``first`` and a face-less one for ``second``.
+    """
+    if (
+        len(np.unique(first)) < len(first)
+        or len(np.unique(second)) < len(second)
+        or np.isin(first, second).any()
+    ):
+        return None
+    both = np.concatenate([first, second])
+    pts = verts[both]
+    if _pinched(verts[first]) or _pinched(verts[second]):
+        return None
+    tol = _FIT_TOLERANCE * float(np.linalg.norm(np.ptp(pts, axis=0)))
+    fit = fit_surface(pts, tol, kinds=("cylinder", "cone")) if tol > 0 else None
+    if fit is None:
+        return None
+    turns = []
+    for loop in (first, second):
+        step = np.diff(np.unwrap(fit.azimuth(verts[np.append(loop, loop[0])])))
+        turns.append(step.sum() / (2 * np.pi))
+    if not (abs(abs(turns[0]) - 1) < 1e-6 and abs(turns[0] + turns[1]) < 1e-6):
+        return None
+    a_loop, b_loop = (first, second) if turns[0] > 0 else (second, first)  # a_loop turns +2π
+    theta_a = np.unwrap(fit.azimuth(verts[np.append(a_loop, a_loop[0])]))
+    theta_b = fit.azimuth(verts[b_loop])
+    j0 = int(np.argmin(np.abs(np.angle(np.exp(1j * (theta_b - theta_a[0]))))))
+    b_loop = np.roll(b_loop, -j0)
+    theta_b = np.unwrap(fit.azimuth(verts[np.append(b_loop, b_loop[0])]))
+    theta_b += theta_a[-1] - theta_b[0] + np.angle(np.exp(1j * (theta_b[0] - theta_a[-1])))
+    polygon = np.concatenate([a_loop, a_loop[:1], b_loop, b_loop[:1]])
+    angle = np.concatenate([theta_a, theta_b])
+    mid = 0.5 * (angle.min() + angle.max())
+    developed = fit.turned(mid)
+    uv = developed.to_plane(verts[polygon], angle - mid)
+    pairs = mesh.edges_among(both)
+    g0, g1 = both[pairs[:, 0]], both[pairs[:, 1]]
+    at = polygon[:, None] == np.concatenate([g0, g1])[None, :]  # (m, 2e)
+    e = len(g0)
+    pos0, k0 = np.nonzero(at[:, :e])
+    pos1, k1 = np.nonzero(at[:, e:])
+    match = k0[:, None] == k1[None, :]
+    existing = np.stack([np.repeat(pos0, match.sum(axis=1)), pos1[np.nonzero(match)[1]]], axis=1)
+    patch = _patch_developed(developed, verts, polygon, uv, existing, n_points, weights, budget_per_vertex)
+    if patch is None or (patch[2] is not None and "duplicate" in patch[2]):
+        return None
+    for loop in (first, second):  # a hole in a curved surface (a sphere's two opposite holes)
+        loop_tol = _FIT_TOLERANCE * float(np.linalg.norm(np.ptp(verts[loop], axis=0)))
+        if _curved_surroundings(verts, mesh, loop, loop_tol) is not None:
+            return None
+    faces, points, note = patch
+    method = f"dp_refined_{fit.kind}"
+    shape = (
+        f"radius {fit.radius:.4g}" if fit.kind == "cylinder" else f"half-angle {np.degrees(fit.angle):.3g}°"
+    )
+    about = f"band of a {fit.kind} between two loops ({shape}, max distance {fit.residual:.2g})"
+    note = about + (f"; {note}" if note else "")
+    partner = _Fill(
+        second, np.empty((0, 3), np.int64), np.empty((0, 3)), method, f"{about}: filled with its partner"
+    )
+    return _Fill(first, faces, points, method, note), partner
+
+
 def _fill_one(verts, mesh, loop, n_points, weights, max_dp, fair_min, budget_per_vertex):
     given = len(loop)
     loop = _drop_repeats(loop)
@@ -502,10 +640,8 @@ def _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex) ->
     plane = fit_surface(pts, tol, planar_only=True)
     candidates = [("loop", plane if plane is not None else fit_surface(pts, tol))]
     if plane is not None:  # a plane, or a curved surface that the loop's neighbours continue?
-        near_faces = mesh.faces_near(loop)
-        near = np.setdiff1d(np.unique(near_faces), loop)
-        around = fit_surface(np.concatenate([pts, verts[near]]), tol)
-        if around is not None and around.kind != "plane" and _faces_lie_on(around, verts, near_faces):
+        around = _curved_surroundings(verts, mesh, loop, tol)
+        if around is not None:
             candidates.insert(0, ("loop and two rings around it", around))
     for source, fit in candidates:
         if fit is None:
@@ -522,6 +658,17 @@ def _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex) ->
                 note += "; " + fill.note
             return _Fill(fill.loop, fill.faces, fill.points, fill.method, note)
     return None
+
+
+def _curved_surroundings(verts, mesh, loop, tol: float) -> SurfaceFit | None:
+    """The curved surface through the loop and the two rings of vertices around it, if the faces
+    there tessellate it (the hole is a cut across that surface), else None."""
+    near_faces = mesh.faces_near(loop)
+    near = np.setdiff1d(np.unique(near_faces), loop)
+    around = fit_surface(np.concatenate([verts[loop], verts[near]]), tol)
+    if around is None or around.kind == "plane" or not _faces_lie_on(around, verts, near_faces):
+        return None
+    return around
 
 
 def _pinched(pts: np.ndarray) -> bool:
@@ -558,19 +705,43 @@ def _patch_on(fit: SurfaceFit, verts, mesh, loop, n_points, weights, budget_per_
     developed = axial_cut(fit, pts)
     if developed is None:
         return None
-    uv = developed.to_plane(pts)
-    nb = len(loop)
+    patch = _patch_developed(
+        developed,
+        verts,
+        loop,
+        developed.to_plane(pts),
+        mesh.edges_among(loop),
+        n_points,
+        weights,
+        budget_per_vertex,
+    )
+    if patch is None:
+        return None
+    faces, points, note = patch
+    return _Fill(loop, faces, points, f"dp_refined_{fit.kind}", note)
+
+
+def _patch_developed(
+    developed: SurfaceFit, verts, polygon, uv, existing, n_points, weights, budget_per_vertex
+):
+    """Triangulate the developed polygon ``uv`` (m, 2) of the vertices ``polygon`` (m,) (a
+    vertex may appear twice, at two places of the development: a tube cut open), refine it
+    and lift the new vertices onto the surface. ``existing`` (e, 2): position pairs that are
+    mesh edges. Returns (faces (t, 3) global, running against the polygon; new points (p, 3)
+    numbered from n_points; note) or None if the polygon is not simple or the patch folds."""
+    pts = verts[polygon]
+    nb = len(polygon)
     outside = _chords_leaving(uv)
     if outside is None:
         return None
-    existing = mesh.edges_among(loop)
+    outside |= (polygon[:, None] == polygon[None, :]) & ~np.eye(nb, dtype=bool)  # a vertex to its copy
     bad = outside.astype(np.int64) * _OUTSIDE_CHORD
     bad[existing[:, 0], existing[:, 1]] += 1
     bad[existing[:, 1], existing[:, 0]] += 1
     idx = np.arange(nb)
     bad[idx, (idx + 1) % nb] = bad[(idx + 1) % nb, idx] = 0
     flat = np.concatenate([uv, np.zeros((nb, 1))], axis=1)
-    tris = _min_weight_batch(flat[None], weights, bad[None])[0]  # runs with the loop
+    tris = _min_weight_batch(flat[None], weights, bad[None])[0]  # runs with the polygon
     edges = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     if bad[edges[:, 0], edges[:, 1]].max(initial=0) >= _OUTSIDE_CHORD:
         return None
@@ -592,8 +763,8 @@ def _patch_on(fit: SurfaceFit, verts, mesh, loop, n_points, weights, budget_per_
         notes.append("refinement added no vertex")
     if clashes:
         notes.append(f"{clashes} fill chord(s) duplicate an existing edge (no triangulation avoids it)")
-    glob = np.concatenate([loop, n_points + np.arange(len(r_pts) - nb)])
-    return _Fill(loop, glob[r_tris[:, ::-1]], lifted[nb:], f"dp_refined_{fit.kind}", "; ".join(notes) or None)
+    glob = np.concatenate([polygon, n_points + np.arange(len(r_pts) - nb)])
+    return glob[r_tris[:, ::-1]], lifted[nb:], "; ".join(notes) or None
 
 
 def _chords_leaving(uv: np.ndarray) -> np.ndarray | None:

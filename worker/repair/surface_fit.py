@@ -71,17 +71,32 @@ class SurfaceFit:
         """Unsigned distance of each point (k, 3) to the surface → (k,)."""
         return np.abs(_signed_distance(self, points))
 
-    def to_plane(self, points: np.ndarray) -> np.ndarray:
-        """Map points (k, 3) on or near the surface to (k, 2); length-preserving but for a sphere."""
+    def azimuth(self, points: np.ndarray) -> np.ndarray:
+        """Angle (k,) in (-π, π] of each point about the axis, from basis[0] towards basis[1]."""
+        d = np.asarray(points, dtype=np.float64) - self.origin
+        return np.arctan2(d @ self.basis[1], d @ self.basis[0])
+
+    def turned(self, angle: float) -> SurfaceFit:
+        """The same surface with its frame turned by ``angle`` about the axis (the map's zero)."""
+        e0 = np.cos(angle) * self.basis[0] + np.sin(angle) * self.basis[1]
+        return _replace_frame(self, self.axis, np.stack([e0, np.cross(self.axis, e0)]))
+
+    def to_plane(self, points: np.ndarray, azimuth: np.ndarray | None = None) -> np.ndarray:
+        """Map points (k, 3) on or near the surface to (k, 2); length-preserving but for a sphere.
+
+        azimuth : (k,) — for a cylinder or cone, the points' angles about the axis unwrapped by
+            the caller (default: ``self.azimuth(points)``), to develop a band all around it
+        """
         d = np.asarray(points, dtype=np.float64) - self.origin
         x, y, h = d @ self.basis[0], d @ self.basis[1], d @ self.axis
+        turn = np.arctan2(y, x) if azimuth is None else np.asarray(azimuth, dtype=np.float64)
         if self.kind == "plane":
             return np.stack([x, y], axis=1)
         if self.kind == "cylinder":
-            return np.stack([self.radius * np.arctan2(y, x), h], axis=1)
+            return np.stack([self.radius * turn, h], axis=1)
         if self.kind == "cone":
             slant = np.linalg.norm(d, axis=1)
-            phi = np.arctan2(y, x) * np.sin(self.angle)
+            phi = turn * np.sin(self.angle)
             return slant[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=1)
         # sphere: azimuthal equidistant about the pole
         polar = np.arctan2(np.hypot(x, y), h)
@@ -130,12 +145,19 @@ class SurfaceFit:
         return np.cos(self.angle) * radial - np.sin(self.angle) * self.axis
 
 
-def fit_surface(points: np.ndarray, tolerance: float, *, planar_only: bool = False) -> SurfaceFit | None:
+def fit_surface(
+    points: np.ndarray,
+    tolerance: float,
+    *,
+    planar_only: bool = False,
+    kinds: tuple[SurfaceKind, ...] = ("plane", "sphere", "cylinder", "cone"),
+) -> SurfaceFit | None:
     """The simplest surface through ``points`` (k, 3) within ``tolerance``, or None.
 
     Tried in order of their number of parameters — plane, sphere, cylinder, cone — so a loop on
     a plane is never given a curved surface (it would not be determined by it) and a cylinder is
-    preferred to the cone it is the limit of. ``planar_only`` stops after the plane.
+    preferred to the cone it is the limit of. ``planar_only`` stops after the plane; ``kinds``
+    limits the kinds tried (a planar point set still gets no curved surface).
     """
     pts = np.asarray(points, dtype=np.float64)
     pts = np.unique(pts, axis=0)
@@ -149,11 +171,12 @@ def fit_surface(points: np.ndarray, tolerance: float, *, planar_only: bool = Fal
     tol = tolerance / spread
     plane = _fit_plane(local)
     if plane.residual <= tol:
-        return _to_world(plane, centre, spread)
+        return _to_world(plane, centre, spread) if "plane" in kinds else None
     if planar_only or _quadric_distance(local) > _QUADRIC_SLACK * tol:
         return None
     sample = local[:: -(-len(local) // _MAX_FIT_POINTS)]
-    for fitter in (_fit_sphere, _fit_cylinder, _fit_cone):
+    fitters = {"sphere": _fit_sphere, "cylinder": _fit_cylinder, "cone": _fit_cone}
+    for fitter in (fitters[k] for k in fitters if k in kinds):
         fit = fitter(sample)
         if fit is not None and fit.residual <= tol:
             fit = _replace_residual(fit, float(np.abs(_signed_distance(fit, local)).max()))
@@ -184,9 +207,7 @@ def axial_cut(fit: SurfaceFit, points: np.ndarray) -> SurfaceFit | None:
     if gaps[widest] < _MIN_AXIAL_GAP:
         return None
     seam = theta[widest] + 0.5 * gaps[widest]
-    zero = seam + np.pi  # the map's zero angle, opposite the seam
-    e0 = np.cos(zero) * fit.basis[0] + np.sin(zero) * fit.basis[1]
-    return _replace_frame(fit, fit.axis, np.stack([e0, np.cross(fit.axis, e0)]))
+    return fit.turned(seam + np.pi)  # the map's zero angle, opposite the seam
 
 
 # ---------------------------------------------------------------- fits (in local units)

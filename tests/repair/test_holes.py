@@ -560,3 +560,23 @@ def test_fill_holes_opposite_holes_in_a_sphere_are_capped_not_tunnelled():
     assert [rep.method for rep in r.reports] == ["dp_refined_sphere"] * 2
     assert all(rep.triangles_added > 0 for rep in r.reports)
     assert_closed_consistent(r.faces)
+
+
+def test_fill_holes_planar_face_with_an_inner_loop_is_filled_as_one_annulus():
+    # a 20-gon prism whose top is an annulus (r 5 → 2) around a disc: the annulus dropped leaves
+    # two coplanar loops running opposite ways; one flat patch between them closes the prism
+    # (separate flat fills would cover the disc twice)
+    v, f = revolved_solid([5.0, 5.0, 2.0], [0.0, 4.0, 4.0], 20)
+    annulus = (np.abs(v[f][:, :, 2] - 4.0).max(axis=1) < 1e-12) & ~(f == len(v) - 1).any(axis=1)
+    loops = border_loops(f[~annulus])
+    assert sorted(len(lp) for lp in loops) == [20, 20]
+
+    r = fill_holes(v, f[~annulus], loops, fair_min_vertices=12)
+
+    outer, inner = sorted(r.reports, key=lambda rep: -rep.triangles_added)
+    assert outer.method == inner.method == "dp_refined_plane"
+    assert "1 inner loop" in outer.note and "filled with its outer loop" in inner.note
+    assert inner.triangles_added == 0 and outer.triangles_added == 2 * 20 + 2 * outer.vertices_added
+    assert_closed_consistent(r.faces)
+    assert np.abs(r.vertices[len(v) :, 2] - 4.0).max() < 1e-12
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-12)

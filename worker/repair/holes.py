@@ -58,6 +58,8 @@ _TUBE_MAX_LOOPS = 2000
 _TUBE_MAX_TILT = np.radians(20.0)
 _TUBE_MAX_SIZE_RATIO = 5.0
 _TUBE_MAX_LENGTH = 10.0
+# Shortest seam candidates tried to join an inner loop of a planar face to its outer loop.
+_SEAM_TRIES = 64
 # Chord count that rules a chord out of the DP (one crossing the developed polygon's outside).
 _OUTSIDE_CHORD = 1 << 20
 
@@ -265,6 +267,23 @@ def fill_holes(
         mesh.add(fill.faces)
         reports[i] = _report(i, verts, fill, _area(verts, fill, n_points - len(fill.points)))
         reports[j] = _report(j, verts, partner, 0.0)
+
+    for group in _planar_groups(verts, clean, in_tube, max_dp_vertices):
+        made = _fill_planar_group(
+            verts, mesh, [clean[k] for k in group], n_points, weights, max_patch_vertices_per_loop_vertex
+        )
+        if made is None:
+            continue
+        in_tube[group] = True
+        fill, partners = made
+        added_points.append(fill.points)
+        n_points += len(fill.points)
+        face_parts.append(fill.faces)
+        id_parts.append(np.full(len(fill.faces), group[0], dtype=np.int64))
+        mesh.add(fill.faces)
+        reports[group[0]] = _report(group[0], verts, fill, _area(verts, fill, n_points - len(fill.points)))
+        for k, partner in zip(group[1:], partners, strict=True):
+            reports[k] = _report(k, verts, partner, 0.0)
 
     batched = _fill_small_batched(
         verts,
@@ -549,14 +568,7 @@ def _fill_tube(
     mid = 0.5 * (angle.min() + angle.max())
     developed = fit.turned(mid)
     uv = developed.to_plane(verts[polygon], angle - mid)
-    pairs = mesh.edges_among(both)
-    g0, g1 = both[pairs[:, 0]], both[pairs[:, 1]]
-    at = polygon[:, None] == np.concatenate([g0, g1])[None, :]  # (m, 2e)
-    e = len(g0)
-    pos0, k0 = np.nonzero(at[:, :e])
-    pos1, k1 = np.nonzero(at[:, e:])
-    match = k0[:, None] == k1[None, :]
-    existing = np.stack([np.repeat(pos0, match.sum(axis=1)), pos1[np.nonzero(match)[1]]], axis=1)
+    existing = _existing_pairs(mesh, polygon)
     patch = _patch_developed(developed, verts, polygon, uv, existing, n_points, weights, budget_per_vertex)
     if patch is None or (patch[2] is not None and "duplicate" in patch[2]):
         return None
@@ -575,6 +587,140 @@ def _fill_tube(
         second, np.empty((0, 3), np.int64), np.empty((0, 3)), method, f"{about}: filled with its partner"
     )
     return _Fill(first, faces, points, method, note), partner
+
+
+def _planar_groups(
+    verts: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, max_dp: int
+) -> list[list[int]]:
+    """Loops bounding one planar region with holes (a CAD part's planar face with inner loops,
+    dropped): [outer, inner…] per group. Each loop is planar (``_FIT_TOLERANCE``), the inner
+    ones lie in the outer's plane, inside it, apart from each other, and run the other way."""
+    planar = []
+    for k, loop in enumerate(loops):
+        if skip[k] or len(loop) < 3 or len(np.unique(loop)) < len(loop):
+            continue
+        p = verts[loop]
+        size = float(np.linalg.norm(np.ptp(p, axis=0)))
+        area = 0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)  # vector area: normal × area
+        norm = float(np.linalg.norm(area))
+        if size == 0 or norm == 0 or _pinched(p):
+            continue
+        normal = area / norm
+        if np.abs((p - p.mean(axis=0)) @ normal).max() > _FIT_TOLERANCE * size:
+            continue
+        planar.append((k, p, normal, norm, size))
+    if len(planar) < 2 or len(planar) > _TUBE_MAX_LOOPS:
+        return []
+    lo = np.stack([q[1].min(axis=0) for q in planar])
+    hi = np.stack([q[1].max(axis=0) for q in planar])
+    normal = np.stack([q[2] for q in planar])
+    groups = []
+    taken: set[int] = set()
+    for o in np.argsort([-q[3] for q in planar], kind="stable").tolist():  # largest outer first
+        k, p, n_o, area_o, size_o = planar[o]
+        if k in taken:
+            continue
+        tol = _FIT_TOLERANCE * size_o
+        inner = np.nonzero(
+            (normal @ n_o < -1 + 1e-6)
+            & (np.abs((np.stack([q[1][0] for q in planar]) - p[0]) @ n_o) <= tol)
+            & (lo >= lo[o] - tol).all(axis=1)
+            & (hi <= hi[o] + tol).all(axis=1)
+        )[0]
+        if len(inner) == 0:
+            continue
+        e = np.linalg.svd(np.eye(3) - np.outer(n_o, n_o))[0][:, :2]  # the plane's axes
+        outer_2d = p @ e
+        members = [k]
+        size_sum = len(p)
+        for i in inner.tolist():
+            k_i, p_i = planar[i][0], planar[i][1]
+            if k_i in taken or planar[i][3] >= area_o or not _inside(outer_2d, p_i @ e).all():
+                continue
+            if any(_inside(verts[loops[m]] @ e, p_i[:1] @ e)[0] for m in members[1:]):
+                continue  # nested in another inner loop: an island, not handled
+            if size_sum + len(p_i) + 2 > max_dp:
+                break
+            members.append(k_i)
+            size_sum += len(p_i) + 2
+        if len(members) > 1:
+            taken.update(members)
+            groups.append(members)
+    return groups
+
+
+def _fill_planar_group(
+    verts, mesh, group, n_points, weights, budget_per_vertex
+) -> tuple[_Fill, list[_Fill]] | None:
+    """One flat patch for a planar outer loop and the inner loops in it: each inner loop is
+    joined to the polygon by a seam (its shortest segment to the polygon that crosses no loop),
+    walked both ways, and the one polygon is filled as ``_patch_developed``. Returns the fill for
+    the outer loop and face-less ones for the inner loops; None if any step fails."""
+    pts = verts[np.concatenate(group)]
+    tol = _FIT_TOLERANCE * float(np.linalg.norm(np.ptp(pts, axis=0)))
+    fit = fit_surface(pts, tol, kinds=("plane",)) if tol > 0 else None
+    if fit is None:
+        return None
+    edges_2d = [fit.to_plane(verts[lp]) for lp in group]
+    seg_a = np.concatenate(edges_2d)
+    seg_b = np.concatenate([np.roll(q, -1, axis=0) for q in edges_2d])
+    polygon = group[0].copy()
+    for inner in group[1:]:
+        a_pts, b_pts = fit.to_plane(verts[polygon]), fit.to_plane(verts[inner])
+        dist = np.linalg.norm(a_pts[:, None] - b_pts[None], axis=2)
+        order = np.argsort(dist, axis=None, kind="stable")[:_SEAM_TRIES]
+        ia, ib = np.unravel_index(order, dist.shape)
+        pa, pb = a_pts[ia][:, None], b_pts[ib][:, None]
+        o1, o2 = _orient(pa, pb, seg_a[None]), _orient(pa, pb, seg_b[None])
+        o3, o4 = _orient(seg_a[None], seg_b[None], pa), _orient(seg_a[None], seg_b[None], pb)
+        blocked = ((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=1)
+        free = np.nonzero(~blocked)[0]
+        if len(free) == 0:
+            return None
+        i, j = int(ia[free[0]]), int(ib[free[0]])
+        seg_a, seg_b = np.concatenate([seg_a, a_pts[i : i + 1]]), np.concatenate([seg_b, b_pts[j : j + 1]])
+        ring = np.roll(inner, -j)
+        polygon = np.concatenate([polygon[: i + 1], ring, ring[:1], polygon[i:]])
+    patch = _patch_developed(
+        fit,
+        verts,
+        polygon,
+        fit.to_plane(verts[polygon]),
+        _existing_pairs(mesh, polygon),
+        n_points,
+        weights,
+        budget_per_vertex,
+    )
+    if patch is None or (patch[2] is not None and "duplicate" in patch[2]):
+        return None
+    faces, points, note = patch
+    about = (
+        f"planar face with {len(group) - 1} inner loop(s), filled as one (max distance {fit.residual:.2g})"
+    )
+    partners = [
+        _Fill(
+            lp,
+            np.empty((0, 3), np.int64),
+            np.empty((0, 3)),
+            "dp_refined_plane",
+            f"{about}: filled with its outer loop",
+        )
+        for lp in group[1:]
+    ]
+    return _Fill(group[0], faces, points, "dp_refined_plane", about + (f"; {note}" if note else "")), partners
+
+
+def _existing_pairs(mesh: _MeshEdges, polygon: np.ndarray) -> np.ndarray:
+    """(e, 2) position pairs of ``polygon`` (vertices may repeat) joined by a mesh edge."""
+    unique = np.unique(polygon)
+    pairs = mesh.edges_among(unique)
+    g0, g1 = unique[pairs[:, 0]], unique[pairs[:, 1]]
+    e = len(g0)
+    at = polygon[:, None] == np.concatenate([g0, g1])[None, :]  # (m, 2e)
+    pos0, k0 = np.nonzero(at[:, :e])
+    pos1, k1 = np.nonzero(at[:, e:])
+    match = k0[:, None] == k1[None, :]
+    return np.stack([np.repeat(pos0, match.sum(axis=1)), pos1[np.nonzero(match)[1]]], axis=1)
 
 
 def _fill_one(verts, mesh, loop, n_points, weights, max_dp, fair_min, budget_per_vertex):
@@ -731,7 +877,7 @@ def _patch_developed(
     numbered from n_points; note) or None if the polygon is not simple or the patch folds."""
     pts = verts[polygon]
     nb = len(polygon)
-    outside = _chords_leaving(uv)
+    outside = _chords_leaving(uv, polygon)
     if outside is None:
         return None
     outside |= (polygon[:, None] == polygon[None, :]) & ~np.eye(nb, dtype=bool)  # a vertex to its copy
@@ -767,12 +913,14 @@ def _patch_developed(
     return glob[r_tris[:, ::-1]], lifted[nb:], "; ".join(notes) or None
 
 
-def _chords_leaving(uv: np.ndarray) -> np.ndarray | None:
+def _chords_leaving(uv: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray | None:
     """(n, n) bool: chord (i, k) of the closed polygon uv (n, 2) leaves it or runs along its
-    boundary (crosses an edge, passes through a vertex, or its midpoint is outside); None if
-    the polygon is not simple (an edge crosses another, or a vertex lies on a non-adjacent edge).
+    boundary (leaves the interior angle at an end, crosses an edge, passes through a vertex, or
+    its midpoint is outside); None if the polygon is not simple (an edge crosses another, or a
+    vertex lies on a non-adjacent edge).
 
-    Coincident vertices (a zero-length loop edge) are allowed; chords between them are not.
+    Coincident vertices are allowed when adjacent (a zero-length loop edge) or, with ``ids``
+    (n,), when they are one vertex twice (a seam cut to an inner loop, walked both ways).
     """
     n = len(uv)
     scale = float(np.abs(uv - uv.mean(axis=0)).max())
@@ -782,8 +930,11 @@ def _chords_leaving(uv: np.ndarray) -> np.ndarray | None:
     a_idx, b_idx = np.triu_indices(n, 1)
     same = np.linalg.norm(uv[a_idx] - uv[b_idx], axis=1) <= eps
     is_edge = (b_idx - a_idx == 1) | ((a_idx == 0) & (b_idx == n - 1))
-    if (same & ~is_edge).any():  # the polygon touches itself
+    copies = np.zeros(len(a_idx), dtype=bool) if ids is None else ids[a_idx] == ids[b_idx]
+    if (same & ~is_edge & ~copies).any():  # the polygon touches itself
         return None
+    if _orient(uv[:1], uv[1:-1], uv[2:]).sum() < 0:  # the cone test below wants it anticlockwise
+        uv = uv * np.array([-1.0, 1.0])
     c, d = uv, np.roll(uv, -1, axis=0)  # edge j runs c[j] → d[j]
     leaving = np.zeros(len(a_idx), dtype=bool)
     step = max(1, 2_000_000 // max(n, 1))
@@ -805,6 +956,7 @@ def _chords_leaving(uv: np.ndarray) -> np.ndarray | None:
         leaving[s : s + step] = (cross | on).any(axis=1)
     mid = 0.5 * (uv[a_idx] + uv[b_idx])
     leaving |= ~_inside(uv, mid)
+    leaving |= ~_in_cone(uv, a_idx, b_idx, eps) | ~_in_cone(uv, b_idx, a_idx, eps) | same
     leaving &= ~is_edge
     # the polygon itself: no edge crosses another
     edge_a, edge_b = np.arange(n), (np.arange(n) + 1) % n
@@ -817,6 +969,31 @@ def _chords_leaving(uv: np.ndarray) -> np.ndarray | None:
     out = np.zeros((n, n), dtype=bool)
     out[a_idx, b_idx] = out[b_idx, a_idx] = leaving
     return out
+
+
+def _in_cone(uv: np.ndarray, at: np.ndarray, to: np.ndarray, eps: float) -> np.ndarray:
+    """Whether the chord at → to starts into the interior angle of the anticlockwise polygon at
+    ``at`` (O'Rourke, Computational Geometry in C, §1.6); neighbours at the same place as
+    ``at`` are skipped."""
+    n = len(uv)
+    idx = np.arange(n)
+    prev, nxt = (idx - 1) % n, (idx + 1) % n
+    for _ in range(n):
+        stuck = np.linalg.norm(uv[prev] - uv, axis=1) <= eps
+        if not stuck.any():
+            break
+        prev = np.where(stuck, (prev - 1) % n, prev)
+    for _ in range(n):
+        stuck = np.linalg.norm(uv[nxt] - uv, axis=1) <= eps
+        if not stuck.any():
+            break
+        nxt = np.where(stuck, (nxt + 1) % n, nxt)
+    a, b, p, q = uv[at], uv[to], uv[prev[at]], uv[nxt[at]]
+    size = np.linalg.norm(b - a, axis=1) * eps
+    convex = _orient(a, q, p) >= 0
+    inside_convex = (_orient(a, b, p) > size) & (_orient(b, a, q) > size)
+    inside_reflex = ~((_orient(a, b, q) >= -size) & (_orient(b, a, p) >= -size))
+    return np.where(convex, inside_convex, inside_reflex)
 
 
 def _orient(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:

@@ -580,3 +580,50 @@ def test_fill_holes_planar_face_with_an_inner_loop_is_filled_as_one_annulus():
     assert_closed_consistent(r.faces)
     assert np.abs(r.vertices[len(v) :, 2] - 4.0).max() < 1e-12
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-12)
+
+
+def washer(n: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """A closed outward washer: radius 5 outside, a through-hole of radius 2, height 4; the
+    profile (5, 0) → (5, 4) → (2, 4) → (2, 0) revolved in n steps (row 2 → 3 is the hole)."""
+    radii, heights = np.array([5.0, 5.0, 2.0, 2.0]), np.array([0.0, 4.0, 4.0, 0.0])
+    phi = 2 * np.pi * np.arange(n) / n
+    v = np.concatenate(
+        [
+            np.stack([r * np.cos(phi), r * np.sin(phi), np.full(n, h)], 1)
+            for r, h in zip(radii, heights, strict=True)
+        ]
+    )
+    i, j = np.meshgrid(np.arange(4), np.arange(n), indexing="ij")
+    a, b, c, d = i * n + j, i * n + (j + 1) % n, (i + 1) % 4 * n + (j + 1) % n, (i + 1) % 4 * n + j
+    return v, np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+
+
+def test_fill_holes_dropped_through_hole_wall_keeps_the_hole():
+    v, f = washer()
+    wall = np.arange(len(f)) % (4 * 24) // 24 == 2  # faces of profile segment 2 → 3
+    loops = border_loops(f[~wall])
+    assert sorted(len(lp) for lp in loops) == [24, 24]
+
+    r = fill_holes(v, f[~wall], loops, fair_min_vertices=12)
+
+    assert [rep.method for rep in r.reports] == ["dp_refined_cylinder"] * 2
+    assert_closed_consistent(r.faces)
+    n_edges = len(np.unique(np.sort(r.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0))
+    assert len(r.vertices) - n_edges + len(r.faces) == 0  # genus 1: the through-hole is still there
+    new = r.vertices[len(v) :]
+    assert np.abs(np.hypot(new[:, 0], new[:, 1]) - 2.0).max() < 1e-9
+
+
+def test_repair_arrays_reports_the_cylinder_patch():
+    from worker.repair.params import RepairParams
+    from worker.repair.pipeline import repair_arrays
+    from worker.repair.report import InputReport
+
+    v, f = revolved_solid(np.full(5, 7.5), np.linspace(0.0, 15.0, 5), 24)
+    kept = lateral_window(v, f, (20.0, 170.0), (-1.0, 16.0))
+    out = repair_arrays(v, kept, InputReport(format="test"), params=RepairParams())
+    assert out.report.status == "repaired" and out.report.verification.manifold3d_ok
+    (hole,) = [h for h in out.report.holes if h.triangles_added > 0]
+    assert hole.method == "dp_refined_cylinder"
+    new = out.vertices[np.abs(np.hypot(out.vertices[:, 0], out.vertices[:, 1]) - 7.5) > 1e-3]
+    assert len(new) == 2  # only the caps' centres are off the cylinder (float32 output)

@@ -38,6 +38,8 @@ _MAX_EVALUATIONS = 25
 # Curved fits are tried only if the points are within this many tolerances of some quadric
 # (the algebraic fit's distance estimate is not the geometric optimum, hence the slack).
 _QUADRIC_SLACK = 3.0
+# A curved surface must fit the points this many times better than their plane.
+_MIN_GAIN_OVER_PLANE = 10.0
 # A fit is determined by the points when its Jacobian's singular values (parameters in units of
 # the point spread) have smallest/largest above this.
 _MIN_CONDITION = 1e-5
@@ -156,7 +158,8 @@ def fit_surface(
 
     Tried in order of their number of parameters — plane, sphere, cylinder, cone — so a loop on
     a plane is never given a curved surface (it would not be determined by it) and a cylinder is
-    preferred to the cone it is the limit of. ``planar_only`` stops after the plane; ``kinds``
+    preferred to the cone it is the limit of; a curved surface must also fit ten times better
+    than the plane. ``planar_only`` stops after the plane; ``kinds``
     limits the kinds tried (a planar point set still gets no curved surface).
     """
     pts = np.asarray(points, dtype=np.float64)
@@ -180,7 +183,7 @@ def fit_surface(
         fit = fitter(sample)
         if fit is not None and fit.residual <= tol:
             fit = _replace_residual(fit, float(np.abs(_signed_distance(fit, local)).max()))
-            if fit.residual <= tol:
+            if fit.residual <= min(tol, plane.residual / _MIN_GAIN_OVER_PLANE):
                 return _to_world(fit, centre, spread)
     return None
 

@@ -631,16 +631,30 @@ class _Runs:
         """(first i, footprints covered on loop a incl. mismatches) per run."""
         na = fp.count[self.loop_a]
         s0 = self.e.i[self.start]
-        span = np.where(self.whole, na, (self.e.i[self.end] - s0) % na + 1)
+        advance = self._advance(self.e.i, na, np.ones(len(self.start), dtype=bool))
+        span = np.where(self.whole, na, np.clip(advance + 1, 1, na))
         return s0, span
+
+    def _advance(self, idx: np.ndarray, modulus: np.ndarray, forward: np.ndarray) -> np.ndarray:
+        """(r,) footprints each run moves along a loop, first entry to last: the sum of its
+        steps (idx cyclic in ``modulus``, backwards where not ``forward``; a step is the short
+        way round, so a jittered pairing that steps back once counts -1). Unlike last − first,
+        this tells a run that goes once round and a little past its start from a short one."""
+        if len(idx) < 2:
+            return np.zeros(len(self.start), dtype=np.int64)
+        per_entry = np.repeat(np.where(forward, 1, -1), self.end - self.start + 1)
+        mod = np.repeat(modulus, self.end - self.start + 1)[1:]
+        step = (np.diff(idx) * per_entry[1:] + mod // 2) % mod - mod // 2
+        step[self.start[1:] - 1] = 0  # no step from one run into the next
+        total = np.r_[0, np.cumsum(step)]
+        return np.asarray(total[self.end] - total[self.start])
 
     def b_span(self, fp: Footprints, K1: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(first j in loop-b order, footprints covered on loop b, whole-b flag) per run."""
         nb = fp.count[self.loop_b]
         j_first, j_last = self.e.j[self.start], self.e.j[self.end]
         lo = np.where(self.inverted, j_last, j_first)
-        hi = np.where(self.inverted, j_first, j_last)
-        span = (hi - lo) % nb + 1
+        span = np.clip(self._advance(self.e.j, nb, ~self.inverted) + 1, 1, nb)
         whole_b = np.zeros(len(self.start), dtype=bool)
         for r in np.flatnonzero(self.whole).tolist():
             whole_b[r] = _covers(self.e.j[self.start[r]:self.end[r] + 1], int(nb[r]), 2 * K1)
@@ -738,8 +752,8 @@ class _Runs:
                                                      (B, lb[r], vb0[r], vb1[r], tb0[r], tb1[r], whole_b[r])):
                 n_l = len(loop)
                 m = (int(v1) - int(v0)) % n_l
-                if m == 0 and whole:
-                    m = n_l
+                if whole or _wraps(fp, int(lid), float(t0), float(t1), m):
+                    m = n_l  # the whole loop: its end vertex is (next to) its start
                 start, count = int(v0), m + 1
                 if count == 1:
                     start, count = _enclosing_edges(fp, int(lid), n_l, float(t0), float(t1))
@@ -806,6 +820,20 @@ def _claim_loop_edges(spans: list[_Span], loop_a: list[int], loop_b: list[int], 
         if not sp.cyclic:
             sp.a_start, sp.a_count = new[0][1], new[0][2] + 1
             sp.b_start, sp.b_count = new[1][1], new[1][2] + 1
+
+
+def _wraps(fp: Footprints, lid: int, t0: float, t1: float, m: int) -> bool:
+    """Does the arc [t0, t1] of loop lid span nearly all of it while its end vertices are
+    only m steps apart (the nearest vertex to t1 came round to, or before, the start)?"""
+    per = float(fp.perimeter[lid])
+    if per <= 0:
+        return False
+    if t1 - t0 >= per:
+        return True
+    vs = int(fp.vertex_start[lid])
+    n_l = int((fp.vertex_start[lid + 1] if lid + 1 < len(fp.vertex_start) else len(fp.vertex_arc)) - vs)
+    inside = int(np.count_nonzero(np.mod(fp.vertex_arc[vs:vs + n_l] - t0, per) <= t1 - t0))
+    return inside > n_l // 2 and m < inside - n_l // 2
 
 
 def _enclosing_edges(fp: Footprints, lid: int, n_l: int, t0: float, t1: float) -> tuple[int, int]:

@@ -26,6 +26,7 @@ SOLID_CASES = [
     ("synthetic/syn_s0_003_plate_holes", 0.001),
     ("synthetic/syn_s0_007_box_tjunction", 0.001),
     ("synthetic/syn_s0_013_sphere_perforated", 0.001),
+    ("synthetic/syn_s0_021_sphere_perforated", 0.001),  # near-duplicate vertices, loose faces
     ("cad/wedge", 0.001),
     ("real/admesh_block_fillholes", 0.01),
     ("real/admesh_block_normals", 0.01),

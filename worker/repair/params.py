@@ -38,6 +38,10 @@ class RepairParams(BaseModel):
     fair_hole_min_vertices: int = Field(
         12, ge=3, description="Holes with at least this many vertices get a refined, faired patch (Liepa 2003)."
     )
+    nearby_radius: float | None = Field(
+        None, ge=0, description="Merge border vertices this close (mm) where it joins a slit's two sides; "
+        "None = 1e-4 × bounding-box diagonal, at most s/4; 0 = off."
+    )
     remove_intersections: bool = Field(
         False, description="Remove intersections and merge overlapping shells (Segal & Sequin); later issue."
     )

@@ -22,13 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from .borders import BorderLoops, find_border_loops
-from .cleanup import clean_soup
+from .cleanup import CleanResult, clean_soup
 from .epsilon import estimate_epsilon
 from .formats import read_mesh, write_mesh
 from .holes import HoleFillResult, fill_holes
 from .match import match_border_portions
-from .nonmanifold import split_nonmanifold
-from .orient import orient_faces
+from .nearby import default_radius, merge_nearby_border_vertices
+from .nonmanifold import SplitResult, split_nonmanifold
+from .orient import OrientResult, orient_faces
 from .params import OutputFormat, RepairParams
 from .report import (
     EpsilonEstimate,
@@ -42,7 +43,7 @@ from .report import (
     TopologyReport,
     VerifyReport,
 )
-from .scale import resolve_lengths
+from .scale import ResolvedLengths, resolve_lengths
 from .select import select_consistent_matches
 from .separate import separate_coincident_vertices
 from .shells import (
@@ -179,16 +180,11 @@ def _detect(
         report.cleanup = clean.report
         report.removed.extend(clean.removed)
     with stages.stage("topology"):
-        # one edge sort serves every stage that leaves the faces as they are
-        adjacency = edge_face_adjacency(clean.faces)
-        split = split_nonmanifold(clean.vertices, clean.faces, adjacency)
-        if split.nonmanifold_vertices:
-            adjacency = edge_face_adjacency(split.faces)
-        oriented = orient_faces(split.faces, adjacency)
-        n_edges = len(adjacency.edges)  # reversing faces changes no undirected edge
-        if oriented.flipped.any():
-            adjacency = edge_face_adjacency(oriented.faces)
-        borders = find_border_loops(oriented.faces, oriented.component, adjacency)
+        topo = _topology(clean.vertices, clean.faces)
+        merged = _merge_nearby(topo, params, report)
+        if merged is not None:
+            topo = _topology(merged.vertices, merged.faces)
+    split, oriented, borders, adjacency = topo.split, topo.oriented, topo.borders, topo.adjacency
     v, f = split.vertices, oriented.faces
     loops = tuple(borders.loops)
     report.topology = TopologyReport(
@@ -202,15 +198,13 @@ def _detect(
         border_loops_split=int(borders.n_split),
     )
     report.table1 = Table1(
-        vertices=len(v), edges=n_edges, facets=len(f), borders=len(loops),
+        vertices=len(v), edges=topo.n_edges, facets=len(f), borders=len(loops),
         border_points=report.topology.border_points,
     )
     candidates: tuple = ()
     accepted = np.zeros(0, dtype=bool)
     flip = np.zeros(oriented.n_components, dtype=bool)
-    border_length = float(sum(_loop_length(v, loop) for loop in loops))
-    extent = (v.max(axis=0) - v.min(axis=0)) if len(v) else np.zeros(3)
-    lengths = resolve_lengths(params, extent, border_length)
+    lengths = _lengths(v, loops, params)
     report.parameters.update(lengths.parameters)
     if loops:
         with stages.stage("matching"):
@@ -233,6 +227,61 @@ def _detect(
         report.matches = _match_reports(matched, candidates, accepted, selection, borders.loop_component)
     return _Detection(v, f, oriented.component, int(oriented.n_components), loops, borders.loop_component,
                       candidates, accepted, flip, report, adjacency)
+
+
+@dataclass(frozen=True)
+class _Topology:
+    split: SplitResult
+    oriented: OrientResult
+    borders: BorderLoops
+    adjacency: EdgeAdjacency  # edge_face_adjacency(oriented.faces)
+    n_edges: int
+
+
+def _topology(vertices: np.ndarray, faces: np.ndarray) -> _Topology:
+    """§4 on a cleaned mesh; one edge sort serves every stage that leaves the faces as they are."""
+    adjacency = edge_face_adjacency(faces)
+    split = split_nonmanifold(vertices, faces, adjacency)
+    if split.nonmanifold_vertices:
+        adjacency = edge_face_adjacency(split.faces)
+    oriented = orient_faces(split.faces, adjacency)
+    n_edges = len(adjacency.edges)  # reversing faces changes no undirected edge
+    if oriented.flipped.any():
+        adjacency = edge_face_adjacency(oriented.faces)
+    borders = find_border_loops(oriented.faces, oriented.component, adjacency)
+    return _Topology(split, oriented, borders, adjacency, n_edges)
+
+
+def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...], params: RepairParams) -> ResolvedLengths:
+    border_length = float(sum(_loop_length(v, loop) for loop in loops))
+    extent = (v.max(axis=0) - v.min(axis=0)) if len(v) else np.zeros(3)
+    return resolve_lengths(params, extent, border_length)
+
+
+def _merge_nearby(topo: _Topology, params: RepairParams, report: RepairReport) -> CleanResult | None:
+    """Merge near-duplicate border vertices (nearby.py); the cleaned result, or None if none merged."""
+    loops = tuple(topo.borders.loops)
+    if not loops or params.nearby_radius == 0:
+        return None
+    v = topo.split.vertices
+    if params.nearby_radius is not None:
+        radius, source, note = params.nearby_radius, "user", None
+    else:
+        diagonal = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+        radius = default_radius(diagonal, _lengths(v, loops, params).discretization)
+        source, note = "default", "1e-4 × bounding-box diagonal, at most s/4"
+    report.parameters["nearby_radius"] = ParameterValue(value=radius, source=source, note=note)
+    nearby = merge_nearby_border_vertices(v, topo.oriented.faces, loops, radius)
+    if not nearby.merged:
+        return None
+    clean = clean_soup(v, nearby.faces)
+    report.removed.append(RemovedItem(
+        kind="nearby_vertices_merged", count=nearby.merged,
+        reason=f"border vertices within {radius:.3g} of another (at most {nearby.max_distance:.3g} away) merged "
+               "into it where that joins the two sides of a slit into one edge: copies of one vertex",
+    ))
+    report.removed.extend(r for r in clean.removed if r.kind != "unreferenced_vertices")
+    return clean
 
 
 def _epsilon(v: np.ndarray, f: np.ndarray, borders: BorderLoops, params: RepairParams, s: float) -> EpsilonEstimate:

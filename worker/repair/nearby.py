@@ -118,7 +118,10 @@ def _joins_border_edges(rep: np.ndarray, tail: np.ndarray, head: np.ndarray) -> 
 
 def _joined_by_an_edge(faces: np.ndarray, pairs: np.ndarray, n: int) -> np.ndarray:
     """(k,) bool: the two vertices of each pair are the ends of an edge of ``faces``."""
-    a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
+    touched = np.zeros(n, dtype=bool)
+    touched[pairs.ravel()] = True
+    near = faces[touched[faces].any(axis=1)]  # an edge between two pair vertices is in one of these
+    a, b = near.ravel(), np.roll(near, -1, axis=1).ravel()
     edges = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
     query = np.minimum(pairs[:, 0], pairs[:, 1]) * n + np.maximum(pairs[:, 0], pairs[:, 1])
     k = np.minimum(np.searchsorted(edges, query), len(edges) - 1)

@@ -64,3 +64,10 @@ def test_face_shells_counts_vertex_connected_pieces():
     n, shell = face_shells(f, len(v))
     assert n == 2
     assert np.bincount(shell).tolist() == [12, 12]
+
+
+def test_face_shells_ignores_unreferenced_vertices():
+    v, f = trimesh.creation.box().vertices, np.asarray(trimesh.creation.box().faces, dtype=np.int64)
+    lone = np.vstack([[9.0, 9, 9], v])  # vertex 0 is used by no face
+    n, shell = face_shells(f + 1, len(lone))
+    assert n == 1 and (shell == 0).all()

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .borders import BorderLoops, find_border_loops
-from .cleanup import CleanResult, clean_soup
+from .cleanup import clean_soup
 from .epsilon import estimate_epsilon
 from .formats import read_mesh, write_mesh
 from .holes import HoleFillResult, fill_holes
@@ -182,8 +182,8 @@ def _detect(
     with stages.stage("topology"):
         topo = _topology(clean.vertices, clean.faces)
         merged = _merge_nearby(topo, params, report)
-        if merged is not None:
-            topo = _topology(merged.vertices, merged.faces)
+        if merged is not None:  # the merged-away copies stay behind, unreferenced
+            topo = _topology(topo.split.vertices, merged)
     split, oriented, borders, adjacency = topo.split, topo.oriented, topo.borders, topo.adjacency
     v, f = split.vertices, oriented.faces
     loops = tuple(borders.loops)
@@ -258,8 +258,11 @@ def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...], params: RepairParams)
     return resolve_lengths(params, extent, border_length)
 
 
-def _merge_nearby(topo: _Topology, params: RepairParams, report: RepairReport) -> CleanResult | None:
-    """Merge near-duplicate border vertices (nearby.py); the cleaned result, or None if none merged."""
+def _merge_nearby(topo: _Topology, params: RepairParams, report: RepairReport) -> np.ndarray | None:
+    """Merge near-duplicate border vertices (nearby.py): the new faces, or None if none merged.
+
+    A merge makes no face degenerate or duplicate (it only joins border edges), so the faces
+    need no second cleanup."""
     loops = tuple(topo.borders.loops)
     if not loops or params.nearby_radius == 0:
         return None
@@ -274,14 +277,12 @@ def _merge_nearby(topo: _Topology, params: RepairParams, report: RepairReport) -
     nearby = merge_nearby_border_vertices(v, topo.oriented.faces, loops, radius)
     if not nearby.merged:
         return None
-    clean = clean_soup(v, nearby.faces)
     report.removed.append(RemovedItem(
         kind="nearby_vertices_merged", count=nearby.merged,
         reason=f"border vertices within {radius:.3g} of another (at most {nearby.max_distance:.3g} away) merged "
                "into it where that joins the two sides of a slit into one edge: copies of one vertex",
     ))
-    report.removed.extend(r for r in clean.removed if r.kind != "unreferenced_vertices")
-    return clean
+    return nearby.faces
 
 
 def _epsilon(v: np.ndarray, f: np.ndarray, borders: BorderLoops, params: RepairParams, s: float) -> EpsilonEstimate:

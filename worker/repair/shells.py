@@ -50,8 +50,8 @@ def face_shells(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
     rows = np.repeat(faces[:, 0], 2)
     graph = coo_matrix((np.ones(2 * m, dtype=np.int8), (rows, faces[:, 1:].ravel())), shape=(n_vertices, n_vertices))
     n, labels = connected_components(graph.tocsr(), directed=False)
-    face_labels = labels[faces[:, 0]].astype(np.int64)
-    return int(n), canonical_labels(int(n), face_labels)
+    shell = canonical_labels(int(n), labels[faces[:, 0]].astype(np.int64))
+    return int(shell.max()) + 1, shell  # unreferenced vertices are components without a face
 
 
 def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:

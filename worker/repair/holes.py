@@ -810,9 +810,12 @@ def _curved_surroundings(verts, mesh, loop, tol: float) -> SurfaceFit | None:
     """The curved surface through the loop and the two rings of vertices around it, if the faces
     there tessellate it (the hole is a cut across that surface), else None."""
     near_faces = mesh.faces_near(loop)
-    near = np.setdiff1d(np.unique(near_faces), loop)
-    around = fit_surface(np.concatenate([verts[loop], verts[near]]), tol)
+    points = np.concatenate([verts[loop], verts[np.setdiff1d(np.unique(near_faces), loop)]])
+    around = fit_surface(points, tol)
     if around is None or around.kind == "plane" or not _faces_lie_on(around, verts, near_faces):
+        return None
+    others = tuple(k for k in ("sphere", "cylinder", "cone") if k != around.kind)
+    if fit_surface(points, tol, kinds=others) is not None:  # e.g. only two rows: the rings reach no farther
         return None
     return around
 
@@ -874,9 +877,39 @@ def _patch_developed(
     vertex may appear twice, at two places of the development: a tube cut open), refine it
     and lift the new vertices onto the surface. ``existing`` (e, 2): position pairs that are
     mesh edges. Returns (faces (t, 3) global, running against the polygon; new points (p, 3)
-    numbered from n_points; note) or None if the polygon is not simple or the patch folds."""
-    pts = verts[polygon]
+    numbered from n_points; note) or None if the polygon is not simple or the patch folds.
+
+    A vertex at the place of the one before it (a zero-length loop edge) is left out of the
+    triangulation and put back at the end: the triangle on the edge that spans it is split in
+    two, one of them of zero area."""
     nb = len(polygon)
+    scale = float(np.abs(uv - uv.mean(axis=0)).max())
+    repeat = np.linalg.norm(uv - np.roll(uv, 1, axis=0), axis=1) <= 1e-9 * scale
+    if repeat.all():
+        return None
+    if repeat.any():
+        shift = int(np.argmin(repeat))  # start at a vertex that is kept
+        polygon, uv, repeat = np.roll(polygon, -shift), np.roll(uv, -shift, axis=0), np.roll(repeat, -shift)
+        existing = (existing - shift) % nb
+        kept = np.nonzero(~repeat)[0]
+        reduced = np.cumsum(~repeat) - 1  # position among the kept vertices
+        both = ~repeat[existing].any(axis=1)
+        patch = _patch_developed(
+            developed,
+            verts,
+            polygon[kept],
+            uv[kept],
+            reduced[existing[both]],
+            n_points,
+            weights,
+            budget_per_vertex,
+        )
+        if patch is None:
+            return None
+        faces, points, note = patch
+        faces = _put_back_repeats(faces, polygon, repeat)
+        return None if faces is None else (faces, points, note)
+    pts = verts[polygon]
     outside = _chords_leaving(uv, polygon)
     if outside is None:
         return None
@@ -911,6 +944,30 @@ def _patch_developed(
         notes.append(f"{clashes} fill chord(s) duplicate an existing edge (no triangulation avoids it)")
     glob = np.concatenate([polygon, n_points + np.arange(len(r_pts) - nb)])
     return glob[r_tris[:, ::-1]], lifted[nb:], "; ".join(notes) or None
+
+
+def _put_back_repeats(faces: np.ndarray, polygon: np.ndarray, repeat: np.ndarray) -> np.ndarray | None:
+    """Insert each repeated vertex polygon[j] (repeat[j]; repeat[0] is False) into the fill
+    ``faces`` (global, running against the polygon) made without it: the face on the edge
+    from the next kept vertex back to polygon[j - 1] is split at polygon[j]; None if there is
+    no such face."""
+    nb = len(polygon)
+    parts = [faces]
+    for j in np.nonzero(repeat)[0].tolist():
+        before = polygon[j - 1]
+        after = polygon[next(k % nb for k in range(j + 1, j + nb) if not repeat[k % nb])]
+        every = np.concatenate(parts)
+        for r in range(3):  # the face (after, before, y) in some rotation
+            f = np.roll(every, -r, axis=1)
+            hit = np.nonzero((f[:, 0] == after) & (f[:, 1] == before))[0]
+            if len(hit):
+                y = f[hit[0], 2]
+                every[hit[0]] = (after, polygon[j], y)
+                parts = [every, np.array([[polygon[j], before, y]])]
+                break
+        else:
+            return None
+    return np.concatenate(parts)
 
 
 def _chords_leaving(uv: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray | None:

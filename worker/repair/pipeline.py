@@ -182,8 +182,8 @@ def _detect(
     with stages.stage("topology"):
         topo = _topology(clean.vertices, clean.faces)
         merged = _merge_nearby(topo, params, report)
-        if merged is not None:  # the merged-away copies stay behind, unreferenced
-            topo = _topology(topo.split.vertices, merged)
+        if merged is not None:
+            topo = _topology(*_drop_unreferenced(topo.split.vertices, merged))
     split, oriented, borders, adjacency = topo.split, topo.oriented, topo.borders, topo.adjacency
     v, f = split.vertices, oriented.faces
     loops = tuple(borders.loops)
@@ -283,6 +283,12 @@ def _merge_nearby(topo: _Topology, params: RepairParams, report: RepairReport) -
                "into it where that joins the two sides of a slit into one edge: copies of one vertex",
     ))
     return nearby.faces
+
+
+def _drop_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    used = np.zeros(len(vertices), dtype=bool)
+    used[faces.ravel()] = True
+    return vertices[used], (np.cumsum(used) - 1)[faces]
 
 
 def _epsilon(v: np.ndarray, f: np.ndarray, borders: BorderLoops, params: RepairParams, s: float) -> EpsilonEstimate:

@@ -48,6 +48,21 @@ def _coincident(vertices: np.ndarray, used: np.ndarray) -> tuple[np.ndarray, np.
     return used[twin], rank[twin]
 
 
+def _into_fan(vertices: np.ndarray, faces: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """(k, 3) unit direction from each vertex ``ids[i]`` towards the centroids of its faces
+    (zero where they balance), from the faces that use those vertices only."""
+    wanted = np.zeros(len(vertices), dtype=bool)
+    wanted[ids] = True
+    around = faces[wanted[faces].any(axis=1)]
+    centroid = vertices[around].mean(axis=1)
+    pull = np.zeros((len(vertices), 3))
+    for k in range(3):
+        np.add.at(pull, around[:, k], centroid - vertices[around[:, k]])
+    pull = pull[ids]
+    length = np.linalg.norm(pull, axis=1, keepdims=True)
+    return np.divide(pull, length, out=np.zeros_like(pull), where=length > 0)
+
+
 def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> SeparateResult:
     """Push apart referenced vertices whose float32 coordinates coincide.
 
@@ -68,14 +83,8 @@ def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> Sep
     ulp = float(np.spacing(np.float32(max(magnitude, 1e-30))))
     distance = max(PUSH_DIAGONAL_FRACTION * diag, PUSH_MIN_ULPS * ulp)
 
-    centroid = vertices[faces].mean(axis=1)
-    pull = np.zeros_like(vertices)
-    for k in range(3):
-        np.add.at(pull, faces[:, k], centroid - vertices[faces[:, k]])
-    length = np.linalg.norm(pull, axis=1, keepdims=True)
-    into_fan = np.divide(pull, length, out=np.zeros_like(pull), where=length > 0)
     out = vertices.copy()
-    out[twins] += distance * into_fan[twins]
+    out[twins] += distance * _into_fan(vertices, faces, twins)
     moved = set(twins.tolist())
     distinct = False
     for _ in range(3):
@@ -84,5 +93,5 @@ def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> Sep
         if distinct:
             break
         moved.update(still.tolist())
-        out[still] += (distance * rank)[:, None] * into_fan[still]
+        out[still] += (distance * rank)[:, None] * _into_fan(vertices, faces, still)
     return SeparateResult(out, len(moved), distance, float32_distinct=distinct and all_used)

@@ -627,3 +627,26 @@ def test_repair_arrays_reports_the_cylinder_patch():
     assert hole.method == "dp_refined_cylinder"
     new = out.vertices[np.abs(np.hypot(out.vertices[:, 0], out.vertices[:, 1]) - 7.5) > 1e-3]
     assert len(new) == 2  # only the caps' centres are off the cylinder (float32 output)
+
+
+def test_fill_holes_spike_of_a_loop_is_closed_with_zero_area():
+    # a square loop of 16 vertices with a spike: out from corner 4 to a point q and back to a
+    # second vertex at corner 4's place (an unstitched crack ending in the hole)
+    side = np.linspace(0.0, 4.0, 5)[:-1]
+    ring = np.concatenate(
+        [np.stack([side, np.zeros(4)], 1), np.stack([np.full(4, 4.0), side], 1)]
+        + [np.stack([4.0 - side, np.full(4, 4.0)], 1), np.stack([np.zeros(4), 4.0 - side], 1)]
+    )
+    v = np.concatenate([np.column_stack([ring, np.zeros(16)]), [[5.0, 0.5, 0.0], [4.0, 0.0, 0.0]]])
+    loop = np.array([0, 1, 2, 3, 4, 16, 17, *range(5, 16)])  # 4 → q → copy of 4 → 5 …
+
+    r = fill_holes(v, np.empty((0, 3), dtype=np.int64), [loop], fair_min_vertices=12)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_plane" and "1 zero-area triangle" in rep.note
+    half = r.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2).tolist()
+    loop_edges = set(zip(loop.tolist(), np.roll(loop, -1).tolist(), strict=True))
+    assert len(set(map(tuple, half))) == len(half)  # one winding, no edge used twice the same way
+    assert all((b, a) in loop_edges or [b, a] in half for a, b in half)  # a disc bounded by the loop
+    assert all([b, a] in half for a, b in loop_edges)
+    assert rep.fill_area == pytest.approx(16.0, rel=1e-9)  # the spike adds no area

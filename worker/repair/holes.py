@@ -777,11 +777,14 @@ def _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex) ->
     row fit a sphere as well as a cylinder), if the faces there tessellate it. The loop is mapped to
     the plane by the surface's development, triangulated there by the DP with every chord that
     leaves the polygon ruled out, refined as in ``_refine_and_fair`` and lifted back onto the
-    surface; the loop vertices stay where they are.
+    surface; the loop vertices stay where they are. Spikes of the loop (out along a crack
+    and back to the same place) are closed first by triangles of zero area.
     """
+    given = loop
+    loop, spikes = _cut_spikes(verts, loop)
     pts = verts[loop]
     tol = _FIT_TOLERANCE * float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
-    if tol == 0 or _pinched(pts):
+    if tol == 0 or len(loop) < 3 or _pinched(pts):
         return None
     plane = fit_surface(pts, tol, planar_only=True)
     candidates = [("loop", plane if plane is not None else fit_surface(pts, tol))]
@@ -802,8 +805,39 @@ def _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex) ->
             )
             if fill.note:
                 note += "; " + fill.note
-            return _Fill(fill.loop, fill.faces, fill.points, fill.method, note)
+            if len(spikes):
+                note += f"; {len(spikes)} zero-area triangle(s) close spikes of the loop"
+            return _Fill(given, np.concatenate([spikes, fill.faces]), fill.points, fill.method, note)
     return None
+
+
+def _cut_spikes(verts: np.ndarray, loop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The loop without its spikes, and the fill faces (s, 3) that close them.
+
+    A spike runs from a place out and back to the same place (a → b… → c with a, c at one
+    position: an unstitched crack ending in the hole); it is closed by the fan from c over
+    a, b…, of zero area, and a, c become neighbours (a zero-length edge)."""
+    _, place = np.unique(verts[loop], axis=0, return_inverse=True)
+    seq, where = loop.tolist(), place.ravel().tolist()
+    faces: list[list[int]] = []
+    changed = True
+    while changed and len(seq) > 3:
+        changed = False
+        runs = [0] + [k for k in range(1, len(seq)) if where[k] != where[k - 1]]  # starts of equal-place runs
+        if len(runs) > 1 and where[0] == where[-1]:
+            runs = runs[1:]  # the run wrapping around the end starts later
+        for r in range(len(runs)):
+            start, stop = runs[r], runs[(r + 1) % len(runs)]
+            before, after = (start - 1) % len(seq), stop % len(seq)
+            if len(runs) > 2 and where[before] == where[after]:
+                tip = [(start + t) % len(seq) for t in range((stop - start) % len(seq))]
+                chain = [before, *tip]
+                faces += [[seq[after], seq[chain[t + 1]], seq[chain[t]]] for t in range(len(tip))]
+                keep = [k for k in range(len(seq)) if k not in set(tip)]
+                seq, where = [seq[k] for k in keep], [where[k] for k in keep]
+                changed = True
+                break
+    return np.array(seq, dtype=np.int64), np.array(faces, dtype=np.int64).reshape(-1, 3)
 
 
 def _curved_surroundings(verts, mesh, loop, tol: float) -> SurfaceFit | None:

@@ -18,6 +18,16 @@
    exactly the loop and the mesh stays watertight (method ``"dp_refined_faired"``; the note
    tells whether the loop was also split). A faired patch that leaves the loop's box by more
    than half its diagonal, or a singular system, falls back to the refined unfaired patch.
+4. Before fairing, such a loop (of at most ``max_dp_vertices``) is tried on an analytic
+   surface (``surface_fit.py``): a CAD tessellation's vertices lie on their faces' surfaces,
+   so the loop of a dropped face lies on that face's plane, sphere, cylinder or cone. The loop
+   is developed onto the plane, triangulated there by the DP with the chords that leave the
+   polygon ruled out, refined and lifted onto the surface (methods ``"dp_refined_plane"``,
+   ``"_sphere"``, ``"_cylinder"``, ``"_cone"``; the note names the surface). Fairing would take
+   its slope from the faces around the loop, which at a CAD part's sharp edges is the wrong one.
+   Two more shapes of dropped face span several loops and are filled first, as one patch: a
+   whole cylinder or cone face (two loops once around one axis: a band) and a planar face with
+   inner loops (cut open by seams to the outer loop); the other loops' reports say so.
 
 Small loops that share no vertex with another loop and have no existing chord are
 independent; they are triangulated together, one batched DP per loop size.

@@ -20,6 +20,7 @@ from __future__ import annotations
 import base64
 import binascii
 import json
+import threading
 import time
 import uuid
 from collections.abc import Iterator, Mapping
@@ -265,6 +266,7 @@ class SqlJobStore:
             event.listen(self.engine, "begin", _sqlite_on_begin)
         else:
             self.engine = sa.create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
+        self._write_lock = threading.Lock() if is_sqlite else None
         self._md, self.jobs, self._counters = _tables(self.schema)
         self._insert = sqlite.insert if is_sqlite else postgresql.insert
 
@@ -273,8 +275,25 @@ class SqlJobStore:
 
     @contextmanager
     def _tx(self) -> Iterator[Connection]:
-        with self.engine.begin() as conn:
+        """A read-write transaction. On SQLite, this process's writers queue on a mutex first:
+        BEGIN IMMEDIATE behind another thread's write would otherwise wait in SQLite's busy
+        handler, which sleeps 1, 2, 5, 10, 15, 20, 25 … ms between retries (a 137 ms wait was
+        measured under the service benchmark)."""
+        if self._write_lock is None:
+            with self.engine.begin() as conn:
+                yield conn
+            return
+        with self._write_lock, self.engine.begin() as conn:
             yield conn
+
+    @contextmanager
+    def _read(self) -> Iterator[Connection]:
+        """A read-only transaction: on SQLite a deferred BEGIN, which in WAL mode neither waits
+        for writers nor holds them up."""
+        with self.engine.connect() as conn:
+            conn.execution_options(printprep_read_only=True)
+            with conn.begin():
+                yield conn
 
     # --- schema -------------------------------------------------------------------------------
 
@@ -334,7 +353,7 @@ class SqlJobStore:
         except IntegrityError:
             if job.idempotency_key is None:
                 raise
-            with self._tx() as conn:
+            with self._read() as conn:
                 row = conn.execute(sa.select(self.jobs).where(
                     self.jobs.c.owner == job.owner, self.jobs.c.idempotency_key == job.idempotency_key,
                 )).mappings().first()
@@ -345,7 +364,7 @@ class SqlJobStore:
         return rec, True
 
     def get(self, job_id: str) -> JobRecord | None:
-        with self._tx() as conn:
+        with self._read() as conn:
             return self._select_one(conn, job_id)
 
     def list_jobs(self, *, owner: str, status: str | None, limit: int, cursor: str | None) -> JobPage:
@@ -357,7 +376,7 @@ class SqlJobStore:
             created, job_id = _decode_cursor(cursor)
             q = q.where(sa.or_(j.c.created_at < created, sa.and_(j.c.created_at == created, j.c.id < job_id)))
         q = q.order_by(j.c.created_at.desc(), j.c.id.desc()).limit(limit + 1)
-        with self._tx() as conn:
+        with self._read() as conn:
             records = [self._record(r) for r in conn.execute(q).mappings()]
         more = len(records) > limit
         records = records[:limit]
@@ -365,7 +384,7 @@ class SqlJobStore:
 
     def count_by_status(self) -> dict[str, int]:
         j = self.jobs
-        with self._tx() as conn:
+        with self._read() as conn:
             rows = conn.execute(sa.select(j.c.status, sa.func.count()).group_by(j.c.status)).all()
         counts: dict[str, int] = dict.fromkeys(STATUSES, 0)
         counts.update({status: int(n) for status, n in rows})
@@ -441,7 +460,7 @@ class SqlJobStore:
     def reap(self, *, max_attempts: int, now: float | None = None) -> list[Reaped]:
         j = self.jobs
         now = time.time() if now is None else now
-        with self._tx() as conn:
+        with self._read() as conn:
             stale = conn.execute(sa.select(j.c.id, j.c.lease_token, j.c.attempts, j.c.cancel_requested).where(
                 j.c.status == "running", j.c.lease_expires_at < now)).all()
         reaped: list[Reaped] = []
@@ -490,11 +509,11 @@ class SqlJobStore:
 
     def counters(self) -> dict[tuple[str, str], float]:
         c = self._counters
-        with self._tx() as conn:
+        with self._read() as conn:
             return {(n, lab): float(v) for n, lab, v in conn.execute(sa.select(c.c.name, c.c.labels, c.c.value))}
 
     def ping(self) -> None:
-        with self._tx() as conn:
+        with self._read() as conn:
             conn.execute(sa.text("SELECT 1"))
 
 
@@ -511,7 +530,7 @@ def _sqlite_on_connect(dbapi_conn: Any, record: Any) -> None:
 
 
 def _sqlite_on_begin(conn: Connection) -> None:
-    conn.exec_driver_sql("BEGIN IMMEDIATE")
+    conn.exec_driver_sql("BEGIN" if conn.get_execution_options().get("printprep_read_only") else "BEGIN IMMEDIATE")
 
 
 def open_store(settings: Settings) -> SqlJobStore:

@@ -181,3 +181,49 @@ def test_callback_state_is_recorded(store):
 
 def test_ping_answers(store):
     store.ping()
+
+
+def test_sqlite_reads_do_not_wait_for_another_writer(tmp_path):
+    """WAL readers: polls, counts and the cancel check go on while another process writes."""
+    import sqlite3
+
+    store = open_store(Settings(data_dir=tmp_path))
+    store.create_schema()
+    rec, _ = store.create(new_job())
+    other = sqlite3.connect(tmp_path / "jobs.sqlite3", isolation_level=None)
+    other.execute("BEGIN IMMEDIATE")  # another process holds the write lock
+    try:
+        started = time.monotonic()
+        assert store.get(rec.id) == rec
+        assert store.count_by_status()["queued"] == 1
+        assert [r.id for r in store.list_jobs(owner="", status=None, limit=5, cursor=None).items] == [rec.id]
+        store.ping()
+        assert time.monotonic() - started < 1.0  # a write would wait for the lock (busy_timeout 30 s)
+    finally:
+        other.execute("ROLLBACK")
+        other.close()
+        store.dispose()
+
+
+def test_sqlite_writers_in_one_process_take_turns(tmp_path):
+    store = open_store(Settings(data_dir=tmp_path))
+    store.create_schema()
+    barrier = threading.Barrier(8)
+    errors: list[BaseException] = []
+
+    def write() -> None:
+        try:
+            barrier.wait()
+            for _ in range(10):
+                store.create(new_job(), counters={("n_total", ""): 1})
+        except BaseException as exc:  # noqa: BLE001
+            errors.append(exc)
+
+    threads = [threading.Thread(target=write) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors and store.counters() == {("n_total", ""): 80.0}
+    assert store.count_by_status()["queued"] == 80
+    store.dispose()

@@ -38,8 +38,9 @@ _MAX_EVALUATIONS = 25
 # Curved fits are tried only if the points are within this many tolerances of some quadric
 # (the algebraic fit's distance estimate is not the geometric optimum, hence the slack).
 _QUADRIC_SLACK = 3.0
-# A curved surface must fit the points this many times better than their plane.
-_MIN_GAIN_OVER_PLANE = 10.0
+# A curved surface must fit the points this many times better than their plane, and one with
+# more parameters this many times better than a simpler one that fits too.
+_MIN_GAIN = 10.0
 # A fit is determined by the points when its Jacobian's singular values (parameters in units of
 # the point spread) have smallest/largest above this.
 _MIN_CONDITION = 1e-5
@@ -158,8 +159,9 @@ def fit_surface(
 
     Tried in order of their number of parameters — plane, sphere, cylinder, cone — so a loop on
     a plane is never given a curved surface (it would not be determined by it) and a cylinder is
-    preferred to the cone it is the limit of; a curved surface must also fit ten times better
-    than the plane. ``planar_only`` stops after the plane; ``kinds``
+    preferred to the cone it is the limit of. A curved surface must fit ten times better than
+    the plane, and a later kind replaces an earlier one that fits only if it fits ten times
+    better (a few points of a cylinder also lie on a sphere, loosely). ``planar_only`` stops after the plane; ``kinds``
     limits the kinds tried (a planar point set still gets no curved surface).
     """
     pts = np.asarray(points, dtype=np.float64)
@@ -179,13 +181,16 @@ def fit_surface(
         return None
     sample = local[:: -(-len(local) // _MAX_FIT_POINTS)]
     fitters = {"sphere": _fit_sphere, "cylinder": _fit_cylinder, "cone": _fit_cone}
+    best: SurfaceFit | None = None
     for fitter in (fitters[k] for k in fitters if k in kinds):
         fit = fitter(sample)
-        if fit is not None and fit.residual <= tol:
-            fit = _replace_residual(fit, float(np.abs(_signed_distance(fit, local)).max()))
-            if fit.residual <= min(tol, plane.residual / _MIN_GAIN_OVER_PLANE):
-                return _to_world(fit, centre, spread)
-    return None
+        if fit is None or fit.residual > tol:
+            continue
+        fit = _replace_residual(fit, float(np.abs(_signed_distance(fit, local)).max()))
+        bar = plane.residual if best is None else best.residual
+        if fit.residual <= tol and fit.residual * _MIN_GAIN <= bar:
+            best = fit
+    return None if best is None else _to_world(best, centre, spread)
 
 
 def axial_cut(fit: SurfaceFit, points: np.ndarray) -> SurfaceFit | None:

@@ -153,6 +153,9 @@ class JobStore(Protocol):
 
     def count_by_status(self) -> dict[str, int]: ...
 
+    def count_queued(self) -> int:
+        """Jobs waiting to run (an indexed count: cheap however many finished jobs there are)."""
+
     def claim(self, job_id: str, *, worker: str, lease_s: float) -> JobRecord | None:
         """queued → running with a fresh lease token and attempts + 1; None if not queued."""
 
@@ -267,6 +270,9 @@ class SqlJobStore:
         else:
             self.engine = sa.create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
         self._write_lock = threading.Lock() if is_sqlite else None
+        # SQLite in WAL mode: a read is local and never waits for a writer, so a short one can
+        # run on the event loop (a thread hop costs more than the query under load).
+        self.inline_reads = is_sqlite
         self._md, self.jobs, self._counters = _tables(self.schema)
         self._insert = sqlite.insert if is_sqlite else postgresql.insert
 
@@ -389,6 +395,11 @@ class SqlJobStore:
         counts: dict[str, int] = dict.fromkeys(STATUSES, 0)
         counts.update({status: int(n) for status, n in rows})
         return counts
+
+    def count_queued(self) -> int:
+        j = self.jobs
+        with self._read() as conn:
+            return int(conn.execute(sa.select(sa.func.count()).select_from(j).where(j.c.status == "queued")).scalar_one())
 
     # --- worker side --------------------------------------------------------------------------
 

@@ -83,6 +83,7 @@ def test_list_filters_by_status(store):
     store.cancel(a.id)
     assert [r.id for r in store.list_jobs(owner="", status="canceled", limit=10, cursor=None).items] == [a.id]
     assert store.count_by_status() == {**dict.fromkeys(STATUSES, 0), "queued": 1, "canceled": 1}
+    assert store.count_queued() == 1
 
 
 def test_claim_is_exclusive_under_concurrency(store):
@@ -195,7 +196,7 @@ def test_sqlite_reads_do_not_wait_for_another_writer(tmp_path):
     try:
         started = time.monotonic()
         assert store.get(rec.id) == rec
-        assert store.count_by_status()["queued"] == 1
+        assert store.count_by_status()["queued"] == 1 and store.count_queued() == 1
         assert [r.id for r in store.list_jobs(owner="", status=None, limit=5, cursor=None).items] == [rec.id]
         store.ping()
         assert time.monotonic() - started < 1.0  # a write would wait for the lock (busy_timeout 30 s)

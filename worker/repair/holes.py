@@ -56,8 +56,11 @@ logger = logging.getLogger(__name__)
 
 # Edge ratio R of a triangle with a (near) zero-length edge; keeps F finite (§8's R).
 _MAX_EDGE_RATIO = 1e6
-# A surface fits a loop when every loop vertex is within this share of the loop's box diagonal.
-_FIT_TOLERANCE = 1e-3
+# A surface fits a loop when every loop vertex is within this share of the loop's box diagonal,
+# or of its largest coordinate (what float32 or 6-digit ASCII STL keep): a CAD tessellation's
+# vertices lie on their surfaces to ~1e-6 of the loop, a scan's or a jittered mesh's do not.
+_FIT_TOLERANCE = 1e-5
+_COORDINATE_PRECISION = 2e-6
 # A face tessellates a surface when its normal is within this of the surface normal at its corners.
 _MAX_FACET_ANGLE = np.radians(30.0)
 # Tubes (two loops around one cylinder or cone): loops of at least this many vertices, at most
@@ -556,7 +559,7 @@ def _fill_tube(
     pts = verts[both]
     if _pinched(verts[first]) or _pinched(verts[second]):
         return None
-    tol = _FIT_TOLERANCE * float(np.linalg.norm(np.ptp(pts, axis=0)))
+    tol = _fit_tolerance(pts)
     fit = fit_surface(pts, tol, kinds=("cylinder", "cone")) if tol > 0 else None
     if fit is None:
         return None
@@ -583,8 +586,7 @@ def _fill_tube(
     if patch is None or (patch[2] is not None and "duplicate" in patch[2]):
         return None
     for loop in (first, second):  # a hole in a curved surface (a sphere's two opposite holes)
-        loop_tol = _FIT_TOLERANCE * float(np.linalg.norm(np.ptp(verts[loop], axis=0)))
-        if _curved_surroundings(verts, mesh, loop, loop_tol) is not None:
+        if _curved_surroundings(verts, mesh, loop, _fit_tolerance(verts[loop])) is not None:
             return None
     faces, points, note = patch
     method = f"dp_refined_{fit.kind}"
@@ -603,7 +605,7 @@ def _planar_groups(
     verts: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, max_dp: int
 ) -> list[list[int]]:
     """Loops bounding one planar region with holes (a CAD part's planar face with inner loops,
-    dropped): [outer, inner…] per group. Each loop is planar (``_FIT_TOLERANCE``), the inner
+    dropped): [outer, inner…] per group. Each loop is planar (``_fit_tolerance``), the inner
     ones lie in the outer's plane, inside it, apart from each other, and run the other way."""
     planar = []
     for k, loop in enumerate(loops):
@@ -616,7 +618,7 @@ def _planar_groups(
         if size == 0 or norm == 0 or _pinched(p):
             continue
         normal = area / norm
-        if np.abs((p - p.mean(axis=0)) @ normal).max() > _FIT_TOLERANCE * size:
+        if np.abs((p - p.mean(axis=0)) @ normal).max() > _fit_tolerance(p):
             continue
         planar.append((k, p, normal, norm, size))
     if len(planar) < 2 or len(planar) > _TUBE_MAX_LOOPS:
@@ -630,7 +632,7 @@ def _planar_groups(
         k, p, n_o, area_o, size_o = planar[o]
         if k in taken:
             continue
-        tol = _FIT_TOLERANCE * size_o
+        tol = _fit_tolerance(p)
         inner = np.nonzero(
             (normal @ n_o < -1 + 1e-6)
             & (np.abs((np.stack([q[1][0] for q in planar]) - p[0]) @ n_o) <= tol)
@@ -667,7 +669,7 @@ def _fill_planar_group(
     walked both ways, and the one polygon is filled as ``_patch_developed``. Returns the fill for
     the outer loop and face-less ones for the inner loops; None if any step fails."""
     pts = verts[np.concatenate(group)]
-    tol = _FIT_TOLERANCE * float(np.linalg.norm(np.ptp(pts, axis=0)))
+    tol = _fit_tolerance(pts)
     fit = fit_surface(pts, tol, kinds=("plane",)) if tol > 0 else None
     if fit is None:
         return None
@@ -793,7 +795,7 @@ def _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex) ->
     given = loop
     loop, spikes = _cut_spikes(verts, loop)
     pts = verts[loop]
-    tol = _FIT_TOLERANCE * float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    tol = _fit_tolerance(pts)
     if tol == 0 or len(loop) < 3 or _pinched(pts):
         return None
     plane = fit_surface(pts, tol, planar_only=True)
@@ -848,6 +850,14 @@ def _cut_spikes(verts: np.ndarray, loop: np.ndarray) -> tuple[np.ndarray, np.nda
                 changed = True
                 break
     return np.array(seq, dtype=np.int64), np.array(faces, dtype=np.int64).reshape(-1, 3)
+
+
+def _fit_tolerance(pts: np.ndarray) -> float:
+    """Largest distance of a loop's vertices (k, 3) to a surface that fits them; 0 for a point."""
+    size = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    if size == 0:
+        return 0.0
+    return max(_FIT_TOLERANCE * size, _COORDINATE_PRECISION * float(np.abs(pts).max()))
 
 
 def _curved_surroundings(verts, mesh, loop, tol: float) -> SurfaceFit | None:

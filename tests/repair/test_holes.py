@@ -650,3 +650,16 @@ def test_fill_holes_spike_of_a_loop_is_closed_with_zero_area():
     assert all((b, a) in loop_edges or [b, a] in half for a, b in half)  # a disc bounded by the loop
     assert all([b, a] in half for a, b in loop_edges)
     assert rep.fill_area == pytest.approx(16.0, rel=1e-9)  # the spike adds no area
+
+
+def test_fill_holes_jittered_planar_loop_is_faired_not_flat():
+    # a sphere's polar cap cut off, its vertices jittered by ~1e-3 of the loop: not a CAD
+    # tessellation (those lie on their surfaces to ~1e-6), so no plane is fitted and the hole
+    # is faired into a dome
+    v, f = sphere_without_cap(48, 24)
+    v = v * (1.0 + 1e-3 * np.random.default_rng(5).uniform(-1, 1, len(v)))[:, None]
+    loops = border_loops(f)
+    r = fill_holes(v, f, loops, fair_min_vertices=12)
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_faired"
+    assert r.vertices[len(v) :, 2].max() > v[loops[0], 2].max() + 0.1  # a dome, not a lid

@@ -657,7 +657,7 @@ def test_fill_holes_jittered_planar_loop_is_faired_not_flat():
     # tessellation (those lie on their surfaces to ~1e-6), so no plane is fitted and the hole
     # is faired into a dome
     v, f = sphere_without_cap(48, 24)
-    v = v * (1.0 + 1e-3 * np.random.default_rng(5).uniform(-1, 1, len(v)))[:, None]
+    v = v + 1e-3 * np.random.default_rng(5).uniform(-1, 1, v.shape)
     loops = border_loops(f)
     r = fill_holes(v, f, loops, fair_min_vertices=12)
     (rep,) = r.reports

@@ -233,6 +233,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--submitters", type=int, default=4, help="concurrent large-upload clients (default 4)")
     p.add_argument("--uploads", type=int, default=25, help="large uploads per submitter (default 25)")
     p.add_argument("--size-mb", type=float, default=10.0, help="large upload size, MB (default 10)")
+    p.add_argument("--env", action="append", default=[], metavar="NAME=VALUE",
+                   help="with --spawn: a setting for the service, e.g. PRINTPREP_UPLOAD_DIRECT_IO=true (repeatable)")
     p.add_argument("--wait-quiet", type=float, default=0, metavar="S",
                    help="first wait up to S seconds for the 1-minute load average to fall below 1")
     args = p.parse_args(argv)
@@ -244,10 +246,12 @@ def main(argv: list[str] | None = None) -> int:
 
     corpus = load_corpus(args.corpus, args.jobs)
     big = big_upload(args.size_mb)
-    context = spawned_service(args.workers, {}) if args.spawn else _existing(args.url)
+    service_env = dict(item.split("=", 1) for item in args.env)
+    context = spawned_service(args.workers, service_env) if args.spawn else _existing(args.url)
     with context as (url, api_pid):
         print(f"printprep service benchmark: {url}, {os.cpu_count()} CPUs"
-              + (f", spawned with {args.workers} worker slot(s)" if args.spawn else ""))
+              + (f", spawned with {args.workers} worker slot(s)" if args.spawn else "")
+              + "".join(f", {k}={v}" for k, v in service_env.items()))
         print(f"corpus: {len(corpus)} files, {sum(len(b) for _, b in corpus) / 1e6:.1f} MB "
               f"({'from ' + str(args.corpus) if args.corpus.exists() else 'generated cracked tori'}), "
               f"mode={args.mode}, {args.clients} clients")

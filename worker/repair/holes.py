@@ -539,6 +539,24 @@ def _tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int
     return [(ids[x], ids[y]) for x, y in zip(a[order].tolist(), b[order].tolist(), strict=True)]
 
 
+def _wind_apart(first: np.ndarray, second: np.ndarray) -> bool:
+    """Whether two loops (k, 3) each go once around the line through their centroids, the
+    opposite ways (what the two rims of a band do; checked before any fit, as it is cheap)."""
+    centre = first.mean(axis=0)
+    axis = second.mean(axis=0) - centre
+    if not np.linalg.norm(axis) > 0:
+        return False
+    axis /= np.linalg.norm(axis)
+    e0 = np.cross(axis, np.eye(3)[int(np.argmin(np.abs(axis)))])
+    e0 /= np.linalg.norm(e0)
+    e1 = np.cross(axis, e0)
+    turns = []
+    for p in (first, second):
+        d = np.concatenate([p, p[:1]]) - centre
+        turns.append(np.diff(np.unwrap(np.arctan2(d @ e1, d @ e0))).sum() / (2 * np.pi))
+    return bool(abs(abs(turns[0]) - 1) < 0.01 and abs(turns[0] + turns[1]) < 0.01)
+
+
 def _fill_tube(
     verts, mesh, first, second, n_points, weights, budget_per_vertex
 ) -> tuple[_Fill, _Fill] | None:
@@ -557,7 +575,7 @@ def _fill_tube(
         return None
     both = np.concatenate([first, second])
     pts = verts[both]
-    if _pinched(verts[first]) or _pinched(verts[second]):
+    if _pinched(verts[first]) or _pinched(verts[second]) or not _wind_apart(verts[first], verts[second]):
         return None
     tol = _fit_tolerance(pts)
     fit = fit_surface(pts, tol, kinds=("cylinder", "cone")) if tol > 0 else None

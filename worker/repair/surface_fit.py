@@ -31,6 +31,9 @@ _N_STARTS = 2
 # A linear start is refined only if its largest distance is below this (in units of the points'
 # extent; its axis, from a grid ~1° apart, costs up to ~0.01 on a patch as high as it is wide).
 _MAX_START_ERROR = 0.03
+# The coarse grid's best axes are refined only if their error is below this (a true axis is at
+# most ~5° from one of them, which costs well under it).
+_MAX_COARSE_ERROR = 0.25
 # Points used for the search and the refinement (evenly strided); the residual uses all of them.
 _MAX_FIT_POINTS = 240
 # Residual evaluations (each with a Jacobian) allowed to one refinement; a true fit needs a few.
@@ -177,7 +180,7 @@ def fit_surface(
     plane = _fit_plane(local)
     if plane.residual <= tol:
         return _to_world(plane, centre, spread) if "plane" in kinds else None
-    if planar_only or _quadric_distance(local) > _QUADRIC_SLACK * tol:
+    if planar_only or _quadric_distance(local) > _QUADRIC_SLACK * min(tol, plane.residual / _MIN_GAIN):
         return None
     sample = local[:: -(-len(local) // _MAX_FIT_POINTS)]
     fitters = {"sphere": _fit_sphere, "cylinder": _fit_cylinder, "cone": _fit_cone}
@@ -400,6 +403,8 @@ def _best_axes(p: np.ndarray, fit) -> list[tuple[np.ndarray, float, np.ndarray]]
     best = []
     offsets = np.stack(np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 5)), -1).reshape(-1, 2)
     for k in np.argsort(err, kind="stable")[:_N_STARTS]:
+        if not err[k] < _MAX_COARSE_ERROR:
+            break
         axis = axes[k]
         for step in (0.08, 0.02):  # radians: the coarse grid is ~0.15 apart
             e = _frame(axis)

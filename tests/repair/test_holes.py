@@ -542,6 +542,7 @@ def test_fill_holes_whole_curved_face_dropped_becomes_a_band(radii, kind):
     assert first.method == second.method == kind
     assert "band of a" in first.note and "filled with its partner" in second.note
     assert second.triangles_added == 0 and set(np.unique(r.hole_face).tolist()) == {first.id}
+    assert r.filled_with.tolist() == [first.id, first.id]
     assert first.triangles_added == 2 * 24 + 2 * first.vertices_added  # an annulus: χ = 0
     assert_closed_consistent(r.faces)
     new = r.vertices[len(v) :]

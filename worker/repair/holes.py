@@ -85,12 +85,15 @@ class HoleFillResult:
     faces : (m', 3) int64 — input faces, then the fill triangles
     hole_face : (m' - m,) int64 — hole id (index into ``loops``) of each added face
     reports : one HoleReport per loop, in the order of ``loops``
+    filled_with : (h,) int64 — for each loop, the hole id whose faces close it: itself, or the
+        first loop of the band or planar face it was filled together with
     """
 
     vertices: np.ndarray
     faces: np.ndarray
     hole_face: np.ndarray
     reports: tuple[HoleReport, ...]
+    filled_with: np.ndarray
 
 
 def triangulate_polygon_min_weight(
@@ -263,6 +266,7 @@ def fill_holes(
     added_points: list[np.ndarray] = []
     n_points = nv
     in_tube = np.zeros(len(clean), dtype=bool)
+    filled_with = np.arange(len(clean), dtype=np.int64)
     for i, j in _tube_candidates(verts, clean, max_dp_vertices):
         if in_tube[i] or in_tube[j]:
             continue
@@ -272,6 +276,7 @@ def fill_holes(
         if tube is None:
             continue
         in_tube[[i, j]] = True
+        filled_with[j] = i
         fill, partner = tube
         added_points.append(fill.points)
         n_points += len(fill.points)
@@ -288,6 +293,7 @@ def fill_holes(
         if made is None:
             continue
         in_tube[group] = True
+        filled_with[group] = group[0]
         fill, partners = made
         added_points.append(fill.points)
         n_points += len(fill.points)
@@ -336,7 +342,9 @@ def fill_holes(
     order = np.argsort(hole_face, kind="stable")
     out_v = np.concatenate([verts, *added_points])
     out_f = np.concatenate([tris, new_faces[order]]).astype(np.int64)
-    return HoleFillResult(out_v, out_f, hole_face[order], tuple(r for r in reports if r is not None))
+    return HoleFillResult(
+        out_v, out_f, hole_face[order], tuple(r for r in reports if r is not None), filled_with
+    )
 
 
 def _fill_small_batched(

@@ -177,3 +177,21 @@ def test_sliver_shell_a_few_float32_steps_thick_is_not_left_inside_out():
     volumes = shell_volumes(v, out, shell, n)
     assert volumes[1] >= 0
     np.testing.assert_array_equal(out[shell == 0], f[shell == 0])
+
+
+def test_repair_cylinder_missing_its_whole_curved_face_is_repaired_not_refused():
+    """Two caps only: the band between their loops lies on the cylinder through them, so
+    its area counts as given (it is far more than the caps' and would read as invented)."""
+    n, r, h = 48, 5.0, 30.0
+    phi = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    ring = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+    v = np.vstack([np.column_stack([ring, np.zeros(n)]), np.column_stack([ring, np.full(n, h)]),
+                   [[0, 0, 0], [0, 0, h]]])
+    j, jn = np.arange(n), (np.arange(n) + 1) % n
+    f = np.vstack([np.column_stack([np.full(n, 2 * n), jn, j]),  # bottom, facing -z
+                   np.column_stack([np.full(n, 2 * n + 1), n + j, n + jn])])  # top, facing +z
+    out = _repair(v, f)
+    prism = 0.5 * n * r**2 * np.sin(2 * np.pi / n) * h
+    assert out.report.status == "repaired", out.report.reason
+    _assert_solid(out, prism, rel=1e-3)
+    assert {hole.method for hole in out.report.holes} == {"dp_refined_cylinder"}

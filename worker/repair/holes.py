@@ -54,6 +54,10 @@ from worker.repair.surface_fit import SurfaceFit, axial_cut, fit_surface
 
 logger = logging.getLogger(__name__)
 
+# Methods of the patches that lie on a surface fitted through the loop itself: determined by
+# the input, not made up (the refusal of invented shells does not count them as added area).
+SURFACE_METHODS = ("dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder", "dp_refined_cone")
+
 # Edge ratio R of a triangle with a (near) zero-length edge; keeps F finite (§8's R).
 _MAX_EDGE_RATIO = 1e6
 # A surface fits a loop when every loop vertex is within this share of the loop's box diagonal,

@@ -25,7 +25,7 @@ from .borders import BorderLoops, find_border_loops
 from .cleanup import clean_soup
 from .epsilon import estimate_epsilon
 from .formats import read_mesh, write_mesh
-from .holes import HoleFillResult, fill_holes
+from .holes import SURFACE_METHODS, HoleFillResult, fill_holes
 from .match import match_border_portions
 from .nearby import default_radius, merge_nearby_border_vertices
 from .nonmanifold import SplitResult, split_nonmanifold
@@ -337,6 +337,7 @@ def repair_arrays(
     report.selection.faces_flipped = int(np.count_nonzero(flip_faces))
 
     n_input_faces = len(f)
+    on_surface = np.zeros(0, dtype=bool)  # added faces on a surface fitted through their loop
     with stages.stage("stitching"):
         if accepted:
             stitched = stitch_matches(v, f, accepted)
@@ -364,7 +365,7 @@ def repair_arrays(
                 v, f, tuple(loops), weights=params.hole_weights, max_dp_vertices=params.max_dp_hole_vertices,
                 fair_min_vertices=params.fair_hole_min_vertices,
             )
-            v, f, reports = _fan_conflicting_fills(v, filled, n_before_fill, tuple(loops))
+            v, f, reports, on_surface = _fan_conflicting_fills(v, filled, n_before_fill, tuple(loops))
             report.holes = reports
     report.table1.holes = len(report.holes)
     report.table1.hole_points = int(sum(h.vertices for h in report.holes))
@@ -373,7 +374,7 @@ def repair_arrays(
     with stages.stage("shells"):
         shells = orient_shells_outward(v, f)
         f = shells.faces
-        refusal = _refuse_shells_without_volume(v, f, shells, n_input_faces, report)
+        refusal = _refuse_shells_without_volume(v, f, shells, n_input_faces, report, on_surface)
         separated = separate_coincident_vertices(v, f)
         v = separated.vertices
         if separated.moved:
@@ -406,12 +407,14 @@ def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple
 
 
 def _refuse_shells_without_volume(
-    v: np.ndarray, f: np.ndarray, shells: ShellOrientation, n_input_faces: int, report: RepairReport
+    v: np.ndarray, f: np.ndarray, shells: ShellOrientation, n_input_faces: int, report: RepairReport,
+    on_surface: np.ndarray,
 ) -> str | None:
     """Refuse an input whose surface mostly bounds nothing: flat shells (a sheet closed by its
     own outline, a loose triangle and its back face) and shells that are mostly added
     triangles (unrelated pieces glued into a blob). Faces from ``n_input_faces`` on were
-    added by stitching or filling.
+    added by stitching or filling; those in ``on_surface`` (m,) lie on a surface fitted
+    through their loop (a CAD face the exporter dropped) and count as given, not added.
 
     An open surface that bounds a region once filled (a bowl, a scan with an open bottom)
     keeps its volume and is repaired. Flat shells beside a real solid are kept — no input
@@ -420,6 +423,8 @@ def _refuse_shells_without_volume(
     if shells.n_shells == 0:
         return "the input has no faces left after cleanup"
     added = np.arange(len(f)) >= n_input_faces
+    if len(on_surface):
+        added &= ~on_surface
     area = shells.face_area
     added_area = np.bincount(shells.shell[added], weights=area[added], minlength=shells.n_shells)
     input_area = shells.shell_area - added_area
@@ -524,24 +529,32 @@ def _bad_added_faces(faces: np.ndarray, n_fixed: int) -> np.ndarray:
 
 def _fan_conflicting_fills(
     v: np.ndarray, filled: HoleFillResult, n_before: int, loops: tuple[np.ndarray, ...]
-) -> tuple[np.ndarray, np.ndarray, list[HoleReport]]:
+) -> tuple[np.ndarray, np.ndarray, list[HoleReport], np.ndarray]:
     """Re-close, by a fan around a new centre vertex, every hole whose fill reuses an edge.
 
     A hole loop that winds around an existing edge (two of its vertices already joined
     outside the hole) has no triangulation free of that chord; a fan adds only spokes to a
-    new vertex, so each loop edge gets exactly one new face and no edge is reused.
+    new vertex, so each loop edge gets exactly one new face and no edge is reused. A fill
+    that closed several loops at once (a band, a planar face with holes) is re-fanned loop
+    by loop.
+
+    returns : vertices, faces, one report per loop, and (m,) bool: the faces of fills that lie on
+        a surface fitted through their loop (``holes.SURFACE_METHODS``)
     """
     faces, vertices = filled.faces, filled.vertices
+    hole_on_surface = np.array([r.method in SURFACE_METHODS for r in filled.reports] + [False])
+    on_surface = np.zeros(len(faces), dtype=bool)
+    on_surface[n_before:] = hole_on_surface[filled.hole_face]
     bad = _bad_added_faces(faces, n_before)
     reports = {r.id: r for r in filled.reports}
     redo = np.unique(filled.hole_face[bad])
     if len(redo) == 0:
-        return vertices, faces, list(filled.reports)
+        return vertices, faces, list(filled.reports), on_surface
     keep = np.ones(len(faces), dtype=bool)
     keep[n_before:] = ~np.isin(filled.hole_face, redo)
     new_vertices, new_faces = [vertices], [faces[keep]]
     n = len(vertices)
-    for hole in redo:
+    for hole in np.flatnonzero(np.isin(filled.filled_with, redo)):
         loop = loops[hole]
         centre = vertices[loop].mean(axis=0)
         fan = np.column_stack([np.roll(loop, -1), loop, np.full(len(loop), n)])
@@ -555,7 +568,9 @@ def _fan_conflicting_fills(
             "note": "every triangulation of this loop reuses an existing edge; closed by a fan "
                     "around a new centre vertex instead",
         })
-    return np.vstack(new_vertices), np.vstack(new_faces), [reports[k] for k in sorted(reports)]
+    faces_out = np.vstack(new_faces)
+    on_surface = np.concatenate([on_surface[keep], np.zeros(len(faces_out) - int(keep.sum()), dtype=bool)])
+    return np.vstack(new_vertices), faces_out, [reports[k] for k in sorted(reports)], on_surface
 
 
 def _drop_conflicting_faces(faces: np.ndarray, n_fixed: int) -> tuple[np.ndarray, int]:

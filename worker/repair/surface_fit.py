@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 SurfaceKind = str  # "plane" | "sphere" | "cylinder" | "cone"
 
@@ -263,7 +262,7 @@ def _fit_sphere(p: np.ndarray) -> SurfaceFit | None:
     def res(x):
         return np.linalg.norm(p - x[:3], axis=1) - x[3]
 
-    out = least_squares(res, np.concatenate([c, [np.sqrt(r2)]]), method="lm", max_nfev=_MAX_EVALUATIONS)
+    out = _least_squares(res, np.concatenate([c, [np.sqrt(r2)]]), method="lm", max_nfev=_MAX_EVALUATIONS)
     if not out.success or not _determined(out.jac):
         return None
     c, r = out.x[:3], abs(out.x[3])
@@ -293,7 +292,7 @@ def _fit_cylinder(p: np.ndarray) -> SurfaceFit | None:
 
         c0 = centre - (centre @ axis) * axis
         x0 = np.array([0.0, 0.0, c0 @ e[0], c0 @ e[1], radius])
-        out = least_squares(res, x0, jac=jac, method="lm", max_nfev=_MAX_EVALUATIONS)
+        out = _least_squares(res, x0, jac=jac, method="lm", max_nfev=_MAX_EVALUATIONS)
         if not out.success or not _determined(out.jac):
             continue
         x = out.x
@@ -328,7 +327,7 @@ def _fit_cone(p: np.ndarray) -> SurfaceFit | None:
             return np.column_stack([dr_da @ da[0], dr_da @ da[1], dr_do, -rho * sin - h * cos])
 
         x0 = np.concatenate([[0.0, 0.0], apex, [half_angle]])
-        out = least_squares(res, x0, jac=jac, method="lm", max_nfev=_MAX_EVALUATIONS)
+        out = _least_squares(res, x0, jac=jac, method="lm", max_nfev=_MAX_EVALUATIONS)
         if not out.success or not _determined(out.jac):
             continue
         x = out.x
@@ -518,3 +517,11 @@ def _to_world(fit: SurfaceFit, centre: np.ndarray, spread: float) -> SurfaceFit:
         fit.angle,
         spread * fit.residual,
     )
+
+
+def _least_squares(*args, **kwargs):  # type: ignore[no-untyped-def]
+    """scipy.optimize.least_squares, imported on first use: scipy.optimize costs ~0.1–0.2 s of
+    start-up for every repair, and only inputs with large holes fit surfaces."""
+    from scipy.optimize import least_squares
+
+    return least_squares(*args, **kwargs)

@@ -9,7 +9,8 @@ Two request shapes:
 
 Bytes are hashed (SHA-256) and counted on the way; passing the size limit stops the
 transfer, removes the partial file and answers 413. Disk writes and hashing run in worker
-threads, in blocks of about 1 MiB, so the event loop keeps serving other requests.
+threads, in blocks of about 1 MiB, so the event loop keeps serving other requests; the last
+block is written by :func:`finish_upload`, in the same thread hop that records the job.
 """
 
 from __future__ import annotations
@@ -42,11 +43,15 @@ _UNSAFE_FILENAME = re.compile(r"[\x00-\x1f\x7f]")
 
 @dataclass
 class ReceivedUpload:
+    """A body received to its end: all but its last block (``tail``) written to ``staged``.
+    :func:`finish_upload` writes the tail and frames the file (``format``)."""
+
     staged: StagedFile
-    format: MeshFormat
     content_type: str
     filename: str | None
     fields: dict[str, list[str]] = field(default_factory=dict)
+    tail: list[bytes] = field(default_factory=list)
+    format: MeshFormat | None = None
 
 
 def _media_type(header: str) -> str:
@@ -117,6 +122,12 @@ class _Flusher:
         if force:
             await self._settle()
 
+    async def settle_and_take(self) -> list[bytes]:
+        """Wait for the block in flight; hand over what is still pending (not written)."""
+        await self._settle()
+        block, self.pending, self.pending_size = self.pending, [], 0
+        return block
+
     async def abandon(self) -> None:
         """Wait for the write in flight (so the file can be removed safely)."""
         if self._in_flight is not None:
@@ -128,7 +139,6 @@ async def _receive_raw(request: Request, flusher: _Flusher) -> None:
     async for chunk in request.stream():
         flusher.add(chunk)
         await flusher.flush()
-    await flusher.flush(force=True)
 
 
 class _MultipartSink:
@@ -210,14 +220,15 @@ async def _receive_multipart(request: Request, flusher: _Flusher) -> _MultipartS
             raise Unprocessable(f"malformed multipart body: {exc}", code="invalid_request") from exc
         await flusher.flush()
     parser.finalize()
-    await flusher.flush(force=True)
     if not sink.seen_file:
         raise MissingFile("multipart upload without a 'file' part")
     return sink
 
 
 async def receive_upload(request: Request, blobs: BlobStore, limit: int) -> ReceivedUpload:
-    """Stream the body to staging and check its framing. The caller owns ``staged`` afterwards."""
+    """Stream the body to staging, all but its last block; the caller owns ``staged`` afterwards
+    and finishes it with :func:`finish_upload` (in a worker thread, with whatever else it does
+    there: one thread hop at the end of an upload, not two)."""
     media = check_request_shape(request, limit)
     staged = StagedFile(blobs.new_staging_file(), limit)
     flusher = _Flusher(staged)
@@ -229,16 +240,33 @@ async def receive_upload(request: Request, blobs: BlobStore, limit: int) -> Rece
         else:
             await _receive_raw(request, flusher)
             content_type, filename, fields = media, None, {}
-        staged.close()
-        if staged.size == 0:
-            raise EmptyUpload("the upload is empty")
-        if is_framed_binary_stl(staged.size, staged.head):
-            fmt = "stl"  # the common case needs no read of the file: no thread hop
-        else:
-            fmt = await to_thread.run_sync(check_framing, staged.path, staged.size, staged.head,
-                                           MEDIA_TYPES.get(content_type))
+        tail = await flusher.settle_and_take()
+        if staged.size + sum(map(len, tail)) > limit:
+            raise too_large(limit)
     except BaseException:
         await flusher.abandon()
         staged.discard()
         raise
-    return ReceivedUpload(staged, fmt, content_type, filename, fields)
+    return ReceivedUpload(staged, content_type, filename, fields, tail)
+
+
+def finish_upload(upload: ReceivedUpload) -> MeshFormat:
+    """Write the last block, close the file and check its framing (blocking: run it in a
+    worker thread). Raises the upload's 413 / 422 / 507; the caller discards ``staged``."""
+    staged = upload.staged
+    try:
+        if upload.tail and not staged.write(*upload.tail):
+            raise too_large(staged.limit)
+    except OSError as exc:
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise InsufficientStorage("no space left for uploads; retry later") from None
+        raise
+    upload.tail = []
+    staged.close()
+    if staged.size == 0:
+        raise EmptyUpload("the upload is empty")
+    if is_framed_binary_stl(staged.size, staged.head):
+        upload.format = "stl"  # the common case, without reading the file
+    else:
+        upload.format = check_framing(staged.path, staged.size, staged.head, MEDIA_TYPES.get(upload.content_type))
+    return upload.format

@@ -33,7 +33,7 @@ from ..errors import (
 from ..framing import MEDIA_TYPES
 from ..schemas import JobList, JobOptions, JobView
 from ..store import InvalidCursor, JobMode, JobRecord, JobStatus, NewJob
-from ..uploads import ReceivedUpload, receive_upload
+from ..uploads import ReceivedUpload, finish_upload, receive_upload
 
 log = logging.getLogger(__name__)
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
@@ -110,8 +110,7 @@ async def submit_job(
     upload = await receive_upload(request, services.blobs, settings.max_upload_bytes)
     try:
         options = _options(given, upload.fields)
-        rec, replayed = await to_thread.run_sync(_register, services, _new_job(services, owner, options, upload,
-                                                                               idempotency_key), upload)
+        rec, replayed = await to_thread.run_sync(_accept, services, owner, options, upload, idempotency_key)
     finally:
         upload.staged.discard()  # adopted (moved) when accepted; otherwise not wanted
     if replayed:
@@ -131,8 +130,17 @@ def _options(query: dict[str, Any], fields: dict[str, list[str]]) -> JobOptions:
         raise InvalidOption("; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())) from None
 
 
+def _accept(services: Services, owner: str, options: JobOptions, upload: ReceivedUpload,
+            key: str | None) -> tuple[JobRecord, bool]:
+    """The end of a submit, in one worker-thread hop: the upload's last block and framing, then
+    the record, the file moved into place and the id enqueued."""
+    finish_upload(upload)
+    return _register(services, _new_job(services, owner, options, upload, key), upload)
+
+
 def _new_job(services: Services, owner: str, options: JobOptions, upload: ReceivedUpload, key: str | None) -> NewJob:
     settings = services.settings
+    assert upload.format is not None, "finish_upload() first"
     client = options.model_dump(mode="json", exclude_defaults=True)
     fingerprint = hashlib.sha256(
         f"{upload.staged.sha256}|{json.dumps(client, sort_keys=True)}".encode()).hexdigest()

@@ -71,3 +71,16 @@ def test_face_shells_ignores_unreferenced_vertices():
     lone = np.vstack([[9.0, 9, 9], v])  # vertex 0 is used by no face
     n, shell = face_shells(f + 1, len(lone))
     assert n == 1 and (shell == 0).all()
+
+
+def test_face_volumes_areas_match_the_row_wise_formulas():
+    from worker.repair.shells import face_areas, face_volumes_areas
+
+    m = trimesh.creation.icosphere(subdivisions=3)
+    v = np.asarray(m.vertices) * 7.0 + [3.0, -2.0, 11.0]
+    f = np.asarray(m.faces, dtype=np.int64)
+    six, area = face_volumes_areas(v, f)
+    a, b, c = (v[f[:, k]] for k in range(3))
+    np.testing.assert_allclose(six, np.einsum("ij,ij->i", a, np.cross(b, c)), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(area, face_areas(v, f), rtol=1e-12)
+    assert abs(six.sum() / 6.0 - m.volume * 343.0) < 1e-6 * m.volume * 343.0

@@ -92,13 +92,18 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
     """
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    records = np.zeros(len(faces), _RECORD)
+    records = np.empty(len(faces), _RECORD)
+    records["attr"] = 0
     with np.errstate(over="ignore"):
-        corners = vertices.astype(np.float32)[faces]
-    records["vertices"] = corners
-    c64 = corners.astype(np.float64)
-    normal = np.cross(c64[:, 1] - c64[:, 0], c64[:, 2] - c64[:, 0])
-    length = np.linalg.norm(normal, axis=1)
+        v32 = vertices.astype(np.float32)
+    records["vertices"] = v32[faces]
+    # normals in float64 from the float32 corners, column by column
+    columns = v32.T.astype(np.float64)
+    a, b, c = ([np.take(columns[j], faces[:, k]) for j in range(3)] for k in range(3))
+    u = [b[j] - a[j] for j in range(3)]
+    w = [c[j] - a[j] for j in range(3)]
+    normal = np.stack([u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]], axis=1)
+    length = np.sqrt(np.einsum("ij,ij->i", normal, normal))
     np.divide(normal, length[:, None], out=normal, where=length[:, None] > 0)
     normal[length == 0] = 0.0
     records["normal"] = normal

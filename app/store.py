@@ -153,8 +153,9 @@ class JobStore(Protocol):
 
     def count_by_status(self) -> dict[str, int]: ...
 
-    def count_queued(self) -> int:
-        """Jobs waiting to run (an indexed count: cheap however many finished jobs there are)."""
+    def count_queued(self, *, on_loop: bool = False) -> int:
+        """Jobs waiting to run (an indexed count: cheap however many finished jobs there are).
+        ``on_loop``: called on the event loop thread (see ``SqlJobStore.inline_reads``)."""
 
     def claim(self, job_id: str, *, worker: str, lease_s: float) -> JobRecord | None:
         """queued → running with a fresh lease token and attempts + 1; None if not queued."""
@@ -265,10 +266,16 @@ class SqlJobStore:
         self.schema = None if is_sqlite else schema
         if is_sqlite:
             self.engine: Engine = sa.create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
-            event.listen(self.engine, "connect", _sqlite_on_connect)
-            event.listen(self.engine, "begin", _sqlite_on_begin)
+            # The event loop's own connection for inline reads: never waits for the pool that
+            # the worker threads share.
+            self._loop_engine = sa.create_engine(url, poolclass=sa.pool.SingletonThreadPool,
+                                                 connect_args={"check_same_thread": False, "timeout": 30})
+            for engine in (self.engine, self._loop_engine):
+                event.listen(engine, "connect", _sqlite_on_connect)
+                event.listen(engine, "begin", _sqlite_on_begin)
         else:
             self.engine = sa.create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
+            self._loop_engine = self.engine
         self._write_lock = threading.Lock() if is_sqlite else None
         # SQLite in WAL mode: a read is local and never waits for a writer, so a short one can
         # run on the event loop (a thread hop costs more than the query under load).
@@ -278,6 +285,7 @@ class SqlJobStore:
 
     def dispose(self) -> None:
         self.engine.dispose()
+        self._loop_engine.dispose()
 
     @contextmanager
     def _tx(self) -> Iterator[Connection]:
@@ -293,10 +301,10 @@ class SqlJobStore:
             yield conn
 
     @contextmanager
-    def _read(self) -> Iterator[Connection]:
+    def _read(self, engine: Engine | None = None) -> Iterator[Connection]:
         """A read-only transaction: on SQLite a deferred BEGIN, which in WAL mode neither waits
         for writers nor holds them up."""
-        with self.engine.connect() as conn:
+        with (engine or self.engine).connect() as conn:
             conn.execution_options(printprep_read_only=True)
             with conn.begin():
                 yield conn
@@ -396,9 +404,9 @@ class SqlJobStore:
         counts.update({status: int(n) for status, n in rows})
         return counts
 
-    def count_queued(self) -> int:
+    def count_queued(self, *, on_loop: bool = False) -> int:
         j = self.jobs
-        with self._read() as conn:
+        with self._read(self._loop_engine if on_loop else None) as conn:
             return int(conn.execute(sa.select(sa.func.count()).select_from(j).where(j.c.status == "queued")).scalar_one())
 
     # --- worker side --------------------------------------------------------------------------

@@ -98,7 +98,7 @@ async def submit_job(
     settings, store = services.settings, services.store
     # Before a byte of the body is read. On SQLite inline: ~0.3 ms of indexed count, where the
     # thread hop took 3.5 ms (p50) to 20–30 ms (p99) with four 10 MB uploads streaming.
-    queued = store.count_queued() if store.inline_reads else await to_thread.run_sync(store.count_queued)
+    queued = store.count_queued(on_loop=True) if store.inline_reads else await to_thread.run_sync(store.count_queued)
     if queued >= settings.max_queue_depth:
         raise QueueFull(f"{queued} jobs are waiting (limit {settings.max_queue_depth}); retry later",
                         headers={"Retry-After": str(settings.queue_full_retry_after_s)})

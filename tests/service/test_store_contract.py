@@ -228,3 +228,20 @@ def test_sqlite_writers_in_one_process_take_turns(tmp_path):
     assert not errors and store.counters() == {("n_total", ""): 80.0}
     assert store.count_by_status()["queued"] == 80
     store.dispose()
+
+
+def test_sqlite_event_loop_count_does_not_wait_for_the_thread_pool(tmp_path):
+    """The inline depth check has its own connection: worker threads holding every pooled one
+    (a burst of requests) do not stall the event loop."""
+    store = open_store(Settings(data_dir=tmp_path))
+    store.create_schema()
+    store.create(new_job())
+    held = [store.engine.connect() for _ in range(store.engine.pool.size() + store.engine.pool._max_overflow)]
+    try:
+        started = time.monotonic()
+        assert store.count_queued(on_loop=True) == 1
+        assert time.monotonic() - started < 1.0  # the shared pool would wait 30 s for a connection
+    finally:
+        for conn in held:
+            conn.close()
+        store.dispose()

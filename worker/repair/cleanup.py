@@ -60,8 +60,7 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
 
     alive = np.flatnonzero(~(repeated | zero_area))
     fa = f[alive]
-    inverse, first = group_identical_rows(np.sort(fa, axis=1))
-    rep = first[inverse]
+    rep = _first_with_same_vertices(fa)
     is_dup = rep != np.arange(len(fa))
     reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum())
 
@@ -109,6 +108,23 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
         if count
     ]
     return CleanResult(vertices=v_out, faces=f_out, face_index=face_index, report=report, removed=removed)
+
+
+def _first_with_same_vertices(f: np.ndarray) -> np.ndarray:
+    """(m,) int64: for each face, the first face on the same three vertices (itself if none).
+
+    Most meshes have no duplicate at all: one value sort of the packed vertex triples shows
+    it, and only otherwise are the faces grouped.
+    """
+    s = np.sort(f, axis=1)
+    bits = max(int(s.max()).bit_length(), 1) if len(s) else 1
+    if 3 * bits <= 63:
+        key = (s[:, 0] << (2 * bits)) | (s[:, 1] << bits) | s[:, 2]
+        key.sort()
+        if not np.any(key[1:] == key[:-1]):
+            return np.arange(len(f), dtype=np.int64)
+    inverse, first = group_identical_rows(s)
+    return first[inverse]
 
 
 def _orientation(f: np.ndarray) -> np.ndarray:

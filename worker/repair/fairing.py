@@ -24,6 +24,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import MatrixRankWarning, spsolve
 
+from .topology import sorted_contains
+
 _KEY = np.int64(1) << np.int64(31)  # undirected edge key a·_KEY + b (a < b)
 _ALPHA = np.sqrt(2.0)  # Liepa's density factor
 # Expected new vertices per (area / σ²) of a flat patch refined with α = √2 (measured on discs).
@@ -149,13 +151,6 @@ def _twins(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return twin, sorted_key
 
 
-def _contains(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    if len(sorted_keys) == 0:
-        return np.zeros(len(keys), dtype=bool)
-    j = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
-    return sorted_keys[j] == keys
-
-
 def _retwin(tris: np.ndarray, twin: np.ndarray, inner: np.ndarray, outer: np.ndarray) -> None:
     """Re-pair half-edges ``inner`` (of changed faces) among themselves and ``outer`` (their
     old partners outside the changed faces), in place."""
@@ -217,7 +212,7 @@ def _relax(
         )
         sel = np.nonzero(ok)[0]
         new = new_key[sel]
-        sel = sel[~(_contains(known, new) | _contains(created, new))]
+        sel = sel[~(sorted_contains(known, new) | sorted_contains(created, new))]
         if len(sel) == 0:
             break
         # one swap per face and pass: take swaps by decreasing excess, skipping faces taken

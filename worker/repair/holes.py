@@ -51,6 +51,7 @@ from worker.repair.errors import InvalidMeshError
 from worker.repair.fairing import fair_vertices, refine_patch
 from worker.repair.report import HoleReport
 from worker.repair.surface_fit import SurfaceFit, axial_cut, fit_surface
+from worker.repair.topology import sorted_contains
 
 logger = logging.getLogger(__name__)
 
@@ -457,10 +458,7 @@ class _MeshEdges:
 
     def has_edge(self, keys: np.ndarray) -> np.ndarray:
         """Whether each undirected key a·nv + b (a < b) is an input edge around the loops."""
-        if len(self.edge_keys) == 0:
-            return np.zeros(keys.shape, dtype=bool)
-        j = np.minimum(np.searchsorted(self.edge_keys, keys), len(self.edge_keys) - 1)
-        return self.edge_keys[j] == keys
+        return sorted_contains(self.edge_keys, keys)
 
     def add(self, fill_faces: np.ndarray) -> None:
         e = fill_faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)

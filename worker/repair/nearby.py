@@ -22,6 +22,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .topology import sorted_contains
+
 # Default radius: this fraction of the bounding-box diagonal, and at most this share of s.
 RADIUS_DIAGONAL_FRACTION = 1e-4
 RADIUS_MAX_STEPS = 0.25
@@ -105,11 +107,9 @@ def _joins_border_edges(rep: np.ndarray, tail: np.ndarray, head: np.ndarray) -> 
     a, b = rep[tail], rep[head]
     forward = a * n + b
     backward = b * n + a
-    known = np.sort(forward)
-    k = np.minimum(np.searchsorted(known, backward), len(known) - 1)
     # before any merge a border edge has no reverse twin among the border edges (the edge
     # would have two faces), so every twin found here was made by the merge
-    closed = (known[k] == backward) & (a != b)
+    closed = sorted_contains(np.sort(forward), backward) & (a != b)
     out = np.zeros(n, dtype=bool)
     out[tail[closed]] = True
     out[head[closed]] = True
@@ -123,9 +123,7 @@ def _joined_by_an_edge(faces: np.ndarray, pairs: np.ndarray, n: int) -> np.ndarr
     near = faces[touched[faces].any(axis=1)]  # an edge between two pair vertices is in one of these
     a, b = near.ravel(), np.roll(near, -1, axis=1).ravel()
     edges = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
-    query = np.minimum(pairs[:, 0], pairs[:, 1]) * n + np.maximum(pairs[:, 0], pairs[:, 1])
-    k = np.minimum(np.searchsorted(edges, query), len(edges) - 1)
-    return np.asarray(edges[k] == query)
+    return sorted_contains(edges, np.minimum(pairs[:, 0], pairs[:, 1]) * n + np.maximum(pairs[:, 0], pairs[:, 1]))
 
 
 def _collapsed_faces(f: np.ndarray) -> np.ndarray:

@@ -25,6 +25,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .topology import sorted_contains
+
 
 class _Stitchable:
     """What stitching needs of a match (``match.Match`` satisfies it)."""
@@ -71,7 +73,7 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
         on_chain[np.asarray(m.chain_a, dtype=np.int64)] = True
         on_chain[np.asarray(m.chain_b, dtype=np.int64)] = True
     near = on_chain[faces].any(axis=1) if len(faces) else np.zeros(0, dtype=bool)
-    existing = np.sort(_edge_codes(faces[near], nv))  # sorted is enough for _contains
+    existing = np.sort(_edge_codes(faces[near], nv))  # sorted is enough for sorted_contains
 
     tris: list[np.ndarray] = []
     owner: list[np.ndarray] = []
@@ -99,7 +101,7 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
     degenerate = (new[:, 0] == new[:, 1]) | (new[:, 1] == new[:, 2]) | (new[:, 0] == new[:, 2])
     new, own = new[~degenerate], own[~degenerate]
     codes = _edge_codes(new, nv).reshape(3, -1).T  # (t, 3) directed edge codes per triangle
-    clash = _contains(existing, codes).any(axis=1)
+    clash = sorted_contains(existing, codes).any(axis=1)
     keep = np.logical_not(clash)
     # a directed edge may be used once among the kept new triangles: first one wins
     kc = codes[keep].ravel()
@@ -173,22 +175,14 @@ def _edge_codes(faces: np.ndarray, nv: int) -> np.ndarray:
     return u * nv + v
 
 
-def _contains(sorted_codes: np.ndarray, codes: np.ndarray) -> np.ndarray:
-    """Membership of ``codes`` (any shape) in the sorted array ``sorted_codes``."""
-    if len(sorted_codes) == 0:
-        return np.zeros(codes.shape, dtype=bool)
-    k = np.searchsorted(sorted_codes, codes)
-    return sorted_codes[np.minimum(k, len(sorted_codes) - 1)] == codes
-
-
 def _direction(a: np.ndarray, b: np.ndarray, existing: np.ndarray, nv: int) -> int:
     """+1 when chain a runs along its border edges (and b against), −1 the other way round,
     0 when the faces do not say so consistently."""
     def votes(c: np.ndarray) -> tuple[int, int]:
         if len(c) < 2:
             return 0, 0
-        fwd = _contains(existing, c[:-1] * nv + c[1:])
-        bwd = _contains(existing, c[1:] * nv + c[:-1])
+        fwd = sorted_contains(existing, c[:-1] * nv + c[1:])
+        bwd = sorted_contains(existing, c[1:] * nv + c[:-1])
         return int((fwd & ~bwd).sum()), int((bwd & ~fwd).sum())
 
     fa, ba = votes(a)

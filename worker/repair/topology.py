@@ -124,6 +124,14 @@ def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
     return EdgeAdjacency(edges, edge_index, count, twin, pairs, consistent)
 
 
+def sorted_contains(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """Membership of ``keys`` (any shape) in the sorted array ``sorted_keys`` (repeats allowed)."""
+    if len(sorted_keys) == 0:
+        return np.zeros(np.shape(keys), dtype=bool)
+    k = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
+    return np.asarray(sorted_keys[k] == keys)
+
+
 def _index_dtype(n: int) -> type:
     return np.int32 if n < 2**31 - 1 else np.int64
 

@@ -269,18 +269,24 @@ def _fit_sphere(p: np.ndarray) -> SurfaceFit | None:
     return _surface("sphere", c, np.array([0.0, 0.0, 1.0]), r, 0.0, p)
 
 
+def _axial(p: np.ndarray, axis: np.ndarray, e: np.ndarray, tilt: np.ndarray, origin: np.ndarray) -> tuple:
+    """Points ``p`` against the axis ``axis`` tilted by ``tilt`` in the frame ``e``, through
+    ``origin``: (axis a, ∂a/∂tilt, p - origin, height along a, unit radial direction, radius)."""
+    a, da = _tilted(axis, e, tilt)
+    d = p - origin
+    h = d @ a
+    radial = d - np.outer(h, a)
+    rho = np.linalg.norm(radial, axis=1)
+    return a, da, d, h, radial / np.maximum(rho, 1e-300)[:, None], rho
+
+
 def _fit_cylinder(p: np.ndarray) -> SurfaceFit | None:
     best: SurfaceFit | None = None
     for axis, centre, radius in _circle_starts(p):
         e = _frame(axis)
 
         def parts(x, axis=axis, e=e):
-            a, da = _tilted(axis, e, x[:2])
-            d = p - (x[2] * e[0] + x[3] * e[1])
-            h = d @ a
-            radial = d - np.outer(h, a)
-            rho = np.linalg.norm(radial, axis=1)
-            return a, da, d, h, radial / np.maximum(rho, 1e-300)[:, None], rho
+            return _axial(p, axis, e, x[:2], x[2] * e[0] + x[3] * e[1])
 
         def res(x):
             return parts(x)[5] - x[4]
@@ -308,12 +314,7 @@ def _fit_cone(p: np.ndarray) -> SurfaceFit | None:
         e = _frame(axis)
 
         def parts(x, axis=axis, e=e):
-            a, da = _tilted(axis, e, x[:2])
-            d = p - x[2:5]
-            h = d @ a
-            radial = d - np.outer(h, a)
-            rho = np.linalg.norm(radial, axis=1)
-            return a, da, d, h, radial / np.maximum(rho, 1e-300)[:, None], rho
+            return _axial(p, axis, e, x[:2], x[2:5])
 
         def res(x):
             _, _, _, h, _, rho = parts(x)

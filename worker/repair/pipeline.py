@@ -52,7 +52,6 @@ from .shells import (
     face_shells,
     orient_shells_outward,
     shell_areas,
-    shell_volumes,
 )
 from .stitch import stitch_matches
 from .topology import EdgeAdjacency, edge_face_adjacency
@@ -181,9 +180,11 @@ def _detect(
         report.removed.extend(clean.removed)
     with stages.stage("topology"):
         topo = _topology(clean.vertices, clean.faces)
-        merged = _merge_nearby(topo, params, report)
+        lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
+        merged = _merge_nearby(topo, lengths.discretization, params, report)
         if merged is not None:
             topo = _topology(*_drop_unreferenced(topo.split.vertices, merged))
+            lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
     split, oriented, borders, adjacency = topo.split, topo.oriented, topo.borders, topo.adjacency
     v, f = split.vertices, oriented.faces
     loops = tuple(borders.loops)
@@ -204,7 +205,6 @@ def _detect(
     candidates: tuple = ()
     accepted = np.zeros(0, dtype=bool)
     flip = np.zeros(oriented.n_components, dtype=bool)
-    lengths = _lengths(v, loops, params)
     report.parameters.update(lengths.parameters)
     if loops:
         with stages.stage("matching"):
@@ -252,13 +252,15 @@ def _topology(vertices: np.ndarray, faces: np.ndarray) -> _Topology:
     return _Topology(split, oriented, borders, adjacency, n_edges)
 
 
-def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...], params: RepairParams) -> ResolvedLengths:
+def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
     border_length = float(sum(_loop_length(v, loop) for loop in loops))
     extent = (v.max(axis=0) - v.min(axis=0)) if len(v) else np.zeros(3)
     return resolve_lengths(params, extent, border_length)
 
 
-def _merge_nearby(topo: _Topology, params: RepairParams, report: RepairReport) -> np.ndarray | None:
+def _merge_nearby(
+    topo: _Topology, discretization: float, params: RepairParams, report: RepairReport
+) -> np.ndarray | None:
     """Merge near-duplicate border vertices (nearby.py): the new faces, or None if none merged.
 
     A merge makes no face degenerate or duplicate (it only joins border edges), so the faces
@@ -271,7 +273,7 @@ def _merge_nearby(topo: _Topology, params: RepairParams, report: RepairReport) -
         radius, source, note = params.nearby_radius, "user", None
     else:
         diagonal = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
-        radius = default_radius(diagonal, _lengths(v, loops, params).discretization)
+        radius = default_radius(diagonal, discretization)
         source, note = "default", "1e-4 × bounding-box diagonal, at most s/4"
     report.parameters["nearby_radius"] = ParameterValue(value=radius, source=source, note=note)
     nearby = merge_nearby_border_vertices(v, topo.oriented.faces, loops, radius)
@@ -449,8 +451,7 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """Give flat shells a volume that is not negative when summed as written in float32.
 
     A flat shell (a stray facet and its back face, or a sliver a few float32 steps thick)
-    has volume 0 up to rounding, and a
-    negative sign would read as an inside-out solid. Reversing the shell fixes a thin
+    has volume 0 up to rounding, and a negative sign would read as an inside-out solid. Reversing the shell fixes a thin
     sliver, not a facet and its twin (they swap roles): there the rounding depends on each
     face's first vertex, so faces are rotated to start at their smallest vertex id (a facet
     and its twin then cancel exactly), or else by one or two places, reversed or not,
@@ -465,30 +466,31 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     rows = np.arange(len(f))[:, None]
     canonical = f[rows, (start[:, None] + np.arange(3)) % 3]
     out = f.copy()
-    volume = np.abs(shell_volumes(v, f, shell, n))
+    whole, per_face = _shell_volume_sums(v, f, shell, n)
+    volume = np.abs(whole)
     # rounding each corner to float32 moves it up to |x|·eps/2: a shell thinner than a few
     # such steps has a volume whose sign is rounding noise, whatever its shape
     noise = FLOAT32_NOISE_STEPS * area * float(np.abs(v).max()) * float(np.finfo(np.float32).eps)
     flat = (volume < MIN_SHELL_COMPACTNESS * area**1.5) | (volume < noise)
-    pending = flat & ~_volume_sign_ok(v, f, shell, n)
+    pending = flat & ~((whole >= 0) & (per_face >= 0))
     rotations = [np.roll(canonical, -shift, axis=1) for shift in range(3)]
     trials = [f[:, ::-1], *rotations, *(r[:, ::-1] for r in rotations)]
     for trial in trials:
         if not np.any(pending):
             break
-        ok = pending & _volume_sign_ok(v, trial, shell, n)
+        whole, per_face = _shell_volume_sums(v, trial, shell, n)
+        ok = pending & (whole >= 0) & (per_face >= 0)
         out[ok[shell]] = trial[ok[shell]]
         pending &= ~ok
     return out
 
 
-def _volume_sign_ok(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
-    """(n,) bool: each shell's signed volume is ≥ 0 summed either way (see above)."""
+def _shell_volume_sums(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each shell's signed volume summed both ways (see above), row-wise as readers do:
+    (Σ(a·(b×c))/6, Σ(a·(b×c)/6)), (n,) each."""
     a, b, c = (v[f[:, k]] for k in range(3))
     six = np.einsum("ij,ij->i", a, np.cross(b, c))
-    whole = np.bincount(shell, weights=six, minlength=n) / 6.0
-    per_face = np.bincount(shell, weights=six / 6.0, minlength=n)
-    return (whole >= 0) & (per_face >= 0)
+    return np.bincount(shell, weights=six, minlength=n) / 6.0, np.bincount(shell, weights=six / 6.0, minlength=n)
 
 
 def _key_counts(keys: np.ndarray) -> np.ndarray:

@@ -65,14 +65,10 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
     reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum())
 
     face_index = alive[~is_dup]
-    kept = f[face_index]
-    used = np.zeros(len(v), bool)
-    used[kept.reshape(-1)] = True
-    remap = np.cumsum(used) - 1
-    v_out, f_out = v[used], remap[kept]
+    v_out, f_out = drop_unreferenced(v, f[face_index])
 
     n_repeated, n_zero, n_dup = int(repeated.sum()), int(zero_area.sum()), int(is_dup.sum())
-    n_unused = weld.n_unreferenced + int((~used).sum())
+    n_unused = weld.n_unreferenced + len(v) - len(v_out)
     report = CleanupReport(
         vertices_in=len(weld.inverse),
         vertices_welded=weld.n_welded,
@@ -108,6 +104,13 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
         if count
     ]
     return CleanResult(vertices=v_out, faces=f_out, face_index=face_index, report=report, removed=removed)
+
+
+def drop_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices some face uses, in order, and the faces renumbered to them."""
+    used = np.zeros(len(vertices), bool)
+    used[faces.reshape(-1)] = True
+    return vertices[used], (np.cumsum(used) - 1)[faces]
 
 
 def _first_with_same_vertices(f: np.ndarray) -> np.ndarray:

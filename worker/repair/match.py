@@ -752,7 +752,7 @@ class _Runs:
                                                      (B, lb[r], vb0[r], vb1[r], tb0[r], tb1[r], whole_b[r])):
                 n_l = len(loop)
                 m = (int(v1) - int(v0)) % n_l
-                if whole or _wraps(fp, int(lid), float(t0), float(t1), m):
+                if whole or _wraps(fp, int(lid), n_l, float(t0), float(t1), m):
                     m = n_l  # the whole loop: its end vertex is (next to) its start
                 start, count = int(v0), m + 1
                 if count == 1:
@@ -822,16 +822,15 @@ def _claim_loop_edges(spans: list[_Span], loop_a: list[int], loop_b: list[int], 
             sp.b_start, sp.b_count = new[1][1], new[1][2] + 1
 
 
-def _wraps(fp: Footprints, lid: int, t0: float, t1: float, m: int) -> bool:
-    """Does the arc [t0, t1] of loop lid span nearly all of it while its end vertices are
-    only m steps apart (the nearest vertex to t1 came round to, or before, the start)?"""
+def _wraps(fp: Footprints, lid: int, n_l: int, t0: float, t1: float, m: int) -> bool:
+    """Does the arc [t0, t1] of loop lid (n_l vertices) span nearly all of it while its end
+    vertices are only m steps apart (the nearest vertex to t1 came round to, or before, the start)?"""
     per = float(fp.perimeter[lid])
     if per <= 0:
         return False
     if t1 - t0 >= per:
         return True
     vs = int(fp.vertex_start[lid])
-    n_l = int((fp.vertex_start[lid + 1] if lid + 1 < len(fp.vertex_start) else len(fp.vertex_arc)) - vs)
     inside = int(np.count_nonzero(np.mod(fp.vertex_arc[vs:vs + n_l] - t0, per) <= t1 - t0))
     return inside > n_l // 2 and m < inside - n_l // 2
 

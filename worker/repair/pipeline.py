@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .borders import BorderLoops, find_border_loops
-from .cleanup import clean_soup
+from .cleanup import clean_soup, drop_unreferenced
 from .epsilon import estimate_epsilon
 from .formats import read_mesh, write_mesh
 from .holes import SURFACE_METHODS, HoleFillResult, fill_holes
@@ -183,7 +183,7 @@ def _detect(
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         merged = _merge_nearby(topo, lengths.discretization, params, report)
         if merged is not None:
-            topo = _topology(*_drop_unreferenced(topo.split.vertices, merged))
+            topo = _topology(*drop_unreferenced(topo.split.vertices, merged))
             lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
     split, oriented, borders, adjacency = topo.split, topo.oriented, topo.borders, topo.adjacency
     v, f = split.vertices, oriented.faces
@@ -285,12 +285,6 @@ def _merge_nearby(
                "into it where that joins the two sides of a slit into one edge: copies of one vertex",
     ))
     return nearby.faces
-
-
-def _drop_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    used = np.zeros(len(vertices), dtype=bool)
-    used[faces.ravel()] = True
-    return vertices[used], (np.cumsum(used) - 1)[faces]
 
 
 def _epsilon(v: np.ndarray, f: np.ndarray, borders: BorderLoops, params: RepairParams, s: float) -> EpsilonEstimate:

@@ -33,6 +33,14 @@ def new_job(owner: str = "", key: str | None = None, fingerprint: str = "f1", **
     return NewJob(**values)  # type: ignore[arg-type]
 
 
+def _run_in_threads(target, count: int) -> None:
+    threads = [threading.Thread(target=target) for _ in range(count)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+
+
 def test_create_then_get_roundtrips_every_field(store):
     rec, created = store.create(new_job(callback_url="http://example.test/hook"))
     assert created
@@ -96,11 +104,7 @@ def test_claim_is_exclusive_under_concurrency(store):
         if (got := store.claim(rec.id, worker="w", lease_s=30)) is not None:
             wins.append(got)
 
-    threads = [threading.Thread(target=claim) for _ in range(8)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    _run_in_threads(claim, 8)
     assert len(wins) == 1
     got = store.get(rec.id)
     assert (got.status, got.attempts, got.lease_owner) == ("running", 1, "w")
@@ -220,11 +224,7 @@ def test_sqlite_writers_in_one_process_take_turns(tmp_path):
         except BaseException as exc:  # noqa: BLE001
             errors.append(exc)
 
-    threads = [threading.Thread(target=write) for _ in range(8)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    _run_in_threads(write, 8)
     assert not errors and store.counters() == {("n_total", ""): 80.0}
     assert store.count_by_status()["queued"] == 80
     store.dispose()

@@ -1420,8 +1420,13 @@ components:
           title: Size
           description: Bytes.
         sha256:
-          type: string
+          anyOf:
+          - type: string
+          - type: 'null'
           title: Sha256
+          description: SHA-256 of the upload, hex. Computed by the worker when it takes the job, so null
+            while the job is queued (and on a job canceled before it ran), unless the submit carried an
+            Idempotency-Key.
         content_type:
           type: string
           title: Content Type

@@ -23,10 +23,11 @@ from pathlib import Path
 
 
 class BlobStore:
-    def __init__(self, root: Path):
+    def __init__(self, root: Path, write_through: bool = True):
         self.root = Path(root).resolve()
         self.staging = self.root / "staging"
         self.jobs = self.root / "jobs"
+        self.write_through = write_through
 
     def ensure(self) -> None:
         self.staging.mkdir(parents=True, exist_ok=True)
@@ -49,6 +50,10 @@ class BlobStore:
 
     def new_staging_file(self) -> Path:
         return self.staging / f"{uuid.uuid4()}.part"
+
+    def stage(self, limit: int, *, hashing: bool = True) -> StagedFile:
+        """A new upload in staging, written through to disk unless the store says otherwise."""
+        return StagedFile(self.new_staging_file(), limit, write_through=self.write_through, hashing=hashing)
 
     def adopt_upload(self, staged: Path, job_id: str, ext: str) -> Path:
         """Move a staged upload into its job's directory."""
@@ -83,18 +88,32 @@ class BlobStore:
 
 
 _IOV_MAX = 1024  # buffers per writev(2) call (Linux's IOV_MAX)
+_fadvise = getattr(os, "posix_fadvise", None)  # not on macOS
+_fdatasync = getattr(os, "fdatasync", os.fsync)
 
 
 class StagedFile:
-    """An upload being written: counts bytes, hashes them, stops at ``limit``."""
+    """An upload being written: counts bytes, hashes them (unless not ``hashing``), stops at ``limit``.
 
-    def __init__(self, path: Path, limit: int):
+    ``write_through``: each block's writeback starts as soon as it is written, the blocks
+    already on disk leave the page cache, and :meth:`close` returns once the whole file is on
+    disk (``fdatasync``). An accepted upload is then durable before its 202, and a stream of
+    uploads reuses a few MiB of cache pages instead of taking fresh ones for every byte; the
+    worker reads the file once, later, possibly on another host of a shared volume, so the
+    cache was of little use to it. On the 2-vCPU development VM, whose memory the hypervisor
+    backs on first touch, a 10 MB write into fresh cache pages cost ~32 ms of CPU and one
+    written through ~2.5 ms (``bench/README.md``, "Service benchmark").
+    """
+
+    def __init__(self, path: Path, limit: int, write_through: bool = False, hashing: bool = True):
         self.path = path
         self.limit = limit
         self.size = 0
         self.head = b""  # the first bytes, for sniffing
-        self._sha = hashlib.sha256()
+        self.write_through = write_through
+        self._sha = hashlib.sha256() if hashing else None
         self._fh = open(path, "wb", buffering=0)  # noqa: SIM115  (closed in close())
+        self._cached_from = 0  # with write_through: bytes before this have left the page cache
 
     def write(self, *chunks: bytes) -> bool:
         """Append the chunks (one gathered write, no copy); False, nothing written, past the limit."""
@@ -104,7 +123,8 @@ class StagedFile:
         for chunk in chunks:
             if len(self.head) < 4096:
                 self.head += chunk[: 4096 - len(self.head)]
-            self._sha.update(chunk)
+            if self._sha is not None:
+                self._sha.update(chunk)
         fd = self._fh.fileno()
         for i in range(0, len(chunks), _IOV_MAX):
             group = chunks[i:i + _IOV_MAX]
@@ -113,17 +133,40 @@ class StagedFile:
                 rest = memoryview(b"".join(group))[done:]
                 while rest:
                     rest = rest[os.write(fd, rest):]
+        if self.write_through and _fadvise is not None:
+            # DONTNEED starts writeback of the dirty range and drops the pages already clean:
+            # the previous block's (its writeback began one call ago) and any before it.
+            _fadvise(fd, self._cached_from, self.size + size - self._cached_from, os.POSIX_FADV_DONTNEED)
+            self._cached_from = self.size
         self.size += size
         return True
 
     @property
-    def sha256(self) -> str:
-        return self._sha.hexdigest()
+    def sha256(self) -> str | None:
+        """Hex digest of the bytes so far; None when not hashing."""
+        return self._sha.hexdigest() if self._sha is not None else None
 
     def close(self) -> None:
-        if not self._fh.closed:
-            self._fh.close()
+        """Close the file; with ``write_through``, once its bytes are on disk and out of the cache."""
+        if self._fh.closed:
+            return
+        if self.write_through:
+            fd = self._fh.fileno()
+            _fdatasync(fd)
+            if _fadvise is not None:
+                _fadvise(fd, 0, 0, os.POSIX_FADV_DONTNEED)
+        self._fh.close()
 
     def discard(self) -> None:
-        self.close()
+        """Close without waiting for the disk, and remove the file."""
+        self._fh.close()
         self.path.unlink(missing_ok=True)
+
+
+def file_sha256(path: Path | str, block: int = 1024 * 1024) -> str:
+    """SHA-256 of a file, read in blocks."""
+    sha = hashlib.sha256()
+    with open(path, "rb", buffering=0) as fh:
+        while chunk := fh.read(block):
+            sha.update(chunk)
+    return sha.hexdigest()

@@ -32,7 +32,7 @@ DESCRIPTION = (
 
 
 def create_services(settings: Settings) -> Services:
-    blobs = BlobStore(settings.data_dir)
+    blobs = BlobStore(settings.data_dir, write_through=settings.upload_write_through)
     blobs.ensure()
     blobs.clean_staging()
     store = open_store(settings)

@@ -43,7 +43,9 @@ class JobOptions(BaseModel):
 class UploadView(BaseModel):
     filename: str | None = Field(description="As the client named it (informational only).")
     size: int = Field(description="Bytes.")
-    sha256: str
+    sha256: str | None = Field(description="SHA-256 of the upload, hex. Computed by the worker when it takes "
+                               "the job, so null while the job is queued (and on a job canceled before it ran), "
+                               "unless the submit carried an Idempotency-Key.")
     content_type: str
     format: str = Field(description="Detected input format: stl, 3mf or obj.")
 

@@ -39,6 +39,8 @@ class Settings(BaseSettings):
     log_level: str = "info"
 
     max_upload_bytes: int = Field(512 * MiB, ge=1)
+    upload_write_through: bool = Field(True, description="Write each upload through to disk (fdatasync) before "
+                                       "its 202 and keep it out of the API's page cache.")
     max_queue_depth: int = Field(1000, ge=0, description="Queued jobs before POST answers 429.")
     job_timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one repair.")
     job_memory_limit_bytes: int = Field(4 * GiB, ge=16 * MiB, description="Address-space limit of one repair.")

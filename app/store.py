@@ -51,7 +51,7 @@ class NewJob:
     options: dict[str, Any]
     formats: tuple[str, ...]
     upload_size: int
-    upload_sha256: str
+    upload_sha256: str | None  # None: the worker hashes the upload when it takes the job
     upload_format: str
     upload_content_type: str
     upload_filename: str | None = None
@@ -72,7 +72,7 @@ class JobRecord:
     stage: str | None
     progress: float
     upload_size: int
-    upload_sha256: str
+    upload_sha256: str | None
     upload_format: str
     upload_content_type: str
     upload_filename: str | None
@@ -164,6 +164,9 @@ class JobStore(Protocol):
                   progress: float | None = None) -> Heartbeat:
         """Renew the lease (and record progress) while the token still owns the job."""
 
+    def set_upload_sha256(self, job_id: str, sha256: str) -> None:
+        """Record the upload's digest, computed by the worker (once: a digest already there stays)."""
+
     def finish(self, job_id: str, token: str, outcome: Outcome) -> bool:
         """running → outcome.status, if the token still owns the job."""
 
@@ -193,6 +196,27 @@ class JobStore(Protocol):
 _JSON_COLUMNS = ("options", "formats", "summary", "timings")
 
 
+def _allow_null_upload_sha256(conn: Connection, jobs: sa.Table) -> None:
+    """Job tables made before the worker hashed uploads have ``upload_sha256 NOT NULL``: relax it.
+
+    PostgreSQL alters the column; SQLite cannot, so its table is rebuilt (copy, drop, rename)
+    in the same transaction, with its indexes made anew.
+    """
+    column = next(c for c in sa.inspect(conn).get_columns(jobs.name, schema=jobs.schema) if c["name"] == "upload_sha256")
+    if column["nullable"]:
+        return
+    if conn.dialect.name != "sqlite":
+        conn.execute(sa.text(f"ALTER TABLE {jobs.fullname} ALTER COLUMN upload_sha256 DROP NOT NULL"))
+        return
+    conn.execute(sa.text(f"ALTER TABLE {jobs.name} RENAME TO {jobs.name}_old"))
+    for index in sa.inspect(conn).get_indexes(f"{jobs.name}_old"):
+        conn.execute(sa.text(f'DROP INDEX "{index["name"]}"'))
+    jobs.create(conn)
+    names = ", ".join(c.name for c in jobs.columns)
+    conn.execute(sa.text(f"INSERT INTO {jobs.name} ({names}) SELECT {names} FROM {jobs.name}_old"))
+    conn.execute(sa.text(f"DROP TABLE {jobs.name}_old"))
+
+
 def _tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table]:
     md = sa.MetaData(schema=schema)
     s = sa.String
@@ -207,7 +231,7 @@ def _tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table]:
         sa.Column("stage", s(64)),
         sa.Column("progress", sa.Float, nullable=False, server_default="0"),
         sa.Column("upload_size", sa.BigInteger, nullable=False),
-        sa.Column("upload_sha256", s(64), nullable=False),
+        sa.Column("upload_sha256", s(64)),
         sa.Column("upload_format", s(8), nullable=False),
         sa.Column("upload_content_type", s(255), nullable=False),
         sa.Column("upload_filename", s(255)),
@@ -319,6 +343,7 @@ class SqlJobStore:
                 if self.schema:
                     conn.execute(sa.text(f'CREATE SCHEMA IF NOT EXISTS "{self.schema}"'))
             self._md.create_all(conn, checkfirst=True)
+            _allow_null_upload_sha256(conn, self.jobs)
 
     def drop_schema(self) -> None:
         """Drop the tables (and the PostgreSQL schema, when one is set). For tests."""
@@ -436,6 +461,11 @@ class SqlJobStore:
                                                 j.c.lease_token == token)
                                .values(**values).returning(j.c.cancel_requested)).first()
         return Heartbeat(owned=row is not None, cancel_requested=bool(row and row[0]))
+
+    def set_upload_sha256(self, job_id: str, sha256: str) -> None:
+        j = self.jobs
+        with self._tx() as conn:
+            conn.execute(j.update().where(j.c.id == job_id, j.c.upload_sha256.is_(None)).values(upload_sha256=sha256))
 
     def finish(self, job_id: str, token: str, outcome: Outcome) -> bool:
         j = self.jobs

@@ -7,8 +7,10 @@ Two request shapes:
 - ``multipart/form-data`` with a ``file`` part and optional option fields, parsed as it
   streams (python-multipart's push parser), the file part going straight to disk.
 
-Bytes are hashed (SHA-256) and counted on the way; passing the size limit stops the
-transfer, removes the partial file and answers 413. Disk writes and hashing run in worker
+Bytes are counted on the way, and hashed (SHA-256) when the caller asks (an Idempotency-Key
+needs the digest before the answer; otherwise the worker hashes the file when it takes the
+job, off the submit path); passing the size limit stops the transfer, removes the partial
+file and answers 413. Disk writes and hashing run in worker
 threads, in blocks of about 1 MiB, so the event loop keeps serving other requests; the last
 block is written by :func:`finish_upload`, in the same thread hop that records the job.
 """
@@ -225,12 +227,12 @@ async def _receive_multipart(request: Request, flusher: _Flusher) -> _MultipartS
     return sink
 
 
-async def receive_upload(request: Request, blobs: BlobStore, limit: int) -> ReceivedUpload:
+async def receive_upload(request: Request, blobs: BlobStore, limit: int, *, hashing: bool = True) -> ReceivedUpload:
     """Stream the body to staging, all but its last block; the caller owns ``staged`` afterwards
     and finishes it with :func:`finish_upload` (in a worker thread, with whatever else it does
     there: one thread hop at the end of an upload, not two)."""
     media = check_request_shape(request, limit)
-    staged = StagedFile(blobs.new_staging_file(), limit)
+    staged = blobs.stage(limit, hashing=hashing)
     flusher = _Flusher(staged)
     try:
         if media == "multipart/form-data":

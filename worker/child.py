@@ -4,6 +4,7 @@ It limits its own address space (``RLIMIT_AS``) first, dies with its parent
 (``PR_SET_PDEATHSIG``), lowers its CPU priority to ``spec.nice`` (``PRINTPREP_JOB_NICE``: the API
 stays responsive while repairs run), runs the pipeline and tells the supervisor over a pipe::
 
+    ("upload_sha256", hex digest)      first, when ``spec.hash_input`` (the API left it to us)
     ("progress", stage, fraction)      as the pipeline reports stages
     ("done", report_status)            report written to spec.report_path
     ("error", code, message)           InvalidMeshError and friends (their .code), memory_limit,
@@ -42,6 +43,7 @@ class ChildSpec:
     memory_limit_bytes: int
     delay_s: float = 0.0
     nice: int = 0
+    hash_input: bool = False
 
 
 # Parallelism comes from concurrent jobs; keep each repair's numeric libraries single-threaded.
@@ -106,6 +108,10 @@ def run_child(spec: ChildSpec, conn: Connection) -> None:
 
 
 def _run(spec: ChildSpec, conn: Connection) -> tuple[str, ...]:
+    if spec.hash_input:
+        from app.blobs import file_sha256
+
+        conn.send(("upload_sha256", file_sha256(spec.input_path)))
     if spec.delay_s:
         time.sleep(spec.delay_s)
     from worker.repair.errors import RepairError

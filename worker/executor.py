@@ -151,6 +151,7 @@ class JobExecutor:
             memory_limit_bytes=s.job_memory_limit_bytes,
             delay_s=s.child_delay_s,
             nice=s.job_nice,
+            hash_input=rec.upload_sha256 is None,
         )
         start_forkserver()  # no-op once running (tests may run jobs without start())
         receiver, sender = self._ctx.Pipe(duplex=False)
@@ -197,6 +198,8 @@ class JobExecutor:
                     msg = receiver.recv()
                     if msg[0] == "progress":
                         stage, progress, dirty = msg[1], msg[2], True
+                    elif msg[0] == "upload_sha256":
+                        self.store.set_upload_sha256(rec.id, msg[1])
                     else:
                         return tuple(msg)
             except (EOFError, OSError):  # the child closed its end: it is exiting without a verdict

@@ -107,7 +107,10 @@ async def submit_job(
         "fill_holes": fill_holes, "max_mismatches": max_mismatches, "min_votes": min_votes,
         "min_score": min_score, "callback_url": callback_url}.items() if v is not None}
 
-    upload = await receive_upload(request, services.blobs, settings.max_upload_bytes)
+    # The digest is needed now only to compare a retried submission; otherwise the worker
+    # hashes the file when it takes the job, and the submit spends no CPU on it.
+    upload = await receive_upload(request, services.blobs, settings.max_upload_bytes,
+                                  hashing=idempotency_key is not None)
     try:
         options = _options(given, upload.fields)
         rec, replayed = await to_thread.run_sync(_accept, services, owner, options, upload, idempotency_key)
@@ -141,9 +144,11 @@ def _accept(services: Services, owner: str, options: JobOptions, upload: Receive
 def _new_job(services: Services, owner: str, options: JobOptions, upload: ReceivedUpload, key: str | None) -> NewJob:
     settings = services.settings
     assert upload.format is not None, "finish_upload() first"
-    client = options.model_dump(mode="json", exclude_defaults=True)
-    fingerprint = hashlib.sha256(
-        f"{upload.staged.sha256}|{json.dumps(client, sort_keys=True)}".encode()).hexdigest()
+    fingerprint = None
+    if key is not None:
+        client = options.model_dump(mode="json", exclude_defaults=True)
+        fingerprint = hashlib.sha256(
+            f"{upload.staged.sha256}|{json.dumps(client, sort_keys=True)}".encode()).hexdigest()
     formats = () if options.mode == "analyze" else tuple(dict.fromkeys(options.formats or (settings.default_format,)))
     return NewJob(
         owner=owner, mode=options.mode, formats=formats,

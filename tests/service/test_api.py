@@ -43,9 +43,8 @@ def test_submit_raw_stl_answers_202_with_location_and_retry_after(client, settin
     assert uuid.UUID(job["id"]).version == 4
     assert (job["status"], job["mode"], job["formats"]) == ("queued", "repair", ["stl", "3mf"])
     assert job["options"]["params"]["epsilon"] == 0.3 and job["options"]["params"]["fill_holes"] is False
-    import hashlib
-
-    assert job["upload"] == {"filename": None, "size": len(body), "sha256": hashlib.sha256(body).hexdigest(),
+    # no Idempotency-Key: the digest is the worker's to compute (test_executor checks it)
+    assert job["upload"] == {"filename": None, "size": len(body), "sha256": None,
                              "content_type": "model/stl", "format": "stl"}
     assert job["links"] == {"self": f"/v1/jobs/{job['id']}", "result": None, "report": None}
     got = client.get(r.headers["location"])
@@ -190,9 +189,12 @@ def test_queue_over_depth_answers_429_with_retry_after(make_settings):
 # --- idempotency ------------------------------------------------------------------------------
 
 def test_idempotency_key_replays_the_same_job(client):
+    import hashlib
+
     first = post_stl(client, **{"Idempotency-Key": "abc-1"})
     again = post_stl(client, **{"Idempotency-Key": "abc-1"})
     assert first.status_code == again.status_code == 202
+    assert first.json()["upload"]["sha256"] == hashlib.sha256(cube_stl()).hexdigest()  # hashed on the way in
     assert again.json()["id"] == first.json()["id"] and again.headers["idempotent-replayed"] == "true"
     assert len(client.get("/v1/jobs").json()["items"]) == 1
 

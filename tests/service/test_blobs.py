@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import mmap
 import os
+import sys
 import time
 import uuid
 
@@ -51,3 +53,47 @@ def test_staged_file_takes_more_chunks_than_one_writev_can(tmp_path):
     assert staged.write(*chunks)
     staged.close()
     assert (tmp_path / "b.part").read_bytes() == b"".join(chunks) and staged.size == 35000
+
+
+
+def _resident_pages(path) -> int:
+    """Pages of the file in the page cache: mincore(2) on a mapping of it (Linux)."""
+    import ctypes
+    import mmap
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.mmap.restype = ctypes.c_void_p
+    libc.mmap.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_long]
+    libc.mincore.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]
+    libc.munmap.argtypes = [ctypes.c_void_p, ctypes.c_size_t]
+    size = path.stat().st_size
+    vec = (ctypes.c_ubyte * -(-size // mmap.PAGESIZE))()
+    with open(path, "rb") as fh:
+        address = libc.mmap(None, size, mmap.PROT_READ, mmap.MAP_SHARED, fh.fileno(), 0)
+        assert address not in (None, ctypes.c_void_p(-1).value)
+        try:
+            assert libc.mincore(address, size, vec) == 0, ctypes.get_errno()
+        finally:
+            libc.munmap(address, size)
+    return sum(b & 1 for b in vec)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="posix_fadvise and mincore are Linux's here")
+def test_staged_file_written_through_leaves_the_page_cache(tmp_path):
+    blocks = [os.urandom(1 << 20) for _ in range(4)]
+    cached = StagedFile(tmp_path / "cached.part", limit=1 << 30)
+    through = StagedFile(tmp_path / "through.part", limit=1 << 30, write_through=True)
+    for block in blocks:
+        assert cached.write(block) and through.write(block)
+    cached.close()
+    through.close()
+    assert _resident_pages(tmp_path / "cached.part") == 4 * (1 << 20) // mmap.PAGESIZE
+    assert _resident_pages(tmp_path / "through.part") == 0
+    assert (tmp_path / "through.part").read_bytes() == b"".join(blocks) == (tmp_path / "cached.part").read_bytes()
+
+
+def test_staged_file_without_hashing_counts_but_has_no_digest(tmp_path):
+    staged = StagedFile(tmp_path / "c.part", limit=100, hashing=False)
+    assert staged.write(b"abc", b"de")
+    staged.close()
+    assert (staged.size, staged.sha256, staged.head) == (5, None, b"abcde")

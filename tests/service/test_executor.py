@@ -29,10 +29,10 @@ MiB = 1024 * 1024
 
 
 def put_job(services, body: bytes, *, mode: str = "repair", formats: tuple[str, ...] = ("stl",),
-            callback_url: str | None = None) -> str:
+            callback_url: str | None = None, hashed: bool = True) -> str:
     job = NewJob(owner="", mode=mode, options={"params": services.settings.repair.model_dump(mode="json")},  # type: ignore[arg-type]
                  formats=formats if mode == "repair" else (), upload_size=len(body),
-                 upload_sha256=hashlib.sha256(body).hexdigest(), upload_format="stl",
+                 upload_sha256=hashlib.sha256(body).hexdigest() if hashed else None, upload_format="stl",
                  upload_content_type="model/stl", callback_url=callback_url)
     rec, _ = services.store.create(job)
     path = services.blobs.input_path(rec.id, "stl")
@@ -69,6 +69,16 @@ def test_run_job_analyze_succeeds_with_report(executor_for):
     assert report["status"] == "analyzed" and report["input"]["triangles_read"] == 12
     assert rec.timings["run"] > 0 and rec.timings["queue_wait"] >= 0
     assert not list(services.blobs.job_dir(job_id).glob("run-*"))
+
+
+def test_run_job_records_the_upload_digest_the_api_left_to_it(executor_for):
+    executor, services = executor_for()
+    body = cube_missing_face_stl()
+    job_id = put_job(services, body, hashed=False)
+    assert services.store.get(job_id).upload_sha256 is None
+    executor.run(job_id)
+    rec = services.store.get(job_id)
+    assert rec.status == "succeeded" and rec.upload_sha256 == hashlib.sha256(body).hexdigest()
 
 
 def test_run_job_repair_writes_every_requested_format(executor_for):

@@ -245,3 +245,28 @@ def test_sqlite_event_loop_count_does_not_wait_for_the_thread_pool(tmp_path):
         for conn in held:
             conn.close()
         store.dispose()
+
+
+def test_create_schema_lets_a_legacy_table_take_jobs_without_a_digest(store):
+    """Tables made before the worker hashed uploads had upload_sha256 NOT NULL; their rows survive."""
+    import sqlalchemy as sa
+
+    from app.store import _tables
+
+    _, legacy, _ = _tables(store.schema)
+    legacy.c.upload_sha256.nullable = False
+    with store.engine.begin() as conn:
+        store.jobs.drop(conn)
+        legacy.create(conn)
+    old, _ = store.create(new_job(key="before"))
+    with pytest.raises(sa.exc.IntegrityError):
+        store.create(new_job(upload_sha256=None))
+    store.create_schema()
+    rec, created = store.create(new_job(upload_sha256=None))
+    assert created and store.get(rec.id).upload_sha256 is None
+    assert store.get(old.id) == old
+    again, created_again = store.create(new_job(key="before"))  # the unique key survived the rebuild
+    assert not created_again and again.id == old.id
+    store.set_upload_sha256(rec.id, "cd" * 32)
+    store.set_upload_sha256(rec.id, "ef" * 32)  # the first digest stays
+    assert store.get(rec.id).upload_sha256 == "cd" * 32

@@ -142,6 +142,10 @@ class StagedFile:
         return True
 
     @property
+    def hashing(self) -> bool:
+        return self._sha is not None
+
+    @property
     def sha256(self) -> str | None:
         """Hex digest of the bytes so far; None when not hashing."""
         return self._sha.hexdigest() if self._sha is not None else None

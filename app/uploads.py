@@ -10,9 +10,9 @@ Two request shapes:
 Bytes are counted on the way, and hashed (SHA-256) when the caller asks (an Idempotency-Key
 needs the digest before the answer; otherwise the worker hashes the file when it takes the
 job, off the submit path); passing the size limit stops the transfer, removes the partial
-file and answers 413. Disk writes and hashing run in worker
-threads, in blocks of about 1 MiB, so the event loop keeps serving other requests; the last
-block is written by :func:`finish_upload`, in the same thread hop that records the job.
+file and answers 413. Bytes go to disk in blocks of about 1 MiB (:class:`_Flusher` says
+which thread writes them); the last block is written by :func:`finish_upload`, in the same
+thread hop that records the job.
 """
 
 from __future__ import annotations
@@ -87,14 +87,22 @@ def check_request_shape(request: Request, limit: int) -> str:
 
 
 class _Flusher:
-    """Batches body bytes and writes them to the staging file in a worker thread, one block in
-    flight: hashing and writing block n overlaps receiving block n + 1."""
+    """Batches body bytes into blocks of about 1 MiB and appends them to the staging file.
+
+    A block that must be hashed (an Idempotency-Key's fingerprint) is hashed and written in a
+    worker thread, one block in flight, so that hashing block n overlaps receiving block n + 1.
+    Otherwise the block is written on the event loop: a page-cache write whose writeback is
+    started, not waited for (``StagedFile.write_through``; the wait for the disk is in
+    :func:`finish_upload`, in a worker thread), about 0.1 ms per MiB, where the thread hop
+    cost more, waiting for the GIL while four uploads stream (p99 of the submit benchmark
+    98-216 ms with the hop, 82-90 ms without, bench/README.md).
+    """
 
     def __init__(self, staged: StagedFile):
         self.staged = staged
         self.pending: list[bytes] = []
         self.pending_size = 0
-        self._in_flight: asyncio.Task[bool] | None = None
+        self._in_flight: asyncio.Task[bool | OSError] | None = None
 
     def add(self, data: bytes) -> None:
         if data:
@@ -104,15 +112,9 @@ class _Flusher:
     async def _settle(self) -> None:
         if self._in_flight is not None:
             try:
-                ok = await self._in_flight
-            except OSError as exc:
-                if exc.errno in (errno.ENOSPC, errno.EDQUOT):
-                    raise InsufficientStorage("no space left for uploads; retry later") from None
-                raise
+                _written(await self._in_flight, self.staged.limit)
             finally:
                 self._in_flight = None
-            if not ok:
-                raise too_large(self.staged.limit)
 
     async def flush(self, force: bool = False) -> None:
         if self.pending and (force or self.pending_size >= _FLUSH_BYTES):
@@ -120,7 +122,10 @@ class _Flusher:
             if self.staged.size + self.pending_size > self.staged.limit:
                 raise too_large(self.staged.limit)
             block, self.pending, self.pending_size = self.pending, [], 0
-            self._in_flight = asyncio.ensure_future(to_thread.run_sync(self.staged.write, *block))
+            if self.staged.hashing:
+                self._in_flight = asyncio.ensure_future(to_thread.run_sync(_write, self.staged, block))
+            else:
+                _written(_write(self.staged, block), self.staged.limit)
         if force:
             await self._settle()
 
@@ -135,6 +140,24 @@ class _Flusher:
         if self._in_flight is not None:
             await asyncio.gather(self._in_flight, return_exceptions=True)
             self._in_flight = None
+
+
+def _write(staged: StagedFile, block: list[bytes]) -> bool | OSError:
+    """Append a block; its OSError returned rather than raised (turned into a 507 or re-raised
+    by :func:`_written` on the event loop)."""
+    try:
+        return staged.write(*block)
+    except OSError as exc:
+        return exc
+
+
+def _written(result: bool | OSError, limit: int) -> None:
+    if isinstance(result, OSError):
+        if result.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise InsufficientStorage("no space left for uploads; retry later") from None
+        raise result
+    if not result:
+        raise too_large(limit)
 
 
 async def _receive_raw(request: Request, flusher: _Flusher) -> None:
@@ -256,15 +279,13 @@ def finish_upload(upload: ReceivedUpload) -> MeshFormat:
     """Write the last block, close the file and check its framing (blocking: run it in a
     worker thread). Raises the upload's 413 / 422 / 507; the caller discards ``staged``."""
     staged = upload.staged
-    try:
-        if upload.tail and not staged.write(*upload.tail):
-            raise too_large(staged.limit)
-    except OSError as exc:
-        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
-            raise InsufficientStorage("no space left for uploads; retry later") from None
-        raise
+    if upload.tail:
+        _written(_write(staged, upload.tail), staged.limit)
     upload.tail = []
-    staged.close()
+    try:
+        staged.close()
+    except OSError as exc:
+        _written(exc, staged.limit)
     if staged.size == 0:
         raise EmptyUpload("the upload is empty")
     if is_framed_binary_stl(staged.size, staged.head):

@@ -12,7 +12,7 @@ import pytest
 from app.framing import check_framing, is_framed_binary_stl
 
 from .conftest import ApiThread
-from .meshes import ascii_stl, cube, cube_stl, obj_bytes, threemf_bytes
+from .meshes import ascii_stl, cube, cube_stl, obj_bytes, sphere_stl_of_size, threemf_bytes
 
 STL = {"Content-Type": "model/stl"}
 
@@ -51,6 +51,19 @@ def test_submit_raw_stl_answers_202_with_location_and_retry_after(client, settin
     assert got.status_code == 200 and got.json()["id"] == job["id"] and "retry-after" in got.headers
     stored = settings.data_dir / "jobs" / job["id"] / "input.stl"
     assert stored.read_bytes() == body and staging_files(settings) == []
+
+
+@pytest.mark.parametrize("key", [None, "with-a-key"])
+def test_upload_of_several_blocks_is_stored_whole(client, settings, key):
+    import hashlib
+
+    body = sphere_stl_of_size(3_500_000)  # blocks of ~1 MiB: written on the loop, or hashed in a thread
+    r = post_stl(client, body, **({"Idempotency-Key": key} if key else {}))
+    assert r.status_code == 202, r.text
+    job = r.json()
+    assert job["upload"]["size"] == len(body)
+    assert job["upload"]["sha256"] == (hashlib.sha256(body).hexdigest() if key else None)
+    assert (settings.data_dir / "jobs" / job["id"] / "input.stl").read_bytes() == body
 
 
 @pytest.mark.parametrize("content_type, body, fmt", [
@@ -170,6 +183,8 @@ def test_upload_over_limit_is_refused_and_removed(make_settings):
                 yield big[i:i + 1000]
 
         assert_error(client.post("/v1/jobs", content=chunks(), headers=STL), 413, "upload_too_large")
+        assert_error(client.post("/v1/jobs", content=chunks(), headers={**STL, "Idempotency-Key": "k"}), 413,
+                     "upload_too_large")  # hashed on the way: written in a worker thread
         assert_error(client.post("/v1/jobs", files={"file": ("a.stl", big)}), 413, "upload_too_large")
         assert staging_files(settings) == []
         assert post_stl(client).status_code == 202  # still answering

@@ -102,7 +102,7 @@ class StagedFile:
     worker reads the file once, later, possibly on another host of a shared volume, so the
     cache was of little use to it. On the 2-vCPU development VM, whose memory the hypervisor
     backs on first touch, a 10 MB write into fresh cache pages cost ~32 ms of CPU and one
-    written through ~2.5 ms (``bench/README.md``, "Service benchmark").
+    written through ~2.5 ms (README.md, "Service benchmark").
     """
 
     def __init__(self, path: Path, limit: int, write_through: bool = False, hashing: bool = True):

@@ -95,7 +95,7 @@ class _Flusher:
     started, not waited for (``StagedFile.write_through``; the wait for the disk is in
     :func:`finish_upload`, in a worker thread), about 0.1 ms per MiB, where the thread hop
     cost more, waiting for the GIL while four uploads stream (p99 of the submit benchmark
-    98-216 ms with the hop, 82-90 ms without, bench/README.md).
+    98-216 ms with the hop, 72-83 ms without; README.md, "Service benchmark").
     """
 
     def __init__(self, staged: StagedFile):

@@ -36,6 +36,8 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = 8000
     workers: int = Field(1, ge=1, description="Jobs one worker process runs at a time.")
+    api_processes: int = Field(1, ge=1, description="API processes sharing the listening socket (uvicorn's "
+                               "workers): each receives uploads on its own core.")
     log_level: str = "info"
 
     max_upload_bytes: int = Field(512 * MiB, ge=1)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import base64
 import binascii
 import json
+import os
 import threading
 import time
 import uuid
@@ -35,6 +36,11 @@ from sqlalchemy.engine import Connection, Engine, RowMapping
 from sqlalchemy.exc import IntegrityError
 
 from .settings import Settings
+
+try:
+    import fcntl
+except ImportError:  # Windows: SQLite's busy handler alone
+    fcntl = None  # type: ignore[assignment]
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "canceled"]
 JobMode = Literal["repair", "analyze"]
@@ -301,6 +307,7 @@ class SqlJobStore:
             self.engine = sa.create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
             self._loop_engine = self.engine
         self._write_lock = threading.Lock() if is_sqlite else None
+        self._lock_path = _sqlite_lock_path(url) if is_sqlite else None
         # SQLite in WAL mode: a read is local and never waits for a writer, so a short one can
         # run on the event loop (a thread hop costs more than the query under load).
         self.inline_reads = is_sqlite
@@ -313,15 +320,17 @@ class SqlJobStore:
 
     @contextmanager
     def _tx(self) -> Iterator[Connection]:
-        """A read-write transaction. On SQLite, this process's writers queue on a mutex first:
-        BEGIN IMMEDIATE behind another thread's write would otherwise wait in SQLite's busy
-        handler, which sleeps 1, 2, 5, 10, 15, 20, 25 … ms between retries (a 137 ms wait was
-        measured under the service benchmark)."""
+        """A read-write transaction. On SQLite, writers queue first: this process's threads on a
+        mutex, then every process of the data dir (API processes, workers) on an exclusive
+        ``flock`` of ``<database>.lock``. BEGIN IMMEDIATE behind another writer would otherwise
+        wait in SQLite's busy handler, which sleeps 1, 2, 5, 10, 15, 20, 25 … ms between retries
+        (a 137 ms wait was measured under the service benchmark); a waiter on the lock is woken
+        as soon as it is free."""
         if self._write_lock is None:
             with self.engine.begin() as conn:
                 yield conn
             return
-        with self._write_lock, self.engine.begin() as conn:
+        with self._write_lock, _file_lock(self._lock_path), self.engine.begin() as conn:
             yield conn
 
     @contextmanager
@@ -564,6 +573,26 @@ class SqlJobStore:
     def ping(self) -> None:
         with self._read() as conn:
             conn.execute(sa.text("SELECT 1"))
+
+
+def _sqlite_lock_path(url: str) -> str | None:
+    """``<database file>.lock`` for a file database; None for an in-memory one."""
+    database = sa.engine.make_url(url).database
+    return f"{database}.lock" if database and database != ":memory:" else None
+
+
+@contextmanager
+def _file_lock(path: str | None) -> Iterator[None]:
+    """An exclusive ``flock`` held for the block (nothing where there is no file or no flock)."""
+    if path is None or fcntl is None:
+        yield
+        return
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def _sqlite_on_connect(dbapi_conn: Any, record: Any) -> None:

@@ -78,6 +78,20 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def api_cpu_seconds(serve_pid: int) -> float:
+    """CPU time of the API: the ``serve`` process and the API processes it spawned (its
+    children but the worker)."""
+    total = cpu_seconds(serve_pid)
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            if ppid == serve_pid and b"worker.cli\0worker" not in (stat.parent / "cmdline").read_bytes():
+                total += cpu_seconds(int(stat.parent.name))
+        except (OSError, ValueError, IndexError):  # the process ended meanwhile
+            pass
+    return total
+
+
 @contextmanager
 def spawned_service(workers: int, extra_env: dict[str, str]) -> Iterator[tuple[str, int | None]]:
     port = free_port()
@@ -258,10 +272,10 @@ def main(argv: list[str] | None = None) -> int:
         load = Throughput(url, corpus, args.clients, args.mode, args.poll)
         runner = load.run()
         busy = wait_busy(url)
-        api_cpu = cpu_seconds(api_pid) if api_pid else None
+        api_cpu = api_cpu_seconds(api_pid) if api_pid else None
         latencies, errors = submit_latency(url, big, args.submitters, args.uploads)
         if api_pid and api_cpu is not None:
-            api_cpu = (cpu_seconds(api_pid) - api_cpu) / max(len(latencies), 1)  # incl. polls meanwhile
+            api_cpu = (api_cpu_seconds(api_pid) - api_cpu) / max(len(latencies), 1)  # incl. polls meanwhile
         still_busy = runner.is_alive()
         runner.join()
 

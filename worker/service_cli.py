@@ -8,7 +8,9 @@ Options override the matching ``PRINTPREP_*`` environment variables.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import logging
+import os
 import signal
 import subprocess
 import sys
@@ -39,13 +41,25 @@ def _http_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", help="listen address (PRINTPREP_HOST, default 127.0.0.1)")
     p.add_argument("--port", type=int, help="listen port (PRINTPREP_PORT, default 8000)")
     p.add_argument("--data-dir", help="blob (and embedded database/queue) directory (PRINTPREP_DATA_DIR)")
+    p.add_argument("--api-processes", type=int,
+                   help="API processes sharing the listening socket (PRINTPREP_API_PROCESSES, default 1)")
 
 
 def _settings(args: argparse.Namespace) -> Any:
     from app.settings import Settings
 
-    given = {k: getattr(args, k, None) for k in ("host", "port", "data_dir", "workers")}
+    given = {k: getattr(args, k, None) for k in _FROM_OPTIONS}
     return Settings(**{k: v for k, v in given.items() if v is not None})
+
+
+_FROM_OPTIONS = ("host", "port", "data_dir", "workers", "api_processes")
+
+
+def _export_options(settings: Any) -> None:
+    """Put the values the command line may have set into the environment, where the API
+    processes that uvicorn spawns read their settings."""
+    for name in _FROM_OPTIONS:
+        os.environ[f"PRINTPREP_{name.upper()}"] = str(getattr(settings, name))
 
 
 def _logging(level: str) -> None:
@@ -53,19 +67,32 @@ def _logging(level: str) -> None:
 
 
 def _serve_api(settings: Any) -> None:
-    import importlib.util
-
+    """Run the API: in this process, or in ``settings.api_processes`` processes that uvicorn
+    spawns and supervises (restarting one that dies), all accepting on one socket. Each has
+    its own event loop and GIL, so concurrent uploads are received on several cores; the
+    processes share nothing but the job store, the queue and the data dir."""
     import uvicorn
 
-    from app.allocator import keep_freed_memory
-    from app.main import create_app
-
-    keep_freed_memory()  # upload chunks reuse freed heap instead of fresh pages (app/allocator.py)
     # Named rather than "auto", so that a missing extension fails loudly instead of falling back to
     # h11 / the pure-Python loop (several times the CPU per upload). uvloop has no Windows build.
     loop = "uvloop" if importlib.util.find_spec("uvloop") else "asyncio"
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=settings.log_level,
-                http="httptools", loop=loop, timeout_graceful_shutdown=5)
+    common = dict(host=settings.host, port=settings.port, log_level=settings.log_level, http="httptools", loop=loop,
+                  timeout_graceful_shutdown=5)
+    if settings.api_processes == 1:
+        uvicorn.run(api_app(settings), **common)
+        return
+    _export_options(settings)
+    uvicorn.run("worker.service_cli:api_app", factory=True, workers=settings.api_processes, **common)
+
+
+def api_app(settings: Any = None) -> Any:
+    """The app of one API process (uvicorn's factory when there are several): the settings from
+    the environment unless given, freed upload buffers kept for reuse (``app/allocator.py``)."""
+    from app.allocator import keep_freed_memory
+    from app.main import create_app
+
+    keep_freed_memory()
+    return create_app(settings)
 
 
 def _cmd_api(args: argparse.Namespace) -> int:

@@ -34,11 +34,11 @@ def manifold_of(data: bytes, file_type: str):
 
 
 class Served:
-    def __init__(self, tmp: Path):
+    def __init__(self, tmp: Path, *extra_args: str):
         self.settings = Settings(data_dir=tmp / "data", port=free_port(), workers=2, **FAST)  # type: ignore[arg-type]
         self.url = f"http://127.0.0.1:{self.settings.port}"
         self.proc = Proc(["serve", "--port", str(self.settings.port), "--data-dir", str(self.settings.data_dir),
-                          "--workers", "2"], self.settings, tmp / "serve.log")
+                          "--workers", "2", *extra_args], self.settings, tmp / "serve.log")
         self.client = httpx.Client(base_url=self.url, timeout=30)
 
     def wait_ready(self) -> None:
@@ -219,3 +219,50 @@ def test_callback_receives_the_finished_job(served):
     finally:
         server.shutdown()
         server.server_close()
+
+
+def _api_children(serve_pid: int) -> list[int]:
+    """The API processes uvicorn spawned under ``serve`` (its children but the worker)."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (stat.parent / "cmdline").read_bytes()
+        except (OSError, ValueError):
+            continue
+        if ppid == serve_pid and b"multiprocessing.spawn" in cmdline:
+            pids.append(int(stat.parent.name))
+    return pids
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process tree from /proc")
+def test_serve_with_two_api_processes_shares_one_port_and_replaces_a_dead_one(tmp_path):
+    import os
+    import signal
+
+    served = Served(tmp_path, "--api-processes", "2")
+    try:
+        served.wait_ready()
+        wait_until(lambda: len(_api_children(served.proc.pid)) == 2, 30, "two API processes", served.proc)
+
+        def one(body: bytes) -> str:
+            with httpx.Client(base_url=served.url, timeout=60) as c:  # a connection each
+                return submit(c, body)["id"]
+
+        with ThreadPoolExecutor(max_workers=8) as pool:
+            ids = list(pool.map(one, [cube_missing_face_stl(5.0 + i) for i in range(8)]))
+        done = [wait_for_job(served.client, job_id, timeout=120) for job_id in ids]
+        assert [d["status"] for d in done] == ["succeeded"] * 8, [d["error"] for d in done]
+        assert all(d["summary"]["watertight"] and d["attempts"] == 1 for d in done)
+
+        victim = _api_children(served.proc.pid)[0]
+        os.kill(victim, signal.SIGKILL)
+        wait_until(lambda: victim not in (pids := _api_children(served.proc.pid)) and len(pids) == 2, 60,
+                   "a replacement API process", served.proc)
+        for _ in range(6):  # fresh connections land on either process; every one is answered
+            with httpx.Client(base_url=served.url, timeout=30) as c:
+                assert c.get("/readyz").status_code == 200
+        assert wait_for_job(served.client, one(cube_stl()), timeout=120)["status"] == "succeeded"
+    finally:
+        served.client.close()
+        served.proc.stop()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -270,3 +272,26 @@ def test_create_schema_lets_a_legacy_table_take_jobs_without_a_digest(store):
     store.set_upload_sha256(rec.id, "cd" * 32)
     store.set_upload_sha256(rec.id, "ef" * 32)  # the first digest stays
     assert store.get(rec.id).upload_sha256 == "cd" * 32
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="flock")
+def test_sqlite_writers_of_all_processes_queue_on_one_file_lock(tmp_path):
+    """Another process (an API process, a worker) holding the write lock: a write here waits for it
+    (on the lock, not in SQLite's busy handler) and then goes through."""
+    s = open_store(Settings(data_dir=tmp_path))
+    s.create_schema()
+    assert s._lock_path == str(tmp_path.resolve() / "jobs.sqlite3.lock")
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import fcntl, sys, time\n"
+        "f = open(sys.argv[1], 'a'); fcntl.flock(f, fcntl.LOCK_EX); print('held', flush=True); time.sleep(1.0)"),
+        s._lock_path], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        started = time.monotonic()
+        rec, created = s.create(new_job())
+        waited = time.monotonic() - started
+    finally:
+        holder.wait(10)
+    assert created and s.get(rec.id) == rec
+    assert waited > 0.5  # the holder let go only when it exited, 1 s after taking the lock
+    s.dispose()

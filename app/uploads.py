@@ -93,9 +93,9 @@ class _Flusher:
     worker thread, one block in flight, so that hashing block n overlaps receiving block n + 1.
     Otherwise the block is written on the event loop: a page-cache write whose writeback is
     started, not waited for (``StagedFile.write_through``; the wait for the disk is in
-    :func:`finish_upload`, in a worker thread), about 0.1 ms per MiB, where the thread hop
-    cost more, waiting for the GIL while four uploads stream (p99 of the submit benchmark
-    98-216 ms with the hop, 72-83 ms without; README.md, "Service benchmark").
+    :func:`finish_upload`, in a worker thread), about 0.1 ms per MiB: no more than the hop
+    to a thread and back costs, with the GIL contended while several uploads stream (README.md,
+    "Service benchmark").
     """
 
     def __init__(self, staged: StagedFile):

@@ -212,7 +212,8 @@ def _allow_null_upload_sha256(conn: Connection, jobs: sa.Table) -> None:
     if column["nullable"]:
         return
     if conn.dialect.name != "sqlite":
-        conn.execute(sa.text(f"ALTER TABLE {jobs.fullname} ALTER COLUMN upload_sha256 DROP NOT NULL"))
+        table = conn.dialect.identifier_preparer.format_table(jobs)
+        conn.execute(sa.text(f"ALTER TABLE {table} ALTER COLUMN upload_sha256 DROP NOT NULL"))
         return
     conn.execute(sa.text(f"ALTER TABLE {jobs.name} RENAME TO {jobs.name}_old"))
     for index in sa.inspect(conn).get_indexes(f"{jobs.name}_old"):

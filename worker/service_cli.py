@@ -15,7 +15,12 @@ import signal
 import subprocess
 import sys
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # imported lazily at run time: `printprep repair` needs none of the service
+    from fastapi import FastAPI
+
+    from app.settings import Settings
 
 log = logging.getLogger("printprep")
 
@@ -85,7 +90,7 @@ def _serve_api(settings: Any) -> None:
     uvicorn.run("worker.service_cli:api_app", factory=True, workers=settings.api_processes, **common)
 
 
-def api_app(settings: Any = None) -> Any:
+def api_app(settings: Settings | None = None) -> FastAPI:
     """The app of one API process (uvicorn's factory when there are several): the settings from
     the environment unless given, freed upload buffers kept for reuse (``app/allocator.py``)."""
     from app.allocator import keep_freed_memory

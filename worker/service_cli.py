@@ -50,14 +50,14 @@ def _http_options(p: argparse.ArgumentParser) -> None:
                    help="API processes sharing the listening socket (PRINTPREP_API_PROCESSES, default 1)")
 
 
+_FROM_OPTIONS = ("host", "port", "data_dir", "workers", "api_processes")
+
+
 def _settings(args: argparse.Namespace) -> Any:
     from app.settings import Settings
 
     given = {k: getattr(args, k, None) for k in _FROM_OPTIONS}
     return Settings(**{k: v for k, v in given.items() if v is not None})
-
-
-_FROM_OPTIONS = ("host", "port", "data_dir", "workers", "api_processes")
 
 
 def _export_options(settings: Any) -> None:

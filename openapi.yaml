@@ -1424,9 +1424,9 @@ components:
           - type: string
           - type: 'null'
           title: Sha256
-          description: SHA-256 of the upload, hex. Computed by the worker when it takes the job, so null
-            while the job is queued (and on a job canceled before it ran), unless the submit carried an
-            Idempotency-Key.
+          description: 'SHA-256 of the upload, hex. Computed by a worker, off the submit path: null for
+            about a second after the submit while a worker runs, longer when none does, and on a job canceled
+            before one saw it. A submit with an Idempotency-Key is hashed on the way in.'
         content_type:
           type: string
           title: Content Type

@@ -135,7 +135,8 @@ class StagedFile:
                     rest = rest[os.write(fd, rest):]
         if self.write_through and _fadvise is not None:
             # DONTNEED starts writeback of the dirty range and drops the pages already clean:
-            # the previous block's (its writeback began one call ago) and any before it.
+            # the previous block's (its writeback began one call ago). A large folio is dropped
+            # only when the range covers it whole; close() drops whatever is left.
             _fadvise(fd, self._cached_from, self.size + size - self._cached_from, os.POSIX_FADV_DONTNEED)
             self._cached_from = self.size
         self.size += size
@@ -167,10 +168,19 @@ class StagedFile:
         self.path.unlink(missing_ok=True)
 
 
-def file_sha256(path: Path | str, block: int = 1024 * 1024) -> str:
-    """SHA-256 of a file, read in blocks."""
+def file_sha256(path: Path | str, block: int = 1024 * 1024, *, drop_cache: bool = False) -> str:
+    """SHA-256 of a file, read in blocks. ``drop_cache``: the pages read leave the page cache as
+    they are hashed (for a file nobody reads again soon: the API's writes reuse them)."""
     sha = hashlib.sha256()
+    drop = _fadvise if drop_cache else None
+    offset = 0
     with open(path, "rb", buffering=0) as fh:
         while chunk := fh.read(block):
             sha.update(chunk)
+            if drop is not None:  # this block and the one before: a large folio spanning both goes only whole
+                start = max(0, offset - block)
+                drop(fh.fileno(), start, offset + len(chunk) - start, os.POSIX_FADV_DONTNEED)
+            offset += len(chunk)
+        if drop is not None:
+            drop(fh.fileno(), 0, 0, os.POSIX_FADV_DONTNEED)
     return sha.hexdigest()

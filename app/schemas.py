@@ -43,9 +43,10 @@ class JobOptions(BaseModel):
 class UploadView(BaseModel):
     filename: str | None = Field(description="As the client named it (informational only).")
     size: int = Field(description="Bytes.")
-    sha256: str | None = Field(description="SHA-256 of the upload, hex. Computed by the worker when it takes "
-                               "the job, so null while the job is queued (and on a job canceled before it ran), "
-                               "unless the submit carried an Idempotency-Key.")
+    sha256: str | None = Field(description="SHA-256 of the upload, hex. Computed by a worker, off the submit "
+                               "path: null for about a second after the submit while a worker runs, longer when "
+                               "none does, and on a job canceled before one saw it. A submit with an "
+                               "Idempotency-Key is hashed on the way in.")
     content_type: str
     format: str = Field(description="Detected input format: stl, 3mf or obj.")
 

@@ -170,6 +170,9 @@ class JobStore(Protocol):
                   progress: float | None = None) -> Heartbeat:
         """Renew the lease (and record progress) while the token still owns the job."""
 
+    def queued_without_digest(self, limit: int) -> list[tuple[str, str]]:
+        """(id, upload format) of queued jobs whose upload is not hashed yet, oldest first."""
+
     def set_upload_sha256(self, job_id: str, sha256: str) -> None:
         """Record the upload's digest, computed by the worker (once: a digest already there stays)."""
 
@@ -471,6 +474,13 @@ class SqlJobStore:
                                                 j.c.lease_token == token)
                                .values(**values).returning(j.c.cancel_requested)).first()
         return Heartbeat(owned=row is not None, cancel_requested=bool(row and row[0]))
+
+    def queued_without_digest(self, limit: int) -> list[tuple[str, str]]:
+        j = self.jobs
+        query = (sa.select(j.c.id, j.c.upload_format).where(j.c.status == "queued", j.c.upload_sha256.is_(None))
+                 .order_by(j.c.created_at).limit(limit))
+        with self._read() as conn:
+            return [(row.id, row.upload_format) for row in conn.execute(query)]
 
     def set_upload_sha256(self, job_id: str, sha256: str) -> None:
         j = self.jobs

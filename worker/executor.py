@@ -11,6 +11,11 @@ runaway allocation or an endless loop ends that run only:
     report status refused / unverified   → failed, refused / unverified (the report is kept)
     cancel requested                     → canceled              (child killed)
 
+The API leaves hashing an upload to the workers (off the submit path): a thread of each
+worker, at the lowest CPU priority, hashes queued uploads oldest first
+(:meth:`JobExecutor.hash_queued_uploads`), and a repair process hashes its input first if
+the job reached it unhashed.
+
 While it runs, the supervisor renews the job's lease every ``heartbeat_s`` and writes the
 stage and progress the child reports. Huey does not redeliver the message of a worker that
 died, so :meth:`JobExecutor.reap` (run periodically by every worker) re-queues jobs whose
@@ -25,6 +30,7 @@ import os
 import shutil
 import signal
 import socket
+import sys
 import threading
 import time
 from multiprocessing.connection import Connection
@@ -32,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from app import metrics
-from app.blobs import BlobStore
+from app.blobs import BlobStore, file_sha256
 from app.queue import JobQueue
 from app.schemas import JobSummary
 from app.settings import Settings
@@ -45,6 +51,8 @@ from .child import MEMORY_EXIT, ChildSpec, run_child, start_forkserver, warm_up
 log = logging.getLogger(__name__)
 
 _POLL_S = 0.1
+_DIGEST_POLL_S = 1.0
+_DIGESTS_PER_POLL = 16
 _PROGRESS_WRITE_S = 0.5
 _CANCEL_CHECK_S = 1.0
 _STATUS_BY_REPORT = {"repaired": "succeeded", "already_solid": "succeeded", "analyzed": "succeeded",
@@ -65,6 +73,7 @@ class JobExecutor:
         self._children: dict[str, multiprocessing.process.BaseProcess] = {}
         self._lock = threading.Lock()
         self._reaper: threading.Thread | None = None
+        self._digester: threading.Thread | None = None
 
     # --- lifecycle ----------------------------------------------------------------------------
 
@@ -77,6 +86,8 @@ class JobExecutor:
         warm.join()
         self._reaper = threading.Thread(target=self._reap_loop, name="printprep-reaper", daemon=True)
         self._reaper.start()
+        self._digester = threading.Thread(target=self._digest_loop, name="printprep-digests", daemon=True)
+        self._digester.start()
 
     def shutdown(self) -> None:
         """Stop: running jobs are killed and put back on the queue (their attempt not counted)."""
@@ -107,6 +118,30 @@ class JobExecutor:
                 self.store.add_counters(metrics.finished_increment(item.status, _error_code(self.store, item)))
                 self._callback(item.job_id)
         return reaped
+
+    # --- upload digests -----------------------------------------------------------------------
+
+    def _digest_loop(self) -> None:
+        _lowest_thread_priority()
+        while not self._stopping.wait(_DIGEST_POLL_S):
+            try:
+                self.hash_queued_uploads()
+            except Exception:  # a database hiccup must not end the thread
+                log.exception("hashing queued uploads failed")
+
+    def hash_queued_uploads(self, limit: int = _DIGESTS_PER_POLL) -> int:
+        """Hash the uploads of queued jobs that have no digest yet; returns how many."""
+        done = 0
+        for job_id, fmt in self.store.queued_without_digest(limit):
+            if self._stopping.is_set():
+                break
+            try:
+                digest = file_sha256(self.blobs.input_path(job_id, fmt), drop_cache=True)
+            except FileNotFoundError:  # deleted meanwhile
+                continue
+            self.store.set_upload_sha256(job_id, digest)
+            done += 1
+        return done
 
     # --- running ------------------------------------------------------------------------------
 
@@ -265,6 +300,15 @@ class JobExecutor:
         if rec is not None and rec.callback_url:
             threading.Thread(target=deliver_callback, args=(self.store, self.settings, job_id),
                              name=f"callback-{job_id[:8]}", daemon=True).start()
+
+
+def _lowest_thread_priority() -> None:
+    """Niceness 19 for the calling thread (Linux sets it per thread); elsewhere nothing."""
+    if sys.platform.startswith("linux"):
+        try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
+        except OSError:
+            pass
 
 
 def _error_code(store: JobStore, item: Reaped) -> str | None:

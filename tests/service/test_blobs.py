@@ -97,3 +97,21 @@ def test_staged_file_without_hashing_counts_but_has_no_digest(tmp_path):
     assert staged.write(b"abc", b"de")
     staged.close()
     assert (staged.size, staged.sha256, staged.head) == (5, None, b"abcde")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="posix_fadvise and mincore are Linux's here")
+def test_file_sha256_can_leave_the_page_cache_as_it_reads(tmp_path):
+    import hashlib
+
+    from app.blobs import file_sha256
+
+    data = os.urandom(3 << 20)
+    path = tmp_path / "input.stl"
+    with open(path, "wb") as fh:  # on disk, as an accepted upload is: its cached pages are clean
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    assert file_sha256(path) == hashlib.sha256(data).hexdigest()
+    assert _resident_pages(path) == len(data) // mmap.PAGESIZE  # just read: cached
+    assert file_sha256(path, block=1 << 20, drop_cache=True) == hashlib.sha256(data).hexdigest()
+    assert _resident_pages(path) == 0

@@ -81,6 +81,32 @@ def test_run_job_records_the_upload_digest_the_api_left_to_it(executor_for):
     assert rec.status == "succeeded" and rec.upload_sha256 == hashlib.sha256(body).hexdigest()
 
 
+def test_queued_uploads_are_hashed_oldest_first_and_once(executor_for):
+    executor, services = executor_for()
+    bodies = [cube_stl(5.0 + i) for i in range(3)]
+    ids = [put_job(services, body, hashed=False) for body in bodies]
+    services.blobs.input_path(ids[1], "stl").unlink()  # deleted meanwhile: skipped
+    hashed = put_job(services, cube_stl(), hashed=True)
+    expected = [hashlib.sha256(body).hexdigest() for body in bodies]
+
+    def digests() -> list[str | None]:
+        return [services.store.get(job_id).upload_sha256 for job_id in ids]
+
+    assert executor.hash_queued_uploads(limit=1) == 1 and digests() == [expected[0], None, None]
+    assert executor.hash_queued_uploads(limit=10) == 1 and digests() == [expected[0], None, expected[2]]
+    assert services.store.get(hashed).upload_sha256 == hashlib.sha256(cube_stl()).hexdigest()
+    assert executor.hash_queued_uploads(limit=10) == 0  # nothing left that has a file
+
+
+def test_a_started_worker_hashes_a_job_that_waits_in_the_queue(executor_for):
+    executor, services = executor_for()
+    executor.start()  # the digest thread; nothing consumes the queue here, so the job stays queued
+    body = cube_missing_face_stl()
+    job_id = put_job(services, body, hashed=False)
+    rec = wait_until(lambda: (r := services.store.get(job_id)).upload_sha256 and r, 20, "the digest thread")
+    assert rec.status == "queued" and rec.upload_sha256 == hashlib.sha256(body).hexdigest()
+
+
 def test_run_job_repair_writes_every_requested_format(executor_for):
     import trimesh
 

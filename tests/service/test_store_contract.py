@@ -295,3 +295,15 @@ def test_sqlite_writers_of_all_processes_queue_on_one_file_lock(tmp_path):
     assert created and s.get(rec.id) == rec
     assert waited > 0.5  # the holder let go only when it exited, 1 s after taking the lock
     s.dispose()
+
+
+def test_queued_without_digest_lists_only_unhashed_queued_jobs_oldest_first(store):
+    first, _ = store.create(new_job(upload_sha256=None))
+    store.create(new_job())  # hashed already
+    canceled, _ = store.create(new_job(upload_sha256=None))
+    store.cancel(canceled.id)
+    last, _ = store.create(new_job(upload_sha256=None, upload_format="obj"))
+    assert store.queued_without_digest(10) == [(first.id, "stl"), (last.id, "obj")]
+    assert store.queued_without_digest(1) == [(first.id, "stl")]
+    store.set_upload_sha256(first.id, "cd" * 32)
+    assert store.queued_without_digest(10) == [(last.id, "obj")]

@@ -248,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--uploads", type=int, default=25, help="large uploads per submitter (default 25)")
     p.add_argument("--size-mb", type=float, default=10.0, help="large upload size, MB (default 10)")
     p.add_argument("--env", action="append", default=[], metavar="NAME=VALUE",
-                   help="with --spawn: a setting for the service, e.g. PRINTPREP_UPLOAD_DIRECT_IO=true (repeatable)")
+                   help="with --spawn: a setting for the service, e.g. PRINTPREP_API_PROCESSES=2 (repeatable)")
     p.add_argument("--wait-quiet", type=float, default=0, metavar="S",
                    help="first wait up to S seconds for the 1-minute load average to fall below 1")
     args = p.parse_args(argv)

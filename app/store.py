@@ -25,7 +25,7 @@ import threading
 import time
 import uuid
 from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
@@ -310,7 +310,7 @@ class SqlJobStore:
         else:
             self.engine = sa.create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
             self._loop_engine = self.engine
-        self._write_lock = threading.Lock() if is_sqlite else None
+        self._write_lock: AbstractContextManager[Any] = threading.Lock() if is_sqlite else nullcontext()
         self._lock_path = _sqlite_lock_path(url) if is_sqlite else None
         # SQLite in WAL mode: a read is local and never waits for a writer, so a short one can
         # run on the event loop (a thread hop costs more than the query under load).
@@ -330,10 +330,6 @@ class SqlJobStore:
         wait in SQLite's busy handler, which sleeps 1, 2, 5, 10, 15, 20, 25 … ms between retries
         (a 137 ms wait was measured under the service benchmark); a waiter on the lock is woken
         as soon as it is free."""
-        if self._write_lock is None:
-            with self.engine.begin() as conn:
-                yield conn
-            return
         with self._write_lock, _file_lock(self._lock_path), self.engine.begin() as conn:
             yield conn
 

@@ -80,17 +80,18 @@ def _die_with_parent() -> None:
         os._exit(1)
 
 
-def _lower_priority(nice: int) -> None:
-    """Run at niceness ``nice`` (never raised back if the worker itself runs nicer): a repair
-    gives the CPU to the API and its clients first, and takes whatever they leave."""
-    current = os.getpriority(os.PRIO_PROCESS, 0)
+def lower_priority(nice: int, who: int = 0) -> None:
+    """Run at niceness ``nice``, never raised back if already nicer. ``who``: a thread id (Linux
+    sets niceness per thread), or 0 for the calling process. A repair gives the CPU to the API
+    and its clients first, and takes whatever they leave."""
+    current = os.getpriority(os.PRIO_PROCESS, who)
     if nice > current:
-        os.setpriority(os.PRIO_PROCESS, 0, min(nice, 19))
+        os.setpriority(os.PRIO_PROCESS, who, min(nice, 19))
 
 
 def run_child(spec: ChildSpec, conn: Connection) -> None:
     _die_with_parent()
-    _lower_priority(spec.nice)
+    lower_priority(spec.nice)
     resource.setrlimit(resource.RLIMIT_AS, (spec.memory_limit_bytes, spec.memory_limit_bytes))
     try:
         verdict = _run(spec, conn)

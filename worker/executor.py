@@ -46,7 +46,7 @@ from app.store import JobRecord, JobStore, Outcome, Reaped
 from worker.repair.report import RepairReport
 
 from .callbacks import deliver_callback
-from .child import MEMORY_EXIT, ChildSpec, run_child, start_forkserver, warm_up
+from .child import MEMORY_EXIT, ChildSpec, lower_priority, run_child, start_forkserver, warm_up
 
 log = logging.getLogger(__name__)
 
@@ -306,7 +306,7 @@ def _lowest_thread_priority() -> None:
     """Niceness 19 for the calling thread (Linux sets it per thread); elsewhere nothing."""
     if sys.platform.startswith("linux"):
         try:
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
+            lower_priority(19, threading.get_native_id())
         except OSError:
             pass
 

@@ -53,14 +53,14 @@ def _http_options(p: argparse.ArgumentParser) -> None:
 _FROM_OPTIONS = ("host", "port", "data_dir", "workers", "api_processes")
 
 
-def _settings(args: argparse.Namespace) -> Any:
+def _settings(args: argparse.Namespace) -> Settings:
     from app.settings import Settings
 
     given = {k: getattr(args, k, None) for k in _FROM_OPTIONS}
     return Settings(**{k: v for k, v in given.items() if v is not None})
 
 
-def _export_options(settings: Any) -> None:
+def _export_options(settings: Settings) -> None:
     """Put the values the command line may have set into the environment, where the API
     processes that uvicorn spawns read their settings."""
     for name in _FROM_OPTIONS:
@@ -71,7 +71,7 @@ def _logging(level: str) -> None:
     logging.basicConfig(level=level.upper(), format="%(asctime)s %(levelname)s %(name)s[%(process)d]: %(message)s")
 
 
-def _serve_api(settings: Any) -> None:
+def _serve_api(settings: Settings) -> None:
     """Run the API: in this process, or in ``settings.api_processes`` processes that uvicorn
     spawns and supervises (restarting one that dies), all accepting on one socket. Each has
     its own event loop and GIL, so concurrent uploads are received on several cores; the
@@ -81,8 +81,8 @@ def _serve_api(settings: Any) -> None:
     # Named rather than "auto", so that a missing extension fails loudly instead of falling back to
     # h11 / the pure-Python loop (several times the CPU per upload). uvloop has no Windows build.
     loop = "uvloop" if importlib.util.find_spec("uvloop") else "asyncio"
-    common = dict(host=settings.host, port=settings.port, log_level=settings.log_level, http="httptools", loop=loop,
-                  timeout_graceful_shutdown=5)
+    common: dict[str, Any] = dict(host=settings.host, port=settings.port, log_level=settings.log_level,
+                                  http="httptools", loop=loop, timeout_graceful_shutdown=5)
     if settings.api_processes == 1:
         uvicorn.run(api_app(settings), **common)
         return
@@ -122,7 +122,7 @@ def _cmd_worker(args: argparse.Namespace) -> int:
 class _WorkerChild:
     """The worker of ``serve``: a child process, restarted (with backoff) if it dies."""
 
-    def __init__(self, settings: Any):
+    def __init__(self, settings: Settings):
         self.cmd = [sys.executable, "-m", "worker.cli", "worker", "--data-dir", str(settings.data_dir),
                     "--workers", str(settings.workers)]
         self.proc: subprocess.Popen[bytes] | None = None

@@ -272,6 +272,17 @@ def fill_holes(
     n_points = nv
     in_tube = np.zeros(len(clean), dtype=bool)
     filled_with = np.arange(len(clean), dtype=np.int64)
+    def take(hole_id: int, fill: _Fill) -> None:
+        """Add a fill's points and faces (numbered from ``n_points``) and report it."""
+        nonlocal n_points
+        if len(fill.points):
+            added_points.append(fill.points)
+            n_points += len(fill.points)
+        face_parts.append(fill.faces)
+        id_parts.append(np.full(len(fill.faces), hole_id, dtype=np.int64))
+        mesh.add(fill.faces)
+        reports[hole_id] = _report(hole_id, verts, fill, _area(verts, fill, n_points - len(fill.points)))
+
     for i, j in _tube_candidates(verts, clean, max_dp_vertices):
         if in_tube[i] or in_tube[j]:
             continue
@@ -283,12 +294,7 @@ def fill_holes(
         in_tube[[i, j]] = True
         filled_with[j] = i
         fill, partner = tube
-        added_points.append(fill.points)
-        n_points += len(fill.points)
-        face_parts.append(fill.faces)
-        id_parts.append(np.full(len(fill.faces), i, dtype=np.int64))
-        mesh.add(fill.faces)
-        reports[i] = _report(i, verts, fill, _area(verts, fill, n_points - len(fill.points)))
+        take(i, fill)
         reports[j] = _report(j, verts, partner, 0.0)
 
     for group in _planar_groups(verts, clean, in_tube, max_dp_vertices):
@@ -300,12 +306,7 @@ def fill_holes(
         in_tube[group] = True
         filled_with[group] = group[0]
         fill, partners = made
-        added_points.append(fill.points)
-        n_points += len(fill.points)
-        face_parts.append(fill.faces)
-        id_parts.append(np.full(len(fill.faces), group[0], dtype=np.int64))
-        mesh.add(fill.faces)
-        reports[group[0]] = _report(group[0], verts, fill, _area(verts, fill, n_points - len(fill.points)))
+        take(group[0], fill)
         for k, partner in zip(group[1:], partners, strict=True):
             reports[k] = _report(k, verts, partner, 0.0)
 
@@ -334,13 +335,7 @@ def fill_holes(
             fair_min_vertices,
             max_patch_vertices_per_loop_vertex,
         )
-        if len(fill.points):
-            added_points.append(fill.points)
-            n_points += len(fill.points)
-        face_parts.append(fill.faces)
-        id_parts.append(np.full(len(fill.faces), hole_id, dtype=np.int64))
-        mesh.add(fill.faces)
-        reports[hole_id] = _report(hole_id, verts, fill, _area(verts, fill, n_points - len(fill.points)))
+        take(hole_id, fill)
 
     new_faces = np.concatenate(face_parts) if face_parts else np.empty((0, 3), dtype=np.int64)
     hole_face = np.concatenate(id_parts) if id_parts else np.empty(0, dtype=np.int64)
@@ -447,10 +442,7 @@ class _MeshEdges:
         order = np.argsort(both[:, 0], kind="stable")
         self.nbr = both[order, 1]
         self.nbr_ptr = np.searchsorted(both[order, 0], np.arange(nv + 1))
-        corner_v = self.faces.ravel()
-        order = np.argsort(corner_v, kind="stable")
-        self.vface = order // 3
-        self.vface_ptr = np.searchsorted(corner_v[order], np.arange(nv + 1))
+        self.vface, self.vface_ptr = _vertex_faces(self.faces, nv)
         self._extra: list[np.ndarray] = []  # fill edges between input vertices, (e, 2)
         self._extra_cat = np.empty((0, 2), dtype=np.int64)
         self._filled = np.zeros(nv, dtype=bool)  # vertex is on an earlier fill
@@ -495,12 +487,17 @@ class _MeshEdges:
             ring = np.zeros(self.nv, dtype=bool)
             ring[self.faces.ravel()] = True
             near = self._all_faces[ring[self._all_faces].any(axis=1)]
-            corner_v = near.ravel()
-            order = np.argsort(corner_v, kind="stable")
-            self._near = (near, order // 3, np.searchsorted(corner_v[order], np.arange(self.nv + 1)))
+            self._near = (near, *_vertex_faces(near, self.nv))
         near, vface, ptr = self._near
         ring_v = np.unique(self.faces_around(loop))
         return near[np.unique(vface[_ranges(ptr[ring_v], ptr[ring_v + 1])])]
+
+
+def _vertex_faces(faces: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """The faces around each vertex: ``faces[vface[ptr[v]:ptr[v + 1]]]`` have a corner at v."""
+    corner_v = faces.ravel()
+    order = np.argsort(corner_v, kind="stable")
+    return order // 3, np.searchsorted(corner_v[order], np.arange(nv + 1))
 
 
 def _ranges(starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
@@ -610,8 +607,10 @@ def _fill_tube(
     developed = fit.turned(mid)
     uv = developed.to_plane(verts[polygon], angle - mid)
     existing = _existing_pairs(mesh, polygon)
-    patch = _patch_developed(developed, verts, polygon, uv, existing, n_points, weights, budget_per_vertex)
-    if patch is None or (patch[2] is not None and "duplicate" in patch[2]):
+    patch = _patch_developed(
+        developed, verts, polygon, uv, existing, n_points, weights, budget_per_vertex, allow_clashes=False
+    )
+    if patch is None:
         return None
     for loop in (first, second):  # a hole in a curved surface (a sphere's two opposite holes)
         if _curved_surroundings(verts, mesh, loop, _fit_tolerance(verts[loop])) is not None:
@@ -646,24 +645,25 @@ def _planar_groups(
         if size == 0 or norm == 0 or _pinched(p):
             continue
         normal = area / norm
-        if np.abs((p - p.mean(axis=0)) @ normal).max() > _fit_tolerance(p):
+        tol = _fit_tolerance(p)
+        if np.abs((p - p.mean(axis=0)) @ normal).max() > tol:
             continue
-        planar.append((k, p, normal, norm, size))
+        planar.append((k, p, normal, norm, size, tol))
     if len(planar) < 2 or len(planar) > _TUBE_MAX_LOOPS:
         return []
     lo = np.stack([q[1].min(axis=0) for q in planar])
     hi = np.stack([q[1].max(axis=0) for q in planar])
     normal = np.stack([q[2] for q in planar])
+    first = np.stack([q[1][0] for q in planar])
     groups = []
     taken: set[int] = set()
     for o in np.argsort([-q[3] for q in planar], kind="stable").tolist():  # largest outer first
-        k, p, n_o, area_o, size_o = planar[o]
+        k, p, n_o, area_o, size_o, tol = planar[o]
         if k in taken:
             continue
-        tol = _fit_tolerance(p)
         inner = np.nonzero(
             (normal @ n_o < -1 + 1e-6)
-            & (np.abs((np.stack([q[1][0] for q in planar]) - p[0]) @ n_o) <= tol)
+            & (np.abs((first - p[0]) @ n_o) <= tol)
             & (lo >= lo[o] - tol).all(axis=1)
             & (hi <= hi[o] + tol).all(axis=1)
         )[0]
@@ -730,8 +730,9 @@ def _fill_planar_group(
         n_points,
         weights,
         budget_per_vertex,
+        allow_clashes=False,
     )
-    if patch is None or (patch[2] is not None and "duplicate" in patch[2]):
+    if patch is None:
         return None
     faces, points, note = patch
     about = (
@@ -826,7 +827,7 @@ def _fill_on_surface(verts, mesh, loop, n_points, weights, budget_per_vertex) ->
     tol = _fit_tolerance(pts)
     if tol == 0 or len(loop) < 3 or _pinched(pts):
         return None
-    plane = fit_surface(pts, tol, planar_only=True)
+    plane = fit_surface(pts, tol, kinds=("plane",))
     candidates = [("loop", plane if plane is not None else fit_surface(pts, tol))]
     if plane is not None:  # a plane, or a curved surface that the loop's neighbours continue?
         around = _curved_surroundings(verts, mesh, loop, tol)
@@ -953,13 +954,14 @@ def _patch_on(fit: SurfaceFit, verts, mesh, loop, n_points, weights, budget_per_
 
 
 def _patch_developed(
-    developed: SurfaceFit, verts, polygon, uv, existing, n_points, weights, budget_per_vertex
+    developed: SurfaceFit, verts, polygon, uv, existing, n_points, weights, budget_per_vertex, *, allow_clashes=True
 ):
     """Triangulate the developed polygon ``uv`` (m, 2) of the vertices ``polygon`` (m,) (a
     vertex may appear twice, at two places of the development: a tube cut open), refine it
     and lift the new vertices onto the surface. ``existing`` (e, 2): position pairs that are
     mesh edges. Returns (faces (t, 3) global, running against the polygon; new points (p, 3)
-    numbered from n_points; note) or None if the polygon is not simple or the patch folds.
+    numbered from n_points; note) or None if the polygon is not simple, the patch folds, or
+    (not ``allow_clashes``) a fill chord would duplicate an existing edge.
 
     A vertex at the place of the one before it (a zero-length loop edge) is left out of the
     triangulation and put back at the end: the triangle on the edge that spans it is split in
@@ -985,6 +987,7 @@ def _patch_developed(
             n_points,
             weights,
             budget_per_vertex,
+            allow_clashes=allow_clashes,
         )
         if patch is None:
             return None
@@ -1007,6 +1010,8 @@ def _patch_developed(
     if bad[edges[:, 0], edges[:, 1]].max(initial=0) >= _OUTSIDE_CHORD:
         return None
     clashes = int(np.unique(edges[bad[edges[:, 0], edges[:, 1]] > 0], axis=0).shape[0])
+    if clashes and not allow_clashes:
+        return None
 
     seg = np.linalg.norm(np.roll(uv, -1, axis=0) - uv, axis=1)
     sigma = 0.5 * (seg + np.roll(seg, 1))

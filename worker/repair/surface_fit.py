@@ -154,7 +154,6 @@ def fit_surface(
     points: np.ndarray,
     tolerance: float,
     *,
-    planar_only: bool = False,
     kinds: tuple[SurfaceKind, ...] = ("plane", "sphere", "cylinder", "cone"),
 ) -> SurfaceFit | None:
     """The simplest surface through ``points`` (k, 3) within ``tolerance``, or None.
@@ -163,8 +162,8 @@ def fit_surface(
     a plane is never given a curved surface (it would not be determined by it) and a cylinder is
     preferred to the cone it is the limit of. A curved surface must fit ten times better than
     the plane, and a later kind replaces an earlier one that fits only if it fits ten times
-    better (a few points of a cylinder also lie on a sphere, loosely). ``planar_only`` stops after the plane; ``kinds``
-    limits the kinds tried (a planar point set still gets no curved surface).
+    better (a few points of a cylinder also lie on a sphere, loosely). ``kinds`` limits the
+    kinds tried (a planar point set still gets no curved surface).
     """
     pts = np.asarray(points, dtype=np.float64)
     pts = np.unique(pts, axis=0)
@@ -179,7 +178,7 @@ def fit_surface(
     plane = _fit_plane(local)
     if plane.residual <= tol:
         return _to_world(plane, centre, spread) if "plane" in kinds else None
-    if planar_only or _quadric_distance(local) > _QUADRIC_SLACK * min(tol, plane.residual / _MIN_GAIN):
+    if set(kinds) <= {"plane"} or _quadric_distance(local) > _QUADRIC_SLACK * min(tol, plane.residual / _MIN_GAIN):
         return None
     sample = local[:: -(-len(local) // _MAX_FIT_POINTS)]
     fitters = {"sphere": _fit_sphere, "cylinder": _fit_cylinder, "cone": _fit_cone}

@@ -81,7 +81,8 @@ def merge_nearby_border_vertices(
         bad = np.zeros(n, dtype=bool)
         bad[rep[faces[collapsed]].ravel()] = True
         pairs = pairs[~bad[rep[pairs[:, 0]]]]
-    rep = _representatives(pairs, n)
+    else:  # the pairs changed after the last grouping
+        rep = _representatives(pairs, n)
     moved = np.flatnonzero(rep != np.arange(n))
     if len(moved) == 0:
         return none
@@ -90,14 +91,23 @@ def merge_nearby_border_vertices(
 
 
 def _representatives(pairs: np.ndarray, n: int) -> np.ndarray:
-    """(n,) int64: the smallest vertex id of each vertex's group under ``pairs``."""
+    """(n,) int64: the smallest vertex id of each vertex's group under ``pairs``.
+
+    The groups are found among the vertices the pairs name only (every other vertex is its
+    own group); those ids are sorted, so a group's smallest local index is its smallest id.
+    """
+    rep = np.arange(n, dtype=np.int64)
     if len(pairs) == 0:
-        return np.arange(n, dtype=np.int64)
-    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        return rep
+    ids, local = np.unique(pairs, return_inverse=True)
+    local = local.reshape(pairs.shape)
+    k = len(ids)
+    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (local[:, 0], local[:, 1])), shape=(k, k))
     _, label = connected_components(graph.tocsr(), directed=False)
-    smallest = np.full(label.max() + 1, n, dtype=np.int64)
-    np.minimum.at(smallest, label, np.arange(n, dtype=np.int64))
-    return smallest[label]
+    smallest = np.full(label.max() + 1, k, dtype=np.int64)
+    np.minimum.at(smallest, label, np.arange(k, dtype=np.int64))
+    rep[ids] = ids[smallest[label]]
+    return rep
 
 
 def _joins_border_edges(rep: np.ndarray, tail: np.ndarray, head: np.ndarray) -> np.ndarray:

@@ -52,6 +52,7 @@ from .shells import (
     face_shells,
     orient_shells_outward,
     shell_areas,
+    shell_volume_sums,
 )
 from .stitch import stitch_matches
 from .topology import EdgeAdjacency, edge_face_adjacency
@@ -460,7 +461,7 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     rows = np.arange(len(f))[:, None]
     canonical = f[rows, (start[:, None] + np.arange(3)) % 3]
     out = f.copy()
-    whole, per_face = _shell_volume_sums(v, f, shell, n)
+    whole, per_face = shell_volume_sums(v, f, shell, n)
     volume = np.abs(whole)
     # rounding each corner to float32 moves it up to |x|·eps/2: a shell thinner than a few
     # such steps has a volume whose sign is rounding noise, whatever its shape
@@ -472,40 +473,24 @@ def _flat_shells_facing_out(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     for trial in trials:
         if not np.any(pending):
             break
-        whole, per_face = _shell_volume_sums(v, trial, shell, n)
+        whole, per_face = shell_volume_sums(v, trial, shell, n)
         ok = pending & (whole >= 0) & (per_face >= 0)
         out[ok[shell]] = trial[ok[shell]]
         pending &= ~ok
     return out
 
 
-def _shell_volume_sums(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each shell's signed volume summed both ways (see above), row-wise as readers do:
-    (Σ(a·(b×c))/6, Σ(a·(b×c)/6)), (n,) each."""
-    a, b, c = (v[f[:, k]] for k in range(3))
-    six = np.einsum("ij,ij->i", a, np.cross(b, c))
-    return np.bincount(shell, weights=six, minlength=n) / 6.0, np.bincount(shell, weights=six / 6.0, minlength=n)
-
-
-def _key_counts(keys: np.ndarray) -> np.ndarray:
-    """(k,) int64: how often each key occurs, per element (a sort; numpy 2's hashed
-    ``np.unique`` of int64 is the slower path here)."""
-    order = np.argsort(keys, kind="stable")
-    sorted_keys = keys[order]
-    starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
-    run = np.diff(np.r_[starts, len(keys)])
-    counts = np.empty(len(keys), dtype=np.int64)
-    counts[order] = np.repeat(run, run)
-    return counts
-
-
 def _bad_edge_faces(faces: np.ndarray) -> np.ndarray:
-    """(m,) bool: faces on an edge with 3+ faces or sharing a directed edge with another face."""
+    """(m,) bool: faces on an edge with 3+ faces or sharing a directed edge with another face.
+
+    On the project's one edge sort: a directed edge repeats only on an undirected edge with 2+
+    faces, and on one with exactly 2 that is its pair running the same way (inconsistent).
+    """
     m = len(faces)
-    n = np.int64(faces.max()) + 1 if m else np.int64(1)
-    a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
-    bad_edge = (_key_counts(a * n + b) > 1) | (_key_counts(np.minimum(a, b) * n + np.maximum(a, b)) > 2)
-    return np.asarray(bad_edge.reshape(m, 3).any(axis=1))
+    adjacency = edge_face_adjacency(faces)
+    bad = adjacency.halfedge_count > 2
+    bad[adjacency.pairs[~adjacency.consistent].ravel()] = True
+    return np.asarray(bad.reshape(m, 3).any(axis=1))
 
 
 def _bad_added_faces(faces: np.ndarray, n_fixed: int) -> np.ndarray:

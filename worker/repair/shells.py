@@ -75,9 +75,16 @@ def face_volumes_areas(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndar
 
 
 def shell_volumes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    six_v = np.einsum("ij,ij->i", a, np.cross(b, c))
-    return np.bincount(shell, weights=six_v, minlength=n) / 6.0
+    return shell_volume_sums(vertices, faces, shell, n)[0]
+
+
+def shell_volume_sums(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each shell's signed volume summed both ways, row-wise as readers do: (Σ(a·(b×c))/6,
+    Σ(a·(b×c)/6)), (n,) each. The two round differently; a flat shell is kept only when
+    both are ≥ 0 (``pipeline``)."""
+    a, b, c = (v[f[:, k]] for k in range(3))
+    six = np.einsum("ij,ij->i", a, np.cross(b, c))
+    return np.bincount(shell, weights=six, minlength=n) / 6.0, np.bincount(shell, weights=six / 6.0, minlength=n)
 
 
 def shell_areas(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:

@@ -645,6 +645,43 @@ components:
       - code
       - message
       title: ErrorBody
+    Flag:
+      properties:
+        kind:
+          type: string
+          title: Kind
+          description: ambiguous_vertex_plane, grazing_edge, merge_chain, cut_failed, coplanar_fold, not_closed,
+            winding_ambiguous, ...
+        faces:
+          items:
+            type: integer
+          type: array
+          title: Faces
+          description: Input face indices involved (into the concatenated inputs).
+        point:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Point
+          description: Where it happened.
+          default:
+          - 0.0
+          - 0.0
+          - 0.0
+        note:
+          type: string
+          title: Note
+          default: ''
+      type: object
+      required:
+      - kind
+      title: Flag
+      description: A place where a tolerance decided topology (the paper's tolerance errors, section "Numerical
+        accuracy").
     HTTPValidationError:
       properties:
         detail:
@@ -823,14 +860,144 @@ components:
           enum:
           - not_run
           - done
+          - flagged
           title: Status
+          description: 'done: result produced with no tolerance decision; flagged: produced near an ambiguity
+            (see flags) or not closed.'
           default: not_run
         note:
-          type: string
+          anyOf:
+          - type: string
+          - type: 'null'
           title: Note
-          default: Intersection removal and CSG (Segal & Sequin) are not implemented yet.
+          description: Free text, e.g. why the stage was skipped.
+        operation:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Operation
+          description: resolve, union, intersection, difference.
+        tolerance:
+          type: number
+          title: Tolerance
+          description: Length tolerance used (vertex tolerance region radius).
+          default: 0.0
+        tolerance_derived:
+          type: boolean
+          title: Tolerance Derived
+          description: True when derived from the bounding-box diagonal.
+          default: true
+        pairs_considered:
+          type: integer
+          title: Pairs Considered
+          description: Face pairs the broad phase had to decide (paper's 'pairs considered').
+          default: 0
+        pairs_rejected_by_boxes:
+          type: integer
+          title: Pairs Rejected By Boxes
+          description: Of those, rejected because their bounding boxes do not overlap.
+          default: 0
+        pairs_tested:
+          type: integer
+          title: Pairs Tested
+          description: Face pairs passed to the narrow phase.
+          default: 0
+        pairs_adjacent:
+          type: integer
+          title: Pairs Adjacent
+          description: Tested pairs sharing an edge in one shell (only a coplanar fold can intersect).
+          default: 0
+        pairs_coplanar:
+          type: integer
+          title: Pairs Coplanar
+          description: Tested pairs found coplanar within tolerance.
+          default: 0
+        pairs_intersecting:
+          type: integer
+          title: Pairs Intersecting
+          description: Pairs whose intersection is a segment of positive length.
+          default: 0
+        cuts:
+          type: integer
+          title: Cuts
+          description: Intersection segments inserted (after splitting at crossings).
+          default: 0
+        new_vertices:
+          type: integer
+          title: New Vertices
+          description: Vertices created on intersection lines.
+          default: 0
+        faces_cut:
+          type: integer
+          title: Faces Cut
+          description: Input faces re-triangulated because a segment or a split edge touched them.
+          default: 0
+        faces_removed_interior:
+          type: integer
+          title: Faces Removed Interior
+          description: Output faces of the arrangement dropped as not on the result's boundary.
+          default: 0
+        area_removed_interior:
+          type: number
+          title: Area Removed Interior
+          description: Their total area.
+          default: 0.0
+        shells_in:
+          type: integer
+          title: Shells In
+          description: Connected shells in the input(s).
+          default: 0
+        shells_out:
+          type: integer
+          title: Shells Out
+          description: Connected shells in the result.
+          default: 0
+        shells_merged:
+          type: integer
+          title: Shells Merged
+          description: Input shells that touch or overlap another and were joined with it.
+          default: 0
+        vertices_merged_within_tolerance:
+          type: integer
+          title: Vertices Merged Within Tolerance
+          description: Points merged into another within the tolerance.
+          default: 0
+        patches:
+          type: integer
+          title: Patches
+          description: Patches (regions bounded by intersection edges) classified.
+          default: 0
+        coplanar_patches_dropped:
+          type: integer
+          title: Coplanar Patches Dropped
+          description: Coincident patches dropped by the paper's Table 1.
+          default: 0
+        closed:
+          type: boolean
+          title: Closed
+          description: Every edge of the result has exactly two faces, oppositely wound.
+          default: true
+        flags:
+          items:
+            $ref: '#/components/schemas/Flag'
+          type: array
+          title: Flags
+          description: Tolerance errors and ambiguities.
+        flags_total:
+          type: integer
+          title: Flags Total
+          description: Number of flags before the list was capped.
+          default: 0
+        timings:
+          additionalProperties:
+            type: number
+          type: object
+          title: Timings
+          description: 'Seconds per phase: broad, narrow, cut, classify, output.'
       type: object
       title: IntersectionReport
+      description: 'Intersection removal and CSG (Segal & Sequin): the paper''s figures, what was cut
+        and dropped, flags.'
     JobError:
       properties:
         code:
@@ -910,6 +1077,24 @@ components:
           title: Manifold3D Ok
         manifold3d_status:
           type: string
+          enum:
+          - not_run
+          - no_error
+          - non_finite_vertex
+          - not_manifold
+          - vertex_out_of_bounds
+          - properties_wrong_length
+          - missing_position_properties
+          - merge_vectors_different_lengths
+          - merge_index_out_of_bounds
+          - transform_wrong_length
+          - run_index_wrong_length
+          - face_id_wrong_length
+          - invalid_construction
+          - result_too_large
+          - invalid_tangents
+          - cancelled
+          - exception
           title: Manifold3D Status
         volume:
           type: number
@@ -1472,8 +1657,33 @@ components:
       properties:
         manifold3d_status:
           type: string
+          enum:
+          - not_run
+          - no_error
+          - non_finite_vertex
+          - not_manifold
+          - vertex_out_of_bounds
+          - properties_wrong_length
+          - missing_position_properties
+          - merge_vectors_different_lengths
+          - merge_index_out_of_bounds
+          - transform_wrong_length
+          - run_index_wrong_length
+          - face_id_wrong_length
+          - invalid_construction
+          - result_too_large
+          - invalid_tangents
+          - cancelled
+          - exception
           title: Manifold3D Status
-          default: NotRun
+          description: manifold3d's status, mapped to our vocabulary (not the library's spelling).
+          default: not_run
+        manifold3d_message:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Manifold3D Message
+          description: What manifold3d said, verbatim, when its status was not no_error.
         manifold3d_ok:
           type: boolean
           title: Manifold3D Ok

@@ -11,7 +11,7 @@ from typing import Any, Literal
 from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field
 
 from worker.repair.params import OutputFormat, RepairParams
-from worker.repair.report import RepairReport, RepairStatus
+from worker.repair.report import ManifoldStatus, RepairReport, RepairStatus
 
 from .store import JobMode, JobRecord, JobStatus
 
@@ -58,7 +58,7 @@ class JobSummary(BaseModel):
     reason: str | None = None
     watertight: bool
     manifold3d_ok: bool
-    manifold3d_status: str
+    manifold3d_status: ManifoldStatus
     volume: float
     borders: int
     matches: int = Field(description="Accepted matches (analyze: candidate matches found).")

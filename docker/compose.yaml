@@ -15,13 +15,14 @@ services:
   api:
     build:
       context: ..
-      dockerfile: docker/api.Dockerfile
+      dockerfile: docker/Dockerfile
+      target: api
     environment:
       <<: *printprep-env
       PRINTPREP_HOST: 0.0.0.0
       PRINTPREP_PORT: "8000"
     ports:
-      - "8000:8000"
+      - "127.0.0.1:8000:8000"
     volumes:
       - blobs:/data
     depends_on:
@@ -34,7 +35,8 @@ services:
   worker:
     build:
       context: ..
-      dockerfile: docker/worker.Dockerfile
+      dockerfile: docker/Dockerfile
+      target: worker
     environment:
       <<: *printprep-env
       PRINTPREP_WORKERS: "1"

@@ -41,6 +41,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     worker.add_argument("--workers", type=int, help="jobs run at a time (PRINTPREP_WORKERS, default 1)")
     worker.set_defaults(func=_cmd_worker)
 
+    check = sub.add_parser("check", help="exit 0 when the job store, the queue and the data dir answer "
+                                         "(the worker image's healthcheck)")
+    check.add_argument("--data-dir", help="blob (and embedded database/queue) directory (PRINTPREP_DATA_DIR)")
+    check.set_defaults(func=_cmd_check)
+
 
 def _http_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", help="listen address (PRINTPREP_HOST, default 127.0.0.1)")
@@ -117,6 +122,35 @@ def _cmd_worker(args: argparse.Namespace) -> int:
 
     run_worker(settings)
     return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from app.blobs import BlobStore
+    from app.queue import open_queue
+    from app.readiness import probe_dependencies
+    from app.store import open_store
+
+    settings = _settings(args)
+
+    def database() -> None:
+        store = open_store(settings)
+        try:
+            store.ping()
+        finally:
+            store.dispose()
+
+    def queue() -> None:
+        q = open_queue(settings)
+        try:
+            q.ping()
+        finally:
+            q.close()
+
+    checks = probe_dependencies({"database": database, "queue": queue,
+                                 "storage": BlobStore(settings.data_dir).probe})
+    for name, state in checks.items():
+        print(f"{name}: {state}")
+    return 0 if all(state == "ok" for state in checks.values()) else 1
 
 
 class _WorkerChild:

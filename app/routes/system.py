@@ -7,6 +7,7 @@ from fastapi.responses import JSONResponse, PlainTextResponse
 
 from .. import metrics
 from ..deps import ServicesDep
+from ..readiness import probe_dependencies
 from ..schemas import Health
 
 router = APIRouter(tags=["system"])
@@ -20,14 +21,8 @@ def healthz() -> Health:
 @router.get("/readyz", response_model=Health, summary="Database, queue and storage are reachable",
             responses={503: {"model": Health}})
 def readyz(services: ServicesDep) -> JSONResponse:
-    checks: dict[str, str] = {}
-    for name, probe in (("database", services.store.ping), ("queue", services.queue.ping),
-                        ("storage", services.blobs.probe)):
-        try:
-            probe()
-            checks[name] = "ok"
-        except Exception as exc:  # any failure means "not ready"; say which and why
-            checks[name] = f"{type(exc).__name__}: {exc}"
+    checks = probe_dependencies({"database": services.store.ping, "queue": services.queue.ping,
+                                 "storage": services.blobs.probe})
     ok = all(v == "ok" for v in checks.values())
     body = Health(status="ok" if ok else "unavailable", checks=checks)
     return JSONResponse(body.model_dump(), status_code=200 if ok else 503)

@@ -12,7 +12,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from worker.repair.topology import edge_face_adjacency
-from worker.repair.verify import signed_volume, to_float32_welded, verify_solid, verify_welded
+from worker.repair.verify import (
+    signed_volume,
+    status_from_manifold3d,
+    to_float32_welded,
+    verify_solid,
+    verify_welded,
+)
 
 SCORER = Path(__file__).resolve().parents[3] / "shared" / "bench" / "score.py"
 
@@ -33,7 +39,7 @@ def two_cubes(dx: float) -> tuple[np.ndarray, np.ndarray]:
 def test_verify_closed_cube():
     report = verify_solid(*unit_cube())
     assert report.reasons == []
-    assert report.manifold3d_ok and report.manifold3d_status == "NoError"
+    assert report.manifold3d_ok and report.manifold3d_status == "no_error"
     assert report.watertight and report.winding_consistent and report.outward
     assert report.volume == pytest.approx(1.0, abs=1e-9)
     assert report.surface_area == pytest.approx(6.0, abs=1e-9)
@@ -53,7 +59,29 @@ def test_verify_cube_missing_face():
     assert not report.watertight and not report.manifold3d_ok
     assert report.boundary_edges == 3 and report.genus is None
     assert "not watertight: 3 boundary, 0 non-manifold edges" in report.reasons
-    assert "manifold3d rejects: NotManifold" in report.reasons
+    assert report.manifold3d_status == "not_manifold"
+    assert any(r.startswith("manifold3d rejects: not_manifold") for r in report.reasons)
+
+
+@pytest.mark.parametrize(
+    ("spelling", "ours"),
+    [
+        ("NoError", "no_error"),  # 3.x: Error.NoError's name
+        ("Error.NoError", "no_error"),  # 3.x: str(status)
+        ("No error", "no_error"),  # 4.x: str(status)
+        ("NotManifold", "not_manifold"),
+        ("Not manifold", "not_manifold"),  # 4.x: ManifoldError's message
+        ("exception: ManifoldError: Not manifold", "not_manifold"),  # the bench scorer's spelling of it
+        ("NonFiniteVertex", "non_finite_vertex"),
+        ("Non-finite vertex", "non_finite_vertex"),
+        ("MergeIndexOutOfBounds", "merge_index_out_of_bounds"),
+        ("ResultTooLarge", "result_too_large"),
+        ("segmentation of the universe", "exception"),
+        ("", "exception"),
+    ],
+)
+def test_status_from_manifold3d_maps_every_spelling(spelling, ours):
+    assert status_from_manifold3d(spelling) == ours
 
 
 def test_verify_inside_out_cube():
@@ -133,7 +161,7 @@ def test_verify_crack_below_float32_closes():
 )
 def test_verify_unusable_input_is_a_report(vertices, faces, reason):
     report = verify_solid(vertices, faces)
-    assert not report.manifold3d_ok and report.manifold3d_status == "NotRun"
+    assert not report.manifold3d_ok and report.manifold3d_status == "not_run"
     assert report.reasons[0].startswith(reason)
 
 
@@ -142,8 +170,8 @@ def test_verify_non_finite_vertex_is_a_report(bad):
     v, f = unit_cube()
     v[3, 1] = bad
     report = verify_solid(v, f)
-    assert report.manifold3d_status == "NonFiniteVertex"
-    assert "manifold3d rejects: NonFiniteVertex" in report.reasons
+    assert report.manifold3d_status == "non_finite_vertex"
+    assert any(r.startswith("manifold3d rejects: non_finite_vertex") for r in report.reasons)
 
 
 def test_signed_volume_and_float32_weld():
@@ -176,7 +204,7 @@ def test_verify_agrees_with_benchmark_scorer():
         v32, f32 = score._dedupe_vertices(vertices.astype(np.float32).astype(np.float64), faces)
         theirs = score.topology(v32, f32)
         ok, status, _, _ = score.manifold3d_check(v32, f32)
-        assert (ours.manifold3d_ok, ours.manifold3d_status) == (ok, status)
+        assert ours.manifold3d_ok == ok and ours.manifold3d_status == status_from_manifold3d(status)
         assert ours.watertight == theirs["watertight"]
         assert ours.boundary_edges == theirs["boundary_edges"]
         assert ours.nonmanifold_edges == theirs["nonmanifold_edges"]

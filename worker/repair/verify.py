@@ -5,23 +5,23 @@ holds), then bit-identical vertices welded. The measures match the benchmark
 scorer's definitions (``shared/bench/score.py``: ``topology`` and
 ``manifold3d_check``): an undirected edge must be used by exactly two faces, no
 directed edge may appear twice, the signed volume (divergence theorem) must be
-positive, and manifold3d must accept the mesh with status ``NoError``.
+positive, and manifold3d must accept the mesh (our status ``no_error``; ``manifold3d_status`` maps
+whatever the installed manifold3d returns or raises to ``report.ManifoldStatus``).
 Bad geometry is data: ``verify_solid`` never raises on it.
 """
 
 from __future__ import annotations
 
-import logging
+import re
+from typing import get_args
 
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from worker.repair.report import VerifyReport
+from worker.repair.report import ManifoldStatus, VerifyReport
 from worker.repair.topology import EdgeAdjacency
 from worker.repair.weld import weld_vertices
-
-log = logging.getLogger(__name__)
 
 
 def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
@@ -64,9 +64,10 @@ def _checked(
 def _verify(v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None) -> VerifyReport:
     reasons: list[str] = []
 
-    status, manifold_ok = _manifold3d_status(v, f)
+    status, message = manifold3d_status(v, f)
+    manifold_ok = status == "no_error"
     if not manifold_ok:
-        reasons.append(f"manifold3d rejects: {status}")
+        reasons.append(f"manifold3d rejects: {status}" + (f" ({message})" if message else ""))
 
     if adjacency is not None and adjacency.count.max(initial=0) <= 2:
         edges = _edge_counts_from(adjacency)
@@ -92,6 +93,7 @@ def _verify(v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None
         genus = int(round(float((2 - (vs - es + fs)).sum()) / 2.0))
     return VerifyReport(
         manifold3d_status=status,
+        manifold3d_message=message,
         manifold3d_ok=manifold_ok,
         watertight=watertight,
         winding_consistent=edges.repeated_directed == 0,
@@ -227,8 +229,8 @@ def _shells(lo: np.ndarray, hi: np.ndarray, nv: int) -> tuple[int, np.ndarray]:
     return int(n), labels
 
 
-def _manifold3d_status(v: np.ndarray, f: np.ndarray) -> tuple[str, bool]:
-    """manifold3d's verdict on the mesh: (status name, status is NoError)."""
+def manifold3d_status(v: np.ndarray, f: np.ndarray) -> tuple[ManifoldStatus, str | None]:
+    """manifold3d's verdict on the mesh as (our status, its message when not ``no_error``)."""
     import manifold3d as m3d
 
     try:
@@ -237,7 +239,19 @@ def _manifold3d_status(v: np.ndarray, f: np.ndarray) -> tuple[str, bool]:
             tri_verts=np.ascontiguousarray(f, dtype=np.uint32),
         )
         status = m3d.Manifold(mesh).status()
-    except Exception as err:  # native code: report, never raise
-        log.warning("manifold3d failed: %s", err)
-        return f"exception: {type(err).__name__}: {err}", False
-    return str(status).split(".")[-1], bool(status == m3d.Error.NoError)
+    except Exception as err:  # 4.x raises ManifoldError for what 3.x returned as a status
+        return status_from_manifold3d(str(err)), f"{type(err).__name__}: {err}"
+    ours = status_from_manifold3d(getattr(status, "name", str(status)))
+    return ours, None if ours == "no_error" else str(status)
+
+
+def status_from_manifold3d(spelling: str) -> ManifoldStatus:
+    """Map any manifold3d spelling of a status (``NoError``, ``Error.NoError``, ``No error``,
+    ``Non-finite vertex``, ``ManifoldError: Not manifold``) to ours; an unknown one is ``exception``."""
+    name = re.split(r"[.:]", spelling)[-1].strip()
+    snake = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name)
+    snake = re.sub(r"[^a-z0-9]+", "_", snake.lower()).strip("_")
+    return snake if snake in _STATUSES else "exception"  # type: ignore[return-value]
+
+
+_STATUSES = frozenset(get_args(ManifoldStatus)) - {"not_run", "exception"}

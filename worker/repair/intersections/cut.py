@@ -1,0 +1,320 @@
+"""Cutting: each face touched by a segment or by a split edge is re-triangulated over the planar
+arrangement of its (split) edges and its segments.
+
+Paper, "Cuts" / "Notches and slits" and Figs. 11-16: a face is partitioned along its cutting
+intervals; where the paper relinks contours, we take the arrangement's regions (with slits and
+holes) and triangulate each. Consistency with the neighbours comes from the shared registries:
+edge points (one list per undirected input edge, Fig. 12) and segment points (one list per face
+pair, so both faces split an intersection segment at the same vertices).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import manifold3d
+import numpy as np
+
+from .geometry import F64, I64
+from .narrow import Flag, pt
+from .points import PointTable
+from .tolerances import Tolerances
+
+
+@dataclass
+class Segments:
+    """Intersection segments after merging: faces f[s], g[s]; point ids p0[s] -> p1[s]."""
+
+    f: I64
+    g: I64
+    p0: I64
+    p1: I64
+    onedge_f: I64
+    onedge_g: I64
+    interior: dict[int, set[int]] = field(default_factory=dict)  # seg -> point ids inside it
+    by_pair: dict[tuple[int, int], int] = field(default_factory=dict)
+
+    def partner(self, s: int, face: int) -> int:
+        return int(self.g[s]) if int(self.f[s]) == face else int(self.f[s])
+
+
+@dataclass
+class CutFaces:
+    triangles: I64  # (t,3) point ids
+    source: I64  # (t,) input face
+    faces_cut: I64  # input faces replaced by their triangles
+    segment_edges: I64  # (c,2) point-id pairs on intersection segments (the patch borders)
+
+
+def constraints_by_face(seg: Segments) -> dict[int, list[int]]:
+    """Segments that must appear inside each face (those lying along one of its edges only split it)."""
+    out: dict[int, list[int]] = {}
+    for s in range(len(seg.f)):
+        if seg.p0[s] == seg.p1[s]:
+            continue
+        if seg.onedge_f[s] < 0:
+            out.setdefault(int(seg.f[s]), []).append(s)
+        if seg.onedge_g[s] < 0:
+            out.setdefault(int(seg.g[s]), []).append(s)
+    return out
+
+
+def _point_segment(p: F64, a: F64, b: F64) -> tuple[float, float]:
+    """Distance from p to segment ab and the parameter of the foot along it."""
+    d = b - a
+    ll = float(d @ d)
+    t = float((p - a) @ d) / ll if ll > 0 else 0.0
+    foot = a + d * min(max(t, 0.0), 1.0)
+    return float(np.linalg.norm(p - foot)), t
+
+
+def register_crossings(
+    table: PointTable, faces: I64, face_edges: I64, seg: Segments, cons: dict[int, list[int]],
+    tol: Tolerances, flags: list[Flag],
+) -> None:
+    """Pass over faces with segments: snap endpoints onto nearby edges, T-contacts onto segments,
+    and create the triple points where two segments of one face cross (shared by all three faces)."""
+    remap = table.vertex_remap
+    for f, segs in cons.items():
+        corners = [int(remap[v]) for v in faces[f]]
+        cxyz = [table.coords(c) for c in corners]
+        ends = {int(seg.p0[s]) for s in segs} | {int(seg.p1[s]) for s in segs}
+        for p in ends:
+            if p in corners:
+                continue
+            e_ids = face_edges[f]
+            if any(p in table.edge_points.get(int(e), ()) for e in e_ids):
+                continue
+            xyz = table.coords(p)
+            for k in range(3):
+                d, t = _point_segment(xyz, cxyz[k], cxyz[(k + 1) % 3])
+                if d <= tol.merge and 0.0 < t < 1.0:
+                    table.edge_points.setdefault(int(e_ids[k]), set()).add(p)
+                    break
+        if len(segs) < 2:
+            continue
+        a_xyz = {s: (table.coords(int(seg.p0[s])), table.coords(int(seg.p1[s]))) for s in segs}
+        n = np.cross(cxyz[1] - cxyz[0], cxyz[2] - cxyz[0])
+        ax = int(np.argmax(np.abs(n)))
+        i1, i2 = (ax + 1) % 3, (ax + 2) % 3
+        for ia in range(len(segs)):
+            sa = segs[ia]
+            a0, a1 = a_xyz[sa]
+            ea = {int(seg.p0[sa]), int(seg.p1[sa])}
+            for ib in range(ia + 1, len(segs)):
+                sb = segs[ib]
+                eb = {int(seg.p0[sb]), int(seg.p1[sb])}
+                if ea & eb:
+                    continue
+                b0, b1 = a_xyz[sb]
+                contact = False
+                for p, xyz, (s0, s1), target in (
+                    (int(seg.p0[sb]), b0, (a0, a1), sa), (int(seg.p1[sb]), b1, (a0, a1), sa),
+                    (int(seg.p0[sa]), a0, (b0, b1), sb), (int(seg.p1[sa]), a1, (b0, b1), sb),
+                ):
+                    d, t = _point_segment(xyz, s0, s1)
+                    if d <= tol.merge:
+                        seg.interior.setdefault(target, set()).add(p)
+                        contact = True
+                if contact:
+                    continue
+                # proper crossing in the face's projection
+                pa0, pa1, pb0, pb1 = (np.array([q[i1], q[i2]]) for q in (a0, a1, b0, b1))
+                da = pa1 - pa0
+                db = pb1 - pb0
+                o1 = da[0] * (pb0[1] - pa0[1]) - da[1] * (pb0[0] - pa0[0])
+                o2 = da[0] * (pb1[1] - pa0[1]) - da[1] * (pb1[0] - pa0[0])
+                o3 = db[0] * (pa0[1] - pb0[1]) - db[1] * (pa0[0] - pb0[0])
+                o4 = db[0] * (pa1[1] - pb0[1]) - db[1] * (pa1[0] - pb0[0])
+                if not (o1 * o2 < 0 and o3 * o4 < 0):
+                    continue
+                ta = o3 / (o3 - o4)
+                ga, gb = seg.partner(sa, f), seg.partner(sb, f)
+                key = tuple(sorted((f, ga, gb)))
+                tp = table.triple.get(key)  # type: ignore[arg-type]
+                if tp is None:
+                    tp = table.add(a0 + (a1 - a0) * ta)
+                    table.triple[key] = tp  # type: ignore[index]
+                seg.interior.setdefault(sa, set()).add(tp)
+                seg.interior.setdefault(sb, set()).add(tp)
+                third = seg.by_pair.get((min(ga, gb), max(ga, gb)))
+                if third is None:
+                    flags.append(Flag("triple_point_unpaired", [f, ga, gb], pt(table.coords(tp)),
+                                      "two segments cross in a face but the other two faces have no segment"))
+                else:
+                    seg.interior.setdefault(third, set()).add(tp)
+
+
+def _order_along(table: PointTable, pts: set[int] | list[int], a: F64, b: F64) -> list[int]:
+    d = b - a
+    return sorted(pts, key=lambda p: float((table.coords(p) - a) @ d))
+
+
+def cut_faces(
+    table: PointTable, faces: I64, face_edges: I64, edge_faces: dict[int, list[int]], seg: Segments,
+    cons: dict[int, list[int]], tol: Tolerances, flags: list[Flag],
+) -> CutFaces:
+    """Re-triangulate every face with a constraint segment or a split edge."""
+    remap = table.vertex_remap
+    todo = set(cons)
+    for e in table.edge_points:
+        todo.update(edge_faces.get(e, ()))
+    tris: list[I64] = []
+    src: list[I64] = []
+    seg_edges: list[tuple[int, int]] = []
+    done = []
+    for f in sorted(todo):
+        corners = [int(remap[v]) for v in faces[f]]
+        if len(set(corners)) < 3:
+            continue
+        cxyz = [table.coords(c) for c in corners]
+        e_ids = [int(e) for e in face_edges[f]]
+        on_edge: list[set[int]] = []
+        chain: list[int] = []
+        for k in range(3):
+            pts = table.edge_points.get(e_ids[k], set()) - set(corners)
+            on_edge.append(pts | {corners[k], corners[(k + 1) % 3]})
+            chain.append(corners[k])
+            chain.extend(_order_along(table, pts, cxyz[k], cxyz[(k + 1) % 3]))
+        edges: set[tuple[int, int]] = set()
+        for i in range(len(chain)):
+            a, b = chain[i], chain[(i + 1) % len(chain)]
+            if a != b:
+                edges.add((min(a, b), max(a, b)))
+        for s in cons.get(f, ()):
+            p, q = int(seg.p0[s]), int(seg.p1[s])
+            if any(p in oe and q in oe for oe in on_edge):
+                continue  # lies along an edge: splitting the edge is all it does here
+            inner = seg.interior.get(s, set()) - {p, q}
+            line = [p, *_order_along(table, inner, table.coords(p), table.coords(q)), q]
+            for a, b in zip(line[:-1], line[1:], strict=True):
+                if a != b:
+                    edges.add((min(a, b), max(a, b)))
+                    seg_edges.append((min(a, b), max(a, b)))
+        t = _triangulate_face(table, f, corners, cxyz, edges, tol, flags)
+        if t is None:
+            continue
+        tris.append(t)
+        src.append(np.full(len(t), f, np.int64))
+        done.append(f)
+    return CutFaces(
+        triangles=np.concatenate(tris).astype(np.int64) if tris else np.zeros((0, 3), np.int64),
+        source=np.concatenate(src) if src else np.zeros(0, np.int64),
+        faces_cut=np.asarray(done, np.int64),
+        segment_edges=np.asarray(sorted(set(seg_edges)), np.int64).reshape(-1, 2),
+    )
+
+
+def _triangulate_face(
+    table: PointTable, f: int, corners: list[int], cxyz: list[F64], edges: set[tuple[int, int]],
+    tol: Tolerances, flags: list[Flag],
+) -> I64 | None:
+    """Triangles (point ids) covering face f and containing every arrangement edge."""
+    nodes = sorted({p for e in edges for p in e})
+    local = {p: i for i, p in enumerate(nodes)}
+    n3 = np.cross(cxyz[1] - cxyz[0], cxyz[2] - cxyz[0])
+    ax = int(np.argmax(np.abs(n3)))
+    i1, i2 = ((ax + 1) % 3, (ax + 2) % 3) if n3[ax] > 0 else ((ax + 2) % 3, (ax + 1) % 3)
+    xyz = np.array([table.coords(p) for p in nodes])
+    xy = xyz[:, [i1, i2]]
+    e = np.array([(local[a], local[b]) for a, b in edges], np.int64)
+    if len(e) == 3 and len(nodes) == 3:
+        return np.array([corners], np.int64)
+    loops, comp = _loops(xy, e)
+    areas = np.array([_area(xy[lp]) for lp in loops])
+    face_area = _area(xy[[local[c] for c in corners]])
+    outer = int(np.argmin(areas))
+    pos = [i for i in range(len(loops)) if areas[i] > 0]
+    holes = [i for i in range(len(loops)) if areas[i] <= 0 and i != outer]
+    owner: dict[int, list[int]] = {i: [] for i in pos}
+    for h in holes:
+        probe = xy[loops[h][0]]
+        best, best_area = None, np.inf
+        for i in pos:
+            if comp[loops[i][0]] == comp[loops[h][0]]:
+                continue
+            if areas[i] < best_area and _inside(probe, xy[loops[i]]):
+                best, best_area = i, areas[i]
+        if best is None:
+            flags.append(Flag("cut_failed", [f], pt(xyz[loops[h][0]]), "hole outside every region"))
+            continue
+        owner[best].append(h)
+    out = []
+    for i in pos:
+        polys = [xy[loops[i]]] + [xy[loops[h]] for h in owner[i]]
+        ids = np.concatenate([np.asarray(loops[i])] + [np.asarray(loops[h]) for h in owner[i]])
+        tri = np.asarray(manifold3d.triangulate(polys, epsilon=tol.vertex), np.int64).reshape(-1, 3)
+        out.append(ids[tri])
+    if not out:
+        flags.append(Flag("cut_failed", [f], pt(cxyz[0]), "no region"))
+        return None
+    t = np.concatenate(out)
+    a = xy[t]
+    tri_area = 0.5 * ((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
+                      - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0]))
+    if abs(tri_area.sum() - face_area) > 1e-9 * abs(face_area) + tol.vertex ** 2 or (
+            tri_area < -tol.vertex * np.sqrt(abs(face_area))).any():
+        flags.append(Flag("cut_failed", [f], pt(cxyz[0]),
+                          f"triangulated area {tri_area.sum():.6g} vs face {face_area:.6g}"))
+    return np.asarray(nodes, np.int64)[t]
+
+
+def _area(p: F64) -> float:
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def _inside(q: F64, poly: F64) -> bool:
+    x, y = poly[:, 0], poly[:, 1]
+    x2, y2 = np.roll(x, -1), np.roll(y, -1)
+    crosses = (y > q[1]) != (y2 > q[1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xint = x + (q[1] - y) * (x2 - x) / (y2 - y)
+    return bool(np.count_nonzero(crosses & (q[0] < xint)) % 2)
+
+
+def _loops(xy: F64, e: I64) -> tuple[list[list[int]], I64]:
+    """Faces of the planar graph (loops of half-edges, face on the left) and a component id per node."""
+    n = len(xy)
+    src = np.concatenate([e[:, 0], e[:, 1]])
+    dst = np.concatenate([e[:, 1], e[:, 0]])
+    m = len(e)
+    twin = np.concatenate([np.arange(m, 2 * m), np.arange(m)])
+    d = xy[dst] - xy[src]
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    order = np.lexsort((ang, src))
+    rank = np.empty(2 * m, np.int64)
+    rank[order] = np.arange(2 * m)
+    start = np.searchsorted(src[order], np.arange(n))
+    count = np.bincount(src, minlength=n)
+    # next(u->v): the outgoing half-edge of v just before v->u in counter-clockwise order
+    t = twin
+    v = dst
+    pos = rank[t] - start[v]
+    nxt = order[start[v] + (pos - 1) % count[v]]
+    seen = np.zeros(2 * m, bool)
+    loops = []
+    for h0 in range(2 * m):
+        if seen[h0]:
+            continue
+        lp = []
+        h = h0
+        while not seen[h]:
+            seen[h] = True
+            lp.append(int(src[h]))
+            h = int(nxt[h])
+        loops.append(lp)
+    parent = list(range(n))
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for a, b in e:
+        ra, rb = find(int(a)), find(int(b))
+        if ra != rb:
+            parent[ra] = rb
+    comp = np.array([find(i) for i in range(n)], np.int64)
+    return loops, comp

@@ -1,0 +1,265 @@
+"""The entry: arrange the input faces (broad, narrow, cut), then select the faces of each result.
+
+Reads as the paper's recipe: removeIntersect over all faces (broad phase on boxes, faceIntersect
+on the candidate pairs), cutting, then membership classification and Table 1, several results
+from one arrangement ("The results of several distinct Boolean operations can thus be produced
+simultaneously").
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from worker.repair.report import IntersectionReport
+
+from .broad import find_box_pairs
+from .classify import Patches, classify_patches, find_patches, select_faces
+from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings
+from .geometry import F64, I64, edge_table, face_components, face_planes
+from .narrow import Flag, intersect_pairs, pt
+from .points import PointTable, build_points
+from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
+
+Op = Literal["union", "intersection", "difference"]
+
+
+@dataclass(frozen=True)
+class IntersectionResult:
+    """vertices (n,3) float64; faces (m,3) int64 outward; source_face (m,) into the concatenated inputs."""
+
+    vertices: F64
+    faces: I64
+    source_face: I64
+    report: IntersectionReport
+
+
+@dataclass
+class _Arrangement:
+    vertices: F64
+    faces: I64
+    face_solid: I64
+    face_shell: I64
+    n_solids: int
+    shells_in: int
+    tol: Tolerances
+    tol_derived: bool
+    coords: F64
+    triangles: I64
+    source: I64
+    patches: Patches
+    flags: list[Flag]
+    counts: dict[str, int]
+    timings: dict[str, float]
+    cut: CutFaces
+    table: PointTable
+    untouched: bool
+
+
+def _as_mesh(vertices: ArrayLike, faces: ArrayLike) -> tuple[F64, I64]:
+    v = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 3)
+    f = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
+    if not np.isfinite(v).all():
+        raise ValueError("vertices must be finite")
+    if len(f) and (f.min() < 0 or f.max() >= len(v)):
+        raise ValueError("face index out of range")
+    return v, f
+
+
+def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | None, bipartite: bool) -> _Arrangement:
+    timings: dict[str, float] = {}
+    flags: list[Flag] = []
+    vs, fs, solid = [], [], []
+    offset = 0
+    for k, (v_in, f_in) in enumerate(meshes):
+        v, f = _as_mesh(v_in, f_in)
+        vs.append(v)
+        fs.append(f + offset)
+        solid.append(np.full(len(f), k, np.int64))
+        offset += len(v)
+    vertices = np.concatenate(vs) if vs else np.zeros((0, 3))
+    faces = np.concatenate(fs) if fs else np.zeros((0, 3), np.int64)
+    face_solid = np.concatenate(solid) if solid else np.zeros(0, np.int64)
+    n_solids = len(meshes)
+    t0 = time.perf_counter()
+    if len(vertices):
+        lo_all, hi_all = vertices.min(axis=0), vertices.max(axis=0)
+        diag = float(np.linalg.norm(hi_all - lo_all))
+        tol_len = derive_tolerance(diag, float(np.abs(vertices).max())) if tolerance is None else float(tolerance)
+    else:
+        tol_len = 1e-12 if tolerance is None else float(tolerance)
+    tol = Tolerances.from_length(tol_len)
+    shells_in, face_shell = face_components(faces, len(vertices))
+    normals, offsets, area2 = face_planes(vertices, faces)
+    edges, face_edges = edge_table(faces)
+    # broad phase (paper: bounding boxes around groups of faces)
+    valid = area2 > tol.vertex ** 2
+    tri = vertices[faces]
+    lo = tri.min(axis=1) - tol.box_grow
+    hi = tri.max(axis=1) + tol.box_grow
+    ids = np.flatnonzero(valid)
+    local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite)
+    pairs = ids[local]
+    m = len(faces)
+    if bipartite:
+        sizes = np.bincount(face_solid, minlength=n_solids).astype(float)
+        considered = int((sizes.sum() ** 2 - (sizes ** 2).sum()) // 2)
+    else:
+        considered = m * (m - 1) // 2
+    timings["broad"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    nr = intersect_pairs(vertices, faces, face_edges, normals, offsets, pairs, face_shell, tol)
+    flags.extend(nr.flags)
+    table, p0, p1 = build_points(vertices, edges, nr, tol, flags)
+    keep = p0 != p1
+    seg = Segments(f=nr.seg_f[keep], g=nr.seg_g[keep], p0=p0[keep], p1=p1[keep],
+                   onedge_f=nr.onedge_f[keep], onedge_g=nr.onedge_g[keep])
+    seg.by_pair = {(min(int(a), int(b)), max(int(a), int(b))): s
+                   for s, (a, b) in enumerate(zip(seg.f, seg.g, strict=True))}
+    timings["narrow"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    cons = constraints_by_face(seg)
+    register_crossings(table, faces, face_edges, seg, cons, tol, flags)
+    flat = face_edges.ravel()
+    edge_faces: dict[int, list[int]] = {}
+    if table.edge_points:
+        wanted = np.fromiter(table.edge_points.keys(), np.int64)
+        hit = np.flatnonzero(np.isin(flat, wanted))
+        for h in hit:
+            edge_faces.setdefault(int(flat[h]), []).append(int(h // 3))
+    cut = cut_faces(table, faces, face_edges, edge_faces, seg, cons, tol, flags)
+    rest = np.ones(m, bool)
+    rest[cut.faces_cut] = False
+    rest_faces = table.vertex_remap[faces[rest]]
+    triangles = np.concatenate([rest_faces, cut.triangles])
+    source = np.concatenate([np.flatnonzero(rest), cut.source])
+    # faces collapsed by merged vertices leave the arrangement
+    nondeg = (triangles[:, 0] != triangles[:, 1]) & (triangles[:, 1] != triangles[:, 2]) & (
+        triangles[:, 2] != triangles[:, 0])
+    triangles, source = triangles[nondeg], source[nondeg]
+    coords = table.all_coords()
+    timings["cut"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
+    patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
+                               face_shell, n_solids if bipartite else 1, tol, flags)
+    timings["classify"] = time.perf_counter() - t0
+    counts = dict(
+        pairs_considered=considered, pairs_rejected_by_boxes=considered - len(pairs), pairs_tested=nr.pairs_tested,
+        pairs_adjacent=nr.pairs_adjacent, pairs_coplanar=len(nr.coplanar), pairs_intersecting=len(seg.f),
+        cuts=len(cut.segment_edges), new_vertices=len(table.extra), faces_cut=len(cut.faces_cut),
+        vertices_merged_within_tolerance=table.merged, patches=n_patches,
+    )
+    untouched = len(seg.f) == 0 and len(nr.coplanar) == 0 and table.merged == 0 and len(cut.faces_cut) == 0
+    return _Arrangement(
+        vertices=vertices, faces=faces, face_solid=face_solid, face_shell=face_shell, n_solids=n_solids,
+        shells_in=shells_in, tol=tol, tol_derived=tolerance is None, coords=coords, triangles=triangles,
+        source=source, patches=patches, flags=flags, counts=counts, timings=timings, cut=cut, table=table,
+        untouched=untouched and nondeg.all(),
+    )
+
+
+def _closed(faces: I64) -> bool:
+    if len(faces) == 0:
+        return True
+    directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
+    und = np.sort(directed, axis=1)
+    _, inv, cnt = np.unique(und, axis=0, return_inverse=True, return_counts=True)
+    if (cnt != 2).any():
+        return False
+    forward = directed[:, 0] < directed[:, 1]
+    fw = np.bincount(inv.ravel(), weights=forward, minlength=len(cnt))
+    return bool((fw == 1).all())
+
+
+def _select(arr: _Arrangement, op: str) -> IntersectionResult:
+    t0 = time.perf_counter()
+    flags = list(arr.flags)
+    keep_p, flip_p, dup_p = select_faces(arr.patches, op)
+    label = arr.patches.label
+    keep = keep_p[label]
+    flip = flip_p[label]
+    report = IntersectionReport(status="done", operation=op, tolerance=arr.tol.vertex, tolerance_derived=arr.tol_derived,
+                                shells_in=arr.shells_in, **arr.counts)
+    if op == "resolve" and arr.untouched and keep.all() and not flip.any():
+        report.shells_out = arr.shells_in
+        report.timings = {**arr.timings, "output": time.perf_counter() - t0}
+        _finish_flags(report, flags)
+        return IntersectionResult(arr.vertices, arr.faces, np.arange(len(arr.faces), dtype=np.int64), report)
+    tris = arr.triangles[keep].copy()
+    tris[flip[keep]] = tris[flip[keep]][:, ::-1]
+    source = arr.source[keep]
+    dropped = ~keep
+    if dropped.any():
+        t = arr.coords[arr.triangles[dropped]]
+        report.area_removed_interior = float(
+            0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
+    report.faces_removed_interior = int(dropped.sum())
+    report.coplanar_patches_dropped = int(dup_p.sum())
+    used, inverse = np.unique(tris.ravel(), return_inverse=True)
+    vertices = arr.coords[used]
+    faces = inverse.reshape(-1, 3).astype(np.int64)
+    report.closed = _closed(faces)
+    n_out, out_shell = face_components(faces, len(vertices))
+    report.shells_out = n_out
+    if len(faces):
+        # input shells that now share an output shell with another input shell
+        pairs = np.unique(np.column_stack([out_shell, arr.face_shell[source]]), axis=0)
+        per_out = np.bincount(pairs[:, 0], minlength=n_out)
+        report.shells_merged = int(per_out[per_out > 1].sum())
+    if not report.closed:
+        flags.append(Flag("not_closed", [], pt(vertices.mean(axis=0)) if len(vertices) else
+                          (0.0, 0.0, 0.0), "some edge of the result does not have exactly two faces"))
+    report.timings = {**arr.timings, "output": time.perf_counter() - t0}
+    _finish_flags(report, flags)
+    return IntersectionResult(vertices, faces, source.astype(np.int64), report)
+
+
+def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:
+    report.flags_total = len(flags)
+    report.flags = [IntersectionReport.Flag(kind=f.kind, faces=f.faces, point=f.point, note=f.note)
+                    for f in flags[:MAX_FLAGS]]
+    if flags:
+        report.status = "flagged"
+
+
+def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: float | None = None) -> IntersectionResult:
+    """One mesh, possibly several overlapping or self-intersecting closed shells: the boundary of
+    {winding number >= 1} (internal faces removed, cavities kept, touching shells merged).
+
+    A mesh with no intersecting, touching or coplanar pair and no interior shell comes back unchanged
+    (the same arrays, in the same order). A shell lying wholly inside another is removed even without
+    intersections: it bounds no part of the union.
+    """
+    arr = _arrange([(vertices, faces)], tolerance, bipartite=False)
+    return _select(arr, "resolve")
+
+
+def boolean_meshes(
+    meshes: Sequence[tuple[ArrayLike, ArrayLike]], op: Op, *, tolerance: float | None = None,
+) -> IntersectionResult:
+    """union, intersection (common to all) or difference (the first minus the union of the rest).
+
+    Each input is taken to be a closed solid without self-intersections: only pairs of faces from
+    different inputs are intersected (run resolve_intersections on an input first otherwise).
+    """
+    if op not in ("union", "intersection", "difference"):
+        raise ValueError(f"unknown operation {op!r}")
+    if len(meshes) < 1:
+        raise ValueError("need at least one mesh")
+    return _select(_arrange(meshes, tolerance, bipartite=True), op)
+
+
+def boolean_all(
+    meshes: Sequence[tuple[ArrayLike, ArrayLike]], *, tolerance: float | None = None,
+) -> dict[str, IntersectionResult]:
+    """union, intersection and difference from one arrangement."""
+    if len(meshes) < 1:
+        raise ValueError("need at least one mesh")
+    arr = _arrange(meshes, tolerance, bipartite=True)
+    return {op: _select(arr, op) for op in ("union", "intersection", "difference")}

@@ -1,0 +1,85 @@
+"""Repeated geometry of the intersection engine: planes, areas, edge keys, shells, winding numbers."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+B = NDArray[np.bool_]
+
+
+def face_planes(vertices: F64, faces: I64) -> tuple[F64, F64, F64]:
+    """Unit normals (m,3), plane offsets (m,) with n·x = d, and doubled areas (m,) of the faces."""
+    tri = vertices[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(cross, axis=1)
+    normals = cross / np.where(norm > 0, norm, 1.0)[:, None]
+    # offset from the centroid: the mean of the three vertex distances (Newell's choice for a triangle)
+    offsets = np.einsum("ij,ij->i", normals, tri.mean(axis=1))
+    return normals, offsets, norm
+
+
+def edge_table(faces: I64) -> tuple[I64, I64]:
+    """Undirected edges (e,2) sorted per row, and face_edges (m,3): edge k of a face runs corner k -> k+1."""
+    directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
+    keyed = np.sort(directed, axis=1)
+    edges, inverse = np.unique(keyed, axis=0, return_inverse=True)
+    return edges.astype(np.int64), inverse.reshape(-1, 3).astype(np.int64)
+
+
+def face_components(faces: I64, n_vertices: int) -> tuple[int, I64]:
+    """Connected components of faces through shared vertices: (count, label per face)."""
+    m = len(faces)
+    if m == 0:
+        return 0, np.zeros(0, np.int64)
+    rows = np.repeat(np.arange(m), 3)
+    # faces x vertices bipartite graph: label the faces by the components of the combined graph
+    n = m + n_vertices
+    r = np.concatenate([rows, faces.ravel() + m])
+    c = np.concatenate([faces.ravel() + m, rows])
+    full = coo_matrix((np.ones(len(r), np.int8), (r, c)), shape=(n, n))
+    _, labels = connected_components(full, directed=False)
+    face_labels = labels[:m]
+    _, compact = np.unique(face_labels, return_inverse=True)
+    return int(compact.max()) + 1, compact.astype(np.int64)
+
+
+def edge_components(faces: I64, split_edges: B, edge_of_face: I64) -> I64:
+    """Patches: faces joined across edges not in split_edges (e.g. intersection edges); label per face."""
+    m = len(faces)
+    if m == 0:
+        return np.zeros(0, np.int64)
+    flat_edge = edge_of_face.ravel()
+    face_of = np.repeat(np.arange(m), 3)
+    keep = ~split_edges[flat_edge]
+    order = np.argsort(flat_edge[keep], kind="stable")
+    e_sorted = flat_edge[keep][order]
+    f_sorted = face_of[keep][order]
+    same = e_sorted[1:] == e_sorted[:-1]
+    a, b = f_sorted[:-1][same], f_sorted[1:][same]
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(m, m))
+    _, labels = connected_components(graph, directed=False)
+    return labels.astype(np.int64)
+
+
+def solid_angles(points: F64, tri: F64) -> F64:
+    """Solid angle (p,t) of each triangle tri (t,3,3) seen from each point (p,3), Van Oosterom & Strackee."""
+    a = tri[None, :, 0, :] - points[:, None, :]
+    b = tri[None, :, 1, :] - points[:, None, :]
+    c = tri[None, :, 2, :] - points[:, None, :]
+    la = np.linalg.norm(a, axis=2)
+    lb = np.linalg.norm(b, axis=2)
+    lc = np.linalg.norm(c, axis=2)
+    det = np.einsum("ptk,ptk->pt", a, np.cross(b, c))
+    den = (la * lb * lc + np.einsum("ptk,ptk->pt", a, b) * lc + np.einsum("ptk,ptk->pt", a, c) * lb
+           + np.einsum("ptk,ptk->pt", b, c) * la)
+    return 2.0 * np.arctan2(det, den)
+
+
+def signed_volume(vertices: F64, faces: I64) -> float:
+    tri = vertices[faces]
+    return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)

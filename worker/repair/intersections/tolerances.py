@@ -1,0 +1,68 @@
+"""Tolerances of the intersection engine, each with the reason for its value.
+
+Segal & Sequin, "Numerical accuracy": every vertex has a tolerance region (a sphere), every
+face a slab; a vertex lies in a plane iff its sphere lies inside the slab, clearly off it iff
+they are disjoint, and the partly-overlapping case is decided by the centre and signalled.
+All lengths here are multiples of one length tolerance ``tol`` (the vertex tolerance), derived
+from the data unless the caller passes one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# tol = RELATIVE_TOLERANCE × bounding-box diagonal. float64 round-off of plane distances and
+# of a three-plane solve is ~1e-15 of the model size; the paper asks for tolerances 100–1000×
+# above round-off (so well-conditioned computations never cross them) and 100–1000× below the
+# smallest feature. 1e-9 leaves ~1e5 above round-off and stays 1000× under the 1e-6-of-diagonal
+# faithfulness the results are measured at, so snapping never shows in the result.
+RELATIVE_TOLERANCE = 1e-9
+
+# Floor in units of the largest coordinate: a part far from the origin has round-off set by
+# its coordinates' magnitude, not its size (float64 spacing is 2.2e-16 × |x|).
+COORDINATE_ROUNDOFF_FACTOR = 1e4 * 2.220446049250313e-16
+
+# Face slab half-width = FACE_FACTOR × tol. A triangle's plane passes through its vertices,
+# so its own deviation is round-off; the slab is made wider than the vertex spheres so that
+# "in the plane" (sphere inside the slab: |d| <= (FACE_FACTOR - 1) tol) has room.
+FACE_FACTOR = 2.0
+
+# New vertex on an edge crossing a plane at angle θ: its tolerance region holds the ellipse
+# tol / sin θ (Fig. 19). Above MAX_VERTEX_FACTOR × tol the paper signals a tolerance error
+# ("maximum vertex tolerance", 1e-6 against a vertex tolerance of 1e-9 in Fig. 20: 1000×).
+MAX_VERTEX_FACTOR = 1000.0
+
+# Points closer than MERGE_FACTOR × tol are one vertex (paper: vertices within tolerance of
+# one another are merged). A merged cluster wider than MAX_MERGE_SPAN_FACTOR × tol is a chain
+# of merges the paper would flag (the merged tolerance exceeds the maximum).
+MERGE_FACTOR = 1.0
+MAX_MERGE_SPAN_FACTOR = 4.0
+
+# Broad phase: face boxes are grown by BOX_GROW_FACTOR × tol so that faces touching within
+# tolerance (coplanar contact, a vertex on a face) still reach the narrow phase.
+BOX_GROW_FACTOR = 2.0
+
+# Reported flags are capped so a pathological mesh gives a bounded report; the total is kept.
+MAX_FLAGS = 200
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """The lengths the engine decides with, all derived from one vertex tolerance."""
+
+    vertex: float
+    face: float
+    max_vertex: float
+    merge: float
+    box_grow: float
+
+    @classmethod
+    def from_length(cls, tol: float) -> Tolerances:
+        return cls(vertex=tol, face=FACE_FACTOR * tol, max_vertex=MAX_VERTEX_FACTOR * tol,
+                   merge=MERGE_FACTOR * tol, box_grow=BOX_GROW_FACTOR * tol)
+
+
+def derive_tolerance(diagonal: float, max_abs_coordinate: float) -> float:
+    """The vertex tolerance for data of this size: relative to the diagonal, never below round-off."""
+    tol = max(RELATIVE_TOLERANCE * diagonal, COORDINATE_ROUNDOFF_FACTOR * max_abs_coordinate)
+    return tol if tol > 0.0 else 1e-12

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.meshes import cube, sphere_without_cap, uv_sphere
 from worker.repair.holes import fill_holes, triangulate_polygon_min_weight
 
 PAPER_WEIGHTS = (0.85, 0.05, 0.10)
@@ -15,51 +16,6 @@ RATIO_CAP = 1e6
 
 
 # ---------------------------------------------------------------- meshes built in code
-
-
-def cube() -> tuple[np.ndarray, np.ndarray]:
-    v = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
-    idx = {tuple(p): i for i, p in enumerate(v.astype(int).tolist())}
-    faces = []
-    for axis in range(3):
-        for side in (0, 1):
-            u, w = (axis + 1) % 3, (axis + 2) % 3
-            quad = []
-            for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
-                p = [0, 0, 0]
-                p[axis], p[u], p[w] = side, a, b
-                quad.append(idx[tuple(p)])
-            if side == 0:
-                quad = quad[::-1]  # (u, w, axis) is right-handed: outward is +axis at side 1
-            faces += [[quad[0], quad[1], quad[2]], [quad[0], quad[2], quad[3]]]
-    return v, np.array(faces, dtype=np.int64)
-
-
-def uv_sphere(n_lon: int, n_lat: int) -> tuple[np.ndarray, np.ndarray]:
-    """Unit UV sphere, outward: poles 0 and last, n_lat - 1 rings of n_lon vertices."""
-    theta = np.linspace(0, np.pi, n_lat + 1)[1:-1]
-    phi = np.linspace(0, 2 * np.pi, n_lon, endpoint=False)
-    t, p = np.meshgrid(theta, phi, indexing="ij")
-    ring = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
-    v = np.concatenate([[[0.0, 0.0, 1.0]], ring, [[0.0, 0.0, -1.0]]])
-    j = np.arange(n_lon)
-
-    def at(r, k):
-        return 1 + r * n_lon + k % n_lon
-
-    faces = [np.stack([np.zeros(n_lon, np.int64), at(0, j), at(0, j + 1)], 1)]
-    for r in range(n_lat - 2):
-        faces.append(np.stack([at(r, j), at(r + 1, j), at(r + 1, j + 1)], 1))
-        faces.append(np.stack([at(r, j), at(r + 1, j + 1), at(r, j + 1)], 1))
-    south = len(v) - 1
-    faces.append(np.stack([np.full(n_lon, south), at(n_lat - 2, j + 1), at(n_lat - 2, j)], 1))
-    return v, np.concatenate(faces).astype(np.int64)
-
-
-def sphere_without_cap(n_lon: int, n_lat: int, z_cut: float = np.cos(np.pi / 4)):
-    v, f = uv_sphere(n_lon, n_lat)
-    keep = v[f][:, :, 2].max(axis=1) <= z_cut + 1e-9
-    return v, f[keep]
 
 
 def border_loops(faces: np.ndarray) -> list[np.ndarray]:
@@ -222,7 +178,7 @@ def test_triangulate_polygon_min_weight_400_vertices():
 
 
 def test_fill_holes_cube_missing_face():
-    v, f = cube()
+    v, f = cube(1.0)
     assert volume(v, f) == pytest.approx(1.0)
     top = (v[f][:, :, 2] == 1.0).all(axis=1)
     open_f = f[~top]
@@ -247,7 +203,7 @@ def test_fill_holes_cube_missing_face():
 
 @pytest.mark.parametrize("fair_min_vertices", [24, 10**6])
 def test_fill_holes_sphere_perforated_poles(fair_min_vertices):
-    v, f = uv_sphere(32, 16)
+    v, f = uv_sphere(32, 16, radius=1.0)
     intact = volume(v, f)
     poles = (f == 0).any(axis=1) | (f == len(v) - 1).any(axis=1)
     loops = border_loops(f[~poles])
@@ -512,7 +468,7 @@ def test_fill_holes_planar_hole_gets_flat_patch(monkeypatch):
 
 def test_fill_holes_loop_on_no_simple_surface_is_faired():
     # a sphere with bumps: the loop and its surroundings fit no plane, sphere, cylinder or cone
-    v, f = uv_sphere(48, 24)
+    v, f = uv_sphere(48, 24, radius=1.0)
     lat = np.arccos(np.clip(v[:, 2], -1, 1))
     lon = np.arctan2(v[:, 1], v[:, 0])
     v = v * (1.0 + 0.05 * np.cos(3 * lon) * np.sin(2 * lat))[:, None]
@@ -553,7 +509,7 @@ def test_fill_holes_whole_curved_face_dropped_becomes_a_band(radii, kind):
 def test_fill_holes_opposite_holes_in_a_sphere_are_capped_not_tunnelled():
     # the polar caps of a UV sphere: two equal coaxial circles that lie on one cylinder, but the
     # faces around each continue the sphere: each gets its own cap
-    v, f = uv_sphere(32, 16)
+    v, f = uv_sphere(32, 16, radius=1.0)
     poles = (f == 0).any(axis=1) | (f == len(v) - 1).any(axis=1) | (v[f][:, :, 2].max(axis=1) > 0.9)
     poles |= v[f][:, :, 2].min(axis=1) < -0.9
     loops = border_loops(f[~poles])

@@ -334,7 +334,7 @@ def test_match_tiny_or_no_border_returns_nothing():
 
 
 def test_inface_directions_from_loop_edges_equal_the_searched_ones():
-    from tests.repair.meshes import cracked_cube
+    from tests.meshes import cracked_cube
     from worker.repair.match import inface_directions
 
     v, f = cracked_cube(flip=(2,))

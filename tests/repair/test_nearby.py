@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.repair import meshes
+from tests import meshes
 from worker.repair.borders import find_border_loops
 from worker.repair.nearby import merge_nearby_border_vertices
 from worker.repair.orient import orient_faces

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from tests.repair import meshes
+from tests import meshes
 from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
 from worker.repair.report import InputReport
@@ -122,7 +122,7 @@ def test_bad_added_faces_counted_locally_equal_the_whole_mesh_count(seed):
     from worker.repair.pipeline import _bad_added_faces, _bad_edge_faces
 
     rng = np.random.default_rng(seed)
-    _, f = meshes.uv_sphere(n_lat=8, n_lon=12)
+    _, f = meshes.uv_sphere(n_around=12, n_rings=8)
     # added faces: copies of existing faces both ways round (a repeated directed edge, a
     # third face on an edge) and random triangles among a few vertices
     picks = f[rng.choice(len(f), 6, replace=False)]

@@ -64,7 +64,7 @@ $(UV):
 	$(TOOLS)/bin/pip install --quiet 'uv==$(UV_VERSION)'
 
 openapi: $(STAMP)
-	$(BIN)/python -m app.openapi_dump > openapi.yaml
+	$(BIN)/python -m app.main > openapi.yaml
 
 bench: $(STAMP)
 	$(BIN)/pip install --quiet -e '.[bench]'

@@ -1,4 +1,6 @@
-"""The FastAPI application: ``create_app(settings)``; ``uvicorn --factory app.main:create_app``.
+"""The application: :func:`create_app` (tests, one API process) and :func:`api_app` (what
+``printprep serve`` / ``printprep api`` run; uvicorn's factory ``app.main:api_app`` when there
+are several API processes). ``python -m app.main`` prints the OpenAPI document (``make openapi``).
 
 No geometry here (no numpy, trimesh or manifold3d import): routes stream uploads to the blob
 store, write job records and enqueue job ids; the worker does the rest.
@@ -7,19 +9,22 @@ store, write job records and enqueue job ids; the worker does the rest.
 from __future__ import annotations
 
 import gc
+import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
-from .blobs import BlobStore
-from .deps import Services
-from .errors import install_error_handlers
-from .queue import open_queue
-from .routes import jobs, system
-from .settings import Settings, get_settings
-from .store import open_store
+from .api.allocator import keep_freed_memory
+from .api.deps import Services
+from .api.errors import install_error_handlers
+from .api.routes import jobs, system
+from .core.blobs import BlobStore
+from .core.queue import open_queue
+from .core.settings import Settings, get_settings
+from .core.store import open_store
 
 API_VERSION = "1.0.0"
 DESCRIPTION = (
@@ -41,14 +46,9 @@ def create_services(settings: Settings) -> Services:
 
 
 def freeze_startup_objects() -> None:
-    """Move everything alive after startup (modules, FastAPI's routes and models, SQLAlchemy's
-    tables, ~110,000 objects) out of the garbage collector's reach.
-
-    Requests create few long-lived objects, but each full collection walked all of them: one
-    took 124 ms in the middle of the service benchmark's uploads, every request in flight
-    stalled behind it. Frozen objects are never collected (they live as long as the process
-    anyway); the collector keeps handling what requests create.
-    """
+    """Move everything alive after startup (modules, routes, models, tables) out of the garbage
+    collector's reach: a full collection over them stalls every request in flight
+    (bench/README.md, "Service benchmark"). They live as long as the process anyway."""
     gc.collect()
     gc.freeze()
 
@@ -75,3 +75,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(jobs.router)
     app.include_router(system.router)
     return app
+
+
+def api_app(settings: Settings | None = None) -> FastAPI:
+    """The app of one API process (uvicorn's factory when there are several): the settings from
+    the environment unless given, freed upload buffers kept for reuse (``app/api/allocator.py``)."""
+    keep_freed_memory()
+    return create_app(settings)
+
+
+def openapi_document() -> dict[str, Any]:
+    # Defaults only: the schema must not depend on the environment it is generated in.
+    return create_app(Settings.model_construct()).openapi()
+
+
+if __name__ == "__main__":
+    import yaml
+
+    sys.stdout.write(yaml.safe_dump(openapi_document(), sort_keys=False, allow_unicode=True, width=100))

@@ -12,9 +12,9 @@ import time
 
 import httpx
 
-from app.schemas import JobView
-from app.settings import Settings
-from app.store import JobStore
+from app.core.settings import Settings
+from app.core.store import JobStore
+from app.core.views import JobView
 
 log = logging.getLogger(__name__)
 

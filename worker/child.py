@@ -110,7 +110,7 @@ def run_child(spec: ChildSpec, conn: Connection) -> None:
 
 def _run(spec: ChildSpec, conn: Connection) -> tuple[str, ...]:
     if spec.hash_input:
-        from app.blobs import file_sha256
+        from app.core.blobs import file_sha256
 
         conn.send(("upload_sha256", file_sha256(spec.input_path)))
     if spec.delay_s:

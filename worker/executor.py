@@ -37,12 +37,13 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
-from app import metrics
-from app.blobs import BlobStore, file_sha256
-from app.queue import JobQueue
-from app.schemas import JobSummary
-from app.settings import Settings
-from app.store import JobRecord, JobStore, Outcome, Reaped
+from app.core import metrics
+from app.core.blobs import BlobStore, file_sha256, result_name
+from app.core.jobs import JobRecord, Outcome, Reaped
+from app.core.queue import JobQueue
+from app.core.settings import Settings
+from app.core.store import JobStore
+from app.core.views import JobSummary
 from worker.repair.report import RepairReport
 
 from .callbacks import deliver_callback
@@ -180,7 +181,7 @@ class JobExecutor:
         spec = ChildSpec(
             mode=rec.mode,
             input_path=str(self.blobs.input_path(rec.id, rec.upload_format)),
-            outputs={fmt: str(run_dir / f"result.{fmt}") for fmt in rec.formats},
+            outputs={fmt: str(run_dir / result_name(fmt)) for fmt in rec.formats},
             report_path=str(run_dir / "report.json"),
             params=rec.options.get("params", {}),
             memory_limit_bytes=s.job_memory_limit_bytes,
@@ -283,7 +284,7 @@ class JobExecutor:
         os.replace(run_dir / "report.json", self.blobs.report_path(rec.id))
         if status == "succeeded":
             for fmt in rec.formats:
-                os.replace(run_dir / f"result.{fmt}", self.blobs.result_path(rec.id, fmt))
+                os.replace(run_dir / result_name(fmt), self.blobs.result_path(rec.id, fmt))
             return Outcome("succeeded", summary=summary, timings=timings, has_report=True)
         why = report.reason or "; ".join(report.verification.reasons)
         message = {"refused": "the input bounds no volume; nothing to repair into a solid",

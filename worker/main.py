@@ -7,30 +7,38 @@
 from __future__ import annotations
 
 import logging
+import signal
 import threading
+from typing import Any
 
+from huey import Huey
 from huey.consumer import Consumer
 
-from app.blobs import BlobStore
-from app.queue import HueyJobQueue, open_queue
-from app.settings import Settings
-from app.store import SqlJobStore, open_store
+from app.core.blobs import BlobStore
+from app.core.queue import HueyJobQueue, open_queue
+from app.core.settings import Settings
+from app.core.store import SqlJobStore, open_store
 
 from .executor import JobExecutor
 
 log = logging.getLogger(__name__)
 
+
 class _Consumer(Consumer):
     """Huey's consumer, stopping our executor first (so running jobs are handed back) and
-    installing signal handlers only when it runs in the main thread."""
+    installing signal handlers only when it runs in the main thread. SIGTERM (``docker stop``)
+    is a graceful stop, as SIGINT is; huey's default would make it an immediate one."""
 
-    def __init__(self, huey, executor: JobExecutor, **options):
+    def __init__(self, huey: Huey, executor: JobExecutor, **options: Any):
         super().__init__(huey, **options)
         self.executor = executor
+        self._signal_actions[signal.SIGTERM] = (False, True)  # (restart, graceful)
 
     def stop(self, graceful: bool = False) -> None:
+        """Kill the running repairs (the executor hands their jobs back); ``graceful``: wait
+        until the worker threads have done so."""
         self.executor.shutdown()
-        super().stop(graceful=True)
+        super().stop(graceful=graceful)
 
     def _set_signal_handlers(self) -> None:
         if threading.current_thread() is threading.main_thread():

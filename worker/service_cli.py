@@ -18,9 +18,7 @@ import threading
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # imported lazily at run time: `printprep repair` needs none of the service
-    from fastapi import FastAPI
-
-    from app.settings import Settings
+    from app.core.settings import Settings
 
 log = logging.getLogger("printprep")
 
@@ -59,7 +57,7 @@ _FROM_OPTIONS = ("host", "port", "data_dir", "workers", "api_processes")
 
 
 def _settings(args: argparse.Namespace) -> Settings:
-    from app.settings import Settings
+    from app.core.settings import Settings
 
     given = {k: getattr(args, k, None) for k in _FROM_OPTIONS}
     return Settings(**{k: v for k, v in given.items() if v is not None})
@@ -83,6 +81,8 @@ def _serve_api(settings: Settings) -> None:
     processes share nothing but the job store, the queue and the data dir."""
     import uvicorn
 
+    from app.main import api_app
+
     # Named rather than "auto", so that a missing extension fails loudly instead of falling back to
     # h11 / the pure-Python loop (several times the CPU per upload). uvloop has no Windows build.
     loop = "uvloop" if importlib.util.find_spec("uvloop") else "asyncio"
@@ -92,17 +92,7 @@ def _serve_api(settings: Settings) -> None:
         uvicorn.run(api_app(settings), **common)
         return
     _export_options(settings)
-    uvicorn.run("worker.service_cli:api_app", factory=True, workers=settings.api_processes, **common)
-
-
-def api_app(settings: Settings | None = None) -> FastAPI:
-    """The app of one API process (uvicorn's factory when there are several): the settings from
-    the environment unless given, freed upload buffers kept for reuse (``app/allocator.py``)."""
-    from app.allocator import keep_freed_memory
-    from app.main import create_app
-
-    keep_freed_memory()
-    return create_app(settings)
+    uvicorn.run("app.main:api_app", factory=True, workers=settings.api_processes, **common)
 
 
 def _cmd_api(args: argparse.Namespace) -> int:
@@ -125,10 +115,10 @@ def _cmd_worker(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from app.blobs import BlobStore
-    from app.queue import open_queue
-    from app.readiness import probe_dependencies
-    from app.store import open_store
+    from app.core.blobs import BlobStore
+    from app.core.queue import open_queue
+    from app.core.readiness import probe_dependencies
+    from app.core.store import open_store
 
     settings = _settings(args)
 

@@ -21,8 +21,8 @@ from pathlib import Path
 import httpx
 import pytest
 
+from app.core.settings import Settings
 from app.main import create_app
-from app.settings import Settings
 
 REPO = Path(__file__).resolve().parents[2]
 PG_URL = os.environ.get("PRINTPREP_TEST_PG_URL", "postgresql://postgres@127.0.0.1:5432/test")
@@ -238,7 +238,7 @@ def pg_schema() -> Iterator[tuple[str, str]]:
     """(PostgreSQL URL, a fresh schema name), the schema dropped afterwards."""
     import sqlalchemy as sa
 
-    from app.settings import Settings as S
+    from app.core.settings import Settings as S
 
     url = S(database_url=PG_URL).sqlalchemy_url
     schema = f"pp_test_{uuid.uuid4().hex[:12]}"

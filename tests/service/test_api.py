@@ -9,7 +9,7 @@ import uuid
 import httpx
 import pytest
 
-from app.framing import check_framing, is_framed_binary_stl
+from app.api.framing import check_framing, is_framed_binary_stl
 
 from .conftest import ApiThread
 from .meshes import ascii_stl, cube, cube_stl, obj_bytes, sphere_stl_of_size, threemf_bytes

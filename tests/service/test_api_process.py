@@ -1,4 +1,4 @@
-"""How the API process is tuned: glibc keeps freed upload buffers (app.allocator), the startup
+"""How the API process is tuned: glibc keeps freed upload buffers (app.api.allocator), the startup
 objects are frozen out of the garbage collector (app.main)."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ REPO = Path(__file__).resolve().parents[2]
 # into new buffers (bytes, a bytearray, bytes again) and freed once written.
 _CHURN = """
 import json, resource, sys
-from app.allocator import keep_freed_memory
+from app.api.allocator import keep_freed_memory
 tuned = keep_freed_memory() if sys.argv[1] == "tune" else None
 source = bytearray(256 * 1024)
 def upload():
@@ -61,7 +61,7 @@ _STARTUP = """
 import asyncio, gc, json, sys
 from pathlib import Path
 from app.main import create_app
-from app.settings import Settings
+from app.core.settings import Settings
 app = create_app(Settings(data_dir=Path(sys.argv[1])))
 async def main():
     before = gc.get_freeze_count()

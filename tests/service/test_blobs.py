@@ -10,7 +10,7 @@ import uuid
 
 import pytest
 
-from app.blobs import BlobStore, StagedFile
+from app.core.blobs import BlobStore, StagedFile
 
 
 def test_job_paths_accept_only_uuids(tmp_path):
@@ -103,7 +103,7 @@ def test_staged_file_without_hashing_counts_but_has_no_digest(tmp_path):
 def test_file_sha256_can_leave_the_page_cache_as_it_reads(tmp_path):
     import hashlib
 
-    from app.blobs import file_sha256
+    from app.core.blobs import file_sha256
 
     data = os.urandom(3 << 20)
     path = tmp_path / "input.stl"

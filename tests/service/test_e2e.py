@@ -14,7 +14,7 @@ import httpx
 import numpy as np
 import pytest
 
-from app.settings import Settings
+from app.core.settings import Settings
 
 from .conftest import FAST, Proc, free_port, wait_for_job, wait_until
 from .meshes import cracked_cube_stl, cube, cube_missing_face_stl, cube_stl, obj_bytes, stl_bytes

@@ -17,9 +17,9 @@ from http.server import BaseHTTPRequestHandler, HTTPServer
 
 import pytest
 
+from app.core.jobs import NewJob
+from app.core.settings import Settings
 from app.main import create_services
-from app.settings import Settings
-from app.store import NewJob
 from worker.executor import JobExecutor
 
 from .conftest import wait_until

@@ -11,7 +11,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def test_app_main_imports_no_geometry_library():
-    code = ("import sys; import app.main; app.main.create_app(); import app.openapi_dump; "
+    code = ("import sys; import app.main; app.main.create_app(); from app.main import openapi_document; openapi_document(); "
             "heavy = sorted(m for m in ('numpy', 'trimesh', 'manifold3d', 'scipy') if m in sys.modules); "
             "print(','.join(heavy))")
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)

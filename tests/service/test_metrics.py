@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app import metrics
+from app.core import metrics
 
 
 def _samples(text: str) -> dict[str, float]:

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from app.openapi_dump import openapi_document
+from app.main import openapi_document
 
 SPEC = Path(__file__).resolve().parents[2] / "openapi.yaml"
 

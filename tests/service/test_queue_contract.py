@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
-from app.queue import HueyJobQueue, build_huey
+from app.core.queue import HueyJobQueue, build_huey
 
 
 @pytest.fixture(params=["sqlite", "redis"])

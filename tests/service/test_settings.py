@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from app.settings import Settings
+from app.core.settings import Settings
 from worker.cli import build_parser
 from worker.service_cli import _settings
 

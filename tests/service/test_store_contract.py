@@ -10,8 +10,9 @@ from collections.abc import Iterator
 
 import pytest
 
-from app.settings import Settings
-from app.store import STATUSES, InvalidCursor, NewJob, Outcome, SqlJobStore, open_store
+from app.core.jobs import STATUSES, InvalidCursor, NewJob, Outcome
+from app.core.settings import Settings
+from app.core.store import SqlJobStore, open_store
 
 
 @pytest.fixture(params=["sqlite", "postgresql"])
@@ -253,9 +254,9 @@ def test_create_schema_lets_a_legacy_table_take_jobs_without_a_digest(store):
     """Tables made before the worker hashed uploads had upload_sha256 NOT NULL; their rows survive."""
     import sqlalchemy as sa
 
-    from app.store import _tables
+    from app.core.store.schema import tables
 
-    _, legacy, _ = _tables(store.schema)
+    _, legacy, _ = tables(store.schema)
     legacy.c.upload_sha256.nullable = False
     with store.engine.begin() as conn:
         store.jobs.drop(conn)

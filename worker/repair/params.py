@@ -12,7 +12,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-OutputFormat = Literal["stl", "3mf", "obj", "ply"]
+MeshFormat = Literal["stl", "3mf", "obj", "ply"]  # the one vocabulary of format names (CLI, worker, API)
+OutputFormat = MeshFormat
 
 
 class RepairParams(BaseModel):

@@ -1,281 +1,42 @@
-"""Job records: the one source of truth the API serves and the workers update.
-
-A short Protocol (:class:`JobStore`, after huey's ``BaseStorage``) with one implementation
-over SQLAlchemy Core that serves both backends: SQLite (the embedded default, a file in the
-data dir) and PostgreSQL (by URL, optionally in its own schema). Contract tests run the
-same cases against both.
-
-Concurrency rules, which hold on both engines:
-
-- every state change is one conditional ``UPDATE … WHERE status = … [AND lease_token = …]``,
-  so two workers can never both claim, finish or reap the same job;
-- a claim hands out a fresh ``lease_token``; heartbeats and the final write carry it, so a
-  worker presumed dead (its lease expired, the job re-queued) cannot overwrite a newer attempt.
-
-Times are float seconds since the epoch.
-"""
+""":class:`SqlJobStore`, the job store on SQLite or PostgreSQL, and :func:`open_store`."""
 
 from __future__ import annotations
 
 import base64
 import binascii
 import json
-import os
 import threading
 import time
 import uuid
 from collections.abc import Iterator, Mapping
 from contextlib import AbstractContextManager, contextmanager, nullcontext
-from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any
 
 import sqlalchemy as sa
-from sqlalchemy import event
-from sqlalchemy.dialects import postgresql, sqlite
+from sqlalchemy.dialects import postgresql
+from sqlalchemy.dialects import sqlite as sqlite_dialect
 from sqlalchemy.engine import Connection, Engine, RowMapping
 from sqlalchemy.exc import IntegrityError
 
-from .settings import Settings
+from worker.repair.params import MeshFormat
 
-try:
-    import fcntl
-except ImportError:  # Windows: SQLite's busy handler alone
-    fcntl = None  # type: ignore[assignment]
-
-JobStatus = Literal["queued", "running", "succeeded", "failed", "canceled"]
-JobMode = Literal["repair", "analyze"]
-STATUSES: tuple[JobStatus, ...] = ("queued", "running", "succeeded", "failed", "canceled")
-TERMINAL: frozenset[str] = frozenset({"succeeded", "failed", "canceled"})
-
-
-@dataclass(frozen=True)
-class NewJob:
-    """What the API knows when it accepts an upload."""
-
-    owner: str
-    mode: JobMode
-    options: dict[str, Any]
-    formats: tuple[str, ...]
-    upload_size: int
-    upload_sha256: str | None  # None: the worker hashes the upload when it takes the job
-    upload_format: str
-    upload_content_type: str
-    upload_filename: str | None = None
-    idempotency_key: str | None = None
-    fingerprint: str | None = None
-    callback_url: str | None = None
-    id: str = field(default_factory=lambda: str(uuid.uuid4()))
-
-
-@dataclass(frozen=True)
-class JobRecord:
-    id: str
-    owner: str
-    status: JobStatus
-    mode: JobMode
-    options: dict[str, Any]
-    formats: tuple[str, ...]
-    stage: str | None
-    progress: float
-    upload_size: int
-    upload_sha256: str | None
-    upload_format: str
-    upload_content_type: str
-    upload_filename: str | None
-    idempotency_key: str | None
-    fingerprint: str | None
-    created_at: float
-    updated_at: float
-    started_at: float | None
-    finished_at: float | None
-    attempts: int
-    lease_token: str | None
-    lease_owner: str | None
-    lease_expires_at: float | None
-    cancel_requested: bool
-    error_code: str | None
-    error_message: str | None
-    summary: dict[str, Any] | None
-    timings: dict[str, float]
-    has_report: bool
-    callback_url: str | None
-    callback_status: str | None
-    callback_attempts: int
-    callback_error: str | None
-
-    @property
-    def finished(self) -> bool:
-        return self.status in TERMINAL
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """How a run ended, as the worker writes it."""
-
-    status: Literal["succeeded", "failed", "canceled"]
-    error_code: str | None = None
-    error_message: str | None = None
-    summary: dict[str, Any] | None = None
-    timings: dict[str, float] = field(default_factory=dict)
-    has_report: bool = False
-
-
-@dataclass(frozen=True)
-class Heartbeat:
-    owned: bool  # False: the lease was lost (job reaped, deleted or finished elsewhere)
-    cancel_requested: bool
-
-
-@dataclass(frozen=True)
-class Reaped:
-    job_id: str
-    status: JobStatus  # "queued" (to be enqueued again), "failed" (worker_lost) or "canceled"
-
-
-@dataclass(frozen=True)
-class JobPage:
-    items: list[JobRecord]
-    next_cursor: str | None
-
-
-class InvalidCursor(ValueError):
-    pass
-
-
-class JobStore(Protocol):
-    """The job-record seam. Every method is atomic; none raises for a missing job."""
-
-    def create_schema(self) -> None:
-        """Create the tables if they are missing (idempotent, safe from several processes)."""
-
-    def create(self, job: NewJob, counters: Mapping[tuple[str, str], float] | None = None) -> tuple[JobRecord, bool]:
-        """Insert a queued job (and add ``counters``, in the same transaction); on an (owner,
-        idempotency_key) clash return the existing one and False, counting nothing."""
-
-    def get(self, job_id: str) -> JobRecord | None: ...
-
-    def list_jobs(self, *, owner: str, status: str | None, limit: int, cursor: str | None) -> JobPage:
-        """Newest first; ``cursor`` is the opaque ``next_cursor`` of the previous page."""
-
-    def count_by_status(self) -> dict[str, int]: ...
-
-    def count_queued(self, *, on_loop: bool = False) -> int:
-        """Jobs waiting to run (an indexed count: cheap however many finished jobs there are).
-        ``on_loop``: called on the event loop thread (see ``SqlJobStore.inline_reads``)."""
-
-    def claim(self, job_id: str, *, worker: str, lease_s: float) -> JobRecord | None:
-        """queued → running with a fresh lease token and attempts + 1; None if not queued."""
-
-    def heartbeat(self, job_id: str, token: str, *, lease_s: float, stage: str | None = None,
-                  progress: float | None = None) -> Heartbeat:
-        """Renew the lease (and record progress) while the token still owns the job."""
-
-    def queued_without_digest(self, limit: int) -> list[tuple[str, str]]:
-        """(id, upload format) of queued jobs whose upload is not hashed yet, oldest first."""
-
-    def set_upload_sha256(self, job_id: str, sha256: str) -> None:
-        """Record the upload's digest, computed by the worker (once: a digest already there stays)."""
-
-    def finish(self, job_id: str, token: str, outcome: Outcome) -> bool:
-        """running → outcome.status, if the token still owns the job."""
-
-    def release(self, job_id: str, token: str) -> bool:
-        """running → queued without counting the attempt (the worker is shutting down)."""
-
-    def cancel(self, job_id: str) -> JobRecord | None:
-        """queued → canceled now; running → cancel requested (the worker stops it)."""
-
-    def delete(self, job_id: str) -> bool:
-        """Remove a finished job's record."""
-
-    def reap(self, *, max_attempts: int, now: float | None = None) -> list[Reaped]:
-        """Jobs whose lease expired: re-queue them, or fail them (``worker_lost``) after max_attempts."""
-
-    def set_callback(self, job_id: str, *, status: str, attempts: int, error: str | None) -> None: ...
-
-    def add_counters(self, increments: Mapping[tuple[str, str], float]) -> None:
-        """Add to the shared metric counters, keyed by (name, labels)."""
-
-    def counters(self) -> dict[tuple[str, str], float]: ...
-
-    def ping(self) -> None:
-        """Raise if the database cannot be reached."""
-
+from ..jobs import (
+    STATUSES,
+    TERMINAL,
+    Heartbeat,
+    InvalidCursor,
+    JobPage,
+    JobRecord,
+    JobStatus,
+    NewJob,
+    Outcome,
+    Reaped,
+)
+from ..settings import Settings
+from . import sqlite
+from .schema import create_schema, tables
 
 _JSON_COLUMNS = ("options", "formats", "summary", "timings")
-
-
-def _allow_null_upload_sha256(conn: Connection, jobs: sa.Table) -> None:
-    """Job tables made before the worker hashed uploads have ``upload_sha256 NOT NULL``: relax it.
-
-    PostgreSQL alters the column; SQLite cannot, so its table is rebuilt (copy, drop, rename)
-    in the same transaction, with its indexes made anew.
-    """
-    column = next(c for c in sa.inspect(conn).get_columns(jobs.name, schema=jobs.schema) if c["name"] == "upload_sha256")
-    if column["nullable"]:
-        return
-    if conn.dialect.name != "sqlite":
-        table = conn.dialect.identifier_preparer.format_table(jobs)
-        conn.execute(sa.text(f"ALTER TABLE {table} ALTER COLUMN upload_sha256 DROP NOT NULL"))
-        return
-    conn.execute(sa.text(f"ALTER TABLE {jobs.name} RENAME TO {jobs.name}_old"))
-    for index in sa.inspect(conn).get_indexes(f"{jobs.name}_old"):
-        conn.execute(sa.text(f'DROP INDEX "{index["name"]}"'))
-    jobs.create(conn)
-    names = ", ".join(c.name for c in jobs.columns)
-    conn.execute(sa.text(f"INSERT INTO {jobs.name} ({names}) SELECT {names} FROM {jobs.name}_old"))
-    conn.execute(sa.text(f"DROP TABLE {jobs.name}_old"))
-
-
-def _tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table]:
-    md = sa.MetaData(schema=schema)
-    s = sa.String
-    jobs = sa.Table(
-        "jobs", md,
-        sa.Column("id", s(36), primary_key=True),
-        sa.Column("owner", s(64), nullable=False, server_default=""),
-        sa.Column("status", s(16), nullable=False),
-        sa.Column("mode", s(16), nullable=False),
-        sa.Column("options", sa.Text, nullable=False),
-        sa.Column("formats", sa.Text, nullable=False),
-        sa.Column("stage", s(64)),
-        sa.Column("progress", sa.Float, nullable=False, server_default="0"),
-        sa.Column("upload_size", sa.BigInteger, nullable=False),
-        sa.Column("upload_sha256", s(64)),
-        sa.Column("upload_format", s(8), nullable=False),
-        sa.Column("upload_content_type", s(255), nullable=False),
-        sa.Column("upload_filename", s(255)),
-        sa.Column("idempotency_key", s(255)),
-        sa.Column("fingerprint", s(64)),
-        sa.Column("created_at", sa.Float, nullable=False),
-        sa.Column("updated_at", sa.Float, nullable=False),
-        sa.Column("started_at", sa.Float),
-        sa.Column("finished_at", sa.Float),
-        sa.Column("attempts", sa.Integer, nullable=False, server_default="0"),
-        sa.Column("lease_token", s(36)),
-        sa.Column("lease_owner", s(255)),
-        sa.Column("lease_expires_at", sa.Float),
-        sa.Column("cancel_requested", sa.Boolean, nullable=False, server_default=sa.false()),
-        sa.Column("error_code", s(64)),
-        sa.Column("error_message", sa.Text),
-        sa.Column("summary", sa.Text),
-        sa.Column("timings", sa.Text, nullable=False, server_default="{}"),
-        sa.Column("has_report", sa.Boolean, nullable=False, server_default=sa.false()),
-        sa.Column("callback_url", sa.Text),
-        sa.Column("callback_status", s(16)),
-        sa.Column("callback_attempts", sa.Integer, nullable=False, server_default="0"),
-        sa.Column("callback_error", sa.Text),
-        sa.UniqueConstraint("owner", "idempotency_key", name="jobs_owner_idempotency_key"),
-        sa.Index("jobs_owner_created", "owner", "created_at", "id"),
-        sa.Index("jobs_status_lease", "status", "lease_expires_at"),
-    )
-    counters = sa.Table(
-        "metric_counters", md,
-        sa.Column("name", s(64), primary_key=True),
-        sa.Column("labels", s(255), primary_key=True),
-        sa.Column("value", sa.Float, nullable=False),
-    )
-    return md, jobs, counters
 
 
 def _encode_cursor(rec: JobRecord) -> str:
@@ -298,25 +59,19 @@ class SqlJobStore:
         self.url = url
         is_sqlite = url.startswith("sqlite")
         self.schema = None if is_sqlite else schema
+        self.engine: Engine
         if is_sqlite:
-            self.engine: Engine = sa.create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
-            # The event loop's own connection for inline reads: never waits for the pool that
-            # the worker threads share.
-            self._loop_engine = sa.create_engine(url, poolclass=sa.pool.SingletonThreadPool,
-                                                 connect_args={"check_same_thread": False, "timeout": 30})
-            for engine in (self.engine, self._loop_engine):
-                event.listen(engine, "connect", _sqlite_on_connect)
-                event.listen(engine, "begin", _sqlite_on_begin)
+            self.engine, self._loop_engine = sqlite.create_engines(url)
         else:
             self.engine = sa.create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
             self._loop_engine = self.engine
         self._write_lock: AbstractContextManager[Any] = threading.Lock() if is_sqlite else nullcontext()
-        self._lock_path = _sqlite_lock_path(url) if is_sqlite else None
+        self._lock_path = sqlite.lock_path(url) if is_sqlite else None
         # SQLite in WAL mode: a read is local and never waits for a writer, so a short one can
         # run on the event loop (a thread hop costs more than the query under load).
         self.inline_reads = is_sqlite
-        self._md, self.jobs, self._counters = _tables(self.schema)
-        self._insert = sqlite.insert if is_sqlite else postgresql.insert
+        self._md, self.jobs, self._counters = tables(self.schema)
+        self._insert = sqlite_dialect.insert if is_sqlite else postgresql.insert
 
     def dispose(self) -> None:
         self.engine.dispose()
@@ -325,12 +80,10 @@ class SqlJobStore:
     @contextmanager
     def _tx(self) -> Iterator[Connection]:
         """A read-write transaction. On SQLite, writers queue first: this process's threads on a
-        mutex, then every process of the data dir (API processes, workers) on an exclusive
-        ``flock`` of ``<database>.lock``. BEGIN IMMEDIATE behind another writer would otherwise
-        wait in SQLite's busy handler, which sleeps 1, 2, 5, 10, 15, 20, 25 … ms between retries
-        (a 137 ms wait was measured under the service benchmark); a waiter on the lock is woken
-        as soon as it is free."""
-        with self._write_lock, _file_lock(self._lock_path), self.engine.begin() as conn:
+        mutex, then every process of the data dir on an exclusive ``flock`` of ``<database>.lock``,
+        which wakes a waiter as soon as it is free (SQLite's busy handler sleeps between retries:
+        bench/README.md, "Service benchmark")."""
+        with self._write_lock, sqlite.file_lock(self._lock_path), self.engine.begin() as conn:
             yield conn
 
     @contextmanager
@@ -338,7 +91,7 @@ class SqlJobStore:
         """A read-only transaction: on SQLite a deferred BEGIN, which in WAL mode neither waits
         for writers nor holds them up."""
         with (engine or self.engine).connect() as conn:
-            conn.execution_options(printprep_read_only=True)
+            conn.execution_options(**{sqlite.READ_ONLY: True})
             with conn.begin():
                 yield conn
 
@@ -346,21 +99,7 @@ class SqlJobStore:
 
     def create_schema(self) -> None:
         with self._tx() as conn:
-            if self.engine.dialect.name == "postgresql":
-                # Serialize concurrent first starts (API and workers at once).
-                conn.execute(sa.text("SELECT pg_advisory_xact_lock(4242001)"))
-                if self.schema:
-                    conn.execute(sa.text(f'CREATE SCHEMA IF NOT EXISTS "{self.schema}"'))
-            self._md.create_all(conn, checkfirst=True)
-            _allow_null_upload_sha256(conn, self.jobs)
-
-    def drop_schema(self) -> None:
-        """Drop the tables (and the PostgreSQL schema, when one is set). For tests."""
-        with self._tx() as conn:
-            if self.engine.dialect.name == "postgresql" and self.schema:
-                conn.execute(sa.text(f'DROP SCHEMA IF EXISTS "{self.schema}" CASCADE'))
-            else:
-                self._md.drop_all(conn)
+            create_schema(conn, self._md, self.jobs)
 
     # --- rows ---------------------------------------------------------------------------------
 
@@ -471,7 +210,7 @@ class SqlJobStore:
                                .values(**values).returning(j.c.cancel_requested)).first()
         return Heartbeat(owned=row is not None, cancel_requested=bool(row and row[0]))
 
-    def queued_without_digest(self, limit: int) -> list[tuple[str, str]]:
+    def queued_without_digest(self, limit: int) -> list[tuple[str, MeshFormat]]:
         j = self.jobs
         query = (sa.select(j.c.id, j.c.upload_format).where(j.c.status == "queued", j.c.upload_sha256.is_(None))
                  .order_by(j.c.created_at).limit(limit))
@@ -580,42 +319,6 @@ class SqlJobStore:
     def ping(self) -> None:
         with self._read() as conn:
             conn.execute(sa.text("SELECT 1"))
-
-
-def _sqlite_lock_path(url: str) -> str | None:
-    """``<database file>.lock`` for a file database; None for an in-memory one."""
-    database = sa.engine.make_url(url).database
-    return f"{database}.lock" if database and database != ":memory:" else None
-
-
-@contextmanager
-def _file_lock(path: str | None) -> Iterator[None]:
-    """An exclusive ``flock`` held for the block (nothing where there is no file or no flock)."""
-    if path is None or fcntl is None:
-        yield
-        return
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)  # releases the lock
-
-
-def _sqlite_on_connect(dbapi_conn: Any, record: Any) -> None:
-    # Let SQLAlchemy's "begin" event issue BEGIN IMMEDIATE (the pysqlite recipe), so a
-    # transaction takes the write lock up front and waits on busy_timeout instead of failing
-    # when it upgrades from read to write.
-    dbapi_conn.isolation_level = None
-    cur = dbapi_conn.cursor()
-    cur.execute("PRAGMA journal_mode=WAL")
-    cur.execute("PRAGMA synchronous=NORMAL")
-    cur.execute("PRAGMA busy_timeout=30000")
-    cur.close()
-
-
-def _sqlite_on_begin(conn: Connection) -> None:
-    conn.exec_driver_sql("BEGIN" if conn.get_execution_options().get("printprep_read_only") else "BEGIN IMMEDIATE")
 
 
 def open_store(settings: Settings) -> SqlJobStore:

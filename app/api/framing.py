@@ -16,22 +16,9 @@ import struct
 import zipfile
 from pathlib import Path
 
+from worker.repair.params import MeshFormat
+
 from .errors import EmptyUpload, NotAMesh
-
-MeshFormat = str  # "stl" | "3mf" | "obj"
-
-# Declared media types and what they claim; application/octet-stream (or none) is sniffed.
-MEDIA_TYPES: dict[str, MeshFormat | None] = {
-    "model/stl": "stl",
-    "model/x.stl-binary": "stl",
-    "model/x.stl-ascii": "stl",
-    "application/sla": "stl",
-    "application/vnd.ms-pki.stl": "stl",
-    "model/3mf": "3mf",
-    "application/vnd.ms-package.3dmanufacturing-3dmodel+xml": "3mf",
-    "model/obj": "obj",
-    "application/octet-stream": None,
-}
 
 _OBJ_SCAN_BYTES = 64 * 1024 * 1024
 _ASCII_STL_SCAN_BYTES = 1024 * 1024

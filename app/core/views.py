@@ -1,43 +1,17 @@
-"""Request and response models of the /v1 API (and the job summary the worker writes).
-
-The repair report itself is ``worker.repair.report.RepairReport``, defined once there.
-"""
+"""The job as clients see it: the body of ``GET /v1/jobs/{id}`` and of the completion callback
+(which the worker POSTs), and the summary of the report that the worker writes on the job."""
 
 from __future__ import annotations
 
 from datetime import UTC, datetime
 from typing import Any, Literal
 
-from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
-from worker.repair.params import OutputFormat, RepairParams
+from worker.repair.params import OutputFormat
 from worker.repair.report import ManifoldStatus, RepairReport, RepairStatus
 
-from .store import JobMode, JobRecord, JobStatus
-
-# Options a client may set per job, beside mode, formats and callback.
-PARAM_FIELDS = ("epsilon", "discretization", "fill_holes", "max_mismatches", "min_votes", "min_score")
-
-
-class JobOptions(BaseModel):
-    """What a client asks for: query parameters, or multipart fields beside ``file``."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    mode: JobMode = "repair"
-    formats: tuple[OutputFormat, ...] = Field(default=(), description="Output formats; the first is the default.")
-    callback_url: AnyHttpUrl | None = None
-    epsilon: float | None = Field(None, gt=0)
-    discretization: float | None = Field(None, gt=0)
-    fill_holes: bool | None = None
-    max_mismatches: int | None = Field(None, ge=0)
-    min_votes: int | None = Field(None, ge=1)
-    min_score: float | None = Field(None, ge=0)
-
-    def params(self, defaults: RepairParams) -> RepairParams:
-        """The effective repair parameters: the server's defaults, overridden by what the client set."""
-        given = {name: getattr(self, name) for name in PARAM_FIELDS if getattr(self, name) is not None}
-        return defaults.model_copy(update=given) if given else defaults
+from .jobs import JobMode, JobRecord, JobStatus
 
 
 class UploadView(BaseModel):
@@ -92,7 +66,7 @@ class JobSummary(BaseModel):
 class JobError(BaseModel):
     code: str = Field(description="timeout, memory_limit, worker_crash, worker_lost, invalid_mesh (and its "
                       "refinements empty_mesh, truncated_mesh, non_finite, unsupported_format), refused, "
-                      "unverified, limit_exceeded, canceled, internal_error")
+                      "unverified, canceled, internal_error")
     message: str
 
 
@@ -135,7 +109,7 @@ class JobView(BaseModel):
         base = f"/v1/jobs/{rec.id}"
         return cls(
             id=rec.id, status=rec.status, mode=rec.mode, stage=rec.stage, progress=rec.progress,
-            formats=list(rec.formats),  # type: ignore[arg-type]  # written from OutputFormat values
+            formats=list(rec.formats),
             options=rec.options, attempts=rec.attempts, worker=rec.lease_owner,
             cancel_requested=rec.cancel_requested,
             upload=UploadView(filename=rec.upload_filename, size=rec.upload_size, sha256=rec.upload_sha256,
@@ -156,13 +130,3 @@ class JobView(BaseModel):
 
 def _ts(value: float | None) -> datetime | None:
     return datetime.fromtimestamp(value, UTC) if value is not None else None
-
-
-class JobList(BaseModel):
-    items: list[JobView]
-    next_cursor: str | None = Field(description="Pass as ?cursor= for the next (older) page; null at the end.")
-
-
-class Health(BaseModel):
-    status: Literal["ok", "unavailable"]
-    checks: dict[str, str] = Field(default_factory=dict)

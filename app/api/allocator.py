@@ -3,11 +3,10 @@
 An upload reaches the app as chunks of up to 256 KiB, and uvloop, httptools and uvicorn
 each copy a chunk into a new buffer before our code sees it. With glibc's default
 (dynamic) thresholds those buffers either come from ``mmap`` or are trimmed off the heap top
-as soon as they are freed, so nearly every chunk is written into fresh pages: about 3,500
-page faults per 10 MB, and on the 2-vCPU development VM uvicorn's receive path cost
-13–16 ms of CPU per 10 MB; with the thresholds below 4–6 ms (an ASGI app that only drains
-the body, 60 sequential 10 MB POSTs). Keeping up to ``trim_threshold`` bytes of freed heap
-costs that much resident memory at most, once, after a burst of concurrent uploads.
+as soon as they are freed, so nearly every chunk is written into fresh pages (page faults
+and CPU measured in bench/README.md, "Service benchmark"). Keeping up to ``trim_threshold``
+bytes of freed heap costs that much resident memory at most, once, after a burst of
+concurrent uploads.
 
 Only the API process does this (``printprep serve`` / ``printprep api``); repair processes
 keep glibc's defaults. ``MALLOC_*_`` environment variables, when set, win: then nothing is

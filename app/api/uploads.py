@@ -26,7 +26,10 @@ from anyio import to_thread
 from fastapi import Request
 from python_multipart.multipart import MultipartParser, parse_options_header
 
-from .blobs import BlobStore, StagedFile
+from app.core.blobs import BlobStore, StagedFile
+from app.core.formats import UPLOAD_MEDIA_TYPES
+from worker.repair.params import MeshFormat
+
 from .errors import (
     EmptyUpload,
     InsufficientStorage,
@@ -35,7 +38,7 @@ from .errors import (
     UnsupportedMediaType,
     UploadTooLarge,
 )
-from .framing import MEDIA_TYPES, MeshFormat, check_framing, is_framed_binary_stl
+from .framing import check_framing, is_framed_binary_stl
 
 _FLUSH_BYTES = 1024 * 1024
 _MAX_FIELD_BYTES = 64 * 1024
@@ -75,10 +78,10 @@ def too_large(limit: int) -> UploadTooLarge:
 def check_request_shape(request: Request, limit: int) -> str:
     """415 / 413 before a byte of the body is read; returns the media type."""
     media = _media_type(request.headers.get("content-type", ""))
-    if media != "multipart/form-data" and media not in MEDIA_TYPES:
+    if media != "multipart/form-data" and media not in UPLOAD_MEDIA_TYPES:
         raise UnsupportedMediaType(
             f"unsupported content type {media or '(none)'!r}; send multipart/form-data with a 'file' part, "
-            "or a raw body as " + ", ".join(sorted(MEDIA_TYPES)))
+            "or a raw body as " + ", ".join(sorted(UPLOAD_MEDIA_TYPES)))
     length = request.headers.get("content-length")
     if length is not None and length.isdigit() and int(length) > limit + (64 * 1024 if media.startswith(
             "multipart/") else 0):
@@ -93,9 +96,8 @@ class _Flusher:
     worker thread, one block in flight, so that hashing block n overlaps receiving block n + 1.
     Otherwise the block is written on the event loop: a page-cache write whose writeback is
     started, not waited for (``StagedFile.write_through``; the wait for the disk is in
-    :func:`finish_upload`, in a worker thread), about 0.1 ms per MiB: no more than the hop
-    to a thread and back costs, with the GIL contended while several uploads stream (README.md,
-    "Service benchmark").
+    :func:`finish_upload`, in a worker thread), no dearer than the hop to a thread and back
+    (bench/README.md, "Service benchmark").
     """
 
     def __init__(self, staged: StagedFile):
@@ -291,5 +293,5 @@ def finish_upload(upload: ReceivedUpload) -> MeshFormat:
     if is_framed_binary_stl(staged.size, staged.head):
         upload.format = "stl"  # the common case, without reading the file
     else:
-        upload.format = check_framing(staged.path, staged.size, staged.head, MEDIA_TYPES.get(upload.content_type))
+        upload.format = check_framing(staged.path, staged.size, staged.head, UPLOAD_MEDIA_TYPES.get(upload.content_type))
     return upload.format

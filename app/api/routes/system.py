@@ -5,9 +5,10 @@ from __future__ import annotations
 from fastapi import APIRouter
 from fastapi.responses import JSONResponse, PlainTextResponse
 
-from .. import metrics
+from app.core import metrics
+from app.core.readiness import probe_dependencies
+
 from ..deps import ServicesDep
-from ..readiness import probe_dependencies
 from ..schemas import Health
 
 router = APIRouter(tags=["system"])

@@ -3,8 +3,8 @@
 Layout (the same on a local disk and on a volume shared by API and workers)::
 
     <data_dir>/staging/<uuid>.part        an upload while it streams in
-    <data_dir>/jobs/<job id>/input.<ext>  the accepted upload (ext = stl | 3mf | obj)
-    <data_dir>/jobs/<job id>/result.<fmt> repaired mesh, one per requested format
+    <data_dir>/jobs/<job id>/input.<ext>  the accepted upload (ext: app.core.formats)
+    <data_dir>/jobs/<job id>/result.<ext> repaired mesh, one per requested format
     <data_dir>/jobs/<job id>/report.json  the pipeline's report
     <data_dir>/jobs/<job id>/run-<token>/ a run's scratch dir, renamed into place on success
 
@@ -21,6 +21,10 @@ import time
 import uuid
 from pathlib import Path
 
+from worker.repair.params import MeshFormat
+
+from .formats import FORMATS
+
 
 class BlobStore:
     def __init__(self, root: Path, write_through: bool = True):
@@ -36,11 +40,11 @@ class BlobStore:
     def job_dir(self, job_id: str) -> Path:
         return self.jobs / str(uuid.UUID(job_id))  # raises ValueError on anything but a UUID
 
-    def input_path(self, job_id: str, ext: str) -> Path:
-        return self.job_dir(job_id) / f"input.{ext}"
+    def input_path(self, job_id: str, fmt: MeshFormat) -> Path:
+        return self.job_dir(job_id) / f"input.{FORMATS[fmt].extension}"
 
-    def result_path(self, job_id: str, fmt: str) -> Path:
-        return self.job_dir(job_id) / f"result.{fmt}"
+    def result_path(self, job_id: str, fmt: MeshFormat) -> Path:
+        return self.job_dir(job_id) / result_name(fmt)
 
     def report_path(self, job_id: str) -> Path:
         return self.job_dir(job_id) / "report.json"
@@ -55,9 +59,9 @@ class BlobStore:
         """A new upload in staging, written through to disk unless the store says otherwise."""
         return StagedFile(self.new_staging_file(), limit, write_through=self.write_through, hashing=hashing)
 
-    def adopt_upload(self, staged: Path, job_id: str, ext: str) -> Path:
+    def adopt_upload(self, staged: Path, job_id: str, fmt: MeshFormat) -> Path:
         """Move a staged upload into its job's directory."""
-        target = self.input_path(job_id, ext)
+        target = self.input_path(job_id, fmt)
         target.parent.mkdir(parents=True, exist_ok=True)
         os.replace(staged, target)
         return target
@@ -87,6 +91,11 @@ class BlobStore:
         probe.unlink()
 
 
+def result_name(fmt: MeshFormat) -> str:
+    """The file name of a result in ``fmt``, in the job's dir and in a run's scratch dir."""
+    return f"result.{FORMATS[fmt].extension}"
+
+
 _IOV_MAX = 1024  # buffers per writev(2) call (Linux's IOV_MAX)
 _fadvise = getattr(os, "posix_fadvise", None)  # not on macOS
 _fdatasync = getattr(os, "fdatasync", os.fsync)
@@ -98,11 +107,9 @@ class StagedFile:
     ``write_through``: each block's writeback starts as soon as it is written, the blocks
     already on disk leave the page cache, and :meth:`close` returns once the whole file is on
     disk (``fdatasync``). An accepted upload is then durable before its 202, and a stream of
-    uploads reuses a few MiB of cache pages instead of taking fresh ones for every byte; the
-    worker reads the file once, later, possibly on another host of a shared volume, so the
-    cache was of little use to it. On the 2-vCPU development VM, whose memory the hypervisor
-    backs on first touch, a 10 MB write into fresh cache pages cost ~32 ms of CPU and one
-    written through ~2.5 ms (README.md, "Service benchmark").
+    uploads reuses a few MiB of cache pages instead of taking fresh ones for every byte (the
+    worker reads the file once, later, perhaps on another host; measured in bench/README.md,
+    "Service benchmark").
     """
 
     def __init__(self, path: Path, limit: int, write_through: bool = False, hashing: bool = True):

@@ -12,11 +12,14 @@ from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import FileResponse
 from pydantic import ValidationError
 
+from app.core import metrics
+from app.core.formats import FORMATS, UPLOAD_MEDIA_TYPES
+from app.core.jobs import InvalidCursor, JobMode, JobRecord, JobStatus, NewJob
 from worker.repair.params import OutputFormat
 from worker.repair.report import RepairReport
 
-from .. import metrics
-from ..deps import OwnerDep, Services, ServicesDep, load_job
+from ..auth import OwnerDep
+from ..deps import Services, ServicesDep, load_job
 from ..errors import (
     AnalyzeHasNoResult,
     ErrorBody,
@@ -30,17 +33,12 @@ from ..errors import (
     ResultNotReady,
     Unavailable,
 )
-from ..framing import MEDIA_TYPES
 from ..schemas import JobList, JobOptions, JobView
-from ..store import InvalidCursor, JobMode, JobRecord, JobStatus, NewJob
 from ..uploads import ReceivedUpload, finish_upload, receive_upload
 
 log = logging.getLogger(__name__)
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 
-RESULT_MEDIA_TYPES: dict[str, str] = {
-    "stl": "model/stl", "3mf": "model/3mf", "obj": "model/obj", "ply": "application/x-ply",
-}
 
 
 def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
@@ -65,7 +63,7 @@ _UPLOAD_BODY = {
                 "properties": {"file": {"type": "string", "format": "binary"}},
                 "additionalProperties": {"type": "string"},
             }},
-            **{media: {"schema": {"type": "string", "format": "binary"}} for media in sorted(MEDIA_TYPES)},
+            **{media: {"schema": {"type": "string", "format": "binary"}} for media in sorted(UPLOAD_MEDIA_TYPES)},
         },
     }
 }
@@ -96,8 +94,7 @@ async def submit_job(
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", max_length=255)] = None,
 ) -> JobView:
     settings, store = services.settings, services.store
-    # Before a byte of the body is read. On SQLite inline: ~0.3 ms of indexed count, where the
-    # thread hop took 3.5 ms (p50) to 20–30 ms (p99) with four 10 MB uploads streaming.
+    # Before a byte of the body is read; on SQLite inline, cheaper than a thread hop (bench/README.md).
     queued = store.count_queued(on_loop=True) if store.inline_reads else await to_thread.run_sync(store.count_queued)
     if queued >= settings.max_queue_depth:
         raise QueueFull(f"{queued} jobs are waiting (limit {settings.max_queue_depth}); retry later",
@@ -220,7 +217,7 @@ def _no_result(rec: JobRecord, retry_after: int, what: str) -> Exception:
     "/{job_id}/result", summary="Download the repaired mesh",
     response_class=FileResponse,
     responses={200: {"content": {m: {"schema": {"type": "string", "format": "binary"}}
-                                 for m in RESULT_MEDIA_TYPES.values()},
+                                 for m in dict.fromkeys(f.media_type for f in FORMATS.values())},
                      "description": "The repaired mesh, as an attachment"},
                **_errors(401, 404, 409)},
 )
@@ -237,8 +234,8 @@ def get_result(
     if fmt not in rec.formats:
         raise FormatNotRequested(f"the job was asked for {', '.join(rec.formats)}, not {fmt}")
     stem = (rec.upload_filename or "mesh").rsplit(".", 1)[0] or "mesh"
-    return FileResponse(services.blobs.result_path(rec.id, fmt), media_type=RESULT_MEDIA_TYPES[fmt],
-                        filename=f"{stem}.repaired.{fmt}")
+    return FileResponse(services.blobs.result_path(rec.id, fmt), media_type=FORMATS[fmt].media_type,
+                        filename=f"{stem}.repaired.{FORMATS[fmt].extension}")
 
 
 @router.get(

@@ -1,0 +1,49 @@
+"""Request and response models of the /v1 API.
+
+The job itself (``JobView``, also the callback's body) is ``app.core.views``; the repair
+report is ``worker.repair.report.RepairReport``, defined once there.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field
+
+from app.core.jobs import JobMode
+from app.core.views import JobView
+from worker.repair.params import OutputFormat, RepairParams
+
+# Options a client may set per job, beside mode, formats and callback.
+PARAM_FIELDS = ("epsilon", "discretization", "fill_holes", "max_mismatches", "min_votes", "min_score")
+
+
+class JobOptions(BaseModel):
+    """What a client asks for: query parameters, or multipart fields beside ``file``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    mode: JobMode = "repair"
+    formats: tuple[OutputFormat, ...] = Field(default=(), description="Output formats; the first is the default.")
+    callback_url: AnyHttpUrl | None = None
+    epsilon: float | None = Field(None, gt=0)
+    discretization: float | None = Field(None, gt=0)
+    fill_holes: bool | None = None
+    max_mismatches: int | None = Field(None, ge=0)
+    min_votes: int | None = Field(None, ge=1)
+    min_score: float | None = Field(None, ge=0)
+
+    def params(self, defaults: RepairParams) -> RepairParams:
+        """The effective repair parameters: the server's defaults, overridden by what the client set."""
+        given = {name: getattr(self, name) for name in PARAM_FIELDS if getattr(self, name) is not None}
+        return defaults.model_copy(update=given) if given else defaults
+
+
+class JobList(BaseModel):
+    items: list[JobView]
+    next_cursor: str | None = Field(description="Pass as ?cursor= for the next (older) page; null at the end.")
+
+
+class Health(BaseModel):
+    status: Literal["ok", "unavailable"]
+    checks: dict[str, str] = Field(default_factory=dict)

@@ -1,0 +1,113 @@
+"""The job model: statuses, what the API records, what a worker writes, what the store returns.
+
+Lifecycle: ``queued → running → succeeded | failed | canceled`` (a running job whose worker
+died is queued again, or failed ``worker_lost``). Times are float seconds since the epoch.
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass, field
+from typing import Any, Literal, get_args
+
+from worker.repair.params import MeshFormat
+
+FinalStatus = Literal["succeeded", "failed", "canceled"]
+JobStatus = Literal["queued", "running", FinalStatus]
+JobMode = Literal["repair", "analyze"]
+STATUSES: tuple[JobStatus, ...] = get_args(JobStatus)
+TERMINAL: frozenset[str] = frozenset(get_args(FinalStatus))
+
+
+@dataclass(frozen=True)
+class NewJob:
+    """What the API knows when it accepts an upload."""
+
+    owner: str
+    mode: JobMode
+    options: dict[str, Any]
+    formats: tuple[MeshFormat, ...]
+    upload_size: int
+    upload_sha256: str | None  # None: the worker hashes the upload when it takes the job
+    upload_format: MeshFormat
+    upload_content_type: str
+    upload_filename: str | None = None
+    idempotency_key: str | None = None
+    fingerprint: str | None = None
+    callback_url: str | None = None
+    id: str = field(default_factory=lambda: str(uuid.uuid4()))
+
+
+@dataclass(frozen=True)
+class JobRecord:
+    id: str
+    owner: str
+    status: JobStatus
+    mode: JobMode
+    options: dict[str, Any]
+    formats: tuple[MeshFormat, ...]
+    stage: str | None
+    progress: float
+    upload_size: int
+    upload_sha256: str | None
+    upload_format: MeshFormat
+    upload_content_type: str
+    upload_filename: str | None
+    idempotency_key: str | None
+    fingerprint: str | None
+    created_at: float
+    updated_at: float
+    started_at: float | None
+    finished_at: float | None
+    attempts: int
+    lease_token: str | None
+    lease_owner: str | None
+    lease_expires_at: float | None
+    cancel_requested: bool
+    error_code: str | None
+    error_message: str | None
+    summary: dict[str, Any] | None
+    timings: dict[str, float]
+    has_report: bool
+    callback_url: str | None
+    callback_status: str | None
+    callback_attempts: int
+    callback_error: str | None
+
+    @property
+    def finished(self) -> bool:
+        return self.status in TERMINAL
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a run ended, as the worker writes it."""
+
+    status: FinalStatus
+    error_code: str | None = None
+    error_message: str | None = None
+    summary: dict[str, Any] | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+    has_report: bool = False
+
+
+@dataclass(frozen=True)
+class Heartbeat:
+    owned: bool  # False: the lease was lost (job reaped, deleted or finished elsewhere)
+    cancel_requested: bool
+
+
+@dataclass(frozen=True)
+class Reaped:
+    job_id: str
+    status: JobStatus  # "queued" (to be enqueued again), "failed" (worker_lost) or "canceled"
+
+
+@dataclass(frozen=True)
+class JobPage:
+    items: list[JobRecord]
+    next_cursor: str | None
+
+
+class InvalidCursor(ValueError):
+    pass

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from worker.repair.params import RepairParams
-from worker.repair.scale import MAX_BORDER_POINTS, resolve_lengths, size_scale
+from worker.repair.scale import resolve_lengths, size_scale
+from worker.repair.tolerances import MAX_BORDER_POINTS
 
 
 @pytest.mark.parametrize(("extent", "scale"), [(1.0, 0.5), (2.0, 1.0), (100.0, 1.0), (200.0, 1.0), (2000.0, 10.0)])

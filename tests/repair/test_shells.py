@@ -74,7 +74,8 @@ def test_face_shells_ignores_unreferenced_vertices():
 
 
 def test_face_volumes_areas_match_the_row_wise_formulas():
-    from worker.repair.shells import face_areas, face_volumes_areas
+    from worker.repair.geometry import triangle_areas as face_areas
+    from worker.repair.geometry import triangle_volumes_areas as face_volumes_areas
 
     m = trimesh.creation.icosphere(subdivisions=3)
     v = np.asarray(m.vertices) * 7.0 + [3.0, -2.0, 11.0]

@@ -17,8 +17,7 @@ from worker.repair.errors import NonFiniteMeshError
 from worker.repair.report import CleanupReport, RemovedItem
 from worker.repair.weld import group_identical_rows, weld_vertices
 
-# Relative error bound of the float64 cross product below which the exact test decides.
-_CROSS_ERROR_BOUND = 8 * np.finfo(np.float64).eps
+from .tolerances import CROSS_ERROR_BOUND
 
 
 @dataclass(frozen=True)
@@ -149,7 +148,7 @@ def _zero_area(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     near = np.ones(len(f), bool)
     for i, j in ((1, 2), (2, 0), (0, 1)):
         p, q = d1[:, i] * d2[:, j], d1[:, j] * d2[:, i]
-        near &= np.abs(p - q) <= _CROSS_ERROR_BOUND * (np.abs(p) + np.abs(q))
+        near &= np.abs(p - q) <= CROSS_ERROR_BOUND * (np.abs(p) + np.abs(q))
     out = np.zeros(len(f), bool)
     idx = np.flatnonzero(near)
     if len(idx):

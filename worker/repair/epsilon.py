@@ -18,15 +18,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .match import TANGENT_COS, discretize_loops, inface_directions, side_ok
+from .match import discretize_loops, inface_directions, side_ok
 from .report import EpsilonEstimate
-
-_FLOOR_STEPS = 1.5  # floor = 1.5 s
-_CAP_STEPS = 5.0  # cap = 5 s (paper: ε = 0.5 mm for s = 0.1 mm)
-_SAFETY = 2.0
-_LONG_LOOP_STEPS = 50  # borders at least 50 s long are patch boundaries, not specks
-_BIN_DECADES = 0.1
-_VALLEY = 0.1  # the lower mode ends where the density falls below 10 % of its peak
+from .tolerances import (
+    EPSILON_BIN_DECADES,
+    EPSILON_CAP_STEPS,
+    EPSILON_FLOOR_STEPS,
+    EPSILON_LONG_LOOP_STEPS,
+    EPSILON_SAFETY,
+    EPSILON_VALLEY,
+    SAME_LOOP_ARC_EPS,
+    SAME_LOOP_ARC_STEPS,
+    TANGENT_COS,
+)
 
 
 def estimate_epsilon(
@@ -47,13 +51,13 @@ def estimate_epsilon(
     edge (``BorderLoops.loop_edges``). Deterministic: samples are evenly strided.
     """
     s = float(discretization)
-    floor, cap = _FLOOR_STEPS * s, _CAP_STEPS * s
+    floor, cap = EPSILON_FLOOR_STEPS * s, EPSILON_CAP_STEPS * s
     loops = [np.asarray(lp, dtype=np.int64) for lp in loops]
     fp = discretize_loops(np.asarray(vertices, dtype=np.float64), loops, s)
     n = len(fp.points)
     detail: dict[str, float] = {"floor": floor, "cap": cap, "footprints": float(n)}
-    method = (f"{_SAFETY:g} × p95 of the lower mode of nearest-partner footprint distances, "
-              f"clipped to [{_FLOOR_STEPS:g} s, {_CAP_STEPS:g} s]")
+    method = (f"{EPSILON_SAFETY:g} × p95 of the lower mode of nearest-partner footprint distances, "
+              f"clipped to [{EPSILON_FLOOR_STEPS:g} s, {EPSILON_CAP_STEPS:g} s]")
     if n < 2:
         return EpsilonEstimate(value=floor, method=method + "; no border: floor", samples=0, detail=detail)
 
@@ -68,7 +72,7 @@ def estimate_epsilon(
     cross = comp[la] != comp[lb]
     ok = (cos < -TANGENT_COS) | ((cos > TANGENT_COS) & cross)
     with_faces = faces is not None and len(faces) > 0
-    min_arc = 1.5 * s if with_faces else 2.0 * cap
+    min_arc = SAME_LOOP_ARC_STEPS * s if with_faces else SAME_LOOP_ARC_EPS * cap
     cnt = fp.count[la]
     dk = (fp.index[qj] - fp.index[qi]) % cnt
     ok &= (la != lb) | (np.minimum(dk, cnt - dk) * fp.step[la] > min_arc)
@@ -77,7 +81,7 @@ def estimate_epsilon(
         idx = np.flatnonzero(ok)
         ok[idx] = side_ok(fp, inward, qi[idx], qj[idx], s)
 
-    long_loop = fp.perimeter >= _LONG_LOOP_STEPS * s
+    long_loop = fp.perimeter >= EPSILON_LONG_LOOP_STEPS * s
     crack = ok & cross & long_loop[la] & long_loop[lb]
     nearest_all = _nearest(len(sample), m["i"][ok], d[ok])
     nearest_crack = _nearest(len(sample), m["i"][crack], d[crack])
@@ -94,7 +98,7 @@ def estimate_epsilon(
     upper = _lower_mode_upper(dist, s, cap)
     low = dist[dist <= upper]
     p95 = float(np.quantile(low, 0.95))
-    value = float(np.clip(_SAFETY * p95, floor, cap))
+    value = float(np.clip(EPSILON_SAFETY * p95, floor, cap))
     detail.update(median=float(np.median(dist)), lower_mode_upper=upper, lower_mode_fraction=len(low) / len(dist),
                   p95_lower_mode=p95)
     which = "between long borders of different components" if use_crack else "between any borders"
@@ -110,14 +114,14 @@ def _nearest(k: int, idx: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 def _lower_mode_upper(dist: np.ndarray, s: float, cap: float) -> float:
     """Upper end of the lowest strong mode of ``dist`` (> 0), in a log histogram: from the
-    highest bin, right until the (3-bin smoothed) density falls below _VALLEY × peak."""
+    highest bin, right until the (3-bin smoothed) density falls below EPSILON_VALLEY × peak."""
     lo = np.log10(s * 1e-3)
     hi = np.log10(cap)
-    edges = np.arange(lo, hi + _BIN_DECADES, _BIN_DECADES)
+    edges = np.arange(lo, hi + EPSILON_BIN_DECADES, EPSILON_BIN_DECADES)
     h, _ = np.histogram(np.log10(np.maximum(dist, s * 1e-3)), bins=edges)
     sm = np.convolve(h, np.ones(3) / 3, mode="same")
     k = int(np.argmax(sm))
-    below = np.flatnonzero(sm[k:] < _VALLEY * sm[k])
+    below = np.flatnonzero(sm[k:] < EPSILON_VALLEY * sm[k])
     if len(below) == 0:
         return float(cap)
     return float(10 ** edges[k + int(below[0])])

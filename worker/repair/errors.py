@@ -10,7 +10,6 @@ carries its failure code (the job's ``error.code``) and the CLI exit status.
         ├── TruncatedMeshError   code="truncated_mesh"   file ends before its data does
         ├── NonFiniteMeshError   code="non_finite"       NaN or inf coordinates
         └── UnsupportedFormatError code="unsupported_format"  not a mesh format we read
-    LimitExceededError           code="limit_exceeded"   over a configured size limit
 """
 
 from __future__ import annotations
@@ -42,8 +41,3 @@ class NonFiniteMeshError(InvalidMeshError):
 
 class UnsupportedFormatError(InvalidMeshError):
     code: ClassVar[str] = "unsupported_format"
-
-
-class LimitExceededError(RepairError):
-    code: ClassVar[str] = "limit_exceeded"
-    exit_code: ClassVar[int] = 3

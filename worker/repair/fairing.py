@@ -24,6 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import MatrixRankWarning, spsolve
 
+from .geometry import corner_areas, cross_rows, directed_edge_keys, edge_keys
 from .topology import sorted_contains
 
 _KEY = np.int64(1) << np.int64(31)  # undirected edge key a·_KEY + b (a < b)
@@ -65,9 +66,9 @@ def refine_patch(
     tris = np.asarray(faces, dtype=np.int64).copy()
     sig = np.asarray(sigma, dtype=np.float64).copy()
     fixed = np.sort(np.asarray(boundary_edges, dtype=np.int64).reshape(-1, 2), axis=1)
-    fixed_keys = np.unique(fixed[:, 0] * _KEY + fixed[:, 1])
+    fixed_keys = np.unique(directed_edge_keys(fixed[:, 0], fixed[:, 1], _KEY))
 
-    area = _areas(pts, tris).sum()
+    area = corner_areas(pts[tris]).sum()
     scale = float(np.mean(sig)) if len(sig) else 0.0
     if scale <= 0 or area <= 0 or max_new_vertices <= 0:
         return pts, tris
@@ -85,7 +86,7 @@ def refine_patch(
         centroid = corner.mean(axis=1)
         sig_c = sig[tris].mean(axis=1)
         dist = np.linalg.norm(centroid[:, None, :] - corner, axis=2)
-        area_t = _areas(pts, tris)
+        area_t = corner_areas(pts[tris])
         # Liepa's test, plus: slivers along the loop are left to the swaps, not split
         split = (_ALPHA * dist > np.maximum(sig_c[:, None], sig[tris])).all(axis=1)
         split = np.nonzero(split & (area_t > _MIN_SPLIT_AREA * sig_c**2))[0]
@@ -109,29 +110,13 @@ def refine_patch(
     return pts, _relax(pts, tris, fixed_keys, max_relax_passes)
 
 
-def _areas(pts: np.ndarray, tris: np.ndarray) -> np.ndarray:
-    t = pts[tris]
-    return 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
-
-
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return np.stack(
-        [
-            u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
-            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
-            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0],
-        ],
-        axis=1,
-    )
-
-
 def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", u, v)
 
 
 def _angle(at: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     u, v = p - at, q - at
-    return np.arctan2(np.linalg.norm(_cross(u, v), axis=1), _dot(u, v))
+    return np.arctan2(np.linalg.norm(cross_rows(u, v), axis=1), _dot(u, v))
 
 
 def _twins(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -141,7 +126,7 @@ def _twins(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     a = tris.ravel()
     b = np.roll(tris, -1, axis=1).ravel()
-    key = np.minimum(a, b) * _KEY + np.maximum(a, b)
+    key = edge_keys(a, b, _KEY)
     order = np.argsort(key, kind="stable")
     sorted_key = key[order]
     pair = np.nonzero(sorted_key[1:] == sorted_key[:-1])[0]
@@ -157,7 +142,7 @@ def _retwin(tris: np.ndarray, twin: np.ndarray, inner: np.ndarray, outer: np.nda
     h = np.concatenate([inner, outer])
     f, slot = np.divmod(h, 3)
     a, b = tris[f, slot], tris[f, (slot + 1) % 3]
-    key = np.minimum(a, b) * _KEY + np.maximum(a, b)
+    key = edge_keys(a, b, _KEY)
     order = np.argsort(key, kind="stable")
     sk = key[order]
     twin[inner] = -1
@@ -182,8 +167,8 @@ def _relax(
     """
     tris = tris.copy()
     nt = len(tris)
-    twin, edge_keys = _twins(tris)
-    known = np.sort(np.concatenate([edge_keys, fixed_keys])) if len(fixed_keys) else edge_keys
+    twin, tri_keys = _twins(tris)
+    known = np.sort(np.concatenate([tri_keys, fixed_keys])) if len(fixed_keys) else tri_keys
     created = np.empty(0, dtype=np.int64)  # keys of edges made by swaps here
     mark = np.zeros(nt, dtype=bool)
     if faces is None:
@@ -202,13 +187,13 @@ def _relax(
         D = tris[f2, (s2 + 2) % 3]
         pa, pb, pc, pd = pts[A], pts[B], pts[C], pts[D]
         excess = _angle(pc, pa, pb) + _angle(pd, pb, pa) - np.pi
-        n_old = _cross(pb - pa, pc - pa) + _cross(pa - pb, pd - pb)
-        new_key = np.minimum(C, D) * _KEY + np.maximum(C, D)
+        n_old = cross_rows(pb - pa, pc - pa) + cross_rows(pa - pb, pd - pb)
+        new_key = edge_keys(C, D, _KEY)
         ok = (
             (excess > 1e-9)
             & (C != D)
-            & (_dot(_cross(pb - pd, pc - pd), n_old) > 0)
-            & (_dot(_cross(pa - pc, pd - pc), n_old) > 0)
+            & (_dot(cross_rows(pb - pd, pc - pd), n_old) > 0)
+            & (_dot(cross_rows(pa - pc, pd - pc), n_old) > 0)
         )
         sel = np.nonzero(ok)[0]
         new = new_key[sel]
@@ -273,7 +258,7 @@ def fair_vertices(points: np.ndarray, faces: np.ndarray, free: np.ndarray) -> np
         i, j = tris[:, (k + 1) % 3], tris[:, (k + 2) % 3]
         u = corner[:, (k + 1) % 3] - corner[:, k]
         v = corner[:, (k + 2) % 3] - corner[:, k]
-        sin = np.linalg.norm(_cross(u, v), axis=1)
+        sin = np.linalg.norm(cross_rows(u, v), axis=1)
         cot = _dot(u, v) / np.maximum(sin, 1e-300)
         w = 0.5 * np.clip(cot, 0.0, 1e6)  # the angle at o faces edge (i, j)
         rows += [i, j]
@@ -282,7 +267,7 @@ def fair_vertices(points: np.ndarray, faces: np.ndarray, free: np.ndarray) -> np
     rows_a, cols_a, vals_a = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
     weight = sp.csr_matrix((vals_a, (rows_a, cols_a)), shape=(n, n))
     area = np.zeros(n)
-    tri_area = 0.5 * np.linalg.norm(_cross(corner[:, 1] - corner[:, 0], corner[:, 2] - corner[:, 0]), axis=1)
+    tri_area = 0.5 * np.linalg.norm(cross_rows(corner[:, 1] - corner[:, 0], corner[:, 2] - corner[:, 0]), axis=1)
     np.add.at(area, tris.ravel(), np.repeat(tri_area / 3.0, 3))
     inv_area = np.divide(1.0, area, out=np.zeros(n), where=area > 0)
     total = np.asarray(weight.sum(axis=1)).ravel()

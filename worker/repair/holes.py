@@ -49,8 +49,31 @@ import numpy as np
 
 from worker.repair.errors import InvalidMeshError
 from worker.repair.fairing import fair_vertices, refine_patch
+from worker.repair.geometry import (
+    corner_areas,
+    corner_normals,
+    directed_edge_keys,
+    edge_key_ends,
+    edge_keys,
+    loop_perimeters,
+    orient2d,
+    ranges,
+)
 from worker.repair.report import HoleReport
 from worker.repair.surface_fit import SurfaceFit, axial_cut, fit_surface
+from worker.repair.tolerances import (
+    COORDINATE_PRECISION,
+    FIT_TOLERANCE,
+    MAX_EDGE_RATIO,
+    MAX_FACET_ANGLE,
+    OUTSIDE_CHORD,
+    SEAM_TRIES,
+    TUBE_MAX_LENGTH,
+    TUBE_MAX_LOOPS,
+    TUBE_MAX_SIZE_RATIO,
+    TUBE_MAX_TILT,
+    TUBE_MIN_VERTICES,
+)
 from worker.repair.topology import sorted_contains
 
 logger = logging.getLogger(__name__)
@@ -58,28 +81,6 @@ logger = logging.getLogger(__name__)
 # Methods of the patches that lie on a surface fitted through the loop itself: determined by
 # the input, not made up (the refusal of invented shells does not count them as added area).
 SURFACE_METHODS = ("dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder", "dp_refined_cone")
-
-# Edge ratio R of a triangle with a (near) zero-length edge; keeps F finite (§8's R).
-_MAX_EDGE_RATIO = 1e6
-# A surface fits a loop when every loop vertex is within this share of the loop's box diagonal,
-# or of its largest coordinate (what float32 or 6-digit ASCII STL keep): a CAD tessellation's
-# vertices lie on their surfaces to ~1e-6 of the loop, a scan's or a jittered mesh's do not.
-_FIT_TOLERANCE = 1e-5
-_COORDINATE_PRECISION = 2e-6
-# A face tessellates a surface when its normal is within this of the surface normal at its corners.
-_MAX_FACET_ANGLE = np.radians(30.0)
-# Tubes (two loops around one cylinder or cone): loops of at least this many vertices, at most
-# this many candidate loops, centroid line within this angle of each loop's normal, sizes within
-# this ratio, length at most this many sizes.
-_TUBE_MIN_VERTICES = 6
-_TUBE_MAX_LOOPS = 2000
-_TUBE_MAX_TILT = np.radians(20.0)
-_TUBE_MAX_SIZE_RATIO = 5.0
-_TUBE_MAX_LENGTH = 10.0
-# Shortest seam candidates tried to join an inner loop of a planar face to its outer loop.
-_SEAM_TRIES = 64
-# Chord count that rules a chord out of the DP (one crossing the developed polygon's outside).
-_OUTSIDE_CHORD = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -197,7 +198,7 @@ def _min_weight_batch(
             shortest = np.minimum(len_start[:, rows, :cols], len_end[:, rev, d:])
             np.minimum(shortest, len_start[:, d, None, :cols], out=shortest)
             np.divide(longest, shortest, out=longest)
-            cand = np.fmin(longest, w_ratio * _MAX_EDGE_RATIO, out=longest)
+            cand = np.fmin(longest, w_ratio * MAX_EDGE_RATIO, out=longest)
             cand += area
             cand += acc_start[:, rows, :cols]
             cand += acc_end[:, rev, d:]
@@ -372,7 +373,7 @@ def _fill_small_batched(
             p, q = np.triu_indices(n, 2)
             chord = ~((p == 0) & (q == n - 1))
             a, b = stack[:, p[chord]], stack[:, q[chord]]
-            ok &= ~mesh.has_edge(np.minimum(a, b) * mesh.nv + np.maximum(a, b)).any(axis=1)
+            ok &= ~mesh.has_edge(edge_keys(a, b, mesh.nv)).any(axis=1)
         ids, stack = ids[ok], stack[ok]
         if len(ids) == 0:
             continue
@@ -384,12 +385,8 @@ def _fill_small_batched(
         glob = np.take_along_axis(stack[:, None, :], local[:, :, ::-1].reshape(len(ids), 1, -1), axis=2)
         glob = glob.reshape(len(ids), n - 2, 3)
         pts = verts[stack]
-        perimeter = np.linalg.norm(np.roll(pts, -1, axis=1) - pts, axis=2).sum(axis=1)
-        t = verts[glob]
-        area = 0.5 * np.linalg.norm(
-            np.cross(t[..., 1, :] - t[..., 0, :], t[..., 2, :] - t[..., 0, :]), axis=-1
-        )
-        area = area.sum(axis=1)
+        perimeter = loop_perimeters(pts)
+        area = corner_areas(verts[glob]).sum(axis=1)
         centroid, lo, hi = pts.mean(axis=1), pts.min(axis=1), pts.max(axis=1)
         face_parts.append(glob.reshape(-1, 3))
         id_parts.append(np.repeat(ids, n - 2))
@@ -434,10 +431,10 @@ class _MeshEdges:
         self._all_faces = faces
         self._near: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # see faces_near
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        key = np.sort(e[:, 0] * nv + e[:, 1])
+        key = np.sort(directed_edge_keys(e[:, 0], e[:, 1], nv))
         key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
         self.edge_keys = key  # sorted undirected keys a·nv + b, a < b
-        e = np.stack([key // nv, key % nv], axis=1)
+        e = edge_key_ends(key, nv)
         both = np.concatenate([e, e[:, ::-1]])
         order = np.argsort(both[:, 0], kind="stable")
         self.nbr = both[order, 1]
@@ -465,7 +462,7 @@ class _MeshEdges:
         pos[loop] = np.arange(len(loop))
         starts, stops = self.nbr_ptr[loop], self.nbr_ptr[loop + 1]
         src = np.repeat(np.arange(len(loop)), stops - starts)
-        dst = pos[self.nbr[_ranges(starts, stops)]]
+        dst = pos[self.nbr[ranges(starts, stops)]]
         pairs = np.stack([src, dst], axis=1)[dst >= 0]
         if self._filled[loop].any():  # loops sharing vertices: earlier fills count too
             if self._extra:
@@ -479,7 +476,7 @@ class _MeshEdges:
     def faces_around(self, loop: np.ndarray) -> np.ndarray:
         """Input faces (f, 3) with a corner on ``loop``."""
         starts, stops = self.vface_ptr[loop], self.vface_ptr[loop + 1]
-        return self.faces[np.unique(self.vface[_ranges(starts, stops)])]
+        return self.faces[np.unique(self.vface[ranges(starts, stops)])]
 
     def faces_near(self, loop: np.ndarray) -> np.ndarray:
         """Input faces (f, 3) with a corner on ``loop`` or on its outer ring (two rings deep)."""
@@ -490,7 +487,7 @@ class _MeshEdges:
             self._near = (near, *_vertex_faces(near, self.nv))
         near, vface, ptr = self._near
         ring_v = np.unique(self.faces_around(loop))
-        return near[np.unique(vface[_ranges(ptr[ring_v], ptr[ring_v + 1])])]
+        return near[np.unique(vface[ranges(ptr[ring_v], ptr[ring_v + 1])])]
 
 
 def _vertex_faces(faces: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:
@@ -500,23 +497,13 @@ def _vertex_faces(faces: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:
     return order // 3, np.searchsorted(corner_v[order], np.arange(nv + 1))
 
 
-def _ranges(starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
-    """Concatenation of arange(s, t) for each pair (vectorized)."""
-    counts = stops - starts
-    total = int(counts.sum())
-    if total == 0:
-        return np.empty(0, dtype=np.int64)
-    offsets = np.repeat(starts - np.cumsum(counts) + counts, counts)
-    return np.arange(total) + offsets
-
-
 def _tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int) -> list[tuple[int, int]]:
     """Pairs (i, j) of loops that may bound one band all around a cylinder or cone (a CAD
     part's hole or boss whose whole curved face was dropped), nearest first: each loop's best
     plane is roughly perpendicular to the line between their centroids, their sizes compare.
     """
-    ids = [k for k, lp in enumerate(loops) if _TUBE_MIN_VERTICES <= len(lp) and 2 * len(lp) + 2 <= max_dp]
-    if len(ids) < 2 or len(ids) > _TUBE_MAX_LOOPS:
+    ids = [k for k, lp in enumerate(loops) if TUBE_MIN_VERTICES <= len(lp) and 2 * len(lp) + 2 <= max_dp]
+    if len(ids) < 2 or len(ids) > TUBE_MAX_LOOPS:
         return []
     centre = np.stack([verts[loops[k]].mean(axis=0) for k in ids])
     size = np.array([np.linalg.norm(np.ptp(verts[loops[k]], axis=0)) for k in ids])
@@ -530,16 +517,16 @@ def _tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int
     dist = np.linalg.norm(gap, axis=2)
     with np.errstate(invalid="ignore", divide="ignore"):
         along = np.abs(np.einsum("ijk,ik->ij", gap, normal)) / dist
-    limit = np.cos(_TUBE_MAX_TILT)
+    limit = np.cos(TUBE_MAX_TILT)
     ok = (
         (np.abs(normal @ normal.T) > limit)
         & (along > limit)
         & (along.T > limit)
         & (
             np.maximum(size[:, None], size[None])
-            < _TUBE_MAX_SIZE_RATIO * np.minimum(size[:, None], size[None])
+            < TUBE_MAX_SIZE_RATIO * np.minimum(size[:, None], size[None])
         )
-        & (dist < _TUBE_MAX_LENGTH * np.maximum(size[:, None], size[None]))
+        & (dist < TUBE_MAX_LENGTH * np.maximum(size[:, None], size[None]))
     )
     a, b = np.nonzero(np.triu(ok, 1))
     order = np.argsort(dist[a, b], kind="stable")
@@ -649,7 +636,7 @@ def _planar_groups(
         if np.abs((p - p.mean(axis=0)) @ normal).max() > tol:
             continue
         planar.append((k, p, normal, norm, size, tol))
-    if len(planar) < 2 or len(planar) > _TUBE_MAX_LOOPS:
+    if len(planar) < 2 or len(planar) > TUBE_MAX_LOOPS:
         return []
     lo = np.stack([q[1].min(axis=0) for q in planar])
     hi = np.stack([q[1].max(axis=0) for q in planar])
@@ -708,11 +695,11 @@ def _fill_planar_group(
     for inner in group[1:]:
         a_pts, b_pts = fit.to_plane(verts[polygon]), fit.to_plane(verts[inner])
         dist = np.linalg.norm(a_pts[:, None] - b_pts[None], axis=2)
-        order = np.argsort(dist, axis=None, kind="stable")[:_SEAM_TRIES]
+        order = np.argsort(dist, axis=None, kind="stable")[:SEAM_TRIES]
         ia, ib = np.unravel_index(order, dist.shape)
         pa, pb = a_pts[ia][:, None], b_pts[ib][:, None]
-        o1, o2 = _orient(pa, pb, seg_a[None]), _orient(pa, pb, seg_b[None])
-        o3, o4 = _orient(seg_a[None], seg_b[None], pa), _orient(seg_a[None], seg_b[None], pb)
+        o1, o2 = orient2d(pa, pb, seg_a[None]), orient2d(pa, pb, seg_b[None])
+        o3, o4 = orient2d(seg_a[None], seg_b[None], pa), orient2d(seg_a[None], seg_b[None], pb)
         blocked = ((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=1)
         free = np.nonzero(~blocked)[0]
         if len(free) == 0:
@@ -886,7 +873,7 @@ def _fit_tolerance(pts: np.ndarray) -> float:
     size = float(np.linalg.norm(np.ptp(pts, axis=0)))
     if size == 0:
         return 0.0
-    return max(_FIT_TOLERANCE * size, _COORDINATE_PRECISION * float(np.abs(pts).max()))
+    return max(FIT_TOLERANCE * size, COORDINATE_PRECISION * float(np.abs(pts).max()))
 
 
 def _curved_surroundings(verts, mesh, loop, tol: float) -> SurfaceFit | None:
@@ -913,21 +900,21 @@ def _pinched(pts: np.ndarray) -> bool:
 
 
 def _faces_lie_on(fit: SurfaceFit, verts: np.ndarray, faces: np.ndarray) -> bool:
-    """Whether the faces tessellate ``fit``: each face's normal within ``_MAX_FACET_ANGLE`` of
+    """Whether the faces tessellate ``fit``: each face's normal within ``MAX_FACET_ANGLE`` of
     the surface normal at its corners, all on the same side. Two rows of vertices lie on many
     surfaces (two equal circles on a sphere as well as on their cylinder); the faces between
     them tell which one they were cut from."""
     if len(faces) == 0:
         return False
     t = verts[faces]
-    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    n = corner_normals(t)
     length = np.linalg.norm(n, axis=1)
     keep = length > 0
     n = n[keep] / length[keep, None]
     if len(n) == 0:
         return False
     cos = np.einsum("fj,fkj->fk", n, fit.normals(t[keep].reshape(-1, 3)).reshape(-1, 3, 3))
-    limit = np.cos(_MAX_FACET_ANGLE)
+    limit = np.cos(MAX_FACET_ANGLE)
     return bool((cos >= limit).all() or (cos <= -limit).all())
 
 
@@ -999,7 +986,7 @@ def _patch_developed(
     if outside is None:
         return None
     outside |= (polygon[:, None] == polygon[None, :]) & ~np.eye(nb, dtype=bool)  # a vertex to its copy
-    bad = outside.astype(np.int64) * _OUTSIDE_CHORD
+    bad = outside.astype(np.int64) * OUTSIDE_CHORD
     bad[existing[:, 0], existing[:, 1]] += 1
     bad[existing[:, 1], existing[:, 0]] += 1
     idx = np.arange(nb)
@@ -1007,7 +994,7 @@ def _patch_developed(
     flat = np.concatenate([uv, np.zeros((nb, 1))], axis=1)
     tris = _min_weight_batch(flat[None], weights, bad[None])[0]  # runs with the polygon
     edges = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    if bad[edges[:, 0], edges[:, 1]].max(initial=0) >= _OUTSIDE_CHORD:
+    if bad[edges[:, 0], edges[:, 1]].max(initial=0) >= OUTSIDE_CHORD:
         return None
     clashes = int(np.unique(edges[bad[edges[:, 0], edges[:, 1]] > 0], axis=0).shape[0])
     if clashes and not allow_clashes:
@@ -1077,7 +1064,7 @@ def _chords_leaving(uv: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray
     copies = np.zeros(len(a_idx), dtype=bool) if ids is None else ids[a_idx] == ids[b_idx]
     if (same & ~is_edge & ~copies).any():  # the polygon touches itself
         return None
-    if _orient(uv[:1], uv[1:-1], uv[2:]).sum() < 0:  # the cone test below wants it anticlockwise
+    if orient2d(uv[:1], uv[1:-1], uv[2:]).sum() < 0:  # the cone test below wants it anticlockwise
         uv = uv * np.array([-1.0, 1.0])
     c, d = uv, np.roll(uv, -1, axis=0)  # edge j runs c[j] → d[j]
     leaving = np.zeros(len(a_idx), dtype=bool)
@@ -1085,8 +1072,8 @@ def _chords_leaving(uv: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray
     for s in range(0, len(a_idx), step):
         ia, ib = a_idx[s : s + step], b_idx[s : s + step]
         pa, pb = uv[ia][:, None, :], uv[ib][:, None, :]
-        o1, o2 = _orient(pa, pb, c[None]), _orient(pa, pb, d[None])
-        o3, o4 = _orient(c[None], d[None], pa), _orient(c[None], d[None], pb)
+        o1, o2 = orient2d(pa, pb, c[None]), orient2d(pa, pb, d[None])
+        o3, o4 = orient2d(c[None], d[None], pa), orient2d(c[None], d[None], pb)
         length = np.linalg.norm(pb - pa, axis=2)
         area_eps = eps * np.maximum(length, eps)
         cross = (o1 * o2 < 0) & (o3 * o4 < 0) & (np.abs(o1) > area_eps) & (np.abs(o2) > area_eps)
@@ -1105,8 +1092,8 @@ def _chords_leaving(uv: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray
     # the polygon itself: no edge crosses another
     edge_a, edge_b = np.arange(n), (np.arange(n) + 1) % n
     ea, eb = uv[edge_a][:, None, :], uv[edge_b][:, None, :]
-    o1, o2 = _orient(ea, eb, c[None]), _orient(ea, eb, d[None])
-    o3, o4 = _orient(c[None], d[None], ea), _orient(c[None], d[None], eb)
+    o1, o2 = orient2d(ea, eb, c[None]), orient2d(ea, eb, d[None])
+    o3, o4 = orient2d(c[None], d[None], ea), orient2d(c[None], d[None], eb)
     crossing = (o1 * o2 < 0) & (o3 * o4 < 0)
     if crossing.any():
         return None
@@ -1134,16 +1121,10 @@ def _in_cone(uv: np.ndarray, at: np.ndarray, to: np.ndarray, eps: float) -> np.n
         nxt = np.where(stuck, (nxt + 1) % n, nxt)
     a, b, p, q = uv[at], uv[to], uv[prev[at]], uv[nxt[at]]
     size = np.linalg.norm(b - a, axis=1) * eps
-    convex = _orient(a, q, p) >= 0
-    inside_convex = (_orient(a, b, p) > size) & (_orient(b, a, q) > size)
-    inside_reflex = ~((_orient(a, b, q) >= -size) & (_orient(b, a, p) >= -size))
+    convex = orient2d(a, q, p) >= 0
+    inside_convex = (orient2d(a, b, p) > size) & (orient2d(b, a, q) > size)
+    inside_reflex = ~((orient2d(a, b, q) >= -size) & (orient2d(b, a, p) >= -size))
     return np.where(convex, inside_convex, inside_reflex)
-
-
-def _orient(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Twice the signed area of (p, q, r) over the last axis (2-D points, broadcast)."""
-    u, w = q - p, r - p
-    return u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0]
 
 
 def _inside(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -1160,9 +1141,9 @@ def _same_side(fit: SurfaceFit, flat: np.ndarray, lifted: np.ndarray, tris: np.n
     """Whether the lifted patch has no fold: every triangle that has area in the developed plane
     faces the same way as there, relative to the surface normal (flat : (N, 3) with z = 0)."""
     t2 = flat[tris][:, :, :2]
-    area2 = _orient(t2[:, 0], t2[:, 1], t2[:, 2])
+    area2 = orient2d(t2[:, 0], t2[:, 1], t2[:, 2])
     t3 = lifted[tris]
-    n3 = np.cross(t3[:, 1] - t3[:, 0], t3[:, 2] - t3[:, 0])
+    n3 = corner_normals(t3)
     facing = np.einsum("ij,ij->i", n3, fit.normals(t3.mean(axis=1)))
     real = np.abs(area2) > 1e-9 * max(float(np.abs(area2).max(initial=0.0)), 1e-300)
     if not real.any():
@@ -1219,9 +1200,9 @@ def _dp_loop(verts, mesh, loop, weights, max_dp):
     if len(existing):
         n = len(loop)
         key = np.sort(existing, axis=1)
-        key = np.unique(key[:, 0] * n + key[:, 1])
+        key = np.unique(directed_edge_keys(key[:, 0], key[:, 1], n))
         e = np.sort(tri_local[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        e = np.unique(e[:, 0] * n + e[:, 1])
+        e = np.unique(directed_edge_keys(e[:, 0], e[:, 1], n))
         d = np.abs(e // n - e % n)
         chord = (d != 1) & (d != n - 1)
         clashes = int(np.isin(e[chord], key).sum())
@@ -1259,7 +1240,7 @@ def _split_loop(pts: np.ndarray, existing: np.ndarray, max_dp: int) -> list[np.n
             score = chord / np.maximum(np.minimum(arc, total - arc), 1e-300)
             if existing_keys is not None:
                 a, b = piece[starts], piece[ends]
-                key = np.minimum(a, b) * n + np.maximum(a, b)
+                key = edge_keys(a, b, n)
                 score = np.where(np.isin(key, existing_keys), np.inf, score)
             j = int(np.argmin(score))
             if score[j] < best[0]:
@@ -1327,13 +1308,13 @@ def _area(verts: np.ndarray, fill: _Fill, first_new: int) -> float:
     t = np.empty(fill.faces.shape + (3,))
     t[old] = verts[fill.faces[old]]
     t[~old] = fill.points[fill.faces[~old] - first_new]
-    return float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
+    return float(corner_areas(t).sum())
 
 
 def _report(hole_id: int, verts: np.ndarray, fill: _Fill, area: float) -> HoleReport:
     loop = fill.loop
     pts = verts[loop] if len(loop) else np.zeros((1, 3))
-    perimeter = float(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum()) if len(loop) > 1 else 0.0
+    perimeter = float(loop_perimeters(pts)) if len(loop) > 1 else 0.0
     return HoleReport(
         id=hole_id,
         vertices=len(loop),

@@ -42,20 +42,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .geometry import directed_edge_keys, ranges_from_zero
 from .report import MatchReport
-
-# |cos| of the tangent angle above which a pair votes (60°): below it the two footprints
-# do not run along each other (typically a crack junction) and the pair does not vote.
-TANGENT_COS = 0.5
-# side test: a pair is refused when, across the border (tangent removed), each footprint
-# lies within 60° of the other's in-face direction and more than a quarter step into it
-SIDE_COS = 0.5
-_SIDE_TOL_STEPS = 0.25
-# without the side test, same-loop footprints closer than this many ε along the loop
-# are neighbours around a hairpin, not two sides of a crack
-_SAME_LOOP_ARC_EPS = 2.0
-# empty shift bins tolerated inside one vote peak (arc-length drift between the two sides)
-_PEAK_BIN_GAP = 1
+from .tolerances import (
+    PEAK_BIN_GAP,
+    SAME_LOOP_ARC_EPS,
+    SAME_LOOP_ARC_STEPS,
+    SIDE_COS,
+    SIDE_TOL_STEPS,
+    TANGENT_COS,
+    WIDE_EPSILON_STEPS,
+)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -212,12 +209,13 @@ def _third_corner(owner: np.ndarray, src: np.ndarray, dst: np.ndarray) -> tuple[
 
 def _find_third_corner(faces: np.ndarray, nv: int, src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The third corner of the face holding the directed edge src → dst: (third, found)."""
-    codes = np.concatenate([faces[:, 0] * nv + faces[:, 1], faces[:, 1] * nv + faces[:, 2],
-                            faces[:, 2] * nv + faces[:, 0]])
+    codes = np.concatenate([directed_edge_keys(faces[:, 0], faces[:, 1], nv),
+                            directed_edge_keys(faces[:, 1], faces[:, 2], nv),
+                            directed_edge_keys(faces[:, 2], faces[:, 0], nv)])
     third = np.concatenate([faces[:, 2], faces[:, 0], faces[:, 1]])
     order = np.argsort(codes)
     sc = codes[order]
-    q = src * nv + dst
+    q = directed_edge_keys(src, dst, nv)
     k = np.minimum(np.searchsorted(sc, q), len(sc) - 1)
     return third[order[k]], sc[k] == q
 
@@ -232,7 +230,7 @@ def side_ok(fp: Footprints, inward: np.ndarray, p: np.ndarray, q: np.ndarray, s:
     tessellations of a curved edge differ (a coarse chord against a fine arc) or jitter
     makes them overlap, and that pair still votes."""
     d = fp.points[q] - fp.points[p]
-    tol = _SIDE_TOL_STEPS * s
+    tol = SIDE_TOL_STEPS * s
 
     def facing(x: np.ndarray, t: np.ndarray, w: np.ndarray) -> np.ndarray:
         x = x - np.einsum("ij,ij->i", x, t)[:, None] * t
@@ -254,7 +252,7 @@ def match_border_portions(
     score_offset: float = 0.1,
     faces: np.ndarray | None = None,
     loop_edges: tuple[np.ndarray, ...] | None = None,
-    wide_factor: float = 5.0,
+    wide_factor: float = WIDE_EPSILON_STEPS,
 ) -> MatchResult:
     """Find candidate matches between border portions (§5.1–5.2).
 
@@ -365,7 +363,7 @@ class _Round:
         b0, bspan, _ = tr.b_span(fp, K1)
         for loop, first, span in ((tr.loop_a, a0, aspan), (tr.loop_b, b0, bspan)):
             lp, f0, sp = loop[sel], first[sel], span[sel]
-            idx = (np.repeat(f0, sp) + _ranges(sp)) % np.repeat(fp.count[lp], sp)
+            idx = (np.repeat(f0, sp) + ranges_from_zero(sp)) % np.repeat(fp.count[lp], sp)
             out[np.repeat(fp.offset[lp], sp) + idx] = True
         return out
 
@@ -389,7 +387,7 @@ def _vote_and_extend(fp: Footprints, free: np.ndarray, epsilon: float, loop_comp
     inverted = cos < -TANGENT_COS
     cross = loop_component[la] != loop_component[lb]
     keep = (inverted | ((cos > TANGENT_COS) & cross)) & (cross | (not cross_only))
-    min_arc = 1.5 * s if inward is not None else _SAME_LOOP_ARC_EPS * epsilon
+    min_arc = SAME_LOOP_ARC_STEPS * s if inward is not None else SAME_LOOP_ARC_EPS * epsilon
     nq = fp.count[la]
     dk = (fp.index[q] - fp.index[p]) % nq
     keep &= (la != lb) | (np.minimum(dk, nq - dk) * fp.step[la] > min_arc)
@@ -418,13 +416,13 @@ def _vote_and_extend(fp: Footprints, free: np.ndarray, epsilon: float, loop_comp
     ugroup, ushift = ukey // maxn, ukey % maxn
     # vote peaks: runs of (nearly) adjacent shift bins of one group, cyclic in the shift
     newg = np.r_[True, ugroup[1:] != ugroup[:-1]]
-    peak = np.cumsum(newg | np.r_[True, ushift[1:] - ushift[:-1] > 1 + _PEAK_BIN_GAP]) - 1
+    peak = np.cumsum(newg | np.r_[True, ushift[1:] - ushift[:-1] > 1 + PEAK_BIN_GAP]) - 1
     gs = np.flatnonzero(newg)
     ge = np.r_[gs[1:], len(ukey)] - 1
     first_pair = np.zeros(len(ukey), dtype=np.int64)
     first_pair[kinv] = np.arange(len(kinv))
     g_nb = nb[first_pair[gs]]
-    wrap = (peak[gs] != peak[ge]) & (ushift[gs] + g_nb - ushift[ge] <= 1 + _PEAK_BIN_GAP)
+    wrap = (peak[gs] != peak[ge]) & (ushift[gs] + g_nb - ushift[ge] <= 1 + PEAK_BIN_GAP)
     relabel = np.arange(peak[-1] + 1)
     relabel[peak[ge[wrap]]] = peak[gs[wrap]]
     peak = relabel[peak]
@@ -688,7 +686,7 @@ class _Runs:
                 small = st_ <= 2 * K1
                 lo, st_ = lo[small], st_[small]
                 if len(lo):
-                    idx = (np.repeat(lo, st_ + 1) + _ranges(st_ + 1)) % c
+                    idx = (np.repeat(lo, st_ + 1) + ranges_from_zero(st_ + 1)) % c
                     claimed[o + idx] = True
         return ok
 
@@ -842,13 +840,6 @@ def _enclosing_edges(fp: Footprints, lid: int, n_l: int, t0: float, t1: float) -
     k0 = int(_nearest_vertex(fp, ll, np.array([t0]), "floor")[0])
     k1 = int(_nearest_vertex(fp, ll, np.array([t1]), "ceil")[0])
     return k0, max(1, (k1 - k0) % n_l) + 1
-
-
-def _ranges(lengths: np.ndarray) -> np.ndarray:
-    """Concatenated aranges: [0..l0-1, 0..l1-1, ...] for lengths (k,) int64."""
-    total = int(lengths.sum())
-    starts = np.repeat(np.cumsum(lengths) - lengths, lengths)
-    return np.arange(total) - starts
 
 
 def _covers(j: np.ndarray, modulus: int, max_gap: int) -> bool:

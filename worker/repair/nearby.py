@@ -22,11 +22,9 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .geometry import directed_edge_keys, edge_keys
+from .tolerances import RADIUS_DIAGONAL_FRACTION, RADIUS_MAX_STEPS
 from .topology import sorted_contains
-
-# Default radius: this fraction of the bounding-box diagonal, and at most this share of s.
-RADIUS_DIAGONAL_FRACTION = 1e-4
-RADIUS_MAX_STEPS = 0.25
 
 
 @dataclass(frozen=True)
@@ -115,8 +113,8 @@ def _joins_border_edges(rep: np.ndarray, tail: np.ndarray, head: np.ndarray) -> 
     border edge running the other way (the two sides of a slit become one edge)."""
     n = len(rep)
     a, b = rep[tail], rep[head]
-    forward = a * n + b
-    backward = b * n + a
+    forward = directed_edge_keys(a, b, n)
+    backward = directed_edge_keys(b, a, n)
     # before any merge a border edge has no reverse twin among the border edges (the edge
     # would have two faces), so every twin found here was made by the merge
     closed = sorted_contains(np.sort(forward), backward) & (a != b)
@@ -132,8 +130,8 @@ def _joined_by_an_edge(faces: np.ndarray, pairs: np.ndarray, n: int) -> np.ndarr
     touched[pairs.ravel()] = True
     near = faces[touched[faces].any(axis=1)]  # an edge between two pair vertices is in one of these
     a, b = near.ravel(), np.roll(near, -1, axis=1).ravel()
-    edges = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
-    return sorted_contains(edges, np.minimum(pairs[:, 0], pairs[:, 1]) * n + np.maximum(pairs[:, 0], pairs[:, 1]))
+    edges = np.sort(edge_keys(a, b, n))
+    return sorted_contains(edges, edge_keys(pairs[:, 0], pairs[:, 1], n))
 
 
 def _collapsed_faces(f: np.ndarray) -> np.ndarray:

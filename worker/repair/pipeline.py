@@ -25,6 +25,7 @@ from .borders import BorderLoops, find_border_loops
 from .cleanup import clean_soup, drop_unreferenced
 from .epsilon import estimate_epsilon
 from .formats import read_mesh, write_mesh
+from .geometry import loop_perimeters, triangle_areas
 from .holes import SURFACE_METHODS, HoleFillResult, fill_holes
 from .match import match_border_portions
 from .nearby import default_radius, merge_nearby_border_vertices
@@ -48,27 +49,23 @@ from .select import select_consistent_matches
 from .separate import separate_coincident_vertices
 from .shells import (
     ShellOrientation,
-    face_areas,
     face_shells,
     orient_shells_outward,
     shell_areas,
     shell_volume_sums,
 )
 from .stitch import stitch_matches
+from .tolerances import (
+    FLOAT32_NOISE_STEPS,
+    MAX_ADDED_AREA_RATIO,
+    MIN_SHELL_COMPACTNESS,
+    MIN_SOLID_INPUT_FRACTION,
+)
 from .topology import EdgeAdjacency, edge_face_adjacency
 from .verify import to_float32, to_float32_welded, verify_solid, verify_welded
 
 Progress = Callable[[str, float], None]
 
-# A closed shell whose added triangles (stitches and hole fills) outweigh its input surface
-# was invented around loose pieces, not repaired (an open bowl adds 0.5, a shallow dish ~1).
-MAX_ADDED_AREA_RATIO = 1.0
-# Refuse when the shells that do enclose a solid hold less than this share of the input surface.
-MIN_SOLID_INPUT_FRACTION = 0.5
-# A shell with |volume| below this × area^1.5 encloses nothing (a sphere has 0.094).
-MIN_SHELL_COMPACTNESS = 1e-5
-# A shell whose volume is below this many float32 rounding steps × its area is flat too.
-FLOAT32_NOISE_STEPS = 4
 
 STAGE_WEIGHTS = {
     "read": 0.10, "cleanup": 0.10, "topology": 0.15, "matching": 0.20, "selection": 0.02,
@@ -545,7 +542,7 @@ def _fan_conflicting_fills(
         old = reports[int(hole)]
         reports[int(hole)] = old.model_copy(update={
             "method": "centre_fan", "triangles_added": len(fan), "vertices_added": 1,
-            "fill_area": float(face_areas(np.vstack(new_vertices), fan).sum()),
+            "fill_area": float(triangle_areas(np.vstack(new_vertices), fan).sum()),
             "note": "every triangulation of this loop reuses an existing edge; closed by a fan "
                     "around a new centre vertex instead",
         })
@@ -587,8 +584,7 @@ def _match_reports(matched, candidates, accepted, selection, loop_component) -> 
 
 
 def _loop_length(v: np.ndarray, loop: np.ndarray) -> float:
-    p = v[loop]
-    return float(np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1).sum())
+    return float(loop_perimeters(v[loop]))
 
 
 def _loop_hole_report(i: int, v: np.ndarray, loop: np.ndarray) -> HoleReport:

@@ -1,7 +1,7 @@
 """The repair report: one pydantic model, written by the worker, served and documented by the app.
 
 Imports only pydantic and the stdlib so that ``app`` can import it cheaply.
-Stages each fill one fragment; ``pipeline.repair_mesh`` assembles them.
+Stages each fill one fragment; ``pipeline.repair_arrays`` assembles them.
 """
 
 from __future__ import annotations

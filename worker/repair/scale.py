@@ -13,11 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import DEFAULT_DISCRETIZATION_MM, PAPER_SIZE_RANGE_MM, RepairParams
+from .params import RepairParams
 from .report import ParameterValue
-
-# the discretization is raised, and the report says so, when it would make more points than this
-MAX_BORDER_POINTS = 2_000_000
+from .tolerances import DEFAULT_DISCRETIZATION_MM, MAX_BORDER_POINTS, PAPER_SIZE_RANGE_MM
 
 
 @dataclass(frozen=True)

@@ -15,11 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .tolerances import PUSH_DIAGONAL_FRACTION, PUSH_MIN_ULPS
 from .weld import group_identical_rows
-
-# the push: this fraction of the bounding-box diagonal, and at least this many float32 ulps
-PUSH_DIAGONAL_FRACTION = 1e-6
-PUSH_MIN_ULPS = 32
 
 
 @dataclass(frozen=True)

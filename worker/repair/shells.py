@@ -16,12 +16,9 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .geometry import six_volumes_rowwise, triangle_areas, triangle_volumes_areas
+from .tolerances import INSIDE_WINDING, NESTED_FRACTION, SAMPLES_PER_SHELL
 from .topology import canonical_labels
-
-_SAMPLES_PER_SHELL = 32
-_NESTED_FRACTION = 1.0
-# a point on the holder's own surface has winding number 1/2: only clearly inside counts
-_INSIDE_WINDING = 0.75
 
 
 @dataclass(frozen=True)
@@ -54,26 +51,6 @@ def face_shells(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
     return int(shell.max()) + 1, shell  # unreferenced vertices are components without a face
 
 
-def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(m,) float64 area of each face."""
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-
-
-def face_volumes_areas(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(6 × signed volume a·(b×c), area) of each face, (m,) float64 each, column by column
-    (a third of the time of row-wise ``np.cross`` on (m, 3) gathers)."""
-    columns = np.ascontiguousarray(np.asarray(vertices, dtype=np.float64).T)
-    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = (
-        [np.take(columns[j], faces[:, k]) for j in range(3)] for k in range(3)
-    )
-    six = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
-    ux, uy, uz = bx - ax, by - ay, bz - az
-    wx, wy, wz = cx - ax, cy - ay, cz - az
-    nx, ny, nz = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
-    return six, 0.5 * np.sqrt(nx * nx + ny * ny + nz * nz)
-
-
 def shell_volumes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
     return shell_volume_sums(vertices, faces, shell, n)[0]
 
@@ -82,13 +59,12 @@ def shell_volume_sums(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -
     """Each shell's signed volume summed both ways, row-wise as readers do: (Σ(a·(b×c))/6,
     Σ(a·(b×c)/6)), (n,) each. The two round differently; a flat shell is kept only when
     both are ≥ 0 (``pipeline``)."""
-    a, b, c = (v[f[:, k]] for k in range(3))
-    six = np.einsum("ij,ij->i", a, np.cross(b, c))
+    six = six_volumes_rowwise(v, f)
     return np.bincount(shell, weights=six, minlength=n) / 6.0, np.bincount(shell, weights=six / 6.0, minlength=n)
 
 
 def shell_areas(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
-    return np.bincount(shell, weights=face_areas(vertices, faces), minlength=n)
+    return np.bincount(shell, weights=triangle_areas(vertices, faces), minlength=n)
 
 
 def shell_boxes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -126,9 +102,9 @@ def _solid_angles(points: np.ndarray, tri: np.ndarray) -> np.ndarray:
 
 def _sample_vertices(faces: np.ndarray, shell: np.ndarray, s: int) -> np.ndarray:
     verts = np.unique(faces[shell == s])
-    if len(verts) <= _SAMPLES_PER_SHELL:
+    if len(verts) <= SAMPLES_PER_SHELL:
         return verts
-    pick = np.linspace(0, len(verts) - 1, _SAMPLES_PER_SHELL).astype(np.int64)
+    pick = np.linspace(0, len(verts) - 1, SAMPLES_PER_SHELL).astype(np.int64)
     return verts[pick]
 
 
@@ -138,7 +114,7 @@ def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrien
     vertices : (n, 3) float64; faces : (m, 3) int64, each shell closed and consistently oriented.
     """
     n_shells, shell = face_shells(faces, len(vertices))
-    six, area_f = face_volumes_areas(vertices, faces)
+    six, area_f = triangle_volumes_areas(vertices, faces)
     volume = np.bincount(shell, weights=six, minlength=n_shells) / 6.0
     area = np.bincount(shell, weights=area_f, minlength=n_shells)
     depth = _nesting_depths(vertices, faces, shell, volume) if n_shells > 1 else np.zeros(n_shells, np.int64)
@@ -177,6 +153,6 @@ def _nesting_depths(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, 
         samples = [_sample_vertices(faces, shell, int(i)) for i in candidates]
         owner = np.repeat(np.arange(len(candidates)), [len(x) for x in samples])
         w = winding_numbers(vertices[np.concatenate(samples)], vertices[faces[shell == j]]) * np.sign(volume[j])
-        inside = np.bincount(owner, weights=np.abs(w) > _INSIDE_WINDING) / np.bincount(owner)
-        depth[candidates[inside >= _NESTED_FRACTION]] += 1
+        inside = np.bincount(owner, weights=np.abs(w) > INSIDE_WINDING) / np.bincount(owner)
+        depth[candidates[inside >= NESTED_FRACTION]] += 1
     return depth

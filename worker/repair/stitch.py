@@ -25,6 +25,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .geometry import directed_edge_keys
 from .topology import sorted_contains
 
 
@@ -159,7 +160,7 @@ def _corner_fans(f: np.ndarray) -> np.ndarray:
     cv = f.reshape(-1)
     nxt = f[:, [1, 2, 0]].reshape(-1)
     prv = f[:, [2, 0, 1]].reshape(-1)
-    key = np.r_[cv * n + nxt, cv * n + prv]  # the two edges at each corner, from its vertex
+    key = np.r_[directed_edge_keys(cv, nxt, n), directed_edge_keys(cv, prv, n)]  # the two edges at each corner, from its vertex
     corner = np.r_[np.arange(3 * m), np.arange(3 * m)]
     order = np.argsort(key, kind="stable")
     k, c = key[order], corner[order]
@@ -172,7 +173,7 @@ def _edge_codes(faces: np.ndarray, nv: int) -> np.ndarray:
     """(3m,) int64 directed edge codes u·nv + v, edge by edge (all first edges, then ...)."""
     u = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
     v = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
-    return u * nv + v
+    return directed_edge_keys(u, v, nv)
 
 
 def _direction(a: np.ndarray, b: np.ndarray, existing: np.ndarray, nv: int) -> int:
@@ -181,8 +182,8 @@ def _direction(a: np.ndarray, b: np.ndarray, existing: np.ndarray, nv: int) -> i
     def votes(c: np.ndarray) -> tuple[int, int]:
         if len(c) < 2:
             return 0, 0
-        fwd = sorted_contains(existing, c[:-1] * nv + c[1:])
-        bwd = sorted_contains(existing, c[1:] * nv + c[:-1])
+        fwd = sorted_contains(existing, directed_edge_keys(c[:-1], c[1:], nv))
+        bwd = sorted_contains(existing, directed_edge_keys(c[1:], c[:-1], nv))
         return int((fwd & ~bwd).sum()), int((bwd & ~fwd).sum())
 
     fa, ba = votes(a)

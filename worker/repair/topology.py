@@ -18,6 +18,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .geometry import edge_key_ends, edge_keys
+
 
 def face_edges(faces: np.ndarray) -> np.ndarray:
     """Directed edges of every face, face-major.
@@ -99,10 +101,8 @@ def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
     f = np.asarray(faces, dtype=np.int64)
     src = f.reshape(-1)
     dst = np.column_stack([f[:, 1], f[:, 2], f[:, 0]]).reshape(-1)
-    lo = np.minimum(src, dst)
-    hi = np.maximum(src, dst)
     n = int(f.max()) + 1 if f.size else 1
-    key = lo * n + hi
+    key = edge_keys(src, dst, n)
     # the two half-edges of a manifold edge come out in increasing order
     skey, order = _sorted_keys(key)
     is_start = np.empty(len(skey), dtype=bool)
@@ -113,7 +113,7 @@ def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
     edge_index = np.empty(len(skey), dtype=np.int64)
     edge_index[order] = np.cumsum(is_start) - 1
     first_key = skey[starts]
-    edges = np.stack([first_key // n, first_key % n], axis=1)
+    edges = edge_key_ends(first_key, n)
 
     two = starts[count == 2]
     pairs = np.stack([order[two], order[two + 1]], axis=1)

@@ -19,6 +19,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from worker.repair.geometry import edge_keys, signed_volume_and_area
 from worker.repair.report import ManifoldStatus, VerifyReport
 from worker.repair.topology import EdgeAdjacency
 from worker.repair.weld import weld_vertices
@@ -79,7 +80,7 @@ def _verify(v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None
     if edges.repeated_directed:
         reasons.append(f"inconsistent winding: {edges.repeated_directed} directed edges repeated")
 
-    volume, area = _volume_area(v, f)
+    volume, area = signed_volume_and_area(v, f)
     if not volume > 0:
         reasons.append("signed volume <= 0 (inward or inside-out)")
 
@@ -128,33 +129,7 @@ def to_float32(vertices: np.ndarray) -> np.ndarray:
 
 def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
     """Signed enclosed volume by the divergence theorem, float64: sum a·(b×c) / 6."""
-    return _volume_area(np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64))[0]
-
-
-def _volume_area(v: np.ndarray, f: np.ndarray) -> tuple[float, float]:
-    """(signed volume, surface area) in float64, column by column.
-
-    Same operations in the same order as ``np.cross`` / ``einsum`` / ``norm`` on rows
-    (score.py), so the numbers agree bit for bit, at a fraction of the cost.
-    """
-    f = f.reshape(-1, 3)
-    cols = np.ascontiguousarray(v.reshape(-1, 3).T)
-    a = [np.take(cols[j], f[:, 0]) for j in range(3)]
-    b = [np.take(cols[j], f[:, 1]) for j in range(3)]
-    c = [np.take(cols[j], f[:, 2]) for j in range(3)]
-    bxc = np.empty((len(f), 3))
-    for j, col in enumerate(_cross(b, c)):
-        bxc[:, j] = col
-    volume = float(np.einsum("ij,ij->i", np.take(v, f[:, 0], axis=0), bxc).sum() / 6.0)
-    ab = [b[j] - a[j] for j in range(3)]
-    ac = [c[j] - a[j] for j in range(3)]
-    n = _cross(ab, ac)
-    area = float((0.5 * np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])).sum())
-    return volume, area
-
-
-def _cross(p: list[np.ndarray], q: list[np.ndarray]) -> list[np.ndarray]:
-    return [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]]
+    return signed_volume_and_area(np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64))[0]
 
 
 class _EdgeCounts:
@@ -179,8 +154,7 @@ def _edge_counts(f: np.ndarray, nv: int) -> _EdgeCounts:
     """
     u = f.reshape(-1)
     w = f[:, [1, 2, 0]].reshape(-1)
-    lo, hi = np.minimum(u, w), np.maximum(u, w)
-    key = (lo * nv + hi) * 2 + (u < w)
+    key = edge_keys(u, w, nv) * 2 + (u < w)
     key.sort()
     und = key >> 1
     und_start = np.empty(len(key), bool)

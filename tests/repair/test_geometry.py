@@ -1,0 +1,73 @@
+"""The shared geometry helpers against direct formulas."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.meshes import cube, uv_sphere
+from worker.repair.geometry import (
+    corner_areas,
+    corner_normals,
+    cross_columns,
+    cross_rows,
+    directed_edge_keys,
+    edge_key_ends,
+    edge_keys,
+    loop_perimeters,
+    orient2d,
+    ranges,
+    ranges_from_zero,
+    signed_volume_and_area,
+    six_volumes_rowwise,
+    triangle_areas,
+    triangle_volumes_areas,
+)
+
+
+def test_triangle_measures_cube():
+    v, f = cube(2.0)
+    assert triangle_areas(v, f) == pytest.approx(np.full(12, 2.0))
+    six, area = triangle_volumes_areas(v, f)
+    assert six.sum() / 6 == pytest.approx(8.0) and np.array_equal(area, triangle_areas(v, f))
+    assert six_volumes_rowwise(v, f).sum() / 6 == pytest.approx(8.0)
+    assert signed_volume_and_area(v, f) == pytest.approx((8.0, 24.0))
+    assert signed_volume_and_area(v, f[:, ::-1])[0] == pytest.approx(-8.0)
+
+
+def test_corner_helpers_match_triangle_helpers():
+    v, f = uv_sphere(12, 8)
+    t = v[f]
+    assert np.array_equal(corner_areas(t), triangle_areas(v, f))
+    assert np.array_equal(corner_normals(t), np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]))
+    assert corner_areas(t.reshape(-1, 4, 3, 3)).shape == (len(f) // 4, 4)
+
+
+def test_cross_helpers_equal_np_cross():
+    rng = np.random.default_rng(0)
+    u, w = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    np.testing.assert_allclose(cross_rows(u, w), np.cross(u, w), rtol=1e-15)
+    np.testing.assert_allclose(np.stack(cross_columns(list(u.T), list(w.T)), 1), np.cross(u, w), rtol=1e-15)
+
+
+def test_loop_perimeters_and_orient2d():
+    square = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    assert loop_perimeters(square) == pytest.approx(4.0)
+    assert loop_perimeters(np.stack([square, 2 * square])) == pytest.approx([4.0, 8.0])
+    assert orient2d(square[0, :2], square[1, :2], square[2, :2]) == pytest.approx(1.0)
+    assert orient2d(square[0, :2], square[2, :2], square[1, :2]) == pytest.approx(-1.0)
+
+
+def test_edge_keys_roundtrip():
+    a, b = np.array([3, 1, 7]), np.array([1, 5, 7])
+    keys = edge_keys(a, b, 10)
+    assert keys.tolist() == [13, 15, 77]
+    assert np.array_equal(edge_keys(b, a, 10), keys)
+    assert directed_edge_keys(a, b, 10).tolist() == [31, 15, 77]
+    assert edge_key_ends(keys, 10).tolist() == [[1, 3], [1, 5], [7, 7]]
+
+
+def test_ranges():
+    assert ranges(np.array([2, 7, 4]), np.array([5, 7, 6])).tolist() == [2, 3, 4, 4, 5]
+    assert ranges(np.array([1]), np.array([1])).dtype == np.int64
+    assert ranges_from_zero(np.array([2, 0, 3])).tolist() == [0, 1, 0, 1, 2]

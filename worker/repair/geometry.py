@@ -1,0 +1,137 @@
+"""Geometry helpers the stages share: triangle areas, normals and volumes, loop lengths,
+integer edge keys and vectorized ranges (one home, as trimesh keeps ``triangles.py`` and
+``grouping.py``).
+
+Each function does the same floating-point operations in the same order as the code it
+replaced, so every stage's output is bit for bit what it was.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# ---------------------------------------------------------------- triangles
+
+
+def corner_normals(corners: np.ndarray) -> np.ndarray:
+    """Unnormalized normals (b − a) × (c − a) of triangles given by their corners.
+
+    corners : (..., 3, 3) float64, corner k at [..., k, :]
+    returns : (..., 3) float64, twice the vector area
+    """
+    return np.cross(corners[..., 1, :] - corners[..., 0, :], corners[..., 2, :] - corners[..., 0, :])
+
+
+def corner_areas(corners: np.ndarray) -> np.ndarray:
+    """Areas of triangles given by their corners: (..., 3, 3) float64 → (...,) float64."""
+    return 0.5 * np.linalg.norm(corner_normals(corners), axis=-1)
+
+
+def triangle_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m,) float64 area of each face; vertices (n, 3) float64, faces (m, 3) int64."""
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+
+def triangle_volumes_areas(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(6 × signed volume a·(b×c), area) of each face, (m,) float64 each, column by column
+    (a third of the time of row-wise ``np.cross`` on (m, 3) gathers)."""
+    columns = np.ascontiguousarray(np.asarray(vertices, dtype=np.float64).T)
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = (
+        [np.take(columns[j], faces[:, k]) for j in range(3)] for k in range(3)
+    )
+    six = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    wx, wy, wz = cx - ax, cy - ay, cz - az
+    nx, ny, nz = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
+    return six, 0.5 * np.sqrt(nx * nx + ny * ny + nz * nz)
+
+
+def six_volumes_rowwise(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m,) float64 a·(b×c) of each face, row-wise (``einsum`` of ``np.cross``) as mesh readers
+    sum it; rounds differently from ``triangle_volumes_areas``."""
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    return np.asarray(np.einsum("ij,ij->i", a, np.cross(b, c)))
+
+
+def signed_volume_and_area(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, float]:
+    """(signed volume Σ a·(b×c) / 6, surface area) of a mesh in float64, column by column.
+
+    Same operations in the same order as ``np.cross`` / ``einsum`` / ``norm`` on rows, so the
+    numbers agree bit for bit with a row-wise scorer, at a fraction of the cost.
+    """
+    f = faces.reshape(-1, 3)
+    cols = np.ascontiguousarray(vertices.reshape(-1, 3).T)
+    a = [np.take(cols[j], f[:, 0]) for j in range(3)]
+    b = [np.take(cols[j], f[:, 1]) for j in range(3)]
+    c = [np.take(cols[j], f[:, 2]) for j in range(3)]
+    bxc = np.empty((len(f), 3))
+    for j, col in enumerate(cross_columns(b, c)):
+        bxc[:, j] = col
+    volume = float(np.einsum("ij,ij->i", np.take(vertices, f[:, 0], axis=0), bxc).sum() / 6.0)
+    ab = [b[j] - a[j] for j in range(3)]
+    ac = [c[j] - a[j] for j in range(3)]
+    n = cross_columns(ab, ac)
+    area = float((0.5 * np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])).sum())
+    return volume, area
+
+
+def cross_columns(p: list[np.ndarray], q: list[np.ndarray]) -> list[np.ndarray]:
+    """p × q for vectors stored as three coordinate columns (x, y, z), each (k,) float64."""
+    return [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]]
+
+
+def cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """u × v for (k, 3) float64 rows, by coordinate (faster than ``np.cross`` on small k)."""
+    return np.stack(
+        [
+            u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
+            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0],
+        ],
+        axis=1,
+    )
+
+
+def loop_perimeters(points: np.ndarray) -> np.ndarray:
+    """Length of closed polylines: points (..., k, 3) float64 → (...,) float64 (edge k−1 → 0 included)."""
+    return np.asarray(np.linalg.norm(np.roll(points, -1, axis=-2) - points, axis=-1).sum(axis=-1))
+
+
+def orient2d(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Twice the signed area of (p, q, r) over the last axis (2-D points, broadcast)."""
+    u, w = q - p, r - p
+    return u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0]
+
+
+# ---------------------------------------------------------------- integer keys
+
+
+def edge_keys(a: np.ndarray, b: np.ndarray, n: int | np.integer) -> np.ndarray:
+    """Undirected edge keys ``min(a, b)·n + max(a, b)`` (int64, same shape as a and b); n > every id."""
+    return np.minimum(a, b) * n + np.maximum(a, b)
+
+
+def directed_edge_keys(a: np.ndarray, b: np.ndarray, n: int | np.integer) -> np.ndarray:
+    """Directed edge keys ``a·n + b`` (int64, same shape as a and b); n > every id."""
+    return a * n + b
+
+
+def edge_key_ends(keys: np.ndarray, n: int | np.integer) -> np.ndarray:
+    """(k, 2) int64 ends (key // n, key % n) of edge keys (k,): the inverse of the keys above."""
+    return np.stack([keys // n, keys % n], axis=1)
+
+
+def ranges(starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """Concatenation of arange(s, t) for each pair (vectorized): (Σ (t − s),) int64."""
+    counts = stops - starts
+    total = int(counts.sum())
+    if total == 0:
+        return np.empty(0, dtype=np.int64)
+    offsets = np.repeat(starts - np.cumsum(counts) + counts, counts)
+    return np.arange(total) + offsets
+
+
+def ranges_from_zero(lengths: np.ndarray) -> np.ndarray:
+    """[0 … l0−1, 0 … l1−1, …] for lengths (k,) int64: ``ranges(0, lengths)``."""
+    return ranges(np.zeros_like(lengths), lengths)

@@ -1,0 +1,123 @@
+"""Tolerances and thresholds of the repair stages, each with the reason for its value.
+
+Lengths are relative (to the discretization s, to ε, to a box diagonal or a coordinate's
+magnitude) unless their name ends in ``_MM``; the per-job parameters (ε, s, votes, score,
+weights) are fields of ``params.RepairParams``, not here. Algorithm budgets internal to one
+numerical method (the surface fit's start counts, the fairing's relaxation passes) stay in
+their module next to that method.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# ---------------------------------------------------------------- units and scale (§8)
+
+# The paper's discretization step s for parts of 2–200 mm (Barequet & Sharir §8).
+DEFAULT_DISCRETIZATION_MM = 0.1
+# Part sizes the paper's millimetre defaults were chosen for; outside it they scale.
+PAPER_SIZE_RANGE_MM = (2.0, 200.0)
+# s is raised (and the report says so) when the borders would get more footprints than this:
+# voting memory grows with the footprint count.
+MAX_BORDER_POINTS = 2_000_000
+
+# ---------------------------------------------------------------- cleanup
+
+# Relative error bound of the float64 cross product below which the exact collinearity test decides.
+CROSS_ERROR_BOUND = 8 * np.finfo(np.float64).eps
+
+# ---------------------------------------------------------------- nearby border vertices
+
+# Default merge radius: this fraction of the bounding-box diagonal (a float32 export's
+# near-duplicates are ~1e-7 of it apart), and at most this share of s (never a footprint step).
+RADIUS_DIAGONAL_FRACTION = 1e-4
+RADIUS_MAX_STEPS = 0.25
+
+# ---------------------------------------------------------------- matching (§5.1–5.2)
+
+# |cos| of the tangent angle above which a footprint pair votes (60°): below it the two
+# footprints do not run along each other (typically a crack junction).
+TANGENT_COS = 0.5
+# Side test: a pair is refused when, across the border (tangent removed), each footprint lies
+# within 60° of the other's in-face direction and more than a quarter step into it.
+SIDE_COS = 0.5
+SIDE_TOL_STEPS = 0.25
+# With the side test, same-loop footprints vote from this many s of arc apart: slits and
+# near-duplicate spikes are zipped to their tip.
+SAME_LOOP_ARC_STEPS = 1.5
+# Without the side test, same-loop footprints closer than this many ε along the loop are
+# neighbours around a hairpin, not two sides of a crack.
+SAME_LOOP_ARC_EPS = 2.0
+# Empty shift bins tolerated inside one vote peak (arc-length drift between the two sides).
+PEAK_BIN_GAP = 1
+# Second voting round at ε₂ = max(ε, this × s): the paper's ε/s ratio (0.5 mm / 0.1 mm).
+WIDE_EPSILON_STEPS = 5.0
+
+# ---------------------------------------------------------------- ε estimate
+
+# floor = 1.5 s: zero-width cracks and T-junctions have gap 0, but their two sides'
+# footprints are up to s/2 apart, and jitter adds to that.
+EPSILON_FLOOR_STEPS = 1.5
+# cap = 5 s: the paper's ε/s (0.5 mm for s = 0.1 mm).
+EPSILON_CAP_STEPS = 5.0
+# ε = this × the 95th percentile of the lower mode: the crack widths vary along a crack.
+EPSILON_SAFETY = 2.0
+# Borders at least 50 s long are patch boundaries, not specks.
+EPSILON_LONG_LOOP_STEPS = 50
+# Log-histogram bin width of the distance distribution, in decades.
+EPSILON_BIN_DECADES = 0.1
+# The lower mode ends where the density falls below 10 % of its peak.
+EPSILON_VALLEY = 0.1
+
+# ---------------------------------------------------------------- hole filling (§6.2)
+
+# Edge ratio R of a triangle with a (near) zero-length edge; keeps F finite (§8's R).
+MAX_EDGE_RATIO = 1e6
+# A surface fits a loop when every loop vertex is within this share of the loop's box diagonal,
+# or of its largest coordinate (what float32 or 6-digit ASCII STL keep): a CAD tessellation's
+# vertices lie on their surfaces to ~1e-6 of the loop, a scan's or a jittered mesh's do not.
+FIT_TOLERANCE = 1e-5
+COORDINATE_PRECISION = 2e-6
+# A face tessellates a surface when its normal is within this of the surface normal at its corners.
+MAX_FACET_ANGLE = np.radians(30.0)
+# Tubes (two loops around one cylinder or cone): loops of at least this many vertices, at most
+# this many candidate loops (the pair test is quadratic), centroid line within this angle of
+# each loop's normal, sizes within this ratio, length at most this many sizes.
+TUBE_MIN_VERTICES = 6
+TUBE_MAX_LOOPS = 2000
+TUBE_MAX_TILT = np.radians(20.0)
+TUBE_MAX_SIZE_RATIO = 5.0
+TUBE_MAX_LENGTH = 10.0
+# Shortest seam candidates tried to join an inner loop of a planar face to its outer loop.
+SEAM_TRIES = 64
+# Chord count that rules a chord out of the DP (one crossing the developed polygon's outside):
+# more than any loop has chords that duplicate a mesh edge.
+OUTSIDE_CHORD = 1 << 20
+
+# ---------------------------------------------------------------- shells
+
+# Vertices sampled per shell for the winding-number nesting test.
+SAMPLES_PER_SHELL = 32
+# Share of a shell's samples that must lie inside another for it to be nested there.
+NESTED_FRACTION = 1.0
+# A point on the holder's own surface has winding number 1/2: only clearly inside counts.
+INSIDE_WINDING = 0.75
+
+# ---------------------------------------------------------------- refusal
+
+# A closed shell whose added triangles (stitches and hole fills) outweigh its input surface
+# was invented around loose pieces, not repaired (an open bowl adds 0.5, a shallow dish ~1).
+MAX_ADDED_AREA_RATIO = 1.0
+# Refuse when the shells that do enclose a solid hold less than this share of the input surface.
+MIN_SOLID_INPUT_FRACTION = 0.5
+# A shell with |volume| below this × area^1.5 encloses nothing (a sphere has 0.094).
+MIN_SHELL_COMPACTNESS = 1e-5
+
+# ---------------------------------------------------------------- float32 round trip
+
+# A shell whose volume is below this many float32 rounding steps × its area is flat too.
+FLOAT32_NOISE_STEPS = 4
+# Touching copies of a split vertex are pushed this fraction of the bounding-box diagonal
+# apart, and at least this many float32 ulps, so the float32 file keeps them distinct.
+PUSH_DIAGONAL_FRACTION = 1e-6
+PUSH_MIN_ULPS = 32

@@ -51,7 +51,7 @@ def _stderr_progress(quiet: bool):
 
 def _cmd_repair(args: argparse.Namespace) -> int:
     from worker.repair.errors import RepairError
-    from worker.repair.formats import format_from_extension
+    from worker.repair.io.formats import format_from_extension
     from worker.repair.pipeline import repair_file
 
     try:

@@ -20,7 +20,7 @@ def warm_pipeline() -> None:
         import numpy as np
 
         from worker.repair import pipeline
-        from worker.repair.stl import write_stl
+        from worker.repair.io.stl import write_stl
 
         corners = np.array([[x, y, z] for z in (0, 10) for y in (0, 10) for x in (0, 10)], dtype=np.float64)
         # A 10 mm cube without its +z side (outward winding): one 4-vertex hole to fill.

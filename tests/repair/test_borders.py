@@ -11,10 +11,10 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from worker.repair.borders import find_border_loops
-from worker.repair.nonmanifold import split_nonmanifold
-from worker.repair.orient import orient_faces
-from worker.repair.topology import edge_face_adjacency, face_edges
+from worker.repair.topology.adjacency import edge_face_adjacency, face_edges
+from worker.repair.topology.borders import find_border_loops
+from worker.repair.topology.nonmanifold import split_nonmanifold
+from worker.repair.topology.orient import orient_faces
 
 from .test_orient import reverse
 from .test_topology import box

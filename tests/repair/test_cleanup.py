@@ -11,10 +11,10 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import worker.repair.weld as weld_module
-from worker.repair.cleanup import clean_soup
+import worker.repair.topology.weld as weld_module
 from worker.repair.errors import NonFiniteMeshError
-from worker.repair.weld import group_identical_rows, weld_vertices
+from worker.repair.topology.cleanup import clean_soup
+from worker.repair.topology.weld import group_identical_rows, weld_vertices
 
 
 def cube() -> tuple[np.ndarray, np.ndarray]:

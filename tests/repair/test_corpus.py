@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from worker.repair.formats import read_mesh
+from worker.repair.finish.verify import verify_solid
+from worker.repair.io.formats import read_mesh
 from worker.repair.pipeline import repair_file
-from worker.repair.verify import verify_solid
 
 CORPUS = Path(__file__).resolve().parents[2].parent / "shared" / "corpus"
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import zipfile
+from typing import get_args
 
 import numpy as np
 import pytest
@@ -16,8 +17,9 @@ from worker.repair.errors import (
     TruncatedMeshError,
     UnsupportedFormatError,
 )
-from worker.repair.formats import FORMAT_CONTENT_TYPES, format_from_extension, read_mesh, write_mesh
-from worker.repair.stl import write_stl
+from worker.repair.io.formats import EXTENSIONS, format_from_extension, read_mesh, write_mesh
+from worker.repair.io.stl import write_stl
+from worker.repair.params import MeshFormat
 
 
 def cube() -> tuple[np.ndarray, np.ndarray]:
@@ -155,7 +157,7 @@ def test_read_mesh_unusable(data, error):
 def test_write_mesh_roundtrip(tmp_path, fmt):
     sphere = trimesh.creation.icosphere(subdivisions=2, radius=7.3)
     vertices, faces = np.asarray(sphere.vertices), np.asarray(sphere.faces, dtype=np.int64)
-    path = tmp_path / f"out{FORMAT_CONTENT_TYPES[fmt][1]}"
+    path = tmp_path / f"out{EXTENSIONS[fmt]}"
     write_mesh(path, vertices, faces, fmt)
     result = read_mesh(path)
     stored = vertices.astype(np.float32).astype(np.float64) if fmt in ("stl", "ply") else vertices
@@ -168,10 +170,9 @@ def test_write_mesh_unknown_format(tmp_path):
         write_mesh(tmp_path / "x.off", *cube(), "off")  # type: ignore[arg-type]
 
 
-def test_format_content_types_and_extensions():
-    assert FORMAT_CONTENT_TYPES["stl"] == ("model/stl", ".stl")
-    assert FORMAT_CONTENT_TYPES["3mf"] == ("model/3mf", ".3mf")
-    assert set(FORMAT_CONTENT_TYPES) == {"stl", "3mf", "obj", "ply"}
+def test_format_extensions_cover_every_format_name():
+    assert EXTENSIONS["stl"] == ".stl" and EXTENSIONS["3mf"] == ".3mf"
+    assert set(EXTENSIONS) == set(get_args(MeshFormat))
     assert format_from_extension("dir/Part.STL") == "stl"
     assert format_from_extension("x.3mf") == "3mf"
     with pytest.raises(UnsupportedFormatError):

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from tests import meshes
-from worker.repair.borders import find_border_loops
-from worker.repair.nearby import merge_nearby_border_vertices
-from worker.repair.orient import orient_faces
+from worker.repair.finish.verify import verify_solid
 from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
 from worker.repair.report import InputReport
-from worker.repair.verify import verify_solid
+from worker.repair.topology.borders import find_border_loops
+from worker.repair.topology.nearby import merge_nearby_border_vertices
+from worker.repair.topology.orient import orient_faces
 
 COPY = 0.002  # mm: how far each copied corner lies from its original
 

@@ -11,8 +11,8 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from worker.repair.orient import orient_faces
-from worker.repair.topology import edge_face_adjacency
+from worker.repair.topology.adjacency import edge_face_adjacency
+from worker.repair.topology.orient import orient_faces
 
 from .test_topology import box, torus_grid, weld
 

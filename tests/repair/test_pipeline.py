@@ -5,10 +5,10 @@ import pytest
 from scipy.spatial import cKDTree
 
 from tests import meshes
+from worker.repair.finish.verify import verify_solid
 from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
 from worker.repair.report import InputReport
-from worker.repair.verify import verify_solid
 
 
 def _repair(vertices, faces, **params):
@@ -150,7 +150,7 @@ def test_repair_stray_flat_pieces_never_read_as_inside_out():
         n += 4
     out = _repair(np.vstack(parts_v), np.vstack(parts_f))
     assert out.report.ok, out.report.reason
-    from worker.repair.shells import face_shells
+    from worker.repair.finish.shells import face_shells
 
     n_shells, shell = face_shells(out.faces, len(out.vertices))
     a, b, c = (out.vertices[out.faces[:, k]] for k in range(3))
@@ -161,9 +161,9 @@ def test_repair_stray_flat_pieces_never_read_as_inside_out():
 
 
 def test_sliver_shell_a_few_float32_steps_thick_is_not_left_inside_out():
+    from worker.repair.finish.shells import face_shells, shell_volumes
+    from worker.repair.finish.verify import to_float32_welded
     from worker.repair.pipeline import _flat_shells_facing_out
-    from worker.repair.shells import face_shells, shell_volumes
-    from worker.repair.verify import to_float32_welded
 
     v, f = meshes.uv_sphere()
     # a tetrahedron 1.5e-4 mm high at 80 mm (16 float32 steps), wound inside out: compact

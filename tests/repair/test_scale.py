@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from worker.repair.match.scale import resolve_lengths, size_scale
 from worker.repair.params import RepairParams
-from worker.repair.scale import resolve_lengths, size_scale
 from worker.repair.tolerances import MAX_BORDER_POINTS
 
 

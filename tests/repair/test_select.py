@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from worker.repair.select import select_consistent_matches
+from worker.repair.match.select import select_consistent_matches
 
 
 @dataclass(frozen=True)

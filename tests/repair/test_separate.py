@@ -1,7 +1,7 @@
 import numpy as np
 import trimesh
 
-from worker.repair.separate import separate_coincident_vertices
+from worker.repair.finish.separate import separate_coincident_vertices
 
 
 def _two_cubes_sharing_an_edge():
@@ -35,7 +35,7 @@ def test_separate_coincident_vertices_leaves_clean_mesh_alone():
 
 
 def test_float32_distinct_means_the_float32_weld_merges_nothing():
-    from worker.repair.verify import to_float32, to_float32_welded
+    from worker.repair.finish.verify import to_float32, to_float32_welded
 
     v, f = _two_cubes_sharing_an_edge()
     for mesh in [(v, f), (np.vstack([v, [[5.0, 5, 5]]]), f)]:  # the second has an unused vertex

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from worker.repair.shells import face_shells, orient_shells_outward, winding_numbers
+from worker.repair.finish.shells import face_shells, orient_shells_outward, winding_numbers
 
 
 def _arrays(*meshes: trimesh.Trimesh, reverse: tuple[bool, ...] = ()) -> tuple[np.ndarray, np.ndarray]:

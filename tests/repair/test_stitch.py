@@ -21,12 +21,12 @@ from tests.repair.test_match import (
     slit_cylinder,
     split_cylinder,
 )
-from worker.repair.borders import find_border_loops
-from worker.repair.epsilon import estimate_epsilon
-from worker.repair.match import match_border_portions
-from worker.repair.orient import orient_faces
-from worker.repair.select import select_consistent_matches
-from worker.repair.stitch import stitch_matches
+from worker.repair.match.epsilon import estimate_epsilon
+from worker.repair.match.match import match_border_portions
+from worker.repair.match.select import select_consistent_matches
+from worker.repair.match.stitch import stitch_matches
+from worker.repair.topology.borders import find_border_loops
+from worker.repair.topology.orient import orient_faces
 
 
 @dataclass

@@ -13,7 +13,7 @@ from worker.repair.errors import (
     TruncatedMeshError,
     UnsupportedFormatError,
 )
-from worker.repair.stl import read_stl, write_stl
+from worker.repair.io.stl import read_stl, write_stl
 
 RECORD = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attr", "<u2")])
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.repair.surface_fit import axial_cut, fit_surface
+from worker.repair.holes.surface_fit import axial_cut, fit_surface
 
 
 def _rotation(seed: int) -> np.ndarray:

@@ -11,8 +11,8 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from worker.repair.nonmanifold import split_nonmanifold
-from worker.repair.topology import edge_face_adjacency, face_components, face_edges
+from worker.repair.topology.adjacency import edge_face_adjacency, face_components, face_edges
+from worker.repair.topology.nonmanifold import split_nonmanifold
 
 
 def box(lo=(0.0, 0.0, 0.0), hi=(1.0, 1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:

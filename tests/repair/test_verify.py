@@ -11,14 +11,14 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from worker.repair.topology import edge_face_adjacency
-from worker.repair.verify import (
+from worker.repair.finish.verify import (
     signed_volume,
     status_from_manifold3d,
     to_float32_welded,
     verify_solid,
     verify_welded,
 )
+from worker.repair.topology.adjacency import edge_face_adjacency
 
 SCORER = Path(__file__).resolve().parents[3] / "shared" / "bench" / "score.py"
 

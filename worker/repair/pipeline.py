@@ -21,18 +21,25 @@ from pathlib import Path
 
 import numpy as np
 
-from .borders import BorderLoops, find_border_loops
-from .cleanup import clean_soup, drop_unreferenced
-from .epsilon import estimate_epsilon
-from .formats import read_mesh, write_mesh
-from .geometry import loop_perimeters, triangle_areas
-from .holes import SURFACE_METHODS, HoleFillResult, fill_holes
-from .match import match_border_portions
-from .nearby import default_radius, merge_nearby_border_vertices
-from .nonmanifold import SplitResult, split_nonmanifold
-from .orient import OrientResult, orient_faces
-from .params import OutputFormat, RepairParams
-from .report import (
+from worker.repair.finish.separate import separate_coincident_vertices
+from worker.repair.finish.shells import (
+    ShellOrientation,
+    face_shells,
+    orient_shells_outward,
+    shell_areas,
+    shell_volume_sums,
+)
+from worker.repair.finish.verify import to_float32, to_float32_welded, verify_solid, verify_welded
+from worker.repair.geometry import loop_perimeters, triangle_areas
+from worker.repair.holes.fill import SURFACE_METHODS, HoleFillResult, fill_holes
+from worker.repair.io.formats import read_mesh, write_mesh
+from worker.repair.match.epsilon import estimate_epsilon
+from worker.repair.match.match import match_border_portions
+from worker.repair.match.scale import ResolvedLengths, resolve_lengths
+from worker.repair.match.select import select_consistent_matches
+from worker.repair.match.stitch import stitch_matches
+from worker.repair.params import OutputFormat, RepairParams
+from worker.repair.report import (
     EpsilonEstimate,
     HoleReport,
     InputReport,
@@ -44,25 +51,18 @@ from .report import (
     TopologyReport,
     VerifyReport,
 )
-from .scale import ResolvedLengths, resolve_lengths
-from .select import select_consistent_matches
-from .separate import separate_coincident_vertices
-from .shells import (
-    ShellOrientation,
-    face_shells,
-    orient_shells_outward,
-    shell_areas,
-    shell_volume_sums,
-)
-from .stitch import stitch_matches
-from .tolerances import (
+from worker.repair.tolerances import (
     FLOAT32_NOISE_STEPS,
     MAX_ADDED_AREA_RATIO,
     MIN_SHELL_COMPACTNESS,
     MIN_SOLID_INPUT_FRACTION,
 )
-from .topology import EdgeAdjacency, edge_face_adjacency
-from .verify import to_float32, to_float32_welded, verify_solid, verify_welded
+from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency
+from worker.repair.topology.borders import BorderLoops, find_border_loops
+from worker.repair.topology.cleanup import clean_soup, drop_unreferenced
+from worker.repair.topology.nearby import default_radius, merge_nearby_border_vertices
+from worker.repair.topology.nonmanifold import SplitResult, split_nonmanifold
+from worker.repair.topology.orient import OrientResult, orient_faces
 
 Progress = Callable[[str, float], None]
 

@@ -1,0 +1,94 @@
+"""Move apart distinct vertices that would land on the same float32 point.
+
+Splitting non-manifold edges and pinch vertices (two cubes touching along an edge, a
+bow-tie) gives each side its own copy of the shared vertices. Written to STL, copies
+with bit-identical coordinates become one vertex again for any reader, and the edge is
+non-manifold once more. So each copy is pushed a tiny distance into its own fan of faces
+(towards the centroid of the faces that use it), which separates copies on two touching
+solids and copies at a pinch of one surface alike: far below any print tolerance, far
+above float32 resolution.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from worker.repair.tolerances import PUSH_DIAGONAL_FRACTION, PUSH_MIN_ULPS
+from worker.repair.topology.weld import group_identical_rows
+
+
+@dataclass(frozen=True)
+class SeparateResult:
+    """vertices : (n, 3) float64 with coincident copies pushed apart; faces unchanged.
+
+    float32_distinct : every vertex is referenced and has a float32 point of its own, so
+        the float32 round trip welds nothing
+    """
+
+    vertices: np.ndarray
+    moved: int
+    distance: float
+    float32_distinct: bool = False
+
+
+def _coincident(vertices: np.ndarray, used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Referenced vertices sharing a float32 point, and each one's rank within its group."""
+    inverse, first = group_identical_rows(vertices[used].astype(np.float32).astype(np.float64))
+    counts = np.bincount(inverse, minlength=len(first))
+    twin = counts[inverse] > 1
+    order = np.argsort(inverse, kind="stable")
+    first = np.searchsorted(inverse[order], inverse[order])
+    rank = np.empty(len(used), dtype=np.int64)
+    rank[order] = np.arange(len(used)) - first
+    return used[twin], rank[twin]
+
+
+def _into_fan(vertices: np.ndarray, faces: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """(k, 3) unit direction from each vertex ``ids[i]`` towards the centroids of its faces
+    (zero where they balance), from the faces that use those vertices only."""
+    wanted = np.zeros(len(vertices), dtype=bool)
+    wanted[ids] = True
+    around = faces[wanted[faces].any(axis=1)]
+    centroid = vertices[around].mean(axis=1)
+    pull = np.zeros((len(vertices), 3))
+    for k in range(3):
+        np.add.at(pull, around[:, k], centroid - vertices[around[:, k]])
+    pull = pull[ids]
+    length = np.linalg.norm(pull, axis=1, keepdims=True)
+    return np.divide(pull, length, out=np.zeros_like(pull), where=length > 0)
+
+
+def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> SeparateResult:
+    """Push apart referenced vertices whose float32 coordinates coincide.
+
+    vertices : (n, 3) float64; faces : (m, 3) int64 (closed, outward-oriented shells).
+    Copies whose fans point the same way (two shells sharing a face region) are staggered:
+    the k-th copy of a point moves k + 1 steps.
+    """
+    used = np.flatnonzero(np.bincount(faces.ravel(), minlength=len(vertices)))
+    if len(used) == 0:
+        return SeparateResult(vertices, 0, 0.0)
+    all_used = len(used) == len(vertices)
+    twins, _ = _coincident(vertices, used)
+    if len(twins) == 0:
+        return SeparateResult(vertices, 0, 0.0, float32_distinct=all_used)
+
+    diag = float(np.linalg.norm(vertices[used].max(axis=0) - vertices[used].min(axis=0)))
+    magnitude = float(np.abs(vertices[used]).max())
+    ulp = float(np.spacing(np.float32(max(magnitude, 1e-30))))
+    distance = max(PUSH_DIAGONAL_FRACTION * diag, PUSH_MIN_ULPS * ulp)
+
+    out = vertices.copy()
+    out[twins] += distance * _into_fan(vertices, faces, twins)
+    moved = set(twins.tolist())
+    distinct = False
+    for _ in range(3):
+        still, rank = _coincident(out, used)
+        distinct = len(still) == 0
+        if distinct:
+            break
+        moved.update(still.tolist())
+        out[still] += (distance * rank)[:, None] * _into_fan(vertices, faces, still)
+    return SeparateResult(out, len(moved), distance, float32_distinct=distinct and all_used)

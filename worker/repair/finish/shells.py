@@ -1,0 +1,158 @@
+"""Orient every closed shell outward, with cavities inward, and measure each shell.
+
+After gap filling each shell is closed and consistently oriented, but its global sign is
+arbitrary: the selection (§5.3) decides only relative orientations. A shell nested inside
+an odd number of other shells bounds a cavity and must face inward; every other shell
+faces outward. Nesting is decided by the generalized winding number of a shell's
+vertices with respect to each other shell; shells that interpenetrate (some vertices in,
+some out) are not nested: both face outward, their union is the solid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from worker.repair.geometry import six_volumes_rowwise, triangle_areas, triangle_volumes_areas
+from worker.repair.tolerances import INSIDE_WINDING, NESTED_FRACTION, SAMPLES_PER_SHELL
+from worker.repair.topology.adjacency import canonical_labels
+
+
+@dataclass(frozen=True)
+class ShellOrientation:
+    """faces : (m, 3) int64, shells reversed where needed; shell : (m,) int64 shell id per face."""
+
+    faces: np.ndarray
+    shell: np.ndarray
+    n_shells: int
+    shell_volume: np.ndarray  # (s,) signed volume after orienting
+    shell_area: np.ndarray  # (s,)
+    face_area: np.ndarray  # (m,)
+    nesting_depth: np.ndarray  # (s,) number of shells containing each shell
+    reversed_shells: tuple[int, ...]
+
+
+def face_shells(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
+    """Shells = face components joined through shared vertices (as the scorer counts them).
+
+    returns : (s, (m,) int64 shell of each face), shells numbered by their smallest face
+    """
+    m = len(faces)
+    if m == 0:
+        return 0, np.zeros(0, dtype=np.int64)
+    # each face joins its first vertex to the other two: components on the vertices label the faces
+    rows = np.repeat(faces[:, 0], 2)
+    graph = coo_matrix((np.ones(2 * m, dtype=np.int8), (rows, faces[:, 1:].ravel())), shape=(n_vertices, n_vertices))
+    n, labels = connected_components(graph.tocsr(), directed=False)
+    shell = canonical_labels(int(n), labels[faces[:, 0]].astype(np.int64))
+    return int(shell.max()) + 1, shell  # unreferenced vertices are components without a face
+
+
+def shell_volumes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
+    return shell_volume_sums(vertices, faces, shell, n)[0]
+
+
+def shell_volume_sums(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each shell's signed volume summed both ways, row-wise as readers do: (Σ(a·(b×c))/6,
+    Σ(a·(b×c)/6)), (n,) each. The two round differently; a flat shell is kept only when
+    both are ≥ 0 (``pipeline``)."""
+    six = six_volumes_rowwise(v, f)
+    return np.bincount(shell, weights=six, minlength=n) / 6.0, np.bincount(shell, weights=six / 6.0, minlength=n)
+
+
+def shell_areas(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:
+    return np.bincount(shell, weights=triangle_areas(vertices, faces), minlength=n)
+
+
+def shell_boxes(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box of each shell: (lo (n, 3), hi (n, 3)), from its vertices."""
+    vertex_shell = np.full(len(vertices), -1, dtype=np.int64)
+    vertex_shell[faces.ravel()] = np.repeat(shell, 3)
+    used = np.flatnonzero(vertex_shell >= 0)
+    order = used[np.argsort(vertex_shell[used], kind="stable")]
+    starts = np.searchsorted(vertex_shell[order], np.arange(n))
+    return np.minimum.reduceat(vertices[order], starts), np.maximum.reduceat(vertices[order], starts)
+
+
+def winding_numbers(points: np.ndarray, tri: np.ndarray, chunk: int = 8192) -> np.ndarray:
+    """Generalized winding number of each point (k,3) w.r.t. triangles (t,3,3) (van Oosterom–Strackee)."""
+    total = np.zeros(len(points))
+    for start in range(0, len(tri), chunk):
+        total += _solid_angles(points, tri[start : start + chunk])
+    return total / (4.0 * np.pi)
+
+
+def _solid_angles(points: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    a = tri[None, :, 0, :] - points[:, None, :]
+    b = tri[None, :, 1, :] - points[:, None, :]
+    c = tri[None, :, 2, :] - points[:, None, :]
+    la, lb, lc = (np.linalg.norm(x, axis=2) for x in (a, b, c))
+    det = np.einsum("kti,kti->kt", a, np.cross(b, c))
+    den = (
+        la * lb * lc
+        + np.einsum("kti,kti->kt", a, b) * lc
+        + np.einsum("kti,kti->kt", b, c) * la
+        + np.einsum("kti,kti->kt", c, a) * lb
+    )
+    return 2.0 * np.arctan2(det, den).sum(axis=1)
+
+
+def _sample_vertices(faces: np.ndarray, shell: np.ndarray, s: int) -> np.ndarray:
+    verts = np.unique(faces[shell == s])
+    if len(verts) <= SAMPLES_PER_SHELL:
+        return verts
+    pick = np.linspace(0, len(verts) - 1, SAMPLES_PER_SHELL).astype(np.int64)
+    return verts[pick]
+
+
+def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrientation:
+    """Reverse shells so that outer shells have positive and cavities negative volume.
+
+    vertices : (n, 3) float64; faces : (m, 3) int64, each shell closed and consistently oriented.
+    """
+    n_shells, shell = face_shells(faces, len(vertices))
+    six, area_f = triangle_volumes_areas(vertices, faces)
+    volume = np.bincount(shell, weights=six, minlength=n_shells) / 6.0
+    area = np.bincount(shell, weights=area_f, minlength=n_shells)
+    depth = _nesting_depths(vertices, faces, shell, volume) if n_shells > 1 else np.zeros(n_shells, np.int64)
+    want_positive = depth % 2 == 0
+    flip = (volume < 0) == want_positive
+    out = faces
+    if flip.any():
+        flip_faces = flip[shell]
+        out = faces.copy()
+        out[flip_faces] = out[flip_faces][:, ::-1]
+    volume = np.where(flip, -volume, volume)
+    return ShellOrientation(
+        faces=out,
+        shell=shell,
+        n_shells=n_shells,
+        shell_volume=volume,
+        shell_area=area,
+        face_area=area_f,
+        nesting_depth=depth,
+        reversed_shells=tuple(int(s) for s in np.flatnonzero(flip)),
+    )
+
+
+def _nesting_depths(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, volume: np.ndarray) -> np.ndarray:
+    """Number of shells holding each shell: (s,) int64 (winding numbers of sampled vertices)."""
+    n_shells = len(volume)
+    lo, hi = shell_boxes(vertices, faces, shell, n_shells)
+    depth = np.zeros(n_shells, dtype=np.int64)
+    size = np.abs(volume)
+    for j in np.flatnonzero(size > 0):
+        # shells that shell j could hold: smaller, with their box inside j's
+        held = (size < size[j]) & np.all(lo >= lo[j], axis=1) & np.all(hi <= hi[j], axis=1)
+        candidates = np.flatnonzero(held)
+        if len(candidates) == 0:
+            continue
+        samples = [_sample_vertices(faces, shell, int(i)) for i in candidates]
+        owner = np.repeat(np.arange(len(candidates)), [len(x) for x in samples])
+        w = winding_numbers(vertices[np.concatenate(samples)], vertices[faces[shell == j]]) * np.sign(volume[j])
+        inside = np.bincount(owner, weights=np.abs(w) > INSIDE_WINDING) / np.bincount(owner)
+        depth[candidates[inside >= NESTED_FRACTION]] += 1
+    return depth

@@ -1,0 +1,275 @@
+"""Read and write STL, binary and ASCII, as a raw triangle soup.
+
+Binary STL: an 80-byte header, a uint32 triangle count, then 50-byte records
+(normal, three vertices as float32, a uint16 attribute). Many binary files have a
+header that starts with ``solid``, so the size equation ``84 + 50·count == size``
+decides binary before any look at the header text. The reader keeps the soup as it
+is (three vertices per triangle, nothing merged); welding is a later stage.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import os
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from worker.repair.errors import (
+    EmptyMeshError,
+    InvalidMeshError,
+    NonFiniteMeshError,
+    TruncatedMeshError,
+    UnsupportedFormatError,
+)
+from worker.repair.report import InputReport
+
+log = logging.getLogger(__name__)
+
+HEADER_BYTES = 80
+RECORD_BYTES = 50
+_RECORD = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attr", "<u2")])
+assert _RECORD.itemsize == RECORD_BYTES
+# Coordinates beyond this (in mm: 1000 km) only come from bytes that are not mesh data.
+_IMPLAUSIBLE_COORDINATE = 1e9
+_WRITE_HEADER = b"printprep binary STL (float32, little endian)".ljust(HEADER_BYTES, b" ")
+
+_NUM = rb"\s+(\S+)\s+(\S+)\s+(\S+)"
+# Matched against the lower-cased text (keywords are case-insensitive in practice).
+_ASCII_VERTEX = re.compile(rb"\bvertex" + _NUM)
+_ASCII_TRIANGLE = re.compile(
+    rb"outer\s+loop\s+vertex" + _NUM + rb"\s+vertex" + _NUM + rb"\s+vertex" + _NUM + rb"\s+endloop"
+)
+_ASCII_KEYWORD = re.compile(rb"\b(vertex|endloop)\b")
+
+
+@dataclass(frozen=True)
+class ReadResult:
+    """A mesh as read, before any cleanup.
+
+    vertices : (3m, 3) float64, three per triangle, nothing welded (binary STL: float32,
+        as stored; welding widens the distinct ones)
+    faces : (m, 3) int64, ``arange(3m).reshape(m, 3)``
+    report : what was read (format, counts, bounding box, warnings)
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    report: InputReport
+
+
+def read_stl(data: bytes) -> ReadResult:
+    """Parse binary or ASCII STL bytes into a triangle soup.
+
+    Raises EmptyMeshError (no bytes / no triangles), TruncatedMeshError (the file ends
+    inside its triangle records), NonFiniteMeshError (NaN/inf coordinates),
+    UnsupportedFormatError or InvalidMeshError (not STL) -- one line each.
+    """
+    size = len(data)
+    if size == 0:
+        raise EmptyMeshError("empty file: 0 bytes")
+    if size >= HEADER_BYTES + 4:
+        declared = int(np.frombuffer(data, "<u4", 1, HEADER_BYTES)[0])
+        if HEADER_BYTES + 4 + RECORD_BYTES * declared == size:
+            return _read_binary(data, declared, declared, [])
+    else:
+        declared = None
+    if _looks_ascii(data):
+        return _read_ascii(data)
+    if declared is None:
+        raise TruncatedMeshError(
+            f"file of {size} bytes is shorter than the 84-byte binary STL header and is not ASCII STL"
+        )
+    return _read_binary_inconsistent(data, declared)
+
+
+def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndarray) -> None:
+    """Write a binary STL (float32, little endian, unit normals from the float32 corners).
+
+    vertices : (n, 3) float64; faces : (m, 3) int64. Degenerate faces get a zero normal.
+    """
+    vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    records = np.empty(len(faces), _RECORD)
+    records["attr"] = 0
+    with np.errstate(over="ignore"):
+        v32 = vertices.astype(np.float32)
+    records["vertices"] = v32[faces]
+    # normals in float64 from the float32 corners, column by column
+    columns = v32.T.astype(np.float64)
+    a, b, c = ([np.take(columns[j], faces[:, k]) for j in range(3)] for k in range(3))
+    u = [b[j] - a[j] for j in range(3)]
+    w = [c[j] - a[j] for j in range(3)]
+    normal = np.stack([u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]], axis=1)
+    length = np.sqrt(np.einsum("ij,ij->i", normal, normal))
+    np.divide(normal, length[:, None], out=normal, where=length[:, None] > 0)
+    normal[length == 0] = 0.0
+    records["normal"] = normal
+    with open(path, "wb") as fh:
+        fh.write(_WRITE_HEADER)
+        fh.write(np.uint32(len(faces)).astype("<u4").tobytes())
+        records.tofile(fh)
+
+
+def _read_binary(data: bytes, declared: int, count: int, warnings: list[str]) -> ReadResult:
+    records = np.frombuffer(data, _RECORD, count, HEADER_BYTES + 4)
+    vertices = np.ascontiguousarray(records["vertices"]).reshape(-1, 3)
+    return soup_result(vertices, "stl-binary", len(data), declared, warnings)
+
+
+def _read_binary_inconsistent(data: bytes, declared: int) -> ReadResult:
+    """A binary STL whose header count disagrees with its size."""
+    size = len(data)
+    body = size - HEADER_BYTES - 4
+    expected = HEADER_BYTES + 4 + RECORD_BYTES * declared
+    whole, partial = divmod(body, RECORD_BYTES)
+    if partial == 0 and whole > 0:
+        count = whole
+        warning = (
+            f"header declares {declared} triangles but the file holds {whole} whole records; read {whole}"
+        )
+    elif size > expected and declared > 0:
+        count = declared
+        warning = f"{size - expected} bytes after the {declared} declared triangles were ignored"
+    else:
+        _require_plausible(data, whole)
+        raise TruncatedMeshError(
+            f"binary STL truncated: header declares {declared} triangles ({expected} bytes) "
+            f"but the file has {size} bytes ({whole} whole records + {partial} bytes)"
+        )
+    _require_plausible(data, count)
+    log.warning("%s", warning)
+    return _read_binary(data, declared, count, [warning])
+
+
+def _require_plausible(data: bytes, count: int) -> None:
+    """Raise UnsupportedFormatError when the records do not look like coordinates.
+
+    Used only where the size equation already failed: random bytes read as float32
+    give huge magnitudes or NaN in a large share of the values, real meshes none.
+    """
+    sample = min(count, 10_000)
+    if sample == 0:
+        return
+    values = np.frombuffer(data, _RECORD, sample, HEADER_BYTES + 4)["vertices"].reshape(-1)
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(values) < _IMPLAUSIBLE_COORDINATE)
+    if bad.mean() > 0.01:
+        raise UnsupportedFormatError(
+            f"not a mesh file: not ASCII STL, size {len(data)} bytes does not fit binary STL, "
+            f"and {bad.mean():.0%} of the values read as coordinates are NaN or beyond 1e9"
+        )
+
+
+def _looks_ascii(data: bytes) -> bool:
+    head = data[:1024].lstrip()
+    if not head[:5].lower() == b"solid":
+        return False
+    # Binary files with a "solid" header have control bytes soon after it.
+    return not re.search(rb"[\x00-\x08\x0e-\x1f]", data[:4096])
+
+
+def _read_ascii(data: bytes) -> ReadResult:
+    text = data.lower()
+    n_loops = text.count(b"endloop")
+    warnings: list[str] = []
+    triangles = _ASCII_TRIANGLE.findall(text) if n_loops and text.count(b"vertex") == 3 * n_loops else []
+    if triangles and len(triangles) == n_loops:
+        vertices = _parse_floats(triangles).reshape(-1, 3)
+    else:
+        vertices, warnings = _read_ascii_polygons(text)
+    return soup_result(vertices, "stl-ascii", len(data), None, warnings)
+
+
+def _read_ascii_polygons(data: bytes) -> tuple[np.ndarray, list[str]]:
+    """The careful path, on lower-cased text: loops of other than 3 vertices, or a malformed file."""
+    coords = _parse_floats(_ASCII_VERTEX.findall(data))
+    if len(coords) == 0:
+        raise EmptyMeshError("ASCII STL with no vertices")
+    keywords = np.array(_ASCII_KEYWORD.findall(data), dtype=np.bytes_)
+    is_vertex = keywords == b"vertex"
+    if int(is_vertex.sum()) != len(coords):
+        raise InvalidMeshError("ASCII STL: a 'vertex' keyword is not followed by three numbers")
+    ends = np.flatnonzero(~is_vertex)
+    if len(ends) == 0:
+        raise TruncatedMeshError("ASCII STL ends before its first 'endloop'")
+    cum = np.cumsum(is_vertex)
+    per_facet = np.diff(np.concatenate([[0], cum[ends]]))
+    trailing = len(coords) - int(cum[ends[-1]])
+    if trailing:
+        raise TruncatedMeshError(f"ASCII STL ends inside a facet ({trailing} vertices after the last 'endloop')")
+    if (per_facet < 3).any():
+        raise InvalidMeshError(f"ASCII STL: {int((per_facet < 3).sum())} facets have fewer than 3 vertices")
+    warnings = []
+    if (per_facet > 3).any():
+        warnings.append(
+            f"{int((per_facet > 3).sum())} facets with more than 3 vertices were triangulated as fans "
+            f"({int((per_facet - 2).sum())} triangles from {len(per_facet)} facets)"
+        )
+    return _fan_polygons(coords, per_facet), warnings
+
+
+def _parse_floats(groups: list[tuple[bytes, ...]]) -> np.ndarray:
+    """Regex groups of number tokens -> (len, k) float64 (Python's float parser is the
+    fastest one numpy can reach here)."""
+    width = len(groups[0]) if groups else 3
+    try:
+        flat = np.fromiter(map(float, itertools.chain.from_iterable(groups)), np.float64, len(groups) * width)
+        return flat.reshape(-1, width)
+    except ValueError as err:
+        raise InvalidMeshError(f"ASCII STL: a vertex coordinate is not a number ({err})") from None
+
+
+def _fan_polygons(coords: np.ndarray, per_facet: np.ndarray) -> np.ndarray:
+    """Fan-triangulate facets of k >= 3 vertices: (sum k, 3) -> (3 * sum(k - 2), 3)."""
+    start = np.concatenate([[0], np.cumsum(per_facet)[:-1]])
+    n_tri = per_facet - 2
+    facet = np.repeat(np.arange(len(per_facet)), n_tri)
+    j = np.arange(len(facet)) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
+    s = start[facet]
+    corners = np.stack([s, s + j + 1, s + j + 2], axis=1)
+    return coords[corners.reshape(-1)]
+
+
+def soup_result(
+    vertices: np.ndarray,
+    fmt: str,
+    size: int,
+    declared: int | None,
+    warnings: list[str],
+    *,
+    vertices_read: int | None = None,
+) -> ReadResult:
+    """Validate a soup and build the result with its report (shared with ``formats``).
+
+    vertices : (3m, 3) float64; vertices_read : vertices in the file, for indexed
+    formats (default 3m). Raises EmptyMeshError / NonFiniteMeshError.
+    """
+    m = len(vertices) // 3
+    if m == 0:
+        raise EmptyMeshError(f"{fmt}: no triangles")
+    # min/max propagate NaN and inf, so the bounding box doubles as the finiteness test.
+    bmin = np.array([vertices[:, j].min() for j in range(3)], dtype=np.float64)
+    bmax = np.array([vertices[:, j].max() for j in range(3)], dtype=np.float64)
+    if not (np.isfinite(bmin).all() and np.isfinite(bmax).all()):
+        finite = np.isfinite(vertices)
+        bad_vertices = int((~finite.all(axis=1)).sum())
+        bad_triangles = int((~finite.reshape(m, 9).all(axis=1)).sum())
+        raise NonFiniteMeshError(
+            f"{fmt}: {bad_vertices} vertices in {bad_triangles} of {m} triangles have NaN or inf coordinates"
+        )
+    report = InputReport(
+        format=fmt,
+        bytes=size,
+        triangles_declared=declared,
+        triangles_read=m,
+        vertices_read=len(vertices) if vertices_read is None else vertices_read,
+        bbox_min=(float(bmin[0]), float(bmin[1]), float(bmin[2])),
+        bbox_max=(float(bmax[0]), float(bmax[1]), float(bmax[2])),
+        bbox_diagonal=float(np.linalg.norm(bmax - bmin)),
+        warnings=warnings,
+    )
+    faces = np.arange(3 * m, dtype=np.int64).reshape(m, 3)
+    return ReadResult(vertices=vertices, faces=faces, report=report)

@@ -1,0 +1,72 @@
+"""Resolve the length parameters for one part: the paper's millimetre defaults, scaled.
+
+Barequet & Sharir tuned s = 0.1 mm, ε = 0.5 mm and the score offset 0.1 mm for parts
+of 2–200 mm (§8). A part far outside that range (a 0.05 mm feature file, a 5 m
+architectural model) gets its length defaults scaled by how far its largest extent lies
+outside the range; values the caller gave are kept as given. Every value is reported
+with where it came from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from worker.repair.params import RepairParams
+from worker.repair.report import ParameterValue
+from worker.repair.tolerances import DEFAULT_DISCRETIZATION_MM, MAX_BORDER_POINTS, PAPER_SIZE_RANGE_MM
+
+
+@dataclass(frozen=True)
+class ResolvedLengths:
+    discretization: float
+    score_offset: float
+    scale: float  # factor applied to the millimetre defaults (1 inside the paper's range)
+    parameters: dict[str, ParameterValue]
+
+
+def size_scale(extent: float) -> float:
+    """1 inside the paper's 2–200 mm range, else extent / nearest range end."""
+    lo, hi = PAPER_SIZE_RANGE_MM
+    if extent <= 0:
+        return 1.0
+    return float(extent / np.clip(extent, lo, hi))
+
+
+def resolve_lengths(params: RepairParams, bbox_extent: np.ndarray, border_length: float) -> ResolvedLengths:
+    """bbox_extent : (3,) float64 extents of the part; border_length : total border arc length."""
+    extent = float(np.max(bbox_extent)) if len(bbox_extent) else 0.0
+    scale = size_scale(extent)
+    note = None if scale == 1.0 else f"part extent {extent:.4g} outside 2–200 mm: length defaults ×{scale:.4g}"
+    parameters: dict[str, ParameterValue] = {}
+
+    if params.discretization is not None:
+        s = params.discretization
+        parameters["discretization"] = ParameterValue(value=s, source="user")
+    else:
+        s = DEFAULT_DISCRETIZATION_MM * scale
+        parameters["discretization"] = ParameterValue(
+            value=s, source="default" if scale == 1.0 else "scaled", note=note
+        )
+    if border_length / s > MAX_BORDER_POINTS:
+        s_new = border_length / MAX_BORDER_POINTS
+        parameters["discretization"] = ParameterValue(
+            value=s_new, source="scaled",
+            note=f"raised from {s:.4g} to keep the border under {MAX_BORDER_POINTS} points",
+        )
+        s = s_new
+
+    offset = params.score_offset_mm * scale
+    parameters["score_offset_mm"] = ParameterValue(
+        value=offset, source="default" if scale == 1.0 else "scaled", note=note
+    )
+    for name in ("max_mismatches", "min_votes", "min_score", "fill_holes", "max_dp_hole_vertices",
+                 "fair_hole_min_vertices", "remove_intersections"):
+        value = getattr(params, name)
+        source = "user" if name in params.model_fields_set else "default"
+        parameters[name] = ParameterValue(value=value, source=source)
+    parameters["hole_weights"] = ParameterValue(
+        value=list(params.hole_weights), source="user" if "hole_weights" in params.model_fields_set else "default"
+    )
+    return ResolvedLengths(discretization=s, score_offset=offset, scale=scale, parameters=parameters)

@@ -1,0 +1,183 @@
+"""Edge and face adjacency shared by the topology stages (Barequet & Sharir §4).
+
+The paper builds facet adjacency by sorting the edges by the ids of their endpoints and
+pairing successive equal edges. Here the same sort is done once, vectorized, on the
+directed edges ("half-edges") of a triangle mesh:
+
+    half-edge k = 3·f + j  runs  faces[f, j] → faces[f, (j + 1) % 3]
+
+so half-edge k belongs to face k // 3, and it starts at corner k (the corner of face
+k // 3 at vertex faces.ravel()[k]).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from worker.repair.geometry import edge_key_ends, edge_keys
+
+
+def face_edges(faces: np.ndarray) -> np.ndarray:
+    """Directed edges of every face, face-major.
+
+    faces : (m, 3) int64
+    returns : (3m, 2) int64 — row 3f + j is faces[f, j] → faces[f, (j + 1) % 3]
+    """
+    f = np.asarray(faces, dtype=np.int64)
+    out = np.empty((len(f), 3, 2), dtype=np.int64)
+    out[:, :, 0] = f
+    out[:, :2, 1] = f[:, 1:]
+    out[:, 2, 1] = f[:, 0]
+    return out.reshape(-1, 2)
+
+
+_NEXT_STEP = np.array([1, 1, -2], dtype=np.int64)
+
+
+def next_halfedge(h: np.ndarray) -> np.ndarray:
+    """The half-edge after ``h`` in its face (it starts where ``h`` ends): (k,) int64 → (k,) int64."""
+    return h + _NEXT_STEP[h % 3]
+
+
+def next_halfedge_table(m: int) -> np.ndarray:
+    """next_halfedge(arange(3m)), without the costly ``% 3``: (3m,) int64."""
+    return np.arange(3 * m, dtype=np.int64) + np.tile(_NEXT_STEP, m)
+
+
+@dataclass(frozen=True)
+class EdgeAdjacency:
+    """Undirected edges of a triangle mesh and the faces on them.
+
+    edges : (e, 2) int64 — unique undirected edges, edges[:, 0] < edges[:, 1], sorted
+    edge_index : (3m,) int64 — undirected edge of each half-edge:
+        edges[edge_index[k]] == sorted(face_edges(faces)[k])
+    count : (e,) int64 — faces on each edge (1 border, 2 manifold interior, 3+ non-manifold)
+    twin : (3m,) int64 — the other half-edge of a manifold edge (count == 2), else -1
+    pairs : (k, 2) int64 — the two half-edges of each manifold edge, pairs[:, 0] < pairs[:, 1]
+    consistent : (k,) bool — the two half-edges run in opposite directions
+    """
+
+    edges: np.ndarray
+    edge_index: np.ndarray
+    count: np.ndarray
+    twin: np.ndarray
+    pairs: np.ndarray
+    consistent: np.ndarray
+
+    @property
+    def face_pairs(self) -> np.ndarray:
+        """(k, 2) int64 — the two faces of each manifold edge."""
+        return self.pairs // 3
+
+    @property
+    def halfedge_count(self) -> np.ndarray:
+        """(3m,) int64 — faces on the undirected edge of each half-edge."""
+        return self.count[self.edge_index]
+
+
+def _sorted_keys(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stable sort of int64 keys ≥ 0: (sorted keys, order)."""
+    ib = max(int(len(key)).bit_length(), 1)
+    kb = int(key.max()).bit_length() if len(key) else 0
+    if kb + ib <= 63:
+        # sorting values is far faster than argsort; the index in the low bits keeps it stable
+        packed = key << ib
+        packed |= np.arange(len(key), dtype=np.int64)
+        packed.sort()
+        return packed >> ib, packed & ((1 << ib) - 1)
+    order = np.argsort(key, kind="stable")
+    return key[order], order
+
+
+def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
+    """Sort the undirected edges by endpoint ids and group equal ones (§4).
+
+    faces : (m, 3) int64, no face repeating a vertex
+    """
+    f = np.asarray(faces, dtype=np.int64)
+    src = f.reshape(-1)
+    dst = np.column_stack([f[:, 1], f[:, 2], f[:, 0]]).reshape(-1)
+    n = int(f.max()) + 1 if f.size else 1
+    key = edge_keys(src, dst, n)
+    # the two half-edges of a manifold edge come out in increasing order
+    skey, order = _sorted_keys(key)
+    is_start = np.empty(len(skey), dtype=bool)
+    is_start[:1] = True
+    np.not_equal(skey[1:], skey[:-1], out=is_start[1:])
+    starts = np.flatnonzero(is_start)
+    count = np.diff(np.append(starts, len(skey)))
+    edge_index = np.empty(len(skey), dtype=np.int64)
+    edge_index[order] = np.cumsum(is_start) - 1
+    first_key = skey[starts]
+    edges = edge_key_ends(first_key, n)
+
+    two = starts[count == 2]
+    pairs = np.stack([order[two], order[two + 1]], axis=1)
+    twin = np.full(len(skey), -1, dtype=np.int64)
+    twin[pairs[:, 0]] = pairs[:, 1]
+    twin[pairs[:, 1]] = pairs[:, 0]
+    consistent = src[pairs[:, 0]] != src[pairs[:, 1]]
+    return EdgeAdjacency(edges, edge_index, count, twin, pairs, consistent)
+
+
+def sorted_contains(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """Membership of ``keys`` (any shape) in the sorted array ``sorted_keys`` (repeats allowed)."""
+    if len(sorted_keys) == 0:
+        return np.zeros(np.shape(keys), dtype=bool)
+    k = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
+    return np.asarray(sorted_keys[k] == keys)
+
+
+def _index_dtype(n: int) -> type:
+    return np.int32 if n < 2**31 - 1 else np.int64
+
+
+def fixed_degree_graph(neighbors: np.ndarray) -> csr_matrix:
+    """CSR graph with row i → neighbors[i, :] (entries equal to i are harmless self-loops).
+
+    neighbors : (N, d) int64
+    """
+    nodes, d = neighbors.shape
+    it = _index_dtype(nodes * d + 1)
+    indptr = np.arange(0, nodes * d + 1, d, dtype=it)
+    data = np.ones(nodes * d, dtype=np.float64)
+    return csr_matrix((data, neighbors.reshape(-1).astype(it), indptr), shape=(nodes, nodes))
+
+
+def canonical_labels(n_labels: int, labels: np.ndarray) -> np.ndarray:
+    """Relabel so that labels are numbered by their smallest member: (N,) → (N,) int64."""
+    labels = labels.astype(np.int64, copy=False)
+    if len(labels) == 0:
+        return labels
+    seen = np.maximum.accumulate(labels)
+    if labels[0] == 0 and np.all(labels[1:] <= seen[:-1] + 1):
+        return labels  # scipy's labels already come in this order
+    first = np.full(n_labels, len(labels), dtype=np.int64)
+    np.minimum.at(first, labels, np.arange(len(labels), dtype=np.int64))
+    rank = np.empty(n_labels, dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(n_labels, dtype=np.int64)
+    return rank[labels]
+
+
+def dual_graph(adjacency: EdgeAdjacency) -> csr_matrix:
+    """Face graph through manifold edges: (m, m) CSR, three entries per row (self for no twin)."""
+    twin = adjacency.twin
+    own = np.arange(len(twin), dtype=np.int64) // 3
+    return fixed_degree_graph(np.where(twin >= 0, twin // 3, own).reshape(-1, 3))
+
+
+def face_components(faces: np.ndarray, adjacency: EdgeAdjacency) -> tuple[int, np.ndarray]:
+    """Connected components of faces through manifold edges (count == 2).
+
+    faces : (m, 3) int64; adjacency : edge_face_adjacency(faces)
+    returns : (c, component (m,) int64), components numbered by their smallest face index
+    """
+    m = len(faces)
+    if m == 0:
+        return 0, np.zeros(0, dtype=np.int64)
+    n, labels = connected_components(dual_graph(adjacency), directed=False)
+    return int(n), canonical_labels(int(n), labels)

@@ -1,0 +1,176 @@
+"""Clean a triangle soup: weld, drop degenerate and duplicate faces, drop unused vertices.
+
+Everything here is exact -- no tolerance. A face is dropped only when it bounds no
+area at all: a repeated vertex index, or three distinct but exactly collinear
+corners. Slivers of tiny positive area are real surface and stay. Removing a
+collinear face can leave a zero-width crack along its long edge (a T-junction); the
+matching stage closes such cracks like any other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from worker.repair.errors import NonFiniteMeshError
+from worker.repair.report import CleanupReport, RemovedItem
+from worker.repair.tolerances import CROSS_ERROR_BOUND
+from worker.repair.topology.weld import group_identical_rows, weld_vertices
+
+
+@dataclass(frozen=True)
+class CleanResult:
+    """Cleaned mesh.
+
+    vertices : (k, 3) float64, each a bit-identical input vertex, all referenced
+    faces : (m', 3) int64, kept faces in input order and orientation
+    face_index : (m',) int64, ``faces[i]`` came from input face ``face_index[i]``;
+        ``vertices[faces] == vertices_in[faces_in[face_index]]``
+    report : the counts
+    removed : one item per kind of removal that happened
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    face_index: np.ndarray
+    report: CleanupReport
+    removed: list[RemovedItem]
+
+
+def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
+    """Weld bit-identical vertices; drop repeated-index, zero-area and duplicate faces.
+
+    vertices : (n, 3) float64, finite (NonFiniteMeshError otherwise); faces : (m, 3) int64.
+    Duplicates are faces on the same vertex set as an earlier face, in either
+    orientation (an opposite pair is a double-sided sheet); the first is kept.
+    """
+    weld = weld_vertices(vertices, faces)
+    v, f = weld.vertices, weld.faces
+    if not np.isfinite(v).all():
+        bad = int((~np.isfinite(v).all(axis=1)).sum())
+        raise NonFiniteMeshError(f"{bad} distinct vertices have NaN or inf coordinates")
+
+    repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+    zero_area = np.zeros(len(f), bool)
+    candidates = np.flatnonzero(~repeated)
+    zero_area[candidates] = _zero_area(v, f[candidates])
+
+    alive = np.flatnonzero(~(repeated | zero_area))
+    fa = f[alive]
+    rep = _first_with_same_vertices(fa)
+    is_dup = rep != np.arange(len(fa))
+    reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum())
+
+    face_index = alive[~is_dup]
+    v_out, f_out = drop_unreferenced(v, f[face_index])
+
+    n_repeated, n_zero, n_dup = int(repeated.sum()), int(zero_area.sum()), int(is_dup.sum())
+    n_unused = weld.n_unreferenced + len(v) - len(v_out)
+    report = CleanupReport(
+        vertices_in=len(weld.inverse),
+        vertices_welded=weld.n_welded,
+        unreferenced_vertices=n_unused,
+        degenerate_repeated_index=n_repeated,
+        degenerate_zero_area=n_zero,
+        duplicate_faces=n_dup,
+        faces_out=len(f_out),
+        vertices_out=len(v_out),
+    )
+    removed = [
+        RemovedItem(kind=kind, count=count, reason=reason)
+        for kind, count, reason in (
+            (
+                "degenerate_faces",
+                n_repeated,
+                "a vertex index repeated after welding bit-identical vertices: the face has no area",
+            ),
+            (
+                "zero_area_faces",
+                n_zero,
+                "three distinct but exactly collinear vertices: zero area; removing one may leave "
+                "a zero-width crack along its longest edge, closed by matching",
+            ),
+            (
+                "duplicate_faces",
+                n_dup,
+                f"same vertex set as an earlier face, which is kept; {reversed_dup} of them with the "
+                "opposite orientation (double-sided sheet)",
+            ),
+            ("unreferenced_vertices", n_unused, "used by no remaining face"),
+        )
+        if count
+    ]
+    return CleanResult(vertices=v_out, faces=f_out, face_index=face_index, report=report, removed=removed)
+
+
+def drop_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices some face uses, in order, and the faces renumbered to them."""
+    used = np.zeros(len(vertices), bool)
+    used[faces.reshape(-1)] = True
+    return vertices[used], (np.cumsum(used) - 1)[faces]
+
+
+def _first_with_same_vertices(f: np.ndarray) -> np.ndarray:
+    """(m,) int64: for each face, the first face on the same three vertices (itself if none).
+
+    Most meshes have no duplicate at all: one value sort of the packed vertex triples shows
+    it, and only otherwise are the faces grouped.
+    """
+    s = np.sort(f, axis=1)
+    bits = max(int(s.max()).bit_length(), 1) if len(s) else 1
+    if 3 * bits <= 63:
+        key = (s[:, 0] << (2 * bits)) | (s[:, 1] << bits) | s[:, 2]
+        key.sort()
+        if not np.any(key[1:] == key[:-1]):
+            return np.arange(len(f), dtype=np.int64)
+    inverse, first = group_identical_rows(s)
+    return first[inverse]
+
+
+def _orientation(f: np.ndarray) -> np.ndarray:
+    """(m, 3) distinct indices -> (m,) bool: the cyclic order from the smallest index
+    is increasing, i.e. the face is an even permutation of its sorted indices."""
+    k = np.argmin(f, axis=1)
+    rows = np.arange(len(f))
+    return f[rows, (k + 1) % 3] < f[rows, (k + 2) % 3]
+
+
+def _zero_area(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(m,) bool, exactly: the three corners are collinear (cross product exactly 0).
+
+    Float64 decides wherever the cross product is clearly non-zero; the few faces
+    within the rounding bound are decided in exact integer arithmetic.
+    """
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    d1, d2 = b - a, c - a
+    near = np.ones(len(f), bool)
+    for i, j in ((1, 2), (2, 0), (0, 1)):
+        p, q = d1[:, i] * d2[:, j], d1[:, j] * d2[:, i]
+        near &= np.abs(p - q) <= CROSS_ERROR_BOUND * (np.abs(p) + np.abs(q))
+    out = np.zeros(len(f), bool)
+    idx = np.flatnonzero(near)
+    if len(idx):
+        out[idx] = _exactly_collinear(np.stack([a[idx], b[idx], c[idx]], axis=1))
+    return out
+
+
+def _exactly_collinear(tri: np.ndarray) -> np.ndarray:
+    """(k, 3, 3) float64 corners -> (k,) bool, decided with Python integers.
+
+    Each finite double is an integer times a power of two; scaling a triangle by the
+    smallest power in it makes every coordinate an integer without rounding.
+    """
+    mant, expo = np.frexp(tri)
+    ints = (mant * 2.0**53).astype(np.int64)
+    expo = expo.astype(np.int64) - 53
+    expo = np.where(ints == 0, np.iinfo(np.int64).max, expo)
+    base = expo.reshape(len(tri), -1).min(axis=1)
+    base = np.where(base == np.iinfo(np.int64).max, 0, base)
+    shift = np.where(ints == 0, 0, expo - base[:, None, None])
+    exact = ints.astype(object) * (np.ones_like(shift, dtype=object) << shift.astype(object))
+    d1, d2 = exact[:, 1] - exact[:, 0], exact[:, 2] - exact[:, 0]
+    zero = np.ones(len(tri), bool)
+    for i, j in ((1, 2), (2, 0), (0, 1)):
+        zero &= (d1[:, i] * d2[:, j] - d1[:, j] * d2[:, i]) == 0
+    return zero

@@ -1004,8 +1004,8 @@ components:
           type: string
           title: Code
           description: timeout, memory_limit, worker_crash, worker_lost, invalid_mesh (and its refinements
-            empty_mesh, truncated_mesh, non_finite, unsupported_format), refused, unverified, limit_exceeded,
-            canceled, internal_error
+            empty_mesh, truncated_mesh, non_finite, unsupported_format), refused, unverified, canceled,
+            internal_error
         message:
           type: string
           title: Message

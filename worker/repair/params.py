@@ -3,7 +3,7 @@
 Length defaults are the paper's millimetre values (Barequet & Sharir §8, for parts
 2–200 mm). For parts far outside that range the pipeline scales them with the
 bounding box and records it in the report; ``epsilon=None`` means "estimate from
-the data" (see ``match.estimate_epsilon``).
+the data" (see ``epsilon.estimate_epsilon``).
 """
 
 from __future__ import annotations
@@ -46,11 +46,4 @@ class RepairParams(BaseModel):
     remove_intersections: bool = Field(
         False, description="Remove intersections and merge overlapping shells (Segal & Sequin); later issue."
     )
-    min_enclosed_volume_ratio: float = Field(
-        1e-6, ge=0, description="Refuse results whose |volume| / bbox volume is below this (no solid)."
-    )
 
-
-DEFAULT_DISCRETIZATION_MM = 0.1
-DEFAULT_EPSILON_MM = 0.5
-PAPER_SIZE_RANGE_MM = (2.0, 200.0)

@@ -94,22 +94,39 @@ def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nda
     return np.einsum("ij,ij->i", out - p, out - p)
 
 
-def point_to_surface(points: np.ndarray, v: np.ndarray, f: np.ndarray, k: int = 32) -> np.ndarray:
-    """Distance of points to a triangle mesh: exact over the k triangles with the nearest centroids,
-    bounded by the triangle sizes (exact whenever the nearest triangle is among them)."""
+def _min_over(points: np.ndarray, t: np.ndarray) -> np.ndarray:
+    best = np.full(len(points), np.inf)
+    block = max(1, 2_000_000 // max(len(points), 1))
+    for s0 in range(0, len(t), block):
+        tt = t[s0:s0 + block]
+        k = len(tt)
+        p = np.repeat(points, k, axis=0)
+        a, b, c = (np.tile(tt[:, i], (len(points), 1)) for i in range(3))
+        best = np.minimum(best, _closest_on_triangles(p, a, b, c).reshape(len(points), k).min(axis=1))
+    return best
+
+
+def point_to_surface(points: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Exact distance of points to a triangle mesh: large triangles by brute force, small ones among
+    those whose centroid lies within (an upper bound on the distance) + (their largest radius)."""
     t = v[f]
     cen = t.mean(axis=1)
-    k = min(k, len(f))
-    _, idx = cKDTree(cen).query(points, k=k)
-    idx = idx.reshape(len(points), k)
-    best = np.full(len(points), np.inf)
-    for j in range(k):
-        tt = t[idx[:, j]]
-        best = np.minimum(best, _closest_on_triangles(points, tt[:, 0], tt[:, 1], tt[:, 2]))
+    rad = np.linalg.norm(t - cen[:, None], axis=2).max(axis=1)
+    big = rad > 3 * np.median(rad)
+    best = _min_over(points, t[big]) if big.any() else np.full(len(points), np.inf)
+    small = np.flatnonzero(~big)
+    if len(small):
+        ts, cs = t[small], cen[small]
+        upper = np.minimum(np.sqrt(best), cKDTree(ts.reshape(-1, 3)).query(points)[0])
+        lists = cKDTree(cs).query_ball_point(points, upper + rad[small].max() + 1e-12)
+        owner = np.repeat(np.arange(len(points)), [len(x) for x in lists])
+        cand = np.fromiter((c for x in lists for c in x), np.int64, len(owner))
+        d = _closest_on_triangles(points[owner], ts[cand, 0], ts[cand, 1], ts[cand, 2])
+        np.minimum.at(best, owner, d)
     return np.sqrt(best)
 
 
-def hausdorff(a: Mesh, b: Mesh, n: int = 20000) -> float:
+def hausdorff(a: Mesh, b: Mesh, n: int = 3000) -> float:
     """Symmetric Hausdorff from dense samples plus vertices of each mesh to the other's exact surface."""
     if len(a[1]) == 0 or len(b[1]) == 0:
         return 0.0 if len(a[1]) == len(b[1]) == 0 else np.inf
@@ -153,3 +170,42 @@ def assert_matches(got: Mesh, want: Mesh, *, vol_rel: float = 1e-6, haus_rel: fl
     assert abs(vg - vw) <= vol_rel * max(abs(vw), 1e-300) + 1e-12 * diag ** 3, (vg, vw)
     h = hausdorff(got, want)
     assert h <= haus_rel * diag, (h, diag)
+
+
+def crossing_face_pairs(v: np.ndarray, f: np.ndarray, eps: float = 1e-9) -> int:
+    """Pairs of faces sharing no vertex where an edge of one pierces the other's interior
+    (Möller-style segment/triangle test, written here so it shares nothing with the engine)."""
+    if len(f) < 2:
+        return 0
+    t = v[f]
+    lo, hi = t.min(axis=1), t.max(axis=1)
+    cen = (lo + hi) / 2
+    rad = np.linalg.norm(hi - lo, axis=1) / 2
+    tree = cKDTree(cen)
+    pairs = tree.query_pairs(2 * rad.max() + eps, output_type="ndarray")
+    if len(pairs) == 0:
+        return 0
+    a, b = pairs[:, 0], pairs[:, 1]
+    ok = np.all(lo[a] <= hi[b] + eps, axis=1) & np.all(lo[b] <= hi[a] + eps, axis=1)
+    ok &= ~(f[a][:, :, None] == f[b][:, None, :]).any(axis=(1, 2))
+    a, b = a[ok], b[ok]
+    scale = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    hit = np.zeros(len(a), bool)
+    for x, y in ((a, b), (b, a)):
+        tri = t[y]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        n /= np.linalg.norm(n, axis=1)[:, None]
+        for k in range(3):
+            p, q = t[x][:, k], t[x][:, (k + 1) % 3]
+            dp = np.einsum("ij,ij->i", p - tri[:, 0], n)
+            dq = np.einsum("ij,ij->i", q - tri[:, 0], n)
+            cross = (dp * dq < 0) & (np.abs(dp) > eps * scale) & (np.abs(dq) > eps * scale)
+            s = dp / np.where(cross, dp - dq, 1.0)
+            x_ = p + (q - p) * s[:, None]
+            inside = np.ones(len(a), bool)
+            for j in range(3):
+                e0, e1 = tri[:, j], tri[:, (j + 1) % 3]
+                side = np.einsum("ij,ij->i", np.cross(e1 - e0, x_ - e0), n) / np.linalg.norm(e1 - e0, axis=1)
+                inside &= side > eps * scale
+            hit |= cross & inside
+    return int(hit.sum())

@@ -55,7 +55,8 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool) -> I64:
     ncell = span.prod(axis=1)
     big = ncell > MAX_CELLS_PER_FACE
     dims = ihi.max(axis=0) + 1
-    pairs = [_grid_pairs(ilo[~big], span[~big], dims, active[~big], lo, hi)]
+    pairs = [_grid_pairs(ilo[~big], span[~big], dims, active[~big], lo, hi,
+                         group[active[~big]] if bipartite else None)]
     for f in active[big]:
         hit = np.all(lo[active] <= hi[f], axis=1) & np.all(hi[active] >= lo[f], axis=1)
         other = active[hit]
@@ -68,7 +69,7 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool) -> I64:
     return out.astype(np.int64)
 
 
-def _grid_pairs(ilo: I64, span: I64, dims: I64, ids: I64, lo: F64, hi: F64) -> I64:
+def _grid_pairs(ilo: I64, span: I64, dims: I64, ids: I64, lo: F64, hi: F64, group: I64 | None) -> I64:
     """Pairs of faces sharing a grid cell whose boxes overlap, each emitted once."""
     n = len(ids)
     if n < 2:
@@ -83,6 +84,16 @@ def _grid_pairs(ilo: I64, span: I64, dims: I64, ids: I64, lo: F64, hi: F64) -> I
     order = np.argsort(key, kind="stable")
     key, owner = key[order], owner[order]
     cells = np.stack([cx[order], cy[order], cz[order]], axis=1)
+    if group is not None and len(key):
+        # only cells holding faces of two groups can give a pair
+        cuts = np.flatnonzero(np.diff(key)) + 1
+        starts0 = np.concatenate([[0], cuts])
+        g = group[owner]
+        mixed = np.minimum.reduceat(g, starts0) != np.maximum.reduceat(g, starts0)
+        sel = np.repeat(mixed, np.diff(np.concatenate([starts0, [len(key)]])))
+        key, owner, cells = key[sel], owner[sel], cells[sel]
+        if len(key) < 2:
+            return np.zeros((0, 2), np.int64)
     bounds = np.flatnonzero(np.diff(key)) + 1
     starts = np.concatenate([[0], bounds])
     ends = np.concatenate([bounds, [len(key)]])

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import F64, I64, B, edge_table, solid_angles
+from .geometry import F64, I64, B, edge_components, edge_table, solid_angles
 from .narrow import Flag, pt
 from .tolerances import Tolerances
 
@@ -46,13 +46,12 @@ def find_patches(triangles: I64, source: I64, separators: I64, face_shell: I64) 
     # faces of different input shells meeting at an edge are separate patches
     flat = fe.ravel()
     shells = face_shell[source][np.repeat(np.arange(len(triangles)), 3)]
-    lo = np.full(len(edges), np.iinfo(np.int64).max)
-    hi = np.full(len(edges), -1)
-    np.minimum.at(lo, flat, shells)
-    np.maximum.at(hi, flat, shells)
+    order = np.argsort(flat, kind="stable")
+    starts = np.searchsorted(flat[order], np.arange(len(edges)))
+    s_sorted = shells[order]
+    lo = np.minimum.reduceat(s_sorted, starts)
+    hi = np.maximum.reduceat(s_sorted, starts)
     split |= lo != hi
-    from .geometry import edge_components
-
     label = edge_components(triangles, split, fe)
     _, label = np.unique(label, return_inverse=True)
     return label.astype(np.int64), int(label.max()) + 1 if len(label) else 0

@@ -145,9 +145,11 @@ def register_crossings(
                     seg.interior.setdefault(third, set()).add(tp)
 
 
-def _order_along(table: PointTable, pts: set[int] | list[int], a: F64, b: F64) -> list[int]:
-    d = b - a
-    return sorted(pts, key=lambda p: float((table.coords(p) - a) @ d))
+def _order_along(coords: F64, pts: set[int], a: F64, b: F64) -> list[int]:
+    if len(pts) < 2:
+        return list(pts)
+    ids = np.fromiter(pts, np.int64, len(pts))
+    return [int(i) for i in ids[np.argsort((coords[ids] - a) @ (b - a), kind="stable")]]
 
 
 def cut_faces(
@@ -156,6 +158,7 @@ def cut_faces(
 ) -> CutFaces:
     """Re-triangulate every face with a constraint segment or a split edge."""
     remap = table.vertex_remap
+    coords = table.all_coords()
     todo = set(cons)
     for e in table.edge_points:
         todo.update(edge_faces.get(e, ()))
@@ -167,7 +170,7 @@ def cut_faces(
         corners = [int(remap[v]) for v in faces[f]]
         if len(set(corners)) < 3:
             continue
-        cxyz = [table.coords(c) for c in corners]
+        cxyz = [coords[c] for c in corners]
         e_ids = [int(e) for e in face_edges[f]]
         on_edge: list[set[int]] = []
         chain: list[int] = []
@@ -175,7 +178,7 @@ def cut_faces(
             pts = table.edge_points.get(e_ids[k], set()) - set(corners)
             on_edge.append(pts | {corners[k], corners[(k + 1) % 3]})
             chain.append(corners[k])
-            chain.extend(_order_along(table, pts, cxyz[k], cxyz[(k + 1) % 3]))
+            chain.extend(_order_along(coords, pts, cxyz[k], cxyz[(k + 1) % 3]))
         edges: set[tuple[int, int]] = set()
         for i in range(len(chain)):
             a, b = chain[i], chain[(i + 1) % len(chain)]
@@ -186,12 +189,12 @@ def cut_faces(
             if any(p in oe and q in oe for oe in on_edge):
                 continue  # lies along an edge: splitting the edge is all it does here
             inner = seg.interior.get(s, set()) - {p, q}
-            line = [p, *_order_along(table, inner, table.coords(p), table.coords(q)), q]
+            line = [p, *_order_along(coords, inner, coords[p], coords[q]), q]
             for a, b in zip(line[:-1], line[1:], strict=True):
                 if a != b:
                     edges.add((min(a, b), max(a, b)))
                     seg_edges.append((min(a, b), max(a, b)))
-        t = _triangulate_face(table, f, corners, cxyz, edges, tol, flags)
+        t = _triangulate_face(coords, f, corners, cxyz, edges, tol, flags)
         if t is None:
             continue
         tris.append(t)
@@ -206,7 +209,7 @@ def cut_faces(
 
 
 def _triangulate_face(
-    table: PointTable, f: int, corners: list[int], cxyz: list[F64], edges: set[tuple[int, int]],
+    coords: F64, f: int, corners: list[int], cxyz: list[F64], edges: set[tuple[int, int]],
     tol: Tolerances, flags: list[Flag],
 ) -> I64 | None:
     """Triangles (point ids) covering face f and containing every arrangement edge."""
@@ -215,7 +218,7 @@ def _triangulate_face(
     n3 = np.cross(cxyz[1] - cxyz[0], cxyz[2] - cxyz[0])
     ax = int(np.argmax(np.abs(n3)))
     i1, i2 = ((ax + 1) % 3, (ax + 2) % 3) if n3[ax] > 0 else ((ax + 2) % 3, (ax + 1) % 3)
-    xyz = np.array([table.coords(p) for p in nodes])
+    xyz = coords[nodes]
     xy = xyz[:, [i1, i2]]
     e = np.array([(local[a], local[b]) for a, b in edges], np.int64)
     if len(e) == 3 and len(nodes) == 3:
@@ -248,7 +251,7 @@ def _triangulate_face(
     if not out:
         flags.append(Flag("cut_failed", [f], pt(cxyz[0]), "no region"))
         return None
-    t = np.concatenate(out)
+    t = _flip_degenerate(np.concatenate(out), xy, {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()})
     a = xy[t]
     tri_area = 0.5 * ((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
                       - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0]))
@@ -259,9 +262,37 @@ def _triangulate_face(
     return np.asarray(nodes, np.int64)[t]
 
 
+def _flip_degenerate(t: I64, xy: F64, fixed: set[tuple[int, int]]) -> I64:
+    """Remove zero-area triangles (collinear points of a region) by flipping their longest edge."""
+    t = t.copy()
+    for _ in range(2 * len(t)):
+        a = xy[t]
+        ar = (a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1]) - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0])
+        ln = np.max(np.sum((a - a[:, [1, 2, 0]]) ** 2, axis=2), axis=1)
+        bad = np.flatnonzero(ar <= 1e-12 * ln)
+        if len(bad) == 0:
+            break
+        i = int(bad[0])
+        tri = t[i]
+        sides = [float(np.sum((xy[tri[k]] - xy[tri[(k + 1) % 3]]) ** 2)) for k in range(3)]
+        k = int(np.argmax(sides))
+        x, y, z = int(tri[k]), int(tri[(k + 1) % 3]), int(tri[(k + 2) % 3])
+        if (min(x, y), max(x, y)) in fixed:
+            break
+        other = np.flatnonzero(((t == y) | (t == x)).sum(axis=1) == 2)
+        other = other[other != i]
+        if len(other) != 1:
+            break
+        j = int(other[0])
+        w = int(next(p for p in t[j] if p != x and p != y))
+        t[i] = (x, w, z)
+        t[j] = (w, y, z)
+    return t
+
+
 def _area(p: F64) -> float:
     x, y = p[:, 0], p[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    return 0.5 * float(x[:-1] @ y[1:] - y[:-1] @ x[1:] + x[-1] * y[0] - y[-1] * x[0])
 
 
 def _inside(q: F64, poly: F64) -> bool:

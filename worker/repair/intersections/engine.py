@@ -23,7 +23,7 @@ from .classify import Patches, classify_patches, find_patches, select_faces
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings
 from .geometry import F64, I64, edge_table, face_components, face_planes
 from .narrow import Flag, intersect_pairs, pt
-from .points import PointTable, build_points
+from .points import PointTable, build_points, merge_close_points
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
 
 Op = Literal["union", "intersection", "difference"]
@@ -125,6 +125,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     t0 = time.perf_counter()
     cons = constraints_by_face(seg)
     register_crossings(table, faces, face_edges, seg, cons, tol, flags)
+    seg.p0, seg.p1, seg.interior = merge_close_points(table, seg.p0, seg.p1, seg.interior, tol)
     flat = face_edges.ravel()
     edge_faces: dict[int, list[int]] = {}
     if table.edge_points:
@@ -167,13 +168,12 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
 def _closed(faces: I64) -> bool:
     if len(faces) == 0:
         return True
-    directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
-    und = np.sort(directed, axis=1)
-    _, inv, cnt = np.unique(und, axis=0, return_inverse=True, return_counts=True)
+    edges, fe = edge_table(faces)
+    cnt = np.bincount(fe.ravel(), minlength=len(edges))
     if (cnt != 2).any():
         return False
-    forward = directed[:, 0] < directed[:, 1]
-    fw = np.bincount(inv.ravel(), weights=forward, minlength=len(cnt))
+    forward = (faces.ravel() < faces[:, [1, 2, 0]].ravel()).astype(np.int64)
+    fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
     return bool((fw == 1).all())
 
 
@@ -209,8 +209,9 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     report.shells_out = n_out
     if len(faces):
         # input shells that now share an output shell with another input shell
-        pairs = np.unique(np.column_stack([out_shell, arr.face_shell[source]]), axis=0)
-        per_out = np.bincount(pairs[:, 0], minlength=n_out)
+        nsh = int(arr.face_shell.max()) + 1
+        pairs = np.unique(out_shell * nsh + arr.face_shell[source])
+        per_out = np.bincount(pairs // nsh, minlength=n_out)
         report.shells_merged = int(per_out[per_out > 1].sum())
     if not report.closed:
         flags.append(Flag("not_closed", [], pt(vertices.mean(axis=0)) if len(vertices) else

@@ -25,9 +25,12 @@ def face_planes(vertices: F64, faces: I64) -> tuple[F64, F64, F64]:
 
 def edge_table(faces: I64) -> tuple[I64, I64]:
     """Undirected edges (e,2) sorted per row, and face_edges (m,3): edge k of a face runs corner k -> k+1."""
-    directed = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)
-    keyed = np.sort(directed, axis=1)
-    edges, inverse = np.unique(keyed, axis=0, return_inverse=True)
+    a = faces.ravel()
+    b = faces[:, [1, 2, 0]].ravel()
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    base = int(hi.max()) + 1 if len(hi) else 1
+    keys, inverse = np.unique(lo * base + hi, return_inverse=True)  # 1-D keys: far faster than axis=0
+    edges = np.column_stack([keys // base, keys % base])
     return edges.astype(np.int64), inverse.reshape(-1, 3).astype(np.int64)
 
 

@@ -104,3 +104,40 @@ def build_points(
                 if p != ea and p != eb:
                     table.edge_points.setdefault(int(e), set()).add(p)
     return table, p0.astype(np.int64), p1.astype(np.int64)
+
+
+def merge_close_points(table: PointTable, seg_p0: I64, seg_p1: I64, interior: dict[int, set[int]],
+                       tol: Tolerances) -> tuple[I64, I64, dict[int, set[int]]]:
+    """Merge new points (triple points found in different faces, several planes through one point)
+    lying within tolerance of another point; input vertices win. Rewrites every registry."""
+    n = len(table.vertices)
+    if not table.extra:
+        return seg_p0, seg_p1, interior
+    coords = table.all_coords()
+    used = set(int(p) for p in seg_p0) | set(int(p) for p in seg_p1)
+    for pts in interior.values():
+        used |= pts
+    for pts in table.edge_points.values():
+        used |= pts
+    ids = np.fromiter(sorted(used), np.int64)
+    if len(ids) < 2 or ids.max() < n:
+        return seg_p0, seg_p1, interior
+    close = cKDTree(coords[ids]).query_pairs(tol.merge, output_type="ndarray").reshape(-1, 2)
+    close = close[(ids[close[:, 0]] >= n) | (ids[close[:, 1]] >= n)]  # input vertices were merged before
+    if len(close) == 0:
+        return seg_p0, seg_p1, interior
+    graph = coo_matrix((np.ones(len(close), np.int8), (close[:, 0], close[:, 1])), shape=(len(ids), len(ids)))
+    _, cluster = connected_components(graph, directed=False)
+    rep = np.full(cluster.max() + 1, np.iinfo(np.int64).max)
+    np.minimum.at(rep, cluster, ids)
+    remap = np.arange(len(coords), dtype=np.int64)
+    remap[ids] = rep[cluster]
+    table.merged += int((remap[ids] != ids).sum())
+    moved = (remap < n) & (np.arange(len(coords)) < n)
+    table.vertex_remap = np.where(moved[table.vertex_remap], remap[table.vertex_remap], table.vertex_remap)
+    for key, p in list(table.triple.items()):
+        table.triple[key] = int(remap[p])
+    for e, pts in table.edge_points.items():
+        table.edge_points[e] = {int(remap[p]) for p in pts}
+    interior = {s: {int(remap[p]) for p in pts} for s, pts in interior.items()}
+    return remap[seg_p0], remap[seg_p1], interior

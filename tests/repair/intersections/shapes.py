@@ -1,0 +1,105 @@
+"""Test solids built in code (the paper gives no coordinates for its figures)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+Mesh = tuple[np.ndarray, np.ndarray]
+
+PHI = (1 + 5 ** 0.5) / 2
+
+
+def box(lo: tuple[float, float, float] = (0, 0, 0), hi: tuple[float, float, float] = (1, 1, 1)) -> Mesh:
+    """Axis-aligned box, 12 outward triangles."""
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    v = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
+                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
+    f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]], np.int64)
+    return v, f
+
+
+def rotation(axis: np.ndarray, degrees: float) -> np.ndarray:
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    t = np.radians(degrees)
+    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * k @ k
+
+
+def moved(mesh: Mesh, rot: np.ndarray | None = None, shift: tuple[float, float, float] = (0, 0, 0),
+          centre: np.ndarray | None = None) -> Mesh:
+    v, f = mesh
+    c = v.mean(axis=0) if centre is None else centre
+    r = np.eye(3) if rot is None else rot
+    return (v - c) @ r.T + c + np.asarray(shift, float), f.copy()
+
+
+def tetrahedron(v: np.ndarray) -> Mesh:
+    """Tetrahedron on four points, wound outward."""
+    f = np.array([[0, 1, 2], [0, 3, 1], [0, 2, 3], [1, 3, 2]], np.int64)
+    t = v[f]
+    vol = np.einsum("ij,ij->i", t[:, 0] - v.mean(axis=0), np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]))
+    f[vol < 0] = f[vol < 0][:, ::-1]
+    return np.asarray(v, float), f
+
+
+def five_tetrahedra() -> list[Mesh]:
+    """The compound of five tetrahedra inscribed in a regular dodecahedron (Fig. 22): a cube's
+    alternate corners, turned by multiples of 72° about an axis through two opposite face centres."""
+    base = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float)
+    axis = np.array([0.0, PHI, 1.0])  # a face centre of dodecahedron_vertices()
+    return [tetrahedron(base @ rotation(axis, 72.0 * k).T) for k in range(5)]
+
+
+def dodecahedron_vertices() -> np.ndarray:
+    pts = [(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
+    for a in (-1, 1):
+        for b in (-1, 1):
+            pts += [(0, a / PHI, b * PHI), (a / PHI, b * PHI, 0), (a * PHI, 0, b / PHI)]
+    return np.array(pts, float)
+
+
+def uv_sphere(radius: float = 1.0, centre: tuple[float, float, float] = (0, 0, 0), n: int = 16) -> Mesh:
+    """A closed latitude-longitude sphere (poles single vertices)."""
+    lat = np.linspace(0, np.pi, n + 1)[1:-1]
+    lon = np.linspace(0, 2 * np.pi, 2 * n, endpoint=False)
+    ring = np.stack([np.outer(np.sin(lat), np.cos(lon)), np.outer(np.sin(lat), np.sin(lon)),
+                     np.outer(np.cos(lat), np.ones_like(lon))], axis=2).reshape(-1, 3)
+    v = np.vstack([[0, 0, 1], ring, [0, 0, -1]]) * radius + np.asarray(centre, float)
+    m = 2 * n
+    faces = []
+    for j in range(m):
+        faces.append([0, 1 + j, 1 + (j + 1) % m])
+    for i in range(n - 2):
+        for j in range(m):
+            a, b = 1 + i * m + j, 1 + i * m + (j + 1) % m
+            c, d = a + m, b + m
+            faces += [[a, c, d], [a, d, b]]
+    last = len(v) - 1
+    base = 1 + (n - 2) * m
+    for j in range(m):
+        faces.append([last, base + (j + 1) % m, base + j])
+    return v, np.array(faces, np.int64)
+
+
+def eight_cubes(offset: tuple[float, float, float]) -> Mesh:
+    """Eight disjoint cubes (edge 1, gaps 0.5) in a 2x2x2 block, as one mesh (Fig. 21's objects)."""
+    vs, fs = [], []
+    for i in range(2):
+        for j in range(2):
+            for k in range(2):
+                lo = np.array([1.5 * i, 1.5 * j, 1.5 * k]) + offset
+                v, f = box(tuple(lo), tuple(lo + 1))
+                fs.append(f + 8 * len(vs))
+                vs.append(v)
+    return np.vstack(vs), np.vstack(fs)
+
+
+def join(*meshes: Mesh) -> Mesh:
+    vs, fs, off = [], [], 0
+    for v, f in meshes:
+        vs.append(v)
+        fs.append(f + off)
+        off += len(v)
+    return np.vstack(vs), np.vstack(fs)

@@ -10,9 +10,9 @@ import httpx
 import pytest
 
 from app.api.framing import check_framing, is_framed_binary_stl
+from tests.meshes import ascii_stl, cube, cube_stl, obj_bytes, sphere_stl_of_size, threemf_bytes
 
 from .conftest import ApiThread
-from .meshes import ascii_stl, cube, cube_stl, obj_bytes, sphere_stl_of_size, threemf_bytes
 
 STL = {"Content-Type": "model/stl"}
 

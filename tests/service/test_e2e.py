@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from app.core.settings import Settings
+from tests.meshes import cracked_cube_stl, cube, cube_missing_face_stl, cube_stl, obj_bytes, stl_bytes
 
 from .conftest import FAST, Proc, free_port, wait_for_job, wait_until
-from .meshes import cracked_cube_stl, cube, cube_missing_face_stl, cube_stl, obj_bytes, stl_bytes
 
 STL = {"Content-Type": "model/stl"}
 
@@ -172,7 +172,7 @@ def test_pathological_uploads_end_with_a_reason(served):
 
 
 def test_thirty_concurrent_uploads_all_accepted_and_completed(served):
-    bodies = [cracked_cube_stl(seed=i, n=3) if i % 3 == 0 else cube_stl(5.0 + i) for i in range(30)]
+    bodies = [cracked_cube_stl(seed=i, counts=(3,)) if i % 3 == 0 else cube_stl(5.0 + i) for i in range(30)]
 
     def one(body: bytes) -> httpx.Response:
         with httpx.Client(base_url=served.url, timeout=60) as c:

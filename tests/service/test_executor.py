@@ -20,10 +20,10 @@ import pytest
 from app.core.jobs import NewJob
 from app.core.settings import Settings
 from app.main import create_services
+from tests.meshes import cube_missing_face_stl, cube_stl, sphere_stl_of_size, stl_bytes
 from worker.executor import JobExecutor
 
 from .conftest import wait_until
-from .meshes import cube_missing_face_stl, cube_stl, sphere_stl_of_size, stl_bytes
 
 MiB = 1024 * 1024
 

@@ -10,8 +10,9 @@ from __future__ import annotations
 import httpx
 import pytest
 
+from tests.meshes import cube_stl
+
 from .conftest import Service, wait_for_job, wait_until
-from .meshes import cube_stl
 
 STL = {"Content-Type": "model/stl"}
 

@@ -10,8 +10,9 @@ from concurrent.futures import ThreadPoolExecutor
 import httpx
 import pytest
 
+from tests.meshes import cracked_cube_stl, cube_stl
+
 from .conftest import Service, wait_for_job
-from .meshes import cracked_cube_stl, cube_stl
 
 pytestmark = pytest.mark.scaleout
 
@@ -27,7 +28,7 @@ def test_two_workers_on_postgres_and_redis_do_every_job_exactly_once(make_settin
         workers = [service.start_worker(), service.start_worker()]
         for w in workers:
             service.wait_worker_ready(w)
-        bodies = [cube_stl(4.0 + i) if i % 2 else cracked_cube_stl(seed=i, n=2) for i in range(20)]
+        bodies = [cube_stl(4.0 + i) if i % 2 else cracked_cube_stl(seed=i, counts=(2,)) for i in range(20)]
         with httpx.Client(base_url=service.url, timeout=60) as client:
             with ThreadPoolExecutor(max_workers=8) as pool:
                 responses = list(pool.map(

@@ -14,7 +14,7 @@ Two loads at once, as a print farm would put them on the service:
    throughput load, and deleted after the timing.
 
 The issue's target: submit p99 < 100 ms for a 10 MB upload with 4 concurrent clients
-while a worker is busy.
+while a worker is busy. Results, and what they led to: bench/README.md, "Service benchmark".
 """
 
 from __future__ import annotations

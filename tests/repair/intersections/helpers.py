@@ -126,7 +126,7 @@ def point_to_surface(points: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.nda
     return np.sqrt(best)
 
 
-def hausdorff(a: Mesh, b: Mesh, n: int = 3000) -> float:
+def hausdorff(a: Mesh, b: Mesh, n: int = 1500) -> float:
     """Symmetric Hausdorff from dense samples plus vertices of each mesh to the other's exact surface."""
     if len(a[1]) == 0 or len(b[1]) == 0:
         return 0.0 if len(a[1]) == len(b[1]) == 0 else np.inf

@@ -75,24 +75,12 @@ def register_crossings(
     """Pass over faces with segments: snap endpoints onto nearby edges, T-contacts onto segments,
     and create the triple points where two segments of one face cross (shared by all three faces)."""
     remap = table.vertex_remap
+    _snap_to_edges(table, faces, face_edges, seg, cons, tol)
     for f, segs in cons.items():
-        corners = [int(remap[v]) for v in faces[f]]
-        cxyz = [table.coords(c) for c in corners]
-        ends = {int(seg.p0[s]) for s in segs} | {int(seg.p1[s]) for s in segs}
-        for p in ends:
-            if p in corners:
-                continue
-            e_ids = face_edges[f]
-            if any(p in table.edge_points.get(int(e), ()) for e in e_ids):
-                continue
-            xyz = table.coords(p)
-            for k in range(3):
-                d, t = _point_segment(xyz, cxyz[k], cxyz[(k + 1) % 3])
-                if d <= tol.merge and 0.0 < t < 1.0:
-                    table.edge_points.setdefault(int(e_ids[k]), set()).add(p)
-                    break
         if len(segs) < 2:
             continue
+        corners = [int(remap[v]) for v in faces[f]]
+        cxyz = [table.coords(c) for c in corners]
         a_xyz = {s: (table.coords(int(seg.p0[s])), table.coords(int(seg.p1[s]))) for s in segs}
         n = np.cross(cxyz[1] - cxyz[0], cxyz[2] - cxyz[0])
         ax = int(np.argmax(np.abs(n)))
@@ -145,6 +133,40 @@ def register_crossings(
                     seg.interior.setdefault(third, set()).add(tp)
 
 
+def _snap_to_edges(
+    table: PointTable, faces: I64, face_edges: I64, seg: Segments, cons: dict[int, list[int]], tol: Tolerances,
+) -> None:
+    """Segment endpoints within tolerance of an edge of the face are put on that edge (all faces at once)."""
+    inc_f: list[int] = []
+    inc_p: list[int] = []
+    for f, segs in cons.items():
+        regs = [table.edge_points.get(int(e), set()) for e in face_edges[f]]
+        for s in segs:
+            for p in (int(seg.p0[s]), int(seg.p1[s])):
+                if not any(p in r for r in regs):
+                    inc_f.append(f)
+                    inc_p.append(p)
+    if not inc_f:
+        return
+    fa = np.asarray(inc_f, np.int64)
+    pa = np.asarray(inc_p, np.int64)
+    corners = table.vertex_remap[faces[fa]]
+    keep = np.all(corners != pa[:, None], axis=1)
+    fa, pa, corners = fa[keep], pa[keep], corners[keep]
+    coords = table.all_coords()
+    q = coords[pa]
+    c = coords[corners]
+    for k in range(3):
+        a, b = c[:, k], c[:, (k + 1) % 3]
+        d = b - a
+        t = np.einsum("ij,ij->i", q - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        foot = a + d * np.clip(t, 0.0, 1.0)[:, None]
+        near = (np.linalg.norm(q - foot, axis=1) <= tol.merge) & (t > 0.0) & (t < 1.0)
+        for f, p in zip(fa[near], pa[near], strict=True):
+            table.edge_points.setdefault(int(face_edges[f, k]), set()).add(int(p))
+        fa, pa, c, q = fa[~near], pa[~near], c[~near], q[~near]
+
+
 def _order_along(coords: F64, pts: set[int], a: F64, b: F64) -> list[int]:
     if len(pts) < 2:
         return list(pts)
@@ -166,7 +188,15 @@ def cut_faces(
     src: list[I64] = []
     seg_edges: list[tuple[int, int]] = []
     done = []
-    for f in sorted(todo):
+    order = np.asarray(sorted(todo), np.int64)
+    tri = coords[remap[faces[order]]] if len(order) else np.zeros((0, 3, 3))
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    dom = np.argmax(np.abs(normal), axis=1)
+    positive = normal[np.arange(len(order)), dom] > 0
+    # projection dropping the dominant axis, orientation kept (cyclic order when that axis is positive)
+    ax1 = np.where(positive, (dom + 1) % 3, (dom + 2) % 3)
+    ax2 = np.where(positive, (dom + 2) % 3, (dom + 1) % 3)
+    for idx, f in enumerate(order.tolist()):
         corners = [int(remap[v]) for v in faces[f]]
         if len(set(corners)) < 3:
             continue
@@ -194,7 +224,7 @@ def cut_faces(
                 if a != b:
                     edges.add((min(a, b), max(a, b)))
                     seg_edges.append((min(a, b), max(a, b)))
-        t = _triangulate_face(coords, f, corners, cxyz, edges, tol, flags)
+        t = _triangulate_face(coords, f, corners, cxyz, edges, tol, flags, (int(ax1[idx]), int(ax2[idx])))
         if t is None:
             continue
         tris.append(t)
@@ -210,21 +240,18 @@ def cut_faces(
 
 def _triangulate_face(
     coords: F64, f: int, corners: list[int], cxyz: list[F64], edges: set[tuple[int, int]],
-    tol: Tolerances, flags: list[Flag],
+    tol: Tolerances, flags: list[Flag], axes: tuple[int, int],
 ) -> I64 | None:
     """Triangles (point ids) covering face f and containing every arrangement edge."""
     nodes = sorted({p for e in edges for p in e})
     local = {p: i for i, p in enumerate(nodes)}
-    n3 = np.cross(cxyz[1] - cxyz[0], cxyz[2] - cxyz[0])
-    ax = int(np.argmax(np.abs(n3)))
-    i1, i2 = ((ax + 1) % 3, (ax + 2) % 3) if n3[ax] > 0 else ((ax + 2) % 3, (ax + 1) % 3)
     xyz = coords[nodes]
-    xy = xyz[:, [i1, i2]]
+    xy = xyz[:, list(axes)]
     e = np.array([(local[a], local[b]) for a, b in edges], np.int64)
     if len(e) == 3 and len(nodes) == 3:
         return np.array([corners], np.int64)
     loops, comp = _loops(xy, e)
-    areas = np.array([_area(xy[lp]) for lp in loops])
+    areas = _loop_areas(xy, loops)
     face_area = _area(xy[[local[c] for c in corners]])
     outer = int(np.argmin(areas))
     pos = [i for i in range(len(loops)) if areas[i] > 0]
@@ -251,10 +278,11 @@ def _triangulate_face(
     if not out:
         flags.append(Flag("cut_failed", [f], pt(cxyz[0]), "no region"))
         return None
-    t = _flip_degenerate(np.concatenate(out), xy, {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()})
-    a = xy[t]
-    tri_area = 0.5 * ((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
-                      - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0]))
+    t = np.concatenate(out)
+    tri_area = _tri_areas(xy, t)
+    if (tri_area <= 1e-12 * np.max(np.sum((xy[t] - xy[t][:, [1, 2, 0]]) ** 2, axis=2), axis=1)).any():
+        t = _flip_degenerate(t, xy, {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()})
+        tri_area = _tri_areas(xy, t)
     if abs(tri_area.sum() - face_area) > 1e-9 * abs(face_area) + tol.vertex ** 2 or (
             tri_area < -tol.vertex * np.sqrt(abs(face_area))).any():
         flags.append(Flag("cut_failed", [f], pt(cxyz[0]),
@@ -288,6 +316,23 @@ def _flip_degenerate(t: I64, xy: F64, fixed: set[tuple[int, int]]) -> I64:
         t[i] = (x, w, z)
         t[j] = (w, y, z)
     return t
+
+
+def _tri_areas(xy: F64, t: I64) -> F64:
+    a = xy[t]
+    return 0.5 * ((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
+                  - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0]))
+
+
+def _loop_areas(xy: F64, loops: list[list[int]]) -> F64:
+    """Shoelace areas of all loops at once."""
+    flat = np.fromiter((i for lp in loops for i in lp), np.int64)
+    lens = np.fromiter((len(lp) for lp in loops), np.int64, len(loops))
+    starts = np.cumsum(lens) - lens
+    nxt = np.arange(len(flat)) + 1
+    nxt[starts + lens - 1] = starts
+    p, q = xy[flat], xy[flat[nxt]]
+    return 0.5 * np.add.reduceat(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0], starts)
 
 
 def _area(p: F64) -> float:

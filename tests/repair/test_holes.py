@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.meshes import cube, sphere_without_cap, uv_sphere
-from worker.repair.holes.fill import fill_holes, triangulate_polygon_min_weight
+from worker.repair.holes.fill import fill_holes
+from worker.repair.holes.triangulate import triangulate_polygon_min_weight
 
 PAPER_WEIGHTS = (0.85, 0.05, 0.10)
 RATIO_CAP = 1e6
@@ -392,9 +393,9 @@ def lateral_window(v: np.ndarray, f: np.ndarray, angles: tuple[float, float], ro
 
 
 def _without_surface_fits(monkeypatch):
-    import worker.repair.holes.fill as holes
+    import worker.repair.holes.fill as fill
 
-    monkeypatch.setattr(holes, "_fill_on_surface", lambda *args, **kwargs: None)
+    monkeypatch.setattr(fill, "fill_on_surface", lambda *args, **kwargs: None)
 
 
 def test_fill_holes_cylinder_window_lies_on_the_cylinder(monkeypatch):

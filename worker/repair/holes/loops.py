@@ -1,0 +1,94 @@
+"""Loop shapes: repeated and pinched vertices, spikes, simple cycles, the fit tolerance of a loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from worker.repair.tolerances import (
+    COORDINATE_PRECISION,
+    FIT_TOLERANCE,
+)
+
+
+def drop_repeats(loop: np.ndarray) -> np.ndarray:
+    if len(loop) < 2:
+        return loop
+    keep = loop != np.roll(loop, 1)
+    if not keep.any():
+        return loop[:1]
+    return loop[keep]
+
+
+def simple_cycles(loop: np.ndarray) -> list[np.ndarray]:
+    """Cut a closed walk that repeats vertices into simple cycles (each keeps the walk's direction)."""
+    stack: list[int] = []
+    where: dict[int, int] = {}
+    cycles = []
+    for v in loop.tolist():
+        if v in where:
+            p = where[v]
+            cycles.append(np.array(stack[p:], dtype=np.int64))
+            for u in stack[p + 1 :]:
+                del where[u]
+            del stack[p + 1 :]
+        else:
+            where[v] = len(stack)
+            stack.append(v)
+    if stack:
+        cycles.append(np.array(stack, dtype=np.int64))
+    return cycles
+
+
+def cut_spikes(verts: np.ndarray, loop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The loop without its spikes, and the fill faces (s, 3) that close them.
+
+    A spike runs from a place out and back to the same place (a → b… → c with a, c at one
+    position: an unstitched crack ending in the hole); it is closed by the fan from c over
+    a, b…, of zero area, and a, c become neighbours (a zero-length edge)."""
+    _, place = np.unique(verts[loop], axis=0, return_inverse=True)
+    seq, where = loop.tolist(), place.ravel().tolist()
+    faces: list[list[int]] = []
+    changed = True
+    while changed and len(seq) > 3:
+        changed = False
+        runs = [0] + [k for k in range(1, len(seq)) if where[k] != where[k - 1]]  # starts of equal-place runs
+        if len(runs) > 1 and where[0] == where[-1]:
+            runs = runs[1:]  # the run wrapping around the end starts later
+        for r in range(len(runs)):
+            start, stop = runs[r], runs[(r + 1) % len(runs)]
+            before, after = (start - 1) % len(seq), stop % len(seq)
+            if len(runs) > 2 and where[before] == where[after]:
+                tip = [(start + t) % len(seq) for t in range((stop - start) % len(seq))]
+                chain = [before, *tip]
+                faces += [[seq[after], seq[chain[t + 1]], seq[chain[t]]] for t in range(len(tip))]
+                keep = [k for k in range(len(seq)) if k not in set(tip)]
+                seq, where = [seq[k] for k in keep], [where[k] for k in keep]
+                changed = True
+                break
+    return np.array(seq, dtype=np.int64), np.array(faces, dtype=np.int64).reshape(-1, 3)
+
+
+def fit_tolerance(pts: np.ndarray) -> float:
+    """Largest distance of a loop's vertices (k, 3) to a surface that fits them; 0 for a point."""
+    size = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    if size == 0:
+        return 0.0
+    return max(FIT_TOLERANCE * size, COORDINATE_PRECISION * float(np.abs(pts).max()))
+
+
+def pinched(pts: np.ndarray) -> bool:
+    """Whether the loop passes one position twice, other than at consecutive vertices (it is
+    no disc's boundary then: no development of it is a simple polygon)."""
+    _, first, inverse = np.unique(pts, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    step = np.diff(np.concatenate([inverse, inverse[:1]]))
+    return int((step != 0).sum()) > len(first)
+
+
+def positions(loop: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Position in ``loop`` of each entry of ``values`` (same shape), -1 where absent."""
+    order = np.argsort(loop)
+    sorted_loop = loop[order]
+    j = np.minimum(np.searchsorted(sorted_loop, values), len(loop) - 1)
+    return np.where(sorted_loop[j] == values, order[j], -1)

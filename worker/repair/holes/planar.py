@@ -1,0 +1,136 @@
+"""A planar outer loop and the inner loops in it, filled as one flat patch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from worker.repair.geometry import (
+    orient2d,
+)
+from worker.repair.holes.context import Fill, FillContext
+from worker.repair.holes.edges import existing_pairs
+from worker.repair.holes.loops import fit_tolerance, pinched
+from worker.repair.holes.patch import patch_developed
+from worker.repair.holes.polygon2d import inside
+from worker.repair.holes.surface_fit import fit_surface
+from worker.repair.tolerances import (
+    SEAM_TRIES,
+    TUBE_MAX_LOOPS,
+)
+
+
+def planar_groups(
+    verts: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, max_dp: int
+) -> list[list[int]]:
+    """Loops bounding one planar region with holes (a CAD part's planar face with inner loops,
+    dropped): [outer, inner…] per group. Each loop is planar (``fit_tolerance``), the inner
+    ones lie in the outer's plane, inside it, apart from each other, and run the other way."""
+    planar = []
+    for k, loop in enumerate(loops):
+        if skip[k] or len(loop) < 3 or len(np.unique(loop)) < len(loop):
+            continue
+        p = verts[loop]
+        size = float(np.linalg.norm(np.ptp(p, axis=0)))
+        area = 0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)  # vector area: normal × area
+        norm = float(np.linalg.norm(area))
+        if size == 0 or norm == 0 or pinched(p):
+            continue
+        normal = area / norm
+        tol = fit_tolerance(p)
+        if np.abs((p - p.mean(axis=0)) @ normal).max() > tol:
+            continue
+        planar.append((k, p, normal, norm, size, tol))
+    if len(planar) < 2 or len(planar) > TUBE_MAX_LOOPS:
+        return []
+    lo = np.stack([q[1].min(axis=0) for q in planar])
+    hi = np.stack([q[1].max(axis=0) for q in planar])
+    normal = np.stack([q[2] for q in planar])
+    first = np.stack([q[1][0] for q in planar])
+    groups = []
+    taken: set[int] = set()
+    for o in np.argsort([-q[3] for q in planar], kind="stable").tolist():  # largest outer first
+        k, p, n_o, area_o, size_o, tol = planar[o]
+        if k in taken:
+            continue
+        inner = np.nonzero(
+            (normal @ n_o < -1 + 1e-6)
+            & (np.abs((first - p[0]) @ n_o) <= tol)
+            & (lo >= lo[o] - tol).all(axis=1)
+            & (hi <= hi[o] + tol).all(axis=1)
+        )[0]
+        if len(inner) == 0:
+            continue
+        e = np.linalg.svd(np.eye(3) - np.outer(n_o, n_o))[0][:, :2]  # the plane's axes
+        outer_2d = p @ e
+        members = [k]
+        size_sum = len(p)
+        for i in inner.tolist():
+            k_i, p_i = planar[i][0], planar[i][1]
+            if k_i in taken or planar[i][3] >= area_o or not inside(outer_2d, p_i @ e).all():
+                continue
+            if any(inside(verts[loops[m]] @ e, p_i[:1] @ e)[0] for m in members[1:]):
+                continue  # nested in another inner loop: an island, not handled
+            if size_sum + len(p_i) + 2 > max_dp:
+                break
+            members.append(k_i)
+            size_sum += len(p_i) + 2
+        if len(members) > 1:
+            taken.update(members)
+            groups.append(members)
+    return groups
+
+
+def fill_planar_group(ctx: FillContext, group: list[np.ndarray], first_new: int) -> tuple[Fill, list[Fill]] | None:
+    """One flat patch for a planar outer loop and the inner loops in it: each inner loop is
+    joined to the polygon by a seam (its shortest segment to the polygon that crosses no loop),
+    walked both ways, and the one polygon is filled as ``patch_developed``. Returns the fill for
+    the outer loop and face-less ones for the inner loops; None if any step fails."""
+    pts = ctx.vertices[np.concatenate(group)]
+    tol = fit_tolerance(pts)
+    fit = fit_surface(pts, tol, kinds=("plane",)) if tol > 0 else None
+    if fit is None:
+        return None
+    edges_2d = [fit.to_plane(ctx.vertices[lp]) for lp in group]
+    seg_a = np.concatenate(edges_2d)
+    seg_b = np.concatenate([np.roll(q, -1, axis=0) for q in edges_2d])
+    polygon = group[0].copy()
+    for inner in group[1:]:
+        a_pts, b_pts = fit.to_plane(ctx.vertices[polygon]), fit.to_plane(ctx.vertices[inner])
+        dist = np.linalg.norm(a_pts[:, None] - b_pts[None], axis=2)
+        order = np.argsort(dist, axis=None, kind="stable")[:SEAM_TRIES]
+        ia, ib = np.unravel_index(order, dist.shape)
+        pa, pb = a_pts[ia][:, None], b_pts[ib][:, None]
+        o1, o2 = orient2d(pa, pb, seg_a[None]), orient2d(pa, pb, seg_b[None])
+        o3, o4 = orient2d(seg_a[None], seg_b[None], pa), orient2d(seg_a[None], seg_b[None], pb)
+        blocked = ((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=1)
+        free = np.nonzero(~blocked)[0]
+        if len(free) == 0:
+            return None
+        i, j = int(ia[free[0]]), int(ib[free[0]])
+        seg_a, seg_b = np.concatenate([seg_a, a_pts[i : i + 1]]), np.concatenate([seg_b, b_pts[j : j + 1]])
+        ring = np.roll(inner, -j)
+        polygon = np.concatenate([polygon[: i + 1], ring, ring[:1], polygon[i:]])
+    patch = patch_developed(
+        ctx, fit, polygon, fit.to_plane(ctx.vertices[polygon]), existing_pairs(ctx.mesh, polygon),
+        first_new=first_new, allow_clashes=False,
+    )
+    if patch is None:
+        return None
+    faces, points, note = patch
+    about = (
+        f"planar face with {len(group) - 1} inner loop(s), filled as one (max distance {fit.residual:.2g})"
+    )
+    partners = [
+        Fill(
+            lp,
+            np.empty((0, 3), np.int64),
+            np.empty((0, 3)),
+            "dp_refined_plane",
+            f"{about}: filled with its outer loop",
+        )
+        for lp in group[1:]
+    ]
+    return Fill(group[0], faces, points, "dp_refined_plane", about + (f"; {note}" if note else "")), partners

@@ -1,0 +1,136 @@
+"""Two loops bounding one band all around a cylinder or cone, filled as one patch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from worker.repair.holes.context import Fill, FillContext
+from worker.repair.holes.edges import existing_pairs
+from worker.repair.holes.loops import fit_tolerance, pinched
+from worker.repair.holes.on_surface import curved_surroundings
+from worker.repair.holes.patch import patch_developed
+from worker.repair.holes.surface_fit import fit_surface
+from worker.repair.tolerances import (
+    TUBE_MAX_LENGTH,
+    TUBE_MAX_LOOPS,
+    TUBE_MAX_SIZE_RATIO,
+    TUBE_MAX_TILT,
+    TUBE_MIN_VERTICES,
+)
+
+
+def tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int) -> list[tuple[int, int]]:
+    """Pairs (i, j) of loops that may bound one band all around a cylinder or cone (a CAD
+    part's hole or boss whose whole curved face was dropped), nearest first: each loop's best
+    plane is roughly perpendicular to the line between their centroids, their sizes compare.
+    """
+    ids = [k for k, lp in enumerate(loops) if TUBE_MIN_VERTICES <= len(lp) and 2 * len(lp) + 2 <= max_dp]
+    if len(ids) < 2 or len(ids) > TUBE_MAX_LOOPS:
+        return []
+    centre = np.stack([verts[loops[k]].mean(axis=0) for k in ids])
+    size = np.array([np.linalg.norm(np.ptp(verts[loops[k]], axis=0)) for k in ids])
+    normal = np.stack(
+        [
+            np.linalg.svd(verts[loops[k]] - c, full_matrices=False)[2][2]
+            for k, c in zip(ids, centre, strict=True)
+        ]
+    )
+    gap = centre[None, :, :] - centre[:, None, :]
+    dist = np.linalg.norm(gap, axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        along = np.abs(np.einsum("ijk,ik->ij", gap, normal)) / dist
+    limit = np.cos(TUBE_MAX_TILT)
+    ok = (
+        (np.abs(normal @ normal.T) > limit)
+        & (along > limit)
+        & (along.T > limit)
+        & (
+            np.maximum(size[:, None], size[None])
+            < TUBE_MAX_SIZE_RATIO * np.minimum(size[:, None], size[None])
+        )
+        & (dist < TUBE_MAX_LENGTH * np.maximum(size[:, None], size[None]))
+    )
+    a, b = np.nonzero(np.triu(ok, 1))
+    order = np.argsort(dist[a, b], kind="stable")
+    return [(ids[x], ids[y]) for x, y in zip(a[order].tolist(), b[order].tolist(), strict=True)]
+
+
+def wind_apart(first: np.ndarray, second: np.ndarray) -> bool:
+    """Whether two loops (k, 3) each go once around the line through their centroids, the
+    opposite ways (what the two rims of a band do; checked before any fit, as it is cheap)."""
+    centre = first.mean(axis=0)
+    axis = second.mean(axis=0) - centre
+    if not np.linalg.norm(axis) > 0:
+        return False
+    axis /= np.linalg.norm(axis)
+    e0 = np.cross(axis, np.eye(3)[int(np.argmin(np.abs(axis)))])
+    e0 /= np.linalg.norm(e0)
+    e1 = np.cross(axis, e0)
+    turns = []
+    for p in (first, second):
+        d = np.concatenate([p, p[:1]]) - centre
+        turns.append(np.diff(np.unwrap(np.arctan2(d @ e1, d @ e0))).sum() / (2 * np.pi))
+    return bool(abs(abs(turns[0]) - 1) < 0.01 and abs(turns[0] + turns[1]) < 0.01)
+
+
+def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
+    """One patch on the cylinder or cone through both loops, when each goes once around its axis
+    the opposite way (the two boundaries of a band) and neither is a cut across a curved surface
+    that its surroundings continue; None otherwise. The band is cut open along
+    a seam from a vertex of one loop to the vertex of the other nearest in angle, developed
+    (a strip for a cylinder, an annulus sector for a cone) and filled as ``patch_developed``.
+    Returns the fill (faces of both loops) for ``first`` and a face-less one for ``second``.
+    """
+    if (
+        len(np.unique(first)) < len(first)
+        or len(np.unique(second)) < len(second)
+        or np.isin(first, second).any()
+    ):
+        return None
+    both = np.concatenate([first, second])
+    pts = ctx.vertices[both]
+    if pinched(ctx.vertices[first]) or pinched(ctx.vertices[second]) or not wind_apart(ctx.vertices[first], ctx.vertices[second]):
+        return None
+    tol = fit_tolerance(pts)
+    fit = fit_surface(pts, tol, kinds=("cylinder", "cone")) if tol > 0 else None
+    if fit is None:
+        return None
+    turns = []
+    for loop in (first, second):
+        step = np.diff(np.unwrap(fit.azimuth(ctx.vertices[np.append(loop, loop[0])])))
+        turns.append(step.sum() / (2 * np.pi))
+    if not (abs(abs(turns[0]) - 1) < 1e-6 and abs(turns[0] + turns[1]) < 1e-6):
+        return None
+    a_loop, b_loop = (first, second) if turns[0] > 0 else (second, first)  # a_loop turns +2π
+    theta_a = np.unwrap(fit.azimuth(ctx.vertices[np.append(a_loop, a_loop[0])]))
+    theta_b = fit.azimuth(ctx.vertices[b_loop])
+    j0 = int(np.argmin(np.abs(np.angle(np.exp(1j * (theta_b - theta_a[0]))))))
+    b_loop = np.roll(b_loop, -j0)
+    theta_b = np.unwrap(fit.azimuth(ctx.vertices[np.append(b_loop, b_loop[0])]))
+    theta_b += theta_a[-1] - theta_b[0] + np.angle(np.exp(1j * (theta_b[0] - theta_a[-1])))
+    polygon = np.concatenate([a_loop, a_loop[:1], b_loop, b_loop[:1]])
+    angle = np.concatenate([theta_a, theta_b])
+    mid = 0.5 * (angle.min() + angle.max())
+    developed = fit.turned(mid)
+    uv = developed.to_plane(ctx.vertices[polygon], angle - mid)
+    existing = existing_pairs(ctx.mesh, polygon)
+    patch = patch_developed(ctx, developed, polygon, uv, existing, first_new=first_new, allow_clashes=False)
+    if patch is None:
+        return None
+    for loop in (first, second):  # a hole in a curved surface (a sphere's two opposite holes)
+        if curved_surroundings(ctx, loop, fit_tolerance(ctx.vertices[loop])) is not None:
+            return None
+    faces, points, note = patch
+    method = f"dp_refined_{fit.kind}"
+    shape = (
+        f"radius {fit.radius:.4g}" if fit.kind == "cylinder" else f"half-angle {np.degrees(fit.angle):.3g}°"
+    )
+    about = f"band of a {fit.kind} between two loops ({shape}, max distance {fit.residual:.2g})"
+    note = about + (f"; {note}" if note else "")
+    partner = Fill(
+        second, np.empty((0, 3), np.int64), np.empty((0, 3)), method, f"{about}: filled with its partner"
+    )
+    return Fill(first, faces, points, method, note), partner

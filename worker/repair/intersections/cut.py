@@ -10,6 +10,7 @@ pair, so both faces split an intersection segment at the same vertices).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import manifold3d
@@ -325,14 +326,16 @@ def _tri_areas(xy: F64, t: I64) -> F64:
 
 
 def _loop_areas(xy: F64, loops: list[list[int]]) -> F64:
-    """Shoelace areas of all loops at once."""
-    flat = np.fromiter((i for lp in loops for i in lp), np.int64)
-    lens = np.fromiter((len(lp) for lp in loops), np.int64, len(loops))
-    starts = np.cumsum(lens) - lens
-    nxt = np.arange(len(flat)) + 1
-    nxt[starts + lens - 1] = starts
-    p, q = xy[flat], xy[flat[nxt]]
-    return 0.5 * np.add.reduceat(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0], starts)
+    """Shoelace areas of the loops."""
+    pts = xy.tolist()
+    areas = []
+    for lp in loops:
+        acc = 0.0
+        for i in range(len(lp)):
+            (x0, y0), (x1, y1) = pts[lp[i - 1]], pts[lp[i]]
+            acc += x0 * y1 - y0 * x1
+        areas.append(0.5 * acc)
+    return np.asarray(areas)
 
 
 def _area(p: F64) -> float:
@@ -350,36 +353,39 @@ def _inside(q: F64, poly: F64) -> bool:
 
 
 def _loops(xy: F64, e: I64) -> tuple[list[list[int]], I64]:
-    """Faces of the planar graph (loops of half-edges, face on the left) and a component id per node."""
+    """Faces of the planar graph (loops of half-edges, face on the left) and a component id per node.
+
+    Pure Python: the graphs are a handful of nodes, where numpy's per-call cost dominates."""
     n = len(xy)
-    src = np.concatenate([e[:, 0], e[:, 1]])
-    dst = np.concatenate([e[:, 1], e[:, 0]])
-    m = len(e)
-    twin = np.concatenate([np.arange(m, 2 * m), np.arange(m)])
-    d = xy[dst] - xy[src]
-    ang = np.arctan2(d[:, 1], d[:, 0])
-    order = np.lexsort((ang, src))
-    rank = np.empty(2 * m, np.int64)
-    rank[order] = np.arange(2 * m)
-    start = np.searchsorted(src[order], np.arange(n))
-    count = np.bincount(src, minlength=n)
-    # next(u->v): the outgoing half-edge of v just before v->u in counter-clockwise order
-    t = twin
-    v = dst
-    pos = rank[t] - start[v]
-    nxt = order[start[v] + (pos - 1) % count[v]]
-    seen = np.zeros(2 * m, bool)
+    pts = xy.tolist()
+    out: list[list[tuple[float, int]]] = [[] for _ in range(n)]
+    for a, b in e.tolist():
+        (xa, ya), (xb, yb) = pts[a], pts[b]
+        out[a].append((math.atan2(yb - ya, xb - xa), b))
+        out[b].append((math.atan2(ya - yb, xa - xb), a))
+    ring: list[list[int]] = []
+    pos: dict[tuple[int, int], int] = {}
+    for v in range(n):
+        out[v].sort()
+        ring.append([w for _, w in out[v]])
+        for k, w in enumerate(ring[v]):
+            pos[(v, w)] = k
+    seen: set[tuple[int, int]] = set()
     loops = []
-    for h0 in range(2 * m):
-        if seen[h0]:
-            continue
-        lp = []
-        h = h0
-        while not seen[h]:
-            seen[h] = True
-            lp.append(int(src[h]))
-            h = int(nxt[h])
-        loops.append(lp)
+    for u0 in range(n):
+        for v0 in ring[u0]:
+            if (u0, v0) in seen:
+                continue
+            lp = []
+            u, v = u0, v0
+            while (u, v) not in seen:
+                seen.add((u, v))
+                lp.append(u)
+                # next(u->v): the outgoing half-edge of v just before v->u in counter-clockwise order
+                r = ring[v]
+                w = r[(pos[(v, u)] - 1) % len(r)]
+                u, v = v, w
+            loops.append(lp)
     parent = list(range(n))
 
     def find(x: int) -> int:
@@ -388,8 +394,8 @@ def _loops(xy: F64, e: I64) -> tuple[list[list[int]], I64]:
             x = parent[x]
         return x
 
-    for a, b in e:
-        ra, rb = find(int(a)), find(int(b))
+    for a, b in e.tolist():
+        ra, rb = find(a), find(b)
         if ra != rb:
             parent[ra] = rb
     comp = np.array([find(i) for i in range(n)], np.int64)

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from worker.repair.match.epsilon import estimate_epsilon
-from worker.repair.match.match import discretize_loops, match_border_portions
+from worker.repair.match.footprints import discretize_loops
+from worker.repair.match.match import match_border_portions
 from worker.repair.topology.borders import find_border_loops
 from worker.repair.topology.orient import orient_faces
 
@@ -335,7 +336,7 @@ def test_match_tiny_or_no_border_returns_nothing():
 
 def test_inface_directions_from_loop_edges_equal_the_searched_ones():
     from tests.meshes import cracked_cube
-    from worker.repair.match.match import inface_directions
+    from worker.repair.match.footprints import inface_directions
 
     v, f = cracked_cube(flip=(2,))
     oriented = orient_faces(f)

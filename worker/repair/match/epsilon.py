@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from worker.repair.match.match import discretize_loops, inface_directions, side_ok
+from worker.repair.match.footprints import discretize_loops, inface_directions, side_ok
 from worker.repair.report import EpsilonEstimate
 from worker.repair.tolerances import (
     EPSILON_BIN_DECADES,

@@ -1,7 +1,8 @@
-"""``printprep serve | api | worker``: the service commands.
+"""``printprep serve | api | worker | check``: the service commands.
 
 ``serve`` runs the API in this process and a worker as a child process (restarted if it
-dies), the command behind ``make run``; ``api`` and ``worker`` run each alone, for scale-out.
+dies), the command behind ``make run``; ``api`` and ``worker`` run each alone, for scale-out;
+``check`` probes the job store, the queue and the data dir (the worker image's healthcheck).
 Options override the matching ``PRINTPREP_*`` environment variables.
 """
 

@@ -287,3 +287,25 @@ def test_callback_failure_is_recorded_never_fatal(executor_for):
     rec = wait_until(lambda: (r := services.store.get(job_id)) and r.callback_status == "failed" and r, 20,
                      "callback failure")
     assert rec.status == "succeeded" and rec.callback_attempts == 2 and "ConnectError" in rec.callback_error
+
+
+def test_consumer_stop_hands_jobs_back_and_honours_graceful(monkeypatch):
+    import signal
+
+    from huey import MemoryHuey
+    from huey.consumer import Consumer
+
+    from worker.main import _Consumer
+
+    calls: list[object] = []
+
+    class Executor:
+        def shutdown(self) -> None:
+            calls.append("shutdown")
+
+    monkeypatch.setattr(Consumer, "stop", lambda self, graceful=False: calls.append(graceful))
+    consumer = _Consumer(MemoryHuey(), Executor(), workers=1, worker_type="thread")
+    consumer.stop(graceful=False)
+    consumer.stop(graceful=True)
+    assert calls == ["shutdown", False, "shutdown", True]
+    assert consumer._signal_actions[signal.SIGTERM] == (False, True)  # docker stop waits for the hand-back

@@ -119,7 +119,8 @@ def test_repair_is_invariant_under_rigid_motion():
 
 @pytest.mark.parametrize("seed", range(5))
 def test_bad_added_faces_counted_locally_equal_the_whole_mesh_count(seed):
-    from worker.repair.pipeline import _bad_added_faces, _bad_edge_faces
+    from worker.repair.holes.conflicts import bad_added_faces as _bad_added_faces
+    from worker.repair.holes.conflicts import bad_edge_faces as _bad_edge_faces
 
     rng = np.random.default_rng(seed)
     _, f = meshes.uv_sphere(n_around=12, n_rings=8)
@@ -161,9 +162,9 @@ def test_repair_stray_flat_pieces_never_read_as_inside_out():
 
 
 def test_sliver_shell_a_few_float32_steps_thick_is_not_left_inside_out():
+    from worker.repair.finish.flat_shells import orient_flat_shells as _flat_shells_facing_out
     from worker.repair.finish.shells import face_shells, shell_volumes
     from worker.repair.finish.verify import to_float32_welded
-    from worker.repair.pipeline import _flat_shells_facing_out
 
     v, f = meshes.uv_sphere()
     # a tetrahedron 1.5e-4 mm high at 80 mm (16 float32 steps), wound inside out: compact

@@ -272,3 +272,13 @@ def hole_report(hole_id: int, verts: np.ndarray, fill: Fill, area: float) -> Hol
         bbox_max=tuple(float(x) for x in pts.max(axis=0)),
         note=fill.note,
     )
+
+
+def detected_hole_report(hole_id: int, vertices: np.ndarray, loop: np.ndarray) -> HoleReport:
+    """The report of a hole found but not filled (analysis only)."""
+    p = vertices[loop]
+    return HoleReport(
+        id=hole_id, vertices=len(loop), perimeter=float(loop_perimeters(p)), fill_area=0.0, triangles_added=0,
+        centroid=tuple(p.mean(axis=0)), bbox_min=tuple(p.min(axis=0)), bbox_max=tuple(p.max(axis=0)),
+        note="detected only (analyze)",
+    )

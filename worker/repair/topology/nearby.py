@@ -23,6 +23,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import directed_edge_keys, edge_keys
+from worker.repair.report import ParameterValue
 from worker.repair.tolerances import RADIUS_DIAGONAL_FRACTION, RADIUS_MAX_STEPS
 from worker.repair.topology.adjacency import sorted_contains
 
@@ -42,6 +43,15 @@ class NearbyMerge:
 
 def default_radius(diagonal: float, discretization: float) -> float:
     return min(RADIUS_DIAGONAL_FRACTION * diagonal, RADIUS_MAX_STEPS * discretization)
+
+
+def resolve_radius(given: float | None, vertices: np.ndarray, discretization: float) -> ParameterValue:
+    """The merge radius: the caller's, or ``default_radius`` of the bounding-box diagonal."""
+    if given is not None:
+        return ParameterValue(value=given, source="user", note=None)
+    diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+    return ParameterValue(value=default_radius(diagonal, discretization), source="default",
+                          note="1e-4 × bounding-box diagonal, at most s/4")
 
 
 def merge_nearby_border_vertices(

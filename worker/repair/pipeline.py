@@ -137,14 +137,14 @@ def _detect(
         topo = analyze_topology(clean.vertices, clean.faces)
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
-            radius = resolve_radius(params.nearby_radius, topo.split.vertices, lengths.discretization)
-            report.parameters["nearby_radius"] = radius
-            nearby = merge_nearby_border_vertices(
-                topo.split.vertices, topo.oriented.faces, tuple(topo.borders.loops), float(radius.value))
+            radius, report.parameters["nearby_radius"] = resolve_radius(
+                params.nearby_radius, topo.split.vertices, lengths.discretization)
+            nearby = merge_nearby_border_vertices(topo.split.vertices, topo.oriented.faces, tuple(topo.borders.loops),
+                                                  radius)
             if nearby.merged:
                 report.removed.append(RemovedItem(
                     kind="nearby_vertices_merged", count=nearby.merged,
-                    reason=f"border vertices within {radius.value:.3g} of another (at most {nearby.max_distance:.3g} "
+                    reason=f"border vertices within {radius:.3g} of another (at most {nearby.max_distance:.3g} "
                            "away) merged into it where that joins the two sides of a slit into one edge: copies of "
                            "one vertex",
                 ))

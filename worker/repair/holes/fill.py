@@ -211,11 +211,8 @@ def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill:
         return Fill(loop, np.empty((0, 3), np.int64), np.empty((0, 3)), "degenerate", "; ".join(notes))
     if len(np.unique(loop)) < len(loop):
         cycles = simple_cycles(loop)
-        faces = []
-        for cyc in cycles:
-            if len(cyc) >= 3:
-                faces.append(triangulate_loop(ctx, cyc)[0])
-        faces_arr = np.concatenate(faces) if faces else np.empty((0, 3), np.int64)
+        cycle_faces = [triangulate_loop(ctx, cyc)[0] for cyc in cycles if len(cyc) >= 3]
+        faces_arr = np.concatenate(cycle_faces) if cycle_faces else np.empty((0, 3), np.int64)
         notes.append(
             f"loop passes a vertex twice: cut into {len(cycles)} simple cycles "
             f"({sum(len(c) >= 3 for c in cycles)} triangulated)"

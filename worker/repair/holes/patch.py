@@ -56,8 +56,8 @@ def patch_developed(
         if patch is None:
             return None
         faces, points, note = patch
-        faces = put_back_repeats(faces, polygon, repeat)
-        return None if faces is None else (faces, points, note)
+        with_repeats = put_back_repeats(faces, polygon, repeat)
+        return None if with_repeats is None else (with_repeats, points, note)
     pts = ctx.vertices[polygon]
     outside = chords_leaving(uv, polygon)
     if outside is None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -29,13 +30,17 @@ from scipy.sparse.csgraph import connected_components
 from worker.repair.report import SelectionReport
 
 
-class _Candidate:
+class _Candidate(Protocol):
     """What selection needs of a match (``match.Match`` satisfies it)."""
 
-    loop_a: int
-    loop_b: int
-    inverted: bool
-    score: float
+    @property
+    def loop_a(self) -> int: ...
+    @property
+    def loop_b(self) -> int: ...
+    @property
+    def inverted(self) -> bool: ...
+    @property
+    def score(self) -> float: ...
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -29,13 +30,17 @@ from worker.repair.geometry import directed_edge_keys
 from worker.repair.topology.adjacency import sorted_contains
 
 
-class _Stitchable:
+class _Stitchable(Protocol):
     """What stitching needs of a match (``match.Match`` satisfies it)."""
 
-    id: int
-    chain_a: np.ndarray
-    chain_b: np.ndarray
-    cyclic: bool
+    @property
+    def id(self) -> int: ...
+    @property
+    def chain_a(self) -> np.ndarray: ...
+    @property
+    def chain_b(self) -> np.ndarray: ...
+    @property
+    def cyclic(self) -> bool: ...
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality

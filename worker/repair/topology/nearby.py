@@ -45,13 +45,14 @@ def default_radius(diagonal: float, discretization: float) -> float:
     return min(RADIUS_DIAGONAL_FRACTION * diagonal, RADIUS_MAX_STEPS * discretization)
 
 
-def resolve_radius(given: float | None, vertices: np.ndarray, discretization: float) -> ParameterValue:
-    """The merge radius: the caller's, or ``default_radius`` of the bounding-box diagonal."""
+def resolve_radius(given: float | None, vertices: np.ndarray, discretization: float) -> tuple[float, ParameterValue]:
+    """The merge radius: the caller's, or ``default_radius`` of the bounding-box diagonal; and
+    how it was chosen, for the report."""
     if given is not None:
-        return ParameterValue(value=given, source="user", note=None)
+        return given, ParameterValue(value=given, source="user", note=None)
     diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
-    return ParameterValue(value=default_radius(diagonal, discretization), source="default",
-                          note="1e-4 × bounding-box diagonal, at most s/4")
+    radius = default_radius(diagonal, discretization)
+    return radius, ParameterValue(value=radius, source="default", note="1e-4 × bounding-box diagonal, at most s/4")
 
 
 def merge_nearby_border_vertices(

@@ -14,7 +14,7 @@ COMPILE = $(UV) pip compile --quiet --generate-hashes --python-version 3.11 \
 # The lowest manifold3d pyproject.toml admits, for `make test-lowest`.
 MANIFOLD3D_LOWEST = $(shell sed -n 's/.*"manifold3d>=\([0-9.]*\).*/\1/p' pyproject.toml)
 
-.PHONY: run test test-slow test-latest test-lowest lint typecheck bench clean openapi lock
+.PHONY: run test test-slow test-latest test-lowest lint typecheck bench clean openapi lock ui
 
 $(STAMP): $(LOCK) pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -63,6 +63,11 @@ $(UV):
 	$(PYTHON) -m venv $(TOOLS)
 	$(TOOLS)/bin/pip install --quiet 'uv==$(UV_VERSION)'
 
+# The dashboard (/ui): three.js and vite from the npm registry at ui/package-lock.json's versions,
+# built into ui/dist, which the API serves. Needs Node.js >= 20.19 and npm; the service runs without it.
+ui:
+	cd ui && npm ci --no-audit --no-fund && npm run build
+
 openapi: $(STAMP)
 	$(BIN)/python -m app.main > openapi.yaml
 
@@ -71,4 +76,4 @@ bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
 
 clean:
-	rm -rf $(VENV) .venv-latest .venv-lowest $(TOOLS) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) .venv-latest .venv-lowest $(TOOLS) .pytest_cache .mypy_cache .ruff_cache ui/dist ui/node_modules

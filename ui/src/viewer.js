@@ -1,0 +1,205 @@
+// The 3D viewer: the input as uploaded and the result as the overlay GLB (one primitive per
+// face kind: original, stitch, hole, flipped, intersection), side by side or one at a time,
+// orbit / pan / zoom, each kind shown or hidden, and an x-ray mode that makes the original
+// surface translucent so that additions behind it show. Z is up, as on a print bed.
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { ThreeMFLoader } from 'three/addons/loaders/3MFLoader.js';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { OBJLoader } from 'three/addons/loaders/OBJLoader.js';
+import { PLYLoader } from 'three/addons/loaders/PLYLoader.js';
+import { STLLoader } from 'three/addons/loaders/STLLoader.js';
+
+const INPUT_COLOUR = 0x9aa3ad;
+const ORIGINAL = 'original';
+
+export function webglAvailable() {
+  try {
+    const canvas = document.createElement('canvas');
+    return !!(canvas.getContext('webgl2') || canvas.getContext('webgl'));
+  } catch {
+    return false;
+  }
+}
+
+export class Viewer {
+  constructor(container) {
+    this.container = container;
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, alpha: true });
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    this.renderer.domElement.id = 'viewer-canvas';
+    container.append(this.renderer.domElement);
+
+    this.scene = new THREE.Scene();
+    this.camera = new THREE.PerspectiveCamera(35, 1, 0.01, 1000);
+    this.camera.up.set(0, 0, 1);
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x3a3f44, 1.6));
+    const key = new THREE.DirectionalLight(0xffffff, 2.2);
+    key.position.set(-1, 1.5, 2); // above-left of the camera, which carries it
+    this.camera.add(key);
+    this.scene.add(this.camera);
+
+    this.input = new THREE.Group();
+    this.result = new THREE.Group();
+    this.input.name = 'input';
+    this.result.name = 'result';
+    this.scene.add(this.input, this.result);
+    this.kindMeshes = new Map(); // kind -> [mesh]
+    this.mode = 'both';
+    this.xray = false;
+
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.addEventListener('change', () => this.render());
+    this.resize = new ResizeObserver(() => this.fit());
+    this.resize.observe(container);
+    this.fit();
+  }
+
+  /** The uploaded mesh: an ArrayBuffer in `format` (stl, 3mf, obj, ply). */
+  setInput(buffer, format) {
+    const material = new THREE.MeshStandardMaterial({ color: INPUT_COLOUR, flatShading: true, side: THREE.DoubleSide, roughness: 0.85 });
+    const geometries = [];
+    if (format === 'stl') geometries.push(new STLLoader().parse(buffer));
+    else if (format === 'ply') geometries.push(new PLYLoader().parse(buffer));
+    else {
+      const group = format === '3mf' ? new ThreeMFLoader().parse(buffer) : new OBJLoader().parse(new TextDecoder().decode(buffer));
+      group.updateMatrixWorld(true);
+      group.traverse((o) => o.isMesh && geometries.push(o.geometry.clone().applyMatrix4(o.matrixWorld)));
+    }
+    this.input.clear();
+    for (const g of geometries) {
+      const flat = g.index ? g.toNonIndexed() : g;
+      flat.deleteAttribute('normal');
+      flat.computeVertexNormals();
+      this.input.add(new THREE.Mesh(flat, material));
+    }
+    this.layout();
+  }
+
+  /** The overlay GLB: its node names are the face kinds, its materials their colours. */
+  async setResult(buffer) {
+    const gltf = await new GLTFLoader().parseAsync(buffer, '');
+    this.result.clear();
+    this.kindMeshes.clear();
+    gltf.scene.updateMatrixWorld(true);
+    const meshes = [];
+    gltf.scene.traverse((o) => o.isMesh && meshes.push(o));
+    for (const mesh of meshes) {
+      const kind = mesh.name || mesh.parent?.name || ORIGINAL;
+      const colour = mesh.material?.color?.clone() ?? new THREE.Color(0xb2b2b2);
+      const added = kind !== ORIGINAL;
+      mesh.material = new THREE.MeshStandardMaterial({
+        color: colour,
+        flatShading: true,
+        roughness: 0.8,
+        side: added ? THREE.DoubleSide : THREE.FrontSide,
+        emissive: added ? colour.clone().multiplyScalar(0.35) : new THREE.Color(0),
+        polygonOffset: added, // drawn over a coincident original face, never under it
+        polygonOffsetFactor: -1,
+        polygonOffsetUnits: -1,
+      });
+      mesh.renderOrder = added ? 1 : 0;
+      mesh.userData.kind = kind;
+      mesh.applyMatrix4(mesh.parent.matrixWorld);
+      this.result.add(mesh);
+      if (!this.kindMeshes.has(kind)) this.kindMeshes.set(kind, []);
+      this.kindMeshes.get(kind).push(mesh);
+    }
+    this.setXray(this.xray);
+    this.layout();
+  }
+
+  /** [{ kind, colour (#rrggbb), faces }] of the result, original first. */
+  kinds() {
+    return [...this.kindMeshes.entries()].map(([kind, meshes]) => ({
+      kind,
+      colour: `#${meshes[0].material.color.getHexString()}`,
+      faces: meshes.reduce((n, m) => n + (m.geometry.index ? m.geometry.index.count : m.geometry.attributes.position.count) / 3, 0),
+    }));
+  }
+
+  setKindVisible(kind, visible) {
+    for (const mesh of this.kindMeshes.get(kind) || []) mesh.visible = visible;
+    this.render();
+  }
+
+  setXray(on) {
+    this.xray = on;
+    for (const mesh of this.kindMeshes.get(ORIGINAL) || []) {
+      Object.assign(mesh.material, { transparent: on, opacity: on ? 0.22 : 1, depthWrite: !on });
+      mesh.material.needsUpdate = true;
+    }
+    for (const [kind, meshes] of this.kindMeshes) {
+      if (kind === ORIGINAL) continue;
+      for (const m of meshes) {
+        m.material.depthTest = !on; // seen through everything in x-ray
+        m.material.needsUpdate = true;
+      }
+    }
+    this.render();
+  }
+
+  /** 'both' (input left, result right), 'input' or 'result'. */
+  setMode(mode) {
+    this.mode = mode;
+    this.layout();
+  }
+
+  layout() {
+    const both = this.mode === 'both' && this.input.children.length && this.result.children.length;
+    this.input.visible = this.mode !== 'result';
+    this.result.visible = this.mode !== 'input';
+    this.input.position.set(0, 0, 0);
+    this.result.position.set(0, 0, 0);
+    if (both) {
+      const box = new THREE.Box3().setFromObject(this.result);
+      const gap = (box.max.x - box.min.x) * 1.2 || 1;
+      this.input.position.x = -gap / 2;
+      this.result.position.x = gap / 2;
+    }
+    this.frame();
+  }
+
+  /** Point the camera at what is shown, from the front-right and above (the preview's view). */
+  frame() {
+    const box = new THREE.Box3();
+    for (const g of [this.input, this.result]) if (g.visible && g.children.length) box.expandByObject(g);
+    if (box.isEmpty()) return this.render();
+    const centre = box.getCenter(new THREE.Vector3());
+    const radius = box.getSize(new THREE.Vector3()).length() / 2 || 1;
+    const dir = new THREE.Vector3(Math.sin(0.61), -Math.cos(0.61), 0.47).normalize();
+    const distance = radius / Math.sin(THREE.MathUtils.degToRad(this.camera.fov / 2)) * 1.05;
+    this.camera.near = distance / 100;
+    this.camera.far = distance * 100;
+    this.camera.position.copy(centre).addScaledVector(dir, distance);
+    this.camera.updateProjectionMatrix();
+    this.controls.target.copy(centre);
+    this.controls.update();
+    this.render();
+  }
+
+  fit() {
+    const { clientWidth: w, clientHeight: h } = this.container;
+    if (!w || !h) return;
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.render();
+  }
+
+  render() {
+    this.renderer.render(this.scene, this.camera);
+    this.container.dataset.rendered = String((Number(this.container.dataset.rendered) || 0) + 1);
+  }
+
+  dispose() {
+    this.resize.disconnect();
+    this.controls.dispose();
+    this.scene.traverse((o) => {
+      o.geometry?.dispose();
+      o.material?.dispose?.();
+    });
+    this.renderer.dispose();
+    this.renderer.domElement.remove();
+  }
+}

@@ -11,7 +11,8 @@ from worker.repair.geometry import (
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.loops import cut_spikes, fit_tolerance, pinched
 from worker.repair.holes.patch import patch_developed
-from worker.repair.holes.surface_fit import SurfaceFit, axial_cut, fit_surface
+from worker.repair.holes.surface_fit import axial_cut, fit_surface
+from worker.repair.holes.surfaces import SurfaceFit
 from worker.repair.tolerances import (
     MAX_FACET_ANGLE,
 )

@@ -10,7 +10,7 @@ from worker.repair.holes.context import FillContext
 from worker.repair.holes.fairing import fair_vertices, refine_patch
 from worker.repair.holes.loops import positions
 from worker.repair.holes.polygon2d import chords_leaving, same_side
-from worker.repair.holes.surface_fit import SurfaceFit
+from worker.repair.holes.surfaces import SurfaceFit
 from worker.repair.holes.triangulate import min_weight_batch
 from worker.repair.tolerances import (
     OUTSIDE_CHORD,

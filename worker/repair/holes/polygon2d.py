@@ -10,7 +10,7 @@ from worker.repair.geometry import (
     corner_normals,
     orient2d,
 )
-from worker.repair.holes.surface_fit import SurfaceFit
+from worker.repair.holes.surfaces import SurfaceFit
 
 
 def chords_leaving(uv: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray | None:

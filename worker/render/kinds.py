@@ -1,13 +1,16 @@
-"""What made each face of a result: the overlay's vocabulary, shared by the preview PNG, the
-overlay GLB (one primitive and material per kind, named by it) and the dashboard."""
+"""The face kinds (``worker.repair.report.FACE_KINDS``: what made each face of a result) as the
+pictures use them: their codes and colours, shared by the preview PNG and the overlay GLB (one
+primitive and material per kind, named by it), whose names and colours the dashboard reads."""
 
 from __future__ import annotations
 
 from typing import Final
 
-# Index = the code in a (m,) int8 face-kind array; 0 is a face of the input, kept as it was.
-FACE_KINDS: Final = ("original", "stitch", "hole", "flipped", "intersection")
-ORIGINAL, STITCH, HOLE, FLIPPED, INTERSECTION = range(len(FACE_KINDS))
+from worker.repair.report import FACE_KINDS
+
+# The codes of a (m,) int8 face-kind array (``RepairOutcome.face_kind``): indices into FACE_KINDS.
+ORIGINAL, STITCH, HOLE, FLIPPED, INTERSECTION = (FACE_KINDS.index(k) for k in (
+    "original", "stitch", "hole", "flipped", "intersection"))
 
 # sRGB 0-255. The input surface is a neutral grey so that any saturated pixel is overlay;
 # the kinds are far apart in hue (magenta, orange, blue, green) and readable on white and black.

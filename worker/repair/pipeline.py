@@ -37,6 +37,7 @@ from worker.repair.match.select import select_consistent_matches
 from worker.repair.match.stitch import stitch_matches
 from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.report import (
+    FACE_KINDS,
     EpsilonEstimate,
     InputReport,
     ParameterValue,
@@ -50,14 +51,26 @@ from worker.repair.topology.borders import find_border_loops
 from worker.repair.topology.cleanup import clean_soup, drop_unreferenced
 from worker.repair.topology.nearby import merge_nearby_border_vertices, resolve_radius
 
+_ORIGINAL, _STITCH, _HOLE, _FLIPPED = (FACE_KINDS.index(k) for k in ("original", "stitch", "hole", "flipped"))
+
 
 @dataclass(frozen=True)
 class RepairOutcome:
-    """vertices : (n, 3) float64 and faces : (m, 3) int64 of the repaired mesh, and its report."""
+    """vertices : (n, 3) float64 and faces : (m, 3) int64 of the repaired mesh, its report, and
+    face_kind : (m,) int8, what made each face (an index into ``report.FACE_KINDS``)."""
 
     vertices: np.ndarray
     faces: np.ndarray
     report: RepairReport
+    face_kind: np.ndarray
+
+
+@dataclass(frozen=True)
+class FileRepair:
+    """A repaired file: the input as read (the raw soup) and the outcome."""
+
+    input: ReadResult
+    outcome: RepairOutcome
 
 
 def repair_file(
@@ -73,17 +86,31 @@ def repair_file(
     Raises ``errors.InvalidMeshError`` (and subclasses) for input that cannot be read at all.
     Output is written even when verification fails (the report says so); never for a refusal.
     """
+    return repair_path(input_path, outputs, params=params, progress=progress).outcome.report
+
+
+def repair_path(
+    input_path: str | Path,
+    outputs: Mapping[MeshFormat, str | Path],
+    *,
+    params: RepairParams | None = None,
+    progress: Progress | None = None,
+) -> FileRepair:
+    """``repair_file``, returning the input as read and the whole outcome (arrays, face kinds) too."""
+    done: list[FileRepair] = []
+
     def run(read: ReadResult, stages: StageTimer) -> RepairReport:
         outcome = _repair(read.vertices, read.faces, read.report, params or RepairParams(), stages)
         if outcome.report.status != "refused":
             with stages.stage("write"):
                 for fmt, path in outputs.items():
                     write_mesh(Path(path), outcome.vertices, outcome.faces, fmt)
+        done.append(FileRepair(read, outcome))
         return outcome.report
 
     report = run_on_file(input_path, progress, run)
     report.table1.total_time = report.timings["total"]
-    return report
+    return done[0]
 
 
 def analyze_file(
@@ -121,6 +148,7 @@ class _Detection:
     candidates: tuple[Match, ...]
     accepted: np.ndarray  # (k,) bool per candidate
     flip_component: np.ndarray  # (c,) bool
+    flipped: np.ndarray  # (m,) bool faces reversed for consistency
     report: RepairReport
     adjacency: EdgeAdjacency  # edge_face_adjacency(faces)
 
@@ -135,6 +163,7 @@ def _detect(
         report.removed.extend(clean.removed)
     with stages.stage("topology"):
         topo = analyze_topology(clean.vertices, clean.faces)
+        flipped = topo.oriented.flipped
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
             radius, report.parameters["nearby_radius"] = resolve_radius(
@@ -150,6 +179,7 @@ def _detect(
                 ))
                 # a merge makes no face degenerate or duplicate: no second cleanup
                 topo = analyze_topology(*drop_unreferenced(topo.split.vertices, nearby.faces))
+                flipped = flipped ^ topo.oriented.flipped  # the merge keeps the faces and their order
                 lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
     oriented, borders = topo.oriented, topo.borders
     v, f = topo.split.vertices, oriented.faces
@@ -180,7 +210,7 @@ def _detect(
             flip = np.asarray(selection.flip_component, dtype=bool)
             report.selection = selection.report
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
-    return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, report, topo.adjacency)
+    return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency)
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
@@ -222,6 +252,7 @@ def _repair(
     report.selection.faces_flipped = int(np.count_nonzero(flip_faces))
 
     n_input_faces = len(f)
+    reversed_ = det.flipped ^ flip_faces  # faces that now run against the input's winding
     on_surface = np.zeros(0, dtype=bool)  # added faces on a surface fitted through their loop
     with stages.stage("stitching"):
         if accepted:
@@ -235,8 +266,10 @@ def _repair(
     if params.remove_intersections:
         report.intersections.note = "requested, but intersection removal is not implemented yet; skipped"
 
+    n_stitched = len(f)
     with stages.stage("holes"):
         f, dropped = drop_conflicting_faces(f, n_input_faces) if len(f) > n_input_faces else (f, 0)
+        n_stitched = len(f)  # what was dropped were stitch triangles
         if dropped:
             report.removed.append(RemovedItem(
                 kind="stitch_triangles", count=dropped,
@@ -255,6 +288,12 @@ def _repair(
     with stages.stage("shells"):
         shells = orient_shells_outward(v, f)
         f = shells.faces
+        # faces keep their order through every stage after stitching: input, stitches, hole fills
+        face_kind = np.full(len(f), _HOLE, dtype=np.int8)
+        face_kind[:n_stitched] = _STITCH
+        reversed_ = np.concatenate([reversed_, np.zeros(len(f) - n_input_faces, bool)])
+        reversed_ ^= np.isin(shells.shell, shells.reversed_shells)
+        face_kind[:n_input_faces] = np.where(reversed_[:n_input_faces], _FLIPPED, _ORIGINAL)
         refusal = refuse_shells_without_volume(f, shells, n_input_faces=n_input_faces, on_surface=on_surface)
         if refusal.warning:
             report.warnings.append(refusal.warning)
@@ -275,7 +314,7 @@ def _repair(
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
         report.verification = verify_welded(v, f, det.adjacency if unchanged else None)
     report.status, report.reason = _status(report, refusal.reason, det)
-    return RepairOutcome(v, f, report)
+    return RepairOutcome(v, f, report, face_kind)
 
 
 def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple:
@@ -289,4 +328,5 @@ def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple
     return "unverified", "; ".join(v.reasons) or f"manifold3d: {v.manifold3d_status}"
 
 
-__all__ = ["RepairOutcome", "analyze_arrays", "analyze_file", "repair_arrays", "repair_file"]
+__all__ = ["FileRepair", "RepairOutcome", "analyze_arrays", "analyze_file", "repair_arrays", "repair_file",
+           "repair_path"]

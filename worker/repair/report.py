@@ -6,11 +6,17 @@ Stages each fill one fragment; ``pipeline.repair_arrays`` assembles them.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Final, Literal, get_args
 
 from pydantic import BaseModel, Field
 
 Vec3 = tuple[float, float, float]
+
+FaceKind = Literal["original", "stitch", "hole", "flipped", "intersection"]
+"""What made a face of the result: kept from the input as it was, added by stitching a match, added
+by filling a hole, an input face reversed (consistency, a flipped component or shell), or cut along
+an intersection. ``RepairOutcome.face_kind`` holds one code per face: the index in ``FACE_KINDS``."""
+FACE_KINDS: Final[tuple[FaceKind, ...]] = get_args(FaceKind)
 
 
 class InputReport(BaseModel):

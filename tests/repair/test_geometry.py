@@ -14,6 +14,7 @@ from worker.repair.geometry import (
     directed_edge_keys,
     edge_key_ends,
     edge_keys,
+    loop_edge_lengths,
     loop_perimeters,
     orient2d,
     ranges,
@@ -52,6 +53,7 @@ def test_cross_helpers_equal_np_cross():
 
 def test_loop_perimeters_and_orient2d():
     square = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    assert loop_edge_lengths(square).tolist() == [1.0, 1.0, 1.0, 1.0]
     assert loop_perimeters(square) == pytest.approx(4.0)
     assert loop_perimeters(np.stack([square, 2 * square])) == pytest.approx([4.0, 8.0])
     assert orient2d(square[0, :2], square[1, :2], square[2, :2]) == pytest.approx(1.0)

@@ -93,9 +93,14 @@ def cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     )
 
 
+def loop_edge_lengths(points: np.ndarray) -> np.ndarray:
+    """Edge lengths of closed polylines: points (..., k, d) → (..., k), edge i from point i to i + 1 (mod k)."""
+    return np.asarray(np.linalg.norm(np.roll(points, -1, axis=-2) - points, axis=-1))
+
+
 def loop_perimeters(points: np.ndarray) -> np.ndarray:
     """Length of closed polylines: points (..., k, 3) float64 → (...,) float64 (edge k−1 → 0 included)."""
-    return np.asarray(np.linalg.norm(np.roll(points, -1, axis=-2) - points, axis=-1).sum(axis=-1))
+    return np.asarray(loop_edge_lengths(points).sum(axis=-1))
 
 
 def orient2d(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:

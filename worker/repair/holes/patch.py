@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from worker.repair.geometry import loop_edge_lengths
 from worker.repair.holes.context import FillContext
 from worker.repair.holes.fairing import fair_vertices, refine_patch
 from worker.repair.holes.loops import positions
@@ -77,7 +78,7 @@ def patch_developed(
     if clashes and not allow_clashes:
         return None
 
-    seg = np.linalg.norm(np.roll(uv, -1, axis=0) - uv, axis=1)
+    seg = loop_edge_lengths(uv)
     sigma = 0.5 * (seg + np.roll(seg, 1))
     # no patch edge longer than one with the loop's largest chordal error (sag = L² / 8R)
     sag = float(developed.distance(0.5 * (pts + np.roll(pts, -1, axis=0))).max())
@@ -131,7 +132,7 @@ def refine_and_fair(
     nb = len(loop)
     local_faces = positions(loop, faces)
     pts = ctx.vertices[loop]
-    seg = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)
+    seg = loop_edge_lengths(pts)
     sigma = 0.5 * (seg + np.roll(seg, 1))  # mean of the two loop edges at each vertex
     existing = ctx.mesh.edges_among(loop)
     budget = int(ctx.budget_per_vertex * nb)

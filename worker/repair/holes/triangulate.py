@@ -9,6 +9,7 @@ import numpy as np
 from worker.repair.geometry import (
     directed_edge_keys,
     edge_keys,
+    loop_edge_lengths,
 )
 from worker.repair.holes.context import FillContext
 from worker.repair.tolerances import (
@@ -192,7 +193,7 @@ def split_loop(pts: np.ndarray, existing: np.ndarray, max_dp: int) -> list[np.nd
             done.append(piece)
             continue
         q = pts[piece]
-        seg = np.linalg.norm(np.roll(q, -1, axis=0) - q, axis=1)
+        seg = loop_edge_lengths(q)
         cum = np.concatenate([[0.0], np.cumsum(seg)])
         total = cum[-1]
         starts = np.arange(p)

@@ -15,7 +15,10 @@ paths:
       tags:
       - jobs
       summary: Submit a mesh for repair (or analysis)
-      operationId: submit_job_v1_jobs_post
+      operationId: submit_job
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
       parameters:
       - name: mode
         in: query
@@ -55,6 +58,8 @@ paths:
             exclusiveMinimum: 0
           - type: 'null'
           description: 'Voting threshold ε, mm (default: estimated)'
+          examples:
+          - 0.3
           title: Epsilon
         description: 'Voting threshold ε, mm (default: estimated)'
       - name: discretization
@@ -105,6 +110,21 @@ paths:
             minimum: 0
           - type: 'null'
           title: Min Score
+      - name: filename
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            maxLength: 1024
+          - type: 'null'
+          description: 'A raw-body upload''s name (or send Content-Disposition: attachment; filename=…);
+            the result''s download name follows it. Informational: it never reaches the filesystem'
+          examples:
+          - bracket.stl
+          title: Filename
+        description: 'A raw-body upload''s name (or send Content-Disposition: attachment; filename=…);
+          the result''s download name follows it. Informational: it never reaches the filesystem'
       - name: callback_url
         in: query
         required: false
@@ -112,9 +132,11 @@ paths:
           anyOf:
           - type: string
           - type: 'null'
-          description: POSTed the job when it finishes
+          description: POSTed the job when it finishes (see `callbacks`)
+          examples:
+          - https://farm.example/printprep/done
           title: Callback Url
-        description: POSTed the job when it finishes
+        description: POSTed the job when it finishes (see `callbacks`)
       - name: Idempotency-Key
         in: header
         required: false
@@ -123,7 +145,87 @@ paths:
           - type: string
             maxLength: 255
           - type: 'null'
+          description: A retry with the same key and upload returns the same job
+          examples:
+          - batch-7/bracket.stl
           title: Idempotency-Key
+        description: A retry with the same key and upload returns the same job
+      callbacks:
+        job_finished:
+          '{$request.query.callback_url}':
+            post:
+              summary: The finished job, POSTed to callback_url
+              description: Sent once the job is succeeded, failed or canceled; the body is the job as
+                `GET /v1/jobs/{id}` returns it. Any 2xx acknowledges it; otherwise it is retried with
+                exponential backoff, and the outcome is recorded under the job's `callback`.
+              operationId: job_finished
+              requestBody:
+                required: true
+                content:
+                  application/json:
+                    schema:
+                      $ref: '#/components/schemas/JobView'
+                    examples:
+                      succeeded:
+                        value:
+                          id: 3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                          status: succeeded
+                          mode: repair
+                          stage: done
+                          progress: 1.0
+                          formats:
+                          - stl
+                          - 3mf
+                          options:
+                            params:
+                              fill_holes: true
+                          upload:
+                            filename: bracket.stl
+                            size: 684284
+                            sha256: 9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08
+                            content_type: model/stl
+                            format: stl
+                          attempts: 1
+                          cancel_requested: false
+                          created_at: '2026-12-17T03:00:00Z'
+                          started_at: '2026-12-17T03:00:01Z'
+                          finished_at: '2026-12-17T03:00:03Z'
+                          timings:
+                            queue_wait: 0.8
+                            run: 1.9
+                            matching: 0.6
+                            holes: 0.4
+                          summary:
+                            repair_status: repaired
+                            watertight: true
+                            manifold3d_ok: true
+                            manifold3d_status: no_error
+                            volume: 35210.5
+                            borders: 4
+                            matches: 2
+                            matches_considered: 3
+                            holes: 2
+                            flips: 0
+                            components_flipped: 0
+                            nonmanifold_edges: 0
+                          links:
+                            self: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                            result: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/result
+                            report: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/report
+                            input: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/input
+                            events: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/events
+              responses:
+                '204':
+                  description: Successful Response
+                '422':
+                  description: Invalid request (code invalid_option)
+                  content:
+                    application/json:
+                      schema:
+                        $ref: '#/components/schemas/ErrorBody'
+                      example:
+                        code: invalid_option
+                        message: 'epsilon: Input should be greater than 0'
       responses:
         '202':
           description: Successful Response
@@ -131,6 +233,32 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/JobView'
+              examples:
+                queued:
+                  value:
+                    id: 3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                    status: queued
+                    mode: repair
+                    progress: 0.0
+                    formats:
+                    - stl
+                    - 3mf
+                    options:
+                      params:
+                        fill_holes: true
+                    upload:
+                      filename: bracket.stl
+                      size: 684284
+                      content_type: model/stl
+                      format: stl
+                    attempts: 0
+                    cancel_requested: false
+                    created_at: '2026-12-17T03:00:00Z'
+                    timings: {}
+                    links:
+                      self: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                      input: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/input
+                      events: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/events
           headers:
             Location:
               schema:
@@ -141,48 +269,72 @@ paths:
         '401':
           content:
             application/json:
+              example:
+                code: unauthorized
+                message: 'a valid API key is required (Authorization: Bearer KEY or X-API-Key: KEY)'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Unauthorized
         '409':
           content:
             application/json:
+              example:
+                code: result_not_ready
+                message: the job is running; poll /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Conflict
         '413':
           content:
             application/json:
+              example:
+                code: upload_too_large
+                message: the upload is larger than the limit of 536870912 bytes
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Request Entity Too Large
         '415':
           content:
             application/json:
+              example:
+                code: unsupported_media_type
+                message: unsupported content type 'text/html'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Unsupported Media Type
         '422':
           content:
             application/json:
+              example:
+                code: invalid_stl
+                message: 'not an STL: as binary STL it would be 84 + 50·12 = 684 bytes, it is 700 bytes'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Unprocessable Entity
         '429':
           content:
             application/json:
+              example:
+                code: queue_full
+                message: 1000 jobs are waiting (limit 1000); retry later
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Too Many Requests
         '503':
           content:
             application/json:
+              example:
+                code: unavailable
+                message: the queue is unreachable (ConnectionError); retry later
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Service Unavailable
         '507':
           content:
             application/json:
+              example:
+                code: insufficient_storage
+                message: no space left for uploads; retry later
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Insufficient Storage
@@ -218,6 +370,14 @@ paths:
             schema:
               type: string
               format: binary
+          application/x-off:
+            schema:
+              type: string
+              format: binary
+          application/x-ply:
+            schema:
+              type: string
+              format: binary
           model/3mf:
             schema:
               type: string
@@ -227,6 +387,14 @@ paths:
               type: string
               format: binary
           model/stl:
+            schema:
+              type: string
+              format: binary
+          model/x-off:
+            schema:
+              type: string
+              format: binary
+          model/x-ply:
             schema:
               type: string
               format: binary
@@ -242,7 +410,10 @@ paths:
       tags:
       - jobs
       summary: List jobs, newest first
-      operationId: list_jobs_v1_jobs_get
+      operationId: list_jobs
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
       parameters:
       - name: status
         in: query
@@ -289,12 +460,18 @@ paths:
         '401':
           content:
             application/json:
+              example:
+                code: unauthorized
+                message: 'a valid API key is required (Authorization: Bearer KEY or X-API-Key: KEY)'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Unauthorized
         '422':
           content:
             application/json:
+              example:
+                code: invalid_stl
+                message: 'not an STL: as binary STL it would be 84 + 50·12 = 684 bytes, it is 700 bytes'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Unprocessable Entity
@@ -303,7 +480,10 @@ paths:
       tags:
       - jobs
       summary: A job's status, progress, summary and links
-      operationId: get_job_v1_jobs__job_id__get
+      operationId: get_job
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
       parameters:
       - name: job_id
         in: path
@@ -318,6 +498,110 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/JobView'
+              examples:
+                queued:
+                  value:
+                    id: 3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                    status: queued
+                    mode: repair
+                    progress: 0.0
+                    formats:
+                    - stl
+                    - 3mf
+                    options:
+                      params:
+                        fill_holes: true
+                    upload:
+                      filename: bracket.stl
+                      size: 684284
+                      content_type: model/stl
+                      format: stl
+                    attempts: 0
+                    cancel_requested: false
+                    created_at: '2026-12-17T03:00:00Z'
+                    timings: {}
+                    links:
+                      self: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                      input: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/input
+                      events: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/events
+                succeeded:
+                  value:
+                    id: 3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                    status: succeeded
+                    mode: repair
+                    stage: done
+                    progress: 1.0
+                    formats:
+                    - stl
+                    - 3mf
+                    options:
+                      params:
+                        fill_holes: true
+                    upload:
+                      filename: bracket.stl
+                      size: 684284
+                      sha256: 9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08
+                      content_type: model/stl
+                      format: stl
+                    attempts: 1
+                    cancel_requested: false
+                    created_at: '2026-12-17T03:00:00Z'
+                    started_at: '2026-12-17T03:00:01Z'
+                    finished_at: '2026-12-17T03:00:03Z'
+                    timings:
+                      queue_wait: 0.8
+                      run: 1.9
+                      matching: 0.6
+                      holes: 0.4
+                    summary:
+                      repair_status: repaired
+                      watertight: true
+                      manifold3d_ok: true
+                      manifold3d_status: no_error
+                      volume: 35210.5
+                      borders: 4
+                      matches: 2
+                      matches_considered: 3
+                      holes: 2
+                      flips: 0
+                      components_flipped: 0
+                      nonmanifold_edges: 0
+                    links:
+                      self: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                      result: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/result
+                      report: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/report
+                      input: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/input
+                      events: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/events
+                failed:
+                  value:
+                    id: 3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                    status: failed
+                    mode: repair
+                    stage: read
+                    progress: 0.0
+                    formats:
+                    - stl
+                    - 3mf
+                    options:
+                      params:
+                        fill_holes: true
+                    upload:
+                      filename: bracket.stl
+                      size: 684284
+                      content_type: model/stl
+                      format: stl
+                    attempts: 1
+                    cancel_requested: false
+                    created_at: '2026-12-17T03:00:00Z'
+                    finished_at: '2026-12-17T03:00:02Z'
+                    timings: {}
+                    error:
+                      code: invalid_mesh
+                      message: '3mf: build references object ''7'', which is not defined'
+                    links:
+                      self: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                      input: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/input
+                      events: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/events
           headers:
             Retry-After:
               schema:
@@ -325,26 +609,38 @@ paths:
         '401':
           content:
             application/json:
+              example:
+                code: unauthorized
+                message: 'a valid API key is required (Authorization: Bearer KEY or X-API-Key: KEY)'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Unauthorized
         '404':
           content:
             application/json:
+              example:
+                code: job_not_found
+                message: no job '3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Not Found
         '422':
-          description: Validation Error
+          description: Invalid request (code invalid_option)
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/HTTPValidationError'
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                code: invalid_option
+                message: 'epsilon: Input should be greater than 0'
     delete:
       tags:
       - jobs
       summary: Cancel a queued or running job (202), or delete a finished one (204)
-      operationId: delete_job_v1_jobs__job_id__delete
+      operationId: cancel_job
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
       parameters:
       - name: job_id
         in: path
@@ -364,27 +660,39 @@ paths:
         '401':
           content:
             application/json:
+              example:
+                code: unauthorized
+                message: 'a valid API key is required (Authorization: Bearer KEY or X-API-Key: KEY)'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Unauthorized
         '404':
           content:
             application/json:
+              example:
+                code: job_not_found
+                message: no job '3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Not Found
         '422':
-          description: Validation Error
+          description: Invalid request (code invalid_option)
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/HTTPValidationError'
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                code: invalid_option
+                message: 'epsilon: Input should be greater than 0'
   /v1/jobs/{job_id}/result:
     get:
       tags:
       - jobs
       summary: Download the repaired mesh
-      operationId: get_result_v1_jobs__job_id__result_get
+      operationId: get_result
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
       parameters:
       - name: job_id
         in: path
@@ -430,33 +738,48 @@ paths:
         '401':
           content:
             application/json:
+              example:
+                code: unauthorized
+                message: 'a valid API key is required (Authorization: Bearer KEY or X-API-Key: KEY)'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Unauthorized
         '404':
           content:
             application/json:
+              example:
+                code: job_not_found
+                message: no job '3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Not Found
         '409':
           content:
             application/json:
+              example:
+                code: result_not_ready
+                message: the job is running; poll /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Conflict
         '422':
-          description: Validation Error
+          description: Invalid request (code invalid_option)
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/HTTPValidationError'
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                code: invalid_option
+                message: 'epsilon: Input should be greater than 0'
   /v1/jobs/{job_id}/report:
     get:
       tags:
       - jobs
       summary: The pipeline's JSON report (matches, holes, flips, verification)
-      operationId: get_report_v1_jobs__job_id__report_get
+      operationId: get_report
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
       parameters:
       - name: job_id
         in: path
@@ -474,33 +797,45 @@ paths:
         '401':
           content:
             application/json:
+              example:
+                code: unauthorized
+                message: 'a valid API key is required (Authorization: Bearer KEY or X-API-Key: KEY)'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Unauthorized
         '404':
           content:
             application/json:
+              example:
+                code: job_not_found
+                message: no job '3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d'
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Not Found
         '409':
           content:
             application/json:
+              example:
+                code: result_not_ready
+                message: the job is running; poll /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
               schema:
                 $ref: '#/components/schemas/ErrorBody'
           description: Conflict
         '422':
-          description: Validation Error
+          description: Invalid request (code invalid_option)
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/HTTPValidationError'
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                code: invalid_option
+                message: 'epsilon: Input should be greater than 0'
   /healthz:
     get:
       tags:
       - system
       summary: The process answers
-      operationId: healthz_healthz_get
+      operationId: healthz
       responses:
         '200':
           description: Successful Response
@@ -513,7 +848,7 @@ paths:
       tags:
       - system
       summary: Database, queue and storage are reachable
-      operationId: readyz_readyz_get
+      operationId: readyz
       responses:
         '200':
           description: Successful Response
@@ -532,7 +867,7 @@ paths:
       tags:
       - system
       summary: Prometheus metrics
-      operationId: prometheus_metrics_metrics_get
+      operationId: prometheus_metrics
       responses:
         '200':
           description: Successful Response
@@ -634,12 +969,47 @@ components:
       properties:
         code:
           type: string
+          enum:
+          - internal_error
+          - unauthorized
+          - not_found
+          - job_not_found
+          - method_not_allowed
+          - conflict
+          - result_not_ready
+          - job_failed
+          - job_canceled
+          - analyze_has_no_result
+          - format_not_requested
+          - report_unavailable
+          - idempotency_key_reused
+          - upload_too_large
+          - unsupported_media_type
+          - invalid_request
+          - invalid_option
+          - missing_file
+          - empty_upload
+          - not_a_mesh
+          - invalid_stl
+          - invalid_3mf
+          - invalid_obj
+          - invalid_ply
+          - invalid_off
+          - empty_mesh
+          - queue_full
+          - unavailable
+          - insufficient_storage
           title: Code
-          description: Stable, machine-readable error code.
+          description: Stable, machine-readable error code (one of the enum; see the API section of the
+            README for which status answers which).
+          examples:
+          - job_not_found
         message:
           type: string
           title: Message
           description: What is wrong, for a human.
+          examples:
+          - no job '0b9e…'
       type: object
       required:
       - code
@@ -682,15 +1052,6 @@ components:
       title: Flag
       description: A place where a tolerance decided topology (the paper's tolerance errors, section "Numerical
         accuracy").
-    HTTPValidationError:
-      properties:
-        detail:
-          items:
-            $ref: '#/components/schemas/ValidationError'
-          type: array
-          title: Detail
-      type: object
-      title: HTTPValidationError
     Health:
       properties:
         status:
@@ -1627,32 +1988,6 @@ components:
       - content_type
       - format
       title: UploadView
-    ValidationError:
-      properties:
-        loc:
-          items:
-            anyOf:
-            - type: string
-            - type: integer
-          type: array
-          title: Location
-        msg:
-          type: string
-          title: Message
-        type:
-          type: string
-          title: Error Type
-        input:
-          title: Input
-        ctx:
-          type: object
-          title: Context
-      type: object
-      required:
-      - loc
-      - msg
-      - type
-      title: ValidationError
     VerifyReport:
       properties:
         manifold3d_status:
@@ -1738,3 +2073,13 @@ components:
           description: Why verification failed, when it did.
       type: object
       title: VerifyReport
+  securitySchemes:
+    BearerKey:
+      type: http
+      description: '`Authorization: Bearer KEY`, a key of PRINTPREP_API_KEYS'
+      scheme: bearer
+    ApiKeyHeader:
+      type: apiKey
+      description: '`X-API-Key: KEY`, a key of PRINTPREP_API_KEYS'
+      in: header
+      name: X-API-Key

@@ -16,6 +16,7 @@ from typing import Any
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.routing import APIRoute
 
 from .api.allocator import keep_freed_memory
 from .api.deps import Services
@@ -53,6 +54,41 @@ def freeze_startup_objects() -> None:
     gc.freeze()
 
 
+def operation_id(route: APIRoute) -> str:
+    """A route's OpenAPI operationId: its function's name (submit_job, get_job, …), or the
+    ``name=`` it was given. Generated clients name their methods after it, so it stays put."""
+    return route.name
+
+
+def _openapi_with_our_errors(app: FastAPI) -> dict[str, Any]:
+    """FastAPI's schema, with its default 422 (``HTTPValidationError``) replaced by ours: request
+    validation answers ``ErrorBody`` (``invalid_option``) like every other error."""
+    if app.openapi_schema:
+        return app.openapi_schema
+    from fastapi.openapi.utils import get_openapi
+
+    schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+    def fix(paths: dict[str, Any]) -> None:
+        for path in paths.values():
+            for op in path.values():
+                unprocessable = op.get("responses", {}).get("422", {})
+                body = unprocessable.get("content", {}).get("application/json", {})
+                if body.get("schema", {}).get("$ref", "").endswith("/HTTPValidationError"):
+                    body["schema"] = {"$ref": "#/components/schemas/ErrorBody"}
+                    body["example"] = {"code": "invalid_option", "message": "epsilon: Input should be greater than 0"}
+                    unprocessable["description"] = "Invalid request (code invalid_option)"
+                for callback in op.get("callbacks", {}).values():
+                    fix(callback)
+
+    fix(schema.get("paths", {}))
+    components = schema.get("components", {}).get("schemas", {})
+    if "ErrorBody" in components:
+        components.pop("HTTPValidationError", None)
+        components.pop("ValidationError", None)
+    app.openapi_schema = schema
+    return schema
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or get_settings()
 
@@ -66,8 +102,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             app.state.services.queue.close()
             app.state.services.store.dispose()
 
-    app = FastAPI(title="printprep", version=API_VERSION, description=DESCRIPTION, lifespan=lifespan)
+    app = FastAPI(title="printprep", version=API_VERSION, description=DESCRIPTION, lifespan=lifespan,
+                  generate_unique_id_function=operation_id)
     app.state.settings = settings
+    app.openapi = lambda: _openapi_with_our_errors(app)  # type: ignore[method-assign]
     install_error_handlers(app)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],

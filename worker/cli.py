@@ -1,5 +1,6 @@
 """The ``printprep`` command: ``repair`` and ``analyze`` run the pipeline on a file;
-``serve``, ``api`` and ``worker`` run the service (see ``worker.service_cli``).
+``serve``, ``api`` and ``worker`` run the service (see ``worker.service_cli``); ``submit`` sends
+files to a running service (``worker.submit_cli``).
 
 Heavy imports happen inside each command so ``printprep --help`` stays instant.
 """
@@ -107,9 +108,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_repair_options(an)
     an.set_defaults(func=_cmd_analyze)
 
-    from worker import service_cli
+    from worker import service_cli, submit_cli
 
     service_cli.add_commands(sub)
+    submit_cli.add_command(sub)
     return parser
 
 

@@ -1,7 +1,8 @@
 """API errors: each class carries its stable ``code`` and HTTP ``status``; one handler maps them.
 
 Every error body is ``{"code": …, "message": …}``. Routes raise; they never build error
-responses themselves.
+responses themselves. :data:`ERROR_CODES` (the enum of ``ErrorBody.code`` in openapi.yaml) is
+read off this tree, so the documented codes cannot drift from the raised ones.
 
     ApiError                     500 internal_error
     ├── Unauthorized             401 unauthorized
@@ -22,8 +23,8 @@ responses themselves.
     │   ├── InvalidOption        422 invalid_option
     │   ├── MissingFile          422 missing_file
     │   ├── EmptyUpload          422 empty_upload
-    │   └── NotAMesh             422 not_a_mesh  (and per-format codes: invalid_stl, invalid_3mf, invalid_obj,
-    │                                            empty_mesh)
+    │   └── NotAMesh             422 not_a_mesh  (and its refinements: invalid_stl, invalid_3mf, invalid_obj,
+    │                                            invalid_ply, invalid_off, empty_mesh)
     ├── QueueFull                429 queue_full
     ├── Unavailable              503 unavailable
     └── InsufficientStorage      507 insufficient_storage  (the data dir is full)
@@ -32,25 +33,21 @@ responses themselves.
 from __future__ import annotations
 
 import logging
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 log = logging.getLogger(__name__)
 
 
-class ErrorBody(BaseModel):
-    code: str = Field(description="Stable, machine-readable error code.")
-    message: str = Field(description="What is wrong, for a human.")
-
-
 class ApiError(Exception):
     status: ClassVar[int] = 500
     code: ClassVar[str] = "internal_error"
+    refinements: ClassVar[tuple[str, ...]] = ()  # per-instance codes a raise may give instead of ``code``
 
     def __init__(self, message: str, *, code: str | None = None, headers: dict[str, str] | None = None):
         super().__init__(message)
@@ -134,6 +131,7 @@ class EmptyUpload(Unprocessable):
 
 class NotAMesh(Unprocessable):
     code = "not_a_mesh"
+    refinements = ("invalid_stl", "invalid_3mf", "invalid_obj", "invalid_ply", "invalid_off", "empty_mesh")
 
 
 class QueueFull(ApiError):
@@ -146,6 +144,30 @@ class Unavailable(ApiError):
 
 class InsufficientStorage(ApiError):
     status, code = 507, "insufficient_storage"
+
+
+def _error_codes(root: type[ApiError] = ApiError) -> list[str]:
+    codes = [root.code, *root.refinements]
+    for sub in root.__subclasses__():
+        codes.extend(_error_codes(sub))
+    return list(dict.fromkeys(codes))
+
+
+ERROR_CODES: tuple[str, ...] = tuple(_error_codes())
+"""Every ``code`` an error body can carry (the tree above, refinements included)."""
+
+
+def _enum_codes(schema: dict[str, Any]) -> None:
+    schema["properties"]["code"]["enum"] = list(ERROR_CODES)
+
+
+class ErrorBody(BaseModel):
+    model_config = ConfigDict(json_schema_extra=_enum_codes)  # type: ignore[typeddict-item]
+
+    code: str = Field(description="Stable, machine-readable error code (one of the enum; see the API section of "
+                                  "the README for which status answers which).",
+                      examples=["job_not_found"])
+    message: str = Field(description="What is wrong, for a human.", examples=["no job '0b9e…'"])
 
 
 def error_response(status: int, code: str, message: str, headers: dict[str, str] | None = None) -> JSONResponse:
@@ -170,7 +192,8 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         codes = {404: NotFound.code, 405: MethodNotAllowed.code}
-        return error_response(exc.status_code, codes.get(exc.status_code, f"http_{exc.status_code}"),
+        fallback = Unprocessable.code if 400 <= exc.status_code < 500 else ApiError.code
+        return error_response(exc.status_code, codes.get(exc.status_code, fallback),
                               str(exc.detail), getattr(exc, "headers", None))
 
     @app.exception_handler(Exception)

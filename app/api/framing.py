@@ -6,7 +6,9 @@ with ``invalid_mesh`` when a well-framed file holds no usable mesh):
 - binary STL: 80-byte header, uint32 triangle count n, size == 84 + 50·n, n > 0;
 - ASCII STL: starts with ``solid`` and has a ``facet``;
 - 3MF: a zip archive with a ``.model`` part (normally ``3D/3dmodel.model``);
-- OBJ: text with at least one ``v`` and one ``f`` line.
+- OBJ: text with at least one ``v`` and one ``f`` line;
+- PLY: ``ply`` magic, a header with ``element face N`` (N > 0) and ``end_header`` in its first 64 KiB;
+- OFF: ``OFF`` magic (comments allowed before it), then vertex and face counts with faces > 0.
 """
 
 from __future__ import annotations
@@ -16,13 +18,26 @@ import struct
 import zipfile
 from pathlib import Path
 
-from worker.repair.params import MeshFormat
+from worker.repair.params import InputFormat
 
 from .errors import EmptyUpload, NotAMesh
 
 _OBJ_SCAN_BYTES = 64 * 1024 * 1024
 _ASCII_STL_SCAN_BYTES = 1024 * 1024
 _OBJ_LINE = re.compile(rb"^[ \t]*(v|f)[ \t]", re.MULTILINE)
+_HEADER_SCAN_BYTES = 64 * 1024
+_PLY_MAGIC = re.compile(rb"\Aply\r?\n")
+_PLY_FACES = re.compile(rb"^element[ \t]+face[ \t]+(\d+)", re.MULTILINE)
+_OFF_MAGIC = re.compile(rb"\A\s*(?:#[^\n]*\n\s*)*(?:ST)?C?N?4?OFF\b")
+_OFF_COUNTS = re.compile(rb"\A\s*(?:#[^\n]*\n\s*)*(?:ST)?C?N?4?OFF[ \t]*(?:#[^\n]*)?\s*(?:#[^\n]*\n\s*)*"
+                         rb"(\d+)\s+(\d+)")
+
+
+def _read_head(path: Path, head: bytes) -> bytes:
+    if len(head) >= _HEADER_SCAN_BYTES:
+        return head[:_HEADER_SCAN_BYTES]
+    with open(path, "rb") as fh:
+        return fh.read(_HEADER_SCAN_BYTES)
 
 
 def _binary_stl_count(head: bytes) -> int | None:
@@ -55,6 +70,20 @@ def _is_3mf(path: Path, head: bytes) -> tuple[bool, str]:
     return True, ""
 
 
+def _ply_faces(head: bytes) -> int | None:
+    """Faces a PLY header declares (None: not a PLY header, or no face element before end_header)."""
+    if not _PLY_MAGIC.match(head):
+        return None
+    end = head.find(b"end_header")
+    found = _PLY_FACES.search(head, 0, end) if end > 0 else None
+    return int(found.group(1)) if found else None
+
+
+def _off_faces(head: bytes) -> int | None:
+    found = _OFF_COUNTS.match(head)
+    return int(found.group(2)) if found else None
+
+
 def _obj_has_vertices_and_faces(path: Path) -> bool:
     seen: set[bytes] = set()
     with open(path, "rb") as fh:
@@ -75,7 +104,7 @@ def _obj_has_vertices_and_faces(path: Path) -> bool:
     return seen == {b"v", b"f"}
 
 
-def check_framing(path: Path, size: int, head: bytes, declared: MeshFormat | None) -> MeshFormat:
+def check_framing(path: Path, size: int, head: bytes, declared: InputFormat | None) -> InputFormat:
     """The format the upload at ``path`` is framed as; raise 422 errors saying what is wrong.
 
     ``head`` holds the first bytes of the file; ``declared`` is the format its media type
@@ -96,6 +125,18 @@ def check_framing(path: Path, size: int, head: bytes, declared: MeshFormat | Non
         return "3mf"
     if head.startswith(b"PK\x03\x04"):
         raise NotAMesh(f"3MF upload is {why_3mf}", code="invalid_3mf")
+    if _PLY_MAGIC.match(head):
+        faces = _ply_faces(_read_head(path, head))
+        if not faces:
+            raise NotAMesh("PLY upload without 'element face N' (N > 0) and 'end_header' in its header"
+                           if faces is None else "PLY with 0 faces", code="invalid_ply" if faces is None else "empty_mesh")
+        return "ply"
+    if _OFF_MAGIC.match(head):
+        faces = _off_faces(_read_head(path, head))
+        if not faces:
+            raise NotAMesh("OFF upload without its vertex and face counts" if faces is None else "OFF with 0 faces",
+                           code="invalid_off" if faces is None else "empty_mesh")
+        return "off"
     if b"\x00" not in head and _obj_has_vertices_and_faces(path):
         return "obj"
 
@@ -109,5 +150,9 @@ def check_framing(path: Path, size: int, head: bytes, declared: MeshFormat | Non
         raise NotAMesh(f"3MF upload is {why_3mf}", code="invalid_3mf")
     if declared == "obj":
         raise NotAMesh("OBJ upload has no 'v' and 'f' lines", code="invalid_obj")
+    if declared == "ply":
+        raise NotAMesh("PLY upload does not start with 'ply'", code="invalid_ply")
+    if declared == "off":
+        raise NotAMesh("OFF upload does not start with 'OFF'", code="invalid_off")
     raise NotAMesh("not a mesh file: neither binary STL (size equation), ASCII STL (solid/facet), "
-                   "3MF (zip with a model part) nor OBJ (v/f lines)")
+                   "3MF (zip with a model part), OBJ (v/f lines), PLY (ply header) nor OFF (OFF header)")

@@ -21,6 +21,7 @@ import asyncio
 import errno
 import re
 from dataclasses import dataclass, field
+from email.message import Message
 
 from anyio import to_thread
 from fastapi import Request
@@ -28,7 +29,7 @@ from python_multipart.multipart import MultipartParser, parse_options_header
 
 from app.core.blobs import BlobStore, StagedFile
 from app.core.formats import UPLOAD_MEDIA_TYPES
-from worker.repair.params import MeshFormat
+from worker.repair.params import InputFormat
 
 from .errors import (
     EmptyUpload,
@@ -44,6 +45,7 @@ _FLUSH_BYTES = 1024 * 1024
 _MAX_FIELD_BYTES = 64 * 1024
 _MAX_FIELDS = 64
 _UNSAFE_FILENAME = re.compile(r"[\x00-\x1f\x7f]")
+_HEADER_UNSAFE = re.compile(r'["\';:*?<>|]')
 
 
 @dataclass
@@ -56,7 +58,7 @@ class ReceivedUpload:
     filename: str | None
     fields: dict[str, list[str]] = field(default_factory=dict)
     tail: list[bytes] = field(default_factory=list)
-    format: MeshFormat | None = None
+    format: InputFormat | None = None
 
 
 def _media_type(header: str) -> str:
@@ -64,11 +66,30 @@ def _media_type(header: str) -> str:
 
 
 def clean_filename(raw: str | None) -> str | None:
-    """A client filename reduced to a display name: last path component, no control characters."""
+    """A client filename reduced to a display name: last path component, no control characters,
+    no quotes or semicolons (it is echoed in a Content-Disposition); never a path we open."""
     if not raw:
         return None
     name = _UNSAFE_FILENAME.sub("", re.split(r"[\\/]", raw)[-1]).strip()
+    name = _HEADER_UNSAFE.sub("_", name).lstrip(".")
     return name[:255] or None
+
+
+def raw_body_filename(request: Request) -> str | None:
+    """The name a raw-body upload gives itself: ``?filename=``, else its Content-Disposition
+    (``filename*`` of RFC 6266 first)."""
+    query = request.query_params.get("filename")
+    if query:
+        return clean_filename(query)
+    header = request.headers.get("content-disposition")
+    if not header:
+        return None
+    msg = Message()
+    msg["content-disposition"] = header
+    try:
+        return clean_filename(msg.get_filename())  # RFC 2231/6266: filename*, then filename
+    except (LookupError, UnicodeError, ValueError):
+        return None
 
 
 def too_large(limit: int) -> UploadTooLarge:
@@ -266,7 +287,7 @@ async def receive_upload(request: Request, blobs: BlobStore, limit: int, *, hash
             filename, fields = sink.filename, sink.fields
         else:
             await _receive_raw(request, flusher)
-            content_type, filename, fields = media, None, {}
+            content_type, filename, fields = media, raw_body_filename(request), {}
         tail = await flusher.settle_and_take()
         if staged.size + sum(map(len, tail)) > limit:
             raise too_large(limit)
@@ -277,7 +298,7 @@ async def receive_upload(request: Request, blobs: BlobStore, limit: int, *, hash
     return ReceivedUpload(staged, content_type, filename, fields, tail)
 
 
-def finish_upload(upload: ReceivedUpload) -> MeshFormat:
+def finish_upload(upload: ReceivedUpload) -> InputFormat:
     """Write the last block, close the file and check its framing (blocking: run it in a
     worker thread). Raises the upload's 413 / 422 / 507; the caller discards ``staged``."""
     staged = upload.staged

@@ -21,9 +21,9 @@ import time
 import uuid
 from pathlib import Path
 
-from worker.repair.params import MeshFormat
+from worker.repair.params import InputFormat, MeshFormat
 
-from .formats import FORMATS
+from .formats import FORMATS, INPUT_FORMATS
 
 
 class BlobStore:
@@ -40,8 +40,8 @@ class BlobStore:
     def job_dir(self, job_id: str) -> Path:
         return self.jobs / str(uuid.UUID(job_id))  # raises ValueError on anything but a UUID
 
-    def input_path(self, job_id: str, fmt: MeshFormat) -> Path:
-        return self.job_dir(job_id) / f"input.{FORMATS[fmt].extension}"
+    def input_path(self, job_id: str, fmt: InputFormat) -> Path:
+        return self.job_dir(job_id) / f"input.{INPUT_FORMATS[fmt].extension}"
 
     def result_path(self, job_id: str, fmt: MeshFormat) -> Path:
         return self.job_dir(job_id) / result_name(fmt)
@@ -59,7 +59,7 @@ class BlobStore:
         """A new upload in staging, written through to disk unless the store says otherwise."""
         return StagedFile(self.new_staging_file(), limit, write_through=self.write_through, hashing=hashing)
 
-    def adopt_upload(self, staged: Path, job_id: str, fmt: MeshFormat) -> Path:
+    def adopt_upload(self, staged: Path, job_id: str, fmt: InputFormat) -> Path:
         """Move a staged upload into its job's directory."""
         target = self.input_path(job_id, fmt)
         target.parent.mkdir(parents=True, exist_ok=True)

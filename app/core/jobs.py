@@ -10,7 +10,7 @@ import uuid
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
-from worker.repair.params import MeshFormat
+from worker.repair.params import InputFormat, MeshFormat
 
 FinalStatus = Literal["succeeded", "failed", "canceled"]
 JobStatus = Literal["queued", "running", FinalStatus]
@@ -29,7 +29,7 @@ class NewJob:
     formats: tuple[MeshFormat, ...]
     upload_size: int
     upload_sha256: str | None  # None: the worker hashes the upload when it takes the job
-    upload_format: MeshFormat
+    upload_format: InputFormat
     upload_content_type: str
     upload_filename: str | None = None
     idempotency_key: str | None = None
@@ -50,7 +50,7 @@ class JobRecord:
     progress: float
     upload_size: int
     upload_sha256: str | None
-    upload_format: MeshFormat
+    upload_format: InputFormat
     upload_content_type: str
     upload_filename: str | None
     idempotency_key: str | None

@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 MeshFormat = Literal["stl", "3mf", "obj", "ply"]  # the one vocabulary of format names (CLI, worker, API)
 OutputFormat = MeshFormat
+InputFormat = Literal["stl", "3mf", "obj", "ply", "off"]  # what uploads may be: the output formats and OFF
 
 
 class RepairParams(BaseModel):

@@ -18,6 +18,7 @@ from app.core.jobs import InvalidCursor, JobMode, JobRecord, JobStatus, NewJob
 from worker.repair.params import OutputFormat
 from worker.repair.report import RepairReport
 
+from .. import examples
 from ..auth import OwnerDep
 from ..deps import Services, ServicesDep, load_job
 from ..errors import (
@@ -42,7 +43,27 @@ router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 
 
 def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
-    return {s: {"model": ErrorBody} for s in statuses}
+    return {s: {"model": ErrorBody, "content": {"application/json": {"example": examples.ERRORS[s]}}}
+            for s in statuses}
+
+
+def _job_example(*names: str) -> dict[str, Any]:
+    return {"application/json": {"examples": {
+        n: {"value": getattr(examples, f"{n.upper()}_JOB")} for n in names}}}
+
+
+# The completion callback (worker/callbacks.py), documented under the submit's `callbacks`.
+callbacks = APIRouter()
+
+
+@callbacks.post("{$request.query.callback_url}", status_code=204, operation_id="job_finished", summary="The finished job, POSTed to callback_url",
+                description="Sent once the job is succeeded, failed or canceled; the body is the job as "
+                            "`GET /v1/jobs/{id}` returns it. Any 2xx acknowledges it; otherwise it is retried with "
+                            "exponential backoff, and the outcome is recorded under the job's `callback`.",
+                openapi_extra={"requestBody": {"content": {"application/json": {
+                    "examples": {"succeeded": {"value": examples.SUCCEEDED_JOB}}}}}})
+def job_finished(body: JobView) -> None:  # pragma: no cover - documentation only
+    """Never served: the shape of the request the worker sends."""
 
 
 def _view(rec: JobRecord, response: Response, retry_after: int) -> JobView:
@@ -71,9 +92,10 @@ _UPLOAD_BODY = {
 
 @router.post(
     "", status_code=202, response_model=JobView, openapi_extra=_UPLOAD_BODY,
-    summary="Submit a mesh for repair (or analysis)",
+    summary="Submit a mesh for repair (or analysis)", callbacks=callbacks.routes,
     responses={202: {"headers": {"Location": {"schema": {"type": "string"}},
-                                 "Retry-After": {"schema": {"type": "integer"}}}},
+                                 "Retry-After": {"schema": {"type": "integer"}}},
+                     "content": _job_example("queued")},
                **_errors(401, 409, 413, 415, 422, 429, 503, 507)},
 )
 async def submit_job(
@@ -84,14 +106,22 @@ async def submit_job(
     mode: Annotated[JobMode, Query(description="repair, or analyze: detection only, changes nothing")] = "repair",
     format: Annotated[list[OutputFormat] | None, Query(
         description="Output format(s), repeatable; the first is the default download")] = None,
-    epsilon: Annotated[float | None, Query(gt=0, description="Voting threshold ε, mm (default: estimated)")] = None,
+    epsilon: Annotated[float | None, Query(gt=0, description="Voting threshold ε, mm (default: estimated)",
+                                           examples=[0.3])] = None,
     discretization: Annotated[float | None, Query(gt=0, description="Border step, mm (default 0.1)")] = None,
     fill_holes: Annotated[bool | None, Query(description="Triangulate remaining holes (default true)")] = None,
     max_mismatches: Annotated[int | None, Query(ge=0)] = None,
     min_votes: Annotated[int | None, Query(ge=1)] = None,
     min_score: Annotated[float | None, Query(ge=0)] = None,
-    callback_url: Annotated[str | None, Query(description="POSTed the job when it finishes")] = None,
-    idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", max_length=255)] = None,
+    filename: Annotated[str | None, Query(
+        max_length=1024, examples=["bracket.stl"],
+        description="A raw-body upload's name (or send Content-Disposition: attachment; filename=…); the "
+                    "result's download name follows it. Informational: it never reaches the filesystem")] = None,
+    callback_url: Annotated[str | None, Query(description="POSTed the job when it finishes (see `callbacks`)",
+                                              examples=["https://farm.example/printprep/done"])] = None,
+    idempotency_key: Annotated[str | None, Header(
+        alias="Idempotency-Key", max_length=255, examples=["batch-7/bracket.stl"],
+        description="A retry with the same key and upload returns the same job")] = None,
 ) -> JobView:
     settings, store = services.settings, services.store
     # Before a byte of the body is read; on SQLite inline, cheaper than a thread hop (bench/README.md).
@@ -199,7 +229,8 @@ def list_jobs(
 
 
 @router.get("/{job_id}", response_model=JobView, summary="A job's status, progress, summary and links",
-            responses={200: {"headers": {"Retry-After": {"schema": {"type": "integer"}}}}, **_errors(401, 404)})
+            responses={200: {"headers": {"Retry-After": {"schema": {"type": "integer"}}},
+                             "content": _job_example("queued", "succeeded", "failed")}, **_errors(401, 404)})
 def get_job(job_id: str, response: Response, services: ServicesDep, owner: OwnerDep) -> JobView:
     return _view(load_job(services, owner, job_id), response, services.settings.retry_after_s)
 
@@ -254,7 +285,7 @@ def get_report(job_id: str, services: ServicesDep, owner: OwnerDep) -> FileRespo
 
 @router.delete(
     "/{job_id}", summary="Cancel a queued or running job (202), or delete a finished one (204)",
-    status_code=202, response_model=JobView,
+    status_code=202, response_model=JobView, name="cancel_job",
     responses={204: {"description": "Deleted with its files"}, **_errors(401, 404)},
 )
 def delete_job(job_id: str, response: Response, services: ServicesDep, owner: OwnerDep) -> Response | JobView:

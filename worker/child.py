@@ -23,12 +23,14 @@ import os
 import resource
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
 
 MEMORY_EXIT = 86  # exit status after a MemoryError the child could not report
+PEAK_SAMPLE_S = 0.005  # how often a repair process records its peak address space for the supervisor
 
 PRELOAD = ["worker.preload"]  # the pipeline, warmed up once (see worker.preload)
 
@@ -89,9 +91,40 @@ def lower_priority(nice: int, who: int = 0) -> None:
         os.setpriority(os.PRIO_PROCESS, who, min(nice, 19))
 
 
-def run_child(spec: ChildSpec, conn: Connection) -> None:
+def vm_peak_bytes(pid: int | str = "self") -> int:
+    """Peak virtual size (what RLIMIT_AS bounds) of a process, from /proc; 0 where unknown."""
+    try:
+        with open(f"/proc/{pid}/status", "rb") as fh:
+            for line in fh:
+                if line.startswith(b"VmPeak:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0
+
+
+def watch_peak(peak: Any) -> None:
+    """Keep ``peak`` (a shared ``RawValue('q')`` the supervisor reads after a death) at this
+    process's peak address space, so a repair that native code kills with SIGSEGV/SIGABRT when
+    an allocation fails under RLIMIT_AS is still reported as ``memory_limit``."""
+    if peak is None:
+        return
+
+    def sample() -> None:
+        while True:
+            peak.value = max(peak.value, vm_peak_bytes())
+            time.sleep(PEAK_SAMPLE_S)
+
+    try:
+        threading.Thread(target=sample, name="peak", daemon=True).start()
+    except RuntimeError:  # no room for a thread: the supervisor falls back on the exit status
+        pass
+
+
+def run_child(spec: ChildSpec, conn: Connection, peak: Any = None) -> None:
     _die_with_parent()
     lower_priority(spec.nice)
+    watch_peak(peak)  # before the limit: its thread's stack is mapped already
     resource.setrlimit(resource.RLIMIT_AS, (spec.memory_limit_bytes, spec.memory_limit_bytes))
     try:
         verdict = _run(spec, conn)

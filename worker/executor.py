@@ -6,6 +6,8 @@ runaway allocation or an endless loop ends that run only:
 
     wall clock past job_timeout_s        → failed, timeout       (child killed)
     MemoryError under RLIMIT_AS          → failed, memory_limit
+    death near the address-space limit   → failed, memory_limit  (native code's SIGSEGV/SIGABRT after
+                                                                  a failed allocation: peak ≥ 80 % of it)
     death by a signal / silent exit      → failed, worker_crash
     InvalidMeshError and subclasses      → failed, their code    (invalid_mesh, empty_mesh, …)
     report status refused / unverified   → failed, refused / unverified (the report is kept)
@@ -46,7 +48,7 @@ from app.core.store import JobStore
 from app.core.views import JobSummary
 from worker.repair.report import RepairReport
 
-from .callbacks import deliver_callback
+from .callbacks import CallbackDelivery
 from .child import MEMORY_EXIT, ChildSpec, lower_priority, run_child, start_forkserver, warm_up
 
 log = logging.getLogger(__name__)
@@ -56,6 +58,7 @@ _DIGEST_POLL_S = 1.0
 _DIGESTS_PER_POLL = 16
 _PROGRESS_WRITE_S = 0.5
 _CANCEL_CHECK_S = 1.0
+_MEMORY_DEATH_FRACTION = 0.8  # a child that died having mapped this much of its limit ran out of memory
 _STATUS_BY_REPORT = {"repaired": "succeeded", "already_solid": "succeeded", "analyzed": "succeeded",
                      "refused": "failed", "unverified": "failed"}
 
@@ -68,7 +71,8 @@ class JobExecutor:
         self.store = store
         self.blobs = blobs
         self.queue = queue
-        self.worker_id = f"{socket.gethostname()}:{os.getpid()}"
+        self.worker_id = f"{socket.gethostname()}:{os.getpid()}"  # internal: logs and the workers table only
+        self.callbacks = CallbackDelivery(settings, store, queue)
         self._ctx = multiprocessing.get_context("forkserver")
         self._stopping = threading.Event()
         self._children: dict[str, multiprocessing.process.BaseProcess] = {}
@@ -106,8 +110,20 @@ class JobExecutor:
         while not self._stopping.wait(interval):
             try:
                 self.reap()
+                self.housekeep()
             except Exception:  # a database hiccup must not end the reaper
                 log.exception("reaping failed")
+
+    def housekeep(self, now: float | None = None) -> None:
+        """The reaper's other rounds: this worker's liveness beat, callbacks whose message was
+        lost, and finished jobs past their retention (record and files deleted)."""
+        now = time.time() if now is None else now
+        self.store.beat_worker(self.worker_id, now=now)
+        self.callbacks.rescue()
+        for job_id in self.store.expired(now - self.settings.retention_s):
+            if self.store.delete(job_id):
+                self.blobs.delete_job(job_id)
+                log.info("job %s: past its retention; deleted", job_id)
 
     def reap(self) -> list[Reaped]:
         reaped = self.store.reap(max_attempts=self.settings.max_attempts)
@@ -191,7 +207,8 @@ class JobExecutor:
         )
         start_forkserver()  # no-op once running (tests may run jobs without start())
         receiver, sender = self._ctx.Pipe(duplex=False)
-        proc = self._ctx.Process(target=run_child, args=(spec, sender), name=f"repair-{rec.id[:8]}")
+        peak = self._ctx.RawValue("q", 0)
+        proc = self._ctx.Process(target=run_child, args=(spec, sender, peak), name=f"repair-{rec.id[:8]}")
         started = time.monotonic()
         proc.start()
         sender.close()
@@ -218,7 +235,7 @@ class JobExecutor:
         if kind == "error":
             code, message = payload
             return Outcome("failed", code, message, timings=timings)
-        return Outcome("failed", *self._death(proc.exitcode), timings=timings)
+        return Outcome("failed", *self._death(proc.exitcode, peak.value, s.job_memory_limit_bytes), timings=timings)
 
     def _supervise(self, rec: JobRecord, proc: Any, receiver: Connection, started: float) -> Any:
         """Wait for the child's verdict; ``("done",)``, ``("error", code, msg)``, ``("died",)``,
@@ -267,9 +284,10 @@ class JobExecutor:
                     return Outcome("canceled", "canceled", "canceled by the client while running")
 
     @staticmethod
-    def _death(exitcode: int | None) -> tuple[str, str]:
-        if exitcode == MEMORY_EXIT:
-            return "memory_limit", "the repair ran out of memory under its limit"
+    def _death(exitcode: int | None, peak_bytes: int = 0, limit_bytes: int = 0) -> tuple[str, str]:
+        if exitcode == MEMORY_EXIT or (limit_bytes and peak_bytes >= _MEMORY_DEATH_FRACTION * limit_bytes):
+            return "memory_limit", f"the repair exceeded its memory limit of {limit_bytes / 2**20:.0f} MiB" \
+                if limit_bytes else "the repair ran out of memory under its limit"
         if exitcode is not None and exitcode < 0:
             name = signal.Signals(-exitcode).name
             hint = " (perhaps the kernel's out-of-memory killer)" if -exitcode == signal.SIGKILL else ""
@@ -297,10 +315,10 @@ class JobExecutor:
             shutil.rmtree(path, ignore_errors=True)
 
     def _callback(self, job_id: str) -> None:
+        """Queue the finished job's callback (its due time was written with the job's end)."""
         rec = self.store.get(job_id)
         if rec is not None and rec.callback_url:
-            threading.Thread(target=deliver_callback, args=(self.store, self.settings, job_id),
-                             name=f"callback-{job_id[:8]}", daemon=True).start()
+            self.callbacks.schedule(job_id)
 
 
 def _lowest_thread_priority() -> None:

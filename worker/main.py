@@ -52,7 +52,8 @@ class Worker:
         self.blobs.ensure()
         self.store: SqlJobStore = open_store(settings)
         self.store.create_schema()
-        self.queue: HueyJobQueue = open_queue(settings, handler=lambda job_id: self.executor.run(job_id))
+        self.queue: HueyJobQueue = open_queue(settings, handler=lambda job_id: self.executor.run(job_id),
+                                              callback_handler=lambda job_id: self.executor.callbacks.deliver(job_id))
         self.executor = JobExecutor(settings, self.store, self.blobs, self.queue)
         self.consumer = _Consumer(
             self.queue.huey, self.executor, workers=settings.workers, worker_type="thread", periodic=False,
@@ -62,6 +63,7 @@ class Worker:
     def _prepare(self) -> None:
         self.executor.start()
         self.executor.reap()  # jobs a previous, dead worker left running
+        self.executor.housekeep()  # seen alive from the start (the API's /readyz waits for a worker)
         log.info("worker %s: %d slot(s), queue %s, store %s", self.executor.worker_id, self.settings.workers,
                  self.settings.queue_url or "sqlite", self.store.engine.url.render_as_string(hide_password=True))
 
@@ -72,6 +74,7 @@ class Worker:
 
     def stop(self) -> None:
         self.consumer.stop(graceful=True)
+        self.store.forget_worker(self.executor.worker_id)
         self.queue.close()
         self.store.dispose()
 
@@ -81,6 +84,7 @@ class Worker:
         try:
             self.consumer.run()
         finally:
+            self.store.forget_worker(self.executor.worker_id)
             self.queue.close()
             self.store.dispose()
 

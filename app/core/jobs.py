@@ -73,6 +73,8 @@ class JobRecord:
     callback_status: str | None
     callback_attempts: int
     callback_error: str | None
+    callback_next_at: float | None = None  # when the callback's next attempt is due
+    expires_at: float | None = None  # finished_at + the store's retention: when the sweep deletes it
 
     @property
     def finished(self) -> bool:

@@ -58,9 +58,35 @@ class Settings(BaseSettings):
                                                      "when set, every /v1 request needs one.")
     cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list, description="Comma-separated.")
 
-    callback_timeout_s: float = Field(10.0, gt=0)
+    callback_timeout_s: float = Field(10.0, gt=0, description="Total deadline of one delivery attempt "
+                                      "(connect, send, response), however slowly the receiver answers.")
     callback_attempts: int = Field(5, ge=1)
-    callback_backoff_s: float = Field(1.0, ge=0, description="First retry delay; doubles each attempt.")
+    callback_backoff_s: float = Field(1.0, ge=0, description="First retry delay; doubles each attempt, jittered "
+                                      "±50 %; a longer Retry-After of the receiver wins.")
+    callback_max_retry_after_s: float = Field(3600.0, ge=0, description="Cap on a receiver's Retry-After.")
+    callback_max_body_bytes: int = Field(64 * 1024, ge=0, description="Bytes of a receiver's response read "
+                                         "before the connection is closed.")
+    callback_allow: Annotated[list[str], NoDecode] = Field(default_factory=list, description="Comma-separated "
+                                                          "CIDRs, addresses or host names callbacks may reach "
+                                                          "although the address policy refuses them (loopback, "
+                                                          "private, link-local, metadata …).")
+    webhook_secret: str | None = Field(None, description="Standard Webhooks signing secret (whsec_…); default: "
+                                       "generated on first start and kept in <data>/webhook_secret.")
+
+    insecure_no_auth: bool = Field(False, description="Let serve/api listen on a non-loopback address without "
+                                   "API keys (--insecure-no-auth).")
+    body_idle_timeout_s: float = Field(30.0, gt=0, description="An upload that sends nothing this long is cut "
+                                       "off (408).")
+    max_concurrent_uploads: int = Field(64, ge=1, description="Uploads one API process receives at a time; "
+                                        "more answer 503 with Retry-After.")
+    zip_max_entries: int = Field(10_000, ge=1, description="Entries of a 3MF (zip) upload's central directory.")
+    zip_max_directory_bytes: int = Field(4 * MiB, ge=1024, description="Size of a 3MF upload's central directory.")
+    max_queued_per_key: int = Field(200, ge=1, description="Queued jobs of one API key before 429.")
+    max_stored_bytes_per_key: int = Field(20 * GiB, ge=1, description="Upload bytes one API key keeps stored "
+                                          "(until retention removes them) before 429.")
+    quota_retry_after_s: int = Field(60, ge=0, description="Retry-After on a quota's 429.")
+    retention_s: float = Field(7 * 86400.0, gt=0, description="Finished jobs and their files are deleted this "
+                               "long after they finished.")
 
     default_format: OutputFormat = "stl"
     repair: RepairParams = Field(default_factory=RepairParams, description="Defaults of the repair parameters.")
@@ -68,7 +94,7 @@ class Settings(BaseSettings):
     child_delay_s: float = Field(0.0, ge=0, description="Test and benchmark aid: each repair process sleeps "
                                  "this long before it starts (makes jobs slow deterministically).")
 
-    @field_validator("api_keys", "cors_origins", mode="before")
+    @field_validator("api_keys", "cors_origins", "callback_allow", mode="before")
     @classmethod
     def _split_commas(cls, value: object) -> object:
         if isinstance(value, str):

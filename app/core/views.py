@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from datetime import UTC, datetime
 from typing import Any, Literal
+from urllib.parse import urlsplit, urlunsplit
 
 from pydantic import BaseModel, Field
 
@@ -74,7 +75,9 @@ class CallbackView(BaseModel):
     url: str
     status: Literal["pending", "delivered", "failed"]
     attempts: int
-    error: str | None = None
+    next_attempt_at: datetime | None = Field(None, description="When the next delivery attempt is due (pending).")
+    error: str | None = Field(None, description="The last attempt's failure, without network detail: refused by "
+                              "address policy, connection failed, timed out, HTTP <status>.")
 
 
 class JobLinks(BaseModel):
@@ -93,11 +96,12 @@ class JobView(BaseModel):
     options: dict[str, Any] = Field(description="The effective options, server defaults filled in.")
     upload: UploadView
     attempts: int = Field(description="Runs started (a job whose worker died is run again).")
-    worker: str | None = Field(description="host:pid of the worker that ran it last.")
     cancel_requested: bool
     created_at: datetime
     started_at: datetime | None
     finished_at: datetime | None
+    expires_at: datetime | None = Field(None, description="When the finished job and its files are deleted "
+                                        "(PRINTPREP_RETENTION_S after it finished).")
     timings: dict[str, float] = Field(description="queue_wait, run, and seconds per pipeline stage.")
     summary: JobSummary | None
     error: JobError | None
@@ -110,22 +114,35 @@ class JobView(BaseModel):
         return cls(
             id=rec.id, status=rec.status, mode=rec.mode, stage=rec.stage, progress=rec.progress,
             formats=list(rec.formats),
-            options=rec.options, attempts=rec.attempts, worker=rec.lease_owner,
+            options=rec.options, attempts=rec.attempts,
             cancel_requested=rec.cancel_requested,
             upload=UploadView(filename=rec.upload_filename, size=rec.upload_size, sha256=rec.upload_sha256,
                               content_type=rec.upload_content_type, format=rec.upload_format),
             created_at=datetime.fromtimestamp(rec.created_at, UTC), started_at=_ts(rec.started_at), finished_at=_ts(rec.finished_at),
+            expires_at=_ts(rec.expires_at),
             timings=rec.timings,
             summary=JobSummary.model_validate(rec.summary) if rec.summary else None,
             error=JobError(code=rec.error_code, message=rec.error_message or rec.error_code)
             if rec.status in ("failed", "canceled") and rec.error_code else None,
-            callback=CallbackView(url=rec.callback_url, status=rec.callback_status or "pending",  # type: ignore[arg-type]
-                                  attempts=rec.callback_attempts, error=rec.callback_error)
+            callback=CallbackView(url=redact_userinfo(rec.callback_url),
+                                  status=rec.callback_status or "pending",  # type: ignore[arg-type]
+                                  attempts=rec.callback_attempts, error=rec.callback_error,
+                                  next_attempt_at=_ts(rec.callback_next_at)
+                                  if rec.callback_status == "pending" and rec.finished else None)
             if rec.callback_url else None,
             links=JobLinks(self=base,
                            result=f"{base}/result" if rec.status == "succeeded" and rec.mode == "repair" else None,
                            report=f"{base}/report" if rec.has_report else None),
         )
+
+
+def redact_userinfo(url: str) -> str:
+    """The URL without ``user:pass@`` (refused at submit; records of older versions may have it)."""
+    parts = urlsplit(url)
+    if parts.username is None and parts.password is None:
+        return url
+    host = parts.netloc.rsplit("@", 1)[1]
+    return urlunsplit(parts._replace(netloc=host))
 
 
 def _ts(value: float | None) -> datetime | None:

@@ -30,7 +30,8 @@ REDIS_URL = os.environ.get("PRINTPREP_TEST_REDIS_URL", "redis://127.0.0.1:6379/0
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 
 FAST = {"heartbeat_s": 0.3, "lease_s": 4.0, "retry_after_s": 1, "callback_backoff_s": 0.05,
-        "callback_timeout_s": 2.0, "job_timeout_s": 60.0}
+        "callback_timeout_s": 2.0, "job_timeout_s": 60.0,
+        "callback_allow": ["127.0.0.0/8"]}  # the tests' webhook receivers listen on loopback
 
 
 def free_port() -> int:

@@ -12,8 +12,6 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Iterator
-from http.server import BaseHTTPRequestHandler, HTTPServer
 
 import pytest
 
@@ -242,51 +240,34 @@ def test_reap_requeues_a_dead_workers_job_then_fails_it(executor_for):
     assert services.queue.pending() == 1  # re-enqueued once, after the first death
 
 
-class _Receiver(BaseHTTPRequestHandler):
-    received: list[dict] = []
-    fail_first = 0
+@pytest.mark.parametrize("how", ["SIGSEGV", "SIGKILL"])
+def test_child_dying_by_a_signal_after_its_address_space_ran_out_is_memory_limit(executor_for, monkeypatch, how):
+    """Native code that gets NULL from malloc under RLIMIT_AS segfaults or aborts instead of raising:
+    the supervisor tells it from a crash by the child's peak address space (issue 12, finding 3)."""
+    import worker.executor
 
-    def do_POST(self):  # noqa: N802
-        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
-        type(self).received.append(body)
-        status = 503 if len(type(self).received) <= type(self).fail_first else 204
-        self.send_response(status)
-        self.end_headers()
+    from . import children
 
-    def log_message(self, *args):
-        pass
-
-
-@pytest.fixture
-def callback_server() -> Iterator[tuple[str, type[_Receiver]]]:
-    handler = type("Receiver", (_Receiver,), {"received": [], "fail_first": 1})
-    server = HTTPServer(("127.0.0.1", 0), handler)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    yield f"http://127.0.0.1:{server.server_port}/hook", handler
-    server.shutdown()
-    server.server_close()
-
-
-def test_callback_is_retried_and_recorded(executor_for, callback_server):
-    url, handler = callback_server
-    executor, services = executor_for(callback_backoff_s=0.05)
-    job_id = put_job(services, cube_stl(), mode="analyze", callback_url=url)
+    monkeypatch.setattr(worker.executor, "run_child", getattr(children, f"exhaust_then_{how.lower()}"))
+    executor, services = executor_for(job_memory_limit_bytes=512 * MiB)
+    job_id = put_job(services, cube_stl())
     executor.run(job_id)
-    rec = wait_until(lambda: (r := services.store.get(job_id)) and r.callback_status == "delivered" and r, 20,
-                     "callback delivery")
-    assert rec.callback_attempts == 2 and rec.callback_error is None
-    assert [b["id"] for b in handler.received] == [job_id, job_id]
-    assert handler.received[-1]["status"] == "succeeded"
+    rec = services.store.get(job_id)
+    assert (rec.status, rec.error_code) == ("failed", "memory_limit"), rec.error_message
+    assert "512 MiB" in rec.error_message
 
 
-def test_callback_failure_is_recorded_never_fatal(executor_for):
-    executor, services = executor_for(callback_backoff_s=0.01, callback_attempts=2)
-    job_id = put_job(services, cube_stl(), mode="analyze", callback_url="http://127.0.0.1:9/unreachable")
+def test_child_crashing_far_below_its_limit_is_still_worker_crash(executor_for, monkeypatch):
+    import worker.executor
+
+    from . import children
+
+    monkeypatch.setattr(worker.executor, "run_child", children.crash_at_once)
+    executor, services = executor_for(job_memory_limit_bytes=4096 * MiB)
+    job_id = put_job(services, cube_stl())
     executor.run(job_id)
-    rec = wait_until(lambda: (r := services.store.get(job_id)) and r.callback_status == "failed" and r, 20,
-                     "callback failure")
-    assert rec.status == "succeeded" and rec.callback_attempts == 2 and "ConnectError" in rec.callback_error
+    rec = services.store.get(job_id)
+    assert (rec.status, rec.error_code) == ("failed", "worker_crash") and "SIGSEGV" in rec.error_message
 
 
 def test_consumer_stop_hands_jobs_back_and_honours_graceful(monkeypatch):

@@ -45,7 +45,8 @@ def test_worker_killed_mid_job_is_noticed_and_the_job_rerun(service: Service, ht
     rescuer = service.start_worker()
     done = wait_for_job(http, job_id, timeout=90)
     assert done["status"] == "succeeded", done["error"]
-    assert done["attempts"] == 2 and done["worker"] == f"{running['worker'].split(':')[0]}:{rescuer.pid}"
+    assert done["attempts"] == 2 and "worker" not in done  # the worker id stays internal (issue 12)
+    assert f"job {job_id}: attempt 2 on " in rescuer.log()
 
 
 def test_worker_lost_more_than_max_attempts_fails_the_job(http_for):

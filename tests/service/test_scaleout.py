@@ -42,11 +42,11 @@ def test_two_workers_on_postgres_and_redis_do_every_job_exactly_once(make_settin
             listed = client.get("/v1/jobs", params={"limit": 100}).json()["items"]
             assert {j["id"] for j in listed} == ids
             assert "printprep_queue_depth 0" in client.get("/metrics").text
-        pids = {int(d["worker"].rsplit(":", 1)[1]) for d in done}
-        assert pids == {w.pid for w in workers}  # both took work
+        assert all("worker" not in d for d in done)  # the worker id stays internal (issue 12)
         for w in workers:
             w.stop()
         runs = [job_id for w in workers for job_id in re.findall(r"job (\S+): attempt \d+ on", w.log())]
         assert sorted(runs) == sorted(ids)  # each job started once, by one worker
+        assert all(re.search(r"attempt \d+ on", w.log()) for w in workers)  # both took work
     finally:
         service.stop()

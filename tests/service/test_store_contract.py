@@ -256,7 +256,7 @@ def test_create_schema_lets_a_legacy_table_take_jobs_without_a_digest(store):
 
     from app.core.store.schema import tables
 
-    _, legacy, _ = tables(store.schema)
+    _, legacy, _, _ = tables(store.schema)
     legacy.c.upload_sha256.nullable = False
     with store.engine.begin() as conn:
         store.jobs.drop(conn)

@@ -59,7 +59,32 @@ class JobStore(Protocol):
     def reap(self, *, max_attempts: int, now: float | None = None) -> list[Reaped]:
         """Jobs whose lease expired: re-queue them, or fail them (``worker_lost``) after max_attempts."""
 
-    def set_callback(self, job_id: str, *, status: str, attempts: int, error: str | None) -> None: ...
+    def set_callback(self, job_id: str, *, status: str, attempts: int, error: str | None,
+                     next_at: float | None = None) -> None:
+        """Record a callback attempt's outcome; ``next_at``: when the next attempt is due."""
+
+    def claim_callback(self, job_id: str, *, now: float, lease_s: float) -> JobRecord | None:
+        """A due pending callback claimed for one attempt (a duplicate message finds nothing)."""
+
+    def due_callbacks(self, before: float, limit: int = 100) -> list[str]:
+        """Finished jobs whose pending callback was due before ``before`` (lost messages)."""
+
+    def owner_usage(self, owner: str) -> tuple[int, int]:
+        """(queued jobs, upload bytes stored) of one owner: the per-key quotas."""
+
+    def stored_bytes(self) -> int: ...
+
+    def expired(self, before: float, limit: int = 100) -> list[str]:
+        """Finished jobs older than the retention, oldest first."""
+
+    def oldest_queued_at(self) -> float | None: ...
+
+    def beat_worker(self, worker_id: str, *, now: float | None = None) -> None:
+        """A worker's liveness beat (``workers.last_seen``)."""
+
+    def workers_seen(self, since: float) -> int: ...
+
+    def forget_worker(self, worker_id: str) -> None: ...
 
     def add_counters(self, increments: Mapping[tuple[str, str], float]) -> None:
         """Add to the shared metric counters, keyed by (name, labels)."""

@@ -14,11 +14,12 @@ def create_schema(conn: Connection, md: sa.MetaData, jobs: sa.Table) -> None:
         if md.schema:
             conn.execute(sa.text(f'CREATE SCHEMA IF NOT EXISTS "{md.schema}"'))
     md.create_all(conn, checkfirst=True)
+    add_missing_columns(conn, jobs)  # first: the rebuild below copies every current column
     allow_null_upload_sha256(conn, jobs)
 
 
-def tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table]:
-    """The metadata, the ``jobs`` table and the ``metric_counters`` table, in ``schema``."""
+def tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table, sa.Table]:
+    """The metadata, the ``jobs``, ``metric_counters`` and ``workers`` tables, in ``schema``."""
     md = sa.MetaData(schema=schema)
     s = sa.String
     jobs = sa.Table(
@@ -56,6 +57,7 @@ def tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table]:
         sa.Column("callback_status", s(16)),
         sa.Column("callback_attempts", sa.Integer, nullable=False, server_default="0"),
         sa.Column("callback_error", sa.Text),
+        sa.Column("callback_next_at", sa.Float),  # due time of the next delivery attempt (or the claim's end)
         sa.UniqueConstraint("owner", "idempotency_key", name="jobs_owner_idempotency_key"),
         sa.Index("jobs_owner_created", "owner", "created_at", "id"),
         sa.Index("jobs_status_lease", "status", "lease_expires_at"),
@@ -66,7 +68,30 @@ def tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table]:
         sa.Column("labels", s(255), primary_key=True),
         sa.Column("value", sa.Float, nullable=False),
     )
-    return md, jobs, counters
+    workers = sa.Table(
+        "workers", md,
+        sa.Column("id", s(64), primary_key=True),
+        sa.Column("started_at", sa.Float, nullable=False),
+        sa.Column("last_seen", sa.Float, nullable=False),
+    )
+    return md, jobs, counters, workers
+
+
+_ADDED_COLUMNS = ("callback_next_at",)
+
+
+def add_missing_columns(conn: Connection, jobs: sa.Table) -> None:
+    """Columns added after the first release (nullable, or with a constant server default):
+    ``ALTER TABLE … ADD COLUMN`` where missing."""
+    have = {c["name"] for c in sa.inspect(conn).get_columns(jobs.name, schema=jobs.schema)}
+    table = conn.dialect.identifier_preparer.format_table(jobs)
+    for name in _ADDED_COLUMNS:
+        if name not in have:
+            column = jobs.c[name]
+            kind = column.type.compile(dialect=conn.dialect)
+            if not column.nullable:  # NOT NULL needs the constant default the table gives it
+                kind += f" NOT NULL DEFAULT '{column.server_default.arg}'"  # type: ignore[union-attr]
+            conn.execute(sa.text(f"ALTER TABLE {table} ADD COLUMN {name} {kind}"))
 
 
 def allow_null_upload_sha256(conn: Connection, jobs: sa.Table) -> None:

@@ -55,8 +55,9 @@ def _decode_cursor(cursor: str) -> tuple[float, str]:
 class SqlJobStore:
     """:class:`JobStore` on SQLite or PostgreSQL (SQLAlchemy Core, one statement per state change)."""
 
-    def __init__(self, url: str, *, schema: str | None = None):
+    def __init__(self, url: str, *, schema: str | None = None, retention_s: float | None = None):
         self.url = url
+        self.retention_s = retention_s
         is_sqlite = url.startswith("sqlite")
         self.schema = None if is_sqlite else schema
         self.engine: Engine
@@ -70,7 +71,7 @@ class SqlJobStore:
         # SQLite in WAL mode: a read is local and never waits for a writer, so a short one can
         # run on the event loop (a thread hop costs more than the query under load).
         self.inline_reads = is_sqlite
-        self._md, self.jobs, self._counters = tables(self.schema)
+        self._md, self.jobs, self._counters, self.workers = tables(self.schema)
         self._insert = sqlite_dialect.insert if is_sqlite else postgresql.insert
 
     def dispose(self) -> None:
@@ -103,9 +104,10 @@ class SqlJobStore:
 
     # --- rows ---------------------------------------------------------------------------------
 
-    @staticmethod
-    def _record(row: RowMapping) -> JobRecord:
+    def _record(self, row: RowMapping) -> JobRecord:
         data = dict(row)
+        if self.retention_s is not None and data.get("finished_at") is not None:
+            data["expires_at"] = data["finished_at"] + self.retention_s
         for name in _JSON_COLUMNS:
             data[name] = json.loads(data[name]) if data[name] is not None else None
         data["formats"] = tuple(data["formats"])
@@ -230,6 +232,7 @@ class SqlJobStore:
             "summary": json.dumps(outcome.summary) if outcome.summary is not None else None,
             "timings": json.dumps(outcome.timings), "has_report": outcome.has_report,
             "finished_at": now, "updated_at": now, "lease_token": None, "lease_expires_at": None,
+            "callback_next_at": self._callback_due(now),
         }
         if outcome.status == "succeeded":
             values.update(stage="done", progress=1.0)
@@ -282,6 +285,7 @@ class SqlJobStore:
                 status, values = "queued", {"stage": None, "progress": 0.0, "lease_owner": None}
             if status != "queued":
                 values["finished_at"] = now
+                values["callback_next_at"] = self._callback_due(now)
             with self._tx() as conn:
                 done = conn.execute(j.update().where(j.c.id == job_id, j.c.status == "running",
                                                      j.c.lease_token == token).values(
@@ -290,11 +294,84 @@ class SqlJobStore:
                 reaped.append(Reaped(job_id, status))
         return reaped
 
-    def set_callback(self, job_id: str, *, status: str, attempts: int, error: str | None) -> None:
+    def _callback_due(self, now: float) -> Any:
+        """``callback_next_at`` of a job that just finished: now, if it has a callback."""
+        return sa.case((self.jobs.c.callback_url.is_not(None), now), else_=None)
+
+    def set_callback(self, job_id: str, *, status: str, attempts: int, error: str | None,
+                     next_at: float | None = None) -> None:
         j = self.jobs
         with self._tx() as conn:
             conn.execute(j.update().where(j.c.id == job_id).values(
-                callback_status=status, callback_attempts=attempts, callback_error=error))
+                callback_status=status, callback_attempts=attempts, callback_error=error, callback_next_at=next_at))
+
+    def claim_callback(self, job_id: str, *, now: float, lease_s: float) -> JobRecord | None:
+        """A pending callback that is due, claimed for one attempt (its due time moved past the
+        attempt's end, so a duplicate message finds nothing to do); None otherwise."""
+        j = self.jobs
+        with self._tx() as conn:
+            done = conn.execute(j.update().where(
+                j.c.id == job_id, j.c.callback_status == "pending", j.c.callback_next_at <= now,
+                j.c.status.in_(TERMINAL)).values(callback_next_at=now + lease_s)).rowcount
+            return self._select_one(conn, job_id) if done else None
+
+    def due_callbacks(self, before: float, limit: int = 100) -> list[str]:
+        """Ids of finished jobs whose pending callback was due before ``before``."""
+        j = self.jobs
+        query = (sa.select(j.c.id).where(j.c.callback_status == "pending", j.c.callback_next_at < before,
+                                         j.c.status.in_(TERMINAL)).order_by(j.c.callback_next_at).limit(limit))
+        with self._read() as conn:
+            return [row.id for row in conn.execute(query)]
+
+    # --- quotas, retention, liveness ----------------------------------------------------------
+
+    def owner_usage(self, owner: str) -> tuple[int, int]:
+        """(queued jobs, upload bytes stored) of one owner."""
+        j = self.jobs
+        queued = sa.func.coalesce(sa.func.sum(sa.case((j.c.status == "queued", 1), else_=0)), 0)
+        with self._read() as conn:
+            row = conn.execute(sa.select(queued, sa.func.coalesce(sa.func.sum(j.c.upload_size), 0))
+                               .where(j.c.owner == owner)).one()
+        return int(row[0]), int(row[1])
+
+    def stored_bytes(self) -> int:
+        """Upload bytes of every job kept (results and reports come on top)."""
+        j = self.jobs
+        with self._read() as conn:
+            return int(conn.execute(sa.select(sa.func.coalesce(sa.func.sum(j.c.upload_size), 0))).scalar_one())
+
+    def expired(self, before: float, limit: int = 100) -> list[str]:
+        """Ids of jobs that finished before ``before`` (retention), oldest first."""
+        j = self.jobs
+        query = (sa.select(j.c.id).where(j.c.status.in_(TERMINAL), j.c.finished_at < before)
+                 .order_by(j.c.finished_at).limit(limit))
+        with self._read() as conn:
+            return [row.id for row in conn.execute(query)]
+
+    def oldest_queued_at(self) -> float | None:
+        j = self.jobs
+        with self._read() as conn:
+            return conn.execute(sa.select(sa.func.min(j.c.created_at)).where(j.c.status == "queued")).scalar_one()
+
+    def beat_worker(self, worker_id: str, *, now: float | None = None) -> None:
+        """Record that a worker is alive (its row is made on its first beat)."""
+        w = self.workers
+        now = time.time() if now is None else now
+        stmt = self._insert(w).values(id=worker_id, started_at=now, last_seen=now)
+        with self._tx() as conn:
+            conn.execute(stmt.on_conflict_do_update(index_elements=[w.c.id], set_={"last_seen": now}))
+            conn.execute(w.delete().where(w.c.last_seen < now - 86400.0))  # long-gone workers
+
+    def workers_seen(self, since: float) -> int:
+        """Workers that beat at or after ``since``."""
+        w = self.workers
+        with self._read() as conn:
+            return int(conn.execute(sa.select(sa.func.count()).select_from(w).where(w.c.last_seen >= since)).scalar_one())
+
+    def forget_worker(self, worker_id: str) -> None:
+        w = self.workers
+        with self._tx() as conn:
+            conn.execute(w.delete().where(w.c.id == worker_id))
 
     # --- metrics ------------------------------------------------------------------------------
 
@@ -323,4 +400,4 @@ class SqlJobStore:
 
 def open_store(settings: Settings) -> SqlJobStore:
     """The job store the settings name (``settings.sqlalchemy_url``, ``settings.database_schema``)."""
-    return SqlJobStore(settings.sqlalchemy_url, schema=settings.database_schema)
+    return SqlJobStore(settings.sqlalchemy_url, schema=settings.database_schema, retention_s=settings.retention_s)

@@ -8,14 +8,15 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field
+from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field, field_validator
 
-from app.core.jobs import JobMode
+from app.core.jobs import JobMode, JobStatus
 from app.core.views import JobView
 from worker.repair.params import OutputFormat, RepairParams
 
 # Options a client may set per job, beside mode, formats and callback.
-PARAM_FIELDS = ("epsilon", "discretization", "fill_holes", "max_mismatches", "min_votes", "min_score")
+PARAM_FIELDS = ("epsilon", "discretization", "fill_holes", "remove_intersections", "max_mismatches", "min_votes",
+                "min_score")
 
 
 class JobOptions(BaseModel):
@@ -25,13 +26,22 @@ class JobOptions(BaseModel):
 
     mode: JobMode = "repair"
     formats: tuple[OutputFormat, ...] = Field(default=(), description="Output formats; the first is the default.")
-    callback_url: AnyHttpUrl | None = None
+    callback_url: AnyHttpUrl | None = Field(None, description="http(s) URL without credentials; it must not "
+                                            "point at the service's own network (checked on every attempt)")
     epsilon: float | None = Field(None, gt=0)
     discretization: float | None = Field(None, gt=0)
     fill_holes: bool | None = None
+    remove_intersections: bool | None = None
     max_mismatches: int | None = Field(None, ge=0)
     min_votes: int | None = Field(None, ge=1)
     min_score: float | None = Field(None, ge=0)
+
+    @field_validator("callback_url")
+    @classmethod
+    def _no_userinfo(cls, url: AnyHttpUrl | None) -> AnyHttpUrl | None:
+        if url is not None and (url.username is not None or url.password is not None):
+            raise ValueError("a callback URL must not carry credentials (user:password@)")
+        return url
 
     def params(self, defaults: RepairParams) -> RepairParams:
         """The effective repair parameters: the server's defaults, overridden by what the client set."""
@@ -42,6 +52,8 @@ class JobOptions(BaseModel):
 class JobList(BaseModel):
     items: list[JobView]
     next_cursor: str | None = Field(description="Pass as ?cursor= for the next (older) page; null at the end.")
+    totals: dict[JobStatus, int] = Field(description="The caller's jobs per status (every status), within the "
+                                         "time filter but whatever the status filter: a dashboard's header.")
 
 
 class Health(BaseModel):

@@ -45,6 +45,7 @@ class RepairParams(BaseModel):
         "None = 1e-4 × bounding-box diagonal, at most s/4; 0 = off."
     )
     remove_intersections: bool = Field(
-        False, description="Remove intersections and merge overlapping shells (Segal & Sequin); later issue."
+        False, description="Cut away intersections and merge overlapping shells after gap filling (Segal & "
+        "Sequin): the output is the boundary of the union of what the file encloses."
     )
 

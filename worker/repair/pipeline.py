@@ -4,7 +4,8 @@
     → merge nearby border vertices → ε and lengths → match border portions (§5.1–5.2)
     → select consistent matches (§5.3) → flip components → stitch (§6.1)
     → drop conflicting stitches → fill holes (§6.2) → refill conflicting holes
-    → orient shells outward → refuse what bounds no volume → separate touching copies of
+    → orient shells outward → refuse what bounds no volume → resolve intersections and
+    overlapping shells (Segal & Sequin) → separate touching copies of
     split vertices → float32 round trip → orient flat shells → verify → write
 
 Each stage is a function over arrays returning its result and its report fragment;
@@ -20,9 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from worker.repair.finish.flat_shells import orient_flat_shells
-from worker.repair.finish.refusal import refuse_shells_without_volume
+from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
 from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
+from worker.repair.finish.union import UnionResult, union_shells
 from worker.repair.finish.verify import to_float32, to_float32_welded, verify_solid, verify_welded
 from worker.repair.geometry import loop_perimeters
 from worker.repair.holes.conflicts import drop_conflicting_faces, refill_conflicting_holes
@@ -263,9 +265,6 @@ def _repair(
     report.table1.matches = len(accepted)
     report.table1.stitching_time = stages.timings.get("stitching", 0.0)
 
-    if params.remove_intersections:
-        report.intersections.note = "requested, but intersection removal is not implemented yet; skipped"
-
     n_stitched = len(f)
     with stages.stage("holes"):
         f, dropped = drop_conflicting_faces(f, n_input_faces) if len(f) > n_input_faces else (f, 0)
@@ -297,6 +296,18 @@ def _repair(
         refusal = refuse_shells_without_volume(f, shells, n_input_faces=n_input_faces, on_surface=on_surface)
         if refusal.warning:
             report.warnings.append(refusal.warning)
+    if params.remove_intersections and not refusal.reason:
+        with stages.stage("intersections"):
+            union = union_shells(v, f, face_kind, takes_part=~flat_shells(shells)[shells.shell])
+            v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
+            report.warnings.extend(_union_warnings(union))
+            if union.changed and union.report.faces_removed_interior:
+                report.removed.append(RemovedItem(
+                    kind="interior_faces", count=union.report.faces_removed_interior,
+                    reason=f"faces inside another part of the solid ({union.report.area_removed_interior:.4g} of "
+                           "area): overlapping shells merged and self-intersections cut away (Segal & Sequin)",
+                ))
+    with stages.stage("shells"):
         separated = separate_coincident_vertices(v, f)
         v = separated.vertices
         if separated.moved:
@@ -317,13 +328,25 @@ def _repair(
     return RepairOutcome(v, f, report, face_kind)
 
 
+def _union_warnings(union: UnionResult) -> list[str]:
+    r = union.report
+    if not r.closed:
+        return [f"intersections not removed, the mesh is kept as it was: {r.note or 'the result was not closed'}"]
+    if r.status == "flagged":
+        kinds = sorted({flag.kind for flag in r.flags})
+        return [f"intersections removed near a tolerance ambiguity ({r.flags_total} flags: {', '.join(kinds)}); "
+                "see intersections.flags for where"]
+    return []
+
+
 def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple:
     if refusal:
         return "refused", refusal
     v = report.verification
     if not v.reasons and v.manifold3d_ok:
+        cut = report.intersections.faces_cut or report.intersections.faces_removed_interior
         untouched = (not det.loops and report.topology.faces_flipped_for_consistency == 0
-                     and not report.selection.components_flipped and not report.removed)
+                     and not report.selection.components_flipped and not report.removed and not cut)
         return ("already_solid" if untouched else "repaired"), None
     return "unverified", "; ".join(v.reasons) or f"manifold3d: {v.manifold3d_status}"
 

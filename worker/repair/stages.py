@@ -15,8 +15,9 @@ Progress = Callable[[str, float], None]
 
 # Share of a whole repair's time each stage is expected to take (the progress fractions).
 STAGE_WEIGHTS = {
-    "read": 0.10, "cleanup": 0.10, "topology": 0.15, "matching": 0.20, "selection": 0.02,
-    "stitching": 0.08, "holes": 0.15, "shells": 0.05, "verify": 0.10, "write": 0.05,
+    "read": 0.10, "cleanup": 0.10, "topology": 0.15, "matching": 0.15, "selection": 0.02,
+    "stitching": 0.08, "holes": 0.10, "shells": 0.05, "intersections": 0.10,
+    "verify": 0.10, "write": 0.05,
 }
 
 

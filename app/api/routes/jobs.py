@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+from datetime import UTC, datetime
 from typing import Annotated, Any
 
 from anyio import to_thread
@@ -14,12 +15,14 @@ from pydantic import ValidationError
 
 from app.core import metrics
 from app.core.formats import FORMATS, UPLOAD_MEDIA_TYPES
-from app.core.jobs import InvalidCursor, JobMode, JobRecord, JobStatus, NewJob
+from app.core.jobs import InvalidCursor, JobFilter, JobMode, JobRecord, JobStatus, NewJob
+from app.core.settings import Settings
 from worker.repair.params import OutputFormat
 from worker.repair.report import RepairReport
 
 from .. import examples
 from ..auth import OwnerDep
+from ..conditional import json_response
 from ..deps import Services, ServicesDep, load_job
 from ..errors import (
     AnalyzeHasNoResult,
@@ -30,12 +33,13 @@ from ..errors import (
     JobCanceled,
     JobFailed,
     QueueFull,
+    QuotaExceeded,
     ReportUnavailable,
     ResultNotReady,
     Unavailable,
 )
 from ..schemas import JobList, JobOptions, JobView
-from ..uploads import ReceivedUpload, finish_upload, receive_upload
+from ..uploads import ReceivedUpload, UploadLimits, finish_upload, receive_upload
 
 log = logging.getLogger(__name__)
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
@@ -110,6 +114,8 @@ async def submit_job(
                                            examples=[0.3])] = None,
     discretization: Annotated[float | None, Query(gt=0, description="Border step, mm (default 0.1)")] = None,
     fill_holes: Annotated[bool | None, Query(description="Triangulate remaining holes (default true)")] = None,
+    remove_intersections: Annotated[bool | None, Query(
+        description="Cut away crossing faces and merge overlapping shells into their union (default true)")] = None,
     max_mismatches: Annotated[int | None, Query(ge=0)] = None,
     min_votes: Annotated[int | None, Query(ge=1)] = None,
     min_score: Annotated[float | None, Query(ge=0)] = None,
@@ -129,15 +135,17 @@ async def submit_job(
     if queued >= settings.max_queue_depth:
         raise QueueFull(f"{queued} jobs are waiting (limit {settings.max_queue_depth}); retry later",
                         headers={"Retry-After": str(settings.queue_full_retry_after_s)})
+    if settings.api_keys:  # per-key quotas: one key cannot fill the queue or the disk for the others
+        _check_quota(settings, *(await to_thread.run_sync(store.owner_usage, owner)))
     given: dict[str, Any] = {k: v for k, v in {
         "mode": mode, "formats": format, "epsilon": epsilon, "discretization": discretization,
-        "fill_holes": fill_holes, "max_mismatches": max_mismatches, "min_votes": min_votes,
+        "fill_holes": fill_holes, "remove_intersections": remove_intersections, "max_mismatches": max_mismatches, "min_votes": min_votes,
         "min_score": min_score, "callback_url": callback_url}.items() if v is not None}
 
     # The digest is needed now only to compare a retried submission; otherwise the worker
     # hashes the file when it takes the job, and the submit spends no CPU on it.
     upload = await receive_upload(request, services.blobs, settings.max_upload_bytes,
-                                  hashing=idempotency_key is not None)
+                                  hashing=idempotency_key is not None, limits=UploadLimits.from_settings(settings))
     try:
         options = _options(given, upload.fields)
         rec, replayed = await to_thread.run_sync(_accept, services, owner, options, upload, idempotency_key)
@@ -147,6 +155,16 @@ async def submit_job(
         response.headers["Idempotent-Replayed"] = "true"
     response.headers["Location"] = f"/v1/jobs/{rec.id}"
     return _view(rec, response, settings.retry_after_s)
+
+
+def _check_quota(settings: Settings, queued: int, stored_bytes: int) -> None:
+    headers = {"Retry-After": str(settings.quota_retry_after_s)}
+    if queued >= settings.max_queued_per_key:
+        raise QuotaExceeded(f"this key has {queued} jobs queued (limit {settings.max_queued_per_key}); retry later",
+                            headers=headers)
+    if stored_bytes >= settings.max_stored_bytes_per_key:
+        raise QuotaExceeded(f"this key stores {stored_bytes} bytes of uploads (limit "
+                            f"{settings.max_stored_bytes_per_key}); delete finished jobs or retry later", headers=headers)
 
 
 def _options(query: dict[str, Any], fields: dict[str, list[str]]) -> JobOptions:
@@ -203,36 +221,58 @@ def _register(services: Services, job: NewJob, upload: ReceivedUpload) -> tuple[
     services.blobs.adopt_upload(upload.staged.path, rec.id, rec.upload_format)
     try:
         services.queue.enqueue(rec.id)
-    except Exception as exc:
+    except Exception:
         log.exception("enqueue of job %s failed", rec.id)
         services.store.cancel(rec.id)
         services.store.delete(rec.id)
         services.blobs.delete_job(rec.id)
-        raise Unavailable(f"the queue is unreachable ({type(exc).__name__}); retry later",
+        raise Unavailable("the queue is unreachable; retry later",
                           headers={"Retry-After": str(services.settings.queue_full_retry_after_s)}) from None
     return rec, False
 
 
-@router.get("", response_model=JobList, summary="List jobs, newest first", responses=_errors(401, 422))
+_CONDITIONAL = {"ETag": {"schema": {"type": "string"}, "description": "Send as If-None-Match to poll: 304 while "
+                                                                      "nothing changed"}}
+_NOT_MODIFIED: dict[int | str, dict[str, Any]] = {304: {"description": "Not modified: the ETag sent in If-None-Match is current (no body)"}}
+
+
+@router.get("", response_model=JobList, summary="List jobs, newest first, with totals per status",
+            responses={200: {"headers": _CONDITIONAL}, **_NOT_MODIFIED, **_errors(401, 422)})
 def list_jobs(
+    request: Request,
     services: ServicesDep,
     owner: OwnerDep,
-    status: Annotated[JobStatus | None, Query(description="Only jobs in this status")] = None,
+    status: Annotated[list[JobStatus] | None, Query(description="Only jobs in this status (repeatable: any of them)")] = None,
+    created_after: Annotated[datetime | None, Query(description="Only jobs created at or after this time (ISO 8601)")] = None,
+    created_before: Annotated[datetime | None, Query(description="Only jobs created before this time (ISO 8601)")] = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     cursor: Annotated[str | None, Query(description="next_cursor of the previous page")] = None,
-) -> JobList:
+) -> Response:
+    where = JobFilter(tuple(dict.fromkeys(status or ())), _epoch(created_after), _epoch(created_before))
     try:
-        page = services.store.list_jobs(owner=owner, status=status, limit=limit, cursor=cursor)
+        page = services.store.list_jobs(owner=owner, limit=limit, cursor=cursor, where=where)
     except InvalidCursor as exc:
         raise InvalidOption(str(exc)) from None
-    return JobList(items=[JobView.from_record(r) for r in page.items], next_cursor=page.next_cursor)
+    totals = services.store.count_by_status(owner=owner, where=where)
+    body = JobList(items=[JobView.from_record(r) for r in page.items], next_cursor=page.next_cursor,
+                   totals=totals)  # type: ignore[arg-type]
+    return json_response(body, request)
+
+
+def _epoch(value: datetime | None) -> float | None:
+    if value is None:
+        return None
+    return (value if value.tzinfo else value.replace(tzinfo=UTC)).timestamp()  # naive times are UTC
 
 
 @router.get("/{job_id}", response_model=JobView, summary="A job's status, progress, summary and links",
-            responses={200: {"headers": {"Retry-After": {"schema": {"type": "integer"}}},
-                             "content": _job_example("queued", "succeeded", "failed")}, **_errors(401, 404)})
-def get_job(job_id: str, response: Response, services: ServicesDep, owner: OwnerDep) -> JobView:
-    return _view(load_job(services, owner, job_id), response, services.settings.retry_after_s)
+            responses={200: {"headers": {"Retry-After": {"schema": {"type": "integer"}}, **_CONDITIONAL},
+                             "content": _job_example("queued", "succeeded", "failed")},
+                       **_NOT_MODIFIED, **_errors(401, 404)})
+def get_job(job_id: str, request: Request, services: ServicesDep, owner: OwnerDep) -> Response:
+    rec = load_job(services, owner, job_id)
+    retry = {} if rec.finished else {"Retry-After": str(services.settings.retry_after_s)}
+    return json_response(JobView.from_record(rec), request, retry)
 
 
 def _no_result(rec: JobRecord, retry_after: int, what: str) -> Exception:

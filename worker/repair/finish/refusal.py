@@ -43,7 +43,7 @@ def refuse_shells_without_volume(
     added_area = np.bincount(shells.shell[added], weights=area[added], minlength=shells.n_shells)
     input_area = shells.shell_area - added_area
     invented = added_area > MAX_ADDED_AREA_RATIO * input_area
-    flat = np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5
+    flat = flat_shells(shells)
     hollow = flat | invented
     if input_area[~hollow].sum() < MIN_SOLID_INPUT_FRACTION * input_area.sum():
         what = "bounds no volume" if np.all(flat) else "is mostly a loose soup or an open sheet"
@@ -60,3 +60,8 @@ def refuse_shells_without_volume(
             "input surface is lost; a slicer prints nothing for them"
         ))
     return Refusal(None, None)
+
+
+def flat_shells(shells: ShellOrientation) -> np.ndarray:
+    """(s,) bool: shells that enclose no volume for their area (a sheet closed by its own back faces)."""
+    return np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5

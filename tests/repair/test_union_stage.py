@@ -1,0 +1,69 @@
+"""The pipeline's intersection stage: overlapping shells in one file come out as their union."""
+
+from __future__ import annotations
+
+import manifold3d
+import numpy as np
+import pytest
+
+from tests import meshes
+from worker.repair.finish.verify import signed_volume
+from worker.repair.params import RepairParams
+from worker.repair.pipeline import repair_arrays
+from worker.repair.report import FACE_KINDS, InputReport
+
+
+def _repair(vertices, faces, **params):
+    params.setdefault("remove_intersections", True)
+    return repair_arrays(vertices, faces, InputReport(format="test"), params=RepairParams(**params))
+
+
+def _two_overlapping_cubes(offset=(4.0, 3.0, 2.0)):
+    va, fa = meshes.cube(10.0)
+    vb, fb = meshes.cube(10.0)
+    return np.concatenate([va, vb + offset]), np.concatenate([fa, fb + len(va)])
+
+
+def _manifold_union_volume(vertices, faces, n_first):
+    def solid(v, f):
+        return manifold3d.Manifold(manifold3d.Mesh(vert_properties=np.ascontiguousarray(v, np.float32),
+                                                   tri_verts=np.ascontiguousarray(f, np.uint32)))
+    fa, fb = faces[:n_first], faces[n_first:] - faces[n_first:].min()
+    return (solid(vertices[: fa.max() + 1], fa) + solid(vertices[fa.max() + 1:], fb)).volume()
+
+
+def test_repair_overlapping_cubes_gives_their_union():
+    v, f = _two_overlapping_cubes()
+    out = _repair(v, f)
+    r = out.report
+    assert r.status == "repaired" and r.verification.watertight and r.verification.manifold3d_ok
+    assert r.verification.shells == 1
+    assert r.intersections.pairs_intersecting > 0 and r.intersections.faces_removed_interior > 0
+    assert r.verification.volume == pytest.approx(_manifold_union_volume(v, f, 12), rel=1e-6)
+    assert signed_volume(out.vertices, out.faces) == pytest.approx(2000 - 6 * 7 * 8, rel=1e-6)
+    assert any(item.kind == "interior_faces" for item in r.removed)
+    assert (out.face_kind == FACE_KINDS.index("intersection")).any()
+
+
+def test_repair_without_remove_intersections_keeps_both_cubes():
+    v, f = _two_overlapping_cubes()
+    r = _repair(v, f, remove_intersections=False).report
+    assert r.intersections.status == "not_run" and r.verification.shells == 2
+    assert r.verification.volume == pytest.approx(2000.0)
+
+
+def test_repair_of_disjoint_solids_is_unchanged_by_the_stage():
+    v, f = _two_overlapping_cubes(offset=(30.0, 0.0, 0.0))
+    on, off = _repair(v, f), _repair(v, f, remove_intersections=False)
+    assert on.report.status == off.report.status == "already_solid"
+    assert on.report.intersections.pairs_intersecting == 0
+    assert np.array_equal(on.vertices, off.vertices) and np.array_equal(on.faces, off.faces)
+
+
+def test_repair_keeps_a_cavity_shell_through_the_union():
+    va, fa = meshes.cube(10.0)
+    vb, fb = meshes.cube(2.0)
+    v, f = np.concatenate([va, vb + 4.0]), np.concatenate([fa, fb + len(va)])
+    r = _repair(v, f).report  # a shell nested once is a cavity (shells stage), and the union keeps it
+    assert r.verification.shells == 2 and r.verification.volume == pytest.approx(1000.0 - 8.0)
+    assert r.intersections.faces_removed_interior == 0

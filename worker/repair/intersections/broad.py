@@ -15,6 +15,10 @@ from .geometry import F64, I64
 CELL_FACTOR = 2.0
 # A face spanning more cells than this is tested against all faces directly (a huge face next to fine ones).
 MAX_CELLS_PER_FACE = 64
+# Faces spanning too many cells are tested against all others this many at a time (bounds memory).
+BIG_BLOCK = 64
+# Pairs filtered by planes this many at a time.
+PAIR_CHUNK = 1 << 20
 
 
 def _expand_ranges(starts: I64, counts: I64) -> tuple[I64, I64]:
@@ -25,8 +29,40 @@ def _expand_ranges(starts: I64, counts: I64) -> tuple[I64, I64]:
     return owner, starts[owner] + offsets
 
 
-def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool) -> I64:
-    """Pairs (k,2), i < j, of faces whose boxes [lo, hi] overlap; only across groups when bipartite."""
+class TooManyPairs(RuntimeError):
+    """The candidate pairs exceed the caller's limit (huge overlapping slender faces): give up early."""
+
+
+def plane_straddles(lo: F64, hi: F64, normal: F64, offset: F64, slack: float) -> np.ndarray:
+    """Does the box [lo, hi] (k,3) reach the plane normal·x = offset (k,) within slack? (separating axis)"""
+    centre = 0.5 * (lo + hi)
+    half = 0.5 * (hi - lo)
+    d = np.einsum("ij,ij->i", centre, normal) - offset
+    r = np.einsum("ij,ij->i", half, np.abs(normal))
+    return np.abs(d) <= r + slack
+
+
+def filter_by_planes(pairs: I64, lo: F64, hi: F64, normal: F64, offset: F64, slack: float) -> I64:
+    """Keep the pairs whose boxes each reach the other face's plane (a face's box cannot meet a face
+    whose plane it misses). Chunked: pair lists of huge slender faces can be long."""
+    if len(pairs) == 0:
+        return pairs
+    out = []
+    for s in range(0, len(pairs), PAIR_CHUNK):
+        p = pairs[s:s + PAIR_CHUNK]
+        a, b = p[:, 0], p[:, 1]
+        ok = plane_straddles(lo[b], hi[b], normal[a], offset[a], slack)
+        ok &= plane_straddles(lo[a], hi[a], normal[b], offset[b], slack)
+        out.append(p[ok])
+    return np.concatenate(out)
+
+
+def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
+                   planes: tuple[F64, F64, float] | None = None, limit: int | None = None) -> I64:
+    """Pairs (k,2), i < j, of faces whose boxes [lo, hi] overlap; only across groups when bipartite.
+
+    With planes = (normals, offsets, slack), pairs where one face's box misses the other's plane are
+    dropped too (done per block for faces spanning many cells, before their pair lists grow)."""
     m = len(lo)
     empty = np.zeros((0, 2), np.int64)
     if m < 2:
@@ -56,20 +92,39 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool) -> I64:
     big = ncell > MAX_CELLS_PER_FACE
     dims = ihi.max(axis=0) + 1
     pairs = [_grid_pairs(ilo[~big], span[~big], dims, active[~big], lo, hi,
-                         group[active[~big]] if bipartite else None)]
-    for f in active[big]:
-        hit = np.all(lo[active] <= hi[f], axis=1) & np.all(hi[active] >= lo[f], axis=1)
-        other = active[hit]
-        other = other[(other != f) & (~big[np.searchsorted(active, other)] | (other > f))]
-        pairs.append(np.column_stack([np.full(len(other), f), other]))
+                         group[active[~big]] if bipartite else None, limit)]
+    total = len(pairs[0])
+    big_ids = active[big]
+    alo_t, ahi_t = lo[active], hi[active]
+    for s0 in range(0, len(big_ids), BIG_BLOCK):
+        fs = big_ids[s0:s0 + BIG_BLOCK]
+        hit = np.all(alo_t[None, :, :] <= hi[fs][:, None, :], axis=2) & np.all(ahi_t[None, :, :] >= lo[fs][:, None, :],
+                                                                                  axis=2)
+        if planes is not None:
+            nrm, off, slack = planes
+            centre = 0.5 * (alo_t + ahi_t)
+            half = 0.5 * (ahi_t - alo_t)
+            d = nrm[fs] @ centre.T - off[fs][:, None]
+            r = np.abs(nrm[fs]) @ half.T
+            hit &= np.abs(d) <= r + slack
+        bi, oi = np.nonzero(hit)
+        f_, other = fs[bi], active[oi]
+        sel = (other != f_) & (~big[oi] | (other > f_))
+        pairs.append(np.column_stack([f_[sel], other[sel]]))
+        total += int(sel.sum())
+        if limit is not None and total > limit:
+            raise TooManyPairs(f"more than {limit} candidate face pairs")
     out = np.concatenate(pairs) if pairs else empty
     out = np.sort(out, axis=1)
     if bipartite and len(out):
         out = out[group[out[:, 0]] != group[out[:, 1]]]
+    if planes is not None:
+        out = filter_by_planes(out, lo, hi, planes[0], planes[1], planes[2])
     return out.astype(np.int64)
 
 
-def _grid_pairs(ilo: I64, span: I64, dims: I64, ids: I64, lo: F64, hi: F64, group: I64 | None) -> I64:
+def _grid_pairs(ilo: I64, span: I64, dims: I64, ids: I64, lo: F64, hi: F64, group: I64 | None,
+                limit: int | None = None) -> I64:
     """Pairs of faces sharing a grid cell whose boxes overlap, each emitted once."""
     n = len(ids)
     if n < 2:
@@ -99,6 +154,8 @@ def _grid_pairs(ilo: I64, span: I64, dims: I64, ids: I64, lo: F64, hi: F64, grou
     ends = np.concatenate([bounds, [len(key)]])
     group_end = np.repeat(ends, ends - starts)
     counts = group_end - np.arange(len(key)) - 1
+    if limit is not None and int(counts.sum()) > 4 * limit:
+        raise TooManyPairs(f"more than {limit} candidate face pairs")
     first, second = _expand_ranges(np.arange(len(key)) + 1, counts)
     a, b = owner[first], owner[second]
     cell_of = cells[first]

@@ -14,12 +14,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import F64, I64, B, edge_components, edge_table, solid_angles
+from .geometry import F64, I64, B, edge_components, edge_table
 from .narrow import Flag, pt
 from .tolerances import Tolerances
 
-# Query points x input triangles evaluated per block (bounds memory at ~ 10 arrays of this size).
+# Query points x clusters (or point-face pairs) evaluated per block (bounds memory).
 WINDING_BLOCK = 1_000_000
+# Faces per cluster of the fast winding number, and the distance (in cluster radii) beyond which a
+# cluster is summed by its expansion instead of face by face.
+CLUSTER_FACES = 32
+FAR_FACTOR = 3.0
 # A winding number further than this from an integer means the solids are not closed there.
 WINDING_SLACK = 0.05
 
@@ -77,42 +81,7 @@ def classify_patches(
     src_face = source[rep]
 
     itri = in_vertices[in_faces]
-    icross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
-    iarea2 = np.linalg.norm(icross, axis=1)
-    inorm = icross / np.maximum(iarea2, 1e-300)[:, None]
-    ioff = np.einsum("ij,ij->i", inorm, itri[:, 0])
-    m = len(in_faces)
-    base = np.zeros((n_patches, n_solids))
-    coin = np.zeros((n_patches, n_solids))
-    cmin = np.full(n_patches, np.iinfo(np.int64).max, np.int64)
-    block = max(1, WINDING_BLOCK // max(m, 1))
-    for s0 in range(0, n_patches, block):
-        sl = slice(s0, min(n_patches, s0 + block))
-        qs = q[sl]
-        omega = solid_angles(qs, itri) / (4 * np.pi)
-        dist = qs @ inorm.T - ioff[None, :]
-        slab = np.abs(dist) <= tol.face
-        slab &= iarea2[None, :] > 0
-        weight = np.zeros_like(omega)
-        if slab.any():
-            pi, ti = np.nonzero(slab)
-            w = _coverage(qs[pi], itri[ti], inorm[ti], tol)
-            weight[pi, ti] = w
-            ambiguous = (w > 0) & (w < 1) & (w != 0.5)
-            for i in np.flatnonzero(ambiguous)[:20]:
-                flags.append(Flag("winding_ambiguous", [int(src_face[s0 + pi[i]]), int(ti[i])],
-                                  pt(qs[pi[i]]), "query point on a coplanar vertex"))
-        omega = np.where(slab, 0.0, omega)
-        sign = np.sign(nq[sl] @ inorm.T)
-        for k in range(n_solids):
-            mine = face_solid == k
-            base[sl, k] = omega[:, mine].sum(axis=1)
-            coin[sl, k] = (weight[:, mine] * sign[:, mine]).sum(axis=1)
-        own = face_shell[src_face[sl]]
-        other = (weight > 0) & (face_shell[None, :] != own[:, None])
-        if other.any():
-            shells = np.where(other, face_shell[None, :], np.iinfo(np.int64).max)
-            cmin[sl] = shells.min(axis=1)
+    base, coin, cmin = _winding(q, nq, src_face, itri, face_solid, face_shell, n_solids, tol, flags)
     w_front = base - 0.5 * coin
     w_back = base + 0.5 * coin
     off = np.abs(w_front - np.round(w_front)) > WINDING_SLACK
@@ -121,6 +90,136 @@ def classify_patches(
                           f"winding numbers {np.round(w_front[i], 3).tolist()}: an input is not closed here"))
     return Patches(label=label, count=n_patches, w_front=w_front, w_back=w_back, coincident_shell_min=cmin,
                    shell=face_shell[src_face])
+
+
+def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64, I64]:
+    """Groups of nearby faces of one solid: (order, starts, centre, radius, area vector, second moment, solid).
+
+    order lists the faces cluster by cluster, cluster c being order[starts[c]:starts[c+1]]."""
+    m = len(itri)
+    cen = itri.mean(axis=1)
+    lo, hi = itri.min(axis=(0, 1)), itri.max(axis=(0, 1))
+    diag = float(np.linalg.norm(hi - lo)) or 1.0
+    cell = diag * np.sqrt(CLUSTER_FACES / max(m, 1))
+    ijk = np.floor((cen - lo) / cell).astype(np.int64)
+    dims = ijk.max(axis=0) + 1
+    key = face_solid * int(dims.prod()) + ijk[:, 0] + dims[0] * (ijk[:, 1] + dims[1] * ijk[:, 2])
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    starts = np.concatenate([[0], np.flatnonzero(ks[1:] != ks[:-1]) + 1, [m]])
+    cl = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+    avec = 0.5 * np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
+    area = np.linalg.norm(avec, axis=1)[order]
+    n_cl = len(starts) - 1
+    wsum = np.bincount(cl, weights=area, minlength=n_cl)
+    plain = np.stack([np.bincount(cl, weights=cen[order, k], minlength=n_cl) for k in range(3)], axis=1)
+    plain = plain / np.diff(starts).astype(np.float64)[:, None]  # type: ignore[assignment]
+    weighted = np.stack([np.bincount(cl, weights=cen[order, k] * area, minlength=n_cl) for k in range(3)], axis=1)
+    centre = np.where(wsum[:, None] > 0, weighted / np.maximum(wsum, 1e-300)[:, None], plain)
+    reach = np.linalg.norm(itri[order] - centre[cl][:, None, :], axis=2).max(axis=1)
+    radius = np.zeros(n_cl)
+    np.maximum.at(radius, cl, reach)
+    nvec = np.stack([np.bincount(cl, weights=avec[order, k], minlength=n_cl) for k in range(3)], axis=1)
+    rel = cen[order] - centre[cl]
+    second = np.zeros((n_cl, 3, 3))
+    for a in range(3):
+        for b in range(3):
+            second[:, a, b] = np.bincount(cl, weights=rel[:, a] * avec[order, b], minlength=n_cl)
+    return (order.astype(np.int64), starts.astype(np.int64), centre, radius, nvec, second,  # type: ignore[return-value]
+            face_solid[order[starts[:-1]]].astype(np.int64))
+
+
+def _winding(
+    q: F64, nq: F64, src_face: I64, itri: F64, face_solid: I64, face_shell: I64, n_solids: int,
+    tol: Tolerances, flags: list[Flag],
+) -> tuple[F64, F64, I64]:
+    """Winding number of each solid at the query points, faces in their slab excluded (base), the
+    slab faces' signed coverage (coin), and the lowest other shell coincident with each point.
+
+    Faces near a point are summed exactly (solid angles); clusters of faces far from it (distance
+    over FAR_FACTOR × their radius) by their multipole expansion to second order (Jacobson et al.'s
+    fast winding number), which is accurate to well under the 1/2 the rounding needs."""
+    n_q = len(q)
+    m = len(itri)
+    base = np.zeros((n_q, n_solids))
+    coin = np.zeros((n_q, n_solids))
+    cmin = np.full(n_q, np.iinfo(np.int64).max, np.int64)
+    if n_q == 0 or m == 0:
+        return base, coin, cmin
+    icross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
+    iarea2 = np.linalg.norm(icross, axis=1)
+    inorm = icross / np.maximum(iarea2, 1e-300)[:, None]
+    ioff = np.einsum("ij,ij->i", inorm, itri[:, 0])
+    order, starts, centre, radius, nvec, second, csolid = _clusters(itri, face_solid)
+    sizes = np.diff(starts)
+    n_cl = len(sizes)
+    block = max(1, WINDING_BLOCK // max(n_cl, 1))
+    for s0 in range(0, n_q, block):
+        sl = slice(s0, min(n_q, s0 + block))
+        qs = q[sl]
+        r = centre[None, :, :] - qs[:, None, :]  # (b, c, 3)
+        d2 = np.einsum("bck,bck->bc", r, r)
+        near = d2 <= (FAR_FACTOR * radius[None, :] + tol.face) ** 2
+        far = ~near
+        d = np.sqrt(np.where(far, d2, 1.0))
+        inv3 = 1.0 / d ** 3
+        w1 = np.einsum("bck,ck->bc", r, nvec) * inv3
+        w2 = np.einsum("cii->c", second)[None, :] * inv3 - 3.0 * (np.einsum("bci,cij->bcj", r, second) * r).sum(axis=2) * inv3 / d2
+        wf = np.where(far, (w1 + w2) / (4 * np.pi), 0.0)
+        for k in range(n_solids):
+            base[sl, k] += wf[:, csolid == k].sum(axis=1)
+        # exact sums over the near clusters' faces
+        bi, ci = np.nonzero(near)
+        owner, pos = _expand(starts[ci], sizes[ci])
+        pi = bi[owner]
+        ti = order[pos]
+        if len(ti) == 0:
+            continue
+        for c0 in range(0, len(ti), WINDING_BLOCK):
+            pp, tt = pi[c0:c0 + WINDING_BLOCK], ti[c0:c0 + WINDING_BLOCK]
+            qq = qs[pp]
+            omega = _solid_angle_pairs(qq, itri[tt]) / (4 * np.pi)
+            dist = np.einsum("ij,ij->i", qq, inorm[tt]) - ioff[tt]
+            slab = (np.abs(dist) <= tol.face) & (iarea2[tt] > 0)
+            w = np.zeros(len(tt))
+            if slab.any():
+                si = np.flatnonzero(slab)
+                w[si] = _coverage(qq[si], itri[tt[si]], inorm[tt[si]], tol)
+                ambiguous = (w[si] > 0) & (w[si] < 1) & (w[si] != 0.5)
+                for i in si[ambiguous][:20]:
+                    flags.append(Flag("winding_ambiguous", [int(src_face[s0 + pp[i]]), int(tt[i])],
+                                      pt(qq[i]), "query point on a coplanar vertex"))
+            omega = np.where(slab, 0.0, omega)
+            sign = np.sign(np.einsum("ij,ij->i", nq[sl][pp], inorm[tt]))
+            sol = face_solid[tt]
+            idx = (s0 + pp) * n_solids + sol
+            base.ravel()[:] += np.bincount(idx, weights=omega, minlength=n_q * n_solids)
+            coin.ravel()[:] += np.bincount(idx, weights=w * sign, minlength=n_q * n_solids)
+            own = face_shell[src_face[s0 + pp]]
+            other = (w > 0) & (face_shell[tt] != own)
+            if other.any():
+                np.minimum.at(cmin, s0 + pp[other], face_shell[tt[other]])
+    return base, coin, cmin
+
+
+def _expand(starts: I64, counts: I64) -> tuple[I64, I64]:
+    """For ranges [starts[i], starts[i]+counts[i]): (owner index per element, element value)."""
+    total = int(counts.sum())
+    owner = np.repeat(np.arange(len(counts)), counts)
+    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    return owner, starts[owner] + offsets
+
+
+def _solid_angle_pairs(q: F64, tri: F64) -> F64:
+    """Solid angle of triangle tri[i] seen from q[i] (Van Oosterom & Strackee), pairwise."""
+    a = tri[:, 0] - q
+    b = tri[:, 1] - q
+    c = tri[:, 2] - q
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    det = np.einsum("ik,ik->i", a, np.cross(b, c))
+    den = (la * lb * lc + np.einsum("ik,ik->i", a, b) * lc + np.einsum("ik,ik->i", a, c) * lb
+           + np.einsum("ik,ik->i", b, c) * la)
+    return 2.0 * np.arctan2(det, den)
 
 
 def _coverage(q: F64, tri: F64, n: F64, tol: Tolerances) -> F64:
@@ -161,6 +260,10 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
     else:
         raise ValueError(f"unknown operation {op!r}")
     keep = mf != mb
+    if op == "resolve":
+        # outside on both sides: a flat sheet or an inside-out shell in empty space; it encloses
+        # nothing of the union but removing it would lose input surface: kept as it is
+        keep |= ~mf & ~mb
     flip = mf & ~mb
     # Table 1: coincident patches that survive are duplicates of each other; keep the lowest shell's
     dup = keep & (patches.coincident_shell_min < patches.shell)

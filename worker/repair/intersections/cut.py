@@ -22,6 +22,11 @@ from .points import PointTable
 from .tolerances import Tolerances
 
 
+# The segments of one face are compared all pairs at once (k² memory): beyond this the face is a
+# pathological fan of crossings and the arrangement gives up (resolve returns its input).
+MAX_SEGMENTS_PER_FACE = 1000
+
+
 @dataclass
 class Segments:
     """Intersection segments after merging: faces f[s], g[s]; point ids p0[s] -> p1[s]."""
@@ -77,61 +82,73 @@ def register_crossings(
     and create the triple points where two segments of one face cross (shared by all three faces)."""
     remap = table.vertex_remap
     _snap_to_edges(table, faces, face_edges, seg, cons, tol)
+    coords = table.all_coords()
     for f, segs in cons.items():
         if len(segs) < 2:
             continue
         corners = [int(remap[v]) for v in faces[f]]
-        cxyz = [table.coords(c) for c in corners]
-        a_xyz = {s: (table.coords(int(seg.p0[s])), table.coords(int(seg.p1[s]))) for s in segs}
+        cxyz = coords[corners]
         n = np.cross(cxyz[1] - cxyz[0], cxyz[2] - cxyz[0])
         ax = int(np.argmax(np.abs(n)))
-        i1, i2 = (ax + 1) % 3, (ax + 2) % 3
-        for ia in range(len(segs)):
-            sa = segs[ia]
-            a0, a1 = a_xyz[sa]
-            ea = {int(seg.p0[sa]), int(seg.p1[sa])}
-            for ib in range(ia + 1, len(segs)):
-                sb = segs[ib]
-                eb = {int(seg.p0[sb]), int(seg.p1[sb])}
-                if ea & eb:
-                    continue
-                b0, b1 = a_xyz[sb]
-                contact = False
-                for p, xyz, (s0, s1), target in (
-                    (int(seg.p0[sb]), b0, (a0, a1), sa), (int(seg.p1[sb]), b1, (a0, a1), sa),
-                    (int(seg.p0[sa]), a0, (b0, b1), sb), (int(seg.p1[sa]), a1, (b0, b1), sb),
-                ):
-                    d, t = _point_segment(xyz, s0, s1)
-                    if d <= tol.merge:
-                        seg.interior.setdefault(target, set()).add(p)
-                        contact = True
-                if contact:
-                    continue
-                # proper crossing in the face's projection
-                pa0, pa1, pb0, pb1 = (np.array([q[i1], q[i2]]) for q in (a0, a1, b0, b1))
-                da = pa1 - pa0
-                db = pb1 - pb0
-                o1 = da[0] * (pb0[1] - pa0[1]) - da[1] * (pb0[0] - pa0[0])
-                o2 = da[0] * (pb1[1] - pa0[1]) - da[1] * (pb1[0] - pa0[0])
-                o3 = db[0] * (pa0[1] - pb0[1]) - db[1] * (pa0[0] - pb0[0])
-                o4 = db[0] * (pa1[1] - pb0[1]) - db[1] * (pa1[0] - pb0[0])
-                if not (o1 * o2 < 0 and o3 * o4 < 0):
-                    continue
-                ta = o3 / (o3 - o4)
-                ga, gb = seg.partner(sa, f), seg.partner(sb, f)
-                key = tuple(sorted((f, ga, gb)))
-                tp = table.triple.get(key)  # type: ignore[arg-type]
-                if tp is None:
-                    tp = table.add(a0 + (a1 - a0) * ta)
-                    table.triple[key] = tp  # type: ignore[index]
-                seg.interior.setdefault(sa, set()).add(tp)
-                seg.interior.setdefault(sb, set()).add(tp)
-                third = seg.by_pair.get((min(ga, gb), max(ga, gb)))
-                if third is None:
-                    flags.append(Flag("triple_point_unpaired", [f, ga, gb], pt(table.coords(tp)),
-                                      "two segments cross in a face but the other two faces have no segment"))
-                else:
-                    seg.interior.setdefault(third, set()).add(tp)
+        _face_crossings(table, coords, f, np.asarray(segs, np.int64), seg, ((ax + 1) % 3, (ax + 2) % 3), tol,
+                        flags)
+
+
+def _face_crossings(
+    table: PointTable, coords: F64, f: int, segs: I64, seg: Segments, axes: tuple[int, int], tol: Tolerances,
+    flags: list[Flag],
+) -> None:
+    """All segment pairs of one face at once: T-contacts (an end within tolerance of another segment)
+    become interior points of that segment; proper crossings become triple points."""
+    k = len(segs)
+    if k > MAX_SEGMENTS_PER_FACE:
+        raise RuntimeError(f"face {f} is crossed by {k} intersection segments (more than {MAX_SEGMENTS_PER_FACE})")
+    p0, p1 = seg.p0[segs], seg.p1[segs]
+    a0, a1 = coords[p0], coords[p1]  # (k,3)
+    d = a1 - a0
+    ll = np.einsum("ij,ij->i", d, d)
+    ends = np.stack([a0, a1], axis=1)  # (k,2,3)
+    end_ids = np.stack([p0, p1], axis=1)
+    # dist[i, j, e]: end e of segment j to segment i
+    rel = ends[None, :, :, :] - a0[:, None, None, :]
+    t = np.einsum("ijec,ic->ije", rel, d) / np.where(ll > 0, ll, 1.0)[:, None, None]
+    foot = a0[:, None, None, :] + d[:, None, None, :] * np.clip(t, 0.0, 1.0)[..., None]
+    dist = np.linalg.norm(ends[None, :, :, :] - foot, axis=3)
+    share = ((p0[:, None] == p0[None, :]) | (p0[:, None] == p1[None, :]) | (p1[:, None] == p0[None, :])
+             | (p1[:, None] == p1[None, :]))
+    valid = ~share & ~np.eye(k, dtype=bool)
+    near = (dist <= tol.merge) & valid[:, :, None]
+    contact = near.any(axis=2)
+    contact = contact | contact.T
+    for i, j, e in zip(*np.nonzero(near), strict=True):
+        seg.interior.setdefault(int(segs[i]), set()).add(int(end_ids[j, e]))
+    i1, i2 = axes
+    x0, y0, x1, y1 = a0[:, i1], a0[:, i2], a1[:, i1], a1[:, i2]
+    dx, dy = x1 - x0, y1 - y0
+    # o[i, j, e]: side of end e of segment j with respect to the line of segment i
+    ex, ey = ends[:, :, i1], ends[:, :, i2]
+    o = dx[:, None, None] * (ey[None, :, :] - y0[:, None, None]) - dy[:, None, None] * (ex[None, :, :] - x0[:, None, None])
+    straddle = o[:, :, 0] * o[:, :, 1] < 0
+    cross = straddle & straddle.T & valid & ~contact
+    ia, ib = np.nonzero(np.triu(cross, 1))
+    for i, j in zip(ia.tolist(), ib.tolist(), strict=True):
+        sa, sb = int(segs[i]), int(segs[j])
+        o3, o4 = float(o[j, i, 0]), float(o[j, i, 1])
+        ta = o3 / (o3 - o4)
+        ga, gb = seg.partner(sa, f), seg.partner(sb, f)
+        key = tuple(sorted((f, ga, gb)))
+        tp = table.triple.get(key)  # type: ignore[arg-type]
+        if tp is None:
+            tp = table.add(a0[i] + (a1[i] - a0[i]) * ta)
+            table.triple[key] = tp  # type: ignore[index]
+        seg.interior.setdefault(sa, set()).add(tp)
+        seg.interior.setdefault(sb, set()).add(tp)
+        third = seg.by_pair.get((min(ga, gb), max(ga, gb)))
+        if third is None:
+            flags.append(Flag("triple_point_unpaired", [f, ga, gb], pt(table.coords(tp)),
+                              "two segments cross in a face but the other two faces have no segment"))
+        else:
+            seg.interior.setdefault(third, set()).add(tp)
 
 
 def _snap_to_edges(

@@ -13,12 +13,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+import manifold3d
 import numpy as np
 from numpy.typing import ArrayLike
 
 from worker.repair.report import IntersectionReport
 
-from .broad import find_box_pairs
+from .broad import TooManyPairs, find_box_pairs
 from .classify import Patches, classify_patches, find_patches, select_faces
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings
 from .geometry import F64, I64, edge_table, face_components, face_planes
@@ -27,6 +28,11 @@ from .points import PointTable, build_points, merge_close_points
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
 
 Op = Literal["union", "intersection", "difference"]
+
+# Candidate pairs the broad phase may hand on, per face (plus a floor): beyond it the data is a
+# pathological arrangement of huge overlapping slender faces and resolve gives up (input returned).
+PAIRS_PER_FACE_LIMIT = 200
+PAIRS_LIMIT_FLOOR = 200_000
 
 
 @dataclass(frozen=True)
@@ -103,7 +109,9 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     lo = tri.min(axis=1) - tol.box_grow
     hi = tri.max(axis=1) + tol.box_grow
     ids = np.flatnonzero(valid)
-    local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite)
+    local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,
+                           planes=(normals[ids], offsets[ids], tol.face),
+                           limit=PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
     pairs = ids[local]
     m = len(faces)
     if bipartite:
@@ -177,6 +185,27 @@ def _closed(faces: I64) -> bool:
     return bool((fw == 1).all())
 
 
+def _manifold_ok(vertices: F64, faces: I64) -> bool:
+    """manifold3d accepts the result (the pipeline's and the scorer's validity test)."""
+    if len(faces) == 0:
+        return True
+    mesh = manifold3d.Mesh(vert_properties=np.ascontiguousarray(vertices, np.float32),
+                           tri_verts=np.ascontiguousarray(faces, np.uint32))
+    return bool(manifold3d.Manifold(mesh).status() == manifold3d.Error.NoError)
+
+
+def _unresolved(vertices: ArrayLike, faces: ArrayLike, why: str, tolerance: float | None) -> IntersectionResult:
+    """The input unchanged, with a report saying why it was not resolved (closed=False: keep the input)."""
+    v = np.asarray(vertices, np.float64).reshape(-1, 3)
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    report = IntersectionReport(status="flagged", operation="resolve", note=f"not resolved: {why}; input returned",
+                                tolerance=float(tolerance or 0.0), tolerance_derived=tolerance is None,
+                                closed=False, flags_total=1)
+    report.flags = [IntersectionReport.Flag(kind="not_resolved", faces=[],
+                                            point=pt(v.mean(axis=0)) if len(v) else (0.0, 0.0, 0.0), note=why)]
+    return IntersectionResult(v, f, np.arange(len(f), dtype=np.int64), report)
+
+
 def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     t0 = time.perf_counter()
     flags = list(arr.flags)
@@ -204,7 +233,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     used, inverse = np.unique(tris.ravel(), return_inverse=True)
     vertices = arr.coords[used]
     faces = inverse.reshape(-1, 3).astype(np.int64)
-    report.closed = _closed(faces)
+    report.closed = _closed(faces) and _manifold_ok(vertices, faces)
     n_out, out_shell = face_components(faces, len(vertices))
     report.shells_out = n_out
     if len(faces):
@@ -237,8 +266,14 @@ def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: f
     (the same arrays, in the same order). A shell lying wholly inside another is removed even without
     intersections: it bounds no part of the union.
     """
-    arr = _arrange([(vertices, faces)], tolerance, bipartite=False)
-    return _select(arr, "resolve")
+    _as_mesh(vertices, faces)  # bad input (non-finite, out of range) is the caller's error
+    try:
+        arr = _arrange([(vertices, faces)], tolerance, bipartite=False)
+        return _select(arr, "resolve")
+    except TooManyPairs as e:
+        return _unresolved(vertices, faces, str(e), tolerance)
+    except Exception as e:  # noqa: BLE001 - the pipeline keeps the input; the report says why
+        return _unresolved(vertices, faces, f"{type(e).__name__}: {e}", tolerance)
 
 
 def boolean_meshes(

@@ -99,6 +99,37 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_csg(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from worker.repair.csg import SINGLE_OPERATIONS, csg_files
+    from worker.repair.errors import RepairError
+    from worker.repair.io.formats import format_from_extension
+
+    out = Path(args.output)
+    ops = SINGLE_OPERATIONS if args.op == "all" else (args.op,)
+    paths = {op: out.with_name(f"{out.stem}.{op}{out.suffix}") if args.op == "all" else out for op in ops}
+    try:
+        fmt = format_from_extension(args.output)
+        report = csg_files(args.inputs, args.op, {op: {fmt: path} for op, path in paths.items()})
+    except RepairError as exc:
+        print(f"printprep: {exc} ({exc.code})", file=sys.stderr)
+        return exc.exit_code
+    except (OSError, ValueError) as exc:
+        print(f"printprep: {exc}", file=sys.stderr)
+        return 2
+    if args.report:
+        Path(args.report).write_text(report.model_dump_json(indent=1))
+    for op, result in report.results.items():
+        v = result.verification
+        print(f"{op}: {paths[op]}: {'empty' if result.empty else f'volume {v.volume:.6g}'}, "
+              f"manifold3d {v.manifold3d_status}, {result.intersections.pairs_intersecting} face pairs cut",
+              file=sys.stderr)
+    for warning in report.warnings:
+        print(f"printprep: {warning}", file=sys.stderr)
+    return 0 if report.status == "done" else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="printprep", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -107,6 +138,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_repair_options(rp)
     rp.add_argument("-o", "--output", required=True, help="output file; format by extension (.stl .3mf .obj .ply)")
     rp.set_defaults(func=_cmd_repair)
+
+    cs = sub.add_parser("csg", help="union, intersection or difference of two or more solids (Segal & Sequin)")
+    cs.add_argument("inputs", nargs="+", metavar="INPUT", help="two or more mesh files; difference = first minus rest")
+    cs.add_argument("--op", required=True, choices=("union", "intersection", "difference", "all"),
+                    help="all: the three at once, written as OUT with .union/.intersection/.difference before the "
+                         "extension")
+    cs.add_argument("-o", "--output", required=True, help="output file; format by extension (.stl .3mf .obj .ply)")
+    cs.add_argument("--report", metavar="R.json", help="write the JSON report here")
+    cs.set_defaults(func=_cmd_csg)
 
     an = sub.add_parser("analyze", help="detect borders, matches, holes, flips; change nothing")
     _add_repair_options(an)

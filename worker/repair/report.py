@@ -29,6 +29,11 @@ class InputReport(BaseModel):
     bbox_max: Vec3 = (0.0, 0.0, 0.0)
     bbox_diagonal: float = 0.0
     units_assumed: str = "mm"
+    unit: str | None = Field(None, description="The unit the file declares (3MF: micron, millimeter, centimeter, "
+                             "inch, foot, meter); coordinates here and in the result are converted to mm.")
+    scale_to_mm: float = Field(1.0, description="Millimetres per unit of the file.")
+    objects: int = Field(1, description="Objects in the file (3MF build items, OBJ o/g groups), repaired one by one.")
+    metadata: dict[str, str] = Field(default_factory=dict, description="The file's model metadata (3MF).")
     warnings: list[str] = Field(default_factory=list)
 
 
@@ -213,6 +218,29 @@ class Table1(BaseModel):
 RepairStatus = Literal["repaired", "already_solid", "refused", "unverified", "analyzed"]
 
 
+class ObjectReport(BaseModel):
+    """One object of a multi-object file (a 3MF build item, an OBJ group), repaired on its own."""
+
+    index: int
+    name: str
+    status: RepairStatus | Literal["failed"] = Field(description="The object's repair status; failed: it could "
+                                                     "not be read or repaired (error says why).")
+    reason: str | None = None
+    error: str | None = Field(None, description="code: message, when status is failed.")
+    in_output: bool = Field(description="Whether the object is in the result (failed and refused ones are not).")
+    triangles_read: int = 0
+    vertices_read: int = 0
+    bbox_min: Vec3 = (0.0, 0.0, 0.0)
+    bbox_max: Vec3 = (0.0, 0.0, 0.0)
+    transform: list[float] | None = Field(None, description="Build transform, 4x4 row-major (mm), when the file "
+                                          "places the object with one.")
+    matches: int = Field(0, description="Accepted matches.")
+    matches_considered: int = 0
+    holes: int = 0
+    faces_flipped: int = 0
+    verification: VerifyReport | None = None
+
+
 class RepairReport(BaseModel):
     version: int = 1
     status: RepairStatus = Field(
@@ -235,7 +263,47 @@ class RepairReport(BaseModel):
     table1: Table1 = Field(default_factory=Table1)
     timings: dict[str, float] = Field(default_factory=dict, description="Seconds per stage.")
     warnings: list[str] = Field(default_factory=list, description="Things a user should know about the result.")
+    objects: list[ObjectReport] = Field(default_factory=list, description="Per object, for files with several "
+                                        "(3MF plates, OBJ groups): each repaired on its own; matches, holes and "
+                                        "removed above gather them all, verification is of the whole result.")
 
     @property
     def ok(self) -> bool:
         return self.status in ("repaired", "already_solid")
+
+
+CsgOperation = Literal["union", "intersection", "difference", "all"]
+
+
+class CsgInputReport(BaseModel):
+    """One operand of a CSG job, as read and as it entered the boolean."""
+
+    name: str
+    triangles: int = 0
+    repaired_first: bool = Field(False, description="Not a closed solid as given: the repair pipeline ran first.")
+    repair_status: RepairStatus | None = Field(None, description="The pipeline's status when it ran first.")
+    self_intersections_resolved: bool = Field(False, description="Its own crossing faces were resolved first.")
+    verification: VerifyReport = Field(default_factory=VerifyReport, description="The operand as given.")
+
+
+class CsgResultReport(BaseModel):
+    """One result of a CSG job: the engine's figures and the verification of what was written."""
+
+    operation: Literal["union", "intersection", "difference"]
+    empty: bool = Field(False, description="The result has no volume (an intersection of disjoint solids).")
+    intersections: IntersectionReport = Field(default_factory=IntersectionReport)
+    verification: VerifyReport = Field(default_factory=VerifyReport)
+
+
+class CsgReport(BaseModel):
+    """The report of ``printprep csg`` and of a CSG job (Segal & Sequin booleans of two or more solids)."""
+
+    version: int = 1
+    kind: Literal["csg"] = "csg"
+    status: Literal["done", "unverified"] = Field(
+        description="done: every result verified (or empty); unverified: a result failed verification (see it).")
+    operation: CsgOperation
+    inputs: list[CsgInputReport] = Field(default_factory=list)
+    results: dict[str, CsgResultReport] = Field(default_factory=dict, description="Per operation.")
+    timings: dict[str, float] = Field(default_factory=dict, description="Seconds per stage.")
+    warnings: list[str] = Field(default_factory=list)

@@ -83,6 +83,17 @@ paths:
           description: Triangulate remaining holes (default true)
           title: Fill Holes
         description: Triangulate remaining holes (default true)
+      - name: remove_intersections
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: boolean
+          - type: 'null'
+          description: Cut away crossing faces and merge overlapping shells into their union (default
+            true)
+          title: Remove Intersections
+        description: Cut away crossing faces and merge overlapping shells into their union (default true)
       - name: max_mismatches
         in: query
         required: false
@@ -409,7 +420,7 @@ paths:
     get:
       tags:
       - jobs
-      summary: List jobs, newest first
+      summary: List jobs, newest first, with totals per status
       operationId: list_jobs
       security:
       - BearerKey: []
@@ -420,17 +431,41 @@ paths:
         required: false
         schema:
           anyOf:
-          - enum:
-            - queued
-            - running
-            - succeeded
-            - failed
-            - canceled
-            type: string
+          - type: array
+            items:
+              enum:
+              - queued
+              - running
+              - succeeded
+              - failed
+              - canceled
+              type: string
           - type: 'null'
-          description: Only jobs in this status
+          description: 'Only jobs in this status (repeatable: any of them)'
           title: Status
-        description: Only jobs in this status
+        description: 'Only jobs in this status (repeatable: any of them)'
+      - name: created_after
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          description: Only jobs created at or after this time (ISO 8601)
+          title: Created After
+        description: Only jobs created at or after this time (ISO 8601)
+      - name: created_before
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          description: Only jobs created before this time (ISO 8601)
+          title: Created Before
+        description: Only jobs created before this time (ISO 8601)
       - name: limit
         in: query
         required: false
@@ -457,6 +492,13 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/JobList'
+          headers:
+            ETag:
+              schema:
+                type: string
+              description: 'Send as If-None-Match to poll: 304 while nothing changed'
+        '304':
+          description: 'Not modified: the ETag sent in If-None-Match is current (no body)'
         '401':
           content:
             application/json:
@@ -606,6 +648,12 @@ paths:
             Retry-After:
               schema:
                 type: integer
+            ETag:
+              schema:
+                type: string
+              description: 'Send as If-None-Match to poll: 304 while nothing changed'
+        '304':
+          description: 'Not modified: the ETag sent in If-None-Match is current (no body)'
         '401':
           content:
             application/json:
@@ -830,6 +878,225 @@ paths:
               example:
                 code: invalid_option
                 message: 'epsilon: Input should be greater than 0'
+  /v1/jobs/{job_id}/events:
+    get:
+      tags:
+      - jobs
+      summary: 'Follow a job: status, stage and progress as server-sent events'
+      description: '`text/event-stream`, one event per change, each with an `id:`:
+
+
+        - `status` `{"status", "attempts"}`: queued, running, then succeeded / failed / canceled
+
+        - `stage` `{"stage", "index"}`: every pipeline stage of the run, in order, once each
+
+        - `progress` `{"stage", "progress"}`: the fraction done (the latest; intermediate values may be
+        skipped)
+
+        - `job`: the finished job, as `GET /v1/jobs/{id}` returns it; then the stream closes
+
+
+        Reconnecting with `Last-Event-ID` (an EventSource does it by itself) sends every status and
+
+        stage after that event, and the current progress: nothing is missed.'
+      operationId: job_events
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      - name: Last-Event-ID
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+          - type: 'null'
+          description: The id of the last event received
+          title: Last-Event-Id
+        description: The id of the last event received
+      responses:
+        '200':
+          description: The event stream
+          content:
+            text/event-stream:
+              schema:
+                type: string
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Not Found
+        '422':
+          description: Invalid request (code invalid_option)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                code: invalid_option
+                message: 'epsilon: Input should be greater than 0'
+  /v1/jobs/{job_id}/preview:
+    get:
+      tags:
+      - jobs
+      summary: 'The preview PNG: input (left) and result (right), additions coloured by kind'
+      operationId: get_preview
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      responses:
+        '200':
+          description: PNG, 2:1, transparent background; stitches magenta, hole fills orange, flipped
+            faces blue, intersection cuts green on grey
+          content:
+            image/png:
+              schema:
+                type: string
+                format: binary
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Not Found
+        '409':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Conflict
+        '422':
+          description: Invalid request (code invalid_option)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                code: invalid_option
+                message: 'epsilon: Input should be greater than 0'
+  /v1/jobs/{job_id}/overlay:
+    get:
+      tags:
+      - jobs
+      summary: The result as GLB, one primitive per face kind (the overlay)
+      operationId: get_overlay
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      responses:
+        '200':
+          description: 'glTF 2.0 binary: nodes and materials named original, stitch, hole, flipped, intersection
+            (those present), sharing one vertex buffer'
+          content:
+            model/gltf-binary:
+              schema:
+                type: string
+                format: binary
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Not Found
+        '409':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Conflict
+        '422':
+          description: Invalid request (code invalid_option)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                code: invalid_option
+                message: 'epsilon: Input should be greater than 0'
+  /v1/jobs/{job_id}/input:
+    get:
+      tags:
+      - jobs
+      summary: The upload, as it was received
+      operationId: get_input
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Job Id
+      responses:
+        '200':
+          description: The uploaded mesh, with the media type it was sent as
+          content:
+            application/octet-stream:
+              schema:
+                type: string
+                format: binary
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Not Found
+        '422':
+          description: Invalid request (code invalid_option)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+              example:
+                code: invalid_option
+                message: 'epsilon: Input should be greater than 0'
   /healthz:
     get:
       tags:
@@ -892,11 +1159,20 @@ components:
         attempts:
           type: integer
           title: Attempts
+        next_attempt_at:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Next Attempt At
+          description: When the next delivery attempt is due (pending).
         error:
           anyOf:
           - type: string
           - type: 'null'
           title: Error
+          description: 'The last attempt''s failure, without network detail: refused by address policy,
+            connection failed, timed out, HTTP <status>.'
       type: object
       required:
       - url
@@ -982,7 +1258,9 @@ components:
           - analyze_has_no_result
           - format_not_requested
           - report_unavailable
+          - preview_unavailable
           - idempotency_key_reused
+          - body_timeout
           - upload_too_large
           - unsupported_media_type
           - invalid_request
@@ -997,7 +1275,9 @@ components:
           - invalid_off
           - empty_mesh
           - queue_full
+          - quota_exceeded
           - unavailable
+          - too_many_uploads
           - insufficient_storage
           title: Code
           description: Stable, machine-readable error code (one of the enum; see the API section of the
@@ -1205,6 +1485,29 @@ components:
           type: string
           title: Units Assumed
           default: mm
+        unit:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Unit
+          description: 'The unit the file declares (3MF: micron, millimeter, centimeter, inch, foot, meter);
+            coordinates here and in the result are converted to mm.'
+        scale_to_mm:
+          type: number
+          title: Scale To Mm
+          description: Millimetres per unit of the file.
+          default: 1.0
+        objects:
+          type: integer
+          title: Objects
+          description: Objects in the file (3MF build items, OBJ o/g groups), repaired one by one.
+          default: 1
+        metadata:
+          additionalProperties:
+            type: string
+          type: object
+          title: Metadata
+          description: The file's model metadata (3MF).
         warnings:
           items:
             type: string
@@ -1392,9 +1695,34 @@ components:
           - type: 'null'
           title: Report
           description: Present once a report exists.
+        preview:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Preview
+          description: PNG, input (left) and result (right), the faces the repair added coloured by kind;
+            present once a repair job succeeded.
+        overlay:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Overlay
+          description: GLB (glTF 2.0) of the result, one primitive per face kind (original, stitch, hole,
+            flipped, intersection); present once a repair job succeeded.
+        input:
+          type: string
+          title: Input
+          description: The upload, as it was received.
+        events:
+          type: string
+          title: Events
+          description: 'Server-sent events: status, stage and progress as they change, then the finished
+            job.'
       type: object
       required:
       - self
+      - input
+      - events
       title: JobLinks
     JobList:
       properties:
@@ -1409,10 +1737,25 @@ components:
           - type: 'null'
           title: Next Cursor
           description: Pass as ?cursor= for the next (older) page; null at the end.
+        totals:
+          additionalProperties:
+            type: integer
+          propertyNames:
+            enum:
+            - queued
+            - running
+            - succeeded
+            - failed
+            - canceled
+          type: object
+          title: Totals
+          description: 'The caller''s jobs per status (every status), within the time filter but whatever
+            the status filter: a dashboard''s header.'
       type: object
       required:
       - items
       - next_cursor
+      - totals
       title: JobList
     JobSummary:
       properties:
@@ -1553,12 +1896,6 @@ components:
           type: integer
           title: Attempts
           description: Runs started (a job whose worker died is run again).
-        worker:
-          anyOf:
-          - type: string
-          - type: 'null'
-          title: Worker
-          description: host:pid of the worker that ran it last.
         cancel_requested:
           type: boolean
           title: Cancel Requested
@@ -1578,6 +1915,14 @@ components:
             format: date-time
           - type: 'null'
           title: Finished At
+        expires_at:
+          anyOf:
+          - type: string
+            format: date-time
+          - type: 'null'
+          title: Expires At
+          description: When the finished job and its files are deleted (PRINTPREP_RETENTION_S after it
+            finished).
         timings:
           additionalProperties:
             type: number
@@ -1609,7 +1954,6 @@ components:
       - options
       - upload
       - attempts
-      - worker
       - cancel_requested
       - created_at
       - started_at
@@ -1699,6 +2043,115 @@ components:
       - score
       - accepted
       title: MatchReport
+    ObjectReport:
+      properties:
+        index:
+          type: integer
+          title: Index
+        name:
+          type: string
+          title: Name
+        status:
+          anyOf:
+          - type: string
+            enum:
+            - repaired
+            - already_solid
+            - refused
+            - unverified
+            - analyzed
+          - type: string
+            const: failed
+          title: Status
+          description: 'The object''s repair status; failed: it could not be read or repaired (error says
+            why).'
+        reason:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Reason
+        error:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Error
+          description: 'code: message, when status is failed.'
+        in_output:
+          type: boolean
+          title: In Output
+          description: Whether the object is in the result (failed and refused ones are not).
+        triangles_read:
+          type: integer
+          title: Triangles Read
+          default: 0
+        vertices_read:
+          type: integer
+          title: Vertices Read
+          default: 0
+        bbox_min:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Bbox Min
+          default:
+          - 0.0
+          - 0.0
+          - 0.0
+        bbox_max:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Bbox Max
+          default:
+          - 0.0
+          - 0.0
+          - 0.0
+        transform:
+          anyOf:
+          - items:
+              type: number
+            type: array
+          - type: 'null'
+          title: Transform
+          description: Build transform, 4x4 row-major (mm), when the file places the object with one.
+        matches:
+          type: integer
+          title: Matches
+          description: Accepted matches.
+          default: 0
+        matches_considered:
+          type: integer
+          title: Matches Considered
+          default: 0
+        holes:
+          type: integer
+          title: Holes
+          default: 0
+        faces_flipped:
+          type: integer
+          title: Faces Flipped
+          default: 0
+        verification:
+          anyOf:
+          - $ref: '#/components/schemas/VerifyReport'
+          - type: 'null'
+      type: object
+      required:
+      - index
+      - name
+      - status
+      - in_output
+      title: ObjectReport
+      description: One object of a multi-object file (a 3MF build item, an OBJ group), repaired on its
+        own.
     ParameterValue:
       properties:
         value:
@@ -1826,6 +2279,13 @@ components:
           type: array
           title: Warnings
           description: Things a user should know about the result.
+        objects:
+          items:
+            $ref: '#/components/schemas/ObjectReport'
+          type: array
+          title: Objects
+          description: 'Per object, for files with several (3MF plates, OBJ groups): each repaired on
+            its own; matches, holes and removed above gather them all, verification is of the whole result.'
       type: object
       required:
       - status

@@ -21,7 +21,8 @@ from fastapi.routing import APIRoute
 from .api.allocator import keep_freed_memory
 from .api.deps import Services
 from .api.errors import install_error_handlers
-from .api.routes import jobs, system
+from .api.routes import artifacts, events, jobs, system
+from .api.routes.ui import install_ui
 from .core.blobs import BlobStore
 from .core.queue import open_queue
 from .core.settings import Settings, get_settings
@@ -109,9 +110,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_error_handlers(app)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
-                           allow_headers=["*"], expose_headers=["Location", "Retry-After", "Idempotent-Replayed"])
+                           allow_headers=["*"], expose_headers=["Location", "Retry-After", "Idempotent-Replayed", "ETag"])
     app.include_router(jobs.router)
+    app.include_router(events.router)
+    app.include_router(artifacts.router)
     app.include_router(system.router)
+    install_ui(app, settings.ui_dir)
     return app
 
 

@@ -5,7 +5,8 @@ It limits its own address space (``RLIMIT_AS``) first, dies with its parent
 stays responsive while repairs run), runs the pipeline and tells the supervisor over a pipe::
 
     ("upload_sha256", hex digest)      first, when ``spec.hash_input`` (the API left it to us)
-    ("progress", stage, fraction)      as the pipeline reports stages
+    ("progress", stage, fraction)      as the pipeline reports stages (then "preview" while the
+                                       pictures of a repaired mesh are drawn, and "done")
     ("done", report_status)            report written to spec.report_path
     ("error", code, message)           InvalidMeshError and friends (their .code), memory_limit,
                                        internal_error
@@ -46,6 +47,8 @@ class ChildSpec:
     delay_s: float = 0.0
     nice: int = 0
     hash_input: bool = False
+    preview_path: str | None = None  # preview.png and overlay.glb of a repaired mesh (None: not drawn)
+    overlay_path: str | None = None
 
 
 # Parallelism comes from concurrent jobs; keep each repair's numeric libraries single-threaded.
@@ -150,22 +153,61 @@ def _run(spec: ChildSpec, conn: Connection) -> tuple[str, ...]:
         time.sleep(spec.delay_s)
     from worker.repair.errors import RepairError
     from worker.repair.params import RepairParams
-    from worker.repair.pipeline import analyze_file, repair_file
+    from worker.repair.pipeline import analyze_file, repair_path
+
+    pictures = spec.mode == "repair" and spec.preview_path is not None
 
     def progress(stage: str, fraction: float) -> None:
-        conn.send(("progress", str(stage), float(fraction)))
+        if stage != "done" or not pictures:  # with pictures to draw, "done" comes after them
+            conn.send(("progress", str(stage), float(fraction)))
 
     try:
         params = RepairParams.model_validate(spec.params)
         if spec.mode == "analyze":
             report = analyze_file(spec.input_path, params=params, progress=progress)
         else:
-            report = repair_file(spec.input_path, spec.outputs, params=params, progress=progress)  # type: ignore[arg-type]
+            run = repair_path(spec.input_path, spec.outputs, params=params, progress=progress)  # type: ignore[arg-type]
+            report = run.outcome.report
+            if pictures and report.ok:
+                conn.send(("progress", "preview", 1.0))
+                report.timings["preview"] = _draw_pictures(spec, run)
+            if pictures:
+                conn.send(("progress", "done", 1.0))
         with open(spec.report_path, "w") as fh:
             fh.write(report.model_dump_json(indent=1))
     except RepairError as exc:
         return ("error", exc.code, str(exc) or type(exc).__name__)
     return ("done", report.status)
+
+
+def _draw_pictures(spec: ChildSpec, run: Any) -> float:
+    """Write preview.png and overlay.glb of a repaired mesh (``worker.render``); their seconds.
+
+    A picture that fails is logged and left out (the job's links then omit it): the repair
+    itself succeeded, and a preview is no reason to fail it."""
+    import logging
+
+    from worker.render.overlay import overlay_glb
+    from worker.render.preview import render_preview
+
+    t0 = time.perf_counter()
+    read, out = run.input, run.outcome
+    drawings = ((spec.preview_path, lambda: render_preview(read.vertices, read.faces, out.vertices, out.faces,
+                                                                  out.face_kind)),
+                (spec.overlay_path, lambda: overlay_glb(out.vertices, out.faces, out.face_kind)))
+    for path, draw in drawings:
+        if path is None:
+            continue
+        try:
+            data = draw()
+            with open(f"{path}.part", "wb") as fh:
+                fh.write(data)
+            os.replace(f"{path}.part", path)
+        except MemoryError:
+            raise
+        except Exception:
+            logging.getLogger(__name__).exception("drawing %s failed", os.path.basename(str(path)))
+    return time.perf_counter() - t0
 
 
 def _looks_like_address_space_exhaustion(exc: BaseException) -> bool:

@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from app.core import metrics
-from app.core.blobs import BlobStore, file_sha256, result_name
+from app.core.blobs import OVERLAY, PREVIEW, BlobStore, file_sha256, result_name
 from app.core.jobs import JobRecord, Outcome, Reaped
 from app.core.queue import JobQueue
 from app.core.settings import Settings
@@ -79,6 +79,7 @@ class JobExecutor:
         self._lock = threading.Lock()
         self._reaper: threading.Thread | None = None
         self._digester: threading.Thread | None = None
+        self._stages: dict[str, list[str]] = {}  # job id -> stages its repair process has started
 
     # --- lifecycle ----------------------------------------------------------------------------
 
@@ -204,6 +205,8 @@ class JobExecutor:
             delay_s=s.child_delay_s,
             nice=s.job_nice,
             hash_input=rec.upload_sha256 is None,
+            preview_path=str(run_dir / PREVIEW) if s.previews and rec.mode == "repair" else None,
+            overlay_path=str(run_dir / OVERLAY) if s.previews and rec.mode == "repair" else None,
         )
         start_forkserver()  # no-op once running (tests may run jobs without start())
         receiver, sender = self._ctx.Pipe(duplex=False)
@@ -217,6 +220,7 @@ class JobExecutor:
         try:
             verdict = self._supervise(rec, proc, receiver, started)
         finally:
+            stages = tuple(self._stages.pop(rec.id, ()))
             with self._lock:
                 self._children.pop(rec.id, None)
             if proc.is_alive():
@@ -228,14 +232,15 @@ class JobExecutor:
             return None
         timings = {"queue_wait": max(0.0, (rec.started_at or rec.created_at) - rec.created_at), "run": wall}
         if isinstance(verdict, Outcome):
-            return Outcome(verdict.status, verdict.error_code, verdict.error_message, timings=timings)
+            return Outcome(verdict.status, verdict.error_code, verdict.error_message, timings=timings, stages=stages)
         kind, *payload = verdict
         if kind == "done":
-            return self._adopt_results(rec, run_dir, timings)
+            return self._adopt_results(rec, run_dir, timings, stages)
         if kind == "error":
             code, message = payload
-            return Outcome("failed", code, message, timings=timings)
-        return Outcome("failed", *self._death(proc.exitcode, peak.value, s.job_memory_limit_bytes), timings=timings)
+            return Outcome("failed", code, message, timings=timings, stages=stages)
+        return Outcome("failed", *self._death(proc.exitcode, peak.value, s.job_memory_limit_bytes), timings=timings,
+                       stages=stages)
 
     def _supervise(self, rec: JobRecord, proc: Any, receiver: Connection, started: float) -> Any:
         """Wait for the child's verdict; ``("done",)``, ``("error", code, msg)``, ``("died",)``,
@@ -245,12 +250,15 @@ class JobExecutor:
         deadline = started + s.job_timeout_s
         last_beat = last_cancel_check = last_write = started
         stage, progress, dirty = "starting", 0.0, False
+        stages = self._stages[rec.id] = []  # every stage started, in order: heartbeats coalesce, this does not
         while True:
             try:
                 if receiver.poll(_POLL_S):
                     msg = receiver.recv()
                     if msg[0] == "progress":
                         stage, progress, dirty = msg[1], msg[2], True
+                        if not stages or stages[-1] != stage:
+                            stages.append(stage)
                     elif msg[0] == "upload_sha256":
                         self.store.set_upload_sha256(rec.id, msg[1])
                     else:
@@ -267,7 +275,8 @@ class JobExecutor:
                 return None
             if now - last_beat >= s.heartbeat_s or (dirty and now - last_write >= _PROGRESS_WRITE_S):
                 beat = self.store.heartbeat(rec.id, token, lease_s=s.lease_s,
-                                            stage=stage if dirty else None, progress=progress if dirty else None)
+                                            stage=stage if dirty else None, progress=progress if dirty else None,
+                                            stages=stages if dirty else None)
                 last_beat = last_write = last_cancel_check = now
                 dirty = False
                 if not beat.owned:
@@ -294,7 +303,8 @@ class JobExecutor:
             return "worker_crash", f"the repair process died from {name}{hint}"
         return "worker_crash", f"the repair process exited with status {exitcode} without a result"
 
-    def _adopt_results(self, rec: JobRecord, run_dir: Path, timings: dict[str, float]) -> Outcome:
+    def _adopt_results(self, rec: JobRecord, run_dir: Path, timings: dict[str, float],
+                       stages: tuple[str, ...]) -> Outcome:
         report = RepairReport.model_validate_json((run_dir / "report.json").read_text())
         summary = JobSummary.from_report(report, rec.mode).model_dump(mode="json")
         timings = {**timings, **{k: float(v) for k, v in report.timings.items()}}
@@ -303,12 +313,18 @@ class JobExecutor:
         if status == "succeeded":
             for fmt in rec.formats:
                 os.replace(run_dir / result_name(fmt), self.blobs.result_path(rec.id, fmt))
-            return Outcome("succeeded", summary=summary, timings=timings, has_report=True)
+            artifacts = []
+            for name, file in (("preview", PREVIEW), ("overlay", OVERLAY)):  # drawn after the result: may be missing
+                if (run_dir / file).is_file():
+                    os.replace(run_dir / file, self.blobs.job_dir(rec.id) / file)
+                    artifacts.append(name)
+            return Outcome("succeeded", summary=summary, timings=timings, has_report=True, stages=stages,
+                           artifacts=tuple(artifacts))
         why = report.reason or "; ".join(report.verification.reasons)
         message = {"refused": "the input bounds no volume; nothing to repair into a solid",
                    "unverified": "the repaired mesh failed verification"}.get(report.status, report.status)
         return Outcome("failed", report.status, f"{message}: {why}" if why else message,
-                       summary=summary, timings=timings, has_report=True)
+                       summary=summary, timings=timings, has_report=True, stages=stages)
 
     def _clean_run_dirs(self, job_id: str) -> None:
         for path in self.blobs.job_dir(job_id).glob("run-*"):

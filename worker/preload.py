@@ -1,7 +1,8 @@
 """Imported once by the forkserver that forks repair processes (``worker.child.PRELOAD``).
 
 It imports the pipeline and then runs it once on a tiny mesh — a cube missing a side, read
-as STL, written as STL, 3MF, OBJ and PLY, the results read back — so that everything the
+as STL, written as STL, 3MF, OBJ and PLY, the results read back, its preview and overlay
+drawn (``worker.render``) — so that everything the
 pipeline imports lazily (readers, writers, manifold3d, scipy, ...) is loaded here once
 instead of in every repair process. It must never raise: the forkserver would die.
 """
@@ -19,6 +20,8 @@ def warm_pipeline() -> None:
     try:
         import numpy as np
 
+        from worker.render.overlay import overlay_glb
+        from worker.render.preview import render_preview
         from worker.repair import pipeline
         from worker.repair.io.stl import write_stl
 
@@ -30,7 +33,10 @@ def warm_pipeline() -> None:
             src = Path(tmp) / "in.stl"
             write_stl(src, corners, faces)
             outputs = {fmt: Path(tmp) / f"out.{fmt}" for fmt in ("stl", "3mf", "obj", "ply")}
-            pipeline.repair_file(src, outputs)  # type: ignore[arg-type]
+            run = pipeline.repair_path(src, outputs)  # type: ignore[arg-type]
+            out = run.outcome
+            render_preview(run.input.vertices, run.input.faces, out.vertices, out.faces, out.face_kind, panel=32)
+            overlay_glb(out.vertices, out.faces, out.face_kind)
             for path in (src, *outputs.values()):
                 if path.exists():
                     pipeline.analyze_file(path)

@@ -6,6 +6,8 @@ Layout (the same on a local disk and on a volume shared by API and workers)::
     <data_dir>/jobs/<job id>/input.<ext>  the accepted upload (ext: app.core.formats)
     <data_dir>/jobs/<job id>/result.<ext> repaired mesh, one per requested format
     <data_dir>/jobs/<job id>/report.json  the pipeline's report
+    <data_dir>/jobs/<job id>/preview.png  input and result side by side, additions coloured
+    <data_dir>/jobs/<job id>/overlay.glb  the result, one glTF primitive per face kind
     <data_dir>/jobs/<job id>/run-<token>/ a run's scratch dir, renamed into place on success
 
 Only job ids (random UUIDs, validated) and our own names reach the filesystem; client
@@ -24,6 +26,8 @@ from pathlib import Path
 from worker.repair.params import InputFormat, MeshFormat
 
 from .formats import FORMATS, INPUT_FORMATS
+
+PREVIEW, OVERLAY = "preview.png", "overlay.glb"  # a succeeded repair's pictures (worker/render)
 
 
 class BlobStore:
@@ -48,6 +52,12 @@ class BlobStore:
 
     def report_path(self, job_id: str) -> Path:
         return self.job_dir(job_id) / "report.json"
+
+    def preview_path(self, job_id: str) -> Path:
+        return self.job_dir(job_id) / PREVIEW
+
+    def overlay_path(self, job_id: str) -> Path:
+        return self.job_dir(job_id) / OVERLAY
 
     def run_dir(self, job_id: str, token: str) -> Path:
         return self.job_dir(job_id) / f"run-{uuid.UUID(token)}"

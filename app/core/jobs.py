@@ -75,6 +75,8 @@ class JobRecord:
     callback_error: str | None
     callback_next_at: float | None = None  # when the callback's next attempt is due
     expires_at: float | None = None  # finished_at + the store's retention: when the sweep deletes it
+    stages: tuple[str, ...] = ()  # pipeline stages this run has started, in order
+    artifacts: tuple[str, ...] = ()  # files beside the result and report: "preview", "overlay"
 
     @property
     def finished(self) -> bool:
@@ -91,6 +93,8 @@ class Outcome:
     summary: dict[str, Any] | None = None
     timings: dict[str, float] = field(default_factory=dict)
     has_report: bool = False
+    stages: tuple[str, ...] | None = None  # the run's whole stage list (None: leave what heartbeats wrote)
+    artifacts: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,16 @@ class Reaped:
 class JobPage:
     items: list[JobRecord]
     next_cursor: str | None
+
+
+@dataclass(frozen=True)
+class JobFilter:
+    """Which of an owner's jobs a list or a count takes: any of ``statuses`` (empty: all),
+    created at or after ``created_after`` and before ``created_before`` (epoch seconds)."""
+
+    statuses: tuple[str, ...] = ()
+    created_after: float | None = None
+    created_before: float | None = None
 
 
 class InvalidCursor(ValueError):

@@ -91,6 +91,14 @@ class Settings(BaseSettings):
     default_format: OutputFormat = "stl"
     repair: RepairParams = Field(default_factory=RepairParams, description="Defaults of the repair parameters.")
 
+    previews: bool = Field(True, description="Workers draw preview.png and overlay.glb after a successful repair "
+                           "(links.preview, links.overlay).")
+    events_poll_s: float = Field(0.25, gt=0, description="How often an events stream (GET /v1/jobs/{id}/events) "
+                                 "reads its job's record for changes.")
+    events_keepalive_s: float = Field(15.0, gt=0, description="A comment line on an idle events stream this often.")
+    ui_dir: Path | None = Field(None, description="Built dashboard served at /ui (default: ui/dist beside the "
+                                "app package, made by `make ui`).")
+
     child_delay_s: float = Field(0.0, ge=0, description="Test and benchmark aid: each repair process sleeps "
                                  "this long before it starts (makes jobs slow deterministically).")
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from datetime import UTC, datetime
 from typing import Any, Literal
 from urllib.parse import urlsplit, urlunsplit
@@ -84,6 +85,13 @@ class JobLinks(BaseModel):
     self: str
     result: str | None = Field(None, description="Present once the job succeeded (repair jobs).")
     report: str | None = Field(None, description="Present once a report exists.")
+    preview: str | None = Field(None, description="PNG, input (left) and result (right), the faces the repair "
+                                "added coloured by kind; present once a repair job succeeded.")
+    overlay: str | None = Field(None, description="GLB (glTF 2.0) of the result, one primitive per face kind "
+                                "(original, stitch, hole, flipped, intersection); present once a repair job succeeded.")
+    input: str = Field(description="The upload, as it was received.")
+    events: str = Field(description="Server-sent events: status, stage and progress as they change, then the "
+                        "finished job.")
 
 
 class JobView(BaseModel):
@@ -118,7 +126,7 @@ class JobView(BaseModel):
             cancel_requested=rec.cancel_requested,
             upload=UploadView(filename=rec.upload_filename, size=rec.upload_size, sha256=rec.upload_sha256,
                               content_type=rec.upload_content_type, format=rec.upload_format),
-            created_at=datetime.fromtimestamp(rec.created_at, UTC), started_at=_ts(rec.started_at), finished_at=_ts(rec.finished_at),
+            created_at=_utc(rec.created_at), started_at=_ts(rec.started_at), finished_at=_ts(rec.finished_at),
             expires_at=_ts(rec.expires_at),
             timings=rec.timings,
             summary=JobSummary.model_validate(rec.summary) if rec.summary else None,
@@ -132,7 +140,10 @@ class JobView(BaseModel):
             if rec.callback_url else None,
             links=JobLinks(self=base,
                            result=f"{base}/result" if rec.status == "succeeded" and rec.mode == "repair" else None,
-                           report=f"{base}/report" if rec.has_report else None),
+                           report=f"{base}/report" if rec.has_report else None,
+                           preview=f"{base}/preview" if "preview" in rec.artifacts else None,
+                           overlay=f"{base}/overlay" if "overlay" in rec.artifacts else None,
+                           input=f"{base}/input", events=f"{base}/events"),
         )
 
 
@@ -146,4 +157,10 @@ def redact_userinfo(url: str) -> str:
 
 
 def _ts(value: float | None) -> datetime | None:
-    return datetime.fromtimestamp(value, UTC) if value is not None else None
+    return _utc(value) if value is not None else None
+
+
+def _utc(value: float) -> datetime:
+    """Epoch seconds as a UTC time, truncated (not rounded) to the microsecond: a job's own
+    created_at, sent back as a list's created_after, then takes it in (and created_before leaves it out)."""
+    return datetime.fromtimestamp(math.floor(value * 1e6) / 1e6, UTC)

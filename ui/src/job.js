@@ -36,7 +36,7 @@ export function renderJobPage(root, id) {
         times.map(([k, v]) => ` · ${k} ${v}`),
         job.attempts > 1 ? ` · ${job.attempts} attempts` : '',
       ),
-      job.error ? errorBox(job.error) : null,
+      ...(job.error ? [errorBox(job.error)] : []),
       downloads(job),
     );
   };

@@ -9,9 +9,38 @@ import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { OBJLoader } from 'three/addons/loaders/OBJLoader.js';
 import { PLYLoader } from 'three/addons/loaders/PLYLoader.js';
 import { STLLoader } from 'three/addons/loaders/STLLoader.js';
+import { LineMaterial } from 'three/addons/lines/LineMaterial.js';
+import { LineSegments2 } from 'three/addons/lines/LineSegments2.js';
+import { LineSegmentsGeometry } from 'three/addons/lines/LineSegmentsGeometry.js';
 
 const INPUT_COLOUR = 0x9aa3ad;
 const ORIGINAL = 'original';
+const OUTLINE_PX = 2.5; // the outline of added regions: a stitch across a thin crack is a sliver
+
+/** Segment end points (x, y, z, x, y, z, …) of the edges that only one triangle of `geometry` uses. */
+function outline(geometry) {
+  const index = geometry.index?.array;
+  const pos = geometry.attributes.position;
+  if (!index) return [];
+  const n = pos.count;
+  const uses = new Map();
+  for (let i = 0; i < index.length; i += 3) {
+    for (let k = 0; k < 3; k++) {
+      const a = index[i + k];
+      const b = index[i + ((k + 1) % 3)];
+      const key = a < b ? a * n + b : b * n + a;
+      uses.set(key, (uses.get(key) || 0) + 1);
+    }
+  }
+  const out = [];
+  for (const [key, count] of uses) {
+    if (count !== 1) continue;
+    const a = Math.floor(key / n);
+    const b = key - a * n;
+    out.push(pos.getX(a), pos.getY(a), pos.getZ(a), pos.getX(b), pos.getY(b), pos.getZ(b));
+  }
+  return out;
+}
 
 export function webglAvailable() {
   try {
@@ -44,7 +73,8 @@ export class Viewer {
     this.input.name = 'input';
     this.result.name = 'result';
     this.scene.add(this.input, this.result);
-    this.kindMeshes = new Map(); // kind -> [mesh]
+    this.kindMeshes = new Map(); // kind -> [mesh, and the outline of its region]
+    this.lineMaterials = [];
     this.mode = 'both';
     this.xray = false;
 
@@ -81,6 +111,7 @@ export class Viewer {
     const gltf = await new GLTFLoader().parseAsync(buffer, '');
     this.result.clear();
     this.kindMeshes.clear();
+    this.lineMaterials = [];
     gltf.scene.updateMatrixWorld(true);
     const meshes = [];
     gltf.scene.traverse((o) => o.isMesh && meshes.push(o));
@@ -94,9 +125,10 @@ export class Viewer {
         roughness: 0.8,
         side: added ? THREE.DoubleSide : THREE.FrontSide,
         emissive: added ? colour.clone().multiplyScalar(0.35) : new THREE.Color(0),
-        polygonOffset: added, // drawn over a coincident original face, never under it
-        polygonOffsetFactor: -1,
-        polygonOffsetUnits: -1,
+        // the input surface a little behind, so that additions and their outlines draw over it
+        polygonOffset: true,
+        polygonOffsetFactor: added ? -1 : 1,
+        polygonOffsetUnits: added ? -1 : 1,
       });
       mesh.renderOrder = added ? 1 : 0;
       mesh.userData.kind = kind;
@@ -104,7 +136,21 @@ export class Viewer {
       this.result.add(mesh);
       if (!this.kindMeshes.has(kind)) this.kindMeshes.set(kind, []);
       this.kindMeshes.get(kind).push(mesh);
+      if (added) {
+        const segments = outline(mesh.geometry);
+        if (segments.length) {
+          const material = new LineMaterial({ color: colour, linewidth: OUTLINE_PX, worldUnits: false });
+          const line = new LineSegments2(new LineSegmentsGeometry().setPositions(segments), material);
+          line.applyMatrix4(mesh.matrix);
+          line.renderOrder = 2;
+          line.userData.kind = kind;
+          this.result.add(line);
+          this.kindMeshes.get(kind).push(line);
+          this.lineMaterials.push(material);
+        }
+      }
     }
+    this.fit();
     this.setXray(this.xray);
     this.layout();
   }
@@ -113,8 +159,8 @@ export class Viewer {
   kinds() {
     return [...this.kindMeshes.entries()].map(([kind, meshes]) => ({
       kind,
-      colour: `#${meshes[0].material.color.getHexString()}`,
-      faces: meshes.reduce((n, m) => n + (m.geometry.index ? m.geometry.index.count : m.geometry.attributes.position.count) / 3, 0),
+      colour: `#${meshes[0].material.color.getHexString(THREE.SRGBColorSpace)}`,
+      faces: meshes.filter((m) => m.isMesh && !m.isLineSegments2).reduce((n, m) => n + (m.geometry.index ? m.geometry.index.count : m.geometry.attributes.position.count) / 3, 0),
     }));
   }
 
@@ -182,6 +228,7 @@ export class Viewer {
     const { clientWidth: w, clientHeight: h } = this.container;
     if (!w || !h) return;
     this.renderer.setSize(w, h, false);
+    for (const m of this.lineMaterials) m.resolution.set(w, h);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this.render();

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Protocol
 
 from worker.repair.params import MeshFormat
 
-from ..jobs import Heartbeat, JobPage, JobRecord, NewJob, Outcome, Reaped
+from ..jobs import Heartbeat, JobFilter, JobPage, JobRecord, NewJob, Outcome, Reaped
 
 
 class JobStore(Protocol):
@@ -22,10 +22,14 @@ class JobStore(Protocol):
 
     def get(self, job_id: str) -> JobRecord | None: ...
 
-    def list_jobs(self, *, owner: str, status: str | None, limit: int, cursor: str | None) -> JobPage:
-        """Newest first; ``cursor`` is the opaque ``next_cursor`` of the previous page."""
+    def list_jobs(self, *, owner: str, status: str | None = None, limit: int, cursor: str | None,
+                  where: JobFilter | None = None) -> JobPage:
+        """The owner's jobs (of ``status``, or as ``where`` says), newest first; ``cursor`` is the
+        opaque ``next_cursor`` of the previous page."""
 
-    def count_by_status(self) -> dict[str, int]: ...
+    def count_by_status(self, *, owner: str | None = None, where: JobFilter | None = None) -> dict[str, int]:
+        """Jobs per status (every status, 0 included): all of them, or the owner's, created
+        within ``where``'s times (its statuses are ignored: the totals of every status)."""
 
     def count_queued(self, *, on_loop: bool = False) -> int:
         """Jobs waiting to run (an indexed count: cheap however many finished jobs there are).
@@ -35,8 +39,9 @@ class JobStore(Protocol):
         """queued → running with a fresh lease token and attempts + 1; None if not queued."""
 
     def heartbeat(self, job_id: str, token: str, *, lease_s: float, stage: str | None = None,
-                  progress: float | None = None) -> Heartbeat:
-        """Renew the lease (and record progress) while the token still owns the job."""
+                  progress: float | None = None, stages: Sequence[str] | None = None) -> Heartbeat:
+        """Renew the lease (and record progress: the current stage, its fraction, the stages
+        started so far) while the token still owns the job."""
 
     def queued_without_digest(self, limit: int) -> list[tuple[str, MeshFormat]]:
         """(id, upload format) of queued jobs whose upload is not hashed yet, oldest first."""

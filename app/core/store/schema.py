@@ -58,6 +58,10 @@ def tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table, sa.Tabl
         sa.Column("callback_attempts", sa.Integer, nullable=False, server_default="0"),
         sa.Column("callback_error", sa.Text),
         sa.Column("callback_next_at", sa.Float),  # due time of the next delivery attempt (or the claim's end)
+        # JSON lists: the pipeline stages this run has started, in order; the files a finished job has
+        # besides its result and report ("preview", "overlay")
+        sa.Column("stages", sa.Text, nullable=False, server_default="[]"),
+        sa.Column("artifacts", sa.Text, nullable=False, server_default="[]"),
         sa.UniqueConstraint("owner", "idempotency_key", name="jobs_owner_idempotency_key"),
         sa.Index("jobs_owner_created", "owner", "created_at", "id"),
         sa.Index("jobs_status_lease", "status", "lease_expires_at"),
@@ -77,7 +81,7 @@ def tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table, sa.Tabl
     return md, jobs, counters, workers
 
 
-_ADDED_COLUMNS = ("callback_next_at",)
+_ADDED_COLUMNS = ("callback_next_at", "stages", "artifacts")
 
 
 def add_missing_columns(conn: Connection, jobs: sa.Table) -> None:

@@ -8,7 +8,7 @@ import json
 import threading
 import time
 import uuid
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import AbstractContextManager, contextmanager, nullcontext
 from typing import Any
 
@@ -25,6 +25,7 @@ from ..jobs import (
     TERMINAL,
     Heartbeat,
     InvalidCursor,
+    JobFilter,
     JobPage,
     JobRecord,
     JobStatus,
@@ -36,7 +37,7 @@ from ..settings import Settings
 from . import sqlite
 from .schema import create_schema, tables
 
-_JSON_COLUMNS = ("options", "formats", "summary", "timings")
+_JSON_COLUMNS = ("options", "formats", "summary", "timings", "stages", "artifacts")
 
 
 def _encode_cursor(rec: JobRecord) -> str:
@@ -111,6 +112,8 @@ class SqlJobStore:
         for name in _JSON_COLUMNS:
             data[name] = json.loads(data[name]) if data[name] is not None else None
         data["formats"] = tuple(data["formats"])
+        data["stages"] = tuple(data["stages"] or ())
+        data["artifacts"] = tuple(data["artifacts"] or ())
         data["timings"] = data["timings"] or {}
         data["cancel_requested"] = bool(data["cancel_requested"])
         data["has_report"] = bool(data["has_report"])
@@ -131,7 +134,7 @@ class SqlJobStore:
             "fingerprint": job.fingerprint, "created_at": now, "updated_at": now, "attempts": 0,
             "cancel_requested": False, "timings": "{}", "has_report": False,
             "callback_url": job.callback_url, "callback_attempts": 0,
-            "callback_status": "pending" if job.callback_url else None,
+            "callback_status": "pending" if job.callback_url else None, "stages": "[]", "artifacts": "[]",
         }
         try:
             with self._tx() as conn:
@@ -156,11 +159,25 @@ class SqlJobStore:
         with self._read() as conn:
             return self._select_one(conn, job_id)
 
-    def list_jobs(self, *, owner: str, status: str | None, limit: int, cursor: str | None) -> JobPage:
+    def _where(self, q: Any, owner: str | None, where: JobFilter) -> Any:
         j = self.jobs
-        q = sa.select(j).where(j.c.owner == owner)
+        if owner is not None:
+            q = q.where(j.c.owner == owner)
+        if where.statuses:
+            q = q.where(j.c.status.in_(where.statuses))
+        if where.created_after is not None:
+            q = q.where(j.c.created_at >= where.created_after)
+        if where.created_before is not None:
+            q = q.where(j.c.created_at < where.created_before)
+        return q
+
+    def list_jobs(self, *, owner: str, status: str | None = None, limit: int, cursor: str | None,
+                  where: JobFilter | None = None) -> JobPage:
+        j = self.jobs
+        where = where or JobFilter()
         if status is not None:
-            q = q.where(j.c.status == status)
+            where = JobFilter((status,), where.created_after, where.created_before)
+        q = self._where(sa.select(j), owner, where)
         if cursor:
             created, job_id = _decode_cursor(cursor)
             q = q.where(sa.or_(j.c.created_at < created, sa.and_(j.c.created_at == created, j.c.id < job_id)))
@@ -171,10 +188,12 @@ class SqlJobStore:
         records = records[:limit]
         return JobPage(records, _encode_cursor(records[-1]) if more and records else None)
 
-    def count_by_status(self) -> dict[str, int]:
+    def count_by_status(self, *, owner: str | None = None, where: JobFilter | None = None) -> dict[str, int]:
         j = self.jobs
+        q = self._where(sa.select(j.c.status, sa.func.count()), owner, JobFilter(
+            (), where.created_after, where.created_before) if where else JobFilter()).group_by(j.c.status)
         with self._read() as conn:
-            rows = conn.execute(sa.select(j.c.status, sa.func.count()).group_by(j.c.status)).all()
+            rows = conn.execute(q).all()
         counts: dict[str, int] = dict.fromkeys(STATUSES, 0)
         counts.update({status: int(n) for status, n in rows})
         return counts
@@ -194,16 +213,19 @@ class SqlJobStore:
             done = conn.execute(j.update().where(j.c.id == job_id, j.c.status == "queued").values(
                 status="running", lease_token=token, lease_owner=worker, lease_expires_at=now + lease_s,
                 attempts=j.c.attempts + 1, started_at=now, updated_at=now, stage="starting", progress=0.0,
+                stages="[]",
             )).rowcount
             return self._select_one(conn, job_id) if done else None
 
     def heartbeat(self, job_id: str, token: str, *, lease_s: float, stage: str | None = None,
-                  progress: float | None = None) -> Heartbeat:
+                  progress: float | None = None, stages: Sequence[str] | None = None) -> Heartbeat:
         j = self.jobs
         now = time.time()
         values: dict[str, Any] = {"lease_expires_at": now + lease_s, "updated_at": now}
         if stage is not None:
             values["stage"] = stage
+        if stages is not None:
+            values["stages"] = json.dumps(list(stages))
         if progress is not None:
             values["progress"] = min(max(progress, 0.0), 1.0)
         with self._tx() as conn:
@@ -232,8 +254,11 @@ class SqlJobStore:
             "summary": json.dumps(outcome.summary) if outcome.summary is not None else None,
             "timings": json.dumps(outcome.timings), "has_report": outcome.has_report,
             "finished_at": now, "updated_at": now, "lease_token": None, "lease_expires_at": None,
+            "artifacts": json.dumps(list(outcome.artifacts)),
             "callback_next_at": self._callback_due(now),
         }
+        if outcome.stages is not None:
+            values["stages"] = json.dumps(list(outcome.stages))
         if outcome.status == "succeeded":
             values.update(stage="done", progress=1.0)
         with self._tx() as conn:
@@ -246,7 +271,7 @@ class SqlJobStore:
             return bool(conn.execute(j.update().where(
                 j.c.id == job_id, j.c.status == "running", j.c.lease_token == token,
             ).values(status="queued", lease_token=None, lease_owner=None, lease_expires_at=None, stage=None,
-                     progress=0.0, attempts=j.c.attempts - 1, updated_at=time.time())).rowcount)
+                     progress=0.0, stages="[]", attempts=j.c.attempts - 1, updated_at=time.time())).rowcount)
 
     def cancel(self, job_id: str) -> JobRecord | None:
         j = self.jobs
@@ -282,7 +307,7 @@ class SqlJobStore:
                     "error_code": "worker_lost",
                     "error_message": f"the worker running it stopped answering, {attempts} time(s)"}
             else:
-                status, values = "queued", {"stage": None, "progress": 0.0, "lease_owner": None}
+                status, values = "queued", {"stage": None, "progress": 0.0, "lease_owner": None, "stages": "[]"}
             if status != "queued":
                 values["finished_at"] = now
                 values["callback_next_at"] = self._callback_due(now)

@@ -48,13 +48,16 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
 
 def _http_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", help="listen address (PRINTPREP_HOST, default 127.0.0.1)")
+    p.add_argument("--insecure-no-auth", action="store_const", const=True, dest="insecure_no_auth",
+                   help="listen on a non-loopback address without API keys: every job, upload and result is "
+                        "open to anyone who reaches the port (PRINTPREP_INSECURE_NO_AUTH)")
     p.add_argument("--port", type=int, help="listen port (PRINTPREP_PORT, default 8000)")
     p.add_argument("--data-dir", help="blob (and embedded database/queue) directory (PRINTPREP_DATA_DIR)")
     p.add_argument("--api-processes", type=int,
                    help="API processes sharing the listening socket (PRINTPREP_API_PROCESSES, default 1)")
 
 
-_FROM_OPTIONS = ("host", "port", "data_dir", "workers", "api_processes")
+_FROM_OPTIONS = ("host", "port", "data_dir", "workers", "api_processes", "insecure_no_auth")
 
 
 def _settings(args: argparse.Namespace) -> Settings:
@@ -96,9 +99,33 @@ def _serve_api(settings: Settings) -> None:
     uvicorn.run("app.main:api_app", factory=True, workers=settings.api_processes, **common)
 
 
+def is_loopback_host(host: str) -> bool:
+    """``localhost`` or a loopback address (127.0.0.0/8, ::1); anything else may be reachable from outside."""
+    import ipaddress
+
+    if host.lower().rstrip(".") == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def refuse_open_bind(settings: Settings) -> str | None:
+    """Why ``settings`` must not be served (None: it may): a non-loopback listen address without
+    API keys, unless the operator said --insecure-no-auth."""
+    if settings.api_keys or settings.insecure_no_auth or is_loopback_host(settings.host):
+        return None
+    return (f"refusing to listen on {settings.host} without API keys: set PRINTPREP_API_KEYS, or pass "
+            "--insecure-no-auth (PRINTPREP_INSECURE_NO_AUTH=true) to serve every job to anyone who reaches the port")
+
+
 def _cmd_api(args: argparse.Namespace) -> int:
     settings = _settings(args)
     _logging(settings.log_level)
+    if (why := refuse_open_bind(settings)) is not None:
+        log.error("%s", why)
+        return 2
     _serve_api(settings)
     return 0
 
@@ -184,6 +211,9 @@ class _WorkerChild:
 def _cmd_serve(args: argparse.Namespace) -> int:
     settings = _settings(args)
     _logging(settings.log_level)
+    if (why := refuse_open_bind(settings)) is not None:
+        log.error("%s", why)
+        return 2
     worker = _WorkerChild(settings)
 
     def _exit(signum: int, frame: object) -> None:

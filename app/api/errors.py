@@ -18,6 +18,7 @@ read off this tree, so the documented codes cannot drift from the raised ones.
     │   ├── ReportUnavailable    409 report_unavailable
     │   ├── PreviewUnavailable   409 preview_unavailable  a succeeded repair without its preview or overlay
     │   └── IdempotencyKeyReused 409 idempotency_key_reused
+    ├── BodyTimeout              408 body_timeout         the upload sent nothing for body_idle_timeout_s
     ├── UploadTooLarge           413 upload_too_large
     ├── UnsupportedMediaType     415 unsupported_media_type
     ├── Unprocessable            422 invalid_request
@@ -27,7 +28,9 @@ read off this tree, so the documented codes cannot drift from the raised ones.
     │   └── NotAMesh             422 not_a_mesh  (and its refinements: invalid_stl, invalid_3mf, invalid_obj,
     │                                            invalid_ply, invalid_off, empty_mesh)
     ├── QueueFull                429 queue_full
+    │   └── QuotaExceeded        429 quota_exceeded       the key's queued jobs or stored bytes
     ├── Unavailable              503 unavailable
+    │   └── TooManyUploads       503 too_many_uploads     max_concurrent_uploads being received
     └── InsufficientStorage      507 insufficient_storage  (the data dir is full)
 """
 
@@ -110,6 +113,10 @@ class IdempotencyKeyReused(Conflict):
     code = "idempotency_key_reused"
 
 
+class BodyTimeout(ApiError):
+    status, code = 408, "body_timeout"
+
+
 class UploadTooLarge(ApiError):
     status, code = 413, "upload_too_large"
 
@@ -143,8 +150,16 @@ class QueueFull(ApiError):
     status, code = 429, "queue_full"
 
 
+class QuotaExceeded(QueueFull):
+    code = "quota_exceeded"
+
+
 class Unavailable(ApiError):
     status, code = 503, "unavailable"
+
+
+class TooManyUploads(Unavailable):
+    code = "too_many_uploads"
 
 
 class InsufficientStorage(ApiError):

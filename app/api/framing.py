@@ -16,6 +16,7 @@ from __future__ import annotations
 import re
 import struct
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from worker.repair.params import InputFormat
@@ -57,9 +58,41 @@ def _looks_ascii_stl(path: Path, head: bytes) -> bool:
         return b"facet" in fh.read(_ASCII_STL_SCAN_BYTES)
 
 
-def _is_3mf(path: Path, head: bytes) -> tuple[bool, str]:
+@dataclass(frozen=True)
+class ZipLimits:
+    """Bounds on a 3MF upload's zip framing, checked from its end-of-central-directory record
+    before the directory is parsed (a million empty entries would cost the API ~500 MiB)."""
+
+    max_entries: int = 10_000
+    max_directory_bytes: int = 4 * 1024 * 1024
+
+
+_EOCD = struct.Struct("<4sHHHHIIH")  # signature, disk, cd disk, entries here, entries, cd size, cd offset, comment
+
+
+def _zip_directory_over(path: Path, limits: ZipLimits) -> str | None:
+    """Why the zip's central directory is over ``limits`` (None: within them, or no EOCD to judge)."""
+    with open(path, "rb") as fh:
+        fh.seek(0, 2)
+        size = fh.tell()
+        fh.seek(max(0, size - (_EOCD.size + 65535)))
+        tail = fh.read()
+    at = tail.rfind(b"PK\x05\x06")
+    if at < 0 or len(tail) - at < _EOCD.size:
+        return None  # zipfile says what is broken
+    _, _, _, here, entries, cd_size, _, _ = _EOCD.unpack_from(tail, at)
+    if max(here, entries) > limits.max_entries or (0xFFFF in (here, entries) and limits.max_entries < 0xFFFF):
+        return f"a zip archive of more than {limits.max_entries} entries"
+    if cd_size > limits.max_directory_bytes:
+        return f"a zip archive whose central directory is over {limits.max_directory_bytes} bytes"
+    return None
+
+
+def _is_3mf(path: Path, head: bytes, limits: ZipLimits = ZipLimits()) -> tuple[bool, str]:
     if not head.startswith(b"PK\x03\x04"):
         return False, "not a zip archive"
+    if (over := _zip_directory_over(path, limits)) is not None:
+        return False, over
     try:
         with zipfile.ZipFile(path) as zf:
             names = zf.namelist()
@@ -104,7 +137,8 @@ def _obj_has_vertices_and_faces(path: Path) -> bool:
     return seen == {b"v", b"f"}
 
 
-def check_framing(path: Path, size: int, head: bytes, declared: InputFormat | None) -> InputFormat:
+def check_framing(path: Path, size: int, head: bytes, declared: InputFormat | None,
+                  zip_limits: ZipLimits = ZipLimits()) -> InputFormat:
     """The format the upload at ``path`` is framed as; raise 422 errors saying what is wrong.
 
     ``head`` holds the first bytes of the file; ``declared`` is the format its media type
@@ -120,7 +154,7 @@ def check_framing(path: Path, size: int, head: bytes, declared: InputFormat | No
         return "stl"
     if _looks_ascii_stl(path, head):
         return "stl"
-    ok_3mf, why_3mf = _is_3mf(path, head)
+    ok_3mf, why_3mf = _is_3mf(path, head, zip_limits)
     if ok_3mf:
         return "3mf"
     if head.startswith(b"PK\x03\x04"):

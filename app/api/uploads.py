@@ -10,7 +10,11 @@ Two request shapes:
 Bytes are counted on the way, and hashed (SHA-256) when the caller asks (an Idempotency-Key
 needs the digest before the answer; otherwise the worker hashes the file when it takes the
 job, off the submit path); passing the size limit stops the transfer, removes the partial
-file and answers 413. Bytes go to disk in blocks of about 1 MiB (:class:`_Flusher` says
+file and answers 413 — multipart bytes outside the ``file`` part count too, beyond a small
+allowance. Every bound is a setting (:class:`UploadLimits`): a body that sends nothing for
+``body_idle_timeout_s`` is cut off (408), an API process receives at most
+``max_concurrent_uploads`` at once (503 with Retry-After beyond), a 3MF's zip directory is
+bounded before it is parsed, and part headers are bounded before they are kept. Bytes go to disk in blocks of about 1 MiB (:class:`_Flusher` says
 which thread writes them); the last block is written by :func:`finish_upload`, in the same
 thread hop that records the job.
 """
@@ -20,6 +24,7 @@ from __future__ import annotations
 import asyncio
 import errno
 import re
+from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 from email.message import Message
 
@@ -29,21 +34,50 @@ from python_multipart.multipart import MultipartParser, parse_options_header
 
 from app.core.blobs import BlobStore, StagedFile
 from app.core.formats import UPLOAD_MEDIA_TYPES
+from app.core.settings import Settings
 from worker.repair.params import InputFormat
 
 from .errors import (
+    BodyTimeout,
     EmptyUpload,
     InsufficientStorage,
     MissingFile,
+    TooManyUploads,
     Unprocessable,
     UnsupportedMediaType,
     UploadTooLarge,
 )
-from .framing import check_framing, is_framed_binary_stl
+from .framing import ZipLimits, check_framing, is_framed_binary_stl
 
 _FLUSH_BYTES = 1024 * 1024
 _MAX_FIELD_BYTES = 64 * 1024
 _MAX_FIELDS = 64
+_MULTIPART_ALLOWANCE = 64 * 1024  # multipart bytes beyond the file's limit: boundaries, headers, fields
+_MAX_PART_HEADER_BYTES = 8 * 1024
+MAX_CONTENT_TYPE_CHARS = 255  # the job record's upload_content_type column
+
+
+@dataclass(frozen=True)
+class UploadLimits:
+    """The bounds of receiving one upload (``Settings``: body_idle_timeout_s, max_concurrent_uploads,
+    zip_max_entries, zip_max_directory_bytes)."""
+
+    idle_timeout_s: float = 30.0
+    max_concurrent: int = 64
+    retry_after_s: int = 2
+    zip: ZipLimits = ZipLimits()
+
+    @classmethod
+    def from_settings(cls, s: Settings) -> UploadLimits:
+        return cls(s.body_idle_timeout_s, s.max_concurrent_uploads, s.retry_after_s,
+                   ZipLimits(s.zip_max_entries, s.zip_max_directory_bytes))
+
+
+class UploadGate:
+    """Counts the uploads one API process is receiving (one event loop: no lock needed)."""
+
+    def __init__(self) -> None:
+        self.active = 0
 _UNSAFE_FILENAME = re.compile(r"[\x00-\x1f\x7f]")
 _HEADER_UNSAFE = re.compile(r'["\';:*?<>|]')
 
@@ -58,6 +92,7 @@ class ReceivedUpload:
     filename: str | None
     fields: dict[str, list[str]] = field(default_factory=dict)
     tail: list[bytes] = field(default_factory=list)
+    zip_limits: ZipLimits = ZipLimits()
     format: InputFormat | None = None
 
 
@@ -183,8 +218,23 @@ def _written(result: bool | OSError, limit: int) -> None:
         raise too_large(limit)
 
 
-async def _receive_raw(request: Request, flusher: _Flusher) -> None:
-    async for chunk in request.stream():
+async def _chunks(request: Request, idle_timeout_s: float) -> AsyncIterator[bytes]:
+    """The body's chunks; 408 when none arrives for ``idle_timeout_s`` (a timer handle per chunk,
+    armed only while waiting for it: no task is made)."""
+    stream = request.stream().__aiter__()
+    while True:
+        try:
+            async with asyncio.timeout(idle_timeout_s):
+                chunk = await stream.__anext__()
+        except StopAsyncIteration:
+            return
+        except TimeoutError:
+            raise BodyTimeout(f"the upload sent nothing for {idle_timeout_s:g} s") from None
+        yield chunk
+
+
+async def _receive_raw(request: Request, flusher: _Flusher, limits: UploadLimits) -> None:
+    async for chunk in _chunks(request, limits.idle_timeout_s):
         flusher.add(chunk)
         await flusher.flush()
 
@@ -218,9 +268,13 @@ class _MultipartSink:
 
     def on_header_field(self, data: bytes, start: int, end: int) -> None:
         self._header_field += data[start:end]
+        if len(self._header_field) > _MAX_PART_HEADER_BYTES:
+            raise Unprocessable("a multipart part header is too long", code="invalid_request")
 
     def on_header_value(self, data: bytes, start: int, end: int) -> None:
         self._header_value += data[start:end]
+        if len(self._header_value) > _MAX_PART_HEADER_BYTES:
+            raise Unprocessable("a multipart part header is too long", code="invalid_request")
 
     def on_header_end(self) -> None:
         self._headers[self._header_field.strip().lower()] = self._header_value.strip()
@@ -238,6 +292,9 @@ class _MultipartSink:
             self.filename = clean_filename(raw_name.decode("utf-8", "replace")) if raw_name else None
             ctype = self._headers.get(b"content-type")
             self.file_content_type = _media_type(ctype.decode("latin-1")) if ctype else None
+            if self.file_content_type is not None and len(self.file_content_type) > MAX_CONTENT_TYPE_CHARS:
+                raise Unprocessable(f"the file part's Content-Type is longer than {MAX_CONTENT_TYPE_CHARS} "
+                                    "characters", code="invalid_request")
         elif sum(map(len, self.fields.values())) >= _MAX_FIELDS:
             raise Unprocessable("too many form fields", code="invalid_request")
 
@@ -254,14 +311,18 @@ class _MultipartSink:
             self.fields.setdefault(self._name, []).append(self._value.decode("utf-8", "replace"))
 
 
-async def _receive_multipart(request: Request, flusher: _Flusher) -> _MultipartSink:
+async def _receive_multipart(request: Request, flusher: _Flusher, limits: UploadLimits) -> _MultipartSink:
     _, params = parse_options_header(request.headers.get("content-type", ""))
     boundary = params.get(b"boundary")
     if not boundary:
         raise Unprocessable("multipart/form-data without a boundary", code="invalid_request")
     sink = _MultipartSink(flusher)
     parser = MultipartParser(boundary, sink.callbacks())  # type: ignore[arg-type]
-    async for chunk in request.stream():
+    body_bytes, cap = 0, flusher.staged.limit + _MULTIPART_ALLOWANCE
+    async for chunk in _chunks(request, limits.idle_timeout_s):
+        body_bytes += len(chunk)
+        if body_bytes > cap:  # the whole body counts, not only the file part
+            raise too_large(flusher.staged.limit)
         try:
             parser.write(chunk)
         except ValueError as exc:  # python-multipart's MultipartParseError is a ValueError
@@ -273,20 +334,43 @@ async def _receive_multipart(request: Request, flusher: _Flusher) -> _MultipartS
     return sink
 
 
-async def receive_upload(request: Request, blobs: BlobStore, limit: int, *, hashing: bool = True) -> ReceivedUpload:
+async def receive_upload(request: Request, blobs: BlobStore, limit: int, *, hashing: bool = True,
+                         limits: UploadLimits = UploadLimits()) -> ReceivedUpload:
     """Stream the body to staging, all but its last block; the caller owns ``staged`` afterwards
     and finishes it with :func:`finish_upload` (in a worker thread, with whatever else it does
     there: one thread hop at the end of an upload, not two)."""
     media = check_request_shape(request, limit)
+    gate: UploadGate = _gate(request)
+    if gate.active >= limits.max_concurrent:
+        raise TooManyUploads(f"{gate.active} uploads are being received (limit {limits.max_concurrent}); retry later",
+                             headers={"Retry-After": str(limits.retry_after_s)})
+    gate.active += 1
+    try:
+        upload = await _receive(request, blobs, limit, media, hashing, limits)
+    finally:
+        gate.active -= 1
+    upload.zip_limits = limits.zip
+    return upload
+
+
+def _gate(request: Request) -> UploadGate:
+    state = request.app.state
+    if not hasattr(state, "upload_gate"):
+        state.upload_gate = UploadGate()
+    return state.upload_gate
+
+
+async def _receive(request: Request, blobs: BlobStore, limit: int, media: str, hashing: bool,
+                   limits: UploadLimits) -> ReceivedUpload:
     staged = blobs.stage(limit, hashing=hashing)
     flusher = _Flusher(staged)
     try:
         if media == "multipart/form-data":
-            sink = await _receive_multipart(request, flusher)
+            sink = await _receive_multipart(request, flusher, limits)
             content_type = sink.file_content_type or "application/octet-stream"
             filename, fields = sink.filename, sink.fields
         else:
-            await _receive_raw(request, flusher)
+            await _receive_raw(request, flusher, limits)
             content_type, filename, fields = media, raw_body_filename(request), {}
         tail = await flusher.settle_and_take()
         if staged.size + sum(map(len, tail)) > limit:
@@ -314,5 +398,6 @@ def finish_upload(upload: ReceivedUpload) -> InputFormat:
     if is_framed_binary_stl(staged.size, staged.head):
         upload.format = "stl"  # the common case, without reading the file
     else:
-        upload.format = check_framing(staged.path, staged.size, staged.head, UPLOAD_MEDIA_TYPES.get(upload.content_type))
+        upload.format = check_framing(staged.path, staged.size, staged.head, UPLOAD_MEDIA_TYPES.get(upload.content_type),
+                                      upload.zip_limits)
     return upload.format

@@ -58,6 +58,14 @@ def finished_increment(status: str, code: str | None) -> dict[tuple[str, str], f
     return {(FINISHED, f'status="{status}",code="{_label(code or "")}"'): 1.0}
 
 
+def render_gauges(gauges: Mapping[str, tuple[str, float]]) -> str:
+    """Gauges computed at scrape time: name → (help, value)."""
+    lines: list[str] = []
+    for name, (help_text, value) in gauges.items():
+        lines += [f"# HELP {name} {help_text}", f"# TYPE {name} gauge", f"{name} {_num(value)}"]
+    return "\n".join(lines) + "\n"
+
+
 def render(jobs_by_status: Mapping[str, int], queue_depth: int, counters: Mapping[tuple[str, str], float]) -> str:
     lines = [
         "# HELP printprep_jobs Jobs by status.", "# TYPE printprep_jobs gauge",

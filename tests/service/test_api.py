@@ -4,6 +4,7 @@ submission, validation, bad inputs, limits, idempotency, auth, listing, cancel/d
 from __future__ import annotations
 
 import struct
+import time
 import uuid
 
 import httpx
@@ -309,15 +310,31 @@ def test_cors_preflight_allows_configured_origin(make_settings):
 
 # --- health and metrics -----------------------------------------------------------------------
 
-def test_healthz_readyz_and_metrics(client):
+def test_healthz_readyz_and_metrics(client, api):
+    from app.core.store import open_store
+
     assert client.get("/healthz").json() == {"status": "ok", "checks": {}}
+    ready = client.get("/readyz")  # no worker has beaten yet
+    assert ready.status_code == 503
+    assert ready.json()["checks"] == {"database": "ok", "queue": "ok", "storage": "ok",
+                                      "worker": "none seen within lease"}
+    store = open_store(api.settings)
+    store.beat_worker("test-worker")
     ready = client.get("/readyz")
-    assert ready.status_code == 200 and ready.json()["checks"] == {"database": "ok", "queue": "ok", "storage": "ok"}
+    assert ready.status_code == 200 and set(ready.json()["checks"].values()) == {"ok"}
     post_stl(client)
     text = client.get("/metrics").text
     assert 'printprep_jobs{status="queued"} 1' in text and "printprep_queue_depth 1" in text
     assert f"printprep_upload_bytes_total {len(cube_stl())}" in text
     assert "# TYPE printprep_stage_duration_seconds histogram" in text
+    assert "printprep_workers_alive 1" in text and f"printprep_storage_bytes {len(cube_stl())}" in text
+    age = float(next(line for line in text.splitlines() if line.startswith("printprep_oldest_queued_age_seconds ")
+                     ).split()[1])
+    assert 0 <= age < 30
+    store.beat_worker("test-worker", now=time.time() - 2 * api.settings.lease_s)  # stopped beating
+    assert client.get("/readyz").status_code == 503
+    assert "printprep_workers_alive 0" in client.get("/metrics").text
+    store.dispose()
 
 
 def test_readyz_reports_an_unreachable_queue(make_settings):
@@ -326,7 +343,8 @@ def test_readyz_reports_an_unreachable_queue(make_settings):
         r = httpx.get(api.url + "/readyz")
         assert r.status_code == 503 and r.json()["status"] == "unavailable"
         checks = r.json()["checks"]
-        assert checks["database"] == "ok" and checks["queue"] != "ok"
+        assert checks["database"] == "ok" and checks["queue"] == "unavailable"  # which one, not how
+        assert "127.0.0.1" not in r.text and "Error" not in r.text
         r = httpx.post(api.url + "/v1/jobs", content=cube_stl(), headers=STL)
         assert_error(r, 503, "unavailable")
         assert httpx.get(api.url + "/v1/jobs").json()["items"] == []

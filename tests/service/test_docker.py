@@ -88,7 +88,7 @@ def test_docker_compose_config_validates():
 def test_compose_file_has_api_scalable_worker_redis_and_postgres():
     spec = yaml.safe_load(COMPOSE.read_text())
     services = spec["services"]
-    assert set(services) == {"api", "worker", "redis", "postgres"}
+    assert set(services) == {"secrets", "api", "worker", "redis", "postgres"}
     stages = _stages(DOCKERFILE.read_text())
     for name in ("api", "worker"):
         svc = services[name]
@@ -96,10 +96,13 @@ def test_compose_file_has_api_scalable_worker_redis_and_postgres():
         assert dockerfile == DOCKERFILE.resolve()
         assert svc["build"]["target"] == name and name in stages
         env = svc["environment"]
-        assert env["PRINTPREP_DATABASE_URL"].startswith("postgresql://") and "@postgres:" in env["PRINTPREP_DATABASE_URL"]
-        assert env["PRINTPREP_QUEUE_URL"].startswith("redis://redis:")
+        script = " ".join(svc["entrypoint"])  # URLs with the generated passwords, made at start
+        assert 'PRINTPREP_DATABASE_URL="postgresql://printprep:$$(cat /secrets/postgres_password)@postgres:' in script
+        assert 'PRINTPREP_QUEUE_URL="redis://:$$(cat /secrets/redis_password)@redis:' in script
+        assert 'PRINTPREP_API_KEYS="$$(cat /secrets/api_key)"' in script and svc["command"] == ["printprep", name]
         assert "blobs:/data" in svc["volumes"] and env["PRINTPREP_DATA_DIR"] == "/data"  # the shared blob volume
-        assert set(svc["depends_on"]) == {"redis", "postgres"}
+        assert "secrets:/secrets:ro" in svc["volumes"]
+        assert set(svc["depends_on"]) == {"secrets", "redis", "postgres"}
     worker = services["worker"]
     assert "container_name" not in worker and "ports" not in worker  # so `--scale worker=N` works
     assert worker["deploy"]["replicas"] >= 2
@@ -107,6 +110,13 @@ def test_compose_file_has_api_scalable_worker_redis_and_postgres():
     for infra in ("redis", "postgres"):
         assert "healthcheck" in services[infra] and ":" in services[infra]["image"]
         assert "ports" not in services[infra]
+    # secure by default (issue 12, finding 4): no password in the file, Redis requires one
+    text = COMPOSE.read_text()
+    assert "POSTGRES_PASSWORD:" not in text and services["postgres"]["environment"]["POSTGRES_PASSWORD_FILE"]
+    assert "--requirepass" in " ".join(services["redis"]["command"])
+    init = " ".join(services["secrets"]["command"])
+    assert "/dev/urandom" in init and "[ -s /secrets/$$name ]" in init  # made once, on first start
+    assert all("PRINTPREP_INSECURE_NO_AUTH" not in svc.get("environment", {}) for svc in services.values())
     declared = set(spec["volumes"])
     used = {v.split(":")[0] for svc in services.values() for v in svc.get("volumes", [])}
     assert used <= declared

@@ -1114,7 +1114,7 @@ paths:
     get:
       tags:
       - system
-      summary: Database, queue and storage are reachable
+      summary: Database, queue and storage are reachable, and a worker was seen within the lease
       operationId: readyz
       responses:
         '200':

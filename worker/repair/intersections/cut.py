@@ -21,10 +21,11 @@ from .narrow import Flag, pt
 from .points import PointTable
 from .tolerances import Tolerances
 
-
 # The segments of one face are compared all pairs at once (k² memory): beyond this the face is a
 # pathological fan of crossings and the arrangement gives up (resolve returns its input).
 MAX_SEGMENTS_PER_FACE = 1000
+# Up to this many segments a face's pairs are compared in Python, above it all at once in numpy.
+SMALL_FACE_SEGMENTS = 6
 
 
 @dataclass
@@ -90,8 +91,66 @@ def register_crossings(
         cxyz = coords[corners]
         n = np.cross(cxyz[1] - cxyz[0], cxyz[2] - cxyz[0])
         ax = int(np.argmax(np.abs(n)))
-        _face_crossings(table, coords, f, np.asarray(segs, np.int64), seg, ((ax + 1) % 3, (ax + 2) % 3), tol,
-                        flags)
+        axes = ((ax + 1) % 3, (ax + 2) % 3)
+        if len(segs) <= SMALL_FACE_SEGMENTS:
+            _face_crossings_small(table, f, segs, seg, axes, tol, flags)
+        else:
+            _face_crossings(table, coords, f, np.asarray(segs, np.int64), seg, axes, tol, flags)
+
+
+def _face_crossings_small(
+    table: PointTable, f: int, segs: list[int], seg: Segments, axes: tuple[int, int], tol: Tolerances,
+    flags: list[Flag],
+) -> None:
+    """_face_crossings for a few segments: pair by pair in Python (numpy's per-call cost dominates)."""
+    i1, i2 = axes
+    a_xyz = {s: (table.coords(int(seg.p0[s])), table.coords(int(seg.p1[s]))) for s in segs}
+    for ia in range(len(segs)):
+        sa = segs[ia]
+        a0, a1 = a_xyz[sa]
+        ea = {int(seg.p0[sa]), int(seg.p1[sa])}
+        for ib in range(ia + 1, len(segs)):
+            sb = segs[ib]
+            eb = {int(seg.p0[sb]), int(seg.p1[sb])}
+            if ea & eb:
+                continue
+            b0, b1 = a_xyz[sb]
+            contact = False
+            for p, xyz, (s0, s1), target in (
+                (int(seg.p0[sb]), b0, (a0, a1), sa), (int(seg.p1[sb]), b1, (a0, a1), sa),
+                (int(seg.p0[sa]), a0, (b0, b1), sb), (int(seg.p1[sa]), a1, (b0, b1), sb),
+            ):
+                d, t = _point_segment(xyz, s0, s1)
+                if d <= tol.merge:
+                    seg.interior.setdefault(target, set()).add(p)
+                    contact = True
+            if contact:
+                continue
+            # proper crossing in the face's projection
+            pa0, pa1, pb0, pb1 = (np.array([q[i1], q[i2]]) for q in (a0, a1, b0, b1))
+            da = pa1 - pa0
+            db = pb1 - pb0
+            o1 = da[0] * (pb0[1] - pa0[1]) - da[1] * (pb0[0] - pa0[0])
+            o2 = da[0] * (pb1[1] - pa0[1]) - da[1] * (pb1[0] - pa0[0])
+            o3 = db[0] * (pa0[1] - pb0[1]) - db[1] * (pa0[0] - pb0[0])
+            o4 = db[0] * (pa1[1] - pb0[1]) - db[1] * (pa1[0] - pb0[0])
+            if not (o1 * o2 < 0 and o3 * o4 < 0):
+                continue
+            ta = o3 / (o3 - o4)
+            ga, gb = seg.partner(sa, f), seg.partner(sb, f)
+            key = tuple(sorted((f, ga, gb)))
+            tp = table.triple.get(key)  # type: ignore[arg-type]
+            if tp is None:
+                tp = table.add(a0 + (a1 - a0) * ta)
+                table.triple[key] = tp  # type: ignore[index]
+            seg.interior.setdefault(sa, set()).add(tp)
+            seg.interior.setdefault(sb, set()).add(tp)
+            third = seg.by_pair.get((min(ga, gb), max(ga, gb)))
+            if third is None:
+                flags.append(Flag("triple_point_unpaired", [f, ga, gb], pt(table.coords(tp)),
+                                  "two segments cross in a face but the other two faces have no segment"))
+            else:
+                seg.interior.setdefault(third, set()).add(tp)
 
 
 def _face_crossings(
@@ -206,6 +265,7 @@ def cut_faces(
     src: list[I64] = []
     seg_edges: list[tuple[int, int]] = []
     done = []
+    simple: list[tuple[int, ...]] = []  # (face, c0, c1, c2, edge of p, p, edge of q, q): cut in bulk below
     order = np.asarray(sorted(todo), np.int64)
     tri = coords[remap[faces[order]]] if len(order) else np.zeros((0, 3, 3))
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -218,8 +278,12 @@ def cut_faces(
         corners = [int(remap[v]) for v in faces[f]]
         if len(set(corners)) < 3:
             continue
-        cxyz = [coords[c] for c in corners]
         e_ids = [int(e) for e in face_edges[f]]
+        chord = _single_chord(table, corners, e_ids, cons.get(f, ()), seg)
+        if chord is not None:
+            simple.append((f, *corners, *chord))
+            continue
+        cxyz = [coords[c] for c in corners]
         on_edge: list[set[int]] = []
         chain: list[int] = []
         for k in range(3):
@@ -248,12 +312,73 @@ def cut_faces(
         tris.append(t)
         src.append(np.full(len(t), f, np.int64))
         done.append(f)
+    if simple:
+        t, src_s, done_s, chords = _cut_single_chords(coords, np.asarray(simple, np.int64))
+        tris.append(t)
+        src.append(src_s)
+        done.extend(done_s.tolist())
+        seg_edges.extend(map(tuple, chords.tolist()))  # type: ignore[arg-type]
     return CutFaces(
         triangles=np.concatenate(tris).astype(np.int64) if tris else np.zeros((0, 3), np.int64),
         source=np.concatenate(src) if src else np.zeros(0, np.int64),
         faces_cut=np.asarray(done, np.int64),
         segment_edges=np.asarray(sorted(set(seg_edges)), np.int64).reshape(-1, 2),
     )
+
+
+def _single_chord(
+    table: PointTable, corners: list[int], e_ids: list[int], segs: list[int] | tuple[()], seg: Segments,
+) -> tuple[int, int, int, int] | None:
+    """The common case: one segment from inside one edge to inside another, and no other point on the
+    face's edges. Returns (edge index of p, p, edge index of q, q), or None for the general cut."""
+    if len(segs) != 1:
+        return None
+    s = segs[0]
+    p, q = int(seg.p0[s]), int(seg.p1[s])
+    if seg.interior.get(s, set()) - {p, q} or p in corners or q in corners:
+        return None
+    where: dict[int, int] = {}
+    for k in range(3):
+        pts = table.edge_points.get(e_ids[k], set())
+        for x in pts:
+            if x in corners:
+                continue
+            if x not in (p, q) or x in where:
+                return None
+            where[x] = k
+    if len(where) != 2 or where[p] == where[q]:
+        return None
+    return where[p], p, where[q], q
+
+
+def _cut_single_chords(coords: F64, rows: I64) -> tuple[I64, I64, I64, I64]:
+    """Faces cut by one chord (rows from _single_chord): a triangle at the corner between the chord's
+    edges and the rest, a quadrilateral, split along its better diagonal; all faces at once."""
+    f = rows[:, 0]
+    c = rows[:, 1:4]
+    ei, p, ej, q = rows[:, 4], rows[:, 5], rows[:, 6], rows[:, 7]
+    # orient so that q's edge follows p's: the corner between them is c[(i + 1) % 3]
+    swap = ej == (ei + 2) % 3
+    i = np.where(swap, ej, ei)
+    p, q = np.where(swap, q, p), np.where(swap, p, q)
+    r = np.arange(len(rows))
+    ci, cm, cn = c[r, i], c[r, (i + 1) % 3], c[r, (i + 2) % 3]
+    corner = np.column_stack([p, cm, q])
+    # quad q, cn, ci, p: diagonal q-ci or cn-p, whichever keeps the smaller triangle larger
+    a1, a2 = np.column_stack([q, cn, ci]), np.column_stack([q, ci, p])
+    b1, b2 = np.column_stack([cn, ci, p]), np.column_stack([cn, p, q])
+
+    def area(t: I64) -> F64:
+        x = coords[t]
+        return np.linalg.norm(np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]), axis=1)
+
+    use_a = np.minimum(area(a1), area(a2)) >= np.minimum(area(b1), area(b2))
+    t1 = np.where(use_a[:, None], a1, b1)
+    t2 = np.where(use_a[:, None], a2, b2)
+    tris = np.concatenate([corner, t1, t2])
+    source = np.concatenate([f, f, f])
+    chords = np.sort(np.column_stack([p, q]), axis=1)
+    return tris.astype(np.int64), source.astype(np.int64), f.astype(np.int64), chords.astype(np.int64)
 
 
 def _triangulate_face(

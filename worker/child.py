@@ -176,6 +176,9 @@ def _run(spec: ChildSpec, conn: Connection) -> tuple[str, ...]:
         with open(spec.report_path, "w") as fh:
             fh.write(report.model_dump_json(indent=1))
     except RepairError as exc:
+        cause = exc.__cause__  # an InternalError wraps what a stage raised: a failed allocation is the limit
+        if cause is not None and (isinstance(cause, MemoryError) or _looks_like_address_space_exhaustion(cause)):
+            raise cause from None
         return ("error", exc.code, str(exc) or type(exc).__name__)
     return ("done", report.status)
 

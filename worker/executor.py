@@ -10,6 +10,7 @@ runaway allocation or an endless loop ends that run only:
                                                                   a failed allocation: peak ≥ 80 % of it)
     death by a signal / silent exit      → failed, worker_crash
     InvalidMeshError and subclasses      → failed, their code    (invalid_mesh, empty_mesh, …)
+    an exception inside a stage (a bug)  → failed, internal_error (InternalError names the stage)
     report status refused / unverified   → failed, refused / unverified (the report is kept)
     cancel requested                     → canceled              (child killed)
 

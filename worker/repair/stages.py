@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from worker.repair.errors import InternalError, RepairError
 from worker.repair.io.formats import read_mesh
 from worker.repair.io.stl import ReadResult
 from worker.repair.report import RepairReport
+
+logger = logging.getLogger(__name__)
 
 Progress = Callable[[str, float], None]
 
@@ -31,11 +35,20 @@ class StageTimer:
 
     @contextmanager
     def stage(self, name: str) -> Iterator[None]:
+        """Time the block as stage ``name``. ``RepairError`` (bad input, or an internal error
+        already named), ``MemoryError`` (the job's memory limit) and ``OSError`` (reading or
+        writing files) pass as they are; any other
+        ``Exception`` is a bug of ours and becomes ``InternalError`` naming the stage."""
         if self.progress:
             self.progress(name, round(self.done, 4))
         t0 = time.perf_counter()
         try:
             yield
+        except (RepairError, MemoryError, OSError):  # bad input, the memory limit, the file system
+            raise
+        except Exception as exc:
+            logger.exception("internal error in stage %s", name)
+            raise InternalError(name, exc) from exc
         finally:
             self.timings[name] = self.timings.get(name, 0.0) + time.perf_counter() - t0
             self.done = min(1.0, self.done + STAGE_WEIGHTS.get(name, 0.0))

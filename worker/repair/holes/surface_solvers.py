@@ -23,6 +23,9 @@ _MAX_EVALUATIONS = 25
 # A fit is determined by the points when its Jacobian's singular values (parameters in units of
 # the point spread) have smallest/largest above this.
 _MIN_CONDITION = 1e-5
+# Parameters of each geometric refinement: Levenberg–Marquardt needs at least as many points
+# (residuals) as parameters, and fewer points do not determine the surface anyway.
+_PARAMETERS = {"sphere": 4, "cylinder": 5, "cone": 6}
 
 
 def quadric_distance(p: np.ndarray) -> float:
@@ -53,6 +56,8 @@ def fit_plane(p: np.ndarray) -> SurfaceFit:
 
 
 def fit_sphere(p: np.ndarray) -> SurfaceFit | None:
+    if len(p) < _PARAMETERS["sphere"]:
+        return None
     # |p|² = 2c·p + k, linear in (c, k); then the geometric distance |p - c| - r
     design = np.concatenate([2 * p, np.ones((len(p), 1))], axis=1)
     sol, *_ = np.linalg.lstsq(design, (p * p).sum(axis=1), rcond=None)
@@ -84,6 +89,8 @@ def _axial(p: np.ndarray, axis: np.ndarray, e: np.ndarray, tilt: np.ndarray, ori
 
 def fit_cylinder(p: np.ndarray) -> SurfaceFit | None:
     best: SurfaceFit | None = None
+    if len(p) < _PARAMETERS["cylinder"]:
+        return None
     for axis, centre, radius in _circle_starts(p):
         e = frame(axis)
 
@@ -112,6 +119,8 @@ def fit_cylinder(p: np.ndarray) -> SurfaceFit | None:
 
 def fit_cone(p: np.ndarray) -> SurfaceFit | None:
     best: SurfaceFit | None = None
+    if len(p) < _PARAMETERS["cone"]:
+        return None
     for axis, apex, half_angle in _cone_starts(p):
         e = frame(axis)
 

@@ -185,6 +185,30 @@ def _closed(faces: I64) -> bool:
     return bool((fw == 1).all())
 
 
+def _split_touching(vertices: F64, faces: I64) -> tuple[F64, I64, int]:
+    """Edges with four faces (two solids touching along an edge, left by a union) and pinch vertices:
+    every fan of faces gets its own vertex copy (worker.repair.topology.nonmanifold), so each solid
+    keeps its own edge; the copies coincide until the pipeline's separate stage pushes them apart."""
+    if len(faces) == 0:
+        return vertices, faces, 0
+    from worker.repair.topology.nonmanifold import split_nonmanifold
+
+    split = split_nonmanifold(vertices, faces)
+    added = len(split.vertices) - len(vertices)
+    return split.vertices, split.faces.astype(np.int64), added
+
+
+def _genus(faces: I64, n_vertices: int) -> int:
+    """Sum over shells of (2 - chi) / 2 (whole mesh: 2 * shells - chi over 2)."""
+    if len(faces) == 0:
+        return 0
+    edges, _ = edge_table(faces)
+    used = np.unique(faces)
+    shells, _ = face_components(faces, n_vertices)
+    chi = len(used) - len(edges) + len(faces)
+    return int((2 * shells - chi) // 2)
+
+
 def _manifold_ok(vertices: F64, faces: I64) -> bool:
     """manifold3d accepts the result (the pipeline's and the scorer's validity test)."""
     if len(faces) == 0:
@@ -233,6 +257,11 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     used, inverse = np.unique(tris.ravel(), return_inverse=True)
     vertices = arr.coords[used]
     faces = inverse.reshape(-1, 3).astype(np.int64)
+    if op == "resolve":
+        vertices, faces, n_split = _split_touching(vertices, faces)
+        if n_split:
+            report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
+                           "solid (coincident copies: push them apart before writing float32)")
     report.closed = _closed(faces) and _manifold_ok(vertices, faces)
     n_out, out_shell = face_components(faces, len(vertices))
     report.shells_out = n_out
@@ -244,7 +273,16 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         report.shells_merged = int(per_out[per_out > 1].sum())
     if not report.closed:
         flags.append(Flag("not_closed", [], pt(vertices.mean(axis=0)) if len(vertices) else
-                          (0.0, 0.0, 0.0), "some edge of the result does not have exactly two faces"))
+                          (0.0, 0.0, 0.0), "some edge of the result does not have exactly two faces, or "
+                          "manifold3d rejects it"))
+    elif op == "resolve" and len(faces):
+        g_in, g_out = _genus(arr.faces, len(arr.vertices)), _genus(faces, len(vertices))
+        if g_out > g_in:
+            # removing folds and merging overlaps of the files we see never adds a handle; a result
+            # that gained one has almost always joined surfaces a tolerance decision got wrong
+            report.closed = False
+            flags.append(Flag("genus_increased", [], pt(vertices.mean(axis=0)),
+                              f"total genus {g_in} -> {g_out}: result not trusted (closed=false)"))
     report.timings = {**arr.timings, "output": time.perf_counter() - t0}
     _finish_flags(report, flags)
     return IntersectionResult(vertices, faces, source.astype(np.int64), report)

@@ -1,0 +1,150 @@
+"""Classes of failure seen on the corpus's pipeline outputs, rebuilt from primitives.
+
+Touching solids (an edge of four faces after a union), coincident duplicate shells, sheets with no
+volume, folds of one shell at a tiny angle, slivers, pathological pair counts and internal errors:
+resolve never raises, and its result is a valid solid or says it is not (closed=False, flagged),
+in which case the pipeline keeps its input.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.repair.intersections.helpers import Mesh, assert_solid, crossing_face_pairs, volume
+from tests.repair.intersections.shapes import box, join, moved, rotation, uv_sphere
+from worker.repair.intersections import IntersectionResult, engine, resolve_intersections
+from worker.repair.intersections.classify import _winding
+from worker.repair.intersections.geometry import solid_angles
+from worker.repair.intersections.tolerances import Tolerances
+
+
+def edge_uses(f: np.ndarray) -> np.ndarray:
+    e = np.sort(np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    return np.unique(e, axis=0, return_counts=True)[1]
+
+
+def assert_closed_or_flagged(r: IntersectionResult) -> None:
+    """The contract the pipeline relies on."""
+    if r.report.closed:
+        assert_solid(r.vertices, r.faces)
+        assert crossing_face_pairs(r.vertices, r.faces) == 0
+    else:
+        assert r.report.status == "flagged"
+        assert r.report.flags
+
+
+@pytest.mark.parametrize("other", [box((1, 1, 0), (2, 2, 1)), box((1, 1, 0.25), (2, 2, 0.75))],
+                         ids=["whole_edge", "part_of_edge"])
+def test_resolve_touching_cubes_along_an_edge_split_per_solid(other: Mesh) -> None:
+    v, f = join(box(), other)
+    r = resolve_intersections(v, f)
+    assert r.report.closed and r.report.status == "done"
+    assert (edge_uses(r.faces) == 2).all()  # each solid keeps its own copy of the touching edge
+    assert r.report.note and "split" in r.report.note
+    assert abs(volume(r.vertices, r.faces) - (1 + volume(*other))) < 1e-9
+    # the copies coincide (the pipeline's separate stage pushes them apart)
+    _, counts = np.unique(r.vertices[np.unique(r.faces)], axis=0, return_counts=True)
+    assert (counts == 2).sum() == 2
+
+
+@pytest.mark.parametrize("shift", [0.0, 1e-12], ids=["identical", "within_tolerance"])
+def test_resolve_duplicate_coincident_shells_keep_one(shift: float) -> None:
+    v, f = join(box(), moved(box(), shift=(shift, 0, 0)))
+    r = resolve_intersections(v, f)
+    assert_solid(r.vertices, r.faces)
+    assert r.report.shells_out == 1
+    assert abs(volume(r.vertices, r.faces) - 1.0) < 1e-9
+    assert r.report.coplanar_patches_dropped > 0
+
+
+def test_resolve_keeps_sheet_without_volume() -> None:
+    """A double-sided triangle (two faces, zero volume) outside a cube: it encloses nothing, but
+    dropping it would lose input surface, so it is kept as it is."""
+    sheet_v = np.array([[3.0, 0, 0], [4, 0, 0], [3, 1, 0]])
+    sheet_f = np.array([[0, 1, 2], [0, 2, 1]])
+    v, f = join(box(), (sheet_v, sheet_f))
+    r = resolve_intersections(v, f)
+    assert len(r.faces) == len(f)
+    assert r.report.faces_removed_interior == 0
+
+
+def fold_box(angle_lift: float, overhang: float) -> Mesh:
+    """A unit box whose top is a fan around a centre pulled past one edge and lifted slightly: the
+    fan's triangles fold over each other at a tiny angle (a stitched crack's crossing chords)."""
+    v, f = box()
+    top = [4, 5, 6, 7]
+    keep = [i for i, tri in enumerate(f.tolist()) if not set(tri) <= set(top)]
+    c = len(v)
+    v = np.vstack([v, [[1.0 + overhang, 0.5, 1.0 + angle_lift]]])
+    fan = [[c, top[k], top[(k + 1) % 4]] for k in range(4)]
+    return v, np.vstack([f[keep], np.array(fan, np.int64)])
+
+
+@pytest.mark.parametrize("lift,overhang", [(1e-4, 0.05), (1e-7, 1e-3), (0.0, 0.2)])
+def test_resolve_fold_at_tiny_angle_closed_or_flagged(lift: float, overhang: float) -> None:
+    v, f = fold_box(lift, overhang)
+    assert crossing_face_pairs(v, f) >= 0
+    assert_closed_or_flagged(resolve_intersections(v, f))
+
+
+@pytest.mark.parametrize("thickness", [1e-3, 1e-6, 1e-9])
+def test_resolve_sliver_through_a_face_closed_or_flagged(thickness: float) -> None:
+    """A tetrahedron thinner than any feature piercing a cube's top face."""
+    t = np.array([[0.2, 0.2, 0.5], [0.8, 0.3, 0.5], [0.5, 0.8, 1.5], [0.5, 0.5 + thickness, 0.5]])
+    tf = np.array([[0, 1, 2], [0, 3, 1], [0, 2, 3], [1, 3, 2]], np.int64)
+    if volume(t, tf) < 0:
+        tf = tf[:, ::-1]
+    v, f = join(box(), (t, tf))
+    r = resolve_intersections(v, f)
+    assert_closed_or_flagged(r)
+    if r.report.closed:
+        assert volume(r.vertices, r.faces) >= 1.0 - 1e-9
+
+
+def test_resolve_gives_up_on_too_many_pairs(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(engine, "PAIRS_PER_FACE_LIMIT", 0)
+    monkeypatch.setattr(engine, "PAIRS_LIMIT_FLOOR", 1)
+    v, f = join(box(), moved(box(), rotation(np.array([1.0, 1, 0]), 20), (0.4, 0.3, 0.2)))
+    r = resolve_intersections(v, f)
+    assert not r.report.closed and r.report.status == "flagged"
+    assert r.report.flags[0].kind == "not_resolved" and "not resolved" in (r.report.note or "")
+    assert np.array_equal(r.faces, f) and np.array_equal(r.vertices, v)
+
+
+def test_resolve_never_raises_returns_input(monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(*args: object, **kwargs: object) -> None:
+        raise IndexError("boom")
+
+    monkeypatch.setattr(engine, "cut_faces", broken)
+    v, f = join(box(), moved(box(), shift=(0.5, 0.5, 0.5)))
+    r = resolve_intersections(v, f)
+    assert not r.report.closed and "IndexError: boom" in (r.report.note or "")
+    assert np.array_equal(r.faces, f)
+    with pytest.raises(ValueError):
+        resolve_intersections(np.array([[np.nan, 0, 0]] * 3), np.array([[0, 1, 2]]))
+
+
+def test_fast_winding_number_matches_exact_solid_angles() -> None:
+    v, f = join(uv_sphere(1.0, (0, 0, 0), 24), uv_sphere(0.5, (1.2, 0, 0), 12))
+    itri = v[f]
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-1.6, 2.0, (300, 3))
+    solid = np.zeros(len(f), np.int64)
+    base, _, _ = _winding(q, np.tile([0.0, 0, 1], (len(q), 1)), np.zeros(len(q), np.int64), itri, solid, solid,
+                          1, Tolerances.from_length(1e-9), [])
+    exact = solid_angles(q, itri).sum(axis=1) / (4 * np.pi)
+    assert np.abs(base[:, 0] - exact).max() < 0.05
+    assert np.array_equal(np.round(base[:, 0]), np.round(exact))
+
+
+def test_single_chord_fast_path_matches_general_cut() -> None:
+    """Two spheres: most cut faces take the bulk single-chord path; the union is still exact."""
+    from tests.repair.intersections.helpers import reference
+    from worker.repair.intersections import boolean_meshes
+
+    a, b = uv_sphere(1.0, (0, 0, 0), 20), uv_sphere(1.0, (0.7, 0.3, 0.2), 20)
+    r = boolean_meshes([a, b], "union")
+    assert_solid(r.vertices, r.faces)
+    want = reference([a, b], "union")
+    assert abs(volume(r.vertices, r.faces) - volume(*want)) < 1e-9 * volume(*want)

@@ -43,13 +43,6 @@ class JobOptions(BaseModel):
             raise ValueError("a callback URL must not carry credentials (user:password@)")
         return url
 
-    @field_validator("callback_url")
-    @classmethod
-    def _no_userinfo(cls, url: AnyHttpUrl | None) -> AnyHttpUrl | None:
-        if url is not None and (url.username is not None or url.password is not None):
-            raise ValueError("a callback URL must not carry credentials (user:password@)")
-        return url
-
     def params(self, defaults: RepairParams) -> RepairParams:
         """The effective repair parameters: the server's defaults, overridden by what the client set."""
         given = {name: getattr(self, name) for name in PARAM_FIELDS if getattr(self, name) is not None}

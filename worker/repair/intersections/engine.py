@@ -191,6 +191,14 @@ def _split_touching(vertices: F64, faces: I64) -> tuple[F64, I64, int]:
     keeps its own edge; the copies coincide until the pipeline's separate stage pushes them apart."""
     if len(faces) == 0:
         return vertices, faces, 0
+    edges, fe = edge_table(faces)
+    cnt = np.bincount(fe.ravel(), minlength=len(edges))
+    forward = (faces.ravel() < faces[:, [1, 2, 0]].ravel()).astype(np.int64)
+    fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
+    if (cnt == 2).all() or not ((cnt % 2 == 0) & (2 * fw == cnt)).all():
+        # nothing touches, or some edge is not touching solids (an odd count, unbalanced winding):
+        # splitting would only hide an arrangement error
+        return vertices, faces, 0
     from worker.repair.topology.nonmanifold import split_nonmanifold
 
     split = split_nonmanifold(vertices, faces)
@@ -215,7 +223,10 @@ def _manifold_ok(vertices: F64, faces: I64) -> bool:
         return True
     mesh = manifold3d.Mesh(vert_properties=np.ascontiguousarray(vertices, np.float32),
                            tri_verts=np.ascontiguousarray(faces, np.uint32))
-    return bool(manifold3d.Manifold(mesh).status() == manifold3d.Error.NoError)
+    try:
+        return bool(manifold3d.Manifold(mesh).status() == manifold3d.Error.NoError)
+    except Exception:  # noqa: BLE001 - manifold3d raises ManifoldError on some non-manifold input
+        return False
 
 
 def _unresolved(vertices: ArrayLike, faces: ArrayLike, why: str, tolerance: float | None) -> IntersectionResult:

@@ -58,6 +58,16 @@ def test_a_long_part_content_type_is_a_422_before_the_database(client):
     assert r.status_code == 422 and r.json()["code"] == "invalid_request"
 
 
+def test_a_long_part_content_type_is_a_422_on_postgresql_too(make_settings, pg_schema):
+    url, schema = pg_schema  # varchar(255) there: this was a 500
+    with ApiThread(make_settings(database_url=url, database_schema=schema)) as api:
+        files = {"file": ("part.stl", cube_stl(), "model/" + "x" * 308)}
+        r = httpx.post(api.url + "/v1/jobs", files=files)
+        assert r.status_code == 422 and r.json()["code"] == "invalid_request"
+        ok = httpx.post(api.url + "/v1/jobs", files={"file": ("part.stl", cube_stl(), "model/stl")})
+        assert ok.status_code == 202, ok.text
+
+
 def test_chunked_multipart_bytes_outside_the_file_part_count_against_the_cap(make_settings):
     boundary = "b0undary"
     head = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"a.stl\"\r\n"

@@ -74,7 +74,7 @@ def tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table, sa.Tabl
     )
     workers = sa.Table(
         "workers", md,
-        sa.Column("id", s(64), primary_key=True),
+        sa.Column("id", s(255), primary_key=True),  # host:pid (a host name may be 253 characters)
         sa.Column("started_at", sa.Float, nullable=False),
         sa.Column("last_seen", sa.Float, nullable=False),
     )

@@ -763,6 +763,20 @@ paths:
           description: 'One of the job''s formats (default: its first)'
           title: Format
         description: 'One of the job''s formats (default: its first)'
+      - name: op
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - enum:
+            - union
+            - intersection
+            - difference
+            type: string
+          - type: 'null'
+          description: 'A CSG job''s operation (required after op=all; default: the one it computed)'
+          title: Op
+        description: 'A CSG job''s operation (required after op=all; default: the one it computed)'
       responses:
         '200':
           description: The repaired mesh, as an attachment
@@ -824,6 +838,7 @@ paths:
       tags:
       - jobs
       summary: The pipeline's JSON report (matches, holes, flips, verification)
+      description: 'A repair or analyze job''s `RepairReport`; a CSG job''s `CsgReport` (`kind: csg`).'
       operationId: get_report
       security:
       - BearerKey: []
@@ -841,7 +856,10 @@ paths:
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/RepairReport'
+                anyOf:
+                - $ref: '#/components/schemas/RepairReport'
+                - $ref: '#/components/schemas/CsgReport'
+                title: Response 200 Get Report
         '401':
           content:
             application/json:
@@ -878,6 +896,207 @@ paths:
               example:
                 code: invalid_option
                 message: 'epsilon: Input should be greater than 0'
+  /v1/csg:
+    post:
+      tags:
+      - csg
+      summary: Submit two or more solids for a boolean (union, intersection, difference, or all three)
+      description: The job is then polled, downloaded (`/result?op=`), reported (a `CsgReport`) and deleted
+        under `/v1/jobs/{id}`; `callback_url` is POSTed the finished job as for a repair (see `submit_job`'s
+        callbacks).
+      operationId: submit_csg
+      security:
+      - BearerKey: []
+      - ApiKeyHeader: []
+      parameters:
+      - name: op
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - enum:
+            - union
+            - intersection
+            - difference
+            - all
+            type: string
+          - type: 'null'
+          description: union, intersection, difference (the first minus the rest, in part order), or all
+            (the three from one pass; download each with /result?op=). Default union
+          title: Op
+        description: union, intersection, difference (the first minus the rest, in part order), or all
+          (the three from one pass; download each with /result?op=). Default union
+      - name: format
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: array
+            items:
+              enum:
+              - stl
+              - 3mf
+              - obj
+              - ply
+              type: string
+          - type: 'null'
+          description: Output format(s) of every result, repeatable; the first is the default download
+          title: Format
+        description: Output format(s) of every result, repeatable; the first is the default download
+      - name: callback_url
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+          - type: 'null'
+          description: POSTed the job when it finishes (see `callbacks`)
+          title: Callback Url
+        description: POSTed the job when it finishes (see `callbacks`)
+      responses:
+        '202':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobView'
+              examples:
+                queued:
+                  value:
+                    id: 3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                    status: queued
+                    mode: repair
+                    progress: 0.0
+                    formats:
+                    - stl
+                    - 3mf
+                    options:
+                      params:
+                        fill_holes: true
+                    upload:
+                      filename: bracket.stl
+                      size: 684284
+                      content_type: model/stl
+                      format: stl
+                    attempts: 0
+                    cancel_requested: false
+                    created_at: '2026-12-17T03:00:00Z'
+                    timings: {}
+                    links:
+                      self: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                      input: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/input
+                      events: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/events
+          headers:
+            Location:
+              schema:
+                type: string
+            Retry-After:
+              schema:
+                type: integer
+        '401':
+          content:
+            application/json:
+              example:
+                code: unauthorized
+                message: 'a valid API key is required (Authorization: Bearer KEY or X-API-Key: KEY)'
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unauthorized
+        '413':
+          content:
+            application/json:
+              example:
+                code: upload_too_large
+                message: the upload is larger than the limit of 536870912 bytes
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Request Entity Too Large
+        '415':
+          content:
+            application/json:
+              example:
+                code: unsupported_media_type
+                message: unsupported content type 'text/html'
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unsupported Media Type
+        '422':
+          content:
+            application/json:
+              example:
+                code: invalid_stl
+                message: 'not an STL: as binary STL it would be 84 + 50·12 = 684 bytes, it is 700 bytes'
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Unprocessable Entity
+        '429':
+          content:
+            application/json:
+              example:
+                code: queue_full
+                message: 1000 jobs are waiting (limit 1000); retry later
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Too Many Requests
+        '503':
+          content:
+            application/json:
+              example:
+                code: unavailable
+                message: the queue is unreachable (ConnectionError); retry later
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Service Unavailable
+        '507':
+          content:
+            application/json:
+              example:
+                code: insufficient_storage
+                message: no space left for uploads; retry later
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+          description: Insufficient Storage
+      requestBody:
+        required: true
+        description: 'Two or more solids as file parts named `file` (repeated) or `files`, in operand
+          order (difference: the first minus the rest); options may be form fields too.'
+        content:
+          multipart/form-data:
+            schema:
+              type: object
+              required:
+              - file
+              properties:
+                file:
+                  type: array
+                  items:
+                    type: string
+                    format: binary
+                  minItems: 2
+                files:
+                  type: array
+                  items:
+                    type: string
+                    format: binary
+                op:
+                  type: string
+                  enum:
+                  - union
+                  - intersection
+                  - difference
+                  - all
+                format:
+                  type: array
+                  items:
+                    type: string
+                    enum:
+                    - stl
+                    - 3mf
+                    - obj
+                    - ply
+                callback_url:
+                  type: string
+                  format: uri
   /v1/jobs/{job_id}/events:
     get:
       tags:
@@ -1219,6 +1438,124 @@ components:
           default: 0
       type: object
       title: CleanupReport
+    CsgInputReport:
+      properties:
+        name:
+          type: string
+          title: Name
+        triangles:
+          type: integer
+          title: Triangles
+          default: 0
+        repaired_first:
+          type: boolean
+          title: Repaired First
+          description: 'Not a closed solid as given: the repair pipeline ran first.'
+          default: false
+        repair_status:
+          anyOf:
+          - type: string
+            enum:
+            - repaired
+            - already_solid
+            - refused
+            - unverified
+            - analyzed
+          - type: 'null'
+          title: Repair Status
+          description: The pipeline's status when it ran first.
+        self_intersections_resolved:
+          type: boolean
+          title: Self Intersections Resolved
+          description: Its own crossing faces were resolved first.
+          default: false
+        verification:
+          $ref: '#/components/schemas/VerifyReport'
+          description: The operand as given.
+      type: object
+      required:
+      - name
+      title: CsgInputReport
+      description: One operand of a CSG job, as read and as it entered the boolean.
+    CsgReport:
+      properties:
+        version:
+          type: integer
+          title: Version
+          default: 1
+        kind:
+          type: string
+          const: csg
+          title: Kind
+          default: csg
+        status:
+          type: string
+          enum:
+          - done
+          - unverified
+          title: Status
+          description: 'done: every result verified (or empty); unverified: a result failed verification
+            (see it).'
+        operation:
+          type: string
+          enum:
+          - union
+          - intersection
+          - difference
+          - all
+          title: Operation
+        inputs:
+          items:
+            $ref: '#/components/schemas/CsgInputReport'
+          type: array
+          title: Inputs
+        results:
+          additionalProperties:
+            $ref: '#/components/schemas/CsgResultReport'
+          type: object
+          title: Results
+          description: Per operation.
+        timings:
+          additionalProperties:
+            type: number
+          type: object
+          title: Timings
+          description: Seconds per stage.
+        warnings:
+          items:
+            type: string
+          type: array
+          title: Warnings
+      type: object
+      required:
+      - status
+      - operation
+      title: CsgReport
+      description: The report of ``printprep csg`` and of a CSG job (Segal & Sequin booleans of two or
+        more solids).
+    CsgResultReport:
+      properties:
+        operation:
+          type: string
+          enum:
+          - union
+          - intersection
+          - difference
+          title: Operation
+        empty:
+          type: boolean
+          title: Empty
+          description: The result has no volume (an intersection of disjoint solids).
+          default: false
+        intersections:
+          $ref: '#/components/schemas/IntersectionReport'
+        verification:
+          $ref: '#/components/schemas/VerifyReport'
+      type: object
+      required:
+      - operation
+      title: CsgResultReport
+      description: 'One result of a CSG job: the engine''s figures and the verification of what was written.'
     EpsilonEstimate:
       properties:
         value:
@@ -1688,7 +2025,16 @@ components:
           - type: string
           - type: 'null'
           title: Result
-          description: Present once the job succeeded (repair jobs).
+          description: 'Present once the job succeeded (repair and CSG jobs: a CSG job''s first operation).'
+        results:
+          anyOf:
+          - additionalProperties:
+              type: string
+            type: object
+          - type: 'null'
+          title: Results
+          description: 'A succeeded CSG job''s result per operation (union, intersection, difference:
+            the ones it computed).'
         report:
           anyOf:
           - type: string
@@ -1863,6 +2209,7 @@ components:
           enum:
           - repair
           - analyze
+          - csg
           title: Mode
         stage:
           anyOf:
@@ -1892,6 +2239,16 @@ components:
           description: The effective options, server defaults filled in.
         upload:
           $ref: '#/components/schemas/UploadView'
+          description: 'The upload (a CSG job: its first operand, size and sha256 of all of them; see
+            inputs).'
+        inputs:
+          anyOf:
+          - items:
+              $ref: '#/components/schemas/UploadView'
+            type: array
+          - type: 'null'
+          title: Inputs
+          description: A CSG job's operands, in part order.
         attempts:
           type: integer
           title: Attempts

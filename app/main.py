@@ -21,7 +21,7 @@ from fastapi.routing import APIRoute
 from .api.allocator import keep_freed_memory
 from .api.deps import Services
 from .api.errors import install_error_handlers
-from .api.routes import artifacts, events, jobs, system
+from .api.routes import artifacts, csg, events, jobs, system
 from .api.routes.ui import install_ui
 from .core.blobs import BlobStore
 from .core.queue import open_queue
@@ -112,6 +112,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["*"], expose_headers=["Location", "Retry-After", "Idempotent-Replayed", "ETag"])
     app.include_router(jobs.router)
+    app.include_router(csg.router)
     app.include_router(events.router)
     app.include_router(artifacts.router)
     app.include_router(system.router)

@@ -10,7 +10,7 @@ from typing import Literal
 
 from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field, field_validator
 
-from app.core.jobs import JobMode, JobStatus
+from app.core.jobs import JobStatus, RepairMode
 from app.core.views import JobView
 from worker.repair.params import OutputFormat, RepairParams
 
@@ -24,7 +24,7 @@ class JobOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    mode: JobMode = "repair"
+    mode: RepairMode = "repair"
     formats: tuple[OutputFormat, ...] = Field(default=(), description="Output formats; the first is the default.")
     callback_url: AnyHttpUrl | None = Field(None, description="http(s) URL without credentials; it must not "
                                             "point at the service's own network (checked on every attempt)")

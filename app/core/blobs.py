@@ -5,6 +5,8 @@ Layout (the same on a local disk and on a volume shared by API and workers)::
     <data_dir>/staging/<uuid>.part        an upload while it streams in
     <data_dir>/jobs/<job id>/input.<ext>  the accepted upload (ext: app.core.formats)
     <data_dir>/jobs/<job id>/result.<ext> repaired mesh, one per requested format
+    <data_dir>/jobs/<job id>/input-<i>.<ext>       a CSG job's operand i > 0 (operand 0: input.<ext>)
+    <data_dir>/jobs/<job id>/result.<op>.<ext>     a CSG job's result of one operation, per format
     <data_dir>/jobs/<job id>/report.json  the pipeline's report
     <data_dir>/jobs/<job id>/preview.png  input and result side by side, additions coloured
     <data_dir>/jobs/<job id>/overlay.glb  the result, one glTF primitive per face kind
@@ -49,6 +51,15 @@ class BlobStore:
 
     def result_path(self, job_id: str, fmt: MeshFormat) -> Path:
         return self.job_dir(job_id) / result_name(fmt)
+
+    def operand_path(self, job_id: str, index: int, fmt: InputFormat) -> Path:
+        """A CSG job's operand ``index`` (the first is where a repair job's input is)."""
+        if index == 0:
+            return self.input_path(job_id, fmt)
+        return self.job_dir(job_id) / f"input-{int(index)}.{INPUT_FORMATS[fmt].extension}"
+
+    def csg_result_path(self, job_id: str, op: str, fmt: MeshFormat) -> Path:
+        return self.job_dir(job_id) / csg_result_name(op, fmt)
 
     def report_path(self, job_id: str) -> Path:
         return self.job_dir(job_id) / "report.json"
@@ -104,6 +115,16 @@ class BlobStore:
 def result_name(fmt: MeshFormat) -> str:
     """The file name of a result in ``fmt``, in the job's dir and in a run's scratch dir."""
     return f"result.{FORMATS[fmt].extension}"
+
+
+_CSG_OPERATIONS = frozenset({"union", "intersection", "difference"})
+
+
+def csg_result_name(op: str, fmt: MeshFormat) -> str:
+    """The file name of a CSG job's result of ``op`` in ``fmt`` (job dir and run scratch dir)."""
+    if op not in _CSG_OPERATIONS:
+        raise ValueError(f"not a CSG operation: {op!r}")
+    return f"result.{op}.{FORMATS[fmt].extension}"
 
 
 _IOV_MAX = 1024  # buffers per writev(2) call (Linux's IOV_MAX)

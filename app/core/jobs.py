@@ -14,9 +14,21 @@ from worker.repair.params import InputFormat, MeshFormat
 
 FinalStatus = Literal["succeeded", "failed", "canceled"]
 JobStatus = Literal["queued", "running", FinalStatus]
-JobMode = Literal["repair", "analyze"]
+RepairMode = Literal["repair", "analyze"]  # what POST /v1/jobs takes
+JobMode = Literal[RepairMode, "csg"]  # csg: submitted to POST /v1/csg
 STATUSES: tuple[JobStatus, ...] = get_args(JobStatus)
 TERMINAL: frozenset[str] = frozenset(get_args(FinalStatus))
+
+
+@dataclass(frozen=True)
+class InputFile:
+    """One uploaded operand of a CSG job, in part order (stored at ``BlobStore.operand_path``)."""
+
+    filename: str | None
+    size: int
+    sha256: str | None
+    format: InputFormat
+    content_type: str
 
 
 @dataclass(frozen=True)
@@ -35,6 +47,7 @@ class NewJob:
     idempotency_key: str | None = None
     fingerprint: str | None = None
     callback_url: str | None = None
+    inputs: tuple[InputFile, ...] = ()  # a CSG job's operands (the upload_* fields: the first, sizes summed)
     id: str = field(default_factory=lambda: str(uuid.uuid4()))
 
 
@@ -77,6 +90,7 @@ class JobRecord:
     expires_at: float | None = None  # finished_at + the store's retention: when the sweep deletes it
     stages: tuple[str, ...] = ()  # pipeline stages this run has started, in order
     artifacts: tuple[str, ...] = ()  # files beside the result and report: "preview", "overlay"
+    inputs: tuple[InputFile, ...] = ()  # a CSG job's operands, in part order
 
     @property
     def finished(self) -> bool:

@@ -13,7 +13,9 @@ from pydantic import BaseModel, Field
 from worker.repair.params import OutputFormat
 from worker.repair.report import ManifoldStatus, RepairReport, RepairStatus
 
-from .jobs import JobMode, JobRecord, JobStatus
+from .jobs import InputFile, JobMode, JobRecord, JobStatus
+
+CSG_OPERATIONS = ("union", "intersection", "difference")  # what a CSG job's ``all`` computes
 
 
 class UploadView(BaseModel):
@@ -25,6 +27,11 @@ class UploadView(BaseModel):
                                "Idempotency-Key is hashed on the way in.")
     content_type: str
     format: str = Field(description="Detected input format: stl, 3mf or obj.")
+
+    @classmethod
+    def from_input(cls, item: InputFile) -> UploadView:
+        return cls(filename=item.filename, size=item.size, sha256=item.sha256, content_type=item.content_type,
+                   format=item.format)
 
 
 class JobSummary(BaseModel):
@@ -83,7 +90,10 @@ class CallbackView(BaseModel):
 
 class JobLinks(BaseModel):
     self: str
-    result: str | None = Field(None, description="Present once the job succeeded (repair jobs).")
+    result: str | None = Field(None, description="Present once the job succeeded (repair and CSG jobs: a CSG "
+                               "job's first operation).")
+    results: dict[str, str] | None = Field(None, description="A succeeded CSG job's result per operation "
+                                           "(union, intersection, difference: the ones it computed).")
     report: str | None = Field(None, description="Present once a report exists.")
     preview: str | None = Field(None, description="PNG, input (left) and result (right), the faces the repair "
                                 "added coloured by kind; present once a repair job succeeded.")
@@ -102,7 +112,9 @@ class JobView(BaseModel):
     progress: float = Field(ge=0, le=1)
     formats: list[OutputFormat]
     options: dict[str, Any] = Field(description="The effective options, server defaults filled in.")
-    upload: UploadView
+    upload: UploadView = Field(description="The upload (a CSG job: its first operand, size and sha256 of all "
+                               "of them; see inputs).")
+    inputs: list[UploadView] | None = Field(None, description="A CSG job's operands, in part order.")
     attempts: int = Field(description="Runs started (a job whose worker died is run again).")
     cancel_requested: bool
     created_at: datetime
@@ -123,6 +135,7 @@ class JobView(BaseModel):
             id=rec.id, status=rec.status, mode=rec.mode, stage=rec.stage, progress=rec.progress,
             formats=list(rec.formats),
             options=rec.options, attempts=rec.attempts,
+            inputs=[UploadView.from_input(item) for item in rec.inputs] if rec.mode == "csg" else None,
             cancel_requested=rec.cancel_requested,
             upload=UploadView(filename=rec.upload_filename, size=rec.upload_size, sha256=rec.upload_sha256,
                               content_type=rec.upload_content_type, format=rec.upload_format),
@@ -139,12 +152,27 @@ class JobView(BaseModel):
                                   if rec.callback_status == "pending" and rec.finished else None)
             if rec.callback_url else None,
             links=JobLinks(self=base,
-                           result=f"{base}/result" if rec.status == "succeeded" and rec.mode == "repair" else None,
+                           result=f"{base}/result{_first_op(rec)}" if rec.status == "succeeded"
+                           and rec.mode != "analyze" else None,
+                           results={op: f"{base}/result?op={op}" for op in csg_operations(rec)}
+                           if rec.status == "succeeded" and rec.mode == "csg" else None,
                            report=f"{base}/report" if rec.has_report else None,
                            preview=f"{base}/preview" if "preview" in rec.artifacts else None,
                            overlay=f"{base}/overlay" if "overlay" in rec.artifacts else None,
                            input=f"{base}/input", events=f"{base}/events"),
         )
+
+
+def csg_operations(rec: JobRecord) -> tuple[str, ...]:
+    """The operations a CSG job computes, in download order (``all``: the three)."""
+    op = rec.options.get("operation", "union")
+    return CSG_OPERATIONS if op == "all" else (op,)
+
+
+def _first_op(rec: JobRecord) -> str:
+    """The query that names a CSG job's first result when it computed several (``all``)."""
+    ops = csg_operations(rec) if rec.mode == "csg" else ()
+    return f"?op={ops[0]}" if len(ops) > 1 else ""
 
 
 def redact_userinfo(url: str) -> str:

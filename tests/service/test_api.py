@@ -48,7 +48,7 @@ def test_submit_raw_stl_answers_202_with_location_and_retry_after(client, settin
     assert job["upload"] == {"filename": None, "size": len(body), "sha256": None,
                              "content_type": "model/stl", "format": "stl"}
     base = f"/v1/jobs/{job['id']}"
-    assert job["links"] == {"self": base, "result": None, "report": None, "preview": None, "overlay": None,
+    assert job["links"] == {"self": base, "result": None, "results": None, "report": None, "preview": None, "overlay": None,
                             "input": f"{base}/input", "events": f"{base}/events"}
     got = client.get(r.headers["location"])
     assert got.status_code == 200 and got.json()["id"] == job["id"] and "retry-after" in got.headers

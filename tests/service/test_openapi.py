@@ -37,9 +37,10 @@ def test_openapi_json_served_equals_openapi_yaml(client):
 def test_openapi_documents_the_report_and_errors():
     spec = yaml.safe_load(SPEC.read_text())
     schemas = spec["components"]["schemas"]
-    assert {"RepairReport", "MatchReport", "HoleReport", "JobView", "ErrorBody"} <= schemas.keys()
+    assert {"RepairReport", "MatchReport", "HoleReport", "CsgReport", "JobView", "ErrorBody"} <= schemas.keys()
     report = spec["paths"]["/v1/jobs/{job_id}/report"]["get"]["responses"]
-    assert report["200"]["content"]["application/json"]["schema"]["$ref"] == "#/components/schemas/RepairReport"
+    assert [s["$ref"] for s in report["200"]["content"]["application/json"]["schema"]["anyOf"]] == [
+        "#/components/schemas/RepairReport", "#/components/schemas/CsgReport"]
     assert report["409"]["content"]["application/json"]["schema"]["$ref"] == "#/components/schemas/ErrorBody"
 
 

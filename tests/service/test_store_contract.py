@@ -308,3 +308,33 @@ def test_queued_without_digest_lists_only_unhashed_queued_jobs_oldest_first(stor
     assert store.queued_without_digest(1) == [(first.id, "stl")]
     store.set_upload_sha256(first.id, "cd" * 32)
     assert store.queued_without_digest(10) == [(last.id, "obj")]
+
+
+def test_create_then_get_roundtrips_a_csg_jobs_inputs(store):
+    from app.core.jobs import InputFile
+
+    inputs = (InputFile("a.stl", 684, "ab" * 32, "stl", "model/stl"), InputFile(None, 900, "cd" * 32, "obj", "model/obj"))
+    rec, _ = store.create(new_job(mode="csg", options={"operation": "all"}, upload_size=1584, inputs=inputs))
+    got = store.get(rec.id)
+    assert got == rec and got.mode == "csg" and got.inputs == inputs
+    assert store.get(store.create(new_job())[0].id).inputs == ()
+
+
+def test_create_schema_adds_the_columns_a_table_made_before_them_lacks(store):
+    """A jobs table without the columns added since (callback_next_at, stages, artifacts, inputs): its
+    rows survive, read with the columns' defaults, and new jobs store them."""
+    import sqlalchemy as sa
+
+    from app.core.jobs import InputFile
+    from app.core.store.schema import _ADDED_COLUMNS
+
+    old, _ = store.create(new_job(key="before"))
+    table = store.engine.dialect.identifier_preparer.format_table(store.jobs)
+    with store.engine.begin() as conn:
+        for name in _ADDED_COLUMNS:
+            conn.execute(sa.text(f"ALTER TABLE {table} DROP COLUMN {name}"))
+    store.create_schema()
+    assert store.get(old.id) == old
+    inputs = (InputFile("a.stl", 1, None, "stl", "model/stl"), InputFile("b.stl", 2, None, "stl", "model/stl"))
+    rec, _ = store.create(new_job(mode="csg", inputs=inputs))
+    assert store.get(rec.id).inputs == inputs

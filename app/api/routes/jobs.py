@@ -6,7 +6,7 @@ import hashlib
 import json
 import logging
 from datetime import UTC, datetime
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from anyio import to_thread
 from fastapi import APIRouter, Header, Query, Request, Response
@@ -15,14 +15,15 @@ from pydantic import ValidationError
 
 from app.core import metrics
 from app.core.formats import FORMATS, UPLOAD_MEDIA_TYPES
-from app.core.jobs import InvalidCursor, JobFilter, JobMode, JobRecord, JobStatus, NewJob
+from app.core.jobs import InvalidCursor, JobFilter, JobRecord, JobStatus, NewJob, RepairMode
 from app.core.settings import Settings
 from worker.repair.params import OutputFormat
-from worker.repair.report import RepairReport
+from worker.repair.report import CsgReport, RepairReport
 
 from .. import examples
 from ..auth import OwnerDep
 from ..conditional import json_response
+from ..csg_results import csg_result
 from ..deps import Services, ServicesDep, load_job
 from ..errors import (
     AnalyzeHasNoResult,
@@ -43,6 +44,7 @@ from ..uploads import ReceivedUpload, UploadLimits, finish_upload, receive_uploa
 
 log = logging.getLogger(__name__)
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
+CsgResultOperation = Literal["union", "intersection", "difference"]
 
 
 
@@ -107,7 +109,7 @@ async def submit_job(
     response: Response,
     services: ServicesDep,
     owner: OwnerDep,
-    mode: Annotated[JobMode, Query(description="repair, or analyze: detection only, changes nothing")] = "repair",
+    mode: Annotated[RepairMode, Query(description="repair, or analyze: detection only, changes nothing")] = "repair",
     format: Annotated[list[OutputFormat] | None, Query(
         description="Output format(s), repeatable; the first is the default download")] = None,
     epsilon: Annotated[float | None, Query(gt=0, description="Voting threshold ε, mm (default: estimated)",
@@ -129,14 +131,8 @@ async def submit_job(
         alias="Idempotency-Key", max_length=255, examples=["batch-7/bracket.stl"],
         description="A retry with the same key and upload returns the same job")] = None,
 ) -> JobView:
-    settings, store = services.settings, services.store
-    # Before a byte of the body is read; on SQLite inline, cheaper than a thread hop (bench/README.md).
-    queued = store.count_queued(on_loop=True) if store.inline_reads else await to_thread.run_sync(store.count_queued)
-    if queued >= settings.max_queue_depth:
-        raise QueueFull(f"{queued} jobs are waiting (limit {settings.max_queue_depth}); retry later",
-                        headers={"Retry-After": str(settings.queue_full_retry_after_s)})
-    if settings.api_keys:  # per-key quotas: one key cannot fill the queue or the disk for the others
-        _check_quota(settings, *(await to_thread.run_sync(store.owner_usage, owner)))
+    settings = services.settings
+    await admit(services, owner)
     given: dict[str, Any] = {k: v for k, v in {
         "mode": mode, "formats": format, "epsilon": epsilon, "discretization": discretization,
         "fill_holes": fill_holes, "remove_intersections": remove_intersections, "max_mismatches": max_mismatches, "min_votes": min_votes,
@@ -155,6 +151,18 @@ async def submit_job(
         response.headers["Idempotent-Replayed"] = "true"
     response.headers["Location"] = f"/v1/jobs/{rec.id}"
     return _view(rec, response, settings.retry_after_s)
+
+
+async def admit(services: Services, owner: str) -> None:
+    """429 when the queue is full or the key is over its quotas, before a byte of the body is read."""
+    settings, store = services.settings, services.store
+    # On SQLite inline, cheaper than a thread hop (bench/README.md).
+    queued = store.count_queued(on_loop=True) if store.inline_reads else await to_thread.run_sync(store.count_queued)
+    if queued >= settings.max_queue_depth:
+        raise QueueFull(f"{queued} jobs are waiting (limit {settings.max_queue_depth}); retry later",
+                        headers={"Retry-After": str(settings.queue_full_retry_after_s)})
+    if settings.api_keys:  # per-key quotas: one key cannot fill the queue or the disk for the others
+        _check_quota(settings, *(await to_thread.run_sync(store.owner_usage, owner)))
 
 
 def _check_quota(settings: Settings, queued: int, stored_bytes: int) -> None:
@@ -219,16 +227,21 @@ def _register(services: Services, job: NewJob, upload: ReceivedUpload) -> tuple[
             raise IdempotencyKeyReused("this Idempotency-Key was used for a different submission")
         return rec, True
     services.blobs.adopt_upload(upload.staged.path, rec.id, rec.upload_format)
+    enqueue_accepted(services, rec.id)
+    return rec, False
+
+
+def enqueue_accepted(services: Services, job_id: str) -> None:
+    """Enqueue a job whose record and files are in place; if the queue fails, undo both (503)."""
     try:
-        services.queue.enqueue(rec.id)
+        services.queue.enqueue(job_id)
     except Exception:
-        log.exception("enqueue of job %s failed", rec.id)
-        services.store.cancel(rec.id)
-        services.store.delete(rec.id)
-        services.blobs.delete_job(rec.id)
+        log.exception("enqueue of job %s failed", job_id)
+        services.store.cancel(job_id)
+        services.store.delete(job_id)
+        services.blobs.delete_job(job_id)
         raise Unavailable("the queue is unreachable; retry later",
                           headers={"Retry-After": str(services.settings.queue_full_retry_after_s)}) from None
-    return rec, False
 
 
 _CONDITIONAL = {"ETag": {"schema": {"type": "string"}, "description": "Send as If-None-Match to poll: 304 while "
@@ -295,12 +308,19 @@ def _no_result(rec: JobRecord, retry_after: int, what: str) -> Exception:
 def get_result(
     job_id: str, services: ServicesDep, owner: OwnerDep,
     format: Annotated[OutputFormat | None, Query(description="One of the job's formats (default: its first)")] = None,
+    op: Annotated[CsgResultOperation | None, Query(
+        description="A CSG job's operation (required after op=all; default: the one it computed)")] = None,
 ) -> FileResponse:
     rec = load_job(services, owner, job_id)
     if rec.mode == "analyze":
         raise AnalyzeHasNoResult("an analyze job changes nothing and has no result; fetch its report")
     if rec.status != "succeeded":
         raise _no_result(rec, services.settings.retry_after_s, "result")
+    if rec.mode == "csg":
+        operation, fmt = csg_result(rec, op, format)
+        stem = (rec.upload_filename or "mesh").rsplit(".", 1)[0] or "mesh"
+        return FileResponse(services.blobs.csg_result_path(rec.id, operation, fmt), media_type=FORMATS[fmt].media_type,
+                            filename=f"{stem}.{operation}.{FORMATS[fmt].extension}")
     fmt = format or rec.formats[0]
     if fmt not in rec.formats:
         raise FormatNotRequested(f"the job was asked for {', '.join(rec.formats)}, not {fmt}")
@@ -311,8 +331,10 @@ def get_result(
 
 @router.get(
     "/{job_id}/report", summary="The pipeline's JSON report (matches, holes, flips, verification)",
+    description="A repair or analyze job's `RepairReport`; a CSG job's `CsgReport` (`kind: csg`).",
     response_class=FileResponse,
-    responses={200: {"model": RepairReport, "content": {"application/json": {}}}, **_errors(401, 404, 409)},
+    responses={200: {"model": RepairReport | CsgReport, "content": {"application/json": {}}},
+               **_errors(401, 404, 409)},
 )
 def get_report(job_id: str, services: ServicesDep, owner: OwnerDep) -> FileResponse:
     rec = load_job(services, owner, job_id)

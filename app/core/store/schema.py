@@ -62,6 +62,8 @@ def tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table, sa.Tabl
         # besides its result and report ("preview", "overlay")
         sa.Column("stages", sa.Text, nullable=False, server_default="[]"),
         sa.Column("artifacts", sa.Text, nullable=False, server_default="[]"),
+        # JSON list: a CSG job's operands in part order (filename, size, sha256, format, content_type)
+        sa.Column("inputs", sa.Text, nullable=False, server_default="[]"),
         sa.UniqueConstraint("owner", "idempotency_key", name="jobs_owner_idempotency_key"),
         sa.Index("jobs_owner_created", "owner", "created_at", "id"),
         sa.Index("jobs_status_lease", "status", "lease_expires_at"),
@@ -81,7 +83,7 @@ def tables(schema: str | None) -> tuple[sa.MetaData, sa.Table, sa.Table, sa.Tabl
     return md, jobs, counters, workers
 
 
-_ADDED_COLUMNS = ("callback_next_at", "stages", "artifacts")
+_ADDED_COLUMNS = ("callback_next_at", "stages", "artifacts", "inputs")
 
 
 def add_missing_columns(conn: Connection, jobs: sa.Table) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import dataclasses
 import json
 import threading
 import time
@@ -24,6 +25,7 @@ from ..jobs import (
     STATUSES,
     TERMINAL,
     Heartbeat,
+    InputFile,
     InvalidCursor,
     JobFilter,
     JobPage,
@@ -37,7 +39,7 @@ from ..settings import Settings
 from . import sqlite
 from .schema import create_schema, tables
 
-_JSON_COLUMNS = ("options", "formats", "summary", "timings", "stages", "artifacts")
+_JSON_COLUMNS = ("options", "formats", "summary", "timings", "stages", "artifacts", "inputs")
 
 
 def _encode_cursor(rec: JobRecord) -> str:
@@ -114,6 +116,7 @@ class SqlJobStore:
         data["formats"] = tuple(data["formats"])
         data["stages"] = tuple(data["stages"] or ())
         data["artifacts"] = tuple(data["artifacts"] or ())
+        data["inputs"] = tuple(InputFile(**item) for item in data["inputs"] or ())
         data["timings"] = data["timings"] or {}
         data["cancel_requested"] = bool(data["cancel_requested"])
         data["has_report"] = bool(data["has_report"])
@@ -135,6 +138,7 @@ class SqlJobStore:
             "cancel_requested": False, "timings": "{}", "has_report": False,
             "callback_url": job.callback_url, "callback_attempts": 0,
             "callback_status": "pending" if job.callback_url else None, "stages": "[]", "artifacts": "[]",
+            "inputs": json.dumps([dataclasses.asdict(item) for item in job.inputs]),
         }
         try:
             with self._tx() as conn:

@@ -47,6 +47,8 @@ class ChildSpec:
     delay_s: float = 0.0
     nice: int = 0
     hash_input: bool = False
+    job_id: str | None = None  # and title: an output 3MF's metadata
+    title: str | None = None
     preview_path: str | None = None  # preview.png and overlay.glb of a repaired mesh (None: not drawn)
     overlay_path: str | None = None
 
@@ -152,8 +154,9 @@ def _run(spec: ChildSpec, conn: Connection) -> tuple[str, ...]:
     if spec.delay_s:
         time.sleep(spec.delay_s)
     from worker.repair.errors import RepairError
+    from worker.repair.objects import repair_path
     from worker.repair.params import RepairParams
-    from worker.repair.pipeline import analyze_file, repair_path
+    from worker.repair.pipeline import analyze_file
 
     pictures = spec.mode == "repair" and spec.preview_path is not None
 
@@ -166,14 +169,15 @@ def _run(spec: ChildSpec, conn: Connection) -> tuple[str, ...]:
         if spec.mode == "analyze":
             report = analyze_file(spec.input_path, params=params, progress=progress)
         else:
-            run = repair_path(spec.input_path, spec.outputs, params=params, progress=progress)  # type: ignore[arg-type]
+            run = repair_path(spec.input_path, spec.outputs, params=params, progress=progress,  # type: ignore[arg-type]
+                              job_id=spec.job_id, title=spec.title, thumbnail=_thumbnail_drawer())
             report = run.outcome.report
             if pictures and report.ok:
                 conn.send(("progress", "preview", 1.0))
                 report.timings["preview"] = _draw_pictures(spec, run)
             if pictures:
                 conn.send(("progress", "done", 1.0))
-        with open(spec.report_path, "w") as fh:
+        with open(spec.report_path, "w", encoding="utf-8") as fh:
             fh.write(report.model_dump_json(indent=1))
     except RepairError as exc:
         cause = exc.__cause__  # an InternalError wraps what a stage raised: a failed allocation is the limit
@@ -181,6 +185,15 @@ def _run(spec: ChildSpec, conn: Connection) -> tuple[str, ...]:
             raise cause from None
         return ("error", exc.code, str(exc) or type(exc).__name__)
     return ("done", report.status)
+
+
+def _thumbnail_drawer() -> Any:
+    """An output 3MF's thumbnail: the renderer's result-only picture (worker/render), if it is there."""
+    try:
+        from worker.render.preview import render_thumbnail
+    except ImportError:
+        return None
+    return render_thumbnail
 
 
 def _draw_pictures(spec: ChildSpec, run: Any) -> float:

@@ -54,16 +54,24 @@ def _stderr_progress(quiet: bool):
     return progress
 
 
+def _thumbnail_drawer():  # -> worker.repair.objects.Thumbnail | None
+    try:
+        from worker.render.preview import render_thumbnail
+    except ImportError:
+        return None
+    return render_thumbnail
+
+
 def _cmd_repair(args: argparse.Namespace) -> int:
     from worker.repair.errors import RepairError
     from worker.repair.io.formats import format_from_extension
-    from worker.repair.pipeline import repair_file
+    from worker.repair.objects import repair_file
 
     try:
         params = _params_from_args(args)
         fmt = format_from_extension(args.output)
         report = repair_file(args.input, {fmt: args.output}, params=params,
-                             progress=_stderr_progress(args.quiet))
+                             progress=_stderr_progress(args.quiet), thumbnail=_thumbnail_drawer())
     except RepairError as exc:
         print(f"printprep: {args.input}: {exc} ({exc.code})", file=sys.stderr)
         return exc.exit_code
@@ -71,7 +79,7 @@ def _cmd_repair(args: argparse.Namespace) -> int:
         print(f"printprep: {args.input}: {exc}", file=sys.stderr)
         return 2
     if args.report:
-        with open(args.report, "w") as fh:
+        with open(args.report, "w", encoding="utf-8") as fh:
             fh.write(report.model_dump_json(indent=1))
     v = report.verification
     summary = (f"{report.status}: {len(report.matches)} matches "
@@ -92,7 +100,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         return exc.exit_code
     text = report.model_dump_json(indent=1)
     if args.report:
-        with open(args.report, "w") as fh:
+        with open(args.report, "w", encoding="utf-8") as fh:
             fh.write(text)
     else:
         print(text)

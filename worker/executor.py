@@ -201,6 +201,7 @@ class JobExecutor:
             input_path=str(self.blobs.input_path(rec.id, rec.upload_format)),
             outputs={fmt: str(run_dir / result_name(fmt)) for fmt in rec.formats},
             report_path=str(run_dir / "report.json"),
+            job_id=rec.id, title=(rec.upload_filename or "").rsplit(".", 1)[0] or None,
             params=rec.options.get("params", {}),
             memory_limit_bytes=s.job_memory_limit_bytes,
             delay_s=s.child_delay_s,

@@ -12,6 +12,7 @@ import trimesh
 
 from worker.repair.errors import (
     EmptyMeshError,
+    Invalid3mfError,
     InvalidMeshError,
     NonFiniteMeshError,
     TruncatedMeshError,
@@ -87,7 +88,7 @@ def test_read_mesh_3mf_applies_build_transform():
 
 def test_read_mesh_3mf_undefined_object():
     xml = model_xml(*cube()).replace('<item objectid="1"/>', '<item objectid="9"/>')
-    with pytest.raises(InvalidMeshError, match="not defined"):
+    with pytest.raises(Invalid3mfError, match="lib3mf refuses"):
         read_mesh(threemf_bytes(xml))
 
 
@@ -95,7 +96,7 @@ def test_read_mesh_zip_without_model():
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as archive:
         archive.writestr("readme.txt", "hi")
-    with pytest.raises(InvalidMeshError, match="3MF"):
+    with pytest.raises(Invalid3mfError, match="no 3D model part"):
         read_mesh(buf.getvalue())
 
 
@@ -160,9 +161,12 @@ def test_write_mesh_roundtrip(tmp_path, fmt):
     path = tmp_path / f"out{EXTENSIONS[fmt]}"
     write_mesh(path, vertices, faces, fmt)
     result = read_mesh(path)
-    stored = vertices.astype(np.float32).astype(np.float64) if fmt in ("stl", "ply") else vertices
+    stored = vertices.astype(np.float32).astype(np.float64) if fmt in ("stl", "ply", "3mf") else vertices
     assert result.report.triangles_read == len(faces)
-    assert np.array_equal(result.vertices, stored[faces].reshape(-1, 3))
+    if fmt == "3mf":  # lib3mf prints float32 to 9 decimals, not always the nearest: within an ulp
+        assert np.allclose(result.vertices, stored[faces].reshape(-1, 3), rtol=2e-7, atol=1e-12)
+    else:
+        assert np.array_equal(result.vertices, stored[faces].reshape(-1, 3))
 
 
 def test_write_mesh_unknown_format(tmp_path):

@@ -220,3 +220,27 @@ def test_submit_progress_bar_under_tmux(served, tmp_path):
         assert "EXIT=0" in log.read_text()
     finally:
         subprocess.run(["tmux", "kill-session", "-t", session], capture_output=True)
+
+
+def test_plate_3mf_job_keeps_objects_and_hostile_3mf_fails_invalid_3mf(served, tmp_path):
+    from tests.repair.test_threemf import NS, lib3mf_file, package, read_back
+
+    v, f = cracked_cube(size=10.0)
+    plate = lib3mf_file(tmp_path / "plate.3mf", [("left", v, f, (0, 0, 0)), ("right", *cube(10.0), (30, 0, 0))],
+                        unit="CentiMeter")
+    bomb = package(f'<?xml version="1.0"?><model unit="millimeter" {NS}><resources>'
+                   + '<object id="1" type="model">' * 300_000)
+    with Client(served.url) as pp:
+        job = pp.submit(plate, formats=["3mf"])
+        bad = pp.submit(bomb, filename="bomb.3mf")
+        done = pp.wait(job["id"], timeout=60, poll_s=0.2)
+        assert done["status"] == "succeeded", done["error"]
+        pp.download_result(job["id"], tmp_path / "out.3mf")
+        report = pp.get_report(job["id"])
+        failed = pp.wait(bad["id"], timeout=30, poll_s=0.2)
+    assert [o["name"] for o in report["objects"]] == ["left", "right"] and report["input"]["unit"] == "centimeter"
+    unit, placed, meta, thumb = read_back(tmp_path / "out.3mf")
+    assert [n for n, _ in placed] == ["left", "right"] and placed[1][1] == pytest.approx((300.0, 0, 0))
+    assert meta["job_id"] == job["id"] and meta["Title"] == "plate" and thumb
+    assert failed["status"] == "failed" and failed["error"]["code"] == "invalid_3mf"
+    assert failed["timings"].get("run", 0) < 5

@@ -12,6 +12,7 @@ failure code (the job's ``error.code``) and the CLI exit status.
         ├── EmptyMeshError       code="empty_mesh"       no bytes, or no triangles
         ├── TruncatedMeshError   code="truncated_mesh"   file ends before its data does
         ├── NonFiniteMeshError   code="non_finite"       NaN or inf coordinates
+        ├── Invalid3mfError      code="invalid_3mf"      a 3MF package lib3mf (or our bounds) refuses
         └── UnsupportedFormatError code="unsupported_format"  not a mesh format we read
 """
 
@@ -52,6 +53,10 @@ class TruncatedMeshError(InvalidMeshError):
 
 class NonFiniteMeshError(InvalidMeshError):
     code: ClassVar[str] = "non_finite"
+
+
+class Invalid3mfError(InvalidMeshError):
+    code: ClassVar[str] = "invalid_3mf"
 
 
 class UnsupportedFormatError(InvalidMeshError):

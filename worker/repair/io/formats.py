@@ -2,15 +2,15 @@
 
 The format is sniffed from the content (a filename only breaks ties): binary STL by
 its size equation, 3MF by its zip signature, PLY/OFF by their magic words, ASCII STL
-by ``solid`` + text, OBJ by its ``v``/``f`` lines. STL and 3MF (``threemf.py``) are read by us; OBJ,
+by ``solid`` + text, OBJ by its ``v``/``f`` lines. STL is read by us, 3MF through lib3mf (``threemf.py``); OBJ,
 PLY and OFF through trimesh with processing off (``process=False``,
 ``maintain_order=True``): nothing is merged or fixed on load. Their loaders
 triangulate polygons (fans / quad splits), which the input report notes.
 Every reader returns the soup (three vertices per triangle) so that welding is one
 recorded stage for every format.
 
-The OBJ writer, like the 3MF one, prints the shortest repr of each float64, so reading a
-written file back gives the same coordinates bit for bit (trimesh's OBJ export rounds to 8 decimals).
+The OBJ writer prints the shortest repr of each float64, so reading a written file back gives the
+same coordinates bit for bit (trimesh's OBJ export rounds to 8 decimals).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 
 from worker.repair.errors import EmptyMeshError, InvalidMeshError, UnsupportedFormatError
 from worker.repair.io.stl import HEADER_BYTES, RECORD_BYTES, ReadResult, read_stl, soup_result, write_stl
-from worker.repair.io.threemf import read_3mf, write_3mf
+from worker.repair.io.threemf import ThreeMFModel, read_3mf_model, write_3mf
 from worker.repair.params import MeshFormat
 
 log = logging.getLogger(__name__)
@@ -57,8 +57,7 @@ def read_mesh(path_or_bytes: str | os.PathLike[str] | bytes, *, filename_hint: s
     if fmt == "stl":
         return read_stl(data)
     if fmt == "3mf":
-        vertices, faces = read_3mf(data)
-        return _indexed_result(vertices, faces, "3mf", len(data), None)
+        return threemf_result(read_3mf_model(data), len(data))
     vertices, faces = _read_trimesh(data, fmt)
     return _indexed_result(vertices, faces, fmt, len(data), _declared_polygons(data, fmt))
 
@@ -162,6 +161,19 @@ def _declared_polygons(data: bytes, fmt: str) -> int | None:
         counts = re.search(rb"OFF\s+(\d+)\s+(\d+)", body)
         return int(counts.group(2)) if counts else None
     return None
+
+
+def threemf_result(model: ThreeMFModel, size: int) -> ReadResult:
+    """A 3MF build, every part placed, as one soup; the report says the unit it came in."""
+    vertices, faces = model.merged()
+    read = _indexed_result(vertices, faces, "3mf", size, None)
+    report = read.report
+    report.unit, report.scale_to_mm, report.objects = model.unit, model.scale_to_mm, len(model.parts)
+    report.metadata = dict(model.metadata)
+    report.warnings.extend(model.warnings)
+    if model.unit != "millimeter":
+        report.warnings.append(f"3mf: the file is in {model.unit}; converted to mm (x {model.scale_to_mm:g})")
+    return read
 
 
 def _indexed_result(

@@ -1,157 +1,358 @@
-"""3MF packages, read and written with the standard library (trimesh needs lxml for it, which
-the project does not depend on). The writer prints the shortest repr of each float64, so
-reading a written file back gives the same coordinates bit for bit.
+"""3MF packages through lib3mf, the 3MF Consortium's reference reader and writer.
+
+Reading covers the core spec and the production extension (meshes in other model parts,
+``3D/Objects/*.model``, as Bambu Studio and OrcaSlicer write them): every build item becomes one
+:class:`ThreeMFPart`, its components flattened (their transforms applied, at most
+``MAX_COMPONENT_DEPTH`` levels) in the object's own frame, the item's transform kept beside it,
+and everything scaled from the model's unit to millimetres. Names and metadata are kept.
+
+The package is refused (``Invalid3mfError``) before lib3mf parses it when its model parts are
+out of bounds (``MAX_MODEL_BYTES`` uncompressed, ``MAX_ELEMENTS`` start tags, counted with one
+``bytes.count`` per part), and when lib3mf refuses it (its message is kept).
+
+Writing makes one object per part with its name and build transform, in millimetres, with the
+model metadata given (Application, Title, …) and an optional ``Metadata/thumbnail.png``.
+lib3mf stores coordinates as float32, the precision verification judged the result in.
 """
 
 from __future__ import annotations
 
-import io
+import ctypes
+import locale
 import os
-import re
 import zipfile
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from worker.repair.errors import EmptyMeshError, InvalidMeshError
+from worker.repair.errors import EmptyMeshError, Invalid3mfError
 
-_3MF_NS = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
-_3MF_MODEL_TYPE = "http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel"
-_TAG = r"<(?:[\w.-]+:)?{name}\b([^>]*?)(/?)>"
-_ATTR = re.compile(r'([\w:.-]+)\s*=\s*"([^"]*)"')
-_OBJECT = re.compile(r"<(?:[\w.-]+:)?object\b([^>]*)>(.*?)</(?:[\w.-]+:)?object\s*>", re.S)
-_VERTEX_FAST = re.compile(r'<(?:[\w.-]+:)?vertex\s+x="([^"]*)"\s+y="([^"]*)"\s+z="([^"]*)"')
-_TRIANGLE_FAST = re.compile(r'<(?:[\w.-]+:)?triangle\s+v1="([^"]*)"\s+v2="([^"]*)"\s+v3="([^"]*)"')
+MAX_COMPONENT_DEPTH = 16  # build item -> component -> …: deeper is a malformed (or hostile) file
+MAX_MODEL_BYTES = 2 * 1024**3  # uncompressed model XML, all parts together
+MAX_ELEMENTS = 200_000_000  # start tags ('<'), all parts together
+MAX_INSTANCES = 100_000  # meshes placed by the build, components expanded
+
+# lib3mf's eModelUnit -> (name as the 3MF spec spells it, millimetres per unit)
+UNITS: dict[int, tuple[str, float]] = {0: ("micron", 0.001), 1: ("millimeter", 1.0), 2: ("centimeter", 10.0),
+                                       3: ("inch", 25.4), 4: ("foot", 304.8), 5: ("meter", 1000.0)}
+
+
+@dataclass(frozen=True)
+class ThreeMFPart:
+    """One build item: vertices (n, 3) float64 in mm in the object's frame (components applied),
+    faces (m, 3) int64, and transform (4, 4) the item's placement (column vectors, mm)."""
+
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    transform: np.ndarray
+    object_type: str = "model"
+    part_number: str = ""
+
+    def placed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The part in build coordinates (faces reversed if the transform mirrors)."""
+        v = self.vertices @ self.transform[:3, :3].T + self.transform[:3, 3]
+        f = self.faces[:, ::-1] if np.linalg.det(self.transform[:3, :3]) < 0 else self.faces
+        return v, f
+
+
+@dataclass(frozen=True)
+class ThreeMFModel:
+    parts: tuple[ThreeMFPart, ...]
+    unit: str  # the file's unit, as the spec spells it
+    scale_to_mm: float
+    metadata: dict[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+
+    def merged(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every part placed, as one indexed mesh."""
+        vs, fs, offset = [], [], 0
+        for part in self.parts:
+            v, f = part.placed()
+            vs.append(v)
+            fs.append(f + offset)
+            offset += len(v)
+        return np.concatenate(vs), np.concatenate(fs)
+
+
+def _wrapper() -> Any:
+    import lib3mf
+
+    return lib3mf.get_wrapper()
+
+
+_CONTENT_TYPES = (
+    '<?xml version="1.0" encoding="UTF-8"?>\n<Types xmlns="http://schemas.openxmlformats.org/package/2006/content-types">'
+    '<Default Extension="rels" ContentType="application/vnd.openxmlformats-package.relationships+xml"/>'
+    '<Default Extension="model" ContentType="application/vnd.ms-package.3dmanufacturing-3dmodel+xml"/></Types>')
+_RELS = ('<?xml version="1.0" encoding="UTF-8"?>\n<Relationships xmlns="http://schemas.openxmlformats.org/package/2006/'
+         'relationships"><Relationship Target="/{target}" Id="rel0" '
+         'Type="http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel"/></Relationships>')
+
+
+def _with_package_parts(data: bytes) -> tuple[bytes, str | None]:
+    """A package without its OPC parts ([Content_Types].xml, _rels/.rels) gets standard ones
+    naming its model part (lib3mf refuses it otherwise); the warning says so."""
+    import io
+
+    archive = zipfile.ZipFile(io.BytesIO(data))
+    names = {n.lower(): n for n in archive.namelist()}
+    if "_rels/.rels" in names and "[content_types].xml" in names:
+        return data, None
+    model = names.get("3d/3dmodel.model") or next(n for k, n in names.items() if k.endswith(".model"))
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_STORED) as rebuilt:
+        for info in archive.infolist():
+            rebuilt.writestr(info, archive.read(info))
+        if "[content_types].xml" not in names:
+            rebuilt.writestr("[Content_Types].xml", _CONTENT_TYPES)
+        if "_rels/.rels" not in names:
+            rebuilt.writestr("_rels/.rels", _RELS.format(target=model))
+    return out.getvalue(), "3mf: the package lacks its [Content_Types].xml or _rels/.rels; standard ones were assumed"
+
+
+def check_package_bounds(data: bytes) -> None:
+    """Refuse a package whose model parts are too large or hold too many elements, before any XML parse."""
+    import io
+    import zlib
+
+    # zlib.error: a corrupt deflate stream; NotImplementedError: an unsupported compression method;
+    # RuntimeError: an encrypted entry (found by bench/fuzz_readers.py)
+    unreadable = (zipfile.BadZipFile, OSError, EOFError, ValueError, zlib.error, NotImplementedError, RuntimeError)
+
+    try:
+        archive = zipfile.ZipFile(io.BytesIO(data))
+        models = [i for i in archive.infolist() if i.filename.lower().endswith(".model")]
+    except unreadable as err:
+        raise Invalid3mfError(f"3mf: not a readable zip package ({err})") from None
+    if not models:
+        raise Invalid3mfError("3mf: no 3D model part (3D/3dmodel.model) in the package")
+    total = sum(i.file_size for i in models)
+    if total > MAX_MODEL_BYTES:
+        raise Invalid3mfError(f"3mf: model parts of {total} bytes uncompressed (limit {MAX_MODEL_BYTES})")
+    tags = 0
+    for info in models:
+        try:
+            with archive.open(info) as fh:
+                while chunk := fh.read(1 << 22):
+                    tags += chunk.count(b"<")
+        except unreadable as err:
+            raise Invalid3mfError(f"3mf: model part {info.filename} cannot be decompressed ({err})") from None
+        if tags > MAX_ELEMENTS:
+            raise Invalid3mfError(f"3mf: more than {MAX_ELEMENTS} XML elements in the model parts")
+
+
+def read_3mf_model(data: bytes) -> ThreeMFModel:
+    """The build of a 3MF package, one part per build item, in millimetres.
+
+    Raises Invalid3mfError (malformed package, refused by lib3mf, components nested deeper than
+    MAX_COMPONENT_DEPTH) or EmptyMeshError (no triangles in the build).
+    """
+    check_package_bounds(data)
+    try:
+        data, tolerated = _with_package_parts(data)
+    except Exception as err:  # another part (a thumbnail) that does not decompress
+        raise Invalid3mfError(f"3mf: not a readable zip package ({type(err).__name__}: {err})") from None
+    wrapper = _wrapper()
+    model = wrapper.CreateModel()
+    reader = model.QueryReader("3mf")
+    reader.SetStrictModeActive(False)
+    try:
+        buf = _byte_list(data)
+        wrapper.checkError(reader, wrapper.lib.lib3mf_reader_readfrombuffer(reader._handle, ctypes.c_uint64(len(data)), buf))
+    except Exception as err:  # lib3mf raises ELib3MFException with its own message
+        raise Invalid3mfError(f"3mf: lib3mf refuses the package: {_message(err)}") from None
+    warnings = list(dict.fromkeys(f"lib3mf: {reader.GetWarning(i)[1]}" for i in range(min(reader.GetWarningCount(), 50))))
+    if tolerated:
+        warnings.insert(0, tolerated)
+    unit, scale = UNITS.get(int(model.GetUnit()), ("millimeter", 1.0))
+    parts: list[ThreeMFPart] = []
+    cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    budget = [MAX_INSTANCES]
+    items = model.GetBuildItems()
+    while items.MoveNext():
+        item = items.GetCurrent()
+        obj = item.GetObjectResource()
+        transform = _transform(item.GetObjectTransform()) if item.HasObjectTransform() else np.eye(4)
+        transform[:3, 3] *= scale
+        v, f = _flatten(model, obj, np.eye(4), 0, cache, budget)
+        if not len(f):
+            continue
+        parts.append(ThreeMFPart(name=obj.GetName() or f"object {obj.GetResourceID()}", vertices=v * scale,
+                                 faces=f, transform=transform, object_type=_object_type(obj),
+                                 part_number=item.GetPartNumber() or ""))
+    if not parts:
+        raise EmptyMeshError("3mf: no triangles in the build")
+    return ThreeMFModel(tuple(parts), unit, scale, _metadata(model.GetMetaDataGroup()), tuple(warnings))
 
 
 def read_3mf(data: bytes) -> tuple[np.ndarray, np.ndarray]:
-    """The build of a 3MF package as one indexed mesh, item and component transforms applied."""
-    try:
-        archive = zipfile.ZipFile(io.BytesIO(data))
-        names = {n.lower(): n for n in archive.namelist()}
-        model_name = _3mf_model_part(archive, names)
-        text = archive.read(model_name).decode("utf-8")
-    except (zipfile.BadZipFile, KeyError, UnicodeDecodeError, OSError) as err:
-        raise InvalidMeshError(f"3mf: not a readable 3MF package ({err})") from None
-
-    meshes: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    components: dict[str, list[tuple[str, np.ndarray]]] = {}
-    for attrs, body in _OBJECT.findall(text):
-        oid = _attrs(attrs).get("id", "")
-        if re.search(r"<(?:[\w.-]+:)?mesh\b", body):
-            meshes[oid] = (_3mf_floats(body, "vertex", ("x", "y", "z")), _3mf_ints(body))
-        components[oid] = [
-            (a.get("objectid", ""), _3mf_transform(a.get("transform")))
-            for a in map(_attrs, _tag_attrs(body, "component"))
-        ]
-    build = text[text.find("<build") :] if "<build" in text else ""
-    items = [(a.get("objectid", ""), _3mf_transform(a.get("transform"))) for a in map(_attrs, _tag_attrs(build, "item"))]
-    if not items:  # no build section: every mesh object once
-        items = [(oid, np.eye(4)) for oid in meshes]
-
-    parts_v: list[np.ndarray] = []
-    parts_f: list[np.ndarray] = []
-
-    def place(oid: str, transform: np.ndarray, depth: int) -> None:
-        if depth > 32:
-            raise InvalidMeshError("3mf: components nested deeper than 32 levels (a cycle?)")
-        if oid in meshes:
-            v, f = meshes[oid]
-            parts_f.append(f + sum(len(p) for p in parts_v))
-            parts_v.append(v @ transform[:3, :3].T + transform[:3, 3])
-        for child, child_transform in components.get(oid, []):
-            place(child, transform @ child_transform, depth + 1)
-        if oid not in meshes and oid not in components:
-            raise InvalidMeshError(f"3mf: build references object {oid!r}, which is not defined")
-
-    for oid, transform in items:
-        place(oid, transform, 0)
-    if not parts_f:
-        raise EmptyMeshError("3mf: no mesh objects in the build")
-    return np.concatenate(parts_v), np.concatenate(parts_f)
+    """The build of a 3MF package as one indexed mesh in millimetres, every transform applied."""
+    return read_3mf_model(data).merged()
 
 
-def _3mf_model_part(archive: zipfile.ZipFile, names: dict[str, str]) -> str:
-    rels = names.get("_rels/.rels")
-    if rels:
-        for attrs in _tag_attrs(archive.read(rels).decode("utf-8"), "Relationship"):
-            a = _attrs(attrs)
-            if a.get("Type") == _3MF_MODEL_TYPE and a.get("Target"):
-                target = a["Target"].lstrip("/").lower()
-                if target in names:
-                    return names[target]
-    return names["3d/3dmodel.model"]
+def _flatten(model: Any, obj: Any, transform: np.ndarray, depth: int, cache: dict[int, tuple[np.ndarray, np.ndarray]],
+             budget: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """An object's triangles in the frame ``transform`` maps it to (components expanded)."""
+    if depth > MAX_COMPONENT_DEPTH:
+        raise Invalid3mfError(f"3mf: components nested deeper than {MAX_COMPONENT_DEPTH} levels")
+    budget[0] -= 1
+    if budget[0] < 0:
+        raise Invalid3mfError(f"3mf: the build places more than {MAX_INSTANCES} meshes")
+    if obj.IsMeshObject():
+        key = obj.GetUniqueResourceID()
+        if key not in cache:
+            mesh = model.GetMeshObjectByID(key)
+            cache[key] = (_vertices(mesh), _triangles(mesh))
+        v, f = cache[key]
+        if f.size and (f.min() < 0 or f.max() >= len(v)):
+            raise Invalid3mfError(f"3mf: object {obj.GetResourceID()} has a triangle without its vertices")
+        v = v @ transform[:3, :3].T + transform[:3, 3]
+        return v, (f[:, ::-1] if np.linalg.det(transform[:3, :3]) < 0 else f)
+    if not obj.IsComponentsObject():
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    comps = model.GetComponentsObjectByID(obj.GetUniqueResourceID())
+    vs, fs, offset = [], [], 0
+    for i in range(comps.GetComponentCount()):
+        comp = comps.GetComponent(i)
+        child = comp.GetObjectResource()
+        local = _transform(comp.GetTransform()) if comp.HasTransform() else np.eye(4)
+        v, f = _flatten(model, child, transform @ local, depth + 1, cache, budget)
+        vs.append(v)
+        fs.append(f + offset)
+        offset += len(v)
+    if not vs:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    return np.concatenate(vs), np.concatenate(fs)
 
 
-def _tag_attrs(text: str, name: str) -> list[str]:
-    return [m.group(1) for m in re.finditer(_TAG.format(name=name), text)]
+def _vertices(mesh: Any) -> np.ndarray:
+    import lib3mf
+
+    n = mesh.GetVertexCount()
+    buf = (lib3mf.Position * n)()
+    needed = ctypes.c_uint64(0)
+    mesh._wrapper.checkError(mesh, mesh._wrapper.lib.lib3mf_meshobject_getvertices(
+        mesh._handle, ctypes.c_uint64(n), needed, buf))
+    return np.frombuffer(buf, dtype=np.float32).reshape(-1, 3).astype(np.float64)
 
 
-def _attrs(text: str) -> dict[str, str]:
-    return {k.split(":")[-1] if k != "xmlns" else k: v for k, v in _ATTR.findall(text)}
+def _triangles(mesh: Any) -> np.ndarray:
+    import lib3mf
+
+    n = mesh.GetTriangleCount()
+    buf = (lib3mf.Triangle * n)()
+    needed = ctypes.c_uint64(0)
+    mesh._wrapper.checkError(mesh, mesh._wrapper.lib.lib3mf_meshobject_gettriangleindices(
+        mesh._handle, ctypes.c_uint64(n), needed, buf))
+    return np.frombuffer(buf, dtype=np.uint32).reshape(-1, 3).astype(np.int64)
 
 
-def _3mf_floats(body: str, tag: str, keys: tuple[str, str, str]) -> np.ndarray:
-    """(n, 3) float64 from ``<vertex x= y= z=>`` elements, fast path for the usual order."""
-    n = len(re.findall(rf"<(?:[\w.-]+:)?{tag}\b", body))
-    fast = _VERTEX_FAST.findall(body)
-    rows = fast if len(fast) == n else [tuple(_attrs(a)[k] for k in keys) for a in _tag_attrs(body, tag)]
-    try:
-        return np.array(rows, dtype=np.str_).astype(np.float64).reshape(-1, 3)
-    except (ValueError, KeyError) as err:
-        raise InvalidMeshError(f"3mf: a vertex has no valid x/y/z ({err})") from None
-
-
-def _3mf_ints(body: str) -> np.ndarray:
-    n = len(re.findall(r"<(?:[\w.-]+:)?triangle\b", body))
-    fast = _TRIANGLE_FAST.findall(body)
-    try:
-        rows = (
-            fast
-            if len(fast) == n
-            else [tuple(_attrs(a)[k] for k in ("v1", "v2", "v3")) for a in _tag_attrs(body, "triangle")]
-        )
-        return np.array(rows, dtype=np.str_).astype(np.int64).reshape(-1, 3)
-    except (ValueError, KeyError) as err:
-        raise InvalidMeshError(f"3mf: a triangle has no valid v1/v2/v3 ({err})") from None
-
-
-def _3mf_transform(value: str | None) -> np.ndarray:
-    """3MF 'm00 m01 m02 m10 ... m32' (row vectors, p' = p·M) -> 4x4 column-vector matrix."""
+def _transform(t: Any) -> np.ndarray:
+    """lib3mf's 4x3 row-vector transform (p' = p·M) -> 4x4 column-vector matrix."""
+    m = np.array([[t.Fields[r][c] for c in range(3)] for r in range(4)], dtype=np.float64)
     out = np.eye(4)
-    if value:
-        try:
-            m = np.array(value.split(), dtype=np.float64).reshape(4, 3)
-        except ValueError:
-            raise InvalidMeshError(f"3mf: malformed transform {value!r}") from None
-        out[:3, :3] = m[:3].T
-        out[:3, 3] = m[3]
+    out[:3, :3] = m[:3].T
+    out[:3, 3] = m[3]
     return out
 
 
+def _lib3mf_transform(matrix: np.ndarray) -> Any:
+    import lib3mf
+
+    t = lib3mf.Transform()
+    for r in range(3):
+        for c in range(3):
+            t.Fields[r][c] = float(matrix[c, r])
+    for c in range(3):
+        t.Fields[3][c] = float(matrix[c, 3])
+    return t
+
+
+def _object_type(obj: Any) -> str:
+    try:
+        return str(obj.GetType().name).lower()
+    except Exception:  # noqa: BLE001
+        return "model"
+
+
+def _metadata(group: Any) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for i in range(min(group.GetMetaDataCount(), 256)):
+        entry = group.GetMetaData(i)
+        name = entry.GetName()
+        namespace = entry.GetNameSpace()
+        out[f"{{{namespace}}}{name}" if namespace else name] = entry.GetValue()[:4096]  # Clark notation
+    return out
+
+
+def _byte_list(data: bytes) -> Any:
+    return (ctypes.c_uint8 * len(data)).from_buffer_copy(data)
+
+
+def _message(err: BaseException) -> str:
+    text = str(err).strip() or type(err).__name__
+    return text.splitlines()[0][:300]
+
+
+@dataclass(frozen=True)
+class OutputPart:
+    """What the writer makes one object of: a name, vertices (n, 3) mm in the object's frame,
+    faces (m, 3) int64, its build transform (4, 4)."""
+
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    transform: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+
 def write_3mf(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndarray) -> None:
-    content_types = (
-        '<?xml version="1.0" encoding="UTF-8"?>\n'
-        '<Types xmlns="http://schemas.openxmlformats.org/package/2006/content-types">'
-        '<Default Extension="rels" ContentType="application/vnd.openxmlformats-package.relationships+xml"/>'
-        '<Default Extension="model" ContentType="application/vnd.ms-package.3dmanufacturing-3dmodel+xml"/>'
-        "</Types>"
-    )
-    rels = (
-        '<?xml version="1.0" encoding="UTF-8"?>\n'
-        '<Relationships xmlns="http://schemas.openxmlformats.org/package/2006/relationships">'
-        f'<Relationship Target="/3D/3dmodel.model" Id="rel0" Type="{_3MF_MODEL_TYPE}"/>'
-        "</Relationships>"
-    )
-    vertex_xml = ('<vertex x="{!r}" y="{!r}" z="{!r}"/>' * len(vertices)).format(*vertices.reshape(-1).tolist())
-    triangle_xml = ('<triangle v1="{}" v2="{}" v3="{}"/>' * len(faces)).format(*faces.reshape(-1).tolist())
-    model = (
-        '<?xml version="1.0" encoding="UTF-8"?>\n'
-        f'<model unit="millimeter" xml:lang="en-US" xmlns="{_3MF_NS}">'
-        '<resources><object id="1" type="model"><mesh>'
-        f"<vertices>{vertex_xml}</vertices><triangles>{triangle_xml}</triangles>"
-        '</mesh></object></resources><build><item objectid="1"/></build></model>'
-    )
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=5) as archive:
-        archive.writestr("[Content_Types].xml", content_types)
-        archive.writestr("_rels/.rels", rels)
-        archive.writestr("3D/3dmodel.model", model)
+    """One unnamed object in millimetres."""
+    write_3mf_parts(path, [OutputPart("mesh", vertices, faces)])
+
+
+def write_3mf_parts(path: str | os.PathLike[str], parts: Sequence[OutputPart], *,
+                    metadata: Mapping[str, str] | None = None, thumbnail_png: bytes | None = None) -> None:
+    """One object per part (name, build transform), unit millimeter, model metadata (keys "Title" or
+    "{namespace}name"), a package thumbnail (Metadata/thumbnail.png)."""
+    import lib3mf
+
+    wrapper = _wrapper()
+    model = wrapper.CreateModel()
+    model.SetUnit(lib3mf.ModelUnit.MilliMeter)
+    for part in parts:
+        mesh = model.AddMeshObject()
+        mesh.SetName(part.name)
+        v = np.ascontiguousarray(part.vertices, dtype=np.float32).reshape(-1, 3)
+        f = np.ascontiguousarray(part.faces, dtype=np.uint32).reshape(-1, 3)
+        vbuf = (lib3mf.Position * len(v)).from_buffer_copy(v.tobytes())
+        fbuf = (lib3mf.Triangle * len(f)).from_buffer_copy(f.tobytes())
+        wrapper.checkError(mesh, wrapper.lib.lib3mf_meshobject_setgeometry(
+            mesh._handle, ctypes.c_uint64(len(v)), vbuf, ctypes.c_uint64(len(f)), fbuf))
+        model.AddBuildItem(mesh, _lib3mf_transform(np.asarray(part.transform, dtype=np.float64)))
+    group = model.GetMetaDataGroup()
+    for key, value in (metadata or {}).items():  # "Title", or "{namespace}name" (Clark notation)
+        namespace, _, name = key[1:].partition("}") if key.startswith("{") else ("", "", key)
+        group.AddMetaData(namespace, name, str(value), "xs:string", True)
+    if thumbnail_png:
+        thumb = model.CreatePackageThumbnailAttachment()
+        wrapper.checkError(thumb, wrapper.lib.lib3mf_attachment_readfrombuffer(
+            thumb._handle, ctypes.c_uint64(len(thumbnail_png)), _byte_list(thumbnail_png)))
+    writer = model.QueryWriter("3mf")
+    writer.SetDecimalPrecision(9)  # nine digits: float32 reads back within an ulp
+    with _locale_kept():
+        writer.WriteToFile(os.fspath(path))
+
+
+@contextmanager
+def _locale_kept() -> Iterator[None]:
+    """lib3mf's writer switches the process to the C locale and leaves it there (Python's
+    open() would then default to ASCII): put back what was set."""
+    saved = locale.setlocale(locale.LC_ALL)
+    try:
+        yield
+    finally:
+        locale.setlocale(locale.LC_ALL, saved)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .geometry import F64, I64
-from .tolerances import Tolerances
+from .tolerances import MAX_MERGE_SPAN_FACTOR, Tolerances
 
 # point keys: (kind, a, b)
 KIND_VERTEX = 0  # (0, vertex, 0): an input vertex
@@ -189,13 +189,27 @@ def intersect_pairs(
     t0 = np.maximum(t0f, t0g)
     t1 = np.minimum(t1f, t1g)
     seg = t1 - t0 > tol.merge
-    key0 = np.where(start_f[:, None], k0f, k0g)
-    key1 = np.where(end_f[:, None], k1f, k1g)
+    # the interval is found along the line only; on nearly parallel planes a face's boundary point can
+    # share the other face's parameter range while lying outside it across the line (a vertex "in" a
+    # plane within tolerance is then far from the line, Fig. 19): such a segment is no intersection
     p0 = np.where(start_f[:, None], p0f, p0g)
     p1 = np.where(end_f[:, None], p1f, p1g)
+    inside = np.ones(len(seg), bool)
+    for tri, nrm in ((tri_f[idx], normals[f]), (tri_g[idx], normals[g])):
+        for q in (p0, p1):
+            inside &= _outside_by(q, tri, nrm) <= tol.max_vertex
+    for i in np.flatnonzero(seg & ~inside)[:50]:
+        flags.append(Flag("ill_conditioned_pair", [int(f[i]), int(g[i])], pt(p0[i]),
+                          "planes nearly parallel: the interval lies outside a face; no segment"))
+    seg &= inside
+    key0 = np.where(start_f[:, None], k0f, k0g)
+    key1 = np.where(end_f[:, None], k1f, k1g)
     # endpoints from both faces at one place along the line are one vertex (paper: merged)
-    near0 = seg & (np.abs(t0f - t0g) <= tol.merge)
-    near1 = seg & (np.abs(t1f - t1g) <= tol.merge)
+    # (and close in space: on nearly parallel planes the two faces' points can share a parameter along
+    # the line while lying far apart across it, and merging them would move a vertex off its edge)
+    span = MAX_MERGE_SPAN_FACTOR * tol.merge
+    near0 = seg & (np.abs(t0f - t0g) <= tol.merge) & (np.linalg.norm(p0f - p0g, axis=1) <= span)
+    near1 = seg & (np.abs(t1f - t1g) <= tol.merge) & (np.linalg.norm(p1f - p1g, axis=1) <= span)
     hint_a = np.concatenate([k0f[near0], k1f[near1]])
     hint_b = np.concatenate([k0g[near0], k1g[near1]])
     hint_pa = np.concatenate([p0f[near0], p1f[near1]])
@@ -208,6 +222,17 @@ def intersect_pairs(
         coplanar=np.concatenate(coplanar_list).astype(np.int64).reshape(-1, 2),
         pairs_tested=len(pairs), pairs_adjacent=int(adjacent.sum()), flags=flags,
     )
+
+
+def _outside_by(q: F64, tri: F64, n: F64) -> F64:
+    """How far each point q (k,3), taken in the plane of tri (k,3,3), lies outside it across an edge."""
+    worst = np.zeros(len(q))
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        e = tri[:, b] - tri[:, a]
+        ln = np.linalg.norm(e, axis=1)
+        side = np.einsum("ij,ij->i", np.cross(e, q - tri[:, a]), n) / np.where(ln > 0, ln, 1.0)
+        worst = np.maximum(worst, -side)
+    return worst
 
 
 def _grazing(

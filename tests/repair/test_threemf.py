@@ -229,3 +229,20 @@ def test_single_object_repair_matches_the_pipeline(tmp_path):
     assert mine.objects == [] and mine.status == theirs.status
     assert len(mine.matches) == len(theirs.matches) and len(mine.holes) == len(theirs.holes)
     assert (tmp_path / "a.stl").read_bytes() == (tmp_path / "b.stl").read_bytes()
+
+
+@pytest.mark.skipif(__import__("shutil").which("prusa-slicer") is None, reason="prusa-slicer is not installed")
+def test_prusaslicer_reads_repaired_plate_as_manifold(tmp_path):
+    import subprocess
+
+    crack_v, crack_f = cracked_cube(size=10.0)
+    src = lib3mf_file(tmp_path / "plate.3mf", [("a", crack_v, crack_f, (0, 0, 0)), ("b", *cube(10.0), (30, 0, 0))],
+                      unit="CentiMeter")
+    from worker.render.preview import render_thumbnail
+
+    repair_path(src, {"3mf": tmp_path / "o.3mf", "stl": tmp_path / "o.stl"}, thumbnail=render_thumbnail)
+    for out in ("o.3mf", "o.stl"):
+        info = subprocess.run(["prusa-slicer", "--info", str(tmp_path / out)], capture_output=True, text=True,
+                              timeout=60).stdout
+        assert "manifold = yes" in info and "manifold = no" not in info, info
+    assert zipfile.ZipFile(tmp_path / "o.3mf").read("Metadata/thumbnail.png")[:4] == b"\x89PNG"

@@ -187,6 +187,14 @@ def test_repair_plate_object_by_object_keeps_names_transforms_metadata(tmp_path)
     assert stl.report.triangles_read == len(run.outcome.faces)
     assert stl.report.bbox_max == pytest.approx((400.0, 400.0, 100.0), abs=1e-3)
     assert report.verification.watertight and report.verification.manifold3d_ok
+    assert not any("overlap" in w for w in report.warnings)
+
+
+def test_repair_plate_names_overlapping_objects(tmp_path):
+    v, f = cube(10.0)
+    src = lib3mf_file(tmp_path / "p.3mf", [("a", v, f, (0, 0, 0)), ("b", v, f, (5, 5, 5)), ("c", v, f, (50, 0, 0))])
+    report = repair_path(src, {"stl": tmp_path / "o.stl"}).outcome.report
+    assert [w for w in report.warnings if "overlap" in w] == ["objects 'a' and 'b' overlap in the build (bounding boxes)"]
 
 
 def test_repair_plate_a_failing_object_does_not_sink_the_others(tmp_path):

@@ -96,6 +96,7 @@ def repair_path(input_path: str | Path, outputs: Mapping[MeshFormat, str | Path]
         kinds = np.concatenate([outcome.face_kind for _, outcome in kept])
         if n > 1:
             report.verification = verify_solid(v, f)
+            report.warnings.extend(_overlaps([part.name for part, _ in kept], [p[0] for p in placed]))
         if report.status != "refused":
             meta = _metadata(file, report, job_id, title)
             _write(outputs, kept, v, f, kinds, meta, thumbnail)
@@ -140,6 +141,22 @@ def _placed(part: MeshPart, outcome: RepairOutcome) -> tuple[np.ndarray, np.ndar
     v = outcome.vertices @ t[:3, :3].T + t[:3, 3]
     f = outcome.faces[:, ::-1] if np.linalg.det(t[:3, :3]) < 0 else outcome.faces
     return v, f
+
+
+def _overlaps(names: list[str], placed: list[np.ndarray], limit: int = 20) -> list[str]:
+    """Kept objects whose bounding boxes overlap in the build: a slicer prints them as one body
+    (each object's own intersections are the pipeline's; the STL holds both as they are)."""
+    if len(placed) > 2000:
+        return []
+    lo = np.array([v.min(axis=0) for v in placed])
+    hi = np.array([v.max(axis=0) for v in placed])
+    pad = 1e-6 * float(np.linalg.norm(hi.max(axis=0) - lo.min(axis=0)))
+    hit = np.all((lo[:, None, :] < hi[None, :, :] - pad) & (lo[None, :, :] < hi[:, None, :] - pad), axis=2)
+    pairs = [(i, j) for i, j in zip(*np.nonzero(np.triu(hit, 1)), strict=True)]
+    out = [f"objects {names[i]!r} and {names[j]!r} overlap in the build (bounding boxes)" for i, j in pairs[:limit]]
+    if len(pairs) > limit:
+        out.append(f"… and {len(pairs) - limit} more overlapping pairs")
+    return out
 
 
 def _object_report(i: int, part: MeshPart, outcome: RepairOutcome | None, error: str | None) -> ObjectReport:

@@ -38,7 +38,7 @@ PRELOAD = ["worker.preload"]  # the pipeline, warmed up once (see worker.preload
 
 @dataclass(frozen=True)
 class ChildSpec:
-    mode: str  # "repair" | "analyze"
+    mode: str  # "repair" | "analyze" | "csg"
     input_path: str
     outputs: dict[str, str]  # format -> path
     report_path: str
@@ -51,6 +51,11 @@ class ChildSpec:
     title: str | None = None
     preview_path: str | None = None  # preview.png and overlay.glb of a repaired mesh (None: not drawn)
     overlay_path: str | None = None
+    # mode "csg" (worker.csg_job): the operands in order, their names, the operation, op -> format -> path
+    operands: tuple[str, ...] = ()
+    operand_names: tuple[str, ...] = ()
+    operation: str | None = None
+    csg_outputs: dict[str, dict[str, str]] | None = None
 
 
 # Parallelism comes from concurrent jobs; keep each repair's numeric libraries single-threaded.
@@ -153,6 +158,10 @@ def _run(spec: ChildSpec, conn: Connection) -> tuple[str, ...]:
         conn.send(("upload_sha256", file_sha256(spec.input_path)))
     if spec.delay_s:
         time.sleep(spec.delay_s)
+    if spec.mode == "csg":
+        from worker.csg_job import run_csg
+
+        return run_csg(spec, conn)
     from worker.repair.errors import RepairError
     from worker.repair.objects import repair_path
     from worker.repair.params import RepairParams

@@ -12,6 +12,7 @@ runaway allocation or an endless loop ends that run only:
     InvalidMeshError and subclasses      → failed, their code    (invalid_mesh, empty_mesh, …)
     an exception inside a stage (a bug)  → failed, internal_error (InternalError names the stage)
     report status refused / unverified   → failed, refused / unverified (the report is kept)
+    a CSG job's CsgReport unverified     → failed, unverified    (worker.csg_job; the report is kept)
     cancel requested                     → canceled              (child killed)
 
 The API leaves hashing an upload to the workers (off the submit path): a thread of each
@@ -27,6 +28,7 @@ lease expired, or fails them with ``worker_lost`` after ``max_attempts`` runs.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import multiprocessing
 import os
@@ -51,6 +53,7 @@ from worker.repair.report import RepairReport
 
 from .callbacks import CallbackDelivery
 from .child import MEMORY_EXIT, ChildSpec, lower_priority, run_child, start_forkserver, warm_up
+from .csg_job import adopt_csg_results, csg_spec_fields
 
 log = logging.getLogger(__name__)
 
@@ -210,6 +213,8 @@ class JobExecutor:
             preview_path=str(run_dir / PREVIEW) if s.previews and rec.mode == "repair" else None,
             overlay_path=str(run_dir / OVERLAY) if s.previews and rec.mode == "repair" else None,
         )
+        if rec.mode == "csg":
+            spec = dataclasses.replace(spec, **csg_spec_fields(rec, self.blobs, run_dir))
         start_forkserver()  # no-op once running (tests may run jobs without start())
         receiver, sender = self._ctx.Pipe(duplex=False)
         peak = self._ctx.RawValue("q", 0)
@@ -307,6 +312,8 @@ class JobExecutor:
 
     def _adopt_results(self, rec: JobRecord, run_dir: Path, timings: dict[str, float],
                        stages: tuple[str, ...]) -> Outcome:
+        if rec.mode == "csg":
+            return adopt_csg_results(self.blobs, rec, run_dir, timings, stages)
         report = RepairReport.model_validate_json((run_dir / "report.json").read_text())
         summary = JobSummary.from_report(report, rec.mode).model_dump(mode="json")
         timings = {**timings, **{k: float(v) for k, v in report.timings.items()}}

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from worker.repair.errors import InvalidMeshError
 from worker.repair.finish.verify import verify_solid
 from worker.repair.intersections import boolean_all, boolean_meshes, resolve_intersections
 from worker.repair.io.formats import read_mesh, write_mesh
@@ -41,20 +42,36 @@ def csg_files(
     outputs: Mapping[str, Mapping[MeshFormat, str | Path]],
     *,
     params: RepairParams | None = None,
+    names: Sequence[str] | None = None,
 ) -> CsgReport:
-    """Read every input, compute ``operation``, write each result in the formats ``outputs[op]`` names."""
+    """Read every input, compute ``operation``, write each result in the formats ``outputs[op]`` names.
+
+    ``names``: the operands as the report and errors call them (default: the file names). An
+    input that cannot be read raises its ``InvalidMeshError`` (same class and code), the message
+    naming the operand.
+    """
     t0 = time.perf_counter()
-    meshes, names = [], []
-    for path in inputs:
-        read = read_mesh(Path(path))
+    names = list(names) if names is not None else [Path(path).name for path in inputs]
+    meshes = []
+    for index, (path, name) in enumerate(zip(inputs, names, strict=True)):
+        try:
+            read = read_mesh(Path(path))
+        except InvalidMeshError as exc:
+            raise _named(exc, f"operand {index + 1} ({name})") from exc
         meshes.append((read.vertices, read.faces))
-        names.append(Path(path).name)
     outcome = csg_arrays(meshes, names, operation, params=params or RepairParams())
     for op, (v, f) in outcome.results.items():
         for fmt, out in outputs.get(op, {}).items():
             write_mesh(Path(out), v, f, fmt)
     outcome.report.timings["total"] = time.perf_counter() - t0
     return outcome.report
+
+
+def _named(exc: InvalidMeshError, operand: str) -> InvalidMeshError:
+    """The same error (class, code) with a message that says which operand it is about."""
+    named = InvalidMeshError.__new__(type(exc))
+    InvalidMeshError.__init__(named, f"{operand}: {exc}")
+    return named
 
 
 def csg_arrays(
@@ -81,14 +98,14 @@ def csg_arrays(
     report.timings["boolean"] = time.perf_counter() - t0
     results: dict[str, Mesh] = {}
     for op, result in engine.items():
-        entry = CsgResultReport(operation=op, intersections=result.report, empty=len(result.faces) == 0)  # type: ignore[arg-type]
-        if not entry.empty:
-            entry.verification = verify_solid(result.vertices, result.faces)
-            if entry.verification.reasons:
+        made = CsgResultReport(operation=op, intersections=result.report, empty=len(result.faces) == 0)  # type: ignore[arg-type]
+        if not made.empty:
+            made.verification = verify_solid(result.vertices, result.faces)
+            if made.verification.reasons:
                 report.status = "unverified"
         else:
             report.warnings.append(f"{op}: the result is empty (the solids do not overlap)")
-        report.results[op] = entry
+        report.results[op] = made
         results[op] = (result.vertices, result.faces)
     return CsgOutcome(results, report)
 

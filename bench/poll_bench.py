@@ -7,12 +7,15 @@ One job is submitted and left queued (no worker runs: it never changes); then ``
 GETs of ``/v1/jobs/{id}`` with ``If-None-Match`` set to its ETag, one after the other on one
 keep-alive connection, each timed from send to the end of the response. Every answer must be
 304 with no body. Prints p50 / p95 / p99 / max, and the same for the list (``/v1/jobs`` with
-its ETag) and, for comparison, for plain 200 GETs of the job. Results: bench/README.md, "Polling".
+its ETag) and, for comparison, for plain 200 GETs of the job; with the API spawned here, also the
+API process's CPU time per request (user + system, from /proc: what a poll costs the server,
+whatever else the machine runs). Results: bench/README.md, "Polling".
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import socket
 import subprocess
 import sys
@@ -36,8 +39,16 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def cpu_seconds(pid: int | None) -> float:
+    """User + system CPU seconds of a process so far (0 when unknown)."""
+    if pid is None:
+        return 0.0
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 @contextmanager
-def spawned_api() -> Iterator[str]:
+def spawned_api() -> Iterator[tuple[str, int]]:
     """``printprep api`` (the HTTP API alone: no worker, so the job stays as it is) in a temp dir."""
     with tempfile.TemporaryDirectory(prefix="printprep-poll-") as tmp:
         port = free_port()
@@ -57,7 +68,7 @@ def spawned_api() -> Iterator[str]:
                     if proc.poll() is not None or time.monotonic() > deadline:
                         raise SystemExit(f"printprep api did not start:\n{(Path(tmp) / 'api.log').read_text()}")
                     time.sleep(0.1)
-                yield url
+                yield url, proc.pid
             finally:
                 proc.terminate()
                 proc.wait(10)
@@ -75,13 +86,14 @@ def timed(client: httpx.Client, path: str, polls: int, etag: str | None, expect:
     return seconds
 
 
-def summary(name: str, seconds: np.ndarray) -> str:
+def summary(name: str, seconds: np.ndarray, cpu: float) -> str:
     ms = seconds * 1000
     p50, p95, p99 = np.percentile(ms, [50, 95, 99])
-    return f"{name:<34} n={len(ms):>5}  p50 {p50:6.2f} ms  p95 {p95:6.2f} ms  p99 {p99:6.2f} ms  max {ms.max():6.2f} ms"
+    line = f"{name:<32} n={len(ms):>5}  p50 {p50:6.2f} ms  p95 {p95:6.2f} ms  p99 {p99:6.2f} ms  max {ms.max():6.2f} ms"
+    return line + (f"  server CPU {cpu / len(ms) * 1000:.2f} ms/request" if cpu else "")
 
 
-def run(url: str, polls: int, key: str | None) -> None:
+def run(url: str, polls: int, key: str | None, pid: int | None = None) -> None:
     headers = {"X-API-Key": key} if key else {}
     with httpx.Client(base_url=url, headers=headers, timeout=30) as client:
         r = client.post("/v1/jobs?mode=analyze", content=cracked_cube_stl(), headers={"Content-Type": "model/stl"})
@@ -91,16 +103,21 @@ def run(url: str, polls: int, key: str | None) -> None:
         list_etag = client.get("/v1/jobs").headers["etag"]
         timed(client, job, 50, etag, 304)  # warm the connection and the API's caches
         # interleaved rounds, so that a change in the machine's load hits every series alike
-        series: dict[str, list[np.ndarray]] = {"GET job, If-None-Match → 304": [],
-                                               "GET list, If-None-Match → 304": [], "GET job, no ETag → 200": []}
+        cases = {"GET job, If-None-Match → 304": (job, etag, 304),
+                 "GET list, If-None-Match → 304": ("/v1/jobs", list_etag, 304),
+                 "GET job, no ETag → 200": (job, None, 200)}
+        series: dict[str, list[np.ndarray]] = {name: [] for name in cases}
+        cpu = dict.fromkeys(cases, 0.0)
         rounds = 10
         for _ in range(rounds):
-            series["GET job, If-None-Match → 304"].append(timed(client, job, polls // rounds, etag, 304))
-            series["GET list, If-None-Match → 304"].append(timed(client, "/v1/jobs", polls // rounds, list_etag, 304))
-            series["GET job, no ETag → 200"].append(timed(client, job, polls // rounds, None, 200))
-        results = [summary(name, np.concatenate(parts)) for name, parts in series.items()]
+            for name, (path, tag, status) in cases.items():
+                c0 = cpu_seconds(pid)
+                series[name].append(timed(client, path, polls // rounds, tag, status))
+                cpu[name] += cpu_seconds(pid) - c0
+        results = [summary(name, np.concatenate(parts), cpu[name]) for name, parts in series.items()]
         client.delete(job)
-    print(f"{polls} sequential polls on one keep-alive connection to {url}:")
+    print(f"{polls} sequential polls on one keep-alive connection to {url} (load average "
+          f"{os.getloadavg()[0]:.1f}):")
     for line in results:
         print("  " + line)
 
@@ -114,8 +131,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.url:
         run(args.url, args.polls, args.key)
     else:
-        with spawned_api() as url:
-            run(url, args.polls, args.key)
+        with spawned_api() as (url, pid):
+            run(url, args.polls, args.key, pid)
 
 
 if __name__ == "__main__":

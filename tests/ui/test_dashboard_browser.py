@@ -133,7 +133,6 @@ def test_upload_by_drop_follow_it_live_and_view_the_repair(browser, served):
     page.wait_for_selector('#viewer[data-state="ready"]', timeout=60_000)
     page.wait_for_function("Number(document.querySelector('#viewer').dataset.rendered) > 1")
     canvas = page.locator("#viewer-canvas").screenshot()
-    _keep("canvas.png", canvas)
     stats = page.evaluate(_PIXELS, base64.b64encode(canvas).decode())
     total = stats["width"] * stats["height"]
     assert stats["drawn"] > 0.05 * total, stats  # the model covers a good part of the canvas
@@ -155,6 +154,5 @@ def test_upload_by_drop_follow_it_live_and_view_the_repair(browser, served):
     assert legend.get("stitch", 0) == sum(m["triangles_added"] for m in report["matches"])
     assert legend.get("hole", 0) == sum(h["triangles_added"] for h in report["holes"])
     _keep("job.png", page.screenshot(full_page=False))
-    _keep("job-full.png", page.screenshot(full_page=True))
     assert not errors, errors
     page.close()

@@ -15,7 +15,9 @@ import { LineSegmentsGeometry } from 'three/addons/lines/LineSegmentsGeometry.js
 
 const INPUT_COLOUR = 0x9aa3ad;
 const ORIGINAL = 'original';
-const OUTLINE_PX = 2.5; // the outline of added regions: a stitch across a thin crack is a sliver
+const OUTLINE_PX = 2.5;
+const VIEW_AZIMUTH = 0.61; // radians from the front (−y) towards +x, as the preview's camera (35°)
+const VIEW_ELEVATION = 0.44; // above the bed (25°) // the outline of added regions: a stitch across a thin crack is a sliver
 
 /** Segment end points (x, y, z, x, y, z, …) of the edges that only one triangle of `geometry` uses. */
 function outline(geometry) {
@@ -198,26 +200,42 @@ export class Viewer {
     this.input.position.set(0, 0, 0);
     this.result.position.set(0, 0, 0);
     if (both) {
-      const box = new THREE.Box3().setFromObject(this.result);
-      const gap = (box.max.x - box.min.x) * 1.2 || 1;
-      this.input.position.x = -gap / 2;
-      this.result.position.x = gap / 2;
+      // side by side across the line of sight, so both are seen at the same distance
+      const sphere = new THREE.Box3().setFromObject(this.result).getBoundingSphere(new THREE.Sphere());
+      const across = new THREE.Vector3(Math.cos(VIEW_AZIMUTH), Math.sin(VIEW_AZIMUTH), 0);
+      const gap = sphere.radius * 2.1 || 1;
+      this.input.position.copy(across).multiplyScalar(-gap / 2);
+      this.result.position.copy(across).multiplyScalar(gap / 2);
     }
     this.frame();
   }
 
-  /** Point the camera at what is shown, from the front-right and above (the preview's view). */
+  /** Point the camera at what is shown, from the front-right and above (the preview's view), as close as fits. */
   frame() {
-    const box = new THREE.Box3();
-    for (const g of [this.input, this.result]) if (g.visible && g.children.length) box.expandByObject(g);
-    if (box.isEmpty()) return this.render();
-    const centre = box.getCenter(new THREE.Vector3());
-    const radius = box.getSize(new THREE.Vector3()).length() / 2 || 1;
-    const dir = new THREE.Vector3(Math.sin(0.61), -Math.cos(0.61), 0.47).normalize();
-    const distance = radius / Math.sin(THREE.MathUtils.degToRad(this.camera.fov / 2)) * 1.05;
-    this.camera.near = distance / 100;
-    this.camera.far = distance * 100;
-    this.camera.position.copy(centre).addScaledVector(dir, distance);
+    // each shown group as its bounding sphere: tighter than one box around both when they stand side by side
+    const spheres = [this.input, this.result]
+      .filter((g) => g.visible && g.children.length)
+      .map((g) => new THREE.Box3().setFromObject(g).getBoundingSphere(new THREE.Sphere()));
+    if (!spheres.length) return this.render();
+    const centre = spheres.reduce((c, s) => c.add(s.center), new THREE.Vector3()).divideScalar(spheres.length);
+    const toCamera = new THREE.Vector3(Math.sin(VIEW_AZIMUTH), -Math.cos(VIEW_AZIMUTH), Math.tan(VIEW_ELEVATION)).normalize();
+    const right = new THREE.Vector3().crossVectors(toCamera, new THREE.Vector3(0, 0, 1)).negate().normalize();
+    const up = new THREE.Vector3().crossVectors(right, toCamera).negate().normalize();
+    let halfW = 0;
+    let halfH = 0;
+    let halfD = 0;
+    for (const s of spheres) {
+      const p = s.center.clone().sub(centre);
+      halfW = Math.max(halfW, Math.abs(p.dot(right)) + s.radius);
+      halfH = Math.max(halfH, Math.abs(p.dot(up)) + s.radius);
+      halfD = Math.max(halfD, Math.abs(p.dot(toCamera)) + s.radius);
+    }
+    const vfov = THREE.MathUtils.degToRad(this.camera.fov);
+    const hfov = 2 * Math.atan(Math.tan(vfov / 2) * this.camera.aspect);
+    const distance = Math.max(halfW / Math.tan(hfov / 2), halfH / Math.tan(vfov / 2), 1e-6) * 1.1 + halfD * 0.5;
+    this.camera.near = Math.max(distance - halfD * 4, distance / 1000);
+    this.camera.far = distance + halfD * 4 + 1;
+    this.camera.position.copy(centre).addScaledVector(toCamera, distance);
     this.camera.updateProjectionMatrix();
     this.controls.target.copy(centre);
     this.controls.update();
@@ -229,9 +247,11 @@ export class Viewer {
     if (!w || !h) return;
     this.renderer.setSize(w, h, false);
     for (const m of this.lineMaterials) m.resolution.set(w, h);
+    const reframe = Math.abs(this.camera.aspect - w / h) > 1e-3;
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
-    this.render();
+    if (reframe) this.frame();
+    else this.render();
   }
 
   render() {

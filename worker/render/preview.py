@@ -34,6 +34,8 @@ _LIGHT = np.array([-0.45, -0.6, -0.66])  # towards the light, camera space (righ
 _CREASE_COS = np.cos(np.radians(35))
 _EDGE_SHADE = 0.55  # creases and silhouettes: this much of the face's brightness
 _XRAY = 0.45  # a hidden added face: this much of its colour over what hides it
+_THIN_PX = 4.0  # added faces less high than this (supersampled pixels) are outlined too: slivers
+_EDGE_SAMPLES = 300_000  # points along those outlines, at most
 _PALETTE = np.array([KIND_COLOURS[k] for k in FACE_KINDS], dtype=np.float32) / 255.0
 
 
@@ -98,11 +100,13 @@ def fit_view(*point_sets: np.ndarray, panel: int = PANEL, rotation: np.ndarray |
 
 
 def render_view(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray | None = None, *,
-                view: View | None = None) -> np.ndarray:
+                view: View | None = None, solid: bool = False) -> np.ndarray:
     """One panel: (panel, panel, 4) uint8 RGBA.
 
     vertices : (n, 3) float; faces : (m, 3) int; face_kind : (m,) int codes of ``kinds.FACE_KINDS``
-    (None: all original). view : from ``fit_view`` (default: framing this mesh).
+    (None: all original). view : from ``fit_view`` (default: framing this mesh). solid: the mesh
+    is a closed, outward-oriented solid (a verified result), so faces turned away from the
+    camera are hidden anyway and are skipped (half the work); the added ones still show through.
     """
     vertices = np.asarray(vertices, np.float64)
     faces = np.asarray(faces, np.int64).reshape(-1, 3)
@@ -130,13 +134,15 @@ def render_view(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray |
     shade = np.where(kind == ORIGINAL, _AMBIENT + _DIFFUSE * lambert, 0.6 + 0.4 * lambert)
     face_rgb = (_PALETTE[kind] * shade[:, None]).astype(np.float32)
 
-    if len(faces) > MAX_FACES:
-        v_draw, f_draw, keep = cluster_vertices(vertices, faces, cell=0.5 / view.scale)
+    front = np.flatnonzero(normal[:, 2] <= 1e-9) if solid else np.arange(len(faces))  # facing the camera
+    if len(front) > MAX_FACES:
+        v_draw, f_draw, keep = cluster_vertices(vertices, faces[front], cell=0.5 / view.scale)
         xy_draw, depth_draw = view.project(v_draw)
         main = rasterize(xy_draw - lo * s, depth_draw, f_draw, shape)
-        main = Raster(np.where(main.face >= 0, keep[main.face], -1), main.depth)  # ids of the caller's faces
+        main = Raster(np.where(main.face >= 0, front[keep][main.face], -1), main.depth)  # the caller's face ids
     else:
-        main = rasterize(xy, depth, faces, shape)
+        main = rasterize(xy, depth, faces[front], shape)
+        main = Raster(np.where(main.face >= 0, front[main.face], -1), main.depth)
     drawn = main.face >= 0
     rgb = face_rgb[np.where(drawn, main.face, 0)]
     rgb[_edges(main, normal.astype(np.float32))] *= _EDGE_SHADE
@@ -152,18 +158,19 @@ def render_view(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray |
 
 def render_preview(before_vertices: np.ndarray, before_faces: np.ndarray, after_vertices: np.ndarray,
                    after_faces: np.ndarray, after_kind: np.ndarray | None = None, *, panel: int = PANEL) -> bytes:
-    """The preview PNG: input (left) and result (right), side by side in one camera, (panel, 2·panel)."""
+    """The preview PNG: input (left) and result (right, a verified solid), side by side in one
+    camera, (panel, 2·panel)."""
     view = fit_view(before_vertices, after_vertices, panel=panel, rotation=choose_rotation(after_vertices, after_faces))
     left = render_view(before_vertices, before_faces, view=view)
-    right = render_view(after_vertices, after_faces, after_kind, view=view)
+    right = render_view(after_vertices, after_faces, after_kind, view=view, solid=True)
     return encode_png(np.concatenate([left, right], axis=1))
 
 
 def render_thumbnail(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray | None = None, *,
                      panel: int = PANEL) -> bytes:
-    """One panel as a PNG (the result alone: a 3MF thumbnail, a list icon)."""
+    """One panel of a verified result as a PNG (a 3MF thumbnail, a list icon)."""
     view = fit_view(vertices, panel=panel, rotation=choose_rotation(vertices, faces))
-    return encode_png(render_view(vertices, faces, face_kind, view=view))
+    return encode_png(render_view(vertices, faces, face_kind, view=view, solid=True))
 
 
 def overlay_pixels(rgba: np.ndarray, *, min_chroma: int = 48) -> int:
@@ -242,13 +249,21 @@ def _draw_hidden_fills(rgb: np.ndarray, alpha: np.ndarray, main: Raster, xy: np.
 
 def _draw_edges(rgb: np.ndarray, alpha: np.ndarray, main: Raster, xy: np.ndarray, depth: np.ndarray,
                 faces: np.ndarray, kind: np.ndarray) -> None:
-    """The edges of added faces as lines two supersampled pixels wide: a sliver or a face
-    smaller than a pixel still shows. Visible points take the kind's colour, hidden ones blend in."""
+    """The edges of thin added faces (under ``_THIN_PX`` across) as lines two supersampled pixels
+    wide: a sliver or a face smaller than a pixel still shows (thicker ones show as fills).
+    Visible points take the kind's colour, hidden ones blend in."""
     h, w = main.face.shape
+    p = xy[faces]
+    edges = np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2)  # (m, 3) screen lengths
+    area2 = np.abs((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
+    thin = area2 < _THIN_PX * edges.max(axis=1)  # twice the area over the longest side: the face's height
+    faces, kind = faces[thin], kind[thin]
     a = faces.reshape(-1)
     b = np.roll(faces, -1, axis=1).reshape(-1)
     k = np.repeat(kind, 3)
     n = np.ceil(np.linalg.norm(xy[b] - xy[a], axis=1) * 2).astype(np.int64) + 1  # ≤ half a pixel apart
+    if n.sum() > _EDGE_SAMPLES:  # many long thin additions (a soup): dotted lines, in bounded time
+        n = np.maximum(2, (n * (_EDGE_SAMPLES / n.sum())).astype(np.int64))
     edge = np.repeat(np.arange(len(a)), n)
     t = (np.arange(len(edge)) - np.repeat(np.cumsum(n) - n, n)) / np.maximum(np.repeat(n, n) - 1, 1)
     ea, eb = a[edge], b[edge]

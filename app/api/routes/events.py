@@ -22,7 +22,7 @@ from app.core.events import JobEvent, events_after, parse_event_id
 from app.core.jobs import JobRecord
 
 from ..auth import OwnerDep
-from ..deps import Services, ServicesDep, load_job
+from ..deps import Services, ServicesDep, read_job
 from ..errors import ErrorBody
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
@@ -56,7 +56,7 @@ async def job_events(
     last_event_id: Annotated[str | None, Header(alias="Last-Event-ID",
                                                 description="The id of the last event received")] = None,
 ) -> StreamingResponse:
-    rec = await to_thread.run_sync(load_job, services, owner, job_id)  # 404 before the stream starts
+    rec = await read_job(services, owner, job_id)  # 404 before the stream starts
     return StreamingResponse(
         _stream(services, rec, parse_event_id(last_event_id)), media_type="text/event-stream",
         headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
@@ -85,4 +85,6 @@ async def _stream(services: Services, rec: JobRecord | None, last: tuple[int, in
 
 
 async def _read(services: Services, job_id: str) -> JobRecord | None:
+    if services.store.inline_reads:
+        return services.store.get(job_id, on_loop=True)
     return await to_thread.run_sync(services.store.get, job_id)

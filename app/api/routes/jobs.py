@@ -24,7 +24,7 @@ from .. import examples
 from ..auth import OwnerDep
 from ..conditional import json_response
 from ..csg_results import csg_result
-from ..deps import Services, ServicesDep, load_job
+from ..deps import Services, ServicesDep, load_job, read_job
 from ..errors import (
     AnalyzeHasNoResult,
     ErrorBody,
@@ -282,8 +282,8 @@ def _epoch(value: datetime | None) -> float | None:
             responses={200: {"headers": {"Retry-After": {"schema": {"type": "integer"}}, **_CONDITIONAL},
                              "content": _job_example("queued", "succeeded", "failed")},
                        **_NOT_MODIFIED, **_errors(401, 404)})
-def get_job(job_id: str, request: Request, services: ServicesDep, owner: OwnerDep) -> Response:
-    rec = load_job(services, owner, job_id)
+async def get_job(job_id: str, request: Request, services: ServicesDep, owner: OwnerDep) -> Response:
+    rec = await read_job(services, owner, job_id)
     retry = {} if rec.finished else {"Retry-After": str(services.settings.retry_after_s)}
     return json_response(JobView.from_record(rec), request, retry)
 

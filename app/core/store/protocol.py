@@ -20,7 +20,8 @@ class JobStore(Protocol):
         """Insert a queued job (and add ``counters``, in the same transaction); on an (owner,
         idempotency_key) clash return the existing one and False, counting nothing."""
 
-    def get(self, job_id: str) -> JobRecord | None: ...
+    def get(self, job_id: str, *, on_loop: bool = False) -> JobRecord | None:
+        """The job, or None. ``on_loop``: called on the event loop thread (see ``SqlJobStore.inline_reads``)."""
 
     def list_jobs(self, *, owner: str, status: str | None = None, limit: int, cursor: str | None,
                   where: JobFilter | None = None) -> JobPage:

@@ -159,8 +159,8 @@ class SqlJobStore:
         assert rec is not None
         return rec, True
 
-    def get(self, job_id: str) -> JobRecord | None:
-        with self._read() as conn:
+    def get(self, job_id: str, *, on_loop: bool = False) -> JobRecord | None:
+        with self._read(self._loop_engine if on_loop else None) as conn:
             return self._select_one(conn, job_id)
 
     def _where(self, q: Any, owner: str | None, where: JobFilter) -> Any:

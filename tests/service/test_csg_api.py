@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from app.core.settings import Settings
-from tests.meshes import cube, cube_missing_face_stl, obj_bytes, stl_bytes
+from tests.meshes import cube, cube_missing_face_stl, obj_bytes, sphere_stl_of_size, stl_bytes
 
 from .conftest import FAST, Proc, free_port, wait_for_job, wait_until
 
@@ -148,3 +148,53 @@ def test_csg_parts_count_together_against_the_upload_cap(make_settings):
         assert r.status_code == 413 and r.json()["code"] == "upload_too_large", r.text
         assert not list((settings.data_dir / "staging").glob("*.part"))  # partial files removed
         assert client.get("/v1/jobs").json()["items"] == []
+
+
+
+def put_csg_job(services, parts: list[bytes], op: str = "union") -> str:
+    """A CSG job put in place as the API does it (record, operand files), for JobExecutor.run."""
+    import hashlib
+
+    from app.core.jobs import InputFile, NewJob
+
+    inputs = tuple(InputFile(f"{i}.stl", len(p), hashlib.sha256(p).hexdigest(), "stl", "model/stl")
+                   for i, p in enumerate(parts))
+    rec, _ = services.store.create(NewJob(
+        owner="", mode="csg", options={"operation": op, "params": {}}, formats=("stl",),
+        upload_size=sum(map(len, parts)), upload_sha256="ab" * 32, upload_format="stl",
+        upload_content_type="model/stl", inputs=inputs))
+    for i, body in enumerate(parts):
+        path = services.blobs.operand_path(rec.id, i, "stl")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(body)
+    return rec.id
+
+
+@pytest.mark.parametrize(("limits", "code"), [({"child_delay_s": 30.0, "job_timeout_s": 0.5}, "timeout"),
+                                              ({"job_memory_limit_bytes": 64 * 2**20}, "memory_limit"),
+                                              ({"child_delay_s": 30.0}, "canceled")])
+def test_csg_job_runs_under_the_repair_process_limits(tmp_path, limits, code):
+    """The repair process's wall clock, address-space limit and cancel apply to a CSG run."""
+    import threading
+
+    from app.main import create_services
+    from worker.executor import JobExecutor
+
+    settings = Settings(data_dir=tmp_path / "data", heartbeat_s=0.2, lease_s=2.0, **limits)  # type: ignore[arg-type]
+    services = create_services(settings)
+    executor = JobExecutor(settings, services.store, services.blobs, services.queue)
+    try:
+        # reading a 5 MB operand alone needs more than 64 MiB of address space
+        first = sphere_stl_of_size(5 * 2**20) if code == "memory_limit" else A
+        job_id = put_csg_job(services, [first, B], op="all")
+        run = threading.Thread(target=executor.run, args=(job_id,), daemon=True)
+        run.start()
+        if code == "canceled":
+            wait_until(lambda: executor.child_pids().get(job_id), 20, "repair process")
+            services.store.cancel(job_id)
+        run.join(30)
+        rec = services.store.get(job_id)
+        assert (rec.status, rec.error_code) == ("canceled" if code == "canceled" else "failed", code), rec.error_message
+        assert not list(services.blobs.job_dir(job_id).glob("result.*"))
+    finally:
+        executor.shutdown()

@@ -77,6 +77,7 @@ class JobExecutor:
         self.queue = queue
         self.worker_id = f"{socket.gethostname()}:{os.getpid()}"  # internal: logs and the workers table only
         self.callbacks = CallbackDelivery(settings, store, queue)
+        self._last_message_check = 0.0
         self._ctx = multiprocessing.get_context("forkserver")
         self._stopping = threading.Event()
         self._children: dict[str, multiprocessing.process.BaseProcess] = {}
@@ -119,12 +120,30 @@ class JobExecutor:
             except Exception:  # a database hiccup must not end the reaper
                 log.exception("reaping failed")
 
+    def rescue_lost_messages(self, now: float | None = None) -> list[str]:
+        """Enqueue again the queued jobs that have no message: the worker that took it died
+        between the dequeue and the claim (kill -9). A duplicate is harmless: claiming is a
+        conditional queued → running, so the second message finds the job taken."""
+        now = time.time() if now is None else now
+        waiting = self.store.queued_before(now - self.settings.lease_s)
+        if not waiting:
+            return []
+        present = self.queue.pending_job_ids()
+        lost = [job_id for job_id in waiting if job_id not in present]
+        for job_id in lost:
+            log.warning("job %s: queued without a queue message (its worker died taking it); enqueued again", job_id)
+            self.queue.enqueue(job_id)
+        return lost
+
     def housekeep(self, now: float | None = None) -> None:
         """The reaper's other rounds: this worker's liveness beat, callbacks whose message was
         lost, and finished jobs past their retention (record and files deleted)."""
         now = time.time() if now is None else now
         self.store.beat_worker(self.worker_id, now=now)
         self.callbacks.rescue()
+        if now - self._last_message_check >= self.settings.lease_s:
+            self._last_message_check = now
+            self.rescue_lost_messages(now)
         for job_id in self.store.expired(now - self.settings.retention_s):
             if self.store.delete(job_id):
                 self.blobs.delete_job(job_id)

@@ -43,6 +43,10 @@ class JobQueue(Protocol):
     def pending(self) -> int:
         """Messages waiting (may exceed queued jobs: canceled jobs leave their message behind)."""
 
+    def pending_job_ids(self) -> set[str]:
+        """Job ids that have a run message waiting (huey holds no acknowledgement: a message a
+        worker took and died with is in neither the queue nor the job's record)."""
+
     def ping(self) -> None:
         """Raise if the queue backend cannot be reached."""
 
@@ -75,6 +79,10 @@ class HueyJobQueue:
 
     def pending(self) -> int:
         return int(self.huey.pending_count())
+
+    def pending_job_ids(self) -> set[str]:
+        tasks = [*self.huey.pending(), *self.huey.scheduled()]
+        return {str(t.args[0]) for t in tasks if t.name == self._task.name and t.args}
 
     def ping(self) -> None:
         self.huey.pending_count()

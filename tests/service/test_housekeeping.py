@@ -63,3 +63,19 @@ def test_queue_messages_are_json_and_pickles_are_refused(tmp_path):
     assert task.args == ("job-2",) and task.eta is not None
     with pytest.raises(ValueError):  # json.JSONDecodeError: a pickle is never unpickled
         JsonSerializer().deserialize(pickle.dumps({"evil": 1}))
+
+
+def test_a_queued_job_whose_message_died_with_its_worker_is_enqueued_again(executor_for):  # noqa: F811
+    """Huey has no acknowledgements: a worker killed between the dequeue and the claim takes the
+    message with it and leaves the job queued, attempts 0 (found by bench/soak.py)."""
+    executor, services = executor_for()
+    lost = put_job(services, cube_stl())  # a record, no message: as after such a death
+    waiting = put_job(services, cube_stl())
+    services.queue.enqueue(waiting)
+    later = time.time() + services.settings.lease_s + 1
+    assert executor.rescue_lost_messages(now=time.time()) == []  # too recent to judge
+    assert executor.rescue_lost_messages(now=later) == [lost]
+    assert services.queue.pending_job_ids() == {lost, waiting}
+    assert executor.rescue_lost_messages(now=later) == []  # its message is there now
+    executor.run(lost)
+    assert services.store.get(lost).status == "succeeded"

@@ -83,6 +83,9 @@ class JobStore(Protocol):
     def expired(self, before: float, limit: int = 100) -> list[str]:
         """Finished jobs older than the retention, oldest first."""
 
+    def queued_before(self, before: float, limit: int = 1000) -> list[str]:
+        """Jobs queued (not updated) since before ``before``: the reaper checks they have a message."""
+
     def oldest_queued_at(self) -> float | None: ...
 
     def beat_worker(self, worker_id: str, *, now: float | None = None) -> None:

@@ -377,6 +377,14 @@ class SqlJobStore:
         with self._read() as conn:
             return [row.id for row in conn.execute(query)]
 
+    def queued_before(self, before: float, limit: int = 1000) -> list[str]:
+        """Ids of jobs queued since before ``before`` (candidates for a lost message), oldest first."""
+        j = self.jobs
+        query = (sa.select(j.c.id).where(j.c.status == "queued", j.c.updated_at < before)
+                 .order_by(j.c.created_at).limit(limit))
+        with self._read() as conn:
+            return [row.id for row in conn.execute(query)]
+
     def oldest_queued_at(self) -> float | None:
         j = self.jobs
         with self._read() as conn:

@@ -961,21 +961,22 @@ paths:
               schema:
                 $ref: '#/components/schemas/JobView'
               examples:
-                queued:
+                queued_csg:
                   value:
-                    id: 3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
+                    id: 7c1d9e2a-4b3f-4a8e-9d6c-5e0f1a2b3c4d
                     status: queued
-                    mode: repair
+                    mode: csg
                     progress: 0.0
                     formats:
                     - stl
-                    - 3mf
                     options:
+                      operation: all
                       params:
                         fill_holes: true
                     upload:
-                      filename: bracket.stl
-                      size: 684284
+                      filename: housing.stl
+                      size: 1368568
+                      sha256: 2c26b46b68ffc68ff99b453c1d30413413422d706483bfa0f98a5e886266e7ae
                       content_type: model/stl
                       format: stl
                     attempts: 0
@@ -983,9 +984,20 @@ paths:
                     created_at: '2026-12-17T03:00:00Z'
                     timings: {}
                     links:
-                      self: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d
-                      input: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/input
-                      events: /v1/jobs/3f2b8c1e-5d4a-4e7b-9c3d-2a1f0e9b8c7d/events
+                      self: /v1/jobs/7c1d9e2a-4b3f-4a8e-9d6c-5e0f1a2b3c4d
+                      input: /v1/jobs/7c1d9e2a-4b3f-4a8e-9d6c-5e0f1a2b3c4d/input
+                      events: /v1/jobs/7c1d9e2a-4b3f-4a8e-9d6c-5e0f1a2b3c4d/events
+                    inputs:
+                    - filename: housing.stl
+                      size: 684284
+                      sha256: 9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08
+                      content_type: model/stl
+                      format: stl
+                    - filename: bore.stl
+                      size: 684284
+                      sha256: fcde2b2edba56bf408601fb721fe9b5c338d10ee429ea04fae5511b68fbf8fb9
+                      content_type: model/stl
+                      format: stl
           headers:
             Location:
               schema:

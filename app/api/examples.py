@@ -37,6 +37,21 @@ FAILED_JOB: dict[str, Any] = {
     "error": {"code": "invalid_mesh", "message": "3mf: build references object '7', which is not defined"},
 }
 
+CSG_ID = "7c1d9e2a-4b3f-4a8e-9d6c-5e0f1a2b3c4d"
+QUEUED_CSG_JOB: dict[str, Any] = {
+    **QUEUED_JOB, "id": CSG_ID, "mode": "csg", "formats": ["stl"],
+    "options": {"operation": "all", "params": {"epsilon": None, "fill_holes": True}},
+    "upload": {"filename": "housing.stl", "size": 1368568,
+               "sha256": "2c26b46b68ffc68ff99b453c1d30413413422d706483bfa0f98a5e886266e7ae",
+               "content_type": "model/stl", "format": "stl"},
+    "inputs": [{"filename": "housing.stl", "size": 684284, "sha256": "9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08",
+                "content_type": "model/stl", "format": "stl"},
+               {"filename": "bore.stl", "size": 684284, "sha256": "fcde2b2edba56bf408601fb721fe9b5c338d10ee429ea04fae5511b68fbf8fb9",
+                "content_type": "model/stl", "format": "stl"}],
+    "links": {"self": f"/v1/jobs/{CSG_ID}", "result": None, "results": None, "report": None,
+              "input": f"/v1/jobs/{CSG_ID}/input", "events": f"/v1/jobs/{CSG_ID}/events"},
+}
+
 ERRORS: dict[int, dict[str, Any]] = {
     401: {"code": "unauthorized", "message": "a valid API key is required (Authorization: Bearer KEY or X-API-Key: KEY)"},
     404: {"code": "job_not_found", "message": f"no job '{JOB_ID}'"},

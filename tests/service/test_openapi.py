@@ -49,7 +49,7 @@ def test_openapi_examples_are_valid_models():
     from app.api.errors import ERROR_CODES, ErrorBody
     from app.core.views import JobView
 
-    for job in (examples.QUEUED_JOB, examples.SUCCEEDED_JOB, examples.FAILED_JOB):
+    for job in (examples.QUEUED_JOB, examples.SUCCEEDED_JOB, examples.FAILED_JOB, examples.QUEUED_CSG_JOB):
         JobView.model_validate(job)
     for body in examples.ERRORS.values():
         assert ErrorBody.model_validate(body).code in ERROR_CODES

@@ -74,7 +74,7 @@ _CSG_BODY = {
                 "callbacks).",
     responses={202: {"headers": {"Location": {"schema": {"type": "string"}},
                                  "Retry-After": {"schema": {"type": "integer"}}},
-                     "content": _job_example("queued")},
+                     "content": _job_example("queued_csg")},
                **_errors(401, 413, 415, 422, 429, 503, 507)},
 )
 async def submit_csg(

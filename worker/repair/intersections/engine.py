@@ -286,11 +286,11 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         flags.append(Flag("not_closed", [], pt(vertices.mean(axis=0)) if len(vertices) else
                           (0.0, 0.0, 0.0), "some edge of the result does not have exactly two faces, or "
                           "manifold3d rejects it"))
-    elif op == "resolve" and len(faces):
+    elif op == "resolve" and len(faces) and report.shells_merged == 0:
         g_in, g_out = _genus(arr.faces, len(arr.vertices)), _genus(faces, len(vertices))
         if g_out > g_in:
-            # removing folds and merging overlaps of the files we see never adds a handle; a result
-            # that gained one has almost always joined surfaces a tolerance decision got wrong
+            # overlapping shells merged can make a handle (two bars crossing twice); cutting the folds
+            # of single shells never does: one that gained a handle was joined by a wrong decision
             report.closed = False
             flags.append(Flag("genus_increased", [], pt(vertices.mean(axis=0)),
                               f"total genus {g_in} -> {g_out}: result not trusted (closed=false)"))

@@ -1724,6 +1724,7 @@ components:
           enum:
           - dp
           - dp_split
+          - dp_plane
           - dp_refined_faired
           - dp_refined_plane
           - dp_refined_sphere

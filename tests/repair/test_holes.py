@@ -449,9 +449,10 @@ def test_fill_holes_cone_window_lies_on_the_cone():
 
 
 def test_fill_holes_planar_hole_gets_flat_patch(monkeypatch):
-    # The top of a 20-gon prism dropped: a planar loop whose neighbours meet it at 90°. Fairing
-    # takes the walls' slope and domes; the surface through the loop is its plane.
-    v, f = revolved_solid(np.full(3, 5.0), [0.0, 2.0, 4.0], 20)
+    # The top of a 32-gon prism dropped: a planar loop whose neighbours meet it at 90°. Fairing
+    # takes the walls' slope and domes; the surface through the loop is its plane. (32 > the
+    # SMALL_PLANAR_MAX_VERTICES filled unrefined in bulk: see the many-small-holes tests.)
+    v, f = revolved_solid(np.full(3, 5.0), [0.0, 2.0, 4.0], 32)
     kept = f[~(f == len(v) - 1).any(axis=1)]
     loops = border_loops(kept)
 
@@ -621,3 +622,50 @@ def test_fill_holes_jittered_planar_loop_is_faired_not_flat():
     (rep,) = r.reports
     assert rep.method == "dp_refined_faired"
     assert r.vertices[len(v) :, 2].max() > v[loops[0], 2].max() + 0.1  # a dome, not a lid
+
+
+def _prisms_on_a_box(count: int, sides: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """A 100 mm box and ``count`` open-bottomed prisms of ``sides`` sides standing just above
+    its top in a grid (a build's supports): as many small planar holes, each a prism's end."""
+    v, f = cube(100.0)
+    parts_v, parts_f, offset = [v], [f], len(v)
+    pv, pf = revolved_solid(np.full(3, 1.5), [0.0, 2.5, 5.0], sides)
+    pf = pf[~(pf == len(pv) - 2).any(axis=1)]  # the bottom fan dropped: open bottom
+    side = int(np.ceil(np.sqrt(count)))
+    for k in range(count):
+        x, y = 5.0 + 90.0 * (k % side) / side, 5.0 + 90.0 * (k // side) / side
+        parts_v.append(pv + [x, y, 100.5])
+        parts_f.append(pf + offset)
+        offset += len(pv)
+    return np.concatenate(parts_v), np.concatenate(parts_f)
+
+
+def test_fill_holes_many_small_planar_holes_in_bulk():
+    import time
+
+    v, f = _prisms_on_a_box(150)
+    loops = border_loops(f)
+    assert len(loops) == 150
+
+    t0 = time.process_time()
+    r = fill_holes(v, f, loops, fair_min_vertices=12)
+    seconds = time.process_time() - t0
+
+    assert {rep.method for rep in r.reports} == {"dp_plane"}
+    assert all(rep.triangles_added == 14 and rep.vertices_added == 0 for rep in r.reports)
+    assert len(r.vertices) == len(v)  # in the plane, unrefined: no new vertex
+    assert_closed_consistent(r.faces)
+    lids = r.vertices[r.faces[len(f) :]]
+    assert np.abs(lids[:, :, 2] - 100.5).max() < 1e-12
+    assert seconds < 2.0, seconds  # ~0.2 s; one by one (refined, surfaces tried) ~7 s
+
+
+def test_repair_arrays_many_small_planar_holes_are_closed():
+    from worker.repair.params import RepairParams
+    from worker.repair.pipeline import repair_arrays
+    from worker.repair.report import InputReport
+
+    v, f = _prisms_on_a_box(60)
+    out = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
+    assert out.report.status == "repaired" and out.report.verification.manifold3d_ok
+    assert [h.method for h in out.report.holes] == ["dp_plane"] * 60

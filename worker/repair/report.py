@@ -110,8 +110,8 @@ class HoleReport(BaseModel):
     triangles_added: int
     vertices_added: int = 0
     method: Literal[
-        "dp", "dp_split", "dp_refined_faired", "dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder",
-        "dp_refined_cone", "centre_fan", "degenerate",
+        "dp", "dp_split", "dp_plane", "dp_refined_faired", "dp_refined_plane", "dp_refined_sphere",
+        "dp_refined_cylinder", "dp_refined_cone", "centre_fan", "degenerate",
     ] = "dp"
     centroid: Vec3
     bbox_min: Vec3

@@ -86,6 +86,9 @@ MAX_FACET_ANGLE = np.radians(30.0)
 TUBE_MIN_VERTICES = 6
 TUBE_MAX_LOOPS = 2000
 TUBE_MAX_TILT = np.radians(20.0)
+# A band between two loops is taken as there (not dropped) when a mesh vertex lies within this
+# share of its radius of it, farther than this share of its length from both loops: tube walls.
+BAND_CLEARANCE = 0.05
 TUBE_MAX_SIZE_RATIO = 5.0
 TUBE_MAX_LENGTH = 10.0
 # Shortest seam candidates tried to join an inner loop of a planar face to its outer loop.
@@ -93,6 +96,10 @@ SEAM_TRIES = 64
 # Chord count that rules a chord out of the DP (one crossing the developed polygon's outside):
 # more than any loop has chords that duplicate a mesh edge.
 OUTSIDE_CHORD = 1 << 20
+# Planar loops up to this many vertices are filled in bulk by the DP in their plane, unrefined
+# (holes/small_planar.py): the supports' open ends of a 3MF build have 16–28; a planar patch
+# lies on its plane whatever its triangles, and refining each cost ~30 ms (bench/README.md).
+SMALL_PLANAR_MAX_VERTICES = 28
 
 # ---------------------------------------------------------------- shells
 

@@ -31,6 +31,7 @@ class MeshEdges:
         self.faces = faces[on_loop[faces].any(axis=1)]  # (f, 3)
         self._all_faces = faces
         self._near: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # see faces_near
+        self._used: np.ndarray | None = None  # see used_vertices
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
         key = np.sort(directed_edge_keys(e[:, 0], e[:, 1], nv))
         key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
@@ -45,6 +46,14 @@ class MeshEdges:
         self._extra_cat = np.empty((0, 2), dtype=np.int64)
         self._filled = np.zeros(nv, dtype=bool)  # vertex is on an earlier fill
         self._pos = np.full(nv, -1, dtype=np.int64)  # scratch: vertex → loop position, reset after use
+
+    def used_vertices(self) -> np.ndarray:
+        """(u,) int64 the vertices that some input face uses (computed once)."""
+        if self._used is None:
+            used = np.zeros(self.nv, dtype=bool)
+            used[self._all_faces.ravel()] = True
+            self._used = np.flatnonzero(used)
+        return self._used
 
     def has_edge(self, keys: np.ndarray) -> np.ndarray:
         """Whether each undirected key a·nv + b (a < b) is an input edge around the loops."""

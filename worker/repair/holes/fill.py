@@ -30,7 +30,10 @@
    inner loops (cut open by seams to the outer loop); the other loops' reports say so.
 
 Small loops that share no vertex with another loop and have no existing chord are
-independent; they are triangulated together, one batched DP per loop size.
+independent; they are triangulated together, one batched DP per loop size. So are the planar
+ones of ``fair_min_vertices`` up to ``SMALL_PLANAR_MAX_VERTICES`` vertices that cut across no
+curved surface, each in its plane and unrefined (method ``"dp_plane"``, ``small_planar.py``):
+a plane is a plane whatever its triangles, and a part with many open pieces has hundreds.
 
 Degenerate loops: consecutive repeated indices (a zero-length border edge) are dropped, with
 a note. A loop of fewer than three distinct vertices (a doubled edge a→b→a, whose two border
@@ -59,6 +62,7 @@ from worker.repair.holes.loops import drop_repeats, simple_cycles
 from worker.repair.holes.on_surface import fill_on_surface
 from worker.repair.holes.patch import refine_and_fair
 from worker.repair.holes.planar import fill_planar_group, planar_groups
+from worker.repair.holes.small_planar import fill_small_planar
 from worker.repair.holes.triangulate import triangulate_loop
 from worker.repair.holes.tubes import fill_tube, tube_candidates
 from worker.repair.report import HoleReport
@@ -67,7 +71,7 @@ logger = logging.getLogger(__name__)
 
 # Methods of the patches that lie on a surface fitted through the loop itself: determined by
 # the input, not made up (the refusal of invented shells does not count them as added area).
-SURFACE_METHODS = ("dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder", "dp_refined_cone")
+SURFACE_METHODS = ("dp_plane", "dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder", "dp_refined_cone")
 
 
 @dataclass(frozen=True)
@@ -142,9 +146,12 @@ def fill_holes(
     # 3. small independent loops: one batched DP per loop size
     batched = fill_small_batched(ctx, clean, fills.together)
     fills.add_batched(batched.faces, batched.hole_face, batched.reports)
-    # 4. every other loop on its own
+    # 4. small planar independent loops: one batched DP per loop size in their planes
+    planar = fill_small_planar(ctx, clean, batched.done)
+    fills.add_batched(planar.faces, planar.hole_face, planar.reports)
+    # 5. every other loop on its own
     for hole_id, loop in enumerate(clean):
-        if not batched.done[hole_id]:
+        if not planar.done[hole_id]:
             fills.add(ctx, hole_id, fill_one(ctx, loop, fills.n_points))
     return fills.result(tris)
 

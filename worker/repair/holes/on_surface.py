@@ -17,6 +17,9 @@ from worker.repair.tolerances import (
     MAX_FACET_ANGLE,
 )
 
+# Radians added to twice MAX_FACET_ANGLE before two corner normals count as a crease (rounding).
+_CREASE_MARGIN = 1e-6
+
 
 def fill_on_surface(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill | None:
     """Patch on the analytic surface through the loop, or None when none fits (CAD holes).
@@ -66,6 +69,8 @@ def curved_surroundings(ctx: FillContext, loop: np.ndarray, tol: float) -> Surfa
     """The curved surface through the loop and the two rings of vertices around it, if the faces
     there tessellate it (the hole is a cut across that surface), else None."""
     near_faces = ctx.mesh.faces_near(loop)
+    if creased(ctx.vertices, near_faces):
+        return None
     points = np.concatenate([ctx.vertices[loop], ctx.vertices[np.setdiff1d(np.unique(near_faces), loop)]])
     around = fit_surface(points, tol)
     if around is None or around.kind == "plane" or not faces_lie_on(around, ctx.vertices, near_faces):
@@ -74,6 +79,28 @@ def curved_surroundings(ctx: FillContext, loop: np.ndarray, tol: float) -> Surfa
     if fit_surface(points, tol, kinds=others) is not None:  # e.g. only two rows: the rings reach no farther
         return None
     return around
+
+
+def creased(verts: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether two of the faces with a corner in common have normals more than twice
+    ``MAX_FACET_ANGLE`` apart: then no surface passes ``faces_lie_on`` for them (both normals
+    would be within that angle of the surface normal at the common corner), so the curved fits,
+    the costly part of a hole next to a sharp edge (a box's open bottom), need not be tried."""
+    n = corner_normals(verts[faces]) if len(faces) else np.empty((0, 3))
+    length = np.linalg.norm(n, axis=1)
+    keep = length > 0
+    n = n[keep] / length[keep, None]
+    if len(n) < 2:
+        return False
+    corner_v = faces[keep].ravel()
+    corner_n = np.repeat(n, 3, axis=0)
+    order = np.argsort(corner_v, kind="stable")
+    corner_v, corner_n = corner_v[order], corner_n[order]
+    first = np.flatnonzero(np.r_[True, corner_v[1:] != corner_v[:-1]])
+    group = np.cumsum(np.r_[False, corner_v[1:] != corner_v[:-1]])
+    cos = np.einsum("ij,ij->i", corner_n, corner_n[first][group])
+    # a margin for rounding: only a clear crease skips the fits
+    return bool((cos < np.cos(2 * MAX_FACET_ANGLE + _CREASE_MARGIN)).any())
 
 
 def faces_lie_on(fit: SurfaceFit, verts: np.ndarray, faces: np.ndarray) -> bool:

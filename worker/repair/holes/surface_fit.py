@@ -47,7 +47,7 @@ _QUADRIC_SLACK = 3.0
 _MIN_GAIN = 10.0
 # The loop must leave at least this angle about a cylinder's or cone's axis free (the cut of the
 # developed map goes there; a loop all around the axis does not bound a disc on it).
-_MIN_AXIAL_GAP = np.pi / 6
+MIN_AXIAL_GAP = np.pi / 6
 
 
 def fit_surface(
@@ -96,7 +96,7 @@ def fit_surface(
 
 def axial_cut(fit: SurfaceFit, points: np.ndarray) -> SurfaceFit | None:
     """Turn ``fit``'s frame about its axis so that the map's seam (angle ±π) falls in the widest
-    angular gap of ``points``; None if that gap is narrower than ``_MIN_AXIAL_GAP``.
+    angular gap of ``points``; None if that gap is narrower than ``MIN_AXIAL_GAP``.
 
     For a sphere the pole is moved to the points' mean direction instead (the map is best near
     its pole); planes are returned as they are.
@@ -113,7 +113,7 @@ def axial_cut(fit: SurfaceFit, points: np.ndarray) -> SurfaceFit | None:
     theta = np.sort(np.arctan2(d @ fit.basis[1], d @ fit.basis[0]))
     gaps = np.diff(np.concatenate([theta, theta[:1] + 2 * np.pi]))
     widest = int(np.argmax(gaps))
-    if gaps[widest] < _MIN_AXIAL_GAP:
+    if gaps[widest] < MIN_AXIAL_GAP:
         return None
     seam = theta[widest] + 0.5 * gaps[widest]
     return fit.turned(seam + np.pi)  # the map's zero angle, opposite the seam

@@ -14,12 +14,17 @@ from worker.repair.holes.on_surface import curved_surroundings
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.surface_fit import fit_surface
 from worker.repair.tolerances import (
+    BAND_CLEARANCE,
     TUBE_MAX_LENGTH,
     TUBE_MAX_LOOPS,
     TUBE_MAX_SIZE_RATIO,
     TUBE_MAX_TILT,
     TUBE_MIN_VERTICES,
 )
+
+# Two circles count as off one axis only beyond this many fit tolerances (a cylinder or cone
+# through them passes within one tolerance of every point, so even loosely coaxial ones are fitted).
+_COAXIAL_SLACK = 100.0
 
 
 def tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int) -> list[tuple[int, int]]:
@@ -76,9 +81,69 @@ def wind_apart(first: np.ndarray, second: np.ndarray) -> bool:
     return bool(abs(abs(turns[0]) - 1) < 0.01 and abs(turns[0] + turns[1]) < 0.01)
 
 
+def band_occupied(verts: np.ndarray, first: np.ndarray, second: np.ndarray) -> bool:
+    """Whether mesh vertices ``verts`` (those faces use) lie on the band between two loops (k, 3) — the surface from one to
+    the other about the line through their centroids, within ``BAND_CLEARANCE`` of its radius
+    and away from both ends: then it was not dropped (the walls of an open tube, or of two tubes
+    in line, are there), and the costly cylinder and cone fits through both loops are skipped."""
+    c0, c1 = first.mean(axis=0), second.mean(axis=0)
+    axis = c1 - c0
+    length = float(np.linalg.norm(axis))
+    if not length > 0:
+        return False
+    axis /= length
+    r0 = float(np.linalg.norm((first - c0) - np.outer((first - c0) @ axis, axis), axis=1).mean())
+    r1 = float(np.linalg.norm((second - c0) - np.outer((second - c0) @ axis, axis), axis=1).mean())
+    d = verts - c0
+    t = (d @ axis) / length
+    inside = np.flatnonzero((t > BAND_CLEARANCE) & (t < 1 - BAND_CLEARANCE))
+    if len(inside) == 0:
+        return False
+    radial = np.linalg.norm(d[inside] - np.outer(d[inside] @ axis, axis), axis=1)
+    expected = r0 + (r1 - r0) * t[inside]
+    return bool((np.abs(radial - expected) <= BAND_CLEARANCE * np.maximum(expected, 1e-300)).any())
+
+
+def not_coaxial(first: np.ndarray, second: np.ndarray, tol: float) -> bool:
+    """Whether two loops (k, 3) are circles (within ``tol``) that no cylinder or cone passes
+    through: a circle on one is a section across its axis, so both would be centred on the
+    axis, square to it. Loops that are not both circles are left to the fits."""
+    circles = [_circle(p) for p in (first, second)]
+    if any(c is None or c[2] > tol for c in circles):
+        return False
+    (c0, n0, _), (c1, n1, _) = circles  # type: ignore[misc]
+    axis = c1 - c0
+    length = float(np.linalg.norm(axis))
+    if not length > 0:
+        return False
+    slack = _COAXIAL_SLACK * tol
+    off = [float(np.linalg.norm(np.cross(axis / length, n))) * length for n in (n0, n1)]
+    return max(off) > slack
+
+
+def _circle(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Centre, unit normal and largest distance to it of the circle through planar points (k, 3)
+    (Kåsa's fit in their best plane); None if they are not planar within 1e-9 of their size."""
+    centre = p.mean(axis=0)
+    _, sv, vt = np.linalg.svd(p - centre, full_matrices=False)
+    if sv[0] == 0:
+        return None
+    uv = (p - centre) @ vt[:2].T
+    design = np.column_stack([2 * uv, np.ones(len(uv))])
+    sol, *_ = np.linalg.lstsq(design, (uv * uv).sum(axis=1), rcond=None)
+    r2 = sol[2] + sol[:2] @ sol[:2]
+    if r2 <= 0:
+        return None
+    radius = float(np.sqrt(r2))
+    off_plane = np.abs((p - centre) @ vt[2])
+    residual = float(np.maximum(np.abs(np.linalg.norm(uv - sol[:2], axis=1) - radius), off_plane).max())
+    return centre + sol[:2] @ vt[:2], vt[2], residual
+
+
 def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
     """One patch on the cylinder or cone through both loops, when each goes once around its axis
-    the opposite way (the two boundaries of a band) and neither is a cut across a curved surface
+    the opposite way (the two boundaries of a band), the band is empty (``band_occupied``:
+    not two open ends of one tube, nor of two tubes in line) and neither is a cut across a curved surface
     that its surroundings continue; None otherwise. The band is cut open along
     a seam from a vertex of one loop to the vertex of the other nearest in angle, developed
     (a strip for a cylinder, an annulus sector for a cone) and filled as ``patch_developed``.
@@ -95,6 +160,9 @@ def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new
     if pinched(ctx.vertices[first]) or pinched(ctx.vertices[second]) or not wind_apart(ctx.vertices[first], ctx.vertices[second]):
         return None
     tol = fit_tolerance(pts)
+    if band_occupied(ctx.vertices[ctx.mesh.used_vertices()], ctx.vertices[first], ctx.vertices[second]) or not_coaxial(
+            ctx.vertices[first], ctx.vertices[second], tol):
+        return None
     fit = fit_surface(pts, tol, kinds=("cylinder", "cone")) if tol > 0 else None
     if fit is None:
         return None

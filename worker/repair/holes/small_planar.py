@@ -1,0 +1,153 @@
+"""Small planar loops filled in bulk: one batched DP per loop size in each loop's plane, unrefined.
+
+A part with hundreds of open pieces (the supports of a 3MF build, each an open-bottomed box or
+prism) has as many small planar holes. Filled one by one on their fitted plane, refined and
+checked for a curved surface the hole might cut across, each costs tens of milliseconds; here
+they cost well under one (bench/README.md, "Many small holes"). A planar patch lies on the
+plane whatever its triangles, so the refinement that ``fill_on_surface`` would add changes
+only their shapes, not the surface; these loops get the DP's triangles as they are.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from worker.repair.geometry import corner_areas, edge_keys, loop_perimeters
+from worker.repair.holes.batched import BatchedFills
+from worker.repair.holes.context import FillContext
+from worker.repair.holes.loops import fit_tolerance
+from worker.repair.holes.on_surface import creased
+from worker.repair.holes.polygon2d import chords_leaving
+from worker.repair.holes.surface_fit import MIN_AXIAL_GAP, fit_surface
+from worker.repair.holes.triangulate import min_weight_batch
+from worker.repair.report import HoleReport
+from worker.repair.tolerances import OUTSIDE_CHORD, SMALL_PLANAR_MAX_VERTICES
+
+# Angles about the loop's normal shrink by cos(tilt) at most about a surface's axis tilted from
+# it: below this gap the loop leaves no MIN_AXIAL_GAP about an axis within 30° of its normal.
+WINDING_GAP = MIN_AXIAL_GAP * 0.85
+
+METHOD = "dp_plane"
+
+
+def fill_small_planar(ctx: FillContext, loops: list[np.ndarray], skip: np.ndarray) -> BatchedFills:
+    """DP fill, in its plane and without refinement, of every loop that is small, planar and alone.
+
+    A loop qualifies when it has from ``fair_min_vertices`` to ``SMALL_PLANAR_MAX_VERTICES``
+    vertices (at most ``max_dp_vertices``), shares none with any loop (itself included), has
+    as many distinct points as vertices and no chord that already is a mesh edge, lies within
+    ``fit_tolerance`` of its best plane, and is not a cut across a curved surface that the
+    mesh around it continues: the faces there have a crease (``on_surface.creased``), or
+    they lie on its plane, or beyond the loop they reach one parallel row only (a circle and
+    one more row determine no curved surface), or the loop winds around its normal leaving
+    no gap (``_winds_around``) and no sphere fits there (a cylinder or cone patch would need
+    a gap to develop the loop). Its polygon in the plane must be simple and its
+    DP use no chord that leaves it; every other loop is left to ``fill_one``.
+    ``done`` includes the loops of ``skip`` (h,) bool.
+    """
+    verts, mesh = ctx.vertices, ctx.mesh
+    done = np.array(skip, dtype=bool)
+    reports: dict[int, HoleReport] = {}
+    face_parts: list[np.ndarray] = []
+    id_parts: list[np.ndarray] = []
+    high = min(SMALL_PLANAR_MAX_VERTICES, ctx.max_dp_vertices)
+    if not loops or ctx.fair_min_vertices > high:
+        return BatchedFills(np.empty((0, 3), np.int64), np.empty(0, np.int64), reports, done)
+    sizes = np.array([len(lp) for lp in loops])
+    sizes[done] = 0
+    owners = np.bincount(np.concatenate(loops), minlength=mesh.nv)
+    for n in np.unique(sizes[(sizes >= ctx.fair_min_vertices) & (sizes <= high)]).tolist():
+        ids = np.nonzero(sizes == n)[0]
+        stack = np.stack([loops[i] for i in ids])  # (h, n)
+        ok = (owners[stack] == 1).all(axis=1)
+        p, q = np.triu_indices(n, 2)
+        chord = ~((p == 0) & (q == n - 1))
+        ok &= ~mesh.has_edge(edge_keys(stack[:, p[chord]], stack[:, q[chord]], mesh.nv)).any(axis=1)
+        pts = verts[stack]  # (h, n, 3)
+        centre = pts.mean(axis=1)
+        _, _, vt = np.linalg.svd(pts - centre[:, None], full_matrices=False)
+        normal = vt[:, 2]
+        height = np.einsum("hnj,hj->hn", pts - centre[:, None], normal)
+        chosen, uv_parts, bad_parts, notes = [], [], [], []
+        for r in np.flatnonzero(ok).tolist():
+            tol = fit_tolerance(pts[r])
+            residual = float(np.abs(height[r]).max())
+            if tol == 0 or residual > tol or len(np.unique(pts[r], axis=0)) < n:
+                continue
+            if not _flat_or_creased(ctx, stack[r], centre[r], normal[r], tol):
+                continue
+            uv = (pts[r] - centre[r]) @ vt[r, :2].T
+            outside = chords_leaving(uv)
+            if outside is None:
+                continue
+            bad = outside.astype(np.int64) * OUTSIDE_CHORD
+            k = np.arange(n)
+            bad[k, (k + 1) % n] = bad[(k + 1) % n, k] = 0
+            chosen.append(r)
+            uv_parts.append(uv)
+            bad_parts.append(bad)
+            notes.append(f"plane through the loop (max distance {residual:.2g}); a small planar hole: "
+                         "the DP in its plane, not refined")
+        if not chosen:
+            continue
+        flat = np.concatenate([np.stack(uv_parts), np.zeros((len(chosen), n, 1))], axis=2)
+        bad_all = np.stack(bad_parts)
+        local = min_weight_batch(flat, ctx.weights, bad_all)  # (c, n-2, 3), runs with the loop
+        e = np.sort(local[:, :, [0, 1, 1, 2, 2, 0]].reshape(len(chosen), -1, 2), axis=2)
+        used = np.take_along_axis(bad_all.reshape(len(chosen), -1), e[:, :, 0] * n + e[:, :, 1], axis=1)
+        fine = (used < OUTSIDE_CHORD).all(axis=1)
+        rows = np.asarray(chosen)[fine]
+        hole_ids = ids[rows]
+        glob = np.take_along_axis(stack[rows][:, None, :], local[fine][:, :, ::-1].reshape(len(rows), 1, -1),
+                                  axis=2).reshape(len(rows), n - 2, 3)
+        loop_pts = pts[rows]
+        perimeter = loop_perimeters(loop_pts)
+        area = corner_areas(verts[glob]).sum(axis=1)
+        face_parts.append(glob.reshape(-1, 3))
+        id_parts.append(np.repeat(hole_ids, n - 2))
+        kept_notes = [notes[i] for i in np.flatnonzero(fine).tolist()]
+        for j, hole_id in enumerate(hole_ids.tolist()):
+            reports[hole_id] = HoleReport(
+                id=hole_id, vertices=n, perimeter=float(perimeter[j]), fill_area=float(area[j]),
+                triangles_added=n - 2, method=METHOD, centroid=tuple(loop_pts[j].mean(axis=0).tolist()),
+                bbox_min=tuple(loop_pts[j].min(axis=0).tolist()), bbox_max=tuple(loop_pts[j].max(axis=0).tolist()),
+                note=kept_notes[j],
+            )
+        done[hole_ids] = True
+    faces = np.concatenate(face_parts) if face_parts else np.empty((0, 3), dtype=np.int64)
+    hole_face = np.concatenate(id_parts) if id_parts else np.empty(0, dtype=np.int64)
+    return BatchedFills(faces, hole_face, reports, done)
+
+
+def _flat_or_creased(ctx: FillContext, loop: np.ndarray, centre: np.ndarray, normal: np.ndarray, tol: float) -> bool:
+    """Whether the mesh around a planar loop is no curved surface that the hole cuts across."""
+    near = ctx.mesh.faces_near(loop)
+    others = np.setdiff1d(np.unique(near), loop)
+    if len(others) == 0:
+        return True
+    around = ctx.vertices[others]
+    height = (around - centre) @ normal
+    if float(np.abs(height).max()) <= tol or float(np.ptp(height)) <= 2 * tol:
+        return True  # on the loop's plane, or one parallel row beyond it
+    if creased(ctx.vertices, near):
+        return True
+    # a planar closed loop on a cylinder or cone winds around its axis, and its development
+    # needs a gap: with none, only a sphere could carry a patch (and a sphere fit is cheap)
+    pts = ctx.vertices[loop]
+    return _winds_around(pts, centre, normal) and fit_surface(
+        np.concatenate([pts, around]), tol, kinds=("sphere",)) is None
+
+
+def _winds_around(pts: np.ndarray, centre: np.ndarray, normal: np.ndarray) -> bool:
+    """Whether the loop (k, 3) winds around the axis through its centre along its normal with
+    no angular gap of ``WINDING_GAP`` (a little less than the development's ``MIN_AXIAL_GAP``:
+    the axis of a surface through the loop need not be its normal)."""
+    u = pts[0] - centre
+    u -= (u @ normal) * normal
+    if not np.linalg.norm(u) > 0:
+        return False
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    d = pts - centre
+    theta = np.sort(np.arctan2(d @ v, d @ u))
+    return bool(np.diff(np.concatenate([theta, theta[:1] + 2 * np.pi])).max() < WINDING_GAP)

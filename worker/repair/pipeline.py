@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,7 +25,6 @@ from worker.repair.finish.flat_shells import orient_flat_shells
 from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
 from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
-from worker.repair.finish.union import UnionResult, union_shells
 from worker.repair.finish.verify import to_float32, to_float32_welded, verify_solid, verify_welded
 from worker.repair.geometry import loop_perimeters
 from worker.repair.holes.conflicts import drop_conflicting_faces, refill_conflicting_holes
@@ -52,6 +52,9 @@ from worker.repair.topology.analysis import analyze_topology, topology_report
 from worker.repair.topology.borders import find_border_loops
 from worker.repair.topology.cleanup import clean_soup, drop_unreferenced
 from worker.repair.topology.nearby import merge_nearby_border_vertices, resolve_radius
+
+if TYPE_CHECKING:
+    from worker.repair.finish.union import UnionResult
 
 _ORIGINAL, _STITCH, _HOLE, _FLIPPED = (FACE_KINDS.index(k) for k in ("original", "stitch", "hole", "flipped"))
 
@@ -298,6 +301,8 @@ def _repair(
             report.warnings.append(refusal.warning)
     if params.remove_intersections and not refusal.reason:
         with stages.stage("intersections"):
+            from worker.repair.finish.union import union_shells  # the engine, scipy.spatial: imported when on
+
             union = union_shells(v, f, face_kind, takes_part=~flat_shells(shells)[shells.shell])
             v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
             report.warnings.extend(_union_warnings(union))

@@ -2398,6 +2398,42 @@ components:
           type: integer
           title: Triangles Added
           default: 0
+        centroid:
+          anyOf:
+          - prefixItems:
+            - type: number
+            - type: number
+            - type: number
+            type: array
+            maxItems: 3
+            minItems: 3
+          - type: 'null'
+          title: Centroid
+          description: 'Where it was stitched: the mean corner of its triangles, model coordinates (null
+            when it added none).'
+        bbox_min:
+          anyOf:
+          - prefixItems:
+            - type: number
+            - type: number
+            - type: number
+            type: array
+            maxItems: 3
+            minItems: 3
+          - type: 'null'
+          title: Bbox Min
+          description: Bounding box of its triangles (null when it added none).
+        bbox_max:
+          anyOf:
+          - prefixItems:
+            - type: number
+            - type: number
+            - type: number
+            type: array
+            maxItems: 3
+            minItems: 3
+          - type: 'null'
+          title: Bbox Max
       type: object
       required:
       - id

@@ -52,3 +52,22 @@ def test_face_kind_marks_a_shell_turned_outward(tmp_path: Path):
     v, f = cube()
     run = _repair(tmp_path, stl_bytes(v, f[:, ::-1]))  # inside out
     assert _counts(run.outcome.face_kind)["flipped"] == 12
+
+
+def test_matches_say_where_they_were_stitched(tmp_path: Path):
+    run = _repair(tmp_path, cracked_cube_stl())
+    out = run.outcome
+    stitch = out.vertices[out.faces[out.face_kind == FACE_KINDS.index("stitch")]].reshape(-1, 3)
+    stitched = [m for m in out.report.matches if m.triangles_added]
+    assert stitched
+    for m in out.report.matches:
+        if not m.triangles_added:
+            assert m.centroid is None and m.bbox_min is None
+            continue
+        lo, hi, c = np.array(m.bbox_min), np.array(m.bbox_max), np.array(m.centroid)
+        assert np.all(lo <= c) and np.all(c <= hi)
+        assert np.all(hi - lo < 20.5)  # one crack of the 20 mm cube, not the whole part
+    inside = np.zeros(len(stitch), bool)
+    for m in stitched:  # every stitch triangle's corner lies in its match's box (float32 rounding aside)
+        inside |= np.all((stitch >= np.array(m.bbox_min) - 1e-4) & (stitch <= np.array(m.bbox_max) + 1e-4), axis=1)
+    assert inside.all()

@@ -156,3 +156,59 @@ def test_upload_by_drop_follow_it_live_and_view_the_repair(browser, served):
     _keep("job.png", page.screenshot(full_page=False))
     assert not errors, errors
     page.close()
+
+
+@pytest.fixture(scope="module")
+def served_with_key(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """``printprep api`` alone (no worker: jobs stay queued) with an API key required."""
+    tmp = tmp_path_factory.mktemp("ui-key")
+    settings = Settings(data_dir=tmp / "data", port=free_port(), ui_dir=UI_DIST, api_keys=["k-ui-test"],
+                        **FAST)  # type: ignore[arg-type]
+    url = f"http://127.0.0.1:{settings.port}"
+    proc = Proc(["api", "--port", str(settings.port), "--data-dir", str(settings.data_dir)], settings,
+                tmp / "api.log")
+
+    def up() -> bool:
+        try:
+            return httpx.get(f"{url}/healthz", timeout=2).status_code == 200
+        except httpx.HTTPError:
+            return False
+
+    try:
+        wait_until(up, 60, "printprep api", proc)
+        yield url
+    finally:
+        proc.stop()
+
+
+def test_an_api_key_is_asked_for_once_and_sent_on_every_request(browser, served_with_key):
+    page = browser.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{served_with_key}/ui/")
+    page.wait_for_selector("#key-dialog[open]")  # the list answered 401
+    page.fill("#key-input", "k-ui-test")
+    page.click('#key-dialog button[value="save"]')
+    page.wait_for_selector("#jobs tr.empty")
+    assert page.evaluate("sessionStorage.getItem('printprep.apiKey')") == "k-ui-test"
+
+    drop = page.evaluate_handle("""(bytes) => {
+      const dt = new DataTransfer();
+      dt.items.add(new File([new Uint8Array(bytes)], 'cube.stl', { type: 'model/stl' }));
+      return dt;
+    }""", list(cracked_cube_stl()))
+    page.dispatch_event("#dropzone", "drop", {"dataTransfer": drop})
+    row = page.wait_for_selector('tr.job[data-status="queued"]', timeout=30_000)
+    job_id = row.get_attribute("data-job-id")
+    headers = {"X-API-Key": "k-ui-test"}
+    assert httpx.get(f"{served_with_key}/v1/jobs/{job_id}", headers=headers).json()["upload"]["filename"] == "cube.stl"
+
+    page.reload()  # the key is kept for the tab: no dialog, the job is listed
+    page.wait_for_selector(f'tr.job[data-job-id="{job_id}"]')
+    assert not page.is_visible("#key-dialog")
+    page.click(f'tr.job[data-job-id="{job_id}"] td.file a')
+    page.wait_for_selector('.job-status .badge[data-status="queued"]')
+    page.wait_for_timeout(1500)  # the events stream is open by now: a 401 on it would bring the dialog back
+    assert not page.is_visible("#key-dialog") and not page.query_selector(".error")
+    assert not errors, errors
+    page.close()

@@ -53,7 +53,7 @@ export function renderReport(report) {
 
   const matches = table(
     'matches',
-    ['#', 'borders', 'components', 'kind', 'points', 'length', 'mean gap', 'max gap', 'score', 'accepted', 'triangles'],
+    ['#', 'borders', 'components', 'kind', 'points', 'length', 'mean gap', 'max gap', 'score', 'accepted', 'triangles', 'where'],
     report.matches.map((m) => ({
       dataset: { id: String(m.id), accepted: String(m.accepted) },
       cells: [
@@ -68,6 +68,7 @@ export function renderReport(report) {
         num(m.score),
         m.accepted ? h('span.ok', {}, 'yes') : h('span.bad', { title: m.reason || '' }, `no${m.reason ? `: ${m.reason}` : ''}`),
         num(m.triangles_added),
+        m.centroid ? h('span', { title: `${vec(m.bbox_min)} – ${vec(m.bbox_max)}` }, vec(m.centroid)) : '—',
       ],
     })),
     { empty: 'no candidate matches (no cracks between borders)' },

@@ -263,8 +263,13 @@ def _repair(
         if accepted:
             stitched = stitch_matches(v, f, accepted)
             f = stitched.faces
+            corners = v[f[n_input_faces:]]  # (t, 3, 3) the new triangles, in match_face's order
             for m in report.matches:
                 m.triangles_added = int(stitched.triangles_per_match.get(m.id, 0))
+                if m.triangles_added:  # where the repair acted, for a reader of the report
+                    pts = corners[stitched.match_face == m.id].reshape(-1, 3)
+                    m.centroid, m.bbox_min, m.bbox_max = (_vec3(pts.mean(axis=0)), _vec3(pts.min(axis=0)),
+                                                          _vec3(pts.max(axis=0)))
     report.table1.matches = len(accepted)
     report.table1.stitching_time = stages.timings.get("stitching", 0.0)
 
@@ -342,6 +347,10 @@ def _union_warnings(union: UnionResult) -> list[str]:
         return [f"intersections removed near a tolerance ambiguity ({r.flags_total} flags: {', '.join(kinds)}); "
                 "see intersections.flags for where"]
     return []
+
+
+def _vec3(p: np.ndarray) -> tuple[float, float, float]:
+    return float(p[0]), float(p[1]), float(p[2])
 
 
 def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple:

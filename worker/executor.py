@@ -205,13 +205,13 @@ class JobExecutor:
                 self.queue.enqueue(job_id)
             shutil.rmtree(run_dir, ignore_errors=True)
             return
-        if not self.store.finish(job_id, rec.lease_token, outcome):
+        counters = {**metrics.stage_increments(outcome.timings),
+                    **metrics.finished_increment(outcome.status, outcome.error_code)}
+        if not self.store.finish(job_id, rec.lease_token, outcome, counters=counters):
             log.warning("job %s: lease lost before the result was recorded; result dropped", job_id)
             shutil.rmtree(run_dir, ignore_errors=True)
             return
         self._clean_run_dirs(job_id)
-        self.store.add_counters({**metrics.stage_increments(outcome.timings),
-                                 **metrics.finished_increment(outcome.status, outcome.error_code)})
         log.info("job %s: %s%s", job_id, outcome.status, f" ({outcome.error_code})" if outcome.error_code else "")
         if rec.callback_url:
             self._callback(job_id)

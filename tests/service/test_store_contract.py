@@ -180,6 +180,32 @@ def test_counters_add_up(store):
     assert store.counters() == {("a_total", ""): 5.0, ("b", 'stage="x"'): 0.5}
 
 
+def test_finish_adds_its_counters_in_the_same_transaction_and_only_once(store):
+    rec = store.create(new_job())[0]
+    claimed = store.claim(rec.id, worker="w", lease_s=30)
+    counters = {("printprep_jobs_finished_total", 'status="succeeded",code=""'): 1.0}
+    assert not store.finish(rec.id, "wrong-token", Outcome("succeeded"), counters=counters)
+    assert store.counters() == {}
+    assert store.finish(rec.id, claimed.lease_token, Outcome("succeeded"), counters=counters)
+    assert not store.finish(rec.id, claimed.lease_token, Outcome("succeeded"), counters=counters)
+    assert store.counters() == counters  # a worker killed right after finish() counted it once
+
+
+def test_callback_claims_due_callbacks_and_workers_beat(store):
+    import time
+
+    rec = store.create(new_job(callback_url="http://h/"))[0]
+    claimed = store.claim(rec.id, worker="w", lease_s=30)
+    assert store.claim_callback(rec.id, now=time.time(), lease_s=10) is None  # not finished: nothing due
+    assert store.finish(rec.id, claimed.lease_token, Outcome("succeeded"))
+    now = time.time() + 0.01
+    assert store.claim_callback(rec.id, now=now, lease_s=10) is not None
+    assert store.claim_callback(rec.id, now=now, lease_s=10) is None  # claimed: a duplicate finds nothing
+    assert store.due_callbacks(now + 11) == [rec.id]  # its claim ran out: the reaper may rescue it
+    store.beat_worker("host:1", now=now)
+    assert store.workers_seen(now - 1) == 1 and store.workers_seen(now + 1) == 0
+
+
 def test_callback_state_is_recorded(store):
     rec = store.create(new_job(callback_url="http://h/")) [0]
     store.set_callback(rec.id, status="failed", attempts=3, error="HTTP 500")

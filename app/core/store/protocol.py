@@ -50,8 +50,10 @@ class JobStore(Protocol):
     def set_upload_sha256(self, job_id: str, sha256: str) -> None:
         """Record the upload's digest, computed by the worker (once: a digest already there stays)."""
 
-    def finish(self, job_id: str, token: str, outcome: Outcome) -> bool:
-        """running → outcome.status, if the token still owns the job."""
+    def finish(self, job_id: str, token: str, outcome: Outcome,
+               counters: Mapping[tuple[str, str], float] | None = None) -> bool:
+        """running → outcome.status, if the token still owns the job (and add ``counters``, in the
+        same transaction)."""
 
     def release(self, job_id: str, token: str) -> bool:
         """running → queued without counting the attempt (the worker is shutting down)."""

@@ -250,7 +250,8 @@ class SqlJobStore:
         with self._tx() as conn:
             conn.execute(j.update().where(j.c.id == job_id, j.c.upload_sha256.is_(None)).values(upload_sha256=sha256))
 
-    def finish(self, job_id: str, token: str, outcome: Outcome) -> bool:
+    def finish(self, job_id: str, token: str, outcome: Outcome,
+               counters: Mapping[tuple[str, str], float] | None = None) -> bool:
         j = self.jobs
         now = time.time()
         values: dict[str, Any] = {
@@ -266,8 +267,11 @@ class SqlJobStore:
         if outcome.status == "succeeded":
             values.update(stage="done", progress=1.0)
         with self._tx() as conn:
-            return bool(conn.execute(j.update().where(j.c.id == job_id, j.c.status == "running",
+            done = bool(conn.execute(j.update().where(j.c.id == job_id, j.c.status == "running",
                                                       j.c.lease_token == token).values(**values)).rowcount)
+            if done and counters:  # in the same transaction: a worker killed right after counts it once
+                self._add_counters(conn, counters)
+            return done
 
     def release(self, job_id: str, token: str) -> bool:
         j = self.jobs

@@ -18,6 +18,7 @@ lib3mf stores coordinates as float32, the precision verification judged the resu
 from __future__ import annotations
 
 import ctypes
+import functools
 import locale
 import os
 import zipfile
@@ -78,7 +79,9 @@ class ThreeMFModel:
         return np.concatenate(vs), np.concatenate(fs)
 
 
+@functools.cache
 def _wrapper() -> Any:
+    """lib3mf's wrapper, made once per process (14 ms each)."""
     import lib3mf
 
     return lib3mf.get_wrapper()

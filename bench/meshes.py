@@ -191,6 +191,79 @@ def cracked_mesh(quick: bool = False) -> MeshFile:
     return cracked_torus_border_points(100_000)
 
 
+def trimesh_torus() -> MeshFile:
+    """The issue's torus: ``trimesh.creation.torus(major_radius=40, minor_radius=10,
+    major_sections=1000, minor_sections=500)``, 1,000,000 triangles (admesh has no slow path
+    on it, unlike on ``clean_torus``'s grid)."""
+
+    def build():
+        import trimesh
+
+        mesh = trimesh.creation.torus(major_radius=40, minor_radius=10, major_sections=1000, minor_sections=500)
+        return (np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64),
+                {"note": "trimesh.creation.torus(40, 10, 1000, 500)"})
+
+    return _cached("torus-trimesh-1000x500", build)
+
+
+def subdivided_part(name: str = "chair_seat", triangles: int = 1_000_000) -> MeshFile:
+    """A corpus CAD part (its closed ``truth.stl``) split 1 → 4 by edge midpoints, then 1 → 3
+    at the centroids, to about ``triangles`` (chair_seat: 5,978 → 1,147,776): long thin CAD
+    triangles, vertices of high valence, a closed solid."""
+    source = Path(__file__).resolve().parents[2] / "shared" / "corpus" / "cad" / name / "truth.stl"
+
+    def build():
+        vertices, faces = read_stl_binary(source)
+        vertices, inverse = np.unique(vertices, axis=0, return_inverse=True)
+        faces = inverse.reshape(-1)[faces]
+        while 12 * len(faces) <= 1.3 * triangles:  # a 1 -> 4 split, and the 1 -> 3 below, still near it
+            vertices, faces = _subdivide(vertices, faces)
+        if 3 * len(faces) <= 1.3 * triangles:  # then 1 -> 3 at the centroids, to come near the count
+            centre = len(vertices) + np.arange(len(faces))
+            vertices = np.concatenate([vertices, vertices[faces].mean(axis=1)])
+            a, b, c = faces.T
+            faces = np.concatenate([np.stack(t, 1) for t in ((a, b, centre), (b, c, centre), (c, a, centre))])
+        return vertices, faces, {"note": f"corpus cad/{name} truth.stl subdivided 1->4, then 1->3"}
+
+    return _cached(f"part-{name}-{triangles}", build)
+
+
+def _subdivide(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each triangle into four at its edge midpoints (shared midpoints: stays closed)."""
+    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+    mid = len(vertices) + inverse.reshape(-1, 3)  # (m, 3): midpoint of edge 01, 12, 20
+    vertices = np.concatenate([vertices, 0.5 * (vertices[unique[:, 0]] + vertices[unique[:, 1]])])
+    a, b, c = faces.T
+    ab, bc, ca = mid.T
+    faces = np.concatenate([np.stack(t, 1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+    return vertices, faces.astype(np.int64)
+
+
+def noisy_icosphere(subdivisions: int = 8, radius: float = 50.0, noise: float = 0.02, seed: int = 0) -> MeshFile:
+    """A scan-like closed surface: ``trimesh.creation.icosphere(subdivisions)`` (8: 1,310,720
+    faces, edges ~0.25 mm at 50 mm) with every vertex moved radially by N(0, ``noise``) mm."""
+
+    def build():
+        import trimesh
+
+        mesh = trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius)
+        vertices = np.asarray(mesh.vertices, dtype=np.float64)
+        scale = 1.0 + np.random.default_rng(seed).normal(0.0, noise / radius, len(vertices))
+        return vertices * scale[:, None], np.asarray(mesh.faces, dtype=np.int64), {
+            "note": f"icosphere({subdivisions}) r={radius:g} mm, radial noise {noise:g} mm"}
+
+    return _cached(f"icosphere-noisy-{subdivisions}-{noise:g}", build)
+
+
+def clean_inputs(quick: bool = False) -> list[tuple[str, MeshFile]]:
+    """The clean inputs of the speed table: (label, mesh), about 1M triangles each."""
+    if quick:
+        return [("bench torus 250x250", clean_mesh(True))]
+    return [("bench torus 1000x500", clean_mesh()), ("trimesh torus 1000x500", trimesh_torus()),
+            ("cad part subdivided", subdivided_part()), ("noisy icosphere", noisy_icosphere())]
+
+
 def _edge_counts(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Directed edges ``(3m, 2)``, and for each its undirected edge's use count ``(3m,)``; plus unique counts."""
     edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])

@@ -2,9 +2,13 @@
 
     python bench/speed.py [--quick] [--repeat N] [--profile]
 
-1. A clean 1,000,000-triangle torus end to end through ``printprep repair`` (read, every
-   check, verify, write): wall time and peak RSS, beside admesh, pymeshfix and trimesh on
-   the same file in the same run. Targets: < 3 s, < 2 GB, <= 3x admesh now (1.5x goal).
+1. Clean ~1M-triangle inputs end to end through ``printprep repair`` (read, every check,
+   verify, write): wall time and peak RSS beside admesh (and, on the first, pymeshfix and
+   trimesh) on the same file in the same run: the bench's torus grid, trimesh's torus
+   (``torus(40, 10, 1000, 500)``), a corpus CAD part subdivided, a noisy icosphere
+   (``meshes.clean_inputs``). Targets: the slowest printprep/admesh ratio <= 1.5x, peak RSS
+   < 1 GiB; and what the intersection stage (``remove_intersections``, off by default)
+   would add on each, in-process.
 2. A cracked torus with ~100,000 border points: matching + selection + stitching < 2 s,
    read from the report's per-stage timings.
 
@@ -24,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import harness  # noqa: E402
 import meshes  # noqa: E402
 
-CLEAN_TARGET_S, CLEAN_TARGET_MB = 3.0, 2048.0
+CLEAN_TARGET_S, CLEAN_TARGET_MB = 3.0, 1024.0
 ADMESH_RATIO_NOW, ADMESH_RATIO_GOAL = 3.0, 1.5
 CRACK_TARGET_S = 2.0
 CRACK_STAGES = ("matching", "selection", "stitching")
@@ -34,7 +38,7 @@ def verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
 
-def clean_table(runner: harness.Runner, mesh: meshes.MeshFile, tools: list[str]) -> str:
+def clean_table(runner: harness.Runner, mesh: meshes.MeshFile, tools: list[str], label: str = "clean torus") -> str:
     pp = runner.run("printprep", mesh.path)
     ad = runner.run("admesh", mesh.path) if "admesh" in tools else harness.Run("admesh")
     rows = []
@@ -47,7 +51,7 @@ def clean_table(runner: harness.Runner, mesh: meshes.MeshFile, tools: list[str])
                      harness.ratio(run.wall, ad.wall) if ad.ok and run.ok else "-",
                      harness.ratio(run.cpu, ad.cpu) if ad.ok and run.ok else "-",
                      harness.ratio(run.wall, pp.wall) if pp.ok and run.ok else "-", note])
-    title = (f"Speed: clean torus, {mesh.triangles:,} triangles ({mesh.path.stat().st_size / 1e6:.0f} MB binary STL), "
+    title = (f"Speed: {label}, {mesh.triangles:,} triangles ({mesh.path.stat().st_size / 1e6:.0f} MB binary STL), "
              f"end to end, one process per run, printprep/admesh best of up to {runner.repeat} "
              f"(repeats while < {harness.REPEAT_BUDGET_S:.0f} s spent)")
     lines = [harness.table(["tool", "wall s", "CPU s", "peak RSS MB", "wall/admesh", "CPU/admesh",
@@ -65,6 +69,65 @@ def clean_table(runner: harness.Runner, mesh: meshes.MeshFile, tools: list[str])
     else:
         lines.append(f"printprep did not run: {pp.error}")
     return "\n".join(lines)
+
+
+def clean_summary(runner: harness.Runner, inputs: list[tuple[str, meshes.MeshFile]]) -> str:
+    """One line per clean input: printprep/admesh wall ratio, peak RSS, and the intersection
+    stage's in-process seconds when turned on; then the slowest ratio against the goal."""
+    rows, ratios, peaks = [], [], []
+    for label, mesh in inputs:
+        pp, ad = runner.run("printprep", mesh.path), runner.run("admesh", mesh.path)
+        r = pp.wall / ad.wall if pp.ok and ad.ok else float("nan")
+        ratios.append((r, label))
+        peaks.append(pp.peak_rss_mb)
+        inter = intersection_seconds(mesh)
+        rows.append([label, f"{mesh.triangles:,}", harness.fmt(pp.wall), harness.fmt(ad.wall), f"{r:.2f}x",
+                     harness.fmt(pp.peak_rss_mb, 0), harness.fmt(ad.peak_rss_mb, 0), inter])
+    table = harness.table(["input", "triangles", "printprep s", "admesh s", "pp/admesh", "pp RSS MB", "admesh RSS MB",
+                           "+intersections s"], rows,
+                          title="Clean inputs, printprep/admesh in the same run (best of the runs above); "
+                                "+intersections: that stage's own seconds with remove_intersections on")
+    worst, where = max(ratios, key=lambda x: x[0] if x[0] == x[0] else -1.0)
+    peak = max(peaks)
+    return (table + f"\nslowest ratio {worst:.2f}x ({where}) <= {ADMESH_RATIO_GOAL:g}x: "
+            f"{verdict(worst <= ADMESH_RATIO_GOAL)}; peak RSS {peak:.0f} MB < {CLEAN_TARGET_MB:.0f} MB: "
+            f"{verdict(peak < CLEAN_TARGET_MB)}")
+
+
+# The intersection stage's own run is capped: on a clean 1M torus it passed 6 GiB after 3 min
+# (bench/README.md), and the machine is shared.
+INTERSECTIONS_LIMIT_S, INTERSECTIONS_LIMIT_GIB = 120.0, 3.0
+
+
+def intersection_seconds(mesh: meshes.MeshFile) -> str:
+    """The intersection stage's seconds on ``mesh`` (in a fresh process, from the report),
+    or why it did not finish within ``INTERSECTIONS_LIMIT_S`` and ``INTERSECTIONS_LIMIT_GIB``."""
+    import resource
+    import subprocess
+
+    code = ("import json,sys; from worker.repair.params import RepairParams; "
+            "from worker.repair.pipeline import repair_file; "
+            "r = repair_file(sys.argv[1], {}, params=RepairParams(remove_intersections=True)); "
+            "print(json.dumps(r.timings))")
+    limit = int(INTERSECTIONS_LIMIT_GIB * 2**30)
+
+    def cap() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    try:
+        out = subprocess.run([harness.python(), "-c", code, str(mesh.path)], cwd=harness.ROOT, capture_output=True,
+                             text=True, timeout=INTERSECTIONS_LIMIT_S, check=True, preexec_fn=cap).stdout
+    except subprocess.TimeoutExpired:
+        return f"> {INTERSECTIONS_LIMIT_S:.0f} s"
+    except subprocess.CalledProcessError as exc:
+        memory = "MemoryError" in (exc.stderr or "") or "memory" in (exc.stderr or "").lower()
+        return f"> {INTERSECTIONS_LIMIT_GIB:g} GiB" if memory else f"failed (exit {exc.returncode})"
+    except OSError as exc:
+        return f"failed: {type(exc).__name__}"
+    import json
+
+    timings = json.loads(out.strip().splitlines()[-1])
+    return harness.fmt(timings.get("intersections", float("nan")), 3)
 
 
 def stage_line(run: harness.Run) -> str:
@@ -215,9 +278,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="best of N runs for printprep and admesh")
     ap.add_argument("--tools", default=",".join(harness.TOOLS))
     ap.add_argument("--profile", action="store_true", help="also profile the pipeline with pyinstrument")
+    ap.add_argument("--clean-only", action="store_true", help="only the clean inputs (no cracked torus)")
     args = ap.parse_args(argv)
     runner = harness.Runner(meshes.cache_dir() / "runs", repeat=args.repeat)
-    print(clean_table(runner, meshes.clean_mesh(args.quick), args.tools.split(",")), end="\n\n")
+    inputs = meshes.clean_inputs(args.quick)
+    for k, (label, mesh) in enumerate(inputs):  # the slow peers on the first input only
+        tools = args.tools.split(",") if k == 0 else [t for t in args.tools.split(",") if t in ("printprep", "admesh")]
+        print(clean_table(runner, mesh, tools, label), end="\n\n")
+    print(clean_summary(runner, inputs), end="\n\n")
+    if args.clean_only:
+        return 0
     print(crack_table(runner, meshes.cracked_mesh(args.quick)), end="\n\n")
     if args.profile:
         print(profile_pipeline(meshes.clean_mesh(args.quick)), end="\n\n")

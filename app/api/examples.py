@@ -14,7 +14,7 @@ QUEUED_JOB: dict[str, Any] = {
     "options": {"params": {"epsilon": None, "discretization": None, "fill_holes": True}},
     "upload": {"filename": "bracket.stl", "size": 684284, "sha256": None, "content_type": "model/stl",
                "format": "stl"},
-    "attempts": 0, "worker": None, "cancel_requested": False, "created_at": "2026-12-17T03:00:00Z",
+    "attempts": 0, "cancel_requested": False, "created_at": "2026-12-17T03:00:00Z",
     "started_at": None, "finished_at": None, "timings": {}, "summary": None, "error": None, "callback": None,
     "links": {"self": f"/v1/jobs/{JOB_ID}", "result": None, "report": None, "input": f"/v1/jobs/{JOB_ID}/input",
               "events": f"/v1/jobs/{JOB_ID}/events"},

@@ -8,12 +8,14 @@ in which case the pipeline keeps its input.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
 from tests.repair.intersections.helpers import Mesh, assert_solid, crossing_face_pairs, volume
 from tests.repair.intersections.shapes import box, join, moved, rotation, uv_sphere
-from worker.repair.intersections import IntersectionResult, engine, resolve_intersections
+from worker.repair.intersections import IntersectionResult, budget, engine, resolve_intersections
 from worker.repair.intersections.classify import _winding
 from worker.repair.intersections.geometry import solid_angles
 from worker.repair.intersections.tolerances import Tolerances
@@ -103,8 +105,8 @@ def test_resolve_sliver_through_a_face_closed_or_flagged(thickness: float) -> No
 
 
 def test_resolve_gives_up_on_too_many_pairs(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(engine, "PAIRS_PER_FACE_LIMIT", 0)
-    monkeypatch.setattr(engine, "PAIRS_LIMIT_FLOOR", 1)
+    monkeypatch.setattr(budget, "PAIRS_PER_FACE", 0)
+    monkeypatch.setattr(budget, "PAIRS_FLOOR", 1)
     v, f = join(box(), moved(box(), rotation(np.array([1.0, 1, 0]), 20), (0.4, 0.3, 0.2)))
     r = resolve_intersections(v, f)
     assert not r.report.closed and r.report.status == "flagged"
@@ -148,3 +150,48 @@ def test_single_chord_fast_path_matches_general_cut() -> None:
     assert_solid(r.vertices, r.faces)
     want = reference([a, b], "union")
     assert abs(volume(r.vertices, r.faces) - volume(*want)) < 1e-9 * volume(*want)
+
+
+def _slender_fan(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """n long thin triangles through one region in random directions: every pair's boxes overlap."""
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    side = np.cross(d, rng.normal(size=(n, 3)))
+    side *= 1e-3 / np.linalg.norm(side, axis=1)[:, None]
+    v = np.concatenate([-d, d, d + side]).reshape(3, n, 3).transpose(1, 0, 2).reshape(-1, 3)
+    return v, np.arange(3 * n, dtype=np.int64).reshape(-1, 3)
+
+
+def test_budget_gives_up_fast_on_a_pathological_input() -> None:
+    v, f = _slender_fan(4000)  # about 8M candidate pairs, none of them adjacent
+    t0 = time.perf_counter()
+    r = resolve_intersections(v, f)
+    assert time.perf_counter() - t0 < 3.0
+    assert not r.report.closed and r.report.status == "flagged"
+    assert r.report.flags[0].kind == "not_resolved" and "candidate face pairs" in (r.report.note or "")
+    assert np.array_equal(r.faces, f)
+
+
+@pytest.mark.parametrize("what", ["faces", "intersecting pairs", "cut work", "near field", "far field"])
+def test_budget_each_limit_gives_up_with_its_reason(monkeypatch: pytest.MonkeyPatch, what: str) -> None:
+    names = {"faces": ["MAX_FACES"], "intersecting pairs": ["SEGMENTS_PER_FACE", "SEGMENTS_FLOOR"],
+             "cut work": ["CUT_WORK_PER_FACE", "CUT_WORK_FLOOR"], "near field": ["NEAR_PER_FACE", "NEAR_FLOOR"],
+             "far field": ["FAR_PER_FACE", "FAR_FLOOR"]}[what]
+    for name in names:
+        monkeypatch.setattr(budget, name, 0)
+    v, f = join(box(), moved(box(), rotation(np.array([1.0, 1, 0]), 20), (0.4, 0.3, 0.2)))
+    r = resolve_intersections(v, f)
+    assert not r.report.closed and r.report.flags[0].kind == "not_resolved"
+    assert "work budget: " in (r.report.note or "") and what in (r.report.note or "")
+
+
+def test_budget_is_deterministic_and_records_its_counts() -> None:
+    v, f = join(box(), moved(box(), rotation(np.array([1.0, 1, 0]), 20), (0.4, 0.3, 0.2)))
+    used = []
+    for _ in range(2):
+        b = budget.WorkBudget(len(f))
+        r = engine._resolve(v, f, None, b)
+        assert r.report.closed
+        used.append(b.used)
+    assert used[0] == used[1] and {"faces", "pairs", "intersecting pairs", "winding-number near field"} <= set(used[0])

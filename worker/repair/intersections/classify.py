@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .budget import WorkBudget
 from .geometry import F64, I64, B, edge_components, edge_table
 from .narrow import Flag, pt
 from .tolerances import Tolerances
@@ -64,7 +65,7 @@ def find_patches(triangles: I64, source: I64, separators: I64, face_shell: I64) 
 def classify_patches(
     coords: F64, triangles: I64, source: I64, label: I64, n_patches: int,
     in_vertices: F64, in_faces: I64, face_solid: I64, face_shell: I64, n_solids: int,
-    tol: Tolerances, flags: list[Flag],
+    tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None,
 ) -> Patches:
     """Winding numbers of every solid in front of and behind each patch."""
     tri = coords[triangles]
@@ -81,7 +82,7 @@ def classify_patches(
     src_face = source[rep]
 
     itri = in_vertices[in_faces]
-    base, coin, cmin = _winding(q, nq, src_face, itri, face_solid, face_shell, n_solids, tol, flags)
+    base, coin, cmin = _winding(q, nq, src_face, itri, face_solid, face_shell, n_solids, tol, flags, budget)
     w_front = base - 0.5 * coin
     w_back = base + 0.5 * coin
     off = np.abs(w_front - np.round(w_front)) > WINDING_SLACK
@@ -131,7 +132,7 @@ def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64,
 
 def _winding(
     q: F64, nq: F64, src_face: I64, itri: F64, face_solid: I64, face_shell: I64, n_solids: int,
-    tol: Tolerances, flags: list[Flag],
+    tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None,
 ) -> tuple[F64, F64, I64]:
     """Winding number of each solid at the query points, faces in their slab excluded (base), the
     slab faces' signed coverage (coin), and the lowest other shell coincident with each point.
@@ -154,6 +155,15 @@ def _winding(
     sizes = np.diff(starts)
     n_cl = len(sizes)
     block = max(1, WINDING_BLOCK // max(n_cl, 1))
+    if budget is not None:
+        # predicted work before doing it: far field points x clusters, near field points x faces
+        budget.far_field(n_q * n_cl)
+        near_total = 0
+        for s0 in range(0, n_q, block):
+            r = centre[None, :, :] - q[s0:s0 + block, None, :]
+            near = np.einsum("bck,bck->bc", r, r) <= (FAR_FACTOR * radius[None, :] + tol.face) ** 2
+            near_total += int((near * sizes[None, :]).sum())
+        budget.near_field(near_total)
     for s0 in range(0, n_q, block):
         sl = slice(s0, min(n_q, s0 + block))
         qs = q[sl]

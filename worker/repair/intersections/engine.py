@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 from worker.repair.report import IntersectionReport
 
 from .broad import TooManyPairs, find_box_pairs
+from .budget import WorkBudget, WorkBudgetExceeded
 from .classify import Patches, classify_patches, find_patches, select_faces
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings
 from .geometry import F64, I64, edge_table, face_components, face_planes
@@ -77,7 +78,8 @@ def _as_mesh(vertices: ArrayLike, faces: ArrayLike) -> tuple[F64, I64]:
     return v, f
 
 
-def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | None, bipartite: bool) -> _Arrangement:
+def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | None, bipartite: bool,
+             budget: WorkBudget | None = None) -> _Arrangement:
     timings: dict[str, float] = {}
     flags: list[Flag] = []
     vs, fs, solid = [], [], []
@@ -111,8 +113,11 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     ids = np.flatnonzero(valid)
     local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,
                            planes=(normals[ids], offsets[ids], tol.face),
-                           limit=PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
+                           limit=budget.pairs_limit() if budget is not None
+                           else PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
     pairs = ids[local]
+    if budget is not None:
+        budget.used["pairs"] = len(pairs)
     m = len(faces)
     if bipartite:
         sizes = np.bincount(face_solid, minlength=n_solids).astype(float)
@@ -132,6 +137,9 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     timings["narrow"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cons = constraints_by_face(seg)
+    if budget is not None:
+        budget.segments(len(seg.f))
+        budget.cut([len(c) for c in cons.values()])
     register_crossings(table, faces, face_edges, seg, cons, tol, flags)
     seg.p0, seg.p1, seg.interior = merge_close_points(table, seg.p0, seg.p1, seg.interior, tol)
     flat = face_edges.ravel()
@@ -156,7 +164,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     t0 = time.perf_counter()
     label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
     patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
-                               face_shell, n_solids if bipartite else 1, tol, flags)
+                               face_shell, n_solids if bipartite else 1, tol, flags, budget)
     timings["classify"] = time.perf_counter() - t0
     counts = dict(
         pairs_considered=considered, pairs_rejected_by_boxes=considered - len(pairs), pairs_tested=nr.pairs_tested,
@@ -316,10 +324,17 @@ def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: f
     intersections: it bounds no part of the union.
     """
     _as_mesh(vertices, faces)  # bad input (non-finite, out of range) is the caller's error
+    return _resolve(vertices, faces, tolerance, WorkBudget(len(np.asarray(faces).reshape(-1, 3))))
+
+
+def _resolve(vertices: ArrayLike, faces: ArrayLike, tolerance: float | None, budget: WorkBudget | None) -> IntersectionResult:
+    """resolve_intersections under a work budget (None: unlimited but for the pair limit)."""
     try:
-        arr = _arrange([(vertices, faces)], tolerance, bipartite=False)
+        if budget is not None:
+            budget.faces()
+        arr = _arrange([(vertices, faces)], tolerance, bipartite=False, budget=budget)
         return _select(arr, "resolve")
-    except TooManyPairs as e:
+    except (TooManyPairs, WorkBudgetExceeded) as e:
         return _unresolved(vertices, faces, str(e), tolerance)
     except Exception as e:  # noqa: BLE001 - the pipeline keeps the input; the report says why
         return _unresolved(vertices, faces, f"{type(e).__name__}: {e}", tolerance)

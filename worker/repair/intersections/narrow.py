@@ -157,8 +157,11 @@ def intersect_pairs(
     d_g[sh.any(axis=1)] = 0.0
     s_f, amb_f = _classify(d_f, tol)
     s_g, amb_g = _classify(d_g, tol)
-    crosses_f = ~(np.all(s_f > 0, axis=1) | np.all(s_f < 0, axis=1))
-    crosses_g = ~(np.all(s_g > 0, axis=1) | np.all(s_g < 0, axis=1))
+    # a shared vertex counts on either side: faces meeting only there (their other corners strictly on
+    # one side of the other's plane) touch at that vertex and have no segment
+    sh_f, sh_g = sh.any(axis=2), sh.any(axis=1)
+    crosses_f = ~(np.all((s_f > 0) | sh_f, axis=1) | np.all((s_f < 0) | sh_f, axis=1))
+    crosses_g = ~(np.all((s_g > 0) | sh_g, axis=1) | np.all((s_g < 0) | sh_g, axis=1))
     meet = crosses_f & crosses_g
     cop = meet & (np.all(s_f == 0, axis=1) | np.all(s_g == 0, axis=1))
     coplanar_list.append(pairs_t[cop])

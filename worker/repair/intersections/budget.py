@@ -1,0 +1,75 @@
+"""A deterministic work budget for resolve: give up early (input returned, flagged) when the predicted
+work is too large for a repair stage, counted in units, never timed.
+
+Every limit is a count checked before the phase it predicts, scaled to the mesh size m (faces) so
+that resolve costs about as much as the rest of the repair (whose phases are linear in m):
+
+  faces            m                                   <= MAX_FACES
+  candidate pairs  broad phase output                  <= PAIRS_PER_FACE * m + PAIRS_FLOOR
+  segments         intersecting pairs                  <= SEGMENTS_PER_FACE * m + SEGMENTS_FLOOR
+  per-face work    sum over cut faces of (segments)^2  <= CUT_WORK_PER_FACE * m + CUT_WORK_FLOOR
+  one face         segments inside a single face       <= MAX_SEGMENTS_PER_FACE
+  far field        query points x clusters             <= FAR_PER_FACE * m + FAR_FLOOR
+  near field       query points x faces summed exactly <= NEAR_PER_FACE * m + NEAR_FLOOR
+
+The same input always makes the same decision (no clock, no load dependence).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+MAX_FACES = 150_000
+PAIRS_PER_FACE = 24
+PAIRS_FLOOR = 50_000
+SEGMENTS_PER_FACE = 0.5
+SEGMENTS_FLOOR = 2_000
+CUT_WORK_PER_FACE = 2.0
+CUT_WORK_FLOOR = 10_000
+MAX_SEGMENTS_PER_FACE = 400
+FAR_PER_FACE = 200
+FAR_FLOOR = 2_000_000
+NEAR_PER_FACE = 400
+NEAR_FLOOR = 4_000_000
+
+
+class WorkBudgetExceeded(RuntimeError):
+    """The predicted work of a phase exceeds the budget: resolve returns its input (flagged)."""
+
+
+@dataclass
+class WorkBudget:
+    """Limits for one mesh of m faces (see the module docstring); scale multiplies every limit."""
+
+    m: int
+    scale: float = 1.0
+    used: dict[str, int] = field(default_factory=dict)  # the counts checked so far (for reports and tests)
+
+    def _limit(self, per_face: float, floor: float) -> int:
+        return int(self.scale * (per_face * self.m + floor))
+
+    def _check(self, what: str, value: float, limit: float) -> None:
+        self.used[what.split(" (")[0]] = int(value)
+        if value > limit:
+            raise WorkBudgetExceeded(f"work budget: {what} {int(value)} > {int(limit)} (mesh of {self.m} faces)")
+
+    def faces(self) -> None:
+        self._check("faces", self.m, self.scale * MAX_FACES)
+
+    def pairs_limit(self) -> int:
+        return self._limit(PAIRS_PER_FACE, PAIRS_FLOOR)
+
+    def segments(self, n: int) -> None:
+        self._check("intersecting pairs", n, self._limit(SEGMENTS_PER_FACE, SEGMENTS_FLOOR))
+
+    def cut(self, per_face: list[int]) -> None:
+        if per_face:
+            self._check("segments in one face", max(per_face), self.scale * MAX_SEGMENTS_PER_FACE)
+        self._check("cut work (sum of squared segments per face)", sum(s * s for s in per_face),
+                    self._limit(CUT_WORK_PER_FACE, CUT_WORK_FLOOR))
+
+    def far_field(self, n: int) -> None:
+        self._check("winding-number far field (points x clusters)", n, self._limit(FAR_PER_FACE, FAR_FLOOR))
+
+    def near_field(self, n: int) -> None:
+        self._check("winding-number near field (points x nearby faces)", n, self._limit(NEAR_PER_FACE, NEAR_FLOOR))

@@ -21,8 +21,9 @@ def _add_repair_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--min-votes", type=int, help="votes a match needs (default: more than 10)")
     p.add_argument("--min-score", type=float, help="score a match needs (default: above 25)")
     p.add_argument("--no-fill-holes", action="store_true", help="do not triangulate remaining holes")
-    p.add_argument("--no-remove-intersections", action="store_true",
-                   help="keep overlapping shells and crossing faces as they are (no union)")
+    p.add_argument("--remove-intersections", action=argparse.BooleanOptionalAction, default=None,
+                   help="cut away crossing faces and merge overlapping shells into their union (Segal & Sequin; "
+                        "default off for now)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
 
 
@@ -39,8 +40,8 @@ def _params_from_args(args: argparse.Namespace):  # -> RepairParams
     values = {k: v for k, v in given.items() if v is not None}
     if args.no_fill_holes:
         values["fill_holes"] = False
-    if args.no_remove_intersections:
-        values["remove_intersections"] = False
+    if args.remove_intersections is not None:
+        values["remove_intersections"] = args.remove_intersections
     return RepairParams(**values)
 
 

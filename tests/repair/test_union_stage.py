@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import manifold3d
 import numpy as np
 import pytest
@@ -67,3 +69,15 @@ def test_repair_keeps_a_cavity_shell_through_the_union():
     r = _repair(v, f).report  # a shell nested once is a cavity (shells stage), and the union keeps it
     assert r.verification.shells == 2 and r.verification.volume == pytest.approx(1000.0 - 8.0)
     assert r.intersections.faces_removed_interior == 0
+
+
+def test_cli_remove_intersections_flag_turns_the_stage_on(tmp_path):
+    from worker.cli import main
+
+    v, f = _two_overlapping_cubes()
+    (tmp_path / "in.stl").write_bytes(meshes.stl_bytes(v, f))
+    for flag, shells in (("--remove-intersections", 1), ("--no-remove-intersections", 2)):
+        report = tmp_path / f"{flag}.json"
+        assert main(["repair", str(tmp_path / "in.stl"), "-o", str(tmp_path / "out.stl"), "--report", str(report),
+                     "-q", flag]) == 0
+        assert json.loads(report.read_text())["verification"]["shells"] == shells

@@ -63,6 +63,15 @@ def _thumbnail_drawer():  # -> worker.repair.objects.Thumbnail | None
     return render_thumbnail
 
 
+def _unusable(where: str, exc: Exception) -> int:
+    """Say why an input could not be used, on stderr; its exit status (2 for unreadable input)."""
+    from worker.repair.errors import RepairError
+
+    code = f" ({exc.code})" if isinstance(exc, RepairError) else ""
+    print(f"printprep: {where}{exc}{code}", file=sys.stderr)
+    return exc.exit_code if isinstance(exc, RepairError) else 2
+
+
 def _cmd_repair(args: argparse.Namespace) -> int:
     from worker.repair.errors import RepairError
     from worker.repair.io.formats import format_from_extension
@@ -73,12 +82,8 @@ def _cmd_repair(args: argparse.Namespace) -> int:
         fmt = format_from_extension(args.output)
         report = repair_file(args.input, {fmt: args.output}, params=params,
                              progress=_stderr_progress(args.quiet), thumbnail=_thumbnail_drawer())
-    except RepairError as exc:
-        print(f"printprep: {args.input}: {exc} ({exc.code})", file=sys.stderr)
-        return exc.exit_code
-    except (OSError, ValueError) as exc:
-        print(f"printprep: {args.input}: {exc}", file=sys.stderr)
-        return 2
+    except (RepairError, OSError, ValueError) as exc:
+        return _unusable(f"{args.input}: ", exc)
     if args.report:
         with open(args.report, "w", encoding="utf-8") as fh:
             fh.write(report.model_dump_json(indent=1))
@@ -121,12 +126,8 @@ def _cmd_csg(args: argparse.Namespace) -> int:
     try:
         fmt = format_from_extension(args.output)
         report = csg_files(args.inputs, args.op, {op: {fmt: path} for op, path in paths.items()})
-    except RepairError as exc:
-        print(f"printprep: {exc} ({exc.code})", file=sys.stderr)
-        return exc.exit_code
-    except (OSError, ValueError) as exc:
-        print(f"printprep: {exc}", file=sys.stderr)
-        return 2
+    except (RepairError, OSError, ValueError) as exc:
+        return _unusable("", exc)
     if args.report:
         Path(args.report).write_text(report.model_dump_json(indent=1))
     for op, result in report.results.items():

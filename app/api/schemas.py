@@ -6,9 +6,9 @@ report is ``worker.repair.report.RepairReport``, defined once there.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import AnyHttpUrl, BaseModel, ConfigDict, Field, field_validator
+from pydantic import AfterValidator, AnyHttpUrl, BaseModel, ConfigDict, Field
 
 from app.core.jobs import JobStatus, RepairMode
 from app.core.views import JobView
@@ -19,6 +19,16 @@ PARAM_FIELDS = ("epsilon", "discretization", "fill_holes", "remove_intersections
                 "min_score")
 
 
+def _no_userinfo(url: AnyHttpUrl) -> AnyHttpUrl:
+    if url.username is not None or url.password is not None:
+        raise ValueError("a callback URL must not carry credentials (user:password@)")
+    return url
+
+
+CallbackUrl = Annotated[AnyHttpUrl, AfterValidator(_no_userinfo)]
+"""A callback URL as a client may give it: http(s), no ``user:password@``."""
+
+
 class JobOptions(BaseModel):
     """What a client asks for: query parameters, or multipart fields beside ``file``."""
 
@@ -26,7 +36,7 @@ class JobOptions(BaseModel):
 
     mode: RepairMode = "repair"
     formats: tuple[OutputFormat, ...] = Field(default=(), description="Output formats; the first is the default.")
-    callback_url: AnyHttpUrl | None = Field(None, description="http(s) URL without credentials; it must not "
+    callback_url: CallbackUrl | None = Field(None, description="http(s) URL without credentials; it must not "
                                             "point at the service's own network (checked on every attempt)")
     epsilon: float | None = Field(None, gt=0)
     discretization: float | None = Field(None, gt=0)
@@ -35,13 +45,6 @@ class JobOptions(BaseModel):
     max_mismatches: int | None = Field(None, ge=0)
     min_votes: int | None = Field(None, ge=1)
     min_score: float | None = Field(None, ge=0)
-
-    @field_validator("callback_url")
-    @classmethod
-    def _no_userinfo(cls, url: AnyHttpUrl | None) -> AnyHttpUrl | None:
-        if url is not None and (url.username is not None or url.password is not None):
-            raise ValueError("a callback URL must not carry credentials (user:password@)")
-        return url
 
     def params(self, defaults: RepairParams) -> RepairParams:
         """The effective repair parameters: the server's defaults, overridden by what the client set."""

@@ -12,7 +12,7 @@ from typing import Annotated, Any, get_args
 
 from anyio import to_thread
 from fastapi import APIRouter, Query, Request, Response
-from pydantic import AnyHttpUrl, BaseModel, ConfigDict, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, ValidationError
 
 from app.core import metrics
 from app.core.jobs import InputFile, JobRecord, NewJob
@@ -24,6 +24,7 @@ from ..auth import OwnerDep
 from ..deps import Services, ServicesDep
 from ..errors import InvalidOption
 from ..operand_uploads import ReceivedOperands, finish_operands, receive_operands
+from ..schemas import CallbackUrl
 from ..uploads import UploadLimits
 from .jobs import _errors, _job_example, admit, enqueue_accepted
 
@@ -37,14 +38,7 @@ class CsgOptions(BaseModel):
 
     op: CsgOperation = "union"
     formats: tuple[OutputFormat, ...] = ()
-    callback_url: AnyHttpUrl | None = None
-
-    @field_validator("callback_url")
-    @classmethod
-    def _no_userinfo(cls, url: AnyHttpUrl | None) -> AnyHttpUrl | None:
-        if url is not None and (url.username is not None or url.password is not None):
-            raise ValueError("a callback URL must not carry credentials (user:password@)")
-        return url
+    callback_url: CallbackUrl | None = None
 
 
 _CSG_BODY = {

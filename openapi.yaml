@@ -1681,6 +1681,51 @@ components:
       title: Flag
       description: A place where a tolerance decided topology (the paper's tolerance errors, section "Numerical
         accuracy").
+    FlippedComponent:
+      properties:
+        component:
+          type: integer
+          title: Component
+        faces:
+          type: integer
+          title: Faces
+        centroid:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Centroid
+          description: The mean corner of its faces.
+        bbox_min:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Bbox Min
+        bbox_max:
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          type: array
+          maxItems: 3
+          minItems: 3
+          title: Bbox Max
+      type: object
+      required:
+      - component
+      - faces
+      - centroid
+      - bbox_min
+      - bbox_max
+      title: FlippedComponent
+      description: A component turned over by match selection, and where it is (model coordinates).
     Health:
       properties:
         status:
@@ -2727,6 +2772,12 @@ components:
           type: integer
           title: Faces Flipped
           default: 0
+        flipped:
+          items:
+            $ref: '#/components/schemas/FlippedComponent'
+          type: array
+          title: Flipped
+          description: Where each flipped component is.
       type: object
       title: SelectionReport
     Table1:

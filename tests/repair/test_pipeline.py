@@ -47,6 +47,12 @@ def test_repair_cracked_cube_with_reversed_patch_flips_that_component():
     _assert_solid(out, 8000.0)
     assert len(out.report.selection.components_flipped) in (1, 5)  # the odd one, or the other five
     assert any(m.kind == "direct" for m in out.report.matches if m.accepted)
+    flipped = out.report.selection.flipped  # where each flipped component is, in model coordinates
+    assert [c.component for c in flipped] == out.report.selection.components_flipped
+    assert sum(c.faces for c in flipped) == out.report.selection.faces_flipped
+    for c in flipped:  # each one lies on the cube, and its centroid inside its box
+        assert np.all(np.asarray(c.bbox_min) >= -0.1) and np.all(np.asarray(c.bbox_max) <= 20.1)
+        assert np.all(np.asarray(c.bbox_min) <= c.centroid) and np.all(np.asarray(c.centroid) <= c.bbox_max)
 
 
 def test_repair_octant_cube_eight_nonplanar_components():

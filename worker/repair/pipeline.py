@@ -41,6 +41,7 @@ from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.report import (
     FACE_KINDS,
     EpsilonEstimate,
+    FlippedComponent,
     InputReport,
     ParameterValue,
     RemovedItem,
@@ -255,6 +256,8 @@ def _repair(
         f[flip_faces] = f[flip_faces][:, ::-1]
     report.selection.components_flipped = [int(c) for c in np.flatnonzero(det.flip_component)]
     report.selection.faces_flipped = int(np.count_nonzero(flip_faces))
+    report.selection.flipped = [_flipped_component(int(c), v, f[det.component == c])
+                                for c in report.selection.components_flipped]
 
     n_input_faces = len(f)
     reversed_ = det.flipped ^ flip_faces  # faces that now run against the input's winding
@@ -336,6 +339,12 @@ def _repair(
         report.verification = verify_welded(v, f, det.adjacency if unchanged else None)
     report.status, report.reason = _status(report, refusal.reason, det)
     return RepairOutcome(v, f, report, face_kind)
+
+
+def _flipped_component(component: int, v: np.ndarray, faces: np.ndarray) -> FlippedComponent:
+    corners = v[faces.reshape(-1)]
+    return FlippedComponent(component=component, faces=len(faces), centroid=tuple(corners.mean(axis=0)),
+                            bbox_min=tuple(corners.min(axis=0)), bbox_max=tuple(corners.max(axis=0)))
 
 
 def _union_warnings(union: UnionResult) -> list[str]:

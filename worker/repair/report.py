@@ -97,6 +97,16 @@ class MatchReport(BaseModel):
     bbox_max: Vec3 | None = None
 
 
+class FlippedComponent(BaseModel):
+    """A component turned over by match selection, and where it is (model coordinates)."""
+
+    component: int
+    faces: int
+    centroid: Vec3 = Field(description="The mean corner of its faces.")
+    bbox_min: Vec3
+    bbox_max: Vec3
+
+
 class SelectionReport(BaseModel):
     consistent: bool = True
     method: Literal["dfs", "union_find"] = "dfs"
@@ -104,6 +114,7 @@ class SelectionReport(BaseModel):
     rejected_inconsistent: int = 0
     components_flipped: list[int] = Field(default_factory=list)
     faces_flipped: int = 0
+    flipped: list[FlippedComponent] = Field(default_factory=list, description="Where each flipped component is.")
 
 
 class HoleReport(BaseModel):

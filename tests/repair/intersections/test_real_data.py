@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.repair.intersections.helpers import Mesh, assert_solid, crossing_face_pairs, volume
+from tests.repair.intersections.helpers import Mesh, assert_solid, crossing_face_pairs, reference, volume
 from tests.repair.intersections.shapes import box, join, moved, rotation, uv_sphere
 from worker.repair.intersections import IntersectionResult, budget, engine, resolve_intersections
 from worker.repair.intersections.classify import _winding
@@ -195,3 +195,53 @@ def test_budget_is_deterministic_and_records_its_counts() -> None:
         assert r.report.closed
         used.append(b.used)
     assert used[0] == used[1] and {"faces", "pairs", "intersecting pairs", "winding-number near field"} <= set(used[0])
+
+
+def _needle_box() -> Mesh:
+    """The unit cube with a zero-area face along its top front edge (collinear corners, as stitching
+    leaves them): the top triangle there is split at the edge's midpoint, the needle closes the gap."""
+    v, f = box()
+    v = np.vstack([v, [[0.5, 0.0, 1.0]]])
+    rows = [list(x) for x in f.tolist() if list(x) != [4, 5, 6]] + [[4, 8, 6], [8, 5, 6], [4, 5, 8]]
+    return v, np.array(rows, np.int64)
+
+
+def test_resolve_cuts_a_zero_area_face_split_on_its_edges() -> None:
+    # the other box crosses the needle's edges where they run together: its edge points merge and the
+    # needle's boundary walks back over itself (no region for the loop triangulation: cut_failed before)
+    other = moved(box((0.3, -0.3, 0.7), (1.3, 0.3, 1.3)), rotation(np.array([0.2, 0.3, 1.0]), 7))
+    v, f = join(_needle_box(), other)
+    r = resolve_intersections(v, f)
+    assert r.report.closed
+    assert not [fl for fl in r.report.flags if fl.kind == "cut_failed"]
+    assert abs(volume(r.vertices, r.faces) - volume(*reference([box(), other], "union"))) < 1e-9
+    assert crossing_face_pairs(r.vertices, r.faces) == 0
+
+
+def test_cut_sliver_region_between_a_segment_and_an_edge() -> None:
+    # a face of syn_s0_015_box_tjunction: a segment ends on the face's edge 1987-1956 and runs back to
+    # corner 1987 through a point (5054) within tolerance of that edge: the region between them is a
+    # sliver whose loop area rounds negative; it must still be triangulated (fanned), not taken for a hole
+    from worker.repair.intersections.cut import _tri_areas, _triangulate_face
+
+    pts = {1956: [23.373811721801758, 107.96411895751953, 102.6596908569336],
+           1987: [23.71230125427246, 107.01408386230469, 101.86473083496094],
+           2102: [25.046281814575195, 106.84761047363281, 102.63168334960938],
+           5045: [23.50920701871932, 107.58410652072727, 102.34170822677486],
+           5048: [23.50920762272265, 107.5841048254843, 102.34170680824965],
+           5054: [23.64495036599062, 107.20311899125159, 102.02291011923244]}
+    ids = sorted(pts)
+    coords = np.zeros((max(ids) + 1, 3))
+    for k, x in pts.items():
+        coords[k] = x
+    edges = {(1956, 2102), (1956, 5045), (1987, 2102), (1987, 5048), (1987, 5054), (5045, 5048), (5048, 5054)}
+    corners = [1987, 1956, 2102]
+    flags: list = []
+    tol = Tolerances.from_length(1.7792195558297796e-07)
+    t = _triangulate_face(coords, 779, corners, [coords[c] for c in corners], edges, tol, flags, (2, 0))
+    assert t is not None and not [fl for fl in flags if fl.kind == "cut_failed"]
+    xy = coords[:, [2, 0]]
+    face = _tri_areas(xy, np.array([corners]))[0]
+    assert abs(_tri_areas(xy, t).sum() - face) < tol.vertex * 4.0  # points within tolerance of the edge
+    used = {tuple(sorted((int(a), int(b)))) for tri in t for a, b in zip(tri, np.roll(tri, -1), strict=True)}
+    assert edges <= used

@@ -296,6 +296,7 @@ def cut_faces(
             a, b = chain[i], chain[(i + 1) % len(chain)]
             if a != b:
                 edges.add((min(a, b), max(a, b)))
+        n_boundary = len(edges)
         for s in cons.get(f, ()):
             p, q = int(seg.p0[s]), int(seg.p1[s])
             if any(p in oe and q in oe for oe in on_edge):
@@ -306,7 +307,13 @@ def cut_faces(
                 if a != b:
                     edges.add((min(a, b), max(a, b)))
                     seg_edges.append((min(a, b), max(a, b)))
-        t = _triangulate_face(coords, f, corners, cxyz, edges, tol, flags, (int(ax1[idx]), int(ax2[idx])))
+        if len(edges) == n_boundary and _needle(cxyz, tol):
+            # a face of no width (within tolerance: collinear corners, a sliver left by stitching) split
+            # only on its edges: fans over its boundary keep every edge shared; the loops of a
+            # zero-area polygon have no inside to triangulate
+            t: I64 | None = _fan_boundary(chain)
+        else:
+            t = _triangulate_face(coords, f, corners, cxyz, edges, tol, flags, (int(ax1[idx]), int(ax2[idx])))
         if t is None:
             continue
         tris.append(t)
@@ -324,6 +331,42 @@ def cut_faces(
         faces_cut=np.asarray(done, np.int64),
         segment_edges=np.asarray(sorted(set(seg_edges)), np.int64).reshape(-1, 2),
     )
+
+
+def _needle(cxyz: list[F64], tol: Tolerances) -> bool:
+    """Is the triangle narrower than the vertex tolerance (its height over the longest side)?"""
+    a, b, c = cxyz
+    longest = max(float(np.linalg.norm(b - a)), float(np.linalg.norm(c - b)), float(np.linalg.norm(a - c)))
+    return float(np.linalg.norm(np.cross(b - a, c - a))) <= tol.vertex * longest
+
+
+def _fan_boundary(chain: list[int]) -> I64:
+    """Triangles over a closed boundary walk: steps back along the edge just taken (a, b, a: a needle
+    whose edge points merged with its other edges') cancel, the rest splits at repeated points into
+    simple cycles, each fanned from its first point (orientation kept)."""
+    ring = [c for i, c in enumerate(chain) if c != chain[i - 1]]
+    changed = True
+    while changed and len(ring) >= 3:
+        changed = False
+        n = len(ring)
+        for i in range(n):
+            if ring[i - 1] == ring[(i + 1) % n]:
+                drop = {i, (i + 1) % n}
+                ring = [c for k, c in enumerate(ring) if k not in drop]
+                changed = True
+                break
+    cycles: list[list[int]] = []
+    stack: list[int] = []
+    for c in ring:
+        if c in stack:
+            k = stack.index(c)
+            cycles.append(stack[k:])
+            stack = stack[:k + 1]
+        else:
+            stack.append(c)
+    cycles.append(stack)
+    tris = [(cy[0], cy[i], cy[i + 1]) for cy in cycles if len(cy) >= 3 for i in range(1, len(cy) - 1)]
+    return np.asarray(tris, np.int64).reshape(-1, 3)
 
 
 def _single_chord(
@@ -396,9 +439,17 @@ def _triangulate_face(
     loops, comp = _loops(xy, e)
     areas = _loop_areas(xy, loops)
     face_area = _area(xy[[local[c] for c in corners]])
-    outer = int(np.argmin(areas))
-    pos = [i for i in range(len(loops)) if areas[i] > 0]
-    holes = [i for i in range(len(loops)) if areas[i] <= 0 and i != outer]
+    # each connected piece of the graph has one outer loop (clockwise), every other loop of it bounds a
+    # region, whatever the sign rounding gives a sliver's area (nearly collinear points): the outer loop
+    # is the piece's most negative one, decided per piece, not by the sign of each loop
+    outer_of: dict[int, int] = {}
+    for i, lp in enumerate(loops):
+        c = int(comp[lp[0]])
+        if c not in outer_of or areas[i] < areas[outer_of[c]]:
+            outer_of[c] = i
+    main = int(comp[local[corners[0]]])
+    pos = [i for i in range(len(loops)) if i not in outer_of.values()]
+    holes = [i for c, i in outer_of.items() if c != main]
     owner: dict[int, list[int]] = {i: [] for i in pos}
     for h in holes:
         probe = xy[loops[h][0]]
@@ -414,6 +465,11 @@ def _triangulate_face(
         owner[best].append(h)
     out = []
     for i in pos:
+        if not owner[i] and areas[i] <= tol.vertex * _perimeter(xy[loops[i]]):
+            # a region of no width (within tolerance): fanned, so that all its edges stay shared
+            lp = loops[i]
+            out.append(np.array([(lp[0], lp[k], lp[k + 1]) for k in range(1, len(lp) - 1)], np.int64).reshape(-1, 3))
+            continue
         polys = [xy[loops[i]]] + [xy[loops[h]] for h in owner[i]]
         ids = np.concatenate([np.asarray(loops[i])] + [np.asarray(loops[h]) for h in owner[i]])
         tri = np.asarray(manifold3d.triangulate(polys, epsilon=tol.vertex), np.int64).reshape(-1, 3)
@@ -426,7 +482,8 @@ def _triangulate_face(
     if (tri_area <= 1e-12 * np.max(np.sum((xy[t] - xy[t][:, [1, 2, 0]]) ** 2, axis=2), axis=1)).any():
         t = _flip_degenerate(t, xy, {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()})
         tri_area = _tri_areas(xy, t)
-    if abs(tri_area.sum() - face_area) > 1e-9 * abs(face_area) + tol.vertex ** 2 or (
+    slack = tol.vertex * _perimeter(xy[[local[c] for c in corners]])  # slivers of no width either way
+    if abs(tri_area.sum() - face_area) > 1e-9 * abs(face_area) + slack or (
             tri_area < -tol.vertex * np.sqrt(abs(face_area))).any():
         flags.append(Flag("cut_failed", [f], pt(cxyz[0]),
                           f"triangulated area {tri_area.sum():.6g} vs face {face_area:.6g}"))
@@ -478,6 +535,10 @@ def _loop_areas(xy: F64, loops: list[list[int]]) -> F64:
             acc += x0 * y1 - y0 * x1
         areas.append(0.5 * acc)
     return np.asarray(areas)
+
+
+def _perimeter(p: F64) -> float:
+    return float(np.linalg.norm(p - np.roll(p, 1, axis=0), axis=1).sum())
 
 
 def _area(p: F64) -> float:

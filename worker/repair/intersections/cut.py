@@ -137,20 +137,29 @@ def _face_crossings_small(
             if not (o1 * o2 < 0 and o3 * o4 < 0):
                 continue
             ta = o3 / (o3 - o4)
-            ga, gb = seg.partner(sa, f), seg.partner(sb, f)
-            key = tuple(sorted((f, ga, gb)))
-            tp = table.triple.get(key)  # type: ignore[arg-type]
-            if tp is None:
-                tp = table.add(a0 + (a1 - a0) * ta)
-                table.triple[key] = tp  # type: ignore[index]
-            seg.interior.setdefault(sa, set()).add(tp)
-            seg.interior.setdefault(sb, set()).add(tp)
-            third = seg.by_pair.get((min(ga, gb), max(ga, gb)))
-            if third is None:
-                flags.append(Flag("triple_point_unpaired", [f, ga, gb], pt(table.coords(tp)),
-                                  "two segments cross in a face but the other two faces have no segment"))
-            else:
-                seg.interior.setdefault(third, set()).add(tp)
+            _add_triple_point(table, seg, f, sa, sb, a0, a1, ta, flags)
+
+
+def _add_triple_point(
+    table: PointTable, seg: Segments, f: int, sa: int, sb: int, start: F64, end: F64, ta: float, flags: list[Flag],
+) -> None:
+    """Segments ``sa`` (from ``start`` to ``end``) and ``sb`` cross inside face ``f`` at fraction ``ta`` of
+    ``sa``: the point the three faces share, made once and put on both segments and on the third face
+    pair's segment."""
+    ga, gb = seg.partner(sa, f), seg.partner(sb, f)
+    key = tuple(sorted((f, ga, gb)))
+    tp = table.triple.get(key)  # type: ignore[arg-type]
+    if tp is None:
+        tp = table.add(start + (end - start) * ta)
+        table.triple[key] = tp  # type: ignore[index]
+    seg.interior.setdefault(sa, set()).add(tp)
+    seg.interior.setdefault(sb, set()).add(tp)
+    third = seg.by_pair.get((min(ga, gb), max(ga, gb)))
+    if third is None:
+        flags.append(Flag("triple_point_unpaired", [f, ga, gb], pt(table.coords(tp)),
+                          "two segments cross in a face but the other two faces have no segment"))
+    else:
+        seg.interior.setdefault(third, set()).add(tp)
 
 
 def _face_crossings(
@@ -194,20 +203,7 @@ def _face_crossings(
         sa, sb = int(segs[i]), int(segs[j])
         o3, o4 = float(o[j, i, 0]), float(o[j, i, 1])
         ta = o3 / (o3 - o4)
-        ga, gb = seg.partner(sa, f), seg.partner(sb, f)
-        key = tuple(sorted((f, ga, gb)))
-        tp = table.triple.get(key)  # type: ignore[arg-type]
-        if tp is None:
-            tp = table.add(a0[i] + (a1[i] - a0[i]) * ta)
-            table.triple[key] = tp  # type: ignore[index]
-        seg.interior.setdefault(sa, set()).add(tp)
-        seg.interior.setdefault(sb, set()).add(tp)
-        third = seg.by_pair.get((min(ga, gb), max(ga, gb)))
-        if third is None:
-            flags.append(Flag("triple_point_unpaired", [f, ga, gb], pt(table.coords(tp)),
-                              "two segments cross in a face but the other two faces have no segment"))
-        else:
-            seg.interior.setdefault(third, set()).add(tp)
+        _add_triple_point(table, seg, f, sa, sb, a0[i], a1[i], ta, flags)
 
 
 def _snap_to_edges(

@@ -235,23 +235,23 @@ def _flatten(model: Any, obj: Any, transform: np.ndarray, depth: int, cache: dic
 def _vertices(mesh: Any) -> np.ndarray:
     import lib3mf
 
-    n = mesh.GetVertexCount()
-    buf = (lib3mf.Position * n)()
-    needed = ctypes.c_uint64(0)
-    mesh._wrapper.checkError(mesh, mesh._wrapper.lib.lib3mf_meshobject_getvertices(
-        mesh._handle, ctypes.c_uint64(n), needed, buf))
-    return np.frombuffer(buf, dtype=np.float32).reshape(-1, 3).astype(np.float64)
+    return _buffer(mesh, lib3mf.Position, mesh.GetVertexCount(), "lib3mf_meshobject_getvertices",
+                   np.float32).astype(np.float64)
 
 
 def _triangles(mesh: Any) -> np.ndarray:
     import lib3mf
 
-    n = mesh.GetTriangleCount()
-    buf = (lib3mf.Triangle * n)()
+    return _buffer(mesh, lib3mf.Triangle, mesh.GetTriangleCount(), "lib3mf_meshobject_gettriangleindices",
+                   np.uint32).astype(np.int64)
+
+
+def _buffer(mesh: Any, record: Any, n: int, getter: str, dtype: type) -> np.ndarray:
+    """(n, 3) of ``dtype``: one bulk copy through lib3mf's C getter instead of n Python calls."""
+    buf = (record * n)()
     needed = ctypes.c_uint64(0)
-    mesh._wrapper.checkError(mesh, mesh._wrapper.lib.lib3mf_meshobject_gettriangleindices(
-        mesh._handle, ctypes.c_uint64(n), needed, buf))
-    return np.frombuffer(buf, dtype=np.uint32).reshape(-1, 3).astype(np.int64)
+    mesh._wrapper.checkError(mesh, getattr(mesh._wrapper.lib, getter)(mesh._handle, ctypes.c_uint64(n), needed, buf))
+    return np.frombuffer(buf, dtype=dtype).reshape(-1, 3)
 
 
 def _transform(t: Any) -> np.ndarray:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from tests import meshes
+
 Mesh = tuple[np.ndarray, np.ndarray]
 
 PHI = (1 + 5 ** 0.5) / 2
@@ -61,26 +63,9 @@ def dodecahedron_vertices() -> np.ndarray:
 
 
 def uv_sphere(radius: float = 1.0, centre: tuple[float, float, float] = (0, 0, 0), n: int = 16) -> Mesh:
-    """A closed latitude-longitude sphere (poles single vertices)."""
-    lat = np.linspace(0, np.pi, n + 1)[1:-1]
-    lon = np.linspace(0, 2 * np.pi, 2 * n, endpoint=False)
-    ring = np.stack([np.outer(np.sin(lat), np.cos(lon)), np.outer(np.sin(lat), np.sin(lon)),
-                     np.outer(np.cos(lat), np.ones_like(lon))], axis=2).reshape(-1, 3)
-    v = np.vstack([[0, 0, 1], ring, [0, 0, -1]]) * radius + np.asarray(centre, float)
-    m = 2 * n
-    faces = []
-    for j in range(m):
-        faces.append([0, 1 + j, 1 + (j + 1) % m])
-    for i in range(n - 2):
-        for j in range(m):
-            a, b = 1 + i * m + j, 1 + i * m + (j + 1) % m
-            c, d = a + m, b + m
-            faces += [[a, c, d], [a, d, b]]
-    last = len(v) - 1
-    base = 1 + (n - 2) * m
-    for j in range(m):
-        faces.append([last, base + (j + 1) % m, base + j])
-    return v, np.array(faces, np.int64)
+    """A closed latitude-longitude sphere (poles single vertices): tests.meshes.uv_sphere, moved to ``centre``."""
+    v, f = meshes.uv_sphere(n_around=2 * n, n_rings=n, radius=radius)
+    return v + np.asarray(centre, float), f
 
 
 def eight_cubes(offset: tuple[float, float, float]) -> Mesh:

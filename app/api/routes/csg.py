@@ -26,7 +26,7 @@ from ..errors import InvalidOption
 from ..operand_uploads import ReceivedOperands, finish_operands, receive_operands
 from ..schemas import CallbackUrl
 from ..uploads import UploadLimits
-from .jobs import _errors, _job_example, admit, enqueue_accepted
+from .jobs import _accepted, _errors, admit, enqueue_accepted
 
 log = logging.getLogger(__name__)
 router = APIRouter(prefix="/v1/csg", tags=["csg"])
@@ -66,9 +66,7 @@ _CSG_BODY = {
     description="The job is then polled, downloaded (`/result?op=`), reported (a `CsgReport`) and deleted under "
                 "`/v1/jobs/{id}`; `callback_url` is POSTed the finished job as for a repair (see `submit_job`'s "
                 "callbacks).",
-    responses={202: {"headers": {"Location": {"schema": {"type": "string"}},
-                                 "Retry-After": {"schema": {"type": "integer"}}},
-                     "content": _job_example("queued_csg")},
+    responses={202: _accepted("queued_csg"),
                **_errors(401, 413, 415, 422, 429, 503, 507)},
 )
 async def submit_csg(

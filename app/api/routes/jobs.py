@@ -58,6 +58,12 @@ def _job_example(*names: str) -> dict[str, Any]:
         n: {"value": getattr(examples, f"{n.upper()}_JOB")} for n in names}}}
 
 
+def _accepted(example: str) -> dict[str, Any]:
+    """The documented 202 of a submit: the queued job, its Location and when to poll."""
+    return {"headers": {"Location": {"schema": {"type": "string"}}, "Retry-After": {"schema": {"type": "integer"}}},
+            "content": _job_example(example)}
+
+
 # The completion callback (worker/callbacks.py), documented under the submit's `callbacks`.
 callbacks = APIRouter()
 
@@ -99,9 +105,7 @@ _UPLOAD_BODY = {
 @router.post(
     "", status_code=202, response_model=JobView, openapi_extra=_UPLOAD_BODY,
     summary="Submit a mesh for repair (or analysis)", callbacks=callbacks.routes,
-    responses={202: {"headers": {"Location": {"schema": {"type": "string"}},
-                                 "Retry-After": {"schema": {"type": "integer"}}},
-                     "content": _job_example("queued")},
+    responses={202: _accepted("queued"),
                **_errors(401, 409, 413, 415, 422, 429, 503, 507)},
 )
 async def submit_job(

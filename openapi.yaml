@@ -90,10 +90,11 @@ paths:
           anyOf:
           - type: boolean
           - type: 'null'
-          description: Cut away crossing faces and merge overlapping shells into their union (default
-            true)
+          description: 'Cut away crossing faces and merge overlapping shells into their union (default
+            false: opt-in for now)'
           title: Remove Intersections
-        description: Cut away crossing faces and merge overlapping shells into their union (default true)
+        description: 'Cut away crossing faces and merge overlapping shells into their union (default false:
+          opt-in for now)'
       - name: max_mismatches
         in: query
         required: false

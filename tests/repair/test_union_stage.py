@@ -81,3 +81,25 @@ def test_cli_remove_intersections_flag_turns_the_stage_on(tmp_path):
         assert main(["repair", str(tmp_path / "in.stl"), "-o", str(tmp_path / "out.stl"), "--report", str(report),
                      "-q", flag]) == 0
         assert json.loads(report.read_text())["verification"]["shells"] == shells
+
+
+@pytest.mark.parametrize("shift", [(10.0, 0.0, 0.0), (10.0, 4.0, 3.0)], ids=["whole_face", "part_of_a_face"])
+def test_repair_keeps_solids_that_only_touch_as_two_bodies(shift):
+    # face to face, no volume in common: each body keeps its own surface (the contact included), so
+    # the input's faces all stay where they were; the print is the same as the fused solid's
+    v, f = _two_overlapping_cubes(offset=shift)
+    out = _repair(v, f)
+    r = out.report
+    assert r.verification.watertight and r.verification.manifold3d_ok
+    assert r.verification.shells == 2
+    # the separate stage pushes the shared vertices' copies a hair into their own body
+    assert r.verification.volume == pytest.approx(2000.0, rel=1e-4)
+    assert r.intersections.faces_removed_interior == 0
+    # the contact plane x = 10 is covered twice, once by each body, facing opposite ways
+    tri = out.vertices[out.faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    on_contact = np.all(np.abs(tri[:, :, 0] - 10.0) < 1e-3, axis=1)
+    area = 0.5 * np.linalg.norm(normal, axis=1)
+    # cube A's +x face and cube B's -x face, whole (cut where they overlap, if they only partly do)
+    assert area[on_contact & (normal[:, 0] > 0)].sum() == pytest.approx(100.0, rel=1e-4)
+    assert area[on_contact & (normal[:, 0] < 0)].sum() == pytest.approx(100.0, rel=1e-4)

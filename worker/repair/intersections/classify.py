@@ -270,11 +270,25 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
     else:
         raise ValueError(f"unknown operation {op!r}")
     keep = mf != mb
+    contact = np.zeros(len(keep), bool)
     if op == "resolve":
         # outside on both sides: a flat sheet or an inside-out shell in empty space; it encloses
         # nothing of the union but removing it would lose input surface: kept as it is
         keep |= ~mf & ~mb
+        contact = touching_contact(patches)
+        keep |= contact
     flip = mf & ~mb
     # Table 1: coincident patches that survive are duplicates of each other; keep the lowest shell's
-    dup = keep & (patches.coincident_shell_min < patches.shell)
+    dup = keep & ~contact & (patches.coincident_shell_min < patches.shell)
     return keep & ~dup, flip, dup
+
+
+def touching_contact(patches: Patches) -> B:
+    """(p,) patches where two shells touch face to face and nothing else: coincident with another
+    shell's patch of opposite orientation, winding number exactly 1 on both sides (inside one body
+    each way). The repair keeps such contact as it is, each body its own copy (Table 1 would drop
+    both: the bodies fuse): a print is the same, and the input's surface stays where it was."""
+    other = patches.coincident_shell_min != np.iinfo(np.int64).max
+    front = np.round(patches.w_front.sum(axis=1))
+    back = np.round(patches.w_back.sum(axis=1))
+    return other & (front == 1) & (back == 1)

@@ -16,6 +16,8 @@ from typing import Literal
 import manifold3d
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from worker.repair.report import IntersectionReport
 
@@ -193,10 +195,15 @@ def _closed(faces: I64) -> bool:
     return bool((fw == 1).all())
 
 
-def _split_touching(vertices: F64, faces: I64) -> tuple[F64, I64, int]:
-    """Edges with four faces (two solids touching along an edge, left by a union) and pinch vertices:
-    every fan of faces gets its own vertex copy (worker.repair.topology.nonmanifold), so each solid
-    keeps its own edge; the copies coincide until the pipeline's separate stage pushes them apart."""
+def _split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I64, int]:
+    """Edges with four faces (two solids touching along an edge or a face, left by a union) and pinch
+    vertices: each solid keeps its own copy of the vertices it shares with another (coincident
+    copies, until the pipeline's separate stage pushes them apart).
+
+    Faces meet across an edge with two faces, or, at an edge with more, the two faces of one input
+    shell (face_shell (m,)): touching solids' faces lie in the same plane, so an order around the
+    edge by angle cannot pair them; their shell can. What is still not manifold (a shell touching
+    itself) is split by fans (worker.repair.topology.nonmanifold)."""
     if len(faces) == 0:
         return vertices, faces, 0
     edges, fe = edge_table(faces)
@@ -207,11 +214,34 @@ def _split_touching(vertices: F64, faces: I64) -> tuple[F64, I64, int]:
         # nothing touches, or some edge is not touching solids (an odd count, unbalanced winding):
         # splitting would only hide an arrangement error
         return vertices, faces, 0
+    sheet = _sheets(faces, fe, cnt, face_shell)
+    # one vertex per (vertex, sheet)
+    key = faces * (int(sheet.max()) + 1) + sheet[:, None]
+    uniq, inverse = np.unique(key.ravel(), return_inverse=True)
+    v = vertices[uniq // (int(sheet.max()) + 1)]
+    f = inverse.reshape(-1, 3).astype(np.int64)
     from worker.repair.topology.nonmanifold import split_nonmanifold
 
-    split = split_nonmanifold(vertices, faces)
-    added = len(split.vertices) - len(vertices)
-    return split.vertices, split.faces.astype(np.int64), added
+    split = split_nonmanifold(v, f)
+    return split.vertices, split.faces.astype(np.int64), len(split.vertices) - len(vertices)
+
+
+def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
+    """Label per face: joined across two-face edges, and across busier edges to the face of its own shell."""
+    m = len(faces)
+    flat = fe.ravel()
+    face_of = np.repeat(np.arange(m), 3)
+    busy = cnt[flat] > 2
+    group = np.where(busy, flat * (int(face_shell.max()) + 1) + face_shell[face_of], -1 - flat)
+    order = np.argsort(group, kind="stable")
+    g, fo = group[order], face_of[order]
+    size = np.bincount(np.unique(g, return_inverse=True)[1])
+    first = np.concatenate([[True], g[1:] != g[:-1]])
+    pair_ok = np.repeat(size == 2, size)
+    link = ~first & pair_ok
+    a, b = fo[np.flatnonzero(link) - 1], fo[link]
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(m, m))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
 def _genus(faces: I64, n_vertices: int) -> int:
@@ -277,7 +307,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     vertices = arr.coords[used]
     faces = inverse.reshape(-1, 3).astype(np.int64)
     if op == "resolve":
-        vertices, faces, n_split = _split_touching(vertices, faces)
+        vertices, faces, n_split = _split_touching(vertices, faces, arr.face_shell[source])
         if n_split:
             report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
                            "solid (coincident copies: push them apart before writing float32)")

@@ -468,7 +468,7 @@ def _triangulate_face(
             continue
         polys = [xy[loops[i]]] + [xy[loops[h]] for h in owner[i]]
         ids = np.concatenate([np.asarray(loops[i])] + [np.asarray(loops[h]) for h in owner[i]])
-        tri = np.asarray(manifold3d.triangulate(polys, epsilon=tol.vertex), np.int64).reshape(-1, 3)
+        tri = np.asarray(manifold3d.triangulate(polys, epsilon=-1.0), np.int64).reshape(-1, 3)
         out.append(ids[tri])
     if not out:
         flags.append(Flag("cut_failed", [f], pt(cxyz[0]), "no region"))

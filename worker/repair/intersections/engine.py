@@ -25,7 +25,7 @@ from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded
 from .classify import Patches, classify_patches, find_patches, select_faces
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings
-from .geometry import F64, I64, edge_table, face_components, face_planes
+from .geometry import F64, I64, edge_table, face_components, face_planes, solid_angles
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
@@ -36,6 +36,10 @@ Op = Literal["union", "intersection", "difference"]
 # pathological arrangement of huge overlapping slender faces and resolve gives up (input returned).
 PAIRS_PER_FACE_LIMIT = 200
 PAIRS_LIMIT_FLOOR = 200_000
+# The result of resolve is checked against the input's winding number at this many points at most,
+# fewer on big meshes (points x faces <= CHECK_WORK, exact solid angles).
+CHECK_POINTS = 256
+CHECK_WORK = 8_000_000
 
 
 @dataclass(frozen=True)
@@ -244,15 +248,24 @@ def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
     return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
-def _genus(faces: I64, n_vertices: int) -> int:
-    """Sum over shells of (2 - chi) / 2 (whole mesh: 2 * shells - chi over 2)."""
-    if len(faces) == 0:
-        return 0
-    edges, _ = edge_table(faces)
-    used = np.unique(faces)
-    shells, _ = face_components(faces, n_vertices)
-    chi = len(used) - len(edges) + len(faces)
-    return int((2 * shells - chi) // 2)
+def _disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> list[F64]:
+    """Points (at most CHECK_POINTS, spread over the input's box by a fixed seed) where the result and
+    {input winding number >= 1} disagree about inside; points within reach of either surface
+    (winding number not near an integer) are left out. Exact solid angles, in blocks."""
+    m = len(f_in) + len(f_out)
+    k = int(min(CHECK_POINTS, max(16, CHECK_WORK // max(m, 1))))
+    lo, hi = v_in.min(axis=0), v_in.max(axis=0)
+    points = np.random.default_rng(0).uniform(lo, hi, size=(k, 3))
+    w_in, w_out = _winding_numbers(points, v_in[f_in]), _winding_numbers(points, v_out[f_out])
+    clear = (np.abs(w_in - np.round(w_in)) < 0.1) & (np.abs(w_out - np.round(w_out)) < 0.1)
+    differ = clear & ((np.round(w_in) >= 1) != (np.round(w_out) >= 1))
+    return list(points[differ])
+
+
+def _winding_numbers(points: F64, tri: F64) -> F64:
+    block = max(1, 1_000_000 // max(len(tri), 1))
+    return np.concatenate([solid_angles(points[i:i + block], tri).sum(axis=1) / (4 * np.pi)
+                           for i in range(0, len(points), block)]) if len(points) else np.zeros(0)
 
 
 def _manifold_ok(vertices: F64, faces: I64) -> bool:
@@ -324,14 +337,13 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         flags.append(Flag("not_closed", [], pt(vertices.mean(axis=0)) if len(vertices) else
                           (0.0, 0.0, 0.0), "some edge of the result does not have exactly two faces, or "
                           "manifold3d rejects it"))
-    elif op == "resolve" and len(faces) and report.shells_merged == 0:
-        g_in, g_out = _genus(arr.faces, len(arr.vertices)), _genus(faces, len(vertices))
-        if g_out > g_in:
-            # overlapping shells merged can make a handle (two bars crossing twice); cutting the folds
-            # of single shells never does: one that gained a handle was joined by a wrong decision
+    elif op == "resolve" and len(faces):
+        wrong = _disagreements(arr.vertices, arr.faces, vertices, faces)
+        if wrong:
+            # a patch kept or dropped by a wrong decision: the result is closed but not the union
             report.closed = False
-            flags.append(Flag("genus_increased", [], pt(vertices.mean(axis=0)),
-                              f"total genus {g_in} -> {g_out}: result not trusted (closed=false)"))
+            flags.append(Flag("not_the_union", [], pt(wrong[0]), f"{len(wrong)} of the check points are "
+                              "inside the result but not the input, or the other way: result not trusted"))
     report.timings = {**arr.timings, "output": time.perf_counter() - t0}
     _finish_flags(report, flags)
     return IntersectionResult(vertices, faces, source.astype(np.int64), report)

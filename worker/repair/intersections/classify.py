@@ -27,6 +27,8 @@ CLUSTER_FACES = 32
 FAR_FACTOR = 3.0
 # A winding number further than this from an integer means the solids are not closed there.
 WINDING_SLACK = 0.05
+# resolve's inside: |winding number| at least this (1 and more inside, 1/2 beside an open sheet, 0 out).
+RESOLVE_INSIDE = 0.75
 
 
 @dataclass
@@ -258,8 +260,10 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
     inside_f = patches.w_front >= 0.5
     inside_b = patches.w_back >= 0.5
     if op == "resolve":
-        mf = patches.w_front.sum(axis=1) >= 0.5
-        mb = patches.w_back.sum(axis=1) >= 0.5
+        # nonzero rule, |w| >= 1: a fold of a shell over itself (a pocket wound -1) is solid, as a slicer
+        # fills it; ±1/2 (beside an open sheet) is not inside
+        mf = np.abs(patches.w_front.sum(axis=1)) >= RESOLVE_INSIDE
+        mb = np.abs(patches.w_back.sum(axis=1)) >= RESOLVE_INSIDE
     elif op == "union":
         mf, mb = inside_f.any(axis=1), inside_b.any(axis=1)
     elif op == "intersection":
@@ -289,6 +293,6 @@ def touching_contact(patches: Patches) -> B:
     each way). The repair keeps such contact as it is, each body its own copy (Table 1 would drop
     both: the bodies fuse): a print is the same, and the input's surface stays where it was."""
     other = patches.coincident_shell_min != np.iinfo(np.int64).max
-    front = np.round(patches.w_front.sum(axis=1))
-    back = np.round(patches.w_back.sum(axis=1))
+    front = np.abs(np.round(patches.w_front.sum(axis=1)))
+    back = np.abs(np.round(patches.w_back.sum(axis=1)))
     return other & (front == 1) & (back == 1)

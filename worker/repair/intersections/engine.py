@@ -250,7 +250,7 @@ def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
 
 def _disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> list[F64]:
     """Points (at most CHECK_POINTS, spread over the input's box by a fixed seed) where the result and
-    {input winding number >= 1} disagree about inside; points within reach of either surface
+    {|input winding number| >= 1} disagree about inside; points within reach of either surface
     (winding number not near an integer) are left out. Exact solid angles, in blocks."""
     m = len(f_in) + len(f_out)
     k = int(min(CHECK_POINTS, max(16, CHECK_WORK // max(m, 1))))
@@ -258,7 +258,7 @@ def _disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> list[F64]:
     points = np.random.default_rng(0).uniform(lo, hi, size=(k, 3))
     w_in, w_out = _winding_numbers(points, v_in[f_in]), _winding_numbers(points, v_out[f_out])
     clear = (np.abs(w_in - np.round(w_in)) < 0.1) & (np.abs(w_out - np.round(w_out)) < 0.1)
-    differ = clear & ((np.round(w_in) >= 1) != (np.round(w_out) >= 1))
+    differ = clear & ((np.abs(np.round(w_in)) >= 1) != (np.round(w_out) >= 1))
     return list(points[differ])
 
 
@@ -359,7 +359,9 @@ def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:
 
 def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: float | None = None) -> IntersectionResult:
     """One mesh, possibly several overlapping or self-intersecting closed shells: the boundary of
-    {winding number >= 1} (internal faces removed, cavities kept, touching shells merged).
+    {|winding number| >= 1} (internal faces removed, cavities kept, overlapping shells merged; a pocket
+    where a shell folds over itself, wound -1, counts as solid, as a slicer's nonzero rule fills it).
+    Shells that only touch face to face stay two bodies.
 
     A mesh with no intersecting, touching or coplanar pair and no interior shell comes back unchanged
     (the same arrays, in the same order). A shell lying wholly inside another is removed even without

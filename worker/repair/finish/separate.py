@@ -75,10 +75,7 @@ def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> Sep
     if len(twins) == 0:
         return SeparateResult(vertices, 0, 0.0, float32_distinct=all_used)
 
-    diag = float(np.linalg.norm(vertices[used].max(axis=0) - vertices[used].min(axis=0)))
-    magnitude = float(np.abs(vertices[used]).max())
-    ulp = float(np.spacing(np.float32(max(magnitude, 1e-30))))
-    distance = max(PUSH_DIAGONAL_FRACTION * diag, PUSH_MIN_ULPS * ulp)
+    distance = _push_distance(vertices[used])
 
     out = vertices.copy()
     out[twins] += distance * _into_fan(vertices, faces, twins)
@@ -92,3 +89,27 @@ def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> Sep
         moved.update(still.tolist())
         out[still] += (distance * rank)[:, None] * _into_fan(vertices, faces, still)
     return SeparateResult(out, len(moved), distance, float32_distinct=distinct and all_used)
+
+
+def _push_distance(points: np.ndarray) -> float:
+    """The push: far below any print tolerance, far above float32 resolution at these coordinates."""
+    diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+    ulp = float(np.spacing(np.float32(max(float(np.abs(points).max()), 1e-30))))
+    return max(PUSH_DIAGONAL_FRACTION * diag, PUSH_MIN_ULPS * ulp)
+
+
+def push_contacts_apart(vertices: np.ndarray, faces: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """Two bodies kept touching face to face (contact (m,) bool: their coincident faces, each body's
+    copy on its own vertices): every vertex of a contact face moves the push distance into its own
+    body, against the summed normal of its contact faces, so the two copies part across the contact
+    plane. A push towards the faces' centroids (separate_coincident_vertices) would move them along
+    it, and the copies would cross. Returns new vertices (n, 3); faces are unchanged."""
+    tri = vertices[faces[contact]]
+    area_normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    inward = np.zeros((len(vertices), 3))
+    for k in range(3):
+        np.add.at(inward, faces[contact][:, k], -area_normal)
+    length = np.linalg.norm(inward, axis=1, keepdims=True)
+    step = np.divide(inward, length, out=np.zeros_like(inward), where=length > 0)
+    used = np.unique(faces)
+    return vertices + _push_distance(vertices[used]) * step

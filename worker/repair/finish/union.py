@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.finish.separate import push_contacts_apart
 from worker.repair.intersections import resolve_intersections
 from worker.repair.report import FACE_KINDS, IntersectionReport
 from worker.repair.topology.cleanup import drop_unreferenced
@@ -49,7 +50,10 @@ def union_shells(
     kind = face_kind[source].copy()
     kind[_cut_pieces(resolved.vertices, resolved.faces, vertices, faces[source])] = _INTERSECTION
     rest = np.flatnonzero(~takes_part)
-    v = np.concatenate([resolved.vertices, vertices])
+    v_resolved = resolved.vertices
+    if resolved.contact is not None and resolved.contact.any():
+        v_resolved = push_contacts_apart(v_resolved, resolved.faces, resolved.contact)
+    v = np.concatenate([v_resolved, vertices])
     f = np.concatenate([resolved.faces, faces[rest] + len(resolved.vertices)])
     v, f = drop_unreferenced(v, f)
     return UnionResult(v, f, np.concatenate([kind, face_kind[rest]]), report, True)

@@ -23,9 +23,9 @@ from worker.repair.report import IntersectionReport
 
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded
-from .classify import Patches, classify_patches, find_patches, select_faces
+from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings
-from .geometry import F64, I64, edge_table, face_components, face_planes, solid_angles
+from .geometry import F64, I64, B, edge_table, face_components, face_planes, solid_angles
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
@@ -44,12 +44,15 @@ CHECK_WORK = 8_000_000
 
 @dataclass(frozen=True)
 class IntersectionResult:
-    """vertices (n,3) float64; faces (m,3) int64 outward; source_face (m,) into the concatenated inputs."""
+    """vertices (n,3) float64; faces (m,3) int64 outward; source_face (m,) into the concatenated inputs;
+    contact (m,) bool: faces where two bodies touch face to face, kept by resolve, each body's copy
+    on its own vertices (the two copies coincide)."""
 
     vertices: F64
     faces: I64
     source_face: I64
     report: IntersectionReport
+    contact: B | None = None
 
 
 @dataclass
@@ -309,6 +312,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     tris = arr.triangles[keep].copy()
     tris[flip[keep]] = tris[flip[keep]][:, ::-1]
     source = arr.source[keep]
+    contact = touching_contact(arr.patches)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
     dropped = ~keep
     if dropped.any():
         t = arr.coords[arr.triangles[dropped]]
@@ -346,7 +350,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
                               "inside the result but not the input, or the other way: result not trusted"))
     report.timings = {**arr.timings, "output": time.perf_counter() - t0}
     _finish_flags(report, flags)
-    return IntersectionResult(vertices, faces, source.astype(np.int64), report)
+    return IntersectionResult(vertices, faces, source.astype(np.int64), report, contact)
 
 
 def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:

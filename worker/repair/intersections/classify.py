@@ -39,6 +39,7 @@ class Patches:
     w_back: F64
     coincident_shell_min: I64  # (p,) lowest other shell coincident with the patch, or max int
     shell: I64  # (p,) shell of the patch's representative face
+    crossed: I64 | None = None  # (shells,) group of shells joined by crossings (transversal segments)
 
 
 def find_patches(triangles: I64, source: I64, separators: I64, face_shell: I64) -> tuple[I64, int]:
@@ -291,8 +292,16 @@ def touching_contact(patches: Patches) -> B:
     """(p,) patches where two shells touch face to face and nothing else: coincident with another
     shell's patch of opposite orientation, winding number exactly 1 on both sides (inside one body
     each way). The repair keeps such contact as it is, each body its own copy (Table 1 would drop
-    both: the bodies fuse): a print is the same, and the input's surface stays where it was."""
+    both: the bodies fuse): a print is the same, and the input's surface stays where it was. Not
+    between shells that cross each other elsewhere (patches.crossed)."""
     other = patches.coincident_shell_min != np.iinfo(np.int64).max
     front = np.abs(np.round(patches.w_front.sum(axis=1)))
     back = np.abs(np.round(patches.w_back.sum(axis=1)))
-    return other & (front == 1) & (back == 1)
+    contact = other & (front == 1) & (back == 1)
+    if patches.crossed is not None and contact.any():
+        # two shells that also cross (directly or through others) become one body: their contact
+        # would be a wall inside it, so it fuses (Table 1)
+        i = np.flatnonzero(contact)
+        g = patches.crossed
+        contact[i] = g[patches.shell[i]] != g[patches.coincident_shell_min[i]]
+    return contact

@@ -40,6 +40,7 @@ class Segments:
     onedge_g: I64
     interior: dict[int, set[int]] = field(default_factory=dict)  # seg -> point ids inside it
     by_pair: dict[tuple[int, int], int] = field(default_factory=dict)
+    coplanar: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # (s,) along an edge of a coplanar face
 
     def partner(self, s: int, face: int) -> int:
         return int(self.g[s]) if int(self.f[s]) == face else int(self.f[s])
@@ -148,6 +149,9 @@ def _add_triple_point(
     pair's segment."""
     ga, gb = seg.partner(sa, f), seg.partner(sb, f)
     key = tuple(sorted((f, ga, gb)))
+    if len(seg.coplanar) and (seg.coplanar[sa] or seg.coplanar[sb]):
+        # a coplanar pair meets a third face at several points (along several edges): one per crossing
+        key = (-1, min(sa, sb), max(sa, sb))
     tp = table.triple.get(key)  # type: ignore[arg-type]
     if tp is None:
         tp = table.add(start + (end - start) * ta)
@@ -238,6 +242,30 @@ def _snap_to_edges(
         for f, p in zip(fa[near], pa[near], strict=True):
             table.edge_points.setdefault(int(face_edges[f, k]), set()).add(int(p))
         fa, pa, c, q = fa[~near], pa[~near], c[~near], q[~near]
+
+
+def share_edge_points(table: PointTable, edges: I64, seg: Segments, tol: Tolerances) -> None:
+    """A segment lying along an input edge (onedge) and that edge hold the same points: every point on
+    the edge within the segment's span is inside the segment, and every point inside the segment is
+    on the edge, so the face it cuts and the faces of the edge are split at the same vertices."""
+    coords = table.all_coords()
+    for s in np.flatnonzero((seg.onedge_f >= 0) | (seg.onedge_g >= 0)):
+        p, q = int(seg.p0[s]), int(seg.p1[s])
+        a, b = coords[p], coords[q]
+        d = b - a
+        ll = float(d @ d)
+        if ll <= 0:
+            continue
+        inner = seg.interior.setdefault(int(s), set())
+        for e in {int(seg.onedge_f[s]), int(seg.onedge_g[s])} - {-1}:
+            ends = {int(table.vertex_remap[edges[e, 0]]), int(table.vertex_remap[edges[e, 1]])}
+            on_edge = table.edge_points.setdefault(e, set())
+            for x in on_edge - {p, q}:
+                t = float((coords[x] - a) @ d) / ll
+                if 0.0 < t < 1.0 and np.linalg.norm(a + t * d - coords[x]) <= tol.merge:
+                    inner.add(x)
+            on_edge.update(inner - ends - {p, q})
+            on_edge.update({p, q} - ends)
 
 
 def _order_along(coords: F64, pts: set[int], a: F64, b: F64) -> list[int]:

@@ -24,7 +24,8 @@ from worker.repair.report import IntersectionReport
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
-from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings
+from .coplanar import coplanar_segments, with_coplanar
+from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
 from .geometry import F64, I64, B, edge_table, face_components, face_planes, solid_angles
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
@@ -137,12 +138,17 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     t0 = time.perf_counter()
     nr = intersect_pairs(vertices, faces, face_edges, normals, offsets, pairs, face_shell, tol)
     flags.extend(nr.flags)
+    n_transversal = len(nr.seg_f)
+    nr = with_coplanar(nr, coplanar_segments(vertices, faces, face_edges, normals, nr.coplanar, tol))
     table, p0, p1 = build_points(vertices, edges, nr, tol, flags)
     keep = p0 != p1
     seg = Segments(f=nr.seg_f[keep], g=nr.seg_g[keep], p0=p0[keep], p1=p1[keep],
                    onedge_f=nr.onedge_f[keep], onedge_g=nr.onedge_g[keep])
+    # the segment of a transversal pair, for triple points (a coplanar pair has several, along edges)
     seg.by_pair = {(min(int(a), int(b)), max(int(a), int(b))): s
-                   for s, (a, b) in enumerate(zip(seg.f, seg.g, strict=True))}
+                   for s, (a, b) in enumerate(zip(seg.f, seg.g, strict=True))
+                   if np.flatnonzero(keep)[s] < n_transversal}
+    seg.coplanar = np.flatnonzero(keep) >= n_transversal
     timings["narrow"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cons = constraints_by_face(seg)
@@ -151,6 +157,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
         budget.cut([len(c) for c in cons.values()])
     register_crossings(table, faces, face_edges, seg, cons, tol, flags)
     seg.p0, seg.p1, seg.interior = merge_close_points(table, seg.p0, seg.p1, seg.interior, tol)
+    share_edge_points(table, edges, seg, tol)
     flat = face_edges.ravel()
     edge_faces: dict[int, list[int]] = {}
     if table.edge_points:
@@ -174,6 +181,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
     patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
                                face_shell, n_solids if bipartite else 1, tol, flags, budget)
+    patches.crossed = _crossed_groups(face_shell, shells_in, seg)
     timings["classify"] = time.perf_counter() - t0
     counts = dict(
         pairs_considered=considered, pairs_rejected_by_boxes=considered - len(pairs), pairs_tested=nr.pairs_tested,
@@ -188,6 +196,16 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
         source=source, patches=patches, flags=flags, counts=counts, timings=timings, cut=cut, table=table,
         untouched=untouched and nondeg.all(),
     )
+
+
+def _crossed_groups(face_shell: I64, n_shells: int, seg: Segments) -> I64:
+    """(shells,) component of each input shell in the graph of shells joined by a crossing: a
+    transversal segment through both faces (one along an edge of either is a touch)."""
+    trans = ~seg.coplanar if len(seg.coplanar) == len(seg.f) else np.ones(len(seg.f), bool)
+    trans &= (seg.onedge_f < 0) & (seg.onedge_g < 0)
+    a, b = face_shell[seg.f[trans]], face_shell[seg.g[trans]]
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n_shells, n_shells))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
 def _closed(faces: I64) -> bool:

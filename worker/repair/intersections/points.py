@@ -12,6 +12,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from .coplanar import KIND_CROSS
 from .geometry import F64, I64
 from .narrow import KIND_EDGE, KIND_VERTEX, Flag, NarrowResult, pt
 from .tolerances import MAX_MERGE_SPAN_FACTOR, Tolerances
@@ -89,8 +90,10 @@ def build_points(
         flags.append(Flag("merge_chain", [], pt(ucoords[i]),
                           f"merged points {float(span[i]):.3g} apart (more than the maximum vertex tolerance)"))
     # edge registry: every edge-crossing key puts its point on that edge (unless it is the edge's end)
-    for i in np.flatnonzero(ukeys[:, 0] == KIND_EDGE):
-        e = int(ukeys[i, 1])
+    on_edges = [(i, int(ukeys[i, 1])) for i in np.flatnonzero(ukeys[:, 0] == KIND_EDGE)]
+    cross = np.flatnonzero(ukeys[:, 0] == KIND_CROSS)  # two edges crossing in a common plane: on both
+    on_edges += [(i, int(ukeys[i, c])) for i in cross for c in (1, 2)]
+    for i, e in on_edges:
         p = int(pid[i])
         a, b = int(table.vertex_remap[edges[e, 0]]), int(table.vertex_remap[edges[e, 1]])
         if p != a and p != b:

@@ -1,0 +1,59 @@
+"""Coplanar face pairs are cut along each other's edges (paper, "Coplanar faces"): boxes on a grid,
+whose faces share planes in every way, against manifold3d's union."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.repair.intersections.helpers import (
+    assert_matches,
+    assert_solid,
+    crossing_face_pairs,
+    point_to_surface,
+    reference,
+    surface_samples,
+    volume,
+)
+from tests.repair.intersections.shapes import box, join
+from worker.repair.intersections import resolve_intersections
+
+# (lo, hi) per box; every case has faces of two or three boxes in one plane, overlapping in part
+LAYOUTS = {
+    "three_sharing_a_plane": [((2, 2, 0), (5, 4, 3)), ((2, 1, 0), (4, 4, 1)), ((2, 1, 0), (4, 4, 3))],
+    "flush_tops": [((0, 0, 0), (3, 3, 2)), ((1, 1, 0), (4, 2, 2))],
+    "stacked_offset": [((0, 0, 0), (2, 2, 2)), ((1, 1, 0), (3, 3, 2)), ((0, 1, 1), (2, 3, 3))],
+    "corner_flush": [((0, 0, 0), (2, 2, 2)), ((0, 0, 0), (1, 3, 1))],
+}
+
+
+@pytest.mark.parametrize("name", sorted(LAYOUTS))
+def test_resolve_boxes_with_coplanar_faces_is_their_union(name: str) -> None:
+    boxes = [box(lo, hi) for lo, hi in LAYOUTS[name]]
+    r = resolve_intersections(*join(*boxes))
+    assert r.report.closed and r.report.pairs_coplanar > 0
+    assert_solid(r.vertices, r.faces)
+    assert_matches((r.vertices, r.faces), reference(boxes, "union"))
+    assert crossing_face_pairs(r.vertices, r.faces) == 0
+
+
+def test_resolve_random_boxes_on_a_grid_mostly_match_manifold() -> None:
+    # not every layout resolves yet (some give up, closed=false, the input kept): none may be wrong.
+    # Boxes that only touch stay two bodies (their contact kept twice), so the result is compared by
+    # volume and by the union's surface lying on it
+    rng = np.random.default_rng(1)
+    resolved = 0
+    for _ in range(40):
+        boxes = []
+        for _ in range(int(rng.integers(2, 4))):
+            lo = rng.integers(0, 4, 3)
+            boxes.append(box(tuple(lo), tuple(lo + rng.integers(1, 4, 3))))
+        r = resolve_intersections(*join(*boxes))
+        if not r.report.closed:
+            continue
+        resolved += 1
+        assert_solid(r.vertices, r.faces)
+        want = reference(boxes, "union")
+        assert volume(r.vertices, r.faces) == pytest.approx(volume(*want), rel=1e-9)
+        assert point_to_surface(surface_samples(*want, n=2000), r.vertices, r.faces).max() < 1e-9
+    assert resolved >= 36

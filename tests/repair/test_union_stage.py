@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from tests import meshes
+from worker.repair.finish.union import _unenclosed_input
 from worker.repair.finish.verify import signed_volume
 from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
@@ -103,3 +104,16 @@ def test_repair_keeps_solids_that_only_touch_as_two_bodies(shift):
     # cube A's +x face and cube B's -x face, whole (cut where they overlap, if they only partly do)
     assert area[on_contact & (normal[:, 0] > 0)].sum() == pytest.approx(100.0, rel=1e-4)
     assert area[on_contact & (normal[:, 0] < 0)].sum() == pytest.approx(100.0, rel=1e-4)
+
+
+def test_removed_input_is_checked_against_the_input_s_own_winding_number():
+    # a union may remove what the input itself encloses (|w| >= 1 just off it on both sides), never
+    # what only the gap filling's faces enclose
+    v, f = meshes.cube(10.0)
+    kind = np.full(len(f), FACE_KINDS.index("original"), np.int8)
+    inside = np.array([[[4.0, 4.0, 5.0], [6.0, 4.0, 5.0], [5.0, 6.0, 5.0]]])  # a piece inside the cube
+    assert _unenclosed_input(v, f, kind, inside, np.array([0])) == 0
+    open_box = kind.copy()
+    open_box[np.all(np.isclose(v[f][:, :, 2], 10.0), axis=1)] = FACE_KINDS.index("hole")  # its lid filled
+    near_lid = inside + (0.0, 0.0, 4.9)
+    assert _unenclosed_input(v, f, open_box, near_lid, np.array([0])) == 1

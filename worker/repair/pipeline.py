@@ -349,6 +349,8 @@ def _flipped_component(component: int, v: np.ndarray, faces: np.ndarray) -> Flip
 
 def _union_warnings(union: UnionResult) -> list[str]:
     r = union.report
+    if union.kept_because:
+        return [f"intersections not removed, the mesh is kept as it was: {union.kept_because}"]
     if not r.closed:
         return [f"intersections not removed, the mesh is kept as it was: {r.note or 'the result was not closed'}"]
     if r.status == "flagged":

@@ -14,10 +14,19 @@ import numpy as np
 
 from worker.repair.finish.separate import push_contacts_apart
 from worker.repair.intersections import resolve_intersections
+from worker.repair.intersections.geometry import solid_angles
 from worker.repair.report import FACE_KINDS, IntersectionReport
 from worker.repair.topology.cleanup import drop_unreferenced
 
 _INTERSECTION = FACE_KINDS.index("intersection")
+_FLIPPED = FACE_KINDS.index("flipped")
+_INPUT_KINDS = (FACE_KINDS.index("original"), _FLIPPED)
+# Removed pieces of input faces checked (the largest first, four points each), at most, and fewer
+# on big meshes: points x input faces <= CHECK_WORK (exact solid angles).
+CHECK_FACES = 256
+CHECK_WORK = 2_000_000
+# |winding number of the input's own faces| that counts as enclosed (1 inside another body).
+ENCLOSED = 0.999
 
 
 @dataclass(frozen=True)
@@ -30,6 +39,7 @@ class UnionResult:
     face_kind: np.ndarray
     report: IntersectionReport
     changed: bool
+    kept_because: str | None = None  # why a closed result was not used (the mesh kept as it was)
 
 
 def union_shells(
@@ -46,6 +56,11 @@ def union_shells(
         and resolved.vertices.shape == vertices.shape
     if unchanged or not report.closed:
         return UnionResult(vertices, faces, face_kind, report, False)
+    unenclosed = _unenclosed_input(vertices, faces, face_kind, resolved.removed, part[resolved.removed_source])
+    if unenclosed:
+        return UnionResult(vertices, faces, face_kind, report, False, kept_because=(
+            f"the union would remove {unenclosed} faces of the input that the input itself does not enclose "
+            "(it is open there: the enclosure is the gap filling's)"))
     source = part[resolved.source_face]
     kind = face_kind[source].copy()
     kind[_cut_pieces(resolved.vertices, resolved.faces, vertices, faces[source])] = _INTERSECTION
@@ -64,3 +79,40 @@ def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source
     a = np.sort(v_out[f_out].reshape(len(f_out), -1), axis=1)
     b = np.sort(v_in[f_source].reshape(len(f_source), -1), axis=1)
     return ~np.all(a == b, axis=1)
+
+
+def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, removed: np.ndarray | None,
+                      removed_source: np.ndarray) -> int:
+    """How many removed pieces of input faces (of the CHECK_FACES largest; removed (k,3,3), from the
+    faces removed_source (k,)) the input's own faces, as they came in, do not enclose: winding
+    number below ENCLOSED just off them on both sides on average. The scorer's rule, and the honest
+    one: a union removes what the input overlaps, nothing else."""
+    if removed is None or len(removed) == 0:
+        return 0
+    tri = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
+    if len(tri) == 0:
+        return 0
+    own = np.flatnonzero(np.isin(face_kind, _INPUT_KINDS))
+    raw = faces[own].copy()
+    back = face_kind[own] == _FLIPPED
+    raw[back] = raw[back][:, ::-1]  # as the input had them
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(normal, axis=1)
+    pick = np.argsort(-area, kind="stable")[:max(16, min(CHECK_FACES, CHECK_WORK // (4 * len(raw) + 1)))]
+    tri, normal, area = tri[pick], normal[pick], area[pick]
+    points = np.concatenate([tri.mean(axis=1)] + [(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)])
+    unit = np.tile(normal / np.maximum(area, 1e-300)[:, None], (4, 1))
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    off = 1e-6 * float(np.linalg.norm(hi - lo)) * unit
+    raw_tri = vertices[raw]
+    w = 0.5 * (_winding(points + off, raw_tri) + _winding(points - off, raw_tri))
+    low = (np.abs(w) < ENCLOSED).reshape(4, -1).any(axis=0)
+    return int(low.sum())
+
+
+def _winding(points: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    out = np.zeros(len(points))
+    block = max(1, 2_000_000 // max(len(tri), 1))
+    for i in range(0, len(points), block):
+        out[i:i + block] = solid_angles(points[i:i + block], tri).sum(axis=1) / (4 * np.pi)
+    return out

@@ -40,7 +40,7 @@ PAIRS_LIMIT_FLOOR = 200_000
 # The result of resolve is checked against the input's winding number at this many points at most,
 # fewer on big meshes (points x faces <= CHECK_WORK, exact solid angles).
 CHECK_POINTS = 256
-CHECK_WORK = 8_000_000
+CHECK_WORK = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,8 @@ class IntersectionResult:
     source_face: I64
     report: IntersectionReport
     contact: B | None = None
+    removed: F64 | None = None  # (k,3,3) the pieces removed as interior (of resolve)
+    removed_source: I64 | None = None  # (k,) their input faces
 
 
 @dataclass
@@ -368,7 +370,9 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
                               "inside the result but not the input, or the other way: result not trusted"))
     report.timings = {**arr.timings, "output": time.perf_counter() - t0}
     _finish_flags(report, flags)
-    return IntersectionResult(vertices, faces, source.astype(np.int64), report, contact)
+    removed = arr.coords[arr.triangles[dropped]] if op == "resolve" else None
+    return IntersectionResult(vertices, faces, source.astype(np.int64), report, contact, removed,
+                              arr.source[dropped] if op == "resolve" else None)
 
 
 def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:

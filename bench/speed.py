@@ -71,16 +71,18 @@ def clean_table(runner: harness.Runner, mesh: meshes.MeshFile, tools: list[str],
     return "\n".join(lines)
 
 
-def clean_summary(runner: harness.Runner, inputs: list[tuple[str, meshes.MeshFile]]) -> str:
+def clean_summary(runner: harness.Runner, inputs: list[tuple[str, meshes.MeshFile]], *,
+                  intersections: bool = True) -> str:
     """One line per clean input: printprep/admesh wall ratio, peak RSS, and the intersection
-    stage's in-process seconds when turned on; then the slowest ratio against the goal."""
+    stage's in-process seconds when turned on (``intersections``); then the slowest ratio
+    against the goal."""
     rows, ratios, peaks = [], [], []
     for label, mesh in inputs:
         pp, ad = runner.run("printprep", mesh.path), runner.run("admesh", mesh.path)
         r = pp.wall / ad.wall if pp.ok and ad.ok else float("nan")
         ratios.append((r, label))
         peaks.append(pp.peak_rss_mb)
-        inter = intersection_seconds(mesh)
+        inter = intersection_seconds(mesh) if intersections else "not run"
         rows.append([label, f"{mesh.triangles:,}", harness.fmt(pp.wall), harness.fmt(ad.wall), f"{r:.2f}x",
                      harness.fmt(pp.peak_rss_mb, 0), harness.fmt(ad.peak_rss_mb, 0), inter])
     table = harness.table(["input", "triangles", "printprep s", "admesh s", "pp/admesh", "pp RSS MB", "admesh RSS MB",
@@ -279,13 +281,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tools", default=",".join(harness.TOOLS))
     ap.add_argument("--profile", action="store_true", help="also profile the pipeline with pyinstrument")
     ap.add_argument("--clean-only", action="store_true", help="only the clean inputs (no cracked torus)")
+    ap.add_argument("--no-intersections", action="store_true",
+                    help="skip the in-process runs of the intersection stage on the clean inputs (minutes)")
     args = ap.parse_args(argv)
     runner = harness.Runner(meshes.cache_dir() / "runs", repeat=args.repeat)
     inputs = meshes.clean_inputs(args.quick)
     for k, (label, mesh) in enumerate(inputs):  # the slow peers on the first input only
         tools = args.tools.split(",") if k == 0 else [t for t in args.tools.split(",") if t in ("printprep", "admesh")]
         print(clean_table(runner, mesh, tools, label), end="\n\n")
-    print(clean_summary(runner, inputs), end="\n\n")
+    print(clean_summary(runner, inputs, intersections=not args.no_intersections), end="\n\n")
     if args.clean_only:
         return 0
     print(crack_table(runner, meshes.cracked_mesh(args.quick)), end="\n\n")

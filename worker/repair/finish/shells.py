@@ -13,12 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import six_volumes_rowwise, triangle_areas, triangle_volumes_areas
 from worker.repair.tolerances import INSIDE_WINDING, NESTED_FRACTION, SAMPLES_PER_SHELL
 from worker.repair.topology.adjacency import canonical_labels
+from worker.repair.topology.components import connected_labels
 
 
 @dataclass(frozen=True)
@@ -44,10 +43,8 @@ def face_shells(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
     if m == 0:
         return 0, np.zeros(0, dtype=np.int64)
     # each face joins its first vertex to the other two: components on the vertices label the faces
-    rows = np.repeat(faces[:, 0], 2)
-    graph = coo_matrix((np.ones(2 * m, dtype=np.int8), (rows, faces[:, 1:].ravel())), shape=(n_vertices, n_vertices))
-    n, labels = connected_components(graph.tocsr(), directed=False)
-    shell = canonical_labels(int(n), labels[faces[:, 0]].astype(np.int64))
+    n, labels = connected_labels(np.repeat(faces[:, 0], 2), faces[:, 1:].reshape(-1), n_vertices)
+    shell = canonical_labels(n, labels[faces[:, 0]])
     return int(shell.max()) + 1, shell  # unreferenced vertices are components without a face
 
 

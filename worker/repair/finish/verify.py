@@ -16,12 +16,11 @@ import re
 from typing import get_args
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import edge_keys, signed_volume_and_area
 from worker.repair.report import ManifoldStatus, VerifyReport
 from worker.repair.topology.adjacency import EdgeAdjacency
+from worker.repair.topology.components import connected_labels
 from worker.repair.topology.weld import weld_vertices
 
 
@@ -193,14 +192,9 @@ def _shells(lo: np.ndarray, hi: np.ndarray, nv: int) -> tuple[int, np.ndarray]:
     """Face components through shared vertices -> (count, (nv,) vertex labels).
 
     Every vertex is referenced (welding dropped the rest), so the components of the
-    edge graph label each face by any of its corners. The edges arrive sorted by
-    (lo, hi), so the CSR matrix is assembled without a sort.
+    edge graph label each face by any of its corners.
     """
-    indptr = np.zeros(nv + 1, np.int64)
-    np.cumsum(np.bincount(lo, minlength=nv), out=indptr[1:])
-    graph = csr_matrix((np.ones(len(hi), np.int8), hi, indptr), shape=(nv, nv))
-    n, labels = connected_components(graph, directed=False)
-    return int(n), labels
+    return connected_labels(lo, hi, nv)
 
 
 def manifold3d_status(v: np.ndarray, f: np.ndarray) -> tuple[ManifoldStatus, str | None]:

@@ -21,8 +21,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.linalg import MatrixRankWarning, spsolve
 
 from worker.repair.geometry import corner_areas, cross_rows, directed_edge_keys, edge_keys
 from worker.repair.topology.adjacency import sorted_contains
@@ -246,6 +244,9 @@ def fair_vertices(points: np.ndarray, faces: np.ndarray, free: np.ndarray) -> np
     free : (N,) bool
     returns : (N, 3) float64 — ``points`` with the free rows replaced (NaN if the system is singular)
     """
+    import scipy.sparse as sp  # scipy only for a hole that is faired
+    from scipy.sparse.linalg import MatrixRankWarning, spsolve
+
     n = len(points)
     free = np.asarray(free, dtype=bool)
     out = np.array(points, dtype=np.float64)

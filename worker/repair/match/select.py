@@ -24,10 +24,9 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from worker.repair.report import SelectionReport
+from worker.repair.topology.components import connected_labels
 
 
 class _Candidate(Protocol):
@@ -171,6 +170,4 @@ def _union_find(ca: np.ndarray, cb: np.ndarray, par: np.ndarray, score: np.ndarr
 
 def _groups(ca: np.ndarray, cb: np.ndarray, n: int) -> np.ndarray:
     """Connected groups of components joined by the given matches: (n,) int64 labels."""
-    g = coo_matrix((np.ones(len(ca)), (ca, cb)), shape=(n, n))
-    _, labels = connected_components(g, directed=False)
-    return labels.astype(np.int64)
+    return connected_labels(ca, cb, n)[1]

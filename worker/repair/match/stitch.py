@@ -23,11 +23,10 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import directed_edge_keys
 from worker.repair.topology.adjacency import sorted_contains
+from worker.repair.topology.components import connected_labels
 
 
 class _Stitchable(Protocol):
@@ -170,8 +169,7 @@ def _corner_fans(f: np.ndarray) -> np.ndarray:
     order = np.argsort(key, kind="stable")
     k, c = key[order], corner[order]
     same = k[1:] == k[:-1]
-    g = coo_matrix((np.ones(int(same.sum())), (c[:-1][same], c[1:][same])), shape=(3 * m, 3 * m))
-    return connected_components(g, directed=False)[1]
+    return connected_labels(c[:-1][same], c[1:][same], 3 * m)[1]
 
 
 def _edge_codes(faces: np.ndarray, nv: int) -> np.ndarray:

@@ -15,10 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import edge_key_ends, edge_keys
+from worker.repair.topology.components import connected_labels
 
 
 def face_edges(faces: np.ndarray) -> np.ndarray:
@@ -132,22 +131,6 @@ def sorted_contains(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
     return np.asarray(sorted_keys[k] == keys)
 
 
-def _index_dtype(n: int) -> type:
-    return np.int32 if n < 2**31 - 1 else np.int64
-
-
-def fixed_degree_graph(neighbors: np.ndarray) -> csr_matrix:
-    """CSR graph with row i → neighbors[i, :] (entries equal to i are harmless self-loops).
-
-    neighbors : (N, d) int64
-    """
-    nodes, d = neighbors.shape
-    it = _index_dtype(nodes * d + 1)
-    indptr = np.arange(0, nodes * d + 1, d, dtype=it)
-    data = np.ones(nodes * d, dtype=np.float64)
-    return csr_matrix((data, neighbors.reshape(-1).astype(it), indptr), shape=(nodes, nodes))
-
-
 def canonical_labels(n_labels: int, labels: np.ndarray) -> np.ndarray:
     """Relabel so that labels are numbered by their smallest member: (N,) → (N,) int64."""
     labels = labels.astype(np.int64, copy=False)
@@ -163,13 +146,6 @@ def canonical_labels(n_labels: int, labels: np.ndarray) -> np.ndarray:
     return rank[labels]
 
 
-def dual_graph(adjacency: EdgeAdjacency) -> csr_matrix:
-    """Face graph through manifold edges: (m, m) CSR, three entries per row (self for no twin)."""
-    twin = adjacency.twin
-    own = np.arange(len(twin), dtype=np.int64) // 3
-    return fixed_degree_graph(np.where(twin >= 0, twin // 3, own).reshape(-1, 3))
-
-
 def face_components(faces: np.ndarray, adjacency: EdgeAdjacency) -> tuple[int, np.ndarray]:
     """Connected components of faces through manifold edges (count == 2).
 
@@ -179,5 +155,5 @@ def face_components(faces: np.ndarray, adjacency: EdgeAdjacency) -> tuple[int, n
     m = len(faces)
     if m == 0:
         return 0, np.zeros(0, dtype=np.int64)
-    n, labels = connected_components(dual_graph(adjacency), directed=False)
-    return int(n), canonical_labels(int(n), labels)
+    faces_across = adjacency.pairs // 3
+    return connected_labels(faces_across[:, 0], faces_across[:, 1], m)

@@ -17,15 +17,14 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
 
 from worker.repair.topology.adjacency import (
     EdgeAdjacency,
     edge_face_adjacency,
     face_edges,
-    fixed_degree_graph,
     next_halfedge,
 )
+from worker.repair.topology.components import connected_labels
 
 log = logging.getLogger(__name__)
 
@@ -190,9 +189,7 @@ def find_border_loops(
     src = f.reshape(-1)[bh]
     succ = _successors(f, adj, bh)
 
-    n_lab, lab = connected_components(
-        fixed_degree_graph(np.where(succ >= 0, succ, np.arange(nb))[:, None]), directed=False
-    )
+    n_lab, lab = connected_labels(np.arange(nb), np.where(succ >= 0, succ, np.arange(nb)), nb)
     open_lab = np.zeros(n_lab, dtype=bool)
     open_lab[lab[succ < 0]] = True
     n_open = int(open_lab.sum())

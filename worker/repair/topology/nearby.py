@@ -19,13 +19,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import directed_edge_keys, edge_keys
 from worker.repair.report import ParameterValue
 from worker.repair.tolerances import RADIUS_DIAGONAL_FRACTION, RADIUS_MAX_STEPS
 from worker.repair.topology.adjacency import sorted_contains
+from worker.repair.topology.components import connected_labels
 
 
 @dataclass(frozen=True)
@@ -111,8 +110,7 @@ def _representatives(pairs: np.ndarray, n: int) -> np.ndarray:
     ids, local = np.unique(pairs, return_inverse=True)
     local = local.reshape(pairs.shape)
     k = len(ids)
-    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (local[:, 0], local[:, 1])), shape=(k, k))
-    _, label = connected_components(graph.tocsr(), directed=False)
+    _, label = connected_labels(local[:, 0], local[:, 1], k)
     smallest = np.full(label.max() + 1, k, dtype=np.int64)
     np.minimum.at(smallest, label, np.arange(k, dtype=np.int64))
     rep[ids] = ids[smallest[label]]

@@ -16,14 +16,9 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
 
-from worker.repair.topology.adjacency import (
-    EdgeAdjacency,
-    edge_face_adjacency,
-    fixed_degree_graph,
-    next_halfedge_table,
-)
+from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency, next_halfedge_table
+from worker.repair.topology.components import connected_labels
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +82,8 @@ def split_nonmanifold(
     if len(f) == 0:
         return SplitResult(v, f, np.arange(n, dtype=np.int64), 0, 0)
     nbr, nonmanifold_edges = _corner_neighbors(f, adjacency or edge_face_adjacency(f))
-    n_fans, fan = connected_components(fixed_degree_graph(nbr), directed=False)
+    corners = np.repeat(np.arange(len(nbr), dtype=np.int64), nbr.shape[1])
+    n_fans, fan = connected_labels(corners, nbr.reshape(-1), len(nbr))
     corner_vertex = f.reshape(-1)
     fan_vertex = np.empty(n_fans, dtype=np.int64)
     fan_vertex[fan] = corner_vertex

@@ -16,8 +16,6 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order
 
 from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency, face_components
 
@@ -49,6 +47,9 @@ def _component_seeds(component: np.ndarray) -> np.ndarray:
 
 def _relative_flips(faces: np.ndarray, adj: EdgeAdjacency, seeds: np.ndarray) -> np.ndarray:
     """Parity of every face relative to its component's seed along a BFS tree: (m,) bool."""
+    from scipy.sparse import csr_matrix  # scipy only for a mesh with faces to flip
+    from scipy.sparse.csgraph import breadth_first_order
+
     m = len(faces)
     twin = adj.twin.reshape(m, 3)
     nbr_face = np.where(twin >= 0, twin // 3, -1)

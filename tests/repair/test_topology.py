@@ -161,6 +161,18 @@ def test_split_nonmanifold_two_cubes_on_a_vertex_pinch_only():
     assert len(np.intersect1d(r.faces[comp == 0], r.faces[comp == 1])) == 0
 
 
+@pytest.mark.parametrize("max_walk", [2, 4096])
+def test_split_nonmanifold_closed_pinch_found_by_walk_and_by_search(monkeypatch, max_walk):
+    import worker.repair.topology.nonmanifold as nonmanifold
+
+    monkeypatch.setattr(nonmanifold, "_MAX_WALK", max_walk)  # 2: the corners' search decides
+    v, f = weld([box(), box((1, 1, 1), (2, 2, 2))])
+    assert split_nonmanifold(v, f).nonmanifold_vertices == 1
+    s = trimesh.creation.icosphere(subdivisions=2)
+    clean_v, clean_f = np.asarray(s.vertices), np.asarray(s.faces, dtype=np.int64)
+    assert split_nonmanifold(clean_v, clean_f).faces is clean_f
+
+
 def test_split_nonmanifold_leaves_inputs_untouched():
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [-1, 0, 0], [-1, -1, 0]], dtype=np.float64)
     f = np.array([[0, 1, 2], [0, 3, 4]])

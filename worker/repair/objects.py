@@ -35,6 +35,7 @@ log = logging.getLogger(__name__)
 
 APPLICATION = "printprep"
 METADATA_NS = "http://printprep.dev/3mf/2026"  # printprep's own 3MF metadata (repair summary, job id)
+_IDENTITY = np.eye(4)
 Thumbnail = Callable[[np.ndarray, np.ndarray, np.ndarray], bytes]  # (vertices, faces, face_kind) -> PNG
 
 
@@ -138,6 +139,8 @@ class _StageClock:
 
 def _placed(part: MeshPart, outcome: RepairOutcome) -> tuple[np.ndarray, np.ndarray]:
     t = part.transform
+    if np.array_equal(t, _IDENTITY) and np.isfinite(outcome.vertices).all():
+        return outcome.vertices + 0.0, outcome.faces  # what the product with I gives: -0.0 becomes 0.0
     v = outcome.vertices @ t[:3, :3].T + t[:3, 3]
     f = outcome.faces[:, ::-1] if np.linalg.det(t[:3, :3]) < 0 else outcome.faces
     return v, f

@@ -96,7 +96,9 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
     records["attr"] = 0
     with np.errstate(over="ignore"):
         v32 = vertices.astype(np.float32)
-    records["vertices"] = v32[faces]
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(v32)):
+        raise IndexError(f"face index out of range: faces reference 0..{faces.max()}, {len(v32)} vertices")
+    np.take(v32, faces, axis=0, out=records["vertices"], mode="clip")  # straight into the records
     # normals in float64 from the float32 corners, column by column
     columns = v32.T.astype(np.float64)
     a, b, c = ([np.take(columns[j], faces[:, k]) for j in range(3)] for k in range(3))

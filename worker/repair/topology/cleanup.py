@@ -60,7 +60,7 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
     fa = f[alive]
     rep = _first_with_same_vertices(fa)
     is_dup = rep != np.arange(len(fa))
-    reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum())
+    reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0
 
     face_index = alive[~is_dup]
     v_out, f_out = drop_unreferenced(v, f[face_index])
@@ -142,16 +142,25 @@ def _zero_area(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     Float64 decides wherever the cross product is clearly non-zero; the few faces
     within the rounding bound are decided in exact integer arithmetic.
     """
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    d1, d2 = b - a, c - a
+    columns = np.ascontiguousarray(v.T)
+    corner = np.ascontiguousarray(f.T)
+    a = [np.take(columns[j], corner[0]) for j in range(3)]
+    d1 = [np.take(columns[j], corner[1]) - a[j] for j in range(3)]
+    d2 = [np.take(columns[j], corner[2]) - a[j] for j in range(3)]
     near = np.ones(len(f), bool)
-    for i, j in ((1, 2), (2, 0), (0, 1)):
-        p, q = d1[:, i] * d2[:, j], d1[:, j] * d2[:, i]
-        near &= np.abs(p - q) <= CROSS_ERROR_BOUND * (np.abs(p) + np.abs(q))
+    for i, j in ((1, 2), (2, 0), (0, 1)):  # column by column, in place: the same numbers as on rows
+        p, q = d1[i] * d2[j], d1[j] * d2[i]
+        gap = np.subtract(p, q)
+        np.abs(gap, out=gap)
+        np.abs(p, out=p)
+        np.abs(q, out=q)
+        p += q
+        p *= CROSS_ERROR_BOUND
+        near &= gap <= p
     out = np.zeros(len(f), bool)
     idx = np.flatnonzero(near)
     if len(idx):
-        out[idx] = _exactly_collinear(np.stack([a[idx], b[idx], c[idx]], axis=1))
+        out[idx] = _exactly_collinear(np.stack([v[f[idx, k]] for k in range(3)], axis=1))
     return out
 
 

@@ -22,6 +22,9 @@ from worker.repair.topology.components import connected_labels
 
 log = logging.getLogger(__name__)
 
+# Beyond this many corners around one vertex the walk in ``_one_fan_each`` gives way to the search.
+_MAX_WALK = 4096
+
 
 @dataclass(frozen=True)
 class SplitResult:
@@ -66,6 +69,27 @@ def _corner_neighbors(faces: np.ndarray, adj: EdgeAdjacency) -> tuple[np.ndarray
     return out, nonmanifold_edges
 
 
+def _one_fan_each(around: np.ndarray, corner_vertex: np.ndarray, n: int) -> bool:
+    """True when ``around`` (3m,), a permutation of the corners that keeps each corner's
+    vertex (a closed, consistently oriented mesh), has one cycle per vertex: the cycle
+    through any corner of a vertex is as long as the vertex has corners. False when some
+    vertex has two fans, or has more than ``_MAX_WALK`` corners (not walked)."""
+    valence = np.bincount(corner_vertex, minlength=n)
+    start = np.zeros(n, dtype=np.int64)
+    start[corner_vertex] = np.arange(len(corner_vertex), dtype=np.int64)  # any corner of each vertex
+    live = np.flatnonzero(valence > 1)
+    if len(live) and int(valence[live].max()) > _MAX_WALK:
+        return False
+    at, steps = around[start[live]], 1
+    while len(live):
+        if np.any(at == start[live]):  # back after fewer steps than the vertex has corners
+            return False
+        steps += 1
+        more = valence[live] > steps
+        live, at = live[more], around[at[more]]
+    return True
+
+
 def split_nonmanifold(
     vertices: np.ndarray, faces: np.ndarray, adjacency: EdgeAdjacency | None = None
 ) -> SplitResult:
@@ -81,7 +105,10 @@ def split_nonmanifold(
     n = len(v)
     if len(f) == 0:
         return SplitResult(v, f, np.arange(n, dtype=np.int64), 0, 0)
-    nbr, nonmanifold_edges = _corner_neighbors(f, adjacency or edge_face_adjacency(f))
+    adj = adjacency or edge_face_adjacency(f)
+    nbr, nonmanifold_edges = _corner_neighbors(f, adj)
+    if np.all(adj.count == 2) and adj.consistent.all() and _one_fan_each(nbr[:, 0], f.reshape(-1), n):
+        return SplitResult(v, f, np.arange(n, dtype=np.int64), 0, 0)
     corners = np.repeat(np.arange(len(nbr), dtype=np.int64), nbr.shape[1])
     n_fans, fan = connected_labels(corners, nbr.reshape(-1), len(nbr))
     corner_vertex = f.reshape(-1)

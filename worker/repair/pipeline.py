@@ -157,6 +157,8 @@ class _Detection:
     flipped: np.ndarray  # (m,) bool faces reversed for consistency
     report: RepairReport
     adjacency: EdgeAdjacency  # edge_face_adjacency(faces)
+    n_components: int
+    float32_distinct: bool  # every vertex a float32 point of its own: float32 input, nothing split
 
 
 def _detect(
@@ -216,7 +218,9 @@ def _detect(
             flip = np.asarray(selection.flip_component, dtype=bool)
             report.selection = selection.report
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
-    return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency)
+    distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
+    return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
+                      oriented.n_components, distinct)
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
@@ -296,7 +300,9 @@ def _repair(
     report.table1.triangulation_time = stages.timings.get("holes", 0.0)
 
     with stages.stage("shells"):
-        shells = orient_shells_outward(v, f)
+        # no face added: every vertex has one fan since the split, so the components are the shells
+        same_faces = len(f) == len(det.faces)
+        shells = orient_shells_outward(v, f, (det.n_components, det.component) if same_faces else None)
         f = shells.faces
         # faces keep their order through every stage after stitching: input, stitches, hole fills
         face_kind = np.full(len(f), _HOLE, dtype=np.int8)
@@ -321,7 +327,7 @@ def _repair(
                            "area): overlapping shells merged and self-intersections cut away (Segal & Sequin)",
                 ))
     with stages.stage("shells"):
-        separated = separate_coincident_vertices(v, f)
+        separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices)
         v = separated.vertices
         if separated.moved:
             report.removed.append(RemovedItem(
@@ -336,7 +342,7 @@ def _repair(
         if shells.n_shells > 1:  # rounding can only join shells, never split one
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
-        report.verification = verify_welded(v, f, det.adjacency if unchanged else None)
+        report.verification = verify_welded(v, f, *((det.adjacency, shells.n_shells) if unchanged else (None, None)))
     report.status, report.reason = _status(report, refusal.reason, det)
     return RepairOutcome(v, f, report, face_kind)
 

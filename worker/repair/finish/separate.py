@@ -60,13 +60,19 @@ def _into_fan(vertices: np.ndarray, faces: np.ndarray, ids: np.ndarray) -> np.nd
     return np.divide(pull, length, out=np.zeros_like(pull), where=length > 0)
 
 
-def separate_coincident_vertices(vertices: np.ndarray, faces: np.ndarray) -> SeparateResult:
+def separate_coincident_vertices(
+    vertices: np.ndarray, faces: np.ndarray, *, float32_distinct: bool = False
+) -> SeparateResult:
     """Push apart referenced vertices whose float32 coordinates coincide.
 
     vertices : (n, 3) float64; faces : (m, 3) int64 (closed, outward-oriented shells).
+    float32_distinct : the caller knows that every vertex is referenced and has a float32
+        point of its own (float32 input welded exactly, no vertex added since): nothing to do.
     Copies whose fans point the same way (two shells sharing a face region) are staggered:
     the k-th copy of a point moves k + 1 steps.
     """
+    if float32_distinct:
+        return SeparateResult(vertices, 0, 0.0, float32_distinct=True)
     used = np.flatnonzero(np.bincount(faces.ravel(), minlength=len(vertices)))
     if len(used) == 0:
         return SeparateResult(vertices, 0, 0.0)

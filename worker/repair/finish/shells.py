@@ -105,12 +105,16 @@ def _sample_vertices(faces: np.ndarray, shell: np.ndarray, s: int) -> np.ndarray
     return verts[pick]
 
 
-def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrientation:
+def orient_shells_outward(
+    vertices: np.ndarray, faces: np.ndarray, shells: tuple[int, np.ndarray] | None = None
+) -> ShellOrientation:
     """Reverse shells so that outer shells have positive and cavities negative volume.
 
     vertices : (n, 3) float64; faces : (m, 3) int64, each shell closed and consistently oriented.
+    shells : ``face_shells(faces, n)`` if the caller knows it (the face components of a mesh
+        whose every vertex has one fan are its shells)
     """
-    n_shells, shell = face_shells(faces, len(vertices))
+    n_shells, shell = shells if shells is not None else face_shells(faces, len(vertices))
     six, area_f = triangle_volumes_areas(vertices, faces)
     volume = np.bincount(shell, weights=six, minlength=n_shells) / 6.0
     area = np.bincount(shell, weights=area_f, minlength=n_shells)

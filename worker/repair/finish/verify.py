@@ -35,18 +35,20 @@ def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
 
 
 def verify_welded(
-    vertices: np.ndarray, faces: np.ndarray, adjacency: EdgeAdjacency | None = None
+    vertices: np.ndarray, faces: np.ndarray, adjacency: EdgeAdjacency | None = None, n_shells: int | None = None
 ) -> VerifyReport:
     """``verify_solid`` of a mesh that is already as stored: ``to_float32_welded``'s output.
 
     adjacency : ``edge_face_adjacency(faces)`` if the caller has it (the same faces, as when
         the repair changed nothing): its edge sort then serves the edge counts.
+    n_shells : the number of shells (faces joined through shared vertices), if the caller knows it
     """
-    return _checked(vertices, faces, welded=True, adjacency=adjacency)
+    return _checked(vertices, faces, welded=True, adjacency=adjacency, n_shells=n_shells)
 
 
 def _checked(
-    vertices: np.ndarray, faces: np.ndarray, *, welded: bool, adjacency: EdgeAdjacency | None = None
+    vertices: np.ndarray, faces: np.ndarray, *, welded: bool, adjacency: EdgeAdjacency | None = None,
+    n_shells: int | None = None,
 ) -> VerifyReport:
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -58,10 +60,12 @@ def _checked(
     with np.errstate(over="ignore", invalid="ignore"):  # non-finite input is a status, not a warning
         if not welded:
             return _verify(*to_float32_welded(vertices, faces))
-        return _verify(vertices, faces, adjacency)
+        return _verify(vertices, faces, adjacency, n_shells)
 
 
-def _verify(v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None) -> VerifyReport:
+def _verify(
+    v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None, n_shells: int | None = None
+) -> VerifyReport:
     reasons: list[str] = []
 
     status, message = manifold3d_status(v, f)
@@ -83,14 +87,13 @@ def _verify(v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None
     if not volume > 0:
         reasons.append("signed volume <= 0 (inward or inside-out)")
 
-    n_shells, labels = _shells(edges.lo, edges.hi, len(v))
+    if n_shells is None:  # every vertex is referenced (welding dropped the rest)
+        n_shells = connected_labels(edges.lo, edges.hi, len(v))[0]
     genus = None
     if watertight:
-        # Euler characteristic per shell, V - E + F; genus = sum (2 - chi) / 2 (score.py's).
-        vs = np.bincount(labels, minlength=n_shells)
-        es = np.bincount(labels[edges.lo], minlength=n_shells)
-        fs = np.bincount(labels[f[:, 0]], minlength=n_shells)
-        genus = int(round(float((2 - (vs - es + fs)).sum()) / 2.0))
+        # Euler characteristic per shell, V - E + F; genus = sum (2 - chi) / 2 (score.py's), and
+        # every vertex, edge and face is in one shell: sum (2 - chi) = 2 shells - (V - E + F)
+        genus = int(round(float(2 * n_shells - (len(v) - len(edges.lo) + len(f))) / 2.0))
     return VerifyReport(
         manifold3d_status=status,
         manifold3d_message=message,
@@ -186,15 +189,6 @@ def _edge_counts_from(adjacency: EdgeAdjacency) -> _EdgeCounts:
         lo=adjacency.edges[:, 0],
         hi=adjacency.edges[:, 1],
     )
-
-
-def _shells(lo: np.ndarray, hi: np.ndarray, nv: int) -> tuple[int, np.ndarray]:
-    """Face components through shared vertices -> (count, (nv,) vertex labels).
-
-    Every vertex is referenced (welding dropped the rest), so the components of the
-    edge graph label each face by any of its corners.
-    """
-    return connected_labels(lo, hi, nv)
 
 
 def manifold3d_status(v: np.ndarray, f: np.ndarray) -> tuple[ManifoldStatus, str | None]:

@@ -73,10 +73,12 @@ def _unusable(where: str, exc: Exception) -> int:
 
 
 def _cmd_repair(args: argparse.Namespace) -> int:
+    from worker.allocator import keep_heap_for_reuse
     from worker.repair.errors import RepairError
     from worker.repair.io.formats import format_from_extension
     from worker.repair.objects import repair_file
 
+    keep_heap_for_reuse()
     try:
         params = _params_from_args(args)
         fmt = format_from_extension(args.output)

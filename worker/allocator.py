@@ -1,0 +1,38 @@
+"""glibc malloc tuning for a repair process: big arrays from the heap, freed memory kept for reuse.
+
+A repair allocates and frees arrays of tens of MB stage after stage. With glibc's defaults
+each one above the mmap threshold is a fresh ``mmap`` whose pages are faulted in (and zeroed)
+again; from the heap, with no trimming, the next array reuses pages already touched. On a
+clean 1M-triangle torus: 122k → 80k page faults, 0.45 → 0.30 s of system time, peak RSS
++3 MB (bench/README.md, "clean 1M inputs"). The process is short-lived, so keeping its
+peak until exit costs nothing. ``MALLOC_*_`` environment variables, when set, win.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import sys
+
+M_TRIM_THRESHOLD = -1  # <malloc.h>
+M_MMAP_MAX = -4
+TRIM_THRESHOLD = 2**31 - 1  # mallopt takes an int: never trim below 2 GiB of free heap top
+
+
+def keep_heap_for_reuse() -> bool:
+    """No ``mmap`` for big blocks and no trimming, for this process; True when both took effect.
+
+    False (and nothing changed) off Linux, on a libc whose ``mallopt`` refuses them (musl's is
+    a stub), or when the environment already sets ``MALLOC_MMAP_MAX_`` or ``MALLOC_TRIM_THRESHOLD_``.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    if any(name in os.environ for name in ("MALLOC_MMAP_MAX_", "MALLOC_TRIM_THRESHOLD_")):
+        return False
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+    mallopt.restype = ctypes.c_int
+    return bool(mallopt(M_MMAP_MAX, 0)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))

@@ -24,6 +24,7 @@ def warm_pipeline() -> None:
         from worker.render.preview import render_preview
         from worker.repair import pipeline
         from worker.repair.io.stl import write_stl
+        from worker.repair.match import stitch  # noqa: F401  (imported by a repair with matches; the cube has none)
 
         corners = np.array([[x, y, z] for z in (0, 10) for y in (0, 10) for x in (0, 10)], dtype=np.float64)
         # A 10 mm cube without its +z side (outward winding): one 4-vertex hole to fill.

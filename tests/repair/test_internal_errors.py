@@ -58,7 +58,6 @@ def test_stage_timer_passes_input_errors_as_they_are():
 def test_cli_exits_3_on_an_internal_error(tmp_path, monkeypatch, capsys):
     from tests.meshes import cube_missing_face_stl
     from worker import cli
-    from worker.repair.holes import fill
 
     path = tmp_path / "open.stl"
     path.write_bytes(cube_missing_face_stl())
@@ -66,8 +65,7 @@ def test_cli_exits_3_on_an_internal_error(tmp_path, monkeypatch, capsys):
     def broken(*args, **kwargs):
         raise ValueError("a bug")
 
-    monkeypatch.setattr("worker.repair.pipeline.fill_holes", broken)
-    assert fill.fill_holes is not broken
+    monkeypatch.setattr("worker.repair.holes.fill.fill_holes", broken)  # the pipeline imports it per repair
     assert cli.main(["repair", str(path), "-o", str(tmp_path / "out.stl"), "-q"]) == 3
     assert "internal_error" in capsys.readouterr().err
 

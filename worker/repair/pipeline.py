@@ -27,16 +27,9 @@ from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
 from worker.repair.finish.verify import to_float32, to_float32_welded, verify_solid, verify_welded
 from worker.repair.geometry import loop_perimeters
-from worker.repair.holes.conflicts import drop_conflicting_faces, refill_conflicting_holes
-from worker.repair.holes.fill import detected_hole_report, fill_holes
 from worker.repair.io.formats import write_mesh
 from worker.repair.io.stl import ReadResult
-from worker.repair.match.epsilon import estimate_epsilon
-from worker.repair.match.match import Match, match_border_portions
-from worker.repair.match.reports import match_reports
 from worker.repair.match.scale import ResolvedLengths, resolve_lengths
-from worker.repair.match.select import select_consistent_matches
-from worker.repair.match.stitch import stitch_matches
 from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.report import (
     FACE_KINDS,
@@ -52,10 +45,10 @@ from worker.repair.topology.adjacency import EdgeAdjacency
 from worker.repair.topology.analysis import analyze_topology, topology_report
 from worker.repair.topology.borders import find_border_loops
 from worker.repair.topology.cleanup import clean_soup, drop_unreferenced
-from worker.repair.topology.nearby import merge_nearby_border_vertices, resolve_radius
 
 if TYPE_CHECKING:
     from worker.repair.finish.union import UnionResult
+    from worker.repair.match.match import Match
 
 _ORIGINAL, _STITCH, _HOLE, _FLIPPED = (FACE_KINDS.index(k) for k in ("original", "stitch", "hole", "flipped"))
 
@@ -174,6 +167,9 @@ def _detect(
         flipped = topo.oriented.flipped
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
+            # the border stages are imported by a mesh with borders (~0.1 s, not on a closed one)
+            from worker.repair.topology.nearby import merge_nearby_border_vertices, resolve_radius
+
             radius, report.parameters["nearby_radius"] = resolve_radius(
                 params.nearby_radius, topo.split.vertices, lengths.discretization)
             nearby = merge_nearby_border_vertices(topo.split.vertices, topo.oriented.faces, tuple(topo.borders.loops),
@@ -198,6 +194,11 @@ def _detect(
     flip = np.zeros(oriented.n_components, dtype=bool)
     report.parameters.update(lengths.parameters)
     if loops:
+        from worker.repair.match.epsilon import estimate_epsilon
+        from worker.repair.match.match import match_border_portions
+        from worker.repair.match.reports import match_reports
+        from worker.repair.match.select import select_consistent_matches
+
         with stages.stage("matching"):
             eps = EpsilonEstimate(value=params.epsilon, method="given by the caller") if params.epsilon is not None \
                 else estimate_epsilon(v, borders.loops, discretization=lengths.discretization,
@@ -232,6 +233,8 @@ def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], pa
 def _analyze(
     vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
 ) -> RepairReport:
+    from worker.repair.holes.fill import detected_hole_report
+
     det = _detect(vertices, faces, input_report, params, stages)
     report = det.report
     with stages.stage("verify"):
@@ -268,6 +271,8 @@ def _repair(
     on_surface = np.zeros(0, dtype=bool)  # added faces on a surface fitted through their loop
     with stages.stage("stitching"):
         if accepted:
+            from worker.repair.match.stitch import stitch_matches
+
             stitched = stitch_matches(v, f, accepted)
             f = stitched.faces
             corners = v[f[n_input_faces:]]  # (t, 3, 3) the new triangles, in match_face's order
@@ -282,6 +287,9 @@ def _repair(
 
     n_stitched = len(f)
     with stages.stage("holes"):
+        if det.loops:
+            from worker.repair.holes.conflicts import drop_conflicting_faces, refill_conflicting_holes
+            from worker.repair.holes.fill import fill_holes
         f, dropped = drop_conflicting_faces(f, n_input_faces) if len(f) > n_input_faces else (f, 0)
         n_stitched = len(f)  # what was dropped were stitch triangles
         if dropped:

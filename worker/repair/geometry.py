@@ -124,7 +124,7 @@ def directed_edge_keys(a: np.ndarray, b: np.ndarray, n: int | np.integer) -> np.
 
 def edge_key_ends(keys: np.ndarray, n: int | np.integer) -> np.ndarray:
     """(k, 2) int64 ends (key // n, key % n) of edge keys (k,): the inverse of the keys above."""
-    return np.stack([keys // n, keys % n], axis=1)
+    return np.stack(np.divmod(keys, n), axis=1)
 
 
 def ranges(starts: np.ndarray, stops: np.ndarray) -> np.ndarray:

@@ -111,8 +111,7 @@ def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
     count = np.diff(np.append(starts, len(skey)))
     edge_index = np.empty(len(skey), dtype=np.int64)
     edge_index[order] = np.cumsum(is_start) - 1
-    first_key = skey[starts]
-    edges = edge_key_ends(first_key, n)
+    edges = edge_key_ends(skey[starts], n)
 
     two = starts[count == 2]
     pairs = np.stack([order[two], order[two + 1]], axis=1)

@@ -52,18 +52,22 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
         raise NonFiniteMeshError(f"{bad} distinct vertices have NaN or inf coordinates")
 
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
-    zero_area = np.zeros(len(f), bool)
-    candidates = np.flatnonzero(~repeated)
-    zero_area[candidates] = _zero_area(v, f[candidates])
+    if repeated.any():
+        zero_area = np.zeros(len(f), bool)
+        candidates = np.flatnonzero(~repeated)
+        zero_area[candidates] = _zero_area(v, f[candidates])
+    else:
+        zero_area = _zero_area(v, f)
 
     alive = np.flatnonzero(~(repeated | zero_area))
-    fa = f[alive]
+    fa = f[alive] if len(alive) < len(f) else f
     rep = _first_with_same_vertices(fa)
     is_dup = rep != np.arange(len(fa))
     reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0
 
     face_index = alive[~is_dup]
-    v_out, f_out = drop_unreferenced(v, f[face_index])
+    # the weld left no vertex unreferenced: with every face kept there is nothing to drop
+    v_out, f_out = drop_unreferenced(v, f[face_index]) if len(face_index) < len(f) else (v, f)
 
     n_repeated, n_zero, n_dup = int(repeated.sum()), int(zero_area.sum()), int(is_dup.sum())
     n_unused = weld.n_unreferenced + len(v) - len(v_out)
@@ -117,14 +121,17 @@ def _first_with_same_vertices(f: np.ndarray) -> np.ndarray:
     Most meshes have no duplicate at all: one value sort of the packed vertex triples shows
     it, and only otherwise are the faces grouped.
     """
-    s = np.sort(f, axis=1)
-    bits = max(int(s.max()).bit_length(), 1) if len(s) else 1
+    a, b, c = (np.ascontiguousarray(f[:, k]) for k in range(3))
+    low = np.minimum(np.minimum(a, b), c)
+    high = np.maximum(np.maximum(a, b), c)
+    middle = a + b + c - low - high  # each row sorted, without a sort
+    bits = max(int(high.max()).bit_length(), 1) if len(f) else 1
     if 3 * bits <= 63:
-        key = (s[:, 0] << (2 * bits)) | (s[:, 1] << bits) | s[:, 2]
+        key = (low << (2 * bits)) | (middle << bits) | high
         key.sort()
         if not np.any(key[1:] == key[:-1]):
             return np.arange(len(f), dtype=np.int64)
-    inverse, first = group_identical_rows(s)
+    inverse, first = group_identical_rows(np.stack([low, middle, high], axis=1))
     return first[inverse]
 
 

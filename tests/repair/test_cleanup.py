@@ -84,18 +84,21 @@ def test_weld_vertices_does_not_mutate():
     assert np.array_equal(v_in, v_copy) and np.signbit(v_in[0, 0]) and np.array_equal(f_in, f_copy)
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
 @pytest.mark.parametrize("path", ["collisions", "argsort"])
-def test_group_identical_rows_exact_under_hash_collisions(monkeypatch, path):
+def test_group_identical_rows_exact_under_hash_collisions(monkeypatch, path, dtype):
     """Force every row into a handful of hash buckets (or the unpacked sort path):
-    the grouping must still equal np.unique's."""
+    the grouping must still equal np.unique's (-0.0 and 0.0 one value)."""
     if path == "collisions":
-        monkeypatch.setattr(weld_module, "_hash_rows", lambda bits: (bits[:, 0] & np.uint64(3)).copy())
+        monkeypatch.setattr(weld_module, "_hash_columns",
+                            lambda columns: (columns[0] & np.uint64(3)).astype(np.uint64))
     else:
         monkeypatch.setattr(weld_module, "_MAX_PACKED_INDEX_BITS", 0)
     rng = np.random.default_rng(1)
-    rows = rng.integers(0, 6, (500, 3)).astype(np.float64)
+    rows = (rng.integers(0, 6, (500, 3)) - 2).astype(dtype) * dtype(0.5)
+    rows[rng.random((500, 3)) < 0.1] = dtype(-0.0)
     inverse, first = group_identical_rows(rows)
-    _, first_np, inverse_np = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    _, first_np, inverse_np = np.unique(rows + dtype(0.0), axis=0, return_index=True, return_inverse=True)
     assert np.array_equal(first, np.sort(first_np))
     assert np.array_equal(rows[first][inverse], rows)
     # same partition as np.unique

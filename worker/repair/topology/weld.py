@@ -62,12 +62,17 @@ def group_identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     if rows.dtype == np.float32 and rows.shape[1:] == (3,):
-        bits = _float32_row_bits(rows)
+        bits = _float32_words(rows)
+        xy = bits[:, 1].astype(np.uint64)
+        xy <<= np.uint64(32)
+        xy |= bits[:, 0]
+        h = _hash_columns([xy, bits[:, 2]])
+        del xy
     else:
         if rows.dtype.kind == "f":
             rows = rows.astype(np.float64, copy=False) + 0.0  # -0.0 + 0.0 == +0.0
         bits = np.ascontiguousarray(rows).view(np.uint64).reshape(n, -1)
-    h = _hash_rows(bits)
+        h = _hash_columns([bits[:, j] for j in range(bits.shape[1])])
 
     idx_bits = max(1, (n - 1).bit_length())
     packed = idx_bits <= _MAX_PACKED_INDEX_BITS
@@ -105,15 +110,12 @@ def group_identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return inverse, first
 
 
-def _float32_row_bits(rows: np.ndarray) -> np.ndarray:
-    """(n, 3) float32 -> (n, 2) uint64 holding the bits of (x, y) and of z, -0.0 as +0.0."""
-    u = np.ascontiguousarray(rows + np.float32(0.0)).view(np.uint32)
-    bits = np.empty((len(rows), 2), np.uint64)
-    bits[:, 0] = u[:, 1]
-    bits[:, 0] <<= np.uint64(32)
-    bits[:, 0] |= u[:, 0]
-    bits[:, 1] = u[:, 2]
-    return bits
+def _float32_words(rows: np.ndarray) -> np.ndarray:
+    """(n, 3) float32 -> (n, 3) uint32, their bits with -0.0 as +0.0 (a view of ``rows``
+    when no coordinate is -0.0)."""
+    words = np.ascontiguousarray(rows).view(np.uint32)
+    negative_zero = words == np.uint32(0x80000000)
+    return np.where(negative_zero, np.uint32(0), words) if negative_zero.any() else words
 
 
 def _rank_groups(
@@ -202,14 +204,14 @@ def weld_vertices(vertices: np.ndarray, faces: np.ndarray) -> WeldResult:
     )
 
 
-def _hash_rows(bits: np.ndarray) -> np.ndarray:
-    """(n, c) uint64 -> (n,) uint64; each column goes through a full 64-bit mix
-    (splitmix64 finalizer) before the next is folded in, so sign or low-bit symmetries
+def _hash_columns(columns: list[np.ndarray]) -> np.ndarray:
+    """c columns (n,) of unsigned words -> (n,) uint64; each column goes through a full 64-bit
+    mix (splitmix64 finalizer) before the next is folded in, so sign or low-bit symmetries
     between columns cannot cancel. In place, one scratch buffer."""
-    h = np.zeros(len(bits), np.uint64)
+    h = np.zeros(len(columns[0]), np.uint64)
     tmp = np.empty_like(h)
-    for j in range(bits.shape[1]):
-        h ^= bits[:, j]
+    for column in columns:
+        h ^= column
         h += _P1
         for shift, mult in ((30, _M1), (27, _M2)):
             np.right_shift(h, np.uint64(shift), out=tmp)

@@ -8,8 +8,9 @@ and CPU measured in bench/README.md, "Service benchmark"). Keeping up to ``trim_
 bytes of freed heap costs that much resident memory at most, once, after a burst of
 concurrent uploads.
 
-Only the API process does this (``printprep serve`` / ``printprep api``); repair processes
-keep glibc's defaults. ``MALLOC_*_`` environment variables, when set, win: then nothing is
+Only the API process does this (``printprep serve`` / ``printprep api``); the service's repair
+processes keep glibc's defaults (``printprep repair`` on the command line tunes its own heap:
+``worker/allocator.py``). ``MALLOC_*_`` environment variables, when set, win: then nothing is
 changed.
 """
 

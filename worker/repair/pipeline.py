@@ -226,7 +226,8 @@ def _detect(
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
     border_length = float(sum(float(loop_perimeters(v[loop])) for loop in loops))
-    extent = (v.max(axis=0) - v.min(axis=0)) if len(v) else np.zeros(3)
+    # column by column: numpy's axis-0 max of (n, 3) rows is 5x slower (55 ms at 650k vertices)
+    extent = np.array([v[:, j].max() - v[:, j].min() for j in range(3)]) if len(v) else np.zeros(3)
     return resolve_lengths(params, extent, border_length)
 
 

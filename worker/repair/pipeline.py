@@ -27,16 +27,9 @@ from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
 from worker.repair.finish.verify import to_float32, to_float32_welded, verify_solid, verify_welded
 from worker.repair.geometry import loop_perimeters
-from worker.repair.holes.conflicts import drop_conflicting_faces, refill_conflicting_holes
-from worker.repair.holes.fill import detected_hole_report, fill_holes
 from worker.repair.io.formats import write_mesh
 from worker.repair.io.stl import ReadResult
-from worker.repair.match.epsilon import estimate_epsilon
-from worker.repair.match.match import Match, match_border_portions
-from worker.repair.match.reports import match_reports
 from worker.repair.match.scale import ResolvedLengths, resolve_lengths
-from worker.repair.match.select import select_consistent_matches
-from worker.repair.match.stitch import stitch_matches
 from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.report import (
     FACE_KINDS,
@@ -52,10 +45,10 @@ from worker.repair.topology.adjacency import EdgeAdjacency
 from worker.repair.topology.analysis import analyze_topology, topology_report
 from worker.repair.topology.borders import find_border_loops
 from worker.repair.topology.cleanup import clean_soup, drop_unreferenced
-from worker.repair.topology.nearby import merge_nearby_border_vertices, resolve_radius
 
 if TYPE_CHECKING:
     from worker.repair.finish.union import UnionResult
+    from worker.repair.match.match import Match
 
 _ORIGINAL, _STITCH, _HOLE, _FLIPPED = (FACE_KINDS.index(k) for k in ("original", "stitch", "hole", "flipped"))
 
@@ -157,6 +150,8 @@ class _Detection:
     flipped: np.ndarray  # (m,) bool faces reversed for consistency
     report: RepairReport
     adjacency: EdgeAdjacency  # edge_face_adjacency(faces)
+    n_components: int
+    float32_distinct: bool  # every vertex a float32 point of its own: float32 input, nothing split
 
 
 def _detect(
@@ -172,6 +167,9 @@ def _detect(
         flipped = topo.oriented.flipped
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
+            # the border stages are imported by a mesh with borders (~0.1 s, not on a closed one)
+            from worker.repair.topology.nearby import merge_nearby_border_vertices, resolve_radius
+
             radius, report.parameters["nearby_radius"] = resolve_radius(
                 params.nearby_radius, topo.split.vertices, lengths.discretization)
             nearby = merge_nearby_border_vertices(topo.split.vertices, topo.oriented.faces, tuple(topo.borders.loops),
@@ -196,6 +194,11 @@ def _detect(
     flip = np.zeros(oriented.n_components, dtype=bool)
     report.parameters.update(lengths.parameters)
     if loops:
+        from worker.repair.match.epsilon import estimate_epsilon
+        from worker.repair.match.match import match_border_portions
+        from worker.repair.match.reports import match_reports
+        from worker.repair.match.select import select_consistent_matches
+
         with stages.stage("matching"):
             eps = EpsilonEstimate(value=params.epsilon, method="given by the caller") if params.epsilon is not None \
                 else estimate_epsilon(v, borders.loops, discretization=lengths.discretization,
@@ -216,18 +219,23 @@ def _detect(
             flip = np.asarray(selection.flip_component, dtype=bool)
             report.selection = selection.report
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
-    return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency)
+    distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
+    return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
+                      oriented.n_components, distinct)
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
     border_length = float(sum(float(loop_perimeters(v[loop])) for loop in loops))
-    extent = (v.max(axis=0) - v.min(axis=0)) if len(v) else np.zeros(3)
+    # column by column: numpy's axis-0 max of (n, 3) rows is 5x slower (55 ms at 650k vertices)
+    extent = np.array([v[:, j].max() - v[:, j].min() for j in range(3)]) if len(v) else np.zeros(3)
     return resolve_lengths(params, extent, border_length)
 
 
 def _analyze(
     vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
 ) -> RepairReport:
+    from worker.repair.holes.fill import detected_hole_report
+
     det = _detect(vertices, faces, input_report, params, stages)
     report = det.report
     with stages.stage("verify"):
@@ -264,6 +272,8 @@ def _repair(
     on_surface = np.zeros(0, dtype=bool)  # added faces on a surface fitted through their loop
     with stages.stage("stitching"):
         if accepted:
+            from worker.repair.match.stitch import stitch_matches
+
             stitched = stitch_matches(v, f, accepted)
             f = stitched.faces
             corners = v[f[n_input_faces:]]  # (t, 3, 3) the new triangles, in match_face's order
@@ -278,6 +288,9 @@ def _repair(
 
     n_stitched = len(f)
     with stages.stage("holes"):
+        if det.loops:
+            from worker.repair.holes.conflicts import drop_conflicting_faces, refill_conflicting_holes
+            from worker.repair.holes.fill import fill_holes
         f, dropped = drop_conflicting_faces(f, n_input_faces) if len(f) > n_input_faces else (f, 0)
         n_stitched = len(f)  # what was dropped were stitch triangles
         if dropped:
@@ -296,7 +309,9 @@ def _repair(
     report.table1.triangulation_time = stages.timings.get("holes", 0.0)
 
     with stages.stage("shells"):
-        shells = orient_shells_outward(v, f)
+        # no face added: every vertex has one fan since the split, so the components are the shells
+        same_faces = len(f) == len(det.faces)
+        shells = orient_shells_outward(v, f, (det.n_components, det.component) if same_faces else None)
         f = shells.faces
         # faces keep their order through every stage after stitching: input, stitches, hole fills
         face_kind = np.full(len(f), _HOLE, dtype=np.int8)
@@ -321,7 +336,7 @@ def _repair(
                            "area): overlapping shells merged and self-intersections cut away (Segal & Sequin)",
                 ))
     with stages.stage("shells"):
-        separated = separate_coincident_vertices(v, f)
+        separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices)
         v = separated.vertices
         if separated.moved:
             report.removed.append(RemovedItem(
@@ -336,7 +351,7 @@ def _repair(
         if shells.n_shells > 1:  # rounding can only join shells, never split one
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
-        report.verification = verify_welded(v, f, det.adjacency if unchanged else None)
+        report.verification = verify_welded(v, f, *((det.adjacency, shells.n_shells) if unchanged else (None, None)))
     report.status, report.reason = _status(report, refusal.reason, det)
     return RepairOutcome(v, f, report, face_kind)
 

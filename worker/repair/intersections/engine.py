@@ -358,14 +358,23 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         per_out = np.bincount(pairs // nsh, minlength=n_out)
         report.shells_merged = int(per_out[per_out > 1].sum())
     if not report.closed:
+        report.note = "some edge of the result does not have exactly two faces, or manifold3d rejects it"
         flags.append(Flag("not_closed", [], pt(vertices.mean(axis=0)) if len(vertices) else
                           (0.0, 0.0, 0.0), "some edge of the result does not have exactly two faces, or "
                           "manifold3d rejects it"))
+    elif op == "resolve" and n_out > arr.shells_in:
+        # a union joins shells or drops them; more shells than came in means vertices merged within
+        # tolerance pinched a shell apart (a fold of a stitched crack), not a union
+        report.closed = False
+        report.note = f"{arr.shells_in} shells in, {n_out} out: vertices merged within tolerance pinched a shell apart"
+        flags.append(Flag("shell_split", [], pt(vertices.mean(axis=0)), f"{arr.shells_in} shells in, {n_out} "
+                          "out: result not trusted"))
     elif op == "resolve" and len(faces):
         wrong = _disagreements(arr.vertices, arr.faces, vertices, faces)
         if wrong:
             # a patch kept or dropped by a wrong decision: the result is closed but not the union
             report.closed = False
+            report.note = f"{len(wrong)} check points inside the result but not the input, or the other way"
             flags.append(Flag("not_the_union", [], pt(wrong[0]), f"{len(wrong)} of the check points are "
                               "inside the result but not the input, or the other way: result not trusted"))
     report.timings = {**arr.timings, "output": time.perf_counter() - t0}

@@ -90,11 +90,11 @@ paths:
           anyOf:
           - type: boolean
           - type: 'null'
-          description: 'Cut away crossing faces and merge overlapping shells into their union (default
-            false: opt-in for now)'
+          description: Cut away crossing faces and merge overlapping shells into their union (default
+            true; false turns it off)
           title: Remove Intersections
-        description: 'Cut away crossing faces and merge overlapping shells into their union (default false:
-          opt-in for now)'
+        description: Cut away crossing faces and merge overlapping shells into their union (default true;
+          false turns it off)
       - name: max_mismatches
         in: query
         required: false

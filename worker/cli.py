@@ -23,7 +23,7 @@ def _add_repair_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-fill-holes", action="store_true", help="do not triangulate remaining holes")
     p.add_argument("--remove-intersections", action=argparse.BooleanOptionalAction, default=None,
                    help="cut away crossing faces and merge overlapping shells into their union (Segal & Sequin; "
-                        "default off for now)")
+                        "default on; --no-remove-intersections turns it off)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
 
 

@@ -72,15 +72,15 @@ def test_repair_keeps_a_cavity_shell_through_the_union():
     assert r.intersections.faces_removed_interior == 0
 
 
-def test_cli_remove_intersections_flag_turns_the_stage_on(tmp_path):
+def test_cli_remove_intersections_is_on_by_default_and_the_flag_turns_it_off(tmp_path):
     from worker.cli import main
 
     v, f = _two_overlapping_cubes()
     (tmp_path / "in.stl").write_bytes(meshes.stl_bytes(v, f))
-    for flag, shells in (("--remove-intersections", 1), ("--no-remove-intersections", 2)):
-        report = tmp_path / f"{flag}.json"
+    for flags, shells in (([], 1), (["--remove-intersections"], 1), (["--no-remove-intersections"], 2)):
+        report = tmp_path / f"{len(flags)}{''.join(flags)}.json"
         assert main(["repair", str(tmp_path / "in.stl"), "-o", str(tmp_path / "out.stl"), "--report", str(report),
-                     "-q", flag]) == 0
+                     "-q", *flags]) == 0
         assert json.loads(report.read_text())["verification"]["shells"] == shells
 
 

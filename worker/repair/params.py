@@ -45,7 +45,8 @@ class RepairParams(BaseModel):
         "None = 1e-4 × bounding-box diagonal, at most s/4; 0 = off."
     )
     remove_intersections: bool = Field(
-        False, description="Cut away intersections and merge overlapping shells after gap filling (Segal & "
-        "Sequin): the output is the boundary of the union of what the file encloses."
+        True, description="Cut away intersections and merge overlapping shells after gap filling (Segal & "
+        "Sequin): the output is the boundary of the union of what the file encloses. A result the engine "
+        "cannot trust keeps the mesh as it was, with a warning."
     )
 

@@ -121,7 +121,7 @@ async def submit_job(
     discretization: Annotated[float | None, Query(gt=0, description="Border step, mm (default 0.1)")] = None,
     fill_holes: Annotated[bool | None, Query(description="Triangulate remaining holes (default true)")] = None,
     remove_intersections: Annotated[bool | None, Query(
-        description="Cut away crossing faces and merge overlapping shells into their union (default false: opt-in for now)")] = None,
+        description="Cut away crossing faces and merge overlapping shells into their union (default true; false turns it off)")] = None,
     max_mismatches: Annotated[int | None, Query(ge=0)] = None,
     min_votes: Annotated[int | None, Query(ge=1)] = None,
     min_score: Annotated[float | None, Query(ge=0)] = None,

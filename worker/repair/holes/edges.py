@@ -32,6 +32,7 @@ class MeshEdges:
         self._all_faces = faces
         self._near: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # see faces_near
         self._used: np.ndarray | None = None  # see used_vertices
+        self._used_by_x: tuple[np.ndarray, np.ndarray] | None = None  # see used_in_box
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
         key = np.sort(directed_edge_keys(e[:, 0], e[:, 1], nv))
         key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
@@ -54,6 +55,18 @@ class MeshEdges:
             used[self._all_faces.ravel()] = True
             self._used = np.flatnonzero(used)
         return self._used
+
+    def used_in_box(self, vertices: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Ids of the used vertices within the box [lo, hi] (3,); ``vertices`` (n, 3) are the
+        mesh's coordinates (the same at every call: the first sorts the used ones by x)."""
+        if self._used_by_x is None:
+            used = self.used_vertices()
+            used = used[np.argsort(vertices[used, 0], kind="stable")]
+            self._used_by_x = (used, vertices[used, 0])
+        ids, x = self._used_by_x
+        ids = ids[np.searchsorted(x, lo[0], side="left") : np.searchsorted(x, hi[0], side="right")]
+        p = vertices[ids]
+        return ids[((p >= lo) & (p <= hi)).all(axis=1)]
 
     def has_edge(self, keys: np.ndarray) -> np.ndarray:
         """Whether each undirected key a·nv + b (a < b) is an input edge around the loops."""
@@ -90,14 +103,43 @@ class MeshEdges:
 
     def faces_near(self, loop: np.ndarray) -> np.ndarray:
         """Input faces (f, 3) with a corner on ``loop`` or on its outer ring (two rings deep)."""
+        near, vface, ptr = self._near_index()
+        ring_v = np.unique(self.faces_around(loop))
+        return near[np.unique(vface[ranges(ptr[ring_v], ptr[ring_v + 1])])]
+
+    def faces_near_each(self, loops: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``faces_near`` of each row of ``loops`` (h, n) at once: label (f,) int64, the row, and
+        faces (f, 3), each row's faces in the order ``faces_near`` gives them."""
+        near, vface, ptr = self._near_index()
+        label = np.repeat(np.arange(len(loops)), loops.shape[1])
+        flat = loops.ravel()
+        label, around = _label_ranges(label, self.vface, self.vface_ptr[flat], self.vface_ptr[flat + 1])
+        label, ring_v = _unique_pairs(np.repeat(label, 3), self.faces[around].ravel(), self.nv)
+        label, faces = _label_ranges(label, vface, ptr[ring_v], ptr[ring_v + 1])
+        return label, near[faces]
+
+    def _near_index(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The input faces with a corner on a vertex of ``faces`` and their vertex → face index."""
         if self._near is None:
             ring = np.zeros(self.nv, dtype=bool)
             ring[self.faces.ravel()] = True
             near = self._all_faces[ring[self._all_faces].any(axis=1)]
             self._near = (near, *vertex_faces(near, self.nv))
-        near, vface, ptr = self._near
-        ring_v = np.unique(self.faces_around(loop))
-        return near[np.unique(vface[ranges(ptr[ring_v], ptr[ring_v + 1])])]
+        return self._near
+
+
+def _label_ranges(
+    label: np.ndarray, values: np.ndarray, starts: np.ndarray, stops: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct (label, value) pairs of ``values[starts[k]:stops[k]]`` labelled ``label[k]``,
+    sorted by label, then value."""
+    return _unique_pairs(np.repeat(label, stops - starts), values[ranges(starts, stops)], max(len(values), 1))
+
+
+def _unique_pairs(label: np.ndarray, values: np.ndarray, bound: int) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct (label, value) pairs sorted by label, then value; every value < ``bound``."""
+    key = np.unique(label * bound + values)
+    return key // bound, key % bound
 
 
 def vertex_faces(faces: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:

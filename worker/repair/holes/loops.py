@@ -1,7 +1,11 @@
-"""Loop shapes: repeated and pinched vertices, spikes, simple cycles, the fit tolerance of a loop.
+"""Loop shapes: repeated and pinched vertices, spikes, simple cycles, the fit tolerance of a loop;
+``LoopPoints``: the facts of many loops at once (a part with hundreds of holes asks them of each).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -92,3 +96,55 @@ def positions(loop: np.ndarray, values: np.ndarray) -> np.ndarray:
     sorted_loop = loop[order]
     j = np.minimum(np.searchsorted(sorted_loop, values), len(loop) - 1)
     return np.where(sorted_loop[j] == values, order[j], -1)
+
+
+def cyclic_successors(lengths: np.ndarray) -> np.ndarray:
+    """(Σ lengths,) int64: for runs of ``lengths`` (r,) laid end to end, the position of each
+    entry's successor within its run, the last entry's being the run's first."""
+    nxt = np.arange(1, int(lengths.sum()) + 1)
+    filled = lengths > 0
+    start = np.cumsum(lengths) - lengths
+    nxt[(start + lengths - 1)[filled]] = start[filled]
+    return nxt
+
+
+@dataclass(frozen=True)
+class LoopPoints:
+    """Many loops as one ragged array: loop k is ``flat[start[k] : start[k] + length[k]]``.
+
+    flat : (L,) int64 vertex ids; label : (L,) int64 loop of each entry; start, length : (h,) int64
+    """
+
+    flat: np.ndarray
+    label: np.ndarray
+    start: np.ndarray
+    length: np.ndarray
+
+    @classmethod
+    def of(cls, loops: Sequence[np.ndarray]) -> LoopPoints:
+        length = np.array([len(lp) for lp in loops], dtype=np.int64)
+        flat = np.concatenate(loops).astype(np.int64) if len(loops) else np.empty(0, np.int64)
+        start = np.cumsum(length) - length
+        return cls(flat, np.repeat(np.arange(len(loops)), length), start, length)
+
+    def following(self) -> np.ndarray:
+        """(L,) position in ``flat`` of each entry's successor along its loop (the last's is the first)."""
+        return cyclic_successors(self.length)
+
+    def distinct(self, values: np.ndarray) -> np.ndarray:
+        """(h,) int64 number of distinct ``values`` (L,) int64 in each loop."""
+        pairs = np.unique(np.stack([self.label, values], axis=1), axis=0)
+        return np.bincount(pairs[:, 0], minlength=len(self.length))
+
+    def repeated(self) -> np.ndarray:
+        """(h,) bool: the loop passes some vertex id twice."""
+        return self.distinct(self.flat) < self.length
+
+    def pinched(self, verts: np.ndarray) -> np.ndarray:
+        """(h,) bool: ``pinched(verts[loop])`` of each loop."""
+        if len(self.flat) == 0:
+            return np.zeros(len(self.length), dtype=bool)
+        _, place = np.unique(verts[self.flat], axis=0, return_inverse=True)
+        place = place.ravel()
+        moves = np.bincount(self.label, weights=place[self.following()] != place, minlength=len(self.length))
+        return moves > self.distinct(place)

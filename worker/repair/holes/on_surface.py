@@ -86,21 +86,29 @@ def creased(verts: np.ndarray, faces: np.ndarray) -> bool:
     ``MAX_FACET_ANGLE`` apart: then no surface passes ``faces_lie_on`` for them (both normals
     would be within that angle of the surface normal at the common corner), so the curved fits,
     the costly part of a hole next to a sharp edge (a box's open bottom), need not be tried."""
+    return bool(creased_each(verts, np.zeros(len(faces), dtype=np.int64), faces, 1)[0])
+
+
+def creased_each(verts: np.ndarray, label: np.ndarray, faces: np.ndarray, count: int) -> np.ndarray:
+    """``creased`` of each of ``count`` groups of faces at once: faces (f, 3) in group label (f,)
+    → (count,) bool."""
     n = corner_normals(verts[faces]) if len(faces) else np.empty((0, 3))
     length = np.linalg.norm(n, axis=1)
     keep = length > 0
     n = n[keep] / length[keep, None]
-    if len(n) < 2:
-        return False
-    corner_v = faces[keep].ravel()
+    corner_key = (label[keep, None] * len(verts) + faces[keep]).ravel()  # (group, vertex) of each corner
+    if len(corner_key) == 0:
+        return np.zeros(count, dtype=bool)
     corner_n = np.repeat(n, 3, axis=0)
-    order = np.argsort(corner_v, kind="stable")
-    corner_v, corner_n = corner_v[order], corner_n[order]
-    first = np.flatnonzero(np.r_[True, corner_v[1:] != corner_v[:-1]])
-    group = np.cumsum(np.r_[False, corner_v[1:] != corner_v[:-1]])
+    order = np.argsort(corner_key, kind="stable")
+    corner_key, corner_n = corner_key[order], corner_n[order]
+    new_key = np.r_[True, corner_key[1:] != corner_key[:-1]]
+    first = np.flatnonzero(new_key)
+    group = np.cumsum(new_key) - 1
     cos = np.einsum("ij,ij->i", corner_n, corner_n[first][group])
     # a margin for rounding: only a clear crease skips the fits
-    return bool((cos < np.cos(2 * MAX_FACET_ANGLE + _CREASE_MARGIN)).any())
+    bent = cos < np.cos(2 * MAX_FACET_ANGLE + _CREASE_MARGIN)
+    return np.bincount(corner_key[bent] // max(len(verts), 1), minlength=count) > 0
 
 
 def faces_lie_on(fit: SurfaceFit, verts: np.ndarray, faces: np.ndarray) -> bool:

@@ -8,11 +8,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from worker.repair.geometry import (
+    cross_rows,
     orient2d,
 )
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
-from worker.repair.holes.loops import fit_tolerance, pinched
+from worker.repair.holes.loops import LoopPoints, fit_tolerance
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.polygon2d import inside
 from worker.repair.holes.surface_fit import fit_surface
@@ -29,14 +30,15 @@ def planar_groups(
     dropped): [outer, inner…] per group. Each loop is planar (``fit_tolerance``), the inner
     ones lie in the outer's plane, inside it, apart from each other, and run the other way."""
     planar = []
-    for k, loop in enumerate(loops):
-        if skip[k] or len(loop) < 3 or len(np.unique(loop)) < len(loop):
-            continue
-        p = verts[loop]
+    ring = LoopPoints.of(loops)
+    try_ = ~np.asarray(skip, dtype=bool) & (ring.length >= 3)
+    try_ &= ~ring.repeated() & ~ring.pinched(verts)
+    for k in np.flatnonzero(try_).tolist():
+        p = verts[loops[k]]
         size = float(np.linalg.norm(np.ptp(p, axis=0)))
-        area = 0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)  # vector area: normal × area
+        area = 0.5 * cross_rows(p, np.roll(p, -1, axis=0)).sum(axis=0)  # vector area: normal × area
         norm = float(np.linalg.norm(area))
-        if size == 0 or norm == 0 or pinched(p):
+        if size == 0 or norm == 0:
             continue
         normal = area / norm
         tol = fit_tolerance(p)

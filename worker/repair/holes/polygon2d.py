@@ -22,74 +22,83 @@ def chords_leaving(uv: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray 
     Coincident vertices are allowed when adjacent (a zero-length loop edge) or, with ``ids``
     (n,), when they are one vertex twice (a seam cut to an inner loop, walked both ways).
     """
-    n = len(uv)
-    scale = float(np.abs(uv - uv.mean(axis=0)).max())
-    if scale == 0:
-        return None
+    simple, leaving = chords_leaving_many(uv[None], None if ids is None else ids[None])
+    return leaving[0] if simple[0] else None
+
+
+def chords_leaving_many(uv: np.ndarray, ids: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``chords_leaving`` of h polygons of n vertices at once: uv (h, n, 2), ids (h, n) or None
+    → simple (h,) bool, leaving (h, n, n) bool (meaningful where simple)."""
+    h, n = uv.shape[:2]
+    out = np.zeros((h, n, n), dtype=bool)
+    scale = np.abs(uv - uv.mean(axis=1, keepdims=True)).max(axis=(1, 2)) if n else np.zeros(h)
+    simple = scale > 0
     eps = 1e-9 * scale
     a_idx, b_idx = np.triu_indices(n, 1)
-    same = np.linalg.norm(uv[a_idx] - uv[b_idx], axis=1) <= eps
+    same = np.linalg.norm(uv[:, a_idx] - uv[:, b_idx], axis=2) <= eps[:, None]
     is_edge = (b_idx - a_idx == 1) | ((a_idx == 0) & (b_idx == n - 1))
-    copies = np.zeros(len(a_idx), dtype=bool) if ids is None else ids[a_idx] == ids[b_idx]
-    if (same & ~is_edge & ~copies).any():  # the polygon touches itself
-        return None
-    if orient2d(uv[:1], uv[1:-1], uv[2:]).sum() < 0:  # the cone test below wants it anticlockwise
-        uv = uv * np.array([-1.0, 1.0])
-    c, d = uv, np.roll(uv, -1, axis=0)  # edge j runs c[j] → d[j]
-    leaving = np.zeros(len(a_idx), dtype=bool)
-    step = max(1, 2_000_000 // max(n, 1))
+    copies = np.zeros((h, len(a_idx)), dtype=bool) if ids is None else ids[:, a_idx] == ids[:, b_idx]
+    simple &= ~(same & ~is_edge & ~copies).any(axis=1)  # the polygon touches itself
+    rows = np.flatnonzero(simple)
+    if len(rows) == 0:
+        return simple, out
+    uv, eps, same, h = uv[rows], eps[rows], same[rows], len(rows)
+    turn = orient2d(uv[:, :1], uv[:, 1:-1], uv[:, 2:]).sum(axis=1) < 0  # the cone test wants anticlockwise
+    uv = np.where(turn[:, None, None], uv * np.array([-1.0, 1.0]), uv)
+    c, d = uv[:, None], np.roll(uv, -1, axis=1)[:, None]  # edge j runs c[j] → d[j]
+    j = np.arange(n)[None, :]
+    leaving = np.zeros((h, len(a_idx)), dtype=bool)
+    step = max(1, 2_000_000 // max(n * h, 1))
     for s in range(0, len(a_idx), step):
         ia, ib = a_idx[s : s + step], b_idx[s : s + step]
-        pa, pb = uv[ia][:, None, :], uv[ib][:, None, :]
-        o1, o2 = orient2d(pa, pb, c[None]), orient2d(pa, pb, d[None])
-        o3, o4 = orient2d(c[None], d[None], pa), orient2d(c[None], d[None], pb)
-        length = np.linalg.norm(pb - pa, axis=2)
-        area_eps = eps * np.maximum(length, eps)
+        pa, pb = uv[:, ia][:, :, None, :], uv[:, ib][:, :, None, :]
+        o1, o2 = orient2d(pa, pb, c), orient2d(pa, pb, d)
+        o3, o4 = orient2d(c, d, pa), orient2d(c, d, pb)
+        length = np.linalg.norm(pb - pa, axis=3)
+        eps_k = eps[:, None, None]
+        area_eps = eps_k * np.maximum(length, eps_k)
         cross = (o1 * o2 < 0) & (o3 * o4 < 0) & (np.abs(o1) > area_eps) & (np.abs(o2) > area_eps)
-        j = np.arange(n)[None, :]
         nxt = (j + 1) % n
-        cross &= ~((j == ia[:, None]) | (j == ib[:, None]) | (nxt == ia[:, None]) | (nxt == ib[:, None]))
+        ends = (j == ia[:, None]) | (j == ib[:, None])
+        cross &= ~(ends | (nxt == ia[:, None]) | (nxt == ib[:, None]))
         # a vertex on the chord (other than the chord's own ends)
-        t = np.einsum("kjx,kjx->kj", c[None] - pa, pb - pa) / np.maximum(length**2, eps**2)
-        on = (np.abs(o1) <= area_eps) & (t > 1e-9) & (t < 1 - 1e-9)
-        on &= (j != ia[:, None]) & (j != ib[:, None])
-        leaving[s : s + step] = (cross | on).any(axis=1)
-    mid = 0.5 * (uv[a_idx] + uv[b_idx])
+        t = np.einsum("hkjx,hkjx->hkj", c - pa, pb - pa) / np.maximum(length**2, eps_k**2)
+        on = (np.abs(o1) <= area_eps) & (t > 1e-9) & (t < 1 - 1e-9) & ~ends
+        leaving[:, s : s + step] = (cross | on).any(axis=2)
+    mid = 0.5 * (uv[:, a_idx] + uv[:, b_idx])
     leaving |= ~inside(uv, mid)
-    leaving |= ~in_cone(uv, a_idx, b_idx, eps) | ~in_cone(uv, b_idx, a_idx, eps) | same
+    leaving |= ~_in_cone(uv, a_idx, b_idx, eps) | ~_in_cone(uv, b_idx, a_idx, eps) | same
     leaving &= ~is_edge
     # the polygon itself: no edge crosses another
-    edge_a, edge_b = np.arange(n), (np.arange(n) + 1) % n
-    ea, eb = uv[edge_a][:, None, :], uv[edge_b][:, None, :]
-    o1, o2 = orient2d(ea, eb, c[None]), orient2d(ea, eb, d[None])
-    o3, o4 = orient2d(c[None], d[None], ea), orient2d(c[None], d[None], eb)
-    crossing = (o1 * o2 < 0) & (o3 * o4 < 0)
-    if crossing.any():
-        return None
-    out = np.zeros((n, n), dtype=bool)
-    out[a_idx, b_idx] = out[b_idx, a_idx] = leaving
-    return out
+    ea, eb = uv[:, :, None, :], np.roll(uv, -1, axis=1)[:, :, None, :]
+    o1, o2 = orient2d(ea, eb, c), orient2d(ea, eb, d)
+    o3, o4 = orient2d(c, d, ea), orient2d(c, d, eb)
+    simple[rows] = ~((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=(1, 2))
+    out[rows[:, None], a_idx, b_idx] = out[rows[:, None], b_idx, a_idx] = leaving
+    return simple, out
 
 
-def in_cone(uv: np.ndarray, at: np.ndarray, to: np.ndarray, eps: float) -> np.ndarray:
-    """Whether the chord at → to starts into the interior angle of the anticlockwise polygon at
-    ``at`` (O'Rourke, Computational Geometry in C, §1.6); neighbours at the same place as
-    ``at`` are skipped."""
-    n = len(uv)
-    idx = np.arange(n)
+def _in_cone(uv: np.ndarray, at: np.ndarray, to: np.ndarray, eps: np.ndarray) -> np.ndarray:
+    """(h, k) whether each chord at → to starts into the interior angle at ``at`` of each
+    anticlockwise polygon uv (h, n, 2) (O'Rourke, Computational Geometry in C, §1.6); neighbours
+    at the same place as ``at`` (within eps (h,)) are skipped."""
+    h, n = uv.shape[:2]
+    idx = np.broadcast_to(np.arange(n), (h, n))
+    rows = np.arange(h)[:, None]
+    near = eps[:, None]
     prev, nxt = (idx - 1) % n, (idx + 1) % n
     for _ in range(n):
-        stuck = np.linalg.norm(uv[prev] - uv, axis=1) <= eps
+        stuck = np.linalg.norm(uv[rows, prev] - uv, axis=2) <= near
         if not stuck.any():
             break
         prev = np.where(stuck, (prev - 1) % n, prev)
     for _ in range(n):
-        stuck = np.linalg.norm(uv[nxt] - uv, axis=1) <= eps
+        stuck = np.linalg.norm(uv[rows, nxt] - uv, axis=2) <= near
         if not stuck.any():
             break
         nxt = np.where(stuck, (nxt + 1) % n, nxt)
-    a, b, p, q = uv[at], uv[to], uv[prev[at]], uv[nxt[at]]
-    size = np.linalg.norm(b - a, axis=1) * eps
+    a, b, p, q = uv[:, at], uv[:, to], uv[rows, prev[:, at]], uv[rows, nxt[:, at]]
+    size = np.linalg.norm(b - a, axis=2) * near
     convex = orient2d(a, q, p) >= 0
     inside_convex = (orient2d(a, b, p) > size) & (orient2d(b, a, q) > size)
     inside_reflex = ~((orient2d(a, b, q) >= -size) & (orient2d(b, a, p) >= -size))
@@ -97,13 +106,14 @@ def in_cone(uv: np.ndarray, at: np.ndarray, to: np.ndarray, eps: float) -> np.nd
 
 
 def inside(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Even-odd test of points (k, 2) against the closed polygon (n, 2)."""
-    (ax, ay), (bx, by) = poly.T[:, None, :], np.roll(poly, -1, axis=0).T[:, None, :]
-    x, y = points[:, None, 0], points[:, None, 1]
+    """Even-odd test of points (..., k, 2) against the closed polygons (..., n, 2) → (..., k)."""
+    a, b = poly[..., None, :, :], np.roll(poly, -1, axis=-2)[..., None, :, :]
+    ax, ay, bx, by = a[..., 0], a[..., 1], b[..., 0], b[..., 1]
+    x, y = points[..., :, None, 0], points[..., :, None, 1]
     straddle = (ay > y) != (by > y)
     with np.errstate(divide="ignore", invalid="ignore"):
         x_cross = ax + (y - ay) * (bx - ax) / (by - ay)
-    return (straddle & (x < x_cross)).sum(axis=1) % 2 == 1
+    return (straddle & (x < x_cross)).sum(axis=-1) % 2 == 1
 
 
 def same_side(fit: SurfaceFit, flat: np.ndarray, lifted: np.ndarray, tris: np.ndarray) -> bool:

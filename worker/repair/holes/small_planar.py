@@ -15,13 +15,17 @@ import numpy as np
 from worker.repair.geometry import corner_areas, edge_keys, loop_perimeters
 from worker.repair.holes.batched import BatchedFills
 from worker.repair.holes.context import FillContext
-from worker.repair.holes.loops import fit_tolerance
-from worker.repair.holes.on_surface import creased
-from worker.repair.holes.polygon2d import chords_leaving
+from worker.repair.holes.on_surface import creased_each
+from worker.repair.holes.polygon2d import chords_leaving_many
 from worker.repair.holes.surface_fit import MIN_AXIAL_GAP, fit_surface
 from worker.repair.holes.triangulate import min_weight_batch
 from worker.repair.report import HoleReport
-from worker.repair.tolerances import OUTSIDE_CHORD, SMALL_PLANAR_MAX_VERTICES
+from worker.repair.tolerances import (
+    COORDINATE_PRECISION,
+    FIT_TOLERANCE,
+    OUTSIDE_CHORD,
+    SMALL_PLANAR_MAX_VERTICES,
+)
 
 # Angles about the loop's normal shrink by cos(tilt) at most about a surface's axis tilted from
 # it: below this gap the loop leaves no MIN_AXIAL_GAP about an axis within 30° of its normal.
@@ -68,30 +72,25 @@ def fill_small_planar(ctx: FillContext, loops: list[np.ndarray], skip: np.ndarra
         _, _, vt = np.linalg.svd(pts - centre[:, None], full_matrices=False)
         normal = vt[:, 2]
         height = np.einsum("hnj,hj->hn", pts - centre[:, None], normal)
-        chosen, uv_parts, bad_parts, notes = [], [], [], []
-        for r in np.flatnonzero(ok).tolist():
-            tol = fit_tolerance(pts[r])
-            residual = float(np.abs(height[r]).max())
-            if tol == 0 or residual > tol or len(np.unique(pts[r], axis=0)) < n:
-                continue
-            if not _flat_or_creased(ctx, stack[r], centre[r], normal[r], tol):
-                continue
-            uv = (pts[r] - centre[r]) @ vt[r, :2].T
-            outside = chords_leaving(uv)
-            if outside is None:
-                continue
-            bad = outside.astype(np.int64) * OUTSIDE_CHORD
-            k = np.arange(n)
-            bad[k, (k + 1) % n] = bad[(k + 1) % n, k] = 0
-            chosen.append(r)
-            uv_parts.append(uv)
-            bad_parts.append(bad)
-            notes.append(f"plane through the loop (max distance {residual:.2g}); a small planar hole: "
-                         "the DP in its plane, not refined")
-        if not chosen:
+        tol = _fit_tolerances(pts)
+        residual = np.abs(height).max(axis=1)
+        repeated = (pts[:, :, None] == pts[:, None]).all(axis=3).sum(axis=(1, 2)) > n  # a point twice
+        ok &= (tol > 0) & (residual <= tol) & ~repeated
+        rows = np.flatnonzero(ok)
+        rows = rows[_flat_or_creased(ctx, stack[rows], centre[rows], normal[rows], tol[rows])]
+        if len(rows) == 0:
             continue
-        flat = np.concatenate([np.stack(uv_parts), np.zeros((len(chosen), n, 1))], axis=2)
-        bad_all = np.stack(bad_parts)
+        uv = np.stack([(pts[r] - centre[r]) @ vt[r, :2].T for r in rows.tolist()])
+        simple, outside = chords_leaving_many(uv)
+        chosen, uv = rows[simple], uv[simple]
+        if len(chosen) == 0:
+            continue
+        bad_all = outside[simple].astype(np.int64) * OUTSIDE_CHORD
+        k = np.arange(n)
+        bad_all[:, k, (k + 1) % n] = bad_all[:, (k + 1) % n, k] = 0
+        notes = [f"plane through the loop (max distance {float(residual[r]):.2g}); a small planar hole: "
+                 "the DP in its plane, not refined" for r in chosen.tolist()]
+        flat = np.concatenate([uv, np.zeros((len(chosen), n, 1))], axis=2)
         local = min_weight_batch(flat, ctx.weights, bad_all)  # (c, n-2, 3), runs with the loop
         e = np.sort(local[:, :, [0, 1, 1, 2, 2, 0]].reshape(len(chosen), -1, 2), axis=2)
         used = np.take_along_axis(bad_all.reshape(len(chosen), -1), e[:, :, 0] * n + e[:, :, 1], axis=1)
@@ -119,23 +118,42 @@ def fill_small_planar(ctx: FillContext, loops: list[np.ndarray], skip: np.ndarra
     return BatchedFills(faces, hole_face, reports, done)
 
 
-def _flat_or_creased(ctx: FillContext, loop: np.ndarray, centre: np.ndarray, normal: np.ndarray, tol: float) -> bool:
-    """Whether the mesh around a planar loop is no curved surface that the hole cuts across."""
-    near = ctx.mesh.faces_near(loop)
-    others = np.setdiff1d(np.unique(near), loop)
-    if len(others) == 0:
-        return True
-    around = ctx.vertices[others]
-    height = (around - centre) @ normal
-    if float(np.abs(height).max()) <= tol or float(np.ptp(height)) <= 2 * tol:
-        return True  # on the loop's plane, or one parallel row beyond it
-    if creased(ctx.vertices, near):
-        return True
+def _fit_tolerances(pts: np.ndarray) -> np.ndarray:
+    """``fit_tolerance`` of each loop of points (h, n, 3) → (h,)."""
+    size = np.linalg.norm(np.ptp(pts, axis=1), axis=1)
+    tol = np.maximum(FIT_TOLERANCE * size, COORDINATE_PRECISION * np.abs(pts).max(axis=(1, 2)))
+    return np.where(size == 0, 0.0, tol)
+
+
+def _flat_or_creased(
+    ctx: FillContext, loops: np.ndarray, centre: np.ndarray, normal: np.ndarray, tol: np.ndarray
+) -> np.ndarray:
+    """(h,) bool: the mesh around each planar loop of ``loops`` (h, n) (centroid ``centre``,
+    unit ``normal`` (h, 3), ``tol`` (h,)) is no curved surface that the hole cuts across."""
+    verts, nv = ctx.vertices, ctx.mesh.nv
+    if len(loops) == 0:
+        return np.zeros(0, dtype=bool)
+    label, near = ctx.mesh.faces_near_each(loops)
+    key = np.unique(np.repeat(label, 3) * nv + near.ravel())  # (loop, vertex) of the faces near each
+    key = key[~np.isin(key, (np.arange(len(loops))[:, None] * nv + loops).ravel())]
+    around, at = key // nv, key % nv  # the loop, and a vertex around it
+    height = np.einsum("ij,ij->i", verts[at] - centre[around], normal[around])
+    count = np.bincount(around, minlength=len(loops))
+    top, low, far = (np.zeros(len(loops)) for _ in range(3))
+    has = np.flatnonzero(count)
+    first = np.cumsum(count) - count
+    top[has] = np.maximum.reduceat(height, first[has])
+    low[has] = np.minimum.reduceat(height, first[has])
+    far[has] = np.maximum.reduceat(np.abs(height), first[has])
+    fine = (count == 0) | (far <= tol) | (top - low <= 2 * tol)  # on the loop's plane, or one parallel row beyond it
+    fine |= creased_each(verts, label, near, len(loops))
     # a planar closed loop on a cylinder or cone winds around its axis, and its development
     # needs a gap: with none, only a sphere could carry a patch (and a sphere fit is cheap)
-    pts = ctx.vertices[loop]
-    return _winds_around(pts, centre, normal) and fit_surface(
-        np.concatenate([pts, around]), tol, kinds=("sphere",)) is None
+    for r in np.flatnonzero(~fine).tolist():
+        pts = verts[loops[r]]
+        fine[r] = _winds_around(pts, centre[r], normal[r]) and fit_surface(
+            np.concatenate([pts, verts[at[around == r]]]), tol[r], kinds=("sphere",)) is None
+    return fine
 
 
 def _winds_around(pts: np.ndarray, centre: np.ndarray, normal: np.ndarray) -> bool:

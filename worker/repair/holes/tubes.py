@@ -7,9 +7,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from worker.repair.geometry import ranges
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
-from worker.repair.holes.loops import fit_tolerance, pinched
+from worker.repair.holes.loops import LoopPoints, cyclic_successors, fit_tolerance
 from worker.repair.holes.on_surface import curved_surroundings
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.surface_fit import fit_surface
@@ -30,11 +31,15 @@ _COAXIAL_SLACK = 100.0
 def tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int) -> list[tuple[int, int]]:
     """Pairs (i, j) of loops that may bound one band all around a cylinder or cone (a CAD
     part's hole or boss whose whole curved face was dropped), nearest first: each loop's best
-    plane is roughly perpendicular to the line between their centroids, their sizes compare.
+    plane is roughly perpendicular to the line between their centroids, their sizes compare,
+    neither passes a vertex or a position twice (``pinched``), they share no vertex, and each
+    goes once around that line, the opposite ways (``_wind_apart``: what the two rims of a band
+    do). All of it is decided for every pair at once, before any per-pair work.
     """
     ids = [k for k, lp in enumerate(loops) if TUBE_MIN_VERTICES <= len(lp) and 2 * len(lp) + 2 <= max_dp]
     if len(ids) < 2 or len(ids) > TUBE_MAX_LOOPS:
         return []
+    ring = LoopPoints.of([loops[k] for k in ids])
     centre = np.stack([verts[loops[k]].mean(axis=0) for k in ids])
     size = np.array([np.linalg.norm(np.ptp(verts[loops[k]], axis=0)) for k in ids])
     normal = np.stack(
@@ -48,6 +53,7 @@ def tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int)
     with np.errstate(invalid="ignore", divide="ignore"):
         along = np.abs(np.einsum("ijk,ik->ij", gap, normal)) / dist
     limit = np.cos(TUBE_MAX_TILT)
+    simple = ~ring.repeated() & ~ring.pinched(verts)
     ok = (
         (np.abs(normal @ normal.T) > limit)
         & (along > limit)
@@ -57,35 +63,60 @@ def tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int)
             < TUBE_MAX_SIZE_RATIO * np.minimum(size[:, None], size[None])
         )
         & (dist < TUBE_MAX_LENGTH * np.maximum(size[:, None], size[None]))
+        & simple[:, None]
+        & simple[None, :]
     )
     a, b = np.nonzero(np.triu(ok, 1))
+    keep = ~_share_vertex(ring, a, b, len(verts))
+    a, b = a[keep], b[keep]
+    keep = _wind_apart(verts, ring, centre, a, b)
+    a, b = a[keep], b[keep]
     order = np.argsort(dist[a, b], kind="stable")
     return [(ids[x], ids[y]) for x, y in zip(a[order].tolist(), b[order].tolist(), strict=True)]
 
 
-def wind_apart(first: np.ndarray, second: np.ndarray) -> bool:
-    """Whether two loops (k, 3) each go once around the line through their centroids, the
-    opposite ways (what the two rims of a band do; checked before any fit, as it is cheap)."""
-    centre = first.mean(axis=0)
-    axis = second.mean(axis=0) - centre
-    if not np.linalg.norm(axis) > 0:
-        return False
-    axis /= np.linalg.norm(axis)
-    e0 = np.cross(axis, np.eye(3)[int(np.argmin(np.abs(axis)))])
-    e0 /= np.linalg.norm(e0)
+def _share_vertex(ring: LoopPoints, first: np.ndarray, second: np.ndarray, nv: int) -> np.ndarray:
+    """(p,) bool: loops ``first[k]`` and ``second[k]`` of ``ring`` have a vertex in common."""
+    keys = []
+    for side in (first, second):
+        at = ranges(ring.start[side], ring.start[side] + ring.length[side])
+        keys.append(np.repeat(np.arange(len(side)), ring.length[side]) * nv + ring.flat[at])
+    common = np.isin(keys[0], keys[1])
+    return np.bincount(keys[0][common] // nv, minlength=len(first)) > 0
+
+
+def _wind_apart(
+    verts: np.ndarray, ring: LoopPoints, centre: np.ndarray, first: np.ndarray, second: np.ndarray
+) -> np.ndarray:
+    """(p,) bool: loops ``first[k]`` and ``second[k]`` of ``ring`` (centroids ``centre``) each
+    go once around the line through their centroids, the opposite ways."""
+    axis = centre[second] - centre[first]
+    length = np.linalg.norm(axis, axis=1)
+    apart = length > 0
+    axis = axis / np.where(apart, length, 1.0)[:, None]
+    e0 = np.cross(axis, np.eye(3)[np.argmin(np.abs(axis), axis=1)])
+    e0 /= np.maximum(np.linalg.norm(e0, axis=1), 1e-300)[:, None]
     e1 = np.cross(axis, e0)
     turns = []
-    for p in (first, second):
-        d = np.concatenate([p, p[:1]]) - centre
-        turns.append(np.diff(np.unwrap(np.arctan2(d @ e1, d @ e0))).sum() / (2 * np.pi))
-    return bool(abs(abs(turns[0]) - 1) < 0.01 and abs(turns[0] + turns[1]) < 0.01)
+    for side in (first, second):
+        count = ring.length[side]
+        pair = np.repeat(np.arange(len(side)), count)
+        d = verts[ring.flat[ranges(ring.start[side], ring.start[side] + count)]] - centre[first][pair]
+        angle = np.arctan2(np.einsum("ij,ij->i", d, e1[pair]), np.einsum("ij,ij->i", d, e0[pair]))
+        step = angle[cyclic_successors(count)] - angle
+        wrapped = np.mod(step + np.pi, 2 * np.pi) - np.pi  # as np.unwrap turns a jump of π or more
+        wrapped[(wrapped == -np.pi) & (step > 0)] = np.pi
+        step = np.where(np.abs(step) < np.pi, step, wrapped)
+        turns.append(np.bincount(pair, weights=step, minlength=len(side)) / (2 * np.pi))
+    return apart & (np.abs(np.abs(turns[0]) - 1) < 0.01) & (np.abs(turns[0] + turns[1]) < 0.01)
 
 
-def band_occupied(verts: np.ndarray, first: np.ndarray, second: np.ndarray) -> bool:
-    """Whether mesh vertices ``verts`` (those faces use) lie on the band between two loops (k, 3) — the surface from one to
-    the other about the line through their centroids, within ``BAND_CLEARANCE`` of its radius
-    and away from both ends: then it was not dropped (the walls of an open tube, or of two tubes
-    in line, are there), and the costly cylinder and cone fits through both loops are skipped."""
+def band_occupied(ctx: FillContext, first: np.ndarray, second: np.ndarray) -> bool:
+    """Whether vertices that input faces use lie on the band between two loops (k, 3) — the
+    surface from one to the other about the line through their centroids, within
+    ``BAND_CLEARANCE`` of its radius and away from both ends: then it was not dropped (the
+    walls of an open tube, or of two tubes in line, are there), and the costly cylinder and
+    cone fits through both loops are skipped."""
     c0, c1 = first.mean(axis=0), second.mean(axis=0)
     axis = c1 - c0
     length = float(np.linalg.norm(axis))
@@ -94,7 +125,8 @@ def band_occupied(verts: np.ndarray, first: np.ndarray, second: np.ndarray) -> b
     axis /= length
     r0 = float(np.linalg.norm((first - c0) - np.outer((first - c0) @ axis, axis), axis=1).mean())
     r1 = float(np.linalg.norm((second - c0) - np.outer((second - c0) @ axis, axis), axis=1).mean())
-    d = verts - c0
+    reach = (1 + 2 * BAND_CLEARANCE) * max(r0, r1)  # every point on the band is this near the axis segment
+    d = ctx.vertices[ctx.mesh.used_in_box(ctx.vertices, np.minimum(c0, c1) - reach, np.maximum(c0, c1) + reach)] - c0
     t = (d @ axis) / length
     inside = np.flatnonzero((t > BAND_CLEARANCE) & (t < 1 - BAND_CLEARANCE))
     if len(inside) == 0:
@@ -141,26 +173,17 @@ def _circle(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
 
 
 def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
-    """One patch on the cylinder or cone through both loops, when each goes once around its axis
-    the opposite way (the two boundaries of a band), the band is empty (``band_occupied``:
+    """One patch on the cylinder or cone through both loops (a pair of ``tube_candidates``), when
+    each goes once around its axis the opposite way (the two boundaries of a band), the band is empty (``band_occupied``:
     not two open ends of one tube, nor of two tubes in line) and neither is a cut across a curved surface
     that its surroundings continue; None otherwise. The band is cut open along
     a seam from a vertex of one loop to the vertex of the other nearest in angle, developed
     (a strip for a cylinder, an annulus sector for a cone) and filled as ``patch_developed``.
     Returns the fill (faces of both loops) for ``first`` and a face-less one for ``second``.
     """
-    if (
-        len(np.unique(first)) < len(first)
-        or len(np.unique(second)) < len(second)
-        or np.isin(first, second).any()
-    ):
-        return None
-    both = np.concatenate([first, second])
-    pts = ctx.vertices[both]
-    if pinched(ctx.vertices[first]) or pinched(ctx.vertices[second]) or not wind_apart(ctx.vertices[first], ctx.vertices[second]):
-        return None
+    pts = ctx.vertices[np.concatenate([first, second])]
     tol = fit_tolerance(pts)
-    if band_occupied(ctx.vertices[ctx.mesh.used_vertices()], ctx.vertices[first], ctx.vertices[second]) or not_coaxial(
+    if band_occupied(ctx, ctx.vertices[first], ctx.vertices[second]) or not_coaxial(
             ctx.vertices[first], ctx.vertices[second], tol):
         return None
     fit = fit_surface(pts, tol, kinds=("cylinder", "cone")) if tol > 0 else None

@@ -100,12 +100,18 @@ def _solid_angles(points: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(det, den).sum(axis=1)
 
 
-def _sample_vertices(faces: np.ndarray, shell: np.ndarray, s: int) -> np.ndarray:
-    verts = np.unique(faces[shell == s])
-    if len(verts) <= SAMPLES_PER_SHELL:
-        return verts
-    pick = np.linspace(0, len(verts) - 1, SAMPLES_PER_SHELL).astype(np.int64)
-    return verts[pick]
+def _sample_vertices(faces: np.ndarray, shell: np.ndarray, n_shells: int) -> list[np.ndarray]:
+    """Up to ``SAMPLES_PER_SHELL`` of each shell's vertices, evenly spread over their sorted ids."""
+    key = np.unique(shell[:, None] * (int(faces.max(initial=0)) + 1) + faces)
+    owner, verts = np.divmod(key, int(faces.max(initial=0)) + 1)
+    bounds = np.searchsorted(owner, np.arange(n_shells + 1))
+    out = []
+    for s in range(n_shells):
+        mine = verts[bounds[s] : bounds[s + 1]]
+        if len(mine) > SAMPLES_PER_SHELL:
+            mine = mine[np.linspace(0, len(mine) - 1, SAMPLES_PER_SHELL).astype(np.int64)]
+        out.append(mine)
+    return out
 
 
 def orient_shells_outward(vertices: np.ndarray, faces: np.ndarray) -> ShellOrientation:
@@ -144,15 +150,23 @@ def _nesting_depths(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, 
     lo, hi = shell_boxes(vertices, faces, shell, n_shells)
     depth = np.zeros(n_shells, dtype=np.int64)
     size = np.abs(volume)
+    samples: list[np.ndarray] | None = None
     for j in np.flatnonzero(size > 0):
         # shells that shell j could hold: smaller, with their box inside j's
         held = (size < size[j]) & np.all(lo >= lo[j], axis=1) & np.all(hi <= hi[j], axis=1)
         candidates = np.flatnonzero(held)
         if len(candidates) == 0:
             continue
-        samples = [_sample_vertices(faces, shell, int(i)) for i in candidates]
-        owner = np.repeat(np.arange(len(candidates)), [len(x) for x in samples])
-        w = winding_numbers(vertices[np.concatenate(samples)], vertices[faces[shell == j]]) * np.sign(volume[j])
+        samples = _sample_vertices(faces, shell, n_shells) if samples is None else samples
+        holder = vertices[faces[shell == j]]
+        # each candidate's first sample first: with it outside, can the rest still reach the fraction?
+        count = np.array([len(samples[i]) for i in candidates])
+        first = winding_numbers(vertices[[samples[i][0] for i in candidates]], holder) * np.sign(volume[j])
+        candidates = candidates[(np.abs(first) > INSIDE_WINDING) | ((count - 1) / count >= NESTED_FRACTION)]
+        if len(candidates) == 0:
+            continue
+        owner = np.repeat(np.arange(len(candidates)), [len(samples[i]) for i in candidates])
+        w = winding_numbers(vertices[np.concatenate([samples[i] for i in candidates])], holder) * np.sign(volume[j])
         inside = np.bincount(owner, weights=np.abs(w) > INSIDE_WINDING) / np.bincount(owner)
         depth[candidates[inside >= NESTED_FRACTION]] += 1
     return depth

@@ -669,3 +669,76 @@ def test_repair_arrays_many_small_planar_holes_are_closed():
     out = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
     assert out.report.status == "repaired" and out.report.verification.manifold3d_ok
     assert [h.method for h in out.report.holes] == ["dp_plane"] * 60
+
+
+def _stacked_supports(columns: int, bands: int) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """``columns`` columns of three open 16-gon prisms stacked along z, each 0.3 off the one below
+    (a build's supports, broken): the lowest open at the top, the two above open at the bottom,
+    so neighbours' open ends face each other across a gap, on no common axis; and ``bands``
+    capped cylinders far from them with their whole curved face dropped. Returns the mesh,
+    the volume of the intact solids and that of the true cylinders."""
+    pv, pf = revolved_solid(np.full(3, 1.5), [0.0, 2.5, 5.0], 16)
+    open_top, open_bottom = pf[~(pf == len(pv) - 1).any(axis=1)], pf[~(pf == len(pv) - 2).any(axis=1)]
+    cv, cf = revolved_solid(np.full(4, 10.0), np.linspace(0.0, 12.0, 4), 24)
+    parts = []
+    for k in range(columns):
+        base = np.array([8.0 * (k % 10), 8.0 * (k // 10), 0.0])
+        for level, faces in enumerate((open_top, open_bottom, open_bottom)):
+            parts.append((pv + base + [0.3 * level, 0.0, 6.0 * level], faces, pv, pf))
+    for k in range(bands):
+        parts.append((cv + [200.0 + 30.0 * k, 0.0, 0.0], cf[(cf >= len(cv) - 2).any(axis=1)], cv, cf))
+    offsets = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
+    v = np.concatenate([p[0] for p in parts])
+    f = np.concatenate([p[1] + o for p, o in zip(parts, offsets, strict=True)])
+    intact = sum(volume(p[2], p[3]) for p in parts)
+    true_cylinders = bands * np.pi * 10.0**2 * 12.0
+    return v, f, intact, intact - bands * volume(cv, cf) + true_cylinders
+
+
+def test_fill_holes_hundreds_of_support_ends_get_flat_lids_without_band_fits(monkeypatch):
+    # 240 small holes whose pairs look like the two rims of a dropped cylinder face (parallel,
+    # facing each other, nearly in line) and 3 bands that are such rims: the pairs are settled
+    # by the cheap tests (winding, the band's emptiness, off-axis circles) for all at once, so
+    # only the 3 true bands reach a cylinder or cone fit
+    import worker.repair.holes.tubes as tubes
+
+    v, f, intact, true_cylinders = _stacked_supports(columns=80, bands=3)
+    loops = border_loops(f)
+    assert len(loops) == 240 + 2 * 3
+    fits = []
+    fit_surface = tubes.fit_surface
+    monkeypatch.setattr(tubes, "fit_surface", lambda *a, **k: fits.append(1) or fit_surface(*a, **k))
+
+    r = fill_holes(v, f, loops, fair_min_vertices=12)
+
+    assert len(fits) == 3
+    methods = [rep.method for rep in r.reports]
+    assert methods.count("dp_plane") == 240 and methods.count("dp_refined_cylinder") == 2 * 3
+    assert all(rep.triangles_added == 14 for rep in r.reports if rep.method == "dp_plane")
+    assert_closed_consistent(r.faces)
+    lids = r.vertices[r.faces[len(f) :][np.isin(r.hole_face, [rep.id for rep in r.reports if rep.vertices == 16])]]
+    assert np.isin(np.ptp(lids[:, :, 2], axis=1), [0.0]).all()  # each lid flat, in its loop's plane
+    assert intact - 1e-9 * intact <= volume(r.vertices, r.faces) <= true_cylinders + 1e-9 * intact
+
+
+def test_loop_points_and_chords_leaving_many_agree_with_one_loop_at_a_time():
+    from worker.repair.holes.loops import LoopPoints, pinched
+    from worker.repair.holes.polygon2d import chords_leaving, chords_leaving_many
+
+    rng = np.random.default_rng(4)
+    v = rng.integers(0, 3, (30, 3)).astype(float)  # few positions: loops often pass one twice
+    loops = [rng.integers(0, 30, rng.integers(0, 12)) for _ in range(300)]
+    ring = LoopPoints.of(loops)
+    assert ring.pinched(v).tolist() == [pinched(v[lp]) for lp in loops]
+    assert ring.repeated().tolist() == [len(np.unique(lp)) < len(lp) for lp in loops]
+    assert ring.pinched(v).any() and not ring.pinched(v).all()
+
+    angle = np.sort(rng.uniform(0, 2 * np.pi, (200, 12)), axis=1)
+    uv = rng.uniform(0.3, 1.0, (200, 12, 1)) * np.stack([np.cos(angle), np.sin(angle)], axis=2)
+    uv[::4] = rng.uniform(-1, 1, (50, 12, 2))  # mostly self-crossing
+    uv[1::8, 5] = uv[1::8, 2]  # touching itself
+    simple, leaving = chords_leaving_many(uv)
+    one_by_one = [chords_leaving(p) for p in uv]
+    assert simple.tolist() == [c is not None for c in one_by_one]
+    assert 0 < simple.sum() < len(uv)
+    assert all(np.array_equal(leaving[k], c) for k, c in enumerate(one_by_one) if c is not None)

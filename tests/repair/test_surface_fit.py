@@ -87,3 +87,26 @@ def test_axial_cut_needs_an_angular_gap():
     assert fit is not None and fit.kind == "cylinder"
     assert axial_cut(fit, ring) is None  # all around the axis: no disc on the cylinder
     assert axial_cut(fit, ring[np.r_[0:12, 24:36]]) is not None  # half of it
+
+
+def test_no_sphere_within_never_rules_out_a_sphere_and_rules_out_a_tube():
+    from worker.repair.holes.surface_solvers import fit_plane, no_sphere_within, no_sphere_within_each
+
+    rng = np.random.default_rng(7)
+    groups, tols = [], []
+    for k in range(60):  # caps of spheres from small to nearly flat, points up to tol off them
+        radius, cap, tol = 10.0 ** rng.uniform(-1, 3), rng.uniform(0.05, np.pi), 10.0 ** rng.uniform(-6, -2)
+        t, h = rng.uniform(0, 2 * np.pi, 50), np.arccos(rng.uniform(np.cos(min(cap, np.pi)), 1.0, 50))
+        on = radius * np.stack([np.cos(t) * np.sin(h), np.sin(t) * np.sin(h), np.cos(h)], 1)
+        off = on * (1 + rng.uniform(-1, 1, (50, 1)) * tol / radius)
+        groups.append(off @ _rotation(k).T + rng.normal(size=3) * 100)
+        tols.append(tol)
+    label = np.repeat(np.arange(60), 50)
+    assert not no_sphere_within_each(np.concatenate(groups), label, np.array(tols)).any()
+
+    phi = np.arange(16) * np.pi / 8  # three equal rows of a prism's vertices: on no sphere
+    rows = np.concatenate([np.stack([np.cos(phi), np.sin(phi), np.full(16, z)], 1) for z in (0.0, 0.5, 1.0)])
+    assert no_sphere_within_each(rows, np.zeros(48, np.int64), np.array([1e-5]))[0]
+    local = (rows - rows.mean(axis=0)) / np.linalg.norm(np.ptp(rows, axis=0))
+    assert no_sphere_within(local, 1e-5 / np.linalg.norm(np.ptp(rows, axis=0)), fit_plane(local).residual)
+    assert fit_surface(rows, 1e-5, kinds=("sphere",)) is None

@@ -5,6 +5,7 @@ so far, so each fill can avoid chords that already are mesh edges.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -32,7 +33,7 @@ class MeshEdges:
         self._all_faces = faces
         self._near: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # see faces_near
         self._used: np.ndarray | None = None  # see used_vertices
-        self._used_by_x: tuple[np.ndarray, np.ndarray] | None = None  # see used_in_box
+        self._used_tree: tuple[np.ndarray, Any] | None = None  # see used_in_box
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
         key = np.sort(directed_edge_keys(e[:, 0], e[:, 1], nv))
         key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
@@ -57,14 +58,18 @@ class MeshEdges:
         return self._used
 
     def used_in_box(self, vertices: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """Ids of the used vertices within the box [lo, hi] (3,); ``vertices`` (n, 3) are the
-        mesh's coordinates (the same at every call: the first sorts the used ones by x)."""
-        if self._used_by_x is None:
+        """Ids of the used vertices within the box [lo, hi] (3,), in no particular order;
+        ``vertices`` (n, 3) are the mesh's coordinates (the same at every call: the first
+        builds a k-d tree of the used ones)."""
+        if self._used_tree is None:
+            from scipy.spatial import cKDTree  # as in matching: only meshes with tube candidates need it
+
             used = self.used_vertices()
-            used = used[np.argsort(vertices[used, 0], kind="stable")]
-            self._used_by_x = (used, vertices[used, 0])
-        ids, x = self._used_by_x
-        ids = ids[np.searchsorted(x, lo[0], side="left") : np.searchsorted(x, hi[0], side="right")]
+            self._used_tree = (used, cKDTree(vertices[used]))
+        used, tree = self._used_tree
+        reach = 0.5 * float(np.linalg.norm(hi - lo))
+        near = np.asarray(tree.query_ball_point(0.5 * (lo + hi), reach * (1 + 1e-9)), dtype=np.int64)
+        ids = used[near]
         p = vertices[ids]
         return ids[((p >= lo) & (p <= hi)).all(axis=1)]
 

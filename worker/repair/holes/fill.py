@@ -132,7 +132,7 @@ def fill_holes(
                       max_patch_vertices_per_loop_vertex)
     fills = _Fills(verts, len(clean))
     # 1. two loops bounding one band around a cylinder or cone (a dropped curved CAD face)
-    for i, j in tube_candidates(verts, clean, max_dp_vertices):
+    for i, j in tube_candidates(ctx, clean):
         if fills.together[i] or fills.together[j]:
             continue
         tube = fill_tube(ctx, clean[i], clean[j], fills.n_points)

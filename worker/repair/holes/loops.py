@@ -81,6 +81,13 @@ def fit_tolerance(pts: np.ndarray) -> float:
     return max(FIT_TOLERANCE * size, COORDINATE_PRECISION * float(np.abs(pts).max()))
 
 
+def fit_tolerances(pts: np.ndarray) -> np.ndarray:
+    """``fit_tolerance`` of each loop of points (h, n, 3) → (h,)."""
+    size = np.linalg.norm(np.ptp(pts, axis=1), axis=1)
+    tol = np.maximum(FIT_TOLERANCE * size, COORDINATE_PRECISION * np.abs(pts).max(axis=(1, 2)))
+    return np.where(size == 0, 0.0, tol)
+
+
 def pinched(pts: np.ndarray) -> bool:
     """Whether the loop passes one position twice, other than at consecutive vertices (it is
     no disc's boundary then: no development of it is a simple polygon)."""

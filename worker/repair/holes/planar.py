@@ -13,7 +13,7 @@ from worker.repair.geometry import (
 )
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
-from worker.repair.holes.loops import LoopPoints, fit_tolerance
+from worker.repair.holes.loops import LoopPoints, fit_tolerance, fit_tolerances
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.polygon2d import inside
 from worker.repair.holes.surface_fit import fit_surface
@@ -29,22 +29,7 @@ def planar_groups(
     """Loops bounding one planar region with holes (a CAD part's planar face with inner loops,
     dropped): [outer, inner…] per group. Each loop is planar (``fit_tolerance``), the inner
     ones lie in the outer's plane, inside it, apart from each other, and run the other way."""
-    planar = []
-    ring = LoopPoints.of(loops)
-    try_ = ~np.asarray(skip, dtype=bool) & (ring.length >= 3)
-    try_ &= ~ring.repeated() & ~ring.pinched(verts)
-    for k in np.flatnonzero(try_).tolist():
-        p = verts[loops[k]]
-        size = float(np.linalg.norm(np.ptp(p, axis=0)))
-        area = 0.5 * cross_rows(p, np.roll(p, -1, axis=0)).sum(axis=0)  # vector area: normal × area
-        norm = float(np.linalg.norm(area))
-        if size == 0 or norm == 0:
-            continue
-        normal = area / norm
-        tol = fit_tolerance(p)
-        if np.abs((p - p.mean(axis=0)) @ normal).max() > tol:
-            continue
-        planar.append((k, p, normal, norm, size, tol))
+    planar = _planar_loops(verts, loops, skip)
     if len(planar) < 2 or len(planar) > TUBE_MAX_LOOPS:
         return []
     lo = np.stack([q[1].min(axis=0) for q in planar])
@@ -83,6 +68,29 @@ def planar_groups(
             taken.update(members)
             groups.append(members)
     return groups
+
+
+def _planar_loops(
+    verts: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray
+) -> list[tuple[int, np.ndarray, np.ndarray, float, float, float]]:
+    """(k, points, unit normal, area, size, tol) of each loop k not in ``skip`` that is planar
+    within ``fit_tolerance``, has an area and passes no vertex or position twice; by k."""
+    ring = LoopPoints.of(loops)
+    try_ = ~np.asarray(skip, dtype=bool) & (ring.length >= 3)
+    try_ &= ~ring.repeated() & ~ring.pinched(verts)
+    planar = []
+    for n in np.unique(ring.length[try_]).tolist():  # loops of one length at a time
+        ks = np.flatnonzero(try_ & (ring.length == n))
+        p = verts[np.stack([loops[k] for k in ks])]  # (h, n, 3)
+        size = np.linalg.norm(np.ptp(p, axis=1), axis=1)
+        area = 0.5 * cross_rows(p.reshape(-1, 3), np.roll(p, -1, axis=1).reshape(-1, 3)).reshape(p.shape).sum(axis=1)
+        norm = np.linalg.norm(area, axis=1)  # vector area: normal × area
+        normal = area / np.where(norm > 0, norm, 1.0)[:, None]
+        tol = fit_tolerances(p)
+        flat = np.abs(np.einsum("hnj,hj->hn", p - p.mean(axis=1, keepdims=True), normal)).max(axis=1) <= tol
+        for r in np.flatnonzero((size != 0) & (norm != 0) & flat).tolist():
+            planar.append((int(ks[r]), p[r], normal[r], float(norm[r]), float(size[r]), float(tol[r])))
+    return sorted(planar, key=lambda q: q[0])
 
 
 def fill_planar_group(ctx: FillContext, group: list[np.ndarray], first_new: int) -> tuple[Fill, list[Fill]] | None:

@@ -12,20 +12,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from worker.repair.geometry import corner_areas, edge_keys, loop_perimeters
+from worker.repair.geometry import corner_areas, cross_rows, edge_keys, loop_perimeters
 from worker.repair.holes.batched import BatchedFills
 from worker.repair.holes.context import FillContext
+from worker.repair.holes.loops import fit_tolerances
 from worker.repair.holes.on_surface import creased_each
 from worker.repair.holes.polygon2d import chords_leaving_many
 from worker.repair.holes.surface_fit import MIN_AXIAL_GAP, fit_surface
+from worker.repair.holes.surface_solvers import no_sphere_within_each
 from worker.repair.holes.triangulate import min_weight_batch
 from worker.repair.report import HoleReport
-from worker.repair.tolerances import (
-    COORDINATE_PRECISION,
-    FIT_TOLERANCE,
-    OUTSIDE_CHORD,
-    SMALL_PLANAR_MAX_VERTICES,
-)
+from worker.repair.tolerances import OUTSIDE_CHORD, SMALL_PLANAR_MAX_VERTICES
 
 # Angles about the loop's normal shrink by cos(tilt) at most about a surface's axis tilted from
 # it: below this gap the loop leaves no MIN_AXIAL_GAP about an axis within 30° of its normal.
@@ -72,7 +69,7 @@ def fill_small_planar(ctx: FillContext, loops: list[np.ndarray], skip: np.ndarra
         _, _, vt = np.linalg.svd(pts - centre[:, None], full_matrices=False)
         normal = vt[:, 2]
         height = np.einsum("hnj,hj->hn", pts - centre[:, None], normal)
-        tol = _fit_tolerances(pts)
+        tol = fit_tolerances(pts)
         residual = np.abs(height).max(axis=1)
         repeated = (pts[:, :, None] == pts[:, None]).all(axis=3).sum(axis=(1, 2)) > n  # a point twice
         ok &= (tol > 0) & (residual <= tol) & ~repeated
@@ -118,13 +115,6 @@ def fill_small_planar(ctx: FillContext, loops: list[np.ndarray], skip: np.ndarra
     return BatchedFills(faces, hole_face, reports, done)
 
 
-def _fit_tolerances(pts: np.ndarray) -> np.ndarray:
-    """``fit_tolerance`` of each loop of points (h, n, 3) → (h,)."""
-    size = np.linalg.norm(np.ptp(pts, axis=1), axis=1)
-    tol = np.maximum(FIT_TOLERANCE * size, COORDINATE_PRECISION * np.abs(pts).max(axis=(1, 2)))
-    return np.where(size == 0, 0.0, tol)
-
-
 def _flat_or_creased(
     ctx: FillContext, loops: np.ndarray, centre: np.ndarray, normal: np.ndarray, tol: np.ndarray
 ) -> np.ndarray:
@@ -148,24 +138,33 @@ def _flat_or_creased(
     fine = (count == 0) | (far <= tol) | (top - low <= 2 * tol)  # on the loop's plane, or one parallel row beyond it
     fine |= creased_each(verts, label, near, len(loops))
     # a planar closed loop on a cylinder or cone winds around its axis, and its development
-    # needs a gap: with none, only a sphere could carry a patch (and a sphere fit is cheap)
-    for r in np.flatnonzero(~fine).tolist():
-        pts = verts[loops[r]]
-        fine[r] = _winds_around(pts, centre[r], normal[r]) and fit_surface(
-            np.concatenate([pts, verts[at[around == r]]]), tol[r], kinds=("sphere",)) is None
+    # needs a gap: with none, only a sphere could carry a patch (most are ruled out by a bound)
+    rest = np.flatnonzero(~fine)
+    rest = rest[_winds_around(verts[loops[rest]], centre[rest], normal[rest])]
+    if len(rest) == 0:
+        return fine
+    mine = np.isin(around, rest)
+    group = np.searchsorted(rest, np.concatenate([np.repeat(rest, loops.shape[1]), around[mine]]))
+    points = np.concatenate([verts[loops[rest]].reshape(-1, 3), verts[at[mine]]])
+    ruled_out = no_sphere_within_each(points, group, tol[rest])
+    fine[rest[ruled_out]] = True
+    for r in rest[~ruled_out].tolist():
+        fine[r] = fit_surface(np.concatenate([verts[loops[r]], verts[at[around == r]]]), tol[r],
+                              kinds=("sphere",)) is None
     return fine
 
 
-def _winds_around(pts: np.ndarray, centre: np.ndarray, normal: np.ndarray) -> bool:
-    """Whether the loop (k, 3) winds around the axis through its centre along its normal with
-    no angular gap of ``WINDING_GAP`` (a little less than the development's ``MIN_AXIAL_GAP``:
-    the axis of a surface through the loop need not be its normal)."""
-    u = pts[0] - centre
-    u -= (u @ normal) * normal
-    if not np.linalg.norm(u) > 0:
-        return False
-    u /= np.linalg.norm(u)
-    v = np.cross(normal, u)
-    d = pts - centre
-    theta = np.sort(np.arctan2(d @ v, d @ u))
-    return bool(np.diff(np.concatenate([theta, theta[:1] + 2 * np.pi])).max() < WINDING_GAP)
+def _winds_around(pts: np.ndarray, centre: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """(h,) bool: each loop (h, n, 3) winds around the axis through its centre (h, 3) along its
+    normal (h, 3) with no angular gap of ``WINDING_GAP`` (a little less than the development's
+    ``MIN_AXIAL_GAP``: the axis of a surface through the loop need not be its normal)."""
+    u = pts[:, 0] - centre
+    u -= np.einsum("ij,ij->i", u, normal)[:, None] * normal
+    length = np.linalg.norm(u, axis=1)
+    turns = length > 0
+    u = u / np.where(turns, length, 1.0)[:, None]
+    v = cross_rows(normal, u)
+    d = pts - centre[:, None]
+    theta = np.sort(np.arctan2(np.einsum("hnj,hj->hn", d, v), np.einsum("hnj,hj->hn", d, u)), axis=1)
+    gaps = np.diff(np.concatenate([theta, theta[:, :1] + 2 * np.pi], axis=1), axis=1)
+    return turns & (gaps.max(axis=1, initial=0.0) < WINDING_GAP)

@@ -24,6 +24,7 @@ from worker.repair.holes.surface_solvers import (
     fit_cylinder,
     fit_plane,
     fit_sphere,
+    no_sphere_within,
     quadric_distance,
 )
 from worker.repair.holes.surfaces import (
@@ -84,6 +85,8 @@ def fit_surface(
     fitters = {"sphere": fit_sphere, "cylinder": fit_cylinder, "cone": fit_cone}
     best: SurfaceFit | None = None
     for fitter in (fitters[k] for k in fitters if k in kinds):
+        if fitter is fit_sphere and no_sphere_within(local, tol, plane.residual):
+            continue
         fit = fitter(sample)
         if fit is None or fit.residual > tol:
             continue

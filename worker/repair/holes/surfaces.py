@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.geometry import cross_rows
+
 SurfaceKind = str  # "plane" | "sphere" | "cylinder" | "cone"
 
 
@@ -124,8 +126,8 @@ def frame(axis: np.ndarray) -> np.ndarray:
 def frames(axes: np.ndarray) -> np.ndarray:
     """``frame`` of each unit axis (d, 3) → (d, 2, 3)."""
     helper = np.eye(3)[np.argmin(np.abs(axes), axis=1)]
-    e0 = unit(np.cross(helper, axes))
-    return np.stack([e0, np.cross(axes, e0)], axis=1)
+    e0 = unit(cross_rows(helper, axes))
+    return np.stack([e0, cross_rows(axes, e0)], axis=1)
 
 
 def make_surface(kind: SurfaceKind, origin, axis, radius: float, angle: float, p: np.ndarray) -> SurfaceFit:

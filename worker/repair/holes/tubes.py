@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from worker.repair.geometry import ranges
+from worker.repair.geometry import cross_rows, ranges
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
 from worker.repair.holes.loops import LoopPoints, cyclic_successors, fit_tolerance
@@ -28,14 +28,17 @@ from worker.repair.tolerances import (
 _COAXIAL_SLACK = 100.0
 
 
-def tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int) -> list[tuple[int, int]]:
+def tube_candidates(ctx: FillContext, loops: Sequence[np.ndarray]) -> list[tuple[int, int]]:
     """Pairs (i, j) of loops that may bound one band all around a cylinder or cone (a CAD
     part's hole or boss whose whole curved face was dropped), nearest first: each loop's best
     plane is roughly perpendicular to the line between their centroids, their sizes compare,
     neither passes a vertex or a position twice (``pinched``), they share no vertex, and each
     goes once around that line, the opposite ways (``_wind_apart``: what the two rims of a band
-    do). All of it is decided for every pair at once, before any per-pair work.
+    do) — decided for every pair at once —, and then, pair by pair, the band between them is
+    empty (``band_occupied``: not two open ends of one tube, nor of two tubes in line) and they
+    are no circles off one axis (``not_coaxial``). What is left is for the fits (``fill_tube``).
     """
+    verts, max_dp = ctx.vertices, ctx.max_dp_vertices
     ids = [k for k, lp in enumerate(loops) if TUBE_MIN_VERTICES <= len(lp) and 2 * len(lp) + 2 <= max_dp]
     if len(ids) < 2 or len(ids) > TUBE_MAX_LOOPS:
         return []
@@ -72,7 +75,18 @@ def tube_candidates(verts: np.ndarray, loops: Sequence[np.ndarray], max_dp: int)
     keep = _wind_apart(verts, ring, centre, a, b)
     a, b = a[keep], b[keep]
     order = np.argsort(dist[a, b], kind="stable")
-    return [(ids[x], ids[y]) for x, y in zip(a[order].tolist(), b[order].tolist(), strict=True)]
+    circles: dict[int, tuple[np.ndarray, np.ndarray, float] | None] = {}
+    pairs = []
+    for x, y in zip(a[order].tolist(), b[order].tolist(), strict=True):
+        first, second = verts[loops[ids[x]]], verts[loops[ids[y]]]
+        if band_occupied(ctx, first, second):
+            continue
+        for k, p in ((x, first), (y, second)):
+            if k not in circles:
+                circles[k] = _circle(p)
+        if not not_coaxial(circles[x], circles[y], fit_tolerance(np.concatenate([first, second]))):
+            pairs.append((ids[x], ids[y]))
+    return pairs
 
 
 def _share_vertex(ring: LoopPoints, first: np.ndarray, second: np.ndarray, nv: int) -> np.ndarray:
@@ -94,9 +108,9 @@ def _wind_apart(
     length = np.linalg.norm(axis, axis=1)
     apart = length > 0
     axis = axis / np.where(apart, length, 1.0)[:, None]
-    e0 = np.cross(axis, np.eye(3)[np.argmin(np.abs(axis), axis=1)])
+    e0 = cross_rows(axis, np.eye(3)[np.argmin(np.abs(axis), axis=1)])
     e0 /= np.maximum(np.linalg.norm(e0, axis=1), 1e-300)[:, None]
-    e1 = np.cross(axis, e0)
+    e1 = cross_rows(axis, e0)
     turns = []
     for side in (first, second):
         count = ring.length[side]
@@ -136,11 +150,15 @@ def band_occupied(ctx: FillContext, first: np.ndarray, second: np.ndarray) -> bo
     return bool((np.abs(radial - expected) <= BAND_CLEARANCE * np.maximum(expected, 1e-300)).any())
 
 
-def not_coaxial(first: np.ndarray, second: np.ndarray, tol: float) -> bool:
-    """Whether two loops (k, 3) are circles (within ``tol``) that no cylinder or cone passes
-    through: a circle on one is a section across its axis, so both would be centred on the
-    axis, square to it. Loops that are not both circles are left to the fits."""
-    circles = [_circle(p) for p in (first, second)]
+Circle = tuple[np.ndarray, np.ndarray, float]  # centre, unit normal, largest distance to it
+
+
+def not_coaxial(first: Circle | None, second: Circle | None, tol: float) -> bool:
+    """Whether two loops whose ``_circle`` fits are ``first`` and ``second`` are circles (within
+    ``tol``) that no cylinder or cone passes through: a circle on one is a section across its
+    axis, so both would be centred on the axis, square to it. Loops that are not both circles
+    are left to the fits."""
+    circles = [first, second]
     if any(c is None or c[2] > tol for c in circles):
         return False
     (c0, n0, _), (c1, n1, _) = circles  # type: ignore[misc]
@@ -153,7 +171,7 @@ def not_coaxial(first: np.ndarray, second: np.ndarray, tol: float) -> bool:
     return max(off) > slack
 
 
-def _circle(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
+def _circle(p: np.ndarray) -> Circle | None:
     """Centre, unit normal and largest distance to it of the circle through planar points (k, 3)
     (Kåsa's fit in their best plane); None if they are not planar within 1e-9 of their size."""
     centre = p.mean(axis=0)
@@ -174,18 +192,14 @@ def _circle(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
 
 def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
     """One patch on the cylinder or cone through both loops (a pair of ``tube_candidates``), when
-    each goes once around its axis the opposite way (the two boundaries of a band), the band is empty (``band_occupied``:
-    not two open ends of one tube, nor of two tubes in line) and neither is a cut across a curved surface
-    that its surroundings continue; None otherwise. The band is cut open along
+    each goes once around its axis the opposite way (the two boundaries of a band) and neither
+    is a cut across a curved surface that its surroundings continue; None otherwise. The band is cut open along
     a seam from a vertex of one loop to the vertex of the other nearest in angle, developed
     (a strip for a cylinder, an annulus sector for a cone) and filled as ``patch_developed``.
     Returns the fill (faces of both loops) for ``first`` and a face-less one for ``second``.
     """
     pts = ctx.vertices[np.concatenate([first, second])]
     tol = fit_tolerance(pts)
-    if band_occupied(ctx, ctx.vertices[first], ctx.vertices[second]) or not_coaxial(
-            ctx.vertices[first], ctx.vertices[second], tol):
-        return None
     fit = fit_surface(pts, tol, kinds=("cylinder", "cone")) if tol > 0 else None
     if fit is None:
         return None

@@ -81,7 +81,7 @@ def _planar_loops(
     planar = []
     for n in np.unique(ring.length[try_]).tolist():  # loops of one length at a time
         ks = np.flatnonzero(try_ & (ring.length == n))
-        p = verts[np.stack([loops[k] for k in ks])]  # (h, n, 3)
+        p = verts[np.stack([loops[k] for k in ks.tolist()])]  # (h, n, 3)
         size = np.linalg.norm(np.ptp(p, axis=1), axis=1)
         area = 0.5 * cross_rows(p.reshape(-1, 3), np.roll(p, -1, axis=1).reshape(-1, 3)).reshape(p.shape).sum(axis=1)
         norm = np.linalg.norm(area, axis=1)  # vector area: normal × area

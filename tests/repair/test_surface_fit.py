@@ -90,7 +90,8 @@ def test_axial_cut_needs_an_angular_gap():
 
 
 def test_no_sphere_within_never_rules_out_a_sphere_and_rules_out_a_tube():
-    from worker.repair.holes.surface_solvers import fit_plane, no_sphere_within, no_sphere_within_each
+    from worker.repair.holes.sphere_bound import no_sphere_within, no_sphere_within_each
+    from worker.repair.holes.surface_solvers import fit_plane
 
     rng = np.random.default_rng(7)
     groups, tols = [], []

@@ -18,8 +18,8 @@ from worker.repair.holes.context import FillContext
 from worker.repair.holes.loops import fit_tolerances
 from worker.repair.holes.on_surface import creased_each
 from worker.repair.holes.polygon2d import chords_leaving_many
+from worker.repair.holes.sphere_bound import no_sphere_within_each
 from worker.repair.holes.surface_fit import MIN_AXIAL_GAP, fit_surface
-from worker.repair.holes.surface_solvers import no_sphere_within_each
 from worker.repair.holes.triangulate import min_weight_batch
 from worker.repair.report import HoleReport
 from worker.repair.tolerances import OUTSIDE_CHORD, SMALL_PLANAR_MAX_VERTICES

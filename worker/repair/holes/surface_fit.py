@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from worker.repair.holes.sphere_bound import no_sphere_within
 from worker.repair.holes.surface_solvers import (
     fit_cone,
     fit_cylinder,
     fit_plane,
     fit_sphere,
-    no_sphere_within,
     quadric_distance,
 )
 from worker.repair.holes.surfaces import (

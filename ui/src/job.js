@@ -4,7 +4,7 @@ import { deleteJob, download, followEvents, getBlob, getBytes, getJSON } from '.
 import { renderReport } from './report.js';
 import { bytes, errorBox, FINAL, h, progressBar, seconds, setProgress, statusBadge, when } from './util.js';
 
-const KIND_LABELS = { original: 'input surface', stitch: 'stitched (matches)', hole: 'hole fills', flipped: 'flipped', intersection: 'intersection cuts' };
+const KIND_LABELS = { original: 'input surface', stitch: 'stitched (matches)', hole: 'hole fills', flipped: 'flipped', intersection: 'intersection cuts', solidify: 'solidified (level set)' };
 
 export function renderJobPage(root, id) {
   let stopEvents = null;

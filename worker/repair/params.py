@@ -10,11 +10,13 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 MeshFormat = Literal["stl", "3mf", "obj", "ply"]  # the one vocabulary of format names (CLI, worker, API)
 OutputFormat = MeshFormat
 InputFormat = Literal["stl", "3mf", "obj", "ply", "off"]  # what uploads may be: the output formats and OFF
+Solidify = Literal["none", "thicken", "wrap"]
+MAX_SOLIDIFY_MM = 1000.0  # a thickness or wrap distance beyond a metre is a unit mistake, not a print
 
 
 class RepairParams(BaseModel):
@@ -49,3 +51,39 @@ class RepairParams(BaseModel):
         "Sequin): the output is the boundary of the union of what the file encloses."
     )
 
+    solidify: Solidify = Field(
+        "none", description="Make an input the repair refuses (an open sheet, a soup) or cannot verify into a "
+        "solid: thicken = offset the sheet by thickness / 2 on both sides, closed round its border; wrap = the "
+        "surface at wrap_distance around everything, cavities filled. none = refuse as before."
+    )
+    thickness: float | None = Field(
+        None, gt=0, le=MAX_SOLIDIFY_MM, description="solidify=thicken: total thickness in mm; None = 1 % of the "
+        "bounding-box diagonal."
+    )
+    wrap_distance: float | None = Field(
+        None, gt=0, le=MAX_SOLIDIFY_MM, description="solidify=wrap: distance of the wrap from the input in mm; "
+        "None = 0.5 % of the bounding-box diagonal."
+    )
+    solidify_resolution: float | None = Field(
+        None, gt=0, le=MAX_SOLIDIFY_MM, description="Level-set lattice spacing in mm; None = the offset / 2, "
+        "coarsened to stay within the lattice budget."
+    )
+
+    @model_validator(mode="after")
+    def _solidify_options_agree(self) -> RepairParams:
+        problem = solidify_conflict(self.solidify, self.thickness, self.wrap_distance, self.solidify_resolution)
+        if problem:
+            raise ValueError(problem)
+        return self
+
+
+def solidify_conflict(solidify: str | None, thickness: float | None, wrap_distance: float | None,
+                      resolution: float | None) -> str | None:
+    """Why these solidify options contradict each other, or None."""
+    if thickness is not None and solidify != "thicken":
+        return "thickness applies to solidify=thicken only"
+    if wrap_distance is not None and solidify != "wrap":
+        return "wrap_distance applies to solidify=wrap only"
+    if resolution is not None and solidify not in ("thicken", "wrap"):
+        return "solidify_resolution applies to solidify=thicken or wrap only"
+    return None

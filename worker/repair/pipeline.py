@@ -6,7 +6,8 @@
     → drop conflicting stitches → fill holes (§6.2) → refill conflicting holes
     → orient shells outward → refuse what bounds no volume → resolve intersections and
     overlapping shells (Segal & Sequin) → separate touching copies of
-    split vertices → float32 round trip → orient flat shells → verify → write
+    split vertices → float32 round trip → orient flat shells → verify
+    → [solidify=thicken|wrap, when refused or unverified: a level set replaces the result] → write
 
 Each stage is a function over arrays returning its result and its report fragment;
 this module only composes them, times them and assembles the report.
@@ -57,7 +58,8 @@ from worker.repair.topology.nearby import merge_nearby_border_vertices, resolve_
 if TYPE_CHECKING:
     from worker.repair.finish.union import UnionResult
 
-_ORIGINAL, _STITCH, _HOLE, _FLIPPED = (FACE_KINDS.index(k) for k in ("original", "stitch", "hole", "flipped"))
+_ORIGINAL, _STITCH, _HOLE, _FLIPPED, _SOLIDIFY = (FACE_KINDS.index(k) for k in (
+    "original", "stitch", "hole", "flipped", "solidify"))
 
 
 @dataclass(frozen=True)
@@ -338,6 +340,24 @@ def _repair(
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
         report.verification = verify_welded(v, f, det.adjacency if unchanged else None)
     report.status, report.reason = _status(report, refusal.reason, det)
+    if params.solidify != "none":
+        with stages.stage("solidify"):
+            from worker.repair.solidify.solidify import solidify_surface  # scipy.spatial, ndimage: when asked
+
+            solid = solidify_surface(det.vertices, det.faces, params=params,
+                                     needed=report.status in ("refused", "unverified"))
+            report.solidify = solid.report
+            if solid.report.applied:
+                v, f = to_float32_welded(solid.vertices, solid.faces)
+                face_kind = np.full(len(f), _SOLIDIFY, dtype=np.int8)
+                report.verification = verify_welded(v, f)
+                report.status, report.reason = _status(report, None, det)
+                report.status = "repaired" if report.status == "already_solid" else report.status
+                report.warnings.append(f"solidify={params.solidify}: {solid.report.note}")
+            elif report.status == "refused" and solid.report.note:
+                report.reason = f"{report.reason}; {solid.report.note}"
+            elif solid.report.note:
+                report.warnings.append(solid.report.note)
     return RepairOutcome(v, f, report, face_kind)
 
 

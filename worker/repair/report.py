@@ -12,10 +12,10 @@ from pydantic import BaseModel, Field
 
 Vec3 = tuple[float, float, float]
 
-FaceKind = Literal["original", "stitch", "hole", "flipped", "intersection"]
+FaceKind = Literal["original", "stitch", "hole", "flipped", "intersection", "solidify"]
 """What made a face of the result: kept from the input as it was, added by stitching a match, added
-by filling a hole, an input face reversed (consistency, a flipped component or shell), or cut along
-an intersection. ``RepairOutcome.face_kind`` holds one code per face: the index in ``FACE_KINDS``."""
+by filling a hole, an input face reversed (consistency, a flipped component or shell), cut along
+an intersection, or made by ``solidify`` (the level set around an open sheet or a soup). ``RepairOutcome.face_kind`` holds one code per face: the index in ``FACE_KINDS``."""
 FACE_KINDS: Final[tuple[FaceKind, ...]] = get_args(FaceKind)
 
 
@@ -230,6 +230,40 @@ class Table1(BaseModel):
     total_time: float = 0.0
 
 
+SolidifyMethod = Literal["none", "thicken", "wrap"]
+
+
+class SolidifyReport(BaseModel):
+    """An open sheet or a soup made into a solid on request (``solidify``): the zero level set of
+    an offset of the input surface (manifold3d's level set over an unsigned distance) replaces
+    the result. Applied only where the repair refused the input or could not verify it; the
+    matches and holes above describe that repair."""
+
+    method: SolidifyMethod = "none"
+    applied: bool = False
+    note: str | None = Field(None, description="What was done, or why it was not applied.")
+    thickness: float | None = Field(None, description="thicken: total thickness, mm (half on each side of "
+                                    "the sheet; the border is rounded by a half-thickness radius).")
+    wrap_distance: float | None = Field(None, description="wrap: distance of the closed surface from the "
+                                        "input, mm (enclosed cavities filled).")
+    source: Literal["user", "default"] = Field("user", description="Where the thickness or distance came from "
+                                               "(default: a fraction of the bounding-box diagonal).")
+    offset: float = Field(0.0, description="Distance of the result's surface from the input surface by "
+                          "construction, mm: thickness / 2 or wrap_distance.")
+    resolution: float = Field(0.0, description="Level-set lattice spacing (the largest axis), mm.")
+    lattice_points: int = Field(0, description="Points the level set sampled.")
+    band_points: int = Field(0, description="Of those, measured exactly (near the surface).")
+    output_to_input_max: float = Field(0.0, description="Largest distance from a result vertex to the input "
+                                       "surface, mm (ideally the offset).")
+    output_to_input_mean: float = 0.0
+    input_to_output_max: float = Field(0.0, description="Largest distance from an input vertex or face centre "
+                                       "to the result's surface, mm: how far the surface moved.")
+    input_to_output_mean: float = 0.0
+    volume: float = Field(0.0, description="Volume of the result, mm³.")
+    shells: int = Field(0, description="Closed shells in the result.")
+    seconds: float = 0.0
+
+
 RepairStatus = Literal["repaired", "already_solid", "refused", "unverified", "analyzed"]
 
 
@@ -273,6 +307,8 @@ class RepairReport(BaseModel):
     holes: list[HoleReport] = Field(default_factory=list)
     removed: list[RemovedItem] = Field(default_factory=list)
     intersections: IntersectionReport = Field(default_factory=IntersectionReport)
+    solidify: SolidifyReport = Field(default_factory=SolidifyReport, description="solidify=thicken|wrap: "
+                                     "whether the result is a level set around the input, and how far it lies.")
     input_verification: VerifyReport | None = Field(None, description="manifold3d status of the input.")
     verification: VerifyReport = Field(default_factory=VerifyReport)
     table1: Table1 = Field(default_factory=Table1)

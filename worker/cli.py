@@ -24,6 +24,16 @@ def _add_repair_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--remove-intersections", action=argparse.BooleanOptionalAction, default=None,
                    help="cut away crossing faces and merge overlapping shells into their union (Segal & Sequin; "
                         "default off for now)")
+    p.add_argument("--solidify", choices=("none", "thicken", "wrap"),
+                   help="make an input the repair refuses (open sheet, soup) or cannot verify into a solid: thicken "
+                        "= offset the sheet by --thickness (half each side, border rounded); wrap = the surface at "
+                        "--wrap-distance around everything, cavities filled (default none: refuse)")
+    p.add_argument("--thickness", type=float, metavar="MM",
+                   help="--solidify thicken: total thickness in mm (default 1%% of the bounding-box diagonal)")
+    p.add_argument("--wrap-distance", type=float, metavar="MM",
+                   help="--solidify wrap: distance from the input in mm (default 0.5%% of the bounding-box diagonal)")
+    p.add_argument("--solidify-resolution", type=float, metavar="MM",
+                   help="level-set lattice spacing in mm (default: the offset / 2, within the lattice budget)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
 
 
@@ -36,6 +46,10 @@ def _params_from_args(args: argparse.Namespace):  # -> RepairParams
         "max_mismatches": args.max_mismatches,
         "min_votes": args.min_votes,
         "min_score": args.min_score,
+        "solidify": args.solidify,
+        "thickness": args.thickness,
+        "wrap_distance": args.wrap_distance,
+        "solidify_resolution": args.solidify_resolution,
     }
     values = {k: v for k, v in given.items() if v is not None}
     if args.no_fill_holes:

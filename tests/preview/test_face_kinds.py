@@ -42,7 +42,7 @@ def test_face_kind_marks_faces_reversed_against_the_input(tmp_path: Path):
     f[3] = f[3][::-1]  # one face against its neighbours
     run = _repair(tmp_path, stl_bytes(v, f))
     kinds = run.outcome.face_kind
-    assert _counts(kinds) == {"original": 11, "stitch": 0, "hole": 0, "flipped": 1, "intersection": 0}
+    assert _counts(kinds) == {"original": 11, "stitch": 0, "hole": 0, "flipped": 1, "intersection": 0, "solidify": 0}
     flipped = run.outcome.faces[kinds == FACE_KINDS.index("flipped")]
     corners = run.outcome.vertices[flipped[0]]
     np.testing.assert_allclose(np.sort(corners, axis=0), np.sort(v[f[3]], axis=0))

@@ -17,7 +17,7 @@ from app.core import metrics
 from app.core.formats import FORMATS, UPLOAD_MEDIA_TYPES
 from app.core.jobs import InvalidCursor, JobFilter, JobRecord, JobStatus, NewJob, RepairMode
 from app.core.settings import Settings
-from worker.repair.params import OutputFormat
+from worker.repair.params import MAX_SOLIDIFY_MM, OutputFormat, Solidify
 from worker.repair.report import CsgReport, RepairReport
 
 from .. import examples
@@ -125,6 +125,18 @@ async def submit_job(
     max_mismatches: Annotated[int | None, Query(ge=0)] = None,
     min_votes: Annotated[int | None, Query(ge=1)] = None,
     min_score: Annotated[float | None, Query(ge=0)] = None,
+    solidify: Annotated[Solidify | None, Query(
+        description="Make an input the repair refuses (open sheet, soup) or cannot verify into a solid, on request: "
+                    "thicken (by thickness, half each side, border rounded) or wrap (the surface at wrap_distance "
+                    "around everything, cavities filled). Default none: refuse. Applied only then; the report's "
+                    "solidify says whether and how far the surface moved")] = None,
+    thickness: Annotated[float | None, Query(gt=0, le=MAX_SOLIDIFY_MM, description="solidify=thicken: total "
+                                             "thickness, mm (default 1 % of the bounding-box diagonal)",
+                                             examples=[1.0])] = None,
+    wrap_distance: Annotated[float | None, Query(gt=0, le=MAX_SOLIDIFY_MM, description="solidify=wrap: distance "
+                                                 "from the input, mm (default 0.5 % of the bounding-box diagonal)")] = None,
+    solidify_resolution: Annotated[float | None, Query(gt=0, le=MAX_SOLIDIFY_MM, description="Level-set lattice "
+                                                       "spacing, mm (default: the offset / 2, within a budget)")] = None,
     filename: Annotated[str | None, Query(
         max_length=1024, examples=["bracket.stl"],
         description="A raw-body upload's name (or send Content-Disposition: attachment; filename=…); the "
@@ -140,7 +152,8 @@ async def submit_job(
     given: dict[str, Any] = {k: v for k, v in {
         "mode": mode, "formats": format, "epsilon": epsilon, "discretization": discretization,
         "fill_holes": fill_holes, "remove_intersections": remove_intersections, "max_mismatches": max_mismatches, "min_votes": min_votes,
-        "min_score": min_score, "callback_url": callback_url}.items() if v is not None}
+        "min_score": min_score, "solidify": solidify, "thickness": thickness, "wrap_distance": wrap_distance,
+        "solidify_resolution": solidify_resolution, "callback_url": callback_url}.items() if v is not None}
 
     # The digest is needed now only to compare a retried submission; otherwise the worker
     # hashes the file when it takes the job, and the submit spends no CPU on it.

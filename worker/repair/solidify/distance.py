@@ -34,11 +34,6 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
     d3, d4 = _dot(ab, bp), _dot(ac, bp)
     d5, d6 = _dot(ab, cp), _dot(ac, cp)
     va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_ab = d1 / (d1 - d3)
-        t_ac = d2 / (d2 - d6)
-        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        inv = 1.0 / (va + vb + vc)
     regions = [
         (d1 <= 0) & (d2 <= 0),
         (d3 >= 0) & (d4 <= d3),
@@ -47,11 +42,15 @@ def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.n
         (vb <= 0) & (d2 >= 0) & (d6 <= 0),
         (va <= 0) & (d4 >= d3) & (d5 >= d6),
     ]
-    # closest point = a + s·ab + t·ac in every region
-    s = np.select(regions, [0.0, 1.0, t_ab, 0.0, 0.0, 1.0 - t_bc], vb * inv)
-    t = np.select(regions, [0.0, 0.0, 0.0, 1.0, t_ac, t_bc], vc * inv)
-    gap = ap - s[:, None] * ab - t[:, None] * ac
-    with np.errstate(invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):  # a region's parameters are used only inside it
+        t_ab = d1 / (d1 - d3)
+        t_ac = d2 / (d2 - d6)
+        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        inv = 1.0 / (va + vb + vc)
+        # closest point = a + s·ab + t·ac in every region
+        s = np.select(regions, [0.0, 1.0, t_ab, 0.0, 0.0, 1.0 - t_bc], vb * inv)
+        t = np.select(regions, [0.0, 0.0, 0.0, 1.0, t_ac, t_bc], vc * inv)
+        gap = ap - s[:, None] * ab - t[:, None] * ac
         d = np.sqrt(_dot(gap, gap))
     bad = ~np.isfinite(d)
     if np.any(bad):
@@ -84,13 +83,6 @@ class SurfaceDistance:
         for start in range(0, len(points), CHUNK):
             out[start:start + CHUNK] = self._chunk(points[start:start + CHUNK], reach)
         return out
-
-    def nearest_sample(self, points: np.ndarray, reach: float = np.inf) -> np.ndarray:
-        """(q,) float64 distance to the nearest sample (inf beyond reach + delta): at most delta
-        above the distance to the surface, never below it."""
-        d, _ = self.tree.query(np.asarray(points, dtype=np.float64).reshape(-1, 3),
-                               distance_upper_bound=reach + self.delta)
-        return np.asarray(d, dtype=np.float64)
 
     def _chunk(self, p: np.ndarray, reach: float) -> np.ndarray:
         k = min(CANDIDATES, len(self.owner))

@@ -17,9 +17,9 @@ from scipy import ndimage
 
 from worker.repair.solidify.distance import SurfaceDistance
 
-# The field is clipped to this many spacings either side of the offset: a lattice edge that
-# crosses it (at most one spacing long) has exact values at both ends.
-BAND_SPACINGS = 2.0
+# The field is clipped to this many spacings either side of the offset: both ends of a lattice
+# edge that crosses it (at most one spacing long) keep their exact values.
+BAND_SPACINGS = 1.0
 
 
 @dataclass(frozen=True)
@@ -84,36 +84,24 @@ def offset_field(lattice: Lattice, distance: SurfaceDistance, offset: float, *, 
 
 def _values(lattice: Lattice, distance: SurfaceDistance, offset: float, clamp: float,
             centre: bool) -> tuple[np.ndarray, int]:
-    """One grid's field and how many of its points were measured exactly: only those whose
-    nearest surface sample leaves the clipped value open (the distance is within the sample
-    spacing below the sample's)."""
+    """One grid's field and how many of its points were measured exactly.
+
+    A distance transform to the grid points that hold a surface sample bounds each point's
+    distance d within e − r − delta ≤ d ≤ e + r (e: the transform, r: half a cell diagonal);
+    only points where that leaves the clipped value open are measured.
+    """
     axes = lattice.axes(centre)
-    reach = offset + clamp
-    near = _near(lattice, distance, axes, reach)
-    idx = np.nonzero(near)
-    pts = np.stack([axes[a][idx[a]] for a in range(3)], axis=1)
-    sample = distance.nearest_sample(pts, reach)
-    values = np.where(sample < offset - clamp, clamp, -clamp)
-    exact = (sample >= offset - clamp) & (sample - distance.delta <= reach)
-    values[exact] = np.clip(offset - distance(pts[exact], reach), -clamp, clamp)
-    field = np.full(near.shape, -clamp)
-    field[idx] = values
-    return field, int(np.count_nonzero(exact))
-
-
-def _near(lattice: Lattice, distance: SurfaceDistance, axes: list[np.ndarray], reach: float) -> np.ndarray:
-    """(grid shape) bool: points that may lie within ``reach`` of the surface — those in or next
-    to a coarse cell (of side reach + delta) holding a surface sample."""
-    cell = reach + distance.delta
-    samples = distance.tree.data
-    lo = lattice.origin - 2 * cell
-    coarse = np.floor((samples - lo) / cell).astype(np.int64)
-    shape = coarse.max(axis=0) + 3
+    shape = tuple(len(a) for a in axes)
+    cell = np.array([np.rint((distance.tree.data[:, a] - axes[a][0]) / lattice.spacing[a]) for a in range(3)])
     occupied = np.zeros(shape, dtype=bool)
-    occupied[tuple(coarse.T)] = True
-    occupied = ndimage.binary_dilation(occupied, structure=np.ones((3, 3, 3), bool))
-    ids = [np.clip(np.floor((axes[a] - lo[a]) / cell).astype(np.int64), 0, shape[a] - 1) for a in range(3)]
-    return occupied[np.ix_(*ids)]
+    occupied[tuple(np.clip(cell.astype(np.int64).T, 0, np.array(shape) - 1).T)] = True
+    e = ndimage.distance_transform_edt(~occupied, sampling=lattice.spacing)
+    r = float(np.linalg.norm(lattice.spacing)) / 2
+    field = np.where(e + r < offset - clamp, clamp, -clamp)
+    exact = np.nonzero((e + r >= offset - clamp) & (e - r - distance.delta <= offset + clamp))
+    pts = np.stack([axes[a][exact[a]] for a in range(3)], axis=1)
+    field[exact] = np.clip(offset - distance(pts, offset + clamp), -clamp, clamp)
+    return field, len(pts)
 
 
 def _fill_enclosed(corner: np.ndarray, centre: np.ndarray, *, fill: float) -> tuple[np.ndarray, np.ndarray]:
@@ -140,15 +128,16 @@ def lookup(lattice: Lattice, field: Field) -> Callable[[float, float, float], fl
 
     Doubled coordinates + 1 are odd on the corner grid and even on the centre grid.
     """
-    ox, oy, oz = map(float, lattice.origin)
     sx, sy, sz = map(float, 2.0 / lattice.spacing)
+    # (x − origin)·2/spacing is within rounding of an integer ≥ −1; + 1.5 and truncation round it, + 1
+    bx, by, bz = (1.5 - float(o) * s for o, s in zip(lattice.origin, (sx, sy, sz), strict=True))
     _, cy, cz = map(int, field.corner.shape)
     _, my, mz = map(int, field.centre.shape)
     corner = memoryview(np.ascontiguousarray(field.corner).reshape(-1))
     centre = memoryview(np.ascontiguousarray(field.centre).reshape(-1))
 
     def value(x: float, y: float, z: float) -> float:
-        i, j, k = round((x - ox) * sx) + 1, round((y - oy) * sy) + 1, round((z - oz) * sz) + 1
+        i, j, k = int(x * sx + bx), int(y * sy + by), int(z * sz + bz)
         if i & 1:
             return corner[((i >> 1) * cy + (j >> 1)) * cz + (k >> 1)]
         return centre[((i >> 1) * my + (j >> 1)) * mz + (k >> 1)]

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import face_shells
 from worker.repair.geometry import signed_volume_and_area
 from worker.repair.params import RepairParams
@@ -36,7 +37,7 @@ SPACINGS_PER_OFFSET = 2.0
 MAX_SPACING_PER_OFFSET = 1.0
 # Lattice points the level set may sample (both grids); manifold calls Python once per point,
 # about 1 µs each (bench/README.md, solidify).
-MAX_LATTICE_POINTS = 4_000_000
+MAX_LATTICE_POINTS = 8_000_000
 # Input surface samples per lattice spacing (the distance's error bound is a spacing / this).
 SAMPLES_PER_SPACING = 2.0
 
@@ -86,6 +87,7 @@ def solidify_surface(vertices: np.ndarray, faces: np.ndarray, *, params: RepairP
     report.band_points = field.band
     if len(f) == 0:
         return _not_applied(report, f"solidify={method} gave an empty level set")
+    v = separate_coincident_vertices(v, f).vertices  # manifold's pinched points stay two once in float32
     out_in = distance(v)
     back = surface_distance(v, f, spacing / SAMPLES_PER_SPACING)
     in_out = back(np.concatenate([vertices[np.unique(faces)], vertices[faces].mean(axis=1)]))

@@ -122,6 +122,65 @@ paths:
             minimum: 0
           - type: 'null'
           title: Min Score
+      - name: solidify
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - enum:
+            - none
+            - thicken
+            - wrap
+            type: string
+          - type: 'null'
+          description: 'Make an input the repair refuses (open sheet, soup) or cannot verify into a solid,
+            on request: thicken (by thickness, half each side, border rounded) or wrap (the surface at
+            wrap_distance around everything, cavities filled). Default none: refuse. Applied only then;
+            the report''s solidify says whether and how far the surface moved'
+          title: Solidify
+        description: 'Make an input the repair refuses (open sheet, soup) or cannot verify into a solid,
+          on request: thicken (by thickness, half each side, border rounded) or wrap (the surface at wrap_distance
+          around everything, cavities filled). Default none: refuse. Applied only then; the report''s
+          solidify says whether and how far the surface moved'
+      - name: thickness
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: number
+            maximum: 1000.0
+            exclusiveMinimum: 0
+          - type: 'null'
+          description: 'solidify=thicken: total thickness, mm (default 1 % of the bounding-box diagonal)'
+          examples:
+          - 1.0
+          title: Thickness
+        description: 'solidify=thicken: total thickness, mm (default 1 % of the bounding-box diagonal)'
+      - name: wrap_distance
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: number
+            maximum: 1000.0
+            exclusiveMinimum: 0
+          - type: 'null'
+          description: 'solidify=wrap: distance from the input, mm (default 0.5 % of the bounding-box
+            diagonal)'
+          title: Wrap Distance
+        description: 'solidify=wrap: distance from the input, mm (default 0.5 % of the bounding-box diagonal)'
+      - name: solidify_resolution
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: number
+            maximum: 1000.0
+            exclusiveMinimum: 0
+          - type: 'null'
+          description: 'Level-set lattice spacing, mm (default: the offset / 2, within a budget)'
+          title: Solidify Resolution
+        description: 'Level-set lattice spacing, mm (default: the offset / 2, within a budget)'
       - name: filename
         in: query
         required: false
@@ -2710,6 +2769,10 @@ components:
           title: Removed
         intersections:
           $ref: '#/components/schemas/IntersectionReport'
+        solidify:
+          $ref: '#/components/schemas/SolidifyReport'
+          description: 'solidify=thicken|wrap: whether the result is a level set around the input, and
+            how far it lies.'
         input_verification:
           anyOf:
           - $ref: '#/components/schemas/VerifyReport'
@@ -2781,6 +2844,112 @@ components:
           description: Where each flipped component is.
       type: object
       title: SelectionReport
+    SolidifyReport:
+      properties:
+        method:
+          type: string
+          enum:
+          - none
+          - thicken
+          - wrap
+          title: Method
+          default: none
+        applied:
+          type: boolean
+          title: Applied
+          default: false
+        note:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Note
+          description: What was done, or why it was not applied.
+        thickness:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Thickness
+          description: 'thicken: total thickness, mm (half on each side of the sheet; the border is rounded
+            by a half-thickness radius).'
+        wrap_distance:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Wrap Distance
+          description: 'wrap: distance of the closed surface from the input, mm (enclosed cavities filled).'
+        source:
+          type: string
+          enum:
+          - user
+          - default
+          title: Source
+          description: 'Where the thickness or distance came from (default: a fraction of the bounding-box
+            diagonal).'
+          default: user
+        offset:
+          type: number
+          title: Offset
+          description: 'Distance of the result''s surface from the input surface by construction, mm:
+            thickness / 2 or wrap_distance.'
+          default: 0.0
+        resolution:
+          type: number
+          title: Resolution
+          description: Level-set lattice spacing (the largest axis), mm.
+          default: 0.0
+        lattice_points:
+          type: integer
+          title: Lattice Points
+          description: Points the level set sampled.
+          default: 0
+        band_points:
+          type: integer
+          title: Band Points
+          description: Of those, measured exactly (near the surface).
+          default: 0
+        output_to_input_max:
+          type: number
+          title: Output To Input Max
+          description: Largest distance from a result vertex to the input surface, mm (ideally the offset).
+          default: 0.0
+        output_to_input_mean:
+          type: number
+          title: Output To Input Mean
+          default: 0.0
+        input_to_output_max:
+          type: number
+          title: Input To Output Max
+          description: 'Largest distance from an input vertex or face centre to the result''s surface,
+            mm: how far the surface moved.'
+          default: 0.0
+        input_to_output_mean:
+          type: number
+          title: Input To Output Mean
+          default: 0.0
+        volume:
+          type: number
+          title: Volume
+          description: Volume of the result, mm³.
+          default: 0.0
+        shells:
+          type: integer
+          title: Shells
+          description: Closed shells in the result.
+          default: 0
+        seconds:
+          type: number
+          title: Seconds
+          default: 0.0
+      type: object
+      title: SolidifyReport
+      description: 'An open sheet or a soup made into a solid on request (``solidify``): the zero level
+        set of
+
+        an offset of the input surface (manifold3d''s level set over an unsigned distance) replaces
+
+        the result. Applied only where the repair refused the input or could not verify it; the
+
+        matches and holes above describe that repair.'
     Table1:
       properties:
         vertices:

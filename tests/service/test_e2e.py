@@ -266,3 +266,20 @@ def test_serve_with_two_api_processes_shares_one_port_and_replaces_a_dead_one(tm
     finally:
         served.client.close()
         served.proc.stop()
+
+
+def test_solidify_thicken_makes_a_refused_sheet_printable_end_to_end(served):
+    from tests.meshes import flat_sheet
+
+    client = served.client
+    sheet = stl_bytes(*flat_sheet(6, 10.0))
+    refused = wait_for_job(client, submit(client, sheet)["id"])
+    assert refused["status"] == "failed" and refused["error"]["code"] == "refused"
+    assert "solidify=thicken" in refused["error"]["message"]
+    done = wait_for_job(client, submit(client, sheet, "?solidify=thicken&thickness=1.0")["id"])
+    assert done["status"] == "succeeded", done["error"]
+    rep = client.get(done["links"]["report"]).json()
+    assert rep["status"] == "repaired" and rep["solidify"]["applied"] and rep["solidify"]["method"] == "thicken"
+    solid = manifold_of(client.get(done["links"]["result"]).content, "stl")
+    assert solid.status().name == "NoError"
+    assert solid.volume() == pytest.approx(100.0 + 40 * np.pi / 8, rel=0.02)

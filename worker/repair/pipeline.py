@@ -358,6 +358,8 @@ def _repair(
                 report.reason = f"{report.reason}; {solid.report.note}"
             elif solid.report.note:
                 report.warnings.append(solid.report.note)
+    elif report.status == "refused":
+        report.reason = f"{report.reason} (solidify=thicken for a sheet, or wrap for a soup, makes one on request)"
     return RepairOutcome(v, f, report, face_kind)
 
 

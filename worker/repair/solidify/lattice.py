@@ -133,8 +133,8 @@ def lookup(lattice: Lattice, field: Field) -> Callable[[float, float, float], fl
     bx, by, bz = (1.5 - float(o) * s for o, s in zip(lattice.origin, (sx, sy, sz), strict=True))
     _, cy, cz = map(int, field.corner.shape)
     _, my, mz = map(int, field.centre.shape)
-    corner = memoryview(np.ascontiguousarray(field.corner).reshape(-1))
-    centre = memoryview(np.ascontiguousarray(field.centre).reshape(-1))
+    corner = np.ascontiguousarray(field.corner).reshape(-1).data  # a memoryview: Python floats, fast
+    centre = np.ascontiguousarray(field.centre).reshape(-1).data
 
     def value(x: float, y: float, z: float) -> float:
         i, j, k = int(x * sx + bx), int(y * sy + by), int(z * sz + bz)

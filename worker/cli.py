@@ -38,7 +38,11 @@ def _add_repair_options(p: argparse.ArgumentParser) -> None:
 
 
 def _params_from_args(args: argparse.Namespace):  # -> RepairParams
-    from worker.repair.params import RepairParams
+    from worker.repair.params import RepairParams, solidify_conflict
+
+    problem = solidify_conflict(args.solidify, args.thickness, args.wrap_distance, args.solidify_resolution)
+    if problem:
+        raise ValueError("--" + problem.replace("solidify=", "--solidify ").replace("_", "-"))
 
     given = {
         "epsilon": args.epsilon,

@@ -166,6 +166,7 @@ def test_cli_solidify_thicken(tmp_path):
     assert report["status"] == "repaired" and report["solidify"]["applied"]
     assert report["solidify"]["thickness"] == 1.0
     assert _manifold_volume(*_read(tmp_path / "out.stl")) == pytest.approx(100 + 40 * np.pi / 8, rel=0.02)
+    assert main([*args, str(tmp_path / "bad.json"), "--thickness", "1.0"]) == 2  # without --solidify thicken
 
 
 def _read(path):

@@ -337,7 +337,7 @@ def _repair(
                     reason=f"faces inside another part of the solid ({union.report.area_removed_interior:.4g} of "
                            "area): overlapping shells merged and self-intersections cut away (Segal & Sequin)",
                 ))
-    with stages.stage("shells"):
+    with stages.stage("separate"):
         separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices)
         v = separated.vertices
         if separated.moved:

@@ -40,7 +40,7 @@ PAIRS_LIMIT_FLOOR = 200_000
 # The result of resolve is checked against the input's winding number at this many points at most,
 # fewer on big meshes (points x faces <= CHECK_WORK, exact solid angles).
 CHECK_POINTS = 256
-# A shell the cut leaves with less than this fraction of the largest shell's volume is a sliver.
+# A shell of cut pieces with less than this fraction of the largest shell's volume is a sliver.
 SLIVER_VOLUME = 1e-6
 CHECK_WORK = 2_000_000
 
@@ -273,14 +273,19 @@ def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
     return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
-def _drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: int, shell: I64,
+def _drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: int, shell: I64, cut_faces: I64,
                   ) -> tuple[F64, I64, I64, B, int, I64, int]:
     """Shells of no volume (a pocket where a fold crossed itself, left closed by the cut) dropped:
-    those under SLIVER_VOLUME of the largest shell's |volume|."""
+    those of cut pieces only (no whole input face; cut_faces: the input faces the cut replaced),
+    under SLIVER_VOLUME of the largest shell's |volume|."""
     tri = vertices[faces]
     six_vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
     vol = np.abs(np.bincount(shell, weights=six_vol, minlength=n_shells))
-    small = vol < SLIVER_VOLUME * vol.max()
+    # of cut pieces only, and a pocket (four faces at least): a fin of two coincident faces, or a
+    # flat pocket of whole faces (a fill lying on a face), is input surface
+    whole = np.bincount(shell, weights=~np.isin(source, cut_faces), minlength=n_shells) > 0
+    pocket = np.bincount(shell, minlength=n_shells) >= 4
+    small = (vol < SLIVER_VOLUME * vol.max()) & ~whole & pocket
     if not small.any() or small.all():
         return vertices, faces, source, contact, n_shells, shell, 0
     keep = ~small[shell]
@@ -371,10 +376,10 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     n_out, out_shell = face_components(faces, len(vertices))
     if op == "resolve" and report.closed and n_out > arr.shells_in:
         vertices, faces, source, contact, n_out, out_shell, n_slivers = _drop_slivers(
-            vertices, faces, source, contact, n_out, out_shell)
+            vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut)
         if n_slivers:
             flags.append(Flag("sliver_shells_dropped", [], pt(vertices.mean(axis=0)), f"{n_slivers} closed pockets "
-                              f"of no volume (under {SLIVER_VOLUME:g} of the largest shell's) cut off and dropped"))
+                              f"of cut pieces and no volume (under {SLIVER_VOLUME:g} of the largest shell's) cut off and dropped"))
     report.shells_out = n_out
     if len(faces):
         # input shells that now share an output shell with another input shell

@@ -37,6 +37,7 @@ from worker.repair.match.reports import match_reports
 from worker.repair.match.scale import ResolvedLengths, resolve_lengths
 from worker.repair.match.select import select_consistent_matches
 from worker.repair.match.stitch import stitch_matches
+from worker.repair.match.zipper import zip_matches
 from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.report import (
     FACE_KINDS,
@@ -264,13 +265,25 @@ def _repair(
     on_surface = np.zeros(0, dtype=bool)  # added faces on a surface fitted through their loop
     with stages.stage("stitching"):
         if accepted:
-            stitched = stitch_matches(v, f, accepted)
+            eps_value = report.epsilon.value if report.epsilon is not None else 0.0
+            zipped = zip_matches(v, f, accepted, epsilon=eps_value)
+            v = zipped.vertices
+            stitched = stitch_matches(v, zipped.faces, zipped.unzipped)
             f = stitched.faces
+            match_face = np.r_[zipped.match_face, stitched.match_face]
             corners = v[f[n_input_faces:]]  # (t, 3, 3) the new triangles, in match_face's order
+            if zipped.merged or zipped.moved:
+                report.removed.append(RemovedItem(
+                    kind="crack_vertices_zipped", count=zipped.merged + zipped.moved,
+                    reason=f"{len(zipped.zipped)} matches zipped instead of bridged: {zipped.merged} border vertices "
+                           f"identified with the other side's, {zipped.moved} moved onto it (by at most the gap)",
+                ))
+            zipped_ids = set(zipped.zipped)
             for m in report.matches:
-                m.triangles_added = int(stitched.triangles_per_match.get(m.id, 0))
+                m.zipped = m.id in zipped_ids
+                m.triangles_added = int(np.count_nonzero(match_face == m.id))
                 if m.triangles_added:  # where the repair acted, for a reader of the report
-                    pts = corners[stitched.match_face == m.id].reshape(-1, 3)
+                    pts = corners[match_face == m.id].reshape(-1, 3)
                     m.centroid, m.bbox_min, m.bbox_max = (_vec3(pts.mean(axis=0)), _vec3(pts.min(axis=0)),
                                                           _vec3(pts.max(axis=0)))
     report.table1.matches = len(accepted)

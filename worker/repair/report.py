@@ -91,6 +91,8 @@ class MatchReport(BaseModel):
     vertices_a: int = Field(0, description="Original border vertices covered on border a.")
     vertices_b: int = Field(0, description="Original border vertices covered on border b.")
     triangles_added: int = 0
+    zipped: bool = Field(False, description="Closed by moving its vertices onto the other side's (within the gap) "
+                         "and splitting the faces along it, instead of by a strip of new triangles.")
     centroid: Vec3 | None = Field(None, description="Where it was stitched: the mean corner of its triangles, model "
                                   "coordinates (null when it added none).")
     bbox_min: Vec3 | None = Field(None, description="Bounding box of its triangles (null when it added none).")

@@ -53,6 +53,17 @@ PEAK_BIN_GAP = 1
 # Second voting round at ε₂ = max(ε, this × s): the paper's ε/s ratio (0.5 mm / 0.1 mm).
 WIDE_EPSILON_STEPS = 5.0
 
+# Zipping (match/zipper.py): a chain vertex moves onto the other chain by at most this many
+# times max(ε, the match's largest footprint gap) — a crack's width varies along it.
+ZIP_GAP_FACTOR = 2.0
+# A vertex becomes the other chain's vertex when it falls within this fraction of both
+# vertices' edges of it: splitting an edge that close would leave a sliver.
+ZIP_MERGE_EDGE_FRACTION = 0.3
+# A moved or split face must keep its normal within 60° of the input face's.
+ZIP_FACE_COS = 0.5
+# Rounds of zipping, each without the matches whose zip failed a check in the one before.
+ZIP_ROUNDS = 4
+
 # ---------------------------------------------------------------- ε estimate
 
 # floor = 1.5 s: zero-width cracks and T-junctions have gap 0, but their two sides'

@@ -30,7 +30,7 @@ from worker.repair.geometry import directed_edge_keys
 from worker.repair.topology.adjacency import sorted_contains
 
 
-class _Stitchable(Protocol):
+class Stitchable(Protocol):
     """What stitching needs of a match (``match.Match`` satisfies it)."""
 
     @property
@@ -63,7 +63,7 @@ class StitchResult:
     skipped_pinch: int = 0
 
 
-def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_Stitchable]) -> StitchResult:
+def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable]) -> StitchResult:
     """Close each accepted match with a strip of triangles between its two chains (§6.1).
 
     vertices : (n, 3) float64. faces : (m, 3) int64, already flipped per the selection so
@@ -79,7 +79,7 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
         on_chain[np.asarray(m.chain_a, dtype=np.int64)] = True
         on_chain[np.asarray(m.chain_b, dtype=np.int64)] = True
     near = on_chain[faces].any(axis=1) if len(faces) else np.zeros(0, dtype=bool)
-    existing = np.sort(_edge_codes(faces[near], nv))  # sorted is enough for sorted_contains
+    existing = np.sort(edge_codes(faces[near], nv))  # sorted is enough for sorted_contains
 
     tris: list[np.ndarray] = []
     owner: list[np.ndarray] = []
@@ -90,7 +90,7 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
         if m.cyclic:
             a = np.r_[a, a[:1]]
             b = np.r_[b, b[:1]]
-        sign = _direction(a, b, existing, nv)
+        sign = chain_direction(a, b, existing, nv)
         if sign == 0 or len(a) + len(b) < 3:
             skipped_matches.append(int(m.id))
             continue
@@ -106,7 +106,7 @@ def stitch_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[_S
     own = np.concatenate(owner)
     degenerate = (new[:, 0] == new[:, 1]) | (new[:, 1] == new[:, 2]) | (new[:, 0] == new[:, 2])
     new, own = new[~degenerate], own[~degenerate]
-    codes = _edge_codes(new, nv).reshape(3, -1).T  # (t, 3) directed edge codes per triangle
+    codes = edge_codes(new, nv).reshape(3, -1).T  # (t, 3) directed edge codes per triangle
     clash = sorted_contains(existing, codes).any(axis=1)
     keep = np.logical_not(clash)
     # a directed edge may be used once among the kept new triangles: first one wins
@@ -174,14 +174,14 @@ def _corner_fans(f: np.ndarray) -> np.ndarray:
     return connected_components(g, directed=False)[1]
 
 
-def _edge_codes(faces: np.ndarray, nv: int) -> np.ndarray:
+def edge_codes(faces: np.ndarray, nv: int) -> np.ndarray:
     """(3m,) int64 directed edge codes u·nv + v, edge by edge (all first edges, then ...)."""
     u = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
     v = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
     return directed_edge_keys(u, v, nv)
 
 
-def _direction(a: np.ndarray, b: np.ndarray, existing: np.ndarray, nv: int) -> int:
+def chain_direction(a: np.ndarray, b: np.ndarray, existing: np.ndarray, nv: int) -> int:
     """+1 when chain a runs along its border edges (and b against), −1 the other way round,
     0 when the faces do not say so consistently."""
     def votes(c: np.ndarray) -> tuple[int, int]:

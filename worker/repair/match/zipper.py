@@ -1,0 +1,329 @@
+"""Zipping matched border portions into one shared polyline (Barequet & Sharir §6.1, ε).
+
+The merge rule (``stitch``) bridges the two chains of a match with a strip of triangles.
+Where the chains are two different chord polylines of one curved edge, or two jittered
+copies of one straight edge whose faces poke through each other, such a strip folds: its
+slivers cross each other and the faces beside them at crack scale. Zipping closes the
+crack without a strip: the vertices of the coarser chain M are moved onto the finer chain
+R (by at most the gap, the paper's ε), a vertex of M within a fraction of an edge of a
+vertex of R becomes that vertex, and every other vertex of either chain is inserted into
+the other chain's edge where it falls (the face owning that edge is split). Both sides
+then share one polyline, edge for edge, in opposite directions: no new triangle spans the
+crack.
+
+A match is left to the merge rule (returned in ``unzipped``) when its chains are not
+monotone along each other, lie farther apart than its tolerance, when a moved or split
+face would turn over, or when zipping would make an edge non-manifold or a face
+degenerate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from worker.repair.geometry import corner_normals, directed_edge_keys, edge_keys
+from worker.repair.match.stitch import Stitchable, chain_direction, edge_codes
+from worker.repair.tolerances import ZIP_FACE_COS, ZIP_GAP_FACTOR, ZIP_MERGE_EDGE_FRACTION, ZIP_ROUNDS
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
+class ZipResult:
+    """vertices : (n', 3) float64, moved and compacted (identified vertices removed, face
+    centres of faces split on two or three edges appended). faces : (m + t, 3) int64, the m
+    input faces in their order (a split face keeps its first piece there), then t pieces.
+    vertex_map : (n,) int64 new id of each input vertex (−1 for none), so that
+    ``vertices[vertex_map[i]]`` is where input vertex i went. match_face : (t,) int64 match
+    id of each appended piece. zipped : ids of the zipped matches; unzipped : the other
+    matches, their chains renumbered by vertex_map. merged / moved : vertices identified
+    with another / moved onto the other chain.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    vertex_map: np.ndarray
+    match_face: np.ndarray
+    zipped: tuple[int, ...]
+    unzipped: tuple[Stitchable, ...]
+    merged: int
+    moved: int
+
+
+@dataclass(frozen=True, eq=False)
+class _Renumbered:
+    """A match whose chains were renumbered (satisfies ``Stitchable``)."""
+
+    id: int
+    chain_a: np.ndarray
+    chain_b: np.ndarray
+    cyclic: bool
+
+
+@dataclass(eq=False)
+class _Plan:
+    """What zipping the chosen matches does: moves, identifications and edge insertions.
+    Insertion k puts vertex ins_w[k] at fraction ins_t[k] along edge ins_u[k] → ins_v[k]."""
+
+    orig: np.ndarray  # (n, 3) input positions
+    pos: np.ndarray  # (n, 3) positions after the moves
+    rep: np.ndarray  # (n,) union-find parent: identified vertices point to their new vertex
+    owner: np.ndarray  # (n,) match that moved, identified or inserted the vertex (−1: none)
+    ins: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]
+
+
+def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], *,
+                epsilon: float) -> ZipResult:
+    """Zip each match whose chains allow it (module docstring); the others are returned.
+
+    vertices : (n, 3) float64. faces : (m, 3) int64, flipped per the selection. matches :
+    the accepted matches, chains as for ``stitch_matches``. epsilon : the voting threshold;
+    a vertex moves by at most ``ZIP_GAP_FACTOR`` × max(ε, the match's largest gap).
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    n = len(vertices)
+    on_chain = np.zeros(n, dtype=bool)
+    for m in matches:
+        on_chain[np.asarray(m.chain_a, np.int64)] = True
+        on_chain[np.asarray(m.chain_b, np.int64)] = True
+    near = on_chain[faces].any(axis=1) if len(faces) else np.zeros(0, dtype=bool)
+    existing = np.sort(edge_codes(faces[near], n))
+    todo = [m for m in matches if _zippable(m, existing, n)]
+    for _ in range(ZIP_ROUNDS):  # a refused match only frees its neighbours: few rounds
+        plan = _plan(vertices, todo, epsilon)
+        out, bad = _apply(plan, faces)
+        if not bad:
+            break
+        todo = [m for m in todo if int(m.id) not in bad]
+    else:
+        todo = []
+        plan = _plan(vertices, todo, epsilon)
+        out, _ = _apply(plan, faces)
+    new_v, new_f, vmap, match_face = out
+    zipped = {int(m.id) for m in todo}
+    rest = tuple(_Renumbered(int(m.id), vmap[np.asarray(m.chain_a, np.int64)],
+                             vmap[np.asarray(m.chain_b, np.int64)], bool(m.cyclic))
+                 for m in matches if int(m.id) not in zipped)
+    identity = np.arange(n)
+    merged = int(np.count_nonzero(plan.rep != identity))
+    moved = int(np.count_nonzero(np.any(plan.pos != vertices, axis=1) & (plan.rep == identity)))
+    return ZipResult(new_v, new_f, vmap, match_face, tuple(sorted(zipped)), rest, merged, moved)
+
+
+def _zippable(m: Stitchable, existing: np.ndarray, n: int) -> bool:
+    a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
+    if len(a) < 2 or len(b) < 2 or np.intersect1d(a, b).size:
+        return False
+    if m.cyclic:
+        a, b = np.r_[a, a[:1]], np.r_[b, b[:1]]
+    return chain_direction(a, b, existing, n) != 0
+
+
+def _plan(vertices: np.ndarray, matches: Sequence[Stitchable], epsilon: float) -> _Plan:
+    n = len(vertices)
+    plan = _Plan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), [])
+    for m in matches:
+        _plan_match(plan, m, epsilon)
+    return plan
+
+
+def _find(rep: np.ndarray, i: np.ndarray) -> np.ndarray:
+    i = np.asarray(i, dtype=np.int64)
+    while True:
+        j = rep[i]
+        if np.array_equal(j, i):
+            return i
+        i = j
+
+
+def _plan_match(plan: _Plan, m: Stitchable, epsilon: float) -> None:
+    a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
+    cyc = bool(m.cyclic)
+    pa, pb = plan.pos[_find(plan.rep, a)], plan.pos[_find(plan.rep, b)]
+    # the finer chain is the reference: the coarser one's faces are larger than its moves
+    r_ids, m_ids, pr, pm = (a, b, pa, pb) if _mean_edge(pa, cyc) <= _mean_edge(pb, cyc) else (b, a, pb, pa)
+    nr = len(r_ids)
+    seg_r = np.roll(pr, -1, axis=0) - pr if cyc else pr[1:] - pr[:-1]
+    len_r = np.linalg.norm(seg_r, axis=1)
+    if np.any(len_r <= 0):
+        return
+    s = np.r_[0.0, np.cumsum(len_r)]  # arc parameter of R's vertices, then of its end
+    total = float(s[-1])
+    seg, u, dist = _project(pm, pr, seg_r, len_r, cyc)
+    t = s[seg] + u * len_r[seg]
+    if cyc:
+        j0 = int(np.argmin(t))
+        m_ids, pm, t, dist, seg = (np.roll(x, -j0, axis=0) for x in (m_ids, pm, t, dist, seg))
+    t_end = np.r_[t, t[0] + total] if cyc else t
+    limit = ZIP_GAP_FACTOR * max(epsilon, float(getattr(m, "max_gap", 0.0)))
+    if np.any(np.diff(t_end) <= 1e-9 * total) or np.any(dist > limit):
+        return  # not monotone along R, or too far from it: the merge rule's strip
+    len_m = np.linalg.norm(np.diff(np.r_[pm, pm[:1]] if cyc else pm, axis=0), axis=1)
+    m_edge = np.minimum(*_adjacent(len_m, cyc))
+    r_edge = np.minimum(*_adjacent(len_r, cyc))
+    # the R vertex nearest along R to each M vertex
+    s_r = s[:nr]
+    k1 = np.searchsorted(s_r, t) % nr if cyc else np.clip(np.searchsorted(s_r, t), 0, nr - 1)
+    k0 = (k1 - 1) % nr if cyc else np.maximum(k1 - 1, 0)
+    d0, d1 = _arc_gap(s_r[k0], t, total, cyc), _arc_gap(s_r[k1], t, total, cyc)
+    k = np.where(d0 < d1, k0, k1)
+    along = np.minimum(d0, d1)
+    raw = np.linalg.norm(pm - pr[k], axis=1)
+    close = (along <= ZIP_MERGE_EDGE_FRACTION * np.minimum(r_edge[k], m_edge)) & (raw <= limit)
+    cand = np.flatnonzero(close)
+    cand = cand[np.argsort(along[cand], kind="stable")]
+    _, first = np.unique(k[cand], return_index=True)  # an R vertex takes one M vertex
+    merge = np.zeros(len(t), dtype=bool)
+    merge[cand[first]] = True
+    r_taken = np.zeros(nr, dtype=bool)
+    r_taken[k[merge]] = True
+    if cyc:  # an identified vertex takes its partner's parameter, on the same turn round R
+        t = np.where(merge, s_r[k] + total * np.round((t - s_r[k]) / total), t)
+        t_end = np.r_[t, t[0] + total]
+    else:
+        t = np.where(merge, s_r[k], t)
+    plan.rep[_find(plan.rep, m_ids[merge])] = _find(plan.rep, r_ids[k[merge]])
+    plan.owner[m_ids[merge]] = m.id
+    # M vertices within R's range move onto R and split R's edges
+    mv = (t >= 0) & (t <= total) & ~merge
+    at = seg[mv]
+    frac = np.clip((t[mv] - s[at]) / len_r[at], 0.0, 1.0)
+    plan.pos[_find(plan.rep, m_ids[mv])] = pr[at] + frac[:, None] * seg_r[at]
+    plan.owner[m_ids[mv]] = m.id
+    plan.ins.append((r_ids[at], r_ids[(at + 1) % nr], frac, m_ids[mv], int(m.id)))
+    # R vertices within M's range split M's edges
+    s_lo = np.where(s_r < t_end[0], s_r + total, s_r) if cyc else s_r
+    inner = (s_lo > t_end[0]) & (s_lo < t_end[-1]) & ~r_taken
+    jm = np.clip(np.searchsorted(t_end, s_lo[inner], side="right") - 1, 0, len(t_end) - 2)
+    fm = (s_lo[inner] - t_end[jm]) / (t_end[jm + 1] - t_end[jm])
+    plan.ins.append((m_ids[jm], m_ids[(jm + 1) % len(m_ids)], fm, r_ids[inner], int(m.id)))
+    plan.owner[r_ids[inner]] = m.id
+
+
+def _adjacent(lengths: np.ndarray, cyclic: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(next, previous) edge length at each vertex of a chain (inf past an open end)."""
+    if cyclic:
+        return lengths, np.roll(lengths, 1)
+    return np.r_[lengths, np.inf], np.r_[np.inf, lengths]
+
+
+def _arc_gap(x: np.ndarray, y: np.ndarray, total: float, cyclic: bool) -> np.ndarray:
+    d = np.abs(x - y)
+    return np.minimum(d, total - d) if cyclic else d
+
+
+def _mean_edge(p: np.ndarray, cyclic: bool) -> float:
+    q = np.r_[p, p[:1]] if cyclic else p
+    return float(np.linalg.norm(np.diff(q, axis=0), axis=1).mean())
+
+
+def _project(pm: np.ndarray, pr: np.ndarray, seg_r: np.ndarray, len_r: np.ndarray,
+             cyclic: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest point on R's polyline of each M point, among the segments next to its nearest
+    R vertex: (segment, fraction along it, distance). Open ends extrapolate (fraction < 0 or
+    > 1), so that an overhanging vertex falls outside R's range."""
+    from scipy.spatial import cKDTree
+
+    n_seg = len(seg_r)
+    near = cKDTree(pr).query(pm)[1]
+    cand = near[:, None] + np.arange(-2, 2)[None, :]
+    cand = cand % n_seg if cyclic else np.clip(cand, 0, n_seg - 1)
+    d = pm[:, None, :] - pr[cand]
+    u = np.einsum("ijk,ijk->ij", d, seg_r[cand]) / (len_r[cand] ** 2)
+    lo = np.zeros(cand.shape) if cyclic else np.where(cand == 0, -np.inf, 0.0)
+    hi = np.ones(cand.shape) if cyclic else np.where(cand == n_seg - 1, np.inf, 1.0)
+    u = np.clip(u, lo, hi)
+    dist = np.linalg.norm(d - u[..., None] * seg_r[cand], axis=2)
+    best = np.argmin(dist, axis=1)
+    rows = np.arange(len(pm))
+    return cand[rows, best], u[rows, best], dist[rows, best]
+
+
+def _apply(plan: _Plan, faces: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], set[int]]:
+    """The zipped mesh (vertices, faces, vertex_map, match of each appended piece) and the
+    ids of the matches whose zipping turned a face over, made one degenerate or an edge
+    non-manifold."""
+    n = len(plan.pos)
+    root = _find(plan.rep, np.arange(n))
+    pos = plan.pos[root]
+    parts = [p for p in plan.ins if len(p[3])]
+    iu, iv, it, iw = (np.concatenate([p[c] for p in parts]) if parts else np.zeros(0) for c in range(4))
+    im = np.concatenate([np.full(len(p[3]), p[4]) for p in parts]) if parts else np.zeros(0)
+    iu, iv, iw, im = (x.astype(np.int64) for x in (iu, iv, iw, im))
+    it = np.where(iu > iv, 1.0 - it, it)  # from the lower id, so a face reads it either way
+    key = edge_keys(np.minimum(iu, iv), np.maximum(iu, iv), n)
+    order = np.lexsort((it, key))
+    key, iw, im = key[order], iw[order], im[order]
+    ukey, start = np.unique(key, return_index=True)
+    stop = np.r_[start[1:], len(key)]
+    nxt = np.roll(faces, -1, axis=1)
+    fkey = edge_keys(np.minimum(faces, nxt), np.maximum(faces, nxt), n)  # (m, 3) edge from corner c
+    hit = np.minimum(np.searchsorted(ukey, fkey), max(len(ukey) - 1, 0))
+    split = ukey[hit] == fkey if len(ukey) else np.zeros(fkey.shape, dtype=bool)
+    out = faces.copy()
+    face_match = plan.owner[faces].max(axis=1)
+    extra: list[list[int]] = []
+    extra_m: list[int] = []
+    extra_src: list[int] = []
+    centres: list[np.ndarray] = []
+    for fi in np.flatnonzero(split.any(axis=1)).tolist():  # faces along zipped chains only
+        ring: list[int] = []
+        mids: list[int] = []
+        for c in range(3):
+            x, y = int(faces[fi, c]), int(faces[fi, (c + 1) % 3])
+            ring.append(x)
+            if split[fi, c]:
+                h = int(hit[fi, c])
+                w = iw[start[h]:stop[h]].tolist()
+                ring.extend(w if x < y else w[::-1])
+                mids.extend(im[start[h]:stop[h]].tolist())
+        if split[fi].sum() == 1:  # a fan from the corner opposite the split edge
+            c = int(np.flatnonzero(split[fi])[0])
+            i0 = ring.index(int(faces[fi, (c + 2) % 3]))
+            ring = ring[i0:] + ring[:i0]
+            tris = [[ring[0], ring[i], ring[i + 1]] for i in range(1, len(ring) - 1)]
+        else:  # a fan from the face's centre: the ring has collinear runs on two sides
+            centres.append(pos[root[ring]].mean(axis=0))
+            tris = [[n + len(centres) - 1, ring[i], ring[(i + 1) % len(ring)]] for i in range(len(ring))]
+        out[fi] = tris[0]
+        face_match[fi] = mids[0]
+        extra += tris[1:]
+        extra_m += [mids[0]] * (len(tris) - 1)
+        extra_src += [fi] * (len(tris) - 1)
+    remap = np.r_[root, np.arange(n, n + len(centres))]
+    all_pos = np.r_[pos, np.array(centres).reshape(-1, 3)]
+    extra_f = np.array(extra, dtype=np.int64).reshape(-1, 3)
+    new_f = remap[np.r_[out, extra_f]]
+    blame = np.r_[face_match, np.array(extra_m, dtype=np.int64)]
+    source = np.r_[np.arange(len(faces)), np.array(extra_src, dtype=np.int64)]
+    bad = _faults(all_pos, new_f, blame, corner_normals(plan.orig[faces])[source])
+    used = np.zeros(len(all_pos), dtype=bool)
+    used[new_f.ravel()] = True
+    new_id = np.cumsum(used) - 1
+    vmap = np.where(used[root], new_id[root], -1)
+    return (all_pos[used], new_id[new_f], vmap, np.array(extra_m, dtype=np.int64)), bad
+
+
+def _faults(pos: np.ndarray, faces: np.ndarray, blame: np.ndarray, ref_normal: np.ndarray) -> set[int]:
+    """Matches (``blame`` ≥ 0) with a face that is degenerate, turned away from ``ref_normal``
+    (the normal of the input face it came from), or on an edge used twice in one direction
+    or by more than two faces."""
+    mine = np.flatnonzero(blame >= 0)
+    f = faces[mine]
+    bad = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
+    new_n = corner_normals(pos[f])
+    ref = ref_normal[mine]
+    dot = np.einsum("ij,ij->i", new_n, ref)
+    size = np.linalg.norm(new_n, axis=1) * np.linalg.norm(ref, axis=1)
+    bad |= (size > 0) & (dot <= ZIP_FACE_COS * size) | (np.linalg.norm(new_n, axis=1) == 0)
+    n = int(faces.max()) + 1 if len(faces) else 0
+    nxt = np.roll(faces, -1, axis=1)
+    directed = directed_edge_keys(faces, nxt, n).ravel()
+    undirected = edge_keys(np.minimum(faces, nxt), np.maximum(faces, nxt), n).ravel()
+    for keys, most in ((directed, 1), (undirected, 2)):
+        uk, inv, cnt = np.unique(keys, return_inverse=True, return_counts=True)
+        over = (cnt[inv] > most).reshape(-1, 3).any(axis=1)
+        bad |= over[mine]
+    return {int(b) for b in np.unique(blame[mine[bad]])}

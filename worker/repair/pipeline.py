@@ -267,11 +267,12 @@ def _repair(
         if accepted:
             eps_value = report.epsilon.value if report.epsilon is not None else 0.0
             zipped = zip_matches(v, f, accepted, epsilon=eps_value)
-            v = zipped.vertices
-            stitched = stitch_matches(v, zipped.faces, zipped.unzipped)
+            v, f = zipped.vertices, zipped.faces
+            # the pieces of split input faces are input surface, not added triangles
+            reversed_ = np.r_[reversed_, reversed_[zipped.piece_source]]
+            n_input_faces = len(f)
+            stitched = stitch_matches(v, f, zipped.unzipped)
             f = stitched.faces
-            match_face = np.r_[zipped.match_face, stitched.match_face]
-            corners = v[f[n_input_faces:]]  # (t, 3, 3) the new triangles, in match_face's order
             if zipped.merged or zipped.moved:
                 report.removed.append(RemovedItem(
                     kind="crack_vertices_zipped", count=zipped.merged + zipped.moved,
@@ -279,11 +280,15 @@ def _repair(
                            f"identified with the other side's, {zipped.moved} moved onto it (by at most the gap)",
                 ))
             zipped_ids = set(zipped.zipped)
+            # where the repair acted, for a reader of the report: the faces a zip split, a strip's triangles
+            where = np.r_[zipped.faces[len(zipped.faces) - len(zipped.match_face):], f[n_input_faces:]]
+            where_match = np.r_[zipped.match_face, stitched.match_face]
             for m in report.matches:
                 m.zipped = m.id in zipped_ids
-                m.triangles_added = int(np.count_nonzero(match_face == m.id))
-                if m.triangles_added:  # where the repair acted, for a reader of the report
-                    pts = corners[match_face == m.id].reshape(-1, 3)
+                m.triangles_added = int(stitched.triangles_per_match.get(m.id, 0))
+                mine = where_match == m.id
+                if mine.any():
+                    pts = v[where[mine]].reshape(-1, 3)
                     m.centroid, m.bbox_min, m.bbox_max = (_vec3(pts.mean(axis=0)), _vec3(pts.min(axis=0)),
                                                           _vec3(pts.max(axis=0)))
     report.table1.matches = len(accepted)

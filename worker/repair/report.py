@@ -93,9 +93,9 @@ class MatchReport(BaseModel):
     triangles_added: int = 0
     zipped: bool = Field(False, description="Closed by moving its vertices onto the other side's (within the gap) "
                          "and splitting the faces along it, instead of by a strip of new triangles.")
-    centroid: Vec3 | None = Field(None, description="Where it was stitched: the mean corner of its triangles, model "
-                                  "coordinates (null when it added none).")
-    bbox_min: Vec3 | None = Field(None, description="Bounding box of its triangles (null when it added none).")
+    centroid: Vec3 | None = Field(None, description="Where it was stitched: the mean corner of its triangles, or of "
+                                  "the pieces of the faces its zip split, model coordinates (null when neither).")
+    bbox_min: Vec3 | None = Field(None, description="Bounding box of those triangles (null when none).")
     bbox_max: Vec3 | None = None
 
 

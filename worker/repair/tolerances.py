@@ -54,8 +54,15 @@ PEAK_BIN_GAP = 1
 WIDE_EPSILON_STEPS = 5.0
 
 # Zipping (match/zipper.py): a chain vertex moves onto the other chain by at most this many
-# times max(ε, the match's largest footprint gap) — a crack's width varies along it.
+# times the match's largest footprint gap (its width varies between footprints).
 ZIP_GAP_FACTOR = 2.0
+# A match is zipped when no moved vertex or rerouted edge of the side that moves leaves the
+# plane of a face beside it by more than this fraction of the bounding-box diagonal (nor the
+# move limit above); else the merge rule's strip keeps both sides where they were. A plane's
+# border slides within its plane for free; a coarse chord of a curve rerouted along a fine
+# one, or a jittered border, bends its facets. A quarter of the 1e-3 the corpus's faithful
+# gate allows (bench/README.md).
+ZIP_DIAGONAL_FRACTION = 2.5e-4
 # A vertex becomes the other chain's vertex when it falls within this fraction of both
 # vertices' edges of it: splitting an edge that close would leave a sliver.
 ZIP_MERGE_EDGE_FRACTION = 0.3

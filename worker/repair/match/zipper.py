@@ -20,13 +20,19 @@ degenerate.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from worker.repair.geometry import corner_normals, directed_edge_keys, edge_keys
+from worker.repair.geometry import corner_normals, directed_edge_keys, edge_keys, ranges
 from worker.repair.match.stitch import Stitchable, chain_direction, edge_codes
-from worker.repair.tolerances import ZIP_FACE_COS, ZIP_GAP_FACTOR, ZIP_MERGE_EDGE_FRACTION, ZIP_ROUNDS
+from worker.repair.tolerances import (
+    ZIP_DIAGONAL_FRACTION,
+    ZIP_FACE_COS,
+    ZIP_GAP_FACTOR,
+    ZIP_MERGE_EDGE_FRACTION,
+    ZIP_ROUNDS,
+)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -36,7 +42,7 @@ class ZipResult:
     input faces in their order (a split face keeps its first piece there), then t pieces.
     vertex_map : (n,) int64 new id of each input vertex (−1 for none), so that
     ``vertices[vertex_map[i]]`` is where input vertex i went. match_face : (t,) int64 match
-    id of each appended piece. zipped : ids of the zipped matches; unzipped : the other
+    id of each appended piece, piece_source : (t,) int64 the input face it is a piece of. zipped : ids of the zipped matches; unzipped : the other
     matches, their chains renumbered by vertex_map. merged / moved : vertices identified
     with another / moved onto the other chain.
     """
@@ -45,6 +51,7 @@ class ZipResult:
     faces: np.ndarray
     vertex_map: np.ndarray
     match_face: np.ndarray
+    piece_source: np.ndarray
     zipped: tuple[int, ...]
     unzipped: tuple[Stitchable, ...]
     merged: int
@@ -70,7 +77,11 @@ class _Plan:
     pos: np.ndarray  # (n, 3) positions after the moves
     rep: np.ndarray  # (n,) union-find parent: identified vertices point to their new vertex
     owner: np.ndarray  # (n,) match that moved, identified or inserted the vertex (−1: none)
+    face_normal: np.ndarray  # (m, 3) unit normal of each input face
+    incident: tuple[np.ndarray, np.ndarray]  # faces around each vertex: (start (n + 1,), face ids)
+    tolerance: float  # the most a zip may move the input surface off itself, model units
     ins: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]
+    refused: set[int] = field(default_factory=set)  # matches left to the merge rule
 
 
 def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], *,
@@ -78,8 +89,9 @@ def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitc
     """Zip each match whose chains allow it (module docstring); the others are returned.
 
     vertices : (n, 3) float64. faces : (m, 3) int64, flipped per the selection. matches :
-    the accepted matches, chains as for ``stitch_matches``. epsilon : the voting threshold;
-    a vertex moves by at most ``ZIP_GAP_FACTOR`` × max(ε, the match's largest gap).
+    the accepted matches, chains as for ``stitch_matches``. A vertex moves by at most
+    ``ZIP_GAP_FACTOR`` × the match's largest footprint gap (``max_gap``; epsilon, the
+    voting threshold, for a match without one).
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -92,16 +104,16 @@ def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitc
     existing = np.sort(edge_codes(faces[near], n))
     todo = [m for m in matches if _zippable(m, existing, n)]
     for _ in range(ZIP_ROUNDS):  # a refused match only frees its neighbours: few rounds
-        plan = _plan(vertices, todo, epsilon)
+        plan = _plan(vertices, faces, todo, epsilon)
         out, bad = _apply(plan, faces)
+        todo = [m for m in todo if int(m.id) not in bad | plan.refused]
         if not bad:
             break
-        todo = [m for m in todo if int(m.id) not in bad]
     else:
         todo = []
-        plan = _plan(vertices, todo, epsilon)
+        plan = _plan(vertices, faces, todo, epsilon)
         out, _ = _apply(plan, faces)
-    new_v, new_f, vmap, match_face = out
+    new_v, new_f, vmap, match_face, piece_source = out
     zipped = {int(m.id) for m in todo}
     rest = tuple(_Renumbered(int(m.id), vmap[np.asarray(m.chain_a, np.int64)],
                              vmap[np.asarray(m.chain_b, np.int64)], bool(m.cyclic))
@@ -109,7 +121,7 @@ def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitc
     identity = np.arange(n)
     merged = int(np.count_nonzero(plan.rep != identity))
     moved = int(np.count_nonzero(np.any(plan.pos != vertices, axis=1) & (plan.rep == identity)))
-    return ZipResult(new_v, new_f, vmap, match_face, tuple(sorted(zipped)), rest, merged, moved)
+    return ZipResult(new_v, new_f, vmap, match_face, piece_source, tuple(sorted(zipped)), rest, merged, moved)
 
 
 def _zippable(m: Stitchable, existing: np.ndarray, n: int) -> bool:
@@ -121,11 +133,17 @@ def _zippable(m: Stitchable, existing: np.ndarray, n: int) -> bool:
     return chain_direction(a, b, existing, n) != 0
 
 
-def _plan(vertices: np.ndarray, matches: Sequence[Stitchable], epsilon: float) -> _Plan:
+def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], epsilon: float) -> _Plan:
     n = len(vertices)
-    plan = _Plan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), [])
-    for m in matches:
-        _plan_match(plan, m, epsilon)
+    fn = corner_normals(vertices[faces])
+    fn /= np.maximum(np.linalg.norm(fn, axis=1), 1e-300)[:, None]
+    corner_vertex = faces.ravel()
+    order = np.argsort(corner_vertex, kind="stable")
+    start = np.searchsorted(corner_vertex[order], np.arange(n + 1))
+    diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) if n else 0.0
+    plan = _Plan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn,
+                 (start, order // 3), ZIP_DIAGONAL_FRACTION * diagonal, [])
+    plan.refused = {int(m.id) for m in matches if not _plan_match(plan, m, epsilon)}
     return plan
 
 
@@ -138,17 +156,46 @@ def _find(rep: np.ndarray, i: np.ndarray) -> np.ndarray:
         i = j
 
 
-def _plan_match(plan: _Plan, m: Stitchable, epsilon: float) -> None:
+@dataclass(frozen=True, eq=False)
+class _Proposal:
+    """One way to zip a match: M's vertices onto R. deviation : the largest distance by which
+    a moved vertex or a rerouted edge of M leaves the plane of a face of M beside it."""
+
+    merge_m: np.ndarray
+    merge_r: np.ndarray
+    move: np.ndarray
+    move_to: np.ndarray
+    ins_r: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # M vertices into R's edges
+    ins_m: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # R vertices into M's edges
+    deviation: float
+
+
+def _plan_match(plan: _Plan, m: Stitchable, epsilon: float) -> bool:
     a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
     cyc = bool(m.cyclic)
-    pa, pb = plan.pos[_find(plan.rep, a)], plan.pos[_find(plan.rep, b)]
-    # the finer chain is the reference: the coarser one's faces are larger than its moves
-    r_ids, m_ids, pr, pm = (a, b, pa, pb) if _mean_edge(pa, cyc) <= _mean_edge(pb, cyc) else (b, a, pb, pa)
+    limit = ZIP_GAP_FACTOR * float(getattr(m, "max_gap", epsilon))
+    options = [p for p in (_propose(plan, a, b, cyc, limit), _propose(plan, b, a, cyc, limit)) if p is not None]
+    if not options:
+        return False
+    # the side that can move within its own surface moves (a plane's border slides in its plane)
+    best = min(options, key=lambda p: p.deviation)
+    if best.deviation > min(limit, plan.tolerance):
+        return False  # zipping would bend the input surface: the merge rule's strip keeps it
+    plan.rep[_find(plan.rep, best.merge_m)] = _find(plan.rep, best.merge_r)
+    plan.pos[_find(plan.rep, best.move)] = best.move_to
+    for ins in (best.ins_r, best.ins_m):
+        plan.ins.append((*ins, int(m.id)))
+    plan.owner[np.r_[best.merge_m, best.move, best.ins_m[3]]] = m.id
+    return True
+
+
+def _propose(plan: _Plan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, limit: float) -> _Proposal | None:
+    pr, pm = plan.pos[_find(plan.rep, r_ids)], plan.pos[_find(plan.rep, m_ids)]
     nr = len(r_ids)
     seg_r = np.roll(pr, -1, axis=0) - pr if cyc else pr[1:] - pr[:-1]
     len_r = np.linalg.norm(seg_r, axis=1)
     if np.any(len_r <= 0):
-        return
+        return None
     s = np.r_[0.0, np.cumsum(len_r)]  # arc parameter of R's vertices, then of its end
     total = float(s[-1])
     seg, u, dist = _project(pm, pr, seg_r, len_r, cyc)
@@ -156,10 +203,14 @@ def _plan_match(plan: _Plan, m: Stitchable, epsilon: float) -> None:
     if cyc:
         j0 = int(np.argmin(t))
         m_ids, pm, t, dist, seg = (np.roll(x, -j0, axis=0) for x in (m_ids, pm, t, dist, seg))
+    near = np.flatnonzero(dist <= limit)
+    if len(near) < 2 or (cyc and len(near) < len(t)):
+        return None
+    if not cyc:  # a chain's end vertex may turn a corner away from the crack: it stays out
+        m_ids, pm, t, dist, seg = (x[near[0]:near[-1] + 1] for x in (m_ids, pm, t, dist, seg))
     t_end = np.r_[t, t[0] + total] if cyc else t
-    limit = ZIP_GAP_FACTOR * max(epsilon, float(getattr(m, "max_gap", 0.0)))
     if np.any(np.diff(t_end) <= 1e-9 * total) or np.any(dist > limit):
-        return  # not monotone along R, or too far from it: the merge rule's strip
+        return None  # not monotone along R, or too far from it inside: the merge rule's strip
     len_m = np.linalg.norm(np.diff(np.r_[pm, pm[:1]] if cyc else pm, axis=0), axis=1)
     m_edge = np.minimum(*_adjacent(len_m, cyc))
     r_edge = np.minimum(*_adjacent(len_r, cyc))
@@ -184,22 +235,37 @@ def _plan_match(plan: _Plan, m: Stitchable, epsilon: float) -> None:
         t_end = np.r_[t, t[0] + total]
     else:
         t = np.where(merge, s_r[k], t)
-    plan.rep[_find(plan.rep, m_ids[merge])] = _find(plan.rep, r_ids[k[merge]])
-    plan.owner[m_ids[merge]] = m.id
     # M vertices within R's range move onto R and split R's edges
     mv = (t >= 0) & (t <= total) & ~merge
     at = seg[mv]
     frac = np.clip((t[mv] - s[at]) / len_r[at], 0.0, 1.0)
-    plan.pos[_find(plan.rep, m_ids[mv])] = pr[at] + frac[:, None] * seg_r[at]
-    plan.owner[m_ids[mv]] = m.id
-    plan.ins.append((r_ids[at], r_ids[(at + 1) % nr], frac, m_ids[mv], int(m.id)))
+    move_to = pr[at] + frac[:, None] * seg_r[at]
     # R vertices within M's range split M's edges
     s_lo = np.where(s_r < t_end[0], s_r + total, s_r) if cyc else s_r
     inner = (s_lo > t_end[0]) & (s_lo < t_end[-1]) & ~r_taken
     jm = np.clip(np.searchsorted(t_end, s_lo[inner], side="right") - 1, 0, len(t_end) - 2)
     fm = (s_lo[inner] - t_end[jm]) / (t_end[jm + 1] - t_end[jm])
-    plan.ins.append((m_ids[jm], m_ids[(jm + 1) % len(m_ids)], fm, r_ids[inner], int(m.id)))
-    plan.owner[r_ids[inner]] = m.id
+    j2 = (jm + 1) % len(m_ids)
+    # how far each change takes M's faces off their planes
+    dev = [_off_surface(plan, m_ids[mv], move_to - pm[mv]),
+           _off_surface(plan, m_ids[merge], pr[k[merge]] - pm[merge])]
+    on_edge = pm[jm] + fm[:, None] * (pm[j2] - pm[jm])
+    dev += [_off_surface(plan, m_ids[jm], pr[inner] - on_edge), _off_surface(plan, m_ids[j2], pr[inner] - on_edge)]
+    deviation = max((float(d.max()) for d in dev if len(d)), default=0.0)
+    return _Proposal(m_ids[merge], r_ids[k[merge]], m_ids[mv], move_to,
+                     (r_ids[at], r_ids[(at + 1) % nr], frac, m_ids[mv]),
+                     (m_ids[jm], m_ids[j2], fm, r_ids[inner]), deviation)
+
+
+def _off_surface(plan: _Plan, ids: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """(k,) the largest |delta · normal| over the input faces around each vertex ids[k]."""
+    start, face = plan.incident
+    lo, hi = start[ids], start[ids + 1]
+    around = face[ranges(lo, hi)]
+    owner = np.repeat(np.arange(len(ids)), hi - lo)
+    out = np.zeros(len(ids))
+    np.maximum.at(out, owner, np.abs(np.einsum("ij,ij->i", plan.face_normal[around], delta[owner])))
+    return out
 
 
 def _adjacent(lengths: np.ndarray, cyclic: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -241,8 +307,8 @@ def _project(pm: np.ndarray, pr: np.ndarray, seg_r: np.ndarray, len_r: np.ndarra
     return cand[rows, best], u[rows, best], dist[rows, best]
 
 
-def _apply(plan: _Plan, faces: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], set[int]]:
-    """The zipped mesh (vertices, faces, vertex_map, match of each appended piece) and the
+def _apply(plan: _Plan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...], set[int]]:
+    """The zipped mesh (vertices, faces, vertex_map, match and source face of each appended piece) and the
     ids of the matches whose zipping turned a face over, made one degenerate or an edge
     non-manifold."""
     n = len(plan.pos)
@@ -303,7 +369,7 @@ def _apply(plan: _Plan, faces: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray
     used[new_f.ravel()] = True
     new_id = np.cumsum(used) - 1
     vmap = np.where(used[root], new_id[root], -1)
-    return (all_pos[used], new_id[new_f], vmap, np.array(extra_m, dtype=np.int64)), bad
+    return (all_pos[used], new_id[new_f], vmap, np.array(extra_m, dtype=np.int64), source[len(faces):]), bad
 
 
 def _faults(pos: np.ndarray, faces: np.ndarray, blame: np.ndarray, ref_normal: np.ndarray) -> set[int]:

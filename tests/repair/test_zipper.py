@@ -1,0 +1,177 @@
+"""Zipping matched border portions (match/zipper.py): the two sides of a crack end on one
+shared polyline, no triangle crosses another, and the input surface stays where it was.
+
+Fixtures are built from primitives: flat grids meeting with different vertex counts along
+their seam, a cylinder whose caps and side cut their shared circles into different chords,
+a cube whose separately meshed sides poke through each other at the edges.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from tests.meshes import CUBE_SIDES, grid_patch
+from tests.repair.crossings import crossing_pairs
+from tests.repair.test_match import assemble
+from worker.repair.match.zipper import zip_matches
+from worker.repair.params import RepairParams
+from worker.repair.pipeline import repair_arrays
+from worker.repair.report import InputReport
+from worker.repair.topology.borders import find_border_loops
+
+
+@dataclass(frozen=True)
+class _M:
+    id: int
+    chain_a: np.ndarray
+    chain_b: np.ndarray
+    cyclic: bool = False
+    max_gap: float = 0.05
+
+
+def _strip(x0: float, x1: float, ny: int, nx: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A flat grid [x0, x1] × [0, 1] in z = 0, faces up; (vertices, faces, left column ids, right column ids)."""
+    xs, ys = np.linspace(x0, x1, nx + 1), np.linspace(0.0, 1.0, ny + 1)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    v = np.stack([X, Y, np.zeros_like(X)], -1).reshape(-1, 3)
+    idx = np.arange(len(v)).reshape(nx + 1, ny + 1)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    f = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    return v, f, idx[0], idx[-1]
+
+
+def _two_strips(gap: float, n_left: int = 5, n_right: int = 8):
+    vl, fl, _, right_of_left = _strip(0.0, 1.0, n_left)
+    vr, fr, left_of_right, _ = _strip(1.0 + gap, 2.0, n_right)
+    v, f, _ = assemble([(vl, fl), (vr, fr)])
+    return v, f, right_of_left, left_of_right + len(vl)
+
+
+def _crack_borders(faces: np.ndarray, lo: float, hi: float, v: np.ndarray) -> int:
+    """Border edges with both ends strictly inside the band lo < x < hi (the seam)."""
+    loops = find_border_loops(faces, np.zeros(len(faces), dtype=np.int64)).loops
+    n = 0
+    for loop in loops:
+        e = np.stack([loop, np.roll(loop, -1)], axis=1)
+        x = v[e, 0]
+        y = v[e, 1]
+        n += int(np.count_nonzero(np.all((x > lo) & (x < hi) & (y > 1e-9) & (y < 1 - 1e-9), axis=1)))
+    return n
+
+
+@pytest.mark.parametrize(("gap", "n_left", "n_right"), [(0.0, 5, 8), (0.01, 5, 8), (0.01, 7, 7), (0.02, 3, 11)])
+def test_zip_matches_flat_seam_shares_one_polyline(gap, n_left, n_right):
+    v, f, chain_a, chain_b = _two_strips(gap, n_left, n_right)
+    z = zip_matches(v, f, [_M(0, chain_a, chain_b, max_gap=max(gap, 1e-3))], epsilon=0.05)
+    assert z.zipped == (0,) and z.unzipped == ()
+    # input faces first, in their order; every appended piece names its match and source face
+    assert len(z.faces) == len(f) + len(z.match_face) == len(f) + len(z.piece_source)
+    assert set(z.match_face.tolist()) <= {0} and np.all(z.piece_source < len(f))
+    # the seam is closed edge for edge: only the outer rectangle is left as border
+    assert _crack_borders(z.faces, 0.5, 1.5, z.vertices) == 0
+    loops = find_border_loops(z.faces, np.zeros(len(z.faces), dtype=np.int64)).loops
+    assert len(loops) == 1
+    # flat: nothing left the plane, nothing crosses, the area is the input's plus the gap
+    assert np.allclose(z.vertices[:, 2], 0.0)
+    assert len(crossing_pairs(z.vertices, z.faces)) == 0
+    t = z.vertices[z.faces]
+    area = 0.5 * np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])[:, 2]
+    assert np.all(area > 0)  # every piece faces up, as its input face did
+    assert area.sum() == pytest.approx(2.0, abs=1e-9)
+    # vertices_out[vertex_map] is where each input vertex went: by at most the gap
+    moved = np.linalg.norm(z.vertices[z.vertex_map] - v, axis=1)
+    assert moved.max() <= gap + 1e-12
+
+
+def test_zip_matches_chains_running_the_same_way_are_left_to_the_strip():
+    v, f, chain_a, chain_b = _two_strips(0.01)
+    z = zip_matches(v, f, [_M(3, chain_a, chain_b[::-1])], epsilon=0.05)
+    assert z.zipped == ()
+    assert [m.id for m in z.unzipped] == [3]
+    assert np.array_equal(z.faces, f) and np.array_equal(z.vertices[z.vertex_map], v)
+
+
+def test_zip_matches_far_chains_are_left_to_the_strip():
+    v, f, chain_a, chain_b = _two_strips(0.3)
+    z = zip_matches(v, f, [_M(1, chain_a, chain_b, max_gap=0.05)], epsilon=0.05)
+    assert z.zipped == () and [m.id for m in z.unzipped] == [1]
+    assert np.array_equal(z.faces, f)
+
+
+def chorded_cylinder(R=30.0, H=20.0, n_around=92, n_rings=60, n_caps=(56, 63)):
+    """A cylinder whose side and caps were meshed on their own, as a CAD exporter does: every
+    vertex on the true surface, the side and each cap cutting their shared circle into
+    different chords (the crack is the chords' sagitta), a vertex of each at angle 0."""
+    t = np.linspace(0, 2 * np.pi, n_around, endpoint=False)
+    T, Z = np.meshgrid(t, np.linspace(0, H, n_rings + 1), indexing="ij")
+    side = np.stack([R * np.cos(T), R * np.sin(T), Z], -1).reshape(-1, 3)
+    idx = np.arange(len(side)).reshape(n_around, n_rings + 1)
+    nxt = np.roll(np.arange(n_around), -1)
+    a, b, c, d = idx[:, :-1], idx[nxt][:, :-1], idx[nxt][:, 1:], idx[:, 1:]
+    patches = [(side, np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3),
+                                      np.stack([a, c, d], -1).reshape(-1, 3)]))]
+    for z, n, up in ((0.0, n_caps[0], False), (H, n_caps[1], True)):
+        tt = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        ring = np.stack([R * np.cos(tt), R * np.sin(tt), np.full(n, z)], -1)
+        k = np.arange(n)
+        fan = np.stack([np.full(n, n), k, (k + 1) % n], -1)
+        patches.append((np.vstack([ring, [[0, 0, z]]]), fan if up else fan[:, ::-1]))
+    v, f, _ = assemble(patches)
+    return v.astype(np.float32).astype(np.float64), f
+
+
+def _off_cylinder(p: np.ndarray, R: float, H: float) -> np.ndarray:
+    """Distance of points to the surface of the solid cylinder r ≤ R, 0 ≤ z ≤ H."""
+    r = np.hypot(p[:, 0], p[:, 1])
+    z = p[:, 2]
+    outside = np.hypot(np.maximum(r - R, 0.0), np.maximum(np.maximum(-z, z - H), 0.0))
+    inside = np.minimum(R - r, np.minimum(z, H - z))
+    return np.where(outside > 0, outside, np.abs(inside))
+
+
+def test_repair_chorded_cylinder_is_zipped_without_crossings():
+    R, H = 30.0, 20.0
+    v, f = chorded_cylinder(R, H)
+    out = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
+    rep = out.report
+    assert rep.status == "repaired" and rep.verification.shells == 1
+    accepted = [m for m in rep.matches if m.accepted]
+    assert len(accepted) == 2 and all(m.zipped and m.triangles_added == 0 for m in accepted)
+    assert len(crossing_pairs(out.vertices, out.faces)) == 0
+    diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    corners = out.vertices[out.faces]
+    assert _off_cylinder(out.vertices, R, H).max() <= 1e-4 * diag
+    assert _off_cylinder(corners.mean(axis=1), R, H).max() <= 1e-3 * diag  # chord sagitta, as the input
+
+
+def poking_cube(size=20.0, counts=(5, 7, 6, 8, 9, 4), poke=0.005, seed=3):
+    """A cube whose six sides were meshed on their own with different counts, each border
+    vertex moved off its side's plane by up to ±poke: at every edge the two sides' border
+    rows cross through each other (a jittered export), the crack is that wide."""
+    rng = np.random.default_rng(seed)
+    patches = []
+    for (origin, u, w), n in zip(CUBE_SIDES, counts, strict=True):
+        params, faces, border = grid_patch(n, n)
+        normal = np.cross(u, w)
+        pts = (np.asarray(origin) + params[:, :1] * np.asarray(u) + params[:, 1:] * np.asarray(w)) * size
+        pts = pts + np.where(border[:, None], rng.uniform(-poke, poke, (len(pts), 1)) * normal, 0.0)
+        patches.append((pts, faces))
+    v, f, _ = assemble(patches)
+    return v.astype(np.float32).astype(np.float64), f
+
+
+def test_repair_poking_cube_is_zipped_without_crossings():
+    v, f = poking_cube()
+    assert len(crossing_pairs(v, f)) > 0  # the input's sides cross at its edges
+    out = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
+    assert out.report.status == "repaired" and out.report.verification.shells == 1
+    assert all(m.zipped for m in out.report.matches if m.accepted)
+    assert len(crossing_pairs(out.vertices, out.faces)) == 0
+    # every output vertex within the pokes of the true cube's surface (two at a corner)
+    p = out.vertices
+    inside = np.clip(p, 0.0, 20.0)
+    to_face = np.minimum(inside, 20.0 - inside).min(axis=1) + np.linalg.norm(p - inside, axis=1)
+    assert to_face.max() <= 2 * 0.005

@@ -175,3 +175,16 @@ def test_repair_poking_cube_is_zipped_without_crossings():
     inside = np.clip(p, 0.0, 20.0)
     to_face = np.minimum(inside, 20.0 - inside).min(axis=1) + np.linalg.norm(p - inside, axis=1)
     assert to_face.max() <= 2 * 0.005
+
+
+def test_repair_warns_when_a_crack_is_closed_on_each_side():
+    # no match can pass these thresholds: each circle of the crack is closed as a hole on its
+    # own side, three shells where the part is one piece across its cracks
+    v, f = chorded_cylinder(n_around=48, n_rings=8, n_caps=(29, 31))
+    out = repair_arrays(v, f, InputReport(format="test"), params=RepairParams(min_votes=10**6))
+    assert not any(m.accepted for m in out.report.matches)
+    assert out.report.verification.shells == 3
+    assert any("3 closed shells" in w and "make 1 across its cracks" in w for w in out.report.warnings)
+    healthy = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
+    assert healthy.report.verification.shells == 1
+    assert not any("closed shells" in w for w in healthy.report.warnings)

@@ -54,6 +54,7 @@ from worker.repair.topology.analysis import analyze_topology, topology_report
 from worker.repair.topology.borders import find_border_loops
 from worker.repair.topology.cleanup import clean_soup, drop_unreferenced
 from worker.repair.topology.nearby import merge_nearby_border_vertices, resolve_radius
+from worker.repair.topology.regions import count_crack_regions
 
 if TYPE_CHECKING:
     from worker.repair.finish.union import UnionResult
@@ -158,6 +159,8 @@ class _Detection:
     flipped: np.ndarray  # (m,) bool faces reversed for consistency
     report: RepairReport
     adjacency: EdgeAdjacency  # edge_face_adjacency(faces)
+    regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
+    reach: float  # that ε₂
 
 
 def _detect(
@@ -193,6 +196,7 @@ def _detect(
     loops = tuple(borders.loops)
     report.topology, report.table1 = topology_report(topo)
     candidates: tuple[Match, ...] = ()
+    regions, reach = oriented.n_components, 0.0
     accepted = np.zeros(0, dtype=bool)
     flip = np.zeros(oriented.n_components, dtype=bool)
     report.parameters.update(lengths.parameters)
@@ -211,13 +215,17 @@ def _detect(
                 score_offset=lengths.score_offset, faces=f, loop_edges=borders.loop_edges,
             )
             candidates = tuple(matched.candidates)
+            reach = matched.epsilon_wide
+            regions = count_crack_regions(v, loops, borders.loop_component, oriented.n_components, reach=reach,
+                                          discretization=lengths.discretization)
         with stages.stage("selection"):
             selection = select_consistent_matches(candidates, borders.loop_component, oriented.n_components)
             accepted = np.asarray(selection.accepted, dtype=bool)
             flip = np.asarray(selection.flip_component, dtype=bool)
             report.selection = selection.report
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
-    return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency)
+    return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
+                      regions, reach)
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
@@ -355,6 +363,11 @@ def _repair(
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
         report.verification = verify_welded(v, f, det.adjacency if unchanged else None)
+    if report.verification.shells > det.regions:
+        report.warnings.append(
+            f"{report.verification.shells} closed shells, but the input's pieces make {det.regions} across its cracks "
+            f"(borders within {det.reach:.3g} of one another): a crack was probably closed as a hole on each side "
+            "instead of being matched; check the result")
     report.status, report.reason = _status(report, refusal.reason, det)
     return RepairOutcome(v, f, report, face_kind)
 

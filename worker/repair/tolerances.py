@@ -124,6 +124,10 @@ SMALL_PLANAR_MAX_VERTICES = 28
 
 # ---------------------------------------------------------------- shells
 
+# Border footprints the crack-region count looks at, at most (evenly strided): a crack is many
+# footprints long, so a stride still finds it, and the neighbour search stays small.
+REGION_MAX_FOOTPRINTS = 200_000
+
 # Vertices sampled per shell for the winding-number nesting test.
 SAMPLES_PER_SHELL = 32
 # Share of a shell's samples that must lie inside another for it to be nested there.

@@ -60,12 +60,9 @@ ZIP_GAP_FACTOR = 2.0
 # plane of a face beside it by more than this fraction of the bounding-box diagonal (nor the
 # move limit above); else the merge rule's strip keeps both sides where they were. A plane's
 # border slides within its plane for free; a coarse chord of a curve rerouted along a fine
-# one, or a jittered border, bends its facets. Half the 1e-3 the corpus's faithful gate
-# allows (bench/README.md).
-ZIP_DIAGONAL_FRACTION = 5e-4
-# Two sides meet at a crease, and each slides in its own plane onto the other's, when their
-# normals differ by more than this; below it the planes' line is ill-conditioned (a flat crack).
-ZIP_CREASE_DEGREES = 20.0
+# one, or a jittered border, bends its facets. A quarter of the 1e-3 the corpus's faithful
+# gate allows (bench/README.md).
+ZIP_DIAGONAL_FRACTION = 2.5e-4
 # A vertex becomes the other chain's vertex when it falls within this fraction of both
 # vertices' edges of it: splitting an edge that close would leave a sliver.
 ZIP_MERGE_EDGE_FRACTION = 0.3

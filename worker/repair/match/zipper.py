@@ -27,7 +27,6 @@ import numpy as np
 from worker.repair.geometry import corner_normals, directed_edge_keys, edge_keys, ranges
 from worker.repair.match.stitch import Stitchable, chain_direction, edge_codes
 from worker.repair.tolerances import (
-    ZIP_CREASE_DEGREES,
     ZIP_DIAGONAL_FRACTION,
     ZIP_FACE_COS,
     ZIP_GAP_FACTOR,
@@ -79,8 +78,6 @@ class _Plan:
     rep: np.ndarray  # (n,) union-find parent: identified vertices point to their new vertex
     owner: np.ndarray  # (n,) match that moved, identified or inserted the vertex (−1: none)
     face_normal: np.ndarray  # (m, 3) unit normal of each input face
-    vertex_normal: np.ndarray  # (n, 3) unit area-weighted normal of the input faces at each vertex
-    inward: np.ndarray  # (n, 3) unit direction from a vertex into its faces, in its tangent plane
     incident: tuple[np.ndarray, np.ndarray]  # faces around each vertex: (start (n + 1,), face ids)
     tolerance: float  # the most a zip may move the input surface off itself, model units
     ins: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]
@@ -144,18 +141,7 @@ def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable]
     order = np.argsort(corner_vertex, kind="stable")
     start = np.searchsorted(corner_vertex[order], np.arange(n + 1))
     diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) if n else 0.0
-    area = corner_normals(vertices[faces])
-    vn = np.zeros((n, 3))
-    for c in range(3):
-        np.add.at(vn, faces[:, c], area)
-    vn /= np.maximum(np.linalg.norm(vn, axis=1), 1e-300)[:, None]
-    into = np.zeros((n, 3))
-    centre = vertices[faces].mean(axis=1)
-    for c in range(3):
-        np.add.at(into, faces[:, c], centre - vertices[faces[:, c]])
-    into -= np.einsum("ij,ij->i", into, vn)[:, None] * vn
-    into /= np.maximum(np.linalg.norm(into, axis=1), 1e-300)[:, None]
-    plan = _Plan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn, vn, into,
+    plan = _Plan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn,
                  (start, order // 3), ZIP_DIAGONAL_FRACTION * diagonal, [])
     plan.refused = {int(m.id) for m in matches if not _plan_match(plan, m, epsilon)}
     return plan
@@ -188,53 +174,19 @@ def _plan_match(plan: _Plan, m: Stitchable, epsilon: float) -> bool:
     a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
     cyc = bool(m.cyclic)
     limit = ZIP_GAP_FACTOR * float(getattr(m, "max_gap", epsilon))
-    ra, rb = _find(plan.rep, a), _find(plan.rep, b)
-    before = plan.pos[np.r_[ra, rb]]
-    # across a crease each side slides in its own plane onto the other's: both meet on the crease
-    to_a, to_b = _onto_crease(plan, ra, rb, cyc, limit), _onto_crease(plan, rb, ra, cyc, limit)
-    plan.pos[ra], plan.pos[rb] = to_a, to_b
     options = [p for p in (_propose(plan, a, b, cyc, limit), _propose(plan, b, a, cyc, limit)) if p is not None]
+    if not options:
+        return False
     # the side that can move within its own surface moves (a plane's border slides in its plane)
-    best = min(options, key=lambda p: p.deviation) if options else None
-    if best is None or best.deviation > min(limit, plan.tolerance):
-        plan.pos[np.r_[ra, rb]] = before
+    best = min(options, key=lambda p: p.deviation)
+    if best.deviation > min(limit, plan.tolerance):
         return False  # zipping would bend the input surface: the merge rule's strip keeps it
-    plan.owner[np.r_[a, b][np.any(plan.pos[np.r_[ra, rb]] != before, axis=1)]] = m.id
     plan.rep[_find(plan.rep, best.merge_m)] = _find(plan.rep, best.merge_r)
     plan.pos[_find(plan.rep, best.move)] = best.move_to
     for ins in (best.ins_r, best.ins_m):
         plan.ins.append((*ins, int(m.id)))
     plan.owner[np.r_[best.merge_m, best.move, best.ins_m[3]]] = m.id
     return True
-
-
-def _onto_crease(plan: _Plan, ids: np.ndarray, other: np.ndarray, cyc: bool, limit: float) -> np.ndarray:
-    """(k, 3) where each vertex of one chain goes before zipping: within its own tangent
-    plane, onto the tangent plane of the other chain's surface at its nearest point there,
-    when the two planes meet at a crease (more than ``ZIP_CREASE_DEGREES``); else halfway to
-    that plane along its normal. A vertex stays where it is when that is beyond ``limit``."""
-    p, q = plan.pos[ids], plan.pos[other]
-    seg_q = np.roll(q, -1, axis=0) - q if cyc else q[1:] - q[:-1]
-    len_q = np.linalg.norm(seg_q, axis=1)
-    if len(q) < 2 or np.any(len_q <= 0):
-        return p
-    seg, u, _ = _project(p, q, seg_q, len_q, cyc)
-    u = np.clip(u, 0.0, 1.0)
-    foot = q[seg] + u[:, None] * seg_q[seg]
-    nxt = other[(seg + 1) % len(other)]
-    n_b = (1 - u)[:, None] * plan.vertex_normal[other[seg]] + u[:, None] * plan.vertex_normal[nxt]
-    n_b /= np.maximum(np.linalg.norm(n_b, axis=1), 1e-300)[:, None]
-    n_a = plan.vertex_normal[ids]
-    c = np.einsum("ij,ij->i", n_a, n_b)
-    w = n_b - c[:, None] * n_a
-    sin2 = 1.0 - c * c
-    crease = sin2 > np.sin(np.radians(ZIP_CREASE_DEGREES)) ** 2
-    step = np.where(crease, np.einsum("ij,ij->i", n_b, foot - p) / np.where(crease, sin2, 1.0), 0.0)
-    # elsewhere both sides meet halfway across, along the normal (jittered borders of one surface)
-    half = 0.5 * np.einsum("ij,ij->i", n_a, foot - p)
-    to = np.where(crease[:, None], p + step[:, None] * w, p + half[:, None] * n_a)
-    ok = np.linalg.norm(to - p, axis=1) <= limit
-    return np.where(ok[:, None], to, p)
 
 
 def _propose(plan: _Plan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, limit: float) -> _Proposal | None:
@@ -272,8 +224,6 @@ def _propose(plan: _Plan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, limit
     raw = np.linalg.norm(pm - pr[k], axis=1)
     close = (along <= ZIP_MERGE_EDGE_FRACTION * np.minimum(r_edge[k], m_edge)) & (raw <= limit)
     cand = np.flatnonzero(close)
-    # an identification that would bend M's faces is left an insertion (a thin piece instead)
-    cand = cand[_off_surface(plan, m_ids[cand], pr[k[cand]] - plan.orig[m_ids[cand]]) <= plan.tolerance / 2]
     cand = cand[np.argsort(along[cand], kind="stable")]
     _, first = np.unique(k[cand], return_index=True)  # an R vertex takes one M vertex
     merge = np.zeros(len(t), dtype=bool)
@@ -297,10 +247,9 @@ def _propose(plan: _Plan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, limit
     fm = (s_lo[inner] - t_end[jm]) / (t_end[jm + 1] - t_end[jm])
     j2 = (jm + 1) % len(m_ids)
     # how far each change takes M's faces off their planes
-    om, orr = plan.orig[m_ids], plan.orig[r_ids]
-    dev = [_off_surface(plan, m_ids[mv], move_to - om[mv]), _off_surface(plan, m_ids[merge], pr[k[merge]] - om[merge]),
-           _off_surface(plan, r_ids, pr - orr), _off_surface(plan, m_ids[~mv & ~merge], pm[~mv & ~merge] - om[~mv & ~merge])]
-    on_edge = om[jm] + fm[:, None] * (om[j2] - om[jm])
+    dev = [_off_surface(plan, m_ids[mv], move_to - pm[mv]),
+           _off_surface(plan, m_ids[merge], pr[k[merge]] - pm[merge])]
+    on_edge = pm[jm] + fm[:, None] * (pm[j2] - pm[jm])
     dev += [_off_surface(plan, m_ids[jm], pr[inner] - on_edge), _off_surface(plan, m_ids[j2], pr[inner] - on_edge)]
     deviation = max((float(d.max()) for d in dev if len(d)), default=0.0)
     return _Proposal(m_ids[merge], r_ids[k[merge]], m_ids[mv], move_to,
@@ -309,14 +258,12 @@ def _propose(plan: _Plan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, limit
 
 
 def _off_surface(plan: _Plan, ids: np.ndarray, delta: np.ndarray) -> np.ndarray:
-    """(k,) how far moving vertex ids[k] by delta[k] takes the surface off itself: the largest
-    |delta · normal| over the input faces around it, or the distance it retreats into them
-    (the strip it leaves behind is no longer covered), whichever is larger."""
+    """(k,) the largest |delta · normal| over the input faces around each vertex ids[k]."""
     start, face = plan.incident
     lo, hi = start[ids], start[ids + 1]
     around = face[ranges(lo, hi)]
     owner = np.repeat(np.arange(len(ids)), hi - lo)
-    out = np.maximum(np.einsum("ij,ij->i", plan.inward[ids], delta), 0.0)
+    out = np.zeros(len(ids))
     np.maximum.at(out, owner, np.abs(np.einsum("ij,ij->i", plan.face_normal[around], delta[owner])))
     return out
 
@@ -418,10 +365,6 @@ def _apply(plan: _Plan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...], set[
     blame = np.r_[face_match, np.array(extra_m, dtype=np.int64)]
     source = np.r_[np.arange(len(faces)), np.array(extra_src, dtype=np.int64)]
     bad = _faults(all_pos, new_f, blame, corner_normals(plan.orig[faces])[source])
-    # what a vertex went through over all matches (an identified one follows its partner)
-    touched = np.flatnonzero(plan.owner >= 0)
-    off = _off_surface(plan, touched, pos[touched] - plan.orig[touched])
-    bad |= {int(b) for b in np.unique(plan.owner[touched[off > plan.tolerance]])}
     used = np.zeros(len(all_pos), dtype=bool)
     used[new_f.ravel()] = True
     new_id = np.cumsum(used) - 1

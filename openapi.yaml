@@ -2444,6 +2444,12 @@ components:
           type: integer
           title: Triangles Added
           default: 0
+        zipped:
+          type: boolean
+          title: Zipped
+          description: Closed by moving its vertices onto the other side's (within the gap) and splitting
+            the faces along it, instead of by a strip of new triangles.
+          default: false
         centroid:
           anyOf:
           - prefixItems:
@@ -2455,8 +2461,8 @@ components:
             minItems: 3
           - type: 'null'
           title: Centroid
-          description: 'Where it was stitched: the mean corner of its triangles, model coordinates (null
-            when it added none).'
+          description: 'Where it was stitched: the mean corner of its triangles, or of the pieces of the
+            faces its zip split, model coordinates (null when neither).'
         bbox_min:
           anyOf:
           - prefixItems:
@@ -2468,7 +2474,7 @@ components:
             minItems: 3
           - type: 'null'
           title: Bbox Min
-          description: Bounding box of its triangles (null when it added none).
+          description: Bounding box of those triangles (null when none).
         bbox_max:
           anyOf:
           - prefixItems:

@@ -389,7 +389,7 @@ def _faults(pos: np.ndarray, faces: np.ndarray, blame: np.ndarray, ref_normal: n
     directed = directed_edge_keys(faces, nxt, n).ravel()
     undirected = edge_keys(np.minimum(faces, nxt), np.maximum(faces, nxt), n).ravel()
     for keys, most in ((directed, 1), (undirected, 2)):
-        uk, inv, cnt = np.unique(keys, return_inverse=True, return_counts=True)
-        over = (cnt[inv] > most).reshape(-1, 3).any(axis=1)
+        _, inv, cnt = np.unique(keys, return_inverse=True, return_counts=True)
+        over = np.asarray((cnt[inv] > most).reshape(-1, 3).any(axis=1), dtype=bool)
         bad |= over[mine]
     return {int(b) for b in np.unique(blame[mine[bad]])}

@@ -20,15 +20,15 @@ degenerate.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.geometry import corner_normals, directed_edge_keys, edge_keys, ranges
+from worker.repair.geometry import corner_normals, ranges
 from worker.repair.match.stitch import Stitchable, chain_direction, edge_codes
+from worker.repair.match.zip_faces import ZipPlan, apply_plan, find_root
 from worker.repair.tolerances import (
     ZIP_DIAGONAL_FRACTION,
-    ZIP_FACE_COS,
     ZIP_GAP_FACTOR,
     ZIP_MERGE_EDGE_FRACTION,
     ZIP_ROUNDS,
@@ -68,22 +68,6 @@ class _Renumbered:
     cyclic: bool
 
 
-@dataclass(eq=False)
-class _Plan:
-    """What zipping the chosen matches does: moves, identifications and edge insertions.
-    Insertion k puts vertex ins_w[k] at fraction ins_t[k] along edge ins_u[k] → ins_v[k]."""
-
-    orig: np.ndarray  # (n, 3) input positions
-    pos: np.ndarray  # (n, 3) positions after the moves
-    rep: np.ndarray  # (n,) union-find parent: identified vertices point to their new vertex
-    owner: np.ndarray  # (n,) match that moved, identified or inserted the vertex (−1: none)
-    face_normal: np.ndarray  # (m, 3) unit normal of each input face
-    incident: tuple[np.ndarray, np.ndarray]  # faces around each vertex: (start (n + 1,), face ids)
-    tolerance: float  # the most a zip may move the input surface off itself, model units
-    ins: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]
-    refused: set[int] = field(default_factory=set)  # matches left to the merge rule
-
-
 def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], *,
                 epsilon: float) -> ZipResult:
     """Zip each match whose chains allow it (module docstring); the others are returned.
@@ -105,14 +89,14 @@ def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitc
     todo = [m for m in matches if _zippable(m, existing, n)]
     for _ in range(ZIP_ROUNDS):  # a refused match only frees its neighbours: few rounds
         plan = _plan(vertices, faces, todo, epsilon)
-        out, bad = _apply(plan, faces)
+        out, bad = apply_plan(plan, faces)
         todo = [m for m in todo if int(m.id) not in bad | plan.refused]
         if not bad:
             break
     else:
         todo = []
         plan = _plan(vertices, faces, todo, epsilon)
-        out, _ = _apply(plan, faces)
+        out, _ = apply_plan(plan, faces)
     new_v, new_f, vmap, match_face, piece_source = out
     zipped = {int(m.id) for m in todo}
     rest = tuple(_Renumbered(int(m.id), vmap[np.asarray(m.chain_a, np.int64)],
@@ -133,7 +117,7 @@ def _zippable(m: Stitchable, existing: np.ndarray, n: int) -> bool:
     return chain_direction(a, b, existing, n) != 0
 
 
-def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], epsilon: float) -> _Plan:
+def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], epsilon: float) -> ZipPlan:
     n = len(vertices)
     fn = corner_normals(vertices[faces])
     fn /= np.maximum(np.linalg.norm(fn, axis=1), 1e-300)[:, None]
@@ -141,19 +125,10 @@ def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable]
     order = np.argsort(corner_vertex, kind="stable")
     start = np.searchsorted(corner_vertex[order], np.arange(n + 1))
     diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) if n else 0.0
-    plan = _Plan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn,
+    plan = ZipPlan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn,
                  (start, order // 3), ZIP_DIAGONAL_FRACTION * diagonal, [])
     plan.refused = {int(m.id) for m in matches if not _plan_match(plan, m, epsilon)}
     return plan
-
-
-def _find(rep: np.ndarray, i: np.ndarray) -> np.ndarray:
-    i = np.asarray(i, dtype=np.int64)
-    while True:
-        j = rep[i]
-        if np.array_equal(j, i):
-            return i
-        i = j
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,7 +145,7 @@ class _Proposal:
     deviation: float
 
 
-def _plan_match(plan: _Plan, m: Stitchable, epsilon: float) -> bool:
+def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float) -> bool:
     a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
     cyc = bool(m.cyclic)
     limit = ZIP_GAP_FACTOR * float(getattr(m, "max_gap", epsilon))
@@ -181,16 +156,16 @@ def _plan_match(plan: _Plan, m: Stitchable, epsilon: float) -> bool:
     best = min(options, key=lambda p: p.deviation)
     if best.deviation > min(limit, plan.tolerance):
         return False  # zipping would bend the input surface: the merge rule's strip keeps it
-    plan.rep[_find(plan.rep, best.merge_m)] = _find(plan.rep, best.merge_r)
-    plan.pos[_find(plan.rep, best.move)] = best.move_to
+    plan.rep[find_root(plan.rep, best.merge_m)] = find_root(plan.rep, best.merge_r)
+    plan.pos[find_root(plan.rep, best.move)] = best.move_to
     for ins in (best.ins_r, best.ins_m):
         plan.ins.append((*ins, int(m.id)))
     plan.owner[np.r_[best.merge_m, best.move, best.ins_m[3]]] = m.id
     return True
 
 
-def _propose(plan: _Plan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, limit: float) -> _Proposal | None:
-    pr, pm = plan.pos[_find(plan.rep, r_ids)], plan.pos[_find(plan.rep, m_ids)]
+def _propose(plan: ZipPlan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, limit: float) -> _Proposal | None:
+    pr, pm = plan.pos[find_root(plan.rep, r_ids)], plan.pos[find_root(plan.rep, m_ids)]
     nr = len(r_ids)
     seg_r = np.roll(pr, -1, axis=0) - pr if cyc else pr[1:] - pr[:-1]
     len_r = np.linalg.norm(seg_r, axis=1)
@@ -257,7 +232,7 @@ def _propose(plan: _Plan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, limit
                      (m_ids[jm], m_ids[j2], fm, r_ids[inner]), deviation)
 
 
-def _off_surface(plan: _Plan, ids: np.ndarray, delta: np.ndarray) -> np.ndarray:
+def _off_surface(plan: ZipPlan, ids: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """(k,) the largest |delta · normal| over the input faces around each vertex ids[k]."""
     start, face = plan.incident
     lo, hi = start[ids], start[ids + 1]
@@ -305,91 +280,3 @@ def _project(pm: np.ndarray, pr: np.ndarray, seg_r: np.ndarray, len_r: np.ndarra
     best = np.argmin(dist, axis=1)
     rows = np.arange(len(pm))
     return cand[rows, best], u[rows, best], dist[rows, best]
-
-
-def _apply(plan: _Plan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...], set[int]]:
-    """The zipped mesh (vertices, faces, vertex_map, match and source face of each appended piece) and the
-    ids of the matches whose zipping turned a face over, made one degenerate or an edge
-    non-manifold."""
-    n = len(plan.pos)
-    root = _find(plan.rep, np.arange(n))
-    pos = plan.pos[root]
-    parts = [p for p in plan.ins if len(p[3])]
-    iu, iv, it, iw = (np.concatenate([p[c] for p in parts]) if parts else np.zeros(0) for c in range(4))
-    im = np.concatenate([np.full(len(p[3]), p[4]) for p in parts]) if parts else np.zeros(0)
-    iu, iv, iw, im = (x.astype(np.int64) for x in (iu, iv, iw, im))
-    it = np.where(iu > iv, 1.0 - it, it)  # from the lower id, so a face reads it either way
-    key = edge_keys(np.minimum(iu, iv), np.maximum(iu, iv), n)
-    order = np.lexsort((it, key))
-    key, iw, im = key[order], iw[order], im[order]
-    ukey, start = np.unique(key, return_index=True)
-    stop = np.r_[start[1:], len(key)]
-    nxt = np.roll(faces, -1, axis=1)
-    fkey = edge_keys(np.minimum(faces, nxt), np.maximum(faces, nxt), n)  # (m, 3) edge from corner c
-    hit = np.minimum(np.searchsorted(ukey, fkey), max(len(ukey) - 1, 0))
-    split = ukey[hit] == fkey if len(ukey) else np.zeros(fkey.shape, dtype=bool)
-    out = faces.copy()
-    face_match = plan.owner[faces].max(axis=1)
-    extra: list[list[int]] = []
-    extra_m: list[int] = []
-    extra_src: list[int] = []
-    centres: list[np.ndarray] = []
-    for fi in np.flatnonzero(split.any(axis=1)).tolist():  # faces along zipped chains only
-        ring: list[int] = []
-        mids: list[int] = []
-        for c in range(3):
-            x, y = int(faces[fi, c]), int(faces[fi, (c + 1) % 3])
-            ring.append(x)
-            if split[fi, c]:
-                h = int(hit[fi, c])
-                w = iw[start[h]:stop[h]].tolist()
-                ring.extend(w if x < y else w[::-1])
-                mids.extend(im[start[h]:stop[h]].tolist())
-        if split[fi].sum() == 1:  # a fan from the corner opposite the split edge
-            c = int(np.flatnonzero(split[fi])[0])
-            i0 = ring.index(int(faces[fi, (c + 2) % 3]))
-            ring = ring[i0:] + ring[:i0]
-            tris = [[ring[0], ring[i], ring[i + 1]] for i in range(1, len(ring) - 1)]
-        else:  # a fan from the face's centre: the ring has collinear runs on two sides
-            centres.append(pos[root[ring]].mean(axis=0))
-            tris = [[n + len(centres) - 1, ring[i], ring[(i + 1) % len(ring)]] for i in range(len(ring))]
-        out[fi] = tris[0]
-        face_match[fi] = mids[0]
-        extra += tris[1:]
-        extra_m += [mids[0]] * (len(tris) - 1)
-        extra_src += [fi] * (len(tris) - 1)
-    remap = np.r_[root, np.arange(n, n + len(centres))]
-    all_pos = np.r_[pos, np.array(centres).reshape(-1, 3)]
-    extra_f = np.array(extra, dtype=np.int64).reshape(-1, 3)
-    new_f = remap[np.r_[out, extra_f]]
-    blame = np.r_[face_match, np.array(extra_m, dtype=np.int64)]
-    source = np.r_[np.arange(len(faces)), np.array(extra_src, dtype=np.int64)]
-    bad = _faults(all_pos, new_f, blame, corner_normals(plan.orig[faces])[source])
-    used = np.zeros(len(all_pos), dtype=bool)
-    used[new_f.ravel()] = True
-    new_id = np.cumsum(used) - 1
-    vmap = np.where(used[root], new_id[root], -1)
-    return (all_pos[used], new_id[new_f], vmap, np.array(extra_m, dtype=np.int64), source[len(faces):]), bad
-
-
-def _faults(pos: np.ndarray, faces: np.ndarray, blame: np.ndarray, ref_normal: np.ndarray) -> set[int]:
-    """Matches (``blame`` ≥ 0) with a face that is degenerate, turned away from ``ref_normal``
-    (the normal of the input face it came from), or on an edge used twice in one direction
-    or by more than two faces."""
-    mine = np.flatnonzero(blame >= 0)
-    f = faces[mine]
-    bad = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
-    new_n = corner_normals(pos[f])
-    ref = ref_normal[mine]
-    dot = np.einsum("ij,ij->i", new_n, ref)
-    size = np.linalg.norm(new_n, axis=1) * np.linalg.norm(ref, axis=1)
-    bad |= (size > 0) & (dot <= ZIP_FACE_COS * size) | (np.linalg.norm(new_n, axis=1) == 0)
-    n = int(faces.max()) + 1 if len(faces) else 0
-    nxt = np.roll(faces, -1, axis=1)
-    directed = directed_edge_keys(faces, nxt, n).ravel()
-    undirected = edge_keys(np.minimum(faces, nxt), np.maximum(faces, nxt), n).ravel()
-    for keys, most in ((directed, 1), (undirected, 2)):
-        _, inv, cnt = np.unique(keys, return_inverse=True, return_counts=True)
-        over = np.asarray((cnt[inv] > most).reshape(-1, 3).any(axis=1), dtype=bool)
-        bad |= over[mine]
-    return {int(b) for b in np.unique(blame[mine[bad]])}

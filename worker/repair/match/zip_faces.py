@@ -1,0 +1,128 @@
+"""Applying a zip plan (``zipper``): the faces along zipped chains split where the other
+chain's vertices were inserted, identified vertices joined, and the checks that send a
+match back to the merge rule (a face turned over or degenerate, an edge non-manifold).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from worker.repair.geometry import corner_normals, directed_edge_keys, edge_keys
+from worker.repair.tolerances import ZIP_FACE_COS
+
+
+@dataclass(eq=False)
+class ZipPlan:
+    """What zipping the chosen matches does: moves, identifications and edge insertions.
+    ins : per zipped chain, (u, v, t, w, match id): vertex w[k] goes at fraction t[k] along
+    the edge u[k] → v[k] of that chain."""
+
+    orig: np.ndarray  # (n, 3) input positions
+    pos: np.ndarray  # (n, 3) positions after the moves
+    rep: np.ndarray  # (n,) union-find parent: identified vertices point to their new vertex
+    owner: np.ndarray  # (n,) match that moved, identified or inserted the vertex (−1: none)
+    face_normal: np.ndarray  # (m, 3) unit normal of each input face
+    incident: tuple[np.ndarray, np.ndarray]  # faces around each vertex: (start (n + 1,), face ids)
+    tolerance: float  # the most a zip may move the input surface off itself, model units
+    ins: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]
+    refused: set[int] = field(default_factory=set)  # matches left to the merge rule
+
+
+def find_root(rep: np.ndarray, i: np.ndarray) -> np.ndarray:
+    """The vertex each of i became: parents followed to the root (union-find)."""
+    i = np.asarray(i, dtype=np.int64)
+    while True:
+        j = rep[i]
+        if np.array_equal(j, i):
+            return i
+        i = j
+
+
+def apply_plan(plan: ZipPlan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...], set[int]]:
+    """The zipped mesh (vertices, faces, vertex_map, match and source face of each appended piece) and the
+    ids of the matches whose zipping turned a face over, made one degenerate or an edge
+    non-manifold."""
+    n = len(plan.pos)
+    root = find_root(plan.rep, np.arange(n))
+    pos = plan.pos[root]
+    parts = [p for p in plan.ins if len(p[3])]
+    iu, iv, it, iw = (np.concatenate([p[c] for p in parts]) if parts else np.zeros(0) for c in range(4))
+    im = np.concatenate([np.full(len(p[3]), p[4]) for p in parts]) if parts else np.zeros(0)
+    iu, iv, iw, im = (x.astype(np.int64) for x in (iu, iv, iw, im))
+    it = np.where(iu > iv, 1.0 - it, it)  # from the lower id, so a face reads it either way
+    key = edge_keys(np.minimum(iu, iv), np.maximum(iu, iv), n)
+    order = np.lexsort((it, key))
+    key, iw, im = key[order], iw[order], im[order]
+    ukey, start = np.unique(key, return_index=True)
+    stop = np.r_[start[1:], len(key)]
+    nxt = np.roll(faces, -1, axis=1)
+    fkey = edge_keys(np.minimum(faces, nxt), np.maximum(faces, nxt), n)  # (m, 3) edge from corner c
+    hit = np.minimum(np.searchsorted(ukey, fkey), max(len(ukey) - 1, 0))
+    split = ukey[hit] == fkey if len(ukey) else np.zeros(fkey.shape, dtype=bool)
+    out = faces.copy()
+    face_match = plan.owner[faces].max(axis=1)
+    extra: list[list[int]] = []
+    extra_m: list[int] = []
+    extra_src: list[int] = []
+    centres: list[np.ndarray] = []
+    for fi in np.flatnonzero(split.any(axis=1)).tolist():  # faces along zipped chains only
+        ring: list[int] = []
+        mids: list[int] = []
+        for c in range(3):
+            x, y = int(faces[fi, c]), int(faces[fi, (c + 1) % 3])
+            ring.append(x)
+            if split[fi, c]:
+                h = int(hit[fi, c])
+                w = iw[start[h]:stop[h]].tolist()
+                ring.extend(w if x < y else w[::-1])
+                mids.extend(im[start[h]:stop[h]].tolist())
+        if split[fi].sum() == 1:  # a fan from the corner opposite the split edge
+            c = int(np.flatnonzero(split[fi])[0])
+            i0 = ring.index(int(faces[fi, (c + 2) % 3]))
+            ring = ring[i0:] + ring[:i0]
+            tris = [[ring[0], ring[i], ring[i + 1]] for i in range(1, len(ring) - 1)]
+        else:  # a fan from the face's centre: the ring has collinear runs on two sides
+            centres.append(pos[root[ring]].mean(axis=0))
+            tris = [[n + len(centres) - 1, ring[i], ring[(i + 1) % len(ring)]] for i in range(len(ring))]
+        out[fi] = tris[0]
+        face_match[fi] = mids[0]
+        extra += tris[1:]
+        extra_m += [mids[0]] * (len(tris) - 1)
+        extra_src += [fi] * (len(tris) - 1)
+    remap = np.r_[root, np.arange(n, n + len(centres))]
+    all_pos = np.r_[pos, np.array(centres).reshape(-1, 3)]
+    extra_f = np.array(extra, dtype=np.int64).reshape(-1, 3)
+    new_f = remap[np.r_[out, extra_f]]
+    blame = np.r_[face_match, np.array(extra_m, dtype=np.int64)]
+    source = np.r_[np.arange(len(faces)), np.array(extra_src, dtype=np.int64)]
+    bad = _faults(all_pos, new_f, blame, corner_normals(plan.orig[faces])[source])
+    used = np.zeros(len(all_pos), dtype=bool)
+    used[new_f.ravel()] = True
+    new_id = np.cumsum(used) - 1
+    vmap = np.where(used[root], new_id[root], -1)
+    return (all_pos[used], new_id[new_f], vmap, np.array(extra_m, dtype=np.int64), source[len(faces):]), bad
+
+
+def _faults(pos: np.ndarray, faces: np.ndarray, blame: np.ndarray, ref_normal: np.ndarray) -> set[int]:
+    """Matches (``blame`` ≥ 0) with a face that is degenerate, turned away from ``ref_normal``
+    (the normal of the input face it came from), or on an edge used twice in one direction
+    or by more than two faces."""
+    mine = np.flatnonzero(blame >= 0)
+    f = faces[mine]
+    bad = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
+    new_n = corner_normals(pos[f])
+    ref = ref_normal[mine]
+    dot = np.einsum("ij,ij->i", new_n, ref)
+    size = np.linalg.norm(new_n, axis=1) * np.linalg.norm(ref, axis=1)
+    bad |= (size > 0) & (dot <= ZIP_FACE_COS * size) | (np.linalg.norm(new_n, axis=1) == 0)
+    n = int(faces.max()) + 1 if len(faces) else 0
+    nxt = np.roll(faces, -1, axis=1)
+    directed = directed_edge_keys(faces, nxt, n).ravel()
+    undirected = edge_keys(np.minimum(faces, nxt), np.maximum(faces, nxt), n).ravel()
+    for keys, most in ((directed, 1), (undirected, 2)):
+        _, inv, cnt = np.unique(keys, return_inverse=True, return_counts=True)
+        over = np.asarray((cnt[inv] > most).reshape(-1, 3).any(axis=1), dtype=bool)
+        bad |= over[mine]
+    return {int(b) for b in np.unique(blame[mine[bad]])}

@@ -4,17 +4,20 @@ The merge rule (``stitch``) bridges the two chains of a match with a strip of tr
 Where the chains are two different chord polylines of one curved edge, or two jittered
 copies of one straight edge whose faces poke through each other, such a strip folds: its
 slivers cross each other and the faces beside them at crack scale. Zipping closes the
-crack without a strip: the vertices of the coarser chain M are moved onto the finer chain
-R (by at most the gap, the paper's ε), a vertex of M within a fraction of an edge of a
-vertex of R becomes that vertex, and every other vertex of either chain is inserted into
-the other chain's edge where it falls (the face owning that edge is split). Both sides
-then share one polyline, edge for edge, in opposite directions: no new triangle spans the
-crack.
+crack without a strip: the vertices of one chain M are moved onto the other chain R (by at
+most twice the match's largest gap), a vertex of M within a fraction of an edge of a vertex
+of R becomes that vertex, and every other vertex of either chain is inserted into the other
+chain's edge where it falls (the face owning that edge is split). Both sides then share one
+polyline, edge for edge, in opposite directions: no new triangle spans the crack. M is the
+side whose faces the moves and the rerouted edges take least off their own planes (a planar
+cap slides within its plane; a coarse chord of a curve rerouted along a fine one bends by
+its sagitta).
 
 A match is left to the merge rule (returned in ``unzipped``) when its chains are not
-monotone along each other, lie farther apart than its tolerance, when a moved or split
-face would turn over, or when zipping would make an edge non-manifold or a face
-degenerate.
+monotone along each other, lie farther apart than that, when M's faces would leave their
+planes by more than ``ZIP_DIAGONAL_FRACTION`` of the bounding-box diagonal (the strip keeps
+the input surface where it was), when a moved or split face would turn over, or when
+zipping would make an edge non-manifold or a face degenerate.
 """
 
 from __future__ import annotations

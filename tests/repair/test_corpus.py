@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from tests.repair.surface import point_surface_distance
 from worker.repair.finish.verify import verify_solid
 from worker.repair.io.formats import read_mesh
 from worker.repair.pipeline import repair_file
@@ -61,8 +62,9 @@ def test_repair_corpus_case_is_faithful_solid(case, tolerance, tmp_path):
     assert check.manifold3d_ok and check.watertight and check.winding_consistent and check.outward, check.reasons
     inp = read_mesh(source)
     diag = inp.report.bbox_diagonal
-    # every input vertex is still on the output (the repair keeps the input surface)
-    dist = cKDTree(result.vertices).query(inp.vertices)[0]
+    # every input vertex is still on the output surface (the repair keeps the input surface;
+    # a zipped crack moves border vertices along it, onto the other side's)
+    dist = point_surface_distance(inp.vertices, result.vertices, result.faces)
     assert dist.max() <= tolerance * diag
     truth = source.parent / "truth.stl"
     if truth.exists():

@@ -23,7 +23,7 @@ def _add_repair_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-fill-holes", action="store_true", help="do not triangulate remaining holes")
     p.add_argument("--remove-intersections", action=argparse.BooleanOptionalAction, default=None,
                    help="cut away crossing faces and merge overlapping shells into their union (Segal & Sequin; "
-                        "default off for now)")
+                        "default on; --no-remove-intersections turns it off)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
 
 
@@ -73,10 +73,12 @@ def _unusable(where: str, exc: Exception) -> int:
 
 
 def _cmd_repair(args: argparse.Namespace) -> int:
+    from worker.allocator import keep_heap_for_reuse
     from worker.repair.errors import RepairError
     from worker.repair.io.formats import format_from_extension
     from worker.repair.objects import repair_file
 
+    keep_heap_for_reuse()
     try:
         params = _params_from_args(args)
         fmt = format_from_extension(args.output)

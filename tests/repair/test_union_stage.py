@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from tests import meshes
+from worker.repair.finish.union import _unenclosed_input
 from worker.repair.finish.verify import signed_volume
 from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
@@ -71,13 +72,48 @@ def test_repair_keeps_a_cavity_shell_through_the_union():
     assert r.intersections.faces_removed_interior == 0
 
 
-def test_cli_remove_intersections_flag_turns_the_stage_on(tmp_path):
+def test_cli_remove_intersections_is_on_by_default_and_the_flag_turns_it_off(tmp_path):
     from worker.cli import main
 
     v, f = _two_overlapping_cubes()
     (tmp_path / "in.stl").write_bytes(meshes.stl_bytes(v, f))
-    for flag, shells in (("--remove-intersections", 1), ("--no-remove-intersections", 2)):
-        report = tmp_path / f"{flag}.json"
+    for flags, shells in (([], 1), (["--remove-intersections"], 1), (["--no-remove-intersections"], 2)):
+        report = tmp_path / f"{len(flags)}{''.join(flags)}.json"
         assert main(["repair", str(tmp_path / "in.stl"), "-o", str(tmp_path / "out.stl"), "--report", str(report),
-                     "-q", flag]) == 0
+                     "-q", *flags]) == 0
         assert json.loads(report.read_text())["verification"]["shells"] == shells
+
+
+@pytest.mark.parametrize("shift", [(10.0, 0.0, 0.0), (10.0, 4.0, 3.0)], ids=["whole_face", "part_of_a_face"])
+def test_repair_keeps_solids_that_only_touch_as_two_bodies(shift):
+    # face to face, no volume in common: each body keeps its own surface (the contact included), so
+    # the input's faces all stay where they were; the print is the same as the fused solid's
+    v, f = _two_overlapping_cubes(offset=shift)
+    out = _repair(v, f)
+    r = out.report
+    assert r.verification.watertight and r.verification.manifold3d_ok
+    assert r.verification.shells == 2
+    # the separate stage pushes the shared vertices' copies a hair into their own body
+    assert r.verification.volume == pytest.approx(2000.0, rel=1e-4)
+    assert r.intersections.faces_removed_interior == 0
+    # the contact plane x = 10 is covered twice, once by each body, facing opposite ways
+    tri = out.vertices[out.faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    on_contact = np.all(np.abs(tri[:, :, 0] - 10.0) < 1e-3, axis=1)
+    area = 0.5 * np.linalg.norm(normal, axis=1)
+    # cube A's +x face and cube B's -x face, whole (cut where they overlap, if they only partly do)
+    assert area[on_contact & (normal[:, 0] > 0)].sum() == pytest.approx(100.0, rel=1e-4)
+    assert area[on_contact & (normal[:, 0] < 0)].sum() == pytest.approx(100.0, rel=1e-4)
+
+
+def test_removed_input_is_checked_against_the_input_s_own_winding_number():
+    # a union may remove what the input itself encloses (|w| >= 1 just off it on both sides), never
+    # what only the gap filling's faces enclose
+    v, f = meshes.cube(10.0)
+    kind = np.full(len(f), FACE_KINDS.index("original"), np.int8)
+    inside = np.array([[[4.0, 4.0, 5.0], [6.0, 4.0, 5.0], [5.0, 6.0, 5.0]]])  # a piece inside the cube
+    assert _unenclosed_input(v, f, kind, inside, np.array([0])) == 0
+    open_box = kind.copy()
+    open_box[np.all(np.isclose(v[f][:, :, 2], 10.0), axis=1)] = FACE_KINDS.index("hole")  # its lid filled
+    near_lid = inside + (0.0, 0.0, 4.9)
+    assert _unenclosed_input(v, f, open_box, near_lid, np.array([0])) == 1

@@ -27,6 +27,8 @@ CLUSTER_FACES = 32
 FAR_FACTOR = 3.0
 # A winding number further than this from an integer means the solids are not closed there.
 WINDING_SLACK = 0.05
+# resolve's inside: |winding number| at least this (1 and more inside, 1/2 beside an open sheet, 0 out).
+RESOLVE_INSIDE = 0.75
 
 
 @dataclass
@@ -37,6 +39,7 @@ class Patches:
     w_back: F64
     coincident_shell_min: I64  # (p,) lowest other shell coincident with the patch, or max int
     shell: I64  # (p,) shell of the patch's representative face
+    crossed: I64 | None = None  # (shells,) group of shells joined by crossings (transversal segments)
 
 
 def find_patches(triangles: I64, source: I64, separators: I64, face_shell: I64) -> tuple[I64, int]:
@@ -258,8 +261,10 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
     inside_f = patches.w_front >= 0.5
     inside_b = patches.w_back >= 0.5
     if op == "resolve":
-        mf = patches.w_front.sum(axis=1) >= 0.5
-        mb = patches.w_back.sum(axis=1) >= 0.5
+        # nonzero rule, |w| >= 1: a fold of a shell over itself (a pocket wound -1) is solid, as a slicer
+        # fills it; ±1/2 (beside an open sheet) is not inside
+        mf = np.abs(patches.w_front.sum(axis=1)) >= RESOLVE_INSIDE
+        mb = np.abs(patches.w_back.sum(axis=1)) >= RESOLVE_INSIDE
     elif op == "union":
         mf, mb = inside_f.any(axis=1), inside_b.any(axis=1)
     elif op == "intersection":
@@ -270,11 +275,33 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
     else:
         raise ValueError(f"unknown operation {op!r}")
     keep = mf != mb
+    contact = np.zeros(len(keep), bool)
     if op == "resolve":
         # outside on both sides: a flat sheet or an inside-out shell in empty space; it encloses
         # nothing of the union but removing it would lose input surface: kept as it is
         keep |= ~mf & ~mb
+        contact = touching_contact(patches)
+        keep |= contact
     flip = mf & ~mb
     # Table 1: coincident patches that survive are duplicates of each other; keep the lowest shell's
-    dup = keep & (patches.coincident_shell_min < patches.shell)
+    dup = keep & ~contact & (patches.coincident_shell_min < patches.shell)
     return keep & ~dup, flip, dup
+
+
+def touching_contact(patches: Patches) -> B:
+    """(p,) patches where two shells touch face to face and nothing else: coincident with another
+    shell's patch of opposite orientation, winding number exactly 1 on both sides (inside one body
+    each way). The repair keeps such contact as it is, each body its own copy (Table 1 would drop
+    both: the bodies fuse): a print is the same, and the input's surface stays where it was. Not
+    between shells that cross each other elsewhere (patches.crossed)."""
+    other = patches.coincident_shell_min != np.iinfo(np.int64).max
+    front = np.abs(np.round(patches.w_front.sum(axis=1)))
+    back = np.abs(np.round(patches.w_back.sum(axis=1)))
+    contact = other & (front == 1) & (back == 1)
+    if patches.crossed is not None and contact.any():
+        # two shells that also cross (directly or through others) become one body: their contact
+        # would be a wall inside it, so it fuses (Table 1)
+        i = np.flatnonzero(contact)
+        g = patches.crossed
+        contact[i] = g[patches.shell[i]] != g[patches.coincident_shell_min[i]]
+    return contact

@@ -16,14 +16,17 @@ from typing import Literal
 import manifold3d
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from worker.repair.report import IntersectionReport
 
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded
-from .classify import Patches, classify_patches, find_patches, select_faces
-from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings
-from .geometry import F64, I64, edge_table, face_components, face_planes
+from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
+from .coplanar import coplanar_segments, with_coplanar
+from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
+from .geometry import F64, I64, B, edge_table, face_components, face_planes, solid_angles
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
@@ -34,16 +37,25 @@ Op = Literal["union", "intersection", "difference"]
 # pathological arrangement of huge overlapping slender faces and resolve gives up (input returned).
 PAIRS_PER_FACE_LIMIT = 200
 PAIRS_LIMIT_FLOOR = 200_000
+# The result of resolve is checked against the input's winding number at this many points at most,
+# fewer on big meshes (points x faces <= CHECK_WORK, exact solid angles).
+CHECK_POINTS = 256
+CHECK_WORK = 2_000_000
 
 
 @dataclass(frozen=True)
 class IntersectionResult:
-    """vertices (n,3) float64; faces (m,3) int64 outward; source_face (m,) into the concatenated inputs."""
+    """vertices (n,3) float64; faces (m,3) int64 outward; source_face (m,) into the concatenated inputs;
+    contact (m,) bool: faces where two bodies touch face to face, kept by resolve, each body's copy
+    on its own vertices (the two copies coincide)."""
 
     vertices: F64
     faces: I64
     source_face: I64
     report: IntersectionReport
+    contact: B | None = None
+    removed: F64 | None = None  # (k,3,3) the pieces removed as interior (of resolve)
+    removed_source: I64 | None = None  # (k,) their input faces
 
 
 @dataclass
@@ -128,12 +140,17 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     t0 = time.perf_counter()
     nr = intersect_pairs(vertices, faces, face_edges, normals, offsets, pairs, face_shell, tol)
     flags.extend(nr.flags)
+    n_transversal = len(nr.seg_f)
+    nr = with_coplanar(nr, coplanar_segments(vertices, faces, face_edges, normals, nr.coplanar, tol))
     table, p0, p1 = build_points(vertices, edges, nr, tol, flags)
     keep = p0 != p1
     seg = Segments(f=nr.seg_f[keep], g=nr.seg_g[keep], p0=p0[keep], p1=p1[keep],
                    onedge_f=nr.onedge_f[keep], onedge_g=nr.onedge_g[keep])
+    # the segment of a transversal pair, for triple points (a coplanar pair has several, along edges)
     seg.by_pair = {(min(int(a), int(b)), max(int(a), int(b))): s
-                   for s, (a, b) in enumerate(zip(seg.f, seg.g, strict=True))}
+                   for s, (a, b) in enumerate(zip(seg.f, seg.g, strict=True))
+                   if np.flatnonzero(keep)[s] < n_transversal}
+    seg.coplanar = np.flatnonzero(keep) >= n_transversal
     timings["narrow"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cons = constraints_by_face(seg)
@@ -142,6 +159,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
         budget.cut([len(c) for c in cons.values()])
     register_crossings(table, faces, face_edges, seg, cons, tol, flags)
     seg.p0, seg.p1, seg.interior = merge_close_points(table, seg.p0, seg.p1, seg.interior, tol)
+    share_edge_points(table, edges, seg, tol)
     flat = face_edges.ravel()
     edge_faces: dict[int, list[int]] = {}
     if table.edge_points:
@@ -165,6 +183,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
     patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
                                face_shell, n_solids if bipartite else 1, tol, flags, budget)
+    patches.crossed = _crossed_groups(face_shell, shells_in, seg)
     timings["classify"] = time.perf_counter() - t0
     counts = dict(
         pairs_considered=considered, pairs_rejected_by_boxes=considered - len(pairs), pairs_tested=nr.pairs_tested,
@@ -181,6 +200,16 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     )
 
 
+def _crossed_groups(face_shell: I64, n_shells: int, seg: Segments) -> I64:
+    """(shells,) component of each input shell in the graph of shells joined by a crossing: a
+    transversal segment through both faces (one along an edge of either is a touch)."""
+    trans = ~seg.coplanar if len(seg.coplanar) == len(seg.f) else np.ones(len(seg.f), bool)
+    trans &= (seg.onedge_f < 0) & (seg.onedge_g < 0)
+    a, b = face_shell[seg.f[trans]], face_shell[seg.g[trans]]
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n_shells, n_shells))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
+
+
 def _closed(faces: I64) -> bool:
     if len(faces) == 0:
         return True
@@ -193,10 +222,15 @@ def _closed(faces: I64) -> bool:
     return bool((fw == 1).all())
 
 
-def _split_touching(vertices: F64, faces: I64) -> tuple[F64, I64, int]:
-    """Edges with four faces (two solids touching along an edge, left by a union) and pinch vertices:
-    every fan of faces gets its own vertex copy (worker.repair.topology.nonmanifold), so each solid
-    keeps its own edge; the copies coincide until the pipeline's separate stage pushes them apart."""
+def _split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I64, int]:
+    """Edges with four faces (two solids touching along an edge or a face, left by a union) and pinch
+    vertices: each solid keeps its own copy of the vertices it shares with another (coincident
+    copies, until the pipeline's separate stage pushes them apart).
+
+    Faces meet across an edge with two faces, or, at an edge with more, the two faces of one input
+    shell (face_shell (m,)): touching solids' faces lie in the same plane, so an order around the
+    edge by angle cannot pair them; their shell can. What is still not manifold (a shell touching
+    itself) is split by fans (worker.repair.topology.nonmanifold)."""
     if len(faces) == 0:
         return vertices, faces, 0
     edges, fe = edge_table(faces)
@@ -207,22 +241,54 @@ def _split_touching(vertices: F64, faces: I64) -> tuple[F64, I64, int]:
         # nothing touches, or some edge is not touching solids (an odd count, unbalanced winding):
         # splitting would only hide an arrangement error
         return vertices, faces, 0
+    sheet = _sheets(faces, fe, cnt, face_shell)
+    # one vertex per (vertex, sheet)
+    key = faces * (int(sheet.max()) + 1) + sheet[:, None]
+    uniq, inverse = np.unique(key.ravel(), return_inverse=True)
+    v = vertices[uniq // (int(sheet.max()) + 1)]
+    f = inverse.reshape(-1, 3).astype(np.int64)
     from worker.repair.topology.nonmanifold import split_nonmanifold
 
-    split = split_nonmanifold(vertices, faces)
-    added = len(split.vertices) - len(vertices)
-    return split.vertices, split.faces.astype(np.int64), added
+    split = split_nonmanifold(v, f)
+    return split.vertices, split.faces.astype(np.int64), len(split.vertices) - len(vertices)
 
 
-def _genus(faces: I64, n_vertices: int) -> int:
-    """Sum over shells of (2 - chi) / 2 (whole mesh: 2 * shells - chi over 2)."""
-    if len(faces) == 0:
-        return 0
-    edges, _ = edge_table(faces)
-    used = np.unique(faces)
-    shells, _ = face_components(faces, n_vertices)
-    chi = len(used) - len(edges) + len(faces)
-    return int((2 * shells - chi) // 2)
+def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
+    """Label per face: joined across two-face edges, and across busier edges to the face of its own shell."""
+    m = len(faces)
+    flat = fe.ravel()
+    face_of = np.repeat(np.arange(m), 3)
+    busy = cnt[flat] > 2
+    group = np.where(busy, flat * (int(face_shell.max()) + 1) + face_shell[face_of], -1 - flat)
+    order = np.argsort(group, kind="stable")
+    g, fo = group[order], face_of[order]
+    size = np.bincount(np.unique(g, return_inverse=True)[1])
+    first = np.concatenate([[True], g[1:] != g[:-1]])
+    pair_ok = np.repeat(size == 2, size)
+    link = ~first & pair_ok
+    a, b = fo[np.flatnonzero(link) - 1], fo[link]
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(m, m))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
+
+
+def _disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> list[F64]:
+    """Points (at most CHECK_POINTS, spread over the input's box by a fixed seed) where the result and
+    {|input winding number| >= 1} disagree about inside; points within reach of either surface
+    (winding number not near an integer) are left out. Exact solid angles, in blocks."""
+    m = len(f_in) + len(f_out)
+    k = int(min(CHECK_POINTS, max(16, CHECK_WORK // max(m, 1))))
+    lo, hi = v_in.min(axis=0), v_in.max(axis=0)
+    points = np.random.default_rng(0).uniform(lo, hi, size=(k, 3))
+    w_in, w_out = _winding_numbers(points, v_in[f_in]), _winding_numbers(points, v_out[f_out])
+    clear = (np.abs(w_in - np.round(w_in)) < 0.1) & (np.abs(w_out - np.round(w_out)) < 0.1)
+    differ = clear & ((np.abs(np.round(w_in)) >= 1) != (np.round(w_out) >= 1))
+    return list(points[differ])
+
+
+def _winding_numbers(points: F64, tri: F64) -> F64:
+    block = max(1, 1_000_000 // max(len(tri), 1))
+    return np.concatenate([solid_angles(points[i:i + block], tri).sum(axis=1) / (4 * np.pi)
+                           for i in range(0, len(points), block)]) if len(points) else np.zeros(0)
 
 
 def _manifold_ok(vertices: F64, faces: I64) -> bool:
@@ -266,6 +332,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     tris = arr.triangles[keep].copy()
     tris[flip[keep]] = tris[flip[keep]][:, ::-1]
     source = arr.source[keep]
+    contact = touching_contact(arr.patches)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
     dropped = ~keep
     if dropped.any():
         t = arr.coords[arr.triangles[dropped]]
@@ -277,7 +344,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     vertices = arr.coords[used]
     faces = inverse.reshape(-1, 3).astype(np.int64)
     if op == "resolve":
-        vertices, faces, n_split = _split_touching(vertices, faces)
+        vertices, faces, n_split = _split_touching(vertices, faces, arr.face_shell[source])
         if n_split:
             report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
                            "solid (coincident copies: push them apart before writing float32)")
@@ -291,20 +358,30 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         per_out = np.bincount(pairs // nsh, minlength=n_out)
         report.shells_merged = int(per_out[per_out > 1].sum())
     if not report.closed:
+        report.note = "some edge of the result does not have exactly two faces, or manifold3d rejects it"
         flags.append(Flag("not_closed", [], pt(vertices.mean(axis=0)) if len(vertices) else
                           (0.0, 0.0, 0.0), "some edge of the result does not have exactly two faces, or "
                           "manifold3d rejects it"))
-    elif op == "resolve" and len(faces) and report.shells_merged == 0:
-        g_in, g_out = _genus(arr.faces, len(arr.vertices)), _genus(faces, len(vertices))
-        if g_out > g_in:
-            # overlapping shells merged can make a handle (two bars crossing twice); cutting the folds
-            # of single shells never does: one that gained a handle was joined by a wrong decision
+    elif op == "resolve" and n_out > arr.shells_in:
+        # a union joins shells or drops them; more shells than came in means vertices merged within
+        # tolerance pinched a shell apart (a fold of a stitched crack), not a union
+        report.closed = False
+        report.note = f"{arr.shells_in} shells in, {n_out} out: vertices merged within tolerance pinched a shell apart"
+        flags.append(Flag("shell_split", [], pt(vertices.mean(axis=0)), f"{arr.shells_in} shells in, {n_out} "
+                          "out: result not trusted"))
+    elif op == "resolve" and len(faces):
+        wrong = _disagreements(arr.vertices, arr.faces, vertices, faces)
+        if wrong:
+            # a patch kept or dropped by a wrong decision: the result is closed but not the union
             report.closed = False
-            flags.append(Flag("genus_increased", [], pt(vertices.mean(axis=0)),
-                              f"total genus {g_in} -> {g_out}: result not trusted (closed=false)"))
+            report.note = f"{len(wrong)} check points inside the result but not the input, or the other way"
+            flags.append(Flag("not_the_union", [], pt(wrong[0]), f"{len(wrong)} of the check points are "
+                              "inside the result but not the input, or the other way: result not trusted"))
     report.timings = {**arr.timings, "output": time.perf_counter() - t0}
     _finish_flags(report, flags)
-    return IntersectionResult(vertices, faces, source.astype(np.int64), report)
+    removed = arr.coords[arr.triangles[dropped]] if op == "resolve" else None
+    return IntersectionResult(vertices, faces, source.astype(np.int64), report, contact, removed,
+                              arr.source[dropped] if op == "resolve" else None)
 
 
 def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:
@@ -317,7 +394,9 @@ def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:
 
 def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: float | None = None) -> IntersectionResult:
     """One mesh, possibly several overlapping or self-intersecting closed shells: the boundary of
-    {winding number >= 1} (internal faces removed, cavities kept, touching shells merged).
+    {|winding number| >= 1} (internal faces removed, cavities kept, overlapping shells merged; a pocket
+    where a shell folds over itself, wound -1, counts as solid, as a slicer's nonzero rule fills it).
+    Shells that only touch face to face stay two bodies.
 
     A mesh with no intersecting, touching or coplanar pair and no interior shell comes back unchanged
     (the same arrays, in the same order). A shell lying wholly inside another is removed even without

@@ -154,6 +154,8 @@ class _Detection:
     adjacency: EdgeAdjacency  # edge_face_adjacency(faces)
     n_components: int
     float32_distinct: bool  # every vertex a float32 point of its own: float32 input, nothing split
+    regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
+    reach: float  # that ε₂
 
 
 def _detect(
@@ -192,6 +194,7 @@ def _detect(
     loops = tuple(borders.loops)
     report.topology, report.table1 = topology_report(topo)
     candidates: tuple[Match, ...] = ()
+    regions, reach = oriented.n_components, 0.0
     accepted = np.zeros(0, dtype=bool)
     flip = np.zeros(oriented.n_components, dtype=bool)
     report.parameters.update(lengths.parameters)
@@ -200,6 +203,7 @@ def _detect(
         from worker.repair.match.match import match_border_portions
         from worker.repair.match.reports import match_reports
         from worker.repair.match.select import select_consistent_matches
+        from worker.repair.topology.regions import count_crack_regions
 
         with stages.stage("matching"):
             eps = EpsilonEstimate(value=params.epsilon, method="given by the caller") if params.epsilon is not None \
@@ -215,6 +219,9 @@ def _detect(
                 score_offset=lengths.score_offset, faces=f, loop_edges=borders.loop_edges,
             )
             candidates = tuple(matched.candidates)
+            reach = matched.epsilon_wide
+            regions = count_crack_regions(v, loops, borders.loop_component, oriented.n_components, reach=reach,
+                                          discretization=lengths.discretization)
         with stages.stage("selection"):
             selection = select_consistent_matches(candidates, borders.loop_component, oriented.n_components)
             accepted = np.asarray(selection.accepted, dtype=bool)
@@ -223,7 +230,7 @@ def _detect(
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
     distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
     return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
-                      oriented.n_components, distinct)
+                      oriented.n_components, distinct, regions, reach)
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
@@ -275,14 +282,32 @@ def _repair(
     with stages.stage("stitching"):
         if accepted:
             from worker.repair.match.stitch import stitch_matches
+            from worker.repair.match.zipper import zip_matches
 
-            stitched = stitch_matches(v, f, accepted)
+            eps_value = report.epsilon.value if report.epsilon is not None else 0.0
+            zipped = zip_matches(v, f, accepted, epsilon=eps_value)
+            v, f = zipped.vertices, zipped.faces
+            # the pieces of split input faces are input surface, not added triangles
+            reversed_ = np.r_[reversed_, reversed_[zipped.piece_source]]
+            n_input_faces = len(f)
+            stitched = stitch_matches(v, f, zipped.unzipped)
             f = stitched.faces
-            corners = v[f[n_input_faces:]]  # (t, 3, 3) the new triangles, in match_face's order
+            if zipped.merged or zipped.moved:
+                report.removed.append(RemovedItem(
+                    kind="crack_vertices_zipped", count=zipped.merged + zipped.moved,
+                    reason=f"{len(zipped.zipped)} matches zipped instead of bridged: {zipped.merged} border vertices "
+                           f"identified with the other side's, {zipped.moved} moved onto it (by at most the gap)",
+                ))
+            zipped_ids = set(zipped.zipped)
+            # where the repair acted, for a reader of the report: the faces a zip split, a strip's triangles
+            where = np.r_[zipped.faces[len(zipped.faces) - len(zipped.match_face):], f[n_input_faces:]]
+            where_match = np.r_[zipped.match_face, stitched.match_face]
             for m in report.matches:
+                m.zipped = m.id in zipped_ids
                 m.triangles_added = int(stitched.triangles_per_match.get(m.id, 0))
-                if m.triangles_added:  # where the repair acted, for a reader of the report
-                    pts = corners[stitched.match_face == m.id].reshape(-1, 3)
+                mine = where_match == m.id
+                if mine.any():
+                    pts = v[where[mine]].reshape(-1, 3)
                     m.centroid, m.bbox_min, m.bbox_max = (_vec3(pts.mean(axis=0)), _vec3(pts.min(axis=0)),
                                                           _vec3(pts.max(axis=0)))
     report.table1.matches = len(accepted)
@@ -312,7 +337,7 @@ def _repair(
 
     with stages.stage("shells"):
         # no face added: every vertex has one fan since the split, so the components are the shells
-        same_faces = len(f) == len(det.faces)
+        same_faces = len(f) == len(det.faces) and v is det.vertices  # a zip may join components, adding none
         shells = orient_shells_outward(v, f, (det.n_components, det.component) if same_faces else None)
         f = shells.faces
         # faces keep their order through every stage after stitching: input, stitches, hole fills
@@ -354,6 +379,11 @@ def _repair(
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
         report.verification = verify_welded(v, f, *((det.adjacency, shells.n_shells) if unchanged else (None, None)))
+    if report.verification.shells > det.regions:
+        report.warnings.append(
+            f"{report.verification.shells} closed shells, but the input's pieces make {det.regions} across its cracks "
+            f"(borders within {det.reach:.3g} of one another): a crack was probably closed as a hole on each side "
+            "instead of being matched; check the result")
     report.status, report.reason = _status(report, refusal.reason, det)
     if params.solidify != "none":
         with stages.stage("solidify"):

@@ -53,6 +53,24 @@ PEAK_BIN_GAP = 1
 # Second voting round at ε₂ = max(ε, this × s): the paper's ε/s ratio (0.5 mm / 0.1 mm).
 WIDE_EPSILON_STEPS = 5.0
 
+# Zipping (match/zipper.py): a chain vertex moves onto the other chain by at most this many
+# times the match's largest footprint gap (its width varies between footprints).
+ZIP_GAP_FACTOR = 2.0
+# A match is zipped when no moved vertex or rerouted edge of the side that moves leaves the
+# plane of a face beside it by more than this fraction of the bounding-box diagonal (nor the
+# move limit above); else the merge rule's strip keeps both sides where they were. A plane's
+# border slides within its plane for free; a coarse chord of a curve rerouted along a fine
+# one, or a jittered border, bends its facets. A quarter of the 1e-3 the corpus's faithful
+# gate allows (bench/README.md).
+ZIP_DIAGONAL_FRACTION = 2.5e-4
+# A vertex becomes the other chain's vertex when it falls within this fraction of both
+# vertices' edges of it: splitting an edge that close would leave a sliver.
+ZIP_MERGE_EDGE_FRACTION = 0.3
+# A moved or split face must keep its normal within 60° of the input face's.
+ZIP_FACE_COS = 0.5
+# Rounds of zipping, each without the matches whose zip failed a check in the one before.
+ZIP_ROUNDS = 4
+
 # ---------------------------------------------------------------- ε estimate
 
 # floor = 1.5 s: zero-width cracks and T-junctions have gap 0, but their two sides'
@@ -102,6 +120,10 @@ OUTSIDE_CHORD = 1 << 20
 SMALL_PLANAR_MAX_VERTICES = 28
 
 # ---------------------------------------------------------------- shells
+
+# Border footprints the crack-region count looks at, at most (evenly strided): a crack is many
+# footprints long, so a stride still finds it, and the neighbour search stays small.
+REGION_MAX_FOOTPRINTS = 200_000
 
 # Vertices sampled per shell for the winding-number nesting test.
 SAMPLES_PER_SHELL = 32

@@ -1,0 +1,285 @@
+"""Zipping matched border portions into one shared polyline (Barequet & Sharir §6.1, ε).
+
+The merge rule (``stitch``) bridges the two chains of a match with a strip of triangles.
+Where the chains are two different chord polylines of one curved edge, or two jittered
+copies of one straight edge whose faces poke through each other, such a strip folds: its
+slivers cross each other and the faces beside them at crack scale. Zipping closes the
+crack without a strip: the vertices of one chain M are moved onto the other chain R (by at
+most twice the match's largest gap), a vertex of M within a fraction of an edge of a vertex
+of R becomes that vertex, and every other vertex of either chain is inserted into the other
+chain's edge where it falls (the face owning that edge is split). Both sides then share one
+polyline, edge for edge, in opposite directions: no new triangle spans the crack. M is the
+side whose faces the moves and the rerouted edges take least off their own planes (a planar
+cap slides within its plane; a coarse chord of a curve rerouted along a fine one bends by
+its sagitta).
+
+A match is left to the merge rule (returned in ``unzipped``) when its chains are not
+monotone along each other, lie farther apart than that, when M's faces would leave their
+planes by more than ``ZIP_DIAGONAL_FRACTION`` of the bounding-box diagonal (the strip keeps
+the input surface where it was), when a moved or split face would turn over, or when
+zipping would make an edge non-manifold or a face degenerate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from worker.repair.geometry import corner_normals, ranges
+from worker.repair.match.stitch import Stitchable, chain_direction, edge_codes
+from worker.repair.match.zip_faces import ZipPlan, apply_plan, find_root
+from worker.repair.tolerances import (
+    ZIP_DIAGONAL_FRACTION,
+    ZIP_GAP_FACTOR,
+    ZIP_MERGE_EDGE_FRACTION,
+    ZIP_ROUNDS,
+)
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
+class ZipResult:
+    """vertices : (n', 3) float64, moved and compacted (identified vertices removed, face
+    centres of faces split on two or three edges appended). faces : (m + t, 3) int64, the m
+    input faces in their order (a split face keeps its first piece there), then t pieces.
+    vertex_map : (n,) int64 new id of each input vertex (−1 for none), so that
+    ``vertices[vertex_map[i]]`` is where input vertex i went. match_face : (t,) int64 match
+    id of each appended piece, piece_source : (t,) int64 the input face it is a piece of. zipped : ids of the zipped matches; unzipped : the other
+    matches, their chains renumbered by vertex_map. merged / moved : vertices identified
+    with another / moved onto the other chain.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    vertex_map: np.ndarray
+    match_face: np.ndarray
+    piece_source: np.ndarray
+    zipped: tuple[int, ...]
+    unzipped: tuple[Stitchable, ...]
+    merged: int
+    moved: int
+
+
+@dataclass(frozen=True, eq=False)
+class _Renumbered:
+    """A match whose chains were renumbered (satisfies ``Stitchable``)."""
+
+    id: int
+    chain_a: np.ndarray
+    chain_b: np.ndarray
+    cyclic: bool
+
+
+def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], *,
+                epsilon: float) -> ZipResult:
+    """Zip each match whose chains allow it (module docstring); the others are returned.
+
+    vertices : (n, 3) float64. faces : (m, 3) int64, flipped per the selection. matches :
+    the accepted matches, chains as for ``stitch_matches``. A vertex moves by at most
+    ``ZIP_GAP_FACTOR`` × the match's largest footprint gap (``max_gap``; epsilon, the
+    voting threshold, for a match without one).
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    n = len(vertices)
+    on_chain = np.zeros(n, dtype=bool)
+    for m in matches:
+        on_chain[np.asarray(m.chain_a, np.int64)] = True
+        on_chain[np.asarray(m.chain_b, np.int64)] = True
+    near = on_chain[faces].any(axis=1) if len(faces) else np.zeros(0, dtype=bool)
+    existing = np.sort(edge_codes(faces[near], n))
+    todo = [m for m in matches if _zippable(m, existing, n)]
+    for _ in range(ZIP_ROUNDS):  # a refused match only frees its neighbours: few rounds
+        plan = _plan(vertices, faces, todo, epsilon)
+        out, bad = apply_plan(plan, faces)
+        todo = [m for m in todo if int(m.id) not in bad | plan.refused]
+        if not bad:
+            break
+    else:
+        todo = []
+        plan = _plan(vertices, faces, todo, epsilon)
+        out, _ = apply_plan(plan, faces)
+    new_v, new_f, vmap, match_face, piece_source = out
+    zipped = {int(m.id) for m in todo}
+    rest = tuple(_Renumbered(int(m.id), vmap[np.asarray(m.chain_a, np.int64)],
+                             vmap[np.asarray(m.chain_b, np.int64)], bool(m.cyclic))
+                 for m in matches if int(m.id) not in zipped)
+    identity = np.arange(n)
+    merged = int(np.count_nonzero(plan.rep != identity))
+    moved = int(np.count_nonzero(np.any(plan.pos != vertices, axis=1) & (plan.rep == identity)))
+    return ZipResult(new_v, new_f, vmap, match_face, piece_source, tuple(sorted(zipped)), rest, merged, moved)
+
+
+def _zippable(m: Stitchable, existing: np.ndarray, n: int) -> bool:
+    a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
+    if len(a) < 2 or len(b) < 2 or np.intersect1d(a, b).size:
+        return False
+    if m.cyclic:
+        a, b = np.r_[a, a[:1]], np.r_[b, b[:1]]
+    return chain_direction(a, b, existing, n) != 0
+
+
+def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], epsilon: float) -> ZipPlan:
+    n = len(vertices)
+    fn = corner_normals(vertices[faces])
+    fn /= np.maximum(np.linalg.norm(fn, axis=1), 1e-300)[:, None]
+    corner_vertex = faces.ravel()
+    order = np.argsort(corner_vertex, kind="stable")
+    start = np.searchsorted(corner_vertex[order], np.arange(n + 1))
+    diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) if n else 0.0
+    plan = ZipPlan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn,
+                 (start, order // 3), ZIP_DIAGONAL_FRACTION * diagonal, [])
+    plan.refused = {int(m.id) for m in matches if not _plan_match(plan, m, epsilon)}
+    return plan
+
+
+@dataclass(frozen=True, eq=False)
+class _Proposal:
+    """One way to zip a match: M's vertices onto R. deviation : the largest distance by which
+    a moved vertex or a rerouted edge of M leaves the plane of a face of M beside it."""
+
+    merge_m: np.ndarray
+    merge_r: np.ndarray
+    move: np.ndarray
+    move_to: np.ndarray
+    ins_r: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # M vertices into R's edges
+    ins_m: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # R vertices into M's edges
+    deviation: float
+
+
+def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float) -> bool:
+    a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
+    cyc = bool(m.cyclic)
+    limit = ZIP_GAP_FACTOR * float(getattr(m, "max_gap", epsilon))
+    options = [p for p in (_propose(plan, a, b, cyc, limit), _propose(plan, b, a, cyc, limit)) if p is not None]
+    if not options:
+        return False
+    # the side that can move within its own surface moves (a plane's border slides in its plane)
+    best = min(options, key=lambda p: p.deviation)
+    if best.deviation > min(limit, plan.tolerance):
+        return False  # zipping would bend the input surface: the merge rule's strip keeps it
+    plan.rep[find_root(plan.rep, best.merge_m)] = find_root(plan.rep, best.merge_r)
+    plan.pos[find_root(plan.rep, best.move)] = best.move_to
+    for ins in (best.ins_r, best.ins_m):
+        plan.ins.append((*ins, int(m.id)))
+    plan.owner[np.r_[best.merge_m, best.move, best.ins_m[3]]] = m.id
+    return True
+
+
+def _propose(plan: ZipPlan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, limit: float) -> _Proposal | None:
+    pr, pm = plan.pos[find_root(plan.rep, r_ids)], plan.pos[find_root(plan.rep, m_ids)]
+    nr = len(r_ids)
+    seg_r = np.roll(pr, -1, axis=0) - pr if cyc else pr[1:] - pr[:-1]
+    len_r = np.linalg.norm(seg_r, axis=1)
+    if np.any(len_r <= 0):
+        return None
+    s = np.r_[0.0, np.cumsum(len_r)]  # arc parameter of R's vertices, then of its end
+    total = float(s[-1])
+    seg, u, dist = _project(pm, pr, seg_r, len_r, cyc)
+    t = s[seg] + u * len_r[seg]
+    if cyc:
+        j0 = int(np.argmin(t))
+        m_ids, pm, t, dist, seg = (np.roll(x, -j0, axis=0) for x in (m_ids, pm, t, dist, seg))
+    near = np.flatnonzero(dist <= limit)
+    if len(near) < 2 or (cyc and len(near) < len(t)):
+        return None
+    if not cyc:  # a chain's end vertex may turn a corner away from the crack: it stays out
+        m_ids, pm, t, dist, seg = (x[near[0]:near[-1] + 1] for x in (m_ids, pm, t, dist, seg))
+    t_end = np.r_[t, t[0] + total] if cyc else t
+    if np.any(np.diff(t_end) <= 1e-9 * total) or np.any(dist > limit):
+        return None  # not monotone along R, or too far from it inside: the merge rule's strip
+    len_m = np.linalg.norm(np.diff(np.r_[pm, pm[:1]] if cyc else pm, axis=0), axis=1)
+    m_edge = np.minimum(*_adjacent(len_m, cyc))
+    r_edge = np.minimum(*_adjacent(len_r, cyc))
+    # the R vertex nearest along R to each M vertex
+    s_r = s[:nr]
+    k1 = np.searchsorted(s_r, t) % nr if cyc else np.clip(np.searchsorted(s_r, t), 0, nr - 1)
+    k0 = (k1 - 1) % nr if cyc else np.maximum(k1 - 1, 0)
+    d0, d1 = _arc_gap(s_r[k0], t, total, cyc), _arc_gap(s_r[k1], t, total, cyc)
+    k = np.where(d0 < d1, k0, k1)
+    along = np.minimum(d0, d1)
+    raw = np.linalg.norm(pm - pr[k], axis=1)
+    close = (along <= ZIP_MERGE_EDGE_FRACTION * np.minimum(r_edge[k], m_edge)) & (raw <= limit)
+    cand = np.flatnonzero(close)
+    cand = cand[np.argsort(along[cand], kind="stable")]
+    _, first = np.unique(k[cand], return_index=True)  # an R vertex takes one M vertex
+    merge = np.zeros(len(t), dtype=bool)
+    merge[cand[first]] = True
+    r_taken = np.zeros(nr, dtype=bool)
+    r_taken[k[merge]] = True
+    if cyc:  # an identified vertex takes its partner's parameter, on the same turn round R
+        t = np.where(merge, s_r[k] + total * np.round((t - s_r[k]) / total), t)
+        t_end = np.r_[t, t[0] + total]
+    else:
+        t = np.where(merge, s_r[k], t)
+    # M vertices within R's range move onto R and split R's edges
+    mv = (t >= 0) & (t <= total) & ~merge
+    at = seg[mv]
+    frac = np.clip((t[mv] - s[at]) / len_r[at], 0.0, 1.0)
+    move_to = pr[at] + frac[:, None] * seg_r[at]
+    # R vertices within M's range split M's edges
+    s_lo = np.where(s_r < t_end[0], s_r + total, s_r) if cyc else s_r
+    inner = (s_lo > t_end[0]) & (s_lo < t_end[-1]) & ~r_taken
+    jm = np.clip(np.searchsorted(t_end, s_lo[inner], side="right") - 1, 0, len(t_end) - 2)
+    fm = (s_lo[inner] - t_end[jm]) / (t_end[jm + 1] - t_end[jm])
+    j2 = (jm + 1) % len(m_ids)
+    # how far each change takes M's faces off their planes
+    dev = [_off_surface(plan, m_ids[mv], move_to - pm[mv]),
+           _off_surface(plan, m_ids[merge], pr[k[merge]] - pm[merge])]
+    on_edge = pm[jm] + fm[:, None] * (pm[j2] - pm[jm])
+    dev += [_off_surface(plan, m_ids[jm], pr[inner] - on_edge), _off_surface(plan, m_ids[j2], pr[inner] - on_edge)]
+    deviation = max((float(d.max()) for d in dev if len(d)), default=0.0)
+    return _Proposal(m_ids[merge], r_ids[k[merge]], m_ids[mv], move_to,
+                     (r_ids[at], r_ids[(at + 1) % nr], frac, m_ids[mv]),
+                     (m_ids[jm], m_ids[j2], fm, r_ids[inner]), deviation)
+
+
+def _off_surface(plan: ZipPlan, ids: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """(k,) the largest |delta · normal| over the input faces around each vertex ids[k]."""
+    start, face = plan.incident
+    lo, hi = start[ids], start[ids + 1]
+    around = face[ranges(lo, hi)]
+    owner = np.repeat(np.arange(len(ids)), hi - lo)
+    out = np.zeros(len(ids))
+    np.maximum.at(out, owner, np.abs(np.einsum("ij,ij->i", plan.face_normal[around], delta[owner])))
+    return out
+
+
+def _adjacent(lengths: np.ndarray, cyclic: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(next, previous) edge length at each vertex of a chain (inf past an open end)."""
+    if cyclic:
+        return lengths, np.roll(lengths, 1)
+    return np.r_[lengths, np.inf], np.r_[np.inf, lengths]
+
+
+def _arc_gap(x: np.ndarray, y: np.ndarray, total: float, cyclic: bool) -> np.ndarray:
+    d = np.abs(x - y)
+    return np.minimum(d, total - d) if cyclic else d
+
+
+def _mean_edge(p: np.ndarray, cyclic: bool) -> float:
+    q = np.r_[p, p[:1]] if cyclic else p
+    return float(np.linalg.norm(np.diff(q, axis=0), axis=1).mean())
+
+
+def _project(pm: np.ndarray, pr: np.ndarray, seg_r: np.ndarray, len_r: np.ndarray,
+             cyclic: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest point on R's polyline of each M point, among the segments next to its nearest
+    R vertex: (segment, fraction along it, distance). Open ends extrapolate (fraction < 0 or
+    > 1), so that an overhanging vertex falls outside R's range."""
+    from scipy.spatial import cKDTree
+
+    n_seg = len(seg_r)
+    near = cKDTree(pr).query(pm)[1]
+    cand = near[:, None] + np.arange(-2, 2)[None, :]
+    cand = cand % n_seg if cyclic else np.clip(cand, 0, n_seg - 1)
+    d = pm[:, None, :] - pr[cand]
+    u = np.einsum("ijk,ijk->ij", d, seg_r[cand]) / (len_r[cand] ** 2)
+    lo = np.zeros(cand.shape) if cyclic else np.where(cand == 0, -np.inf, 0.0)
+    hi = np.ones(cand.shape) if cyclic else np.where(cand == n_seg - 1, np.inf, 1.0)
+    u = np.clip(u, lo, hi)
+    dist = np.linalg.norm(d - u[..., None] * seg_r[cand], axis=2)
+    best = np.argmin(dist, axis=1)
+    rows = np.arange(len(pm))
+    return cand[rows, best], u[rows, best], dist[rows, best]

@@ -26,7 +26,7 @@ from .budget import WorkBudget, WorkBudgetExceeded
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
 from .coplanar import coplanar_segments, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
-from .geometry import F64, I64, B, edge_table, face_components, face_planes, solid_angles
+from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume, solid_angles
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
@@ -182,9 +182,20 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     coords = table.all_coords()
     timings["cut"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
-    patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
-                               face_shell, n_solids if bipartite else 1, tol, flags, budget)
+    cop = nr.coplanar
+    duplicates = int((faces[cop[:, 0]][:, :, None] == faces[cop[:, 1]][:, None, :]).any(axis=2).all(axis=1).sum())
+    untouched = (len(seg.f) == 0 and duplicates == 0 and table.merged == 0 and len(cut.faces_cut) == 0
+                 and bool(nondeg.all()))
+    if untouched and not bipartite and shells_in == 1 and signed_volume(vertices, faces) > 0:
+        # one outward shell that nothing crosses, touches or doubles: nothing to classify
+        label, n_patches = np.zeros(len(triangles), np.int64), 1
+        patches = Patches(label=label, count=1, w_front=np.zeros((1, 1)), w_back=np.ones((1, 1)),
+                          coincident_shell_min=np.full(1, np.iinfo(np.int64).max, np.int64),
+                          shell=np.zeros(1, np.int64))
+    else:
+        label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
+        patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
+                                   face_shell, n_solids if bipartite else 1, tol, flags, budget)
     patches.crossed = _crossed_groups(face_shell, shells_in, seg)
     timings["classify"] = time.perf_counter() - t0
     counts = dict(
@@ -193,12 +204,11 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
         cuts=len(cut.segment_edges), new_vertices=len(table.extra), faces_cut=len(cut.faces_cut),
         vertices_merged_within_tolerance=table.merged, patches=n_patches,
     )
-    untouched = len(seg.f) == 0 and len(nr.coplanar) == 0 and table.merged == 0 and len(cut.faces_cut) == 0
     return _Arrangement(
         vertices=vertices, faces=faces, face_solid=face_solid, face_shell=face_shell, n_solids=n_solids,
         shells_in=shells_in, tol=tol, tol_derived=tolerance is None, coords=coords, triangles=triangles,
         source=source, patches=patches, flags=flags, counts=counts, timings=timings, cut=cut, table=table,
-        untouched=untouched and nondeg.all(),
+        untouched=untouched,
     )
 
 

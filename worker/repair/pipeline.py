@@ -420,7 +420,7 @@ def _union_warnings(union: UnionResult) -> list[str]:
         return [f"intersections not removed, the mesh is kept as it was: {union.kept_because}"]
     if not r.closed:
         return [f"intersections not removed, the mesh is kept as it was: {r.note or 'the result was not closed'}"]
-    if r.status == "flagged":
+    if r.status == "flagged" and union.changed:  # flags where nothing was cut are the report's, not a warning
         kinds = sorted({flag.kind for flag in r.flags})
         return [f"intersections removed near a tolerance ambiguity ({r.flags_total} flags: {', '.join(kinds)}); "
                 "see intersections.flags for where"]

@@ -17,6 +17,8 @@ CELL_FACTOR = 2.0
 MAX_CELLS_PER_FACE = 64
 # Faces spanning too many cells are tested against all others this many at a time (bounds memory).
 BIG_BLOCK = 64
+# Candidate pairs of one grid cell's faces expanded this many at a time (bounds memory).
+CANDIDATE_BLOCK = 1 << 21
 # Pairs filtered by planes this many at a time.
 PAIR_CHUNK = 1 << 20
 
@@ -156,12 +158,22 @@ def _grid_pairs(ilo: I64, span: I64, dims: I64, ids: I64, lo: F64, hi: F64, grou
     counts = group_end - np.arange(len(key)) - 1
     if limit is not None and int(counts.sum()) > 4 * limit:
         raise TooManyPairs(f"more than {limit} candidate face pairs")
-    first, second = _expand_ranges(np.arange(len(key)) + 1, counts)
-    a, b = owner[first], owner[second]
-    cell_of = cells[first]
-    fa, fb = ids[a], ids[b]
-    overlap = np.all(np.maximum(lo[fa], lo[fb]) <= np.minimum(hi[fa], hi[fb]), axis=1)
-    # floor is monotone, so the overlap's low corner lies in cell max(ilo_a, ilo_b): emit the pair there only
-    once = np.all(np.maximum(ilo[a], ilo[b]) == cell_of, axis=1)
-    sel = overlap & once
-    return np.column_stack([fa[sel], fb[sel]])
+    # the candidates in blocks of about CANDIDATE_BLOCK pairs (bounds memory: a cell of n faces has n² / 2)
+    ends_at = np.cumsum(counts)
+    cuts = np.searchsorted(ends_at, np.arange(CANDIDATE_BLOCK, int(ends_at[-1]) if len(ends_at) else 0,
+                                              CANDIDATE_BLOCK), side="right")
+    bounds_ = np.concatenate([[0], cuts, [len(key)]])
+    out = []
+    for i0, i1 in zip(bounds_[:-1], bounds_[1:], strict=True):
+        if i1 <= i0:
+            continue
+        local, second = _expand_ranges(np.arange(i0, i1) + 1, counts[i0:i1])
+        first = local + i0
+        a, b = owner[first], owner[second]
+        fa, fb = ids[a], ids[b]
+        overlap = np.all(np.maximum(lo[fa], lo[fb]) <= np.minimum(hi[fa], hi[fb]), axis=1)
+        # floor is monotone, so the overlap's low corner lies in cell max(ilo_a, ilo_b): emit the pair there only
+        once = np.all(np.maximum(ilo[a], ilo[b]) == cells[first], axis=1)
+        sel = overlap & once
+        out.append(np.column_stack([fa[sel], fb[sel]]))
+    return np.concatenate(out) if out else np.zeros((0, 2), np.int64)

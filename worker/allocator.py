@@ -10,12 +10,8 @@ peak until exit costs nothing. ``MALLOC_*_`` environment variables, when set, wi
 
 from __future__ import annotations
 
-import ctypes
-import os
-import sys
+from app.core.malloc import M_MMAP_MAX, M_TRIM_THRESHOLD, set_mallopt
 
-M_TRIM_THRESHOLD = -1  # <malloc.h>
-M_MMAP_MAX = -4
 TRIM_THRESHOLD = 2**31 - 1  # mallopt takes an int: never trim below 2 GiB of free heap top
 
 
@@ -25,14 +21,5 @@ def keep_heap_for_reuse() -> bool:
     False (and nothing changed) off Linux, on a libc whose ``mallopt`` refuses them (musl's is
     a stub), or when the environment already sets ``MALLOC_MMAP_MAX_`` or ``MALLOC_TRIM_THRESHOLD_``.
     """
-    if not sys.platform.startswith("linux"):
-        return False
-    if any(name in os.environ for name in ("MALLOC_MMAP_MAX_", "MALLOC_TRIM_THRESHOLD_")):
-        return False
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
-        return False
-    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
-    mallopt.restype = ctypes.c_int
-    return bool(mallopt(M_MMAP_MAX, 0)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    return set_mallopt({M_MMAP_MAX: 0, M_TRIM_THRESHOLD: TRIM_THRESHOLD},
+                       ("MALLOC_MMAP_MAX_", "MALLOC_TRIM_THRESHOLD_"))

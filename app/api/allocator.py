@@ -16,14 +16,9 @@ changed.
 
 from __future__ import annotations
 
-import ctypes
-import os
-import sys
+from app.core.malloc import M_MMAP_THRESHOLD, M_TRIM_THRESHOLD, set_mallopt
 
 MiB = 1024 * 1024
-M_TRIM_THRESHOLD = -1  # <malloc.h>
-M_MMAP_THRESHOLD = -3
-
 MMAP_THRESHOLD = 4 * MiB  # above every body chunk, flush block and framing-scan buffer
 TRIM_THRESHOLD = 64 * MiB
 
@@ -35,14 +30,5 @@ def keep_freed_memory(mmap_threshold: int = MMAP_THRESHOLD, trim_threshold: int 
     (musl's is a stub), or when the environment already sets ``MALLOC_MMAP_THRESHOLD_`` or
     ``MALLOC_TRIM_THRESHOLD_``.
     """
-    if not sys.platform.startswith("linux"):
-        return False
-    if any(name in os.environ for name in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")):
-        return False
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
-        return False
-    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
-    mallopt.restype = ctypes.c_int
-    return bool(mallopt(M_MMAP_THRESHOLD, mmap_threshold)) and bool(mallopt(M_TRIM_THRESHOLD, trim_threshold))
+    return set_mallopt({M_MMAP_THRESHOLD: mmap_threshold, M_TRIM_THRESHOLD: trim_threshold},
+                       ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_"))

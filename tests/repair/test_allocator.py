@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.malloc_churn import churn
 
 # A stage's worth of churn: 20 arrays of 40 MB, each written once and freed.
 _CHURN = """
@@ -27,10 +23,7 @@ print(json.dumps({"tuned": tuned, "faults": resource.getrusage(resource.RUSAGE_S
 
 
 def _churn(arg: str, **env: str) -> dict:
-    clean = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_")}
-    out = subprocess.run([sys.executable, "-c", _CHURN, arg], cwd=REPO, env={**clean, **env},
-                         capture_output=True, text=True, check=True)
-    return json.loads(out.stdout)
+    return churn(_CHURN, arg, **env)
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc mallopt")

@@ -4,12 +4,13 @@ objects are frozen out of the garbage collector (app.main)."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from tests.malloc_churn import churn
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -36,10 +37,7 @@ print(json.dumps({"tuned": tuned, "faults": resource.getrusage(resource.RUSAGE_S
 
 
 def _churn(arg: str, **env: str) -> dict:
-    clean = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_")}
-    out = subprocess.run([sys.executable, "-c", _CHURN, arg], cwd=REPO, env={**clean, **env},
-                         capture_output=True, text=True, check=True)
-    return json.loads(out.stdout)
+    return churn(_CHURN, arg, **env)
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc mallopt")

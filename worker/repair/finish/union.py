@@ -14,7 +14,7 @@ import numpy as np
 
 from worker.repair.finish.separate import push_contacts_apart
 from worker.repair.intersections import resolve_intersections
-from worker.repair.intersections.geometry import solid_angles
+from worker.repair.intersections.geometry import winding_numbers
 from worker.repair.report import FACE_KINDS, IntersectionReport
 from worker.repair.topology.cleanup import drop_unreferenced
 
@@ -105,14 +105,7 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     off = 1e-6 * float(np.linalg.norm(hi - lo)) * unit
     raw_tri = vertices[raw]
-    w = 0.5 * (_winding(points + off, raw_tri) + _winding(points - off, raw_tri))
+    w = 0.5 * (winding_numbers(points + off, raw_tri) + winding_numbers(points - off, raw_tri))
     low = (np.abs(w) < ENCLOSED).reshape(4, -1).any(axis=0)
     return int(low.sum())
 
-
-def _winding(points: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    out = np.zeros(len(points))
-    block = max(1, 2_000_000 // max(len(tri), 1))
-    for i in range(0, len(points), block):
-        out[i:i + block] = solid_angles(points[i:i + block], tri).sum(axis=1) / (4 * np.pi)
-    return out

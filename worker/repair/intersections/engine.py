@@ -26,7 +26,7 @@ from .budget import WorkBudget, WorkBudgetExceeded
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
 from .coplanar import coplanar_segments, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
-from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume, solid_angles
+from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume, winding_numbers
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
@@ -149,10 +149,9 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     seg = Segments(f=nr.seg_f[keep], g=nr.seg_g[keep], p0=p0[keep], p1=p1[keep],
                    onedge_f=nr.onedge_f[keep], onedge_g=nr.onedge_g[keep])
     # the segment of a transversal pair, for triple points (a coplanar pair has several, along edges)
-    seg.by_pair = {(min(int(a), int(b)), max(int(a), int(b))): s
-                   for s, (a, b) in enumerate(zip(seg.f, seg.g, strict=True))
-                   if np.flatnonzero(keep)[s] < n_transversal}
     seg.coplanar = np.flatnonzero(keep) >= n_transversal
+    seg.by_pair = {(min(int(a), int(b)), max(int(a), int(b))): s
+                   for s, (a, b) in enumerate(zip(seg.f, seg.g, strict=True)) if not seg.coplanar[s]}
     timings["narrow"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cons = constraints_by_face(seg)
@@ -313,16 +312,10 @@ def _disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> list[F64]:
     k = int(min(CHECK_POINTS, max(16, CHECK_WORK // max(m, 1))))
     lo, hi = v_in.min(axis=0), v_in.max(axis=0)
     points = np.random.default_rng(0).uniform(lo, hi, size=(k, 3))
-    w_in, w_out = _winding_numbers(points, v_in[f_in]), _winding_numbers(points, v_out[f_out])
+    w_in, w_out = winding_numbers(points, v_in[f_in]), winding_numbers(points, v_out[f_out])
     clear = (np.abs(w_in - np.round(w_in)) < 0.1) & (np.abs(w_out - np.round(w_out)) < 0.1)
     differ = clear & ((np.abs(np.round(w_in)) >= 1) != (np.round(w_out) >= 1))
     return list(points[differ])
-
-
-def _winding_numbers(points: F64, tri: F64) -> F64:
-    block = max(1, 1_000_000 // max(len(tri), 1))
-    return np.concatenate([solid_angles(points[i:i + block], tri).sum(axis=1) / (4 * np.pi)
-                           for i in range(0, len(points), block)]) if len(points) else np.zeros(0)
 
 
 def _manifold_ok(vertices: F64, faces: I64) -> bool:

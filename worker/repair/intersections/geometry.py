@@ -83,6 +83,16 @@ def solid_angles(points: F64, tri: F64) -> F64:
     return 2.0 * np.arctan2(det, den)
 
 
+def winding_numbers(points: F64, tri: F64) -> F64:
+    """Generalized winding number (p,) of the triangles tri (t,3,3) at each point, by exact solid
+    angles, the points in blocks of at most ~1M point-triangle pairs (bounds memory)."""
+    out = np.zeros(len(points))
+    block = max(1, 1_000_000 // max(len(tri), 1))
+    for i in range(0, len(points), block):
+        out[i:i + block] = solid_angles(points[i:i + block], tri).sum(axis=1) / (4 * np.pi)
+    return out
+
+
 def signed_volume(vertices: F64, faces: I64) -> float:
     tri = vertices[faces]
     return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from worker.repair.geometry import corner_normals, directed_edge_keys, edge_keys
+from worker.repair.geometry import corner_normals, directed_edge_keys, edge_keys, ranges
 from worker.repair.tolerances import ZIP_FACE_COS
 
 
@@ -63,11 +63,16 @@ def apply_plan(plan: ZipPlan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...]
     split = ukey[hit] == fkey if len(ukey) else np.zeros(fkey.shape, dtype=bool)
     out = faces.copy()
     face_match = plan.owner[faces].max(axis=1)
-    extra: list[list[int]] = []
-    extra_m: list[int] = []
-    extra_src: list[int] = []
+    one = np.flatnonzero(split.sum(axis=1) == 1)
+    first, rest, rest_src = _fan_from_opposite(faces[one], split[one], hit[one], start, stop, iw)
+    out[one] = first
+    face_match[one] = im[start[hit[one, np.argmax(split[one], axis=1)]]]
+    rest_m = face_match[one[rest_src]]
+    extra: list[list[int]] = rest.tolist()
+    extra_m: list[int] = rest_m.tolist()
+    extra_src: list[int] = one[rest_src].tolist()
     centres: list[np.ndarray] = []
-    for fi in np.flatnonzero(split.any(axis=1)).tolist():  # faces along zipped chains only
+    for fi in np.flatnonzero(split.sum(axis=1) > 1).tolist():  # a fan from the face's centre
         ring: list[int] = []
         mids: list[int] = []
         for c in range(3):
@@ -78,19 +83,18 @@ def apply_plan(plan: ZipPlan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...]
                 w = iw[start[h]:stop[h]].tolist()
                 ring.extend(w if x < y else w[::-1])
                 mids.extend(im[start[h]:stop[h]].tolist())
-        if split[fi].sum() == 1:  # a fan from the corner opposite the split edge
-            c = int(np.flatnonzero(split[fi])[0])
-            i0 = ring.index(int(faces[fi, (c + 2) % 3]))
-            ring = ring[i0:] + ring[:i0]
-            tris = [[ring[0], ring[i], ring[i + 1]] for i in range(1, len(ring) - 1)]
-        else:  # a fan from the face's centre: the ring has collinear runs on two sides
-            centres.append(pos[root[ring]].mean(axis=0))
-            tris = [[n + len(centres) - 1, ring[i], ring[(i + 1) % len(ring)]] for i in range(len(ring))]
+        # the ring has collinear runs on two sides
+        centres.append(pos[root[ring]].mean(axis=0))
+        tris = [[n + len(centres) - 1, ring[i], ring[(i + 1) % len(ring)]] for i in range(len(ring))]
         out[fi] = tris[0]
         face_match[fi] = mids[0]
         extra += tris[1:]
         extra_m += [mids[0]] * (len(tris) - 1)
         extra_src += [fi] * (len(tris) - 1)
+    by_face = np.argsort(np.array(extra_src, dtype=np.int64), kind="stable")  # pieces in face order
+    extra = np.array(extra, dtype=np.int64).reshape(-1, 3)[by_face].tolist()
+    extra_m = np.array(extra_m, dtype=np.int64)[by_face].tolist()
+    extra_src = np.array(extra_src, dtype=np.int64)[by_face].tolist()
     remap = np.r_[root, np.arange(n, n + len(centres))]
     all_pos = np.r_[pos, np.array(centres).reshape(-1, 3)]
     extra_f = np.array(extra, dtype=np.int64).reshape(-1, 3)
@@ -103,6 +107,35 @@ def apply_plan(plan: ZipPlan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...]
     new_id = np.cumsum(used) - 1
     vmap = np.where(used[root], new_id[root], -1)
     return (all_pos[used], new_id[new_f], vmap, np.array(extra_m, dtype=np.int64), source[len(faces):]), bad
+
+
+def _fan_from_opposite(faces: np.ndarray, split: np.ndarray, hit: np.ndarray, start: np.ndarray,
+                       stop: np.ndarray, inserted: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Faces split on one edge x → y (corner c): the fan (z, x, w1), (z, w1, w2), …, (z, wk, y)
+    from the opposite corner z over the vertices w inserted into that edge (listed from the
+    lower id). returns : the first triangle of each face (f, 3), the others (t, 3), and the
+    row of ``faces`` each of those came from (t,), in face order."""
+    rows = np.arange(len(faces))
+    c = np.argmax(split, axis=1)
+    x, y, z = faces[rows, c], faces[rows, (c + 1) % 3], faces[rows, (c + 2) % 3]
+    h = hit[rows, c]
+    k = stop[h] - start[h]
+    # the inserted vertices from x to y: w_j = inserted[start + j], or from the end when x > y
+    j = ranges(np.zeros(len(k), dtype=np.int64), k)
+    owner = np.repeat(rows, k)
+    w = inserted[np.where(x[owner] < y[owner], start[h][owner] + j, stop[h][owner] - 1 - j)]
+    # chain x, w1 … wk, y per face; triangle i is (z, chain[i], chain[i + 1])
+    chain_start = np.cumsum(k + 2) - (k + 2)
+    chain = np.empty(int((k + 2).sum()), dtype=np.int64)
+    chain[chain_start] = x
+    chain[chain_start + k + 1] = y
+    chain[chain_start[owner] + 1 + j] = w
+    tri_face = np.repeat(rows, k + 1)
+    i = ranges(np.zeros(len(k), dtype=np.int64), k + 1)
+    at = chain_start[tri_face] + i
+    tris = np.stack([z[tri_face], chain[at], chain[at + 1]], axis=1)
+    is_first = i == 0
+    return tris[is_first], tris[~is_first], tri_face[~is_first]
 
 
 def _faults(pos: np.ndarray, faces: np.ndarray, blame: np.ndarray, ref_normal: np.ndarray) -> set[int]:

@@ -29,6 +29,7 @@ import numpy as np
 
 from worker.repair.geometry import corner_normals, ranges
 from worker.repair.match.stitch import Stitchable, chain_direction, edge_codes
+from worker.repair.match.zip_batch import batchable, propose_rings
 from worker.repair.match.zip_faces import ZipPlan, apply_plan, find_root
 from worker.repair.tolerances import (
     ZIP_DIAGONAL_FRACTION,
@@ -130,8 +131,27 @@ def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable]
     diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) if n else 0.0
     plan = ZipPlan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn,
                  (start, order // 3), ZIP_DIAGONAL_FRACTION * diagonal, [])
-    plan.refused = {int(m.id) for m in matches if not _plan_match(plan, m, epsilon)}
+    batched = _batched_proposals(plan, matches, epsilon)
+    dirty = np.zeros(n, dtype=bool)  # moved or identified by a match zipped before
+    plan.refused = {int(m.id) for m in matches if not _plan_match(plan, m, epsilon, batched, dirty)}
     return plan
+
+
+def _batched_proposals(plan: ZipPlan, matches: Sequence[Stitchable], epsilon: float) -> dict[int, list]:
+    """Both directions' proposals of every short cyclic match, from the unzipped positions
+    (``zip_batch``): match id → [R = a, R = b]."""
+    rings, ids = [], []
+    for m in matches:
+        a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
+        if m.cyclic and batchable(len(a), len(b)):
+            limit = ZIP_GAP_FACTOR * float(getattr(m, "max_gap", epsilon))
+            rings += [(a, b, limit), (b, a, limit)]
+            ids.append(int(m.id))
+    if not rings:
+        return {}
+    found = propose_rings(plan.pos, plan.incident, plan.face_normal, rings)
+    props = [None if f is None else _Proposal(*f) for f in found]
+    return {i: props[2 * j:2 * j + 2] for j, i in enumerate(ids)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,11 +168,15 @@ class _Proposal:
     deviation: float
 
 
-def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float) -> bool:
+def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float, batched: dict[int, list], dirty: np.ndarray) -> bool:
     a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
     cyc = bool(m.cyclic)
     limit = ZIP_GAP_FACTOR * float(getattr(m, "max_gap", epsilon))
-    options = [p for p in (_propose(plan, a, b, cyc, limit), _propose(plan, b, a, cyc, limit)) if p is not None]
+    if int(m.id) in batched and not (dirty[a].any() or dirty[b].any()):
+        proposals = batched[int(m.id)]
+    else:
+        proposals = [_propose(plan, a, b, cyc, limit), _propose(plan, b, a, cyc, limit)]
+    options = [p for p in proposals if p is not None]
     if not options:
         return False
     # the side that can move within its own surface moves (a plane's border slides in its plane)
@@ -164,6 +188,8 @@ def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float) -> bool:
     for ins in (best.ins_r, best.ins_m):
         plan.ins.append((*ins, int(m.id)))
     plan.owner[np.r_[best.merge_m, best.move, best.ins_m[3]]] = m.id
+    dirty[best.merge_m] = True
+    dirty[best.move] = True
     return True
 
 
@@ -179,8 +205,8 @@ def _propose(plan: ZipPlan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, lim
     seg, u, dist = _project(pm, pr, seg_r, len_r, cyc)
     t = s[seg] + u * len_r[seg]
     if cyc:
-        j0 = int(np.argmin(t))
-        m_ids, pm, t, dist, seg = (np.roll(x, -j0, axis=0) for x in (m_ids, pm, t, dist, seg))
+        turn = np.roll(np.arange(len(t)), -int(np.argmin(t)))
+        m_ids, pm, t, dist, seg = m_ids[turn], pm[turn], t[turn], dist[turn], seg[turn]
     near = np.flatnonzero(dist <= limit)
     if len(near) < 2 or (cyc and len(near) < len(t)):
         return None
@@ -225,25 +251,24 @@ def _propose(plan: ZipPlan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, lim
     fm = (s_lo[inner] - t_end[jm]) / (t_end[jm + 1] - t_end[jm])
     j2 = (jm + 1) % len(m_ids)
     # how far each change takes M's faces off their planes
-    dev = [_off_surface(plan, m_ids[mv], move_to - pm[mv]),
-           _off_surface(plan, m_ids[merge], pr[k[merge]] - pm[merge])]
     on_edge = pm[jm] + fm[:, None] * (pm[j2] - pm[jm])
-    dev += [_off_surface(plan, m_ids[jm], pr[inner] - on_edge), _off_surface(plan, m_ids[j2], pr[inner] - on_edge)]
-    deviation = max((float(d.max()) for d in dev if len(d)), default=0.0)
+    ids = np.concatenate([m_ids[mv], m_ids[merge], m_ids[jm], m_ids[j2]])
+    delta = np.concatenate([move_to - pm[mv], pr[k[merge]] - pm[merge], pr[inner] - on_edge, pr[inner] - on_edge])
+    deviation = _off_surface_max(plan, ids, delta)
     return _Proposal(m_ids[merge], r_ids[k[merge]], m_ids[mv], move_to,
                      (r_ids[at], r_ids[(at + 1) % nr], frac, m_ids[mv]),
                      (m_ids[jm], m_ids[j2], fm, r_ids[inner]), deviation)
 
 
-def _off_surface(plan: ZipPlan, ids: np.ndarray, delta: np.ndarray) -> np.ndarray:
-    """(k,) the largest |delta · normal| over the input faces around each vertex ids[k]."""
+def _off_surface_max(plan: ZipPlan, ids: np.ndarray, delta: np.ndarray) -> float:
+    """The largest |delta[k] · normal| over the input faces around the vertices ids[k] (0 for none)."""
     start, face = plan.incident
     lo, hi = start[ids], start[ids + 1]
     around = face[ranges(lo, hi)]
+    if len(around) == 0:
+        return 0.0
     owner = np.repeat(np.arange(len(ids)), hi - lo)
-    out = np.zeros(len(ids))
-    np.maximum.at(out, owner, np.abs(np.einsum("ij,ij->i", plan.face_normal[around], delta[owner])))
-    return out
+    return float(np.abs(np.einsum("ij,ij->i", plan.face_normal[around], delta[owner])).max())
 
 
 def _adjacent(lengths: np.ndarray, cyclic: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -73,7 +73,7 @@ def _same(p, q) -> bool:
         return p is None and q is None
     fields = [p.merge_m, p.merge_r, p.move, p.move_to, *p.ins_r, *p.ins_m]
     other = [q.merge_m, q.merge_r, q.move, q.move_to, *q.ins_r, *q.ins_m]
-    return all(np.array_equal(a, b) for a, b in zip(fields, other)) and p.deviation == q.deviation
+    return all(np.array_equal(a, b) for a, b in zip(fields, other, strict=True)) and p.deviation == q.deviation
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -90,7 +90,7 @@ def test_batched_proposals_equal_the_one_by_one_proposals(seed):
     single = [zipper._propose(plan, r, m, True, lim) for r, m, lim in rings]
     assert sum(p is not None for p in single) >= len(matches)  # the fixture zips
     assert any(p is None for p in single)
-    for p, q in zip(batched, single):
+    for p, q in zip(batched, single, strict=True):
         assert _same(zipper._Proposal(*p) if p is not None else None, q)
 
 

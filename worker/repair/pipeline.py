@@ -27,7 +27,6 @@ from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volu
 from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
 from worker.repair.finish.verify import to_float32, to_float32_welded, verify_solid, verify_welded
-from worker.repair.geometry import loop_perimeters
 from worker.repair.io.formats import write_mesh
 from worker.repair.io.stl import ReadResult
 from worker.repair.match.scale import ResolvedLengths, resolve_lengths
@@ -234,10 +233,22 @@ def _detect(
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
-    border_length = float(sum(float(loop_perimeters(v[loop])) for loop in loops))
+    border_length = _border_length(v, loops)
     # column by column: numpy's axis-0 max of (n, 3) rows is 5x slower (55 ms at 650k vertices)
     extent = np.array([v[:, j].max() - v[:, j].min() for j in range(3)]) if len(v) else np.zeros(3)
     return resolve_lengths(params, extent, border_length)
+
+
+def _border_length(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray]) -> float:
+    """Total length of the border loops (each closed), all loops at once."""
+    if not len(loops):
+        return 0.0
+    ids = np.concatenate([np.asarray(loop, dtype=np.int64) for loop in loops])
+    size = np.array([len(loop) for loop in loops], dtype=np.int64)
+    first = np.cumsum(size) - size
+    nxt = np.arange(1, len(ids) + 1)
+    nxt[first + size - 1] = first  # each loop's last vertex joins its first
+    return float(np.linalg.norm(v[ids[nxt]] - v[ids], axis=1).sum())
 
 
 def _analyze(

@@ -1835,6 +1835,7 @@ components:
           - dp_refined_sphere
           - dp_refined_cylinder
           - dp_refined_cone
+          - dp_refined_faces
           - centre_fan
           - degenerate
           title: Method

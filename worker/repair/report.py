@@ -128,7 +128,7 @@ class HoleReport(BaseModel):
     vertices_added: int = 0
     method: Literal[
         "dp", "dp_split", "dp_plane", "dp_refined_faired", "dp_refined_plane", "dp_refined_sphere",
-        "dp_refined_cylinder", "dp_refined_cone", "centre_fan", "degenerate",
+        "dp_refined_cylinder", "dp_refined_cone", "dp_refined_faces", "centre_fan", "degenerate",
     ] = "dp"
     centroid: Vec3
     bbox_min: Vec3

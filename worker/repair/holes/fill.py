@@ -59,6 +59,7 @@ from worker.repair.holes.batched import fill_small_batched
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import MeshEdges
 from worker.repair.holes.loops import drop_repeats, simple_cycles
+from worker.repair.holes.multiface import fill_across_faces
 from worker.repair.holes.on_surface import fill_on_surface
 from worker.repair.holes.patch import refine_and_fair
 from worker.repair.holes.planar import fill_planar_group, planar_groups
@@ -71,7 +72,9 @@ logger = logging.getLogger(__name__)
 
 # Methods of the patches that lie on a surface fitted through the loop itself: determined by
 # the input, not made up (the refusal of invented shells does not count them as added area).
-SURFACE_METHODS = ("dp_plane", "dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder", "dp_refined_cone")
+SURFACE_METHODS = (
+    "dp_plane", "dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder", "dp_refined_cone", "dp_refined_faces",
+)
 
 
 @dataclass(frozen=True)
@@ -230,6 +233,9 @@ def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill:
         on_surface = fill_on_surface(ctx, loop, first_new)
         if on_surface is not None:
             return on_surface
+        across = fill_across_faces(ctx, loop, first_new)
+        if across is not None:
+            return across
     faces, pieces, clashes = triangulate_loop(ctx, loop)
     method = "dp"
     if pieces > 1:

@@ -14,6 +14,7 @@ from worker.repair.holes.loops import LoopPoints, cyclic_successors, fit_toleran
 from worker.repair.holes.on_surface import curved_surroundings
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.surface_fit import fit_surface
+from worker.repair.holes.surfaces import SurfaceFit, make_surface
 from worker.repair.tolerances import (
     BAND_CLEARANCE,
     TUBE_MAX_LENGTH,
@@ -190,6 +191,25 @@ def _circle(p: np.ndarray) -> Circle | None:
     return centre + sol[:2] @ vt[:2], vt[2], residual
 
 
+def cone_through_circles(first: np.ndarray, second: np.ndarray, tol: float) -> SurfaceFit | None:
+    """The cone through two coaxial circles of different radii (k, 3) each, if both points sets
+    are such circles within ``tol``; else None. Two circles are all the rims of a conical band
+    give (a countersink's), and the fits of ``fit_surface`` start from surfaces of revolution
+    fitted to many heights: two leave their profile undetermined."""
+    circles = [_circle(p) for p in (first, second)]
+    if any(c is None or c[2] > tol for c in circles):
+        return None
+    (c0, n0, _), (c1, _, _) = circles  # type: ignore[misc]
+    r0, r1 = (float(np.linalg.norm(p - c, axis=1).mean()) for p, c in ((first, c0), (second, c1)))
+    rise = float((c1 - c0) @ n0)
+    if abs(r1 - r0) <= tol or abs(rise) <= tol:
+        return None  # a cylinder, or a planar annulus: not a cone
+    axis = n0 * np.sign(rise) * np.sign(r0 - r1)  # from the apex into the nappe
+    apex = c0 + axis * (r0 * abs(rise) / abs(r1 - r0))
+    fit = make_surface("cone", apex, -axis, 0.0, float(np.arctan(abs(r1 - r0) / abs(rise))), np.concatenate([first, second]))
+    return fit if fit.residual <= tol else None
+
+
 def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
     """One patch on the cylinder or cone through both loops (a pair of ``tube_candidates``), when
     each goes once around its axis the opposite way (the two boundaries of a band) and neither
@@ -201,6 +221,8 @@ def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new
     pts = ctx.vertices[np.concatenate([first, second])]
     tol = fit_tolerance(pts)
     fit = fit_surface(pts, tol, kinds=("cylinder", "cone")) if tol > 0 else None
+    if fit is None and tol > 0:
+        fit = cone_through_circles(ctx.vertices[first], ctx.vertices[second], tol)
     if fit is None:
         return None
     turns = []

@@ -1,0 +1,173 @@
+"""Holes across two or more dropped CAD faces (issue 11 item 3): the loop split where the surface
+changes, each face rebuilt on its own surface and the sharp edge where they meet; an annular
+face dropped closed as a band, not two discs. Every solid is built here from primitives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.repair.crossings import crossing_pairs
+from tests.repair.surface import point_surface_distance
+from tests.repair.test_holes import assert_closed_consistent, border_loops, revolved_solid, volume
+from worker.repair.holes.fill import fill_holes
+
+
+def extruded(profile: np.ndarray, length: float, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """Closed outward prism of the convex profile (k, 2) in (y, z), along x over [0, length] in
+    ``rows`` rows; the ends fans to the profile's centroid (the last two vertices)."""
+    k = len(profile)
+    xs = np.linspace(0.0, length, rows + 1)
+    v = np.concatenate([np.column_stack([np.full(k, x), profile]) for x in xs])
+    i, j = np.meshgrid(np.arange(rows), np.arange(k), indexing="ij")
+    a, b = i * k + j, i * k + (j + 1) % k
+    side = np.concatenate([np.stack([a, b, b + k], -1).reshape(-1, 3), np.stack([a, b + k, a + k], -1).reshape(-1, 3)])
+    centre = profile.mean(axis=0)
+    v = np.concatenate([v, [[0.0, *centre], [length, *centre]]])
+    n = np.arange(k)
+    ends = [np.stack([np.full(k, len(v) - 2), (n + 1) % k, n], 1), np.stack([np.full(k, len(v) - 1), rows * k + n, rows * k + (n + 1) % k], 1)]
+    f = np.concatenate([side, *ends]).astype(np.int64)
+    return v, (f if volume(v, f) > 0 else f[:, ::-1])
+
+
+def rectangle(w: float, h: float, m: int) -> np.ndarray:
+    """The rectangle [0, w] × [0, h], anticlockwise, each side in m steps."""
+    t = np.linspace(0.0, 1.0, m + 1)[:-1]
+    return np.concatenate([np.column_stack([w * t, 0 * t]), np.column_stack([w + 0 * t, h * t]),
+                           np.column_stack([w * (1 - t), h + 0 * t]), np.column_stack([0 * t, h * (1 - t)])])
+
+
+def filleted_rectangle(w: float, h: float, r: float, m: int, k: int) -> np.ndarray:
+    """``rectangle`` with its (w, h) corner rounded to radius r in k arc steps."""
+    t = np.linspace(0.0, 1.0, m + 1)[:-1]
+    angle = np.linspace(0.0, np.pi / 2, k + 1)[:-1]
+    arc = np.column_stack([w - r + r * np.cos(angle), h - r + r * np.sin(angle)])
+    return np.concatenate([np.column_stack([w * t, 0 * t]), np.column_stack([w + 0 * t, (h - r) * t]), arc,
+                           np.column_stack([w - r - (w - r) * t, h + 0 * t]), np.column_stack([0 * t, h * (1 - t)])])
+
+
+def filled(v: np.ndarray, f: np.ndarray, dropped: np.ndarray):
+    kept = f[~dropped]
+    loops = border_loops(kept)
+    return fill_holes(v, kept, loops, fair_min_vertices=12), loops
+
+
+def genus_and_shells(faces: np.ndarray) -> tuple[int, int]:
+    """(genus, shells) of a closed mesh, shells joined through edges."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    used = np.unique(faces)
+    edges = np.unique(np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    n = int(faces.max()) + 1
+    graph = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    shells = connected_components(graph, directed=False)[0] - (n - len(used))
+    chi = len(used) - len(edges) + len(faces)
+    return (2 * shells - chi) // 2, shells
+
+
+def assert_rebuilt(r, v: np.ndarray, f: np.ndarray, n_kept: int, *, sag: float = 0.0, genus: int = 0) -> None:
+    """Closed, one shell of the truth's genus, no crossing faces, and within 1e-3 of the
+    diagonal (plus the truth tessellation's own chordal ``sag``) of the truth (v, f) both ways."""
+    assert_closed_consistent(r.faces)
+    assert genus_and_shells(r.faces) == (genus, 1)
+    assert len(crossing_pairs(r.vertices, r.faces)) == 0
+    diag = float(np.linalg.norm(np.ptp(v, axis=0)))
+    added = r.faces[n_kept:]
+    out = np.concatenate([r.vertices[len(v):], r.vertices[added].mean(axis=1)])
+    truth = np.concatenate([v[f].mean(axis=1), v[np.unique(f)]])
+    assert point_surface_distance(out, v, f).max() <= 1e-3 * diag + sag
+    assert point_surface_distance(truth, r.vertices, r.faces).max() <= 1e-3 * diag + sag
+
+
+def test_box_with_two_adjacent_faces_dropped_gets_both_planes_and_their_edge():
+    # the top (z = 6) and front (y = 0) of a 8 × 10 × 6 box dropped: one loop over both planes,
+    # turning at the two ends of the edge they shared
+    v, f = extruded(rectangle(10.0, 6.0, 4), 8.0, 4)
+    c = v[f].mean(axis=1)
+    dropped = (np.abs(c[:, 2] - 6.0) < 1e-9) | (np.abs(c[:, 1]) < 1e-9)
+
+    r, loops = filled(v, f, dropped)
+
+    assert len(loops) == 1
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_faces" and rep.note.startswith("two faces across the loop: plane")
+    assert_rebuilt(r, v, f, int((~dropped).sum()))
+    assert volume(r.vertices, r.faces) == pytest.approx(8.0 * 10.0 * 6.0, rel=1e-9)
+    edge = r.vertices[len(v):]
+    edge = edge[(np.abs(edge[:, 1]) < 1e-9) & (np.abs(edge[:, 2] - 6.0) < 1e-9)]  # on the rebuilt sharp edge
+    assert len(edge) >= 2 and np.ptp(edge[:, 0]) >= 0.5 * 8.0
+
+
+def test_cylinder_window_beside_its_dropped_cap_gets_the_cylinder_and_the_cap():
+    # a capped 24-gon cylinder (r 7.5, h 15): the top cap and 150° of the side (whole quads,
+    # rulings straight) dropped: the loop runs on the cylinder and on the cap's plane
+    v, f = revolved_solid(np.full(5, 7.5), np.linspace(0.0, 15.0, 5), 24)
+    angle = np.degrees(np.arctan2(v[:, 1], v[:, 0])) % 360
+    lateral = ~(f >= len(v) - 2).any(axis=1)
+    window = lateral & ((angle[f] > 14.0) & (angle[f] < 166.0)).all(axis=1)
+    dropped = window | (f == len(v) - 1).any(axis=1)
+
+    r, loops = filled(v, f, dropped)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_faces" and "cylinder" in rep.note and "plane" in rep.note
+    sag = 7.5 * (1 - np.cos(np.pi / 24))
+    assert_rebuilt(r, v, f, int((~dropped).sum()), sag=sag)
+    new = r.vertices[len(v):]
+    on_cylinder = np.abs(np.hypot(new[:, 0], new[:, 1]) - 7.5) < 1e-9
+    on_cap = np.abs(new[:, 2] - 15.0) < 1e-9
+    assert (on_cylinder | on_cap).all() and (on_cylinder & on_cap).sum() >= 3  # the rim rebuilt
+    cap_rim = new[on_cylinder & on_cap]
+    assert ((np.degrees(np.arctan2(cap_rim[:, 1], cap_rim[:, 0])) % 360 > 15) & (np.degrees(np.arctan2(cap_rim[:, 1], cap_rim[:, 0])) % 360 < 165)).all()
+
+
+def test_fillet_and_the_face_it_blends_into_dropped_are_rebuilt_tangent():
+    # a 8 × 10 × 6 bar with one long edge rounded (r 2): the top face and the fillet dropped; the
+    # loop passes from one to the other where a straight edge runs on into the fillet's arc
+    r_fillet, steps = 2.0, 6
+    v, f = extruded(filleted_rectangle(10.0, 6.0, r_fillet, 4, steps), 8.0, 4)
+    c = v[f].mean(axis=1)
+    ends = (f >= len(v) - 2).any(axis=1)
+    top = ~ends & (np.abs(c[:, 2] - 6.0) < 1e-9)
+    fillet = ~ends & (c[:, 1] > 8.0 - 1e-9) & (c[:, 2] > 4.0 - 1e-9) & ~top
+    dropped = top | fillet
+
+    r, loops = filled(v, f, dropped)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_faces" and "cylinder" in rep.note and "radius 2" in rep.note
+    sag = r_fillet * (1 - np.cos(np.pi / 4 / steps))
+    assert_rebuilt(r, v, f, int((~dropped).sum()), sag=sag)
+    new = r.vertices[len(v):]
+    on_top = np.abs(new[:, 2] - 6.0) < 1e-9
+    on_fillet = np.abs(np.hypot(new[:, 1] - 8.0, new[:, 2] - 4.0) - r_fillet) < 1e-9
+    assert (on_top | on_fillet).all()
+
+
+def thick_ring(n: int, inner_top: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A tube: radius 5 outside, 2 inside, z in [0, 4], its inner rim at ``inner_top`` (below 4: a
+    countersink, the top face a cone). Returns (v, f, bool mask of the top face's triangles)."""
+    phi = 2 * np.pi * np.arange(n) / n
+    rings = [(5.0, 0.0), (5.0, 4.0), (2.0, inner_top), (2.0, 0.0)]  # the profile, outside → top → inside → bottom
+    v = np.concatenate([np.stack([r * np.cos(phi), r * np.sin(phi), np.full(n, z)], 1) for r, z in rings])
+    i, j = np.meshgrid(np.arange(4), np.arange(n), indexing="ij")
+    a, b, c, d = i * n + j, i * n + (j + 1) % n, (i + 1) % 4 * n + (j + 1) % n, (i + 1) % 4 * n + j
+    f = np.concatenate([np.stack([a, b, c], -1), np.stack([a, c, d], -1)], axis=1).reshape(-1, 3)
+    top = np.repeat(np.arange(4) == 1, 2 * n)
+    return v, f.astype(np.int64), top
+
+
+@pytest.mark.parametrize("inner_top", [4.0, 3.0])
+def test_dropped_annular_face_of_a_tube_is_closed_as_a_band(inner_top):
+    # the top of a tube dropped: two nested rims bounding one annulus (flat, or a countersink's
+    # cone); a disc over each would close the through-hole (genus 1 → 0)
+    v, f, top = thick_ring(24, inner_top)
+    assert volume(v, f) > 0
+
+    r, loops = filled(v, f, top)
+
+    assert sorted(len(lp) for lp in loops) == [24, 24]
+    sag = 5.0 * (1 - np.cos(np.pi / 24))
+    assert_rebuilt(r, v, f, int((~top).sum()), sag=sag, genus=1)
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-2)

@@ -396,6 +396,7 @@ def _without_surface_fits(monkeypatch):
     import worker.repair.holes.fill as fill
 
     monkeypatch.setattr(fill, "fill_on_surface", lambda *args, **kwargs: None)
+    monkeypatch.setattr(fill, "fill_across_faces", lambda *args, **kwargs: None)
 
 
 def test_fill_holes_cylinder_window_lies_on_the_cylinder(monkeypatch):

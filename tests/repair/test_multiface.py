@@ -91,12 +91,28 @@ def test_box_with_two_adjacent_faces_dropped_gets_both_planes_and_their_edge():
 
     assert len(loops) == 1
     (rep,) = r.reports
-    assert rep.method == "dp_refined_faces" and rep.note.startswith("two faces across the loop: plane")
+    assert rep.method == "dp_refined_faces" and rep.note.startswith("2 faces across the loop: plane")
     assert_rebuilt(r, v, f, int((~dropped).sum()))
     assert volume(r.vertices, r.faces) == pytest.approx(8.0 * 10.0 * 6.0, rel=1e-9)
     edge = r.vertices[len(v):]
     edge = edge[(np.abs(edge[:, 1]) < 1e-9) & (np.abs(edge[:, 2] - 6.0) < 1e-9)]  # on the rebuilt sharp edge
     assert len(edge) >= 2 and np.ptp(edge[:, 0]) >= 0.5 * 8.0
+
+
+def test_box_corner_with_three_faces_dropped_gets_the_corner_back():
+    # top, front and right (x = 8) of the box dropped: three planes meeting at a corner that is
+    # no vertex of the loop; the loop is cut into three arcs, the edges rebuilt from the corner
+    v, f = extruded(rectangle(10.0, 6.0, 4), 8.0, 4)
+    c = v[f].mean(axis=1)
+    dropped = (np.abs(c[:, 2] - 6.0) < 1e-9) | (np.abs(c[:, 1]) < 1e-9) | (np.abs(c[:, 0] - 8.0) < 1e-9)
+
+    r, loops = filled(v, f, dropped)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_faces" and rep.note.startswith("3 faces across the loop")
+    assert_rebuilt(r, v, f, int((~dropped).sum()))
+    assert volume(r.vertices, r.faces) == pytest.approx(8.0 * 10.0 * 6.0, rel=1e-9)
+    assert (np.abs(r.vertices[len(v):] - [8.0, 0.0, 6.0]).max(axis=1) < 1e-9).sum() == 1  # the corner
 
 
 def test_cylinder_window_beside_its_dropped_cap_gets_the_cylinder_and_the_cap():

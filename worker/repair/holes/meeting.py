@@ -80,6 +80,23 @@ def meeting_curve(
     return path
 
 
+def meeting_point(fits: list[SurfaceFit], ends: np.ndarray, tol: float) -> np.ndarray | None:
+    """The point (3,) on all three surfaces ``fits`` nearest the centroid of ``ends`` (k, 3) — the
+    corner where three dropped faces met — by Newton on their signed distances; None when there
+    is none within ``tol`` near the ends (within their spread of their centroid)."""
+    point = ends.mean(axis=0)
+    reach = float(np.linalg.norm(np.ptp(ends, axis=0)))
+    for _ in range(_MEETING_STEPS):
+        residual = np.array([signed_distance(f, point[None])[0] for f in fits])
+        if np.abs(residual).max() <= 1e-3 * tol:
+            break
+        jac = np.stack([f.normals(point[None])[0] for f in fits])
+        point = point - np.linalg.lstsq(jac, residual, rcond=1e-9)[0]
+    if not np.isfinite(point).all() or max(float(f.distance(point[None])[0]) for f in fits) > tol:
+        return None
+    return point if np.linalg.norm(point - ends.mean(axis=0)) <= reach else None
+
+
 def _least_norm(jac: np.ndarray, residual: np.ndarray) -> np.ndarray:
     """The least-norm solutions x (k, 3) of jac[i] x = residual[i] (jac (k, 2, 3)), damped where
     the two normals are (nearly) parallel: surfaces that touch, as a fillet does its face."""

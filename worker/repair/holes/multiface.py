@@ -1,29 +1,36 @@
-"""One loop around two dropped faces: split where the surface changes, each face rebuilt on its own
-fitted surface, the sharp edge between them where the two surfaces meet.
+"""One loop around two or three dropped faces: split where the surface changes, each face rebuilt
+on its own fitted surface, the sharp edges between them where the surfaces meet.
 
-When a CAD exporter drops two adjacent faces (two planes at an edge, a cylinder beside its cap, a
-fillet and the face it blends into) the hole's loop lies on two surfaces, and no one surface
-fits it (``fill_on_surface``). Its vertices still lie on their faces' surfaces, and the loop
-passes from one dropped face to the other at the two ends of the edge they shared. Both ends
-are corners of the loop (``meeting.corners``: where its curvature jumps, a corner or the end of
-an arc); so the loop is cut at every pair of corners into two arcs, and a cut is taken when
+When a CAD exporter drops adjacent faces (two planes at an edge, a cylinder beside its cap, a
+fillet and the face it blends into, three faces of a box's corner) the hole's loop lies on
+several surfaces, and no one surface fits it (``fill_on_surface``). Its vertices still lie on
+their faces' surfaces, and the loop passes from one dropped face to the next at the ends of
+the edges they shared: corners of the loop (``meeting.corners``: where its curvature jumps, a
+corner or the end of an arc). So the loop is cut at every pair (then triple) of corners into
+arcs, and a cut is taken when
 
 - each arc is fitted by one plane, sphere, cylinder or cone (``fit_surface``; a straight arc
   fits a whole pencil of planes and determines none) that the faces beside the arc do not
   all lie on (a dropped face is not the continuation of its neighbours: that arc would be
   a neighbour's edge, not the dropped face's boundary),
-- the two surfaces meet along a curve between the cut's ends (``meeting.meeting_curve``), and
-- each arc closed by that curve is a simple polygon in its surface's development that
+- two surfaces meet along a curve between the cut's ends (``meeting.meeting_curve``); three
+  meet at a point (``meeting.meeting_point``, the corner), each pair along a curve from it
+  to the cut between their arcs, and
+- each arc closed by those curves is a simple polygon in its surface's development that
   ``patch_developed`` fills without a fold or a duplicated edge.
 
-Both regions share the curve's new vertices, so the patch is watertight and its edge is sharp.
-Planar cuts are tried first (cheap), then those with one curved arc, then two; a loop whose
-corners are many (a scan's noisy loop) is left to the fairing at once.
+The regions share the curves' new vertices, so the patch is watertight and its edges sharp.
+Cuts whose arcs are all planar are tried first (cheap fits), then those with more curved arcs
+(at most ``MAX_CURVED_FITS`` curved fits a loop); a loop with many corners (a scan's noisy
+loop) is left to the fairing at once. Faces that meet the loop more than once (a chain of
+three, the middle one touching it twice) are not rebuilt: their loop is faired as before.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import logging
+from itertools import combinations
 
 import numpy as np
 
@@ -31,11 +38,13 @@ from worker.repair.geometry import loop_edge_lengths
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
 from worker.repair.holes.loops import fit_tolerance, pinched
-from worker.repair.holes.meeting import corners, meeting_curve
+from worker.repair.holes.meeting import corners, meeting_curve, meeting_point
 from worker.repair.holes.on_surface import faces_lie_on
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.surface_fit import axial_cut, fit_surface
 from worker.repair.holes.surfaces import SurfaceFit
+
+logger = logging.getLogger(__name__)
 
 METHOD = "dp_refined_faces"
 # A loop with more corners than this is no chain of a few CAD edges (the search is quadratic).
@@ -47,7 +56,17 @@ _STRAIGHT_SLACK = 10.0
 
 
 def fill_across_faces(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill | None:
-    """The patch of two faces across the loop (module doc), or None when no cut gives one."""
+    """The patch of two faces across the loop (module doc), or None when no cut gives one: also
+    when a fit or the meeting curve fails numerically (the loop is faired then, as before)."""
+    try:
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            return _fill_across(ctx, loop, first_new)
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+        logger.debug("two-face fill of a %d-vertex loop failed: %s", len(loop), exc)
+        return None
+
+
+def _fill_across(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill | None:
     pts = ctx.vertices[loop]
     tol = fit_tolerance(pts)
     if tol == 0 or len(loop) < 6 or pinched(pts):
@@ -56,21 +75,33 @@ def fill_across_faces(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fil
     if at is None or not 2 <= len(at) <= MAX_CORNERS:
         return None
     arcs = _ArcFits(ctx, loop, tol)
-    cuts = [(int(at[a]), int(at[b])) for a in range(len(at)) for b in range(a + 1, len(at))]
-    planes = {cut: (arcs.plane(*cut), arcs.plane(*cut[::-1])) for cut in cuts}
-    # both arcs planar; then one, the other's curved fit tried; then neither
-    for curved in (0, 1, 2):
-        for (i, j), pair in planes.items():
-            if sum(p is None for p in pair) != curved:
+    cuts = {faces: [tuple(int(at[k]) for k in c) for c in combinations(range(len(at)), faces)] for faces in (2, 3)}
+    planes = {cut: tuple(arcs.plane(a, b) for a, b in _pairs(cut)) for faces in (2, 3) for cut in cuts[faces]}
+    for curved in range(4):  # all arcs planar first (cheap fits), then with more and more curved ones
+        for cut, fits in planes.items():
+            if sum(p is None for p in fits) != curved:
                 continue
-            first = pair[0] if pair[0] is not None else arcs.curved(i, j)
-            second = pair[1] if pair[1] is not None else arcs.curved(j, i) if first is not None else None
-            if first is None or second is None:
-                continue
-            fill = _fill_cut(ctx, loop, (i, j), (first, second), tol, first_new)
+            found = _curved_fits(arcs, cut, fits)
+            fill = None if found is None else _fill_cut(ctx, loop, cut, found, tol, first_new)
             if fill is not None:
                 return fill
     return None
+
+
+def _pairs(cut: tuple[int, ...]) -> list[tuple[int, int]]:
+    """The arcs of a cut: from each cut position to the next (cyclic)."""
+    return [(cut[m], cut[(m + 1) % len(cut)]) for m in range(len(cut))]
+
+
+def _curved_fits(arcs: _ArcFits, cut: tuple[int, ...], planes: tuple) -> tuple[SurfaceFit, ...] | None:
+    """Each arc's plane, or its curved surface where it has none; None as soon as one has neither."""
+    fits = []
+    for (a, b), plane in zip(_pairs(cut), planes, strict=True):
+        fit = plane if plane is not None else arcs.curved(a, b)
+        if fit is None:
+            return None
+        fits.append(fit)
+    return tuple(fits)
 
 
 class _ArcFits:
@@ -81,6 +112,7 @@ class _ArcFits:
         self.ctx, self.loop, self.tol = ctx, loop, tol
         self.known: dict[tuple[int, int], SurfaceFit | None] = {}
         self.planar: dict[tuple[int, int], bool] = {}
+        self.planes: dict[tuple[int, int], SurfaceFit | None] = {}
         self.curved_left = MAX_CURVED_FITS
 
     def ids(self, i: int, j: int) -> np.ndarray:
@@ -89,12 +121,15 @@ class _ArcFits:
 
     def plane(self, i: int, j: int) -> SurfaceFit | None:
         """The arc's plane, if it is planar, not straight and apart from its neighbours."""
+        if (i, j) in self.planes:
+            return self.planes[(i, j)]
         ids = self.ids(i, j)
         pts = self.ctx.vertices[ids]
         plane = fit_surface(pts, self.tol, kinds=("plane",))
         self.planar[(i, j)] = plane is not None
-        if plane is None or _straight(pts, self.tol) or not self._apart(plane, ids):
-            return None
+        if plane is not None and (_straight(pts, self.tol) or not self._apart(plane, ids)):
+            plane = None
+        self.planes[(i, j)] = plane
         return plane
 
     def curved(self, i: int, j: int) -> SurfaceFit | None:
@@ -126,36 +161,52 @@ def _straight(pts: np.ndarray, tol: float) -> bool:
 def _fill_cut(
     ctx: FillContext,
     loop: np.ndarray,
-    cut: tuple[int, int],
-    fits: tuple[SurfaceFit, SurfaceFit],
+    cut: tuple[int, ...],
+    fits: tuple[SurfaceFit, ...],
     tol: float,
     first_new: int,
 ) -> Fill | None:
-    """Both regions of the cut loop, each on its surface, sharing the curve where they meet."""
-    i, j = cut
+    """Every region of the cut loop on its surface. Two regions share the curve where their
+    surfaces meet; three meet at the point of all three surfaces (a box's corner), each pair
+    along the curve from there to the cut position between their arcs."""
     n, nv = len(loop), len(ctx.vertices)
-    arc_a = loop[(i + np.arange((j - i) % n + 1)) % n]  # from loop[i] to loop[j]
-    arc_b = loop[(j + np.arange((i - j) % n + 1)) % n]  # from loop[j] back to loop[i]
-    first = _developed(fits[0], ctx.vertices[arc_a])
-    second = _developed(fits[1], ctx.vertices[arc_b])
-    if first is None or second is None:
+    arcs = [loop[(a + np.arange((b - a) % n + 1)) % n] for a, b in _pairs(cut)]  # arc m ends where m + 1 starts
+    developed = [axial_cut(fit, ctx.vertices[arc]) for fit, arc in zip(fits, arcs, strict=True)]
+    if any(d is None for d in developed):
         return None
-    guide, other = (second, first) if first.kind == "plane" and second.kind != "plane" else (first, second)
-    step = _step(ctx.vertices, (arc_a, arc_b), (first, second), loop)
-    curve = meeting_curve(guide, other, ctx.vertices[loop[j]], ctx.vertices[loop[i]], step, tol)
-    if curve is None:
+    step = _step(ctx.vertices, arcs, developed, loop)
+    ends = ctx.vertices[loop[list(cut)]]  # ends[m]: where arc m - 1 meets arc m
+    k = len(cut)
+    if k == 2:
+        hub = np.empty((0, 3))
+        spokes = [_meeting(developed[1], developed[0], ends[1], ends[0], step, tol)]  # loop[cut[1]] → loop[cut[0]]
+    else:
+        hub = meeting_point(developed, ends, tol)
+        if hub is None:
+            return None
+        spokes = [_meeting(developed[m - 1], developed[m], hub, ends[m], step, tol) for m in range(k)]
+        hub = hub[None]
+    if any(s is None for s in spokes):
         return None
-    inner = nv + np.arange(len(curve))  # loop[j] → loop[i]
-    ext = dataclasses.replace(ctx, vertices=np.concatenate([ctx.vertices, curve]))
+    points = np.concatenate([hub, *spokes])
+    ids, start = [], nv + len(hub)
+    for s in spokes:
+        ids.append(start + np.arange(len(s)))
+        start += len(s)
+    ext = dataclasses.replace(ctx, vertices=np.concatenate([ctx.vertices, points]))
     made = []
-    start = nv + len(curve)
-    for arc, fit, back in ((arc_a, first, inner), (arc_b, second, inner[::-1])):
+    start = nv + len(points)
+    for m, (arc, fit) in enumerate(zip(arcs, developed, strict=True)):
+        if k == 2:
+            back = ids[0] if m == 0 else ids[0][::-1]
+        else:  # from the end of arc m in to the hub, and out to its start
+            back = np.concatenate([ids[(m + 1) % k][::-1], [nv], ids[m]])
         polygon = np.concatenate([arc, back])
-        developed = axial_cut(fit, ext.vertices[polygon])
-        if developed is None:
+        region = axial_cut(fit, ext.vertices[polygon])
+        if region is None:
             return None
         patch = patch_developed(
-            ext, developed, polygon, developed.to_plane(ext.vertices[polygon]), existing_pairs(ctx.mesh, arc),
+            ext, region, polygon, region.to_plane(ext.vertices[polygon]), existing_pairs(ctx.mesh, arc),
             first_new=start, allow_clashes=False,
         )
         if patch is None:
@@ -164,11 +215,21 @@ def _fill_cut(
         start += len(patch[1])
     faces = np.concatenate([m[0] for m in made])
     faces = np.where(faces >= nv, faces - nv + first_new, faces)
-    points = np.concatenate([curve, *(m[1] for m in made)])
-    about = " and ".join(_describe(f) for f in fits)
-    note = f"two faces across the loop: {about}, meeting in an edge of {len(curve) + 1} segment(s)"
+    points = np.concatenate([points, *(m[1] for m in made)])
+    about = ", ".join(_describe(f) for f in fits)
+    edges = " + ".join(str(len(s) + 1) for s in spokes)
+    note = f"{k} faces across the loop: {about}; rebuilt edges of {edges} segment(s)"
     notes = [m[2] for m in made if m[2]]
     return Fill(loop, faces, points, METHOD, "; ".join([note, *notes]))
+
+
+def _meeting(first: SurfaceFit, second: SurfaceFit, start: np.ndarray, stop: np.ndarray, step: float,
+             tol: float) -> np.ndarray | None:
+    """``meeting_curve`` guided by the curved one of the two surfaces (its development's straight
+    line goes round the axis the way the face lies; a plane's would cut across)."""
+    if first.kind == "plane" and second.kind != "plane":
+        first, second = second, first
+    return meeting_curve(first, second, start, stop, step, tol)
 
 
 def _step(verts: np.ndarray, arcs: tuple[np.ndarray, ...], fits: tuple[SurfaceFit, ...], loop: np.ndarray) -> float:
@@ -182,10 +243,6 @@ def _step(verts: np.ndarray, arcs: tuple[np.ndarray, ...], fits: tuple[SurfaceFi
         if sag > 0 and np.isfinite(radius):
             step = min(step, float(np.sqrt(8.0 * radius * sag)))
     return step
-
-
-def _developed(fit: SurfaceFit, pts: np.ndarray) -> SurfaceFit | None:
-    return axial_cut(fit, pts)
 
 
 def _describe(fit: SurfaceFit) -> str:

@@ -214,6 +214,8 @@ def _fill_cut(
         made.append(patch)
         start += len(patch[1])
     faces = np.concatenate([m[0] for m in made])
+    if not _manifold(faces):
+        return None
     faces = np.where(faces >= nv, faces - nv + first_new, faces)
     points = np.concatenate([points, *(m[1] for m in made)])
     about = ", ".join(_describe(f) for f in fits)
@@ -221,6 +223,15 @@ def _fill_cut(
     note = f"{k} faces across the loop: {about}; rebuilt edges of {edges} segment(s)"
     notes = [m[2] for m in made if m[2]]
     return Fill(loop, faces, points, METHOD, "; ".join([note, *notes]))
+
+
+def _manifold(faces: np.ndarray) -> bool:
+    """Whether no edge of the regions' faces is used by more than two of them (two regions may
+    each take the chord between their common ends) nor twice the same way."""
+    half = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    directed = np.unique(half, axis=0, return_counts=True)[1]
+    undirected = np.unique(np.sort(half, axis=1), axis=0, return_counts=True)[1]
+    return bool(directed.max(initial=1) == 1 and undirected.max(initial=1) <= 2)
 
 
 def _meeting(first: SurfaceFit, second: SurfaceFit, start: np.ndarray, stop: np.ndarray, step: float,

@@ -174,6 +174,9 @@ def _fill_cut(
     developed = [axial_cut(fit, ctx.vertices[arc]) for fit, arc in zip(fits, arcs, strict=True)]
     if any(d is None for d in developed):
         return None
+    for m in range(len(arcs)):  # neighbouring arcs each on the other's surface: one face, not two
+        if max(fits[m - 1].distance(ctx.vertices[arcs[m]]).max(), fits[m].distance(ctx.vertices[arcs[m - 1]]).max()) <= tol:
+            return None
     step = _step(ctx.vertices, arcs, developed, loop)
     ends = ctx.vertices[loop[list(cut)]]  # ends[m]: where arc m - 1 meets arc m
     k = len(cut)

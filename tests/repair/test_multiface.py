@@ -187,3 +187,60 @@ def test_dropped_annular_face_of_a_tube_is_closed_as_a_band(inner_top):
     sag = 5.0 * (1 - np.cos(np.pi / 24))
     assert_rebuilt(r, v, f, int((~top).sum()), sag=sag, genus=1)
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-2)
+
+
+def plate_with_hole(m: int, n_hole: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A 10 × 10 × 3 plate centred on the z axis, each side of its square in m steps, with a
+    round through-hole (radius 2, n_hole steps). Returns (v, f, mask of the top's triangles,
+    mask of the front side's (y = -5))."""
+    t = np.linspace(-5.0, 5.0, m + 1)[:-1]
+    square = np.concatenate([np.column_stack([-t, np.full(m, 5.0)]), np.column_stack([np.full(m, -5.0), -t]),
+                             np.column_stack([t, np.full(m, -5.0)]), np.column_stack([np.full(m, 5.0), t])])
+    square = np.roll(square, -(3 * m + m // 2), axis=0)  # from (5, 0) anticlockwise, as the hole's circle
+    phi = 2 * np.pi * np.arange(n_hole) / n_hole
+    hole = 2.0 * np.column_stack([np.cos(phi), np.sin(phi)])
+    rings = [(square, 0.0), (square, 3.0), (hole, 3.0), (hole, 0.0)]  # outside, top, inside, bottom
+    v = np.concatenate([np.column_stack([xy, np.full(len(xy), z)]) for xy, z in rings])
+    start = np.cumsum([0] + [len(xy) for xy, _ in rings])
+    faces = []
+    for k in range(4):
+        faces.append(_band(start[k], len(rings[k][0]), start[(k + 1) % 4], len(rings[(k + 1) % 4][0]), v))
+    f = np.concatenate(faces)
+    f = f if volume(v, f) > 0 else f[:, ::-1]
+    c = v[f].mean(axis=1)
+    return v, f, np.abs(c[:, 2] - 3.0) < 1e-9, np.abs(c[:, 1] + 5.0) < 1e-9
+
+
+def _band(a: int, na: int, b: int, nb: int, v: np.ndarray) -> np.ndarray:
+    """Triangles between two closed rings of vertices (a…a+na-1, b…b+nb-1), both anticlockwise
+    about z from angle 0, merged by angle."""
+    angle = [np.unwrap(np.arctan2(v[s:s + k, 1], v[s:s + k, 0])) % (2 * np.pi) for s, k in ((a, na), (b, nb))]
+    angle = [np.append(x, 2 * np.pi) for x in angle]
+    out, i, j = [], 0, 0
+    while i < na or j < nb:
+        if j == nb or (i < na and angle[0][i + 1] <= angle[1][j + 1]):
+            out.append([a + i % na, a + (i + 1) % na, b + j % nb])
+            i += 1
+        else:
+            out.append([a + i % na, b + (j + 1) % nb, b + j % nb])
+            j += 1
+    return np.array(out, dtype=np.int64)
+
+
+def test_plate_face_dropped_with_an_edge_face_keeps_its_through_hole():
+    # a plate's top (around a through-hole) and its front side dropped: the outer loop runs over
+    # both planes, the hole's rim is an inner loop of the top; a disc over the rim would close
+    # the hole (genus 1 → 0)
+    v, f, top, front = plate_with_hole(4, 16)
+    assert_closed_consistent(f)
+    assert volume(v, f) > 0 and len(crossing_pairs(v, f)) == 0
+    dropped = top | front
+
+    r, loops = filled(v, f, dropped)
+
+    assert sorted(len(lp) for lp in loops) == [16, 18]
+    outer, rim = sorted(r.reports, key=lambda rep: -rep.triangles_added)
+    assert outer.method == "dp_refined_faces" and "1 inner loop" in outer.note
+    assert rim.triangles_added == 0 and "filled with its outer loop" in rim.note
+    assert_rebuilt(r, v, f, int((~dropped).sum()), genus=1)
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-9)

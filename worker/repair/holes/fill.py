@@ -28,6 +28,12 @@
    Two more shapes of dropped face span several loops and are filled first, as one patch: a
    whole cylinder or cone face (two loops once around one axis: a band) and a planar face with
    inner loops (cut open by seams to the outer loop); the other loops' reports say so.
+5. A loop that no one surface fits may run across two or three dropped faces (``multiface.py``):
+   it is cut where the surface changes, each face rebuilt on its own fitted surface and the
+   sharp edges where the surfaces meet (method ``"dp_refined_faces"``); the planar loops
+   inside such a loop's box are offered as inner loops of its planar faces (a plate's face
+   dropped with its edge face leaves its bolt holes' rims), filled with it before the small
+   loops are.
 
 Small loops that share no vertex with another loop and have no existing chord are
 independent; they are triangulated together, one batched DP per loop size. So are the planar
@@ -59,7 +65,7 @@ from worker.repair.holes.batched import fill_small_batched
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import MeshEdges
 from worker.repair.holes.loops import drop_repeats, simple_cycles
-from worker.repair.holes.multiface import fill_across_faces
+from worker.repair.holes.multiface import across_with_inner, fill_across_faces
 from worker.repair.holes.on_surface import fill_on_surface
 from worker.repair.holes.patch import refine_and_fair
 from worker.repair.holes.planar import fill_planar_group, planar_groups
@@ -146,13 +152,29 @@ def fill_holes(
         made = fill_planar_group(ctx, [clean[k] for k in group], fills.n_points)
         if made is not None:
             fills.add_group(ctx, group, *made)
-    # 3. small independent loops: one batched DP per loop size
+    # 3. a loop across several dropped faces with the inner loops of its planar ones
+    for k, inner in across_with_inner(verts, clean, fills.together, fair_min_vertices, max_dp_vertices):
+        inner = [j for j in inner if not fills.together[j]]
+        if fills.together[k] or not inner:
+            continue
+        fill = fill_on_surface(ctx, clean[k], fills.n_points)
+        across = None if fill is not None else fill_across_faces(ctx, clean[k], fills.n_points, [clean[j] for j in inner])
+        if across is not None:
+            fill, taken = across
+            group = [k, *(inner[q] for q in taken)]
+            about = "inner loop of a planar face dropped with the faces around it: filled with its outer loop"
+            partners = [Fill(clean[j], np.empty((0, 3), np.int64), np.empty((0, 3)), fill.method, about) for j in group[1:]]
+            fills.add_group(ctx, group, fill, partners)
+        elif fill is not None:
+            fills.add(ctx, k, fill)
+            fills.together[k] = True  # filled: the steps below leave it
+    # 4. small independent loops: one batched DP per loop size
     batched = fill_small_batched(ctx, clean, fills.together)
     fills.add_batched(batched.faces, batched.hole_face, batched.reports)
-    # 4. small planar independent loops: one batched DP per loop size in their planes
+    # 5. small planar independent loops: one batched DP per loop size in their planes
     planar = fill_small_planar(ctx, clean, batched.done)
     fills.add_batched(planar.faces, planar.hole_face, planar.reports)
-    # 5. every other loop on its own
+    # 6. every other loop on its own
     for hole_id, loop in enumerate(clean):
         if not planar.done[hole_id]:
             fills.add(ctx, hole_id, fill_one(ctx, loop, fills.n_points))
@@ -235,7 +257,7 @@ def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill:
             return on_surface
         across = fill_across_faces(ctx, loop, first_new)
         if across is not None:
-            return across
+            return across[0]
     faces, pieces, clashes = triangulate_loop(ctx, loop)
     method = "dp"
     if pieces > 1:

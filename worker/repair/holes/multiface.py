@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Sequence
 from itertools import combinations
 
 import numpy as np
@@ -37,10 +38,12 @@ import numpy as np
 from worker.repair.geometry import loop_edge_lengths
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
-from worker.repair.holes.loops import fit_tolerance, pinched
+from worker.repair.holes.loops import LoopPoints, fit_tolerance, pinched
 from worker.repair.holes.meeting import corners, meeting_curve, meeting_point
 from worker.repair.holes.on_surface import faces_lie_on
 from worker.repair.holes.patch import patch_developed
+from worker.repair.holes.planar import seamed_polygon
+from worker.repair.holes.polygon2d import inside
 from worker.repair.holes.surface_fit import axial_cut, fit_surface
 from worker.repair.holes.surfaces import SurfaceFit
 
@@ -55,18 +58,24 @@ MAX_CURVED_FITS = 6
 _STRAIGHT_SLACK = 10.0
 
 
-def fill_across_faces(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill | None:
-    """The patch of two faces across the loop (module doc), or None when no cut gives one: also
-    when a fit or the meeting curve fails numerically (the loop is faired then, as before)."""
+def fill_across_faces(
+    ctx: FillContext, loop: np.ndarray, first_new: int, inner: Sequence[np.ndarray] = ()
+) -> tuple[Fill, list[int]] | None:
+    """The patch of the faces across the loop (module doc) and which of the loops ``inner`` it
+    closes too (inner loops of its planar faces, joined to them by seams as in ``planar``), or
+    None when no cut gives one: also when a fit or the meeting curve fails numerically (the
+    loop is faired then, as before)."""
     try:
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            return _fill_across(ctx, loop, first_new)
+            return _fill_across(ctx, loop, first_new, inner)
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
         logger.debug("two-face fill of a %d-vertex loop failed: %s", len(loop), exc)
         return None
 
 
-def _fill_across(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill | None:
+def _fill_across(
+    ctx: FillContext, loop: np.ndarray, first_new: int, inner: Sequence[np.ndarray]
+) -> tuple[Fill, list[int]] | None:
     pts = ctx.vertices[loop]
     tol = fit_tolerance(pts)
     if tol == 0 or len(loop) < 6 or pinched(pts):
@@ -82,7 +91,7 @@ def _fill_across(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill | N
             if sum(p is None for p in fits) != curved:
                 continue
             found = _curved_fits(arcs, cut, fits)
-            fill = None if found is None else _fill_cut(ctx, loop, cut, found, tol, first_new)
+            fill = None if found is None else _fill_cut(ctx, loop, cut, found, tol, first_new, inner)
             if fill is not None:
                 return fill
     return None
@@ -165,8 +174,9 @@ def _fill_cut(
     fits: tuple[SurfaceFit, ...],
     tol: float,
     first_new: int,
-) -> Fill | None:
-    """Every region of the cut loop on its surface. Two regions share the curve where their
+    inner: Sequence[np.ndarray],
+) -> tuple[Fill, list[int]] | None:
+    """Every region of the cut loop on its surface, with the inner loops that lie in it (planes). Two regions share the curve where their
     surfaces meet; three meet at the point of all three surfaces (a box's corner), each pair
     along the curve from there to the cut position between their arcs."""
     n, nv = len(loop), len(ctx.vertices)
@@ -197,7 +207,8 @@ def _fill_cut(
         ids.append(start + np.arange(len(s)))
         start += len(s)
     ext = dataclasses.replace(ctx, vertices=np.concatenate([ctx.vertices, points]))
-    made = []
+    made: list[tuple[np.ndarray, np.ndarray, str | None]] = []
+    used: list[int] = []
     start = nv + len(points)
     for m, (arc, fit) in enumerate(zip(arcs, developed, strict=True)):
         if k == 2:
@@ -208,9 +219,16 @@ def _fill_cut(
         region = axial_cut(fit, ext.vertices[polygon])
         if region is None:
             return None
+        taken = _inner_loops(ext.vertices, region, polygon, inner, used, tol)
+        if taken:
+            polygon = seamed_polygon(ext.vertices, region, [polygon, *(inner[q] for q in taken)])
+            if polygon is None:
+                return None
+            used += taken
+        kept = np.flatnonzero(polygon < nv)  # the input's vertices: their edges are not chords
         patch = patch_developed(
-            ext, region, polygon, region.to_plane(ext.vertices[polygon]), existing_pairs(ctx.mesh, arc),
-            first_new=start, allow_clashes=False,
+            ext, region, polygon, region.to_plane(ext.vertices[polygon]),
+            kept[existing_pairs(ctx.mesh, polygon[kept])], first_new=start, allow_clashes=False,
         )
         if patch is None:
             return None
@@ -224,8 +242,63 @@ def _fill_cut(
     about = ", ".join(_describe(f) for f in fits)
     edges = " + ".join(str(len(s) + 1) for s in spokes)
     note = f"{k} faces across the loop: {about}; rebuilt edges of {edges} segment(s)"
+    if used:
+        note += f"; {len(used)} inner loop(s) of its planar faces filled with it"
     notes = [m[2] for m in made if m[2]]
-    return Fill(loop, faces, points, METHOD, "; ".join([note, *notes]))
+    return Fill(loop, faces, points, METHOD, "; ".join([note, *notes])), used
+
+
+def _inner_loops(
+    verts: np.ndarray, fit: SurfaceFit, polygon: np.ndarray, inner: Sequence[np.ndarray], used: list[int], tol: float
+) -> list[int]:
+    """Which loops of ``inner`` (not ``used``) are inner loops of the planar region ``polygon``
+    on ``fit``: on its plane within ``tol``, inside it and running the other way."""
+    if fit.kind != "plane" or not len(inner):
+        return []
+    uv = fit.to_plane(verts[polygon])
+    area = _signed_area(uv)
+    taken = []
+    for q, lp in enumerate(inner):
+        p = verts[lp]
+        if q in used or fit.distance(p).max() > tol:
+            continue
+        inner_uv = fit.to_plane(p)
+        if _signed_area(inner_uv) * area < 0 and inside(uv, inner_uv).all():
+            taken.append(q)
+    return taken
+
+
+def _signed_area(uv: np.ndarray) -> float:
+    return 0.5 * float(np.sum(uv[:, 0] * np.roll(uv[:, 1], -1) - np.roll(uv[:, 0], -1) * uv[:, 1]))
+
+
+def across_with_inner(
+    verts: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, low: int, high: int
+) -> list[tuple[int, list[int]]]:
+    """Loops of ``low`` to ``high`` vertices (none twice, not in ``skip``) that no plane fits, each
+    with the planar loops within its box: they may run across several dropped faces, and the
+    planar loops be inner loops of those (a plate's face dropped with its edge face, its bolt
+    holes' rims left): ``fill_across_faces`` is asked to close them together."""
+    ring = LoopPoints.of(loops)
+    ok = ~np.asarray(skip, dtype=bool) & (ring.length >= 3) & ~ring.repeated()
+    if not ok.any():
+        return []
+    at = np.flatnonzero(ok)
+    pts = verts[ring.flat]
+    lo = np.minimum.reduceat(pts, ring.start[at])
+    hi = np.maximum.reduceat(pts, ring.start[at])
+    found = []
+    for r in np.flatnonzero((ring.length[at] >= low) & (ring.length[at] <= high)).tolist():
+        p = verts[loops[at[r]]]
+        tol = fit_tolerance(p)
+        if tol == 0 or fit_surface(p, tol, kinds=("plane",)) is not None:
+            continue
+        within = np.flatnonzero((lo >= lo[r] - tol).all(axis=1) & (hi <= hi[r] + tol).all(axis=1))
+        flat = [int(at[w]) for w in within.tolist() if w != r
+                and fit_surface(verts[loops[at[w]]], fit_tolerance(verts[loops[at[w]]]), kinds=("plane",)) is not None]
+        if flat:
+            found.append((int(at[r]), flat))
+    return found
 
 
 def _manifold(faces: np.ndarray) -> bool:

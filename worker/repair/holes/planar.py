@@ -17,6 +17,7 @@ from worker.repair.holes.loops import LoopPoints, fit_tolerance, fit_tolerances
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.polygon2d import inside
 from worker.repair.holes.surface_fit import fit_surface
+from worker.repair.holes.surfaces import SurfaceFit
 from worker.repair.tolerances import (
     SEAM_TRIES,
     TUBE_MAX_LOOPS,
@@ -93,22 +94,16 @@ def _planar_loops(
     return sorted(planar, key=lambda q: q[0])
 
 
-def fill_planar_group(ctx: FillContext, group: list[np.ndarray], first_new: int) -> tuple[Fill, list[Fill]] | None:
-    """One flat patch for a planar outer loop and the inner loops in it: each inner loop is
-    joined to the polygon by a seam (its shortest segment to the polygon that crosses no loop),
-    walked both ways, and the one polygon is filled as ``patch_developed``. Returns the fill for
-    the outer loop and face-less ones for the inner loops; None if any step fails."""
-    pts = ctx.vertices[np.concatenate(group)]
-    tol = fit_tolerance(pts)
-    fit = fit_surface(pts, tol, kinds=("plane",)) if tol > 0 else None
-    if fit is None:
-        return None
-    edges_2d = [fit.to_plane(ctx.vertices[lp]) for lp in group]
+def seamed_polygon(vertices: np.ndarray, fit: SurfaceFit, group: list[np.ndarray]) -> np.ndarray | None:
+    """The outer loop group[0] with each inner loop of group[1:] joined to it by a seam (its
+    shortest segment to the polygon, in ``fit``'s plane, that crosses no loop), walked both
+    ways: one polygon (vertices repeat) → (m,) ids; None if some inner loop has no free seam."""
+    edges_2d = [fit.to_plane(vertices[lp]) for lp in group]
     seg_a = np.concatenate(edges_2d)
     seg_b = np.concatenate([np.roll(q, -1, axis=0) for q in edges_2d])
     polygon = group[0].copy()
     for inner in group[1:]:
-        a_pts, b_pts = fit.to_plane(ctx.vertices[polygon]), fit.to_plane(ctx.vertices[inner])
+        a_pts, b_pts = fit.to_plane(vertices[polygon]), fit.to_plane(vertices[inner])
         dist = np.linalg.norm(a_pts[:, None] - b_pts[None], axis=2)
         order = np.argsort(dist, axis=None, kind="stable")[:SEAM_TRIES]
         ia, ib = np.unravel_index(order, dist.shape)
@@ -123,6 +118,22 @@ def fill_planar_group(ctx: FillContext, group: list[np.ndarray], first_new: int)
         seg_a, seg_b = np.concatenate([seg_a, a_pts[i : i + 1]]), np.concatenate([seg_b, b_pts[j : j + 1]])
         ring = np.roll(inner, -j)
         polygon = np.concatenate([polygon[: i + 1], ring, ring[:1], polygon[i:]])
+    return polygon
+
+
+def fill_planar_group(ctx: FillContext, group: list[np.ndarray], first_new: int) -> tuple[Fill, list[Fill]] | None:
+    """One flat patch for a planar outer loop and the inner loops in it: each inner loop is
+    joined to the polygon by a seam (its shortest segment to the polygon that crosses no loop),
+    walked both ways, and the one polygon is filled as ``patch_developed``. Returns the fill for
+    the outer loop and face-less ones for the inner loops; None if any step fails."""
+    pts = ctx.vertices[np.concatenate(group)]
+    tol = fit_tolerance(pts)
+    fit = fit_surface(pts, tol, kinds=("plane",)) if tol > 0 else None
+    if fit is None:
+        return None
+    polygon = seamed_polygon(ctx.vertices, fit, group)
+    if polygon is None:
+        return None
     patch = patch_developed(
         ctx, fit, polygon, fit.to_plane(ctx.vertices[polygon]), existing_pairs(ctx.mesh, polygon),
         first_new=first_new, allow_clashes=False,

@@ -153,6 +153,7 @@ def fill_holes(
         if made is not None:
             fills.add_group(ctx, group, *made)
     # 3. a loop across several dropped faces with the inner loops of its planar ones
+    tried: set[int] = set()
     for k, inner in across_with_inner(verts, clean, fills.together, fair_min_vertices, max_dp_vertices):
         inner = [j for j in inner if not fills.together[j]]
         if fills.together[k] or not inner:
@@ -168,6 +169,8 @@ def fill_holes(
         elif fill is not None:
             fills.add(ctx, k, fill)
             fills.together[k] = True  # filled: the steps below leave it
+        else:
+            tried.add(k)  # no surface fits it: step 6 fairs it without trying again
     # 4. small independent loops: one batched DP per loop size
     batched = fill_small_batched(ctx, clean, fills.together)
     fills.add_batched(batched.faces, batched.hole_face, batched.reports)
@@ -177,7 +180,7 @@ def fill_holes(
     # 6. every other loop on its own
     for hole_id, loop in enumerate(clean):
         if not planar.done[hole_id]:
-            fills.add(ctx, hole_id, fill_one(ctx, loop, fills.n_points))
+            fills.add(ctx, hole_id, fill_one(ctx, loop, fills.n_points, fit=hole_id not in tried))
     return fills.result(tris)
 
 
@@ -229,9 +232,10 @@ class _Fills:
         return HoleFillResult(out_v, out_f, hole_face[order], reports, self.filled_with)
 
 
-def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill:
+def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int, *, fit: bool = True) -> Fill:
     """The fill of one loop on its own: degenerate loops cut or skipped, then on a fitted
-    surface, else the DP (split first when large), refined and faired when large."""
+    surface (unless not ``fit``: tried already), else the DP (split first when large),
+    refined and faired when large."""
     max_dp, fair_min = ctx.max_dp_vertices, ctx.fair_min_vertices
     given = len(loop)
     loop = drop_repeats(loop)
@@ -251,7 +255,7 @@ def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill:
         )
         return Fill(loop, faces_arr, np.empty((0, 3)), "degenerate", "; ".join(notes))
 
-    if fair_min <= len(loop) <= max_dp:
+    if fit and fair_min <= len(loop) <= max_dp:
         on_surface = fill_on_surface(ctx, loop, first_new)
         if on_surface is not None:
             return on_surface

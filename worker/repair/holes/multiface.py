@@ -46,6 +46,7 @@ from worker.repair.holes.planar import seamed_polygon
 from worker.repair.holes.polygon2d import inside
 from worker.repair.holes.surface_fit import axial_cut, fit_surface
 from worker.repair.holes.surfaces import SurfaceFit
+from worker.repair.tolerances import TUBE_MIN_VERTICES
 
 logger = logging.getLogger(__name__)
 
@@ -54,6 +55,8 @@ METHOD = "dp_refined_faces"
 MAX_CORNERS = 16
 # Curved fits (the costly ones) tried per loop before the search gives up.
 MAX_CURVED_FITS = 6
+# Cuts whose arcs all fit that are tried per loop (the fits are selective: a true cut comes first).
+MAX_ATTEMPTS = 8
 # An arc is straight (determines no plane) when it is within this many fit tolerances of a line.
 _STRAIGHT_SLACK = 10.0
 
@@ -86,13 +89,17 @@ def _fill_across(
     arcs = _ArcFits(ctx, loop, tol)
     cuts = {faces: [tuple(int(at[k]) for k in c) for c in combinations(range(len(at)), faces)] for faces in (2, 3)}
     planes = {cut: tuple(arcs.plane(a, b) for a, b in _pairs(cut)) for faces in (2, 3) for cut in cuts[faces]}
+    attempts = MAX_ATTEMPTS
     for curved in range(4):  # all arcs planar first (cheap fits), then with more and more curved ones
         for cut, fits in planes.items():
             if sum(p is None for p in fits) != curved:
                 continue
             found = _curved_fits(arcs, cut, fits)
-            fill = None if found is None else _fill_cut(ctx, loop, cut, found, tol, first_new, inner)
-            if fill is not None:
+            if found is None:
+                continue
+            fill = _fill_cut(ctx, loop, cut, found, tol, first_new, inner)
+            attempts -= 1
+            if fill is not None or attempts == 0:
                 return fill
     return None
 
@@ -276,11 +283,11 @@ def across_with_inner(
     verts: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, low: int, high: int
 ) -> list[tuple[int, list[int]]]:
     """Loops of ``low`` to ``high`` vertices (none twice, not in ``skip``) that no plane fits, each
-    with the planar loops within its box: they may run across several dropped faces, and the
+    with the planar loops of at least ``TUBE_MIN_VERTICES`` (a rim around something) within its box: they may run across several dropped faces, and the
     planar loops be inner loops of those (a plate's face dropped with its edge face, its bolt
     holes' rims left): ``fill_across_faces`` is asked to close them together."""
     ring = LoopPoints.of(loops)
-    ok = ~np.asarray(skip, dtype=bool) & (ring.length >= 3) & ~ring.repeated()
+    ok = ~np.asarray(skip, dtype=bool) & (ring.length >= TUBE_MIN_VERTICES) & ~ring.repeated()
     if not ok.any():
         return []
     at = np.flatnonzero(ok)

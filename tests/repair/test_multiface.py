@@ -244,3 +244,17 @@ def test_plate_face_dropped_with_an_edge_face_keeps_its_through_hole():
     assert rim.triangles_added == 0 and "filled with its outer loop" in rim.note
     assert_rebuilt(r, v, f, int((~dropped).sum()), genus=1)
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-9)
+
+
+def test_inner_loop_candidates_are_the_planar_loops_in_each_loops_own_box():
+    from worker.repair.holes.inner_loops import across_with_inner
+
+    v, f, top, front = plate_with_hole(4, 16)
+    outer, rim = sorted(border_loops(f[~(top | front)]), key=len, reverse=True)
+    n = len(v)
+    phi = np.arange(6) * np.pi / 3
+    hexagon = np.column_stack([50 + np.cos(phi), np.sin(phi), np.zeros(6)])  # planar, far outside
+    v = np.concatenate([v, hexagon, [[100.0, 0, 0], [100, 1, 0], [101, 0, 0]]])
+    far, short = n + np.arange(6), n + 6 + np.arange(3)  # short: too short to be a rim, skipped
+    found = across_with_inner(v, [far, outer, short, rim], np.zeros(4, bool), 12, 400)
+    assert found == [(1, [3])]

@@ -64,8 +64,9 @@ from worker.repair.geometry import (
 from worker.repair.holes.batched import fill_small_batched
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import MeshEdges
+from worker.repair.holes.inner_loops import across_with_inner
 from worker.repair.holes.loops import drop_repeats, simple_cycles
-from worker.repair.holes.multiface import across_with_inner, fill_across_faces
+from worker.repair.holes.multiface import fill_across_faces
 from worker.repair.holes.on_surface import fill_on_surface
 from worker.repair.holes.patch import refine_and_fair
 from worker.repair.holes.planar import fill_planar_group, planar_groups

@@ -38,15 +38,14 @@ import numpy as np
 from worker.repair.geometry import loop_edge_lengths
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
-from worker.repair.holes.loops import LoopPoints, fit_tolerance, pinched
+from worker.repair.holes.inner_loops import inner_loops
+from worker.repair.holes.loops import fit_tolerance, pinched
 from worker.repair.holes.meeting import corners, meeting_curve, meeting_point
 from worker.repair.holes.on_surface import faces_lie_on
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.planar import seamed_polygon
-from worker.repair.holes.polygon2d import inside
 from worker.repair.holes.surface_fit import axial_cut, fit_surface
 from worker.repair.holes.surfaces import SurfaceFit
-from worker.repair.tolerances import TUBE_MIN_VERTICES
 
 logger = logging.getLogger(__name__)
 
@@ -226,7 +225,7 @@ def _fill_cut(
         region = axial_cut(fit, ext.vertices[polygon])
         if region is None:
             return None
-        taken = _inner_loops(ext.vertices, region, polygon, inner, used, tol)
+        taken = inner_loops(ext.vertices, region, polygon, inner, used, tol)
         if taken:
             polygon = seamed_polygon(ext.vertices, region, [polygon, *(inner[q] for q in taken)])
             if polygon is None:
@@ -253,59 +252,6 @@ def _fill_cut(
         note += f"; {len(used)} inner loop(s) of its planar faces filled with it"
     notes = [m[2] for m in made if m[2]]
     return Fill(loop, faces, points, METHOD, "; ".join([note, *notes])), used
-
-
-def _inner_loops(
-    verts: np.ndarray, fit: SurfaceFit, polygon: np.ndarray, inner: Sequence[np.ndarray], used: list[int], tol: float
-) -> list[int]:
-    """Which loops of ``inner`` (not ``used``) are inner loops of the planar region ``polygon``
-    on ``fit``: on its plane within ``tol``, inside it and running the other way."""
-    if fit.kind != "plane" or not len(inner):
-        return []
-    uv = fit.to_plane(verts[polygon])
-    area = _signed_area(uv)
-    taken = []
-    for q, lp in enumerate(inner):
-        p = verts[lp]
-        if q in used or fit.distance(p).max() > tol:
-            continue
-        inner_uv = fit.to_plane(p)
-        if _signed_area(inner_uv) * area < 0 and inside(uv, inner_uv).all():
-            taken.append(q)
-    return taken
-
-
-def _signed_area(uv: np.ndarray) -> float:
-    return 0.5 * float(np.sum(uv[:, 0] * np.roll(uv[:, 1], -1) - np.roll(uv[:, 0], -1) * uv[:, 1]))
-
-
-def across_with_inner(
-    verts: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, low: int, high: int
-) -> list[tuple[int, list[int]]]:
-    """Loops of ``low`` to ``high`` vertices (none twice, not in ``skip``) that no plane fits, each
-    with the planar loops of at least ``TUBE_MIN_VERTICES`` (a rim around something) within its box: they may run across several dropped faces, and the
-    planar loops be inner loops of those (a plate's face dropped with its edge face, its bolt
-    holes' rims left): ``fill_across_faces`` is asked to close them together."""
-    ring = LoopPoints.of(loops)
-    ok = ~np.asarray(skip, dtype=bool) & (ring.length >= TUBE_MIN_VERTICES) & ~ring.repeated()
-    if not ok.any():
-        return []
-    at = np.flatnonzero(ok)
-    pts = verts[ring.flat]
-    lo = np.minimum.reduceat(pts, ring.start[at])
-    hi = np.maximum.reduceat(pts, ring.start[at])
-    found = []
-    for r in np.flatnonzero((ring.length[at] >= low) & (ring.length[at] <= high)).tolist():
-        p = verts[loops[at[r]]]
-        tol = fit_tolerance(p)
-        if tol == 0 or fit_surface(p, tol, kinds=("plane",)) is not None:
-            continue
-        within = np.flatnonzero((lo >= lo[r] - tol).all(axis=1) & (hi <= hi[r] + tol).all(axis=1))
-        flat = [int(at[w]) for w in within.tolist() if w != r
-                and fit_surface(verts[loops[at[w]]], fit_tolerance(verts[loops[at[w]]]), kinds=("plane",)) is not None]
-        if flat:
-            found.append((int(at[r]), flat))
-    return found
 
 
 def _manifold(faces: np.ndarray) -> bool:

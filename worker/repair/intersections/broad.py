@@ -1,8 +1,13 @@
-"""Broad phase: face pairs whose (tolerance-grown) bounding boxes overlap, found on a uniform grid.
+"""Broad phase: face pairs whose (tolerance-grown) bounding boxes overlap, found on a hierarchy of
+uniform grids.
 
 The paper tests bounding boxes of groups of faces before faces ("Overview of the algorithm");
-here the groups are grid cells: a pair is tested only if both faces' boxes touch one cell, and is
-emitted once, from the cell holding the low corner of the boxes' overlap.
+here the groups are grid cells. Faces of mixed sizes (a few huge slender faces beside fine
+tessellation) would crowd one grid's cells with pairs whose boxes miss each other, so each face
+has a level: the grid whose cells are at least its size (cells double level by level), where it
+spans at most two cells per axis. At each level, the faces of that level and all finer faces are
+put in that level's cells; a pair is tested only if both boxes touch one cell and one face is of
+that level, and is emitted once, from the cell holding the low corner of the boxes' overlap.
 """
 
 from __future__ import annotations
@@ -11,16 +16,20 @@ import numpy as np
 
 from .geometry import F64, I64
 
-# Cell edge = CELL_FACTOR × median face box size: a face then spans ~2 cells per axis.
+# Cell edge of the finest level = CELL_FACTOR × the size of the 10th-percentile face box.
 CELL_FACTOR = 2.0
-# A face spanning more cells than this is tested against all faces directly (a huge face next to fine ones).
-MAX_CELLS_PER_FACE = 64
-# Faces spanning too many cells are tested against all others this many at a time (bounds memory).
-BIG_BLOCK = 64
-# Candidate pairs of one grid cell's faces expanded this many at a time (bounds memory).
+FINEST_PERCENTILE = 10.0
+# A face is put on the finest grid where its box spans at most this many cells.
+MAX_CELLS_PER_FACE = 32
+# Candidate pairs of grid cells expanded and filtered this many at a time (bounds memory).
 CANDIDATE_BLOCK = 1 << 21
-# Pairs filtered by planes this many at a time.
-PAIR_CHUNK = 1 << 20
+# Candidates (boxes sharing a cell) examined per pair the caller allows, beyond which it gives up
+# before expanding them (a 58k-face gantry of long needles: 39M for 1.33M pairs; bench/README.md).
+CANDIDATES_PER_PAIR = 32
+
+
+class TooManyPairs(RuntimeError):
+    """The candidate pairs exceed the caller's limit (huge overlapping slender faces): give up early."""
 
 
 def _expand_ranges(starts: I64, counts: I64) -> tuple[I64, I64]:
@@ -29,10 +38,6 @@ def _expand_ranges(starts: I64, counts: I64) -> tuple[I64, I64]:
     owner = np.repeat(np.arange(len(counts)), counts)
     offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
     return owner, starts[owner] + offsets
-
-
-class TooManyPairs(RuntimeError):
-    """The candidate pairs exceed the caller's limit (huge overlapping slender faces): give up early."""
 
 
 def plane_straddles(lo: F64, hi: F64, normal: F64, offset: F64, slack: float) -> np.ndarray:
@@ -44,27 +49,13 @@ def plane_straddles(lo: F64, hi: F64, normal: F64, offset: F64, slack: float) ->
     return np.abs(d) <= r + slack
 
 
-def filter_by_planes(pairs: I64, lo: F64, hi: F64, normal: F64, offset: F64, slack: float) -> I64:
-    """Keep the pairs whose boxes each reach the other face's plane (a face's box cannot meet a face
-    whose plane it misses). Chunked: pair lists of huge slender faces can be long."""
-    if len(pairs) == 0:
-        return pairs
-    out = []
-    for s in range(0, len(pairs), PAIR_CHUNK):
-        p = pairs[s:s + PAIR_CHUNK]
-        a, b = p[:, 0], p[:, 1]
-        ok = plane_straddles(lo[b], hi[b], normal[a], offset[a], slack)
-        ok &= plane_straddles(lo[a], hi[a], normal[b], offset[b], slack)
-        out.append(p[ok])
-    return np.concatenate(out)
-
-
 def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
                    planes: tuple[F64, F64, float] | None = None, limit: int | None = None) -> I64:
     """Pairs (k,2), i < j, of faces whose boxes [lo, hi] overlap; only across groups when bipartite.
 
     With planes = (normals, offsets, slack), pairs where one face's box misses the other's plane are
-    dropped too (done per block for faces spanning many cells, before their pair lists grow)."""
+    dropped too. limit bounds the pairs returned (and the candidates examined, CANDIDATES_PER_PAIR
+    times it): beyond it TooManyPairs."""
     m = len(lo)
     empty = np.zeros((0, 2), np.int64)
     if m < 2:
@@ -83,97 +74,110 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
         if len(active) < 2:
             return empty
     alo, ahi = lo[active], hi[active]
-    size = float(np.median((ahi - alo).max(axis=1)))
-    extent = float((ahi.max(axis=0) - alo.min(axis=0)).max())
-    cell = max(CELL_FACTOR * size, extent / 2.0**20, 1e-300)
     origin = alo.min(axis=0)
-    ilo = np.floor((alo - origin) / cell).astype(np.int64)
-    ihi = np.floor((ahi - origin) / cell).astype(np.int64)
+    extent = float((ahi.max(axis=0) - origin).max())
+    size = (ahi - alo).max(axis=1)
+    finest = max(CELL_FACTOR * float(np.percentile(size, FINEST_PERCENTILE)), extent / 2.0**20, 1e-300)
+    level = _levels(alo - origin, ahi - origin, finest, extent)
+    state = _Emitter(lo, hi, group if bipartite else None, planes, limit)
+    for lv in np.unique(level).tolist():
+        cell = finest * 2.0**lv
+        members = np.flatnonzero(level <= lv)
+        ilo = np.floor((alo[members] - origin) / cell).astype(np.int64)
+        ihi = np.floor((ahi[members] - origin) / cell).astype(np.int64)
+        _level_pairs(ilo, ihi, active[members], level[members] == lv, state)
+    return state.result()
+
+
+def _levels(lo: F64, hi: F64, finest: float, extent: float) -> I64:
+    """(m,) the finest grid (cell finest × 2**level) on which each box [lo, hi] spans at most
+    MAX_CELLS_PER_FACE cells: a needle's level follows its width, not its length."""
+    level = np.full(len(lo), -1, np.int64)
+    lv, cell = 0, finest
+    while (level < 0).any():
+        todo = np.flatnonzero(level < 0)
+        span = np.floor(hi[todo] / cell) - np.floor(lo[todo] / cell) + 1
+        fits = span.prod(axis=1) <= MAX_CELLS_PER_FACE
+        if cell >= extent:
+            fits[:] = True
+        level[todo[fits]] = lv
+        lv, cell = lv + 1, 2.0 * cell
+    return level
+
+
+class _Emitter:
+    """Filters candidate pairs (box overlap, groups, planes) and keeps them under the limit."""
+
+    def __init__(self, lo: F64, hi: F64, group: I64 | None, planes: tuple[F64, F64, float] | None,
+                 limit: int | None) -> None:
+        self.lo, self.hi, self.group, self.planes, self.limit = lo, hi, group, planes, limit
+        self.lo_axes = [np.ascontiguousarray(lo[:, k]) for k in range(3)]
+        self.hi_axes = [np.ascontiguousarray(hi[:, k]) for k in range(3)]
+        self.out: list[I64] = []
+        self.total = 0
+        self.examined = 0
+
+    def reserve(self, n: int) -> None:
+        """n more candidates (boxes sharing a cell) to examine: beyond CANDIDATES_PER_PAIR per pair allowed, give up."""
+        self.examined += n
+        if self.limit is not None and self.examined > CANDIDATES_PER_PAIR * self.limit:
+            raise TooManyPairs(f"more than {self.limit} candidate face pairs ({self.examined} boxes sharing a grid "
+                               "cell)")
+
+    def add(self, fa: I64, fb: I64) -> None:
+        for k in range(3):  # axis by axis, keeping the survivors (most candidates fail the first axis)
+            lo, hi = self.lo_axes[k], self.hi_axes[k]
+            ok = (lo[fa] <= hi[fb]) & (lo[fb] <= hi[fa])
+            fa, fb = fa[ok], fb[ok]
+        if self.group is not None:
+            ok = self.group[fa] != self.group[fb]
+            fa, fb = fa[ok], fb[ok]
+        if self.planes is not None:
+            nrm, off, slack = self.planes
+            ok = plane_straddles(self.lo[fb], self.hi[fb], nrm[fa], off[fa], slack)
+            ok &= plane_straddles(self.lo[fa], self.hi[fa], nrm[fb], off[fb], slack)
+            fa, fb = fa[ok], fb[ok]
+        self.out.append(np.column_stack([np.minimum(fa, fb), np.maximum(fa, fb)]))
+        self.total += len(fa)
+        if self.limit is not None and self.total > self.limit:
+            raise TooManyPairs(f"more than {self.limit} candidate face pairs")
+
+    def result(self) -> I64:
+        if not self.out:
+            return np.zeros((0, 2), np.int64)
+        return np.concatenate(self.out).astype(np.int64)
+
+
+def _level_pairs(ilo: I64, ihi: I64, ids: I64, top: np.ndarray, state: _Emitter) -> None:
+    """Pairs sharing a cell of one level with at least one face of that level (top), each emitted once."""
     span = ihi - ilo + 1
     ncell = span.prod(axis=1)
-    big = ncell > MAX_CELLS_PER_FACE
-    dims = ihi.max(axis=0) + 1
-    pairs = [_grid_pairs(ilo[~big], span[~big], dims, active[~big], lo, hi,
-                         group[active[~big]] if bipartite else None, limit)]
-    total = len(pairs[0])
-    big_ids = active[big]
-    alo_t, ahi_t = lo[active], hi[active]
-    for s0 in range(0, len(big_ids), BIG_BLOCK):
-        fs = big_ids[s0:s0 + BIG_BLOCK]
-        hit = np.all(alo_t[None, :, :] <= hi[fs][:, None, :], axis=2) & np.all(ahi_t[None, :, :] >= lo[fs][:, None, :],
-                                                                                  axis=2)
-        if planes is not None:
-            nrm, off, slack = planes
-            centre = 0.5 * (alo_t + ahi_t)
-            half = 0.5 * (ahi_t - alo_t)
-            d = nrm[fs] @ centre.T - off[fs][:, None]
-            r = np.abs(nrm[fs]) @ half.T
-            hit &= np.abs(d) <= r + slack
-        bi, oi = np.nonzero(hit)
-        f_, other = fs[bi], active[oi]
-        sel = (other != f_) & (~big[oi] | (other > f_))
-        pairs.append(np.column_stack([f_[sel], other[sel]]))
-        total += int(sel.sum())
-        if limit is not None and total > limit:
-            raise TooManyPairs(f"more than {limit} candidate face pairs")
-    out = np.concatenate(pairs) if pairs else empty
-    out = np.sort(out, axis=1)
-    if bipartite and len(out):
-        out = out[group[out[:, 0]] != group[out[:, 1]]]
-    if planes is not None:
-        out = filter_by_planes(out, lo, hi, planes[0], planes[1], planes[2])
-    return out.astype(np.int64)
-
-
-def _grid_pairs(ilo: I64, span: I64, dims: I64, ids: I64, lo: F64, hi: F64, group: I64 | None,
-                limit: int | None = None) -> I64:
-    """Pairs of faces sharing a grid cell whose boxes overlap, each emitted once."""
-    n = len(ids)
-    if n < 2:
-        return np.zeros((0, 2), np.int64)
-    ncell = span.prod(axis=1)
-    owner, local = _expand_ranges(np.zeros(n, np.int64), ncell)
+    owner, local = _expand_ranges(np.zeros(len(ids), np.int64), ncell)
     sx, sy = span[owner, 0], span[owner, 1]
-    cx = ilo[owner, 0] + local % sx
-    cy = ilo[owner, 1] + (local // sx) % sy
-    cz = ilo[owner, 2] + local // (sx * sy)
-    key = cx + dims[0] * (cy + dims[1] * cz)
-    order = np.argsort(key, kind="stable")
-    key, owner = key[order], owner[order]
-    cells = np.stack([cx[order], cy[order], cz[order]], axis=1)
-    if group is not None and len(key):
-        # only cells holding faces of two groups can give a pair
-        cuts = np.flatnonzero(np.diff(key)) + 1
-        starts0 = np.concatenate([[0], cuts])
-        g = group[owner]
-        mixed = np.minimum.reduceat(g, starts0) != np.maximum.reduceat(g, starts0)
-        sel = np.repeat(mixed, np.diff(np.concatenate([starts0, [len(key)]])))
-        key, owner, cells = key[sel], owner[sel], cells[sel]
-        if len(key) < 2:
-            return np.zeros((0, 2), np.int64)
+    rel = np.stack([local % sx, (local // sx) % sy, local // (sx * sy)], axis=1)  # cell offset in the box
+    c = ilo[owner] + rel
+    dims = ihi.max(axis=0) + 1
+    key = c[:, 0] + dims[0] * (c[:, 1] + dims[1] * c[:, 2])
+    # floor is monotone, so the overlap of two boxes starts in cell max(ilo_a, ilo_b): emitted there
+    # only, where per axis one of the two boxes starts (bit k: this entry's box starts here on axis k)
+    starts_here = ((rel == 0) * np.array([1, 2, 4])).sum(axis=1).astype(np.int8)
+    # within a cell, the faces of this level first: each pairs with every entry after it
+    order = np.lexsort((~top[owner], key))
+    key, face, starts_here, is_top = key[order], ids[owner[order]], starts_here[order], top[owner[order]]
     bounds = np.flatnonzero(np.diff(key)) + 1
     starts = np.concatenate([[0], bounds])
     ends = np.concatenate([bounds, [len(key)]])
     group_end = np.repeat(ends, ends - starts)
-    counts = group_end - np.arange(len(key)) - 1
-    if limit is not None and int(counts.sum()) > 4 * limit:
-        raise TooManyPairs(f"more than {limit} candidate face pairs")
-    # the candidates in blocks of about CANDIDATE_BLOCK pairs (bounds memory: a cell of n faces has n² / 2)
+    counts = np.where(is_top, group_end - np.arange(len(key)) - 1, 0)
     ends_at = np.cumsum(counts)
+    state.reserve(int(ends_at[-1]) if len(ends_at) else 0)
     cuts = np.searchsorted(ends_at, np.arange(CANDIDATE_BLOCK, int(ends_at[-1]) if len(ends_at) else 0,
                                               CANDIDATE_BLOCK), side="right")
     bounds_ = np.concatenate([[0], cuts, [len(key)]])
-    out = []
     for i0, i1 in zip(bounds_[:-1], bounds_[1:], strict=True):
         if i1 <= i0:
             continue
-        local, second = _expand_ranges(np.arange(i0, i1) + 1, counts[i0:i1])
-        first = local + i0
-        a, b = owner[first], owner[second]
-        fa, fb = ids[a], ids[b]
-        overlap = np.all(np.maximum(lo[fa], lo[fb]) <= np.minimum(hi[fa], hi[fb]), axis=1)
-        # floor is monotone, so the overlap's low corner lies in cell max(ilo_a, ilo_b): emit the pair there only
-        once = np.all(np.maximum(ilo[a], ilo[b]) == cells[first], axis=1)
-        sel = overlap & once
-        out.append(np.column_stack([fa[sel], fb[sel]]))
-    return np.concatenate(out) if out else np.zeros((0, 2), np.int64)
+        first, second = _expand_ranges(np.arange(i0, i1) + 1, counts[i0:i1])
+        first = first + i0
+        once = (starts_here[first] | starts_here[second]) == 7
+        state.add(face[first[once]], face[second[once]])

@@ -16,6 +16,7 @@ import numpy as np
 
 from .budget import WorkBudget
 from .geometry import F64, I64, B, edge_components, edge_table
+from .propagate import edge_relations, propagate
 from .narrow import Flag, pt
 from .tolerances import Tolerances
 
@@ -68,9 +69,11 @@ def find_patches(triangles: I64, source: I64, separators: I64, face_shell: I64) 
 def classify_patches(
     coords: F64, triangles: I64, source: I64, label: I64, n_patches: int,
     in_vertices: F64, in_faces: I64, face_solid: I64, face_shell: I64, n_solids: int,
-    tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None,
+    tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None, coplanar: I64 | None = None,
 ) -> Patches:
-    """Winding numbers of every solid in front of and behind each patch."""
+    """Winding numbers of every solid in front of and behind each patch: queried at one patch of
+    each group joined by edge relations (propagate.py) and at every patch that may coincide with
+    another face (coplanar (c,2): the input's coplanar pairs), chained to the others."""
     tri = coords[triangles]
     e = np.linalg.norm(tri[:, [1, 2, 0]] - tri[:, [2, 0, 1]], axis=2)  # side opposite each corner
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -85,15 +88,61 @@ def classify_patches(
     src_face = source[rep]
 
     itri = in_vertices[in_faces]
-    base, coin, cmin = _winding(q, nq, src_face, itri, face_solid, face_shell, n_solids, tol, flags, budget)
-    w_front = base - 0.5 * coin
-    w_back = base + 0.5 * coin
+    rel = edge_relations(coords, triangles, label, face_solid[source], face_shell[source], n_solids, tol.face)
+    # each patch's jump (w_back - w_front) and coincident shell, as its edges see them: a patch whose
+    # edges disagree, or whose point q lies on a coplanar face its edges do not show, is queried
+    big = np.iinfo(np.int64).max
+    jump = np.zeros((n_patches, n_solids), np.int64)
+    jump[rel.patch] = rel.jump
+    cmin = np.full(n_patches, big, np.int64)
+    cmin[rel.patch] = rel.coincident
+    seen = np.zeros(n_patches, bool)
+    seen[rel.patch] = True
+    unsure = ~seen | _maybe_coincident(q, src_face, itri, coplanar, tol) != (cmin != big)
+    unsure[rel.patch[(jump[rel.patch] != rel.jump).any(axis=1) | (cmin[rel.patch] != rel.coincident)]] = True
+    pot, query, root = propagate(n_patches, rel, unsure, inradius[rep])
+    asked = np.flatnonzero(query)
+    base, coin, cmin_q = _winding(q[asked], nq[asked], src_face[asked], itri, face_solid, face_shell, n_solids, tol,
+                                  flags, budget)
+    w_front = np.zeros((n_patches, n_solids))
+    w_back = np.zeros((n_patches, n_solids))
+    w_front[asked] = base - 0.5 * coin
+    w_back[asked] = base + 0.5 * coin
+    cmin[asked] = cmin_q
+    # the others: their group's root plus the chained differences
+    chained = np.flatnonzero(~query)
+    w_front[chained] = w_front[root[chained]] + pot[chained]
+    w_back[chained] = w_front[chained] + jump[chained]
     off = np.abs(w_front - np.round(w_front)) > WINDING_SLACK
     for i in np.flatnonzero(off.any(axis=1))[:20]:
         flags.append(Flag("winding_not_integer", [int(src_face[i])], pt(q[i]),
                           f"winding numbers {np.round(w_front[i], 3).tolist()}: an input is not closed here"))
     return Patches(label=label, count=n_patches, w_front=w_front, w_back=w_back, coincident_shell_min=cmin,
                    shell=face_shell[src_face])
+
+
+def _maybe_coincident(q: F64, src_face: I64, itri: F64, coplanar: I64 | None, tol: Tolerances) -> B:
+    """(p,) patches whose point q lies on another face coplanar with its own (Table 1's matching
+    contours): their winding numbers need the slab's coverage, so they are queried."""
+    out = np.zeros(len(q), bool)
+    if coplanar is None or len(coplanar) == 0 or len(q) == 0:
+        return out
+    pairs = np.concatenate([coplanar, coplanar[:, ::-1]])
+    srt = np.argsort(pairs[:, 0], kind="stable")
+    pairs = pairs[srt]
+    lo = np.searchsorted(pairs[:, 0], src_face, side="left")
+    hi = np.searchsorted(pairs[:, 0], src_face, side="right")
+    patch, pos = _expand(lo, hi - lo)
+    other = pairs[pos, 1]
+    g = itri[other]
+    n = np.cross(g[:, 1] - g[:, 0], g[:, 2] - g[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+    dist = np.einsum("ij,ij->i", q[patch] - g[:, 0], n)
+    near = np.abs(dist) <= tol.face
+    covered = np.zeros(len(patch), bool)
+    covered[near] = _coverage(q[patch[near]], g[near], n[near], tol) > 0
+    out[patch[covered]] = True
+    return out
 
 
 def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64, I64]:

@@ -194,7 +194,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     else:
         label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
         patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
-                                   face_shell, n_solids if bipartite else 1, tol, flags, budget)
+                                   face_shell, n_solids if bipartite else 1, tol, flags, budget, nr.coplanar)
     patches.crossed = _crossed_groups(face_shell, shells_in, seg)
     timings["classify"] = time.perf_counter() - t0
     counts = dict(

@@ -562,7 +562,8 @@ def _loop_areas(xy: F64, loops: list[list[int]]) -> F64:
 
 
 def _perimeter(p: F64) -> float:
-    return float(np.linalg.norm(p - np.roll(p, 1, axis=0), axis=1).sum())
+    pts = p.tolist()  # a few points a loop: plain Python beats numpy's per-call cost
+    return float(sum(math.dist(pts[i - 1], pts[i]) for i in range(len(pts))))
 
 
 def _area(p: F64) -> float:

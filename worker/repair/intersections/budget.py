@@ -24,9 +24,11 @@ PAIRS_PER_FACE = 24
 PAIRS_FLOOR = 50_000
 SEGMENTS_PER_FACE = 2.0
 SEGMENTS_FLOOR = 2_000
-CUT_WORK_PER_FACE = 10.0
-CUT_WORK_FLOOR = 50_000
-MAX_SEGMENTS_PER_FACE = 400
+# A face's segments are compared by their boxes (cut.py), no longer all pairs at once: a bar
+# crossed by 100 cubes (faces cut 409 times, cut work 1.16M) cuts in 2.3 s at load 10 (bench/README.md).
+CUT_WORK_PER_FACE = 100.0
+CUT_WORK_FLOOR = 2_000_000
+MAX_SEGMENTS_PER_FACE = 2000
 FAR_PER_FACE = 200
 FAR_FLOOR = 2_000_000
 NEAR_PER_FACE = 1000

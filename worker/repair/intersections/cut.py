@@ -16,14 +16,15 @@ from dataclasses import dataclass, field
 import manifold3d
 import numpy as np
 
+from .broad import find_box_pairs
 from .geometry import F64, I64
 from .narrow import Flag, pt
 from .points import PointTable
 from .tolerances import Tolerances
 
-# The segments of one face are compared all pairs at once (k² memory): beyond this the face is a
-# pathological fan of crossings and the arrangement gives up (resolve returns its input).
-MAX_SEGMENTS_PER_FACE = 1000
+# Beyond this many segments in one face the face is a pathological fan of crossings and the
+# arrangement gives up (resolve returns its input); the work budget's own limit is lower.
+MAX_SEGMENTS_PER_FACE = 4000
 # Up to this many segments a face's pairs are compared in Python, above it all at once in numpy.
 SMALL_FACE_SEGMENTS = 6
 
@@ -170,44 +171,54 @@ def _face_crossings(
     table: PointTable, coords: F64, f: int, segs: I64, seg: Segments, axes: tuple[int, int], tol: Tolerances,
     flags: list[Flag],
 ) -> None:
-    """All segment pairs of one face at once: T-contacts (an end within tolerance of another segment)
-    become interior points of that segment; proper crossings become triple points."""
+    """The segment pairs of one face whose boxes meet (broad phase), at once: T-contacts (an end
+    within tolerance of another segment) become interior points of that segment; proper crossings
+    become triple points."""
     k = len(segs)
     if k > MAX_SEGMENTS_PER_FACE:
         raise RuntimeError(f"face {f} is crossed by {k} intersection segments (more than {MAX_SEGMENTS_PER_FACE})")
     p0, p1 = seg.p0[segs], seg.p1[segs]
     a0, a1 = coords[p0], coords[p1]  # (k,3)
-    d = a1 - a0
-    ll = np.einsum("ij,ij->i", d, d)
-    ends = np.stack([a0, a1], axis=1)  # (k,2,3)
+    pairs = find_box_pairs(np.minimum(a0, a1) - tol.merge, np.maximum(a0, a1) + tol.merge, np.zeros(k, np.int64),
+                           bipartite=False)
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    i, j = pairs[:, 0], pairs[:, 1]
+    share = (p0[i] == p0[j]) | (p0[i] == p1[j]) | (p1[i] == p0[j]) | (p1[i] == p1[j])
+    i, j = i[~share], j[~share]
     end_ids = np.stack([p0, p1], axis=1)
-    # dist[i, j, e]: end e of segment j to segment i
-    rel = ends[None, :, :, :] - a0[:, None, None, :]
-    t = np.einsum("ijec,ic->ije", rel, d) / np.where(ll > 0, ll, 1.0)[:, None, None]
-    foot = a0[:, None, None, :] + d[:, None, None, :] * np.clip(t, 0.0, 1.0)[..., None]
-    dist = np.linalg.norm(ends[None, :, :, :] - foot, axis=3)
-    share = ((p0[:, None] == p0[None, :]) | (p0[:, None] == p1[None, :]) | (p1[:, None] == p0[None, :])
-             | (p1[:, None] == p1[None, :]))
-    valid = ~share & ~np.eye(k, dtype=bool)
-    near = (dist <= tol.merge) & valid[:, :, None]
-    contact = near.any(axis=2)
-    contact = contact | contact.T
-    for i, j, e in zip(*np.nonzero(near), strict=True):
-        seg.interior.setdefault(int(segs[i]), set()).add(int(end_ids[j, e]))
+    near_i = _ends_near(a0, a1, i, j, tol.merge)  # (n,2): end e of segment j within tolerance of segment i
+    near_j = _ends_near(a0, a1, j, i, tol.merge)
+    for rows, host, guest in ((near_i, i, j), (near_j, j, i)):
+        for r, e in zip(*np.nonzero(rows), strict=True):
+            seg.interior.setdefault(int(segs[host[r]]), set()).add(int(end_ids[guest[r], e]))
+    contact = near_i.any(axis=1) | near_j.any(axis=1)
     i1, i2 = axes
-    x0, y0, x1, y1 = a0[:, i1], a0[:, i2], a1[:, i1], a1[:, i2]
-    dx, dy = x1 - x0, y1 - y0
-    # o[i, j, e]: side of end e of segment j with respect to the line of segment i
-    ex, ey = ends[:, :, i1], ends[:, :, i2]
-    o = dx[:, None, None] * (ey[None, :, :] - y0[:, None, None]) - dy[:, None, None] * (ex[None, :, :] - x0[:, None, None])
-    straddle = o[:, :, 0] * o[:, :, 1] < 0
-    cross = straddle & straddle.T & valid & ~contact
-    ia, ib = np.nonzero(np.triu(cross, 1))
-    for i, j in zip(ia.tolist(), ib.tolist(), strict=True):
-        sa, sb = int(segs[i]), int(segs[j])
-        o3, o4 = float(o[j, i, 0]), float(o[j, i, 1])
+
+    def side(line: I64, pts: F64) -> F64:
+        """Side of the points (n,3) with respect to the projected line of each segment."""
+        x0, y0 = a0[line, i1], a0[line, i2]
+        dx, dy = a1[line, i1] - x0, a1[line, i2] - y0
+        return dx * (pts[:, i2] - y0) - dy * (pts[:, i1] - x0)
+
+    o_i = [side(i, a0[j]), side(i, a1[j])]  # ends of j about the line of i
+    o_j = [side(j, a0[i]), side(j, a1[i])]
+    cross = (o_i[0] * o_i[1] < 0) & (o_j[0] * o_j[1] < 0) & ~contact
+    for r in np.flatnonzero(cross).tolist():
+        o3, o4 = float(o_j[0][r]), float(o_j[1][r])
         ta = o3 / (o3 - o4)
-        _add_triple_point(table, seg, f, sa, sb, a0[i], a1[i], ta, flags)
+        _add_triple_point(table, seg, f, int(segs[i[r]]), int(segs[j[r]]), a0[i[r]], a1[i[r]], ta, flags)
+
+
+def _ends_near(a0: F64, a1: F64, line: I64, other: I64, reach: float) -> np.ndarray:
+    """(n,2) bool: is end e of segment other[r] within reach of segment line[r]?"""
+    d = a1[line] - a0[line]
+    ll = np.einsum("ij,ij->i", d, d)
+    out = np.zeros((len(line), 2), bool)
+    for e, end in enumerate((a0[other], a1[other])):
+        t = np.einsum("ij,ij->i", end - a0[line], d) / np.where(ll > 0, ll, 1.0)
+        foot = a0[line] + d * np.clip(t, 0.0, 1.0)[:, None]
+        out[:, e] = np.linalg.norm(end - foot, axis=1) <= reach
+    return out
 
 
 def _snap_to_edges(

@@ -173,13 +173,17 @@ def test_budget_gives_up_fast_on_a_pathological_input() -> None:
     assert np.array_equal(r.faces, f)
 
 
-@pytest.mark.parametrize("what", ["faces", "intersecting pairs", "cut work", "near field", "far field"])
+@pytest.mark.parametrize("what", ["faces", "coplanar pairs", "intersecting pairs", "cut work", "near field",
+                                  "far field"])
 def test_budget_each_limit_gives_up_with_its_reason(monkeypatch: pytest.MonkeyPatch, what: str) -> None:
-    names = {"faces": ["MAX_FACES"], "intersecting pairs": ["SEGMENTS_PER_FACE", "SEGMENTS_FLOOR"],
+    names = {"faces": ["MAX_FACES"], "coplanar pairs": ["SEGMENTS_PER_FACE", "SEGMENTS_FLOOR"],
+             "intersecting pairs": ["SEGMENTS_PER_FACE", "SEGMENTS_FLOOR"],
              "cut work": ["CUT_WORK_PER_FACE", "CUT_WORK_FLOOR"], "near field": ["NEAR_PER_FACE", "NEAR_FLOOR"],
              "far field": ["FAR_PER_FACE", "FAR_FLOOR"]}[what]
     for name in names:
         monkeypatch.setattr(budget, name, 0)
+    if what == "intersecting pairs":
+        monkeypatch.setattr(budget, "COPLANAR_PER_SEGMENT", float("inf"))  # the flat neighbours pass
     v, f = join(box(), moved(box(), rotation(np.array([1.0, 1, 0]), 20), (0.4, 0.3, 0.2)))
     r = resolve_intersections(v, f)
     assert not r.report.closed and r.report.flags[0].kind == "not_resolved"

@@ -7,6 +7,7 @@ that resolve costs about as much as the rest of the repair (whose phases are lin
   faces            m                                   <= MAX_FACES
   candidate pairs  broad phase output                  <= PAIRS_PER_FACE * m + PAIRS_FLOOR
   segments         intersecting pairs                  <= SEGMENTS_PER_FACE * m + SEGMENTS_FLOOR
+  coplanar pairs   before their segments are cut out   <= COPLANAR_PER_SEGMENT * the segment limit
   per-face work    sum over cut faces of (segments)^2  <= CUT_WORK_PER_FACE * m + CUT_WORK_FLOOR
   one face         segments inside a single face       <= MAX_SEGMENTS_PER_FACE
   far field        query points x clusters             <= FAR_PER_FACE * m + FAR_FLOOR
@@ -26,6 +27,9 @@ SEGMENTS_PER_FACE = 2.0
 SEGMENTS_FLOOR = 2_000
 # A face's segments are compared by their boxes (cut.py), no longer all pairs at once: a bar
 # crossed by 100 cubes (faces cut 409 times, cut work 1.16M) cuts in 2.3 s at load 10 (bench/README.md).
+# Coplanar pairs give 0 (flat neighbours) to 6 segments each: box_overlapping 42,917 pairs for
+# 8,768 segments in all, prusa_coreone_gantry 687,340 for 264,742 (given up on after 30 s).
+COPLANAR_PER_SEGMENT = 4.0
 CUT_WORK_PER_FACE = 100.0
 CUT_WORK_FLOOR = 2_000_000
 MAX_SEGMENTS_PER_FACE = 2000
@@ -63,6 +67,11 @@ class WorkBudget:
 
     def segments(self, n: int) -> None:
         self._check("intersecting pairs", n, self._limit(SEGMENTS_PER_FACE, SEGMENTS_FLOOR))
+
+    def coplanar(self, n_pairs: int) -> None:
+        """Checked before the coplanar pairs are cut out: their segments would exceed the segment limit."""
+        self._check(f"coplanar pairs (/ {COPLANAR_PER_SEGMENT:g})", n_pairs / COPLANAR_PER_SEGMENT,
+                    self._limit(SEGMENTS_PER_FACE, SEGMENTS_FLOOR))
 
     def cut(self, per_face: list[int]) -> None:
         if per_face:

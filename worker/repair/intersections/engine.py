@@ -143,6 +143,8 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     nr = intersect_pairs(vertices, faces, face_edges, normals, offsets, pairs, face_shell, tol)
     flags.extend(nr.flags)
     n_transversal = len(nr.seg_f)
+    if budget is not None:
+        budget.coplanar(len(nr.coplanar))
     nr = with_coplanar(nr, coplanar_segments(vertices, faces, face_edges, normals, nr.coplanar, tol))
     table, p0, p1 = build_points(vertices, edges, nr, tol, flags)
     keep = p0 != p1

@@ -6,8 +6,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.repair.intersections.helpers import Mesh, assert_matches, assert_solid, crossing_face_pairs, reference
-from tests.repair.intersections.shapes import box, eight_cubes, five_tetrahedra, join, moved, rotation, uv_sphere
+from tests.repair.intersections.helpers import (
+    Mesh,
+    assert_matches,
+    assert_solid,
+    crossing_face_pairs,
+    reference,
+)
+from tests.repair.intersections.shapes import (
+    box,
+    eight_cubes,
+    five_tetrahedra,
+    join,
+    moved,
+    rotation,
+    uv_sphere,
+)
 from worker.repair.intersections import classify, engine
 from worker.repair.intersections.budget import WorkBudget
 

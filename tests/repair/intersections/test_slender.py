@@ -5,7 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.repair.intersections.helpers import Mesh, assert_matches, assert_solid, crossing_face_pairs, reference
+from tests.repair.intersections.helpers import (
+    Mesh,
+    assert_matches,
+    assert_solid,
+    crossing_face_pairs,
+    reference,
+)
 from tests.repair.intersections.shapes import box, join, moved, rotation
 from worker.repair.intersections import engine
 from worker.repair.intersections.budget import WorkBudget

@@ -16,8 +16,8 @@ import numpy as np
 
 from .budget import WorkBudget
 from .geometry import F64, I64, B, edge_components, edge_table
-from .propagate import edge_relations, propagate
 from .narrow import Flag, pt
+from .propagate import edge_relations, propagate
 from .tolerances import Tolerances
 
 # Query points x clusters (or point-face pairs) evaluated per block (bounds memory).

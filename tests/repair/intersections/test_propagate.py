@@ -80,6 +80,7 @@ def _query_every_patch(monkeypatch: pytest.MonkeyPatch) -> None:
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_classify_patches_chained_equals_queried(monkeypatch: pytest.MonkeyPatch, name: str) -> None:
     meshes = CASES[name]()
+    monkeypatch.setattr(classify, "DIRECT_PATCHES", 0)  # chain even the few patches of the small cases
     for bipartite in (False, True):
         parts = meshes if bipartite else [join(*meshes)]
         chained = engine._arrange(parts, None, bipartite=bipartite).patches

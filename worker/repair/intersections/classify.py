@@ -28,6 +28,9 @@ CLUSTER_FACES = 32
 FAR_FACTOR = 3.0
 # A winding number further than this from an integer means the solids are not closed there.
 WINDING_SLACK = 0.05
+# Up to this many patches each is queried: chaining them costs a pass over every edge, more than a few
+# queries (two 100k spheres: 4 patches).
+DIRECT_PATCHES = 16
 # resolve's inside: |winding number| at least this (1 and more inside, 1/2 beside an open sheet, 0 out).
 RESOLVE_INSIDE = 0.75
 
@@ -88,7 +91,10 @@ def classify_patches(
     src_face = source[rep]
 
     itri = in_vertices[in_faces]
-    rel = edge_relations(coords, triangles, label, face_solid[source], face_shell[source], n_solids, tol.face)
+    if n_patches <= DIRECT_PATCHES:
+        rel = edge_relations(coords, triangles[:0], label[:0], face_solid[:0], face_shell[:0], n_solids, tol.face)
+    else:
+        rel = edge_relations(coords, triangles, label, face_solid[source], face_shell[source], n_solids, tol.face)
     # each patch's jump (w_back - w_front) and coincident shell, as its edges see them: a patch whose
     # edges disagree, or whose point q lies on a coplanar face its edges do not show, is queried
     big = np.iinfo(np.int64).max

@@ -143,6 +143,8 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     nr = intersect_pairs(vertices, faces, face_edges, normals, offsets, pairs, face_shell, tol)
     flags.extend(nr.flags)
     n_transversal = len(nr.seg_f)
+    if budget is not None:
+        budget.coplanar(len(nr.coplanar))
     nr = with_coplanar(nr, coplanar_segments(vertices, faces, face_edges, normals, nr.coplanar, tol))
     table, p0, p1 = build_points(vertices, edges, nr, tol, flags)
     keep = p0 != p1
@@ -194,7 +196,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     else:
         label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
         patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
-                                   face_shell, n_solids if bipartite else 1, tol, flags, budget)
+                                   face_shell, n_solids if bipartite else 1, tol, flags, budget, nr.coplanar)
     patches.crossed = _crossed_groups(face_shell, shells_in, seg)
     timings["classify"] = time.perf_counter() - t0
     counts = dict(

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tests import meshes
-from worker.repair.finish.union import _unenclosed_input
+from worker.repair.finish.union import KEPT_NEAR, _unenclosed_input
 from worker.repair.finish.verify import signed_volume
 from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
@@ -112,8 +112,23 @@ def test_removed_input_is_checked_against_the_input_s_own_winding_number():
     v, f = meshes.cube(10.0)
     kind = np.full(len(f), FACE_KINDS.index("original"), np.int8)
     inside = np.array([[[4.0, 4.0, 5.0], [6.0, 4.0, 5.0], [5.0, 6.0, 5.0]]])  # a piece inside the cube
-    assert _unenclosed_input(v, f, kind, inside, np.array([0])) == 0
+    assert _unenclosed_input(v, f, kind, inside, np.array([0]), v[f]) == 0
     open_box = kind.copy()
     open_box[np.all(np.isclose(v[f][:, :, 2], 10.0), axis=1)] = FACE_KINDS.index("hole")  # its lid filled
     near_lid = inside + (0.0, 0.0, 4.9)
-    assert _unenclosed_input(v, f, open_box, near_lid, np.array([0])) == 1
+    assert _unenclosed_input(v, f, open_box, near_lid, np.array([0]), v[f]) == 1
+
+
+def test_removed_input_within_the_merge_radius_of_the_result_is_kept_where_it_was():
+    # a piece of a crack's fold, removed, whose points all lie within KEPT_NEAR of the result's faces:
+    # the result keeps that surface (the scorer's distance), whatever the input's own enclosure
+    v, f = meshes.cube(10.0)
+    kind = np.full(len(f), FACE_KINDS.index("original"), np.int8)
+    kind[np.all(np.isclose(v[f][:, :, 2], 10.0), axis=1)] = FACE_KINDS.index("hole")  # the lid is a fill
+    diag = float(np.linalg.norm(np.ptp(v, axis=0)))
+    piece = np.array([[[4.0, 4.0, 10.0], [6.0, 4.0, 10.0], [5.0, 6.0, 10.0]]])
+    under = piece - (0.0, 0.0, 0.5 * KEPT_NEAR * diag)
+    assert _unenclosed_input(v, f, kind, under, np.array([0]), v[f]) == 0
+    assert _unenclosed_input(v, f, kind, piece - (0.0, 0.0, 2 * KEPT_NEAR * diag), np.array([0]), v[f]) == 1
+    # the distance is to the result, not the input: without the lid in the result the piece is far
+    assert _unenclosed_input(v, f, kind, under, np.array([0]), v[f][kind != FACE_KINDS.index("hole")]) == 1

@@ -16,6 +16,7 @@ from worker.repair.finish.separate import push_contacts_apart
 from worker.repair.intersections import resolve_intersections
 from worker.repair.intersections.geometry import winding_numbers
 from worker.repair.report import FACE_KINDS, IntersectionReport
+from worker.repair.solidify.distance import point_triangle_distance
 from worker.repair.topology.cleanup import drop_unreferenced
 
 _INTERSECTION = FACE_KINDS.index("intersection")
@@ -27,6 +28,11 @@ CHECK_FACES = 256
 CHECK_WORK = 2_000_000
 # |winding number of the input's own faces| that counts as enclosed (1 inside another body).
 ENCLOSED = 0.999
+# A removed piece all of whose check points lie this close to the result (fraction of the diagonal,
+# the merge radius of nearby vertices) is kept where it was, enclosed or not (a fold of a crack's stitch).
+KEPT_NEAR = 1e-4
+# Check points x result faces compared per block when measuring that distance.
+NEAR_BLOCK = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -56,7 +62,8 @@ def union_shells(
         and resolved.vertices.shape == vertices.shape
     if unchanged or not report.closed:
         return UnionResult(vertices, faces, face_kind, report, False)
-    unenclosed = _unenclosed_input(vertices, faces, face_kind, resolved.removed, part[resolved.removed_source])
+    unenclosed = _unenclosed_input(vertices, faces, face_kind, resolved.removed, part[resolved.removed_source],
+                                   resolved.vertices[resolved.faces])
     if unenclosed:
         return UnionResult(vertices, faces, face_kind, report, False, kept_because=(
             f"the union would remove {unenclosed} faces of the input that the input itself does not enclose "
@@ -82,11 +89,12 @@ def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source
 
 
 def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, removed: np.ndarray | None,
-                      removed_source: np.ndarray) -> int:
+                      removed_source: np.ndarray, result: np.ndarray) -> int:
     """How many removed pieces of input faces (of the CHECK_FACES largest; removed (k,3,3), from the
     faces removed_source (k,)) the input's own faces, as they came in, do not enclose: winding
-    number below ENCLOSED just off them on both sides on average. The scorer's rule, and the honest
-    one: a union removes what the input overlaps, nothing else."""
+    number below ENCLOSED just off them on both sides on average, and farther than KEPT_NEAR from
+    the result's faces (result (r,3,3)). The scorer's rule, and the honest one: a union removes what
+    the input overlaps, nothing else, and what it moves by less than the merge radius it keeps."""
     if removed is None or len(removed) == 0:
         return 0
     tri = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
@@ -103,9 +111,28 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     points = np.concatenate([tri.mean(axis=1)] + [(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)])
     unit = np.tile(normal / np.maximum(area, 1e-300)[:, None], (4, 1))
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    off = 1e-6 * float(np.linalg.norm(hi - lo)) * unit
+    diag = float(np.linalg.norm(hi - lo))
+    off = 1e-6 * diag * unit
     raw_tri = vertices[raw]
     w = 0.5 * (winding_numbers(points + off, raw_tri) + winding_numbers(points - off, raw_tri))
     low = (np.abs(w) < ENCLOSED).reshape(4, -1).any(axis=0)
+    if low.any():
+        far = ~_within(points.reshape(4, -1, 3)[:, low].reshape(-1, 3), result, KEPT_NEAR * diag)
+        low[np.flatnonzero(low)] = far.reshape(4, -1).any(axis=0)
     return int(low.sum())
 
+
+def _within(points: np.ndarray, tri: np.ndarray, reach: float) -> np.ndarray:
+    """(p,) bool: points (p, 3) within reach of some triangle of tri (t, 3, 3) (exact distances to
+    the triangles whose box comes that near, in blocks)."""
+    near = np.zeros(len(points), bool)
+    if len(tri) == 0:
+        return near
+    lo, hi = tri.min(axis=1) - reach, tri.max(axis=1) + reach
+    step = max(1, NEAR_BLOCK // len(tri))
+    for start in range(0, len(points), step):
+        p = points[start:start + step]
+        i, j = np.nonzero(((p[:, None] >= lo[None]) & (p[:, None] <= hi[None])).all(axis=2))
+        d = point_triangle_distance(p[i], tri[j, 0], tri[j, 1], tri[j, 2])
+        near[start + np.unique(i[d <= reach])] = True
+    return near

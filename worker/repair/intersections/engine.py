@@ -42,6 +42,9 @@ PAIRS_LIMIT_FLOOR = 200_000
 CHECK_POINTS = 256
 # A shell of cut pieces with less than this fraction of the largest shell's volume is a sliver.
 SLIVER_VOLUME = 1e-6
+# ... and a shell flatter than this fraction of the diagonal on average (2 volume / area) is a sliver
+# even with whole input faces: thinner than the pipeline's merge radius for nearby vertices.
+SLIVER_THICKNESS = 1e-4
 CHECK_WORK = 2_000_000
 
 
@@ -285,16 +288,23 @@ def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
 def _drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: int, shell: I64, cut_faces: I64,
                   ) -> tuple[F64, I64, I64, B, int, I64, int]:
     """Shells of no volume (a pocket where a fold crossed itself, left closed by the cut) dropped:
-    those of cut pieces only (no whole input face; cut_faces: the input faces the cut replaced),
-    under SLIVER_VOLUME of the largest shell's |volume|."""
+    under SLIVER_VOLUME of the largest shell's |volume|, and either of cut pieces only (no whole
+    input face; cut_faces: the input faces the cut replaced) or flat (a surface and its reverse:
+    mean thickness 2V/A under SLIVER_THICKNESS of the diagonal, a fold of a crack's stitch pinched
+    off where it touches the body). Four faces at least, unless they have no area at all."""
     tri = vertices[faces]
     six_vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
-    vol = np.abs(np.bincount(shell, weights=six_vol, minlength=n_shells))
-    # of cut pieces only, and a pocket (four faces at least): a fin of two coincident faces, or a
-    # flat pocket of whole faces (a fill lying on a face), is input surface
+    vol = np.abs(np.bincount(shell, weights=six_vol, minlength=n_shells)) / 6
+    area = np.bincount(shell, weights=0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
+                                                             axis=1), minlength=n_shells)
+    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) if len(vertices) else 0.0
+    # a fin of two coincident faces, or a thick pocket of whole faces (a fill lying on a face), is
+    # input surface; a fin with no area is nothing
     whole = np.bincount(shell, weights=~np.isin(source, cut_faces), minlength=n_shells) > 0
-    pocket = np.bincount(shell, minlength=n_shells) >= 4
-    small = (vol < SLIVER_VOLUME * vol.max()) & ~whole & pocket
+    flat = 2 * vol <= SLIVER_THICKNESS * diag * area
+    no_area = area <= (SLIVER_THICKNESS * diag) ** 2
+    pocket = (np.bincount(shell, minlength=n_shells) >= 4) | no_area
+    small = (vol < SLIVER_VOLUME * vol.max()) & (~whole | flat) & pocket
     if not small.any() or small.all():
         return vertices, faces, source, contact, n_shells, shell, 0
     keep = ~small[shell]
@@ -382,7 +392,8 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
             vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut)
         if n_slivers:
             flags.append(Flag("sliver_shells_dropped", [], pt(vertices.mean(axis=0)), f"{n_slivers} closed pockets "
-                              f"of cut pieces and no volume (under {SLIVER_VOLUME:g} of the largest shell's) cut off and dropped"))
+                              f"of no volume (under {SLIVER_VOLUME:g} of the largest shell's; of cut pieces, or flat) cut "
+                              "off and dropped"))
     report.shells_out = n_out
     if len(faces):
         # input shells that now share an output shell with another input shell

@@ -1,0 +1,65 @@
+"""Shells of no volume that a resolve leaves beside the body (a crack's fold pinched off where it
+touches it) are dropped; input surface that bounds something, or lies far from nothing, is kept."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests import meshes
+from worker.repair.intersections.engine import SLIVER_THICKNESS, _drop_slivers
+
+
+def _tetra(base: np.ndarray, apex: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    v = np.vstack([base, apex])
+    f = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]])
+    if np.linalg.det(v[1:] - v[0]) < 0:
+        f = f[:, ::-1]
+    return v, f
+
+
+def _with_cube(*shells: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    vs, fs, label = [meshes.cube(10.0)[0]], [meshes.cube(10.0)[1]], [np.zeros(12, np.int64)]
+    offset = 8
+    for k, (v, f) in enumerate(shells, start=1):
+        vs.append(v)
+        fs.append(f + offset)
+        label.append(np.full(len(f), k, np.int64))
+        offset += len(v)
+    return np.vstack(vs), np.concatenate(fs), np.concatenate(label)
+
+
+def _dropped(vertices, faces, shell, cut=()) -> tuple[int, np.ndarray]:
+    source = np.arange(len(faces))
+    out = _drop_slivers(vertices, faces, source, np.zeros(len(faces), bool), int(shell.max()) + 1, shell,
+                        np.asarray(cut, np.int64))
+    return out[-1], out[2]
+
+
+def test_flat_pocket_of_whole_faces_is_dropped_a_thick_one_kept():
+    base = np.array([[11.0, 0, 0], [13.0, 0, 0], [11.0, 2.0, 0]])
+    diag = np.linalg.norm([13.0, 10.0, 10.0])
+    flat = _tetra(base, np.array([11.5, 0.5, 0.01 * SLIVER_THICKNESS * diag]))  # a surface and its reverse
+    thick = _tetra(base / 20 + (10.5, 0, 0), np.array([10.55, 0.02, 0.06]))  # 2e-8 of the cube, not flat
+    v, f, shell = _with_cube(flat, thick)
+    n, source = _dropped(v, f, shell)
+    assert n == 1
+    assert set(np.unique(shell[source])) == {0, 2}  # the cube and the small solid tetrahedron stay
+    # the same small solid made of cut pieces only is a pocket of the cut: dropped as before
+    n, source = _dropped(v, f, shell, cut=np.flatnonzero(shell == 2))
+    assert n == 2 and set(np.unique(shell[source])) == {0}
+
+
+def test_fin_with_no_area_is_dropped_a_fin_of_two_faces_kept():
+    line = np.array([[11.0, 0, 0], [12.0, 0, 0], [13.0, 0, 0]])
+    fin_v = np.array([[11.0, 0, 0], [13.0, 0, 0], [12.0, 1.0, 0]])
+    two = np.array([[0, 1, 2], [0, 2, 1]])
+    v, f, shell = _with_cube((line, two), (fin_v, two))
+    n, source = _dropped(v, f, shell)
+    assert n == 1 and set(np.unique(shell[source])) == {0, 2}
+
+
+def test_nothing_dropped_when_every_shell_is_a_sliver():
+    base = np.array([[0.0, 0, 0], [2.0, 0, 0], [0.0, 2.0, 0]])
+    v, f = _tetra(base, np.array([0.5, 0.5, 1e-9]))
+    n, _ = _dropped(v, f, np.zeros(4, np.int64))
+    assert n == 0

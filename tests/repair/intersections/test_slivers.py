@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from tests import meshes
-from worker.repair.intersections.engine import SLIVER_THICKNESS, _drop_slivers
+from worker.repair.intersections.slivers import SLIVER_THICKNESS, drop_open_slivers, drop_slivers
 
 
 def _tetra(base: np.ndarray, apex: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -30,7 +30,7 @@ def _with_cube(*shells: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.n
 
 def _dropped(vertices, faces, shell, cut=()) -> tuple[int, np.ndarray]:
     source = np.arange(len(faces))
-    out = _drop_slivers(vertices, faces, source, np.zeros(len(faces), bool), int(shell.max()) + 1, shell,
+    out = drop_slivers(vertices, faces, source, np.zeros(len(faces), bool), int(shell.max()) + 1, shell,
                         np.asarray(cut, np.int64))
     return out[-1], out[2]
 
@@ -63,3 +63,31 @@ def test_nothing_dropped_when_every_shell_is_a_sliver():
     v, f = _tetra(base, np.array([0.5, 0.5, 1e-9]))
     n, _ = _dropped(v, f, np.zeros(4, np.int64))
     assert n == 0
+
+
+def test_open_halves_of_a_flat_pocket_that_close_when_welded_are_dropped():
+    # a flat double pyramid whose two sides have their own copies of the rim points (as a split at a
+    # pinch leaves them): each side is open, the two together close into a pocket of no volume
+    rim = np.array([[11.0, 0, 0], [13.0, 0, 0], [13.0, 2.0, 0], [11.0, 2.0, 0]])
+    up, down = np.array([12.0, 1.0, 1e-6]), np.array([12.0, 1.0, -1e-6])
+    top_v = np.vstack([rim, up])
+    top_f = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    bottom_v = np.vstack([rim, down])
+    bottom_f = top_f[:, ::-1]
+    v, f, _ = _with_cube((top_v, top_f), (bottom_v, bottom_f))
+    source = np.arange(len(f))
+    out_v, out_f, out_source, _, n = drop_open_slivers(v, f, source, np.zeros(len(f), bool), np.zeros(0, np.int64))
+    assert n == 1 and len(out_f) == 12 and np.array_equal(out_source, np.arange(12))
+    assert len(out_v) == 8
+    # one side alone does not close: nothing is dropped, the result stays open for the caller to refuse
+    v, f, _ = _with_cube((top_v, top_f))
+    out = drop_open_slivers(v, f, np.arange(len(f)), np.zeros(len(f), bool), np.zeros(0, np.int64))
+    assert out[-1] == 0 and len(out[1]) == len(f)
+
+
+def test_open_pocket_with_volume_is_kept():
+    rim = np.array([[11.0, 0, 0], [13.0, 0, 0], [13.0, 2.0, 0], [11.0, 2.0, 0]])
+    top_f = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    v, f, _ = _with_cube((np.vstack([rim, [12.0, 1.0, 1.0]]), top_f), (np.vstack([rim, [12.0, 1.0, -1.0]]), top_f[:, ::-1]))
+    out = drop_open_slivers(v, f, np.arange(len(f)), np.zeros(len(f), bool), np.zeros(0, np.int64))
+    assert out[-1] == 0

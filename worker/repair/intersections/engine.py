@@ -29,6 +29,7 @@ from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_cr
 from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume, winding_numbers
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
+from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
 
 Op = Literal["union", "intersection", "difference"]
@@ -40,11 +41,6 @@ PAIRS_LIMIT_FLOOR = 200_000
 # The result of resolve is checked against the input's winding number at this many points at most,
 # fewer on big meshes (points x faces <= CHECK_WORK, exact solid angles).
 CHECK_POINTS = 256
-# A shell of cut pieces with less than this fraction of the largest shell's volume is a sliver.
-SLIVER_VOLUME = 1e-6
-# ... and a shell flatter than this fraction of the diagonal on average (2 volume / area) is a sliver
-# even with whole input faces: thinner than the pipeline's merge radius for nearby vertices.
-SLIVER_THICKNESS = 1e-4
 CHECK_WORK = 2_000_000
 
 
@@ -285,35 +281,6 @@ def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
     return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
-def _drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: int, shell: I64, cut_faces: I64,
-                  ) -> tuple[F64, I64, I64, B, int, I64, int]:
-    """Shells of no volume (a pocket where a fold crossed itself, left closed by the cut) dropped:
-    under SLIVER_VOLUME of the largest shell's |volume|, and either of cut pieces only (no whole
-    input face; cut_faces: the input faces the cut replaced) or flat (a surface and its reverse:
-    mean thickness 2V/A under SLIVER_THICKNESS of the diagonal, a fold of a crack's stitch pinched
-    off where it touches the body). Four faces at least, unless they have no area at all."""
-    tri = vertices[faces]
-    six_vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
-    vol = np.abs(np.bincount(shell, weights=six_vol, minlength=n_shells)) / 6
-    area = np.bincount(shell, weights=0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
-                                                             axis=1), minlength=n_shells)
-    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) if len(vertices) else 0.0
-    # a fin of two coincident faces, or a thick pocket of whole faces (a fill lying on a face), is
-    # input surface; a fin with no area is nothing
-    whole = np.bincount(shell, weights=~np.isin(source, cut_faces), minlength=n_shells) > 0
-    flat = 2 * vol <= SLIVER_THICKNESS * diag * area
-    no_area = area <= (SLIVER_THICKNESS * diag) ** 2
-    pocket = (np.bincount(shell, minlength=n_shells) >= 4) | no_area
-    small = (vol < SLIVER_VOLUME * vol.max()) & (~whole | flat) & pocket
-    if not small.any() or small.all():
-        return vertices, faces, source, contact, n_shells, shell, 0
-    keep = ~small[shell]
-    used, inverse = np.unique(faces[keep].ravel(), return_inverse=True)
-    _, relabel = np.unique(shell[keep], return_inverse=True)
-    return (vertices[used], inverse.reshape(-1, 3).astype(np.int64), source[keep], contact[keep],
-            int((~small).sum()), relabel.astype(np.int64), int(small.sum()))
-
-
 def _disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> list[F64]:
     """Points (at most CHECK_POINTS, spread over the input's box by a fixed seed) where the result and
     {|input winding number| >= 1} disagree about inside; points within reach of either surface
@@ -385,10 +352,14 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         if n_split:
             report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
                            "solid (coincident copies: push them apart before writing float32)")
+        vertices, faces, source, contact, n_open = drop_open_slivers(vertices, faces, source, contact, arr.cut.faces_cut)
+        if n_open:
+            flags.append(Flag("sliver_shells_dropped", [], pt(vertices.mean(axis=0)), f"{n_open} pockets of no "
+                              "volume, closed where coincident copies of their points are one, dropped"))
     report.closed = _closed(faces) and _manifold_ok(vertices, faces)
     n_out, out_shell = face_components(faces, len(vertices))
     if op == "resolve" and report.closed and n_out > arr.shells_in:
-        vertices, faces, source, contact, n_out, out_shell, n_slivers = _drop_slivers(
+        vertices, faces, source, contact, n_out, out_shell, n_slivers = drop_slivers(
             vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut)
         if n_slivers:
             flags.append(Flag("sliver_shells_dropped", [], pt(vertices.mean(axis=0)), f"{n_slivers} closed pockets "

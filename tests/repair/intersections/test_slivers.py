@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from tests import meshes
-from worker.repair.intersections.slivers import SLIVER_THICKNESS, drop_open_slivers, drop_slivers
+from worker.repair.intersections.slivers import SLIVER_THICKNESS, drop_open_slivers, drop_slivers, genus
 
 
 def _tetra(base: np.ndarray, apex: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -76,12 +76,15 @@ def test_open_halves_of_a_flat_pocket_that_close_when_welded_are_dropped():
     bottom_f = top_f[:, ::-1]
     v, f, _ = _with_cube((top_v, top_f), (bottom_v, bottom_f))
     source = np.arange(len(f))
-    out_v, out_f, out_source, _, n = drop_open_slivers(v, f, source, np.zeros(len(f), bool), np.zeros(0, np.int64))
+    out_v, out_f, out_source, _, n = drop_open_slivers(v, f, source, np.zeros(len(f), bool), np.zeros(0, np.int64), 0)
     assert n == 1 and len(out_f) == 12 and np.array_equal(out_source, np.arange(12))
     assert len(out_v) == 8
+    # what is left may not have more handles than the input had
+    out = drop_open_slivers(v, f, source, np.zeros(len(f), bool), np.zeros(0, np.int64), -1)
+    assert out[-1] == 0 and len(out[1]) == len(f)
     # one side alone does not close: nothing is dropped, the result stays open for the caller to refuse
     v, f, _ = _with_cube((top_v, top_f))
-    out = drop_open_slivers(v, f, np.arange(len(f)), np.zeros(len(f), bool), np.zeros(0, np.int64))
+    out = drop_open_slivers(v, f, np.arange(len(f)), np.zeros(len(f), bool), np.zeros(0, np.int64), 0)
     assert out[-1] == 0 and len(out[1]) == len(f)
 
 
@@ -89,5 +92,26 @@ def test_open_pocket_with_volume_is_kept():
     rim = np.array([[11.0, 0, 0], [13.0, 0, 0], [13.0, 2.0, 0], [11.0, 2.0, 0]])
     top_f = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
     v, f, _ = _with_cube((np.vstack([rim, [12.0, 1.0, 1.0]]), top_f), (np.vstack([rim, [12.0, 1.0, -1.0]]), top_f[:, ::-1]))
-    out = drop_open_slivers(v, f, np.arange(len(f)), np.zeros(len(f), bool), np.zeros(0, np.int64))
+    out = drop_open_slivers(v, f, np.arange(len(f)), np.zeros(len(f), bool), np.zeros(0, np.int64), 0)
     assert out[-1] == 0
+
+
+def test_genus_of_shells():
+    v, f = meshes.cube(10.0)
+    assert genus(f, len(v)) == 0
+    # a square torus: a 3 x 3 block of cubes' boundary without the middle one's column
+    n = 4
+    grid = np.arange(n * n * 2).reshape(2, n, n)
+    quads = []
+    for i in range(n - 1):
+        for j in range(n - 1):
+            if (i, j) != (1, 1):
+                quads.append([grid[0, i, j], grid[0, i, j + 1], grid[0, i + 1, j + 1], grid[0, i + 1, j]])
+                quads.append([grid[1, i, j], grid[1, i + 1, j], grid[1, i + 1, j + 1], grid[1, i, j + 1]])
+    ring = [(0, 0), (0, 1), (0, 2), (0, 3), (1, 3), (2, 3), (3, 3), (3, 2), (3, 1), (3, 0), (2, 0), (1, 0)]
+    hole = [(1, 1), (2, 1), (2, 2), (1, 2)]
+    for loop in (ring, hole):
+        for (a, b), (c, d) in zip(loop, loop[1:] + loop[:1]):
+            quads.append([grid[0, a, b], grid[1, a, b], grid[1, c, d], grid[0, c, d]])
+    tris = np.array([[q[0], q[1], q[2]] for q in quads] + [[q[0], q[2], q[3]] for q in quads])
+    assert genus(tris, 2 * n * n) == 1

@@ -29,7 +29,7 @@ from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_cr
 from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume, winding_numbers
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
-from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers
+from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
 
 Op = Literal["union", "intersection", "difference"]
@@ -352,7 +352,8 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         if n_split:
             report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
                            "solid (coincident copies: push them apart before writing float32)")
-        vertices, faces, source, contact, n_open = drop_open_slivers(vertices, faces, source, contact, arr.cut.faces_cut)
+        vertices, faces, source, contact, n_open = drop_open_slivers(
+            vertices, faces, source, contact, arr.cut.faces_cut, genus(arr.faces, len(arr.vertices)))
         if n_open:
             flags.append(Flag("sliver_shells_dropped", [], pt(vertices.mean(axis=0)), f"{n_open} pockets of no "
                               "volume, closed where coincident copies of their points are one, dropped"))

@@ -58,11 +58,13 @@ def drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: i
             int((~small).sum()), relabel.astype(np.int64), int(small.sum()))
 
 
-def drop_open_slivers(vertices: F64, faces: I64, source: I64, contact: B, cut_faces: I64,
+def drop_open_slivers(vertices: F64, faces: I64, source: I64, contact: B, cut_faces: I64, max_genus: int,
                       ) -> tuple[F64, I64, I64, B, int]:
     """Shells with an edge that is not closed which, their coincident vertices taken as one, close
-    into slivers (``sliver_shells``, against the largest shell's volume) dropped. Returns vertices,
-    faces, source, contact and how many such pockets were dropped."""
+    into slivers (``sliver_shells``, against the largest shell's volume) dropped, unless what is left
+    has a higher genus than ``max_genus`` (the input's: a handle left where the pockets were is an
+    arrangement error, not a union). Returns vertices, faces, source, contact and how many such
+    pockets were dropped."""
     edges, fe = edge_table(faces)
     cnt = np.bincount(fe.ravel(), minlength=len(edges))
     forward = (faces.ravel() < faces[:, [1, 2, 0]].ravel()).astype(np.int64)
@@ -90,8 +92,23 @@ def drop_open_slivers(vertices: F64, faces: I64, source: I64, contact: B, cut_fa
     if not drop.any():
         return vertices, faces, source, contact, 0
     used, inverse = np.unique(faces[~drop].ravel(), return_inverse=True)
+    if genus(inverse.reshape(-1, 3), len(used)) > max_genus:
+        return vertices, faces, source, contact, 0
     return (vertices[used], inverse.reshape(-1, 3).astype(np.int64), source[~drop], contact[~drop],
             int(small.sum()))
+
+
+def genus(faces: I64, n_vertices: int) -> int:
+    """Sum over the shells (through shared vertices) of (2 - V + E - F) / 2, rounded down."""
+    if len(faces) == 0:
+        return 0
+    n, shell = face_components(faces, n_vertices)
+    edges, _ = edge_table(faces)
+    v_shell = np.full(n_vertices, -1, np.int64)
+    v_shell[faces.ravel()] = np.repeat(shell, 3)
+    chi = (np.bincount(v_shell[v_shell >= 0], minlength=n) - np.bincount(v_shell[edges[:, 0]], minlength=n)
+           + np.bincount(shell, minlength=n))
+    return int(np.sum(np.maximum(2 - chi, 0)) // 2)
 
 
 def _diagonal(vertices: F64) -> float:

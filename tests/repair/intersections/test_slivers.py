@@ -111,7 +111,7 @@ def test_genus_of_shells():
     ring = [(0, 0), (0, 1), (0, 2), (0, 3), (1, 3), (2, 3), (3, 3), (3, 2), (3, 1), (3, 0), (2, 0), (1, 0)]
     hole = [(1, 1), (2, 1), (2, 2), (1, 2)]
     for loop in (ring, hole):
-        for (a, b), (c, d) in zip(loop, loop[1:] + loop[:1]):
+        for (a, b), (c, d) in zip(loop, loop[1:] + loop[:1], strict=True):
             quads.append([grid[0, a, b], grid[1, a, b], grid[1, c, d], grid[0, c, d]])
     tris = np.array([[q[0], q[1], q[2]] for q in quads] + [[q[0], q[2], q[3]] for q in quads])
     assert genus(tris, 2 * n * n) == 1

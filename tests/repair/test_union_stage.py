@@ -130,5 +130,9 @@ def test_removed_input_within_the_merge_radius_of_the_result_is_kept_where_it_wa
     under = piece - (0.0, 0.0, 0.5 * KEPT_NEAR * diag)
     assert _unenclosed_input(v, f, kind, under, np.array([0]), v[f]) == 0
     assert _unenclosed_input(v, f, kind, piece - (0.0, 0.0, 2 * KEPT_NEAR * diag), np.array([0]), v[f]) == 1
+    # a piece far from the result elsewhere: the union moved input surface, nothing is excused
+    far_piece = np.array([[[4.0, 4.0, 5.0], [6.0, 4.0, 5.0], [5.0, 6.0, 5.0]]])
+    both = np.concatenate([under, far_piece])
+    assert _unenclosed_input(v, f, kind, both, np.array([0, 1]), v[f]) == 2
     # the distance is to the result, not the input: without the lid in the result the piece is far
     assert _unenclosed_input(v, f, kind, under, np.array([0]), v[f][kind != FACE_KINDS.index("hole")]) == 1

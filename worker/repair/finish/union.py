@@ -28,8 +28,9 @@ CHECK_FACES = 256
 CHECK_WORK = 2_000_000
 # |winding number of the input's own faces| that counts as enclosed (1 inside another body).
 ENCLOSED = 0.999
-# A removed piece all of whose check points lie this close to the result (fraction of the diagonal,
-# the merge radius of nearby vertices) is kept where it was, enclosed or not (a fold of a crack's stitch).
+# When every removed piece of the input lies this close to the result (its corners and centroid; a
+# fraction of the diagonal, the merge radius of nearby vertices), the union moved no input surface
+# farther than that, enclosed or not (the folds of a crack's stitch): nothing is counted.
 KEPT_NEAR = 1e-4
 # Check points x result faces compared per block when measuring that distance.
 NEAR_BLOCK = 4_000_000
@@ -92,9 +93,10 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
                       removed_source: np.ndarray, result: np.ndarray) -> int:
     """How many removed pieces of input faces (of the CHECK_FACES largest; removed (k,3,3), from the
     faces removed_source (k,)) the input's own faces, as they came in, do not enclose: winding
-    number below ENCLOSED just off them on both sides on average, and farther than KEPT_NEAR from
-    the result's faces (result (r,3,3)). The scorer's rule, and the honest one: a union removes what
-    the input overlaps, nothing else, and what it moves by less than the merge radius it keeps."""
+    number below ENCLOSED just off them on both sides on average; none when every removed input piece
+    lies within KEPT_NEAR of the result's faces (result (r,3,3)). The scorer's rule, and the honest
+    one: a union removes what the input overlaps, nothing else, and keeps what it moves by less than
+    the merge radius."""
     if removed is None or len(removed) == 0:
         return 0
     tri = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
@@ -116,10 +118,15 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     raw_tri = vertices[raw]
     w = 0.5 * (winding_numbers(points + off, raw_tri) + winding_numbers(points - off, raw_tri))
     low = (np.abs(w) < ENCLOSED).reshape(4, -1).any(axis=0)
-    if low.any():
-        far = ~_within(points.reshape(4, -1, 3)[:, low].reshape(-1, 3), result, KEPT_NEAR * diag)
-        low[np.flatnonzero(low)] = far.reshape(4, -1).any(axis=0)
+    if low.any() and _all_within(removed[np.isin(face_kind[removed_source], _INPUT_KINDS)], result, KEPT_NEAR * diag):
+        return 0
     return int(low.sum())
+
+
+def _all_within(tri: np.ndarray, result: np.ndarray, reach: float) -> bool:
+    """Every piece tri (k, 3, 3) has its corners and centroid within reach of the result (r, 3, 3)."""
+    points = np.concatenate([tri.mean(axis=1), tri.reshape(-1, 3)])
+    return bool(_within(points, result, reach).all())
 
 
 def _within(points: np.ndarray, tri: np.ndarray, reach: float) -> np.ndarray:

@@ -21,8 +21,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 MAX_FACES = 150_000
-PAIRS_PER_FACE = 24
-PAIRS_FLOOR = 50_000
+# Pairs left after the box and plane tests, per face: 7-17 on the real files the stage resolves
+# (box_overlapping 15.3, chair_soup 16.5); the support-structure 3MF has 21.7 (2.2M pairs for
+# 102k faces: 1.8 GB and ~10 s in the narrow phase before a later budget gives up anyway).
+PAIRS_PER_FACE = 18
+PAIRS_FLOOR = 100_000
 SEGMENTS_PER_FACE = 2.0
 SEGMENTS_FLOOR = 2_000
 # A face's segments are compared by their boxes (cut.py), no longer all pairs at once: a bar
@@ -30,7 +33,10 @@ SEGMENTS_FLOOR = 2_000
 # Coplanar pairs give 0 (flat neighbours) to 6 segments each: box_overlapping 42,917 pairs for
 # 8,768 segments in all, prusa_coreone_gantry 687,340 for 264,742 (given up on after 30 s).
 COPLANAR_PER_SEGMENT = 4.0
-CUT_WORK_PER_FACE = 100.0
+# Per face 20, not 100: the support-structure 3MF (102,362 faces, 1,188 support pieces on a
+# cube) has cut work 8.6M, under 100/face; cutting took 28 s at load 2, and then the far field
+# gave up anyway. At 20/face it gives up before the cut.
+CUT_WORK_PER_FACE = 20.0
 CUT_WORK_FLOOR = 2_000_000
 MAX_SEGMENTS_PER_FACE = 2000
 FAR_PER_FACE = 200

@@ -40,6 +40,10 @@ class Patches:
     coincident_shell_min: I64  # (p,) lowest other shell coincident with the patch, or max int
     shell: I64  # (p,) shell of the patch's representative face
     crossed: I64 | None = None  # (shells,) group of shells joined by crossings (transversal segments)
+    # (p,) the patch lies on another face of its own shell (a fold of the shell onto itself, a fill
+    # lying on a face), and one of those faces is lower than its own
+    layered: B | None = None
+    lower_layer: B | None = None
 
 
 def find_patches(triangles: I64, source: I64, separators: I64, face_shell: I64) -> tuple[I64, int]:
@@ -85,7 +89,7 @@ def classify_patches(
     src_face = source[rep]
 
     itri = in_vertices[in_faces]
-    base, coin, cmin = _winding(q, nq, src_face, itri, face_solid, face_shell, n_solids, tol, flags, budget)
+    base, coin, cmin, fmin = _winding(q, nq, src_face, itri, face_solid, face_shell, n_solids, tol, flags, budget)
     w_front = base - 0.5 * coin
     w_back = base + 0.5 * coin
     off = np.abs(w_front - np.round(w_front)) > WINDING_SLACK
@@ -93,7 +97,8 @@ def classify_patches(
         flags.append(Flag("winding_not_integer", [int(src_face[i])], pt(q[i]),
                           f"winding numbers {np.round(w_front[i], 3).tolist()}: an input is not closed here"))
     return Patches(label=label, count=n_patches, w_front=w_front, w_back=w_back, coincident_shell_min=cmin,
-                   shell=face_shell[src_face])
+                   shell=face_shell[src_face], layered=fmin != np.iinfo(np.int64).max,
+                   lower_layer=fmin < src_face)
 
 
 def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64, I64]:
@@ -136,9 +141,10 @@ def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64,
 def _winding(
     q: F64, nq: F64, src_face: I64, itri: F64, face_solid: I64, face_shell: I64, n_solids: int,
     tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None,
-) -> tuple[F64, F64, I64]:
+) -> tuple[F64, F64, I64, I64]:
     """Winding number of each solid at the query points, faces in their slab excluded (base), the
-    slab faces' signed coverage (coin), and the lowest other shell coincident with each point.
+    slab faces' signed coverage (coin), the lowest other shell coincident with each point and the
+    lowest other face of its own shell coincident with it.
 
     Faces near a point are summed exactly (solid angles); clusters of faces far from it (distance
     over FAR_FACTOR × their radius) by their multipole expansion to second order (Jacobson et al.'s
@@ -148,8 +154,9 @@ def _winding(
     base = np.zeros((n_q, n_solids))
     coin = np.zeros((n_q, n_solids))
     cmin = np.full(n_q, np.iinfo(np.int64).max, np.int64)
+    fmin = np.full(n_q, np.iinfo(np.int64).max, np.int64)
     if n_q == 0 or m == 0:
-        return base, coin, cmin
+        return base, coin, cmin, fmin
     icross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
     iarea2 = np.linalg.norm(icross, axis=1)
     inorm = icross / np.maximum(iarea2, 1e-300)[:, None]
@@ -212,7 +219,10 @@ def _winding(
             other = (w > 0) & (face_shell[tt] != own)
             if other.any():
                 np.minimum.at(cmin, s0 + pp[other], face_shell[tt[other]])
-    return base, coin, cmin
+            layer = (w > 0) & (face_shell[tt] == own) & (tt != src_face[s0 + pp])
+            if layer.any():
+                np.minimum.at(fmin, s0 + pp[layer], tt[layer])
+    return base, coin, cmin, fmin
 
 
 def _expand(starts: I64, counts: I64) -> tuple[I64, I64]:
@@ -276,15 +286,21 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
         raise ValueError(f"unknown operation {op!r}")
     keep = mf != mb
     contact = np.zeros(len(keep), bool)
+    none = np.iinfo(np.int64).max
+    layered = patches.layered if patches.layered is not None else np.zeros(len(keep), bool)
+    lower = patches.lower_layer if patches.lower_layer is not None else np.zeros(len(keep), bool)
     if op == "resolve":
         # outside on both sides: a flat sheet or an inside-out shell in empty space; it encloses
-        # nothing of the union but removing it would lose input surface: kept as it is
-        keep |= ~mf & ~mb
+        # nothing of the union but removing it would lose input surface: kept as it is. Not layers of
+        # a shell folded onto itself (coincident pieces, wound oppositely in pairs): they bound
+        # nothing and are dropped together, as Table 1 drops opposite coincident faces
+        keep |= ~mf & ~mb & ~layered & (patches.coincident_shell_min == none)
         contact = touching_contact(patches)
         keep |= contact
     flip = mf & ~mb
-    # Table 1: coincident patches that survive are duplicates of each other; keep the lowest shell's
-    dup = keep & ~contact & (patches.coincident_shell_min < patches.shell)
+    # Table 1: coincident patches that survive are duplicates of each other; keep the lowest shell's,
+    # and of one shell's layers the lowest face's (the others were all given its verdict)
+    dup = keep & ~contact & ((patches.coincident_shell_min < patches.shell) | lower)
     return keep & ~dup, flip, dup
 
 

@@ -96,9 +96,19 @@ def classify_patches(
     for i in np.flatnonzero(off.any(axis=1))[:20]:
         flags.append(Flag("winding_not_integer", [int(src_face[i])], pt(q[i]),
                           f"winding numbers {np.round(w_front[i], 3).tolist()}: an input is not closed here"))
+    # layers of a shell with volume (a sheet's two sides are its surface, kept as they are)
+    layered = (fmin != np.iinfo(np.int64).max) & _has_volume(itri, face_shell, tol)[face_shell[src_face]]
     return Patches(label=label, count=n_patches, w_front=w_front, w_back=w_back, coincident_shell_min=cmin,
-                   shell=face_shell[src_face], layered=fmin != np.iinfo(np.int64).max,
-                   lower_layer=fmin < src_face)
+                   shell=face_shell[src_face], layered=layered, lower_layer=layered & (fmin < src_face))
+
+
+def _has_volume(itri: F64, face_shell: I64, tol: Tolerances) -> B:
+    """(shells,) the shell encloses more than a slab of the vertex tolerance over its area."""
+    n = int(face_shell.max()) + 1 if len(face_shell) else 0
+    cross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
+    six_vol = np.bincount(face_shell, weights=np.einsum("ij,ij->i", itri[:, 0], cross), minlength=n)
+    area = np.bincount(face_shell, weights=0.5 * np.linalg.norm(cross, axis=1), minlength=n)
+    return np.abs(six_vol) / 6.0 > tol.vertex * area
 
 
 def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64, I64]:

@@ -16,6 +16,7 @@ from worker.repair.finish.separate import push_contacts_apart
 from worker.repair.intersections import resolve_intersections
 from worker.repair.intersections.geometry import winding_numbers
 from worker.repair.report import FACE_KINDS, IntersectionReport
+from worker.repair.solidify.distance import point_triangle_distance
 from worker.repair.topology.cleanup import drop_unreferenced
 
 _INTERSECTION = FACE_KINDS.index("intersection")
@@ -27,6 +28,11 @@ CHECK_FACES = 256
 CHECK_WORK = 2_000_000
 # |winding number of the input's own faces| that counts as enclosed (1 inside another body).
 ENCLOSED = 0.999
+# A removed piece the input does not enclose is lost surface only where the result passes farther
+# than this fraction of the bounding-box diagonal from it: a sliver of a fold along a stitched
+# crack lies within a crack width of the surface that replaces it. A quarter of the 1e-3 the
+# corpus's faithful gate allows (bench/README.md), as the zipper's ZIP_DIAGONAL_FRACTION.
+LOST_DIAGONAL_FRACTION = 2.5e-4
 
 
 @dataclass(frozen=True)
@@ -56,7 +62,8 @@ def union_shells(
         and resolved.vertices.shape == vertices.shape
     if unchanged or not report.closed:
         return UnionResult(vertices, faces, face_kind, report, False)
-    unenclosed = _unenclosed_input(vertices, faces, face_kind, resolved.removed, part[resolved.removed_source])
+    unenclosed = _unenclosed_input(vertices, faces, face_kind, resolved.removed, part[resolved.removed_source],
+                                   (resolved.vertices, resolved.faces))
     if unenclosed:
         return UnionResult(vertices, faces, face_kind, report, False, kept_because=(
             f"the union would remove {unenclosed} faces of the input that the input itself does not enclose "
@@ -82,10 +89,11 @@ def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source
 
 
 def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, removed: np.ndarray | None,
-                      removed_source: np.ndarray) -> int:
+                      removed_source: np.ndarray, result: tuple[np.ndarray, np.ndarray]) -> int:
     """How many removed pieces of input faces (of the CHECK_FACES largest; removed (k,3,3), from the
     faces removed_source (k,)) the input's own faces, as they came in, do not enclose: winding
-    number below ENCLOSED just off them on both sides on average. The scorer's rule, and the honest
+    number below ENCLOSED just off them on both sides on average, at a point farther than
+    LOST_DIAGONAL_FRACTION from the result (vertices, faces). The scorer's rule, and the honest
     one: a union removes what the input overlaps, nothing else."""
     if removed is None or len(removed) == 0:
         return 0
@@ -106,6 +114,25 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     off = 1e-6 * float(np.linalg.norm(hi - lo)) * unit
     raw_tri = vertices[raw]
     w = 0.5 * (winding_numbers(points + off, raw_tri) + winding_numbers(points - off, raw_tri))
-    low = (np.abs(w) < ENCLOSED).reshape(4, -1).any(axis=0)
-    return int(low.sum())
+    low = np.abs(w) < ENCLOSED
+    if low.any():
+        low[low] = _farther_than(points[low], *result, LOST_DIAGONAL_FRACTION * float(np.linalg.norm(hi - lo)))
+    return int(low.reshape(4, -1).any(axis=0).sum())
+
+
+def _farther_than(points: np.ndarray, v: np.ndarray, f: np.ndarray, reach: float) -> np.ndarray:
+    """(k,) bool: no face of (v, f) within reach of the point (exact point-triangle distances to
+    the faces whose box, grown by reach, holds it)."""
+    if len(f) == 0:
+        return np.ones(len(points), bool)
+    t = v[f]
+    lo, hi = t.min(axis=1) - reach, t.max(axis=1) + reach
+    far = np.ones(len(points), bool)
+    for i, p in enumerate(points):
+        near = np.flatnonzero(np.all((lo <= p) & (p <= hi), axis=1))
+        if len(near):
+            tn = t[near]
+            d = point_triangle_distance(np.broadcast_to(p, (len(near), 3)), tn[:, 0], tn[:, 1], tn[:, 2])
+            far[i] = bool(d.min() > reach)
+    return far
 

@@ -44,6 +44,7 @@ class Patches:
     # lying on a face), and one of those faces is lower than its own
     layered: B | None = None
     lower_layer: B | None = None
+    on_own_face: B | None = None  # (p,) lies on another face of its own shell (any shell, with volume or not)
 
 
 def find_patches(triangles: I64, source: I64, separators: I64, face_shell: I64) -> tuple[I64, int]:
@@ -97,9 +98,11 @@ def classify_patches(
         flags.append(Flag("winding_not_integer", [int(src_face[i])], pt(q[i]),
                           f"winding numbers {np.round(w_front[i], 3).tolist()}: an input is not closed here"))
     # layers of a shell with volume (a sheet's two sides are its surface, kept as they are)
-    layered = (fmin != np.iinfo(np.int64).max) & _has_volume(itri, face_shell, tol)[face_shell[src_face]]
+    on_own = fmin != np.iinfo(np.int64).max
+    layered = on_own & _has_volume(itri, face_shell, tol)[face_shell[src_face]]
     return Patches(label=label, count=n_patches, w_front=w_front, w_back=w_back, coincident_shell_min=cmin,
-                   shell=face_shell[src_face], layered=layered, lower_layer=layered & (fmin < src_face))
+                   shell=face_shell[src_face], layered=layered, lower_layer=layered & (fmin < src_face),
+                   on_own_face=on_own)
 
 
 def _has_volume(itri: F64, face_shell: I64, tol: Tolerances) -> B:

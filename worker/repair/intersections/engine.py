@@ -252,7 +252,7 @@ def _split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I6
         # nothing touches, or some edge is not touching solids (an odd count, unbalanced winding):
         # splitting would only hide an arrangement error
         return vertices, faces, 0
-    sheet = _sheets(faces, fe, cnt, face_shell)
+    sheet = _sheets(vertices, faces, edges, fe, cnt, face_shell)
     # one vertex per (vertex, sheet)
     key = faces * (int(sheet.max()) + 1) + sheet[:, None]
     uniq, inverse = np.unique(key.ravel(), return_inverse=True)
@@ -264,8 +264,10 @@ def _split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I6
     return split.vertices, split.faces.astype(np.int64), len(split.vertices) - len(vertices)
 
 
-def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
-    """Label per face: joined across two-face edges, and across busier edges to the face of its own shell."""
+def _sheets(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
+    """Label per face: joined across two-face edges, and across busier edges to the face of its own
+    shell, or, where one shell has four faces or more (a fold crossing itself: an X through the
+    edge), to the face across the solid wedge between them (_wedge_pairs)."""
     m = len(faces)
     flat = fe.ravel()
     face_of = np.repeat(np.arange(m), 3)
@@ -278,23 +280,67 @@ def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
     pair_ok = np.repeat(size == 2, size)
     link = ~first & pair_ok
     a, b = fo[np.flatnonzero(link) - 1], fo[link]
+    heads = np.flatnonzero(first)
+    crowded = (size > 2) & busy[order][heads]
+    if crowded.any():
+        wa, wb = _wedge_pairs(vertices, faces, edges, flat[order], fo, heads[crowded], size[crowded])
+        a, b = np.concatenate([a, wa]), np.concatenate([b, wb])
     graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(m, m))
     return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
+def _wedge_pairs(vertices: F64, faces: I64, edges: I64, edge_sorted: I64, face_sorted: I64, starts: I64,
+                 sizes: I64) -> tuple[I64, I64]:
+    """Pairs of faces around an edge (its faces face_sorted[start:start + size]) bounding one solid
+    wedge: sorted by angle about the edge, each face has the solid on one side (behind its normal);
+    consecutive faces whose solid sides face each other are joined. An edge whose faces do not
+    alternate in direction is left unjoined (not a crossing of oriented sheets)."""
+    pa: list[int] = []
+    pb: list[int] = []
+    for s0, k in zip(starts.tolist(), sizes.tolist(), strict=True):
+        fs = face_sorted[s0:s0 + k]
+        e = int(edge_sorted[s0])
+        i0, i1 = int(edges[e, 0]), int(edges[e, 1])
+        a, b = vertices[i0], vertices[i1]
+        d = (b - a) / np.linalg.norm(b - a)
+        tri = faces[fs]
+        third = vertices[tri[(tri != i0) & (tri != i1)].reshape(-1)] if ((tri != i0) & (tri != i1)).sum() == k else None
+        if third is None:
+            continue
+        w = third - a
+        w -= np.outer(w @ d, d)
+        x = w[0] / np.linalg.norm(w[0])
+        y = np.cross(d, x)
+        theta = np.arctan2(w @ y, w @ x)
+        # the face runs i0 -> i1: its normal is at theta + 90 degrees and its solid clockwise of it
+        pos = np.argmax(tri == i0, axis=1)
+        forward = tri[np.arange(k), (pos + 1) % 3] == i1
+        order = np.argsort(theta, kind="stable")
+        fwd = forward[order]
+        if (fwd == np.roll(fwd, 1)).any():
+            continue
+        # wedge from order[j] counter-clockwise to order[j + 1] is solid when order[j] runs i1 -> i0
+        for j in np.flatnonzero(~fwd).tolist():
+            pa.append(int(fs[order[j]]))
+            pb.append(int(fs[order[(j + 1) % k]]))
+    return np.asarray(pa, np.int64), np.asarray(pb, np.int64)
+
+
 def _drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: int, shell: I64, cut_faces: I64,
-                  ) -> tuple[F64, I64, I64, B, int, I64, int]:
+                  layer: B) -> tuple[F64, I64, I64, B, int, I64, int]:
     """Shells of no volume (a pocket where a fold crossed itself, left closed by the cut) dropped:
-    those of cut pieces only (no whole input face; cut_faces: the input faces the cut replaced),
-    under SLIVER_VOLUME of the largest shell's |volume|."""
+    those holding cut pieces (cut_faces: the input faces the cut replaced) and no face lying on
+    another (layer (m,)), under SLIVER_VOLUME of the largest shell's |volume|."""
     tri = vertices[faces]
     six_vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
     vol = np.abs(np.bincount(shell, weights=six_vol, minlength=n_shells))
-    # of cut pieces only, and a pocket (four faces at least): a fin of two coincident faces, or a
-    # flat pocket of whole faces (a fill lying on a face), is input surface
-    whole = np.bincount(shell, weights=~np.isin(source, cut_faces), minlength=n_shells) > 0
+    # made by the cut, and a pocket (four faces at least): a fin of two coincident faces, or a flat
+    # pocket of layers (a fill lying on a face), is input surface; a fold's pocket may hold a whole
+    # input face (a stitch triangle lying between the two crossings)
+    cut = np.bincount(shell, weights=np.isin(source, cut_faces), minlength=n_shells) > 0
+    layers = np.bincount(shell, weights=layer, minlength=n_shells) > 0
     pocket = np.bincount(shell, minlength=n_shells) >= 4
-    small = (vol < SLIVER_VOLUME * vol.max()) & ~whole & pocket
+    small = (vol < SLIVER_VOLUME * vol.max()) & cut & ~layers & pocket
     if not small.any() or small.all():
         return vertices, faces, source, contact, n_shells, shell, 0
     keep = ~small[shell]
@@ -360,6 +406,8 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     tris[flip[keep]] = tris[flip[keep]][:, ::-1]
     source = arr.source[keep]
     contact = touching_contact(arr.patches)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
+    on_face = arr.patches.on_own_face if arr.patches.on_own_face is not None else np.zeros(arr.patches.count, bool)
+    layer = (on_face | (arr.patches.coincident_shell_min != np.iinfo(np.int64).max))[label][keep]
     dropped = ~keep
     if dropped.any():
         t = arr.coords[arr.triangles[dropped]]
@@ -379,7 +427,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     n_out, out_shell = face_components(faces, len(vertices))
     if op == "resolve" and report.closed and n_out > arr.shells_in:
         vertices, faces, source, contact, n_out, out_shell, n_slivers = _drop_slivers(
-            vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut)
+            vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut, layer)
         if n_slivers:
             flags.append(Flag("sliver_shells_dropped", [], pt(vertices.mean(axis=0)), f"{n_slivers} closed pockets "
                               f"of cut pieces and no volume (under {SLIVER_VOLUME:g} of the largest shell's) cut off and dropped"))

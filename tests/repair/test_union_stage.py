@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tests import meshes
-from worker.repair.finish.union import _unenclosed_input
+from worker.repair.finish.union import LOST_DIAGONAL_FRACTION, _unenclosed_input
 from worker.repair.finish.verify import signed_volume
 from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
@@ -112,8 +112,12 @@ def test_removed_input_is_checked_against_the_input_s_own_winding_number():
     v, f = meshes.cube(10.0)
     kind = np.full(len(f), FACE_KINDS.index("original"), np.int8)
     inside = np.array([[[4.0, 4.0, 5.0], [6.0, 4.0, 5.0], [5.0, 6.0, 5.0]]])  # a piece inside the cube
-    assert _unenclosed_input(v, f, kind, inside, np.array([0])) == 0
+    assert _unenclosed_input(v, f, kind, inside, np.array([0]), (v, f)) == 0
     open_box = kind.copy()
     open_box[np.all(np.isclose(v[f][:, :, 2], 10.0), axis=1)] = FACE_KINDS.index("hole")  # its lid filled
     near_lid = inside + (0.0, 0.0, 4.9)
-    assert _unenclosed_input(v, f, open_box, near_lid, np.array([0])) == 1
+    assert _unenclosed_input(v, f, open_box, near_lid, np.array([0]), (v, f)) == 1
+    # within the faithful gate of the result's surface (the lid): a fold of the fill, nothing lost
+    grazing = inside + (0.0, 0.0, 5.0 - 0.5 * LOST_DIAGONAL_FRACTION * np.sqrt(3) * 10.0)
+    assert _unenclosed_input(v, f, open_box, grazing, np.array([0]), (v, f)) == 0
+    assert _unenclosed_input(v, f, open_box, grazing, np.array([0]), (v[:0], f[:0])) == 1

@@ -29,10 +29,11 @@ CHECK_WORK = 2_000_000
 # |winding number of the input's own faces| that counts as enclosed (1 inside another body).
 ENCLOSED = 0.999
 # A removed piece the input does not enclose is lost surface only where the result passes farther
-# than this fraction of the bounding-box diagonal from it: a sliver of a fold along a stitched
-# crack lies within a crack width of the surface that replaces it. A quarter of the 1e-3 the
-# corpus's faithful gate allows (bench/README.md), as the zipper's ZIP_DIAGONAL_FRACTION.
-LOST_DIAGONAL_FRACTION = 2.5e-4
+# than this fraction of the bounding-box diagonal from it: a fold of the gap filling over an input
+# face (a stitch or a fill doubling back onto it) cancels the piece under it, and the surface that
+# replaces it runs within a crack width or so. The faithful gate of the corpus's CAD and synthetic
+# sets (bench/README.md): within it the input surface is still where the result is.
+LOST_DIAGONAL_FRACTION = 1e-3
 
 
 @dataclass(frozen=True)

@@ -56,7 +56,7 @@ class IntersectionResult:
     source_face: I64
     report: IntersectionReport
     contact: B | None = None
-    removed: F64 | None = None  # (k,3,3) the pieces removed as interior (of resolve; not fold layers)
+    removed: F64 | None = None  # (k,3,3) the pieces removed as interior (of resolve)
     removed_source: I64 | None = None  # (k,) their input faces
 
 
@@ -460,12 +460,9 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
                               "inside the result but not the input, or the other way: result not trusted"))
     report.timings = {**arr.timings, "output": time.perf_counter() - t0}
     _finish_flags(report, flags)
-    # layers of a shell folded onto itself, dropped in cancelling pairs or as duplicates, are no interior
-    layered = arr.patches.layered[label] if arr.patches.layered is not None else np.zeros(len(label), bool)
-    interior = dropped & ~layered
-    removed = arr.coords[arr.triangles[interior]] if op == "resolve" else None
+    removed = arr.coords[arr.triangles[dropped]] if op == "resolve" else None
     return IntersectionResult(vertices, faces, source.astype(np.int64), report, contact, removed,
-                              arr.source[interior] if op == "resolve" else None)
+                              arr.source[dropped] if op == "resolve" else None)
 
 
 def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:

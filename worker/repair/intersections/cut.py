@@ -503,8 +503,10 @@ def _triangulate_face(
         return None
     t = np.concatenate(out)
     tri_area = _tri_areas(xy, t)
-    if (tri_area <= 1e-12 * np.max(np.sum((xy[t] - xy[t][:, [1, 2, 0]]) ** 2, axis=2), axis=1)).any():
-        t = _flip_degenerate(t, xy, {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()})
+    # a triangle narrower than the vertex tolerance (three points of a cut line, collinear within it,
+    # whichever way round they rounded) is a needle of no width: flipped away
+    if (2 * tri_area <= tol.vertex * np.sqrt(np.max(np.sum((xy[t] - xy[t][:, [1, 2, 0]]) ** 2, axis=2), axis=1))).any():
+        t = _flip_degenerate(t, xy, {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()}, tol.vertex)
         tri_area = _tri_areas(xy, t)
     slack = tol.vertex * _perimeter(xy[[local[c] for c in corners]])  # slivers of no width either way
     if abs(tri_area.sum() - face_area) > 1e-9 * abs(face_area) + slack or (
@@ -514,14 +516,14 @@ def _triangulate_face(
     return np.asarray(nodes, np.int64)[t]
 
 
-def _flip_degenerate(t: I64, xy: F64, fixed: set[tuple[int, int]]) -> I64:
-    """Remove zero-area triangles (collinear points of a region) by flipping their longest edge."""
+def _flip_degenerate(t: I64, xy: F64, fixed: set[tuple[int, int]], width: float) -> I64:
+    """Remove triangles narrower than width (collinear points of a region) by flipping their longest edge."""
     t = t.copy()
     for _ in range(2 * len(t)):
         a = xy[t]
         ar = (a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1]) - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0])
         ln = np.max(np.sum((a - a[:, [1, 2, 0]]) ** 2, axis=2), axis=1)
-        bad = np.flatnonzero(ar <= 1e-12 * ln)
+        bad = np.flatnonzero(ar <= np.maximum(1e-12 * ln, width * np.sqrt(ln)))
         if len(bad) == 0:
             break
         i = int(bad[0])

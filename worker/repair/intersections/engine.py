@@ -30,6 +30,7 @@ from .geometry import F64, I64, B, edge_table, face_components, face_planes, sig
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
+from .touching import split_touching
 
 Op = Literal["union", "intersection", "difference"]
 
@@ -233,99 +234,6 @@ def _closed(faces: I64) -> bool:
     return bool((fw == 1).all())
 
 
-def _split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I64, int]:
-    """Edges with four faces (two solids touching along an edge or a face, left by a union) and pinch
-    vertices: each solid keeps its own copy of the vertices it shares with another (coincident
-    copies, until the pipeline's separate stage pushes them apart).
-
-    Faces meet across an edge with two faces, or, at an edge with more, the two faces of one input
-    shell (face_shell (m,)): touching solids' faces lie in the same plane, so an order around the
-    edge by angle cannot pair them; their shell can. What is still not manifold (a shell touching
-    itself) is split by fans (worker.repair.topology.nonmanifold)."""
-    if len(faces) == 0:
-        return vertices, faces, 0
-    edges, fe = edge_table(faces)
-    cnt = np.bincount(fe.ravel(), minlength=len(edges))
-    forward = (faces.ravel() < faces[:, [1, 2, 0]].ravel()).astype(np.int64)
-    fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
-    if (cnt == 2).all() or not ((cnt % 2 == 0) & (2 * fw == cnt)).all():
-        # nothing touches, or some edge is not touching solids (an odd count, unbalanced winding):
-        # splitting would only hide an arrangement error
-        return vertices, faces, 0
-    sheet = _sheets(vertices, faces, edges, fe, cnt, face_shell)
-    # one vertex per (vertex, sheet)
-    key = faces * (int(sheet.max()) + 1) + sheet[:, None]
-    uniq, inverse = np.unique(key.ravel(), return_inverse=True)
-    v = vertices[uniq // (int(sheet.max()) + 1)]
-    f = inverse.reshape(-1, 3).astype(np.int64)
-    from worker.repair.topology.nonmanifold import split_nonmanifold
-
-    split = split_nonmanifold(v, f)
-    return split.vertices, split.faces.astype(np.int64), len(split.vertices) - len(vertices)
-
-
-def _sheets(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
-    """Label per face: joined across two-face edges, and across busier edges to the face of its own
-    shell, or, where one shell has four faces or more (a fold crossing itself: an X through the
-    edge), to the face across the solid wedge between them (_wedge_pairs)."""
-    m = len(faces)
-    flat = fe.ravel()
-    face_of = np.repeat(np.arange(m), 3)
-    busy = cnt[flat] > 2
-    group = np.where(busy, flat * (int(face_shell.max()) + 1) + face_shell[face_of], -1 - flat)
-    order = np.argsort(group, kind="stable")
-    g, fo = group[order], face_of[order]
-    size = np.bincount(np.unique(g, return_inverse=True)[1])
-    first = np.concatenate([[True], g[1:] != g[:-1]])
-    pair_ok = np.repeat(size == 2, size)
-    link = ~first & pair_ok
-    a, b = fo[np.flatnonzero(link) - 1], fo[link]
-    heads = np.flatnonzero(first)
-    crowded = (size > 2) & busy[order][heads]
-    if crowded.any():
-        wa, wb = _wedge_pairs(vertices, faces, edges, flat[order], fo, heads[crowded], size[crowded])
-        a, b = np.concatenate([a, wa]), np.concatenate([b, wb])
-    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(m, m))
-    return connected_components(graph, directed=False)[1].astype(np.int64)
-
-
-def _wedge_pairs(vertices: F64, faces: I64, edges: I64, edge_sorted: I64, face_sorted: I64, starts: I64,
-                 sizes: I64) -> tuple[I64, I64]:
-    """Pairs of faces around an edge (its faces face_sorted[start:start + size]) bounding one solid
-    wedge: sorted by angle about the edge, each face has the solid on one side (behind its normal);
-    consecutive faces whose solid sides face each other are joined. An edge whose faces do not
-    alternate in direction is left unjoined (not a crossing of oriented sheets)."""
-    pa: list[int] = []
-    pb: list[int] = []
-    for s0, k in zip(starts.tolist(), sizes.tolist(), strict=True):
-        fs = face_sorted[s0:s0 + k]
-        e = int(edge_sorted[s0])
-        i0, i1 = int(edges[e, 0]), int(edges[e, 1])
-        a, b = vertices[i0], vertices[i1]
-        d = (b - a) / np.linalg.norm(b - a)
-        tri = faces[fs]
-        third = vertices[tri[(tri != i0) & (tri != i1)].reshape(-1)] if ((tri != i0) & (tri != i1)).sum() == k else None
-        if third is None:
-            continue
-        w = third - a
-        w -= np.outer(w @ d, d)
-        x = w[0] / np.linalg.norm(w[0])
-        y = np.cross(d, x)
-        theta = np.arctan2(w @ y, w @ x)
-        # the face runs i0 -> i1: its normal is at theta + 90 degrees and its solid clockwise of it
-        pos = np.argmax(tri == i0, axis=1)
-        forward = tri[np.arange(k), (pos + 1) % 3] == i1
-        order = np.argsort(theta, kind="stable")
-        fwd = forward[order]
-        if (fwd == np.roll(fwd, 1)).any():
-            continue
-        # wedge from order[j] counter-clockwise to order[j + 1] is solid when order[j] runs i1 -> i0
-        for j in np.flatnonzero(~fwd).tolist():
-            pa.append(int(fs[order[j]]))
-            pb.append(int(fs[order[(j + 1) % k]]))
-    return np.asarray(pa, np.int64), np.asarray(pb, np.int64)
-
-
 def _drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: int, shell: I64, cut_faces: I64,
                   layer: B) -> tuple[F64, I64, I64, B, int, I64, int]:
     """Shells of no volume (a pocket where a fold crossed itself, left closed by the cut) dropped:
@@ -419,7 +327,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     vertices = arr.coords[used]
     faces = inverse.reshape(-1, 3).astype(np.int64)
     if op == "resolve":
-        vertices, faces, n_split = _split_touching(vertices, faces, arr.face_shell[source])
+        vertices, faces, n_split = split_touching(vertices, faces, arr.face_shell[source])
         if n_split:
             report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
                            "solid (coincident copies: push them apart before writing float32)")

@@ -1,0 +1,117 @@
+"""Edges with four faces or more and pinch vertices in a result, made manifold: each face is joined
+across each of its edges to one partner face, and each vertex gets one copy per fan of corners
+joined through partners (coincident copies, until the pipeline's separate stage pushes them apart).
+
+Partners: across an edge with two faces, the other one; at a busier edge, the other face of the
+same input shell when the shell has two there (solids touching along an edge or face to face:
+their faces lie in the same plane, so an order around the edge by angle cannot pair them, their
+shell can), else, where one shell has four faces or more (a fold of the shell crossing itself: an
+X through the edge), the face across the solid wedge beside it (the pair bounding one solid
+quadrant stays one sheet, as two touching solids stay two bodies); so too at an edge where some
+shell has other than two faces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from .geometry import F64, I64, edge_table
+
+
+def split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I64, int]:
+    """(vertices, faces, number of vertex copies added); unchanged when every edge has two faces or
+    some edge is not touching sheets (an odd count, unbalanced winding: splitting would only hide
+    an arrangement error)."""
+    if len(faces) == 0:
+        return vertices, faces, 0
+    edges, fe = edge_table(faces)
+    cnt = np.bincount(fe.ravel(), minlength=len(edges))
+    forward = (faces.ravel() < faces[:, [1, 2, 0]].ravel()).astype(np.int64)
+    fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
+    if (cnt == 2).all() or not ((cnt % 2 == 0) & (2 * fw == cnt)).all():
+        return vertices, faces, 0
+    partner = _partners(vertices, faces, edges, fe, cnt, face_shell)
+    fan = _fans(faces, partner)
+    _, first, inverse = np.unique(fan, return_index=True, return_inverse=True)
+    v = vertices[faces.ravel()[first]]
+    f = inverse.reshape(-1, 3).astype(np.int64)
+    return v, f, len(v) - len(np.unique(faces))
+
+
+def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
+    """(m,3) the face across edge k (corner k -> k+1) of each face, -1 where none pairs."""
+    m = len(faces)
+    flat = fe.ravel()
+    face_of = np.repeat(np.arange(m), 3)
+    busy = cnt[flat] > 2
+    group = np.where(busy, flat * (int(face_shell.max()) + 1) + face_shell[face_of], -1 - flat)
+    order = np.argsort(group, kind="stable")
+    g, fo, eo = group[order], face_of[order], flat[order]
+    _, start, size = np.unique(g, return_index=True, return_counts=True)
+    # a busy edge pairs by shells when each of its shells has two faces there, else by wedges
+    by_shell = np.ones(len(edges), bool)
+    by_shell[eo[start[size != 2]]] = False
+    two = start[(size == 2) & by_shell[eo[start]]]
+    a, b, e = fo[two], fo[two + 1], eo[two]
+    crowded = np.flatnonzero(~by_shell)
+    if len(crowded):
+        by_edge = np.argsort(flat, kind="stable")
+        first = np.searchsorted(flat[by_edge], crowded)
+        wedge = [(x, y, int(ei)) for ei, s0 in zip(crowded.tolist(), first.tolist(), strict=True)
+                 for x, y in _wedge_pairs(vertices, faces, edges[ei], face_of[by_edge[s0:s0 + cnt[ei]]])]
+        if wedge:
+            extra = np.asarray(wedge, np.int64)
+            a, b, e = (np.concatenate([a, extra[:, 0]]), np.concatenate([b, extra[:, 1]]),
+                       np.concatenate([e, extra[:, 2]]))
+    partner = np.full((m, 3), -1, np.int64)
+    for u, w in ((a, b), (b, a)):
+        k = np.argmax(fe[u] == e[:, None], axis=1)
+        partner[u, k] = w
+    return partner
+
+
+def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64) -> list[tuple[int, int]]:
+    """Pairs of the faces fs around the edge bounding one solid wedge: sorted by angle about the
+    edge, each face has the solid behind its normal, on one side; consecutive faces whose solid
+    sides face each other are joined. Faces not alternating in direction: none (not oriented
+    sheets crossing)."""
+    i0, i1 = int(edge[0]), int(edge[1])
+    a, b = vertices[i0], vertices[i1]
+    d = (b - a) / np.linalg.norm(b - a)
+    tri = faces[fs]
+    other = (tri != i0) & (tri != i1)
+    if other.sum() != len(fs):
+        return []
+    w = vertices[tri[other]] - a
+    w -= np.outer(w @ d, d)
+    x = w[0] / np.linalg.norm(w[0])
+    theta = np.arctan2(w @ np.cross(d, x), w @ x)
+    pos = np.argmax(tri == i0, axis=1)
+    # running i0 -> i1 the face's normal is d x w (theta + 90 degrees): its solid lies clockwise of it
+    forward = tri[np.arange(len(fs)), (pos + 1) % 3] == i1
+    order = np.argsort(theta, kind="stable")
+    fwd = forward[order]
+    if (fwd == np.roll(fwd, 1)).any():
+        return []
+    # the wedge from order[j] counter-clockwise to order[j + 1] is solid when order[j] runs i1 -> i0
+    k = len(fs)
+    return [(int(fs[order[j]]), int(fs[order[(j + 1) % k]])) for j in np.flatnonzero(~fwd).tolist()]
+
+
+def _fans(faces: I64, partner: I64) -> I64:
+    """(3m,) label per corner (face f, corner j at 3f + j): corners of one vertex joined through the
+    partners across the two edges of their face at that vertex, one label per (vertex, fan)."""
+    m = len(faces)
+    f_idx, k = np.nonzero(partner >= 0)
+    g = partner[f_idx, k]
+    links = []
+    for j in (k, (k + 1) % 3):  # the edge's two corners in f, and the same vertices' corners in g
+        vert = faces[f_idx, j]
+        pos = np.argmax(faces[g] == vert[:, None], axis=1)
+        links.append((3 * f_idx + j, 3 * g + pos))
+    a = np.concatenate([x for x, _ in links])
+    b = np.concatenate([y for _, y in links])
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(3 * m, 3 * m))
+    return connected_components(graph, directed=False)[1].astype(np.int64)

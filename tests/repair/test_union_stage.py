@@ -117,7 +117,12 @@ def test_removed_input_is_checked_against_the_input_s_own_winding_number():
     open_box[np.all(np.isclose(v[f][:, :, 2], 10.0), axis=1)] = FACE_KINDS.index("hole")  # its lid filled
     near_lid = inside + (0.0, 0.0, 4.9)
     assert _unenclosed_input(v, f, open_box, near_lid, np.array([0]), (v, f)) == 1
-    # within the faithful gate of the result's surface (the lid): a fold of the fill, nothing lost
-    grazing = inside + (0.0, 0.0, 5.0 - 0.5 * LOST_DIAGONAL_FRACTION * np.sqrt(3) * 10.0)
-    assert _unenclosed_input(v, f, open_box, grazing, np.array([0]), (v, f)) == 0
-    assert _unenclosed_input(v, f, open_box, grazing, np.array([0]), (v[:0], f[:0])) == 1
+    # within the faithful gate of the result's surface (the lid) and of the input's open rim: a fold
+    # of the fill over the rim, nothing lost; away from the rim, or with no result near, lost
+    gate = LOST_DIAGONAL_FRACTION * np.sqrt(3) * 10.0
+    rim = np.array([[[0.2 * gate, 4.0, 10 - 0.2 * gate], [0.2 * gate, 6.0, 10 - 0.2 * gate],
+                     [0.4 * gate, 5.0, 10 - 0.2 * gate]]])
+    assert _unenclosed_input(v, f, open_box, rim, np.array([0]), (v, f)) == 0
+    assert _unenclosed_input(v, f, open_box, rim, np.array([0]), (v[:0], f[:0])) == 1
+    mid_lid = inside + (0.0, 0.0, 5.0 - 0.5 * gate)
+    assert _unenclosed_input(v, f, open_box, mid_lid, np.array([0]), (v, f)) == 1

@@ -87,11 +87,11 @@ def test_fin_on_a_face_of_the_box_keeps_the_face() -> None:
     assert abs(volume(r.vertices, r.faces) - 1.0) < 1e-9
 
 
-@pytest.mark.parametrize("height", [3e-6, 1e-5])
-def test_shell_crossing_itself_into_a_sliver_pocket(height: float) -> None:
+@pytest.mark.parametrize("height", [3e-6, 1e-5, 1e-3])
+def test_shell_crossing_itself_into_a_pocket(height: float) -> None:
     """The top edge crosses itself into a loop wound -1 above the square (an X at the crossing
-    line, four faces of one shell there): the pocket, of no volume, is dropped; the rest is one
-    closed solid."""
+    line, four faces of one shell there): the pocket is solid by the nonzero rule and stays joined
+    to the rest through the crossing line, one closed solid of the input's genus (no tunnel)."""
     top = [(1, 1), (0.4, 1 + height), (0.6, 1 + height), (0, 1)]
     outline = [(0, 0), (1, 0), *top]
     cap = [(0, 1, 2), (0, 2, 5), (2, 3, 4), (2, 4, 5)]
@@ -100,6 +100,14 @@ def test_shell_crossing_itself_into_a_sliver_pocket(height: float) -> None:
     assert_solid(r.vertices, r.faces)
     assert crossing_face_pairs(r.vertices, r.faces) == 0
     assert r.report.shells_out == 1
-    # the square and the triangle (1,1), X, (0,1) under the crossing X at x = 0.5
-    x_height = 1 + height * (0.5 / 0.6)
-    assert abs(volume(r.vertices, r.faces) - (1 + 0.5 * (x_height - 1))) < 1e-9
+    assert euler_characteristic(r.faces) == 2
+    # the square, the triangle (1,1), X, (0,1) under the crossing X at x = 0.5, and the pocket
+    # X, (0.4, 1 + height), (0.6, 1 + height)
+    x_lift = height * (0.5 / 0.6)
+    want = 1 + 0.5 * x_lift + 0.5 * 0.2 * (height - x_lift)
+    assert abs(volume(r.vertices, r.faces) - want) < 1e-12
+
+
+def euler_characteristic(f: np.ndarray) -> int:
+    e = np.unique(np.sort(np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2), axis=1), axis=0)
+    return len(np.unique(f)) - len(e) + len(f)

@@ -28,11 +28,12 @@ CHECK_FACES = 256
 CHECK_WORK = 2_000_000
 # |winding number of the input's own faces| that counts as enclosed (1 inside another body).
 ENCLOSED = 0.999
-# A removed piece the input does not enclose is lost surface only where the result passes farther
-# than this fraction of the bounding-box diagonal from it: a fold of the gap filling over an input
-# face (a stitch or a fill doubling back onto it) cancels the piece under it, and the surface that
-# replaces it runs within a crack width or so. The faithful gate of the corpus's CAD and synthetic
-# sets (bench/README.md): within it the input surface is still where the result is.
+# A removed piece the input does not enclose is not lost surface where it lies within this fraction
+# of the bounding-box diagonal of both the input's open border and the result: a fold of the gap
+# filling over the rim of a crack or a hole (a stitch or a fill doubling back onto an input face)
+# cancels the piece under it, the input's winding number means nothing that close to its border,
+# and the surface that replaces the piece runs within it. The faithful gate of the corpus's CAD
+# and synthetic sets (bench/README.md): within it the input surface is still where the result is.
 LOST_DIAGONAL_FRACTION = 1e-3
 
 
@@ -94,8 +95,8 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     """How many removed pieces of input faces (of the CHECK_FACES largest; removed (k,3,3), from the
     faces removed_source (k,)) the input's own faces, as they came in, do not enclose: winding
     number below ENCLOSED just off them on both sides on average, at a point farther than
-    LOST_DIAGONAL_FRACTION from the result (vertices, faces). The scorer's rule, and the honest
-    one: a union removes what the input overlaps, nothing else."""
+    LOST_DIAGONAL_FRACTION from the input's open border or from the result (vertices, faces). The
+    scorer's rule, and the honest one: a union removes what the input overlaps, nothing else."""
     if removed is None or len(removed) == 0:
         return 0
     tri = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
@@ -117,8 +118,29 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     w = 0.5 * (winding_numbers(points + off, raw_tri) + winding_numbers(points - off, raw_tri))
     low = np.abs(w) < ENCLOSED
     if low.any():
-        low[low] = _farther_than(points[low], *result, LOST_DIAGONAL_FRACTION * float(np.linalg.norm(hi - lo)))
+        reach = LOST_DIAGONAL_FRACTION * float(np.linalg.norm(hi - lo))
+        q = points[low]
+        near = ~_farther_than_border(q, vertices, raw, reach)
+        near[near] = ~_farther_than(q[near], *result, reach)
+        low[low] = ~near
     return int(low.reshape(4, -1).any(axis=0).sum())
+
+
+def _farther_than_border(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, reach: float) -> np.ndarray:
+    """(k,) bool: no edge with one face of (vertices, faces) within reach of the point."""
+    edges = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    border = uniq[count == 1]
+    far = np.ones(len(points), bool)
+    if len(border) == 0:
+        return far
+    a, b = vertices[border[:, 0]], vertices[border[:, 1]]
+    d = b - a
+    dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    for i, p in enumerate(points):
+        t = np.clip(np.einsum("ij,ij->i", p - a, d) / dd, 0.0, 1.0)
+        far[i] = bool(np.min(np.linalg.norm(a + t[:, None] * d - p, axis=1)) > reach)
+    return far
 
 
 def _farther_than(points: np.ndarray, v: np.ndarray, f: np.ndarray, reach: float) -> np.ndarray:

@@ -6,9 +6,10 @@ Partners: across an edge with two faces, the other one; at a busier edge, the ot
 same input shell when the shell has two there (solids touching along an edge or face to face:
 their faces lie in the same plane, so an order around the edge by angle cannot pair them, their
 shell can), else, where one shell has four faces or more (a fold of the shell crossing itself: an
-X through the edge), the face across the solid wedge beside it (the pair bounding one solid
-quadrant stays one sheet, as two touching solids stay two bodies); so too at an edge where some
-shell has other than two faces.
+X through the edge), the face across the empty wedge beside it (the solid quadrants on either
+side stay one body through the edge, as the shell that folded was one: pairing across the solid
+wedges instead opens a tunnel along the edge, a handle the input did not have); so too at an
+edge where some shell has other than two faces.
 """
 
 from __future__ import annotations
@@ -73,10 +74,10 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
 
 
 def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64) -> list[tuple[int, int]]:
-    """Pairs of the faces fs around the edge bounding one solid wedge: sorted by angle about the
-    edge, each face has the solid behind its normal, on one side; consecutive faces whose solid
-    sides face each other are joined. Faces not alternating in direction: none (not oriented
-    sheets crossing)."""
+    """Pairs of the faces fs around the edge bounding one empty wedge: sorted by angle about the
+    edge, each face has the solid behind its normal, on one side; consecutive faces whose fronts
+    face each other are joined. Faces not alternating in direction: none (not oriented sheets
+    crossing)."""
     i0, i1 = int(edge[0]), int(edge[1])
     a, b = vertices[i0], vertices[i1]
     d = (b - a) / np.linalg.norm(b - a)
@@ -95,9 +96,9 @@ def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64) -> list[tuple[in
     fwd = forward[order]
     if (fwd == np.roll(fwd, 1)).any():
         return []
-    # the wedge from order[j] counter-clockwise to order[j + 1] is solid when order[j] runs i1 -> i0
+    # the wedge from order[j] counter-clockwise to order[j + 1] is empty when order[j] runs i0 -> i1
     k = len(fs)
-    return [(int(fs[order[j]]), int(fs[order[(j + 1) % k]])) for j in np.flatnonzero(~fwd).tolist()]
+    return [(int(fs[order[j]]), int(fs[order[(j + 1) % k]])) for j in np.flatnonzero(fwd).tolist()]
 
 
 def _fans(faces: I64, partner: I64) -> I64:

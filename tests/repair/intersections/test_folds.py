@@ -12,6 +12,7 @@ import pytest
 from tests.repair.intersections.helpers import Mesh, assert_solid, crossing_face_pairs, hausdorff, volume
 from tests.repair.intersections.shapes import box, moved, rotation
 from worker.repair.intersections import resolve_intersections
+from worker.repair.intersections.engine import SLIVER_VOLUME
 
 
 def prism(outline: list[tuple[float, float]], cap: list[tuple[int, int, int]], depth: float = 1.0) -> Mesh:
@@ -91,7 +92,8 @@ def test_fin_on_a_face_of_the_box_keeps_the_face() -> None:
 def test_shell_crossing_itself_into_a_pocket(height: float) -> None:
     """The top edge crosses itself into a loop wound -1 above the square (an X at the crossing
     line, four faces of one shell there): the pocket is solid by the nonzero rule and stays joined
-    to the rest through the crossing line, one closed solid of the input's genus (no tunnel)."""
+    to the rest through the crossing line, one closed solid of the input's genus (no tunnel); a
+    pocket of no volume (a sliver) is dropped."""
     top = [(1, 1), (0.4, 1 + height), (0.6, 1 + height), (0, 1)]
     outline = [(0, 0), (1, 0), *top]
     cap = [(0, 1, 2), (0, 2, 5), (2, 3, 4), (2, 4, 5)]
@@ -104,7 +106,8 @@ def test_shell_crossing_itself_into_a_pocket(height: float) -> None:
     # the square, the triangle (1,1), X, (0,1) under the crossing X at x = 0.5, and the pocket
     # X, (0.4, 1 + height), (0.6, 1 + height)
     x_lift = height * (0.5 / 0.6)
-    want = 1 + 0.5 * x_lift + 0.5 * 0.2 * (height - x_lift)
+    main, pocket = 1 + 0.5 * x_lift, 0.5 * 0.2 * (height - x_lift)
+    want = main + (pocket if pocket >= SLIVER_VOLUME * main else 0.0)
     assert abs(volume(r.vertices, r.faces) - want) < 1e-12
 
 

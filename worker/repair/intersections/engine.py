@@ -234,6 +234,27 @@ def _closed(faces: I64) -> bool:
     return bool((fw == 1).all())
 
 
+def _split(vertices: F64, faces: I64, face_shell: I64, source: I64, contact: B, cut_faces: I64, layer: B,
+           ) -> tuple[F64, I64, int]:
+    """split_touching, an X of one shell paired across its solid wedges where that, once the sliver
+    pockets it cuts off are dropped, leaves the shells and the Euler characteristic pairing across
+    the empty wedges gives (the pockets of a fold go; no tunnel opens along the edge), else across
+    the empty wedges."""
+    split = {across: split_touching(vertices, faces, face_shell, across) for across in ("empty", "solid")}
+    if np.array_equal(split["empty"][1], split["solid"][1]):
+        return split["empty"]
+    shape = {}
+    for across, (v, f, _) in split.items():
+        if not _closed(f):
+            shape[across] = None
+            continue
+        n, shell = face_components(f, len(v))
+        v2, f2, *_, n2, _, _ = _drop_slivers(v, f, source, contact, n, shell, cut_faces, layer)
+        edges, _ = edge_table(f2)
+        shape[across] = (n2, len(np.unique(f2)) - len(edges) + len(f2))
+    return split["solid"] if shape["solid"] is not None and shape["solid"] == shape["empty"] else split["empty"]
+
+
 def _drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: int, shell: I64, cut_faces: I64,
                   layer: B) -> tuple[F64, I64, I64, B, int, I64, int]:
     """Shells of no volume (a pocket where a fold crossed itself, left closed by the cut) dropped:
@@ -327,7 +348,8 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     vertices = arr.coords[used]
     faces = inverse.reshape(-1, 3).astype(np.int64)
     if op == "resolve":
-        vertices, faces, n_split = split_touching(vertices, faces, arr.face_shell[source])
+        vertices, faces, n_split = _split(vertices, faces, arr.face_shell[source], source, contact, arr.cut.faces_cut,
+                                          layer)
         if n_split:
             report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
                            "solid (coincident copies: push them apart before writing float32)")

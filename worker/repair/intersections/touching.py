@@ -21,7 +21,7 @@ from scipy.sparse.csgraph import connected_components
 from .geometry import F64, I64, edge_table
 
 
-def split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I64, int]:
+def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "empty") -> tuple[F64, I64, int]:
     """(vertices, faces, number of vertex copies added); unchanged when every edge has two faces or
     some edge is not touching sheets (an odd count, unbalanced winding: splitting would only hide
     an arrangement error)."""
@@ -33,7 +33,7 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I64
     fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
     if (cnt == 2).all() or not ((cnt % 2 == 0) & (2 * fw == cnt)).all():
         return vertices, faces, 0
-    partner = _partners(vertices, faces, edges, fe, cnt, face_shell)
+    partner = _partners(vertices, faces, edges, fe, cnt, face_shell, across)
     fan = _fans(faces, partner)
     _, first, inverse = np.unique(fan, return_index=True, return_inverse=True)
     v = vertices[faces.ravel()[first]]
@@ -41,7 +41,7 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I64
     return v, f, len(v) - len(np.unique(faces))
 
 
-def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
+def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str) -> I64:
     """(m,3) the face across edge k (corner k -> k+1) of each face, -1 where none pairs."""
     m = len(faces)
     flat = fe.ravel()
@@ -61,7 +61,7 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
         by_edge = np.argsort(flat, kind="stable")
         first = np.searchsorted(flat[by_edge], crowded)
         wedge = [(x, y, int(ei)) for ei, s0 in zip(crowded.tolist(), first.tolist(), strict=True)
-                 for x, y in _wedge_pairs(vertices, faces, edges[ei], face_of[by_edge[s0:s0 + cnt[ei]]])]
+                 for x, y in _wedge_pairs(vertices, faces, edges[ei], face_of[by_edge[s0:s0 + cnt[ei]]], across)]
         if wedge:
             extra = np.asarray(wedge, np.int64)
             a, b, e = (np.concatenate([a, extra[:, 0]]), np.concatenate([b, extra[:, 1]]),
@@ -73,7 +73,7 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
     return partner
 
 
-def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64) -> list[tuple[int, int]]:
+def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64, across: str) -> list[tuple[int, int]]:
     """Pairs of the faces fs around the edge bounding one empty wedge: sorted by angle about the
     edge, each face has the solid behind its normal, on one side; consecutive faces whose fronts
     face each other are joined. Faces not alternating in direction: none (not oriented sheets
@@ -98,7 +98,7 @@ def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64) -> list[tuple[in
         return []
     # the wedge from order[j] counter-clockwise to order[j + 1] is empty when order[j] runs i0 -> i1
     k = len(fs)
-    return [(int(fs[order[j]]), int(fs[order[(j + 1) % k]])) for j in np.flatnonzero(fwd).tolist()]
+    return [(int(fs[order[j]]), int(fs[order[(j + 1) % k]])) for j in np.flatnonzero(fwd if across == "empty" else ~fwd).tolist()]
 
 
 def _fans(faces: I64, partner: I64) -> I64:

@@ -5,7 +5,8 @@ joined through partners (coincident copies, until the pipeline's separate stage 
 Partners: across an edge with two faces, the other one; at a busier edge, the other face of the
 same input shell when the shell has two there (solids touching along an edge or face to face:
 their faces lie in the same plane, so an order around the edge by angle cannot pair them, their
-shell can), else, where one shell has four faces or more (a fold of the shell crossing itself: an
+shell can: then, as before, one vertex per (vertex, sheet of faces so joined), what is left split
+by fans of manifold edges), else, where one shell has four faces or more (a fold of the shell crossing itself: an
 X through the edge), the face across the empty wedge beside it (the solid quadrants on either
 side stay one body through the edge, as the shell that folded was one: pairing across the solid
 wedges instead opens a tunnel along the edge, a handle the input did not have); so too at an
@@ -33,12 +34,51 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "em
     fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
     if (cnt == 2).all() or not ((cnt % 2 == 0) & (2 * fw == cnt)).all():
         return vertices, faces, 0
+    if _shells_pair(fe, cnt, face_shell):
+        return _split_by_sheets(vertices, faces, fe, cnt, face_shell)
     partner = _partners(vertices, faces, edges, fe, cnt, face_shell, across)
     fan = _fans(faces, partner)
     _, first, inverse = np.unique(fan, return_index=True, return_inverse=True)
     v = vertices[faces.ravel()[first]]
     f = inverse.reshape(-1, 3).astype(np.int64)
+    if (np.bincount(edge_table(f)[1].ravel()) != 2).any():
+        # some wedge left unpaired (faces not alternating around an edge): the sheets, as before
+        return _split_by_sheets(vertices, faces, fe, cnt, face_shell)
     return v, f, len(v) - len(np.unique(faces))
+
+
+def _shells_pair(fe: I64, cnt: I64, face_shell: I64) -> bool:
+    """Every busy edge has two faces of each shell there (solids touching: no X of one shell)."""
+    flat = fe.ravel()
+    busy = cnt[flat] > 2
+    face_of = np.repeat(np.arange(len(fe)), 3)[busy]
+    key = flat[busy] * (int(face_shell.max()) + 1) + face_shell[face_of]
+    return bool((np.unique(key, return_counts=True)[1] == 2).all())
+
+
+def _split_by_sheets(vertices: F64, faces: I64, fe: I64, cnt: I64, face_shell: I64) -> tuple[F64, I64, int]:
+    """Solids touching: one vertex per (vertex, sheet), sheets joined across two-face edges and
+    across busier edges to the face of their own shell; what is still not manifold (a shell
+    touching itself) split by fans (worker.repair.topology.nonmanifold)."""
+    from worker.repair.topology.nonmanifold import split_nonmanifold
+
+    m = len(faces)
+    flat = fe.ravel()
+    face_of = np.repeat(np.arange(m), 3)
+    busy = cnt[flat] > 2
+    group = np.where(busy, flat * (int(face_shell.max()) + 1) + face_shell[face_of], -1 - flat)
+    order = np.argsort(group, kind="stable")
+    g, fo = group[order], face_of[order]
+    size = np.bincount(np.unique(g, return_inverse=True)[1])
+    first = np.concatenate([[True], g[1:] != g[:-1]])
+    link = ~first & np.repeat(size == 2, size)
+    a, b = fo[np.flatnonzero(link) - 1], fo[link]
+    sheet = connected_components(coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(m, m)),
+                                 directed=False)[1].astype(np.int64)
+    key = faces * (int(sheet.max()) + 1) + sheet[:, None]
+    uniq, inverse = np.unique(key.ravel(), return_inverse=True)
+    split = split_nonmanifold(vertices[uniq // (int(sheet.max()) + 1)], inverse.reshape(-1, 3).astype(np.int64))
+    return split.vertices, split.faces.astype(np.int64), len(split.vertices) - len(vertices)
 
 
 def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str) -> I64:

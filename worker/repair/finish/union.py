@@ -34,6 +34,13 @@ ENCLOSED = 0.999
 KEPT_NEAR = 1e-4
 # Check points x result faces compared per block when measuring that distance.
 NEAR_BLOCK = 4_000_000
+# A removed piece the input does not enclose is not lost surface where it lies within this fraction
+# of the bounding-box diagonal of both the input's open border and the result: a fold of the gap
+# filling over the rim of a crack or a hole (a stitch or a fill doubling back onto an input face)
+# cancels the piece under it, the input's winding number means nothing that close to its border,
+# and the surface that replaces the piece runs within it. The faithful gate of the corpus's CAD
+# and synthetic sets (bench/README.md): within it the input surface is still where the result is.
+LOST_DIAGONAL_FRACTION = 1e-3
 
 
 @dataclass(frozen=True)
@@ -64,7 +71,7 @@ def union_shells(
     if unchanged or not report.closed:
         return UnionResult(vertices, faces, face_kind, report, False)
     unenclosed = _unenclosed_input(vertices, faces, face_kind, resolved.removed, part[resolved.removed_source],
-                                   resolved.vertices[resolved.faces])
+                                   (resolved.vertices, resolved.faces))
     if unenclosed:
         return UnionResult(vertices, faces, face_kind, report, False, kept_because=(
             f"the union would remove {unenclosed} faces of the input that the input itself does not enclose "
@@ -90,13 +97,14 @@ def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source
 
 
 def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, removed: np.ndarray | None,
-                      removed_source: np.ndarray, result: np.ndarray) -> int:
+                      removed_source: np.ndarray, result: tuple[np.ndarray, np.ndarray]) -> int:
     """How many removed pieces of input faces (of the CHECK_FACES largest; removed (k,3,3), from the
     faces removed_source (k,)) the input's own faces, as they came in, do not enclose: winding
-    number below ENCLOSED just off them on both sides on average; none when every removed input piece
-    lies within KEPT_NEAR of the result's faces (result (r,3,3)). The scorer's rule, and the honest
-    one: a union removes what the input overlaps, nothing else, and keeps what it moves by less than
-    the merge radius."""
+    number below ENCLOSED just off them on both sides on average, at a point farther than
+    LOST_DIAGONAL_FRACTION from the input's open border or from the result (vertices, faces). The
+    scorer's rule, and the honest one: a union removes what the input overlaps, nothing else. None
+    either when every removed input piece lies within KEPT_NEAR of the result: the union moved no
+    input surface farther than the merge radius."""
     if removed is None or len(removed) == 0:
         return 0
     tri = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
@@ -117,10 +125,52 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     off = 1e-6 * diag * unit
     raw_tri = vertices[raw]
     w = 0.5 * (winding_numbers(points + off, raw_tri) + winding_numbers(points - off, raw_tri))
-    low = (np.abs(w) < ENCLOSED).reshape(4, -1).any(axis=0)
-    if low.any() and _all_within(removed[np.isin(face_kind[removed_source], _INPUT_KINDS)], result, KEPT_NEAR * diag):
+    low = np.abs(w) < ENCLOSED
+    if low.any():
+        reach = LOST_DIAGONAL_FRACTION * float(np.linalg.norm(hi - lo))
+        q = points[low]
+        near = ~_farther_than_border(q, vertices, raw, reach)
+        near[near] = ~_farther_than(q[near], *result, reach)
+        low[low] = ~near
+    lost = int(low.reshape(4, -1).any(axis=0).sum())
+    every = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
+    if lost and _all_within(every, result[0][result[1]], KEPT_NEAR * diag):
         return 0
-    return int(low.sum())
+    return lost
+
+
+def _farther_than_border(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, reach: float) -> np.ndarray:
+    """(k,) bool: no edge with one face of (vertices, faces) within reach of the point."""
+    edges = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    border = uniq[count == 1]
+    far = np.ones(len(points), bool)
+    if len(border) == 0:
+        return far
+    a, b = vertices[border[:, 0]], vertices[border[:, 1]]
+    d = b - a
+    dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    for i, p in enumerate(points):
+        t = np.clip(np.einsum("ij,ij->i", p - a, d) / dd, 0.0, 1.0)
+        far[i] = bool(np.min(np.linalg.norm(a + t[:, None] * d - p, axis=1)) > reach)
+    return far
+
+
+def _farther_than(points: np.ndarray, v: np.ndarray, f: np.ndarray, reach: float) -> np.ndarray:
+    """(k,) bool: no face of (v, f) within reach of the point (exact point-triangle distances to
+    the faces whose box, grown by reach, holds it)."""
+    if len(f) == 0:
+        return np.ones(len(points), bool)
+    t = v[f]
+    lo, hi = t.min(axis=1) - reach, t.max(axis=1) + reach
+    far = np.ones(len(points), bool)
+    for i, p in enumerate(points):
+        near = np.flatnonzero(np.all((lo <= p) & (p <= hi), axis=1))
+        if len(near):
+            tn = t[near]
+            d = point_triangle_distance(np.broadcast_to(p, (len(near), 3)), tn[:, 0], tn[:, 1], tn[:, 2])
+            far[i] = bool(d.min() > reach)
+    return far
 
 
 def _all_within(tri: np.ndarray, result: np.ndarray, reach: float) -> bool:

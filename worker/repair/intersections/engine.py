@@ -31,6 +31,7 @@ from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
 from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
+from .touching import split_touching
 
 Op = Literal["union", "intersection", "difference"]
 
@@ -234,53 +235,25 @@ def _closed(faces: I64) -> bool:
     return bool((fw == 1).all())
 
 
-def _split_touching(vertices: F64, faces: I64, face_shell: I64) -> tuple[F64, I64, int]:
-    """Edges with four faces (two solids touching along an edge or a face, left by a union) and pinch
-    vertices: each solid keeps its own copy of the vertices it shares with another (coincident
-    copies, until the pipeline's separate stage pushes them apart).
-
-    Faces meet across an edge with two faces, or, at an edge with more, the two faces of one input
-    shell (face_shell (m,)): touching solids' faces lie in the same plane, so an order around the
-    edge by angle cannot pair them; their shell can. What is still not manifold (a shell touching
-    itself) is split by fans (worker.repair.topology.nonmanifold)."""
-    if len(faces) == 0:
-        return vertices, faces, 0
-    edges, fe = edge_table(faces)
-    cnt = np.bincount(fe.ravel(), minlength=len(edges))
-    forward = (faces.ravel() < faces[:, [1, 2, 0]].ravel()).astype(np.int64)
-    fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
-    if (cnt == 2).all() or not ((cnt % 2 == 0) & (2 * fw == cnt)).all():
-        # nothing touches, or some edge is not touching solids (an odd count, unbalanced winding):
-        # splitting would only hide an arrangement error
-        return vertices, faces, 0
-    sheet = _sheets(faces, fe, cnt, face_shell)
-    # one vertex per (vertex, sheet)
-    key = faces * (int(sheet.max()) + 1) + sheet[:, None]
-    uniq, inverse = np.unique(key.ravel(), return_inverse=True)
-    v = vertices[uniq // (int(sheet.max()) + 1)]
-    f = inverse.reshape(-1, 3).astype(np.int64)
-    from worker.repair.topology.nonmanifold import split_nonmanifold
-
-    split = split_nonmanifold(v, f)
-    return split.vertices, split.faces.astype(np.int64), len(split.vertices) - len(vertices)
-
-
-def _sheets(faces: I64, fe: I64, cnt: I64, face_shell: I64) -> I64:
-    """Label per face: joined across two-face edges, and across busier edges to the face of its own shell."""
-    m = len(faces)
-    flat = fe.ravel()
-    face_of = np.repeat(np.arange(m), 3)
-    busy = cnt[flat] > 2
-    group = np.where(busy, flat * (int(face_shell.max()) + 1) + face_shell[face_of], -1 - flat)
-    order = np.argsort(group, kind="stable")
-    g, fo = group[order], face_of[order]
-    size = np.bincount(np.unique(g, return_inverse=True)[1])
-    first = np.concatenate([[True], g[1:] != g[:-1]])
-    pair_ok = np.repeat(size == 2, size)
-    link = ~first & pair_ok
-    a, b = fo[np.flatnonzero(link) - 1], fo[link]
-    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(m, m))
-    return connected_components(graph, directed=False)[1].astype(np.int64)
+def _split(vertices: F64, faces: I64, face_shell: I64, source: I64, contact: B, cut_faces: I64, layer: B,
+           ) -> tuple[F64, I64, int]:
+    """split_touching, an X of one shell paired across its solid wedges where that, once the sliver
+    pockets it cuts off are dropped, leaves the shells and the Euler characteristic pairing across
+    the empty wedges gives (the pockets of a fold go; no tunnel opens along the edge), else across
+    the empty wedges."""
+    split = {across: split_touching(vertices, faces, face_shell, across) for across in ("empty", "solid")}
+    if np.array_equal(split["empty"][1], split["solid"][1]):
+        return split["empty"]
+    shape = {}
+    for across, (v, f, _) in split.items():
+        if not _closed(f):
+            shape[across] = None
+            continue
+        n, shell = face_components(f, len(v))
+        v2, f2, *_, n2, _, _ = drop_slivers(v, f, source, contact, n, shell, cut_faces, layer)
+        edges, _ = edge_table(f2)
+        shape[across] = (n2, len(np.unique(f2)) - len(edges) + len(f2))
+    return split["solid"] if shape["solid"] is not None and shape["solid"] == shape["empty"] else split["empty"]
 
 
 def _disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> list[F64]:
@@ -339,6 +312,8 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     tris[flip[keep]] = tris[flip[keep]][:, ::-1]
     source = arr.source[keep]
     contact = touching_contact(arr.patches)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
+    on_face = arr.patches.on_own_face if arr.patches.on_own_face is not None else np.zeros(arr.patches.count, bool)
+    layer = (on_face | (arr.patches.coincident_shell_min != np.iinfo(np.int64).max))[label][keep]
     dropped = ~keep
     if dropped.any():
         t = arr.coords[arr.triangles[dropped]]
@@ -350,7 +325,8 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     vertices = arr.coords[used]
     faces = inverse.reshape(-1, 3).astype(np.int64)
     if op == "resolve":
-        vertices, faces, n_split = _split_touching(vertices, faces, arr.face_shell[source])
+        vertices, faces, n_split = _split(vertices, faces, arr.face_shell[source], source, contact, arr.cut.faces_cut,
+                                          layer)
         if n_split:
             report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
                            "solid (coincident copies: push them apart before writing float32)")
@@ -363,7 +339,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     n_out, out_shell = face_components(faces, len(vertices))
     if op == "resolve" and report.closed and n_out > arr.shells_in:
         vertices, faces, source, contact, n_out, out_shell, n_slivers = drop_slivers(
-            vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut)
+            vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut, layer)
         if n_slivers:
             flags.append(Flag("sliver_shells_dropped", [], pt(vertices.mean(axis=0)), f"{n_slivers} closed pockets "
                               f"of no volume (under {SLIVER_VOLUME:g} of the largest shell's; of cut pieces, or flat) cut "

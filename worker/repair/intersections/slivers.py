@@ -24,11 +24,13 @@ SLIVER_THICKNESS = 1e-4
 
 
 def sliver_shells(vertices: F64, faces: I64, source: I64, shell: I64, n_shells: int, cut_faces: I64,
-                  diag: float, largest: float | None = None) -> B:
+                  diag: float, largest: float | None = None, layer: B | None = None) -> B:
     """(n_shells,) bool: shells (shell (m,) label per face) under SLIVER_VOLUME of the largest |volume|
-    (``largest``, or the largest of these shells), either of cut pieces only (no whole input face;
-    cut_faces: the input faces the cut replaced) or flat (mean thickness 2V/A under SLIVER_THICKNESS
-    of the mesh's diagonal ``diag``), with four faces at least unless they have no area at all."""
+    (``largest``, or the largest of these shells), holding a cut piece (cut_faces: the input faces the
+    cut replaced; a fold's pocket may hold a whole stitch triangle too) or flat (mean thickness 2V/A
+    under SLIVER_THICKNESS of the mesh's diagonal ``diag``), with four faces at least unless they have
+    no area at all, and no face lying on another of its shell (``layer`` (m,): a fill lying on a face
+    is input surface)."""
     tri = vertices[faces]
     six_vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
     vol = np.abs(np.bincount(shell, weights=six_vol, minlength=n_shells)) / 6
@@ -36,19 +38,20 @@ def sliver_shells(vertices: F64, faces: I64, source: I64, shell: I64, n_shells: 
                                                              axis=1), minlength=n_shells)
     # a fin of two coincident faces, or a thick pocket of whole faces (a fill lying on a face), is
     # input surface; a fin with no area is nothing
-    whole = np.bincount(shell, weights=~np.isin(source, cut_faces), minlength=n_shells) > 0
+    cut = np.bincount(shell, weights=np.isin(source, cut_faces), minlength=n_shells) > 0
     flat = 2 * vol <= SLIVER_THICKNESS * diag * area
     no_area = area <= (SLIVER_THICKNESS * diag) ** 2
     pocket = (np.bincount(shell, minlength=n_shells) >= 4) | no_area
+    layers = np.zeros(n_shells, bool) if layer is None else np.bincount(shell, weights=layer, minlength=n_shells) > 0
     top = vol.max(initial=0.0) if largest is None else largest
-    return (vol < SLIVER_VOLUME * top) & (~whole | flat) & pocket
+    return (vol < SLIVER_VOLUME * top) & (cut | flat) & pocket & ~layers
 
 
 def drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: int, shell: I64, cut_faces: I64,
-                 ) -> tuple[F64, I64, I64, B, int, I64, int]:
+                 layer: B | None = None) -> tuple[F64, I64, I64, B, int, I64, int]:
     """The closed shells that ``sliver_shells`` finds dropped (none when all of them are): vertices,
     faces, source, contact, shell count and label per face after, and how many were dropped."""
-    small = sliver_shells(vertices, faces, source, shell, n_shells, cut_faces, _diagonal(vertices))
+    small = sliver_shells(vertices, faces, source, shell, n_shells, cut_faces, _diagonal(vertices), layer=layer)
     if not small.any() or small.all():
         return vertices, faces, source, contact, n_shells, shell, 0
     keep = ~small[shell]

@@ -75,7 +75,7 @@ def meeting_curve(
     if (residual > tol).any():
         return None
     full = np.concatenate([start[None], path, stop[None]])
-    if np.linalg.norm(np.diff(full, axis=0), axis=1).sum() > 4.0 * max(length, np.linalg.norm(stop - start)):
+    if np.linalg.norm(np.diff(full, axis=0), axis=1).sum() > 4.0 * max(float(length), float(np.linalg.norm(stop - start))):
         return None
     return path
 

@@ -187,25 +187,27 @@ def _fill_cut(
     along the curve from there to the cut position between their arcs."""
     n, nv = len(loop), len(ctx.vertices)
     arcs = [loop[(a + np.arange((b - a) % n + 1)) % n] for a, b in _pairs(cut)]  # arc m ends where m + 1 starts
-    developed = [axial_cut(fit, ctx.vertices[arc]) for fit, arc in zip(fits, arcs, strict=True)]
-    if any(d is None for d in developed):
+    maybe = [axial_cut(fit, ctx.vertices[arc]) for fit, arc in zip(fits, arcs, strict=True)]
+    developed = [d for d in maybe if d is not None]
+    if len(developed) < len(maybe):
         return None
     for m in range(len(arcs)):  # neighbouring arcs each on the other's surface: one face, not two
         if max(fits[m - 1].distance(ctx.vertices[arcs[m]]).max(), fits[m].distance(ctx.vertices[arcs[m - 1]]).max()) <= tol:
             return None
-    step = _step(ctx.vertices, arcs, developed, loop)
+    step = _step(ctx.vertices, tuple(arcs), tuple(developed), loop)
     ends = ctx.vertices[loop[list(cut)]]  # ends[m]: where arc m - 1 meets arc m
     k = len(cut)
     if k == 2:
         hub = np.empty((0, 3))
-        spokes = [_meeting(developed[1], developed[0], ends[1], ends[0], step, tol)]  # loop[cut[1]] → loop[cut[0]]
+        found = [_meeting(developed[1], developed[0], ends[1], ends[0], step, tol)]  # loop[cut[1]] → loop[cut[0]]
     else:
-        hub = meeting_point(developed, ends, tol)
-        if hub is None:
+        corner = meeting_point(developed, ends, tol)
+        if corner is None:
             return None
-        spokes = [_meeting(developed[m - 1], developed[m], hub, ends[m], step, tol) for m in range(k)]
-        hub = hub[None]
-    if any(s is None for s in spokes):
+        found = [_meeting(developed[m - 1], developed[m], corner, ends[m], step, tol) for m in range(k)]
+        hub = corner[None]
+    spokes = [s for s in found if s is not None]
+    if len(spokes) < len(found):
         return None
     points = np.concatenate([hub, *spokes])
     ids, start = [], nv + len(hub)
@@ -227,9 +229,10 @@ def _fill_cut(
             return None
         taken = inner_loops(ext.vertices, region, polygon, inner, used, tol)
         if taken:
-            polygon = seamed_polygon(ext.vertices, region, [polygon, *(inner[q] for q in taken)])
-            if polygon is None:
+            seamed = seamed_polygon(ext.vertices, region, [polygon, *(inner[q] for q in taken)])
+            if seamed is None:
                 return None
+            polygon = seamed
             used += taken
         kept = np.flatnonzero(polygon < nv)  # the input's vertices: their edges are not chords
         patch = patch_developed(

@@ -244,7 +244,7 @@ def _split(vertices: F64, faces: I64, face_shell: I64, source: I64, contact: B, 
     split = {across: split_touching(vertices, faces, face_shell, across) for across in ("empty", "solid")}
     if np.array_equal(split["empty"][1], split["solid"][1]):
         return split["empty"]
-    shape = {}
+    shape: dict[str, tuple[int, int] | None] = {}
     for across, (v, f, _) in split.items():
         if not _closed(f):
             shape[across] = None

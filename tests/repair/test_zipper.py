@@ -15,6 +15,7 @@ import pytest
 
 from tests.meshes import CUBE_SIDES, grid_patch
 from tests.repair.crossings import crossing_pairs
+from tests.repair.surface import point_surface_distance
 from tests.repair.test_match import assemble
 from worker.repair.match.zipper import zip_matches
 from worker.repair.params import RepairParams
@@ -188,3 +189,51 @@ def test_repair_warns_when_a_crack_is_closed_on_each_side():
     healthy = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
     assert healthy.report.verification.shells == 1
     assert not any("closed shells" in w for w in healthy.report.warnings)
+
+
+def _rimmed_hole(r_hole=10.0, r_out=20.0, depth=10.0, n_rim=24, n_wall=60):
+    """A flat ring z = 0, r_hole ≤ r ≤ r_out, facing up, and the wall of its hole going down,
+    meshed on their own: the ring's inner rim cuts the hole's circle into n_rim chords, the
+    wall's top into n_wall, every vertex on the circle. The rim is concave for the ring: its
+    coarse chords cut across the hole, the wall's finer arc runs inside the ring's faces."""
+    t = np.linspace(0, 2 * np.pi, n_rim, endpoint=False)
+    inner = np.stack([r_hole * np.cos(t), r_hole * np.sin(t), np.zeros(n_rim)], -1)
+    outer = np.stack([r_out * np.cos(t), r_out * np.sin(t), np.zeros(n_rim)], -1)
+    k, k1 = np.arange(n_rim), (np.arange(n_rim) + 1) % n_rim
+    ring_f = np.concatenate([np.stack([k, n_rim + k, n_rim + k1], -1), np.stack([k, n_rim + k1, k1], -1)])
+    tw = np.linspace(0, 2 * np.pi, n_wall, endpoint=False)
+    zs = np.linspace(0.0, -depth, 4)
+    T, Z = np.meshgrid(tw, zs, indexing="ij")
+    wall = np.stack([r_hole * np.cos(T), r_hole * np.sin(T), Z], -1).reshape(-1, 3)
+    idx = np.arange(len(wall)).reshape(n_wall, len(zs))
+    nxt = np.roll(np.arange(n_wall), -1)
+    a, b, c, d = idx[:, :-1], idx[nxt][:, :-1], idx[nxt][:, 1:], idx[:, 1:]
+    wall_f = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    v, f, _ = assemble([(np.vstack([inner, outer]), ring_f), (wall, wall_f)])
+    return v, f, np.arange(n_rim), 2 * n_rim + idx[:, 0]
+
+
+def test_zip_matches_concave_rim_keeps_the_ring_where_it_was():
+    # rerouting the ring's coarse rim through the wall's arc would cut the sliver between
+    # chord and arc out of the ring (in its plane, so no face leaves its plane): the input
+    # surface would end a sagitta (0.086) away, 8× the zip tolerance (2.5e-4 of the diagonal)
+    v, f, rim, top = _rimmed_hole()
+    diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    sagitta = 10.0 * (1 - np.cos(np.pi / 24))
+    lost = {}
+    for chain_b in (top, top[::-1]):
+        z = zip_matches(v, f, [_M(0, rim, chain_b, cyclic=True, max_gap=sagitta)], epsilon=0.1)
+        pts = _face_samples(v, f)
+        lost[len(z.zipped)] = point_surface_distance(pts, z.vertices, z.faces).max()
+    assert 1 not in lost  # not zipped either way
+    assert max(lost.values()) <= 1e-9 * diag
+    # the convex counterpart (a cap's coarse rim on a finer side) zips: ring and wall swap
+    # roles when the wall's arc lies outside the rim, see test_repair_chorded_cylinder_...
+
+
+def _face_samples(v: np.ndarray, f: np.ndarray, k: int = 6) -> np.ndarray:
+    """Points of every face: barycentric grid of k steps per edge."""
+    i, j = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing="ij")
+    ok = i + j <= k
+    w = np.stack([i[ok], j[ok], k - i[ok] - j[ok]], -1) / k
+    return np.einsum("pk,fkd->fpd", w, v[f]).reshape(-1, 3)

@@ -25,6 +25,7 @@ class ZipPlan:
     owner: np.ndarray  # (n,) match that moved, identified or inserted the vertex (−1: none)
     face_normal: np.ndarray  # (m, 3) unit normal of each input face
     incident: tuple[np.ndarray, np.ndarray]  # faces around each vertex: (start (n + 1,), face ids)
+    faces: np.ndarray  # (m, 3) the input faces
     tolerance: float  # the most a zip may move the input surface off itself, model units
     ins: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]
     refused: set[int] = field(default_factory=set)  # matches left to the merge rule

@@ -129,7 +129,7 @@ def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable]
     start = np.searchsorted(corner_vertex[order], np.arange(n + 1))
     diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) if n else 0.0
     plan = ZipPlan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn,
-                 (start, order // 3), ZIP_DIAGONAL_FRACTION * diagonal, [])
+                 (start, order // 3), faces, ZIP_DIAGONAL_FRACTION * diagonal, [])
     plan.refused = {int(m.id) for m in matches if not _plan_match(plan, m, epsilon)}
     return plan
 
@@ -229,6 +229,12 @@ def _propose(plan: ZipPlan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, lim
            _off_surface(plan, m_ids[merge], pr[k[merge]] - pm[merge])]
     on_edge = pm[jm] + fm[:, None] * (pm[j2] - pm[jm])
     dev += [_off_surface(plan, m_ids[jm], pr[inner] - on_edge), _off_surface(plan, m_ids[j2], pr[inner] - on_edge)]
+    # how far each change takes M's border back into its own faces: the input surface it
+    # leaves uncovered (a coarse chord of a concave rim rerouted through the fine arc)
+    inward = _edge_inward(plan, m_ids, cyc)
+    dev += [_retreat(inward, np.flatnonzero(mv), move_to - pm[mv], cyc), _retreat(inward, np.flatnonzero(merge),
+                                                                 pr[k[merge]] - pm[merge], cyc),
+            np.maximum(np.einsum("ij,ij->i", inward[jm], pr[inner] - on_edge), 0.0)]
     deviation = max((float(d.max()) for d in dev if len(d)), default=0.0)
     return _Proposal(m_ids[merge], r_ids[k[merge]], m_ids[mv], move_to,
                      (r_ids[at], r_ids[(at + 1) % nr], frac, m_ids[mv]),
@@ -244,6 +250,44 @@ def _off_surface(plan: ZipPlan, ids: np.ndarray, delta: np.ndarray) -> np.ndarra
     out = np.zeros(len(ids))
     np.maximum.at(out, owner, np.abs(np.einsum("ij,ij->i", plan.face_normal[around], delta[owner])))
     return out
+
+
+def _edge_inward(plan: ZipPlan, ids: np.ndarray, cyclic: bool) -> np.ndarray:
+    """(e, 3) unit direction, in the plane of the face owning chain edge ids[j] → ids[j + 1]
+    and square to it, into that face (zero where no face holds the edge)."""
+    p = ids
+    q = np.roll(ids, -1) if cyclic else ids[1:]
+    p = p[:len(q)]
+    start, face = plan.incident
+    lo, hi = start[p], start[p + 1]
+    around = face[ranges(lo, hi)]
+    owner = np.repeat(np.arange(len(p)), hi - lo)
+    fv = plan.faces[around]
+    holds = (fv == q[owner, None]).any(axis=1)
+    third = np.where((fv != p[owner, None]) & (fv != q[owner, None]), fv, -1).max(axis=1)
+    first = np.full(len(p), -1, dtype=np.int64)
+    hit = np.flatnonzero(holds)[::-1]
+    first[owner[hit]] = third[hit]  # reversed: the first face holding the edge wins
+    out = np.zeros((len(p), 3))
+    ok = first >= 0
+    t = plan.orig[q[ok]] - plan.orig[p[ok]]
+    t /= np.maximum(np.linalg.norm(t, axis=1), 1e-300)[:, None]
+    w = plan.orig[first[ok]] - plan.orig[p[ok]]
+    w -= np.einsum("ij,ij->i", w, t)[:, None] * t
+    out[ok] = w / np.maximum(np.linalg.norm(w, axis=1), 1e-300)[:, None]
+    return out
+
+
+def _retreat(inward: np.ndarray, j: np.ndarray, delta: np.ndarray, cyclic: bool) -> np.ndarray:
+    """(k,) how far moving chain vertex j[k] by delta[k] takes it into the faces of the chain
+    edges on either side of it (``_edge_inward``); 0 when it moves out of them."""
+    e = len(inward)
+    if e == 0 or len(j) == 0:
+        return np.zeros(len(j))
+    nxt = j % e if cyclic else np.minimum(j, e - 1)
+    prv = (j - 1) % e if cyclic else np.maximum(j - 1, 0)
+    out = np.maximum(np.einsum("ij,ij->i", inward[nxt], delta), np.einsum("ij,ij->i", inward[prv], delta))
+    return np.maximum(out, 0.0)
 
 
 def _adjacent(lengths: np.ndarray, cyclic: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -63,6 +63,12 @@ ZIP_GAP_FACTOR = 2.0
 # one, or a jittered border, bends its facets. A quarter of the 1e-3 the corpus's faithful
 # gate allows (bench/README.md).
 ZIP_DIAGONAL_FRACTION = 2.5e-4
+# Nor when the side that moves would retreat into its own faces (rerouted through the other
+# side's vertices, or moved back) by more than this fraction of the diagonal where no face
+# of the other side lies over what it leaves: that input surface would be gone. Half the
+# 1e-3 of the faithful gate; the measure (vertices and inserted points against the chain
+# edges beside them) is an upper bound of what the gate's sampling sees.
+ZIP_RETREAT_FRACTION = 5e-4
 # A vertex becomes the other chain's vertex when it falls within this fraction of both
 # vertices' edges of it: splitting an edge that close would leave a sliver.
 ZIP_MERGE_EDGE_FRACTION = 0.3
@@ -70,6 +76,14 @@ ZIP_MERGE_EDGE_FRACTION = 0.3
 ZIP_FACE_COS = 0.5
 # Rounds of zipping, each without the matches whose zip failed a check in the one before.
 ZIP_ROUNDS = 4
+
+# Local chord error (match/chord.py): a border vertex turning by less than this (radians)
+# lies on a curve its edges cut into chords; one turning more is a corner of the part.
+CHORD_MAX_TURN = 0.6
+# A footprint pair votes within ε + this × the larger chord error (sagitta) of the two
+# footprints' border edges: the crack between a coarse chord and a fine arc of one curved
+# edge is the coarse chord's sagitta (plus the finer side's), wherever ε was set.
+CHORD_EPSILON_FACTOR = 2.0
 
 # ---------------------------------------------------------------- ε estimate
 

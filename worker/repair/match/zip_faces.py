@@ -27,6 +27,7 @@ class ZipPlan:
     incident: tuple[np.ndarray, np.ndarray]  # faces around each vertex: (start (n + 1,), face ids)
     faces: np.ndarray  # (m, 3) the input faces
     tolerance: float  # the most a zip may move the input surface off itself, model units
+    retreat_tolerance: float  # the most a zip may leave of the input surface uncovered
     ins: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]
     refused: set[int] = field(default_factory=set)  # matches left to the merge rule
 

@@ -34,6 +34,7 @@ from worker.repair.tolerances import (
     ZIP_DIAGONAL_FRACTION,
     ZIP_GAP_FACTOR,
     ZIP_MERGE_EDGE_FRACTION,
+    ZIP_RETREAT_FRACTION,
     ZIP_ROUNDS,
 )
 
@@ -129,7 +130,7 @@ def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable]
     start = np.searchsorted(corner_vertex[order], np.arange(n + 1))
     diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) if n else 0.0
     plan = ZipPlan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn,
-                 (start, order // 3), faces, ZIP_DIAGONAL_FRACTION * diagonal, [])
+                 (start, order // 3), faces, ZIP_DIAGONAL_FRACTION * diagonal, ZIP_RETREAT_FRACTION * diagonal, [])
     plan.refused = {int(m.id) for m in matches if not _plan_match(plan, m, epsilon)}
     return plan
 
@@ -137,7 +138,9 @@ def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable]
 @dataclass(frozen=True, eq=False)
 class _Proposal:
     """One way to zip a match: M's vertices onto R. deviation : the largest distance by which
-    a moved vertex or a rerouted edge of M leaves the plane of a face of M beside it."""
+    a moved vertex or a rerouted edge of M leaves the plane of a face of M beside it; retreat :
+    the largest distance by which M's border goes back into its own faces where R's do not
+    lie over what it leaves (input surface the zip would drop)."""
 
     merge_m: np.ndarray
     merge_r: np.ndarray
@@ -146,6 +149,7 @@ class _Proposal:
     ins_r: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # M vertices into R's edges
     ins_m: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # R vertices into M's edges
     deviation: float
+    retreat: float
 
 
 def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float) -> bool:
@@ -153,12 +157,14 @@ def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float) -> bool:
     cyc = bool(m.cyclic)
     limit = ZIP_GAP_FACTOR * float(getattr(m, "max_gap", epsilon))
     options = [p for p in (_propose(plan, a, b, cyc, limit), _propose(plan, b, a, cyc, limit)) if p is not None]
+    # zipping must neither bend the input surface nor drop any of it: else the merge rule's
+    # strip keeps it where it was
+    options = [p for p in options if p.deviation <= min(limit, plan.tolerance)
+               and p.retreat <= min(limit, plan.retreat_tolerance)]
     if not options:
         return False
     # the side that can move within its own surface moves (a plane's border slides in its plane)
-    best = min(options, key=lambda p: p.deviation)
-    if best.deviation > min(limit, plan.tolerance):
-        return False  # zipping would bend the input surface: the merge rule's strip keeps it
+    best = min(options, key=lambda p: (p.deviation, p.retreat))
     plan.rep[find_root(plan.rep, best.merge_m)] = find_root(plan.rep, best.merge_r)
     plan.pos[find_root(plan.rep, best.move)] = best.move_to
     for ins in (best.ins_r, best.ins_m):
@@ -230,15 +236,22 @@ def _propose(plan: ZipPlan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, lim
     on_edge = pm[jm] + fm[:, None] * (pm[j2] - pm[jm])
     dev += [_off_surface(plan, m_ids[jm], pr[inner] - on_edge), _off_surface(plan, m_ids[j2], pr[inner] - on_edge)]
     # how far each change takes M's border back into its own faces: the input surface it
-    # leaves uncovered (a coarse chord of a concave rim rerouted through the fine arc)
-    inward = _edge_inward(plan, m_ids, cyc)
-    dev += [_retreat(inward, np.flatnonzero(mv), move_to - pm[mv], cyc), _retreat(inward, np.flatnonzero(merge),
-                                                                 pr[k[merge]] - pm[merge], cyc),
-            np.maximum(np.einsum("ij,ij->i", inward[jm], pr[inner] - on_edge), 0.0)]
+    # leaves uncovered (a coarse chord of a concave rim rerouted through the fine arc), unless
+    # R's faces lie over it (the two sides overlapped)
+    m_in, _ = _edge_inward(plan, m_ids, cyc)
+    r_in, r_normal = _edge_inward(plan, r_ids, cyc)
+    r_edge_of = np.minimum(np.flatnonzero(inner), len(r_in) - 1)
+    lost = [_uncovered(_retreat(m_in, np.flatnonzero(mv), move_to - pm[mv], cyc), pm[mv] - move_to, r_in[at],
+                       r_normal[at]),
+            _uncovered(_retreat(m_in, np.flatnonzero(merge), pr[k[merge]] - pm[merge], cyc),
+                       pm[merge] - pr[k[merge]], r_in[seg[merge]], r_normal[seg[merge]]),
+            _uncovered(np.maximum(np.einsum("ij,ij->i", m_in[jm], pr[inner] - on_edge), 0.0), on_edge - pr[inner],
+                       r_in[r_edge_of], r_normal[r_edge_of])]
     deviation = max((float(d.max()) for d in dev if len(d)), default=0.0)
+    retreat = max((float(d.max()) for d in lost if len(d)), default=0.0)
     return _Proposal(m_ids[merge], r_ids[k[merge]], m_ids[mv], move_to,
                      (r_ids[at], r_ids[(at + 1) % nr], frac, m_ids[mv]),
-                     (m_ids[jm], m_ids[j2], fm, r_ids[inner]), deviation)
+                     (m_ids[jm], m_ids[j2], fm, r_ids[inner]), deviation, retreat)
 
 
 def _off_surface(plan: ZipPlan, ids: np.ndarray, delta: np.ndarray) -> np.ndarray:
@@ -252,9 +265,10 @@ def _off_surface(plan: ZipPlan, ids: np.ndarray, delta: np.ndarray) -> np.ndarra
     return out
 
 
-def _edge_inward(plan: ZipPlan, ids: np.ndarray, cyclic: bool) -> np.ndarray:
-    """(e, 3) unit direction, in the plane of the face owning chain edge ids[j] → ids[j + 1]
-    and square to it, into that face (zero where no face holds the edge)."""
+def _edge_inward(plan: ZipPlan, ids: np.ndarray, cyclic: bool) -> tuple[np.ndarray, np.ndarray]:
+    """For each chain edge ids[j] → ids[j + 1]: (e, 3) the unit direction into the face owning
+    it, in that face's plane and square to the edge, and (e, 3) that face's unit normal (zero
+    where no face holds the edge)."""
     p = ids
     q = np.roll(ids, -1) if cyclic else ids[1:]
     p = p[:len(q)]
@@ -266,16 +280,29 @@ def _edge_inward(plan: ZipPlan, ids: np.ndarray, cyclic: bool) -> np.ndarray:
     holds = (fv == q[owner, None]).any(axis=1)
     third = np.where((fv != p[owner, None]) & (fv != q[owner, None]), fv, -1).max(axis=1)
     first = np.full(len(p), -1, dtype=np.int64)
+    first_face = np.zeros(len(p), dtype=np.int64)
     hit = np.flatnonzero(holds)[::-1]
     first[owner[hit]] = third[hit]  # reversed: the first face holding the edge wins
+    first_face[owner[hit]] = around[hit]
     out = np.zeros((len(p), 3))
+    normal = np.zeros((len(p), 3))
     ok = first >= 0
     t = plan.orig[q[ok]] - plan.orig[p[ok]]
     t /= np.maximum(np.linalg.norm(t, axis=1), 1e-300)[:, None]
     w = plan.orig[first[ok]] - plan.orig[p[ok]]
     w -= np.einsum("ij,ij->i", w, t)[:, None] * t
     out[ok] = w / np.maximum(np.linalg.norm(w, axis=1), 1e-300)[:, None]
-    return out
+    normal[ok] = plan.face_normal[first_face[ok]]
+    return out, normal
+
+
+def _uncovered(retreat: np.ndarray, back: np.ndarray, r_inward: np.ndarray, r_normal: np.ndarray) -> np.ndarray:
+    """(k,) the part of a retreat no face of R lies over: where the way back to the old border
+    (back (k, 3), from the new position on R) runs into R's face, the old border is as far
+    from R's surface as it is off R's plane."""
+    over = np.einsum("ij,ij->i", back, r_inward) > 0
+    off_plane = np.abs(np.einsum("ij,ij->i", back, r_normal))
+    return np.where(over, np.minimum(retreat, off_plane), retreat)
 
 
 def _retreat(inward: np.ndarray, j: np.ndarray, delta: np.ndarray, cyclic: bool) -> np.ndarray:

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.match.chord import widening
 from worker.repair.match.footprints import discretize_loops, inface_directions
 from worker.repair.match.runs import Runs, RunStats
 from worker.repair.match.spans import Span, claim_loop_edges, run_spans
@@ -115,6 +116,7 @@ def match_border_portions(
     faces: np.ndarray | None = None,
     loop_edges: tuple[np.ndarray, ...] | None = None,
     wide_factor: float = WIDE_EPSILON_STEPS,
+    local_epsilon: bool = True,
 ) -> MatchResult:
     """Find candidate matches between border portions (§5.1–5.2).
 
@@ -132,6 +134,10 @@ def match_border_portions(
     different components only: where two patches' tessellations of one curved edge differ
     by more than ε (a coarse chord against a fine arc), never competing with the clean
     first-round matches. wide_factor = 0: off.
+
+    local_epsilon (beyond the paper): in both rounds a pair votes within ε plus a multiple of
+    the larger local chord error of its two footprints (``chord``): the crack between two
+    tessellations of a curved edge is as wide as the coarser one's sagitta there.
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     loop_component = np.asarray(loop_component, dtype=np.int64)
@@ -144,14 +150,15 @@ def match_border_portions(
     inward = inface_directions(vertices, faces, loops, fp, loop_edges) if faces is not None and len(faces) else None
     thresholds = MatchThresholds(min_votes, min_score, score_offset, max_step, discretization)
 
+    widen = widening(vertices, loops, fp) if local_epsilon else None
     rounds = [vote_and_extend(fp, np.ones(n, dtype=bool), epsilon=epsilon, loop_component=loop_component,
-                              inward=inward, thresholds=thresholds)]
+                              inward=inward, thresholds=thresholds, widen=widen)]
     eps2 = max(epsilon, wide_factor * discretization)
     if wide_factor > 0 and eps2 > epsilon:
         free = ~rounds[0].covered(fp, max_step)
         if free.sum() >= 2:
             rounds.append(vote_and_extend(fp, free, epsilon=eps2, loop_component=loop_component, inward=inward,
-                                          thresholds=thresholds, cross_only=True))
+                                          thresholds=thresholds, cross_only=True, widen=widen))
 
     # ---- map back to original border vertices; border edges go to the better candidate
     todo: list[tuple[int, Span]] = []

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.geometry import ranges_from_zero
+from worker.repair.match.chord import pairs_within
 from worker.repair.match.footprints import Footprints, side_ok
 from worker.repair.match.runs import Entries, Runs, RunStats
 from worker.repair.tolerances import (
@@ -74,18 +75,18 @@ class VoteRound:
 
 
 def vote_and_extend(fp: Footprints, free: np.ndarray, *, epsilon: float, loop_component: np.ndarray,
-                    inward: np.ndarray | None, thresholds: MatchThresholds, cross_only: bool = False) -> VoteRound:
+                    inward: np.ndarray | None, thresholds: MatchThresholds, cross_only: bool = False,
+                    widen: np.ndarray | None = None) -> VoteRound:
     """Votes among the ``free`` (n,) bool footprints (§5.2), peaks, runs, thresholds, overlaps.
 
     inward : (n, 3) in-face directions for the side test, or None; cross_only : only pairs
-    between different components vote.
+    between different components vote; widen : (n,) per-footprint widening of ε (a pair votes
+    within ε + the larger of its two, ``chord.pairs_within``), or None.
     """
     min_votes, min_score, score_offset = thresholds.min_votes, thresholds.min_score, thresholds.score_offset
     max_step, s = thresholds.max_step, thresholds.discretization
     ids = np.flatnonzero(free)
-    from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
-
-    pairs = cKDTree(fp.points[ids]).query_pairs(epsilon, output_type="ndarray").astype(np.int64)
+    pairs = pairs_within(fp.points[ids], epsilon, widen[ids] if widen is not None else None)
     if len(pairs) == 0:
         return VoteRound.empty()
     p, q = ids[pairs[:, 0]], ids[pairs[:, 1]]

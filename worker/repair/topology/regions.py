@@ -8,27 +8,29 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from worker.repair.match.chord import pairs_within, widening
 from worker.repair.match.footprints import discretize_loops
 from worker.repair.tolerances import REGION_MAX_FOOTPRINTS
 
 
 def count_crack_regions(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray],
                         loop_component: np.ndarray, n_components: int, *, reach: float,
-                        discretization: float) -> int:
+                        discretization: float, local_epsilon: bool = True) -> int:
     """Connected regions of the input across its cracks: components (n_components of them)
     joined where a border footprint (§5.1, step ``discretization``) of one lies within
-    ``reach`` of another's, whether or not matching paired them.
+    ``reach`` of another's — plus the local chord error where matching votes with it
+    (``local_epsilon``, ``match.chord``) — whether or not matching paired them.
 
     vertices : (n, 3) float64; loops : border loops; loop_component : (b,) int64.
     """
     if n_components <= 1 or not len(loops):
         return int(n_components)
-    from scipy.spatial import cKDTree  # only inputs with borders get here
-
-    fp = discretize_loops(np.asarray(vertices, dtype=np.float64), list(loops), discretization)
+    vertices = np.asarray(vertices, dtype=np.float64)
+    fp = discretize_loops(vertices, list(loops), discretization)
     keep = np.arange(0, len(fp.points), max(1, len(fp.points) // REGION_MAX_FOOTPRINTS))
     comp = np.asarray(loop_component, dtype=np.int64)[fp.loop[keep]]
-    pairs = cKDTree(fp.points[keep]).query_pairs(reach, output_type="ndarray")
+    widen = widening(vertices, list(loops), fp)[keep] if local_epsilon else None
+    pairs = pairs_within(fp.points[keep], reach, widen)
     a, b = comp[pairs[:, 0]], comp[pairs[:, 1]]
     cross = a != b
     graph = coo_matrix((np.ones(int(cross.sum())), (a[cross], b[cross])), shape=(n_components, n_components))

@@ -1,0 +1,77 @@
+"""The local chord error of a border, and footprint pairs within a per-footprint ε (issue 11).
+
+A CAD exporter meshes each face on its own: the two sides of a curved edge cut it into
+different chords, and the crack between them is as wide as the coarser side's chord
+sagitta, varying along the edge with its curvature and the chord lengths. One global ε
+(Barequet & Sharir §5.2, §8) fitted to the straight cracks misses such a crack, and one
+wide enough for it floods the vote elsewhere. Here each footprint carries the sagitta of
+the border edge holding it, estimated from the border's own turning: a chord of length L
+of an arc of radius ρ turns the polyline by θ ≈ L/ρ at each end and lies θ·L/8 off the
+arc. A corner (turning by more than ``CHORD_MAX_TURN``) bounds a curve, it is not one;
+an edge takes the smaller turn of its two ends, so the edges beside a corner count as
+straight. A pair votes within ε + ``CHORD_EPSILON_FACTOR`` × the larger sagitta of the two.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from worker.repair.match.footprints import Footprints
+from worker.repair.tolerances import CHORD_EPSILON_FACTOR, CHORD_MAX_TURN
+
+
+def chord_error(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray],
+                fp: Footprints) -> np.ndarray:
+    """(n,) float64 estimated chord sagitta of the border edge holding each footprint."""
+    if len(fp.points) == 0:
+        return np.zeros(0)
+    lv = np.concatenate([np.asarray(lp, dtype=np.int64) for lp in loops])
+    nl = np.array([len(lp) for lp in loops], dtype=np.int64)
+    lid = np.repeat(np.arange(len(loops)), nl)
+    pos = np.arange(len(lv)) - fp.vertex_start[lid]
+    nxt = fp.vertex_start[lid] + (pos + 1) % nl[lid]
+    prv = fp.vertex_start[lid] + (pos - 1) % nl[lid]
+    out_dir = vertices[lv[nxt]] - vertices[lv]
+    length = np.linalg.norm(out_dir, axis=1)
+    out_dir /= np.maximum(length, 1e-300)[:, None]
+    in_dir = out_dir[prv]  # the edge ending at each vertex
+    turn = np.arccos(np.clip(np.einsum("ij,ij->i", in_dir, out_dir), -1.0, 1.0))
+    turn = np.where((turn <= CHORD_MAX_TURN) & (nl[lid] >= 3), turn, 0.0)
+    edge_turn = np.minimum(turn, turn[nxt])  # edge from each vertex to the next
+    sagitta = edge_turn * length / 8.0
+    return sagitta[fp.vertex_start[fp.loop] + fp.segment]
+
+
+def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None) -> np.ndarray:
+    """(k, 2) int64 index pairs i < j of points (n, 3) closer than ε + max(extra_i, extra_j).
+
+    extra : (n,) float64 ≥ 0 per-point widening (``CHORD_EPSILON_FACTOR`` × ``chord_error``),
+    or None for one ε. The points with a widening are queried in half-octave bands of their
+    radius, each band against all points, so one coarse curve does not widen the search of
+    every other footprint.
+    """
+    from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
+
+    tree = cKDTree(points)
+    base = tree.query_pairs(epsilon, output_type="ndarray").astype(np.int64)
+    if extra is None or len(points) == 0:
+        return base
+    radius = epsilon + extra
+    wide = np.flatnonzero(extra > 0.05 * epsilon)
+    if len(wide) == 0:
+        return base
+    band = np.floor(2.0 * np.log2(radius[wide] / epsilon)).astype(np.int64)
+    found = [base]
+    for b in np.unique(band):
+        ids = wide[band == b]
+        m = cKDTree(points[ids]).sparse_distance_matrix(tree, float(radius[ids].max()), output_type="ndarray")
+        i, j, d = ids[m["i"]], m["j"].astype(np.int64), m["v"]
+        keep = (i != j) & (d <= np.maximum(radius[i], radius[j]))
+        found.append(np.stack([np.minimum(i[keep], j[keep]), np.maximum(i[keep], j[keep])], axis=1))
+    pairs = np.concatenate(found)
+    return np.unique(pairs, axis=0) if len(pairs) else pairs
+
+
+def widening(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], fp: Footprints) -> np.ndarray:
+    """(n,) float64 the per-footprint widening of ε: ``CHORD_EPSILON_FACTOR`` × chord error."""
+    return CHORD_EPSILON_FACTOR * chord_error(vertices, loops, fp)

@@ -73,7 +73,7 @@ def _same(p, q) -> bool:
         return p is None and q is None
     fields = [p.merge_m, p.merge_r, p.move, p.move_to, *p.ins_r, *p.ins_m]
     other = [q.merge_m, q.merge_r, q.move, q.move_to, *q.ins_r, *q.ins_m]
-    return all(np.array_equal(a, b) for a, b in zip(fields, other, strict=True)) and p.deviation == q.deviation
+    return all(np.array_equal(a, b) for a, b in zip(fields, other, strict=True)) and p.deviation == q.deviation and p.retreat == q.retreat
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -86,7 +86,7 @@ def test_batched_proposals_equal_the_one_by_one_proposals(seed):
         rings += [(m.chain_a, m.chain_b, limit), (m.chain_b, m.chain_a, limit)]
     # some too tight to zip, so refused rows are compared as well
     rings += [(m.chain_a, m.chain_b, 0.3 * m.max_gap) for m in matches[:5]]
-    batched = propose_rings(plan.pos, plan.incident, plan.face_normal, rings)
+    batched = propose_rings(plan, rings)
     single = [zipper._propose(plan, r, m, True, lim) for r, m, lim in rings]
     assert sum(p is not None for p in single) >= len(matches)  # the fixture zips
     assert any(p is None for p in single)

@@ -17,6 +17,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from worker.repair.geometry import ranges
+from worker.repair.match.zip_faces import ZipPlan
+from worker.repair.match.zip_measures import edges_inward, uncovered
 from worker.repair.tolerances import ZIP_MERGE_EDGE_FRACTION
 
 MAX_RING = 64  # longest ring batched: the brute-force nearest search is (ring length)²
@@ -27,15 +29,14 @@ def batchable(n_r: int, n_m: int) -> bool:
     return 2 <= n_r <= MAX_RING and 2 <= n_m <= MAX_RING
 
 
-def propose_rings(pos: np.ndarray, incident: tuple[np.ndarray, np.ndarray], face_normal: np.ndarray,
-                  rings: Sequence[tuple[np.ndarray, np.ndarray, float]]) -> list[tuple | None]:
+def propose_rings(plan: ZipPlan, rings: Sequence[tuple[np.ndarray, np.ndarray, float]]) -> list[tuple | None]:
     """For each (R ids, M ids, limit): ``zipper._propose``'s fields (merge_m, merge_r, move,
-    move_to, ins_r, ins_m, deviation) for moving the cyclic M onto the cyclic R, or None.
-    pos : (n, 3) positions (no vertex identified yet)."""
+    move_to, ins_r, ins_m, deviation, retreat) for moving the cyclic M onto the cyclic R, or
+    None. The plan has no vertex moved or identified yet."""
     out: list[tuple | None] = []
     with np.errstate(divide="ignore", invalid="ignore"):  # padding and refused rows only
         for lo in range(0, len(rings), BATCH):
-            out += _block(pos, incident, face_normal, rings[lo:lo + BATCH])
+            out += _block(plan, rings[lo:lo + BATCH])
     return out
 
 
@@ -50,7 +51,8 @@ def _pad(ids: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return flat[take], length
 
 
-def _block(pos, incident, face_normal, rings) -> list[tuple | None]:
+def _block(plan: ZipPlan, rings) -> list[tuple | None]:
+    pos = plan.pos
     r_ids, nr = _pad([r for r, _, _ in rings])
     m_ids, nm = _pad([m for _, m, _ in rings])
     limit = np.array([lim for _, _, lim in rings])
@@ -133,9 +135,22 @@ def _block(pos, incident, face_normal, rings) -> list[tuple | None]:
     j2 = (jm + 1) % nm[:, None]
     on_edge = pm[rows, jm] + fm[..., None] * (pm[rows, j2] - pm[rows, jm])
 
-    dev = _deviation(incident, face_normal, b,
+    dev = _deviation(plan.incident, plan.face_normal, b,
                      [(m_ids, move_to - pm, mv), (m_ids, pr[rows, k] - pm, merge),
                       (m_ids[rows, jm], pr - on_edge, inner), (m_ids[rows, j2], pr - on_edge, inner)])
+    # the retreat of M's border into its own faces that R's faces do not cover (zipper._propose)
+    m_in, _ = _ring_inward(plan, m_ids, m_ids[rows, m_next], valid_m)
+    r_in, r_normal = _ring_inward(plan, r_ids, r_ids[rows, nxt], valid_r)
+    seg_in, seg_normal = r_in[rows, seg], r_normal[rows, seg]
+    to_r, to_k = move_to - pm, pr[rows, k] - pm
+    lost = [(uncovered(_retreat(m_in, m_prev, to_r)[mv], -to_r[mv], seg_in[mv], seg_normal[mv]), rows_of(mv)),
+            (uncovered(_retreat(m_in, m_prev, to_k)[merge], -to_k[merge], seg_in[merge], seg_normal[merge]),
+             rows_of(merge)),
+            (uncovered(np.maximum(_dot(m_in[rows, jm], pr - on_edge), 0.0)[inner], (on_edge - pr)[inner],
+                       r_in[inner], r_normal[inner]), rows_of(inner))]
+    retreat = np.zeros(b)
+    for value, row in lost:
+        np.maximum.at(retreat, row, value)
     out: list[tuple | None] = []
     for i in range(b):
         if not ok[i]:
@@ -145,8 +160,31 @@ def _block(pos, incident, face_normal, rings) -> list[tuple | None]:
         at = seg[i, mv[i]]
         out.append((mi[mm], r_ids[i, k[i, mm]], mi[mv[i]], move_to[i, mv[i]],
                     (r_ids[i, at], r_ids[i, (at + 1) % nr[i]], frac[i, mv[i]], mi[mv[i]]),
-                    (mi[jm[i, ii]], mi[j2[i, ii]], fm[i, ii], r_ids[i, ii]), float(dev[i])))
+                    (mi[jm[i, ii]], mi[j2[i, ii]], fm[i, ii], r_ids[i, ii]), float(dev[i]), float(retreat[i])))
     return out
+
+
+def rows_of(mask: np.ndarray) -> np.ndarray:
+    """The row of each True of a (b, l) mask, in row-major order."""
+    return np.nonzero(mask)[0]
+
+
+def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.einsum("bij,bij->bi", x, y)
+
+
+def _ring_inward(plan: ZipPlan, p: np.ndarray, q: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``zip_measures.edges_inward`` of the (b, l) ring edges p → q (zero where not valid)."""
+    inward, normal = np.zeros(p.shape + (3,)), np.zeros(p.shape + (3,))
+    inward[valid], normal[valid] = edges_inward(plan, p[valid], q[valid])
+    return inward, normal
+
+
+def _retreat(inward: np.ndarray, prev: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """(b, l) how far moving ring vertex j by delta[:, j] takes it into the faces of the ring
+    edges on either side of it (j and prev[:, j]); 0 when it moves out of them."""
+    rows = np.arange(len(inward))[:, None]
+    return np.maximum(np.maximum(_dot(inward, delta), _dot(inward[rows, prev], delta)), 0.0)
 
 
 def _arc(x: np.ndarray, y: np.ndarray, total: np.ndarray) -> np.ndarray:

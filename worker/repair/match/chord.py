@@ -66,10 +66,10 @@ def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None) -
         ids = wide[band == b]
         m = cKDTree(points[ids]).sparse_distance_matrix(tree, float(radius[ids].max()), output_type="ndarray")
         i, j, d = ids[m["i"]], m["j"].astype(np.int64), m["v"]
-        keep = (i != j) & (d <= np.maximum(radius[i], radius[j]))
+        # each pair once: not within ε (the base has it), found from its wider end (i < j on a tie)
+        keep = (d > epsilon) & (d <= radius[i]) & ((radius[i] > radius[j]) | ((radius[i] == radius[j]) & (i < j)))
         found.append(np.stack([np.minimum(i[keep], j[keep]), np.maximum(i[keep], j[keep])], axis=1))
-    pairs = np.concatenate(found)
-    return np.unique(pairs, axis=0) if len(pairs) else pairs
+    return np.concatenate(found)
 
 
 def widening(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], fp: Footprints) -> np.ndarray:

@@ -8,7 +8,10 @@ Fixtures: tests/repair/curved_parts.py (a torus meshed face by face).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+import pytest
 
 from tests.repair.curved_parts import chorded_torus, max_sagitta, torus_distance
 from tests.repair.surface import point_surface_distance
@@ -68,8 +71,8 @@ def test_each_curved_crack_is_matched_end_to_end():
     v, f, borders, n_comp = _borders(*_torus())
     assert n_comp == 2 and len(borders.loops) == 4
     kw = dict(epsilon=0.15, discretization=0.1, faces=f, loop_edges=borders.loop_edges)
-    local = match_border_portions(v, borders.loops, borders.loop_component, **kw)
-    glob = match_border_portions(v, borders.loops, borders.loop_component, local_epsilon=False, **kw)
+    local = match_border_portions(v, borders.loops, borders.loop_component, local_epsilon=True, **kw)
+    glob = match_border_portions(v, borders.loops, borders.loop_component, **kw)
     # one global ε leaves most of each crack (where its width exceeds ε) to hole filling
     assert len(glob.candidates) > 2
     assert all(not m.cyclic for m in glob.candidates)
@@ -88,7 +91,16 @@ def test_curved_cracks_join_regions():
     assert without == 1  # the sides touch where their chords cross: one region either way
 
 
-def test_repair_chorded_torus_is_one_closed_shell_on_the_torus():
+@pytest.fixture
+def local_epsilon(monkeypatch):
+    """The pipeline's matching with the local chord error (off by default, see match.py)."""
+    import worker.repair.match.match as match_module
+
+    monkeypatch.setattr(match_module, "match_border_portions",
+                        functools.partial(match_module.match_border_portions, local_epsilon=True))
+
+
+def test_repair_chorded_torus_is_one_closed_shell_on_the_torus(local_epsilon):
     v, f = _torus()
     out = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
     rep = out.report

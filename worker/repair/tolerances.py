@@ -84,6 +84,9 @@ CHORD_MAX_TURN = 0.6
 # footprints' border edges: the crack between a coarse chord and a fine arc of one curved
 # edge is the coarse chord's sagitta (plus the finer side's), wherever ε was set.
 CHORD_EPSILON_FACTOR = 2.0
+# A border bending away from its own face by more than 60° from the in-face direction is a
+# concave rim: no widening (its coarse chords overlap the other side's face).
+CHORD_CONCAVE_COS = 0.5
 
 # ---------------------------------------------------------------- ε estimate
 

@@ -17,12 +17,18 @@ from __future__ import annotations
 import numpy as np
 
 from worker.repair.match.footprints import Footprints
-from worker.repair.tolerances import CHORD_EPSILON_FACTOR, CHORD_MAX_TURN
+from worker.repair.tolerances import CHORD_CONCAVE_COS, CHORD_EPSILON_FACTOR, CHORD_MAX_TURN
 
 
 def chord_error(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray],
-                fp: Footprints) -> np.ndarray:
-    """(n,) float64 estimated chord sagitta of the border edge holding each footprint."""
+                fp: Footprints, inward: np.ndarray | None = None) -> np.ndarray:
+    """(n,) float64 estimated chord sagitta of the border edge holding each footprint.
+
+    inward : optional (n, 3) in-face direction of each footprint (``inface_directions``):
+    where the border bends away from its own face in the face's plane (a concave rim, the
+    centre of curvature outside the face, more than 60° from the in-face direction), its
+    chords cut across the other side's face instead of leaving a gap: no widening there.
+    """
     if len(fp.points) == 0:
         return np.zeros(0)
     lv = np.concatenate([np.asarray(lp, dtype=np.int64) for lp in loops])
@@ -39,7 +45,13 @@ def chord_error(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.nd
     turn = np.where((turn <= CHORD_MAX_TURN) & (nl[lid] >= 3), turn, 0.0)
     edge_turn = np.minimum(turn, turn[nxt])  # edge from each vertex to the next
     sagitta = edge_turn * length / 8.0
-    return sagitta[fp.vertex_start[fp.loop] + fp.segment]
+    at = fp.vertex_start[fp.loop] + fp.segment
+    out = sagitta[at]
+    if inward is not None:
+        bend = (out_dir - in_dir)[at] + (out_dir - in_dir)[nxt[at]]  # towards the centre of curvature
+        bend /= np.maximum(np.linalg.norm(bend, axis=1), 1e-300)[:, None]
+        out = np.where(np.einsum("ij,ij->i", bend, inward) < -CHORD_CONCAVE_COS, 0.0, out)
+    return out
 
 
 def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None) -> np.ndarray:
@@ -72,6 +84,7 @@ def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None) -
     return np.concatenate(found)
 
 
-def widening(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], fp: Footprints) -> np.ndarray:
+def widening(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], fp: Footprints,
+             inward: np.ndarray | None = None) -> np.ndarray:
     """(n,) float64 the per-footprint widening of ε: ``CHORD_EPSILON_FACTOR`` × chord error."""
-    return CHORD_EPSILON_FACTOR * chord_error(vertices, loops, fp)
+    return CHORD_EPSILON_FACTOR * chord_error(vertices, loops, fp, inward)

@@ -116,7 +116,7 @@ def match_border_portions(
     faces: np.ndarray | None = None,
     loop_edges: tuple[np.ndarray, ...] | None = None,
     wide_factor: float = WIDE_EPSILON_STEPS,
-    local_epsilon: bool = True,
+    local_epsilon: bool = False,
 ) -> MatchResult:
     """Find candidate matches between border portions (§5.1–5.2).
 
@@ -137,7 +137,9 @@ def match_border_portions(
 
     local_epsilon (beyond the paper): in both rounds a pair votes within ε plus a multiple of
     the larger local chord error of its two footprints (``chord``): the crack between two
-    tessellations of a curved edge is as wide as the coarser one's sagitta there.
+    tessellations of a curved edge is as wide as the coarser one's sagitta there. Off by
+    default: on cad/exhaust_c__holes the longer matches it makes along curved rims are
+    refused by the zipper (they would drop input surface) and their strips cross.
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     loop_component = np.asarray(loop_component, dtype=np.int64)
@@ -150,7 +152,7 @@ def match_border_portions(
     inward = inface_directions(vertices, faces, loops, fp, loop_edges) if faces is not None and len(faces) else None
     thresholds = MatchThresholds(min_votes, min_score, score_offset, max_step, discretization)
 
-    widen = widening(vertices, loops, fp) if local_epsilon else None
+    widen = widening(vertices, loops, fp, inward) if local_epsilon else None
     rounds = [vote_and_extend(fp, np.ones(n, dtype=bool), epsilon=epsilon, loop_component=loop_component,
                               inward=inward, thresholds=thresholds, widen=widen)]
     eps2 = max(epsilon, wide_factor * discretization)

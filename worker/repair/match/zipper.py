@@ -27,14 +27,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.geometry import corner_normals, ranges
+from worker.repair.geometry import corner_normals
 from worker.repair.match.stitch import Stitchable, chain_direction, edge_codes
 from worker.repair.match.zip_batch import batchable, propose_rings
 from worker.repair.match.zip_faces import ZipPlan, apply_plan, find_root
+from worker.repair.match.zip_measures import edges_inward, off_surface_max, uncovered
 from worker.repair.tolerances import (
     ZIP_DIAGONAL_FRACTION,
     ZIP_GAP_FACTOR,
     ZIP_MERGE_EDGE_FRACTION,
+    ZIP_RETREAT_FRACTION,
     ZIP_ROUNDS,
 )
 
@@ -130,7 +132,7 @@ def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable]
     start = np.searchsorted(corner_vertex[order], np.arange(n + 1))
     diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) if n else 0.0
     plan = ZipPlan(vertices, vertices.copy(), np.arange(n), np.full(n, -1, dtype=np.int64), fn,
-                 (start, order // 3), ZIP_DIAGONAL_FRACTION * diagonal, [])
+                 (start, order // 3), faces, ZIP_DIAGONAL_FRACTION * diagonal, ZIP_RETREAT_FRACTION * diagonal, [])
     batched = _batched_proposals(plan, matches, epsilon)
     dirty = np.zeros(n, dtype=bool)  # moved or identified by a match zipped before
     plan.refused = {int(m.id) for m in matches if not _plan_match(plan, m, epsilon, batched, dirty)}
@@ -149,7 +151,7 @@ def _batched_proposals(plan: ZipPlan, matches: Sequence[Stitchable], epsilon: fl
             ids.append(int(m.id))
     if not rings:
         return {}
-    found = propose_rings(plan.pos, plan.incident, plan.face_normal, rings)
+    found = propose_rings(plan, rings)
     props = [None if f is None else _Proposal(*f) for f in found]
     return {i: props[2 * j:2 * j + 2] for j, i in enumerate(ids)}
 
@@ -157,7 +159,9 @@ def _batched_proposals(plan: ZipPlan, matches: Sequence[Stitchable], epsilon: fl
 @dataclass(frozen=True, eq=False)
 class _Proposal:
     """One way to zip a match: M's vertices onto R. deviation : the largest distance by which
-    a moved vertex or a rerouted edge of M leaves the plane of a face of M beside it."""
+    a moved vertex or a rerouted edge of M leaves the plane of a face of M beside it; retreat :
+    the largest distance by which M's border goes back into its own faces where R's do not
+    lie over what it leaves (input surface the zip would drop)."""
 
     merge_m: np.ndarray
     merge_r: np.ndarray
@@ -166,6 +170,7 @@ class _Proposal:
     ins_r: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # M vertices into R's edges
     ins_m: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # R vertices into M's edges
     deviation: float
+    retreat: float
 
 
 def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float, batched: dict[int, list], dirty: np.ndarray) -> bool:
@@ -176,13 +181,14 @@ def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float, batched: dict[int,
         proposals = batched[int(m.id)]
     else:
         proposals = [_propose(plan, a, b, cyc, limit), _propose(plan, b, a, cyc, limit)]
-    options = [p for p in proposals if p is not None]
+    # zipping must neither bend the input surface nor drop any of it: else the merge rule's
+    # strip keeps it where it was
+    options = [p for p in proposals if p is not None and p.deviation <= min(limit, plan.tolerance)
+               and p.retreat <= min(limit, plan.retreat_tolerance)]
     if not options:
         return False
     # the side that can move within its own surface moves (a plane's border slides in its plane)
-    best = min(options, key=lambda p: p.deviation)
-    if best.deviation > min(limit, plan.tolerance):
-        return False  # zipping would bend the input surface: the merge rule's strip keeps it
+    best = min(options, key=lambda p: (p.deviation, p.retreat))
     plan.rep[find_root(plan.rep, best.merge_m)] = find_root(plan.rep, best.merge_r)
     plan.pos[find_root(plan.rep, best.move)] = best.move_to
     for ins in (best.ins_r, best.ins_m):
@@ -254,21 +260,41 @@ def _propose(plan: ZipPlan, r_ids: np.ndarray, m_ids: np.ndarray, cyc: bool, lim
     on_edge = pm[jm] + fm[:, None] * (pm[j2] - pm[jm])
     ids = np.concatenate([m_ids[mv], m_ids[merge], m_ids[jm], m_ids[j2]])
     delta = np.concatenate([move_to - pm[mv], pr[k[merge]] - pm[merge], pr[inner] - on_edge, pr[inner] - on_edge])
-    deviation = _off_surface_max(plan, ids, delta)
+    deviation = off_surface_max(plan, ids, delta)
+    # how far each change takes M's border back into its own faces: the input surface it
+    # leaves uncovered (a coarse chord of a concave rim rerouted through the fine arc), unless
+    # R's faces lie over it (the two sides overlapped)
+    m_in, _ = _edge_inward(plan, m_ids, cyc)
+    r_in, r_normal = _edge_inward(plan, r_ids, cyc)
+    r_edge_of = np.minimum(np.flatnonzero(inner), len(r_in) - 1)
+    lost = [uncovered(_retreat(m_in, np.flatnonzero(mv), move_to - pm[mv], cyc), pm[mv] - move_to, r_in[at],
+                      r_normal[at]),
+            uncovered(_retreat(m_in, np.flatnonzero(merge), pr[k[merge]] - pm[merge], cyc),
+                      pm[merge] - pr[k[merge]], r_in[seg[merge]], r_normal[seg[merge]]),
+            uncovered(np.maximum(np.einsum("ij,ij->i", m_in[jm], pr[inner] - on_edge), 0.0), on_edge - pr[inner],
+                      r_in[r_edge_of], r_normal[r_edge_of])]
+    retreat = max((float(d.max()) for d in lost if len(d)), default=0.0)
     return _Proposal(m_ids[merge], r_ids[k[merge]], m_ids[mv], move_to,
                      (r_ids[at], r_ids[(at + 1) % nr], frac, m_ids[mv]),
-                     (m_ids[jm], m_ids[j2], fm, r_ids[inner]), deviation)
+                     (m_ids[jm], m_ids[j2], fm, r_ids[inner]), deviation, retreat)
 
 
-def _off_surface_max(plan: ZipPlan, ids: np.ndarray, delta: np.ndarray) -> float:
-    """The largest |delta[k] · normal| over the input faces around the vertices ids[k] (0 for none)."""
-    start, face = plan.incident
-    lo, hi = start[ids], start[ids + 1]
-    around = face[ranges(lo, hi)]
-    if len(around) == 0:
-        return 0.0
-    owner = np.repeat(np.arange(len(ids)), hi - lo)
-    return float(np.abs(np.einsum("ij,ij->i", plan.face_normal[around], delta[owner])).max())
+def _edge_inward(plan: ZipPlan, ids: np.ndarray, cyclic: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``zip_measures.edges_inward`` of the chain's edges ids[j] → ids[j + 1]."""
+    q = np.roll(ids, -1) if cyclic else ids[1:]
+    return edges_inward(plan, ids[:len(q)], q)
+
+
+def _retreat(inward: np.ndarray, j: np.ndarray, delta: np.ndarray, cyclic: bool) -> np.ndarray:
+    """(k,) how far moving chain vertex j[k] by delta[k] takes it into the faces of the chain
+    edges on either side of it (``_edge_inward``); 0 when it moves out of them."""
+    e = len(inward)
+    if e == 0 or len(j) == 0:
+        return np.zeros(len(j))
+    nxt = j % e if cyclic else np.minimum(j, e - 1)
+    prv = (j - 1) % e if cyclic else np.maximum(j - 1, 0)
+    out = np.maximum(np.einsum("ij,ij->i", inward[nxt], delta), np.einsum("ij,ij->i", inward[prv], delta))
+    return np.maximum(out, 0.0)
 
 
 def _adjacent(lengths: np.ndarray, cyclic: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -130,7 +130,7 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
         reach = LOST_DIAGONAL_FRACTION * float(np.linalg.norm(hi - lo))
         q = points[low]
         near = ~_farther_than_border(q, vertices, raw, reach)
-        near[near] = ~_farther_than(q[near], *result, reach)
+        near[near] = _within(q[near], result[0][result[1]], reach)
         low[low] = ~near
     lost = int(low.reshape(4, -1).any(axis=0).sum())
     every = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
@@ -153,23 +153,6 @@ def _farther_than_border(points: np.ndarray, vertices: np.ndarray, faces: np.nda
     for i, p in enumerate(points):
         t = np.clip(np.einsum("ij,ij->i", p - a, d) / dd, 0.0, 1.0)
         far[i] = bool(np.min(np.linalg.norm(a + t[:, None] * d - p, axis=1)) > reach)
-    return far
-
-
-def _farther_than(points: np.ndarray, v: np.ndarray, f: np.ndarray, reach: float) -> np.ndarray:
-    """(k,) bool: no face of (v, f) within reach of the point (exact point-triangle distances to
-    the faces whose box, grown by reach, holds it)."""
-    if len(f) == 0:
-        return np.ones(len(points), bool)
-    t = v[f]
-    lo, hi = t.min(axis=1) - reach, t.max(axis=1) + reach
-    far = np.ones(len(points), bool)
-    for i, p in enumerate(points):
-        near = np.flatnonzero(np.all((lo <= p) & (p <= hi), axis=1))
-        if len(near):
-            tn = t[near]
-            d = point_triangle_distance(np.broadcast_to(p, (len(near), 3)), tn[:, 0], tn[:, 1], tn[:, 2])
-            far[i] = bool(d.min() > reach)
     return far
 
 

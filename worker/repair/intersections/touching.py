@@ -56,6 +56,17 @@ def _shells_pair(fe: I64, cnt: I64, face_shell: I64) -> bool:
     return bool((np.unique(key, return_counts=True)[1] == 2).all())
 
 
+def _corner_groups(fe: I64, cnt: I64, face_shell: I64) -> tuple[I64, I64, I64, I64]:
+    """Corners grouped by edge, and at a busy edge (more than two faces) by (edge, shell): the edge
+    of each corner (3m,), its face (3m,), the stable order by group (3m,) and the groups in it."""
+    flat = fe.ravel()
+    face_of = np.repeat(np.arange(len(fe)), 3)
+    busy = cnt[flat] > 2
+    group = np.where(busy, flat * (int(face_shell.max()) + 1) + face_shell[face_of], -1 - flat)
+    order = np.argsort(group, kind="stable")
+    return flat, face_of, order, group[order]
+
+
 def _split_by_sheets(vertices: F64, faces: I64, fe: I64, cnt: I64, face_shell: I64) -> tuple[F64, I64, int]:
     """Solids touching: one vertex per (vertex, sheet), sheets joined across two-face edges and
     across busier edges to the face of their own shell; what is still not manifold (a shell
@@ -63,12 +74,8 @@ def _split_by_sheets(vertices: F64, faces: I64, fe: I64, cnt: I64, face_shell: I
     from worker.repair.topology.nonmanifold import split_nonmanifold
 
     m = len(faces)
-    flat = fe.ravel()
-    face_of = np.repeat(np.arange(m), 3)
-    busy = cnt[flat] > 2
-    group = np.where(busy, flat * (int(face_shell.max()) + 1) + face_shell[face_of], -1 - flat)
-    order = np.argsort(group, kind="stable")
-    g, fo = group[order], face_of[order]
+    flat, face_of, order, g = _corner_groups(fe, cnt, face_shell)
+    fo = face_of[order]
     size = np.bincount(np.unique(g, return_inverse=True)[1])
     first = np.concatenate([[True], g[1:] != g[:-1]])
     link = ~first & np.repeat(size == 2, size)
@@ -84,12 +91,8 @@ def _split_by_sheets(vertices: F64, faces: I64, fe: I64, cnt: I64, face_shell: I
 def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str) -> I64:
     """(m,3) the face across edge k (corner k -> k+1) of each face, -1 where none pairs."""
     m = len(faces)
-    flat = fe.ravel()
-    face_of = np.repeat(np.arange(m), 3)
-    busy = cnt[flat] > 2
-    group = np.where(busy, flat * (int(face_shell.max()) + 1) + face_shell[face_of], -1 - flat)
-    order = np.argsort(group, kind="stable")
-    g, fo, eo = group[order], face_of[order], flat[order]
+    flat, face_of, order, g = _corner_groups(fe, cnt, face_shell)
+    fo, eo = face_of[order], flat[order]
     _, start, size = np.unique(g, return_index=True, return_counts=True)
     # a busy edge pairs by shells when each of its shells has two faces there, else by wedges
     by_shell = np.ones(len(edges), bool)

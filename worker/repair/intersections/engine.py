@@ -21,12 +21,13 @@ from scipy.sparse.csgraph import connected_components
 
 from worker.repair.report import IntersectionReport
 
+from .agreement import disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
 from .coplanar import coplanar_segments, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
-from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume, winding_numbers
+from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
@@ -39,10 +40,6 @@ Op = Literal["union", "intersection", "difference"]
 # pathological arrangement of huge overlapping slender faces and resolve gives up (input returned).
 PAIRS_PER_FACE_LIMIT = 200
 PAIRS_LIMIT_FLOOR = 200_000
-# The result of resolve is checked against the input's winding number at this many points at most,
-# fewer on big meshes (points x faces <= CHECK_WORK, exact solid angles).
-CHECK_POINTS = 256
-CHECK_WORK = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -256,20 +253,6 @@ def _split(vertices: F64, faces: I64, face_shell: I64, source: I64, contact: B, 
     return split["solid"] if shape["solid"] is not None and shape["solid"] == shape["empty"] else split["empty"]
 
 
-def _disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> list[F64]:
-    """Points (at most CHECK_POINTS, spread over the input's box by a fixed seed) where the result and
-    {|input winding number| >= 1} disagree about inside; points within reach of either surface
-    (winding number not near an integer) are left out. Exact solid angles, in blocks."""
-    m = len(f_in) + len(f_out)
-    k = int(min(CHECK_POINTS, max(16, CHECK_WORK // max(m, 1))))
-    lo, hi = v_in.min(axis=0), v_in.max(axis=0)
-    points = np.random.default_rng(0).uniform(lo, hi, size=(k, 3))
-    w_in, w_out = winding_numbers(points, v_in[f_in]), winding_numbers(points, v_out[f_out])
-    clear = (np.abs(w_in - np.round(w_in)) < 0.1) & (np.abs(w_out - np.round(w_out)) < 0.1)
-    differ = clear & ((np.abs(np.round(w_in)) >= 1) != (np.round(w_out) >= 1))
-    return list(points[differ])
-
-
 def _manifold_ok(vertices: F64, faces: I64) -> bool:
     """manifold3d accepts the result (the pipeline's and the scorer's validity test)."""
     if len(faces) == 0:
@@ -364,8 +347,8 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         flags.append(Flag("shell_split", [], pt(vertices.mean(axis=0)), f"{arr.shells_in} shells in, {n_out} "
                           "out: result not trusted"))
     elif op == "resolve" and len(faces):
-        wrong = _disagreements(arr.vertices, arr.faces, vertices, faces)
-        if wrong:
+        wrong = disagreements(arr.vertices, arr.faces, vertices, faces)
+        if len(wrong):
             # a patch kept or dropped by a wrong decision: the result is closed but not the union
             report.closed = False
             report.note = f"{len(wrong)} check points inside the result but not the input, or the other way"

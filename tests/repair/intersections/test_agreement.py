@@ -1,0 +1,63 @@
+"""The check a resolve's result must pass: inside the result exactly where the input's winding
+number is nonzero, tested with the changed faces only and at points just off them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests import meshes
+from worker.repair.intersections.agreement import changed_faces, disagreements
+from worker.repair.intersections.engine import resolve_intersections
+
+
+def _box(lo, hi) -> tuple[np.ndarray, np.ndarray]:
+    v, f = meshes.cube(1.0)  # the unit cube [0, 1]^3, outward
+    return np.asarray(lo, float) + v * (np.asarray(hi, float) - np.asarray(lo, float)), f
+
+
+def _join(*parts: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    vs, fs, offset = [], [], 0
+    for v, f in parts:
+        vs.append(v)
+        fs.append(f + offset)
+        offset += len(v)
+    return np.vstack(vs), np.concatenate(fs)
+
+
+def test_changed_faces_cancel_identical_faces_as_a_multiset():
+    v, f = meshes.cube(10.0)
+    doubled = np.vstack([f, f[:1]])
+    flipped = f.copy()
+    flipped[3] = flipped[3, ::-1]
+    gone_in, new_out = changed_faces(v, doubled, v, flipped)
+    assert len(gone_in) == 2 and sorted(np.asarray(gone_in) % 12) == [0, 3]  # a copy of face 0, and face 3
+    assert new_out.tolist() == [3]
+    # the same faces, each rotated to start at another corner, are the same faces
+    same_in, same_out = changed_faces(v, f, v, f[:, [1, 2, 0]])
+    assert len(same_in) == 0 and len(same_out) == 0
+
+
+def test_a_true_union_agrees():
+    a, b = _box([0, 0, 0], [10, 10, 10]), _box([5, 5, 5], [15, 15, 15])
+    v, f = _join(a, b)
+    result = resolve_intersections(v, f)
+    assert result.report.closed
+    assert len(disagreements(v, f, result.vertices, result.faces)) == 0
+
+
+def test_a_thin_solid_bridge_where_the_input_is_empty_is_found():
+    # a slab 1/500 of the diagonal thick beside the body: random points in the box miss it
+    body = _box([0, 0, 0], [10, 10, 10])
+    slab = _box([10.5, 0, 0], [10.5 + 0.035, 10, 10])
+    v_out, f_out = _join(body, slab)
+    wrong = disagreements(*body, v_out, f_out)
+    assert len(wrong) > 0
+    assert np.all((wrong[:, 0] > 10.5) & (wrong[:, 0] < 10.535))
+
+
+def test_a_dropped_body_the_input_encloses_is_found():
+    a, b = _box([0, 0, 0], [10, 10, 10]), _box([5, 5, 5], [15, 15, 15])
+    v, f = _join(a, b)
+    wrong = disagreements(v, f, *a)
+    assert len(wrong) > 0
+    assert np.all(wrong.max(axis=1) > 10 - 1e-9)  # all in the part of b outside a

@@ -8,6 +8,7 @@ import numpy as np
 from tests import meshes
 from worker.repair.intersections.agreement import changed_faces, disagreements
 from worker.repair.intersections.engine import resolve_intersections
+from worker.repair.intersections.slivers import SLIVER_THICKNESS
 
 
 def _box(lo, hi) -> tuple[np.ndarray, np.ndarray]:
@@ -61,3 +62,13 @@ def test_a_dropped_body_the_input_encloses_is_found():
     wrong = disagreements(v, f, *a)
     assert len(wrong) > 0
     assert np.all(wrong.max(axis=1) > 10 - 1e-9)  # all in the part of b outside a
+
+
+def test_a_removed_pocket_thinner_than_a_sliver_is_excused_a_thick_one_is_not():
+    body = _box([0, 0, 0], [10, 10, 10])
+    diag = np.linalg.norm([10.0, 10.0, 10.0])
+    for thickness, excused in ((0.2 * SLIVER_THICKNESS * diag, True), (0.05 * diag, False)):
+        # a flap of the body's own top, as a crack's fold leaves it: solid in the input, dropped
+        flap = _box([2, 2, 10], [8, 8, 10 + thickness])
+        v, f = _join(body, flap)
+        assert (len(disagreements(v, f, *body)) == 0) == excused

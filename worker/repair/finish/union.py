@@ -16,7 +16,7 @@ from worker.repair.finish.separate import push_contacts_apart
 from worker.repair.intersections import resolve_intersections
 from worker.repair.intersections.geometry import winding_numbers
 from worker.repair.report import FACE_KINDS, IntersectionReport
-from worker.repair.solidify.distance import point_triangle_distance
+from worker.repair.solidify.distance import points_within
 from worker.repair.topology.cleanup import drop_unreferenced
 
 _INTERSECTION = FACE_KINDS.index("intersection")
@@ -32,8 +32,6 @@ ENCLOSED = 0.999
 # fraction of the diagonal, the merge radius of nearby vertices), the union moved no input surface
 # farther than that, enclosed or not (the folds of a crack's stitch): nothing is counted.
 KEPT_NEAR = 1e-4
-# Check points x result faces compared per block when measuring that distance.
-NEAR_BLOCK = 4_000_000
 # A removed piece the input does not enclose is not lost surface where it lies within this fraction
 # of the bounding-box diagonal of both the input's open border and the result: a fold of the gap
 # filling over the rim of a crack or a hole (a stitch or a fill doubling back onto an input face)
@@ -130,7 +128,7 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
         reach = LOST_DIAGONAL_FRACTION * float(np.linalg.norm(hi - lo))
         q = points[low]
         near = ~_farther_than_border(q, vertices, raw, reach)
-        near[near] = _within(q[near], result[0][result[1]], reach)
+        near[near] = points_within(q[near], result[0][result[1]], reach)
         low[low] = ~near
     lost = int(low.reshape(4, -1).any(axis=0).sum())
     every = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
@@ -159,20 +157,4 @@ def _farther_than_border(points: np.ndarray, vertices: np.ndarray, faces: np.nda
 def _all_within(tri: np.ndarray, result: np.ndarray, reach: float) -> bool:
     """Every piece tri (k, 3, 3) has its corners and centroid within reach of the result (r, 3, 3)."""
     points = np.concatenate([tri.mean(axis=1), tri.reshape(-1, 3)])
-    return bool(_within(points, result, reach).all())
-
-
-def _within(points: np.ndarray, tri: np.ndarray, reach: float) -> np.ndarray:
-    """(p,) bool: points (p, 3) within reach of some triangle of tri (t, 3, 3) (exact distances to
-    the triangles whose box comes that near, in blocks)."""
-    near = np.zeros(len(points), bool)
-    if len(tri) == 0:
-        return near
-    lo, hi = tri.min(axis=1) - reach, tri.max(axis=1) + reach
-    step = max(1, NEAR_BLOCK // len(tri))
-    for start in range(0, len(points), step):
-        p = points[start:start + step]
-        i, j = np.nonzero(((p[:, None] >= lo[None]) & (p[:, None] <= hi[None])).all(axis=2))
-        d = point_triangle_distance(p[i], tri[j, 0], tri[j, 1], tri[j, 2])
-        near[start + np.unique(i[d <= reach])] = True
-    return near
+    return bool(points_within(points, result, reach).all())

@@ -6,17 +6,18 @@ or dropped, and the result's pieces, reversed (every face both meshes share canc
 the check cheap enough to run at many points, spread over the box and just off the changed faces,
 where a wrong keep-or-drop decision shows (a fold's pocket kept as a solid bridge across a crack).
 
-With w_out in {0, 1} (the result is one closed outward solid) and d = w_in - w_out:
-- d = 0: the two agree;
-- d = -1: they disagree, whatever w_out is (solid where the input is empty, or the reverse);
-- otherwise it depends on w_out, which is then computed with all the result's faces.
+With w_out in {0, 1} (the result is a closed outward solid) and d = w_in - w_out, d = 0 is
+agreement, so only the points where d is not 0 are measured against all the result's faces.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from worker.repair.solidify.distance import points_within
+
 from .geometry import F64, I64, winding_numbers
+from .slivers import SLIVER_THICKNESS
 
 # Points spread over the input's box, and points just off the changed faces (each side, two offsets
 # of these fractions of the box diagonal), at most this many; and at most CHECK_WORK point x face
@@ -79,27 +80,35 @@ def _near_points(v_in: F64, f_in: I64, v_out: F64, f_out: I64, changed_in: I64, 
 
 
 def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> F64:
-    """(k,3) points where the result and {|input winding number| >= 1} disagree about inside."""
+    """(k,3) points where the result and {|input winding number| >= 1} disagree about inside: solid
+    added where the input is empty, anywhere; solid removed, unless within SLIVER_THICKNESS of the
+    diagonal of the result (the thin pockets and inside-out folds of a crack that resolve drops)."""
     changed_in, changed_out = changed_faces(v_in, f_in, v_out, f_out)
     if len(changed_in) == 0 and len(changed_out) == 0:
         return np.zeros((0, 3))
     lo, hi = v_in.min(axis=0), v_in.max(axis=0)
     diag = float(np.linalg.norm(hi - lo))
-    n_changed = len(changed_in) + len(changed_out)
     spread = np.random.default_rng(0).uniform(lo, hi, size=(CHECK_POINTS, 3))
     near = _near_points(v_in, f_in, v_out, f_out, changed_in, changed_out, diag)
-    points = np.concatenate([spread, near])[:max(16, CHECK_WORK // n_changed)]
+    points = np.concatenate([spread, near])[:max(16, CHECK_WORK // (len(changed_in) + len(changed_out)))]
     changed = np.concatenate([v_in[f_in[changed_in]], v_out[f_out[changed_out]][:, ::-1]])
     d = winding_numbers(points, changed)
     integral = np.abs(d - np.round(d)) < NOT_INTEGER
     d = np.round(d)
-    wrong = integral & (d == -1)
-    open_question = integral & (d != 0) & (d != -1)
-    if open_question.any():
-        ask = points[open_question]
-        w_out = winding_numbers(ask, v_out[f_out])
-        w_out_r = np.round(w_out)
-        w_in = d[open_question] + w_out_r
-        clear = np.abs(w_out - w_out_r) < NOT_INTEGER
-        wrong[np.flatnonzero(open_question)[clear & ((np.abs(w_in) >= 1) != (w_out_r >= 1))]] = True
-    return points[wrong]
+    # d = 0 agrees; d = -1 disagrees either way (which way needs w_out); any other d disagrees
+    # only where the result is empty. A sample of the rest is measured with all result faces.
+    budget = max(16, CHECK_WORK // max(len(f_out), 1))
+    ask = np.flatnonzero(integral & (d == -1))[:budget]
+    rest = np.flatnonzero(integral & (d != 0) & (d != -1))
+    ask = np.r_[ask, rest[:max(0, budget - len(ask))]]
+    if len(ask) == 0:
+        return np.zeros((0, 3))
+    tri_out = v_out[f_out]
+    w_out = winding_numbers(points[ask], tri_out)
+    clear = np.abs(w_out - np.round(w_out)) < NOT_INTEGER
+    solid_out = np.round(w_out) >= 1
+    solid_in = np.abs(d[ask] + np.round(w_out)) >= 1
+    added = clear & solid_out & ~solid_in
+    removed = clear & solid_in & ~solid_out
+    removed[removed] = ~points_within(points[ask][removed], tri_out, SLIVER_THICKNESS * diag)
+    return points[ask][added | removed]

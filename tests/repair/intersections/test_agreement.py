@@ -72,3 +72,11 @@ def test_a_removed_pocket_thinner_than_a_sliver_is_excused_a_thick_one_is_not():
         flap = _box([2, 2, 10], [8, 8, 10 + thickness])
         v, f = _join(body, flap)
         assert (len(disagreements(v, f, *body)) == 0) == excused
+
+
+def test_a_removed_inside_out_fold_is_excused():
+    body = _box([0, 0, 0], [10, 10, 10])
+    v, f = body
+    flap_v, flap_f = _box([2, 2, 10], [8, 8, 10.5])
+    v_in, f_in = _join(body, (flap_v, flap_f[:, ::-1]))  # winding -1 inside the flap
+    assert len(disagreements(v_in, f_in, v, f)) == 0

@@ -81,8 +81,10 @@ def _near_points(v_in: F64, f_in: I64, v_out: F64, f_out: I64, changed_in: I64, 
 
 def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> F64:
     """(k,3) points where the result and {|input winding number| >= 1} disagree about inside: solid
-    added where the input is empty, anywhere; solid removed, unless within SLIVER_THICKNESS of the
-    diagonal of the result (the thin pockets and inside-out folds of a crack that resolve drops)."""
+    added where the input is empty, anywhere; solid removed where the input's winding number is
+    positive, unless within SLIVER_THICKNESS of the diagonal of the result (the thin pockets of a
+    crack's fold that resolve drops). Removed inside-out solid (w < 0: a fold of a stitched crack,
+    turned over) is not counted: the scorer excuses it as well (|w| >= 1)."""
     changed_in, changed_out = changed_faces(v_in, f_in, v_out, f_out)
     if len(changed_in) == 0 and len(changed_out) == 0:
         return np.zeros((0, 3))
@@ -107,8 +109,8 @@ def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> F64:
     w_out = winding_numbers(points[ask], tri_out)
     clear = np.abs(w_out - np.round(w_out)) < NOT_INTEGER
     solid_out = np.round(w_out) >= 1
-    solid_in = np.abs(d[ask] + np.round(w_out)) >= 1
-    added = clear & solid_out & ~solid_in
-    removed = clear & solid_in & ~solid_out
+    w_in = d[ask] + np.round(w_out)
+    added = clear & solid_out & (w_in == 0)
+    removed = clear & (w_in >= 1) & ~solid_out
     removed[removed] = ~points_within(points[ask][removed], tri_out, SLIVER_THICKNESS * diag)
     return points[ask][added | removed]

@@ -13,10 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.finish.separate import push_contacts_apart
-from worker.repair.intersections import resolve_intersections
-from worker.repair.intersections.geometry import winding_numbers
+from worker.repair.intersections.budget import over_face_limit, unresolved_report
 from worker.repair.report import FACE_KINDS, IntersectionReport
-from worker.repair.solidify.distance import point_triangle_distance
 from worker.repair.topology.cleanup import drop_unreferenced
 
 _INTERSECTION = FACE_KINDS.index("intersection")
@@ -64,6 +62,11 @@ def union_shells(
     vertices : (n, 3) float64; faces : (m, 3) int64 closed, outward shells; face_kind : (m,) int8.
     """
     part = np.flatnonzero(takes_part)
+    too_many = over_face_limit(len(part))
+    if too_many:  # what resolve_intersections returns there, without importing the engine (~0.5 s)
+        return UnionResult(vertices, faces, face_kind, unresolved_report(vertices, too_many, None), False)
+    from worker.repair.intersections import resolve_intersections
+
     resolved = resolve_intersections(vertices, faces[part])
     report = resolved.report
     unchanged = resolved.faces.shape == (len(part), 3) and np.array_equal(resolved.faces, faces[part]) \
@@ -107,6 +110,8 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     input surface farther than the merge radius."""
     if removed is None or len(removed) == 0:
         return 0
+    from worker.repair.intersections.geometry import winding_numbers
+
     tri = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
     if len(tri) == 0:
         return 0
@@ -168,6 +173,8 @@ def _within(points: np.ndarray, tri: np.ndarray, reach: float) -> np.ndarray:
     near = np.zeros(len(points), bool)
     if len(tri) == 0:
         return near
+    from worker.repair.solidify.distance import point_triangle_distance
+
     lo, hi = tri.min(axis=1) - reach, tri.max(axis=1) + reach
     step = max(1, NEAR_BLOCK // len(tri))
     for start in range(0, len(points), step):

@@ -5,9 +5,25 @@ Nonintersecting Parts" (shared/papers/intersections-csg-segal-sequin.txt).
 ``boolean_meshes`` / ``boolean_all`` compute union, intersection and difference of solids.
 Modules: broad (box pairs), narrow (segments per pair), points (shared vertices, merges),
 cut (per-face arrangement and triangulation), classify (patches, winding numbers, Table 1),
-engine (the recipe), tolerances (every tolerance and its reason).
+engine (the recipe), tolerances (every tolerance and its reason), budget (the work budget).
+
+The engine (scipy.sparse, scipy.spatial, manifold3d: ~0.5 s of imports) loads on first use of
+these names, so a caller that only reads the budget (a mesh over it) does not pay for it.
 """
 
-from .engine import IntersectionResult, boolean_all, boolean_meshes, resolve_intersections
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .engine import IntersectionResult, boolean_all, boolean_meshes, resolve_intersections
 
 __all__ = ["IntersectionResult", "boolean_all", "boolean_meshes", "resolve_intersections"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in __all__:
+        from . import engine
+
+        return getattr(engine, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -20,6 +20,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from worker.repair.report import IntersectionReport
+
 MAX_FACES = 150_000
 # Pairs left after the box and plane tests, per face: 7-17 on the real files the stage resolves
 # (box_overlapping 15.3, chair_soup 16.5); the support-structure 3MF has 21.7 (2.2M pairs for
@@ -43,6 +47,26 @@ FAR_PER_FACE = 200
 FAR_FLOOR = 2_000_000
 NEAR_PER_FACE = 1000
 NEAR_FLOOR = 8_000_000
+
+
+def over_face_limit(m: int) -> str | None:
+    """Why resolve would give up on a mesh of m faces before any work (``WorkBudget(m).faces()``), or None."""
+    try:
+        WorkBudget(m).faces()
+    except WorkBudgetExceeded as e:
+        return str(e)
+    return None
+
+
+def unresolved_report(vertices: np.ndarray, why: str, tolerance: float | None) -> IntersectionReport:
+    """The report of a mesh returned unchanged: not resolved because of ``why`` (closed=False: keep the input)."""
+    report = IntersectionReport(status="flagged", operation="resolve", note=f"not resolved: {why}; input returned",
+                                tolerance=float(tolerance or 0.0), tolerance_derived=tolerance is None,
+                                closed=False, flags_total=1)
+    centre = vertices.mean(axis=0) if len(vertices) else np.zeros(3)
+    report.flags = [IntersectionReport.Flag(kind="not_resolved", faces=[], note=why,
+                                            point=(float(centre[0]), float(centre[1]), float(centre[2])))]
+    return report
 
 
 class WorkBudgetExceeded(RuntimeError):

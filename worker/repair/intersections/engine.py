@@ -22,7 +22,7 @@ from scipy.sparse.csgraph import connected_components
 from worker.repair.report import IntersectionReport
 
 from .broad import TooManyPairs, find_box_pairs
-from .budget import WorkBudget, WorkBudgetExceeded
+from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
 from .coplanar import coplanar_segments, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
@@ -286,12 +286,7 @@ def _unresolved(vertices: ArrayLike, faces: ArrayLike, why: str, tolerance: floa
     """The input unchanged, with a report saying why it was not resolved (closed=False: keep the input)."""
     v = np.asarray(vertices, np.float64).reshape(-1, 3)
     f = np.asarray(faces, np.int64).reshape(-1, 3)
-    report = IntersectionReport(status="flagged", operation="resolve", note=f"not resolved: {why}; input returned",
-                                tolerance=float(tolerance or 0.0), tolerance_derived=tolerance is None,
-                                closed=False, flags_total=1)
-    report.flags = [IntersectionReport.Flag(kind="not_resolved", faces=[],
-                                            point=pt(v.mean(axis=0)) if len(v) else (0.0, 0.0, 0.0), note=why)]
-    return IntersectionResult(v, f, np.arange(len(f), dtype=np.int64), report)
+    return IntersectionResult(v, f, np.arange(len(f), dtype=np.int64), unresolved_report(v, why, tolerance))
 
 
 def _select(arr: _Arrangement, op: str) -> IntersectionResult:

@@ -10,7 +10,7 @@ peak until exit costs nothing. ``MALLOC_*_`` environment variables, when set, wi
 
 from __future__ import annotations
 
-from app.core.malloc import M_MMAP_MAX, M_TRIM_THRESHOLD, set_mallopt
+from app.core.malloc import M_ARENA_MAX, M_MMAP_MAX, M_TRIM_THRESHOLD, set_mallopt
 
 TRIM_THRESHOLD = 2**31 - 1  # mallopt takes an int: never trim below 2 GiB of free heap top
 
@@ -20,6 +20,10 @@ def keep_heap_for_reuse() -> bool:
 
     False (and nothing changed) off Linux, on a libc whose ``mallopt`` refuses them (musl's is
     a stub), or when the environment already sets ``MALLOC_MMAP_MAX_`` or ``MALLOC_TRIM_THRESHOLD_``.
+    Threads share the one heap too (``MALLOC_ARENA_MAX`` unset): the thread that runs manifold3d's
+    ingest on a clean mesh (``finish.manifold_ahead``) then reuses pages the stages before it
+    freed instead of growing an arena of its own (noisy 1.31M icosphere: peak RSS 1,055 -> 961 MB).
     """
+    set_mallopt({M_ARENA_MAX: 1}, ("MALLOC_ARENA_MAX",))
     return set_mallopt({M_MMAP_MAX: 0, M_TRIM_THRESHOLD: TRIM_THRESHOLD},
                        ("MALLOC_MMAP_MAX_", "MALLOC_TRIM_THRESHOLD_"))

@@ -10,6 +10,7 @@ import sys
 M_TRIM_THRESHOLD = -1  # <malloc.h>
 M_MMAP_THRESHOLD = -3
 M_MMAP_MAX = -4
+M_ARENA_MAX = -8
 
 
 def set_mallopt(options: dict[int, int], env_names: tuple[str, ...]) -> bool:

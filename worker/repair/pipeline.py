@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from worker.repair.finish.flat_shells import orient_flat_shells
+from worker.repair.finish.manifold_ahead import ManifoldAhead, start_ahead
 from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
 from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
@@ -155,6 +156,7 @@ class _Detection:
     float32_distinct: bool  # every vertex a float32 point of its own: float32 input, nothing split
     regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
     reach: float  # that ε₂
+    ahead: ManifoldAhead | None  # manifold3d's verdict on the cleaned mesh, under way while nothing needed repair
 
 
 def _detect(
@@ -168,6 +170,9 @@ def _detect(
     with stages.stage("topology"):
         topo = analyze_topology(clean.vertices, clean.faces)
         flipped = topo.oriented.flipped
+        # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out
+        untouched = not (tuple(topo.borders.loops) or topo.split.nonmanifold_vertices or flipped.any())
+        ahead = start_ahead(clean.vertices, clean.faces) if untouched else None
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
             # the border stages are imported by a mesh with borders (~0.1 s, not on a closed one)
@@ -229,7 +234,7 @@ def _detect(
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
     distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
     return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
-                      oriented.n_components, distinct, regions, reach)
+                      oriented.n_components, distinct, regions, reach, ahead)
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
@@ -257,6 +262,8 @@ def _analyze(
     from worker.repair.holes.fill import detected_hole_report
 
     det = _detect(vertices, faces, input_report, params, stages)
+    if det.ahead is not None:
+        det.ahead.cancel()
     report = det.report
     with stages.stage("verify"):
         report.input_verification = verify_solid(vertices, faces)
@@ -389,7 +396,8 @@ def _repair(
         if shells.n_shells > 1:  # rounding can only join shells, never split one
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
-        report.verification = verify_welded(v, f, *((det.adjacency, shells.n_shells) if unchanged else (None, None)))
+        report.verification = verify_welded(v, f, det.adjacency if unchanged else None,
+                                            shells.n_shells if unchanged else None, ahead=det.ahead)
     if report.verification.shells > det.regions:
         report.warnings.append(
             f"{report.verification.shells} closed shells, but the input's pieces make {det.regions} across its cracks "

@@ -17,6 +17,7 @@ from typing import get_args
 
 import numpy as np
 
+from worker.repair.finish.manifold_ahead import ManifoldAhead
 from worker.repair.geometry import edge_keys, signed_volume_and_area
 from worker.repair.report import ManifoldStatus, VerifyReport
 from worker.repair.topology.adjacency import EdgeAdjacency
@@ -35,20 +36,23 @@ def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
 
 
 def verify_welded(
-    vertices: np.ndarray, faces: np.ndarray, adjacency: EdgeAdjacency | None = None, n_shells: int | None = None
+    vertices: np.ndarray, faces: np.ndarray, adjacency: EdgeAdjacency | None = None, n_shells: int | None = None,
+    ahead: ManifoldAhead | None = None,
 ) -> VerifyReport:
     """``verify_solid`` of a mesh that is already as stored: ``to_float32_welded``'s output.
 
     adjacency : ``edge_face_adjacency(faces)`` if the caller has it (the same faces, as when
         the repair changed nothing): its edge sort then serves the edge counts.
     n_shells : the number of shells (faces joined through shared vertices), if the caller knows it
+    ahead : manifold3d's ingest started earlier on the mesh expected here (its verdict is used
+        only if it is this mesh bit for bit)
     """
-    return _checked(vertices, faces, welded=True, adjacency=adjacency, n_shells=n_shells)
+    return _checked(vertices, faces, welded=True, adjacency=adjacency, n_shells=n_shells, ahead=ahead)
 
 
 def _checked(
     vertices: np.ndarray, faces: np.ndarray, *, welded: bool, adjacency: EdgeAdjacency | None = None,
-    n_shells: int | None = None,
+    n_shells: int | None = None, ahead: ManifoldAhead | None = None,
 ) -> VerifyReport:
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -60,15 +64,16 @@ def _checked(
     with np.errstate(over="ignore", invalid="ignore"):  # non-finite input is a status, not a warning
         if not welded:
             return _verify(*to_float32_welded(vertices, faces))
-        return _verify(vertices, faces, adjacency, n_shells)
+        return _verify(vertices, faces, adjacency, n_shells, ahead)
 
 
 def _verify(
-    v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None, n_shells: int | None = None
+    v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None, n_shells: int | None = None,
+    ahead: ManifoldAhead | None = None,
 ) -> VerifyReport:
     reasons: list[str] = []
 
-    status, message = manifold3d_status(v, f)
+    status, message = ("no_error", None) if ahead is not None and ahead.accepts(v, f) else manifold3d_status(v, f)
     manifold_ok = status == "no_error"
     if not manifold_ok:
         reasons.append(f"manifold3d rejects: {status}" + (f" ({message})" if message else ""))

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from worker.repair.background import Background
 from worker.repair.finish.flat_shells import orient_flat_shells
 from worker.repair.finish.manifold_ahead import ManifoldAhead, start_ahead
 from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
@@ -42,6 +43,7 @@ from worker.repair.report import (
     RepairReport,
 )
 from worker.repair.stages import Progress, StageTimer, run_on_file
+from worker.repair.tolerances import WIDE_EPSILON_STEPS
 from worker.repair.topology.adjacency import EdgeAdjacency
 from worker.repair.topology.analysis import analyze_topology, topology_report
 from worker.repair.topology.borders import find_border_loops
@@ -219,6 +221,15 @@ def _detect(
             report.parameters["epsilon"] = ParameterValue(
                 value=eps.value, source="user" if params.epsilon is not None else "estimated", note=eps.method
             )
+
+            def regions_within(reach: float) -> int:
+                return count_crack_regions(v, loops, borders.loop_component, oriented.n_components, reach=reach,
+                                           discretization=lengths.discretization)
+
+            # its kd-tree queries release the GIL: counted beside matching, at the reach of matching's
+            # second round (ε₂), which matching returns unless no footprint was left for that round
+            likely_reach = max(eps.value, WIDE_EPSILON_STEPS * lengths.discretization)
+            regions_ahead = Background(lambda: regions_within(likely_reach))
             matched = match_border_portions(
                 v, loops, borders.loop_component, epsilon=eps.value, discretization=lengths.discretization,
                 max_mismatches=params.max_mismatches, min_votes=params.min_votes, min_score=params.min_score,
@@ -226,8 +237,9 @@ def _detect(
             )
             candidates = tuple(matched.candidates)
             reach = matched.epsilon_wide
-            regions = count_crack_regions(v, loops, borders.loop_component, oriented.n_components, reach=reach,
-                                          discretization=lengths.discretization)
+            regions = regions_ahead.result()
+            if reach != likely_reach:
+                regions = regions_within(reach)
         with stages.stage("selection"):
             selection = select_consistent_matches(candidates, borders.loop_component, oriented.n_components)
             accepted = np.asarray(selection.accepted, dtype=bool)

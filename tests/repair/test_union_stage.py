@@ -145,3 +145,17 @@ def test_removed_input_within_the_merge_radius_of_the_result_is_kept_where_it_wa
     assert _unenclosed_input(v, f, kind, both, np.array([0, 1]), (v, f)) == 2
     # the distance is to the result, not the input: without the lid in the result the piece is far
     assert _unenclosed_input(v, f, kind, under, np.array([0]), (v, f[kind != FACE_KINDS.index("hole")])) == 1
+
+
+def test_over_the_face_budget_the_stage_reports_what_the_engine_would(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A mesh over budget.MAX_FACES is given up on before the engine is imported: same report, mesh kept."""
+    from worker.repair.finish.union import union_shells
+    from worker.repair.intersections import budget, engine
+
+    v, f = _two_overlapping_cubes()
+    monkeypatch.setattr(budget, "MAX_FACES", len(f) - 1)
+    kind = np.zeros(len(f), np.int8)
+    quick = union_shells(v, f, kind, takes_part=np.ones(len(f), bool))
+    assert not quick.changed and quick.faces is f
+    assert quick.report == engine.resolve_intersections(v, f).report
+    assert quick.report.note and "work budget: faces" in quick.report.note

@@ -223,3 +223,21 @@ def test_clean_soup_invariant_under_face_order_and_rotation(seed):
 
 def corner_sets(tris: np.ndarray) -> set[frozenset]:
     return {frozenset(map(tuple, tri)) for tri in tris.tolist()}
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_the_zero_area_test_beside_the_weld_decides_the_same(dtype, monkeypatch: pytest.MonkeyPatch) -> None:
+    """On the input's corners (in a thread, big meshes) as on the welded ones: collinear, repeated,
+    duplicate and -0.0 corners all counted alike."""
+    import worker.repair.topology.cleanup as cleanup
+
+    v, f = soup(*cube())
+    v = np.concatenate([v, [[0.0, 0.0, 0.0], [-0.0, 1.0, 0.0], [0.0, 2.0, 0.0], [-0.0, -0.0, 5.0]]]).astype(dtype)
+    n = len(v) - 4
+    f = np.concatenate([f, [[n, n + 1, n + 2], [n, n + 3, n + 1], [n, n, n + 3], f[0]]])  # collinear, one, repeated, dup
+    serial = clean_soup(v, f)
+    monkeypatch.setattr(cleanup, "PARALLEL_MIN_FACES", 1)
+    beside = clean_soup(v, f)
+    assert beside.report == serial.report and beside.removed == serial.removed
+    assert np.array_equal(beside.faces, serial.faces) and np.array_equal(beside.vertices, serial.vertices)
+    assert serial.report.degenerate_zero_area == 1 and serial.report.degenerate_repeated_index == 1

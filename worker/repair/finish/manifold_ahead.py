@@ -4,8 +4,10 @@ manifold3d's ingest is the largest single cost of repairing a clean 1M-triangle 
 1 s, as much as admesh's whole run; bench/README.md). ``Manifold(mesh)`` holds the GIL for
 all of it, but ``ExecutionContext.from_mesh`` (the same ingest, cancellable) releases it, so
 run in a thread it overlaps the topology, shell, intersection and write work on a second
-core. It is started on the cleaned mesh, which is the mesh verified when the repair
-changes nothing, and cancelled as soon as topology finds something to repair.
+core. It is started on the cleaned mesh once topology finds nothing to repair (closed,
+edge- and vertex-manifold, consistently oriented): the mesh verified when the repair changes
+nothing. Started before topology it overlapped more, but beside topology's temporaries the
+peak RSS of a 1.31M-face mesh reached 994 MB (bench/README.md).
 
 The verdict is used only for the very arrays that verification passes to manifold3d
 (float32 coordinates, uint32 indices, compared bit for bit) and only when manifold3d

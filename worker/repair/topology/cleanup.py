@@ -13,10 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.background import Background
 from worker.repair.errors import NonFiniteMeshError
 from worker.repair.report import CleanupReport, RemovedItem
 from worker.repair.tolerances import CROSS_ERROR_BOUND
 from worker.repair.topology.weld import group_identical_rows, weld_vertices
+
+# From this many faces the zero-area test runs beside the weld (below, ~20 ms: not worth a thread).
+PARALLEL_MIN_FACES = 100_000
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,9 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
     Duplicates are faces on the same vertex set as an earlier face, in either
     orientation (an opposite pair is a double-sided sheet); the first is kept.
     """
+    # a face's corners are the same numbers before the weld as after it, so on a big mesh the
+    # zero-area test runs on the input's corners in a thread (numpy releases the GIL) beside the weld
+    ahead = Background(lambda: _zero_area_of_input(vertices, faces)) if len(faces) >= PARALLEL_MIN_FACES else None
     weld = weld_vertices(vertices, faces)
     v, f = weld.vertices, weld.faces
     if not np.isfinite(v).all():
@@ -52,7 +59,9 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
         raise NonFiniteMeshError(f"{bad} distinct vertices have NaN or inf coordinates")
 
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
-    if repeated.any():
+    if ahead is not None:
+        zero_area = ahead.result() & ~repeated
+    elif repeated.any():
         zero_area = np.zeros(len(f), bool)
         candidates = np.flatnonzero(~repeated)
         zero_area[candidates] = _zero_area(v, f[candidates])
@@ -141,6 +150,13 @@ def _orientation(f: np.ndarray) -> np.ndarray:
     k = np.argmin(f, axis=1)
     rows = np.arange(len(f))
     return f[rows, (k + 1) % 3] < f[rows, (k + 2) % 3]
+
+
+def _zero_area_of_input(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``_zero_area`` on the unwelded input (checked finite and in range afterwards, by the weld)."""
+    with np.errstate(all="ignore"):
+        return _zero_area(np.asarray(vertices, dtype=np.float64).reshape(-1, 3),
+                          np.asarray(faces, dtype=np.int64).reshape(-1, 3))
 
 
 def _zero_area(v: np.ndarray, f: np.ndarray) -> np.ndarray:

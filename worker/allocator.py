@@ -22,7 +22,7 @@ def keep_heap_for_reuse() -> bool:
     a stub), or when the environment already sets ``MALLOC_MMAP_MAX_`` or ``MALLOC_TRIM_THRESHOLD_``.
     Threads share the one heap too (``MALLOC_ARENA_MAX`` unset): the thread that runs manifold3d's
     ingest on a clean mesh (``finish.manifold_ahead``) then reuses pages the stages before it
-    freed instead of growing an arena of its own (noisy 1.31M icosphere: peak RSS 1,055 -> 920-977 MB).
+    freed instead of growing an arena of its own (noisy 1.31M icosphere: peak RSS 1,031 -> 899-954 MiB).
     """
     set_mallopt({M_ARENA_MAX: 1}, ("MALLOC_ARENA_MAX",))
     return set_mallopt({M_MMAP_MAX: 0, M_TRIM_THRESHOLD: TRIM_THRESHOLD},

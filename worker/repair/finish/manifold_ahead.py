@@ -31,13 +31,13 @@ class ManifoldAhead:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
         import manifold3d as m3d
 
-        self._vertices = np.ascontiguousarray(vertices, dtype=np.float32)
-        self._faces = np.ascontiguousarray(faces, dtype=np.uint32)
+        # the Mesh holds manifold3d's own copy; its arrays are views of that copy, what it ingests
+        self._mesh = m3d.Mesh(vert_properties=np.ascontiguousarray(vertices, dtype=np.float32),
+                              tri_verts=np.ascontiguousarray(faces, dtype=np.uint32))
         self._context = m3d.ExecutionContext()
         self._ok = False
-        mesh = m3d.Mesh(vert_properties=self._vertices, tri_verts=self._faces)
         # not a daemon: manifold3d asks that a thread in its calls be joined before the interpreter exits
-        self._thread = threading.Thread(target=self._run, args=(mesh,), name="manifold-ahead")
+        self._thread = threading.Thread(target=self._run, args=(self._mesh,), name="manifold-ahead")
         self._thread.start()
 
     def _run(self, mesh: object) -> None:
@@ -54,9 +54,11 @@ class ManifoldAhead:
 
     def accepts(self, vertices: np.ndarray, faces: np.ndarray) -> bool:
         """Did manifold3d accept exactly this mesh (as ``manifold3d_status`` passes it)? False: ask it again."""
-        same = vertices.shape == self._vertices.shape and faces.shape == self._faces.shape
-        same = same and np.array_equal(faces, self._faces) and np.array_equal(
-            np.ascontiguousarray(vertices, dtype=np.float32).view(np.uint32), self._vertices.view(np.uint32))
+        ingested_v, ingested_f = self._mesh.vert_properties, self._mesh.tri_verts
+        same = vertices.shape == ingested_v.shape and faces.shape == ingested_f.shape
+        same = same and np.array_equal(faces, ingested_f) and np.array_equal(
+            np.ascontiguousarray(vertices, dtype=np.float32).view(np.uint32),
+            np.ascontiguousarray(ingested_v).view(np.uint32))
         if not same:
             self.cancel()
             return False

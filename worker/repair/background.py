@@ -18,8 +18,12 @@ class Background(Generic[T]):
         self._function = function
         self._value: T | None = None
         self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._run, name="printprep-background")
-        self._thread.start()
+        self._thread: threading.Thread | None = threading.Thread(target=self._run, name="printprep-background")
+        try:
+            self._thread.start()
+        except RuntimeError:  # no room for a thread (a job's address-space limit): run it here instead
+            self._thread = None
+            self._run()
 
     def _run(self) -> None:
         try:
@@ -28,7 +32,8 @@ class Background(Generic[T]):
             self._error = exc
 
     def result(self) -> T:
-        self._thread.join()
+        if self._thread is not None:
+            self._thread.join()
         if self._error is not None:
             raise self._error
         return self._value  # type: ignore[return-value]

@@ -67,5 +67,11 @@ class ManifoldAhead:
 
 
 def start_ahead(vertices: np.ndarray, faces: np.ndarray) -> ManifoldAhead | None:
-    """A ``ManifoldAhead`` on a mesh of at least ``AHEAD_MIN_FACES`` faces, else None."""
-    return ManifoldAhead(vertices, faces) if len(faces) >= AHEAD_MIN_FACES else None
+    """A ``ManifoldAhead`` on a mesh of at least ``AHEAD_MIN_FACES`` faces, else None (also when no
+    thread can be started, as under a job's address-space limit: verification then runs manifold3d)."""
+    if len(faces) < AHEAD_MIN_FACES:
+        return None
+    try:
+        return ManifoldAhead(vertices, faces)
+    except RuntimeError:
+        return None

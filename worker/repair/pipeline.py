@@ -22,7 +22,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from worker.repair.background import Background
 from worker.repair.finish.flat_shells import orient_flat_shells
+from worker.repair.finish.manifold_ahead import ManifoldAhead, start_ahead
 from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
 from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
@@ -41,6 +43,7 @@ from worker.repair.report import (
     RepairReport,
 )
 from worker.repair.stages import Progress, StageTimer, run_on_file
+from worker.repair.tolerances import WIDE_EPSILON_STEPS
 from worker.repair.topology.adjacency import EdgeAdjacency
 from worker.repair.topology.analysis import analyze_topology, topology_report
 from worker.repair.topology.borders import find_border_loops
@@ -155,6 +158,7 @@ class _Detection:
     float32_distinct: bool  # every vertex a float32 point of its own: float32 input, nothing split
     regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
     reach: float  # that ε₂
+    ahead: ManifoldAhead | None  # manifold3d's verdict on the cleaned mesh, under way while nothing needed repair
 
 
 def _detect(
@@ -168,6 +172,10 @@ def _detect(
     with stages.stage("topology"):
         topo = analyze_topology(clean.vertices, clean.faces)
         flipped = topo.oriented.flipped
+        # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out.
+        # Not started before topology: beside its temporaries the peak RSS of a 1.31M mesh reached 994 MB.
+        untouched = not (tuple(topo.borders.loops) or topo.split.nonmanifold_vertices or flipped.any())
+        ahead = start_ahead(clean.vertices, clean.faces) if untouched else None
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
             # the border stages are imported by a mesh with borders (~0.1 s, not on a closed one)
@@ -212,6 +220,15 @@ def _detect(
             report.parameters["epsilon"] = ParameterValue(
                 value=eps.value, source="user" if params.epsilon is not None else "estimated", note=eps.method
             )
+
+            def regions_within(reach: float) -> int:
+                return count_crack_regions(v, loops, borders.loop_component, oriented.n_components, reach=reach,
+                                           discretization=lengths.discretization)
+
+            # its kd-tree queries release the GIL: counted beside matching, at the reach of matching's
+            # second round (ε₂), which matching returns unless no footprint was left for that round
+            likely_reach = max(eps.value, WIDE_EPSILON_STEPS * lengths.discretization)
+            regions_ahead = Background(lambda: regions_within(likely_reach))
             matched = match_border_portions(
                 v, loops, borders.loop_component, epsilon=eps.value, discretization=lengths.discretization,
                 max_mismatches=params.max_mismatches, min_votes=params.min_votes, min_score=params.min_score,
@@ -219,8 +236,9 @@ def _detect(
             )
             candidates = tuple(matched.candidates)
             reach = matched.epsilon_wide
-            regions = count_crack_regions(v, loops, borders.loop_component, oriented.n_components, reach=reach,
-                                          discretization=lengths.discretization)
+            regions = regions_ahead.result()
+            if reach != likely_reach:
+                regions = regions_within(reach)
         with stages.stage("selection"):
             selection = select_consistent_matches(candidates, borders.loop_component, oriented.n_components)
             accepted = np.asarray(selection.accepted, dtype=bool)
@@ -229,7 +247,7 @@ def _detect(
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
     distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
     return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
-                      oriented.n_components, distinct, regions, reach)
+                      oriented.n_components, distinct, regions, reach, ahead)
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
@@ -257,6 +275,8 @@ def _analyze(
     from worker.repair.holes.fill import detected_hole_report
 
     det = _detect(vertices, faces, input_report, params, stages)
+    if det.ahead is not None:
+        det.ahead.cancel()
     report = det.report
     with stages.stage("verify"):
         report.input_verification = verify_solid(vertices, faces)
@@ -389,7 +409,8 @@ def _repair(
         if shells.n_shells > 1:  # rounding can only join shells, never split one
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
-        report.verification = verify_welded(v, f, *((det.adjacency, shells.n_shells) if unchanged else (None, None)))
+        report.verification = verify_welded(v, f, det.adjacency if unchanged else None,
+                                            shells.n_shells if unchanged else None, ahead=det.ahead)
     if report.verification.shells > det.regions:
         report.warnings.append(
             f"{report.verification.shells} closed shells, but the input's pieces make {det.regions} across its cracks "

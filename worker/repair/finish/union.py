@@ -13,10 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.finish.separate import push_contacts_apart
-from worker.repair.intersections import resolve_intersections
-from worker.repair.intersections.geometry import winding_numbers
+from worker.repair.intersections.budget import over_face_limit, unresolved_report
 from worker.repair.report import FACE_KINDS, IntersectionReport
-from worker.repair.solidify.distance import points_within
 from worker.repair.topology.cleanup import drop_unreferenced
 
 _INTERSECTION = FACE_KINDS.index("intersection")
@@ -62,6 +60,11 @@ def union_shells(
     vertices : (n, 3) float64; faces : (m, 3) int64 closed, outward shells; face_kind : (m,) int8.
     """
     part = np.flatnonzero(takes_part)
+    too_many = over_face_limit(len(part))
+    if too_many:  # what resolve_intersections returns there, without importing the engine (~0.5 s)
+        return UnionResult(vertices, faces, face_kind, unresolved_report(vertices, too_many, None), False)
+    from worker.repair.intersections import resolve_intersections
+
     resolved = resolve_intersections(vertices, faces[part])
     report = resolved.report
     unchanged = resolved.faces.shape == (len(part), 3) and np.array_equal(resolved.faces, faces[part]) \
@@ -105,6 +108,9 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     input surface farther than the merge radius."""
     if removed is None or len(removed) == 0:
         return 0
+    from worker.repair.intersections.geometry import winding_numbers
+    from worker.repair.solidify.distance import points_within
+
     tri = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
     if len(tri) == 0:
         return 0
@@ -157,4 +163,6 @@ def _farther_than_border(points: np.ndarray, vertices: np.ndarray, faces: np.nda
 def _all_within(tri: np.ndarray, result: np.ndarray, reach: float) -> bool:
     """Every piece tri (k, 3, 3) has its corners and centroid within reach of the result (r, 3, 3)."""
     points = np.concatenate([tri.mean(axis=1), tri.reshape(-1, 3)])
+    from worker.repair.solidify.distance import points_within
+
     return bool(points_within(points, result, reach).all())

@@ -6,7 +6,7 @@
     → drop conflicting stitches → fill holes (§6.2) → refill conflicting holes
     → orient shells outward → refuse what bounds no volume → resolve intersections and
     overlapping shells (Segal & Sequin) → separate touching copies of
-    split vertices → float32 round trip → orient flat shells → verify
+    split vertices → float32 round trip (crossings it makes undone) → orient flat shells → verify
     → [solidify=thicken|wrap, when refused or unverified: a level set replaces the result] → write
 
 Each stage is a function over arrays returning its result and its report fragment;
@@ -24,9 +24,10 @@ import numpy as np
 
 from worker.repair.finish.flat_shells import orient_flat_shells
 from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
+from worker.repair.finish.rounding import RoundingResult, round_to_float32
 from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
-from worker.repair.finish.verify import to_float32, to_float32_welded, verify_solid, verify_welded
+from worker.repair.finish.verify import to_float32_welded, verify_solid, verify_welded
 from worker.repair.io.formats import write_mesh
 from worker.repair.io.stl import ReadResult
 from worker.repair.match.scale import ResolvedLengths, resolve_lengths
@@ -383,9 +384,12 @@ def _repair(
                        "of faces so they stay distinct after the float32 round trip (no geometry removed)",
             ))
 
-    with stages.stage("verify"):
+    with stages.stage("rounding"):
         # nothing for the weld to merge when every vertex keeps its own float32 point
-        v, f = (to_float32(v), f) if separated.float32_distinct else to_float32_welded(v, f)
+        rounded = round_to_float32(v, f, distinct=separated.float32_distinct)
+        v, f, face_kind = rounded.vertices, rounded.faces, face_kind[rounded.kept]
+        _rounding_report(report, rounded)
+    with stages.stage("verify"):
         if shells.n_shells > 1:  # rounding can only join shells, never split one
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
@@ -417,6 +421,22 @@ def _repair(
     elif report.status == "refused":
         report.reason = f"{report.reason} (solidify=thicken for a sheet, or wrap for a soup, makes one on request)"
     return RepairOutcome(v, f, report, face_kind)
+
+
+def _rounding_report(report: RepairReport, rounded: RoundingResult) -> None:
+    r = report.intersections
+    r.float32_faces_checked, r.float32_crossings_left = rounded.checked_faces, rounded.left
+    r.float32_crossings_fixed = rounded.crossings - rounded.left
+    r.float32_edges_collapsed, r.float32_corners_rerounded = rounded.collapsed, rounded.rerounded
+    if rounded.collapsed:
+        report.removed.append(RemovedItem(
+            kind="float32_slivers_collapsed", count=2 * rounded.collapsed,
+            reason=f"faces of {rounded.collapsed} edges a few float32 steps long, collapsed where rounding to "
+                   "float32 made thin cut pieces cross their neighbours (the surface moves by less than that)",
+        ))
+    if rounded.left:
+        report.warnings.append(f"{rounded.left} face pairs cross once rounded to float32 (as STL stores them) "
+                               "that did not before; no local fix undid them")
 
 
 def _flipped_component(component: int, v: np.ndarray, faces: np.ndarray) -> FlippedComponent:

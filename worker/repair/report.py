@@ -178,6 +178,14 @@ class IntersectionReport(BaseModel):
     vertices_merged_within_tolerance: int = Field(0, description="Points merged into another within the tolerance.")
     patches: int = Field(0, description="Patches (regions bounded by intersection edges) classified.")
     coplanar_patches_dropped: int = Field(0, description="Coincident patches dropped by the paper's Table 1.")
+    float32_faces_checked: int = Field(0, description="Faces with a corner that rounding to float32 (as STL stores "
+                                       "it) moved, checked for crossings against the faces their boxes reach.")
+    float32_crossings_fixed: int = Field(0, description="Face pairs that crossed once rounded to float32 but not "
+                                         "before (thin cut pieces folding), undone.")
+    float32_edges_collapsed: int = Field(0, description="Edges a few float32 steps long collapsed to undo them.")
+    float32_corners_rerounded: int = Field(0, description="Corners rounded to another float32 point around them "
+                                           "(at most one step away) to undo them.")
+    float32_crossings_left: int = Field(0, description="Face pairs that rounding made cross and no fix undid.")
     closed: bool = Field(True, description="Every edge of the result has exactly two faces, oppositely wound.")
     flags: list[IntersectionReport.Flag] = Field(default_factory=list, description="Tolerance errors and ambiguities.")
     flags_total: int = Field(0, description="Number of flags before the list was capped.")

@@ -21,7 +21,7 @@ Progress = Callable[[str, float], None]
 STAGE_WEIGHTS = {
     "read": 0.10, "cleanup": 0.10, "topology": 0.15, "matching": 0.15, "selection": 0.02,
     "stitching": 0.08, "holes": 0.10, "shells": 0.05, "intersections": 0.10,
-    "separate": 0.01, "verify": 0.10, "write": 0.05,
+    "separate": 0.01, "rounding": 0.01, "verify": 0.09, "write": 0.05,
 }
 
 

@@ -167,3 +167,9 @@ FLOAT32_NOISE_STEPS = 4
 # apart, and at least this many float32 ulps, so the float32 file keeps them distinct.
 PUSH_DIAGONAL_FRACTION = 1e-6
 PUSH_MIN_ULPS = 32
+# After rounding, an edge of a crossing face pair shorter than this many float32 steps (at its
+# coordinates) may be collapsed: a cut sliver that narrow has no room in float32 anyway, and the
+# surface moves by less than that (far below any print tolerance).
+ROUNDING_COLLAPSE_ULPS = 16.0
+# Rounds of fixing and re-checking around the fixes before the pairs still crossing are left.
+ROUNDING_FIX_ROUNDS = 8

@@ -1,0 +1,58 @@
+"""Which faces' boxes reach a few query boxes: a local broad phase, not all pairs of a mesh.
+
+Faces are binned by size (powers of four); each bin keeps a k-d tree of its box centres, and a
+query box meets a face of the bin only if their centres are within (the query's half size +
+the bin's largest half size) on every axis (Chebyshev distance). Built once; queries cost
+what they return, so checking the faces around a few vertices costs nothing like the mesh.
+"""
+
+from __future__ import annotations
+
+from itertools import chain
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+class FaceBoxes:
+    """Boxes of the faces (m, 3) of vertices (n, 3); query with ``near``, ``update`` the faces that change."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
+        t = vertices[faces]
+        lo, hi = t.min(axis=1), t.max(axis=1)
+        self.lo, self.hi = lo, hi
+        centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        size = half.max(axis=1)
+        finest = max(float(size[size > 0].min()) if (size > 0).any() else 1.0, 1e-300)
+        level = np.floor(np.log2(np.maximum(size, finest) / finest) / 2).astype(np.int64)
+        self._bins: list[tuple[np.ndarray, cKDTree, float]] = []
+        for lv in np.unique(level):
+            ids = np.flatnonzero(level == lv)
+            self._bins.append((ids, cKDTree(centre[ids]), float(size[ids].max())))
+
+    def update(self, vertices: np.ndarray, faces: np.ndarray, ids: np.ndarray) -> None:
+        """Faces ids changed shape: their boxes now (the trees keep the old centres: query with a margin)."""
+        t = vertices[faces[ids]]
+        self.lo[ids], self.hi[ids] = t.min(axis=1), t.max(axis=1)
+
+    def near(self, lo: np.ndarray, hi: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+        """(query, face) int64 arrays: the faces whose boxes meet the query boxes [lo, hi] (k, 3), found
+        through the boxes as built grown by margin (how far any corner has moved since)."""
+        centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        reach = half.max(axis=1) + margin
+        queries: list[np.ndarray] = []
+        found: list[np.ndarray] = []
+        for ids, tree, size in self._bins:
+            lists = tree.query_ball_point(centre, reach + size, p=np.inf)
+            counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
+            if counts.sum() == 0:
+                continue
+            queries.append(np.repeat(np.arange(len(lo)), counts))
+            found.append(ids[np.fromiter(chain.from_iterable(lists), np.int64, int(counts.sum()))])
+        if not queries:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        query, face = np.concatenate(queries), np.concatenate(found)
+        meet = np.ones(len(query), bool)
+        for k in range(3):
+            meet &= (self.lo[face, k] <= hi[query, k]) & (self.hi[face, k] >= lo[query, k])
+        return query[meet], face[meet]

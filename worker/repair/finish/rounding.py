@@ -1,0 +1,224 @@
+"""Round the mesh to float32, as STL stores it, and undo the crossings the rounding made.
+
+The intersection stage cuts in float64; its thin cut pieces can fold over their neighbours when
+each corner moves by up to half a float32 step. Only faces with a corner that rounding moved can
+change, so only they are checked, against the faces whose boxes they reach (``FaceBoxes``). A
+pair that crosses once rounded but did not before is undone locally: by collapsing an edge of
+one of its faces shorter than a few float32 steps (link condition: the mesh stays closed and
+manifold, no face turns over), or by rounding a moved corner the other way on some axis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+
+from worker.repair.finish.crossings import faces_cross
+from worker.repair.finish.face_boxes import FaceBoxes
+from worker.repair.finish.verify import to_float32
+from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS
+from worker.repair.topology.weld import weld_vertices
+
+
+@dataclass(frozen=True)
+class RoundingResult:
+    """vertices (k, 3) float64 holding float32 values and faces (m', 3) int64, as an STL file holds them.
+
+    crossings : face pairs that crossed once rounded and not before; rerounded, collapsed: the
+    fixes (corners rounded the other way, edges collapsed); left : pairs still crossing.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    kept: np.ndarray  # (m',) int64 input face of each output face (in order)
+    checked_faces: int = 0
+    crossings: int = 0
+    rerounded: int = 0
+    collapsed: int = 0
+    left: int = 0
+
+
+def round_to_float32(vertices: np.ndarray, faces: np.ndarray, *, distinct: bool = False) -> RoundingResult:
+    """vertices (n, 3) float64, faces (m, 3) int64 closed shells -> the float32 mesh, welded bit-identical
+    unless ``distinct`` (every vertex known to keep a float32 point of its own), without new crossings."""
+    v32 = to_float32(vertices)
+    if distinct:
+        v64, f = np.asarray(vertices, np.float64), np.asarray(faces, np.int64)
+    else:
+        weld = weld_vertices(v32, faces)
+        v32, f = weld.vertices, weld.faces
+        v64 = np.empty_like(v32)
+        used = weld.inverse >= 0
+        v64[weld.inverse[used]] = np.asarray(vertices, np.float64)[used]
+    moved = (v32 != v64).any(axis=1)
+    suspects = np.flatnonzero(moved[f].any(axis=1)) if len(f) else np.zeros(0, np.int64)
+    every = np.arange(len(f), dtype=np.int64)
+    if len(suspects) == 0:
+        return RoundingResult(v32, f, every)
+    fixer = _Fixer(v32, v64, f)
+    pairs = fixer.new_crossings(suspects)
+    if len(pairs) == 0:
+        return RoundingResult(v32, f, every, checked_faces=len(suspects))
+    left = fixer.fix(pairs)
+    v_out, f_out = fixer.result()
+    return RoundingResult(v_out, f_out, every[fixer.alive], checked_faces=len(suspects), crossings=len(pairs),
+                          rerounded=fixer.rerounded, collapsed=fixer.collapsed, left=left)
+
+
+def _float32_brackets(x: np.ndarray) -> np.ndarray:
+    """(k, 3) the float32 points around the float64 point x (3,): each inexact coordinate rounded down or up."""
+    near = x.astype(np.float32)
+    other = np.nextafter(near, np.where(near < x, np.float32(np.inf), np.float32(-np.inf)).astype(np.float32))
+    choices = [(float(n),) if float(n) == xi else (float(n), float(o))
+               for n, o, xi in zip(near, other, x, strict=True)]
+    return np.array(list(product(*choices)), np.float64)
+
+
+class _Fixer:
+    """The rounded mesh being mended: vertices v (float32 values), their float64 origins v64, faces f."""
+
+    def __init__(self, v: np.ndarray, v64: np.ndarray, f: np.ndarray) -> None:
+        self.v, self.v64, self.f = v.copy(), v64, f.copy()
+        self.alive = np.ones(len(f), bool)
+        self.boxes = FaceBoxes(v, f)
+        self.margin = 0.0  # how far any corner has moved since the boxes were built
+        order = np.argsort(f.ravel(), kind="stable")
+        self._corner_faces = order // 3
+        self._start = np.searchsorted(f.ravel()[order], np.arange(len(v) + 1))
+        self._changed: dict[int, set[int]] = {}
+        self.rerounded = 0
+        self.collapsed = 0
+
+    def faces_of(self, vertex: int) -> set[int]:
+        got = self._changed.get(vertex)
+        if got is None:
+            got = {int(x) for x in self._corner_faces[self._start[vertex]:self._start[vertex + 1]]}
+            self._changed[vertex] = got
+        return got
+
+    def new_crossings(self, ids: np.ndarray) -> np.ndarray:
+        """(k, 2) pairs of live faces, one of them in ids, that cross once rounded but not in float64."""
+        ids = ids[self.alive[ids]]
+        if len(ids) == 0:
+            return np.zeros((0, 2), np.int64)
+        query, other = self.boxes.near(self.boxes.lo[ids], self.boxes.hi[ids], self.margin)
+        face = ids[query]
+        keep = (face != other) & self.alive[other]
+        m = len(self.f)
+        key = np.unique(np.minimum(face[keep], other[keep]) * m + np.maximum(face[keep], other[keep]))
+        pairs = np.column_stack([key // m, key % m])
+        crossing = faces_cross(self.v, self.f, pairs, touching=True)
+        pairs = pairs[crossing]
+        return pairs[~faces_cross(self.v64, self.f, pairs, touching=False)]
+
+    def fix(self, pairs: np.ndarray) -> int:
+        """Mend the crossing pairs, re-checking around each fix; how many pairs are left crossing."""
+        todo = [(int(a), int(b)) for a, b in pairs]
+        left: set[tuple[int, int]] = set()
+        for _ in range(ROUNDING_FIX_ROUNDS):
+            found: set[tuple[int, int]] = set()
+            for fa, fb in todo:
+                if not (self.alive[fa] and self.alive[fb]) or not self._still_crossing(fa, fb):
+                    continue
+                changed = self._collapse_short_edge(fa, fb, 2.0)
+                if changed is None:
+                    changed = self._reround(fa, fb)
+                if changed is None:
+                    changed = self._collapse_short_edge(fa, fb, ROUNDING_COLLAPSE_ULPS)
+                if changed is None:
+                    left.add((fa, fb))
+                    continue
+                found.update((int(a), int(b)) for a, b in self.new_crossings(changed))
+            left = {p for p in left if self.alive[p[0]] and self.alive[p[1]] and self._still_crossing(*p)}
+            todo = sorted(found - left)
+            if not todo:
+                break
+        return len(left) + len(todo)
+
+    def _still_crossing(self, fa: int, fb: int) -> bool:
+        pair = np.array([[fa, fb]])
+        return bool(faces_cross(self.v, self.f, pair, touching=True)[0]
+                    and not faces_cross(self.v64, self.f, pair, touching=False)[0])
+
+    def _clean_around(self, vertex: int) -> bool:
+        return len(self.new_crossings(np.fromiter(self.faces_of(vertex), np.int64))) == 0
+
+    def _reround(self, fa: int, fb: int) -> np.ndarray | None:
+        """Round one moved corner of the pair to another float32 point around it, if that clears its faces."""
+        corners = {int(x) for x in np.r_[self.f[fa], self.f[fb]]}
+        for w in sorted(c for c in corners if (self.v[c] != self.v64[c]).any()):
+            start = self.v[w].copy()
+            for point in _float32_brackets(self.v64[w]):
+                if (point == start).all():
+                    continue
+                self._move(w, point)
+                if self._clean_around(w):
+                    self.rerounded += 1
+                    return np.fromiter(self.faces_of(w), np.int64)
+            self._move(w, start)
+        return None
+
+    def _move(self, vertex: int, point: np.ndarray) -> None:
+        self.margin = max(self.margin, float(np.abs(point - self.v[vertex]).max()))
+        self.v[vertex] = point
+        self.boxes.update(self.v, self.f, np.fromiter(self.faces_of(vertex), np.int64))
+
+    def _collapse_short_edge(self, fa: int, fb: int, ulps: float) -> np.ndarray | None:
+        """Collapse the shortest edge of the pair's faces within ``ulps`` float32 steps that can go."""
+        edges = {tuple(sorted((int(f[i]), int(f[(i + 1) % 3])))) for f in (self.f[fa], self.f[fb]) for i in range(3)}
+        by_length = sorted(edges, key=lambda e: float(np.linalg.norm(self.v[e[0]] - self.v[e[1]])))
+        for a, b in by_length:
+            step = float(np.spacing(np.float32(np.abs(np.r_[self.v[a], self.v[b]]).max())))
+            if float(np.linalg.norm(self.v[a] - self.v[b])) > ulps * step:
+                break
+            moved_a, moved_b = (self.v[a] != self.v64[a]).any(), (self.v[b] != self.v64[b]).any()
+            for keep, gone in ((a, b), (b, a)) if moved_b or not moved_a else ((b, a), (a, b)):
+                if self._try_collapse(keep, gone):
+                    self.collapsed += 1
+                    return np.fromiter(self.faces_of(keep), np.int64)
+        return None
+
+    def _try_collapse(self, keep: int, gone: int) -> bool:
+        """Merge vertex gone into keep if the link condition holds, no face turns over, and no crossing follows."""
+        both = self.faces_of(keep) & self.faces_of(gone)
+        if len(both) != 2:
+            return False
+        ring_keep = {int(x) for x in self.f[list(self.faces_of(keep))].ravel()} - {keep}
+        ring_gone = {int(x) for x in self.f[list(self.faces_of(gone))].ravel()} - {gone}
+        apexes = {int(x) for x in self.f[list(both)].ravel()} - {keep, gone}
+        if ring_keep & ring_gone != apexes or len(apexes) != 2:
+            return False
+        moving = sorted(self.faces_of(gone) - both)
+        before = self.f[moving].copy()
+        after = np.where(before == gone, keep, before)
+        existing = {tuple(sorted(int(x) for x in row)) for row in self.f[list(self.faces_of(keep) - both)]}
+        if any(tuple(sorted(int(x) for x in row)) in existing for row in after):
+            return False
+        n0 = np.cross(self.v[before[:, 1]] - self.v[before[:, 0]], self.v[before[:, 2]] - self.v[before[:, 0]])
+        n1 = np.cross(self.v[after[:, 1]] - self.v[after[:, 0]], self.v[after[:, 2]] - self.v[after[:, 0]])
+        if (np.einsum("ij,ij->i", n0, n1) <= 0).any():
+            return False
+        self.f[moving] = after
+        self.alive[list(both)] = False
+        saved = {x: set(self.faces_of(x)) for x in (keep, gone, *apexes)}
+        self._changed[keep] = (saved[keep] | set(moving)) - both
+        self._changed[gone] = set()
+        for x in apexes:
+            self._changed[x] = saved[x] - both
+        self.margin = max(self.margin, float(np.abs(self.v[keep] - self.v[gone]).max()))
+        self.boxes.update(self.v, self.f, np.asarray(moving, np.int64))
+        if self._clean_around(keep):
+            return True
+        self.f[moving] = before
+        self.boxes.update(self.v, self.f, np.asarray(moving, np.int64))
+        self.alive[list(both)] = True
+        self._changed.update(saved)
+        return False
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        """The mended mesh, unreferenced vertices dropped."""
+        f = self.f[self.alive]
+        used, inverse = np.unique(f, return_inverse=True)
+        return self.v[used], inverse.reshape(-1, 3).astype(np.int64)

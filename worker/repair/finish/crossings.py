@@ -30,14 +30,13 @@ def faces_cross(vertices: np.ndarray, faces: np.ndarray, pairs: np.ndarray, *, t
     same = fa[:, :, None] == fb[:, None, :]  # (k, 3, 3): corner i of a is corner j of b
     shared = same.any(axis=2).sum(axis=1)
     a, b = vertices[fa], vertices[fb]
-    s0 = np.flatnonzero(shared == 0)
-    out[s0] = _edges_meet(a[s0], b[s0], np.ones((len(s0), 3), bool), np.ones((len(s0), 3), bool), touching)
-    s1 = np.flatnonzero(shared == 1)
-    if len(s1):
-        # the edge opposite corner i is edge (i+1, i+2): only the opposite edges are tested
-        corner_a = same[s1].any(axis=2)
-        corner_b = same[s1].any(axis=1)
-        out[s1] = _edges_meet(a[s1], b[s1], np.roll(corner_a, 1, axis=1), np.roll(corner_b, 1, axis=1), touching)
+    # no corner shared: every edge is tested; one shared: the edges opposite it, edge (i+1, i+2) for corner i
+    rows = np.flatnonzero(shared <= 1)
+    if len(rows):
+        one = (shared[rows] == 1)[:, None]
+        edges_a = np.where(one, np.roll(same[rows].any(axis=2), 1, axis=1), True)
+        edges_b = np.where(one, np.roll(same[rows].any(axis=1), 1, axis=1), True)
+        out[rows] = _edges_meet(a[rows], b[rows], edges_a, edges_b, touching)
     s2 = np.flatnonzero(shared == 2)
     if len(s2):
         out[s2] = _folded(a[s2], b[s2], ~same[s2].any(axis=2), ~same[s2].any(axis=1), touching)
@@ -47,8 +46,24 @@ def faces_cross(vertices: np.ndarray, faces: np.ndarray, pairs: np.ndarray, *, t
 def _orient3(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
     """(k,) int8 sign of the volume (b-a, c-a, d-a), 0 within ORIENT_SLACK."""
     u, v, w = b - a, c - a, d - a
-    det = np.einsum("ij,ij->i", np.cross(u, v), w)
-    bound = ORIENT_SLACK * np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1) * np.linalg.norm(w, axis=1)
+    cx = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
+    cy = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
+    cz = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    det = cx * w[:, 0] + cy * w[:, 1] + cz * w[:, 2]
+    bound = ORIENT_SLACK * np.sqrt((u * u).sum(axis=1) * (v * v).sum(axis=1) * (w * w).sum(axis=1))
+    return (np.sign(det) * (np.abs(det) > bound)).astype(np.int8)
+
+
+def _sides(p: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(k, 3) int8 side of each corner of p (k, 3, 3) of the plane of t: ``_orient3(t0, t1, t2, p_i)``
+    with the plane's normal computed once."""
+    u, v = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    normal = np.stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1], u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+                       u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]], axis=1)
+    w = p - t[:, :1]
+    det = np.einsum("kj,kij->ki", normal, w)
+    scale = ORIENT_SLACK * np.sqrt((u * u).sum(axis=1) * (v * v).sum(axis=1))
+    bound = scale[:, None] * np.sqrt(np.einsum("kij,kij->ki", w, w))
     return (np.sign(det) * (np.abs(det) > bound)).astype(np.int8)
 
 
@@ -56,7 +71,7 @@ def _orient2(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     """(k,) int8 sign of the area (b-a, c-a) of 2D points, 0 within ORIENT_SLACK."""
     u, v = b - a, c - a
     det = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    bound = ORIENT_SLACK * np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1)
+    bound = ORIENT_SLACK * np.sqrt((u * u).sum(axis=1) * (v * v).sum(axis=1))
     return (np.sign(det) * (np.abs(det) > bound)).astype(np.int8)
 
 
@@ -66,21 +81,24 @@ def _edges_meet(a: np.ndarray, b: np.ndarray, edges_a: np.ndarray, edges_b: np.n
     hit = np.zeros(k, bool)
     if k == 0:
         return hit
-    side_a = np.stack([_orient3(b[:, 0], b[:, 1], b[:, 2], a[:, i]) for i in range(3)], axis=1)
-    side_b = np.stack([_orient3(a[:, 0], a[:, 1], a[:, 2], b[:, i]) for i in range(3)], axis=1)
+    side_a, side_b = _sides(a, b), _sides(b, a)
     # the ends of the edges tested all strictly on one side of the other's plane: that face
     # meets the plane at most in the corners shared, so the pair does not meet (most pairs stop here)
     apart = _one_side(side_a, edges_a) | _one_side(side_b, edges_b)
     flat = ((side_a == 0).all(axis=1) | (side_b == 0).all(axis=1)) & ~apart
-    hit |= apart  # set aside while the edges are tested, cleared below
-    for tri, other, side, use in ((a, b, side_a, edges_a), (b, a, side_b, edges_b)):
-        for i in range(3):
-            j = (i + 1) % 3
-            rows = np.flatnonzero(use[:, i] & ~flat & ~hit)
-            if len(rows):
-                hit[rows] = _segment_pierces(tri[rows, i], tri[rows, j], other[rows], side[rows, i], side[rows, j],
-                                             touching)
-    hit &= ~apart
+    # every edge to test at once: (row, triangle, edge) stacked
+    test = ~flat & ~apart
+    rows, edge = np.nonzero(np.concatenate([edges_a & test[:, None], edges_b & test[:, None]], axis=1))
+    if len(rows):
+        first = edge < 3
+        i = edge % 3
+        j = (i + 1) % 3
+        tri = np.where(first[:, None, None], a[rows], b[rows])
+        other = np.where(first[:, None, None], b[rows], a[rows])
+        side = np.where(first[:, None], side_a[rows], side_b[rows])
+        n = np.arange(len(rows))
+        met = _segment_pierces(tri[n, i], tri[n, j], other, side[n, i], side[n, j], touching)
+        hit[rows[met]] = True
     rows = np.flatnonzero(flat & ~hit)
     if touching and len(rows):
         hit[rows] = _coplanar_edges_meet(a[rows], b[rows], edges_a[rows], edges_b[rows])

@@ -13,6 +13,9 @@ from itertools import chain
 import numpy as np
 from scipy.spatial import cKDTree
 
+# Below this many (query, face) tests a bin is tested directly rather than through its tree.
+DIRECT_TESTS = 1 << 20
+
 
 class FaceBoxes:
     """Boxes of the faces (m, 3) of vertices (n, 3); query with ``near``, ``update`` the faces that change."""
@@ -43,6 +46,15 @@ class FaceBoxes:
         queries: list[np.ndarray] = []
         found: list[np.ndarray] = []
         for ids, tree, size in self._bins:
+            if len(ids) * len(lo) <= DIRECT_TESTS:  # few faces (the big ones): every box against every query
+                meet = np.ones((len(lo), len(ids)), bool)
+                for k in range(3):
+                    meet &= (self.lo[ids, k][None] <= hi[:, k, None] + margin)
+                    meet &= (self.hi[ids, k][None] >= lo[:, k, None] - margin)
+                q, j = np.nonzero(meet)
+                queries.append(q)
+                found.append(ids[j])
+                continue
             lists = tree.query_ball_point(centre, reach + size, p=np.inf)
             counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
             if counts.sum() == 0:

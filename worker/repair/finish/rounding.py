@@ -150,11 +150,13 @@ class _Fixer:
         corners = {int(x) for x in np.r_[self.f[fa], self.f[fb]]}
         for w in sorted(c for c in corners if (self.v[c] != self.v64[c]).any()):
             start = self.v[w].copy()
-            for point in _float32_brackets(self.v64[w]):
+            points = _float32_brackets(self.v64[w])
+            points = points[np.argsort(np.abs(points - self.v64[w]).sum(axis=1), kind="stable")]
+            for point in points:
                 if (point == start).all():
                     continue
                 self._move(w, point)
-                if self._clean_around(w):
+                if not self._still_crossing(fa, fb) and self._clean_around(w):
                     self.rerounded += 1
                     return np.fromiter(self.faces_of(w), np.int64)
             self._move(w, start)

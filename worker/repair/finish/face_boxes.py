@@ -47,11 +47,11 @@ class FaceBoxes:
         found: list[np.ndarray] = []
         for ids, tree, size in self._bins:
             if len(ids) * len(lo) <= DIRECT_TESTS:  # few faces (the big ones): every box against every query
-                meet = np.ones((len(lo), len(ids)), bool)
+                grid = np.ones((len(lo), len(ids)), bool)
                 for k in range(3):
-                    meet &= (self.lo[ids, k][None] <= hi[:, k, None] + margin)
-                    meet &= (self.hi[ids, k][None] >= lo[:, k, None] - margin)
-                q, j = np.nonzero(meet)
+                    grid &= (self.lo[ids, k][None] <= hi[:, k, None] + margin)
+                    grid &= (self.hi[ids, k][None] >= lo[:, k, None] - margin)
+                q, j = np.nonzero(grid)
                 queries.append(q)
                 found.append(ids[j])
                 continue

@@ -1,0 +1,86 @@
+"""Thin cut pieces stay uncrossed once the result is written as float32 STL.
+
+Two tessellated spheres far from the origin (float32 steps of ~2.4e-4 at 3000) overlap at a
+slight turn: the float64 union has no crossing faces, but rounding its thin cut pieces to
+float32 folds some over their neighbours unless the rounding pass undoes it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests import meshes
+from tests.repair.crossings import crossing_pairs
+from tests.repair.intersections.helpers import assert_solid, crossing_face_pairs, reference, volume
+from tests.repair.intersections.shapes import moved, rotation
+from worker.repair.finish.crossings import faces_cross
+from worker.repair.finish.rounding import round_to_float32
+from worker.repair.io.stl import read_stl
+from worker.repair.pipeline import repair_file
+from worker.repair.report import RepairReport
+from worker.repair.topology.weld import weld_vertices
+
+FAR = 3000.0
+# (turn in degrees, axis of the turn, shift of the second sphere): overlaps whose float64 union
+# rounds to crossing faces in float32 without the pass
+OVERLAPS = [
+    (3.7827345244279926, (0.04132598, -2.32503077, -0.21879166), (4.17449997, 5.7402897, 5.26341422)),
+    (3.783449508934748, (0.41163054, 1.04251337, -0.12853466), (2.70262248, 5.45271569, 4.16584488)),
+]
+
+
+def _two_spheres(turn: float, axis: tuple[float, float, float], shift: tuple[float, float, float]):
+    v, f = meshes.uv_sphere(24, 12, 10.0)
+    a = (v + FAR, f)
+    b = moved((v + FAR + np.asarray(shift), f), rotation(np.asarray(axis), turn))
+    as_stored = [(x.astype(np.float32).astype(np.float64), y) for x, y in (a, b)]  # what an STL holds
+    return as_stored
+
+
+def _repair_written(tmp_path, solids) -> tuple[np.ndarray, np.ndarray, RepairReport]:
+    v = np.vstack([s[0] for s in solids])
+    f = np.vstack([solids[0][1], solids[1][1] + len(solids[0][0])])
+    source, written = tmp_path / "in.stl", tmp_path / "out.stl"
+    source.write_bytes(meshes.stl_bytes(v, f))
+    report = repair_file(source, {"stl": written})
+    read = read_stl(written.read_bytes())
+    weld = weld_vertices(read.vertices, read.faces)
+    return weld.vertices, weld.faces, report
+
+
+@pytest.mark.parametrize("turn, axis, shift", OVERLAPS)
+def test_repair_written_stl_of_overlapping_spheres_far_out_has_no_crossing_faces(tmp_path, turn, axis, shift):
+    solids = _two_spheres(turn, axis, shift)
+    v, f, report = _repair_written(tmp_path, solids)
+    assert_solid(v, f)
+    assert len(crossing_pairs(v, f)) == 0
+    assert crossing_face_pairs(v, f) == 0
+    want = volume(*reference(solids, "union"))
+    assert abs(volume(v, f) - want) <= 1e-4 * want
+    assert report.intersections.float32_crossings_fixed > 0
+    assert report.intersections.float32_crossings_left == 0
+
+
+def test_round_to_float32_of_float32_points_changes_nothing():
+    v, f = meshes.uv_sphere(24, 12, 10.0)
+    v = (v + FAR).astype(np.float32).astype(np.float64)
+    rounded = round_to_float32(v, f)
+    assert rounded.checked_faces == 0
+    assert np.array_equal(rounded.faces, f) and np.array_equal(rounded.vertices, v)
+
+
+_CROSSING_CASES = [
+    # (vertices, faces, touching, expected)
+    ([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0.5, 0.5, -1], [0.5, 0.5, 1], [3, 3, 0]], [[0, 1, 2], [3, 4, 5]], False, True),
+    ([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], [[0, 1, 2], [0, 3, 4]], True, False),  # flat fan
+    ([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.2, 0.3, 0]], [[0, 1, 2], [1, 0, 3]], True, True),  # folded onto it
+    ([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.2, -0.3, 0.1]], [[0, 1, 2], [1, 0, 3]], True, False),  # a crease
+    ([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0.5, 0.5, -1], [0.6, 0.5, 1]], [[0, 1, 2], [0, 3, 4]], True, True),
+]
+
+
+@pytest.mark.parametrize("vertices, faces, touching, expected", _CROSSING_CASES)
+def test_faces_cross_small_cases(vertices, faces, touching, expected):
+    got = faces_cross(np.asarray(vertices, float), np.asarray(faces, np.int64), np.array([[0, 1]]), touching=touching)
+    assert bool(got[0]) is expected

@@ -2092,6 +2092,34 @@ components:
           title: Coplanar Patches Dropped
           description: Coincident patches dropped by the paper's Table 1.
           default: 0
+        float32_faces_checked:
+          type: integer
+          title: Float32 Faces Checked
+          description: Faces with a corner that rounding to float32 (as STL stores it) moved, checked
+            for crossings against the faces their boxes reach.
+          default: 0
+        float32_crossings_fixed:
+          type: integer
+          title: Float32 Crossings Fixed
+          description: Face pairs that crossed once rounded to float32 but not before (thin cut pieces
+            folding), undone.
+          default: 0
+        float32_edges_collapsed:
+          type: integer
+          title: Float32 Edges Collapsed
+          description: Edges a few float32 steps long collapsed to undo them.
+          default: 0
+        float32_corners_rerounded:
+          type: integer
+          title: Float32 Corners Rerounded
+          description: Corners rounded to another float32 point around them (at most one step away) to
+            undo them.
+          default: 0
+        float32_crossings_left:
+          type: integer
+          title: Float32 Crossings Left
+          description: Face pairs that rounding made cross and no fix undid.
+          default: 0
         closed:
           type: boolean
           title: Closed

@@ -1,6 +1,6 @@
 """Which faces' boxes reach a few query boxes: a local broad phase, not all pairs of a mesh.
 
-Faces are binned by size (powers of four); each bin keeps a k-d tree of its box centres, and a
+Faces are binned by size (powers of two); each bin keeps a k-d tree of its box centres, and a
 query box meets a face of the bin only if their centres are within (the query's half size +
 the bin's largest half size) on every axis (Chebyshev distance). Built once; queries cost
 what they return, so checking the faces around a few vertices costs nothing like the mesh.
@@ -27,7 +27,7 @@ class FaceBoxes:
         centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         size = half.max(axis=1)
         finest = max(float(size[size > 0].min()) if (size > 0).any() else 1.0, 1e-300)
-        level = np.floor(np.log2(np.maximum(size, finest) / finest) / 2).astype(np.int64)
+        level = np.floor(np.log2(np.maximum(size, finest) / finest)).astype(np.int64)
         self._bins: list[tuple[np.ndarray, cKDTree, float]] = []
         for lv in np.unique(level):
             ids = np.flatnonzero(level == lv)

@@ -154,6 +154,7 @@ class _Detection:
     adjacency: EdgeAdjacency  # edge_face_adjacency(faces)
     n_components: int
     float32_distinct: bool  # every vertex a float32 point of its own: float32 input, nothing split
+    float32_input: bool  # the input's coordinates are float32 (binary STL)
     regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
     reach: float  # that ε₂
 
@@ -230,7 +231,7 @@ def _detect(
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
     distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
     return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
-                      oriented.n_components, distinct, regions, reach)
+                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach)
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
@@ -386,7 +387,9 @@ def _repair(
 
     with stages.stage("rounding"):
         # nothing for the weld to merge when every vertex keeps its own float32 point
-        rounded = round_to_float32(v, f, distinct=separated.float32_distinct)
+        # float32 input: only what the repair added or moved rounds; else only the repair's own faces are checked
+        made = None if det.float32_input else ~np.isin(face_kind, (_ORIGINAL, _FLIPPED))
+        rounded = round_to_float32(v, f, distinct=separated.float32_distinct, only=made)
         v, f, face_kind = rounded.vertices, rounded.faces, face_kind[rounded.kept]
         _rounding_report(report, rounded)
     with stages.stage("verify"):

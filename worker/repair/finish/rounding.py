@@ -40,9 +40,14 @@ class RoundingResult:
     left: int = 0
 
 
-def round_to_float32(vertices: np.ndarray, faces: np.ndarray, *, distinct: bool = False) -> RoundingResult:
+def round_to_float32(vertices: np.ndarray, faces: np.ndarray, *, distinct: bool = False,
+                     only: np.ndarray | None = None) -> RoundingResult:
     """vertices (n, 3) float64, faces (m, 3) int64 closed shells -> the float32 mesh, welded bit-identical
-    unless ``distinct`` (every vertex known to keep a float32 point of its own), without new crossings."""
+    unless ``distinct`` (every vertex known to keep a float32 point of its own), without new crossings.
+
+    only : (m,) bool, the faces to check when a corner of theirs moves (default all): a float64 input
+    moves every corner, and its own faces are the input's business, not the repair's.
+    """
     v32 = to_float32(vertices)
     if distinct:
         v64, f = np.asarray(vertices, np.float64), np.asarray(faces, np.int64)
@@ -53,7 +58,8 @@ def round_to_float32(vertices: np.ndarray, faces: np.ndarray, *, distinct: bool 
         used = weld.inverse >= 0
         v64[weld.inverse[used]] = np.asarray(vertices, np.float64)[used]
     moved = (v32 != v64).any(axis=1)
-    suspects = np.flatnonzero(moved[f].any(axis=1)) if len(f) else np.zeros(0, np.int64)
+    at_risk = moved[f].any(axis=1) if len(f) else np.zeros(0, bool)
+    suspects = np.flatnonzero(at_risk if only is None else at_risk & only)
     every = np.arange(len(f), dtype=np.int64)
     if len(suspects) == 0:
         return RoundingResult(v32, f, every)

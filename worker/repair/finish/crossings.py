@@ -4,7 +4,7 @@ Faces sharing no vertex intersect when an edge of one meets the other; faces sha
 when the edge opposite it in one meets the other (away from that corner their planes meet only
 along a line through it); faces sharing an edge only when they fold onto each other in one plane.
 A coplanar pair is tested in the plane. ``touching`` decides whether contact counts: it does
-when checking a mesh as it will be stored (meshlib, the scorer's test, counts such pairs), it
+when checking a mesh as it will be stored (the stricter side of the scorer's meshlib test), it
 does not when asking whether a pair already crossed before rounding.
 """
 

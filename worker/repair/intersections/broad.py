@@ -12,6 +12,8 @@ that level, and is emitted once, from the cell holding the low corner of the box
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .geometry import F64, I64
@@ -49,12 +51,23 @@ def plane_straddles(lo: F64, hi: F64, normal: F64, offset: F64, slack: float) ->
     return np.abs(d) <= r + slack
 
 
+def corners_reach_plane(triangles: F64, normal: F64, offset: F64, slack: float, either: np.ndarray) -> np.ndarray:
+    """Do the corners of each triangle (k,3,3) not all lie beyond slack on one side of the plane
+    normal·x = offset (k,)? Corners marked either (k,3) count on both sides (shared with the
+    plane's face: two faces meeting only at a shared vertex touch there)."""
+    d = np.einsum("kjc,kc->kj", triangles, normal) - offset[:, None]
+    return ~(np.all((d > slack) | either, axis=1) | np.all((d < -slack) | either, axis=1))
+
+
 def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
-                   planes: tuple[F64, F64, float] | None = None, limit: int | None = None) -> I64:
+                   planes: tuple[F64, F64, float] | None = None, limit: int | None = None,
+                   shapes: tuple[F64, I64] | None = None) -> I64:
     """Pairs (k,2), i < j, of faces whose boxes [lo, hi] overlap; only across groups when bipartite.
 
     With planes = (normals, offsets, slack), pairs where one face's box misses the other's plane are
-    dropped too. limit bounds the pairs returned (and the candidates examined, CANDIDATES_PER_PAIR
+    dropped too; with shapes = (triangles (m,3,3), vertex ids (m,3)) as well, the exact test: a pair
+    sharing at most one vertex is dropped when one face's corners, but a shared one, all lie beyond
+    slack on one side of the other's plane (the narrow phase's first rejection, Fig. 18). limit bounds the pairs returned (and the candidates examined, CANDIDATES_PER_PAIR
     times it): beyond it TooManyPairs."""
     m = len(lo)
     empty = np.zeros((0, 2), np.int64)
@@ -79,13 +92,18 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
     size = (ahi - alo).max(axis=1)
     finest = max(CELL_FACTOR * float(np.percentile(size, FINEST_PERCENTILE)), extent / 2.0**20, 1e-300)
     level = _levels(alo - origin, ahi - origin, finest, extent)
-    state = _Emitter(lo, hi, group if bipartite else None, planes, limit)
+    state = _Emitter(lo, hi, group if bipartite else None, planes, limit, shapes)
+    levels = []
     for lv in np.unique(level).tolist():
         cell = finest * 2.0**lv
         members = np.flatnonzero(level <= lv)
         ilo = np.floor((alo[members] - origin) / cell).astype(np.int64)
         ihi = np.floor((ahi[members] - origin) / cell).astype(np.int64)
-        _level_pairs(ilo, ihi, active[members], level[members] == lv, state)
+        levels.append(_level_entries(ilo, ihi, active[members], level[members] == lv))
+    # every level's candidates counted before any is examined: a hopeless arrangement gives up at once
+    state.reserve(sum(entries.total for entries in levels))
+    for entries in levels:
+        _level_pairs(entries, state)
     return state.result()
 
 
@@ -109,8 +127,8 @@ class _Emitter:
     """Filters candidate pairs (box overlap, groups, planes) and keeps them under the limit."""
 
     def __init__(self, lo: F64, hi: F64, group: I64 | None, planes: tuple[F64, F64, float] | None,
-                 limit: int | None) -> None:
-        self.lo, self.hi, self.group, self.planes, self.limit = lo, hi, group, planes, limit
+                 limit: int | None, shapes: tuple[F64, I64] | None) -> None:
+        self.lo, self.hi, self.group, self.planes, self.limit, self.shapes = lo, hi, group, planes, limit, shapes
         self.lo_axes = [np.ascontiguousarray(lo[:, k]) for k in range(3)]
         self.hi_axes = [np.ascontiguousarray(hi[:, k]) for k in range(3)]
         self.out: list[I64] = []
@@ -137,6 +155,14 @@ class _Emitter:
             ok = plane_straddles(self.lo[fb], self.hi[fb], nrm[fa], off[fa], slack)
             ok &= plane_straddles(self.lo[fa], self.hi[fa], nrm[fb], off[fb], slack)
             fa, fb = fa[ok], fb[ok]
+        if self.planes is not None and self.shapes is not None:
+            tri, corner = self.shapes
+            shared = corner[fa][:, :, None] == corner[fb][:, None, :]  # (k,3,3)
+            shared_a, shared_b = shared.any(axis=2), shared.any(axis=1)
+            ok = corners_reach_plane(tri[fb], nrm[fa], off[fa], slack, shared_b)
+            ok &= corners_reach_plane(tri[fa], nrm[fb], off[fb], slack, shared_a)
+            ok |= shared_a.sum(axis=1) >= 2  # neighbours across an edge, duplicates: the narrow phase's
+            fa, fb = fa[ok], fb[ok]
         self.out.append(np.column_stack([np.minimum(fa, fb), np.maximum(fa, fb)]))
         self.total += len(fa)
         if self.limit is not None and self.total > self.limit:
@@ -148,8 +174,23 @@ class _Emitter:
         return np.concatenate(self.out).astype(np.int64)
 
 
-def _level_pairs(ilo: I64, ihi: I64, ids: I64, top: np.ndarray, state: _Emitter) -> None:
-    """Pairs sharing a cell of one level with at least one face of that level (top), each emitted once."""
+@dataclass(frozen=True)
+class _LevelEntries:
+    """One level's (face, cell) entries sorted by cell, the faces of the level first in each cell:
+    entry i pairs with the counts[i] entries after it (ends_at: their running sum)."""
+
+    face: I64
+    starts_here: np.ndarray
+    counts: I64
+    ends_at: I64
+
+    @property
+    def total(self) -> int:
+        return int(self.ends_at[-1]) if len(self.ends_at) else 0
+
+
+def _level_entries(ilo: I64, ihi: I64, ids: I64, top: np.ndarray) -> _LevelEntries:
+    """The entries of the faces (ids) in the cells [ilo, ihi] of one level; top: faces of that level."""
     span = ihi - ilo + 1
     ncell = span.prod(axis=1)
     owner, local = _expand_ranges(np.zeros(len(ids), np.int64), ncell)
@@ -169,11 +210,14 @@ def _level_pairs(ilo: I64, ihi: I64, ids: I64, top: np.ndarray, state: _Emitter)
     ends = np.concatenate([bounds, [len(key)]])
     group_end = np.repeat(ends, ends - starts)
     counts = np.where(is_top, group_end - np.arange(len(key)) - 1, 0)
-    ends_at = np.cumsum(counts)
-    state.reserve(int(ends_at[-1]) if len(ends_at) else 0)
-    cuts = np.searchsorted(ends_at, np.arange(CANDIDATE_BLOCK, int(ends_at[-1]) if len(ends_at) else 0,
-                                              CANDIDATE_BLOCK), side="right")
-    bounds_ = np.concatenate([[0], cuts, [len(key)]])
+    return _LevelEntries(face, starts_here, counts, np.cumsum(counts))
+
+
+def _level_pairs(entries: _LevelEntries, state: _Emitter) -> None:
+    """Pairs sharing a cell of one level with at least one face of that level, each emitted once."""
+    face, starts_here, counts, ends_at = entries.face, entries.starts_here, entries.counts, entries.ends_at
+    cuts = np.searchsorted(ends_at, np.arange(CANDIDATE_BLOCK, entries.total, CANDIDATE_BLOCK), side="right")
+    bounds_ = np.concatenate([[0], cuts, [len(face)]])
     for i0, i1 in zip(bounds_[:-1], bounds_[1:], strict=True):
         if i1 <= i0:
             continue

@@ -126,7 +126,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     hi = tri.max(axis=1) + tol.box_grow
     ids = np.flatnonzero(valid)
     local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,
-                           planes=(normals[ids], offsets[ids], tol.face),
+                           planes=(normals[ids], offsets[ids], tol.face), shapes=(tri[ids], faces[ids]),
                            limit=budget.pairs_limit() if budget is not None
                            else PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
     pairs = ids[local]

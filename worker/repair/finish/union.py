@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.finish.separate import push_contacts_apart
-from worker.repair.intersections import resolve_intersections
+from worker.repair.intersections import IntersectionResult, resolve_intersections
 from worker.repair.intersections.geometry import winding_numbers
 from worker.repair.report import FACE_KINDS, IntersectionReport
 from worker.repair.solidify.distance import point_triangle_distance
@@ -22,6 +22,11 @@ from worker.repair.topology.cleanup import drop_unreferenced
 _INTERSECTION = FACE_KINDS.index("intersection")
 _FLIPPED = FACE_KINDS.index("flipped")
 _INPUT_KINDS = (FACE_KINDS.index("original"), _FLIPPED)
+# Points closer than a float32 spacing cannot stay apart in the float32 the result is written and
+# verified in (STL, 3MF; verify_solid, manifold3d's check): an arrangement whose cut points sit
+# closer than that to vertices or edges they belong on (a triple point a fraction of a spacing off
+# a face's corner, outside the face) is cut again with the vertex tolerance at two spacings.
+FLOAT32_ULPS = 2.0
 # Removed pieces of input faces checked (the largest first, four points each), at most, and fewer
 # on big meshes: points x input faces <= CHECK_WORK (exact solid angles).
 CHECK_FACES = 256
@@ -64,7 +69,7 @@ def union_shells(
     vertices : (n, 3) float64; faces : (m, 3) int64 closed, outward shells; face_kind : (m,) int8.
     """
     part = np.flatnonzero(takes_part)
-    resolved = resolve_intersections(vertices, faces[part])
+    resolved = _resolve(vertices, faces[part])
     report = resolved.report
     unchanged = resolved.faces.shape == (len(part), 3) and np.array_equal(resolved.faces, faces[part]) \
         and resolved.vertices.shape == vertices.shape
@@ -87,6 +92,27 @@ def union_shells(
     f = np.concatenate([resolved.faces, faces[rest] + len(resolved.vertices)])
     v, f = drop_unreferenced(v, f)
     return UnionResult(v, f, np.concatenate([kind, face_kind[rest]]), report, True)
+
+
+def _resolve(vertices: np.ndarray, faces: np.ndarray) -> IntersectionResult:
+    """resolve_intersections at the engine's own tolerance; when its result is not trusted (not
+    closed, a shell pinched apart, not the input's union), once more at the precision the repair
+    is written and verified in, if that is coarser (FLOAT32_ULPS float32 spacings at the largest
+    coordinate). A budget give-up is not retried."""
+    resolved = resolve_intersections(vertices, faces)
+    report = resolved.report
+    if report.closed or any(f.kind == "not_resolved" for f in report.flags) or len(vertices) == 0:
+        return resolved
+    coarse = FLOAT32_ULPS * float(np.spacing(np.float32(np.abs(vertices).max())))
+    if coarse <= report.tolerance:
+        return resolved
+    retried = resolve_intersections(vertices, faces, tolerance=coarse)
+    if not retried.report.closed:
+        return resolved
+    retried.report.note = ((retried.report.note + "; ") if retried.report.note else "") + (
+        f"at tolerance {report.tolerance:.3g} the result was not trusted ({report.note}); resolved at "
+        f"{coarse:.3g}, {FLOAT32_ULPS:g} float32 spacings at the largest coordinate")
+    return retried
 
 
 def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source: np.ndarray) -> np.ndarray:

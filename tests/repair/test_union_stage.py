@@ -145,3 +145,29 @@ def test_removed_input_within_the_merge_radius_of_the_result_is_kept_where_it_wa
     assert _unenclosed_input(v, f, kind, both, np.array([0, 1]), (v, f)) == 2
     # the distance is to the result, not the input: without the lid in the result the piece is far
     assert _unenclosed_input(v, f, kind, under, np.array([0]), (v, f[kind != FACE_KINDS.index("hole")])) == 1
+
+
+def test_repair_of_a_cube_with_a_corner_tetrahedron_on_its_edges_gives_the_cube():
+    # the tetrahedron shares the cube's three edges at a corner (4 faces each: split, their slits filled
+    # by fills folded onto the cube's faces) and lies on its three faces there: the union is the cube,
+    # each covered piece kept once, though its layers' patches are chained from their neighbours
+    from tests.repair.crossings import crossing_pairs
+    from tests.repair.intersections.helpers import point_to_surface
+
+    v = np.array([[x, y, z] for x in (0.0, 10.0) for y in (0.0, 10.0) for z in (0.0, 10.0)])
+    cube = [[0, 6, 4], [0, 2, 6], [0, 3, 2], [0, 1, 3], [2, 7, 6], [2, 3, 7],
+            [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [1, 5, 7], [1, 7, 3]]
+    tetrahedron = [[0, 2, 4], [0, 1, 2], [4, 1, 0], [4, 2, 1]]  # corners 0, 10 x, 10 y, 10 z
+    f = np.array(cube + tetrahedron)
+    out = _repair(v, f)
+    r = out.report
+    assert r.intersections.closed and r.verification.watertight and r.verification.manifold3d_ok
+    assert r.verification.shells == 1 and len(crossing_pairs(out.vertices, out.faces)) == 0
+    vt = v[[0, 1, 2, 4]]  # the tetrahedron on its own vertices, for manifold3d
+    ft = np.searchsorted([0, 1, 2, 4], f[12:])
+    union = _manifold_union_volume(np.concatenate([v, vt]), np.concatenate([f[:12], ft + 8]), 12)
+    assert r.verification.volume == pytest.approx(union, rel=1e-6)
+    # the cube's surface (the input's outside) is all still there
+    samples = np.random.default_rng(0).uniform(0.0, 10.0, (400, 3))
+    samples[np.arange(400), np.arange(400) % 3] = np.where(np.arange(400) % 2, 10.0, 0.0)
+    assert point_to_surface(samples, out.vertices, out.faces).max() < 1e-6

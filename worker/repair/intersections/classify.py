@@ -109,7 +109,10 @@ def classify_patches(
     cmin[rel.patch] = rel.coincident
     seen = np.zeros(n_patches, bool)
     seen[rel.patch] = True
-    unsure = ~seen | _maybe_coincident(q, src_face, itri, coplanar, tol) != (cmin != big)
+    on_other, on_own = _maybe_coincident(q, src_face, itri, face_shell, coplanar, tol)
+    # the edges show coincidence with other shells only: a layer of the patch's own shell (a fill folded
+    # onto a face) needs the query, which names the lowest such face (Table 1's "keep one")
+    unsure = ~seen | (on_other != (cmin != big)) | on_own
     unsure[rel.patch[(jump[rel.patch] != rel.jump).any(axis=1) | (cmin[rel.patch] != rel.coincident)]] = True
     pot, query, root = propagate(n_patches, rel, unsure, inradius[rep])
     asked = np.flatnonzero(query)
@@ -120,7 +123,7 @@ def classify_patches(
     w_front[asked] = base - 0.5 * coin
     w_back[asked] = base + 0.5 * coin
     cmin[asked] = cmin_q
-    fmin = np.full(n_patches, big, np.int64)  # chained patches lie on no coplanar face (else queried)
+    fmin = np.full(n_patches, big, np.int64)  # chained patches lie on no face of their own shell (else queried)
     fmin[asked] = fmin_q
     # the others: their group's root plus the chained differences
     chained = np.flatnonzero(~query)
@@ -147,12 +150,13 @@ def _has_volume(itri: F64, face_shell: I64, tol: Tolerances) -> B:
     return np.abs(six_vol) / 6.0 > tol.vertex * area
 
 
-def _maybe_coincident(q: F64, src_face: I64, itri: F64, coplanar: I64 | None, tol: Tolerances) -> B:
+def _maybe_coincident(q: F64, src_face: I64, itri: F64, face_shell: I64, coplanar: I64 | None,
+                      tol: Tolerances) -> tuple[B, B]:
     """(p,) patches whose point q lies on another face coplanar with its own (Table 1's matching
-    contours): their winding numbers need the slab's coverage, so they are queried."""
-    out = np.zeros(len(q), bool)
+    contours), of another shell and of its own: their winding numbers need the slab's coverage."""
+    on_other, on_own = np.zeros(len(q), bool), np.zeros(len(q), bool)
     if coplanar is None or len(coplanar) == 0 or len(q) == 0:
-        return out
+        return on_other, on_own
     pairs = np.concatenate([coplanar, coplanar[:, ::-1]])
     srt = np.argsort(pairs[:, 0], kind="stable")
     pairs = pairs[srt]
@@ -167,8 +171,10 @@ def _maybe_coincident(q: F64, src_face: I64, itri: F64, coplanar: I64 | None, to
     near = np.abs(dist) <= tol.face
     covered = np.zeros(len(patch), bool)
     covered[near] = _coverage(q[patch[near]], g[near], n[near], tol) > 0
-    out[patch[covered]] = True
-    return out
+    same = face_shell[other] == face_shell[src_face[patch]]
+    on_other[patch[covered & ~same]] = True
+    on_own[patch[covered & same]] = True
+    return on_other, on_own
 
 
 def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64, I64]:

@@ -11,6 +11,7 @@ import pytest
 from tests import meshes
 from worker.repair.finish.union import KEPT_NEAR, LOST_DIAGONAL_FRACTION, _unenclosed_input
 from worker.repair.finish.verify import signed_volume
+from worker.repair.intersections.geometry import face_components
 from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
 from worker.repair.report import FACE_KINDS, InputReport
@@ -171,3 +172,35 @@ def test_repair_of_a_cube_with_a_corner_tetrahedron_on_its_edges_gives_the_cube(
     samples = np.random.default_rng(0).uniform(0.0, 10.0, (400, 3))
     samples[np.arange(400), np.arange(400) % 3] = np.where(np.arange(400) % 2, 10.0, 0.0)
     assert point_to_surface(samples, out.vertices, out.faces).max() < 1e-6
+
+
+def test_repair_keeps_a_wall_of_no_thickness_across_a_tunnel_as_a_flat_shell():
+    # a blind hole whose floor lies on the outer face: where they coincide the two layers are a wall
+    # of no thickness with empty space on both sides. The union drops the layers (a tunnel through the
+    # box, manifold3d's box minus the through hole); the input's wall comes back as flat shells of
+    # their own, not as a second layer on the solid's face
+    from tests.repair.crossings import crossing_pairs
+    from tests.repair.intersections.helpers import point_to_surface, surface_samples
+
+    box = manifold3d.Manifold.cube([10.0, 10.0, 10.0])
+    mesh = (box - manifold3d.Manifold.cube([11.0, 4.0, 4.0]).translate([-2.0, 3.0, 3.0])).to_mesh()
+    v = np.asarray(mesh.vert_properties, np.float64)[:, :3].copy()
+    f = np.asarray(mesh.tri_verts, np.int64)
+    v[np.isclose(v[:, 0], 9.0), 0] = 10.0  # the floor at x = 9 moved onto the face at x = 10
+    out = _repair(v, f)
+    r = out.report
+    assert r.intersections.closed and r.verification.watertight and r.verification.manifold3d_ok
+    assert len(crossing_pairs(out.vertices, out.faces)) == 0
+    tri = out.vertices[out.faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = 0.5 * np.linalg.norm(normal, axis=1)
+    _, shells = face_components(out.faces, len(out.vertices))
+    solid = shells == np.bincount(shells).argmax()
+    through = box - manifold3d.Manifold.cube([14.0, 4.0, 4.0]).translate([-2.0, 3.0, 3.0])
+    assert signed_volume(out.vertices, out.faces[solid]) == pytest.approx(through.volume(), rel=1e-5)
+    on_face = np.all(np.abs(tri[:, :, 0] - 10.0) < 1e-3, axis=1)
+    # the solid's face at x = 10 is one layer, with the tunnel's mouth open; the wall is flat shells
+    assert area[solid & on_face & (normal[:, 0] > 0)].sum() == pytest.approx(84.0, rel=1e-4)
+    assert not (solid & on_face & (normal[:, 0] < 0)).any()
+    assert area[~solid & on_face & (normal[:, 0] > 0)].sum() == pytest.approx(16.0, rel=1e-4)
+    assert point_to_surface(surface_samples(v, f, 2000), out.vertices, out.faces).max() < 1e-3

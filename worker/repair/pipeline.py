@@ -360,12 +360,14 @@ def _repair(
         refusal = refuse_shells_without_volume(f, shells, n_input_faces=n_input_faces, on_surface=on_surface)
         if refusal.warning:
             report.warnings.append(refusal.warning)
+    sheets_kept = 0  # flat shells the union adds
     if params.remove_intersections and not refusal.reason:
         with stages.stage("intersections"):
             from worker.repair.finish.union import union_shells  # the engine, scipy.spatial: imported when on
 
             union = union_shells(v, f, face_kind, takes_part=~flat_shells(shells)[shells.shell])
             v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
+            sheets_kept = union.sheets_kept
             report.warnings.extend(_union_warnings(union))
             if union.changed and union.report.faces_removed_interior:
                 report.removed.append(RemovedItem(
@@ -386,7 +388,7 @@ def _repair(
     with stages.stage("verify"):
         # nothing for the weld to merge when every vertex keeps its own float32 point
         v, f = (to_float32(v), f) if separated.float32_distinct else to_float32_welded(v, f)
-        if shells.n_shells > 1:  # rounding can only join shells, never split one
+        if shells.n_shells > 1 or sheets_kept:  # rounding can only join shells, never split one
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
         report.verification = verify_welded(v, f, *((det.adjacency, shells.n_shells) if unchanged else (None, None)))
@@ -431,11 +433,16 @@ def _union_warnings(union: UnionResult) -> list[str]:
         return [f"intersections not removed, the mesh is kept as it was: {union.kept_because}"]
     if not r.closed:
         return [f"intersections not removed, the mesh is kept as it was: {r.note or 'the result was not closed'}"]
+    out = []
+    if union.sheets_kept:
+        out.append(f"{union.sheets_kept} pieces of a wall of no thickness outside every body (faces back to back, "
+                   "which a union drops): kept as flat shells, so no input surface is lost; a slicer prints "
+                   "nothing for them")
     if r.status == "flagged" and union.changed:  # flags where nothing was cut are the report's, not a warning
         kinds = sorted({flag.kind for flag in r.flags})
-        return [f"intersections removed near a tolerance ambiguity ({r.flags_total} flags: {', '.join(kinds)}); "
-                "see intersections.flags for where"]
-    return []
+        out.append(f"intersections removed near a tolerance ambiguity ({r.flags_total} flags: {', '.join(kinds)}); "
+                   "see intersections.flags for where")
+    return out
 
 
 def _vec3(p: np.ndarray) -> tuple[float, float, float]:

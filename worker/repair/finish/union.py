@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.finish.separate import push_contacts_apart
+from worker.repair.finish.sheets import flat_shells_of, sheets_in_empty_space
 from worker.repair.intersections import resolve_intersections
 from worker.repair.intersections.geometry import winding_numbers
 from worker.repair.report import FACE_KINDS, IntersectionReport
@@ -39,6 +40,8 @@ KEPT_NEAR = 1e-4
 # and the surface that replaces the piece runs within it. The faithful gate of the corpus's CAD
 # and synthetic sets (bench/README.md): within it the input surface is still where the result is.
 LOST_DIAGONAL_FRACTION = 1e-3
+# Points just off a removed piece, on either side, at this fraction of the diagonal (the scorer's).
+_SIDE_STEP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,7 @@ class UnionResult:
     report: IntersectionReport
     changed: bool
     kept_because: str | None = None  # why a closed result was not used (the mesh kept as it was)
+    sheets_kept: int = 0  # removed pieces of a wall of no thickness in empty space, kept as flat shells
 
 
 def union_shells(
@@ -68,8 +72,20 @@ def union_shells(
         and resolved.vertices.shape == vertices.shape
     if unchanged or not report.closed:
         return UnionResult(vertices, faces, face_kind, report, False)
-    unenclosed = _unenclosed_input(vertices, faces, face_kind, resolved.removed, part[resolved.removed_source],
+    removed, removed_source = resolved.removed, part[resolved.removed_source]
+    unenclosed = _unenclosed_input(vertices, faces, face_kind, removed, removed_source,
                                    (resolved.vertices, resolved.faces))
+    sheets = np.zeros((0, 3, 3))
+    if unenclosed and removed is not None:
+        # a wall of no thickness in empty space: kept as a flat shell, not lost
+        is_input = np.isin(face_kind[removed_source], _INPUT_KINDS)
+        empty = np.zeros(len(removed), bool)
+        empty[is_input] = sheets_in_empty_space(removed[is_input], vertices[_as_input(faces, face_kind)],
+                                                resolved.vertices[resolved.faces], _SIDE_STEP * _diagonal(vertices))
+        if empty.any():
+            sheets = removed[empty]
+            unenclosed = _unenclosed_input(vertices, faces, face_kind, removed[~empty], removed_source[~empty],
+                                           (resolved.vertices, resolved.faces))
     if unenclosed:
         return UnionResult(vertices, faces, face_kind, report, False, kept_because=(
             f"the union would remove {unenclosed} faces of the input that the input itself does not enclose "
@@ -81,10 +97,27 @@ def union_shells(
     v_resolved = resolved.vertices
     if resolved.contact is not None and resolved.contact.any():
         v_resolved = push_contacts_apart(v_resolved, resolved.faces, resolved.contact)
-    v = np.concatenate([v_resolved, vertices])
-    f = np.concatenate([resolved.faces, faces[rest] + len(resolved.vertices)])
+    v_sheet, f_sheet = flat_shells_of(sheets)
+    v = np.concatenate([v_resolved, vertices, v_sheet])
+    f = np.concatenate([resolved.faces, faces[rest] + len(resolved.vertices),
+                        f_sheet + len(resolved.vertices) + len(vertices)])
     v, f = drop_unreferenced(v, f)
-    return UnionResult(v, f, np.concatenate([kind, face_kind[rest]]), report, True)
+    kind_sheet = np.full(len(f_sheet), _INTERSECTION, np.int8)
+    return UnionResult(v, f, np.concatenate([kind, face_kind[rest], kind_sheet]), report, True,
+                       sheets_kept=len(f_sheet) // 2)
+
+
+def _diagonal(vertices: np.ndarray) -> float:
+    return float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+
+
+def _as_input(faces: np.ndarray, face_kind: np.ndarray) -> np.ndarray:
+    """The input's own faces (original and flipped), as the input had them."""
+    own = np.flatnonzero(np.isin(face_kind, _INPUT_KINDS))
+    raw = faces[own].copy()
+    back = face_kind[own] == _FLIPPED
+    raw[back] = raw[back][:, ::-1]
+    return raw
 
 
 def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source: np.ndarray) -> np.ndarray:
@@ -108,10 +141,7 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     tri = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
     if len(tri) == 0:
         return 0
-    own = np.flatnonzero(np.isin(face_kind, _INPUT_KINDS))
-    raw = faces[own].copy()
-    back = face_kind[own] == _FLIPPED
-    raw[back] = raw[back][:, ::-1]  # as the input had them
+    raw = _as_input(faces, face_kind)
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = np.linalg.norm(normal, axis=1)
     pick = np.argsort(-area, kind="stable")[:max(16, min(CHECK_FACES, CHECK_WORK // (4 * len(raw) + 1)))]
@@ -120,7 +150,7 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     unit = np.tile(normal / np.maximum(area, 1e-300)[:, None], (4, 1))
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     diag = float(np.linalg.norm(hi - lo))
-    off = 1e-6 * diag * unit
+    off = _SIDE_STEP * diag * unit
     raw_tri = vertices[raw]
     w = 0.5 * (winding_numbers(points + off, raw_tri) + winding_numbers(points - off, raw_tri))
     low = np.abs(w) < ENCLOSED

@@ -435,9 +435,9 @@ def _union_warnings(union: UnionResult) -> list[str]:
         return [f"intersections not removed, the mesh is kept as it was: {r.note or 'the result was not closed'}"]
     out = []
     if union.sheets_kept:
-        out.append(f"{union.sheets_kept} pieces of a wall of no thickness outside every body (faces back to back, "
-                   "which a union drops): kept as flat shells, so no input surface is lost; a slicer prints "
-                   "nothing for them")
+        out.append(f"{union.sheets_kept} pieces of the input that the union drops though the input does not enclose "
+                   "them (a wall of no thickness, the end of an open sheet inside a body): kept in place as flat "
+                   "shells, so no input surface is lost; a slicer prints nothing for them")
     if r.status == "flagged" and union.changed:  # flags where nothing was cut are the report's, not a warning
         kinds = sorted({flag.kind for flag in r.flags})
         out.append(f"intersections removed near a tolerance ambiguity ({r.flags_total} flags: {', '.join(kinds)}); "

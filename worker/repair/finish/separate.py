@@ -81,7 +81,7 @@ def separate_coincident_vertices(
     if len(twins) == 0:
         return SeparateResult(vertices, 0, 0.0, float32_distinct=all_used)
 
-    distance = _push_distance(vertices[used])
+    distance = push_distance(vertices[used])
 
     out = vertices.copy()
     out[twins] += distance * _into_fan(vertices, faces, twins)
@@ -97,7 +97,7 @@ def separate_coincident_vertices(
     return SeparateResult(out, len(moved), distance, float32_distinct=distinct and all_used)
 
 
-def _push_distance(points: np.ndarray) -> float:
+def push_distance(points: np.ndarray) -> float:
     """The push: far below any print tolerance, far above float32 resolution at these coordinates."""
     diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
     ulp = float(np.spacing(np.float32(max(float(np.abs(points).max()), 1e-30))))
@@ -118,4 +118,4 @@ def push_contacts_apart(vertices: np.ndarray, faces: np.ndarray, contact: np.nda
     length = np.linalg.norm(inward, axis=1, keepdims=True)
     step = np.divide(inward, length, out=np.zeros_like(inward), where=length > 0)
     used = np.unique(faces)
-    return vertices + _push_distance(vertices[used]) * step
+    return vertices + push_distance(vertices[used]) * step

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.finish.separate import push_contacts_apart
-from worker.repair.finish.sheets import flat_shells_of, sheets_in_empty_space
+from worker.repair.finish.separate import push_contacts_apart, push_distance
+from worker.repair.finish.sheets import SHEET_WORK, flat_shells_of
 from worker.repair.intersections import resolve_intersections
 from worker.repair.intersections.geometry import winding_numbers
 from worker.repair.report import FACE_KINDS, IntersectionReport
@@ -42,6 +42,8 @@ KEPT_NEAR = 1e-4
 LOST_DIAGONAL_FRACTION = 1e-3
 # Points just off a removed piece, on either side, at this fraction of the diagonal (the scorer's).
 _SIDE_STEP = 1e-6
+# A unit direction parallel to no axis-aligned face (bench/README.md's scorer uses the same kind).
+_OBLIQUE = np.array([0.8017, 0.5345, 0.2673]) / np.linalg.norm([0.8017, 0.5345, 0.2673])
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,7 @@ class UnionResult:
     report: IntersectionReport
     changed: bool
     kept_because: str | None = None  # why a closed result was not used (the mesh kept as it was)
-    sheets_kept: int = 0  # removed pieces of a wall of no thickness in empty space, kept as flat shells
+    sheets_kept: int = 0  # removed pieces of the input it does not enclose, kept as flat shells
 
 
 def union_shells(
@@ -77,15 +79,11 @@ def union_shells(
                                    (resolved.vertices, resolved.faces))
     sheets = np.zeros((0, 3, 3))
     if unenclosed and removed is not None:
-        # a wall of no thickness in empty space: kept as a flat shell, not lost
-        is_input = np.isin(face_kind[removed_source], _INPUT_KINDS)
-        empty = np.zeros(len(removed), bool)
-        empty[is_input] = sheets_in_empty_space(removed[is_input], vertices[_as_input(faces, face_kind)],
-                                                resolved.vertices[resolved.faces], _SIDE_STEP * _diagonal(vertices))
-        if empty.any():
-            sheets = removed[empty]
-            unenclosed = _unenclosed_input(vertices, faces, face_kind, removed[~empty], removed_source[~empty],
-                                           (resolved.vertices, resolved.faces))
+        # the input's surface the union would drop though the input does not enclose it (a wall of no
+        # thickness, a sheet's end inside a body): kept in place as flat shells, the union used
+        lost = _lost_pieces(vertices, faces, face_kind, removed, removed_source, (resolved.vertices, resolved.faces))
+        if lost is not None:
+            sheets, unenclosed = removed[lost], 0
     if unenclosed:
         return UnionResult(vertices, faces, face_kind, report, False, kept_because=(
             f"the union would remove {unenclosed} faces of the input that the input itself does not enclose "
@@ -97,7 +95,7 @@ def union_shells(
     v_resolved = resolved.vertices
     if resolved.contact is not None and resolved.contact.any():
         v_resolved = push_contacts_apart(v_resolved, resolved.faces, resolved.contact)
-    v_sheet, f_sheet = flat_shells_of(sheets)
+    v_sheet, f_sheet = flat_shells_of(sheets, push_distance(vertices))
     v = np.concatenate([v_resolved, vertices, v_sheet])
     f = np.concatenate([resolved.faces, faces[rest] + len(resolved.vertices),
                         f_sheet + len(resolved.vertices) + len(vertices)])
@@ -164,6 +162,33 @@ def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.nda
     every = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
     if lost and _all_within(every, result[0][result[1]], KEPT_NEAR * diag):
         return 0
+    return lost
+
+
+def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, removed: np.ndarray,
+                 removed_source: np.ndarray, result: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
+    """(k,) bool: the removed pieces (k, 3, 3) of input faces that hold a point (centroid, inner points,
+    corners) the input does not enclose (|winding number| below ENCLOSED, the scorer's test) farther
+    than KEPT_NEAR from the result; None when there are too many pieces to test them all."""
+    is_input = np.isin(face_kind[removed_source], _INPUT_KINDS)
+    raw = _as_input(faces, face_kind)
+    if 28 * int(is_input.sum()) * len(raw) > SHEET_WORK:
+        return None
+    tri = removed[is_input]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    unit = normal / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+    inner = [(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)]
+    points = np.concatenate([tri.mean(axis=1), *inner, tri[:, 0], tri[:, 1], tri[:, 2]])
+    low = np.zeros(len(points), bool)
+    # at a corner on the input's border "both sides" depends on the direction: enclosed only when
+    # enclosed along the piece's normal and along a fixed oblique direction
+    for direction in (np.tile(unit, (7, 1)), np.broadcast_to(_OBLIQUE, points.shape)):
+        off = _SIDE_STEP * _diagonal(vertices) * direction
+        w = 0.5 * (winding_numbers(points + off, vertices[raw]) + winding_numbers(points - off, vertices[raw]))
+        low |= np.abs(w) < ENCLOSED
+    low[low] = ~_within(points[low], result[0][result[1]], KEPT_NEAR * _diagonal(vertices))
+    lost = np.zeros(len(removed), bool)
+    lost[is_input] = low.reshape(7, -1).any(axis=0)
     return lost
 
 

@@ -186,7 +186,7 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
         off = _SIDE_STEP * _diagonal(vertices) * direction
         w = 0.5 * (winding_numbers(points + off, vertices[raw]) + winding_numbers(points - off, vertices[raw]))
         low |= np.abs(w) < ENCLOSED
-    low[low] = ~_within(points[low], result[0][result[1]], KEPT_NEAR * _diagonal(vertices))
+    low[low] = ~points_within(points[low], result[0][result[1]], KEPT_NEAR * _diagonal(vertices))
     lost = np.zeros(len(removed), bool)
     lost[is_input] = low.reshape(7, -1).any(axis=0)
     return lost

@@ -13,6 +13,7 @@ from tests.repair.intersections.helpers import assert_solid, crossing_face_pairs
 from tests.repair.intersections.shapes import box, join, moved, rotation
 from worker.repair.finish.union import KEPT_NEAR, LOST_DIAGONAL_FRACTION, _unenclosed_input, union_shells
 from worker.repair.finish.verify import signed_volume
+from worker.repair.intersections.geometry import face_components
 from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
 from worker.repair.report import FACE_KINDS, InputReport
@@ -185,3 +186,61 @@ def test_union_cut_points_within_a_float32_spacing_resolved_at_that_precision(ep
     assert crossing_face_pairs(out.vertices, out.faces) == 0
     want = reference([(v[:8], f[:12]), (v[8:], f[12:] - 8)], "union")
     assert volume(out.vertices, out.faces) == pytest.approx(volume(*want), rel=1e-4)
+
+
+def test_repair_of_a_cube_with_a_corner_tetrahedron_on_its_edges_gives_the_cube():
+    # the tetrahedron shares the cube's three edges at a corner (4 faces each: split, their slits filled
+    # by fills folded onto the cube's faces) and lies on its three faces there: the union is the cube,
+    # each covered piece kept once, though its layers' patches are chained from their neighbours
+    from tests.repair.crossings import crossing_pairs
+    from tests.repair.intersections.helpers import point_to_surface
+
+    v = np.array([[x, y, z] for x in (0.0, 10.0) for y in (0.0, 10.0) for z in (0.0, 10.0)])
+    cube = [[0, 6, 4], [0, 2, 6], [0, 3, 2], [0, 1, 3], [2, 7, 6], [2, 3, 7],
+            [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [1, 5, 7], [1, 7, 3]]
+    tetrahedron = [[0, 2, 4], [0, 1, 2], [4, 1, 0], [4, 2, 1]]  # corners 0, 10 x, 10 y, 10 z
+    f = np.array(cube + tetrahedron)
+    out = _repair(v, f)
+    r = out.report
+    assert r.intersections.closed and r.verification.watertight and r.verification.manifold3d_ok
+    assert r.verification.shells == 1 and len(crossing_pairs(out.vertices, out.faces)) == 0
+    vt = v[[0, 1, 2, 4]]  # the tetrahedron on its own vertices, for manifold3d
+    ft = np.searchsorted([0, 1, 2, 4], f[12:])
+    union = _manifold_union_volume(np.concatenate([v, vt]), np.concatenate([f[:12], ft + 8]), 12)
+    assert r.verification.volume == pytest.approx(union, rel=1e-6)
+    # the cube's surface (the input's outside) is all still there
+    samples = np.random.default_rng(0).uniform(0.0, 10.0, (400, 3))
+    samples[np.arange(400), np.arange(400) % 3] = np.where(np.arange(400) % 2, 10.0, 0.0)
+    assert point_to_surface(samples, out.vertices, out.faces).max() < 1e-6
+
+
+def test_repair_keeps_a_wall_of_no_thickness_across_a_tunnel_as_a_flat_shell():
+    # a blind hole whose floor lies on the outer face: where they coincide the two layers are a wall
+    # of no thickness with empty space on both sides. The union drops the layers (a tunnel through the
+    # box, manifold3d's box minus the through hole); the input's wall comes back as flat shells of
+    # their own, not as a second layer on the solid's face
+    from tests.repair.crossings import crossing_pairs
+    from tests.repair.intersections.helpers import point_to_surface, surface_samples
+
+    box = manifold3d.Manifold.cube([10.0, 10.0, 10.0])
+    mesh = (box - manifold3d.Manifold.cube([11.0, 4.0, 4.0]).translate([-2.0, 3.0, 3.0])).to_mesh()
+    v = np.asarray(mesh.vert_properties, np.float64)[:, :3].copy()
+    f = np.asarray(mesh.tri_verts, np.int64)
+    v[np.isclose(v[:, 0], 9.0), 0] = 10.0  # the floor at x = 9 moved onto the face at x = 10
+    out = _repair(v, f)
+    r = out.report
+    assert r.intersections.closed and r.verification.watertight and r.verification.manifold3d_ok
+    assert len(crossing_pairs(out.vertices, out.faces)) == 0
+    tri = out.vertices[out.faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = 0.5 * np.linalg.norm(normal, axis=1)
+    _, shells = face_components(out.faces, len(out.vertices))
+    solid = shells == np.bincount(shells).argmax()
+    through = box - manifold3d.Manifold.cube([14.0, 4.0, 4.0]).translate([-2.0, 3.0, 3.0])
+    assert signed_volume(out.vertices, out.faces[solid]) == pytest.approx(through.volume(), rel=1e-5)
+    on_face = np.all(np.abs(tri[:, :, 0] - 10.0) < 1e-3, axis=1)
+    # the solid's face at x = 10 is one layer, with the tunnel's mouth open; the wall is flat shells
+    assert area[solid & on_face & (normal[:, 0] > 0)].sum() == pytest.approx(84.0, rel=1e-4)
+    assert not (solid & on_face & (normal[:, 0] < 0)).any()
+    assert area[~solid & on_face & (normal[:, 0] > 0)].sum() == pytest.approx(16.0, rel=1e-4)
+    assert point_to_surface(surface_samples(v, f, 2000), out.vertices, out.faces).max() < 1e-3

@@ -411,6 +411,8 @@ def _repair(
         # nothing for the weld to merge when every vertex keeps its own float32 point
         # float32 input: only what the repair added or moved rounds; else only the repair's own faces are checked
         made = None if det.float32_input else ~np.isin(face_kind, (_ORIGINAL, _FLIPPED))
+        if refusal.reason:  # nothing is written: no crossing to mend
+            made = np.zeros(len(f), bool)
         rounded = round_to_float32(v, f, distinct=separated.float32_distinct, only=made)
         v, f, face_kind = rounded.vertices, rounded.faces, face_kind[rounded.kept]
         _rounding_report(report, rounded)

@@ -173,3 +173,6 @@ PUSH_MIN_ULPS = 32
 ROUNDING_COLLAPSE_ULPS = 16.0
 # Rounds of fixing and re-checking around the fixes before the pairs still crossing are left.
 ROUNDING_FIX_ROUNDS = 8
+# More crossing pairs than this after rounding is not a few cut slivers (each fix is tens of ms of
+# local work): they are left, and reported, rather than spending minutes on them.
+ROUNDING_MAX_PAIRS = 500

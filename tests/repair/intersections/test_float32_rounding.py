@@ -62,6 +62,16 @@ def test_repair_written_stl_of_overlapping_spheres_far_out_has_no_crossing_faces
     assert report.intersections.float32_crossings_left == 0
 
 
+
+def test_more_crossings_than_the_fix_budget_are_left_and_reported(tmp_path, monkeypatch):
+    from worker.repair.finish import rounding
+
+    monkeypatch.setattr(rounding, "ROUNDING_MAX_PAIRS", 0)
+    _, _, report = _repair_written(tmp_path, _two_spheres(*OVERLAPS[0]))
+    assert report.intersections.float32_crossings_fixed == 0
+    assert report.intersections.float32_crossings_left > 0
+    assert any("float32" in w and "cross" in w for w in report.warnings)
+
 def test_round_to_float32_of_float32_points_changes_nothing():
     v, f = meshes.uv_sphere(24, 12, 10.0)
     v = (v + FAR).astype(np.float32).astype(np.float64)

@@ -18,7 +18,7 @@ import numpy as np
 from worker.repair.finish.crossings import faces_cross
 from worker.repair.finish.face_boxes import FaceBoxes
 from worker.repair.finish.verify import to_float32
-from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS
+from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS, ROUNDING_MAX_PAIRS
 from worker.repair.topology.weld import weld_vertices
 
 
@@ -67,6 +67,8 @@ def round_to_float32(vertices: np.ndarray, faces: np.ndarray, *, distinct: bool 
     pairs = fixer.new_crossings(suspects)
     if len(pairs) == 0:
         return RoundingResult(v32, f, every, checked_faces=len(suspects))
+    if len(pairs) > ROUNDING_MAX_PAIRS:
+        return RoundingResult(v32, f, every, checked_faces=len(suspects), crossings=len(pairs), left=len(pairs))
     left = fixer.fix(pairs)
     v_out, f_out = fixer.result()
     return RoundingResult(v_out, f_out, every[fixer.alive], checked_faces=len(suspects), crossings=len(pairs),

@@ -383,6 +383,7 @@ def _repair(
         if refusal.warning:
             report.warnings.append(refusal.warning)
     sheets_kept = 0  # flat shells the union adds
+    crossings_kept = False  # the union was not used and the mesh keeps its crossing faces
     if params.remove_intersections and not refusal.reason:
         with stages.stage("intersections"):
             from worker.repair.finish.union import union_shells  # the engine, scipy.spatial: imported when on
@@ -390,6 +391,7 @@ def _repair(
             union = union_shells(v, f, face_kind, takes_part=~flat_shells(shells)[shells.shell])
             v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
             sheets_kept = union.sheets_kept
+            crossings_kept = not union.changed and union.report.pairs_intersecting > 0
             report.warnings.extend(_union_warnings(union))
             if union.changed and union.report.faces_removed_interior:
                 report.removed.append(RemovedItem(
@@ -411,7 +413,7 @@ def _repair(
         # nothing for the weld to merge when every vertex keeps its own float32 point
         # float32 input: only what the repair added or moved rounds; else only the repair's own faces are checked
         made = None if det.float32_input else ~np.isin(face_kind, (_ORIGINAL, _FLIPPED))
-        if refusal.reason:  # nothing is written: no crossing to mend
+        if refusal.reason or crossings_kept:  # nothing written, or crossings kept anyway: none to mend
             made = np.zeros(len(f), bool)
         rounded = round_to_float32(v, f, distinct=separated.float32_distinct, only=made)
         v, f, face_kind = rounded.vertices, rounded.faces, face_kind[rounded.kept]

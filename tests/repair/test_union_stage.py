@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 
 from tests import meshes
-from tests.repair.intersections.helpers import assert_solid, crossing_face_pairs, reference, volume
-from tests.repair.intersections.shapes import box, join, moved, rotation
 from worker.repair.finish.union import KEPT_NEAR, LOST_DIAGONAL_FRACTION, _unenclosed_input, union_shells
 from worker.repair.finish.verify import signed_volume
 from worker.repair.intersections.geometry import face_components
@@ -152,7 +150,6 @@ def test_removed_input_within_the_merge_radius_of_the_result_is_kept_where_it_wa
 
 def test_over_the_face_budget_the_stage_reports_what_the_engine_would(monkeypatch: pytest.MonkeyPatch) -> None:
     """A mesh over budget.MAX_FACES is given up on before the engine is imported: same report, mesh kept."""
-    from worker.repair.finish.union import union_shells
     from worker.repair.intersections import budget, engine
 
     v, f = _two_overlapping_cubes()
@@ -162,30 +159,6 @@ def test_over_the_face_budget_the_stage_reports_what_the_engine_would(monkeypatc
     assert not quick.changed and quick.faces is f
     assert quick.report == engine.resolve_intersections(v, f).report
     assert quick.report.note and "work budget: faces" in quick.report.note
-
-
-@pytest.mark.parametrize(("eps", "axis", "degrees"), [
-    ((1.288e-06, -1.998e-06, -6.27e-07), (-0.4369, 0.5198, -0.4766), 2.75e-05),
-    ((2.01e-06, -7.09e-07, -1.047e-06), (2.5524, -0.3245, -1.2212), 4.8e-05),
-], ids=["a", "b"])
-def test_union_cut_points_within_a_float32_spacing_resolved_at_that_precision(eps, axis, degrees):
-    # a box against another's side, turned by a few 1e-5 degrees and shifted by a fraction of a
-    # float32 spacing, far from the origin (coordinates rounded to float32 as an STL holds them):
-    # at the engine's own tolerance the result is not closed; at two float32 spacings it is the union
-    # (two bodies touching face to face, pushed a hair apart as in the touching test above)
-    off = np.array([100.0, 100.0, 100.0])
-    a = box(tuple(off), tuple(off + 10))
-    b = moved(box(tuple(off + [10, 0, 0] + eps), tuple(off + [16, 10, 10] + eps)), rotation(np.array(axis), degrees),
-              centre=off + [10, 5, 5])
-    v, f = join(a, b)
-    v = v.astype(np.float32).astype(np.float64)
-    kind = np.full(len(f), FACE_KINDS.index("original"), np.int8)
-    out = union_shells(v, f, kind, takes_part=np.ones(len(f), bool))
-    assert out.changed and out.report.closed and "float32" in (out.report.note or "")
-    assert_solid(out.vertices, out.faces)
-    assert crossing_face_pairs(out.vertices, out.faces) == 0
-    want = reference([(v[:8], f[:12]), (v[8:], f[12:] - 8)], "union")
-    assert volume(out.vertices, out.faces) == pytest.approx(volume(*want), rel=1e-4)
 
 
 def test_repair_of_a_cube_with_a_corner_tetrahedron_on_its_edges_gives_the_cube():

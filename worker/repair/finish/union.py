@@ -9,7 +9,6 @@ the mesh is kept as it was and the report says why.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,17 +18,9 @@ from worker.repair.intersections.budget import over_face_limit, unresolved_repor
 from worker.repair.report import FACE_KINDS, IntersectionReport
 from worker.repair.topology.cleanup import drop_unreferenced
 
-if TYPE_CHECKING:
-    from worker.repair.intersections import IntersectionResult
-
 _INTERSECTION = FACE_KINDS.index("intersection")
 _FLIPPED = FACE_KINDS.index("flipped")
 _INPUT_KINDS = (FACE_KINDS.index("original"), _FLIPPED)
-# Points closer than a float32 spacing cannot stay apart in the float32 the result is written and
-# verified in (STL, 3MF; verify_solid, manifold3d's check): an arrangement whose cut points sit
-# closer than that to vertices or edges they belong on (a triple point a fraction of a spacing off
-# a face's corner, outside the face) is cut again with the vertex tolerance at two spacings.
-FLOAT32_ULPS = 2.0
 # Removed pieces of input faces checked (the largest first, four points each), at most, and fewer
 # on big meshes: points x input faces <= CHECK_WORK (exact solid angles).
 CHECK_FACES = 256
@@ -78,7 +69,9 @@ def union_shells(
     too_many = over_face_limit(len(part))
     if too_many:  # what resolve_intersections returns there, without importing the engine (~0.5 s)
         return UnionResult(vertices, faces, face_kind, unresolved_report(vertices, too_many, None), False)
-    resolved = _resolve(vertices, faces[part])
+    from worker.repair.intersections import resolve_intersections
+
+    resolved = resolve_intersections(vertices, faces[part])
     report = resolved.report
     unchanged = resolved.faces.shape == (len(part), 3) and np.array_equal(resolved.faces, faces[part]) \
         and resolved.vertices.shape == vertices.shape
@@ -126,29 +119,6 @@ def _as_input(faces: np.ndarray, face_kind: np.ndarray) -> np.ndarray:
     back = face_kind[own] == _FLIPPED
     raw[back] = raw[back][:, ::-1]
     return raw
-
-
-def _resolve(vertices: np.ndarray, faces: np.ndarray) -> IntersectionResult:
-    """resolve_intersections at the engine's own tolerance; when its result is not trusted (not
-    closed, a shell pinched apart, not the input's union), once more at the precision the repair
-    is written and verified in, if that is coarser (FLOAT32_ULPS float32 spacings at the largest
-    coordinate). A budget give-up is not retried."""
-    from worker.repair.intersections import resolve_intersections
-
-    resolved = resolve_intersections(vertices, faces)
-    report = resolved.report
-    if report.closed or any(f.kind == "not_resolved" for f in report.flags) or len(vertices) == 0:
-        return resolved
-    coarse = FLOAT32_ULPS * float(np.spacing(np.float32(np.abs(vertices).max())))
-    if coarse <= report.tolerance:
-        return resolved
-    retried = resolve_intersections(vertices, faces, tolerance=coarse)
-    if not retried.report.closed:
-        return resolved
-    retried.report.note = ((retried.report.note + "; ") if retried.report.note else "") + (
-        f"at tolerance {report.tolerance:.3g} the result was not trusted ({report.note}); resolved at "
-        f"{coarse:.3g}, {FLOAT32_ULPS:g} float32 spacings at the largest coordinate")
-    return retried
 
 
 def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from tests.repair.match_stub import StubMatch
 from tests.repair.test_match import (
     TJUNCTION_COUNTS,
     _box_frames,
@@ -173,12 +174,6 @@ def test_stitch_cyclic_matches_close_the_cylinder():
     assert abs(signed_volume(v, rep.stitch.faces)) == pytest.approx(np.pi * 100 * 20, rel=0.02)
 
 
-@dataclass(frozen=True)
-class _M:
-    id: int
-    chain_a: np.ndarray
-    chain_b: np.ndarray
-    cyclic: bool = False
 
 
 def _two_strips(n_a=4, n_b=6, gap=0.1):
@@ -202,7 +197,7 @@ def test_stitch_merge_rule_orients_against_the_border_edges():
     v, f, A, B = _two_strips()
     e = set(map(tuple, np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]).tolist()))
     assert (int(A[1]), int(A[0])) in e  # A's border edges run A[k+1] -> A[k] in its faces
-    st = stitch_matches(v, f, [_M(7, A, B)])
+    st = stitch_matches(v, f, [StubMatch(7, A, B)])
     new = st.faces[len(f):]
     assert len(new) == len(A) + len(B) - 2  # one triangle per border edge of the two chains
     assert st.match_face.tolist() == [7] * len(new) and st.triangles_per_match == {7: len(new)}
@@ -223,17 +218,17 @@ def test_stitch_merge_rule_orients_against_the_border_edges():
 def test_stitch_skips_degenerate_and_reused_edges():
     v, f, A, B = _two_strips()
     # chains sharing their first vertex: the first merge triangle repeats a vertex id
-    shared = _M(1, A, np.r_[A[0], B[1:]])
+    shared = StubMatch(1, A, np.r_[A[0], B[1:]])
     st = stitch_matches(v, f, [shared])
     assert st.skipped_degenerate == 1
     assert_clean(st.faces)
     # the same match twice: the second adds nothing (its directed edges already exist)
-    st2 = stitch_matches(v, f, [_M(1, A, B), _M(2, A, B)])
+    st2 = stitch_matches(v, f, [StubMatch(1, A, B), StubMatch(2, A, B)])
     assert st2.triangles_per_match == {1: len(A) + len(B) - 2}
     assert st2.skipped_duplicate_edge == len(A) + len(B) - 2
     assert_clean(st2.faces)
     # chains whose border edges run the same way cannot be glued as given: not stitched
-    st3 = stitch_matches(v, f, [_M(3, A, B[::-1])])
+    st3 = stitch_matches(v, f, [StubMatch(3, A, B[::-1])])
     assert st3.skipped_matches == (3,) and len(st3.faces) == len(f)
 
 

@@ -9,23 +9,13 @@ crack are the cyclic chains of one match, as a support piece's ring is against t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 
 from tests.repair.crossings import crossing_pairs
+from tests.repair.match_stub import StubMatch
 from worker.repair.match import zipper
 from worker.repair.match.zip_batch import propose_rings
-
-
-@dataclass(frozen=True)
-class _M:
-    id: int
-    chain_a: np.ndarray
-    chain_b: np.ndarray
-    cyclic: bool = True
-    max_gap: float = 0.05
 
 
 def _ring(centre, radius, n, phase, z=0.0):
@@ -60,7 +50,7 @@ def plugged_plate(n_plugs: int, seed: int, gap: float = 0.02, jitter: float = 0.
         quads_a = np.stack([k, n_out + k, n_out + (k + 1) % n_out], axis=1)
         quads_b = np.stack([k, n_out + (k + 1) % n_out, (k + 1) % n_out], axis=1)
         add(np.r_[hole, rim], np.r_[quads_a, quads_b])
-        matches.append(_M(i, disk_ids, hole_ids, max_gap=gap + 2 * jitter))
+        matches.append(StubMatch(i, disk_ids, hole_ids, cyclic=True, max_gap=gap + 2 * jitter))
     return np.concatenate(verts), np.concatenate(faces).astype(np.int64), matches
 
 

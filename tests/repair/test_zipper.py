@@ -8,13 +8,12 @@ a cube whose separately meshed sides poke through each other at the edges.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 
 from tests.meshes import CUBE_SIDES, grid_patch
 from tests.repair.crossings import crossing_pairs
+from tests.repair.match_stub import StubMatch
 from tests.repair.surface import point_surface_distance
 from tests.repair.test_match import assemble
 from worker.repair.match.zipper import zip_matches
@@ -22,15 +21,6 @@ from worker.repair.params import RepairParams
 from worker.repair.pipeline import repair_arrays
 from worker.repair.report import InputReport
 from worker.repair.topology.borders import find_border_loops
-
-
-@dataclass(frozen=True)
-class _M:
-    id: int
-    chain_a: np.ndarray
-    chain_b: np.ndarray
-    cyclic: bool = False
-    max_gap: float = 0.05
 
 
 def _strip(x0: float, x1: float, ny: int, nx: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -66,7 +56,7 @@ def _crack_borders(faces: np.ndarray, lo: float, hi: float, v: np.ndarray) -> in
 @pytest.mark.parametrize(("gap", "n_left", "n_right"), [(0.0, 5, 8), (0.01, 5, 8), (0.01, 7, 7), (0.02, 3, 11)])
 def test_zip_matches_flat_seam_shares_one_polyline(gap, n_left, n_right):
     v, f, chain_a, chain_b = _two_strips(gap, n_left, n_right)
-    z = zip_matches(v, f, [_M(0, chain_a, chain_b, max_gap=max(gap, 1e-3))], epsilon=0.05)
+    z = zip_matches(v, f, [StubMatch(0, chain_a, chain_b, max_gap=max(gap, 1e-3))], epsilon=0.05)
     assert z.zipped == (0,) and z.unzipped == ()
     # input faces first, in their order; every appended piece names its match and source face
     assert len(z.faces) == len(f) + len(z.match_face) == len(f) + len(z.piece_source)
@@ -89,7 +79,7 @@ def test_zip_matches_flat_seam_shares_one_polyline(gap, n_left, n_right):
 
 def test_zip_matches_chains_running_the_same_way_are_left_to_the_strip():
     v, f, chain_a, chain_b = _two_strips(0.01)
-    z = zip_matches(v, f, [_M(3, chain_a, chain_b[::-1])], epsilon=0.05)
+    z = zip_matches(v, f, [StubMatch(3, chain_a, chain_b[::-1])], epsilon=0.05)
     assert z.zipped == ()
     assert [m.id for m in z.unzipped] == [3]
     assert np.array_equal(z.faces, f) and np.array_equal(z.vertices[z.vertex_map], v)
@@ -97,7 +87,7 @@ def test_zip_matches_chains_running_the_same_way_are_left_to_the_strip():
 
 def test_zip_matches_far_chains_are_left_to_the_strip():
     v, f, chain_a, chain_b = _two_strips(0.3)
-    z = zip_matches(v, f, [_M(1, chain_a, chain_b, max_gap=0.05)], epsilon=0.05)
+    z = zip_matches(v, f, [StubMatch(1, chain_a, chain_b, max_gap=0.05)], epsilon=0.05)
     assert z.zipped == () and [m.id for m in z.unzipped] == [1]
     assert np.array_equal(z.faces, f)
 
@@ -222,7 +212,7 @@ def test_zip_matches_concave_rim_keeps_the_ring_where_it_was():
     sagitta = 10.0 * (1 - np.cos(np.pi / 24))
     lost = {}
     for chain_b in (top, top[::-1]):
-        z = zip_matches(v, f, [_M(0, rim, chain_b, cyclic=True, max_gap=sagitta)], epsilon=0.1)
+        z = zip_matches(v, f, [StubMatch(0, rim, chain_b, cyclic=True, max_gap=sagitta)], epsilon=0.1)
         pts = _face_samples(v, f)
         lost[len(z.zipped)] = point_surface_distance(pts, z.vertices, z.faces).max()
     assert 1 not in lost  # not zipped either way

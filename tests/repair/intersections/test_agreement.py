@@ -6,23 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 from tests import meshes
+from tests.repair.intersections.shapes import box, join
 from worker.repair.intersections.agreement import changed_faces, disagreements
 from worker.repair.intersections.engine import resolve_intersections
 from worker.repair.intersections.slivers import SLIVER_THICKNESS
-
-
-def _box(lo, hi) -> tuple[np.ndarray, np.ndarray]:
-    v, f = meshes.cube(1.0)  # the unit cube [0, 1]^3, outward
-    return np.asarray(lo, float) + v * (np.asarray(hi, float) - np.asarray(lo, float)), f
-
-
-def _join(*parts: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    vs, fs, offset = [], [], 0
-    for v, f in parts:
-        vs.append(v)
-        fs.append(f + offset)
-        offset += len(v)
-    return np.vstack(vs), np.concatenate(fs)
 
 
 def test_changed_faces_cancel_identical_faces_as_a_multiset():
@@ -39,8 +26,8 @@ def test_changed_faces_cancel_identical_faces_as_a_multiset():
 
 
 def test_a_true_union_agrees():
-    a, b = _box([0, 0, 0], [10, 10, 10]), _box([5, 5, 5], [15, 15, 15])
-    v, f = _join(a, b)
+    a, b = box((0, 0, 0), (10, 10, 10)), box((5, 5, 5), (15, 15, 15))
+    v, f = join(a, b)
     result = resolve_intersections(v, f)
     assert result.report.closed
     assert len(disagreements(v, f, result.vertices, result.faces)) == 0
@@ -48,35 +35,35 @@ def test_a_true_union_agrees():
 
 def test_a_thin_solid_bridge_where_the_input_is_empty_is_found():
     # a slab 1/500 of the diagonal thick beside the body: random points in the box miss it
-    body = _box([0, 0, 0], [10, 10, 10])
-    slab = _box([10.5, 0, 0], [10.5 + 0.035, 10, 10])
-    v_out, f_out = _join(body, slab)
+    body = box((0, 0, 0), (10, 10, 10))
+    slab = box((10.5, 0, 0), (10.5 + 0.035, 10, 10))
+    v_out, f_out = join(body, slab)
     wrong = disagreements(*body, v_out, f_out)
     assert len(wrong) > 0
     assert np.all((wrong[:, 0] > 10.5) & (wrong[:, 0] < 10.535))
 
 
 def test_a_dropped_body_the_input_encloses_is_found():
-    a, b = _box([0, 0, 0], [10, 10, 10]), _box([5, 5, 5], [15, 15, 15])
-    v, f = _join(a, b)
+    a, b = box((0, 0, 0), (10, 10, 10)), box((5, 5, 5), (15, 15, 15))
+    v, f = join(a, b)
     wrong = disagreements(v, f, *a)
     assert len(wrong) > 0
     assert np.all(wrong.max(axis=1) > 10 - 1e-9)  # all in the part of b outside a
 
 
 def test_a_removed_pocket_thinner_than_a_sliver_is_excused_a_thick_one_is_not():
-    body = _box([0, 0, 0], [10, 10, 10])
+    body = box((0, 0, 0), (10, 10, 10))
     diag = np.linalg.norm([10.0, 10.0, 10.0])
     for thickness, excused in ((0.2 * SLIVER_THICKNESS * diag, True), (0.05 * diag, False)):
         # a flap of the body's own top, as a crack's fold leaves it: solid in the input, dropped
-        flap = _box([2, 2, 10], [8, 8, 10 + thickness])
-        v, f = _join(body, flap)
+        flap = box((2, 2, 10), (8, 8, 10 + thickness))
+        v, f = join(body, flap)
         assert (len(disagreements(v, f, *body)) == 0) == excused
 
 
 def test_a_removed_inside_out_fold_is_excused():
-    body = _box([0, 0, 0], [10, 10, 10])
+    body = box((0, 0, 0), (10, 10, 10))
     v, f = body
-    flap_v, flap_f = _box([2, 2, 10], [8, 8, 10.5])
-    v_in, f_in = _join(body, (flap_v, flap_f[:, ::-1]))  # winding -1 inside the flap
+    flap_v, flap_f = box((2, 2, 10), (8, 8, 10.5))
+    v_in, f_in = join(body, (flap_v, flap_f[:, ::-1]))  # winding -1 inside the flap
     assert len(disagreements(v_in, f_in, v, f)) == 0

@@ -62,10 +62,8 @@ def changed_faces(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> tuple[I64, I6
     return np.flatnonzero(keep_in[:len(f_in)]), np.flatnonzero(keep_out[len(f_in):])
 
 
-def _near_points(v_in: F64, f_in: I64, v_out: F64, f_out: I64, changed_in: I64, changed_out: I64,
-                 diag: float) -> F64:
-    """Points off the centroids of changed faces (a fixed-seed sample), along the face normals."""
-    tri = np.concatenate([v_in[f_in[changed_in]], v_out[f_out[changed_out]]])
+def _near_points(tri: F64, diag: float) -> F64:
+    """Points off the centroids of the triangles tri (t, 3, 3) (a fixed-seed sample), along their normals."""
     if len(tri) == 0:
         return np.zeros((0, 3))
     per_face = 2 * len(NEAR_OFFSETS)
@@ -91,9 +89,10 @@ def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64) -> F64:
     lo, hi = v_in.min(axis=0), v_in.max(axis=0)
     diag = float(np.linalg.norm(hi - lo))
     spread = np.random.default_rng(0).uniform(lo, hi, size=(CHECK_POINTS, 3))
-    near = _near_points(v_in, f_in, v_out, f_out, changed_in, changed_out, diag)
-    points = np.concatenate([spread, near])[:max(16, CHECK_WORK // (len(changed_in) + len(changed_out)))]
-    changed = np.concatenate([v_in[f_in[changed_in]], v_out[f_out[changed_out]][:, ::-1]])
+    gone, made = v_in[f_in[changed_in]], v_out[f_out[changed_out]]
+    near = _near_points(np.concatenate([gone, made]), diag)
+    points = np.concatenate([spread, near])[:max(16, CHECK_WORK // (len(gone) + len(made)))]
+    changed = np.concatenate([gone, made[:, ::-1]])
     d = winding_numbers(points, changed)
     integral = np.abs(d - np.round(d)) < NOT_INTEGER
     d = np.round(d)

@@ -94,3 +94,25 @@ _CROSSING_CASES = [
 def test_faces_cross_small_cases(vertices, faces, touching, expected):
     got = faces_cross(np.asarray(vertices, float), np.asarray(faces, np.int64), np.array([[0, 1]]), touching=touching)
     assert bool(got[0]) is expected
+
+
+def test_no_rounding_fixes_when_the_union_gives_up_and_the_crossings_stay(tmp_path, monkeypatch):
+    """A mesh kept with its crossing faces gets no float32 mending: it would mend nothing it keeps."""
+    from worker.repair.intersections import budget
+
+    v, f = meshes.uv_sphere(24, 12, 10.0)
+    turned, _ = moved((v + 4.0, f), rotation(np.asarray([0.3, 1.0, 0.2]), 3.7))
+    both_v, both_f = np.vstack([v, turned]) + FAR, np.vstack([f, f + len(v)])  # float64 points
+    source = tmp_path / "in.obj"
+    source.write_text("".join(f"v {float(x)!r} {float(y)!r} {float(z)!r}\n" for x, y, z in both_v)
+                      + "".join(f"f {i + 1} {j + 1} {k + 1}\n" for i, j, k in both_f))
+    resolved = repair_file(source, {"stl": tmp_path / "resolved.stl"})
+    monkeypatch.setattr(budget, "CUT_WORK_PER_FACE", 0.0)
+    monkeypatch.setattr(budget, "CUT_WORK_FLOOR", 0)  # resolve gives up once it has found the crossings, before the cut
+    kept = repair_file(source, {"stl": tmp_path / "kept.stl"})
+    assert resolved.intersections.faces_removed_interior > 0
+    assert resolved.intersections.float32_faces_checked > 0  # float64 input: every rounded face is checked
+    assert kept.intersections.faces_removed_interior == 0, kept.intersections.note
+    assert kept.intersections.pairs_intersecting == resolved.intersections.pairs_intersecting > 0
+    assert kept.intersections.float32_faces_checked == 0
+    assert kept.intersections.float32_crossings_fixed == 0

@@ -58,11 +58,17 @@ def over_face_limit(m: int) -> str | None:
     return None
 
 
-def unresolved_report(vertices: np.ndarray, why: str, tolerance: float | None) -> IntersectionReport:
-    """The report of a mesh returned unchanged: not resolved because of ``why`` (closed=False: keep the input)."""
+def unresolved_report(vertices: np.ndarray, why: str, tolerance: float | None,
+                      seen: dict[str, int] | None = None) -> IntersectionReport:
+    """The report of a mesh returned unchanged: not resolved because of ``why`` (closed=False: keep the input).
+
+    ``seen``: the counts the budget checked before giving up (``WorkBudget.used``); the intersecting
+    pairs already found are reported, so a mesh kept with its crossings says it has them.
+    """
     report = IntersectionReport(status="flagged", operation="resolve", note=f"not resolved: {why}; input returned",
                                 tolerance=float(tolerance or 0.0), tolerance_derived=tolerance is None,
-                                closed=False, flags_total=1)
+                                closed=False, flags_total=1,
+                                pairs_intersecting=int((seen or {}).get("intersecting pairs", 0)))
     centre = vertices.mean(axis=0) if len(vertices) else np.zeros(3)
     report.flags = [IntersectionReport.Flag(kind="not_resolved", faces=[], note=why,
                                             point=(float(centre[0]), float(centre[1]), float(centre[2])))]

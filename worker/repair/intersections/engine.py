@@ -265,11 +265,13 @@ def _manifold_ok(vertices: F64, faces: I64) -> bool:
         return False
 
 
-def _unresolved(vertices: ArrayLike, faces: ArrayLike, why: str, tolerance: float | None) -> IntersectionResult:
+def _unresolved(vertices: ArrayLike, faces: ArrayLike, why: str, tolerance: float | None,
+                budget: WorkBudget | None = None) -> IntersectionResult:
     """The input unchanged, with a report saying why it was not resolved (closed=False: keep the input)."""
     v = np.asarray(vertices, np.float64).reshape(-1, 3)
     f = np.asarray(faces, np.int64).reshape(-1, 3)
-    return IntersectionResult(v, f, np.arange(len(f), dtype=np.int64), unresolved_report(v, why, tolerance))
+    report = unresolved_report(v, why, tolerance, budget.used if budget is not None else None)
+    return IntersectionResult(v, f, np.arange(len(f), dtype=np.int64), report)
 
 
 def _select(arr: _Arrangement, op: str) -> IntersectionResult:
@@ -386,9 +388,9 @@ def _resolve(vertices: ArrayLike, faces: ArrayLike, tolerance: float | None, bud
         arr = _arrange([(vertices, faces)], tolerance, bipartite=False, budget=budget)
         return _select(arr, "resolve")
     except (TooManyPairs, WorkBudgetExceeded) as e:
-        return _unresolved(vertices, faces, str(e), tolerance)
+        return _unresolved(vertices, faces, str(e), tolerance, budget)
     except Exception as e:  # noqa: BLE001 - the pipeline keeps the input; the report says why
-        return _unresolved(vertices, faces, f"{type(e).__name__}: {e}", tolerance)
+        return _unresolved(vertices, faces, f"{type(e).__name__}: {e}", tolerance, budget)
 
 
 def boolean_meshes(

@@ -399,6 +399,8 @@ def _repair(
                     reason=f"faces inside another part of the solid ({union.report.area_removed_interior:.4g} of "
                            "area): overlapping shells merged and self-intersections cut away (Segal & Sequin)",
                 ))
+            if not crossings_kept:
+                v, f, face_kind = _cut_buried_flat_shells(report, v, f, face_kind)
     with stages.stage("separate"):
         separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices)
         v = separated.vertices
@@ -473,6 +475,23 @@ def _flipped_component(component: int, v: np.ndarray, faces: np.ndarray) -> Flip
     corners = v[faces.reshape(-1)]
     return FlippedComponent(component=component, faces=len(faces), centroid=tuple(corners.mean(axis=0)),
                             bbox_min=tuple(corners.min(axis=0)), bbox_max=tuple(corners.max(axis=0)))
+
+
+def _cut_buried_flat_shells(report: RepairReport, v: np.ndarray, f: np.ndarray,
+                            face_kind: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stray flat pieces' parts inside the solid cut away (finish/buried.py), said in the report."""
+    from worker.repair.finish.buried import BURIED_REACH, cut_buried_flat_shells
+
+    cut = cut_buried_flat_shells(v, f, face_kind)
+    if cut.kept_because:
+        report.warnings.append(f"flat pieces cross the solid: {cut.kept_because}")
+    if cut.shells_cut:
+        report.removed.append(RemovedItem(
+            kind="buried_flat_pieces", count=cut.shells_cut,
+            reason=f"the parts of stray flat pieces inside the solid ({cut.area_removed:.4g} of area, none deeper "
+                   f"than {BURIED_REACH:g} of the diagonal) cut away, so they no longer cross its surface; their parts outside "
+                   "are kept as flat shells"))
+    return cut.vertices, cut.faces, cut.face_kind
 
 
 def _union_warnings(union: UnionResult) -> list[str]:

@@ -1,0 +1,88 @@
+"""Stray flat pieces piercing a solid: their parts inside it cut away when shallow, kept when deep."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests import meshes
+from tests.repair.crossings import crossing_pairs
+from tests.repair.intersections.helpers import volume
+from tests.repair.intersections.shapes import box, join
+from worker.repair.finish.buried import BURIED_REACH, cut_buried_flat_shells
+from worker.repair.finish.shells import face_shells
+from worker.repair.io.stl import read_stl
+from worker.repair.pipeline import repair_file
+from worker.repair.report import FACE_KINDS
+from worker.repair.topology.weld import weld_vertices
+
+DIAGONAL = float(np.sqrt(3.0)) * 10.0
+
+
+def _fin(depth: float) -> tuple[np.ndarray, np.ndarray]:
+    """A triangle standing across the box's top face (z = 10), its lower corner ``depth`` below it."""
+    return np.array([[3.0, 4.1, 12.0], [6.0, 5.3, 12.0], [4.4, 4.6, 10.0 - depth]]), np.array([[0, 1, 2]])
+
+
+def _flat_shell(fin: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    v, f = fin
+    return v, np.concatenate([f, f[:, ::-1]])
+
+
+def _areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    t = v[f]
+    return 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+
+
+def _kinds(n: int) -> np.ndarray:
+    return np.full(n, FACE_KINDS.index("original"), np.int8)
+
+
+def test_a_shallow_fin_loses_its_part_inside_and_keeps_the_rest():
+    depth = 0.5 * BURIED_REACH * DIAGONAL
+    v, f = join(box((0, 0, 0), (10, 10, 10)), _flat_shell(_fin(depth)))
+    assert len(crossing_pairs(v, f)) > 0
+    cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
+    assert cut.shells_cut == 1 and cut.kept_because is None
+    assert len(crossing_pairs(cut.vertices, cut.faces)) == 0
+    _, shell = face_shells(cut.faces, len(cut.vertices))
+    solid = shell == shell[0]  # the box's faces come first, as they were
+    assert solid.sum() == 12
+    assert abs(volume(cut.vertices, cut.faces[solid]) - 1000.0) < 1e-9
+    fin = cut.faces[~solid]
+    top = cut.vertices[fin]
+    assert top[:, :, 2].min() >= 10.0 - 1e-9  # nothing of it below the box's top face
+    # the part below the top face is a triangle similar to the fin at its lower corner: it goes
+    fv, _ = _fin(depth)
+    whole = float(_areas(fv, np.array([[0, 1, 2]]))[0])
+    below = whole * (depth / (2.0 + depth)) ** 2
+    assert abs(cut.area_removed - below) < 1e-6 * whole
+    assert abs(_areas(cut.vertices, fin).sum() / 2 - (whole - below)) < 1e-3 * whole  # pieces inset a little
+    edges = np.sort(np.concatenate([fin[:, [0, 1]], fin[:, [1, 2]], fin[:, [2, 0]]]), axis=1)
+    assert (np.unique(edges, axis=0, return_counts=True)[1] == 2).all()  # closed by back faces
+
+
+def test_a_deep_fin_is_kept_whole_and_said_so():
+    depth = 4.0 * BURIED_REACH * DIAGONAL
+    v, f = join(box((0, 0, 0), (10, 10, 10)), _flat_shell(_fin(depth)))
+    cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
+    assert cut.shells_cut == 0
+    assert cut.kept_because and "flat shells cross the solid" in cut.kept_because
+    assert np.array_equal(cut.faces, f) and cut.vertices is v
+
+
+def test_a_flat_piece_apart_from_the_solid_is_not_touched():
+    v, f = join(box((0, 0, 0), (10, 10, 10)), _flat_shell((_fin(0.0)[0] + [0.0, 0.0, 5.0], np.array([[0, 1, 2]]))))
+    cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
+    assert cut.shells_cut == 0 and cut.kept_because is None and cut.faces is f
+
+
+def test_repair_of_a_box_with_a_stray_fin_writes_no_crossing_faces(tmp_path):
+    v, f = join(box((0, 0, 0), (10, 10, 10)), _fin(0.5 * BURIED_REACH * DIAGONAL))  # the fin a lone open facet
+    source, written = tmp_path / "in.stl", tmp_path / "out.stl"
+    source.write_bytes(meshes.stl_bytes(v, f))
+    report = repair_file(source, {"stl": written})
+    read = read_stl(written.read_bytes())
+    weld = weld_vertices(read.vertices, read.faces)
+    assert len(crossing_pairs(weld.vertices, weld.faces)) == 0
+    assert [r.count for r in report.removed if r.kind == "buried_flat_pieces"] == [1]
+    assert report.verification.watertight

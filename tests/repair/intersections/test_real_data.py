@@ -169,7 +169,11 @@ def test_budget_gives_up_fast_on_a_pathological_input() -> None:
     r = resolve_intersections(v, f)
     assert time.perf_counter() - t0 < 3.0
     assert not r.report.closed and r.report.status == "flagged"
-    assert r.report.flags[0].kind == "not_resolved" and "candidate face pairs" in (r.report.note or "")
+    # given up on at the first needles probed (each crossed by ~2,000 others: cut_probe.py), or at the
+    # broad phase's candidate count
+    note = r.report.note or ""
+    assert r.report.flags[0].kind == "not_resolved"
+    assert "candidate face pairs" in note or "segments in one face at least" in note
     assert np.array_equal(r.faces, f)
 
 

@@ -28,6 +28,8 @@ CANDIDATE_BLOCK = 1 << 21
 # Candidates (boxes sharing a cell) examined per pair the caller allows, beyond which it gives up
 # before expanding them (a 58k-face gantry of long needles: 39M for 1.33M pairs; bench/README.md).
 CANDIDATES_PER_PAIR = 32
+# pairs_of_faces sweeps the boxes up to this percentile of width along an axis, the wider ones tested directly.
+WIDE_PERCENTILE = 99.0
 
 
 class TooManyPairs(RuntimeError):
@@ -105,6 +107,39 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
     for entries in levels:
         _level_pairs(entries, state)
     return state.result()
+
+
+def pairs_of_faces(lo: F64, hi: F64, chosen: I64, *, planes: tuple[F64, F64, float],
+                   shapes: tuple[F64, I64]) -> I64:
+    """The pairs (k,2), i < j, of ``find_box_pairs(lo, hi, ..., bipartite=False, planes=planes,
+    shapes=shapes)`` with a face in chosen (c,): every box overlapping a chosen face's box, through
+    the same tests. Swept along each chosen face's thinnest axis (a face on a wall of the part meets
+    only what reaches that wall), the widest boxes tested directly: for a few faces."""
+    width = hi - lo
+    thinnest = np.argmin(width[chosen], axis=1)
+    firsts, seconds = [], []
+    for axis in range(3):
+        mine = chosen[thinnest == axis]
+        if len(mine) == 0:
+            continue
+        bound = float(np.percentile(width[:, axis], WIDE_PERCENTILE))
+        wide = np.flatnonzero(width[:, axis] > bound)
+        rest = np.flatnonzero(width[:, axis] <= bound)
+        order = rest[np.argsort(lo[rest, axis], kind="stable")]
+        starts = lo[order, axis]
+        # a box no wider than bound reaches the chosen face's box if it starts in [lo - bound, hi]
+        first = np.searchsorted(starts, lo[mine, axis] - bound, side="left")
+        last = np.searchsorted(starts, hi[mine, axis], side="right")
+        owner, at = _expand_ranges(first, last - first)
+        firsts += [mine[owner], np.repeat(mine, len(wide))]
+        seconds += [order[at], np.tile(wide, len(mine))]
+    fa, fb = np.concatenate(firsts), np.concatenate(seconds)
+    keep = fa != fb
+    state = _Emitter(lo, hi, None, planes, None, shapes)
+    state.add(fa[keep], fb[keep])
+    pairs = state.result()
+    key = np.unique(pairs[:, 0] * len(lo) + pairs[:, 1])  # a pair of two chosen faces is found twice
+    return np.column_stack([key // len(lo), key % len(lo)]).astype(np.int64)
 
 
 def _levels(lo: F64, hi: F64, finest: float, extent: float) -> I64:

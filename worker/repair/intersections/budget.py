@@ -9,6 +9,7 @@ that resolve costs about as much as the rest of the repair (whose phases are lin
   segments         intersecting pairs                  <= SEGMENTS_PER_FACE * m + SEGMENTS_FLOOR
   coplanar pairs   before their segments are cut out   <= COPLANAR_PER_SEGMENT * the segment limit
   per-face work    sum over cut faces of (segments)^2  <= CUT_WORK_PER_FACE * m + CUT_WORK_FLOOR
+                   (and on a lower bound before the broad phase: cut_probe.py)
   one face         segments inside a single face       <= MAX_SEGMENTS_PER_FACE
   far field        query points x clusters             <= FAR_PER_FACE * m + FAR_FLOOR
   near field       query points x faces summed exactly <= NEAR_PER_FACE * m + NEAR_FLOOR
@@ -84,8 +85,8 @@ class WorkBudget:
     def _limit(self, per_face: float, floor: float) -> int:
         return int(self.scale * (per_face * self.m + floor))
 
-    def _check(self, what: str, value: float, limit: float) -> None:
-        self.used[what.split(" (")[0]] = int(value)
+    def _check(self, what: str, value: float, limit: float, key: str | None = None) -> None:
+        self.used[key or what.split(" (")[0]] = int(value)
         if value > limit:
             raise WorkBudgetExceeded(f"work budget: {what} {int(value)} > {int(limit)} (mesh of {self.m} faces)")
 
@@ -108,6 +109,19 @@ class WorkBudget:
             self._check("segments in one face", max(per_face), self.scale * MAX_SEGMENTS_PER_FACE)
         self._check("cut work (sum of squared segments per face)", sum(s * s for s in per_face),
                     self._limit(CUT_WORK_PER_FACE, CUT_WORK_FLOOR))
+
+    def cut_floor(self, per_face: np.ndarray) -> None:
+        """``cut`` on lower bounds of some faces' segment counts (cut_probe.py, before the broad phase):
+        over a limit here, the cut's own check would be over it too."""
+        if len(per_face):
+            self._check("segments in one face at least", int(per_face.max()), self.scale * MAX_SEGMENTS_PER_FACE,
+                        key="segments in one face (floor)")
+        self._check("cut work (sum of squared segments per face) at least",
+                    int(np.square(per_face, dtype=np.int64).sum()), self._limit(CUT_WORK_PER_FACE, CUT_WORK_FLOOR),
+                    key="cut work (floor)")
+
+    def cut_limit(self) -> int:
+        return self._limit(CUT_WORK_PER_FACE, CUT_WORK_FLOOR)
 
     def far_field(self, n: int) -> None:
         self._check("winding-number far field (points x clusters)", n, self._limit(FAR_PER_FACE, FAR_FLOOR))

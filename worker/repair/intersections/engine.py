@@ -27,6 +27,7 @@ from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
 from .coplanar import coplanar_segments, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
+from .cut_probe import probe_cut_work
 from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
@@ -122,6 +123,9 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     lo = tri.min(axis=1) - tol.box_grow
     hi = tri.max(axis=1) + tol.box_grow
     ids = np.flatnonzero(valid)
+    if budget is not None:  # a few crowded faces over the cut's budget: give up before finding every pair
+        probe_cut_work(vertices, faces, face_edges, normals, offsets, face_shell, tol, (lo[ids], hi[ids]), ids,
+                       budget)
     local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,
                            planes=(normals[ids], offsets[ids], tol.face), shapes=(tri[ids], faces[ids]),
                            limit=budget.pairs_limit() if budget is not None

@@ -11,7 +11,7 @@ import numpy as np
 
 from worker.repair.holes.loops import LoopPoints, fit_tolerance
 from worker.repair.holes.polygon2d import inside
-from worker.repair.holes.surface_fit import fit_surface
+from worker.repair.holes.surface_fit import plane_within
 from worker.repair.holes.surfaces import SurfaceFit
 from worker.repair.tolerances import TUBE_MIN_VERTICES
 
@@ -57,15 +57,21 @@ def across_with_inner(
     where = np.searchsorted(filled, at)
     lo = np.minimum.reduceat(pts, ring.start[filled])[where]
     hi = np.maximum.reduceat(pts, ring.start[filled])[where]
+    planar: dict[int, bool] = {}
+
+    def is_planar(k: int) -> bool:
+        if k not in planar:
+            p = verts[loops[k]]
+            planar[k] = plane_within(p, fit_tolerance(p))
+        return planar[k]
+
     found = []
     for r in np.flatnonzero((ring.length[at] >= low) & (ring.length[at] <= high)).tolist():
-        p = verts[loops[at[r]]]
-        tol = fit_tolerance(p)
-        if tol == 0 or fit_surface(p, tol, kinds=("plane",)) is not None:
+        tol = fit_tolerance(verts[loops[at[r]]])
+        if tol == 0 or is_planar(int(at[r])):
             continue
         within = np.flatnonzero((lo >= lo[r] - tol).all(axis=1) & (hi <= hi[r] + tol).all(axis=1))
-        flat = [int(at[w]) for w in within.tolist() if w != r
-                and fit_surface(verts[loops[at[w]]], fit_tolerance(verts[loops[at[w]]]), kinds=("plane",)) is not None]
+        flat = [int(at[w]) for w in within.tolist() if w != r and is_planar(int(at[w]))]
         if flat:
             found.append((int(at[r]), flat))
     return found

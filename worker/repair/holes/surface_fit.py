@@ -97,6 +97,23 @@ def fit_surface(
     return None if best is None else to_world(best, centre, spread)
 
 
+def plane_within(points: np.ndarray, tolerance: float) -> bool:
+    """``fit_surface(points, tolerance, kinds=("plane",)) is not None``, the same arithmetic without
+    building the fit (a loop's planarity asked of hundreds of loops)."""
+    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)
+    if len(pts) < 4 or not np.isfinite(pts).all():
+        return False
+    centre = pts.mean(axis=0)
+    spread = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    if spread == 0:
+        return False
+    local = (pts - centre) / spread
+    origin = local.mean(axis=0)
+    _, _, vt = np.linalg.svd(local - origin, full_matrices=False)
+    normal = unit(vt[2][None])[0]
+    return float(np.abs((local - origin) @ normal).max()) <= tolerance / spread
+
+
 def axial_cut(fit: SurfaceFit, points: np.ndarray) -> SurfaceFit | None:
     """Turn ``fit``'s frame about its axis so that the map's seam (angle ±π) falls in the widest
     angular gap of ``points``; None if that gap is narrower than ``MIN_AXIAL_GAP``.

@@ -347,3 +347,23 @@ def test_inface_directions_from_loop_edges_equal_the_searched_ones():
     given = inface_directions(v, oriented.faces, loops, fp, borders.loop_edges)
     assert np.abs(np.linalg.norm(given, axis=1) - 1.0).max() < 1e-9  # every footprint got its face
     np.testing.assert_array_equal(given, searched)
+
+
+def test_covers_cycles_all_runs_at_once_as_one_by_one() -> None:
+    from worker.repair.match.runs import covers_cycles
+
+    rng = np.random.default_rng(5)
+    modulus = rng.integers(2, 40, 300)
+    lengths = rng.integers(1, 60, 300)
+    runs = [rng.integers(0, m, n) for m, n in zip(modulus, lengths, strict=True)]
+    runs[:5] = [np.arange(m) for m in modulus[:5]]  # whole cycles, every gap 1
+    runs[5:10] = [np.arange(0, m, 3) for m in modulus[5:10]]  # gaps of 3, the last one up to 3
+    j = np.concatenate(runs)
+    stops = np.cumsum([len(r) for r in runs])
+    starts = stops - np.array([len(r) for r in runs])
+    for max_gap in (1, 2, 3, 8):
+        want = []
+        for r, m in zip(runs, modulus, strict=True):
+            u = np.unique(r)
+            want.append(len(u) >= 2 and int(np.diff(np.r_[u, u[0] + m]).max()) <= max_gap)
+        assert covers_cycles(j, starts, stops, modulus, max_gap).tolist() == want

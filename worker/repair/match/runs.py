@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from worker.repair.geometry import ranges_from_zero
+from worker.repair.geometry import ranges, ranges_from_zero
 from worker.repair.match.footprints import Footprints
 
 
@@ -191,8 +191,8 @@ class Runs:
         lo = np.where(self.inverted, j_last, j_first)
         span = np.clip(self._advance(self.e.j, count_b, ~self.inverted) + 1, 1, count_b)
         whole_b = np.zeros(len(self.start), dtype=bool)
-        for r in np.flatnonzero(self.whole).tolist():
-            whole_b[r] = covers_cycle(self.e.j[self.start[r]:self.end[r] + 1], int(count_b[r]), 2 * max_step)
+        rows = np.flatnonzero(self.whole)
+        whole_b[rows] = covers_cycles(self.e.j, self.start[rows], self.end[rows] + 1, count_b[rows], 2 * max_step)
         span = np.where(whole_b, count_b, span)
         return lo, span, whole_b
 
@@ -257,9 +257,23 @@ class Runs:
         return Runs.build(e, piece, np.arange(len(piece)), whole_e, run)
 
 
-def covers_cycle(j: np.ndarray, modulus: int, max_gap: int) -> bool:
-    """Do the ints j cover the cycle [0, modulus) with no gap wider than max_gap?"""
-    u = np.unique(j)
-    if len(u) < 2:
-        return False
-    return bool(np.diff(np.r_[u, u[0] + modulus]).max() <= max_gap)
+def covers_cycles(j: np.ndarray, starts: np.ndarray, stops: np.ndarray, modulus: np.ndarray, max_gap: int) -> np.ndarray:
+    """(r,) bool: do the ints j[starts[k]:stops[k]] cover the cycle [0, modulus[k]) with no gap
+    wider than max_gap (at least two distinct values)? Every run at once."""
+    out = np.zeros(len(starts), dtype=bool)
+    if len(starts) == 0:
+        return out
+    owner = np.repeat(np.arange(len(starts)), stops - starts)
+    value = j[ranges(starts, stops)]
+    order = np.lexsort((value, owner))
+    owner, value = owner[order], value[order]
+    new = np.r_[True, (owner[1:] != owner[:-1]) | (value[1:] != value[:-1])]
+    owner, value = owner[new], value[new]  # each run's distinct values, ascending
+    last = np.r_[owner[1:] != owner[:-1], True]
+    first = np.r_[True, owner[1:] != owner[:-1]]
+    # gap to the next value of the run, and from its last value round to its first
+    gap = np.r_[value[1:], 0] - value
+    gap[last] = value[first] + modulus[owner[first]] - value[last]
+    widest = np.zeros(len(starts), dtype=value.dtype)
+    np.maximum.at(widest, owner, gap)
+    return (np.bincount(owner, minlength=len(starts)) >= 2) & (widest <= max_gap)

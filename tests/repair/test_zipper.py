@@ -227,3 +227,34 @@ def _face_samples(v: np.ndarray, f: np.ndarray, k: int = 6) -> np.ndarray:
     ok = i + j <= k
     w = np.stack([i[ok], j[ok], k - i[ok] - j[ok]], -1) / k
     return np.einsum("pk,fkd->fpd", w, v[f]).reshape(-1, 3)
+
+
+def test_zippable_all_matches_at_once_as_one_by_one() -> None:
+    """The chains' border-edge votes (``chain_direction``), both sides long enough and sharing no
+    vertex: decided for random chains along, against and across a grid's edges at once."""
+    from worker.repair.match.stitch import chain_direction, edge_codes
+    from worker.repair.match.zipper import _zippable
+
+    v, f, left, right = _two_strips(0.01, 6, 9)
+    n = len(v)
+    existing = np.sort(edge_codes(f, n))
+    rng = np.random.default_rng(2)
+    pool = [left, right, left[::-1], right[::-1], np.arange(n)]
+    matches = []
+    for i in range(200):
+        a, b = (pool[rng.integers(len(pool))] for _ in range(2))
+        a = a[rng.integers(0, 3):][: rng.integers(0, len(a) + 1)]
+        b = b[rng.integers(0, 3):][: rng.integers(0, len(b) + 1)]
+        matches.append(StubMatch(i, a, b, cyclic=bool(rng.integers(2))))
+
+    def one(m: StubMatch) -> bool:
+        a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
+        if len(a) < 2 or len(b) < 2 or np.intersect1d(a, b).size:
+            return False
+        if m.cyclic:
+            a, b = np.r_[a, a[:1]], np.r_[b, b[:1]]
+        return chain_direction(a, b, existing, n) != 0
+
+    want = [one(m) for m in matches]
+    assert 20 < sum(want) < 180  # both verdicts among the cases
+    assert _zippable(matches, existing, n).tolist() == want

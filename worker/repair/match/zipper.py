@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.geometry import corner_normals
-from worker.repair.match.stitch import Stitchable, chain_direction, edge_codes
+from worker.repair.geometry import corner_normals, directed_edge_keys
+from worker.repair.match.stitch import Stitchable, edge_codes
 from worker.repair.match.zip_batch import batchable, propose_rings
 from worker.repair.match.zip_faces import ZipPlan, apply_plan, find_root
 from worker.repair.match.zip_measures import edges_inward, off_surface_max, uncovered
@@ -39,6 +39,7 @@ from worker.repair.tolerances import (
     ZIP_RETREAT_FRACTION,
     ZIP_ROUNDS,
 )
+from worker.repair.topology.adjacency import sorted_contains
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -92,7 +93,7 @@ def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitc
         on_chain[np.asarray(m.chain_b, np.int64)] = True
     near = on_chain[faces].any(axis=1) if len(faces) else np.zeros(0, dtype=bool)
     existing = np.sort(edge_codes(faces[near], n))
-    todo = [m for m in matches if _zippable(m, existing, n)]
+    todo = [m for m, ok in zip(matches, _zippable(matches, existing, n), strict=True) if ok]
     for _ in range(ZIP_ROUNDS):  # a refused match only frees its neighbours: few rounds
         plan = _plan(vertices, faces, todo, epsilon)
         out, bad = apply_plan(plan, faces)
@@ -114,13 +115,35 @@ def zip_matches(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitc
     return ZipResult(new_v, new_f, vmap, match_face, piece_source, tuple(sorted(zipped)), rest, merged, moved)
 
 
-def _zippable(m: Stitchable, existing: np.ndarray, n: int) -> bool:
-    a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
-    if len(a) < 2 or len(b) < 2 or np.intersect1d(a, b).size:
-        return False
-    if m.cyclic:
-        a, b = np.r_[a, a[:1]], np.r_[b, b[:1]]
-    return chain_direction(a, b, existing, n) != 0
+def _zippable(matches: Sequence[Stitchable], existing: np.ndarray, n: int) -> np.ndarray:
+    """(k,) bool per match: both chains of two vertices or more, no vertex in both, and
+    ``chain_direction`` not 0 (the faces say which way the chains run), for all matches at once.
+    existing : the sorted directed edge codes of the faces near the chains."""
+    k = len(matches)
+    if k == 0:
+        return np.zeros(0, dtype=bool)
+    sides = []
+    for name in ("chain_a", "chain_b"):
+        chains = [np.asarray(getattr(m, name), np.int64) for m in matches]
+        # a cyclic match's chains close on their first vertex
+        closed = [np.r_[c, c[:1]] if m.cyclic and len(c) else c for m, c in zip(matches, chains, strict=True)]
+        sides.append((np.array([len(c) for c in chains]), np.concatenate(chains),
+                      np.repeat(np.arange(k), [len(c) for c in chains]), closed))
+    (len_a, flat_a, own_a, closed_a), (len_b, flat_b, own_b, closed_b) = sides
+    shared = np.zeros(k, dtype=bool)
+    shared[own_a[np.isin(own_a * n + flat_a, own_b * n + flat_b)]] = True
+    votes = []
+    for closed in (closed_a, closed_b):
+        owner = np.repeat(np.arange(k), [max(len(c) - 1, 0) for c in closed])
+        tail = np.concatenate([c[:-1] for c in closed])
+        head = np.concatenate([c[1:] for c in closed])
+        fwd = sorted_contains(existing, directed_edge_keys(tail, head, n))
+        bwd = sorted_contains(existing, directed_edge_keys(head, tail, n))
+        votes.append((np.bincount(owner[fwd & ~bwd], minlength=k), np.bincount(owner[bwd & ~fwd], minlength=k)))
+    (fa, ba), (fb, bb) = votes
+    plus, minus = fa + bb, ba + fb
+    direction = ((plus > 0) & (minus == 0)) | (plus > 3 * minus) | ((minus > 0) & (plus == 0)) | (minus > 3 * plus)
+    return (len_a >= 2) & (len_b >= 2) & ~shared & direction
 
 
 def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], epsilon: float) -> ZipPlan:

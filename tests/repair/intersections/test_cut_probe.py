@@ -13,10 +13,12 @@ from worker.repair.intersections.cut import constraints_by_face
 from worker.repair.intersections.cut_probe import centroids_in_boxes
 
 
-def plate_with_posts(n: int) -> Mesh:
-    """A 2n x 2n x 1 plate (its top two triangles) crossed by n x n posts 0.4 wide, each turned a little."""
+def plate_with_posts(n: int, *, open_posts: bool = False) -> Mesh:
+    """A 2n x 2n x 1 plate (its top two triangles) crossed by n x n posts 0.4 wide, each turned a
+    little; open posts have no end caps (support pieces: tubes standing through a part's face)."""
     plate = box((0, 0, 0), (2.0 * n, 2.0 * n, 1.0))
-    post = box((-0.2, -0.2, -0.5), (0.2, 0.2, 0.5))
+    v_post, f_post = box((-0.2, -0.2, -0.5), (0.2, 0.2, 0.5))
+    post = (v_post, f_post[4:]) if open_posts else (v_post, f_post)  # faces 0-3: the caps
     posts = [moved(post, rotation(np.array([1.0, 0.4 + 0.1 * (i % 5), 0.3]), 3 + (7 * i) % 11),
                    (1.0 + 2.0 * (i % n), 1.0 + 2.0 * (i // n), 1.0)) for i in range(n * n)]
     return join(plate, *posts)
@@ -24,7 +26,7 @@ def plate_with_posts(n: int) -> Mesh:
 
 def test_crowded_faces_over_the_cut_budget_are_given_up_on_before_the_broad_phase(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    v, f = plate_with_posts(20)  # 400 posts: ~1,600 segments in each top triangle of the plate
+    v, f = plate_with_posts(20, open_posts=True)  # 400 tubes: ~1,600 segments in each top triangle
     early = WorkBudget(len(f))
     r = engine._resolve(v, f, None, early)
     assert not r.report.closed and "cut work (sum of squared segments per face) at least" in (r.report.note or "")

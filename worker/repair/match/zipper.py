@@ -126,7 +126,7 @@ def _zippable(matches: Sequence[Stitchable], existing: np.ndarray, n: int) -> np
     for name in ("chain_a", "chain_b"):
         chains = [np.asarray(getattr(m, name), np.int64) for m in matches]
         # a cyclic match's chains close on their first vertex
-        closed = [np.r_[c, c[:1]] if m.cyclic and len(c) else c for m, c in zip(matches, chains, strict=True)]
+        closed = [np.concatenate([c, c[:1]]) if m.cyclic else c for m, c in zip(matches, chains, strict=True)]
         sides.append((np.array([len(c) for c in chains]), np.concatenate(chains),
                       np.repeat(np.arange(k), [len(c) for c in chains]), closed))
     (len_a, flat_a, own_a, closed_a), (len_b, flat_b, own_b, closed_b) = sides
@@ -216,7 +216,7 @@ def _plan_match(plan: ZipPlan, m: Stitchable, epsilon: float, batched: dict[int,
     plan.pos[find_root(plan.rep, best.move)] = best.move_to
     for ins in (best.ins_r, best.ins_m):
         plan.ins.append((*ins, int(m.id)))
-    plan.owner[np.r_[best.merge_m, best.move, best.ins_m[3]]] = m.id
+    plan.owner[np.concatenate([best.merge_m, best.move, best.ins_m[3]])] = m.id
     dirty[best.merge_m] = True
     dirty[best.move] = True
     return True

@@ -111,7 +111,7 @@ class Runs:
         whole_e = np.repeat(whole_p, pe - ps + 1)
         for s0, e0 in zip(ps[whole_p].tolist(), pe[whole_p].tolist(), strict=True):
             seg = i[s0:e0 + 1]
-            gaps = np.diff(np.r_[seg, seg[0] + count_a[s0]])
+            gaps = np.diff(np.append(seg, seg[0] + count_a[s0]))
             k0 = int(seg[(int(np.argmax(gaps)) + 1) % len(seg)])
             key[s0:e0 + 1] = (seg - k0) % count_a[s0]
         return Runs.build(e, relabel[run], key, whole_e)

@@ -100,8 +100,9 @@ def _cmd_repair(args: argparse.Namespace) -> int:
     try:
         params = _params_from_args(args)
         fmt = format_from_extension(args.output)
-        report = repair_file(args.input, {fmt: args.output}, params=params,
-                             progress=_stderr_progress(args.quiet), thumbnail=_thumbnail_drawer())
+        # the renderer is imported only for the one format that stores a thumbnail
+        report = repair_file(args.input, {fmt: args.output}, params=params, progress=_stderr_progress(args.quiet),
+                             thumbnail=_thumbnail_drawer() if fmt == "3mf" else None)
     except (RepairError, OSError, ValueError) as exc:
         return _unusable(f"{args.input}: ", exc)
     if args.report:

@@ -92,6 +92,8 @@ def test_group_identical_rows_exact_under_hash_collisions(monkeypatch, path, dty
     if path == "collisions":
         monkeypatch.setattr(weld_module, "_hash_columns",
                             lambda columns: (columns[0] & np.uint64(3)).astype(np.uint64))
+        monkeypatch.setattr(weld_module, "_hash_float32_words",
+                            lambda bits: (bits[:, 0] & np.uint32(3)).astype(np.uint64))
     else:
         monkeypatch.setattr(weld_module, "_MAX_PACKED_INDEX_BITS", 0)
     rng = np.random.default_rng(1)
@@ -241,3 +243,31 @@ def test_the_zero_area_test_beside_the_weld_decides_the_same(dtype, monkeypatch:
     assert beside.report == serial.report and beside.removed == serial.removed
     assert np.array_equal(beside.faces, serial.faces) and np.array_equal(beside.vertices, serial.vertices)
     assert serial.report.degenerate_zero_area == 1 and serial.report.degenerate_repeated_index == 1
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_the_zero_area_test_on_a_plain_soup_decides_as_on_gathered_corners(dtype) -> None:
+    """The STL reader's soup (face i = rows 3i..3i+2) read through strided views: the same faces as the
+    gathered float64 test, on collinear, near-collinear, repeated and -0.0 corners."""
+    import worker.repair.topology.cleanup as cleanup
+
+    rng = np.random.default_rng(7)
+    tri = rng.integers(-4, 5, (3000, 3, 3)).astype(dtype) * dtype(0.25)
+    t = rng.integers(-3, 4, (3000, 1, 1)).astype(dtype)
+    collinear = rng.random(3000) < 0.3  # c = a + t (b - a), exactly representable
+    tri[collinear, 2] = (tri[collinear, 0] + t[collinear, 0] * (tri[collinear, 1] - tri[collinear, 0]))
+    tri[rng.random(tri.shape) < 0.05] = dtype(-0.0)
+    tri[:50, 1] = tri[:50, 0]  # a repeated corner
+    sliver = np.arange(100, 300)  # one ulp off the line through (0, 0, 0) and (1, 2, 3): real area, kept
+    tri[sliver] = np.array([[0, 0, 0], [1, 2, 3], [2, 4, 6]], dtype) + t[sliver]
+    tri[sliver, 2, 0] = np.nextafter(tri[sliver, 2, 0], dtype(np.inf))
+    v, f = tri.reshape(-1, 3), np.arange(9000).reshape(-1, 3)
+    assert cleanup._is_plain_soup(v, f)
+    strided = cleanup._zero_area_of_input(v, f)
+    gathered = cleanup._zero_area(v.astype(np.float64), f)
+    assert np.array_equal(strided, gathered)
+    assert 0 < strided.sum() < len(f) and not strided[sliver].any()
+    # the same on the faces listed in another order (not a plain soup: the gathering path)
+    order = rng.permutation(len(f))
+    assert not cleanup._is_plain_soup(v, f[order])
+    assert np.array_equal(cleanup._zero_area_of_input(v, f[order]), gathered[order])

@@ -91,10 +91,7 @@ def repair_path(input_path: str | Path, outputs: Mapping[MeshFormat, str | Path]
     t_write = time.perf_counter()
     placed = [_placed(part, outcome) for part, outcome in kept]
     if kept:
-        v = np.concatenate([p[0] for p in placed])
-        offsets = np.cumsum([0] + [len(p[0]) for p in placed[:-1]])
-        f = np.concatenate([p[1] + o for p, o in zip(placed, offsets, strict=True)])
-        kinds = np.concatenate([outcome.face_kind for _, outcome in kept])
+        v, f, kinds = _joined(placed, [outcome.face_kind for _, outcome in kept])
         if n > 1:
             report.verification = verify_solid(v, f)
             report.warnings.extend(_overlaps([part.name for part, _ in kept], [p[0] for p in placed]))
@@ -135,6 +132,18 @@ class _StageClock:
     def close(self) -> None:
         self._lap()
         self.stage = None
+
+
+def _joined(placed: list[tuple[np.ndarray, np.ndarray]],
+            kinds: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The placed objects as one mesh (vertices, faces renumbered, face kinds); one object is its own
+    arrays (no 50 MB of copies at 1M faces)."""
+    if len(placed) == 1:
+        return placed[0][0], np.ascontiguousarray(placed[0][1]), kinds[0]
+    v = np.concatenate([p[0] for p in placed])
+    offsets = np.cumsum([0] + [len(p[0]) for p in placed[:-1]])
+    f = np.concatenate([p[1] + o for p, o in zip(placed, offsets, strict=True)])
+    return v, f, np.concatenate(kinds)
 
 
 def _placed(part: MeshPart, outcome: RepairOutcome) -> tuple[np.ndarray, np.ndarray]:

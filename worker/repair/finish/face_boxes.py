@@ -9,9 +9,12 @@ what they return, so checking the faces around a few vertices costs nothing like
 from __future__ import annotations
 
 from itertools import chain
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 # Below this many (query, face) tests a bin is tested directly rather than through its tree.
 DIRECT_TESTS = 1 << 20
@@ -21,6 +24,9 @@ class FaceBoxes:
     """Boxes of the faces (m, 3) of vertices (n, 3); query with ``near``, ``update`` the faces that change."""
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
+        # scipy.spatial (~0.3-0.5 s of imports) only when some face must be checked, not on a clean mesh
+        from scipy.spatial import cKDTree
+
         t = vertices[faces]
         lo, hi = t.min(axis=1), t.max(axis=1)
         self.lo, self.hi = lo, hi

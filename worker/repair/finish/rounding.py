@@ -57,8 +57,11 @@ def round_to_float32(vertices: np.ndarray, faces: np.ndarray, *, distinct: bool 
         v64 = np.empty_like(v32)
         used = weld.inverse >= 0
         v64[weld.inverse[used]] = np.asarray(vertices, np.float64)[used]
-    moved = (v32 != v64).any(axis=1)
-    at_risk = moved[f].any(axis=1) if len(f) else np.zeros(0, bool)
+    # column by column: numpy's any(axis=1) over (n, 3) rows is several times slower
+    moved = (v32[:, 0] != v64[:, 0]) | (v32[:, 1] != v64[:, 1]) | (v32[:, 2] != v64[:, 2])
+    at_risk = np.zeros(len(f), bool)
+    if moved.any():
+        at_risk = moved[f[:, 0]] | moved[f[:, 1]] | moved[f[:, 2]]
     suspects = np.flatnonzero(at_risk if only is None else at_risk & only)
     every = np.arange(len(f), dtype=np.int64)
     if len(suspects) == 0:

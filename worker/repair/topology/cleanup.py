@@ -155,8 +155,28 @@ def _orientation(f: np.ndarray) -> np.ndarray:
 def _zero_area_of_input(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """``_zero_area`` on the unwelded input (checked finite and in range afterwards, by the weld)."""
     with np.errstate(all="ignore"):
-        return _zero_area(np.asarray(vertices, dtype=np.float64).reshape(-1, 3),
-                          np.asarray(faces, dtype=np.int64).reshape(-1, 3))
+        vertices = np.asarray(vertices).reshape(-1, 3)
+        faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+        if _is_plain_soup(vertices, faces):
+            return _zero_area_of_soup(vertices)
+        return _zero_area(vertices.astype(np.float64, copy=False), faces)
+
+
+def _is_plain_soup(vertices: np.ndarray, faces: np.ndarray) -> bool:
+    """Face i is vertices 3i, 3i + 1, 3i + 2 (what the STL reader returns)."""
+    return len(vertices) == 3 * len(faces) and np.array_equal(faces.reshape(-1), np.arange(len(vertices)))
+
+
+def _zero_area_of_soup(vertices: np.ndarray) -> np.ndarray:
+    """``_zero_area`` of a plain soup (face i = rows 3i..3i+2, float32 or float64), read through strided
+    views of its rows: no float64 copy of the whole soup and no gathers (half the CPU at 1M faces)."""
+    a = [vertices[0::3, j].astype(np.float64) for j in range(3)]
+    near = _near_collinear(a, [vertices[1::3, j] for j in range(3)], [vertices[2::3, j] for j in range(3)])
+    out = np.zeros(len(near), bool)
+    idx = np.flatnonzero(near)
+    if len(idx):
+        out[idx] = _exactly_collinear(vertices.reshape(-1, 3, 3)[idx].astype(np.float64))
+    return out
 
 
 def _zero_area(v: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -167,10 +187,24 @@ def _zero_area(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """
     columns = np.ascontiguousarray(v.T)
     corner = np.ascontiguousarray(f.T)
-    a = [np.take(columns[j], corner[0]) for j in range(3)]
-    d1 = [np.take(columns[j], corner[1]) - a[j] for j in range(3)]
-    d2 = [np.take(columns[j], corner[2]) - a[j] for j in range(3)]
-    near = np.ones(len(f), bool)
+    a, b, c = ([np.take(columns[j], corner[k]) for j in range(3)] for k in range(3))
+    near = _near_collinear(a, b, c)
+    out = np.zeros(len(f), bool)
+    idx = np.flatnonzero(near)
+    if len(idx):
+        out[idx] = _exactly_collinear(np.stack([v[f[idx, k]] for k in range(3)], axis=1))
+    return out
+
+
+def _near_collinear(a: list[np.ndarray], b: list[np.ndarray], c: list[np.ndarray]) -> np.ndarray:
+    """(m,) bool: the float64 cross product (b − a) × (c − a) is within its rounding bound of 0.
+
+    a : three (m,) float64 coordinate columns of the first corners; b, c : those of the second and
+    third corners, float64 or float32 (widened exactly by the subtraction: the same numbers).
+    """
+    d1 = [np.subtract(b[j], a[j]) for j in range(3)]
+    d2 = [np.subtract(c[j], a[j]) for j in range(3)]
+    near = np.ones(len(a[0]), bool)
     for i, j in ((1, 2), (2, 0), (0, 1)):  # column by column, in place: the same numbers as on rows
         p, q = d1[i] * d2[j], d1[j] * d2[i]
         gap = np.subtract(p, q)
@@ -180,11 +214,7 @@ def _zero_area(v: np.ndarray, f: np.ndarray) -> np.ndarray:
         p += q
         p *= CROSS_ERROR_BOUND
         near &= gap <= p
-    out = np.zeros(len(f), bool)
-    idx = np.flatnonzero(near)
-    if len(idx):
-        out[idx] = _exactly_collinear(np.stack([v[f[idx, k]] for k in range(3)], axis=1))
-    return out
+    return near
 
 
 def _exactly_collinear(tri: np.ndarray) -> np.ndarray:

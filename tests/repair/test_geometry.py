@@ -73,3 +73,40 @@ def test_ranges():
     assert ranges(np.array([2, 7, 4]), np.array([5, 7, 6])).tolist() == [2, 3, 4, 4, 5]
     assert ranges(np.array([1]), np.array([1])).dtype == np.int64
     assert ranges_from_zero(np.array([2, 0, 3])).tolist() == [0, 1, 0, 1, 2]
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_per_face_measures_by_blocks_equal_the_whole_array_formulas(dtype, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Volumes, areas and STL normals computed a block of faces at a time (several blocks, a partial
+    last one) are bit for bit the whole-array numbers: against the row-wise formulas written out here."""
+    import worker.repair.geometry as geometry
+    from worker.repair.io import stl
+
+    monkeypatch.setattr(geometry, "FACE_BLOCK", 7)
+    monkeypatch.setattr(stl, "FACE_BLOCK", 7)
+    v, f = uv_sphere(12, 7)
+    rng = np.random.default_rng(5)
+    v = (v + rng.normal(scale=0.3, size=v.shape)).astype(dtype)
+    f = f[rng.permutation(len(f))]
+    assert len(f) % 7 and len(f) > 3 * 7
+    a, b, c = (v[f[:, k]].astype(np.float64) for k in range(3))
+    six = a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1]) + a[:, 1] * (b[:, 2] * c[:, 0] - b[:, 0] * c[:, 2]) \
+        + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0])
+    n = np.cross(b - a, c - a)
+    area = 0.5 * np.sqrt(n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1] + n[:, 2] * n[:, 2])
+    got_six, got_area = geometry.triangle_volumes_areas(v, f)
+    assert np.array_equal(got_six, six) and np.array_equal(got_area, area)
+
+    by_blocks = geometry.signed_volume_and_area(v, f)
+    monkeypatch.setattr(geometry, "FACE_BLOCK", 1 << 30)
+    whole = geometry.signed_volume_and_area(v, f)
+    assert by_blocks == whole
+    assert whole[0] == pytest.approx(six.sum() / 6.0, rel=1e-6) and whole[0] > 0  # float32 in float32
+    assert whole[1] == pytest.approx(area.sum(), rel=1e-6)
+
+    unit = np.cross(b - a, c - a)
+    unit /= np.linalg.norm(unit, axis=1)[:, None]
+    blocks = np.concatenate([stl._unit_normals(np.ascontiguousarray(v.T, np.float64), f[s:s + 7])
+                             for s in range(0, len(f), 7)])
+    assert np.allclose(blocks, unit, atol=1e-12)
+    assert np.array_equal(blocks, stl._unit_normals(np.ascontiguousarray(v.T, np.float64), f))

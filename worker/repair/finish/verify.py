@@ -71,24 +71,23 @@ def _verify(
     v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None, n_shells: int | None = None,
     ahead: ManifoldAhead | None = None,
 ) -> VerifyReport:
-    reasons: list[str] = []
-
-    status, message = ("no_error", None) if ahead is not None and ahead.accepts(v, f) else manifold3d_status(v, f)
-    manifold_ok = status == "no_error"
-    if not manifold_ok:
-        reasons.append(f"manifold3d rejects: {status}" + (f" ({message})" if message else ""))
-
+    # our own measures first: a manifold3d ingest under way beside us (``ahead``) finishes meanwhile
     if adjacency is not None and adjacency.count.max(initial=0) <= 2:
         edges = _edge_counts_from(adjacency)
     else:
         edges = _edge_counts(f, len(v))
     watertight = edges.boundary == 0 and edges.nonmanifold == 0
+    volume, area = signed_volume_and_area(v, f)
+
+    status, message = ("no_error", None) if ahead is not None and ahead.accepts(v, f) else manifold3d_status(v, f)
+    manifold_ok = status == "no_error"
+    reasons: list[str] = []
+    if not manifold_ok:
+        reasons.append(f"manifold3d rejects: {status}" + (f" ({message})" if message else ""))
     if not watertight:
         reasons.append(f"not watertight: {edges.boundary} boundary, {edges.nonmanifold} non-manifold edges")
     if edges.repeated_directed:
         reasons.append(f"inconsistent winding: {edges.repeated_directed} directed edges repeated")
-
-    volume, area = signed_volume_and_area(v, f)
     if not volume > 0:
         reasons.append("signed volume <= 0 (inward or inside-out)")
 

@@ -24,6 +24,7 @@ from worker.repair.errors import (
     TruncatedMeshError,
     UnsupportedFormatError,
 )
+from worker.repair.geometry import FACE_BLOCK, face_blocks
 from worker.repair.report import InputReport
 
 log = logging.getLogger(__name__)
@@ -99,8 +100,19 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
     if len(faces) and (faces.min() < 0 or faces.max() >= len(v32)):
         raise IndexError(f"face index out of range: faces reference 0..{faces.max()}, {len(v32)} vertices")
     np.take(v32, faces, axis=0, out=records["vertices"], mode="clip")  # straight into the records
-    # normals in float64 from the float32 corners, column by column
-    columns = v32.T.astype(np.float64)
+    # normals in float64 from the float32 corners, column by column, a block of faces at a time
+    columns = np.ascontiguousarray(v32.T, dtype=np.float64)  # np.take copies a strided source on every call
+    for s in face_blocks(len(faces)):
+        block = slice(s, s + FACE_BLOCK)
+        records["normal"][block] = _unit_normals(columns, faces[block])
+    with open(path, "wb") as fh:
+        fh.write(_WRITE_HEADER)
+        fh.write(np.uint32(len(faces)).astype("<u4").tobytes())
+        records.tofile(fh)
+
+
+def _unit_normals(columns: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(k, 3) float64 unit normals of faces (k, 3) on vertex coordinate columns (3, n); 0 where degenerate."""
     a, b, c = ([np.take(columns[j], faces[:, k]) for j in range(3)] for k in range(3))
     u = [b[j] - a[j] for j in range(3)]
     w = [c[j] - a[j] for j in range(3)]
@@ -108,11 +120,7 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
     length = np.sqrt(np.einsum("ij,ij->i", normal, normal))
     np.divide(normal, length[:, None], out=normal, where=length[:, None] > 0)
     normal[length == 0] = 0.0
-    records["normal"] = normal
-    with open(path, "wb") as fh:
-        fh.write(_WRITE_HEADER)
-        fh.write(np.uint32(len(faces)).astype("<u4").tobytes())
-        records.tofile(fh)
+    return normal
 
 
 def _read_binary(data: bytes, declared: int, count: int, warnings: list[str]) -> ReadResult:

@@ -15,6 +15,7 @@ import numpy as np
 
 from worker.repair.background import Background
 from worker.repair.errors import NonFiniteMeshError
+from worker.repair.geometry import FACE_BLOCK, face_blocks
 from worker.repair.report import CleanupReport, RemovedItem
 from worker.repair.tolerances import CROSS_ERROR_BOUND
 from worker.repair.topology.weld import group_identical_rows, weld_vertices
@@ -170,8 +171,12 @@ def _is_plain_soup(vertices: np.ndarray, faces: np.ndarray) -> bool:
 def _zero_area_of_soup(vertices: np.ndarray) -> np.ndarray:
     """``_zero_area`` of a plain soup (face i = rows 3i..3i+2, float32 or float64), read through strided
     views of its rows: no float64 copy of the whole soup and no gathers (half the CPU at 1M faces)."""
-    a = [vertices[0::3, j].astype(np.float64) for j in range(3)]
-    near = _near_collinear(a, [vertices[1::3, j] for j in range(3)], [vertices[2::3, j] for j in range(3)])
+    corners = vertices.reshape(-1, 3, 3)
+    near = np.empty(len(corners), bool)
+    for s in face_blocks(len(corners)):
+        block = corners[s : s + FACE_BLOCK]
+        near[s : s + FACE_BLOCK] = _near_collinear([block[:, 0, j].astype(np.float64) for j in range(3)],
+                                                   [block[:, 1, j] for j in range(3)], [block[:, 2, j] for j in range(3)])
     out = np.zeros(len(near), bool)
     idx = np.flatnonzero(near)
     if len(idx):
@@ -186,9 +191,11 @@ def _zero_area(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     within the rounding bound are decided in exact integer arithmetic.
     """
     columns = np.ascontiguousarray(v.T)
-    corner = np.ascontiguousarray(f.T)
-    a, b, c = ([np.take(columns[j], corner[k]) for j in range(3)] for k in range(3))
-    near = _near_collinear(a, b, c)
+    near = np.empty(len(f), bool)
+    for s in face_blocks(len(f)):
+        corner = np.ascontiguousarray(f[s : s + FACE_BLOCK].T)
+        near[s : s + FACE_BLOCK] = _near_collinear(*([np.take(columns[j], corner[k]) for j in range(3)]
+                                                     for k in range(3)))
     out = np.zeros(len(f), bool)
     idx = np.flatnonzero(near)
     if len(idx):

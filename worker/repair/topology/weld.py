@@ -21,6 +21,8 @@ _M2 = np.uint64(0x94D049BB133111EB)
 # Up to this many index bits the row index is packed under the hash in one uint64,
 # so a plain value sort (much faster than argsort) yields the grouping order.
 _MAX_PACKED_INDEX_BITS = 28
+# Rows per block of the float32 hash's passes (1 MB of uint64: they stay in cache).
+_HASH_BLOCK = 1 << 17
 
 
 @dataclass(frozen=True)
@@ -208,13 +210,18 @@ def _hash_float32_words(bits: np.ndarray) -> np.ndarray:
     in 7 array passes where the splitmix finalizer per column takes 20 (0.24 -> 0.07 s at 3M rows).
     Collisions cost time, never correctness: rows are compared exactly afterwards.
     """
-    h = bits[:, 1].astype(np.uint64)
-    h <<= np.uint64(32)
-    h |= bits[:, 0]
-    h *= _P1
-    z = bits[:, 2].astype(np.uint64)
-    z *= _M1
-    h ^= z
+    h = np.empty(len(bits), np.uint64)
+    z = np.empty(min(len(bits), _HASH_BLOCK), np.uint64)
+    for s in range(0, len(bits), _HASH_BLOCK):  # a block at a time: the passes run in cache
+        block, hb = bits[s : s + _HASH_BLOCK], h[s : s + _HASH_BLOCK]
+        zb = z[: len(block)]
+        hb[:] = block[:, 1]
+        hb <<= np.uint64(32)
+        hb |= block[:, 0]
+        hb *= _P1
+        zb[:] = block[:, 2]
+        zb *= _M1
+        hb ^= zb
     return h
 
 

@@ -107,8 +107,9 @@ def test_no_rounding_fixes_when_the_union_gives_up_and_the_crossings_stay(tmp_pa
     source.write_text("".join(f"v {float(x)!r} {float(y)!r} {float(z)!r}\n" for x, y, z in both_v)
                       + "".join(f"f {i + 1} {j + 1} {k + 1}\n" for i, j, k in both_f))
     resolved = repair_file(source, {"stl": tmp_path / "resolved.stl"})
-    monkeypatch.setattr(budget, "CUT_WORK_PER_FACE", 0.0)
-    monkeypatch.setattr(budget, "CUT_WORK_FLOOR", 0)  # resolve gives up once it has found the crossings, before the cut
+    monkeypatch.setattr(budget, "COPLANAR_PER_SEGMENT", float("inf"))
+    monkeypatch.setattr(budget, "SEGMENTS_PER_FACE", 0.0)
+    monkeypatch.setattr(budget, "SEGMENTS_FLOOR", 0)  # resolve gives up once it has found the crossings
     kept = repair_file(source, {"stl": tmp_path / "kept.stl"})
     assert resolved.intersections.faces_removed_interior > 0
     assert resolved.intersections.float32_faces_checked > 0  # float64 input: every rounded face is checked

@@ -385,10 +385,13 @@ def _repair(
     sheets_kept = 0  # flat shells the union adds
     crossings_kept = False  # the union was not used and the mesh keeps its crossing faces
     if params.remove_intersections and not refusal.reason:
+        takes_part = ~flat_shells(shells)[shells.shell]
+        with stages.stage("needles"):
+            v, f, face_kind, takes_part = _split_needle_fans(report, v, f, face_kind, takes_part)
         with stages.stage("intersections"):
             from worker.repair.finish.union import union_shells  # the engine, scipy.spatial: imported when on
 
-            union = union_shells(v, f, face_kind, takes_part=~flat_shells(shells)[shells.shell])
+            union = union_shells(v, f, face_kind, takes_part=takes_part)
             v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
             sheets_kept = union.sheets_kept
             crossings_kept = not union.changed and union.report.pairs_intersecting > 0
@@ -451,6 +454,23 @@ def _repair(
     elif report.status == "refused":
         report.reason = f"{report.reason} (solidify=thicken for a sheet, or wrap for a soup, makes one on request)"
     return RepairOutcome(v, f, report, face_kind)
+
+
+def _split_needle_fans(report: RepairReport, v: np.ndarray, f: np.ndarray, face_kind: np.ndarray,
+                       takes_part: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Fans of needle faces re-stripped (topology/needles.py), so no broad phase sees their k² pairs."""
+    from worker.repair.topology.needles import FAN_FLATNESS, split_needle_fans
+
+    fans = split_needle_fans(v, f)
+    if not fans.fans:
+        return v, f, face_kind, takes_part
+    report.removed.append(RemovedItem(
+        kind="needle_fans_restripped", count=fans.faces_replaced,
+        reason=f"{fans.fans} fans of needle faces (and the face across each one's longest ray) triangulated again "
+               f"as strips, with {fans.points_added} points added on those rays; the surface moves by at most "
+               f"{FAN_FLATNESS:g} of the diagonal (no geometry removed)",
+    ))
+    return fans.vertices, fans.faces, face_kind[fans.source], takes_part[fans.source]
 
 
 def _rounding_report(report: RepairReport, rounded: RoundingResult) -> None:

@@ -38,6 +38,8 @@ MIN_FAN_FACES = 8
 # The chain may lie this far (a fraction of the bounding-box diagonal) off the fan's plane; the
 # surface moves by at most about that much.
 FAN_FLATNESS = 1e-6
+# Positions tried along the chord for each Steiner point, for the float32 point nearest it.
+SLIDE_SAMPLES = 1024
 # Fans found again after a round (an across face that was itself in a fan is done the next round).
 MAX_ROUNDS = 4
 
@@ -245,9 +247,6 @@ def _strip(v: np.ndarray, fan: _Fan, q: int, flat: float, first_id: int,
     picks = picks[(along[picks] > 0) & (along[picks] < length)]
     if len(picks) == 0:
         return None
-    # float32 points (as the output stores them; the float32 round trip moves nothing here), within
-    # a float32 step of the chord: the faces on both sides are checked with them as they are
-    points = _float32_near_line(origin + (along[picks] / length)[:, None] * chord, origin, u)
     steiner = first_id + np.arange(len(picks))
     top = np.concatenate([[a], steiner])
     top_along = np.concatenate([[0.0], along[picks]])
@@ -261,42 +260,49 @@ def _strip(v: np.ndarray, fan: _Fan, q: int, flat: float, first_id: int,
     tris = np.where(is_chain[:, None],
                     np.stack([top[j], chain[i - 1], chain[np.minimum(i, k - 1)]], axis=1),
                     np.stack([top[np.maximum(j - 1, 0)], chain[i], top[np.minimum(j, len(top) - 1)]], axis=1))
-    strip_side = np.concatenate([side, (points - origin) @ np.cross(normal, u)])
-    strip_along = np.concatenate([along, (points - origin) @ u])
     local = np.full(first_id + len(picks), -1, np.int64)
     local[chain] = np.arange(k)
     local[steiner] = k + np.arange(len(picks))
-    local_a = len(strip_side)
-    local[a] = local_a
-    xs, ys = np.append(strip_along, 0.0), np.append(strip_side, 0.0)
-    # the chain in order along the chord and strictly on one side of it: the fan's polygon is simple
-    # (even where its own faces fold over one another), and a strip of positive faces tiles it
-    if side[:-1].max() >= 0.0 or _area2d(xs, ys, local[tris]).min() <= 0.0:
-        return None
+    local[a] = k + len(picks)
     cut = np.concatenate([[a], steiner, [chain[-1]]])
     fan_q = np.stack([cut[:-1], cut[1:], np.full(len(cut) - 1, q)], axis=1)
-    cut_points = np.concatenate([origin[None], points, v[chain[-1]][None]])
     q_normal = np.cross(chord, v[q] - origin)
-    q_area = np.cross(cut_points[1:] - cut_points[:-1], v[q] - cut_points[:-1]) @ q_normal
-    if q_area.min() <= 0.0:  # the across face's pieces, their chord points rounded, must not fold either
-        return None
-    faces = np.concatenate([tris, fan_q])
-    if fan.mirrored:
-        faces = faces[:, ::-1]
-    return points, faces, np.r_[np.zeros(len(tris), bool), np.ones(len(fan_q), bool)]
+    feet = origin + (along[picks] / length)[:, None] * chord
+    # float32 points (as the output stores them: the float32 round trip moves nothing here) next to
+    # the chord, the faces on both sides checked with them as they are; where the across face is
+    # nearly flat itself, points sliding up to a quarter of the chain's smallest step are tried too
+    for samples in (1, SLIDE_SAMPLES):
+        points = _float32_near_line(feet, origin, u, float(np.diff(along).min()) / 4, samples)
+        xs = np.concatenate([along, (points - origin) @ u, [0.0]])
+        ys = np.concatenate([side, (points - origin) @ np.cross(normal, u), [0.0]])
+        cut_points = np.concatenate([origin[None], points, v[chain[-1]][None]])
+        q_area = np.cross(cut_points[1:] - cut_points[:-1], v[q] - cut_points[:-1]) @ q_normal
+        # the chain in order along the chord and strictly on one side of it: the fan's polygon is
+        # simple (even where its own faces fold over one another), and a strip of positive faces tiles it
+        if side[:-1].max() < 0.0 and _area2d(xs, ys, local[tris]).min() > 0.0 and q_area.min() > 0.0:
+            faces = np.concatenate([tris, fan_q])
+            if fan.mirrored:
+                faces = faces[:, ::-1]
+            return points, faces, np.r_[np.zeros(len(tris), bool), np.ones(len(fan_q), bool)]
+    return None
 
 
 _STEPS = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij")).reshape(3, -1).T
 
 
-def _float32_near_line(points: np.ndarray, origin: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Per point (s, 3) on the line origin + t·u, the float32 point among the 27 around it (one
-    float32 step either way per axis) nearest the line, as float64."""
-    p32 = points.astype(np.float32)
-    up = np.nextafter(p32, np.float32(np.inf)).astype(np.float64) - p32
-    down = p32 - np.nextafter(p32, np.float32(-np.inf)).astype(np.float64)
-    step = np.where(_STEPS[None] > 0, up[:, None], down[:, None]) * _STEPS[None]
-    cand = p32.astype(np.float64)[:, None] + step  # (s, 27, 3), float32 values
+def _float32_near_line(points: np.ndarray, origin: np.ndarray, u: np.ndarray, reach: float, samples: int,
+                       ) -> np.ndarray:
+    """Per point (s, 3) on the line origin + t·u, the float32 point nearest the line among those one
+    float32 step either way per axis around ``samples`` points within ``reach`` of it along the
+    line (just the point itself when samples is 1), as float64: a line in general position passes
+    far nearer some float32 points than others."""
+    slide = np.linspace(-reach, reach, samples) if samples > 1 else np.zeros(1)
+    near = (points[:, None] + slide[None, :, None] * u).astype(np.float32)  # (s, w, 3)
+    up = np.nextafter(near, np.float32(np.inf)).astype(np.float64) - near
+    down = near - np.nextafter(near, np.float32(-np.inf)).astype(np.float64)
+    steps = _STEPS[None, None]
+    cand = (near.astype(np.float64)[:, :, None] + np.where(steps > 0, up[:, :, None], down[:, :, None]) * steps
+            ).reshape(len(points), -1, 3)
     rel = cand - origin
     off = rel - (rel @ u)[..., None] * u
     best = np.linalg.norm(off, axis=2).argmin(axis=1)

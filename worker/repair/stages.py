@@ -20,7 +20,7 @@ Progress = Callable[[str, float], None]
 # Share of a whole repair's time each stage is expected to take (the progress fractions).
 STAGE_WEIGHTS = {
     "read": 0.10, "cleanup": 0.10, "topology": 0.15, "matching": 0.15, "selection": 0.02,
-    "stitching": 0.08, "holes": 0.10, "shells": 0.05, "intersections": 0.10,
+    "stitching": 0.08, "holes": 0.10, "shells": 0.05, "needles": 0.01, "intersections": 0.09,
     "separate": 0.01, "rounding": 0.01, "verify": 0.09, "write": 0.05,
 }
 

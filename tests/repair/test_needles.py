@@ -46,7 +46,7 @@ def box_pairs(v: np.ndarray, f: np.ndarray) -> int:
 
 @pytest.mark.parametrize("width", [0.5, 1e-3, 1e-6])
 def test_split_needle_fans_box_stays_the_same_solid(width: float) -> None:
-    v, f = fanned_box(400, width)
+    v, f = fanned_box(200, width)
     out = split_needle_fans(v, f)
     assert out.fans >= 2  # the top's fan and the bottom's
     assert_solid(out.vertices, out.faces)
@@ -63,10 +63,10 @@ def test_split_needle_fans_box_stays_the_same_solid(width: float) -> None:
 
 
 def test_split_needle_fans_leaves_a_bent_fan() -> None:
-    v, f = fanned_box(400, 0.5, bend=1e-3)  # the chain 1e-3 off the fan's plane: the strip would move it
+    v, f = fanned_box(200, 0.5, bend=1e-3)  # the chain 1e-3 off the fan's plane: the strip would move it
     out = split_needle_fans(v, f)
-    top = np.isin(out.source, np.arange(800, 1200))  # the top's fan faces
-    assert top.sum() == 400 and np.array_equal(out.faces[top], f[800:1200])
+    top = np.isin(out.source, np.arange(400, 600))  # the top's fan faces
+    assert top.sum() == 200 and np.array_equal(out.faces[top], f[400:600])
     assert_solid(out.vertices, out.faces)
 
 
@@ -75,3 +75,21 @@ def test_split_needle_fans_leaves_a_mesh_without_needles() -> None:
     out = split_needle_fans(v, f)
     assert out.fans == 0 and out.vertices is not None
     assert np.array_equal(out.faces, f) and np.array_equal(out.vertices, v)
+
+
+def test_repair_restrips_the_fans_and_keeps_the_solid() -> None:
+    from worker.repair.params import RepairParams
+    from worker.repair.pipeline import repair_arrays
+    from worker.repair.report import InputReport
+
+    v, f = fanned_box(200, 1e-3)
+    out = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
+    assert out.report.verification.watertight and out.report.verification.manifold3d_ok
+    assert [r.kind for r in out.report.removed] == ["needle_fans_restripped"]
+    assert box_pairs(out.vertices, out.faces) * 5 < box_pairs(v, f)
+    assert out.report.status == "repaired"
+    assert volume(out.vertices, out.faces) == pytest.approx(LENGTH, rel=1e-6)
+    diag = float(np.linalg.norm(np.ptp(v, axis=0)))
+    assert hausdorff((v, f), (out.vertices, out.faces)) <= FAN_FLATNESS * diag
+    assert repair_arrays(v, f, InputReport(format="test"),
+                         params=RepairParams(remove_intersections=False)).faces.shape == f.shape

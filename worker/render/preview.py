@@ -282,11 +282,16 @@ def _draw_edges(rgb: np.ndarray, alpha: np.ndarray, main: Raster, xy: np.ndarray
     flat_alpha[pix[seen]] = 1.0
     painted = np.zeros(h * w, bool)
     painted[pix[seen]] = True
-    hidden, first = np.unique(pix[~seen], return_index=True)
+    hidden_pix = pix[~seen]
+    # each pixel's first hidden point (np.unique's return_index, without its sort)
+    first_at = np.full(h * w, len(hidden_pix), np.int64)
+    np.minimum.at(first_at, hidden_pix, np.arange(len(hidden_pix)))
+    hidden = np.flatnonzero(first_at < len(hidden_pix))
+    first = first_at[hidden]
     keep = ~painted[hidden]
     mask = np.zeros(h * w, bool)
     mask[hidden[keep]] = True
-    # np.unique sorts the pixels, and boolean indexing reads them in the same (row-major) order
+    # the pixels in ascending (row-major) order, as boolean indexing reads them
     _blend(rgb, alpha, mask.reshape(h, w), _PALETTE[colour[~seen][first[keep]]], _XRAY)
 
 

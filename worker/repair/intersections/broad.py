@@ -110,14 +110,16 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
 
 
 def pairs_of_faces(lo: F64, hi: F64, chosen: I64, *, planes: tuple[F64, F64, float],
-                   shapes: tuple[F64, I64]) -> I64:
+                   shapes: tuple[F64, I64], max_candidates: int = CANDIDATE_BLOCK) -> I64 | None:
     """The pairs (k,2), i < j, of ``find_box_pairs(lo, hi, ..., bipartite=False, planes=planes,
     shapes=shapes)`` with a face in chosen (c,): every box overlapping a chosen face's box, through
     the same tests. Swept along each chosen face's thinnest axis (a face on a wall of the part meets
-    only what reaches that wall), the widest boxes tested directly: for a few faces."""
+    only what reaches that wall), the widest boxes tested directly: for a few faces. None when that
+    sweep holds more than max_candidates boxes."""
     width = hi - lo
     thinnest = np.argmin(width[chosen], axis=1)
     firsts, seconds = [], []
+    swept = 0
     for axis in range(3):
         mine = chosen[thinnest == axis]
         if len(mine) == 0:
@@ -130,6 +132,9 @@ def pairs_of_faces(lo: F64, hi: F64, chosen: I64, *, planes: tuple[F64, F64, flo
         # a box no wider than bound reaches the chosen face's box if it starts in [lo - bound, hi]
         first = np.searchsorted(starts, lo[mine, axis] - bound, side="left")
         last = np.searchsorted(starts, hi[mine, axis], side="right")
+        swept += int((last - first).sum()) + len(mine) * len(wide)
+        if swept > max_candidates:
+            return None
         owner, at = _expand_ranges(first, last - first)
         firsts += [mine[owner], np.repeat(mine, len(wide))]
         seconds += [order[at], np.tile(wide, len(mine))]

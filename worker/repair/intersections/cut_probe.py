@@ -6,11 +6,12 @@ those few faces alone exceed it, and finding every pair of the mesh (the broad p
 pair's segment (the narrow phase) only to give up afterwards is the whole cost of the stage. So
 the faces likely to hold the most segments are taken first, with all their pairs (the broad
 phase's own tests, ``pairs_of_faces``) and the narrow phase on those pairs only. Their segment
-counts are lower bounds of the cut's: only segments inside a face count (not along its edges,
-as ``constraints_by_face``), longer than the maximum vertex tolerance (two ends that far apart
-stay two points: ``build_points`` merges within the vertex tolerance), and coplanar pairs'
-segments are left out. The budget gives up on the lower bound only, so exactly on meshes it would
-give up on at the cut or before it (the coplanar and segment limits), never on another.
+counts are lower bounds of the cut's: only segments inside a face count (not along its edges, as
+``constraints_by_face``), longer than the maximum vertex tolerance (two ends that far apart stay
+two points: ``build_points`` merges within the vertex tolerance, and a chain of merges that long
+is a tolerance error it flags, ``merge_chain``), and coplanar pairs' segments are left out. The
+budget gives up on the lower bound only, so on meshes it would give up on anyway, at the cut or
+before it (the pair, coplanar and segment limits), never on another.
 
 Which faces: ranked by how many face centroids lie in their box (counted on a coarse grid of
 prefix sums, rounded out to its cells: O(m)), taken in doubling blocks up to PROBE_FACES. A
@@ -54,8 +55,11 @@ def probe_cut_work(vertices: F64, faces: I64, face_edges: I64, normals: F64, off
     while start < len(ranked):
         chosen = ranked[start:start + block]
         start, block = start + block, 2 * block
-        floor.append(segments_floor(vertices, faces, face_edges, normals, offsets, face_shell, tol, boxes, ids,
-                                    chosen))
+        block_floor = segments_floor(vertices, faces, face_edges, normals, offsets, face_shell, tol, boxes, ids,
+                                     chosen)
+        if block_floor is None:
+            return
+        floor.append(block_floor)
         found = np.concatenate(floor)
         budget.cut_floor(found)
         # the faces left, at twice the segments per counted centre seen so far, cannot reach the limit: stop
@@ -66,13 +70,17 @@ def probe_cut_work(vertices: F64, faces: I64, face_edges: I64, normals: F64, off
 
 
 def segments_floor(vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: F64, face_shell: I64,
-                   tol: Tolerances, boxes: tuple[F64, F64], ids: I64, chosen: I64) -> I64:
+                   tol: Tolerances, boxes: tuple[F64, F64], ids: I64, chosen: I64) -> I64 | None:
     """(c,) for the faces ids[chosen], a lower bound of the segments the cut will find inside each:
-    their transversal segments longer than the maximum vertex tolerance, not along an edge of theirs."""
+    their transversal segments longer than the maximum vertex tolerance, not along an edge of theirs.
+    None when their boxes reach more than ``broad.CANDIDATE_BLOCK`` others (no probe then)."""
     lo, hi = boxes
     planes = (normals[ids], offsets[ids], tol.face)
     shapes = (vertices[faces[ids]], faces[ids])
-    pairs = ids[pairs_of_faces(lo, hi, chosen, planes=planes, shapes=shapes)]
+    local = pairs_of_faces(lo, hi, chosen, planes=planes, shapes=shapes)
+    if local is None:  # the chosen faces' boxes reach too many others to test them apart
+        return None
+    pairs = ids[local]
     nr = intersect_pairs(vertices, faces, face_edges, normals, offsets, pairs, face_shell, tol)
     long_enough = np.linalg.norm(nr.p1 - nr.p0, axis=1) > tol.max_vertex
     inside = np.concatenate([nr.seg_f[long_enough & (nr.onedge_f < 0)], nr.seg_g[long_enough & (nr.onedge_g < 0)]])

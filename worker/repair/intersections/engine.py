@@ -123,7 +123,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     lo = tri.min(axis=1) - tol.box_grow
     hi = tri.max(axis=1) + tol.box_grow
     ids = np.flatnonzero(valid)
-    if budget is not None:  # a few crowded faces over the cut's budget: give up before finding every pair
+    if budget is not None and not bipartite:  # a few crowded faces over the cut's budget: give up early
         probe_cut_work(vertices, faces, face_edges, normals, offsets, face_shell, tol, (lo[ids], hi[ids]), ids,
                        budget)
     local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,

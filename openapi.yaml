@@ -2118,7 +2118,8 @@ components:
         float32_crossings_left:
           type: integer
           title: Float32 Crossings Left
-          description: Face pairs that rounding made cross and no fix undid.
+          description: 'Face pairs that rounding made cross and no fix undid (past the fix budget, a lower
+            bound: the search stops there and none is mended).'
           default: 0
         closed:
           type: boolean

@@ -486,7 +486,11 @@ def _rounding_report(report: RepairReport, rounded: RoundingResult) -> None:
             reason=f"faces of {rounded.collapsed} edges a few float32 steps long, collapsed where rounding to "
                    "float32 made thin cut pieces cross their neighbours (the surface moves by less than that)",
         ))
-    if rounded.left:
+    if rounded.over_budget:
+        report.warnings.append(f"at least {rounded.left} face pairs cross once rounded to float32 (as STL stores "
+                               f"them) that did not before (found on the first {rounded.checked_faces} faces checked): "
+                               "more than the local fixes are for, none mended")
+    elif rounded.left:
         report.warnings.append(f"{rounded.left} face pairs cross once rounded to float32 (as STL stores them) "
                                "that did not before; no local fix undid them")
 

@@ -185,7 +185,8 @@ class IntersectionReport(BaseModel):
     float32_edges_collapsed: int = Field(0, description="Edges a few float32 steps long collapsed to undo them.")
     float32_corners_rerounded: int = Field(0, description="Corners rounded to another float32 point around them "
                                            "(at most one step away) to undo them.")
-    float32_crossings_left: int = Field(0, description="Face pairs that rounding made cross and no fix undid.")
+    float32_crossings_left: int = Field(0, description="Face pairs that rounding made cross and no fix undid (past "
+                                        "the fix budget, a lower bound: the search stops there and none is mended).")
     closed: bool = Field(True, description="Every edge of the result has exactly two faces, oppositely wound.")
     flags: list[IntersectionReport.Flag] = Field(default_factory=list, description="Tolerance errors and ambiguities.")
     flags_total: int = Field(0, description="Number of flags before the list was capped.")

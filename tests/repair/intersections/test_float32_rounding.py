@@ -66,11 +66,16 @@ def test_repair_written_stl_of_overlapping_spheres_far_out_has_no_crossing_faces
 def test_more_crossings_than_the_fix_budget_are_left_and_reported(tmp_path, monkeypatch):
     from worker.repair.finish import rounding
 
+    _, _, every = _repair_written(tmp_path, _two_spheres(*OVERLAPS[0]))
     monkeypatch.setattr(rounding, "ROUNDING_MAX_PAIRS", 0)
+    monkeypatch.setattr(rounding, "CHECK_BLOCK", 8)
     _, _, report = _repair_written(tmp_path, _two_spheres(*OVERLAPS[0]))
     assert report.intersections.float32_crossings_fixed == 0
     assert report.intersections.float32_crossings_left > 0
-    assert any("float32" in w and "cross" in w for w in report.warnings)
+    assert any("float32" in w and "cross" in w and "none mended" in w for w in report.warnings)
+    # the search stops at the first block with a crossing: not every face is checked
+    assert report.intersections.float32_faces_checked % 8 == 0
+    assert report.intersections.float32_faces_checked < every.intersections.float32_faces_checked
 
 def test_round_to_float32_of_float32_points_changes_nothing():
     v, f = meshes.uv_sphere(24, 12, 10.0)

@@ -21,6 +21,9 @@ from worker.repair.finish.verify import to_float32
 from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS, ROUNDING_MAX_PAIRS
 from worker.repair.topology.weld import weld_vertices
 
+# Suspect faces checked at a time for crossings once rounded (the search stops past the fix budget).
+CHECK_BLOCK = 512
+
 
 @dataclass(frozen=True)
 class RoundingResult:
@@ -38,6 +41,24 @@ class RoundingResult:
     rerounded: int = 0
     collapsed: int = 0
     left: int = 0
+    over_budget: bool = False  # more than ROUNDING_MAX_PAIRS found: none mended, the rest not looked for
+
+
+def _first_crossings(fixer: _Fixer, suspects: np.ndarray) -> tuple[np.ndarray, int]:
+    """The pairs that cross once rounded, one of them in suspects, found a block of suspects at a
+    time until more than ROUNDING_MAX_PAIRS (then none is mended: no need to find them all), and
+    how many suspects were checked."""
+    found: list[np.ndarray] = []
+    keys = np.zeros(0, np.int64)
+    m = len(fixer.f)
+    for start in range(0, len(suspects), CHECK_BLOCK):
+        found.append(fixer.new_crossings(suspects[start:start + CHECK_BLOCK]))
+        pairs = np.concatenate(found)
+        keys, first = np.unique(pairs[:, 0] * m + pairs[:, 1], return_index=True)
+        found = [pairs[np.sort(first)]]
+        if len(keys) > ROUNDING_MAX_PAIRS:
+            return found[0], min(start + CHECK_BLOCK, len(suspects))
+    return (found[0] if found else np.zeros((0, 2), np.int64)), len(suspects)
 
 
 def round_to_float32(vertices: np.ndarray, faces: np.ndarray, *, distinct: bool = False,
@@ -67,11 +88,12 @@ def round_to_float32(vertices: np.ndarray, faces: np.ndarray, *, distinct: bool 
     if len(suspects) == 0:
         return RoundingResult(v32, f, every)
     fixer = _Fixer(v32, v64, f)
-    pairs = fixer.new_crossings(suspects)
+    pairs, checked = _first_crossings(fixer, suspects)
     if len(pairs) == 0:
-        return RoundingResult(v32, f, every, checked_faces=len(suspects))
-    if len(pairs) > ROUNDING_MAX_PAIRS:
-        return RoundingResult(v32, f, every, checked_faces=len(suspects), crossings=len(pairs), left=len(pairs))
+        return RoundingResult(v32, f, every, checked_faces=checked)
+    if len(pairs) > ROUNDING_MAX_PAIRS:  # none mended; the count is of the faces checked until then
+        return RoundingResult(v32, f, every, checked_faces=checked, crossings=len(pairs), left=len(pairs),
+                              over_budget=True)
     left = fixer.fix(pairs)
     v_out, f_out = fixer.result()
     return RoundingResult(v_out, f_out, every[fixer.alive], checked_faces=len(suspects), crossings=len(pairs),

@@ -402,7 +402,7 @@ def _repair(
                     reason=f"faces inside another part of the solid ({union.report.area_removed_interior:.4g} of "
                            "area): overlapping shells merged and self-intersections cut away (Segal & Sequin)",
                 ))
-            if not crossings_kept:
+            if union.report.closed and not crossings_kept:  # the solid is known not to cross itself
                 v, f, face_kind = _cut_buried_flat_shells(report, v, f, face_kind)
     with stages.stage("separate"):
         separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices)

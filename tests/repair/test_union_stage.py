@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tests import meshes
-from worker.repair.finish.union import KEPT_NEAR, LOST_DIAGONAL_FRACTION, _unenclosed_input, union_shells
+from worker.repair.finish.union import KEPT_NEAR, LOST_DIAGONAL_FRACTION, _lost_pieces, union_shells
 from worker.repair.finish.verify import signed_volume
 from worker.repair.intersections.geometry import face_components
 from worker.repair.params import RepairParams
@@ -113,20 +113,20 @@ def test_removed_input_is_checked_against_the_input_s_own_winding_number():
     v, f = meshes.cube(10.0)
     kind = np.full(len(f), FACE_KINDS.index("original"), np.int8)
     inside = np.array([[[4.0, 4.0, 5.0], [6.0, 4.0, 5.0], [5.0, 6.0, 5.0]]])  # a piece inside the cube
-    assert _unenclosed_input(v, f, kind, inside, np.array([0]), (v, f)) == 0
+    assert _lost_pieces(v, f, kind, inside, np.array([0]), (v, f)).sum() == 0
     open_box = kind.copy()
     open_box[np.all(np.isclose(v[f][:, :, 2], 10.0), axis=1)] = FACE_KINDS.index("hole")  # its lid filled
     near_lid = inside + (0.0, 0.0, 4.9)
-    assert _unenclosed_input(v, f, open_box, near_lid, np.array([0]), (v, f)) == 1
+    assert _lost_pieces(v, f, open_box, near_lid, np.array([0]), (v, f)).sum() == 1
     # within the faithful gate of the result's surface (the lid) and of the input's open rim: a fold
     # of the fill over the rim, nothing lost; away from the rim, or with no result near, lost
     gate = LOST_DIAGONAL_FRACTION * np.sqrt(3) * 10.0
     rim = np.array([[[0.2 * gate, 4.0, 10 - 0.2 * gate], [0.2 * gate, 6.0, 10 - 0.2 * gate],
                      [0.4 * gate, 5.0, 10 - 0.2 * gate]]])
-    assert _unenclosed_input(v, f, open_box, rim, np.array([0]), (v, f)) == 0
-    assert _unenclosed_input(v, f, open_box, rim, np.array([0]), (v[:0], f[:0])) == 1
+    assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v, f)).sum() == 0
+    assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v[:0], f[:0])).sum() == 1
     mid_lid = inside + (0.0, 0.0, 5.0 - 0.5 * gate)
-    assert _unenclosed_input(v, f, open_box, mid_lid, np.array([0]), (v, f)) == 1
+    assert _lost_pieces(v, f, open_box, mid_lid, np.array([0]), (v, f)).sum() == 1
 
 
 def test_removed_input_within_the_merge_radius_of_the_result_is_kept_where_it_was():
@@ -138,14 +138,14 @@ def test_removed_input_within_the_merge_radius_of_the_result_is_kept_where_it_wa
     diag = float(np.linalg.norm(np.ptp(v, axis=0)))
     piece = np.array([[[4.0, 4.0, 10.0], [6.0, 4.0, 10.0], [5.0, 6.0, 10.0]]])
     under = piece - (0.0, 0.0, 0.5 * KEPT_NEAR * diag)
-    assert _unenclosed_input(v, f, kind, under, np.array([0]), (v, f)) == 0
-    assert _unenclosed_input(v, f, kind, piece - (0.0, 0.0, 2 * KEPT_NEAR * diag), np.array([0]), (v, f)) == 1
+    assert _lost_pieces(v, f, kind, under, np.array([0]), (v, f)).sum() == 0
+    assert _lost_pieces(v, f, kind, piece - (0.0, 0.0, 2 * KEPT_NEAR * diag), np.array([0]), (v, f)).sum() == 1
     # a piece far from the result elsewhere: the union moved input surface, nothing is excused
     far_piece = np.array([[[4.0, 4.0, 5.0], [6.0, 4.0, 5.0], [5.0, 6.0, 5.0]]])
     both = np.concatenate([under, far_piece])
-    assert _unenclosed_input(v, f, kind, both, np.array([0, 1]), (v, f)) == 2
+    assert _lost_pieces(v, f, kind, both, np.array([0, 1]), (v, f)).tolist() == [False, True]
     # the distance is to the result, not the input: without the lid in the result the piece is far
-    assert _unenclosed_input(v, f, kind, under, np.array([0]), (v, f[kind != FACE_KINDS.index("hole")])) == 1
+    assert _lost_pieces(v, f, kind, under, np.array([0]), (v, f[kind != FACE_KINDS.index("hole")])).sum() == 1
 
 
 def test_over_the_face_budget_the_stage_reports_what_the_engine_would(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -21,12 +21,18 @@ from worker.repair.topology.cleanup import drop_unreferenced
 _INTERSECTION = FACE_KINDS.index("intersection")
 _FLIPPED = FACE_KINDS.index("flipped")
 _INPUT_KINDS = (FACE_KINDS.index("original"), _FLIPPED)
+_HOLE = FACE_KINDS.index("hole")
 # Removed pieces of input faces checked (the largest first, four points each), at most, and fewer
 # on big meshes: points x input faces <= CHECK_WORK (exact solid angles).
 CHECK_FACES = 256
 CHECK_WORK = 2_000_000
 # |winding number of the input's own faces| that counts as enclosed (1 inside another body).
 ENCLOSED = 0.999
+# Inside another part of the repaired solid, a point is enclosed by the input too when the hole fills
+# take up at most this share of the view from it (their winding number): the input is closed around
+# it but for openings elsewhere (syn_s0_020_drums: 0.0015-0.0056 inside a drum with a hole in its
+# side), not open next to it (at the rim of real/teapot_stl's spout, open inside the body: 0.05-0.17).
+OPENING_SHARE = 0.01
 # When every removed piece of the input lies this close to the result (its corners and centroid; a
 # fraction of the diagonal, the merge radius of nearby vertices), the union moved no input surface
 # farther than that, enclosed or not (the folds of a crack's stitch): nothing is counted.
@@ -78,19 +84,14 @@ def union_shells(
     if unchanged or not report.closed:
         return UnionResult(vertices, faces, face_kind, report, False)
     removed, removed_source = resolved.removed, part[resolved.removed_source]
-    unenclosed = _unenclosed_input(vertices, faces, face_kind, removed, removed_source,
-                                   (resolved.vertices, resolved.faces))
-    sheets = np.zeros((0, 3, 3))
-    if unenclosed and removed is not None:
-        # the input's surface the union would drop though the input does not enclose it (a wall of no
-        # thickness, a sheet's end inside a body): kept in place as flat shells, the union used
-        lost = _lost_pieces(vertices, faces, face_kind, removed, removed_source, (resolved.vertices, resolved.faces))
-        if lost is not None:
-            sheets, unenclosed = removed[lost], 0
-    if unenclosed:
+    lost = _lost_pieces(vertices, faces, face_kind, removed, removed_source, (resolved.vertices, resolved.faces))
+    if lost is None:
         return UnionResult(vertices, faces, face_kind, report, False, kept_because=(
-            f"the union would remove {unenclosed} faces of the input that the input itself does not enclose "
+            "the union would remove faces of the input that the input itself does not enclose "
             "(it is open there: the enclosure is the gap filling's)"))
+    # the input's surface the union would drop though the input does not enclose it (a wall of no
+    # thickness, a sheet's end inside a body): kept in place as flat shells, the union used
+    sheets = removed[lost] if removed is not None else np.zeros((0, 3, 3))
     source = part[resolved.source_face]
     kind = face_kind[source].copy()
     kind[_cut_pieces(resolved.vertices, resolved.faces, vertices, faces[source])] = _INTERSECTION
@@ -112,15 +113,6 @@ def _diagonal(vertices: np.ndarray) -> float:
     return float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
 
 
-def _as_input(faces: np.ndarray, face_kind: np.ndarray) -> np.ndarray:
-    """The input's own faces (original and flipped), as the input had them."""
-    own = np.flatnonzero(np.isin(face_kind, _INPUT_KINDS))
-    raw = faces[own].copy()
-    back = face_kind[own] == _FLIPPED
-    raw[back] = raw[back][:, ::-1]
-    return raw
-
-
 def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source: np.ndarray) -> np.ndarray:
     """(k,) bool: output faces that are not their source face whole (the cut split it)."""
     a = np.sort(v_out[f_out].reshape(len(f_out), -1), axis=1)
@@ -128,77 +120,87 @@ def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source
     return ~np.all(a == b, axis=1)
 
 
-def _unenclosed_input(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, removed: np.ndarray | None,
-                      removed_source: np.ndarray, result: tuple[np.ndarray, np.ndarray]) -> int:
-    """How many removed pieces of input faces (of the CHECK_FACES largest; removed (k,3,3), from the
-    faces removed_source (k,)) the input's own faces, as they came in, do not enclose: winding
-    number below ENCLOSED just off them on both sides on average, at a point farther than
-    LOST_DIAGONAL_FRACTION from the input's open border or from the result (vertices, faces). The
-    scorer's rule, and the honest one: a union removes what the input overlaps, nothing else. None
-    either when every removed input piece lies within KEPT_NEAR of the result: the union moved no
-    input surface farther than the merge radius."""
-    if removed is None or len(removed) == 0:
-        return 0
-    from worker.repair.intersections.geometry import winding_numbers
-    from worker.repair.solidify.distance import points_within
-
-    tri = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
-    if len(tri) == 0:
-        return 0
-    raw = _as_input(faces, face_kind)
-    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area = np.linalg.norm(normal, axis=1)
-    pick = np.argsort(-area, kind="stable")[:max(16, min(CHECK_FACES, CHECK_WORK // (4 * len(raw) + 1)))]
-    tri, normal, area = tri[pick], normal[pick], area[pick]
-    points = np.concatenate([tri.mean(axis=1)] + [(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)])
-    unit = np.tile(normal / np.maximum(area, 1e-300)[:, None], (4, 1))
-    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    diag = float(np.linalg.norm(hi - lo))
-    off = _SIDE_STEP * diag * unit
-    raw_tri = vertices[raw]
-    w = 0.5 * (winding_numbers(points + off, raw_tri) + winding_numbers(points - off, raw_tri))
-    low = np.abs(w) < ENCLOSED
-    if low.any():
-        reach = LOST_DIAGONAL_FRACTION * float(np.linalg.norm(hi - lo))
-        q = points[low]
-        near = ~_farther_than_border(q, vertices, raw, reach)
-        near[near] = points_within(q[near], result[0][result[1]], reach)
-        low[low] = ~near
-    lost = int(low.reshape(4, -1).any(axis=0).sum())
-    every = removed[np.isin(face_kind[removed_source], _INPUT_KINDS)]
-    if lost and _all_within(every, result[0][result[1]], KEPT_NEAR * diag):
-        return 0
-    return lost
-
-
-def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, removed: np.ndarray,
+def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, removed: np.ndarray | None,
                  removed_source: np.ndarray, result: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
-    """(k,) bool: the removed pieces (k, 3, 3) of input faces that hold a point (centroid, inner points,
-    corners) the input does not enclose (|winding number| below ENCLOSED, the scorer's test) farther
-    than KEPT_NEAR from the result; None when there are too many pieces to test them all."""
-    from worker.repair.intersections.geometry import winding_numbers
-    from worker.repair.solidify.distance import points_within
-
+    """(k,) bool: the removed pieces (k, 3, 3) of input faces (from the faces removed_source (k,)) that
+    the union may not drop, as the input does not enclose them (_enclosed) at one of their points
+    (centroid, inner points, corners) that lies farther than KEPT_NEAR from the result (vertices,
+    faces), and farther than LOST_DIAGONAL_FRACTION from it or from the input's open border. None
+    when the pieces are too many to test them all (SHEET_WORK) and one of the CHECK_FACES largest,
+    tested at their centroids and inner points, is lost: the union is then refused. Nothing is lost
+    when every removed input piece lies within KEPT_NEAR of the result (the union moved no input
+    surface farther than the merge radius)."""
+    lost = np.zeros(0 if removed is None else len(removed), bool)
+    if removed is None or len(lost) == 0:
+        return lost
     is_input = np.isin(face_kind[removed_source], _INPUT_KINDS)
-    raw = _as_input(faces, face_kind)
-    if 28 * int(is_input.sum()) * len(raw) > SHEET_WORK:
-        return None
     tri = removed[is_input]
+    diag = _diagonal(vertices)
+    if len(tri) == 0 or _all_within(tri, result[0][result[1]], KEPT_NEAR * diag):
+        return lost
+    whole = 28 * len(tri) * len(faces) <= SHEET_WORK
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    if not whole:  # the largest pieces
+        count = max(16, min(CHECK_FACES, CHECK_WORK // (4 * len(faces) + 1)))
+        pick = np.argsort(-np.linalg.norm(normal, axis=1), kind="stable")[:count]
+        tri, normal = tri[pick], normal[pick]
     unit = normal / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
-    inner = [(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)]
-    points = np.concatenate([tri.mean(axis=1), *inner, tri[:, 0], tri[:, 1], tri[:, 2]])
-    low = np.zeros(len(points), bool)
+    points = np.concatenate([tri.mean(axis=1), *[(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)],
+                             *([tri[:, 0], tri[:, 1], tri[:, 2]] if whole else [])])
+    per_piece = len(points) // len(tri)
     # at a corner on the input's border "both sides" depends on the direction: enclosed only when
     # enclosed along the piece's normal and along a fixed oblique direction
-    for direction in (np.tile(unit, (7, 1)), np.broadcast_to(_OBLIQUE, points.shape)):
-        off = _SIDE_STEP * _diagonal(vertices) * direction
-        w = 0.5 * (winding_numbers(points + off, vertices[raw]) + winding_numbers(points - off, vertices[raw]))
-        low |= np.abs(w) < ENCLOSED
-    low[low] = ~points_within(points[low], result[0][result[1]], KEPT_NEAR * _diagonal(vertices))
-    lost = np.zeros(len(removed), bool)
-    lost[is_input] = low.reshape(7, -1).any(axis=0)
+    directions = [np.tile(unit, (per_piece, 1))] + ([np.broadcast_to(_OBLIQUE, points.shape)] if whole else [])
+    low = ~_enclosed(points, directions, vertices, faces, face_kind)
+    low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag)
+    piece_lost = low.reshape(per_piece, -1).any(axis=0)
+    if not whole:
+        return None if piece_lost.any() else lost
+    lost[is_input] = piece_lost
     return lost
+
+
+def _enclosed(points: np.ndarray, directions: list[np.ndarray], vertices: np.ndarray, faces: np.ndarray,
+              face_kind: np.ndarray) -> np.ndarray:
+    """(p,) bool: the input encloses each point (p, 3), just off it on both sides along each of the
+    directions (each (p, 3) unit), as the repair oriented it. Its surface is the input's faces with
+    the stitches across its cracks (the matching's evidence: the surface goes on over the crack), all
+    the faces but the hole fills: |winding number| >= ENCLOSED, the scorer's test. Or the point lies
+    inside another part of the repaired solid (|winding number of every face| >= ENCLOSED) and the
+    hole fills take up at most OPENING_SHARE of the view from it: the input is closed around it but
+    for openings elsewhere (a drum's hole seen from inside it, which keeps its winding number a
+    little under 1), not open next to it (the rim of a tube's open end, where the fill fills half the
+    view)."""
+    from worker.repair.intersections.geometry import winding_numbers
+
+    tri_all = vertices[faces]
+    tri_fill = vertices[faces[face_kind == _HOLE]]
+    step = _SIDE_STEP * _diagonal(vertices)
+    inside = np.ones(len(points), bool)
+    for direction in directions:
+        w_all = 0.5 * (winding_numbers(points + step * direction, tri_all)
+                       + winding_numbers(points - step * direction, tri_all))
+        w_fill = 0.5 * (winding_numbers(points + step * direction, tri_fill)
+                        + winding_numbers(points - step * direction, tri_fill))
+        by_input = np.abs(w_all - w_fill) >= ENCLOSED
+        inside &= by_input | ((np.abs(w_all) >= ENCLOSED) & (np.abs(w_fill) <= OPENING_SHARE))
+    return inside
+
+
+def _excused(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
+             result: tuple[np.ndarray, np.ndarray], diag: float) -> np.ndarray:
+    """(p,) bool: points within KEPT_NEAR of the result, or within LOST_DIAGONAL_FRACTION of both the
+    result and the input's open border (a fold of the gap filling over a crack's or hole's rim)."""
+    from worker.repair.solidify.distance import points_within
+
+    result_tri = result[0][result[1]]
+    excused = points_within(points, result_tri, KEPT_NEAR * diag)
+    reach = LOST_DIAGONAL_FRACTION * diag
+    rest = np.flatnonzero(~excused)
+    near = ~_farther_than_border(points[rest], vertices, faces[np.isin(face_kind, _INPUT_KINDS)], reach)
+    near[near] = points_within(points[rest][near], result_tri, reach)
+    excused[rest[near]] = True
+    return excused
 
 
 def _farther_than_border(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, reach: float) -> np.ndarray:

@@ -30,8 +30,9 @@ CHECK_WORK = 2_000_000
 ENCLOSED = 0.999
 # Inside another part of the repaired solid, a point is enclosed by the input too when the hole fills
 # take up at most this share of the view from it (their winding number): the input is closed around
-# it but for openings elsewhere (syn_s0_020_drums: 0.0015-0.0056 inside a drum with a hole in its
-# side), not open next to it (at the rim of real/teapot_stl's spout, open inside the body: 0.05-0.17).
+# it but for openings elsewhere (a small hole in a drum's side seen from inside the drum), not open
+# next to it (the rim of a tube's open end, where its fill takes a good part of the view). Measured
+# values: bench/README.md, "Union check: one decision per removed piece".
 OPENING_SHARE = 0.01
 # When every removed piece of the input lies this close to the result (its corners and centroid; a
 # fraction of the diagonal, the merge radius of nearby vertices), the union moved no input surface

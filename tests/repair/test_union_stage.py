@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from tests import meshes
+from worker.repair.finish import union
 from worker.repair.finish.union import KEPT_NEAR, LOST_DIAGONAL_FRACTION, _lost_pieces, union_shells
 from worker.repair.finish.verify import signed_volume
 from worker.repair.intersections.geometry import face_components
@@ -107,7 +108,7 @@ def test_repair_keeps_solids_that_only_touch_as_two_bodies(shift):
     assert area[on_contact & (normal[:, 0] < 0)].sum() == pytest.approx(100.0, rel=1e-4)
 
 
-def test_removed_input_is_checked_against_the_input_s_own_winding_number():
+def test_removed_input_is_checked_against_the_input_s_own_winding_number(monkeypatch: pytest.MonkeyPatch) -> None:
     # a union may remove what the input itself encloses (|w| >= 1 just off it on both sides), never
     # what only the gap filling's faces enclose
     v, f = meshes.cube(10.0)
@@ -118,15 +119,19 @@ def test_removed_input_is_checked_against_the_input_s_own_winding_number():
     open_box[np.all(np.isclose(v[f][:, :, 2], 10.0), axis=1)] = FACE_KINDS.index("hole")  # its lid filled
     near_lid = inside + (0.0, 0.0, 4.9)
     assert _lost_pieces(v, f, open_box, near_lid, np.array([0]), (v, f)).sum() == 1
-    # within the faithful gate of the result's surface (the lid) and of the input's open rim: a fold
-    # of the fill over the rim, nothing lost; away from the rim, or with no result near, lost
+    mid_lid = inside + (0.0, 0.0, 5.0 - 0.5 * LOST_DIAGONAL_FRACTION * np.sqrt(3) * 10.0)
+    assert _lost_pieces(v, f, open_box, mid_lid, np.array([0]), (v, f)).sum() == 1
+    # within the faithful gate of the result's surface (the lid) and of the input's open rim (a fold
+    # of the fill over the rim): where every piece is tested it is kept as a flat shell, where only
+    # the largest can be (over SHEET_WORK) it does not refuse the union; with no result near it does
     gate = LOST_DIAGONAL_FRACTION * np.sqrt(3) * 10.0
     rim = np.array([[[0.2 * gate, 4.0, 10 - 0.2 * gate], [0.2 * gate, 6.0, 10 - 0.2 * gate],
                      [0.4 * gate, 5.0, 10 - 0.2 * gate]]])
-    assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v, f)).sum() == 0
-    assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v[:0], f[:0])).sum() == 1
-    mid_lid = inside + (0.0, 0.0, 5.0 - 0.5 * gate)
-    assert _lost_pieces(v, f, open_box, mid_lid, np.array([0]), (v, f)).sum() == 1
+    assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v, f)).sum() == 1
+    monkeypatch.setattr(union, "SHEET_WORK", 0)
+    assert not _lost_pieces(v, f, open_box, rim, np.array([0]), (v, f)).any()
+    assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v[:0], f[:0])) is None
+    assert _lost_pieces(v, f, open_box, mid_lid, np.array([0]), (v, f)) is None
 
 
 def test_removed_input_within_the_merge_radius_of_the_result_is_kept_where_it_was():

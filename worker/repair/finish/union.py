@@ -153,7 +153,7 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
     # enclosed along the piece's normal and along a fixed oblique direction
     directions = [np.tile(unit, (per_piece, 1))] + ([np.broadcast_to(_OBLIQUE, points.shape)] if whole else [])
     low = ~_enclosed(points, directions, vertices, faces, face_kind)
-    low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag)
+    low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag, rims=not whole)
     piece_lost = low.reshape(per_piece, -1).any(axis=0)
     if not whole:
         return None if piece_lost.any() else lost
@@ -164,38 +164,45 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
 def _enclosed(points: np.ndarray, directions: list[np.ndarray], vertices: np.ndarray, faces: np.ndarray,
               face_kind: np.ndarray) -> np.ndarray:
     """(p,) bool: the input encloses each point (p, 3), just off it on both sides along each of the
-    directions (each (p, 3) unit), as the repair oriented it. Its surface is the input's faces with
-    the stitches across its cracks (the matching's evidence: the surface goes on over the crack), all
-    the faces but the hole fills: |winding number| >= ENCLOSED, the scorer's test. Or the point lies
-    inside another part of the repaired solid (|winding number of every face| >= ENCLOSED) and the
-    hole fills take up at most OPENING_SHARE of the view from it: the input is closed around it but
-    for openings elsewhere (a drum's hole seen from inside it, which keeps its winding number a
-    little under 1), not open next to it (the rim of a tube's open end, where the fill fills half the
-    view)."""
+    directions (each (p, 3) unit): its own faces, as the repair oriented them (a flipped patch is no
+    opening), have |winding number| >= ENCLOSED, the scorer's test. Or the point lies inside another
+    part of the repaired solid (|winding number of every face| >= ENCLOSED) and the hole fills take
+    up at most OPENING_SHARE of the view from it, whichever side it is stepped to: the input is
+    closed around it but for openings elsewhere (a drum's hole seen from inside it, which keeps its
+    winding number a little under 1), not open next to it (the rim of a tube's open end, where the
+    fill's share depends on the side). The stitches are no opening, but no enclosure either: the
+    input's winding number leaves them out, as the scorer's does."""
     from worker.repair.intersections.geometry import winding_numbers
 
-    tri_all = vertices[faces]
-    tri_fill = vertices[faces[face_kind == _HOLE]]
+    def both_sides(tri: np.ndarray, off: np.ndarray) -> np.ndarray:
+        return 0.5 * (winding_numbers(points + off, tri) + winding_numbers(points - off, tri))
+
+    made = ~np.isin(face_kind, _INPUT_KINDS)
+    tri_all, tri_made, tri_fill = vertices[faces], vertices[faces[made]], vertices[faces[face_kind == _HOLE]]
     step = _SIDE_STEP * _diagonal(vertices)
-    inside = np.ones(len(points), bool)
+    by_input, in_solid = np.ones(len(points), bool), np.ones(len(points), bool)
+    fills_seen = np.zeros(len(points))
     for direction in directions:
-        w_all = 0.5 * (winding_numbers(points + step * direction, tri_all)
-                       + winding_numbers(points - step * direction, tri_all))
-        w_fill = 0.5 * (winding_numbers(points + step * direction, tri_fill)
-                        + winding_numbers(points - step * direction, tri_fill))
-        by_input = np.abs(w_all - w_fill) >= ENCLOSED
-        inside &= by_input | ((np.abs(w_all) >= ENCLOSED) & (np.abs(w_fill) <= OPENING_SHARE))
-    return inside
+        w_all = both_sides(tri_all, step * direction)
+        by_input &= np.abs(w_all - both_sides(tri_made, step * direction)) >= ENCLOSED
+        in_solid &= np.abs(w_all) >= ENCLOSED
+        fills_seen = np.maximum(fills_seen, np.abs(both_sides(tri_fill, step * direction)))
+    return by_input | (in_solid & (fills_seen <= OPENING_SHARE))
 
 
 def _excused(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
-             result: tuple[np.ndarray, np.ndarray], diag: float) -> np.ndarray:
-    """(p,) bool: points within KEPT_NEAR of the result, or within LOST_DIAGONAL_FRACTION of both the
-    result and the input's open border (a fold of the gap filling over a crack's or hole's rim)."""
+             result: tuple[np.ndarray, np.ndarray], diag: float, *, rims: bool) -> np.ndarray:
+    """(p,) bool: points within KEPT_NEAR of the result, or, with ``rims``, within
+    LOST_DIAGONAL_FRACTION of both the result and the input's open border (a fold of the gap filling
+    over a crack's or hole's rim). Only where a lost piece would refuse the whole union (the sampled
+    test): where every piece is tested, one that is lost costs a flat shell, which keeps its surface
+    where it was rather than up to LOST_DIAGONAL_FRACTION away."""
     from worker.repair.solidify.distance import points_within
 
     result_tri = result[0][result[1]]
     excused = points_within(points, result_tri, KEPT_NEAR * diag)
+    if not rims:
+        return excused
     reach = LOST_DIAGONAL_FRACTION * diag
     rest = np.flatnonzero(~excused)
     near = ~_farther_than_border(points[rest], vertices, faces[np.isin(face_kind, _INPUT_KINDS)], reach)

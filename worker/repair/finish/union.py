@@ -126,9 +126,10 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
     """(k,) bool: the removed pieces (k, 3, 3) of input faces (from the faces removed_source (k,)) that
     the union may not drop, as the input does not enclose them (_enclosed) at one of their points
     (centroid, inner points, corners) that lies farther than KEPT_NEAR from the result (vertices,
-    faces), and farther than LOST_DIAGONAL_FRACTION from it or from the input's open border. None
-    when the pieces are too many to test them all (SHEET_WORK) and one of the CHECK_FACES largest,
-    tested at their centroids and inner points, is lost: the union is then refused. Nothing is lost
+    faces). None when the pieces are too many to test them all (SHEET_WORK) and one of the
+    CHECK_FACES largest, tested at their centroids and inner points, is lost even farther than
+    LOST_DIAGONAL_FRACTION from the result or the input's open border: the union is then refused.
+    Nothing is lost
     when every removed input piece lies within KEPT_NEAR of the result (the union moved no input
     surface farther than the merge radius)."""
     lost = np.zeros(0 if removed is None else len(removed), bool)

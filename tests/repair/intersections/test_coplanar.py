@@ -17,6 +17,7 @@ from tests.repair.intersections.helpers import (
 )
 from tests.repair.intersections.shapes import box, join
 from worker.repair.intersections import resolve_intersections
+from worker.repair.intersections.geometry import face_components
 
 # (lo, hi) per box; every case has faces of two or three boxes in one plane, overlapping in part
 LAYOUTS = {
@@ -57,3 +58,28 @@ def test_resolve_random_boxes_on_a_grid_mostly_match_manifold() -> None:
         assert volume(r.vertices, r.faces) == pytest.approx(volume(*want), rel=1e-9)
         assert point_to_surface(surface_samples(*want, n=2000), r.vertices, r.faces).max() < 1e-9
     assert resolved >= 36
+
+
+# A body touching, face to face, a place where two crossing (or overlapping) shells of another body
+# coincide: winding 2 on that side, 1 on the other; contact all the same (house policy: bodies that
+# only touch stay two), with one copy of the overlap's faces
+TOUCHING_AN_OVERLAP = {
+    "crossing_pair_on_a_slab": ([((0, 0, 0), (2, 1, 2)), ((1, 0, 0.5), (3, 1, 1.5))], [((0, -1, 0), (3, 0, 2))]),
+    "stacked_pair_beside_a_box": ([((1, 3, 0), (2, 4, 2)), ((1, 3, 1), (2, 4, 3))], [((1, 1, 0), (2, 3, 2))]),
+    "box_on_two_crossing": ([((3, 2, 3), (5, 3, 5)), ((2, 1, 3), (4, 3, 5))], [((3, 3, 3), (5, 4, 5))]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(TOUCHING_AN_OVERLAP))
+def test_resolve_body_touching_an_overlap_stays_two_bodies(name: str) -> None:
+    first, second = ([box(lo, hi) for lo, hi in group] for group in TOUCHING_AN_OVERLAP[name])
+    r = resolve_intersections(*join(*first, *second))
+    assert r.report.closed
+    assert_solid(r.vertices, r.faces)
+    assert crossing_face_pairs(r.vertices, r.faces) == 0
+    n, shell = face_components(r.faces, len(r.vertices))
+    assert n == 2
+    bodies = [(r.vertices, r.faces[shell == k]) for k in range(2)]
+    for want in (reference(first, "union"), reference(second, "union")):
+        got = min(bodies, key=lambda b: abs(volume(*b) - volume(*want)))
+        assert_matches(got, want)

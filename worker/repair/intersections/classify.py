@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .budget import WorkBudget
+from .coincidence import coincident_faces, expand_ranges, plane_coverage
 from .geometry import F64, I64, B, edge_components, edge_table
 from .narrow import Flag, pt
 from .propagate import edge_relations, propagate
@@ -49,6 +50,10 @@ class Patches:
     layered: B | None = None
     lower_layer: B | None = None
     on_own_face: B | None = None  # (p,) lies on another face of its own shell (any shell, with volume or not)
+    # (p,) the bodies whose faces coincide at the patch make its winding numbers on both sides: the
+    # bodies behind it and those in front are different ones, each touching the other there
+    bodies_apart: B | None = None
+    same_way_min: I64 | None = None  # (p,) lowest other shell coincident with the patch facing its way
 
 
 def find_patches(triangles: I64, source: I64, separators: I64, face_shell: I64) -> tuple[I64, int]:
@@ -78,10 +83,12 @@ def classify_patches(
     coords: F64, triangles: I64, source: I64, label: I64, n_patches: int,
     in_vertices: F64, in_faces: I64, face_solid: I64, face_shell: I64, n_solids: int,
     tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None, coplanar: I64 | None = None,
+    shell_body: I64 | None = None,
 ) -> Patches:
     """Winding numbers of every solid in front of and behind each patch: queried at one patch of
     each group joined by edge relations (propagate.py) and at every patch that may coincide with
-    another face (coplanar (c,2): the input's coplanar pairs), chained to the others."""
+    another face (coplanar (c,2): the input's coplanar pairs), chained to the others. shell_body
+    (shells,): the body of each shell (shells joined by crossings), for where bodies touch."""
     tri = coords[triangles]
     e = np.linalg.norm(tri[:, [1, 2, 0]] - tri[:, [2, 0, 1]], axis=2)  # side opposite each corner
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -109,7 +116,8 @@ def classify_patches(
     cmin[rel.patch] = rel.coincident
     seen = np.zeros(n_patches, bool)
     seen[rel.patch] = True
-    on_other, on_own = _maybe_coincident(q, src_face, itri, face_shell, coplanar, tol)
+    coin_at = coincident_faces(q, nq, src_face, itri, face_shell, shell_body, coplanar, tol)
+    on_other, on_own = coin_at.on_other, coin_at.on_own
     # the edges show coincidence with other shells only: a layer of the patch's own shell (a fill folded
     # onto a face) needs the query, which names the lowest such face (Table 1's "keep one")
     unsure = ~seen | (on_other != (cmin != big)) | on_own
@@ -136,9 +144,12 @@ def classify_patches(
     # layers of a shell with volume (a sheet's two sides are its surface, kept as they are)
     on_own = fmin != np.iinfo(np.int64).max
     layered = on_own & _has_volume(itri, face_shell, tol)[face_shell[src_face]]
+    front = np.rint(w_front.sum(axis=1))
+    back = np.rint(w_back.sum(axis=1))
+    apart = (front == coin_at.in_front) & (back == coin_at.behind) & (front >= 1) & (back >= 1)
     return Patches(label=label, count=n_patches, w_front=w_front, w_back=w_back, coincident_shell_min=cmin,
                    shell=face_shell[src_face], layered=layered, lower_layer=layered & (fmin < src_face),
-                   on_own_face=on_own)
+                   on_own_face=on_own, bodies_apart=apart, same_way_min=coin_at.same_way_min)
 
 
 def _has_volume(itri: F64, face_shell: I64, tol: Tolerances) -> B:
@@ -148,33 +159,6 @@ def _has_volume(itri: F64, face_shell: I64, tol: Tolerances) -> B:
     six_vol = np.bincount(face_shell, weights=np.einsum("ij,ij->i", itri[:, 0], cross), minlength=n)
     area = np.bincount(face_shell, weights=0.5 * np.linalg.norm(cross, axis=1), minlength=n)
     return np.abs(six_vol) / 6.0 > tol.vertex * area
-
-
-def _maybe_coincident(q: F64, src_face: I64, itri: F64, face_shell: I64, coplanar: I64 | None,
-                      tol: Tolerances) -> tuple[B, B]:
-    """(p,) patches whose point q lies on another face coplanar with its own (Table 1's matching
-    contours), of another shell and of its own: their winding numbers need the slab's coverage."""
-    on_other, on_own = np.zeros(len(q), bool), np.zeros(len(q), bool)
-    if coplanar is None or len(coplanar) == 0 or len(q) == 0:
-        return on_other, on_own
-    pairs = np.concatenate([coplanar, coplanar[:, ::-1]])
-    srt = np.argsort(pairs[:, 0], kind="stable")
-    pairs = pairs[srt]
-    lo = np.searchsorted(pairs[:, 0], src_face, side="left")
-    hi = np.searchsorted(pairs[:, 0], src_face, side="right")
-    patch, pos = _expand(lo, hi - lo)
-    other = pairs[pos, 1]
-    g = itri[other]
-    n = np.cross(g[:, 1] - g[:, 0], g[:, 2] - g[:, 0])
-    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
-    dist = np.einsum("ij,ij->i", q[patch] - g[:, 0], n)
-    near = np.abs(dist) <= tol.face
-    covered = np.zeros(len(patch), bool)
-    covered[near] = _coverage(q[patch[near]], g[near], n[near], tol) > 0
-    same = face_shell[other] == face_shell[src_face[patch]]
-    on_other[patch[covered & ~same]] = True
-    on_own[patch[covered & same]] = True
-    return on_other, on_own
 
 
 def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64, I64]:
@@ -266,7 +250,7 @@ def _winding(
             base[sl, k] += wf[:, csolid == k].sum(axis=1)
         # exact sums over the near clusters' faces
         bi, ci = np.nonzero(near)
-        owner, pos = _expand(starts[ci], sizes[ci])
+        owner, pos = expand_ranges(starts[ci], sizes[ci])
         pi = bi[owner]
         ti = order[pos]
         if len(ti) == 0:
@@ -280,7 +264,7 @@ def _winding(
             w = np.zeros(len(tt))
             if slab.any():
                 si = np.flatnonzero(slab)
-                w[si] = _coverage(qq[si], itri[tt[si]], inorm[tt[si]], tol)
+                w[si] = plane_coverage(qq[si], itri[tt[si]], inorm[tt[si]], tol)
                 ambiguous = (w[si] > 0) & (w[si] < 1) & (w[si] != 0.5)
                 for i in si[ambiguous][:20]:
                     flags.append(Flag("winding_ambiguous", [int(src_face[s0 + pp[i]]), int(tt[i])],
@@ -301,14 +285,6 @@ def _winding(
     return base, coin, cmin, fmin
 
 
-def _expand(starts: I64, counts: I64) -> tuple[I64, I64]:
-    """For ranges [starts[i], starts[i]+counts[i]): (owner index per element, element value)."""
-    total = int(counts.sum())
-    owner = np.repeat(np.arange(len(counts)), counts)
-    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-    return owner, starts[owner] + offsets
-
-
 def _solid_angle_pairs(q: F64, tri: F64) -> F64:
     """Solid angle of triangle tri[i] seen from q[i] (Van Oosterom & Strackee), pairwise."""
     a = tri[:, 0] - q
@@ -319,27 +295,6 @@ def _solid_angle_pairs(q: F64, tri: F64) -> F64:
     den = (la * lb * lc + np.einsum("ik,ik->i", a, b) * lc + np.einsum("ik,ik->i", a, c) * lb
            + np.einsum("ik,ik->i", b, c) * la)
     return 2.0 * np.arctan2(det, den)
-
-
-def _coverage(q: F64, tri: F64, n: F64, tol: Tolerances) -> F64:
-    """How much of q's neighbourhood in the plane a coplanar triangle covers: 1 inside, 1/2 on an edge, 0 out."""
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    out = np.zeros(len(q))
-    dists = []
-    for p0, p1 in ((a, b), (b, c), (c, a)):
-        edge = p1 - p0
-        side = np.einsum("ij,ij->i", np.cross(edge, q - p0), n)
-        length = np.linalg.norm(edge, axis=1)
-        dists.append(side / np.maximum(length, 1e-300))  # > 0 inside
-    d = np.stack(dists, axis=1)
-    inside = np.all(d > tol.vertex, axis=1)
-    near = np.abs(d) <= tol.vertex
-    on_edge = (near.sum(axis=1) == 1) & np.all((d > tol.vertex) | near, axis=1)
-    on_vertex = (near.sum(axis=1) >= 2) & np.all((d > tol.vertex) | near, axis=1)
-    out[inside] = 1.0
-    out[on_edge] = 0.5
-    out[on_vertex] = 0.25  # flagged by the caller
-    return out
 
 
 def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
@@ -377,16 +332,24 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
     # Table 1: coincident patches that survive are duplicates of each other; keep the lowest shell's,
     # and of one shell's layers the lowest face's (the others were all given its verdict)
     dup = keep & ~contact & ((patches.coincident_shell_min < patches.shell) | lower)
+    if patches.same_way_min is not None:
+        # a body's side of a contact made by several of its shells' faces (an overlap of crossing
+        # shells lying on the other body): one copy, the lowest shell's
+        dup |= contact & (patches.same_way_min < patches.shell)
     return keep & ~dup, flip, dup
 
 
 def touching_contact(patches: Patches) -> B:
-    """(p,) patches where two shells touch face to face and nothing else: coincident with another
-    shell's patch of opposite orientation, winding number exactly 1 on both sides (inside one body
-    each way). The repair keeps such contact as it is, each body its own copy (Table 1 would drop
-    both: the bodies fuse): a print is the same, and the input's surface stays where it was. Not
-    between shells that cross each other elsewhere (patches.crossed)."""
+    """(p,) patches where bodies touch face to face and nothing else: coincident with another
+    shell's patch of opposite orientation, the bodies behind the patch and those in front of it
+    different ones (patches.bodies_apart: shells joined by crossings are one body), each side's
+    winding number made by the faces at the patch alone. The repair keeps such contact as it is, each
+    body its own copy (Table 1 would drop both: the bodies fuse): a print is the same, and the
+    input's surface stays where it was. Without bodies_apart: winding number exactly 1 on both
+    sides, the two shells not crossing each other elsewhere (patches.crossed)."""
     other = patches.coincident_shell_min != np.iinfo(np.int64).max
+    if patches.bodies_apart is not None:
+        return other & patches.bodies_apart
     front = np.abs(np.round(patches.w_front.sum(axis=1)))
     back = np.abs(np.round(patches.w_back.sum(axis=1)))
     contact = other & (front == 1) & (back == 1)

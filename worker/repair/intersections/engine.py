@@ -181,6 +181,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     timings["cut"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cop = nr.coplanar
+    crossed = _crossed_groups(face_shell, shells_in, seg)
     duplicates = int((faces[cop[:, 0]][:, :, None] == faces[cop[:, 1]][:, None, :]).any(axis=2).all(axis=1).sum())
     untouched = (len(seg.f) == 0 and duplicates == 0 and table.merged == 0 and len(cut.faces_cut) == 0
                  and bool(nondeg.all()))
@@ -193,8 +194,9 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     else:
         label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
         patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
-                                   face_shell, n_solids if bipartite else 1, tol, flags, budget, nr.coplanar)
-    patches.crossed = _crossed_groups(face_shell, shells_in, seg)
+                                   face_shell, n_solids if bipartite else 1, tol, flags, budget, nr.coplanar,
+                                   crossed)
+    patches.crossed = crossed
     timings["classify"] = time.perf_counter() - t0
     counts = dict(
         pairs_considered=considered, pairs_rejected_by_boxes=considered - len(pairs), pairs_tested=nr.pairs_tested,

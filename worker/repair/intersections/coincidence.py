@@ -1,0 +1,111 @@
+"""Coincident faces at a patch's point: which other faces lie on it, and what each body's faces
+there do to the winding number (Table 1's matching contours, and where bodies only touch).
+
+A patch is cut along every coplanar face's edges (coplanar.py), so a face coplanar with it
+either covers its point or not. Summing the covering faces' orientations per body (a group of
+shells joined by crossings) gives each body's jump across the plane: a body whose jump is +1 is
+inside just behind the patch, one at -1 just in front. When those jumps account for the whole
+winding number on both sides, the bodies on the two sides are different and only touch there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import F64, I64, B
+from .tolerances import Tolerances
+
+NONE = np.iinfo(np.int64).max
+
+
+@dataclass(frozen=True)
+class Coincidence:
+    """Per patch (p,): q lies on a coplanar face of another shell, of its own shell; the sum of the
+    positive per-body jumps (bodies inside behind the patch) and of the negative ones (in front),
+    the patch's own face included; the lowest other shell with a face on q facing the same way."""
+
+    on_other: B
+    on_own: B
+    behind: I64
+    in_front: I64
+    same_way_min: I64
+
+
+def coincident_faces(q: F64, nq: F64, src_face: I64, itri: F64, face_shell: I64, shell_body: I64 | None,
+                     coplanar: I64 | None, tol: Tolerances) -> Coincidence:
+    """The coplanar faces of the input pairs coplanar (c,2) covering each patch point q (p,3) of
+    normal nq lying on input face src_face; shell_body (shells,) names each shell's body (None: each
+    shell its own)."""
+    n_p = len(q)
+    none = np.full(n_p, NONE, np.int64)
+    zero = np.zeros(n_p, np.int64)
+    empty = Coincidence(np.zeros(n_p, bool), np.zeros(n_p, bool), zero, zero, none)
+    if coplanar is None or len(coplanar) == 0 or n_p == 0:
+        return empty
+    pairs = np.concatenate([coplanar, coplanar[:, ::-1]])
+    pairs = pairs[np.argsort(pairs[:, 0], kind="stable")]
+    lo = np.searchsorted(pairs[:, 0], src_face, side="left")
+    hi = np.searchsorted(pairs[:, 0], src_face, side="right")
+    patch, pos = expand_ranges(lo, hi - lo)
+    other = pairs[pos, 1]
+    g = itri[other]
+    n = np.cross(g[:, 1] - g[:, 0], g[:, 2] - g[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+    near = np.abs(np.einsum("ij,ij->i", q[patch] - g[:, 0], n)) <= tol.face
+    cover = np.zeros(len(patch))
+    cover[near] = plane_coverage(q[patch[near]], g[near], n[near], tol)
+    hit = cover > 0
+    patch, other, cover, n = patch[hit], other[hit], cover[hit], n[hit]
+    own_shell = face_shell[src_face]
+    same = face_shell[other] == own_shell[patch]
+    on_other, on_own = np.zeros(n_p, bool), np.zeros(n_p, bool)
+    on_other[patch[~same]] = True
+    on_own[patch[same]] = True
+    sign = np.sign(np.einsum("ij,ij->i", n, nq[patch]))
+    same_way_min = none.copy()
+    mine = ~same & (sign > 0)
+    np.minimum.at(same_way_min, patch[mine], face_shell[other[mine]])
+    # per (patch, body): the covering faces' signed coverage, the patch's own face counting +1
+    body = np.arange(int(face_shell.max()) + 1) if shell_body is None else shell_body
+    touched = np.flatnonzero(on_other | on_own)
+    rows = np.concatenate([patch, touched])
+    bodies = np.concatenate([body[face_shell[other]], body[own_shell[touched]]])
+    weight = np.concatenate([sign * cover, np.ones(len(touched))])
+    key = rows * (int(body.max()) + 1) + bodies
+    uniq, inverse = np.unique(key, return_inverse=True)
+    jump = np.rint(np.bincount(inverse, weights=weight)).astype(np.int64)
+    owner = uniq // (int(body.max()) + 1)
+    behind = np.bincount(owner, weights=np.maximum(jump, 0), minlength=n_p).astype(np.int64)
+    in_front = np.bincount(owner, weights=np.maximum(-jump, 0), minlength=n_p).astype(np.int64)
+    return Coincidence(on_other, on_own, behind, in_front, same_way_min)
+
+
+def expand_ranges(starts: I64, counts: I64) -> tuple[I64, I64]:
+    """For ranges [starts[i], starts[i]+counts[i]): (owner index per element, element value)."""
+    total = int(counts.sum())
+    owner = np.repeat(np.arange(len(counts)), counts)
+    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    return owner, starts[owner] + offsets
+
+
+def plane_coverage(q: F64, tri: F64, n: F64, tol: Tolerances) -> F64:
+    """How much of q's neighbourhood in the plane a coplanar triangle covers: 1 inside, 1/2 on an edge, 0 out."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    out = np.zeros(len(q))
+    dists = []
+    for p0, p1 in ((a, b), (b, c), (c, a)):
+        edge = p1 - p0
+        side = np.einsum("ij,ij->i", np.cross(edge, q - p0), n)
+        length = np.linalg.norm(edge, axis=1)
+        dists.append(side / np.maximum(length, 1e-300))  # > 0 inside
+    d = np.stack(dists, axis=1)
+    inside = np.all(d > tol.vertex, axis=1)
+    near = np.abs(d) <= tol.vertex
+    on_edge = (near.sum(axis=1) == 1) & np.all((d > tol.vertex) | near, axis=1)
+    on_vertex = (near.sum(axis=1) >= 2) & np.all((d > tol.vertex) | near, axis=1)
+    out[inside] = 1.0
+    out[on_edge] = 0.5
+    out[on_vertex] = 0.25  # flagged by the caller
+    return out

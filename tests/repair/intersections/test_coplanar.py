@@ -18,6 +18,7 @@ from tests.repair.intersections.helpers import (
 from tests.repair.intersections.shapes import box, join
 from worker.repair.intersections import resolve_intersections
 from worker.repair.intersections.geometry import face_components
+from worker.repair.intersections.tolerances import RELATIVE_TOLERANCE
 
 # (lo, hi) per box; every case has faces of two or three boxes in one plane, overlapping in part
 LAYOUTS = {
@@ -83,3 +84,21 @@ def test_resolve_body_touching_an_overlap_stays_two_bodies(name: str) -> None:
     for want in (reference(first, "union"), reference(second, "union")):
         got = min(bodies, key=lambda b: abs(volume(*b) - volume(*want)))
         assert_matches(got, want)
+
+
+@pytest.mark.parametrize("lift", [1.2, 1.9])
+@pytest.mark.parametrize("upper", [((1, 1, 1), (3, 3, 2)), ((1, -1, 1), (3, 1, 2))])
+def test_resolve_box_resting_within_tolerance_on_another_is_closed(lift: float, upper: tuple) -> None:
+    # the upper box's bottom lies lift vertex tolerances above the lower box's top: coplanar (within the
+    # face slab) but further apart than the merge radius, so an edge of one crossing an edge of the
+    # other in the plane must be the point where it crosses the other's side wall
+    lower = box((0, 0, 0), (2, 2, 1))
+    v, f = join(lower, box(*upper))
+    diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    v[8:][v[8:, 2] == 1, 2] += lift * RELATIVE_TOLERANCE * diag
+    r = resolve_intersections(v, f)
+    assert r.report.closed and r.report.pairs_coplanar > 0
+    assert_solid(r.vertices, r.faces)
+    assert crossing_face_pairs(r.vertices, r.faces) == 0
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-7)
+    assert point_to_surface(surface_samples(v, f, n=2000), r.vertices, r.faces).max() < 4 * RELATIVE_TOLERANCE * diag

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .geometry import F64, I64
-from .narrow import KIND_VERTEX, NarrowResult
+from .narrow import KIND_EDGE, KIND_VERTEX, NarrowResult
 from .tolerances import Tolerances
 
 KIND_CROSS = 3  # (3, edge, edge): two input edges crossing in a common plane (lower edge id first)
@@ -160,11 +160,58 @@ def _along_pieces(along: np.ndarray, host: I64, guest: I64, edge_g: I64, a_id: I
     return CoplanarSegments(h, guest[r], key0, key1, vertices[lo_id], vertices[hi_id], face_edges[h, k], edge_g[r])
 
 
-def with_coplanar(nr: NarrowResult, cs: CoplanarSegments) -> NarrowResult:
-    """The narrow phase's segments followed by the coplanar ones."""
+def with_coplanar(nr: NarrowResult, cs: CoplanarSegments, face_edges: I64, tol: Tolerances) -> NarrowResult:
+    """The narrow phase's segments followed by the coplanar ones; each crossing of two edges in a
+    common plane hinted to be the same point as those edges' crossings of the other faces' planes."""
     def cat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.concatenate([a, b.astype(a.dtype)])
 
+    ha, hb, pa, pb = _crossing_aliases(nr, cs, face_edges, tol)
     return replace(nr, seg_f=cat(nr.seg_f, cs.f), seg_g=cat(nr.seg_g, cs.g), key0=cat(nr.key0, cs.key0),
                    key1=cat(nr.key1, cs.key1), p0=cat(nr.p0, cs.p0), p1=cat(nr.p1, cs.p1),
-                   onedge_f=cat(nr.onedge_f, cs.onedge_f), onedge_g=cat(nr.onedge_g, cs.onedge_g))
+                   onedge_f=cat(nr.onedge_f, cs.onedge_f), onedge_g=cat(nr.onedge_g, cs.onedge_g),
+                   hint_a=cat(nr.hint_a, ha), hint_b=cat(nr.hint_b, hb), hint_pa=cat(nr.hint_pa, pa),
+                   hint_pb=cat(nr.hint_pb, pb))
+
+
+def _crossing_aliases(nr: NarrowResult, cs: CoplanarSegments, face_edges: I64,
+                      tol: Tolerances) -> tuple[I64, I64, F64, F64]:
+    """Pairs of keys naming one point: edge a crossing edge b in a common plane (3, a, b) is where a
+    crosses the plane of each other face of b ((1, a, face), found by the transversal pairs), and
+    the other way round. Computed apart (one in the plane, within the face tolerance, the other on a
+    transversal plane) the two can land further apart than the merge radius: unshared, they leave
+    the cuts of the faces around both edges open. Linked up to the maximum vertex tolerance."""
+    z = np.zeros((0, 3), np.int64)
+    keys = np.concatenate([cs.key0, cs.key1])
+    pts = np.concatenate([cs.p0, cs.p1])
+    cross = keys[:, 0] == KIND_CROSS
+    edge_keys = np.concatenate([nr.key0, nr.key1])
+    on_plane = edge_keys[:, 0] == KIND_EDGE
+    if not cross.any() or not on_plane.any():
+        return z, z, np.zeros((0, 3)), np.zeros((0, 3))
+    ck, first = np.unique(keys[cross], axis=0, return_index=True)
+    cp = pts[cross][first]
+    ek, efirst = np.unique(edge_keys[on_plane], axis=0, return_index=True)
+    ep = np.concatenate([nr.p0, nr.p1])[on_plane][efirst]
+    m = len(face_edges)
+    # faces of each edge, sorted by edge
+    flat = face_edges.ravel()
+    order = np.argsort(flat, kind="stable")
+    by_edge, face_of = flat[order], order // 3
+    rows, want = [], []
+    for along, other in ((1, 2), (2, 1)):
+        lo = np.searchsorted(by_edge, ck[:, other], side="left")
+        hi = np.searchsorted(by_edge, ck[:, other], side="right")
+        owner = np.repeat(np.arange(len(ck)), hi - lo)
+        pos = np.arange(int((hi - lo).sum())) - np.repeat(np.cumsum(hi - lo) - (hi - lo), hi - lo)
+        rows.append(owner)
+        want.append(ck[owner, along] * m + face_of[lo[owner] + pos])
+    owner, code = np.concatenate(rows), np.concatenate(want)
+    ecode = ek[:, 1] * m + ek[:, 2]
+    srt = np.argsort(ecode)
+    at = np.clip(np.searchsorted(ecode[srt], code), 0, max(len(ecode) - 1, 0))
+    found = ecode[srt][at] == code
+    owner, match = owner[found], srt[at[found]]
+    near = np.linalg.norm(cp[owner] - ep[match], axis=1) <= tol.max_vertex
+    owner, match = owner[near], match[near]
+    return ck[owner], ek[match], cp[owner], ep[match]

@@ -31,7 +31,7 @@ from .geometry import F64, I64, B, edge_table, face_components, face_planes, sig
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
-from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
+from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances, derive_tolerance
 from .touching import split_touching
 
 Op = Literal["union", "intersection", "difference"]
@@ -142,7 +142,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     n_transversal = len(nr.seg_f)
     if budget is not None:
         budget.coplanar(len(nr.coplanar))
-    nr = with_coplanar(nr, coplanar_segments(vertices, faces, face_edges, normals, nr.coplanar, tol))
+    nr = with_coplanar(nr, coplanar_segments(vertices, faces, face_edges, normals, nr.coplanar, tol), face_edges, tol)
     table, p0, p1 = build_points(vertices, edges, nr, tol, flags)
     keep = p0 != p1
     seg = Segments(f=nr.seg_f[keep], g=nr.seg_g[keep], p0=p0[keep], p1=p1[keep],
@@ -346,7 +346,8 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         flags.append(Flag("shell_split", [], pt(vertices.mean(axis=0)), f"{arr.shells_in} shells in, {n_out} "
                           "out: result not trusted"))
     elif op == "resolve" and len(faces):
-        wrong = disagreements(arr.vertices, arr.faces, vertices, faces)
+        wrong = disagreements(arr.vertices, arr.faces, vertices, faces,
+                              merge_span=MAX_MERGE_SPAN_FACTOR * arr.tol.vertex)
         if len(wrong):
             # a patch kept or dropped by a wrong decision: the result is closed but not the union
             report.closed = False

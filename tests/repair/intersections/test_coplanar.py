@@ -102,3 +102,23 @@ def test_resolve_box_resting_within_tolerance_on_another_is_closed(lift: float, 
     assert crossing_face_pairs(r.vertices, r.faces) == 0
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-7)
     assert point_to_surface(surface_samples(v, f, n=2000), r.vertices, r.faces).max() < 4 * RELATIVE_TOLERANCE * diag
+
+
+@pytest.mark.parametrize("rise", [3.0, 10.0])
+@pytest.mark.parametrize("front", [0.05, 0.3])
+def test_resolve_box_on_a_wedge_gap_within_tolerance_is_closed(rise: float, front: float) -> None:
+    # the upper box's bottom rises from the lower box's top, rise tolerances over its depth: nearly
+    # coplanar faces, each with an edge within the other's plane, the two edges apart across a thin
+    # wedge; the segment found along the planes' line lies along one of them only
+    lower, upper = box((0, 0, 0), (4, 4, 1)), box((0.5, front, 1), (3.5, 4, 2))
+    v, f = join(lower, upper)
+    diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    tol = RELATIVE_TOLERANCE * diag
+    bottom = (np.arange(len(v)) >= 8) & (v[:, 2] == 1)
+    v[bottom, 2] += rise * tol / 4 * v[bottom, 1]
+    r = resolve_intersections(v, f)
+    assert r.report.closed
+    assert_solid(r.vertices, r.faces)
+    assert crossing_face_pairs(r.vertices, r.faces) == 0
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-7)
+    assert point_to_surface(surface_samples(v, f, n=2000), r.vertices, r.faces).max() < 4 * tol

@@ -215,3 +215,31 @@ def _crossing_aliases(nr: NarrowResult, cs: CoplanarSegments, face_edges: I64,
     near = np.linalg.norm(cp[owner] - ep[match], axis=1) <= tol.max_vertex
     owner, match = owner[near], match[near]
     return ck[owner], ek[match], cp[owner], ep[match]
+
+
+def onedge_checked(nr: NarrowResult, vertices: F64, edges: I64, tol: Tolerances) -> NarrowResult:
+    """The narrow phase's segments with each claim "lies along edge e of the face" kept only where both
+    ends lie within the maximum vertex tolerance of e. On nearly coplanar faces (each with an edge in
+    the other's plane, the two edges a thin wedge apart) the interval along the planes' line reaches
+    the other face's vertex, off the edge by the wedge's width: along that edge it would put the
+    vertex on it and leave the face uncut; across the face it is a cut like any other."""
+    def along(onedge: I64) -> np.ndarray:
+        ok = onedge >= 0
+        if not ok.any():
+            return ok
+        a, b = vertices[edges[onedge[ok], 0]], vertices[edges[onedge[ok], 1]]
+        d = b - a
+        ll = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        far = np.zeros(int(ok.sum()), bool)
+        for p in (nr.p0[ok], nr.p1[ok]):
+            t = np.clip(np.einsum("ij,ij->i", p - a, d) / ll, 0.0, 1.0)
+            far |= np.linalg.norm(a + d * t[:, None] - p, axis=1) > tol.max_vertex
+        out = ok.copy()
+        out[ok] = ~far
+        return out
+
+    keep_f, keep_g = along(nr.onedge_f), along(nr.onedge_g)
+    if (keep_f == (nr.onedge_f >= 0)).all() and (keep_g == (nr.onedge_g >= 0)).all():
+        return nr
+    return replace(nr, onedge_f=np.where(keep_f, nr.onedge_f, -1), onedge_g=np.where(keep_g, nr.onedge_g, -1))
+

@@ -25,7 +25,7 @@ from .agreement import disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
-from .coplanar import coplanar_segments, with_coplanar
+from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
 from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume
 from .narrow import Flag, intersect_pairs, pt
@@ -142,6 +142,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     n_transversal = len(nr.seg_f)
     if budget is not None:
         budget.coplanar(len(nr.coplanar))
+    nr = onedge_checked(nr, vertices, edges, tol)
     nr = with_coplanar(nr, coplanar_segments(vertices, faces, face_edges, normals, nr.coplanar, tol), face_edges, tol)
     table, p0, p1 = build_points(vertices, edges, nr, tol, flags)
     keep = p0 != p1

@@ -122,3 +122,28 @@ def test_resolve_box_on_a_wedge_gap_within_tolerance_is_closed(rise: float, fron
     assert crossing_face_pairs(r.vertices, r.faces) == 0
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-7)
     assert point_to_surface(surface_samples(v, f, n=2000), r.vertices, r.faces).max() < 4 * tol
+
+
+def test_resolve_boxes_jittered_within_tolerance_mostly_close() -> None:
+    # every coordinate moved by up to 0.9 vertex tolerances: faces coplanar within the slab, their
+    # vertices up to 3 tolerances apart; a face may pass that close to another's corner (a segment
+    # shorter than the merge span, which cuts nothing). Not every layout closes yet; none may be wrong
+    closed = 0
+    for seed in range(30):
+        rng = np.random.default_rng(seed)
+        boxes = []
+        for _ in range(2):
+            lo = rng.integers(0, 4, 3)
+            boxes.append(box(tuple(lo), tuple(lo + rng.integers(1, 4, 3))))
+        v, f = join(*boxes)
+        diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+        v = v + rng.uniform(-0.9, 0.9, v.shape) * RELATIVE_TOLERANCE * diag
+        r = resolve_intersections(v, f)
+        if not r.report.closed:
+            continue
+        closed += 1
+        assert_solid(r.vertices, r.faces)
+        assert crossing_face_pairs(r.vertices, r.faces) == 0
+        want = reference([(v[:8], f[:12]), (v[8:], f[12:] - 8)], "union")
+        assert volume(r.vertices, r.faces) == pytest.approx(volume(*want), rel=1e-7)
+    assert closed >= 28

@@ -213,10 +213,14 @@ def intersect_pairs(
     span = MAX_MERGE_SPAN_FACTOR * tol.merge
     near0 = seg & (np.abs(t0f - t0g) <= tol.merge) & (np.linalg.norm(p0f - p0g, axis=1) <= span)
     near1 = seg & (np.abs(t1f - t1g) <= tol.merge) & (np.linalg.norm(p1f - p1g, axis=1) <= span)
-    hint_a = np.concatenate([k0f[near0], k1f[near1]])
-    hint_b = np.concatenate([k0g[near0], k1g[near1]])
-    hint_pa = np.concatenate([p0f[near0], p1f[near1]])
-    hint_pb = np.concatenate([p0g[near0], p1g[near1]])
+    # a segment shorter than the merge span is two faces touching at a point within tolerance: its ends
+    # are one vertex, and it cuts nothing
+    stub = seg & (t1 - t0 <= span) & (np.linalg.norm(p1 - p0, axis=1) <= span)
+    hint_a = np.concatenate([k0f[near0], k1f[near1], key0[stub]])
+    hint_b = np.concatenate([k0g[near0], k1g[near1], key1[stub]])
+    hint_pa = np.concatenate([p0f[near0], p1f[near1], p0[stub]])
+    hint_pb = np.concatenate([p0g[near0], p1g[near1], p1[stub]])
+    seg &= ~stub
     # Fig. 19: a new vertex where an edge meets a plane at a small angle has a large tolerance region
     _grazing(vertices, faces, f, g, normals, s_f[idx], seg, tol, flags, p0f, p1f)
     return NarrowResult(

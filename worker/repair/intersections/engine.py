@@ -25,14 +25,14 @@ from .agreement import disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
-from .coplanar import coplanar_segments, with_coplanar
+from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
 from .cut_probe import probe_cut_work
 from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
-from .tolerances import MAX_FLAGS, Tolerances, derive_tolerance
+from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances, derive_tolerance
 from .touching import split_touching
 
 Op = Literal["union", "intersection", "difference"]
@@ -146,7 +146,8 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     n_transversal = len(nr.seg_f)
     if budget is not None:
         budget.coplanar(len(nr.coplanar))
-    nr = with_coplanar(nr, coplanar_segments(vertices, faces, face_edges, normals, nr.coplanar, tol))
+    nr = onedge_checked(nr, vertices, edges, tol)
+    nr = with_coplanar(nr, coplanar_segments(vertices, faces, face_edges, normals, nr.coplanar, tol), face_edges, tol)
     table, p0, p1 = build_points(vertices, edges, nr, tol, flags)
     keep = p0 != p1
     seg = Segments(f=nr.seg_f[keep], g=nr.seg_g[keep], p0=p0[keep], p1=p1[keep],
@@ -185,6 +186,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     timings["cut"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cop = nr.coplanar
+    crossed = _crossed_groups(face_shell, shells_in, seg)
     duplicates = int((faces[cop[:, 0]][:, :, None] == faces[cop[:, 1]][:, None, :]).any(axis=2).all(axis=1).sum())
     untouched = (len(seg.f) == 0 and duplicates == 0 and table.merged == 0 and len(cut.faces_cut) == 0
                  and bool(nondeg.all()))
@@ -197,8 +199,9 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     else:
         label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
         patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
-                                   face_shell, n_solids if bipartite else 1, tol, flags, budget, nr.coplanar)
-    patches.crossed = _crossed_groups(face_shell, shells_in, seg)
+                                   face_shell, n_solids if bipartite else 1, tol, flags, budget, nr.coplanar,
+                                   crossed)
+    patches.crossed = crossed
     timings["classify"] = time.perf_counter() - t0
     counts = dict(
         pairs_considered=considered, pairs_rejected_by_boxes=considered - len(pairs), pairs_tested=nr.pairs_tested,
@@ -348,7 +351,8 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         flags.append(Flag("shell_split", [], pt(vertices.mean(axis=0)), f"{arr.shells_in} shells in, {n_out} "
                           "out: result not trusted"))
     elif op == "resolve" and len(faces):
-        wrong = disagreements(arr.vertices, arr.faces, vertices, faces)
+        wrong = disagreements(arr.vertices, arr.faces, vertices, faces,
+                              merge_span=MAX_MERGE_SPAN_FACTOR * arr.tol.vertex)
         if len(wrong):
             # a patch kept or dropped by a wrong decision: the result is closed but not the union
             report.closed = False

@@ -122,12 +122,13 @@ def test_removed_input_is_checked_against_the_input_s_own_winding_number(monkeyp
     mid_lid = inside + (0.0, 0.0, 5.0 - 0.5 * LOST_DIAGONAL_FRACTION * np.sqrt(3) * 10.0)
     assert _lost_pieces(v, f, open_box, mid_lid, np.array([0]), (v, f)).sum() == 1
     # within the faithful gate of the result's surface (the lid) and of the input's open rim (a fold
-    # of the fill over the rim): where every piece is tested it is kept as a flat shell, where only
-    # the largest can be (over SHEET_WORK) it does not refuse the union; with no result near it does
+    # of the fill over the rim): not lost, whether every piece is tested or only the largest can be
+    # (over SHEET_WORK); with no result near it is
     gate = LOST_DIAGONAL_FRACTION * np.sqrt(3) * 10.0
     rim = np.array([[[0.2 * gate, 4.0, 10 - 0.2 * gate], [0.2 * gate, 6.0, 10 - 0.2 * gate],
                      [0.4 * gate, 5.0, 10 - 0.2 * gate]]])
-    assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v, f)).sum() == 1
+    assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v, f)).sum() == 0
+    assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v[:0], f[:0])).sum() == 1
     monkeypatch.setattr(union, "SHEET_WORK", 0)
     assert not _lost_pieces(v, f, open_box, rim, np.array([0]), (v, f)).any()
     assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v[:0], f[:0])) is None

@@ -125,13 +125,12 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
                  removed_source: np.ndarray, result: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
     """(k,) bool: the removed pieces (k, 3, 3) of input faces (from the faces removed_source (k,)) that
     the union may not drop, as the input does not enclose them (_enclosed) at one of their points
-    (centroid, inner points, corners) that lies farther than KEPT_NEAR from the result (vertices,
-    faces). None when the pieces are too many to test them all (SHEET_WORK) and one of the
-    CHECK_FACES largest, tested at their centroids and inner points, is lost even farther than
-    LOST_DIAGONAL_FRACTION from the result or the input's open border: the union is then refused.
-    Nothing is lost
-    when every removed input piece lies within KEPT_NEAR of the result (the union moved no input
-    surface farther than the merge radius)."""
+    (centroid, inner points, corners) not excused (_excused: farther than KEPT_NEAR from the result
+    (vertices, faces), and not within LOST_DIAGONAL_FRACTION of both it and the input's open border).
+    None when the pieces are too many to test them all (SHEET_WORK) and one of the CHECK_FACES
+    largest, tested at their centroids and inner points, is lost: the union is then refused. Nothing
+    is lost when every removed input piece lies within KEPT_NEAR of the result (the union moved no
+    input surface farther than the merge radius)."""
     lost = np.zeros(0 if removed is None else len(removed), bool)
     if removed is None or len(lost) == 0:
         return lost
@@ -154,7 +153,7 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
     # enclosed along the piece's normal and along a fixed oblique direction
     directions = [np.tile(unit, (per_piece, 1))] + ([np.broadcast_to(_OBLIQUE, points.shape)] if whole else [])
     low = ~_enclosed(points, directions, vertices, faces, face_kind)
-    low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag, rims=not whole)
+    low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag)
     piece_lost = low.reshape(per_piece, -1).any(axis=0)
     if not whole:
         return None if piece_lost.any() else lost
@@ -192,18 +191,14 @@ def _enclosed(points: np.ndarray, directions: list[np.ndarray], vertices: np.nda
 
 
 def _excused(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
-             result: tuple[np.ndarray, np.ndarray], diag: float, *, rims: bool) -> np.ndarray:
-    """(p,) bool: points within KEPT_NEAR of the result, or, with ``rims``, within
-    LOST_DIAGONAL_FRACTION of both the result and the input's open border (a fold of the gap filling
-    over a crack's or hole's rim). Only where a lost piece would refuse the whole union (the sampled
-    test): where every piece is tested, one that is lost costs a flat shell, which keeps its surface
-    where it was rather than up to LOST_DIAGONAL_FRACTION away."""
+             result: tuple[np.ndarray, np.ndarray], diag: float) -> np.ndarray:
+    """(p,) bool: points within KEPT_NEAR of the result, or within LOST_DIAGONAL_FRACTION of both the
+    result and the input's open border (a fold of the gap filling over a crack's or hole's rim: kept
+    as flat shells, a stitched crack's folds came back as a hundred stray pieces inside the part)."""
     from worker.repair.solidify.distance import points_within
 
     result_tri = result[0][result[1]]
     excused = points_within(points, result_tri, KEPT_NEAR * diag)
-    if not rims:
-        return excused
     reach = LOST_DIAGONAL_FRACTION * diag
     rest = np.flatnonzero(~excused)
     near = ~_farther_than_border(points[rest], vertices, faces[np.isin(face_kind, _INPUT_KINDS)], reach)

@@ -66,15 +66,10 @@ def fit_surface(
     better (a few points of a cylinder also lie on a sphere, loosely). ``kinds`` limits the
     kinds tried (a planar point set still gets no curved surface).
     """
-    pts = np.asarray(points, dtype=np.float64)
-    pts = np.unique(pts, axis=0)
-    if len(pts) < 4 or not np.isfinite(pts).all():
+    frame = _unit_frame(points)
+    if frame is None:
         return None
-    centre = pts.mean(axis=0)
-    spread = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
-    if spread == 0:
-        return None
-    local = (pts - centre) / spread  # fits run in units of the points' extent
+    local, centre, spread = frame
     tol = tolerance / spread
     plane = fit_plane(local)
     if plane.residual <= tol:
@@ -100,18 +95,27 @@ def fit_surface(
 def plane_within(points: np.ndarray, tolerance: float) -> bool:
     """``fit_surface(points, tolerance, kinds=("plane",)) is not None``, the same arithmetic without
     building the fit (a loop's planarity asked of hundreds of loops)."""
-    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)
-    if len(pts) < 4 or not np.isfinite(pts).all():
+    frame = _unit_frame(points)
+    if frame is None:
         return False
-    centre = pts.mean(axis=0)
-    spread = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
-    if spread == 0:
-        return False
-    local = (pts - centre) / spread
+    local, _, spread = frame
     origin = local.mean(axis=0)
     _, _, vt = np.linalg.svd(local - origin, full_matrices=False)
     normal = unit(vt[2][None])[0]
     return float(np.abs((local - origin) @ normal).max()) <= tolerance / spread
+
+
+def _unit_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """The distinct points (k, 3) in units of their extent about their mean, fits run in these:
+    (local points, centre, extent); None for fewer than 4, non-finite or coincident points."""
+    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)
+    if len(pts) < 4 or not np.isfinite(pts).all():
+        return None
+    centre = pts.mean(axis=0)
+    spread = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    if spread == 0:
+        return None
+    return (pts - centre) / spread, centre, spread
 
 
 def axial_cut(fit: SurfaceFit, points: np.ndarray) -> SurfaceFit | None:

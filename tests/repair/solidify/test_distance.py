@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tests import meshes
-from worker.repair.solidify.distance import point_triangle_distance, surface_distance
+from worker.repair.solidify.distance import point_triangle_distance, points_within, surface_distance
 
 
 def _brute(p: np.ndarray, tri: np.ndarray, n: int = 120) -> np.ndarray:
@@ -60,3 +60,16 @@ def test_surface_distance_beyond_reach_is_infinite():
     v, f = meshes.flat_sheet(2, 10.0)
     d = surface_distance(v, f, 0.5)(np.array([[5.0, 5.0, 1.0], [5.0, 5.0, 30.0]]), reach=2.0)
     assert d[0] == pytest.approx(1.0) and np.isinf(d[1])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_points_within_agrees_with_the_distance_to_every_triangle(seed):
+    rng = np.random.default_rng(seed)
+    tri = rng.uniform(0, 10, (300, 1, 3)) + rng.normal(0, 10 ** rng.uniform(-3, 0.5, (300, 1, 1)), (300, 3, 3))
+    points = rng.uniform(-1, 11, (400, 3))
+    reach = 0.6
+    every = np.stack([point_triangle_distance(points, *(np.broadcast_to(t[k], points.shape) for k in range(3)))
+                      for t in tri], axis=1)
+    assert np.array_equal(points_within(points, tri, reach), (every <= reach).any(axis=1))
+    assert 0 < points_within(points, tri, reach).sum() < len(points)
+    assert not points_within(points, tri[:0], reach).any()

@@ -20,6 +20,7 @@ from worker.repair.finish.crossings import faces_cross
 from worker.repair.finish.separate import push_distance
 from worker.repair.finish.sheets import flat_shells_of
 from worker.repair.finish.shells import face_shells, shell_areas, shell_volumes
+from worker.repair.geometry import corner_areas
 from worker.repair.intersections.budget import MAX_FACES
 from worker.repair.report import FACE_KINDS
 from worker.repair.tolerances import MIN_SHELL_COMPACTNESS
@@ -129,10 +130,12 @@ def _removed_beyond(vertices: np.ndarray, faces: np.ndarray, front: np.ndarray,
     than reach from the result's triangles (r, 3, 3), tested at the corners, centroid and inner
     points of every face that lost area. cut = (vertices, pieces, source face of each piece).
     Returns ((k,) float, (k,) bool) over front (k,)."""
+    from worker.repair.solidify.distance import points_within
+
     sheet = vertices[faces[front]]
-    before = _areas(sheet)
+    before = corner_areas(sheet)
     slot = np.searchsorted(front, cut[2])  # front is sorted
-    after = np.bincount(slot, weights=_areas(cut[0][cut[1]]), minlength=len(front))
+    after = np.bincount(slot, weights=corner_areas(cut[0][cut[1]]), minlength=len(front))
     removed = np.maximum(before - after, 0.0)
     lost = np.flatnonzero(removed > 1e-9 * np.maximum(before, 1e-300))
     deep = np.zeros(len(front), bool)
@@ -141,22 +144,5 @@ def _removed_beyond(vertices: np.ndarray, faces: np.ndarray, front: np.ndarray,
     tri = sheet[lost]
     inner = [(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)]
     points = np.concatenate([tri.mean(axis=1), *inner, tri[:, 0], tri[:, 1], tri[:, 2]])
-    deep[lost] = ~_within(points, result, reach).reshape(7, -1).all(axis=0)
+    deep[lost] = ~points_within(points, result, reach).reshape(7, -1).all(axis=0)
     return removed, deep
-
-
-def _within(points: np.ndarray, tri: np.ndarray, reach: float) -> np.ndarray:
-    """(p,) bool: points (p, 3) within reach of some triangle of tri (t, 3, 3), through the triangles' boxes."""
-    from worker.repair.finish.face_boxes import FaceBoxes
-    from worker.repair.solidify.distance import point_triangle_distance
-
-    boxes = FaceBoxes(tri.reshape(-1, 3), np.arange(3 * len(tri)).reshape(-1, 3))
-    query, face = boxes.near(points - reach, points + reach, 0.0)
-    d = point_triangle_distance(points[query], tri[face, 0], tri[face, 1], tri[face, 2])
-    near = np.zeros(len(points), bool)
-    near[query[d <= reach]] = True
-    return near
-
-
-def _areas(tri: np.ndarray) -> np.ndarray:
-    return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)

@@ -20,8 +20,6 @@ CHUNK = 100_000
 # A triangle is cut into at most this many steps per edge; beyond it its samples are sparser
 # (the bound above loosens to its edge / this for that triangle only).
 MAX_STEPS = 256
-# Points x triangles whose boxes are compared at once in points_within.
-NEAR_BLOCK = 4_000_000
 
 
 def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -125,16 +123,15 @@ def _samples(corners: np.ndarray, delta: float) -> tuple[np.ndarray, np.ndarray]
 
 
 def points_within(points: np.ndarray, tri: np.ndarray, reach: float) -> np.ndarray:
-    """(p,) bool: points (p, 3) within reach of some triangle of tri (t, 3, 3) (exact distances to
-    the triangles whose box comes that near, in blocks)."""
+    """(p,) bool: points (p, 3) within reach of some triangle of tri (t, 3, 3): exact distances to
+    the triangles whose box comes that near (found through the boxes, ``FaceBoxes``)."""
+    from worker.repair.finish.face_boxes import FaceBoxes
+
     near = np.zeros(len(points), bool)
-    if len(tri) == 0:
+    if len(tri) == 0 or len(points) == 0:
         return near
-    lo, hi = tri.min(axis=1) - reach, tri.max(axis=1) + reach
-    step = max(1, NEAR_BLOCK // len(tri))
-    for start in range(0, len(points), step):
-        p = points[start:start + step]
-        i, j = np.nonzero(((p[:, None] >= lo[None]) & (p[:, None] <= hi[None])).all(axis=2))
-        d = point_triangle_distance(p[i], tri[j, 0], tri[j, 1], tri[j, 2])
-        near[start + np.unique(i[d <= reach])] = True
+    boxes = FaceBoxes(tri.reshape(-1, 3), np.arange(3 * len(tri)).reshape(-1, 3))
+    query, face = boxes.near(points - reach, points + reach, 0.0)
+    d = point_triangle_distance(points[query], tri[face, 0], tri[face, 1], tri[face, 2])
+    near[query[d <= reach]] = True
     return near

@@ -19,11 +19,10 @@ import numpy as np
 from worker.repair.finish.crossings import faces_cross
 from worker.repair.finish.separate import push_distance
 from worker.repair.finish.sheets import flat_shells_of
-from worker.repair.finish.shells import face_shells, shell_areas, shell_volumes
+from worker.repair.finish.shells import face_shells, flat_for_area, shell_areas, shell_volumes
 from worker.repair.geometry import corner_areas
 from worker.repair.intersections.budget import MAX_FACES
 from worker.repair.report import FACE_KINDS
-from worker.repair.tolerances import MIN_SHELL_COMPACTNESS
 from worker.repair.topology.cleanup import drop_unreferenced
 
 _INTERSECTION = FACE_KINDS.index("intersection")
@@ -57,8 +56,7 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
     n, shell = face_shells(faces, len(vertices))
     if n <= 1:
         return same
-    flat = np.abs(shell_volumes(vertices, faces, shell, n)) < \
-        MIN_SHELL_COMPACTNESS * shell_areas(vertices, faces, shell, n) ** 1.5
+    flat = flat_for_area(shell_volumes(vertices, faces, shell, n), shell_areas(vertices, faces, shell, n))
     if not flat.any() or flat.all():
         return same
     if len(faces) > BURY_MAX_FACES:  # not even looked for: the boxes of every face would be needed

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from worker.repair.finish.shells import face_shells, shell_areas, shell_volume_sums
-from worker.repair.tolerances import FLOAT32_NOISE_STEPS, MIN_SHELL_COMPACTNESS
+from worker.repair.finish.shells import face_shells, flat_for_area, shell_areas, shell_volume_sums
+from worker.repair.tolerances import FLOAT32_NOISE_STEPS
 
 
 def orient_flat_shells(v: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -35,7 +35,7 @@ def orient_flat_shells(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     # rounding each corner to float32 moves it up to |x|·eps/2: a shell thinner than a few
     # such steps has a volume whose sign is rounding noise, whatever its shape
     noise = FLOAT32_NOISE_STEPS * area * float(np.abs(v).max()) * float(np.finfo(np.float32).eps)
-    flat = (volume < MIN_SHELL_COMPACTNESS * area**1.5) | (volume < noise)
+    flat = flat_for_area(volume, area) | (volume < noise)
     pending = flat & ~((whole >= 0) & (per_face >= 0))
     rotations = [np.roll(canonical, -shift, axis=1) for shift in range(3)]
     trials = [f[:, ::-1], *rotations, *(r[:, ::-1] for r in rotations)]

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.finish.shells import ShellOrientation
-from worker.repair.tolerances import MAX_ADDED_AREA_RATIO, MIN_SHELL_COMPACTNESS, MIN_SOLID_INPUT_FRACTION
+from worker.repair.finish.shells import ShellOrientation, flat_for_area
+from worker.repair.tolerances import MAX_ADDED_AREA_RATIO, MIN_SOLID_INPUT_FRACTION
 
 
 @dataclass(frozen=True)
@@ -64,4 +64,4 @@ def refuse_shells_without_volume(
 
 def flat_shells(shells: ShellOrientation) -> np.ndarray:
     """(s,) bool: shells that enclose no volume for their area (a sheet closed by its own back faces)."""
-    return np.abs(shells.shell_volume) < MIN_SHELL_COMPACTNESS * shells.shell_area ** 1.5
+    return flat_for_area(shells.shell_volume, shells.shell_area)

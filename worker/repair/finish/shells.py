@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.geometry import six_volumes_rowwise, triangle_areas, triangle_volumes_areas
-from worker.repair.tolerances import INSIDE_WINDING, NESTED_FRACTION, SAMPLES_PER_SHELL
+from worker.repair.tolerances import INSIDE_WINDING, MIN_SHELL_COMPACTNESS, NESTED_FRACTION, SAMPLES_PER_SHELL
 from worker.repair.topology.adjacency import canonical_labels
 from worker.repair.topology.components import connected_labels
 
@@ -58,6 +58,12 @@ def shell_volume_sums(v: np.ndarray, f: np.ndarray, shell: np.ndarray, n: int) -
     both are ≥ 0 (``pipeline``)."""
     six = six_volumes_rowwise(v, f)
     return np.bincount(shell, weights=six, minlength=n) / 6.0, np.bincount(shell, weights=six / 6.0, minlength=n)
+
+
+def flat_for_area(volume: np.ndarray, area: np.ndarray) -> np.ndarray:
+    """(s,) bool: shells of these volumes and areas that enclose no volume for their area (a sheet
+    closed by its own back faces, a sliver)."""
+    return np.abs(volume) < MIN_SHELL_COMPACTNESS * area ** 1.5
 
 
 def shell_areas(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, n: int) -> np.ndarray:

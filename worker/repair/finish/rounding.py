@@ -48,17 +48,15 @@ def _first_crossings(fixer: _Fixer, suspects: np.ndarray) -> tuple[np.ndarray, i
     """The pairs that cross once rounded, one of them in suspects, found a block of suspects at a
     time until more than ROUNDING_MAX_PAIRS (then none is mended: no need to find them all), and
     how many suspects were checked."""
-    found: list[np.ndarray] = []
-    keys = np.zeros(0, np.int64)
+    pairs = np.zeros((0, 2), np.int64)
     m = len(fixer.f)
     for start in range(0, len(suspects), CHECK_BLOCK):
-        found.append(fixer.new_crossings(suspects[start:start + CHECK_BLOCK]))
-        pairs = np.concatenate(found)
-        keys, first = np.unique(pairs[:, 0] * m + pairs[:, 1], return_index=True)
-        found = [pairs[np.sort(first)]]
-        if len(keys) > ROUNDING_MAX_PAIRS:
-            return found[0], min(start + CHECK_BLOCK, len(suspects))
-    return (found[0] if found else np.zeros((0, 2), np.int64)), len(suspects)
+        pairs = np.concatenate([pairs, fixer.new_crossings(suspects[start:start + CHECK_BLOCK])])
+        _, first = np.unique(pairs[:, 0] * m + pairs[:, 1], return_index=True)  # a pair found from both faces
+        pairs = pairs[np.sort(first)]
+        if len(pairs) > ROUNDING_MAX_PAIRS:
+            return pairs, min(start + CHECK_BLOCK, len(suspects))
+    return pairs, len(suspects)
 
 
 def round_to_float32(vertices: np.ndarray, faces: np.ndarray, *, distinct: bool = False,

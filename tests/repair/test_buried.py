@@ -1,4 +1,5 @@
-"""Stray flat pieces piercing a solid: their parts inside it cut away when shallow, kept when deep."""
+"""Stray flat pieces piercing a solid: their parts inside it cut away when shallow, split off and kept
+floating when deep."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from tests.repair.intersections.helpers import volume
 from tests.repair.intersections.shapes import box, join
 from worker.repair.finish.buried import BURIED_REACH, cut_buried_flat_shells
 from worker.repair.finish.shells import face_shells
+from worker.repair.finish.union import KEPT_NEAR
 from worker.repair.io.stl import read_stl
 from worker.repair.pipeline import repair_file
 from worker.repair.report import FACE_KINDS
@@ -61,13 +63,35 @@ def test_a_shallow_fin_loses_its_part_inside_and_keeps_the_rest():
     assert (np.unique(edges, axis=0, return_counts=True)[1] == 2).all()  # closed by back faces
 
 
-def test_a_deep_fin_is_kept_whole_and_said_so():
+def test_a_deep_fin_is_split_along_the_surface_and_every_part_kept():
     depth = 4.0 * BURIED_REACH * DIAGONAL
     v, f = join(box((0, 0, 0), (10, 10, 10)), _flat_shell(_fin(depth)))
     cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
-    assert cut.shells_cut == 0
-    assert cut.kept_because and "flat shells cross the solid" in cut.kept_because
-    assert np.array_equal(cut.faces, f) and cut.vertices is v
+    assert (cut.shells_cut, cut.shells_split) == (0, 1)
+    assert len(crossing_pairs(cut.vertices, cut.faces)) == 0
+    _, shell = face_shells(cut.faces, len(cut.vertices))
+    solid = shell == shell[0]
+    assert solid.sum() == 12 and abs(volume(cut.vertices, cut.faces[solid]) - 1000.0) < 1e-9
+    fin = cut.vertices[cut.faces[~solid]]
+    z = fin[:, :, 2]
+    assert (z < 10.0).any() and (z > 10.0).any()  # parts on both sides of the top face ...
+    assert np.abs(z - 10.0).min() > 0.0  # ... none of them touching it
+    below = fin[(z < 10.0).any(axis=1)]
+    assert below[:, :, 2].max() < 10.0  # a piece is wholly inside or wholly outside
+    fv, _ = _fin(depth)
+    whole = float(_areas(fv, np.array([[0, 1, 2]]))[0])
+    kept = _areas(cut.vertices, cut.faces[~solid]).sum() / 2  # both layers of each piece
+    assert abs(kept - whole) < 1e-3 * whole  # only the pieces' insets lost
+
+
+def test_a_flap_folded_onto_the_surface_goes():
+    """A facet standing on the box's top face at a tiny angle (a fold): the surface stands for it."""
+    rise = 0.5 * KEPT_NEAR * DIAGONAL
+    flap = np.array([[3.0, 4.0, 10.0], [6.0, 4.0, 10.0], [4.5, 6.0, 10.0 + rise]]), np.array([[0, 1, 2]])
+    v, f = join(box((0, 0, 0), (10, 10, 10)), _flat_shell(flap))
+    cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
+    assert cut.shells_cut == 1 and len(cut.faces) == 12
+    assert abs(volume(cut.vertices, cut.faces) - 1000.0) < 1e-9
 
 
 def test_a_flat_piece_apart_from_the_solid_is_not_touched():

@@ -515,6 +515,11 @@ def _cut_buried_flat_shells(report: RepairReport, v: np.ndarray, f: np.ndarray,
             reason=f"the parts of stray flat pieces inside the solid ({cut.area_removed:.4g} of area, none deeper "
                    f"than {BURIED_REACH:g} of the diagonal) cut away, so they no longer cross its surface; their parts outside "
                    "are kept as flat shells"))
+    if cut.shells_split:
+        report.warnings.append(
+            f"{cut.shells_split} stray flat pieces cross the solid and reach more than {BURIED_REACH:g} of the diagonal "
+            "inside it: split along its surface so nothing crosses, every part kept as a flat shell (those inside "
+            "float in the solid, drawn back from its surface), so no input surface is lost; a slicer prints nothing for them")
     return cut.vertices, cut.faces, cut.face_kind
 
 

@@ -1,18 +1,21 @@
-"""Stray flat pieces that pierce the solid beside them: the parts inside it cut away.
+"""Stray flat pieces that pierce the solid beside them: split where they cross its surface.
 
 A flat shell (a stray facet and its back face, kept beside a solid so that no input surface is
 lost) takes no part in the union, so where it pokes through the solid's surface their faces
-cross, and a slicer sees a wall through the part. Its pieces inside the solid go: the difference
-of the flat shells and the solid (Segal & Sequin's bipartite boolean: each flat shell is a solid of
-no volume, its two layers never compared with each other), the pieces outside stay, each
-closed by its back face as the union keeps removed input (finish/sheets.py). A flat shell is cut only when every piece it loses lies within BURIED_REACH
-of the result (buried no deeper, so the input surface stays that near the output); the others
-stay as they were, crossing, and the report says so.
+cross, and a slicer sees a wall through the part. Each such shell is split along the solid's
+surface: the difference and the intersection of the flat shells and the solid, from one
+arrangement (Segal & Sequin's bipartite boolean: each flat shell is a solid of no volume, its two
+layers never compared with each other). The pieces outside stay, each closed by its back face as
+the union keeps removed input (finish/sheets.py). The pieces inside go where the whole of them lies
+within BURIED_REACH of the result (buried no deeper, so the input surface stays that near the
+output); deeper ones stay too, as flat shells floating inside the solid, drawn back from its
+surface, so nothing crosses and no input surface is lost.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,10 +23,14 @@ from worker.repair.finish.crossings import faces_cross
 from worker.repair.finish.separate import push_distance
 from worker.repair.finish.sheets import flat_shells_of
 from worker.repair.finish.shells import face_shells, flat_for_area, shell_areas, shell_volumes
+from worker.repair.finish.union import KEPT_NEAR
 from worker.repair.geometry import corner_areas
 from worker.repair.intersections.budget import MAX_FACES
 from worker.repair.report import FACE_KINDS
 from worker.repair.topology.cleanup import drop_unreferenced
+
+if TYPE_CHECKING:
+    from worker.repair.intersections.engine import IntersectionResult
 
 _INTERSECTION = FACE_KINDS.index("intersection")
 # How deep inside the solid a removed piece may lie, as a fraction of the bounding-box diagonal:
@@ -36,19 +43,21 @@ BURY_MAX_FACES = MAX_FACES
 
 @dataclass(frozen=True)
 class BuriedCut:
-    """The mesh with the flat shells' pieces inside the solid removed (or as given), and what went."""
+    """The mesh with the flat shells that crossed the solid split along its surface (or as given)."""
 
     vertices: np.ndarray
     faces: np.ndarray
     face_kind: np.ndarray
-    shells_cut: int = 0  # flat shells that crossed the solid and were cut
-    faces_removed: int = 0  # faces of those flat shells replaced by their pieces outside
-    area_removed: float = 0.0  # the area of the flat shells' front layers that lay inside the solid
+    shells_cut: int = 0  # flat shells that crossed the solid and lost their parts inside it
+    shells_split: int = 0  # flat shells reaching deeper inside: split, their parts inside kept floating
+    faces_removed: int = 0  # faces of those flat shells replaced by their pieces
+    area_removed: float = 0.0  # the area of the shallow shells' front layers that lay inside the solid
     kept_because: str | None = None  # why flat shells that cross the solid were left as they were
 
 
 def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray) -> BuriedCut:
-    """Remove the pieces of flat shells that lie inside the closed shells of (vertices, faces).
+    """Split the flat shells that cross the closed shells of (vertices, faces) along their surface:
+    the pieces outside kept, those inside removed, or kept floating where they reach deep.
 
     vertices : (n, 3) float64; faces : (m, 3) int64, closed outward shells; face_kind : (m,) int8.
     """
@@ -66,33 +75,42 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
         return same
     front = _front_layer(faces, shell, crossing)
     solid = ~flat[shell]
-    from worker.repair.intersections import boolean_meshes  # the engine: only when a flat shell crosses
+    from worker.repair.intersections import boolean_all  # the engine: only when a flat shell crosses
 
     # the front layers alone: a flat shell's two layers would cancel as coincident opposite faces (Table 1)
     try:
-        cut = boolean_meshes([(vertices, faces[front]), (vertices, faces[solid])], "difference")
+        split = boolean_all([(vertices, faces[front]), (vertices, faces[solid])])
     except Exception as e:  # noqa: BLE001 - the flat shells stay as they were; the report says why
         return BuriedCut(vertices, faces, face_kind, kept_because=f"cutting them failed ({type(e).__name__}: {e})")
-    mine = cut.source_face < len(front)  # the solid's own pieces in the difference mean nothing here
-    pieces, piece_source = cut.faces[mine], front[cut.source_face[mine]]
+    outside, outside_source = _front_pieces(split["difference"], front)
+    inside, inside_source = _front_pieces(split["intersection"], front)
     diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
-    result = np.concatenate([vertices[faces[solid]], cut.vertices[pieces]])
-    area, deep = _removed_beyond(vertices, faces, front, (cut.vertices, pieces, piece_source), result,
-                                 BURIED_REACH * diag)
+    result = np.concatenate([vertices[faces[solid]], outside])
+    area, deep = _removed_beyond(vertices, faces, front, (outside, outside_source), result, BURIED_REACH * diag)
+    # a piece outside that runs along the surface, as near as the union lets input go (a flap folded
+    # onto it): the surface stands for it, and float32 rounding would make it cross
+    outside = outside[~_all_within(outside, vertices[faces[solid]], KEPT_NEAR * diag)]
     deep_shells = np.unique(shell[front[deep]])
-    taken = np.isin(shell, crossing) & ~np.isin(shell, deep_shells)
-    if not taken.any():
-        return BuriedCut(vertices, faces, face_kind, kept_because=_deep(len(deep_shells)))
+    taken = np.isin(shell, crossing)
+    floating = np.isin(shell[inside_source], deep_shells)
     # each piece its own flat shell, as the union keeps removed input (a sheet of several triangles
-    # and its back faces would have four faces at each inner edge)
-    v_sheet, f_sheet = flat_shells_of(cut.vertices[pieces[taken[piece_source]]], push_distance(vertices))
+    # and its back faces would have four faces at each inner edge); the inset draws every piece back
+    # from the cut line, so those inside float clear of the surface
+    v_sheet, f_sheet = flat_shells_of(np.concatenate([outside, inside[floating]]), push_distance(vertices))
     v = np.concatenate([vertices, v_sheet])
     f = np.concatenate([faces[~taken], f_sheet + len(vertices)])
     kind = np.concatenate([face_kind[~taken], np.full(len(f_sheet), _INTERSECTION, np.int8)])
     v, f = drop_unreferenced(v, f)
-    return BuriedCut(v, f, kind, shells_cut=len(crossing) - len(deep_shells), faces_removed=int(taken.sum()),
-                     area_removed=float(area[taken[front]].sum()),
-                     kept_because=_deep(len(deep_shells)) if len(deep_shells) else None)
+    shallow = ~np.isin(shell[front], deep_shells)
+    return BuriedCut(v, f, kind, shells_cut=len(crossing) - len(deep_shells), shells_split=len(deep_shells),
+                     faces_removed=int(taken.sum()), area_removed=float(area[shallow].sum()))
+
+
+def _front_pieces(cut: IntersectionResult, front: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pieces (k, 3, 3) of the front layers in a boolean of (front layers, solid), and the front
+    face (k,) each came from; the solid's own pieces in it mean nothing here."""
+    mine = cut.source_face < len(front)
+    return cut.vertices[cut.faces[mine]], front[cut.source_face[mine]]
 
 
 def _front_layer(faces: np.ndarray, shell: np.ndarray, shells: np.ndarray) -> np.ndarray:
@@ -101,11 +119,6 @@ def _front_layer(faces: np.ndarray, shell: np.ndarray, shells: np.ndarray) -> np
     key = np.sort(faces[ids], axis=1)
     _, first = np.unique(key, axis=0, return_index=True)
     return ids[np.sort(first)]
-
-
-def _deep(n: int) -> str:
-    return (f"{n} flat shells cross the solid and reach more than {BURIED_REACH:g} of the diagonal "
-            "inside it: left as they were, so no input surface is lost")
 
 
 def _crossing_flat_shells(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, flat: np.ndarray) -> np.ndarray:
@@ -122,25 +135,30 @@ def _crossing_flat_shells(vertices: np.ndarray, faces: np.ndarray, shell: np.nda
 
 
 def _removed_beyond(vertices: np.ndarray, faces: np.ndarray, front: np.ndarray,
-                    cut: tuple[np.ndarray, np.ndarray, np.ndarray], result: np.ndarray,
+                    cut: tuple[np.ndarray, np.ndarray], result: np.ndarray,
                     reach: float) -> tuple[np.ndarray, np.ndarray]:
     """Per front face: the area the cut removed from it, and whether a removed point lies farther
     than reach from the result's triangles (r, 3, 3), tested at the corners, centroid and inner
-    points of every face that lost area. cut = (vertices, pieces, source face of each piece).
+    points of every face that lost area. cut = (pieces (p, 3, 3) kept, source face of each piece).
     Returns ((k,) float, (k,) bool) over front (k,)."""
-    from worker.repair.solidify.distance import points_within
-
     sheet = vertices[faces[front]]
     before = corner_areas(sheet)
-    slot = np.searchsorted(front, cut[2])  # front is sorted
-    after = np.bincount(slot, weights=corner_areas(cut[0][cut[1]]), minlength=len(front))
+    slot = np.searchsorted(front, cut[1])  # front is sorted
+    after = np.bincount(slot, weights=corner_areas(cut[0]), minlength=len(front))
     removed = np.maximum(before - after, 0.0)
     lost = np.flatnonzero(removed > 1e-9 * np.maximum(before, 1e-300))
     deep = np.zeros(len(front), bool)
     if len(lost) == 0:
         return removed, deep
-    tri = sheet[lost]
+    deep[lost] = ~_all_within(sheet[lost], result, reach)
+    return removed, deep
+
+
+def _all_within(tri: np.ndarray, result: np.ndarray, reach: float) -> np.ndarray:
+    """(k,) bool: each triangle of tri (k, 3, 3) lies within reach of the triangles result (r, 3, 3)
+    at its corners, its centroid and three inner points."""
+    from worker.repair.solidify.distance import points_within
+
     inner = [(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)]
     points = np.concatenate([tri.mean(axis=1), *inner, tri[:, 0], tri[:, 1], tri[:, 2]])
-    deep[lost] = ~points_within(points, result, reach).reshape(7, -1).all(axis=0)
-    return removed, deep
+    return np.asarray(points_within(points, result, reach).reshape(7, -1).all(axis=0))

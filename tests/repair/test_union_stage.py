@@ -223,3 +223,23 @@ def test_repair_keeps_a_wall_of_no_thickness_across_a_tunnel_as_a_flat_shell():
     assert not (solid & on_face & (normal[:, 0] < 0)).any()
     assert area[~solid & on_face & (normal[:, 0] > 0)].sum() == pytest.approx(16.0, rel=1e-4)
     assert point_to_surface(surface_samples(v, f, 2000), out.vertices, out.faces).max() < 1e-3
+
+
+def test_farther_than_border_is_the_distance_to_every_border_edge():
+    """The box query over the open border's edges finds what the distance to each of them says."""
+    from worker.repair.finish.union import _farther_than_border
+
+    rng = np.random.default_rng(5)
+    vertices = rng.random((40, 3))
+    faces = np.array([rng.choice(40, 3, replace=False) for _ in range(30)])  # a soup: most edges open
+    points = rng.random((300, 3))
+    reach = 0.08
+    edges = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    a, b = vertices[uniq[count == 1, 0]], vertices[uniq[count == 1, 1]]
+    d = b - a
+    t = np.clip(np.einsum("pej,ej->pe", points[:, None] - a[None], d) / np.einsum("ej,ej->e", d, d), 0.0, 1.0)
+    distance = np.linalg.norm(a[None] + t[..., None] * d[None] - points[:, None], axis=2).min(axis=1)
+    far = _farther_than_border(points, vertices, faces, reach)
+    assert 0 < far.sum() < len(points)
+    assert np.array_equal(far, distance > reach)

@@ -213,14 +213,17 @@ def _farther_than_border(points: np.ndarray, vertices: np.ndarray, faces: np.nda
     uniq, count = np.unique(edges, axis=0, return_counts=True)
     border = uniq[count == 1]
     far = np.ones(len(points), bool)
-    if len(border) == 0:
+    if len(border) == 0 or len(points) == 0:
         return far
-    a, b = vertices[border[:, 0]], vertices[border[:, 1]]
-    d = b - a
-    dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
-    for i, p in enumerate(points):
-        t = np.clip(np.einsum("ij,ij->i", p - a, d) / dd, 0.0, 1.0)
-        far[i] = bool(np.min(np.linalg.norm(a + t[:, None] * d - p, axis=1)) > reach)
+    from worker.repair.finish.face_boxes import FaceBoxes
+
+    segments = np.stack([border[:, 0], border[:, 1], border[:, 1]], axis=1)  # as degenerate triangles
+    point, edge = FaceBoxes(vertices, segments).near(points - reach, points + reach, 0.0)
+    a, b = vertices[border[edge, 0]], vertices[border[edge, 1]]
+    d, p = b - a, points[point]
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0.0, 1.0)
+    near = np.linalg.norm(a + t[:, None] * d - p, axis=1) <= reach
+    far[point[near]] = False
     return far
 
 

@@ -1,7 +1,12 @@
+from pathlib import Path
+
 import numpy as np
 import trimesh
 
-from worker.repair.finish.separate import separate_coincident_vertices
+from tests.repair.crossings import crossing_pairs
+from worker.repair.finish.separate import _coincident, _into_fan, separate_coincident_vertices
+
+FIXTURES = Path(__file__).parent / "fixtures"
 
 
 def _two_cubes_sharing_an_edge():
@@ -13,10 +18,10 @@ def _two_cubes_sharing_an_edge():
     return v, f
 
 
-def test_separate_coincident_vertices_pushes_each_copy_into_its_own_cube():
+def test_separate_coincident_vertices_pushes_one_copy_into_its_own_cube():
     v, f = _two_cubes_sharing_an_edge()
     r = separate_coincident_vertices(v, f)
-    assert r.moved == 4  # two shared corners, one copy on each side
+    assert r.moved == 2  # two shared corners, one copy of each moved, the other where it was
     f32 = r.vertices.astype(np.float32)
     assert len(np.unique(f32, axis=0)) == len(v)  # no two vertices coincide in float32 any more
     moved = np.flatnonzero(np.any(r.vertices != v, axis=1))
@@ -45,3 +50,20 @@ def test_float32_distinct_means_the_float32_weld_merges_nothing():
         assert r.float32_distinct == (same and np.array_equal(welded_f, mesh[1]))
     assert separate_coincident_vertices(v, f).float32_distinct
     assert not separate_coincident_vertices(np.vstack([v, [[5.0, 5, 5]]]), f).float32_distinct
+
+
+def test_copies_of_interleaved_fans_part_without_crossing():
+    """Two pieces of a surface touching at a point, their fans interleaved (38 faces around such a
+    point of a scanned bunny after the union): pushing both copies into their fans makes faces
+    cross; one copy moving parts them cleanly."""
+    fixture = np.load(FIXTURES / "touching_fans.npz")
+    v, f = fixture["vertices"], fixture["faces"]
+    assert len(crossing_pairs(v, f)) == 0
+    r = separate_coincident_vertices(v, f)
+    assert r.moved == 1
+    assert len(np.unique(r.vertices.astype(np.float32), axis=0)) == len(v)
+    assert len(crossing_pairs(r.vertices, f)) == 0
+    both = v.copy()
+    copies, _ = _coincident(v, np.arange(len(v)))
+    both[copies] += r.distance * _into_fan(v, f, copies)
+    assert len(crossing_pairs(both, f)) > 0  # what pushing every copy did

@@ -3,8 +3,8 @@
 Splitting non-manifold edges and pinch vertices (two cubes touching along an edge, a
 bow-tie) gives each side its own copy of the shared vertices. Written to STL, copies
 with bit-identical coordinates become one vertex again for any reader, and the edge is
-non-manifold once more. So each copy is pushed a tiny distance into its own fan of faces
-(towards the centroid of the faces that use it), which separates copies on two touching
+non-manifold once more. So each copy but the first is pushed a tiny distance into its own fan of
+faces (towards the centroid of the faces that use it), which separates copies on two touching
 solids and copies at a pinch of one surface alike: far below any print tolerance, far
 above float32 resolution.
 """
@@ -68,8 +68,8 @@ def separate_coincident_vertices(
     vertices : (n, 3) float64; faces : (m, 3) int64 (closed, outward-oriented shells).
     float32_distinct : the caller knows that every vertex is referenced and has a float32
         point of its own (float32 input welded exactly, no vertex added since): nothing to do.
-    Copies whose fans point the same way (two shells sharing a face region) are staggered:
-    the k-th copy of a point moves k + 1 steps.
+    The first copy of a point stays; copies whose fans point the same way (two shells sharing a
+    face region) are staggered: the k-th copy moves about k steps.
     """
     if float32_distinct:
         return SeparateResult(vertices, 0, 0.0, float32_distinct=True)
@@ -77,15 +77,18 @@ def separate_coincident_vertices(
     if len(used) == 0:
         return SeparateResult(vertices, 0, 0.0)
     all_used = len(used) == len(vertices)
-    twins, _ = _coincident(vertices, used)
+    twins, rank = _coincident(vertices, used)
     if len(twins) == 0:
         return SeparateResult(vertices, 0, 0.0, float32_distinct=all_used)
 
     distance = push_distance(vertices[used])
 
     out = vertices.copy()
-    out[twins] += distance * _into_fan(vertices, faces, twins)
-    moved = set(twins.tolist())
+    # the first copy of each point stays: pushing every copy into its own fan makes interleaved fans
+    # (a crack's fold touching the surface along an edge) cross where one copy moving does not
+    pushed = twins[rank > 0]
+    out[pushed] += distance * _into_fan(vertices, faces, pushed)
+    moved = set(pushed.tolist())
     distinct = False
     for _ in range(3):
         still, rank = _coincident(out, used)

@@ -93,15 +93,33 @@ def split_needle_fans(vertices: np.ndarray, faces: np.ndarray) -> FanSplit:
 
 
 def _needles(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Needle faces (k,) and, per needle, the corner opposite its shortest edge (the fan's apex)."""
-    tri = v[f]
-    edge = np.roll(tri, -1, axis=1) - tri  # edge j runs corner j -> j+1
-    length = np.linalg.norm(edge, axis=2)
-    area2 = np.linalg.norm(np.cross(edge[:, 0], edge[:, 1]), axis=1)
+    """Needle faces (k,) and, per needle, the corner opposite its shortest edge (the fan's apex).
+
+    Edge j runs corner j -> j+1. Computed one coordinate column at a time (the arithmetic of
+    ``np.linalg.norm`` and ``np.cross`` on (m, 3, 3) corner arrays, in the same order, without
+    building them: a clean 1M-face mesh has no needle and paid ~0.9 s of CPU for the arrays)."""
+    corner = [np.asarray(f[:, j]) for j in range(3)]
+    column = [np.ascontiguousarray(v[:, i]) for i in range(3)]
+    edges = []  # edges[j][i]: coordinate i of edge j
+    for j in range(3):
+        head, tail = corner[(j + 1) % 3], corner[j]
+        edges.append([column[i][head] - column[i][tail] for i in range(3)])
+    length = np.stack([np.sqrt(_squared_norm(e)) for e in edges], axis=1)
+    (ax, ay, az), (bx, by, bz) = edges[0], edges[1]
+    area2 = np.sqrt(_squared_norm([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx]))
     longest = length.max(axis=1)
     needle = np.flatnonzero((area2 < NEEDLE_ASPECT * longest ** 2) & (longest > 0))
     shortest = length[needle].argmin(axis=1)
     return needle, (shortest + 2) % 3
+
+
+def _squared_norm(xyz: list[np.ndarray]) -> np.ndarray:
+    """x² + y² + z², summed in that order (as ``np.linalg.norm`` reduces a row of three)."""
+    x, y, z = xyz
+    out = x * x
+    out += y * y
+    out += z * z
+    return out
 
 
 def _find_fans(v: np.ndarray, f: np.ndarray) -> list[_Fan]:

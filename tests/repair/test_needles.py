@@ -93,3 +93,20 @@ def test_repair_restrips_the_fans_and_keeps_the_solid() -> None:
     assert hausdorff((v, f), (out.vertices, out.faces)) <= FAN_FLATNESS * diag
     assert repair_arrays(v, f, InputReport(format="test"),
                          params=RepairParams(remove_intersections=False)).faces.shape == f.shape
+
+
+def test_repair_leaves_the_fans_where_the_union_cannot_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Over the intersection stage's face limit the union does not run, so nothing needs the fans
+    re-stripped: the mesh is kept as it is (and a clean 1M-face mesh is not searched for fans)."""
+    from worker.repair.intersections import budget
+    from worker.repair.params import RepairParams
+    from worker.repair.pipeline import repair_arrays
+    from worker.repair.report import InputReport
+
+    v, f = fanned_box(200, 1e-3)
+    monkeypatch.setattr(budget, "MAX_FACES", len(f) - 1)
+    out = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
+    assert out.report.verification.watertight and out.report.verification.manifold3d_ok
+    assert "needle_fans_restripped" not in [r.kind for r in out.report.removed]
+    assert out.faces.shape == f.shape
+    assert volume(out.vertices, out.faces) == pytest.approx(LENGTH, rel=1e-9)

@@ -460,9 +460,14 @@ def _repair(
 
 def _split_needle_fans(report: RepairReport, v: np.ndarray, f: np.ndarray, face_kind: np.ndarray,
                        takes_part: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Fans of needle faces re-stripped (topology/needles.py), so no broad phase sees their k² pairs."""
+    """Fans of needle faces re-stripped (topology/needles.py), so no broad phase sees their k² pairs;
+    not searched when the faces taking part are too many for the union to run at all (a re-strip
+    only adds faces): a clean 1M-face mesh paid ~0.4 s of CPU for finding none."""
+    from worker.repair.intersections.budget import over_face_limit
     from worker.repair.topology.needles import FAN_FLATNESS, split_needle_fans
 
+    if over_face_limit(int(takes_part.sum())):
+        return v, f, face_kind, takes_part
     fans = split_needle_fans(v, f)
     if not fans.fans:
         return v, f, face_kind, takes_part

@@ -77,13 +77,15 @@ def split_needle_fans(vertices: np.ndarray, faces: np.ndarray) -> FanSplit:
     fans = replaced = 0
     if len(f) == 0:
         return FanSplit(v, f, source, 0, 0, 0)
-    flat = FAN_FLATNESS * float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
     n_in = len(v)
     made = np.zeros(len(f), bool)  # faces a round made: their fans are strips already, left alone
+    flat = 0.0
     for _ in range(MAX_ROUNDS):
         found = [fan for fan in _find_fans(v, f) if not made[fan.faces].any()]
         if not found:
             break
+        if not flat:  # the input's diagonal (the Steiner points lie inside its box)
+            flat = FAN_FLATNESS * float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
         v, f, source, done, kept = _restrip_round(v, f, source, found, flat)
         if not done:
             break
@@ -104,12 +106,12 @@ def _needles(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     for j in range(3):
         head, tail = corner[(j + 1) % 3], corner[j]
         edges.append([column[i][head] - column[i][tail] for i in range(3)])
-    length = np.stack([np.sqrt(_squared_norm(e)) for e in edges], axis=1)
+    length = [np.sqrt(_squared_norm(e)) for e in edges]
     (ax, ay, az), (bx, by, bz) = edges[0], edges[1]
     area2 = np.sqrt(_squared_norm([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx]))
-    longest = length.max(axis=1)
+    longest = np.maximum(np.maximum(length[0], length[1]), length[2])
     needle = np.flatnonzero((area2 < NEEDLE_ASPECT * longest ** 2) & (longest > 0))
-    shortest = length[needle].argmin(axis=1)
+    shortest = np.stack([x[needle] for x in length], axis=1).argmin(axis=1)
     return needle, (shortest + 2) % 3
 
 

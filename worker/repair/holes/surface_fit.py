@@ -108,7 +108,7 @@ def plane_within(points: np.ndarray, tolerance: float) -> bool:
 def _unit_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
     """The distinct points (k, 3) in units of their extent about their mean, fits run in these:
     (local points, centre, extent); None for fewer than 4, non-finite or coincident points."""
-    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)
+    pts = _distinct_rows(np.asarray(points, dtype=np.float64).reshape(-1, 3))
     if len(pts) < 4 or not np.isfinite(pts).all():
         return None
     centre = pts.mean(axis=0)
@@ -116,6 +116,13 @@ def _unit_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | No
     if spread == 0:
         return None
     return (pts - centre) / spread, centre, spread
+
+
+def _distinct_rows(p: np.ndarray) -> np.ndarray:
+    """``np.unique(p, axis=0)``: the distinct rows in lexicographic order, by a lexsort of the
+    columns (a third of its time on a loop's few dozen points, asked of hundreds of loops)."""
+    s = p[np.lexsort(p.T[::-1])]
+    return s[np.r_[True, (s[1:] != s[:-1]).any(axis=1)]] if len(s) else s
 
 
 def axial_cut(fit: SurfaceFit, points: np.ndarray) -> SurfaceFit | None:

@@ -253,3 +253,40 @@ def test_cut_sliver_region_between_a_segment_and_an_edge() -> None:
     assert abs(_tri_areas(xy, t).sum() - face) < tol.vertex * 4.0  # points within tolerance of the edge
     used = {tuple(sorted((int(a), int(b)))) for tri in t for a, b in zip(tri, np.roll(tri, -1), strict=True)}
     assert edges <= used
+
+
+def test_cut_straight_run_of_points_between_two_regions() -> None:
+    # a face of prusa_extruder_idler_quads: a fan of coplanar faces crosses it along one straight line
+    # (3948, 3858, 3859, 3857, collinear within 1e-11) that bounds a region on either side; each region's
+    # triangulation had needles along the run, the two sets sharing their edges (four triangles on an
+    # edge inside one face, two of them the others reversed): each region flips its own needles away
+    from worker.repair.intersections.cut import _tri_areas, _triangulate_face
+    from worker.repair.intersections.geometry import edge_table
+
+    pts = {276: [46.8458251953125, 34.057674407958984, 10.393714904785156],
+           2036: [56.11304473876953, 34.11515426635742, 8.548442840576172],
+           2038: [56.045982360839844, 34.18605041503906, 8.484376907348633],
+           3857: [56.05526362202044, 34.17264283635447, 8.497147140444222],
+           3858: [56.055264129821175, 34.172642331046966, 8.497147591333274],
+           3859: [56.05526388129605, 34.17264257834611, 8.497147370667816],
+           3889: [46.84582637312024, 34.05767441526433, 10.3937146702622],
+           3948: [56.0552643914241, 34.17264207081209, 8.49714782352632]}
+    coords = np.zeros((max(pts) + 1, 3))
+    for k, x in pts.items():
+        coords[k] = x
+    edges = {(276, 3889), (2036, 2038), (2036, 3889), (2036, 3948), (2038, 3857), (2038, 3889), (3857, 3859),
+             (3858, 3859), (3858, 3948)}
+    corners = [2036, 276, 2038]
+    flags: list = []
+    tol = Tolerances.from_length(5.300670516002587e-08)
+    t = _triangulate_face(coords, 4811, corners, [coords[c] for c in corners], edges, tol, flags, (0, 2))
+    assert t is not None and not [fl for fl in flags if fl.kind == "cut_failed"]
+    xy = coords[:, [0, 2]]
+    area = _tri_areas(xy, t)
+    assert (area > 0).all()  # no needle of either orientation
+    perimeter = sum(np.linalg.norm(xy[a] - xy[b]) for a, b in zip(corners, np.roll(corners, -1), strict=True))
+    assert abs(area.sum() - _tri_areas(xy, np.array([corners]))[0]) < tol.vertex * perimeter  # 3889: on an edge
+    e, fe = edge_table(t)
+    assert np.bincount(fe.ravel()).max() <= 2  # one triangulation of the face: no edge with three or more
+    used = {tuple(sorted((int(a), int(b)))) for tri in t for a, b in zip(tri, np.roll(tri, -1), strict=True)}
+    assert edges - {(276, 3889)} <= used  # 3889 lies on both edges at corner 276: 276-3889 bounds no region

@@ -498,6 +498,7 @@ def _triangulate_face(
             flags.append(Flag("cut_failed", [f], pt(xyz[loops[h][0]]), "hole outside every region"))
             continue
         owner[best].append(h)
+    fixed = {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()}
     out = []
     for i in pos:
         if not owner[i] and areas[i] <= tol.vertex * _perimeter(xy[loops[i]]):
@@ -507,18 +508,17 @@ def _triangulate_face(
             continue
         polys = [xy[loops[i]]] + [xy[loops[h]] for h in owner[i]]
         ids = np.concatenate([np.asarray(loops[i])] + [np.asarray(loops[h]) for h in owner[i]])
-        tri = np.asarray(manifold3d.triangulate(polys, epsilon=-1.0), np.int64).reshape(-1, 3)
-        out.append(ids[tri])
+        tri = ids[np.asarray(manifold3d.triangulate(polys, epsilon=-1.0), np.int64).reshape(-1, 3)]
+        # a triangle narrower than the vertex tolerance (three points of a cut line, collinear within
+        # it, whichever way round they rounded) is a needle of no width: flipped away, within its own
+        # region (two regions on either side of a straight run of cut points each have needles along
+        # it; together they would share the needles' edges, and no flip is found)
+        out.append(_flip_degenerate(tri, xy, fixed, tol.vertex))
     if not out:
         flags.append(Flag("cut_failed", [f], pt(cxyz[0]), "no region"))
         return None
     t = np.concatenate(out)
     tri_area = _tri_areas(xy, t)
-    # a triangle narrower than the vertex tolerance (three points of a cut line, collinear within it,
-    # whichever way round they rounded) is a needle of no width: flipped away
-    if (2 * tri_area <= tol.vertex * np.sqrt(np.max(np.sum((xy[t] - xy[t][:, [1, 2, 0]]) ** 2, axis=2), axis=1))).any():
-        t = _flip_degenerate(t, xy, {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()}, tol.vertex)
-        tri_area = _tri_areas(xy, t)
     slack = tol.vertex * _perimeter(xy[[local[c] for c in corners]])  # slivers of no width either way
     if abs(tri_area.sum() - face_area) > 1e-9 * abs(face_area) + slack or (
             tri_area < -tol.vertex * np.sqrt(abs(face_area))).any():
@@ -528,31 +528,46 @@ def _triangulate_face(
 
 
 def _flip_degenerate(t: I64, xy: F64, fixed: set[tuple[int, int]], width: float) -> I64:
-    """Remove triangles narrower than width (collinear points of a region) by flipping their longest edge."""
+    """Remove triangles narrower than width (collinear points of a region) by flipping their longest
+    edge, first where the triangle across it has width (the flip then leaves two with width: along a
+    straight run of points the needles between them go one by one from its ends)."""
     t = t.copy()
     for _ in range(2 * len(t)):
-        a = xy[t]
-        ar = (a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1]) - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0])
-        ln = np.max(np.sum((a - a[:, [1, 2, 0]]) ** 2, axis=2), axis=1)
-        bad = np.flatnonzero(ar <= np.maximum(1e-12 * ln, width * np.sqrt(ln)))
+        bad = _needles(t, xy, width)
         if len(bad) == 0:
             break
-        i = int(bad[0])
-        tri = t[i]
-        sides = [float(np.sum((xy[tri[k]] - xy[tri[(k + 1) % 3]]) ** 2)) for k in range(3)]
-        k = int(np.argmax(sides))
-        x, y, z = int(tri[k]), int(tri[(k + 1) % 3]), int(tri[(k + 2) % 3])
-        if (min(x, y), max(x, y)) in fixed:
+        flips = [fl for fl in (_flip_of(t, xy, int(i), fixed) for i in bad) if fl is not None]
+        if not flips:
             break
-        other = np.flatnonzero(((t == y) | (t == x)).sum(axis=1) == 2)
-        other = other[other != i]
-        if len(other) != 1:
-            break
-        j = int(other[0])
-        w = int(next(p for p in t[j] if p != x and p != y))
+        i, j, (x, y, z, w) = next((fl for fl in flips if fl[1] not in set(bad.tolist())), flips[0])
         t[i] = (x, w, z)
         t[j] = (w, y, z)
     return t
+
+
+def _needles(t: I64, xy: F64, width: float) -> I64:
+    """Triangles of t narrower than width (their doubled area over the longest side)."""
+    a = xy[t]
+    ar = (a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1]) - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0])
+    ln = np.max(np.sum((a - a[:, [1, 2, 0]]) ** 2, axis=2), axis=1)
+    return np.flatnonzero(ar <= np.maximum(1e-12 * ln, width * np.sqrt(ln)))
+
+
+def _flip_of(t: I64, xy: F64, i: int, fixed: set[tuple[int, int]]) -> tuple[int, int, tuple[int, int, int, int]] | None:
+    """(i, j, (x, y, z, w)): triangle i = (x, y, z) with longest edge x-y, not an arrangement edge, and
+    the one triangle j = (y, x, w) across it; None when there is no such flip."""
+    tri = t[i]
+    sides = [float(np.sum((xy[tri[k]] - xy[tri[(k + 1) % 3]]) ** 2)) for k in range(3)]
+    k = int(np.argmax(sides))
+    x, y, z = int(tri[k]), int(tri[(k + 1) % 3]), int(tri[(k + 2) % 3])
+    if (min(x, y), max(x, y)) in fixed:
+        return None
+    other = np.flatnonzero(((t == y) | (t == x)).sum(axis=1) == 2)
+    other = other[other != i]
+    if len(other) != 1:
+        return None
+    j = int(other[0])
+    return i, j, (x, y, z, int(next(p for p in t[j] if p != x and p != y)))
 
 
 def _tri_areas(xy: F64, t: I64) -> F64:

@@ -118,8 +118,8 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     normals, offsets, area2 = face_planes(vertices, faces)
     edges, face_edges = edge_table(faces)
     # broad phase (paper: bounding boxes around groups of faces)
-    valid = area2 > tol.vertex ** 2
     tri = vertices[faces]
+    valid = _wider_than_tolerance(tri, area2, tol)
     lo = tri.min(axis=1) - tol.box_grow
     hi = tri.max(axis=1) + tol.box_grow
     ids = np.flatnonzero(valid)
@@ -215,6 +215,14 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
         source=source, patches=patches, flags=flags, counts=counts, timings=timings, cut=cut, table=table,
         untouched=untouched,
     )
+
+
+def _wider_than_tolerance(tri: F64, area2: F64, tol: Tolerances) -> B:
+    """(m,) bool: faces whose apex lies farther than the merge span from their longest edge. The others
+    are spikes within tolerance (the paper allows none): their plane is noise, so they meet no face
+    themselves; a point their neighbours' cuts put on their edges still splits them."""
+    longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1)
+    return (area2 > tol.vertex ** 2) & (area2 > MAX_MERGE_SPAN_FACTOR * tol.merge * longest)
 
 
 def _crossed_groups(face_shell: I64, n_shells: int, seg: Segments) -> I64:

@@ -207,6 +207,13 @@ def intersect_pairs(
     seg &= inside
     key0 = np.where(start_f[:, None], k0f, k0g)
     key1 = np.where(end_f[:, None], k1f, k1g)
+    wedge = _outside_wedge(tri_f[idx], tri_g[idx], normals[f], normals[g], sh[idx], start_f, end_f, key0, key1,
+                           p0, p1, tol)
+    for i in np.flatnonzero(seg & wedge)[:50]:
+        flags.append(Flag("ill_conditioned_pair", [int(f[i]), int(g[i])], pt(p0[i]),
+                          "faces sharing a vertex, planes nearly parallel: the interval ends at a vertex of one "
+                          "face outside the other; they touch at the shared vertex only"))
+    seg &= ~wedge
     # endpoints from both faces at one place along the line are one vertex (paper: merged)
     # (and close in space: on nearly parallel planes the two faces' points can share a parameter along
     # the line while lying far apart across it, and merging them would move a vertex off its edge)
@@ -229,6 +236,29 @@ def intersect_pairs(
         coplanar=np.concatenate(coplanar_list).astype(np.int64).reshape(-1, 2),
         pairs_tested=len(pairs), pairs_adjacent=int(adjacent.sum()), flags=flags,
     )
+
+
+def _outside_wedge(
+    tri_f: F64, tri_g: F64, n_f: F64, n_g: F64, shared: np.ndarray, start_f: np.ndarray, end_f: np.ndarray,
+    key0: I64, key1: I64, p0: F64, p1: F64, tol: Tolerances,
+) -> np.ndarray:
+    """(k,) bool: pairs sharing a vertex whose interval ends at an input vertex of one face lying outside
+    the other by more than that vertex's tolerance region (Fig. 18: an input vertex keeps its own
+    tolerance; only new points on edges grow theirs, Fig. 19). Both intervals start at the shared
+    vertex, so the line leaves the other face's wedge there: the faces touch at that vertex only. This
+    is the nearly coplanar fan (two wedges at one apex, a fraction of a degree apart), where a vertex
+    within tolerance of the other plane lies up to tol / sin θ off the planes' common line."""
+    out = np.zeros(len(p0), bool)
+    one = shared.any(axis=2).sum(axis=1) == 1
+    if not one.any():
+        return out
+    span = MAX_MERGE_SPAN_FACTOR * tol.merge
+    for q, key, from_f in ((p0, key0, start_f), (p1, key1, end_f)):
+        vertex = one & (key[:, 0] == KIND_VERTEX)
+        tri = np.where(from_f[:, None, None], tri_g, tri_f)  # the other face
+        nrm = np.where(from_f[:, None], n_g, n_f)
+        out |= vertex & (_outside_by(q, tri, nrm) > span)
+    return out
 
 
 def _outside_by(q: F64, tri: F64, n: F64) -> F64:

@@ -390,8 +390,11 @@ def _repair(
             v, f, face_kind, takes_part = _split_needle_fans(report, v, f, face_kind, takes_part)
         with stages.stage("intersections"):
             from worker.repair.finish.union import union_shells  # the engine, scipy.spatial: imported when on
+            from worker.repair.intersections.tolerances import float32_step
 
-            union = union_shells(v, f, face_kind, takes_part=takes_part)
+            # a float32 file knows its coordinates to a float32 step (the stitches and fills are its points)
+            resolution = float32_step(det.vertices) if det.float32_input else None
+            union = union_shells(v, f, face_kind, takes_part=takes_part, resolution=resolution)
             v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
             sheets_kept = union.sheets_kept
             crossings_kept = not union.changed and union.report.pairs_intersecting > 0

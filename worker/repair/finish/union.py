@@ -66,11 +66,13 @@ class UnionResult:
 
 
 def union_shells(
-    vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, *, takes_part: np.ndarray
+    vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, *, takes_part: np.ndarray,
+    resolution: float | None = None,
 ) -> UnionResult:
     """Resolve the intersections among the faces in ``takes_part`` (m,) bool; the others are kept as they are.
 
-    vertices : (n, 3) float64; faces : (m, 3) int64 closed, outward shells; face_kind : (m,) int8.
+    vertices : (n, 3) float64; faces : (m, 3) int64 closed, outward shells; face_kind : (m,) int8;
+    resolution : how far apart the input's coordinates are known to lie (None: float64 round-off).
     """
     part = np.flatnonzero(takes_part)
     too_many = over_face_limit(len(part))
@@ -78,7 +80,7 @@ def union_shells(
         return UnionResult(vertices, faces, face_kind, unresolved_report(vertices, too_many, None), False)
     from worker.repair.intersections import resolve_intersections
 
-    resolved = resolve_intersections(vertices, faces[part])
+    resolved = resolve_intersections(vertices, faces[part], resolution=resolution)
     report = resolved.report
     unchanged = resolved.faces.shape == (len(part), 3) and np.array_equal(resolved.faces, faces[part]) \
         and resolved.vertices.shape == vertices.shape

@@ -32,7 +32,7 @@ from .geometry import F64, I64, B, edge_table, face_components, face_planes, sig
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
-from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances, derive_tolerance
+from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances, derive_tolerance, resolution_tolerance
 from .touching import split_touching
 
 Op = Literal["union", "intersection", "difference"]
@@ -91,7 +91,7 @@ def _as_mesh(vertices: ArrayLike, faces: ArrayLike) -> tuple[F64, I64]:
 
 
 def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | None, bipartite: bool,
-             budget: WorkBudget | None = None) -> _Arrangement:
+             budget: WorkBudget | None = None, resolution: float | None = None) -> _Arrangement:
     timings: dict[str, float] = {}
     flags: list[Flag] = []
     vs, fs, solid = [], [], []
@@ -117,9 +117,12 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     shells_in, face_shell = face_components(faces, len(vertices))
     normals, offsets, area2 = face_planes(vertices, faces)
     edges, face_edges = edge_table(faces)
-    # broad phase (paper: bounding boxes around groups of faces)
     tri = vertices[faces]
     valid = _wider_than_tolerance(tri, area2, tol)
+    if tolerance is None and resolution and valid.any():
+        tol = Tolerances.from_length(resolution_tolerance(tol.vertex, resolution, float(_widths(tri, area2)[valid].min())))
+        valid = _wider_than_tolerance(tri, area2, tol)
+    # broad phase (paper: bounding boxes around groups of faces)
     lo = tri.min(axis=1) - tol.box_grow
     hi = tri.max(axis=1) + tol.box_grow
     ids = np.flatnonzero(valid)
@@ -221,8 +224,13 @@ def _wider_than_tolerance(tri: F64, area2: F64, tol: Tolerances) -> B:
     """(m,) bool: faces whose apex lies farther than the merge span from their longest edge. The others
     are spikes within tolerance (the paper allows none): their plane is noise, so they meet no face
     themselves; a point their neighbours' cuts put on their edges still splits them."""
+    return (area2 > tol.vertex ** 2) & (_widths(tri, area2) > MAX_MERGE_SPAN_FACTOR * tol.merge)
+
+
+def _widths(tri: F64, area2: F64) -> F64:
+    """(m,) each face's height over its longest edge (0 for a face of no extent)."""
     longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1)
-    return (area2 > tol.vertex ** 2) & (area2 > MAX_MERGE_SPAN_FACTOR * tol.merge * longest)
+    return area2 / np.where(longest > 0, longest, 1.0)
 
 
 def _crossed_groups(face_shell: I64, n_shells: int, seg: Segments) -> I64:
@@ -382,26 +390,30 @@ def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:
         report.status = "flagged"
 
 
-def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: float | None = None) -> IntersectionResult:
+def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: float | None = None,
+                          resolution: float | None = None) -> IntersectionResult:
     """One mesh, possibly several overlapping or self-intersecting closed shells: the boundary of
     {|winding number| >= 1} (internal faces removed, cavities kept, overlapping shells merged; a pocket
     where a shell folds over itself, wound -1, counts as solid, as a slicer's nonzero rule fills it).
-    Shells that only touch face to face stay two bodies.
+    Shells that only touch face to face stay two bodies. ``resolution``: how far apart the input's
+    coordinates are known to lie (a float32 file: ``tolerances.float32_step``); the derived tolerance
+    is raised to it where the faces are wide enough (``tolerances.resolution_tolerance``).
 
     A mesh with no intersecting, touching or coplanar pair and no interior shell comes back unchanged
     (the same arrays, in the same order). A shell lying wholly inside another is removed even without
     intersections: it bounds no part of the union.
     """
     _as_mesh(vertices, faces)  # bad input (non-finite, out of range) is the caller's error
-    return _resolve(vertices, faces, tolerance, WorkBudget(len(np.asarray(faces).reshape(-1, 3))))
+    return _resolve(vertices, faces, tolerance, WorkBudget(len(np.asarray(faces).reshape(-1, 3))), resolution)
 
 
-def _resolve(vertices: ArrayLike, faces: ArrayLike, tolerance: float | None, budget: WorkBudget | None) -> IntersectionResult:
+def _resolve(vertices: ArrayLike, faces: ArrayLike, tolerance: float | None, budget: WorkBudget | None,
+             resolution: float | None = None) -> IntersectionResult:
     """resolve_intersections under a work budget (None: unlimited but for the pair limit)."""
     try:
         if budget is not None:
             budget.faces()
-        arr = _arrange([(vertices, faces)], tolerance, bipartite=False, budget=budget)
+        arr = _arrange([(vertices, faces)], tolerance, bipartite=False, budget=budget, resolution=resolution)
         return _select(arr, "resolve")
     except (TooManyPairs, WorkBudgetExceeded) as e:
         return _unresolved(vertices, faces, str(e), tolerance, budget)

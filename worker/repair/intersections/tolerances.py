@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 # tol = RELATIVE_TOLERANCE × bounding-box diagonal. float64 round-off of plane distances and
 # of a three-plane solve is ~1e-15 of the model size; the paper asks for tolerances 100–1000×
 # above round-off (so well-conditioned computations never cross them) and 100–1000× below the
@@ -21,6 +23,16 @@ RELATIVE_TOLERANCE = 1e-9
 # Floor in units of the largest coordinate: a part far from the origin has round-off set by
 # its coordinates' magnitude, not its size (float64 spacing is 2.2e-16 × |x|).
 COORDINATE_ROUNDOFF_FACTOR = 1e4 * 2.220446049250313e-16
+
+# A float32 file (binary STL) knows its coordinates to one float32 step at its largest coordinate,
+# however small a coordinate is (its exporter computed them in one frame: prusa_sovol_sv06_bed's
+# levels lie that step apart at |z| ~ 6, where float32 itself is 30x finer). The vertex tolerance
+# region must hold that uncertainty (paper, "Numerical accuracy": the sphere contains the actual
+# vertex location), so the tolerance is raised to RESOLUTION_STEPS such steps: points one step off
+# a plane lie in it. It stays FEATURE_FACTOR below the narrowest face (the paper's 100-1000x below
+# the smallest feature); on data with faces narrower than that the round-off tolerance above is kept.
+RESOLUTION_STEPS = 1.0
+FEATURE_FACTOR = 100.0
 
 # Face slab half-width = FACE_FACTOR × tol. A triangle's plane passes through its vertices,
 # so its own deviation is round-off; the slab is made wider than the vertex spheres so that
@@ -66,3 +78,14 @@ def derive_tolerance(diagonal: float, max_abs_coordinate: float) -> float:
     """The vertex tolerance for data of this size: relative to the diagonal, never below round-off."""
     tol = max(RELATIVE_TOLERANCE * diagonal, COORDINATE_ROUNDOFF_FACTOR * max_abs_coordinate)
     return tol if tol > 0.0 else 1e-12
+
+
+def resolution_tolerance(tol: float, resolution: float, narrowest_face: float) -> float:
+    """tol raised to RESOLUTION_STEPS × resolution (how far apart the input's coordinates are known to
+    lie), but never above narrowest_face / FEATURE_FACTOR (and never below tol)."""
+    return max(tol, min(RESOLUTION_STEPS * resolution, narrowest_face / FEATURE_FACTOR))
+
+
+def float32_step(vertices: np.ndarray) -> float:
+    """One float32 step at the largest coordinate: the resolution of a float32 file's coordinates."""
+    return float(np.spacing(np.float32(np.abs(vertices).max()))) if len(vertices) else 0.0

@@ -1,0 +1,130 @@
+"""Faces a fraction of a degree apart (Segal & Sequin, "Numerical accuracy", Fig. 19): a vertex within
+tolerance of the other plane lies up to tol / sin θ off the planes' common line, so the interval the
+narrow phase finds from it must be checked against the faces themselves; and faces narrower than the
+tolerance (spikes) meet nothing. Built from primitives: two wedges at one apex, a box with a flap of
+spikes along one edge, and boxes stacked one float32 step apart."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests.repair.intersections.helpers import (
+    assert_solid,
+    crossing_face_pairs,
+    point_to_surface,
+    surface_samples,
+)
+from tests.repair.intersections.shapes import box, join
+from worker.repair.intersections import resolve_intersections
+from worker.repair.intersections.geometry import edge_table, face_components, face_planes
+from worker.repair.intersections.narrow import intersect_pairs
+from worker.repair.intersections.tolerances import Tolerances
+
+TOL = 2e-5
+
+
+def _wedges(alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """Two triangles at apex S = 0: f in z = 0 on the +y side of the x axis (its edge S-B along it), g in
+    z = alpha * y on the -y side, its edge S-C 0.013 (650 tol) off the axis at x = 60. B lies in g's
+    plane and C within tolerance of f's: the planes meet along f's edge, outside g."""
+    v = np.array([[0, 0, 0], [60, 0.5, 0], [60, 0, 0],
+                  [60, -0.013, -0.013 * alpha], [60, -0.5, -0.5 * alpha]], float)
+    return v, np.array([[0, 2, 1], [0, 3, 4]])
+
+
+def _segments(v: np.ndarray, f: np.ndarray, tol: float) -> int:
+    _, face_edges = edge_table(f)
+    normals, offsets, _ = face_planes(v, f)
+    pairs = np.array([[0, 1]])
+    nr = intersect_pairs(v, f, face_edges, normals, offsets, pairs, face_components(f, len(v))[1],
+                         Tolerances.from_length(tol))
+    return len(nr.seg_f)
+
+
+def test_intersect_wedges_at_one_apex_nearly_coplanar_touch_at_the_apex() -> None:
+    v, f = _wedges(1e-3)  # 0.057 degrees apart
+    assert abs(v[3, 2]) < TOL  # C in f's plane, B in g's: the tolerance decisions give a segment along S-B
+    assert _segments(v, f, TOL) == 0
+
+
+def test_intersect_wedges_at_one_apex_crossing_still_cut() -> None:
+    v, f = _wedges(1e-3)
+    v[3, 1] = 0.013  # C across the axis: g's wedge now holds f's edge S-B, they meet along it
+    v[3, 2] = 0.013 * 1e-3
+    assert _segments(v, f, TOL) == 1
+
+
+def _box_with_spike_flap(noise: float, k: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """The unit box with its edge a-b (x = 0..1 at y = 0, z = 1) re-triangulated on one side as the
+    needle stage leaves a fan over a T-junction: the top face's edge a-b kept, the front face's
+    triangle along it a fan from its third corner over points p_1..p_k on a-b, and the pocket between
+    the chain and a-b closed by spikes (p_j, p_j+1, b) whose width is noise."""
+    v, f = box((0, 0, 0), (1, 1, 1))
+    a, b = (int(np.flatnonzero((v == x).all(axis=1))[0]) for x in ([0, 0, 1], [1, 0, 1]))
+    front = [i for i, t in enumerate(f) if a in t and b in t and (v[t][:, 1] == 0).all()]
+    (i_front,) = front
+    d = int(next(x for x in f[i_front] if x not in (a, b)))
+    rng = np.random.default_rng(3)
+    xs = np.linspace(0, 1, k + 2)[1:-1]
+    pts = np.column_stack([xs, rng.uniform(0, noise, k), 1 - rng.uniform(0, noise, k)])  # just inside the box
+    ids = len(v) + np.arange(k)
+    chain = np.concatenate([[a], ids, [b]])
+    t = f[i_front]
+    forward = any(t[j] == a and t[(j + 1) % 3] == b for j in range(3))  # the front face runs a -> b
+    fan = [[chain[j + 1], chain[j], d] if not forward else [chain[j], chain[j + 1], d] for j in range(k + 1)]
+    spikes = [[chain[j], chain[j + 1], b] if not forward else [chain[j + 1], chain[j], b] for j in range(k)]
+    faces = np.concatenate([np.delete(f, i_front, axis=0), fan, spikes]).astype(np.int64)
+    return np.vstack([v, pts]), faces
+
+
+def test_resolve_box_with_flap_of_spikes_is_the_box() -> None:
+    v, f = _box_with_spike_flap(noise=1e-9)  # spikes up to 0.6 tol wide (the unit box's tol is 1.7e-9)
+    assert_solid(v, f)
+    r = resolve_intersections(v, f)
+    assert r.report.closed, r.report.note
+    assert abs(_volume(r.vertices, r.faces) - 1.0) < 1e-6
+    assert point_to_surface(surface_samples(v, f, n=2000), r.vertices, r.faces).max() < 1e-6
+
+
+def _volume(v: np.ndarray, f: np.ndarray) -> float:
+    t = v[f]
+    return float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0)
+
+
+def _stacked(step: float) -> tuple[np.ndarray, np.ndarray]:
+    """A 200 x 200 x 1 plate and a 160 x 160 x 1 plate on it whose bottom lies on float32 levels one step
+    above, at, and one step below the plate's top in turn (a file's float32 noise): the two layers touch
+    face to face and cross back and forth by a step."""
+    base = box((-100, -100, 0), (100, 100, 1))
+    n = 9
+    g = np.linspace(-80, 80, n)
+    x, y = np.meshgrid(g, g, indexing="ij")
+    level = 1 + step * (((np.arange(n)[:, None] + np.arange(n)[None, :]) % 3) - 1)
+    bottom = np.column_stack([x.ravel(), y.ravel(), level.ravel()])
+    top = np.column_stack([x.ravel(), y.ravel(), np.full(n * n, 2.0)])
+    quads = [(i * n + j, (i + 1) * n + j, (i + 1) * n + j + 1, i * n + j + 1) for i in range(n - 1) for j in range(n - 1)]
+    tri_b = [[q[0], q[2], q[1]] for q in quads] + [[q[0], q[3], q[2]] for q in quads]
+    tri_t = [[q[0] + n * n, q[1] + n * n, q[2] + n * n] for q in quads] + [[q[0] + n * n, q[2] + n * n, q[3] + n * n] for q in quads]
+    rim = [i * n for i in range(n)] + [(n - 1) * n + j for j in range(1, n)] + \
+          [i * n + n - 1 for i in range(n - 2, -1, -1)] + [j for j in range(n - 2, 0, -1)]
+    sides = []
+    for a, b in zip(rim, rim[1:] + rim[:1], strict=True):
+        sides += [[a, b, b + n * n], [a, b + n * n, a + n * n]]
+    plate = (np.vstack([bottom, top]), np.array(tri_b + tri_t + sides, np.int64))
+    if _volume(*plate) < 0:
+        plate = (plate[0], plate[1][:, ::-1])
+    return join(base, plate)
+
+
+def test_resolve_plates_stacked_a_float32_step_apart_with_the_file_resolution() -> None:
+    step = float(np.spacing(np.float32(100.0)))  # at the largest coordinate
+    v, f = _stacked(step)
+    r = resolve_intersections(v, f, resolution=step)
+    assert r.report.closed, r.report.note
+    assert r.report.tolerance >= step
+    # one plane within the file's resolution: no edge grazes the other plate's top (Fig. 19's tolerance
+    # errors, 50 of them at the float64 round-off tolerance, where the bottom is cut into slivers)
+    assert not [x for x in r.report.flags if x.kind == "grazing_edge"]
+    assert_solid(r.vertices, r.faces)
+    assert crossing_face_pairs(r.vertices, r.faces) == 0
+    assert point_to_surface(surface_samples(v, f, n=4000), r.vertices, r.faces).max() < 1e-4

@@ -397,7 +397,7 @@ def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: f
     where a shell folds over itself, wound -1, counts as solid, as a slicer's nonzero rule fills it).
     Shells that only touch face to face stay two bodies. ``resolution``: how far apart the input's
     coordinates are known to lie (a float32 file: ``tolerances.float32_step``); the derived tolerance
-    is raised to it where the faces are wide enough (``tolerances.resolution_tolerance``).
+    is raised to it when every face is wide enough (``tolerances.resolution_tolerance``).
 
     A mesh with no intersecting, touching or coplanar pair and no interior shell comes back unchanged
     (the same arrays, in the same order). A shell lying wholly inside another is removed even without

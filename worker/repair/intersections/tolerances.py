@@ -29,8 +29,11 @@ COORDINATE_ROUNDOFF_FACTOR = 1e4 * 2.220446049250313e-16
 # levels lie that step apart at |z| ~ 6, where float32 itself is 30x finer). The vertex tolerance
 # region must hold that uncertainty (paper, "Numerical accuracy": the sphere contains the actual
 # vertex location), so the tolerance is raised to RESOLUTION_STEPS such steps: points one step off
-# a plane lie in it. It stays FEATURE_FACTOR below the narrowest face (the paper's 100-1000x below
-# the smallest feature); on data with faces narrower than that the round-off tolerance above is kept.
+# a plane lie in it. Only where that is FEATURE_FACTOR below the narrowest face (the paper's
+# 100-1000x below the smallest feature): where both cannot hold the data is ill-conditioned at its
+# own resolution and the round-off tolerance above is kept (manifold_twin_7081_left's needle strips
+# are narrower than a float32 step; a tolerance between the two, tried on prusa_nebulacloud_bed,
+# closed its union but moved input surface by 1.1% of the diagonal, bench/README.md).
 RESOLUTION_STEPS = 1.0
 FEATURE_FACTOR = 100.0
 
@@ -82,8 +85,9 @@ def derive_tolerance(diagonal: float, max_abs_coordinate: float) -> float:
 
 def resolution_tolerance(tol: float, resolution: float, narrowest_face: float) -> float:
     """tol raised to RESOLUTION_STEPS × resolution (how far apart the input's coordinates are known to
-    lie), but never above narrowest_face / FEATURE_FACTOR (and never below tol)."""
-    return max(tol, min(RESOLUTION_STEPS * resolution, narrowest_face / FEATURE_FACTOR))
+    lie) when the narrowest face is FEATURE_FACTOR times wider than that, else tol."""
+    raised = RESOLUTION_STEPS * resolution
+    return max(tol, raised) if narrowest_face >= FEATURE_FACTOR * raised else tol
 
 
 def float32_step(vertices: np.ndarray) -> float:

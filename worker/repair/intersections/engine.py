@@ -78,6 +78,7 @@ class _Arrangement:
     cut: CutFaces
     table: PointTable
     untouched: bool
+    meets_itself: B  # (shells,) the input shell crosses or touches itself (a segment of two of its faces)
 
 
 def _as_mesh(vertices: ArrayLike, faces: ArrayLike) -> tuple[F64, I64]:
@@ -187,6 +188,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     t0 = time.perf_counter()
     cop = nr.coplanar
     crossed = _crossed_groups(face_shell, shells_in, seg)
+    meets_itself = np.bincount(face_shell[seg.f][face_shell[seg.f] == face_shell[seg.g]], minlength=shells_in) > 0
     duplicates = int((faces[cop[:, 0]][:, :, None] == faces[cop[:, 1]][:, None, :]).any(axis=2).all(axis=1).sum())
     untouched = (len(seg.f) == 0 and duplicates == 0 and table.merged == 0 and len(cut.faces_cut) == 0
                  and bool(nondeg.all()))
@@ -213,8 +215,22 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
         vertices=vertices, faces=faces, face_solid=face_solid, face_shell=face_shell, n_solids=n_solids,
         shells_in=shells_in, tol=tol, tol_derived=tolerance is None, coords=coords, triangles=triangles,
         source=source, patches=patches, flags=flags, counts=counts, timings=timings, cut=cut, table=table,
-        untouched=untouched,
+        untouched=untouched, meets_itself=meets_itself,
     )
+
+
+def _shell_volumes(vertices: F64, faces: I64, face_shell: I64, n_shells: int) -> F64:
+    """(shells,) |signed volume| of each input shell."""
+    tri = vertices[faces]
+    six_vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
+    return np.abs(np.bincount(face_shell, weights=six_vol, minlength=n_shells)) / 6
+
+
+def _pinched(arr: _Arrangement, out_shell: I64, source: I64) -> bool:
+    """Some input shell that neither crosses nor touches itself is in more than one output shell."""
+    split = np.unique(np.stack([arr.face_shell[source], out_shell], axis=1), axis=0)[:, 0]
+    pieces = np.bincount(split, minlength=arr.shells_in)
+    return bool(((pieces > 1) & ~arr.meets_itself).any())
 
 
 def _crossed_groups(face_shell: I64, n_shells: int, seg: Segments) -> I64:
@@ -240,7 +256,7 @@ def _closed(faces: I64) -> bool:
 
 
 def _split(vertices: F64, faces: I64, face_shell: I64, source: I64, contact: B, cut_faces: I64, layer: B,
-           ) -> tuple[F64, I64, int]:
+           origin: F64) -> tuple[F64, I64, int]:
     """split_touching, an X of one shell paired across its solid wedges where that, once the sliver
     pockets it cuts off are dropped, leaves the shells and the Euler characteristic pairing across
     the empty wedges gives (the pockets of a fold go; no tunnel opens along the edge), else across
@@ -254,7 +270,7 @@ def _split(vertices: F64, faces: I64, face_shell: I64, source: I64, contact: B, 
             shape[across] = None
             continue
         n, shell = face_components(f, len(v))
-        v2, f2, *_, n2, _, _ = drop_slivers(v, f, source, contact, n, shell, cut_faces, layer)
+        v2, f2, *_, n2, _, _ = drop_slivers(v, f, source, contact, n, shell, cut_faces, layer, origin)
         edges, _ = edge_table(f2)
         shape[across] = (n2, len(np.unique(f2)) - len(edges) + len(f2))
     return split["solid"] if shape["solid"] is not None and shape["solid"] == shape["empty"] else split["empty"]
@@ -311,9 +327,11 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     used, inverse = np.unique(tris.ravel(), return_inverse=True)
     vertices = arr.coords[used]
     faces = inverse.reshape(-1, 3).astype(np.int64)
+    # the |volume| of the input shell each kept face comes from: a sliver is small beside its own shells
+    shell_volume = _shell_volumes(arr.vertices, arr.faces, arr.face_shell, arr.shells_in)
     if op == "resolve":
         vertices, faces, n_split = _split(vertices, faces, arr.face_shell[source], source, contact, arr.cut.faces_cut,
-                                          layer)
+                                          layer, shell_volume[arr.face_shell[source]])
         if n_split:
             report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
                            "solid (coincident copies: push them apart before writing float32)")
@@ -326,10 +344,11 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     n_out, out_shell = face_components(faces, len(vertices))
     if op == "resolve" and report.closed and n_out > arr.shells_in:
         vertices, faces, source, contact, n_out, out_shell, n_slivers = drop_slivers(
-            vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut, layer)
+            vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut, layer,
+            shell_volume[arr.face_shell[source]])
         if n_slivers:
             flags.append(Flag("sliver_shells_dropped", [], pt(vertices.mean(axis=0)), f"{n_slivers} closed pockets "
-                              f"of no volume (under {SLIVER_VOLUME:g} of the largest shell's; of cut pieces, or flat) cut "
+                              f"of no volume (under {SLIVER_VOLUME:g} of the largest shell's and of their own input shells'; of cut pieces, or flat) cut "
                               "off and dropped"))
     report.shells_out = n_out
     if len(faces):
@@ -343,9 +362,11 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         flags.append(Flag("not_closed", [], pt(vertices.mean(axis=0)) if len(vertices) else
                           (0.0, 0.0, 0.0), "some edge of the result does not have exactly two faces, or "
                           "manifold3d rejects it"))
-    elif op == "resolve" and n_out > arr.shells_in:
+    elif op == "resolve" and n_out > arr.shells_in and _pinched(arr, out_shell, source):
         # a union joins shells or drops them; more shells than came in means vertices merged within
-        # tolerance pinched a shell apart (a fold of a stitched crack), not a union
+        # tolerance pinched a shell apart (a fold of a stitched crack), not a union, unless the shells
+        # that came apart meet themselves (the lobes of a shell crossing or folding onto itself may meet
+        # at points only: split there, they are shells of their own)
         report.closed = False
         report.note = f"{arr.shells_in} shells in, {n_out} out: vertices merged within tolerance pinched a shell apart"
         flags.append(Flag("shell_split", [], pt(vertices.mean(axis=0)), f"{arr.shells_in} shells in, {n_out} "

@@ -16,7 +16,9 @@ from scipy.sparse.csgraph import connected_components
 
 from .geometry import F64, I64, B, edge_table, face_components
 
-# A shell with less than this fraction of the largest shell's volume is a sliver (of cut pieces) ...
+# A shell with less than this fraction of the largest shell's volume (or of the input shells it came
+# from, when the caller names them: a small part of a big model is no pocket of the big part) is a
+# sliver (of cut pieces) ...
 SLIVER_VOLUME = 1e-6
 # ... and one flatter than this fraction of the diagonal on average (2 volume / area) is a sliver
 # even with whole input faces: thinner than the pipeline's merge radius for nearby vertices.
@@ -24,9 +26,10 @@ SLIVER_THICKNESS = 1e-4
 
 
 def sliver_shells(vertices: F64, faces: I64, source: I64, shell: I64, n_shells: int, cut_faces: I64,
-                  diag: float, largest: float | None = None, layer: B | None = None) -> B:
+                  diag: float, largest: float | None = None, layer: B | None = None, origin: F64 | None = None) -> B:
     """(n_shells,) bool: shells (shell (m,) label per face) under SLIVER_VOLUME of the largest |volume|
-    (``largest``, or the largest of these shells), holding a cut piece (cut_faces: the input faces the
+    (``largest``, or the largest of these shells; with ``origin`` (m,), the |volume| of the input shell
+    each face comes from, the largest of those among the shell's faces, when that is less), holding a cut piece (cut_faces: the input faces the
     cut replaced; a fold's pocket may hold a whole stitch triangle too) or flat (mean thickness 2V/A
     under SLIVER_THICKNESS of the mesh's diagonal ``diag``), with four faces at least unless they have
     no area at all, and no face lying on another of its shell (``layer`` (m,): a fill lying on a face
@@ -43,15 +46,20 @@ def sliver_shells(vertices: F64, faces: I64, source: I64, shell: I64, n_shells: 
     no_area = area <= (SLIVER_THICKNESS * diag) ** 2
     pocket = (np.bincount(shell, minlength=n_shells) >= 4) | no_area
     layers = np.zeros(n_shells, bool) if layer is None else np.bincount(shell, weights=layer, minlength=n_shells) > 0
-    top = vol.max(initial=0.0) if largest is None else largest
+    top = np.full(n_shells, vol.max(initial=0.0) if largest is None else largest)
+    if origin is not None:
+        own = np.zeros(n_shells)
+        np.maximum.at(own, shell, origin)
+        top = np.minimum(top, own)
     return (vol < SLIVER_VOLUME * top) & (cut | flat) & pocket & ~layers
 
 
 def drop_slivers(vertices: F64, faces: I64, source: I64, contact: B, n_shells: int, shell: I64, cut_faces: I64,
-                 layer: B | None = None) -> tuple[F64, I64, I64, B, int, I64, int]:
+                 layer: B | None = None, origin: F64 | None = None) -> tuple[F64, I64, I64, B, int, I64, int]:
     """The closed shells that ``sliver_shells`` finds dropped (none when all of them are): vertices,
     faces, source, contact, shell count and label per face after, and how many were dropped."""
-    small = sliver_shells(vertices, faces, source, shell, n_shells, cut_faces, _diagonal(vertices), layer=layer)
+    small = sliver_shells(vertices, faces, source, shell, n_shells, cut_faces, _diagonal(vertices), layer=layer,
+                          origin=origin)
     if not small.any() or small.all():
         return vertices, faces, source, contact, n_shells, shell, 0
     keep = ~small[shell]

@@ -6,7 +6,11 @@ import numpy as np
 import pytest
 
 from worker.repair.intersections import resolve_intersections
-from worker.repair.intersections.broad import TooManyPairs, find_box_pairs
+from worker.repair.intersections.broad import APART_FACTOR, TooManyPairs, apart_in_projection, find_box_pairs
+from worker.repair.intersections.coplanar import coplanar_segments
+from worker.repair.intersections.geometry import edge_table
+from worker.repair.intersections.narrow import intersect_pairs
+from worker.repair.intersections.tolerances import Tolerances
 
 
 def _boxes(m: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -104,7 +108,14 @@ def test_find_box_pairs_triangles_drop_pairs_on_one_side_of_a_plane() -> None:
     apart &= shared.any(axis=2).sum(axis=1) < 2
     want = boxes[~apart]
     assert len(boxes) > 40_000
-    assert np.array_equal(np.sort(got[:, 0] * len(f) + got[:, 1]), np.sort(want[:, 0] * len(f) + want[:, 1]))
+    got_key, want_key = np.sort(got[:, 0] * len(f) + got[:, 1]), np.sort(want[:, 0] * len(f) + want[:, 1])
+    assert np.isin(got_key, want_key).all()
+    # the others lie apart in a projection (apart_in_projection): the narrow phase finds nothing there
+    dropped = want_key[~np.isin(want_key, got_key)]
+    _, face_edges = edge_table(f)
+    nr = intersect_pairs(v, f, face_edges, normal, offset, np.column_stack([dropped // len(f), dropped % len(f)]),
+                         np.zeros(len(f), np.int64), Tolerances.from_length(5e-7))
+    assert len(nr.seg_f) == 0 and len(nr.coplanar) == 0
     # left: the caps' fans (coplanar) and the sides' neighbours (across an edge, or a corner in the plane)
     side = len(f) // 2
     assert ((got < side).all(axis=1)).sum() < 4 * side
@@ -119,3 +130,72 @@ def test_resolve_long_slender_convex_faces_within_pair_budget() -> None:
     assert res.report.flags_total == 0, res.report.note
     assert res.report.pairs_tested < 20 * len(f)
     assert np.array_equal(res.faces, f) and np.array_equal(res.vertices, v)
+
+
+def _diagonal_strips(n: int, gap: float) -> tuple[np.ndarray, np.ndarray]:
+    """n parallel strips (two triangles each) of width 0.1, 10 long, along (1, 1) in the plane z = 0,
+    gap apart: slender coplanar faces whose boxes overlap many others' but that touch only their own strip's."""
+    across = np.array([1.0, -1.0, 0.0]) / 2**0.5
+    along = np.array([1.0, 1.0, 0.0]) / 2**0.5 * 10.0
+    v, f = [], []
+    for k in range(n):
+        o = k * (0.1 + gap) * across
+        v += [o, o + along, o + along + 0.1 * across, o + 0.1 * across]
+        f += [[4 * k, 4 * k + 1, 4 * k + 2], [4 * k, 4 * k + 2, 4 * k + 3]]
+    return np.array(v), np.array(f, np.int64)
+
+
+def _planes(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    return normal, np.einsum("ij,ij->i", normal, tri.mean(axis=1))
+
+
+def test_find_box_pairs_drops_coplanar_slender_faces_apart_in_their_plane() -> None:
+    # 60 diagonal strips 0.01 apart: every box overlaps dozens of others' and every face lies in every
+    # other's plane, but only the two triangles of one strip meet
+    v, f = _diagonal_strips(60, 0.01)
+    tri = v[f]
+    tol = Tolerances.from_length(1e-6)
+    lo, hi = tri.min(axis=1) - tol.box_grow, tri.max(axis=1) + tol.box_grow
+    normal, offset = _planes(tri)
+    boxes = find_box_pairs(lo, hi, np.zeros(len(f), np.int64), bipartite=False)
+    got = find_box_pairs(lo, hi, np.zeros(len(f), np.int64), bipartite=False, planes=(normal, offset, tol.face),
+                         shapes=(tri, f))
+    assert len(boxes) > 20 * len(f)
+    assert np.array_equal(np.sort(got, axis=0), np.column_stack([np.arange(0, len(f), 2), np.arange(1, len(f), 2)]))
+    # within the maximum vertex tolerance of each other the strips still pair (they may touch)
+    v, f = _diagonal_strips(60, 0.5 * tol.max_vertex)
+    tri = v[f]
+    normal, offset = _planes(tri)
+    got = find_box_pairs(tri.min(axis=1) - tol.box_grow, tri.max(axis=1) + tol.box_grow, np.zeros(len(f), np.int64),
+                         bipartite=False, planes=(normal, offset, tol.face), shapes=(tri, f))
+    assert len(got) > 1.5 * len(f)  # each strip with its own and both neighbours
+
+
+def test_apart_in_projection_pairs_have_no_segment() -> None:
+    # random small triangles near one plane (some in it within tolerance, some tilted), at gaps around
+    # the margin: every pair called apart has no segment in the narrow phase, and the coplanar ones
+    # cut nothing out of each other
+    rng = np.random.default_rng(5)
+    tol = Tolerances.from_length(1e-6)
+    k = 4000
+    centre = rng.uniform(0, 0.004, (k, 2, 3)) * [1, 1, 0]
+    corners = centre[:, :, None, :] + rng.normal(0, 0.002, (k, 2, 3, 3)) * [1, 1, 0]
+    tilt = rng.random(k) < 0.5
+    corners[tilt, 1, :, 2] += rng.normal(0, 0.002, (int(tilt.sum()), 3))
+    corners[~tilt, 1, :, 2] += rng.uniform(-tol.vertex, tol.vertex, (int((~tilt).sum()), 3))
+    v = corners.reshape(-1, 3)
+    f = np.arange(len(v)).reshape(-1, 3)
+    normal, offset = _planes(v[f])
+    a, b = np.arange(0, len(f), 2), np.arange(1, len(f), 2)
+    apart = apart_in_projection(v[f[a]], v[f[b]], normal[a], APART_FACTOR * tol.face)
+    assert 200 < apart.sum() < k - 200
+    _, face_edges = edge_table(f)
+    nr = intersect_pairs(v, f, face_edges, normal, offset, np.column_stack([a, b])[apart],
+                         np.zeros(len(f), np.int64), tol)
+    assert len(nr.seg_f) == 0 and len(nr.coplanar) > 0
+    assert len(coplanar_segments(v, f, face_edges, normal, nr.coplanar, tol).f) == 0  # nor is cut along the other
+    near = intersect_pairs(v, f, face_edges, normal, offset, np.column_stack([a, b])[~apart],
+                           np.zeros(len(f), np.int64), tol)
+    assert len(near.seg_f) + len(near.coplanar) > 100

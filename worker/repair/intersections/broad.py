@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import F64, I64
+from .tolerances import FACE_FACTOR, MAX_VERTEX_FACTOR
 
 # Cell edge of the finest level = CELL_FACTOR × the size of the 10th-percentile face box.
 CELL_FACTOR = 2.0
@@ -28,6 +29,9 @@ CANDIDATE_BLOCK = 1 << 21
 # Candidates (boxes sharing a cell) examined per pair the caller allows, beyond which it gives up
 # before expanding them (a 58k-face gantry of long needles: 39M for 1.33M pairs; bench/README.md).
 CANDIDATES_PER_PAIR = 32
+# Faces farther apart than the maximum vertex tolerance in a projection cannot meet (paper, Fig. 19:
+# no point computed from a pair lies farther off): slack is the face slab's half-width.
+APART_FACTOR = MAX_VERTEX_FACTOR / FACE_FACTOR
 # pairs_of_faces sweeps the boxes up to this percentile of width along an axis, the wider ones tested directly.
 WIDE_PERCENTILE = 99.0
 
@@ -61,6 +65,34 @@ def corners_reach_plane(triangles: F64, normal: F64, offset: F64, slack: float, 
     return ~(np.all((d > slack) | either, axis=1) | np.all((d < -slack) | either, axis=1))
 
 
+def apart_in_projection(tri_a: F64, tri_b: F64, normal_a: F64, margin: float) -> np.ndarray:
+    """(k,) Are the triangles (k,3,3) farther apart than margin in the plane dropping normal_a's dominant
+    axis: a line there with one triangle's corners on one side and the other's beyond margin on the
+    other? Dropping an axis shortens no distance, so they are then that far apart in space too: no
+    segment, no touch, coplanar or not."""
+    dom = np.argmax(np.abs(normal_a), axis=1)
+    rows = np.arange(len(dom))[:, None, None]
+    axes = np.column_stack([(dom + 1) % 3, (dom + 2) % 3])[:, None, :]  # (k,1,2)
+    flat_a = tri_a[rows, np.arange(3)[None, :, None], axes]  # (k,3,2)
+    flat_b = tri_b[rows, np.arange(3)[None, :, None], axes]
+    return _edge_separates(flat_a, flat_b, margin) | _edge_separates(flat_b, flat_a, margin)
+
+
+def _edge_separates(host: F64, guest: F64, margin: float) -> np.ndarray:
+    """(k,) Does the line of some edge of the 2-D triangle host (k,3,2) have every corner of guest
+    beyond margin outside it? (The separating axis test on host's edges.)"""
+    edge = host[:, [1, 2, 0]] - host
+    turn = np.sign(edge[:, 0, 0] * edge[:, 1, 1] - edge[:, 0, 1] * edge[:, 1, 0])  # 0: degenerate, no axis
+    found = np.zeros(len(host), bool)
+    for j in range(3):
+        length = np.hypot(edge[:, j, 0], edge[:, j, 1])
+        rel = guest - host[:, j:j + 1]
+        inside = turn[:, None] * (edge[:, j:j + 1, 0] * rel[..., 1] - edge[:, j:j + 1, 1] * rel[..., 0])
+        beyond = inside < -margin * length[:, None]
+        found |= beyond.all(axis=1) & (turn != 0) & (length > 0)
+    return found
+
+
 def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
                    planes: tuple[F64, F64, float] | None = None, limit: int | None = None,
                    shapes: tuple[F64, I64] | None = None) -> I64:
@@ -69,7 +101,8 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
     With planes = (normals, offsets, slack), pairs where one face's box misses the other's plane are
     dropped too; with shapes = (triangles (m,3,3), vertex ids (m,3)) as well, the exact test: a pair
     sharing at most one vertex is dropped when one face's corners, but a shared one, all lie beyond
-    slack on one side of the other's plane (the narrow phase's first rejection, Fig. 18). limit bounds the pairs returned (and the candidates examined, CANDIDATES_PER_PAIR
+    slack on one side of the other's plane (the narrow phase's first rejection, Fig. 18), or when the
+    two lie farther apart than APART_FACTOR × slack in a projection (apart_in_projection). limit bounds the pairs returned (and the candidates examined, CANDIDATES_PER_PAIR
     times it): beyond it TooManyPairs."""
     m = len(lo)
     empty = np.zeros((0, 2), np.int64)
@@ -201,6 +234,10 @@ class _Emitter:
             shared_a, shared_b = shared.any(axis=2), shared.any(axis=1)
             ok = corners_reach_plane(tri[fb], nrm[fa], off[fa], slack, shared_b)
             ok &= corners_reach_plane(tri[fa], nrm[fb], off[fb], slack, shared_a)
+            # slender faces beside each other in one plane reach each other's plane; faces sharing a
+            # corner approach each other there, however far their other corners
+            near = np.flatnonzero(ok & ~shared_a.any(axis=1))
+            ok[near] = ~apart_in_projection(tri[fa[near]], tri[fb[near]], nrm[fa[near]], APART_FACTOR * slack)
             ok |= shared_a.sum(axis=1) >= 2  # neighbours across an edge, duplicates: the narrow phase's
             fa, fb = fa[ok], fb[ok]
         self.out.append(np.column_stack([np.minimum(fa, fb), np.maximum(fa, fb)]))

@@ -128,3 +128,37 @@ def test_resolve_plates_stacked_a_float32_step_apart_with_the_file_resolution() 
     assert_solid(r.vertices, r.faces)
     assert crossing_face_pairs(r.vertices, r.faces) == 0
     assert point_to_surface(surface_samples(v, f, n=4000), r.vertices, r.faces).max() < 1e-4
+
+
+def _tented_box_with_sheet_on_its_top(h: float, delta: float, gap: float) -> tuple[np.ndarray, np.ndarray]:
+    """The unit box, its top a tent over a centre c raised by h, c delta from the edge x = 1 (the thin
+    face F = c, (1,0,1), (1,1,1) there). A double-sided triangle (both orientations, listed first) on
+    F's edge, one corner the box's own vertex (1,1,1), the other a copy of (1,0,1), its third corner at
+    x = 0: it dips below F at the angle gap / delta, c gap off its plane (not coplanar), so it is cut
+    by the tent's other faces into a thin piece along F's edge, inside the box, whose point lies within
+    the face slab of F (gap / 2 off it), and pieces above the tent."""
+    s = (h - gap) / delta
+    v = np.array([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1),
+                  (1 - delta, 0.5, 1 + h), (1, 0, 1), (0, 0.5, 1 + s)], float)
+    box_faces = [(0, 2, 1), (0, 3, 2), (0, 1, 5), (0, 5, 4), (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6),
+                 (3, 0, 4), (3, 4, 7), (8, 4, 5), (8, 5, 6), (8, 6, 7), (8, 7, 4)]
+    return v, np.array([(9, 6, 10), (6, 9, 10)] + box_faces)
+
+
+def test_resolve_double_sided_sheet_at_a_tiny_angle_on_a_face_is_the_box() -> None:
+    # coincidence is a property of the face pair (Table 1), not of each piece's point: the sheet's
+    # thin piece along F and its neighbours are all summed with F's solid angle, so the inside pieces
+    # are inside on both sides and go, and the sheet's pieces above the tent go as layers of each
+    # other. Deciding per point made the thin piece a layer on F, kept on one side only: edges of 1
+    # and 3 faces.
+    tol = 1e-9 * np.sqrt(3.0)  # the derived vertex tolerance of this data (derive_tolerance)
+    h = 1e-6
+    for delta in (0.01, 0.1):
+        v, f = _tented_box_with_sheet_on_its_top(h, delta, 3.0 * tol)
+        r = resolve_intersections(v, f)
+        assert r.report.closed
+        assert_solid(r.vertices, r.faces)
+        assert abs(_volume(r.vertices, r.faces) - (1.0 + h / 3.0)) < 1e-9
+        box = (v, f[2:])
+        assert point_to_surface(surface_samples(*box, n=2000), r.vertices, r.faces).max() < 1e-7
+        assert crossing_face_pairs(r.vertices, r.faces) == 0

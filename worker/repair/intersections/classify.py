@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .budget import WorkBudget
-from .coincidence import coincident_faces, expand_ranges, plane_coverage
+from .coincidence import SlabPairs, coincident_faces, expand_ranges, plane_coverage
 from .geometry import F64, I64, B, edge_components, edge_table
 from .narrow import Flag, pt
 from .propagate import edge_relations, propagate
@@ -83,12 +83,13 @@ def classify_patches(
     coords: F64, triangles: I64, source: I64, label: I64, n_patches: int,
     in_vertices: F64, in_faces: I64, face_solid: I64, face_shell: I64, n_solids: int,
     tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None, coplanar: I64 | None = None,
-    shell_body: I64 | None = None,
+    shell_body: I64 | None = None, slab_pairs: SlabPairs | None = None,
 ) -> Patches:
     """Winding numbers of every solid in front of and behind each patch: queried at one patch of
     each group joined by edge relations (propagate.py) and at every patch that may coincide with
     another face (coplanar (c,2): the input's coplanar pairs), chained to the others. shell_body
-    (shells,): the body of each shell (shells joined by crossings), for where bodies touch."""
+    (shells,): the body of each shell (shells joined by crossings), for where bodies touch. slab_pairs:
+    the face pairs the narrow phase judged, and found coplanar (see _winding)."""
     tri = coords[triangles]
     e = np.linalg.norm(tri[:, [1, 2, 0]] - tri[:, [2, 0, 1]], axis=2)  # side opposite each corner
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -125,7 +126,7 @@ def classify_patches(
     pot, query, root = propagate(n_patches, rel, unsure, inradius[rep])
     asked = np.flatnonzero(query)
     base, coin, cmin_q, fmin_q = _winding(q[asked], nq[asked], src_face[asked], itri, face_solid, face_shell,
-                                          n_solids, tol, flags, budget)
+                                          n_solids, tol, flags, budget, slab_pairs)
     w_front = np.zeros((n_patches, n_solids))
     w_back = np.zeros((n_patches, n_solids))
     w_front[asked] = base - 0.5 * coin
@@ -200,11 +201,16 @@ def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64,
 
 def _winding(
     q: F64, nq: F64, src_face: I64, itri: F64, face_solid: I64, face_shell: I64, n_solids: int,
-    tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None,
+    tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None, pairs: SlabPairs | None = None,
 ) -> tuple[F64, F64, I64, I64]:
     """Winding number of each solid at the query points, faces in their slab excluded (base), the
     slab faces' signed coverage (coin), the lowest other shell coincident with each point and the
     lowest other face of its own shell coincident with it.
+
+    With pairs (the narrow phase's coplanar pairs), a face the narrow phase judged against the point's
+    face is in the point's slab only when the two are coplanar (Table 1 is decided per face pair): a
+    face at a tiny angle to the point's face, within the slab near their common line and not beyond,
+    is summed by its solid angle at every piece, so the pieces of one face agree.
 
     Faces near a point are summed exactly (solid angles); clusters of faces far from it (distance
     over FAR_FACTOR × their radius) by their multipole expansion to second order (Jacobson et al.'s
@@ -261,6 +267,8 @@ def _winding(
             omega = _solid_angle_pairs(qq, itri[tt]) / (4 * np.pi)
             dist = np.einsum("ij,ij->i", qq, inorm[tt]) - ioff[tt]
             slab = (np.abs(dist) <= tol.face) & (iarea2[tt] > 0)
+            if pairs is not None:
+                slab &= pairs.may_coincide(src_face[s0 + pp], tt)
             w = np.zeros(len(tt))
             if slab.any():
                 si = np.flatnonzero(slab)

@@ -82,6 +82,34 @@ def coincident_faces(q: F64, nq: F64, src_face: I64, itri: F64, face_shell: I64,
     return Coincidence(on_other, on_own, behind, in_front, same_way_min)
 
 
+@dataclass(frozen=True)
+class SlabPairs:
+    """Which faces may lie in the slab of a point on a face, decided once per face pair (Table 1):
+    the narrow phase judged every pair of faces in paired (m,) near each other, except two of one
+    solid (group, or None) in a Boolean of several, and keys lists those it found coplanar. Pairs it
+    did not judge (a face too narrow for the broad phase) are left to the point's distance."""
+
+    keys: I64  # sorted min * m + max of the coplanar pairs
+    paired: B
+    group: I64 | None
+
+    @classmethod
+    def of(cls, coplanar: I64, paired: B, group: I64 | None) -> SlabPairs:
+        m = len(paired)
+        a, b = np.minimum(coplanar[:, 0], coplanar[:, 1]), np.maximum(coplanar[:, 0], coplanar[:, 1])
+        return cls(np.unique(a.astype(np.int64) * m + b), paired, group)
+
+    def may_coincide(self, f: I64, g: I64) -> B:
+        """(n,) face g may be in the slab of a point on face f: g is f, the pair was not judged, or it is coplanar."""
+        key = np.minimum(f, g).astype(np.int64) * len(self.paired) + np.maximum(f, g)
+        at = np.clip(np.searchsorted(self.keys, key), 0, max(len(self.keys) - 1, 0))
+        coplanar = self.keys[at] == key if len(self.keys) else np.zeros(len(key), bool)
+        judged = self.paired[f] & self.paired[g]
+        if self.group is not None:
+            judged &= self.group[f] != self.group[g]
+        return (f == g) | ~judged | coplanar
+
+
 def expand_ranges(starts: I64, counts: I64) -> tuple[I64, I64]:
     """For ranges [starts[i], starts[i]+counts[i]): (owner index per element, element value)."""
     total = int(counts.sum())

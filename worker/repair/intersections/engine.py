@@ -25,6 +25,7 @@ from .agreement import disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
+from .coincidence import SlabPairs
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
 from .cut_probe import probe_cut_work
@@ -205,7 +206,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
         label, n_patches = find_patches(triangles, source, cut.segment_edges, face_shell)
         patches = classify_patches(coords, triangles, source, label, n_patches, vertices, faces, face_solid,
                                    face_shell, n_solids if bipartite else 1, tol, flags, budget, nr.coplanar,
-                                   crossed)
+                                   crossed, SlabPairs.of(nr.coplanar, valid, face_solid if bipartite else None))
     patches.crossed = crossed
     timings["classify"] = time.perf_counter() - t0
     counts = dict(

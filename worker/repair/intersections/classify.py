@@ -18,7 +18,7 @@ from .budget import WorkBudget
 from .coincidence import SlabPairs, coincident_faces, expand_ranges, plane_coverage
 from .geometry import F64, I64, B, edge_components, edge_table
 from .narrow import Flag, pt
-from .propagate import edge_relations, propagate
+from .propagate import AMBIGUOUS_GAP, edge_relations, propagate
 from .tolerances import Tolerances
 
 # Query points x clusters (or point-face pairs) evaluated per block (bounds memory).
@@ -207,10 +207,10 @@ def _winding(
     slab faces' signed coverage (coin), the lowest other shell coincident with each point and the
     lowest other face of its own shell coincident with it.
 
-    With pairs (the narrow phase's coplanar pairs), a face the narrow phase judged against the point's
-    face is in the point's slab only when the two are coplanar (Table 1 is decided per face pair): a
-    face at a tiny angle to the point's face, within the slab near their common line and not beyond,
-    is summed by its solid angle at every piece, so the pieces of one face agree.
+    With pairs (SlabPairs), a face the narrow phase judged to meet the point's face at a real angle is
+    never in the point's slab (Table 1 is decided per face pair): a face at a tiny angle, within the
+    slab near the common line and not beyond, is summed by its solid angle at every piece of the face,
+    so those pieces agree.
 
     Faces near a point are summed exactly (solid angles); clusters of faces far from it (distance
     over FAR_FACTOR × their radius) by their multipole expansion to second order (Jacobson et al.'s
@@ -268,7 +268,7 @@ def _winding(
             dist = np.einsum("ij,ij->i", qq, inorm[tt]) - ioff[tt]
             slab = (np.abs(dist) <= tol.face) & (iarea2[tt] > 0)
             if pairs is not None:
-                slab &= pairs.may_coincide(src_face[s0 + pp], tt)
+                slab &= pairs.may_coincide(src_face[s0 + pp], tt, itri, inorm, ioff, AMBIGUOUS_GAP * tol.face)
             w = np.zeros(len(tt))
             if slab.any():
                 si = np.flatnonzero(slab)

@@ -86,8 +86,12 @@ def coincident_faces(q: F64, nq: F64, src_face: I64, itri: F64, face_shell: I64,
 class SlabPairs:
     """Which faces may lie in the slab of a point on a face, decided once per face pair (Table 1):
     the narrow phase judged every pair of faces in paired (m,) near each other, except two of one
-    solid (group, or None) in a Boolean of several, and keys lists those it found coplanar. Pairs it
-    did not judge (a face too narrow for the broad phase) are left to the point's distance."""
+    solid (group, or None) in a Boolean of several, and keys lists those it found coplanar. A judged
+    pair that is not coplanar and has a vertex clearly off the other's plane (beyond the band, in
+    units of the face tolerance, where propagate.py calls sheets ambiguous) meets at a real angle:
+    never coincident, at any piece. The rest (faces within that band of each other, whose vertices
+    the narrow phase decided by their centres; pairs it did not judge, a face too narrow for the
+    broad phase) are left to the point's distance."""
 
     keys: I64  # sorted min * m + max of the coplanar pairs
     paired: B
@@ -99,15 +103,20 @@ class SlabPairs:
         a, b = np.minimum(coplanar[:, 0], coplanar[:, 1]), np.maximum(coplanar[:, 0], coplanar[:, 1])
         return cls(np.unique(a.astype(np.int64) * m + b), paired, group)
 
-    def may_coincide(self, f: I64, g: I64) -> B:
-        """(n,) face g may be in the slab of a point on face f: g is f, the pair was not judged, or it is coplanar."""
+    def may_coincide(self, f: I64, g: I64, itri: F64, inorm: F64, ioff: F64, band: float) -> B:
+        """(n,) face g may be in the slab of a point on face f: not a judged pair of faces at a real angle."""
         key = np.minimum(f, g).astype(np.int64) * len(self.paired) + np.maximum(f, g)
         at = np.clip(np.searchsorted(self.keys, key), 0, max(len(self.keys) - 1, 0))
         coplanar = self.keys[at] == key if len(self.keys) else np.zeros(len(key), bool)
-        judged = self.paired[f] & self.paired[g]
+        judged = self.paired[f] & self.paired[g] & (f != g) & ~coplanar
         if self.group is not None:
             judged &= self.group[f] != self.group[g]
-        return (f == g) | ~judged | coplanar
+        i = np.flatnonzero(judged)
+        off_g = np.abs(np.einsum("ijk,ik->ij", itri[f[i]], inorm[g[i]]) - ioff[g[i]][:, None]).max(axis=1)
+        off_f = np.abs(np.einsum("ijk,ik->ij", itri[g[i]], inorm[f[i]]) - ioff[f[i]][:, None]).max(axis=1)
+        out = np.ones(len(f), bool)
+        out[i] = np.maximum(off_g, off_f) <= band
+        return out
 
 
 def expand_ranges(starts: I64, counts: I64) -> tuple[I64, I64]:

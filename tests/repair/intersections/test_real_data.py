@@ -226,6 +226,14 @@ def test_resolve_cuts_a_zero_area_face_split_on_its_edges() -> None:
     assert crossing_face_pairs(r.vertices, r.faces) == 0
 
 
+def _coords_at(pts: dict[int, list[float]]) -> np.ndarray:
+    """(max id + 1, 3) coordinates with each point of pts at its vertex id, zero elsewhere."""
+    coords = np.zeros((max(pts) + 1, 3))
+    for k, x in pts.items():
+        coords[k] = x
+    return coords
+
+
 def test_cut_sliver_region_between_a_segment_and_an_edge() -> None:
     # a face of syn_s0_015_box_tjunction: a segment ends on the face's edge 1987-1956 and runs back to
     # corner 1987 through a point (5054) within tolerance of that edge: the region between them is a
@@ -238,10 +246,7 @@ def test_cut_sliver_region_between_a_segment_and_an_edge() -> None:
            5045: [23.50920701871932, 107.58410652072727, 102.34170822677486],
            5048: [23.50920762272265, 107.5841048254843, 102.34170680824965],
            5054: [23.64495036599062, 107.20311899125159, 102.02291011923244]}
-    ids = sorted(pts)
-    coords = np.zeros((max(ids) + 1, 3))
-    for k, x in pts.items():
-        coords[k] = x
+    coords = _coords_at(pts)
     edges = {(1956, 2102), (1956, 5045), (1987, 2102), (1987, 5048), (1987, 5054), (5045, 5048), (5048, 5054)}
     corners = [1987, 1956, 2102]
     flags: list = []
@@ -271,9 +276,7 @@ def test_cut_straight_run_of_points_between_two_regions() -> None:
            3859: [56.05526388129605, 34.17264257834611, 8.497147370667816],
            3889: [46.84582637312024, 34.05767441526433, 10.3937146702622],
            3948: [56.0552643914241, 34.17264207081209, 8.49714782352632]}
-    coords = np.zeros((max(pts) + 1, 3))
-    for k, x in pts.items():
-        coords[k] = x
+    coords = _coords_at(pts)
     edges = {(276, 3889), (2036, 2038), (2036, 3889), (2036, 3948), (2038, 3857), (2038, 3889), (3857, 3859),
              (3858, 3859), (3858, 3948)}
     corners = [2036, 276, 2038]

@@ -85,11 +85,12 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
     outside, outside_source = _front_pieces(split["difference"], front)
     inside, inside_source = _front_pieces(split["intersection"], front)
     diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
-    result = np.concatenate([vertices[faces[solid]], outside])
+    solid_tri = vertices[faces[solid]]
+    result = np.concatenate([solid_tri, outside])
     area, deep = _removed_beyond(vertices, faces, front, (outside, outside_source), result, BURIED_REACH * diag)
     # a piece outside that runs along the surface, as near as the union lets input go (a flap folded
     # onto it): the surface stands for it, and float32 rounding would make it cross
-    outside = outside[~_all_within(outside, vertices[faces[solid]], KEPT_NEAR * diag)]
+    outside = outside[~_all_within(outside, solid_tri, KEPT_NEAR * diag)]
     deep_shells = np.unique(shell[front[deep]])
     taken = np.isin(shell, crossing)
     floating = np.isin(shell[inside_source], deep_shells)

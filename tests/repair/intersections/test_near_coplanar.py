@@ -2,9 +2,12 @@
 tolerance of the other plane lies up to tol / sin θ off the planes' common line, so the interval the
 narrow phase finds from it must be checked against the faces themselves; and faces narrower than the
 tolerance (spikes) meet nothing. Built from primitives: two wedges at one apex, a box with a flap of
-spikes along one edge, and boxes stacked one float32 step apart."""
+spikes along one edge, and boxes stacked one float32 step apart; and one generated part (a fixture) where
+the file's float32 resolution is too coarse a tolerance."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
@@ -13,6 +16,7 @@ from tests.repair.intersections.helpers import (
     crossing_face_pairs,
     point_to_surface,
     surface_samples,
+    volume,
 )
 from tests.repair.intersections.shapes import box, join
 from worker.repair.intersections import resolve_intersections
@@ -128,6 +132,22 @@ def test_resolve_plates_stacked_a_float32_step_apart_with_the_file_resolution() 
     assert_solid(r.vertices, r.faces)
     assert crossing_face_pairs(r.vertices, r.faces) == 0
     assert point_to_surface(surface_samples(v, f, n=4000), r.vertices, r.faces).max() < 1e-4
+
+
+def test_resolve_falls_back_to_round_off_where_the_file_resolution_does_not_close() -> None:
+    # a generated filleted box (make_cracked seed 1) after gap filling, at the union's door: one shell
+    # whose crack stitches fold over by a few float32 steps (102 crossing pairs). At one float32 step
+    # merging pinches an edge; at round-off it closes, so a float32 file is not left crossing there
+    fixture = np.load(Path(__file__).parents[1] / "fixtures" / "filleted_box_stitched.npz")
+    v, f, step = fixture["vertices"], fixture["faces"].astype(np.int64), float(fixture["resolution"])
+    assert not resolve_intersections(v, f, tolerance=step).report.closed
+    r = resolve_intersections(v, f, resolution=step)
+    assert r.report.closed, r.report.note
+    assert r.report.tolerance < step / 10
+    assert "round-off" in (r.report.note or "")
+    assert_solid(r.vertices, r.faces)
+    assert crossing_face_pairs(r.vertices, r.faces) == 0
+    assert abs(volume(r.vertices, r.faces) - volume(v, f)) < 1e-6 * volume(v, f)
 
 
 def _tented_box_with_sheet_on_its_top(h: float, delta: float, gap: float) -> tuple[np.ndarray, np.ndarray]:

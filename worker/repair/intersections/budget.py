@@ -87,6 +87,7 @@ class WorkBudget:
     m: int
     scale: float = 1.0
     used: dict[str, int] = field(default_factory=dict)  # the counts checked so far (for reports and tests)
+    gave_up: str | None = None  # why the work was given up on (a limit exceeded), once it was
 
     def _limit(self, per_face: float, floor: float) -> int:
         return int(self.scale * (per_face * self.m + floor))

@@ -109,21 +109,11 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     face_solid = np.concatenate(solid) if solid else np.zeros(0, np.int64)
     n_solids = len(meshes)
     t0 = time.perf_counter()
-    if len(vertices):
-        lo_all, hi_all = vertices.min(axis=0), vertices.max(axis=0)
-        diag = float(np.linalg.norm(hi_all - lo_all))
-        tol_len = derive_tolerance(diag, float(np.abs(vertices).max())) if tolerance is None else float(tolerance)
-    else:
-        tol_len = 1e-12 if tolerance is None else float(tolerance)
-    tol = Tolerances.from_length(tol_len)
     shells_in, face_shell = face_components(faces, len(vertices))
     normals, offsets, area2 = face_planes(vertices, faces)
     edges, face_edges = edge_table(faces)
     tri = vertices[faces]
-    valid = _wider_than_tolerance(tri, area2, tol)
-    if tolerance is None and resolution and valid.any():
-        tol = Tolerances.from_length(resolution_tolerance(tol.vertex, resolution, float(_widths(tri, area2)[valid].min())))
-        valid = _wider_than_tolerance(tri, area2, tol)
+    tol, valid = _face_tolerances(vertices, tri, area2, tolerance, resolution)
     # broad phase (paper: bounding boxes around groups of faces)
     lo = tri.min(axis=1) - tol.box_grow
     hi = tri.max(axis=1) + tol.box_grow
@@ -221,6 +211,26 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
         source=source, patches=patches, flags=flags, counts=counts, timings=timings, cut=cut, table=table,
         untouched=untouched, meets_itself=meets_itself,
     )
+
+
+def _face_tolerances(vertices: F64, tri: F64, area2: F64, tolerance: float | None,
+                     resolution: float | None) -> tuple[Tolerances, B]:
+    """The tolerances for faces ``tri`` on ``vertices`` (``tolerance``, or derived from the vertices'
+    extent and raised to the ``resolution`` where every face is wide enough), and which faces are
+    wider than them."""
+    if tolerance is not None:
+        tol_len = float(tolerance)
+    elif len(vertices):
+        diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+        tol_len = derive_tolerance(diag, float(np.abs(vertices).max()))
+    else:
+        tol_len = 1e-12
+    tol = Tolerances.from_length(tol_len)
+    valid = _wider_than_tolerance(tri, area2, tol)
+    if tolerance is None and resolution and valid.any():
+        tol = Tolerances.from_length(resolution_tolerance(tol.vertex, resolution, float(_widths(tri, area2)[valid].min())))
+        valid = _wider_than_tolerance(tri, area2, tol)
+    return tol, valid
 
 
 def _wider_than_tolerance(tri: F64, area2: F64, tol: Tolerances) -> B:
@@ -418,15 +428,33 @@ def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: f
     {|winding number| >= 1} (internal faces removed, cavities kept, overlapping shells merged; a pocket
     where a shell folds over itself, wound -1, counts as solid, as a slicer's nonzero rule fills it).
     Shells that only touch face to face stay two bodies. ``resolution``: how far apart the input's
-    coordinates are known to lie (a float32 file: ``tolerances.float32_step``); the derived tolerance
-    is raised to it when every face is wide enough (``tolerances.resolution_tolerance``).
+    coordinates are known to lie (a float32 file: ``tolerances.float32_step``): the derived tolerance
+    is raised to it when every face is wide enough (``tolerances.resolution_tolerance``), and where
+    that gives no closed result the derived one is tried.
 
     A mesh with no intersecting, touching or coplanar pair and no interior shell comes back unchanged
     (the same arrays, in the same order). A shell lying wholly inside another is removed even without
     intersections: it bounds no part of the union.
     """
-    _as_mesh(vertices, faces)  # bad input (non-finite, out of range) is the caller's error
-    return _resolve(vertices, faces, tolerance, WorkBudget(len(np.asarray(faces).reshape(-1, 3))), resolution)
+    v, f = _as_mesh(vertices, faces)  # bad input (non-finite, out of range) is the caller's error
+    budget = WorkBudget(len(f))
+    result = _resolve(v, f, tolerance, budget, resolution)
+    if result.report.closed or not resolution or tolerance is not None or budget.gave_up:
+        return result
+    tri, area2 = v[f], face_planes(v, f)[2]
+    round_off = _face_tolerances(v, tri, area2, None, None)[0].vertex
+    raised = _face_tolerances(v, tri, area2, None, resolution)[0].vertex
+    if raised <= round_off:
+        return result
+    # where the file's resolution gives no closed result, round-off may (a filleted box's crack
+    # stitches a few float32 steps apart, bench/README.md): the data is finer than it claims there
+    at_round_off = _resolve(v, f, None, WorkBudget(len(f)))
+    if not at_round_off.report.closed:
+        return result
+    at_round_off.report.note = "; ".join(filter(None, [
+        at_round_off.report.note, f"closed at the round-off tolerance {round_off:.3g}; at the file's coordinate "
+        f"resolution ({raised:.3g}) it did not: {result.report.note}"]))
+    return at_round_off
 
 
 def _resolve(vertices: ArrayLike, faces: ArrayLike, tolerance: float | None, budget: WorkBudget | None,
@@ -438,6 +466,8 @@ def _resolve(vertices: ArrayLike, faces: ArrayLike, tolerance: float | None, bud
         arr = _arrange([(vertices, faces)], tolerance, bipartite=False, budget=budget, resolution=resolution)
         return _select(arr, "resolve")
     except (TooManyPairs, WorkBudgetExceeded) as e:
+        if budget is not None:
+            budget.gave_up = str(e)
         return _unresolved(vertices, faces, str(e), tolerance, budget)
     except Exception as e:  # noqa: BLE001 - the pipeline keeps the input; the report says why
         return _unresolved(vertices, faces, f"{type(e).__name__}: {e}", tolerance, budget)

@@ -33,7 +33,9 @@ COORDINATE_ROUNDOFF_FACTOR = 1e4 * 2.220446049250313e-16
 # 100-1000x below the smallest feature): where both cannot hold the data is ill-conditioned at its
 # own resolution and the round-off tolerance above is kept (manifold_twin_7081_left's needle strips
 # are narrower than a float32 step; a tolerance between the two, tried on prusa_nebulacloud_bed,
-# closed its union but moved input surface by 1.1% of the diagonal, bench/README.md).
+# closed its union but moved input surface by 1.1% of the diagonal, bench/README.md). Where the union
+# does not close at the raised tolerance, resolve_intersections tries round-off (a generated filleted
+# box's stitched crack pinches at one step and closes at round-off).
 RESOLUTION_STEPS = 1.0
 FEATURE_FACTOR = 100.0
 

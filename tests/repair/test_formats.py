@@ -123,6 +123,41 @@ def test_read_mesh_obj_nan():
         read_mesh(b"v 0 0 nan\nv 1 0 0\nv 1 1 0\nf 1 2 3\n")
 
 
+def test_read_mesh_textured_obj_needs_no_material_or_image():
+    # a Rhino-style export: mtllib and usemtl, texture coordinates and normals on every corner, a
+    # polygon continued over two lines; the material file and its image are not there
+    data = (b"mtllib 00.mtl\nusemtl \nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\n"
+            b"vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n"
+            b"f 1/1/1 2/2/1 3/3/1 \\\n 4/4/1\nf -5/1/1 -4/2/1 -1/3/1\n")
+    result = read_mesh(data, filename_hint="wall.obj")
+    assert result.report.triangles_read == 3
+    assert triangle_set(result.vertices) == triangle_set(np.array(
+        [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 0], [1, 0, 0], [0, 0, 1]], float))
+
+
+def test_read_mesh_obj_vertex_zero_is_invalid():
+    with pytest.raises(InvalidMeshError, match="vertex 0"):
+        read_mesh(b"v 0 0 0\nv 1 0 0\nv 1 1 0\nf 0 1 2\n")
+
+
+def test_read_mesh_glb_says_what_it_is():
+    with pytest.raises(UnsupportedFormatError, match="glTF binary"):
+        read_mesh(b"glTF" + bytes(200))
+
+
+def test_read_mesh_missing_loader_module_is_not_the_files_fault(monkeypatch):
+    # a module trimesh needs for a PLY is missing: that is an internal error, not invalid input
+    def missing(*args, **kwargs):
+        raise ModuleNotFoundError("No module named 'PIL'")
+
+    monkeypatch.setattr(trimesh, "load_mesh", missing)
+    vertices, faces = cube()
+    buf = io.BytesIO()
+    trimesh.Trimesh(vertices, faces, process=False).export(buf, file_type="ply")
+    with pytest.raises(ModuleNotFoundError):
+        read_mesh(buf.getvalue())
+
+
 def test_read_mesh_binary_stl_wins_over_misleading_extension(tmp_path):
     vertices, faces = cube()
     path = tmp_path / "part.obj"

@@ -2,10 +2,10 @@
 
 The format is sniffed from the content (a filename only breaks ties): binary STL by
 its size equation, 3MF by its zip signature, PLY/OFF by their magic words, ASCII STL
-by ``solid`` + text, OBJ by its ``v``/``f`` lines. STL is read by us, 3MF through lib3mf (``threemf.py``); OBJ,
-PLY and OFF through trimesh with processing off (``process=False``,
-``maintain_order=True``): nothing is merged or fixed on load. Their loaders
-triangulate polygons (fans / quad splits), which the input report notes.
+by ``solid`` + text, OBJ by its ``v``/``f`` lines. STL and OBJ (``obj.py``) are read by us, 3MF
+through lib3mf (``threemf.py``), PLY and OFF through trimesh with processing off
+(``process=False``, ``maintain_order=True``): nothing is merged or fixed on load. Polygons are
+triangulated (fans / quad splits), which the input report notes.
 Every reader returns the soup (three vertices per triangle) so that welding is one
 recorded stage for every format.
 
@@ -23,6 +23,7 @@ import re
 import numpy as np
 
 from worker.repair.errors import EmptyMeshError, InvalidMeshError, UnsupportedFormatError
+from worker.repair.io.obj import read_obj
 from worker.repair.io.stl import HEADER_BYTES, RECORD_BYTES, ReadResult, read_stl, soup_result, write_stl
 from worker.repair.io.threemf import ThreeMFModel, read_3mf_model, write_3mf
 from worker.repair.params import MeshFormat
@@ -35,7 +36,6 @@ EXTENSIONS: dict[MeshFormat, str] = {"stl": ".stl", "3mf": ".3mf", "obj": ".obj"
 _EXTENSIONS = {".stl": "stl", ".3mf": "3mf", ".obj": "obj", ".ply": "ply", ".off": "off"}
 _OFF_MAGIC = re.compile(rb"\A\s*(?:#[^\n]*\n\s*)*(?:ST)?C?N?4?OFF\b")
 _OBJ_VERTEX = re.compile(rb"(?m)^[ \t]*v[ \t]+\S+[ \t]+\S+[ \t]+\S+")
-_OBJ_FACE = re.compile(rb"(?m)^[ \t]*f[ \t]")
 _CONTROL = re.compile(rb"[\x00-\x08\x0e-\x1f]")
 _PLY_FACES = re.compile(rb"element\s+face\s+(\d+)")
 
@@ -58,6 +58,9 @@ def read_mesh(path_or_bytes: str | os.PathLike[str] | bytes, *, filename_hint: s
         return read_stl(data)
     if fmt == "3mf":
         return threemf_result(read_3mf_model(data), len(data))
+    if fmt == "obj":
+        obj = read_obj(data)
+        return _indexed_result(obj.vertices, obj.faces, fmt, len(data), obj.polygons)
     vertices, faces = _read_trimesh(data, fmt)
     return _indexed_result(vertices, faces, fmt, len(data), _declared_polygons(data, fmt))
 
@@ -110,6 +113,9 @@ def _sniff(data: bytes, filename_hint: str | None) -> str:
         raise EmptyMeshError("empty file: 0 bytes")
     if data[:4] == b"PK\x03\x04":
         return "3mf"
+    if data[:4] == b"glTF":
+        raise UnsupportedFormatError("glTF binary (GLB) is a scene format, not one printprep reads: "
+                                     "export the model as STL, 3MF, OBJ, PLY or OFF")
     if size >= HEADER_BYTES + 4:
         count = int.from_bytes(data[HEADER_BYTES : HEADER_BYTES + 4], "little")
         if HEADER_BYTES + 4 + RECORD_BYTES * count == size:
@@ -143,7 +149,9 @@ def _read_trimesh(data: bytes, fmt: str) -> tuple[np.ndarray, np.ndarray]:
         mesh = trimesh.load_mesh(io.BytesIO(data), file_type=fmt, process=False, maintain_order=True)
         vertices = np.asarray(mesh.vertices, dtype=np.float64).reshape(-1, 3)
         faces = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
-    except Exception as err:  # any loader failure means the file is unusable
+    except ImportError:  # a module the loader needs is missing here: our failure, not the file's
+        raise
+    except Exception as err:  # any other loader failure means the file is unusable
         message = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise InvalidMeshError(f"{fmt}: could not be read: {message}") from None
     return vertices, faces
@@ -151,8 +159,6 @@ def _read_trimesh(data: bytes, fmt: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _declared_polygons(data: bytes, fmt: str) -> int | None:
     """Face records in the file (before triangulation), when cheaply known."""
-    if fmt == "obj":
-        return len(_OBJ_FACE.findall(data))
     if fmt == "ply":
         found = _PLY_FACES.search(data[:65536])
         return int(found.group(1)) if found else None

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from worker.repair.errors import InvalidMeshError
 from worker.repair.io.formats import _indexed_result, _sniff, read_mesh, threemf_result
+from worker.repair.io.obj import read_obj
 from worker.repair.io.stl import ReadResult
 from worker.repair.io.threemf import ThreeMFModel, read_3mf_model
 
@@ -61,40 +61,14 @@ def _stem(path: str | os.PathLike[str]) -> str:
 
 
 def obj_groups(data: bytes) -> tuple[MeshPart, ...]:
-    """The faces of an OBJ split by its ``o`` / ``g`` lines (groups without faces dropped);
-    polygons fanned into triangles, indices 1-based or negative (relative), ``v/vt/vn`` forms."""
-    try:
-        return _obj_groups(data)
-    except (ValueError, IndexError) as err:
-        raise InvalidMeshError(f"obj: a v or f line cannot be read ({err})") from None
-
-
-def _obj_groups(data: bytes) -> tuple[MeshPart, ...]:
-    vertices: list[tuple[float, float, float]] = []
-    groups: dict[str, list[tuple[int, int, int]]] = {}
-    current = "default"
-    for raw in data.splitlines():
-        line = raw.strip()
-        if line[:2] == b"v " or line[:2] == b"v\t":
-            xyz = line.split()[1:4]
-            vertices.append((float(xyz[0]), float(xyz[1]), float(xyz[2])))
-        elif line[:2] in (b"o ", b"g ", b"o\t", b"g\t"):
-            current = line[2:].strip().decode("utf-8", "replace") or current
-        elif line[:2] in (b"f ", b"f\t"):
-            idx = []
-            for token in line.split()[1:]:
-                i = int(token.split(b"/")[0])
-                idx.append(i - 1 if i > 0 else len(vertices) + i)
-            tris = groups.setdefault(current, [])
-            tris.extend((idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1))
-    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    """The faces of an OBJ split by its ``o`` / ``g`` lines (groups without faces dropped), each
+    on the vertices it uses (``obj.read_obj``)."""
+    obj = read_obj(data)
     parts = []
-    for name, tris in groups.items():
-        if not tris:
+    for k, name in enumerate(obj.names):
+        f = obj.faces[obj.face_group == k]
+        if not len(f):
             continue
-        f = np.asarray(tris, dtype=np.int64)
-        if f.min() < 0 or f.max() >= len(v):
-            raise InvalidMeshError(f"obj: group {name!r} references vertex {int(f.max()) + 1} of {len(v)}")
         used, local = np.unique(f, return_inverse=True)
-        parts.append(MeshPart(name, _indexed_result(v[used], local.reshape(-1, 3), "obj", len(data), None)))
+        parts.append(MeshPart(name, _indexed_result(obj.vertices[used], local.reshape(-1, 3), "obj", len(data), None)))
     return tuple(parts)

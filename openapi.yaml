@@ -3136,6 +3136,18 @@ components:
           title: Manifold3D Status
           description: manifold3d's status, mapped to our vocabulary (not the library's spelling).
           default: not_run
+        manifold3d_scope:
+          type: string
+          enum:
+          - ingest
+          - manifold_check
+          title: Manifold3D Scope
+          description: 'What of manifold3d''s ingest gave the status: ''ingest'', the whole conversion
+            to a Manifold; ''manifold_check'', its first phase (finite coordinates, indices in range,
+            every halfedge paired with one opposite halfedge), after which no finite input is rejected:
+            the rest of the ingest (normals, coplanar faces, degenerate edges, sorting) was stopped, on
+            a large mesh that needed no repair.'
+          default: ingest
         manifold3d_message:
           anyOf:
           - type: string

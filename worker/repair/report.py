@@ -204,9 +204,20 @@ ManifoldStatus = Literal[
 the message is in ``manifold3d_message``."""
 
 
+ManifoldScope = Literal["ingest", "manifold_check"]
+"""What of manifold3d's ingest ran: all of it, or its first phase only -- the input's checks and the
+pairing of every halfedge with one opposite one, which decide its verdict (``finish/manifold_ahead.py``)."""
+
+
 class VerifyReport(BaseModel):
     manifold3d_status: ManifoldStatus = Field(
         "not_run", description="manifold3d's status, mapped to our vocabulary (not the library's spelling)."
+    )
+    manifold3d_scope: ManifoldScope = Field(
+        "ingest", description="What of manifold3d's ingest gave the status: 'ingest', the whole conversion to a "
+        "Manifold; 'manifold_check', its first phase (finite coordinates, indices in range, every halfedge paired "
+        "with one opposite halfedge), after which no finite input is rejected: the rest of the ingest (normals, "
+        "coplanar faces, degenerate edges, sorting) was stopped, on a large mesh that needed no repair."
     )
     manifold3d_message: str | None = Field(
         None, description="What manifold3d said, verbatim, when its status was not no_error."

@@ -1,18 +1,26 @@
 """manifold3d's verdict on a large clean mesh, started before the repair reaches verification.
 
-manifold3d's ingest is the largest single cost of repairing a clean 1M-triangle mesh (about
-1 s, as much as admesh's whole run; bench/README.md). ``Manifold(mesh)`` holds the GIL for
-all of it, but ``ExecutionContext.from_mesh`` (the same ingest, cancellable) releases it, so
-run in a thread it overlaps the topology, shell, intersection and write work on a second
-core. It is started on the cleaned mesh once topology finds nothing to repair (closed,
-edge- and vertex-manifold, consistently oriented): the mesh verified when the repair changes
-nothing. Started before topology it overlapped more, but beside topology's temporaries the
-peak RSS of a 1.31M-face mesh reached 994 MB (bench/README.md).
+manifold3d's ingest is the largest single cost of repairing a clean 1M-triangle mesh (1.3–1.5 s
+of CPU on the trimesh torus, more than admesh's whole run; bench/README.md). Its verdict is
+decided by its first phase: the input's checks (finite coordinates, indices in range) and the
+pairing of every halfedge with one opposite one (``IsManifold``). The phases after it (pinched
+vertices split, normals and coplanar faces, degenerate edges collapsed, sorting for its
+collider) build the ``Manifold`` and reject nothing finite input can reach; they are half of the
+ingest's CPU. So the ingest runs under an ``ExecutionContext`` whose progress is watched: once
+the first phase is done (progress > 0: manifold3d counts a phase only after it passed), the
+ingest is cancelled, and manifold3d's verdict is ``no_error`` with ``manifold3d_scope``
+``"manifold_check"`` in the report. An ingest that fails fails in that first phase, with its
+own status, as a full one would.
+
+``ExecutionContext.from_mesh`` releases the GIL, so run in a thread it overlaps the topology,
+shell and write work on a second core. It is started on the cleaned mesh once topology finds
+nothing to repair (closed, edge- and vertex-manifold, consistently oriented): the mesh verified
+when the repair changes nothing.
 
 The verdict is used only for the very arrays that verification passes to manifold3d
 (float32 coordinates, uint32 indices, compared bit for bit) and only when manifold3d
 accepted them; anything else runs ``manifold3d_status`` as before, so the report is the
-same either way.
+same either way but for its scope.
 """
 
 from __future__ import annotations
@@ -21,12 +29,21 @@ import threading
 
 import numpy as np
 
+from worker.repair.report import ManifoldScope
+
 # Below this many faces manifold3d takes under ~0.25 s and the thread buys little.
 AHEAD_MIN_FACES = 250_000
+# The manifold3d whose ingest's first phase holds every check it makes of finite input (its
+# ``Impl(const MeshGLP&)``); under another the ingest runs to its end.
+EARLY_STOP_MAJOR = 4
+# How often the watcher looks at the ingest's progress (s): the phase after the check runs
+# to its end anyway (a cancel is observed between phases), so a few ms late costs nothing.
+WATCH_INTERVAL = 0.002
 
 
 class ManifoldAhead:
-    """manifold3d's ingest of (vertices, faces) running in a thread; ``accepts`` asks for its verdict."""
+    """manifold3d's ingest of (vertices, faces) running in a thread, stopped once its manifold
+    check passed; ``accepts`` asks for its verdict."""
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
         import manifold3d as m3d
@@ -35,22 +52,54 @@ class ManifoldAhead:
         self._mesh = m3d.Mesh(vert_properties=np.ascontiguousarray(vertices, dtype=np.float32),
                               tri_verts=np.ascontiguousarray(faces, dtype=np.uint32))
         self._context = m3d.ExecutionContext()
-        self._ok = False
-        # not a daemon: manifold3d asks that a thread in its calls be joined before the interpreter exits
+        self._ok_in_full = False  # the whole ingest ran and said NoError
+        self._checked = False  # its first phase (the manifold check) was seen passed, then it was stopped
+        self._stopped = threading.Event()  # the ingest returned or raised
+        # not daemons: manifold3d asks that a thread in its calls be joined before the interpreter exits
         self._thread = threading.Thread(target=self._run, args=(self._mesh,), name="manifold-ahead")
+        self._watcher = threading.Thread(target=self._watch, name="manifold-ahead-watch")
         self._thread.start()
+        try:
+            self._watcher.start()
+        except RuntimeError:  # no second thread: stop the first and let verification run manifold3d
+            self._context.cancel()
+            self._thread.join()
+            raise
+
+    @property
+    def scope(self) -> ManifoldScope:
+        """What of manifold3d's ingest ran (valid once ``accepts`` returned)."""
+        return "manifold_check" if self._checked and not self._ok_in_full else "ingest"
 
     def _run(self, mesh: object) -> None:
         try:
             status = self._context.from_mesh(mesh).status()  # type: ignore[arg-type]
-        except Exception:  # noqa: BLE001 - cancelled or rejected: verification runs manifold3d itself
+            self._ok_in_full = getattr(status, "name", str(status)) == "NoError"
+        except Exception:  # noqa: BLE001 - stopped by the watcher, or rejected: ``_checked`` says which
+            pass
+        finally:
+            self._stopped.set()
+
+    def _watch(self) -> None:
+        import manifold3d as m3d
+
+        if m3d.version()[0] != EARLY_STOP_MAJOR:
             return
-        self._ok = getattr(status, "name", str(status)) == "NoError"
+        # progress is 1.0 before the ingest starts and when it ends; a phase counts once passed
+        while not self._stopped.wait(WATCH_INTERVAL):
+            if 0.0 < self._context.progress() < 1.0:
+                self._checked = True
+                self._context.cancel()
+                return
 
     def cancel(self) -> None:
-        """Stop the ingest (the mesh will change) and wait for the thread."""
+        """Stop the ingest (the mesh will change) and wait for the threads."""
         self._context.cancel()
+        self._join()
+
+    def _join(self) -> None:
         self._thread.join()
+        self._watcher.join()
 
     def accepts(self, vertices: np.ndarray, faces: np.ndarray) -> bool:
         """Did manifold3d accept exactly this mesh (as ``manifold3d_status`` passes it)? False: ask it again."""
@@ -62,16 +111,17 @@ class ManifoldAhead:
         if not same:
             self.cancel()
             return False
-        self._thread.join()
-        return self._ok
+        self._join()
+        return self._ok_in_full or self._checked
 
 
 def start_ahead(vertices: np.ndarray, faces: np.ndarray) -> ManifoldAhead | None:
     """A ``ManifoldAhead`` on a mesh of at least ``AHEAD_MIN_FACES`` faces, else None (also when no
-    thread can be started, as under a job's address-space limit: verification then runs manifold3d)."""
+    thread can be started, as under a job's address-space limit, or manifold3d has no ``ExecutionContext``
+    (3.x): verification then runs manifold3d)."""
     if len(faces) < AHEAD_MIN_FACES:
         return None
     try:
         return ManifoldAhead(vertices, faces)
-    except RuntimeError:
+    except (RuntimeError, AttributeError):
         return None

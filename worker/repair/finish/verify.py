@@ -19,7 +19,7 @@ import numpy as np
 
 from worker.repair.finish.manifold_ahead import ManifoldAhead
 from worker.repair.geometry import edge_keys, signed_volume_and_area
-from worker.repair.report import ManifoldStatus, VerifyReport
+from worker.repair.report import ManifoldScope, ManifoldStatus, VerifyReport
 from worker.repair.topology.adjacency import EdgeAdjacency
 from worker.repair.topology.components import connected_labels
 from worker.repair.topology.weld import weld_vertices
@@ -79,7 +79,11 @@ def _verify(
     watertight = edges.boundary == 0 and edges.nonmanifold == 0
     volume, area = signed_volume_and_area(v, f)
 
-    status, message = ("no_error", None) if ahead is not None and ahead.accepts(v, f) else manifold3d_status(v, f)
+    scope: ManifoldScope = "ingest"
+    if ahead is not None and ahead.accepts(v, f):
+        status, message, scope = "no_error", None, ahead.scope
+    else:
+        status, message = manifold3d_status(v, f)
     manifold_ok = status == "no_error"
     reasons: list[str] = []
     if not manifold_ok:
@@ -101,6 +105,7 @@ def _verify(
     return VerifyReport(
         manifold3d_status=status,
         manifold3d_message=message,
+        manifold3d_scope=scope,
         manifold3d_ok=manifold_ok,
         watertight=watertight,
         winding_consistent=edges.repeated_directed == 0,

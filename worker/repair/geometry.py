@@ -8,6 +8,8 @@ replaced, so every stage's output is bit for bit what it was.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 # ---------------------------------------------------------------- triangles
@@ -81,6 +83,12 @@ def signed_volume_and_area(vertices: np.ndarray, faces: np.ndarray) -> tuple[flo
     numbers agree bit for bit with a row-wise scorer, at a fraction of the cost. The per-face
     terms are computed block by block (``FACE_BLOCK``) and summed whole, as before.
     """
+    six, area = six_volumes_and_areas(vertices, faces)
+    return mesh_volume_and_area(six, area)
+
+
+def six_volumes_and_areas(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The per-face terms of ``signed_volume_and_area``: (a·(b×c), area) of each face, (m,) each."""
     f = faces.reshape(-1, 3)
     rows = vertices.reshape(-1, 3)
     cols = np.ascontiguousarray(rows.T)
@@ -89,7 +97,30 @@ def signed_volume_and_area(vertices: np.ndarray, faces: np.ndarray) -> tuple[flo
     for s in face_blocks(len(f)):
         block = slice(s, s + FACE_BLOCK)
         six[block], area[block] = _six_volume_and_area(rows, cols, f[block])
+    return six, area
+
+
+def mesh_volume_and_area(six: np.ndarray, area: np.ndarray) -> tuple[float, float]:
+    """``signed_volume_and_area`` from its per-face terms (``six_volumes_and_areas``)."""
     return float(six.sum() / 6.0), float(area.sum())
+
+
+@dataclass(frozen=True)
+class MeshMeasures:
+    """``signed_volume_and_area(vertices, faces)``, kept with the arrays it was computed on, so a later
+    stage given the same mesh takes it instead of a second pass over the faces."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    volume: float
+    area: float
+
+    def of(self, vertices: np.ndarray, faces: np.ndarray) -> bool:
+        """Are these the measures of exactly this mesh (the same numbers, bit for bit)?"""
+        same = vertices.shape == self.vertices.shape and faces.shape == self.faces.shape
+        same = same and vertices.dtype == self.vertices.dtype == np.float64
+        return same and (faces is self.faces or np.array_equal(faces, self.faces)) and (
+            vertices is self.vertices or np.array_equal(vertices.view(np.uint64), self.vertices.view(np.uint64)))
 
 
 def _six_volume_and_area(rows: np.ndarray, cols: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -431,7 +431,8 @@ def _repair(
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
         report.verification = verify_welded(v, f, det.adjacency if unchanged else None,
-                                            shells.n_shells if unchanged else None, ahead=det.ahead)
+                                            shells.n_shells if unchanged else None, ahead=det.ahead,
+                                            measures=shells.measures)
     if report.verification.shells > det.regions:
         report.warnings.append(
             f"{report.verification.shells} closed shells, but the input's pieces make {det.regions} across its cracks "

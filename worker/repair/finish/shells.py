@@ -14,7 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.geometry import six_volumes_rowwise, triangle_areas, triangle_volumes_areas
+from worker.repair.geometry import (
+    MeshMeasures,
+    mesh_volume_and_area,
+    six_volumes_and_areas,
+    six_volumes_rowwise,
+    triangle_areas,
+    triangle_volumes_areas,
+)
 from worker.repair.tolerances import INSIDE_WINDING, MIN_SHELL_COMPACTNESS, NESTED_FRACTION, SAMPLES_PER_SHELL
 from worker.repair.topology.adjacency import canonical_labels
 from worker.repair.topology.components import connected_labels
@@ -32,6 +39,8 @@ class ShellOrientation:
     face_area: np.ndarray  # (m,)
     nesting_depth: np.ndarray  # (s,) number of shells containing each shell
     reversed_shells: tuple[int, ...]
+    # one shell left as it was: its volume and area as verification sums them (the same pass serves both)
+    measures: MeshMeasures | None = None
 
 
 def face_shells(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
@@ -127,9 +136,15 @@ def orient_shells_outward(
         whose every vertex has one fan are its shells)
     """
     n_shells, shell = shells if shells is not None else face_shells(faces, len(vertices))
-    six, area_f = triangle_volumes_areas(vertices, faces)
-    volume = np.bincount(shell, weights=six, minlength=n_shells) / 6.0
-    area = np.bincount(shell, weights=area_f, minlength=n_shells)
+    whole: tuple[float, float] | None = None
+    if n_shells == 1:  # the shell is the mesh: its sums are verification's (``signed_volume_and_area``)
+        six, area_f = six_volumes_and_areas(vertices, faces)
+        whole = mesh_volume_and_area(six, area_f)
+        volume, area = np.array([whole[0]]), np.array([whole[1]])
+    else:
+        six, area_f = triangle_volumes_areas(vertices, faces)
+        volume = np.bincount(shell, weights=six, minlength=n_shells) / 6.0
+        area = np.bincount(shell, weights=area_f, minlength=n_shells)
     depth = _nesting_depths(vertices, faces, shell, volume) if n_shells > 1 else np.zeros(n_shells, np.int64)
     want_positive = depth % 2 == 0
     flip = (volume < 0) == want_positive
@@ -148,6 +163,7 @@ def orient_shells_outward(
         face_area=area_f,
         nesting_depth=depth,
         reversed_shells=tuple(int(s) for s in np.flatnonzero(flip)),
+        measures=MeshMeasures(vertices, faces, *whole) if whole is not None and not flip.any() else None,
     )
 
 

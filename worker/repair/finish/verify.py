@@ -18,7 +18,7 @@ from typing import get_args
 import numpy as np
 
 from worker.repair.finish.manifold_ahead import ManifoldAhead
-from worker.repair.geometry import edge_keys, signed_volume_and_area
+from worker.repair.geometry import MeshMeasures, edge_keys, signed_volume_and_area
 from worker.repair.report import ManifoldScope, ManifoldStatus, VerifyReport
 from worker.repair.topology.adjacency import EdgeAdjacency
 from worker.repair.topology.components import connected_labels
@@ -37,7 +37,7 @@ def verify_solid(vertices: np.ndarray, faces: np.ndarray) -> VerifyReport:
 
 def verify_welded(
     vertices: np.ndarray, faces: np.ndarray, adjacency: EdgeAdjacency | None = None, n_shells: int | None = None,
-    ahead: ManifoldAhead | None = None,
+    ahead: ManifoldAhead | None = None, measures: MeshMeasures | None = None,
 ) -> VerifyReport:
     """``verify_solid`` of a mesh that is already as stored: ``to_float32_welded``'s output.
 
@@ -46,13 +46,15 @@ def verify_welded(
     n_shells : the number of shells (faces joined through shared vertices), if the caller knows it
     ahead : manifold3d's ingest started earlier on the mesh expected here (its verdict is used
         only if it is this mesh bit for bit)
+    measures : the signed volume and area an earlier stage summed (used only if of this mesh bit for bit)
     """
-    return _checked(vertices, faces, welded=True, adjacency=adjacency, n_shells=n_shells, ahead=ahead)
+    return _checked(vertices, faces, welded=True, adjacency=adjacency, n_shells=n_shells, ahead=ahead,
+                    measures=measures)
 
 
 def _checked(
     vertices: np.ndarray, faces: np.ndarray, *, welded: bool, adjacency: EdgeAdjacency | None = None,
-    n_shells: int | None = None, ahead: ManifoldAhead | None = None,
+    n_shells: int | None = None, ahead: ManifoldAhead | None = None, measures: MeshMeasures | None = None,
 ) -> VerifyReport:
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -64,12 +66,12 @@ def _checked(
     with np.errstate(over="ignore", invalid="ignore"):  # non-finite input is a status, not a warning
         if not welded:
             return _verify(*to_float32_welded(vertices, faces))
-        return _verify(vertices, faces, adjacency, n_shells, ahead)
+        return _verify(vertices, faces, adjacency, n_shells, ahead, measures)
 
 
 def _verify(
     v: np.ndarray, f: np.ndarray, adjacency: EdgeAdjacency | None = None, n_shells: int | None = None,
-    ahead: ManifoldAhead | None = None,
+    ahead: ManifoldAhead | None = None, measures: MeshMeasures | None = None,
 ) -> VerifyReport:
     # our own measures first: a manifold3d ingest under way beside us (``ahead``) finishes meanwhile
     if adjacency is not None and adjacency.count.max(initial=0) <= 2:
@@ -77,7 +79,8 @@ def _verify(
     else:
         edges = _edge_counts(f, len(v))
     watertight = edges.boundary == 0 and edges.nonmanifold == 0
-    volume, area = signed_volume_and_area(v, f)
+    volume, area = (measures.volume, measures.area) if measures is not None and measures.of(v, f) \
+        else signed_volume_and_area(v, f)
 
     scope: ManifoldScope = "ingest"
     if ahead is not None and ahead.accepts(v, f):

@@ -171,13 +171,17 @@ def _detect(
         clean = clean_soup(vertices, faces)
         report.cleanup = clean.report
         report.removed.extend(clean.removed)
+        # manifold3d's verdict on the cleaned mesh, beside topology: the mesh verified at the end unless
+        # the repair changes it (stopped after its manifold check, its peak RSS stays low: bench/README.md)
+        ahead = start_ahead(clean.vertices, clean.faces)
     with stages.stage("topology"):
         topo = analyze_topology(clean.vertices, clean.faces)
         flipped = topo.oriented.flipped
-        # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out.
-        # Not started before topology: beside its temporaries the peak RSS of a 1.31M mesh reached 994 MB.
+        # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out
         untouched = not (tuple(topo.borders.loops) or topo.split.nonmanifold_vertices or flipped.any())
-        ahead = start_ahead(clean.vertices, clean.faces) if untouched else None
+        if ahead is not None and not untouched:
+            ahead.cancel()
+            ahead = None
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
             # the border stages are imported by a mesh with borders (~0.1 s, not on a closed one)

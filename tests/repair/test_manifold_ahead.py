@@ -120,5 +120,5 @@ def test_the_pipeline_reports_the_same_with_the_verdict_ahead(case: str, monkeyp
     assert ahead[0] == without[0]
     assert np.array_equal(ahead[1], without[1]) and np.array_equal(ahead[2], without[2])
     assert ahead[0]["verification"]["manifold3d_ok"]
-    assert len(started) == (0 if case == "holed" else 1)  # topology found a border: never started
+    assert len(started) == 1  # after cleanup; where topology found a border, cancelled then
     assert not any(job._thread.is_alive() or job._watcher.is_alive() for job in started)  # joined

@@ -3074,6 +3074,15 @@ components:
           title: Border Loops Split
           description: Non-simple border cycles broken into simple ones (§4).
           default: 0
+        clean_solid:
+          type: boolean
+          title: Clean Solid
+          description: 'The input was already one clean solid: cleanup removed nothing (bit-identical
+            vertices welded, no degenerate or duplicate face), every edge has two oppositely wound faces,
+            every vertex one fan, one shell facing outward. The border, matching, stitching and hole stages
+            had nothing to do; the shell''s volume and area were summed once, for the shells stage and
+            verification; intersections and verification ran as on any input (see verification.manifold3d_scope).'
+          default: false
       type: object
       title: TopologyReport
     UploadView:

@@ -161,6 +161,7 @@ class _Detection:
     regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
     reach: float  # that ε₂
     ahead: ManifoldAhead | None  # manifold3d's verdict on the cleaned mesh, under way while nothing needed repair
+    untouched: bool  # cleanup removed nothing, topology found nothing to repair (no border, pinch or flip)
 
 
 def _detect(
@@ -253,7 +254,9 @@ def _detect(
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
     distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
     return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
-                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead)
+                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead,
+                      untouched and not clean.removed and not topo.split.nonmanifold_edges
+                      and not topo.oriented.non_orientable.any())
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
@@ -377,6 +380,7 @@ def _repair(
         same_faces = len(f) == len(det.faces) and v is det.vertices  # a zip may join components, adding none
         shells = orient_shells_outward(v, f, (det.n_components, det.component) if same_faces else None)
         f = shells.faces
+        report.topology.clean_solid = det.untouched and shells.n_shells == 1 and not shells.reversed_shells
         # faces keep their order through every stage after stitching: input, stitches, hole fills
         face_kind = np.full(len(f), _HOLE, dtype=np.int8)
         face_kind[:n_stitched] = _STITCH

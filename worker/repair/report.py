@@ -59,6 +59,12 @@ class TopologyReport(BaseModel):
     borders: int = 0
     border_points: int = Field(0, description="Vertices on border loops (Table 1).")
     border_loops_split: int = Field(0, description="Non-simple border cycles broken into simple ones (§4).")
+    clean_solid: bool = Field(
+        False, description="The input was already one clean solid: cleanup removed nothing (bit-identical "
+        "vertices welded, no degenerate or duplicate face), every edge has two oppositely wound faces, every vertex "
+        "one fan, one shell facing outward. The border, matching, stitching and hole stages had nothing to do; the "
+        "shell's volume and area were summed once, for the shells stage and verification; intersections and "
+        "verification ran as on any input (see verification.manifold3d_scope).")
 
 
 class ParameterValue(BaseModel):

@@ -8,6 +8,7 @@ Heavy imports happen inside each command so ``printprep --help`` stays instant.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -90,7 +91,17 @@ def _unusable(where: str, exc: Exception) -> int:
     return exc.exit_code if isinstance(exc, RepairError) else 2
 
 
+def _one_repair_process() -> None:
+    """Start-up settings for a process that runs one repair, as the service's repair processes have
+    them (``worker/child.py``): single-threaded numeric libraries (OpenBLAS's thread start-up cost
+    0.05 s of CPU in numpy's import; a repair's matrices are small), and no scan of the installed
+    packages for pydantic plugins (0.04 s). Set before numpy is imported; the environment wins."""
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "PYDANTIC_DISABLE_PLUGINS"):
+        os.environ.setdefault(name, "1")
+
+
 def _cmd_repair(args: argparse.Namespace) -> int:
+    _one_repair_process()
     from worker.allocator import keep_heap_for_reuse
     from worker.repair.errors import RepairError
     from worker.repair.io.formats import format_from_extension
@@ -117,6 +128,7 @@ def _cmd_repair(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
+    _one_repair_process()
     from worker.repair.errors import RepairError
     from worker.repair.pipeline import analyze_file
 

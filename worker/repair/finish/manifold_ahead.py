@@ -36,9 +36,10 @@ AHEAD_MIN_FACES = 250_000
 # The manifold3d whose ingest's first phase holds every check it makes of finite input (its
 # ``Impl(const MeshGLP&)``); under another the ingest runs to its end.
 EARLY_STOP_MAJOR = 4
-# How often the watcher looks at the ingest's progress (s): the phase after the check runs
-# to its end anyway (a cancel is observed between phases), so a few ms late costs nothing.
-WATCH_INTERVAL = 0.002
+# How often the watcher looks at the ingest's progress (s). The two short phases after the check run to
+# their end anyway (a cancel is observed between phases: ~0.1 s at 1M faces), so a look every 10 ms stops
+# it before the costly ones; each look takes the GIL from the stages, so not more often.
+WATCH_INTERVAL = 0.01
 
 
 class ManifoldAhead:

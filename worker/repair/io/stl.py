@@ -99,21 +99,21 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
         v32 = vertices.astype(np.float32)
     if len(faces) and (faces.min() < 0 or faces.max() >= len(v32)):
         raise IndexError(f"face index out of range: faces reference 0..{faces.max()}, {len(v32)} vertices")
-    np.take(v32, faces, axis=0, out=records["vertices"], mode="clip")  # straight into the records
-    # normals in float64 from the float32 corners, column by column, a block of faces at a time
-    columns = np.ascontiguousarray(v32.T, dtype=np.float64)  # np.take copies a strided source on every call
+    corners = records["vertices"]
+    np.take(v32, faces, axis=0, out=corners, mode="clip")  # straight into the records
+    # normals in float64 from the float32 corners just written, a block of faces at a time
     for s in face_blocks(len(faces)):
         block = slice(s, s + FACE_BLOCK)
-        records["normal"][block] = _unit_normals(columns, faces[block])
+        records["normal"][block] = _unit_normals(corners[block])
     with open(path, "wb") as fh:
         fh.write(_WRITE_HEADER)
         fh.write(np.uint32(len(faces)).astype("<u4").tobytes())
         records.tofile(fh)
 
 
-def _unit_normals(columns: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(k, 3) float64 unit normals of faces (k, 3) on vertex coordinate columns (3, n); 0 where degenerate."""
-    a, b, c = ([np.take(columns[j], faces[:, k]) for j in range(3)] for k in range(3))
+def _unit_normals(corners: np.ndarray) -> np.ndarray:
+    """(k, 3) float64 unit normals of triangles (k, 3, 3) float32, computed in float64; 0 where degenerate."""
+    a, b, c = ([corners[:, k, j].astype(np.float64) for j in range(3)] for k in range(3))
     u = [b[j] - a[j] for j in range(3)]
     w = [c[j] - a[j] for j in range(3)]
     normal = np.stack([u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]], axis=1)

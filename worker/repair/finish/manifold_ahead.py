@@ -12,10 +12,11 @@ ingest is cancelled, and manifold3d's verdict is ``no_error`` with ``manifold3d_
 ``"manifold_check"`` in the report. An ingest that fails fails in that first phase, with its
 own status, as a full one would.
 
-``ExecutionContext.from_mesh`` releases the GIL, so run in a thread it overlaps the topology,
-shell and write work on a second core. It is started on the cleaned mesh once topology finds
-nothing to repair (closed, edge- and vertex-manifold, consistently oriented): the mesh verified
-when the repair changes nothing.
+``ExecutionContext.from_mesh`` releases the GIL, so run in a thread it overlaps the topology
+and shell work on a second core. It is started on the cleaned mesh, the mesh verified when the
+repair changes nothing, and cancelled as soon as topology finds something to repair (a border, a
+pinch, a flip). Its memory is its first phase's, so beside topology's temporaries the peak RSS stays
+lower than a whole ingest after topology gave (bench/README.md).
 
 The verdict is used only for the very arrays that verification passes to manifold3d
 (float32 coordinates, uint32 indices, compared bit for bit) and only when manifold3d

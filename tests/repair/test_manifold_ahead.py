@@ -121,4 +121,7 @@ def test_the_pipeline_reports_the_same_with_the_verdict_ahead(case: str, monkeyp
     assert np.array_equal(ahead[1], without[1]) and np.array_equal(ahead[2], without[2])
     assert ahead[0]["verification"]["manifold3d_ok"]
     assert len(started) == 1  # after cleanup; where topology found a border, cancelled then
+    if case == "holed":  # cancelled when topology found the border, left to end on its own
+        assert started[0]._context.cancelled()
+        started[0]._join()
     assert not any(job._thread.is_alive() or job._watcher.is_alive() for job in started)  # joined

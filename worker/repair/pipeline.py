@@ -181,7 +181,7 @@ def _detect(
         # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out
         untouched = not (tuple(topo.borders.loops) or topo.split.nonmanifold_vertices or flipped.any())
         if ahead is not None and not untouched:
-            ahead.cancel()
+            ahead.cancel(wait=False)  # its first phase ends in its own time, beside the repair
             ahead = None
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:

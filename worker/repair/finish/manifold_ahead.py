@@ -94,10 +94,13 @@ class ManifoldAhead:
                 self._context.cancel()
                 return
 
-    def cancel(self) -> None:
-        """Stop the ingest (the mesh will change) and wait for the threads."""
+    def cancel(self, *, wait: bool = True) -> None:
+        """Stop the ingest (the mesh will change) and wait for the threads, unless not ``wait``: a cancel is
+        observed only between phases, so the first one runs to its end (they are not daemons: the
+        interpreter joins them before it exits)."""
         self._context.cancel()
-        self._join()
+        if wait:
+            self._join()
 
     def _join(self) -> None:
         self._thread.join()

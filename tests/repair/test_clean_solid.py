@@ -104,3 +104,26 @@ def test_a_large_clean_solid_has_manifold3d_stop_after_its_check(monkeypatch: py
     r = _repair(v, flipped).report
     assert not r.topology.clean_solid and r.verification.manifold3d_ok
     assert r.verification.manifold3d_scope == "ingest"  # the repaired mesh is judged by a whole ingest
+
+
+def _obj_text(parts: list[tuple[np.ndarray, np.ndarray]]) -> str:
+    lines, base = [], 1
+    for i, (v, f) in enumerate(parts):
+        lines.append(f"o part{i}")
+        lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in to_float32(v)]
+        lines += [f"f {a + base} {b + base} {c + base}" for a, b, c in f]
+        base += len(v)
+    return "\n".join(lines) + "\n"
+
+
+def test_a_file_of_several_clean_objects_is_not_one_clean_solid(tmp_path) -> None:
+    from worker.repair.objects import repair_file
+
+    v, f = _sphere()
+    one, two = tmp_path / "one.obj", tmp_path / "two.obj"
+    one.write_text(_obj_text([(v, f)]))
+    two.write_text(_obj_text([(v, f), (v + (30.0, 0.0, 0.0), f)]))
+    assert repair_file(one, {"stl": tmp_path / "one.stl"}).topology.clean_solid
+    report = repair_file(two, {"stl": tmp_path / "two.stl"})
+    assert len(report.objects) == 2 and all(o.status == "already_solid" for o in report.objects)
+    assert not report.topology.clean_solid

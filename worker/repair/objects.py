@@ -212,6 +212,8 @@ def _combine(file: FileParts, runs: list[tuple[MeshPart, RepairOutcome | None, s
         if rep is not first:  # the report started as a copy of first's
             for section in ("cleanup", "topology", "table1"):
                 _add_counts(getattr(report, section), getattr(rep, section))
+    # a file of several objects is not one solid, however clean each object is
+    report.topology.clean_solid = report.topology.clean_solid and len(runs) == 1
     if kept:
         oks = [o for o in objects if o.in_output]
         report.status = "repaired" if any(o.status == "repaired" for o in oks) else "already_solid"

@@ -64,7 +64,8 @@ class TopologyReport(BaseModel):
         "vertices welded, no degenerate or duplicate face), every edge has two oppositely wound faces, every vertex "
         "one fan, one shell facing outward. The border, matching, stitching and hole stages had nothing to do; the "
         "shell's volume and area were summed once, for the shells stage and verification; intersections and "
-        "verification ran as on any input (see verification.manifold3d_scope).")
+        "verification ran as on any input (see verification.manifold3d_scope). Set by a repair of one object "
+        "(false in an analysis and for a file of several objects).")
 
 
 class ParameterValue(BaseModel):

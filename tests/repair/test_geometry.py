@@ -104,9 +104,10 @@ def test_per_face_measures_by_blocks_equal_the_whole_array_formulas(dtype, monke
     assert whole[0] == pytest.approx(six.sum() / 6.0, rel=1e-6) and whole[0] > 0  # float32 in float32
     assert whole[1] == pytest.approx(area.sum(), rel=1e-6)
 
-    unit = np.cross(b - a, c - a)
+    corners = v.astype(np.float32)[f]  # what the STL writer holds: float32 corners
+    p, q, r = (corners[:, k].astype(np.float64) for k in range(3))
+    unit = np.cross(q - p, r - p)
     unit /= np.linalg.norm(unit, axis=1)[:, None]
-    blocks = np.concatenate([stl._unit_normals(np.ascontiguousarray(v.T, np.float64), f[s:s + 7])
-                             for s in range(0, len(f), 7)])
+    blocks = np.concatenate([stl._unit_normals(corners[s:s + 7]) for s in range(0, len(f), 7)])
     assert np.allclose(blocks, unit, atol=1e-12)
-    assert np.array_equal(blocks, stl._unit_normals(np.ascontiguousarray(v.T, np.float64), f))
+    assert np.array_equal(blocks, stl._unit_normals(corners))

@@ -3074,6 +3074,16 @@ components:
           title: Border Loops Split
           description: Non-simple border cycles broken into simple ones (§4).
           default: 0
+        clean_solid:
+          type: boolean
+          title: Clean Solid
+          description: 'The input was already one clean solid: cleanup removed nothing (bit-identical
+            vertices welded, no degenerate or duplicate face), every edge has two oppositely wound faces,
+            every vertex one fan, one shell facing outward. The border, matching, stitching and hole stages
+            had nothing to do; the shell''s volume and area were summed once, for the shells stage and
+            verification; intersections and verification ran as on any input (see verification.manifold3d_scope).
+            Set by a repair of one object (false in an analysis and for a file of several objects).'
+          default: false
       type: object
       title: TopologyReport
     UploadView:
@@ -3136,6 +3146,18 @@ components:
           title: Manifold3D Status
           description: manifold3d's status, mapped to our vocabulary (not the library's spelling).
           default: not_run
+        manifold3d_scope:
+          type: string
+          enum:
+          - ingest
+          - manifold_check
+          title: Manifold3D Scope
+          description: 'What of manifold3d''s ingest gave the status: ''ingest'', the whole conversion
+            to a Manifold; ''manifold_check'', its first phase (finite coordinates, indices in range,
+            every halfedge paired with one opposite halfedge), after which no finite input is rejected:
+            the rest of the ingest (normals, coplanar faces, degenerate edges, sorting) was stopped, on
+            a large mesh that needed no repair.'
+          default: ingest
         manifold3d_message:
           anyOf:
           - type: string

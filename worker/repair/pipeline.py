@@ -161,6 +161,7 @@ class _Detection:
     regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
     reach: float  # that ε₂
     ahead: ManifoldAhead | None  # manifold3d's verdict on the cleaned mesh, under way while nothing needed repair
+    untouched: bool  # cleanup removed nothing, topology found nothing to repair (no border, pinch or flip)
 
 
 def _detect(
@@ -171,13 +172,17 @@ def _detect(
         clean = clean_soup(vertices, faces)
         report.cleanup = clean.report
         report.removed.extend(clean.removed)
+        # manifold3d's verdict on the cleaned mesh, beside topology: the mesh verified at the end unless
+        # the repair changes it (stopped after its manifold check, its peak RSS stays low: bench/README.md)
+        ahead = start_ahead(clean.vertices, clean.faces)
     with stages.stage("topology"):
         topo = analyze_topology(clean.vertices, clean.faces)
         flipped = topo.oriented.flipped
-        # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out.
-        # Not started before topology: beside its temporaries the peak RSS of a 1.31M mesh reached 994 MB.
+        # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out
         untouched = not (tuple(topo.borders.loops) or topo.split.nonmanifold_vertices or flipped.any())
-        ahead = start_ahead(clean.vertices, clean.faces) if untouched else None
+        if ahead is not None and not untouched:
+            ahead.cancel(wait=False)  # its first phase ends in its own time, beside the repair
+            ahead = None
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
             # the border stages are imported by a mesh with borders (~0.1 s, not on a closed one)
@@ -249,7 +254,9 @@ def _detect(
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
     distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
     return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
-                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead)
+                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead,
+                      untouched and not clean.removed and not topo.split.nonmanifold_edges
+                      and not topo.oriented.non_orientable.any())
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
@@ -373,6 +380,7 @@ def _repair(
         same_faces = len(f) == len(det.faces) and v is det.vertices  # a zip may join components, adding none
         shells = orient_shells_outward(v, f, (det.n_components, det.component) if same_faces else None)
         f = shells.faces
+        report.topology.clean_solid = det.untouched and shells.n_shells == 1 and not shells.reversed_shells
         # faces keep their order through every stage after stitching: input, stitches, hole fills
         face_kind = np.full(len(f), _HOLE, dtype=np.int8)
         face_kind[:n_stitched] = _STITCH
@@ -431,7 +439,8 @@ def _repair(
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
         report.verification = verify_welded(v, f, det.adjacency if unchanged else None,
-                                            shells.n_shells if unchanged else None, ahead=det.ahead)
+                                            shells.n_shells if unchanged else None, ahead=det.ahead,
+                                            measures=shells.measures)
     if report.verification.shells > det.regions:
         report.warnings.append(
             f"{report.verification.shells} closed shells, but the input's pieces make {det.regions} across its cracks "

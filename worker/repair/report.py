@@ -59,6 +59,13 @@ class TopologyReport(BaseModel):
     borders: int = 0
     border_points: int = Field(0, description="Vertices on border loops (Table 1).")
     border_loops_split: int = Field(0, description="Non-simple border cycles broken into simple ones (§4).")
+    clean_solid: bool = Field(
+        False, description="The input was already one clean solid: cleanup removed nothing (bit-identical "
+        "vertices welded, no degenerate or duplicate face), every edge has two oppositely wound faces, every vertex "
+        "one fan, one shell facing outward. The border, matching, stitching and hole stages had nothing to do; the "
+        "shell's volume and area were summed once, for the shells stage and verification; intersections and "
+        "verification ran as on any input (see verification.manifold3d_scope). Set by a repair of one object "
+        "(false in an analysis and for a file of several objects).")
 
 
 class ParameterValue(BaseModel):
@@ -204,9 +211,20 @@ ManifoldStatus = Literal[
 the message is in ``manifold3d_message``."""
 
 
+ManifoldScope = Literal["ingest", "manifold_check"]
+"""What of manifold3d's ingest ran: all of it, or its first phase only -- the input's checks and the
+pairing of every halfedge with one opposite one, which decide its verdict (``finish/manifold_ahead.py``)."""
+
+
 class VerifyReport(BaseModel):
     manifold3d_status: ManifoldStatus = Field(
         "not_run", description="manifold3d's status, mapped to our vocabulary (not the library's spelling)."
+    )
+    manifold3d_scope: ManifoldScope = Field(
+        "ingest", description="What of manifold3d's ingest gave the status: 'ingest', the whole conversion to a "
+        "Manifold; 'manifold_check', its first phase (finite coordinates, indices in range, every halfedge paired "
+        "with one opposite halfedge), after which no finite input is rejected: the rest of the ingest (normals, "
+        "coplanar faces, degenerate edges, sorting) was stopped, on a large mesh that needed no repair."
     )
     manifold3d_message: str | None = Field(
         None, description="What manifold3d said, verbatim, when its status was not no_error."

@@ -15,6 +15,7 @@ import pytest
 
 from tests.repair.curved_parts import chorded_torus, max_sagitta, torus_distance
 from tests.repair.surface import point_surface_distance
+from worker.repair.match import chord
 from worker.repair.match.chord import chord_error, pairs_within
 from worker.repair.match.footprints import discretize_loops
 from worker.repair.match.match import match_border_portions
@@ -60,6 +61,42 @@ def test_pairs_within_widens_only_where_asked():
     assert pairs_within(p, 0.2, None).tolist() == []
     extra = np.array([0.2, 0.0, 0.0, 0.0])  # only point 0 carries a chord error
     assert pairs_within(p, 0.2, extra).tolist() == [[0, 1]]
+
+
+def _brute_pairs(p: np.ndarray, eps: float, extra: np.ndarray) -> set[tuple[int, int]]:
+    reach = eps + np.where(extra > 0.05 * eps, extra, 0.0)  # a widening under 5% of ε is none
+    d = np.linalg.norm(p[:, None] - p[None], axis=2)
+    i, j = np.nonzero(np.triu(d <= np.maximum(reach[:, None], reach[None]), 1))
+    return set(zip(i.tolist(), j.tolist(), strict=True))
+
+
+def _tube_rims(count: int, sides: int = 16) -> np.ndarray:
+    """Footprint-like points on ``count`` rows of small open tubes' rims (circles of radius 1,
+    a unit apart, 0.1 spacing): a support structure's borders, every one of them curved."""
+    t = np.linspace(0, 2 * np.pi, 63, endpoint=False)
+    ring = np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], -1)
+    centres = np.stack([2.05 * np.arange(count), np.zeros(count), np.zeros(count)], -1)
+    rims = [ring + c + [0, 0, h] for c in centres for h in (0.0, 0.12)]
+    return np.concatenate(rims)
+
+
+@pytest.mark.parametrize(("share", "merged"), [(1.0, True), (0.02, False)])
+def test_pairs_within_every_footprint_widened_a_little_is_exact(share, merged, monkeypatch):
+    # share 1: every point in the first band, one search at its radius; share 0.02: a few
+    # widened points, searched on their own; a handful far wider (a coarse curve) in both
+    p = _tube_rims(12)
+    rng = np.random.default_rng(3)
+    extra = np.where(rng.random(len(p)) < share, rng.uniform(0.01, 0.035, len(p)), 0.0)  # under √2 ε
+    extra[rng.choice(len(p), 5, replace=False)] = 0.4
+    asked: list[bool] = []
+    rule = chord._merge_first_band
+    monkeypatch.setattr(chord, "_merge_first_band", lambda *a: asked.append(rule(*a)) or asked[-1])
+    got = pairs_within(p, 0.1, extra)
+    assert asked == [merged]
+    assert got.shape[1] == 2 and np.all(got[:, 0] < got[:, 1])
+    pairs = set(map(tuple, got.tolist()))
+    assert len(pairs) == len(got)  # each pair once
+    assert pairs == _brute_pairs(p, 0.1, extra)
 
 
 def _borders(v, f):

@@ -60,28 +60,46 @@ def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None) -
     extra : (n,) float64 ≥ 0 per-point widening (``CHORD_EPSILON_FACTOR`` × ``chord_error``),
     or None for one ε. The points with a widening are queried in half-octave bands of their
     radius, each band against all points, so one coarse curve does not widen the search of
-    every other footprint.
+    every other footprint. Where the first band holds so many points that one search of all
+    points at its radius finds fewer pairs than ε's search and that band's (``_merge_first_band``),
+    the two are one search: a curved part whose every footprint is widened a little.
+    Pairs come in no particular order.
     """
     from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
 
     tree = cKDTree(points)
-    base = tree.query_pairs(epsilon, output_type="ndarray").astype(np.int64)
-    if extra is None or len(points) == 0:
-        return base
-    radius = epsilon + extra
-    wide = np.flatnonzero(extra > 0.05 * epsilon)
+    wide = np.zeros(0, np.int64) if extra is None else np.flatnonzero(extra > 0.05 * epsilon)
     if len(wide) == 0:
-        return base
+        return tree.query_pairs(epsilon, output_type="ndarray").astype(np.int64)
+    assert extra is not None
+    radius = np.full(len(points), float(epsilon))
+    radius[wide] = epsilon + extra[wide]  # as the search sees them: a widening under 5% of ε is none
     band = np.floor(2.0 * np.log2(radius[wide] / epsilon)).astype(np.int64)
+    first = wide[band == 0]
+    reach = float(epsilon)  # every pair this near is found by the search of all points
+    if len(first) and _merge_first_band(len(points), len(first), float(radius[first].max()) / epsilon):
+        reach = float(radius[first].max())
+        wide, band = wide[band > 0], band[band > 0]
+    base = tree.query_pairs(reach, output_type="ndarray").astype(np.int64)
+    if reach > epsilon:
+        d = np.linalg.norm(points[base[:, 0]] - points[base[:, 1]], axis=1)
+        base = base[d <= np.maximum(radius[base[:, 0]], radius[base[:, 1]])]
     found = [base]
     for b in np.unique(band):
         ids = wide[band == b]
         m = cKDTree(points[ids]).sparse_distance_matrix(tree, float(radius[ids].max()), output_type="ndarray")
         i, j, d = ids[m["i"]], m["j"].astype(np.int64), m["v"]
-        # each pair once: not within ε (the base has it), found from its wider end (i < j on a tie)
-        keep = (d > epsilon) & (d <= radius[i]) & ((radius[i] > radius[j]) | ((radius[i] == radius[j]) & (i < j)))
+        # each pair once: not within reach (the base has it), found from its wider end (i < j on a tie)
+        keep = (d > reach) & (d <= radius[i]) & ((radius[i] > radius[j]) | ((radius[i] == radius[j]) & (i < j)))
         found.append(np.stack([np.minimum(i[keep], j[keep]), np.maximum(i[keep], j[keep])], axis=1))
     return np.concatenate(found)
+
+
+def _merge_first_band(n_points: int, n_first: int, ratio: float) -> bool:
+    """Whether one search of all ``n_points`` at ``ratio`` × ε finds fewer pairs than a search at
+    ε and one of the first band's ``n_first`` points at ``ratio`` × ε: border footprints lie on
+    curves beside surfaces, so a search at radius r finds about r² pairs per point."""
+    return n_points * ratio**2 <= n_points + n_first * ratio**2
 
 
 def widening(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], fp: Footprints,

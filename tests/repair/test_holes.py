@@ -743,3 +743,78 @@ def test_loop_points_and_chords_leaving_many_agree_with_one_loop_at_a_time():
     assert simple.tolist() == [c is not None for c in one_by_one]
     assert 0 < simple.sum() < len(uv)
     assert all(np.array_equal(leaving[k], c) for k, c in enumerate(one_by_one) if c is not None)
+
+
+def _cut_prism(
+    base: np.ndarray, axis: np.ndarray, cut_normal: np.ndarray, heights: tuple[float, float], caps: tuple[bool, bool],
+    radius: float = 1.5, sides: int = 16,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A ``sides``-gon prism on the cylinder of ``radius`` about the line through ``base`` along
+    ``axis`` (in the xz plane), cut by the planes of normal ``cut_normal`` through the axis points
+    at ``heights`` along it; ``caps`` (bottom, top): which ends keep their fan (the others open).
+    Every vertex lies on the cylinder; rims in planes tilted off the axis are ellipses."""
+    axis = axis / np.linalg.norm(axis)
+    e2 = np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(e2, axis)
+    t = 2 * np.pi * np.arange(sides) / sides
+    around = radius * (np.cos(t)[:, None] * e1 + np.sin(t)[:, None] * e2)
+    rims = []
+    for h in heights:
+        centre = base + h * axis
+        s = (around @ -cut_normal) / (axis @ cut_normal)  # along the axis to the cut plane
+        rims.append(centre + around + s[:, None] * axis)
+    v = np.concatenate([*rims, [base + heights[0] * axis, base + heights[1] * axis]])
+    k, k1 = np.arange(sides), (np.arange(sides) + 1) % sides
+    faces = [np.stack([k, k1, sides + k1], 1), np.stack([k, sides + k1, sides + k], 1)]
+    if caps[0]:
+        faces.append(np.stack([np.full(sides, 2 * sides), k1, k], 1))
+    if caps[1]:
+        faces.append(np.stack([np.full(sides, 2 * sides + 1), sides + k, sides + k1], 1))
+    return v, np.concatenate(faces)
+
+
+def _slanted_supports(columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """``columns`` columns of two open 16-gon prisms leaning 2° (a build's slanted supports, cut
+    by horizontal planes: their rims ellipses within ~5e-4 of circles, ~3 fit tolerances), the
+    lower open at its top, the upper at its bottom, 10 above it and 2.7 aside (the line between
+    the open ends 15° off vertical); and one capped cylinder of radius 10 whose caps are cut 3° off
+    its axis (loose circles too: ~7e-3), its whole curved face dropped."""
+    lean = np.radians(2.0)
+    axis, up = np.array([np.sin(lean), 0.0, np.cos(lean)]), np.array([0.0, 0.0, 1.0])
+    parts = []
+    for k in range(columns):
+        base = np.array([8.0 * (k % 10), 8.0 * (k // 10), 0.0])
+        parts.append(_cut_prism(base, axis, up, (0.0, 5.0), (True, False)))
+        parts.append(_cut_prism(base + 5.0 * axis + [0.0, 2.7, 10.0], axis, up, (0.0, 5.0), (False, True)))
+    tilt = np.radians(3.0)
+    cut = np.array([np.sin(tilt), 0.0, np.cos(tilt)])
+    cv, cf = _cut_prism(np.array([200.0, 0.0, 0.0]), up, cut, (0.0, 12.0), (True, True), radius=10.0, sides=24)
+    parts.append((cv, cf[2 * 24:]))  # the caps only
+    offsets = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] + o for p, o in zip(parts, offsets, strict=True)])
+
+
+def test_fill_holes_slanted_support_ends_get_no_band_fits(monkeypatch):
+    # each column's two open ends face each other like the rims of a dropped cylinder face, but
+    # they are circles only within a few fit tolerances (ellipses of a leaning tube), so the
+    # square-to-the-axis test for exact circles does not apply; their planes are 15° off the line
+    # between them, more than a cylinder or cone through two such near-circles allows: no fit.
+    # The dropped band between the cylinder's slanted caps (3° off) is still fitted and filled.
+    import worker.repair.holes.tubes as tubes
+
+    v, f = _slanted_supports(columns=30)
+    loops = border_loops(f)
+    assert len(loops) == 2 * 30 + 2
+    fits = []
+    fit_surface = tubes.fit_surface
+    monkeypatch.setattr(tubes, "fit_surface", lambda *a, **k: fits.append(1) or fit_surface(*a, **k))
+
+    r = fill_holes(v, f, loops, fair_min_vertices=12)
+
+    assert len(fits) == 1  # main: 31, one per column and the band
+    methods = [rep.method for rep in r.reports]
+    assert methods.count("dp_plane") == 2 * 30 and methods.count("dp_refined_cylinder") == 2
+    assert_closed_consistent(r.faces)
+    band = r.vertices[r.faces[len(f):][np.isin(r.hole_face, [rep.id for rep in r.reports if rep.vertices == 24])]]
+    off = np.abs(np.linalg.norm(band[:, :, :2] - [200.0, 0.0], axis=2) - 10.0)
+    assert off.max() < 1e-3  # on the cylinder

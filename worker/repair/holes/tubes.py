@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -27,6 +28,11 @@ from worker.repair.tolerances import (
 # Two circles count as off one axis only beyond this many fit tolerances (a cylinder or cone
 # through them passes within one tolerance of every point, so even loosely coaxial ones are fitted).
 _COAXIAL_SLACK = 100.0
+# ``too_tilted``'s bound on the eccentricity of a loop's section is widened this many times (its
+# premise, evenly spread points, holds only roughly), and it is asked only of loops whose points
+# leave no angular gap about their centre wider than this.
+_TILT_SLACK = 2.0
+_TILT_MAX_GAP = np.pi / 4
 
 
 def tube_candidates(ctx: FillContext, loops: Sequence[np.ndarray]) -> list[tuple[int, int]]:
@@ -76,7 +82,7 @@ def tube_candidates(ctx: FillContext, loops: Sequence[np.ndarray]) -> list[tuple
     keep = _wind_apart(verts, ring, centre, a, b)
     a, b = a[keep], b[keep]
     order = np.argsort(dist[a, b], kind="stable")
-    circles: dict[int, tuple[np.ndarray, np.ndarray, float] | None] = {}
+    circles: dict[int, Circle | None] = {}
     pairs = []
     for x, y in zip(a[order].tolist(), b[order].tolist(), strict=True):
         first, second = verts[loops[ids[x]]], verts[loops[ids[y]]]
@@ -85,7 +91,8 @@ def tube_candidates(ctx: FillContext, loops: Sequence[np.ndarray]) -> list[tuple
         for k, p in ((x, first), (y, second)):
             if k not in circles:
                 circles[k] = _circle(p)
-        if not not_coaxial(circles[x], circles[y], fit_tolerance(np.concatenate([first, second]))):
+        tol = fit_tolerance(np.concatenate([first, second]))
+        if not (not_coaxial(circles[x], circles[y], tol) or too_tilted(circles[x], circles[y], tol)):
             pairs.append((ids[x], ids[y]))
     return pairs
 
@@ -151,7 +158,16 @@ def band_occupied(ctx: FillContext, first: np.ndarray, second: np.ndarray) -> bo
     return bool((np.abs(radial - expected) <= BAND_CLEARANCE * np.maximum(expected, 1e-300)).any())
 
 
-Circle = tuple[np.ndarray, np.ndarray, float]  # centre, unit normal, largest distance to it
+class Circle(NamedTuple):
+    """A loop's circle (``_circle``): centre (3,), unit normal (3,), the largest distance of the
+    loop's points to it (in its plane or off it), radius, and the widest angle about the centre
+    between two consecutive points."""
+
+    centre: np.ndarray
+    normal: np.ndarray
+    residual: float
+    radius: float
+    widest_gap: float
 
 
 def not_coaxial(first: Circle | None, second: Circle | None, tol: float) -> bool:
@@ -160,21 +176,62 @@ def not_coaxial(first: Circle | None, second: Circle | None, tol: float) -> bool
     axis, so both would be centred on the axis, square to it. Loops that are not both circles
     are left to the fits."""
     circles = [first, second]
-    if any(c is None or c[2] > tol for c in circles):
+    if first is None or second is None or any(c.residual > tol for c in (first, second)):
         return False
-    (c0, n0, _), (c1, n1, _) = circles  # type: ignore[misc]
-    axis = c1 - c0
+    axis = second.centre - first.centre
     length = float(np.linalg.norm(axis))
     if not length > 0:
         return False
     slack = _COAXIAL_SLACK * tol
-    off = [float(np.linalg.norm(np.cross(axis / length, n))) * length for n in (n0, n1)]
+    off = [float(np.linalg.norm(np.cross(axis / length, c.normal))) * length for c in circles]
     return max(off) > slack
 
 
+def too_tilted(first: Circle | None, second: Circle | None, tol: float) -> bool:
+    """Whether two loops that are circles only loosely (``not_coaxial`` asks for circles within
+    ``tol``) are too square to a line from one centre to the other for a cylinder or cone to pass
+    within ``tol`` of both: slanted tubes side by side, whose open ends lie in parallel planes.
+
+    A plane at angle θ to the axis of a cylinder, or of a cone of half-angle α, cuts it in a conic
+    of eccentricity e = sin θ / cos α ≥ sin θ, whose axes (a ≥ b) differ by a(1 − √(1 − e²)) ≥ a e²/2.
+    A loop within ρ of a circle and within tol of the surface leaves them within 2(ρ + tol) of
+    each other (the second harmonic of its distance from its centre, the points all around), so
+    e ≤ √(4(ρ + tol)/a) (widened ``_TILT_SLACK`` times), bounding θ. The conic's centre lies on a
+    cylinder's axis and off a cone's by a·g/(1 − g²), g = tan α tan θ ≤ e / cos θ; the circle's
+    centre within ρ + tol of the conic's. So the line between the two centres is within
+    asin((d₀ + d₁)/L) of the axis (dᵢ each centre's largest distance off it, L their distance),
+    and each loop's normal within θᵢ of the axis.
+    """
+    if first is None or second is None or max(first.widest_gap, second.widest_gap) > _TILT_MAX_GAP:
+        return False
+    axis = second.centre - first.centre
+    length = float(np.linalg.norm(axis))
+    if not length > 0:
+        return False
+    tilt, off_axis = [], 0.0
+    for c in (first, second):
+        slack = c.residual + tol  # the conic's axes are within this of the circle's radius
+        if not c.radius > slack:
+            return False
+        e = _TILT_SLACK * np.sqrt(4.0 * slack / (c.radius - slack))
+        if not e < 1:
+            return False
+        theta = float(np.arcsin(e))
+        g = e / np.cos(theta)
+        if not g < 1:
+            return False
+        tilt.append(theta)
+        off_axis += (c.radius + slack) * g / (1.0 - g * g) + slack
+    if off_axis >= length:
+        return False
+    spread = float(np.arcsin(off_axis / length))
+    square = [float(np.arccos(min(1.0, abs(float(axis @ c.normal)) / length))) for c in (first, second)]
+    return any(angle > t + spread for angle, t in zip(square, tilt, strict=True))
+
+
 def _circle(p: np.ndarray) -> Circle | None:
-    """Centre, unit normal and largest distance to it of the circle through planar points (k, 3)
-    (Kåsa's fit in their best plane); None if they are not planar within 1e-9 of their size."""
+    """The circle through planar points (k, 3) (Kåsa's fit in their best plane); None if they are
+    not planar within 1e-9 of their size."""
     centre = p.mean(axis=0)
     _, sv, vt = np.linalg.svd(p - centre, full_matrices=False)
     if sv[0] == 0:
@@ -188,7 +245,9 @@ def _circle(p: np.ndarray) -> Circle | None:
     radius = float(np.sqrt(r2))
     off_plane = np.abs((p - centre) @ vt[2])
     residual = float(np.maximum(np.abs(np.linalg.norm(uv - sol[:2], axis=1) - radius), off_plane).max())
-    return centre + sol[:2] @ vt[:2], vt[2], residual
+    angle = np.sort(np.arctan2(uv[:, 1] - sol[1], uv[:, 0] - sol[0]))
+    widest = float(np.diff(np.append(angle, angle[0] + 2 * np.pi)).max())
+    return Circle(centre + sol[:2] @ vt[:2], vt[2], residual, radius, widest)
 
 
 def cone_through_circles(first: np.ndarray, second: np.ndarray, tol: float) -> SurfaceFit | None:
@@ -196,10 +255,10 @@ def cone_through_circles(first: np.ndarray, second: np.ndarray, tol: float) -> S
     are such circles within ``tol``; else None. Two circles are all the rims of a conical band
     give (a countersink's), and the fits of ``fit_surface`` start from surfaces of revolution
     fitted to many heights: two leave their profile undetermined."""
-    circles = [_circle(p) for p in (first, second)]
-    if any(c is None or c[2] > tol for c in circles):
+    c_first, c_second = (_circle(p) for p in (first, second))
+    if c_first is None or c_second is None or max(c_first.residual, c_second.residual) > tol:
         return None
-    (c0, n0, _), (c1, _, _) = circles  # type: ignore[misc]
+    c0, n0, c1 = c_first.centre, c_first.normal, c_second.centre
     r0, r1 = (float(np.linalg.norm(p - c, axis=1).mean()) for p, c in ((first, c0), (second, c1)))
     rise = float((c1 - c0) @ n0)
     if abs(r1 - r0) <= tol or abs(rise) <= tol:

@@ -175,7 +175,6 @@ def not_coaxial(first: Circle | None, second: Circle | None, tol: float) -> bool
     ``tol``) that no cylinder or cone passes through: a circle on one is a section across its
     axis, so both would be centred on the axis, square to it. Loops that are not both circles
     are left to the fits."""
-    circles = [first, second]
     if first is None or second is None or any(c.residual > tol for c in (first, second)):
         return False
     axis = second.centre - first.centre
@@ -183,7 +182,7 @@ def not_coaxial(first: Circle | None, second: Circle | None, tol: float) -> bool
     if not length > 0:
         return False
     slack = _COAXIAL_SLACK * tol
-    off = [float(np.linalg.norm(np.cross(axis / length, c.normal))) * length for c in circles]
+    off = [float(np.linalg.norm(np.cross(axis / length, c.normal))) * length for c in (first, second)]
     return max(off) > slack
 
 

@@ -199,3 +199,33 @@ def test_apart_in_projection_pairs_have_no_segment() -> None:
     near = intersect_pairs(v, f, face_edges, normal, offset, np.column_stack([a, b])[~apart],
                            np.zeros(len(f), np.int64), tol)
     assert len(near.seg_f) + len(near.coplanar) > 100
+
+
+def test_pairs_of_faces_blocks_sharing_one_sweep_find_what_each_finds_alone() -> None:
+    # a probe's blocks of faces swept through one BoxSweep: the pairs of each block are those of
+    # the block swept on its own, among them all of find_box_pairs' with a face in the block
+    from tests.repair.intersections.shapes import box, join, moved, rotation
+    from worker.repair.intersections.broad import BoxSweep, pairs_of_faces
+
+    plate = box((0, 0, 0), (12.0, 12.0, 1.0))
+    v_post, f_post = box((-0.2, -0.2, -0.5), (0.2, 0.2, 0.5))
+    posts = [moved((v_post, f_post[4:]), rotation(np.array([1.0, 0.4 + 0.1 * (i % 5), 0.3]), 3 + (7 * i) % 11),
+                   (1.0 + 2.0 * (i % 6), 1.0 + 2.0 * (i // 6), 1.0)) for i in range(36)]
+    v, f = join(plate, *posts)
+    tri = v[f]
+    lo, hi = tri.min(axis=1) - 1e-9, tri.max(axis=1) + 1e-9
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    normals = np.cross(e1, e2)
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    planes = (normals, np.einsum("ij,ij->i", normals, tri[:, 0]), 1e-9)
+    every = find_box_pairs(lo, hi, np.zeros(len(f), np.int64), bipartite=False, planes=planes, shapes=(tri, f))
+    every = {tuple(p) for p in every.tolist()}
+    sweep = BoxSweep(lo, hi)
+    rng = np.random.default_rng(7)
+    for block in (np.array([0, 1]), rng.choice(len(f), 4, replace=False), rng.choice(len(f), 8, replace=False)):
+        shared = pairs_of_faces(lo, hi, block, planes=planes, shapes=(tri, f), sweep=sweep)
+        alone = pairs_of_faces(lo, hi, block, planes=planes, shapes=(tri, f))
+        assert shared is not None and alone is not None
+        assert np.array_equal(shared, alone)
+        assert {p for p in every if p[0] in block or p[1] in block} <= {tuple(p) for p in shared.tolist()}
+    assert len(sweep._along) >= 1

@@ -142,26 +142,48 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
     return state.result()
 
 
+class BoxSweep:
+    """The boxes [lo, hi] (m,3) as ``pairs_of_faces`` sweeps them along each axis (the width bound,
+    the wider boxes, the others sorted by their start), each axis computed once however many
+    blocks of faces are swept, and their columns for the emitter's tests."""
+
+    def __init__(self, lo: F64, hi: F64) -> None:
+        self.lo, self.hi = lo, hi
+        self.width = hi - lo
+        self.lo_axes = [np.ascontiguousarray(lo[:, k]) for k in range(3)]
+        self.hi_axes = [np.ascontiguousarray(hi[:, k]) for k in range(3)]
+        self._along: dict[int, tuple[float, I64, I64, F64]] = {}
+
+    def along(self, axis: int) -> tuple[float, I64, I64, F64]:
+        """(bound, wide, order, starts): boxes wider than bound along axis (tested directly), the
+        others in order of their start, and those starts."""
+        if axis not in self._along:
+            bound = float(np.percentile(self.width[:, axis], WIDE_PERCENTILE))
+            wide = np.flatnonzero(self.width[:, axis] > bound)
+            rest = np.flatnonzero(self.width[:, axis] <= bound)
+            order = rest[np.argsort(self.lo[rest, axis], kind="stable")]
+            self._along[axis] = (bound, wide, order, self.lo[order, axis])
+        return self._along[axis]
+
+
 def pairs_of_faces(lo: F64, hi: F64, chosen: I64, *, planes: tuple[F64, F64, float],
-                   shapes: tuple[F64, I64], max_candidates: int = CANDIDATE_BLOCK) -> I64 | None:
+                   shapes: tuple[F64, I64], max_candidates: int = CANDIDATE_BLOCK,
+                   sweep: BoxSweep | None = None) -> I64 | None:
     """The pairs (k,2), i < j, of ``find_box_pairs(lo, hi, ..., bipartite=False, planes=planes,
     shapes=shapes)`` with a face in chosen (c,): every box overlapping a chosen face's box, through
     the same tests. Swept along each chosen face's thinnest axis (a face on a wall of the part meets
     only what reaches that wall), the widest boxes tested directly: for a few faces. None when that
-    sweep holds more than max_candidates boxes."""
-    width = hi - lo
-    thinnest = np.argmin(width[chosen], axis=1)
+    sweep holds more than max_candidates boxes. sweep: the same boxes' ``BoxSweep``, kept by a
+    caller that asks for several blocks of faces (else built here)."""
+    sweep = BoxSweep(lo, hi) if sweep is None else sweep
+    thinnest = np.argmin(sweep.width[chosen], axis=1)
     firsts, seconds = [], []
     swept = 0
     for axis in range(3):
         mine = chosen[thinnest == axis]
         if len(mine) == 0:
             continue
-        bound = float(np.percentile(width[:, axis], WIDE_PERCENTILE))
-        wide = np.flatnonzero(width[:, axis] > bound)
-        rest = np.flatnonzero(width[:, axis] <= bound)
-        order = rest[np.argsort(lo[rest, axis], kind="stable")]
-        starts = lo[order, axis]
+        bound, wide, order, starts = sweep.along(axis)
         # a box no wider than bound reaches the chosen face's box if it starts in [lo - bound, hi]
         first = np.searchsorted(starts, lo[mine, axis] - bound, side="left")
         last = np.searchsorted(starts, hi[mine, axis], side="right")
@@ -173,7 +195,7 @@ def pairs_of_faces(lo: F64, hi: F64, chosen: I64, *, planes: tuple[F64, F64, flo
         seconds += [order[at], np.tile(wide, len(mine))]
     fa, fb = np.concatenate(firsts), np.concatenate(seconds)
     keep = fa != fb
-    state = _Emitter(lo, hi, None, planes, None, shapes)
+    state = _Emitter(lo, hi, None, planes, None, shapes, axes=(sweep.lo_axes, sweep.hi_axes))
     state.add(fa[keep], fb[keep])
     pairs = state.result()
     key = np.unique(pairs[:, 0] * len(lo) + pairs[:, 1])  # a pair of two chosen faces is found twice
@@ -200,10 +222,12 @@ class _Emitter:
     """Filters candidate pairs (box overlap, groups, planes) and keeps them under the limit."""
 
     def __init__(self, lo: F64, hi: F64, group: I64 | None, planes: tuple[F64, F64, float] | None,
-                 limit: int | None, shapes: tuple[F64, I64] | None) -> None:
+                 limit: int | None, shapes: tuple[F64, I64] | None,
+                 axes: tuple[list[F64], list[F64]] | None = None) -> None:
         self.lo, self.hi, self.group, self.planes, self.limit, self.shapes = lo, hi, group, planes, limit, shapes
-        self.lo_axes = [np.ascontiguousarray(lo[:, k]) for k in range(3)]
-        self.hi_axes = [np.ascontiguousarray(hi[:, k]) for k in range(3)]
+        # the boxes' columns (axes: already made by the caller)
+        self.lo_axes, self.hi_axes = axes if axes is not None else (
+            [np.ascontiguousarray(lo[:, k]) for k in range(3)], [np.ascontiguousarray(hi[:, k]) for k in range(3)])
         self.out: list[I64] = []
         self.total = 0
         self.examined = 0

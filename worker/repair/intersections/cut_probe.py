@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .broad import pairs_of_faces
+from .broad import BoxSweep, pairs_of_faces
 from .budget import WorkBudget
 from .geometry import F64, I64
 from .narrow import intersect_pairs
@@ -52,11 +52,12 @@ def probe_cut_work(vertices: F64, faces: I64, face_edges: I64, normals: F64, off
         return
     floor: list[I64] = []
     start, block = 0, FIRST_BLOCK
+    sweep = BoxSweep(lo, hi)
     while start < len(ranked):
         chosen = ranked[start:start + block]
         start, block = start + block, 2 * block
         block_floor = segments_floor(vertices, faces, face_edges, normals, offsets, face_shell, tol, boxes, ids,
-                                     chosen)
+                                     chosen, sweep)
         if block_floor is None:
             return
         floor.append(block_floor)
@@ -70,14 +71,16 @@ def probe_cut_work(vertices: F64, faces: I64, face_edges: I64, normals: F64, off
 
 
 def segments_floor(vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: F64, face_shell: I64,
-                   tol: Tolerances, boxes: tuple[F64, F64], ids: I64, chosen: I64) -> I64 | None:
+                   tol: Tolerances, boxes: tuple[F64, F64], ids: I64, chosen: I64,
+                   sweep: BoxSweep | None = None) -> I64 | None:
     """(c,) for the faces ids[chosen], a lower bound of the segments the cut will find inside each:
     their transversal segments longer than the maximum vertex tolerance, not along an edge of theirs.
-    None when their boxes reach more than ``broad.CANDIDATE_BLOCK`` others (no probe then)."""
+    None when their boxes reach more than ``broad.CANDIDATE_BLOCK`` others (no probe then).
+    sweep: the boxes' ``BoxSweep``, shared by the blocks of one probe."""
     lo, hi = boxes
     planes = (normals[ids], offsets[ids], tol.face)
     shapes = (vertices[faces[ids]], faces[ids])
-    local = pairs_of_faces(lo, hi, chosen, planes=planes, shapes=shapes)
+    local = pairs_of_faces(lo, hi, chosen, planes=planes, shapes=shapes, sweep=sweep)
     if local is None:  # the chosen faces' boxes reach too many others to test them apart
         return None
     pairs = ids[local]

@@ -367,3 +367,31 @@ def test_covers_cycles_all_runs_at_once_as_one_by_one() -> None:
             u = np.unique(r)
             want.append(len(u) >= 2 and int(np.diff(np.r_[u, u[0] + m]).max()) <= max_gap)
         assert covers_cycles(j, starts, stops, modulus, max_gap).tolist() == want
+
+
+def test_border_samples_made_once_give_what_each_stage_makes_alone():
+    # the pipeline discretizes the borders once for the ε estimate, matching and the region count
+    from worker.repair.match.footprints import sample_borders
+    from worker.repair.topology.regions import count_crack_regions
+
+    v, f, pid = octant_cube()
+    o, bl = borders(v, f)
+    loop_edges = bl.loop_edges
+    samples = sample_borders(v, bl.loops, 0.1, o.faces, loop_edges)
+    kw = dict(discretization=0.1, loop_component=bl.loop_component, faces=o.faces, loop_edges=loop_edges)
+    assert estimate_epsilon(v, bl.loops, samples=samples, **kw) == estimate_epsilon(v, bl.loops, **kw)
+    alone = match_border_portions(v, bl.loops, bl.loop_component, epsilon=0.15, discretization=0.1, faces=o.faces,
+                                  loop_edges=loop_edges)
+    shared = match_border_portions(v, bl.loops, bl.loop_component, epsilon=0.15, discretization=0.1, faces=o.faces,
+                                   loop_edges=loop_edges, samples=samples)
+    assert len(alone.candidates) == len(shared.candidates) > 0 and alone.reports == shared.reports
+    for a, b in zip(alone.candidates, shared.candidates, strict=True):
+        assert np.array_equal(a.chain_a, b.chain_a) and np.array_equal(a.chain_b, b.chain_b)
+    n = int(bl.loop_component.max()) + 1
+    assert count_crack_regions(v, bl.loops, bl.loop_component, n, reach=0.5, discretization=0.1, samples=samples) \
+        == count_crack_regions(v, bl.loops, bl.loop_component, n, reach=0.5, discretization=0.1) == 1
+    # samples at another spacing, or without in-face directions where faces are given, are not taken
+    assert sample_borders(v, bl.loops, 0.2, given=samples) is not samples
+    assert sample_borders(v, bl.loops, 0.1, o.faces, loop_edges, given=sample_borders(v, bl.loops, 0.1)).inward \
+        is not None
+    assert sample_borders(v, bl.loops, 0.1, given=samples) is samples

@@ -209,15 +209,20 @@ def _detect(
     report.parameters.update(lengths.parameters)
     if loops:
         from worker.repair.match.epsilon import estimate_epsilon
+        from worker.repair.match.footprints import sample_borders
         from worker.repair.match.match import match_border_portions
         from worker.repair.match.reports import match_reports
         from worker.repair.match.select import select_consistent_matches
         from worker.repair.topology.regions import count_crack_regions
 
         with stages.stage("matching"):
+            # the footprints (§5.1) the ε estimate, matching and the region count each take alike
+            samples = sample_borders(v, [np.asarray(lp, dtype=np.int64) for lp in loops], lengths.discretization, f,
+                                     borders.loop_edges)
             eps = EpsilonEstimate(value=params.epsilon, method="given by the caller") if params.epsilon is not None \
                 else estimate_epsilon(v, borders.loops, discretization=lengths.discretization,
-                                      loop_component=borders.loop_component, faces=f, loop_edges=borders.loop_edges)
+                                      loop_component=borders.loop_component, faces=f, loop_edges=borders.loop_edges,
+                                      samples=samples)
             report.epsilon = eps
             report.parameters["epsilon"] = ParameterValue(
                 value=eps.value, source="user" if params.epsilon is not None else "estimated", note=eps.method
@@ -225,7 +230,7 @@ def _detect(
 
             def regions_within(reach: float) -> int:
                 return count_crack_regions(v, loops, borders.loop_component, oriented.n_components, reach=reach,
-                                           discretization=lengths.discretization)
+                                           discretization=lengths.discretization, samples=samples)
 
             # its kd-tree queries release the GIL: counted beside matching, at the reach of matching's
             # second round (ε₂), which matching returns unless no footprint was left for that round
@@ -234,7 +239,7 @@ def _detect(
             matched = match_border_portions(
                 v, loops, borders.loop_component, epsilon=eps.value, discretization=lengths.discretization,
                 max_mismatches=params.max_mismatches, min_votes=params.min_votes, min_score=params.min_score,
-                score_offset=lengths.score_offset, faces=f, loop_edges=borders.loop_edges,
+                score_offset=lengths.score_offset, faces=f, loop_edges=borders.loop_edges, samples=samples,
             )
             candidates = tuple(matched.candidates)
             reach = matched.epsilon_wide

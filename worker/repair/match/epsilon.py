@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from worker.repair.match.footprints import discretize_loops, inface_directions, side_ok
+from worker.repair.match.footprints import BorderSamples, sample_borders, side_ok
 from worker.repair.report import EpsilonEstimate
 from worker.repair.tolerances import (
     EPSILON_BIN_DECADES,
@@ -42,18 +42,23 @@ def estimate_epsilon(
     faces: np.ndarray | None = None,
     loop_edges: tuple[np.ndarray, ...] | None = None,
     max_samples: int = 10000,
+    samples: BorderSamples | None = None,
 ) -> EpsilonEstimate:
     """Estimate ε (in the units of ``vertices``) from the border geometry.
 
     vertices : (n, 3) float64; loops : border loops as for ``match_border_portions``;
     loop_component : optional (b,) int64 (enables the component rules); faces : optional
     (m, 3) int64 (enables the side test); loop_edges : optional, the face owning each loop
-    edge (``BorderLoops.loop_edges``). Deterministic: samples are evenly strided.
+    edge (``BorderLoops.loop_edges``). Deterministic: samples are evenly strided. samples : the
+    loops' footprints (and in-face directions) made by the caller already (``sample_borders``).
     """
     s = float(discretization)
     floor, cap = EPSILON_FLOOR_STEPS * s, EPSILON_CAP_STEPS * s
     loops = [np.asarray(lp, dtype=np.int64) for lp in loops]
-    fp = discretize_loops(np.asarray(vertices, dtype=np.float64), loops, s)
+    with_faces = faces is not None and len(faces) > 0
+    border = sample_borders(np.asarray(vertices, dtype=np.float64), loops, s, faces if with_faces else None, loop_edges,
+                            given=samples)
+    fp = border.footprints
     n = len(fp.points)
     detail: dict[str, float] = {"floor": floor, "cap": cap, "footprints": float(n)}
     method = (f"{EPSILON_SAFETY:g} × p95 of the lower mode of nearest-partner footprint distances, "
@@ -71,15 +76,13 @@ def estimate_epsilon(
     comp = np.asarray(loop_component, dtype=np.int64) if loop_component is not None else np.arange(len(loops))
     cross = comp[la] != comp[lb]
     ok = (cos < -TANGENT_COS) | ((cos > TANGENT_COS) & cross)
-    with_faces = faces is not None and len(faces) > 0
     min_arc = SAME_LOOP_ARC_STEPS * s if with_faces else SAME_LOOP_ARC_EPS * cap
     cnt = fp.count[la]
     dk = (fp.index[qj] - fp.index[qi]) % cnt
     ok &= (la != lb) | (np.minimum(dk, cnt - dk) * fp.step[la] > min_arc)
-    if faces is not None and with_faces:
-        inward = inface_directions(np.asarray(vertices, dtype=np.float64), faces, loops, fp, loop_edges)
+    if border.inward is not None and with_faces:
         idx = np.flatnonzero(ok)
-        ok[idx] = side_ok(fp, inward, qi[idx], qj[idx], s)
+        ok[idx] = side_ok(fp, border.inward, qi[idx], qj[idx], s)
 
     long_loop = fp.perimeter >= EPSILON_LONG_LOOP_STEPS * s
     crack = ok & cross & long_loop[la] & long_loop[lb]

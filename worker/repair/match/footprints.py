@@ -85,6 +85,32 @@ def discretize_loops(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[
                       arc0, vertex_arc, vstart)
 
 
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality
+class BorderSamples:
+    """A mesh's border loops discretized at one spacing (``discretize_loops``) and, where its faces
+    were given, each footprint's in-face direction (``inface_directions``, else None): what the ε
+    estimate, matching and the crack-region count each make alike from the same loops, made once."""
+
+    footprints: Footprints
+    inward: np.ndarray | None
+    discretization: float
+
+
+def sample_borders(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], discretization: float,
+                   faces: np.ndarray | None = None, loop_edges: tuple[np.ndarray, ...] | None = None, *,
+                   given: BorderSamples | None = None) -> BorderSamples:
+    """The footprints of loops (int64 vertex ids of vertices (n, 3) float64) every ``discretization``
+    and, with faces (m, 3), their in-face directions. ``given``: samples a caller made of the same
+    vertices and loops, returned as they are when at this spacing and with in-face directions if
+    faces are given."""
+    if given is not None and given.discretization == discretization and (faces is None or given.inward is not None):
+        return given
+    vertices = np.asarray(vertices, dtype=np.float64)
+    fp = discretize_loops(vertices, loops, discretization)
+    inward = inface_directions(vertices, faces, list(loops), fp, loop_edges) if faces is not None and len(faces) else None
+    return BorderSamples(fp, inward, discretization)
+
+
 def inface_directions(vertices: np.ndarray, faces: np.ndarray, loops: list[np.ndarray],
                        fp: Footprints, loop_edges: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
     """(n, 3) unit direction from each footprint into the face owning its border edge,

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.match.chord import widening
-from worker.repair.match.footprints import discretize_loops, inface_directions
+from worker.repair.match.footprints import BorderSamples, sample_borders
 from worker.repair.match.runs import Runs, RunStats
 from worker.repair.match.spans import Span, claim_loop_edges, run_spans
 from worker.repair.match.voting import MatchThresholds, vote_and_extend
@@ -117,6 +117,7 @@ def match_border_portions(
     loop_edges: tuple[np.ndarray, ...] | None = None,
     wide_factor: float = WIDE_EPSILON_STEPS,
     local_epsilon: bool = False,
+    samples: BorderSamples | None = None,
 ) -> MatchResult:
     """Find candidate matches between border portions (§5.1–5.2).
 
@@ -140,16 +141,21 @@ def match_border_portions(
     tessellations of a curved edge is as wide as the coarser one's sagitta there. Off by
     default: on cad/exhaust_c__holes the longer matches it makes along curved rims are
     refused by the zipper (they would drop input surface) and their strips cross.
+
+    samples : the loops' footprints at ``discretization`` (and in-face directions, with faces) made
+    by the caller already (``sample_borders``).
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     loop_component = np.asarray(loop_component, dtype=np.int64)
     loops = [np.asarray(lp, dtype=np.int64) for lp in loops]
-    fp = discretize_loops(vertices, loops, discretization)
+    border = sample_borders(vertices, loops, discretization, faces if faces is not None and len(faces) else None,
+                            loop_edges, given=samples)
+    fp = border.footprints
     n = len(fp.points)
     max_step = max_mismatches + 1
     if n < 2:
         return MatchResult((), (), n, 0, 0, 0, epsilon, discretization, epsilon)
-    inward = inface_directions(vertices, faces, loops, fp, loop_edges) if faces is not None and len(faces) else None
+    inward = border.inward
     thresholds = MatchThresholds(min_votes, min_score, score_offset, max_step, discretization)
 
     widen = widening(vertices, loops, fp, inward) if local_epsilon else None

@@ -85,3 +85,35 @@ def test_face_volumes_areas_match_the_row_wise_formulas():
     np.testing.assert_allclose(six, np.einsum("ij,ij->i", a, np.cross(b, c)), rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(area, face_areas(v, f), rtol=1e-12)
     assert abs(six.sum() / 6.0 - m.volume * 343.0) < 1e-6 * m.volume * 343.0
+
+
+def _prism(cx: float, cy: float, z0: float, z1: float, r: float = 0.2, n: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """A closed outward n-gon prism about (cx, cy) from z0 to z1 (caps fanned from their centres)."""
+    ang = 2 * np.pi * np.arange(n) / n
+    ring = np.column_stack([cx + r * np.cos(ang), cy + r * np.sin(ang)])
+    v = np.concatenate([np.column_stack([ring, np.full(n, z0)]), np.column_stack([ring, np.full(n, z1)]),
+                        [[cx, cy, z0], [cx, cy, z1]]])
+    f = [[i, (i + 1) % n, n + (i + 1) % n] for i in range(n)] + [[i, n + (i + 1) % n, n + i] for i in range(n)]
+    f += [[2 * n, (i + 1) % n, i] for i in range(n)] + [[2 * n + 1, n + i, n + (i + 1) % n] for i in range(n)]
+    return v, np.array(f, np.int64)
+
+
+@pytest.mark.parametrize("centre", [(0.7, 1.2), (1.3, 0.6), (1.6, 1.5), (0.4, 0.4)])
+def test_orient_shells_outward_prism_with_caps_on_the_holder_stays_outward(centre):
+    # the prism's cap vertices lie inside the box's top and bottom faces (winding number 1/2: on the box,
+    # not inside it); on main the sign of a zero made three of these four a cavity
+    box = trimesh.creation.box(bounds=((0, 0, 0), (2, 2, 2)))
+    pv, pf = _prism(*centre, 0.0, 2.0)
+    v = np.vstack([box.vertices, pv])
+    f = np.vstack([np.asarray(box.faces, np.int64), pf + len(box.vertices)])
+    r = orient_shells_outward(v, f)
+    assert list(r.nesting_depth) == [0, 0]
+    assert r.reversed_shells == ()
+    assert r.shell_volume == pytest.approx([8.0, 12 * 0.5 * 0.04 * np.sin(2 * np.pi / 12) * 2.0])
+
+
+def test_winding_numbers_on_a_face_is_one_half():
+    box = trimesh.creation.box(bounds=((0, 0, 0), (2, 2, 2)))
+    tri = box.vertices[box.faces]
+    w = winding_numbers(np.array([[0.7, 1.2, 0.0], [1.3, 0.6, 2.0], [1.6, 1.5, 0.0]]), tri)
+    assert w == pytest.approx([0.5, 0.5, 0.5], abs=1e-9)

@@ -50,6 +50,11 @@ SAME_LOOP_ARC_STEPS = 1.5
 SAME_LOOP_ARC_EPS = 2.0
 # Empty shift bins tolerated inside one vote peak (arc-length drift between the two sides).
 PEAK_BIN_GAP = 1
+# Runs whose scores agree within this fraction of the largest are a tie (the same footprints at the same
+# distances, summed in another order: a border pair matching either way round, zero gap): the inverted
+# run, which keeps the input's own orientation, claims the footprints first (boolean_glb's plate and
+# block, touching along an edge, were otherwise joined with the block inside out by 3e-13 of score).
+SCORE_TIE_FRACTION = 1e-9
 # Second voting round at ε₂ = max(ε, this × s): the paper's ε/s ratio (0.5 mm / 0.1 mm).
 WIDE_EPSILON_STEPS = 5.0
 

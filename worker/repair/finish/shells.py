@@ -100,7 +100,10 @@ def _solid_angles(points: np.ndarray, tri: np.ndarray) -> np.ndarray:
         + np.einsum("kti,kti->kt", b, c) * la
         + np.einsum("kti,kti->kt", c, a) * lb
     )
-    return 2.0 * np.arctan2(det, den).sum(axis=1)
+    # a point in a face's plane (det exactly 0, of either sign) takes the face's principal value, 0: the
+    # mean of its two sides, so a vertex lying on the holder's face has winding number 1/2 (on it),
+    # not 1 or 0 by the sign of a zero (arctan2(+-0, den < 0) = +-pi)
+    return 2.0 * np.where(det == 0.0, 0.0, np.arctan2(det, den)).sum(axis=1)
 
 
 def _sample_vertices(faces: np.ndarray, shell: np.ndarray, n_shells: int) -> list[np.ndarray]:

@@ -34,9 +34,9 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "em
     fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
     if (cnt == 2).all() or not ((cnt % 2 == 0) & (2 * fw == cnt)).all():
         return vertices, faces, 0
-    if _shells_pair(fe, cnt, face_shell):
+    if _shells_pair(fe, cnt, face_shell, forward):
         return _split_by_sheets(vertices, faces, fe, cnt, face_shell)
-    partner = _partners(vertices, faces, edges, fe, cnt, face_shell, across)
+    partner = _partners(vertices, faces, edges, fe, cnt, face_shell, forward, across)
     fan = _fans(faces, partner)
     _, first, inverse = np.unique(fan, return_index=True, return_inverse=True)
     v = vertices[faces.ravel()[first]]
@@ -47,13 +47,20 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "em
     return v, f, len(v) - len(np.unique(faces))
 
 
-def _shells_pair(fe: I64, cnt: I64, face_shell: I64) -> bool:
-    """Every busy edge has two faces of each shell there (solids touching: no X of one shell)."""
-    flat = fe.ravel()
-    busy = cnt[flat] > 2
-    face_of = np.repeat(np.arange(len(fe)), 3)[busy]
-    key = flat[busy] * (int(face_shell.max()) + 1) + face_shell[face_of]
-    return bool((np.unique(key, return_counts=True)[1] == 2).all())
+def _shells_pair(fe: I64, cnt: I64, face_shell: I64, forward: I64) -> bool:
+    """Every busy edge has two faces of each shell there, running it opposite ways (solids touching:
+    no X of one shell, and each shell's two faces one sheet around its own wedge)."""
+    flat, _, order, g = _corner_groups(fe, cnt, face_shell)
+    busy = g >= 0
+    return bool(_sheet_groups(g[busy], forward[order][busy]).all())
+
+
+def _sheet_groups(g: I64, forward: I64) -> np.ndarray:
+    """(groups,) bool for corners sorted by group g, each running its edge forward (1) or not (0):
+    the group is two faces running the edge opposite ways. Two pieces of one face running the same
+    way (one kept as it was, one flipped: an inside-out shell crossing another) bound two wedges."""
+    _, start, size = np.unique(g, return_index=True, return_counts=True)
+    return (size == 2) & (np.add.reduceat(forward, start) == 1) if len(g) else np.zeros(0, bool)
 
 
 def _corner_groups(fe: I64, cnt: I64, face_shell: I64) -> tuple[I64, I64, I64, I64]:
@@ -88,15 +95,16 @@ def _split_by_sheets(vertices: F64, faces: I64, fe: I64, cnt: I64, face_shell: I
     return split.vertices, split.faces.astype(np.int64), len(split.vertices) - len(vertices)
 
 
-def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str) -> I64:
+def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, forward: I64,
+              across: str) -> I64:
     """(m,3) the face across edge k (corner k -> k+1) of each face, -1 where none pairs."""
     m = len(faces)
     flat, face_of, order, g = _corner_groups(fe, cnt, face_shell)
     fo, eo = face_of[order], flat[order]
     _, start, size = np.unique(g, return_index=True, return_counts=True)
-    # a busy edge pairs by shells when each of its shells has two faces there, else by wedges
+    # a busy edge pairs by shells when each of its shells has two faces there as one sheet, else by wedges
     by_shell = np.ones(len(edges), bool)
-    by_shell[eo[start[size != 2]]] = False
+    by_shell[eo[start[~_sheet_groups(g, forward[order])]]] = False
     two = start[(size == 2) & by_shell[eo[start]]]
     a, b, e = fo[two], fo[two + 1], eo[two]
     crowded = np.flatnonzero(~by_shell)

@@ -11,6 +11,7 @@ import numpy as np
 
 from worker.repair.geometry import ranges, ranges_from_zero
 from worker.repair.match.footprints import Footprints
+from worker.repair.tolerances import SCORE_TIE_FRACTION
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -198,11 +199,12 @@ class Runs:
 
     def claim_greedy(self, sig: np.ndarray, score: np.ndarray, fp: Footprints, max_step: int) -> np.ndarray:
         """(e,) bool: entries kept when significant runs claim footprints in decreasing score
-        order and an entry is dropped where a higher-scoring run claimed either footprint."""
+        order (inverted runs first among ties, SCORE_TIE_FRACTION) and an entry is dropped where a
+        higher-scoring run claimed either footprint."""
         e = self.e
         ok = np.zeros(len(e.i), dtype=bool)
         claimed = np.zeros(len(fp.points), dtype=bool)
-        for r in np.flatnonzero(sig)[np.argsort(-score[sig], kind="stable")].tolist():
+        for r in self._by_score(sig, score).tolist():
             s0, e0 = int(self.start[r]), int(self.end[r]) + 1
             a, b = int(e.loop_a[s0]), int(e.loop_b[s0])
             oa, ob = int(fp.offset[a]), int(fp.offset[b])
@@ -226,6 +228,16 @@ class Runs:
                     idx = (np.repeat(lo, steps + 1) + ranges_from_zero(steps + 1)) % c
                     claimed[o + idx] = True
         return ok
+
+    def _by_score(self, sig: np.ndarray, score: np.ndarray) -> np.ndarray:
+        """The significant runs in decreasing score, scores within SCORE_TIE_FRACTION of the largest
+        one level, inverted runs first within a level, else in run order."""
+        rows = np.flatnonzero(sig)
+        if len(rows) == 0:
+            return rows
+        unit = SCORE_TIE_FRACTION * float(np.abs(score[rows]).max()) or 1.0
+        level = np.round(score[rows] / unit)
+        return rows[np.lexsort((~self.inverted[rows], -level))]
 
     def resplit(self, keep: np.ndarray, max_step: int, fp: Footprints) -> Runs:
         """Drop entries not in ``keep`` (e,) and split runs where i now jumps by more than max_step;

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from tests import meshes
+from tests.repair.intersections.helpers import to_manifold64
+from tests.repair.intersections.shapes import box
 from worker.repair.finish import union
 from worker.repair.finish.union import KEPT_NEAR, LOST_DIAGONAL_FRACTION, _lost_pieces, union_shells
 from worker.repair.finish.verify import signed_volume
@@ -243,3 +245,53 @@ def test_farther_than_border_is_the_distance_to_every_border_edge():
     far = _farther_than_border(points, vertices, faces, reach)
     assert 0 < far.sum() < len(points)
     assert np.array_equal(far, distance > reach)
+
+
+def _prism_along_y(square, line_y):
+    """Closed outward convex prism over the (x, z) polygon square, y from line_y[0] to line_y[-1]; its
+    edge at the first corner has a vertex at every line_y (the faces on either side of it share them)."""
+    sq = [tuple(map(float, p)) for p in square]
+    pts: list[tuple[float, float, float]] = []
+
+    def at(x, y, z):
+        pts.append((x, y, z))
+        return len(pts) - 1
+
+    line = [at(sq[0][0], y, sq[0][1]) for y in line_y]
+    ends = {i: (at(sq[i][0], line_y[0], sq[i][1]), at(sq[i][0], line_y[-1], sq[i][1])) for i in range(1, len(sq))}
+    ends[0] = (line[0], line[-1])
+    n = len(sq)
+    polys = []
+    for i in range(n):
+        (a0, a1), (b0, b1) = ends[i], ends[(i + 1) % n]
+        polys.append([b0, b1, *line[::-1]] if i == 0 else [a1, a0, *line] if i == n - 1 else [a0, b0, b1, a1])
+    polys += [[ends[i][0] for i in range(n)], [ends[i][1] for i in range(n)]]
+    v = np.array(pts)
+    faces = []
+    for poly in polys:  # fanned from a corner off the split edge, turned outward
+        tri = np.array([[poly[0], poly[k], poly[k + 1]] for k in range(1, len(poly) - 1)])
+        t = v[tri]
+        if np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]).sum(axis=0) @ (v[poly].mean(axis=0) - v.mean(axis=0)) < 0:
+            tri = tri[:, ::-1]
+        faces.append(tri)
+    return v, np.concatenate(faces).astype(np.int64)
+
+
+def test_repair_plate_and_block_touching_along_an_edge_keeps_both_outward():
+    # a plate and a block sharing an edge (four faces there, split by the topology stage into two borders
+    # that match either way round with the same score): the tie goes to the match that keeps the input's
+    # orientation; on main the block came out inside out and a box overlapping it was carved (not closed)
+    line_y = (-1.0, -0.4, 0.3, 1.0)
+    plate = _prism_along_y([(2, 0), (-2, 0), (-2, -1), (2, -1)], line_y)
+    block = _prism_along_y([(2, 0), (2.5, 0.5), (3, 0), (2.5, -0.5)], line_y)
+    ids = np.arange(len(block[0])) + len(plate[0])
+    ids[: len(line_y)] = np.arange(len(line_y))  # the shared edge's points
+    vb, fb = box((1.5, -0.5, 0.1), (2.6, 0.5, 1.0))
+    v = np.concatenate([plate[0], block[0], vb])
+    f = np.concatenate([plate[1], ids[block[1]], fb + len(plate[0]) + len(block[0])])
+    out = _repair(v, f)
+    r = out.report
+    assert r.selection.components_flipped == []
+    assert r.intersections.closed and r.verification.watertight and r.verification.manifold3d_ok
+    want = (to_manifold64(*plate) + to_manifold64(*block) + to_manifold64(vb, fb)).volume()
+    assert r.verification.volume == pytest.approx(want, rel=1e-5)

@@ -19,7 +19,10 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .geometry import F64, I64, edge_table
+from .geometry import F64, I64, B, edge_table
+
+# Rounds of swapping the pairing of the busy edges left busy (each round must leave fewer).
+SWAP_ROUNDS = 4
 
 
 def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "empty") -> tuple[F64, I64, int]:
@@ -34,17 +37,48 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "em
     fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
     if (cnt == 2).all() or not ((cnt % 2 == 0) & (2 * fw == cnt)).all():
         return vertices, faces, 0
-    if _shells_pair(fe, cnt, face_shell):
-        return _split_by_sheets(vertices, faces, fe, cnt, face_shell)
-    partner = _partners(vertices, faces, edges, fe, cnt, face_shell, across)
+    sheets = _split_by_sheets(vertices, faces, fe, cnt, face_shell) if _shells_pair(fe, cnt, face_shell) else None
+    if sheets is not None and _two_faced(sheets[1]):
+        return sheets
+    # the shells' sheets joined through manifold edges (solids that touch along an edge and merge
+    # beyond its end): split by fans of partners
+    v, f, stuck = _split_by_fans(vertices, faces, edges, fe, cnt, face_shell, across, np.zeros(len(edges), bool))
+    swap = stuck
+    for _ in range(SWAP_ROUNDS):
+        if not stuck.any():
+            break
+        # an edge left busy (the pairs' fans joined at both its ends through the pairs of the busy
+        # edges beside it) takes its other pairing: the contact line's edges then pair alike
+        v2, f2, stuck2 = _split_by_fans(vertices, faces, edges, fe, cnt, face_shell, across, swap)
+        if stuck2.sum() >= stuck.sum():
+            break
+        v, f, stuck = v2, f2, stuck2
+        swap = swap ^ stuck
+    if stuck.any():
+        # some wedge left unpaired (faces not alternating around an edge): the sheets, as before
+        return sheets if sheets is not None else _split_by_sheets(vertices, faces, fe, cnt, face_shell)
+    return v, f, len(v) - len(np.unique(faces))
+
+
+def _two_faced(faces: I64) -> bool:
+    """Every edge of faces (m,3) has two faces."""
+    return bool((np.bincount(edge_table(faces)[1].ravel()) == 2).all())
+
+
+def _split_by_fans(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str,
+                   swap: B) -> tuple[F64, I64, B]:
+    """One vertex copy per fan of corners joined through the partners (swap: (edges,) bool, the busy
+    edges paired the other way): (vertices, faces, (edges,) bool the input edges whose copies do not
+    all have two faces)."""
+    partner = _partners(vertices, faces, edges, fe, cnt, face_shell, across, swap)
     fan = _fans(faces, partner)
     _, first, inverse = np.unique(fan, return_index=True, return_inverse=True)
-    v = vertices[faces.ravel()[first]]
     f = inverse.reshape(-1, 3).astype(np.int64)
-    if (np.bincount(edge_table(f)[1].ravel()) != 2).any():
-        # some wedge left unpaired (faces not alternating around an edge): the sheets, as before
-        return _split_by_sheets(vertices, faces, fe, cnt, face_shell)
-    return v, f, len(v) - len(np.unique(faces))
+    fe_out = edge_table(f)[1]
+    bad = np.bincount(fe_out.ravel())[fe_out] != 2
+    stuck = np.zeros(len(edges), bool)
+    stuck[fe[bad]] = True
+    return vertices[faces.ravel()[first]], f, stuck
 
 
 def _shells_pair(fe: I64, cnt: I64, face_shell: I64) -> bool:
@@ -88,8 +122,11 @@ def _split_by_sheets(vertices: F64, faces: I64, fe: I64, cnt: I64, face_shell: I
     return split.vertices, split.faces.astype(np.int64), len(split.vertices) - len(vertices)
 
 
-def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str) -> I64:
-    """(m,3) the face across edge k (corner k -> k+1) of each face, -1 where none pairs."""
+def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str,
+              swap: B) -> I64:
+    """(m,3) the face across edge k (corner k -> k+1) of each face, -1 where none pairs; at the busy
+    edges in swap (edges,) bool the other pairing: by wedges where it would go by shells, across the
+    other wedges where it would go by wedges."""
     m = len(faces)
     flat, face_of, order, g = _corner_groups(fe, cnt, face_shell)
     fo, eo = face_of[order], flat[order]
@@ -97,14 +134,15 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
     # a busy edge pairs by shells when each of its shells has two faces there, else by wedges
     by_shell = np.ones(len(edges), bool)
     by_shell[eo[start[size != 2]]] = False
-    two = start[(size == 2) & by_shell[eo[start]]]
+    two = start[(size == 2) & by_shell[eo[start]] & ~(swap & (cnt > 2))[eo[start]]]
     a, b, e = fo[two], fo[two + 1], eo[two]
-    crowded = np.flatnonzero(~by_shell)
+    crowded = np.flatnonzero((~by_shell | swap) & (cnt > 2))
     if len(crowded):
         by_edge = np.argsort(flat, kind="stable")
         first = np.searchsorted(flat[by_edge], crowded)
         wedge = [(x, y, int(ei)) for ei, s0 in zip(crowded.tolist(), first.tolist(), strict=True)
-                 for x, y in _wedge_pairs(vertices, faces, edges[ei], face_of[by_edge[s0:s0 + cnt[ei]]], across)]
+                 for x, y in _wedge_pairs_of(vertices, faces, edges[ei], face_of[by_edge[s0:s0 + cnt[ei]]],
+                                             face_shell, across, bool(swap[ei]), bool(by_shell[ei]))]
         if wedge:
             extra = np.asarray(wedge, np.int64)
             a, b, e = (np.concatenate([a, extra[:, 0]]), np.concatenate([b, extra[:, 1]]),
@@ -114,6 +152,23 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
         k = np.argmax(fe[u] == e[:, None], axis=1)
         partner[u, k] = w
     return partner
+
+
+def _wedge_pairs_of(vertices: F64, faces: I64, edge: I64, fs: I64, face_shell: I64, across: str, swap: bool,
+                    by_shell: bool) -> list[tuple[int, int]]:
+    """_wedge_pairs at one busy edge: across the wedges named by across, the others when swapped; an
+    edge that pairs by shells, swapped: across the wedges whose pairs are not the shells' (the shells'
+    pairs where both are, or where the faces do not alternate)."""
+    if not swap:
+        return _wedge_pairs(vertices, faces, edge, fs, across)
+    if not by_shell:
+        return _wedge_pairs(vertices, faces, edge, fs, "solid" if across == "empty" else "empty")
+    shells = {frozenset(int(f) for f in fs[face_shell[fs] == s]) for s in np.unique(face_shell[fs]).tolist()}
+    for mode in ("empty", "solid"):
+        pairs = _wedge_pairs(vertices, faces, edge, fs, mode)
+        if pairs and {frozenset(p) for p in pairs} != shells:
+            return pairs
+    return [tuple(sorted(p)) for p in shells]  # type: ignore[misc]
 
 
 def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64, across: str) -> list[tuple[int, int]]:

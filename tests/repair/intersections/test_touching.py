@@ -1,0 +1,25 @@
+"""Edges with four faces where two solids touch along an edge, split by touching.py (issue 10):
+the result must be closed, outward, accepted by manifold3d, free of crossing faces (by
+tests/repair/crossings.py, which shares nothing with the engine), with the union's volume."""
+
+from __future__ import annotations
+
+from tests.repair.crossings import crossing_pairs
+from tests.repair.intersections.helpers import Mesh, assert_solid, volume
+from tests.repair.intersections.shapes import box, join
+from worker.repair.intersections import resolve_intersections
+
+
+def posts_under_a_cap() -> Mesh:
+    """Two posts touching along their edge x = y = 1, joined at the top by a cap that overlaps both
+    (its underside pieces meet at a point on the edge): the posts' faces are one sheet through the
+    cap, so the edge comes apart only where its faces' fans do. Volume 3 + 3 + 1.5 - 2 x 0.25."""
+    return join(box((0, 0, 0), (1, 1, 3)), box((1, 1, 0), (2, 2, 3)), box((0.5, 0.5, 2), (1.5, 1.5, 3.5)))
+
+
+def test_resolve_posts_touching_along_an_edge_under_a_cap():
+    r = resolve_intersections(*posts_under_a_cap())
+    assert r.report.closed
+    assert_solid(r.vertices, r.faces)
+    assert abs(volume(r.vertices, r.faces) - 7.0) < 1e-9
+    assert len(crossing_pairs(r.vertices, r.faces)) == 0

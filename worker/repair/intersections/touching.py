@@ -61,8 +61,10 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "em
 
 
 def _two_faced(faces: I64) -> bool:
-    """Every edge of faces (m,3) has two faces."""
-    return bool((np.bincount(edge_table(faces)[1].ravel()) == 2).all())
+    """Every edge of faces (m,3) has two faces, running it opposite ways."""
+    fe = edge_table(faces)[1].ravel()
+    forward = faces.ravel() < faces[:, [1, 2, 0]].ravel()
+    return bool((np.bincount(fe) == 2).all() and (np.bincount(fe, weights=forward) == 1).all())
 
 
 def _split_by_fans(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str,
@@ -75,7 +77,9 @@ def _split_by_fans(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, fac
     _, first, inverse = np.unique(fan, return_index=True, return_inverse=True)
     f = inverse.reshape(-1, 3).astype(np.int64)
     fe_out = edge_table(f)[1]
-    bad = np.bincount(fe_out.ravel())[fe_out] != 2
+    forward = (f.ravel() < f[:, [1, 2, 0]].ravel()).reshape(-1, 3)
+    runs_forward = np.bincount(fe_out.ravel(), weights=forward.ravel())
+    bad = (np.bincount(fe_out.ravel())[fe_out] != 2) | (runs_forward[fe_out] != 1)
     stuck = np.zeros(len(edges), bool)
     stuck[fe[bad]] = True
     return vertices[faces.ravel()[first]], f, stuck
@@ -131,9 +135,13 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
     flat, face_of, order, g = _corner_groups(fe, cnt, face_shell)
     fo, eo = face_of[order], flat[order]
     _, start, size = np.unique(g, return_index=True, return_counts=True)
-    # a busy edge pairs by shells when each of its shells has two faces there, else by wedges
+    # a busy edge pairs by shells when each of its shells has two faces there, running it opposite
+    # ways (a shell's two faces the same way are layers of a fold), else by wedges
     by_shell = np.ones(len(edges), bool)
     by_shell[eo[start[size != 2]]] = False
+    forward = (faces.ravel() < faces[:, [1, 2, 0]].ravel())[order]
+    pair = start[size == 2]
+    by_shell[eo[pair[forward[pair] == forward[pair + 1]]]] = False
     two = start[(size == 2) & by_shell[eo[start]] & ~(swap & (cnt > 2))[eo[start]]]
     a, b, e = fo[two], fo[two + 1], eo[two]
     crowded = np.flatnonzero((~by_shell | swap) & (cnt > 2))
@@ -190,13 +198,34 @@ def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64, across: str) -> 
     pos = np.argmax(tri == i0, axis=1)
     # running i0 -> i1 the face's normal is d x w (theta + 90 degrees): its solid lies clockwise of it
     forward = tri[np.arange(len(fs)), (pos + 1) % 3] == i1
-    order = np.argsort(theta, kind="stable")
+    order = _alternating_order(theta, forward, tri[other])
     fwd = forward[order]
     if (fwd == np.roll(fwd, 1)).any():
         return []
     # the wedge from order[j] counter-clockwise to order[j + 1] is empty when order[j] runs i0 -> i1
     k = len(fs)
     return [(int(fs[order[j]]), int(fs[order[(j + 1) % k]])) for j in np.flatnonzero(fwd if across == "empty" else ~fwd).tolist()]
+
+
+def _alternating_order(theta: F64, forward: B, far: I64) -> I64:
+    """The faces' order by angle theta (k,), faces on one far vertex far (k,) (one triangle twice,
+    back to back: a layer of no thickness, at one angle exactly) put so that the directions forward
+    (k,) alternate where they can."""
+    order = np.argsort(theta, kind="stable")
+    new_run = far[order] != np.roll(far[order], 1)
+    if new_run.all() or not new_run.any():
+        return order
+    order = np.roll(order, -int(np.argmax(new_run)))  # start at the first face of a run
+    runs = np.split(order, np.flatnonzero(far[order][1:] != far[order][:-1]) + 1)
+    out: list[int] = list(runs[0])
+    for run in runs[1:]:
+        want = not forward[out[-1]]
+        ahead = [int(i) for i in run if forward[i] == want]
+        behind = [int(i) for i in run if forward[i] != want]
+        while ahead or behind:
+            out.extend(ahead[:1] + behind[:1])
+            ahead, behind = ahead[1:], behind[1:]
+    return np.asarray(out, np.int64)
 
 
 def _fans(faces: I64, partner: I64) -> I64:

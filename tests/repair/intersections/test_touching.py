@@ -23,3 +23,15 @@ def test_resolve_posts_touching_along_an_edge_under_a_cap():
     assert_solid(r.vertices, r.faces)
     assert abs(volume(r.vertices, r.faces) - 7.0) < 1e-9
     assert len(crossing_pairs(r.vertices, r.faces)) == 0
+
+
+def test_resolve_posts_under_a_cap_with_a_slab_against_one():
+    # a slab standing in the corner beside the posts' edge, face to face against one post and the
+    # cap: faces of one triangle back to back (one angle about an edge) alternate in direction with
+    # the faces around them only when put in the right order. Volume 7 + 0.5 x 0.5 x 3
+    v, f = join(posts_under_a_cap(), box((1, 0, 0), (1.5, 0.5, 3)))
+    r = resolve_intersections(v, f)
+    assert r.report.closed
+    assert_solid(r.vertices, r.faces)
+    assert abs(volume(r.vertices, r.faces) - 7.75) < 1e-9
+    assert len(crossing_pairs(r.vertices, r.faces)) == 0

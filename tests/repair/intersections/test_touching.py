@@ -35,3 +35,15 @@ def test_resolve_posts_under_a_cap_with_a_slab_against_one():
     assert_solid(r.vertices, r.faces)
     assert abs(volume(r.vertices, r.faces) - 7.75) < 1e-9
     assert len(crossing_pairs(r.vertices, r.faces)) == 0
+
+
+def test_resolve_posts_under_a_cap_through_a_band():
+    # a band round the posts low down: the posts' edge touches from the floor to the band (one end
+    # free) and from the band to the cap (both ends inside the one body). Paired by posts there, the
+    # edge's fans join at both ends: that stretch takes the other pairing. Volume 7 + 0.5 - 2 x 0.125
+    v, f = join(posts_under_a_cap(), box((0.5, 0.5, 0.5), (1.5, 1.5, 1)))
+    r = resolve_intersections(v, f)
+    assert r.report.closed and r.report.shells_out == 1
+    assert_solid(r.vertices, r.faces)
+    assert abs(volume(r.vertices, r.faces) - 7.25) < 1e-9
+    assert len(crossing_pairs(r.vertices, r.faces)) == 0

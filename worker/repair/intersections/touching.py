@@ -10,7 +10,13 @@ by fans of manifold edges), else, where one shell has four faces or more (a fold
 X through the edge), the face across the empty wedge beside it (the solid quadrants on either
 side stay one body through the edge, as the shell that folded was one: pairing across the solid
 wedges instead opens a tunnel along the edge, a handle the input did not have); so too at an
-edge where some shell has other than two faces.
+edge where some shell has other than two faces, or two running the edge the same way (layers of a
+fold). Faces of one triangle twice, back to back, lie at one angle: they are ordered so that the
+directions alternate. Where the sheets of the shells are joined through manifold edges (solids
+touching along an edge and merging beyond its end) the split goes by fans; a busy edge that the
+pairing leaves busy (its pairs' fans joined at both its ends through the busy edges beside it)
+takes its other pairing, by wedges for an edge paired by shells, across the other wedges for one
+paired by wedges.
 """
 
 from __future__ import annotations
@@ -164,26 +170,25 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
 
 def _wedge_pairs_of(vertices: F64, faces: I64, edge: I64, fs: I64, face_shell: I64, across: str, swap: bool,
                     by_shell: bool) -> list[tuple[int, int]]:
-    """_wedge_pairs at one busy edge: across the wedges named by across, the others when swapped; an
-    edge that pairs by shells, swapped: across the wedges whose pairs are not the shells' (the shells'
-    pairs where both are, or where the faces do not alternate)."""
-    if not swap:
-        return _wedge_pairs(vertices, faces, edge, fs, across)
-    if not by_shell:
-        return _wedge_pairs(vertices, faces, edge, fs, "solid" if across == "empty" else "empty")
+    """_wedge_pairs at one busy edge; an edge that pairs by shells, swapped: across the wedges whose
+    pairs are not the shells' (the shells' pairs where both are, or where the faces do not alternate)."""
+    if not swap or not by_shell:
+        return _wedge_pairs(vertices, faces, edge, fs, across, swap)
     shells = {frozenset(int(f) for f in fs[face_shell[fs] == s]) for s in np.unique(face_shell[fs]).tolist()}
     for mode in ("empty", "solid"):
         pairs = _wedge_pairs(vertices, faces, edge, fs, mode)
         if pairs and {frozenset(p) for p in pairs} != shells:
             return pairs
-    return [tuple(sorted(p)) for p in shells]  # type: ignore[misc]
+    return [(min(p), max(p)) for p in shells]
 
 
-def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64, across: str) -> list[tuple[int, int]]:
-    """Pairs of the faces fs around the edge bounding one empty wedge: sorted by angle about the
-    edge, each face has the solid behind its normal, on one side; consecutive faces whose fronts
-    face each other are joined. Faces not alternating in direction: none (not oriented sheets
-    crossing)."""
+def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64, across: str,
+                 swap: bool = False) -> list[tuple[int, int]]:
+    """Pairs of the faces fs around the edge bounding one empty wedge (across "empty"; "solid": one
+    solid wedge): sorted by angle about the edge, each face has the solid behind its normal, on one
+    side; consecutive faces whose fronts face each other (or their backs) are joined. Where an empty
+    wedge has no width the solid wedges, and swap: the other wedges. Faces not alternating in
+    direction: none (not oriented sheets crossing)."""
     i0, i1 = int(edge[0]), int(edge[1])
     a, b = vertices[i0], vertices[i1]
     d = (b - a) / np.linalg.norm(b - a)
@@ -204,6 +209,13 @@ def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64, across: str) -> 
         return []
     # the wedge from order[j] counter-clockwise to order[j + 1] is empty when order[j] runs i0 -> i1
     k = len(fs)
+    far = tri[other][order]
+    if (fwd & (far == np.roll(far, -1))).any():
+        # an empty wedge of no width (one triangle twice, fronts facing: bodies touching face to face)
+        # is not paired across: the bodies stay two
+        across = "solid"
+    if swap:
+        across = "solid" if across == "empty" else "empty"
     return [(int(fs[order[j]]), int(fs[order[(j + 1) % k]])) for j in np.flatnonzero(fwd if across == "empty" else ~fwd).tolist()]
 
 

@@ -61,7 +61,8 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "em
         v, f, stuck = v2, f2, stuck2
         swap = swap ^ stuck
     if stuck.any():
-        # some wedge left unpaired (faces not alternating around an edge): the sheets, as before
+        # some edge still busy (a wedge unpaired: faces not alternating around it; or both pairings
+        # leave it busy): the sheets, as before
         return sheets if sheets is not None else _split_by_sheets(vertices, faces, fe, cnt, face_shell)
     return v, f, len(v) - len(np.unique(faces))
 
@@ -227,7 +228,9 @@ def _alternating_order(theta: F64, forward: B, far: I64) -> I64:
     new_run = far[order] != np.roll(far[order], 1)
     if new_run.all() or not new_run.any():
         return order
-    order = np.roll(order, -int(np.argmax(new_run)))  # start at the first face of a run
+    # start at a face of its own angle where there is one (its direction sets the rest), else a run's first
+    alone = new_run & np.roll(new_run, -1)
+    order = np.roll(order, -int(np.argmax(alone if alone.any() else new_run)))
     runs = np.split(order, np.flatnonzero(far[order][1:] != far[order][:-1]) + 1)
     out: list[int] = list(runs[0])
     for run in runs[1:]:

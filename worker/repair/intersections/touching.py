@@ -10,7 +10,13 @@ by fans of manifold edges), else, where one shell has four faces or more (a fold
 X through the edge), the face across the empty wedge beside it (the solid quadrants on either
 side stay one body through the edge, as the shell that folded was one: pairing across the solid
 wedges instead opens a tunnel along the edge, a handle the input did not have); so too at an
-edge where some shell has other than two faces.
+edge where some shell has other than two faces, or two running the edge the same way (layers of a
+fold). Faces of one triangle twice, back to back, lie at one angle: they are ordered so that the
+directions alternate. Where the sheets of the shells are joined through manifold edges (solids
+touching along an edge and merging beyond its end) the split goes by fans; a busy edge that the
+pairing leaves busy (its pairs' fans joined at both its ends through the busy edges beside it)
+takes its other pairing, by wedges for an edge paired by shells, across the other wedges for one
+paired by wedges.
 """
 
 from __future__ import annotations
@@ -19,7 +25,10 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .geometry import F64, I64, edge_table
+from .geometry import F64, I64, B, edge_table
+
+# Rounds of swapping the pairing of the busy edges left busy (each round must leave fewer).
+SWAP_ROUNDS = 4
 
 
 def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "empty") -> tuple[F64, I64, int]:
@@ -34,17 +43,53 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "em
     fw = np.bincount(fe.ravel(), weights=forward, minlength=len(edges))
     if (cnt == 2).all() or not ((cnt % 2 == 0) & (2 * fw == cnt)).all():
         return vertices, faces, 0
-    if _shells_pair(fe, cnt, face_shell, forward):
-        return _split_by_sheets(vertices, faces, fe, cnt, face_shell)
-    partner = _partners(vertices, faces, edges, fe, cnt, face_shell, forward, across)
+    sheets = _split_by_sheets(vertices, faces, fe, cnt, face_shell) if _shells_pair(fe, cnt, face_shell, forward) else None
+    if sheets is not None and _two_faced(sheets[1]):
+        return sheets
+    # the shells' sheets joined through manifold edges (solids that touch along an edge and merge
+    # beyond its end): split by fans of partners
+    v, f, stuck = _split_by_fans(vertices, faces, edges, fe, cnt, face_shell, across, np.zeros(len(edges), bool))
+    swap = stuck
+    for _ in range(SWAP_ROUNDS):
+        if not stuck.any():
+            break
+        # an edge left busy (the pairs' fans joined at both its ends through the pairs of the busy
+        # edges beside it) takes its other pairing: the contact line's edges then pair alike
+        v2, f2, stuck2 = _split_by_fans(vertices, faces, edges, fe, cnt, face_shell, across, swap)
+        if stuck2.sum() >= stuck.sum():
+            break
+        v, f, stuck = v2, f2, stuck2
+        swap = swap ^ stuck
+    if stuck.any():
+        # some edge still busy (a wedge unpaired: faces not alternating around it; or both pairings
+        # leave it busy): the sheets, as before
+        return sheets if sheets is not None else _split_by_sheets(vertices, faces, fe, cnt, face_shell)
+    return v, f, len(v) - len(np.unique(faces))
+
+
+def _two_faced(faces: I64) -> bool:
+    """Every edge of faces (m,3) has two faces, running it opposite ways."""
+    fe = edge_table(faces)[1].ravel()
+    forward = faces.ravel() < faces[:, [1, 2, 0]].ravel()
+    return bool((np.bincount(fe) == 2).all() and (np.bincount(fe, weights=forward) == 1).all())
+
+
+def _split_by_fans(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str,
+                   swap: B) -> tuple[F64, I64, B]:
+    """One vertex copy per fan of corners joined through the partners (swap: (edges,) bool, the busy
+    edges paired the other way): (vertices, faces, (edges,) bool the input edges whose copies do not
+    all have two faces)."""
+    partner = _partners(vertices, faces, edges, fe, cnt, face_shell, across, swap)
     fan = _fans(faces, partner)
     _, first, inverse = np.unique(fan, return_index=True, return_inverse=True)
-    v = vertices[faces.ravel()[first]]
     f = inverse.reshape(-1, 3).astype(np.int64)
-    if (np.bincount(edge_table(f)[1].ravel()) != 2).any():
-        # some wedge left unpaired (faces not alternating around an edge): the sheets, as before
-        return _split_by_sheets(vertices, faces, fe, cnt, face_shell)
-    return v, f, len(v) - len(np.unique(faces))
+    fe_out = edge_table(f)[1]
+    forward = (f.ravel() < f[:, [1, 2, 0]].ravel()).reshape(-1, 3)
+    runs_forward = np.bincount(fe_out.ravel(), weights=forward.ravel())
+    bad = (np.bincount(fe_out.ravel())[fe_out] != 2) | (runs_forward[fe_out] != 1)
+    stuck = np.zeros(len(edges), bool)
+    stuck[fe[bad]] = True
+    return vertices[faces.ravel()[first]], f, stuck
 
 
 def _shells_pair(fe: I64, cnt: I64, face_shell: I64, forward: I64) -> bool:
@@ -95,24 +140,31 @@ def _split_by_sheets(vertices: F64, faces: I64, fe: I64, cnt: I64, face_shell: I
     return split.vertices, split.faces.astype(np.int64), len(split.vertices) - len(vertices)
 
 
-def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, forward: I64,
-              across: str) -> I64:
-    """(m,3) the face across edge k (corner k -> k+1) of each face, -1 where none pairs."""
+def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str,
+              swap: B) -> I64:
+    """(m,3) the face across edge k (corner k -> k+1) of each face, -1 where none pairs; at the busy
+    edges in swap (edges,) bool the other pairing: by wedges where it would go by shells, across the
+    other wedges where it would go by wedges."""
     m = len(faces)
     flat, face_of, order, g = _corner_groups(fe, cnt, face_shell)
     fo, eo = face_of[order], flat[order]
     _, start, size = np.unique(g, return_index=True, return_counts=True)
-    # a busy edge pairs by shells when each of its shells has two faces there as one sheet, else by wedges
+    # a busy edge pairs by shells when each of its shells has two faces there, running it opposite
+    # ways (a shell's two faces the same way are layers of a fold), else by wedges
     by_shell = np.ones(len(edges), bool)
-    by_shell[eo[start[~_sheet_groups(g, forward[order])]]] = False
-    two = start[(size == 2) & by_shell[eo[start]]]
+    by_shell[eo[start[size != 2]]] = False
+    forward = (faces.ravel() < faces[:, [1, 2, 0]].ravel())[order]
+    pair = start[size == 2]
+    by_shell[eo[pair[forward[pair] == forward[pair + 1]]]] = False
+    two = start[(size == 2) & by_shell[eo[start]] & ~(swap & (cnt > 2))[eo[start]]]
     a, b, e = fo[two], fo[two + 1], eo[two]
-    crowded = np.flatnonzero(~by_shell)
+    crowded = np.flatnonzero((~by_shell | swap) & (cnt > 2))
     if len(crowded):
         by_edge = np.argsort(flat, kind="stable")
         first = np.searchsorted(flat[by_edge], crowded)
         wedge = [(x, y, int(ei)) for ei, s0 in zip(crowded.tolist(), first.tolist(), strict=True)
-                 for x, y in _wedge_pairs(vertices, faces, edges[ei], face_of[by_edge[s0:s0 + cnt[ei]]], across)]
+                 for x, y in _wedge_pairs_of(vertices, faces, edges[ei], face_of[by_edge[s0:s0 + cnt[ei]]],
+                                             face_shell, across, bool(swap[ei]), bool(by_shell[ei]))]
         if wedge:
             extra = np.asarray(wedge, np.int64)
             a, b, e = (np.concatenate([a, extra[:, 0]]), np.concatenate([b, extra[:, 1]]),
@@ -124,11 +176,27 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
     return partner
 
 
-def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64, across: str) -> list[tuple[int, int]]:
-    """Pairs of the faces fs around the edge bounding one empty wedge: sorted by angle about the
-    edge, each face has the solid behind its normal, on one side; consecutive faces whose fronts
-    face each other are joined. Faces not alternating in direction: none (not oriented sheets
-    crossing)."""
+def _wedge_pairs_of(vertices: F64, faces: I64, edge: I64, fs: I64, face_shell: I64, across: str, swap: bool,
+                    by_shell: bool) -> list[tuple[int, int]]:
+    """_wedge_pairs at one busy edge; an edge that pairs by shells, swapped: across the wedges whose
+    pairs are not the shells' (the shells' pairs where both are, or where the faces do not alternate)."""
+    if not swap or not by_shell:
+        return _wedge_pairs(vertices, faces, edge, fs, across, swap)
+    shells = {frozenset(int(f) for f in fs[face_shell[fs] == s]) for s in np.unique(face_shell[fs]).tolist()}
+    for mode in ("empty", "solid"):
+        pairs = _wedge_pairs(vertices, faces, edge, fs, mode)
+        if pairs and {frozenset(p) for p in pairs} != shells:
+            return pairs
+    return [(min(p), max(p)) for p in shells]
+
+
+def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64, across: str,
+                 swap: bool = False) -> list[tuple[int, int]]:
+    """Pairs of the faces fs around the edge bounding one empty wedge (across "empty"; "solid": one
+    solid wedge): sorted by angle about the edge, each face has the solid behind its normal, on one
+    side; consecutive faces whose fronts face each other (or their backs) are joined. Where an empty
+    wedge has no width the solid wedges, and swap: the other wedges. Faces not alternating in
+    direction: none (not oriented sheets crossing)."""
     i0, i1 = int(edge[0]), int(edge[1])
     a, b = vertices[i0], vertices[i1]
     d = (b - a) / np.linalg.norm(b - a)
@@ -143,13 +211,43 @@ def _wedge_pairs(vertices: F64, faces: I64, edge: I64, fs: I64, across: str) -> 
     pos = np.argmax(tri == i0, axis=1)
     # running i0 -> i1 the face's normal is d x w (theta + 90 degrees): its solid lies clockwise of it
     forward = tri[np.arange(len(fs)), (pos + 1) % 3] == i1
-    order = np.argsort(theta, kind="stable")
+    order = _alternating_order(theta, forward, tri[other])
     fwd = forward[order]
     if (fwd == np.roll(fwd, 1)).any():
         return []
     # the wedge from order[j] counter-clockwise to order[j + 1] is empty when order[j] runs i0 -> i1
     k = len(fs)
+    far = tri[other][order]
+    if (fwd & (far == np.roll(far, -1))).any():
+        # an empty wedge of no width (one triangle twice, fronts facing: bodies touching face to face)
+        # is not paired across: the bodies stay two
+        across = "solid"
+    if swap:
+        across = "solid" if across == "empty" else "empty"
     return [(int(fs[order[j]]), int(fs[order[(j + 1) % k]])) for j in np.flatnonzero(fwd if across == "empty" else ~fwd).tolist()]
+
+
+def _alternating_order(theta: F64, forward: B, far: I64) -> I64:
+    """The faces' order by angle theta (k,), faces on one far vertex far (k,) (one triangle twice,
+    back to back: a layer of no thickness, at one angle exactly) put so that the directions forward
+    (k,) alternate where they can."""
+    order = np.argsort(theta, kind="stable")
+    new_run = far[order] != np.roll(far[order], 1)
+    if new_run.all() or not new_run.any():
+        return order
+    # start at a face of its own angle where there is one (its direction sets the rest), else a run's first
+    alone = new_run & np.roll(new_run, -1)
+    order = np.roll(order, -int(np.argmax(alone if alone.any() else new_run)))
+    runs = np.split(order, np.flatnonzero(far[order][1:] != far[order][:-1]) + 1)
+    out: list[int] = list(runs[0])
+    for run in runs[1:]:
+        want = not forward[out[-1]]
+        ahead = [int(i) for i in run if forward[i] == want]
+        behind = [int(i) for i in run if forward[i] != want]
+        while ahead or behind:
+            out.extend(ahead[:1] + behind[:1])
+            ahead, behind = ahead[1:], behind[1:]
+    return np.asarray(out, np.int64)
 
 
 def _fans(faces: I64, partner: I64) -> I64:

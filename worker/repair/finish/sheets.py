@@ -13,9 +13,11 @@ import numpy as np
 
 from worker.repair.topology.weld import group_identical_rows
 
-# Points x input triangles evaluated at most to find the pieces to keep (exact solid angles):
-# beyond it the union is refused as before.
-SHEET_WORK = 40_000_000
+# Work at most to find the pieces to keep: distinct test points x (faces the repair made, summed
+# exactly, + what the fast winding number of the whole mesh costs a point, at most its face count).
+# Twice the 40M exact point x face pairs it was, so that nothing tested whole before is not now;
+# beyond it the union is refused as before. Measured: bench/README.md, branch lnl2.
+SHEET_WORK = 80_000_000
 
 
 def flat_shells_of(pieces: np.ndarray, inset: float) -> tuple[np.ndarray, np.ndarray]:

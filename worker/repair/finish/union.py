@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.finish.separate import push_contacts_apart, push_distance
-from worker.repair.finish.sheets import SHEET_WORK, flat_shells_of
+from worker.repair.finish.sheets import SHEET_WORK, flat_shells_of, one_layer
 from worker.repair.intersections.budget import over_face_limit, unresolved_report
 from worker.repair.report import FACE_KINDS, IntersectionReport
 from worker.repair.topology.cleanup import drop_unreferenced
@@ -103,7 +103,9 @@ def union_shells(
             "(it is open there: the enclosure is the gap filling's)"))
     # the input's surface the union would drop though the input does not enclose it (a wall of no
     # thickness, a sheet's end inside a body): kept in place as flat shells, the union used
-    sheets = removed[lost] if removed is not None else np.zeros((0, 3, 3))
+    sheets = np.zeros((0, 3, 3))
+    if removed is not None:  # a wall of no thickness once, its other sheet within the faithful gate of it
+        sheets = removed[lost][one_layer(removed[lost], removed_source[lost], LOST_DIAGONAL_FRACTION * _diagonal(vertices))]
     source = part[resolved.source_face]
     kind = face_kind[source].copy()
     kind[_cut_pieces(resolved.vertices, resolved.faces, vertices, faces[source])] = _INTERSECTION

@@ -25,7 +25,7 @@ WINDING_BLOCK = 1_000_000
 CLUSTER_FACES = 32
 FAR_FACTOR = 3.0
 # Query points descending the tree together (bounds memory: points x near cells x 8 children).
-TREE_POINTS = 2048
+TREE_POINTS = 8192
 # Levels of the tree at most below the whole box, and faces per cell beyond which a cell is split.
 MAX_DEPTH = 16
 LEAF_FACES = 8
@@ -212,7 +212,7 @@ def fast_winding_numbers(points: F64, tri: F64, face_group: I64 | None = None, n
             r = c.centre[cluster] - q[point]
             near = np.einsum("ik,ik->i", r, r) <= (far_factor * c.radius[cluster]) ** 2
             far = ~near
-            np.add.at(w, (point[far], c.group[cluster[far]]), _expansion_pairs(q[point[far]], c, cluster[far]))
+            w += _summed(point[far], c.group[cluster[far]], _expansion_pairs(q[point[far]], c, cluster[far]), w.shape)
             at_leaf = near & tree.leaf[level][cluster]
             owner, pos = expand_ranges(c.starts[cluster[at_leaf]], c.sizes[cluster[at_leaf]])
             exact_point.append(point[at_leaf][owner])
@@ -225,8 +225,14 @@ def fast_winding_numbers(points: F64, tri: F64, face_group: I64 | None = None, n
         point, face = np.concatenate(exact_point), np.concatenate(exact_face)
         for c0 in range(0, len(face), WINDING_BLOCK):
             pp, ff = point[c0:c0 + WINDING_BLOCK], face[c0:c0 + WINDING_BLOCK]
-            np.add.at(w, (pp, tree.group[ff]), solid_angle_pairs(q[pp], tree.tri[ff]) / (4 * np.pi))
+            w += _summed(pp, tree.group[ff], solid_angle_pairs(q[pp], tree.tri[ff]) / (4 * np.pi), w.shape)
     return out
+
+
+def _summed(point: I64, group: I64, value: F64, shape: tuple[int, ...]) -> F64:
+    """value summed by (point, group) into an array of shape (points, groups)."""
+    summed = np.bincount(point * shape[1] + group, weights=value, minlength=shape[0] * shape[1]).astype(np.float64)
+    return summed.reshape(shape)
 
 
 def solid_angle_pairs(q: F64, tri: F64) -> F64:

@@ -295,20 +295,3 @@ def test_repair_plate_and_block_touching_along_an_edge_keeps_both_outward():
     assert r.intersections.closed and r.verification.watertight and r.verification.manifold3d_ok
     want = (to_manifold64(*plate) + to_manifold64(*block) + to_manifold64(vb, fb)).volume()
     assert r.verification.volume == pytest.approx(want, rel=1e-5)
-
-
-def test_every_removed_piece_is_tested_where_the_exact_test_was_over_its_limit() -> None:
-    # many removed pieces of a finely tessellated body: all inside it but one, the largest, outside.
-    # The check tests them all (the fast winding number of the closed mesh) and names that one; it
-    # used to test only the largest and refuse the union (over 28 x pieces x faces exact pairs)
-    v, f = meshes.uv_sphere(96, 48)
-    kind = np.full(len(f), FACE_KINDS.index("original"), np.int8)
-    rng = np.random.default_rng(5)
-    centres = rng.uniform(-4.0, 4.0, (240, 3))
-    small = centres[:, None, :] + np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0], [0.0, 0.3, 0.1]])
-    outside = np.array([[[14.0, 0.0, 0.0], [16.0, 0.0, 0.0], [15.0, 2.0, 0.5]]])
-    pieces = np.concatenate([small, outside])
-    assert 28 * len(pieces) * len(f) > 40_000_000  # the exact test's limit
-    lost = _lost_pieces(v, f, kind, pieces, np.zeros(len(pieces), np.int64), (v, f))
-    assert lost is not None
-    assert np.flatnonzero(lost).tolist() == [len(pieces) - 1]

@@ -13,33 +13,9 @@ import numpy as np
 
 from worker.repair.topology.weld import group_identical_rows
 
-# Work at most to find the pieces to keep: distinct test points x (faces the repair made, summed
-# exactly, + what the fast winding number of the whole mesh costs a point, at most its face count).
-# Twice the 40M exact point x face pairs it was, so that nothing tested whole before is not now;
-# beyond it the union is refused as before. Measured: bench/README.md, branch lnl2.
-SHEET_WORK = 80_000_000
-
-
-def one_layer(pieces: np.ndarray, source: np.ndarray, reach: float) -> np.ndarray:
-    """(k,) bool: the pieces (k, 3, 3) to keep of a double layer: a piece whose corners and centroid
-    all lie within reach of pieces of lower source faces (source (k,)) is the other sheet of a wall
-    of no thickness, which they keep in place (Table 1's "keep one" for coincident faces, to reach)."""
-    from worker.repair.finish.face_boxes import FaceBoxes
-    from worker.repair.solidify.distance import point_triangle_distance
-
-    keep = np.ones(len(pieces), bool)
-    if len(pieces) < 2:
-        return keep
-    points = np.concatenate([pieces, pieces.mean(axis=1, keepdims=True)], axis=1).reshape(-1, 3)
-    owner = np.repeat(np.arange(len(pieces)), 4)
-    point, piece = FaceBoxes(pieces.reshape(-1, 3), np.arange(3 * len(pieces)).reshape(-1, 3)).near(
-        points - reach, points + reach, 0.0)
-    lower = source[piece] < source[owner[point]]
-    point, piece = point[lower], piece[lower]
-    near = point_triangle_distance(points[point], pieces[piece, 0], pieces[piece, 1], pieces[piece, 2]) <= reach
-    covered = np.zeros(len(points), bool)
-    covered[point[near]] = True
-    return np.asarray(~covered.reshape(-1, 4).all(axis=1))
+# Points x input triangles evaluated at most to find the pieces to keep (exact solid angles):
+# beyond it the union is refused as before.
+SHEET_WORK = 40_000_000
 
 
 def flat_shells_of(pieces: np.ndarray, inset: float) -> tuple[np.ndarray, np.ndarray]:

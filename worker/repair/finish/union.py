@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.finish.separate import push_contacts_apart, push_distance
-from worker.repair.finish.sheets import SHEET_WORK, flat_shells_of, one_layer
+from worker.repair.finish.sheets import SHEET_WORK, flat_shells_of
 from worker.repair.intersections.budget import over_face_limit, unresolved_report
 from worker.repair.report import FACE_KINDS, IntersectionReport
 from worker.repair.topology.cleanup import drop_unreferenced
@@ -45,15 +45,6 @@ KEPT_NEAR = 1e-4
 # and the surface that replaces the piece runs within it. The faithful gate of the corpus's CAD
 # and synthetic sets (bench/README.md): within it the input surface is still where the result is.
 LOST_DIAGONAL_FRACTION = 1e-3
-# The fast winding number of the closed repaired mesh farther than this from an integer (a point on
-# a face to round-off, where the sides' winding numbers meet) is evaluated exactly.
-ROUNDING_SLACK = 0.1
-# The far-field distance (in cluster radii) of that fast winding number: rounded, it needs far less
-# accuracy than the engine's classification (bench/README.md, branch lnl2).
-ROUNDED_FAR_FACTOR = 2.0
-# Point-face pairs (solid angles or expansions) the fast winding number evaluates per point, about
-# (bench/README.md, branch lnl2): the estimate of its work against SHEET_WORK.
-FAST_POINT_WORK = 1_500
 # Points just off a removed piece, on either side, at this fraction of the diagonal (the scorer's).
 _SIDE_STEP = 1e-6
 # A unit direction parallel to no axis-aligned face (bench/README.md's scorer uses the same kind).
@@ -103,9 +94,7 @@ def union_shells(
             "(it is open there: the enclosure is the gap filling's)"))
     # the input's surface the union would drop though the input does not enclose it (a wall of no
     # thickness, a sheet's end inside a body): kept in place as flat shells, the union used
-    sheets = np.zeros((0, 3, 3))
-    if removed is not None:  # a wall of no thickness once, its other sheet within the faithful gate of it
-        sheets = removed[lost][one_layer(removed[lost], removed_source[lost], LOST_DIAGONAL_FRACTION * _diagonal(vertices))]
+    sheets = removed[lost] if removed is not None else np.zeros((0, 3, 3))
     source = part[resolved.source_face]
     kind = face_kind[source].copy()
     kind[_cut_pieces(resolved.vertices, resolved.faces, vertices, faces[source])] = _INTERSECTION
@@ -152,17 +141,19 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
     diag = _diagonal(vertices)
     if len(tri) == 0 or _all_within(tri, result[0][result[1]], KEPT_NEAR * diag):
         return lost
+    whole = 28 * len(tri) * len(faces) <= SHEET_WORK
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    points, directions = _test_points(tri, normal, whole=True)
-    made = int((~np.isin(face_kind, _INPUT_KINDS)).sum())
-    work = len(_stepped(points, directions, _SIDE_STEP * diag)[0]) * (made + min(len(faces), FAST_POINT_WORK))
-    whole = work <= SHEET_WORK
     if not whole:  # the largest pieces
         count = max(16, min(CHECK_FACES, CHECK_WORK // (4 * len(faces) + 1)))
         pick = np.argsort(-np.linalg.norm(normal, axis=1), kind="stable")[:count]
         tri, normal = tri[pick], normal[pick]
-        points, directions = _test_points(tri, normal, whole=False)
+    unit = normal / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+    points = np.concatenate([tri.mean(axis=1), *[(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)],
+                             *([tri[:, 0], tri[:, 1], tri[:, 2]] if whole else [])])
     per_piece = len(points) // len(tri)
+    # at a corner on the input's border "both sides" depends on the direction: enclosed only when
+    # enclosed along the piece's normal and along a fixed oblique direction
+    directions = [np.tile(unit, (per_piece, 1))] + ([np.broadcast_to(_OBLIQUE, points.shape)] if whole else [])
     low = ~_enclosed(points, directions, vertices, faces, face_kind)
     low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag)
     piece_lost = low.reshape(per_piece, -1).any(axis=0)
@@ -170,28 +161,6 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
         return None if piece_lost.any() else lost
     lost[is_input] = piece_lost
     return lost
-
-
-def _test_points(tri: np.ndarray, normal: np.ndarray, *, whole: bool) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Points (per_piece * k, 3) of the pieces tri (k, 3, 3), point by point (centroids, inner points,
-    and corners if whole), and the directions to step along from them: the pieces' normals (k, 3)
-    and, if whole, a fixed oblique one."""
-    unit = normal / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
-    points = np.concatenate([tri.mean(axis=1), *[(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)],
-                             *([tri[:, 0], tri[:, 1], tri[:, 2]] if whole else [])])
-    per_piece = len(points) // len(tri)
-    # at a corner on the input's border "both sides" depends on the direction: enclosed only when
-    # enclosed along the piece's normal and along a fixed oblique direction
-    return points, [np.tile(unit, (per_piece, 1))] + ([np.broadcast_to(_OBLIQUE, points.shape)] if whole else [])
-
-
-def _stepped(points: np.ndarray, directions: list[np.ndarray], step: float) -> tuple[np.ndarray, np.ndarray]:
-    """The points (p, 3) stepped to both sides along each direction (each (p, 3)), each distinct one
-    once (corners shared by pieces): (s, 3), and the index (2 * len(directions) * p,) of each in it,
-    direction by direction, the + side then the - side."""
-    stepped = np.stack([points + sign * step * d for d in directions for sign in (1.0, -1.0)])
-    distinct, again = np.unique(stepped.reshape(-1, 3), axis=0, return_inverse=True)
-    return distinct, again.ravel()
 
 
 def _enclosed(points: np.ndarray, directions: list[np.ndarray], vertices: np.ndarray, faces: np.ndarray,
@@ -206,29 +175,20 @@ def _enclosed(points: np.ndarray, directions: list[np.ndarray], vertices: np.nda
     fill's share depends on the side). The stitches are no opening, but no enclosure either: the
     input's winding number leaves them out, as the scorer's does."""
     from worker.repair.intersections.geometry import winding_numbers
-    from worker.repair.intersections.winding import fast_winding_numbers
 
+    def both_sides(tri: np.ndarray, off: np.ndarray) -> np.ndarray:
+        return 0.5 * (winding_numbers(points + off, tri) + winding_numbers(points - off, tri))
+
+    made = ~np.isin(face_kind, _INPUT_KINDS)
+    tri_all, tri_made, tri_fill = vertices[faces], vertices[faces[made]], vertices[faces[face_kind == _HOLE]]
     step = _SIDE_STEP * _diagonal(vertices)
-    flat, again = _stepped(points, directions, step)
-    tri = vertices[faces]
-    # the repaired mesh is closed: off it its winding number is an integer, which the fast winding
-    # number (a far-field expansion, well within 1/2 of it) rounded gives exactly
-    w_fast = fast_winding_numbers(flat, tri, far_factor=ROUNDED_FAR_FACTOR)[:, 0]
-    w_all = np.rint(w_fast)
-    unsure = np.flatnonzero(np.abs(w_fast - w_all) > ROUNDING_SLACK)  # on a face to round-off: exactly
-    w_all[unsure] = winding_numbers(flat[unsure], tri)
-    fill, stitch = face_kind == _HOLE, ~np.isin(face_kind, _INPUT_KINDS) & (face_kind != _HOLE)
-    w_fill = winding_numbers(flat, vertices[faces[fill]])
-    w_made = w_fill + winding_numbers(flat, vertices[faces[stitch]])
-    w_all, w_fill, w_made = w_all[again], w_fill[again], w_made[again]
-
-    def both_sides(w: np.ndarray) -> np.ndarray:  # (directions, p)
-        return 0.5 * w.reshape(-1, 2, len(points)).sum(axis=1)  # type: ignore[no-any-return]
-
-    all_sides, input_sides = both_sides(w_all), both_sides(w_all - w_made)
-    by_input = (np.abs(input_sides) >= ENCLOSED).all(axis=0)
-    in_solid = (np.abs(all_sides) >= ENCLOSED).all(axis=0)
-    fills_seen = np.abs(both_sides(w_fill)).max(axis=0)
+    by_input, in_solid = np.ones(len(points), bool), np.ones(len(points), bool)
+    fills_seen = np.zeros(len(points))
+    for direction in directions:
+        w_all = both_sides(tri_all, step * direction)
+        by_input &= np.abs(w_all - both_sides(tri_made, step * direction)) >= ENCLOSED
+        in_solid &= np.abs(w_all) >= ENCLOSED
+        fills_seen = np.maximum(fills_seen, np.abs(both_sides(tri_fill, step * direction)))
     return by_input | (in_solid & (fills_seen <= OPENING_SHARE))
 
 

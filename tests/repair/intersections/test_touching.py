@@ -23,36 +23,33 @@ def posts_under_a_cap() -> Mesh:
     return join(box((0, 0, 0), (1, 1, 3)), box((1, 1, 0), (2, 2, 3)), box((0.5, 0.5, 2), (1.5, 1.5, 3.5)))
 
 
-def test_resolve_posts_touching_along_an_edge_under_a_cap():
-    r = resolve_intersections(*posts_under_a_cap())
+def _resolved_solid(v: np.ndarray, f: np.ndarray, want_volume: float):
+    """resolve_intersections' result, checked: closed, a solid, of want_volume, no two faces crossing."""
+    r = resolve_intersections(v, f)
     assert r.report.closed
     assert_solid(r.vertices, r.faces)
-    assert abs(volume(r.vertices, r.faces) - 7.0) < 1e-9
+    assert abs(volume(r.vertices, r.faces) - want_volume) < 1e-9
     assert len(crossing_pairs(r.vertices, r.faces)) == 0
+    return r
+
+
+def test_resolve_posts_touching_along_an_edge_under_a_cap():
+    _resolved_solid(*posts_under_a_cap(), 7.0)
 
 
 def test_resolve_posts_under_a_cap_with_a_slab_against_one():
     # a slab standing in the corner beside the posts' edge, face to face against one post and the
     # cap: faces of one triangle back to back (one angle about an edge) alternate in direction with
     # the faces around them only when put in the right order. Volume 7 + 0.5 x 0.5 x 3
-    v, f = join(posts_under_a_cap(), box((1, 0, 0), (1.5, 0.5, 3)))
-    r = resolve_intersections(v, f)
-    assert r.report.closed
-    assert_solid(r.vertices, r.faces)
-    assert abs(volume(r.vertices, r.faces) - 7.75) < 1e-9
-    assert len(crossing_pairs(r.vertices, r.faces)) == 0
+    _resolved_solid(*join(posts_under_a_cap(), box((1, 0, 0), (1.5, 0.5, 3))), 7.75)
 
 
 def test_resolve_posts_under_a_cap_through_a_band():
     # a band round the posts low down: the posts' edge touches from the floor to the band (one end
     # free) and from the band to the cap (both ends inside the one body). Paired by posts there, the
     # edge's fans join at both ends: that stretch takes the other pairing. Volume 7 + 0.5 - 2 x 0.125
-    v, f = join(posts_under_a_cap(), box((0.5, 0.5, 0.5), (1.5, 1.5, 1)))
-    r = resolve_intersections(v, f)
-    assert r.report.closed and r.report.shells_out == 1
-    assert_solid(r.vertices, r.faces)
-    assert abs(volume(r.vertices, r.faces) - 7.25) < 1e-9
-    assert len(crossing_pairs(r.vertices, r.faces)) == 0
+    r = _resolved_solid(*join(posts_under_a_cap(), box((0.5, 0.5, 0.5), (1.5, 1.5, 1))), 7.25)
+    assert r.report.shells_out == 1
 
 
 @pytest.mark.parametrize("degrees", [0.0, 15.0])

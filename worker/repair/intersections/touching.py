@@ -69,9 +69,16 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "em
 
 def _two_faced(faces: I64) -> bool:
     """Every edge of faces (m,3) has two faces, running it opposite ways."""
-    fe = edge_table(faces)[1].ravel()
+    return not _misused_corners(faces)[1].any()
+
+
+def _misused_corners(faces: I64) -> tuple[I64, B]:
+    """(m,3) the edge of each corner (k -> k+1) of faces (m,3), and (m,3) bool: corners whose edge does
+    not have exactly two faces running it opposite ways."""
+    fe = edge_table(faces)[1]
     forward = faces.ravel() < faces[:, [1, 2, 0]].ravel()
-    return bool((np.bincount(fe) == 2).all() and (np.bincount(fe, weights=forward) == 1).all())
+    uses, runs_forward = np.bincount(fe.ravel()), np.bincount(fe.ravel(), weights=forward)
+    return fe, (uses[fe] != 2) | (runs_forward[fe] != 1)
 
 
 def _split_by_fans(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str,
@@ -83,10 +90,7 @@ def _split_by_fans(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, fac
     fan = _fans(faces, partner)
     _, first, inverse = np.unique(fan, return_index=True, return_inverse=True)
     f = inverse.reshape(-1, 3).astype(np.int64)
-    fe_out = edge_table(f)[1]
-    forward = (f.ravel() < f[:, [1, 2, 0]].ravel()).reshape(-1, 3)
-    runs_forward = np.bincount(fe_out.ravel(), weights=forward.ravel())
-    bad = (np.bincount(fe_out.ravel())[fe_out] != 2) | (runs_forward[fe_out] != 1)
+    bad = _misused_corners(f)[1]
     stuck = np.zeros(len(edges), bool)
     stuck[fe[bad]] = True
     return vertices[faces.ravel()[first]], f, stuck

@@ -110,3 +110,31 @@ def test_repair_of_a_box_with_a_stray_fin_writes_no_crossing_faces(tmp_path):
     assert len(crossing_pairs(weld.vertices, weld.faces)) == 0
     assert [r.count for r in report.removed if r.kind == "buried_flat_pieces"] == [1]
     assert report.verification.watertight
+
+
+def _arch(sections: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """An open strip of a cylinder (radius 2, axis along y at x = 5, z = 10) from -60° to 240°: a
+    curved sheet standing across the box's top face, 1.7 deep inside it and 2 above."""
+    angle = np.linspace(-np.pi / 3, 4 * np.pi / 3, sections + 1)
+    ring = np.stack([5.0 + 2.0 * np.cos(angle), 10.0 + 2.0 * np.sin(angle)], axis=1)
+    v = np.concatenate([np.column_stack([ring[:, 0], np.full(len(ring), y), ring[:, 1]]) for y in (3.0, 6.0)])
+    a = np.arange(sections)
+    b = a + sections + 1
+    return v, np.concatenate([np.stack([a, a + 1, b + 1], axis=1), np.stack([a, b + 1, b], axis=1)])
+
+
+def test_a_curved_sheet_through_the_solid_keeps_every_piece():
+    # a curved sheet's own winding number is no ±1/2 (it drifts with the bend), so a difference and an
+    # intersection with the solid, each asking it to change across a piece, dropped pieces of it: every
+    # piece is now inside or outside by the solid's winding number alone
+    arch = _arch()
+    v, f = join(box((0, 0, 0), (10, 10, 10)), _flat_shell(arch))
+    cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
+    assert (cut.shells_cut, cut.shells_split) == (0, 1)
+    assert len(crossing_pairs(cut.vertices, cut.faces)) == 0
+    _, shell = face_shells(cut.faces, len(cut.vertices))
+    solid = shell == shell[0]
+    assert solid.sum() == 12 and abs(volume(cut.vertices, cut.faces[solid]) - 1000.0) < 1e-9
+    whole = _areas(*arch).sum()
+    kept = _areas(cut.vertices, cut.faces[~solid]).sum() / 2  # both layers of each piece
+    assert abs(kept - whole) < 1e-3 * whole  # only the pieces' insets lost

@@ -3,10 +3,10 @@
 A flat shell (a stray facet and its back face, kept beside a solid so that no input surface is
 lost) takes no part in the union, so where it pokes through the solid's surface their faces
 cross, and a slicer sees a wall through the part. Each such shell is split along the solid's
-surface: the difference and the intersection of the flat shells and the solid, from one
-arrangement (Segal & Sequin's bipartite boolean: each flat shell is a solid of no volume, its two
-layers never compared with each other). The pieces outside stay, each closed by its back face as
-the union keeps removed input (finish/sheets.py). The pieces inside go where the whole of them lies
+surface: each flat shell's front layer cut by the solid in one arrangement (Segal & Sequin's
+bipartite boolean), each piece inside or outside by the solid's winding number alone (the layer
+is an open sheet: its own winding number decides nothing). The pieces outside stay, each closed
+by its back face as the union keeps removed input (finish/sheets.py). The pieces inside go where the whole of them lies
 within BURIED_REACH of the result (buried no deeper, so the input surface stays that near the
 output); deeper ones stay too, as flat shells floating inside the solid, drawn back from its
 surface, so nothing crosses and no input surface is lost.
@@ -15,7 +15,6 @@ surface, so nothing crosses and no input surface is lost.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,9 +27,6 @@ from worker.repair.geometry import corner_areas
 from worker.repair.intersections.budget import MAX_FACES
 from worker.repair.report import FACE_KINDS
 from worker.repair.topology.cleanup import drop_unreferenced
-
-if TYPE_CHECKING:
-    from worker.repair.intersections.engine import IntersectionResult
 
 _INTERSECTION = FACE_KINDS.index("intersection")
 # How deep inside the solid a removed piece may lie, as a fraction of the bounding-box diagonal:
@@ -75,15 +71,15 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
         return same
     front = _front_layer(faces, shell, crossing)
     solid = ~flat[shell]
-    from worker.repair.intersections import boolean_all  # the engine: only when a flat shell crosses
+    from worker.repair.intersections import split_sheet  # the engine: only when a flat shell crosses
 
     # the front layers alone: a flat shell's two layers would cancel as coincident opposite faces (Table 1)
     try:
-        split = boolean_all([(vertices, faces[front]), (vertices, faces[solid])])
+        pieces, piece_source, in_solid = split_sheet((vertices, faces[front]), (vertices, faces[solid]))
     except Exception as e:  # noqa: BLE001 - the flat shells stay as they were; the report says why
         return BuriedCut(vertices, faces, face_kind, kept_because=f"cutting them failed ({type(e).__name__}: {e})")
-    outside, outside_source = _front_pieces(split["difference"], front)
-    inside, inside_source = _front_pieces(split["intersection"], front)
+    outside, outside_source = pieces[~in_solid], front[piece_source[~in_solid]]
+    inside, inside_source = pieces[in_solid], front[piece_source[in_solid]]
     diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
     solid_tri = vertices[faces[solid]]
     result = np.concatenate([solid_tri, outside])
@@ -105,13 +101,6 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
     shallow = ~np.isin(shell[front], deep_shells)
     return BuriedCut(v, f, kind, shells_cut=len(crossing) - len(deep_shells), shells_split=len(deep_shells),
                      faces_removed=int(taken.sum()), area_removed=float(area[shallow].sum()))
-
-
-def _front_pieces(cut: IntersectionResult, front: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The pieces (k, 3, 3) of the front layers in a boolean of (front layers, solid), and the front
-    face (k,) each came from; the solid's own pieces in it mean nothing here."""
-    mine = cut.source_face < len(front)
-    return cut.vertices[cut.faces[mine]], front[cut.source_face[mine]]
 
 
 def _front_layer(faces: np.ndarray, shell: np.ndarray, shells: np.ndarray) -> np.ndarray:

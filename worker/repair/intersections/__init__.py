@@ -16,9 +16,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .engine import IntersectionResult, boolean_all, boolean_meshes, resolve_intersections
+    from .engine import IntersectionResult, boolean_all, boolean_meshes, resolve_intersections, split_sheet
 
-__all__ = ["IntersectionResult", "boolean_all", "boolean_meshes", "resolve_intersections"]
+__all__ = ["IntersectionResult", "boolean_all", "boolean_meshes", "resolve_intersections", "split_sheet"]
 
 
 def __getattr__(name: str) -> Any:

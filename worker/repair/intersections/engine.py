@@ -24,7 +24,7 @@ from worker.repair.report import IntersectionReport
 from .agreement import disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
-from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
+from .classify import RESOLVE_INSIDE, Patches, classify_patches, find_patches, select_faces, touching_contact
 from .coincidence import SlabPairs
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
@@ -486,6 +486,21 @@ def boolean_meshes(
     if len(meshes) < 1:
         raise ValueError("need at least one mesh")
     return _select(_arrange(meshes, tolerance, bipartite=True), op)
+
+
+def split_sheet(sheet: tuple[ArrayLike, ArrayLike], solid: tuple[ArrayLike, ArrayLike], *,
+                tolerance: float | None = None) -> tuple[F64, I64, B]:
+    """The open sheet cut along the surface of the closed solid: its pieces (k,3,3), the sheet face each
+    came from (k,), and whether each lies inside the solid (k,) bool. Decided by the solid's winding
+    number alone, averaged over the piece's two sides (a piece on the solid's surface counts 1/2:
+    outside): a sheet is no solid, and its own winding number, ±1/2 off a flat one, drifts with
+    the sheet's curvature, so a difference and an intersection (each asking the sheet's inside to
+    change across the piece) both drop pieces of a curved one."""
+    arr = _arrange([sheet, solid], tolerance, bipartite=True)
+    mine = np.flatnonzero(arr.source < len(_as_mesh(*sheet)[1]))
+    w_solid = 0.5 * (arr.patches.w_front[:, 1] + arr.patches.w_back[:, 1])
+    inside = np.abs(w_solid[arr.patches.label[mine]]) >= RESOLVE_INSIDE
+    return arr.coords[arr.triangles[mine]], arr.source[mine], inside
 
 
 def boolean_all(

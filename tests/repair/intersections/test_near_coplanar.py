@@ -10,12 +10,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
+from tests.repair.crossings import crossing_pairs
 from tests.repair.intersections.helpers import (
     assert_solid,
     crossing_face_pairs,
     point_to_surface,
     surface_samples,
+    to_manifold64,
     volume,
 )
 from tests.repair.intersections.shapes import box, join
@@ -182,3 +185,37 @@ def test_resolve_double_sided_sheet_at_a_tiny_angle_on_a_face_is_the_box() -> No
         box = (v, f[2:])
         assert point_to_surface(surface_samples(*box, n=2000), r.vertices, r.faces).max() < 1e-7
         assert crossing_face_pairs(r.vertices, r.faces) == 0
+
+
+def _tilted_tops_and_posts(delta: float) -> tuple[np.ndarray, np.ndarray]:
+    """A box, a second box whose top crosses the first one's at 1e-5 rad along y = 5 (z = 10, its
+    vertices 40000 tolerances off that plane), and two posts through both tops whose sides cross
+    them ``delta`` from that line (at ±0.5 rad about z): the posts cut both tops along lines that
+    nearly coincide, so the cut gives the two tops identical pieces facing the same way there."""
+    a = trimesh.creation.box(bounds=[[0, 0, 0], [10, 10, 10]])
+    b = trimesh.creation.box(bounds=[[2, 1, 0], [12, 9, 10]])
+    b.apply_transform(trimesh.transformations.rotation_matrix(1e-5, (1, 0, 0), point=(0, 5, 10)))
+    parts = [a, b]
+    for turn in (0.5, -0.5):
+        post = trimesh.creation.box(bounds=[[0, 0, 5], [4, 4, 15]])
+        post.apply_transform(trimesh.transformations.rotation_matrix(turn, (0, 0, 1)))
+        post.apply_translation((5, 5 + delta, 0))
+        parts.append(post)
+    return join(*((np.asarray(p.vertices, float), np.asarray(p.faces, np.int64)) for p in parts))
+
+
+def test_resolve_tops_crossing_at_a_tiny_angle_keeps_one_of_their_identical_pieces():
+    # each identical piece's winding numbers missed the other top's jump (the narrow phase found the tops
+    # crossing, not coplanar), so both or neither were kept: a hole or an edge of three faces. Table 1's
+    # "keep one", decided by the winding number just off the piece, closes the union
+    v, f = _tilted_tops_and_posts(1e-3)
+    r = resolve_intersections(v, f)
+    assert r.report.closed
+    assert_solid(r.vertices, r.faces)
+    assert crossing_face_pairs(r.vertices, r.faces) == 0
+    assert len(crossing_pairs(r.vertices, r.faces)) == 0
+    shells = [(v[8 * k:8 * k + 8], f[12 * k:12 * k + 12] - 8 * k) for k in range(4)]
+    union = to_manifold64(*shells[0])
+    for s in shells[1:]:
+        union = union + to_manifold64(*s)
+    assert abs(volume(r.vertices, r.faces) - union.volume()) < 1e-9 * union.volume()

@@ -146,3 +146,56 @@ def plane_coverage(q: F64, tri: F64, n: F64, tol: Tolerances) -> F64:
     out[on_edge] = 0.5
     out[on_vertex] = 0.25  # flagged by the caller
     return out
+
+
+# A point just off an identical piece, on either side, at this fraction of its inradius: clear of the
+# planes of the faces crossing it along its edges.
+OFF_PIECE = 0.1
+
+
+def one_of_identical(coords: F64, triangles: I64, source: I64, keep: B, flip: B, tri_in: F64,
+                     slab: float, coincident: B) -> tuple[B, B]:
+    """keep (t,) and flip (t,) with Table 1's "keep one" for coincident faces of one orientation applied
+    to identical pieces: triangles (t,3) on the same three points, facing the same way, of several
+    input faces (source (t,) into tri_in (m,3,3)). The cut makes them where two faces meet at so small
+    an angle that the narrow phase finds them crossing, not coplanar: each piece's winding numbers
+    then miss the others' jumps (the other face lies out of its slab), and all or none of them were
+    kept. Each group is decided once, by the input's winding number just off the piece on either side
+    (OFF_PIECE of its inradius): the first piece kept, facing out, where exactly one side is inside
+    (|w| >= 3/4, resolve's nonzero rule), the others dropped. A group whose points off it are not
+    clear (beyond the slab) of each of its input faces' planes on the proper side (a sliver between
+    faces that part by more than its width) keeps its pieces' own verdicts, as does one with a piece
+    the classification found coincident with another face (coincident (t,) bool: Table 1 decided it,
+    a contact of two bodies included)."""
+    lowest = np.argmin(triangles, axis=1)[:, None]
+    rolled = np.take_along_axis(triangles, (lowest + np.arange(3)) % 3, axis=1)  # one cycle, one row
+    _, first, inverse, count = np.unique(rolled, axis=0, return_index=True, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    repeated = np.flatnonzero(count > 1)
+    if len(repeated) == 0:
+        return keep, flip
+    from .geometry import winding_numbers
+
+    t = coords[triangles[first[repeated]]]
+    cross = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    area2 = np.linalg.norm(cross, axis=1)
+    unit = cross / np.maximum(area2, 1e-300)[:, None]
+    off = (OFF_PIECE * area2 / np.maximum(np.linalg.norm(t[:, [1, 2, 0]] - t, axis=2).sum(axis=1), 1e-300))[:, None] * unit
+    above, below = t.mean(axis=1) + off, t.mean(axis=1) - off
+    member = np.flatnonzero(np.isin(inverse, repeated))
+    group = np.searchsorted(repeated, inverse[member])
+    src = tri_in[source[member]]
+    n_src = np.cross(src[:, 1] - src[:, 0], src[:, 2] - src[:, 0])
+    n_src /= np.maximum(np.linalg.norm(n_src, axis=1), 1e-300)[:, None]
+    side = np.sign(np.einsum("ij,ij->i", n_src, unit[group]))
+    clear = (side * np.einsum("ij,ij->i", above[group] - src[:, 0], n_src) > slab) & (
+        side * np.einsum("ij,ij->i", below[group] - src[:, 0], n_src) < -slab)
+    sure = np.bincount(group, weights=~clear | coincident[member], minlength=len(repeated)) == 0
+    w = winding_numbers(np.concatenate([above[sure], below[sure]]), tri_in)
+    front, back = np.split(np.abs(w) >= 0.75, 2)
+    keep, flip = keep.copy(), flip.copy()
+    decided = member[sure[group]]
+    keep[decided] = False
+    head = first[repeated[sure]]
+    keep[head], flip[head] = front != back, front & ~back
+    return keep, flip

@@ -25,7 +25,7 @@ from .agreement import disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
 from .classify import RESOLVE_INSIDE, Patches, classify_patches, find_patches, select_faces, touching_contact
-from .coincidence import SlabPairs
+from .coincidence import SlabPairs, one_of_identical
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
 from .cut_probe import probe_cut_work
@@ -329,8 +329,12 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     flags = list(arr.flags)
     keep_p, flip_p, dup_p = select_faces(arr.patches, op)
     label = arr.patches.label
-    keep = keep_p[label]
-    flip = flip_p[label]
+    keep, flip = keep_p[label], flip_p[label]
+    if op == "resolve":
+        on_face = arr.patches.on_own_face if arr.patches.on_own_face is not None else np.zeros(arr.patches.count, bool)
+        coincident = (on_face | (arr.patches.coincident_shell_min != np.iinfo(np.int64).max))[label]
+        keep, flip = one_of_identical(arr.coords, arr.triangles, arr.source, keep, flip, arr.vertices[arr.faces],
+                                      arr.tol.face, coincident)
     report = IntersectionReport(status="done", operation=op, tolerance=arr.tol.vertex, tolerance_derived=arr.tol_derived,
                                 shells_in=arr.shells_in, **arr.counts)
     if op == "resolve" and arr.untouched and keep.all() and not flip.any():

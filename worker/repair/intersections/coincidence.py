@@ -166,7 +166,7 @@ def one_of_identical(coords: F64, triangles: I64, source: I64, keep: B, flip: B,
     clear (beyond the slab) of each of its input faces' planes on the proper side (a sliver between
     faces that part by more than its width) keeps its pieces' own verdicts, as does one with a piece
     the classification found coincident with another face (coincident (t,) bool: Table 1 decided it,
-    a contact of two bodies included)."""
+    a contact of two bodies included), but for one copy at most of those kept."""
     lowest = np.argmin(triangles, axis=1)[:, None]
     rolled = np.take_along_axis(triangles, (lowest + np.arange(3)) % 3, axis=1)  # one cycle, one row
     _, first, inverse, count = np.unique(rolled, axis=0, return_index=True, return_inverse=True, return_counts=True)
@@ -198,4 +198,10 @@ def one_of_identical(coords: F64, triangles: I64, source: I64, keep: B, flip: B,
     keep[decided] = False
     head = first[repeated[sure]]
     keep[head], flip[head] = front != back, front & ~back
+    # the rest keep their verdicts, but two copies of one face facing one way bound nothing twice
+    rest = member[~sure[group]]
+    kept = rest[keep[rest]]
+    _, once = np.unique(inverse[kept], return_index=True)
+    keep[kept] = False
+    keep[kept[once]] = True
     return keep, flip

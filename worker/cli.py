@@ -173,7 +173,13 @@ def _cmd_csg(args: argparse.Namespace) -> int:
     return 0 if report.status == "done" else 1
 
 
-def build_parser() -> argparse.ArgumentParser:
+# Commands that run the pipeline on files in this process; the others are the service's.
+PIPELINE_COMMANDS = ("repair", "csg", "analyze")
+
+
+def build_parser(*, service: bool = True) -> argparse.ArgumentParser:
+    """The ``printprep`` parser; ``service=False`` leaves out the service and submit commands
+    (their modules' imports, ~0.05 s of CPU, are not needed to run a pipeline command)."""
     parser = argparse.ArgumentParser(prog="printprep", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -194,6 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
     an = sub.add_parser("analyze", help="detect borders, matches, holes, flips; change nothing")
     _add_repair_options(an)
     an.set_defaults(func=_cmd_analyze)
+    if not service:
+        return parser
 
     from worker import service_cli, submit_cli
 
@@ -202,8 +210,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _command(argv: Sequence[str]) -> str | None:
+    """The subcommand named on the command line (its first word that is not an option)."""
+    return next((word for word in argv if not word.startswith("-")), None)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(service=_command(argv) not in PIPELINE_COMMANDS).parse_args(argv)
     return int(args.func(args) or 0)
 
 

@@ -216,3 +216,17 @@ def test_format_extensions_cover_every_format_name():
     assert format_from_extension("x.3mf") == "3mf"
     with pytest.raises(UnsupportedFormatError):
         format_from_extension("x.off")
+
+
+def test_read_binary_stl_path_same_as_its_bytes(tmp_path):
+    # a path to a binary STL is read straight into a numpy buffer (io.stl.read_binary_stl_file):
+    # the same soup and report as the file's bytes, for the whole-file and the per-object readers
+    from worker.repair.io.parts import read_mesh_parts
+
+    path = tmp_path / "cube.stl"
+    write_stl(path, *cube())
+    by_bytes = read_mesh(path.read_bytes())
+    for read in (read_mesh(path), read_mesh_parts(path).whole, read_mesh_parts(path).parts[0].read):
+        assert read.vertices.dtype == by_bytes.vertices.dtype == np.float32
+        assert np.array_equal(read.vertices, by_bytes.vertices) and np.array_equal(read.faces, by_bytes.faces)
+        assert read.report == by_bytes.report

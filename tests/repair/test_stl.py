@@ -13,7 +13,8 @@ from worker.repair.errors import (
     TruncatedMeshError,
     UnsupportedFormatError,
 )
-from worker.repair.io.stl import read_stl, write_stl
+from worker.repair.geometry import FACE_BLOCK
+from worker.repair.io.stl import read_binary_stl_file, read_stl, write_stl
 
 RECORD = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attr", "<u2")])
 
@@ -76,6 +77,50 @@ def test_write_stl_degenerate_face_gets_zero_normal(tmp_path):
     write_stl(tmp_path / "d.stl", vertices, np.array([[0, 1, 2]]))
     records = np.frombuffer((tmp_path / "d.stl").read_bytes(), RECORD, 1, 84)
     assert np.array_equal(records["normal"][0], [0, 0, 0])
+
+
+def test_write_stl_many_blocks_records_are_the_float32_corners_and_their_normals(tmp_path):
+    # more faces than one block, faces in shuffled order, some degenerate: every record is its face's
+    # float32 corners and the unit normal of those corners (float64 cross product), 0 where degenerate
+    rng = np.random.default_rng(3)
+    vertices = rng.normal(size=(5000, 3)) * 40
+    m = 2 * FACE_BLOCK + 777
+    faces = rng.integers(0, len(vertices), size=(m, 3))
+    faces[::1000, 2] = faces[::1000, 1]  # repeated vertex: zero normal
+    write_stl(tmp_path / "many.stl", vertices, faces)
+    records = np.frombuffer((tmp_path / "many.stl").read_bytes(), RECORD, m, 84)
+    corners = vertices.astype(np.float32)[faces]
+    assert np.array_equal(records["vertices"], corners)
+    wide = corners.astype(np.float64)
+    cross = np.cross(wide[:, 1] - wide[:, 0], wide[:, 2] - wide[:, 0])
+    length = np.linalg.norm(cross, axis=1)
+    expected = np.divide(cross, length[:, None], out=np.zeros_like(cross), where=length[:, None] > 0)
+    assert np.allclose(records["normal"], expected, atol=1e-6)
+    assert np.array_equal(records["normal"][::1000], np.zeros((len(faces[::1000]), 3), np.float32))
+    assert not records["attr"].any()
+
+
+def test_read_binary_stl_file_reads_as_read_stl_does(tmp_path):
+    data = binary_stl(cube_soup(), header=b"solid cube")
+    path = tmp_path / "cube.stl"
+    path.write_bytes(data)
+    direct, from_file = read_stl(data), read_binary_stl_file(path)
+    assert from_file is not None
+    assert from_file.vertices.dtype == direct.vertices.dtype == np.float32
+    assert np.array_equal(from_file.vertices, direct.vertices) and np.array_equal(from_file.faces, direct.faces)
+    assert from_file.report == direct.report
+
+
+@pytest.mark.parametrize("content", [
+    pytest.param(lambda: binary_stl(cube_soup(), count=11), id="count-disagrees"),
+    pytest.param(lambda: binary_stl(cube_soup(), header=b"PK\x03\x04"), id="zip-magic"),
+    pytest.param(lambda: ascii_stl(cube_soup()), id="ascii"),
+    pytest.param(lambda: b"solid x\n", id="short"),
+])
+def test_read_binary_stl_file_leaves_other_files_to_the_byte_reader(tmp_path, content):
+    path = tmp_path / "x.stl"
+    path.write_bytes(content())
+    assert read_binary_stl_file(path) is None
 
 
 def test_read_stl_binary_with_solid_header_is_binary():

@@ -24,7 +24,15 @@ import numpy as np
 
 from worker.repair.errors import EmptyMeshError, InvalidMeshError, UnsupportedFormatError
 from worker.repair.io.obj import read_obj
-from worker.repair.io.stl import HEADER_BYTES, RECORD_BYTES, ReadResult, read_stl, soup_result, write_stl
+from worker.repair.io.stl import (
+    HEADER_BYTES,
+    RECORD_BYTES,
+    ReadResult,
+    read_binary_stl_file,
+    read_stl,
+    soup_result,
+    write_stl,
+)
 from worker.repair.io.threemf import ThreeMFModel, read_3mf_model, write_3mf
 from worker.repair.params import MeshFormat
 
@@ -50,6 +58,9 @@ def read_mesh(path_or_bytes: str | os.PathLike[str] | bytes, *, filename_hint: s
     if isinstance(path_or_bytes, bytes | bytearray | memoryview):
         data = bytes(path_or_bytes)
     else:
+        binary_stl = read_binary_stl_file(path_or_bytes)
+        if binary_stl is not None:
+            return binary_stl
         with open(path_or_bytes, "rb") as fh:
             data = fh.read()
         filename_hint = filename_hint or os.fspath(path_or_bytes)

@@ -13,7 +13,7 @@ import numpy as np
 
 from worker.repair.io.formats import _indexed_result, _sniff, read_mesh, threemf_result
 from worker.repair.io.obj import read_obj
-from worker.repair.io.stl import ReadResult
+from worker.repair.io.stl import ReadResult, read_binary_stl_file
 from worker.repair.io.threemf import ThreeMFModel, read_3mf_model
 
 _OBJ_GROUP = re.compile(rb"(?m)^[ \t]*[og][ \t]")
@@ -38,6 +38,9 @@ class FileParts:
 
 def read_mesh_parts(path: str | os.PathLike[str]) -> FileParts:
     """Read a mesh file as its objects (see module doc). Raises the InvalidMeshError family."""
+    binary_stl = read_binary_stl_file(path)
+    if binary_stl is not None:
+        return FileParts(binary_stl, (MeshPart(_stem(path), binary_stl),), None, _stem(path))
     with open(path, "rb") as fh:
         data = fh.read()
     fmt = _sniff(data, os.fspath(path))

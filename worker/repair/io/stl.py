@@ -86,6 +86,33 @@ def read_stl(data: bytes) -> ReadResult:
     return _read_binary_inconsistent(data, declared)
 
 
+# What a file must not start with to be read as binary STL by its size equation alone: the magic
+# words ``formats._sniff`` looks for first (a 3MF's zip, a GLB).
+_OTHER_MAGIC = (b"PK\x03\x04", b"glTF")
+
+
+def read_binary_stl_file(path: str | os.PathLike[str]) -> ReadResult | None:
+    """The file at ``path`` read as ``read_stl`` reads its bytes when it is a binary STL by the size
+    equation (and does not start with another format's magic), else None (read it as bytes).
+
+    The records go straight into a numpy buffer: numpy asks for huge pages for big arrays, so a
+    1M-triangle file is 450 page faults instead of the 12,200 of a ``bytes`` object (0.02 s of CPU).
+    """
+    with open(path, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        head = fh.read(HEADER_BYTES + 4)
+        if len(head) < HEADER_BYTES + 4 or head[:4] in _OTHER_MAGIC:
+            return None
+        declared = int.from_bytes(head[HEADER_BYTES:], "little")
+        if HEADER_BYTES + 4 + RECORD_BYTES * declared != size:
+            return None
+        data = np.empty(size, dtype=np.uint8)
+        data[: len(head)] = np.frombuffer(head, dtype=np.uint8)
+        if fh.readinto(data[len(head) :].data) != size - len(head):  # the file changed meanwhile
+            return None
+    return _read_binary(data, declared, declared, [])
+
+
 def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndarray) -> None:
     """Write a binary STL (float32, little endian, unit normals from the float32 corners).
 
@@ -99,12 +126,16 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
         v32 = vertices.astype(np.float32)
     if len(faces) and (faces.min() < 0 or faces.max() >= len(v32)):
         raise IndexError(f"face index out of range: faces reference 0..{faces.max()}, {len(v32)} vertices")
-    corners = records["vertices"]
-    np.take(v32, faces, axis=0, out=corners, mode="clip")  # straight into the records
-    # normals in float64 from the float32 corners just written, a block of faces at a time
+    # a block of faces at a time: the corners gathered into a contiguous buffer that stays in cache
+    # (a gather straight into the records' 50-byte stride is twice as slow), copied into the records,
+    # and the normals computed in float64 from those float32 corners
+    gathered = np.empty((min(len(faces), FACE_BLOCK), 3, 3), np.float32)
     for s in face_blocks(len(faces)):
         block = slice(s, s + FACE_BLOCK)
-        records["normal"][block] = _unit_normals(corners[block])
+        corners = gathered[: len(faces[block])]
+        np.take(v32, faces[block], axis=0, out=corners, mode="clip")
+        records["vertices"][block] = corners
+        records["normal"][block] = _unit_normals(corners)
     with open(path, "wb") as fh:
         fh.write(_WRITE_HEADER)
         fh.write(np.uint32(len(faces)).astype("<u4").tobytes())
@@ -123,7 +154,7 @@ def _unit_normals(corners: np.ndarray) -> np.ndarray:
     return normal
 
 
-def _read_binary(data: bytes, declared: int, count: int, warnings: list[str]) -> ReadResult:
+def _read_binary(data: bytes | np.ndarray, declared: int, count: int, warnings: list[str]) -> ReadResult:
     records = np.frombuffer(data, _RECORD, count, HEADER_BYTES + 4)
     vertices = np.ascontiguousarray(records["vertices"]).reshape(-1, 3)
     return soup_result(vertices, "stl-binary", len(data), declared, warnings)

@@ -59,6 +59,27 @@ def printprep_exe() -> list[str]:
 
 TIME = Path("/usr/bin/time")
 
+_compiled = False
+
+
+def ensure_bytecode() -> None:
+    """Compile printprep's modules (``worker``, ``app``, as a printprep child imports them: from
+    ``ROOT``) to bytecode once, as ``pip install`` does for an installed package.
+
+    An editable install run with ``PYTHONDONTWRITEBYTECODE=1`` (the sessions' environment, and the
+    Docker image's, whose wheel install compiled them) never writes ``__pycache__``, so each run would
+    compile ~50 of our modules from source: 0.10-0.15 s of CPU on a clean 1M torus (bench/README.md).
+    The ``__pycache__`` directories are git-ignored. A failure only leaves the runs compiling.
+    """
+    global _compiled
+    if _compiled:
+        return
+    _compiled = True
+    code = ("import compileall, os, app, worker; "
+            "[compileall.compile_dir(os.path.dirname(m.__file__), quiet=1) for m in (worker, app)]")
+    subprocess.run([python(), "-c", code], cwd=ROOT, check=False, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, timeout=300)
+
 
 def measure(cmd: list[str], *, timeout: float, cwd: Path = ROOT) -> tuple[float, float, float, int, str]:
     """Run ``cmd``; return (wall s, user+sys CPU s, peak RSS MB, exit code, last stderr line).
@@ -108,6 +129,8 @@ def run_tool(tool: str, path: Path, workdir: Path, *, timeout: float = 600.0) ->
     run = Run(tool=tool, output=out)
     inner_json = workdir / f"{path.stem}.{tool}.json"
     inner_json.unlink(missing_ok=True)
+    if tool.startswith("printprep"):
+        ensure_bytecode()
     if tool == "printprep":
         cmd = [*printprep_exe(), "repair", str(path), "-o", str(out), "--report", str(inner_json), "-q"]
     elif tool == "admesh":

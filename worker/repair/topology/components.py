@@ -25,15 +25,19 @@ def connected_labels(lo: np.ndarray, hi: np.ndarray, n: int) -> tuple[int, np.nd
         scipy's ``connected_components`` numbers them
     """
     label = np.arange(n, dtype=np.int64)
-    lo = np.asarray(lo, dtype=np.int64).reshape(-1)
-    hi = np.asarray(hi, dtype=np.int64).reshape(-1)
-    for _ in range(MAX_ROUNDS):
-        a, b = label[lo], label[hi]
-        apart = a != b
-        if not apart.any():
-            return _numbered(label)
-        # edges whose ends share a root keep sharing one: only the others go on
-        lo, hi, a, b = lo[apart], hi[apart], a[apart], b[apart]
+    lo = np.ascontiguousarray(lo, dtype=np.int64).reshape(-1)
+    hi = np.ascontiguousarray(hi, dtype=np.int64).reshape(-1)
+    for round_ in range(MAX_ROUNDS):
+        if round_:
+            a, b = label[lo], label[hi]
+            apart = a != b
+            if not apart.any():
+                return _numbered(label)
+            # edges whose ends share a root keep sharing one: only the others go on
+            lo, hi, a, b = lo[apart], hi[apart], a[apart], b[apart]
+        else:  # every node its own label: every edge hooks (a self-loop onto itself, a no-op), and
+            # the first round needs no gather of the labels nor the copies of the edges apart
+            a, b = lo, hi
         low = np.minimum(a, b)
         np.minimum.at(label, a, low)
         np.minimum.at(label, b, low)

@@ -64,6 +64,9 @@ def _corner_neighbors(faces: np.ndarray, adj: EdgeAdjacency) -> tuple[np.ndarray
 
     nonmanifold_edges = int(np.count_nonzero(adj.count >= 3))
     if adj.consistent.all():
+        if np.all(adj.count == 2):  # closed: every half-edge has a twin running the other way, and
+            # the corner across it at src[c] is where that twin ends (``across`` without its two tests)
+            return nxt[adj.twin][:, None], nonmanifold_edges
         return across(corners)[:, None], nonmanifold_edges
     out = np.stack([across(corners), across(nxt[nxt])], axis=1)
     return out, nonmanifold_edges
@@ -80,13 +83,17 @@ def _one_fan_each(around: np.ndarray, corner_vertex: np.ndarray, n: int) -> bool
     live = np.flatnonzero(valence > 1)
     if len(live) and int(valence[live].max()) > _MAX_WALK:
         return False
-    at, steps = around[start[live]], 1
-    while len(live):
-        if np.any(at == start[live]):  # back after fewer steps than the vertex has corners
+    # the walks still going: where each started, how many corners its vertex has, where it is now
+    origin, corners = start[live], valence[live]
+    at, steps = around[origin], 1
+    while len(origin):
+        if np.any(at == origin):  # back after fewer steps than the vertex has corners
             return False
         steps += 1
-        more = valence[live] > steps
-        live, at = live[more], around[at[more]]
+        more = corners > steps
+        if not more.all():
+            origin, corners, at = origin[more], corners[more], at[more]
+        at = around[at]
     return True
 
 

@@ -68,7 +68,7 @@ def ensure_bytecode() -> None:
 
     An editable install run with ``PYTHONDONTWRITEBYTECODE=1`` (the sessions' environment, and the
     Docker image's, whose wheel install compiled them) never writes ``__pycache__``, so each run would
-    compile ~50 of our modules from source: 0.10-0.15 s of CPU on a clean 1M torus (bench/README.md).
+    compile ~50 of our modules from source: ~0.07 s of CPU per run (bench/README.md).
     The ``__pycache__`` directories are git-ignored. A failure only leaves the runs compiling.
     """
     global _compiled

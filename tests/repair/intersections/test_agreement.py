@@ -67,3 +67,16 @@ def test_a_removed_inside_out_fold_is_excused():
     flap_v, flap_f = box((2, 2, 10), (8, 8, 10.5))
     v_in, f_in = join(body, (flap_v, flap_f[:, ::-1]))  # winding -1 inside the flap
     assert len(disagreements(v_in, f_in, v, f)) == 0
+
+
+def test_solid_removed_inside_a_pocket_resolve_dropped_is_excused_elsewhere_not():
+    # a flap thicker than a sliver, gone from the result: a disagreement, unless resolve dropped it
+    # as a sliver pocket (drop_slivers judges by volume, so a pocket may be thicker than the check's
+    # SLIVER_THICKNESS allowance); a pocket dropped elsewhere excuses nothing here
+    body = box((0, 0, 0), (10, 10, 10))
+    flap_v, flap_f = box((2, 2, 10), (8, 8, 10.5))
+    elsewhere_v, elsewhere_f = box((2, 2, -0.5), (8, 8, 0))
+    v, f = join(body, (flap_v, flap_f))
+    assert len(disagreements(v, f, *body)) > 0
+    assert len(disagreements(v, f, *body, dropped=flap_v[flap_f])) == 0
+    assert len(disagreements(v, f, *body, dropped=elsewhere_v[elsewhere_f])) > 0

@@ -77,12 +77,14 @@ def _near_points(tri: F64, diag: float) -> F64:
     return (centre[:, None, :] + steps[None, :, None] * normal[:, None, :]).reshape(-1, 3)
 
 
-def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64, *, merge_span: float = 0.0) -> F64:
+def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64, *, merge_span: float = 0.0,
+                  dropped: F64 | None = None) -> F64:
     """(k,3) points where the result and {|input winding number| >= 1} disagree about inside: solid
     added where the input is empty, unless within merge_span of the input's surface (vertices merged
     within tolerance move the surface that far: the gap of faces coplanar within tolerance closes);
     solid removed where the input's winding number is positive, unless within SLIVER_THICKNESS of
-    the diagonal of the result (the thin pockets of a crack's fold that resolve drops). Removed
+    the diagonal of the result or inside the pockets resolve dropped as slivers (``dropped`` (d, 3, 3),
+    their triangles: each under SLIVER_VOLUME of a shell, removed on purpose). Removed
     inside-out solid (w < 0: a fold of a stitched crack, turned over) is not counted: the scorer
     excuses it as well (|w| >= 1)."""
     changed_in, changed_out = changed_faces(v_in, f_in, v_out, f_out)
@@ -116,4 +118,6 @@ def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64, *, merge_span: f
         added[added] = ~points_within(points[ask][added], v_in[f_in], merge_span)
     removed = clear & (w_in >= 1) & ~solid_out
     removed[removed] = ~points_within(points[ask][removed], tri_out, SLIVER_THICKNESS * diag)
+    if dropped is not None and len(dropped) and removed.any():
+        removed[removed] = np.abs(winding_numbers(points[ask][removed], dropped)) < 0.5
     return points[ask][added | removed]

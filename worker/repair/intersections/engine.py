@@ -21,7 +21,7 @@ from scipy.sparse.csgraph import connected_components
 
 from worker.repair.report import IntersectionReport
 
-from .agreement import disagreements
+from .agreement import changed_faces, disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
 from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
@@ -362,6 +362,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
         if n_split:
             report.note = (f"{n_split} vertices on edges or points where solids touch were split, one copy per "
                            "solid (coincident copies: push them apart before writing float32)")
+        before_slivers = vertices[faces]
         vertices, faces, source, contact, n_open = drop_open_slivers(
             vertices, faces, source, contact, arr.cut.faces_cut, genus(arr.faces, len(arr.vertices)))
         if n_open:
@@ -400,7 +401,9 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
                           "out: result not trusted"))
     elif op == "resolve" and len(faces):
         wrong = disagreements(arr.vertices, arr.faces, vertices, faces,
-                              merge_span=MAX_MERGE_SPAN_FACTOR * arr.tol.vertex)
+                              merge_span=MAX_MERGE_SPAN_FACTOR * arr.tol.vertex,
+                              dropped=_dropped_triangles(before_slivers, vertices, faces)
+                              if len(before_slivers) > len(faces) else None)
         if len(wrong):
             # a patch kept or dropped by a wrong decision: the result is closed but not the union
             report.closed = False
@@ -412,6 +415,13 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     removed = arr.coords[arr.triangles[dropped]] if op == "resolve" else None
     return IntersectionResult(vertices, faces, source.astype(np.int64), report, contact, removed,
                               arr.source[dropped] if op == "resolve" else None)
+
+
+def _dropped_triangles(before: F64, vertices: F64, faces: I64) -> F64:
+    """(d, 3, 3) the triangles of before (t, 3, 3) that the sliver drops took out of the result."""
+    v_before = before.reshape(-1, 3)
+    gone, _ = changed_faces(v_before, np.arange(len(v_before)).reshape(-1, 3), vertices, faces)
+    return before[gone]
 
 
 def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:

@@ -356,10 +356,11 @@ def touching_contact(patches: Patches) -> B:
     input's surface stays where it was. Without bodies_apart: winding number exactly 1 on both
     sides, the two shells not crossing each other elsewhere (patches.crossed)."""
     other = patches.coincident_shell_min != np.iinfo(np.int64).max
-    if patches.bodies_apart is not None:
-        return other & patches.bodies_apart
     front = np.abs(np.round(patches.w_front.sum(axis=1)))
     back = np.abs(np.round(patches.w_back.sum(axis=1)))
+    touches_itself = _touches_itself(patches, other, front, back)
+    if patches.bodies_apart is not None:
+        return (other & patches.bodies_apart) | touches_itself
     contact = other & (front == 1) & (back == 1)
     if patches.crossed is not None and contact.any():
         # two shells that also cross (directly or through others) become one body: their contact
@@ -367,4 +368,15 @@ def touching_contact(patches: Patches) -> B:
         i = np.flatnonzero(contact)
         g = patches.crossed
         contact[i] = g[patches.shell[i]] != g[patches.coincident_shell_min[i]]
-    return contact
+    return contact | touches_itself
+
+
+def _touches_itself(patches: Patches, other: B, front: F64, back: F64) -> B:
+    """(p,) patches lying on a layer of their own shell, on no other shell, with winding number exactly
+    1 on both sides: the shell touches itself face to face (two slabs joined into one shell, a slot of
+    no width), its two layers back to back inside it. Kept as contact between two shells is: fused,
+    the input surface would move by the slabs' thickness where the input's own winding number (1, as
+    on any contact) does not say it is inside anything (bench/README.md, issue 10's nebulacloud bed)."""
+    if patches.on_own_face is None:
+        return np.zeros(patches.count, bool)
+    return patches.on_own_face & ~other & (front == 1) & (back == 1)

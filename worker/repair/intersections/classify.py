@@ -305,8 +305,9 @@ def _solid_angle_pairs(q: F64, tri: F64) -> F64:
     return 2.0 * np.arctan2(det, den)
 
 
-def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
-    """Per patch: keep, flip, and dropped-as-coplanar-duplicate, for op in resolve/union/intersection/difference."""
+def select_faces(patches: Patches, op: str, itself: bool = True) -> tuple[B, B, B]:
+    """Per patch: keep, flip, and dropped-as-coplanar-duplicate, for op in resolve/union/intersection/difference.
+    itself: a shell touching itself face to face is contact too (touching_contact), else it fuses."""
     inside_f = patches.w_front >= 0.5
     inside_b = patches.w_back >= 0.5
     if op == "resolve":
@@ -334,7 +335,7 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
         # a shell folded onto itself (coincident pieces, wound oppositely in pairs): they bound
         # nothing and are dropped together, as Table 1 drops opposite coincident faces
         keep |= ~mf & ~mb & ~layered & (patches.coincident_shell_min == none)
-        contact = touching_contact(patches)
+        contact = touching_contact(patches, itself)
         keep |= contact
     flip = mf & ~mb
     # Table 1: coincident patches that survive are duplicates of each other; keep the lowest shell's,
@@ -347,20 +348,21 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
     return keep & ~dup, flip, dup
 
 
-def touching_contact(patches: Patches) -> B:
+def touching_contact(patches: Patches, itself: bool = True) -> B:
     """(p,) patches where bodies touch face to face and nothing else: coincident with another
     shell's patch of opposite orientation, the bodies behind the patch and those in front of it
     different ones (patches.bodies_apart: shells joined by crossings are one body), each side's
     winding number made by the faces at the patch alone. The repair keeps such contact as it is, each
     body its own copy (Table 1 would drop both: the bodies fuse): a print is the same, and the
     input's surface stays where it was. Without bodies_apart: winding number exactly 1 on both
-    sides, the two shells not crossing each other elsewhere (patches.crossed)."""
+    sides, the two shells not crossing each other elsewhere (patches.crossed). itself: with the
+    patches where a shell touches itself so (touching_itself)."""
     other = patches.coincident_shell_min != np.iinfo(np.int64).max
-    front = np.abs(np.round(patches.w_front.sum(axis=1)))
-    back = np.abs(np.round(patches.w_back.sum(axis=1)))
-    touches_itself = _touches_itself(patches, other, front, back)
+    touches_itself = touching_itself(patches) if itself else np.zeros(patches.count, bool)
     if patches.bodies_apart is not None:
         return (other & patches.bodies_apart) | touches_itself
+    front = np.abs(np.round(patches.w_front.sum(axis=1)))
+    back = np.abs(np.round(patches.w_back.sum(axis=1)))
     contact = other & (front == 1) & (back == 1)
     if patches.crossed is not None and contact.any():
         # two shells that also cross (directly or through others) become one body: their contact
@@ -371,7 +373,7 @@ def touching_contact(patches: Patches) -> B:
     return contact | touches_itself
 
 
-def _touches_itself(patches: Patches, other: B, front: F64, back: F64) -> B:
+def touching_itself(patches: Patches) -> B:
     """(p,) patches lying on a layer of their own shell, on no other shell, with winding number exactly
     1 on both sides: the shell touches itself face to face (two slabs joined into one shell, a slot of
     no width), its two layers back to back inside it. Kept as contact between two shells is: fused,
@@ -379,4 +381,7 @@ def _touches_itself(patches: Patches, other: B, front: F64, back: F64) -> B:
     on any contact) does not say it is inside anything (bench/README.md, issue 10's nebulacloud bed)."""
     if patches.on_own_face is None:
         return np.zeros(patches.count, bool)
+    other = patches.coincident_shell_min != np.iinfo(np.int64).max
+    front = np.abs(np.round(patches.w_front.sum(axis=1)))
+    back = np.abs(np.round(patches.w_back.sum(axis=1)))
     return patches.on_own_face & ~other & (front == 1) & (back == 1)

@@ -24,7 +24,7 @@ from worker.repair.report import IntersectionReport
 from .agreement import disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
-from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact
+from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact, touching_itself
 from .coincidence import SlabPairs
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
@@ -292,10 +292,10 @@ def _unresolved(vertices: ArrayLike, faces: ArrayLike, why: str, tolerance: floa
     return IntersectionResult(v, f, np.arange(len(f), dtype=np.int64), report)
 
 
-def _select(arr: _Arrangement, op: str) -> IntersectionResult:
+def _select(arr: _Arrangement, op: str, itself: bool = True) -> IntersectionResult:
     t0 = time.perf_counter()
     flags = list(arr.flags)
-    keep_p, flip_p, dup_p = select_faces(arr.patches, op)
+    keep_p, flip_p, dup_p = select_faces(arr.patches, op, itself)
     label = arr.patches.label
     keep = keep_p[label]
     flip = flip_p[label]
@@ -309,7 +309,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     tris = arr.triangles[keep].copy()
     tris[flip[keep]] = tris[flip[keep]][:, ::-1]
     source = arr.source[keep]
-    contact = touching_contact(arr.patches)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
+    contact = touching_contact(arr.patches, itself)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
     on_face = arr.patches.on_own_face if arr.patches.on_own_face is not None else np.zeros(arr.patches.count, bool)
     layer = (on_face | (arr.patches.coincident_shell_min != np.iinfo(np.int64).max))[label][keep]
     dropped = ~keep
@@ -432,13 +432,27 @@ def _resolve(vertices: ArrayLike, faces: ArrayLike, tolerance: float | None, bud
         if budget is not None:
             budget.faces()
         arr = _arrange([(vertices, faces)], tolerance, bipartite=False, budget=budget, resolution=resolution)
-        return _select(arr, "resolve")
+        return _select_resolve(arr)
     except (TooManyPairs, WorkBudgetExceeded) as e:
         if budget is not None:
             budget.gave_up = str(e)
         return _unresolved(vertices, faces, str(e), tolerance, budget)
     except Exception as e:  # noqa: BLE001 - the pipeline keeps the input; the report says why
         return _unresolved(vertices, faces, f"{type(e).__name__}: {e}", tolerance, budget)
+
+
+def _select_resolve(arr: _Arrangement) -> IntersectionResult:
+    """The resolve, a shell touching itself face to face kept as contact; where that does not close
+    (a stitched fold whose layers touch, kept, pinches the shell) and fusing them does, fused."""
+    result = _select(arr, "resolve")
+    if result.report.closed or not touching_itself(arr.patches).any():
+        return result
+    fused = _select(arr, "resolve", itself=False)
+    if not fused.report.closed:
+        return result
+    fused.report.note = "; ".join(filter(None, [fused.report.note, "where a shell touches itself face to face its "
+                                                "layers are fused: kept apart, the result did not close"]))
+    return fused
 
 
 def boolean_meshes(

@@ -98,6 +98,9 @@ def _one_repair_process() -> None:
     packages for pydantic plugins (0.04 s). Set before numpy is imported; the environment wins."""
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "PYDANTIC_DISABLE_PLUGINS"):
         os.environ.setdefault(name, "1")
+    from worker.startup import defer_unused_modules
+
+    defer_unused_modules()
 
 
 def _cmd_repair(args: argparse.Namespace) -> int:
@@ -180,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("repair", help="repair a mesh file: close cracks and holes, verify, write")
     _add_repair_options(rp)
     rp.add_argument("-o", "--output", required=True, help="output file; format by extension (.stl .3mf .obj .ply)")
-    rp.set_defaults(func=_cmd_repair)
+    rp.set_defaults(func=_cmd_repair, one_shot=True)
 
     cs = sub.add_parser("csg", help="union, intersection or difference of two or more solids (Segal & Sequin)")
     cs.add_argument("inputs", nargs="+", metavar="INPUT", help="two or more mesh files; difference = first minus rest")
@@ -189,11 +192,11 @@ def build_parser() -> argparse.ArgumentParser:
                          "extension")
     cs.add_argument("-o", "--output", required=True, help="output file; format by extension (.stl .3mf .obj .ply)")
     cs.add_argument("--report", metavar="R.json", help="write the JSON report here")
-    cs.set_defaults(func=_cmd_csg)
+    cs.set_defaults(func=_cmd_csg, one_shot=True)
 
     an = sub.add_parser("analyze", help="detect borders, matches, holes, flips; change nothing")
     _add_repair_options(an)
-    an.set_defaults(func=_cmd_analyze)
+    an.set_defaults(func=_cmd_analyze, one_shot=True)
 
     from worker import service_cli, submit_cli
 
@@ -203,8 +206,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; ``argv`` None: this process's own arguments, as the ``printprep`` program,
+    which then ends at once after a repair, an analysis or a CSG (``worker.startup.exit_at_once``)."""
     args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    code = int(args.func(args) or 0)
+    if argv is None and getattr(args, "one_shot", False):
+        from worker.startup import exit_at_once
+
+        exit_at_once(code)
+    return code
 
 
 if __name__ == "__main__":

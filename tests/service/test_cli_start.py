@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
+from tests.meshes import cube_missing_face_stl
 from worker import cli
+from worker.repair.io.stl import read_stl
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_one_repair_process_sets_single_threaded_numerics(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -17,3 +25,43 @@ def test_one_repair_process_sets_single_threaded_numerics(monkeypatch: pytest.Mo
     assert os.environ["OPENBLAS_NUM_THREADS"] == "1" and os.environ["OMP_NUM_THREADS"] == "1"
     assert os.environ["PYDANTIC_DISABLE_PLUGINS"] == "1"
     assert os.environ["MKL_NUM_THREADS"] == "4"
+
+
+def _run_python(code: str, *args: str) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, cwd=REPO,
+                          timeout=120)
+
+
+def test_defer_unused_modules_keeps_them_importable_but_not_run() -> None:
+    code = (
+        "import sys\n"
+        "from worker.startup import defer_unused_modules\n"
+        "print(defer_unused_modules())\n"
+        "import scipy.spatial, scipy.sparse.csgraph\n"
+        "print('numpy.f2py.crackfortran' in sys.modules, 'unittest' in sys.modules)\n"
+        "import numpy.testing\n"
+        "numpy.testing.assert_array_equal([1, 2], [1, 2])\n"
+        "print('unittest' in sys.modules)\n"
+    )
+    run = _run_python(code)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split("\n")[:3] == ["['numpy.f2py', 'numpy.testing']", "False False", "True"]
+
+
+def test_repair_program_exits_with_its_status_and_output_written(tmp_path: Path) -> None:
+    """As a program (argv from the process), the repair ends at once: its summary, report and mesh
+    are all written, and the exit status is the repair's (2 for an unreadable input)."""
+    src = tmp_path / "open.stl"
+    src.write_bytes(cube_missing_face_stl())
+    out, report = tmp_path / "out.stl", tmp_path / "r.json"
+    code = "from worker.cli import main; main(); print('not reached')"
+    run = _run_python(code, "repair", str(src), "-o", str(out), "--report", str(report))
+    assert run.returncode == 0, run.stderr
+    assert "not reached" not in run.stdout
+    assert run.stderr.splitlines()[-1].startswith("repaired: ")
+    assert json.loads(report.read_text())["verification"]["watertight"] is True
+    assert read_stl(out.read_bytes()).faces.shape == (12, 3)
+    (tmp_path / "bad.stl").write_bytes(b"solid x\nnot a facet\n")
+    bad = _run_python(code, "repair", str(tmp_path / "bad.stl"), "-o", str(out))
+    assert bad.returncode == 2 and "printprep: " in bad.stderr

@@ -318,8 +318,7 @@ def _repair(
         f[flip_faces] = f[flip_faces][:, ::-1]
     report.selection.components_flipped = [int(c) for c in np.flatnonzero(det.flip_component)]
     report.selection.faces_flipped = int(np.count_nonzero(flip_faces))
-    report.selection.flipped = [_flipped_component(int(c), v, f[det.component == c])
-                                for c in report.selection.components_flipped]
+    report.selection.flipped = _flipped_components(report.selection.components_flipped, v, f, det.component)
 
     n_input_faces = len(f)
     reversed_ = det.flipped ^ flip_faces  # faces that now run against the input's winding
@@ -515,6 +514,17 @@ def _rounding_report(report: RepairReport, rounded: RoundingResult) -> None:
     elif rounded.left:
         report.warnings.append(f"{rounded.left} face pairs cross once rounded to float32 (as STL stores them) "
                                "that did not before; no local fix undid them")
+
+
+def _flipped_components(flipped: list[int], v: np.ndarray, f: np.ndarray,
+                        component: np.ndarray) -> list[FlippedComponent]:
+    """Where each flipped component is: faces grouped by component once (in their order), not one
+    scan of every face per component (hundreds of support pieces turned over)."""
+    if not flipped:
+        return []
+    order = np.argsort(component, kind="stable")
+    start = np.searchsorted(component[order], np.arange(int(component.max()) + 2))
+    return [_flipped_component(c, v, f[order[start[c]:start[c + 1]]]) for c in flipped]
 
 
 def _flipped_component(component: int, v: np.ndarray, faces: np.ndarray) -> FlippedComponent:

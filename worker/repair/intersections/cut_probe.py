@@ -53,11 +53,12 @@ def probe_cut_work(vertices: F64, faces: I64, face_edges: I64, normals: F64, off
     floor: list[I64] = []
     start, block = 0, FIRST_BLOCK
     sweep = BoxSweep(lo, hi)
+    tests = _box_tests(vertices, faces, normals, offsets, tol, ids)
     while start < len(ranked):
         chosen = ranked[start:start + block]
         start, block = start + block, 2 * block
         block_floor = segments_floor(vertices, faces, face_edges, normals, offsets, face_shell, tol, boxes, ids,
-                                     chosen, sweep)
+                                     chosen, sweep, tests)
         if block_floor is None:
             return
         floor.append(block_floor)
@@ -72,14 +73,14 @@ def probe_cut_work(vertices: F64, faces: I64, face_edges: I64, normals: F64, off
 
 def segments_floor(vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: F64, face_shell: I64,
                    tol: Tolerances, boxes: tuple[F64, F64], ids: I64, chosen: I64,
-                   sweep: BoxSweep | None = None) -> I64 | None:
+                   sweep: BoxSweep | None = None, tests: _BoxTests | None = None) -> I64 | None:
     """(c,) for the faces ids[chosen], a lower bound of the segments the cut will find inside each:
     their transversal segments longer than the maximum vertex tolerance, not along an edge of theirs.
     None when their boxes reach more than ``broad.CANDIDATE_BLOCK`` others (no probe then).
-    sweep: the boxes' ``BoxSweep``, shared by the blocks of one probe."""
+    sweep, tests: the boxes' ``BoxSweep`` and the faces' planes and corners (``_box_tests``), shared
+    by the blocks of one probe."""
     lo, hi = boxes
-    planes = (normals[ids], offsets[ids], tol.face)
-    shapes = (vertices[faces[ids]], faces[ids])
+    planes, shapes = tests or _box_tests(vertices, faces, normals, offsets, tol, ids)
     local = pairs_of_faces(lo, hi, chosen, planes=planes, shapes=shapes, sweep=sweep)
     if local is None:  # the chosen faces' boxes reach too many others to test them apart
         return None
@@ -92,6 +93,14 @@ def segments_floor(vertices: F64, faces: I64, face_edges: I64, normals: F64, off
     slot[mine] = np.arange(len(mine))
     hit = slot[inside]
     return np.bincount(hit[hit >= 0], minlength=len(mine)).astype(np.int64)
+
+
+_BoxTests = tuple[tuple[F64, F64, float], tuple[F64, I64]]
+
+
+def _box_tests(vertices: F64, faces: I64, normals: F64, offsets: F64, tol: Tolerances, ids: I64) -> _BoxTests:
+    """The faces ids' planes and corners, as ``pairs_of_faces`` tests them (planes=, shapes=)."""
+    return (normals[ids], offsets[ids], tol.face), (vertices[faces[ids]], faces[ids])
 
 
 def centroids_in_boxes(lo: F64, hi: F64) -> F64:

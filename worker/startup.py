@@ -46,7 +46,12 @@ def defer_unused_modules(names: tuple[str, ...] = UNUSED_MODULES) -> list[str]:
 
 def exit_at_once(code: int) -> None:
     """Flush what Python buffers (stdout, stderr, logging handlers) and end the process with ``code``,
-    skipping the interpreter's teardown. Only for a process whose work is done and written."""
+    skipping the interpreter's teardown. Only for a process whose work is done and written.
+
+    Returns instead (the normal exit follows) under a profiler or tracer (pyinstrument, cProfile,
+    coverage, a debugger): they write what they gathered at the interpreter's exit."""
+    if sys.getprofile() is not None or sys.gettrace() is not None:
+        return
     logging.shutdown()
     for stream in (sys.stdout, sys.stderr):
         try:

@@ -65,3 +65,14 @@ def test_repair_program_exits_with_its_status_and_output_written(tmp_path: Path)
     (tmp_path / "bad.stl").write_bytes(b"solid x\nnot a facet\n")
     bad = _run_python(code, "repair", str(tmp_path / "bad.stl"), "-o", str(out))
     assert bad.returncode == 2 and "printprep: " in bad.stderr
+
+
+def test_repair_program_under_a_profiler_exits_normally(tmp_path: Path) -> None:
+    """A profiler writes its results at the interpreter's exit: with one watching, main() returns."""
+    src = tmp_path / "open.stl"
+    src.write_bytes(cube_missing_face_stl())
+    code = ("import sys; from worker.cli import main; sys.setprofile(lambda *a: None); code = main(); "
+            "sys.setprofile(None); print('returned', code)")
+    run = _run_python(code, "repair", str(src), "-o", str(tmp_path / "out.stl"), "-q")
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "returned 0"

@@ -176,7 +176,12 @@ def _cmd_csg(args: argparse.Namespace) -> int:
     return 0 if report.status == "done" else 1
 
 
-def build_parser() -> argparse.ArgumentParser:
+ONE_SHOT = ("repair", "csg", "analyze")  # the commands that run once on files and end
+
+
+def build_parser(one_shot_only: bool = False) -> argparse.ArgumentParser:
+    """Every command's parser; ``one_shot_only``: the ONE_SHOT commands' alone (the service's and
+    ``submit``'s modules not imported, for a process that runs one of them)."""
     parser = argparse.ArgumentParser(prog="printprep", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -197,6 +202,8 @@ def build_parser() -> argparse.ArgumentParser:
     an = sub.add_parser("analyze", help="detect borders, matches, holes, flips; change nothing")
     _add_repair_options(an)
     an.set_defaults(func=_cmd_analyze, one_shot=True)
+    if one_shot_only:
+        return parser
 
     from worker import service_cli, submit_cli
 
@@ -208,7 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; ``argv`` None: this process's own arguments, as the ``printprep`` program,
     which then ends at once after a repair, an analysis or a CSG (``worker.startup.exit_at_once``)."""
-    args = build_parser().parse_args(argv)
+    given = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(one_shot_only=bool(given) and given[0] in ONE_SHOT).parse_args(given)
     code = int(args.func(args) or 0)
     if argv is None and getattr(args, "one_shot", False):
         from worker.startup import exit_at_once

@@ -76,3 +76,13 @@ def test_repair_program_under_a_profiler_exits_normally(tmp_path: Path) -> None:
     run = _run_python(code, "repair", str(src), "-o", str(tmp_path / "out.stl"), "-q")
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "returned 0"
+
+
+def test_one_shot_command_parses_without_the_service_modules() -> None:
+    code = ("import sys; from worker.cli import build_parser; "
+            "a = build_parser(one_shot_only=True).parse_args(['repair', 'in.stl', '-o', 'out.stl']); "
+            "print(a.command, a.output, 'worker.service_cli' in sys.modules, 'worker.submit_cli' in sys.modules)")
+    run = _run_python(code)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["repair", "out.stl", "False", "False"]
+    assert {"serve", "worker", "submit"} <= set(cli.build_parser()._subparsers._group_actions[0].choices)  # type: ignore[union-attr]

@@ -395,3 +395,30 @@ def test_border_samples_made_once_give_what_each_stage_makes_alone():
     assert sample_borders(v, bl.loops, 0.1, o.faces, loop_edges, given=sample_borders(v, bl.loops, 0.1)).inward \
         is not None
     assert sample_borders(v, bl.loops, 0.1, given=samples) is samples
+
+
+def test_side_ok_matches_both_sides_tested_for_every_pair():
+    """The side test asks the second footprint only where the first faces it: the same verdicts as
+    testing both sides of every pair (random points, tangents and in-face directions)."""
+    from worker.repair.match.footprints import side_ok
+    from worker.repair.tolerances import SIDE_COS, SIDE_TOL_STEPS
+
+    rng = np.random.default_rng(7)
+    ring = np.c_[np.cos(np.linspace(0, 2 * np.pi, 40, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 40,
+                                                                                             endpoint=False)), np.zeros(40)]
+    fp = discretize_loops(ring, [np.arange(40)], 0.05)
+    n = len(fp.points)
+    inward = rng.normal(size=(n, 3))
+    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+    p, q = rng.integers(0, n, 5000), rng.integers(0, n, 5000)
+    s = 0.05
+
+    def facing(x, t, w):
+        x = x - np.einsum("ij,ij->i", x, t)[:, None] * t
+        return np.einsum("ij,ij->i", x, w) > np.maximum(SIDE_TOL_STEPS * s, SIDE_COS * np.linalg.norm(x, axis=1))
+
+    d = fp.points[q] - fp.points[p]
+    both = facing(d, fp.tangent[p], inward[p]) & facing(-d, fp.tangent[q], inward[q])
+    got = side_ok(fp, inward, p, q, s)
+    assert np.array_equal(got, ~both)
+    assert 0 < both.sum() < len(p)  # both verdicts occur

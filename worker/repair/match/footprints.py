@@ -173,4 +173,8 @@ def side_ok(fp: Footprints, inward: np.ndarray, p: np.ndarray, q: np.ndarray, s:
         x = x - np.einsum("ij,ij->i", x, t)[:, None] * t
         return np.einsum("ij,ij->i", x, w) > np.maximum(tol, SIDE_COS * np.linalg.norm(x, axis=1))
 
-    return ~(facing(d, fp.tangent[p], inward[p]) & facing(-d, fp.tangent[q], inward[q]))
+    # the second side only where the first faces its partner (most pairs are sides of a crack)
+    both = facing(d, fp.tangent[p], inward[p])
+    at = np.flatnonzero(both)
+    both[at] = facing(-d[at], fp.tangent[q[at]], inward[q[at]])
+    return ~both

@@ -91,15 +91,16 @@ def vote_and_extend(fp: Footprints, free: np.ndarray, *, epsilon: float, loop_co
         return VoteRound.empty()
     p, q = ids[pairs[:, 0]], ids[pairs[:, 1]]
     loop_a, loop_b = fp.loop[p], fp.loop[q]
-    # cheap tests first (most pairs are neighbours along one loop: parallel, one component)
+    # cheap tests first: most pairs are neighbours along one loop (less than min_arc apart on it)
+    min_arc = SAME_LOOP_ARC_STEPS * s if inward is not None else SAME_LOOP_ARC_EPS * epsilon
+    nq = fp.count[loop_a]
+    dk = (fp.index[q] - fp.index[p]) % nq
+    apart = (loop_a != loop_b) | (np.minimum(dk, nq - dk) * fp.step[loop_a] > min_arc)
+    p, q, loop_a, loop_b = p[apart], q[apart], loop_a[apart], loop_b[apart]
     cos = np.einsum("ij,ij->i", fp.tangent[p], fp.tangent[q])
     inverted = cos < -TANGENT_COS
     cross = loop_component[loop_a] != loop_component[loop_b]
     keep = (inverted | ((cos > TANGENT_COS) & cross)) & (cross | (not cross_only))
-    min_arc = SAME_LOOP_ARC_STEPS * s if inward is not None else SAME_LOOP_ARC_EPS * epsilon
-    nq = fp.count[loop_a]
-    dk = (fp.index[q] - fp.index[p]) % nq
-    keep &= (loop_a != loop_b) | (np.minimum(dk, nq - dk) * fp.step[loop_a] > min_arc)
     p, q, inverted = p[keep], q[keep], inverted[keep]
     if inward is not None:
         keep = side_ok(fp, inward, p, q, s)

@@ -48,12 +48,15 @@ def chords_leaving_many(uv: np.ndarray, ids: np.ndarray | None = None) -> tuple[
     c, d = uv[:, None], np.roll(uv, -1, axis=1)[:, None]  # edge j runs c[j] → d[j]
     j = np.arange(n)[None, :]
     leaving = np.zeros((h, len(a_idx)), dtype=bool)
+    # each vertex against each edge's line once (h, n vertices, n edges): a chord's ends look it up
+    side = orient2d(c, d, uv[:, :, None, :])
     step = max(1, 2_000_000 // max(n * h, 1))
     for s in range(0, len(a_idx), step):
         ia, ib = a_idx[s : s + step], b_idx[s : s + step]
         pa, pb = uv[:, ia][:, :, None, :], uv[:, ib][:, :, None, :]
-        o1, o2 = orient2d(pa, pb, c), orient2d(pa, pb, d)
-        o3, o4 = orient2d(c, d, pa), orient2d(c, d, pb)
+        o1 = orient2d(pa, pb, c)
+        o2 = np.roll(o1, -1, axis=2)  # edge j's end d[j] is vertex j + 1
+        o3, o4 = side[:, ia], side[:, ib]
         length = np.linalg.norm(pb - pa, axis=3)
         eps_k = eps[:, None, None]
         area_eps = eps_k * np.maximum(length, eps_k)

@@ -422,3 +422,21 @@ def test_side_ok_matches_both_sides_tested_for_every_pair():
     got = side_ok(fp, inward, p, q, s)
     assert np.array_equal(got, ~both)
     assert 0 < both.sum() < len(p)  # both verdicts occur
+
+
+def test_best_per_i_keeps_lexsorts_first_closest_pair_among_ties():
+    """One sort by (peak, i) and the smallest distance of each run keep the pair a lexsort by
+    (peak, i, distance) puts first — the earliest of equally close ones — in (peak, i) order."""
+    from worker.repair.match.runs import Entries
+
+    rng = np.random.default_rng(11)
+    for n in (1, 7, 5000):
+        peak, i = rng.integers(0, 40, n), rng.integers(0, 25, n)
+        d = rng.integers(0, 4, n) * 0.25  # many equal distances
+        key = peak * (int(i.max()) + 1) + i
+        order = np.lexsort((d, key))
+        expected = order[np.r_[True, key[order][1:] != key[order][:-1]]]
+        ids = np.arange(n)
+        got = Entries.best_per_i(peak, ids, ids, np.zeros(n, bool), i, ids, d)
+        assert np.array_equal(got.j, expected)
+        assert np.array_equal(got.d, d[expected])

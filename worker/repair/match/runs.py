@@ -29,12 +29,18 @@ class Entries:
     @staticmethod
     def best_per_i(peak: np.ndarray, loop_a: np.ndarray, loop_b: np.ndarray, inverted: np.ndarray, i: np.ndarray,
                    j: np.ndarray, d: np.ndarray) -> Entries:
-        """Keep the closest pair for every (peak, i); sorted by (peak, i)."""
+        """Keep the closest pair for every (peak, i), the first of equally close ones; sorted by (peak, i).
+
+        ``np.lexsort((d, key))``'s first of each key, with one sort: by key, then the smallest d of
+        each run of equal keys (d finite)."""
         key = peak * (int(i.max()) + 1) + i
-        order = np.lexsort((d, key))
-        k = key[order]
-        first = np.r_[True, k[1:] != k[:-1]]
-        sel = order[first]
+        order = np.argsort(key, kind="stable")
+        k, dist = key[order], d[order]
+        start = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+        smallest = np.repeat(np.minimum.reduceat(dist, start), np.diff(np.r_[start, len(k)]))
+        at = np.flatnonzero(dist == smallest)
+        run = np.searchsorted(start, at, side="right")
+        sel = order[at[np.r_[True, run[1:] != run[:-1]]]]
         return Entries(peak[sel], loop_a[sel], loop_b[sel], inverted[sel], i[sel], j[sel], d[sel])
 
     def take(self, idx: np.ndarray) -> Entries:

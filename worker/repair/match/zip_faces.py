@@ -69,10 +69,11 @@ def apply_plan(plan: ZipPlan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...]
     first, rest, rest_src = _fan_from_opposite(faces[one], split[one], hit[one], start, stop, iw)
     out[one] = first
     face_match[one] = im[start[hit[one, np.argmax(split[one], axis=1)]]]
-    rest_m = face_match[one[rest_src]]
-    extra: list[list[int]] = rest.tolist()
-    extra_m: list[int] = rest_m.tolist()
-    extra_src: list[int] = one[rest_src].tolist()
+    # the pieces beyond a face's first: the fans from the opposite corner (arrays), then the fans
+    # from a centre (lists, few faces)
+    fan: list[list[int]] = []
+    fan_m: list[int] = []
+    fan_src: list[int] = []
     centres: list[np.ndarray] = []
     for fi in np.flatnonzero(split.sum(axis=1) > 1).tolist():  # a fan from the face's centre
         ring: list[int] = []
@@ -90,25 +91,25 @@ def apply_plan(plan: ZipPlan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...]
         tris = [[n + len(centres) - 1, ring[i], ring[(i + 1) % len(ring)]] for i in range(len(ring))]
         out[fi] = tris[0]
         face_match[fi] = mids[0]
-        extra += tris[1:]
-        extra_m += [mids[0]] * (len(tris) - 1)
-        extra_src += [fi] * (len(tris) - 1)
-    by_face = np.argsort(np.array(extra_src, dtype=np.int64), kind="stable")  # pieces in face order
-    extra = np.array(extra, dtype=np.int64).reshape(-1, 3)[by_face].tolist()
-    extra_m = np.array(extra_m, dtype=np.int64)[by_face].tolist()
-    extra_src = np.array(extra_src, dtype=np.int64)[by_face].tolist()
+        fan += tris[1:]
+        fan_m += [mids[0]] * (len(tris) - 1)
+        fan_src += [fi] * (len(tris) - 1)
+    extra_src = np.r_[one[rest_src], np.array(fan_src, dtype=np.int64)].astype(np.int64)
+    by_face = np.argsort(extra_src, kind="stable")  # pieces in face order
+    extra_f = np.r_[rest.reshape(-1, 3), np.array(fan, dtype=np.int64).reshape(-1, 3)].astype(np.int64)[by_face]
+    extra_m = np.r_[face_match[one[rest_src]], np.array(fan_m, dtype=np.int64)].astype(np.int64)[by_face]
+    extra_src = extra_src[by_face]
     remap = np.r_[root, np.arange(n, n + len(centres))]
     all_pos = np.r_[pos, np.array(centres).reshape(-1, 3)]
-    extra_f = np.array(extra, dtype=np.int64).reshape(-1, 3)
     new_f = remap[np.r_[out, extra_f]]
-    blame = np.r_[face_match, np.array(extra_m, dtype=np.int64)]
-    source = np.r_[np.arange(len(faces)), np.array(extra_src, dtype=np.int64)]
+    blame = np.r_[face_match, extra_m]
+    source = np.r_[np.arange(len(faces)), extra_src]
     bad = _faults(all_pos, new_f, blame, corner_normals(plan.orig[faces])[source])
     used = np.zeros(len(all_pos), dtype=bool)
     used[new_f.ravel()] = True
     new_id = np.cumsum(used) - 1
     vmap = np.where(used[root], new_id[root], -1)
-    return (all_pos[used], new_id[new_f], vmap, np.array(extra_m, dtype=np.int64), source[len(faces):]), bad
+    return (all_pos[used], new_id[new_f], vmap, extra_m, source[len(faces):]), bad
 
 
 def _fan_from_opposite(faces: np.ndarray, split: np.ndarray, hit: np.ndarray, start: np.ndarray,

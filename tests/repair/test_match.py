@@ -440,3 +440,21 @@ def test_best_per_i_keeps_lexsorts_first_closest_pair_among_ties():
         got = Entries.best_per_i(peak, ids, ids, np.zeros(n, bool), i, ids, d)
         assert np.array_equal(got.j, expected)
         assert np.array_equal(got.d, d[expected])
+
+
+def test_footprints_tree_built_once_gives_the_pairs_of_a_fresh_one():
+    """The ε estimate, matching's first round and the region count search one k-d tree of all the
+    footprints: built once, and the pairs it gives are a fresh tree's, with and without widening."""
+    from worker.repair.match.chord import pairs_within
+
+    rng = np.random.default_rng(2)
+    t = np.linspace(0, 2 * np.pi, 300, endpoint=False)
+    rings = [np.c_[np.cos(t) + 0.01 * k, np.sin(t), np.full(300, 0.02 * k)] for k in range(4)]
+    fp = discretize_loops(np.concatenate(rings), [np.arange(300) + 300 * k for k in range(4)], 0.01)
+    assert fp.tree is fp.tree
+    extra = np.where(rng.random(len(fp.points)) < 0.3, rng.random(len(fp.points)) * 0.02, 0.0)
+    for widen in (None, extra):
+        shared = pairs_within(fp.points, 0.03, widen, fp.tree)
+        fresh = pairs_within(fp.points.copy(), 0.03, widen)
+        assert len(shared) > len(fp.points)
+        assert np.array_equal(np.unique(shared, axis=0), np.unique(fresh, axis=0))

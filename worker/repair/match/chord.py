@@ -14,10 +14,15 @@ straight. A pair votes within ε + ``CHORD_EPSILON_FACTOR`` × the larger sagitt
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from worker.repair.match.footprints import Footprints
 from worker.repair.tolerances import CHORD_CONCAVE_COS, CHORD_EPSILON_FACTOR, CHORD_MAX_TURN
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 
 def chord_error(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray],
@@ -54,7 +59,8 @@ def chord_error(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.nd
     return out
 
 
-def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None) -> np.ndarray:
+def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None,
+                 tree: cKDTree | None = None) -> np.ndarray:
     """(k, 2) int64 index pairs i < j of points (n, 3) closer than ε + max(extra_i, extra_j).
 
     extra : (n,) float64 ≥ 0 per-point widening (``CHORD_EPSILON_FACTOR`` × ``chord_error``),
@@ -63,11 +69,11 @@ def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None) -
     every other footprint. Where the first band holds so many points that one search of all
     points at its radius finds fewer pairs than ε's search and that band's (``_merge_first_band``),
     the two are one search: a curved part whose every footprint is widened a little.
-    Pairs come in no particular order.
+    Pairs come in no particular order. tree : a ``cKDTree`` of these points already built, or None.
     """
     from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
 
-    tree = cKDTree(points)
+    tree = cKDTree(points) if tree is None else tree
     wide = np.zeros(0, np.int64) if extra is None else np.flatnonzero(extra > 0.05 * epsilon)
     if len(wide) == 0:
         return tree.query_pairs(epsilon, output_type="ndarray").astype(np.int64)

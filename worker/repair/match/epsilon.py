@@ -69,7 +69,7 @@ def estimate_epsilon(
     sample = np.arange(0, n, max(1, n // max_samples))
     from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
 
-    m = cKDTree(fp.points[sample]).sparse_distance_matrix(cKDTree(fp.points), cap, output_type="ndarray")
+    m = cKDTree(fp.points[sample]).sparse_distance_matrix(fp.tree, cap, output_type="ndarray")
     qi, qj, d = sample[m["i"]].astype(np.int64), m["j"].astype(np.int64), m["v"]
     la, lb = fp.loop[qi], fp.loop[qj]
     cos = np.einsum("ij,ij->i", fp.tangent[qi], fp.tangent[qj])

@@ -5,6 +5,8 @@ in-face directions and the side test.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,6 +15,9 @@ from worker.repair.tolerances import (
     SIDE_COS,
     SIDE_TOL_STEPS,
 )
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: identity equality
@@ -39,6 +44,15 @@ class Footprints:
     arc0: np.ndarray
     vertex_arc: np.ndarray
     vertex_start: np.ndarray
+
+    @cached_property
+    def tree(self) -> cKDTree:
+        """A k-d tree of all the points, built once for the searches over all of them (the ε
+        estimate's, matching's first round, the crack-region count in its thread: ≈ 0.04 s each
+        at 150k footprints); queries only read it."""
+        from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
+
+        return cKDTree(self.points)
 
 
 def discretize_loops(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray],

@@ -86,7 +86,8 @@ def vote_and_extend(fp: Footprints, free: np.ndarray, *, epsilon: float, loop_co
     min_votes, min_score, score_offset = thresholds.min_votes, thresholds.min_score, thresholds.score_offset
     max_step, s = thresholds.max_step, thresholds.discretization
     ids = np.flatnonzero(free)
-    pairs = pairs_within(fp.points[ids], epsilon, widen[ids] if widen is not None else None)
+    pairs = pairs_within(fp.points[ids], epsilon, widen[ids] if widen is not None else None,
+                         fp.tree if len(ids) == len(fp.points) else None)
     if len(pairs) == 0:
         return VoteRound.empty()
     p, q = ids[pairs[:, 0]], ids[pairs[:, 1]]

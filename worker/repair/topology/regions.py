@@ -32,7 +32,7 @@ def count_crack_regions(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | li
     keep = np.arange(0, len(fp.points), max(1, len(fp.points) // REGION_MAX_FOOTPRINTS))
     comp = np.asarray(loop_component, dtype=np.int64)[fp.loop[keep]]
     widen = widening(vertices, list(loops), fp)[keep] if local_epsilon else None
-    pairs = pairs_within(fp.points[keep], reach, widen)
+    pairs = pairs_within(fp.points[keep], reach, widen, fp.tree if len(keep) == len(fp.points) else None)
     a, b = comp[pairs[:, 0]], comp[pairs[:, 1]]
     cross = a != b
     graph = coo_matrix((np.ones(int(cross.sum())), (a[cross], b[cross])), shape=(n_components, n_components))

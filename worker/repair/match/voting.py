@@ -86,20 +86,22 @@ def vote_and_extend(fp: Footprints, free: np.ndarray, *, epsilon: float, loop_co
     min_votes, min_score, score_offset = thresholds.min_votes, thresholds.min_score, thresholds.score_offset
     max_step, s = thresholds.max_step, thresholds.discretization
     ids = np.flatnonzero(free)
-    pairs = pairs_within(fp.points[ids], epsilon, widen[ids] if widen is not None else None)
+    pairs = pairs_within(fp.points[ids], epsilon, widen[ids] if widen is not None else None,
+                         fp.tree if len(ids) == len(fp.points) else None)
     if len(pairs) == 0:
         return VoteRound.empty()
     p, q = ids[pairs[:, 0]], ids[pairs[:, 1]]
     loop_a, loop_b = fp.loop[p], fp.loop[q]
-    # cheap tests first (most pairs are neighbours along one loop: parallel, one component)
+    # cheap tests first: most pairs are neighbours along one loop (less than min_arc apart on it)
+    min_arc = SAME_LOOP_ARC_STEPS * s if inward is not None else SAME_LOOP_ARC_EPS * epsilon
+    nq = fp.count[loop_a]
+    dk = (fp.index[q] - fp.index[p]) % nq
+    apart = (loop_a != loop_b) | (np.minimum(dk, nq - dk) * fp.step[loop_a] > min_arc)
+    p, q, loop_a, loop_b = p[apart], q[apart], loop_a[apart], loop_b[apart]
     cos = np.einsum("ij,ij->i", fp.tangent[p], fp.tangent[q])
     inverted = cos < -TANGENT_COS
     cross = loop_component[loop_a] != loop_component[loop_b]
     keep = (inverted | ((cos > TANGENT_COS) & cross)) & (cross | (not cross_only))
-    min_arc = SAME_LOOP_ARC_STEPS * s if inward is not None else SAME_LOOP_ARC_EPS * epsilon
-    nq = fp.count[loop_a]
-    dk = (fp.index[q] - fp.index[p]) % nq
-    keep &= (loop_a != loop_b) | (np.minimum(dk, nq - dk) * fp.step[loop_a] > min_arc)
     p, q, inverted = p[keep], q[keep], inverted[keep]
     if inward is not None:
         keep = side_ok(fp, inward, p, q, s)

@@ -95,9 +95,13 @@ def _one_repair_process() -> None:
     """Start-up settings for a process that runs one repair, as the service's repair processes have
     them (``worker/child.py``): single-threaded numeric libraries (OpenBLAS's thread start-up cost
     0.05 s of CPU in numpy's import; a repair's matrices are small), and no scan of the installed
-    packages for pydantic plugins (0.04 s). Set before numpy is imported; the environment wins."""
+    packages for pydantic plugins (0.04 s). Set before numpy is imported; the environment wins.
+    Then numpy's submodules a repair never uses are deferred (``worker.startup``)."""
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "PYDANTIC_DISABLE_PLUGINS"):
         os.environ.setdefault(name, "1")
+    from worker.startup import defer_unused_modules
+
+    defer_unused_modules()
 
 
 def _cmd_repair(args: argparse.Namespace) -> int:
@@ -173,14 +177,19 @@ def _cmd_csg(args: argparse.Namespace) -> int:
     return 0 if report.status == "done" else 1
 
 
-def build_parser() -> argparse.ArgumentParser:
+ONE_SHOT = ("repair", "csg", "analyze")  # the commands that run once on files and end
+
+
+def build_parser(one_shot_only: bool = False) -> argparse.ArgumentParser:
+    """Every command's parser; ``one_shot_only``: the ONE_SHOT commands' alone (the service's and
+    ``submit``'s modules not imported, for a process that runs one of them)."""
     parser = argparse.ArgumentParser(prog="printprep", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     rp = sub.add_parser("repair", help="repair a mesh file: close cracks and holes, verify, write")
     _add_repair_options(rp)
     rp.add_argument("-o", "--output", required=True, help="output file; format by extension (.stl .3mf .obj .ply)")
-    rp.set_defaults(func=_cmd_repair)
+    rp.set_defaults(func=_cmd_repair, one_shot=True)
 
     cs = sub.add_parser("csg", help="union, intersection or difference of two or more solids (Segal & Sequin)")
     cs.add_argument("inputs", nargs="+", metavar="INPUT", help="two or more mesh files; difference = first minus rest")
@@ -189,11 +198,13 @@ def build_parser() -> argparse.ArgumentParser:
                          "extension")
     cs.add_argument("-o", "--output", required=True, help="output file; format by extension (.stl .3mf .obj .ply)")
     cs.add_argument("--report", metavar="R.json", help="write the JSON report here")
-    cs.set_defaults(func=_cmd_csg)
+    cs.set_defaults(func=_cmd_csg, one_shot=True)
 
     an = sub.add_parser("analyze", help="detect borders, matches, holes, flips; change nothing")
     _add_repair_options(an)
-    an.set_defaults(func=_cmd_analyze)
+    an.set_defaults(func=_cmd_analyze, one_shot=True)
+    if one_shot_only:
+        return parser
 
     from worker import service_cli, submit_cli
 
@@ -202,9 +213,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _command(argv: Sequence[str]) -> str | None:
+    """The subcommand named on the command line (its first word that is not an option)."""
+    return next((word for word in argv if not word.startswith("-")), None)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    """Run one command; ``argv`` None: this process's own arguments, as the ``printprep`` program,
+    which then ends at once after a repair, an analysis or a CSG (``worker.startup.exit_at_once``)."""
+    given = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(one_shot_only=_command(given) in ONE_SHOT).parse_args(given)
+    code = int(args.func(args) or 0)
+    if argv is None and getattr(args, "one_shot", False):
+        from worker.startup import exit_at_once
+
+        exit_at_once(code)
+    return code
 
 
 if __name__ == "__main__":

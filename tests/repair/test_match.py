@@ -395,3 +395,66 @@ def test_border_samples_made_once_give_what_each_stage_makes_alone():
     assert sample_borders(v, bl.loops, 0.1, o.faces, loop_edges, given=sample_borders(v, bl.loops, 0.1)).inward \
         is not None
     assert sample_borders(v, bl.loops, 0.1, given=samples) is samples
+
+
+def test_side_ok_matches_both_sides_tested_for_every_pair():
+    """The side test asks the second footprint only where the first faces it: the same verdicts as
+    testing both sides of every pair (random points, tangents and in-face directions)."""
+    from worker.repair.match.footprints import side_ok
+    from worker.repair.tolerances import SIDE_COS, SIDE_TOL_STEPS
+
+    rng = np.random.default_rng(7)
+    ring = np.c_[np.cos(np.linspace(0, 2 * np.pi, 40, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 40,
+                                                                                             endpoint=False)), np.zeros(40)]
+    fp = discretize_loops(ring, [np.arange(40)], 0.05)
+    n = len(fp.points)
+    inward = rng.normal(size=(n, 3))
+    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+    p, q = rng.integers(0, n, 5000), rng.integers(0, n, 5000)
+    s = 0.05
+
+    def facing(x, t, w):
+        x = x - np.einsum("ij,ij->i", x, t)[:, None] * t
+        return np.einsum("ij,ij->i", x, w) > np.maximum(SIDE_TOL_STEPS * s, SIDE_COS * np.linalg.norm(x, axis=1))
+
+    d = fp.points[q] - fp.points[p]
+    both = facing(d, fp.tangent[p], inward[p]) & facing(-d, fp.tangent[q], inward[q])
+    got = side_ok(fp, inward, p, q, s)
+    assert np.array_equal(got, ~both)
+    assert 0 < both.sum() < len(p)  # both verdicts occur
+
+
+def test_best_per_i_keeps_lexsorts_first_closest_pair_among_ties():
+    """One sort by (peak, i) and the smallest distance of each run keep the pair a lexsort by
+    (peak, i, distance) puts first — the earliest of equally close ones — in (peak, i) order."""
+    from worker.repair.match.runs import Entries
+
+    rng = np.random.default_rng(11)
+    for n in (1, 7, 5000):
+        peak, i = rng.integers(0, 40, n), rng.integers(0, 25, n)
+        d = rng.integers(0, 4, n) * 0.25  # many equal distances
+        key = peak * (int(i.max()) + 1) + i
+        order = np.lexsort((d, key))
+        expected = order[np.r_[True, key[order][1:] != key[order][:-1]]]
+        ids = np.arange(n)
+        got = Entries.best_per_i(peak, ids, ids, np.zeros(n, bool), i, ids, d)
+        assert np.array_equal(got.j, expected)
+        assert np.array_equal(got.d, d[expected])
+
+
+def test_footprints_tree_built_once_gives_the_pairs_of_a_fresh_one():
+    """The ε estimate, matching's first round and the region count search one k-d tree of all the
+    footprints: built once, and the pairs it gives are a fresh tree's, with and without widening."""
+    from worker.repair.match.chord import pairs_within
+
+    rng = np.random.default_rng(2)
+    t = np.linspace(0, 2 * np.pi, 300, endpoint=False)
+    rings = [np.c_[np.cos(t) + 0.01 * k, np.sin(t), np.full(300, 0.02 * k)] for k in range(4)]
+    fp = discretize_loops(np.concatenate(rings), [np.arange(300) + 300 * k for k in range(4)], 0.01)
+    assert fp.tree is fp.tree
+    extra = np.where(rng.random(len(fp.points)) < 0.3, rng.random(len(fp.points)) * 0.02, 0.0)
+    for widen in (None, extra):
+        shared = pairs_within(fp.points, 0.03, widen, fp.tree)
+        fresh = pairs_within(fp.points.copy(), 0.03, widen)
+        assert len(shared) > len(fp.points)
+        assert np.array_equal(np.unique(shared, axis=0), np.unique(fresh, axis=0))

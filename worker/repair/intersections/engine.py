@@ -24,8 +24,16 @@ from worker.repair.report import IntersectionReport
 from .agreement import changed_faces, disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
-from .classify import Patches, classify_patches, find_patches, select_faces, touching_contact, touching_itself
-from .coincidence import SlabPairs
+from .classify import (
+    RESOLVE_INSIDE,
+    Patches,
+    classify_patches,
+    find_patches,
+    select_faces,
+    touching_contact,
+    touching_itself,
+)
+from .coincidence import SlabPairs, one_of_identical
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
 from .cut_probe import probe_cut_work
@@ -297,8 +305,12 @@ def _select(arr: _Arrangement, op: str, itself: bool = True) -> IntersectionResu
     flags = list(arr.flags)
     keep_p, flip_p, dup_p = select_faces(arr.patches, op, itself)
     label = arr.patches.label
-    keep = keep_p[label]
-    flip = flip_p[label]
+    keep, flip = keep_p[label], flip_p[label]
+    if op == "resolve":
+        on_face = arr.patches.on_own_face if arr.patches.on_own_face is not None else np.zeros(arr.patches.count, bool)
+        coincident = (on_face | (arr.patches.coincident_shell_min != np.iinfo(np.int64).max))[label]
+        keep, flip = one_of_identical(arr.coords, arr.triangles, arr.source, keep, flip, arr.vertices[arr.faces],
+                                      arr.tol.face, coincident)
     report = IntersectionReport(status="done", operation=op, tolerance=arr.tol.vertex, tolerance_derived=arr.tol_derived,
                                 shells_in=arr.shells_in, **arr.counts)
     if op == "resolve" and arr.untouched and keep.all() and not flip.any():
@@ -478,6 +490,21 @@ def boolean_meshes(
     if len(meshes) < 1:
         raise ValueError("need at least one mesh")
     return _select(_arrange(meshes, tolerance, bipartite=True), op)
+
+
+def split_sheet(sheet: tuple[ArrayLike, ArrayLike], solid: tuple[ArrayLike, ArrayLike], *,
+                tolerance: float | None = None) -> tuple[F64, I64, B]:
+    """The open sheet cut along the surface of the closed solid: its pieces (k,3,3), the sheet face each
+    came from (k,), and whether each lies inside the solid (k,) bool. Decided by the solid's winding
+    number alone, averaged over the piece's two sides (a piece on the solid's surface counts 1/2:
+    outside): a sheet is no solid, and its own winding number, ±1/2 off a flat one, drifts with
+    the sheet's curvature, so a difference and an intersection (each asking the sheet's inside to
+    change across the piece) both drop pieces of a curved one."""
+    arr = _arrange([sheet, solid], tolerance, bipartite=True)
+    mine = np.flatnonzero(arr.source < len(_as_mesh(*sheet)[1]))
+    w_solid = 0.5 * (arr.patches.w_front[:, 1] + arr.patches.w_back[:, 1])
+    inside = np.abs(w_solid[arr.patches.label[mine]]) >= RESOLVE_INSIDE
+    return arr.coords[arr.triangles[mine]], arr.source[mine], inside
 
 
 def boolean_all(

@@ -17,7 +17,6 @@ from tests.repair.intersections.helpers import (
     assert_solid,
     crossing_face_pairs,
     point_to_surface,
-    reference,
     surface_samples,
     to_manifold64,
     volume,
@@ -136,44 +135,6 @@ def test_resolve_plates_stacked_a_float32_step_apart_with_the_file_resolution() 
     assert_solid(r.vertices, r.faces)
     assert crossing_face_pairs(r.vertices, r.faces) == 0
     assert point_to_surface(surface_samples(v, f, n=4000), r.vertices, r.faces).max() < 1e-4
-
-
-def _box_with_sliver_on_top(width: float) -> tuple[np.ndarray, np.ndarray]:
-    """A 10 x 10 x 1 box at (-100, -100, 5) whose top is cut through three inner points into seven
-    triangles, one of them a sliver ``width`` wide: no face sharing no corner with it is near it."""
-    corners = [(-100, -100), (-90, -100), (-90, -90), (-100, -90)]
-    inner = [(-97, -95), (-93, -95), (-95, -95 + width)]  # a, b, x
-    top = np.array([(x, y, 6.0) for x, y in corners + inner])
-    bottom = np.array([(x, y, 5.0) for x, y in corners])
-    c0, c1, c2, c3, a, b, x = range(7)
-    lid = [[c0, c1, b], [c0, b, a], [c0, a, c3], [c1, c2, b], [a, b, x], [b, c2, x], [x, c2, c3], [a, x, c3]]
-    floor = [[7, 9, 8], [7, 10, 9]]
-    sides = []
-    for i in range(4):
-        j = (i + 1) % 4
-        sides += [[7 + i, 7 + j, j], [7 + i, j, i]]
-    return np.vstack([top, bottom]), np.array(lid + floor + sides, np.int64)
-
-
-def test_resolve_plates_a_step_apart_beside_a_sliver_that_meets_nothing() -> None:
-    # the stacked plates and, away from them, a box whose top has a sliver 3e-4 wide: 40 float32 steps,
-    # under the 100 the resolution tolerance asks of a face, but it meets no face but its neighbours
-    # (as nebulacloud's thin strips on leg caps inside the bed), so the tolerance is raised all the same;
-    # at round-off the plates' edges graze each other's faces
-    step = float(np.spacing(np.float32(100.0)))
-    lonely = _box_with_sliver_on_top(3e-4)
-    assert volume(*lonely) > 0
-    plates = _stacked(step)
-    v, f = join(plates, lonely)
-    r = resolve_intersections(v, f, resolution=step)
-    assert r.report.closed, r.report.note
-    assert r.report.tolerance >= step
-    assert not [x for x in r.report.flags if x.kind == "grazing_edge"]
-    assert_solid(r.vertices, r.faces)
-    assert crossing_face_pairs(r.vertices, r.faces) == 0
-    want = volume(*reference([plates], "union")) + volume(*lonely)
-    assert abs(volume(r.vertices, r.faces) - want) < 1e-6 * want
-    assert point_to_surface(surface_samples(*lonely, n=500), r.vertices, r.faces).max() < 1e-9
 
 
 def test_resolve_falls_back_to_round_off_where_the_file_resolution_does_not_close() -> None:

@@ -24,25 +24,16 @@ from worker.repair.report import IntersectionReport
 from .agreement import changed_faces, disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
-from .classify import (
-    RESOLVE_INSIDE,
-    Patches,
-    classify_patches,
-    find_patches,
-    select_faces,
-    touching_contact,
-    touching_itself,
-)
+from .classify import RESOLVE_INSIDE, Patches, classify_patches, find_patches, select_faces, touching_contact
 from .coincidence import SlabPairs, one_of_identical
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
 from .cut_probe import probe_cut_work
-from .face_tolerances import face_tolerances
 from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
-from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances
+from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances, derive_tolerance, resolution_tolerance
 from .touching import split_touching
 
 Op = Literal["union", "intersection", "difference"]
@@ -122,7 +113,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     normals, offsets, area2 = face_planes(vertices, faces)
     edges, face_edges = edge_table(faces)
     tri = vertices[faces]
-    tol, valid = face_tolerances(vertices, faces, tri, area2, tolerance, resolution)
+    tol, valid = _face_tolerances(vertices, tri, area2, tolerance, resolution)
     # broad phase (paper: bounding boxes around groups of faces)
     lo = tri.min(axis=1) - tol.box_grow
     hi = tri.max(axis=1) + tol.box_grow
@@ -222,6 +213,39 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     )
 
 
+def _face_tolerances(vertices: F64, tri: F64, area2: F64, tolerance: float | None,
+                     resolution: float | None) -> tuple[Tolerances, B]:
+    """The tolerances for faces ``tri`` on ``vertices`` (``tolerance``, or derived from the vertices'
+    extent and raised to the ``resolution`` where every face is wide enough), and which faces are
+    wider than them."""
+    if tolerance is not None:
+        tol_len = float(tolerance)
+    elif len(vertices):
+        diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+        tol_len = derive_tolerance(diag, float(np.abs(vertices).max()))
+    else:
+        tol_len = 1e-12
+    tol = Tolerances.from_length(tol_len)
+    valid = _wider_than_tolerance(tri, area2, tol)
+    if tolerance is None and resolution and valid.any():
+        tol = Tolerances.from_length(resolution_tolerance(tol.vertex, resolution, float(_widths(tri, area2)[valid].min())))
+        valid = _wider_than_tolerance(tri, area2, tol)
+    return tol, valid
+
+
+def _wider_than_tolerance(tri: F64, area2: F64, tol: Tolerances) -> B:
+    """(m,) bool: faces whose apex lies farther than the merge span from their longest edge. The others
+    are spikes within tolerance (the paper allows none): their plane is noise, so they meet no face
+    themselves; a point their neighbours' cuts put on their edges still splits them."""
+    return (area2 > tol.vertex ** 2) & (_widths(tri, area2) > MAX_MERGE_SPAN_FACTOR * tol.merge)
+
+
+def _widths(tri: F64, area2: F64) -> F64:
+    """(m,) each face's height over its longest edge (0 for a face of no extent)."""
+    longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1)
+    return area2 / np.where(longest > 0, longest, 1.0)
+
+
 def _shell_volumes(vertices: F64, faces: I64, face_shell: I64, n_shells: int) -> F64:
     """(shells,) |signed volume| of each input shell."""
     tri = vertices[faces]
@@ -300,10 +324,10 @@ def _unresolved(vertices: ArrayLike, faces: ArrayLike, why: str, tolerance: floa
     return IntersectionResult(v, f, np.arange(len(f), dtype=np.int64), report)
 
 
-def _select(arr: _Arrangement, op: str, itself: bool = True) -> IntersectionResult:
+def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     t0 = time.perf_counter()
     flags = list(arr.flags)
-    keep_p, flip_p, dup_p = select_faces(arr.patches, op, itself)
+    keep_p, flip_p, dup_p = select_faces(arr.patches, op)
     label = arr.patches.label
     keep, flip = keep_p[label], flip_p[label]
     if op == "resolve":
@@ -321,7 +345,7 @@ def _select(arr: _Arrangement, op: str, itself: bool = True) -> IntersectionResu
     tris = arr.triangles[keep].copy()
     tris[flip[keep]] = tris[flip[keep]][:, ::-1]
     source = arr.source[keep]
-    contact = touching_contact(arr.patches, itself)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
+    contact = touching_contact(arr.patches)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
     on_face = arr.patches.on_own_face if arr.patches.on_own_face is not None else np.zeros(arr.patches.count, bool)
     layer = (on_face | (arr.patches.coincident_shell_min != np.iinfo(np.int64).max))[label][keep]
     dropped = ~keep
@@ -432,8 +456,8 @@ def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: f
     if result.report.closed or not resolution or tolerance is not None or budget.gave_up:
         return result
     tri, area2 = v[f], face_planes(v, f)[2]
-    round_off = face_tolerances(v, f, tri, area2, None, None)[0].vertex
-    raised = face_tolerances(v, f, tri, area2, None, resolution)[0].vertex
+    round_off = _face_tolerances(v, tri, area2, None, None)[0].vertex
+    raised = _face_tolerances(v, tri, area2, None, resolution)[0].vertex
     if raised <= round_off:
         return result
     # where the file's resolution gives no closed result, round-off may (a filleted box's crack
@@ -454,27 +478,13 @@ def _resolve(vertices: ArrayLike, faces: ArrayLike, tolerance: float | None, bud
         if budget is not None:
             budget.faces()
         arr = _arrange([(vertices, faces)], tolerance, bipartite=False, budget=budget, resolution=resolution)
-        return _select_resolve(arr)
+        return _select(arr, "resolve")
     except (TooManyPairs, WorkBudgetExceeded) as e:
         if budget is not None:
             budget.gave_up = str(e)
         return _unresolved(vertices, faces, str(e), tolerance, budget)
     except Exception as e:  # noqa: BLE001 - the pipeline keeps the input; the report says why
         return _unresolved(vertices, faces, f"{type(e).__name__}: {e}", tolerance, budget)
-
-
-def _select_resolve(arr: _Arrangement) -> IntersectionResult:
-    """The resolve, a shell touching itself face to face kept as contact; where that does not close
-    (a stitched fold whose layers touch, kept, pinches the shell) and fusing them does, fused."""
-    result = _select(arr, "resolve")
-    if result.report.closed or not touching_itself(arr.patches).any():
-        return result
-    fused = _select(arr, "resolve", itself=False)
-    if not fused.report.closed:
-        return result
-    fused.report.note = "; ".join(filter(None, [fused.report.note, "where a shell touches itself face to face its "
-                                                "layers are fused: kept apart, the result did not close"]))
-    return fused
 
 
 def boolean_meshes(

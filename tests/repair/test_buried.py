@@ -9,7 +9,7 @@ from tests import meshes
 from tests.repair.crossings import crossing_pairs
 from tests.repair.intersections.helpers import volume
 from tests.repair.intersections.shapes import box, join
-from worker.repair.finish.buried import BURIED_REACH, cut_buried_flat_shells
+from worker.repair.finish.buried import BURIED_REACH, BuriedCut, cut_buried_flat_shells
 from worker.repair.finish.shells import face_shells
 from worker.repair.finish.union import KEPT_NEAR
 from worker.repair.io.stl import read_stl
@@ -63,15 +63,22 @@ def test_a_shallow_fin_loses_its_part_inside_and_keeps_the_rest():
     assert (np.unique(edges, axis=0, return_counts=True)[1] == 2).all()  # closed by back faces
 
 
-def test_a_deep_fin_is_split_along_the_surface_and_every_part_kept():
-    depth = 4.0 * BURIED_REACH * DIAGONAL
-    v, f = join(box((0, 0, 0), (10, 10, 10)), _flat_shell(_fin(depth)))
+
+def _split_beside_box(sheet: tuple[np.ndarray, np.ndarray]) -> tuple[BuriedCut, np.ndarray]:
+    """The sheet, as a flat shell beside a 10 mm box it crosses, split along the box's surface: the
+    cut (checked: split, no crossing, the box kept whole) and which faces are the box's."""
+    v, f = join(box((0, 0, 0), (10, 10, 10)), _flat_shell(sheet))
     cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
     assert (cut.shells_cut, cut.shells_split) == (0, 1)
     assert len(crossing_pairs(cut.vertices, cut.faces)) == 0
     _, shell = face_shells(cut.faces, len(cut.vertices))
     solid = shell == shell[0]
     assert solid.sum() == 12 and abs(volume(cut.vertices, cut.faces[solid]) - 1000.0) < 1e-9
+    return cut, solid
+
+def test_a_deep_fin_is_split_along_the_surface_and_every_part_kept():
+    depth = 4.0 * BURIED_REACH * DIAGONAL
+    cut, solid = _split_beside_box(_fin(depth))
     fin = cut.vertices[cut.faces[~solid]]
     z = fin[:, :, 2]
     assert (z < 10.0).any() and (z > 10.0).any()  # parts on both sides of the top face ...
@@ -128,13 +135,7 @@ def test_a_curved_sheet_through_the_solid_keeps_every_piece():
     # intersection with the solid, each asking it to change across a piece, dropped pieces of it: every
     # piece is now inside or outside by the solid's winding number alone
     arch = _arch()
-    v, f = join(box((0, 0, 0), (10, 10, 10)), _flat_shell(arch))
-    cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
-    assert (cut.shells_cut, cut.shells_split) == (0, 1)
-    assert len(crossing_pairs(cut.vertices, cut.faces)) == 0
-    _, shell = face_shells(cut.faces, len(cut.vertices))
-    solid = shell == shell[0]
-    assert solid.sum() == 12 and abs(volume(cut.vertices, cut.faces[solid]) - 1000.0) < 1e-9
+    cut, solid = _split_beside_box(arch)
     whole = _areas(*arch).sum()
     kept = _areas(cut.vertices, cut.faces[~solid]).sum() / 2  # both layers of each piece
     assert abs(kept - whole) < 1e-3 * whole  # only the pieces' insets lost

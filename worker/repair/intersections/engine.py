@@ -330,11 +330,10 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     keep_p, flip_p, dup_p = select_faces(arr.patches, op)
     label = arr.patches.label
     keep, flip = keep_p[label], flip_p[label]
+    layered = _layers(arr.patches)[label]
     if op == "resolve":
-        on_face = arr.patches.on_own_face if arr.patches.on_own_face is not None else np.zeros(arr.patches.count, bool)
-        coincident = (on_face | (arr.patches.coincident_shell_min != np.iinfo(np.int64).max))[label]
         keep, flip = one_of_identical(arr.coords, arr.triangles, arr.source, keep, flip, arr.vertices[arr.faces],
-                                      arr.tol.face, coincident)
+                                      arr.tol.face, layered)
     report = IntersectionReport(status="done", operation=op, tolerance=arr.tol.vertex, tolerance_derived=arr.tol_derived,
                                 shells_in=arr.shells_in, **arr.counts)
     if op == "resolve" and arr.untouched and keep.all() and not flip.any():
@@ -346,8 +345,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     tris[flip[keep]] = tris[flip[keep]][:, ::-1]
     source = arr.source[keep]
     contact = touching_contact(arr.patches)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
-    on_face = arr.patches.on_own_face if arr.patches.on_own_face is not None else np.zeros(arr.patches.count, bool)
-    layer = (on_face | (arr.patches.coincident_shell_min != np.iinfo(np.int64).max))[label][keep]
+    layer = layered[keep]
     dropped = ~keep
     if dropped.any():
         t = arr.coords[arr.triangles[dropped]]
@@ -419,6 +417,12 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     removed = arr.coords[arr.triangles[dropped]] if op == "resolve" else None
     return IntersectionResult(vertices, faces, source.astype(np.int64), report, contact, removed,
                               arr.source[dropped] if op == "resolve" else None)
+
+
+def _layers(patches: Patches) -> B:
+    """(patches,) bool: a patch lying on a face of its own shell, or on a coincident face of another."""
+    on_face = patches.on_own_face if patches.on_own_face is not None else np.zeros(patches.count, bool)
+    return on_face | (patches.coincident_shell_min != np.iinfo(np.int64).max)
 
 
 def _dropped_triangles(before: F64, vertices: F64, faces: I64) -> F64:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from tests.meshes import CUBE_SIDES, grid_patch
 from tests.repair.crossings import crossing_pairs
@@ -258,3 +259,71 @@ def test_zippable_all_matches_at_once_as_one_by_one() -> None:
     want = [one(m) for m in matches]
     assert 20 < sum(want) < 180  # both verdicts among the cases
     assert _zippable(matches, existing, n).tolist() == want
+
+
+
+def slit_square(n_left: int = 5, n_right: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The unit square in z = 0, faces up, with a slit along x = 0.5 from y = 0.25 to 0.75: its
+    two sides meshed with different counts, sharing only the slit's two ends (a T-junction seam
+    inside one face). (vertices, faces, left side's ids, right side's ids), both sides from y = 0.25 up."""
+    pieces = [((0.0, 1.0), (0.0, 0.25), 4, 1), ((0.0, 1.0), (0.75, 1.0), 4, 1),
+              ((0.0, 0.5), (0.25, 0.75), 2, n_left), ((0.5, 1.0), (0.25, 0.75), 2, n_right)]
+    pts, faces, piece = [], [], []
+    for k, ((x0, x1), (y0, y1), nu, nv) in enumerate(pieces):
+        params, f, _ = grid_patch(nu, nv)
+        offset = sum(len(p) for p in pts)
+        pts.append(np.column_stack([x0 + params[:, 0] * (x1 - x0), y0 + params[:, 1] * (y1 - y0),
+                                    np.zeros(len(params))]))
+        faces.append(f + offset)
+        piece.append(np.full(len(f), k))
+    v, inverse = np.unique(np.vstack(pts), axis=0, return_inverse=True)
+    f, piece_of = inverse.ravel()[np.vstack(faces)], np.concatenate(piece)
+
+    def side(k: int) -> np.ndarray:
+        ids = np.unique(f[piece_of == k])
+        ids = ids[v[ids, 0] == 0.5]
+        return ids[np.argsort(v[ids, 1])]
+
+    return v, f, side(2), side(3)
+
+
+def test_zip_matches_closes_a_slit_whose_sides_share_their_ends():
+    v, f, left, right = slit_square()
+    assert left[0] == right[0] and left[-1] == right[-1] and len(np.intersect1d(left, right)) == 2
+    z = zip_matches(v, f, [StubMatch(0, left, right, max_gap=1e-3)], epsilon=0.05)
+    assert z.zipped == (0,) and z.unzipped == ()
+    # the slit is gone: only the square's outline is left as border, flat, every face up, area 1
+    loops = find_border_loops(z.faces, np.zeros(len(z.faces), dtype=np.int64)).loops
+    assert len(loops) == 1 and np.all(np.isin(z.vertices[loops[0]][:, :2], [0.0, 1.0]).any(axis=1))
+    assert np.allclose(z.vertices[:, 2], 0.0)
+    t = z.vertices[z.faces]
+    area = 0.5 * np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])[:, 2]
+    assert np.all(area > 0) and area.sum() == pytest.approx(1.0, abs=1e-12)
+    assert len(crossing_pairs(z.vertices, z.faces)) == 0
+
+
+def test_repair_cube_with_a_slit_in_a_side_is_zipped_without_crossings():
+    """A cube of separately meshed sides, turned and rounded to float32 (as an exporter writes
+    it), one side slit: the slit's border matches itself and is zipped, not stitched with
+    triangles of no width that stand out of the side's plane."""
+    size, rotation = 20.0, Rotation.from_euler("xyz", [0.4, -0.7, 1.1]).as_matrix()
+    patches = []
+    for i, ((origin, u, w), n) in enumerate(zip(CUBE_SIDES, (5, 6, 7, 5, 6, 8), strict=True)):
+        if i == 1:
+            sq, f, _, _ = slit_square()
+            params = sq[:, :2]
+        else:
+            params, f, _ = grid_patch(n, n)
+        pts = (np.asarray(origin) + params[:, :1] * np.asarray(u) + params[:, 1:] * np.asarray(w)) * size
+        patches.append((pts @ rotation.T, f))
+    v, f, _ = assemble(patches)
+    v = v.astype(np.float32).astype(np.float64)
+    out = repair_arrays(v, f, InputReport(format="test"), params=RepairParams())
+    assert out.report.status == "repaired" and out.report.verification.shells == 1
+    assert out.report.verification.volume == pytest.approx(size**3, rel=1e-5)
+    assert all(m.zipped for m in out.report.matches if m.accepted)
+    assert len(crossing_pairs(out.vertices, out.faces)) == 0
+    # every output vertex on the cube's surface, to float32 rounding
+    p = out.vertices @ rotation
+    inside = np.clip(p, 0.0, size)
+    assert (np.minimum(inside, size - inside).min(axis=1) + np.linalg.norm(p - inside, axis=1)).max() <= 1e-4

@@ -130,8 +130,12 @@ def _zippable(matches: Sequence[Stitchable], existing: np.ndarray, n: int) -> np
         sides.append((np.array([len(c) for c in chains]), np.concatenate(chains),
                       np.repeat(np.arange(k), [len(c) for c in chains]), closed))
     (len_a, flat_a, own_a, closed_a), (len_b, flat_b, own_b, closed_b) = sides
+    # a vertex in both chains is allowed only as a common end (the tip of a slit: one border
+    # running along itself and back, both chains from one vertex to another)
+    in_both = np.isin(own_a * n + flat_a, own_b * n + flat_b)
+    ends = _common_ends(matches)
     shared = np.zeros(k, dtype=bool)
-    shared[own_a[np.isin(own_a * n + flat_a, own_b * n + flat_b)]] = True
+    shared[own_a[in_both & ~np.isin(own_a * n + flat_a, ends[:, 0] * n + ends[:, 1])]] = True
     votes = []
     for closed in (closed_a, closed_b):
         owner = np.repeat(np.arange(k), [max(len(c) - 1, 0) for c in closed])
@@ -144,6 +148,18 @@ def _zippable(matches: Sequence[Stitchable], existing: np.ndarray, n: int) -> np
     plus, minus = fa + bb, ba + fb
     direction = ((plus > 0) & (minus == 0)) | (plus > 3 * minus) | ((minus > 0) & (plus == 0)) | (minus > 3 * plus)
     return (len_a >= 2) & (len_b >= 2) & ~shared & direction
+
+
+def _common_ends(matches: Sequence[Stitchable]) -> np.ndarray:
+    """(e, 2) int64: (match index, vertex) of each end vertex that both chains of an open match
+    start or finish on."""
+    codes = []
+    for i, m in enumerate(matches):
+        if m.cyclic:
+            continue
+        a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
+        codes += [(i, int(x)) for x, y in ((a[0], b[0]), (a[-1], b[-1])) if x == y]
+    return np.array(codes, dtype=np.int64).reshape(-1, 2)
 
 
 def _plan(vertices: np.ndarray, faces: np.ndarray, matches: Sequence[Stitchable], epsilon: float) -> ZipPlan:

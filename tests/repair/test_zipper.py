@@ -232,7 +232,7 @@ def _face_samples(v: np.ndarray, f: np.ndarray, k: int = 6) -> np.ndarray:
 
 def test_zippable_all_matches_at_once_as_one_by_one() -> None:
     """The chains' border-edge votes (``chain_direction``), both sides long enough and sharing no
-    vertex: decided for random chains along, against and across a grid's edges at once."""
+    vertex but a slit's common ends: decided for random chains along, against and across a grid's edges at once."""
     from worker.repair.match.stitch import chain_direction, edge_codes
     from worker.repair.match.zipper import _zippable
 
@@ -240,7 +240,7 @@ def test_zippable_all_matches_at_once_as_one_by_one() -> None:
     n = len(v)
     existing = np.sort(edge_codes(f, n))
     rng = np.random.default_rng(2)
-    pool = [left, right, left[::-1], right[::-1], np.arange(n)]
+    pool = [left, right, left[::-1], right[::-1], np.arange(n), np.r_[left[:1], right[1:-1], left[-1:]]]
     matches = []
     for i in range(200):
         a, b = (pool[rng.integers(len(pool))] for _ in range(2))
@@ -250,7 +250,11 @@ def test_zippable_all_matches_at_once_as_one_by_one() -> None:
 
     def one(m: StubMatch) -> bool:
         a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
-        if len(a) < 2 or len(b) < 2 or np.intersect1d(a, b).size:
+        if len(a) < 2 or len(b) < 2:
+            return False
+        ends = [x for x, y in ((a[0], b[0]), (a[-1], b[-1])) if x == y] if min(len(a), len(b)) >= 3 \
+            and not m.cyclic else []
+        if np.setdiff1d(np.intersect1d(a, b), ends).size:  # shared but for a slit's common ends
             return False
         if m.cyclic:
             a, b = np.r_[a, a[:1]], np.r_[b, b[:1]]

@@ -152,12 +152,12 @@ def _zippable(matches: Sequence[Stitchable], existing: np.ndarray, n: int) -> np
 
 def _common_ends(matches: Sequence[Stitchable]) -> np.ndarray:
     """(e, 2) int64: (match index, vertex) of each end vertex that both chains of an open match
-    start or finish on."""
+    of three vertices or more start or finish on."""
     codes = []
     for i, m in enumerate(matches):
-        if m.cyclic:
-            continue
         a, b = np.asarray(m.chain_a, np.int64), np.asarray(m.chain_b, np.int64)
+        if m.cyclic or min(len(a), len(b)) < 3:  # a slit's sides have a vertex between its ends
+            continue
         codes += [(i, int(x)) for x, y in ((a[0], b[0]), (a[-1], b[-1])) if x == y]
     return np.array(codes, dtype=np.int64).reshape(-1, 2)
 

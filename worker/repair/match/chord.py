@@ -74,12 +74,10 @@ def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None,
     from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
 
     tree = cKDTree(points) if tree is None else tree
-    wide = np.zeros(0, np.int64) if extra is None else np.flatnonzero(extra > 0.05 * epsilon)
+    radius = search_radius(epsilon, extra, len(points))
+    wide = np.flatnonzero(radius > epsilon)
     if len(wide) == 0:
         return tree.query_pairs(epsilon, output_type="ndarray").astype(np.int64)
-    assert extra is not None
-    radius = np.full(len(points), float(epsilon))
-    radius[wide] = epsilon + extra[wide]  # as the search sees them: a widening under 5% of ε is none
     band = np.floor(2.0 * np.log2(radius[wide] / epsilon)).astype(np.int64)
     first = wide[band == 0]
     reach = float(epsilon)  # every pair this near is found by the search of all points
@@ -99,6 +97,16 @@ def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None,
         keep = (d > reach) & (d <= radius[i]) & ((radius[i] > radius[j]) | ((radius[i] == radius[j]) & (i < j)))
         found.append(np.stack([np.minimum(i[keep], j[keep]), np.maximum(i[keep], j[keep])], axis=1))
     return np.concatenate(found)
+
+
+def search_radius(epsilon: float, extra: np.ndarray | None, n_points: int) -> np.ndarray:
+    """(n,) float64 the search radius of each point as ``pairs_within`` sees it: ε + extra, where a
+    widening under 5% of ε is none."""
+    radius = np.full(n_points, float(epsilon))
+    if extra is not None:
+        wide = extra > 0.05 * epsilon
+        radius[wide] = epsilon + extra[wide]
+    return radius
 
 
 def _merge_first_band(n_points: int, n_first: int, ratio: float) -> bool:

@@ -1,0 +1,70 @@
+"""count_crack_regions: components joined across cracks, in memory proportional to the footprints."""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import scipy.spatial  # noqa: F401  imported before tracing: its import would count as the stage's memory
+
+from worker.repair.topology.regions import count_crack_regions
+
+# coarse 16-gons: each border edge turns by 2π/16 < CHORD_MAX_TURN, so every footprint is widened by
+# its chord's sagitta (≈ 1.5 mm at radius 40): a printer bed's rim and slots, exported coarse
+RING_SIDES, RING_RADIUS, RING_GAP, RINGS = 16, 40.0, 0.5, 6
+
+
+def _ring(radius: float, centre: tuple[float, float]) -> np.ndarray:
+    t = np.linspace(0.0, 2.0 * np.pi, RING_SIDES, endpoint=False)
+    return np.stack([centre[0] + radius * np.cos(t), centre[1] + radius * np.sin(t), np.zeros(RING_SIDES)], -1)
+
+
+def _rings() -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """RINGS concentric coarse rings RING_GAP apart (one component each) and one far from them."""
+    rings = [_ring(RING_RADIUS + k * RING_GAP, (0.0, 0.0)) for k in range(RINGS)]
+    rings.append(_ring(RING_RADIUS, (4.0 * RING_RADIUS, 0.0)))
+    loops = [k * RING_SIDES + np.arange(RING_SIDES) for k in range(len(rings))]
+    return np.vstack(rings), loops, np.arange(len(rings), dtype=np.int64)
+
+
+def test_count_crack_regions_widened_coarse_rings_in_proportional_memory():
+    v, loops, loop_component = _rings()
+    tracemalloc.start()
+    try:
+        regions = count_crack_regions(v, loops, loop_component, len(loops), reach=0.2, discretization=0.1)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert regions == 2  # the concentric rings within their widened reach of each other, and the far one
+    # 18k footprints, 1.2M pairs within the widened reach (8e2bffc listed them: 92 MB traced)
+    assert peak < 20e6
+
+
+def test_count_crack_regions_rings_beyond_reach_stay_apart():
+    v, loops, loop_component = _rings()
+    regions = count_crack_regions(v, loops, loop_component, len(loops), reach=0.2, discretization=0.1,
+                                  local_epsilon=False)
+    assert regions == len(loops)  # 0.5 mm apart, beyond ε = 0.2 without the chord widening
+
+
+def test_join_within_is_the_pair_graphs_components():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from worker.repair.match.chord import pairs_within, search_radius
+    from worker.repair.topology.regions import _join_within
+
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        n, k = int(rng.integers(1, 300)), int(rng.integers(1, 30))
+        points, component = rng.random((n, 3)) * 3.0, rng.integers(0, k, n)
+        epsilon = float(rng.uniform(0.02, 0.3))
+        extra = np.where(rng.random(n) < 0.5, rng.exponential(0.3, n), 0.0)
+        pairs = pairs_within(points, epsilon, extra)
+        a, b = component[pairs[:, 0]], component[pairs[:, 1]]
+        graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(k, k))
+        expected = connected_components(graph, directed=False)[1]
+        region = _join_within(points, search_radius(epsilon, extra, n), component, k)
+        # the same partition: each region one expected label, as many regions as labels
+        assert len(np.unique(region)) == len(np.unique(expected))
+        assert len(np.unique(np.stack([region, expected], 1), axis=0)) == len(np.unique(expected))

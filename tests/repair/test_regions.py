@@ -47,12 +47,12 @@ def test_count_crack_regions_rings_beyond_reach_stay_apart():
     assert regions == len(loops)  # 0.5 mm apart, beyond ε = 0.2 without the chord widening
 
 
-def test_join_within_is_the_pair_graphs_components():
+def test_join_regions_is_the_pair_graphs_components():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
     from worker.repair.match.chord import pairs_within, search_radius
-    from worker.repair.topology.regions import _join_within
+    from worker.repair.topology.regions import _join_regions
 
     rng = np.random.default_rng(7)
     for _ in range(30):
@@ -64,7 +64,7 @@ def test_join_within_is_the_pair_graphs_components():
         a, b = component[pairs[:, 0]], component[pairs[:, 1]]
         graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(k, k))
         expected = connected_components(graph, directed=False)[1]
-        region = _join_within(points, search_radius(epsilon, extra, n), component, k)
+        region = _join_regions(points, epsilon, search_radius(epsilon, extra, n), component, k)
         # the same partition: each region one expected label, as many regions as labels
         assert len(np.unique(region)) == len(np.unique(expected))
         assert len(np.unique(np.stack([region, expected], 1), axis=0)) == len(np.unique(expected))

@@ -4,13 +4,18 @@ two shells where there was one region)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from worker.repair.match.chord import search_radius, widening
+from worker.repair.match.chord import pairs_within, search_radius, widening
 from worker.repair.match.footprints import BorderSamples, sample_borders
 from worker.repair.tolerances import REGION_MAX_FOOTPRINTS
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 
 def count_crack_regions(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray],
@@ -32,33 +37,43 @@ def count_crack_regions(vertices: np.ndarray, loops: tuple[np.ndarray, ...] | li
     keep = np.arange(0, len(fp.points), max(1, len(fp.points) // REGION_MAX_FOOTPRINTS))
     comp = np.asarray(loop_component, dtype=np.int64)[fp.loop[keep]]
     widen = widening(vertices, list(loops), fp)[keep] if local_epsilon else None
-    radius = search_radius(reach, widen, len(keep))
-    region = _join_within(fp.points[keep], radius, comp, n_components)
+    tree = fp.tree if len(keep) == len(fp.points) else None
+    region = _join_regions(fp.points[keep], reach, search_radius(reach, widen, len(keep)), comp, n_components, tree)
     return len(np.unique(region))
 
 
-def _join_within(points: np.ndarray, radius: np.ndarray, component: np.ndarray, n_components: int) -> np.ndarray:
+def _join_regions(points: np.ndarray, reach: float, radius: np.ndarray, component: np.ndarray, n_components: int,
+                  tree: cKDTree | None = None) -> np.ndarray:
     """(n_components,) int64 region of each component, two joined where a point (n, 3) of one lies
-    within max(radius_i, radius_j) of a point of the other: the components of ``pairs_within``'s
-    pair graph, found without its pairs (a widened curve finds ~r² of them per point, nearly all
-    within its own component: 45M and 4.8 GB for one 5k-face printer bed, bench/README.md).
+    within max(radius_i, radius_j) ≥ reach of a point of the other: the components of the graph of
+    ``pairs_within``'s pairs, without listing the pairs of the widened points (a widened curve finds
+    ~r² of them per point, nearly all within its own component: 45M and 4.8 GB for one 5k-face
+    printer bed, bench/README.md). The pairs within ``reach`` are listed (few, and a soup's many
+    components are mostly joined by them); a pair farther apart has a widened end, whose search
+    finds it (``_join_within``)."""
+    pairs = pairs_within(points, reach, None, tree)
+    region = _merged(np.arange(n_components, dtype=np.int64), component[pairs[:, 0]], component[pairs[:, 1]])
+    return _join_within(points, radius, np.flatnonzero(radius > reach), component, region)
 
-    Borůvka's rounds: a pair of regions within reach of each other holds a point whose nearest
-    point of another region is within its own radius, and every other region differs from the
-    point's in some bit of its label, so per bit one nearest-neighbour search of the points whose
-    label has that bit against a tree of those without it, and back, finds a join wherever one
-    exists; rounds go on until none does.
-    """
+
+def _join_within(points: np.ndarray, radius: np.ndarray, wide: np.ndarray, component: np.ndarray,
+                 region: np.ndarray) -> np.ndarray:
+    """``region`` (n_components,) joined further where a point of ``wide`` lies within its radius of a
+    point of another region, by Borůvka's rounds: a region with such a point has one whose nearest
+    point of *another* region is within its radius, and every other region differs from the point's
+    in some bit of its label, so per bit one nearest-neighbour search of the wide points whose label
+    has that bit against a tree of the points without it, and back, finds a join wherever one
+    exists; rounds go on until none does."""
     from scipy.spatial import cKDTree
 
-    region = np.arange(n_components, dtype=np.int64)
-    while True:
+    while len(wide):
         _, label = np.unique(region[component], return_inverse=True)
         label = label.ravel()
-        join_a, join_b = [], []
+        join_a, join_b = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
         for bit in range(int(label.max(initial=0)).bit_length()):
             has = (label >> bit) & 1 == 1
-            for ask, other in ((np.flatnonzero(has), np.flatnonzero(~has)), (np.flatnonzero(~has), np.flatnonzero(has))):
+            for side in (True, False):
+                ask, other = wide[has[wide] == side], np.flatnonzero(has != side)
                 if not len(ask) or not len(other):
                     continue
                 bound = np.nextafter(float(radius[ask].max()), np.inf)  # the tree's bound is strict
@@ -66,9 +81,15 @@ def _join_within(points: np.ndarray, radius: np.ndarray, component: np.ndarray, 
                 near = dist <= radius[ask]
                 join_a.append(component[ask[near]])
                 join_b.append(component[other[nearest[near]]])
-        a, b = region[np.concatenate(join_a or [np.zeros(0, np.int64)])], region[np.concatenate(
-            join_b or [np.zeros(0, np.int64)])]
-        if not np.any(a != b):
-            return region
-        graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(n_components, n_components))
-        region = connected_components(graph, directed=False)[1].astype(np.int64)[region]
+        a, b = np.concatenate(join_a), np.concatenate(join_b)
+        if not np.any(region[a] != region[b]):
+            break
+        region = _merged(region, a, b)
+    return region
+
+
+def _merged(region: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``region`` (n_components,) with the regions of components a (k,) and b (k,) joined pairwise."""
+    n = len(region)
+    graph = coo_matrix((np.ones(len(a)), (region[a], region[b])), shape=(n, n))
+    return connected_components(graph, directed=False)[1].astype(np.int64)[region]

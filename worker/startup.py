@@ -7,13 +7,19 @@ Two costs of such a process are not the repair's (bench/README.md, "the support 
   CPU for modules a repair never uses. ``defer_unused_modules`` registers them as lazy modules
   (``importlib.util.LazyLoader``): the names exist, and a module runs on its first attribute
   access, as an import would have run it.
+* scipy (1.17) rewrites ~280 docstrings as its modules are imported (``xp_capabilities`` and its
+  other import-time decorators parse each docstring, numpydoc style, to append a note): ≈ 0.13 s of
+  CPU of the ≈ 0.65 s that scipy.spatial, sparse.csgraph and optimize take to import.
+  ``keep_scipy_docstrings`` gives those decorators a stand-in that leaves each docstring as written.
 * The interpreter's teardown (every module's namespace cleared, scipy's and lib3mf's among them):
   ≈ 0.1–0.2 s of CPU once the result is on disk. ``exit_at_once`` ends the process without it.
 """
 
 from __future__ import annotations
 
+import copy
 import importlib.util
+import inspect
 import logging
 import os
 import sys
@@ -42,6 +48,45 @@ def defer_unused_modules(names: tuple[str, ...] = UNUSED_MODULES) -> list[str]:
         setattr(package, child, module)
         done.append(name)
     return done
+
+
+class _DocstringAsWritten:
+    """The part of ``scipy._lib._docscrape.FunctionDoc`` that scipy's import-time decorators use (sections
+    to read and append to, ``str``), without the parse: the sections start empty, and ``str`` gives back
+    the function's docstring as written (after the signature line the decorators strip)."""
+
+    def __init__(self, func: object, role: str = "func", doc: str | None = None, config: object = None) -> None:
+        self._text = doc if doc is not None else (inspect.getdoc(func) or "")
+        self._sections = copy.deepcopy(self.sections)
+
+    sections: dict[str, object] = {}
+
+    def __getitem__(self, key: str) -> object:
+        return self._sections[key]
+
+    def __setitem__(self, key: str, value: object) -> None:
+        self._sections[key] = value
+
+    def __str__(self) -> str:
+        return "\n" + self._text
+
+
+def keep_scipy_docstrings() -> bool:
+    """Before scipy's modules are imported: their docstrings are kept as written, not parsed and
+    rewritten (their text only; no function changes). False when done already, scipy is imported
+    already or has no such parser."""
+    if "scipy._lib._util" in sys.modules:
+        return False
+    try:
+        from scipy._lib import _docscrape
+    except ImportError:
+        return False
+    sections = getattr(getattr(_docscrape, "NumpyDocString", None), "sections", None)
+    if not isinstance(sections, dict) or getattr(_docscrape, "FunctionDoc", _DocstringAsWritten) is _DocstringAsWritten:
+        return False
+    _DocstringAsWritten.sections = sections
+    _docscrape.FunctionDoc = _DocstringAsWritten  # type: ignore[misc, assignment]
+    return True
 
 
 def exit_at_once(code: int) -> None:

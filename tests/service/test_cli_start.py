@@ -118,3 +118,21 @@ def test_one_shot_command_parses_without_the_service_modules() -> None:
     assert run.returncode == 0, run.stderr
     assert run.stdout.split() == ["repair", "out.stl", "False", "False"]
     assert {"serve", "worker", "submit"} <= set(cli.build_parser()._subparsers._group_actions[0].choices)  # type: ignore[union-attr]
+
+
+def test_keep_scipy_docstrings_leaves_them_as_written_and_scipy_working() -> None:
+    # scipy's import-time decorators append notes to docstrings; kept as written, the functions are the same
+    code = (
+        "import inspect, numpy as np\n"
+        "from worker.startup import keep_scipy_docstrings\n"
+        "print(keep_scipy_docstrings(), keep_scipy_docstrings())\n"
+        "import scipy.spatial, scipy.sparse.csgraph, scipy.optimize\n"
+        "from scipy.optimize import rosen\n"
+        "print('Array API Standard Support' in rosen.__doc__, rosen.__doc__ == inspect.getdoc(rosen.__wrapped__)\n"
+        "      if hasattr(rosen, '__wrapped__') else rosen.__doc__.lstrip().startswith('The Rosenbrock'))\n"
+        "fit = scipy.optimize.least_squares(lambda x: x - 3.0, np.zeros(1))\n"
+        "print(round(float(fit.x[0]), 6), rosen(np.ones(3)))\n"
+    )
+    run = _run_python(code)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split("\n")[:3] == ["True False", "False True", "3.0 0.0"]

@@ -8,6 +8,7 @@ import pytest
 from tests.meshes import cube, uv_sphere
 from worker.repair.geometry import (
     corner_areas,
+    corner_boxes,
     corner_normals,
     cross_columns,
     cross_rows,
@@ -19,6 +20,7 @@ from worker.repair.geometry import (
     orient2d,
     ranges,
     ranges_from_zero,
+    row_max3,
     signed_volume_and_area,
     six_volumes_rowwise,
     triangle_areas,
@@ -111,3 +113,14 @@ def test_per_face_measures_by_blocks_equal_the_whole_array_formulas(dtype, monke
     blocks = np.concatenate([stl._unit_normals(corners[s:s + 7]) for s in range(0, len(f), 7)])
     assert np.allclose(blocks, unit, atol=1e-12)
     assert np.array_equal(blocks, stl._unit_normals(corners))
+
+
+def test_corner_boxes_and_row_max3_equal_the_axis_reductions_nan_included() -> None:
+    rng = np.random.default_rng(3)
+    corners = rng.normal(size=(500, 3, 3)) * 10.0 ** rng.integers(-8, 8, size=(500, 1, 1))
+    corners[7, 1, 2] = np.nan
+    corners[9, :, 0] = -0.0
+    lo, hi = corner_boxes(corners)
+    assert np.array_equal(lo, corners.min(axis=1), equal_nan=True)
+    assert np.array_equal(hi, corners.max(axis=1), equal_nan=True)
+    assert np.array_equal(row_max3(corners[:, 0]), corners[:, 0].max(axis=1), equal_nan=True)

@@ -23,7 +23,7 @@ from worker.repair.finish.separate import push_distance
 from worker.repair.finish.sheets import flat_shells_of
 from worker.repair.finish.shells import face_shells, flat_for_area, shell_areas, shell_volumes
 from worker.repair.finish.union import KEPT_NEAR
-from worker.repair.geometry import corner_areas
+from worker.repair.geometry import corner_areas, corner_boxes
 from worker.repair.intersections.budget import MAX_FACES
 from worker.repair.report import FACE_KINDS
 from worker.repair.topology.cleanup import drop_unreferenced
@@ -117,8 +117,7 @@ def _crossing_flat_shells(vertices: np.ndarray, faces: np.ndarray, shell: np.nda
 
     sheet_faces = np.flatnonzero(flat[shell])
     solid_faces = np.flatnonzero(~flat[shell])
-    t = vertices[faces[sheet_faces]]
-    query, face = FaceBoxes(vertices, faces[solid_faces]).near(t.min(axis=1), t.max(axis=1), 0.0)
+    query, face = FaceBoxes(vertices, faces[solid_faces]).near(*corner_boxes(vertices[faces[sheet_faces]]), 0.0)
     pairs = np.stack([sheet_faces[query], solid_faces[face]], axis=1)
     hit = faces_cross(vertices, faces, pairs, touching=True)  # touching too: rounding to float32 makes it cross
     return np.unique(shell[pairs[hit, 0]])

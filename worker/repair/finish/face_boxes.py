@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from worker.repair.geometry import corner_boxes, row_max3
+
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree
 
@@ -27,11 +29,10 @@ class FaceBoxes:
         # scipy.spatial (~0.3-0.5 s of imports) only when some face must be checked, not on a clean mesh
         from scipy.spatial import cKDTree
 
-        t = vertices[faces]
-        lo, hi = t.min(axis=1), t.max(axis=1)
+        lo, hi = corner_boxes(vertices[faces])
         self.lo, self.hi = lo, hi
         centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        size = half.max(axis=1)
+        size = row_max3(half)
         finest = max(float(size[size > 0].min()) if (size > 0).any() else 1.0, 1e-300)
         level = np.floor(np.log2(np.maximum(size, finest) / finest)).astype(np.int64)
         self._bins: list[tuple[np.ndarray, cKDTree, float]] = []
@@ -41,14 +42,13 @@ class FaceBoxes:
 
     def update(self, vertices: np.ndarray, faces: np.ndarray, ids: np.ndarray) -> None:
         """Faces ids changed shape: their boxes now (the trees keep the old centres: query with a margin)."""
-        t = vertices[faces[ids]]
-        self.lo[ids], self.hi[ids] = t.min(axis=1), t.max(axis=1)
+        self.lo[ids], self.hi[ids] = corner_boxes(vertices[faces[ids]])
 
     def near(self, lo: np.ndarray, hi: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
         """(query, face) int64 arrays: the faces whose boxes meet the query boxes [lo, hi] (k, 3), found
         through the boxes as built grown by margin (how far any corner has moved since)."""
         centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        reach = half.max(axis=1) + margin
+        reach = row_max3(half) + margin
         queries: list[np.ndarray] = []
         found: list[np.ndarray] = []
         for ids, tree, size in self._bins:

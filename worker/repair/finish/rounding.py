@@ -111,13 +111,11 @@ class _Fixer:
     """The rounded mesh being mended: vertices v (float32 values), their float64 origins v64, faces f."""
 
     def __init__(self, v: np.ndarray, v64: np.ndarray, f: np.ndarray) -> None:
-        self.v, self.v64, self.f = v.copy(), v64, f.copy()
+        self.v, self.v64, self.f, self.f0 = v.copy(), v64, f.copy(), f
         self.alive = np.ones(len(f), bool)
         self.boxes = FaceBoxes(v, f)
         self.margin = 0.0  # how far any corner has moved since the boxes were built
-        order = np.argsort(f.ravel(), kind="stable")
-        self._corner_faces = order // 3
-        self._start = np.searchsorted(f.ravel()[order], np.arange(len(v) + 1))
+        self._corners: tuple[np.ndarray, np.ndarray] | None = None  # made by the first fix (none over the budget)
         self._changed: dict[int, set[int]] = {}
         self.rerounded = 0
         self.collapsed = 0
@@ -125,7 +123,11 @@ class _Fixer:
     def faces_of(self, vertex: int) -> set[int]:
         got = self._changed.get(vertex)
         if got is None:
-            got = {int(x) for x in self._corner_faces[self._start[vertex]:self._start[vertex + 1]]}
+            if self._corners is None:  # the faces at each vertex, from the faces as built
+                order = np.argsort(self.f0.ravel(), kind="stable")
+                self._corners = order // 3, np.searchsorted(self.f0.ravel()[order], np.arange(len(self.v) + 1))
+            corner_faces, start = self._corners
+            got = {int(x) for x in corner_faces[start[vertex]:start[vertex + 1]]}
             self._changed[vertex] = got
         return got
 

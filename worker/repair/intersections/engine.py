@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from worker.repair.geometry import corner_boxes
 from worker.repair.report import IntersectionReport
 
 from .agreement import changed_faces, disagreements
@@ -115,8 +116,9 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     tri = vertices[faces]
     tol, valid = _face_tolerances(vertices, tri, area2, tolerance, resolution)
     # broad phase (paper: bounding boxes around groups of faces)
-    lo = tri.min(axis=1) - tol.box_grow
-    hi = tri.max(axis=1) + tol.box_grow
+    tri_lo, tri_hi = corner_boxes(tri)
+    lo = tri_lo - tol.box_grow
+    hi = tri_hi + tol.box_grow
     ids = np.flatnonzero(valid)
     if budget is not None and not bipartite:  # a few crowded faces over the cut's budget: give up early
         probe_cut_work(vertices, faces, face_edges, normals, offsets, face_shell, tol, (lo[ids], hi[ids]), ids,

@@ -18,6 +18,7 @@ from worker.repair.geometry import (
     loop_edge_lengths,
     loop_perimeters,
     orient2d,
+    pair_distances,
     ranges,
     ranges_from_zero,
     row_max3,
@@ -124,3 +125,10 @@ def test_corner_boxes_and_row_max3_equal_the_axis_reductions_nan_included() -> N
     assert np.array_equal(lo, corners.min(axis=1), equal_nan=True)
     assert np.array_equal(hi, corners.max(axis=1), equal_nan=True)
     assert np.array_equal(row_max3(corners[:, 0]), corners[:, 0].max(axis=1), equal_nan=True)
+
+
+def test_pair_distances_equal_the_norm_of_the_differences_bit_for_bit() -> None:
+    rng = np.random.default_rng(5)
+    points = rng.normal(size=(400, 3)) * 10.0 ** rng.integers(-6, 6, size=(400, 1))
+    a, b = rng.integers(0, 400, size=(2, 5000))
+    assert np.array_equal(pair_distances(points, a, b), np.linalg.norm(points[a] - points[b], axis=1))

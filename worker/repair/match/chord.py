@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from worker.repair.geometry import pair_distances
 from worker.repair.match.footprints import Footprints
 from worker.repair.tolerances import CHORD_CONCAVE_COS, CHORD_EPSILON_FACTOR, CHORD_MAX_TURN
 
@@ -76,7 +77,7 @@ def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None,
     tree = cKDTree(points) if tree is None else tree
     wide = np.zeros(0, np.int64) if extra is None else np.flatnonzero(extra > 0.05 * epsilon)
     if len(wide) == 0:
-        return tree.query_pairs(epsilon, output_type="ndarray").astype(np.int64)
+        return tree.query_pairs(epsilon, output_type="ndarray").astype(np.int64, copy=False)
     assert extra is not None
     radius = np.full(len(points), float(epsilon))
     radius[wide] = epsilon + extra[wide]  # as the search sees them: a widening under 5% of ε is none
@@ -86,10 +87,10 @@ def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None,
     if len(first) and _merge_first_band(len(points), len(first), float(radius[first].max()) / epsilon):
         reach = float(radius[first].max())
         wide, band = wide[band > 0], band[band > 0]
-    base = tree.query_pairs(reach, output_type="ndarray").astype(np.int64)
+    base = tree.query_pairs(reach, output_type="ndarray").astype(np.int64, copy=False)
     if reach > epsilon:
-        d = np.linalg.norm(points[base[:, 0]] - points[base[:, 1]], axis=1)
-        base = base[d <= np.maximum(radius[base[:, 0]], radius[base[:, 1]])]
+        i, j = base[:, 0], base[:, 1]
+        base = base[pair_distances(points, i, j) <= np.maximum(radius[i], radius[j])]
     found = [base]
     for b in np.unique(band):
         ids = wide[band == b]

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.geometry import ranges_from_zero
+from worker.repair.geometry import pair_distances, ranges_from_zero
 from worker.repair.match.chord import pairs_within
 from worker.repair.match.footprints import Footprints, side_ok
 from worker.repair.match.runs import Entries, Runs, RunStats
@@ -117,7 +117,7 @@ def vote_and_extend(fp: Footprints, free: np.ndarray, *, epsilon: float, loop_co
     i, j = fp.index[p], fp.index[q]
     count_b = fp.count[loop_b]
     shift = np.where(inverted, (i + j) % count_b, (j - i) % count_b)
-    dist = np.linalg.norm(fp.points[p] - fp.points[q], axis=1)
+    dist = pair_distances(fp.points, p, q)
 
     nloops = len(fp.count)
     _, group = np.unique((loop_a * nloops + loop_b) * 2 + inverted, return_inverse=True)

@@ -228,7 +228,8 @@ class Runs:
             lo_j = fj[1:] if e.inverted[s0] else fj[:-1]
             inner = (si <= max_step) & (si > 0)
             for lo, steps, o, c in ((fi[:-1][inner], si[inner], oa, count_a), (lo_j[inner], sj[inner], ob, count_b)):
-                small = steps <= 2 * max_step
+                # a step of 0 or 1 joins two footprints claimed already: only longer ones claim more
+                small = (steps <= 2 * max_step) & (steps >= 2)
                 lo, steps = lo[small], steps[small]
                 if len(lo):
                     idx = (np.repeat(lo, steps + 1) + ranges_from_zero(steps + 1)) % c

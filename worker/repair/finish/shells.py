@@ -10,6 +10,7 @@ some out) are not nested: both face outward, their union is the solid.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +26,9 @@ from worker.repair.geometry import (
 from worker.repair.tolerances import INSIDE_WINDING, MIN_SHELL_COMPACTNESS, NESTED_FRACTION, SAMPLES_PER_SHELL
 from worker.repair.topology.adjacency import canonical_labels
 from worker.repair.topology.components import connected_labels
+
+# Shells whose candidate holders are found at once (a block × all shells of booleans).
+HELD_BLOCK = 256
 
 
 @dataclass(frozen=True)
@@ -170,6 +174,18 @@ def orient_shells_outward(
     )
 
 
+def _could_hold(lo: np.ndarray, hi: np.ndarray, size: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
+    """(j, held (s,) bool) for each shell j of some size: the shells it could hold, smaller and with their
+    box [lo, hi] (s, 3) inside j's; computed for HELD_BLOCK shells j at a time, axis by axis."""
+    rows = np.flatnonzero(size > 0)
+    for start in range(0, len(rows), HELD_BLOCK):
+        block = rows[start:start + HELD_BLOCK]
+        held = size[None, :] < size[block, None]
+        for k in range(3):
+            held &= (lo[None, :, k] >= lo[block, None, k]) & (hi[None, :, k] <= hi[block, None, k])
+        yield from zip(block.tolist(), held, strict=True)
+
+
 def _nesting_depths(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, volume: np.ndarray) -> np.ndarray:
     """Number of shells holding each shell: (s,) int64 (winding numbers of sampled vertices)."""
     n_shells = len(volume)
@@ -177,9 +193,7 @@ def _nesting_depths(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, 
     depth = np.zeros(n_shells, dtype=np.int64)
     size = np.abs(volume)
     samples: list[np.ndarray] | None = None
-    for j in np.flatnonzero(size > 0):
-        # shells that shell j could hold: smaller, with their box inside j's
-        held = (size < size[j]) & np.all(lo >= lo[j], axis=1) & np.all(hi <= hi[j], axis=1)
+    for j, held in _could_hold(lo, hi, size):
         candidates = np.flatnonzero(held)
         if len(candidates) == 0:
             continue

@@ -104,7 +104,8 @@ def apply_plan(plan: ZipPlan, faces: np.ndarray) -> tuple[tuple[np.ndarray, ...]
     new_f = remap[np.r_[out, extra_f]]
     blame = np.r_[face_match, extra_m]
     source = np.r_[np.arange(len(faces)), extra_src]
-    bad = _faults(all_pos, new_f, blame, corner_normals(plan.orig[faces])[source])
+    blamed = np.flatnonzero(blame >= 0)
+    bad = _faults(all_pos, new_f, blame, blamed, corner_normals(plan.orig[faces[source[blamed]]]))
     used = np.zeros(len(all_pos), dtype=bool)
     used[new_f.ravel()] = True
     new_id = np.cumsum(used) - 1
@@ -141,15 +142,13 @@ def _fan_from_opposite(faces: np.ndarray, split: np.ndarray, hit: np.ndarray, st
     return tris[is_first], tris[~is_first], tri_face[~is_first]
 
 
-def _faults(pos: np.ndarray, faces: np.ndarray, blame: np.ndarray, ref_normal: np.ndarray) -> set[int]:
-    """Matches (``blame`` ≥ 0) with a face that is degenerate, turned away from ``ref_normal``
-    (the normal of the input face it came from), or on an edge used twice in one direction
-    or by more than two faces."""
-    mine = np.flatnonzero(blame >= 0)
+def _faults(pos: np.ndarray, faces: np.ndarray, blame: np.ndarray, mine: np.ndarray, ref: np.ndarray) -> set[int]:
+    """Matches (``blame`` ≥ 0, at the faces ``mine``) with a face that is degenerate, turned away from
+    ``ref`` (len(mine), 3) (the normal of the input face it came from), or on an edge used twice in
+    one direction or by more than two faces."""
     f = faces[mine]
     bad = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
     new_n = corner_normals(pos[f])
-    ref = ref_normal[mine]
     dot = np.einsum("ij,ij->i", new_n, ref)
     size = np.linalg.norm(new_n, axis=1) * np.linalg.norm(ref, axis=1)
     bad |= (size > 0) & (dot <= ZIP_FACE_COS * size) | (np.linalg.norm(new_n, axis=1) == 0)

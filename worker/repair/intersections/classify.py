@@ -305,8 +305,9 @@ def _solid_angle_pairs(q: F64, tri: F64) -> F64:
     return 2.0 * np.arctan2(det, den)
 
 
-def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
-    """Per patch: keep, flip, and dropped-as-coplanar-duplicate, for op in resolve/union/intersection/difference."""
+def select_faces(patches: Patches, op: str, itself: B | None = None) -> tuple[B, B, B]:
+    """Per patch: keep, flip, and dropped-as-coplanar-duplicate, for op in resolve/union/intersection/difference.
+    itself (p,): patches where a shell touches itself, kept as contact too (touching_itself; None: none)."""
     inside_f = patches.w_front >= 0.5
     inside_b = patches.w_back >= 0.5
     if op == "resolve":
@@ -334,7 +335,7 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
         # a shell folded onto itself (coincident pieces, wound oppositely in pairs): they bound
         # nothing and are dropped together, as Table 1 drops opposite coincident faces
         keep |= ~mf & ~mb & ~layered & (patches.coincident_shell_min == none)
-        contact = touching_contact(patches)
+        contact = touching_contact(patches, itself)
         keep |= contact
     flip = mf & ~mb
     # Table 1: coincident patches that survive are duplicates of each other; keep the lowest shell's,
@@ -347,17 +348,19 @@ def select_faces(patches: Patches, op: str) -> tuple[B, B, B]:
     return keep & ~dup, flip, dup
 
 
-def touching_contact(patches: Patches) -> B:
+def touching_contact(patches: Patches, itself: B | None = None) -> B:
     """(p,) patches where bodies touch face to face and nothing else: coincident with another
     shell's patch of opposite orientation, the bodies behind the patch and those in front of it
     different ones (patches.bodies_apart: shells joined by crossings are one body), each side's
     winding number made by the faces at the patch alone. The repair keeps such contact as it is, each
     body its own copy (Table 1 would drop both: the bodies fuse): a print is the same, and the
     input's surface stays where it was. Without bodies_apart: winding number exactly 1 on both
-    sides, the two shells not crossing each other elsewhere (patches.crossed)."""
+    sides, the two shells not crossing each other elsewhere (patches.crossed). itself (p,): patches
+    where a shell touches itself so, contact as well (touching_itself)."""
     other = patches.coincident_shell_min != np.iinfo(np.int64).max
+    touches_itself = np.zeros(patches.count, bool) if itself is None else itself
     if patches.bodies_apart is not None:
-        return other & patches.bodies_apart
+        return (other & patches.bodies_apart) | touches_itself
     front = np.abs(np.round(patches.w_front.sum(axis=1)))
     back = np.abs(np.round(patches.w_back.sum(axis=1)))
     contact = other & (front == 1) & (back == 1)
@@ -367,4 +370,21 @@ def touching_contact(patches: Patches) -> B:
         i = np.flatnonzero(contact)
         g = patches.crossed
         contact[i] = g[patches.shell[i]] != g[patches.coincident_shell_min[i]]
-    return contact
+    return contact | touches_itself
+
+
+def touching_itself(patches: Patches, of_input: B) -> B:
+    """(p,) patches of_input (p,) (made of the input's own surface, not of the repair's fills) lying on
+    a layer of their own shell, on no other shell, with winding number 1 on both sides (within
+    WINDING_SLACK): the shell touches itself face to face (two slabs joined into one shell, a slot of
+    no width), its two layers back to back inside it. Kept as contact between two shells is: fused,
+    the input surface would move by the slabs' thickness where the input's own winding number (1, as
+    on any contact) does not say it is inside anything (bench/README.md, issue 10's nebulacloud bed).
+    A fill lying on a face of its shell is the repair's, not a wall of the input: it fuses (kept, the
+    fills' slivers of the unseen seeds' drums and a hollow box made them worse: bench/README.md, contact4)."""
+    if patches.on_own_face is None:
+        return np.zeros(patches.count, bool)
+    other = patches.coincident_shell_min != np.iinfo(np.int64).max
+    front = np.abs(np.abs(patches.w_front.sum(axis=1)) - 1.0) <= WINDING_SLACK
+    back = np.abs(np.abs(patches.w_back.sum(axis=1)) - 1.0) <= WINDING_SLACK
+    return patches.on_own_face & ~other & of_input & front & back

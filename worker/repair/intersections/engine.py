@@ -24,16 +24,25 @@ from worker.repair.report import IntersectionReport
 from .agreement import changed_faces, disagreements
 from .broad import TooManyPairs, find_box_pairs
 from .budget import WorkBudget, WorkBudgetExceeded, unresolved_report
-from .classify import RESOLVE_INSIDE, Patches, classify_patches, find_patches, select_faces, touching_contact
+from .classify import (
+    RESOLVE_INSIDE,
+    Patches,
+    classify_patches,
+    find_patches,
+    select_faces,
+    touching_contact,
+    touching_itself,
+)
 from .coincidence import SlabPairs, one_of_identical
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
 from .cut_probe import probe_cut_work
+from .face_tolerances import face_tolerances
 from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
-from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances, derive_tolerance, resolution_tolerance
+from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances
 from .touching import split_touching
 
 Op = Literal["union", "intersection", "difference"]
@@ -113,7 +122,7 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     normals, offsets, area2 = face_planes(vertices, faces)
     edges, face_edges = edge_table(faces)
     tri = vertices[faces]
-    tol, valid = _face_tolerances(vertices, tri, area2, tolerance, resolution)
+    tol, valid = face_tolerances(vertices, faces, tri, area2, tolerance, resolution)
     # broad phase (paper: bounding boxes around groups of faces)
     lo = tri.min(axis=1) - tol.box_grow
     hi = tri.max(axis=1) + tol.box_grow
@@ -213,39 +222,6 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     )
 
 
-def _face_tolerances(vertices: F64, tri: F64, area2: F64, tolerance: float | None,
-                     resolution: float | None) -> tuple[Tolerances, B]:
-    """The tolerances for faces ``tri`` on ``vertices`` (``tolerance``, or derived from the vertices'
-    extent and raised to the ``resolution`` where every face is wide enough), and which faces are
-    wider than them."""
-    if tolerance is not None:
-        tol_len = float(tolerance)
-    elif len(vertices):
-        diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
-        tol_len = derive_tolerance(diag, float(np.abs(vertices).max()))
-    else:
-        tol_len = 1e-12
-    tol = Tolerances.from_length(tol_len)
-    valid = _wider_than_tolerance(tri, area2, tol)
-    if tolerance is None and resolution and valid.any():
-        tol = Tolerances.from_length(resolution_tolerance(tol.vertex, resolution, float(_widths(tri, area2)[valid].min())))
-        valid = _wider_than_tolerance(tri, area2, tol)
-    return tol, valid
-
-
-def _wider_than_tolerance(tri: F64, area2: F64, tol: Tolerances) -> B:
-    """(m,) bool: faces whose apex lies farther than the merge span from their longest edge. The others
-    are spikes within tolerance (the paper allows none): their plane is noise, so they meet no face
-    themselves; a point their neighbours' cuts put on their edges still splits them."""
-    return (area2 > tol.vertex ** 2) & (_widths(tri, area2) > MAX_MERGE_SPAN_FACTOR * tol.merge)
-
-
-def _widths(tri: F64, area2: F64) -> F64:
-    """(m,) each face's height over its longest edge (0 for a face of no extent)."""
-    longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1)
-    return area2 / np.where(longest > 0, longest, 1.0)
-
-
 def _shell_volumes(vertices: F64, faces: I64, face_shell: I64, n_shells: int) -> F64:
     """(shells,) |signed volume| of each input shell."""
     tri = vertices[faces]
@@ -324,10 +300,12 @@ def _unresolved(vertices: ArrayLike, faces: ArrayLike, why: str, tolerance: floa
     return IntersectionResult(v, f, np.arange(len(f), dtype=np.int64), report)
 
 
-def _select(arr: _Arrangement, op: str) -> IntersectionResult:
+def _select(arr: _Arrangement, op: str, itself: B | None = None) -> IntersectionResult:
+    """The result of op from the arrangement; itself (patches,): where a shell touching itself is
+    kept as contact (classify.touching_itself), None nowhere."""
     t0 = time.perf_counter()
     flags = list(arr.flags)
-    keep_p, flip_p, dup_p = select_faces(arr.patches, op)
+    keep_p, flip_p, dup_p = select_faces(arr.patches, op, itself)
     label = arr.patches.label
     keep, flip = keep_p[label], flip_p[label]
     layered = _layers(arr.patches)[label]
@@ -344,7 +322,7 @@ def _select(arr: _Arrangement, op: str) -> IntersectionResult:
     tris = arr.triangles[keep].copy()
     tris[flip[keep]] = tris[flip[keep]][:, ::-1]
     source = arr.source[keep]
-    contact = touching_contact(arr.patches)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
+    contact = touching_contact(arr.patches, itself)[label][keep] if op == "resolve" else np.zeros(len(tris), bool)
     layer = layered[keep]
     dropped = ~keep
     if dropped.any():
@@ -441,32 +419,37 @@ def _finish_flags(report: IntersectionReport, flags: list[Flag]) -> None:
 
 
 def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: float | None = None,
-                          resolution: float | None = None) -> IntersectionResult:
+                          resolution: float | None = None, made: ArrayLike | None = None) -> IntersectionResult:
     """One mesh, possibly several overlapping or self-intersecting closed shells: the boundary of
     {|winding number| >= 1} (internal faces removed, cavities kept, overlapping shells merged; a pocket
     where a shell folds over itself, wound -1, counts as solid, as a slicer's nonzero rule fills it).
-    Shells that only touch face to face stay two bodies. ``resolution``: how far apart the input's
+    Shells that only touch face to face stay two bodies, and so do two layers of one shell's input
+    surface lying back to back (classify.touching_itself). ``resolution``: how far apart the input's
     coordinates are known to lie (a float32 file: ``tolerances.float32_step``): the derived tolerance
     is raised to it when every face is wide enough (``tolerances.resolution_tolerance``), and where
-    that gives no closed result the derived one is tried.
+    that gives no closed result the derived one is tried; where the derived one was kept for faces
+    too thin and gives no closed result, the resolution held down only by thin faces that meet
+    another face is tried. ``made`` (m,) bool: faces the repair made (fills, stitches), not the input's
+    surface: where they lie on their own shell the layers fuse (None: every face is the input's).
 
     A mesh with no intersecting, touching or coplanar pair and no interior shell comes back unchanged
     (the same arrays, in the same order). A shell lying wholly inside another is removed even without
     intersections: it bounds no part of the union.
     """
     v, f = _as_mesh(vertices, faces)  # bad input (non-finite, out of range) is the caller's error
+    by_repair = np.zeros(len(f), bool) if made is None else np.asarray(made, bool).reshape(len(f))
     budget = WorkBudget(len(f))
-    result = _resolve(v, f, tolerance, budget, resolution)
+    result = _resolve(v, f, tolerance, budget, resolution, by_repair)
     if result.report.closed or not resolution or tolerance is not None or budget.gave_up:
         return result
     tri, area2 = v[f], face_planes(v, f)[2]
-    round_off = _face_tolerances(v, tri, area2, None, None)[0].vertex
-    raised = _face_tolerances(v, tri, area2, None, resolution)[0].vertex
+    round_off = face_tolerances(v, f, tri, area2, None, None)[0].vertex
+    raised = face_tolerances(v, f, tri, area2, None, resolution)[0].vertex
     if raised <= round_off:
-        return result
+        return _at_meeting_resolution(v, f, resolution, round_off, result, by_repair)
     # where the file's resolution gives no closed result, round-off may (a filleted box's crack
     # stitches a few float32 steps apart, bench/README.md): the data is finer than it claims there
-    at_round_off = _resolve(v, f, None, WorkBudget(len(f)))
+    at_round_off = _resolve(v, f, None, WorkBudget(len(f)), made=by_repair)
     if not at_round_off.report.closed:
         return result
     at_round_off.report.note = "; ".join(filter(None, [
@@ -475,20 +458,59 @@ def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: f
     return at_round_off
 
 
+def _at_meeting_resolution(v: F64, f: I64, resolution: float, round_off: float, result: IntersectionResult,
+                           made: B) -> IntersectionResult:
+    """Round-off was kept for faces narrower than the resolution asks and gave ``result``, not closed:
+    the resolution held down only by thin faces that meet another face (face_tolerances' meeting_only;
+    nebulacloud's bed: a leg's cut curve open by one float32 step at round-off), if that closes."""
+    tri, area2 = v[f], face_planes(v, f)[2]
+    meeting = face_tolerances(v, f, tri, area2, None, resolution, meeting_only=True)[0].vertex
+    if meeting <= round_off:
+        return result
+    raised = _resolve(v, f, meeting, WorkBudget(len(f)), made=made)
+    if not raised.report.closed:
+        return result
+    raised.report.tolerance_derived = True
+    raised.report.note = "; ".join(filter(None, [
+        raised.report.note, f"closed at the file's coordinate resolution ({meeting:.3g}), which only faces meeting "
+        f"nothing but their neighbours were too thin for; at round-off ({round_off:.3g}) it did not: "
+        f"{result.report.note}"]))
+    return raised
+
+
 def _resolve(vertices: ArrayLike, faces: ArrayLike, tolerance: float | None, budget: WorkBudget | None,
-             resolution: float | None = None) -> IntersectionResult:
+             resolution: float | None = None, made: B | None = None) -> IntersectionResult:
     """resolve_intersections under a work budget (None: unlimited but for the pair limit)."""
     try:
         if budget is not None:
             budget.faces()
         arr = _arrange([(vertices, faces)], tolerance, bipartite=False, budget=budget, resolution=resolution)
-        return _select(arr, "resolve")
+        return _select_resolve(arr, made)
     except (TooManyPairs, WorkBudgetExceeded) as e:
         if budget is not None:
             budget.gave_up = str(e)
         return _unresolved(vertices, faces, str(e), tolerance, budget)
     except Exception as e:  # noqa: BLE001 - the pipeline keeps the input; the report says why
         return _unresolved(vertices, faces, f"{type(e).__name__}: {e}", tolerance, budget)
+
+
+def _select_resolve(arr: _Arrangement, made: B | None) -> IntersectionResult:
+    """The resolve with a shell's input surface touching itself face to face kept as contact
+    (classify.touching_itself); where that does not close (a stitched fold whose layers touch, kept,
+    pinches the shell), fused as before. made: (input faces,) the repair's, not the input's."""
+    by_repair = np.zeros(arr.patches.count, bool)
+    if made is not None and made.any():
+        by_repair = np.bincount(arr.patches.label, weights=made[arr.source], minlength=arr.patches.count) > 0
+    itself = touching_itself(arr.patches, ~by_repair)
+    if itself.any():
+        kept = _select(arr, "resolve", itself)
+        if kept.report.closed:
+            return kept
+    fused = _select(arr, "resolve")
+    if itself.any() and fused.report.closed:
+        fused.report.note = "; ".join(filter(None, [fused.report.note, "where a shell touches itself face to face "
+                                                    "its layers are fused: kept apart, the result did not close"]))
+    return fused
 
 
 def boolean_meshes(

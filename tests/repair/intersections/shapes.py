@@ -88,3 +88,35 @@ def join(*meshes: Mesh) -> Mesh:
         fs.append(f + off)
         off += len(v)
     return np.vstack(vs), np.vstack(fs)
+    return np.vstack(vs), np.vstack(fs)
+
+
+def slotted_block(size: float = 10.0) -> Mesh:
+    """A U of two arms touching face to face: the block [0, 2] x [0, 1] x [0, 2] (times size) with a
+    slot of no width at x = 1 from z = 1 up. One closed shell, 36 outward triangles: the slot's two
+    walls lie back to back, and its top corners are there twice, one copy per arm."""
+    points: list[tuple[float, float, float]] = []
+    index: dict[tuple[float, float, float, str], int] = {}
+
+    def p(x: float, y: float, z: float, arm: str = "") -> int:
+        key = (x, y, z, arm)
+        if key not in index:
+            index[key] = len(points)
+            points.append((x, y, z))
+        return index[key]
+
+    quads = [(p(0, 0, 0), p(0, 1, 0), p(1, 1, 0), p(1, 0, 0)), (p(1, 0, 0), p(1, 1, 0), p(2, 1, 0), p(2, 0, 0))]
+    for z0, z1 in ((0, 1), (1, 2)):
+        quads += [(p(0, 0, z0), p(0, 0, z1), p(0, 1, z1), p(0, 1, z0)),
+                  (p(2, 0, z0), p(2, 1, z0), p(2, 1, z1), p(2, 0, z1))]
+    quads += [(p(0, 0, 2), p(1, 0, 2, "L"), p(1, 1, 2, "L"), p(0, 1, 2)),
+              (p(1, 0, 2, "R"), p(2, 0, 2), p(2, 1, 2), p(1, 1, 2, "R")),
+              (p(1, 0, 1), p(1, 1, 1), p(1, 1, 2, "L"), p(1, 0, 2, "L")),  # the left arm's wall, facing +x
+              (p(1, 0, 1), p(1, 0, 2, "R"), p(1, 1, 2, "R"), p(1, 1, 1))]  # the right arm's, facing -x
+    for y in (0, 1):
+        cells = [(p(0, y, 0), p(1, y, 0), p(1, y, 1), p(0, y, 1)), (p(1, y, 0), p(2, y, 0), p(2, y, 1), p(1, y, 1)),
+                 (p(0, y, 1), p(1, y, 1), p(1, y, 2, "L"), p(0, y, 2)),
+                 (p(1, y, 1), p(2, y, 1), p(2, y, 2), p(1, y, 2, "R"))]
+        quads += [q[::-1] if y else q for q in cells]
+    tris = [t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))]
+    return size * np.array(points, float), np.array(tris, np.int64)

@@ -23,6 +23,7 @@ from tests.repair.intersections.helpers import (
 )
 from tests.repair.intersections.shapes import box, join
 from worker.repair.intersections import resolve_intersections
+from worker.repair.intersections.face_tolerances import face_tolerances
 from worker.repair.intersections.geometry import edge_table, face_components, face_planes
 from worker.repair.intersections.narrow import intersect_pairs
 from worker.repair.intersections.tolerances import Tolerances
@@ -135,6 +136,43 @@ def test_resolve_plates_stacked_a_float32_step_apart_with_the_file_resolution() 
     assert_solid(r.vertices, r.faces)
     assert crossing_face_pairs(r.vertices, r.faces) == 0
     assert point_to_surface(surface_samples(v, f, n=4000), r.vertices, r.faces).max() < 1e-4
+
+
+def _box_with_sliver_on_top(width: float) -> tuple[np.ndarray, np.ndarray]:
+    """A 10 x 10 x 1 box at (-100, -100, 5) whose top is cut through three inner points into seven
+    triangles, one of them a sliver ``width`` wide: no face sharing no corner with it is near it."""
+    corners = [(-100, -100), (-90, -100), (-90, -90), (-100, -90)]
+    inner = [(-97, -95), (-93, -95), (-95, -95 + width)]  # a, b, x
+    top = np.array([(x, y, 6.0) for x, y in corners + inner])
+    bottom = np.array([(x, y, 5.0) for x, y in corners])
+    c0, c1, c2, c3, a, b, x = range(7)
+    lid = [[c0, c1, b], [c0, b, a], [c0, a, c3], [c1, c2, b], [a, b, x], [b, c2, x], [x, c2, c3], [a, x, c3]]
+    floor = [[7, 9, 8], [7, 10, 9]]
+    sides = []
+    for i in range(4):
+        j = (i + 1) % 4
+        sides += [[7 + i, 7 + j, j], [7 + i, j, i]]
+    return np.vstack([top, bottom]), np.array(lid + floor + sides, np.int64)
+
+
+def test_tolerance_beside_a_sliver_that_meets_nothing() -> None:
+    # the stacked plates and, away from them, a box whose top has a sliver 3e-4 wide: 40 float32 steps,
+    # under the 100 the resolution tolerance asks of a face. It holds the first choice at round-off
+    # (where the plates close, grazing: kept); it meets no face but its neighbours (as nebulacloud's
+    # thin strips on leg caps inside the bed), so the retry where round-off does not close is the step
+    step = float(np.spacing(np.float32(100.0)))
+    lonely = _box_with_sliver_on_top(3e-4)
+    assert volume(*lonely) > 0
+    v, f = join(_stacked(step), lonely)
+    tri, area2 = v[f], face_planes(v, f)[2]
+    first = face_tolerances(v, f, tri, area2, None, step)[0].vertex
+    assert first < 1e-6
+    assert face_tolerances(v, f, tri, area2, None, step, meeting_only=True)[0].vertex >= step
+    # moved under the plates, its sliver on the bottom plate's underside: it meets a face, and holds
+    # the retry's tolerance down as well
+    v2, f2 = join(_stacked(step), (lonely[0] + np.array([100.0, 100.0, -6.0]), lonely[1]))
+    tri2, area22 = v2[f2], face_planes(v2, f2)[2]
+    assert face_tolerances(v2, f2, tri2, area22, None, step, meeting_only=True)[0].vertex < 1e-6
 
 
 def test_resolve_falls_back_to_round_off_where_the_file_resolution_does_not_close() -> None:

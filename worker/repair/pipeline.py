@@ -24,14 +24,14 @@ import numpy as np
 
 from worker.repair.background import Background
 from worker.repair.finish.flat_shells import orient_flat_shells
-from worker.repair.finish.manifold_ahead import ManifoldAhead, start_ahead
+from worker.repair.finish.manifold_ahead import ManifoldAhead, SolidAhead, start_ahead, start_solid_ahead
 from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
 from worker.repair.finish.rounding import RoundingResult, round_to_float32
 from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
 from worker.repair.finish.verify import to_float32_welded, verify_solid, verify_welded
 from worker.repair.io.formats import write_mesh
-from worker.repair.io.stl import ReadResult
+from worker.repair.io.stl import ReadResult, write_stl_records
 from worker.repair.match.scale import ResolvedLengths, resolve_lengths
 from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.report import (
@@ -67,6 +67,7 @@ class RepairOutcome:
     faces: np.ndarray
     report: RepairReport
     face_kind: np.ndarray
+    ahead: SolidAhead | None = None  # the cleaned mesh's STL records, made beside topology
 
 
 @dataclass(frozen=True)
@@ -104,11 +105,19 @@ def repair_path(
     done: list[FileRepair] = []
 
     def run(read: ReadResult, stages: StageTimer) -> RepairReport:
-        outcome = _repair(read.vertices, read.faces, read.report, params or RepairParams(), stages)
+        outcome = _repair(read.vertices, read.faces, read.report, params or RepairParams(), stages,
+                          stl_out="stl" in outputs)
         if outcome.report.status != "refused":
             with stages.stage("write"):
                 for fmt, path in outputs.items():
-                    write_mesh(Path(path), outcome.vertices, outcome.faces, fmt)
+                    records = outcome.ahead.records(outcome.vertices, outcome.faces) \
+                        if fmt == "stl" and outcome.ahead is not None else None
+                    if records is not None:
+                        write_stl_records(Path(path), records)
+                    else:
+                        write_mesh(Path(path), outcome.vertices, outcome.faces, fmt)
+        if outcome.ahead is not None:
+            outcome.ahead.cancel()
         done.append(FileRepair(read, outcome))
         return outcome.report
 
@@ -161,11 +170,13 @@ class _Detection:
     regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
     reach: float  # that ε₂
     ahead: ManifoldAhead | None  # manifold3d's verdict on the cleaned mesh, under way while nothing needed repair
+    solid_ahead: SolidAhead | None  # the cleaned mesh's volume terms and STL records, likewise
     untouched: bool  # cleanup removed nothing, topology found nothing to repair (no border, pinch or flip)
 
 
 def _detect(
-    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
+    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer,
+    *, stl_out: bool = False,
 ) -> _Detection:
     report = RepairReport(status="analyzed", input=input_report)
     with stages.stage("cleanup"):
@@ -175,6 +186,8 @@ def _detect(
         # manifold3d's verdict on the cleaned mesh, beside topology: the mesh verified at the end unless
         # the repair changes it (stopped after its manifold check, its peak RSS stays low: bench/README.md)
         ahead = start_ahead(clean.vertices, clean.faces)
+        # and the shells' volume terms and the STL records of that mesh, on the second core beside topology
+        solid_ahead = start_solid_ahead(clean.vertices, clean.faces, records=stl_out)
     with stages.stage("topology"):
         topo = analyze_topology(clean.vertices, clean.faces)
         flipped = topo.oriented.flipped
@@ -183,6 +196,9 @@ def _detect(
         if ahead is not None and not untouched:
             ahead.cancel(wait=False)  # its first phase ends in its own time, beside the repair
             ahead = None
+        if solid_ahead is not None and not untouched:
+            solid_ahead.cancel()
+            solid_ahead = None
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
             # the border stages are imported by a mesh with borders (~0.1 s, not on a closed one)
@@ -259,7 +275,7 @@ def _detect(
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
     distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
     return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
-                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead,
+                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead, solid_ahead,
                       untouched and not clean.removed and not topo.split.nonmanifold_edges
                       and not topo.oriented.non_orientable.any())
 
@@ -291,6 +307,8 @@ def _analyze(
     det = _detect(vertices, faces, input_report, params, stages)
     if det.ahead is not None:
         det.ahead.cancel()
+    if det.solid_ahead is not None:
+        det.solid_ahead.cancel()
     report = det.report
     with stages.stage("verify"):
         report.input_verification = verify_solid(vertices, faces)
@@ -305,9 +323,10 @@ def _analyze(
 
 
 def _repair(
-    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
+    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer,
+    *, stl_out: bool = False,
 ) -> RepairOutcome:
-    det = _detect(vertices, faces, input_report, params, stages)
+    det = _detect(vertices, faces, input_report, params, stages, stl_out=stl_out)
     report = det.report
     v, f = det.vertices, det.faces
     accepted = [c for c, ok in zip(det.candidates, det.accepted, strict=True) if ok]
@@ -382,7 +401,8 @@ def _repair(
     with stages.stage("shells"):
         # no face added: every vertex has one fan since the split, so the components are the shells
         same_faces = len(f) == len(det.faces) and v is det.vertices  # a zip may join components, adding none
-        shells = orient_shells_outward(v, f, (det.n_components, det.component) if same_faces else None)
+        terms = det.solid_ahead.terms(v, f) if det.solid_ahead is not None and det.n_components == 1 else None
+        shells = orient_shells_outward(v, f, (det.n_components, det.component) if same_faces else None, terms)
         f = shells.faces
         report.topology.clean_solid = det.untouched and shells.n_shells == 1 and not shells.reversed_shells
         # faces keep their order through every stage after stitching: input, stitches, hole fills
@@ -471,7 +491,7 @@ def _repair(
                 report.warnings.append(solid.report.note)
     elif report.status == "refused":
         report.reason = f"{report.reason} (solidify=thicken for a sheet, or wrap for a soup, makes one on request)"
-    return RepairOutcome(v, f, report, face_kind)
+    return RepairOutcome(v, f, report, face_kind, det.solid_ahead)
 
 
 def _split_needle_fans(report: RepairReport, v: np.ndarray, f: np.ndarray, face_kind: np.ndarray,

@@ -130,18 +130,20 @@ def _sample_vertices(faces: np.ndarray, shell: np.ndarray, n_shells: int) -> lis
 
 
 def orient_shells_outward(
-    vertices: np.ndarray, faces: np.ndarray, shells: tuple[int, np.ndarray] | None = None
+    vertices: np.ndarray, faces: np.ndarray, shells: tuple[int, np.ndarray] | None = None,
+    terms: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> ShellOrientation:
     """Reverse shells so that outer shells have positive and cavities negative volume.
 
     vertices : (n, 3) float64; faces : (m, 3) int64, each shell closed and consistently oriented.
     shells : ``face_shells(faces, n)`` if the caller knows it (the face components of a mesh
         whose every vertex has one fan are its shells)
+    terms : ``six_volumes_and_areas(vertices, faces)`` if the caller has it (used for one shell)
     """
     n_shells, shell = shells if shells is not None else face_shells(faces, len(vertices))
     whole: tuple[float, float] | None = None
     if n_shells == 1:  # the shell is the mesh: its sums are verification's (``signed_volume_and_area``)
-        six, area_f = six_volumes_and_areas(vertices, faces)
+        six, area_f = terms if terms is not None else six_volumes_and_areas(vertices, faces)
         whole = mesh_volume_and_area(six, area_f)
         volume, area = np.array([whole[0]]), np.array([whole[1]])
     else:

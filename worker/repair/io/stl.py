@@ -13,6 +13,7 @@ import itertools
 import logging
 import os
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,6 +119,14 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
 
     vertices : (n, 3) float64; faces : (m, 3) int64. Degenerate faces get a zero normal.
     """
+    records = stl_records(vertices, faces)
+    assert records is not None
+    write_stl_records(path, records)
+
+
+def stl_records(vertices: np.ndarray, faces: np.ndarray, stop: Callable[[], bool] | None = None) -> np.ndarray | None:
+    """The binary STL's records of (vertices (n, 3) float64, faces (m, 3) int64): (m,) of ``_RECORD``;
+    None when ``stop()`` turns true between two blocks (work started ahead of being needed, then not needed)."""
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     records = np.empty(len(faces), _RECORD)
@@ -131,14 +140,21 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
     # and the normals computed in float64 from those float32 corners
     gathered = np.empty((min(len(faces), FACE_BLOCK), 3, 3), np.float32)
     for s in face_blocks(len(faces)):
+        if stop is not None and stop():
+            return None
         block = slice(s, s + FACE_BLOCK)
         corners = gathered[: len(faces[block])]
         np.take(v32, faces[block], axis=0, out=corners, mode="clip")
         records["vertices"][block] = corners
         records["normal"][block] = _unit_normals(corners)
+    return records
+
+
+def write_stl_records(path: str | os.PathLike[str], records: np.ndarray) -> None:
+    """Write ``stl_records``' records as a binary STL file."""
     with open(path, "wb") as fh:
         fh.write(_WRITE_HEADER)
-        fh.write(np.uint32(len(faces)).astype("<u4").tobytes())
+        fh.write(np.uint32(len(records)).astype("<u4").tobytes())
         records.tofile(fh)
 
 

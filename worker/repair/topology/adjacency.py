@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.background import Background
 from worker.repair.geometry import edge_key_ends, edge_keys
 from worker.repair.topology.components import connected_labels
 
@@ -33,6 +34,9 @@ def face_edges(faces: np.ndarray) -> np.ndarray:
     out[:, 2, 1] = f[:, 0]
     return out.reshape(-1, 2)
 
+
+# From this many half-edges part of the edge sort's bookkeeping runs in a thread (below, ~10 ms: not worth one).
+PARALLEL_MIN_HALFEDGES = 300_000
 
 _NEXT_STEP = np.array([1, 1, -2], dtype=np.int64)
 
@@ -109,16 +113,21 @@ def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
     np.not_equal(skey[1:], skey[:-1], out=is_start[1:])
     starts = np.flatnonzero(is_start)
     count = np.diff(np.append(starts, len(skey)))
-    edge_index = np.empty(len(skey), dtype=np.int64)
-    edge_index[order] = np.cumsum(is_start) - 1
-    edges = edge_key_ends(skey[starts], n)
 
+    def index_and_ends() -> tuple[np.ndarray, np.ndarray]:
+        edge_index = np.empty(len(skey), dtype=np.int64)
+        edge_index[order] = np.cumsum(is_start) - 1
+        return edge_index, edge_key_ends(skey[starts], n)
+
+    # on a big mesh in a thread (numpy releases the GIL) beside the pairs' gathers and scatters
+    ahead = Background(index_and_ends) if len(skey) >= PARALLEL_MIN_HALFEDGES else None
     two = starts[count == 2]
     pairs = np.stack([order[two], order[two + 1]], axis=1)
     twin = np.full(len(skey), -1, dtype=np.int64)
     twin[pairs[:, 0]] = pairs[:, 1]
     twin[pairs[:, 1]] = pairs[:, 0]
     consistent = src[pairs[:, 0]] != src[pairs[:, 1]]
+    edge_index, edges = ahead.result() if ahead is not None else index_and_ends()
     return EdgeAdjacency(edges, edge_index, count, twin, pairs, consistent)
 
 

@@ -7,11 +7,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.background import Background
 from worker.repair.report import Table1, TopologyReport
-from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency
+from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency, face_components
 from worker.repair.topology.borders import BorderLoops, find_border_loops
 from worker.repair.topology.nonmanifold import SplitResult, split_nonmanifold
 from worker.repair.topology.orient import OrientResult, orient_faces
+
+# From this many faces the face components are found beside the split (below, a thread buys nothing).
+PARALLEL_MIN_FACES = 100_000
 
 
 @dataclass(frozen=True)
@@ -28,10 +32,15 @@ class TopologyAnalysis:
 def analyze_topology(vertices: np.ndarray, faces: np.ndarray) -> TopologyAnalysis:
     """§4 on a cleaned mesh; one edge sort serves every stage that leaves the faces as they are."""
     adjacency = edge_face_adjacency(faces)
+    # the face components need only the edge sort: on a big mesh found in a thread beside the split
+    # (numpy releases the GIL), and used when the split leaves the faces as they are
+    components = Background(lambda: face_components(faces, adjacency)) if len(faces) >= PARALLEL_MIN_FACES else None
     split = split_nonmanifold(vertices, faces, adjacency)
+    found = components.result() if components is not None else None
     if split.nonmanifold_vertices:
         adjacency = edge_face_adjacency(split.faces)
-    oriented = orient_faces(split.faces, adjacency)
+        found = None
+    oriented = orient_faces(split.faces, adjacency, found)
     n_edges = len(adjacency.edges)  # reversing faces changes no undirected edge
     if oriented.flipped.any():
         adjacency = edge_face_adjacency(oriented.faces)

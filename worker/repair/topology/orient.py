@@ -80,11 +80,13 @@ def _relative_flips(faces: np.ndarray, adj: EdgeAdjacency, seeds: np.ndarray) ->
     return parity[:m]
 
 
-def orient_faces(faces: np.ndarray, adjacency: EdgeAdjacency | None = None) -> OrientResult:
+def orient_faces(faces: np.ndarray, adjacency: EdgeAdjacency | None = None,
+                 components: tuple[int, np.ndarray] | None = None) -> OrientResult:
     """Orient the faces of every component consistently (§4).
 
     faces : (m, 3) int64 — welded; faces joined only across edges with exactly two faces
     adjacency : ``edge_face_adjacency(faces)``, if the caller has it already
+    components : ``face_components(faces, adjacency)``, likewise
     If every manifold edge is already used in opposite directions, nothing is searched and
     ``faces`` is returned as is.
     """
@@ -93,7 +95,7 @@ def orient_faces(faces: np.ndarray, adjacency: EdgeAdjacency | None = None) -> O
     if m == 0:
         return OrientResult(f, np.zeros(0, np.int64), np.zeros(0, bool), 0, np.zeros(0, bool))
     adj = adjacency or edge_face_adjacency(f)
-    n_components, component = face_components(f, adj)
+    n_components, component = components if components is not None else face_components(f, adj)
     if adj.consistent.all():
         return OrientResult(f, component, np.zeros(m, bool), n_components, np.zeros(n_components, bool))
 

@@ -180,7 +180,7 @@ def _detect(
 ) -> _Detection:
     report = RepairReport(status="analyzed", input=input_report)
     with stages.stage("cleanup"):
-        clean = clean_soup(vertices, faces)
+        clean = clean_soup(vertices, faces, sort_edges=True)
         report.cleanup = clean.report
         report.removed.extend(clean.removed)
         # manifold3d's verdict on the cleaned mesh, beside topology: the mesh verified at the end unless
@@ -189,7 +189,7 @@ def _detect(
         # and the shells' volume terms and the STL records of that mesh, on the second core beside topology
         solid_ahead = start_solid_ahead(clean.vertices, clean.faces, records=stl_out)
     with stages.stage("topology"):
-        topo = analyze_topology(clean.vertices, clean.faces)
+        topo = analyze_topology(clean.vertices, clean.faces, clean.adjacency)
         flipped = topo.oriented.flipped
         # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out
         untouched = not (tuple(topo.borders.loops) or topo.split.nonmanifold_vertices or flipped.any())

@@ -18,6 +18,7 @@ from worker.repair.errors import NonFiniteMeshError
 from worker.repair.geometry import FACE_BLOCK, face_blocks
 from worker.repair.report import CleanupReport, RemovedItem
 from worker.repair.tolerances import CROSS_ERROR_BOUND
+from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency
 from worker.repair.topology.weld import group_identical_rows, weld_vertices
 
 # From this many faces the zero-area test runs beside the weld (below, ~20 ms: not worth a thread).
@@ -34,6 +35,8 @@ class CleanResult:
         ``vertices[faces] == vertices_in[faces_in[face_index]]``
     report : the counts
     removed : one item per kind of removal that happened
+    adjacency : ``edge_face_adjacency(faces)`` under way in a thread, when asked for and the faces are the
+        welded ones (nothing removed), else None
     """
 
     vertices: np.ndarray
@@ -41,14 +44,16 @@ class CleanResult:
     face_index: np.ndarray
     report: CleanupReport
     removed: list[RemovedItem]
+    adjacency: Background[EdgeAdjacency] | None = None
 
 
-def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
+def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = False) -> CleanResult:
     """Weld bit-identical vertices; drop repeated-index, zero-area and duplicate faces.
 
     vertices : (n, 3) float64, finite (NonFiniteMeshError otherwise); faces : (m, 3) int64.
     Duplicates are faces on the same vertex set as an earlier face, in either
     orientation (an opposite pair is a double-sided sheet); the first is kept.
+    sort_edges : on a big mesh, start the topology's edge sort beside the duplicate test (``adjacency``)
     """
     # a face's corners are the same numbers before the weld as after it, so on a big mesh the
     # zero-area test runs on the input's corners in a thread (numpy releases the GIL) beside the weld
@@ -71,6 +76,10 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
 
     alive = np.flatnonzero(~(repeated | zero_area))
     fa = f[alive] if len(alive) < len(f) else f
+    # the edge sort of the welded faces in a thread (numpy releases the GIL) beside the duplicate test;
+    # handed on when the test finds none (the faces stay as they are), else wasted
+    sort_ahead = Background(lambda: edge_face_adjacency(f)) \
+        if sort_edges and len(f) >= PARALLEL_MIN_FACES and len(alive) == len(f) else None
     rep = _first_with_same_vertices(fa)
     is_dup = rep != np.arange(len(fa))
     reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0
@@ -115,7 +124,8 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray) -> CleanResult:
         )
         if count
     ]
-    return CleanResult(vertices=v_out, faces=f_out, face_index=face_index, report=report, removed=removed)
+    return CleanResult(vertices=v_out, faces=f_out, face_index=face_index, report=report, removed=removed,
+                       adjacency=sort_ahead if f_out is f else None)
 
 
 def drop_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

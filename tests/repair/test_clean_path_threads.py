@@ -11,7 +11,8 @@ from worker.repair import pipeline
 from worker.repair.finish import manifold_ahead
 from worker.repair.finish.manifold_ahead import SolidAhead
 from worker.repair.geometry import six_volumes_and_areas
-from worker.repair.io.stl import stl_records, write_stl, write_stl_records
+from worker.repair.io import stl
+from worker.repair.io.stl import write_stl
 from worker.repair.params import RepairParams
 from worker.repair.topology import adjacency, analysis, cleanup
 from worker.repair.topology.adjacency import edge_face_adjacency
@@ -82,38 +83,35 @@ def test_the_edge_sort_started_in_cleanup_is_the_topologys(seed: int, monkeypatc
     assert _arrays(analyze_topology(ahead.vertices, ahead.faces, ahead.adjacency)) == _arrays(topo)
 
 
-def test_solid_ahead_gives_the_terms_and_records_of_its_mesh_only() -> None:
+def test_solid_ahead_gives_the_terms_of_its_mesh_only() -> None:
     v, f = meshes.uv_sphere(300, 150)  # 90k faces: several blocks in each quarter
-    ahead = SolidAhead(v, f, records=True)
+    ahead = SolidAhead(v, f)
     six, area = six_volumes_and_areas(v, f)
     terms = ahead.terms(v.copy(), f.copy())
     assert terms is not None and np.array_equal(terms[0], six) and np.array_equal(terms[1], area)
-    records = ahead.records(v, f)
-    assert records is not None and records.tobytes() == stl_records(v, f).tobytes()
     nudged = v.copy()
-    nudged[7, 1] = np.nextafter(nudged[7, 1], np.inf)  # another float64, the same float32: written the same
-    assert ahead.terms(nudged, f) is None and ahead.records(nudged, f) is not None
-    moved = v.copy()
-    moved[7, 1] += 1e-3
+    nudged[7, 1] = np.nextafter(nudged[7, 1], np.inf)
     flipped = f.copy()
     flipped[3] = flipped[3, ::-1]
-    assert ahead.records(moved, f) is None and ahead.records(v, flipped) is None and ahead.terms(v, flipped) is None
+    assert ahead.terms(nudged, f) is None and ahead.terms(v, flipped) is None and ahead.terms(v, f[1:]) is None
 
 
 def test_a_cancelled_solid_ahead_hands_out_nothing_made_half() -> None:
     v, f = meshes.uv_sphere(300, 150)
-    ahead = SolidAhead(v, f, records=True)
+    ahead = SolidAhead(v, f)
     ahead.cancel()
-    records = ahead.records(v, f)
-    assert records is None or records.tobytes() == stl_records(v, f).tobytes()
-    assert not SolidAhead(v, f, records=False).records(v, f)
+    terms = ahead.terms(v, f)
+    assert terms is None or np.array_equal(terms[0], six_volumes_and_areas(v, f)[0])
 
 
-def test_written_records_are_write_stls_bytes(tmp_path) -> None:
-    v, f = meshes.uv_sphere(30, 15)
-    write_stl(tmp_path / "a.stl", v, f)
-    write_stl_records(tmp_path / "b.stl", stl_records(v, f))
-    assert (tmp_path / "a.stl").read_bytes() == (tmp_path / "b.stl").read_bytes()
+def test_records_filled_on_two_threads_are_the_serial_bytes(monkeypatch: pytest.MonkeyPatch) -> None:
+    v, f = meshes.uv_sphere(300, 150)
+    f = np.vstack([f, [[0, 0, 1]]])  # a degenerate face: a zero normal
+    monkeypatch.setattr(stl, "PARALLEL_MIN_FACES", 1 << 62)
+    serial = stl.stl_records(v, f).tobytes()
+    monkeypatch.setattr(stl, "PARALLEL_MIN_FACES", 0)
+    assert stl.stl_records(v, f).tobytes() == serial
+    assert stl.stl_records(v, f[:5]).tobytes() == serial[: 5 * stl.RECORD_BYTES]
 
 
 @pytest.mark.parametrize("case", ["clean", "inside_out", "holed", "two_shells"])
@@ -138,14 +136,15 @@ def test_the_pipeline_writes_and_reports_the_same_with_work_ahead(case: str, tmp
                                           "verification": {"manifold3d_scope"}}), out.read_bytes()
 
     _threaded(monkeypatch)
-    written: list[int] = []
-    real_write = pipeline.write_stl_records
-    monkeypatch.setattr(pipeline, "write_stl_records",
-                        lambda path, records: written.append(1) or real_write(path, records))
+    monkeypatch.setattr(stl, "PARALLEL_MIN_FACES", 0)
+    started: list[SolidAhead] = []
+    real = pipeline.start_solid_ahead
+    monkeypatch.setattr(pipeline, "start_solid_ahead", lambda *a: started.append(real(*a)) or started[-1])
     ahead = run("ahead")
-    assert written == ([1] if case in ("clean", "two_shells") else [])  # the records made ahead were written
+    assert len(started) == 1
     _serial(monkeypatch)
-    monkeypatch.setattr(pipeline, "start_solid_ahead", lambda *a, **k: None)
+    monkeypatch.setattr(stl, "PARALLEL_MIN_FACES", 1 << 62)
+    monkeypatch.setattr(pipeline, "start_solid_ahead", lambda *a: None)
     serial = run("serial")
     assert ahead == serial
     assert ahead[0]["verification"]["manifold3d_ok"]

@@ -31,7 +31,7 @@ from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
 from worker.repair.finish.verify import to_float32_welded, verify_solid, verify_welded
 from worker.repair.io.formats import write_mesh
-from worker.repair.io.stl import ReadResult, write_stl_records
+from worker.repair.io.stl import ReadResult
 from worker.repair.match.scale import ResolvedLengths, resolve_lengths
 from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.report import (
@@ -67,7 +67,6 @@ class RepairOutcome:
     faces: np.ndarray
     report: RepairReport
     face_kind: np.ndarray
-    ahead: SolidAhead | None = None  # the cleaned mesh's STL records, made beside topology
 
 
 @dataclass(frozen=True)
@@ -105,19 +104,11 @@ def repair_path(
     done: list[FileRepair] = []
 
     def run(read: ReadResult, stages: StageTimer) -> RepairReport:
-        outcome = _repair(read.vertices, read.faces, read.report, params or RepairParams(), stages,
-                          stl_out="stl" in outputs)
+        outcome = _repair(read.vertices, read.faces, read.report, params or RepairParams(), stages)
         if outcome.report.status != "refused":
             with stages.stage("write"):
                 for fmt, path in outputs.items():
-                    records = outcome.ahead.records(outcome.vertices, outcome.faces) \
-                        if fmt == "stl" and outcome.ahead is not None else None
-                    if records is not None:
-                        write_stl_records(Path(path), records)
-                    else:
-                        write_mesh(Path(path), outcome.vertices, outcome.faces, fmt)
-        if outcome.ahead is not None:
-            outcome.ahead.cancel()
+                    write_mesh(Path(path), outcome.vertices, outcome.faces, fmt)
         done.append(FileRepair(read, outcome))
         return outcome.report
 
@@ -170,13 +161,12 @@ class _Detection:
     regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
     reach: float  # that ε₂
     ahead: ManifoldAhead | None  # manifold3d's verdict on the cleaned mesh, under way while nothing needed repair
-    solid_ahead: SolidAhead | None  # the cleaned mesh's volume terms and STL records, likewise
+    solid_ahead: SolidAhead | None  # the cleaned mesh's volume terms, likewise
     untouched: bool  # cleanup removed nothing, topology found nothing to repair (no border, pinch or flip)
 
 
 def _detect(
-    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer,
-    *, stl_out: bool = False,
+    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
 ) -> _Detection:
     report = RepairReport(status="analyzed", input=input_report)
     with stages.stage("cleanup"):
@@ -186,8 +176,8 @@ def _detect(
         # manifold3d's verdict on the cleaned mesh, beside topology: the mesh verified at the end unless
         # the repair changes it (stopped after its manifold check, its peak RSS stays low: bench/README.md)
         ahead = start_ahead(clean.vertices, clean.faces)
-        # and the shells' volume terms and the STL records of that mesh, on the second core beside topology
-        solid_ahead = start_solid_ahead(clean.vertices, clean.faces, records=stl_out)
+        # and the shells' volume terms of that mesh, on the second core beside topology
+        solid_ahead = start_solid_ahead(clean.vertices, clean.faces)
     with stages.stage("topology"):
         topo = analyze_topology(clean.vertices, clean.faces, clean.adjacency)
         flipped = topo.oriented.flipped
@@ -196,7 +186,7 @@ def _detect(
         if ahead is not None and not untouched:
             ahead.cancel(wait=False)  # its first phase ends in its own time, beside the repair
             ahead = None
-        if solid_ahead is not None and not untouched:
+        if solid_ahead is not None and (not untouched or topo.oriented.n_components != 1):
             solid_ahead.cancel()
             solid_ahead = None
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
@@ -323,10 +313,9 @@ def _analyze(
 
 
 def _repair(
-    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer,
-    *, stl_out: bool = False,
+    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
 ) -> RepairOutcome:
-    det = _detect(vertices, faces, input_report, params, stages, stl_out=stl_out)
+    det = _detect(vertices, faces, input_report, params, stages)
     report = det.report
     v, f = det.vertices, det.faces
     accepted = [c for c, ok in zip(det.candidates, det.accepted, strict=True) if ok]
@@ -491,7 +480,7 @@ def _repair(
                 report.warnings.append(solid.report.note)
     elif report.status == "refused":
         report.reason = f"{report.reason} (solidify=thicken for a sheet, or wrap for a soup, makes one on request)"
-    return RepairOutcome(v, f, report, face_kind, det.solid_ahead)
+    return RepairOutcome(v, f, report, face_kind)
 
 
 def _split_needle_fans(report: RepairReport, v: np.ndarray, f: np.ndarray, face_kind: np.ndarray,

@@ -133,29 +133,25 @@ def start_ahead(vertices: np.ndarray, faces: np.ndarray) -> ManifoldAhead | None
 
 
 class SolidAhead:
-    """The clean path's two last passes over a large cleaned mesh, started beside topology (numpy releases
-    the GIL: on the second core they cost no wall time): the per-face volume and area terms the shells
-    stage sums (``six_volumes_and_areas``), then the binary STL records the write stage writes
-    (``stl_records``). Each is handed out only for the very arrays it was computed on (compared bit for
-    bit, as written: float32 coordinates for the records), so the output and report are the same either
-    way; ``cancel`` stops it between two blocks once topology finds something to repair."""
+    """The per-face volume and area terms (``six_volumes_and_areas``) of a large cleaned mesh, the sums of
+    the shells stage and verification, made in a thread beside topology (numpy releases the GIL: on the
+    second core they cost no wall time). Handed out only for the very arrays they were computed on
+    (compared bit for bit), so the report is the same either way; ``cancel`` stops the work between two
+    quarters once topology finds something to repair or more than one shell."""
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, records: bool) -> None:
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
         self._vertices, self._faces = vertices, faces
         self._stop = threading.Event()
         self._terms: tuple[np.ndarray, np.ndarray] | None = None
-        self._records: np.ndarray | None = None
-        self._terms_done, self._done = threading.Event(), threading.Event()
-        self._thread = threading.Thread(target=self._run, args=(records,), name="solid-ahead", daemon=True)
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="solid-ahead", daemon=True)
         try:
             self._thread.start()
-        except RuntimeError:  # no room for a thread: nothing ahead, each stage makes its own
-            self._terms_done.set()
+        except RuntimeError:  # no room for a thread: nothing ahead, the shells stage sums its own
             self._done.set()
 
-    def _run(self, records: bool) -> None:
+    def _run(self) -> None:
         from worker.repair.geometry import FACE_BLOCK, six_volumes_and_areas
-        from worker.repair.io.stl import stl_records
 
         try:
             # in quarters (whole blocks: the same per-face numbers) so that a cancel is seen soon
@@ -166,49 +162,29 @@ class SolidAhead:
                     return
                 parts.append(six_volumes_and_areas(self._vertices, self._faces[s : s + step]))
             self._terms = (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
-            self._terms_done.set()
-            if records:
-                self._records = stl_records(self._vertices, self._faces, self._stop.is_set)
-        except Exception:  # noqa: BLE001 - the stage that needs it computes it again, and raises there
+        except Exception:  # noqa: BLE001 - the shells stage computes them again, and raises there
             pass
         finally:
-            self._terms_done.set()
             self._done.set()
 
     def cancel(self) -> None:
-        """Stop (the mesh will change, or nothing more is wanted); returns at once."""
+        """Stop (the mesh will change, or the terms are not wanted); returns at once."""
         self._stop.set()
-
-    def _same_faces(self, faces: np.ndarray) -> bool:
-        return faces is self._faces or (faces.shape == self._faces.shape and np.array_equal(faces, self._faces))
 
     def terms(self, vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """``six_volumes_and_areas(vertices, faces)`` if computed on exactly this mesh, else None."""
-        same = vertices is self._vertices or (vertices.shape == self._vertices.shape and vertices.dtype
-                                              == self._vertices.dtype and np.array_equal(
+        same_v = vertices is self._vertices or (vertices.shape == self._vertices.shape and vertices.dtype
+                                                == self._vertices.dtype and np.array_equal(
             vertices.view(np.uint64), self._vertices.view(np.uint64)))
-        if not (same and self._same_faces(faces)):
-            return None
-        self._terms_done.wait()
-        return self._terms
-
-    def records(self, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray | None:
-        """``stl_records(vertices, faces)`` if computed on a mesh written the same (the same float32
-        coordinates bit for bit, the same faces), else None."""
-        if not self._same_faces(faces) or vertices.shape != self._vertices.shape:
-            return None
-        with np.errstate(over="ignore"):
-            same = vertices is self._vertices or np.array_equal(
-                np.asarray(vertices, np.float64).astype(np.float32).view(np.uint32),
-                self._vertices.astype(np.float32).view(np.uint32))
-        if not same:
+        same_f = faces is self._faces or (faces.shape == self._faces.shape and np.array_equal(faces, self._faces))
+        if not (same_v and same_f):
             return None
         self._done.wait()
-        return self._records
+        return self._terms
 
 
-def start_solid_ahead(vertices: np.ndarray, faces: np.ndarray, *, records: bool) -> SolidAhead | None:
+def start_solid_ahead(vertices: np.ndarray, faces: np.ndarray) -> SolidAhead | None:
     """A ``SolidAhead`` on a float64 mesh of at least ``AHEAD_MIN_FACES`` faces, else None."""
     if len(faces) < AHEAD_MIN_FACES or vertices.dtype != np.float64:
         return None
-    return SolidAhead(vertices, faces, records=records)
+    return SolidAhead(vertices, faces)

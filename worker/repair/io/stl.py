@@ -13,11 +13,11 @@ import itertools
 import logging
 import os
 import re
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.background import Background
 from worker.repair.errors import (
     EmptyMeshError,
     InvalidMeshError,
@@ -25,10 +25,13 @@ from worker.repair.errors import (
     TruncatedMeshError,
     UnsupportedFormatError,
 )
-from worker.repair.geometry import FACE_BLOCK, face_blocks
+from worker.repair.geometry import FACE_BLOCK
 from worker.repair.report import InputReport
 
 log = logging.getLogger(__name__)
+
+# From this many faces the records are filled on two threads (below, a thread buys little).
+PARALLEL_MIN_FACES = 200_000
 
 HEADER_BYTES = 80
 RECORD_BYTES = 50
@@ -120,13 +123,18 @@ def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndar
     vertices : (n, 3) float64; faces : (m, 3) int64. Degenerate faces get a zero normal.
     """
     records = stl_records(vertices, faces)
-    assert records is not None
-    write_stl_records(path, records)
+    with open(path, "wb") as fh:
+        fh.write(_WRITE_HEADER)
+        fh.write(np.uint32(len(records)).astype("<u4").tobytes())
+        records.tofile(fh)
 
 
-def stl_records(vertices: np.ndarray, faces: np.ndarray, stop: Callable[[], bool] | None = None) -> np.ndarray | None:
-    """The binary STL's records of (vertices (n, 3) float64, faces (m, 3) int64): (m,) of ``_RECORD``;
-    None when ``stop()`` turns true between two blocks (work started ahead of being needed, then not needed)."""
+def stl_records(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The binary STL's records of (vertices (n, 3) float64, faces (m, 3) int64): (m,) of ``_RECORD``.
+
+    On a big mesh the second half of the blocks is filled in a thread (numpy releases the GIL): the same
+    numbers, block for block, in half the wall time on two cores and the same CPU.
+    """
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     records = np.empty(len(faces), _RECORD)
@@ -135,27 +143,28 @@ def stl_records(vertices: np.ndarray, faces: np.ndarray, stop: Callable[[], bool
         v32 = vertices.astype(np.float32)
     if len(faces) and (faces.min() < 0 or faces.max() >= len(v32)):
         raise IndexError(f"face index out of range: faces reference 0..{faces.max()}, {len(v32)} vertices")
-    # a block of faces at a time: the corners gathered into a contiguous buffer that stays in cache
-    # (a gather straight into the records' 50-byte stride is twice as slow), copied into the records,
-    # and the normals computed in float64 from those float32 corners
-    gathered = np.empty((min(len(faces), FACE_BLOCK), 3, 3), np.float32)
-    for s in face_blocks(len(faces)):
-        if stop is not None and stop():
-            return None
-        block = slice(s, s + FACE_BLOCK)
-        corners = gathered[: len(faces[block])]
-        np.take(v32, faces[block], axis=0, out=corners, mode="clip")
-        records["vertices"][block] = corners
-        records["normal"][block] = _unit_normals(corners)
+    if len(faces) < PARALLEL_MIN_FACES:
+        _fill_records(records, v32, faces, 0, len(faces))
+        return records
+    half = (len(faces) // 2 // FACE_BLOCK) * FACE_BLOCK
+    second = Background(lambda: _fill_records(records, v32, faces, half, len(faces)))
+    _fill_records(records, v32, faces, 0, half)
+    second.result()
     return records
 
 
-def write_stl_records(path: str | os.PathLike[str], records: np.ndarray) -> None:
-    """Write ``stl_records``' records as a binary STL file."""
-    with open(path, "wb") as fh:
-        fh.write(_WRITE_HEADER)
-        fh.write(np.uint32(len(records)).astype("<u4").tobytes())
-        records.tofile(fh)
+def _fill_records(records: np.ndarray, v32: np.ndarray, faces: np.ndarray, start: int, stop: int) -> None:
+    """Records ``start:stop`` (``start`` a whole number of blocks): corners and unit normals."""
+    # a block of faces at a time: the corners gathered into a contiguous buffer that stays in cache
+    # (a gather straight into the records' 50-byte stride is twice as slow), copied into the records,
+    # and the normals computed in float64 from those float32 corners
+    gathered = np.empty((min(stop - start, FACE_BLOCK), 3, 3), np.float32)
+    for s in range(start, stop, FACE_BLOCK):
+        block = slice(s, min(s + FACE_BLOCK, stop))
+        corners = gathered[: block.stop - s]
+        np.take(v32, faces[block], axis=0, out=corners, mode="clip")
+        records["vertices"][block] = corners
+        records["normal"][block] = _unit_normals(corners)
 
 
 def _unit_normals(corners: np.ndarray) -> np.ndarray:

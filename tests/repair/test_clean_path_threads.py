@@ -137,9 +137,14 @@ def test_the_pipeline_writes_and_reports_the_same_with_work_ahead(case: str, tmp
 
     _threaded(monkeypatch)
     monkeypatch.setattr(stl, "PARALLEL_MIN_FACES", 0)
-    started: list[SolidAhead] = []
+    started: list[SolidAhead | None] = []
     real = pipeline.start_solid_ahead
-    monkeypatch.setattr(pipeline, "start_solid_ahead", lambda *a: started.append(real(*a)) or started[-1])
+
+    def spy(vertices: np.ndarray, faces: np.ndarray) -> SolidAhead | None:
+        started.append(real(vertices, faces))
+        return started[-1]
+
+    monkeypatch.setattr(pipeline, "start_solid_ahead", spy)
     ahead = run("ahead")
     assert len(started) == 1
     _serial(monkeypatch)

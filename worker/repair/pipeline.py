@@ -24,7 +24,7 @@ import numpy as np
 
 from worker.repair.background import Background
 from worker.repair.finish.flat_shells import orient_flat_shells
-from worker.repair.finish.manifold_ahead import ManifoldAhead, start_ahead
+from worker.repair.finish.manifold_ahead import ManifoldAhead, SolidAhead, start_ahead, start_solid_ahead
 from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
 from worker.repair.finish.rounding import RoundingResult, round_to_float32
 from worker.repair.finish.separate import separate_coincident_vertices
@@ -161,6 +161,7 @@ class _Detection:
     regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
     reach: float  # that ε₂
     ahead: ManifoldAhead | None  # manifold3d's verdict on the cleaned mesh, under way while nothing needed repair
+    solid_ahead: SolidAhead | None  # the cleaned mesh's volume terms, likewise
     untouched: bool  # cleanup removed nothing, topology found nothing to repair (no border, pinch or flip)
 
 
@@ -169,20 +170,25 @@ def _detect(
 ) -> _Detection:
     report = RepairReport(status="analyzed", input=input_report)
     with stages.stage("cleanup"):
-        clean = clean_soup(vertices, faces)
+        clean = clean_soup(vertices, faces, sort_edges=True)
         report.cleanup = clean.report
         report.removed.extend(clean.removed)
         # manifold3d's verdict on the cleaned mesh, beside topology: the mesh verified at the end unless
         # the repair changes it (stopped after its manifold check, its peak RSS stays low: bench/README.md)
         ahead = start_ahead(clean.vertices, clean.faces)
+        # and the shells' volume terms of that mesh, on the second core beside topology
+        solid_ahead = start_solid_ahead(clean.vertices, clean.faces)
     with stages.stage("topology"):
-        topo = analyze_topology(clean.vertices, clean.faces)
+        topo = analyze_topology(clean.vertices, clean.faces, clean.adjacency)
         flipped = topo.oriented.flipped
         # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out
         untouched = not (tuple(topo.borders.loops) or topo.split.nonmanifold_vertices or flipped.any())
         if ahead is not None and not untouched:
             ahead.cancel(wait=False)  # its first phase ends in its own time, beside the repair
             ahead = None
+        if solid_ahead is not None and (not untouched or topo.oriented.n_components != 1):
+            solid_ahead.cancel()
+            solid_ahead = None
         lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
         if tuple(topo.borders.loops) and params.nearby_radius != 0:
             # the border stages are imported by a mesh with borders (~0.1 s, not on a closed one)
@@ -259,7 +265,7 @@ def _detect(
         report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
     distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
     return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
-                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead,
+                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead, solid_ahead,
                       untouched and not clean.removed and not topo.split.nonmanifold_edges
                       and not topo.oriented.non_orientable.any())
 
@@ -291,6 +297,8 @@ def _analyze(
     det = _detect(vertices, faces, input_report, params, stages)
     if det.ahead is not None:
         det.ahead.cancel()
+    if det.solid_ahead is not None:
+        det.solid_ahead.cancel()
     report = det.report
     with stages.stage("verify"):
         report.input_verification = verify_solid(vertices, faces)
@@ -382,7 +390,8 @@ def _repair(
     with stages.stage("shells"):
         # no face added: every vertex has one fan since the split, so the components are the shells
         same_faces = len(f) == len(det.faces) and v is det.vertices  # a zip may join components, adding none
-        shells = orient_shells_outward(v, f, (det.n_components, det.component) if same_faces else None)
+        terms = det.solid_ahead.terms(v, f) if det.solid_ahead is not None and det.n_components == 1 else None
+        shells = orient_shells_outward(v, f, (det.n_components, det.component) if same_faces else None, terms)
         f = shells.faces
         report.topology.clean_solid = det.untouched and shells.n_shells == 1 and not shells.reversed_shells
         # faces keep their order through every stage after stitching: input, stitches, hole fills

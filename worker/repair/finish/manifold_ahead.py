@@ -130,3 +130,61 @@ def start_ahead(vertices: np.ndarray, faces: np.ndarray) -> ManifoldAhead | None
         return ManifoldAhead(vertices, faces)
     except (RuntimeError, AttributeError):
         return None
+
+
+class SolidAhead:
+    """The per-face volume and area terms (``six_volumes_and_areas``) of a large cleaned mesh, the sums of
+    the shells stage and verification, made in a thread beside topology (numpy releases the GIL: on the
+    second core they cost no wall time). Handed out only for the very arrays they were computed on
+    (compared bit for bit), so the report is the same either way; ``cancel`` stops the work between two
+    quarters once topology finds something to repair or more than one shell."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
+        self._vertices, self._faces = vertices, faces
+        self._stop = threading.Event()
+        self._terms: tuple[np.ndarray, np.ndarray] | None = None
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="solid-ahead", daemon=True)
+        try:
+            self._thread.start()
+        except RuntimeError:  # no room for a thread: nothing ahead, the shells stage sums its own
+            self._done.set()
+
+    def _run(self) -> None:
+        from worker.repair.geometry import FACE_BLOCK, six_volumes_and_areas
+
+        try:
+            # in quarters (whole blocks: the same per-face numbers) so that a cancel is seen soon
+            step = FACE_BLOCK * max(1, -(-len(self._faces) // (4 * FACE_BLOCK)))
+            parts = []
+            for s in range(0, len(self._faces), step):
+                if self._stop.is_set():
+                    return
+                parts.append(six_volumes_and_areas(self._vertices, self._faces[s : s + step]))
+            self._terms = (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
+        except Exception:  # noqa: BLE001 - the shells stage computes them again, and raises there
+            pass
+        finally:
+            self._done.set()
+
+    def cancel(self) -> None:
+        """Stop (the mesh will change, or the terms are not wanted); returns at once."""
+        self._stop.set()
+
+    def terms(self, vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """``six_volumes_and_areas(vertices, faces)`` if computed on exactly this mesh, else None."""
+        same_v = vertices is self._vertices or (vertices.shape == self._vertices.shape and vertices.dtype
+                                                == self._vertices.dtype and np.array_equal(
+            vertices.view(np.uint64), self._vertices.view(np.uint64)))
+        same_f = faces is self._faces or (faces.shape == self._faces.shape and np.array_equal(faces, self._faces))
+        if not (same_v and same_f):
+            return None
+        self._done.wait()
+        return self._terms
+
+
+def start_solid_ahead(vertices: np.ndarray, faces: np.ndarray) -> SolidAhead | None:
+    """A ``SolidAhead`` on a float64 mesh of at least ``AHEAD_MIN_FACES`` faces, else None."""
+    if len(faces) < AHEAD_MIN_FACES or vertices.dtype != np.float64:
+        return None
+    return SolidAhead(vertices, faces)

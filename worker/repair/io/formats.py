@@ -25,8 +25,10 @@ import numpy as np
 from worker.repair.errors import EmptyMeshError, InvalidMeshError, UnsupportedFormatError
 from worker.repair.io.obj import read_obj
 from worker.repair.io.stl import (
+    GLB_MAGIC,
     HEADER_BYTES,
     RECORD_BYTES,
+    ZIP_MAGIC,
     ReadResult,
     read_binary_stl_file,
     read_stl,
@@ -122,9 +124,9 @@ def _sniff(data: bytes, filename_hint: str | None) -> str:
     size = len(data)
     if size == 0:
         raise EmptyMeshError("empty file: 0 bytes")
-    if data[:4] == b"PK\x03\x04":
+    if data[:4] == ZIP_MAGIC:
         return "3mf"
-    if data[:4] == b"glTF":
+    if data[:4] == GLB_MAGIC:
         raise UnsupportedFormatError("glTF binary (GLB) is a scene format, not one printprep reads: "
                                      "export the model as STL, 3MF, OBJ, PLY or OFF")
     if size >= HEADER_BYTES + 4:

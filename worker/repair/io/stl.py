@@ -90,9 +90,11 @@ def read_stl(data: bytes) -> ReadResult:
     return _read_binary_inconsistent(data, declared)
 
 
-# What a file must not start with to be read as binary STL by its size equation alone: the magic
-# words ``formats._sniff`` looks for first (a 3MF's zip, a GLB).
-_OTHER_MAGIC = (b"PK\x03\x04", b"glTF")
+# The magic words of the formats ``formats._sniff`` looks for before the size equation: a file
+# starting with one is not read as binary STL by its size alone.
+ZIP_MAGIC = b"PK\x03\x04"  # a 3MF is a zip archive
+GLB_MAGIC = b"glTF"
+_OTHER_MAGIC = (ZIP_MAGIC, GLB_MAGIC)
 
 
 def read_binary_stl_file(path: str | os.PathLike[str]) -> ReadResult | None:

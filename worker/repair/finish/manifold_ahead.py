@@ -30,6 +30,7 @@ import threading
 
 import numpy as np
 
+from worker.repair.background import Background
 from worker.repair.report import ManifoldScope
 
 # Below this many faces manifold3d takes under ~0.25 s and the thread buys little.
@@ -142,30 +143,19 @@ class SolidAhead:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
         self._vertices, self._faces = vertices, faces
         self._stop = threading.Event()
-        self._terms: tuple[np.ndarray, np.ndarray] | None = None
-        self._done = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="solid-ahead", daemon=True)
-        try:
-            self._thread.start()
-        except RuntimeError:  # no room for a thread: nothing ahead, the shells stage sums its own
-            self._done.set()
+        self._work = Background(self._compute)
 
-    def _run(self) -> None:
+    def _compute(self) -> tuple[np.ndarray, np.ndarray] | None:
         from worker.repair.geometry import FACE_BLOCK, six_volumes_and_areas
 
-        try:
-            # in quarters (whole blocks: the same per-face numbers) so that a cancel is seen soon
-            step = FACE_BLOCK * max(1, -(-len(self._faces) // (4 * FACE_BLOCK)))
-            parts = []
-            for s in range(0, len(self._faces), step):
-                if self._stop.is_set():
-                    return
-                parts.append(six_volumes_and_areas(self._vertices, self._faces[s : s + step]))
-            self._terms = (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
-        except Exception:  # noqa: BLE001 - the shells stage computes them again, and raises there
-            pass
-        finally:
-            self._done.set()
+        # in quarters (whole blocks: the same per-face numbers) so that a cancel is seen soon
+        step = FACE_BLOCK * max(1, -(-len(self._faces) // (4 * FACE_BLOCK)))
+        parts = []
+        for s in range(0, len(self._faces), step):
+            if self._stop.is_set():
+                return None
+            parts.append(six_volumes_and_areas(self._vertices, self._faces[s : s + step]))
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def cancel(self) -> None:
         """Stop (the mesh will change, or the terms are not wanted); returns at once."""
@@ -179,8 +169,10 @@ class SolidAhead:
         same_f = faces is self._faces or (faces.shape == self._faces.shape and np.array_equal(faces, self._faces))
         if not (same_v and same_f):
             return None
-        self._done.wait()
-        return self._terms
+        try:
+            return self._work.result()
+        except Exception:  # noqa: BLE001 - the shells stage computes them again, and raises there
+            return None
 
 
 def start_solid_ahead(vertices: np.ndarray, faces: np.ndarray) -> SolidAhead | None:

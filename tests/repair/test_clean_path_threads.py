@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tests import meshes
-from worker.repair import pipeline
+from worker.repair import background, pipeline
 from worker.repair.finish import manifold_ahead
 from worker.repair.finish.manifold_ahead import SolidAhead
 from worker.repair.geometry import six_volumes_and_areas
@@ -34,12 +34,14 @@ def _random_mesh(seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _serial(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(background, "THREADS", False)
     monkeypatch.setattr(adjacency, "PARALLEL_MIN_HALFEDGES", 1 << 62)
     monkeypatch.setattr(analysis, "PARALLEL_MIN_FACES", 1 << 62)
     monkeypatch.setattr(cleanup, "PARALLEL_MIN_FACES", 1 << 62)
 
 
 def _threaded(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(background, "THREADS", True)  # whatever the machine's load
     monkeypatch.setattr(adjacency, "PARALLEL_MIN_HALFEDGES", 0)
     monkeypatch.setattr(analysis, "PARALLEL_MIN_FACES", 0)
     monkeypatch.setattr(cleanup, "PARALLEL_MIN_FACES", 0)
@@ -110,6 +112,7 @@ def test_records_filled_on_two_threads_are_the_serial_bytes(monkeypatch: pytest.
     monkeypatch.setattr(stl, "PARALLEL_MIN_FACES", 1 << 62)
     serial = stl.stl_records(v, f).tobytes()
     monkeypatch.setattr(stl, "PARALLEL_MIN_FACES", 0)
+    monkeypatch.setattr(background, "THREADS", True)
     assert stl.stl_records(v, f).tobytes() == serial
     assert stl.stl_records(v, f[:5]).tobytes() == serial[: 5 * stl.RECORD_BYTES]
 

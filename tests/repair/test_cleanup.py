@@ -231,6 +231,7 @@ def corner_sets(tris: np.ndarray) -> set[frozenset]:
 def test_the_zero_area_test_beside_the_weld_decides_the_same(dtype, monkeypatch: pytest.MonkeyPatch) -> None:
     """On the input's corners (in a thread, big meshes) as on the welded ones: collinear, repeated,
     duplicate and -0.0 corners all counted alike."""
+    import worker.repair.background as background
     import worker.repair.topology.cleanup as cleanup
 
     v, f = soup(*cube())
@@ -239,6 +240,7 @@ def test_the_zero_area_test_beside_the_weld_decides_the_same(dtype, monkeypatch:
     f = np.concatenate([f, [[n, n + 1, n + 2], [n, n + 3, n + 1], [n, n, n + 3], f[0]]])  # collinear, one, repeated, dup
     serial = clean_soup(v, f)
     monkeypatch.setattr(cleanup, "PARALLEL_MIN_FACES", 1)
+    monkeypatch.setattr(background, "THREADS", True)
     beside = clean_soup(v, f)
     assert beside.report == serial.report and beside.removed == serial.removed
     assert np.array_equal(beside.faces, serial.faces) and np.array_equal(beside.vertices, serial.vertices)

@@ -3,11 +3,38 @@ queries, manifold3d's ``ExecutionContext.from_mesh``): on a second core it costs
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
 T = TypeVar("T")
+
+# None: threads beside the pipeline when ``core_to_spare`` finds a core for them; True / False: always / never.
+THREADS: bool | None = None
+# Half a core of the 1-minute load average over all but one CPU still counts as one idle: the average lags.
+LOAD_SLACK = 0.5
+
+
+def core_to_spare() -> bool:
+    """Whether a thread beside the pipeline would have a core of its own: two CPUs or more for this process
+    and a 1-minute load average under all but one of them (``LOAD_SLACK``). Without one the thread's work
+    is the same CPU on the same core, plus the page faults and GIL hand-offs of two live threads: on the
+    shared 2-core host at load 7 the clean 1M torus took 8-13% more wall time with the threads than
+    without (bench/README.md). What a thread computes is the serial result either way."""
+    if THREADS is not None:
+        return THREADS
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    if cpus < 2:
+        return False
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # no load average to read: as before, the threads
+        return True
+    return load <= cpus - 1 + LOAD_SLACK
 
 
 class Background(Generic[T]):

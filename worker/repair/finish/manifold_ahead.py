@@ -30,7 +30,7 @@ import threading
 
 import numpy as np
 
-from worker.repair.background import Background
+from worker.repair.background import Background, core_to_spare
 from worker.repair.report import ManifoldScope
 
 # Below this many faces manifold3d takes under ~0.25 s and the thread buys little.
@@ -176,7 +176,8 @@ class SolidAhead:
 
 
 def start_solid_ahead(vertices: np.ndarray, faces: np.ndarray) -> SolidAhead | None:
-    """A ``SolidAhead`` on a float64 mesh of at least ``AHEAD_MIN_FACES`` faces, else None."""
-    if len(faces) < AHEAD_MIN_FACES or vertices.dtype != np.float64:
+    """A ``SolidAhead`` on a float64 mesh of at least ``AHEAD_MIN_FACES`` faces with a core to spare, else
+    None."""
+    if len(faces) < AHEAD_MIN_FACES or vertices.dtype != np.float64 or not core_to_spare():
         return None
     return SolidAhead(vertices, faces)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.background import Background
+from worker.repair.background import Background, core_to_spare
 from worker.repair.errors import (
     EmptyMeshError,
     InvalidMeshError,
@@ -145,7 +145,7 @@ def stl_records(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
         v32 = vertices.astype(np.float32)
     if len(faces) and (faces.min() < 0 or faces.max() >= len(v32)):
         raise IndexError(f"face index out of range: faces reference 0..{faces.max()}, {len(v32)} vertices")
-    if len(faces) < PARALLEL_MIN_FACES:
+    if len(faces) < PARALLEL_MIN_FACES or not core_to_spare():
         _fill_records(records, v32, faces, 0, len(faces))
         return records
     half = (len(faces) // 2 // FACE_BLOCK) * FACE_BLOCK

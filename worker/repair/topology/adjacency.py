@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.background import Background
+from worker.repair.background import Background, core_to_spare
 from worker.repair.geometry import edge_key_ends, edge_keys
 from worker.repair.topology.components import connected_labels
 
@@ -120,7 +120,7 @@ def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
         return edge_index, edge_key_ends(skey[starts], n)
 
     # on a big mesh in a thread (numpy releases the GIL) beside the pairs' gathers and scatters
-    ahead = Background(index_and_ends) if len(skey) >= PARALLEL_MIN_HALFEDGES else None
+    ahead = Background(index_and_ends) if len(skey) >= PARALLEL_MIN_HALFEDGES and core_to_spare() else None
     two = starts[count == 2]
     pairs = np.stack([order[two], order[two + 1]], axis=1)
     twin = np.full(len(skey), -1, dtype=np.int64)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.background import Background
+from worker.repair.background import Background, core_to_spare
 from worker.repair.report import Table1, TopologyReport
 from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency, face_components
 from worker.repair.topology.borders import BorderLoops, find_border_loops
@@ -36,7 +36,7 @@ def analyze_topology(vertices: np.ndarray, faces: np.ndarray,
     adjacency = sorted_ahead.result() if sorted_ahead is not None else edge_face_adjacency(faces)
     # the face components need only the edge sort: on a big mesh found in a thread beside the split
     # (numpy releases the GIL), and used when the split leaves the faces as they are
-    components = Background(lambda: face_components(faces, adjacency)) if len(faces) >= PARALLEL_MIN_FACES else None
+    components = Background(lambda: face_components(faces, adjacency)) if len(faces) >= PARALLEL_MIN_FACES and core_to_spare() else None
     split = split_nonmanifold(vertices, faces, adjacency)
     found = components.result() if components is not None else None
     if split.nonmanifold_vertices:

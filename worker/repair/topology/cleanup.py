@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.background import Background
+from worker.repair.background import Background, core_to_spare
 from worker.repair.errors import NonFiniteMeshError
 from worker.repair.geometry import FACE_BLOCK, face_blocks
 from worker.repair.report import CleanupReport, RemovedItem
@@ -57,7 +57,7 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
     """
     # a face's corners are the same numbers before the weld as after it, so on a big mesh the
     # zero-area test runs on the input's corners in a thread (numpy releases the GIL) beside the weld
-    ahead = Background(lambda: _zero_area_of_input(vertices, faces)) if len(faces) >= PARALLEL_MIN_FACES else None
+    ahead = Background(lambda: _zero_area_of_input(vertices, faces)) if len(faces) >= PARALLEL_MIN_FACES and core_to_spare() else None
     weld = weld_vertices(vertices, faces)
     v, f = weld.vertices, weld.faces
     if not np.isfinite(v).all():
@@ -79,7 +79,7 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
     # the edge sort of the welded faces in a thread (numpy releases the GIL) beside the duplicate test;
     # handed on when the test finds none (the faces stay as they are), else wasted
     sort_ahead = Background(lambda: edge_face_adjacency(f)) \
-        if sort_edges and len(f) >= PARALLEL_MIN_FACES and len(alive) == len(f) else None
+        if sort_edges and len(f) >= PARALLEL_MIN_FACES and len(alive) == len(f) and core_to_spare() else None
     rep = _first_with_same_vertices(fa)
     is_dup = rep != np.arange(len(fa))
     reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0

@@ -19,9 +19,9 @@ LOAD_SLACK = 0.5
 def core_to_spare() -> bool:
     """Whether a thread beside the pipeline would have a core of its own: two CPUs or more for this process
     and a 1-minute load average under all but one of them (``LOAD_SLACK``). Without one the thread's work
-    is the same CPU on the same core, plus the page faults and GIL hand-offs of two live threads: on the
-    shared 2-core host at load 7 the clean 1M torus took 8-13% more wall time with the threads than
-    without (bench/README.md). What a thread computes is the serial result either way."""
+    is the same CPU on the same core, plus the page faults and GIL hand-offs of two live threads (the clean
+    1M trimesh torus at load 7 on 2 cores: 1.65 against 1.52 s of CPU, +90 MB peak RSS; bench/README.md).
+    What a thread computes is the serial result either way."""
     if THREADS is not None:
         return THREADS
     try:

@@ -5,7 +5,8 @@ each corner moves by up to half a float32 step. Only faces with a corner that ro
 change, so only they are checked, against the faces whose boxes they reach (``FaceBoxes``). A
 pair that crosses once rounded but did not before is undone locally: by collapsing an edge of
 one of its faces shorter than a few float32 steps (link condition: the mesh stays closed and
-manifold, no face turns over), or by rounding a moved corner the other way on some axis.
+manifold, no face turns over), or by rounding a moved corner the other way on some axis (one corner,
+else both ends of an edge).
 """
 
 from __future__ import annotations
@@ -193,6 +194,31 @@ class _Fixer:
                     self.rerounded += 1
                     return np.fromiter(self.faces_of(w), np.int64)
             self._move(w, start)
+        return self._reround_edge(fa, fb)
+
+    def _reround_edge(self, fa: int, fb: int) -> np.ndarray | None:
+        """Round both moved ends of an edge of the pair to other float32 points around them, nearest
+        first, if that clears their faces: an edge lying within a rounding of the other face's plane
+        (touching solids pushed apart along their contact) crosses it unless both ends stay on its side."""
+        for face in (fa, fb):
+            for k in range(3):
+                a, b = (int(x) for x in sorted((self.f[face][k], self.f[face][(k + 1) % 3])))
+                if not ((self.v[a] != self.v64[a]).any() and (self.v[b] != self.v64[b]).any()):
+                    continue
+                start_a, start_b = self.v[a].copy(), self.v[b].copy()
+                pa, pb = _float32_brackets(self.v64[a]), _float32_brackets(self.v64[b])
+                cost = np.abs(pa - self.v64[a]).sum(axis=1)[:, None] + np.abs(pb - self.v64[b]).sum(axis=1)[None, :]
+                for i, j in zip(*np.unravel_index(np.argsort(cost, axis=None, kind="stable"), cost.shape),
+                                strict=True):
+                    if (pa[i] == start_a).all() or (pb[j] == start_b).all():
+                        continue  # one end alone was tried by _reround
+                    self._move(a, pa[i])
+                    self._move(b, pb[j])
+                    if not self._still_crossing(fa, fb) and self._clean_around(a) and self._clean_around(b):
+                        self.rerounded += 2
+                        return np.fromiter(self.faces_of(a) | self.faces_of(b), np.int64)
+                self._move(a, start_a)
+                self._move(b, start_b)
         return None
 
     def _move(self, vertex: int, point: np.ndarray) -> None:

@@ -46,7 +46,7 @@ from worker.repair.report import (
 from worker.repair.stages import Progress, StageTimer, run_on_file
 from worker.repair.tolerances import WIDE_EPSILON_STEPS
 from worker.repair.topology.adjacency import EdgeAdjacency
-from worker.repair.topology.analysis import analyze_topology, topology_report
+from worker.repair.topology.analysis import TopologyAnalysis, analyze_topology, topology_report
 from worker.repair.topology.borders import find_border_loops
 from worker.repair.topology.cleanup import clean_soup, drop_unreferenced
 
@@ -209,6 +209,8 @@ def _detect(
                 topo = analyze_topology(*drop_unreferenced(topo.split.vertices, nearby.faces))
                 flipped = flipped ^ topo.oriented.flipped  # the merge keeps the faces and their order
                 lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
+        if tuple(topo.borders.loops):
+            topo, flipped = _flatten_caps(report, topo, flipped)
     oriented, borders = topo.oriented, topo.borders
     v, f = topo.split.vertices, oriented.faces
     loops = tuple(borders.loops)
@@ -268,6 +270,26 @@ def _detect(
                       oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead, solid_ahead,
                       untouched and not clean.removed and not topo.split.nonmanifold_edges
                       and not topo.oriented.non_orientable.any())
+
+
+def _flatten_caps(report: RepairReport, topo: TopologyAnalysis,
+                  flipped: np.ndarray) -> tuple[TopologyAnalysis, np.ndarray]:
+    """``planar_caps`` on the oriented faces; the topology found again when a cap was laid flat."""
+    from worker.repair.topology.planar_caps import flatten_caps
+
+    oriented, borders = topo.oriented, topo.borders
+    caps = flatten_caps(topo.split.vertices, oriented.faces, oriented.component, tuple(borders.loops),
+                        borders.loop_component)
+    if not caps.caps:
+        return topo, flipped
+    report.removed.append(RemovedItem(
+        kind="planar_caps_flattened", count=caps.caps,
+        reason=f"planar faces without inner vertices whose jittered outline folded their needles over, moved "
+               f"onto their planes (by at most {caps.max_move:.3g}) and triangulated again from the outline",
+    ))
+    # the caps' faces keep their slots and orientation: same loops, other faces holding them
+    topo = analyze_topology(caps.vertices, caps.faces)
+    return topo, flipped ^ topo.oriented.flipped
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:

@@ -43,6 +43,7 @@ from .geometry import F64, I64, B, edge_table, face_components, face_planes, sig
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
 from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
+from .tips import needle_tips
 from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances
 from .touching import split_touching
 
@@ -137,6 +138,19 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
                            limit=budget.pairs_limit() if budget is not None
                            else PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
     pairs = ids[local]
+    tip, to = needle_tips(vertices, faces, face_edges, normals, offsets, pairs, tol)
+    if len(tip):  # the arrangement is of the mesh with its needle tips moved onto the faces they poked
+        vertices = vertices.copy()
+        vertices[tip] = to
+        normals, offsets, area2 = face_planes(vertices, faces)
+        tri = vertices[faces]
+        tri_lo, tri_hi = corner_boxes(tri)
+        lo, hi = tri_lo - tol.box_grow, tri_hi + tol.box_grow
+        local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,
+                               planes=(normals[ids], offsets[ids], tol.face), shapes=(tri[ids], faces[ids]),
+                               limit=budget.pairs_limit() if budget is not None
+                               else PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
+        pairs = ids[local]
     if budget is not None:
         budget.used["pairs"] = len(pairs)
     m = len(faces)

@@ -41,3 +41,18 @@ def test_needle_wide_at_the_face_is_cut() -> None:
     assert len(crossing_pairs(r.vertices, r.faces)) == 0
     assert r.vertices[:, 2].min() == pytest.approx(0.0)
     assert not np.any((r.vertices[:, 2] < 1.0 - 1e-12) & (r.vertices[:, 2] > 0.5))
+
+
+@pytest.mark.parametrize("depth", [2e-9, 3.5e-9])
+def test_corner_in_a_face_slab_touches_it(depth: float) -> None:
+    # one corner of a tetrahedron within the top face's slab (2 tol, tol 2.4e-9) but under it: in the
+    # plane by the tolerance, so nothing is cut, and it must not stay through the face
+    v, f = join(box(), tetrahedron(np.array([[0.3, 0.6, 1.0 - depth], [0.1, 0.5, 1.5], [0.5, 0.5, 1.5],
+                                             [0.3, 0.8, 1.5]])))
+    assert len(crossing_pairs(v, f, tol=1e-12)) == 3
+    r = resolve_intersections(v, f)
+    assert r.report.closed
+    assert_solid(r.vertices, r.faces)
+    assert len(crossing_pairs(r.vertices, r.faces, tol=1e-12)) == 0
+    assert r.vertices[:, 2][r.vertices[:, 2] > 0.5].min() == 1.0
+    assert point_to_surface(r.vertices, v, f).max() <= depth * 1.01

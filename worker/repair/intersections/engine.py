@@ -8,6 +8,7 @@ simultaneously").
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -68,6 +69,7 @@ class IntersectionResult:
     contact: B | None = None
     removed: F64 | None = None  # (k,3,3) the pieces removed as interior (of resolve)
     removed_source: I64 | None = None  # (k,) their input faces
+    fused_contact: bool = False  # a shell's self-contact was fused because keeping it did not close
 
 
 @dataclass
@@ -456,6 +458,12 @@ def resolve_intersections(vertices: ArrayLike, faces: ArrayLike, *, tolerance: f
     by_repair = np.zeros(len(f), bool) if made is None else np.asarray(made, bool).reshape(len(f))
     budget = WorkBudget(len(f))
     result = _resolve(v, f, tolerance, budget, resolution, by_repair)
+    if result.report.closed and result.fused_contact and resolution and tolerance is None:
+        tri, area2 = v[f], face_planes(v, f)[2]
+        round_off = face_tolerances(v, f, tri, area2, None, None)[0].vertex
+        kept = _at_meeting_resolution(v, f, resolution, round_off, result, by_repair)
+        if kept is not result and not kept.fused_contact:
+            return kept
     if result.report.closed or not resolution or tolerance is not None or budget.gave_up:
         return result
     tri, area2 = v[f], face_planes(v, f)[2]
@@ -524,6 +532,7 @@ def _select_resolve(arr: _Arrangement, made: B | None) -> IntersectionResult:
             return kept
     fused = _select(arr, "resolve")
     if itself.any() and fused.report.closed:
+        fused = dataclasses.replace(fused, fused_contact=True)
         fused.report.note = "; ".join(filter(None, [fused.report.note, "where a shell touches itself face to face "
                                                     "its layers are fused: kept apart, the result did not close"]))
     return fused

@@ -6,7 +6,11 @@ edge points are one vertex (Segal & Sequin, "vertices that fall within tolerance
 there is no segment, nothing is cut and the tip stays through the face (prusa_extruder_idler_quads,
 bench/README.md). The tip's region beyond the plane has no width at the tolerance: the tip vertex
 is moved to that merged point, on both planes, when it lies within the maximum vertex tolerance
-of it (Fig. 19's bound), so the faces touch there instead of crossing.
+of it (Fig. 19's bound), so the faces touch there instead of crossing. Likewise a corner inside
+another face's slab (Fig. 18: in its plane) with the rest of its face on one side touches that
+face, but lies up to two tolerances through it: it is projected onto the plane. The float32
+rounding stage then mends what rounding makes cross (finish/rounding.py), as it only mends
+pairs that did not cross before.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import numpy as np
 
 from .geometry import F64, I64
 from .narrow import _classify, _face_intervals, _outside_by
-from .tolerances import Tolerances
+from .tolerances import MAX_MERGE_SPAN_FACTOR, Tolerances
 
 
 def needle_tips(vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: F64, pairs: I64,
@@ -46,7 +50,6 @@ def needle_tips(vertices: F64, faces: I64, face_edges: I64, normals: F64, offset
 def _tips_of(vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: F64, needle: I64, plane: I64,
              tol: Tolerances) -> tuple[I64, F64, F64]:
     """Tips of the faces needle (k,) through the faces plane (k,): vertex ids, targets, depths."""
-    empty = np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0)
     tri_n, tri_p = vertices[faces[needle]], vertices[faces[plane]]
     d_n = np.einsum("kjc,kc->kj", tri_n, normals[plane]) - offsets[plane][:, None]
     d_p = np.einsum("kjc,kc->kj", tri_p, normals[needle]) - offsets[needle][:, None]
@@ -59,8 +62,9 @@ def _tips_of(vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: 
     ulen = np.linalg.norm(u, axis=1)
     ok = lone & plane_crossed & (ulen > 1e-12)
     idx = np.flatnonzero(ok)
+    touching = _touching(vertices, faces, normals, needle, plane, d_n, s_n, tol)
     if len(idx) == 0:
-        return empty
+        return touching
     u = u[idx] / ulen[idx][:, None]
     t0n, t1n, _, _, p0n, p1n, _ = _face_intervals(tri_n[idx], d_n[idx], s_n[idx], faces[needle[idx]],
                                                    face_edges[needle[idx]], plane[idx], u)
@@ -76,4 +80,33 @@ def _tips_of(vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: 
     move = np.linalg.norm(vertices[tip] - mid, axis=1)
     short &= move <= tol.max_vertex
     depth = np.abs(d_n[idx][rows, corner])
-    return tip[short], mid[short], depth[short]
+    t_v, t_p, t_d = touching
+    return (np.concatenate([tip[short], t_v]), np.concatenate([mid[short], t_p]),
+            np.concatenate([depth[short], t_d]))
+
+
+def _touching(vertices: F64, faces: I64, normals: F64, needle: I64, plane: I64, d_n: F64, s_n: I64,
+              tol: Tolerances) -> tuple[I64, F64, F64]:
+    """A corner in the other face's slab (Fig. 18: in its plane), the rest strictly on one side, over
+    the other face's interior: the faces touch at that corner, which is projected onto the plane."""
+    zero = s_n == 0
+    one = (zero.sum(axis=1) == 1) & ((s_n > 0).sum(axis=1) == 2) | (zero.sum(axis=1) == 1) & ((s_n < 0).sum(axis=1) == 2)
+    idx = np.flatnonzero(one)
+    corner = np.argmax(zero[idx], axis=1)
+    d = d_n[idx, corner]
+    tip = faces[needle[idx], corner]
+    target = vertices[tip] - d[:, None] * normals[plane[idx]]
+    inside = _inside_by(target, vertices[faces[plane[idx]]], normals[plane[idx]]) >= MAX_MERGE_SPAN_FACTOR * tol.merge
+    inside &= d != 0.0
+    return tip[inside], target[inside], np.abs(d[inside])
+
+
+def _inside_by(q: F64, tri: F64, n: F64) -> F64:
+    """How far each point q (k,3), taken in the plane of tri (k,3,3), lies inside it from its nearest edge."""
+    best = np.full(len(q), np.inf)
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        e = tri[:, b] - tri[:, a]
+        ln = np.linalg.norm(e, axis=1)
+        side = np.einsum("ij,ij->i", np.cross(e, q - tri[:, a]), n) / np.where(ln > 0, ln, 1.0)
+        best = np.minimum(best, side)
+    return best

@@ -68,3 +68,39 @@ def test_join_regions_is_the_pair_graphs_components():
         # the same partition: each region one expected label, as many regions as labels
         assert len(np.unique(region)) == len(np.unique(expected))
         assert len(np.unique(np.stack([region, expected], 1), axis=0)) == len(np.unique(expected))
+
+
+def _small_rings(count: int) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """``count`` coarse 16-gons of radius 2 on a grid 5 apart (a support structure's open tube ends), every
+    second one doubled 0.15 above its neighbour: within its chord-widened reach, beyond ε."""
+    side = int(np.ceil(np.sqrt(count / 2)))
+    rings = []
+    for k in range(count // 2):
+        centre = (5.0 * (k % side), 5.0 * (k // side))
+        ring = _ring(2.0, centre)
+        rings += [ring, ring + [0.0, 0.0, 0.15]]
+    loops = [k * RING_SIDES + np.arange(RING_SIDES) for k in range(len(rings))]
+    return np.vstack(rings), loops, np.arange(len(rings), dtype=np.int64)
+
+
+def test_count_crack_regions_many_small_pieces_is_the_pair_graph_and_quick():
+    import time
+
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from worker.repair.match.chord import pairs_within, widening
+    from worker.repair.match.footprints import sample_borders
+
+    v, loops, loop_component = _small_rings(1200)
+    start = time.process_time()
+    regions = count_crack_regions(v, loops, loop_component, len(loops), reach=0.1, discretization=0.1)
+    seconds = time.process_time() - start
+    fp = sample_borders(v, loops, 0.1).footprints
+    pairs = pairs_within(fp.points, 0.1, widening(v, loops, fp))
+    a, b = loop_component[fp.loop[pairs[:, 0]]], loop_component[fp.loop[pairs[:, 1]]]
+    expected = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(len(loops),) * 2))[0]
+    assert regions == expected == len(loops) // 2  # each ring joined to its double, no other
+    # 1,200 pieces, 150k footprints, all widened, each with a few neighbours: Borůvka's rounds over 11
+    # label bits took 1.9 s CPU (0779329), listing the pairs 0.36 s
+    assert seconds < 1.0

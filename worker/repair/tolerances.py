@@ -146,6 +146,11 @@ SMALL_PLANAR_MAX_VERTICES = 28
 # Border footprints the crack-region count looks at, at most (evenly strided): a crack is many
 # footprints long, so a stride still finds it, and the neighbour search stays small.
 REGION_MAX_FOOTPRINTS = 200_000
+# The region count lists every footprint pair where a footprint's search finds at most this many
+# on average (the support 3MF's open pieces ~25; a coarse printer bed's widened rims ~1,000, joined
+# by nearest-neighbour rounds instead), the mean taken over this many footprints.
+REGION_LISTED_BALL = 64
+REGION_BALL_SAMPLES = 2_000
 
 # Vertices sampled per shell for the winding-number nesting test.
 SAMPLES_PER_SHELL = 32

@@ -72,10 +72,16 @@ def pairs_within(points: np.ndarray, epsilon: float, extra: np.ndarray | None,
     the two are one search: a curved part whose every footprint is widened a little.
     Pairs come in no particular order. tree : a ``cKDTree`` of these points already built, or None.
     """
+    return pairs_within_radius(points, epsilon, search_radius(epsilon, extra, len(points)), tree)
+
+
+def pairs_within_radius(points: np.ndarray, epsilon: float, radius: np.ndarray,
+                        tree: cKDTree | None = None) -> np.ndarray:
+    """``pairs_within``'s pairs, i < j closer than max(radius_i, radius_j), radius (n,) ≥ ε
+    being ``search_radius``'s."""
     from scipy.spatial import cKDTree  # 75 ms of import: only inputs with borders need it
 
     tree = cKDTree(points) if tree is None else tree
-    radius = search_radius(epsilon, extra, len(points))
     wide = np.flatnonzero(radius > epsilon)
     if len(wide) == 0:
         return tree.query_pairs(epsilon, output_type="ndarray").astype(np.int64, copy=False)

@@ -10,9 +10,9 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from worker.repair.match.chord import pairs_within, search_radius, widening
+from worker.repair.match.chord import pairs_within_radius, search_radius, widening
 from worker.repair.match.footprints import BorderSamples, sample_borders
-from worker.repair.tolerances import REGION_MAX_FOOTPRINTS
+from worker.repair.tolerances import REGION_BALL_SAMPLES, REGION_LISTED_BALL, REGION_MAX_FOOTPRINTS
 
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree
@@ -46,14 +46,25 @@ def _join_regions(points: np.ndarray, reach: float, radius: np.ndarray, componen
                   tree: cKDTree | None = None) -> np.ndarray:
     """(n_components,) int64 region of each component, two joined where a point (n, 3) of one lies
     within max(radius_i, radius_j) ≥ reach of a point of the other: the components of the graph of
-    ``pairs_within``'s pairs, without listing the pairs of the widened points (a widened curve finds
-    ~r² of them per point, nearly all within its own component: 45M and 4.8 GB for one 5k-face
-    printer bed, bench/README.md). The pairs within ``reach`` are listed (few, and a soup's many
-    components are mostly joined by them); a pair farther apart has a widened end, whose search
-    finds it (``_join_within``)."""
-    pairs = pairs_within(points, reach, None, tree)
+    ``pairs_within``'s pairs. Where a point's search finds few points (the support 3MF's 1,188 open
+    pieces: ~25) the pairs are listed. Where it finds many, listing them is what costs (a widened
+    curve finds ~r² of them per point, nearly all within its own component: 45M and 4.8 GB for one
+    5k-face printer bed, bench/README.md): the pairs within ``reach`` are listed (few, and a soup's
+    many components are mostly joined by them); a pair farther apart has a widened end, whose
+    search finds it (``_join_within``)."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(points) if tree is None else tree
+    listed = _mean_ball(points, radius, tree) <= REGION_LISTED_BALL
+    pairs = pairs_within_radius(points, reach, radius if listed else np.full(len(points), reach), tree)
     region = _merged(np.arange(n_components, dtype=np.int64), component[pairs[:, 0]], component[pairs[:, 1]])
-    return _join_within(points, radius, np.flatnonzero(radius > reach), component, region)
+    return region if listed else _join_within(points, radius, np.flatnonzero(radius > reach), component, region)
+
+
+def _mean_ball(points: np.ndarray, radius: np.ndarray, tree: cKDTree) -> float:
+    """The mean count of points within a point's radius, from an even stride of them."""
+    sample = np.arange(0, len(points), max(1, len(points) // REGION_BALL_SAMPLES))
+    return float(np.mean(tree.query_ball_point(points[sample], radius[sample], return_length=True)))
 
 
 def _join_within(points: np.ndarray, radius: np.ndarray, wide: np.ndarray, component: np.ndarray,

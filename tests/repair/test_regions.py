@@ -5,6 +5,7 @@ from __future__ import annotations
 import tracemalloc
 
 import numpy as np
+import pytest
 import scipy.spatial  # noqa: F401  imported before tracing: its import would count as the stage's memory
 
 from worker.repair.topology.regions import count_crack_regions
@@ -47,7 +48,9 @@ def test_count_crack_regions_rings_beyond_reach_stay_apart():
     assert regions == len(loops)  # 0.5 mm apart, beyond ε = 0.2 without the chord widening
 
 
-def test_join_regions_is_the_pair_graphs_components():
+@pytest.mark.parametrize("listed_ball", [0.0, np.inf], ids=["nearest-neighbour rounds", "pairs listed"])
+def test_join_regions_is_the_pair_graphs_components(monkeypatch, listed_ball):
+    monkeypatch.setattr("worker.repair.topology.regions.REGION_LISTED_BALL", listed_ball)
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 

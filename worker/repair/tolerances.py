@@ -147,8 +147,9 @@ SMALL_PLANAR_MAX_VERTICES = 28
 # footprints long, so a stride still finds it, and the neighbour search stays small.
 REGION_MAX_FOOTPRINTS = 200_000
 # The region count lists every footprint pair where a footprint's search finds at most this many
-# on average (the support 3MF's open pieces ~25; a coarse printer bed's widened rims ~1,000, joined
-# by nearest-neighbour rounds instead), the mean taken over this many footprints.
+# points on average (so at most 32 pairs, 512 bytes, per footprint: the support 3MF's open pieces find
+# ~25; a coarse printer bed's widened rims ~1,000, joined by nearest-neighbour rounds instead), the
+# mean taken over this many footprints.
 REGION_LISTED_BALL = 64
 REGION_BALL_SAMPLES = 2_000
 

@@ -86,24 +86,25 @@ def _small_rings(count: int) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
     return np.vstack(rings), loops, np.arange(len(rings), dtype=np.int64)
 
 
-def test_count_crack_regions_many_small_pieces_is_the_pair_graph_and_quick():
-    import time
-
+def test_count_crack_regions_many_small_pieces_lists_the_pairs(monkeypatch):
+    """1,200 small pieces, 150k widened footprints with a few neighbours each: the pairs are listed and
+    joined, not searched for by Borůvka's rounds over 11 label bits (1.9 s against 0.36 s of CPU at
+    0779329, bench/README.md), and the regions are the pair graph's components."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
     from worker.repair.match.chord import pairs_within, widening
     from worker.repair.match.footprints import sample_borders
+    from worker.repair.topology import regions as regions_module
 
+    def no_rounds(*args, **kwargs):
+        raise AssertionError("Borůvka's rounds on a mesh of small pieces")
+
+    monkeypatch.setattr(regions_module, "_join_within", no_rounds)
     v, loops, loop_component = _small_rings(1200)
-    start = time.process_time()
     regions = count_crack_regions(v, loops, loop_component, len(loops), reach=0.1, discretization=0.1)
-    seconds = time.process_time() - start
     fp = sample_borders(v, loops, 0.1).footprints
     pairs = pairs_within(fp.points, 0.1, widening(v, loops, fp))
     a, b = loop_component[fp.loop[pairs[:, 0]]], loop_component[fp.loop[pairs[:, 1]]]
     expected = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(len(loops),) * 2))[0]
     assert regions == expected == len(loops) // 2  # each ring joined to its double, no other
-    # 1,200 pieces, 150k footprints, all widened, each with a few neighbours: Borůvka's rounds over 11
-    # label bits took 1.9 s CPU (0779329), listing the pairs 0.36 s
-    assert seconds < 1.0

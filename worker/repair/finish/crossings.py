@@ -185,3 +185,13 @@ def _folded(a: np.ndarray, b: np.ndarray, apex_a: np.ndarray, apex_b: np.ndarray
     sa = _orient2(a2[:, 0], a2[:, 1], a2[:, 2])
     sb = _orient2(b2[:, 0], b2[:, 1], b2[:, 2])
     return flat & (sa.astype(np.int16) * sb >= 0)
+
+
+
+def pair_crosses_placed(local: np.ndarray, placed: np.ndarray, *, touching: bool) -> np.ndarray:
+    """(k,) bool: the two faces local (2, 3), indices into c corners, cross (``faces_cross``) with their
+    corners at placed (k, c, 3): one placement per row, every row at once."""
+    k, c = placed.shape[:2]
+    copies = local[None] + c * np.arange(k)[:, None, None]
+    return faces_cross(placed.reshape(-1, 3), copies.reshape(-1, 3), np.arange(2 * k).reshape(k, 2),
+                       touching=touching)

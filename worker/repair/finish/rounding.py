@@ -12,11 +12,13 @@ else both ends of an edge).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import reduce
 from itertools import product
+from operator import or_
 
 import numpy as np
 
-from worker.repair.finish.crossings import faces_cross
+from worker.repair.finish.crossings import faces_cross, pair_crosses_placed
 from worker.repair.finish.face_boxes import FaceBoxes
 from worker.repair.finish.verify import to_float32
 from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS, ROUNDING_MAX_PAIRS
@@ -180,50 +182,69 @@ class _Fixer:
         return len(self.new_crossings(np.fromiter(self.faces_of(vertex), np.int64))) == 0
 
     def _reround(self, fa: int, fb: int) -> np.ndarray | None:
-        """Round one moved corner of the pair to another float32 point around it, if that clears its faces."""
-        corners = {int(x) for x in np.r_[self.f[fa], self.f[fb]]}
-        for w in sorted(c for c in corners if (self.v[c] != self.v64[c]).any()):
-            start = self.v[w].copy()
+        """Round one moved corner of the pair to another float32 point around it, if that clears its
+        faces; else both moved ends of an edge of the pair, nearest first: an edge lying within a
+        rounding of the other face's plane (touching solids pushed apart along their contact) crosses
+        it unless both ends stay on its side. Every placement starts from the same mesh, so whether
+        the pair still crosses there is found for all of them at once."""
+        trials = self._corner_trials(fa, fb) + self._edge_trials(fa, fb)
+        for (moved, points), crossing in zip(trials, self._still_crossing_at(fa, fb, trials), strict=True):
+            start = self.v[moved].copy()
+            for point, still in zip(points, crossing, strict=True):
+                for x, p in zip(moved, point, strict=True):
+                    (self._place if still else self._move)(x, p)
+                if not still and all(self._clean_around(x) for x in moved):
+                    self.rerounded += len(moved)
+                    return np.fromiter(reduce(or_, (self.faces_of(x) for x in moved)), np.int64)
+            for x, p in zip(moved, start, strict=True):
+                self._move(x, p)
+        return None
+
+    def _corner_trials(self, fa: int, fb: int) -> list[tuple[list[int], np.ndarray]]:
+        """Per moved corner of the pair ([w], points (k, 1, 3)): its other float32 points, nearest first."""
+        trials = []
+        for w in sorted({int(x) for x in np.r_[self.f[fa], self.f[fb]] if (self.v[x] != self.v64[x]).any()}):
             points = _float32_brackets(self.v64[w])
             points = points[np.argsort(np.abs(points - self.v64[w]).sum(axis=1), kind="stable")]
-            for point in points:
-                if (point == start).all():
-                    continue
-                self._move(w, point)
-                if not self._still_crossing(fa, fb) and self._clean_around(w):
-                    self.rerounded += 1
-                    return np.fromiter(self.faces_of(w), np.int64)
-            self._move(w, start)
-        return self._reround_edge(fa, fb)
+            trials.append(([w], points[~(points == self.v[w]).all(axis=1), None]))
+        return trials
 
-    def _reround_edge(self, fa: int, fb: int) -> np.ndarray | None:
-        """Round both moved ends of an edge of the pair to other float32 points around them, nearest
-        first, if that clears their faces: an edge lying within a rounding of the other face's plane
-        (touching solids pushed apart along their contact) crosses it unless both ends stay on its side."""
+    def _edge_trials(self, fa: int, fb: int) -> list[tuple[list[int], np.ndarray]]:
+        """Per edge of the pair with both ends moved ([a, b], points (k, 2, 3)): both ends at other
+        float32 points, nearest first (one end alone is a corner trial)."""
+        trials = []
         for face in (fa, fb):
             for k in range(3):
                 a, b = (int(x) for x in sorted((self.f[face][k], self.f[face][(k + 1) % 3])))
                 if not ((self.v[a] != self.v64[a]).any() and (self.v[b] != self.v64[b]).any()):
                     continue
-                start_a, start_b = self.v[a].copy(), self.v[b].copy()
                 pa, pb = _float32_brackets(self.v64[a]), _float32_brackets(self.v64[b])
                 cost = np.abs(pa - self.v64[a]).sum(axis=1)[:, None] + np.abs(pb - self.v64[b]).sum(axis=1)[None, :]
-                for i, j in zip(*np.unravel_index(np.argsort(cost, axis=None, kind="stable"), cost.shape),
-                                strict=True):
-                    if (pa[i] == start_a).all() or (pb[j] == start_b).all():
-                        continue  # one end alone was tried by _reround
-                    self._move(a, pa[i])
-                    self._move(b, pb[j])
-                    if not self._still_crossing(fa, fb) and self._clean_around(a) and self._clean_around(b):
-                        self.rerounded += 2
-                        return np.fromiter(self.faces_of(a) | self.faces_of(b), np.int64)
-                self._move(a, start_a)
-                self._move(b, start_b)
-        return None
+                i, j = np.unravel_index(np.argsort(cost, axis=None, kind="stable"), cost.shape)
+                both = ~(pa[i] == self.v[a]).all(axis=1) & ~(pb[j] == self.v[b]).all(axis=1)
+                trials.append(([a, b], np.stack([pa[i[both]], pb[j[both]]], axis=1)))
+        return trials
 
-    def _move(self, vertex: int, point: np.ndarray) -> None:
+    def _still_crossing_at(self, fa: int, fb: int, trials: list[tuple[list[int], np.ndarray]]) -> list[np.ndarray]:
+        """Per trial (vertices, points (k, j, 3)), (k,) bool: ``_still_crossing`` with its vertices at each row of points."""
+        counts = [len(points) for _, points in trials]
+        if sum(counts) == 0 or faces_cross(self.v64, self.f, np.array([[fa, fb]]), touching=False)[0]:
+            return [np.zeros(n, bool) for n in counts]
+        corners, local = np.unique(np.r_[self.f[fa], self.f[fb]], return_inverse=True)
+        placed = np.repeat(self.v[corners][None], sum(counts), axis=0)
+        row = 0
+        for moved, points in trials:
+            placed[row:row + len(points), np.searchsorted(corners, moved)] = points
+            row += len(points)
+        return np.split(pair_crosses_placed(local.reshape(2, 3), placed, touching=True), np.cumsum(counts)[:-1])
+
+    def _place(self, vertex: int, point: np.ndarray) -> None:
+        """Move a vertex without updating its faces' boxes: a placement tried and undone before any query."""
         self.margin = max(self.margin, float(np.abs(point - self.v[vertex]).max()))
         self.v[vertex] = point
+
+    def _move(self, vertex: int, point: np.ndarray) -> None:
+        self._place(vertex, point)
         self.boxes.update(self.v, self.f, np.fromiter(self.faces_of(vertex), np.int64))
 
     def _collapse_short_edge(self, fa: int, fb: int, ulps: float) -> np.ndarray | None:

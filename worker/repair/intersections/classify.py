@@ -267,8 +267,10 @@ def _winding(
             omega = _solid_angle_pairs(qq, itri[tt]) / (4 * np.pi)
             dist = np.einsum("ij,ij->i", qq, inorm[tt]) - ioff[tt]
             slab = (np.abs(dist) <= tol.face) & (iarea2[tt] > 0)
-            if pairs is not None:
-                slab &= pairs.may_coincide(src_face[s0 + pp], tt, itri, inorm, ioff, AMBIGUOUS_GAP * tol.face)
+            if pairs is not None:  # judged only where the point's distance put the face in its slab
+                cand = np.flatnonzero(slab)
+                slab[cand] = pairs.may_coincide(src_face[s0 + pp[cand]], tt[cand], itri, inorm, ioff,
+                                                AMBIGUOUS_GAP * tol.face)
             w = np.zeros(len(tt))
             if slab.any():
                 si = np.flatnonzero(slab)

@@ -23,6 +23,8 @@ from .tolerances import Tolerances
 
 # Query points x clusters (or point-face pairs) evaluated per block (bounds memory).
 WINDING_BLOCK = 1_000_000
+# Pairs whose solid angles are computed at once within a chunk of WINDING_BLOCK.
+SOLID_ANGLE_BLOCK = 1 << 17
 # Faces per cluster of the fast winding number, and the distance (in cluster radii) beyond which a
 # cluster is summed by its expansion instead of face by face.
 CLUSTER_FACES = 32
@@ -264,7 +266,7 @@ def _winding(
         for c0 in range(0, len(ti), WINDING_BLOCK):
             pp, tt = pi[c0:c0 + WINDING_BLOCK], ti[c0:c0 + WINDING_BLOCK]
             qq = qs[pp]
-            omega = _solid_angle_pairs(qq, itri[tt]) / (4 * np.pi)
+            omega = _solid_angle_pairs(qq, itri, tt) / (4 * np.pi)
             dist = np.einsum("ij,ij->i", qq, inorm[tt]) - ioff[tt]
             slab = (np.abs(dist) <= tol.face) & (iarea2[tt] > 0)
             if pairs is not None:  # judged only where the point's distance put the face in its slab
@@ -295,7 +297,17 @@ def _winding(
     return base, coin, cmin, fmin
 
 
-def _solid_angle_pairs(q: F64, tri: F64) -> F64:
+def _solid_angle_pairs(q: F64, itri: F64, faces: I64) -> F64:
+    """Solid angle of triangle itri[faces[i]] seen from q[i], pairwise, SOLID_ANGLE_BLOCK pairs at a
+    time (the same values, a block's temporaries at once rather than the whole chunk's)."""
+    out = np.empty(len(q))
+    for s0 in range(0, len(q), SOLID_ANGLE_BLOCK):
+        part = slice(s0, s0 + SOLID_ANGLE_BLOCK)
+        out[part] = _solid_angles_of(q[part], itri[faces[part]])
+    return out
+
+
+def _solid_angles_of(q: F64, tri: F64) -> F64:
     """Solid angle of triangle tri[i] seen from q[i] (Van Oosterom & Strackee), pairwise."""
     a = tri[:, 0] - q
     b = tri[:, 1] - q

@@ -167,3 +167,44 @@ def test_an_edge_within_a_rounding_of_a_face_keeps_both_ends_on_its_side():
     assert len(crossing_pairs(rounded.vertices, rounded.faces)) == 0
     assert np.array_equal(rounded.vertices, rounded.vertices.astype(np.float32).astype(np.float64))
     assert np.abs(rounded.vertices - v).max() <= step  # every corner within a step of its own
+
+
+def _boxes_on_a_slab(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """A slab whose top is at a float32 value, and count small boxes resting 0.3 step above it, their
+    bottoms strictly inside one triangle of the slab's top and their corners off the float32 grid:
+    rounded, each bottom lies on the slab's top, and no other float32 point of its corners or edges
+    lifts it clear (touching solids face to face, as on printer beds)."""
+    step = float(np.spacing(np.float32(FAR)))
+    cube_v, cube_f = meshes.cube(1.0)
+    parts = [cube_v * [20, 20, 5] + [FAR, FAR, FAR - 5]]
+    for i, (x, y) in enumerate([(4, 1), (7, 1), (10, 1)][:count]):
+        box = cube_v * 2 + [FAR + x, FAR + y, FAR + 0.3 * step]
+        box[:, :2] += (0.1 + 0.03 * i) * step
+        parts.append(box)
+    return np.vstack(parts), np.vstack([cube_f + 8 * i for i in range(len(parts))])
+
+
+def test_crossings_no_placement_clears_cost_a_bounded_number_of_checks(monkeypatch):
+    """Each pair the rounding cannot mend costs a few checks, not one per float32 placement of its
+    corners and edges tried (up to 7 per corner, 49 per edge): every placement starts from the same
+    mesh, so whether the pair still crosses there is found for all of them at once."""
+    from worker.repair.finish import crossings, rounding
+
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(len(args[2]))
+        return faces_cross(*args, **kwargs)
+
+    monkeypatch.setattr(rounding, "faces_cross", counted)
+    monkeypatch.setattr(crossings, "faces_cross", counted)
+    v, f = _boxes_on_a_slab(1)
+    assert len(crossing_pairs(v, f)) == 0
+
+    rounded = round_to_float32(v, f)
+
+    assert rounded.crossings >= 8 and rounded.left == rounded.crossings and rounded.rerounded == 0
+    step = float(np.spacing(np.float32(FAR)))
+    assert np.abs(rounded.vertices - v).max() <= step
+    assert np.array_equal(rounded.vertices, rounded.vertices.astype(np.float32).astype(np.float64))
+    assert len(calls) <= 100 * rounded.crossings  # main: 3,706 calls for 10 pairs

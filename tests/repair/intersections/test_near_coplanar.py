@@ -257,3 +257,31 @@ def test_resolve_tops_crossing_at_a_tiny_angle_keeps_one_of_their_identical_piec
     for s in shells[1:]:
         union = union + to_manifold64(*s)
     assert abs(volume(r.vertices, r.faces) - union.volume()) < 1e-9 * union.volume()
+
+
+def test_rounds_of_the_other_pairing_order_each_busy_edge_once(monkeypatch) -> None:
+    """The tented box's busy edges are ordered about once per pairing (swapped or not) in each split:
+    the rounds that give an edge left busy its other pairing differ only at that edge (counted work)."""
+    from worker.repair.intersections import engine, touching
+
+    calls: list[tuple] = []
+    splits = [0]
+    wedge_pairs, split_touching = touching._wedge_pairs, touching.split_touching
+
+    def counted(vertices, faces, edge, fs, across, swap=False):
+        calls.append((splits[0], tuple(edge.tolist()), tuple(fs.tolist()), across, swap))
+        return wedge_pairs(vertices, faces, edge, fs, across, swap)
+
+    def split(*args, **kwargs):
+        splits[0] += 1
+        return split_touching(*args, **kwargs)
+
+    monkeypatch.setattr(touching, "_wedge_pairs", counted)
+    monkeypatch.setattr(engine, "split_touching", split)
+    h = 1e-6
+    v, f = _tented_box_with_sheet_on_its_top(h, 0.01, 3.0 * 1e-9 * np.sqrt(3.0))
+    r = resolve_intersections(v, f)
+    assert r.report.closed
+    assert_solid(r.vertices, r.faces)
+    assert abs(_volume(r.vertices, r.faces) - (1.0 + h / 3.0)) < 1e-9
+    assert calls and len(calls) == len(set(calls))  # main: 15 calls, 4 of them repeated

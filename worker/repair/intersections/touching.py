@@ -48,14 +48,15 @@ def split_touching(vertices: F64, faces: I64, face_shell: I64, across: str = "em
         return sheets
     # the shells' sheets joined through manifold edges (solids that touch along an edge and merge
     # beyond its end): split by fans of partners
-    v, f, stuck = _split_by_fans(vertices, faces, edges, fe, cnt, face_shell, across, np.zeros(len(edges), bool))
+    memo: dict[tuple[int, bool], list[tuple[int, int]]] = {}  # a busy edge's wedge pairs, by (edge, swapped)
+    v, f, stuck = _split_by_fans(vertices, faces, edges, fe, cnt, face_shell, across, np.zeros(len(edges), bool), memo)
     swap = stuck
     for _ in range(SWAP_ROUNDS):
         if not stuck.any():
             break
         # an edge left busy (the pairs' fans joined at both its ends through the pairs of the busy
         # edges beside it) takes its other pairing: the contact line's edges then pair alike
-        v2, f2, stuck2 = _split_by_fans(vertices, faces, edges, fe, cnt, face_shell, across, swap)
+        v2, f2, stuck2 = _split_by_fans(vertices, faces, edges, fe, cnt, face_shell, across, swap, memo)
         if stuck2.sum() >= stuck.sum():
             break
         v, f, stuck = v2, f2, stuck2
@@ -82,11 +83,11 @@ def _misused_corners(faces: I64) -> tuple[I64, B]:
 
 
 def _split_by_fans(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str,
-                   swap: B) -> tuple[F64, I64, B]:
+                   swap: B, memo: dict[tuple[int, bool], list[tuple[int, int]]]) -> tuple[F64, I64, B]:
     """One vertex copy per fan of corners joined through the partners (swap: (edges,) bool, the busy
-    edges paired the other way): (vertices, faces, (edges,) bool the input edges whose copies do not
-    all have two faces)."""
-    partner = _partners(vertices, faces, edges, fe, cnt, face_shell, across, swap)
+    edges paired the other way; memo: the busy edges' pairs found by an earlier round): (vertices,
+    faces, (edges,) bool the input edges whose copies do not all have two faces)."""
+    partner = _partners(vertices, faces, edges, fe, cnt, face_shell, across, swap, memo)
     fan = _fans(faces, partner)
     _, first, inverse = np.unique(fan, return_index=True, return_inverse=True)
     f = inverse.reshape(-1, 3).astype(np.int64)
@@ -145,10 +146,11 @@ def _split_by_sheets(vertices: F64, faces: I64, fe: I64, cnt: I64, face_shell: I
 
 
 def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_shell: I64, across: str,
-              swap: B) -> I64:
+              swap: B, memo: dict[tuple[int, bool], list[tuple[int, int]]]) -> I64:
     """(m,3) the face across edge k (corner k -> k+1) of each face, -1 where none pairs; at the busy
     edges in swap (edges,) bool the other pairing: by wedges where it would go by shells, across the
-    other wedges where it would go by wedges."""
+    other wedges where it would go by wedges. memo keeps each busy edge's pairs by (edge, swapped):
+    the rounds of one split differ only in swap."""
     m = len(faces)
     flat, face_of, order, g = _corner_groups(fe, cnt, face_shell)
     fo, eo = face_of[order], flat[order]
@@ -166,9 +168,13 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
     if len(crowded):
         by_edge = np.argsort(flat, kind="stable")
         first = np.searchsorted(flat[by_edge], crowded)
-        wedge = [(x, y, int(ei)) for ei, s0 in zip(crowded.tolist(), first.tolist(), strict=True)
-                 for x, y in _wedge_pairs_of(vertices, faces, edges[ei], face_of[by_edge[s0:s0 + cnt[ei]]],
-                                             face_shell, across, bool(swap[ei]), bool(by_shell[ei]))]
+        wedge = []
+        for ei, s0 in zip(crowded.tolist(), first.tolist(), strict=True):
+            key = (ei, bool(swap[ei]))
+            if key not in memo:
+                memo[key] = _wedge_pairs_of(vertices, faces, edges[ei], face_of[by_edge[s0:s0 + cnt[ei]]],
+                                            face_shell, across, key[1], bool(by_shell[ei]))
+            wedge.extend((x, y, ei) for x, y in memo[key])
         if wedge:
             extra = np.asarray(wedge, np.int64)
             a, b, e = (np.concatenate([a, extra[:, 0]]), np.concatenate([b, extra[:, 1]]),

@@ -168,7 +168,7 @@ def _partners(vertices: F64, faces: I64, edges: I64, fe: I64, cnt: I64, face_she
     if len(crowded):
         by_edge = np.argsort(flat, kind="stable")
         first = np.searchsorted(flat[by_edge], crowded)
-        wedge = []
+        wedge: list[tuple[int, int, int]] = []
         for ei, s0 in zip(crowded.tolist(), first.tolist(), strict=True):
             key = (ei, bool(swap[ei]))
             if key not in memo:

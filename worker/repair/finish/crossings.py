@@ -187,7 +187,6 @@ def _folded(a: np.ndarray, b: np.ndarray, apex_a: np.ndarray, apex_b: np.ndarray
     return flat & (sa.astype(np.int16) * sb >= 0)
 
 
-
 def pair_crosses_placed(local: np.ndarray, placed: np.ndarray, *, touching: bool) -> np.ndarray:
     """(k,) bool: the two faces local (2, 3), indices into c corners, cross (``faces_cross``) with their
     corners at placed (k, c, 3): one placement per row, every row at once."""

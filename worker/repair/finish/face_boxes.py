@@ -20,6 +20,9 @@ if TYPE_CHECKING:
 
 # Below this many (query, face) tests a bin is tested directly rather than through its tree.
 DIRECT_TESTS = 1 << 20
+# Queries whose reaches into a bin differ by at most this factor are found in one pass of two trees
+# (at the largest reach, then each pair checked at its own): no Python list per query.
+SPREAD = 2.0
 
 
 class FaceBoxes:
@@ -47,10 +50,13 @@ class FaceBoxes:
     def near(self, lo: np.ndarray, hi: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
         """(query, face) int64 arrays: the faces whose boxes meet the query boxes [lo, hi] (k, 3), found
         through the boxes as built grown by margin (how far any corner has moved since)."""
+        from scipy.spatial import cKDTree
+
         centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         reach = row_max3(half) + margin
         queries: list[np.ndarray] = []
         found: list[np.ndarray] = []
+        query_tree = None
         for ids, tree, size in self._bins:
             if len(ids) * len(lo) <= DIRECT_TESTS:  # few faces (the big ones): every box against every query
                 grid = np.ones((len(lo), len(ids)), bool)
@@ -61,7 +67,19 @@ class FaceBoxes:
                 queries.append(q)
                 found.append(ids[j])
                 continue
-            lists = tree.query_ball_point(centre, reach + size, p=np.inf)
+            radius = reach + size
+            if radius.max() <= SPREAD * radius.min():
+                if query_tree is None:
+                    query_tree = cKDTree(centre)
+                q, face = _within(tree, query_tree, radius)
+                face = ids[face]
+                meet = _meet(self.lo, self.hi, face, lo, hi, q)  # the final test, before the sort
+                q, face = q[meet], face[meet]
+                order = np.lexsort((face, q))
+                queries.append(q[order])
+                found.append(face[order])
+                continue
+            lists = tree.query_ball_point(centre, radius, p=np.inf)
             counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
             if counts.sum() == 0:
                 continue
@@ -70,7 +88,26 @@ class FaceBoxes:
         if not queries:
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
         query, face = np.concatenate(queries), np.concatenate(found)
-        meet = np.ones(len(query), bool)
-        for k in range(3):
-            meet &= (self.lo[face, k] <= hi[query, k]) & (self.hi[face, k] >= lo[query, k])
+        meet = _meet(self.lo, self.hi, face, lo, hi, query)
         return query[meet], face[meet]
+
+
+def _meet(face_lo: np.ndarray, face_hi: np.ndarray, face: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+          query: np.ndarray) -> np.ndarray:
+    """(k,) bool: the box of face meets the query box (closed boxes), pair by pair."""
+    meet = np.ones(len(query), bool)
+    for k in range(3):
+        meet &= (face_lo[face, k] <= hi[query, k]) & (face_hi[face, k] >= lo[query, k])
+    return meet
+
+
+def _within(tree: cKDTree, query_tree: cKDTree, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(query, point) of the tree's points within radius[query] of the query tree's points (Chebyshev),
+    in no order: what ``tree.query_ball_point(queries, radius, p=inf)`` finds, from one pass at the
+    largest radius, each pair then compared with its own."""
+    pairs = tree.sparse_distance_matrix(query_tree, float(radius.max()), p=np.inf, output_type="ndarray")
+    j, q = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+    a, b = tree.data, query_tree.data
+    gap = np.maximum(np.maximum(np.abs(a[j, 0] - b[q, 0]), np.abs(a[j, 1] - b[q, 1])), np.abs(a[j, 2] - b[q, 2]))
+    keep = gap <= radius[q]
+    return q[keep], j[keep]

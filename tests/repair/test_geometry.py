@@ -17,6 +17,7 @@ from worker.repair.geometry import (
     edge_keys,
     loop_edge_lengths,
     loop_perimeters,
+    norm3,
     orient2d,
     pair_distances,
     ranges,
@@ -132,3 +133,11 @@ def test_pair_distances_equal_the_norm_of_the_differences_bit_for_bit() -> None:
     points = rng.normal(size=(400, 3)) * 10.0 ** rng.integers(-6, 6, size=(400, 1))
     a, b = rng.integers(0, 400, size=(2, 5000))
     assert np.array_equal(pair_distances(points, a, b), np.linalg.norm(points[a] - points[b], axis=1))
+
+
+def test_norm3_equals_the_norm_over_the_last_axis_bit_for_bit() -> None:
+    rng = np.random.default_rng(6)
+    x = rng.normal(size=(40, 300, 3)) * 10.0 ** rng.integers(-150, 150, size=(40, 300, 1))
+    x[3, :, 1] = -0.0
+    assert np.array_equal(norm3(x), np.linalg.norm(x, axis=2))
+    assert np.array_equal(norm3(x[:, 7]), np.linalg.norm(x[:, 7], axis=1))

@@ -42,6 +42,13 @@ def row_max3(x: np.ndarray) -> np.ndarray:
     return np.maximum(np.maximum(x[:, 0], x[:, 1]), x[:, 2])
 
 
+def norm3(x: np.ndarray) -> np.ndarray:
+    """(...) ``np.linalg.norm(x, axis=-1)`` of x (..., 3): the same squares summed in the same order,
+    (x0² + x1²) + x2², column by column (a third of the time: no reduction over an axis of three)."""
+    a, b, c = x[..., 0], x[..., 1], x[..., 2]
+    return np.sqrt(a * a + b * b + c * c)
+
+
 def pair_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(k,) ``np.linalg.norm(points[a] - points[b], axis=1)`` for points (n, 3), a, b (k,) int: the
     same sums in the same order, column by column (3× less CPU on millions of pairs: no (k, 3)

@@ -7,6 +7,8 @@ from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from worker.repair.geometry import norm3
+
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 B = NDArray[np.bool_]
@@ -74,9 +76,7 @@ def solid_angles(points: F64, tri: F64) -> F64:
     a = tri[None, :, 0, :] - points[:, None, :]
     b = tri[None, :, 1, :] - points[:, None, :]
     c = tri[None, :, 2, :] - points[:, None, :]
-    la = np.linalg.norm(a, axis=2)
-    lb = np.linalg.norm(b, axis=2)
-    lc = np.linalg.norm(c, axis=2)
+    la, lb, lc = norm3(a), norm3(b), norm3(c)
     det = np.einsum("ptk,ptk->pt", a, np.cross(b, c))
     den = (la * lb * lc + np.einsum("ptk,ptk->pt", a, b) * lc + np.einsum("ptk,ptk->pt", a, c) * lb
            + np.einsum("ptk,ptk->pt", b, c) * la)

@@ -50,11 +50,15 @@ def flatten_caps(vertices: np.ndarray, faces: np.ndarray, component: np.ndarray,
         return FlatCaps(vertices, faces, 0, 0.0)
     tol = CAP_FLATNESS * float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
     loops_of = np.bincount(loop_component, minlength=int(component.max()) + 1)
+    faces_of = np.bincount(component, minlength=len(loops_of))
     caps, max_move = 0, 0.0
     for k, loop in enumerate(loops):
         c = int(loop_component[k])
+        # the counts first: a component's faces are looked for only when it can be a cap
+        if loops_of[c] != 1 or faces_of[c] != len(loop) - 2:
+            continue
         slots = np.flatnonzero(component == c)
-        if loops_of[c] != 1 or len(slots) != len(loop) - 2 or len(np.unique(faces[slots])) != len(loop):
+        if len(np.unique(faces[slots])) != len(loop):
             continue
         new = _cap(vertices, faces[slots], np.asarray(loop, dtype=np.int64), tol)
         if new is None:

@@ -93,3 +93,42 @@ def test_repair_of_the_cracked_box_is_clean_and_faithful() -> None:
     assert volume(out.vertices, out.faces) == pytest.approx(L * W * H, rel=0.01)
     diag = float(np.linalg.norm([L, W, H]))
     assert point_to_surface(surface_samples(v, f, n=4000), out.vertices, out.faces).max() <= 1e-3 * diag
+
+
+class _CountedEq(np.ndarray):
+    """A component array that counts its ``==`` scans (each a pass over every face)."""
+
+    scans = 0
+
+    def __eq__(self, other: object) -> np.ndarray:  # type: ignore[override]
+        type(self).scans += 1
+        return np.asarray(self) == other
+
+
+def _fans(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """n open squares away from the box, each four faces about a centre: one loop of four, no cap."""
+    k = np.arange(n, dtype=float)[:, None]
+    square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0.2]])
+    v = (square[None] + np.stack([100 + 2 * k, 0 * k, 0 * k], axis=2)).reshape(-1, 3)
+    fan = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    return v, (fan[None] + 5 * np.arange(n)[:, None, None]).reshape(-1, 3)
+
+
+def test_flatten_caps_among_many_open_pieces_looks_only_at_the_lid() -> None:
+    box_v, box_f = cracked_box()
+    fan_v, fan_f = _fans(200)
+    v, f = np.concatenate([box_v, fan_v]), np.concatenate([box_f, fan_f + len(box_v)])
+    alone = analyze_topology(box_v, box_f)
+    alone_caps = flatten_caps(alone.split.vertices, alone.oriented.faces, alone.oriented.component,
+                              tuple(alone.borders.loops), alone.borders.loop_component)
+    topo = analyze_topology(v, f)
+    assert len(topo.borders.loops) == 202
+    _CountedEq.scans = 0
+    caps = flatten_caps(topo.split.vertices, topo.oriented.faces, topo.oriented.component.view(_CountedEq),
+                        tuple(topo.borders.loops), topo.borders.loop_component)
+    assert caps.caps == 1
+    # the lid's faces are found; the box (one loop, more faces) and the squares (four faces, a loop of four) are not
+    assert _CountedEq.scans == 1
+    assert np.array_equal(caps.vertices[:len(box_v)], alone_caps.vertices)
+    assert np.array_equal(caps.faces[:len(box_f)], alone_caps.faces)
+    assert np.array_equal(caps.vertices[len(box_v):], topo.split.vertices[len(box_v):])

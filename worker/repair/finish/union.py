@@ -20,7 +20,6 @@ from worker.repair.topology.cleanup import drop_unreferenced
 
 _INTERSECTION = FACE_KINDS.index("intersection")
 _FLIPPED = FACE_KINDS.index("flipped")
-_ORIGINAL = FACE_KINDS.index("original")
 _INPUT_KINDS = (FACE_KINDS.index("original"), _FLIPPED)
 _HOLE = FACE_KINDS.index("hole")
 # Removed pieces of input faces checked (the largest first, four points each), at most, and fewer
@@ -81,7 +80,7 @@ def union_shells(
         return UnionResult(vertices, faces, face_kind, unresolved_report(vertices, too_many, None), False)
     from worker.repair.intersections import resolve_intersections
 
-    by_repair = ~np.isin(face_kind[part], [_ORIGINAL, _FLIPPED])  # fills, stitches: not the input's surface
+    by_repair = ~np.isin(face_kind[part], _INPUT_KINDS)  # fills, stitches: not the input's surface
     resolved = resolve_intersections(vertices, faces[part], resolution=resolution, made=by_repair)
     report = resolved.report
     unchanged = resolved.faces.shape == (len(part), 3) and np.array_equal(resolved.faces, faces[part]) \

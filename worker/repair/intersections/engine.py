@@ -128,31 +128,20 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
     tri = vertices[faces]
     tol, valid = face_tolerances(vertices, faces, tri, area2, tolerance, resolution)
     # broad phase (paper: bounding boxes around groups of faces)
-    tri_lo, tri_hi = corner_boxes(tri)
-    lo = tri_lo - tol.box_grow
-    hi = tri_hi + tol.box_grow
+    lo, hi = _grown_boxes(tri, tol)
     ids = np.flatnonzero(valid)
     if budget is not None and not bipartite:  # a few crowded faces over the cut's budget: give up early
         probe_cut_work(vertices, faces, face_edges, normals, offsets, face_shell, tol, (lo[ids], hi[ids]), ids,
                        budget)
-    local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,
-                           planes=(normals[ids], offsets[ids], tol.face), shapes=(tri[ids], faces[ids]),
-                           limit=budget.pairs_limit() if budget is not None
-                           else PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
-    pairs = ids[local]
+    pairs = _box_pairs(lo, hi, ids, face_solid, normals, offsets, tri, faces, tol, bipartite, budget)
     tip, to = needle_tips(vertices, faces, face_edges, normals, offsets, pairs, tol)
     if len(tip):  # the arrangement is of the mesh with its needle tips moved onto the faces they poked
         vertices = vertices.copy()
         vertices[tip] = to
         normals, offsets, area2 = face_planes(vertices, faces)
         tri = vertices[faces]
-        tri_lo, tri_hi = corner_boxes(tri)
-        lo, hi = tri_lo - tol.box_grow, tri_hi + tol.box_grow
-        local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,
-                               planes=(normals[ids], offsets[ids], tol.face), shapes=(tri[ids], faces[ids]),
-                               limit=budget.pairs_limit() if budget is not None
-                               else PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
-        pairs = ids[local]
+        lo, hi = _grown_boxes(tri, tol)
+        pairs = _box_pairs(lo, hi, ids, face_solid, normals, offsets, tri, faces, tol, bipartite, budget)
     if budget is not None:
         budget.used["pairs"] = len(pairs)
     m = len(faces)
@@ -238,6 +227,23 @@ def _arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | N
         source=source, patches=patches, flags=flags, counts=counts, timings=timings, cut=cut, table=table,
         untouched=untouched, meets_itself=meets_itself,
     )
+
+
+def _grown_boxes(tri: F64, tol: Tolerances) -> tuple[F64, F64]:
+    """(lo, hi) (m, 3): each face's bounding box grown by the tolerance's box margin."""
+    lo, hi = corner_boxes(tri)
+    return lo - tol.box_grow, hi + tol.box_grow
+
+
+def _box_pairs(lo: F64, hi: F64, ids: I64, face_solid: I64, normals: F64, offsets: F64, tri: F64, faces: I64,
+               tol: Tolerances, bipartite: bool, budget: WorkBudget | None) -> I64:
+    """(p, 2) candidate pairs of the faces ids whose grown boxes [lo, hi] overlap (``find_box_pairs``),
+    within the budget's pair limit (None: PAIRS_PER_FACE_LIMIT per face)."""
+    local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,
+                           planes=(normals[ids], offsets[ids], tol.face), shapes=(tri[ids], faces[ids]),
+                           limit=budget.pairs_limit() if budget is not None
+                           else PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
+    return ids[local]
 
 
 def _shell_volumes(vertices: F64, faces: I64, face_shell: I64, n_shells: int) -> F64:

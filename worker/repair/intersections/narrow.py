@@ -263,13 +263,19 @@ def _outside_wedge(
 
 def _outside_by(q: F64, tri: F64, n: F64) -> F64:
     """How far each point q (k,3), taken in the plane of tri (k,3,3), lies outside it across an edge."""
-    worst = np.zeros(len(q))
+    return np.maximum(0.0, -_inside_by(q, tri, n))
+
+
+def _inside_by(q: F64, tri: F64, n: F64) -> F64:
+    """How far each point q (k,3), taken in the plane of tri (k,3,3), lies inside it from its nearest
+    edge (negative outside: the farthest it lies beyond an edge)."""
+    best = np.full(len(q), np.inf)
     for a, b in ((0, 1), (1, 2), (2, 0)):
         e = tri[:, b] - tri[:, a]
         ln = np.linalg.norm(e, axis=1)
         side = np.einsum("ij,ij->i", np.cross(e, q - tri[:, a]), n) / np.where(ln > 0, ln, 1.0)
-        worst = np.maximum(worst, -side)
-    return worst
+        best = np.minimum(best, side)
+    return best
 
 
 def _grazing(

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from .geometry import F64, I64
-from .narrow import _classify, _face_intervals, _outside_by
+from .narrow import _classify, _face_intervals, _inside_by, _outside_by
 from .tolerances import MAX_MERGE_SPAN_FACTOR, Tolerances
 
 
@@ -100,13 +100,3 @@ def _touching(vertices: F64, faces: I64, normals: F64, needle: I64, plane: I64, 
     inside &= d != 0.0
     return tip[inside], target[inside], np.abs(d[inside])
 
-
-def _inside_by(q: F64, tri: F64, n: F64) -> F64:
-    """How far each point q (k,3), taken in the plane of tri (k,3,3), lies inside it from its nearest edge."""
-    best = np.full(len(q), np.inf)
-    for a, b in ((0, 1), (1, 2), (2, 0)):
-        e = tri[:, b] - tri[:, a]
-        ln = np.linalg.norm(e, axis=1)
-        side = np.einsum("ij,ij->i", np.cross(e, q - tri[:, a]), n) / np.where(ln > 0, ln, 1.0)
-        best = np.minimum(best, side)
-    return best

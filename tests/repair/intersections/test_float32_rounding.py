@@ -13,7 +13,7 @@ import pytest
 from tests import meshes
 from tests.repair.crossings import crossing_pairs
 from tests.repair.intersections.helpers import assert_solid, crossing_face_pairs, reference, volume
-from tests.repair.intersections.shapes import moved, rotation
+from tests.repair.intersections.shapes import join, moved, rotation, tetrahedron
 from worker.repair.finish.crossings import faces_cross
 from worker.repair.finish.rounding import round_to_float32
 from worker.repair.io.stl import read_stl
@@ -134,19 +134,6 @@ def test_no_rounding_fixes_when_the_union_gives_up_and_the_crossings_stay(tmp_pa
     assert kept.intersections.float32_crossings_fixed == 0
 
 
-def _tetrahedron(points) -> tuple[np.ndarray, np.ndarray]:
-    from scipy.spatial import ConvexHull
-
-    points = np.asarray(points, np.float64)
-    hull = ConvexHull(points)
-    faces = hull.simplices.astype(np.int64)
-    centre = points.mean(axis=0)
-    normal = np.cross(points[faces[:, 1]] - points[faces[:, 0]], points[faces[:, 2]] - points[faces[:, 0]])
-    inward = np.einsum("ij,ij->i", normal, points[faces[:, 0]] - centre) < 0
-    faces[inward] = faces[inward][:, ::-1]
-    return points, faces
-
-
 def test_an_edge_within_a_rounding_of_a_face_keeps_both_ends_on_its_side():
     """A body's edge a quarter of a float32 step above another's sloping face (two solids pushed apart
     along their contact) crosses it once both ends round down; moving one end alone leaves the other
@@ -156,8 +143,7 @@ def test_an_edge_within_a_rounding_of_a_face_keeps_both_ends_on_its_side():
     below = [(FAR, FAR, FAR), (FAR + 10, FAR, FAR + 1), (FAR, FAR + 10, FAR), (FAR + 3, FAR + 3, FAR - 5)]
     on_slope = [(FAR + x, FAR + 2.5, FAR + x / 10 + step / 4) for x in (2.0, 7.0)]
     above = [*on_slope, (FAR + 4.5, FAR + 4, FAR + 3), (FAR + 4.5, FAR + 1, FAR + 3)]
-    (va, fa), (vb, fb) = _tetrahedron(below), _tetrahedron(above)
-    v, f = np.vstack([va, vb]), np.vstack([fa, fb + len(va)])
+    v, f = join(tetrahedron(np.array(below)), tetrahedron(np.array(above)))
     assert len(crossing_pairs(v, f)) == 0
     assert len(crossing_pairs(v.astype(np.float32).astype(np.float64), f)) > 0  # plain rounding crosses
 

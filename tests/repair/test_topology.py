@@ -83,6 +83,33 @@ def test_edge_face_adjacency_detects_inconsistent_pair_and_nonmanifold_edge():
     np.testing.assert_array_equal(adj.halfedge_count[[0, 3, 6]], [3, 3, 3])
 
 
+def test_edge_sort_peak_memory_is_a_few_halfedge_arrays():
+    """The edge sort lets each (3m,) array go once used: its peak above what it returns is under four arrays
+    of one int64 per half-edge (2.6; on main 6.6: they set the clean 1M repair's peak RSS), and it returns
+    the same arrays."""
+    import tracemalloc
+
+    from tests import meshes
+
+    v, f = meshes.uv_sphere(200, 100)  # 40k faces
+    expected = edge_face_adjacency(f)
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        adj = edge_face_adjacency(f)
+        kept, peak = (x - base for x in tracemalloc.get_traced_memory())
+    finally:
+        tracemalloc.stop()
+    halfedge_array = 3 * len(f) * 8
+    assert peak - kept <= 4 * halfedge_array
+    for name in ("edges", "edge_index", "count", "twin", "pairs", "consistent"):
+        got, want = getattr(adj, name), getattr(expected, name)
+        assert got.dtype == want.dtype and np.array_equal(got, want)
+    ends = f.reshape(-1), np.roll(f, -1, axis=1).reshape(-1)
+    assert np.array_equal(adj.edges[adj.edge_index], np.sort(np.stack(ends, axis=1), axis=1))
+
+
 def test_face_components_numbered_by_smallest_face():
     va, fa = box()
     vb, fb = box((5, 0, 0), (6, 1, 1))

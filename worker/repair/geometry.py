@@ -214,7 +214,9 @@ def directed_edge_keys(a: np.ndarray, b: np.ndarray, n: int | np.integer) -> np.
 
 def edge_key_ends(keys: np.ndarray, n: int | np.integer) -> np.ndarray:
     """(k, 2) int64 ends (key // n, key % n) of edge keys (k,): the inverse of the keys above."""
-    return np.stack(np.divmod(keys, n), axis=1)
+    ends = np.empty((len(keys), 2), dtype=np.int64)
+    np.divmod(keys, n, out=(ends[:, 0], ends[:, 1]))  # straight into the columns: no stacked copy
+    return ends
 
 
 def ranges(starts: np.ndarray, stops: np.ndarray) -> np.ndarray:

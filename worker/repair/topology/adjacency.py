@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.background import Background, core_to_spare
-from worker.repair.geometry import edge_key_ends, edge_keys
+from worker.repair.geometry import edge_key_ends
 from worker.repair.topology.components import connected_labels
 
 
@@ -83,17 +83,32 @@ class EdgeAdjacency:
 
 
 def _sorted_keys(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Stable sort of int64 keys ≥ 0: (sorted keys, order)."""
+    """Stable sort of int64 keys ≥ 0: (sorted keys, order). ``key`` is consumed: it may become the
+    sorted keys (a mesh's key arrays are its largest; one fewer copy of them is a lower peak RSS)."""
     ib = max(int(len(key)).bit_length(), 1)
     kb = int(key.max()).bit_length() if len(key) else 0
     if kb + ib <= 63:
         # sorting values is far faster than argsort; the index in the low bits keeps it stable
-        packed = key << ib
+        packed = np.left_shift(key, ib, out=key)
         packed |= np.arange(len(key), dtype=np.int64)
         packed.sort()
-        return packed >> ib, packed & ((1 << ib) - 1)
+        order = packed & ((1 << ib) - 1)
+        packed >>= ib
+        return packed, order
     order = np.argsort(key, kind="stable")
     return key[order], order
+
+
+def _undirected_keys(faces: np.ndarray, n: int) -> np.ndarray:
+    """``edge_keys`` of every half-edge (3m,) int64, with one scratch array (``face_edges``' ends)."""
+    dst = np.empty_like(faces)
+    dst[:, :2] = faces[:, 1:]
+    dst[:, 2] = faces[:, 0]
+    src, dst = faces.reshape(-1), dst.reshape(-1)
+    key = np.minimum(src, dst)
+    key *= n
+    key += np.maximum(src, dst, out=dst)
+    return key
 
 
 def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
@@ -103,32 +118,44 @@ def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
     """
     f = np.asarray(faces, dtype=np.int64)
     src = f.reshape(-1)
-    dst = np.column_stack([f[:, 1], f[:, 2], f[:, 0]]).reshape(-1)
     n = int(f.max()) + 1 if f.size else 1
-    key = edge_keys(src, dst, n)
     # the two half-edges of a manifold edge come out in increasing order
-    skey, order = _sorted_keys(key)
+    skey, order = _sorted_keys(_undirected_keys(f, n))
     is_start = np.empty(len(skey), dtype=bool)
     is_start[:1] = True
     np.not_equal(skey[1:], skey[:-1], out=is_start[1:])
     starts = np.flatnonzero(is_start)
-    count = np.diff(np.append(starts, len(skey)))
+    keys = skey[starts]
+    del skey  # each (3m,) array let go once used: they set the repair's peak RSS (bench/README.md)
+    count = np.diff(np.append(starts, len(order)))
 
     def index_and_ends() -> tuple[np.ndarray, np.ndarray]:
-        edge_index = np.empty(len(skey), dtype=np.int64)
-        edge_index[order] = np.cumsum(is_start) - 1
-        return edge_index, edge_key_ends(skey[starts], n)
+        return _rank_at(order, is_start), edge_key_ends(keys, n)
 
     # on a big mesh in a thread (numpy releases the GIL) beside the pairs' gathers and scatters
-    ahead = Background(index_and_ends) if len(skey) >= PARALLEL_MIN_HALFEDGES and core_to_spare() else None
+    ahead = Background(index_and_ends) if len(order) >= PARALLEL_MIN_HALFEDGES and core_to_spare() else None
     two = starts[count == 2]
-    pairs = np.stack([order[two], order[two + 1]], axis=1)
-    twin = np.full(len(skey), -1, dtype=np.int64)
+    del starts
+    pairs = np.empty((len(two), 2), dtype=np.int64)
+    np.take(order, two, out=pairs[:, 0])
+    two += 1
+    np.take(order, two, out=pairs[:, 1])
+    del two
+    twin = np.full(len(order), -1, dtype=np.int64)
     twin[pairs[:, 0]] = pairs[:, 1]
     twin[pairs[:, 1]] = pairs[:, 0]
     consistent = src[pairs[:, 0]] != src[pairs[:, 1]]
     edge_index, edges = ahead.result() if ahead is not None else index_and_ends()
     return EdgeAdjacency(edges, edge_index, count, twin, pairs, consistent)
+
+
+def _rank_at(order: np.ndarray, is_start: np.ndarray) -> np.ndarray:
+    """The group of each original position: (3m,) int64, ``cumsum(is_start) - 1`` scattered to ``order``."""
+    edge_index = np.empty(len(order), dtype=np.int64)
+    rank = np.cumsum(is_start, dtype=np.int64)
+    rank -= 1
+    edge_index[order] = rank
+    return edge_index
 
 
 def sorted_contains(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
@@ -163,5 +190,4 @@ def face_components(faces: np.ndarray, adjacency: EdgeAdjacency) -> tuple[int, n
     m = len(faces)
     if m == 0:
         return 0, np.zeros(0, dtype=np.int64)
-    faces_across = adjacency.pairs // 3
-    return connected_labels(faces_across[:, 0], faces_across[:, 1], m)
+    return connected_labels(adjacency.pairs[:, 0] // 3, adjacency.pairs[:, 1] // 3, m)

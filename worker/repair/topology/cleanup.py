@@ -35,8 +35,8 @@ class CleanResult:
         ``vertices[faces] == vertices_in[faces_in[face_index]]``
     report : the counts
     removed : one item per kind of removal that happened
-    adjacency : ``edge_face_adjacency(faces)`` under way in a thread, when asked for and the faces are the
-        welded ones (nothing removed), else None
+    adjacency : ``edge_face_adjacency(faces)`` (under way in a thread, or made), when asked for and the faces
+        are the welded ones (nothing removed), else None
     """
 
     vertices: np.ndarray
@@ -53,7 +53,8 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
     vertices : (n, 3) float64, finite (NonFiniteMeshError otherwise); faces : (m, 3) int64.
     Duplicates are faces on the same vertex set as an earlier face, in either
     orientation (an opposite pair is a double-sided sheet); the first is kept.
-    sort_edges : on a big mesh, start the topology's edge sort beside the duplicate test (``adjacency``)
+    sort_edges : make the topology's edge sort (``adjacency``): on a big mesh beside the duplicate test when a
+        core is free, else before it, to skip it where the edge counts rule duplicates out
     """
     # a face's corners are the same numbers before the weld as after it, so on a big mesh the
     # zero-area test runs on the input's corners in a thread (numpy releases the GIL) beside the weld
@@ -76,11 +77,18 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
 
     alive = np.flatnonzero(~(repeated | zero_area))
     fa = f[alive] if len(alive) < len(f) else f
-    # the edge sort of the welded faces in a thread (numpy releases the GIL) beside the duplicate test;
-    # handed on when the test finds none (the faces stay as they are), else wasted
-    sort_ahead = Background(lambda: edge_face_adjacency(f)) \
-        if sort_edges and len(f) >= PARALLEL_MIN_FACES and len(alive) == len(f) and core_to_spare() else None
-    rep = _first_with_same_vertices(fa)
+    # the edge sort of the welded faces, handed on to topology when no face is dropped (else wasted): on a big
+    # mesh with a core to spare in a thread (numpy releases the GIL) beside the duplicate test; else first, as
+    # its edge counts can show that no two faces are alike without the test's own sort
+    sort_ahead, rep = None, None
+    if sort_edges and len(alive) == len(f):
+        if len(f) >= PARALLEL_MIN_FACES and core_to_spare():
+            sort_ahead = Background(lambda: edge_face_adjacency(f))
+        else:
+            adjacency = edge_face_adjacency(f)
+            sort_ahead = Background.finished(adjacency)
+            rep = np.arange(len(f), dtype=np.int64) if no_two_faces_alike(adjacency) else None
+    rep = _first_with_same_vertices(fa) if rep is None else rep
     is_dup = rep != np.arange(len(fa))
     reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0
 
@@ -153,6 +161,17 @@ def _first_with_same_vertices(f: np.ndarray) -> np.ndarray:
             return np.arange(len(f), dtype=np.int64)
     inverse, first = group_identical_rows(np.stack([low, middle, high], axis=1))
     return first[inverse]
+
+
+def no_two_faces_alike(adjacency: EdgeAdjacency) -> bool:
+    """True when the edge sort shows that no two faces have the same three vertices (False: not known).
+
+    Where every edge has exactly two faces, two faces on the same vertices share all three of their edges,
+    so each is the other's only neighbour across all three: none has its three twins in one face."""
+    if not np.all(adjacency.count == 2):
+        return False
+    across = (adjacency.twin // 3).reshape(-1, 3)
+    return not np.any((across[:, 0] == across[:, 1]) & (across[:, 1] == across[:, 2]))
 
 
 def _orientation(f: np.ndarray) -> np.ndarray:

@@ -10,19 +10,22 @@ Two costs of such a process are not the repair's (bench/README.md, "the support 
 * scipy (1.17) rewrites ~280 docstrings as its modules are imported (``xp_capabilities`` and its
   other import-time decorators parse each docstring, numpydoc style, to append a note): ≈ 0.13 s of
   CPU of the ≈ 0.65 s that scipy.spatial, sparse.csgraph and optimize take to import.
-  ``keep_scipy_docstrings`` gives those decorators a stand-in that leaves each docstring as written.
+  ``keep_scipy_docstrings`` gives those decorators a stand-in that leaves each docstring as written,
+  installed when scipy's parser is first imported (not at start: a clean mesh imports no scipy).
 * The interpreter's teardown (every module's namespace cleared, scipy's and lib3mf's among them):
   ≈ 0.1–0.2 s of CPU once the result is on disk. ``exit_at_once`` ends the process without it.
 """
 
 from __future__ import annotations
 
-import copy
+import importlib.abc
+import importlib.machinery
 import importlib.util
-import inspect
 import logging
 import os
 import sys
+from collections.abc import Callable, Sequence
+from types import ModuleType
 
 UNUSED_MODULES = ("numpy.f2py", "numpy.testing")
 
@@ -52,17 +55,15 @@ def defer_unused_modules(names: tuple[str, ...] = UNUSED_MODULES) -> list[str]:
 
 class _DocstringAsWritten:
     """The part of ``scipy._lib._docscrape.FunctionDoc`` that scipy's import-time decorators use (sections
-    to read and append to, ``str``), without the parse: the sections start empty, and ``str`` gives back
+    to read and append to, ``str``), without the parse: every section starts empty, and ``str`` gives back
     the function's docstring as written (after the signature line the decorators strip)."""
 
     def __init__(self, func: object, role: str = "func", doc: str | None = None, config: object = None) -> None:
-        self._text = doc if doc is not None else (inspect.getdoc(func) or "")
-        self._sections = copy.deepcopy(self.sections)
-
-    sections: dict[str, object] = {}
+        self._text = doc if doc is not None else (getattr(func, "__doc__", None) or "")
+        self._sections: dict[str, object] = {}
 
     def __getitem__(self, key: str) -> object:
-        return self._sections[key]
+        return self._sections.setdefault(key, [])
 
     def __setitem__(self, key: str, value: object) -> None:
         self._sections[key] = value
@@ -71,22 +72,62 @@ class _DocstringAsWritten:
         return "\n" + self._text
 
 
+DOCSTRING_PARSER = "scipy._lib._docscrape"
+
+
 def keep_scipy_docstrings() -> bool:
-    """Before scipy's modules are imported: their docstrings are kept as written, not parsed and
-    rewritten (their text only; no function changes). False when done already, scipy is imported
-    already or has no such parser."""
-    if "scipy._lib._util" in sys.modules:
+    """scipy's docstrings kept as written, not parsed and rewritten (their text only; no function changes),
+    from scipy's first import on: the stand-in replaces the parser as soon as its module has run, before
+    any scipy module takes it (a repair that never imports scipy, as of a clean mesh, pays nothing).
+    False when done already or scipy is imported already."""
+    if "scipy._lib._util" in sys.modules or any(isinstance(f, _AfterImport) for f in sys.meta_path):
         return False
-    try:
-        from scipy._lib import _docscrape
-    except ImportError:
-        return False
-    sections = getattr(getattr(_docscrape, "NumpyDocString", None), "sections", None)
-    if not isinstance(sections, dict) or getattr(_docscrape, "FunctionDoc", _DocstringAsWritten) is _DocstringAsWritten:
-        return False
-    _DocstringAsWritten.sections = sections
-    _docscrape.FunctionDoc = _DocstringAsWritten  # type: ignore[misc, assignment]
+    if DOCSTRING_PARSER in sys.modules:
+        _use_stand_in(sys.modules[DOCSTRING_PARSER])
+    else:
+        sys.meta_path.insert(0, _AfterImport(DOCSTRING_PARSER, _use_stand_in))
     return True
+
+
+def _use_stand_in(docscrape: ModuleType) -> None:
+    if hasattr(docscrape, "FunctionDoc"):
+        docscrape.FunctionDoc = _DocstringAsWritten  # type: ignore[attr-defined]
+
+
+class _AfterImport(importlib.abc.MetaPathFinder):
+    """Finds nothing itself: runs ``then(module)`` once the module ``name`` has run, before the import that
+    asked for it returns, then leaves ``sys.meta_path``."""
+
+    def __init__(self, name: str, then: Callable[[ModuleType], None]) -> None:
+        self.name, self.then = name, then
+
+    def find_spec(self, fullname: str, path: Sequence[str] | None = None,
+                  target: ModuleType | None = None) -> importlib.machinery.ModuleSpec | None:
+        if fullname != self.name:
+            return None
+        if self in sys.meta_path:
+            sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(fullname)
+        if spec is not None and spec.loader is not None:
+            spec.loader = _ThenLoader(spec.loader, self.then)
+        return spec
+
+
+class _ThenLoader(importlib.abc.Loader):
+    """``loader``, with ``then(module)`` after it ran the module; anything else asked of it, ``loader``'s."""
+
+    def __init__(self, loader: importlib.abc.Loader, then: Callable[[ModuleType], None]) -> None:
+        self._loader, self._then = loader, then
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
+        return self._loader.create_module(spec)
+
+    def exec_module(self, module: ModuleType) -> None:
+        self._loader.exec_module(module)
+        self._then(module)
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._loader, name)
 
 
 def exit_at_once(code: int) -> None:

@@ -136,3 +136,20 @@ def test_keep_scipy_docstrings_leaves_them_as_written_and_scipy_working() -> Non
     run = _run_python(code)
     assert run.returncode == 0, run.stderr
     assert run.stdout.split("\n")[:3] == ["True False", "False True", "3.0 0.0"]
+
+
+def test_repair_of_a_closed_mesh_imports_no_scipy(tmp_path: Path) -> None:
+    """The docstring stand-in waits for scipy's own first import: a closed mesh, whose repair needs no scipy,
+    imports none (on main the start-up imported scipy's docstring parser, and scipy with it). The union
+    stage (scipy.spatial) runs on meshes under its face limit: turned off here, as it is skipped at 1M."""
+    from tests.meshes import uv_sphere
+    from worker.repair.io.stl import write_stl
+
+    src = tmp_path / "sphere.stl"
+    write_stl(src, *uv_sphere())
+    code = ("import sys; from worker import cli, startup; startup.exit_at_once = lambda code: None; "
+            "code = cli.main(); print(code, sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
+    run = _run_python(code, "repair", str(src), "-o", str(tmp_path / "out.stl"), "-q", "--no-remove-intersections")
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["0", "[]"]
+    assert len(read_stl((tmp_path / "out.stl").read_bytes()).faces) == len(uv_sphere()[1])

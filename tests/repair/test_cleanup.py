@@ -278,13 +278,10 @@ def test_the_zero_area_test_on_a_plain_soup_decides_as_on_gathered_corners(dtype
 # -- the duplicate test decided by the edge sort ----------------------------------------------
 
 
-def _serial_edge_sort(monkeypatch: pytest.MonkeyPatch) -> list[int]:
-    """Cleanup's edge sort made before the duplicate test (no core to spare); the list gets the length of
-    every array the duplicate test's own sort looks at."""
-    from worker.repair import background
+def _duplicate_sorts(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """A list that gets the length of every array the duplicate test's own sort looks at."""
     from worker.repair.topology import cleanup
 
-    monkeypatch.setattr(background, "THREADS", False)
     sorted_by_test: list[int] = []
     first_alike = cleanup._first_with_same_vertices
 
@@ -303,12 +300,12 @@ def test_a_closed_mesh_needs_no_sort_for_duplicates(monkeypatch: pytest.MonkeyPa
 
     v, f = meshes.uv_sphere(40, 20)
     expected = clean_soup(*soup(v, f))
-    sorted_by_test = _serial_edge_sort(monkeypatch)
+    sorted_by_test = _duplicate_sorts(monkeypatch)
     clean = clean_soup(*soup(v, f), sort_edges=True)
     assert sorted_by_test == []
     assert clean.report == expected.report and clean.removed == expected.removed == []
     assert np.array_equal(clean.faces, expected.faces) and np.array_equal(clean.vertices, expected.vertices)
-    assert clean.adjacency is not None and np.all(clean.adjacency.result().count == 2)
+    assert clean.adjacency is not None and np.all(clean.adjacency.count == 2)
 
 
 def test_a_double_sided_triangle_is_still_a_duplicate(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -320,7 +317,7 @@ def test_a_double_sided_triangle_is_still_a_duplicate(monkeypatch: pytest.Monkey
     n = len(v)
     v = np.vstack([v, [[30.0, 0, 0], [31.0, 0, 0], [30.0, 1.0, 0]]])
     f = np.vstack([f, [[n, n + 1, n + 2], [n, n + 2, n + 1]]])
-    sorted_by_test = _serial_edge_sort(monkeypatch)
+    sorted_by_test = _duplicate_sorts(monkeypatch)
     clean = clean_soup(*soup(v, f), sort_edges=True)
     assert sorted_by_test == [len(f)]
     assert clean.report.duplicate_faces == 1 and len(clean.faces) == len(f) - 1

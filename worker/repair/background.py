@@ -52,13 +52,6 @@ class Background(Generic[T]):
             self._thread = None
             self._run()
 
-    @classmethod
-    def finished(cls, value: T) -> Background[T]:
-        """A value computed already, handed on where a ``Background`` is expected (no thread)."""
-        done = cls.__new__(cls)
-        done._function, done._value, done._error, done._thread = (lambda: value), value, None, None
-        return done
-
     def _run(self) -> None:
         try:
             self._value = self._function()

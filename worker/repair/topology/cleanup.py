@@ -35,8 +35,8 @@ class CleanResult:
         ``vertices[faces] == vertices_in[faces_in[face_index]]``
     report : the counts
     removed : one item per kind of removal that happened
-    adjacency : ``edge_face_adjacency(faces)`` (under way in a thread, or made), when asked for and the faces
-        are the welded ones (nothing removed), else None
+    adjacency : ``edge_face_adjacency(faces)``, when asked for and the faces are the welded ones (nothing
+        removed), else None
     """
 
     vertices: np.ndarray
@@ -44,7 +44,7 @@ class CleanResult:
     face_index: np.ndarray
     report: CleanupReport
     removed: list[RemovedItem]
-    adjacency: Background[EdgeAdjacency] | None = None
+    adjacency: EdgeAdjacency | None = None
 
 
 def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = False) -> CleanResult:
@@ -53,8 +53,8 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
     vertices : (n, 3) float64, finite (NonFiniteMeshError otherwise); faces : (m, 3) int64.
     Duplicates are faces on the same vertex set as an earlier face, in either
     orientation (an opposite pair is a double-sided sheet); the first is kept.
-    sort_edges : make the topology's edge sort (``adjacency``): on a big mesh beside the duplicate test when a
-        core is free, else before it, to skip it where the edge counts rule duplicates out
+    sort_edges : make the topology's edge sort (``adjacency``), before the duplicate test: where its edge
+        counts rule duplicates out, the test's own sort is skipped
     """
     # a face's corners are the same numbers before the weld as after it, so on a big mesh the
     # zero-area test runs on the input's corners in a thread (numpy releases the GIL) beside the weld
@@ -77,20 +77,15 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
 
     alive = np.flatnonzero(~(repeated | zero_area))
     fa = f[alive] if len(alive) < len(f) else f
-    # the edge sort of the welded faces, handed on to topology when no face is dropped (else wasted): on a big
-    # mesh with a core to spare in a thread (numpy releases the GIL) beside the duplicate test; else first, as
-    # its edge counts can show that no two faces are alike without the test's own sort
-    sort_ahead, rep = None, None
-    if sort_edges and len(alive) == len(f):
-        if len(f) >= PARALLEL_MIN_FACES and core_to_spare():
-            sort_ahead = Background(lambda: edge_face_adjacency(f))
-        else:
-            adjacency = edge_face_adjacency(f)
-            sort_ahead = Background.finished(adjacency)
-            rep = np.arange(len(f), dtype=np.int64) if no_two_faces_alike(adjacency) else None
-    rep = _first_with_same_vertices(fa) if rep is None else rep
-    is_dup = rep != np.arange(len(fa))
-    reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0
+    # the edge sort of the welded faces, handed on to topology when no face is dropped (else wasted), made
+    # before the duplicate test: its edge counts can show that no two faces are alike without the test's sort
+    sorted_edges = edge_face_adjacency(f) if sort_edges and len(alive) == len(f) else None
+    if sorted_edges is not None and no_two_faces_alike(sorted_edges):
+        is_dup, reversed_dup = np.zeros(len(fa), bool), 0
+    else:
+        rep = _first_with_same_vertices(fa)
+        is_dup = rep != np.arange(len(fa))
+        reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0
 
     face_index = alive[~is_dup]
     # the weld left no vertex unreferenced: with every face kept there is nothing to drop
@@ -133,7 +128,7 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
         if count
     ]
     return CleanResult(vertices=v_out, faces=f_out, face_index=face_index, report=report, removed=removed,
-                       adjacency=sort_ahead if f_out is f else None)
+                       adjacency=sorted_edges if f_out is f else None)
 
 
 def drop_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -61,6 +61,8 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
     ahead = Background(lambda: _zero_area_of_input(vertices, faces)) if len(faces) >= PARALLEL_MIN_FACES and core_to_spare() else None
     weld = weld_vertices(vertices, faces)
     v, f = weld.vertices, weld.faces
+    n_in, n_welded, n_unreferenced = len(weld.inverse), weld.n_welded, weld.n_unreferenced
+    del weld  # its inverse (one int64 per input vertex) is not needed: let it go before the edge sort
     if not np.isfinite(v).all():
         bad = int((~np.isfinite(v).all(axis=1)).sum())
         raise NonFiniteMeshError(f"{bad} distinct vertices have NaN or inf coordinates")
@@ -92,10 +94,10 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
     v_out, f_out = drop_unreferenced(v, f[face_index]) if len(face_index) < len(f) else (v, f)
 
     n_repeated, n_zero, n_dup = int(repeated.sum()), int(zero_area.sum()), int(is_dup.sum())
-    n_unused = weld.n_unreferenced + len(v) - len(v_out)
+    n_unused = n_unreferenced + len(v) - len(v_out)
     report = CleanupReport(
-        vertices_in=len(weld.inverse),
-        vertices_welded=weld.n_welded,
+        vertices_in=n_in,
+        vertices_welded=n_welded,
         unreferenced_vertices=n_unused,
         degenerate_repeated_index=n_repeated,
         degenerate_zero_area=n_zero,

@@ -82,23 +82,26 @@ def keep_scipy_docstrings() -> bool:
     False when done already or scipy is imported already."""
     if "scipy._lib._util" in sys.modules or any(isinstance(f, _AfterImport) for f in sys.meta_path):
         return False
-    if DOCSTRING_PARSER in sys.modules:
-        _use_stand_in(sys.modules[DOCSTRING_PARSER])
-    else:
-        sys.meta_path.insert(0, _AfterImport(DOCSTRING_PARSER, _use_stand_in))
+    parser = sys.modules.get(DOCSTRING_PARSER)
+    if parser is not None:
+        return _use_stand_in(parser)
+    sys.meta_path.insert(0, _AfterImport(DOCSTRING_PARSER, _use_stand_in))
     return True
 
 
-def _use_stand_in(docscrape: ModuleType) -> None:
-    if hasattr(docscrape, "FunctionDoc"):
-        docscrape.FunctionDoc = _DocstringAsWritten  # type: ignore[attr-defined]
+def _use_stand_in(docscrape: ModuleType) -> bool:
+    """The stand-in for the parser's ``FunctionDoc``; False when it has none or has the stand-in already."""
+    if getattr(docscrape, "FunctionDoc", _DocstringAsWritten) is _DocstringAsWritten:
+        return False
+    docscrape.FunctionDoc = _DocstringAsWritten  # type: ignore[attr-defined]
+    return True
 
 
 class _AfterImport(importlib.abc.MetaPathFinder):
     """Finds nothing itself: runs ``then(module)`` once the module ``name`` has run, before the import that
     asked for it returns, then leaves ``sys.meta_path``."""
 
-    def __init__(self, name: str, then: Callable[[ModuleType], None]) -> None:
+    def __init__(self, name: str, then: Callable[[ModuleType], object]) -> None:
         self.name, self.then = name, then
 
     def find_spec(self, fullname: str, path: Sequence[str] | None = None,
@@ -116,7 +119,7 @@ class _AfterImport(importlib.abc.MetaPathFinder):
 class _ThenLoader(importlib.abc.Loader):
     """``loader``, with ``then(module)`` after it ran the module; anything else asked of it, ``loader``'s."""
 
-    def __init__(self, loader: importlib.abc.Loader, then: Callable[[ModuleType], None]) -> None:
+    def __init__(self, loader: importlib.abc.Loader, then: Callable[[ModuleType], object]) -> None:
         self._loader, self._then = loader, then
 
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:

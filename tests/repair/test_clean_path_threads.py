@@ -72,7 +72,7 @@ def test_edge_sort_and_topology_threaded_are_the_serial_arrays(seed: int, monkey
 @pytest.mark.parametrize("seed", range(4))
 def test_the_edge_sort_started_in_cleanup_is_the_topologys(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     v, f = _random_mesh(seed)
-    if seed % 2:  # nothing for cleanup to remove: the sort it made before the duplicate test is handed on
+    if seed % 2:  # nothing for cleanup to remove: the sort started beside the duplicate test is handed on
         f = f[:-10]
         f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
     _serial(monkeypatch)

@@ -30,10 +30,10 @@ class TopologyAnalysis:
 
 
 def analyze_topology(vertices: np.ndarray, faces: np.ndarray,
-                     sorted_edges: EdgeAdjacency | None = None) -> TopologyAnalysis:
+                     sorted_ahead: Background[EdgeAdjacency] | None = None) -> TopologyAnalysis:
     """§4 on a cleaned mesh; one edge sort serves every stage that leaves the faces as they are
-    (``sorted_edges``: that sort of ``faces``, as ``clean_soup`` makes it)."""
-    adjacency = sorted_edges if sorted_edges is not None else edge_face_adjacency(faces)
+    (``sorted_ahead``: that sort of ``faces`` under way, as ``clean_soup`` starts it)."""
+    adjacency = sorted_ahead.result() if sorted_ahead is not None else edge_face_adjacency(faces)
     # the face components need only the edge sort: on a big mesh found in a thread beside the split
     # (numpy releases the GIL), and used when the split leaves the faces as they are
     components = Background(lambda: face_components(faces, adjacency)) if len(faces) >= PARALLEL_MIN_FACES and core_to_spare() else None

@@ -35,8 +35,8 @@ class CleanResult:
         ``vertices[faces] == vertices_in[faces_in[face_index]]``
     report : the counts
     removed : one item per kind of removal that happened
-    adjacency : ``edge_face_adjacency(faces)``, when asked for and the faces are the welded ones (nothing
-        removed), else None
+    adjacency : ``edge_face_adjacency(faces)`` under way in a thread, when asked for and the faces are the
+        welded ones (nothing removed), else None
     """
 
     vertices: np.ndarray
@@ -44,7 +44,7 @@ class CleanResult:
     face_index: np.ndarray
     report: CleanupReport
     removed: list[RemovedItem]
-    adjacency: EdgeAdjacency | None = None
+    adjacency: Background[EdgeAdjacency] | None = None
 
 
 def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = False) -> CleanResult:
@@ -53,16 +53,13 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
     vertices : (n, 3) float64, finite (NonFiniteMeshError otherwise); faces : (m, 3) int64.
     Duplicates are faces on the same vertex set as an earlier face, in either
     orientation (an opposite pair is a double-sided sheet); the first is kept.
-    sort_edges : make the topology's edge sort (``adjacency``), before the duplicate test: where its edge
-        counts rule duplicates out, the test's own sort is skipped
+    sort_edges : on a big mesh, start the topology's edge sort beside the duplicate test (``adjacency``)
     """
     # a face's corners are the same numbers before the weld as after it, so on a big mesh the
     # zero-area test runs on the input's corners in a thread (numpy releases the GIL) beside the weld
     ahead = Background(lambda: _zero_area_of_input(vertices, faces)) if len(faces) >= PARALLEL_MIN_FACES and core_to_spare() else None
     weld = weld_vertices(vertices, faces)
     v, f = weld.vertices, weld.faces
-    n_in, n_welded, n_unreferenced = len(weld.inverse), weld.n_welded, weld.n_unreferenced
-    del weld  # its inverse (one int64 per input vertex) is not needed: let it go before the edge sort
     if not np.isfinite(v).all():
         bad = int((~np.isfinite(v).all(axis=1)).sum())
         raise NonFiniteMeshError(f"{bad} distinct vertices have NaN or inf coordinates")
@@ -79,25 +76,23 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
 
     alive = np.flatnonzero(~(repeated | zero_area))
     fa = f[alive] if len(alive) < len(f) else f
-    # the edge sort of the welded faces, handed on to topology when no face is dropped (else wasted), made
-    # before the duplicate test: its edge counts can show that no two faces are alike without the test's sort
-    sorted_edges = edge_face_adjacency(f) if sort_edges and len(alive) == len(f) else None
-    if sorted_edges is not None and no_two_faces_alike(sorted_edges):
-        is_dup, reversed_dup = np.zeros(len(fa), bool), 0
-    else:
-        rep = _first_with_same_vertices(fa)
-        is_dup = rep != np.arange(len(fa))
-        reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0
+    # the edge sort of the welded faces in a thread (numpy releases the GIL) beside the duplicate test;
+    # handed on when the test finds none (the faces stay as they are), else wasted
+    sort_ahead = Background(lambda: edge_face_adjacency(f)) \
+        if sort_edges and len(f) >= PARALLEL_MIN_FACES and len(alive) == len(f) and core_to_spare() else None
+    rep = _first_with_same_vertices(fa)
+    is_dup = rep != np.arange(len(fa))
+    reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0
 
     face_index = alive[~is_dup]
     # the weld left no vertex unreferenced: with every face kept there is nothing to drop
     v_out, f_out = drop_unreferenced(v, f[face_index]) if len(face_index) < len(f) else (v, f)
 
     n_repeated, n_zero, n_dup = int(repeated.sum()), int(zero_area.sum()), int(is_dup.sum())
-    n_unused = n_unreferenced + len(v) - len(v_out)
+    n_unused = weld.n_unreferenced + len(v) - len(v_out)
     report = CleanupReport(
-        vertices_in=n_in,
-        vertices_welded=n_welded,
+        vertices_in=len(weld.inverse),
+        vertices_welded=weld.n_welded,
         unreferenced_vertices=n_unused,
         degenerate_repeated_index=n_repeated,
         degenerate_zero_area=n_zero,
@@ -130,7 +125,7 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
         if count
     ]
     return CleanResult(vertices=v_out, faces=f_out, face_index=face_index, report=report, removed=removed,
-                       adjacency=sorted_edges if f_out is f else None)
+                       adjacency=sort_ahead if f_out is f else None)
 
 
 def drop_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -158,17 +153,6 @@ def _first_with_same_vertices(f: np.ndarray) -> np.ndarray:
             return np.arange(len(f), dtype=np.int64)
     inverse, first = group_identical_rows(np.stack([low, middle, high], axis=1))
     return first[inverse]
-
-
-def no_two_faces_alike(adjacency: EdgeAdjacency) -> bool:
-    """True when the edge sort shows that no two faces have the same three vertices (False: not known).
-
-    Where every edge has exactly two faces, two faces on the same vertices share all three of their edges,
-    so each is the other's only neighbour across all three: none has its three twins in one face."""
-    if not np.all(adjacency.count == 2):
-        return False
-    across = (adjacency.twin // 3).reshape(-1, 3)
-    return not np.any((across[:, 0] == across[:, 1]) & (across[:, 1] == across[:, 2]))
 
 
 def _orientation(f: np.ndarray) -> np.ndarray:

@@ -82,10 +82,18 @@ def register_crossings(
     tol: Tolerances, flags: list[Flag],
 ) -> None:
     """Pass over faces with segments: snap endpoints onto nearby edges, T-contacts onto segments,
-    and create the triple points where two segments of one face cross (shared by all three faces)."""
+    and create the triple points where two segments of one face cross (shared by all three faces).
+
+    The three faces of a triple decide it each in their own plane, one by tolerance (an end of one
+    segment within tolerance of the other: a T-contact) where another finds the segments crossing
+    (nearly coplanar faces, whose lines on a third face are nearly parallel). The contact's point is
+    then the triple point for all three (paper, "Numerical accuracy": a point within tolerance of the
+    planes is on them), so every face is split at the same vertex: the contacts are found first."""
     remap = table.vertex_remap
     _snap_to_edges(table, faces, face_edges, seg, cons, tol)
     coords = table.all_coords()
+    contacts: dict[tuple[int, int, int], int] = {}
+    crossings: list[_Crossing] = []
     for f, segs in cons.items():
         if len(segs) < 2:
             continue
@@ -95,14 +103,37 @@ def register_crossings(
         ax = int(np.argmax(np.abs(n)))
         axes = ((ax + 1) % 3, (ax + 2) % 3)
         if len(segs) <= SMALL_FACE_SEGMENTS:
-            _face_crossings_small(table, f, segs, seg, axes, tol, flags)
+            _face_crossings_small(table, f, segs, seg, axes, tol, contacts, crossings)
         else:
-            _face_crossings(table, coords, f, np.asarray(segs, np.int64), seg, axes, tol, flags)
+            _face_crossings(coords, f, np.asarray(segs, np.int64), seg, axes, tol, contacts, crossings)
+    for c in crossings:
+        _add_triple_point(table, seg, c, contacts, tol, flags)
+
+
+@dataclass(frozen=True)
+class _Crossing:
+    """Segments sa (from start to end) and sb cross inside face f at fraction ta of sa."""
+
+    f: int
+    sa: int
+    sb: int
+    start: F64
+    end: F64
+    ta: float
+
+
+def _triple_key(seg: Segments, f: int, sa: int, sb: int) -> tuple[int, int, int]:
+    """The key of the point where segments sa and sb of face f meet: the three faces, or for a
+    coplanar pair (which meets a third face at several points, along several edges) the two segments."""
+    if len(seg.coplanar) and (seg.coplanar[sa] or seg.coplanar[sb]):
+        return (-1, min(sa, sb), max(sa, sb))
+    a, b, c = sorted((f, seg.partner(sa, f), seg.partner(sb, f)))
+    return (a, b, c)
 
 
 def _face_crossings_small(
     table: PointTable, f: int, segs: list[int], seg: Segments, axes: tuple[int, int], tol: Tolerances,
-    flags: list[Flag],
+    contacts: dict[tuple[int, int, int], int], crossings: list[_Crossing],
 ) -> None:
     """_face_crossings for a few segments: pair by pair in Python (numpy's per-call cost dominates)."""
     i1, i2 = axes
@@ -125,6 +156,7 @@ def _face_crossings_small(
                 d, t = _point_segment(xyz, s0, s1)
                 if d <= tol.merge:
                     seg.interior.setdefault(target, set()).add(p)
+                    contacts.setdefault(_triple_key(seg, f, sa, sb), p)
                     contact = True
             if contact:
                 continue
@@ -138,25 +170,28 @@ def _face_crossings_small(
             o4 = db[0] * (pa1[1] - pb0[1]) - db[1] * (pa1[0] - pb0[0])
             if not (o1 * o2 < 0 and o3 * o4 < 0):
                 continue
-            ta = o3 / (o3 - o4)
-            _add_triple_point(table, seg, f, sa, sb, a0, a1, ta, flags)
+            crossings.append(_Crossing(f, sa, sb, a0, a1, o3 / (o3 - o4)))
 
 
 def _add_triple_point(
-    table: PointTable, seg: Segments, f: int, sa: int, sb: int, start: F64, end: F64, ta: float, flags: list[Flag],
+    table: PointTable, seg: Segments, c: _Crossing, contacts: dict[tuple[int, int, int], int], tol: Tolerances,
+    flags: list[Flag],
 ) -> None:
-    """Segments ``sa`` (from ``start`` to ``end``) and ``sb`` cross inside face ``f`` at fraction ``ta`` of
-    ``sa``: the point the three faces share, made once and put on both segments and on the third face
-    pair's segment."""
+    """The crossing c's point, which the three faces share: made once (or the point of a T-contact of
+    the same two segments' faces in another face, where within the maximum vertex tolerance of the
+    crossing) and put on both segments and on the third face pair's segment."""
+    f, sa, sb = c.f, c.sa, c.sb
     ga, gb = seg.partner(sa, f), seg.partner(sb, f)
-    key = tuple(sorted((f, ga, gb)))
-    if len(seg.coplanar) and (seg.coplanar[sa] or seg.coplanar[sb]):
-        # a coplanar pair meets a third face at several points (along several edges): one per crossing
-        key = (-1, min(sa, sb), max(sa, sb))
-    tp = table.triple.get(key)  # type: ignore[arg-type]
+    key = _triple_key(seg, f, sa, sb)
+    tp = table.triple.get(key)
     if tp is None:
-        tp = table.add(start + (end - start) * ta)
-        table.triple[key] = tp  # type: ignore[index]
+        at = c.start + (c.end - c.start) * c.ta
+        touch = contacts.get(key)
+        if touch is not None and np.linalg.norm(table.coords(touch) - at) <= tol.max_vertex:
+            tp = touch
+        else:
+            tp = table.add(at)
+        table.triple[key] = tp
     seg.interior.setdefault(sa, set()).add(tp)
     seg.interior.setdefault(sb, set()).add(tp)
     third = seg.by_pair.get((min(ga, gb), max(ga, gb)))
@@ -168,12 +203,12 @@ def _add_triple_point(
 
 
 def _face_crossings(
-    table: PointTable, coords: F64, f: int, segs: I64, seg: Segments, axes: tuple[int, int], tol: Tolerances,
-    flags: list[Flag],
+    coords: F64, f: int, segs: I64, seg: Segments, axes: tuple[int, int], tol: Tolerances,
+    contacts: dict[tuple[int, int, int], int], crossings: list[_Crossing],
 ) -> None:
     """The segment pairs of one face whose boxes meet (broad phase), at once: T-contacts (an end
     within tolerance of another segment) become interior points of that segment; proper crossings
-    become triple points."""
+    are listed for triple points."""
     k = len(segs)
     if k > MAX_SEGMENTS_PER_FACE:
         raise RuntimeError(f"face {f} is crossed by {k} intersection segments (more than {MAX_SEGMENTS_PER_FACE})")
@@ -191,6 +226,8 @@ def _face_crossings(
     for rows, host, guest in ((near_i, i, j), (near_j, j, i)):
         for r, e in zip(*np.nonzero(rows), strict=True):
             seg.interior.setdefault(int(segs[host[r]]), set()).add(int(end_ids[guest[r], e]))
+            contacts.setdefault(_triple_key(seg, f, int(segs[host[r]]), int(segs[guest[r]])),
+                                int(end_ids[guest[r], e]))
     contact = near_i.any(axis=1) | near_j.any(axis=1)
     i1, i2 = axes
 
@@ -205,8 +242,7 @@ def _face_crossings(
     cross = (o_i[0] * o_i[1] < 0) & (o_j[0] * o_j[1] < 0) & ~contact
     for r in np.flatnonzero(cross).tolist():
         o3, o4 = float(o_j[0][r]), float(o_j[1][r])
-        ta = o3 / (o3 - o4)
-        _add_triple_point(table, seg, f, int(segs[i[r]]), int(segs[j[r]]), a0[i[r]], a1[i[r]], ta, flags)
+        crossings.append(_Crossing(f, int(segs[i[r]]), int(segs[j[r]]), a0[i[r]], a1[i[r]], o3 / (o3 - o4)))
 
 
 def _ends_near(a0: F64, a1: F64, line: I64, other: I64, reach: float) -> np.ndarray:

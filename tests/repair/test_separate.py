@@ -67,3 +67,27 @@ def test_copies_of_interleaved_fans_part_without_crossing():
     copies, _ = _coincident(v, np.arange(len(v)))
     both[copies] += r.distance * _into_fan(v, f, copies)
     assert len(crossing_pairs(both, f)) > 0  # what pushing every copy did
+
+
+def test_copy_at_a_reflex_corner_moves_into_its_solid_not_through_the_solid_it_touches():
+    """An L-shaped block and a tetrahedron in its notch touching it at the notch's top corner p: the
+    centroid of the L's faces around p lies along the notch's wall, towards the tetrahedron, so the
+    L's copy pushed there crosses it (4 crossing pairs on main, at any push length). It moves into the
+    L along its inward normal instead: no crossing, the copies distinct in float32."""
+    from tests.repair.intersections.helpers import reference
+    from tests.repair.intersections.shapes import box, join, tetrahedron
+
+    block = reference([box((0, 0, 0), (2, 1, 1)), box((0, 1, 0), (1, 2, 1))], "union")
+    tip = tetrahedron(np.array([[1, 1, 1], [1.8, 1.4, 1.1], [1.7, 1.8, 1.0], [1.1, 1.1, 0.7]], float))
+    v, f = join(tip, block)
+    v = v * 30 + 100  # float32 steps of 7.6e-6 at these coordinates: the push is 32 of them
+    assert len(crossing_pairs(v, f)) == 0
+    r = separate_coincident_vertices(v, f)
+    assert r.moved == 1 and r.float32_distinct
+    assert len(crossing_pairs(r.vertices, f)) == 0
+    assert len(crossing_pairs(r.vertices.astype(np.float32).astype(np.float64), f)) == 0
+    moved = np.flatnonzero(np.any(r.vertices != v, axis=1))
+    assert moved.tolist() == [4 + int(np.flatnonzero((block[0] == 1).all(axis=1))[0])]  # the block's copy
+    q = (r.vertices[moved[0]] - 100) / 30
+    assert q[2] < 1 and (q[0] < 1 or q[1] < 1)  # inside the block, below its top, off the notch
+    assert np.linalg.norm(r.vertices[moved[0]] - v[moved[0]]) <= r.distance * (1 + 1e-12)

@@ -178,6 +178,10 @@ FLOAT32_NOISE_STEPS = 4
 # apart, and at least this many float32 ulps, so the float32 file keeps them distinct.
 PUSH_DIAGONAL_FRACTION = 1e-6
 PUSH_MIN_ULPS = 32
+# Where a copy's push makes its faces cross another face (a copy on a wedge thinner than the push's
+# aim: generated cylinder s3_009), the push is halved up to this many times (32 ulps -> 2: more than
+# one float32 step on some axis, so the copies stay distinct).
+PUSH_HALVINGS = 4
 # After rounding, an edge of a crossing face pair shorter than this many float32 steps (at its
 # coordinates) may be collapsed: a cut sliver that narrow has no room in float32 anyway, and the
 # surface moves by less than that (far below any print tolerance).

@@ -6,7 +6,9 @@ with bit-identical coordinates become one vertex again for any reader, and the e
 non-manifold once more. So each copy but the first is pushed a tiny distance into its own fan of
 faces (towards the centroid of the faces that use it), which separates copies on two touching
 solids and copies at a pinch of one surface alike: far below any print tolerance, far
-above float32 resolution.
+above float32 resolution. Where that push makes a face cross one it did not cross (a copy on
+a thin wedge, whose centroid direction leaves the wedge), the push of the copies at that
+face pair is halved, a few times, while the copies stay float32-distinct.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.tolerances import PUSH_DIAGONAL_FRACTION, PUSH_MIN_ULPS
+from worker.repair.finish.crossings import faces_cross
+from worker.repair.finish.face_boxes import FaceBoxes
+from worker.repair.tolerances import PUSH_DIAGONAL_FRACTION, PUSH_HALVINGS, PUSH_MIN_ULPS
 from worker.repair.topology.weld import group_identical_rows
 
 
@@ -97,7 +101,82 @@ def separate_coincident_vertices(
             break
         moved.update(still.tolist())
         out[still] += (distance * rank)[:, None] * _into_fan(vertices, faces, still)
+    if distinct:
+        out = _uncrossed(vertices, out, faces, used)
     return SeparateResult(out, len(moved), distance, float32_distinct=distinct and all_used)
+
+
+def _uncrossed(before: np.ndarray, after: np.ndarray, faces: np.ndarray, used: np.ndarray) -> np.ndarray:
+    """after (n, 3), the pushed vertices, with the copies at each face pair that crosses there but not in
+    before (the coincident copies: faces meeting at them touch) pushed less: halved, up to PUSH_HALVINGS
+    times; where that does not clear the pair (the centroid direction leaves the solid: a reflex
+    corner), pushed as far into the solid along its inward angle-weighted normal and halved again.
+    Copies whose pairs still cross keep their push, and nothing changes unless the copies stay
+    float32-distinct: no output changes where nothing is mended."""
+    pushed = (after[:, 0] != before[:, 0]) | (after[:, 1] != before[:, 1]) | (after[:, 2] != before[:, 2])
+    risky = np.flatnonzero(pushed[faces].any(axis=1))
+    boxes = FaceBoxes(after, faces)
+    pairs = _new_crossings(before, after, faces, risky, boxes, 0.0)
+    if len(pairs) == 0:
+        return after
+    out = after.copy()
+    tried = np.zeros(len(before), bool)
+    length = np.linalg.norm(after - before, axis=1)
+    for inward in (None, _inward_normals(before, faces)):
+        culprits = _culprits(faces, pairs, pushed)
+        if inward is not None:
+            out[culprits] = before[culprits] + length[culprits, None] * inward[culprits]
+        for _ in range(PUSH_HALVINGS + 1):
+            tried[culprits] = True
+            boxes.update(out, faces, risky)
+            pairs = _new_crossings(before, out, faces, risky, boxes, float(np.abs(out - after).max()))
+            culprits = _culprits(faces, pairs, pushed)
+            if len(pairs) == 0:
+                break
+            out[culprits] = before[culprits] + 0.5 * (out[culprits] - before[culprits])
+        if len(pairs) == 0:
+            break
+    keep = tried.copy()
+    keep[_culprits(faces, pairs, pushed)] = False  # not mended: those copies as they were
+    shrunk = np.where(keep[:, None], out, after)
+    if len(_coincident(shrunk, used)[0]):  # a moved copy met another: nothing changed
+        return after
+    return shrunk
+
+
+def _culprits(faces: np.ndarray, pairs: np.ndarray, pushed: np.ndarray) -> np.ndarray:
+    """The pushed corners of the face pairs (k, 2)."""
+    corners = np.unique(faces[pairs.ravel()])
+    return corners[pushed[corners]]
+
+
+def _inward_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(n, 3) unit inward angle-weighted normal at each vertex (zero where it vanishes): into the solid
+    at a reflex corner too, where the centroid of the faces around it may lie outside."""
+    tri = vertices[faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+    acc = np.zeros((len(vertices), 3))
+    for k in range(3):
+        u, w = tri[:, (k + 1) % 3] - tri[:, k], tri[:, (k + 2) % 3] - tri[:, k]
+        cos = np.einsum("ij,ij->i", u, w) / np.maximum(np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1), 1e-300)
+        np.add.at(acc, faces[:, k], -np.arccos(np.clip(cos, -1.0, 1.0))[:, None] * normal)
+    size = np.linalg.norm(acc, axis=1, keepdims=True)
+    return np.divide(acc, size, out=np.zeros_like(acc), where=size > 0)
+
+
+def _new_crossings(before: np.ndarray, after: np.ndarray, faces: np.ndarray, risky: np.ndarray,
+                   boxes: FaceBoxes, margin: float) -> np.ndarray:
+    """(k, 2) face pairs, one of them in risky, crossing in after (touching not counted) but not in before;
+    boxes: the faces' boxes, built when each corner was at most margin from where it is now."""
+    query, other = boxes.near(boxes.lo[risky], boxes.hi[risky], margin)
+    face = risky[query]
+    ok = face != other
+    m = len(faces)
+    key = np.unique(np.minimum(face[ok], other[ok]) * m + np.maximum(face[ok], other[ok]))
+    pairs = np.column_stack([key // m, key % m])
+    pairs = pairs[faces_cross(after, faces, pairs, touching=False)]
+    return pairs[~faces_cross(before, faces, pairs, touching=False)]
 
 
 def push_distance(points: np.ndarray) -> float:

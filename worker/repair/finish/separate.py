@@ -6,9 +6,10 @@ with bit-identical coordinates become one vertex again for any reader, and the e
 non-manifold once more. So each copy but the first is pushed a tiny distance into its own fan of
 faces (towards the centroid of the faces that use it), which separates copies on two touching
 solids and copies at a pinch of one surface alike: far below any print tolerance, far
-above float32 resolution. Where that push makes a face cross one it did not cross (a copy on
-a thin wedge, whose centroid direction leaves the wedge), the push of the copies at that
-face pair is halved, a few times, while the copies stay float32-distinct.
+above float32 resolution. Where that push makes a face cross one it did not cross, the copies
+at that face pair are pushed shorter (halved a few times: a small face whose corners are all
+copies) or along their inward normal (a reflex corner, whose faces' centroid lies outside the
+solid), while the copies stay float32-distinct.
 """
 
 from __future__ import annotations
@@ -107,47 +108,39 @@ def separate_coincident_vertices(
 
 
 def _uncrossed(before: np.ndarray, after: np.ndarray, faces: np.ndarray, used: np.ndarray) -> np.ndarray:
-    """after (n, 3), the pushed vertices, with the copies at each face pair that crosses there but not in
-    before (the coincident copies: faces meeting at them touch) pushed less: halved, up to PUSH_HALVINGS
-    times; where that does not clear the pair (the centroid direction leaves the solid: a reflex
-    corner), pushed as far into the solid along its inward angle-weighted normal and halved again.
-    Copies whose pairs still cross keep their push, and nothing changes unless the copies stay
-    float32-distinct: no output changes where nothing is mended."""
+    """after (n, 3), the pushed vertices, or where a face pair crosses there but not in before (the
+    coincident copies: faces meeting at them touch), the copies at those pairs moved otherwise, the
+    first way that leaves no such pair and the copies float32-distinct: their push halved, up to
+    PUSH_HALVINGS times; pushed as far along the inward angle-weighted normal (a reflex corner, where
+    the centroid direction leaves the solid), then halved. Neither: after, unchanged (copies on layers
+    a fraction of a degree apart cross whichever way they go, and float32 rounding folds them anyway)."""
     pushed = (after[:, 0] != before[:, 0]) | (after[:, 1] != before[:, 1]) | (after[:, 2] != before[:, 2])
-    risky = np.flatnonzero(pushed[faces].any(axis=1))
-    boxes = FaceBoxes(after, faces)
-    pairs = _new_crossings(before, after, faces, risky, boxes, 0.0)
+    pairs = _new_crossings(before, after, faces, pushed, FaceBoxes(after, faces))
     if len(pairs) == 0:
         return after
-    out = after.copy()
-    tried = np.zeros(len(before), bool)
+    culprits = _culprits(faces, pairs, pushed)
     length = np.linalg.norm(after - before, axis=1)
-    for inward in (None, _inward_normals(before, faces)):
-        culprits = _culprits(faces, pairs, pushed)
-        if inward is not None:
-            out[culprits] = before[culprits] + length[culprits, None] * inward[culprits]
-        for _ in range(PUSH_HALVINGS + 1):
-            tried[culprits] = True
-            boxes.update(out, faces, risky)
-            pairs = _new_crossings(before, out, faces, risky, boxes, float(np.abs(out - after).max()))
-            culprits = _culprits(faces, pairs, pushed)
-            if len(pairs) == 0:
+    for way in ("shorter", "inward"):
+        out, moving = after.copy(), pushed
+        if way == "inward":
+            out[culprits] = before[culprits] + length[culprits, None] * _inward_normals(before, faces)[culprits]
+        boxes, built = FaceBoxes(out, faces), out.copy()
+        for halving in range(PUSH_HALVINGS + 1):
+            left = _new_crossings(before, out, faces, moving, boxes, float(np.abs(out - built).max()))
+            if len(left) == 0 or halving == PUSH_HALVINGS:
                 break
-            out[culprits] = before[culprits] + 0.5 * (out[culprits] - before[culprits])
-        if len(pairs) == 0:
-            break
-    keep = tried.copy()
-    keep[_culprits(faces, pairs, pushed)] = False  # not mended: those copies as they were
-    shrunk = np.where(keep[:, None], out, after)
-    if len(_coincident(shrunk, used)[0]):  # a moved copy met another: nothing changed
-        return after
-    return shrunk
+            shrink = _culprits(faces, left, moving)
+            out[shrink] = before[shrink] + 0.5 * (out[shrink] - before[shrink])
+            boxes.update(out, faces, np.flatnonzero(moving[faces].any(axis=1)))
+        if len(left) == 0 and len(_coincident(out, used)[0]) == 0:
+            return out
+    return after
 
 
-def _culprits(faces: np.ndarray, pairs: np.ndarray, pushed: np.ndarray) -> np.ndarray:
-    """The pushed corners of the face pairs (k, 2)."""
+def _culprits(faces: np.ndarray, pairs: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """The moving corners of the face pairs (k, 2)."""
     corners = np.unique(faces[pairs.ravel()])
-    return corners[pushed[corners]]
+    return corners[moving[corners]]
 
 
 def _inward_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -165,10 +158,12 @@ def _inward_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.divide(acc, size, out=np.zeros_like(acc), where=size > 0)
 
 
-def _new_crossings(before: np.ndarray, after: np.ndarray, faces: np.ndarray, risky: np.ndarray,
-                   boxes: FaceBoxes, margin: float) -> np.ndarray:
-    """(k, 2) face pairs, one of them in risky, crossing in after (touching not counted) but not in before;
-    boxes: the faces' boxes, built when each corner was at most margin from where it is now."""
+def _new_crossings(before: np.ndarray, after: np.ndarray, faces: np.ndarray, moving: np.ndarray,
+                   boxes: FaceBoxes, margin: float = 0.0) -> np.ndarray:
+    """(k, 2) face pairs, one of them at a moving vertex (moving (n,) bool), crossing in after (touching
+    not counted) but not in before; boxes: the faces' boxes, built when each corner was at most margin
+    from where it is now."""
+    risky = np.flatnonzero(moving[faces].any(axis=1))
     query, other = boxes.near(boxes.lo[risky], boxes.hi[risky], margin)
     face = risky[query]
     ok = face != other

@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 import trimesh
 
 from tests.repair.crossings import crossing_pairs
@@ -175,13 +176,44 @@ def test_tolerance_beside_a_sliver_that_meets_nothing() -> None:
     assert face_tolerances(v2, f2, tri2, area22, None, step, meeting_only=True)[0].vertex < 1e-6
 
 
-def test_resolve_falls_back_to_round_off_where_the_file_resolution_does_not_close() -> None:
+def _filleted_box_stitched() -> tuple[np.ndarray, np.ndarray, float]:
     # a generated filleted box (make_cracked seed 1) after gap filling, at the union's door: one shell
-    # whose crack stitches fold over by a few float32 steps (102 crossing pairs). At one float32 step
-    # merging pinches an edge; at round-off it closes, so a float32 file is not left crossing there
+    # whose crack stitches fold over by a few float32 steps (102 crossing pairs)
     fixture = np.load(Path(__file__).parents[1] / "fixtures" / "filleted_box_stitched.npz")
-    v, f, step = fixture["vertices"], fixture["faces"].astype(np.int64), float(fixture["resolution"])
-    assert not resolve_intersections(v, f, tolerance=step).report.closed
+    return fixture["vertices"], fixture["faces"].astype(np.int64), float(fixture["resolution"])
+
+
+def test_resolve_filleted_box_closes_at_the_file_resolution() -> None:
+    # at one float32 step the stitches' nearly coplanar folds made a triple point that one face took for
+    # a T-contact and two for a crossing, and the edge there pinched (test_triple_contact.py); with the
+    # contact's point taken by all three it closes at the step as at round-off, to the same solid
+    v, f, step = _filleted_box_stitched()
+    r = resolve_intersections(v, f, resolution=step)
+    assert r.report.closed, r.report.note
+    assert r.report.tolerance == step
+    assert_solid(r.vertices, r.faces)
+    assert crossing_face_pairs(r.vertices, r.faces) == 0
+    assert abs(volume(r.vertices, r.faces) - volume(v, f)) < 1e-6 * volume(v, f)
+
+
+def test_resolve_falls_back_to_round_off_where_the_file_resolution_does_not_close(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # where the file's resolution gives no closed result (here: made so), round-off may: a float32 file
+    # is not left crossing there
+    from worker.repair.intersections import engine
+
+    resolve_at = engine._resolve
+
+    def not_at_the_step(v: np.ndarray, f: np.ndarray, tolerance: float | None, budget: object,
+                        resolution: float | None = None, made: np.ndarray | None = None) -> object:
+        got = resolve_at(v, f, tolerance, budget, resolution, made)  # type: ignore[arg-type]
+        if resolution is not None:
+            got.report.closed = False
+            got.report.note = "not closed (made so by the test)"
+        return got
+
+    monkeypatch.setattr(engine, "_resolve", not_at_the_step)
+    v, f, step = _filleted_box_stitched()
     r = resolve_intersections(v, f, resolution=step)
     assert r.report.closed, r.report.note
     assert r.report.tolerance < step / 10

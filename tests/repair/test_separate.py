@@ -82,7 +82,7 @@ def test_copy_at_a_reflex_corner_moves_into_its_solid_not_through_the_solid_it_t
     v, f = join(tip, block)
     v = v * 30 + 100  # float32 steps of 7.6e-6 at these coordinates: the push is 32 of them
     assert len(crossing_pairs(v, f)) == 0
-    r = separate_coincident_vertices(v, f)
+    r = separate_coincident_vertices(v, f, uncross=True)
     assert r.moved == 1 and r.float32_distinct
     assert len(crossing_pairs(r.vertices, f)) == 0
     assert len(crossing_pairs(r.vertices.astype(np.float32).astype(np.float64), f)) == 0

@@ -427,6 +427,7 @@ def _repair(
             report.warnings.append(refusal.warning)
     sheets_kept = 0  # flat shells the union adds
     crossings_kept = False  # the union was not used and the mesh keeps its crossing faces
+    uncrossed = False  # the solid is known not to cross itself (a closed union, used or not needed)
     if params.remove_intersections and not refusal.reason:
         takes_part = ~flat_shells(shells)[shells.shell]
         with stages.stage("needles"):
@@ -448,10 +449,12 @@ def _repair(
                     reason=f"faces inside another part of the solid ({union.report.area_removed_interior:.4g} of "
                            "area): overlapping shells merged and self-intersections cut away (Segal & Sequin)",
                 ))
-            if union.report.closed and not crossings_kept:  # the solid is known not to cross itself
+            uncrossed = union.report.closed and not crossings_kept
+            if uncrossed:
                 v, f, face_kind = _cut_buried_flat_shells(report, v, f, face_kind)
     with stages.stage("separate"):
-        separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices)
+        separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices,
+                                                 uncross=uncrossed)
         v = separated.vertices
         if separated.moved:
             report.removed.append(RemovedItem(

@@ -66,7 +66,7 @@ def _into_fan(vertices: np.ndarray, faces: np.ndarray, ids: np.ndarray) -> np.nd
 
 
 def separate_coincident_vertices(
-    vertices: np.ndarray, faces: np.ndarray, *, float32_distinct: bool = False
+    vertices: np.ndarray, faces: np.ndarray, *, float32_distinct: bool = False, uncross: bool = False
 ) -> SeparateResult:
     """Push apart referenced vertices whose float32 coordinates coincide.
 
@@ -75,6 +75,10 @@ def separate_coincident_vertices(
         point of its own (float32 input welded exactly, no vertex added since): nothing to do.
     The first copy of a point stays; copies whose fans point the same way (two shells sharing a
     face region) are staggered: the k-th copy moves about k steps.
+    uncross : the mesh is known not to cross itself (a closed union): where a push makes faces cross,
+        those copies are moved otherwise (``_uncrossed``). Not where it keeps crossings anyway: the
+        check's broad phase is the cost of the union's on such meshes (a gantry kept for its budget:
+        35 s).
     """
     if float32_distinct:
         return SeparateResult(vertices, 0, 0.0, float32_distinct=True)
@@ -102,7 +106,7 @@ def separate_coincident_vertices(
             break
         moved.update(still.tolist())
         out[still] += (distance * rank)[:, None] * _into_fan(vertices, faces, still)
-    if distinct:
+    if distinct and uncross:
         out = _uncrossed(vertices, out, faces, used)
     return SeparateResult(out, len(moved), distance, float32_distinct=distinct and all_used)
 

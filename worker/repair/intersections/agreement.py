@@ -118,6 +118,8 @@ def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64, *, merge_span: f
         added[added] = ~points_within(points[ask][added], v_in[f_in], merge_span)
     removed = clear & (w_in >= 1) & ~solid_out
     removed[removed] = ~points_within(points[ask][removed], tri_out, SLIVER_THICKNESS * diag)
-    if dropped is not None and len(dropped) and removed.any():
-        removed[removed] = np.abs(winding_numbers(points[ask][removed], dropped)) < 0.5
-    return points[ask][added | removed]
+    wrong = added | removed
+    if dropped is not None and len(dropped) and wrong.any():
+        # a dropped pocket, solid (a fold's flap) or empty (a fold's cavity, wound -1), was taken out on purpose
+        wrong[wrong] = np.abs(winding_numbers(points[ask][wrong], dropped)) < 0.5
+    return points[ask][wrong]

@@ -80,3 +80,19 @@ def test_solid_removed_inside_a_pocket_resolve_dropped_is_excused_elsewhere_not(
     assert len(disagreements(v, f, *body)) > 0
     assert len(disagreements(v, f, *body, dropped=flap_v[flap_f])) == 0
     assert len(disagreements(v, f, *body, dropped=elsewhere_v[elsewhere_f])) > 0
+
+
+def test_a_cavity_filled_inside_a_pocket_resolve_dropped_is_excused_elsewhere_not():
+    # a fold's cavity: an inward-wound box inside the body (the input's winding number 0 there), gone
+    # from the result, which is solid there: a disagreement, unless resolve dropped it as a sliver
+    # pocket (fails on main, which excused only solid removed inside a dropped pocket); a pocket
+    # dropped elsewhere excuses nothing, and without cavities_filled nothing is excused
+    body = box((0, 0, 0), (10, 10, 10))
+    cavity_v, cavity_f = box((2, 2, 4), (8, 8, 4.5))
+    cavity_f = cavity_f[:, ::-1]
+    elsewhere_v, elsewhere_f = box((2, 2, 7), (8, 8, 7.5))
+    v, f = join(body, (cavity_v, cavity_f))
+    assert len(disagreements(v, f, *body)) > 0
+    assert len(disagreements(v, f, *body, dropped=cavity_v[cavity_f])) == 0
+    assert len(disagreements(v, f, *body, dropped=elsewhere_v[elsewhere_f[:, ::-1]])) > 0
+    assert len(disagreements(v, f, *body, dropped=cavity_v[cavity_f], cavities_filled=False)) > 0

@@ -78,15 +78,17 @@ def _near_points(tri: F64, diag: float) -> F64:
 
 
 def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64, *, merge_span: float = 0.0,
-                  dropped: F64 | None = None) -> F64:
+                  dropped: F64 | None = None, cavities_filled: bool = True) -> F64:
     """(k,3) points where the result and {|input winding number| >= 1} disagree about inside: solid
     added where the input is empty, unless within merge_span of the input's surface (vertices merged
-    within tolerance move the surface that far: the gap of faces coplanar within tolerance closes);
-    solid removed where the input's winding number is positive, unless within SLIVER_THICKNESS of
-    the diagonal of the result or inside the pockets resolve dropped as slivers (``dropped`` (d, 3, 3),
-    their triangles: each under SLIVER_VOLUME of a shell, removed on purpose). Removed
-    inside-out solid (w < 0: a fold of a stitched crack, turned over) is not counted: the scorer
-    excuses it as well (|w| >= 1)."""
+    within tolerance move the surface that far: the gap of faces coplanar within tolerance closes)
+    or inside an empty pocket resolve dropped as a sliver (with ``cavities_filled``: a cavity of no
+    volume between a fold's layers, its shell wound inward, filled on purpose); solid removed where
+    the input's winding number is positive, unless within SLIVER_THICKNESS of the diagonal of the
+    result or inside the solid pockets resolve dropped as slivers (``dropped`` (d, 3, 3), their
+    triangles: each under SLIVER_VOLUME of a shell, removed on purpose). Removed inside-out solid
+    (w < 0: a fold of a stitched crack, turned over) is not counted: the scorer excuses it as well
+    (|w| >= 1)."""
     changed_in, changed_out = changed_faces(v_in, f_in, v_out, f_out)
     if len(changed_in) == 0 and len(changed_out) == 0:
         return np.zeros((0, 3))
@@ -118,8 +120,11 @@ def disagreements(v_in: F64, f_in: I64, v_out: F64, f_out: I64, *, merge_span: f
         added[added] = ~points_within(points[ask][added], v_in[f_in], merge_span)
     removed = clear & (w_in >= 1) & ~solid_out
     removed[removed] = ~points_within(points[ask][removed], tri_out, SLIVER_THICKNESS * diag)
-    wrong = added | removed
+    wrong = (added if cavities_filled else np.zeros(len(ask), bool)) | removed
     if dropped is not None and len(dropped) and wrong.any():
-        # a dropped pocket, solid (a fold's flap) or empty (a fold's cavity, wound -1), was taken out on purpose
+        # inside a pocket dropped on purpose: a solid one (a fold's flap, wound +1) or an empty one
+        # (a fold's cavity, wound -1), solid removed or added there by the drop
         wrong[wrong] = np.abs(winding_numbers(points[ask][wrong], dropped)) < 0.5
+    if not cavities_filled:
+        wrong |= added
     return points[ask][wrong]

@@ -404,15 +404,15 @@ def _select(arr: _Arrangement, op: str, itself: B | None = None) -> Intersection
         flags.append(Flag("shell_split", [], pt(vertices.mean(axis=0)), f"{arr.shells_in} shells in, {n_out} "
                           "out: result not trusted"))
     elif op == "resolve" and len(faces):
-        dropped = _dropped_triangles(before_slivers, vertices, faces) if len(before_slivers) > len(faces) else None
+        pockets = _dropped_triangles(before_slivers, vertices, faces) if len(before_slivers) > len(faces) else None
         wrong = disagreements(arr.vertices, arr.faces, vertices, faces,
-                              merge_span=MAX_MERGE_SPAN_FACTOR * arr.tol.vertex, dropped=dropped)
-        if not len(wrong) and dropped is not None and genus(faces, len(vertices)) > genus(arr.faces, len(arr.vertices)):
+                              merge_span=MAX_MERGE_SPAN_FACTOR * arr.tol.vertex, dropped=pockets)
+        if not len(wrong) and pockets is not None and genus(faces, len(vertices)) > genus(arr.faces, len(arr.vertices)):
             # cavities of no volume filled cannot make a handle, but a result with handles its input has
             # not has them through folds of the shell (a turned-over needle over a crack's stitch,
             # bench/README.md fillet5): the filled cavities do not excuse it
             wrong = disagreements(arr.vertices, arr.faces, vertices, faces,
-                                  merge_span=MAX_MERGE_SPAN_FACTOR * arr.tol.vertex, dropped=dropped,
+                                  merge_span=MAX_MERGE_SPAN_FACTOR * arr.tol.vertex, dropped=pockets,
                                   cavities_filled=False)
         if len(wrong):
             # a patch kept or dropped by a wrong decision: the result is closed but not the union

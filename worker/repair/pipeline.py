@@ -163,6 +163,7 @@ class _Detection:
     ahead: ManifoldAhead | None  # manifold3d's verdict on the cleaned mesh, under way while nothing needed repair
     solid_ahead: SolidAhead | None  # the cleaned mesh's volume terms, likewise
     untouched: bool  # cleanup removed nothing, topology found nothing to repair (no border, pinch or flip)
+    double_sided: np.ndarray  # (j, 3, 3) corners of faces whose opposite copy cleanup dropped
 
 
 def _detect(
@@ -269,7 +270,7 @@ def _detect(
     return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
                       oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead, solid_ahead,
                       untouched and not clean.removed and not topo.split.nonmanifold_edges
-                      and not topo.oriented.non_orientable.any())
+                      and not topo.oriented.non_orientable.any(), clean.double_sided)
 
 
 def _flatten_caps(report: RepairReport, topo: TopologyAnalysis,
@@ -437,7 +438,8 @@ def _repair(
 
             # a float32 file knows its coordinates to a float32 step (the stitches and fills are its points)
             resolution = float32_step(det.vertices) if det.float32_input else None
-            union = union_shells(v, f, face_kind, takes_part=takes_part, resolution=resolution)
+            union = union_shells(v, f, face_kind, takes_part=takes_part, resolution=resolution,
+                                 double_sided=det.double_sided)
             v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
             sheets_kept = union.sheets_kept
             crossings_kept = not union.changed and union.report.pairs_intersecting > 0

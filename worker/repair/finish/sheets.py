@@ -13,9 +13,11 @@ import numpy as np
 
 from worker.repair.topology.weld import group_identical_rows
 
-# Points x input triangles evaluated at most to find the pieces to keep (exact solid angles):
-# beyond it the union is refused as before.
-SHEET_WORK = 40_000_000
+# Work at most to find the pieces to keep (finish/enclosure.py's estimate: distinct test points x
+# (faces the repair made, summed exactly, + the fast winding number's cost of a point, at most the
+# face count)): beyond it the largest pieces are tested and one lost refuses the union. Twice the
+# 40M exact point x face pairs it was, so that every case tested whole before still is.
+SHEET_WORK = 80_000_000
 
 
 def flat_shells_of(pieces: np.ndarray, inset: float) -> tuple[np.ndarray, np.ndarray]:

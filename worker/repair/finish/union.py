@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.finish.enclosure import enclosed, enclosure_work, stepped_points
 from worker.repair.finish.separate import push_contacts_apart, push_distance
 from worker.repair.finish.sheets import SHEET_WORK, flat_shells_of
 from worker.repair.intersections.budget import over_face_limit, unresolved_report
@@ -21,19 +22,10 @@ from worker.repair.topology.cleanup import drop_unreferenced
 _INTERSECTION = FACE_KINDS.index("intersection")
 _FLIPPED = FACE_KINDS.index("flipped")
 _INPUT_KINDS = (FACE_KINDS.index("original"), _FLIPPED)
-_HOLE = FACE_KINDS.index("hole")
 # Removed pieces of input faces checked (the largest first, four points each), at most, and fewer
 # on big meshes: points x input faces <= CHECK_WORK (exact solid angles).
 CHECK_FACES = 256
 CHECK_WORK = 2_000_000
-# |winding number of the input's own faces| that counts as enclosed (1 inside another body).
-ENCLOSED = 0.999
-# Inside another part of the repaired solid, a point is enclosed by the input too when the hole fills
-# take up at most this share of the view from it (their winding number): the input is closed around
-# it but for openings elsewhere (a small hole in a drum's side seen from inside the drum), not open
-# next to it (the rim of a tube's open end, where its fill takes a good part of the view). Measured
-# values: bench/README.md, "Union check: one decision per removed piece".
-OPENING_SHARE = 0.01
 # When every removed piece of the input lies this close to the result (its corners and centroid; a
 # fraction of the diagonal, the merge radius of nearby vertices), the union moved no input surface
 # farther than that, enclosed or not (the folds of a crack's stitch): nothing is counted.
@@ -67,12 +59,13 @@ class UnionResult:
 
 def union_shells(
     vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, *, takes_part: np.ndarray,
-    resolution: float | None = None,
+    resolution: float | None = None, double_sided: np.ndarray | None = None,
 ) -> UnionResult:
     """Resolve the intersections among the faces in ``takes_part`` (m,) bool; the others are kept as they are.
 
     vertices : (n, 3) float64; faces : (m, 3) int64 closed, outward shells; face_kind : (m,) int8;
-    resolution : how far apart the input's coordinates are known to lie (None: float64 round-off).
+    resolution : how far apart the input's coordinates are known to lie (None: float64 round-off);
+    double_sided : (j, 3, 3) corners of input faces whose opposite copy the cleanup dropped.
     """
     part = np.flatnonzero(takes_part)
     too_many = over_face_limit(len(part))
@@ -88,7 +81,8 @@ def union_shells(
     if unchanged or not report.closed:
         return UnionResult(vertices, faces, face_kind, report, False)
     removed, removed_source = resolved.removed, part[resolved.removed_source]
-    lost = _lost_pieces(vertices, faces, face_kind, removed, removed_source, (resolved.vertices, resolved.faces))
+    lost = _lost_pieces(vertices, faces, face_kind, removed, removed_source, (resolved.vertices, resolved.faces),
+                        double_sided=_faces_on(vertices, faces, double_sided))
     if lost is None:
         return UnionResult(vertices, faces, face_kind, report, False, kept_because=(
             "the union would remove faces of the input that the input itself does not enclose "
@@ -124,14 +118,34 @@ def _cut_pieces(v_out: np.ndarray, f_out: np.ndarray, v_in: np.ndarray, f_source
     return ~np.all(a == b, axis=1)
 
 
+def _faces_on(vertices: np.ndarray, faces: np.ndarray, corners: np.ndarray | None) -> np.ndarray | None:
+    """(m,) bool: the faces whose three corners are those of one of the triangles corners (j, 3, 3)
+    (None when there are none)."""
+    if corners is None or len(corners) == 0:
+        return None
+
+    def key(tri: np.ndarray) -> np.ndarray:  # each triangle's corners in lexicographic order, one row
+        order = np.lexsort((tri[:, :, 2], tri[:, :, 1], tri[:, :, 0]), axis=1)
+        rows = np.take_along_axis(tri, order[:, :, None], axis=1).reshape(len(tri), 9)
+        return np.ascontiguousarray(rows).view(np.dtype((np.void, 72))).ravel()
+
+    return np.isin(key(vertices[faces]), key(np.asarray(corners, np.float64)))
+
+
 def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray, removed: np.ndarray | None,
-                 removed_source: np.ndarray, result: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
+                 removed_source: np.ndarray, result: tuple[np.ndarray, np.ndarray],
+                 double_sided: np.ndarray | None = None) -> np.ndarray | None:
     """(k,) bool: the removed pieces (k, 3, 3) of input faces (from the faces removed_source (k,)) that
     the union may not drop, as the input does not enclose them (_enclosed) at one of their points
     (centroid, inner points, corners) not excused (_excused: farther than KEPT_NEAR from the result
     (vertices, faces), and not within LOST_DIAGONAL_FRACTION of both it and the input's open border).
     None when the pieces are too many to test them all (SHEET_WORK) and one of the CHECK_FACES
-    largest, tested at their centroids and inner points, is lost: the union is then refused. Nothing
+    largest, tested at their centroids and inner points, is lost, or when a lost point of a piece of
+    a double-sided face lies inside the repaired solid: the union is then refused. double_sided (m,)
+    bool: input faces whose opposite copy the cleanup dropped, which enclose nothing (the scorer's
+    winding number), and are walls of no thickness: kept as flat shells outside the solid, but inside
+    it the enclosure around them is the gap filling's (a soup of double-sided sheets stitched into
+    bodies: bench/README.md, branch idler2). Nothing
     is lost when every removed input piece lies within KEPT_NEAR of the result (the union moved no
     input surface farther than the merge radius)."""
     lost = np.zeros(0 if removed is None else len(removed), bool)
@@ -142,55 +156,41 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
     diag = _diagonal(vertices)
     if len(tri) == 0 or _all_within(tri, result[0][result[1]], KEPT_NEAR * diag):
         return lost
-    whole = 28 * len(tri) * len(faces) <= SHEET_WORK
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    points, directions = _test_points(tri, normal, whole=True)
+    made = int((~np.isin(face_kind, _INPUT_KINDS)).sum())
+    step = _SIDE_STEP * diag
+    whole = enclosure_work(len(stepped_points(points, directions, step)[0]), len(faces), made) <= SHEET_WORK
     if not whole:  # the largest pieces
         count = max(16, min(CHECK_FACES, CHECK_WORK // (4 * len(faces) + 1)))
         pick = np.argsort(-np.linalg.norm(normal, axis=1), kind="stable")[:count]
         tri, normal = tri[pick], normal[pick]
-    unit = normal / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
-    points = np.concatenate([tri.mean(axis=1), *[(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)],
-                             *([tri[:, 0], tri[:, 1], tri[:, 2]] if whole else [])])
+        points, directions = _test_points(tri, normal, whole=False)
     per_piece = len(points) // len(tri)
-    # at a corner on the input's border "both sides" depends on the direction: enclosed only when
-    # enclosed along the piece's normal and along a fixed oblique direction
-    directions = [np.tile(unit, (per_piece, 1))] + ([np.broadcast_to(_OBLIQUE, points.shape)] if whole else [])
-    low = ~_enclosed(points, directions, vertices, faces, face_kind)
+    inside, in_solid = enclosed(points, directions, vertices, faces, face_kind, step, double_sided)
+    low = ~inside
     low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag)
     piece_lost = low.reshape(per_piece, -1).any(axis=0)
+    if whole and double_sided is not None:  # a double-sided wall the gap filling would bury
+        of_double = np.tile(double_sided[removed_source[is_input]], per_piece)
+        whole = not (low & in_solid & of_double).any()
     if not whole:
         return None if piece_lost.any() else lost
     lost[is_input] = piece_lost
     return lost
 
 
-def _enclosed(points: np.ndarray, directions: list[np.ndarray], vertices: np.ndarray, faces: np.ndarray,
-              face_kind: np.ndarray) -> np.ndarray:
-    """(p,) bool: the input encloses each point (p, 3), just off it on both sides along each of the
-    directions (each (p, 3) unit): its own faces, as the repair oriented them (a flipped patch is no
-    opening), have |winding number| >= ENCLOSED, the scorer's test. Or the point lies inside another
-    part of the repaired solid (|winding number of every face| >= ENCLOSED) and the hole fills take
-    up at most OPENING_SHARE of the view from it, whichever side it is stepped to: the input is
-    closed around it but for openings elsewhere (a drum's hole seen from inside it, which keeps its
-    winding number a little under 1), not open next to it (the rim of a tube's open end, where the
-    fill's share depends on the side). The stitches are no opening, but no enclosure either: the
-    input's winding number leaves them out, as the scorer's does."""
-    from worker.repair.intersections.geometry import winding_numbers
-
-    def both_sides(tri: np.ndarray, off: np.ndarray) -> np.ndarray:
-        return 0.5 * (winding_numbers(points + off, tri) + winding_numbers(points - off, tri))
-
-    made = ~np.isin(face_kind, _INPUT_KINDS)
-    tri_all, tri_made, tri_fill = vertices[faces], vertices[faces[made]], vertices[faces[face_kind == _HOLE]]
-    step = _SIDE_STEP * _diagonal(vertices)
-    by_input, in_solid = np.ones(len(points), bool), np.ones(len(points), bool)
-    fills_seen = np.zeros(len(points))
-    for direction in directions:
-        w_all = both_sides(tri_all, step * direction)
-        by_input &= np.abs(w_all - both_sides(tri_made, step * direction)) >= ENCLOSED
-        in_solid &= np.abs(w_all) >= ENCLOSED
-        fills_seen = np.maximum(fills_seen, np.abs(both_sides(tri_fill, step * direction)))
-    return by_input | (in_solid & (fills_seen <= OPENING_SHARE))
+def _test_points(tri: np.ndarray, normal: np.ndarray, *, whole: bool) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Points (per_piece * k, 3) of the pieces tri (k, 3, 3), point by point (centroids, inner points,
+    and corners if whole), and the directions to step along from them: the pieces' normals (k, 3)
+    and, if whole, a fixed oblique one."""
+    unit = normal / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+    points = np.concatenate([tri.mean(axis=1), *[(4 * tri[:, k] + tri.sum(axis=1)) / 7 for k in range(3)],
+                             *([tri[:, 0], tri[:, 1], tri[:, 2]] if whole else [])])
+    per_piece = len(points) // len(tri)
+    # at a corner on the input's border "both sides" depends on the direction: enclosed only when
+    # enclosed along the piece's normal and along a fixed oblique direction
+    return points, [np.tile(unit, (per_piece, 1))] + ([np.broadcast_to(_OBLIQUE, points.shape)] if whole else [])
 
 
 def _excused(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,

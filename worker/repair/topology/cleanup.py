@@ -9,7 +9,7 @@ matching stage closes such cracks like any other.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,6 +37,8 @@ class CleanResult:
     removed : one item per kind of removal that happened
     adjacency : ``edge_face_adjacency(faces)`` under way in a thread, when asked for and the faces are the
         welded ones (nothing removed), else None
+    double_sided : (j, 3, 3) float64 corners of the kept faces whose opposite copy was dropped (a
+        double-sided sheet: the pair's winding number is 0 everywhere, so it encloses nothing)
     """
 
     vertices: np.ndarray
@@ -45,6 +47,7 @@ class CleanResult:
     report: CleanupReport
     removed: list[RemovedItem]
     adjacency: Background[EdgeAdjacency] | None = None
+    double_sided: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 3)))
 
 
 def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = False) -> CleanResult:
@@ -82,7 +85,8 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
         if sort_edges and len(f) >= PARALLEL_MIN_FACES and len(alive) == len(f) and core_to_spare() else None
     rep = _first_with_same_vertices(fa)
     is_dup = rep != np.arange(len(fa))
-    reversed_dup = int((is_dup & (_orientation(fa) != _orientation(fa[rep]))).sum()) if is_dup.any() else 0
+    opposite = is_dup & (_orientation(fa) != _orientation(fa[rep])) if is_dup.any() else np.zeros(len(fa), bool)
+    reversed_dup = int(opposite.sum())
 
     face_index = alive[~is_dup]
     # the weld left no vertex unreferenced: with every face kept there is nothing to drop
@@ -124,8 +128,9 @@ def clean_soup(vertices: np.ndarray, faces: np.ndarray, *, sort_edges: bool = Fa
         )
         if count
     ]
+    double_sided = v[fa[np.unique(rep[opposite])]] if reversed_dup else np.zeros((0, 3, 3))
     return CleanResult(vertices=v_out, faces=f_out, face_index=face_index, report=report, removed=removed,
-                       adjacency=sort_ahead if f_out is f else None)
+                       adjacency=sort_ahead if f_out is f else None, double_sided=double_sided)
 
 
 def drop_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -182,6 +182,11 @@ PUSH_MIN_ULPS = 32
 # coordinates) may be collapsed: a cut sliver that narrow has no room in float32 anyway, and the
 # surface moves by less than that (far below any print tolerance).
 ROUNDING_COLLAPSE_ULPS = 16.0
+# When no float32 point around a moved corner (each coordinate rounded down or up) clears a crossing
+# pair, nor both ends of an edge, nor a collapse: the float32 points this many steps farther out on
+# each axis are tried for one corner, nearest first (a cut vertex 0.6 steps off an input edge that
+# its thin faces run along, every bracket on the wrong side: bench/README.md, branch idler2).
+ROUNDING_WIDE_STEPS = 2
 # Rounds of fixing and re-checking around the fixes before the pairs still crossing are left.
 ROUNDING_FIX_ROUNDS = 8
 # More crossing pairs than this after rounding is not a few cut slivers (each fix is tens of ms of

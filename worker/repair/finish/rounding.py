@@ -6,7 +6,7 @@ change, so only they are checked, against the faces whose boxes they reach (``Fa
 pair that crosses once rounded but did not before is undone locally: by collapsing an edge of
 one of its faces shorter than a few float32 steps (link condition: the mesh stays closed and
 manifold, no face turns over), or by rounding a moved corner the other way on some axis (one corner,
-else both ends of an edge).
+else both ends of an edge), or at last by moving one corner to a float32 point a few steps farther.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 from worker.repair.finish.crossings import faces_cross, pair_crosses_placed
 from worker.repair.finish.face_boxes import FaceBoxes
 from worker.repair.finish.verify import to_float32
-from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS, ROUNDING_MAX_PAIRS
+from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS, ROUNDING_MAX_PAIRS, ROUNDING_WIDE_STEPS
 from worker.repair.topology.weld import weld_vertices
 
 # Suspect faces checked at a time for crossings once rounded (the search stops past the fix budget).
@@ -110,6 +110,21 @@ def _float32_brackets(x: np.ndarray) -> np.ndarray:
     return np.array(list(product(*choices)), np.float64)
 
 
+def _float32_grid(x: np.ndarray, steps: int) -> np.ndarray:
+    """(k, 3) the float32 points whose every coordinate lies within ``steps`` float32 steps beyond the
+    two around x's (3,) (its nearest, and the other when inexact)."""
+    axes = []
+    for xi in x:
+        near = np.float32(xi)
+        low, high = (near, near) if float(near) == xi else sorted((near, np.nextafter(
+            near, np.float32(np.inf) if float(near) < xi else np.float32(-np.inf))))
+        values = [low, high]
+        for _ in range(steps):
+            values = [np.nextafter(values[0], np.float32(-np.inf)), *values, np.nextafter(values[-1], np.float32(np.inf))]
+        axes.append(sorted({float(v) for v in values}))
+    return np.array(list(product(*axes)), np.float64)
+
+
 class _Fixer:
     """The rounded mesh being mended: vertices v (float32 values), their float64 origins v64, faces f."""
 
@@ -164,6 +179,8 @@ class _Fixer:
                 if changed is None:
                     changed = self._collapse_short_edge(fa, fb, ROUNDING_COLLAPSE_ULPS)
                 if changed is None:
+                    changed = self._reround(fa, fb, wide=True)
+                if changed is None:
                     left.add((fa, fb))
                     continue
                 found.update((int(a), int(b)) for a, b in self.new_crossings(changed))
@@ -181,13 +198,14 @@ class _Fixer:
     def _clean_around(self, vertex: int) -> bool:
         return len(self.new_crossings(np.fromiter(self.faces_of(vertex), np.int64))) == 0
 
-    def _reround(self, fa: int, fb: int) -> np.ndarray | None:
+    def _reround(self, fa: int, fb: int, *, wide: bool = False) -> np.ndarray | None:
         """Round one moved corner of the pair to another float32 point around it, if that clears its
         faces; else both moved ends of an edge of the pair, nearest first: an edge lying within a
         rounding of the other face's plane (touching solids pushed apart along their contact) crosses
         it unless both ends stay on its side. Every placement starts from the same mesh, so whether
-        the pair still crosses there is found for all of them at once."""
-        trials = self._corner_trials(fa, fb) + self._edge_trials(fa, fb)
+        the pair still crosses there is found for all of them at once. wide: one corner at the
+        float32 points up to ROUNDING_WIDE_STEPS beyond those around it instead."""
+        trials = self._corner_trials(fa, fb, wide) if wide else self._corner_trials(fa, fb) + self._edge_trials(fa, fb)
         for (moved, points), crossing in zip(trials, self._still_crossing_at(fa, fb, trials), strict=True):
             start = self.v[moved].copy()
             for point, still in zip(points, crossing, strict=True):
@@ -200,11 +218,15 @@ class _Fixer:
                 self._move(x, p)
         return None
 
-    def _corner_trials(self, fa: int, fb: int) -> list[tuple[list[int], np.ndarray]]:
-        """Per moved corner of the pair ([w], points (k, 1, 3)): its other float32 points, nearest first."""
+    def _corner_trials(self, fa: int, fb: int, wide: bool = False) -> list[tuple[list[int], np.ndarray]]:
+        """Per moved corner of the pair ([w], points (k, 1, 3)): its other float32 points (wide: those
+        of _float32_grid not among them), nearest first."""
         trials = []
         for w in sorted({int(x) for x in np.r_[self.f[fa], self.f[fb]] if (self.v[x] != self.v64[x]).any()}):
             points = _float32_brackets(self.v64[w])
+            if wide:
+                grid = _float32_grid(self.v64[w], ROUNDING_WIDE_STEPS)
+                points = grid[~(grid[:, None, :] == points[None, :, :]).all(axis=2).any(axis=1)]
             points = points[np.argsort(np.abs(points - self.v64[w]).sum(axis=1), kind="stable")]
             trials.append(([w], points[~(points == self.v[w]).all(axis=1), None]))
         return trials

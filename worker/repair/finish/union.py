@@ -37,6 +37,12 @@ KEPT_NEAR = 1e-4
 # and the surface that replaces the piece runs within it. The faithful gate of the corpus's CAD
 # and synthetic sets (bench/README.md): within it the input surface is still where the result is.
 LOST_DIAGONAL_FRACTION = 1e-3
+# Of the removed input's area, the share at most that may be lost pieces of double-sided faces (their
+# opposite copy dropped by the cleanup) inside the repaired solid: beyond it the input there is a
+# soup of double-sided sheets that only the gap filling made into bodies, and the union would bury
+# its walls rather than remove interior (chair_soup 0.90, bunny_ply 0.15, idler_quads 0:
+# bench/README.md, branch idler2).
+BURIED_DOUBLE_SHARE = 0.5
 # Points just off a removed piece, on either side, at this fraction of the diagonal (the scorer's).
 _SIDE_STEP = 1e-6
 # A unit direction parallel to no axis-aligned face (bench/README.md's scorer uses the same kind).
@@ -140,12 +146,10 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
     (centroid, inner points, corners) not excused (_excused: farther than KEPT_NEAR from the result
     (vertices, faces), and not within LOST_DIAGONAL_FRACTION of both it and the input's open border).
     None when the pieces are too many to test them all (SHEET_WORK) and one of the CHECK_FACES
-    largest, tested at their centroids and inner points, is lost, or when a lost point of a piece of
-    a double-sided face lies inside the repaired solid: the union is then refused. double_sided (m,)
-    bool: input faces whose opposite copy the cleanup dropped, which enclose nothing (the scorer's
-    winding number), and are walls of no thickness: kept as flat shells outside the solid, but inside
-    it the enclosure around them is the gap filling's (a soup of double-sided sheets stitched into
-    bodies: bench/README.md, branch idler2). Nothing
+    largest, tested at their centroids and inner points, is lost, or when lost pieces of double-sided
+    faces inside the repaired solid are over BURIED_DOUBLE_SHARE of the removed input's area: the
+    union is then refused. double_sided (m,) bool: input faces whose opposite copy the cleanup
+    dropped, which enclose nothing (the scorer's winding number). Nothing
     is lost when every removed input piece lies within KEPT_NEAR of the result (the union moved no
     input surface farther than the merge radius)."""
     lost = np.zeros(0 if removed is None else len(removed), bool)
@@ -171,9 +175,11 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
     low = ~inside
     low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag)
     piece_lost = low.reshape(per_piece, -1).any(axis=0)
-    if whole and double_sided is not None:  # a double-sided wall the gap filling would bury
+    if whole and double_sided is not None:  # double-sided walls the gap filling would bury
         of_double = np.tile(double_sided[removed_source[is_input]], per_piece)
-        whole = not (low & in_solid & of_double).any()
+        buried = (low & in_solid & of_double).reshape(per_piece, -1).any(axis=0)
+        area = np.linalg.norm(normal, axis=1)
+        whole = area[buried].sum() <= BURIED_DOUBLE_SHARE * area.sum()
     if not whole:
         return None if piece_lost.any() else lost
     lost[is_input] = piece_lost

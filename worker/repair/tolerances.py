@@ -187,6 +187,9 @@ ROUNDING_COLLAPSE_ULPS = 16.0
 # each axis are tried for one corner, nearest first (a cut vertex 0.6 steps off an input edge that
 # its thin faces run along, every bracket on the wrong side: bench/README.md, branch idler2).
 ROUNDING_WIDE_STEPS = 2
+# Of those, the nearest placements that clear the pair tried at most per corner (each is checked
+# against the faces around it).
+ROUNDING_WIDE_TRIES = 8
 # Rounds of fixing and re-checking around the fixes before the pairs still crossing are left.
 ROUNDING_FIX_ROUNDS = 8
 # More crossing pairs than this after rounding is not a few cut slivers (each fix is tens of ms of

@@ -21,7 +21,7 @@ import numpy as np
 from worker.repair.finish.crossings import faces_cross, pair_crosses_placed
 from worker.repair.finish.face_boxes import FaceBoxes
 from worker.repair.finish.verify import to_float32
-from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS, ROUNDING_MAX_PAIRS, ROUNDING_WIDE_STEPS
+from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS, ROUNDING_MAX_PAIRS, ROUNDING_WIDE_STEPS, ROUNDING_WIDE_TRIES
 from worker.repair.topology.weld import weld_vertices
 
 # Suspect faces checked at a time for crossings once rounded (the search stops past the fix budget).
@@ -204,9 +204,13 @@ class _Fixer:
         rounding of the other face's plane (touching solids pushed apart along their contact) crosses
         it unless both ends stay on its side. Every placement starts from the same mesh, so whether
         the pair still crosses there is found for all of them at once. wide: one corner at the
-        float32 points up to ROUNDING_WIDE_STEPS beyond those around it instead."""
+        float32 points up to ROUNDING_WIDE_STEPS beyond those around it instead, the
+        ROUNDING_WIDE_TRIES nearest that clear the pair."""
         trials = self._corner_trials(fa, fb, wide) if wide else self._corner_trials(fa, fb) + self._edge_trials(fa, fb)
         for (moved, points), crossing in zip(trials, self._still_crossing_at(fa, fb, trials), strict=True):
+            if wide:  # the nearest placements that clear the pair, a few: each costs a check around it
+                clear = np.flatnonzero(~crossing)[:ROUNDING_WIDE_TRIES]
+                points, crossing = points[clear], crossing[clear]
             start = self.v[moved].copy()
             for point, still in zip(points, crossing, strict=True):
                 for x, p in zip(moved, point, strict=True):

@@ -137,6 +137,42 @@ def test_removed_input_is_checked_against_the_input_s_own_winding_number(monkeyp
     assert _lost_pieces(v, f, open_box, mid_lid, np.array([0]), (v, f)) is None
 
 
+def test_many_removed_pieces_over_the_old_work_limit_are_each_decided() -> None:
+    """400 pieces inside a closed sphere and one, the largest, outside it: 28 x pieces x faces is over
+    the 40M exact point-face pairs that main tested at most (it refused the union for the lost piece
+    among the largest); the fast winding number decides every piece (fails on main: None)."""
+    v, f = meshes.uv_sphere(80, 40)
+    assert 28 * 401 * len(f) > 40_000_000
+    kind = np.full(len(f), FACE_KINDS.index("original"), np.int8)
+    rng = np.random.default_rng(5)
+    centres = rng.uniform(-4.0, 4.0, (400, 3))
+    inside = centres[:, None, :] + rng.uniform(-0.5, 0.5, (400, 3, 3))
+    outside = np.array([[[12.0, -3.0, 0.0], [12.0, 3.0, 0.0], [13.0, 0.0, 4.0]]])
+    pieces = np.concatenate([inside, outside])
+
+    lost = _lost_pieces(v, f, kind, pieces, np.zeros(len(pieces), np.int64), (v, f))
+
+    assert lost is not None and lost.tolist() == [False] * 400 + [True]
+
+
+def test_double_sided_solids_whose_union_drops_what_they_do_not_enclose_keep_their_surface():
+    """Two overlapping cubes given double-sided (every face also with the opposite orientation, as a
+    soup of sheets): their own winding number is 0 everywhere, so they enclose nothing and the union
+    would drop input surface the scorer counts (fails on main: the faces inside the other cube go)."""
+    v, f = _two_overlapping_cubes()
+    out = _repair(v, np.concatenate([f, f[:, ::-1]]))
+    r = out.report
+    assert r.status == "repaired" and r.verification.watertight and r.verification.shells == 2
+    assert r.verification.volume == pytest.approx(2000.0, rel=1e-4)
+    assert any("does not enclose" in w for w in r.warnings)
+    # every input face's centroid and corners are on the output's surface
+    from worker.repair.solidify.distance import points_within
+
+    tri = v[f]
+    points = np.concatenate([tri.mean(axis=1), tri.reshape(-1, 3)])
+    assert points_within(points, out.vertices[out.faces], 1e-4).all()
+
+
 def test_removed_input_within_the_merge_radius_of_the_result_is_kept_where_it_was():
     # a piece of a crack's fold, removed, whose points all lie within KEPT_NEAR of the result's faces:
     # the result keeps that surface (the scorer's distance), whatever the input's own enclosure

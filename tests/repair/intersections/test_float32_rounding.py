@@ -194,3 +194,24 @@ def test_crossings_no_placement_clears_cost_a_bounded_number_of_checks(monkeypat
     assert np.abs(rounded.vertices - v).max() <= step
     assert np.array_equal(rounded.vertices, rounded.vertices.astype(np.float32).astype(np.float64))
     assert len(calls) <= 100 * rounded.crossings  # main: 3,706 calls for 10 pairs
+
+
+def test_a_cut_vertex_no_bracket_clears_moves_a_few_steps_farther():
+    """25 faces of prusa_extruder_idler_quads' union (float64, as handed to the rounding): a cut vertex
+    2.3e-6 (0.6 float32 steps) off the input edge that its thin faces run along; every float32 point
+    around it, and every pair for the ends of its edges, leaves a face through another, so main
+    leaves 3 crossing pairs. A point up to ROUNDING_WIDE_STEPS farther out clears them."""
+    import json
+    from pathlib import Path
+
+    data = json.loads((Path(__file__).parents[1] / "fixtures" / "rounding_wide_idler.json").read_text())
+    v, f = np.array(data["vertices"]), np.array(data["faces"], np.int64)
+    assert len(crossing_pairs(v, f)) == 0
+
+    rounded = round_to_float32(v, f, distinct=True)
+
+    assert rounded.crossings > 0 and rounded.left == 0
+    assert len(crossing_pairs(rounded.vertices, rounded.faces)) == 0
+    assert np.array_equal(rounded.vertices, rounded.vertices.astype(np.float32).astype(np.float64))
+    step = float(np.spacing(np.float32(np.abs(v).max())))
+    assert len(rounded.vertices) == len(v) and np.abs(rounded.vertices - v).max() <= 4 * step

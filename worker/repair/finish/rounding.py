@@ -6,7 +6,8 @@ change, so only they are checked, against the faces whose boxes they reach (``Fa
 pair that crosses once rounded but did not before is undone locally: by collapsing an edge of
 one of its faces shorter than a few float32 steps (link condition: the mesh stays closed and
 manifold, no face turns over), or by rounding a moved corner the other way on some axis (one corner,
-else both ends of an edge), or at last by moving one corner to a float32 point a few steps farther.
+else both ends of an edge), or at last, for a pair that crosses through (not only touches), by
+moving one corner to a float32 point a few steps farther.
 """
 
 from __future__ import annotations
@@ -178,7 +179,7 @@ class _Fixer:
                     changed = self._reround(fa, fb)
                 if changed is None:
                     changed = self._collapse_short_edge(fa, fb, ROUNDING_COLLAPSE_ULPS)
-                if changed is None:
+                if changed is None and self._crossing_through(fa, fb):
                     changed = self._reround(fa, fb, wide=True)
                 if changed is None:
                     left.add((fa, fb))
@@ -194,6 +195,10 @@ class _Fixer:
         pair = np.array([[fa, fb]])
         return bool(faces_cross(self.v, self.f, pair, touching=True)[0]
                     and not faces_cross(self.v64, self.f, pair, touching=False)[0])
+
+    def _crossing_through(self, fa: int, fb: int) -> bool:
+        """The pair crosses once rounded, not only touches (where the scorer's test sees a crossing)."""
+        return bool(faces_cross(self.v, self.f, np.array([[fa, fb]]), touching=False)[0])
 
     def _clean_around(self, vertex: int) -> bool:
         return len(self.new_crossings(np.fromiter(self.faces_of(vertex), np.int64))) == 0

@@ -22,7 +22,13 @@ import numpy as np
 from worker.repair.finish.crossings import faces_cross, pair_crosses_placed
 from worker.repair.finish.face_boxes import FaceBoxes
 from worker.repair.finish.verify import to_float32
-from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS, ROUNDING_MAX_PAIRS, ROUNDING_WIDE_STEPS, ROUNDING_WIDE_TRIES
+from worker.repair.tolerances import (
+    ROUNDING_COLLAPSE_ULPS,
+    ROUNDING_FIX_ROUNDS,
+    ROUNDING_MAX_PAIRS,
+    ROUNDING_WIDE_STEPS,
+    ROUNDING_WIDE_TRIES,
+)
 from worker.repair.topology.weld import weld_vertices
 
 # Suspect faces checked at a time for crossings once rounded (the search stops past the fix budget).

@@ -190,6 +190,10 @@ ROUNDING_WIDE_STEPS = 2
 # Of those, the nearest placements that clear the pair tried at most per corner (each is checked
 # against the faces around it).
 ROUNDING_WIDE_TRIES = 8
+# Pairs left after the other fixes at most for the wide placements to be tried (a few stuck cut
+# vertices; the contact faces of solids touching face to face leave hundreds, none of which any
+# placement clears: prusa_sovol_sv06_bed's 336 cost 10 s of CPU for nothing).
+ROUNDING_WIDE_PAIRS = 16
 # Rounds of fixing and re-checking around the fixes before the pairs still crossing are left.
 ROUNDING_FIX_ROUNDS = 8
 # More crossing pairs than this after rounding is not a few cut slivers (each fix is tens of ms of

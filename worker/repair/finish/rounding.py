@@ -26,6 +26,7 @@ from worker.repair.tolerances import (
     ROUNDING_COLLAPSE_ULPS,
     ROUNDING_FIX_ROUNDS,
     ROUNDING_MAX_PAIRS,
+    ROUNDING_WIDE_PAIRS,
     ROUNDING_WIDE_STEPS,
     ROUNDING_WIDE_TRIES,
 )
@@ -172,21 +173,24 @@ class _Fixer:
         return pairs[~faces_cross(self.v64, self.f, pairs, touching=False)]
 
     def fix(self, pairs: np.ndarray) -> int:
-        """Mend the crossing pairs, re-checking around each fix; how many pairs are left crossing."""
-        todo = [(int(a), int(b)) for a, b in pairs]
+        """Mend the crossing pairs, re-checking around each fix; how many pairs are left crossing. When a
+        few are left (ROUNDING_WIDE_PAIRS at most: stuck cut vertices, not the contact of solids
+        touching face to face, where no placement clears), they are tried again with wide placements."""
+        left, todo = self._rounds([(int(a), int(b)) for a, b in pairs], wide=False)
+        stuck = sorted(left | set(todo))
+        if 0 < len(stuck) <= ROUNDING_WIDE_PAIRS:
+            left, todo = self._rounds(stuck, wide=True)
+        return len(left) + len(todo)
+
+    def _rounds(self, todo: list[tuple[int, int]], *, wide: bool) -> tuple[set[tuple[int, int]], list[tuple[int, int]]]:
+        """Rounds of mending the pairs todo and the pairs the fixes made: those left, those still to do."""
         left: set[tuple[int, int]] = set()
         for _ in range(ROUNDING_FIX_ROUNDS):
             found: set[tuple[int, int]] = set()
             for fa, fb in todo:
                 if not (self.alive[fa] and self.alive[fb]) or not self._still_crossing(fa, fb):
                     continue
-                changed = self._collapse_short_edge(fa, fb, 2.0)
-                if changed is None:
-                    changed = self._reround(fa, fb)
-                if changed is None:
-                    changed = self._collapse_short_edge(fa, fb, ROUNDING_COLLAPSE_ULPS)
-                if changed is None and self._crossing_through(fa, fb):
-                    changed = self._reround(fa, fb, wide=True)
+                changed = self._mend(fa, fb, wide=wide)
                 if changed is None:
                     left.add((fa, fb))
                     continue
@@ -195,7 +199,20 @@ class _Fixer:
             todo = sorted(found - left)
             if not todo:
                 break
-        return len(left) + len(todo)
+        return left, todo
+
+    def _mend(self, fa: int, fb: int, *, wide: bool) -> np.ndarray | None:
+        """One fix of a crossing pair (the faces it changed), or None: a short edge collapsed, a corner
+        or an edge's ends rounded the other way, an edge up to ROUNDING_COLLAPSE_ULPS collapsed; wide,
+        at last, for a pair crossing through (not only touching), a corner a few steps farther."""
+        changed = self._collapse_short_edge(fa, fb, 2.0)
+        if changed is None:
+            changed = self._reround(fa, fb)
+        if changed is None:
+            changed = self._collapse_short_edge(fa, fb, ROUNDING_COLLAPSE_ULPS)
+        if changed is None and wide and self._crossing_through(fa, fb):
+            changed = self._reround(fa, fb, wide=True)
+        return changed
 
     def _still_crossing(self, fa: int, fb: int) -> bool:
         pair = np.array([[fa, fb]])

@@ -26,8 +26,9 @@ OPENING_SHARE = 0.01
 # exactly (the expansion's error is far below it: bench/README.md, branch lnl2).
 ROUNDING_SLACK = 0.1
 # The far-field distance (in cluster radii) of that fast winding number: rounded, it needs far less
-# accuracy than the engine's classification.
-ROUNDED_FAR_FACTOR = 2.0
+# accuracy than the engine's classification (1.5 and 2 give the same decisions on chair_soup,
+# lnl3d_d5_bed and sovol_sv06_bed; sovol's test 10 -> 7 s of CPU: bench/README.md, branch idler2).
+ROUNDED_FAR_FACTOR = 1.5
 # Point-face evaluations (solid angles or expansions) of the fast winding number per point, about:
 # the estimate of its work (finish/union.py, SHEET_WORK).
 FAST_POINT_WORK = 1_500

@@ -171,7 +171,12 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
         tri, normal = tri[pick], normal[pick]
         points, directions = _test_points(tri, normal, whole=False)
     per_piece = len(points) // len(tri)
-    inside, in_solid = enclosed(points, directions, vertices, faces, face_kind, step, double_sided)
+    inside, in_solid = np.ones(len(points), bool), np.zeros(len(points), bool)
+    from worker.repair.solidify.distance import points_within
+
+    far = np.flatnonzero(~points_within(points, result[0][result[1]], KEPT_NEAR * diag))  # the rest is excused
+    inside[far], in_solid[far] = enclosed(points[far], [d[far] for d in directions], vertices, faces, face_kind,
+                                          step, double_sided)
     low = ~inside
     low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag)
     piece_lost = low.reshape(per_piece, -1).any(axis=0)

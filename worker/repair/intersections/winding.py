@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.geometry import norm3
+
 from .coincidence import expand_ranges
 from .geometry import F64, I64
 
@@ -240,7 +242,7 @@ def solid_angle_pairs(q: F64, tri: F64) -> F64:
     a = tri[:, 0] - q
     b = tri[:, 1] - q
     c = tri[:, 2] - q
-    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    la, lb, lc = norm3(a), norm3(b), norm3(c)
     det = np.einsum("ik,ik->i", a, np.cross(b, c))
     den = (la * lb * lc + np.einsum("ik,ik->i", a, b) * lc + np.einsum("ik,ik->i", a, c) * lb
            + np.einsum("ik,ik->i", b, c) * la)

@@ -203,15 +203,16 @@ class _Fixer:
 
     def _mend(self, fa: int, fb: int, *, wide: bool) -> np.ndarray | None:
         """One fix of a crossing pair (the faces it changed), or None: a short edge collapsed, a corner
-        or an edge's ends rounded the other way, an edge up to ROUNDING_COLLAPSE_ULPS collapsed; wide,
-        at last, for a pair crossing through (not only touching), a corner a few steps farther."""
+        or an edge's ends rounded the other way, an edge up to ROUNDING_COLLAPSE_ULPS collapsed; wide
+        (the pairs those left), for a pair crossing through (not only touching), a corner a few steps
+        farther."""
+        if wide:  # the other fixes were tried on these pairs already
+            return self._reround(fa, fb, wide=True) if self._crossing_through(fa, fb) else None
         changed = self._collapse_short_edge(fa, fb, 2.0)
         if changed is None:
             changed = self._reround(fa, fb)
         if changed is None:
             changed = self._collapse_short_edge(fa, fb, ROUNDING_COLLAPSE_ULPS)
-        if changed is None and wide and self._crossing_through(fa, fb):
-            changed = self._reround(fa, fb, wide=True)
         return changed
 
     def _still_crossing(self, fa: int, fb: int) -> bool:

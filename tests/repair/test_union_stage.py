@@ -132,6 +132,7 @@ def test_removed_input_is_checked_against_the_input_s_own_winding_number(monkeyp
     assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v, f)).sum() == 0
     assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v[:0], f[:0])).sum() == 1
     monkeypatch.setattr(union, "SHEET_WORK", 0)
+    monkeypatch.setattr(union, "EXACT_SHEET_WORK", 0)
     assert not _lost_pieces(v, f, open_box, rim, np.array([0]), (v, f)).any()
     assert _lost_pieces(v, f, open_box, rim, np.array([0]), (v[:0], f[:0])) is None
     assert _lost_pieces(v, f, open_box, mid_lid, np.array([0]), (v, f)) is None

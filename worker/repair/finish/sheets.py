@@ -18,6 +18,11 @@ from worker.repair.topology.weld import group_identical_rows
 # face count)): beyond it the largest pieces are tested and one lost refuses the union. Twice the
 # 40M exact point x face pairs it was, so that every case tested whole before still is.
 SHEET_WORK = 80_000_000
+# Over this many point x face pairs (28 per piece, main's exact test), the largest pieces are tested
+# first and, none of them lost, the union is used as main used it (sovol_sv06_bed's 3,712 pieces, a
+# drum rim's corner reading 0.5 on a stitch where every piece is tested: bench/README.md, idler2);
+# only where one of them is lost is every piece tested (the fast winding number, within SHEET_WORK).
+EXACT_SHEET_WORK = 40_000_000
 
 
 def flat_shells_of(pieces: np.ndarray, inset: float) -> tuple[np.ndarray, np.ndarray]:

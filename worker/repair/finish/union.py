@@ -14,7 +14,7 @@ import numpy as np
 
 from worker.repair.finish.enclosure import enclosed, enclosure_work, stepped_points
 from worker.repair.finish.separate import push_contacts_apart, push_distance
-from worker.repair.finish.sheets import SHEET_WORK, flat_shells_of
+from worker.repair.finish.sheets import EXACT_SHEET_WORK, SHEET_WORK, flat_shells_of
 from worker.repair.intersections.budget import over_face_limit, unresolved_report
 from worker.repair.report import FACE_KINDS, IntersectionReport
 from worker.repair.topology.cleanup import drop_unreferenced
@@ -161,34 +161,47 @@ def _lost_pieces(vertices: np.ndarray, faces: np.ndarray, face_kind: np.ndarray,
     if len(tri) == 0 or _all_within(tri, result[0][result[1]], KEPT_NEAR * diag):
         return lost
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    points, directions = _test_points(tri, normal, whole=True)
-    made = int((~np.isin(face_kind, _INPUT_KINDS)).sum())
-    step = _SIDE_STEP * diag
-    whole = enclosure_work(len(stepped_points(points, directions, step)[0]), len(faces), made) <= SHEET_WORK
-    if not whole:  # the largest pieces
+    if 28 * len(tri) * len(faces) > EXACT_SHEET_WORK:  # main's test of the largest pieces first
         count = max(16, min(CHECK_FACES, CHECK_WORK // (4 * len(faces) + 1)))
         pick = np.argsort(-np.linalg.norm(normal, axis=1), kind="stable")[:count]
-        tri, normal = tri[pick], normal[pick]
-        points, directions = _test_points(tri, normal, whole=False)
-    per_piece = len(points) // len(tri)
-    inside, in_solid = np.ones(len(points), bool), np.zeros(len(points), bool)
-    from worker.repair.solidify.distance import points_within
-
-    far = np.flatnonzero(~points_within(points, result[0][result[1]], KEPT_NEAR * diag))  # the rest is excused
-    inside[far], in_solid[far] = enclosed(points[far], [d[far] for d in directions], vertices, faces, face_kind,
-                                          step, double_sided)
-    low = ~inside
-    low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag)
-    piece_lost = low.reshape(per_piece, -1).any(axis=0)
-    if whole and double_sided is not None:  # double-sided walls the gap filling would bury
-        of_double = np.tile(double_sided[removed_source[is_input]], per_piece)
-        buried = (low & in_solid & of_double).reshape(per_piece, -1).any(axis=0)
-        area = np.linalg.norm(normal, axis=1)
-        whole = area[buried].sum() <= BURIED_DOUBLE_SHARE * area.sum()
-    if not whole:
-        return None if piece_lost.any() else lost
+        sampled, _ = _pieces_lost(tri[pick], normal[pick], vertices, faces, face_kind, result, None, None, whole=False)
+        if not sampled.any():
+            return lost
+        points, directions = _test_points(tri, normal, whole=True)
+        made = int((~np.isin(face_kind, _INPUT_KINDS)).sum())
+        if enclosure_work(len(stepped_points(points, directions, _SIDE_STEP * diag)[0]), len(faces), made) > SHEET_WORK:
+            return None
+    piece_lost, buried = _pieces_lost(tri, normal, vertices, faces, face_kind, result, double_sided,
+                                      None if double_sided is None else double_sided[removed_source[is_input]],
+                                      whole=True)
+    area = np.linalg.norm(normal, axis=1)
+    if area[buried].sum() > BURIED_DOUBLE_SHARE * area.sum():  # double-sided walls the gap filling would bury
+        return None
     lost[is_input] = piece_lost
     return lost
+
+
+def _pieces_lost(tri: np.ndarray, normal: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
+                 face_kind: np.ndarray, result: tuple[np.ndarray, np.ndarray], double_sided: np.ndarray | None,
+                 of_double: np.ndarray | None, *, whole: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(k,) bool: the pieces tri (k, 3, 3) with a point neither enclosed nor excused (whole: every
+    test point, else centroids and inner points along the normal; double_sided (m,) bool faces of the
+    mesh); and (k,) bool: those lost at a point inside the repaired solid that are pieces of
+    double-sided faces (of_double (k,) bool)."""
+    from worker.repair.solidify.distance import points_within
+
+    diag = _diagonal(vertices)
+    points, directions = _test_points(tri, normal, whole=whole)
+    per_piece = len(points) // len(tri)
+    inside, in_solid = np.ones(len(points), bool), np.zeros(len(points), bool)
+    far = np.flatnonzero(~points_within(points, result[0][result[1]], KEPT_NEAR * diag))  # the rest is excused
+    mask = None if of_double is None else np.tile(of_double, per_piece)
+    inside[far], in_solid[far] = enclosed(points[far], [d[far] for d in directions], vertices, faces, face_kind,
+                                          _SIDE_STEP * diag, double_sided)
+    low = ~inside
+    low[low] = ~_excused(points[low], vertices, faces, face_kind, result, diag)
+    buried = np.zeros(len(tri), bool) if mask is None else (low & in_solid & mask).reshape(per_piece, -1).any(axis=0)
+    return np.asarray(low.reshape(per_piece, -1).any(axis=0)), np.asarray(buried)
 
 
 def _test_points(tri: np.ndarray, normal: np.ndarray, *, whole: bool) -> tuple[np.ndarray, list[np.ndarray]]:

@@ -186,6 +186,18 @@ PUSH_HALVINGS = 4
 # coordinates) may be collapsed: a cut sliver that narrow has no room in float32 anyway, and the
 # surface moves by less than that (far below any print tolerance).
 ROUNDING_COLLAPSE_ULPS = 16.0
+# When no float32 point around a moved corner (each coordinate rounded down or up) clears a crossing
+# pair, nor both ends of an edge, nor a collapse: the float32 points this many steps farther out on
+# each axis are tried for one corner, nearest first (a cut vertex 0.6 steps off an input edge that
+# its thin faces run along, every bracket on the wrong side: bench/README.md, branch idler2).
+ROUNDING_WIDE_STEPS = 2
+# Of those, the nearest placements that clear the pair tried at most per corner (each is checked
+# against the faces around it).
+ROUNDING_WIDE_TRIES = 8
+# Pairs left after the other fixes at most for the wide placements to be tried (a few stuck cut
+# vertices; the contact faces of solids touching face to face leave hundreds, none of which any
+# placement clears: prusa_sovol_sv06_bed's 336 cost 10 s of CPU for nothing).
+ROUNDING_WIDE_PAIRS = 16
 # Rounds of fixing and re-checking around the fixes before the pairs still crossing are left.
 ROUNDING_FIX_ROUNDS = 8
 # More crossing pairs than this after rounding is not a few cut slivers (each fix is tens of ms of

@@ -6,7 +6,8 @@ change, so only they are checked, against the faces whose boxes they reach (``Fa
 pair that crosses once rounded but did not before is undone locally: by collapsing an edge of
 one of its faces shorter than a few float32 steps (link condition: the mesh stays closed and
 manifold, no face turns over), or by rounding a moved corner the other way on some axis (one corner,
-else both ends of an edge).
+else both ends of an edge), or at last, for a pair that crosses through (not only touches), by
+moving one corner to a float32 point a few steps farther.
 """
 
 from __future__ import annotations
@@ -21,7 +22,14 @@ import numpy as np
 from worker.repair.finish.crossings import faces_cross, pair_crosses_placed
 from worker.repair.finish.face_boxes import FaceBoxes
 from worker.repair.finish.verify import to_float32
-from worker.repair.tolerances import ROUNDING_COLLAPSE_ULPS, ROUNDING_FIX_ROUNDS, ROUNDING_MAX_PAIRS
+from worker.repair.tolerances import (
+    ROUNDING_COLLAPSE_ULPS,
+    ROUNDING_FIX_ROUNDS,
+    ROUNDING_MAX_PAIRS,
+    ROUNDING_WIDE_PAIRS,
+    ROUNDING_WIDE_STEPS,
+    ROUNDING_WIDE_TRIES,
+)
 from worker.repair.topology.weld import weld_vertices
 
 # Suspect faces checked at a time for crossings once rounded (the search stops past the fix budget).
@@ -110,6 +118,21 @@ def _float32_brackets(x: np.ndarray) -> np.ndarray:
     return np.array(list(product(*choices)), np.float64)
 
 
+def _float32_grid(x: np.ndarray, steps: int) -> np.ndarray:
+    """(k, 3) the float32 points whose every coordinate lies within ``steps`` float32 steps beyond the
+    two around x's (3,) (its nearest, and the other when inexact)."""
+    axes = []
+    for xi in x:
+        near = np.float32(xi)
+        low, high = (near, near) if float(near) == xi else sorted((near, np.nextafter(
+            near, np.float32(np.inf) if float(near) < xi else np.float32(-np.inf))))
+        values = [low, high]
+        for _ in range(steps):
+            values = [np.nextafter(values[0], np.float32(-np.inf)), *values, np.nextafter(values[-1], np.float32(np.inf))]
+        axes.append(sorted({float(v) for v in values}))
+    return np.array(list(product(*axes)), np.float64)
+
+
 class _Fixer:
     """The rounded mesh being mended: vertices v (float32 values), their float64 origins v64, faces f."""
 
@@ -150,19 +173,24 @@ class _Fixer:
         return pairs[~faces_cross(self.v64, self.f, pairs, touching=False)]
 
     def fix(self, pairs: np.ndarray) -> int:
-        """Mend the crossing pairs, re-checking around each fix; how many pairs are left crossing."""
-        todo = [(int(a), int(b)) for a, b in pairs]
+        """Mend the crossing pairs, re-checking around each fix; how many pairs are left crossing. When a
+        few are left (ROUNDING_WIDE_PAIRS at most: stuck cut vertices, not the contact of solids
+        touching face to face, where no placement clears), they are tried again with wide placements."""
+        left, todo = self._rounds([(int(a), int(b)) for a, b in pairs], wide=False)
+        stuck = sorted(left | set(todo))
+        if 0 < len(stuck) <= ROUNDING_WIDE_PAIRS:
+            left, todo = self._rounds(stuck, wide=True)
+        return len(left) + len(todo)
+
+    def _rounds(self, todo: list[tuple[int, int]], *, wide: bool) -> tuple[set[tuple[int, int]], list[tuple[int, int]]]:
+        """Rounds of mending the pairs todo and the pairs the fixes made: those left, those still to do."""
         left: set[tuple[int, int]] = set()
         for _ in range(ROUNDING_FIX_ROUNDS):
             found: set[tuple[int, int]] = set()
             for fa, fb in todo:
                 if not (self.alive[fa] and self.alive[fb]) or not self._still_crossing(fa, fb):
                     continue
-                changed = self._collapse_short_edge(fa, fb, 2.0)
-                if changed is None:
-                    changed = self._reround(fa, fb)
-                if changed is None:
-                    changed = self._collapse_short_edge(fa, fb, ROUNDING_COLLAPSE_ULPS)
+                changed = self._mend(fa, fb, wide=wide)
                 if changed is None:
                     left.add((fa, fb))
                     continue
@@ -171,24 +199,47 @@ class _Fixer:
             todo = sorted(found - left)
             if not todo:
                 break
-        return len(left) + len(todo)
+        return left, todo
+
+    def _mend(self, fa: int, fb: int, *, wide: bool) -> np.ndarray | None:
+        """One fix of a crossing pair (the faces it changed), or None: a short edge collapsed, a corner
+        or an edge's ends rounded the other way, an edge up to ROUNDING_COLLAPSE_ULPS collapsed; wide
+        (the pairs those left), for a pair crossing through (not only touching), a corner a few steps
+        farther."""
+        if wide:  # the other fixes were tried on these pairs already
+            return self._reround(fa, fb, wide=True) if self._crossing_through(fa, fb) else None
+        changed = self._collapse_short_edge(fa, fb, 2.0)
+        if changed is None:
+            changed = self._reround(fa, fb)
+        if changed is None:
+            changed = self._collapse_short_edge(fa, fb, ROUNDING_COLLAPSE_ULPS)
+        return changed
 
     def _still_crossing(self, fa: int, fb: int) -> bool:
         pair = np.array([[fa, fb]])
         return bool(faces_cross(self.v, self.f, pair, touching=True)[0]
                     and not faces_cross(self.v64, self.f, pair, touching=False)[0])
 
+    def _crossing_through(self, fa: int, fb: int) -> bool:
+        """The pair crosses once rounded, not only touches (where the scorer's test sees a crossing)."""
+        return bool(faces_cross(self.v, self.f, np.array([[fa, fb]]), touching=False)[0])
+
     def _clean_around(self, vertex: int) -> bool:
         return len(self.new_crossings(np.fromiter(self.faces_of(vertex), np.int64))) == 0
 
-    def _reround(self, fa: int, fb: int) -> np.ndarray | None:
+    def _reround(self, fa: int, fb: int, *, wide: bool = False) -> np.ndarray | None:
         """Round one moved corner of the pair to another float32 point around it, if that clears its
         faces; else both moved ends of an edge of the pair, nearest first: an edge lying within a
         rounding of the other face's plane (touching solids pushed apart along their contact) crosses
         it unless both ends stay on its side. Every placement starts from the same mesh, so whether
-        the pair still crosses there is found for all of them at once."""
-        trials = self._corner_trials(fa, fb) + self._edge_trials(fa, fb)
+        the pair still crosses there is found for all of them at once. wide: one corner at the
+        float32 points up to ROUNDING_WIDE_STEPS beyond those around it instead, the
+        ROUNDING_WIDE_TRIES nearest that clear the pair."""
+        trials = self._corner_trials(fa, fb, wide) if wide else self._corner_trials(fa, fb) + self._edge_trials(fa, fb)
         for (moved, points), crossing in zip(trials, self._still_crossing_at(fa, fb, trials), strict=True):
+            if wide:  # the nearest placements that clear the pair, a few: each costs a check around it
+                clear = np.flatnonzero(~crossing)[:ROUNDING_WIDE_TRIES]
+                points, crossing = points[clear], crossing[clear]
             start = self.v[moved].copy()
             for point, still in zip(points, crossing, strict=True):
                 for x, p in zip(moved, point, strict=True):
@@ -200,11 +251,15 @@ class _Fixer:
                 self._move(x, p)
         return None
 
-    def _corner_trials(self, fa: int, fb: int) -> list[tuple[list[int], np.ndarray]]:
-        """Per moved corner of the pair ([w], points (k, 1, 3)): its other float32 points, nearest first."""
+    def _corner_trials(self, fa: int, fb: int, wide: bool = False) -> list[tuple[list[int], np.ndarray]]:
+        """Per moved corner of the pair ([w], points (k, 1, 3)): its other float32 points (wide: those
+        of _float32_grid not among them), nearest first."""
         trials = []
         for w in sorted({int(x) for x in np.r_[self.f[fa], self.f[fb]] if (self.v[x] != self.v64[x]).any()}):
             points = _float32_brackets(self.v64[w])
+            if wide:
+                grid = _float32_grid(self.v64[w], ROUNDING_WIDE_STEPS)
+                points = grid[~(grid[:, None, :] == points[None, :, :]).all(axis=2).any(axis=1)]
             points = points[np.argsort(np.abs(points - self.v64[w]).sum(axis=1), kind="stable")]
             trials.append(([w], points[~(points == self.v[w]).all(axis=1), None]))
         return trials

@@ -2121,6 +2121,13 @@ components:
           description: 'Face pairs that rounding made cross and no fix undid (past the fix budget, a lower
             bound: the search stops there and none is mended).'
           default: 0
+        push_crossings_left:
+          type: integer
+          title: Push Crossings Left
+          description: Face pairs that pushing the copies of split vertices apart (so that touching solids
+            stay distinct in float32) made cross, and that no shorter or inward push cleared; counted
+            where the union is closed.
+          default: 0
         closed:
           type: boolean
           title: Closed

@@ -83,7 +83,7 @@ def test_copy_at_a_reflex_corner_moves_into_its_solid_not_through_the_solid_it_t
     v = v * 30 + 100  # float32 steps of 7.6e-6 at these coordinates: the push is 32 of them
     assert len(crossing_pairs(v, f)) == 0
     r = separate_coincident_vertices(v, f, uncross=True)
-    assert r.moved == 1 and r.float32_distinct
+    assert r.moved == 1 and r.float32_distinct and r.crossings_left == 0
     assert len(crossing_pairs(r.vertices, f)) == 0
     assert len(crossing_pairs(r.vertices.astype(np.float32).astype(np.float64), f)) == 0
     moved = np.flatnonzero(np.any(r.vertices != v, axis=1))
@@ -91,3 +91,18 @@ def test_copy_at_a_reflex_corner_moves_into_its_solid_not_through_the_solid_it_t
     q = (r.vertices[moved[0]] - 100) / 30
     assert q[2] < 1 and (q[0] < 1 or q[1] < 1)  # inside the block, below its top, off the notch
     assert np.linalg.norm(r.vertices[moved[0]] - v[moved[0]]) <= r.distance * (1 + 1e-12)
+
+
+def test_pushes_that_cross_whichever_way_is_tried_are_counted_not_hidden():
+    """62 faces around a hole's rim of a plate whose union closed (an unseen plate_holes case): the plate,
+    its hole fill and a stitch meet 0.02-0.25 degrees apart, so the split vertices' copies cross a layer
+    whichever way they are pushed. The push stays (the copies must stay float32-distinct) and the pairs it
+    left crossing are counted for the report."""
+    fixture = np.load(FIXTURES / "pushed_layers.npz")
+    v, f = fixture["vertices"], fixture["faces"]
+    assert len(crossing_pairs(v, f)) == 0
+    r = separate_coincident_vertices(v, f, uncross=True)
+    assert r.moved > 0 and len(np.unique(r.vertices.astype(np.float32), axis=0)) == len(v)
+    crossing = len(crossing_pairs(r.vertices, f))
+    assert 0 < r.crossings_left <= crossing  # touching pairs are not counted by the stage
+    assert separate_coincident_vertices(v, f).crossings_left == 0  # not checked without uncross

@@ -464,6 +464,10 @@ def _repair(
                 reason=f"copies of split non-manifold vertices pushed {separated.distance:.3g} into their own fan "
                        "of faces so they stay distinct after the float32 round trip (no geometry removed)",
             ))
+        report.intersections.push_crossings_left = separated.crossings_left
+        if separated.crossings_left:
+            report.warnings.append(f"{separated.crossings_left} face pairs cross where copies of split vertices "
+                                   "were pushed apart into their fans (layers too close for any push tried)")
 
     with stages.stage("rounding"):
         # nothing for the weld to merge when every vertex keeps its own float32 point

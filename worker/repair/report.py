@@ -194,6 +194,9 @@ class IntersectionReport(BaseModel):
                                            "(at most one step away) to undo them.")
     float32_crossings_left: int = Field(0, description="Face pairs that rounding made cross and no fix undid (past "
                                         "the fix budget, a lower bound: the search stops there and none is mended).")
+    push_crossings_left: int = Field(0, description="Face pairs that pushing the copies of split vertices apart "
+                                     "(so that touching solids stay distinct in float32) made cross, and that no "
+                                     "shorter or inward push cleared; counted where the union is closed.")
     closed: bool = Field(True, description="Every edge of the result has exactly two faces, oppositely wound.")
     flags: list[IntersectionReport.Flag] = Field(default_factory=list, description="Tolerance errors and ambiguities.")
     flags_total: int = Field(0, description="Number of flags before the list was capped.")

@@ -30,12 +30,15 @@ class SeparateResult:
 
     float32_distinct : every vertex is referenced and has a float32 point of its own, so
         the float32 round trip welds nothing
+    crossings_left : face pairs the push made cross that no other push cleared (checked only with
+        ``uncross``)
     """
 
     vertices: np.ndarray
     moved: int
     distance: float
     float32_distinct: bool = False
+    crossings_left: int = 0
 
 
 def _coincident(vertices: np.ndarray, used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -106,13 +109,14 @@ def separate_coincident_vertices(
             break
         moved.update(still.tolist())
         out[still] += (distance * rank)[:, None] * _into_fan(vertices, faces, still)
+    left = 0
     if distinct and uncross:
-        out = _uncrossed(vertices, out, faces, used)
-    return SeparateResult(out, len(moved), distance, float32_distinct=distinct and all_used)
+        out, left = _uncrossed(vertices, out, faces, used)
+    return SeparateResult(out, len(moved), distance, float32_distinct=distinct and all_used, crossings_left=left)
 
 
-def _uncrossed(before: np.ndarray, after: np.ndarray, faces: np.ndarray, used: np.ndarray) -> np.ndarray:
-    """after (n, 3), the pushed vertices, or where a face pair crosses there but not in before (the
+def _uncrossed(before: np.ndarray, after: np.ndarray, faces: np.ndarray, used: np.ndarray) -> tuple[np.ndarray, int]:
+    """(vertices, face pairs left crossing): after (n, 3), the pushed vertices, or where a face pair crosses there but not in before (the
     coincident copies: faces meeting at them touch), the copies at those pairs moved otherwise, the
     first way that leaves no such pair and the copies float32-distinct: their push halved, up to
     PUSH_HALVINGS times; pushed as far along the inward angle-weighted normal (a reflex corner, where
@@ -121,7 +125,7 @@ def _uncrossed(before: np.ndarray, after: np.ndarray, faces: np.ndarray, used: n
     pushed = (after[:, 0] != before[:, 0]) | (after[:, 1] != before[:, 1]) | (after[:, 2] != before[:, 2])
     pairs = _new_crossings(before, after, faces, pushed, FaceBoxes(after, faces))
     if len(pairs) == 0:
-        return after
+        return after, 0
     culprits = _culprits(faces, pairs, pushed)
     length = np.linalg.norm(after - before, axis=1)
     for way in ("shorter", "inward"):
@@ -137,8 +141,8 @@ def _uncrossed(before: np.ndarray, after: np.ndarray, faces: np.ndarray, used: n
             out[shrink] = before[shrink] + 0.5 * (out[shrink] - before[shrink])
             boxes.update(out, faces, np.flatnonzero(moving[faces].any(axis=1)))
         if len(left) == 0 and len(_coincident(out, used)[0]) == 0:
-            return out
-    return after
+            return out, 0
+    return after, len(pairs)
 
 
 def _culprits(faces: np.ndarray, pairs: np.ndarray, moving: np.ndarray) -> np.ndarray:

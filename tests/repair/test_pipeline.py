@@ -207,7 +207,7 @@ def test_repair_cylinder_missing_its_whole_curved_face_is_repaired_not_refused()
 def test_flipped_components_located_like_one_scan_per_component():
     """The faces grouped once give each flipped component the faces, centroid and box that scanning
     every face for it gives (components interleaved in the face order, one left out)."""
-    from worker.repair.pipeline import _flipped_component, _flipped_components
+    from worker.repair.finish.report_items import flipped_component, flipped_components
 
     v0, f0 = meshes.cube(2.0)
     pieces = [(v0 + [3.0 * k, 0.5 * k, 0.0], f0 + 8 * k) for k in range(5)]
@@ -217,8 +217,8 @@ def test_flipped_components_located_like_one_scan_per_component():
     order = rng.permutation(len(f))
     f, component = f[order], np.repeat(np.arange(5), 12)[order]
     flipped = [4, 0, 2]
-    got = _flipped_components(flipped, v, f, component)
-    assert got == [_flipped_component(c, v, f[component == c]) for c in flipped]
+    got = flipped_components(flipped, v, f, component)
+    assert got == [flipped_component(c, v, f[component == c]) for c in flipped]
     assert [g.faces for g in got] == [12, 12, 12]
     assert got[0].bbox_min == (12.0, 2.0, 0.0) and got[0].bbox_max == (14.0, 4.0, 2.0)
-    assert _flipped_components([], v, f, component) == []
+    assert flipped_components([], v, f, component) == []

@@ -26,7 +26,13 @@ from worker.repair.background import Background
 from worker.repair.finish.flat_shells import orient_flat_shells
 from worker.repair.finish.manifold_ahead import ManifoldAhead, SolidAhead, start_ahead, start_solid_ahead
 from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
-from worker.repair.finish.rounding import RoundingResult, round_to_float32
+from worker.repair.finish.report_items import (
+    cut_buried_flat_shells_reported,
+    flipped_components,
+    rounding_report,
+    union_warnings,
+)
+from worker.repair.finish.rounding import round_to_float32
 from worker.repair.finish.separate import separate_coincident_vertices
 from worker.repair.finish.shells import orient_shells_outward
 from worker.repair.finish.verify import to_float32_welded, verify_solid, verify_welded
@@ -37,7 +43,6 @@ from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.report import (
     FACE_KINDS,
     EpsilonEstimate,
-    FlippedComponent,
     InputReport,
     ParameterValue,
     RemovedItem,
@@ -51,7 +56,6 @@ from worker.repair.topology.borders import find_border_loops
 from worker.repair.topology.cleanup import clean_soup, drop_unreferenced
 
 if TYPE_CHECKING:
-    from worker.repair.finish.union import UnionResult
     from worker.repair.match.match import Match
 
 _ORIGINAL, _STITCH, _HOLE, _FLIPPED, _SOLIDIFY = (FACE_KINDS.index(k) for k in (
@@ -349,7 +353,7 @@ def _repair(
         f[flip_faces] = f[flip_faces][:, ::-1]
     report.selection.components_flipped = [int(c) for c in np.flatnonzero(det.flip_component)]
     report.selection.faces_flipped = int(np.count_nonzero(flip_faces))
-    report.selection.flipped = _flipped_components(report.selection.components_flipped, v, f, det.component)
+    report.selection.flipped = flipped_components(report.selection.components_flipped, v, f, det.component)
 
     n_input_faces = len(f)
     reversed_ = det.flipped ^ flip_faces  # faces that now run against the input's winding
@@ -444,7 +448,7 @@ def _repair(
             v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
             sheets_kept = union.sheets_kept
             crossings_kept = not union.changed and union.report.pairs_intersecting > 0
-            report.warnings.extend(_union_warnings(union))
+            report.warnings.extend(union_warnings(union))
             if union.changed and union.report.faces_removed_interior:
                 report.removed.append(RemovedItem(
                     kind="interior_faces", count=union.report.faces_removed_interior,
@@ -453,7 +457,7 @@ def _repair(
                 ))
             uncrossed = union.report.closed and not crossings_kept
             if uncrossed:
-                v, f, face_kind = _cut_buried_flat_shells(report, v, f, face_kind)
+                v, f, face_kind = cut_buried_flat_shells_reported(report, v, f, face_kind)
     with stages.stage("separate"):
         separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices,
                                                  uncross=uncrossed)
@@ -477,7 +481,7 @@ def _repair(
             made = np.zeros(len(f), bool)
         rounded = round_to_float32(v, f, distinct=separated.float32_distinct, only=made)
         v, f, face_kind = rounded.vertices, rounded.faces, face_kind[rounded.kept]
-        _rounding_report(report, rounded)
+        rounding_report(report, rounded)
     with stages.stage("verify"):
         if shells.n_shells > 1 or sheets_kept:  # rounding can only join shells, never split one
             f = orient_flat_shells(v, f)
@@ -534,83 +538,6 @@ def _split_needle_fans(report: RepairReport, v: np.ndarray, f: np.ndarray, face_
                f"{FAN_FLATNESS:g} of the diagonal (no geometry removed)",
     ))
     return fans.vertices, fans.faces, face_kind[fans.source], takes_part[fans.source]
-
-
-def _rounding_report(report: RepairReport, rounded: RoundingResult) -> None:
-    r = report.intersections
-    r.float32_faces_checked, r.float32_crossings_left = rounded.checked_faces, rounded.left
-    r.float32_crossings_fixed = rounded.crossings - rounded.left
-    r.float32_edges_collapsed, r.float32_corners_rerounded = rounded.collapsed, rounded.rerounded
-    if rounded.collapsed:
-        report.removed.append(RemovedItem(
-            kind="float32_slivers_collapsed", count=2 * rounded.collapsed,
-            reason=f"faces of {rounded.collapsed} edges a few float32 steps long, collapsed where rounding to "
-                   "float32 made thin cut pieces cross their neighbours (the surface moves by less than that)",
-        ))
-    if rounded.over_budget:
-        report.warnings.append(f"at least {rounded.left} face pairs cross once rounded to float32 (as STL stores "
-                               f"them) that did not before (found on the first {rounded.checked_faces} faces checked): "
-                               "more than the local fixes are for, none mended")
-    elif rounded.left:
-        report.warnings.append(f"{rounded.left} face pairs cross once rounded to float32 (as STL stores them) "
-                               "that did not before; no local fix undid them")
-
-
-def _flipped_components(flipped: list[int], v: np.ndarray, f: np.ndarray,
-                        component: np.ndarray) -> list[FlippedComponent]:
-    """Where each flipped component is: faces grouped by component once (in their order), not one
-    scan of every face per component (hundreds of support pieces turned over)."""
-    if not flipped:
-        return []
-    order = np.argsort(component, kind="stable")
-    start = np.searchsorted(component[order], np.arange(int(component.max()) + 2))
-    return [_flipped_component(c, v, f[order[start[c]:start[c + 1]]]) for c in flipped]
-
-
-def _flipped_component(component: int, v: np.ndarray, faces: np.ndarray) -> FlippedComponent:
-    corners = v[faces.reshape(-1)]
-    return FlippedComponent(component=component, faces=len(faces), centroid=tuple(corners.mean(axis=0)),
-                            bbox_min=tuple(corners.min(axis=0)), bbox_max=tuple(corners.max(axis=0)))
-
-
-def _cut_buried_flat_shells(report: RepairReport, v: np.ndarray, f: np.ndarray,
-                            face_kind: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Stray flat pieces' parts inside the solid cut away (finish/buried.py), said in the report."""
-    from worker.repair.finish.buried import BURIED_REACH, cut_buried_flat_shells
-
-    cut = cut_buried_flat_shells(v, f, face_kind)
-    if cut.kept_because:
-        report.warnings.append(f"flat pieces cross the solid: {cut.kept_because}")
-    if cut.shells_cut:
-        report.removed.append(RemovedItem(
-            kind="buried_flat_pieces", count=cut.shells_cut,
-            reason=f"the parts of stray flat pieces inside the solid ({cut.area_removed:.4g} of area, none deeper "
-                   f"than {BURIED_REACH:g} of the diagonal) cut away, so they no longer cross its surface; their parts outside "
-                   "are kept as flat shells"))
-    if cut.shells_split:
-        report.warnings.append(
-            f"{cut.shells_split} stray flat pieces cross the solid and reach more than {BURIED_REACH:g} of the diagonal "
-            "inside it: split along its surface so nothing crosses, every part kept as a flat shell (those inside "
-            "float in the solid, drawn back from its surface), so no input surface is lost; a slicer prints nothing for them")
-    return cut.vertices, cut.faces, cut.face_kind
-
-
-def _union_warnings(union: UnionResult) -> list[str]:
-    r = union.report
-    if union.kept_because:
-        return [f"intersections not removed, the mesh is kept as it was: {union.kept_because}"]
-    if not r.closed:
-        return [f"intersections not removed, the mesh is kept as it was: {r.note or 'the result was not closed'}"]
-    out = []
-    if union.sheets_kept:
-        out.append(f"{union.sheets_kept} pieces of the input that the union drops though the input does not enclose "
-                   "them (a wall of no thickness, the end of an open sheet inside a body): kept in place as flat "
-                   "shells, so no input surface is lost; a slicer prints nothing for them")
-    if r.status == "flagged" and union.changed:  # flags where nothing was cut are the report's, not a warning
-        kinds = sorted({flag.kind for flag in r.flags})
-        out.append(f"intersections removed near a tolerance ambiguity ({r.flags_total} flags: {', '.join(kinds)}); "
-                   "see intersections.flags for where")
-    return out
 
 
 def _vec3(p: np.ndarray) -> tuple[float, float, float]:

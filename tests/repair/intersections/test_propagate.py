@@ -111,3 +111,19 @@ def test_resolve_boxes_sharing_planes_one_query_per_group(monkeypatch: pytest.Mo
     assert_solid(r.vertices, r.faces)
     assert_matches((r.vertices, r.faces), reference(meshes, "union"))
     assert crossing_face_pairs(r.vertices, r.faces) == 0
+
+
+def test_an_edge_of_no_length_relates_nothing_and_divides_by_no_zero():
+    """Two patches meeting along an edge whose ends coincide (a cut vertex merged onto its neighbour): the
+    frame across it has no direction, so the faces around it are left unrelated, without a 0/0 (a
+    RuntimeWarning on prusa_lnl3d_d5_bed's stderr before); the proper edges still relate the patches."""
+    from worker.repair.intersections.propagate import edge_relations
+
+    coords = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 0]], float)
+    # a tetrahedron, one face split at a corner duplicated in place (vertex 4 = vertex 0)
+    triangles = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 4, 3], [4, 0, 3], [0, 4, 2]], np.int64)
+    label = np.array([0, 0, 0, 1, 0, 1], np.int64)  # the two faces at the zero-length edge 0-4 differ
+    zeros = np.zeros(len(triangles), np.int64)
+    with np.errstate(all="raise"):
+        rel = edge_relations(coords, triangles, label, zeros, zeros, 1, 1e-9)
+    assert len(rel.a) > 0 and set(rel.a.tolist()) | set(rel.b.tolist()) <= {0, 1}

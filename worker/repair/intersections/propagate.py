@@ -73,7 +73,7 @@ def edge_relations(coords: F64, triangles: I64, label: I64, tri_solid: I64, tri_
     # a frame across each edge from its direction alone, so every face of the edge uses the same one
     axis = np.eye(3)[np.argmin(np.abs(u), axis=1)]
     x = np.cross(u, axis)
-    x /= np.linalg.norm(x, axis=1)[:, None]
+    x /= np.maximum(np.linalg.norm(x, axis=1), 1e-300)[:, None]  # zero only for an edge of no length
     y = np.cross(u, x)
     theta = np.arctan2(np.einsum("ij,ij->i", d, y), np.einsum("ij,ij->i", d, x))
     tri = coords[triangles[t]]

@@ -20,15 +20,12 @@ from .geometry import F64, I64, B, edge_components, edge_table
 from .narrow import Flag, pt
 from .propagate import AMBIGUOUS_GAP, edge_relations, propagate
 from .tolerances import Tolerances
+from .winding import FAR_FACTOR, face_clusters, far_field, solid_angle_pairs
 
 # Query points x clusters (or point-face pairs) evaluated per block (bounds memory).
 WINDING_BLOCK = 1_000_000
 # Pairs whose solid angles are computed at once within a chunk of WINDING_BLOCK.
 SOLID_ANGLE_BLOCK = 1 << 17
-# Faces per cluster of the fast winding number, and the distance (in cluster radii) beyond which a
-# cluster is summed by its expansion instead of face by face.
-CLUSTER_FACES = 32
-FAR_FACTOR = 3.0
 # A winding number further than this from an integer means the solids are not closed there.
 WINDING_SLACK = 0.05
 # Up to this many patches each is queried: chaining them costs a pass over every edge, more than a few
@@ -164,43 +161,6 @@ def _has_volume(itri: F64, face_shell: I64, tol: Tolerances) -> B:
     return np.abs(six_vol) / 6.0 > tol.vertex * area
 
 
-def _clusters(itri: F64, face_solid: I64) -> tuple[I64, I64, F64, F64, F64, F64, I64]:
-    """Groups of nearby faces of one solid: (order, starts, centre, radius, area vector, second moment, solid).
-
-    order lists the faces cluster by cluster, cluster c being order[starts[c]:starts[c+1]]."""
-    m = len(itri)
-    cen = itri.mean(axis=1)
-    lo, hi = itri.min(axis=(0, 1)), itri.max(axis=(0, 1))
-    diag = float(np.linalg.norm(hi - lo)) or 1.0
-    cell = diag * np.sqrt(CLUSTER_FACES / max(m, 1))
-    ijk = np.floor((cen - lo) / cell).astype(np.int64)
-    dims = ijk.max(axis=0) + 1
-    key = face_solid * int(dims.prod()) + ijk[:, 0] + dims[0] * (ijk[:, 1] + dims[1] * ijk[:, 2])
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    starts = np.concatenate([[0], np.flatnonzero(ks[1:] != ks[:-1]) + 1, [m]])
-    cl = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
-    avec = 0.5 * np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
-    area = np.linalg.norm(avec, axis=1)[order]
-    n_cl = len(starts) - 1
-    wsum = np.bincount(cl, weights=area, minlength=n_cl)
-    plain = np.stack([np.bincount(cl, weights=cen[order, k], minlength=n_cl) for k in range(3)], axis=1)
-    plain = plain / np.diff(starts).astype(np.float64)[:, None]  # type: ignore[assignment]
-    weighted = np.stack([np.bincount(cl, weights=cen[order, k] * area, minlength=n_cl) for k in range(3)], axis=1)
-    centre = np.where(wsum[:, None] > 0, weighted / np.maximum(wsum, 1e-300)[:, None], plain)
-    reach = np.linalg.norm(itri[order] - centre[cl][:, None, :], axis=2).max(axis=1)
-    radius = np.zeros(n_cl)
-    np.maximum.at(radius, cl, reach)
-    nvec = np.stack([np.bincount(cl, weights=avec[order, k], minlength=n_cl) for k in range(3)], axis=1)
-    rel = cen[order] - centre[cl]
-    second = np.zeros((n_cl, 3, 3))
-    for a in range(3):
-        for b in range(3):
-            second[:, a, b] = np.bincount(cl, weights=rel[:, a] * avec[order, b], minlength=n_cl)
-    return (order.astype(np.int64), starts.astype(np.int64), centre, radius, nvec, second,  # type: ignore[return-value]
-            face_solid[order[starts[:-1]]].astype(np.int64))
-
-
 def _winding(
     q: F64, nq: F64, src_face: I64, itri: F64, face_solid: I64, face_shell: I64, n_solids: int,
     tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None, pairs: SlabPairs | None = None,
@@ -229,8 +189,10 @@ def _winding(
     iarea2 = np.linalg.norm(icross, axis=1)
     inorm = icross / np.maximum(iarea2, 1e-300)[:, None]
     ioff = np.einsum("ij,ij->i", inorm, itri[:, 0])
-    order, starts, centre, radius, nvec, second, csolid = _clusters(itri, face_solid)
-    sizes = np.diff(starts)
+    clusters = face_clusters(itri, face_solid)
+    order, starts, centre, radius, csolid = (clusters.order, clusters.starts, clusters.centre, clusters.radius,
+                                             clusters.group)
+    sizes = clusters.sizes
     n_cl = len(sizes)
     block = max(1, WINDING_BLOCK // max(n_cl, 1))
     if budget is not None:
@@ -245,15 +207,7 @@ def _winding(
     for s0 in range(0, n_q, block):
         sl = slice(s0, min(n_q, s0 + block))
         qs = q[sl]
-        r = centre[None, :, :] - qs[:, None, :]  # (b, c, 3)
-        d2 = np.einsum("bck,bck->bc", r, r)
-        near = d2 <= (FAR_FACTOR * radius[None, :] + tol.face) ** 2
-        far = ~near
-        d = np.sqrt(np.where(far, d2, 1.0))
-        inv3 = 1.0 / d ** 3
-        w1 = np.einsum("bck,ck->bc", r, nvec) * inv3
-        w2 = np.einsum("cii->c", second)[None, :] * inv3 - 3.0 * (np.einsum("bci,cij->bcj", r, second) * r).sum(axis=2) * inv3 / d2
-        wf = np.where(far, (w1 + w2) / (4 * np.pi), 0.0)
+        wf, near = far_field(qs, clusters, tol.face)
         for k in range(n_solids):
             base[sl, k] += wf[:, csolid == k].sum(axis=1)
         # exact sums over the near clusters' faces
@@ -303,20 +257,8 @@ def _solid_angle_pairs(q: F64, itri: F64, faces: I64) -> F64:
     out = np.empty(len(q))
     for s0 in range(0, len(q), SOLID_ANGLE_BLOCK):
         part = slice(s0, s0 + SOLID_ANGLE_BLOCK)
-        out[part] = _solid_angles_of(q[part], itri[faces[part]])
+        out[part] = solid_angle_pairs(q[part], itri[faces[part]])
     return out
-
-
-def _solid_angles_of(q: F64, tri: F64) -> F64:
-    """Solid angle of triangle tri[i] seen from q[i] (Van Oosterom & Strackee), pairwise."""
-    a = tri[:, 0] - q
-    b = tri[:, 1] - q
-    c = tri[:, 2] - q
-    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
-    det = np.einsum("ik,ik->i", a, np.cross(b, c))
-    den = (la * lb * lc + np.einsum("ik,ik->i", a, b) * lc + np.einsum("ik,ik->i", a, c) * lb
-           + np.einsum("ik,ik->i", b, c) * la)
-    return 2.0 * np.arctan2(det, den)
 
 
 def select_faces(patches: Patches, op: str, itself: B | None = None) -> tuple[B, B, B]:

@@ -31,28 +31,25 @@ def _parts(slope_x: float, slope_y: float, depth: float) -> list[tuple[np.ndarra
     return [a, b, c]
 
 
+def _assert_resolved_to_their_union(parts: list) -> None:
+    """resolve closes on the parts together: a solid, manifold3d's union volume, no crossing pairs."""
+    v, f = join(*parts)
+    r = resolve_intersections(v, f)
+    assert r.report.closed, r.report.note
+    assert_solid(r.vertices, r.faces)
+    want = volume(*reference(parts, "union"))
+    assert abs(volume(r.vertices, r.faces) - want) <= 1e-6 * want
+    assert len(crossing_pairs(r.vertices, r.faces)) == 0
+
+
 @pytest.mark.parametrize(("slope_x", "slope_y", "depth"), [
     (-4e-5, -4.2e-3, 3e-6), (-4e-5, -4.2e-3, 9e-6), (-4e-5, -2e-3, 3e-6), (-8e-5, -4.2e-3, 3e-6),
 ])
 def test_triple_point_decided_by_contact_in_one_face_is_that_point_in_all(
         slope_x: float, slope_y: float, depth: float) -> None:
-    parts = _parts(slope_x, slope_y, depth)
-    v, f = join(*parts)
-    r = resolve_intersections(v, f)
-    assert r.report.closed, r.report.note
-    assert_solid(r.vertices, r.faces)
-    want = volume(*reference(parts, "union"))
-    assert abs(volume(r.vertices, r.faces) - want) <= 1e-6 * want
-    assert len(crossing_pairs(r.vertices, r.faces)) == 0
+    _assert_resolved_to_their_union(_parts(slope_x, slope_y, depth))
 
 
 def test_triple_point_of_well_separated_traces_unchanged() -> None:
     """Wider angles (no trace within tolerance of another's end): the crossing's own point, as before."""
-    parts = _parts(-4e-2, -0.2, 3e-3)
-    v, f = join(*parts)
-    r = resolve_intersections(v, f)
-    assert r.report.closed, r.report.note
-    assert_solid(r.vertices, r.faces)
-    want = volume(*reference(parts, "union"))
-    assert abs(volume(r.vertices, r.faces) - want) <= 1e-6 * want
-    assert len(crossing_pairs(r.vertices, r.faces)) == 0
+    _assert_resolved_to_their_union(_parts(-4e-2, -0.2, 3e-3))

@@ -123,23 +123,25 @@ def _uncrossed(before: np.ndarray, after: np.ndarray, faces: np.ndarray, used: n
     the centroid direction leaves the solid), then halved. Neither: after, unchanged (copies on layers
     a fraction of a degree apart cross whichever way they go, and float32 rounding folds them anyway)."""
     pushed = (after[:, 0] != before[:, 0]) | (after[:, 1] != before[:, 1]) | (after[:, 2] != before[:, 2])
-    pairs = _new_crossings(before, after, faces, pushed, FaceBoxes(after, faces))
+    boxes = FaceBoxes(after, faces)
+    pairs = _new_crossings(before, after, faces, pushed, boxes)
     if len(pairs) == 0:
         return after, 0
     culprits = _culprits(faces, pairs, pushed)
     length = np.linalg.norm(after - before, axis=1)
     for way in ("shorter", "inward"):
-        out, moving = after.copy(), pushed
-        if way == "inward":
+        out = after.copy()
+        if way == "inward":  # the shorter way's boxes were updated as it went: built again here
             out[culprits] = before[culprits] + length[culprits, None] * _inward_normals(before, faces)[culprits]
-        boxes, built = FaceBoxes(out, faces), out.copy()
+            boxes = FaceBoxes(out, faces)
+        built = out.copy()
         for halving in range(PUSH_HALVINGS + 1):
-            left = _new_crossings(before, out, faces, moving, boxes, float(np.abs(out - built).max()))
+            left = _new_crossings(before, out, faces, pushed, boxes, float(np.abs(out - built).max()))
             if len(left) == 0 or halving == PUSH_HALVINGS:
                 break
-            shrink = _culprits(faces, left, moving)
+            shrink = _culprits(faces, left, pushed)
             out[shrink] = before[shrink] + 0.5 * (out[shrink] - before[shrink])
-            boxes.update(out, faces, np.flatnonzero(moving[faces].any(axis=1)))
+            boxes.update(out, faces, np.flatnonzero(pushed[faces].any(axis=1)))
         if len(left) == 0 and len(_coincident(out, used)[0]) == 0:
             return out, 0
     return after, len(pairs)

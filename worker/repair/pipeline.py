@@ -30,6 +30,7 @@ from worker.repair.finish.report_items import (
     cut_buried_flat_shells_reported,
     flipped_components,
     rounding_report,
+    separate_report,
     union_warnings,
 )
 from worker.repair.finish.rounding import round_to_float32
@@ -462,16 +463,7 @@ def _repair(
         separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices,
                                                  uncross=uncrossed)
         v = separated.vertices
-        if separated.moved:
-            report.removed.append(RemovedItem(
-                kind="touching_vertices_separated", count=separated.moved,
-                reason=f"copies of split non-manifold vertices pushed {separated.distance:.3g} into their own fan "
-                       "of faces so they stay distinct after the float32 round trip (no geometry removed)",
-            ))
-        report.intersections.push_crossings_left = separated.crossings_left
-        if separated.crossings_left:
-            report.warnings.append(f"{separated.crossings_left} face pairs cross where copies of split vertices "
-                                   "were pushed apart into their fans (layers too close for any push tried)")
+        separate_report(report, separated)
 
     with stages.stage("rounding"):
         # nothing for the weld to merge when every vertex keeps its own float32 point

@@ -1,5 +1,5 @@
-"""What the finishing stages did, said in the report: the float32 rounding's counts and warnings, where the
-flipped components are, the buried flat pieces cut away, and why a union was or was not used."""
+"""What the finishing stages did, said in the report: the pushed copies of split vertices, the float32
+rounding's counts and warnings, where the flipped components are, the buried flat pieces cut away, and why a union was or was not used."""
 
 from __future__ import annotations
 
@@ -11,7 +11,21 @@ from worker.repair.report import FlippedComponent, RemovedItem, RepairReport
 
 if TYPE_CHECKING:
     from worker.repair.finish.rounding import RoundingResult
+    from worker.repair.finish.separate import SeparateResult
     from worker.repair.finish.union import UnionResult
+
+
+def separate_report(report: RepairReport, separated: SeparateResult) -> None:
+    if separated.moved:
+        report.removed.append(RemovedItem(
+            kind="touching_vertices_separated", count=separated.moved,
+            reason=f"copies of split non-manifold vertices pushed {separated.distance:.3g} into their own fan "
+                   "of faces so they stay distinct after the float32 round trip (no geometry removed)",
+        ))
+    report.intersections.push_crossings_left = separated.crossings_left
+    if separated.crossings_left:
+        report.warnings.append(f"{separated.crossings_left} face pairs cross where copies of split vertices "
+                               "were pushed apart into their fans (layers too close for any push tried)")
 
 
 def rounding_report(report: RepairReport, rounded: RoundingResult) -> None:

@@ -18,13 +18,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from worker.repair.background import Background
+from worker.repair.detect import Detection, detect
 from worker.repair.finish.flat_shells import orient_flat_shells
-from worker.repair.finish.manifold_ahead import ManifoldAhead, SolidAhead, start_ahead, start_solid_ahead
 from worker.repair.finish.refusal import flat_shells, refuse_shells_without_volume
 from worker.repair.finish.report_items import (
     cut_buried_flat_shells_reported,
@@ -39,22 +38,15 @@ from worker.repair.finish.shells import orient_shells_outward
 from worker.repair.finish.verify import to_float32_welded, verify_solid, verify_welded
 from worker.repair.io.formats import write_mesh
 from worker.repair.io.stl import ReadResult
-from worker.repair.match.scale import ResolvedLengths, resolve_lengths
 from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.report import (
     FACE_KINDS,
-    EpsilonEstimate,
     InputReport,
-    ParameterValue,
     RemovedItem,
     RepairReport,
 )
 from worker.repair.stages import Progress, StageTimer, run_on_file
-from worker.repair.tolerances import WIDE_EPSILON_STEPS
-from worker.repair.topology.adjacency import EdgeAdjacency
-from worker.repair.topology.analysis import TopologyAnalysis, analyze_topology, topology_report
 from worker.repair.topology.borders import find_border_loops
-from worker.repair.topology.cleanup import clean_soup, drop_unreferenced
 
 if TYPE_CHECKING:
     from worker.repair.match.match import Match
@@ -146,183 +138,12 @@ def analyze_arrays(
     return _analyze(vertices, faces, input_report, params, StageTimer(progress))
 
 
-@dataclass(frozen=True)
-class _Detection:
-    """What the detection stages found: the oriented, split mesh and its candidate matches."""
-
-    vertices: np.ndarray
-    faces: np.ndarray
-    component: np.ndarray  # (m,) int64 component of each face
-    loops: tuple[np.ndarray, ...]
-    candidates: tuple[Match, ...]
-    accepted: np.ndarray  # (k,) bool per candidate
-    flip_component: np.ndarray  # (c,) bool
-    flipped: np.ndarray  # (m,) bool faces reversed for consistency
-    report: RepairReport
-    adjacency: EdgeAdjacency  # edge_face_adjacency(faces)
-    n_components: int
-    float32_distinct: bool  # every vertex a float32 point of its own: float32 input, nothing split
-    float32_input: bool  # the input's coordinates are float32 (binary STL)
-    regions: int  # components once joined across cracks (borders within ε₂): closed shells expected at most
-    reach: float  # that ε₂
-    ahead: ManifoldAhead | None  # manifold3d's verdict on the cleaned mesh, under way while nothing needed repair
-    solid_ahead: SolidAhead | None  # the cleaned mesh's volume terms, likewise
-    untouched: bool  # cleanup removed nothing, topology found nothing to repair (no border, pinch or flip)
-    double_sided: np.ndarray  # (j, 3, 3) corners of faces whose opposite copy cleanup dropped
-
-
-def _detect(
-    vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
-) -> _Detection:
-    report = RepairReport(status="analyzed", input=input_report)
-    with stages.stage("cleanup"):
-        clean = clean_soup(vertices, faces, sort_edges=True)
-        report.cleanup = clean.report
-        report.removed.extend(clean.removed)
-        # manifold3d's verdict on the cleaned mesh, beside topology: the mesh verified at the end unless
-        # the repair changes it (stopped after its manifold check, its peak RSS stays low: bench/README.md)
-        ahead = start_ahead(clean.vertices, clean.faces)
-        # and the shells' volume terms of that mesh, on the second core beside topology
-        solid_ahead = start_solid_ahead(clean.vertices, clean.faces)
-    with stages.stage("topology"):
-        topo = analyze_topology(clean.vertices, clean.faces, clean.adjacency)
-        flipped = topo.oriented.flipped
-        # closed, manifold and oriented: the mesh verified at the end is this one unless a shell is inside out
-        untouched = not (tuple(topo.borders.loops) or topo.split.nonmanifold_vertices or flipped.any())
-        if ahead is not None and not untouched:
-            ahead.cancel(wait=False)  # its first phase ends in its own time, beside the repair
-            ahead = None
-        if solid_ahead is not None and (not untouched or topo.oriented.n_components != 1):
-            solid_ahead.cancel()
-            solid_ahead = None
-        lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
-        if tuple(topo.borders.loops) and params.nearby_radius != 0:
-            # the border stages are imported by a mesh with borders (~0.1 s, not on a closed one)
-            from worker.repair.topology.nearby import merge_nearby_border_vertices, resolve_radius
-
-            radius, report.parameters["nearby_radius"] = resolve_radius(
-                params.nearby_radius, topo.split.vertices, lengths.discretization)
-            nearby = merge_nearby_border_vertices(topo.split.vertices, topo.oriented.faces, tuple(topo.borders.loops),
-                                                  radius)
-            if nearby.merged:
-                report.removed.append(RemovedItem(
-                    kind="nearby_vertices_merged", count=nearby.merged,
-                    reason=f"border vertices within {radius:.3g} of another (at most {nearby.max_distance:.3g} "
-                           "away) merged into it where that joins the two sides of a slit into one edge: copies of "
-                           "one vertex",
-                ))
-                # a merge makes no face degenerate or duplicate: no second cleanup
-                topo = analyze_topology(*drop_unreferenced(topo.split.vertices, nearby.faces))
-                flipped = flipped ^ topo.oriented.flipped  # the merge keeps the faces and their order
-                lengths = _lengths(topo.split.vertices, topo.borders.loops, params)
-        if tuple(topo.borders.loops):
-            topo, flipped = _flatten_caps(report, topo, flipped)
-    oriented, borders = topo.oriented, topo.borders
-    v, f = topo.split.vertices, oriented.faces
-    loops = tuple(borders.loops)
-    report.topology, report.table1 = topology_report(topo)
-    candidates: tuple[Match, ...] = ()
-    regions, reach = oriented.n_components, 0.0
-    accepted = np.zeros(0, dtype=bool)
-    flip = np.zeros(oriented.n_components, dtype=bool)
-    report.parameters.update(lengths.parameters)
-    if loops:
-        from worker.repair.match.epsilon import estimate_epsilon
-        from worker.repair.match.footprints import sample_borders
-        from worker.repair.match.match import match_border_portions
-        from worker.repair.match.reports import match_reports
-        from worker.repair.match.select import select_consistent_matches
-        from worker.repair.topology.regions import count_crack_regions
-
-        with stages.stage("matching"):
-            # the footprints (§5.1) the ε estimate, matching and the region count each take alike
-            samples = sample_borders(v, [np.asarray(lp, dtype=np.int64) for lp in loops], lengths.discretization, f,
-                                     borders.loop_edges)
-            eps = EpsilonEstimate(value=params.epsilon, method="given by the caller") if params.epsilon is not None \
-                else estimate_epsilon(v, borders.loops, discretization=lengths.discretization,
-                                      loop_component=borders.loop_component, faces=f, loop_edges=borders.loop_edges,
-                                      samples=samples)
-            report.epsilon = eps
-            report.parameters["epsilon"] = ParameterValue(
-                value=eps.value, source="user" if params.epsilon is not None else "estimated", note=eps.method
-            )
-
-            def regions_within(reach: float) -> int:
-                return count_crack_regions(v, loops, borders.loop_component, oriented.n_components, reach=reach,
-                                           discretization=lengths.discretization, samples=samples)
-
-            # its kd-tree queries release the GIL: counted beside matching, at the reach of matching's
-            # second round (ε₂), which matching returns unless no footprint was left for that round
-            likely_reach = max(eps.value, WIDE_EPSILON_STEPS * lengths.discretization)
-            regions_ahead = Background(lambda: regions_within(likely_reach))
-            matched = match_border_portions(
-                v, loops, borders.loop_component, epsilon=eps.value, discretization=lengths.discretization,
-                max_mismatches=params.max_mismatches, min_votes=params.min_votes, min_score=params.min_score,
-                score_offset=lengths.score_offset, faces=f, loop_edges=borders.loop_edges, samples=samples,
-            )
-            candidates = tuple(matched.candidates)
-            reach = matched.epsilon_wide
-            regions = regions_ahead.result()
-            if reach != likely_reach:
-                regions = regions_within(reach)
-        with stages.stage("selection"):
-            selection = select_consistent_matches(candidates, borders.loop_component, oriented.n_components)
-            accepted = np.asarray(selection.accepted, dtype=bool)
-            flip = np.asarray(selection.flip_component, dtype=bool)
-            report.selection = selection.report
-        report.matches = match_reports(matched, candidates, accepted, selection, borders.loop_component)
-    distinct = vertices.dtype == np.float32 and topo.split.nonmanifold_vertices == 0
-    return _Detection(v, f, oriented.component, loops, candidates, accepted, flip, flipped, report, topo.adjacency,
-                      oriented.n_components, distinct, vertices.dtype == np.float32, regions, reach, ahead, solid_ahead,
-                      untouched and not clean.removed and not topo.split.nonmanifold_edges
-                      and not topo.oriented.non_orientable.any(), clean.double_sided)
-
-
-def _flatten_caps(report: RepairReport, topo: TopologyAnalysis,
-                  flipped: np.ndarray) -> tuple[TopologyAnalysis, np.ndarray]:
-    """``planar_caps`` on the oriented faces; the topology found again when a cap was laid flat."""
-    from worker.repair.topology.planar_caps import flatten_caps
-
-    oriented, borders = topo.oriented, topo.borders
-    caps = flatten_caps(topo.split.vertices, oriented.faces, oriented.component, tuple(borders.loops),
-                        borders.loop_component)
-    if not caps.caps:
-        return topo, flipped
-    report.removed.append(RemovedItem(
-        kind="planar_caps_flattened", count=caps.caps,
-        reason=f"planar faces without inner vertices whose jittered outline folded their needles over, moved "
-               f"onto their planes (by at most {caps.max_move:.3g}) and triangulated again from the outline",
-    ))
-    # the caps' faces keep their slots and orientation: same loops, other faces holding them
-    topo = analyze_topology(caps.vertices, caps.faces)
-    return topo, flipped ^ topo.oriented.flipped
-
-
-def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
-    border_length = _border_length(v, loops)
-    # column by column: numpy's axis-0 max of (n, 3) rows is 5x slower (55 ms at 650k vertices)
-    extent = np.array([v[:, j].max() - v[:, j].min() for j in range(3)]) if len(v) else np.zeros(3)
-    return resolve_lengths(params, extent, border_length)
-
-
-def _border_length(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray]) -> float:
-    """Total length of the border loops (each closed), all loops at once."""
-    if not len(loops):
-        return 0.0
-    ids = np.concatenate([np.asarray(loop, dtype=np.int64) for loop in loops])
-    size = np.array([len(loop) for loop in loops], dtype=np.int64)
-    first = np.cumsum(size) - size
-    nxt = np.arange(1, len(ids) + 1)
-    nxt[first + size - 1] = first  # each loop's last vertex joins its first
-    return float(np.linalg.norm(v[ids[nxt]] - v[ids], axis=1).sum())
-
-
 def _analyze(
     vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
 ) -> RepairReport:
     from worker.repair.holes.fill import detected_hole_report
 
-    det = _detect(vertices, faces, input_report, params, stages)
+    det = detect(vertices, faces, input_report, params, stages)
     if det.ahead is not None:
         det.ahead.cancel()
     if det.solid_ahead is not None:
@@ -343,74 +164,17 @@ def _analyze(
 def _repair(
     vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
 ) -> RepairOutcome:
-    det = _detect(vertices, faces, input_report, params, stages)
+    det = detect(vertices, faces, input_report, params, stages)
     report = det.report
-    v, f = det.vertices, det.faces
+    v, f, flip_faces = _flip_selected(det)
     accepted = [c for c, ok in zip(det.candidates, det.accepted, strict=True) if ok]
-
-    flip_faces = det.flip_component[det.component] if len(det.flip_component) else np.zeros(len(f), bool)
-    if np.any(flip_faces):
-        f = f.copy()
-        f[flip_faces] = f[flip_faces][:, ::-1]
-    report.selection.components_flipped = [int(c) for c in np.flatnonzero(det.flip_component)]
-    report.selection.faces_flipped = int(np.count_nonzero(flip_faces))
-    report.selection.flipped = flipped_components(report.selection.components_flipped, v, f, det.component)
-
-    n_input_faces = len(f)
     reversed_ = det.flipped ^ flip_faces  # faces that now run against the input's winding
-    on_surface = np.zeros(0, dtype=bool)  # added faces on a surface fitted through their loop
     with stages.stage("stitching"):
-        if accepted:
-            from worker.repair.match.stitch import stitch_matches
-            from worker.repair.match.zipper import zip_matches
-
-            eps_value = report.epsilon.value if report.epsilon is not None else 0.0
-            zipped = zip_matches(v, f, accepted, epsilon=eps_value)
-            v, f = zipped.vertices, zipped.faces
-            # the pieces of split input faces are input surface, not added triangles
-            reversed_ = np.r_[reversed_, reversed_[zipped.piece_source]]
-            n_input_faces = len(f)
-            stitched = stitch_matches(v, f, zipped.unzipped)
-            f = stitched.faces
-            if zipped.merged or zipped.moved:
-                report.removed.append(RemovedItem(
-                    kind="crack_vertices_zipped", count=zipped.merged + zipped.moved,
-                    reason=f"{len(zipped.zipped)} matches zipped instead of bridged: {zipped.merged} border vertices "
-                           f"identified with the other side's, {zipped.moved} moved onto it (by at most the gap)",
-                ))
-            zipped_ids = set(zipped.zipped)
-            # where the repair acted, for a reader of the report: the faces a zip split, a strip's triangles
-            where = np.r_[zipped.faces[len(zipped.faces) - len(zipped.match_face):], f[n_input_faces:]]
-            where_match = np.r_[zipped.match_face, stitched.match_face]
-            for m in report.matches:
-                m.zipped = m.id in zipped_ids
-                m.triangles_added = int(stitched.triangles_per_match.get(m.id, 0))
-                mine = where_match == m.id
-                if mine.any():
-                    pts = v[where[mine]].reshape(-1, 3)
-                    m.centroid, m.bbox_min, m.bbox_max = (_vec3(pts.mean(axis=0)), _vec3(pts.min(axis=0)),
-                                                          _vec3(pts.max(axis=0)))
+        v, f, reversed_, n_input_faces = _stitch(report, v, f, accepted, reversed_)
     report.table1.matches = len(accepted)
     report.table1.stitching_time = stages.timings.get("stitching", 0.0)
-
-    n_stitched = len(f)
     with stages.stage("holes"):
-        if det.loops:
-            from worker.repair.holes.conflicts import drop_conflicting_faces, refill_conflicting_holes
-            from worker.repair.holes.fill import fill_holes
-        f, dropped = drop_conflicting_faces(f, n_input_faces) if len(f) > n_input_faces else (f, 0)
-        n_stitched = len(f)  # what was dropped were stitch triangles
-        if dropped:
-            report.removed.append(RemovedItem(
-                kind="stitch_triangles", count=dropped,
-                reason="stitch triangles that would have made an edge non-manifold; their gap is filled as a hole",
-            ))
-        if params.fill_holes and det.loops:  # no border before stitching: none after it
-            loops = tuple(find_border_loops(f, np.zeros(len(f), dtype=np.int64)).loops)
-            filled = fill_holes(v, f, loops, weights=params.hole_weights, max_dp_vertices=params.max_dp_hole_vertices,
-                                fair_min_vertices=params.fair_hole_min_vertices)
-            refilled = refill_conflicting_holes(v, filled, len(f), loops)
-            v, f, report.holes, on_surface = refilled.vertices, refilled.faces, refilled.reports, refilled.on_surface
+        v, f, n_stitched, on_surface = _fill(report, v, f, n_input_faces, det, params)
     report.table1.holes = len(report.holes)
     report.table1.hole_points = int(sum(h.vertices for h in report.holes))
     report.table1.triangulation_time = stages.timings.get("holes", 0.0)
@@ -431,37 +195,13 @@ def _repair(
         refusal = refuse_shells_without_volume(f, shells, n_input_faces=n_input_faces, on_surface=on_surface)
         if refusal.warning:
             report.warnings.append(refusal.warning)
-    sheets_kept = 0  # flat shells the union adds
-    crossings_kept = False  # the union was not used and the mesh keeps its crossing faces
-    uncrossed = False  # the solid is known not to cross itself (a closed union, used or not needed)
+    resolved = _Resolved(v, f, face_kind, 0, False, False)
     if params.remove_intersections and not refusal.reason:
-        takes_part = ~flat_shells(shells)[shells.shell]
-        with stages.stage("needles"):
-            v, f, face_kind, takes_part = _split_needle_fans(report, v, f, face_kind, takes_part)
-        with stages.stage("intersections"):
-            from worker.repair.finish.union import union_shells  # the engine, scipy.spatial: imported when on
-            from worker.repair.intersections.tolerances import float32_step
-
-            # a float32 file knows its coordinates to a float32 step (the stitches and fills are its points)
-            resolution = float32_step(det.vertices) if det.float32_input else None
-            union = union_shells(v, f, face_kind, takes_part=takes_part, resolution=resolution,
-                                 double_sided=det.double_sided)
-            v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
-            sheets_kept = union.sheets_kept
-            crossings_kept = not union.changed and union.report.pairs_intersecting > 0
-            report.warnings.extend(union_warnings(union))
-            if union.changed and union.report.faces_removed_interior:
-                report.removed.append(RemovedItem(
-                    kind="interior_faces", count=union.report.faces_removed_interior,
-                    reason=f"faces inside another part of the solid ({union.report.area_removed_interior:.4g} of "
-                           "area): overlapping shells merged and self-intersections cut away (Segal & Sequin)",
-                ))
-            uncrossed = union.report.closed and not crossings_kept
-            if uncrossed:
-                v, f, face_kind = cut_buried_flat_shells_reported(report, v, f, face_kind)
+        resolved = _resolve(report, v, f, face_kind, ~flat_shells(shells)[shells.shell], det, stages)
+    v, f, face_kind = resolved.vertices, resolved.faces, resolved.face_kind
     with stages.stage("separate"):
         separated = separate_coincident_vertices(v, f, float32_distinct=det.float32_distinct and v is det.vertices,
-                                                 uncross=uncrossed)
+                                                 uncross=resolved.uncrossed)
         v = separated.vertices
         separate_report(report, separated)
 
@@ -469,13 +209,13 @@ def _repair(
         # nothing for the weld to merge when every vertex keeps its own float32 point
         # float32 input: only what the repair added or moved rounds; else only the repair's own faces are checked
         made = None if det.float32_input else ~np.isin(face_kind, (_ORIGINAL, _FLIPPED))
-        if refusal.reason or crossings_kept:  # nothing written, or crossings kept anyway: none to mend
+        if refusal.reason or resolved.crossings_kept:  # nothing written, or crossings kept anyway: none to mend
             made = np.zeros(len(f), bool)
         rounded = round_to_float32(v, f, distinct=separated.float32_distinct, only=made)
         v, f, face_kind = rounded.vertices, rounded.faces, face_kind[rounded.kept]
         rounding_report(report, rounded)
     with stages.stage("verify"):
-        if shells.n_shells > 1 or sheets_kept:  # rounding can only join shells, never split one
+        if shells.n_shells > 1 or resolved.sheets_kept:  # rounding can only join shells, never split one
             f = orient_flat_shells(v, f)
         unchanged = f.shape == det.faces.shape and np.array_equal(f, det.faces)
         report.verification = verify_welded(v, f, det.adjacency if unchanged else None,
@@ -489,25 +229,144 @@ def _repair(
     report.status, report.reason = _status(report, refusal.reason, det)
     if params.solidify != "none":
         with stages.stage("solidify"):
-            from worker.repair.solidify.solidify import solidify_surface  # scipy.spatial, ndimage: when asked
-
-            solid = solidify_surface(det.vertices, det.faces, params=params,
-                                     needed=report.status in ("refused", "unverified"))
-            report.solidify = solid.report
-            if solid.report.applied:
-                v, f = to_float32_welded(solid.vertices, solid.faces)
-                face_kind = np.full(len(f), _SOLIDIFY, dtype=np.int8)
-                report.verification = verify_welded(v, f)
-                report.status, report.reason = _status(report, None, det)
-                report.status = "repaired" if report.status == "already_solid" else report.status
-                report.warnings.append(f"solidify={params.solidify}: {solid.report.note}")
-            elif report.status == "refused" and solid.report.note:
-                report.reason = f"{report.reason}; {solid.report.note}"
-            elif solid.report.note:
-                report.warnings.append(solid.report.note)
+            v, f, face_kind = _solidify(report, det, params, v, f, face_kind)
     elif report.status == "refused":
         report.reason = f"{report.reason} (solidify=thicken for a sheet, or wrap for a soup, makes one on request)"
     return RepairOutcome(v, f, report, face_kind)
+
+
+def _flip_selected(det: Detection) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The components selection turned over (§5.3), reversed; the report told which."""
+    v, f, report = det.vertices, det.faces, det.report
+    flip_faces = det.flip_component[det.component] if len(det.flip_component) else np.zeros(len(f), bool)
+    if np.any(flip_faces):
+        f = f.copy()
+        f[flip_faces] = f[flip_faces][:, ::-1]
+    report.selection.components_flipped = [int(c) for c in np.flatnonzero(det.flip_component)]
+    report.selection.faces_flipped = int(np.count_nonzero(flip_faces))
+    report.selection.flipped = flipped_components(report.selection.components_flipped, v, f, det.component)
+    return v, f, flip_faces
+
+
+def _stitch(report: RepairReport, v: np.ndarray, f: np.ndarray, accepted: list[Match],
+            reversed_: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Accepted matches zipped or bridged (§6.1); vertices, faces, the reversed mask grown with the
+    split input faces' pieces, and how many faces are input surface (the stitches follow them)."""
+    if not accepted:
+        return v, f, reversed_, len(f)
+    from worker.repair.match.stitch import stitch_matches
+    from worker.repair.match.zipper import zip_matches
+
+    eps_value = report.epsilon.value if report.epsilon is not None else 0.0
+    zipped = zip_matches(v, f, accepted, epsilon=eps_value)
+    v, f = zipped.vertices, zipped.faces
+    # the pieces of split input faces are input surface, not added triangles
+    reversed_ = np.r_[reversed_, reversed_[zipped.piece_source]]
+    n_input_faces = len(f)
+    stitched = stitch_matches(v, f, zipped.unzipped)
+    f = stitched.faces
+    if zipped.merged or zipped.moved:
+        report.removed.append(RemovedItem(
+            kind="crack_vertices_zipped", count=zipped.merged + zipped.moved,
+            reason=f"{len(zipped.zipped)} matches zipped instead of bridged: {zipped.merged} border vertices "
+                   f"identified with the other side's, {zipped.moved} moved onto it (by at most the gap)",
+        ))
+    zipped_ids = set(zipped.zipped)
+    # where the repair acted, for a reader of the report: the faces a zip split, a strip's triangles
+    where = np.r_[zipped.faces[len(zipped.faces) - len(zipped.match_face):], f[n_input_faces:]]
+    where_match = np.r_[zipped.match_face, stitched.match_face]
+    for m in report.matches:
+        m.zipped = m.id in zipped_ids
+        m.triangles_added = int(stitched.triangles_per_match.get(m.id, 0))
+        mine = where_match == m.id
+        if mine.any():
+            pts = v[where[mine]].reshape(-1, 3)
+            m.centroid, m.bbox_min, m.bbox_max = (_vec3(pts.mean(axis=0)), _vec3(pts.min(axis=0)),
+                                                  _vec3(pts.max(axis=0)))
+    return v, f, reversed_, n_input_faces
+
+
+def _fill(report: RepairReport, v: np.ndarray, f: np.ndarray, n_input_faces: int, det: Detection,
+          params: RepairParams) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """Stitches that would make an edge non-manifold dropped, then the holes left filled (§6.2);
+    vertices, faces, the count of input and stitch faces, and which added faces lie on a fitted surface."""
+    on_surface = np.zeros(0, dtype=bool)
+    if det.loops:
+        from worker.repair.holes.conflicts import drop_conflicting_faces, refill_conflicting_holes
+        from worker.repair.holes.fill import fill_holes
+    f, dropped = drop_conflicting_faces(f, n_input_faces) if len(f) > n_input_faces else (f, 0)
+    if dropped:
+        report.removed.append(RemovedItem(
+            kind="stitch_triangles", count=dropped,
+            reason="stitch triangles that would have made an edge non-manifold; their gap is filled as a hole",
+        ))
+    n_stitched = len(f)  # what was dropped were stitch triangles
+    if params.fill_holes and det.loops:  # no border before stitching: none after it
+        loops = tuple(find_border_loops(f, np.zeros(len(f), dtype=np.int64)).loops)
+        filled = fill_holes(v, f, loops, weights=params.hole_weights, max_dp_vertices=params.max_dp_hole_vertices,
+                            fair_min_vertices=params.fair_hole_min_vertices)
+        refilled = refill_conflicting_holes(v, filled, len(f), loops)
+        v, f, report.holes, on_surface = refilled.vertices, refilled.faces, refilled.reports, refilled.on_surface
+    return v, f, n_stitched, on_surface
+
+
+class _Resolved(NamedTuple):
+    vertices: np.ndarray
+    faces: np.ndarray
+    face_kind: np.ndarray
+    sheets_kept: int  # flat shells the union adds
+    crossings_kept: bool  # the union was not used and the mesh keeps its crossing faces
+    uncrossed: bool  # the solid is known not to cross itself (a closed union, used or not needed)
+
+
+def _resolve(report: RepairReport, v: np.ndarray, f: np.ndarray, face_kind: np.ndarray, takes_part: np.ndarray,
+             det: Detection, stages: StageTimer) -> _Resolved:
+    """Overlapping shells and self-intersections resolved into the union's boundary (Segal & Sequin)."""
+    with stages.stage("needles"):
+        v, f, face_kind, takes_part = _split_needle_fans(report, v, f, face_kind, takes_part)
+    with stages.stage("intersections"):
+        from worker.repair.finish.union import union_shells  # the engine, scipy.spatial: imported when on
+        from worker.repair.intersections.tolerances import float32_step
+
+        # a float32 file knows its coordinates to a float32 step (the stitches and fills are its points)
+        resolution = float32_step(det.vertices) if det.float32_input else None
+        union = union_shells(v, f, face_kind, takes_part=takes_part, resolution=resolution,
+                             double_sided=det.double_sided)
+        v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
+        crossings_kept = not union.changed and union.report.pairs_intersecting > 0
+        report.warnings.extend(union_warnings(union))
+        if union.changed and union.report.faces_removed_interior:
+            report.removed.append(RemovedItem(
+                kind="interior_faces", count=union.report.faces_removed_interior,
+                reason=f"faces inside another part of the solid ({union.report.area_removed_interior:.4g} of "
+                       "area): overlapping shells merged and self-intersections cut away (Segal & Sequin)",
+            ))
+        uncrossed = union.report.closed and not crossings_kept
+        if uncrossed:
+            v, f, face_kind = cut_buried_flat_shells_reported(report, v, f, face_kind)
+    return _Resolved(v, f, face_kind, union.sheets_kept, crossings_kept, uncrossed)
+
+
+def _solidify(report: RepairReport, det: Detection, params: RepairParams, v: np.ndarray, f: np.ndarray,
+              face_kind: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """solidify=thicken|wrap: a level set replaces a refused or unverified result, on request only."""
+    from worker.repair.solidify.solidify import solidify_surface  # scipy.spatial, ndimage: when asked
+
+    solid = solidify_surface(det.vertices, det.faces, params=params,
+                             needed=report.status in ("refused", "unverified"))
+    report.solidify = solid.report
+    if solid.report.applied:
+        v, f = to_float32_welded(solid.vertices, solid.faces)
+        face_kind = np.full(len(f), _SOLIDIFY, dtype=np.int8)
+        report.verification = verify_welded(v, f)
+        report.status, report.reason = _status(report, None, det)
+        report.status = "repaired" if report.status == "already_solid" else report.status
+        report.warnings.append(f"solidify={params.solidify}: {solid.report.note}")
+    elif report.status == "refused" and solid.report.note:
+        report.reason = f"{report.reason}; {solid.report.note}"
+    elif solid.report.note:
+        report.warnings.append(solid.report.note)
+    return v, f, face_kind
 
 
 def _split_needle_fans(report: RepairReport, v: np.ndarray, f: np.ndarray, face_kind: np.ndarray,
@@ -536,7 +395,7 @@ def _vec3(p: np.ndarray) -> tuple[float, float, float]:
     return float(p[0]), float(p[1]), float(p[2])
 
 
-def _status(report: RepairReport, refusal: str | None, det: _Detection) -> tuple:
+def _status(report: RepairReport, refusal: str | None, det: Detection) -> tuple:
     if refusal:
         return "refused", refusal
     v = report.verification

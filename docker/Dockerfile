@@ -11,7 +11,7 @@ RUN python -m venv /opt/printprep \
  && pip download --require-hashes --only-binary=:all: --no-deps -r requirements/runtime.lock -d /wheels \
  && /opt/printprep/bin/pip install --no-index --find-links /wheels --require-hashes --no-deps \
         -r requirements/runtime.lock
-COPY pyproject.toml README.md ./
+COPY pyproject.toml setup.py README.md ./
 COPY app ./app
 COPY worker ./worker
 RUN /opt/printprep/bin/pip wheel --no-deps --no-build-isolation --wheel-dir /wheels/own . \

@@ -18,6 +18,7 @@ import numpy as np
 
 from worker.repair.background import Background, core_to_spare
 from worker.repair.geometry import edge_key_ends
+from worker.repair.topology import kernels
 from worker.repair.topology.components import connected_labels
 
 
@@ -117,8 +118,11 @@ def edge_face_adjacency(faces: np.ndarray) -> EdgeAdjacency:
     faces : (m, 3) int64, no face repeating a vertex
     """
     f = np.asarray(faces, dtype=np.int64)
-    src = f.reshape(-1)
     n = int(f.max()) + 1 if f.size else 1
+    compiled = kernels.edge_adjacency(f, n)  # the same arrays from a counting sort, when the C kernel is built
+    if compiled is not None:
+        return EdgeAdjacency(*compiled)
+    src = f.reshape(-1)
     # the two half-edges of a manifold edge come out in increasing order
     skey, order = _sorted_keys(_undirected_keys(f, n))
     is_start = np.empty(len(skey), dtype=bool)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.errors import InvalidMeshError
+from worker.repair.topology import kernels
 
 # splitmix64 constants.
 _P1 = np.uint64(0x9E3779B97F4A7C15)
@@ -63,6 +64,9 @@ def group_identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = len(rows)
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    compiled = kernels.group_rows(rows)  # the same arrays in one pass, when the C kernel is built
+    if compiled is not None:
+        return compiled
     if rows.dtype == np.float32 and rows.shape[1:] == (3,):
         bits = _float32_words(rows)
         h = _hash_float32_words(bits)

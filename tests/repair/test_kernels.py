@@ -1,0 +1,143 @@
+"""The compiled weld grouping and edge sort (topology/_kernels.c) give exactly the numpy path's arrays."""
+
+from __future__ import annotations
+
+import shutil
+import sysconfig
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from worker.repair.topology import kernels
+from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency
+from worker.repair.topology.cleanup import clean_soup
+from worker.repair.topology.weld import group_identical_rows, weld_vertices
+
+needs_kernels = pytest.mark.skipif(kernels._kernels is None, reason="the C kernels are not built")
+ADJACENCY_FIELDS = ("edges", "edge_index", "count", "twin", "pairs", "consistent")
+
+
+@contextmanager
+def numpy_path() -> Iterator[None]:
+    kernels.ENABLED = False
+    try:
+        yield
+    finally:
+        kernels.ENABLED = True
+
+
+def both_ways(function: Callable[..., Any], *args: Any) -> tuple[Any, Any]:
+    """(numpy path's result, compiled path's result)."""
+    with numpy_path():
+        expected = function(*args)
+    return expected, function(*args)
+
+
+def assert_same_arrays(expected: Any, actual: Any) -> None:
+    assert type(expected) is type(actual)
+    assert expected.dtype == actual.dtype and expected.shape == actual.shape
+    np.testing.assert_array_equal(expected, actual)
+
+
+def assert_same_adjacency(faces: np.ndarray) -> EdgeAdjacency:
+    expected, actual = both_ways(edge_face_adjacency, faces)
+    for name in ADJACENCY_FIELDS:
+        assert_same_arrays(getattr(expected, name), getattr(actual, name))
+    return actual
+
+
+def test_kernels_are_built_where_there_is_a_compiler():
+    """The editable install (``make``) builds the extension in place whenever a C compiler is there."""
+    cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(cc) is None:
+        pytest.skip(f"no C compiler ({cc}): the numpy path runs")
+    assert kernels._kernels is not None, "pip install -e . (or python setup.py build_ext --inplace) builds it"
+
+
+@st.composite
+def rows_with_repeats(draw):
+    """(n, 3) float32 rows drawn from a few distinct ones: repeats, -0.0 beside 0.0, NaN, inf."""
+    values = st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 1e-30, 3.4e38, np.inf, np.nan, 7.25])
+    pool = draw(st.lists(st.tuples(values, values, values), min_size=1, max_size=12))
+    picks = draw(st.lists(st.integers(0, len(pool) - 1), min_size=1, max_size=60))
+    return np.array([pool[i] for i in picks], dtype=np.float32)
+
+
+@needs_kernels
+@settings(max_examples=150, deadline=None)
+@given(rows_with_repeats())
+def test_weld_grouping_is_the_numpy_one(rows):
+    for r in (rows, rows.astype(np.float64), rows.view(np.int32).astype(np.int64), rows[:, :2].astype(np.float64)):
+        expected, actual = both_ways(group_identical_rows, r)
+        for e, a in zip(expected, actual, strict=True):
+            assert_same_arrays(e, a)
+        inverse, first = actual
+        np.testing.assert_array_equal(first[inverse] <= np.arange(len(r)), True)
+
+
+@needs_kernels
+def test_weld_of_a_soup_is_the_numpy_one_bit_for_bit():
+    """A 20k-face sphere as an STL soup (float32 corners), with zeros signed both ways and unused rows:
+    the same welded vertices (bit for bit), faces and inverse."""
+    sphere = trimesh.creation.icosphere(subdivisions=5)
+    soup = sphere.vertices[sphere.faces].reshape(-1, 3).astype(np.float32)
+    soup[::7, 0] = 0.0
+    soup[::14, 0] = -0.0
+    soup = np.vstack([soup, soup[:50] + 1])  # rows no face uses
+    faces = np.arange(3 * len(sphere.faces)).reshape(-1, 3)
+    expected, actual = both_ways(weld_vertices, soup, faces)
+    for name in ("vertices", "faces", "inverse"):
+        assert_same_arrays(getattr(expected, name), getattr(actual, name))
+    assert expected.vertices.tobytes() == actual.vertices.tobytes()  # -0.0 kept where it came first
+    assert (expected.n_welded, expected.n_unreferenced) == (actual.n_welded, actual.n_unreferenced) != (0, 0)
+    assert np.signbit(actual.vertices[actual.vertices[:, 0] == 0, 0]).any()  # a -0.0 came first somewhere
+
+
+@st.composite
+def triangle_soups(draw):
+    """Faces over few vertices: borders, non-manifold edges (3+ faces), both orientations, repeats."""
+    n = draw(st.integers(3, 9))
+    tri = draw(st.lists(st.tuples(*[st.integers(0, n - 1)] * 3).filter(lambda t: len(set(t)) == 3),
+                        min_size=1, max_size=40))
+    return np.array(tri, dtype=np.int64)
+
+
+@needs_kernels
+@settings(max_examples=200, deadline=None)
+@given(triangle_soups())
+def test_edge_adjacency_is_the_numpy_one(faces):
+    adjacency = assert_same_adjacency(faces)
+    assert adjacency.count.sum() == faces.size
+
+
+@needs_kernels
+def test_edge_adjacency_of_a_fan_and_a_torus():
+    """A vertex on 300 faces (the kernel's large-bucket sort), a closed torus and both in one mesh."""
+    rim = np.arange(1, 301)
+    fan = np.stack([np.zeros(300, np.int64), rim, np.roll(rim, -1)], axis=1)
+    fan[150:] = fan[150:, ::-1]  # half of it turned over: inconsistent pairs
+    torus = trimesh.creation.torus(4, 1, major_sections=80, minor_sections=40)
+    tf = torus.faces.astype(np.int64) + 301
+    for faces in (fan, tf, np.vstack([tf, fan, fan[:7]])):
+        adjacency = assert_same_adjacency(faces)
+        assert adjacency.count.max() >= 2
+    assert assert_same_adjacency(tf).count.tolist() == [2] * (len(tf) * 3 // 2)
+
+
+@needs_kernels
+def test_clean_soup_is_the_numpy_one():
+    """The whole cleanup (weld, degenerate and duplicate faces) on a soup with all of them."""
+    box = trimesh.creation.box()
+    soup = box.vertices[box.faces].reshape(-1, 3)
+    faces = np.arange(len(soup)).reshape(-1, 3)
+    faces = np.vstack([faces, faces[:2, ::-1], [[0, 0, 1], [0, 1, 4]]])
+    expected, actual = both_ways(clean_soup, soup, faces)
+    assert_same_arrays(expected.vertices, actual.vertices)
+    assert_same_arrays(expected.faces, actual.faces)
+    assert expected.report == actual.report

@@ -1,0 +1,375 @@
+/* Compiled kernels for the two sequential passes of the clean path (bench/README.md, branch speed4).
+ *
+ * Plain CPython C API and the buffer protocol: the caller (kernels.py) allocates every array with numpy
+ * and passes it in; nothing here knows numpy. Each kernel gives exactly the arrays of its numpy
+ * counterpart, which stays the fallback when this module is not built:
+ *
+ *   group_rows    weld.group_identical_rows: rows grouped bit for bit, groups numbered by first
+ *                 occurrence (one pass over the rows with an open-addressing table of the distinct rows)
+ *   edge_sort     adjacency.edge_face_adjacency's stable sort of the undirected half-edge keys
+ *   edge_collect  (lo, hi, half-edge) is a counting sort on lo then a small sort on (hi, half-edge) in each
+ *                 bucket; edge_collect walks the sorted half-edges once and writes every output array
+ *
+ * The loops release the GIL: the pipeline's background threads (manifold3d's check) run beside them.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define P1 0x9E3779B97F4A7C15ULL
+#define M1 0xBF58476D1CE4E5B9ULL
+#define M2 0x94D049BB133111EBULL
+
+/* A writable or read-only, C-contiguous buffer of at least `bytes` bytes. */
+static int get_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t bytes, int writable, const char *name) {
+    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | (writable ? PyBUF_WRITABLE : 0)) < 0)
+        return -1;
+    if (view->len < bytes) {
+        PyErr_Format(PyExc_ValueError, "%s: %zd bytes, need %zd", name, view->len, bytes);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- group_rows ------------------------------------------------------------------------------------ */
+
+static inline uint64_t hash_words(const uint32_t *w, Py_ssize_t nw) {
+    uint64_t h = 0;
+    Py_ssize_t j = 0;
+    for (; j + 1 < nw; j += 2) {
+        h ^= ((uint64_t)w[j + 1] << 32) | w[j];
+        h *= P1;
+        h ^= h >> 32;
+    }
+    if (j < nw) {
+        h ^= w[j];
+        h *= M1;
+    }
+    /* splitmix64's finalizer: every input bit reaches the low bits the table is indexed by */
+    h ^= h >> 31;
+    h *= M2;
+    h ^= h >> 29;
+    return h;
+}
+
+/* Rehash the k distinct rows into a table of `cap` slots (a power of two); slot = group + 1, 0 empty. */
+static uint32_t *build_table(const uint32_t *distinct, Py_ssize_t k, Py_ssize_t nw, size_t cap) {
+    uint32_t *table = calloc(cap, sizeof(uint32_t));
+    if (table == NULL)
+        return NULL;
+    size_t mask = cap - 1;
+    for (Py_ssize_t g = 0; g < k; g++) {
+        size_t s = hash_words(distinct + g * nw, nw) & mask;
+        while (table[s])
+            s = (s + 1) & mask;
+        table[s] = (uint32_t)(g + 1);
+    }
+    return table;
+}
+
+/* The grouping pass; inlined with the row width a constant where it is the STL's 3 float32 words. */
+static inline __attribute__((always_inline)) Py_ssize_t
+group_pass(const uint32_t *rows, Py_ssize_t n, Py_ssize_t nw, int float_words, int64_t *inverse, int64_t *first,
+           uint32_t *distinct, uint32_t **table_p, size_t cap, int *failed_p) {
+    uint32_t *table = *table_p;
+    uint32_t row[64];
+    Py_ssize_t k = 0;
+    int failed = 0;
+    size_t mask = cap - 1;
+    for (Py_ssize_t i = 0; i < n && !failed; i++) {
+        const uint32_t *r = rows + i * nw;
+        if (float_words) {
+            for (Py_ssize_t j = 0; j < nw; j++)
+                row[j] = r[j] == 0x80000000u ? 0u : r[j];
+            r = row;
+        }
+        uint64_t hash = hash_words(r, nw);
+        size_t s = hash & mask;
+        uint32_t slot;
+        while ((slot = table[s]) != 0) {
+            if (memcmp(distinct + (Py_ssize_t)(slot - 1) * nw, r, nw * sizeof(uint32_t)) == 0)
+                break;
+            s = (s + 1) & mask;
+        }
+        if (slot) {
+            inverse[i] = slot - 1;
+            continue;
+        }
+        memcpy(distinct + k * nw, r, nw * sizeof(uint32_t));
+        table[s] = (uint32_t)(k + 1);
+        first[k] = i;
+        inverse[i] = k;
+        k++;
+        if ((size_t)k * 2 > cap) {  /* keep the load under 1/2: linear probing stays short */
+            cap <<= 1;
+            free(table);
+            table = build_table(distinct, k, nw, cap);
+            failed = table == NULL;
+            mask = cap - 1;
+        }
+    }
+    *table_p = table;
+    *failed_p = failed;
+    return k;
+}
+
+static Py_ssize_t group_pass3(const uint32_t *rows, Py_ssize_t n, int64_t *inverse, int64_t *first,
+                              uint32_t *distinct, uint32_t **table_p, size_t cap, int *failed_p) {
+    return group_pass(rows, n, 3, 1, inverse, first, distinct, table_p, cap, failed_p);
+}
+
+static Py_ssize_t group_passn(const uint32_t *rows, Py_ssize_t n, Py_ssize_t nw, int float_words, int64_t *inverse,
+                              int64_t *first, uint32_t *distinct, uint32_t **table_p, size_t cap,
+                              int *failed_p) {
+    return group_pass(rows, n, nw, float_words, inverse, first, distinct, table_p, cap, failed_p);
+}
+
+/* group_rows(rows, n, words, float_words, inverse, first) -> k
+ *
+ * rows: n rows of `words` uint32 words each; float_words: treat each word as a float32 and compare -0.0
+ * equal to +0.0 (the word 0x80000000 counts as 0). inverse (n,) int64 and first (>= k,) int64 are
+ * written: group of each row, first row of each group, groups numbered in order of first occurrence.
+ * Returns -1 when n does not fit the table's 32-bit slots (the caller then groups with numpy). */
+static PyObject *group_rows(PyObject *self, PyObject *args) {
+    PyObject *rows_obj, *inverse_obj, *first_obj;
+    Py_ssize_t n, nw;
+    int float_words;
+    if (!PyArg_ParseTuple(args, "OnnpOO", &rows_obj, &n, &nw, &float_words, &inverse_obj, &first_obj))
+        return NULL;
+    if (n < 0 || nw < 1 || nw > 64)
+        return PyErr_Format(PyExc_ValueError, "group_rows: n = %zd, words = %zd", n, nw);
+    if (n >= (Py_ssize_t)0x7FFFFFFF)
+        return PyLong_FromLong(-1);
+    Py_buffer rows_b, inv_b, first_b;
+    if (get_buffer(rows_obj, &rows_b, n * nw * 4, 0, "rows") < 0)
+        return NULL;
+    if (get_buffer(inverse_obj, &inv_b, n * 8, 1, "inverse") < 0) {
+        PyBuffer_Release(&rows_b);
+        return NULL;
+    }
+    if (get_buffer(first_obj, &first_b, n * 8, 1, "first") < 0) {
+        PyBuffer_Release(&rows_b);
+        PyBuffer_Release(&inv_b);
+        return NULL;
+    }
+    const uint32_t *rows = rows_b.buf;
+    int64_t *inverse = inv_b.buf, *first = first_b.buf;
+    /* the distinct rows, compact: probes compare against this small array, not the scattered input */
+    uint32_t *distinct = malloc((size_t)(n > 0 ? n : 1) * nw * sizeof(uint32_t));
+    size_t cap = 64;
+    while (cap < (size_t)n / 2)  /* a soup has each corner ~6 times: k ~ n / 6, so load <= 1/3 at first */
+        cap <<= 1;
+    uint32_t *table = distinct ? calloc(cap, sizeof(uint32_t)) : NULL;
+    Py_ssize_t k = 0;
+    int failed = table == NULL;
+
+    Py_BEGIN_ALLOW_THREADS
+    if (!failed) {
+        int pass_failed = 0;
+        k = nw == 3 && float_words
+                ? group_pass3(rows, n, inverse, first, distinct, &table, cap, &pass_failed)
+                : group_passn(rows, n, nw, float_words, inverse, first, distinct, &table, cap, &pass_failed);
+        failed = pass_failed;
+    }
+    Py_END_ALLOW_THREADS
+
+    free(table);
+    free(distinct);
+    PyBuffer_Release(&rows_b);
+    PyBuffer_Release(&inv_b);
+    PyBuffer_Release(&first_b);
+    if (failed || distinct == NULL)
+        return PyErr_NoMemory();
+    return PyLong_FromSsize_t(k);
+}
+
+/* ---- edge_sort / edge_collect -------------------------------------------------------------------- */
+
+/* A sorted half-edge: (hi << 33) | (k << 1) | (its start is hi, i.e. it runs hi -> lo). Sorting the words
+ * within a bucket of equal lo orders by (hi, k): the numpy path's stable sort of lo·n + hi. */
+#define HALF_HI(p) ((int64_t)((p) >> 33))
+#define HALF_K(p) ((int64_t)(((p) >> 1) & 0xFFFFFFFFULL))
+#define HALF_DOWN(p) ((int)((p) & 1))
+
+static int cmp_u64(const void *a, const void *b) {
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return (x > y) - (x < y);
+}
+
+static void sort_bucket(uint64_t *a, Py_ssize_t len) {
+    if (len > 24) {  /* a vertex of high degree (a fan's centre): no quadratic insertion sort */
+        qsort(a, len, sizeof(uint64_t), cmp_u64);
+        return;
+    }
+    for (Py_ssize_t i = 1; i < len; i++) {
+        uint64_t x = a[i];
+        Py_ssize_t j = i;
+        for (; j > 0 && a[j - 1] > x; j--)
+            a[j] = a[j - 1];
+        a[j] = x;
+    }
+}
+
+/* edge_sort(faces, m, n, packed, ends) -> (edges, manifold edges) or None
+ *
+ * faces: (m, 3) int64, every index in [0, n); packed (3m,) uint64 and ends (n,) int64 are scratch the
+ * caller keeps for edge_collect: the half-edges sorted, and where each vertex's bucket ends. None when an
+ * index is out of range or the sizes do not fit the packed words (the caller then sorts with numpy). */
+static PyObject *edge_sort(PyObject *self, PyObject *args) {
+    PyObject *faces_obj, *packed_obj, *ends_obj;
+    Py_ssize_t m, n;
+    if (!PyArg_ParseTuple(args, "OnnOO", &faces_obj, &m, &n, &packed_obj, &ends_obj))
+        return NULL;
+    if (m < 0 || n < 1)
+        return PyErr_Format(PyExc_ValueError, "edge_sort: m = %zd, n = %zd", m, n);
+    if (3 * (uint64_t)m > 0xFFFFFFFFULL || (uint64_t)n > 0x7FFFFFFFULL)
+        Py_RETURN_NONE;
+    Py_buffer faces_b, packed_b, ends_b;
+    if (get_buffer(faces_obj, &faces_b, m * 24, 0, "faces") < 0)
+        return NULL;
+    if (get_buffer(packed_obj, &packed_b, m * 24, 1, "packed") < 0) {
+        PyBuffer_Release(&faces_b);
+        return NULL;
+    }
+    if (get_buffer(ends_obj, &ends_b, n * 8, 1, "ends") < 0) {
+        PyBuffer_Release(&faces_b);
+        PyBuffer_Release(&packed_b);
+        return NULL;
+    }
+    const int64_t *faces = faces_b.buf;
+    uint64_t *packed = packed_b.buf;
+    int64_t *ends = ends_b.buf;
+    Py_ssize_t h = 3 * m, n_edges = 0, n_two = 0;
+    int bad = 0;
+
+    Py_BEGIN_ALLOW_THREADS
+    memset(ends, 0, n * sizeof(int64_t));
+    for (Py_ssize_t k = 0; k < h; k++) {
+        int64_t a = faces[k], b = faces[k % 3 == 2 ? k - 2 : k + 1];
+        if (a < 0 || a >= n || b < 0 || b >= n) {
+            bad = 1;
+            break;
+        }
+        ends[a < b ? a : b]++;
+    }
+    if (!bad) {
+        /* counting sort on lo, stable in k: ends[v] first holds where bucket v starts, then where it ends */
+        int64_t total = 0;
+        for (Py_ssize_t v = 0; v < n; v++) {
+            int64_t c = ends[v];
+            ends[v] = total;
+            total += c;
+        }
+        for (Py_ssize_t k = 0; k < h; k++) {
+            int64_t a = faces[k], b = faces[k % 3 == 2 ? k - 2 : k + 1];
+            int64_t lo = a < b ? a : b, hi = a < b ? b : a;
+            packed[ends[lo]++] = ((uint64_t)hi << 33) | ((uint64_t)k << 1) | (uint64_t)(a > b);
+        }
+        int64_t begin = 0;
+        for (Py_ssize_t v = 0; v < n; v++) {
+            int64_t end = ends[v];
+            sort_bucket(packed + begin, end - begin);
+            for (int64_t s = begin; s < end;) {
+                int64_t t = s + 1, hi = HALF_HI(packed[s]);
+                while (t < end && HALF_HI(packed[t]) == hi)
+                    t++;
+                n_edges++;
+                n_two += t - s == 2;
+                s = t;
+            }
+            begin = end;
+        }
+    }
+    Py_END_ALLOW_THREADS
+
+    PyBuffer_Release(&faces_b);
+    PyBuffer_Release(&packed_b);
+    PyBuffer_Release(&ends_b);
+    if (bad)
+        Py_RETURN_NONE;
+    return Py_BuildValue("nn", n_edges, n_two);
+}
+
+/* edge_collect(packed, m, n, ends, edges, count, edge_index, twin, pairs, consistent)
+ *
+ * From edge_sort's scratch, writes EdgeAdjacency's arrays: edges (e, 2) int64, count (e,) int64,
+ * edge_index (3m,) int64, twin (3m,) int64, pairs (k, 2) int64, consistent (k,) bool. */
+static PyObject *edge_collect(PyObject *self, PyObject *args) {
+    PyObject *objs[8];
+    Py_ssize_t m, n, e, k2;
+    if (!PyArg_ParseTuple(args, "OnnnnOOOOOOO", &objs[0], &m, &n, &e, &k2, &objs[1], &objs[2], &objs[3],
+                          &objs[4], &objs[5], &objs[6], &objs[7]))
+        return NULL;
+    Py_ssize_t h = 3 * m;
+    const Py_ssize_t sizes[8] = {h * 8, n * 8, e * 16, e * 8, h * 8, h * 8, k2 * 16, k2};
+    const char *names[8] = {"packed", "ends", "edges", "count", "edge_index", "twin", "pairs", "consistent"};
+    Py_buffer b[8];
+    for (int i = 0; i < 8; i++) {
+        if (get_buffer(objs[i], &b[i], sizes[i], i >= 2, names[i]) < 0) {
+            while (i-- > 0)
+                PyBuffer_Release(&b[i]);
+            return NULL;
+        }
+    }
+    const uint64_t *packed = b[0].buf;
+    const int64_t *ends = b[1].buf;
+    int64_t *edges = b[2].buf, *count = b[3].buf, *edge_index = b[4].buf, *twin = b[5].buf, *pairs = b[6].buf;
+    char *consistent = b[7].buf;
+    Py_ssize_t written = 0, written_two = 0;
+
+    Py_BEGIN_ALLOW_THREADS
+    int64_t begin = 0, eid = 0, p = 0;
+    for (Py_ssize_t v = 0; v < n && eid < e; v++) {
+        int64_t end = ends[v];
+        for (int64_t s = begin; s < end;) {
+            int64_t t = s + 1, hi = HALF_HI(packed[s]);
+            while (t < end && HALF_HI(packed[t]) == hi)
+                t++;
+            if (eid == e)
+                break;
+            edges[2 * eid] = v;
+            edges[2 * eid + 1] = hi;
+            count[eid] = t - s;
+            for (int64_t q = s; q < t; q++) {
+                edge_index[HALF_K(packed[q])] = eid;
+                twin[HALF_K(packed[q])] = -1;
+            }
+            if (t - s == 2 && p < k2) {
+                int64_t a = HALF_K(packed[s]), c = HALF_K(packed[s + 1]);
+                pairs[2 * p] = a;
+                pairs[2 * p + 1] = c;
+                twin[a] = c;
+                twin[c] = a;
+                consistent[p] = HALF_DOWN(packed[s]) != HALF_DOWN(packed[s + 1]);
+                p++;
+            }
+            eid++;
+            s = t;
+        }
+        begin = end;
+    }
+    written = eid;
+    written_two = p;
+    Py_END_ALLOW_THREADS
+
+    for (int i = 0; i < 8; i++)
+        PyBuffer_Release(&b[i]);
+    if (written != e || written_two != k2)
+        return PyErr_Format(PyExc_ValueError, "edge_collect: %zd edges, %zd pairs, expected %zd, %zd",
+                            written, written_two, e, k2);
+    Py_RETURN_NONE;
+}
+
+static PyMethodDef methods[] = {
+    {"group_rows", group_rows, METH_VARARGS, "Group bit-identical rows by first occurrence (weld)."},
+    {"edge_sort", edge_sort, METH_VARARGS, "Sort the half-edges by undirected edge (edge adjacency)."},
+    {"edge_collect", edge_collect, METH_VARARGS, "The edge adjacency's arrays from edge_sort's order."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernels", NULL, -1, methods};
+
+PyMODINIT_FUNC PyInit__kernels(void) { return PyModule_Create(&module); }

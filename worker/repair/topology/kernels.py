@@ -1,0 +1,70 @@
+"""The weld's grouping and the edge sort in compiled code (``_kernels.c``), when it was built.
+
+Both are one sequential pass (a hash table of the distinct rows; a counting sort of the half-edges by
+their lower vertex) that numpy can only express as a dozen whole-array passes: on the clean 1M path they
+were ≈ 0.3–0.45 s of the main thread (bench/README.md, branches speed2, torus7, speed4). Each function here
+returns exactly its numpy counterpart's arrays, or None when the kernel is absent (no C compiler at
+install: ``optional``) or the input is outside what it handles; the caller then runs the numpy path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    from worker.repair.topology import _kernels  # type: ignore[attr-defined]
+except ImportError:  # built only where a C compiler was found (setup.py: optional)
+    _kernels = None
+
+# Whether the compiled kernels are used when present (the tests set it to compare both paths).
+ENABLED = True
+
+
+def available() -> bool:
+    return _kernels is not None and ENABLED
+
+
+def group_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``weld.group_identical_rows(rows)`` for (n, 3) float32 or (n, c) 8-byte rows, else None.
+
+    Float rows compare by value as there: float32 words with -0.0 read as +0.0 in the kernel, float64
+    rows with ``+ 0.0`` applied first, as the numpy path does."""
+    if not available() or rows.ndim != 2 or len(rows) == 0:
+        return None
+    float_words = rows.dtype == np.float32 and rows.shape[1] == 3
+    if not float_words:
+        if rows.dtype.itemsize != 8 or rows.dtype.kind not in "fiu":
+            return None
+        if rows.dtype.kind == "f":
+            rows = rows.astype(np.float64, copy=False) + 0.0  # -0.0 + 0.0 == +0.0
+    words = np.ascontiguousarray(rows).view(np.uint32).reshape(len(rows), -1)
+    n = len(words)
+    inverse = np.empty(n, np.int64)
+    first = np.empty(n, np.int64)  # only the first k entries are written (and so mapped)
+    k = _kernels.group_rows(words, n, words.shape[1], float_words, inverse, first)
+    if k < 0:
+        return None
+    return inverse, first[:k].copy()
+
+
+def edge_adjacency(faces: np.ndarray, n: int) -> tuple[np.ndarray, ...] | None:
+    """``adjacency.edge_face_adjacency``'s arrays (edges, edge_index, count, twin, pairs, consistent) for
+    (m, 3) int64 faces on vertices 0..n-1, or None."""
+    if not available() or len(faces) == 0:
+        return None
+    f = np.ascontiguousarray(faces, dtype=np.int64)
+    m = len(f)
+    packed = np.empty(3 * m, np.uint64)
+    ends = np.empty(n, np.int64)
+    sizes = _kernels.edge_sort(f, m, n, packed, ends)
+    if sizes is None:
+        return None
+    e, k = sizes
+    edges = np.empty((e, 2), np.int64)
+    count = np.empty(e, np.int64)
+    edge_index = np.empty(3 * m, np.int64)
+    twin = np.empty(3 * m, np.int64)
+    pairs = np.empty((k, 2), np.int64)
+    consistent = np.empty(k, bool)
+    _kernels.edge_collect(packed, m, n, e, k, ends, edges, count, edge_index, twin, pairs, consistent)
+    return edges, edge_index, count, twin, pairs, consistent

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from worker.repair.topology import kernels
 from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency
 from worker.repair.topology.cleanup import clean_soup
+from worker.repair.topology.components import connected_labels
 from worker.repair.topology.weld import group_identical_rows, weld_vertices
 
 needs_kernels = pytest.mark.skipif(kernels._kernels is None, reason="the C kernels are not built")
@@ -141,3 +142,32 @@ def test_clean_soup_is_the_numpy_one():
     assert_same_arrays(expected.vertices, actual.vertices)
     assert_same_arrays(expected.faces, actual.faces)
     assert expected.report == actual.report
+
+
+@needs_kernels
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 40).flatmap(lambda n: st.tuples(
+    st.just(n), st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=60))))
+def test_connected_labels_are_the_numpy_ones(graph):
+    """Random graphs: isolated nodes, self-loops, repeated edges, components in any order."""
+    n, edges = graph
+    lo, hi = (np.array([e[j] for e in edges], dtype=np.int64) for j in (0, 1))
+    (c_expected, expected), (c_actual, actual) = both_ways(connected_labels, lo, hi, n)
+    assert c_expected == c_actual
+    assert_same_arrays(expected, actual)
+
+
+@needs_kernels
+def test_connected_labels_of_a_long_path_in_shuffled_order():
+    """A path whose edges come in random order (the numpy rounds' slow case) and a second component."""
+    rng = np.random.default_rng(1)
+    n = 20_000
+    perm = rng.permutation(n)
+    lo, hi = perm[:-1], perm[1:]
+    edges = rng.permutation(len(lo))
+    lo = np.concatenate([lo[edges[: n // 2]], lo[edges[n // 2 :]]])
+    hi = np.concatenate([hi[edges[: n // 2]], hi[edges[n // 2 :]]])
+    keep = (lo != perm[n // 2]) & (hi != perm[n // 2])  # cut the path in two
+    (c_expected, expected), (c_actual, actual) = both_ways(connected_labels, lo[keep], hi[keep], n)
+    assert c_expected == c_actual >= 2
+    assert_same_arrays(expected, actual)

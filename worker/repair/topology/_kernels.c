@@ -363,10 +363,81 @@ static PyObject *edge_collect(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/* ---- connected_labels ---------------------------------------------------------------------------- */
+
+static inline int64_t find_root(int64_t *parent, int64_t x) {
+    while (parent[x] != x) {
+        parent[x] = parent[parent[x]];  /* path halving */
+        x = parent[x];
+    }
+    return x;
+}
+
+/* connected_labels(lo, hi, e, n, labels) -> c, or -1 when an end is outside [0, n)
+ *
+ * Union-find, the larger root hooked under the smaller, so each root is its component's smallest node;
+ * then components numbered in order of their smallest node (components.connected_labels' numbering).
+ * labels (n,) int64 holds the parents, then the component of each node. */
+static PyObject *connected_labels(PyObject *self, PyObject *args) {
+    PyObject *lo_obj, *hi_obj, *labels_obj;
+    Py_ssize_t e, n;
+    if (!PyArg_ParseTuple(args, "OOnnO", &lo_obj, &hi_obj, &e, &n, &labels_obj))
+        return NULL;
+    if (e < 0 || n < 0)
+        return PyErr_Format(PyExc_ValueError, "connected_labels: e = %zd, n = %zd", e, n);
+    Py_buffer lo_b, hi_b, lab_b;
+    if (get_buffer(lo_obj, &lo_b, e * 8, 0, "lo") < 0)
+        return NULL;
+    if (get_buffer(hi_obj, &hi_b, e * 8, 0, "hi") < 0) {
+        PyBuffer_Release(&lo_b);
+        return NULL;
+    }
+    if (get_buffer(labels_obj, &lab_b, n * 8, 1, "labels") < 0) {
+        PyBuffer_Release(&lo_b);
+        PyBuffer_Release(&hi_b);
+        return NULL;
+    }
+    const int64_t *lo = lo_b.buf, *hi = hi_b.buf;
+    int64_t *parent = lab_b.buf;
+    Py_ssize_t c = 0;
+
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t v = 0; v < n; v++)
+        parent[v] = v;
+    for (Py_ssize_t i = 0; i < e; i++) {
+        int64_t a = lo[i], b = hi[i];
+        if (a < 0 || a >= n || b < 0 || b >= n) {
+            c = -1;
+            break;
+        }
+        a = find_root(parent, a);
+        b = find_root(parent, b);
+        if (a < b)
+            parent[b] = a;
+        else if (b < a)
+            parent[a] = b;
+    }
+    if (c == 0) {
+        /* parent[v] <= v throughout: in increasing order each node's parent already points at its root */
+        for (Py_ssize_t v = 0; v < n; v++)
+            parent[v] = parent[parent[v]];
+        /* and each root (its component's smallest node) is numbered before the nodes under it */
+        for (Py_ssize_t v = 0; v < n; v++)
+            parent[v] = parent[v] == v ? c++ : parent[parent[v]];
+    }
+    Py_END_ALLOW_THREADS
+
+    PyBuffer_Release(&lo_b);
+    PyBuffer_Release(&hi_b);
+    PyBuffer_Release(&lab_b);
+    return PyLong_FromSsize_t(c);
+}
+
 static PyMethodDef methods[] = {
     {"group_rows", group_rows, METH_VARARGS, "Group bit-identical rows by first occurrence (weld)."},
     {"edge_sort", edge_sort, METH_VARARGS, "Sort the half-edges by undirected edge (edge adjacency)."},
     {"edge_collect", edge_collect, METH_VARARGS, "The edge adjacency's arrays from edge_sort's order."},
+    {"connected_labels", connected_labels, METH_VARARGS, "Connected components numbered by smallest node."},
     {NULL, NULL, 0, NULL},
 };
 

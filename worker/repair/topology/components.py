@@ -7,12 +7,15 @@ the Shiloach–Vishkin scheme: each round hooks the label of one end of every ed
 smaller label of the two, then jumps pointers until every label is a root. Labels only
 decrease and always name a node of the same component, so at the fixed point each
 component is labelled by its smallest node. Mesh graphs settle in 2–8 rounds; a graph
-that takes more than ``MAX_ROUNDS`` is handed to scipy.
+that takes more than ``MAX_ROUNDS`` is handed to scipy. Where the C kernels are built a union-find
+gives the same labels in one pass (``kernels.connected_labels``).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from worker.repair.topology import kernels
 
 MAX_ROUNDS = 64
 
@@ -24,9 +27,12 @@ def connected_labels(lo: np.ndarray, hi: np.ndarray, n: int) -> tuple[int, np.nd
     returns : (c, labels (n,) int64), components numbered by their smallest node, as
         scipy's ``connected_components`` numbers them
     """
-    label = np.arange(n, dtype=np.int64)
     lo = np.ascontiguousarray(lo, dtype=np.int64).reshape(-1)
     hi = np.ascontiguousarray(hi, dtype=np.int64).reshape(-1)
+    compiled = kernels.connected_labels(lo, hi, n)  # one union-find pass, when the C kernel is built
+    if compiled is not None:
+        return compiled
+    label = np.arange(n, dtype=np.int64)
     for round_ in range(MAX_ROUNDS):
         if round_:
             a, b = label[lo], label[hi]

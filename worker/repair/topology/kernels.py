@@ -68,3 +68,13 @@ def edge_adjacency(faces: np.ndarray, n: int) -> tuple[np.ndarray, ...] | None:
     consistent = np.empty(k, bool)
     _kernels.edge_collect(packed, m, n, e, k, ends, edges, count, edge_index, twin, pairs, consistent)
     return edges, edge_index, count, twin, pairs, consistent
+
+
+def connected_labels(lo: np.ndarray, hi: np.ndarray, n: int) -> tuple[int, np.ndarray] | None:
+    """``components.connected_labels(lo, hi, n)`` by union-find for contiguous int64 ``lo``, ``hi`` with
+    every end in 0..n-1, else None."""
+    if not available() or len(lo) != len(hi):
+        return None
+    labels = np.empty(n, np.int64)
+    c = _kernels.connected_labels(lo, hi, len(lo), n, labels)
+    return None if c < 0 else (c, labels)

@@ -16,7 +16,7 @@ MANIFOLD3D_LOWEST = $(shell sed -n 's/.*"manifold3d>=\([0-9.]*\).*/\1/p' pyproje
 
 .PHONY: run test test-slow test-latest test-lowest lint typecheck bench clean openapi lock ui
 
-$(STAMP): $(LOCK) pyproject.toml
+$(STAMP): $(LOCK) pyproject.toml setup.py worker/repair/topology/_kernels.c
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --require-hashes --no-deps -r $(LOCK)
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation -e .

@@ -11,6 +11,8 @@ RUN python -m venv /opt/printprep \
  && pip download --require-hashes --only-binary=:all: --no-deps -r requirements/runtime.lock -d /wheels \
  && /opt/printprep/bin/pip install --no-index --find-links /wheels --require-hashes --no-deps \
         -r requirements/runtime.lock
+# a C compiler in this stage only: the wheel carries the compiled kernels (setup.py), the runtime no compiler
+RUN apt-get update && apt-get install -y --no-install-recommends gcc libc6-dev && rm -rf /var/lib/apt/lists/*
 COPY pyproject.toml setup.py README.md ./
 COPY app ./app
 COPY worker ./worker

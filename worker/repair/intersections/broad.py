@@ -112,31 +112,42 @@ def find_box_pairs(lo: F64, hi: F64, group: I64, *, bipartite: bool,
     if bipartite:
         # only faces touching the box of some other group can pair
         keep = np.zeros(m, bool)
-        for g in np.unique(group):
-            mine = group == g
-            if not (~mine).any():
+        g0 = int(group.min())
+        groups = np.flatnonzero(np.bincount(group - g0)) + g0
+        mine = [group == g for g in groups]
+        # each group's box (column by column here and below: numpy's reductions over rows of 3 are slow)
+        box_lo = np.array([[np.min(lo[:, ax], where=k, initial=np.inf) for ax in range(3)] for k in mine])
+        box_hi = np.array([[np.max(hi[:, ax], where=k, initial=-np.inf) for ax in range(3)] for k in mine])
+        for k in range(len(groups)):
+            others = np.arange(len(groups)) != k
+            if not others.any():
                 continue
-            glo, ghi = lo[~mine].min(axis=0), hi[~mine].max(axis=0)
-            keep |= mine & np.all(lo <= ghi, axis=1) & np.all(hi >= glo, axis=1)
+            glo, ghi = box_lo[others].min(axis=0), box_hi[others].max(axis=0)
+            near = mine[k].copy()
+            for ax in range(3):
+                near &= (lo[:, ax] <= ghi[ax]) & (hi[:, ax] >= glo[ax])
+            keep |= near
         active = np.flatnonzero(keep)
         if len(active) < 2:
             return empty
     alo, ahi = lo[active], hi[active]
     origin = alo.min(axis=0)
     extent = float((ahi.max(axis=0) - origin).max())
-    size = (ahi - alo).max(axis=1)
+    width = ahi - alo
+    size = np.maximum(np.maximum(width[:, 0], width[:, 1]), width[:, 2])
     finest = max(CELL_FACTOR * float(np.percentile(size, FINEST_PERCENTILE)), extent / 2.0**20, 1e-300)
     level = _levels(alo - origin, ahi - origin, finest, extent)
     state = _Emitter(lo, hi, group if bipartite else None, planes, limit, shapes)
     levels = []
-    for lv in np.unique(level).tolist():
+    for lv in np.flatnonzero(np.bincount(level)).tolist():
         cell = finest * 2.0**lv
         members = np.flatnonzero(level <= lv)
         ilo = np.floor((alo[members] - origin) / cell).astype(np.int64)
         ihi = np.floor((ahi[members] - origin) / cell).astype(np.int64)
-        levels.append(_level_entries(ilo, ihi, active[members], level[members] == lv))
+        levels.append(_level_entries(ilo, ihi, active[members], level[members] == lv,
+                                     group if bipartite else None))
     # every level's candidates counted before any is examined: a hopeless arrangement gives up at once
-    state.reserve(sum(entries.total for entries in levels))
+    state.reserve(sum(entries.examined for entries in levels))
     for entries in levels:
         _level_pairs(entries, state)
     return state.result()
@@ -210,7 +221,7 @@ def _levels(lo: F64, hi: F64, finest: float, extent: float) -> I64:
     while (level < 0).any():
         todo = np.flatnonzero(level < 0)
         span = np.floor(hi[todo] / cell) - np.floor(lo[todo] / cell) + 1
-        fits = span.prod(axis=1) <= MAX_CELLS_PER_FACE
+        fits = span[:, 0] * span[:, 1] * span[:, 2] <= MAX_CELLS_PER_FACE
         if cell >= extent:
             fits[:] = True
         level[todo[fits]] = lv
@@ -240,12 +251,12 @@ class _Emitter:
                                "cell)")
 
     def add(self, fa: I64, fb: I64) -> None:
+        if self.group is not None:  # first: most candidates of a bipartite search are faces of one solid
+            ok = self.group[fa] != self.group[fb]
+            fa, fb = fa[ok], fb[ok]
         for k in range(3):  # axis by axis, keeping the survivors (most candidates fail the first axis)
             lo, hi = self.lo_axes[k], self.hi_axes[k]
             ok = (lo[fa] <= hi[fb]) & (lo[fb] <= hi[fa])
-            fa, fb = fa[ok], fb[ok]
-        if self.group is not None:
-            ok = self.group[fa] != self.group[fb]
             fa, fb = fa[ok], fb[ok]
         if self.planes is not None:
             nrm, off, slack = self.planes
@@ -278,40 +289,62 @@ class _Emitter:
 @dataclass(frozen=True)
 class _LevelEntries:
     """One level's (face, cell) entries sorted by cell, the faces of the level first in each cell:
-    entry i pairs with the counts[i] entries after it (ends_at: their running sum)."""
+    entry i pairs with the counts[i] entries after it (ends_at: their running sum). examined: the
+    candidates of every cell, those of cells holding one group only (dropped, bipartite) included."""
 
     face: I64
     starts_here: np.ndarray
     counts: I64
     ends_at: I64
+    examined: int
 
     @property
     def total(self) -> int:
         return int(self.ends_at[-1]) if len(self.ends_at) else 0
 
 
-def _level_entries(ilo: I64, ihi: I64, ids: I64, top: np.ndarray) -> _LevelEntries:
-    """The entries of the faces (ids) in the cells [ilo, ihi] of one level; top: faces of that level."""
+def _level_entries(ilo: I64, ihi: I64, ids: I64, top: np.ndarray, group: I64 | None = None) -> _LevelEntries:
+    """The entries of the faces (ids) in the cells [ilo, ihi] of one level; top: faces of that level.
+    With group (by face id), the cells holding faces of one group only are dropped (no pair of
+    theirs crosses groups): the rest pair as before, in the same order."""
     span = ihi - ilo + 1
-    ncell = span.prod(axis=1)
-    owner, local = _expand_ranges(np.zeros(len(ids), np.int64), ncell)
+    owner, local = _expand_ranges(np.zeros(len(ids), np.int64), span[:, 0] * span[:, 1] * span[:, 2])
     sx, sy = span[owner, 0], span[owner, 1]
-    rel = np.stack([local % sx, (local // sx) % sy, local // (sx * sy)], axis=1)  # cell offset in the box
-    c = ilo[owner] + rel
+    # the entry's cell offset in its box, axis by axis (columns: numpy's reductions over rows of 3 are slow)
+    rest, rel_x = np.divmod(local, sx)
+    rel_z, rel_y = np.divmod(rest, sy)
     dims = ihi.max(axis=0) + 1
-    key = c[:, 0] + dims[0] * (c[:, 1] + dims[1] * c[:, 2])
+    key = (ilo[owner, 0] + rel_x) + dims[0] * ((ilo[owner, 1] + rel_y) + dims[1] * (ilo[owner, 2] + rel_z))
     # floor is monotone, so the overlap of two boxes starts in cell max(ilo_a, ilo_b): emitted there
     # only, where per axis one of the two boxes starts (bit k: this entry's box starts here on axis k)
-    starts_here = ((rel == 0) * np.array([1, 2, 4])).sum(axis=1).astype(np.int8)
+    starts_here = ((rel_x == 0).astype(np.int8) | ((rel_y == 0).astype(np.int8) << 1)
+                   | ((rel_z == 0).astype(np.int8) << 2))
     # within a cell, the faces of this level first: each pairs with every entry after it
     order = np.lexsort((~top[owner], key))
     key, face, starts_here, is_top = key[order], ids[owner[order]], starts_here[order], top[owner[order]]
+    starts, ends = _cells(key)
+    counts = _cell_counts(starts, ends, is_top)
+    examined = int(counts.sum())
+    if group is not None and len(key):
+        g = group[face]
+        mixed = np.minimum.reduceat(g, starts) != np.maximum.reduceat(g, starts)
+        kept = np.repeat(mixed, ends - starts)
+        key, face, starts_here, is_top = key[kept], face[kept], starts_here[kept], is_top[kept]
+        starts, ends = _cells(key)
+        counts = _cell_counts(starts, ends, is_top)
+    return _LevelEntries(face, starts_here, counts, np.cumsum(counts), examined)
+
+
+def _cells(key: I64) -> tuple[I64, I64]:
+    """(starts, ends) of the runs of equal cell keys in sorted key."""
     bounds = np.flatnonzero(np.diff(key)) + 1
-    starts = np.concatenate([[0], bounds])
-    ends = np.concatenate([bounds, [len(key)]])
+    return np.concatenate([[0], bounds]).astype(np.int64), np.concatenate([bounds, [len(key)]]).astype(np.int64)
+
+
+def _cell_counts(starts: I64, ends: I64, is_top: np.ndarray) -> I64:
+    """Entries after each entry of its cell, for the entries of the level (the others pair with none)."""
     group_end = np.repeat(ends, ends - starts)
-    counts = np.where(is_top, group_end - np.arange(len(key)) - 1, 0)
-    return _LevelEntries(face, starts_here, counts, np.cumsum(counts))
+    return np.where(is_top, group_end - np.arange(len(is_top)) - 1, 0)  # type: ignore[no-any-return]
 
 
 def _level_pairs(entries: _LevelEntries, state: _Emitter) -> None:

@@ -238,7 +238,7 @@ def test_cut_sliver_region_between_a_segment_and_an_edge() -> None:
     # a face of syn_s0_015_box_tjunction: a segment ends on the face's edge 1987-1956 and runs back to
     # corner 1987 through a point (5054) within tolerance of that edge: the region between them is a
     # sliver whose loop area rounds negative; it must still be triangulated (fanned), not taken for a hole
-    from worker.repair.intersections.cut import _tri_areas, _triangulate_face
+    from worker.repair.intersections.triangulate import _tri_areas, triangulate_face
 
     pts = {1956: [23.373811721801758, 107.96411895751953, 102.6596908569336],
            1987: [23.71230125427246, 107.01408386230469, 101.86473083496094],
@@ -251,7 +251,7 @@ def test_cut_sliver_region_between_a_segment_and_an_edge() -> None:
     corners = [1987, 1956, 2102]
     flags: list = []
     tol = Tolerances.from_length(1.7792195558297796e-07)
-    t = _triangulate_face(coords, 779, corners, [coords[c] for c in corners], edges, tol, flags, (2, 0))
+    t = triangulate_face(coords, 779, corners, [coords[c] for c in corners], edges, tol, flags, (2, 0))
     assert t is not None and not [fl for fl in flags if fl.kind == "cut_failed"]
     xy = coords[:, [2, 0]]
     face = _tri_areas(xy, np.array([corners]))[0]
@@ -265,7 +265,7 @@ def test_cut_straight_run_of_points_between_two_regions() -> None:
     # (3948, 3858, 3859, 3857, collinear within 1e-11) that bounds a region on either side; each region's
     # triangulation had needles along the run, the two sets sharing their edges (four triangles on an
     # edge inside one face, two of them the others reversed): each region flips its own needles away
-    from worker.repair.intersections.cut import _tri_areas, _triangulate_face
+    from worker.repair.intersections.triangulate import _tri_areas, triangulate_face
     from worker.repair.intersections.geometry import edge_table
 
     pts = {276: [46.8458251953125, 34.057674407958984, 10.393714904785156],
@@ -282,7 +282,7 @@ def test_cut_straight_run_of_points_between_two_regions() -> None:
     corners = [2036, 276, 2038]
     flags: list = []
     tol = Tolerances.from_length(5.300670516002587e-08)
-    t = _triangulate_face(coords, 4811, corners, [coords[c] for c in corners], edges, tol, flags, (0, 2))
+    t = triangulate_face(coords, 4811, corners, [coords[c] for c in corners], edges, tol, flags, (0, 2))
     assert t is not None and not [fl for fl in flags if fl.kind == "cut_failed"]
     xy = coords[:, [0, 2]]
     area = _tri_areas(xy, t)

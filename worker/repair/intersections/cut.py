@@ -10,10 +10,8 @@ pair, so both faces split an intersection segment at the same vertices).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
-import manifold3d
 import numpy as np
 
 from .broad import find_box_pairs
@@ -21,6 +19,7 @@ from .geometry import F64, I64
 from .narrow import Flag, pt
 from .points import PointTable
 from .tolerances import Tolerances
+from .triangulate import FaceRegions, face_regions, finish_faces
 
 # Beyond this many segments in one face the face is a pathological fan of crossings and the
 # arrangement gives up (resolve returns its input); the work budget's own limit is lower.
@@ -336,6 +335,7 @@ def cut_faces(
     src: list[I64] = []
     seg_edges: list[tuple[int, int]] = []
     done = []
+    pending: list[tuple[int, I64 | FaceRegions]] = []  # (face, its triangles or its regions to finish), in order
     simple: list[tuple[int, ...]] = []  # (face, c0, c1, c2, edge of p, p, edge of q, q): cut in bulk below
     order = np.asarray(sorted(todo), np.int64)
     tri = coords[remap[faces[order]]] if len(order) else np.zeros((0, 3, 3))
@@ -382,13 +382,17 @@ def cut_faces(
             # a face of no width (within tolerance: collinear corners, a sliver left by stitching) split
             # only on its edges: fans over its boundary keep every edge shared; the loops of a
             # zero-area polygon have no inside to triangulate
-            t: I64 | None = _fan_boundary(chain)
+            pending.append((f, _fan_boundary(chain)))
         else:
-            t = _triangulate_face(coords, f, corners, cxyz, edges, tol, flags, (int(ax1[idx]), int(ax2[idx])))
-        if t is None:
+            pending.append((f, face_regions(coords, f, corners, cxyz, edges, tol, (int(ax1[idx]), int(ax2[idx])))))
+    parts = [t for _, t in pending if isinstance(t, FaceRegions)]
+    finished = iter(finish_faces(parts, tol, flags))
+    for f, t in pending:
+        tf = next(finished) if isinstance(t, FaceRegions) else t
+        if tf is None:
             continue
-        tris.append(t)
-        src.append(np.full(len(t), f, np.int64))
+        tris.append(tf)
+        src.append(np.full(len(tf), f, np.int64))
         done.append(f)
     if simple:
         t, src_s, done_s, chords = _cut_single_chords(coords, np.asarray(simple, np.int64))
@@ -493,202 +497,3 @@ def _cut_single_chords(coords: F64, rows: I64) -> tuple[I64, I64, I64, I64]:
     source = np.concatenate([f, f, f])
     chords = np.sort(np.column_stack([p, q]), axis=1)
     return tris.astype(np.int64), source.astype(np.int64), f.astype(np.int64), chords.astype(np.int64)
-
-
-def _triangulate_face(
-    coords: F64, f: int, corners: list[int], cxyz: list[F64], edges: set[tuple[int, int]],
-    tol: Tolerances, flags: list[Flag], axes: tuple[int, int],
-) -> I64 | None:
-    """Triangles (point ids) covering face f and containing every arrangement edge."""
-    nodes = sorted({p for e in edges for p in e})
-    local = {p: i for i, p in enumerate(nodes)}
-    xyz = coords[nodes]
-    xy = xyz[:, list(axes)]
-    e = np.array([(local[a], local[b]) for a, b in edges], np.int64)
-    if len(e) == 3 and len(nodes) == 3:
-        return np.array([corners], np.int64)
-    loops, comp = _loops(xy, e)
-    areas = _loop_areas(xy, loops)
-    face_area = _area(xy[[local[c] for c in corners]])
-    # each connected piece of the graph has one outer loop (clockwise), every other loop of it bounds a
-    # region, whatever the sign rounding gives a sliver's area (nearly collinear points): the outer loop
-    # is the piece's most negative one, decided per piece, not by the sign of each loop
-    outer_of: dict[int, int] = {}
-    for i, lp in enumerate(loops):
-        c = int(comp[lp[0]])
-        if c not in outer_of or areas[i] < areas[outer_of[c]]:
-            outer_of[c] = i
-    main = int(comp[local[corners[0]]])
-    pos = [i for i in range(len(loops)) if i not in outer_of.values()]
-    holes = [i for c, i in outer_of.items() if c != main]
-    owner: dict[int, list[int]] = {i: [] for i in pos}
-    for h in holes:
-        probe = xy[loops[h][0]]
-        best, best_area = None, np.inf
-        for i in pos:
-            if comp[loops[i][0]] == comp[loops[h][0]]:
-                continue
-            if areas[i] < best_area and _inside(probe, xy[loops[i]]):
-                best, best_area = i, areas[i]
-        if best is None:
-            flags.append(Flag("cut_failed", [f], pt(xyz[loops[h][0]]), "hole outside every region"))
-            continue
-        owner[best].append(h)
-    fixed = {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()}
-    out = []
-    for i in pos:
-        if not owner[i] and areas[i] <= tol.vertex * _perimeter(xy[loops[i]]):
-            # a region of no width (within tolerance): fanned, so that all its edges stay shared
-            lp = loops[i]
-            out.append(np.array([(lp[0], lp[k], lp[k + 1]) for k in range(1, len(lp) - 1)], np.int64).reshape(-1, 3))
-            continue
-        polys = [xy[loops[i]]] + [xy[loops[h]] for h in owner[i]]
-        ids = np.concatenate([np.asarray(loops[i])] + [np.asarray(loops[h]) for h in owner[i]])
-        tri = ids[np.asarray(manifold3d.triangulate(polys, epsilon=-1.0), np.int64).reshape(-1, 3)]
-        # a triangle narrower than the vertex tolerance (three points of a cut line, collinear within
-        # it, whichever way round they rounded) is a needle of no width: flipped away, within its own
-        # region (two regions on either side of a straight run of cut points each have needles along
-        # it; together they would share the needles' edges, and no flip is found)
-        out.append(_flip_degenerate(tri, xy, fixed, tol.vertex))
-    if not out:
-        flags.append(Flag("cut_failed", [f], pt(cxyz[0]), "no region"))
-        return None
-    t = np.concatenate(out)
-    tri_area = _tri_areas(xy, t)
-    slack = tol.vertex * _perimeter(xy[[local[c] for c in corners]])  # slivers of no width either way
-    if abs(tri_area.sum() - face_area) > 1e-9 * abs(face_area) + slack or (
-            tri_area < -tol.vertex * np.sqrt(abs(face_area))).any():
-        flags.append(Flag("cut_failed", [f], pt(cxyz[0]),
-                          f"triangulated area {tri_area.sum():.6g} vs face {face_area:.6g}"))
-    return np.asarray(nodes, np.int64)[t]
-
-
-def _flip_degenerate(t: I64, xy: F64, fixed: set[tuple[int, int]], width: float) -> I64:
-    """Remove triangles narrower than width (collinear points of a region) by flipping their longest
-    edge, first where the triangle across it has width (the flip then leaves two with width: along a
-    straight run of points the needles between them go one by one from its ends)."""
-    t = t.copy()
-    for _ in range(2 * len(t)):
-        bad = _needles(t, xy, width)
-        if len(bad) == 0:
-            break
-        flips = [fl for fl in (_flip_of(t, xy, int(i), fixed) for i in bad) if fl is not None]
-        if not flips:
-            break
-        i, j, (x, y, z, w) = next((fl for fl in flips if fl[1] not in set(bad.tolist())), flips[0])
-        t[i] = (x, w, z)
-        t[j] = (w, y, z)
-    return t
-
-
-def _needles(t: I64, xy: F64, width: float) -> I64:
-    """Triangles of t narrower than width (their doubled area over the longest side)."""
-    a = xy[t]
-    ar = (a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1]) - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0])
-    ln = np.max(np.sum((a - a[:, [1, 2, 0]]) ** 2, axis=2), axis=1)
-    return np.flatnonzero(ar <= np.maximum(1e-12 * ln, width * np.sqrt(ln)))
-
-
-def _flip_of(t: I64, xy: F64, i: int, fixed: set[tuple[int, int]]) -> tuple[int, int, tuple[int, int, int, int]] | None:
-    """(i, j, (x, y, z, w)): triangle i = (x, y, z) with longest edge x-y, not an arrangement edge, and
-    the one triangle j = (y, x, w) across it; None when there is no such flip."""
-    tri = t[i]
-    sides = [float(np.sum((xy[tri[k]] - xy[tri[(k + 1) % 3]]) ** 2)) for k in range(3)]
-    k = int(np.argmax(sides))
-    x, y, z = int(tri[k]), int(tri[(k + 1) % 3]), int(tri[(k + 2) % 3])
-    if (min(x, y), max(x, y)) in fixed:
-        return None
-    other = np.flatnonzero(((t == y) | (t == x)).sum(axis=1) == 2)
-    other = other[other != i]
-    if len(other) != 1:
-        return None
-    j = int(other[0])
-    return i, j, (x, y, z, int(next(p for p in t[j] if p != x and p != y)))
-
-
-def _tri_areas(xy: F64, t: I64) -> F64:
-    a = xy[t]
-    return 0.5 * ((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
-                  - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0]))
-
-
-def _loop_areas(xy: F64, loops: list[list[int]]) -> F64:
-    """Shoelace areas of the loops."""
-    pts = xy.tolist()
-    areas = []
-    for lp in loops:
-        acc = 0.0
-        for i in range(len(lp)):
-            (x0, y0), (x1, y1) = pts[lp[i - 1]], pts[lp[i]]
-            acc += x0 * y1 - y0 * x1
-        areas.append(0.5 * acc)
-    return np.asarray(areas)
-
-
-def _perimeter(p: F64) -> float:
-    pts = p.tolist()  # a few points a loop: plain Python beats numpy's per-call cost
-    return float(sum(math.dist(pts[i - 1], pts[i]) for i in range(len(pts))))
-
-
-def _area(p: F64) -> float:
-    x, y = p[:, 0], p[:, 1]
-    return 0.5 * float(x[:-1] @ y[1:] - y[:-1] @ x[1:] + x[-1] * y[0] - y[-1] * x[0])
-
-
-def _inside(q: F64, poly: F64) -> bool:
-    x, y = poly[:, 0], poly[:, 1]
-    x2, y2 = np.roll(x, -1), np.roll(y, -1)
-    crosses = (y > q[1]) != (y2 > q[1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xint = x + (q[1] - y) * (x2 - x) / (y2 - y)
-    return bool(np.count_nonzero(crosses & (q[0] < xint)) % 2)
-
-
-def _loops(xy: F64, e: I64) -> tuple[list[list[int]], I64]:
-    """Faces of the planar graph (loops of half-edges, face on the left) and a component id per node.
-
-    Pure Python: the graphs are a handful of nodes, where numpy's per-call cost dominates."""
-    n = len(xy)
-    pts = xy.tolist()
-    out: list[list[tuple[float, int]]] = [[] for _ in range(n)]
-    for a, b in e.tolist():
-        (xa, ya), (xb, yb) = pts[a], pts[b]
-        out[a].append((math.atan2(yb - ya, xb - xa), b))
-        out[b].append((math.atan2(ya - yb, xa - xb), a))
-    ring: list[list[int]] = []
-    pos: dict[tuple[int, int], int] = {}
-    for v in range(n):
-        out[v].sort()
-        ring.append([w for _, w in out[v]])
-        for k, w in enumerate(ring[v]):
-            pos[(v, w)] = k
-    seen: set[tuple[int, int]] = set()
-    loops = []
-    for u0 in range(n):
-        for v0 in ring[u0]:
-            if (u0, v0) in seen:
-                continue
-            lp = []
-            u, v = u0, v0
-            while (u, v) not in seen:
-                seen.add((u, v))
-                lp.append(u)
-                # next(u->v): the outgoing half-edge of v just before v->u in counter-clockwise order
-                r = ring[v]
-                w = r[(pos[(v, u)] - 1) % len(r)]
-                u, v = v, w
-            loops.append(lp)
-    parent = list(range(n))
-
-    def find(x: int) -> int:
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    for a, b in e.tolist():
-        ra, rb = find(a), find(b)
-        if ra != rb:
-            parent[ra] = rb
-    comp = np.array([find(i) for i in range(n)], np.int64)
-    return loops, comp

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.geometry import norm3
+
 from .budget import WorkBudget
 from .coincidence import SlabPairs, coincident_faces, expand_ranges, plane_coverage
 from .geometry import F64, I64, B, edge_components, edge_table
@@ -90,19 +92,17 @@ def classify_patches(
     (shells,): the body of each shell (shells joined by crossings), for where bodies touch. slab_pairs:
     the face pairs the narrow phase judged, and found coplanar (see _winding)."""
     tri = coords[triangles]
-    e = np.linalg.norm(tri[:, [1, 2, 0]] - tri[:, [2, 0, 1]], axis=2)  # side opposite each corner
+    e = np.stack([norm3(tri[:, (k + 1) % 3] - tri[:, (k + 2) % 3]) for k in range(3)], axis=1)  # side opposite each corner
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area2 = np.linalg.norm(cross, axis=1)
+    area2 = norm3(cross)
     inradius = area2 / np.maximum(e.sum(axis=1), 1e-300)
-    order = np.lexsort((-inradius, label))
-    heads = order[np.concatenate([[True], label[order][1:] != label[order][:-1]])]
-    rep = np.empty(n_patches, np.int64)
-    rep[label[heads]] = heads
+    rep = _best_of_each(label, inradius, n_patches)
     q = (tri[rep] * e[rep][:, :, None]).sum(axis=1) / e[rep].sum(axis=1)[:, None]
     nq = cross[rep] / np.maximum(area2[rep], 1e-300)[:, None]
     src_face = source[rep]
 
     itri = in_vertices[in_faces]
+    icross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
     if n_patches <= DIRECT_PATCHES:
         rel = edge_relations(coords, triangles[:0], label[:0], face_solid[:0], face_shell[:0], n_solids, tol.face)
     else:
@@ -125,7 +125,7 @@ def classify_patches(
     pot, query, root = propagate(n_patches, rel, unsure, inradius[rep])
     asked = np.flatnonzero(query)
     base, coin, cmin_q, fmin_q = _winding(q[asked], nq[asked], src_face[asked], itri, face_solid, face_shell,
-                                          n_solids, tol, flags, budget, slab_pairs)
+                                          n_solids, tol, flags, budget, slab_pairs, icross)
     w_front = np.zeros((n_patches, n_solids))
     w_back = np.zeros((n_patches, n_solids))
     w_front[asked] = base - 0.5 * coin
@@ -143,7 +143,7 @@ def classify_patches(
                           f"winding numbers {np.round(w_front[i], 3).tolist()}: an input is not closed here"))
     # layers of a shell with volume (a sheet's two sides are its surface, kept as they are)
     on_own = fmin != np.iinfo(np.int64).max
-    layered = on_own & _has_volume(itri, face_shell, tol)[face_shell[src_face]]
+    layered = on_own & _has_volume(itri, face_shell, tol, icross)[face_shell[src_face]]
     front = np.rint(w_front.sum(axis=1))
     back = np.rint(w_back.sum(axis=1))
     apart = (front == coin_at.in_front) & (back == coin_at.behind) & (front >= 1) & (back >= 1)
@@ -152,18 +152,31 @@ def classify_patches(
                    on_own_face=on_own, bodies_apart=apart, same_way_min=coin_at.same_way_min)
 
 
-def _has_volume(itri: F64, face_shell: I64, tol: Tolerances) -> B:
-    """(shells,) the shell encloses more than a slab of the vertex tolerance over its area."""
+def _best_of_each(label: I64, score: F64, n: int) -> I64:
+    """(n,) the first element of each label 0..n-1 (every one present) with its highest score."""
+    best = np.full(n, -np.inf)
+    np.maximum.at(best, label, score)
+    top = np.flatnonzero(score == best[label])
+    first = np.full(n, len(label), np.int64)
+    np.minimum.at(first, label[top], top)
+    return first
+
+
+def _has_volume(itri: F64, face_shell: I64, tol: Tolerances, cross: F64 | None = None) -> B:
+    """(shells,) the shell encloses more than a slab of the vertex tolerance over its area. cross: the
+    faces' edge cross products, when the caller has them."""
     n = int(face_shell.max()) + 1 if len(face_shell) else 0
-    cross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
+    if cross is None:
+        cross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
     six_vol = np.bincount(face_shell, weights=np.einsum("ij,ij->i", itri[:, 0], cross), minlength=n)
-    area = np.bincount(face_shell, weights=0.5 * np.linalg.norm(cross, axis=1), minlength=n)
+    area = np.bincount(face_shell, weights=0.5 * norm3(cross), minlength=n)
     return np.abs(six_vol) / 6.0 > tol.vertex * area
 
 
 def _winding(
     q: F64, nq: F64, src_face: I64, itri: F64, face_solid: I64, face_shell: I64, n_solids: int,
     tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None, pairs: SlabPairs | None = None,
+    icross: F64 | None = None,
 ) -> tuple[F64, F64, I64, I64]:
     """Winding number of each solid at the query points, faces in their slab excluded (base), the
     slab faces' signed coverage (coin), the lowest other shell coincident with each point and the
@@ -172,7 +185,7 @@ def _winding(
     With pairs (SlabPairs), a face the narrow phase judged to meet the point's face at a real angle is
     never in the point's slab (Table 1 is decided per face pair): a face at a tiny angle, within the
     slab near the common line and not beyond, is summed by its solid angle at every piece of the face,
-    so those pieces agree.
+    so those pieces agree. icross: the faces' edge cross products, when the caller has them.
 
     Faces near a point are summed exactly (solid angles); clusters of faces far from it (distance
     over FAR_FACTOR × their radius) by their multipole expansion to second order (Jacobson et al.'s
@@ -185,11 +198,12 @@ def _winding(
     fmin = np.full(n_q, np.iinfo(np.int64).max, np.int64)
     if n_q == 0 or m == 0:
         return base, coin, cmin, fmin
-    icross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
-    iarea2 = np.linalg.norm(icross, axis=1)
+    if icross is None:
+        icross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
+    iarea2 = norm3(icross)
     inorm = icross / np.maximum(iarea2, 1e-300)[:, None]
     ioff = np.einsum("ij,ij->i", inorm, itri[:, 0])
-    clusters = face_clusters(itri, face_solid)
+    clusters = face_clusters(itri, face_solid, icross)
     order, starts, centre, radius, csolid = (clusters.order, clusters.starts, clusters.centre, clusters.radius,
                                              clusters.group)
     sizes = clusters.sizes

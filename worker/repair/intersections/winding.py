@@ -53,46 +53,62 @@ class FaceClusters:
         return np.diff(self.starts)
 
 
-def face_clusters(tri: F64, face_group: I64) -> FaceClusters:
+def face_clusters(tri: F64, face_group: I64, cross: F64 | None = None) -> FaceClusters:
     """Clusters of about CLUSTER_FACES faces of tri (m, 3, 3): cells of one grid over the faces'
-    centroids, never mixing two groups (face_group (m,))."""
-    lo, hi = tri.min(axis=(0, 1)), tri.max(axis=(0, 1))
+    centroids, never mixing two groups (face_group (m,)). cross (m, 3): the faces' edge cross
+    products (tri[:, 1] - tri[:, 0]) x (tri[:, 2] - tri[:, 0]), when the caller has them."""
+    lo = np.array([tri[:, :, k].min() for k in range(3)])  # columns: numpy's reductions over axes of 3 are slow
+    hi = np.array([tri[:, :, k].max() for k in range(3)])
     diag = float(np.linalg.norm(hi - lo)) or 1.0
     cell = diag * np.sqrt(CLUSTER_FACES / max(len(tri), 1))
-    ijk = np.floor((tri.mean(axis=1) - lo) / cell).astype(np.int64)
-    dims = ijk.max(axis=0) + 1
-    return _clusters_by_key(tri, face_group, face_group * int(dims.prod()) + _cell_key(ijk, dims))
+    cen = centroids(tri)
+    ijk = np.floor((cen - lo) / cell).astype(np.int64)
+    dims = np.array([ijk[:, k].max() for k in range(3)]) + 1
+    return _clusters_by_key(tri, face_group, face_group * int(dims.prod()) + _cell_key(ijk, dims), cen, cross)
+
+
+def centroids(tri: F64) -> F64:
+    """(m, 3) ``tri.mean(axis=1)`` of tri (m, 3, 3): the same sum in the same order, ((a + b) + c) / 3."""
+    return (tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3  # type: ignore[no-any-return]
 
 
 def _cell_key(ijk: I64, dims: I64) -> I64:
     return ijk[:, 0] + dims[0] * (ijk[:, 1] + dims[1] * ijk[:, 2])  # type: ignore[no-any-return]
 
 
-def _clusters_by_key(tri: F64, face_group: I64, key: I64) -> FaceClusters:
-    """One cluster per distinct key (m,), in key order, with its expansion."""
+def _clusters_by_key(tri: F64, face_group: I64, key: I64, cen: F64 | None = None,
+                     cross: F64 | None = None) -> FaceClusters:
+    """One cluster per distinct key (m,), in key order, with its expansion. Each cluster's sums run
+    over its faces in the order of their index (bincount over the faces as they are: the order the
+    stable sort by key leaves them in), cen and cross: the faces' centroids and edge cross products."""
     m = len(tri)
-    cen = tri.mean(axis=1)
+    cen = centroids(tri) if cen is None else cen
     order = np.argsort(key, kind="stable")
     ks = key[order]
     starts = np.concatenate([[0], np.flatnonzero(ks[1:] != ks[:-1]) + 1, [m]])
-    cl = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
-    avec = 0.5 * np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area = np.linalg.norm(avec, axis=1)[order]
     n_cl = len(starts) - 1
-    wsum = np.bincount(cl, weights=area, minlength=n_cl)
-    plain: F64 = np.stack([np.bincount(cl, weights=cen[order, k], minlength=n_cl) for k in range(3)], axis=1)
+    cl = np.empty(m, np.int64)  # the cluster of each face
+    cl[order] = np.repeat(np.arange(n_cl), np.diff(starts))
+    avec = 0.5 * (np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]) if cross is None else cross)
+    area = norm3(avec)
+
+    def summed(w: F64) -> F64:
+        return np.bincount(cl, weights=w, minlength=n_cl)
+
+    wsum = summed(area)
+    plain: F64 = np.stack([summed(cen[:, k]) for k in range(3)], axis=1)
     plain = plain / np.diff(starts).astype(np.float64)[:, None]
-    weighted = np.stack([np.bincount(cl, weights=cen[order, k] * area, minlength=n_cl) for k in range(3)], axis=1)
+    weighted = np.stack([summed(cen[:, k] * area) for k in range(3)], axis=1)
     centre = np.where(wsum[:, None] > 0, weighted / np.maximum(wsum, 1e-300)[:, None], plain)
-    reach = np.linalg.norm(tri[order] - centre[cl][:, None, :], axis=2).max(axis=1)
-    radius = np.zeros(n_cl)
-    np.maximum.at(radius, cl, reach)
-    nvec: F64 = np.stack([np.bincount(cl, weights=avec[order, k], minlength=n_cl) for k in range(3)], axis=1)
-    rel = cen[order] - centre[cl]
+    at = centre[cl]
+    reach = np.maximum(np.maximum(norm3(tri[:, 0] - at), norm3(tri[:, 1] - at)), norm3(tri[:, 2] - at))
+    radius = np.maximum.reduceat(reach[order], starts[:-1]) if m else np.zeros(0)
+    nvec: F64 = np.stack([summed(avec[:, k]) for k in range(3)], axis=1)
+    rel = cen - at
     second = np.zeros((n_cl, 3, 3))
     for a in range(3):
         for b in range(3):
-            second[:, a, b] = np.bincount(cl, weights=rel[:, a] * avec[order, b], minlength=n_cl)
+            second[:, a, b] = summed(rel[:, a] * avec[:, b])
     return FaceClusters(order.astype(np.int64), starts.astype(np.int64), centre, radius, nvec, second,
                         face_group[order[starts[:-1]]].astype(np.int64))
 

@@ -265,8 +265,8 @@ def test_cut_straight_run_of_points_between_two_regions() -> None:
     # (3948, 3858, 3859, 3857, collinear within 1e-11) that bounds a region on either side; each region's
     # triangulation had needles along the run, the two sets sharing their edges (four triangles on an
     # edge inside one face, two of them the others reversed): each region flips its own needles away
-    from worker.repair.intersections.triangulate import _tri_areas, triangulate_face
     from worker.repair.intersections.geometry import edge_table
+    from worker.repair.intersections.triangulate import _tri_areas, triangulate_face
 
     pts = {276: [46.8458251953125, 34.057674407958984, 10.393714904785156],
            2036: [56.11304473876953, 34.11515426635742, 8.548442840576172],

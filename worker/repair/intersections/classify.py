@@ -13,12 +13,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import norm3
 
 from .budget import WorkBudget
 from .coincidence import SlabPairs, coincident_faces, expand_ranges, plane_coverage
-from .geometry import F64, I64, B, edge_components, edge_table
+from .geometry import F64, I64, B, compact_labels, edge_table
 from .narrow import Flag, pt
 from .propagate import AMBIGUOUS_GAP, edge_relations, propagate
 from .tolerances import Tolerances
@@ -66,18 +68,25 @@ def find_patches(triangles: I64, source: I64, separators: I64, face_shell: I64) 
         key = edges[:, 0] * (edges.max() + 1) + edges[:, 1]
         skey = separators[:, 0] * (edges.max() + 1) + separators[:, 1]
         split |= np.isin(key, skey)
+    m = len(triangles)
+    if m == 0:
+        return np.zeros(0, np.int64), 0
     # faces of different input shells meeting at an edge are separate patches
     flat = fe.ravel()
-    shells = face_shell[source][np.repeat(np.arange(len(triangles)), 3)]
-    order = np.argsort(flat, kind="stable")
-    starts = np.searchsorted(flat[order], np.arange(len(edges)))
+    shells = face_shell[source][np.repeat(np.arange(m), 3)]
+    order = np.argsort(flat, kind="stable")  # the half-edges edge by edge, each edge's in face order
+    starts = np.cumsum(count) - count
     s_sorted = shells[order]
     lo = np.minimum.reduceat(s_sorted, starts)
     hi = np.maximum.reduceat(s_sorted, starts)
     split |= lo != hi
-    label = edge_components(triangles, split, fe)
-    _, label = np.unique(label, return_inverse=True)
-    return label.astype(np.int64), int(label.max()) + 1 if len(label) else 0
+    # every edge left joins its two faces: the patches are the components of those links (labelled by
+    # their first face, whatever the links' order)
+    join = starts[~split]
+    a, b = order[join] // 3, order[join + 1] // 3
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(m, m))
+    n, label = compact_labels(connected_components(graph, directed=False)[1])
+    return label, n
 
 
 def classify_patches(

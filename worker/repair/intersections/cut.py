@@ -18,6 +18,7 @@ from .broad import find_box_pairs
 from .geometry import F64, I64
 from .narrow import Flag, pt
 from .points import PointTable
+from .small_faces import Contact, Cross, small_face_events
 from .tolerances import Tolerances
 from .triangulate import FaceRegions, face_regions, finish_faces
 
@@ -67,15 +68,6 @@ def constraints_by_face(seg: Segments) -> dict[int, list[int]]:
     return out
 
 
-def _point_segment(p: F64, a: F64, b: F64) -> tuple[float, float]:
-    """Distance from p to segment ab and the parameter of the foot along it."""
-    d = b - a
-    ll = float(d @ d)
-    t = float((p - a) @ d) / ll if ll > 0 else 0.0
-    foot = a + d * min(max(t, 0.0), 1.0)
-    return float(np.linalg.norm(p - foot)), t
-
-
 def register_crossings(
     table: PointTable, faces: I64, face_edges: I64, seg: Segments, cons: dict[int, list[int]],
     tol: Tolerances, flags: list[Flag],
@@ -93,18 +85,20 @@ def register_crossings(
     coords = table.all_coords()
     contacts: dict[tuple[int, int, int], int] = {}
     crossings: list[_Crossing] = []
-    for f, segs in cons.items():
-        if len(segs) < 2:
-            continue
-        corners = [int(remap[v]) for v in faces[f]]
-        cxyz = coords[corners]
-        n = np.cross(cxyz[1] - cxyz[0], cxyz[2] - cxyz[0])
-        ax = int(np.argmax(np.abs(n)))
-        axes = ((ax + 1) % 3, (ax + 2) % 3)
-        if len(segs) <= SMALL_FACE_SEGMENTS:
-            _face_crossings_small(table, f, segs, seg, axes, tol, contacts, crossings)
+    crossed = [(f, segs) for f, segs in cons.items() if len(segs) >= 2]
+    # each face's projection: dropping its normal's dominant axis
+    cxyz = coords[remap[faces[[f for f, _ in crossed]]]].reshape(-1, 3, 3)
+    dom = np.argmax(np.abs(np.cross(cxyz[:, 1] - cxyz[:, 0], cxyz[:, 2] - cxyz[:, 0])), axis=1)
+    axes = np.column_stack([(dom + 1) % 3, (dom + 2) % 3])
+    small = [k for k, (_, segs) in enumerate(crossed) if len(segs) <= SMALL_FACE_SEGMENTS]
+    events = dict(zip(small, small_face_events(coords, [crossed[k][1] for k in small], axes[small], seg.p0, seg.p1,
+                                               tol.merge), strict=True))
+    for k, (f, segs) in enumerate(crossed):
+        if k in events:
+            _replay(coords, f, events[k], seg, contacts, crossings)
         else:
-            _face_crossings(coords, f, np.asarray(segs, np.int64), seg, axes, tol, contacts, crossings)
+            _face_crossings(coords, f, np.asarray(segs, np.int64), seg, (int(axes[k, 0]), int(axes[k, 1])), tol,
+                            contacts, crossings)
     for c in crossings:
         _add_triple_point(table, seg, c, contacts, tol, flags)
 
@@ -130,46 +124,17 @@ def _triple_key(seg: Segments, f: int, sa: int, sb: int) -> tuple[int, int, int]
     return (a, b, c)
 
 
-def _face_crossings_small(
-    table: PointTable, f: int, segs: list[int], seg: Segments, axes: tuple[int, int], tol: Tolerances,
-    contacts: dict[tuple[int, int, int], int], crossings: list[_Crossing],
-) -> None:
-    """_face_crossings for a few segments: pair by pair in Python (numpy's per-call cost dominates)."""
-    i1, i2 = axes
-    a_xyz = {s: (table.coords(int(seg.p0[s])), table.coords(int(seg.p1[s]))) for s in segs}
-    for ia in range(len(segs)):
-        sa = segs[ia]
-        a0, a1 = a_xyz[sa]
-        ea = {int(seg.p0[sa]), int(seg.p1[sa])}
-        for ib in range(ia + 1, len(segs)):
-            sb = segs[ib]
-            eb = {int(seg.p0[sb]), int(seg.p1[sb])}
-            if ea & eb:
-                continue
-            b0, b1 = a_xyz[sb]
-            contact = False
-            for p, xyz, (s0, s1), target in (
-                (int(seg.p0[sb]), b0, (a0, a1), sa), (int(seg.p1[sb]), b1, (a0, a1), sa),
-                (int(seg.p0[sa]), a0, (b0, b1), sb), (int(seg.p1[sa]), a1, (b0, b1), sb),
-            ):
-                d, t = _point_segment(xyz, s0, s1)
-                if d <= tol.merge:
-                    seg.interior.setdefault(target, set()).add(p)
-                    contacts.setdefault(_triple_key(seg, f, sa, sb), p)
-                    contact = True
-            if contact:
-                continue
-            # proper crossing in the face's projection
-            pa0, pa1, pb0, pb1 = (np.array([q[i1], q[i2]]) for q in (a0, a1, b0, b1))
-            da = pa1 - pa0
-            db = pb1 - pb0
-            o1 = da[0] * (pb0[1] - pa0[1]) - da[1] * (pb0[0] - pa0[0])
-            o2 = da[0] * (pb1[1] - pa0[1]) - da[1] * (pb1[0] - pa0[0])
-            o3 = db[0] * (pa0[1] - pb0[1]) - db[1] * (pa0[0] - pb0[0])
-            o4 = db[0] * (pa1[1] - pb0[1]) - db[1] * (pa1[0] - pb0[0])
-            if not (o1 * o2 < 0 and o3 * o4 < 0):
-                continue
-            crossings.append(_Crossing(f, sa, sb, a0, a1, o3 / (o3 - o4)))
+def _replay(coords: F64, f: int, events: list[Contact | Cross], seg: Segments,
+            contacts: dict[tuple[int, int, int], int], crossings: list[_Crossing]) -> None:
+    """A face's T-contacts (an end within tolerance of another segment: an interior point of that
+    segment, the pair's triple point unless one came first) and proper crossings (for triple points),
+    in order (small_face_events)."""
+    for ev in events:
+        if isinstance(ev, Contact):
+            seg.interior.setdefault(ev.target, set()).add(ev.p)
+            contacts.setdefault(_triple_key(seg, f, ev.sa, ev.sb), ev.p)
+        else:
+            crossings.append(_Crossing(f, ev.sa, ev.sb, coords[seg.p0[ev.sa]], coords[seg.p1[ev.sa]], ev.ta))
 
 
 def _add_triple_point(

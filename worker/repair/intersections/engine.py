@@ -359,8 +359,9 @@ def _select(arr: _Arrangement, op: str, itself: B | None = None) -> Intersection
     vertices = arr.coords[used]
     faces = inverse.reshape(-1, 3).astype(np.int64)
     # the |volume| of the input shell each kept face comes from: a sliver is small beside its own shells
-    shell_volume = _shell_volumes(arr.vertices, arr.faces, arr.face_shell, arr.shells_in)
-    if op == "resolve":
+    # (resolve's: a boolean drops no slivers)
+    shell_volume = _shell_volumes(arr.vertices, arr.faces, arr.face_shell, arr.shells_in) if op == "resolve" else None
+    if shell_volume is not None:
         vertices, faces, n_split = _split(vertices, faces, arr.face_shell[source], source, contact, arr.cut.faces_cut,
                                           layer, shell_volume[arr.face_shell[source]])
         if n_split:
@@ -374,7 +375,7 @@ def _select(arr: _Arrangement, op: str, itself: B | None = None) -> Intersection
                               "volume, closed where coincident copies of their points are one, dropped"))
     report.closed = _closed(faces) and _manifold_ok(vertices, faces)
     n_out, out_shell = face_components(faces, len(vertices))
-    if op == "resolve" and report.closed and n_out > arr.shells_in:
+    if shell_volume is not None and report.closed and n_out > arr.shells_in:
         vertices, faces, source, contact, n_out, out_shell, n_slivers = drop_slivers(
             vertices, faces, source, contact, n_out, out_shell, arr.cut.faces_cut, layer,
             shell_volume[arr.face_shell[source]])

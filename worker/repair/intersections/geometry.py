@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import norm3
@@ -41,34 +41,23 @@ def face_components(faces: I64, n_vertices: int) -> tuple[int, I64]:
     m = len(faces)
     if m == 0:
         return 0, np.zeros(0, np.int64)
-    rows = np.repeat(np.arange(m), 3)
-    # faces x vertices bipartite graph: label the faces by the components of the combined graph
+    # faces x vertices bipartite graph: label the faces by the components of the combined graph, its
+    # edges from each face to its corners only (undirected components need no reverse edges), in CSR
     n = m + n_vertices
-    r = np.concatenate([rows, faces.ravel() + m])
-    c = np.concatenate([faces.ravel() + m, rows])
-    full = coo_matrix((np.ones(len(r), np.int8), (r, c)), shape=(n, n))
-    _, labels = connected_components(full, directed=False)
-    face_labels = labels[:m]
-    _, compact = np.unique(face_labels, return_inverse=True)
-    return int(compact.max()) + 1, compact.astype(np.int64)
-
-
-def edge_components(faces: I64, split_edges: B, edge_of_face: I64) -> I64:
-    """Patches: faces joined across edges not in split_edges (e.g. intersection edges); label per face."""
-    m = len(faces)
-    if m == 0:
-        return np.zeros(0, np.int64)
-    flat_edge = edge_of_face.ravel()
-    face_of = np.repeat(np.arange(m), 3)
-    keep = ~split_edges[flat_edge]
-    order = np.argsort(flat_edge[keep], kind="stable")
-    e_sorted = flat_edge[keep][order]
-    f_sorted = face_of[keep][order]
-    same = e_sorted[1:] == e_sorted[:-1]
-    a, b = f_sorted[:-1][same], f_sorted[1:][same]
-    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(m, m))
+    indptr = np.concatenate([np.arange(0, 3 * m + 1, 3), np.full(n_vertices, 3 * m)])
+    graph = csr_matrix((np.ones(3 * m, np.int8), faces.ravel() + m, indptr), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
-    return labels.astype(np.int64)
+    return compact_labels(labels[:m])
+
+
+def compact_labels(labels: I64) -> tuple[int, I64]:
+    """(count, labels renumbered 0..count-1 in the order of their values): as they are when every
+    value up to the largest occurs (components numbered by their first node), else np.unique's."""
+    present = np.bincount(labels)
+    if present.all():
+        return len(present), labels.astype(np.int64)
+    _, compact = np.unique(labels, return_inverse=True)
+    return int(compact.max()) + 1, compact.astype(np.int64)
 
 
 def solid_angles(points: F64, tri: F64) -> F64:

@@ -93,7 +93,7 @@ def _clusters_by_key(tri: F64, face_group: I64, key: I64, cen: F64 | None = None
     area = norm3(avec)
 
     def summed(w: F64) -> F64:
-        return np.bincount(cl, weights=w, minlength=n_cl)
+        return np.bincount(cl, weights=w, minlength=n_cl).astype(np.float64)
 
     wsum = summed(area)
     plain: F64 = np.stack([summed(cen[:, k]) for k in range(3)], axis=1)

@@ -64,7 +64,7 @@ def small_face_events(coords: F64, segs_of: list[list[int]], axes: I64, p0: I64,
     # the four ends against the other segment, in the face-by-face pass's order
     checks = ((b0, a0, a1, sa), (b1, a0, a1, sa), (a0, b0, b1, sb), (a1, b0, b1, sb))
     near = np.stack([_within(coords, p, s, e, reach) for p, s, e, _ in checks], axis=1)
-    touch: np.ndarray = near.any(axis=1)
+    touch = np.asarray(near.any(axis=1), bool)
     cross, ta = _crossing(coords, axes[face], a0, a1, b0, b1)
     cross &= ~touch
     for r in np.flatnonzero(touch | cross).tolist():

@@ -308,13 +308,15 @@ def cut_faces(
     dom = np.argmax(np.abs(normal), axis=1)
     positive = normal[np.arange(len(order)), dom] > 0
     # projection dropping the dominant axis, orientation kept (cyclic order when that axis is positive)
-    ax1 = np.where(positive, (dom + 1) % 3, (dom + 2) % 3)
-    ax2 = np.where(positive, (dom + 2) % 3, (dom + 1) % 3)
+    ax1 = np.where(positive, (dom + 1) % 3, (dom + 2) % 3).tolist()
+    ax2 = np.where(positive, (dom + 2) % 3, (dom + 1) % 3).tolist()
+    corner_rows = remap[faces[order]].tolist()
+    edge_rows = face_edges[order].tolist()
     for idx, f in enumerate(order.tolist()):
-        corners = [int(remap[v]) for v in faces[f]]
+        corners = corner_rows[idx]
         if len(set(corners)) < 3:
             continue
-        e_ids = [int(e) for e in face_edges[f]]
+        e_ids = edge_rows[idx]
         chord = _single_chord(table, corners, e_ids, cons.get(f, ()), seg)
         if chord is not None:
             simple.append((f, *corners, *chord))
@@ -349,7 +351,7 @@ def cut_faces(
             # zero-area polygon have no inside to triangulate
             pending.append((f, _fan_boundary(chain)))
         else:
-            pending.append((f, face_regions(coords, f, corners, cxyz, edges, tol, (int(ax1[idx]), int(ax2[idx])))))
+            pending.append((f, face_regions(coords, f, corners, cxyz, edges, tol, (ax1[idx], ax2[idx]))))
     parts = [t for _, t in pending if isinstance(t, FaceRegions)]
     finished = iter(finish_faces(parts, tol, flags))
     for f, t in pending:

@@ -30,17 +30,17 @@ ROUNDING = 1e-14
 class FaceRegions:
     """One face's regions before ``finish_faces``: node k is point nodes[k] at xy[k] (the face's
     projection); each region's triangles (local node ids), the triangulated ones (flipped when they
-    have needles) told from the fanned ones (left as they are); fixed: the arrangement's edges (no
-    flip crosses them); corners: the face's corners (local ids), the first at first_corner (the point
+    have needles) told from the fanned ones (left as they are; no flip crosses the arrangement's
+    edges, links); corners: the face's corners (local ids), the first at first_corner (the point
     its cut_failed flags name); flags in the order the face met them."""
 
     face: int
     nodes: I64
     xy: F64
     first_corner: F64
+    links: list[tuple[int, int]] = field(default_factory=list)  # the arrangement's edges (local ids)
     regions: list[I64] = field(default_factory=list)
     triangulated: list[bool] = field(default_factory=list)
-    fixed: set[tuple[int, int]] = field(default_factory=set)
     corners: list[int] = field(default_factory=list)
     flags: list[Flag] = field(default_factory=list)
     failed: bool = False  # no region: the face is not cut
@@ -63,16 +63,16 @@ def face_regions(
 ) -> FaceRegions | I64:
     """Face f's regions, their raw triangulations (the face itself, as point ids, when its edges are its own)."""
     nodes = sorted({p for e in edges for p in e})
-    local = {p: i for i, p in enumerate(nodes)}
-    xyz = coords[nodes]
-    xy = xyz[:, list(axes)]
-    e = np.array([(local[a], local[b]) for a, b in edges], np.int64)
-    if len(e) == 3 and len(nodes) == 3:
+    if len(edges) == 3 and len(nodes) == 3:
         return np.array([corners], np.int64)
-    part = FaceRegions(face=f, nodes=np.asarray(nodes, np.int64), xy=xy, first_corner=cxyz[0],
-                       corners=[local[c] for c in corners])
-    loops, comp = _loops(xy, e)
+    local = {p: i for i, p in enumerate(nodes)}
+    ids = np.asarray(nodes, np.int64)
+    xy = coords[ids[:, None], np.asarray(axes)]
     pts = xy.tolist()
+    links = [(local[a], local[b]) for a, b in edges]
+    part = FaceRegions(face=f, nodes=ids, xy=xy, first_corner=cxyz[0], links=links,
+                       corners=[local[c] for c in corners])
+    loops, comp = _loops(pts, links)
     areas = _loop_areas(pts, loops)
     # each connected piece of the graph has one outer loop (clockwise), every other loop of it bounds a
     # region, whatever the sign rounding gives a sliver's area (nearly collinear points): the outer loop
@@ -95,10 +95,9 @@ def face_regions(
             if areas[i] < best_area and _inside(probe, xy[loops[i]]):
                 best, best_area = i, areas[i]
         if best is None:
-            part.flags.append(Flag("cut_failed", [f], pt(xyz[loops[h][0]]), "hole outside every region"))
+            part.flags.append(Flag("cut_failed", [f], pt(coords[nodes[loops[h][0]]]), "hole outside every region"))
             continue
         owner[best].append(h)
-    part.fixed = {(min(a_, b_), max(a_, b_)) for a_, b_ in e.tolist()}
     for i in pos:
         if not owner[i] and areas[i] <= tol.vertex * _perimeter(pts, loops[i]):
             # a region of no width (within tolerance): fanned, so that all its edges stay shared
@@ -107,9 +106,10 @@ def face_regions(
                                          np.int64).reshape(-1, 3))
             part.triangulated.append(False)
             continue
+        ring = np.asarray(loops[i]) if not owner[i] else np.concatenate(
+            [np.asarray(loops[i])] + [np.asarray(loops[h]) for h in owner[i]])
         polys = [xy[loops[i]]] + [xy[loops[h]] for h in owner[i]]
-        ids = np.concatenate([np.asarray(loops[i])] + [np.asarray(loops[h]) for h in owner[i]])
-        part.regions.append(ids[np.asarray(manifold3d.triangulate(polys, epsilon=-1.0), np.int64).reshape(-1, 3)])
+        part.regions.append(ring[np.asarray(manifold3d.triangulate(polys, epsilon=-1.0), np.int64).reshape(-1, 3)])
         part.triangulated.append(True)
     if not part.regions:
         part.flags.append(Flag("cut_failed", [f], pt(cxyz[0]), "no region"))
@@ -137,7 +137,8 @@ def finish_faces(parts: list[FaceRegions], tol: Tolerances, flags: list[Flag]) -
     for p in parts:
         for j, done in enumerate(p.triangulated):
             if done and with_needle[k]:
-                p.regions[j] = _flip_degenerate(p.regions[j], p.xy, p.fixed, tol.vertex)
+                fixed = {(min(a, b), max(a, b)) for a, b in p.links}
+                p.regions[j] = _flip_degenerate(p.regions[j], p.xy, fixed, tol.vertex)
             k += 1
     tris = [np.concatenate(p.regions) if p.regions else np.zeros((0, 3), np.int64) for p in parts]
     unsure = _area_unsure(parts, tris, tol)
@@ -270,14 +271,14 @@ def _inside(q: F64, poly: F64) -> bool:
     return bool(np.count_nonzero(crosses & (q[0] < xint)) % 2)
 
 
-def _loops(xy: F64, e: I64) -> tuple[list[list[int]], I64]:
-    """Faces of the planar graph (loops of half-edges, face on the left) and a component id per node.
+def _loops(pts: list[list[float]], links: list[tuple[int, int]]) -> tuple[list[list[int]], list[int]]:
+    """Faces of the planar graph of nodes at pts and edges links (loops of half-edges, face on the
+    left) and a component id per node.
 
     Pure Python: the graphs are a handful of nodes, where numpy's per-call cost dominates."""
-    n = len(xy)
-    pts = xy.tolist()
+    n = len(pts)
     out: list[list[tuple[float, int]]] = [[] for _ in range(n)]
-    for a, b in e.tolist():
+    for a, b in links:
         (xa, ya), (xb, yb) = pts[a], pts[b]
         out[a].append((math.atan2(yb - ya, xb - xa), b))
         out[b].append((math.atan2(ya - yb, xa - xb), a))
@@ -312,9 +313,8 @@ def _loops(xy: F64, e: I64) -> tuple[list[list[int]], I64]:
             x = parent[x]
         return x
 
-    for a, b in e.tolist():
+    for a, b in links:
         ra, rb = find(a), find(b)
         if ra != rb:
             parent[ra] = rb
-    comp = np.array([find(i) for i in range(n)], np.int64)
-    return loops, comp
+    return loops, [find(i) for i in range(n)]

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from worker.repair.geometry import norm3
+
 from .broad import pairs_of_faces
 from .geometry import F64, I64, B, face_planes
 from .tolerances import (
@@ -57,7 +59,7 @@ def wider_than_tolerance(tri: F64, area2: F64, tol: Tolerances) -> B:
 
 def face_widths(tri: F64, area2: F64) -> F64:
     """(m,) each face's height over its longest edge (0 for a face of no extent)."""
-    longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1)
+    longest = np.maximum(np.maximum(norm3(tri[:, 1] - tri[:, 0]), norm3(tri[:, 2] - tri[:, 1])), norm3(tri[:, 0] - tri[:, 2]))
     return area2 / np.where(longest > 0, longest, 1.0)
 
 

@@ -18,10 +18,11 @@ def face_planes(vertices: F64, faces: I64) -> tuple[F64, F64, F64]:
     """Unit normals (m,3), plane offsets (m,) with n·x = d, and doubled areas (m,) of the faces."""
     tri = vertices[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    norm = np.linalg.norm(cross, axis=1)
+    norm = norm3(cross)
     normals = cross / np.where(norm > 0, norm, 1.0)[:, None]
-    # offset from the centroid: the mean of the three vertex distances (Newell's choice for a triangle)
-    offsets = np.einsum("ij,ij->i", normals, tri.mean(axis=1))
+    # offset from the centroid: the mean of the three vertex distances (Newell's choice for a triangle);
+    # the centroid summed as tri.mean(axis=1) sums it, ((a + b) + c) / 3, column by column
+    offsets = np.einsum("ij,ij->i", normals, (tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3)
     return normals, offsets, norm
 
 

@@ -282,29 +282,28 @@ def _loops(pts: list[list[float]], links: list[tuple[int, int]]) -> tuple[list[l
         (xa, ya), (xb, yb) = pts[a], pts[b]
         out[a].append((math.atan2(yb - ya, xb - xa), b))
         out[b].append((math.atan2(ya - yb, xa - xb), a))
+    # half-edge h runs from node org[h] to the h - base[org[h]]-th node of its angular ring
     ring: list[list[int]] = []
-    pos: dict[tuple[int, int], int] = {}
+    base = [0]
     for v in range(n):
         out[v].sort()
         ring.append([w for _, w in out[v]])
-        for k, w in enumerate(ring[v]):
-            pos[(v, w)] = k
-    seen: set[tuple[int, int]] = set()
+        base.append(base[-1] + len(ring[v]))
+    org = [v for v in range(n) for _ in ring[v]]
+    # next(u->v): the outgoing half-edge of v just before v->u in counter-clockwise order
+    nxt = [base[v] + (ring[v].index(u) - 1) % len(ring[v]) for u in range(n) for v in ring[u]]
+    seen = bytearray(len(org))
     loops = []
-    for u0 in range(n):
-        for v0 in ring[u0]:
-            if (u0, v0) in seen:
-                continue
-            lp = []
-            u, v = u0, v0
-            while (u, v) not in seen:
-                seen.add((u, v))
-                lp.append(u)
-                # next(u->v): the outgoing half-edge of v just before v->u in counter-clockwise order
-                r = ring[v]
-                w = r[(pos[(v, u)] - 1) % len(r)]
-                u, v = v, w
-            loops.append(lp)
+    for h0 in range(len(org)):  # node by node, each node's half-edges in angular order
+        if seen[h0]:
+            continue
+        lp = []
+        h = h0
+        while not seen[h]:
+            seen[h] = 1
+            lp.append(org[h])
+            h = nxt[h]
+        loops.append(lp)
     parent = list(range(n))
 
     def find(x: int) -> int:

@@ -8,7 +8,8 @@
 
 For each: best-of-``repeat`` wall time of ``boolean_meshes(..., "union")`` and of manifold3d's
 ``a + b`` (with ``to_mesh``), the ratio (goal: within 10x at 100k triangles), our per-phase
-breakdown (broad, narrow, cut, classify, output), the pair counts (considered, rejected by boxes,
+breakdown (broad, narrow, cut, classify, output), our main-thread CPU time (steadier than wall time on a
+loaded machine: manifold3d's threads are not in it) with the load average, the pair counts (considered, rejected by boxes,
 tested, intersecting; goal: boxes reject > 99%), and the volume difference to manifold3d's result.
 ``--profile`` prints cProfile's top functions of one run of ours.
 """
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import os
 import pstats
 import sys
 import time
@@ -92,12 +94,12 @@ def volume(v: np.ndarray, f: np.ndarray) -> float:
 def measure(name: str, a: Mesh, b: Mesh, repeat: int, profile: bool) -> dict[str, float]:
     ma, mb = to_manifold(a), to_manifold(b)
     boolean_meshes([a, b], "union")  # warm imports and caches
-    ours, theirs = np.inf, np.inf
+    ours, theirs, ours_cpu = np.inf, np.inf, np.inf
     result = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         result = boolean_meshes([a, b], "union")
-        ours = min(ours, time.perf_counter() - t0)
+        ours, ours_cpu = min(ours, time.perf_counter() - t0), min(ours_cpu, time.thread_time() - c0)
         t0 = time.perf_counter()
         ref = ma + mb
         ref.to_mesh()
@@ -110,7 +112,8 @@ def measure(name: str, a: Mesh, b: Mesh, repeat: int, profile: bool) -> dict[str
     tri = len(a[1]) + len(b[1])
     print(f"\n== {name}: {len(a[1]):,} + {len(b[1]):,} triangles")
     print(f"ours {ours:.3f}s  manifold3d {theirs:.3f}s  ratio {ratio:.1f}x "
-          f"({'PASS' if ratio <= RATIO_GOAL else 'FAIL'} goal {RATIO_GOAL:.0f}x)")
+          f"({'PASS' if ratio <= RATIO_GOAL else 'FAIL'} goal {RATIO_GOAL:.0f}x)  "
+          f"ours main-thread CPU {ours_cpu:.3f}s (load {os.getloadavg()[0]:.1f})")
     phases = ("broad", "narrow", "cut", "classify", "output")
     print("breakdown  " + "  ".join(f"{k} {rep.timings.get(k, 0.0):.3f}s" for k in phases))
     print(f"pairs considered {rep.pairs_considered:,}  rejected by boxes {rep.pairs_rejected_by_boxes:,} "

@@ -27,12 +27,16 @@ from worker.repair.geometry import corner_areas, corner_boxes
 from worker.repair.intersections.budget import MAX_FACES
 from worker.repair.report import FACE_KINDS
 from worker.repair.topology.cleanup import drop_unreferenced
+from worker.repair.topology.weld import group_identical_rows
 
 _INTERSECTION = FACE_KINDS.index("intersection")
 # How deep inside the solid a removed piece may lie, as a fraction of the bounding-box diagonal:
 # half the faithful gate of the CAD and synthetic sets (1e-3, bench/README.md), as the removed
 # pieces are tested at seven points each, not everywhere.
 BURIED_REACH = 5e-4
+# Two faces of a flat shell at an edge are of one side when their normals meet at this cosine or
+# more (60 degrees): a slab's rim, at right angles to its faces, parts its two sides.
+SIDE_COS = 0.5
 # Faces of a mesh at most for flat shells to be cut (the engine's limit, intersections/budget.py).
 BURY_MAX_FACES = MAX_FACES
 
@@ -69,7 +73,8 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
     crossing = _crossing_flat_shells(vertices, faces, shell, flat)
     if len(crossing) == 0:
         return same
-    front = _front_layer(faces, shell, crossing)
+    diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+    front = _one_side(vertices, faces, shell, _front_layer(faces, shell, crossing), KEPT_NEAR * diag)
     solid = ~flat[shell]
     from worker.repair.intersections import split_sheet  # the engine: only when a flat shell crosses
 
@@ -80,7 +85,6 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
         return BuriedCut(vertices, faces, face_kind, kept_because=f"cutting them failed ({type(e).__name__}: {e})")
     outside, outside_source = pieces[~in_solid], front[piece_source[~in_solid]]
     inside, inside_source = pieces[in_solid], front[piece_source[in_solid]]
-    diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
     solid_tri = vertices[faces[solid]]
     result = np.concatenate([solid_tri, outside])
     area, deep = _removed_beyond(vertices, faces, front, (outside, outside_source), result, BURIED_REACH * diag)
@@ -93,7 +97,8 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
     # each piece its own flat shell, as the union keeps removed input (a sheet of several triangles
     # and its back faces would have four faces at each inner edge); the inset draws every piece back
     # from the cut line, so those inside float clear of the surface
-    v_sheet, f_sheet = flat_shells_of(np.concatenate([outside, inside[floating]]), push_distance(vertices))
+    kept = np.concatenate([outside, inside[floating]])
+    v_sheet, f_sheet = flat_shells_of(kept[_not_overlapped(kept, KEPT_NEAR * diag)], push_distance(vertices))
     v = np.concatenate([vertices, v_sheet])
     f = np.concatenate([faces[~taken], f_sheet + len(vertices)])
     kind = np.concatenate([face_kind[~taken], np.full(len(f_sheet), _INTERSECTION, np.int8)])
@@ -109,6 +114,78 @@ def _front_layer(faces: np.ndarray, shell: np.ndarray, shells: np.ndarray) -> np
     key = np.sort(faces[ids], axis=1)
     _, first = np.unique(key, axis=0, return_index=True)
     return ids[np.sort(first)]
+
+
+def _one_side(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, front: np.ndarray,
+              reach: float) -> np.ndarray:
+    """Face ids: of front (the first of each face-and-back-face pair), the largest side of each shell whose
+    other sides all lie within reach of it: a back layer on vertices of its own, the two sides of a slab
+    too thin to enclose anything (a wall of the input 4e-4 mm thick), where each piece kept as its own flat
+    shell would cross its twin on the other side once inset or rounded to float32 (bench/README.md, pairs4).
+    Sides: the faces joined across edges where their normals differ by less than 60 degrees. A shell
+    with a side farther away keeps every side."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from worker.repair.intersections.geometry import edge_table
+
+    tri = vertices[faces[front]]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = 0.5 * np.linalg.norm(normal, axis=1)
+    normal /= np.maximum(2 * area, 1e-300)[:, None]
+    _, fe = edge_table(faces[front])
+    flat_e = fe.ravel()
+    order = np.argsort(flat_e, kind="stable")
+    e_sorted, f_sorted = flat_e[order], np.repeat(np.arange(len(front)), 3)[order]
+    uses = np.bincount(flat_e)
+    pair = (e_sorted[1:] == e_sorted[:-1]) & (uses[e_sorted[1:]] == 2)
+    a, b = f_sorted[:-1][pair], f_sorted[1:][pair]
+    joined = np.einsum("ij,ij->i", normal[a], normal[b]) > SIDE_COS
+    graph = coo_matrix((np.ones(int(joined.sum()), np.int8), (a[joined], b[joined])), shape=(len(front),) * 2)
+    side = connected_components(graph, directed=False)[1]
+    side_area = np.bincount(side, weights=area)
+    side_shell = np.zeros(len(side_area), np.int64)
+    side_shell[side] = shell[front]
+    # the largest side of each shell: sides sorted by (shell, area), the last of each shell
+    by = np.lexsort((side_area, side_shell))
+    last = np.r_[side_shell[by][1:] != side_shell[by][:-1], True]
+    largest = np.zeros(len(side_area), bool)
+    largest[by[last]] = True
+    other = ~largest[side]
+    if not other.any():
+        return front
+    near = _all_within(tri[other], tri[~other], reach)
+    far_shells = np.unique(shell[front[other][~near]])
+    return front[~other | np.isin(shell[front], far_shells)]
+
+
+def _not_overlapped(pieces: np.ndarray, reach: float) -> np.ndarray:
+    """(k,) bool over pieces (k, 3, 3), each to be kept as its own flat shell: False for a piece that touches
+    or folds over a larger one kept (away from the corners they share: layers of a stray sheet folded
+    over each other, which once inset and rounded to float32 cross) and lies within reach of those it
+    touches, which stand for it. Larger pieces first, so a piece goes only for pieces that stay."""
+    from worker.repair.finish.face_boxes import FaceBoxes
+
+    ids, first = group_identical_rows(pieces.reshape(-1, 3))
+    v, f = pieces.reshape(-1, 3)[first], ids.reshape(-1, 3)
+    query, other = FaceBoxes(v, f).near(*corner_boxes(pieces), 0.0)
+    pairs = np.stack([query, other], axis=1)[query < other]
+    pairs = pairs[faces_cross(v, f, pairs, touching=True)]
+    keep = np.ones(len(pieces), bool)
+    if len(pairs) == 0:
+        return keep
+    both = np.concatenate([pairs, pairs[:, ::-1]])
+    both = both[np.argsort(both[:, 0], kind="stable")]
+    start = np.searchsorted(both[:, 0], np.arange(len(pieces) + 1))
+    area = corner_areas(pieces)
+    seen = np.zeros(len(pieces), bool)
+    for i in np.argsort(-area, kind="stable"):
+        seen[i] = True
+        partners = both[start[i]:start[i + 1], 1]
+        partners = partners[seen[partners] & keep[partners]]
+        if len(partners) and _all_within(pieces[i:i + 1], pieces[partners], reach)[0]:
+            keep[i] = False
+    return keep
 
 
 def _crossing_flat_shells(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, flat: np.ndarray) -> np.ndarray:

@@ -4,6 +4,7 @@ floating when deep."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tests import meshes
 from tests.repair.crossings import crossing_pairs
@@ -15,6 +16,7 @@ from worker.repair.finish.union import KEPT_NEAR
 from worker.repair.io.stl import read_stl
 from worker.repair.pipeline import repair_file
 from worker.repair.report import FACE_KINDS
+from worker.repair.solidify.distance import points_within
 from worker.repair.topology.weld import weld_vertices
 
 DIAGONAL = float(np.sqrt(3.0)) * 10.0
@@ -99,6 +101,33 @@ def test_a_flap_folded_onto_the_surface_goes():
     cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
     assert cut.shells_cut == 1 and len(cut.faces) == 12
     assert abs(volume(cut.vertices, cut.faces) - 1000.0) < 1e-9
+
+
+@pytest.mark.parametrize("depth", [0.005, 0.05, 3.0])
+def test_a_fin_whose_two_sides_are_triangulated_apart_is_cut_once(depth):
+    """A quad fin across the box's top face, closed by its back side on the same four corners but the
+    other diagonal (no face has its back face on its own vertices: a thin wall's two sides): cut
+    side by side, each piece inset on its own, the sides' pieces overlap in one plane and cross once
+    rounded to float32 (main: 8, 16, 40 pairs). One side stands for the other."""
+    quad = np.array([[3.0, 4.1, 12.0], [6.0, 5.3, 12.0], [6.4, 5.46, 10.0 - depth], [2.6, 3.94, 10.5 - depth]])
+    fin = (quad, np.array([[0, 1, 2], [0, 2, 3], [1, 0, 3], [1, 3, 2]]))
+    v, f = join(box((0, 0, 0), (10, 10, 10)), fin)
+    cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
+    assert cut.shells_cut + cut.shells_split == 1
+    assert len(crossing_pairs(cut.vertices.astype(np.float32).astype(np.float64), cut.faces)) == 0
+    _, shell = face_shells(cut.faces, len(cut.vertices))
+    solid = shell == shell[0]
+    assert solid.sum() == 12 and abs(volume(cut.vertices, cut.faces[solid]) - 1000.0) < 1e-9
+    sheet = cut.faces[~solid]
+    edges = np.sort(np.concatenate([sheet[:, [0, 1]], sheet[:, [1, 2]], sheet[:, [2, 0]]]), axis=1)
+    assert (np.unique(edges, axis=0, return_counts=True)[1] == 2).all()  # closed by back faces
+    # the fin above the box is still there: points of it within the merge radius of the pieces kept
+    s, t = np.meshgrid(np.linspace(0.02, 0.98, 15), np.linspace(0.02, 0.98, 15))
+    s, t = s.ravel()[:, None], t.ravel()[:, None]
+    points = (1 - t) * ((1 - s) * quad[0] + s * quad[1]) + t * ((1 - s) * quad[3] + s * quad[2])
+    above = points[points[:, 2] > 10.0 + 0.05]
+    assert len(above) > 50
+    assert points_within(above, cut.vertices[sheet], KEPT_NEAR * DIAGONAL).all()
 
 
 def test_a_flat_piece_apart_from_the_solid_is_not_touched():

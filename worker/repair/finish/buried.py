@@ -119,9 +119,10 @@ def _front_layer(faces: np.ndarray, shell: np.ndarray, shells: np.ndarray) -> np
 def _one_side(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, front: np.ndarray,
               reach: float) -> np.ndarray:
     """Face ids: of front (the first of each face-and-back-face pair), the largest side of each shell whose
-    other sides all lie within reach of it: a back layer on vertices of its own, the two sides of a slab
-    too thin to enclose anything (a wall of the input 4e-4 mm thick), where each piece kept as its own flat
-    shell would cross its twin on the other side once inset or rounded to float32 (bench/README.md, pairs4).
+    other sides all lie within reach of the largest sides kept: a back layer on vertices of its own or
+    triangulated the other way, the two sides of a slab too thin to enclose anything (prusa_lnl3d_d5_bed:
+    a wall 4e-4 mm thick on average), whose pieces, each kept as its own flat shell, would overlap their
+    twins on the other side and cross them once inset or rounded to float32 (bench/README.md, pairs4).
     Sides: the faces joined across edges where their normals differ by less than 60 degrees. A shell
     with a side farther away keeps every side."""
     from scipy.sparse import coo_matrix
@@ -179,7 +180,8 @@ def _not_overlapped(pieces: np.ndarray, reach: float) -> np.ndarray:
     start = np.searchsorted(both[:, 0], np.arange(len(pieces) + 1))
     area = corner_areas(pieces)
     seen = np.zeros(len(pieces), bool)
-    for i in np.argsort(-area, kind="stable"):
+    order = np.argsort(-area, kind="stable")
+    for i in order[np.isin(order, pairs)]:  # a piece touching none is kept, and stands for none
         seen[i] = True
         partners = both[start[i]:start[i + 1], 1]
         partners = partners[seen[partners] & keep[partners]]

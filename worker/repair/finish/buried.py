@@ -162,8 +162,8 @@ def _one_side(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, front:
 
 def _not_overlapped(pieces: np.ndarray, reach: float) -> np.ndarray:
     """(k,) bool over pieces (k, 3, 3), each to be kept as its own flat shell: False for a piece that touches
-    or folds over a larger one kept (away from the corners they share: layers of a stray sheet folded
-    over each other, which once inset and rounded to float32 cross) and lies within reach of those it
+    a larger one kept away from the corners they share, or is folded onto it across an edge (layers of a
+    stray sheet over each other, which once inset and rounded to float32 cross), and lies within reach of those it
     touches, which stand for it. Larger pieces first, so a piece goes only for pieces that stay."""
     from worker.repair.finish.face_boxes import FaceBoxes
 
@@ -171,7 +171,7 @@ def _not_overlapped(pieces: np.ndarray, reach: float) -> np.ndarray:
     v, f = pieces.reshape(-1, 3)[first], ids.reshape(-1, 3)
     query, other = FaceBoxes(v, f).near(*corner_boxes(pieces), 0.0)
     pairs = np.stack([query, other], axis=1)[query < other]
-    pairs = pairs[faces_cross(v, f, pairs, touching=True)]
+    pairs = pairs[faces_cross(v, f, pairs, touching=True) | _folded_onto(f, pairs)]
     keep = np.ones(len(pieces), bool)
     if len(pairs) == 0:
         return keep
@@ -188,6 +188,18 @@ def _not_overlapped(pieces: np.ndarray, reach: float) -> np.ndarray:
         if len(partners) and _all_within(pieces[i:i + 1], pieces[partners], reach)[0]:
             keep[i] = False
     return keep
+
+
+def _folded_onto(faces: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """(k,) bool: the faces of each pair (k, 2) share an edge that both run the same way, so they lie on
+    one side of it, folded onto each other (at a dihedral of a fraction of a degree they meet only
+    along the edge in float64, and cross once inset or rounded)."""
+    a, b = faces[pairs[:, 0]], faces[pairs[:, 1]]
+    out = np.zeros(len(pairs), bool)
+    for i in range(3):
+        for j in range(3):
+            out |= (a[:, i] == b[:, j]) & (a[:, (i + 1) % 3] == b[:, (j + 1) % 3])
+    return out
 
 
 def _crossing_flat_shells(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, flat: np.ndarray) -> np.ndarray:

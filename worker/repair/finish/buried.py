@@ -27,7 +27,6 @@ from worker.repair.geometry import corner_areas, corner_boxes
 from worker.repair.intersections.budget import MAX_FACES
 from worker.repair.report import FACE_KINDS
 from worker.repair.topology.cleanup import drop_unreferenced
-from worker.repair.topology.weld import group_identical_rows
 
 _INTERSECTION = FACE_KINDS.index("intersection")
 # How deep inside the solid a removed piece may lie, as a fraction of the bounding-box diagonal:
@@ -97,8 +96,7 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
     # each piece its own flat shell, as the union keeps removed input (a sheet of several triangles
     # and its back faces would have four faces at each inner edge); the inset draws every piece back
     # from the cut line, so those inside float clear of the surface
-    kept = np.concatenate([outside, inside[floating]])
-    v_sheet, f_sheet = flat_shells_of(kept[_not_overlapped(kept, KEPT_NEAR * diag)], push_distance(vertices))
+    v_sheet, f_sheet = flat_shells_of(np.concatenate([outside, inside[floating]]), push_distance(vertices))
     v = np.concatenate([vertices, v_sheet])
     f = np.concatenate([faces[~taken], f_sheet + len(vertices)])
     kind = np.concatenate([face_kind[~taken], np.full(len(f_sheet), _INTERSECTION, np.int8)])
@@ -158,48 +156,6 @@ def _one_side(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, front:
     near = _all_within(tri[other], tri[~other], reach)
     far_shells = np.unique(shell[front[other][~near]])
     return front[~other | np.isin(shell[front], far_shells)]
-
-
-def _not_overlapped(pieces: np.ndarray, reach: float) -> np.ndarray:
-    """(k,) bool over pieces (k, 3, 3), each to be kept as its own flat shell: False for a piece that touches
-    a larger one kept away from the corners they share, or is folded onto it across an edge (layers of a
-    stray sheet over each other, which once inset and rounded to float32 cross), and lies within reach of those it
-    touches, which stand for it. Larger pieces first, so a piece goes only for pieces that stay."""
-    from worker.repair.finish.face_boxes import FaceBoxes
-
-    ids, first = group_identical_rows(pieces.reshape(-1, 3))
-    v, f = pieces.reshape(-1, 3)[first], ids.reshape(-1, 3)
-    query, other = FaceBoxes(v, f).near(*corner_boxes(pieces), 0.0)
-    pairs = np.stack([query, other], axis=1)[query < other]
-    pairs = pairs[faces_cross(v, f, pairs, touching=True) | _folded_onto(f, pairs)]
-    keep = np.ones(len(pieces), bool)
-    if len(pairs) == 0:
-        return keep
-    both = np.concatenate([pairs, pairs[:, ::-1]])
-    both = both[np.argsort(both[:, 0], kind="stable")]
-    start = np.searchsorted(both[:, 0], np.arange(len(pieces) + 1))
-    area = corner_areas(pieces)
-    seen = np.zeros(len(pieces), bool)
-    order = np.argsort(-area, kind="stable")
-    for i in order[np.isin(order, pairs)]:  # a piece touching none is kept, and stands for none
-        seen[i] = True
-        partners = both[start[i]:start[i + 1], 1]
-        partners = partners[seen[partners] & keep[partners]]
-        if len(partners) and _all_within(pieces[i:i + 1], pieces[partners], reach)[0]:
-            keep[i] = False
-    return keep
-
-
-def _folded_onto(faces: np.ndarray, pairs: np.ndarray) -> np.ndarray:
-    """(k,) bool: the faces of each pair (k, 2) share an edge that both run the same way, so they lie on
-    one side of it, folded onto each other (at a dihedral of a fraction of a degree they meet only
-    along the edge in float64, and cross once inset or rounded)."""
-    a, b = faces[pairs[:, 0]], faces[pairs[:, 1]]
-    out = np.zeros(len(pairs), bool)
-    for i in range(3):
-        for j in range(3):
-            out |= (a[:, i] == b[:, j]) & (a[:, (i + 1) % 3] == b[:, (j + 1) % 3])
-    return out
 
 
 def _crossing_flat_shells(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, flat: np.ndarray) -> np.ndarray:

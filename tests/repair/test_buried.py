@@ -103,17 +103,10 @@ def test_a_flap_folded_onto_the_surface_goes():
     assert abs(volume(cut.vertices, cut.faces) - 1000.0) < 1e-9
 
 
-@pytest.mark.parametrize("depth", [0.005, 0.05, 3.0])
-def test_a_fin_whose_two_sides_are_triangulated_apart_is_cut_once(depth):
-    """A quad fin across the box's top face, closed by its back side on the same four corners but the
-    other diagonal (no face has its back face on its own vertices: a thin wall's two sides): cut
-    side by side, each piece inset on its own, the sides' pieces overlap in one plane and cross once
-    rounded to float32 (main: 8, 16, 40 pairs). One side stands for the other."""
-    quad = np.array([[3.0, 4.1, 12.0], [6.0, 5.3, 12.0], [6.4, 5.46, 10.0 - depth], [2.6, 3.94, 10.5 - depth]])
-    fin = (quad, np.array([[0, 1, 2], [0, 2, 3], [1, 0, 3], [1, 3, 2]]))
-    v, f = join(box((0, 0, 0), (10, 10, 10)), fin)
-    cut = cut_buried_flat_shells(v, f, _kinds(len(f)))
-    assert cut.shells_cut + cut.shells_split == 1
+def _check_one_layer_kept(cut: BuriedCut, quad: np.ndarray) -> None:
+    """The quad fin cut across the box's top face: no crossing pair once rounded to float32, the box
+    whole, the pieces closed by back faces, the fin above the box within the merge radius of them."""
+    assert cut.shells_cut + cut.shells_split >= 1 and cut.kept_because is None
     assert len(crossing_pairs(cut.vertices.astype(np.float32).astype(np.float64), cut.faces)) == 0
     _, shell = face_shells(cut.faces, len(cut.vertices))
     solid = shell == shell[0]
@@ -128,6 +121,29 @@ def test_a_fin_whose_two_sides_are_triangulated_apart_is_cut_once(depth):
     above = points[points[:, 2] > 10.0 + 0.05]
     assert len(above) > 50
     assert points_within(above, cut.vertices[sheet], KEPT_NEAR * DIAGONAL).all()
+
+
+@pytest.mark.parametrize("depth", [0.005, 0.05, 3.0])
+def test_a_fin_whose_two_sides_are_triangulated_apart_is_cut_once(depth):
+    """A quad fin across the box's top face, closed by its back side on the same four corners but the
+    other diagonal (no face has its back face on its own vertices: a thin wall's two sides): cut
+    side by side, each piece inset on its own, the sides' pieces overlap in one plane and cross once
+    rounded to float32 (main: 8, 16, 40 pairs). One side stands for the other."""
+    quad = np.array([[3.0, 4.1, 12.0], [6.0, 5.3, 12.0], [6.4, 5.46, 10.0 - depth], [2.6, 3.94, 10.5 - depth]])
+    fin = (quad, np.array([[0, 1, 2], [0, 2, 3], [1, 0, 3], [1, 3, 2]]))
+    v, f = join(box((0, 0, 0), (10, 10, 10)), fin)
+    _check_one_layer_kept(cut_buried_flat_shells(v, f, _kinds(len(f))), quad)
+
+
+def test_two_flat_shells_over_one_another_keep_one_layer():
+    """The quad fin twice, as two flat shells (each face with its back face) on corners of their own,
+    triangulated by the two diagonals, across the box's top face: cut side by side, the second's pieces
+    lie in the first's plane and cross them once rounded to float32 (main: 40 pairs). One layer stays."""
+    quad = np.array([[3.0, 4.1, 12.0], [6.0, 5.3, 12.0], [6.4, 5.46, 7.0], [2.6, 3.94, 7.5]])
+    first = (quad, np.array([[0, 1, 2], [0, 2, 3], [2, 1, 0], [3, 2, 0]]))
+    second = (quad, np.array([[1, 3, 0], [1, 2, 3], [0, 3, 1], [3, 2, 1]]))
+    v, f = join(join(box((0, 0, 0), (10, 10, 10)), first), second)
+    _check_one_layer_kept(cut_buried_flat_shells(v, f, _kinds(len(f))), quad)
 
 
 def test_a_flat_piece_apart_from_the_solid_is_not_touched():

@@ -116,13 +116,13 @@ def _front_layer(faces: np.ndarray, shell: np.ndarray, shells: np.ndarray) -> np
 
 def _one_side(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, front: np.ndarray,
               reach: float) -> np.ndarray:
-    """Face ids: of front (the first of each face-and-back-face pair), the largest side of each shell whose
-    other sides all lie within reach of the largest sides kept: a back layer on vertices of its own or
-    triangulated the other way, the two sides of a slab too thin to enclose anything (prusa_lnl3d_d5_bed:
-    a wall 4e-4 mm thick on average), whose pieces, each kept as its own flat shell, would overlap their
-    twins on the other side and cross them once inset or rounded to float32 (bench/README.md, pairs4).
-    Sides: the faces joined across edges where their normals differ by less than 60 degrees. A shell
-    with a side farther away keeps every side."""
+    """Face ids: of front (the first of each face-and-back-face pair), the sides that do not lie within
+    reach of larger sides kept (of any of these shells): a back layer on vertices of its own or
+    triangulated the other way, a second flat shell over the first, the two sides of a slab too thin to
+    enclose anything (prusa_lnl3d_d5_bed: a wall 4e-4 mm thick on average). Their pieces, each kept as
+    its own flat shell, would lie on their twins' and cross them once inset or rounded to float32
+    (bench/README.md, pairs4); one layer stands for the others. Sides: the faces joined across edges
+    where their normals differ by less than 60 degrees."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
@@ -143,19 +143,11 @@ def _one_side(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, front:
     graph = coo_matrix((np.ones(int(joined.sum()), np.int8), (a[joined], b[joined])), shape=(len(front),) * 2)
     side = connected_components(graph, directed=False)[1]
     side_area = np.bincount(side, weights=area)
-    side_shell = np.zeros(len(side_area), np.int64)
-    side_shell[side] = shell[front]
-    # the largest side of each shell: sides sorted by (shell, area), the last of each shell
-    by = np.lexsort((side_area, side_shell))
-    last = np.r_[side_shell[by][1:] != side_shell[by][:-1], True]
-    largest = np.zeros(len(side_area), bool)
-    largest[by[last]] = True
-    other = ~largest[side]
-    if not other.any():
-        return front
-    near = _all_within(tri[other], tri[~other], reach)
-    far_shells = np.unique(shell[front[other][~near]])
-    return front[~other | np.isin(shell[front], far_shells)]
+    kept = np.zeros(len(side_area), bool)
+    for k in np.argsort(-side_area, kind="stable"):  # the largest first: a side goes only for sides that stay
+        mine = side == k
+        kept[k] = not kept.any() or not _all_within(tri[mine], tri[kept[side]], reach).all()
+    return front[kept[side]]
 
 
 def _crossing_flat_shells(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, flat: np.ndarray) -> np.ndarray:

@@ -33,6 +33,9 @@ _INTERSECTION = FACE_KINDS.index("intersection")
 # half the faithful gate of the CAD and synthetic sets (1e-3, bench/README.md), as the removed
 # pieces are tested at seven points each, not everywhere.
 BURIED_REACH = 5e-4
+# Two faces of a flat shell at an edge are of one side when their normals meet at this cosine or
+# more (60 degrees): a slab's rim, at right angles to its faces, parts its two sides.
+SIDE_COS = 0.5
 # Faces of a mesh at most for flat shells to be cut (the engine's limit, intersections/budget.py).
 BURY_MAX_FACES = MAX_FACES
 
@@ -69,7 +72,8 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
     crossing = _crossing_flat_shells(vertices, faces, shell, flat)
     if len(crossing) == 0:
         return same
-    front = _front_layer(faces, shell, crossing)
+    diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+    front = _one_side(vertices, faces, shell, _front_layer(faces, shell, crossing), KEPT_NEAR * diag)
     solid = ~flat[shell]
     from worker.repair.intersections import split_sheet  # the engine: only when a flat shell crosses
 
@@ -80,7 +84,6 @@ def cut_buried_flat_shells(vertices: np.ndarray, faces: np.ndarray, face_kind: n
         return BuriedCut(vertices, faces, face_kind, kept_because=f"cutting them failed ({type(e).__name__}: {e})")
     outside, outside_source = pieces[~in_solid], front[piece_source[~in_solid]]
     inside, inside_source = pieces[in_solid], front[piece_source[in_solid]]
-    diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
     solid_tri = vertices[faces[solid]]
     result = np.concatenate([solid_tri, outside])
     area, deep = _removed_beyond(vertices, faces, front, (outside, outside_source), result, BURIED_REACH * diag)
@@ -109,6 +112,42 @@ def _front_layer(faces: np.ndarray, shell: np.ndarray, shells: np.ndarray) -> np
     key = np.sort(faces[ids], axis=1)
     _, first = np.unique(key, axis=0, return_index=True)
     return ids[np.sort(first)]
+
+
+def _one_side(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, front: np.ndarray,
+              reach: float) -> np.ndarray:
+    """Face ids: of front (the first of each face-and-back-face pair), the sides that do not lie within
+    reach of larger sides kept (of any of these shells): a back layer on vertices of its own or
+    triangulated the other way, a second flat shell over the first, the two sides of a slab too thin to
+    enclose anything (prusa_lnl3d_d5_bed: a wall 4e-4 mm thick on average). Their pieces, each kept as
+    its own flat shell, would lie on their twins' and cross them once inset or rounded to float32
+    (bench/README.md, pairs4); one layer stands for the others. Sides: the faces joined across edges
+    where their normals differ by less than 60 degrees."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from worker.repair.intersections.geometry import edge_table
+
+    tri = vertices[faces[front]]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = 0.5 * np.linalg.norm(normal, axis=1)
+    normal /= np.maximum(2 * area, 1e-300)[:, None]
+    _, fe = edge_table(faces[front])
+    flat_e = fe.ravel()
+    order = np.argsort(flat_e, kind="stable")
+    e_sorted, f_sorted = flat_e[order], np.repeat(np.arange(len(front)), 3)[order]
+    uses = np.bincount(flat_e)
+    pair = (e_sorted[1:] == e_sorted[:-1]) & (uses[e_sorted[1:]] == 2)
+    a, b = f_sorted[:-1][pair], f_sorted[1:][pair]
+    joined = np.einsum("ij,ij->i", normal[a], normal[b]) > SIDE_COS
+    graph = coo_matrix((np.ones(int(joined.sum()), np.int8), (a[joined], b[joined])), shape=(len(front),) * 2)
+    side = connected_components(graph, directed=False)[1]
+    side_area = np.bincount(side, weights=area)
+    kept = np.zeros(len(side_area), bool)
+    for k in np.argsort(-side_area, kind="stable"):  # the largest first: a side goes only for sides that stay
+        mine = side == k
+        kept[k] = not kept.any() or not _all_within(tri[mine], tri[kept[side]], reach).all()
+    return front[kept[side]]
 
 
 def _crossing_flat_shells(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, flat: np.ndarray) -> np.ndarray:

@@ -211,6 +211,33 @@ def test_repair_plate_a_failing_object_does_not_sink_the_others(tmp_path):
     assert [name for name, _ in read_back(tmp_path / "o.3mf")[1]] == ["good"]
 
 
+def test_build_item_that_flattens_its_object_is_not_reported_solid(tmp_path):
+    """An item whose transform scales x by 0 places a flat square: repaired in its own frame the
+    cube would be "already_solid" while the file written is flat; repaired as placed it is
+    refused (no volume), and a rotated, mirrored, scaled placement still keeps its frame."""
+    v, f = cube(10.0)
+    body = "".join(f'<vertex x="{x}" y="{y}" z="{z}"/>' for x, y, z in v)
+    tris = "".join(f'<triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in f)
+
+    def model(transform: str) -> str:
+        return (f'<?xml version="1.0" encoding="UTF-8"?><model unit="millimeter" {NS}><resources><object id="1" '
+                f'type="model"><mesh><vertices>{body}</vertices><triangles>{tris}</triangles></mesh></object>'
+                f'</resources><build><item objectid="1" transform="{transform}"/></build></model>')
+
+    flat = tmp_path / "flat.3mf"
+    flat.write_bytes(package(model("0 0 0 0 1 0 0 0 1 5 0 0")))
+    report = repair_path(flat, {"stl": tmp_path / "flat.stl"}).outcome.report
+    assert report.status == "refused" and report.verification.volume == 0.0
+    assert not (tmp_path / "flat.stl").exists()
+    kept = tmp_path / "mirrored.3mf"
+    kept.write_bytes(package(model("0 -2 0 2 0 0 0 0 -2 5 0 0")))  # a quarter turn, mirrored, scaled by 2
+    run = repair_path(kept, {"stl": tmp_path / "m.stl"})
+    assert run.outcome.report.status == "already_solid" and run.outcome.report.objects == []
+    assert run.outcome.report.verification.volume == pytest.approx(8000.0)
+    out = read_mesh(tmp_path / "m.stl")
+    assert out.report.bbox_min == pytest.approx((5.0, -20.0, -20.0)) and out.report.bbox_max == pytest.approx((25.0, 0.0, 0.0))
+
+
 def test_repair_obj_groups_object_by_object(tmp_path):
     v, f = cracked_cube(size=10.0)
     w, g = cube(5.0)

@@ -92,7 +92,7 @@ def repair_path(input_path: str | Path, outputs: Mapping[MeshFormat, str | Path]
     placed = [_placed(part, outcome) for part, outcome in kept]
     if kept:
         v, f, kinds = _joined(placed, [outcome.face_kind for _, outcome in kept])
-        if n > 1:
+        if n > 1 or _scales(file.parts[0].transform):  # the object's own check is not of what is written
             report.verification = verify_solid(v, f)
             report.warnings.extend(_overlaps([part.name for part, _ in kept], [p[0] for p in placed]))
         if report.status != "refused":
@@ -144,6 +144,13 @@ def _joined(placed: list[tuple[np.ndarray, np.ndarray]],
     offsets = np.cumsum([0] + [len(p[0]) for p in placed[:-1]])
     f = np.concatenate([p[1] + o for p, o in zip(placed, offsets, strict=True)])
     return v, f, np.concatenate(kinds)
+
+
+def _scales(transform: np.ndarray) -> bool:
+    """The placement changes sizes (not a rotation, reflection and shift): volume and area as
+    written differ from the object's own."""
+    m = transform[:3, :3]
+    return not np.allclose(m.T @ m, np.eye(3), rtol=0.0, atol=1e-9)
 
 
 def _placed(part: MeshPart, outcome: RepairOutcome) -> tuple[np.ndarray, np.ndarray]:

@@ -184,7 +184,10 @@ def read_3mf_model(data: bytes) -> ThreeMFModel:
         v, f = _flatten(model, obj, np.eye(4), 0, cache, budget)
         if not len(f):
             continue
-        parts.append(ThreeMFPart(name=obj.GetName() or f"object {obj.GetResourceID()}", vertices=v * scale,
+        v = v * scale
+        if _flattening(transform):  # repaired as placed: the object the build holds is flat, not the one defined
+            v, transform = v @ transform[:3, :3].T + transform[:3, 3], np.eye(4)
+        parts.append(ThreeMFPart(name=obj.GetName() or f"object {obj.GetResourceID()}", vertices=v,
                                  faces=f, transform=transform, object_type=_object_type(obj),
                                  part_number=item.GetPartNumber() or ""))
     if not parts:
@@ -252,6 +255,15 @@ def _buffer(mesh: Any, record: Any, n: int, getter: str, dtype: type) -> np.ndar
     needed = ctypes.c_uint64(0)
     mesh._wrapper.checkError(mesh, getattr(mesh._wrapper.lib, getter)(mesh._handle, ctypes.c_uint64(n), needed, buf))
     return np.frombuffer(buf, dtype=dtype).reshape(-1, 3)
+
+
+def _flattening(transform: np.ndarray) -> bool:
+    """A placement that collapses its object onto a plane, line or point (a zero scale): its
+    determinant is nothing beside its size (a rotation and scaling s has |det| = s³, about a
+    fifth of its Frobenius norm cubed). Repairing such an object in its own frame would report
+    a solid where the build holds none."""
+    m = transform[:3, :3]
+    return not np.isfinite(m).all() or abs(float(np.linalg.det(m))) <= 1e-9 * float(np.linalg.norm(m)) ** 3
 
 
 def _transform(t: Any) -> np.ndarray:

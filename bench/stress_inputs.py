@@ -7,6 +7,8 @@ Clean solids (trimesh primitives, manifold3d unions of two of them, the corpus's
 two or three at once, and are written in every format the repair reads. Each case is a directory
 ``NAME/`` holding ``case.<ext>``, ``truth.stl`` (the solid a faithful repair gives back) and
 ``case.json`` (base, defects, format). Deterministic for a seed. Run them with ``stress_run.py``.
+``--units`` writes instead five of the synthetic corpus's cracked exports as if written in inches
+and in metres (the same part, every coordinate scaled).
 """
 
 from __future__ import annotations
@@ -408,12 +410,41 @@ def cases(seed: int, combos: int) -> list[tuple[str, str, list[str], str]]:
     return out
 
 
+SCALED = ("syn_s0_000_box", "syn_s0_001_cylinder", "syn_s0_003_plate_holes", "syn_s0_005_sphere_perforated",
+          "syn_s0_007_box_tjunction")
+UNITS = {"in": 1 / 25.4, "m": 1e-3}  # the same part written in inches, in metres
+
+
+def scaled_corpus(out: Path) -> int:
+    """The synthetic corpus's cracked CAD exports (case.stl, truth.stl) as written in other units:
+    the same file, every coordinate times 1/25.4 or 1e-3 (float32 as STL stores it)."""
+    n = 0
+    for name in SCALED:
+        src = CORPUS / "synthetic" / name
+        if not (src / "case.stl").is_file():
+            continue
+        for unit, k in UNITS.items():
+            d = out / f"units_{unit}__{name}"
+            d.mkdir(parents=True, exist_ok=True)
+            for what in ("case", "truth"):
+                m = trimesh.load(src / f"{what}.stl", process=False, force="mesh")
+                trimesh.Trimesh(np.asarray(m.vertices) * k, m.faces, process=False).export(d / f"{what}.stl")
+            (d / "case.json").write_text(json.dumps({"base": name, "defects": [f"units_{unit}"], "format": "stl",
+                                                     "input": "case.stl", "faces": int(len(m.faces))}, indent=1))
+            n += 1
+    return n
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=Path("/tmp/robust1/stress"))
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--combos", type=int, default=24)
+    ap.add_argument("--units", action="store_true", help="only the corpus's cracked exports in inches and metres")
     args = ap.parse_args()
+    if args.units:
+        print(f"{scaled_corpus(args.out)} cases in {args.out}", file=sys.stderr)
+        return 0
     solids = bases()
     for i, (name, base, defects, fmt) in enumerate(cases(args.seed, args.combos)):
         rng = np.random.default_rng([args.seed, i])

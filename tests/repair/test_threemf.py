@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.meshes import cracked_cube, cube, flat_sheet, obj_bytes
+from tests.meshes import cracked_cube, cube, flat_sheet, obj_bytes, uv_sphere
 from worker.repair.errors import Invalid3mfError
 from worker.repair.io.formats import read_mesh
 from worker.repair.io.threemf import MAX_COMPONENT_DEPTH, _locale_kept, read_3mf_model
@@ -250,6 +250,45 @@ def test_repair_obj_groups_object_by_object(tmp_path):
     report = repair_path(src, {"stl": tmp_path / "o.stl"}).outcome.report
     assert [(o.name, o.status) for o in report.objects] == [("big", "repaired"), ("small", "already_solid")]
     assert report.ok and report.input.objects == 2
+
+
+def test_obj_groups_of_one_surface_stay_one_object(tmp_path):
+    """One closed solid written with a group per side (per CAD face or material, as exporters do):
+    by shared indices (the sphere's two halves) or by each group's own copy of its corners (the
+    cube's six sides, every corner written three times). Split into objects, every side was a flat
+    sheet refused and the halves were closed across the equator into two touching solids; as one
+    surface each is a solid as read. A separate body in the same file stays its own object."""
+    v, f = uv_sphere(24, 12)
+    north = v[f].mean(axis=1)[:, 2] > 0
+    lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in v.tolist()]
+    for name, half in (("north", north), ("south", ~north)):
+        lines += [f"g {name}", f"usemtl {name}"] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in f[half]]
+    halves = tmp_path / "halves.obj"
+    halves.write_text("\n".join(lines) + "\n")
+    run = repair_path(halves, {"stl": tmp_path / "h.stl"})
+    report = run.outcome.report
+    assert report.status == "already_solid" and report.input.objects == 1 and report.objects == []
+    assert report.verification.watertight and len(run.outcome.faces) == len(f)
+    assert report.verification.volume == pytest.approx(float(np.sum(np.einsum("ij,ij->i", v[f[:, 0]],
+                                                        np.cross(v[f[:, 1]], v[f[:, 2]])))) / 6.0)
+
+    cv, cf = cube(10.0)
+    side = np.arange(len(cf)) // 2  # two triangles per side
+    lines, base = [], 0
+    for k in range(6):
+        lines.append(f"o side{k}")
+        lines += [f"v {x} {y} {z}" for x, y, z in cv]  # each side writes the cube's corners again
+        lines += [f"f {a + 1 + base} {b + 1 + base} {c + 1 + base}" for a, b, c in cf[side == k]]
+        base += len(cv)
+    lines += ["o spare"] + [f"v {x + 30} {y} {z}" for x, y, z in cv]
+    lines += [f"f {a + 1 + base} {b + 1 + base} {c + 1 + base}" for a, b, c in cf]
+    sides = tmp_path / "sides.obj"
+    sides.write_text("\n".join(lines) + "\n")
+    report = repair_path(sides, {"stl": tmp_path / "s.stl"}).outcome.report
+    assert report.ok and report.input.objects == 2
+    assert [(o.name, o.status, o.in_output) for o in report.objects] == [("side0", "already_solid", True),
+                                                                         ("spare", "already_solid", True)]
+    assert report.verification.volume == pytest.approx(2000.0) and report.verification.watertight
 
 
 def test_single_object_repair_matches_the_pipeline(tmp_path):

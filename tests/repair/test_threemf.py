@@ -253,11 +253,11 @@ def test_repair_obj_groups_object_by_object(tmp_path):
 
 
 def test_obj_groups_of_one_surface_stay_one_object(tmp_path):
-    """One closed solid written with a group per side (per CAD face or material, as exporters do):
-    by shared indices (the sphere's two halves) or by each group's own copy of its corners (the
-    cube's six sides, every corner written three times). Split into objects, every side was a flat
-    sheet refused and the halves were closed across the equator into two touching solids; as one
-    surface each is a solid as read. A separate body in the same file stays its own object."""
+    """One closed solid written with a group per part of its surface (per material or CAD face,
+    as exporters do), the groups' faces on shared vertices. Split into objects, the two halves of
+    a sphere were each closed across the equator into two touching solids, and a cube's six
+    sides were six flat sheets, all refused; as one surface each is a solid as read. A body on
+    vertices of its own stays its own object, also where it touches another at equal coordinates."""
     v, f = uv_sphere(24, 12)
     north = v[f].mean(axis=1)[:, 2] > 0
     lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in v.tolist()]
@@ -274,21 +274,17 @@ def test_obj_groups_of_one_surface_stay_one_object(tmp_path):
 
     cv, cf = cube(10.0)
     side = np.arange(len(cf)) // 2  # two triangles per side
-    lines, base = [], 0
+    lines = [f"v {x} {y} {z}" for x, y, z in cv] + [f"v {x + 10} {y} {z}" for x, y, z in cv]
     for k in range(6):
-        lines.append(f"o side{k}")
-        lines += [f"v {x} {y} {z}" for x, y, z in cv]  # each side writes the cube's corners again
-        lines += [f"f {a + 1 + base} {b + 1 + base} {c + 1 + base}" for a, b, c in cf[side == k]]
-        base += len(cv)
-    lines += ["o spare"] + [f"v {x + 30} {y} {z}" for x, y, z in cv]
-    lines += [f"f {a + 1 + base} {b + 1 + base} {c + 1 + base}" for a, b, c in cf]
+        lines += [f"o side{k}"] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in cf[side == k]]
+    lines += ["o spare"] + [f"f {a + 9} {b + 9} {c + 9}" for a, b, c in cf]  # touches side3 at x = 10
     sides = tmp_path / "sides.obj"
     sides.write_text("\n".join(lines) + "\n")
     report = repair_path(sides, {"stl": tmp_path / "s.stl"}).outcome.report
     assert report.ok and report.input.objects == 2
     assert [(o.name, o.status, o.in_output) for o in report.objects] == [("side0", "already_solid", True),
                                                                          ("spare", "already_solid", True)]
-    assert report.verification.volume == pytest.approx(2000.0) and report.verification.watertight
+    assert report.verification.volume == pytest.approx(2000.0)
 
 
 def test_single_object_repair_matches_the_pipeline(tmp_path):

@@ -65,11 +65,12 @@ def _stem(path: str | os.PathLike[str]) -> str:
 
 def obj_groups(data: bytes) -> tuple[MeshPart, ...]:
     """The faces of an OBJ split by its ``o`` / ``g`` lines (groups without faces dropped), each
-    on the vertices it uses (``obj.read_obj``). Groups that share a vertex (an index, or the same
-    coordinates written again) are one surface cut into groups, one per material or per CAD
-    face, not separate objects: they stay one part, named by its first group."""
+    on the vertices it uses (``obj.read_obj``). Groups whose faces use one vertex (index) are one
+    surface cut into groups, one per material or per CAD face, not separate objects: they stay one
+    part, named by its first group. Groups that only meet at equal coordinates written twice stay
+    apart (separately written objects that touch, as Blender writes them)."""
     obj = read_obj(data)
-    body = _touching_groups(obj.vertices, obj.faces, obj.face_group, len(obj.names))
+    body = _touching_groups(obj.faces, obj.face_group, len(obj.names))
     parts = []
     for k in np.unique(body[obj.face_group]).tolist():
         members = np.flatnonzero(body == k)
@@ -80,15 +81,13 @@ def obj_groups(data: bytes) -> tuple[MeshPart, ...]:
     return tuple(parts)
 
 
-def _touching_groups(vertices: np.ndarray, faces: np.ndarray, face_group: np.ndarray, n_groups: int) -> np.ndarray:
-    """(n_groups,) label of each group's body: groups joined when their faces use one vertex
-    position (bit-identical coordinates), directly or through other groups. Labels are the
-    smallest group index of each body, so bodies come in the order their first group does."""
-    _, position = np.unique(vertices, axis=0, return_inverse=True)
-    corner_group = np.repeat(face_group, 3)
-    pairs = np.unique(np.stack([position.reshape(-1)[faces.reshape(-1)], corner_group], axis=1), axis=0)
+def _touching_groups(faces: np.ndarray, face_group: np.ndarray, n_groups: int) -> np.ndarray:
+    """(n_groups,) label of each group's body: groups joined when their faces use one vertex,
+    directly or through other groups. Labels are the smallest group index of each body, so bodies
+    come in the order their first group does."""
+    pairs = np.unique(np.stack([faces.reshape(-1), np.repeat(face_group, 3)], axis=1), axis=0)
     label = np.arange(n_groups)
-    while True:  # min-label propagation over groups that meet at a position (a few rounds: groups are few)
+    while True:  # min-label propagation over groups that share a vertex (a few rounds: groups are few)
         low = np.full(int(pairs[:, 0].max()) + 1 if len(pairs) else 0, n_groups)
         np.minimum.at(low, pairs[:, 0], label[pairs[:, 1]])
         new = label.copy()

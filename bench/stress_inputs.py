@@ -370,6 +370,15 @@ def write(mesh: Mesh, path_stem: Path, fmt: str) -> Path:
                      + "usemtl default\ns 1\n"
                      + "".join(f"f {a + 1}/{a + 1}/{a + 1} {b + 1}/{b + 1}/{b + 1} {c + 1}/{c + 1}/{c + 1}\n"
                                for a, b, c in f))
+    elif fmt == "obj_groups":  # one group per side (dominant normal axis and sign), as per-face CAD exports
+        p = path_stem.with_suffix(".obj")
+        n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+        axis = np.argmax(np.abs(n), axis=1)
+        side = axis * 2 + (n[np.arange(len(f)), axis] > 0)
+        p.write_text("".join(f"v {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in v)
+                     + "".join(f"g side{k}\nusemtl m{k}\n" + "".join(f"f {a + 1} {b + 1} {c + 1}\n"
+                                                                      for a, b, c in f[side == k])
+                               for k in np.unique(side).tolist()))
     elif fmt in ("ply", "ply_ascii"):
         p = path_stem.with_suffix(".ply")
         p.write_bytes(trimesh.exchange.ply.export_ply(m, encoding="binary" if fmt == "ply" else "ascii"))
@@ -407,6 +416,9 @@ def cases(seed: int, combos: int) -> list[tuple[str, str, list[str], str]]:
         b = str(rng.choice(names))
         fmt = str(rng.choice(FORMATS)) if rng.random() < 0.3 else "stl"
         out.append((f"combo{i:02d}_{'+'.join(ds)}__{b}__{fmt}", b, ds, fmt))
+    for d in ("hole_patch", "soup_1e-6", "flip_patch"):  # added after the rest: earlier cases keep their seeds
+        b = str(rng.choice(prim))
+        out.append((f"fmt_obj_groups__{d}__{b}", b, [d], "obj_groups"))
     return out
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.meshes import cracked_cube, cube, flat_sheet, obj_bytes
+from tests.meshes import cracked_cube, cube, flat_sheet, obj_bytes, uv_sphere
 from worker.repair.errors import Invalid3mfError
 from worker.repair.io.formats import read_mesh
 from worker.repair.io.threemf import MAX_COMPONENT_DEPTH, _locale_kept, read_3mf_model
@@ -211,6 +211,33 @@ def test_repair_plate_a_failing_object_does_not_sink_the_others(tmp_path):
     assert [name for name, _ in read_back(tmp_path / "o.3mf")[1]] == ["good"]
 
 
+def test_build_item_that_flattens_its_object_is_not_reported_solid(tmp_path):
+    """An item whose transform scales x by 0 places a flat square: repaired in its own frame the
+    cube would be "already_solid" while the file written is flat; repaired as placed it is
+    refused (no volume), and a rotated, mirrored, scaled placement still keeps its frame."""
+    v, f = cube(10.0)
+    body = "".join(f'<vertex x="{x}" y="{y}" z="{z}"/>' for x, y, z in v)
+    tris = "".join(f'<triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in f)
+
+    def model(transform: str) -> str:
+        return (f'<?xml version="1.0" encoding="UTF-8"?><model unit="millimeter" {NS}><resources><object id="1" '
+                f'type="model"><mesh><vertices>{body}</vertices><triangles>{tris}</triangles></mesh></object>'
+                f'</resources><build><item objectid="1" transform="{transform}"/></build></model>')
+
+    flat = tmp_path / "flat.3mf"
+    flat.write_bytes(package(model("0 0 0 0 1 0 0 0 1 5 0 0")))
+    report = repair_path(flat, {"stl": tmp_path / "flat.stl"}).outcome.report
+    assert report.status == "refused" and report.verification.volume == 0.0
+    assert not (tmp_path / "flat.stl").exists()
+    kept = tmp_path / "mirrored.3mf"
+    kept.write_bytes(package(model("0 -2 0 2 0 0 0 0 -2 5 0 0")))  # a quarter turn, mirrored, scaled by 2
+    run = repair_path(kept, {"stl": tmp_path / "m.stl"})
+    assert run.outcome.report.status == "already_solid" and run.outcome.report.objects == []
+    assert run.outcome.report.verification.volume == pytest.approx(8000.0)
+    out = read_mesh(tmp_path / "m.stl")
+    assert out.report.bbox_min == pytest.approx((5.0, -20.0, -20.0)) and out.report.bbox_max == pytest.approx((25.0, 0.0, 0.0))
+
+
 def test_repair_obj_groups_object_by_object(tmp_path):
     v, f = cracked_cube(size=10.0)
     w, g = cube(5.0)
@@ -223,6 +250,41 @@ def test_repair_obj_groups_object_by_object(tmp_path):
     report = repair_path(src, {"stl": tmp_path / "o.stl"}).outcome.report
     assert [(o.name, o.status) for o in report.objects] == [("big", "repaired"), ("small", "already_solid")]
     assert report.ok and report.input.objects == 2
+
+
+def test_obj_groups_of_one_surface_stay_one_object(tmp_path):
+    """One closed solid written with a group per part of its surface (per material or CAD face,
+    as exporters do), the groups' faces on shared vertices. Split into objects, the two halves of
+    a sphere were each closed across the equator into two touching solids, and a cube's six
+    sides were six flat sheets, all refused; as one surface each is a solid as read. A body on
+    vertices of its own stays its own object, also where it touches another at equal coordinates."""
+    v, f = uv_sphere(24, 12)
+    north = v[f].mean(axis=1)[:, 2] > 0
+    lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in v.tolist()]
+    for name, half in (("north", north), ("south", ~north)):
+        lines += [f"g {name}", f"usemtl {name}"] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in f[half]]
+    halves = tmp_path / "halves.obj"
+    halves.write_text("\n".join(lines) + "\n")
+    run = repair_path(halves, {"stl": tmp_path / "h.stl"})
+    report = run.outcome.report
+    assert report.status == "already_solid" and report.input.objects == 1 and report.objects == []
+    assert report.verification.watertight and len(run.outcome.faces) == len(f)
+    assert report.verification.volume == pytest.approx(float(np.sum(np.einsum("ij,ij->i", v[f[:, 0]],
+                                                        np.cross(v[f[:, 1]], v[f[:, 2]])))) / 6.0)
+
+    cv, cf = cube(10.0)
+    side = np.arange(len(cf)) // 2  # two triangles per side
+    lines = [f"v {x} {y} {z}" for x, y, z in cv] + [f"v {x + 10} {y} {z}" for x, y, z in cv]
+    for k in range(6):
+        lines += [f"o side{k}"] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in cf[side == k]]
+    lines += ["o spare"] + [f"f {a + 9} {b + 9} {c + 9}" for a, b, c in cf]  # touches side3 at x = 10
+    sides = tmp_path / "sides.obj"
+    sides.write_text("\n".join(lines) + "\n")
+    report = repair_path(sides, {"stl": tmp_path / "s.stl"}).outcome.report
+    assert report.ok and report.input.objects == 2
+    assert [(o.name, o.status, o.in_output) for o in report.objects] == [("side0", "already_solid", True),
+                                                                         ("spare", "already_solid", True)]
+    assert report.verification.volume == pytest.approx(2000.0)
 
 
 def test_single_object_repair_matches_the_pipeline(tmp_path):

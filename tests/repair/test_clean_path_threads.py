@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tests import meshes
-from worker.repair import background, pipeline
+from worker.repair import background, detect, pipeline
 from worker.repair.finish import manifold_ahead
 from worker.repair.finish.manifold_ahead import SolidAhead
 from worker.repair.geometry import six_volumes_and_areas
@@ -141,18 +141,18 @@ def test_the_pipeline_writes_and_reports_the_same_with_work_ahead(case: str, tmp
     _threaded(monkeypatch)
     monkeypatch.setattr(stl, "PARALLEL_MIN_FACES", 0)
     started: list[SolidAhead | None] = []
-    real = pipeline.start_solid_ahead
+    real = detect.start_solid_ahead
 
     def spy(vertices: np.ndarray, faces: np.ndarray) -> SolidAhead | None:
         started.append(real(vertices, faces))
         return started[-1]
 
-    monkeypatch.setattr(pipeline, "start_solid_ahead", spy)
+    monkeypatch.setattr(detect, "start_solid_ahead", spy)
     ahead = run("ahead")
     assert len(started) == 1
     _serial(monkeypatch)
     monkeypatch.setattr(stl, "PARALLEL_MIN_FACES", 1 << 62)
-    monkeypatch.setattr(pipeline, "start_solid_ahead", lambda *a: None)
+    monkeypatch.setattr(detect, "start_solid_ahead", lambda *a: None)
     serial = run("serial")
     assert ahead == serial
     assert ahead[0]["verification"]["manifold3d_ok"]

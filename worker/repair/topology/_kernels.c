@@ -34,6 +34,25 @@ static int get_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t bytes, int writ
     return 0;
 }
 
+/* The buffers objs[0..count), each of at least sizes[i] bytes, the ones from first_writable on writable;
+ * on failure those already taken are released and -1 returned with the error set. */
+static int get_buffers(PyObject *const *objs, Py_buffer *views, const Py_ssize_t *sizes, const char *const *names,
+                       int count, int first_writable) {
+    for (int i = 0; i < count; i++) {
+        if (get_buffer(objs[i], &views[i], sizes[i], i >= first_writable, names[i]) < 0) {
+            while (i-- > 0)
+                PyBuffer_Release(&views[i]);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static void release_buffers(Py_buffer *views, int count) {
+    for (int i = 0; i < count; i++)
+        PyBuffer_Release(&views[i]);
+}
+
 /* ---- group_rows ------------------------------------------------------------------------------------ */
 
 static inline uint64_t hash_words(const uint32_t *w, Py_ssize_t nw) {
@@ -143,20 +162,14 @@ static PyObject *group_rows(PyObject *self, PyObject *args) {
         return PyErr_Format(PyExc_ValueError, "group_rows: n = %zd, words = %zd", n, nw);
     if (n >= (Py_ssize_t)0x7FFFFFFF)
         return PyLong_FromLong(-1);
-    Py_buffer rows_b, inv_b, first_b;
-    if (get_buffer(rows_obj, &rows_b, n * nw * 4, 0, "rows") < 0)
+    PyObject *const objs[3] = {rows_obj, inverse_obj, first_obj};
+    const Py_ssize_t sizes[3] = {n * nw * 4, n * 8, n * 8};
+    const char *const names[3] = {"rows", "inverse", "first"};
+    Py_buffer bufs[3];
+    if (get_buffers(objs, bufs, sizes, names, 3, 1) < 0)
         return NULL;
-    if (get_buffer(inverse_obj, &inv_b, n * 8, 1, "inverse") < 0) {
-        PyBuffer_Release(&rows_b);
-        return NULL;
-    }
-    if (get_buffer(first_obj, &first_b, n * 8, 1, "first") < 0) {
-        PyBuffer_Release(&rows_b);
-        PyBuffer_Release(&inv_b);
-        return NULL;
-    }
-    const uint32_t *rows = rows_b.buf;
-    int64_t *inverse = inv_b.buf, *first = first_b.buf;
+    const uint32_t *rows = bufs[0].buf;
+    int64_t *inverse = bufs[1].buf, *first = bufs[2].buf;
     /* the distinct rows, compact: probes compare against this small array, not the scattered input */
     uint32_t *distinct = malloc((size_t)(n > 0 ? n : 1) * nw * sizeof(uint32_t));
     size_t cap = 64;
@@ -178,9 +191,7 @@ static PyObject *group_rows(PyObject *self, PyObject *args) {
 
     free(table);
     free(distinct);
-    PyBuffer_Release(&rows_b);
-    PyBuffer_Release(&inv_b);
-    PyBuffer_Release(&first_b);
+    release_buffers(bufs, 3);
     if (failed || distinct == NULL)
         return PyErr_NoMemory();
     return PyLong_FromSsize_t(k);
@@ -227,21 +238,15 @@ static PyObject *edge_sort(PyObject *self, PyObject *args) {
         return PyErr_Format(PyExc_ValueError, "edge_sort: m = %zd, n = %zd", m, n);
     if (3 * (uint64_t)m > 0xFFFFFFFFULL || (uint64_t)n > 0x7FFFFFFFULL)
         Py_RETURN_NONE;
-    Py_buffer faces_b, packed_b, ends_b;
-    if (get_buffer(faces_obj, &faces_b, m * 24, 0, "faces") < 0)
+    PyObject *const objs[3] = {faces_obj, packed_obj, ends_obj};
+    const Py_ssize_t sizes[3] = {m * 24, m * 24, n * 8};
+    const char *const names[3] = {"faces", "packed", "ends"};
+    Py_buffer bufs[3];
+    if (get_buffers(objs, bufs, sizes, names, 3, 1) < 0)
         return NULL;
-    if (get_buffer(packed_obj, &packed_b, m * 24, 1, "packed") < 0) {
-        PyBuffer_Release(&faces_b);
-        return NULL;
-    }
-    if (get_buffer(ends_obj, &ends_b, n * 8, 1, "ends") < 0) {
-        PyBuffer_Release(&faces_b);
-        PyBuffer_Release(&packed_b);
-        return NULL;
-    }
-    const int64_t *faces = faces_b.buf;
-    uint64_t *packed = packed_b.buf;
-    int64_t *ends = ends_b.buf;
+    const int64_t *faces = bufs[0].buf;
+    uint64_t *packed = bufs[1].buf;
+    int64_t *ends = bufs[2].buf;
     Py_ssize_t h = 3 * m, n_edges = 0, n_two = 0;
     int bad = 0;
 
@@ -285,9 +290,7 @@ static PyObject *edge_sort(PyObject *self, PyObject *args) {
     }
     Py_END_ALLOW_THREADS
 
-    PyBuffer_Release(&faces_b);
-    PyBuffer_Release(&packed_b);
-    PyBuffer_Release(&ends_b);
+    release_buffers(bufs, 3);
     if (bad)
         Py_RETURN_NONE;
     return Py_BuildValue("nn", n_edges, n_two);
@@ -305,19 +308,14 @@ static PyObject *edge_collect(PyObject *self, PyObject *args) {
         return NULL;
     Py_ssize_t h = 3 * m;
     const Py_ssize_t sizes[8] = {h * 8, n * 8, e * 16, e * 8, h * 8, h * 8, k2 * 16, k2};
-    const char *names[8] = {"packed", "ends", "edges", "count", "edge_index", "twin", "pairs", "consistent"};
-    Py_buffer b[8];
-    for (int i = 0; i < 8; i++) {
-        if (get_buffer(objs[i], &b[i], sizes[i], i >= 2, names[i]) < 0) {
-            while (i-- > 0)
-                PyBuffer_Release(&b[i]);
-            return NULL;
-        }
-    }
-    const uint64_t *packed = b[0].buf;
-    const int64_t *ends = b[1].buf;
-    int64_t *edges = b[2].buf, *count = b[3].buf, *edge_index = b[4].buf, *twin = b[5].buf, *pairs = b[6].buf;
-    char *consistent = b[7].buf;
+    const char *const names[8] = {"packed", "ends", "edges", "count", "edge_index", "twin", "pairs", "consistent"};
+    Py_buffer bufs[8];
+    if (get_buffers(objs, bufs, sizes, names, 8, 2) < 0)
+        return NULL;
+    const uint64_t *packed = bufs[0].buf;
+    const int64_t *ends = bufs[1].buf;
+    int64_t *edges = bufs[2].buf, *count = bufs[3].buf, *edge_index = bufs[4].buf, *twin = bufs[5].buf, *pairs = bufs[6].buf;
+    char *consistent = bufs[7].buf;
     Py_ssize_t written = 0, written_two = 0;
 
     Py_BEGIN_ALLOW_THREADS
@@ -355,8 +353,7 @@ static PyObject *edge_collect(PyObject *self, PyObject *args) {
     written_two = p;
     Py_END_ALLOW_THREADS
 
-    for (int i = 0; i < 8; i++)
-        PyBuffer_Release(&b[i]);
+    release_buffers(bufs, 8);
     if (written != e || written_two != k2)
         return PyErr_Format(PyExc_ValueError, "edge_collect: %zd edges, %zd pairs, expected %zd, %zd",
                             written, written_two, e, k2);
@@ -385,20 +382,14 @@ static PyObject *connected_labels(PyObject *self, PyObject *args) {
         return NULL;
     if (e < 0 || n < 0)
         return PyErr_Format(PyExc_ValueError, "connected_labels: e = %zd, n = %zd", e, n);
-    Py_buffer lo_b, hi_b, lab_b;
-    if (get_buffer(lo_obj, &lo_b, e * 8, 0, "lo") < 0)
+    PyObject *const objs[3] = {lo_obj, hi_obj, labels_obj};
+    const Py_ssize_t sizes[3] = {e * 8, e * 8, n * 8};
+    const char *const names[3] = {"lo", "hi", "labels"};
+    Py_buffer bufs[3];
+    if (get_buffers(objs, bufs, sizes, names, 3, 2) < 0)
         return NULL;
-    if (get_buffer(hi_obj, &hi_b, e * 8, 0, "hi") < 0) {
-        PyBuffer_Release(&lo_b);
-        return NULL;
-    }
-    if (get_buffer(labels_obj, &lab_b, n * 8, 1, "labels") < 0) {
-        PyBuffer_Release(&lo_b);
-        PyBuffer_Release(&hi_b);
-        return NULL;
-    }
-    const int64_t *lo = lo_b.buf, *hi = hi_b.buf;
-    int64_t *parent = lab_b.buf;
+    const int64_t *lo = bufs[0].buf, *hi = bufs[1].buf;
+    int64_t *parent = bufs[2].buf;
     Py_ssize_t c = 0;
 
     Py_BEGIN_ALLOW_THREADS
@@ -427,9 +418,7 @@ static PyObject *connected_labels(PyObject *self, PyObject *args) {
     }
     Py_END_ALLOW_THREADS
 
-    PyBuffer_Release(&lo_b);
-    PyBuffer_Release(&hi_b);
-    PyBuffer_Release(&lab_b);
+    release_buffers(bufs, 3);
     return PyLong_FromSsize_t(c);
 }
 

@@ -26,7 +26,9 @@ from worker.repair.finish.union import KEPT_NEAR
 from worker.repair.geometry import corner_areas, corner_boxes
 from worker.repair.intersections.budget import MAX_FACES
 from worker.repair.report import FACE_KINDS
+from worker.repair.topology.adjacency import edge_face_adjacency
 from worker.repair.topology.cleanup import drop_unreferenced
+from worker.repair.topology.components import connected_labels
 
 _INTERSECTION = FACE_KINDS.index("intersection")
 # How deep inside the solid a removed piece may lie, as a fraction of the bounding-box diagonal:
@@ -123,25 +125,13 @@ def _one_side(vertices: np.ndarray, faces: np.ndarray, shell: np.ndarray, front:
     its own flat shell, would lie on their twins' and cross them once inset or rounded to float32
     (bench/README.md, pairs4); one layer stands for the others. Sides: the faces joined across edges
     where their normals differ by less than 60 degrees."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    from worker.repair.intersections.geometry import edge_table
-
     tri = vertices[faces[front]]
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = 0.5 * np.linalg.norm(normal, axis=1)
     normal /= np.maximum(2 * area, 1e-300)[:, None]
-    _, fe = edge_table(faces[front])
-    flat_e = fe.ravel()
-    order = np.argsort(flat_e, kind="stable")
-    e_sorted, f_sorted = flat_e[order], np.repeat(np.arange(len(front)), 3)[order]
-    uses = np.bincount(flat_e)
-    pair = (e_sorted[1:] == e_sorted[:-1]) & (uses[e_sorted[1:]] == 2)
-    a, b = f_sorted[:-1][pair], f_sorted[1:][pair]
+    a, b = edge_face_adjacency(faces[front]).face_pairs.T
     joined = np.einsum("ij,ij->i", normal[a], normal[b]) > SIDE_COS
-    graph = coo_matrix((np.ones(int(joined.sum()), np.int8), (a[joined], b[joined])), shape=(len(front),) * 2)
-    side = connected_components(graph, directed=False)[1]
+    side = connected_labels(a[joined], b[joined], len(front))[1]
     side_area = np.bincount(side, weights=area)
     kept = np.zeros(len(side_area), bool)
     for k in np.argsort(-side_area, kind="stable"):  # the largest first: a side goes only for sides that stay

@@ -15,6 +15,7 @@ from worker.repair.io.formats import _indexed_result, _sniff, read_mesh, threemf
 from worker.repair.io.obj import read_obj
 from worker.repair.io.stl import ReadResult, read_binary_stl_file
 from worker.repair.io.threemf import ThreeMFModel, read_3mf_model
+from worker.repair.topology.components import connected_labels
 
 _OBJ_GROUP = re.compile(rb"(?m)^[ \t]*[og][ \t]")
 
@@ -83,16 +84,9 @@ def obj_groups(data: bytes) -> tuple[MeshPart, ...]:
 
 def _touching_groups(faces: np.ndarray, face_group: np.ndarray, n_groups: int) -> np.ndarray:
     """(n_groups,) label of each group's body: groups joined when their faces use one vertex,
-    directly or through other groups. Labels are the smallest group index of each body, so bodies
-    come in the order their first group does."""
-    pairs = np.unique(np.stack([faces.reshape(-1), np.repeat(face_group, 3)], axis=1), axis=0)
-    label = np.arange(n_groups)
-    while True:  # min-label propagation over groups that share a vertex (a few rounds: groups are few)
-        low = np.full(int(pairs[:, 0].max()) + 1 if len(pairs) else 0, n_groups)
-        np.minimum.at(low, pairs[:, 0], label[pairs[:, 1]])
-        new = label.copy()
-        np.minimum.at(new, pairs[:, 1], low[pairs[:, 0]])
-        new = new[new]
-        if np.array_equal(new, label):
-            return label
-        label = new
+    directly or through other groups. Bodies are numbered in the order of their first group."""
+    # groups are nodes 0 .. n_groups - 1 and vertices the nodes after them, so numbering the components
+    # by their smallest node numbers the bodies by their first group
+    corner_group = np.repeat(face_group, 3)
+    n_nodes = n_groups + (int(faces.max()) + 1 if faces.size else 0)
+    return connected_labels(corner_group, n_groups + faces.reshape(-1), n_nodes)[1][:n_groups]

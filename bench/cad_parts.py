@@ -148,13 +148,14 @@ def _orient_like(face: dict, truth: trimesh.Trimesh) -> bool:
 
 
 def _dropped(faces: list[dict], rng: np.random.Generator) -> list[int]:
-    """One small face, or two adjacent ones half the time (issue 11 item 3)."""
-    areas = np.array([trimesh.Trimesh(f["vertices"], f["triangles"], process=False).area for f in faces])
-    small = [i for i in np.argsort(areas)[: max(1, len(faces) // 3)]]
-    first = int(rng.choice(small))
-    neighbours = [i for i in small if i != first and faces[i]["curves"] & faces[first]["curves"]]
+    """One of the three faces of fewest triangles, or it and the smallest of its neighbours
+    half the time (two adjacent faces dropped: issue 11 item 3), as the corpus's __holes do."""
+    sizes = np.array([len(f["triangles"]) for f in faces])
+    first = int(rng.choice(np.argsort(sizes, kind="stable")[:3]))
+    neighbours = [i for i in np.argsort(sizes, kind="stable")
+                  if i != first and faces[i]["curves"] & faces[first]["curves"]]
     if neighbours and rng.random() < 0.5:
-        return [first, int(rng.choice(neighbours))]
+        return [first, int(neighbours[0])]
     return [first]
 
 

@@ -69,6 +69,7 @@ from worker.repair.holes.loops import drop_repeats, simple_cycles
 from worker.repair.holes.multiface import fill_across_faces
 from worker.repair.holes.on_surface import fill_on_surface
 from worker.repair.holes.patch import refine_and_fair
+from worker.repair.holes.sharp_small import fill_sharp, sharp_candidates
 from worker.repair.holes.planar import fill_planar_group, planar_groups
 from worker.repair.holes.small_planar import fill_small_planar
 from worker.repair.holes.triangulate import triangulate_loop
@@ -171,14 +172,20 @@ def fill_holes(
             fills.add(ctx, k, fill)
             fills.together[k] = True  # filled: the steps below leave it
         else:
-            tried.add(k)  # no surface fits it: step 6 fairs it without trying again
-    # 4. small independent loops: one batched DP per loop size
+            tried.add(k)  # no surface fits it: step 7 fairs it without trying again
+    # 4. small loops across a sharp edge: the surfaces beside them extended, the edge rebuilt
+    for k in sharp_candidates(ctx, clean, fills.together):
+        sharp = fill_sharp(ctx, clean[k], fills.n_points)
+        if sharp is not None:
+            fills.add(ctx, k, sharp)
+            fills.together[k] = True
+    # 5. small independent loops: one batched DP per loop size
     batched = fill_small_batched(ctx, clean, fills.together)
     fills.add_batched(batched.faces, batched.hole_face, batched.reports)
-    # 5. small planar independent loops: one batched DP per loop size in their planes
+    # 6. small planar independent loops: one batched DP per loop size in their planes
     planar = fill_small_planar(ctx, clean, batched.done)
     fills.add_batched(planar.faces, planar.hole_face, planar.reports)
-    # 6. every other loop on its own
+    # 7. every other loop on its own
     for hole_id, loop in enumerate(clean):
         if not planar.done[hole_id]:
             fills.add(ctx, hole_id, fill_one(ctx, loop, fills.n_points, fit=hole_id not in tried))

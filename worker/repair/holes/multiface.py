@@ -87,7 +87,7 @@ def _fill_across(
         return None
     arcs = _ArcFits(ctx, loop, tol)
     cuts = {faces: [tuple(int(at[k]) for k in c) for c in combinations(range(len(at)), faces)] for faces in (2, 3)}
-    planes = {cut: tuple(arcs.plane(a, b) for a, b in _pairs(cut)) for faces in (2, 3) for cut in cuts[faces]}
+    planes = {cut: tuple(arcs.plane(a, b) for a, b in arc_pairs(cut)) for faces in (2, 3) for cut in cuts[faces]}
     attempts = MAX_ATTEMPTS
     for curved in range(4):  # all arcs planar first (cheap fits), then with more and more curved ones
         for cut, fits in planes.items():
@@ -96,14 +96,14 @@ def _fill_across(
             found = _curved_fits(arcs, cut, fits)
             if found is None:
                 continue
-            fill = _fill_cut(ctx, loop, cut, found, tol, first_new, inner)
+            fill = fill_cut(ctx, loop, cut, found, tol, first_new, inner)
             attempts -= 1
             if fill is not None or attempts == 0:
                 return fill
     return None
 
 
-def _pairs(cut: tuple[int, ...]) -> list[tuple[int, int]]:
+def arc_pairs(cut: tuple[int, ...]) -> list[tuple[int, int]]:
     """The arcs of a cut: from each cut position to the next (cyclic)."""
     return [(cut[m], cut[(m + 1) % len(cut)]) for m in range(len(cut))]
 
@@ -111,7 +111,7 @@ def _pairs(cut: tuple[int, ...]) -> list[tuple[int, int]]:
 def _curved_fits(arcs: _ArcFits, cut: tuple[int, ...], planes: tuple) -> tuple[SurfaceFit, ...] | None:
     """Each arc's plane, or its curved surface where it has none; None as soon as one has neither."""
     fits = []
-    for (a, b), plane in zip(_pairs(cut), planes, strict=True):
+    for (a, b), plane in zip(arc_pairs(cut), planes, strict=True):
         fit = plane if plane is not None else arcs.curved(a, b)
         if fit is None:
             return None
@@ -142,7 +142,7 @@ class _ArcFits:
         pts = self.ctx.vertices[ids]
         plane = fit_surface(pts, self.tol, kinds=("plane",))
         self.planar[(i, j)] = plane is not None
-        if plane is not None and (_straight(pts, self.tol) or not self._apart(plane, ids)):
+        if plane is not None and (straight(pts, self.tol) or not self._apart(plane, ids)):
             plane = None
         self.planes[(i, j)] = plane
         return plane
@@ -166,14 +166,14 @@ class _ArcFits:
         return len(around) > 0 and not faces_lie_on(fit, self.ctx.vertices, around)
 
 
-def _straight(pts: np.ndarray, tol: float) -> bool:
+def straight(pts: np.ndarray, tol: float) -> bool:
     centred = pts - pts.mean(axis=0)
     direction = np.linalg.svd(centred, full_matrices=False)[2][0]
     off = centred - np.outer(centred @ direction, direction)
     return bool(np.linalg.norm(off, axis=1).max() <= _STRAIGHT_SLACK * tol)
 
 
-def _fill_cut(
+def fill_cut(
     ctx: FillContext,
     loop: np.ndarray,
     cut: tuple[int, ...],
@@ -186,7 +186,7 @@ def _fill_cut(
     surfaces meet; three meet at the point of all three surfaces (a box's corner), each pair
     along the curve from there to the cut position between their arcs."""
     n, nv = len(loop), len(ctx.vertices)
-    arcs = [loop[(a + np.arange((b - a) % n + 1)) % n] for a, b in _pairs(cut)]  # arc m ends where m + 1 starts
+    arcs = [loop[(a + np.arange((b - a) % n + 1)) % n] for a, b in arc_pairs(cut)]  # arc m ends where m + 1 starts
     maybe = [axial_cut(fit, ctx.vertices[arc]) for fit, arc in zip(fits, arcs, strict=True)]
     developed = [d for d in maybe if d is not None]
     if len(developed) < len(maybe):

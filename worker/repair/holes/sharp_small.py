@@ -122,9 +122,10 @@ class _Beside:
     patch of the face beside each loop edge; the arcs' surfaces (``arc``), each fitted once."""
 
     def __init__(self, ctx: FillContext, loop: np.ndarray, tol: float, faces: np.ndarray, patch: np.ndarray,
-                 edge_face: np.ndarray, surfaces: dict[int, SurfaceFit | None]) -> None:
+                 edge_face: np.ndarray) -> None:
         self.ctx, self.loop, self.tol = ctx, loop, tol
-        self.faces, self.patch, self.edge_face, self.surfaces = faces, patch, edge_face, surfaces
+        self.faces, self.patch, self.edge_face = faces, patch, edge_face
+        self.surfaces: dict[int, SurfaceFit | None] = {}
         self.edge_patch = patch[edge_face]
         self.known: dict[tuple[int, int], tuple[SurfaceFit, bool] | None] = {}
 
@@ -155,10 +156,15 @@ class _Beside:
         if not (key[order][at] == want).all():
             return None
         edge_face = owner[order][at]
-        surfaces = {int(p): _patch_surface(verts, faces[patch == p], tol) for p in np.unique(patch[edge_face])}
-        if len(surfaces) < 2:
+        if len(np.unique(patch[edge_face])) < 2:
             return None  # one smooth surface around the loop: no sharp edge runs into it
-        return cls(ctx, loop, tol, faces, patch, edge_face, surfaces)
+        return cls(ctx, loop, tol, faces, patch, edge_face)
+
+    def surface(self, p: int) -> SurfaceFit | None:
+        """The surface of patch p, fitted when first asked."""
+        if p not in self.surfaces:
+            self.surfaces[p] = _patch_surface(self.ctx.vertices, self.faces[self.patch == p], self.tol)
+        return self.surfaces[p]
 
     def ids(self, i: int, j: int) -> np.ndarray:
         n = len(self.loop)
@@ -178,7 +184,7 @@ class _Beside:
         pts = self.ctx.vertices[ids]
         patches = np.unique(self.edge_patch[edges])
         if len(patches) == 1:
-            surface = self.surfaces[int(patches[0])]
+            surface = self.surface(int(patches[0]))
             if surface is not None and surface.distance(pts).max() <= self.tol:
                 return surface, False
         if len(ids) < 3 or straight(pts, self.tol):
@@ -199,8 +205,11 @@ def _patch_surface(verts: np.ndarray, faces: np.ndarray, tol: float) -> SurfaceF
     fit = _plane(pts, tol)
     if fit is not None or len(pts) < 6:
         return fit
-    fit = fit_surface(pts, tol, kinds=("sphere", "cylinder", "cone"))
-    return fit if fit is not None and faces_lie_on(fit, verts, faces) else None
+    for kinds in (("sphere", "cylinder"), ("cone",)):  # a cone only where neither fits (its fit costs most)
+        fit = fit_surface(pts, tol, kinds=kinds)
+        if fit is not None and faces_lie_on(fit, verts, faces):
+            return fit
+    return None
 
 
 def _plane(pts: np.ndarray, tol: float) -> SurfaceFit | None:

@@ -69,8 +69,8 @@ from worker.repair.holes.loops import drop_repeats, simple_cycles
 from worker.repair.holes.multiface import fill_across_faces
 from worker.repair.holes.on_surface import fill_on_surface
 from worker.repair.holes.patch import refine_and_fair
-from worker.repair.holes.sharp_small import fill_sharp, sharp_candidates
 from worker.repair.holes.planar import fill_planar_group, planar_groups
+from worker.repair.holes.sharp_small import fill_sharp, sharp_candidates
 from worker.repair.holes.small_planar import fill_small_planar
 from worker.repair.holes.triangulate import triangulate_loop
 from worker.repair.holes.tubes import fill_tube, tube_candidates

@@ -113,7 +113,9 @@ def _fill_sharp(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill | No
             break
         fill = made[0]
         if _runs_on(ctx, fill, first_new, cut, owns, beside) and _off_the_loop(pts, fill.points, tol):
-            return fill
+            extended = sum(not own for own in owns)
+            note = f"{fill.note}; a small loop: {extended} surface(s) of the faces beside it extended into it"
+            return Fill(fill.loop, fill.faces, fill.points, fill.method, note)
     return None
 
 

@@ -14,8 +14,10 @@ faces around it (``on_surface.creased_each``; a loop on one smooth surface keeps
   or cone its faces tessellate (``faces_lie_on``);
 - each loop edge belongs to the patch of the face beside it. The loop is cut at two or three
   positions (``multiface.fill_cut``); an arc takes the surface of its edges' patch when the
-  arc lies on it (that face runs on into the hole), else its own plane, apart from the faces
-  beside it (a face dropped whole, as a box side whose two triangles both went);
+  arc lies on it (that face runs on into the hole); an arc beside two or more patches may
+  take its own plane instead, apart from the faces beside it (a face dropped whole, as a box
+  side whose two triangles both went; an arc beside one curved patch that no surface fits
+  gets none: a plane through it would cut across that patch's continuation);
 - cuts with fewer arcs of their own come first (the faces beside a hole explain it better than
   a plane through its chords), and a fill is taken only if each extended surface runs on
   beyond its loop edges (the fill faces there turn the neighbour's way, not back over it) and
@@ -93,18 +95,17 @@ def _fill_sharp(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill | No
     beside = _Beside.of(ctx, loop, tol)
     if beside is None:
         return None
-    n = len(loop)
-    options = []
+    options: list[tuple[int, int, tuple[int, ...], tuple[SurfaceFit, ...], tuple[bool, ...]]] = []
     for k in (2, 3):
-        for cut in combinations(range(n), k):
-            fits = [beside.arc(a, b) for a, b in arc_pairs(cut)]
-            if all(f is not None for f in fits):
-                own = sum(f[1] for f in fits)  # type: ignore[index]
-                if own < k:  # at least one arc runs on from the faces beside it
-                    options.append((own, k, cut, tuple(f[0] for f in fits), tuple(f[1] for f in fits)))  # type: ignore[index]
+        for cut in combinations(range(len(loop)), k):
+            arcs = [beside.arc(a, b) for a, b in arc_pairs(cut)]
+            found = [a for a in arcs if a is not None]
+            own = sum(a[1] for a in found)
+            if len(found) == k and own < k:  # at least one arc runs on from the faces beside it
+                options.append((own, k, cut, tuple(a[0] for a in found), tuple(a[1] for a in found)))
     options.sort(key=lambda o: (o[0], o[1]))
     attempts = MAX_ATTEMPTS
-    for _own, _k, cut, fits, owns in options[:MAX_CUTS]:
+    for _, _, cut, fits, owns in options[:MAX_CUTS]:
         made = fill_cut(ctx, loop, cut, fits, tol, first_new, ())
         if made is None:
             continue
@@ -185,10 +186,11 @@ class _Beside:
         ids = self.ids(i, j)
         pts = self.ctx.vertices[ids]
         patches = np.unique(self.edge_patch[edges])
-        if len(patches) == 1:
+        if len(patches) == 1:  # beside one smooth patch: its continuation or nothing
             surface = self.surface(int(patches[0]))
             if surface is not None and surface.distance(pts).max() <= self.tol:
                 return surface, False
+            return None
         if len(ids) < 3 or straight(pts, self.tol):
             return None
         plane = _plane(pts, self.tol)

@@ -40,7 +40,7 @@ from worker.repair.geometry import corner_normals
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.loops import fit_tolerance, pinched
 from worker.repair.holes.multiface import arc_pairs, fill_cut, straight
-from worker.repair.holes.on_surface import creased_each, faces_lie_on
+from worker.repair.holes.on_surface import faces_lie_on
 from worker.repair.holes.surface_fit import fit_surface
 from worker.repair.holes.surfaces import SurfaceFit, make_surface
 from worker.repair.tolerances import MAX_FACET_ANGLE
@@ -48,6 +48,8 @@ from worker.repair.tolerances import MAX_FACET_ANGLE
 logger = logging.getLogger(__name__)
 
 METHOD = "dp_refined_faces"
+# Small creased loops tried per fill (each costs a few fits and patches).
+MAX_LOOPS = 48
 # Cuts whose arcs all have a surface that are tried per loop, and fills made of them checked.
 MAX_CUTS = 40
 MAX_ATTEMPTS = 6
@@ -57,23 +59,35 @@ _SAME_WAY = 0.5
 
 def sharp_candidates(ctx: FillContext, loops: list[np.ndarray], skip: np.ndarray) -> list[int]:
     """Ids of the small loops (3 to ``fair_min_vertices`` - 1 vertices, sharing no vertex with
-    another loop, none twice) not in ``skip`` whose faces around them are creased."""
+    another loop, none twice) not in ``skip`` where a sharp edge may run into the hole: two of
+    the faces beside its edges are more than twice ``MAX_FACET_ANGLE`` apart. At most the first
+    ``MAX_LOOPS`` of them (a soup's or a crack's hundreds of small loops keep the DP)."""
     nv = ctx.mesh.nv
     if not loops:
         return []
     sizes = np.array([len(lp) for lp in loops])
     sizes[np.asarray(skip, dtype=bool)] = 0
     owners = np.bincount(np.concatenate(loops), minlength=nv)
+    faces = ctx.mesh.faces
+    key = (faces[:, [0, 1, 2]] * nv + faces[:, [1, 2, 0]]).ravel()  # directed edges a→b
+    order = np.argsort(key)
+    normal = corner_normals(ctx.vertices[faces])
     out: list[int] = []
     for n in np.unique(sizes[(sizes >= 3) & (sizes < min(ctx.fair_min_vertices, ctx.max_dp_vertices + 1))]).tolist():
         ids = np.flatnonzero(sizes == n)
         stack = np.stack([loops[i] for i in ids])
-        ids, stack = ids[(owners[stack] == 1).all(axis=1)], stack[(owners[stack] == 1).all(axis=1)]
-        if len(ids) == 0:
-            continue
-        label, near = ctx.mesh.faces_near_each(stack)
-        out += ids[creased_each(ctx.vertices, label, near, len(ids))].tolist()
-    return sorted(out)
+        keep = (owners[stack] == 1).all(axis=1)
+        ids, stack = ids[keep], stack[keep]
+        want = stack * nv + np.roll(stack, -1, axis=1)  # the face beside loop edge a→b runs a→b
+        at = np.minimum(np.searchsorted(key[order], want), len(key) - 1)
+        found = (key[order][at] == want).all(axis=1)
+        beside = normal[order[at] // 3]  # (h, n, 3)
+        length = np.linalg.norm(beside, axis=2)
+        found &= (length > 0).all(axis=1)
+        unit = beside / np.where(length > 0, length, 1.0)[..., None]
+        cos = np.einsum("hij,hkj->hik", unit, unit).min(axis=(1, 2))
+        out += ids[found & (cos < np.cos(2 * MAX_FACET_ANGLE))].tolist()
+    return sorted(out)[:MAX_LOOPS]
 
 
 def fill_sharp(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fill | None:

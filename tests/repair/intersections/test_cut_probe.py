@@ -9,8 +9,8 @@ import pytest
 from tests.repair.intersections.shapes import Mesh, box, join, moved, rotation
 from worker.repair.intersections import cut_probe, engine
 from worker.repair.intersections.budget import WorkBudget
-from worker.repair.intersections.cut import constraints_by_face
 from worker.repair.intersections.cut_probe import centroids_in_boxes
+from worker.repair.intersections.segments import constraints_by_face
 
 
 def plate_with_posts(n: int, *, open_posts: bool = False) -> Mesh:

@@ -4,7 +4,9 @@ Nonintersecting Parts" (shared/papers/intersections-csg-segal-sequin.txt).
 ``resolve_intersections`` returns the boundary of the union of what one mesh encloses;
 ``boolean_meshes`` / ``boolean_all`` compute union, intersection and difference of solids.
 Modules: broad (box pairs), narrow (segments per pair), points (shared vertices, merges),
-cut (per-face arrangement and triangulation), classify (patches, winding numbers, Table 1),
+segments (the merged segments, which faces they cut, the points they share with edges),
+triple_points (T-contacts and crossings of segments in a face), cut (per-face arrangement and
+triangulation; chords: the faces cut by one chord), classify (patches, winding numbers, Table 1),
 engine (the recipe), tolerances (every tolerance and its reason), budget (the work budget).
 
 The engine (scipy.sparse, scipy.spatial, manifold3d: ~0.5 s of imports) loads on first use of

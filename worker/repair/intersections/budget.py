@@ -33,7 +33,7 @@ PAIRS_PER_FACE = 18
 PAIRS_FLOOR = 100_000
 SEGMENTS_PER_FACE = 2.0
 SEGMENTS_FLOOR = 2_000
-# A face's segments are compared by their boxes (cut.py), no longer all pairs at once: a bar
+# A face's segments are compared by their boxes (triple_points.py), no longer all pairs at once: a bar
 # crossed by 100 cubes (faces cut 409 times, cut work 1.16M) cuts in 2.3 s at load 10 (bench/README.md).
 # Coplanar pairs give 0 (flat neighbours) to 6 segments each: box_overlapping 42,917 pairs for
 # 8,768 segments in all, prusa_coreone_gantry 687,340 for 264,742 (given up on after 30 s).

@@ -37,16 +37,18 @@ from .classify import (
 )
 from .coincidence import SlabPairs, one_of_identical
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
-from .cut import CutFaces, Segments, constraints_by_face, cut_faces, register_crossings, share_edge_points
+from .cut import CutFaces, cut_faces
 from .cut_probe import probe_cut_work
 from .face_tolerances import face_tolerances
 from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume
 from .narrow import Flag, intersect_pairs, pt
 from .points import PointTable, build_points, merge_close_points
+from .segments import Segments, constraints_by_face, share_edge_points
 from .slivers import SLIVER_VOLUME, drop_open_slivers, drop_slivers, genus
 from .tips import needle_tips
 from .tolerances import MAX_FLAGS, MAX_MERGE_SPAN_FACTOR, Tolerances
 from .touching import split_touching
+from .triple_points import register_crossings
 
 Op = Literal["union", "intersection", "difference"]
 

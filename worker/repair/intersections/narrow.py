@@ -20,7 +20,7 @@ from .tolerances import MAX_MERGE_SPAN_FACTOR, Tolerances
 # point keys: (kind, a, b)
 KIND_VERTEX = 0  # (0, vertex, 0): an input vertex
 KIND_EDGE = 1  # (1, edge, face): undirected input edge crossing the plane of face
-KIND_TRIPLE = 2  # (2, f, g) + h elsewhere: three planes (made in cut.py)
+KIND_TRIPLE = 2  # (2, f, g) + h elsewhere: three planes (made in triple_points.py)
 
 
 def pt(x: F64) -> tuple[float, float, float]:

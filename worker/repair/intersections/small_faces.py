@@ -1,6 +1,6 @@
 """The segment pairs of the faces crossed by a few segments, all such faces at once: which end of
 one segment lies within tolerance of the other (a T-contact) and which pairs cross properly in the
-face's projection (cut.register_crossings' triple points), as events in the order the face-by-face
+face's projection (triple_points.register_crossings' triple points), as events in the order the face-by-face
 pass met them, so that replaying them builds the same registries.
 
 The distances are computed in bulk; where one lies so near the tolerance that a different order of

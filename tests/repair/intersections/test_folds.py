@@ -12,7 +12,7 @@ import pytest
 from tests.repair.intersections.helpers import Mesh, assert_solid, crossing_face_pairs, hausdorff, volume
 from tests.repair.intersections.shapes import box, moved, rotation
 from worker.repair.intersections import resolve_intersections
-from worker.repair.intersections.engine import SLIVER_VOLUME
+from worker.repair.intersections.slivers import SLIVER_VOLUME
 
 
 def prism(outline: list[tuple[float, float]], cap: list[tuple[int, int, int]], depth: float = 1.0) -> Mesh:

@@ -294,7 +294,7 @@ def test_resolve_tops_crossing_at_a_tiny_angle_keeps_one_of_their_identical_piec
 def test_rounds_of_the_other_pairing_order_each_busy_edge_once(monkeypatch) -> None:
     """The tented box's busy edges are ordered about once per pairing (swapped or not) in each split:
     the rounds that give an edge left busy its other pairing differ only at that edge (counted work)."""
-    from worker.repair.intersections import engine, touching
+    from worker.repair.intersections import pockets, touching
 
     calls: list[tuple] = []
     splits = [0]
@@ -309,7 +309,7 @@ def test_rounds_of_the_other_pairing_order_each_busy_edge_once(monkeypatch) -> N
         return split_touching(*args, **kwargs)
 
     monkeypatch.setattr(touching, "_wedge_pairs", counted)
-    monkeypatch.setattr(engine, "split_touching", split)
+    monkeypatch.setattr(pockets, "split_touching", split)
     h = 1e-6
     v, f = _tented_box_with_sheet_on_its_top(h, 0.01, 3.0 * 1e-9 * np.sqrt(3.0))
     r = resolve_intersections(v, f)

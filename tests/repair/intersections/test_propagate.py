@@ -22,7 +22,7 @@ from tests.repair.intersections.shapes import (
     rotation,
     uv_sphere,
 )
-from worker.repair.intersections import classify, engine
+from worker.repair.intersections import arrangement, classify, engine
 from worker.repair.intersections.budget import WorkBudget
 
 
@@ -83,10 +83,10 @@ def test_classify_patches_chained_equals_queried(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setattr(classify, "DIRECT_PATCHES", 0)  # chain even the few patches of the small cases
     for bipartite in (False, True):
         parts = meshes if bipartite else [join(*meshes)]
-        chained = engine._arrange(parts, None, bipartite=bipartite).patches
+        chained = arrangement.arrange(parts, None, bipartite=bipartite).patches
         with monkeypatch.context() as m:
             _query_every_patch(m)
-            queried = engine._arrange(parts, None, bipartite=bipartite).patches
+            queried = arrangement.arrange(parts, None, bipartite=bipartite).patches
         assert np.array_equal(chained.label, queried.label)
         assert np.array_equal(np.round(chained.w_front), np.round(queried.w_front))
         assert np.array_equal(np.round(chained.w_back), np.round(queried.w_back))

@@ -15,7 +15,7 @@ import pytest
 
 from tests.repair.intersections.helpers import Mesh, assert_solid, crossing_face_pairs, reference, volume
 from tests.repair.intersections.shapes import box, join, moved, rotation, uv_sphere
-from worker.repair.intersections import IntersectionResult, budget, engine, resolve_intersections
+from worker.repair.intersections import IntersectionResult, arrangement, budget, engine, resolve_intersections
 from worker.repair.intersections.classify import _winding
 from worker.repair.intersections.geometry import solid_angles
 from worker.repair.intersections.tolerances import Tolerances
@@ -118,7 +118,7 @@ def test_resolve_never_raises_returns_input(monkeypatch: pytest.MonkeyPatch) -> 
     def broken(*args: object, **kwargs: object) -> None:
         raise IndexError("boom")
 
-    monkeypatch.setattr(engine, "cut_faces", broken)
+    monkeypatch.setattr(arrangement, "cut_faces", broken)
     v, f = join(box(), moved(box(), shift=(0.5, 0.5, 0.5)))
     r = resolve_intersections(v, f)
     assert not r.report.closed and "IndexError: boom" in (r.report.note or "")

@@ -7,7 +7,10 @@ Modules: broad (box pairs), narrow (segments per pair), points (shared vertices,
 segments (the merged segments, which faces they cut, the points they share with edges),
 triple_points (T-contacts and crossings of segments in a face), cut (per-face arrangement and
 triangulation; chords: the faces cut by one chord), classify (patches, winding numbers, Table 1),
-engine (the recipe), tolerances (every tolerance and its reason), budget (the work budget).
+arrangement (the phases from input faces to classified patches), selection (one operation's result
+from them; pockets: resolve's clean-up of slivers and touching shells; verdict: whether a result
+is trusted), result (the result type), engine (the entry points and resolve's tolerance retries),
+tolerances (every tolerance and its reason), budget (the work budget).
 
 The engine (scipy.sparse, scipy.spatial, manifold3d: ~0.5 s of imports) loads on first use of
 these names, so a caller that only reads the budget (a mesh over it) does not pay for it.

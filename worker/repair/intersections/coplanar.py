@@ -14,8 +14,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .endpoints import KIND_EDGE, KIND_VERTEX
 from .geometry import F64, I64
-from .narrow import KIND_EDGE, KIND_VERTEX, NarrowResult
+from .narrow import NarrowResult
 from .tolerances import Tolerances
 
 KIND_CROSS = 3  # (3, edge, edge): two input edges crossing in a common plane (lower edge id first)

@@ -3,9 +3,9 @@
 Segal & Sequin, "Intersection classification" and "Intersecting transversal face pairs": signed
 distances of each face's vertices to the other's plane, decided with tolerance regions
 (Fig. 18); for a triangle (convex, one contour) the endpoint cases of Figs. 4-8 reduce to the
-at most two points where its boundary meets the other plane; the cutting interval is the overlap
-of the two faces' intervals on the intersection line (the sorted-endpoint traversal with two
-inside flags, for two segments).
+at most two points where its boundary meets the other plane (both in endpoints.py); the cutting
+interval is the overlap of the two faces' intervals on the intersection line (the sorted-endpoint
+traversal with two inside flags, for two segments).
 """
 
 from __future__ import annotations
@@ -14,13 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .geometry import F64, I64
+from .endpoints import KIND_VERTEX, face_intervals, outside_by, plane_signs
+from .geometry import F64, I64, B
 from .tolerances import MAX_MERGE_SPAN_FACTOR, Tolerances
-
-# point keys: (kind, a, b)
-KIND_VERTEX = 0  # (0, vertex, 0): an input vertex
-KIND_EDGE = 1  # (1, edge, face): undirected input edge crossing the plane of face
-KIND_TRIPLE = 2  # (2, f, g) + h elsewhere: three planes (made in triple_points.py)
 
 
 def pt(x: F64) -> tuple[float, float, float]:
@@ -58,112 +54,27 @@ class NarrowResult:
     flags: list[Flag] = field(default_factory=list)
 
 
-def _classify(d: F64, tol: Tolerances) -> tuple[I64, np.ndarray]:
-    """Sign of each distance with the tolerance regions of Fig. 18, and which were ambiguous (18c)."""
-    a = np.abs(d)
-    inside = a <= tol.face - tol.vertex
-    outside = a > tol.face + tol.vertex
-    ambiguous = ~inside & ~outside
-    sign = np.where(a <= tol.face, 0, np.sign(d)).astype(np.int64)  # ambiguous: decided by the centre
-    return sign, ambiguous
-
-
-def _face_intervals(
-    tri: F64, dist: F64, sign: I64, corner_ids: I64, edge_ids: I64, plane_face: I64, u: F64,
-) -> tuple[F64, F64, I64, I64, F64, F64, I64]:
-    """Where each face's boundary meets the other plane: (t_lo, t_hi, key_lo, key_hi, p_lo, p_hi, onedge)."""
-    k = len(tri)
-    nxt = np.array([1, 2, 0])
-    # candidate points: 3 vertices, then 3 edges (corner j -> j+1)
-    s_a, s_b = sign, sign[:, nxt]
-    vert_ok = sign == 0
-    edge_ok = s_a * s_b < 0
-    # edge point from the canonical (lower vertex id first) direction, so both faces of an edge agree bitwise
-    ida, idb = corner_ids, corner_ids[:, nxt]
-    swap = ida > idb
-    pa = np.where(swap[:, :, None], tri[:, nxt], tri)
-    pb = np.where(swap[:, :, None], tri, tri[:, nxt])
-    da = np.where(swap, dist[:, nxt], dist)
-    db = np.where(swap, dist, dist[:, nxt])
-    denom = np.where(edge_ok, da - db, 1.0)
-    lam = np.where(edge_ok, da / denom, 0.0)
-    epts = pa + (pb - pa) * lam[:, :, None]
-    pts = np.concatenate([tri, epts], axis=1)  # (k,6,3)
-    ok = np.concatenate([vert_ok, edge_ok], axis=1)
-    t = np.einsum("kjc,kc->kj", pts, u)
-    keys = np.zeros((k, 6, 3), np.int64)
-    keys[:, :3, 0] = KIND_VERTEX
-    keys[:, :3, 1] = corner_ids
-    keys[:, 3:, 0] = KIND_EDGE
-    keys[:, 3:, 1] = edge_ids
-    keys[:, 3:, 2] = plane_face[:, None]
-    big = np.where(ok, t, np.inf)
-    small = np.where(ok, t, -np.inf)
-    i_lo = np.argmin(big, axis=1)
-    i_hi = np.argmax(small, axis=1)
-    rows = np.arange(k)
-    # the interval is an edge of this face when two of its vertices lie in the other plane
-    onedge = np.full(k, -1, np.int64)
-    two = vert_ok.sum(axis=1) == 2
-    if two.any():
-        missing = np.argmin(vert_ok[two], axis=1)  # the off-plane corner; the edge opposite it is (j+1 -> j+2)
-        onedge[two] = edge_ids[two, (missing + 1) % 3]
-    return (t[rows, i_lo], t[rows, i_hi], keys[rows, i_lo], keys[rows, i_hi], pts[rows, i_lo], pts[rows, i_hi],
-            onedge)
-
-
 def intersect_pairs(
     vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: F64, pairs: I64, shell: I64,
     tol: Tolerances,
 ) -> NarrowResult:
     """Intersection segments of the candidate pairs (k,2); see the module docstring."""
     flags: list[Flag] = []
-    f_all, g_all = pairs[:, 0], pairs[:, 1]
-    vf, vg = faces[f_all], faces[g_all]
-    shared = vf[:, :, None] == vg[:, None, :]  # (k,3,3)
+    shared = faces[pairs[:, 0]][:, :, None] == faces[pairs[:, 1]][:, None, :]  # (k,3,3)
     n_shared = shared.any(axis=2).sum(axis=1)
     # faces sharing an edge meet along it; beyond it only a coplanar fold can overlap (checked below)
     adjacent = n_shared == 2
     duplicate = n_shared == 3
     coplanar_list = [pairs[duplicate]]
     if adjacent.any():
-        fa, ga = f_all[adjacent], g_all[adjacent]
-        sh = shared[adjacent]
-        g_third = np.argmin(sh.any(axis=1), axis=1)  # corner of g not shared
-        f_third = np.argmin(sh.any(axis=2), axis=1)
-        apex_g = vertices[faces[ga, g_third]]
-        apex_f = vertices[faces[fa, f_third]]
-        d_apex = np.einsum("ij,ij->i", apex_g, normals[fa]) - offsets[fa]
-        flat = np.abs(d_apex) <= tol.face
-        if flat.any():
-            # coplanar neighbours: a fold if both apexes lie on the same side of the shared edge
-            e0 = vertices[faces[fa, (f_third + 1) % 3]]
-            e1 = vertices[faces[fa, (f_third + 2) % 3]]
-            side_f = np.einsum("ij,ij->i", np.cross(e1 - e0, apex_f - e0), normals[fa])
-            side_g = np.einsum("ij,ij->i", np.cross(e1 - e0, apex_g - e0), normals[fa])
-            fold = flat & (side_f * side_g > 0)
-            coplanar_list.append(np.column_stack([fa[flat], ga[flat]]))
-            for i in np.flatnonzero(fold)[:50]:
-                flags.append(Flag("coplanar_fold", [int(fa[i]), int(ga[i])], pt(apex_g[i]),
-                                  "neighbouring faces fold onto each other"))
+        coplanar_list.extend(_flat_neighbours(vertices, faces, normals, offsets, pairs[adjacent], shared[adjacent],
+                                              tol, flags))
     test = ~adjacent & ~duplicate
     pairs_t = pairs[test]
-    f, g = pairs_t[:, 0], pairs_t[:, 1]
-    sh = shared[test]
-    tri_f, tri_g = vertices[faces[f]], vertices[faces[g]]
-    d_f = np.einsum("kjc,kc->kj", tri_f, normals[g]) - offsets[g][:, None]
-    d_g = np.einsum("kjc,kc->kj", tri_g, normals[f]) - offsets[f][:, None]
-    d_f[sh.any(axis=2)] = 0.0  # a shared vertex lies in both planes exactly
-    d_g[sh.any(axis=1)] = 0.0
-    s_f, amb_f = _classify(d_f, tol)
-    s_g, amb_g = _classify(d_g, tol)
-    # a shared vertex counts on either side: faces meeting only there (their other corners strictly on
-    # one side of the other's plane) touch at that vertex and have no segment
-    sh_f, sh_g = sh.any(axis=2), sh.any(axis=1)
-    crosses_f = ~(np.all((s_f > 0) | sh_f, axis=1) | np.all((s_f < 0) | sh_f, axis=1))
-    crosses_g = ~(np.all((s_g > 0) | sh_g, axis=1) | np.all((s_g < 0) | sh_g, axis=1))
-    meet = crosses_f & crosses_g
-    cop = meet & (np.all(s_f == 0, axis=1) | np.all(s_g == 0, axis=1))
+    sides = _plane_sides(vertices, faces, normals, offsets, pairs_t, shared[test], tol)
+    f, g = sides.f, sides.g
+    meet = _meeting(sides)
+    cop = meet & (np.all(sides.s_f == 0, axis=1) | np.all(sides.s_g == 0, axis=1))
     coplanar_list.append(pairs_t[cop])
     u = np.cross(normals[f], normals[g])
     ulen = np.linalg.norm(u, axis=1)
@@ -171,71 +82,193 @@ def intersect_pairs(
     if parallel.any():
         coplanar_list.append(pairs_t[parallel])
         for i in np.flatnonzero(parallel)[:50]:
-            flags.append(Flag("parallel_planes", [int(f[i]), int(g[i])], pt(tri_f[i, 0]),
+            flags.append(Flag("parallel_planes", [int(f[i]), int(g[i])], pt(sides.tri_f[i, 0]),
                               "planes parallel but not within tolerance; treated as coplanar"))
     trans = meet & ~cop & ~parallel
+    _flag_ambiguous(sides, meet, flags)
+    idx = np.flatnonzero(trans)
+    iv = _cutting_intervals(faces, face_edges, sides, idx, u[idx] / ulen[idx][:, None])
+    seg = iv.t1 - iv.t0 > tol.merge
+    seg &= ~_ill_conditioned(sides, idx, normals, iv, seg, tol, flags)
+    hint_a, hint_b, hint_pa, hint_pb, stub = _merge_hints(iv, seg, tol)
+    seg &= ~stub
+    # Fig. 19: a new vertex where an edge meets a plane at a small angle has a large tolerance region
+    _grazing(vertices, faces, iv.f, iv.g, normals, sides.s_f[idx], seg, tol, flags, iv.f_ends.p0, iv.f_ends.p1)
+    return NarrowResult(
+        seg_f=iv.f[seg], seg_g=iv.g[seg], key0=iv.key0[seg], key1=iv.key1[seg], p0=iv.p0[seg], p1=iv.p1[seg],
+        onedge_f=iv.f_ends.onedge[seg], onedge_g=iv.g_ends.onedge[seg], hint_a=hint_a, hint_b=hint_b,
+        hint_pa=hint_pa, hint_pb=hint_pb, coplanar=np.concatenate(coplanar_list).astype(np.int64).reshape(-1, 2),
+        pairs_tested=len(pairs), pairs_adjacent=int(adjacent.sum()), flags=flags,
+    )
+
+
+def _flat_neighbours(vertices: F64, faces: I64, normals: F64, offsets: F64, pairs: I64, shared: np.ndarray,
+                     tol: Tolerances, flags: list[Flag]) -> list[I64]:
+    """The pairs (k,2) of faces sharing an edge that lie in one plane within tolerance (as a list of at
+    most one array); a fold where both apexes lie on the same side of the shared edge is flagged."""
+    fa, ga = pairs[:, 0], pairs[:, 1]
+    g_third = np.argmin(shared.any(axis=1), axis=1)  # corner of g not shared
+    f_third = np.argmin(shared.any(axis=2), axis=1)
+    apex_g = vertices[faces[ga, g_third]]
+    apex_f = vertices[faces[fa, f_third]]
+    d_apex = np.einsum("ij,ij->i", apex_g, normals[fa]) - offsets[fa]
+    flat = np.abs(d_apex) <= tol.face
+    if not flat.any():
+        return []
+    e0 = vertices[faces[fa, (f_third + 1) % 3]]
+    e1 = vertices[faces[fa, (f_third + 2) % 3]]
+    side_f = np.einsum("ij,ij->i", np.cross(e1 - e0, apex_f - e0), normals[fa])
+    side_g = np.einsum("ij,ij->i", np.cross(e1 - e0, apex_g - e0), normals[fa])
+    fold = flat & (side_f * side_g > 0)
+    for i in np.flatnonzero(fold)[:50]:
+        flags.append(Flag("coplanar_fold", [int(fa[i]), int(ga[i])], pt(apex_g[i]),
+                          "neighbouring faces fold onto each other"))
+    return [np.column_stack([fa[flat], ga[flat]])]
+
+
+@dataclass(frozen=True)
+class _Sides:
+    """Pairs of faces f[i], g[i] sharing no edge: each face's corners (k,3,3) against the other's plane,
+    signed distances (k,3), their signs within tolerance (0: in the plane) and whether ambiguous (Fig. 18c)."""
+
+    f: I64
+    g: I64
+    shared: np.ndarray  # (k,3,3) corner a of f is corner b of g
+    tri_f: F64
+    tri_g: F64
+    d_f: F64
+    d_g: F64
+    s_f: I64
+    s_g: I64
+    amb_f: np.ndarray
+    amb_g: np.ndarray
+
+
+def _plane_sides(vertices: F64, faces: I64, normals: F64, offsets: F64, pairs: I64, shared: np.ndarray,
+                 tol: Tolerances) -> _Sides:
+    f, g = pairs[:, 0], pairs[:, 1]
+    tri_f, tri_g = vertices[faces[f]], vertices[faces[g]]
+    d_f = np.einsum("kjc,kc->kj", tri_f, normals[g]) - offsets[g][:, None]
+    d_g = np.einsum("kjc,kc->kj", tri_g, normals[f]) - offsets[f][:, None]
+    d_f[shared.any(axis=2)] = 0.0  # a shared vertex lies in both planes exactly
+    d_g[shared.any(axis=1)] = 0.0
+    s_f, amb_f = plane_signs(d_f, tol)
+    s_g, amb_g = plane_signs(d_g, tol)
+    return _Sides(f=f, g=g, shared=shared, tri_f=tri_f, tri_g=tri_g, d_f=d_f, d_g=d_g, s_f=s_f, s_g=s_g,
+                  amb_f=amb_f, amb_g=amb_g)
+
+
+def _meeting(sides: _Sides) -> B:
+    """(k,) each face reaches both sides of the other's plane (or into it). A shared vertex counts on
+    either side: faces meeting only there (their other corners strictly on one side of the other's
+    plane) touch at that vertex and have no segment."""
+    sh_f, sh_g = sides.shared.any(axis=2), sides.shared.any(axis=1)
+    s_f, s_g = sides.s_f, sides.s_g
+    crosses_f = ~(np.all((s_f > 0) | sh_f, axis=1) | np.all((s_f < 0) | sh_f, axis=1))
+    crosses_g = ~(np.all((s_g > 0) | sh_g, axis=1) | np.all((s_g < 0) | sh_g, axis=1))
+    return crosses_f & crosses_g
+
+
+def _flag_ambiguous(sides: _Sides, meet: B, flags: list[Flag]) -> None:
+    """A flag for (the first 50 of) the meeting pairs with a corner partly inside the other's slab."""
+    amb_f, amb_g = sides.amb_f, sides.amb_g
     amb = (amb_f.any(axis=1) | amb_g.any(axis=1)) & meet
     for i in np.flatnonzero(amb)[:50]:
         j = int(np.argmax(amb_f[i])) if amb_f[i].any() else int(np.argmax(amb_g[i]))
-        p = tri_f[i, j] if amb_f[i].any() else tri_g[i, j]
-        flags.append(Flag("ambiguous_vertex_plane", [int(f[i]), int(g[i])], pt(p),
+        p = sides.tri_f[i, j] if amb_f[i].any() else sides.tri_g[i, j]
+        flags.append(Flag("ambiguous_vertex_plane", [int(sides.f[i]), int(sides.g[i])], pt(p),
                           "vertex tolerance region partly inside the face slab (Fig. 18c); decided by its centre"))
-    idx = np.flatnonzero(trans)
-    f, g = f[idx], g[idx]
-    u = u[idx] / ulen[idx][:, None]
-    ia = _face_intervals(tri_f[idx], d_f[idx], s_f[idx], faces[f], face_edges[f], g, u)
-    ib = _face_intervals(tri_g[idx], d_g[idx], s_g[idx], faces[g], face_edges[g], f, u)
-    t0f, t1f, k0f, k1f, p0f, p1f, onf = ia
-    t0g, t1g, k0g, k1g, p0g, p1g, ong = ib
-    start_f = t0f >= t0g
-    end_f = t1f <= t1g
-    t0 = np.maximum(t0f, t0g)
-    t1 = np.minimum(t1f, t1g)
-    seg = t1 - t0 > tol.merge
+
+
+@dataclass(frozen=True)
+class _FaceEnds:
+    """Where one face's boundary meets the other plane, along the line: parameters t0 <= t1, point keys
+    (k,3), points (k,3), and the edge the interval lies along or -1 (face_intervals)."""
+
+    t0: F64
+    t1: F64
+    k0: I64
+    k1: I64
+    p0: F64
+    p1: F64
+    onedge: I64
+
+
+@dataclass(frozen=True)
+class _Intervals:
+    """The cutting interval of each transversal pair f[i], g[i]: the overlap [t0, t1] of the faces'
+    intervals, its ends p0, p1 and their keys, and whether each end is f's (start_f, end_f)."""
+
+    f: I64
+    g: I64
+    f_ends: _FaceEnds
+    g_ends: _FaceEnds
+    start_f: B
+    end_f: B
+    t0: F64
+    t1: F64
+    p0: F64
+    p1: F64
+    key0: I64
+    key1: I64
+
+
+def _cutting_intervals(faces: I64, face_edges: I64, sides: _Sides, idx: I64, u: F64) -> _Intervals:
+    """The sorted-endpoint traversal with two inside flags, for two segments: the later start and the
+    earlier end of the faces' intervals along the line of direction u (k,3)."""
+    f, g = sides.f[idx], sides.g[idx]
+    fe = _FaceEnds(*face_intervals(sides.tri_f[idx], sides.d_f[idx], sides.s_f[idx], faces[f], face_edges[f], g, u))
+    ge = _FaceEnds(*face_intervals(sides.tri_g[idx], sides.d_g[idx], sides.s_g[idx], faces[g], face_edges[g], f, u))
+    start_f = fe.t0 >= ge.t0
+    end_f = fe.t1 <= ge.t1
+    return _Intervals(
+        f=f, g=g, f_ends=fe, g_ends=ge, start_f=start_f, end_f=end_f, t0=np.maximum(fe.t0, ge.t0),
+        t1=np.minimum(fe.t1, ge.t1), p0=np.where(start_f[:, None], fe.p0, ge.p0),
+        p1=np.where(end_f[:, None], fe.p1, ge.p1), key0=np.where(start_f[:, None], fe.k0, ge.k0),
+        key1=np.where(end_f[:, None], fe.k1, ge.k1))
+
+
+def _ill_conditioned(sides: _Sides, idx: I64, normals: F64, iv: _Intervals, seg: B, tol: Tolerances,
+                     flags: list[Flag]) -> B:
+    """(k,) intervals of nearly parallel planes that are no intersection, flagged where seg: one lying
+    outside a face, or (faces sharing a vertex) one ending at a vertex of one face outside the other."""
     # the interval is found along the line only; on nearly parallel planes a face's boundary point can
     # share the other face's parameter range while lying outside it across the line (a vertex "in" a
     # plane within tolerance is then far from the line, Fig. 19): such a segment is no intersection
-    p0 = np.where(start_f[:, None], p0f, p0g)
-    p1 = np.where(end_f[:, None], p1f, p1g)
     inside = np.ones(len(seg), bool)
-    for tri, nrm in ((tri_f[idx], normals[f]), (tri_g[idx], normals[g])):
-        for q in (p0, p1):
-            inside &= _outside_by(q, tri, nrm) <= tol.max_vertex
+    for tri, nrm in ((sides.tri_f[idx], normals[iv.f]), (sides.tri_g[idx], normals[iv.g])):
+        for q in (iv.p0, iv.p1):
+            inside &= outside_by(q, tri, nrm) <= tol.max_vertex
     for i in np.flatnonzero(seg & ~inside)[:50]:
-        flags.append(Flag("ill_conditioned_pair", [int(f[i]), int(g[i])], pt(p0[i]),
+        flags.append(Flag("ill_conditioned_pair", [int(iv.f[i]), int(iv.g[i])], pt(iv.p0[i]),
                           "planes nearly parallel: the interval lies outside a face; no segment"))
-    seg &= inside
-    key0 = np.where(start_f[:, None], k0f, k0g)
-    key1 = np.where(end_f[:, None], k1f, k1g)
-    wedge = _outside_wedge(tri_f[idx], tri_g[idx], normals[f], normals[g], sh[idx], start_f, end_f, key0, key1,
-                           p0, p1, tol)
+    seg = seg & inside
+    wedge = _outside_wedge(sides.tri_f[idx], sides.tri_g[idx], normals[iv.f], normals[iv.g], sides.shared[idx],
+                           iv.start_f, iv.end_f, iv.key0, iv.key1, iv.p0, iv.p1, tol)
     for i in np.flatnonzero(seg & wedge)[:50]:
-        flags.append(Flag("ill_conditioned_pair", [int(f[i]), int(g[i])], pt(p0[i]),
+        flags.append(Flag("ill_conditioned_pair", [int(iv.f[i]), int(iv.g[i])], pt(iv.p0[i]),
                           "faces sharing a vertex, planes nearly parallel: the interval ends at a vertex of one "
                           "face outside the other; they touch at the shared vertex only"))
-    seg &= ~wedge
+    return ~inside | wedge
+
+
+def _merge_hints(iv: _Intervals, seg: B, tol: Tolerances) -> tuple[I64, I64, F64, F64, B]:
+    """Pairs of point keys (and their points) to merge, and the stubs (k,): segments whose ends are one."""
     # endpoints from both faces at one place along the line are one vertex (paper: merged)
     # (and close in space: on nearly parallel planes the two faces' points can share a parameter along
     # the line while lying far apart across it, and merging them would move a vertex off its edge)
+    fe, ge = iv.f_ends, iv.g_ends
     span = MAX_MERGE_SPAN_FACTOR * tol.merge
-    near0 = seg & (np.abs(t0f - t0g) <= tol.merge) & (np.linalg.norm(p0f - p0g, axis=1) <= span)
-    near1 = seg & (np.abs(t1f - t1g) <= tol.merge) & (np.linalg.norm(p1f - p1g, axis=1) <= span)
+    near0 = seg & (np.abs(fe.t0 - ge.t0) <= tol.merge) & (np.linalg.norm(fe.p0 - ge.p0, axis=1) <= span)
+    near1 = seg & (np.abs(fe.t1 - ge.t1) <= tol.merge) & (np.linalg.norm(fe.p1 - ge.p1, axis=1) <= span)
     # a segment shorter than the merge span is two faces touching at a point within tolerance: its ends
     # are one vertex, and it cuts nothing
-    stub = seg & (t1 - t0 <= span) & (np.linalg.norm(p1 - p0, axis=1) <= span)
-    hint_a = np.concatenate([k0f[near0], k1f[near1], key0[stub]])
-    hint_b = np.concatenate([k0g[near0], k1g[near1], key1[stub]])
-    hint_pa = np.concatenate([p0f[near0], p1f[near1], p0[stub]])
-    hint_pb = np.concatenate([p0g[near0], p1g[near1], p1[stub]])
-    seg &= ~stub
-    # Fig. 19: a new vertex where an edge meets a plane at a small angle has a large tolerance region
-    _grazing(vertices, faces, f, g, normals, s_f[idx], seg, tol, flags, p0f, p1f)
-    return NarrowResult(
-        seg_f=f[seg], seg_g=g[seg], key0=key0[seg], key1=key1[seg], p0=p0[seg], p1=p1[seg],
-        onedge_f=onf[seg], onedge_g=ong[seg], hint_a=hint_a, hint_b=hint_b, hint_pa=hint_pa, hint_pb=hint_pb,
-        coplanar=np.concatenate(coplanar_list).astype(np.int64).reshape(-1, 2),
-        pairs_tested=len(pairs), pairs_adjacent=int(adjacent.sum()), flags=flags,
-    )
+    stub = seg & (iv.t1 - iv.t0 <= span) & (np.linalg.norm(iv.p1 - iv.p0, axis=1) <= span)
+    hint_a = np.concatenate([fe.k0[near0], fe.k1[near1], iv.key0[stub]])
+    hint_b = np.concatenate([ge.k0[near0], ge.k1[near1], iv.key1[stub]])
+    hint_pa = np.concatenate([fe.p0[near0], fe.p1[near1], iv.p0[stub]])
+    hint_pb = np.concatenate([ge.p0[near0], ge.p1[near1], iv.p1[stub]])
+    return hint_a, hint_b, hint_pa, hint_pb, stub
 
 
 def _outside_wedge(
@@ -257,25 +290,8 @@ def _outside_wedge(
         vertex = one & (key[:, 0] == KIND_VERTEX)
         tri = np.where(from_f[:, None, None], tri_g, tri_f)  # the other face
         nrm = np.where(from_f[:, None], n_g, n_f)
-        out |= vertex & (_outside_by(q, tri, nrm) > span)
+        out |= vertex & (outside_by(q, tri, nrm) > span)
     return out
-
-
-def _outside_by(q: F64, tri: F64, n: F64) -> F64:
-    """How far each point q (k,3), taken in the plane of tri (k,3,3), lies outside it across an edge."""
-    return np.maximum(0.0, -_inside_by(q, tri, n))
-
-
-def _inside_by(q: F64, tri: F64, n: F64) -> F64:
-    """How far each point q (k,3), taken in the plane of tri (k,3,3), lies inside it from its nearest
-    edge (negative outside: the farthest it lies beyond an edge)."""
-    best = np.full(len(q), np.inf)
-    for a, b in ((0, 1), (1, 2), (2, 0)):
-        e = tri[:, b] - tri[:, a]
-        ln = np.linalg.norm(e, axis=1)
-        side = np.einsum("ij,ij->i", np.cross(e, q - tri[:, a]), n) / np.where(ln > 0, ln, 1.0)
-        best = np.minimum(best, side)
-    return best
 
 
 def _grazing(

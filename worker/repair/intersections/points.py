@@ -13,8 +13,9 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .coplanar import KIND_CROSS
+from .endpoints import KIND_EDGE, KIND_VERTEX
 from .geometry import F64, I64
-from .narrow import KIND_EDGE, KIND_VERTEX, Flag, NarrowResult, pt
+from .narrow import Flag, NarrowResult, pt
 from .tolerances import MAX_MERGE_SPAN_FACTOR, Tolerances
 
 

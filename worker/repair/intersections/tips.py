@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .endpoints import face_intervals, inside_by, outside_by, plane_signs
 from .geometry import F64, I64
-from .narrow import _classify, _face_intervals, _inside_by, _outside_by
 from .tolerances import MAX_MERGE_SPAN_FACTOR, Tolerances
 
 
@@ -53,8 +53,8 @@ def _tips_of(vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: 
     tri_n, tri_p = vertices[faces[needle]], vertices[faces[plane]]
     d_n = np.einsum("kjc,kc->kj", tri_n, normals[plane]) - offsets[plane][:, None]
     d_p = np.einsum("kjc,kc->kj", tri_p, normals[needle]) - offsets[needle][:, None]
-    s_n, _ = _classify(d_n, tol)
-    s_p, _ = _classify(d_p, tol)
+    s_n, _ = plane_signs(d_n, tol)
+    s_p, _ = plane_signs(d_p, tol)
     pos, neg = (s_n > 0).sum(axis=1), (s_n < 0).sum(axis=1)
     lone = ((pos == 1) & (neg == 2)) | ((neg == 1) & (pos == 2))
     plane_crossed = (s_p > 0).any(axis=1) & (s_p < 0).any(axis=1)
@@ -66,13 +66,13 @@ def _tips_of(vertices: F64, faces: I64, face_edges: I64, normals: F64, offsets: 
     if len(idx) == 0:
         return touching
     u = u[idx] / ulen[idx][:, None]
-    t0n, t1n, _, _, p0n, p1n, _ = _face_intervals(tri_n[idx], d_n[idx], s_n[idx], faces[needle[idx]],
+    t0n, t1n, _, _, p0n, p1n, _ = face_intervals(tri_n[idx], d_n[idx], s_n[idx], faces[needle[idx]],
                                                    face_edges[needle[idx]], plane[idx], u)
-    t0p, t1p, *_ = _face_intervals(tri_p[idx], d_p[idx], s_p[idx], faces[plane[idx]], face_edges[plane[idx]],
+    t0p, t1p, *_ = face_intervals(tri_p[idx], d_p[idx], s_p[idx], faces[plane[idx]], face_edges[plane[idx]],
                                     needle[idx], u)
     short = (t1n - t0n <= tol.merge) & (t0n >= t0p) & (t1n <= t1p)
     mid = 0.5 * (p0n + p1n)
-    short &= _outside_by(mid, tri_p[idx], normals[plane[idx]]) <= 0.0
+    short &= outside_by(mid, tri_p[idx], normals[plane[idx]]) <= 0.0
     sign = s_n[idx]
     corner = np.where((sign > 0).sum(axis=1) == 1, np.argmax(sign, axis=1), np.argmin(sign, axis=1))
     rows = np.arange(len(idx))
@@ -96,7 +96,7 @@ def _touching(vertices: F64, faces: I64, normals: F64, needle: I64, plane: I64, 
     d = d_n[idx, corner]
     tip = faces[needle[idx], corner]
     target = vertices[tip] - d[:, None] * normals[plane[idx]]
-    inside = _inside_by(target, vertices[faces[plane[idx]]], normals[plane[idx]]) >= MAX_MERGE_SPAN_FACTOR * tol.merge
+    inside = inside_by(target, vertices[faces[plane[idx]]], normals[plane[idx]]) >= MAX_MERGE_SPAN_FACTOR * tol.merge
     inside &= d != 0.0
     return tip[inside], target[inside], np.abs(d[inside])
 

@@ -96,13 +96,13 @@ def test_classify_patches_chained_equals_queried(monkeypatch: pytest.MonkeyPatch
 def test_resolve_boxes_sharing_planes_one_query_per_group(monkeypatch: pytest.MonkeyPatch) -> None:
     meshes = overlapping_boxes()
     asked: list[int] = []
-    real = classify._winding
+    real = classify.winding_at_points
 
     def counting(q, *args, **kwargs):  # type: ignore[no-untyped-def]
         asked.append(len(q))
         return real(q, *args, **kwargs)
 
-    monkeypatch.setattr(classify, "_winding", counting)
+    monkeypatch.setattr(classify, "winding_at_points", counting)
     v, f = join(*meshes)
     b = WorkBudget(len(f))
     r = engine._resolve(v, f, None, b)

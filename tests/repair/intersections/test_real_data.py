@@ -16,8 +16,8 @@ import pytest
 from tests.repair.intersections.helpers import Mesh, assert_solid, crossing_face_pairs, reference, volume
 from tests.repair.intersections.shapes import box, join, moved, rotation, uv_sphere
 from worker.repair.intersections import IntersectionResult, arrangement, budget, engine, resolve_intersections
-from worker.repair.intersections.classify import _winding
 from worker.repair.intersections.geometry import solid_angles
+from worker.repair.intersections.point_winding import winding_at_points
 from worker.repair.intersections.tolerances import Tolerances
 
 
@@ -133,7 +133,7 @@ def test_fast_winding_number_matches_exact_solid_angles() -> None:
     rng = np.random.default_rng(1)
     q = rng.uniform(-1.6, 2.0, (300, 3))
     solid = np.zeros(len(f), np.int64)
-    base, _, _, _ = _winding(q, np.tile([0.0, 0, 1], (len(q), 1)), np.zeros(len(q), np.int64), itri, solid, solid,
+    base, _, _, _ = winding_at_points(q, np.tile([0.0, 0, 1], (len(q), 1)), np.zeros(len(q), np.int64), itri, solid, solid,
                           1, Tolerances.from_length(1e-9), [])
     exact = solid_angles(q, itri).sum(axis=1) / (4 * np.pi)
     assert np.abs(base[:, 0] - exact).max() < 0.05

@@ -8,13 +8,13 @@ import tracemalloc
 import numpy as np
 
 from tests import meshes
-from worker.repair.intersections import classify
+from worker.repair.intersections import point_winding
 from worker.repair.intersections.tolerances import Tolerances
 
 
 def test_near_field_memory_is_a_block_of_pairs_not_the_chunk(monkeypatch):
-    monkeypatch.setattr(classify, "WINDING_BLOCK", 400_000)
-    monkeypatch.setattr(classify, "SOLID_ANGLE_BLOCK", 1 << 14, raising=False)
+    monkeypatch.setattr(point_winding, "WINDING_BLOCK", 400_000)
+    monkeypatch.setattr(point_winding, "SOLID_ANGLE_BLOCK", 1 << 14, raising=False)
     v, f = meshes.uv_sphere(64, 32, 10.0)
     rng = np.random.default_rng(0)
     q = rng.normal(size=(600, 3))
@@ -24,8 +24,8 @@ def test_near_field_memory_is_a_block_of_pairs_not_the_chunk(monkeypatch):
 
     tracemalloc.start()
     try:
-        base, coin, _, _ = classify._winding(q, nq, np.zeros(len(q), np.int64), v[f], zeros, zeros, 1,
-                                             Tolerances.from_length(1e-6), [])
+        base, coin, _, _ = point_winding.winding_at_points(q, nq, np.zeros(len(q), np.int64), v[f], zeros, zeros,
+                                                           1, Tolerances.from_length(1e-6), [])
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()

@@ -19,17 +19,13 @@ from scipy.sparse.csgraph import connected_components
 from worker.repair.geometry import norm3
 
 from .budget import WorkBudget
-from .coincidence import SlabPairs, coincident_faces, expand_ranges, plane_coverage
+from .coincidence import SlabPairs, coincident_faces
 from .geometry import F64, I64, B, compact_labels, edge_table
 from .narrow import Flag, pt
-from .propagate import AMBIGUOUS_GAP, edge_relations, propagate
+from .point_winding import winding_at_points
+from .propagate import edge_relations, propagate
 from .tolerances import Tolerances
-from .winding import FAR_FACTOR, face_clusters, far_field, solid_angle_pairs
 
-# Query points x clusters (or point-face pairs) evaluated per block (bounds memory).
-WINDING_BLOCK = 1_000_000
-# Pairs whose solid angles are computed at once within a chunk of WINDING_BLOCK.
-SOLID_ANGLE_BLOCK = 1 << 17
 # A winding number further than this from an integer means the solids are not closed there.
 WINDING_SLACK = 0.05
 # Up to this many patches each is queried: chaining them costs a pass over every edge, more than a few
@@ -99,15 +95,8 @@ def classify_patches(
     each group joined by edge relations (propagate.py) and at every patch that may coincide with
     another face (coplanar (c,2): the input's coplanar pairs), chained to the others. shell_body
     (shells,): the body of each shell (shells joined by crossings), for where bodies touch. slab_pairs:
-    the face pairs the narrow phase judged, and found coplanar (see _winding)."""
-    tri = coords[triangles]
-    e = np.stack([norm3(tri[:, (k + 1) % 3] - tri[:, (k + 2) % 3]) for k in range(3)], axis=1)  # side opposite each corner
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area2 = norm3(cross)
-    inradius = area2 / np.maximum(e.sum(axis=1), 1e-300)
-    rep = _best_of_each(label, inradius, n_patches)
-    q = (tri[rep] * e[rep][:, :, None]).sum(axis=1) / e[rep].sum(axis=1)[:, None]
-    nq = cross[rep] / np.maximum(area2[rep], 1e-300)[:, None]
+    the face pairs the narrow phase judged, and found coplanar (see point_winding.winding_at_points)."""
+    rep, q, nq, inradius = _query_points(coords, triangles, label, n_patches)
     src_face = source[rep]
 
     itri = in_vertices[in_faces]
@@ -133,8 +122,8 @@ def classify_patches(
     unsure[rel.patch[(jump[rel.patch] != rel.jump).any(axis=1) | (cmin[rel.patch] != rel.coincident)]] = True
     pot, query, root = propagate(n_patches, rel, unsure, inradius[rep])
     asked = np.flatnonzero(query)
-    base, coin, cmin_q, fmin_q = _winding(q[asked], nq[asked], src_face[asked], itri, face_solid, face_shell,
-                                          n_solids, tol, flags, budget, slab_pairs, icross)
+    base, coin, cmin_q, fmin_q = winding_at_points(q[asked], nq[asked], src_face[asked], itri, face_solid,
+                                                   face_shell, n_solids, tol, flags, budget, slab_pairs, icross)
     w_front = np.zeros((n_patches, n_solids))
     w_back = np.zeros((n_patches, n_solids))
     w_front[asked] = base - 0.5 * coin
@@ -146,10 +135,7 @@ def classify_patches(
     chained = np.flatnonzero(~query)
     w_front[chained] = w_front[root[chained]] + pot[chained]
     w_back[chained] = w_front[chained] + jump[chained]
-    off = np.abs(w_front - np.round(w_front)) > WINDING_SLACK
-    for i in np.flatnonzero(off.any(axis=1))[:20]:
-        flags.append(Flag("winding_not_integer", [int(src_face[i])], pt(q[i]),
-                          f"winding numbers {np.round(w_front[i], 3).tolist()}: an input is not closed here"))
+    _flag_not_integer(w_front, src_face, q, flags)
     # layers of a shell with volume (a sheet's two sides are its surface, kept as they are)
     on_own = fmin != np.iinfo(np.int64).max
     layered = on_own & _has_volume(itri, face_shell, tol, icross)[face_shell[src_face]]
@@ -159,6 +145,20 @@ def classify_patches(
     return Patches(label=label, count=n_patches, w_front=w_front, w_back=w_back, coincident_shell_min=cmin,
                    shell=face_shell[src_face], layered=layered, lower_layer=layered & (fmin < src_face),
                    on_own_face=on_own, bodies_apart=apart, same_way_min=coin_at.same_way_min)
+
+
+def _query_points(coords: F64, triangles: I64, label: I64, n_patches: int) -> tuple[I64, F64, F64, F64]:
+    """Per patch: its best triangle (the largest inradius), that triangle's incentre (p,3) and unit
+    normal (p,3); and the inradius of every triangle (t,)."""
+    tri = coords[triangles]
+    e = np.stack([norm3(tri[:, (k + 1) % 3] - tri[:, (k + 2) % 3]) for k in range(3)], axis=1)  # side opposite each corner
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area2 = norm3(cross)
+    inradius = area2 / np.maximum(e.sum(axis=1), 1e-300)
+    rep = _best_of_each(label, inradius, n_patches)
+    q = (tri[rep] * e[rep][:, :, None]).sum(axis=1) / e[rep].sum(axis=1)[:, None]
+    nq = cross[rep] / np.maximum(area2[rep], 1e-300)[:, None]
+    return rep, q, nq, inradius
 
 
 def _best_of_each(label: I64, score: F64, n: int) -> I64:
@@ -171,6 +171,14 @@ def _best_of_each(label: I64, score: F64, n: int) -> I64:
     return first
 
 
+def _flag_not_integer(w_front: F64, src_face: I64, q: F64, flags: list[Flag]) -> None:
+    """A flag for (the first 20 of) the patches whose winding numbers are not whole: an input is open there."""
+    off = np.abs(w_front - np.round(w_front)) > WINDING_SLACK
+    for i in np.flatnonzero(off.any(axis=1))[:20]:
+        flags.append(Flag("winding_not_integer", [int(src_face[i])], pt(q[i]),
+                          f"winding numbers {np.round(w_front[i], 3).tolist()}: an input is not closed here"))
+
+
 def _has_volume(itri: F64, face_shell: I64, tol: Tolerances, cross: F64 | None = None) -> B:
     """(shells,) the shell encloses more than a slab of the vertex tolerance over its area. cross: the
     faces' edge cross products, when the caller has them."""
@@ -180,108 +188,6 @@ def _has_volume(itri: F64, face_shell: I64, tol: Tolerances, cross: F64 | None =
     six_vol = np.bincount(face_shell, weights=np.einsum("ij,ij->i", itri[:, 0], cross), minlength=n)
     area = np.bincount(face_shell, weights=0.5 * norm3(cross), minlength=n)
     return np.abs(six_vol) / 6.0 > tol.vertex * area
-
-
-def _winding(
-    q: F64, nq: F64, src_face: I64, itri: F64, face_solid: I64, face_shell: I64, n_solids: int,
-    tol: Tolerances, flags: list[Flag], budget: WorkBudget | None = None, pairs: SlabPairs | None = None,
-    icross: F64 | None = None,
-) -> tuple[F64, F64, I64, I64]:
-    """Winding number of each solid at the query points, faces in their slab excluded (base), the
-    slab faces' signed coverage (coin), the lowest other shell coincident with each point and the
-    lowest other face of its own shell coincident with it.
-
-    With pairs (SlabPairs), a face the narrow phase judged to meet the point's face at a real angle is
-    never in the point's slab (Table 1 is decided per face pair): a face at a tiny angle, within the
-    slab near the common line and not beyond, is summed by its solid angle at every piece of the face,
-    so those pieces agree. icross: the faces' edge cross products, when the caller has them.
-
-    Faces near a point are summed exactly (solid angles); clusters of faces far from it (distance
-    over FAR_FACTOR × their radius) by their multipole expansion to second order (Jacobson et al.'s
-    fast winding number), which is accurate to well under the 1/2 the rounding needs."""
-    n_q = len(q)
-    m = len(itri)
-    base = np.zeros((n_q, n_solids))
-    coin = np.zeros((n_q, n_solids))
-    cmin = np.full(n_q, np.iinfo(np.int64).max, np.int64)
-    fmin = np.full(n_q, np.iinfo(np.int64).max, np.int64)
-    if n_q == 0 or m == 0:
-        return base, coin, cmin, fmin
-    if icross is None:
-        icross = np.cross(itri[:, 1] - itri[:, 0], itri[:, 2] - itri[:, 0])
-    iarea2 = norm3(icross)
-    inorm = icross / np.maximum(iarea2, 1e-300)[:, None]
-    ioff = np.einsum("ij,ij->i", inorm, itri[:, 0])
-    clusters = face_clusters(itri, face_solid, icross)
-    order, starts, centre, radius, csolid = (clusters.order, clusters.starts, clusters.centre, clusters.radius,
-                                             clusters.group)
-    sizes = clusters.sizes
-    n_cl = len(sizes)
-    block = max(1, WINDING_BLOCK // max(n_cl, 1))
-    if budget is not None:
-        # predicted work before doing it: far field points x clusters, near field points x faces
-        budget.far_field(n_q * n_cl)
-        near_total = 0
-        for s0 in range(0, n_q, block):
-            r = centre[None, :, :] - q[s0:s0 + block, None, :]
-            near = np.einsum("bck,bck->bc", r, r) <= (FAR_FACTOR * radius[None, :] + tol.face) ** 2
-            near_total += int((near * sizes[None, :]).sum())
-        budget.near_field(near_total)
-    for s0 in range(0, n_q, block):
-        sl = slice(s0, min(n_q, s0 + block))
-        qs = q[sl]
-        wf, near = far_field(qs, clusters, tol.face)
-        for k in range(n_solids):
-            base[sl, k] += wf[:, csolid == k].sum(axis=1)
-        # exact sums over the near clusters' faces
-        bi, ci = np.nonzero(near)
-        owner, pos = expand_ranges(starts[ci], sizes[ci])
-        pi = bi[owner]
-        ti = order[pos]
-        if len(ti) == 0:
-            continue
-        for c0 in range(0, len(ti), WINDING_BLOCK):
-            pp, tt = pi[c0:c0 + WINDING_BLOCK], ti[c0:c0 + WINDING_BLOCK]
-            qq = qs[pp]
-            omega = _solid_angle_pairs(qq, itri, tt) / (4 * np.pi)
-            dist = np.einsum("ij,ij->i", qq, inorm[tt]) - ioff[tt]
-            slab = (np.abs(dist) <= tol.face) & (iarea2[tt] > 0)
-            if pairs is not None:  # judged only where the point's distance put the face in its slab
-                cand = np.flatnonzero(slab)
-                slab[cand] = pairs.may_coincide(src_face[s0 + pp[cand]], tt[cand], itri, inorm, ioff,
-                                                AMBIGUOUS_GAP * tol.face)
-            w = np.zeros(len(tt))
-            if slab.any():
-                si = np.flatnonzero(slab)
-                w[si] = plane_coverage(qq[si], itri[tt[si]], inorm[tt[si]], tol)
-                ambiguous = (w[si] > 0) & (w[si] < 1) & (w[si] != 0.5)
-                for i in si[ambiguous][:20]:
-                    flags.append(Flag("winding_ambiguous", [int(src_face[s0 + pp[i]]), int(tt[i])],
-                                      pt(qq[i]), "query point on a coplanar vertex"))
-            omega = np.where(slab, 0.0, omega)
-            sign = np.sign(np.einsum("ij,ij->i", nq[sl][pp], inorm[tt]))
-            sol = face_solid[tt]
-            idx = (s0 + pp) * n_solids + sol
-            base.ravel()[:] += np.bincount(idx, weights=omega, minlength=n_q * n_solids)
-            coin.ravel()[:] += np.bincount(idx, weights=w * sign, minlength=n_q * n_solids)
-            own = face_shell[src_face[s0 + pp]]
-            other = (w > 0) & (face_shell[tt] != own)
-            if other.any():
-                np.minimum.at(cmin, s0 + pp[other], face_shell[tt[other]])
-            layer = (w > 0) & (face_shell[tt] == own) & (tt != src_face[s0 + pp])
-            if layer.any():
-                np.minimum.at(fmin, s0 + pp[layer], tt[layer])
-    return base, coin, cmin, fmin
-
-
-def _solid_angle_pairs(q: F64, itri: F64, faces: I64) -> F64:
-    """Solid angle of triangle itri[faces[i]] seen from q[i], pairwise, SOLID_ANGLE_BLOCK pairs at a
-    time (the same values, a block's temporaries at once rather than the whole chunk's)."""
-    out = np.empty(len(q))
-    for s0 in range(0, len(q), SOLID_ANGLE_BLOCK):
-        part = slice(s0, s0 + SOLID_ANGLE_BLOCK)
-        out[part] = solid_angle_pairs(q[part], itri[faces[part]])
-    return out
 
 
 def select_faces(patches: Patches, op: str, itself: B | None = None) -> tuple[B, B, B]:

@@ -4,7 +4,7 @@ from a point (beyond FAR_FACTOR of its radius) is summed by its multipole expans
 order, the faces of the near ones by their exact solid angles.
 
 Two forms: one grid of clusters of about CLUSTER_FACES faces (``face_clusters``, ``far_field``: the
-engine's classification, ``classify._winding``, whose few query points each test every cluster), and a tree of nested
+engine's classification, ``point_winding.winding_at_points``, whose few query points each test every cluster), and a tree of nested
 grid cells (``fast_winding_numbers``: many query points on the surface, each descending only into
 the cells near it; faces longer than a leaf cell are split first, which leaves the sum unchanged).
 """

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from worker.repair.intersections import resolve_intersections
-from worker.repair.intersections.broad import APART_FACTOR, TooManyPairs, apart_in_projection, find_box_pairs
+from worker.repair.intersections.broad import find_box_pairs
 from worker.repair.intersections.coplanar import coplanar_segments
 from worker.repair.intersections.geometry import edge_table
 from worker.repair.intersections.narrow import intersect_pairs
+from worker.repair.intersections.pair_tests import APART_FACTOR, TooManyPairs, apart_in_projection
 from worker.repair.intersections.tolerances import Tolerances
 
 
@@ -205,7 +206,7 @@ def test_pairs_of_faces_blocks_sharing_one_sweep_find_what_each_finds_alone() ->
     # a probe's blocks of faces swept through one BoxSweep: the pairs of each block are those of
     # the block swept on its own, among them all of find_box_pairs' with a face in the block
     from tests.repair.intersections.shapes import box, join, moved, rotation
-    from worker.repair.intersections.broad import BoxSweep, pairs_of_faces
+    from worker.repair.intersections.box_sweep import BoxSweep, pairs_of_faces
 
     plate = box((0, 0, 0), (12.0, 12.0, 1.0))
     v_post, f_post = box((-0.2, -0.2, -0.5), (0.2, 0.2, 0.5))

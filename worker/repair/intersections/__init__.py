@@ -3,14 +3,18 @@ Nonintersecting Parts" (shared/papers/intersections-csg-segal-sequin.txt).
 
 ``resolve_intersections`` returns the boundary of the union of what one mesh encloses;
 ``boolean_meshes`` / ``boolean_all`` compute union, intersection and difference of solids.
-Modules: broad (box pairs), narrow (segments per pair), points (shared vertices, merges),
-segments (the merged segments, which faces they cut, the points they share with edges),
-triple_points (T-contacts and crossings of segments in a face), cut (per-face arrangement and
-triangulation; chords: the faces cut by one chord), classify (patches, winding numbers, Table 1),
-arrangement (the phases from input faces to classified patches), selection (one operation's result
-from them; pockets: resolve's clean-up of slivers and touching shells; verdict: whether a result
-is trusted), result (the result type), engine (the entry points and resolve's tolerance retries),
-tolerances (every tolerance and its reason), budget (the work budget).
+Modules, in the order the engine runs them:
+- broad (box pairs on grids; pair_tests: the tests a candidate pair passes; box_sweep: the pairs
+  of a few faces), narrow (segments per pair; endpoints: a face against the other's plane),
+  points (shared vertices, merges), segments (the merged segments, which faces they cut, the
+  points they share with edges);
+- triple_points (T-contacts and crossings of segments in a face), cut (per-face arrangement and
+  triangulation; chords: the faces cut by one chord);
+- classify (patches, Table 1; point_winding: the winding numbers at their query points);
+- arrangement (the phases from input faces to classified patches), selection (one operation's
+  result from them; pockets: resolve's clean-up of slivers and touching shells; verdict: whether a
+  result is trusted), result (the result type), engine (the entry points, resolve's retries);
+- tolerances (every tolerance and its reason), budget (the work budget).
 
 The engine (scipy.sparse, scipy.spatial, manifold3d: ~0.5 s of imports) loads on first use of
 these names, so a caller that only reads the budget (a mesh over it) does not pay for it.

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import F64, I64, B
+from .geometry import F64, I64, B, expand_ranges
 from .tolerances import Tolerances
 
 NONE = np.iinfo(np.int64).max
@@ -117,14 +117,6 @@ class SlabPairs:
         out = np.ones(len(f), bool)
         out[i] = np.maximum(off_g, off_f) <= band
         return out
-
-
-def expand_ranges(starts: I64, counts: I64) -> tuple[I64, I64]:
-    """For ranges [starts[i], starts[i]+counts[i]): (owner index per element, element value)."""
-    total = int(counts.sum())
-    owner = np.repeat(np.arange(len(counts)), counts)
-    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-    return owner, starts[owner] + offsets
 
 
 def plane_coverage(q: F64, tri: F64, n: F64, tol: Tolerances) -> F64:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .broad import BoxSweep, pairs_of_faces
+from .box_sweep import BoxSweep, pairs_of_faces
 from .budget import WorkBudget
 from .geometry import F64, I64
 from .narrow import intersect_pairs
@@ -76,7 +76,7 @@ def segments_floor(vertices: F64, faces: I64, face_edges: I64, normals: F64, off
                    sweep: BoxSweep | None = None, tests: _BoxTests | None = None) -> I64 | None:
     """(c,) for the faces ids[chosen], a lower bound of the segments the cut will find inside each:
     their transversal segments longer than the maximum vertex tolerance, not along an edge of theirs.
-    None when their boxes reach more than ``broad.CANDIDATE_BLOCK`` others (no probe then).
+    None when their boxes reach more than ``pair_tests.CANDIDATE_BLOCK`` others (no probe then).
     sweep, tests: the boxes' ``BoxSweep`` and the faces' planes and corners (``_box_tests``), shared
     by the blocks of one probe."""
     lo, hi = boxes

@@ -17,11 +17,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .arrangement import Arrangement, arrange, as_mesh
-from .broad import TooManyPairs
 from .budget import WorkBudget, WorkBudgetExceeded
 from .classify import RESOLVE_INSIDE, touching_itself
 from .face_tolerances import face_tolerances
 from .geometry import F64, I64, B, face_planes
+from .pair_tests import TooManyPairs
 from .result import IntersectionResult, unresolved
 from .selection import select_result
 

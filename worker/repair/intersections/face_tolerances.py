@@ -14,7 +14,7 @@ import numpy as np
 
 from worker.repair.geometry import norm3
 
-from .broad import pairs_of_faces
+from .box_sweep import pairs_of_faces
 from .geometry import F64, I64, B, face_planes
 from .tolerances import (
     FEATURE_FACTOR,

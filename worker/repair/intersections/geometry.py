@@ -86,3 +86,11 @@ def winding_numbers(points: F64, tri: F64) -> F64:
 def signed_volume(vertices: F64, faces: I64) -> float:
     tri = vertices[faces]
     return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
+
+
+def expand_ranges(starts: I64, counts: I64) -> tuple[I64, I64]:
+    """For ranges [starts[i], starts[i]+counts[i]): (owner index per element, element value)."""
+    total = int(counts.sum())
+    owner = np.repeat(np.arange(len(counts)), counts)
+    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    return owner, starts[owner] + offsets

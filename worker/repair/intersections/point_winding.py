@@ -17,8 +17,8 @@ import numpy as np
 from worker.repair.geometry import norm3
 
 from .budget import WorkBudget
-from .coincidence import SlabPairs, expand_ranges, plane_coverage
-from .geometry import F64, I64
+from .coincidence import SlabPairs, plane_coverage
+from .geometry import F64, I64, expand_ranges
 from .narrow import Flag, pt
 from .propagate import AMBIGUOUS_GAP
 from .tolerances import Tolerances

@@ -17,8 +17,7 @@ import numpy as np
 
 from worker.repair.geometry import norm3
 
-from .coincidence import expand_ranges
-from .geometry import F64, I64
+from .geometry import F64, I64, expand_ranges
 
 # Query points x clusters (or point-face pairs) evaluated per block (bounds memory).
 WINDING_BLOCK = 1_000_000

@@ -174,7 +174,7 @@ def test_crossings_no_placement_clears_cost_a_bounded_number_of_checks(monkeypat
     """Each pair the rounding cannot mend costs a few checks, not one per float32 placement of its
     corners and edges tried (up to 7 per corner, 49 per edge): every placement starts from the same
     mesh, so whether the pair still crosses there is found for all of them at once."""
-    from worker.repair.finish import crossings, rounding
+    from worker.repair.finish import crossings, rounding_fixes
 
     calls = []
 
@@ -182,7 +182,7 @@ def test_crossings_no_placement_clears_cost_a_bounded_number_of_checks(monkeypat
         calls.append(len(args[2]))
         return faces_cross(*args, **kwargs)
 
-    monkeypatch.setattr(rounding, "faces_cross", counted)
+    monkeypatch.setattr(rounding_fixes, "faces_cross", counted)
     monkeypatch.setattr(crossings, "faces_cross", counted)
     v, f = _boxes_on_a_slab(1)
     assert len(crossing_pairs(v, f)) == 0

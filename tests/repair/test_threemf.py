@@ -16,7 +16,8 @@ import pytest
 from tests.meshes import cracked_cube, cube, flat_sheet, obj_bytes, uv_sphere
 from worker.repair.errors import Invalid3mfError
 from worker.repair.io.formats import read_mesh
-from worker.repair.io.threemf import MAX_COMPONENT_DEPTH, _locale_kept, read_3mf_model
+from worker.repair.io.threemf import MAX_COMPONENT_DEPTH, read_3mf_model
+from worker.repair.io.threemf_write import _locale_kept
 from worker.repair.objects import repair_path
 
 lib3mf = pytest.importorskip("lib3mf")

@@ -25,7 +25,7 @@ from worker.repair.errors import RepairError
 from worker.repair.finish.verify import verify_solid
 from worker.repair.io.formats import write_mesh
 from worker.repair.io.parts import FileParts, MeshPart, read_mesh_parts
-from worker.repair.io.threemf import OutputPart, write_3mf_parts
+from worker.repair.io.threemf_write import OutputPart, write_3mf_parts
 from worker.repair.params import MeshFormat, RepairParams
 from worker.repair.pipeline import FileRepair, RepairOutcome, repair_arrays
 from worker.repair.report import ObjectReport, RepairReport

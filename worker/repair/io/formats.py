@@ -35,7 +35,8 @@ from worker.repair.io.stl import (
     soup_result,
     write_stl,
 )
-from worker.repair.io.threemf import ThreeMFModel, read_3mf_model, write_3mf
+from worker.repair.io.threemf import ThreeMFModel, read_3mf_model
+from worker.repair.io.threemf_write import write_3mf
 from worker.repair.params import MeshFormat
 
 log = logging.getLogger(__name__)

@@ -99,6 +99,38 @@ def test_box_with_two_adjacent_faces_dropped_gets_both_planes_and_their_edge():
     assert len(edge) >= 2 and np.ptp(edge[:, 0]) >= 0.5 * 8.0
 
 
+def test_loop_with_a_repeated_position_is_still_split_across_its_faces():
+    # as above, but one rim edge a→b split at a copy w of a (a stitch that moved a crack's end onto
+    # the other side's leaves such a pair): the loop steps 0 from a to w, and its corners are still
+    # found (on main the loop was faired, 0.01 of the diagonal off on a CAD part)
+    v, f = extruded(rectangle(10.0, 6.0, 4), 8.0, 4)
+    c = v[f].mean(axis=1)
+    kept = f[~((np.abs(c[:, 2] - 6.0) < 1e-9) | (np.abs(c[:, 1]) < 1e-9))]
+    (loop,) = border_loops(kept)
+    a, b = int(loop[len(loop) // 8]), int(loop[len(loop) // 8 + 1])
+    row = int(np.flatnonzero(((kept == a) | (kept == b)).sum(axis=1) == 2)[0])
+    other = int(np.setdiff1d(kept[row], [a, b])[0])
+    w = len(v)
+    v = np.concatenate([v, v[[a]]])
+    kept = np.concatenate([np.delete(kept, row, axis=0), _split_edge(kept[row], a, b, w, other)])
+
+    r = fill_holes(v, kept, border_loops(kept), fair_min_vertices=12)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_faces"
+    assert_closed_consistent(r.faces)
+    assert volume(r.vertices, r.faces) == pytest.approx(8.0 * 10.0 * 6.0, rel=1e-9)
+
+
+def _split_edge(face: np.ndarray, a: int, b: int, w: int, other: int) -> np.ndarray:
+    """The face (a, b, other) in its own order, split at w on its edge a–b: two faces."""
+    order = list(face)
+    while order[0] != other:
+        order = order[1:] + order[:1]
+    first, second = order[1], order[2]  # the edge first→second is a→b or b→a
+    return np.array([[other, first, w], [other, w, second]], np.int64)
+
+
 def test_box_corner_with_three_faces_dropped_gets_the_corner_back():
     # top, front and right (x = 8) of the box dropped: three planes meeting at a corner that is
     # no vertex of the loop; the loop is cut into three arcs, the edges rebuilt from the corner

@@ -22,12 +22,19 @@ def corners(pts: np.ndarray) -> np.ndarray | None:
     both neighbours' (``_CURVATURE_CHANGE``): the corners of the loop and the ends of its arcs,
     e.g. where a straight edge runs on into a fillet's tangent arc. A CAD face's boundary is a
     chain of such curves (lines, arcs), so the vertex where the loop passes from one dropped
-    face to the next is among them. None if two consecutive vertices coincide."""
+    face to the next is among them. Where consecutive vertices coincide (a stitch that moved a
+    crack's end onto the other side's) the curvature is taken over the distinct positions and a
+    corner there is the first copy. None if the loop has fewer than three distinct positions."""
     step = np.roll(pts, -1, axis=0) - pts  # step[i]: p_i → p_{i+1}
     length = np.linalg.norm(step, axis=1)
     size = float(np.linalg.norm(np.ptp(pts, axis=0)))
-    if size == 0 or (length <= 1e-12 * size).any():
+    if size == 0:
         return None
+    repeated = length <= 1e-12 * size
+    if repeated.any():
+        distinct = np.flatnonzero(~np.roll(repeated, 1))  # p_i unlike p_{i-1}
+        found = corners(pts[distinct]) if len(distinct) >= 3 else None
+        return None if found is None else distinct[found]
     tangent = step / length[:, None]
     before = np.roll(tangent, 1, axis=0)
     kappa = 2.0 * (tangent - before) / (length + np.roll(length, 1))[:, None]  # (n, 3) at each vertex

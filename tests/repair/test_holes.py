@@ -509,6 +509,30 @@ def test_fill_holes_whole_curved_face_dropped_becomes_a_band(radii, kind):
     assert volume(r.vertices, r.faces) >= volume(v, f) - 1e-9
 
 
+def test_fill_holes_long_through_hole_whose_wall_was_dropped_becomes_a_band():
+    # a 3 mm bolt hole through a 60 mm block, its wall dropped: the rims are 14 loop sizes apart
+    # (past the old bound of 10), and two lids instead of the band would fill the hole in
+    import manifold3d
+
+    block = manifold3d.Manifold.cube([20.0, 20.0, 60.0])
+    hole = manifold3d.Manifold.cylinder(62.0, 1.5, 1.5, 12).translate([10.0, 10.0, -1.0])
+    mesh = (block - hole).to_mesh()
+    v, f = np.asarray(mesh.vert_properties, float)[:, :3], np.asarray(mesh.tri_verts, np.int64)
+    on_wall = np.abs(np.hypot(v[:, 0] - 10.0, v[:, 1] - 10.0) - 1.5) < 1e-6
+    kept = f[~on_wall[f].all(axis=1)]
+    loops = border_loops(kept)
+    assert sorted(len(lp) for lp in loops) == [12, 12]
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    assert [rep.method for rep in r.reports] == ["dp_refined_cylinder"] * 2
+    assert_closed_consistent(r.faces)
+    edges = np.unique(np.sort(r.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    assert len(np.unique(r.faces)) - len(edges) + len(r.faces) == 0  # genus 1: the hole is still there
+    hole_volume = 24000.0 - volume(v, f)  # the 12-gon prism's
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), abs=0.25 * hole_volume)  # lids: +100%
+
+
 def test_fill_holes_opposite_holes_in_a_sphere_are_capped_not_tunnelled():
     # the polar caps of a UV sphere: two equal coaxial circles that lie on one cylinder, but the
     # faces around each continue the sphere: each gets its own cap

@@ -122,7 +122,9 @@ COORDINATE_PRECISION = 2e-6
 MAX_FACET_ANGLE = np.radians(30.0)
 # Tubes (two loops around one cylinder or cone): loops of at least this many vertices, at most
 # this many candidate loops (the pair test is quadratic), centroid line within this angle of
-# each loop's normal, sizes within this ratio, length at most this many sizes.
+# each loop's normal, sizes within this ratio, length at most this many sizes (a drilled hole
+# runs to some 30 diameters: a loop's size is its box diagonal, ≈ 1.4 diameters; the band's
+# emptiness and the cylinder or cone fit decide the rest).
 TUBE_MIN_VERTICES = 6
 TUBE_MAX_LOOPS = 2000
 TUBE_MAX_TILT = np.radians(20.0)
@@ -130,7 +132,7 @@ TUBE_MAX_TILT = np.radians(20.0)
 # share of its radius of it, farther than this share of its length from both loops: tube walls.
 BAND_CLEARANCE = 0.05
 TUBE_MAX_SIZE_RATIO = 5.0
-TUBE_MAX_LENGTH = 10.0
+TUBE_MAX_LENGTH = 40.0
 # Shortest seam candidates tried to join an inner loop of a planar face to its outer loop.
 SEAM_TRIES = 64
 # Chord count that rules a chord out of the DP (one crossing the developed polygon's outside):

@@ -194,22 +194,24 @@ def _flatten_caps(report: RepairReport, topo: TopologyAnalysis,
 
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
-    border_length = _border_length(v, loops)
+    edges = _border_edges(v, loops)
+    edges_long = edges[edges > 0]  # a zero-length border edge (a cut's copy) is no sample spacing
+    border_edge = float(np.median(edges_long)) if len(edges_long) else 0.0
     # column by column: numpy's axis-0 max of (n, 3) rows is 5x slower (55 ms at 650k vertices)
     extent = np.array([v[:, j].max() - v[:, j].min() for j in range(3)]) if len(v) else np.zeros(3)
-    return resolve_lengths(params, extent, border_length)
+    return resolve_lengths(params, extent, float(edges.sum()), border_edge)
 
 
-def _border_length(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray]) -> float:
-    """Total length of the border loops (each closed), all loops at once."""
+def _border_edges(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray]) -> np.ndarray:
+    """Lengths of the border loops' edges (each loop closed), all loops at once."""
     if not len(loops):
-        return 0.0
+        return np.zeros(0)
     ids = np.concatenate([np.asarray(loop, dtype=np.int64) for loop in loops])
     size = np.array([len(loop) for loop in loops], dtype=np.int64)
     first = np.cumsum(size) - size
     nxt = np.arange(1, len(ids) + 1)
     nxt[first + size - 1] = first  # each loop's last vertex joins its first
-    return float(np.linalg.norm(v[ids[nxt]] - v[ids], axis=1).sum())
+    return np.linalg.norm(v[ids[nxt]] - v[ids], axis=1)
 
 
 __all__ = ["Detection", "detect"]

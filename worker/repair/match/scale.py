@@ -3,8 +3,11 @@
 Barequet & Sharir tuned s = 0.1 mm, ε = 0.5 mm and the score offset 0.1 mm for parts
 of 2–200 mm (§8). A part far outside that range (a 0.05 mm feature file, a 5 m
 architectural model) gets its length defaults scaled by how far its largest extent lies
-outside the range; values the caller gave are kept as given. Every value is reported
-with where it came from.
+outside the range. The defaults are also scaled down where s would be coarser than the
+part's own borders: the footprints (§5.1) sample each border polygon, so s is at most the
+median border edge length / ``FOOTPRINTS_PER_BORDER_EDGE`` — a file in inches or metres (or a
+finely tessellated small part) gets the step its millimetre version gets. Values the caller
+gave are kept as given. Every value is reported with where it came from.
 """
 
 from __future__ import annotations
@@ -15,14 +18,19 @@ import numpy as np
 
 from worker.repair.params import RepairParams
 from worker.repair.report import ParameterValue
-from worker.repair.tolerances import DEFAULT_DISCRETIZATION_MM, MAX_BORDER_POINTS, PAPER_SIZE_RANGE_MM
+from worker.repair.tolerances import (
+    DEFAULT_DISCRETIZATION_MM,
+    FOOTPRINTS_PER_BORDER_EDGE,
+    MAX_BORDER_POINTS,
+    PAPER_SIZE_RANGE_MM,
+)
 
 
 @dataclass(frozen=True)
 class ResolvedLengths:
     discretization: float
     score_offset: float
-    scale: float  # factor applied to the millimetre defaults (1 inside the paper's range)
+    scale: float  # factor applied to the millimetre defaults (1 for a part the paper's defaults fit)
     parameters: dict[str, ParameterValue]
 
 
@@ -34,11 +42,27 @@ def size_scale(extent: float) -> float:
     return float(extent / np.clip(extent, lo, hi))
 
 
-def resolve_lengths(params: RepairParams, bbox_extent: np.ndarray, border_length: float) -> ResolvedLengths:
-    """bbox_extent : (3,) float64 extents of the part; border_length : total border arc length."""
-    extent = float(np.max(bbox_extent)) if len(bbox_extent) else 0.0
+def default_scale(extent: float, border_edge: float) -> tuple[float, str | None]:
+    """The factor on the millimetre defaults and why (None: the paper's values): by the part's
+    size, then no coarser than its borders allow; border_edge is the median border edge length
+    (0: none)."""
     scale = size_scale(extent)
     note = None if scale == 1.0 else f"part extent {extent:.4g} outside 2–200 mm: length defaults ×{scale:.4g}"
+    finest = border_edge / FOOTPRINTS_PER_BORDER_EDGE / DEFAULT_DISCRETIZATION_MM
+    if 0 < finest < scale:
+        scale = finest
+        note = (f"median border edge {border_edge:.4g} shorter than {FOOTPRINTS_PER_BORDER_EDGE:g} footprint "
+                f"steps: length defaults ×{scale:.4g} (s = median border edge / {FOOTPRINTS_PER_BORDER_EDGE:g})")
+    return scale, note
+
+
+def resolve_lengths(params: RepairParams, bbox_extent: np.ndarray, border_length: float,
+                    border_edge: float = 0.0) -> ResolvedLengths:
+    """bbox_extent : (3,) float64 extents of the part; border_length : total border arc length;
+    border_edge : median border edge length (0: no border)."""
+    extent = float(np.max(bbox_extent)) if len(bbox_extent) else 0.0
+    scale, note = default_scale(extent, border_edge)
+    source = "default" if note is None else "scaled"
     parameters: dict[str, ParameterValue] = {}
 
     if params.discretization is not None:
@@ -46,9 +70,7 @@ def resolve_lengths(params: RepairParams, bbox_extent: np.ndarray, border_length
         parameters["discretization"] = ParameterValue(value=s, source="user")
     else:
         s = DEFAULT_DISCRETIZATION_MM * scale
-        parameters["discretization"] = ParameterValue(
-            value=s, source="default" if scale == 1.0 else "scaled", note=note
-        )
+        parameters["discretization"] = ParameterValue(value=s, source=source, note=note)
     if border_length / s > MAX_BORDER_POINTS:
         s_new = border_length / MAX_BORDER_POINTS
         parameters["discretization"] = ParameterValue(
@@ -58,9 +80,7 @@ def resolve_lengths(params: RepairParams, bbox_extent: np.ndarray, border_length
         s = s_new
 
     offset = params.score_offset_mm * scale
-    parameters["score_offset_mm"] = ParameterValue(
-        value=offset, source="default" if scale == 1.0 else "scaled", note=note
-    )
+    parameters["score_offset_mm"] = ParameterValue(value=offset, source=source, note=note)
     for name in ("max_mismatches", "min_votes", "min_score", "fill_holes", "max_dp_hole_vertices",
                  "fair_hole_min_vertices", "remove_intersections"):
         value = getattr(params, name)

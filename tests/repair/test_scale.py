@@ -40,12 +40,12 @@ def test_resolve_lengths_caps_border_points():
 def test_resolve_lengths_no_coarser_than_the_borders():
     # a 176 mm part written in inches: 6.9 units, inside 2–200, its border edges 0.02 units long
     r = resolve_lengths(RepairParams(), np.array([6.9, 4.0, 1.0]), border_length=20.0, border_edge=0.02)
-    assert r.discretization == pytest.approx(0.01)  # two footprints per median border edge
+    assert r.discretization == pytest.approx(0.01)  # two footprints per typical border edge
     assert r.score_offset == pytest.approx(0.01)  # the offset scales with s (the paper's 0.1 mm = s)
     assert r.scale == pytest.approx(0.1)
     for name in ("discretization", "score_offset_mm"):
         assert r.parameters[name].source == "scaled"
-        assert "median border edge" in (r.parameters[name].note or "")
+        assert "typical border edge" in (r.parameters[name].note or "")
 
 
 @pytest.mark.parametrize("unit", [1 / 25.4, 1e-3])
@@ -59,7 +59,7 @@ def test_resolve_lengths_scale_with_the_part_where_the_borders_bind(unit):
 
 @pytest.mark.parametrize("edge", [0.2, 0.5, 5.0, 0.0])
 def test_resolve_lengths_keeps_paper_values_where_the_borders_are_coarse(edge):
-    # median border edge at least 2 s (or no border): the paper's millimetre defaults, untouched
+    # typical border edge at least 2 s (or no border): the paper's millimetre defaults, untouched
     r = resolve_lengths(RepairParams(), np.array([50.0, 20.0, 10.0]), border_length=100.0, border_edge=edge)
     assert r.discretization == 0.1 and r.score_offset == 0.1 and r.scale == 1.0
     assert r.parameters["discretization"].source == "default"

@@ -195,8 +195,10 @@ def _flatten_caps(report: RepairReport, topo: TopologyAnalysis,
 
 def _lengths(v: np.ndarray, loops: tuple[np.ndarray, ...] | list[np.ndarray], params: RepairParams) -> ResolvedLengths:
     edges = _border_edges(v, loops)
-    edges_long = edges[edges > 0]  # a zero-length border edge (a cut's copy) is no sample spacing
-    border_edge = float(np.median(edges_long)) if len(edges_long) else 0.0
+    # the length-weighted median: half the border's length (so of its footprints) lies on edges this long or longer
+    ordered = np.sort(edges)
+    upto = np.cumsum(ordered)
+    border_edge = float(ordered[np.searchsorted(upto, upto[-1] / 2)]) if len(edges) and upto[-1] > 0 else 0.0
     # column by column: numpy's axis-0 max of (n, 3) rows is 5x slower (55 ms at 650k vertices)
     extent = np.array([v[:, j].max() - v[:, j].min() for j in range(3)]) if len(v) else np.zeros(3)
     return resolve_lengths(params, extent, float(edges.sum()), border_edge)

@@ -2,7 +2,8 @@
 
 Length defaults are the paper's millimetre values (Barequet & Sharir §8, for parts
 2–200 mm). For parts far outside that range the pipeline scales them with the
-bounding box and records it in the report; ``epsilon=None`` means "estimate from
+bounding box, and no part gets an s coarser than half its typical border edge (a
+file in inches or metres); the report records it; ``epsilon=None`` means "estimate from
 the data" (see ``epsilon.estimate_epsilon``).
 """
 
@@ -26,7 +27,8 @@ class RepairParams(BaseModel):
         None, gt=0, description="Voting threshold ε in mm (§5.2); None = estimate from the border gaps."
     )
     discretization: float | None = Field(
-        None, gt=0, description="Border arc-length step s in mm (§5.1); None = 0.1 mm, scaled for tiny/huge parts."
+        None, gt=0, description="Border arc-length step s in mm (§5.1); None = 0.1 mm, scaled for tiny/huge "
+        "parts and at most half the typical border edge."
     )
     max_mismatches: int = Field(2, ge=0, description="Successive point mismatches allowed inside a match (§8).")
     min_votes: int = Field(10, ge=1, description="A candidate match needs more than this many votes (§8).")

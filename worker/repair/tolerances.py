@@ -20,10 +20,10 @@ PAPER_SIZE_RANGE_MM = (2.0, 200.0)
 # s is raised (and the report says so) when the borders would get more footprints than this:
 # voting memory grows with the footprint count.
 MAX_BORDER_POINTS = 2_000_000
-# s is at most the median border edge length over this: the footprints (§5.1) are the borders'
-# signatures, so each typical border edge gets two. The paper's 0.1 mm on its 2–20 cm CAD parts
-# leaves several per edge (the corpus's cracked millimetre parts: median edge ≥ 3.4 s); a file in
-# inches or metres, or a finely tessellated small part, would get less than one (bench/README.md).
+# s is at most the borders' typical edge over this: the footprints (§5.1) are the border polygons'
+# signatures, so the edges that hold half the border length get two or more each. The paper's
+# 0.1 mm on its 2–20 cm CAD parts leaves several per edge (the corpus's cracked millimetre parts:
+# typical edge >= 3.4 s, bench/README.md); the same parts written in inches or metres got 0.2–1.5.
 FOOTPRINTS_PER_BORDER_EDGE = 2.0
 
 # ---------------------------------------------------------------- cleanup

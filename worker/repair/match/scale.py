@@ -4,9 +4,10 @@ Barequet & Sharir tuned s = 0.1 mm, ε = 0.5 mm and the score offset 0.1 mm for 
 of 2–200 mm (§8). A part far outside that range (a 0.05 mm feature file, a 5 m
 architectural model) gets its length defaults scaled by how far its largest extent lies
 outside the range. The defaults are also scaled down where s would be coarser than the
-part's own borders: the footprints (§5.1) sample each border polygon, so s is at most the
-median border edge length / ``FOOTPRINTS_PER_BORDER_EDGE`` — a file in inches or metres (or a
-finely tessellated small part) gets the step its millimetre version gets. Values the caller
+part's own borders: the footprints (§5.1) are the border polygons' signatures, so s is at most
+the typical border edge (the length-weighted median: half the border's length lies on edges at
+least that long) / ``FOOTPRINTS_PER_BORDER_EDGE`` — a file in inches or metres (or a finely
+tessellated small part) gets the step its millimetre version gets. Values the caller
 gave are kept as given. Every value is reported with where it came from.
 """
 
@@ -44,22 +45,22 @@ def size_scale(extent: float) -> float:
 
 def default_scale(extent: float, border_edge: float) -> tuple[float, str | None]:
     """The factor on the millimetre defaults and why (None: the paper's values): by the part's
-    size, then no coarser than its borders allow; border_edge is the median border edge length
-    (0: none)."""
+    size, then no coarser than its borders allow; border_edge is the typical (length-weighted
+    median) border edge length (0: none)."""
     scale = size_scale(extent)
     note = None if scale == 1.0 else f"part extent {extent:.4g} outside 2–200 mm: length defaults ×{scale:.4g}"
     finest = border_edge / FOOTPRINTS_PER_BORDER_EDGE / DEFAULT_DISCRETIZATION_MM
     if 0 < finest < scale:
         scale = finest
-        note = (f"median border edge {border_edge:.4g} shorter than {FOOTPRINTS_PER_BORDER_EDGE:g} footprint "
-                f"steps: length defaults ×{scale:.4g} (s = median border edge / {FOOTPRINTS_PER_BORDER_EDGE:g})")
+        note = (f"typical border edge {border_edge:.4g} shorter than {FOOTPRINTS_PER_BORDER_EDGE:g} footprint "
+                f"steps: length defaults ×{scale:.4g} (s = that edge / {FOOTPRINTS_PER_BORDER_EDGE:g})")
     return scale, note
 
 
 def resolve_lengths(params: RepairParams, bbox_extent: np.ndarray, border_length: float,
                     border_edge: float = 0.0) -> ResolvedLengths:
     """bbox_extent : (3,) float64 extents of the part; border_length : total border arc length;
-    border_edge : median border edge length (0: no border)."""
+    border_edge : typical (length-weighted median) border edge length (0: no border)."""
     extent = float(np.max(bbox_extent)) if len(bbox_extent) else 0.0
     scale, note = default_scale(extent, border_edge)
     source = "default" if note is None else "scaled"

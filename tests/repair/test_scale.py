@@ -40,9 +40,9 @@ def test_resolve_lengths_caps_border_points():
 def test_resolve_lengths_no_coarser_than_the_borders():
     # a 176 mm part written in inches: 6.9 units, inside 2–200, its border edges 0.02 units long
     r = resolve_lengths(RepairParams(), np.array([6.9, 4.0, 1.0]), border_length=20.0, border_edge=0.02)
-    assert r.discretization == pytest.approx(0.01)  # two footprints per typical border edge
-    assert r.score_offset == pytest.approx(0.01)  # the offset scales with s (the paper's 0.1 mm = s)
-    assert r.scale == pytest.approx(0.1)
+    assert r.discretization == pytest.approx(0.002)  # ten footprints per typical border edge
+    assert r.score_offset == pytest.approx(0.002)  # the offset scales with s (the paper's 0.1 mm = s)
+    assert r.scale == pytest.approx(0.02)
     for name in ("discretization", "score_offset_mm"):
         assert r.parameters[name].source == "scaled"
         assert "typical border edge" in (r.parameters[name].note or "")
@@ -55,6 +55,11 @@ def test_resolve_lengths_scale_with_the_part_where_the_borders_bind(unit):
                             border_edge=0.15 * unit)
     assert other.discretization == pytest.approx(mm.discretization * unit, rel=1e-12)
     assert other.score_offset == pytest.approx(mm.score_offset * unit, rel=1e-12)
+
+
+def test_resolve_lengths_binds_below_two_footprints_per_edge():
+    r = resolve_lengths(RepairParams(), np.array([50.0, 20.0, 10.0]), border_length=100.0, border_edge=0.19)
+    assert r.discretization == pytest.approx(0.019)
 
 
 @pytest.mark.parametrize("edge", [0.2, 0.5, 5.0, 0.0])

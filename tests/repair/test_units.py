@@ -2,9 +2,9 @@
 
 The length defaults are the paper's millimetres (s = 0.1 mm, §8), scaled by the part's size
 outside 2–200 mm only to the range's end: a 30 mm box written in metres (0.03 units, s = 1.5 mm)
-or in inches (1.2 units, s = 1.5 mm) was sampled coarser than its own ~0.6 mm border edges. s is
-at most half the typical border edge (match/scale.py), so there the repair is the same in either
-unit.
+or in inches (1.2 units, s = 1.5 mm) was sampled coarser than its own ~0.6 mm border edges. Where
+the typical border edge holds fewer than two steps, s is a tenth of it (match/scale.py), so there
+the repair is the same in either unit.
 
 Fixture: a box whose six sides are meshed each on its own grid, no vertex shared between
 sides: every edge of the box a zero-width crack full of T-junctions, ~0.5–0.8 mm border edges.
@@ -80,8 +80,8 @@ def test_cracked_box_repairs_alike_in_every_unit(unit):
 
 
 def test_inch_and_metre_files_get_the_same_repair():
-    # both are finer than s in their unit's size-scaled default: s is half the typical border edge in
-    # both, the same length, so the same footprints, matches and stitch (main: 12,856 and 13,080 faces)
+    # both are finer than s in their unit's size-scaled default: s is a tenth of the typical border edge
+    # in both, the same length, so the same footprints, matches and stitch (main: 12,856 and 13,080 faces)
     in_v, in_f, in_s = _repaired("inch")
     m_v, m_f, m_s = _repaired("metre")
     assert in_s == pytest.approx(m_s, rel=1e-6)

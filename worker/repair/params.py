@@ -2,8 +2,8 @@
 
 Length defaults are the paper's millimetre values (Barequet & Sharir §8, for parts
 2–200 mm). For parts far outside that range the pipeline scales them with the
-bounding box, and no part gets an s coarser than half its typical border edge (a
-file in inches or metres); the report records it; ``epsilon=None`` means "estimate from
+bounding box, and where s is over half the part's typical border edge (a file in inches or
+metres) s is a tenth of that edge; the report records it; ``epsilon=None`` means "estimate from
 the data" (see ``epsilon.estimate_epsilon``).
 """
 
@@ -28,7 +28,7 @@ class RepairParams(BaseModel):
     )
     discretization: float | None = Field(
         None, gt=0, description="Border arc-length step s in mm (§5.1); None = 0.1 mm, scaled for tiny/huge "
-        "parts and at most half the typical border edge."
+        "parts, a tenth of the typical border edge where 0.1 mm is over half of it."
     )
     max_mismatches: int = Field(2, ge=0, description="Successive point mismatches allowed inside a match (§8).")
     min_votes: int = Field(10, ge=1, description="A candidate match needs more than this many votes (§8).")

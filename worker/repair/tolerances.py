@@ -20,11 +20,15 @@ PAPER_SIZE_RANGE_MM = (2.0, 200.0)
 # s is raised (and the report says so) when the borders would get more footprints than this:
 # voting memory grows with the footprint count.
 MAX_BORDER_POINTS = 2_000_000
-# s is at most the borders' typical edge over this: the footprints (§5.1) are the border polygons'
-# signatures, so the edges that hold half the border length get two or more each. The paper's
-# 0.1 mm on its 2–20 cm CAD parts leaves several per edge (the corpus's cracked millimetre parts:
-# typical edge >= 3.4 s, bench/README.md); the same parts written in inches or metres got 0.2–1.5.
-FOOTPRINTS_PER_BORDER_EDGE = 2.0
+# The footprints (§5.1) are the border polygons' signatures. Where the borders' typical edge (half
+# the border length lies on edges at least that long) holds fewer than this many steps s, the
+# defaults are out of proportion to the part: the paper's 0.1 mm on its 2–20 cm CAD parts leaves
+# several per edge (the corpus's cracked millimetre parts: 3.4 at least), the same parts written
+# in inches or metres got 0.2–1.5 (bench/README.md) ...
+MIN_FOOTPRINTS_PER_EDGE = 2.0
+# ... and s is then that edge over this: the paper's proportion, 0.1 mm against the ~1 mm chords of
+# a CAD tessellation of a 2–20 cm part. 4 left the chair seat in inches with 230 crossing pairs.
+FOOTPRINTS_PER_EDGE = 10.0
 
 # ---------------------------------------------------------------- cleanup
 

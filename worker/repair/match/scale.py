@@ -3,11 +3,13 @@
 Barequet & Sharir tuned s = 0.1 mm, ε = 0.5 mm and the score offset 0.1 mm for parts
 of 2–200 mm (§8). A part far outside that range (a 0.05 mm feature file, a 5 m
 architectural model) gets its length defaults scaled by how far its largest extent lies
-outside the range. The defaults are also scaled down where s would be coarser than the
-part's own borders: the footprints (§5.1) are the border polygons' signatures, so s is at most
-the typical border edge (the length-weighted median: half the border's length lies on edges at
-least that long) / ``FOOTPRINTS_PER_BORDER_EDGE`` — a file in inches or metres (or a finely
-tessellated small part) gets the step its millimetre version gets. Values the caller
+outside the range. They are also out of proportion where the footprints (§5.1), the border
+polygons' signatures, would be too coarse for the part's own borders: where the typical border
+edge (the length-weighted median: half the border's length lies on edges at least that long)
+holds fewer than ``MIN_FOOTPRINTS_PER_EDGE`` steps, s is that edge / ``FOOTPRINTS_PER_EDGE``, the
+paper's proportion, and the other length defaults scale with it. So a file in inches or metres
+(or a finely tessellated small part) is sampled as its millimetre version is; a part the paper's
+defaults fit keeps them exactly. Values the caller
 gave are kept as given. Every value is reported with where it came from.
 """
 
@@ -21,8 +23,9 @@ from worker.repair.params import RepairParams
 from worker.repair.report import ParameterValue
 from worker.repair.tolerances import (
     DEFAULT_DISCRETIZATION_MM,
-    FOOTPRINTS_PER_BORDER_EDGE,
+    FOOTPRINTS_PER_EDGE,
     MAX_BORDER_POINTS,
+    MIN_FOOTPRINTS_PER_EDGE,
     PAPER_SIZE_RANGE_MM,
 )
 
@@ -49,11 +52,10 @@ def default_scale(extent: float, border_edge: float) -> tuple[float, str | None]
     median) border edge length (0: none)."""
     scale = size_scale(extent)
     note = None if scale == 1.0 else f"part extent {extent:.4g} outside 2–200 mm: length defaults ×{scale:.4g}"
-    finest = border_edge / FOOTPRINTS_PER_BORDER_EDGE / DEFAULT_DISCRETIZATION_MM
-    if 0 < finest < scale:
-        scale = finest
-        note = (f"typical border edge {border_edge:.4g} shorter than {FOOTPRINTS_PER_BORDER_EDGE:g} footprint "
-                f"steps: length defaults ×{scale:.4g} (s = that edge / {FOOTPRINTS_PER_BORDER_EDGE:g})")
+    if 0 < border_edge < MIN_FOOTPRINTS_PER_EDGE * DEFAULT_DISCRETIZATION_MM * scale:
+        scale = border_edge / FOOTPRINTS_PER_EDGE / DEFAULT_DISCRETIZATION_MM
+        note = (f"typical border edge {border_edge:.4g} shorter than {MIN_FOOTPRINTS_PER_EDGE:g} footprint steps: "
+                f"length defaults ×{scale:.4g} (s = that edge / {FOOTPRINTS_PER_EDGE:g}, the paper's proportion)")
     return scale, note
 
 

@@ -17,7 +17,7 @@ def _add_repair_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", help="mesh file: STL (binary or ASCII), OBJ, PLY, OFF, 3MF")
     p.add_argument("--report", metavar="R.json", help="write the JSON report here")
     p.add_argument("--epsilon", type=float, metavar="MM", help="voting threshold ε in mm (default: estimate)")
-    p.add_argument("--discretization", type=float, metavar="MM", help="border step s in mm (default 0.1)")
+    p.add_argument("--discretization", type=float, metavar="MM", help="border step s in mm (default 0.1, scaled to the part: report parameters)")
     p.add_argument("--max-mismatches", type=int, help="successive mismatches allowed in a match (default 2)")
     p.add_argument("--min-votes", type=int, help="votes a match needs (default: more than 10)")
     p.add_argument("--min-score", type=float, help="score a match needs (default: above 25)")

@@ -149,13 +149,24 @@ def _orient_like(face: dict, truth: trimesh.Trimesh) -> bool:
 
 def _dropped(faces: list[dict], rng: np.random.Generator) -> list[int]:
     """One of the three faces of fewest triangles, or it and the smallest of its neighbours
-    half the time (two adjacent faces dropped: issue 11 item 3), as the corpus's __holes do."""
+    half the time (two adjacent faces dropped: issue 11 item 3), as the corpus's __holes do;
+    only where what is left borders at least two faces: a dimple or a boss whose faces all
+    went leaves a loop on one plane, and nothing says the feature was there."""
     sizes = np.array([len(f["triangles"]) for f in faces])
-    first = int(rng.choice(np.argsort(sizes, kind="stable")[:3]))
-    neighbours = [i for i in np.argsort(sizes, kind="stable")
-                  if i != first and faces[i]["curves"] & faces[first]["curves"]]
-    if neighbours and rng.random() < 0.5:
-        return [first, int(neighbours[0])]
+    order = [int(i) for i in np.argsort(sizes, kind="stable")]
+
+    def recoverable(group: set[int]) -> bool:
+        rims = set().union(*(faces[i]["curves"] for i in group))
+        return sum(1 for k in order if k not in group and faces[k]["curves"] & rims) >= 2
+
+    firsts = [i for i in order if recoverable({i})][:3]
+    if not firsts:
+        return []
+    first = int(rng.choice(firsts))
+    seconds = [i for i in order if i != first and faces[i]["curves"] & faces[first]["curves"]
+               and recoverable({first, i})]
+    if seconds and rng.random() < 0.5:
+        return [first, seconds[0]]
     return [first]
 
 
@@ -193,6 +204,8 @@ def make_part(gmsh, seed: int, index: int, out_dir: str) -> list[str]:
     _write_case(out_dir, name, faces, list(range(len(faces))), truth,
                 {**meta, "defects": {"cracks": True}, "dropped_faces": []})
     drop = _dropped(faces, rng)
+    if not drop:
+        return [name]
     keep = [i for i in range(len(faces)) if i not in drop]
     _write_case(out_dir, name + "__holes", faces, keep, truth,
                 {**meta, "defects": {"cracks": True, "holes": True},

@@ -24,6 +24,7 @@ import numpy as np
 
 from worker.repair.errors import EmptyMeshError, InvalidMeshError, UnsupportedFormatError
 from worker.repair.io.obj import read_obj
+from worker.repair.io.soup import soup_result
 from worker.repair.io.stl import (
     GLB_MAGIC,
     HEADER_BYTES,
@@ -32,7 +33,6 @@ from worker.repair.io.stl import (
     ReadResult,
     read_binary_stl_file,
     read_stl,
-    soup_result,
     write_stl,
 )
 from worker.repair.io.threemf import ThreeMFModel, read_3mf_model

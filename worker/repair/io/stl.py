@@ -3,30 +3,23 @@
 Binary STL: an 80-byte header, a uint32 triangle count, then 50-byte records
 (normal, three vertices as float32, a uint16 attribute). Many binary files have a
 header that starts with ``solid``, so the size equation ``84 + 50·count == size``
-decides binary before any look at the header text. The reader keeps the soup as it
-is (three vertices per triangle, nothing merged); welding is a later stage.
+decides binary before any look at the header text; ASCII files are parsed in
+``stl_ascii``. The reader keeps the soup as it is (three vertices per triangle, nothing
+merged); welding is a later stage.
 """
 
 from __future__ import annotations
 
-import itertools
 import logging
 import os
-import re
-from dataclasses import dataclass
 
 import numpy as np
 
 from worker.repair.background import Background, core_to_spare
-from worker.repair.errors import (
-    EmptyMeshError,
-    InvalidMeshError,
-    NonFiniteMeshError,
-    TruncatedMeshError,
-    UnsupportedFormatError,
-)
+from worker.repair.errors import EmptyMeshError, TruncatedMeshError, UnsupportedFormatError
 from worker.repair.geometry import FACE_BLOCK
-from worker.repair.report import InputReport
+from worker.repair.io.soup import ReadResult, soup_result
+from worker.repair.io.stl_ascii import looks_ascii, read_ascii_stl
 
 log = logging.getLogger(__name__)
 
@@ -40,29 +33,6 @@ assert _RECORD.itemsize == RECORD_BYTES
 # Coordinates beyond this (in mm: 1000 km) only come from bytes that are not mesh data.
 _IMPLAUSIBLE_COORDINATE = 1e9
 _WRITE_HEADER = b"printprep binary STL (float32, little endian)".ljust(HEADER_BYTES, b" ")
-
-_NUM = rb"\s+(\S+)\s+(\S+)\s+(\S+)"
-# Matched against the lower-cased text (keywords are case-insensitive in practice).
-_ASCII_VERTEX = re.compile(rb"\bvertex" + _NUM)
-_ASCII_TRIANGLE = re.compile(
-    rb"outer\s+loop\s+vertex" + _NUM + rb"\s+vertex" + _NUM + rb"\s+vertex" + _NUM + rb"\s+endloop"
-)
-_ASCII_KEYWORD = re.compile(rb"\b(vertex|endloop)\b")
-
-
-@dataclass(frozen=True)
-class ReadResult:
-    """A mesh as read, before any cleanup.
-
-    vertices : (3m, 3) float64, three per triangle, nothing welded (binary STL: float32,
-        as stored; welding widens the distinct ones)
-    faces : (m, 3) int64, ``arange(3m).reshape(m, 3)``
-    report : what was read (format, counts, bounding box, warnings)
-    """
-
-    vertices: np.ndarray
-    faces: np.ndarray
-    report: InputReport
 
 
 def read_stl(data: bytes) -> ReadResult:
@@ -81,8 +51,8 @@ def read_stl(data: bytes) -> ReadResult:
             return _read_binary(data, declared, declared, [])
     else:
         declared = None
-    if _looks_ascii(data):
-        return _read_ascii(data)
+    if looks_ascii(data):
+        return read_ascii_stl(data)
     if declared is None:
         raise TruncatedMeshError(
             f"file of {size} bytes is shorter than the 84-byte binary STL header and is not ASCII STL"
@@ -229,115 +199,3 @@ def _require_plausible(data: bytes, count: int) -> None:
             f"not a mesh file: not ASCII STL, size {len(data)} bytes does not fit binary STL, "
             f"and {bad.mean():.0%} of the values read as coordinates are NaN or beyond 1e9"
         )
-
-
-def _looks_ascii(data: bytes) -> bool:
-    head = data[:1024].lstrip()
-    if not head[:5].lower() == b"solid":
-        return False
-    # Binary files with a "solid" header have control bytes soon after it.
-    return not re.search(rb"[\x00-\x08\x0e-\x1f]", data[:4096])
-
-
-def _read_ascii(data: bytes) -> ReadResult:
-    text = data.lower()
-    n_loops = text.count(b"endloop")
-    warnings: list[str] = []
-    triangles = _ASCII_TRIANGLE.findall(text) if n_loops and text.count(b"vertex") == 3 * n_loops else []
-    if triangles and len(triangles) == n_loops:
-        vertices = _parse_floats(triangles).reshape(-1, 3)
-    else:
-        vertices, warnings = _read_ascii_polygons(text)
-    return soup_result(vertices, "stl-ascii", len(data), None, warnings)
-
-
-def _read_ascii_polygons(data: bytes) -> tuple[np.ndarray, list[str]]:
-    """The careful path, on lower-cased text: loops of other than 3 vertices, or a malformed file."""
-    coords = _parse_floats(_ASCII_VERTEX.findall(data))
-    if len(coords) == 0:
-        raise EmptyMeshError("ASCII STL with no vertices")
-    keywords = np.array(_ASCII_KEYWORD.findall(data), dtype=np.bytes_)
-    is_vertex = keywords == b"vertex"
-    if int(is_vertex.sum()) != len(coords):
-        raise InvalidMeshError("ASCII STL: a 'vertex' keyword is not followed by three numbers")
-    ends = np.flatnonzero(~is_vertex)
-    if len(ends) == 0:
-        raise TruncatedMeshError("ASCII STL ends before its first 'endloop'")
-    cum = np.cumsum(is_vertex)
-    per_facet = np.diff(np.concatenate([[0], cum[ends]]))
-    trailing = len(coords) - int(cum[ends[-1]])
-    if trailing:
-        raise TruncatedMeshError(f"ASCII STL ends inside a facet ({trailing} vertices after the last 'endloop')")
-    if (per_facet < 3).any():
-        raise InvalidMeshError(f"ASCII STL: {int((per_facet < 3).sum())} facets have fewer than 3 vertices")
-    warnings = []
-    if (per_facet > 3).any():
-        warnings.append(
-            f"{int((per_facet > 3).sum())} facets with more than 3 vertices were triangulated as fans "
-            f"({int((per_facet - 2).sum())} triangles from {len(per_facet)} facets)"
-        )
-    return _fan_polygons(coords, per_facet), warnings
-
-
-def _parse_floats(groups: list[tuple[bytes, ...]]) -> np.ndarray:
-    """Regex groups of number tokens -> (len, k) float64 (Python's float parser is the
-    fastest one numpy can reach here)."""
-    width = len(groups[0]) if groups else 3
-    try:
-        flat = np.fromiter(map(float, itertools.chain.from_iterable(groups)), np.float64, len(groups) * width)
-        return flat.reshape(-1, width)
-    except ValueError as err:
-        raise InvalidMeshError(f"ASCII STL: a vertex coordinate is not a number ({err})") from None
-
-
-def _fan_polygons(coords: np.ndarray, per_facet: np.ndarray) -> np.ndarray:
-    """Fan-triangulate facets of k >= 3 vertices: (sum k, 3) -> (3 * sum(k - 2), 3)."""
-    start = np.concatenate([[0], np.cumsum(per_facet)[:-1]])
-    n_tri = per_facet - 2
-    facet = np.repeat(np.arange(len(per_facet)), n_tri)
-    j = np.arange(len(facet)) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
-    s = start[facet]
-    corners = np.stack([s, s + j + 1, s + j + 2], axis=1)
-    return coords[corners.reshape(-1)]
-
-
-def soup_result(
-    vertices: np.ndarray,
-    fmt: str,
-    size: int,
-    declared: int | None,
-    warnings: list[str],
-    *,
-    vertices_read: int | None = None,
-) -> ReadResult:
-    """Validate a soup and build the result with its report (shared with ``formats``).
-
-    vertices : (3m, 3) float64; vertices_read : vertices in the file, for indexed
-    formats (default 3m). Raises EmptyMeshError / NonFiniteMeshError.
-    """
-    m = len(vertices) // 3
-    if m == 0:
-        raise EmptyMeshError(f"{fmt}: no triangles")
-    # min/max propagate NaN and inf, so the bounding box doubles as the finiteness test.
-    bmin = np.array([vertices[:, j].min() for j in range(3)], dtype=np.float64)
-    bmax = np.array([vertices[:, j].max() for j in range(3)], dtype=np.float64)
-    if not (np.isfinite(bmin).all() and np.isfinite(bmax).all()):
-        finite = np.isfinite(vertices)
-        bad_vertices = int((~finite.all(axis=1)).sum())
-        bad_triangles = int((~finite.reshape(m, 9).all(axis=1)).sum())
-        raise NonFiniteMeshError(
-            f"{fmt}: {bad_vertices} vertices in {bad_triangles} of {m} triangles have NaN or inf coordinates"
-        )
-    report = InputReport(
-        format=fmt,
-        bytes=size,
-        triangles_declared=declared,
-        triangles_read=m,
-        vertices_read=len(vertices) if vertices_read is None else vertices_read,
-        bbox_min=(float(bmin[0]), float(bmin[1]), float(bmin[2])),
-        bbox_max=(float(bmax[0]), float(bmax[1]), float(bmax[2])),
-        bbox_diagonal=float(np.linalg.norm(bmax - bmin)),
-        warnings=warnings,
-    )
-    faces = np.arange(3 * m, dtype=np.int64).reshape(m, 3)
-    return ReadResult(vertices=vertices, faces=faces, report=report)

@@ -20,10 +20,11 @@ worker, at the lowest CPU priority, hashes queued uploads oldest first
 (:meth:`JobExecutor.hash_queued_uploads`), and a repair process hashes its input first if
 the job reached it unhashed.
 
-While it runs, the supervisor renews the job's lease every ``heartbeat_s`` and writes the
-stage and progress the child reports. Huey does not redeliver the message of a worker that
-died, so :meth:`JobExecutor.reap` (run periodically by every worker) re-queues jobs whose
-lease expired, or fails them with ``worker_lost`` after ``max_attempts`` runs.
+While it runs, the supervisor (``worker.supervision``) renews the job's lease every
+``heartbeat_s`` and writes the stage and progress the child reports. Huey does not redeliver
+the message of a worker that died, so :meth:`JobExecutor.reap` (run periodically by every
+worker) re-queues jobs whose lease expired, or fails them with ``worker_lost`` after
+``max_attempts`` runs.
 """
 
 from __future__ import annotations
@@ -33,12 +34,10 @@ import logging
 import multiprocessing
 import os
 import shutil
-import signal
 import socket
 import sys
 import threading
 import time
-from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
@@ -48,23 +47,17 @@ from app.core.jobs import JobRecord, Outcome, Reaped
 from app.core.queue import JobQueue
 from app.core.settings import Settings
 from app.core.store import JobStore
-from app.core.views import JobSummary
-from worker.repair.report import RepairReport
 
 from .callbacks import CallbackDelivery
-from .child import MEMORY_EXIT, ChildSpec, lower_priority, run_child, start_forkserver, warm_up
+from .child import ChildSpec, lower_priority, run_child, start_forkserver, warm_up
 from .csg_job import adopt_csg_results, csg_spec_fields
+from .repair_job import adopt_repair_results
+from .supervision import ChildSupervisor, death_cause
 
 log = logging.getLogger(__name__)
 
-_POLL_S = 0.1
 _DIGEST_POLL_S = 1.0
 _DIGESTS_PER_POLL = 16
-_PROGRESS_WRITE_S = 0.5
-_CANCEL_CHECK_S = 1.0
-_MEMORY_DEATH_FRACTION = 0.8  # a child that died having mapped this much of its limit ran out of memory
-_STATUS_BY_REPORT = {"repaired": "succeeded", "already_solid": "succeeded", "analyzed": "succeeded",
-                     "refused": "failed", "unverified": "failed"}
 
 
 class JobExecutor:
@@ -84,7 +77,6 @@ class JobExecutor:
         self._lock = threading.Lock()
         self._reaper: threading.Thread | None = None
         self._digester: threading.Thread | None = None
-        self._stages: dict[str, list[str]] = {}  # job id -> stages its repair process has started
 
     # --- lifecycle ----------------------------------------------------------------------------
 
@@ -217,6 +209,36 @@ class JobExecutor:
             self._callback(job_id)
 
     def _run_child(self, rec: JobRecord, run_dir: Path) -> Outcome | None:
+        """Run the job's repair process to its end; its Outcome, or None when shutting down."""
+        spec = self._child_spec(rec, run_dir)
+        start_forkserver()  # no-op once running (tests may run jobs without start())
+        receiver, sender = self._ctx.Pipe(duplex=False)
+        peak = self._ctx.RawValue("q", 0)
+        proc = self._ctx.Process(target=run_child, args=(spec, sender, peak), name=f"repair-{rec.id[:8]}")
+        started = time.monotonic()
+        proc.start()
+        sender.close()
+        with self._lock:
+            self._children[rec.id] = proc
+        stages: list[str] = []
+        try:
+            verdict = ChildSupervisor(rec, proc, receiver, started, settings=self.settings, store=self.store,
+                                      stopping=self._stopping, stages=stages).watch()
+        finally:
+            with self._lock:
+                self._children.pop(rec.id, None)
+            if proc.is_alive():
+                proc.kill()
+            proc.join()
+            receiver.close()
+        wall = time.monotonic() - started
+        if verdict is None:
+            return None
+        timings = {"queue_wait": max(0.0, (rec.started_at or rec.created_at) - rec.created_at), "run": wall}
+        return self._outcome(rec, run_dir, verdict, timings, tuple(stages), proc.exitcode, peak.value)
+
+    def _child_spec(self, rec: JobRecord, run_dir: Path) -> ChildSpec:
+        """What the repair process reads, writes and is limited to (a CSG job: its operands too)."""
         s = self.settings
         spec = ChildSpec(
             mode=rec.mode,
@@ -234,125 +256,22 @@ class JobExecutor:
         )
         if rec.mode == "csg":
             spec = dataclasses.replace(spec, **csg_spec_fields(rec, self.blobs, run_dir))
-        start_forkserver()  # no-op once running (tests may run jobs without start())
-        receiver, sender = self._ctx.Pipe(duplex=False)
-        peak = self._ctx.RawValue("q", 0)
-        proc = self._ctx.Process(target=run_child, args=(spec, sender, peak), name=f"repair-{rec.id[:8]}")
-        started = time.monotonic()
-        proc.start()
-        sender.close()
-        with self._lock:
-            self._children[rec.id] = proc
-        try:
-            verdict = self._supervise(rec, proc, receiver, started)
-        finally:
-            stages = tuple(self._stages.pop(rec.id, ()))
-            with self._lock:
-                self._children.pop(rec.id, None)
-            if proc.is_alive():
-                proc.kill()
-            proc.join()
-            receiver.close()
-        wall = time.monotonic() - started
-        if verdict is None:
-            return None
-        timings = {"queue_wait": max(0.0, (rec.started_at or rec.created_at) - rec.created_at), "run": wall}
+        return spec
+
+    def _outcome(self, rec: JobRecord, run_dir: Path, verdict: Any, timings: dict[str, float],
+                 stages: tuple[str, ...], exitcode: int | None, peak_bytes: int) -> Outcome:
+        """The Outcome of a run that ended with ``verdict`` (see :meth:`ChildSupervisor.watch`)."""
         if isinstance(verdict, Outcome):
             return Outcome(verdict.status, verdict.error_code, verdict.error_message, timings=timings, stages=stages)
         kind, *payload = verdict
         if kind == "done":
-            return self._adopt_results(rec, run_dir, timings, stages)
+            adopt = adopt_csg_results if rec.mode == "csg" else adopt_repair_results
+            return adopt(self.blobs, rec, run_dir, timings, stages)
         if kind == "error":
             code, message = payload
             return Outcome("failed", code, message, timings=timings, stages=stages)
-        return Outcome("failed", *self._death(proc.exitcode, peak.value, s.job_memory_limit_bytes), timings=timings,
-                       stages=stages)
-
-    def _supervise(self, rec: JobRecord, proc: Any, receiver: Connection, started: float) -> Any:
-        """Wait for the child's verdict; ``("done",)``, ``("error", code, msg)``, ``("died",)``,
-        an Outcome (timeout, canceled), or None (shutting down)."""
-        s = self.settings
-        token = rec.lease_token or ""
-        deadline = started + s.job_timeout_s
-        last_beat = last_cancel_check = last_write = started
-        stage, progress, dirty = "starting", 0.0, False
-        stages = self._stages[rec.id] = []  # every stage started, in order: heartbeats coalesce, this does not
-        while True:
-            try:
-                if receiver.poll(_POLL_S):
-                    msg = receiver.recv()
-                    if msg[0] == "progress":
-                        stage, progress, dirty = msg[1], msg[2], True
-                        if not stages or stages[-1] != stage:
-                            stages.append(stage)
-                    elif msg[0] == "upload_sha256":
-                        self.store.set_upload_sha256(rec.id, msg[1])
-                    else:
-                        return tuple(msg)
-            except (EOFError, OSError):  # the child closed its end: it is exiting without a verdict
-                proc.join(timeout=5)
-                return ("died",)
-            now = time.monotonic()
-            if now >= deadline:
-                proc.kill()
-                return Outcome("failed", "timeout", f"the repair exceeded its wall-clock limit of {s.job_timeout_s:g} s")
-            if self._stopping.is_set():
-                proc.kill()
-                return None
-            if now - last_beat >= s.heartbeat_s or (dirty and now - last_write >= _PROGRESS_WRITE_S):
-                beat = self.store.heartbeat(rec.id, token, lease_s=s.lease_s,
-                                            stage=stage if dirty else None, progress=progress if dirty else None,
-                                            stages=stages if dirty else None)
-                last_beat = last_write = last_cancel_check = now
-                dirty = False
-                if not beat.owned:
-                    proc.kill()
-                    return Outcome("failed", "worker_lost", "the lease was lost while running")
-                if beat.cancel_requested:
-                    proc.kill()
-                    return Outcome("canceled", "canceled", "canceled by the client while running")
-            elif now - last_cancel_check >= _CANCEL_CHECK_S:
-                last_cancel_check = now
-                current = self.store.get(rec.id)
-                if current is None or current.cancel_requested:
-                    proc.kill()
-                    return Outcome("canceled", "canceled", "canceled by the client while running")
-
-    @staticmethod
-    def _death(exitcode: int | None, peak_bytes: int = 0, limit_bytes: int = 0) -> tuple[str, str]:
-        if exitcode == MEMORY_EXIT or (limit_bytes and peak_bytes >= _MEMORY_DEATH_FRACTION * limit_bytes):
-            return "memory_limit", f"the repair exceeded its memory limit of {limit_bytes / 2**20:.0f} MiB" \
-                if limit_bytes else "the repair ran out of memory under its limit"
-        if exitcode is not None and exitcode < 0:
-            name = signal.Signals(-exitcode).name
-            hint = " (perhaps the kernel's out-of-memory killer)" if -exitcode == signal.SIGKILL else ""
-            return "worker_crash", f"the repair process died from {name}{hint}"
-        return "worker_crash", f"the repair process exited with status {exitcode} without a result"
-
-    def _adopt_results(self, rec: JobRecord, run_dir: Path, timings: dict[str, float],
-                       stages: tuple[str, ...]) -> Outcome:
-        if rec.mode == "csg":
-            return adopt_csg_results(self.blobs, rec, run_dir, timings, stages)
-        report = RepairReport.model_validate_json((run_dir / "report.json").read_text())
-        summary = JobSummary.from_report(report, rec.mode).model_dump(mode="json")
-        timings = {**timings, **{k: float(v) for k, v in report.timings.items()}}
-        status = _STATUS_BY_REPORT.get(report.status, "failed")
-        os.replace(run_dir / "report.json", self.blobs.report_path(rec.id))
-        if status == "succeeded":
-            for fmt in rec.formats:
-                os.replace(run_dir / result_name(fmt), self.blobs.result_path(rec.id, fmt))
-            artifacts = []
-            for name, file in (("preview", PREVIEW), ("overlay", OVERLAY)):  # drawn after the result: may be missing
-                if (run_dir / file).is_file():
-                    os.replace(run_dir / file, self.blobs.job_dir(rec.id) / file)
-                    artifacts.append(name)
-            return Outcome("succeeded", summary=summary, timings=timings, has_report=True, stages=stages,
-                           artifacts=tuple(artifacts))
-        why = report.reason or "; ".join(report.verification.reasons)
-        message = {"refused": "the input bounds no volume; nothing to repair into a solid",
-                   "unverified": "the repaired mesh failed verification"}.get(report.status, report.status)
-        return Outcome("failed", report.status, f"{message}: {why}" if why else message,
-                       summary=summary, timings=timings, has_report=True, stages=stages)
+        cause = death_cause(exitcode, peak_bytes, self.settings.job_memory_limit_bytes)
+        return Outcome("failed", *cause, timings=timings, stages=stages)
 
     def _clean_run_dirs(self, job_id: str) -> None:
         for path in self.blobs.job_dir(job_id).glob("run-*"):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tests.repair.intersections.shapes import Mesh, box, join, moved, rotation
-from worker.repair.intersections import arrangement, cut_probe, engine
+from worker.repair.intersections import arrangement, candidates, cut_probe, engine
 from worker.repair.intersections.budget import WorkBudget
 from worker.repair.intersections.cut_probe import centroids_in_boxes
 from worker.repair.intersections.segments import constraints_by_face
@@ -58,7 +58,7 @@ def test_segments_floor_never_exceeds_what_the_cut_finds(monkeypatch: pytest.Mon
         seen["ids"] = ids
 
     monkeypatch.setattr(arrangement, "constraints_by_face", constraints)
-    monkeypatch.setattr(arrangement, "probe_cut_work", probe)
+    monkeypatch.setattr(candidates, "probe_cut_work", probe)
     r = engine._resolve(v, f, None, WorkBudget(len(f)))
     assert r.report.closed
     exact = np.zeros(len(f), np.int64)

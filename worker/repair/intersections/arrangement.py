@@ -2,8 +2,8 @@
 grouped into patches classified inside or outside each solid.
 
 Reads as the paper's removeIntersect over all faces: the broad phase on bounding boxes ("Overview of
-the algorithm": boxes around groups of faces), faceIntersect on the candidate pairs ("Intersecting
-transversal face pairs", narrow.py), the cuts, notches and slits (cut.py), then membership
+the algorithm": boxes around groups of faces, candidates.py), faceIntersect on the candidate pairs
+("Intersecting transversal face pairs", narrow.py), the cuts, notches and slits (cut.py), then membership
 classification ("Propagation of membership information", classify.py). One arrangement serves
 several results ("The results of several distinct Boolean operations can thus be produced
 simultaneously"): selection.py picks each.
@@ -20,28 +20,18 @@ from numpy.typing import ArrayLike
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from worker.repair.geometry import corner_boxes
-
-from .broad import find_box_pairs
 from .budget import WorkBudget
+from .candidates import FaceSet, candidate_pairs, pairs_considered
 from .classify import Patches, classify_patches, find_patches
 from .coincidence import SlabPairs
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, cut_faces
-from .cut_probe import probe_cut_work
-from .face_tolerances import face_tolerances
-from .geometry import F64, I64, B, edge_table, face_components, face_planes, signed_volume
+from .geometry import F64, I64, B, signed_volume
 from .narrow import Flag, NarrowResult, intersect_pairs
 from .points import PointTable, build_points, merge_close_points
 from .segments import Segments, constraints_by_face, share_edge_points
-from .tips import needle_tips
 from .tolerances import Tolerances
 from .triple_points import register_crossings
-
-# Candidate pairs the broad phase may hand on, per face (plus a floor): beyond it the data is a
-# pathological arrangement of huge overlapping slender faces and resolve gives up (input returned).
-PAIRS_PER_FACE_LIMIT = 200
-PAIRS_LIMIT_FLOOR = 200_000
 
 
 @dataclass
@@ -65,24 +55,6 @@ class Arrangement:
     table: PointTable
     untouched: bool
     meets_itself: B  # (shells,) the input shell crosses or touches itself (a segment of two of its faces)
-
-
-@dataclass(frozen=True)
-class _Faces:
-    """The concatenated input faces and what every phase reads of them (vertices: with the needle tips
-    moved onto the faces they poked)."""
-
-    vertices: F64
-    faces: I64
-    face_solid: I64
-    face_shell: I64
-    shells_in: int
-    normals: F64
-    offsets: F64
-    edges: I64
-    face_edges: I64
-    tol: Tolerances
-    valid: B
 
 
 @dataclass(frozen=True)
@@ -114,8 +86,8 @@ def arrange(meshes: Sequence[tuple[ArrayLike, ArrayLike]], tolerance: float | No
     vertices, faces, face_solid = _concatenated(meshes)
     n_solids = len(meshes)
     t0 = time.perf_counter()
-    fc, pairs = _broad_phase(vertices, faces, face_solid, tolerance, resolution, bipartite, budget)
-    considered = _pairs_considered(face_solid, n_solids, bipartite)
+    fc, pairs = candidate_pairs(vertices, faces, face_solid, tolerance, resolution, bipartite, budget)
+    considered = pairs_considered(face_solid, n_solids, bipartite)
     timings["broad"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     nr, table, seg = _narrow_phase(fc, pairs, flags, budget)
@@ -168,63 +140,7 @@ def _concatenated(meshes: Sequence[tuple[ArrayLike, ArrayLike]]) -> tuple[F64, I
     return vertices, faces, face_solid
 
 
-def _broad_phase(vertices: F64, faces: I64, face_solid: I64, tolerance: float | None, resolution: float | None,
-                 bipartite: bool, budget: WorkBudget | None) -> tuple[_Faces, I64]:
-    """The faces' tolerances and planes and (p, 2) the candidate pairs of faces whose grown boxes
-    overlap (paper: bounding boxes around groups of faces), of the mesh with its needle tips moved onto
-    the faces they poked."""
-    shells_in, face_shell = face_components(faces, len(vertices))
-    normals, offsets, area2 = face_planes(vertices, faces)
-    edges, face_edges = edge_table(faces)
-    tri = vertices[faces]
-    tol, valid = face_tolerances(vertices, faces, tri, area2, tolerance, resolution)
-    lo, hi = _grown_boxes(tri, tol)
-    ids = np.flatnonzero(valid)
-    if budget is not None and not bipartite:  # a few crowded faces over the cut's budget: give up early
-        probe_cut_work(vertices, faces, face_edges, normals, offsets, face_shell, tol, (lo[ids], hi[ids]), ids,
-                       budget)
-    pairs = _box_pairs(lo, hi, ids, face_solid, normals, offsets, tri, faces, tol, bipartite, budget)
-    tip, to = needle_tips(vertices, faces, face_edges, normals, offsets, pairs, tol)
-    if len(tip):
-        vertices = vertices.copy()
-        vertices[tip] = to
-        normals, offsets, _ = face_planes(vertices, faces)
-        tri = vertices[faces]
-        lo, hi = _grown_boxes(tri, tol)
-        pairs = _box_pairs(lo, hi, ids, face_solid, normals, offsets, tri, faces, tol, bipartite, budget)
-    if budget is not None:
-        budget.used["pairs"] = len(pairs)
-    return _Faces(vertices=vertices, faces=faces, face_solid=face_solid, face_shell=face_shell, shells_in=shells_in,
-                  normals=normals, offsets=offsets, edges=edges, face_edges=face_edges, tol=tol, valid=valid), pairs
-
-
-def _pairs_considered(face_solid: I64, n_solids: int, bipartite: bool) -> int:
-    """The face pairs a test of all against all would take (of different meshes only, if bipartite)."""
-    m = len(face_solid)
-    if bipartite:
-        sizes = np.bincount(face_solid, minlength=n_solids).astype(float)
-        return int((sizes.sum() ** 2 - (sizes ** 2).sum()) // 2)
-    return m * (m - 1) // 2
-
-
-def _grown_boxes(tri: F64, tol: Tolerances) -> tuple[F64, F64]:
-    """(lo, hi) (m, 3): each face's bounding box grown by the tolerance's box margin."""
-    lo, hi = corner_boxes(tri)
-    return lo - tol.box_grow, hi + tol.box_grow
-
-
-def _box_pairs(lo: F64, hi: F64, ids: I64, face_solid: I64, normals: F64, offsets: F64, tri: F64, faces: I64,
-               tol: Tolerances, bipartite: bool, budget: WorkBudget | None) -> I64:
-    """(p, 2) candidate pairs of the faces ids whose grown boxes [lo, hi] overlap (``find_box_pairs``),
-    within the budget's pair limit (None: PAIRS_PER_FACE_LIMIT per face)."""
-    local = find_box_pairs(lo[ids], hi[ids], face_solid[ids], bipartite=bipartite,
-                           planes=(normals[ids], offsets[ids], tol.face), shapes=(tri[ids], faces[ids]),
-                           limit=budget.pairs_limit() if budget is not None
-                           else PAIRS_PER_FACE_LIMIT * len(ids) + PAIRS_LIMIT_FLOOR)
-    return ids[local]
-
-
-def _narrow_phase(fc: _Faces, pairs: I64, flags: list[Flag],
+def _narrow_phase(fc: FaceSet, pairs: I64, flags: list[Flag],
                   budget: WorkBudget | None) -> tuple[NarrowResult, PointTable, Segments]:
     """The intersection segment of each candidate pair (transversal, then along the edges of coplanar
     pairs), its ends entered in the point table (merged within tolerance)."""
@@ -253,7 +169,7 @@ def _segments(nr: NarrowResult, p0: I64, p1: I64, n_transversal: int) -> Segment
     return seg
 
 
-def _cut_phase(fc: _Faces, table: PointTable, seg: Segments, flags: list[Flag],
+def _cut_phase(fc: FaceSet, table: PointTable, seg: Segments, flags: list[Flag],
                budget: WorkBudget | None) -> _Pieces:
     """Every face cut along its segments (paper, "Cuts", "Notches and slits"), after the points where
     segments meet one another and the edges are registered, and the rest kept whole."""
@@ -289,7 +205,7 @@ def _faces_of_split_edges(table: PointTable, face_edges: I64) -> dict[int, list[
     return edge_faces
 
 
-def _untouched(fc: _Faces, nr: NarrowResult, table: PointTable, seg: Segments, pieces: _Pieces) -> bool:
+def _untouched(fc: FaceSet, nr: NarrowResult, table: PointTable, seg: Segments, pieces: _Pieces) -> bool:
     """No face crosses, touches or doubles another: no segment, no duplicate face, no merged vertex, no
     face cut or collapsed."""
     cop = nr.coplanar
@@ -304,7 +220,7 @@ def _one_outside_patch(n_triangles: int) -> Patches:
                    coincident_shell_min=np.full(1, np.iinfo(np.int64).max, np.int64), shell=np.zeros(1, np.int64))
 
 
-def _meets_itself(fc: _Faces, seg: Segments) -> B:
+def _meets_itself(fc: FaceSet, seg: Segments) -> B:
     """(shells,) the input shell crosses or touches itself: a segment between two of its faces."""
     shell_f = fc.face_shell[seg.f]
     return np.bincount(shell_f[shell_f == fc.face_shell[seg.g]], minlength=fc.shells_in) > 0

@@ -26,8 +26,9 @@ from .classify import Patches, classify_patches, find_patches
 from .coincidence import SlabPairs
 from .coplanar import coplanar_segments, onedge_checked, with_coplanar
 from .cut import CutFaces, cut_faces
+from .flags import Flag
 from .geometry import F64, I64, B, signed_volume
-from .narrow import Flag, NarrowResult, intersect_pairs
+from .narrow import NarrowResult, intersect_pairs
 from .points import PointTable, build_points, merge_close_points
 from .segments import Segments, constraints_by_face, share_edge_points
 from .tolerances import Tolerances

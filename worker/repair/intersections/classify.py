@@ -20,8 +20,8 @@ from worker.repair.geometry import norm3
 
 from .budget import WorkBudget
 from .coincidence import SlabPairs, coincident_faces
+from .flags import Flag, pt
 from .geometry import F64, I64, B, compact_labels, edge_table
-from .narrow import Flag, pt
 from .point_winding import winding_at_points
 from .propagate import edge_relations, propagate
 from .tolerances import Tolerances

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chords import cut_single_chords, single_chord
+from .flags import Flag
 from .geometry import F64, I64
-from .narrow import Flag
 from .points import PointTable
 from .segments import Segments
 from .tolerances import Tolerances

@@ -18,8 +18,8 @@ from worker.repair.geometry import norm3
 
 from .budget import WorkBudget
 from .coincidence import SlabPairs, plane_coverage
+from .flags import Flag, pt
 from .geometry import F64, I64, expand_ranges
-from .narrow import Flag, pt
 from .propagate import AMBIGUOUS_GAP
 from .tolerances import Tolerances
 from .winding import FAR_FACTOR, WINDING_BLOCK, FaceClusters, face_clusters, far_field, solid_angle_pairs

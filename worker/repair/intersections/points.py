@@ -14,8 +14,9 @@ from scipy.spatial import cKDTree
 
 from .coplanar import KIND_CROSS
 from .endpoints import KIND_EDGE, KIND_VERTEX
+from .flags import Flag, pt
 from .geometry import F64, I64
-from .narrow import Flag, NarrowResult, pt
+from .narrow import NarrowResult
 from .tolerances import MAX_MERGE_SPAN_FACTOR, Tolerances
 
 

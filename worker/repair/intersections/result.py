@@ -10,8 +10,8 @@ from numpy.typing import ArrayLike
 from worker.repair.report import IntersectionReport
 
 from .budget import WorkBudget, unresolved_report
+from .flags import Flag
 from .geometry import F64, I64, B
-from .narrow import Flag
 from .tolerances import MAX_FLAGS
 
 

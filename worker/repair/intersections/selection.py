@@ -14,8 +14,8 @@ from worker.repair.report import IntersectionReport
 from .arrangement import Arrangement
 from .classify import Patches, select_faces, touching_contact
 from .coincidence import one_of_identical
+from .flags import Flag, pt
 from .geometry import I64, B, face_components
-from .narrow import Flag, pt
 from .pockets import Kept, drop_closed, shell_volumes, split_and_drop_open
 from .result import IntersectionResult, finish_flags
 from .slivers import SLIVER_VOLUME

@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 import manifold3d
 import numpy as np
 
+from .flags import Flag, pt
 from .geometry import F64, I64
-from .narrow import Flag, pt
 from .tolerances import Tolerances
 
 # The bulk area check passes a face alone where it passes with this much (relative to the magnitudes

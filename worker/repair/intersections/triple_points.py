@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .broad import find_box_pairs
+from .flags import Flag, pt
 from .geometry import F64, I64
-from .narrow import Flag, pt
 from .points import PointTable
 from .segments import Segments
 from .small_faces import Contact, Cross, small_face_events

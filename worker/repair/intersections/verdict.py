@@ -14,8 +14,8 @@ from worker.repair.report import IntersectionReport
 
 from .agreement import changed_faces, disagreements
 from .arrangement import Arrangement
+from .flags import Flag, pt
 from .geometry import F64, I64, edge_table
-from .narrow import Flag, pt
 from .slivers import genus
 from .tolerances import MAX_MERGE_SPAN_FACTOR
 

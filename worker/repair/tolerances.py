@@ -214,3 +214,10 @@ ROUNDING_FIX_ROUNDS = 8
 # More crossing pairs than this after rounding is not a few cut slivers (each fix is tens of ms of
 # local work): they are left, and reported, rather than spending minutes on them.
 ROUNDING_MAX_PAIRS = 500
+# Checks around a placement (each a box query and a crossing test over the faces near a corner)
+# spent at most on one pair's re-rounding, and on all of them: where the float32 points around a
+# corner do not clear a pair within that many, more rarely do (the corpus's fixes succeed within 16),
+# and contact faces that no placement clears cost minutes of them (an unseen CAD part: 24,432 checks,
+# 330 s of CPU, 124 pairs left either way: bench/README.md, round1). The pairs left are reported.
+ROUNDING_CHECKS_PER_PAIR = 64
+ROUNDING_CHECKS = 2000

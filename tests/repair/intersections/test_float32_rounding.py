@@ -155,6 +155,26 @@ def test_an_edge_within_a_rounding_of_a_face_keeps_both_ends_on_its_side():
     assert np.abs(rounded.vertices - v).max() <= step  # every corner within a step of its own
 
 
+def test_the_fixer_stops_when_its_checks_are_spent_and_reports_the_pairs_left(monkeypatch):
+    """The edge above a sloping face again, with no checks to spend: nothing is moved, and the
+    crossing pairs are left and counted, not mended at any cost (an unseen CAD part spent 330 s of
+    CPU on 124 pairs that stayed crossing either way)."""
+    from worker.repair.finish import rounding_fixes
+
+    step = float(np.spacing(np.float32(FAR)))
+    below = [(FAR, FAR, FAR), (FAR + 10, FAR, FAR + 1), (FAR, FAR + 10, FAR), (FAR + 3, FAR + 3, FAR - 5)]
+    on_slope = [(FAR + x, FAR + 2.5, FAR + x / 10 + step / 4) for x in (2.0, 7.0)]
+    above = [*on_slope, (FAR + 4.5, FAR + 4, FAR + 3), (FAR + 4.5, FAR + 1, FAR + 3)]
+    v, f = join(tetrahedron(np.array(below)), tetrahedron(np.array(above)))
+    monkeypatch.setattr(rounding_fixes, "ROUNDING_CHECKS", 0)
+
+    rounded = round_to_float32(v, f)
+
+    assert rounded.crossings > 0 and rounded.left == rounded.crossings
+    assert rounded.rerounded == 0 and rounded.collapsed == 0
+    assert len(crossing_pairs(rounded.vertices, rounded.faces)) > 0
+
+
 def _boxes_on_a_slab(count: int) -> tuple[np.ndarray, np.ndarray]:
     """A slab whose top is at a float32 value, and count small boxes resting 0.3 step above it, their
     bottoms strictly inside one triangle of the slab's top and their corners off the float32 grid:

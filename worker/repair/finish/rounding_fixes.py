@@ -15,6 +15,8 @@ from worker.repair.finish.crossings import faces_cross, pair_crosses_placed
 from worker.repair.finish.face_boxes import FaceBoxes
 from worker.repair.finish.float32_points import float32_brackets, float32_grid
 from worker.repair.tolerances import (
+    ROUNDING_CHECKS,
+    ROUNDING_CHECKS_PER_PAIR,
     ROUNDING_COLLAPSE_ULPS,
     ROUNDING_FIX_ROUNDS,
     ROUNDING_WIDE_PAIRS,
@@ -35,6 +37,7 @@ class RoundingFixer:
         self._changed: dict[int, set[int]] = {}
         self.rerounded = 0
         self.collapsed = 0
+        self.checks = 0  # checks around a placement or a collapse so far (ROUNDING_CHECKS)
 
     def faces_of(self, vertex: int) -> set[int]:
         got = self._changed.get(vertex)
@@ -80,6 +83,9 @@ class RoundingFixer:
             for fa, fb in todo:
                 if not (self.alive[fa] and self.alive[fb]) or not self._still_crossing(fa, fb):
                     continue
+                if self.checks >= ROUNDING_CHECKS:  # the budget is spent: the rest is left, and reported
+                    left.add((fa, fb))
+                    continue
                 changed = self._mend(fa, fb, wide=wide)
                 if changed is None:
                     left.add((fa, fb))
@@ -115,6 +121,7 @@ class RoundingFixer:
         return bool(faces_cross(self.v, self.f, np.array([[fa, fb]]), touching=False)[0])
 
     def _clean_around(self, vertex: int) -> bool:
+        self.checks += 1
         return len(self.new_crossings(np.fromiter(self.faces_of(vertex), np.int64))) == 0
 
     def _reround(self, fa: int, fb: int, *, wide: bool = False) -> np.ndarray | None:
@@ -126,12 +133,15 @@ class RoundingFixer:
         float32 points up to ROUNDING_WIDE_STEPS beyond those around it instead, the
         ROUNDING_WIDE_TRIES nearest that clear the pair."""
         trials = self._corner_trials(fa, fb, wide) if wide else self._corner_trials(fa, fb) + self._edge_trials(fa, fb)
+        spent = min(self.checks + ROUNDING_CHECKS_PER_PAIR, ROUNDING_CHECKS)
         for (moved, points), crossing in zip(trials, self._still_crossing_at(fa, fb, trials), strict=True):
             if wide:  # the nearest placements that clear the pair, a few: each costs a check around it
                 clear = np.flatnonzero(~crossing)[:ROUNDING_WIDE_TRIES]
                 points, crossing = points[clear], crossing[clear]
             start = self.v[moved].copy()
             for point, still in zip(points, crossing, strict=True):
+                if self.checks >= spent:
+                    break
                 for x, p in zip(moved, point, strict=True):
                     (self._place if still else self._move)(x, p)
                 if not still and all(self._clean_around(x) for x in moved):

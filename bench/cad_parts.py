@@ -181,6 +181,16 @@ def _write_case(out_dir: str, name: str, faces: list[dict], keep: list[int], tru
         json.dump({**meta, "id": name}, fh, indent=1)
 
 
+def _valid_truth(truth: trimesh.Trimesh, occ_volume: float) -> bool:
+    """Watertight, accepted by manifold3d (as score.py checks the truth), OCC's volume within 2%."""
+    import manifold3d
+
+    if not truth.is_watertight or abs(truth.volume - occ_volume) > 0.02 * occ_volume:
+        return False
+    mesh = manifold3d.Mesh(np.asarray(truth.vertices, np.float32), np.asarray(truth.faces, np.uint32))
+    return manifold3d.Manifold(mesh).status() == manifold3d.Error.NoError
+
+
 def make_part(gmsh, seed: int, index: int, out_dir: str) -> list[str]:
     rng = np.random.default_rng([seed, index])
     gmsh.clear()
@@ -191,7 +201,7 @@ def make_part(gmsh, seed: int, index: int, out_dir: str) -> list[str]:
     gmsh.option.setNumber("Mesh.Algorithm", 6)
     occ_volume = gmsh.model.occ.getMass(3, body)
     truth = mesh_whole(gmsh, h0)
-    if not truth.is_watertight or abs(truth.volume - occ_volume) > 0.02 * occ_volume:
+    if not _valid_truth(truth, occ_volume):
         return []  # gmsh did not mesh this solid cleanly: no ground truth, no case
     faces = mesh_face_by_face(gmsh, body, h0, rng)
     flips = [_orient_like(f, truth) for f in faces]

@@ -170,6 +170,18 @@ def _dropped(faces: list[dict], rng: np.random.Generator) -> list[int]:
     return [first]
 
 
+MAX_CASE_DEVIATION = 0.005  # of the diagonal: farther, the faces' own meshes are not the truth's surface
+
+
+def _deviation(faces: list[dict], truth: trimesh.Trimesh) -> float:
+    """How far the face-by-face mesh lies from the truth and back (vertices both ways), × the diagonal:
+    a face meshed at 1.6× the base size can cut its curvature coarser than the truth does."""
+    case = trimesh.util.concatenate([trimesh.Trimesh(f["vertices"], f["triangles"], process=False) for f in faces])
+    there = trimesh.proximity.closest_point(truth, case.vertices)[1].max()
+    back = trimesh.proximity.closest_point(case, truth.vertices)[1].max()
+    return float(max(there, back) / np.linalg.norm(truth.extents))
+
+
 def _write_case(out_dir: str, name: str, faces: list[dict], keep: list[int], truth: trimesh.Trimesh,
                 meta: dict) -> None:
     os.makedirs(os.path.join(out_dir, name), exist_ok=True)
@@ -205,12 +217,16 @@ def make_part(gmsh, seed: int, index: int, out_dir: str) -> list[str]:
         return []  # gmsh did not mesh this solid cleanly: no ground truth, no case
     faces = mesh_face_by_face(gmsh, body, h0, rng)
     flips = [_orient_like(f, truth) for f in faces]
+    deviation = _deviation(faces, truth)
+    if deviation > MAX_CASE_DEVIATION:
+        return []  # the case would fail against its truth before any repair
     name = f"cad{seed}_{index:03d}"
     meta = {"generator": "bench/cad_parts.py", "seed": seed, "index": index, "base_size_h0": h0,
             "curvature_elements_per_2pi": CURVATURE_ELEMENTS_PER_2PI, "face_factor_range": FACE_FACTOR_RANGE,
             "faces": [{"type": f["type"], "factor": f["factor"], "flipped_to_match_truth": fl}
                       for f, fl in zip(faces, flips, strict=True)],
-            "truth": {"volume": float(truth.volume), "faces": len(truth.faces), "occ_volume": occ_volume}}
+            "truth": {"volume": float(truth.volume), "faces": len(truth.faces), "occ_volume": occ_volume},
+            "case_vs_truth_max_rel": deviation}
     _write_case(out_dir, name, faces, list(range(len(faces))), truth,
                 {**meta, "defects": {"cracks": True}, "dropped_faces": []})
     drop = _dropped(faces, rng)

@@ -131,9 +131,10 @@ COORDINATE_PRECISION = 2e-6
 MAX_FACET_ANGLE = np.radians(30.0)
 # Tubes (two loops around one cylinder or cone): loops of at least this many vertices, at most
 # this many candidate loops (the pair test is quadratic), centroid line within this angle of
-# each loop's normal, sizes within this ratio, length at most this many sizes (a drilled hole
-# runs to some 30 diameters: a loop's size is its box diagonal, ≈ 1.4 diameters; the band's
-# emptiness and the cylinder or cone fit decide the rest).
+# each loop's normal, sizes within this ratio, length at most this many sizes (a loop's size is its
+# box diagonal, ≈ 1.4 diameters: a hole of some 28 diameters through a part; the band's emptiness and
+# the cylinder or cone fit decide the rest). 40 gave the same outputs and cost the support-structure
+# 3MF's 1,768 small holes 0.9 s more in pairs to rule out (bench/README.md, 2026-12-18 12:30).
 TUBE_MIN_VERTICES = 6
 TUBE_MAX_LOOPS = 2000
 TUBE_MAX_TILT = np.radians(20.0)
@@ -141,7 +142,7 @@ TUBE_MAX_TILT = np.radians(20.0)
 # share of its radius of it, farther than this share of its length from both loops: tube walls.
 BAND_CLEARANCE = 0.05
 TUBE_MAX_SIZE_RATIO = 5.0
-TUBE_MAX_LENGTH = 40.0
+TUBE_MAX_LENGTH = 20.0
 # Shortest seam candidates tried to join an inner loop of a planar face to its outer loop.
 SEAM_TRIES = 64
 # Chord count that rules a chord out of the DP (one crossing the developed polygon's outside):

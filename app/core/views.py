@@ -4,7 +4,8 @@
 from __future__ import annotations
 
 import math
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
+from fractions import Fraction
 from typing import Any, Literal
 from urllib.parse import urlsplit, urlunsplit
 
@@ -188,7 +189,11 @@ def _ts(value: float | None) -> datetime | None:
     return _utc(value) if value is not None else None
 
 
+_EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
+
+
 def _utc(value: float) -> datetime:
     """Epoch seconds as a UTC time, truncated (not rounded) to the microsecond: a job's own
-    created_at, sent back as a list's created_after, then takes it in (and created_before leaves it out)."""
-    return datetime.fromtimestamp(math.floor(value * 1e6) / 1e6, UTC)
+    created_at, sent back as a list's created_after, then takes it in (and created_before leaves it out).
+    Exactly: ``value * 1e6`` in floats rounds up past the microsecond for some values (49 of 2,000 just under one)."""
+    return _EPOCH + timedelta(microseconds=math.floor(Fraction(value) * 1_000_000))

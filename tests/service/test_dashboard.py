@@ -118,6 +118,19 @@ def test_list_filters_by_status_and_time_with_totals_per_status(client):
 
 # --- links, input, pictures before success ----------------------------------------------------------
 
+def test_a_created_at_sent_back_as_created_after_takes_its_own_job_in():
+    # epoch seconds just under a microsecond: value * 1e6 in floats rounds up past it for some
+    # (of these 2,000, on main 49 came back later than the job, so its own filter left it out)
+    from app.api.routes.jobs import _epoch
+    from app.core.views import _utc
+
+    start = 1_765_000_000_123_456
+    values = [float(np.nextafter(k / 1e6, -np.inf)) for k in range(start, start + 2000)]
+    back = [_epoch(_utc(v)) for v in values]
+    assert all(b <= v for b, v in zip(back, values, strict=True))  # created_after = it: taken in
+    assert all(v - b < 1e-6 for b, v in zip(back, values, strict=True))  # truncated, not moved further
+
+
 def test_a_queued_job_links_its_input_and_events_but_no_pictures(client):
     body = cube_stl()
     job = submit(client, body)

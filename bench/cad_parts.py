@@ -90,13 +90,17 @@ def _round_edges(gmsh, body: int, rng: np.random.Generator, size: float) -> int:
     return int(out[0][1])
 
 
+def _triangles_over(node_tags: np.ndarray, gmsh, tag: int) -> np.ndarray:
+    """Surface tag's triangles (t, 3) as positions in node_tags (gmsh numbers nodes by tags)."""
+    _, _, elem_nodes = gmsh.model.mesh.getElements(2, tag)
+    order = np.argsort(node_tags)
+    return order[np.searchsorted(node_tags[order], elem_nodes[0])].astype(np.int64).reshape(-1, 3)
+
+
 def _surface_triangles(gmsh, tag: int) -> tuple[np.ndarray, np.ndarray]:
     """One surface's mesh: its node coordinates and triangles over them."""
     node_tags, coords, _ = gmsh.model.mesh.getNodes(2, tag, includeBoundary=True)
-    _, _, elem_nodes = gmsh.model.mesh.getElements(2, tag)
-    index = {int(t): i for i, t in enumerate(node_tags)}
-    tris = np.array([index[int(n)] for n in elem_nodes[0]], dtype=np.int64).reshape(-1, 3)
-    return coords.reshape(-1, 3), tris
+    return coords.reshape(-1, 3), _triangles_over(node_tags, gmsh, tag)
 
 
 def mesh_whole(gmsh, h0: float) -> trimesh.Trimesh:
@@ -104,11 +108,7 @@ def mesh_whole(gmsh, h0: float) -> trimesh.Trimesh:
     gmsh.option.setNumber("Mesh.MeshSizeMax", h0)
     gmsh.model.mesh.generate(2)
     node_tags, coords, _ = gmsh.model.mesh.getNodes()
-    index = {int(t): i for i, t in enumerate(node_tags)}
-    tris = []
-    for _, tag in gmsh.model.getEntities(2):
-        _, _, elem_nodes = gmsh.model.mesh.getElements(2, tag)
-        tris.append(np.array([index[int(n)] for n in elem_nodes[0]]).reshape(-1, 3))
+    tris = [_triangles_over(node_tags, gmsh, tag) for _, tag in gmsh.model.getEntities(2)]
     mesh = trimesh.Trimesh(coords.reshape(-1, 3), np.vstack(tris), process=True)
     trimesh.repair.fix_normals(mesh)
     gmsh.model.mesh.clear()

@@ -133,14 +133,14 @@ class RoundingFixer:
         float32 points up to ROUNDING_WIDE_STEPS beyond those around it instead, the
         ROUNDING_WIDE_TRIES nearest that clear the pair."""
         trials = self._corner_trials(fa, fb, wide) if wide else self._corner_trials(fa, fb) + self._edge_trials(fa, fb)
-        spent = min(self.checks + ROUNDING_CHECKS_PER_PAIR, ROUNDING_CHECKS)
+        stop_at = min(self.checks + ROUNDING_CHECKS_PER_PAIR, ROUNDING_CHECKS)  # this pair's checks end here
         for (moved, points), crossing in zip(trials, self._still_crossing_at(fa, fb, trials), strict=True):
             if wide:  # the nearest placements that clear the pair, a few: each costs a check around it
                 clear = np.flatnonzero(~crossing)[:ROUNDING_WIDE_TRIES]
                 points, crossing = points[clear], crossing[clear]
             start = self.v[moved].copy()
             for point, still in zip(points, crossing, strict=True):
-                if self.checks >= spent:
+                if self.checks >= stop_at:
                     break
                 for x, p in zip(moved, point, strict=True):
                     (self._place if still else self._move)(x, p)

@@ -150,14 +150,16 @@ def _orient_like(face: dict, truth: trimesh.Trimesh) -> bool:
 def _dropped(faces: list[dict], rng: np.random.Generator) -> list[int]:
     """One of the three faces of fewest triangles, or it and the smallest of its neighbours
     half the time (two adjacent faces dropped: issue 11 item 3), as the corpus's __holes do;
-    only where what is left borders at least two faces: a dimple or a boss whose faces all
-    went leaves a loop on one plane, and nothing says the feature was there."""
+    only where what is left borders at least two faces, not all on one plane: a dimple, a boss
+    whose faces all went or a torus groove leaves loops on one plane, and nothing says the
+    feature was there."""
     sizes = np.array([len(f["triangles"]) for f in faces])
     order = [int(i) for i in np.argsort(sizes, kind="stable")]
 
     def recoverable(group: set[int]) -> bool:
         rims = set().union(*(faces[i]["curves"] for i in group))
-        return sum(1 for k in order if k not in group and faces[k]["curves"] & rims) >= 2
+        around = [faces[k] for k in order if k not in group and faces[k]["curves"] & rims]
+        return len(around) >= 2 and not _one_plane(around)
 
     firsts = [i for i in order if recoverable({i})][:3]
     if not firsts:
@@ -168,6 +170,18 @@ def _dropped(faces: list[dict], rng: np.random.Generator) -> list[int]:
     if seconds and rng.random() < 0.5:
         return [first, seconds[0]]
     return [first]
+
+
+def _one_plane(faces: list[dict]) -> bool:
+    """True where every face is planar and all lie on one plane: a torus groove's dropped face
+    leaves two circles between an inner disk and the face around it, which a flat annulus fills
+    as well as anything (nothing in the mesh says the groove was there)."""
+    if any(f["type"] != "Plane" for f in faces):
+        return False
+    points = np.vstack([f["vertices"] for f in faces])
+    centred = points - points.mean(axis=0)
+    normal = np.linalg.svd(centred, full_matrices=False)[2][-1]
+    return float(np.abs(centred @ normal).max()) <= 1e-6 * float(np.ptp(points, axis=0).max())
 
 
 MAX_CASE_DEVIATION = 0.005  # of the diagonal: farther, the faces' own meshes are not the truth's surface

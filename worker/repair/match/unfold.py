@@ -66,7 +66,7 @@ def lift_folds(vertices: np.ndarray, faces: np.ndarray, n_input: int) -> Unfolde
     t, g = t[fold], g[fold]
     if len(t) == 0:
         return none
-    return _lift(v, f, inp, t, g, normal, offset, _single_vertices(v, inp), LIFT * diag, tol)
+    return _lift(v, f, inp, t, g, normal, offset, _movable(v, f, n_input), LIFT * diag, tol)
 
 
 def _planes(v: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -141,13 +141,22 @@ def _edges_at(v: np.ndarray, faces: np.ndarray, apex: np.ndarray) -> tuple[np.nd
     return a / np.maximum(norm3(a), 1e-300)[:, None], b / np.maximum(norm3(b), 1e-300)[:, None]
 
 
-def _single_vertices(v: np.ndarray, inp: np.ndarray) -> np.ndarray:
-    """(n,) bool: vertices of input faces that share their point with no other vertex (a copy of a
-    split corner stays, or the gap filling's faces at the corner's other copies would part from it)."""
-    used = np.zeros(len(v), bool)
-    used[inp.ravel()] = True
-    _, inverse, count = np.unique(v, axis=0, return_inverse=True, return_counts=True)
-    return used & (count[inverse.reshape(-1)] == 1)
+def _movable(v: np.ndarray, f: np.ndarray, n_input: int) -> np.ndarray:
+    """(n,) bool: vertices of input faces but none of two added faces that cover the same points
+    facing each other (a hole's fill doubling back on itself, as at a corner where a loop touches
+    itself through copies of one point): lifting one of their corners would open the pair into a
+    fin where the input has no surface."""
+    movable = np.zeros(len(v), bool)
+    movable[f[:n_input].ravel()] = True
+    added = f[n_input:]
+    if len(added) < 2:
+        return movable
+    _, point = np.unique(v, axis=0, return_inverse=True)
+    key = np.sort(point.reshape(-1)[added], axis=1)
+    _, group, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    twins = count[group.reshape(-1)] > 1
+    movable[added[twins].ravel()] = False
+    return movable
 
 
 def _lift(v: np.ndarray, f: np.ndarray, inp: np.ndarray, t: np.ndarray, g: np.ndarray, normal: np.ndarray,

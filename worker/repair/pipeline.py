@@ -175,11 +175,10 @@ def _repair(
     report.table1.stitching_time = stages.timings.get("stitching", 0.0)
     with stages.stage("holes"):
         v, f, n_stitched, on_surface = _fill(report, v, f, n_input_faces, det, params)
+        v = _lift_folds(report, v, f, n_input_faces)
     report.table1.holes = len(report.holes)
     report.table1.hole_points = int(sum(h.vertices for h in report.holes))
     report.table1.triangulation_time = stages.timings.get("holes", 0.0)
-    with stages.stage("unfold"):
-        v = _lift_folds(report, v, f, n_input_faces)
 
     with stages.stage("shells"):
         # no face added: every vertex has one fan since the split, so the components are the shells
@@ -290,16 +289,11 @@ def _stitch(report: RepairReport, v: np.ndarray, f: np.ndarray, accepted: list[M
 
 def _lift_folds(report: RepairReport, v: np.ndarray, f: np.ndarray, n_input_faces: int) -> np.ndarray:
     """Stitches and fills folded flat over an input face opened into a wedge (match/unfold.py)."""
-    from worker.repair.match.unfold import LIFT, lift_folds
+    from worker.repair.match.unfold import lift_folds
 
     unfolded = lift_folds(v, f, n_input_faces)
-    if len(unfolded.lifted):
-        report.removed.append(RemovedItem(
-            kind="fold_vertices_lifted", count=len(unfolded.lifted),
-            reason=f"{unfolded.folds} added triangles lay folded over an input face's plane (a curved face's chords "
-                   f"beside a plane's finer border on one arc): their corners off that plane moved {LIFT:g} of the "
-                   "diagonal away from it, to the side of their own faces",
-        ))
+    if unfolded.removed is not None:
+        report.removed.append(unfolded.removed)
     return unfolded.vertices
 
 

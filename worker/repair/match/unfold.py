@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.geometry import corner_normals, norm3
+from worker.repair.report import RemovedItem
 
 # How far a fold's off-plane corners move (fraction of the bounding-box diagonal): far above the
 # float32 step (~1e-7 of a coordinate) so the wedge survives rounding and the union's tolerance,
@@ -43,6 +44,18 @@ class Unfolded:
     lifted: np.ndarray
     folds: int
 
+    @property
+    def removed(self) -> RemovedItem | None:
+        """The report's entry for the lifted vertices (None: none moved)."""
+        if not len(self.lifted):
+            return None
+        return RemovedItem(
+            kind="fold_vertices_lifted", count=len(self.lifted),
+            reason=f"{self.folds} added triangles lay folded flat over an input face (a curved face's chords and a "
+                   f"plane's on one arc): their corners off that plane moved {LIFT:g} of the diagonal away from it, "
+                   "to the side of their own faces, opening each fold into a wedge",
+        )
+
 
 def lift_folds(vertices: np.ndarray, faces: np.ndarray, n_input: int) -> Unfolded:
     """Lift the off-plane corners of added triangles (faces[n_input:]) folded over input faces.
@@ -57,11 +70,13 @@ def lift_folds(vertices: np.ndarray, faces: np.ndarray, n_input: int) -> Unfolde
     diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
     tol = PLANE_TOLERANCE * diag
     inp = f[:n_input]
-    normal, offset = _planes(v, inp)
     added = np.arange(n_input, len(f))
     t, g, corner = _vertex_pairs(f, inp, added, len(v))
     if len(t) == 0:
         return none
+    normal, offset = np.zeros((n_input, 3)), np.zeros(n_input)
+    near = np.unique(g)  # the planes of input faces beside an added one
+    normal[near], offset[near] = _planes(v, inp[near])
     fold = _folded(v, f, t, g, corner, normal, offset, tol)
     t, g = t[fold], g[fold]
     if len(t) == 0:
@@ -151,8 +166,9 @@ def _movable(v: np.ndarray, f: np.ndarray, n_input: int) -> np.ndarray:
     added = f[n_input:]
     if len(added) < 2:
         return movable
-    _, point = np.unique(v, axis=0, return_inverse=True)
-    key = np.sort(point.reshape(-1)[added], axis=1)
+    used, local = np.unique(added, return_inverse=True)
+    _, point = np.unique(v[used], axis=0, return_inverse=True)  # the added faces' points only: cheap on big meshes
+    key = np.sort(point.reshape(-1)[local.reshape(added.shape)], axis=1)
     _, group, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     twins = count[group.reshape(-1)] > 1
     movable[added[twins].ravel()] = False
@@ -187,8 +203,8 @@ def _lift(v: np.ndarray, f: np.ndarray, inp: np.ndarray, t: np.ndarray, g: np.nd
                 continue
             move[vid] = step
     if not move:
-        return Unfolded(v, np.zeros(0, np.int64), len(t))
+        return Unfolded(v, np.zeros(0, np.int64), len(np.unique(t)))
     ids = np.fromiter(move, dtype=np.int64, count=len(move))
     out = v.copy()
     out[ids] += np.stack([move[i] for i in ids.tolist()])
-    return Unfolded(out, ids, len(t))
+    return Unfolded(out, ids, len(np.unique(t)))

@@ -175,6 +175,7 @@ def _repair(
     report.table1.stitching_time = stages.timings.get("stitching", 0.0)
     with stages.stage("holes"):
         v, f, n_stitched, on_surface = _fill(report, v, f, n_input_faces, det, params)
+        v = _lift_folds(report, v, f, n_input_faces)
     report.table1.holes = len(report.holes)
     report.table1.hole_points = int(sum(h.vertices for h in report.holes))
     report.table1.triangulation_time = stages.timings.get("holes", 0.0)
@@ -284,6 +285,16 @@ def _stitch(report: RepairReport, v: np.ndarray, f: np.ndarray, accepted: list[M
             m.centroid, m.bbox_min, m.bbox_max = (_vec3(pts.mean(axis=0)), _vec3(pts.min(axis=0)),
                                                   _vec3(pts.max(axis=0)))
     return v, f, reversed_, n_input_faces
+
+
+def _lift_folds(report: RepairReport, v: np.ndarray, f: np.ndarray, n_input_faces: int) -> np.ndarray:
+    """Stitches and fills folded flat over an input face opened into a wedge (match/unfold.py)."""
+    from worker.repair.match.unfold import lift_folds
+
+    unfolded = lift_folds(v, f, n_input_faces)
+    if unfolded.removed is not None:
+        report.removed.append(unfolded.removed)
+    return unfolded.vertices
 
 
 def _fill(report: RepairReport, v: np.ndarray, f: np.ndarray, n_input_faces: int, det: Detection,

@@ -14,6 +14,7 @@ from worker.repair.holes.edges import existing_pairs
 from worker.repair.holes.loops import LoopPoints, cyclic_successors, fit_tolerance
 from worker.repair.holes.on_surface import curved_surroundings
 from worker.repair.holes.patch import patch_developed
+from worker.repair.holes.rims import runs_away_from_band
 from worker.repair.holes.surface_fit import fit_surface
 from worker.repair.holes.surfaces import SurfaceFit, make_surface
 from worker.repair.tolerances import (
@@ -305,8 +306,10 @@ def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new
     patch = patch_developed(ctx, developed, polygon, uv, existing, first_new=first_new, allow_clashes=False)
     if patch is None:
         return None
-    for loop in (first, second):  # a hole in a curved surface (a sphere's two opposite holes)
-        if curved_surroundings(ctx, loop, fit_tolerance(ctx.vertices[loop])) is not None:
+    for loop, other in ((first, second), (second, first)):  # a hole in a curved surface (a sphere's two opposite holes)
+        if not runs_away_from_band(ctx, loop, other, fit) and curved_surroundings(
+            ctx, loop, fit_tolerance(ctx.vertices[loop])
+        ) is not None:
             return None
     faces, points, note = patch
     method = f"dp_refined_{fit.kind}"

@@ -1,0 +1,79 @@
+"""Two loops left by a dropped curved CAD face that bounds a band (issue 11 item 3): a chamfer's
+cone beside a hole's wall, a cylinder wall beside a plane; closed as one band on the surface
+the loops give, not as two discs. Every solid is built here from primitives, face by face."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.repair.test_holes import assert_closed_consistent, border_loops, volume
+from tests.repair.test_multiface import _band, assert_rebuilt, genus_and_shells
+from worker.repair.holes.fill import fill_holes
+
+
+def _circle(radius: float, n: int) -> np.ndarray:
+    phi = 2 * np.pi * np.arange(n) / n
+    return radius * np.column_stack([np.cos(phi), np.sin(phi)])
+
+
+def _square(m: int) -> np.ndarray:
+    """The square [-6, 6]², anticlockwise from (6, 0), each side in m steps."""
+    t = np.linspace(-6.0, 6.0, m + 1)[:-1]
+    square = np.concatenate([np.column_stack([-t, np.full(m, 6.0)]), np.column_stack([np.full(m, -6.0), -t]),
+                             np.column_stack([t, np.full(m, -6.0)]), np.column_stack([np.full(m, 6.0), t])])
+    return np.roll(square, -(3 * m + m // 2), axis=0)
+
+
+def ring_solid(rings: list[tuple[np.ndarray, float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The closed solid swept by joining consecutive rings (xy (k, 2), z) of its profile, the
+    last back to the first, each pair by ``_band``. Returns (v, f, label (f,): the band each
+    face belongs to, band i between rings i and i + 1)."""
+    v = np.concatenate([np.column_stack([xy, np.full(len(xy), z)]) for xy, z in rings])
+    start = np.cumsum([0] + [len(xy) for xy, _ in rings])
+    n = len(rings)
+    faces = [_band(start[k], len(rings[k][0]), start[(k + 1) % n], len(rings[(k + 1) % n][0]), v) for k in range(n)]
+    label = np.concatenate([np.full(len(b), k) for k, b in enumerate(faces)])
+    f = np.concatenate(faces)
+    return v, (f if volume(v, f) > 0 else f[:, ::-1]), label
+
+
+def chamfered_plate(n_wall: int, n_rim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A 12 × 12 × 4 plate with a through-hole of radius 2 whose bottom rim is chamfered 45° to
+    radius 3.5 (a cone from z = 0 to 1.5), each face meshed with its own chord counts, the hole's
+    wall in three rows. Returns (v, f, mask of the cone's faces)."""
+    wall = _circle(2.0, n_wall)
+    rings = [(_square(4), 0.0), (_square(4), 4.0), (wall, 4.0), (wall, 3.0), (wall, 2.0), (wall, 1.5),
+             (_circle(3.5, n_rim), 0.0)]
+    v, f, label = ring_solid(rings)
+    return v, f, label == 5
+
+
+def chamfered_plate_distance(p: np.ndarray) -> np.ndarray:
+    """(k,) distance of points (k, 3) near the hole to the true chamfered hole's surface (its
+    wall r = 2 above z = 1.5, its cone r = 2 + (1.5 - z) below)."""
+    r, z = np.hypot(p[:, 0], p[:, 1]), p[:, 2]
+    cone = np.abs(r - (3.5 - z)) / np.sqrt(2.0)
+    return np.where(z >= 1.5, np.abs(r - 2.0), cone)
+
+
+@pytest.mark.parametrize("n_wall, n_rim", [(16, 24), (24, 20)])
+def test_dropped_chamfer_beside_a_hole_wall_is_closed_as_a_cone_band(n_wall, n_rim):
+    # the chamfer's cone dropped: its rims are a circle on the plate's bottom and one at the foot
+    # of the hole's wall, which runs on beyond it (a curved surface around the rim, but away
+    # from the band); a disc on each would close the through-hole (genus 1 → 0)
+    v, f, cone = chamfered_plate(n_wall, n_rim)
+    assert_closed_consistent(f) and genus_and_shells(f) == (1, 1)
+    kept = f[~cone]
+    loops = border_loops(kept)
+    assert sorted(len(lp) for lp in loops) == sorted([n_wall, n_rim])
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    assert [rep.method for rep in r.reports] == ["dp_refined_cone"] * 2
+    sag = 3.5 * (1 - np.cos(np.pi / min(n_wall, n_rim)))
+    assert_rebuilt(r, v, f, len(kept), sag=sag, genus=1)
+    new = r.vertices[len(v):]
+    assert len(new) and chamfered_plate_distance(new).max() < 1e-9
+    true_volume = 12.0 * 12.0 * 4.0 - np.pi * 4.0 * 4.0 - np.pi * 1.5 / 3 * (3.5**2 + 3.5 * 2 + 2**2 - 3 * 4.0)
+    assert volume(r.vertices, r.faces) == pytest.approx(true_volume, rel=2e-2)

@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.repair.test_holes import assert_closed_consistent, border_loops, volume
+from tests.repair.crossings import crossing_pairs
+from tests.repair.test_holes import assert_closed_consistent, border_loops, revolved_solid, volume
 from tests.repair.test_multiface import _band, assert_rebuilt, genus_and_shells
 from worker.repair.holes.fill import fill_holes
 
@@ -77,3 +78,47 @@ def test_dropped_chamfer_beside_a_hole_wall_is_closed_as_a_cone_band(n_wall, n_r
     assert len(new) and chamfered_plate_distance(new).max() < 1e-9
     true_volume = 12.0 * 12.0 * 4.0 - np.pi * 4.0 * 4.0 - np.pi * 1.5 / 3 * (3.5**2 + 3.5 * 2 + 2**2 - 3 * 4.0)
     assert volume(r.vertices, r.faces) == pytest.approx(true_volume, rel=2e-2)
+
+
+def _dented_capped_cylinder(dent: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A capped cylinder (radius 6, height 12, 24 around, face by face: the lateral face in three
+    rows) with one vertex of its bottom rim drawn in towards the axis by ``dent`` of the radius,
+    as a small face dropped with the wall leaves its corner on the loop (the sliver a boss
+    overhangs a block's side by). Returns (v, f, mask of the lateral faces)."""
+    v, f = revolved_solid(np.full(4, 6.0), np.linspace(0.0, 12.0, 4), 24)
+    v[0, :2] *= 1.0 - dent
+    return v, f, ~(f >= len(v) - 2).any(axis=1)
+
+
+def test_dropped_wall_with_a_stray_rim_vertex_is_still_a_band():
+    # one bottom rim vertex 0.18 off the cylinder: no cylinder passes within the fit tolerance of
+    # both loops, but one passes through all their other vertices, and that one stays near it
+    v, f, lateral = _dented_capped_cylinder(0.03)
+    kept = f[~lateral]
+    loops = border_loops(kept)
+    assert sorted(len(lp) for lp in loops) == [24, 24]
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    first, second = r.reports
+    assert first.method == second.method == "dp_refined_cylinder"
+    assert "1 loop vertices left off it" in first.note
+    assert_closed_consistent(r.faces)
+    assert genus_and_shells(r.faces) == (0, 1) and len(crossing_pairs(r.vertices, r.faces)) == 0
+    new = r.vertices[len(v):]
+    assert len(new) and np.abs(np.hypot(new[:, 0], new[:, 1]) - 6.0).max() < 1e-9
+    added = r.faces[len(kept):]
+    off = np.abs(np.hypot(*r.vertices[added].mean(axis=1)[:, :2].T) - 6.0)
+    by_dent = (added == 0).any(axis=1)  # the faces at the stray vertex lean towards it
+    assert off[~by_dent].max() < 6.0 * (1 - np.cos(np.pi / 12)) and off[by_dent].max() < 0.18
+    assert volume(r.vertices, r.faces) == pytest.approx(np.pi * 36.0 * 12.0, rel=1e-2)
+
+
+def test_dropped_wall_with_a_rim_vertex_far_off_it_gets_no_band():
+    # a vertex a fifth of the radius in: not a band's rim within what a dropped sliver leaves
+    v, f, lateral = _dented_capped_cylinder(0.2)
+    kept = f[~lateral]
+
+    r = fill_holes(v, kept, border_loops(kept), fair_min_vertices=12)
+
+    assert not any(rep.method.startswith("dp_refined_c") for rep in r.reports)

@@ -4,19 +4,17 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
 
 import numpy as np
 
 from worker.repair.geometry import cross_rows, ranges
+from worker.repair.holes.band_fit import Circle, band_surface, loop_circle
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
 from worker.repair.holes.loops import LoopPoints, cyclic_successors, fit_tolerance
 from worker.repair.holes.on_surface import curved_surroundings
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.rims import runs_away_from_band
-from worker.repair.holes.surface_fit import fit_surface
-from worker.repair.holes.surfaces import SurfaceFit, make_surface
 from worker.repair.tolerances import (
     BAND_CLEARANCE,
     TUBE_MAX_LENGTH,
@@ -91,7 +89,7 @@ def tube_candidates(ctx: FillContext, loops: Sequence[np.ndarray]) -> list[tuple
             continue
         for k, p in ((x, first), (y, second)):
             if k not in circles:
-                circles[k] = _circle(p)
+                circles[k] = loop_circle(p)
         tol = fit_tolerance(np.concatenate([first, second]))
         if not (not_coaxial(circles[x], circles[y], tol) or too_tilted(circles[x], circles[y], tol)):
             pairs.append((ids[x], ids[y]))
@@ -159,20 +157,8 @@ def band_occupied(ctx: FillContext, first: np.ndarray, second: np.ndarray) -> bo
     return bool((np.abs(radial - expected) <= BAND_CLEARANCE * np.maximum(expected, 1e-300)).any())
 
 
-class Circle(NamedTuple):
-    """A loop's circle (``_circle``): centre (3,), unit normal (3,), the largest distance of the
-    loop's points to it (in its plane or off it), radius, and the widest angle about the centre
-    between two consecutive points."""
-
-    centre: np.ndarray
-    normal: np.ndarray
-    residual: float
-    radius: float
-    widest_gap: float
-
-
 def not_coaxial(first: Circle | None, second: Circle | None, tol: float) -> bool:
-    """Whether two loops whose ``_circle`` fits are ``first`` and ``second`` are circles (within
+    """Whether two loops whose ``loop_circle`` fits are ``first`` and ``second`` are circles (within
     ``tol``) that no cylinder or cone passes through: a circle on one is a section across its
     axis, so both would be centred on the axis, square to it. Loops that are not both circles
     are left to the fits."""
@@ -229,48 +215,8 @@ def too_tilted(first: Circle | None, second: Circle | None, tol: float) -> bool:
     return any(angle > t + spread for angle, t in zip(square, tilt, strict=True))
 
 
-def _circle(p: np.ndarray) -> Circle | None:
-    """The circle through planar points (k, 3) (Kåsa's fit in their best plane); None if they are
-    not planar within 1e-9 of their size."""
-    centre = p.mean(axis=0)
-    _, sv, vt = np.linalg.svd(p - centre, full_matrices=False)
-    if sv[0] == 0:
-        return None
-    uv = (p - centre) @ vt[:2].T
-    design = np.column_stack([2 * uv, np.ones(len(uv))])
-    sol, *_ = np.linalg.lstsq(design, (uv * uv).sum(axis=1), rcond=None)
-    r2 = sol[2] + sol[:2] @ sol[:2]
-    if r2 <= 0:
-        return None
-    radius = float(np.sqrt(r2))
-    off_plane = np.abs((p - centre) @ vt[2])
-    residual = float(np.maximum(np.abs(np.linalg.norm(uv - sol[:2], axis=1) - radius), off_plane).max())
-    angle = np.sort(np.arctan2(uv[:, 1] - sol[1], uv[:, 0] - sol[0]))
-    widest = float(np.diff(np.append(angle, angle[0] + 2 * np.pi)).max())
-    return Circle(centre + sol[:2] @ vt[:2], vt[2], residual, radius, widest)
-
-
-def cone_through_circles(first: np.ndarray, second: np.ndarray, tol: float) -> SurfaceFit | None:
-    """The cone through two coaxial circles of different radii (k, 3) each, if both points sets
-    are such circles within ``tol``; else None. Two circles are all the rims of a conical band
-    give (a countersink's), and the fits of ``fit_surface`` start from surfaces of revolution
-    fitted to many heights: two leave their profile undetermined."""
-    c_first, c_second = (_circle(p) for p in (first, second))
-    if c_first is None or c_second is None or max(c_first.residual, c_second.residual) > tol:
-        return None
-    c0, n0, c1 = c_first.centre, c_first.normal, c_second.centre
-    r0, r1 = (float(np.linalg.norm(p - c, axis=1).mean()) for p, c in ((first, c0), (second, c1)))
-    rise = float((c1 - c0) @ n0)
-    if abs(r1 - r0) <= tol or abs(rise) <= tol:
-        return None  # a cylinder, or a planar annulus: not a cone
-    axis = n0 * np.sign(rise) * np.sign(r0 - r1)  # from the apex into the nappe
-    apex = c0 + axis * (r0 * abs(rise) / abs(r1 - r0))
-    fit = make_surface("cone", apex, -axis, 0.0, float(np.arctan(abs(r1 - r0) / abs(rise))), np.concatenate([first, second]))
-    return fit if fit.residual <= tol else None
-
-
 def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
-    """One patch on the cylinder or cone through both loops (a pair of ``tube_candidates``), when
+    """One patch on the cylinder or cone through both loops (``band_surface``; a pair of ``tube_candidates``), when
     each goes once around its axis the opposite way (the two boundaries of a band) and neither
     is a cut across a curved surface that its surroundings continue; None otherwise. The band is cut open along
     a seam from a vertex of one loop to the vertex of the other nearest in angle, developed
@@ -279,11 +225,10 @@ def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new
     """
     pts = ctx.vertices[np.concatenate([first, second])]
     tol = fit_tolerance(pts)
-    fit = fit_surface(pts, tol, kinds=("cylinder", "cone")) if tol > 0 else None
-    if fit is None and tol > 0:
-        fit = cone_through_circles(ctx.vertices[first], ctx.vertices[second], tol)
-    if fit is None:
+    band = band_surface(ctx.vertices[first], ctx.vertices[second], tol) if tol > 0 else None
+    if band is None:
         return None
+    fit, distance = band
     turns = []
     for loop in (first, second):
         step = np.diff(np.unwrap(fit.azimuth(ctx.vertices[np.append(loop, loop[0])])))
@@ -317,6 +262,9 @@ def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new
         f"radius {fit.radius:.4g}" if fit.kind == "cylinder" else f"half-angle {np.degrees(fit.angle):.3g}°"
     )
     about = f"band of a {fit.kind} between two loops ({shape}, max distance {fit.residual:.2g})"
+    off = distance > tol
+    if off.any():
+        about += f"; {int(off.sum())} loop vertices left off it, up to {distance.max():.2g} away"
     note = about + (f"; {note}" if note else "")
     partner = Fill(
         second, np.empty((0, 3), np.int64), np.empty((0, 3)), method, f"{about}: filled with its partner"

@@ -725,14 +725,14 @@ def test_fill_holes_hundreds_of_support_ends_get_flat_lids_without_band_fits(mon
     # facing each other, nearly in line) and 3 bands that are such rims: the pairs are settled
     # by the cheap tests (winding, the band's emptiness, off-axis circles) for all at once, so
     # only the 3 true bands reach a cylinder or cone fit
-    import worker.repair.holes.tubes as tubes
+    import worker.repair.holes.band_fit as band_fit
 
     v, f, intact, true_cylinders = _stacked_supports(columns=80, bands=3)
     loops = border_loops(f)
     assert len(loops) == 240 + 2 * 3
     fits = []
-    fit_surface = tubes.fit_surface
-    monkeypatch.setattr(tubes, "fit_surface", lambda *a, **k: fits.append(1) or fit_surface(*a, **k))
+    fit_surface = band_fit.fit_surface
+    monkeypatch.setattr(band_fit, "fit_surface", lambda *a, **k: fits.append(1) or fit_surface(*a, **k))
 
     r = fill_holes(v, f, loops, fair_min_vertices=12)
 
@@ -824,14 +824,14 @@ def test_fill_holes_slanted_support_ends_get_no_band_fits(monkeypatch):
     # square-to-the-axis test for exact circles does not apply; their planes are 15° off the line
     # between them, more than a cylinder or cone through two such near-circles allows: no fit.
     # The dropped band between the cylinder's slanted caps (3° off) is still fitted and filled.
-    import worker.repair.holes.tubes as tubes
+    import worker.repair.holes.band_fit as band_fit
 
     v, f = _slanted_supports(columns=30)
     loops = border_loops(f)
     assert len(loops) == 2 * 30 + 2
     fits = []
-    fit_surface = tubes.fit_surface
-    monkeypatch.setattr(tubes, "fit_surface", lambda *a, **k: fits.append(1) or fit_surface(*a, **k))
+    fit_surface = band_fit.fit_surface
+    monkeypatch.setattr(band_fit, "fit_surface", lambda *a, **k: fits.append(1) or fit_surface(*a, **k))
 
     r = fill_holes(v, f, loops, fair_min_vertices=12)
 

@@ -122,3 +122,59 @@ def test_dropped_wall_with_a_rim_vertex_far_off_it_gets_no_band():
     r = fill_holes(v, kept, border_loops(kept), fair_min_vertices=12)
 
     assert not any(rep.method.startswith("dp_refined_c") for rep in r.reports)
+
+
+def filleted_hole_plate(wall_foot: float, n_hole: int, n_fillet: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """A 12 × 12 × 4 plate with a hole whose wall runs from radius 2 at z = 2.5 down to
+    ``wall_foot`` at z = 0 (a cylinder, or a cone narrowing downwards), rounded into the top by
+    the arc tangent to the wall at its top and to the plane (a fillet), each face with its own
+    chord counts. Returns (v, f, mask of the top plane's and the fillet's faces, the radius
+    where the fillet meets the top)."""
+    rise = np.arctan2(2.5, 2.0 - wall_foot)  # the wall's direction at its top, above the outward radial
+    radius = 1.5 / (1 - np.cos(rise))
+    phi = np.linspace(0.0, rise, 7)  # the arc from the top plane (φ = 0) down to the wall (φ = rise)
+    arc_r, arc_z = 2.0 + radius * (np.sin(rise) - np.sin(phi)), 2.5 + radius * (np.cos(phi) - np.cos(rise))
+    rings = [(_square(4), 0.0), (_square(4), 4.0)]
+    rings += [(_circle(r, n_fillet), z) for r, z in zip(arc_r[:-1], arc_z[:-1], strict=True)]
+    rings += [(_circle(r, n_hole), z) for r, z in zip(np.linspace(2.0, wall_foot, 4), np.linspace(2.5, 0.0, 4), strict=True)]
+    v, f, label = ring_solid(rings)
+    return v, f, (label >= 1) & (label <= 7), float(arc_r[0])
+
+
+@pytest.mark.parametrize("wall_foot", [2.0, 1.5])
+def test_dropped_plane_and_fillet_into_a_hole_are_rebuilt_round(wall_foot):
+    # the top plane and the fillet rounding it into the hole dropped: the plate's outer top edge
+    # and the wall's top circle, 1.5 below the plane, are left; discs over both would close the
+    # hole (genus 1 → 0). The wall's direction at its rim and the plane give the fillet's arc
+    v, f, dropped, meets = filleted_hole_plate(wall_foot, 16, 20)
+    assert_closed_consistent(f) and genus_and_shells(f) == (1, 1)
+    kept = f[~dropped]
+    loops = border_loops(kept)
+    assert sorted(len(lp) for lp in loops) == [16, 16]
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    outer, inner = sorted(r.reports, key=lambda rep: -rep.triangles_added)
+    assert outer.method == inner.method == "dp_refined_faces"
+    assert "blend down to an inner circle" in outer.note and inner.triangles_added == 0
+    assert_rebuilt(r, v, f, len(kept), sag=meets * (1 - np.cos(np.pi / 16)), genus=1)
+    new = r.vertices[len(v):]
+    top = new[np.abs(new[:, 2] - 4.0) < 1e-9]
+    assert np.hypot(top[:, 0], top[:, 1]).min() == pytest.approx(meets, rel=1e-6)  # the fillet's edge
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=5e-3)
+
+
+def test_dropped_plane_with_another_loop_inside_gets_no_blend():
+    # a second hole's rim on the dropped top: some other face was dropped there too, and the
+    # planar fill of the top with its inner loops takes them, not a blend
+    v, f, dropped, _ = filleted_hole_plate(2.0, 16, 20)
+    kept = f[~dropped]
+    loops = border_loops(kept)
+    extra = len(v) + np.arange(12)
+    phi = 2 * np.pi * np.arange(12) / 12
+    v = np.concatenate([v, np.column_stack([4.5 + 0.5 * np.cos(phi), 4.5 - 0.5 * np.sin(phi), np.full(12, 4.0)])])
+
+    from worker.repair.holes.blend import blend_candidates
+
+    assert blend_candidates(v, [*loops, extra], np.zeros(3, bool), 6) == []
+    assert len(blend_candidates(v, loops, np.zeros(2, bool), 6)) == 1

@@ -62,6 +62,7 @@ from worker.repair.geometry import (
     loop_perimeters,
 )
 from worker.repair.holes.batched import fill_small_batched
+from worker.repair.holes.blend import blend_candidates, fill_blend
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import MeshEdges
 from worker.repair.holes.inner_loops import across_with_inner
@@ -75,6 +76,7 @@ from worker.repair.holes.small_planar import fill_small_planar
 from worker.repair.holes.triangulate import triangulate_loop
 from worker.repair.holes.tubes import fill_tube, tube_candidates
 from worker.repair.report import HoleReport
+from worker.repair.tolerances import TUBE_MIN_VERTICES
 
 logger = logging.getLogger(__name__)
 
@@ -154,6 +156,12 @@ def fill_holes(
         made = fill_planar_group(ctx, [clean[k] for k in group], fills.n_points)
         if made is not None:
             fills.add_group(ctx, group, *made)
+    # 2b. a dropped plane and the blend from it down to a circle inside it, off its plane
+    for rim_out, rim_in in blend_candidates(verts, clean, fills.together, TUBE_MIN_VERTICES):
+        if not fills.together[[rim_out, rim_in]].any():
+            blended = fill_blend(ctx, clean[rim_out], clean[rim_in], fills.n_points)
+            if blended is not None:
+                fills.add_group(ctx, [rim_out, rim_in], blended[0], [blended[1]])
     # 3. a loop across several dropped faces with the inner loops of its planar ones
     tried: set[int] = set()
     for k, inner in across_with_inner(verts, clean, fills.together, fair_min_vertices, max_dp_vertices):

@@ -1,0 +1,189 @@
+"""A dropped plane and the blend from it down to a circle off its plane, filled as one patch.
+
+When a CAD exporter drops a planar face together with the smooth blend (a fillet, a B-spline
+round) that joined it to a curved face inside it (a spherical dimple, a hole's wall), two loops
+are left: the plane's outer loop and, off its plane, the circle where the blend met the curved
+face. A disc on each would leave the dimple or the hole covered twice (a pocket of no volume, or
+the hole filled in). The blend is rebuilt as a surface of revolution about the circle's axis whose
+profile is the circular arc that leaves the circle tangent to the curved face beside it and
+meets the plane tangent to it (the round a fillet makes); the plane is filled between the outer
+loop and the arc's top circle.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from worker.repair.geometry import loop_edge_lengths
+from worker.repair.holes.band_fit import loop_circle
+from worker.repair.holes.context import Fill, FillContext
+from worker.repair.holes.edges import existing_pairs
+from worker.repair.holes.loops import fit_tolerance
+from worker.repair.holes.on_surface import curved_surroundings
+from worker.repair.holes.patch import patch_developed
+from worker.repair.holes.planar import seamed_polygon
+from worker.repair.holes.polygon2d import inside
+from worker.repair.holes.surface_fit import fit_surface, plane_within
+from worker.repair.holes.surfaces import SurfaceFit, unit
+
+# The blend's tangent at the circle must rise towards the plane at least this steeply (radians;
+# a flatter one meets the plane too far out to be told from noise) and spread this little
+# around the circle (the curved face beside it is coaxial with the circle).
+_MIN_RISE = np.radians(10.0)
+_MAX_SPREAD = np.radians(2.0)
+# Rows of the blend's profile: about one per loop edge length along the arc, within these bounds.
+_ROWS = (2, 24)
+
+
+def blend_candidates(
+    vertices: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, min_vertices: int
+) -> list[tuple[int, int]]:
+    """Pairs (outer, inner) of loops that may bound a dropped plane and a blend: the outer loop
+    planar, the inner one of a smaller area off its plane (by less than the outer's size), its
+    plane parallel, running the other way, inside the outer one seen along the normal, and no
+    other loop there (no other face dropped in between, whose loops the planar fills take).
+    Loops in ``skip`` are filled already."""
+    flat = [k for k, lp in enumerate(loops) if not skip[k] and len(lp) >= min_vertices and len(np.unique(lp)) == len(lp)]
+    pts = [vertices[loops[k]] for k in flat]
+    area = np.array([0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0) for p in pts]).reshape(-1, 3)
+    size = np.linalg.norm(area, axis=1)
+    keep = [q for q in range(len(flat)) if size[q] > 0 and plane_within(pts[q], fit_tolerance(pts[q]))]
+    if len(keep) < 2:
+        return []
+    flat, pts, size = [flat[q] for q in keep], [pts[q] for q in keep], size[keep]
+    normal = area[keep] / size[:, None]
+    centre = np.stack([p.mean(axis=0) for p in pts])
+    lo, hi = np.stack([p.min(axis=0) for p in pts]), np.stack([p.max(axis=0) for p in pts])
+    extent = np.linalg.norm(hi - lo, axis=1)
+    tol = np.array([fit_tolerance(p) for p in pts])
+    depth = np.abs(np.einsum("ijk,ik->ij", centre[None] - centre[:, None], normal))  # [o, i]
+    reach = (depth + tol[:, None])[:, :, None]
+    maybe = (
+        (normal @ normal.T < -1 + 1e-6) & (size[None] < size[:, None]) & (depth > 10 * tol[:, None])
+        & (depth < extent[:, None])
+        & (lo[None] >= lo[:, None] - reach).all(axis=2) & (hi[None] <= hi[:, None] + reach).all(axis=2)
+    )
+    firsts = np.array([lp[0] if len(lp) else -1 for lp in loops])
+    pairs = []
+    for o, i in zip(*np.nonzero(maybe), strict=True):
+        e = np.linalg.svd(np.eye(3) - np.outer(normal[o], normal[o]))[0][:, :2]
+        outer_2d = pts[o] @ e
+        if not inside(outer_2d, pts[i] @ e).all():
+            continue
+        others = np.delete(firsts, [flat[o], flat[i]])
+        q = vertices[others[others >= 0]]
+        near = np.abs((q - pts[o][0]) @ normal[o]) <= 2 * depth[o, i]
+        if not inside(outer_2d, q[near] @ e).any():
+            pairs.append((flat[o], flat[i]))
+    return pairs
+
+
+def fill_blend(ctx: FillContext, outer: np.ndarray, inner: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
+    """The plane of ``outer`` and the blend down to the circle ``inner`` (a pair of
+    ``blend_candidates``) as one patch on ``outer``, a face-less fill for ``inner``; None when
+    the loops or the curved face beside ``inner`` do not give them."""
+    tol_o, tol_i = fit_tolerance(ctx.vertices[outer]), fit_tolerance(ctx.vertices[inner])
+    plane = fit_surface(ctx.vertices[outer], tol_o, kinds=("plane",)) if tol_o > 0 else None
+    circle = loop_circle(ctx.vertices[inner])
+    if plane is None or circle is None or circle.residual > tol_i or abs(circle.normal @ plane.axis) < 1 - 1e-6:
+        return None
+    up = plane.axis * np.sign((plane.origin - circle.centre) @ plane.axis)  # towards the plane
+    depth = float((plane.origin - circle.centre) @ up)
+    beside = curved_surroundings(ctx, inner, tol_i)
+    if beside is None:
+        return None
+    rise = _rise_angle(ctx, inner, beside, circle.centre, up)
+    if rise is None:
+        return None
+    ring = _blend_rings(ctx.vertices[inner], circle.centre, up, depth, rise)
+    if ring is None:
+        return None
+    n, rows = len(inner), len(ring) // len(inner)
+    band = _band_faces(inner, first_new + np.arange(len(ring)).reshape(rows, n))
+    top = first_new + (rows - 1) * n + np.arange(n)
+    gap = np.full((first_new - len(ctx.vertices), 3), np.nan)  # earlier fills' points: no loop here uses them
+    aug = np.concatenate([ctx.vertices, gap, ring])
+    flat = _plane_patch(replace(ctx, vertices=aug), plane, outer, top, first_new + len(ring))
+    if flat is None:
+        return None
+    faces, points, note = flat
+    about = (
+        f"plane with a blend down to an inner circle (radius {circle.radius:.4g}, {depth:.3g} off the plane,"
+        f" leaving it at {np.degrees(rise):.3g}° beside a {beside.kind})"
+    )
+    partner = Fill(inner, np.empty((0, 3), np.int64), np.empty((0, 3)), "dp_refined_faces", f"{about}: filled with its outer loop")
+    fill = Fill(outer, np.concatenate([band, faces]), np.concatenate([ring, points]), "dp_refined_faces",
+                about + (f"; {note}" if note else ""))
+    return fill, partner
+
+
+def _rise_angle(ctx: FillContext, loop: np.ndarray, beside: SurfaceFit, centre: np.ndarray, up: np.ndarray) -> float | None:
+    """The angle above the outward radial direction at which the surface ``beside`` the loop,
+    continued across it, leaves the loop (the same all around within ``_MAX_SPREAD``, and at
+    least ``_MIN_RISE`` towards the plane); None otherwise."""
+    p = ctx.vertices[loop]
+    d = p - centre
+    radial = unit(d - np.outer(d @ up, up))
+    normal = beside.normals(p)
+    tangent = np.stack([normal @ up, -np.einsum("ij,ij->i", normal, radial)], axis=1)  # (radial, up) parts
+    q = ctx.vertices[np.setdiff1d(np.unique(ctx.mesh.faces_around(loop)), loop)] - centre
+    reach = _radius_height(q, up).mean(axis=0) - _radius_height(d, up).mean(axis=0)  # to the faces beside
+    tangent *= -np.sign(tangent @ reach)[:, None]  # continued across the loop: away from those faces
+    angle = np.arctan2(tangent[:, 1], tangent[:, 0])
+    if np.ptp(angle) > _MAX_SPREAD or not _MIN_RISE <= angle.mean() <= np.pi - _MIN_RISE:
+        return None
+    return float(angle.mean())
+
+
+def _radius_height(d: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """(k, 2) distance from the axis ``up`` and height along it of the offsets d (k, 3)."""
+    h = d @ up
+    return np.column_stack([np.linalg.norm(d - np.outer(h, up), axis=1), h])
+
+
+def _blend_rings(p: np.ndarray, centre: np.ndarray, up: np.ndarray, depth: float, rise: float) -> np.ndarray | None:
+    """The new vertices of the blend, rows of len(p) from the loop ``p`` (excluded) up to the
+    plane ``depth`` above it (the last row): each loop vertex swept along the arc that leaves it
+    at ``rise`` above the outward radial and turns down to meet the plane level, tangent to it.
+    None if the arc would pass the axis."""
+    radius = depth / (1 - np.cos(rise))
+    d = p - centre
+    radial = unit(d - np.outer(d @ up, up))
+    r0 = float(_radius_height(d, up)[:, 0].mean())
+    if r0 - radius * (1 - np.sin(rise)) <= 0 and rise > np.pi / 2:
+        return None
+    step = float(loop_edge_lengths(p).mean())
+    rows = int(np.clip(np.ceil(radius * rise / max(step, 1e-300)), *_ROWS))
+    phi = rise * (1 - np.arange(1, rows + 1) / rows)
+    out_r, out_h = radius * (np.sin(rise) - np.sin(phi)), radius * (np.cos(phi) - np.cos(rise))
+    out_h[-1] = depth
+    top_h = float(((p - centre) @ up).mean()) + depth  # the plane's height above the centre
+    ring = p[None] + out_r[:, None, None] * radial[None] + out_h[:, None, None] * up
+    ring[-1] += np.outer(top_h - (ring[-1] - centre) @ up, up)  # exactly on the plane
+    return ring.reshape(-1, 3)
+
+
+def _band_faces(loop: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Triangles between the loop and the rows (k, n) of new vertex ids swept from it, using
+    the loop's edges reversed (the fill's orientation) and each row's the way the loop runs."""
+    rings = np.concatenate([loop[None], rows])
+    a, b = rings[:-1], np.roll(rings[:-1], -1, axis=1)
+    c, d = rings[1:], np.roll(rings[1:], -1, axis=1)
+    return np.concatenate([np.stack([b, a, c], -1).reshape(-1, 3), np.stack([b, c, d], -1).reshape(-1, 3)])
+
+
+def _plane_patch(ctx: FillContext, plane: SurfaceFit, outer: np.ndarray, top: np.ndarray, first_new: int):
+    """The flat patch between ``outer`` and the blend's top row ``top`` (an inner loop of new
+    vertices, in ``ctx.vertices``): ``patch_developed`` of the two joined by a seam."""
+    polygon = seamed_polygon(ctx.vertices, plane, [outer, top])
+    if polygon is None:
+        return None
+    if not inside(plane.to_plane(ctx.vertices[outer]), plane.to_plane(ctx.vertices[top])).all():
+        return None
+    old = np.flatnonzero(polygon < ctx.mesh.nv)  # input vertices
+    existing = old[existing_pairs(ctx.mesh, polygon[old])]
+    uv = plane.to_plane(ctx.vertices[polygon])
+    return patch_developed(ctx, plane, polygon, uv, existing, first_new=first_new, allow_clashes=False)

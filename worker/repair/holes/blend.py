@@ -17,17 +17,18 @@ from dataclasses import replace
 
 import numpy as np
 
-from worker.repair.geometry import loop_edge_lengths
+from worker.repair.geometry import cross_rows, loop_edge_lengths
 from worker.repair.holes.band_fit import loop_circle
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
-from worker.repair.holes.loops import fit_tolerance
+from worker.repair.holes.loops import LoopPoints, fit_tolerance, fit_tolerances
 from worker.repair.holes.on_surface import curved_surroundings
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.planar import seamed_polygon
 from worker.repair.holes.polygon2d import inside
-from worker.repair.holes.surface_fit import fit_surface, plane_within
+from worker.repair.holes.surface_fit import fit_surface
 from worker.repair.holes.surfaces import SurfaceFit, unit
+from worker.repair.tolerances import TUBE_MAX_LOOPS
 
 # The blend's tangent at the circle must rise towards the plane at least this steeply (radians;
 # a flatter one meets the plane too far out to be told from noise) and spread this little
@@ -46,19 +47,12 @@ def blend_candidates(
     plane parallel, running the other way, inside the outer one seen along the normal, and no
     other loop there (no other face dropped in between, whose loops the planar fills take).
     Loops in ``skip`` are filled already."""
-    flat = [k for k, lp in enumerate(loops) if not skip[k] and len(lp) >= min_vertices and len(np.unique(lp)) == len(lp)]
-    pts = [vertices[loops[k]] for k in flat]
-    area = np.array([0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0) for p in pts]).reshape(-1, 3)
-    size = np.linalg.norm(area, axis=1)
-    keep = [q for q in range(len(flat)) if size[q] > 0 and plane_within(pts[q], fit_tolerance(pts[q]))]
-    if len(keep) < 2:
+    flat, pts, normal, size, tol = _flat_loops(vertices, loops, skip, min_vertices)
+    if len(flat) < 2 or len(flat) > TUBE_MAX_LOOPS:
         return []
-    flat, pts, size = [flat[q] for q in keep], [pts[q] for q in keep], size[keep]
-    normal = area[keep] / size[:, None]
     centre = np.stack([p.mean(axis=0) for p in pts])
     lo, hi = np.stack([p.min(axis=0) for p in pts]), np.stack([p.max(axis=0) for p in pts])
     extent = np.linalg.norm(hi - lo, axis=1)
-    tol = np.array([fit_tolerance(p) for p in pts])
     depth = np.abs(np.einsum("ijk,ik->ij", centre[None] - centre[:, None], normal))  # [o, i]
     reach = (depth + tol[:, None])[:, :, None]
     maybe = (
@@ -79,6 +73,32 @@ def blend_candidates(
         if not inside(outer_2d, q[near] @ e).any():
             pairs.append((flat[o], flat[i]))
     return pairs
+
+
+def _flat_loops(
+    vertices: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, min_vertices: int
+) -> tuple[list[int], list[np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
+    """The loops not in ``skip`` of ``min_vertices`` or more distinct vertices, with an area,
+    within ``fit_tolerance`` of the plane square to their vector area: (ids, points, unit
+    normals (q, 3), areas (q,), tolerances (q,)), one loop length at a time."""
+    ring = LoopPoints.of(loops)
+    try_ = ~np.asarray(skip, dtype=bool) & (ring.length >= min_vertices) & ~ring.repeated()
+    ids, pts, normal, size, tol = [], [], [], [], []
+    for n in np.unique(ring.length[try_]).tolist():
+        ks = np.flatnonzero(try_ & (ring.length == n))
+        p = vertices[np.stack([loops[k] for k in ks.tolist()])]  # (h, n, 3)
+        area = 0.5 * cross_rows(p.reshape(-1, 3), np.roll(p, -1, axis=1).reshape(-1, 3)).reshape(p.shape).sum(axis=1)
+        norm = np.linalg.norm(area, axis=1)
+        unit_n = area / np.where(norm > 0, norm, 1.0)[:, None]
+        t = fit_tolerances(p)
+        off = np.abs(np.einsum("hnj,hj->hn", p - p.mean(axis=1, keepdims=True), unit_n)).max(axis=1)
+        for r in np.flatnonzero((norm > 0) & (off <= t)).tolist():
+            ids.append(int(ks[r]))
+            pts.append(p[r])
+            normal.append(unit_n[r])
+            size.append(float(norm[r]))
+            tol.append(float(t[r]))
+    return ids, pts, np.array(normal).reshape(-1, 3), np.array(size), np.array(tol)
 
 
 def fill_blend(ctx: FillContext, outer: np.ndarray, inner: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:

@@ -178,3 +178,38 @@ def test_dropped_plane_with_another_loop_inside_gets_no_blend():
 
     assert blend_candidates(v, [*loops, extra], np.zeros(3, bool), 6) == []
     assert len(blend_candidates(v, loops, np.zeros(2, bool), 6)) == 1
+
+
+def test_small_opposite_holes_in_a_big_sphere_are_capped_not_tunnelled():
+    # two holes of radius 0.6 at the poles of a sphere of radius 15, their first ring of faces
+    # 1° on: the sphere around each rim rises 0.013 towards the other one, little beside the
+    # band's 30 but far past the rim's fit tolerance — it runs on into the band, no rim of one
+    theta = np.radians(np.concatenate([[2.3, 3.3], np.linspace(8.0, 172.0, 24), [176.7, 177.7]]))
+    v, f = revolved_solid(15.0 * np.sin(theta), -15.0 * np.cos(theta), 96)
+    kept = f[~(f >= len(v) - 2).any(axis=1)]
+    loops = border_loops(kept)
+    assert sorted(len(lp) for lp in loops) == [96, 96]
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    assert not any(rep.method in ("dp_refined_cylinder", "dp_refined_cone") for rep in r.reports)
+    assert_closed_consistent(r.faces)
+    assert genus_and_shells(r.faces) == (0, 1)
+
+
+def test_band_fit_leaves_out_stray_vertices_only_when_the_rest_is_a_circle():
+    from worker.repair.holes.band_fit import band_surface
+    from worker.repair.holes.loops import fit_tolerance
+
+    phi = 2 * np.pi * np.arange(40) / 40
+    rim = [np.column_stack([6.0 * np.cos(phi), 6.0 * np.sin(phi), np.full(40, z)]) for z in (0.0, 10.0)]
+    tol = fit_tolerance(np.concatenate(rim))
+    stray = [rim[0].copy(), rim[1]]
+    stray[0][7, :2] *= 0.97
+    fit, distance = band_surface(*stray, tol)
+    assert fit.kind == "cylinder" and fit.radius == pytest.approx(6.0) and (distance > tol).sum() == 1
+    # a loop that is a circle only loosely (a few vertices a few tolerances off, as a crack's
+    # stitching leaves them; the small holes of a sphere): nothing clearly off it to leave out
+    loose = [rim[0].copy(), rim[1]]
+    loose[0][[3, 4, 20, 31], :2] *= 1.0 + 5.0 * tol / 6.0
+    assert band_surface(*loose, tol) is None

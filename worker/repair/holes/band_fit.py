@@ -15,7 +15,10 @@ from worker.repair.holes.surfaces import SurfaceFit, make_surface
 
 # A loop may leave out at most this share of its vertices from the band's fit (at least one),
 MAX_OFF_BAND_SHARE = 0.1
-# each within this share of the band's radius of curvature there.
+# each clearly off its circle, this many fit tolerances or more (a stray corner, not a loop that
+# is a circle only loosely, all its points a little off), and within this share of the band's
+# radius of curvature of the band.
+MIN_OFF_CIRCLE = 100.0
 MAX_OFF_BAND_DISTANCE = 0.05
 
 
@@ -43,8 +46,8 @@ def band_surface(first: np.ndarray, second: np.ndarray, tol: float) -> tuple[Sur
 
 def on_circle(p: np.ndarray, tol: float) -> np.ndarray | None:
     """(k,) bool: the points (k, 3) of a loop that are left on its circle, within ``tol``, once
-    at most ``MAX_OFF_BAND_SHARE`` of them (the farthest, one at a time) are left out; None if
-    no such circle is found."""
+    at most ``MAX_OFF_BAND_SHARE`` of them (the farthest, one at a time) are left out, each
+    ``MIN_OFF_CIRCLE`` tolerances or more off it; None if there is no such circle."""
     keep = np.ones(len(p), dtype=bool)
     for _ in range(max(1, int(MAX_OFF_BAND_SHARE * len(p))) + 1):
         c = loop_circle(p[keep])
@@ -53,7 +56,7 @@ def on_circle(p: np.ndarray, tol: float) -> np.ndarray | None:
         d = np.abs(np.linalg.norm(p - c.centre - np.outer((p - c.centre) @ c.normal, c.normal), axis=1) - c.radius)
         d = np.maximum(d, np.abs((p - c.centre) @ c.normal))
         if d[keep].max() <= tol:
-            return keep
+            return keep if (d[~keep] >= MIN_OFF_CIRCLE * tol).all() else None
         keep[np.flatnonzero(keep)[int(np.argmax(d[keep]))]] = False
     return None
 

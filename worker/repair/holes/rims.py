@@ -12,11 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 from worker.repair.holes.context import FillContext
+from worker.repair.holes.loops import fit_tolerance
 from worker.repair.holes.surfaces import SurfaceFit
 
-# Heights along the axis count as level with a rim within this share of the band's height
-# (a plane square to the axis beside the rim, to rounding).
-_LEVEL_SHARE = 1e-3
+# Heights along the axis count as level with a rim within this many of its fit tolerances (a
+# plane square to the axis beside the rim; a sphere around a small hole rises farther one ring out).
+_LEVEL_TOLERANCES = 10.0
 
 
 def runs_away_from_band(ctx: FillContext, rim: np.ndarray, other: np.ndarray, fit: SurfaceFit) -> bool:
@@ -32,4 +33,4 @@ def runs_away_from_band(ctx: FillContext, rim: np.ndarray, other: np.ndarray, fi
     if len(around) == 0:
         return False
     toward = ((ctx.vertices[around] - fit.origin) @ fit.axis - h_rim) * np.sign(rise)
-    return bool(toward.max() <= _LEVEL_SHARE * abs(rise))
+    return bool(toward.max() <= _LEVEL_TOLERANCES * fit_tolerance(ctx.vertices[rim]))

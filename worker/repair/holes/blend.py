@@ -54,15 +54,15 @@ def blend_candidates(
     lo, hi = np.stack([p.min(axis=0) for p in pts]), np.stack([p.max(axis=0) for p in pts])
     extent = np.linalg.norm(hi - lo, axis=1)
     depth = np.abs(np.einsum("ijk,ik->ij", centre[None] - centre[:, None], normal))  # [o, i]
-    reach = (depth + tol[:, None])[:, :, None]
-    maybe = (
-        (normal @ normal.T < -1 + 1e-6) & (size[None] < size[:, None]) & (depth > 10 * tol[:, None])
-        & (depth < extent[:, None])
-        & (lo[None] >= lo[:, None] - reach).all(axis=2) & (hi[None] <= hi[:, None] + reach).all(axis=2)
+    o_, i_ = np.nonzero(
+        (normal @ normal.T < -1 + 1e-6) & (size[None] < size[:, None])
+        & (depth > 10 * tol[:, None]) & (depth < extent[:, None])
     )
+    reach = (depth[o_, i_] + tol[o_])[:, None]  # the inner loop's box within the outer's, grown by this
+    within = (lo[i_] >= lo[o_] - reach).all(axis=1) & (hi[i_] <= hi[o_] + reach).all(axis=1)
     firsts = np.array([lp[0] if len(lp) else -1 for lp in loops])
     pairs = []
-    for o, i in zip(*np.nonzero(maybe), strict=True):
+    for o, i in zip(o_[within].tolist(), i_[within].tolist(), strict=True):
         e = np.linalg.svd(np.eye(3) - np.outer(normal[o], normal[o]))[0][:, :2]
         outer_2d = pts[o] @ e
         if not inside(outer_2d, pts[i] @ e).all():

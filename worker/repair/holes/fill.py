@@ -27,7 +27,9 @@
    its slope from the faces around the loop, which at a CAD part's sharp edges is the wrong one.
    Two more shapes of dropped face span several loops and are filled first, as one patch: a
    whole cylinder or cone face (two loops once around one axis: a band) and a planar face with
-   inner loops (cut open by seams to the outer loop); the other loops' reports say so.
+   inner loops (cut open by seams to the outer loop); the other loops' reports say so. So is a
+   planar face dropped with the blend from it down to a circle inside it, off its plane
+   (``blend.py``: the arc tangent to the surface beside the circle and to the plane).
 5. A loop that no one surface fits may run across two or three dropped faces (``multiface.py``):
    it is cut where the surface changes, each face rebuilt on its own fitted surface and the
    sharp edges where the surfaces meet (method ``"dp_refined_faces"``); the planar loops

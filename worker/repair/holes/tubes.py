@@ -216,12 +216,14 @@ def too_tilted(first: Circle | None, second: Circle | None, tol: float) -> bool:
 
 
 def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
-    """One patch on the cylinder or cone through both loops (``band_surface``; a pair of ``tube_candidates``), when
-    each goes once around its axis the opposite way (the two boundaries of a band) and neither
-    is a cut across a curved surface that its surroundings continue; None otherwise. The band is cut open along
-    a seam from a vertex of one loop to the vertex of the other nearest in angle, developed
-    (a strip for a cylinder, an annulus sector for a cone) and filled as ``patch_developed``.
-    Returns the fill (faces of both loops) for ``first`` and a face-less one for ``second``.
+    """One patch on the cylinder or cone through both loops (``band_surface``; a pair of
+    ``tube_candidates``), when each goes once around its axis the opposite way (the two
+    boundaries of a band) and neither is a cut across a curved surface that its surroundings
+    continue into the band (``runs_away_from_band``: not a wall beyond a dropped chamfer); None
+    otherwise. The band is cut open along a seam from a vertex of one loop to the vertex of the
+    other nearest in angle, developed (a strip for a cylinder, an annulus sector for a cone) and
+    filled as ``patch_developed``. Returns the fill (faces of both loops) for ``first`` and a
+    face-less one for ``second``.
     """
     pts = ctx.vertices[np.concatenate([first, second])]
     tol = fit_tolerance(pts)

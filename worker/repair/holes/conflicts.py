@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.repair.geometry import triangle_areas
-from worker.repair.holes.fill import SURFACE_METHODS, HoleFillResult
+from worker.repair.holes.context import SURFACE_METHODS
+from worker.repair.holes.fill import HoleFillResult
 from worker.repair.report import HoleReport
 from worker.repair.topology.adjacency import edge_face_adjacency
 

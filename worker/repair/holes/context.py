@@ -9,6 +9,12 @@ import numpy as np
 
 from worker.repair.holes.edges import MeshEdges
 
+# Methods of the patches that lie on a surface fitted through the loop itself: determined by
+# the input, not made up (the refusal of invented shells does not count them as added area).
+SURFACE_METHODS = (
+    "dp_plane", "dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder", "dp_refined_cone", "dp_refined_faces",
+)
+
 
 @dataclass(frozen=True)
 class FillContext:

@@ -41,15 +41,21 @@ ones of ``fair_min_vertices`` up to ``SMALL_PLANAR_MAX_VERTICES`` vertices that 
 curved surface, each in its plane and unrefined (method ``"dp_plane"``, ``small_planar.py``):
 a plane is a plane whatever its triangles, and a part with many open pieces has hundreds.
 
+A loop that passes one position twice (a vertex, or two vertices at one place) that no
+surface fits as a whole and that is large enough to be fitted is cut there into loops that
+pass each position once, each filled as above on its own (``pinch.py``): a hole that touches
+itself, or the sliver of an unstitched crack reaching the hole, bounds two faces, not one.
+
 Degenerate loops: consecutive repeated indices (a zero-length border edge) are dropped, with
 a note. A loop of fewer than three distinct vertices (a doubled edge a→b→a, whose two border
-edges already pair up) gets no triangle; a loop that passes a vertex twice is cut at the
-repeated vertex into simple cycles, each triangulated by the plain DP (no refinement). Both are
-reported with method ``"degenerate"`` and a note.
+edges already pair up) gets no triangle; a smaller loop that passes a vertex twice is cut at
+the repeated vertex into simple cycles, each triangulated by the plain DP (no refinement).
+Both are reported with method ``"degenerate"`` and a note.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -65,10 +71,11 @@ from worker.repair.holes.batched import fill_small_batched
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import MeshEdges
 from worker.repair.holes.inner_loops import across_with_inner
-from worker.repair.holes.loops import drop_repeats, simple_cycles
+from worker.repair.holes.loops import drop_repeats, pinched, simple_cycles
 from worker.repair.holes.multiface import fill_across_faces
 from worker.repair.holes.on_surface import fill_on_surface
 from worker.repair.holes.patch import refine_and_fair
+from worker.repair.holes.pinch import fill_pinched
 from worker.repair.holes.planar import fill_planar_group, planar_groups
 from worker.repair.holes.sharp_small import fill_sharp, sharp_candidates
 from worker.repair.holes.small_planar import fill_small_planar
@@ -77,12 +84,6 @@ from worker.repair.holes.tubes import fill_tube, tube_candidates
 from worker.repair.report import HoleReport
 
 logger = logging.getLogger(__name__)
-
-# Methods of the patches that lie on a surface fitted through the loop itself: determined by
-# the input, not made up (the refusal of invented shells does not count them as added area).
-SURFACE_METHODS = (
-    "dp_plane", "dp_refined_plane", "dp_refined_sphere", "dp_refined_cylinder", "dp_refined_cone", "dp_refined_faces",
-)
 
 
 @dataclass(frozen=True)
@@ -253,7 +254,19 @@ def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int, *, fit: bool = 
     if len(loop) < 3:
         notes.append(f"{len(loop)} distinct vertices: the border edges pair up already; no triangle added")
         return Fill(loop, np.empty((0, 3), np.int64), np.empty((0, 3)), "degenerate", "; ".join(notes))
-    if len(np.unique(loop)) < len(loop):
+    repeated = len(np.unique(loop)) < len(loop)
+    if fair_min <= len(loop) <= max_dp:
+        if fit and not repeated:
+            on_surface = fill_on_surface(ctx, loop, first_new)
+            if on_surface is not None:
+                return on_surface
+            across = fill_across_faces(ctx, loop, first_new)
+            if across is not None:
+                return across[0]
+        split = fill_pinched(ctx, loop, first_new, fill_one) if pinched(ctx.vertices[loop]) else None
+        if split is not None:
+            return dataclasses.replace(split, note="; ".join([*notes, split.note or ""]).strip("; ") or None)
+    if repeated:
         cycles = simple_cycles(loop)
         cycle_faces = [triangulate_loop(ctx, cyc)[0] for cyc in cycles if len(cyc) >= 3]
         faces_arr = np.concatenate(cycle_faces) if cycle_faces else np.empty((0, 3), np.int64)
@@ -263,13 +276,6 @@ def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int, *, fit: bool = 
         )
         return Fill(loop, faces_arr, np.empty((0, 3)), "degenerate", "; ".join(notes))
 
-    if fit and fair_min <= len(loop) <= max_dp:
-        on_surface = fill_on_surface(ctx, loop, first_new)
-        if on_surface is not None:
-            return on_surface
-        across = fill_across_faces(ctx, loop, first_new)
-        if across is not None:
-            return across[0]
     faces, pieces, clashes = triangulate_loop(ctx, loop)
     method = "dp"
     if pieces > 1:

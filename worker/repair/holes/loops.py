@@ -44,6 +44,40 @@ def simple_cycles(loop: np.ndarray) -> list[np.ndarray]:
     return cycles
 
 
+def pinch_loops(verts: np.ndarray, loop: np.ndarray) -> list[np.ndarray]:
+    """Cut a loop that passes one position twice (``pinched``) at its pinch points into loops
+    that pass each position once, each keeping the walk's direction, as ``simple_cycles`` does
+    with a repeated vertex. Where the two passes are two vertices at one place (a crack's ends
+    left unstitched), each loop keeps its own copy and closes through the zero-length edge
+    between them, so the two loops' fills share that edge; consecutive vertices at one place
+    are no pinch. A loop of no pinch comes back whole."""
+    _, place = np.unique(verts[loop], axis=0, return_inverse=True)
+    place = place.ravel()
+    starts = np.flatnonzero(place != np.roll(place, 1))
+    if len(starts) == 0:
+        return [loop]
+    shift = int(starts[0])  # start at the first vertex of a run of one place
+    ids, where_ = np.roll(loop, -shift).tolist(), np.roll(place, -shift).tolist()
+    stack: list[int] = []  # positions in ids
+    first_at: dict[int, int] = {}  # place -> index in stack of its first vertex there
+    cycles = []
+    for k, (v, p) in enumerate(zip(ids, where_, strict=True)):
+        if p in first_at and where_[stack[-1]] != p:
+            at = first_at[p]
+            cycle = stack[at:] + ([k] if ids[stack[at]] != v else [])
+            cycles.append(cycle)
+            for gone in {where_[q] for q in stack[at + 1 :]} - {p}:  # each first came after at
+                del first_at[gone]
+            del stack[at + 1 :]
+            if ids[stack[at]] != v:
+                stack.append(k)
+        else:
+            first_at.setdefault(p, len(stack))
+            stack.append(k)
+    cycles.append(stack)
+    return [np.array([ids[q] for q in c], dtype=np.int64) for c in cycles]
+
+
 def cut_spikes(verts: np.ndarray, loop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The loop without its spikes, and the fill faces (s, 3) that close them.
 

@@ -23,6 +23,9 @@ from worker.repair.holes.loops import fit_tolerance, pinch_loops
 
 FillOne = Callable[[FillContext, np.ndarray, int], Fill]
 
+# Points tested against all of a patch's triangles at once.
+_BLOCK = 64
+
 
 def fill_pinched(ctx: FillContext, loop: np.ndarray, first_new: int, fill_one: FillOne) -> Fill | None:
     """The fills of the loops ``loop`` is cut into at its pinch points (``fill_one`` each, new
@@ -64,18 +67,24 @@ def on_patch(points: np.ndarray, tri: np.ndarray, tol: float) -> np.ndarray:
     """(k,) bool: whether each point (k, 3) lies on one of the triangles tri (t, 3, 3): within
     ``tol`` of its plane and inside it (barycentric coordinates, with ``tol`` of slack along
     its edges). Degenerate triangles hold no point."""
-    if len(points) == 0 or len(tri) == 0:
-        return np.zeros(len(points), dtype=bool)
+    found = np.zeros(len(points), dtype=bool)
     a, ab, ac = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
     normal = np.cross(ab, ac)
     twice_area = np.linalg.norm(normal, axis=1)
     keep = twice_area > 0
+    if len(points) == 0 or not keep.any():
+        return found
     a, ab, ac, normal, twice_area = a[keep], ab[keep], ac[keep], normal[keep] / twice_area[keep, None], twice_area[keep]
-    rel = points[:, None, :] - a[None]  # (k, t, 3)
-    height = np.abs(np.einsum("ktj,tj->kt", rel, normal))
-    # barycentric (u, w) of the point's projection: u along ab, w along ac
-    u = np.einsum("ktj,tj->kt", np.cross(rel, ac[None]), normal) / twice_area
-    w = np.einsum("ktj,tj->kt", np.cross(ab[None], rel), normal) / twice_area
-    slack = tol / np.maximum(np.linalg.norm(np.stack([ab, ac], axis=1), axis=2).max(axis=1), 1e-300)
-    inside = (u >= -slack) & (w >= -slack) & (u + w <= 1 + slack)
-    return np.asarray((inside & (height <= tol)).any(axis=1))
+    slack = tol / np.linalg.norm(np.stack([ab, ac], axis=1), axis=2).max(axis=1)
+    lo, hi = tri.min(axis=(0, 1)) - tol, tri.max(axis=(0, 1)) + tol
+    near = np.flatnonzero(((points >= lo) & (points <= hi)).all(axis=1))
+    for block in range(0, len(near), _BLOCK):  # (block, t) arrays: a large patch stays small in memory
+        at = near[block : block + _BLOCK]
+        rel = points[at, None, :] - a[None]  # (b, t, 3)
+        height = np.abs(np.einsum("btj,tj->bt", rel, normal))
+        # barycentric (u, w) of the point's projection: u along ab, w along ac
+        u = np.einsum("btj,tj->bt", np.cross(rel, ac[None]), normal) / twice_area
+        w = np.einsum("btj,tj->bt", np.cross(ab[None], rel), normal) / twice_area
+        inside = (u >= -slack) & (w >= -slack) & (u + w <= 1 + slack)
+        found[at] = (inside & (height <= tol)).any(axis=1)
+    return found

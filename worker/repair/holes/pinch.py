@@ -76,7 +76,7 @@ def on_patch(points: np.ndarray, tri: np.ndarray, tol: float) -> np.ndarray:
         return found
     a, ab, ac, normal, twice_area = a[keep], ab[keep], ac[keep], normal[keep] / twice_area[keep, None], twice_area[keep]
     slack = tol / np.linalg.norm(np.stack([ab, ac], axis=1), axis=2).max(axis=1)
-    lo, hi = tri.min(axis=(0, 1)) - tol, tri.max(axis=(0, 1)) + tol
+    lo, hi = tri.min(axis=(0, 1)) - 3 * tol, tri.max(axis=(0, 1)) + 3 * tol  # the slack and the height reach no farther
     near = np.flatnonzero(((points >= lo) & (points <= hi)).all(axis=1))
     for block in range(0, len(near), _BLOCK):  # (block, t) arrays: a large patch stays small in memory
         at = near[block : block + _BLOCK]

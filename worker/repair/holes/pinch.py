@@ -7,9 +7,12 @@ sliver reaches the hole at its end (its two ends two vertices at one place). Cut
 pinch points (``loops.pinch_loops``), each loop bounds a face of its own and gets the fill
 of any loop: on its fitted surface, across the faces it spans, or faired.
 
-The cut is wrong where one loop lies inside the other (an annular face whose two rims touch:
-the region between them is the hole, and a disc for each rim would cover the inner one
-twice); then a loop's vertices lie on the other's patch, and the loop is left whole.
+The cut is kept only where it lets some loop be filled on a fitted surface, which the whole
+loop could not be; otherwise (the chain of small lobes a zipped crack leaves, each only
+triangulated) the whole loop keeps the fill it had. The cut is wrong where one loop lies
+inside the other (an annular face whose two rims touch: the region between them is the
+hole, and a disc for each rim would cover the inner one twice); then a loop's vertices lie
+on the other's patch, and the loop is left whole.
 """
 
 from __future__ import annotations
@@ -29,8 +32,8 @@ _BLOCK = 64
 
 def fill_pinched(ctx: FillContext, loop: np.ndarray, first_new: int, fill_one: FillOne) -> Fill | None:
     """The fills of the loops ``loop`` is cut into at its pinch points (``fill_one`` each, new
-    points numbered on from ``first_new``) as one fill; None when it has no pinch or one loop
-    lies inside another's patch (module doc)."""
+    points numbered on from ``first_new``) as one fill; None when it has no pinch, no loop's
+    fill lies on a fitted surface, or one loop lies inside another's patch (module doc)."""
     pieces = pinch_loops(ctx.vertices, loop)
     if len(pieces) < 2:
         return None
@@ -39,6 +42,8 @@ def fill_pinched(ctx: FillContext, loop: np.ndarray, first_new: int, fill_one: F
         fill = fill_one(ctx, piece, start)
         fills.append(fill)
         start += len(fill.points)
+    if not any(f.method in SURFACE_METHODS for f in fills):
+        return None
     points = np.concatenate([f.points for f in fills])
     earlier = np.zeros((first_new - len(ctx.vertices), 3))  # other fills' points: no face here uses them
     every = np.concatenate([ctx.vertices, earlier, points])

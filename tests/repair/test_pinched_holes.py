@@ -144,3 +144,19 @@ def test_pinch_loops_cut_at_each_pinch_and_close_through_the_copies():
     assert [c.tolist() for c in cycles] == [[0, 1, 6, 2, 5], [0, 5, 3, 7, 4]]
     assert not any(pinched(v[c]) for c in cycles)
     assert [c.tolist() for c in pinch_loops(v, np.array([1, 6, 7, 2]))] == [[1, 6, 7, 2]]
+
+
+def test_chain_of_small_lobes_keeps_the_whole_loops_fill():
+    # four diamonds in a row, their tips two vertices at one place (a zipped crack's remnant): no
+    # lobe is large enough for a fitted surface, so the cut gains nothing and the loop keeps the
+    # fill it had (a guard: as on main)
+    top = [[x, 1.0 if x % 2 else 0.0, 0.0] for x in range(9)]  # (0, 0) → (8, 0) over the tops
+    bottom = [[x, -1.0 if x % 2 else 0.0, 0.0] for x in range(7, 0, -1)]  # and back under them
+    v = np.array(top + bottom, dtype=float)
+    walk = np.arange(len(v))
+    assert pinched(v[walk]) and len(pinch_loops(v, walk)) == 4
+
+    r = fill_holes(v, np.empty((0, 3), np.int64), [walk], fair_min_vertices=12)
+
+    (rep,) = r.reports
+    assert "cut there" not in (rep.note or "")

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worker.repair.geometry import corner_normals, norm3
+from worker.repair.geometry import corner_normals, norm3, ranges
+from worker.repair.holes.edges import vertex_faces
 from worker.repair.report import RemovedItem
 
 # How far a fold's off-plane corners move (fraction of the bounding-box diagonal): far above the
@@ -71,7 +72,8 @@ def lift_folds(vertices: np.ndarray, faces: np.ndarray, n_input: int) -> Unfolde
     tol = PLANE_TOLERANCE * diag
     inp = f[:n_input]
     added = np.arange(n_input, len(f))
-    t, g, corner = _vertex_pairs(f, inp, added, len(v))
+    vface, ptr = vertex_faces(inp, len(v))
+    t, g, corner = _vertex_pairs(f, added, vface, ptr)
     if len(t) == 0:
         return none
     normal, offset = np.zeros((n_input, 3)), np.zeros(n_input)
@@ -81,7 +83,7 @@ def lift_folds(vertices: np.ndarray, faces: np.ndarray, n_input: int) -> Unfolde
     t, g = t[fold], g[fold]
     if len(t) == 0:
         return none
-    return _lift(v, f, inp, t, g, normal, offset, _movable(v, f, n_input), LIFT * diag, tol)
+    return _lift(v, f, inp, (vface, ptr), t, g, normal, offset, _movable(v, f, n_input), LIFT * diag, tol)
 
 
 def _planes(v: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -92,22 +94,17 @@ def _planes(v: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return unit, np.einsum("ij,ij->i", unit, v[faces[:, 0]])
 
 
-def _vertex_pairs(f: np.ndarray, inp: np.ndarray, added: np.ndarray,
-                  nv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every (added face, input face, corner of the added face) sharing that corner's vertex."""
-    flat = inp.ravel()
-    order = np.argsort(flat, kind="stable")
-    start = np.searchsorted(flat[order], np.arange(nv + 1))
+def _vertex_pairs(f: np.ndarray, added: np.ndarray, vface: np.ndarray,
+                  ptr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every (added face, input face, corner of the added face) sharing that corner's vertex;
+    vface, ptr: the input faces around each vertex (``vertex_faces``)."""
     ts, gs, cs = [], [], []
     for k in range(3):
         vid = f[added, k]
-        count = start[vid + 1] - start[vid]
-        rep = np.repeat(np.arange(len(added)), count)
-        first = np.repeat(start[vid], count)
-        within = np.arange(len(rep)) - np.repeat(np.cumsum(count) - count, count)
-        ts.append(added[rep])
-        gs.append(order[first + within] // 3)
-        cs.append(np.full(len(rep), k))
+        count = ptr[vid + 1] - ptr[vid]
+        ts.append(np.repeat(added, count))
+        gs.append(vface[ranges(ptr[vid], ptr[vid + 1])])
+        cs.append(np.full(int(count.sum()), k))
     return np.concatenate(ts), np.concatenate(gs), np.concatenate(cs)
 
 
@@ -175,13 +172,13 @@ def _movable(v: np.ndarray, f: np.ndarray, n_input: int) -> np.ndarray:
     return movable
 
 
-def _lift(v: np.ndarray, f: np.ndarray, inp: np.ndarray, t: np.ndarray, g: np.ndarray, normal: np.ndarray,
-          offset: np.ndarray, movable: np.ndarray, lift: float, tol: float) -> Unfolded:
+def _lift(v: np.ndarray, f: np.ndarray, inp: np.ndarray, around: tuple[np.ndarray, np.ndarray], t: np.ndarray,
+          g: np.ndarray, normal: np.ndarray, offset: np.ndarray, movable: np.ndarray, lift: float,
+          tol: float) -> Unfolded:
     """Move each fold's corners none of whose input faces lies in the fold's plane off it by lift,
-    toward the side those faces lie on; a vertex two folds would move apart stays."""
-    flat = inp.ravel()
-    order = np.argsort(flat, kind="stable")
-    start = np.searchsorted(flat[order], np.arange(len(v) + 1))
+    toward the side those faces lie on; a vertex two folds would move apart stays. around: the
+    input faces around each vertex (``vertex_faces``)."""
+    vface, ptr = around
     move: dict[int, np.ndarray] = {}
     refused: set[int] = set()
     for ti, gi in zip(t.tolist(), g.tolist(), strict=True):
@@ -189,7 +186,7 @@ def _lift(v: np.ndarray, f: np.ndarray, inp: np.ndarray, t: np.ndarray, g: np.nd
         for vid in f[ti].tolist():
             if vid in refused or not movable[vid]:
                 continue
-            mine = order[start[vid]:start[vid + 1]] // 3
+            mine = vface[ptr[vid]:ptr[vid + 1]]
             height = v[inp[mine]] @ n - d  # (faces, 3) signed distances of their corners
             if np.any(np.abs(height).max(axis=1) <= tol):
                 continue  # a face of this vertex lies in the plane: it stays

@@ -150,16 +150,17 @@ def _orient_like(face: dict, truth: trimesh.Trimesh) -> bool:
 def _dropped(faces: list[dict], rng: np.random.Generator) -> list[int]:
     """One of the three faces of fewest triangles, or it and the smallest of its neighbours
     half the time (two adjacent faces dropped: issue 11 item 3), as the corpus's __holes do;
-    only where what is left borders at least two faces, not all on one plane: a dimple, a boss
-    whose faces all went or a torus groove leaves loops on one plane, and nothing says the
-    feature was there."""
+    only where what is left borders at least two faces, not all on one plane, and each dropped face
+    borders a kept one: a dimple, a boss whose faces all went, a torus groove or a dimple dropped
+    with the plane around it leaves loops on one plane, and nothing says the feature was there."""
     sizes = np.array([len(f["triangles"]) for f in faces])
     order = [int(i) for i in np.argsort(sizes, kind="stable")]
 
     def recoverable(group: set[int]) -> bool:
         rims = set().union(*(faces[i]["curves"] for i in group))
         around = [faces[k] for k in order if k not in group and faces[k]["curves"] & rims]
-        return len(around) >= 2 and not _one_plane(around)
+        seen = all(any(f["curves"] & faces[i]["curves"] for f in around) for i in group)
+        return seen and len(around) >= 2 and not _one_plane(around)
 
     firsts = [i for i in order if recoverable({i})][:3]
     if not firsts:

@@ -141,7 +141,7 @@ def analyze_arrays(
 def _analyze(
     vertices: np.ndarray, faces: np.ndarray, input_report: InputReport, params: RepairParams, stages: StageTimer
 ) -> RepairReport:
-    from worker.repair.holes.fill import detected_hole_report
+    from worker.repair.holes.hole_reports import detected_hole_report
 
     det = detect(vertices, faces, input_report, params, stages)
     if det.ahead is not None:

@@ -17,14 +17,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from worker.repair.geometry import cross_rows, loop_edge_lengths
+from worker.repair.geometry import loop_edge_lengths
 from worker.repair.holes.band_fit import loop_circle
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
-from worker.repair.holes.loops import LoopPoints, fit_tolerance, fit_tolerances
+from worker.repair.holes.loops import LoopPoints, fit_tolerance
 from worker.repair.holes.on_surface import curved_surroundings
 from worker.repair.holes.patch import patch_developed
-from worker.repair.holes.planar import seamed_polygon
+from worker.repair.holes.planar import flat_loops, seamed_polygon
 from worker.repair.holes.polygon2d import inside
 from worker.repair.holes.surface_fit import fit_surface
 from worker.repair.holes.surfaces import SurfaceFit, unit
@@ -78,27 +78,13 @@ def blend_candidates(
 def _flat_loops(
     vertices: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, min_vertices: int
 ) -> tuple[list[int], list[np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
-    """The loops not in ``skip`` of ``min_vertices`` or more distinct vertices, with an area,
-    within ``fit_tolerance`` of the plane square to their vector area: (ids, points, unit
-    normals (q, 3), areas (q,), tolerances (q,)), one loop length at a time."""
+    """The ``flat_loops`` not in ``skip`` of ``min_vertices`` or more distinct vertices: (ids,
+    points, unit normals (q, 3), areas (q,), tolerances (q,))."""
     ring = LoopPoints.of(loops)
     try_ = ~np.asarray(skip, dtype=bool) & (ring.length >= min_vertices) & ~ring.repeated()
-    ids, pts, normal, size, tol = [], [], [], [], []
-    for n in np.unique(ring.length[try_]).tolist():
-        ks = np.flatnonzero(try_ & (ring.length == n))
-        p = vertices[np.stack([loops[k] for k in ks.tolist()])]  # (h, n, 3)
-        area = 0.5 * cross_rows(p.reshape(-1, 3), np.roll(p, -1, axis=1).reshape(-1, 3)).reshape(p.shape).sum(axis=1)
-        norm = np.linalg.norm(area, axis=1)
-        unit_n = area / np.where(norm > 0, norm, 1.0)[:, None]
-        t = fit_tolerances(p)
-        off = np.abs(np.einsum("hnj,hj->hn", p - p.mean(axis=1, keepdims=True), unit_n)).max(axis=1)
-        for r in np.flatnonzero((norm > 0) & (off <= t)).tolist():
-            ids.append(int(ks[r]))
-            pts.append(p[r])
-            normal.append(unit_n[r])
-            size.append(float(norm[r]))
-            tol.append(float(t[r]))
-    return ids, pts, np.array(normal).reshape(-1, 3), np.array(size), np.array(tol)
+    rows = flat_loops(vertices, loops, try_)
+    return ([q[0] for q in rows], [q[1] for q in rows], np.array([q[2] for q in rows]).reshape(-1, 3),
+            np.array([q[3] for q in rows]), np.array([q[5] for q in rows]))
 
 
 def fill_blend(ctx: FillContext, outer: np.ndarray, inner: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:

@@ -74,13 +74,22 @@ def planar_groups(
 def _planar_loops(
     verts: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray
 ) -> list[tuple[int, np.ndarray, np.ndarray, float, float, float]]:
-    """(k, points, unit normal, area, size, tol) of each loop k not in ``skip`` that is planar
-    within ``fit_tolerance``, has an area and passes no vertex or position twice; by k."""
+    """``flat_loops`` of the loops not in ``skip`` that pass no vertex or position twice; by k."""
     ring = LoopPoints.of(loops)
     try_ = ~np.asarray(skip, dtype=bool) & (ring.length >= 3)
     try_ &= ~ring.repeated() & ~ring.pinched(verts)
+    return sorted(flat_loops(verts, loops, try_), key=lambda q: q[0])
+
+
+def flat_loops(
+    verts: np.ndarray, loops: Sequence[np.ndarray], try_: np.ndarray
+) -> list[tuple[int, np.ndarray, np.ndarray, float, float, float]]:
+    """(k, points, unit normal, area, size, tol) of each loop k where ``try_`` that has an area
+    and lies within ``fit_tolerance`` of the plane square to its vector area; one loop length
+    at a time, shortest first."""
+    ring = LoopPoints.of(loops)
     planar = []
-    for n in np.unique(ring.length[try_]).tolist():  # loops of one length at a time
+    for n in np.unique(ring.length[try_]).tolist():
         ks = np.flatnonzero(try_ & (ring.length == n))
         p = verts[np.stack([loops[k] for k in ks.tolist()])]  # (h, n, 3)
         size = np.linalg.norm(np.ptp(p, axis=1), axis=1)
@@ -89,9 +98,9 @@ def _planar_loops(
         normal = area / np.where(norm > 0, norm, 1.0)[:, None]
         tol = fit_tolerances(p)
         flat = np.abs(np.einsum("hnj,hj->hn", p - p.mean(axis=1, keepdims=True), normal)).max(axis=1) <= tol
-        for r in np.flatnonzero((size != 0) & (norm != 0) & flat).tolist():
+        for r in np.flatnonzero((norm > 0) & flat).tolist():
             planar.append((int(ks[r]), p[r], normal[r], float(norm[r]), float(size[r]), float(tol[r])))
-    return sorted(planar, key=lambda q: q[0])
+    return planar
 
 
 def seamed_polygon(vertices: np.ndarray, fit: SurfaceFit, group: list[np.ndarray]) -> np.ndarray | None:

@@ -74,6 +74,18 @@ static inline uint64_t hash_words(const uint32_t *w, Py_ssize_t nw) {
     return h;
 }
 
+/* Rows ahead of the one probed whose table slot is fetched into cache (the slot's distinct row at half of it). */
+#define PREFETCH_AHEAD 64
+
+/* hash_words of the row at r as the pass compares it (float words: -0.0 as +0.0), using scratch. */
+static inline uint64_t row_hash(const uint32_t *r, Py_ssize_t nw, int float_words, uint32_t *scratch) {
+    if (!float_words)
+        return hash_words(r, nw);
+    for (Py_ssize_t j = 0; j < nw; j++)
+        scratch[j] = r[j] == 0x80000000u ? 0u : r[j];
+    return hash_words(scratch, nw);
+}
+
 /* Rehash the k distinct rows into a table of `cap` slots (a power of two); slot = group + 1, 0 empty. */
 static uint32_t *build_table(const uint32_t *distinct, Py_ssize_t k, Py_ssize_t nw, size_t cap) {
     uint32_t *table = calloc(cap, sizeof(uint32_t));
@@ -98,14 +110,30 @@ group_pass(const uint32_t *rows, Py_ssize_t n, Py_ssize_t nw, int float_words, i
     Py_ssize_t k = 0;
     int failed = 0;
     size_t mask = cap - 1;
+    uint64_t ring[PREFETCH_AHEAD];  /* the hashes of the rows i .. i + PREFETCH_AHEAD - 1 */
+    for (Py_ssize_t i = 0; i < PREFETCH_AHEAD && i < n; i++)
+        ring[i] = row_hash(rows + i * nw, nw, float_words, row);
     for (Py_ssize_t i = 0; i < n && !failed; i++) {
+        /* the table slot of the row PREFETCH_AHEAD on, and the distinct row held in the slot of the one
+         * half as far on, fetched ahead: a probe's two dependent cache misses overlap other rows' work
+         * (a hint only: what is read below is the same either way) */
+        uint64_t hash = ring[i % PREFETCH_AHEAD];
+        if (i + PREFETCH_AHEAD < n) {
+            uint64_t later = row_hash(rows + (i + PREFETCH_AHEAD) * nw, nw, float_words, row);
+            ring[i % PREFETCH_AHEAD] = later;
+            __builtin_prefetch(&table[later & mask]);
+        }
+        if (i + PREFETCH_AHEAD / 2 < n) {
+            uint32_t ahead = table[ring[(i + PREFETCH_AHEAD / 2) % PREFETCH_AHEAD] & mask];
+            if (ahead)
+                __builtin_prefetch(distinct + (Py_ssize_t)(ahead - 1) * nw);
+        }
         const uint32_t *r = rows + i * nw;
         if (float_words) {
             for (Py_ssize_t j = 0; j < nw; j++)
                 row[j] = r[j] == 0x80000000u ? 0u : r[j];
             r = row;
         }
-        uint64_t hash = hash_words(r, nw);
         size_t s = hash & mask;
         uint32_t slot;
         while ((slot = table[s]) != 0) {

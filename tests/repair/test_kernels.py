@@ -171,3 +171,52 @@ def test_connected_labels_of_a_long_path_in_shuffled_order():
     (c_expected, expected), (c_actual, actual) = both_ways(connected_labels, lo[keep], hi[keep], n)
     assert c_expected == c_actual >= 2
     assert_same_arrays(expected, actual)
+
+
+def _closed_meshes() -> Iterator[tuple[str, np.ndarray, int]]:
+    """Closed, consistently oriented meshes: (name, faces, vertex count), each vertex one fan or not."""
+    torus = trimesh.creation.torus(4, 1, major_sections=40, minor_sections=20)
+    yield "torus", torus.faces.astype(np.int64), len(torus.vertices)
+    tet = trimesh.creation.box().faces.astype(np.int64)  # 8 vertices
+    yield "two boxes sharing a vertex", np.vstack([tet, np.where(tet == 0, 0, tet + 7)]), 15
+    yield "two boxes, one vertex not used", np.vstack([tet, tet + 9]), 17
+    sphere = trimesh.creation.icosphere(2)
+    sf = sphere.faces.astype(np.int64)
+    n = len(sphere.vertices)
+    # two copies glued at one vertex (a pinch: two fans there) and a third apart
+    yield "pinched spheres", np.vstack([sf, np.where(sf == 0, 0, sf + n - 1), sf + 2 * n - 1]), 3 * n - 1
+
+
+@needs_kernels
+@pytest.mark.parametrize("case", list(_closed_meshes()), ids=lambda c: c[0])
+def test_one_fan_each_is_the_numpy_walk(case):
+    """The compiled fan check of a closed oriented mesh answers as ``_one_fan_each`` on the corners around each
+    vertex does, single fans or a pinch vertex of two; and the split gives the same result both ways."""
+    from worker.repair.topology.nonmanifold import _MAX_WALK, _one_fan_each, split_nonmanifold
+
+    name, faces, n = case
+    adjacency = edge_face_adjacency(faces)
+    assert np.all(adjacency.count == 2) and adjacency.consistent.all()
+    around = adjacency.twin + np.tile([1, 1, -2], len(faces))[adjacency.twin]
+    expected = _one_fan_each(around, faces.reshape(-1), n)
+    assert kernels.one_fan_each(faces.reshape(-1), adjacency.twin, n, _MAX_WALK) is expected
+    assert expected is name.startswith(("torus", "two boxes, one"))
+    assert kernels.one_fan_each(faces.reshape(-1), adjacency.twin, n, 2) is False  # past the walk's limit
+    vertices = np.random.default_rng(0).random((n, 3))
+    slow, fast = both_ways(split_nonmanifold, vertices, faces, adjacency)
+    assert (slow.nonmanifold_vertices, slow.nonmanifold_edges) == (fast.nonmanifold_vertices, fast.nonmanifold_edges)
+    assert_same_arrays(slow.faces, fast.faces)
+    assert_same_arrays(slow.vertices, fast.vertices)
+
+
+@needs_kernels
+def test_one_fan_each_declines_what_is_not_a_closed_oriented_mesh():
+    """A twin table that sends a corner to another vertex, or out of range: None (the numpy path runs)."""
+    faces = trimesh.creation.box().faces.astype(np.int64)
+    twin = edge_face_adjacency(faces).twin.copy()
+    bad = twin.copy()
+    bad[[0, 1]] = bad[[1, 0]]
+    assert kernels.one_fan_each(faces.reshape(-1), bad, 8, 4096) is None
+    bad[0] = len(twin)
+    assert kernels.one_fan_each(faces.reshape(-1), bad, 8, 4096) is None
+    assert kernels.one_fan_each(faces.reshape(-1), twin, 8, 4096) is True

@@ -9,6 +9,7 @@
  *   edge_sort     adjacency.edge_face_adjacency's stable sort of the undirected half-edge keys
  *   edge_collect  (lo, hi, half-edge) is a counting sort on lo then a small sort on (hi, half-edge) in each
  *                 bucket; edge_collect walks the sorted half-edges once and writes every output array
+ *   one_fan_each  nonmanifold._one_fan_each on a closed, oriented mesh: each vertex's corners one cycle
  *
  * The loops release the GIL: the pipeline's background threads (manifold3d's check) run beside them.
  */
@@ -450,11 +451,82 @@ static PyObject *connected_labels(PyObject *self, PyObject *args) {
     return PyLong_FromSsize_t(c);
 }
 
+/* ---- one_fan_each ---------------------------------------------------------------------------- */
+
+/* one_fan_each(corner_vertex, twin, m, n, max_walk) -> 1, 0, or -1
+ *
+ * A closed, consistently oriented mesh: twin (3m,) int64 the other half-edge of every half-edge, which
+ * runs the other way. The corner after corner c around its vertex is next(twin[c]) (where that twin
+ * ends); 1 when those cycles are one per vertex (every vertex a single fan), 0 when some vertex has two
+ * fans or more than max_walk corners (nonmanifold._one_fan_each's answer), -1 when the input is not such
+ * a mesh (an index out of range, a corner sent to another vertex: the caller then runs the numpy path). */
+static PyObject *one_fan_each(PyObject *self, PyObject *args) {
+    PyObject *cv_obj, *twin_obj;
+    Py_ssize_t m, n, max_walk;
+    if (!PyArg_ParseTuple(args, "OOnnn", &cv_obj, &twin_obj, &m, &n, &max_walk))
+        return NULL;
+    if (m < 0 || n < 0)
+        return PyErr_Format(PyExc_ValueError, "one_fan_each: m = %zd, n = %zd", m, n);
+    PyObject *const objs[2] = {cv_obj, twin_obj};
+    const Py_ssize_t sizes[2] = {3 * m * 8, 3 * m * 8};
+    const char *const names[2] = {"corner_vertex", "twin"};
+    Py_buffer bufs[2];
+    if (get_buffers(objs, bufs, sizes, names, 2, 2) < 0)
+        return NULL;
+    const int64_t *cv = bufs[0].buf, *twin = bufs[1].buf;
+    Py_ssize_t h = 3 * m;
+    unsigned char *seen = calloc((size_t)(h > 0 ? h : 1), 1);  /* corners walked */
+    int64_t *valence = calloc((size_t)(n > 0 ? n : 1), sizeof(int64_t));
+    int result = seen && valence ? 1 : -2;
+
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t c = 0; c < h && result == 1; c++) {
+        if (cv[c] < 0 || cv[c] >= n)
+            result = -1;
+        else
+            valence[cv[c]]++;
+    }
+    for (Py_ssize_t v = 0; v < n && result == 1; v++)
+        if (valence[v] > max_walk && valence[v] > 1)
+            result = 0;
+    for (Py_ssize_t c = 0; c < h && result == 1; c++) {
+        if (seen[c])
+            continue;
+        /* a new cycle: it must hold every corner of its vertex */
+        int64_t v = cv[c], length = 0, at = c;
+        do {
+            seen[at] = 1;
+            length++;
+            int64_t t = twin[at];
+            if (t < 0 || t >= h) {
+                result = -1;
+                break;
+            }
+            at = t % 3 == 2 ? t - 2 : t + 1;
+            if (cv[at] != v) {
+                result = -1;
+                break;
+            }
+        } while (at != c && length <= valence[v]);
+        if (result == 1 && length != valence[v])
+            result = length < valence[v] ? 0 : -1;
+    }
+    Py_END_ALLOW_THREADS
+
+    free(seen);
+    free(valence);
+    release_buffers(bufs, 2);
+    if (result == -2)
+        return PyErr_NoMemory();
+    return PyLong_FromLong(result);
+}
+
 static PyMethodDef methods[] = {
     {"group_rows", group_rows, METH_VARARGS, "Group bit-identical rows by first occurrence (weld)."},
     {"edge_sort", edge_sort, METH_VARARGS, "Sort the half-edges by undirected edge (edge adjacency)."},
     {"edge_collect", edge_collect, METH_VARARGS, "The edge adjacency's arrays from edge_sort's order."},
     {"connected_labels", connected_labels, METH_VARARGS, "Connected components numbered by smallest node."},
+    {"one_fan_each", one_fan_each, METH_VARARGS, "Whether every vertex of a closed oriented mesh has one fan."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -1,4 +1,4 @@
-"""The weld's grouping and the edge sort in compiled code (``_kernels.c``), when it was built.
+"""The weld's grouping, the edge sort and the fan check in compiled code (``_kernels.c``), when it was built.
 
 Both are one sequential pass (a hash table of the distinct rows; a counting sort of the half-edges by
 their lower vertex) that numpy can only express as a dozen whole-array passes: on the clean 1M path they
@@ -78,3 +78,14 @@ def connected_labels(lo: np.ndarray, hi: np.ndarray, n: int) -> tuple[int, np.nd
     labels = np.empty(n, np.int64)
     c = _kernels.connected_labels(lo, hi, len(lo), n, labels)
     return None if c < 0 else (c, labels)
+
+
+def one_fan_each(corner_vertex: np.ndarray, twin: np.ndarray, n: int, max_walk: int) -> bool | None:
+    """``nonmanifold._one_fan_each(next_halfedge(twin), corner_vertex, n)`` for a closed, consistently oriented
+    mesh (every half-edge's twin running the other way), walked in one pass without the (3m,) ``around``;
+    None when the kernel is absent or the input is not such a mesh."""
+    if not available() or len(corner_vertex) != len(twin) or len(twin) % 3:
+        return None
+    result = _kernels.one_fan_each(np.ascontiguousarray(corner_vertex, dtype=np.int64),
+                                   np.ascontiguousarray(twin, dtype=np.int64), len(twin) // 3, n, max_walk)
+    return None if result < 0 else bool(result)

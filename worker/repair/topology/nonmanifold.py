@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.repair.topology import kernels
 from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency, next_halfedge_table
 from worker.repair.topology.components import connected_labels
 
@@ -113,8 +114,13 @@ def split_nonmanifold(
     if len(f) == 0:
         return SplitResult(v, f, np.arange(n, dtype=np.int64), 0, 0)
     adj = adjacency or edge_face_adjacency(f)
+    closed = bool(np.all(adj.count == 2) and adj.consistent.all())
+    # the walk in compiled code, when built: no (3m,) table of the corners around each vertex
+    single = kernels.one_fan_each(f.reshape(-1), adj.twin, n, _MAX_WALK) if closed else None
+    if single:
+        return SplitResult(v, f, np.arange(n, dtype=np.int64), 0, 0)
     nbr, nonmanifold_edges = _corner_neighbors(f, adj)
-    if np.all(adj.count == 2) and adj.consistent.all() and _one_fan_each(nbr[:, 0], f.reshape(-1), n):
+    if closed and single is None and _one_fan_each(nbr[:, 0], f.reshape(-1), n):
         return SplitResult(v, f, np.arange(n, dtype=np.int64), 0, 0)
     corners = np.repeat(np.arange(len(nbr), dtype=np.int64), nbr.shape[1])
     n_fans, fan = connected_labels(corners, nbr.reshape(-1), len(nbr))

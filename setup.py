@@ -13,6 +13,8 @@ setup(
             "worker.repair.topology._kernels",
             ["worker/repair/topology/_kernels.c"],
             optional=True,
+            # every product and difference rounded on its own, as numpy's are (stl_fill's cross products)
+            extra_compile_args=["-ffp-contract=off"],
         )
     ]
 )

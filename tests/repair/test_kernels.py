@@ -220,3 +220,33 @@ def test_one_fan_each_declines_what_is_not_a_closed_oriented_mesh():
     bad[0] = len(twin)
     assert kernels.one_fan_each(faces.reshape(-1), bad, 8, 4096) is None
     assert kernels.one_fan_each(faces.reshape(-1), twin, 8, 4096) is True
+
+
+@needs_kernels
+def test_stl_records_are_the_numpy_ones_bit_for_bit():
+    """The binary STL's records from the compiled corners and cross products equal the numpy path's, byte for
+    byte: coordinates over 12 orders of magnitude, faces repeating a vertex, collinear and float32-rounded
+    slivers, more faces than one block, and the two-thread split."""
+    from worker.repair import background
+    from worker.repair.io.stl import stl_records
+
+    rng = np.random.default_rng(7)
+    n, m = 3000, 40_000
+    vertices = rng.standard_normal((n, 3)) * 10.0 ** rng.integers(-6, 6, (n, 1))
+    vertices[:10] = [[0, 0, 0], [1, 1, 1], [2, 2, 2], [1e-30, 0, 0], [0, 1e-30, 0], [1, 1 + 1e-9, 1],
+                     [3, 3, 3 + 1e-12], [-0.0, 0, 0], [1e20, 1e20, 1e20], [1e20, -1e20, 1e20]]
+    faces = rng.integers(0, n, (m, 3))
+    faces[:40] = rng.integers(0, 10, (40, 3))
+    faces[40:50, 1] = faces[40:50, 0]
+    for threads in (False, True):
+        background.THREADS = threads
+        try:
+            expected, actual = both_ways(stl_records, vertices, faces)
+        finally:
+            background.THREADS = None
+        assert expected.tobytes() == actual.tobytes()
+    assert not np.all(actual["normal"][:50] != 0)  # some degenerate faces among them: zero normals
+    cross = np.empty((1, 3))
+    assert kernels.stl_fill(np.empty(1, expected.dtype), np.eye(3, dtype=np.float32), np.array([[0, 1, 2]]), 0, 1,
+                            cross)  # the compiled path ran
+    assert cross.tolist() == [[1.0, 1.0, 1.0]]

@@ -20,6 +20,7 @@ from worker.repair.errors import EmptyMeshError, TruncatedMeshError, Unsupported
 from worker.repair.geometry import FACE_BLOCK
 from worker.repair.io.soup import ReadResult, soup_result
 from worker.repair.io.stl_ascii import looks_ascii, read_ascii_stl
+from worker.repair.topology import kernels
 
 log = logging.getLogger(__name__)
 
@@ -129,22 +130,39 @@ def _fill_records(records: np.ndarray, v32: np.ndarray, faces: np.ndarray, start
     """Records ``start:stop`` (``start`` a whole number of blocks): corners and unit normals."""
     # a block of faces at a time: the corners gathered into a contiguous buffer that stays in cache
     # (a gather straight into the records' 50-byte stride is twice as slow), copied into the records,
-    # and the normals computed in float64 from those float32 corners
+    # and the normals computed in float64 from those float32 corners; the compiled kernel, when built,
+    # gathers them straight into the records and gives the same cross products (numpy scales them)
     gathered = np.empty((min(stop - start, FACE_BLOCK), 3, 3), np.float32)
+    cross = np.empty((len(gathered), 3), np.float64)
     for s in range(start, stop, FACE_BLOCK):
         block = slice(s, min(s + FACE_BLOCK, stop))
-        corners = gathered[: block.stop - s]
-        np.take(v32, faces[block], axis=0, out=corners, mode="clip")
-        records["vertices"][block] = corners
-        records["normal"][block] = _unit_normals(corners)
+        normal = cross[: block.stop - s]
+        if not kernels.stl_fill(records, v32, faces, s, block.stop, normal):
+            corners = gathered[: block.stop - s]
+            np.take(v32, faces[block], axis=0, out=corners, mode="clip")
+            records["vertices"][block] = corners
+            _cross_products(corners, normal)
+        records["normal"][block] = _unit_length(normal)
 
 
 def _unit_normals(corners: np.ndarray) -> np.ndarray:
     """(k, 3) float64 unit normals of triangles (k, 3, 3) float32, computed in float64; 0 where degenerate."""
+    return _unit_length(_cross_products(corners, np.empty((len(corners), 3), np.float64)))
+
+
+def _cross_products(corners: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out`` (k, 3) float64 set to (b − a) × (c − a) of triangles (k, 3, 3) float32, in float64."""
     a, b, c = ([corners[:, k, j].astype(np.float64) for j in range(3)] for k in range(3))
     u = [b[j] - a[j] for j in range(3)]
     w = [c[j] - a[j] for j in range(3)]
-    normal = np.stack([u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]], axis=1)
+    out[:, 0] = u[1] * w[2] - u[2] * w[1]
+    out[:, 1] = u[2] * w[0] - u[0] * w[2]
+    out[:, 2] = u[0] * w[1] - u[1] * w[0]
+    return out
+
+
+def _unit_length(normal: np.ndarray) -> np.ndarray:
+    """(k, 3) float64 cross products scaled to unit length in place; 0 where degenerate."""
     length = np.sqrt(np.einsum("ij,ij->i", normal, normal))
     np.divide(normal, length[:, None], out=normal, where=length[:, None] > 0)
     normal[length == 0] = 0.0

@@ -10,6 +10,7 @@
  *   edge_collect  (lo, hi, half-edge) is a counting sort on lo then a small sort on (hi, half-edge) in each
  *                 bucket; edge_collect walks the sorted half-edges once and writes every output array
  *   one_fan_each  nonmanifold._one_fan_each on a closed, oriented mesh: each vertex's corners one cycle
+ *   stl_fill      io/stl.py's records: corners gathered into them, the normals' cross products beside
  *
  * The loops release the GIL: the pipeline's background threads (manifold3d's check) run beside them.
  */
@@ -521,12 +522,69 @@ static PyObject *one_fan_each(PyObject *self, PyObject *args) {
     return PyLong_FromLong(result);
 }
 
+/* ---- stl_fill ------------------------------------------------------------------------------------ */
+
+/* stl_fill(v32, nv, faces, records, start, stop, cross) -> None
+ *
+ * Binary STL records start..stop of faces (m, 3) int64 on v32 (nv, 3) float32: each record's three corners
+ * and a zero attribute written (the 50-byte records: normal 12, corners 36, attribute 2), and each face's
+ * cross product (b - a) x (c - a) of its corners widened to float64 into cross (stop - start, 3) float64,
+ * every product and difference rounded on its own (built with -ffp-contract=off) as numpy's are. The
+ * caller scales it to unit length with numpy and writes the normals. ValueError for an index outside v32. */
+static PyObject *stl_fill(PyObject *self, PyObject *args) {
+    PyObject *v_obj, *faces_obj, *rec_obj, *cross_obj;
+    Py_ssize_t nv, start, stop;
+    if (!PyArg_ParseTuple(args, "OnOOnnO", &v_obj, &nv, &faces_obj, &rec_obj, &start, &stop, &cross_obj))
+        return NULL;
+    if (nv < 0 || start < 0 || stop < start)
+        return PyErr_Format(PyExc_ValueError, "stl_fill: nv = %zd, start = %zd, stop = %zd", nv, start, stop);
+    PyObject *const objs[4] = {v_obj, faces_obj, rec_obj, cross_obj};
+    const Py_ssize_t sizes[4] = {nv * 12, stop * 24, stop * 50, (stop - start) * 24};
+    const char *const names[4] = {"v32", "faces", "records", "cross"};
+    Py_buffer bufs[4];
+    if (get_buffers(objs, bufs, sizes, names, 4, 2) < 0)
+        return NULL;
+    const float *v = bufs[0].buf;
+    const int64_t *faces = bufs[1].buf;
+    unsigned char *rec = bufs[2].buf;
+    double *cross = bufs[3].buf;
+    int bad = 0;
+
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = start; i < stop; i++) {
+        const int64_t *f = faces + 3 * i;
+        if (f[0] < 0 || f[0] >= nv || f[1] < 0 || f[1] >= nv || f[2] < 0 || f[2] >= nv) {
+            bad = 1;
+            break;
+        }
+        const float *a = v + 3 * f[0], *b = v + 3 * f[1], *c = v + 3 * f[2];
+        unsigned char *r = rec + 50 * i;
+        memcpy(r + 12, a, 12);
+        memcpy(r + 24, b, 12);
+        memcpy(r + 36, c, 12);
+        r[48] = r[49] = 0;
+        double u0 = (double)b[0] - (double)a[0], u1 = (double)b[1] - (double)a[1], u2 = (double)b[2] - (double)a[2];
+        double w0 = (double)c[0] - (double)a[0], w1 = (double)c[1] - (double)a[1], w2 = (double)c[2] - (double)a[2];
+        double *n = cross + 3 * (i - start);
+        n[0] = u1 * w2 - u2 * w1;
+        n[1] = u2 * w0 - u0 * w2;
+        n[2] = u0 * w1 - u1 * w0;
+    }
+    Py_END_ALLOW_THREADS
+
+    release_buffers(bufs, 4);
+    if (bad)
+        return PyErr_Format(PyExc_ValueError, "stl_fill: a face index outside 0..%zd", nv - 1);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"group_rows", group_rows, METH_VARARGS, "Group bit-identical rows by first occurrence (weld)."},
     {"edge_sort", edge_sort, METH_VARARGS, "Sort the half-edges by undirected edge (edge adjacency)."},
     {"edge_collect", edge_collect, METH_VARARGS, "The edge adjacency's arrays from edge_sort's order."},
     {"connected_labels", connected_labels, METH_VARARGS, "Connected components numbered by smallest node."},
     {"one_fan_each", one_fan_each, METH_VARARGS, "Whether every vertex of a closed oriented mesh has one fan."},
+    {"stl_fill", stl_fill, METH_VARARGS, "Binary STL records' corners and the faces' cross products."},
     {NULL, NULL, 0, NULL},
 };
 

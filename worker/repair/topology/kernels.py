@@ -89,3 +89,18 @@ def one_fan_each(corner_vertex: np.ndarray, twin: np.ndarray, n: int, max_walk: 
     result = _kernels.one_fan_each(np.ascontiguousarray(corner_vertex, dtype=np.int64),
                                    np.ascontiguousarray(twin, dtype=np.int64), len(twin) // 3, n, max_walk)
     return None if result < 0 else bool(result)
+
+
+def stl_fill(records: np.ndarray, v32: np.ndarray, faces: np.ndarray, start: int, stop: int,
+             cross: np.ndarray) -> bool:
+    """Binary STL records ``start:stop`` (``io.stl._RECORD``) of float32 ``v32`` (n, 3) and int64 ``faces``
+    (m, 3): their corners and zero attribute written, and ``cross[:stop - start]`` (float64, contiguous)
+    set to each face's (b - a) × (c - a) of the corners widened to float64, as numpy computes it.
+    False (nothing written) when the kernel is absent or an argument is not of those types."""
+    if not available() or v32.dtype != np.float32 or faces.dtype != np.int64 or cross.dtype != np.float64:
+        return False
+    if not (v32.flags.c_contiguous and faces.flags.c_contiguous and records.flags.c_contiguous
+            and cross.flags.c_contiguous) or records.dtype.itemsize != 50 or len(cross) < stop - start:
+        return False
+    _kernels.stl_fill(v32, len(v32), faces, records.view(np.uint8).reshape(-1), start, stop, cross)
+    return True

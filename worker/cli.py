@@ -96,14 +96,15 @@ def _one_repair_process() -> None:
     them (``worker/child.py``): single-threaded numeric libraries (OpenBLAS's thread start-up cost
     0.05 s of CPU in numpy's import; a repair's matrices are small), and no scan of the installed
     packages for pydantic plugins (0.04 s). Set before numpy is imported; the environment wins.
-    Then numpy's submodules a repair never uses are deferred and scipy's docstrings kept as written
-    (``worker.startup``)."""
+    Then numpy's submodules a repair never uses are deferred, scipy's docstrings kept as written and
+    pydantic's plugin loader (``importlib.metadata``) not imported (``worker.startup``)."""
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "PYDANTIC_DISABLE_PLUGINS"):
         os.environ.setdefault(name, "1")
-    from worker.startup import defer_unused_modules, keep_scipy_docstrings
+    from worker.startup import defer_unused_modules, keep_scipy_docstrings, skip_pydantic_plugin_scan
 
     defer_unused_modules()
     keep_scipy_docstrings()
+    skip_pydantic_plugin_scan()
 
 
 def _cmd_repair(args: argparse.Namespace) -> int:

@@ -12,20 +12,28 @@ Two costs of such a process are not the repair's (bench/README.md, "the support 
   CPU of the ≈ 0.65 s that scipy.spatial, sparse.csgraph and optimize take to import.
   ``keep_scipy_docstrings`` gives those decorators a stand-in that leaves each docstring as written,
   installed when scipy's parser is first imported (not at start: a clean mesh imports no scipy).
+* pydantic (2.x) imports its plugin loader when it builds the first model, and that loader imports
+  ``importlib.metadata`` (with ``email``, ``zipfile``, ``csv``: ≈ 0.02–0.03 s of CPU) only to scan the
+  installed packages, which ``PYDANTIC_DISABLE_PLUGINS`` (set by the CLI) turns off anyway.
+  ``skip_pydantic_plugin_scan`` registers the loader as a module whose ``get_plugins`` gives no plugins,
+  what pydantic's own returns under that setting.
 * The interpreter's teardown (every module's namespace cleared, scipy's and lib3mf's among them):
   ≈ 0.1–0.2 s of CPU once the result is on disk. ``exit_at_once`` ends the process without it.
 """
 
 from __future__ import annotations
 
-import importlib.abc
 import importlib.machinery
 import importlib.util
 import logging
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from types import ModuleType
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # importlib.abc imports importlib.resources (≈ 10 ms): the finder and loader below are duck-typed
+    import importlib.abc
 
 UNUSED_MODULES = ("numpy.f2py", "numpy.testing")
 
@@ -97,7 +105,7 @@ def _use_stand_in(docscrape: ModuleType) -> bool:
     return True
 
 
-class _AfterImport(importlib.abc.MetaPathFinder):
+class _AfterImport:
     """Finds nothing itself: runs ``then(module)`` once the module ``name`` has run, before the import that
     asked for it returns, then leaves ``sys.meta_path``."""
 
@@ -112,11 +120,11 @@ class _AfterImport(importlib.abc.MetaPathFinder):
             sys.meta_path.remove(self)
         spec = importlib.util.find_spec(fullname)
         if spec is not None and spec.loader is not None:
-            spec.loader = _ThenLoader(spec.loader, self.then)
+            spec.loader = _ThenLoader(spec.loader, self.then)  # type: ignore[assignment]  # a Loader by its methods
         return spec
 
 
-class _ThenLoader(importlib.abc.Loader):
+class _ThenLoader:
     """``loader``, with ``then(module)`` after it ran the module; anything else asked of it, ``loader``'s."""
 
     def __init__(self, loader: importlib.abc.Loader, then: Callable[[ModuleType], object]) -> None:
@@ -131,6 +139,26 @@ class _ThenLoader(importlib.abc.Loader):
 
     def __getattr__(self, name: str) -> object:
         return getattr(self._loader, name)
+
+
+PLUGIN_LOADER = "pydantic.plugin._loader"
+_PLUGINS_OFF = ("__all__", "1", "true")  # the values of PYDANTIC_DISABLE_PLUGINS that turn every plugin off
+
+
+def skip_pydantic_plugin_scan() -> bool:
+    """pydantic's plugin loader as a module whose ``get_plugins`` returns no plugins, when
+    ``PYDANTIC_DISABLE_PLUGINS`` turns them all off (then pydantic's own returns that too, after importing
+    ``importlib.metadata``); True when registered. False when plugins are on, or the loader ran already."""
+    if os.environ.get("PYDANTIC_DISABLE_PLUGINS") not in _PLUGINS_OFF or PLUGIN_LOADER in sys.modules:
+        return False
+    loader = ModuleType(PLUGIN_LOADER, "pydantic's plugin loader with every plugin turned off (worker.startup)")
+    loader.get_plugins = _no_plugins  # type: ignore[attr-defined]
+    sys.modules[PLUGIN_LOADER] = loader
+    return True
+
+
+def _no_plugins() -> Iterable[object]:
+    return ()
 
 
 def exit_at_once(code: int) -> None:

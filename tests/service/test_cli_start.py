@@ -153,3 +153,29 @@ def test_repair_of_a_closed_mesh_imports_no_scipy(tmp_path: Path) -> None:
     assert run.returncode == 0, run.stderr
     assert run.stdout.split() == ["0", "[]"]
     assert len(read_stl((tmp_path / "out.stl").read_bytes()).faces) == len(uv_sphere()[1])
+
+
+def test_repair_process_imports_no_package_metadata_for_pydantic_plugins(tmp_path) -> None:
+    """With plugins turned off, pydantic's plugin loader is a stand-in without ``importlib.metadata``; the report
+    models validate and serialise as before. With them on (the variable unset) pydantic's own loader runs."""
+    code = (
+        "import os, sys\n"
+        "from worker.startup import skip_pydantic_plugin_scan\n"
+        "first, again = skip_pydantic_plugin_scan(), skip_pydantic_plugin_scan()\n"
+        "from worker.repair.report import CleanupReport\n"
+        "r = CleanupReport.model_validate({'vertices_in': 3, 'vertices_welded': 0, 'unreferenced_vertices': 0,\n"
+        "    'degenerate_repeated_index': 0, 'degenerate_zero_area': 0, 'duplicate_faces': 0, 'faces_out': 1,\n"
+        "    'vertices_out': 3})\n"
+        "print(first, again, 'importlib.metadata' in sys.modules, r.model_dump_json())\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "PYDANTIC_DISABLE_PLUGINS"}
+    off = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=120,
+                         env={**env, "PYTHONPATH": str(REPO), "PYDANTIC_DISABLE_PLUGINS": "1"})
+    on = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=120,
+                        env={**env, "PYTHONPATH": str(REPO)})
+    assert off.returncode == 0 and on.returncode == 0, off.stderr + on.stderr
+    first, again, metadata, dumped = off.stdout.split(" ", 3)
+    assert (first, again, metadata) == ("True", "False", "False")
+    assert json.loads(dumped)["vertices_in"] == 3
+    assert on.stdout.split(" ", 3)[:3] == ["False", "False", "True"]
+    assert on.stdout.split(" ", 3)[3] == dumped

@@ -289,6 +289,8 @@ def _stitch(report: RepairReport, v: np.ndarray, f: np.ndarray, accepted: list[M
 
 def _lift_folds(report: RepairReport, v: np.ndarray, f: np.ndarray, n_input_faces: int) -> np.ndarray:
     """Stitches and fills folded flat over an input face opened into a wedge (match/unfold.py)."""
+    if n_input_faces >= len(f):  # nothing added: no fold, and no import of the stage
+        return v
     from worker.repair.match.unfold import lift_folds
 
     unfolded = lift_folds(v, f, n_input_faces)

@@ -250,3 +250,85 @@ def test_stl_records_are_the_numpy_ones_bit_for_bit():
     assert kernels.stl_fill(np.empty(1, expected.dtype), np.eye(3, dtype=np.float32), np.array([[0, 1, 2]]), 0, 1,
                             cross)  # the compiled path ran
     assert cross.tolist() == [[1.0, 1.0, 1.0]]
+
+
+@needs_kernels
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 30), st.integers(0, 30), st.integers(0, 30)), min_size=1, max_size=80))
+def test_faces_distinct_answers_as_the_duplicate_test(faces):
+    """No two faces on one vertex set (either orientation) exactly when ``_first_with_same_vertices`` finds none."""
+    from worker.repair.topology.cleanup import _first_with_same_vertices
+
+    f = np.array(faces, dtype=np.int64)
+    with numpy_path():
+        expected = bool(np.array_equal(_first_with_same_vertices(f), np.arange(len(f))))
+    assert kernels.faces_distinct(f) is expected
+    assert_same_arrays(*both_ways(_first_with_same_vertices, f))
+
+
+@needs_kernels
+def test_faces_distinct_of_a_torus_with_and_without_a_copied_face():
+    faces = trimesh.creation.torus(4, 1, major_sections=200, minor_sections=100).faces.astype(np.int64)
+    assert kernels.faces_distinct(faces) is True
+    assert kernels.faces_distinct(np.vstack([faces, faces[1234, ::-1]])) is False
+    assert kernels.faces_distinct(np.vstack([faces, [[-1, 0, 1]]])) is None  # a negative index: numpy decides
+    assert kernels.faces_distinct(np.vstack([faces, [[2**22, 0, 1]]])) is None  # three do not pack in a word
+
+
+@needs_kernels
+def test_stl_vertices_copy_the_corners_and_bound_them_as_numpy_does():
+    """The read's corners and bounding box from the kernel equal numpy's; the bounds are left to numpy (None)
+    where a coordinate is NaN or inf or a bound is ±0 (whose sign numpy's reduction order picks)."""
+    from worker.repair.io.stl import HEADER_BYTES, _RECORD
+
+    rng = np.random.default_rng(3)
+    records = np.zeros(5000, _RECORD)
+    records["vertices"] = (rng.standard_normal((5000, 3, 3)) * 10.0 ** rng.integers(-8, 8, (5000, 1, 1))) + 0.5
+    records["normal"] = rng.standard_normal((5000, 3))
+    records["attr"] = 7
+
+    def read(recs: np.ndarray) -> tuple[np.ndarray, tuple[float, ...] | None]:
+        data = np.frombuffer(b"\0" * (HEADER_BYTES + 4) + recs.tobytes(), np.uint8)
+        out = kernels.stl_vertices(data, HEADER_BYTES + 4, len(recs))
+        assert out is not None
+        vertices = out[0]
+        np.testing.assert_array_equal(vertices, recs["vertices"].reshape(-1, 3))
+        return out
+
+    vertices, bounds = read(records)
+    assert bounds == tuple(float(vertices[:, j].min()) for j in range(3)) + tuple(
+        float(vertices[:, j].max()) for j in range(3))
+    for value in (np.nan, np.inf, -np.inf):
+        bad = records.copy()
+        bad["vertices"][17, 1, 2] = value
+        assert read(bad)[1] is None
+    bad = records.copy()
+    bad["vertices"][:, :, 0] = np.abs(bad["vertices"][:, :, 0])
+    bad["vertices"][3, 2, 0] = -0.0  # the x minimum is a zero
+    assert read(bad)[1] is None
+
+
+@needs_kernels
+def test_near_collinear_soup_is_the_numpy_test():
+    """The compiled float64 near-collinearity test of a float32 soup marks exactly the faces numpy's marks:
+    random triangles over 16 orders of magnitude, exactly collinear ones, slivers just off a line, repeats."""
+    from worker.repair.tolerances import CROSS_ERROR_BOUND
+    from worker.repair.topology.cleanup import _near_collinear, _zero_area_of_soup
+
+    rng = np.random.default_rng(5)
+    m = 30_000
+    tri = (rng.standard_normal((m, 3, 3)) * 10.0 ** rng.integers(-8, 8, (m, 1, 1))).astype(np.float32)
+    t = rng.random((m // 3, 1)).astype(np.float32)
+    line = tri[: m // 3]
+    line[:, 2] = line[:, 0] + t * (line[:, 1] - line[:, 0])  # on the line, up to float32 rounding
+    tri[m // 3 : m // 3 + 100, 2] = tri[m // 3 : m // 3 + 100, 0]  # a corner repeated
+    tri[m // 3 + 100 : m // 3 + 200] = np.array([[0, 0, 0], [1, 1, 1], [2, 2, 2]], np.float32)
+    tri[m // 3 + 200 : m // 3 + 300] = np.array([[1, 1, 1], [3, 3, 3], [2, 2, 2 + 2**-20]], np.float32)
+    soup = tri.reshape(-1, 3)
+    expected = _near_collinear([tri[:, 0, j].astype(np.float64) for j in range(3)], [tri[:, 1, j] for j in range(3)],
+                               [tri[:, 2, j] for j in range(3)])
+    actual = kernels.near_collinear_soup(soup, CROSS_ERROR_BOUND)
+    assert actual is not None
+    assert_same_arrays(expected, actual)
+    assert 100 < expected.sum() < m
+    assert_same_arrays(*both_ways(_zero_area_of_soup, soup))

@@ -36,18 +36,22 @@ def soup_result(
     warnings: list[str],
     *,
     vertices_read: int | None = None,
+    bounds: tuple[float, ...] | None = None,
 ) -> ReadResult:
     """Validate a soup and build the result with its report.
 
     vertices : (3m, 3) float64; vertices_read : vertices in the file, for indexed
-    formats (default 3m). Raises EmptyMeshError / NonFiniteMeshError.
+    formats (default 3m); bounds : the per-column minima then maxima of ``vertices``, all finite,
+    when the reader found them (the same numbers). Raises EmptyMeshError / NonFiniteMeshError.
     """
     m = len(vertices) // 3
     if m == 0:
         raise EmptyMeshError(f"{fmt}: no triangles")
-    # min/max propagate NaN and inf, so the bounding box doubles as the finiteness test.
-    bmin = np.array([vertices[:, j].min() for j in range(3)], dtype=np.float64)
-    bmax = np.array([vertices[:, j].max() for j in range(3)], dtype=np.float64)
+    if bounds is not None:
+        bmin, bmax = np.array(bounds[:3], dtype=np.float64), np.array(bounds[3:], dtype=np.float64)
+    else:  # min/max propagate NaN and inf, so the bounding box doubles as the finiteness test.
+        bmin = np.array([vertices[:, j].min() for j in range(3)], dtype=np.float64)
+        bmax = np.array([vertices[:, j].max() for j in range(3)], dtype=np.float64)
     if not (np.isfinite(bmin).all() and np.isfinite(bmax).all()):
         finite = np.isfinite(vertices)
         bad_vertices = int((~finite.all(axis=1)).sum())

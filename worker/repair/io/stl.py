@@ -170,6 +170,10 @@ def _unit_length(normal: np.ndarray) -> np.ndarray:
 
 
 def _read_binary(data: bytes | np.ndarray, declared: int, count: int, warnings: list[str]) -> ReadResult:
+    compiled = kernels.stl_vertices(data, HEADER_BYTES + 4, count)  # copied and bounded in one pass, when built
+    if compiled is not None:
+        vertices, bounds = compiled
+        return soup_result(vertices, "stl-binary", len(data), declared, warnings, bounds=bounds)
     records = np.frombuffer(data, _RECORD, count, HEADER_BYTES + 4)
     vertices = np.ascontiguousarray(records["vertices"]).reshape(-1, 3)
     return soup_result(vertices, "stl-binary", len(data), declared, warnings)

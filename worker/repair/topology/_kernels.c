@@ -11,6 +11,8 @@
  *                 bucket; edge_collect walks the sorted half-edges once and writes every output array
  *   one_fan_each  nonmanifold._one_fan_each on a closed, oriented mesh: each vertex's corners one cycle
  *   stl_fill      io/stl.py's records: corners gathered into them, the normals' cross products beside
+ *   stl_vertices  io/stl.py's read: the records' corners copied out and bounded in one pass
+ *   faces_distinct, near_collinear_soup   cleanup's duplicate-face and zero-area (float64) tests
  *
  * The loops release the GIL: the pipeline's background threads (manifold3d's check) run beside them.
  */
@@ -19,6 +21,7 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <math.h>
 
 #define P1 0x9E3779B97F4A7C15ULL
 #define M1 0xBF58476D1CE4E5B9ULL
@@ -578,6 +581,189 @@ static PyObject *stl_fill(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+static inline uint64_t face_key(const int64_t *t, int bits) {
+    uint64_t a = (uint64_t)t[0], b = (uint64_t)t[1], c = (uint64_t)t[2];
+    uint64_t lo = a < b ? a : b, hi = a < b ? b : a;
+    uint64_t low = lo < c ? lo : c, high = hi > c ? hi : c;
+    uint64_t mid = a + b + c - low - high;
+    return (low << (2 * bits)) | (mid << bits) | high;
+}
+
+static inline uint64_t key_slot(uint64_t key) {
+    key ^= key >> 31;
+    key *= M2;
+    key ^= key >> 29;
+    return key;
+}
+
+/* ---- faces_distinct ----------------------------------------------------------------------------- */
+
+/* faces_distinct(faces, m) -> 1 when no two faces of faces (m, 3) int64 are on the same three vertices,
+ * 0 when two are, -1 when not decided here (a negative index, or indices too large for the three to pack
+ * in one word: cleanup's numpy test then runs). Each face's sorted indices packed in one word go into an
+ * open-addressing set (cleanup._first_with_same_vertices' key); the slot of the face 32 on is prefetched. */
+static PyObject *faces_distinct(PyObject *self, PyObject *args) {
+    PyObject *faces_obj;
+    Py_ssize_t m;
+    if (!PyArg_ParseTuple(args, "On", &faces_obj, &m))
+        return NULL;
+    if (m < 0)
+        return PyErr_Format(PyExc_ValueError, "faces_distinct: m = %zd", m);
+    Py_buffer buf;
+    if (get_buffer(faces_obj, &buf, m * 24, 0, "faces") < 0)
+        return NULL;
+    const int64_t *f = buf.buf;
+    int result = 1;
+    uint64_t *table = NULL;
+    size_t cap = 64;
+    while (cap < (size_t)m + (size_t)m / 2)
+        cap <<= 1;
+
+    Py_BEGIN_ALLOW_THREADS
+    int64_t top = 0;
+    for (Py_ssize_t k = 0; k < 3 * m; k++) {
+        if (f[k] < 0) {
+            result = -1;
+            break;
+        }
+        top = f[k] > top ? f[k] : top;
+    }
+    int bits = 1;
+    while (bits < 63 && (top >> bits) != 0)
+        bits++;
+    if (result == 1 && 3 * bits > 63)
+        result = -1;
+    if (result == 1) {
+        table = calloc(cap, sizeof(uint64_t));
+        if (table == NULL)
+            result = -2;
+    }
+    if (result == 1) {
+        size_t mask = cap - 1;
+#define FACE_KEY(i) (face_key(f + 3 * (i), bits))
+        for (Py_ssize_t i = 0; i < m; i++) {
+            if (i + 64 < m)
+                __builtin_prefetch(&table[key_slot(FACE_KEY(i + 64)) & mask]);
+            uint64_t key = FACE_KEY(i) + 1;  /* 0 marks an empty slot */
+            size_t s = key_slot(key - 1) & mask;
+            while (table[s] != 0 && table[s] != key)
+                s = (s + 1) & mask;
+            if (table[s] == key) {
+                result = 0;
+                break;
+            }
+            table[s] = key;
+        }
+#undef FACE_KEY
+    }
+    Py_END_ALLOW_THREADS
+
+    free(table);
+    PyBuffer_Release(&buf);
+    if (result == -2)
+        return PyErr_NoMemory();
+    return PyLong_FromLong(result);
+}
+
+/* ---- stl_vertices ------------------------------------------------------------------------------- */
+
+/* stl_vertices(data, offset, count, vertices) -> (xmin, ymin, zmin, xmax, ymax, zmax) or None
+ *
+ * The corners of count binary STL records starting at byte offset of data copied into vertices
+ * (3 count, 3) float32, and their bounds per column, returned only where they are numpy's bits for sure:
+ * every coordinate finite and no bound a zero (whose sign numpy's reduction order decides); None
+ * otherwise (the caller then takes the bounds with numpy; the copy is made either way). */
+static PyObject *stl_vertices(PyObject *self, PyObject *args) {
+    PyObject *data_obj, *out_obj;
+    Py_ssize_t offset, count;
+    if (!PyArg_ParseTuple(args, "OnnO", &data_obj, &offset, &count, &out_obj))
+        return NULL;
+    if (offset < 0 || count < 0)
+        return PyErr_Format(PyExc_ValueError, "stl_vertices: offset = %zd, count = %zd", offset, count);
+    PyObject *const objs[2] = {data_obj, out_obj};
+    const Py_ssize_t sizes[2] = {offset + 50 * count, 36 * count};
+    const char *const names[2] = {"data", "vertices"};
+    Py_buffer bufs[2];
+    if (get_buffers(objs, bufs, sizes, names, 2, 1) < 0)
+        return NULL;
+    const unsigned char *rec = (const unsigned char *)bufs[0].buf + offset;
+    float *out = bufs[1].buf;
+    float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    int finite = 1;
+
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < count; i++) {
+        float *o = out + 9 * i;
+        memcpy(o, rec + 50 * i + 12, 36);
+        for (int k = 0; k < 9; k++) {
+            float x = o[k];
+            int j = k % 3;
+            finite &= isfinite(x) != 0;
+            lo[j] = x < lo[j] ? x : lo[j];
+            hi[j] = x > hi[j] ? x : hi[j];
+        }
+    }
+    Py_END_ALLOW_THREADS
+
+    release_buffers(bufs, 2);
+    if (!finite || count == 0)
+        Py_RETURN_NONE;
+    for (int j = 0; j < 3; j++)
+        if (lo[j] == 0.0f || hi[j] == 0.0f)
+            Py_RETURN_NONE;
+    return Py_BuildValue("dddddd", (double)lo[0], (double)lo[1], (double)lo[2], (double)hi[0], (double)hi[1],
+                         (double)hi[2]);
+}
+
+/* ---- near_collinear_soup ------------------------------------------------------------------------ */
+
+/* near_collinear_soup(corners, m, bound, near) -> None
+ *
+ * cleanup._near_collinear of a plain float32 soup (face i = corners 3i, 3i + 1, 3i + 2 of (3m, 3) float32):
+ * near (m,) bool set where the float64 cross product (b - a) x (c - a) is within bound (relative) of 0 in
+ * every component, |p - q| <= (|p| + |q|) bound, each operation rounded on its own as numpy's are. */
+static PyObject *near_collinear_soup(PyObject *self, PyObject *args) {
+    PyObject *corners_obj, *near_obj;
+    Py_ssize_t m;
+    double bound;
+    if (!PyArg_ParseTuple(args, "OndO", &corners_obj, &m, &bound, &near_obj))
+        return NULL;
+    if (m < 0)
+        return PyErr_Format(PyExc_ValueError, "near_collinear_soup: m = %zd", m);
+    PyObject *const objs[2] = {corners_obj, near_obj};
+    const Py_ssize_t sizes[2] = {36 * m, m};
+    const char *const names[2] = {"corners", "near"};
+    Py_buffer bufs[2];
+    if (get_buffers(objs, bufs, sizes, names, 2, 1) < 0)
+        return NULL;
+    const float *c = bufs[0].buf;
+    char *near = bufs[1].buf;
+
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < m; i++) {
+        const float *t = c + 9 * i;
+        double d1[3], d2[3];
+        for (int j = 0; j < 3; j++) {
+            d1[j] = (double)t[3 + j] - (double)t[j];
+            d2[j] = (double)t[6 + j] - (double)t[j];
+        }
+        int ok = 1;
+        static const int pick[3][2] = {{1, 2}, {2, 0}, {0, 1}};
+        for (int r = 0; r < 3; r++) {
+            int a = pick[r][0], b = pick[r][1];
+            double p = d1[a] * d2[b], q = d1[b] * d2[a];
+            double gap = fabs(p - q);
+            double limit = (fabs(p) + fabs(q)) * bound;
+            ok &= gap <= limit;
+        }
+        near[i] = (char)ok;
+    }
+    Py_END_ALLOW_THREADS
+
+    release_buffers(bufs, 2);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"group_rows", group_rows, METH_VARARGS, "Group bit-identical rows by first occurrence (weld)."},
     {"edge_sort", edge_sort, METH_VARARGS, "Sort the half-edges by undirected edge (edge adjacency)."},
@@ -585,6 +771,9 @@ static PyMethodDef methods[] = {
     {"connected_labels", connected_labels, METH_VARARGS, "Connected components numbered by smallest node."},
     {"one_fan_each", one_fan_each, METH_VARARGS, "Whether every vertex of a closed oriented mesh has one fan."},
     {"stl_fill", stl_fill, METH_VARARGS, "Binary STL records' corners and the faces' cross products."},
+    {"faces_distinct", faces_distinct, METH_VARARGS, "Whether no two faces are on the same three vertices."},
+    {"stl_vertices", stl_vertices, METH_VARARGS, "Binary STL records' corners copied out, with their bounds."},
+    {"near_collinear_soup", near_collinear_soup, METH_VARARGS, "Faces of a soup near the collinearity test's bound."},
     {NULL, NULL, 0, NULL},
 };
 

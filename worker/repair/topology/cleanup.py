@@ -18,6 +18,7 @@ from worker.repair.errors import NonFiniteMeshError
 from worker.repair.geometry import FACE_BLOCK, face_blocks
 from worker.repair.report import CleanupReport, RemovedItem
 from worker.repair.tolerances import CROSS_ERROR_BOUND
+from worker.repair.topology import kernels
 from worker.repair.topology.adjacency import EdgeAdjacency, edge_face_adjacency
 from worker.repair.topology.weld import group_identical_rows, weld_vertices
 
@@ -143,9 +144,12 @@ def drop_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarr
 def _first_with_same_vertices(f: np.ndarray) -> np.ndarray:
     """(m,) int64: for each face, the first face on the same three vertices (itself if none).
 
-    Most meshes have no duplicate at all: one value sort of the packed vertex triples shows
-    it, and only otherwise are the faces grouped.
+    Most meshes have no duplicate at all: one pass over a hash set of the packed vertex triples
+    (the compiled kernel, when built) or one value sort of them shows it, and only otherwise are
+    the faces grouped.
     """
+    if kernels.faces_distinct(f):
+        return np.arange(len(f), dtype=np.int64)
     a, b, c = (np.ascontiguousarray(f[:, k]) for k in range(3))
     low = np.minimum(np.minimum(a, b), c)
     high = np.maximum(np.maximum(a, b), c)
@@ -187,11 +191,14 @@ def _zero_area_of_soup(vertices: np.ndarray) -> np.ndarray:
     """``_zero_area`` of a plain soup (face i = rows 3i..3i+2, float32 or float64), read through strided
     views of its rows: no float64 copy of the whole soup and no gathers (half the CPU at 1M faces)."""
     corners = vertices.reshape(-1, 3, 3)
-    near = np.empty(len(corners), bool)
-    for s in face_blocks(len(corners)):
-        block = corners[s : s + FACE_BLOCK]
-        near[s : s + FACE_BLOCK] = _near_collinear([block[:, 0, j].astype(np.float64) for j in range(3)],
-                                                   [block[:, 1, j] for j in range(3)], [block[:, 2, j] for j in range(3)])
+    near = kernels.near_collinear_soup(vertices, CROSS_ERROR_BOUND)  # the same test, compiled, when built
+    if near is None:
+        near = np.empty(len(corners), bool)
+        for s in face_blocks(len(corners)):
+            block = corners[s : s + FACE_BLOCK]
+            near[s : s + FACE_BLOCK] = _near_collinear([block[:, 0, j].astype(np.float64) for j in range(3)],
+                                                       [block[:, 1, j] for j in range(3)],
+                                                       [block[:, 2, j] for j in range(3)])
     out = np.zeros(len(near), bool)
     idx = np.flatnonzero(near)
     if len(idx):

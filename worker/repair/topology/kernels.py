@@ -104,3 +104,34 @@ def stl_fill(records: np.ndarray, v32: np.ndarray, faces: np.ndarray, start: int
         return False
     _kernels.stl_fill(v32, len(v32), faces, records.view(np.uint8).reshape(-1), start, stop, cross)
     return True
+
+
+def faces_distinct(faces: np.ndarray) -> bool | None:
+    """Whether no two of the (m, 3) int64 ``faces`` are on the same three vertices (either orientation), in one
+    pass over a hash set; None when the kernel is absent or the indices are negative or too large to pack
+    three in a word (``cleanup._first_with_same_vertices`` then tests with numpy)."""
+    if not available() or faces.dtype != np.int64 or faces.ndim != 2 or faces.shape[1] != 3:
+        return None
+    result = _kernels.faces_distinct(np.ascontiguousarray(faces), len(faces))
+    return None if result < 0 else bool(result)
+
+
+def stl_vertices(data: np.ndarray | bytes, offset: int, count: int) -> tuple[np.ndarray, tuple[float, ...] | None] | None:
+    """The corners of ``count`` binary STL records from byte ``offset`` of ``data``, (3 count, 3) float32, and
+    their per-column bounds (xmin, ymin, zmin, xmax, ymax, zmax), or None for the bounds where numpy's must
+    decide (a coordinate not finite, a bound at ±0); None when the kernel is absent."""
+    if not available():
+        return None
+    vertices = np.empty((3 * count, 3), np.float32)
+    bounds = _kernels.stl_vertices(data, offset, count, vertices)
+    return vertices, bounds
+
+
+def near_collinear_soup(corners: np.ndarray, bound: float) -> np.ndarray | None:
+    """``cleanup._near_collinear`` of a plain soup's (3m, 3) float32 corners (face i = rows 3i..3i+2): (m,) bool,
+    or None when the kernel is absent or the corners are not float32."""
+    if not available() or corners.dtype != np.float32 or corners.ndim != 2 or corners.shape[1] != 3:
+        return None
+    near = np.empty(len(corners) // 3, bool)
+    _kernels.near_collinear_soup(np.ascontiguousarray(corners), len(near), bound, near)
+    return near

@@ -279,7 +279,7 @@ def test_faces_distinct_of_a_torus_with_and_without_a_copied_face():
 def test_stl_vertices_copy_the_corners_and_bound_them_as_numpy_does():
     """The read's corners and bounding box from the kernel equal numpy's; the bounds are left to numpy (None)
     where a coordinate is NaN or inf or a bound is ±0 (whose sign numpy's reduction order picks)."""
-    from worker.repair.io.stl import HEADER_BYTES, _RECORD
+    from worker.repair.io.stl import _RECORD, HEADER_BYTES
 
     rng = np.random.default_rng(3)
     records = np.zeros(5000, _RECORD)

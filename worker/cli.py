@@ -110,11 +110,14 @@ def _one_repair_process() -> None:
 def _cmd_repair(args: argparse.Namespace) -> int:
     _one_repair_process()
     from worker.allocator import keep_heap_for_reuse
+    from worker.repair.io.stl_records import read_ahead
+
+    keep_heap_for_reuse()
+    read_ahead(args.input)  # a binary STL read in a thread while the pipeline is imported, with a core to spare
     from worker.repair.errors import RepairError
     from worker.repair.io.formats import format_from_extension
     from worker.repair.objects import repair_file
 
-    keep_heap_for_reuse()
     try:
         params = _params_from_args(args)
         fmt = format_from_extension(args.output)

@@ -246,3 +246,50 @@ def test_read_stl_million_triangles():
     result = read_stl(data)
     assert result.report.triangles_read == 1_000_000
     assert np.array_equal(result.vertices.reshape(-1, 3, 3), records["vertices"])
+
+
+def _read_result(path) -> tuple[np.ndarray, np.ndarray, dict]:
+    got = read_binary_stl_file(path)
+    assert got is not None
+    return got.vertices, got.faces, got.report.model_dump()
+
+
+@pytest.mark.parametrize("threads", [True, False])
+def test_read_ahead_gives_the_read_of_the_file(tmp_path, monkeypatch, threads):
+    """The read started ahead (the CLI starts it before importing the pipeline) is the file's read: the same
+    soup and report as reading it then; with no core to spare nothing starts and the file is read then."""
+    from worker.repair import background
+    from worker.repair.io import stl_records
+
+    monkeypatch.setattr(background, "THREADS", threads)
+    corners = cube_soup() * np.array([1.0, -2.0, 3.0])
+    corners[5] = [0.0, -0.0, 7.5]
+    path = tmp_path / "cube.stl"
+    path.write_bytes(binary_stl(corners))
+    v0, f0, report0 = _read_result(path)
+    assert stl_records.read_ahead(path) is threads
+    v1, f1, report1 = _read_result(path)
+    np.testing.assert_array_equal(v0, v1)
+    np.testing.assert_array_equal(f0, f1)
+    assert report0 == report1
+    assert not stl_records._ahead  # handed over once
+
+
+def test_read_ahead_of_a_file_changed_since_is_not_used(tmp_path, monkeypatch):
+    """A file rewritten between the read ahead and the read is read again: its new soup, not the old one."""
+    from worker.repair import background
+    from worker.repair.io import stl_records
+
+    monkeypatch.setattr(background, "THREADS", True)
+    path = tmp_path / "cube.stl"
+    path.write_bytes(binary_stl(cube_soup(10.0)))
+    assert stl_records.read_ahead(path)
+    stl_records._ahead[next(iter(stl_records._ahead))].result()  # the old file read
+    path.write_bytes(binary_stl(np.vstack([cube_soup(20.0), cube_soup(5.0)])))
+    vertices, faces, report = _read_result(path)
+    assert len(faces) == 24 and tuple(report["bbox_max"]) == (10.0, 10.0, 10.0)
+    stl_records._ahead.clear()
+    other = tmp_path / "not.stl"
+    other.write_bytes(b"PK\x03\x04" + b"\0" * 80)
+    assert stl_records.read_ahead(other) and read_binary_stl_file(other) is None  # not a binary STL: None
+    assert stl_records.read_ahead(tmp_path / "missing.stl") is False

@@ -25,16 +25,8 @@ import numpy as np
 from worker.repair.errors import EmptyMeshError, InvalidMeshError, UnsupportedFormatError
 from worker.repair.io.obj import read_obj
 from worker.repair.io.soup import soup_result
-from worker.repair.io.stl import (
-    GLB_MAGIC,
-    HEADER_BYTES,
-    RECORD_BYTES,
-    ZIP_MAGIC,
-    ReadResult,
-    read_binary_stl_file,
-    read_stl,
-    write_stl,
-)
+from worker.repair.io.stl import ReadResult, read_binary_stl_file, read_stl, write_stl
+from worker.repair.io.stl_records import GLB_MAGIC, HEADER_BYTES, RECORD_BYTES, ZIP_MAGIC
 from worker.repair.io.threemf import ThreeMFModel, read_3mf_model
 from worker.repair.io.threemf_write import write_3mf
 from worker.repair.params import MeshFormat

@@ -20,6 +20,7 @@ from worker.repair.errors import EmptyMeshError, TruncatedMeshError, Unsupported
 from worker.repair.geometry import FACE_BLOCK
 from worker.repair.io.soup import ReadResult, soup_result
 from worker.repair.io.stl_ascii import looks_ascii, read_ascii_stl
+from worker.repair.io.stl_records import HEADER_BYTES, RECORD_BYTES, records_of
 from worker.repair.topology import kernels
 
 log = logging.getLogger(__name__)
@@ -27,8 +28,6 @@ log = logging.getLogger(__name__)
 # From this many faces the records are filled on two threads (below, a thread buys little).
 PARALLEL_MIN_FACES = 200_000
 
-HEADER_BYTES = 80
-RECORD_BYTES = 50
 _RECORD = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attr", "<u2")])
 assert _RECORD.itemsize == RECORD_BYTES
 # Coordinates beyond this (in mm: 1000 km) only come from bytes that are not mesh data.
@@ -61,33 +60,16 @@ def read_stl(data: bytes) -> ReadResult:
     return _read_binary_inconsistent(data, declared)
 
 
-# The magic words of the formats ``formats._sniff`` looks for before the size equation: a file
-# starting with one is not read as binary STL by its size alone.
-ZIP_MAGIC = b"PK\x03\x04"  # a 3MF is a zip archive
-GLB_MAGIC = b"glTF"
-_OTHER_MAGIC = (ZIP_MAGIC, GLB_MAGIC)
-
-
 def read_binary_stl_file(path: str | os.PathLike[str]) -> ReadResult | None:
     """The file at ``path`` read as ``read_stl`` reads its bytes when it is a binary STL by the size
     equation (and does not start with another format's magic), else None (read it as bytes).
 
-    The records go straight into a numpy buffer: numpy asks for huge pages for big arrays, so a
-    1M-triangle file is 450 page faults instead of the 12,200 of a ``bytes`` object (0.02 s of CPU).
+    Read by ``stl_records``: into a numpy buffer, or taken from the read it started ahead of the imports.
     """
-    with open(path, "rb") as fh:
-        size = os.fstat(fh.fileno()).st_size
-        head = fh.read(HEADER_BYTES + 4)
-        if len(head) < HEADER_BYTES + 4 or head[:4] in _OTHER_MAGIC:
-            return None
-        declared = int.from_bytes(head[HEADER_BYTES:], "little")
-        if HEADER_BYTES + 4 + RECORD_BYTES * declared != size:
-            return None
-        data = np.empty(size, dtype=np.uint8)
-        data[: len(head)] = np.frombuffer(head, dtype=np.uint8)
-        if fh.readinto(data[len(head) :].data) != size - len(head):  # the file changed meanwhile
-            return None
-    return _read_binary(data, declared, declared, [])
+    records = records_of(path)
+    if records is None:
+        return None
+    return _read_binary(records.data, records.declared, records.declared, [], corners=records.corners)
 
 
 def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndarray) -> None:
@@ -169,8 +151,11 @@ def _unit_length(normal: np.ndarray) -> np.ndarray:
     return normal
 
 
-def _read_binary(data: bytes | np.ndarray, declared: int, count: int, warnings: list[str]) -> ReadResult:
-    compiled = kernels.stl_vertices(data, HEADER_BYTES + 4, count)  # copied and bounded in one pass, when built
+def _read_binary(data: bytes | np.ndarray, declared: int, count: int, warnings: list[str], *,
+                 corners: tuple[np.ndarray, tuple[float, ...] | None] | None = None) -> ReadResult:
+    """The soup of ``count`` records; ``corners``: ``kernels.stl_vertices`` of them, when made already."""
+    # copied and bounded in one pass, when the kernel is built
+    compiled = corners if corners is not None else kernels.stl_vertices(data, HEADER_BYTES + 4, count)
     if compiled is not None:
         vertices, bounds = compiled
         return soup_result(vertices, "stl-binary", len(data), declared, warnings, bounds=bounds)

@@ -273,6 +273,37 @@ def test_read_ahead_gives_the_read_of_the_file(tmp_path, monkeypatch, threads):
     np.testing.assert_array_equal(f0, f1)
     assert report0 == report1
     assert not stl_records._ahead  # handed over once
+    from worker.repair.topology import weld
+
+    assert len(weld._ahead) == int(threads and kernels_built())  # the corners' grouping made ahead, for v1 only
+    welded0, welded1 = weld.weld_vertices(v0.copy(), f0), weld.weld_vertices(v1, f1)
+    assert not weld._ahead  # taken by the weld of that very array
+    for name in ("vertices", "faces", "inverse"):
+        np.testing.assert_array_equal(getattr(welded0, name), getattr(welded1, name))
+    assert (welded0.n_welded, welded0.n_unreferenced) == (welded1.n_welded, welded1.n_unreferenced) == (27, 0)
+
+
+def kernels_built() -> bool:
+    from worker.repair.topology import kernels
+
+    return kernels.available()
+
+
+def test_grouping_made_ahead_is_only_for_its_own_array():
+    """The weld takes a grouping handed to it only for the very array it was made for (not an equal copy)."""
+    from worker.repair.topology import weld
+
+    soup = cube_soup().astype(np.float32)
+    faces = np.arange(len(soup)).reshape(-1, 3)
+    expected = weld.weld_vertices(soup, faces)
+    weld.group_ahead(soup, weld.group_identical_rows(soup))
+    copy = weld.weld_vertices(soup.copy(), faces)
+    assert len(weld._ahead) == 1  # not taken by the copy
+    same = weld.weld_vertices(soup, faces)
+    assert not weld._ahead
+    for got in (copy, same):
+        np.testing.assert_array_equal(got.vertices, expected.vertices)
+        np.testing.assert_array_equal(got.faces, expected.faces)
 
 
 def test_read_ahead_of_a_file_changed_since_is_not_used(tmp_path, monkeypatch):

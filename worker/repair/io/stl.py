@@ -22,6 +22,7 @@ from worker.repair.io.soup import ReadResult, soup_result
 from worker.repair.io.stl_ascii import looks_ascii, read_ascii_stl
 from worker.repair.io.stl_records import HEADER_BYTES, RECORD_BYTES, records_of
 from worker.repair.topology import kernels
+from worker.repair.topology.weld import group_ahead
 
 log = logging.getLogger(__name__)
 
@@ -69,7 +70,10 @@ def read_binary_stl_file(path: str | os.PathLike[str]) -> ReadResult | None:
     records = records_of(path)
     if records is None:
         return None
-    return _read_binary(records.data, records.declared, records.declared, [], corners=records.corners)
+    read = _read_binary(records.data, records.declared, records.declared, [], corners=records.corners)
+    if records.grouping is not None:  # the weld's grouping of these very corners, made ahead with them
+        group_ahead(read.vertices, records.grouping)
+    return read
 
 
 def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndarray) -> None:

@@ -2,10 +2,11 @@
 
 Only numpy and the compiled kernels: no report, so no pydantic. ``printprep repair`` imports the
 pipeline (pydantic and the report models, ≈ 0.15–0.2 s of one core) before it reads anything;
-``read_ahead(path)``, started first, reads the file and copies the corners out of its records
-(``kernels.stl_vertices``) in a thread meanwhile, when a core is free for it, and ``records_of(path)``
-hands that read over once, if the file is still the one read (same size, mtime and inode), or
-else reads it now. Either way the numbers are the file's bytes.
+``read_ahead(path)``, started first, reads the file, copies the corners out of its records
+(``kernels.stl_vertices``) and groups them for the weld (``kernels.group_rows``) in a thread
+meanwhile, when a core is free for it, and ``records_of(path)`` hands that read over once, if the
+file is still the one read (same size, mtime and inode), or else reads it now. Either way the
+numbers are the file's bytes and the grouping theirs.
 """
 
 from __future__ import annotations
@@ -29,11 +30,13 @@ _OTHER_MAGIC = (ZIP_MAGIC, GLB_MAGIC)
 
 class Records(NamedTuple):
     """data : the whole file, (size,) uint8; declared : its triangle count (the size equation holds);
-    corners : ``kernels.stl_vertices`` of the records (corners, bounds), or None without the kernel."""
+    corners : ``kernels.stl_vertices`` of the records (corners, bounds), or None without the kernel;
+    grouping : ``kernels.group_rows`` of those corners (the weld's), when read ahead."""
 
     data: np.ndarray
     declared: int
     corners: tuple[np.ndarray, tuple[float, ...] | None] | None
+    grouping: tuple[np.ndarray, np.ndarray] | None = None
 
 
 _ahead: dict[tuple[str, int, int, int, int], Background[Records | None]] = {}  # by _key
@@ -80,7 +83,10 @@ def records_of(path: str | os.PathLike[str]) -> Records | None:
 
 def _read_quietly(path: str | os.PathLike[str]) -> Records | None:
     try:
-        return read_records(path, corners=True)
+        records = read_records(path, corners=True)
+        if records is None or records.corners is None:
+            return records
+        return records._replace(grouping=kernels.group_rows(records.corners[0]))
     except (OSError, MemoryError):  # read again where it is needed, and failing there as it does
         return None
 

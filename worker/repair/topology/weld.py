@@ -166,6 +166,24 @@ def _split_collisions(
     return group, np.concatenate([leaders, new_leaders])
 
 
+# (rows, group_identical_rows(rows)) made ahead: the CLI's read of a binary STL groups its corners in a
+# thread while the pipeline is imported (io/stl_records.py); taken once, by the weld of that very array
+_ahead: list[tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]] = []
+
+
+def group_ahead(rows: np.ndarray, grouping: tuple[np.ndarray, np.ndarray]) -> None:
+    """Hand ``group_identical_rows(rows)``, made already, to the weld of the array ``rows`` (that object)."""
+    _ahead[:] = [(rows, grouping)]
+
+
+def _grouped_ahead(rows: object) -> tuple[np.ndarray, np.ndarray] | None:
+    for i, (known, grouping) in enumerate(_ahead):
+        if known is rows:
+            del _ahead[i]
+            return grouping
+    return None
+
+
 def weld_vertices(vertices: np.ndarray, faces: np.ndarray) -> WeldResult:
     """Merge bit-identical vertices and drop vertices no face references.
 
@@ -175,6 +193,7 @@ def weld_vertices(vertices: np.ndarray, faces: np.ndarray) -> WeldResult:
     returns : WeldResult, vertices float64; faces keep their order and orientation;
         ``result.vertices[result.faces] == vertices[faces]``.
     """
+    given = vertices
     vertices = np.asarray(vertices).reshape(-1, 3)
     if vertices.dtype != np.float32:
         vertices = vertices.astype(np.float64, copy=False)
@@ -183,7 +202,7 @@ def weld_vertices(vertices: np.ndarray, faces: np.ndarray) -> WeldResult:
     if len(faces) and (faces.min() < 0 or faces.max() >= n):
         raise InvalidMeshError(f"face index out of range: faces reference 0..{faces.max()}, {n} vertices")
 
-    inverse, first = group_identical_rows(vertices)
+    inverse, first = _grouped_ahead(given) or group_identical_rows(vertices)
     faces_out = inverse[faces]
 
     used = np.zeros(len(first), bool)

@@ -1,10 +1,13 @@
-"""The weld's grouping, the edge sort and the fan check in compiled code (``_kernels.c``), when it was built.
+"""The clean path's sequential passes in compiled code (``_kernels.c``), when it was built.
 
-Both are one sequential pass (a hash table of the distinct rows; a counting sort of the half-edges by
-their lower vertex) that numpy can only express as a dozen whole-array passes: on the clean 1M path they
-were ≈ 0.3–0.45 s of the main thread (bench/README.md, branches speed2, torus7, speed4). Each function here
-returns exactly its numpy counterpart's arrays, or None when the kernel is absent (no C compiler at
-install: ``optional``) or the input is outside what it handles; the caller then runs the numpy path.
+The weld's grouping (a hash table of the distinct rows), the edge sort (a counting sort of the half-edges
+by their lower vertex), the face components, the one-fan-per-vertex walk, the duplicate-face and zero-area
+tests, and the binary STL's corners on read and write: each one pass that numpy can only express as a
+dozen whole-array passes (bench/README.md, branches speed2, torus7, speed4, speed5). Each function here
+returns exactly its numpy counterpart's arrays (float results: each operation rounded on its own, as
+numpy's; what numpy's reduction order decides is left to numpy), or None / False when the kernel is absent
+(no C compiler at install: ``optional``) or the input is outside what it handles; the caller then runs the
+numpy path.
 """
 
 from __future__ import annotations

@@ -332,3 +332,24 @@ def test_near_collinear_soup_is_the_numpy_test():
     assert_same_arrays(expected, actual)
     assert 100 < expected.sum() < m
     assert_same_arrays(*both_ways(_zero_area_of_soup, soup))
+
+
+@needs_kernels
+def test_column_means_are_numpys_mean_over_axis_0():
+    """The compiled means of (n, 3) float64 rows are ``mean(axis=0)``'s bits: sums over 10 orders of magnitude,
+    cancelling ones, one row, a 2-column array; and the report of a mesh not resolved holds that centre."""
+    from worker.repair.intersections.budget import unresolved_report
+
+    rng = np.random.default_rng(11)
+    for n in (1, 2, 7, 1000, 100_003):
+        rows = rng.standard_normal((n, 3)) * 10.0 ** rng.integers(-5, 5, (n, 1))
+        rows[::2] *= -1e3
+        means = kernels.column_means(rows)
+        assert means is not None and means.tobytes() == rows.mean(axis=0).tobytes()
+    two = rng.random((500, 2))
+    assert kernels.column_means(two).tobytes() == two.mean(axis=0).tobytes()
+    assert kernels.column_means(two.astype(np.float32)) is None
+    rows = rng.standard_normal((5000, 3))
+    with numpy_path():
+        expected = unresolved_report(rows, "work budget", None)
+    assert unresolved_report(rows, "work budget", None) == expected

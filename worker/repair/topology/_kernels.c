@@ -13,6 +13,7 @@
  *   stl_fill      io/stl.py's records: corners gathered into them, the normals' cross products beside
  *   stl_vertices  io/stl.py's read: the records' corners copied out and bounded in one pass
  *   faces_distinct, near_collinear_soup   cleanup's duplicate-face and zero-area (float64) tests
+ *   column_sums   numpy's mean over axis 0 of (n, 3) float64 (one row per step), without its per-row calls
  *
  * The loops release the GIL: the pipeline's background threads (manifold3d's check) run beside them.
  */
@@ -764,6 +765,40 @@ static PyObject *near_collinear_soup(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/* ---- column_sums ---------------------------------------------------------------------------------- */
+
+/* column_sums(rows, n, c, sums) -> None: sums (c,) float64 = each column of rows (n, c) float64 added up row
+ * after row from 0.0, the order numpy's sum over axis 0 of a C-contiguous array takes (one row per step). */
+static PyObject *column_sums(PyObject *self, PyObject *args) {
+    PyObject *rows_obj, *sums_obj;
+    Py_ssize_t n, c;
+    if (!PyArg_ParseTuple(args, "OnnO", &rows_obj, &n, &c, &sums_obj))
+        return NULL;
+    if (n < 0 || c < 1 || c > 16)
+        return PyErr_Format(PyExc_ValueError, "column_sums: n = %zd, c = %zd", n, c);
+    PyObject *const objs[2] = {rows_obj, sums_obj};
+    const Py_ssize_t sizes[2] = {n * c * 8, c * 8};
+    const char *const names[2] = {"rows", "sums"};
+    Py_buffer bufs[2];
+    if (get_buffers(objs, bufs, sizes, names, 2, 1) < 0)
+        return NULL;
+    const double *rows = bufs[0].buf;
+    double *sums = bufs[1].buf, acc[16];
+
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t j = 0; j < c; j++)
+        acc[j] = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++)
+        for (Py_ssize_t j = 0; j < c; j++)
+            acc[j] += rows[i * c + j];
+    for (Py_ssize_t j = 0; j < c; j++)
+        sums[j] = acc[j];
+    Py_END_ALLOW_THREADS
+
+    release_buffers(bufs, 2);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"group_rows", group_rows, METH_VARARGS, "Group bit-identical rows by first occurrence (weld)."},
     {"edge_sort", edge_sort, METH_VARARGS, "Sort the half-edges by undirected edge (edge adjacency)."},
@@ -774,6 +809,7 @@ static PyMethodDef methods[] = {
     {"faces_distinct", faces_distinct, METH_VARARGS, "Whether no two faces are on the same three vertices."},
     {"stl_vertices", stl_vertices, METH_VARARGS, "Binary STL records' corners copied out, with their bounds."},
     {"near_collinear_soup", near_collinear_soup, METH_VARARGS, "Faces of a soup near the collinearity test's bound."},
+    {"column_sums", column_sums, METH_VARARGS, "Each column of a float64 array summed row after row."},
     {NULL, NULL, 0, NULL},
 };
 

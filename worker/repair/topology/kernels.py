@@ -138,3 +138,14 @@ def near_collinear_soup(corners: np.ndarray, bound: float) -> np.ndarray | None:
     near = np.empty(len(corners) // 3, bool)
     _kernels.near_collinear_soup(np.ascontiguousarray(corners), len(near), bound, near)
     return near
+
+
+def column_means(rows: np.ndarray) -> np.ndarray | None:
+    """``rows.mean(axis=0)`` of (n, c) float64 rows, n >= 1, the same numbers (each column summed row after row,
+    as numpy's reduction over axis 0 of a C-contiguous array does, then divided by n) in one pass; None when the
+    kernel is absent or the rows are not such an array."""
+    if not available() or rows.dtype != np.float64 or rows.ndim != 2 or not 1 <= rows.shape[1] <= 16 or not len(rows):
+        return None
+    sums = np.empty(rows.shape[1], np.float64)
+    _kernels.column_sums(np.ascontiguousarray(rows), len(rows), rows.shape[1], sums)
+    return sums / len(rows)

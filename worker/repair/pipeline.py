@@ -339,10 +339,15 @@ def _resolve(report: RepairReport, v: np.ndarray, f: np.ndarray, face_kind: np.n
         v, f, face_kind, takes_part = _split_needle_fans(report, v, f, face_kind, takes_part)
     with stages.stage("intersections"):
         from worker.repair.finish.union import union_shells  # the engine, scipy.spatial: imported when on
-        from worker.repair.intersections.tolerances import float32_step
+        from worker.repair.intersections.budget import over_face_limit
 
-        # a float32 file knows its coordinates to a float32 step (the stitches and fills are its points)
-        resolution = float32_step(det.vertices) if det.float32_input else None
+        # a float32 file knows its coordinates to a float32 step (the stitches and fills are its points);
+        # not needed where the union gives up on the face count before any work
+        resolution = None
+        if det.float32_input and not over_face_limit(int(takes_part.sum())):
+            from worker.repair.intersections.tolerances import float32_step
+
+            resolution = float32_step(det.vertices)
         union = union_shells(v, f, face_kind, takes_part=takes_part, resolution=resolution,
                              double_sided=det.double_sided)
         v, f, face_kind, report.intersections = union.vertices, union.faces, union.face_kind, union.report
@@ -388,10 +393,11 @@ def _split_needle_fans(report: RepairReport, v: np.ndarray, f: np.ndarray, face_
     not searched when the faces taking part are too many for the union to run at all (a re-strip
     only adds faces): a clean 1M-face mesh paid ~0.4 s of CPU for finding none."""
     from worker.repair.intersections.budget import over_face_limit
-    from worker.repair.topology.needles import FAN_FLATNESS, split_needle_fans
 
     if over_face_limit(int(takes_part.sum())):
         return v, f, face_kind, takes_part
+    from worker.repair.topology.needles import FAN_FLATNESS, split_needle_fans
+
     fans = split_needle_fans(v, f)
     if not fans.fans:
         return v, f, face_kind, takes_part

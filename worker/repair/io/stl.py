@@ -20,14 +20,15 @@ from worker.repair.errors import EmptyMeshError, TruncatedMeshError, Unsupported
 from worker.repair.geometry import FACE_BLOCK
 from worker.repair.io.soup import ReadResult, soup_result
 from worker.repair.io.stl_ascii import looks_ascii, read_ascii_stl
+from worker.repair.io.stl_records import HEADER_BYTES, RECORD_BYTES, records_of
+from worker.repair.topology import kernels
+from worker.repair.topology.weld import group_ahead
 
 log = logging.getLogger(__name__)
 
 # From this many faces the records are filled on two threads (below, a thread buys little).
 PARALLEL_MIN_FACES = 200_000
 
-HEADER_BYTES = 80
-RECORD_BYTES = 50
 _RECORD = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attr", "<u2")])
 assert _RECORD.itemsize == RECORD_BYTES
 # Coordinates beyond this (in mm: 1000 km) only come from bytes that are not mesh data.
@@ -60,33 +61,19 @@ def read_stl(data: bytes) -> ReadResult:
     return _read_binary_inconsistent(data, declared)
 
 
-# The magic words of the formats ``formats._sniff`` looks for before the size equation: a file
-# starting with one is not read as binary STL by its size alone.
-ZIP_MAGIC = b"PK\x03\x04"  # a 3MF is a zip archive
-GLB_MAGIC = b"glTF"
-_OTHER_MAGIC = (ZIP_MAGIC, GLB_MAGIC)
-
-
 def read_binary_stl_file(path: str | os.PathLike[str]) -> ReadResult | None:
     """The file at ``path`` read as ``read_stl`` reads its bytes when it is a binary STL by the size
     equation (and does not start with another format's magic), else None (read it as bytes).
 
-    The records go straight into a numpy buffer: numpy asks for huge pages for big arrays, so a
-    1M-triangle file is 450 page faults instead of the 12,200 of a ``bytes`` object (0.02 s of CPU).
+    Read by ``stl_records``: into a numpy buffer, or taken from the read it started ahead of the imports.
     """
-    with open(path, "rb") as fh:
-        size = os.fstat(fh.fileno()).st_size
-        head = fh.read(HEADER_BYTES + 4)
-        if len(head) < HEADER_BYTES + 4 or head[:4] in _OTHER_MAGIC:
-            return None
-        declared = int.from_bytes(head[HEADER_BYTES:], "little")
-        if HEADER_BYTES + 4 + RECORD_BYTES * declared != size:
-            return None
-        data = np.empty(size, dtype=np.uint8)
-        data[: len(head)] = np.frombuffer(head, dtype=np.uint8)
-        if fh.readinto(data[len(head) :].data) != size - len(head):  # the file changed meanwhile
-            return None
-    return _read_binary(data, declared, declared, [])
+    records = records_of(path)
+    if records is None:
+        return None
+    read = _read_binary(records.data, records.declared, records.declared, [], corners=records.corners)
+    if records.grouping is not None:  # the weld's grouping of these very corners, made ahead with them
+        group_ahead(read.vertices, records.grouping)
+    return read
 
 
 def write_stl(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndarray) -> None:
@@ -129,29 +116,56 @@ def _fill_records(records: np.ndarray, v32: np.ndarray, faces: np.ndarray, start
     """Records ``start:stop`` (``start`` a whole number of blocks): corners and unit normals."""
     # a block of faces at a time: the corners gathered into a contiguous buffer that stays in cache
     # (a gather straight into the records' 50-byte stride is twice as slow), copied into the records,
-    # and the normals computed in float64 from those float32 corners
+    # and the normals computed in float64 from those float32 corners; the compiled kernel, when built,
+    # gathers them straight into the records and gives the same cross products (numpy scales them)
     gathered = np.empty((min(stop - start, FACE_BLOCK), 3, 3), np.float32)
+    cross = np.empty((len(gathered), 3), np.float64)
     for s in range(start, stop, FACE_BLOCK):
         block = slice(s, min(s + FACE_BLOCK, stop))
-        corners = gathered[: block.stop - s]
-        np.take(v32, faces[block], axis=0, out=corners, mode="clip")
-        records["vertices"][block] = corners
-        records["normal"][block] = _unit_normals(corners)
+        normal = cross[: block.stop - s]
+        if not kernels.stl_fill(records, v32, faces, s, block.stop, normal):
+            corners = gathered[: block.stop - s]
+            np.take(v32, faces[block], axis=0, out=corners, mode="clip")
+            records["vertices"][block] = corners
+            _cross_products(corners, normal)
+        records["normal"][block] = _unit_length(normal)
 
 
 def _unit_normals(corners: np.ndarray) -> np.ndarray:
     """(k, 3) float64 unit normals of triangles (k, 3, 3) float32, computed in float64; 0 where degenerate."""
+    return _unit_length(_cross_products(corners, np.empty((len(corners), 3), np.float64)))
+
+
+def _cross_products(corners: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out`` (k, 3) float64 set to (b − a) × (c − a) of triangles (k, 3, 3) float32, in float64."""
     a, b, c = ([corners[:, k, j].astype(np.float64) for j in range(3)] for k in range(3))
     u = [b[j] - a[j] for j in range(3)]
     w = [c[j] - a[j] for j in range(3)]
-    normal = np.stack([u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]], axis=1)
+    out[:, 0] = u[1] * w[2] - u[2] * w[1]
+    out[:, 1] = u[2] * w[0] - u[0] * w[2]
+    out[:, 2] = u[0] * w[1] - u[1] * w[0]
+    return out
+
+
+def _unit_length(normal: np.ndarray) -> np.ndarray:
+    """(k, 3) float64 cross products scaled to unit length in place; 0 where degenerate."""
     length = np.sqrt(np.einsum("ij,ij->i", normal, normal))
+    if np.all(length > 0):  # the usual block: the same quotients without the masked divide (a third faster)
+        normal /= length[:, None]
+        return normal
     np.divide(normal, length[:, None], out=normal, where=length[:, None] > 0)
     normal[length == 0] = 0.0
     return normal
 
 
-def _read_binary(data: bytes | np.ndarray, declared: int, count: int, warnings: list[str]) -> ReadResult:
+def _read_binary(data: bytes | np.ndarray, declared: int, count: int, warnings: list[str], *,
+                 corners: tuple[np.ndarray, tuple[float, ...] | None] | None = None) -> ReadResult:
+    """The soup of ``count`` records; ``corners``: ``kernels.stl_vertices`` of them, when made already."""
+    # copied and bounded in one pass, when the kernel is built
+    compiled = corners if corners is not None else kernels.stl_vertices(data, HEADER_BYTES + 4, count)
+    if compiled is not None:
+        vertices, bounds = compiled
+        return soup_result(vertices, "stl-binary", len(data), declared, warnings, bounds=bounds)
     records = np.frombuffer(data, _RECORD, count, HEADER_BYTES + 4)
     vertices = np.ascontiguousarray(records["vertices"]).reshape(-1, 3)
     return soup_result(vertices, "stl-binary", len(data), declared, warnings)

@@ -1,10 +1,13 @@
-"""The weld's grouping and the edge sort in compiled code (``_kernels.c``), when it was built.
+"""The clean path's sequential passes in compiled code (``_kernels.c``), when it was built.
 
-Both are one sequential pass (a hash table of the distinct rows; a counting sort of the half-edges by
-their lower vertex) that numpy can only express as a dozen whole-array passes: on the clean 1M path they
-were ≈ 0.3–0.45 s of the main thread (bench/README.md, branches speed2, torus7, speed4). Each function here
-returns exactly its numpy counterpart's arrays, or None when the kernel is absent (no C compiler at
-install: ``optional``) or the input is outside what it handles; the caller then runs the numpy path.
+The weld's grouping (a hash table of the distinct rows), the edge sort (a counting sort of the half-edges
+by their lower vertex), the face components, the one-fan-per-vertex walk, the duplicate-face and zero-area
+tests, and the binary STL's corners on read and write: each one pass that numpy can only express as a
+dozen whole-array passes (bench/README.md, branches speed2, torus7, speed4, speed5). Each function here
+returns exactly its numpy counterpart's arrays (float results: each operation rounded on its own, as
+numpy's; what numpy's reduction order decides is left to numpy), or None / False when the kernel is absent
+(no C compiler at install: ``optional``) or the input is outside what it handles; the caller then runs the
+numpy path.
 """
 
 from __future__ import annotations
@@ -78,3 +81,71 @@ def connected_labels(lo: np.ndarray, hi: np.ndarray, n: int) -> tuple[int, np.nd
     labels = np.empty(n, np.int64)
     c = _kernels.connected_labels(lo, hi, len(lo), n, labels)
     return None if c < 0 else (c, labels)
+
+
+def one_fan_each(corner_vertex: np.ndarray, twin: np.ndarray, n: int, max_walk: int) -> bool | None:
+    """``nonmanifold._one_fan_each(next_halfedge(twin), corner_vertex, n)`` for a closed, consistently oriented
+    mesh (every half-edge's twin running the other way), walked in one pass without the (3m,) ``around``;
+    None when the kernel is absent or the input is not such a mesh."""
+    if not available() or len(corner_vertex) != len(twin) or len(twin) % 3:
+        return None
+    result = _kernels.one_fan_each(np.ascontiguousarray(corner_vertex, dtype=np.int64),
+                                   np.ascontiguousarray(twin, dtype=np.int64), len(twin) // 3, n, max_walk)
+    return None if result < 0 else bool(result)
+
+
+def stl_fill(records: np.ndarray, v32: np.ndarray, faces: np.ndarray, start: int, stop: int,
+             cross: np.ndarray) -> bool:
+    """Binary STL records ``start:stop`` (``io.stl._RECORD``) of float32 ``v32`` (n, 3) and int64 ``faces``
+    (m, 3): their corners and zero attribute written, and ``cross[:stop - start]`` (float64, contiguous)
+    set to each face's (b - a) × (c - a) of the corners widened to float64, as numpy computes it.
+    False (nothing written) when the kernel is absent or an argument is not of those types."""
+    if not available() or v32.dtype != np.float32 or faces.dtype != np.int64 or cross.dtype != np.float64:
+        return False
+    if not (v32.flags.c_contiguous and faces.flags.c_contiguous and records.flags.c_contiguous
+            and cross.flags.c_contiguous) or records.dtype.itemsize != 50 or len(cross) < stop - start:
+        return False
+    _kernels.stl_fill(v32, len(v32), faces, records.view(np.uint8).reshape(-1), start, stop, cross)
+    return True
+
+
+def faces_distinct(faces: np.ndarray) -> bool | None:
+    """Whether no two of the (m, 3) int64 ``faces`` are on the same three vertices (either orientation), in one
+    pass over a hash set; None when the kernel is absent or the indices are negative or too large to pack
+    three in a word (``cleanup._first_with_same_vertices`` then tests with numpy)."""
+    if not available() or faces.dtype != np.int64 or faces.ndim != 2 or faces.shape[1] != 3:
+        return None
+    result = _kernels.faces_distinct(np.ascontiguousarray(faces), len(faces))
+    return None if result < 0 else bool(result)
+
+
+def stl_vertices(data: np.ndarray | bytes, offset: int, count: int) -> tuple[np.ndarray, tuple[float, ...] | None] | None:
+    """The corners of ``count`` binary STL records from byte ``offset`` of ``data``, (3 count, 3) float32, and
+    their per-column bounds (xmin, ymin, zmin, xmax, ymax, zmax), or None for the bounds where numpy's must
+    decide (a coordinate not finite, a bound at ±0); None when the kernel is absent."""
+    if not available():
+        return None
+    vertices = np.empty((3 * count, 3), np.float32)
+    bounds = _kernels.stl_vertices(data, offset, count, vertices)
+    return vertices, bounds
+
+
+def near_collinear_soup(corners: np.ndarray, bound: float) -> np.ndarray | None:
+    """``cleanup._near_collinear`` of a plain soup's (3m, 3) float32 corners (face i = rows 3i..3i+2): (m,) bool,
+    or None when the kernel is absent or the corners are not float32."""
+    if not available() or corners.dtype != np.float32 or corners.ndim != 2 or corners.shape[1] != 3:
+        return None
+    near = np.empty(len(corners) // 3, bool)
+    _kernels.near_collinear_soup(np.ascontiguousarray(corners), len(near), bound, near)
+    return near
+
+
+def column_means(rows: np.ndarray) -> np.ndarray | None:
+    """``rows.mean(axis=0)`` of (n, c) float64 rows, n >= 1, the same numbers (each column summed row after row,
+    as numpy's reduction over axis 0 of a C-contiguous array does, then divided by n) in one pass; None when the
+    kernel is absent or the rows are not such an array."""
+    if not available() or rows.dtype != np.float64 or rows.ndim != 2 or not 1 <= rows.shape[1] <= 16 or not len(rows):
+        return None
+    sums = np.empty(rows.shape[1], np.float64)
+    _kernels.column_sums(np.ascontiguousarray(rows), len(rows), rows.shape[1], sums)
+    return sums / len(rows)

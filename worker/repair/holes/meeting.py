@@ -6,11 +6,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from worker.repair.geometry import cross_rows
 from worker.repair.holes.surfaces import SurfaceFit, signed_distance
 
 # Two discrete curvatures differ when they are this share of the larger apart (a tessellated arc
 # sampled unevenly keeps its curvature vector within a few per cent).
 _CURVATURE_CHANGE = 0.3
+# A vertex that turns the loop by more than this is a corner, however its neighbours turn (a
+# polygon's vertices turn alike, as an arc's do; a CAD tessellation's arcs turn by 30° or less).
+_MAX_ARC_TURN = np.radians(50.0)
 # Curvatures below this many inverse loop sizes are straight (rounding of a straight edge).
 _STRAIGHT = 1e-3
 # Gauss–Newton steps that put a point on both surfaces; a transversal meeting needs a few.
@@ -18,8 +22,9 @@ _MEETING_STEPS = 30
 
 
 def corners(pts: np.ndarray) -> np.ndarray | None:
-    """Positions (c,) of the loop vertices pts (n, 3) whose discrete curvature vector differs from
-    both neighbours' (``_CURVATURE_CHANGE``): the corners of the loop and the ends of its arcs,
+    """Positions (c,) of the loop vertices pts (n, 3) whose discrete curvature (its size, and the
+    turn about the arc's axis) differs from both neighbours' (``_CURVATURE_CHANGE``): the corners
+    of the loop and the ends of its arcs, not the vertices along an arc, however coarse,
     e.g. where a straight edge runs on into a fillet's tangent arc. A CAD face's boundary is a
     chain of such curves (lines, arcs), so the vertex where the loop passes from one dropped
     face to the next is among them. Where consecutive vertices coincide (a stitch that moved a
@@ -37,16 +42,19 @@ def corners(pts: np.ndarray) -> np.ndarray | None:
         return None if found is None else distinct[found]
     tangent = step / length[:, None]
     before = np.roll(tangent, 1, axis=0)
-    kappa = 2.0 * (tangent - before) / (length + np.roll(length, 1))[:, None]  # (n, 3) at each vertex
-    size_k = np.linalg.norm(kappa, axis=1)
+    mean_length = 0.5 * (length + np.roll(length, 1))
+    bend = np.linalg.norm(tangent - before, axis=1) / mean_length  # |curvature| at each vertex
+    # The turn about the arc's axis, (n, 3): the same at every vertex of an arc however coarse
+    # its segments, where the curvature vector turns with the tangent (30° a vertex at 12 a turn).
+    turn = cross_rows(before, tangent) / mean_length[:, None]
 
     def differ(shift: int) -> np.ndarray:
-        other = np.roll(kappa, shift, axis=0)
-        gap = np.linalg.norm(kappa - other, axis=1)
-        scale = np.maximum(size_k, np.roll(size_k, shift))
+        gap = np.maximum(np.abs(bend - np.roll(bend, shift)), np.linalg.norm(turn - np.roll(turn, shift, axis=0), axis=1))
+        scale = np.maximum(bend, np.roll(bend, shift))
         return (gap > _CURVATURE_CHANGE * scale) & (gap > _STRAIGHT / size)
 
-    return np.flatnonzero(differ(1) & differ(-1))
+    sharp = np.einsum("ij,ij->i", before, tangent) < np.cos(_MAX_ARC_TURN)  # no arc's segment turns so far
+    return np.flatnonzero((differ(1) & differ(-1)) | sharp)
 
 
 def meeting_curve(

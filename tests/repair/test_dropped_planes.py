@@ -7,8 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.repair.test_holes import border_loops, volume
-from tests.repair.test_multiface import assert_rebuilt, extruded, filled
+from tests.repair.test_bands import _circle, ring_solid
+from tests.repair.test_holes import assert_closed_consistent, border_loops, volume
+from tests.repair.test_multiface import assert_rebuilt, extruded, filled, genus_and_shells
+from worker.repair.holes.fill import fill_holes
 from worker.repair.holes.meeting import corners
 
 
@@ -58,3 +60,40 @@ def test_end_and_side_of_a_coarsely_rounded_bar_are_rebuilt_as_planes():
     assert rep.method == "dp_refined_faces" and rep.note.startswith("2 faces across the loop: plane")
     assert_rebuilt(r, v, f, int((~dropped).sum()))
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-9)
+
+
+def round_topped_tube(n_wall: int, n_hole: int, fillet: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A tube of radius 6 and height 4 around a hole of radius 2, its top's outer edge rounded
+    (the quarter circle of radius ``fillet`` tangent to the wall and to the top, in 6 rows), its
+    wall in three rows, each face with its own chord counts. Returns (v, f, mask of the top plane's and the fillet's faces)."""
+    phi = np.linspace(0.0, np.pi / 2, 7)  # from the wall (φ = 0) up to the top
+    arc = [(_circle(6.0 - fillet + fillet * np.cos(a), n_wall), 4.0 - fillet + fillet * np.sin(a)) for a in phi]
+    wall = [(_circle(6.0, n_wall), z) for z in np.linspace(0.0, 4.0 - fillet, 4)[:-1]]  # three rows up to the arc
+    rings = [*wall, *arc, (_circle(2.0, n_hole), 4.0), (_circle(2.0, n_hole), 2.0),
+             (_circle(2.0, n_hole), 0.0)]
+    v, f, label = ring_solid(rings)
+    return v, f, (label >= 3) & (label <= 9)
+
+
+def test_dropped_top_and_its_rounded_edge_are_rebuilt_round_with_the_hole_kept():
+    # the top of a tube and the fillet around it dropped: the wall's top circle, 1.5 below the
+    # top, and the hole's rim in it are left. The blend runs in from the outer circle to the inner
+    # loop's plane (on main: a disc over each, the hole closed and the top 1.5 too low)
+    v, f, dropped = round_topped_tube(24, 16, 1.5)
+    assert_closed_consistent(f) and genus_and_shells(f) == (1, 1)
+    kept = f[~dropped]
+    loops = border_loops(kept)
+    assert sorted(len(lp) for lp in loops) == [16, 24]
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    outer, inner = sorted(r.reports, key=lambda rep: -rep.triangles_added)
+    assert outer.method == inner.method == "dp_refined_faces"
+    assert "blend in from the circle around it" in outer.note and inner.triangles_added == 0
+    # the truth's chords round the axis, and the rebuilt arc's: a row about every loop edge (two)
+    sag = 6.0 * (1 - np.cos(np.pi / 24)) + 1.5 * (1 - np.cos(np.pi / 8))
+    assert_rebuilt(r, v, f, len(kept), sag=sag, genus=1)
+    new = r.vertices[len(v):]
+    top = new[np.abs(new[:, 2] - 4.0) < 1e-9]
+    assert np.hypot(top[:, 0], top[:, 1]).max() == pytest.approx(4.5, rel=1e-6)  # the fillet's edge
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=2e-2)  # the two rows' chords cut 1.4 %

@@ -1,4 +1,4 @@
-"""A dropped plane and the blend from it down to a circle off its plane, filled as one patch.
+"""A dropped plane and the blend from it to a circle off its plane, filled as one patch.
 
 When a CAD exporter drops a planar face together with the smooth blend (a fillet, a B-spline
 round) that joined it to a curved face inside it (a spherical dimple, a hole's wall), two loops
@@ -7,8 +7,9 @@ face. A disc on each would leave the dimple or the hole covered twice (a pocket 
 the hole filled in). The blend is rebuilt as a surface of revolution about the circle's axis whose
 profile is the circular arc that leaves the circle tangent to the curved face beside it and
 meets the plane tangent to it (the round a fillet makes); the plane is filled between the outer
-loop and the arc's top circle.
-"""
+loop and the arc's top circle. The blend may as well run the other way, in from the outer loop,
+a circle, to the plane of the inner one: a boss's top dropped with the round on its edge, the
+inner loop the rim of a dimple or a hole in that top."""
 
 from __future__ import annotations
 
@@ -88,55 +89,73 @@ def _flat_loops(
 
 
 def fill_blend(ctx: FillContext, outer: np.ndarray, inner: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
-    """The plane of ``outer`` and the blend down to the circle ``inner`` (a pair of
-    ``blend_candidates``) as one patch on ``outer``, a face-less fill for ``inner``; None when
-    the loops or the curved face beside ``inner`` do not give them."""
-    tol_o, tol_i = fit_tolerance(ctx.vertices[outer]), fit_tolerance(ctx.vertices[inner])
-    plane = fit_surface(ctx.vertices[outer], tol_o, kinds=("plane",)) if tol_o > 0 else None
-    circle = loop_circle(ctx.vertices[inner])
-    if plane is None or circle is None or circle.residual > tol_i or abs(circle.normal @ plane.axis) < 1 - 1e-6:
+    """The plane of one loop of a pair of ``blend_candidates`` and the blend from the other, a
+    circle, to it, as one patch on ``outer`` and a face-less fill for ``inner``: the blend down to
+    the circle ``inner`` from the plane of ``outer`` (a dimple's or a hole's fillet), else in from
+    the circle ``outer`` to the plane of ``inner`` (the rounded edge around a boss's top, with a
+    dimple in it); None when neither is given by the loops and the curved face beside the circle."""
+    for plane_loop, rim, sense in ((outer, inner, 1.0), (inner, outer, -1.0)):
+        made = _blend_to_plane(ctx, plane_loop, rim, sense, first_new)
+        if made is None:
+            continue
+        faces, points, about, note = made
+        partner = Fill(inner, np.empty((0, 3), np.int64), np.empty((0, 3)), "dp_refined_faces", f"{about}: filled with its outer loop")
+        return Fill(outer, faces, points, "dp_refined_faces", about + (f"; {note}" if note else "")), partner
+    return None
+
+
+def _blend_to_plane(ctx: FillContext, plane_loop: np.ndarray, rim: np.ndarray, sense: float, first_new: int):
+    """(faces, points, about, note) of the plane of ``plane_loop`` and the blend from the circle
+    ``rim`` to it, which runs away from the circle's axis (``sense`` 1: the plane is outside the
+    circle) or towards it (-1); None when the loops or the face beside ``rim`` do not give it."""
+    tol_p, tol_r = fit_tolerance(ctx.vertices[plane_loop]), fit_tolerance(ctx.vertices[rim])
+    plane = fit_surface(ctx.vertices[plane_loop], tol_p, kinds=("plane",)) if tol_p > 0 else None
+    circle = loop_circle(ctx.vertices[rim])
+    if plane is None or circle is None or circle.residual > tol_r or abs(circle.normal @ plane.axis) < 1 - 1e-6:
         return None
     up = plane.axis * np.sign((plane.origin - circle.centre) @ plane.axis)  # towards the plane
     depth = float((plane.origin - circle.centre) @ up)
-    beside = curved_surroundings(ctx, inner, tol_i)
+    beside = curved_surroundings(ctx, rim, tol_r)
     if beside is None:
         return None
-    rise = _rise_angle(ctx, inner, beside, circle.centre, up)
+    rise = _rise_angle(ctx, rim, beside, circle.centre, up, sense)
     if rise is None:
         return None
-    ring = _blend_rings(ctx.vertices[inner], circle.centre, up, depth, rise)
+    ring = _blend_rings(ctx.vertices[rim], circle.centre, up, depth, rise, sense)
     if ring is None:
         return None
-    n, rows = len(inner), len(ring) // len(inner)
-    band = _band_faces(inner, first_new + np.arange(len(ring)).reshape(rows, n))
+    n, rows = len(rim), len(ring) // len(rim)
+    band = _band_faces(rim, first_new + np.arange(len(ring)).reshape(rows, n))
     top = first_new + (rows - 1) * n + np.arange(n)
     gap = np.full((first_new - len(ctx.vertices), 3), np.nan)  # earlier fills' points: no loop here uses them
     aug = np.concatenate([ctx.vertices, gap, ring])
-    flat = _plane_patch(replace(ctx, vertices=aug), plane, outer, top, first_new + len(ring))
+    outer_rim, inner_rim = (plane_loop, top) if sense > 0 else (top, plane_loop)  # of the flat face
+    flat = _plane_patch(replace(ctx, vertices=aug), plane, outer_rim, inner_rim, first_new + len(ring))
     if flat is None:
         return None
     faces, points, note = flat
+    where = "down to an inner circle" if sense > 0 else "in from the circle around it"
     about = (
-        f"plane with a blend down to an inner circle (radius {circle.radius:.4g}, {depth:.3g} off the plane,"
+        f"plane with a blend {where} (radius {circle.radius:.4g}, {depth:.3g} off the plane,"
         f" leaving it at {np.degrees(rise):.3g}° beside a {beside.kind})"
     )
-    partner = Fill(inner, np.empty((0, 3), np.int64), np.empty((0, 3)), "dp_refined_faces", f"{about}: filled with its outer loop")
-    fill = Fill(outer, np.concatenate([band, faces]), np.concatenate([ring, points]), "dp_refined_faces",
-                about + (f"; {note}" if note else ""))
-    return fill, partner
+    return np.concatenate([band, faces]), np.concatenate([ring, points]), about, note
 
 
-def _rise_angle(ctx: FillContext, loop: np.ndarray, beside: SurfaceFit, centre: np.ndarray, up: np.ndarray) -> float | None:
-    """The angle above the outward radial direction at which the surface ``beside`` the loop,
-    continued across it, leaves the loop (the same all around within ``_MAX_SPREAD``, and at
-    least ``_MIN_RISE`` towards the plane); None otherwise."""
+def _rise_angle(
+    ctx: FillContext, loop: np.ndarray, beside: SurfaceFit, centre: np.ndarray, up: np.ndarray, sense: float
+) -> float | None:
+    """The angle above the radial direction (away from the axis for ``sense`` 1, towards it for
+    -1) at which the surface ``beside`` the loop, continued across it, leaves the loop (the same
+    all around within ``_MAX_SPREAD``, and at least ``_MIN_RISE`` towards the plane); None otherwise."""
     p = ctx.vertices[loop]
     d = p - centre
-    radial = unit(d - np.outer(d @ up, up))
+    radial = sense * unit(d - np.outer(d @ up, up))
     normal = beside.normals(p)
     tangent = np.stack([normal @ up, -np.einsum("ij,ij->i", normal, radial)], axis=1)  # (radial, up) parts
     q = ctx.vertices[np.setdiff1d(np.unique(ctx.mesh.faces_around(loop)), loop)] - centre
     reach = _radius_height(q, up).mean(axis=0) - _radius_height(d, up).mean(axis=0)  # to the faces beside
+    reach[0] *= sense
     tangent *= -np.sign(tangent @ reach)[:, None]  # continued across the loop: away from those faces
     angle = np.arctan2(tangent[:, 1], tangent[:, 0])
     if np.ptp(angle) > _MAX_SPREAD or not _MIN_RISE <= angle.mean() <= np.pi - _MIN_RISE:
@@ -150,16 +169,20 @@ def _radius_height(d: np.ndarray, up: np.ndarray) -> np.ndarray:
     return np.column_stack([np.linalg.norm(d - np.outer(h, up), axis=1), h])
 
 
-def _blend_rings(p: np.ndarray, centre: np.ndarray, up: np.ndarray, depth: float, rise: float) -> np.ndarray | None:
+def _blend_rings(
+    p: np.ndarray, centre: np.ndarray, up: np.ndarray, depth: float, rise: float, sense: float
+) -> np.ndarray | None:
     """The new vertices of the blend, rows of len(p) from the loop ``p`` (excluded) up to the
     plane ``depth`` above it (the last row): each loop vertex swept along the arc that leaves it
-    at ``rise`` above the outward radial and turns down to meet the plane level, tangent to it.
-    None if the arc would pass the axis."""
+    at ``rise`` above the radial (``sense`` as ``_rise_angle``) and turns to meet the plane
+    level, tangent to it. None if the arc would pass the axis."""
     radius = depth / (1 - np.cos(rise))
     d = p - centre
-    radial = unit(d - np.outer(d @ up, up))
+    radial = sense * unit(d - np.outer(d @ up, up))
     r0 = float(_radius_height(d, up)[:, 0].mean())
-    if r0 - radius * (1 - np.sin(rise)) <= 0 and rise > np.pi / 2:
+    # along the radial the arc moves by radius (sin rise - sin φ), φ from rise down to 0
+    back = radius * ((1.0 if rise > np.pi / 2 else np.sin(rise)) - np.sin(rise))
+    if r0 - (back if sense > 0 else radius * np.sin(rise)) <= 0:
         return None
     step = float(loop_edge_lengths(p).mean())
     rows = int(np.clip(np.ceil(radius * rise / max(step, 1e-300)), *_ROWS))
@@ -181,13 +204,13 @@ def _band_faces(loop: np.ndarray, rows: np.ndarray) -> np.ndarray:
     return np.concatenate([np.stack([b, a, c], -1).reshape(-1, 3), np.stack([b, c, d], -1).reshape(-1, 3)])
 
 
-def _plane_patch(ctx: FillContext, plane: SurfaceFit, outer: np.ndarray, top: np.ndarray, first_new: int):
-    """The flat patch between ``outer`` and the blend's top row ``top`` (an inner loop of new
-    vertices, in ``ctx.vertices``): ``patch_developed`` of the two joined by a seam."""
-    polygon = seamed_polygon(ctx.vertices, plane, [outer, top])
+def _plane_patch(ctx: FillContext, plane: SurfaceFit, outer: np.ndarray, inner: np.ndarray, first_new: int):
+    """The flat patch between its rims ``outer`` and ``inner`` (one of them the blend's top row of
+    new vertices, in ``ctx.vertices``): ``patch_developed`` of the two joined by a seam."""
+    polygon = seamed_polygon(ctx.vertices, plane, [outer, inner])
     if polygon is None:
         return None
-    if not inside(plane.to_plane(ctx.vertices[outer]), plane.to_plane(ctx.vertices[top])).all():
+    if not inside(plane.to_plane(ctx.vertices[outer]), plane.to_plane(ctx.vertices[inner])).all():
         return None
     old = np.flatnonzero(polygon < ctx.mesh.nv)  # input vertices
     existing = old[existing_pairs(ctx.mesh, polygon[old])]

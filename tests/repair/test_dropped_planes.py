@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.repair.crossings import crossing_pairs
+from tests.repair.surface import point_surface_distance
 from tests.repair.test_bands import _circle, ring_solid
 from tests.repair.test_holes import assert_closed_consistent, border_loops, volume
 from tests.repair.test_multiface import assert_rebuilt, extruded, filled, genus_and_shells
@@ -97,3 +99,44 @@ def test_dropped_top_and_its_rounded_edge_are_rebuilt_round_with_the_hole_kept()
     top = new[np.abs(new[:, 2] - 4.0) < 1e-9]
     assert np.hypot(top[:, 0], top[:, 1]).max() == pytest.approx(4.5, rel=1e-6)  # the fillet's edge
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=2e-2)  # the two rows' chords cut 1.4 %
+
+
+def elliptic_rounded_rectangle(w: float, h: float, a: float, b: float, m: int, k: int) -> np.ndarray:
+    """The rectangle [0, w] × [0, h], anticlockwise, each side in m steps, its (w, h) corner
+    rounded by the quarter ellipse of semi-axes a (along the first axis) and b, in k steps: a
+    round that no circle, hence no cylinder, fits."""
+    t = np.linspace(0.0, 1.0, m + 1)[:-1]
+    angle = np.linspace(0.0, np.pi / 2, k + 1)[:-1]
+    arc = np.column_stack([w - a + a * np.cos(angle), h - b + b * np.sin(angle)])
+    return np.concatenate([np.column_stack([w * t, 0 * t]), np.column_stack([w + 0 * t, (h - b) * t]), arc,
+                           np.column_stack([w - a - (w - a) * t, h + 0 * t]), np.column_stack([0 * t, h * (1 - t)])])
+
+
+def test_plane_dropped_with_a_free_form_round_beside_it_is_closed_on_the_plane():
+    # a 12-long bar of a 10 × 6 profile, one long edge rounded by a quarter ellipse (1.5 across,
+    # 1 down): its top and the round dropped. The loop runs on the top's plane but for the
+    # round's rim, which fits no surface. Fairing bulged the patch over the plane (on main 1.9
+    # off the bar, 14 % more volume); the plane, sloping to the round's rim at its edge, stays
+    # within the round's depth of the bar
+    v, f = extruded(elliptic_rounded_rectangle(10.0, 6.0, 1.5, 1.0, 4, 6), 12.0, 6)
+    c = v[f].mean(axis=1)
+    side = ~(f >= len(v) - 2).any(axis=1)
+    top = side & (np.abs(c[:, 2] - 6.0) < 1e-9)
+    rounded = side & (c[:, 1] > 8.5 + 1e-9) & (c[:, 2] > 5.0 + 1e-9)
+    dropped = top | rounded
+    kept = f[~dropped]
+    assert len(border_loops(kept)) == 1
+
+    r, _ = filled(v, f, dropped)
+
+    (rep,) = r.reports
+    assert rep.method == "dp_refined_faces" and rep.note.startswith("plane through")
+    assert_closed_consistent(r.faces)
+    assert len(crossing_pairs(r.vertices, r.faces)) == 0
+    new = r.vertices[len(v):]
+    assert np.abs(new[:, 2] - 6.0).max() < 1e-9  # on the plane
+    added = r.vertices[r.faces[len(kept):]].mean(axis=1)
+    truth = np.concatenate([v[f].mean(axis=1), v[np.unique(f)]])
+    assert point_surface_distance(np.concatenate([new, added]), v, f).max() <= 0.6  # the round is 1 deep
+    assert point_surface_distance(truth, r.vertices, r.faces).max() <= 0.6
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=2e-2)

@@ -36,7 +36,9 @@
    sharp edges where the surfaces meet (method ``"dp_refined_faces"``); the planar loops
    inside such a loop's box are offered as inner loops of its planar faces (a plate's face
    dropped with its edge face leaves its bolt holes' rims), filled with it before the small
-   loops are.
+   loops are. A loop mostly on one plane whose rest dips off it, on a face no surface fits (a
+   B-spline round beside the plane), is filled on that plane, the vertices off it staying where
+   they are (``fringe.py``).
 
 Small loops that share no vertex with another loop and have no existing chord are
 independent; they are triangulated together, one batched DP per loop size. So are the planar
@@ -70,6 +72,7 @@ from worker.repair.holes.batched import fill_small_batched
 from worker.repair.holes.blend import blend_candidates, fill_blend
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import MeshEdges
+from worker.repair.holes.fringe import fill_fringed_plane
 from worker.repair.holes.hole_reports import fill_area, hole_report
 from worker.repair.holes.inner_loops import across_with_inner
 from worker.repair.holes.loops import drop_repeats, pinched, simple_cycles
@@ -271,6 +274,9 @@ def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int, *, fit: bool = 
             across = fill_across_faces(ctx, loop, first_new)
             if across is not None:
                 return across[0]
+            fringed = fill_fringed_plane(ctx, loop, first_new)
+            if fringed is not None:
+                return fringed
         split = fill_pinched(ctx, loop, first_new, fill_one) if pinched(ctx.vertices[loop]) else None
         if split is not None:
             return dataclasses.replace(split, note="; ".join([*notes, split.note or ""]).strip("; ") or None)

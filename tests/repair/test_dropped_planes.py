@@ -9,7 +9,7 @@ import pytest
 
 from tests.repair.crossings import crossing_pairs
 from tests.repair.surface import point_surface_distance
-from tests.repair.test_bands import _circle, ring_solid
+from tests.repair.test_bands import _circle, _square, ring_solid
 from tests.repair.test_holes import assert_closed_consistent, border_loops, volume
 from tests.repair.test_multiface import assert_rebuilt, extruded, filled, genus_and_shells
 from worker.repair.holes.fill import fill_holes
@@ -140,3 +140,44 @@ def test_plane_dropped_with_a_free_form_round_beside_it_is_closed_on_the_plane()
     assert point_surface_distance(np.concatenate([new, added]), v, f).max() <= 0.6  # the round is 1 deep
     assert point_surface_distance(truth, r.vertices, r.faces).max() <= 0.6
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=2e-2)
+
+
+def plate_with_round_hole(n: int, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A 12 × 12 × 4 plate with a hole of radius 2 whose top edge is rounded by a quarter
+    ellipse (from radius 3.5 on the top down to the wall at z = 3: 1.5 across, 1 down) in k rows,
+    each ring of n chords. Returns (v, f, mask of the top's faces and of the round's half over
+    angles 0°–180°)."""
+    t = np.linspace(0.0, np.pi / 2, k + 1)
+    rounded = [(_circle(3.5 - 1.5 * np.sin(a), n), 3.0 + np.cos(a)) for a in t]
+    v, f, label = ring_solid([(_square(4), 0.0), (_square(4), 4.0), *rounded, (_circle(2.0, n), 1.5), (_circle(2.0, n), 0.0)])
+    c = v[f].mean(axis=1)
+    half = (label >= 2) & (label <= k + 1) & (c[:, 1] > 0)
+    return v, f, (label == 1) | half
+
+
+def test_plane_dropped_with_half_a_free_form_round_into_its_hole_keeps_the_hole():
+    # the plate's top and the half of its hole's round over 0°–180° dropped: the outer loop on the
+    # top's plane, the inner one on it where the round is kept and 1 below it where it is not.
+    # A disc over the outer loop closed the hole (on main: genus 0, 1.96 off the plate); the
+    # plane with the inner loop as its hole slopes to the round's rim at its edge
+    v, f, dropped = plate_with_round_hole(24, 4)
+    assert_closed_consistent(f) and genus_and_shells(f) == (1, 1)
+    kept = f[~dropped]
+    loops = border_loops(kept)
+    assert sorted(len(lp) for lp in loops) == [16, 32]
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    outer, inner = sorted(r.reports, key=lambda rep: -rep.triangles_added)
+    assert outer.method == inner.method == "dp_refined_faces"
+    assert outer.note.startswith("plane with an inner loop up to 1 off it") and inner.triangles_added == 0
+    assert_closed_consistent(r.faces)
+    assert genus_and_shells(r.faces) == (1, 1)
+    assert len(crossing_pairs(r.vertices, r.faces)) == 0
+    new = r.vertices[len(v):]
+    assert np.abs(new[:, 2] - 4.0).max() < 1e-9  # on the plane
+    added = r.vertices[r.faces[len(kept):]].mean(axis=1)
+    truth = np.concatenate([v[f].mean(axis=1), v[np.unique(f)]])
+    assert point_surface_distance(np.concatenate([new, added]), v, f).max() <= 0.5  # the round is 1 deep
+    assert point_surface_distance(truth, r.vertices, r.faces).max() <= 0.5
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-2)

@@ -38,7 +38,7 @@
    dropped with its edge face leaves its bolt holes' rims), filled with it before the small
    loops are. A loop mostly on one plane whose rest dips off it, on a face no surface fits (a
    B-spline round beside the plane), is filled on that plane, the vertices off it staying where
-   they are (``fringe.py``).
+   they are (``fringe.py``); so is, before, a planar loop with such an inner loop, as its hole.
 
 Small loops that share no vertex with another loop and have no existing chord are
 independent; they are triangulated together, one batched DP per loop size. So are the planar
@@ -72,7 +72,7 @@ from worker.repair.holes.batched import fill_small_batched
 from worker.repair.holes.blend import blend_candidates, fill_blend
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import MeshEdges
-from worker.repair.holes.fringe import fill_fringed_plane
+from worker.repair.holes.fringe import fill_fringed_group, fill_fringed_plane, fringe_groups
 from worker.repair.holes.hole_reports import fill_area, hole_report
 from worker.repair.holes.inner_loops import across_with_inner
 from worker.repair.holes.loops import drop_repeats, pinched, simple_cycles
@@ -166,6 +166,12 @@ def fill_holes(
             blended = fill_blend(ctx, clean[rim_out], clean[rim_in], fills.n_points)
             if blended is not None:
                 fills.add_group(ctx, [rim_out, rim_in], blended[0], [blended[1]])
+    # 2c. a dropped plane with an inner loop dipping off it, on a face no surface fits
+    for flat_out, dipping in fringe_groups(verts, clean, fills.together, fair_min_vertices):
+        if not fills.together[[flat_out, dipping]].any():
+            made = fill_fringed_group(ctx, clean[flat_out], clean[dipping], fills.n_points)
+            if made is not None:
+                fills.add_group(ctx, [flat_out, dipping], *made)
     # 3. a loop across several dropped faces with the inner loops of its planar ones
     tried: set[int] = set()
     for k, inner in across_with_inner(verts, clean, fills.together, fair_min_vertices, max_dp_vertices):

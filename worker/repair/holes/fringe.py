@@ -10,18 +10,29 @@ the patch out of the part. The plane through the longest planar arc between two 
 loop is the dropped plane: the loop is developed onto it, triangulated, refined and lifted onto
 it as ``on_surface.patch_on`` does. The triangles along the off-plane arc slope from the plane
 to it and stand for the free-form face, off its true shape by no more than its bulge over them.
+
+So is a planar outer loop with an inner loop that touches its plane and dips off it on one side
+(``fringe_groups``): the plane dropped with a free-form face around a feature inside it (a
+round down into a pocket), filled as one flat patch with the inner loop as its hole
+(``fill_fringed_group``); a disc over the outer loop would cover the feature.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
 from worker.repair.geometry import loop_edge_lengths
 from worker.repair.holes.context import Fill, FillContext
-from worker.repair.holes.loops import fit_tolerance, pinched
+from worker.repair.holes.edges import existing_pairs
+from worker.repair.holes.inner_loops import signed_area
+from worker.repair.holes.loops import LoopPoints, fit_tolerance, pinched
 from worker.repair.holes.meeting import corners
 from worker.repair.holes.multiface import MAX_CORNERS, METHOD, straight
 from worker.repair.holes.patch import patch_developed
+from worker.repair.holes.planar import flat_loops, seamed_polygon
+from worker.repair.holes.polygon2d import inside
 from worker.repair.holes.surface_fit import fit_surface
 from worker.repair.holes.surfaces import SurfaceFit
 
@@ -78,3 +89,57 @@ def _longest_planar_arc(pts: np.ndarray, at: np.ndarray, tol: float) -> tuple[Su
         if plane is not None and not straight(arc, tol):
             return plane, share
     return None
+
+
+def fringe_groups(verts: np.ndarray, loops: Sequence[np.ndarray], skip: np.ndarray, min_vertices: int) -> list[tuple[int, int]]:
+    """Pairs (outer, inner) of loops not in ``skip`` (filled already), of ``min_vertices`` or more:
+    the outer planar, the inner not, with a vertex on the outer's plane and the others off it on
+    one side by at most ``MAX_DIP`` of the outer's extent, inside the outer seen along its normal
+    and running the other way; and no other loop inside the outer near its plane (another face
+    dropped there, whose loops the planar fills take)."""
+    ring = LoopPoints.of(loops)
+    try_ = ~np.asarray(skip, dtype=bool) & (ring.length >= min_vertices) & ~ring.repeated()
+    planar = flat_loops(verts, loops, try_)
+    flat = {q[0] for q in planar}
+    others = [k for k in np.flatnonzero(try_).tolist() if k not in flat]
+    pairs = []
+    for k, p, normal, _, size, tol in planar:
+        e = np.linalg.svd(np.eye(3) - np.outer(normal, normal))[0][:, :2]  # the plane's axes
+        outer_2d = p @ e
+        near = []
+        for i in others:
+            off = (verts[loops[i]] - p[0]) @ normal
+            if not (off.max() <= tol or off.min() >= -tol) or np.abs(off).max() > MAX_DIP * size:
+                continue
+            inner_2d = verts[loops[i]] @ e
+            if inside(outer_2d, inner_2d).all():
+                near.append(i)
+                if np.abs(off).min() <= tol and signed_area(inner_2d) * signed_area(outer_2d) < 0:
+                    pairs.append((k, i))
+        if len(near) > 1:  # more than one loop there: not one free-form face beside the plane
+            pairs = [pair for pair in pairs if pair[0] != k]
+    return pairs
+
+
+def fill_fringed_group(ctx: FillContext, outer: np.ndarray, inner: np.ndarray, first_new: int) -> tuple[Fill, list[Fill]] | None:
+    """The flat patch on the plane of ``outer`` with ``inner`` as its hole, joined by a seam, the
+    inner loop's vertices off the plane where they are (a pair of ``fringe_groups``): the fill of
+    ``outer`` and a face-less one of ``inner``; None if the seam or the development fails."""
+    tol = fit_tolerance(ctx.vertices[outer])
+    plane = fit_surface(ctx.vertices[outer], tol, kinds=("plane",)) if tol > 0 else None
+    if plane is None:
+        return None
+    polygon = seamed_polygon(ctx.vertices, plane, [outer, inner])
+    if polygon is None:
+        return None
+    patch = patch_developed(
+        ctx, plane, polygon, plane.to_plane(ctx.vertices[polygon]), existing_pairs(ctx.mesh, polygon),
+        first_new=first_new, allow_clashes=False,
+    )
+    if patch is None:
+        return None
+    faces, points, note = patch
+    dip = float(plane.distance(ctx.vertices[inner]).max())
+    about = f"plane with an inner loop up to {dip:.3g} off it on a face no surface fits, joined to it by the plane's triangles"
+    partner = Fill(inner, np.empty((0, 3), np.int64), np.empty((0, 3)), METHOD, f"{about}: filled with its outer loop")
+    return Fill(outer, faces, points, METHOD, about + (f"; {note}" if note else "")), [partner]

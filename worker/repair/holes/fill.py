@@ -28,14 +28,17 @@
    Two more shapes of dropped face span several loops and are filled first, as one patch: a
    whole cylinder or cone face (two loops once around one axis: a band) and a planar face with
    inner loops (cut open by seams to the outer loop); the other loops' reports say so. So is a
-   planar face dropped with the blend from it down to a circle inside it, off its plane
-   (``blend.py``: the arc tangent to the surface beside the circle and to the plane).
+   planar face dropped with the blend from it down to a circle inside it, off its plane, or in
+   from a circle around it (``blend.py``: the arc tangent to the surface beside the circle and
+   to the plane).
 5. A loop that no one surface fits may run across two or three dropped faces (``multiface.py``):
    it is cut where the surface changes, each face rebuilt on its own fitted surface and the
    sharp edges where the surfaces meet (method ``"dp_refined_faces"``); the planar loops
    inside such a loop's box are offered as inner loops of its planar faces (a plate's face
    dropped with its edge face leaves its bolt holes' rims), filled with it before the small
-   loops are.
+   loops are. A loop mostly on one plane whose rest dips off it, on a face no surface fits (a
+   B-spline round beside the plane), is filled on that plane, the vertices off it staying where
+   they are (``fringe.py``); so is, before, a planar loop with such an inner loop, as its hole.
 
 Small loops that share no vertex with another loop and have no existing chord are
 independent; they are triangulated together, one batched DP per loop size. So are the planar
@@ -69,6 +72,7 @@ from worker.repair.holes.batched import fill_small_batched
 from worker.repair.holes.blend import blend_candidates, fill_blend
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import MeshEdges
+from worker.repair.holes.fringe import fill_fringed_group, fill_fringed_plane, fringe_groups
 from worker.repair.holes.hole_reports import fill_area, hole_report
 from worker.repair.holes.inner_loops import across_with_inner
 from worker.repair.holes.loops import drop_repeats, pinched, simple_cycles
@@ -156,12 +160,18 @@ def fill_holes(
         made = fill_planar_group(ctx, [clean[k] for k in group], fills.n_points)
         if made is not None:
             fills.add_group(ctx, group, *made)
-    # 2b. a dropped plane and the blend from it down to a circle inside it, off its plane
+    # 2b. a dropped plane and the blend from it to a circle off its plane, inside it or around it
     for rim_out, rim_in in blend_candidates(verts, clean, fills.together, TUBE_MIN_VERTICES):
         if not fills.together[[rim_out, rim_in]].any():
             blended = fill_blend(ctx, clean[rim_out], clean[rim_in], fills.n_points)
             if blended is not None:
                 fills.add_group(ctx, [rim_out, rim_in], blended[0], [blended[1]])
+    # 2c. a dropped plane with an inner loop dipping off it, on a face no surface fits
+    for flat_out, dipping in fringe_groups(verts, clean, fills.together, fair_min_vertices):
+        if not fills.together[[flat_out, dipping]].any():
+            made = fill_fringed_group(ctx, clean[flat_out], clean[dipping], fills.n_points)
+            if made is not None:
+                fills.add_group(ctx, [flat_out, dipping], *made)
     # 3. a loop across several dropped faces with the inner loops of its planar ones
     tried: set[int] = set()
     for k, inner in across_with_inner(verts, clean, fills.together, fair_min_vertices, max_dp_vertices):
@@ -270,6 +280,9 @@ def fill_one(ctx: FillContext, loop: np.ndarray, first_new: int, *, fit: bool = 
             across = fill_across_faces(ctx, loop, first_new)
             if across is not None:
                 return across[0]
+            fringed = fill_fringed_plane(ctx, loop, first_new)
+            if fringed is not None:
+                return fringed
         split = fill_pinched(ctx, loop, first_new, fill_one) if pinched(ctx.vertices[loop]) else None
         if split is not None:
             return dataclasses.replace(split, note="; ".join([*notes, split.note or ""]).strip("; ") or None)

@@ -11,7 +11,7 @@ from worker.repair.holes.context import FillContext
 from worker.repair.holes.fairing import fair_vertices, refine_patch
 from worker.repair.holes.loops import positions
 from worker.repair.holes.polygon2d import chords_leaving, same_side
-from worker.repair.holes.surfaces import SurfaceFit
+from worker.repair.holes.surfaces import Developed
 from worker.repair.holes.triangulate import min_weight_batch
 from worker.repair.tolerances import (
     OUTSIDE_CHORD,
@@ -20,7 +20,7 @@ from worker.repair.tolerances import (
 
 def patch_developed(
     ctx: FillContext,
-    developed: SurfaceFit,
+    developed: Developed,
     polygon: np.ndarray,
     uv: np.ndarray,
     existing: np.ndarray,

@@ -10,7 +10,7 @@ from worker.repair.geometry import (
     corner_normals,
     orient2d,
 )
-from worker.repair.holes.surfaces import SurfaceFit
+from worker.repair.holes.surfaces import Developed
 
 
 def chords_leaving(uv: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray | None:
@@ -119,7 +119,7 @@ def inside(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
     return (straddle & (x < x_cross)).sum(axis=-1) % 2 == 1
 
 
-def same_side(fit: SurfaceFit, flat: np.ndarray, lifted: np.ndarray, tris: np.ndarray) -> bool:
+def same_side(fit: Developed, flat: np.ndarray, lifted: np.ndarray, tris: np.ndarray) -> bool:
     """Whether the lifted patch has no fold: every triangle that has area in the developed plane
     faces the same way as there, relative to the surface normal (flat : (N, 3) with z = 0)."""
     t2 = flat[tris][:, :, :2]

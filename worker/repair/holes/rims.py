@@ -13,14 +13,14 @@ import numpy as np
 
 from worker.repair.holes.context import FillContext
 from worker.repair.holes.loops import fit_tolerance
-from worker.repair.holes.surfaces import SurfaceFit
+from worker.repair.holes.surfaces import Developed
 
 # Heights along the axis count as level with a rim within this many of its fit tolerances (a
 # plane square to the axis beside the rim; a sphere around a small hole rises farther one ring out).
 _LEVEL_TOLERANCES = 10.0
 
 
-def runs_away_from_band(ctx: FillContext, rim: np.ndarray, other: np.ndarray, fit: SurfaceFit) -> bool:
+def runs_away_from_band(ctx: FillContext, rim: np.ndarray, other: np.ndarray, fit: Developed) -> bool:
     """Whether every vertex of the faces around ``rim`` (loop vertices, one end of the band on
     ``fit``'s axis) lies level with the rim or beyond it, on the side away from ``other`` (the
     band's other end): the faces beside the rim do not reach into the band."""

@@ -4,6 +4,7 @@ and the frame helpers the fits build it with."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -12,6 +13,26 @@ from worker.repair.geometry import cross_rows
 SurfaceKind = str  # "plane" | "sphere" | "cylinder" | "cone"
 
 
+class Developed(Protocol):
+    """What the patches developed onto the plane ask of a surface: a ``SurfaceFit``, or a band of
+    another surface with a map of its own (``grooves.TorusBand``)."""
+
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def origin(self) -> np.ndarray: ...
+
+    @property
+    def axis(self) -> np.ndarray: ...
+
+    def distance(self, points: np.ndarray) -> np.ndarray: ...
+
+    def normals(self, points: np.ndarray) -> np.ndarray: ...
+
+    def curvature_radius(self, points: np.ndarray) -> float: ...
+
+    def from_plane(self, uv: np.ndarray) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)

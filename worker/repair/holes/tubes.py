@@ -4,17 +4,20 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
-from worker.repair.geometry import cross_rows, ranges
+from worker.repair.geometry import cross_rows, loop_edge_lengths, ranges
 from worker.repair.holes.band_fit import Circle, band_surface, loop_circle
 from worker.repair.holes.context import Fill, FillContext
 from worker.repair.holes.edges import existing_pairs
+from worker.repair.holes.grooves import TorusBand, groove_torus
 from worker.repair.holes.loops import LoopPoints, cyclic_successors, fit_tolerance
 from worker.repair.holes.on_surface import curved_surroundings
 from worker.repair.holes.patch import patch_developed
 from worker.repair.holes.rims import runs_away_from_band
+from worker.repair.holes.surfaces import SurfaceFit
 from worker.repair.tolerances import (
     BAND_CLEARANCE,
     TUBE_MAX_LENGTH,
@@ -230,7 +233,8 @@ def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new
     band = band_surface(ctx.vertices[first], ctx.vertices[second], tol) if tol > 0 else None
     if band is None:
         return None
-    fit, distance = band
+    cone, distance = band
+    fit: SurfaceFit | TorusBand = (groove_torus(ctx, first, second, tol) if cone.kind == "cone" else None) or cone
     turns = []
     for loop in (first, second):
         step = np.diff(np.unwrap(fit.azimuth(ctx.vertices[np.append(loop, loop[0])])))
@@ -244,24 +248,30 @@ def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new
     b_loop = np.roll(b_loop, -j0)
     theta_b = np.unwrap(fit.azimuth(ctx.vertices[np.append(b_loop, b_loop[0])]))
     theta_b += theta_a[-1] - theta_b[0] + np.angle(np.exp(1j * (theta_b[0] - theta_a[-1])))
-    polygon = np.concatenate([a_loop, a_loop[:1], b_loop, b_loop[:1]])
-    angle = np.concatenate([theta_a, theta_b])
+    polygon, angle, seam = _cut_open(ctx, fit, a_loop, b_loop, theta_a, theta_b)
+    nv = len(ctx.vertices)
+    ext = replace(ctx, vertices=np.concatenate([ctx.vertices, seam]))
     mid = 0.5 * (angle.min() + angle.max())
     developed = fit.turned(mid)
-    uv = developed.to_plane(ctx.vertices[polygon], angle - mid)
-    existing = existing_pairs(ctx.mesh, polygon)
-    patch = patch_developed(ctx, developed, polygon, uv, existing, first_new=first_new, allow_clashes=False)
+    uv = developed.to_plane(ext.vertices[polygon], angle - mid)
+    kept = np.flatnonzero(polygon < nv)
+    existing = kept[existing_pairs(ctx.mesh, polygon[kept])]
+    patch = patch_developed(ext, developed, polygon, uv, existing, first_new=nv + len(seam), allow_clashes=False)
     if patch is None:
         return None
+    faces, points, note = patch
+    faces = np.where(faces >= nv, faces - nv + first_new, faces)
+    points = np.concatenate([seam, points])
     for loop, other in ((first, second), (second, first)):  # a hole in a curved surface (a sphere's two opposite holes)
         if not runs_away_from_band(ctx, loop, other, fit) and curved_surroundings(
             ctx, loop, fit_tolerance(ctx.vertices[loop])
         ) is not None:
             return None
-    faces, points, note = patch
-    method = f"dp_refined_{fit.kind}"
+    method = "dp_refined_faces" if isinstance(fit, TorusBand) else f"dp_refined_{fit.kind}"
     shape = (
-        f"radius {fit.radius:.4g}" if fit.kind == "cylinder" else f"half-angle {np.degrees(fit.angle):.3g}°"
+        f"radius {fit.radius:.4g}" if fit.kind == "cylinder"
+        else f"radii {fit.major:.4g} and {fit.radius:.4g}, square to the plane at its rim" if isinstance(fit, TorusBand)
+        else f"half-angle {np.degrees(fit.angle):.3g}°"
     )
     about = f"band of a {fit.kind} between two loops ({shape}, max distance {fit.residual:.2g})"
     off = distance > tol
@@ -272,3 +282,23 @@ def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new
         second, np.empty((0, 3), np.int64), np.empty((0, 3)), method, f"{about}: filled with its partner"
     )
     return Fill(first, faces, points, method, note), partner
+
+
+def _cut_open(
+    ctx: FillContext, fit: SurfaceFit | TorusBand, a_loop: np.ndarray, b_loop: np.ndarray, theta_a: np.ndarray,
+    theta_b: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The band cut open from the first vertex of ``a_loop`` to the first of ``b_loop``: the polygon
+    (vertex ids, the seam's new ones numbered from len(ctx.vertices)), each vertex's angle about
+    the axis (unwrapped: the two sides of the seam a turn apart) and the seam's new points. A
+    cylinder's or cone's seam is a straight edge on it; a torus's follows its profile arc."""
+    a0, b0 = ctx.vertices[a_loop[0]], ctx.vertices[b_loop[0]]
+    if isinstance(fit, TorusBand):
+        step = float(loop_edge_lengths(ctx.vertices[np.concatenate([a_loop, b_loop])]).mean())
+        seam, turn = fit.seam(a0, b0, (float(theta_a[-1]), float(theta_b[0])), step)
+    else:
+        seam, turn = np.empty((0, 3)), np.empty(0)
+    ids = len(ctx.vertices) + np.arange(len(seam))
+    polygon = np.concatenate([a_loop, a_loop[:1], ids, b_loop, b_loop[:1], ids[::-1]])
+    back = (turn + theta_b[-1] - theta_b[0])[::-1]
+    return polygon, np.concatenate([theta_a, turn, theta_b, back]), seam

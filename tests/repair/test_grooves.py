@@ -15,7 +15,7 @@ from worker.repair.holes.fill import fill_holes
 
 TOP = 4.0
 GROOVE = (2.5, 1.2)  # the dropped groove's centre circle radius and profile radius, centred at z = TOP
-OTHER = (4.0, 1.0)  # the groove that crosses it, further out
+OTHER = (3.3, 0.7)  # the groove that crosses it, its outer wall beyond the dropped one's
 
 
 def _arc(centre: float, radius: float, phi: np.ndarray) -> list[tuple[float, float]]:
@@ -40,7 +40,7 @@ def grooved_plate(chamfer: bool, n_groove: int, n_other: int) -> tuple[np.ndarra
     phi_o = float(np.arctan2(z_m - TOP, rho_m - OTHER[0]))
     if chamfer:
         lip = -np.pi / 6  # where the chamfer leaves the outer groove
-        outer = [(OTHER[0] + OTHER[1] + 0.3, TOP)] + _arc(*OTHER, np.linspace(lip, phi_o, 4))
+        outer = [(OTHER[0] + OTHER[1] + 0.2, TOP)] + _arc(*OTHER, np.linspace(lip, phi_o, 4))
         groove = _arc(*GROOVE, np.linspace(phi_m, -np.pi, 7))[1:]
         drop = (0, 1)  # the chamfer: from the top's rim to the lip
     else:
@@ -76,8 +76,9 @@ def test_dropped_groove_crossed_by_another_is_rebuilt_on_its_torus(n_groove, n_o
     new = r.vertices[len(v):]
     assert len(new) and groove_distance(new).max() < 1e-9
     assert new[:, 2].min() < TOP - 0.99 * GROOVE[1]  # down to the groove's bottom, not across it
-    rows = GROOVE[1] * (1 - np.cos(np.radians(12)))  # the truth's own chords: 6 rows down the groove
-    sag = (GROOVE[0] + GROOVE[1]) * (1 - np.cos(np.pi / min(n_groove, n_other))) + rows
+    # beyond the chords of the truth's and the patch's tessellations of the torus, no deviation
+    chords = [groove_distance(p[t].mean(axis=1)).max() for p, t in ((v, f[dropped]), (r.vertices, r.faces[len(kept):]))]
+    sag = float(sum(chords))
     assert_rebuilt(r, v, f, len(kept), sag=sag, genus=1)
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=2e-3)
 

@@ -33,10 +33,6 @@ _PROFILE_SAMPLES = 513
 # this share of their spread of it; a circle this many spreads wide is a line.
 _PROFILE_FIT = 1e-3
 _MAX_PROFILE_RADIUS = 1e3
-# A blend's set-backs from the edge it replaced agree within this share; a wall beside it runs
-# along the axis within this slope.
-_SETBACK_SLACK = 0.25
-_WALL_SLOPE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -192,10 +188,9 @@ def _mean_normal(ctx: FillContext, loop: np.ndarray) -> np.ndarray:
 def _blend(ctx: FillContext, rim: np.ndarray, other: np.ndarray, centre: np.ndarray, axis: np.ndarray,
            p_rim: np.ndarray, p_other: np.ndarray) -> bool:
     """Whether the band may blend the rim's plane into the faces beside ``other``: continued
-    across their loops (in the profile half-plane: distance from the axis, height) the two meet,
-    at an edge as far from both loops (the set-backs of a fillet, or of a chamfer by one
-    distance) or from a wall along the axis (a hole's or a boss's: a countersink, a chamfer).
-    True also when the faces beside ``other`` follow no profile (nothing says otherwise)."""
+    across their loops (in the profile half-plane: distance from the axis, height, each along
+    its tangent there) the two meet, at the edge a fillet or a chamfer would have replaced. True
+    also when the faces beside ``other`` follow no profile (nothing says otherwise)."""
     into_rim = _into_band(_profile(ctx, rim, centre, axis), p_rim, np.array([1.0, 0.0]))
     beside = _profile(ctx, other, centre, axis)
     tangent = _profile_tangent(beside, p_other)
@@ -206,9 +201,7 @@ def _blend(ctx: FillContext, rim: np.ndarray, other: np.ndarray, centre: np.ndar
     if abs(np.linalg.det(system)) < 1e-9:
         return False  # parallel: they never meet
     s, u = np.linalg.solve(system, p_other - p_rim)  # p_rim + s·into_rim = p_other + u·into_other
-    if not (s > 0 and u > 0):
-        return False
-    return abs(into_other[0]) <= _WALL_SLOPE or abs(s - u) <= _SETBACK_SLACK * max(s, u)
+    return bool(s > 0 and u > 0)
 
 
 def _profile(ctx: FillContext, loop: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> np.ndarray:

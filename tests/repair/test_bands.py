@@ -164,6 +164,50 @@ def test_dropped_plane_and_fillet_into_a_hole_are_rebuilt_round(wall_foot):
     assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=5e-3)
 
 
+def rounded_disc(n_wall: int, n_hole: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A disc of radius 5 and height 4 with a through-hole of radius 1.5, its top outer edge
+    rounded by a fillet of radius 1 (a quarter torus from the wall at z = 3 to the top at radius
+    4), each face with its own chord counts. Returns (v, f, mask of the top's and the fillet's faces)."""
+    phi = np.linspace(0.0, np.pi / 2, 6)
+    arc = [(4.0 + np.cos(p), 3.0 + np.sin(p)) for p in phi]  # from the wall's top to the plane
+    rings = [(_circle(5.0, n_wall), z) for z in (0.0, 1.5)]
+    rings += [(_circle(r, 28), z) for r, z in arc] + [(_circle(1.5, n_hole), z) for z in (4.0, 2.5, 1.0, 0.0)]
+    rings[2] = (_circle(5.0, n_wall), 3.0)  # the fillet's first row is the wall's top circle
+    v, f, label = ring_solid(rings)
+    return v, f, (label >= 2) & (label <= 7)
+
+
+def rounded_disc_distance(p: np.ndarray) -> np.ndarray:
+    """(k,) distance of points (k, 3) on the dropped faces to the true fillet and top."""
+    r, z = np.hypot(p[:, 0], p[:, 1]), p[:, 2]
+    fillet = np.abs(np.hypot(r - 4.0, z - 3.0) - 1.0)
+    return np.where(r <= 4.0, np.abs(z - 4.0), fillet)
+
+
+def test_dropped_top_and_its_rounded_outer_edge_are_rebuilt_round():
+    # the top (around the hole) and the fillet rounding its outer edge dropped: the hole's rim on
+    # the top's plane is left inside the wall's top circle, 1 below it; a flat disc on the wall's
+    # circle would cut the part's top off at z = 3. The wall's direction at its rim and the plane
+    # give the fillet's arc, turning in from the circle
+    v, f, dropped = rounded_disc(24, 16)
+    assert_closed_consistent(f) and genus_and_shells(f) == (1, 1)
+    kept = f[~dropped]
+    loops = border_loops(kept)
+    assert sorted(len(lp) for lp in loops) == [16, 24]
+
+    r = fill_holes(v, kept, loops, fair_min_vertices=12)
+
+    assert [rep.method for rep in r.reports] == ["dp_refined_faces"] * 2
+    assert all("blend out and down to an outer circle" in rep.note for rep in r.reports)
+    new = r.vertices[len(v):]
+    assert len(new) and rounded_disc_distance(new).max() < 1e-9
+    assert new[:, 2].max() == pytest.approx(4.0, abs=1e-12)
+    # beyond the chords of the truth's and the patch's tessellations of the fillet, no deviation
+    chords = [rounded_disc_distance(p[t].mean(axis=1)).max() for p, t in ((v, f[dropped]), (r.vertices, r.faces[len(kept):]))]
+    assert_rebuilt(r, v, f, len(kept), sag=float(sum(chords)), genus=1)
+    assert volume(r.vertices, r.faces) == pytest.approx(volume(v, f), rel=1e-2)  # the blend: 2 rows down the arc, the truth 5
+
+
 def test_dropped_plane_with_another_loop_inside_gets_no_blend():
     # a second hole's rim on the dropped top: some other face was dropped there too, and the
     # planar fill of the top with its inner loops takes them, not a blend

@@ -7,7 +7,10 @@ face. A disc on each would leave the dimple or the hole covered twice (a pocket 
 the hole filled in). The blend is rebuilt as a surface of revolution about the circle's axis whose
 profile is the circular arc that leaves the circle tangent to the curved face beside it and
 meets the plane tangent to it (the round a fillet makes); the plane is filled between the outer
-loop and the arc's top circle.
+loop and the arc's top circle. The same holds turned inside out: a plane dropped with the fillet
+that rounded its outer edge into a wall (a cylinder's or a boss's top) leaves the wall's top
+circle and, inside it on the plane, the loop of a hole or a dimple in the plane; the arc then
+turns in from the circle, and the plane is filled between its top circle and the inner loop.
 """
 
 from __future__ import annotations
@@ -103,35 +106,50 @@ def _flat_loops(
 
 def fill_blend(ctx: FillContext, outer: np.ndarray, inner: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
     """The plane of ``outer`` and the blend down to the circle ``inner`` (a pair of
-    ``blend_candidates``) as one patch on ``outer``, a face-less fill for ``inner``; None when
-    the loops or the curved face beside ``inner`` do not give them."""
-    tol_o, tol_i = fit_tolerance(ctx.vertices[outer]), fit_tolerance(ctx.vertices[inner])
-    plane = fit_surface(ctx.vertices[outer], tol_o, kinds=("plane",)) if tol_o > 0 else None
-    circle = loop_circle(ctx.vertices[inner])
+    ``blend_candidates``) as one patch on ``outer``, a face-less fill for ``inner``; or, when the
+    loops do not give that, the plane of ``inner`` and the blend from it out and down to the
+    circle ``outer`` (a rounded edge: a fillet from a boss's or a cylinder's wall into its top,
+    dropped with the top around a hole or a dimple); None when neither is given."""
+    return _blended(ctx, outer, inner, first_new, plane_outside=True) or _blended(
+        ctx, outer, inner, first_new, plane_outside=False
+    )
+
+
+def _blended(
+    ctx: FillContext, outer: np.ndarray, inner: np.ndarray, first_new: int, *, plane_outside: bool
+) -> tuple[Fill, Fill] | None:
+    """``fill_blend`` with the plane's loop ``outer`` and the blend's circle ``inner``
+    (``plane_outside``), or the other way round: the blend then turns in from its circle."""
+    flat, rim = (outer, inner) if plane_outside else (inner, outer)
+    tol_o, tol_i = fit_tolerance(ctx.vertices[flat]), fit_tolerance(ctx.vertices[rim])
+    plane = fit_surface(ctx.vertices[flat], tol_o, kinds=("plane",)) if tol_o > 0 else None
+    circle = loop_circle(ctx.vertices[rim])
     if plane is None or circle is None or circle.residual > tol_i or abs(circle.normal @ plane.axis) < 1 - 1e-6:
         return None
     up = plane.axis * np.sign((plane.origin - circle.centre) @ plane.axis)  # towards the plane
     depth = float((plane.origin - circle.centre) @ up)
-    beside = curved_surroundings(ctx, inner, tol_i)
+    beside = curved_surroundings(ctx, rim, tol_i)
     if beside is None:
         return None
-    rise = _rise_angle(ctx, inner, beside, circle.centre, up)
+    side = 1.0 if plane_outside else -1.0  # the blend runs out from its circle, or in
+    rise = _rise_angle(ctx, rim, beside, circle.centre, up, side)
     if rise is None:
         return None
-    ring = _blend_rings(ctx.vertices[inner], circle.centre, up, depth, rise)
+    ring = _blend_rings(ctx.vertices[rim], circle.centre, up, depth, rise, side)
     if ring is None:
         return None
-    n, rows = len(inner), len(ring) // len(inner)
-    band = _band_faces(inner, first_new + np.arange(len(ring)).reshape(rows, n))
+    n, rows = len(rim), len(ring) // len(rim)
+    band = _band_faces(rim, first_new + np.arange(len(ring)).reshape(rows, n))
     top = first_new + (rows - 1) * n + np.arange(n)
     gap = np.full((first_new - len(ctx.vertices), 3), np.nan)  # earlier fills' points: no loop here uses them
-    aug = np.concatenate([ctx.vertices, gap, ring])
-    flat = _plane_patch(replace(ctx, vertices=aug), plane, outer, top, first_new + len(ring))
-    if flat is None:
+    aug = replace(ctx, vertices=np.concatenate([ctx.vertices, gap, ring]))
+    made = _plane_patch(aug, plane, outer if plane_outside else top, top if plane_outside else inner, first_new + len(ring))
+    if made is None:
         return None
-    faces, points, note = flat
+    faces, points, note = made
+    where = "down to an inner circle" if plane_outside else "out and down to an outer circle"
     about = (
-        f"plane with a blend down to an inner circle (radius {circle.radius:.4g}, {depth:.3g} off the plane,"
+        f"plane with a blend {where} (radius {circle.radius:.4g}, {depth:.3g} off the plane,"
         f" leaving it at {np.degrees(rise):.3g}° beside a {beside.kind})"
     )
     partner = Fill(inner, np.empty((0, 3), np.int64), np.empty((0, 3)), "dp_refined_faces", f"{about}: filled with its outer loop")
@@ -140,17 +158,19 @@ def fill_blend(ctx: FillContext, outer: np.ndarray, inner: np.ndarray, first_new
     return fill, partner
 
 
-def _rise_angle(ctx: FillContext, loop: np.ndarray, beside: SurfaceFit, centre: np.ndarray, up: np.ndarray) -> float | None:
-    """The angle above the outward radial direction at which the surface ``beside`` the loop,
-    continued across it, leaves the loop (the same all around within ``_MAX_SPREAD``, and at
-    least ``_MIN_RISE`` towards the plane); None otherwise."""
+def _rise_angle(
+    ctx: FillContext, loop: np.ndarray, beside: SurfaceFit, centre: np.ndarray, up: np.ndarray, side: float
+) -> float | None:
+    """The angle above the radial direction (outward for ``side`` 1, inward for -1) at which the
+    surface ``beside`` the loop, continued across it, leaves the loop (the same all around within
+    ``_MAX_SPREAD``, and at least ``_MIN_RISE`` towards the plane); None otherwise."""
     p = ctx.vertices[loop]
     d = p - centre
-    radial = unit(d - np.outer(d @ up, up))
+    radial = side * unit(d - np.outer(d @ up, up))
     normal = beside.normals(p)
     tangent = np.stack([normal @ up, -np.einsum("ij,ij->i", normal, radial)], axis=1)  # (radial, up) parts
     q = ctx.vertices[np.setdiff1d(np.unique(ctx.mesh.faces_around(loop)), loop)] - centre
-    reach = _radius_height(q, up).mean(axis=0) - _radius_height(d, up).mean(axis=0)  # to the faces beside
+    reach = (_radius_height(q, up).mean(axis=0) - _radius_height(d, up).mean(axis=0)) * [side, 1.0]  # to the faces beside
     tangent *= -np.sign(tangent @ reach)[:, None]  # continued across the loop: away from those faces
     angle = np.arctan2(tangent[:, 1], tangent[:, 0])
     if np.ptp(angle) > _MAX_SPREAD or not _MIN_RISE <= angle.mean() <= np.pi - _MIN_RISE:
@@ -164,16 +184,20 @@ def _radius_height(d: np.ndarray, up: np.ndarray) -> np.ndarray:
     return np.column_stack([np.linalg.norm(d - np.outer(h, up), axis=1), h])
 
 
-def _blend_rings(p: np.ndarray, centre: np.ndarray, up: np.ndarray, depth: float, rise: float) -> np.ndarray | None:
+def _blend_rings(
+    p: np.ndarray, centre: np.ndarray, up: np.ndarray, depth: float, rise: float, side: float
+) -> np.ndarray | None:
     """The new vertices of the blend, rows of len(p) from the loop ``p`` (excluded) up to the
     plane ``depth`` above it (the last row): each loop vertex swept along the arc that leaves it
-    at ``rise`` above the outward radial and turns down to meet the plane level, tangent to it.
-    None if the arc would pass the axis."""
+    at ``rise`` above the radial (outward for ``side`` 1, inward for -1) and turns to meet the
+    plane level, tangent to it. None if the arc would pass the axis."""
     radius = depth / (1 - np.cos(rise))
     d = p - centre
-    radial = unit(d - np.outer(d @ up, up))
+    radial = side * unit(d - np.outer(d @ up, up))
     r0 = float(_radius_height(d, up)[:, 0].mean())
-    if r0 - radius * (1 - np.sin(rise)) <= 0 and rise > np.pi / 2:
+    # the arc's farthest towards the axis: back first (a rise past the vertical), or in to the plane
+    toward_axis = radius * (1 - np.sin(rise)) * (rise > np.pi / 2) if side > 0 else radius * np.sin(rise)
+    if r0 - toward_axis <= 0:
         return None
     step = float(loop_edge_lengths(p).mean())
     rows = int(np.clip(np.ceil(radius * rise / max(step, 1e-300)), *_ROWS))

@@ -28,8 +28,10 @@
    Two more shapes of dropped face span several loops and are filled first, as one patch: a
    whole cylinder or cone face (two loops once around one axis: a band) and a planar face with
    inner loops (cut open by seams to the outer loop); the other loops' reports say so. So is a
-   planar face dropped with the blend from it down to a circle inside it, off its plane
-   (``blend.py``: the arc tangent to the surface beside the circle and to the plane).
+   planar face dropped with the blend from it down to a circle inside it, off its plane, or out
+   and down to a circle around it (``blend.py``: the arc tangent to the surface beside the circle
+   and to the plane). A band between two circles whose neighbours give no blend, one on a plane
+   that the other lies below, is a groove: the torus square to the plane (``grooves.py``).
 5. A loop that no one surface fits may run across two or three dropped faces (``multiface.py``):
    it is cut where the surface changes, each face rebuilt on its own fitted surface and the
    sharp edges where the surfaces meet (method ``"dp_refined_faces"``); the planar loops
@@ -156,7 +158,7 @@ def fill_holes(
         made = fill_planar_group(ctx, [clean[k] for k in group], fills.n_points)
         if made is not None:
             fills.add_group(ctx, group, *made)
-    # 2b. a dropped plane and the blend from it down to a circle inside it, off its plane
+    # 2b. a dropped plane and the blend from it down to a circle inside it or around it, off its plane
     for rim_out, rim_in in blend_candidates(verts, clean, fills.together, TUBE_MIN_VERTICES):
         if not fills.together[[rim_out, rim_in]].any():
             blended = fill_blend(ctx, clean[rim_out], clean[rim_in], fills.n_points)

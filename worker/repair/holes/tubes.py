@@ -1,5 +1,5 @@
-"""Two loops bounding one band all around a cylinder or cone, filled as one patch.
-"""
+"""Two loops bounding one band all around a cylinder or cone (or a groove's torus, ``grooves``),
+filled as one patch."""
 
 from __future__ import annotations
 
@@ -220,7 +220,7 @@ def too_tilted(first: Circle | None, second: Circle | None, tol: float) -> bool:
 
 def fill_tube(ctx: FillContext, first: np.ndarray, second: np.ndarray, first_new: int) -> tuple[Fill, Fill] | None:
     """One patch on the cylinder or cone through both loops (``band_surface``; a pair of
-    ``tube_candidates``), when each goes once around its axis the opposite way (the two
+    ``tube_candidates``), or on the torus of a groove in place of the cone (``groove_torus``), when each goes once around its axis the opposite way (the two
     boundaries of a band) and neither is a cut across a curved surface that its surroundings
     continue into the band (``runs_away_from_band``: not a wall beyond a dropped chamfer); None
     otherwise. The band is cut open along a seam from a vertex of one loop to the vertex of the

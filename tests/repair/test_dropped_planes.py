@@ -91,7 +91,7 @@ def test_dropped_top_and_its_rounded_edge_are_rebuilt_round_with_the_hole_kept()
 
     outer, inner = sorted(r.reports, key=lambda rep: -rep.triangles_added)
     assert outer.method == inner.method == "dp_refined_faces"
-    assert "blend in from the circle around it" in outer.note and inner.triangles_added == 0
+    assert "blend out and down to an outer circle" in outer.note and inner.triangles_added == 0
     # the truth's chords round the axis, and the rebuilt arc's: a row about every loop edge (two)
     sag = 6.0 * (1 - np.cos(np.pi / 24)) + 1.5 * (1 - np.cos(np.pi / 8))
     assert_rebuilt(r, v, f, len(kept), sag=sag, genus=1)

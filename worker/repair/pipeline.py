@@ -175,7 +175,7 @@ def _repair(
     report.table1.stitching_time = stages.timings.get("stitching", 0.0)
     with stages.stage("holes"):
         v, f, n_stitched, on_surface = _fill(report, v, f, n_input_faces, det, params)
-        v = _lift_folds(report, v, f, n_input_faces)
+        v, f, on_surface = _lift_folds(report, v, f, n_input_faces, on_surface)
     report.table1.holes = len(report.holes)
     report.table1.hole_points = int(sum(h.vertices for h in report.holes))
     report.table1.triangulation_time = stages.timings.get("holes", 0.0)
@@ -287,14 +287,23 @@ def _stitch(report: RepairReport, v: np.ndarray, f: np.ndarray, accepted: list[M
     return v, f, reversed_, n_input_faces
 
 
-def _lift_folds(report: RepairReport, v: np.ndarray, f: np.ndarray, n_input_faces: int) -> np.ndarray:
-    """Stitches and fills folded flat over an input face opened into a wedge (match/unfold.py)."""
+def _lift_folds(report: RepairReport, v: np.ndarray, f: np.ndarray, n_input_faces: int,
+                on_surface: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stitches and fills folded flat over an input face opened into a wedge (match/unfold.py), over a
+    plane flat only to its noise flattened and tented (match/flange.py): vertices, faces (split faces'
+    pieces appended) and on_surface grown to them (the pieces off any fitted surface)."""
+    from worker.repair.match.flange import tent_noisy_folds
     from worker.repair.match.unfold import lift_folds
 
     unfolded = lift_folds(v, f, n_input_faces)
     if unfolded.removed is not None:
         report.removed.append(unfolded.removed)
-    return unfolded.vertices
+    tented = tent_noisy_folds(unfolded.vertices, f, n_input_faces)
+    if tented.removed is not None:
+        report.removed.append(tented.removed)
+    if len(tented.faces) > len(f) and len(on_surface):
+        on_surface = np.concatenate([on_surface, np.zeros(len(tented.faces) - len(f), dtype=bool)])
+    return tented.vertices, tented.faces, on_surface
 
 
 def _fill(report: RepairReport, v: np.ndarray, f: np.ndarray, n_input_faces: int, det: Detection,

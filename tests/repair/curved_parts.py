@@ -97,3 +97,60 @@ def split_cylinder(radius: float = 30.0, height: float = 20.0,
         patches.append((np.vstack([ring, [[0.0, 0.0, z]]]), fan if up else fan[:, ::-1]))
     vertices, faces, _ = assemble(patches)
     return vertices.astype(np.float32).astype(np.float64), faces
+
+
+def _oriented(points: np.ndarray, faces: np.ndarray, outward) -> np.ndarray:
+    """faces turned so each normal agrees with outward(centroids) (k, 3)."""
+    tri = points[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    flip = np.einsum("ij,ij->i", n, outward(tri.mean(axis=1))) < 0
+    out = faces.copy()
+    out[flip] = out[flip][:, ::-1]
+    return out
+
+
+def filleted_block(size: tuple[float, float, float] = (40.0, 40.0, 20.0), radius: float = 10.0,
+                   fillet_chords: int = 2, arc_chords: tuple[int, int] = (24, 19), jitter: float = 0.0,
+                   seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The block [0, w] × [0, d] × [0, h] with its vertical edge at (w, d) rounded to radius, each
+    face meshed on its own, as a CAD export with jittered points: four flat sides (grids of their own
+    density), the fillet with fillet_chords around, the bottom and top fans from their centre whose
+    borders run on the arc with arc_chords (fine). Every vertex is moved by up to jitter in a random
+    direction (seeded). float32 vertices."""
+    w, d, h = size
+    cx, cy = w - radius, d - radius
+    sides = [((0.0, 0.0), (w, 0.0), 7), ((w, 0.0), (w, cy), 5), ((cx, d), (0.0, d), 6), ((0.0, d), (0.0, 0.0), 8)]
+    patches = []
+    for (x0, y0), (x1, y1), n in sides:
+        s, z = np.meshgrid(np.linspace(0.0, 1.0, n + 1), np.linspace(0.0, h, 4), indexing="ij")
+        pts = np.stack([x0 + s * (x1 - x0), y0 + s * (y1 - y0), z], -1).reshape(-1, 3)
+        out = np.array([y1 - y0, x0 - x1, 0.0])
+        patches.append((pts, _oriented(pts, _grid_faces(n, 3, False), lambda c, out=out: np.tile(out, (len(c), 1)))))
+    t, z = np.meshgrid(np.linspace(0.0, np.pi / 2, fillet_chords + 1), np.linspace(0.0, h, 5), indexing="ij")
+    pts = np.stack([cx + radius * np.cos(t), cy + radius * np.sin(t), z], -1).reshape(-1, 3)
+    patches.append((pts, _oriented(pts, _grid_faces(fillet_chords, 4, False),
+                                   lambda c: np.c_[c[:, 0] - cx, c[:, 1] - cy, np.zeros(len(c))])))
+    for z, arc, straight, up in ((0.0, arc_chords[0], 9, -1.0), (h, arc_chords[1], 11, 1.0)):
+        a = np.linspace(0.0, np.pi / 2, arc + 1)
+        outline = [np.linspace([0.0, 0.0], [w, 0.0], straight, endpoint=False),
+                   np.linspace([w, 0.0], [w, cy], straight, endpoint=False),
+                   np.c_[cx + radius * np.cos(a), cy + radius * np.sin(a)][:-1],
+                   np.linspace([cx, d], [0.0, d], straight, endpoint=False),
+                   np.linspace([0.0, d], [0.0, 0.0], straight, endpoint=False)]
+        ring = np.vstack(outline)
+        n = len(ring)
+        pts = np.vstack([np.c_[ring, np.full(n, z)], [[w / 2, d / 2, z]]])
+        j = np.arange(n)
+        fan = np.stack([np.full(n, n), j, (j + 1) % n], -1)
+        patches.append((pts, _oriented(pts, fan, lambda c, up=up: np.tile([0.0, 0.0, up], (len(c), 1)))))
+    vertices, faces, _ = assemble(patches)
+    rng = np.random.default_rng(seed)
+    step = rng.normal(size=vertices.shape)
+    step *= (rng.uniform(0.3, 1.0, len(vertices)) * jitter / np.linalg.norm(step, axis=1))[:, None]
+    return (vertices + step).astype(np.float32).astype(np.float64), faces
+
+
+def filleted_block_volume(size: tuple[float, float, float] = (40.0, 40.0, 20.0), radius: float = 10.0) -> float:
+    """The volume of ``filleted_block``'s true solid."""
+    w, d, h = size
+    return (w * d - (1 - np.pi / 4) * radius**2) * h

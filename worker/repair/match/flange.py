@@ -27,7 +27,7 @@ from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import corner_normals, edge_keys, norm3
 from worker.repair.holes.edges import vertex_faces
-from worker.repair.match.unfold import LIFT, OPPOSITE, PLANE_TOLERANCE, _angles_overlap, _vertex_pairs
+from worker.repair.match.unfold import LIFT, PLANE_TOLERANCE, _angles_overlap, _vertex_pairs
 from worker.repair.report import RemovedItem
 
 # A plane flat to its noise: its points within this fraction of the diagonal of the plane fitted
@@ -82,16 +82,34 @@ def tent_noisy_folds(vertices: np.ndarray, faces: np.ndarray, n_input: int) -> T
     planes = _noisy_planes(v, inp, seeds, diag)
     if not planes:
         return none
-    out = v.copy()
-    flattened = 0
-    for region, normal, offset in planes:
-        ids = np.unique(inp[region])
-        out[ids] -= np.outer(out[ids] @ normal - offset, normal)
-        flattened += len(ids)
-    folds, fold_plane = _folds_over(out, f, t, g, planes)
+    folds, fold_plane = _folds_over(_flatten(v, inp, planes), f, t, g, planes)
     if len(folds) == 0:
-        return Tented(out, f, flattened)
+        return none
+    used = np.unique(fold_plane)  # the planes with a fold on them, the only ones moved
+    planes = [planes[k] for k in used.tolist()]
+    fold_plane = np.searchsorted(used, fold_plane)
+    out = _flatten(v, inp, planes)
+    flattened = int(np.any(out != v, axis=1).sum())
     return _tent(out, f, inp, (vface, ptr), folds, fold_plane, planes, diag, flattened)
+
+
+def _flatten(v: np.ndarray, inp: np.ndarray, planes: list) -> np.ndarray:
+    """The planes' points each moved the least that puts it on every plane it is a point of
+    (a point on two planes, on their line)."""
+    ids = np.concatenate([np.unique(inp[region]) for region, _, _ in planes])
+    normal = np.concatenate([np.tile(n, (len(np.unique(inp[r])), 1)) for r, n, _ in planes])
+    offset = np.concatenate([np.full(len(np.unique(inp[r])), o) for r, _, o in planes])
+    out = v.copy()
+    order = np.argsort(ids, kind="stable")
+    ids, normal, offset = ids[order], normal[order], offset[order]
+    start = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
+    count = np.diff(np.r_[start, len(ids)])
+    single = start[count == 1]
+    out[ids[single]] -= (np.einsum("ij,ij->i", v[ids[single]], normal[single]) - offset[single])[:, None] * normal[single]
+    for s0, c in zip(start[count > 1].tolist(), count[count > 1].tolist(), strict=True):
+        n, o, vid = normal[s0:s0 + c], offset[s0:s0 + c], ids[s0]
+        out[vid] += np.linalg.pinv(n, rcond=1e-6) @ (o - n @ v[vid])  # the least move onto them all
+    return out
 
 
 def _unit_normals(corners: np.ndarray) -> np.ndarray:
@@ -177,10 +195,10 @@ def _folds_over(v: np.ndarray, f: np.ndarray, t: np.ndarray, g: np.ndarray,
                 planes: list) -> tuple[np.ndarray, np.ndarray]:
     """The added faces folded over a flattened plane (unique, (k,) int64) and which plane each."""
     diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
-    which = np.full(int(g.max()) + 1, -1)
+    which = np.full(max(int(r.max()) for r, _, _ in planes) + 1, -1)
     for k, (region, _, _) in enumerate(planes):
         which[region] = k
-    p = which[g]
+    p = np.where(g < len(which), which[np.minimum(g, len(which) - 1)], -1)
     keep = p >= 0
     t, g, p = t[keep], g[keep], p[keep]
     if len(t) == 0:
@@ -227,7 +245,7 @@ def _tent(v: np.ndarray, f: np.ndarray, inp: np.ndarray, around: tuple[np.ndarra
                 del target[vid]
                 continue
             target[vid] = goal
-    side = _spread_sides(f, len(inp), folds, side, lambda vid, i: side_of(vid, int(fold_plane[i])))
+    side = _spread_sides(f, folds, side, lambda vid, i: side_of(vid, int(fold_plane[i])))
     out = v.copy()
     for vid, goal in target.items():
         k = int(fold_plane[np.flatnonzero((f[folds] == vid).any(axis=1))[0]])
@@ -239,24 +257,26 @@ def _tent(v: np.ndarray, f: np.ndarray, inp: np.ndarray, around: tuple[np.ndarra
                   len(mids))
 
 
-def _spread_sides(f: np.ndarray, n_input: int, folds: np.ndarray, side: np.ndarray, side_of) -> np.ndarray:
-    """Each fold's side from its own corners off the plane, else from those of an added face across
-    one of its edges, else from a fold it shares an edge with. side_of(vertex, fold) → ±1 or 0."""
+def _spread_sides(f: np.ndarray, folds: np.ndarray, side: np.ndarray, side_of) -> np.ndarray:
+    """Each fold's side from its own corners off the plane, else from those of a face across one of
+    its edges (a wall, a fill), else from a fold it shares an edge with. side_of(vertex, fold) → ±1, 0."""
     side = side.copy()
-    added = np.arange(n_input, len(f))
-    e = np.sort(f[added][:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    across: dict[tuple[int, int], list[int]] = {}
-    for (a, b), o in zip(e.tolist(), np.repeat(added, 3).tolist(), strict=True):
-        across.setdefault((a, b), []).append(o)
+    nv = int(f.max()) + 1
+    key = edge_keys(f[:, [0, 1, 2]], f[:, [1, 2, 0]], nv)  # (m, 3)
+    edges = key[folds]
+    near = np.flatnonzero(np.isin(key, edges).any(axis=1))
+    across: dict[int, list[int]] = {}
+    for face, keys in zip(near.tolist(), key[near].tolist(), strict=True):
+        for k in keys:
+            across.setdefault(k, []).append(face)
     fold_of = {int(t): i for i, t in enumerate(folds.tolist())}
-    edges = [[tuple(sorted(p)) for p in ((x, y), (y, z), (z, x))] for x, y, z in f[folds].tolist()]
     for i in np.flatnonzero(side == 0).tolist():
-        corners = [vid for edge in edges[i] for o in across[edge] if o not in fold_of for vid in f[o].tolist()]
+        corners = [vid for k in edges[i].tolist() for o in across[k] if o not in fold_of for vid in f[o].tolist()]
         side[i] = next((s for s in (side_of(vid, i) for vid in corners) if s != 0), 0.0)
     for _ in range(len(folds)):
         changed = False
         for i in np.flatnonzero(side == 0).tolist():
-            known = [side[fold_of[o]] for edge in edges[i] for o in across[edge] if o in fold_of]
+            known = [side[fold_of[o]] for k in edges[i].tolist() for o in across[k] if o in fold_of]
             known = [s for s in known if s != 0]
             if known:
                 side[i], changed = known[0], True

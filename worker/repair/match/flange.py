@@ -318,14 +318,14 @@ def _split_plane_edges(v: np.ndarray, f: np.ndarray, inp: np.ndarray, folds: np.
 
 def _split_face(tri: list[int], mid_of: dict[int, int], nv: int) -> list[list[int]] | None:
     """The pieces of triangle tri with its edges in mid_of split at their midpoints (None: none)."""
-    m = [mid_of.get(min(a, b) * nv + max(a, b)) for a, b in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0]))]
-    count = sum(x is not None for x in m)
+    m = [mid_of.get(min(a, b) * nv + max(a, b), -1) for a, b in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0]))]
+    count = sum(x >= 0 for x in m)
     if count == 0:
         return None
     a, b, c = tri
     if count == 3:
         return [[a, m[0], m[2]], [m[0], b, m[1]], [m[2], m[1], c], [m[0], m[1], m[2]]]
-    r = next(i for i in range(3) if m[i] is not None and (count == 1 or m[(i + 1) % 3] is not None))
+    r = next(i for i in range(3) if m[i] >= 0 and (count == 1 or m[(i + 1) % 3] >= 0))
     a, b, c = tri[r], tri[(r + 1) % 3], tri[(r + 2) % 3]  # edge ab split, and bc when two are
     mab = m[r]
     if count == 1:

@@ -95,8 +95,10 @@ def tent_noisy_folds(vertices: np.ndarray, faces: np.ndarray, n_input: int) -> T
 
 
 def _flatten(v: np.ndarray, inp: np.ndarray, planes: list) -> np.ndarray:
-    """The planes' points each moved the least that puts it on every plane it is a point of
-    (a point on two planes, on their line)."""
+    """The planes' points each moved the least that puts it on every plane it is a point of (a
+    point on two planes, on their line; on two nearly parallel ones, on their mean; one that would
+    move farther than FLAT stays)."""
+    diag = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
     ids = np.concatenate([np.unique(inp[region]) for region, _, _ in planes])
     normal = np.concatenate([np.tile(n, (len(np.unique(inp[r])), 1)) for r, n, _ in planes])
     offset = np.concatenate([np.full(len(np.unique(inp[r])), o) for r, _, o in planes])
@@ -109,7 +111,9 @@ def _flatten(v: np.ndarray, inp: np.ndarray, planes: list) -> np.ndarray:
     out[ids[single]] -= (np.einsum("ij,ij->i", v[ids[single]], normal[single]) - offset[single])[:, None] * normal[single]
     for s0, c in zip(start[count > 1].tolist(), count[count > 1].tolist(), strict=True):
         n, o, vid = normal[s0:s0 + c], offset[s0:s0 + c], ids[s0]
-        out[vid] += np.linalg.pinv(n, rcond=1e-6) @ (o - n @ v[vid])  # the least move onto them all
+        move = np.linalg.pinv(n, rcond=0.1) @ (o - n @ v[vid])  # the least move onto them all
+        if np.linalg.norm(move) <= FLAT * diag:
+            out[vid] += move
     return out
 
 
@@ -129,7 +133,8 @@ def _loosely_folded(v: np.ndarray, ft: np.ndarray, fg: np.ndarray) -> np.ndarray
 def _noisy_planes(v: np.ndarray, inp: np.ndarray, seeds: np.ndarray,
                   diag: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """The planes around the seed faces, each (its input faces (r,) int64, unit normal, offset),
-    whose points are within FLAT of it but not all within PLANE_TOLERANCE (exact planes left)."""
+    whose points are within FLAT of it but not all within PLANE_TOLERANCE: exact planes are left to
+    unfold.py, noisier ones (or curved faces) alone."""
     adjacency = _face_adjacency(inp)
     unit = _unit_normals(v[inp])
     taken = np.zeros(len(inp), bool)
@@ -137,15 +142,14 @@ def _noisy_planes(v: np.ndarray, inp: np.ndarray, seeds: np.ndarray,
     for seed in seeds[np.argsort(-norm3(corner_normals(v[inp[seeds]])), kind="stable")].tolist():
         if taken[seed]:
             continue
-        # the faces facing the seed's way first (a jittered triangle's plane tilts by its noise
-        # over its size), then those near the plane fitted to them
-        near = ~taken & (unit @ unit[seed] > -NOISY_OPPOSITE)
-        near[seed] = True
-        region = _component(adjacency, near, seed)
+        # connected to the seed through faces facing its way (a jittered sliver's plane tilts by
+        # its noise over its width: such faces are bridged by their distance to the fitted plane)
+        facing = ~taken & (unit @ unit[seed] > -NOISY_OPPOSITE)
+        facing[seed] = True
+        region = _component(adjacency, facing, seed)
         for _ in range(4):
             normal, offset = _fit(v, inp[region])
-            near = ~taken & (np.abs(v[inp] @ normal - offset).max(axis=1) <= FLAT * diag)
-            near[seed] = True
+            near = facing | (~taken & (np.abs(v[inp] @ normal - offset).max(axis=1) <= FLAT * diag))
             grown = _component(adjacency, near, seed)
             if np.array_equal(grown, region):
                 break

@@ -22,8 +22,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from worker.repair.geometry import corner_normals, edge_keys, norm3
 from worker.repair.holes.edges import vertex_faces
@@ -164,6 +162,8 @@ def _noisy_planes(v: np.ndarray, inp: np.ndarray, seeds: np.ndarray,
 
 def _face_adjacency(faces: np.ndarray):
     """The input faces' edge adjacency, a sparse (m, m) matrix."""
+    from scipy.sparse import coo_matrix  # only on a fold over a noisy plane: a closed mesh imports no scipy
+
     m = len(faces)
     e = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     key = edge_keys(e[:, 0], e[:, 1], int(faces.max()) + 1)
@@ -176,6 +176,8 @@ def _face_adjacency(faces: np.ndarray):
 
 def _component(adjacency, keep: np.ndarray, seed: int) -> np.ndarray:
     """The faces kept that are connected to seed through edges of kept faces."""
+    from scipy.sparse.csgraph import connected_components
+
     ids = np.flatnonzero(keep)
     sub = adjacency[ids][:, ids]
     _, label = connected_components(sub, directed=False)

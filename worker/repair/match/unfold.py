@@ -73,7 +73,7 @@ def lift_folds(vertices: np.ndarray, faces: np.ndarray, n_input: int) -> Unfolde
     inp = f[:n_input]
     added = np.arange(n_input, len(f))
     vface, ptr = vertex_faces(inp, len(v))
-    t, g, corner = _vertex_pairs(f, added, vface, ptr)
+    t, g, corner = vertex_pairs(f, added, vface, ptr)
     if len(t) == 0:
         return none
     normal, offset = np.zeros((n_input, 3)), np.zeros(n_input)
@@ -94,7 +94,7 @@ def _planes(v: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return unit, np.einsum("ij,ij->i", unit, v[faces[:, 0]])
 
 
-def _vertex_pairs(f: np.ndarray, added: np.ndarray, vface: np.ndarray,
+def vertex_pairs(f: np.ndarray, added: np.ndarray, vface: np.ndarray,
                   ptr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every (added face, input face, corner of the added face) sharing that corner's vertex;
     vface, ptr: the input faces around each vertex (``vertex_faces``)."""
@@ -122,11 +122,11 @@ def _folded(v: np.ndarray, f: np.ndarray, t: np.ndarray, g: np.ndarray, corner: 
     idx = np.flatnonzero(ok)
     if len(idx) == 0:
         return ok
-    ok[idx] = _angles_overlap(v, f[t[idx]], f[g[idx]], f[t[idx], corner[idx]], normal[g[idx]])
+    ok[idx] = angles_overlap(v, f[t[idx]], f[g[idx]], f[t[idx], corner[idx]], normal[g[idx]])
     return ok
 
 
-def _angles_overlap(v: np.ndarray, ft: np.ndarray, fg: np.ndarray, apex: np.ndarray,
+def angles_overlap(v: np.ndarray, ft: np.ndarray, fg: np.ndarray, apex: np.ndarray,
                     normal: np.ndarray) -> np.ndarray:
     """(p,) bool: at the shared vertex apex, the angle of triangle ft and that of fg overlap."""
     u1, u2 = _edges_at(v, ft, apex)

@@ -110,7 +110,7 @@ def _one_repair_process() -> None:
 def _cmd_repair(args: argparse.Namespace) -> int:
     _one_repair_process()
     from worker.allocator import keep_heap_for_reuse
-    from worker.repair.io.stl_records import read_ahead
+    from worker.repair.io.stl_records import forget_ahead, read_ahead
 
     keep_heap_for_reuse()
     read_ahead(args.input)  # a binary STL read in a thread while the pipeline is imported, with a core to spare
@@ -126,6 +126,8 @@ def _cmd_repair(args: argparse.Namespace) -> int:
                              thumbnail=_thumbnail_drawer() if fmt == "3mf" else None)
     except (RepairError, OSError, ValueError) as exc:
         return _unusable(f"{args.input}: ", exc)
+    finally:
+        forget_ahead()  # a read started ahead that the repair never took (bad options: nothing was read)
     if args.report:
         with open(args.report, "w", encoding="utf-8") as fh:
             fh.write(report.model_dump_json(indent=1))

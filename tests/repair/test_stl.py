@@ -324,3 +324,18 @@ def test_read_ahead_of_a_file_changed_since_is_not_used(tmp_path, monkeypatch):
     other.write_bytes(b"PK\x03\x04" + b"\0" * 80)
     assert stl_records.read_ahead(other) and read_binary_stl_file(other) is None  # not a binary STL: None
     assert stl_records.read_ahead(tmp_path / "missing.stl") is False
+
+
+def test_a_repair_refused_on_its_options_keeps_no_read_ahead(tmp_path, monkeypatch):
+    """The CLI starts the read before parsing the repair's options; options it refuses (exit 2) read nothing, and
+    the read started ahead is dropped, not left for the next repair in the process to find."""
+    from worker.cli import main
+    from worker.repair import background
+    from worker.repair.io import stl_records
+
+    monkeypatch.setattr(background, "THREADS", True)
+    path = tmp_path / "cube.stl"
+    path.write_bytes(binary_stl(cube_soup()))
+    args = ["repair", str(path), "-o", str(tmp_path / "out.stl"), "-q", "--thickness", "1.0"]  # no --solidify
+    assert main(args) == 2
+    assert not stl_records._ahead

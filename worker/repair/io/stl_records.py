@@ -81,6 +81,11 @@ def records_of(path: str | os.PathLike[str]) -> Records | None:
     return done if done is not None else read_records(path, corners=True)
 
 
+def forget_ahead() -> None:
+    """Drop the reads started ahead that no ``records_of`` took (their threads end on their own)."""
+    _ahead.clear()
+
+
 def _read_quietly(path: str | os.PathLike[str]) -> Records | None:
     try:
         records = read_records(path, corners=True)

@@ -9,7 +9,7 @@ import numpy as np
 
 from worker.repair.geometry import triangle_areas
 from worker.repair.holes.context import SURFACE_METHODS
-from worker.repair.holes.fill import HoleFillResult
+from worker.repair.holes.fills import HoleFillResult
 from worker.repair.report import HoleReport
 from worker.repair.topology.adjacency import edge_face_adjacency
 

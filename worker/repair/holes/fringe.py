@@ -25,13 +25,11 @@ import numpy as np
 
 from worker.repair.geometry import loop_edge_lengths
 from worker.repair.holes.context import Fill, FillContext
-from worker.repair.holes.edges import existing_pairs
 from worker.repair.holes.inner_loops import signed_area
-from worker.repair.holes.loops import LoopPoints, fit_tolerance, pinched
-from worker.repair.holes.meeting import corners
-from worker.repair.holes.multiface import MAX_CORNERS, METHOD, straight
+from worker.repair.holes.loops import LoopPoints, fit_tolerance
+from worker.repair.holes.multiface import METHOD, cut_corners, straight
 from worker.repair.holes.patch import patch_developed
-from worker.repair.holes.planar import flat_loops, seamed_polygon
+from worker.repair.holes.planar import flat_loops, seamed_patch
 from worker.repair.holes.polygon2d import inside
 from worker.repair.holes.surface_fit import fit_surface
 from worker.repair.holes.surfaces import SurfaceFit
@@ -47,12 +45,10 @@ def fill_fringed_plane(ctx: FillContext, loop: np.ndarray, first_new: int) -> Fi
     """The patch on the plane of the loop's longest planar arc (module doc), or None when that arc
     is short, the loop leaves the plane on both sides or too far, or the development folds."""
     pts = ctx.vertices[loop]
-    tol = fit_tolerance(pts)
-    if tol == 0 or len(loop) < 6 or pinched(pts):
+    cuttable = cut_corners(pts)
+    if cuttable is None:
         return None
-    at = corners(pts)
-    if at is None or not 2 <= len(at) <= MAX_CORNERS:
-        return None
+    tol, at = cuttable
     found = _longest_planar_arc(pts, at, tol)
     if found is None:
         return None
@@ -129,13 +125,7 @@ def fill_fringed_group(ctx: FillContext, outer: np.ndarray, inner: np.ndarray, f
     plane = fit_surface(ctx.vertices[outer], tol, kinds=("plane",)) if tol > 0 else None
     if plane is None:
         return None
-    polygon = seamed_polygon(ctx.vertices, plane, [outer, inner])
-    if polygon is None:
-        return None
-    patch = patch_developed(
-        ctx, plane, polygon, plane.to_plane(ctx.vertices[polygon]), existing_pairs(ctx.mesh, polygon),
-        first_new=first_new, allow_clashes=False,
-    )
+    patch = seamed_patch(ctx, plane, [outer, inner], first_new)
     if patch is None:
         return None
     faces, points, note = patch

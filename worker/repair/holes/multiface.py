@@ -75,16 +75,25 @@ def fill_across_faces(
         return None
 
 
-def _fill_across(
-    ctx: FillContext, loop: np.ndarray, first_new: int, inner: Sequence[np.ndarray]
-) -> tuple[Fill, list[int]] | None:
-    pts = ctx.vertices[loop]
+def cut_corners(pts: np.ndarray) -> tuple[float, np.ndarray] | None:
+    """(fit tolerance, corner positions) of a loop's points where it can be cut at its corners into
+    arcs: a tolerance, six points or more, no position twice, 2 to MAX_CORNERS corners; else None."""
     tol = fit_tolerance(pts)
-    if tol == 0 or len(loop) < 6 or pinched(pts):
+    if tol == 0 or len(pts) < 6 or pinched(pts):
         return None
     at = corners(pts)
     if at is None or not 2 <= len(at) <= MAX_CORNERS:
         return None
+    return tol, at
+
+
+def _fill_across(
+    ctx: FillContext, loop: np.ndarray, first_new: int, inner: Sequence[np.ndarray]
+) -> tuple[Fill, list[int]] | None:
+    cuttable = cut_corners(ctx.vertices[loop])
+    if cuttable is None:
+        return None
+    tol, at = cuttable
     arcs = _ArcFits(ctx, loop, tol)
     cuts = {faces: [tuple(int(at[k]) for k in c) for c in combinations(range(len(at)), faces)] for faces in (2, 3)}
     planes = {cut: tuple(arcs.plane(a, b) for a, b in arc_pairs(cut)) for faces in (2, 3) for cut in cuts[faces]}

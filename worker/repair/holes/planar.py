@@ -130,6 +130,21 @@ def seamed_polygon(vertices: np.ndarray, fit: SurfaceFit, group: list[np.ndarray
     return polygon
 
 
+def seamed_patch(
+    ctx: FillContext, fit: SurfaceFit, group: list[np.ndarray], first_new: int
+) -> tuple[np.ndarray, np.ndarray, str | None] | None:
+    """(faces, points, note) of ``patch_developed`` on the plane ``fit`` over the outer loop
+    group[0] with the inner loops group[1:] joined to it by seams (``seamed_polygon``); None if
+    a seam or the development fails."""
+    polygon = seamed_polygon(ctx.vertices, fit, group)
+    if polygon is None:
+        return None
+    return patch_developed(
+        ctx, fit, polygon, fit.to_plane(ctx.vertices[polygon]), existing_pairs(ctx.mesh, polygon),
+        first_new=first_new, allow_clashes=False,
+    )
+
+
 def fill_planar_group(ctx: FillContext, group: list[np.ndarray], first_new: int) -> tuple[Fill, list[Fill]] | None:
     """One flat patch for a planar outer loop and the inner loops in it: each inner loop is
     joined to the polygon by a seam (its shortest segment to the polygon that crosses no loop),
@@ -140,13 +155,7 @@ def fill_planar_group(ctx: FillContext, group: list[np.ndarray], first_new: int)
     fit = fit_surface(pts, tol, kinds=("plane",)) if tol > 0 else None
     if fit is None:
         return None
-    polygon = seamed_polygon(ctx.vertices, fit, group)
-    if polygon is None:
-        return None
-    patch = patch_developed(
-        ctx, fit, polygon, fit.to_plane(ctx.vertices[polygon]), existing_pairs(ctx.mesh, polygon),
-        first_new=first_new, allow_clashes=False,
-    )
+    patch = seamed_patch(ctx, fit, group, first_new)
     if patch is None:
         return None
     faces, points, note = patch

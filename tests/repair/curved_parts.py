@@ -99,7 +99,7 @@ def split_cylinder(radius: float = 30.0, height: float = 20.0,
     return vertices.astype(np.float32).astype(np.float64), faces
 
 
-def _oriented(points: np.ndarray, faces: np.ndarray, outward) -> np.ndarray:
+def oriented(points: np.ndarray, faces: np.ndarray, outward) -> np.ndarray:
     """faces turned so each normal agrees with outward(centroids) (k, 3)."""
     tri = points[faces]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -125,10 +125,10 @@ def filleted_block(size: tuple[float, float, float] = (40.0, 40.0, 20.0), radius
         s, z = np.meshgrid(np.linspace(0.0, 1.0, n + 1), np.linspace(0.0, h, 4), indexing="ij")
         pts = np.stack([x0 + s * (x1 - x0), y0 + s * (y1 - y0), z], -1).reshape(-1, 3)
         out = np.array([y1 - y0, x0 - x1, 0.0])
-        patches.append((pts, _oriented(pts, _grid_faces(n, 3, False), lambda c, out=out: np.tile(out, (len(c), 1)))))
+        patches.append((pts, oriented(pts, _grid_faces(n, 3, False), lambda c, out=out: np.tile(out, (len(c), 1)))))
     t, z = np.meshgrid(np.linspace(0.0, np.pi / 2, fillet_chords + 1), np.linspace(0.0, h, 5), indexing="ij")
     pts = np.stack([cx + radius * np.cos(t), cy + radius * np.sin(t), z], -1).reshape(-1, 3)
-    patches.append((pts, _oriented(pts, _grid_faces(fillet_chords, 4, False),
+    patches.append((pts, oriented(pts, _grid_faces(fillet_chords, 4, False),
                                    lambda c: np.c_[c[:, 0] - cx, c[:, 1] - cy, np.zeros(len(c))])))
     for z, arc, straight, up in ((0.0, arc_chords[0], 9, -1.0), (h, arc_chords[1], 11, 1.0)):
         a = np.linspace(0.0, np.pi / 2, arc + 1)
@@ -142,7 +142,7 @@ def filleted_block(size: tuple[float, float, float] = (40.0, 40.0, 20.0), radius
         pts = np.vstack([np.c_[ring, np.full(n, z)], [[w / 2, d / 2, z]]])
         j = np.arange(n)
         fan = np.stack([np.full(n, n), j, (j + 1) % n], -1)
-        patches.append((pts, _oriented(pts, fan, lambda c, up=up: np.tile([0.0, 0.0, up], (len(c), 1)))))
+        patches.append((pts, oriented(pts, fan, lambda c, up=up: np.tile([0.0, 0.0, up], (len(c), 1)))))
     vertices, faces, _ = assemble(patches)
     rng = np.random.default_rng(seed)
     step = rng.normal(size=vertices.shape)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.repair.curved_parts import split_cylinder
+from tests.repair.curved_parts import oriented, split_cylinder
 from tests.repair.surface import point_surface_distance
 from tests.repair.test_match import assemble
 from worker.repair.match.unfold import LIFT, lift_folds
@@ -35,16 +35,6 @@ def _band(n: int, inner: int, outer: int) -> np.ndarray:
                            np.stack([inner + i, outer + j, inner + j], -1)])
 
 
-def _facing(points: np.ndarray, faces: np.ndarray, outward) -> np.ndarray:
-    """faces turned so each normal agrees with outward(centroid) (k, 3)."""
-    tri = points[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    flip = np.einsum("ij,ij->i", n, outward(tri.mean(axis=1))) < 0
-    out = faces.copy()
-    out[flip] = out[flip][:, ::-1]
-    return out
-
-
 def pocket_block(half: float = 20.0, height: float = 20.0, radius: float = 10.0, depth: float = 8.0,
                  wall_chords: int = 16, floor_chords: int = 61) -> tuple[np.ndarray, np.ndarray]:
     """A block [-half, half]² × [-height, 0] with a cylindrical pocket r ≤ radius, z ≥ -depth, its
@@ -62,16 +52,16 @@ def pocket_block(half: float = 20.0, height: float = 20.0, radius: float = 10.0,
     ring0, ring1, sq0, sq1, centre = 0, m, 2 * m, 3 * m, 4 * m
     j = np.arange(m)
     block = np.concatenate([
-        _facing(points, _band(m, ring0, sq0), lambda c: np.tile([0, 0, 1.0], (len(c), 1))),  # top
-        _facing(points, _band(m, ring1, ring0), lambda c: -np.c_[c[:, :2], np.zeros(len(c))]),  # pocket wall
-        _facing(points, _band(m, sq1, sq0), lambda c: np.c_[c[:, :2], np.zeros(len(c))]),  # sides
-        _facing(points, np.stack([np.full(m, centre), sq1 + j, sq1 + (j + 1) % m], -1),
+        oriented(points, _band(m, ring0, sq0), lambda c: np.tile([0, 0, 1.0], (len(c), 1))),  # top
+        oriented(points, _band(m, ring1, ring0), lambda c: -np.c_[c[:, :2], np.zeros(len(c))]),  # pocket wall
+        oriented(points, _band(m, sq1, sq0), lambda c: np.c_[c[:, :2], np.zeros(len(c))]),  # sides
+        oriented(points, np.stack([np.full(m, centre), sq1 + j, sq1 + (j + 1) % m], -1),
                 lambda c: np.tile([0, 0, -1.0], (len(c), 1))),  # bottom
     ])
     floor_pts = np.vstack([_ring(floor_chords, radius, -depth, phase=0.1), [[0.0, 0.0, -depth]]])
     floor_pts = floor_pts.astype(np.float32).astype(np.float64)
     k = np.arange(floor_chords)
-    floor = _facing(floor_pts, np.stack([np.full(floor_chords, floor_chords), k, (k + 1) % floor_chords], -1),
+    floor = oriented(floor_pts, np.stack([np.full(floor_chords, floor_chords), k, (k + 1) % floor_chords], -1),
                     lambda c: np.tile([0, 0, 1.0], (len(c), 1)))
     vertices, faces, _ = assemble([(points, block), (floor_pts, floor)])
     return vertices, faces
